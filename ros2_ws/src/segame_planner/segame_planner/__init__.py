@@ -1,0 +1,1 @@
+"""segame_planner."""

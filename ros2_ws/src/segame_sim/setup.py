@@ -1,0 +1,29 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "segame_sim"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{package_name}"]),
+        (f"share/{package_name}", ["package.xml"]),
+        (f"share/{package_name}/config", glob("config/*.yaml")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="segame developers",
+    maintainer_email="segame@example.com",
+    description="Simulated drone, fake Reolink and ONVIF cameras, interface echo node.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "interface_echo = segame_sim.interface_echo_node:main",
+            "fake_reolink = segame_sim.fake_reolink:main",
+            "fake_onvif = segame_sim.fake_onvif:main",
+        ],
+    },
+)

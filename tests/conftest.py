@@ -1,0 +1,48 @@
+"""Test harness: one ROS domain per test run, node executables as real processes, rclpy helpers.
+
+Every node under test runs as its own process, started from the installed workspace
+(the file `ros2 run <pkg> <exe>` would run), and is always stopped at teardown.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+# One ROS domain per test run, chosen before rclpy initialises, so parallel runs never hear each other.
+os.environ["ROS_DOMAIN_ID"] = str(random.Random(os.getpid()).randint(1, 100))
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+from harness import NodeProcesses, RosTestNode  # noqa: E402
+
+
+@pytest.fixture
+def processes(tmp_path):
+    """Start node executables as processes; all are stopped when the test ends, pass or fail."""
+    procs = NodeProcesses(tmp_path)
+    try:
+        yield procs
+    finally:
+        procs.stop_all()
+
+
+@pytest.fixture
+def ros(request):
+    """An rclpy context and node owned by the test process, spun on demand."""
+    node = RosTestNode(f"test_{request.node.name}"[:60])
+    try:
+        yield node
+    finally:
+        node.close()
+
+
+@pytest.fixture(scope="session")
+def repo() -> Path:
+    return REPO

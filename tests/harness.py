@@ -1,0 +1,147 @@
+"""Helpers behind the fixtures in conftest.py (kept importable for test modules)."""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+INSTALL = Path(os.environ.get("SEGAME_INSTALL", Path(__file__).resolve().parents[1] / "ros2_ws" / "install"))
+
+
+def executable(package: str, name: str) -> Path:
+    """Path of an installed node executable, exactly what `ros2 run package name` runs."""
+    path = INSTALL / package / "lib" / package / name
+    if not path.exists():
+        raise FileNotFoundError(f"{path} is not installed: run scripts/setup")
+    return path
+
+
+class NodeProcess:
+    """One running executable; output goes to a log file the test can wait on and read."""
+
+    def __init__(self, argv: list[str], log_path: Path, env: dict[str, str]) -> None:
+        self.argv = argv
+        self.log_path = log_path
+        self._log = open(log_path, "wb")
+        self.popen = subprocess.Popen(argv, stdout=self._log, stderr=subprocess.STDOUT, env=env,
+                                      start_new_session=True)
+
+    @property
+    def output(self) -> str:
+        return self.log_path.read_text(errors="replace")
+
+    def wait_for_output(self, pattern: str, timeout: float = 30.0) -> re.Match:
+        """Wait until a line matching `pattern` was printed; fail with the log if it never is."""
+        deadline = time.monotonic() + timeout
+        regex = re.compile(pattern)
+        while time.monotonic() < deadline:
+            match = regex.search(self.output)
+            if match:
+                return match
+            if self.popen.poll() is not None:
+                raise AssertionError(f"{self.argv[0]} exited ({self.popen.returncode}) before printing "
+                                     f"{pattern!r}:\n{self.output}")
+            time.sleep(0.05)
+        raise AssertionError(f"{self.argv[0]} did not print {pattern!r} within {timeout} s:\n{self.output}")
+
+    def running(self) -> bool:
+        return self.popen.poll() is None
+
+    def stop(self, timeout: float = 10.0) -> int:
+        """SIGINT (the node's KeyboardInterrupt path), then SIGTERM, then SIGKILL."""
+        for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+            if self.popen.poll() is not None:
+                break
+            try:
+                os.killpg(self.popen.pid, sig)
+            except ProcessLookupError:
+                break
+            try:
+                self.popen.wait(wait)
+            except subprocess.TimeoutExpired:
+                continue
+        self._log.close()
+        return self.popen.returncode
+
+
+class NodeProcesses:
+    """Factory for NodeProcess objects, remembering them so teardown stops every one."""
+
+    def __init__(self, log_dir: Path) -> None:
+        self.log_dir = log_dir
+        self.started: list[NodeProcess] = []
+
+    def start(self, package: str, name: str, *args: str, params_file: Path | None = None,
+              env: dict[str, str] | None = None, log_name: str | None = None) -> NodeProcess:
+        argv = [str(executable(package, name)), *args]
+        if params_file is not None:
+            argv += ["--ros-args", "--params-file", str(params_file)]
+        full_env = dict(os.environ)
+        full_env["PYTHONUNBUFFERED"] = "1"
+        full_env["RCUTILS_LOGGING_BUFFERED_STREAM"] = "0"
+        if env:
+            full_env.update(env)
+        log = self.log_dir / f"{log_name or name}-{len(self.started)}.log"
+        proc = NodeProcess(argv, log, full_env)
+        self.started.append(proc)
+        return proc
+
+    def stop_all(self) -> None:
+        for proc in reversed(self.started):
+            proc.stop()
+
+
+class RosTestNode:
+    """An rclpy node in its own context, for the test process's side of a DDS exchange."""
+
+    def __init__(self, name: str) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        safe = re.sub(r"[^A-Za-z0-9_]", "_", name)
+        self.node = rclpy.create_node(safe, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin_until(self, predicate: Callable[[], bool], timeout: float = 20.0) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return True
+            self.executor.spin_once(timeout_sec=0.05)
+        return predicate()
+
+    def wait_for_node(self, name: str, timeout: float = 20.0) -> None:
+        """Wait until a node named `name` is visible in the ROS graph."""
+        found = self.spin_until(lambda: name in self.node.get_node_names(), timeout)
+        if not found:
+            raise AssertionError(f"node {name!r} did not appear within {timeout} s; "
+                                 f"visible: {self.node.get_node_names()}")
+
+    def collect(self, msg_type, topic: str, qos) -> list:
+        """Subscribe and return the list that received messages are appended to."""
+        received: list = []
+        self.node.create_subscription(msg_type, topic, received.append, qos)
+        return received
+
+    def call(self, client, request, timeout: float = 60.0):
+        if not client.wait_for_service(timeout_sec=timeout):
+            raise AssertionError(f"service {client.srv_name} not available within {timeout} s")
+        future = client.call_async(request)
+        if not self.spin_until(future.done, timeout):
+            raise AssertionError(f"service {client.srv_name} did not answer within {timeout} s")
+        return future.result()
+
+    def close(self) -> None:
+        import rclpy
+
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
