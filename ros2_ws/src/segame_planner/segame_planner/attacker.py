@@ -1,0 +1,155 @@
+"""Attacker best response: the paper's NLP (eq. 16) with building constraints, solved by IPOPT via CasADi.
+
+Decision variables are the interior waypoints z_1..z_{N-1} (z_0 = start and z_N = goal are
+fixed); the sensor positions are NLP parameters, so one solver is built per site and reused
+every bilevel round. Beyond the paper: every waypoint and every segment midpoint keeps
+`clearance` from each building through a smooth log-sum-exp constraint that under-estimates
+the true distance, and map limits are variable bounds.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+from scipy.optimize import nnls
+
+from .model import cumulative_hazard, headings, sensor_constants, sensor_hazard, smooth_max
+from .site import Site, segment_hits_building
+
+ACTIVE_TOLERANCE = 1e-4  # a normalised constraint within this of its bound counts as active [-]
+
+
+@dataclass
+class NlpResult:
+    solution: np.ndarray  # path (N+1, 2) for the attacker, positions (M, 2) for the defender [m]
+    hazard: float  # J at the solution [-]
+    success: bool
+    status: str  # IPOPT return status
+    iterations: int
+    seconds: float
+
+
+def ipopt_options(tolerance: float = 1e-8, max_iterations: int = 500) -> dict:
+    return {
+        "ipopt.print_level": 0,
+        "ipopt.sb": "yes",
+        "print_time": False,
+        "ipopt.tol": tolerance,
+        "ipopt.max_iter": max_iterations,
+        "ipopt.hessian_approximation": "exact",
+    }
+
+
+def path_hazard_expression(zx, zy, sensor_xy, site: Site):
+    """Symbolic J over steps 0..N-1; zx, zy columns of length N, sensor_xy (M, 2) symbols."""
+    consts = sensor_constants(site)
+    cos_h, sin_h = headings(consts, site.mission.step_times[:-1])
+    total = 0
+    for j in range(len(site.sensors)):
+        h = sensor_hazard(zx, zy, sensor_xy[j, 0], sensor_xy[j, 1], ca.DM(cos_h[j]), ca.DM(sin_h[j]), j, consts,
+                          site, ca)
+        total = total + ca.sum1(h)
+    return total
+
+
+class AttackerNlp:
+    """IPOPT attacker best response for one site; parameters = sensor positions."""
+
+    def __init__(self, site: Site, tolerance: float = 1e-8, max_iterations: int = 500,
+                 objective_scale: float = 10.0) -> None:
+        self.site = site
+        m = site.mission
+        N, M = m.steps, len(site.sensors)
+        self.N = N
+        Z = ca.SX.sym("Z", N - 1, 2)
+        P = ca.SX.sym("P", M, 2)
+        zx = ca.vertcat(m.start[0], Z[:, 0], m.goal[0])
+        zy = ca.vertcat(m.start[1], Z[:, 1], m.goal[1])
+        J = path_hazard_expression(zx[:N], zy[:N], P, site)
+        reach_sq = (m.max_speed * m.dt) ** 2
+        dx = zx[1:] - zx[:-1]
+        dy = zy[1:] - zy[:-1]
+        constraints = [(dx * dx + dy * dy) / reach_sq - 1.0]  # speed, <= 0
+        eps = site.model.boundary_epsilon
+        px = ca.vertcat(Z[:, 0], 0.5 * (zx[1:] + zx[:-1]))
+        py = ca.vertcat(Z[:, 1], 0.5 * (zy[1:] + zy[:-1]))
+        for b in site.buildings:
+            g = [float(a[0]) * px + float(a[1]) * py - float(off) for a, off in zip(b.A, b.b, strict=True)]
+            lower = smooth_max(g, eps, ca) - eps * math.log(len(b.A))  # <= true signed distance
+            constraints.append(m.clearance - lower)  # <= 0
+        g_all = ca.vertcat(*constraints)
+        x = ca.vec(Z)
+        p = ca.vec(P)
+        self._solver = ca.nlpsol("attacker", "ipopt", {"x": x, "p": p, "f": objective_scale * J, "g": g_all},
+                                 ipopt_options(tolerance, max_iterations))
+        self._n_g = g_all.shape[0]
+        x0, x1, y0, y1 = site.bounds
+        self._lbx = np.concatenate([np.full(N - 1, x0), np.full(N - 1, y0)])
+        self._ubx = np.concatenate([np.full(N - 1, x1), np.full(N - 1, y1)])
+        self._kkt = ca.Function("attacker_kkt", [x, p], [ca.gradient(J, x), g_all, ca.jacobian(g_all, x)])
+
+    def _pack(self, path: np.ndarray) -> np.ndarray:
+        return path[1:-1].T.ravel()
+
+    def _unpack(self, x: np.ndarray) -> np.ndarray:
+        m = self.site.mission
+        inner = np.asarray(x).reshape(2, self.N - 1).T
+        return np.vstack([m.start, inner, m.goal])
+
+    def solve(self, positions: np.ndarray, initial_path: np.ndarray) -> NlpResult:
+        t0 = time.perf_counter()
+        x0 = np.clip(self._pack(initial_path), self._lbx, self._ubx)
+        sol = self._solver(x0=x0, p=positions.T.ravel(), lbx=self._lbx, ubx=self._ubx,
+                           lbg=-np.inf, ubg=np.zeros(self._n_g))
+        stats = self._solver.stats()
+        path = self._unpack(np.array(sol["x"]).ravel())
+        return NlpResult(solution=path, hazard=cumulative_hazard(path, positions, self.site),
+                         success=bool(stats["success"]), status=str(stats["return_status"]),
+                         iterations=int(stats["iter_count"]), seconds=time.perf_counter() - t0)
+
+    def residual(self, path: np.ndarray, positions: np.ndarray) -> float:
+        """First-order KKT residual of `path` against `positions` [1/m].
+
+        Multipliers are not taken from IPOPT (they belong to an older placement): they are fitted
+        by non-negative least squares on the active constraints, so the number is the distance of
+        -grad J from the cone of active constraint normals (2-norm), or the largest constraint violation.
+        """
+        x = self._pack(path)
+        grad, g, G = (np.array(v) for v in self._kkt(x, positions.T.ravel()))
+        grad = grad.ravel()
+        g = g.ravel()
+        G = G if isinstance(G, np.ndarray) else np.array(G)
+        columns = [G[g > -ACTIVE_TOLERANCE].T]
+        n = len(x)
+        at_lower = x - self._lbx < ACTIVE_TOLERANCE
+        at_upper = self._ubx - x < ACTIVE_TOLERANCE
+        columns.append(-np.eye(n)[:, at_lower])
+        columns.append(np.eye(n)[:, at_upper])
+        C = np.hstack(columns)
+        if C.shape[1]:
+            lam, _ = nnls(C, -grad, maxiter=50 * C.shape[1])
+            stationarity = float(np.linalg.norm(grad + C @ lam))
+        else:
+            stationarity = float(np.linalg.norm(grad))
+        violation = float(max(0.0, np.max(g)))
+        return max(stationarity, violation)
+
+
+def path_collisions(path: np.ndarray, site: Site) -> list[tuple[int, str]]:
+    """Segments (index k of z_k -> z_{k+1}) that enter a building, checked exactly."""
+    hits = []
+    for k in range(len(path) - 1):
+        for b in site.buildings:
+            if segment_hits_building(path[k], path[k + 1], b):
+                hits.append((k, b.id))
+    return hits
+
+
+def max_speed_violation(path: np.ndarray, site: Site) -> float:
+    """Largest step speed above v_max [m/s] (0 when the path respects the limit)."""
+    speeds = np.linalg.norm(np.diff(path, axis=0), axis=1) / site.mission.dt
+    return float(max(0.0, np.max(speeds) - site.mission.max_speed))

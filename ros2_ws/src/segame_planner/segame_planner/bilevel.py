@@ -1,0 +1,325 @@
+"""Alternating best responses to a local Nash equilibrium (paper Alg. 1), with an honest stopping rule.
+
+Update order (Gauss-Seidel, one round = attacker then defender):
+    a^{k+1} = BR_A(d^k),   d^{k+1} = BR_D(a^{k+1})
+Tracked per round: J_A^{k+1} = J(a^{k+1}, d^k) (the attacker's value against the placement it
+answered) and J_D^{k+1} = J(a^{k+1}, d^{k+1}) (the defender's value against that path).
+
+Stopping: the pair (a^k, d^k) is a first-order LNE when both residuals are below `tolerance`:
+the attacker's KKT residual (multipliers fitted by NNLS on the active constraints) and the
+defender's projected gradient along the boundaries, both of J at the current pair. A placement
+that returns to an earlier one without converging is a limit cycle; a cycle or `max_rounds`
+triggers a reinitialisation from a new random placement, up to `max_reinitializations`.
+The returned pair is the first converged pair, else the placement with the highest attacker
+best-response value seen (the defender's best known security level) with that response.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+import numpy as np
+
+from .attacker import AttackerNlp, NlpResult, max_speed_violation, path_collisions
+from .defender import DefenderNlp, defender_best_response, initial_placement, random_placement
+from .grid_search import Grid, build_grid, grid_best_path
+from .model import cumulative_hazard, detection_probability, sensor_constants
+from .site import Site, SiteError
+
+INITIALIZERS = ("grid", "stp_rrt", "straight")
+
+CONVERGED = "converged"
+LIMIT_CYCLE = "limit_cycle"
+MAX_ROUNDS = "max_rounds"
+SOLVER_FAILED = "solver_failed"
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    initializer: str = "grid"  # attacker start each round: grid (default), stp_rrt (paper), straight
+    tolerance: float = 1e-5  # delta on both first-order residuals (2-norms) [1/m], the paper's value
+    max_rounds: int = 30  # K_max per (re)initialisation
+    max_reinitializations: int = 5  # R_max
+    ipopt_tolerance: float = 1e-9
+    ipopt_max_iterations: int = 500
+    scan_points: int = 1000  # per building perimeter, defender scan
+    grid_cell: float = 0.0  # [m]; 0 = automatic (half a step's reach)
+    cycle_tolerance: float = 1e-3  # placements closer than this are the same [m]
+    seed: int = 0
+    occlusion: bool | None = None  # None = as the site says
+    exploitability: bool = True  # also solve the global attacker best response at the end
+    rrt_iterations: int = 1500
+    escape_tolerance: float = 0.01  # continue past an LNE the global attacker beats by more than this P_d [-]
+    max_escapes: int = 0  # how often per start the game continues from the global attacker's path
+
+
+def parse_options(data: dict[str, Any] | None, base: SolverOptions | None = None) -> SolverOptions:
+    """Options from a mapping (YAML / ROS parameters); unknown keys and bad values raise SiteError."""
+    base = base or SolverOptions()
+    data = dict(data or {})
+    known = {f.name: f for f in fields(SolverOptions)}
+    changes: dict[str, Any] = {}
+    for key, value in data.items():
+        where = f"options.{key}"
+        if key not in known:
+            raise SiteError(where, f"is not a solver option; known: {', '.join(sorted(known))}")
+        current = getattr(base, key)
+        if key == "initializer":
+            if value not in INITIALIZERS:
+                raise SiteError(where, f"must be one of {', '.join(INITIALIZERS)}, got {value!r}")
+        elif key == "occlusion":
+            if value is not None and not isinstance(value, bool):
+                raise SiteError(where, f"must be true, false or null, got {value!r}")
+        elif isinstance(current, bool):
+            if not isinstance(value, bool):
+                raise SiteError(where, f"must be true or false, got {value!r}")
+        elif isinstance(current, int):
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise SiteError(where, f"must be a whole number >= 0, got {value!r}")
+        elif isinstance(current, float):
+            if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value) or value < 0:
+                raise SiteError(where, f"must be a finite number >= 0, got {value!r}")
+            value = float(value)
+        changes[key] = value
+    opts = replace(base, **changes)
+    for key in ("tolerance", "ipopt_tolerance", "cycle_tolerance", "escape_tolerance"):
+        if getattr(opts, key) <= 0:
+            raise SiteError(f"options.{key}", "must be > 0")
+    if opts.max_rounds < 1:
+        raise SiteError("options.max_rounds", "must be >= 1")
+    if opts.scan_points < 16:
+        raise SiteError("options.scan_points", "must be >= 16")
+    return opts
+
+
+@dataclass
+class RoundRecord:
+    restart: int
+    round: int
+    attacker_value: float  # J_A = J(a^k, d^{k-1}) [-]
+    defender_value: float  # J_D = J(a^k, d^k) [-]
+    attacker_residual: float  # [1/m]
+    defender_residual: float  # [1/m]
+    attacker_iterations: int
+    defender_iterations: int
+    attacker_seconds: float
+    defender_seconds: float
+
+
+@dataclass
+class GameSolution:
+    site: Site
+    options: SolverOptions
+    status: str
+    status_text: str
+    path: np.ndarray  # a* (N+1, 2) [m]
+    positions: np.ndarray  # d* (M, 2) [m]
+    hazard: float  # J(a*, d*) [-]
+    detection_probability: float  # P_d(a*, d*) [-]
+    attacker_residual: float
+    defender_residual: float
+    rounds: int
+    reinitializations: int
+    solve_seconds: float
+    build_seconds: float
+    initial_path: np.ndarray  # a^0
+    initial_positions: np.ndarray  # d^0 of the first start
+    history: list[RoundRecord] = field(default_factory=list)
+    global_path: np.ndarray | None = None  # global attacker best response against d*
+    global_detection_probability: float | None = None
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def exploitability(self) -> float | None:
+        """P_d(a*, d*) - P_d(global BR, d*): how much better a global attacker does [-]."""
+        if self.global_detection_probability is None:
+            return None
+        return self.detection_probability - self.global_detection_probability
+
+
+ProgressCallback = Callable[[RoundRecord], None]
+
+
+def straight_path(site: Site) -> np.ndarray:
+    m = site.mission
+    s = np.linspace(0.0, 1.0, m.steps + 1)[:, None]
+    return m.start + s * (m.goal - m.start)
+
+
+class GameSolver:
+    """Holds the two NLPs of one site (built once) and runs the bilevel scheme."""
+
+    def __init__(self, site: Site, options: SolverOptions | None = None) -> None:
+        self.options = options or SolverOptions()
+        if self.options.occlusion is not None:
+            site = site.with_model(occlusion=self.options.occlusion)
+        self.site = site
+        t0 = time.perf_counter()
+        o = self.options
+        self.consts = sensor_constants(site)
+        self.attacker = AttackerNlp(site, o.ipopt_tolerance, o.ipopt_max_iterations)
+        self.defender = DefenderNlp(site, o.ipopt_tolerance, o.ipopt_max_iterations)
+        self.grid: Grid = build_grid(site, o.grid_cell or None)
+        self.build_seconds = time.perf_counter() - t0
+        self.timings: dict[str, float] = {"build": self.build_seconds, "init": 0.0, "attacker": 0.0,
+                                          "defender": 0.0, "residual": 0.0, "global": 0.0}
+
+    # ------------------------------------------------------------ attacker
+    def initial_attacker_path(self, positions: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        t0 = time.perf_counter()
+        kind = self.options.initializer
+        if kind == "grid":
+            path, _ = grid_best_path(self.site, positions, self.grid, self.consts)
+        elif kind == "stp_rrt":
+            from .stp_rrt import stp_rrt_star
+
+            path = stp_rrt_star(self.site, positions, rng, iterations=self.options.rrt_iterations)
+        else:
+            path = straight_path(self.site)
+        self.timings["init"] += time.perf_counter() - t0
+        return path
+
+    def attacker_best_response(self, positions: np.ndarray, warm_path: np.ndarray | None,
+                               rng: np.random.Generator) -> NlpResult:
+        """NLP from the initialiser's path (first round) or from the previous path (warm start, local)."""
+        start = self.initial_attacker_path(positions, rng) if warm_path is None else warm_path
+        result = self.attacker.solve(positions, start)
+        self.timings["attacker"] += result.seconds
+        return result
+
+    def global_attacker(self, positions: np.ndarray) -> NlpResult:
+        """Grid search + NLP from scratch: the near-global attacker best response."""
+        t0 = time.perf_counter()
+        path, _ = grid_best_path(self.site, positions, self.grid, self.consts)
+        result = self.attacker.solve(positions, path)
+        if not valid_path(result.solution, self.site):
+            result.success = False
+        self.timings["global"] += time.perf_counter() - t0
+        return result
+
+    # ------------------------------------------------------------ game
+    def residuals(self, path: np.ndarray, positions: np.ndarray) -> tuple[float, float]:
+        t0 = time.perf_counter()
+        r = self.attacker.residual(path, positions), self.defender.residual(path, positions)
+        self.timings["residual"] += time.perf_counter() - t0
+        return r
+
+    def defender_response(self, path: np.ndarray, positions: np.ndarray, first_round: bool) -> NlpResult:
+        """First round: scan + NLP (global on the boundary). Later rounds: NLP from the current placement."""
+        if first_round:
+            result = defender_best_response(self.site, path, self.defender, self.options.scan_points)
+        else:
+            result = self.defender.solve(path, positions)
+            if not result.success:
+                result = defender_best_response(self.site, path, self.defender, self.options.scan_points)
+        self.timings["defender"] += result.seconds
+        return result
+
+    def solve(self, progress: ProgressCallback | None = None) -> GameSolution:
+        t_start = time.perf_counter()
+        o = self.options
+        site = self.site
+        rng = np.random.default_rng(o.seed)
+        history: list[RoundRecord] = []
+        best: tuple[float, np.ndarray, np.ndarray] | None = None  # (J_A, a, d): best security level seen
+        converged: tuple[np.ndarray, np.ndarray, float, float, NlpResult | None] | None = None
+        status, status_text = MAX_ROUNDS, ""
+        first_path = first_positions = None
+        restarts_used = 0
+        total_rounds = 0
+        for restart in range(o.max_reinitializations + 1):
+            restarts_used = restart
+            d = initial_placement(site, rng) if restart == 0 else random_placement(site, rng)
+            a = self.initial_attacker_path(d, rng)
+            if first_path is None:
+                first_path, first_positions = a.copy(), d.copy()
+            seen = [d.copy()]
+            escapes = 0
+            first_round = True
+            restart_status = MAX_ROUNDS
+            for k in range(1, o.max_rounds + 1):
+                total_rounds += 1
+                ra = self.attacker_best_response(d, a, rng)
+                attacker_ok = ra.success and valid_path(ra.solution, site)
+                a_new = ra.solution if valid_path(ra.solution, site) or not valid_path(a, site) else a
+                if not attacker_ok:
+                    status_text = f"attacker NLP: {ra.status}"
+                j_a = cumulative_hazard(a_new, d, site, self.consts)
+                if attacker_ok and (best is None or j_a > best[0]):
+                    best = (j_a, a_new.copy(), d.copy())
+                rd = self.defender_response(a_new, d, first_round)
+                first_round = False
+                if not rd.success:
+                    status_text = f"defender NLP: {rd.status}"
+                d_new = rd.solution
+                j_d = cumulative_hazard(a_new, d_new, site, self.consts)
+                res_a, res_d = self.residuals(a_new, d_new)
+                record = RoundRecord(restart, k, j_a, j_d, res_a, res_d, ra.iterations, rd.iterations,
+                                     ra.seconds, rd.seconds)
+                history.append(record)
+                if progress:
+                    progress(record)
+                a, d = a_new, d_new
+                if attacker_ok and rd.success and max(res_a, res_d) < o.tolerance:
+                    # A first-order LNE. Ask the global attacker whether it is exploitable; if it is, and
+                    # escapes remain, continue the game from the global path instead of stopping.
+                    g = self.global_attacker(d) if o.exploitability else None
+                    gap = (detection_probability(j_d) - detection_probability(g.hazard)) if g and g.success else 0.0
+                    if gap > o.escape_tolerance and escapes < o.max_escapes:
+                        escapes += 1
+                        a = g.solution
+                        seen = [d.copy()]
+                        continue
+                    converged = (a.copy(), d.copy(), res_a, res_d, g)
+                    break
+                if any(np.max(np.abs(d - old)) < o.cycle_tolerance for old in seen[:-1]):
+                    restart_status = LIMIT_CYCLE
+                    status_text = f"placement revisited at round {k} of start {restart}"
+                    break
+                seen.append(d.copy())
+            if converged is not None:
+                break
+            status = restart_status
+        global_result = None
+        if converged is not None:
+            a, d, res_a, res_d, global_result = converged
+            status, status_text = CONVERGED, f"converged in {total_rounds} rounds"
+        elif best is not None:
+            _, a, d = best
+            res_a, res_d = self.residuals(a, d)
+            status_text = status_text or f"no stationary pair within {o.max_rounds} rounds"
+        else:
+            status = SOLVER_FAILED
+            status_text = status_text or "no valid attacker path found"
+            res_a, res_d = self.residuals(a, d)
+        hazard = cumulative_hazard(a, d, site, self.consts)
+        solution = GameSolution(
+            site=site, options=o, status=status, status_text=status_text, path=a, positions=d, hazard=hazard,
+            detection_probability=detection_probability(hazard), attacker_residual=res_a,
+            defender_residual=res_d, rounds=total_rounds, reinitializations=restarts_used,
+            solve_seconds=0.0, build_seconds=self.build_seconds, initial_path=first_path,
+            initial_positions=first_positions, history=history,
+        )
+        if o.exploitability:
+            g = global_result or self.global_attacker(d)
+            if g.success:
+                solution.global_path = g.solution
+                solution.global_detection_probability = detection_probability(g.hazard)
+        solution.solve_seconds = time.perf_counter() - t_start + self.build_seconds
+        solution.timings = dict(self.timings)
+        return solution
+
+
+def valid_path(path: np.ndarray, site: Site) -> bool:
+    """Finite, within the speed limit (1e-6 relative slack) and never inside a building."""
+    return (bool(np.all(np.isfinite(path))) and max_speed_violation(path, site) <= 1e-6 * site.mission.max_speed
+            and not path_collisions(path, site))
+
+
+def solve_game(site: Site, options: SolverOptions | None = None,
+               progress: ProgressCallback | None = None) -> GameSolution:
+    """Build the solvers for `site` and run the bilevel scheme once."""
+    return GameSolver(site, options).solve(progress)

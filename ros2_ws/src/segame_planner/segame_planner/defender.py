@@ -1,0 +1,140 @@
+"""Defender best response: sensors slide on building boundaries (paper eq. 21), IPOPT via CasADi.
+
+Two solvers that check each other:
+- an exact 1-D scan: J separates over sensors once the path is fixed, so each sensor's best
+  mount is found independently by evaluating its hazard at `scan_points` spaced along its
+  building's perimeter (global on that resolution);
+- the paper's NLP: maximise J over all positions subject to the log-sum-exp boundary residual
+  R(x_j) = 0, started from the scan. The half-space constraints A x <= b of the paper are left
+  out: they are implied by R = 0 and keeping both made IPOPT degenerate.
+"""
+
+from __future__ import annotations
+
+import time
+
+import casadi as ca
+import numpy as np
+
+from .attacker import NlpResult, ipopt_options, path_hazard_expression
+from .model import boundary_residual, cumulative_hazard, headings, sensor_constants, sensor_hazard
+from .site import Building, Site
+
+
+def project_to_boundary(points: np.ndarray, building: Building, eps: float, iterations: int = 8) -> np.ndarray:
+    """Newton steps onto the smoothed boundary R(x) = 0 (within eps ln 2 of the polygon at corners) [m]."""
+    p = np.array(points, dtype=float)
+    for _ in range(iterations):
+        g = (p @ building.A.T - building.b) / eps
+        w = np.exp(g - g.max(axis=-1, keepdims=True))
+        w /= w.sum(axis=-1, keepdims=True)
+        R = boundary_residual(p[..., 0], p[..., 1], building, eps)
+        grad = -(w @ building.A)  # dR/dx
+        p = p - (R / np.sum(grad * grad, axis=-1))[..., None] * grad
+    return p
+
+
+def perimeter_points(site: Site, building_index: int, count: int) -> np.ndarray:
+    """`count` points evenly spaced along the building's perimeter, on the smoothed boundary R = 0."""
+    b = site.buildings[building_index]
+    return project_to_boundary(b.point_at(np.linspace(0.0, b.perimeter, count, endpoint=False)), b,
+                               site.model.boundary_epsilon)
+
+
+def random_placement(site: Site, rng: np.random.Generator) -> np.ndarray:
+    """Each sensor at a uniformly random point of its building's perimeter: (M, 2) [m]."""
+    out = np.zeros((len(site.sensors), 2))
+    for j, s in enumerate(site.sensors):
+        b = site.building(s.building)
+        out[j] = project_to_boundary(b.point_at(np.array([rng.uniform(0.0, b.perimeter)])), b,
+                                     site.model.boundary_epsilon)[0]
+    return out
+
+
+def initial_placement(site: Site, rng: np.random.Generator) -> np.ndarray:
+    """The site's given mounts where present, random boundary points elsewhere."""
+    out = random_placement(site, rng)
+    for j, s in enumerate(site.sensors):
+        if s.initial_position is not None:
+            b = site.building(s.building)
+            out[j] = project_to_boundary(np.array([s.initial_position]), b, site.model.boundary_epsilon)[0]
+    return out
+
+
+def scan_best_response(site: Site, path: np.ndarray, scan_points: int = 1000) -> tuple[np.ndarray, float]:
+    """Per-sensor argmax of J_j over perimeter samples; returns positions (M, 2) and total J [-]."""
+    consts = sensor_constants(site)
+    times = site.mission.step_times[:-1]
+    cos_h, sin_h = headings(consts, times)
+    zx, zy = path[:-1, 0][None, :], path[:-1, 1][None, :]
+    best = np.zeros((len(site.sensors), 2))
+    total = 0.0
+    cache: dict[int, np.ndarray] = {}
+    for j in range(len(site.sensors)):
+        bi = int(consts.building_index[j])
+        if bi not in cache:
+            cache[bi] = perimeter_points(site, bi, scan_points)
+        cand = cache[bi]
+        h = sensor_hazard(zx, zy, cand[:, 0:1], cand[:, 1:2], cos_h[j][None, :], sin_h[j][None, :], j, consts,
+                          site).sum(axis=1)
+        i = int(np.argmax(h))
+        best[j] = cand[i]
+        total += float(h[i])
+    return best, total
+
+
+class DefenderNlp:
+    """IPOPT defender best response for one site; parameters = the attacker path."""
+
+    def __init__(self, site: Site, tolerance: float = 1e-8, max_iterations: int = 500,
+                 objective_scale: float = 10.0) -> None:
+        self.site = site
+        N, M = site.mission.steps, len(site.sensors)
+        X = ca.SX.sym("X", M, 2)
+        Zp = ca.SX.sym("Zp", N + 1, 2)
+        J = path_hazard_expression(Zp[:N, 0], Zp[:N, 1], X, site)
+        eps = site.model.boundary_epsilon
+        residuals = [boundary_residual(X[j, 0], X[j, 1], site.building(s.building), eps, ca)
+                     for j, s in enumerate(site.sensors)]
+        R = ca.vertcat(*residuals)
+        x = ca.vec(X)
+        p = ca.vec(Zp)
+        self._solver = ca.nlpsol("defender", "ipopt", {"x": x, "p": p, "f": -objective_scale * J, "g": R},
+                                 ipopt_options(tolerance, max_iterations))
+        self._M = M
+        self._grad = ca.Function("defender_grad", [x, p], [ca.gradient(J, x), R, ca.jacobian(R, x)])
+
+    def solve(self, path: np.ndarray, initial_positions: np.ndarray) -> NlpResult:
+        t0 = time.perf_counter()
+        sol = self._solver(x0=initial_positions.T.ravel(), p=path.T.ravel(), lbg=0.0, ubg=0.0)
+        stats = self._solver.stats()
+        positions = np.array(sol["x"]).reshape(2, self._M).T
+        return NlpResult(solution=positions, hazard=cumulative_hazard(path, positions, self.site),
+                         success=bool(stats["success"]), status=str(stats["return_status"]),
+                         iterations=int(stats["iter_count"]), seconds=time.perf_counter() - t0)
+
+    def residual(self, path: np.ndarray, positions: np.ndarray) -> float:
+        """Projected-gradient residual [1/m]: 2-norm of grad J along the boundary tangents (or max |R|)."""
+        grad, R, dR = (np.array(v) for v in self._grad(positions.T.ravel(), path.T.ravel()))
+        grad = grad.ravel()
+        M = self._M
+        tangential = np.zeros(M)
+        for j in range(M):
+            gj = np.array([grad[j], grad[M + j]])
+            nj = np.array([dR[j, j], dR[j, M + j]])
+            nj = nj / max(np.linalg.norm(nj), 1e-12)
+            tangential[j] = np.linalg.norm(gj - (gj @ nj) * nj)
+        return max(float(np.linalg.norm(tangential)), float(np.max(np.abs(R))))
+
+
+def defender_best_response(site: Site, path: np.ndarray, nlp: DefenderNlp, scan_points: int = 1000) -> NlpResult:
+    """Scan for the global per-sensor optimum, then polish with the NLP; keep the NLP only if valid."""
+    t0 = time.perf_counter()
+    scan, _ = scan_best_response(site, path, scan_points)
+    polished = nlp.solve(path, scan)
+    scan_hazard = cumulative_hazard(path, scan, site)
+    if polished.success and polished.hazard >= scan_hazard - 1e-9:
+        polished.seconds = time.perf_counter() - t0
+        return polished
+    return NlpResult(solution=scan, hazard=scan_hazard, success=polished.success, status=polished.status,
+                     iterations=polished.iterations, seconds=time.perf_counter() - t0)

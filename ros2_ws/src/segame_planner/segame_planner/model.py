@@ -1,0 +1,178 @@
+"""Detection model of the paper (Sec. III-B), written once for numpy and CasADi.
+
+Every function takes `xp`, either the numpy module or the casadi module: both provide
+sqrt, exp, log, log1p and fmax with the same meaning, so the NLPs (CasADi, symbolic) and the
+grid search / evaluation (numpy, vectorised) use the very same formulas.
+
+  psi_j(t)  = psi0 + (2 dpsi / pi) asin(sin(2 pi t / T))            pan angle [rad]
+  D_j(z)    = 1 / (alpha |x_j - z|^2 + 1) + sigma                   distance decay [-]
+  Psi_j     = 1 / (1 + exp(-c (cos gamma - cos(theta / 2))))        sigmoid FOV (1 for omni) [-]
+  K_j       = p0 * D_j Psi_j V_j / (1 + sigma)                      per-step detection, < p0 < 1 [-]
+  J         = -sum_k sum_j ln(1 - K_j(z_k, t_k))                    cumulative hazard [-]
+  P_d       = 1 - exp(-J)
+
+V_j is the smooth line-of-sight factor (1 unless occlusion is switched on).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from types import ModuleType
+
+import numpy as np
+
+from .site import Building, ModelParams, Site
+
+TINY_DISTANCE_SQ = 1e-6  # [m^2] keeps the bearing defined when z meets x_j
+
+
+@dataclass(frozen=True)
+class SensorConstants:
+    """Per-sensor model constants in arrays of length M (positions are decision variables, not here)."""
+
+    directional: np.ndarray  # bool
+    alpha: np.ndarray  # [1/m^2]
+    cos_half_fov: np.ndarray  # cos(theta/2) [-]
+    sharpness: np.ndarray  # c [-]
+    psi0: np.ndarray  # [rad]
+    half_sweep: np.ndarray  # signed [rad]
+    period: np.ndarray  # [s]
+    building_index: np.ndarray  # index into site.buildings
+
+
+def alpha_from_range(range_m: float, decay_at_range: float) -> float:
+    """alpha [1/m^2] such that 1/(alpha R^2 + 1) = decay_at_range."""
+    return (1.0 / decay_at_range - 1.0) / range_m**2
+
+
+def sigmoid_sharpness(fov: float, fov_sharpness: float) -> float:
+    """c such that the sigmoid argument at the FOV centreline is fov_sharpness (scale-free in FOV)."""
+    return fov_sharpness / max(1.0 - math.cos(fov / 2.0), 1e-9)
+
+
+def sensor_constants(site: Site) -> SensorConstants:
+    ids = [b.id for b in site.buildings]
+    s = site.sensors
+    return SensorConstants(
+        directional=np.array([x.directional for x in s]),
+        alpha=np.array([alpha_from_range(x.range, site.model.decay_at_range) for x in s]),
+        cos_half_fov=np.array([math.cos(x.fov / 2.0) for x in s]),
+        sharpness=np.array([sigmoid_sharpness(x.fov, site.model.fov_sharpness) for x in s]),
+        psi0=np.array([x.psi0 for x in s]),
+        half_sweep=np.array([x.half_sweep for x in s]),
+        period=np.array([x.period for x in s]),
+        building_index=np.array([ids.index(x.building) for x in s]),
+    )
+
+
+def pan_angle(t: np.ndarray | float, psi0: float, half_sweep: float, period: float) -> np.ndarray:
+    """Triangular sweep psi(t) [rad], t in seconds after the schedule epoch (paper eq. 3)."""
+    return psi0 + (2.0 * half_sweep / math.pi) * np.arcsin(np.sin(2.0 * math.pi * np.asarray(t) / period))
+
+
+def pan_rate(t: np.ndarray | float, half_sweep: float, period: float) -> np.ndarray:
+    """d psi / dt [rad/s]: +-4 dpsi / T, the sign of cos(2 pi t / T) (the sweep's current direction)."""
+    return (4.0 * half_sweep / period) * np.sign(np.cos(2.0 * math.pi * np.asarray(t) / period))
+
+
+def headings(consts: SensorConstants, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """cos and sin of each sensor's heading at each time: arrays (M, T)."""
+    psi = np.stack([pan_angle(times, p, h, T) for p, h, T in zip(consts.psi0, consts.half_sweep, consts.period,
+                                                                  strict=True)])
+    return np.cos(psi), np.sin(psi)
+
+
+def smooth_max(values: list, eps: float, xp: ModuleType = np):
+    """eps * log(sum exp(v / eps)), evaluated stably; >= max(v), <= max(v) + eps ln(len(v))."""
+    m = values[0]
+    for v in values[1:]:
+        m = xp.fmax(m, v)
+    total = 0
+    for v in values:
+        total = total + xp.exp((v - m) / eps)
+    return m + eps * xp.log(total)
+
+
+def boundary_residual(x, y, building: Building, eps: float, xp: ModuleType = np):
+    """Paper eq. (20): R(x) = -eps ln sum_k exp((A_k x - b_k) / eps); R = 0 is the smoothed boundary [m]."""
+    g = [float(a[0]) * x + float(a[1]) * y - float(b) for a, b in zip(building.A, building.b, strict=True)]
+    return -smooth_max(g, eps, xp)
+
+
+def sight_line_visibility(sx, sy, zx, zy, buildings: tuple[Building, ...], model: ModelParams,
+                          xp: ModuleType = np):
+    """Smooth line-of-sight factor in (0, 1]: product over buildings of (1 - blocked fraction).
+
+    A building blocks the sight line sensor->target when points sampled along the line lie
+    inside it deeper than occlusion_margin; depth uses smoothed signed distances so the factor
+    stays differentiable in both the sensor and the target position.
+    """
+    eps = model.boundary_epsilon
+    fractions = [(i + 1.0) / (model.occlusion_samples + 1.0) for i in range(model.occlusion_samples)]
+    visibility = 1.0
+    for b in buildings:
+        depths = []
+        for s in fractions:
+            px = sx + s * (zx - sx)
+            py = sy + s * (zy - sy)
+            g = [float(a[0]) * px + float(a[1]) * py - float(off) for a, off in zip(b.A, b.b, strict=True)]
+            depths.append(-smooth_max(g, eps, xp))  # > 0 inside the building
+        deepest = smooth_max(depths, eps, xp)
+        blocked = 1.0 / (1.0 + xp.exp(-model.occlusion_sharpness * (deepest - model.occlusion_margin)))
+        visibility = visibility * (1.0 - blocked)
+    return visibility
+
+
+def sensor_hazard(zx, zy, sx, sy, cos_h, sin_h, j: int, consts: SensorConstants, site: Site,
+                  xp: ModuleType = np):
+    """-ln(1 - K_j) of sensor j at (sx, sy) for targets (zx, zy) with headings (cos_h, sin_h).
+
+    Arguments broadcast against each other (numpy) or are same-shape columns (CasADi).
+    """
+    model = site.model
+    dx = zx - sx
+    dy = zy - sy
+    dist_sq = dx * dx + dy * dy
+    decay = 1.0 / (float(consts.alpha[j]) * dist_sq + 1.0) + model.sigma
+    k = (model.peak_detection / (1.0 + model.sigma)) * decay
+    if consts.directional[j]:
+        cos_gamma = (dx * cos_h + dy * sin_h) / xp.sqrt(dist_sq + TINY_DISTANCE_SQ)
+        k = k / (1.0 + xp.exp(-float(consts.sharpness[j]) * (cos_gamma - float(consts.cos_half_fov[j]))))
+    if model.occlusion:
+        k = k * sight_line_visibility(sx, sy, zx, zy, site.buildings, model, xp)
+    return -xp.log1p(-k)
+
+
+def hazard_per_sensor(path: np.ndarray, positions: np.ndarray, site: Site,
+                      consts: SensorConstants | None = None) -> np.ndarray:
+    """Hazard terms (M, N) of each sensor at steps k = 0..N-1 of a path (N+1, 2) [-]."""
+    consts = consts or sensor_constants(site)
+    times = site.mission.step_times[:-1]
+    cos_h, sin_h = headings(consts, times)
+    zx, zy = path[:-1, 0], path[:-1, 1]
+    return np.stack([sensor_hazard(zx, zy, positions[j, 0], positions[j, 1], cos_h[j], sin_h[j], j, consts, site)
+                     for j in range(len(site.sensors))])
+
+
+def cumulative_hazard(path: np.ndarray, positions: np.ndarray, site: Site,
+                      consts: SensorConstants | None = None) -> float:
+    """J = -sum ln(1 - K) over steps 0..N-1 and all sensors [-]."""
+    return float(np.sum(hazard_per_sensor(path, positions, site, consts)))
+
+
+def detection_probability(hazard: float) -> float:
+    """P_d = 1 - exp(-J) (paper eq. 19) [-]."""
+    return float(-math.expm1(-hazard))
+
+
+def hazard_at(points: np.ndarray, times: np.ndarray, positions: np.ndarray, site: Site,
+              consts: SensorConstants | None = None) -> np.ndarray:
+    """Total hazard of all sensors at points (P, 2) and their own times (P,) [s]: array (P,) [-]."""
+    consts = consts or sensor_constants(site)
+    cos_h, sin_h = headings(consts, np.asarray(times, dtype=float))
+    total = np.zeros(len(points))
+    for j in range(len(site.sensors)):
+        total += sensor_hazard(points[:, 0], points[:, 1], positions[j, 0], positions[j, 1], cos_h[j], sin_h[j], j,
+                               consts, site)
+    return total
