@@ -65,8 +65,8 @@ class AttackerNlp:
         m = site.mission
         N, M = m.steps, len(site.sensors)
         self.N = N
-        Z = ca.SX.sym("Z", N - 1, 2)
-        P = ca.SX.sym("P", M, 2)
+        Z = ca.MX.sym("Z", N - 1, 2)
+        P = ca.MX.sym("P", M, 2)
         zx = ca.vertcat(m.start[0], Z[:, 0], m.goal[0])
         zy = ca.vertcat(m.start[1], Z[:, 1], m.goal[1])
         J = path_hazard_expression(zx[:N], zy[:N], P, site)

@@ -140,6 +140,22 @@ class GameSolution:
         return self.detection_probability - self.global_detection_probability
 
 
+@dataclass
+class PairEvaluation:
+    hazard: float  # J [-]
+    detection_probability: float  # P_d [-]
+    attacker_residual: float  # [1/m]
+    defender_residual: float  # [1/m]
+    path_valid: bool  # within speed limit, outside buildings
+    global_detection_probability: float | None = None  # global attacker vs the placement [-]
+
+    @property
+    def exploitability(self) -> float | None:
+        if self.global_detection_probability is None:
+            return None
+        return self.detection_probability - self.global_detection_probability
+
+
 ProgressCallback = Callable[[RoundRecord], None]
 
 
@@ -206,6 +222,19 @@ class GameSolver:
         r = self.attacker.residual(path, positions), self.defender.residual(path, positions)
         self.timings["residual"] += time.perf_counter() - t0
         return r
+
+    def evaluate(self, path: np.ndarray, positions: np.ndarray, global_attacker: bool = True) -> PairEvaluation:
+        """P_d, J and both residuals of a given pair; optionally the global attacker against the placement."""
+        hazard = cumulative_hazard(path, positions, self.site, self.consts)
+        res_a, res_d = self.residuals(path, positions)
+        ev = PairEvaluation(hazard=hazard, detection_probability=detection_probability(hazard),
+                            attacker_residual=res_a, defender_residual=res_d,
+                            path_valid=valid_path(path, self.site))
+        if global_attacker:
+            g = self.global_attacker(positions)
+            if g.success:
+                ev.global_detection_probability = detection_probability(g.hazard)
+        return ev
 
     def defender_response(self, path: np.ndarray, positions: np.ndarray, first_round: bool) -> NlpResult:
         """First round: scan + NLP (global on the boundary). Later rounds: NLP from the current placement."""

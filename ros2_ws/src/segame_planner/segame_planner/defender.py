@@ -90,8 +90,8 @@ class DefenderNlp:
                  objective_scale: float = 10.0) -> None:
         self.site = site
         N, M = site.mission.steps, len(site.sensors)
-        X = ca.SX.sym("X", M, 2)
-        Zp = ca.SX.sym("Zp", N + 1, 2)
+        X = ca.MX.sym("X", M, 2)
+        Zp = ca.MX.sym("Zp", N + 1, 2)
         J = path_hazard_expression(Zp[:N, 0], Zp[:N, 1], X, site)
         eps = site.model.boundary_epsilon
         residuals = [boundary_residual(X[j, 0], X[j, 1], site.building(s.building), eps, ca)

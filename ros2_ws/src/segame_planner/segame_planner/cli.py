@@ -1,0 +1,152 @@
+"""`segame` command line: solve a site, evaluate a solution, run the Monte Carlo study.
+
+Exit codes: 0 success, 1 the solver produced no valid pair, 2 bad input (named field, no traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import yaml
+
+from .site import SiteError, bundled_site, load_site
+
+EXIT_OK, EXIT_SOLVER_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def resolve_site(name: str) -> Path:
+    """A path, or the name of a bundled site (case_study, airfield)."""
+    p = Path(name)
+    if p.exists() or p.suffix in (".yaml", ".yml") or "/" in name:
+        return p
+    try:
+        return bundled_site(name)
+    except FileNotFoundError:
+        return p
+
+
+def parse_option_pairs(pairs: list[str], options_file: str | None) -> dict:
+    data: dict = {}
+    if options_file:
+        try:
+            loaded = yaml.safe_load(Path(options_file).read_text())
+        except (OSError, yaml.YAMLError) as exc:
+            raise SiteError("--options-file", f"cannot read {options_file}: {exc}") from None
+        if loaded is not None and not isinstance(loaded, dict):
+            raise SiteError("--options-file", "must hold a mapping of option: value")
+        data.update(loaded or {})
+    for pair in pairs:
+        if "=" not in pair:
+            raise SiteError(f"--option {pair}", "must be key=value (e.g. --option initializer=stp_rrt)")
+        key, value = pair.split("=", 1)
+        data[key.strip()] = yaml.safe_load(value)
+    return data
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    from .bilevel import CONVERGED, SOLVER_FAILED, GameSolver, parse_options
+
+    site = load_site(resolve_site(args.site))
+    raw = parse_option_pairs(args.option, args.options_file)
+    if args.seed is not None:
+        raw["seed"] = args.seed
+    options = parse_options(raw)
+    out = sys.stderr if args.quiet else sys.stdout
+    print(f"segame: solving {site.name} ({len(site.sensors)} sensors, {len(site.buildings)} buildings, "
+          f"N = {site.mission.steps}, initializer {options.initializer})", file=out)
+    solver = GameSolver(site, options)
+    print(f"  solvers built in {solver.build_seconds:.2f} s", file=out)
+    print(f"  {'start':>5} {'round':>5} {'J_A':>9} {'J_D':>9} {'res_A':>9} {'res_D':>9} {'it_A':>5} {'it_D':>5}",
+          file=out)
+
+    def progress(r) -> None:
+        print(f"  {r.restart:5d} {r.round:5d} {r.attacker_value:9.5f} {r.defender_value:9.5f} "
+              f"{r.attacker_residual:9.2e} {r.defender_residual:9.2e} {r.attacker_iterations:5d} "
+              f"{r.defender_iterations:5d}", file=out, flush=True)
+
+    sol = solver.solve(progress)
+    from .plotting import plot_solution, summary_text
+
+    print(summary_text(sol), file=out)
+    if args.out:
+        from .solution_io import write_solution
+
+        write_solution(sol, args.out)
+        print(f"  wrote {args.out}", file=out)
+    if args.plot:
+        plot_solution(sol, args.plot)
+        print(f"  wrote {args.plot}", file=out)
+    if sol.status == SOLVER_FAILED:
+        return EXIT_SOLVER_FAILED
+    return EXIT_OK if sol.status == CONVERGED or not args.strict else EXIT_SOLVER_FAILED
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from .bilevel import GameSolver, SolverOptions
+    from .solution_io import read_solution, solution_arrays
+
+    site = load_site(resolve_site(args.site))
+    doc = read_solution(args.solution)
+    if doc["site"].get("hash") and site.site_hash and doc["site"]["hash"] != site.site_hash:
+        print("segame: warning: the solution was solved for a different version of this site file", file=sys.stderr)
+    path, positions = solution_arrays(doc, site)
+    occlusion = bool(doc["model"].get("occlusion", site.model.occlusion))
+    solver = GameSolver(site, SolverOptions(occlusion=occlusion))
+    ev = solver.evaluate(path, positions, global_attacker=not args.no_global)
+    g = ev.global_detection_probability
+    print(f"P_d(a, d)          {ev.detection_probability:.6f}")
+    print(f"J(a, d)            {ev.hazard:.6f}")
+    print(f"attacker residual  {ev.attacker_residual:.3e} 1/m")
+    print(f"defender residual  {ev.defender_residual:.3e} 1/m")
+    print(f"path valid         {ev.path_valid}")
+    if g is not None:
+        print(f"P_d global vs d    {g:.6f}")
+        print(f"exploitability     {ev.exploitability:.6f}")
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="segame", description="Surveillance-evasion game solver.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("solve", help="solve a site to a local Nash equilibrium")
+    p.add_argument("site", help="site YAML file, or a bundled site name (case_study, airfield)")
+    p.add_argument("--out", help="write the solution JSON here")
+    p.add_argument("--plot", help="write the figure (PNG) here")
+    p.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                   help="solver option, repeatable (e.g. initializer=stp_rrt, occlusion=true)")
+    p.add_argument("--options-file", help="YAML mapping of solver options")
+    p.add_argument("--seed", type=int, help="random seed of the initial placements")
+    p.add_argument("--strict", action="store_true", help="exit 1 unless the solve converged")
+    p.add_argument("--quiet", action="store_true", help="progress to stderr")
+    p.set_defaults(func=cmd_solve)
+    e = sub.add_parser("evaluate", help="recompute P_d, J, residuals and exploitability of a solution")
+    e.add_argument("site")
+    e.add_argument("solution")
+    e.add_argument("--no-global", action="store_true", help="skip the global attacker (exploitability)")
+    e.set_defaults(func=cmd_evaluate)
+    try:
+        from .montecarlo.cli import add_montecarlo_parser
+
+        add_montecarlo_parser(sub)
+    except ImportError:
+        pass
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except SiteError as exc:
+        print(f"segame: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("segame: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

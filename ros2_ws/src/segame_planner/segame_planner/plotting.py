@@ -1,0 +1,110 @@
+"""Figures of the paper's case study: strategies on the map, convergence trace, log-sum-exp boundary."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Polygon, Wedge  # noqa: E402
+
+from .bilevel import GameSolution  # noqa: E402
+from .model import boundary_residual, pan_angle  # noqa: E402
+from .site import Site  # noqa: E402
+
+
+def draw_strategies(ax, site: Site, path: np.ndarray, positions: np.ndarray, title: str, t: float = 0.0,
+                    extra_path: np.ndarray | None = None) -> None:
+    """Buildings, sensor mounts with FOV wedges at time t [s], attacker path."""
+    for b in site.buildings:
+        ax.add_patch(Polygon(b.vertices, closed=True, facecolor="0.8", edgecolor="0.3"))
+    for j, s in enumerate(site.sensors):
+        x, y = positions[j]
+        if s.directional:
+            psi = float(pan_angle(t, s.psi0, s.half_sweep, s.period))
+            lo, hi = s.psi0 - abs(s.half_sweep) - s.fov / 2, s.psi0 + abs(s.half_sweep) + s.fov / 2
+            ax.add_patch(Wedge((x, y), s.range, math.degrees(lo), math.degrees(hi), color="tab:blue", alpha=0.07))
+            ax.add_patch(Wedge((x, y), s.range, math.degrees(psi - s.fov / 2), math.degrees(psi + s.fov / 2),
+                               color="tab:blue", alpha=0.3))
+            ax.plot(x, y, "^", color="tab:blue")
+        else:
+            ax.add_patch(plt.Circle((x, y), s.range, color="tab:orange", alpha=0.08))
+            ax.plot(x, y, "o", color="tab:orange")
+    if extra_path is not None:
+        ax.plot(extra_path[:, 0], extra_path[:, 1], "--", color="tab:green", lw=1, label="global attacker")
+    ax.plot(path[:, 0], path[:, 1], "-", color="tab:red", lw=1.5, label="attacker")
+    m = site.mission
+    ax.plot(*m.start, "ks")
+    ax.plot(*m.goal, "k*", ms=10)
+    x0, x1, y0, y1 = site.bounds
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.set_aspect("equal")
+    ax.set_title(title)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+
+
+def draw_convergence(ax_j, ax_r, sol: GameSolution) -> None:
+    rounds = np.arange(1, len(sol.history) + 1)
+    ax_j.plot(rounds, [r.attacker_value for r in sol.history], "o-", label="J_A = J(a^k, d^{k-1})")
+    ax_j.plot(rounds, [r.defender_value for r in sol.history], "s-", label="J_D = J(a^k, d^k)")
+    ax_j.set_ylabel("J [-]")
+    ax_j.legend(fontsize=7)
+    ax_j.set_title("convergence")
+    res = [max(r.attacker_residual, r.defender_residual) for r in sol.history]
+    ax_r.semilogy(rounds, res, "o-", label="max residual")
+    ax_r.axhline(sol.options.tolerance, color="k", ls=":", label="tolerance")
+    ax_r.set_xlabel("round")
+    ax_r.set_ylabel("residual [1/m]")
+    ax_r.legend(fontsize=7)
+
+
+def draw_boundary_epsilons(ax, site: Site, epsilons: tuple[float, ...] = (2.0, 0.5, 0.1)) -> None:
+    """R(x) = 0 for the first building at three smoothing values (paper Fig. 4)."""
+    b = site.buildings[0]
+    lo = b.vertices.min(axis=0) - 3
+    hi = b.vertices.max(axis=0) + 3
+    X, Y = np.meshgrid(np.linspace(lo[0], hi[0], 300), np.linspace(lo[1], hi[1], 300))
+    ax.add_patch(Polygon(b.vertices, closed=True, fill=False, edgecolor="k", lw=2))
+    for eps, color in zip(epsilons, ("tab:red", "tab:green", "tab:blue"), strict=False):
+        ax.contour(X, Y, boundary_residual(X, Y, b, eps), levels=[0.0], colors=[color])
+        ax.plot([], [], color=color, label=f"eps = {eps} m")
+    ax.set_aspect("equal")
+    ax.legend(fontsize=7)
+    ax.set_title(f"log-sum-exp boundary, building {b.id}")
+
+
+def plot_solution(sol: GameSolution, out: str | Path) -> None:
+    fig, axes = plt.subplots(2, 3, figsize=(16, 10))
+    draw_strategies(axes[0, 0], sol.site, sol.initial_path, sol.initial_positions, "initial (a^0, d^0)")
+    title = f"LNE (a*, d*), P_d = {sol.detection_probability:.3f}"
+    draw_strategies(axes[0, 1], sol.site, sol.path, sol.positions, title, extra_path=sol.global_path)
+    axes[0, 1].legend(fontsize=7, loc="lower right")
+    draw_convergence(axes[0, 2], axes[1, 2], sol)
+    draw_boundary_epsilons(axes[1, 0], sol.site)
+    axes[1, 1].axis("off")
+    axes[1, 1].text(0.0, 1.0, summary_text(sol), va="top", family="monospace", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+
+
+def summary_text(sol: GameSolution) -> str:
+    g = sol.global_detection_probability
+    lines = [
+        f"status            {sol.status} ({sol.status_text})",
+        f"P_d(a*, d*)       {sol.detection_probability:.4f}",
+        f"J(a*, d*)         {sol.hazard:.4f}",
+        f"P_d global vs d*  {'n/a' if g is None else f'{g:.4f}'}",
+        f"exploitability    {'n/a' if g is None else f'{sol.exploitability:.4f}'}",
+        f"attacker residual {sol.attacker_residual:.2e} 1/m",
+        f"defender residual {sol.defender_residual:.2e} 1/m",
+        f"rounds            {sol.rounds}   reinitialisations {sol.reinitializations}",
+        f"solve time        {sol.solve_seconds:.2f} s (build {sol.build_seconds:.2f} s)",
+    ]
+    return "\n".join(lines)

@@ -1,0 +1,109 @@
+"""Solution JSON (docs/solution-format.md): everything needed to recompute P_d without this library."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .bilevel import GameSolution
+from .model import alpha_from_range, sigmoid_sharpness
+from .site import Site, SiteError
+
+FORMAT = "segame-solution/1"
+
+
+def _clean(value: Any) -> Any:
+    """JSON-safe copy: arrays to lists, non-finite floats refused (no NaN is ever written)."""
+    if isinstance(value, np.ndarray):
+        return _clean(value.tolist())
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_clean(v) for v in value]
+    if isinstance(value, np.generic):
+        return _clean(value.item())
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError("refusing to write a non-finite number to a solution file")
+    return value
+
+
+def sensor_records(site: Site, positions: np.ndarray) -> list[dict]:
+    m = site.model
+    return [{
+        "id": s.id, "kind": s.kind, "building": s.building, "position": positions[j].tolist(),
+        "range": s.range, "fov": s.fov, "alpha": alpha_from_range(s.range, m.decay_at_range),
+        "sharpness": sigmoid_sharpness(s.fov, m.fov_sharpness) if s.directional else 0.0,
+        "psi0": s.psi0, "half_sweep": s.half_sweep, "period": s.period,
+    } for j, s in enumerate(site.sensors)]
+
+
+def solution_to_dict(sol: GameSolution) -> dict:
+    site = sol.site
+    mi = site.mission
+    doc = {
+        "format": FORMAT,
+        "site": {"name": site.name, "hash": site.site_hash, "frame_id": site.frame_id, "bounds": list(site.bounds)},
+        "model": asdict(site.model),
+        "mission": {"start": mi.start, "goal": mi.goal, "max_speed": mi.max_speed, "horizon": mi.horizon,
+                    "steps": mi.steps, "dt": mi.dt, "launch_offset": mi.launch_offset, "clearance": mi.clearance},
+        "buildings": [{"id": b.id, "vertices": b.vertices} for b in site.buildings],
+        "sensors": sensor_records(site, sol.positions),
+        "path": {"waypoints": sol.path, "times": mi.step_times},
+        "result": {
+            "status": sol.status, "status_text": sol.status_text, "hazard": sol.hazard,
+            "detection_probability": sol.detection_probability, "attacker_residual": sol.attacker_residual,
+            "defender_residual": sol.defender_residual, "rounds": sol.rounds,
+            "reinitializations": sol.reinitializations, "solve_seconds": sol.solve_seconds,
+            "build_seconds": sol.build_seconds,
+            "global_detection_probability": sol.global_detection_probability,
+            "exploitability": sol.exploitability,
+        },
+        "initial": {"path": sol.initial_path, "positions": sol.initial_positions},
+        "global_path": sol.global_path,
+        "history": [asdict(r) for r in sol.history],
+        "options": asdict(sol.options),
+        "timings": sol.timings,
+    }
+    return _clean(doc)
+
+
+def write_solution(sol: GameSolution, path: str | Path) -> None:
+    text = json.dumps(solution_to_dict(sol), indent=1, allow_nan=False)
+    Path(path).write_text(text + "\n")
+
+
+def read_solution(path: str | Path) -> dict:
+    """Load a solution file and check its shape; SiteError names what is wrong."""
+    try:
+        doc = json.loads(Path(path).read_text())
+    except OSError as exc:
+        raise SiteError("solution", f"cannot read {path}: {exc.strerror}") from None
+    except json.JSONDecodeError as exc:
+        raise SiteError("solution", f"{path} is not JSON: {exc}") from None
+    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        raise SiteError("solution.format", f"expected {FORMAT!r}; was the file written by `segame solve`?")
+    for key in ("sensors", "path", "mission", "model"):
+        if key not in doc:
+            raise SiteError(f"solution.{key}", "is missing")
+    return doc
+
+
+def solution_arrays(doc: dict, site: Site) -> tuple[np.ndarray, np.ndarray]:
+    """(path (N+1, 2), positions (M, 2)) of a solution, checked against the site's sensors and steps."""
+    path = np.asarray(doc["path"]["waypoints"], dtype=float)
+    ids = [s["id"] for s in doc["sensors"]]
+    if ids != [s.id for s in site.sensors]:
+        raise SiteError("solution.sensors", f"sensor ids {ids} do not match the site's "
+                        f"{[s.id for s in site.sensors]}; evaluate against the site it was solved for")
+    if path.shape != (site.mission.steps + 1, 2):
+        raise SiteError("solution.path.waypoints", f"has shape {path.shape}, the site needs "
+                        f"({site.mission.steps + 1}, 2)")
+    positions = np.asarray([s["position"] for s in doc["sensors"]], dtype=float)
+    if not (np.all(np.isfinite(path)) and np.all(np.isfinite(positions))):
+        raise SiteError("solution", "holds non-finite coordinates")
+    return path, positions

@@ -1,0 +1,43 @@
+"""Small sites for solver tests (kept apart so tests build them without the bundled files)."""
+
+from __future__ import annotations
+
+import copy
+
+import yaml
+from segame_planner.site import bundled_site
+
+CASE_STUDY = bundled_site("case_study")
+
+
+def case_study_dict() -> dict:
+    return yaml.safe_load(CASE_STUDY.read_text())
+
+
+def tiny_site_dict(steps: int = 5) -> dict:
+    """One building, one sensor of each kind, few steps: small enough for brute force."""
+    return {
+        "name": "tiny",
+        "map": {"x_min": 0.0, "x_max": 10.0, "y_min": 0.0, "y_max": 10.0},
+        "attacker": {"start": [1.0, 1.0], "goal": [9.0, 9.0], "max_speed": 2.0, "horizon": float(steps),
+                     "steps": steps, "clearance": 0.5},
+        "model": {"peak_detection": 0.2},
+        "sensor_types": {"directional": {"range": 6.0, "fov_deg": 40.0}, "omni": {"range": 4.0}},
+        "buildings": [{"id": "b", "vertices": [[4, 4], [6, 4], [6, 6], [4, 6]]}],
+        "sensors": [{"id": "d", "kind": "directional", "building": "b", "psi0_deg": 90, "pan_rate_deg_s": 20},
+                    {"id": "o", "kind": "omni", "building": "b"}],
+    }
+
+
+def modified(base: dict, path: str, value) -> dict:
+    """Deep copy of `base` with the dotted/indexed `path` set to `value` (None deletes the key)."""
+    doc = copy.deepcopy(base)
+    keys = [int(k) if k.isdigit() else k for k in path.replace("[", ".").replace("]", "").split(".")]
+    target = doc
+    for k in keys[:-1]:
+        target = target[k]
+    if value is None:
+        del target[keys[-1]]
+    else:
+        target[keys[-1]] = value
+    return doc

@@ -1,0 +1,94 @@
+"""The bilevel solve on the case study, its JSON, the CLI, and an independent recomputation of P_d."""
+
+import json
+import math
+import subprocess
+
+import numpy as np
+import pytest
+from harness import executable
+from segame_planner.bilevel import CONVERGED, SolverOptions, parse_options, solve_game
+from segame_planner.site import SiteError, bundled_site, load_site
+from segame_planner.solution_io import solution_to_dict
+
+
+@pytest.fixture(scope="module")
+def solution():
+    return solve_game(load_site(bundled_site("case_study")), SolverOptions(seed=0))
+
+
+def test_case_study_converges_to_a_stationary_pair(solution):
+    assert solution.status == CONVERGED
+    assert max(solution.attacker_residual, solution.defender_residual) < solution.options.tolerance
+    last = solution.history[-1]
+    assert last.defender_value == pytest.approx(solution.hazard)
+    # the defender gains over its random start against the attacker's answer to it
+    assert solution.history[0].defender_value > solution.history[0].attacker_value
+    # the global attacker can only do as well or better than the local one (up to NLP noise)
+    assert solution.global_detection_probability <= solution.detection_probability + 1e-6
+
+
+def independent_detection_probability(doc: dict) -> float:
+    """P_d from the JSON alone, in plain Python (no segame, no numpy): proves the file is complete."""
+    m = doc["model"]
+    times = doc["path"]["times"]
+    pts = doc["path"]["waypoints"]
+    J = 0.0
+    for k in range(len(pts) - 1):
+        zx, zy, t = pts[k][0], pts[k][1], times[k]
+        for s in doc["sensors"]:
+            dx, dy = zx - s["position"][0], zy - s["position"][1]
+            d2 = dx * dx + dy * dy
+            K = m["peak_detection"] * (1 / (s["alpha"] * d2 + 1) + m["sigma"]) / (1 + m["sigma"])
+            if s["kind"] == "directional":
+                psi = s["psi0"] + 2 * s["half_sweep"] / math.pi * math.asin(math.sin(2 * math.pi * t / s["period"]))
+                cos_g = (dx * math.cos(psi) + dy * math.sin(psi)) / math.sqrt(d2 + 1e-6)
+                K /= 1 + math.exp(-s["sharpness"] * (cos_g - math.cos(s["fov"] / 2)))
+            J -= math.log1p(-K)
+    return -math.expm1(-J)
+
+
+def test_solution_json_recomputes_independently(solution, tmp_path):
+    doc = json.loads(json.dumps(solution_to_dict(solution), allow_nan=False))
+    assert independent_detection_probability(doc) == pytest.approx(solution.detection_probability, rel=1e-9)
+    assert doc["result"]["status"] == CONVERGED and len(doc["path"]["times"]) == len(doc["path"]["waypoints"])
+
+
+def test_cli_solve_then_evaluate_agree(tmp_path):
+    segame = str(executable("segame_planner", "segame"))
+    out, fig = tmp_path / "sol.json", tmp_path / "fig.png"
+    proc = subprocess.run([segame, "solve", "case_study", "--out", str(out), "--plot", str(fig)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert "round" in proc.stdout and "P_d(a*, d*)" in proc.stdout
+    assert fig.stat().st_size > 10_000
+    doc = json.loads(out.read_text())
+    ev = subprocess.run([segame, "evaluate", str(bundled_site("case_study")), str(out)],
+                        capture_output=True, text=True, timeout=300)
+    assert ev.returncode == 0, ev.stderr
+    values = dict(line.rsplit(None, 1) if "residual" not in line else (line.split("  ")[0], line.split()[-2])
+                  for line in ev.stdout.strip().splitlines())
+    assert float(values["P_d(a, d)"]) == pytest.approx(doc["result"]["detection_probability"], abs=1e-6)
+
+
+def test_bad_options_name_the_field():
+    with pytest.raises(SiteError) as err:
+        parse_options({"initializer": "magic"})
+    assert err.value.field == "options.initializer"
+    with pytest.raises(SiteError) as err:
+        parse_options({"max_rounds": -2})
+    assert err.value.field == "options.max_rounds"
+    with pytest.raises(SiteError) as err:
+        parse_options({"tolerence": 1e-3})
+    assert err.value.field == "options.tolerence"
+
+
+def test_solver_failure_reports_status_and_no_nan():
+    """One IPOPT iteration cannot converge: the status says so and every number is finite."""
+    sol = solve_game(load_site(bundled_site("case_study")),
+                     SolverOptions(ipopt_max_iterations=1, max_rounds=2, max_reinitializations=0))
+    assert sol.status != CONVERGED
+    assert sol.status_text
+    doc = solution_to_dict(sol)
+    json.dumps(doc, allow_nan=False)
+    assert np.all(np.isfinite(sol.path)) and np.all(np.isfinite(sol.positions))

@@ -1,0 +1,107 @@
+"""Best responses: grid search is exactly optimal on its grid, NLPs improve and stay feasible, residuals are honest."""
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+from segame_planner.attacker import AttackerNlp, max_speed_violation, path_collisions
+from segame_planner.bilevel import straight_path
+from segame_planner.defender import (
+    DefenderNlp,
+    defender_best_response,
+    perimeter_points,
+    random_placement,
+    scan_best_response,
+)
+from segame_planner.grid_search import build_grid, grid_best_path, hazard_field
+from segame_planner.model import boundary_residual, cumulative_hazard
+from segame_planner.site import parse_site
+from segame_planner.stp_rrt import stp_rrt_star
+from solver_sites import case_study_dict, tiny_site_dict
+
+
+def test_grid_search_matches_brute_force():
+    """On a tiny site, the DP's cost equals the minimum over every move sequence (13^4 of them)."""
+    doc = tiny_site_dict(steps=5)
+    doc["attacker"]["goal"] = [4.0, 1.5]
+    site = parse_site(doc)
+    positions = random_placement(site, np.random.default_rng(3))
+    grid = build_grid(site, cell=1.0)
+    path, cost = grid_best_path(site, positions, grid)
+    H = hazard_field(site, positions, grid)
+    H[:, ~grid.free] = np.inf
+    ny, nx = grid.free.shape
+    nearest = [(int(np.argmin(abs(grid.ys - p[1]))), int(np.argmin(abs(grid.xs - p[0]))))
+               for p in (site.mission.start, site.mission.goal)]
+    (sy, sx), (gy, gx) = nearest
+    moves = {tuple(m) for m in grid.moves}
+    best = math.inf
+    for seq in itertools.product(grid.moves, repeat=site.mission.steps - 1):
+        y, x, c = sy, sx, H[0, sy, sx]
+        for k, (dx, dy) in enumerate(seq, start=1):
+            y, x = y + dy, x + dx
+            if not (0 <= y < ny and 0 <= x < nx):
+                c = math.inf
+                break
+            c += H[k, y, x]
+        if (gx - x, gy - y) in moves:
+            best = min(best, c)
+    assert math.isfinite(best)
+    assert cost == pytest.approx(best, rel=1e-12)
+    assert path[0] == pytest.approx(site.mission.start) and path[-1] == pytest.approx(site.mission.goal)
+
+
+@pytest.fixture(scope="module")
+def case():
+    site = parse_site(case_study_dict())
+    positions = random_placement(site, np.random.default_rng(7))
+    return site, positions, AttackerNlp(site), DefenderNlp(site)
+
+
+def test_attacker_nlp_improves_and_is_feasible(case):
+    site, positions, attacker, _ = case
+    grid_path, _ = grid_best_path(site, positions)
+    result = attacker.solve(positions, grid_path)
+    assert result.success, result.status
+    assert result.hazard <= cumulative_hazard(grid_path, positions, site) + 1e-9
+    assert path_collisions(result.solution, site) == []
+    assert max_speed_violation(result.solution, site) < 1e-6
+    assert attacker.residual(result.solution, positions) < 1e-5
+    # the residual is honest: it is large away from the optimum
+    assert attacker.residual(straight_path(site), positions) > 100 * attacker.residual(result.solution, positions)
+
+
+def test_grid_start_beats_straight_start(case):
+    """The near-global start finds a cheaper local optimum than the naive straight-line start."""
+    site, positions, attacker, _ = case
+    from_grid = attacker.solve(positions, grid_best_path(site, positions)[0])
+    from_line = attacker.solve(positions, straight_path(site))
+    assert from_grid.hazard <= from_line.hazard + 1e-9 or not from_line.success
+
+
+def test_stp_rrt_path_is_feasible(case):
+    site, positions, attacker, _ = case
+    path = stp_rrt_star(site, positions, np.random.default_rng(0), iterations=600)
+    assert path_collisions(path, site) == [] and max_speed_violation(path, site) < 1e-9
+    assert cumulative_hazard(path, positions, site) < cumulative_hazard(straight_path(site), positions, site) * 1.5
+
+
+def test_defender_scan_is_the_per_sensor_optimum_and_nlp_polishes_it(case):
+    site, positions, attacker, defender = case
+    path = attacker.solve(positions, grid_best_path(site, positions)[0]).solution
+    scan, scan_value = scan_best_response(site, path, 400)
+    # J separates over sensors: moving any one sensor to any other sample point is no better
+    for j, s in enumerate(site.sensors):
+        b_index = [b.id for b in site.buildings].index(s.building)
+        for q in perimeter_points(site, b_index, 400)[::7]:
+            trial = scan.copy()
+            trial[j] = q
+            assert cumulative_hazard(path, trial, site) <= scan_value + 1e-12
+    result = defender_best_response(site, path, defender, 400)
+    assert result.hazard >= scan_value - 1e-12
+    eps = site.model.boundary_epsilon
+    for j, s in enumerate(site.sensors):
+        assert abs(boundary_residual(*result.solution[j], site.building(s.building), eps)) < 1e-6
+    assert defender.residual(path, result.solution) < 1e-6
+    assert defender.residual(path, random_placement(site, np.random.default_rng(1))) > 1e-4

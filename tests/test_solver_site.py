@@ -1,0 +1,80 @@
+"""Site validation: every kind of bad input names its field, and the CLI exits 2 without a traceback."""
+
+import subprocess
+
+import numpy as np
+import pytest
+import yaml
+from harness import executable
+from segame_planner.site import SiteError, load_site, parse_site, segment_hits_building
+from solver_sites import case_study_dict, modified
+
+BAD_SITES = [
+    ("non-convex polygon", "buildings[0].vertices", [[20, 15], [35, 15], [27, 20], [35, 30], [20, 30]],
+     "buildings[0].vertices", "not convex"),
+    ("self-intersecting polygon", "buildings[0].vertices", [[20, 15], [35, 30], [35, 15], [20, 30]],
+     "buildings[0].vertices", None),
+    ("overlapping buildings", "buildings[1].vertices", [[30, 20], [40, 20], [40, 28], [30, 28]],
+     "buildings[1].vertices", "overlaps"),
+    ("start inside a building", "attacker.start", [25.0, 20.0], "attacker.start", "inside building"),
+    ("goal outside the map", "attacker.goal", [120.0, 95.0], "attacker.goal", "outside the map"),
+    ("goal unreachable in the horizon", "attacker.horizon", 30.0, "attacker.horizon", "raise horizon"),
+    ("sensor on an unknown building", "sensors[0].building", "nowhere", "sensors[0].building", "unknown building"),
+    ("negative range", "sensor_types.directional.range", -3.0, "sensors[0].range", "> 0"),
+    ("NaN speed", "attacker.max_speed", float("nan"), "attacker.max_speed", "finite"),
+    ("negative sigma", "model.sigma", -0.1, "model.sigma", ">= 0"),
+    ("typo in a model key", "model.sigmaa", 0.1, "model.sigmaa", "not a model parameter"),
+    ("string for a number", "attacker.steps", "many", "attacker.steps", "must be a number"),
+]
+
+
+@pytest.mark.parametrize("label,path,value,field,words", BAD_SITES, ids=[b[0] for b in BAD_SITES])
+def test_bad_site_names_the_field(label, path, value, field, words):
+    with pytest.raises(SiteError) as err:
+        parse_site(modified(case_study_dict(), path, value))
+    assert err.value.field == field
+    if words:
+        assert words in str(err.value)
+
+
+def test_empty_file_is_a_clear_error(tmp_path):
+    empty = tmp_path / "empty.yaml"
+    empty.write_text("")
+    with pytest.raises(SiteError, match="the file is empty"):
+        load_site(empty)
+
+
+def test_case_study_loads_with_unit_normals_and_ccw_vertices():
+    site = parse_site(case_study_dict())
+    assert len(site.sensors) == 10 and sum(s.directional for s in site.sensors) == 5
+    for b in site.buildings:
+        assert np.allclose(np.linalg.norm(b.A, axis=1), 1.0)
+        # every vertex lies on two of its half-space boundaries and inside all others
+        residual = b.vertices @ b.A.T - b.b
+        assert np.all(residual <= 1e-9) and np.all(np.sum(np.abs(residual) < 1e-9, axis=1) == 2)
+    d1 = site.sensors[0]
+    assert d1.period == pytest.approx(4 * abs(d1.half_sweep) / np.radians(8.0))
+
+
+def test_segment_check_is_exact():
+    site = parse_site(case_study_dict())
+    b1 = site.building("b1")  # square [20, 35] x [15, 30]
+    assert segment_hits_building(np.array([10.0, 22.0]), np.array([40.0, 22.0]), b1)
+    assert not segment_hits_building(np.array([10.0, 31.0]), np.array([40.0, 31.0]), b1)
+    assert segment_hits_building(np.array([10.0, 31.0]), np.array([40.0, 31.0]), b1, clearance=1.5)
+    assert segment_hits_building(np.array([33.0, 31.5]), np.array([36.5, 28.0]), b1)  # cuts the corner
+    assert not segment_hits_building(np.array([34.0, 32.0]), np.array([37.0, 29.0]), b1)  # just misses it
+
+
+@pytest.mark.parametrize("path,value,field", [
+    ("attacker.start", [25.0, 20.0], "attacker.start"),
+    ("sensors[2].building", "b99", "sensors[2].building"),
+])
+def test_cli_bad_site_exits_2_with_one_line(tmp_path, path, value, field):
+    site = tmp_path / "bad.yaml"
+    site.write_text(yaml.safe_dump(modified(case_study_dict(), path, value)))
+    proc = subprocess.run([str(executable("segame_planner", "segame")), "solve", str(site)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr.strip().count("\n") == 0 and field in proc.stderr
