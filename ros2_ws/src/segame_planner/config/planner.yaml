@@ -1,0 +1,18 @@
+# Params for `planner` on the bundled case study:
+#   ros2 run segame_planner planner --ros-args --params-file config/planner.yaml
+# site_file "" means the bundled case_study site (installed in share/segame_planner/sites).
+planner:
+  ros__parameters:
+    site_file: ""
+    frame_id: map
+    schedule_epoch: 0.0          # 0 = phase the schedules from the moment the plan is published
+    publish_markers: true
+    diagnostics_period: 1.0      # [s]
+    solver:
+      initializer: grid          # grid | stp_rrt | straight
+      tolerance: 1.0e-5          # [1/m]
+      max_rounds: 30
+      max_reinitializations: 5
+      occlusion: false
+      seed: 0
+      exploitability: true

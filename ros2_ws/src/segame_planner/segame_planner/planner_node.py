@@ -1,0 +1,303 @@
+"""`planner` node: solves a site with the segame_planner library and publishes the plan, latched.
+
+The solve runs on a worker thread; the executor keeps serving parameters, services and
+diagnostics meanwhile. A plan (mounts, attacker path, nav path, summary, markers) is published
+only when a solve yields a valid pair; a failed or invalid solve leaves the last plan in place
+and reports why on /diagnostics.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+import uuid
+from concurrent.futures import Future, ThreadPoolExecutor
+from pathlib import Path
+
+import rclpy
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from nav_msgs.msg import Path as NavPath
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.node import Node
+from segame_msgs.msg import AttackerPath, SensorMountArray, SolutionSummary
+from segame_msgs.srv import EvaluatePlacement, SolveSite
+from std_msgs.msg import Header
+from visualization_msgs.msg import MarkerArray
+
+from .bilevel import SOLVER_FAILED, GameSolution, GameSolver, parse_options
+from .conversions import (
+    attacker_path_message,
+    markers_message,
+    mounts_message,
+    nav_path_message,
+    path_from_message,
+    positions_from_mounts,
+    summary_message,
+)
+from .qos import PLAN_QOS
+from .site import SiteError, bundled_site, load_site
+
+SOLVER_PARAMETERS = {
+    # name: (default, description, range)
+    "initializer": ("grid", "attacker start each round: grid | stp_rrt | straight", None),
+    "tolerance": (1e-5, "stationarity tolerance delta on both residuals [1/m]", (1e-12, 1.0)),
+    "max_rounds": (30, "bilevel rounds per (re)initialisation K_max", (1, 1000)),
+    "max_reinitializations": (5, "random restarts R_max", (0, 100)),
+    "occlusion": (False, "buildings block line of sight (smooth term)", None),
+    "seed": (0, "random seed of initial placements", (0, 2**31 - 1)),
+    "exploitability": (True, "also solve the global attacker best response", None),
+}
+
+
+def _descriptor(description: str, rng) -> ParameterDescriptor:
+    d = ParameterDescriptor(description=description)
+    if rng is not None:
+        lo, hi = rng
+        if isinstance(lo, float):
+            d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi)]
+        else:
+            d.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=1)]
+    return d
+
+
+class PlannerNode(Node):
+    def __init__(self) -> None:
+        super().__init__("planner")
+        self._config_errors: list[str] = []
+        default_site = ""
+        try:
+            default_site = str(bundled_site("case_study"))  # used when the parameter is ""
+        except FileNotFoundError:
+            pass
+        self._default_site = default_site
+        self._declare("site_file", "", "site YAML to solve (docs/site-format.md); \"\" = the bundled case study", None)
+        self._declare("frame_id", "map", "frame of every published pose (REP 105)", None)
+        self._declare("schedule_epoch", 0.0,
+                      "UTC time [s] the pan schedules are phased from; 0 = the time the plan is published",
+                      (0.0, 1e10))
+        self._declare("publish_markers", True, "publish RViz markers on /segame/plan/markers", None)
+        self._declare("diagnostics_period", 1.0, "period of /diagnostics status [s]", (0.05, 60.0))
+        for name, (default, description, rng) in SOLVER_PARAMETERS.items():
+            self._declare(f"solver.{name}", default, description, rng)
+
+        self._pub_mounts = self.create_publisher(SensorMountArray, "/segame/plan/mounts", PLAN_QOS)
+        self._pub_path = self.create_publisher(AttackerPath, "/segame/plan/attacker_path", PLAN_QOS)
+        self._pub_nav = self.create_publisher(NavPath, "/segame/plan/path", PLAN_QOS)
+        self._pub_summary = self.create_publisher(SolutionSummary, "/segame/plan/summary", PLAN_QOS)
+        self._pub_markers = self.create_publisher(MarkerArray, "/segame/plan/markers", PLAN_QOS)
+        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+
+        self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="solver")
+        self._lock = threading.Lock()
+        self._progress: queue.Queue = queue.Queue()
+        self._pending: Future | None = None
+        self._state, self._state_text = "idle", ""
+        self._plan: tuple[GameSolution, str, float] | None = None
+        self._solver: GameSolver | None = None
+        self._plan_count = 0
+
+        services = ReentrantCallbackGroup()
+        self.create_service(SolveSite, "/segame/planner/solve", self._on_solve, callback_group=services)
+        self.create_service(EvaluatePlacement, "/segame/planner/evaluate", self._on_evaluate,
+                            callback_group=services)
+        timers = MutuallyExclusiveCallbackGroup()
+        self.create_timer(0.1, self._drain_progress, callback_group=timers)
+        self.create_timer(float(self.get_parameter("diagnostics_period").value), self._publish_diagnostics,
+                          callback_group=timers)
+        if self._config_errors:
+            self._set_state("failed", "; ".join(self._config_errors))
+        else:
+            self._start_solve(self._site_file(), None)
+
+    # ---------------------------------------------------------------- parameters
+    def _declare(self, name: str, default, description: str, rng) -> None:
+        descriptor = _descriptor(description, rng)
+        try:
+            self.declare_parameter(name, default, descriptor)
+        except (InvalidParameterValueException, rclpy.exceptions.InvalidParameterTypeException) as exc:
+            message = f"parameter {name}: {exc}; fix it in the params file (default {default!r} used)"
+            self.get_logger().error(message)
+            self._config_errors.append(f"parameter {name} invalid")
+            self.declare_parameter(name, default, descriptor, ignore_override=True)
+
+    def _site_file(self) -> str:
+        return str(self.get_parameter("site_file").value) or self._default_site
+
+    def _options_from_parameters(self) -> dict:
+        return {name: self.get_parameter(f"solver.{name}").value for name in SOLVER_PARAMETERS}
+
+    # ---------------------------------------------------------------- solving
+    def _set_state(self, state: str, text: str) -> None:
+        with self._lock:
+            self._state, self._state_text = state, text
+
+    def _start_solve(self, site_file: str, options_yaml: str | None) -> Future:
+        """Validate inputs now (errors are immediate), solve on the worker thread."""
+        future: Future = Future()
+        try:
+            if not site_file:
+                raise SiteError("site_file", "no site file given; set the site_file parameter")
+            site = load_site(Path(site_file))
+            raw = self._options_from_parameters()
+            if options_yaml:
+                extra = yaml.safe_load(options_yaml)
+                if not isinstance(extra, dict):
+                    raise SiteError("options_yaml", "must be a YAML mapping, e.g. '{occlusion: true}'")
+                raw.update(extra)
+            options = parse_options(raw)
+        except (SiteError, yaml.YAMLError) as exc:
+            message = f"invalid input: {exc}"
+            self.get_logger().error(message)
+            self._set_state("failed", message)
+            future.set_result((False, message, None))
+            return future
+        self._set_state("solving", f"solving {site.name} ({Path(site_file).name})")
+        self.get_logger().info(f"solving site {site.name!r} from {site_file} (initializer {options.initializer})")
+
+        def work():
+            solver = GameSolver(site, options)
+            sol = solver.solve(self._progress.put)
+            return solver, sol
+
+        inner = self._worker.submit(work)
+        inner.add_done_callback(lambda f: self._finish(f, future))
+        self._pending = future
+        return future
+
+    def _finish(self, inner: Future, outer: Future) -> None:
+        try:
+            solver, sol = inner.result()
+        except Exception as exc:  # noqa: BLE001 - a solver crash must not take the node down
+            message = f"solver error: {type(exc).__name__}: {exc}"
+            self.get_logger().error(message)
+            self._set_state("failed", message)
+            outer.set_result((False, message, None))
+            return
+        if sol.status == SOLVER_FAILED:
+            message = f"solve failed ({sol.status_text}); previous plan kept"
+            self.get_logger().error(message)
+            self._set_state("failed", message)
+            outer.set_result((False, message, sol))
+            return
+        plan_id = self._publish_plan(sol)
+        self._solver = solver
+        g = sol.global_detection_probability
+        self.get_logger().info(
+            f"plan {plan_id}: {sol.status}, P_d = {sol.detection_probability:.4f}, J = {sol.hazard:.4f}, "
+            f"global attacker P_d = {'n/a' if g is None else f'{g:.4f}'}, {sol.rounds} rounds, "
+            f"{sol.solve_seconds:.2f} s")
+        self._set_state("ready", f"plan {plan_id}: {sol.status}, P_d = {sol.detection_probability:.4f}")
+        outer.set_result((True, f"plan {plan_id}: {sol.status_text}", sol))
+
+    def _publish_plan(self, sol: GameSolution) -> str:
+        self._plan_count += 1
+        plan_id = f"{sol.site.site_hash[:12]}-{self._plan_count}-{uuid.uuid4().hex[:6]}"
+        now = self.get_clock().now().nanoseconds * 1e-9
+        epoch = float(self.get_parameter("schedule_epoch").value) or float(int(now) + 1)
+        header = Header(stamp=self.get_clock().now().to_msg(), frame_id=str(self.get_parameter("frame_id").value))
+        self._pub_mounts.publish(mounts_message(sol.site, sol.positions, epoch, header, plan_id))
+        self._pub_path.publish(attacker_path_message(sol, epoch, header, plan_id))
+        self._pub_nav.publish(nav_path_message(sol, epoch, header))
+        self._pub_summary.publish(summary_message(sol, header, plan_id))
+        if self.get_parameter("publish_markers").value:
+            self._pub_markers.publish(markers_message(sol, epoch, header, now))
+        with self._lock:
+            self._plan = (sol, plan_id, epoch)
+        return plan_id
+
+    def _drain_progress(self) -> None:
+        while True:
+            try:
+                r = self._progress.get_nowait()
+            except queue.Empty:
+                return
+            self.get_logger().info(
+                f"round {r.round} (start {r.restart}): J_A = {r.attacker_value:.5f}, J_D = {r.defender_value:.5f}, "
+                f"residual = {max(r.attacker_residual, r.defender_residual):.2e}")
+
+    # ---------------------------------------------------------------- services
+    def _on_solve(self, request: SolveSite.Request, response: SolveSite.Response) -> SolveSite.Response:
+        if self._pending is not None and not self._pending.done():
+            response.success = False
+            response.message = "a solve is already running; retry when /diagnostics says ready"
+            return response
+        site_file = request.site_file or self._site_file()
+        future = self._start_solve(site_file, request.options_yaml or None)
+        ok, message, sol = future.result()
+        response.success = bool(ok)
+        response.message = message
+        if ok and sol is not None:
+            with self._lock:
+                plan_id = self._plan[1] if self._plan else ""
+            response.summary = summary_message(sol, Header(frame_id=str(self.get_parameter("frame_id").value)),
+                                               plan_id)
+        return response
+
+    def _on_evaluate(self, request: EvaluatePlacement.Request,
+                     response: EvaluatePlacement.Response) -> EvaluatePlacement.Response:
+        with self._lock:
+            plan, solver = self._plan, self._solver
+        if plan is None or solver is None:
+            response.success = False
+            response.message = "no site solved yet; wait for a plan or call /segame/planner/solve"
+            return response
+        try:
+            positions = positions_from_mounts(solver.site, list(request.mounts))
+            path = path_from_message(solver.site, request.path)
+        except ValueError as exc:
+            response.success = False
+            response.message = str(exc)
+            return response
+        ev = solver.evaluate(path, positions, global_attacker=False)
+        response.success = True
+        response.message = "" if ev.path_valid else "path violates the speed limit or enters a building"
+        response.detection_probability = ev.detection_probability
+        response.cumulative_hazard = ev.hazard
+        response.attacker_residual = ev.attacker_residual
+        response.defender_residual = ev.defender_residual
+        return response
+
+    # ---------------------------------------------------------------- diagnostics
+    def _publish_diagnostics(self) -> None:
+        with self._lock:
+            state, text, plan = self._state, self._state_text, self._plan
+        level = {"ready": DiagnosticStatus.OK, "solving": DiagnosticStatus.OK, "idle": DiagnosticStatus.WARN,
+                 "failed": DiagnosticStatus.ERROR}[state]
+        values = [KeyValue(key="state", value=state)]
+        if plan is not None:
+            sol, plan_id, epoch = plan
+            values += [KeyValue(key="plan_id", value=plan_id), KeyValue(key="status", value=sol.status),
+                       KeyValue(key="detection_probability", value=f"{sol.detection_probability:.6f}"),
+                       KeyValue(key="schedule_epoch", value=f"{epoch:.3f}")]
+        status = DiagnosticStatus(level=level, name="segame/planner", message=f"{state}: {text}",
+                                  hardware_id="planner", values=values)
+        self._pub_diag.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),
+                                               status=[status]))
+
+    def destroy_node(self) -> None:
+        self._worker.shutdown(wait=False, cancel_futures=True)
+        super().destroy_node()
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = PlannerNode()
+    executor = MultiThreadedExecutor(num_threads=4)
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
+

@@ -1,0 +1,124 @@
+"""The `planner` executable as its own process: latched plan, values equal to the library, services, bad input."""
+
+import math
+import time
+
+import numpy as np
+import pytest
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from nav_msgs.msg import Path as NavPath
+from rcl_interfaces.srv import GetParameters
+from segame_msgs.msg import AttackerPath, SensorMountArray, SolutionSummary
+from segame_msgs.srv import EvaluatePlacement, SolveSite
+from segame_planner.bilevel import SolverOptions, solve_game
+from segame_planner.qos import PLAN_QOS
+from segame_planner.site import bundled_site, load_site
+from solver_sites import case_study_dict, modified
+
+CASE = bundled_site("case_study")
+
+
+def params_file(tmp_path, site_file: str, **solver) -> str:
+    doc = {"planner": {"ros__parameters": {"site_file": site_file, "frame_id": "map",
+                                           "solver": {"seed": 0, **solver}}}}
+    path = tmp_path / "planner.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+def wait_plan(ros, timeout=60.0):
+    boxes = {t: ros.collect(m, f"/segame/plan/{t}", PLAN_QOS) for t, m in
+             (("mounts", SensorMountArray), ("attacker_path", AttackerPath), ("summary", SolutionSummary),
+              ("path", NavPath))}
+    assert ros.spin_until(lambda: all(boxes.values()), timeout), {k: len(v) for k, v in boxes.items()}
+    return boxes
+
+
+def test_late_subscriber_gets_plan_matching_the_library(processes, ros, tmp_path):
+    planner = processes.start("segame_planner", "planner", params_file=params_file(tmp_path, str(CASE)))
+    planner.wait_for_output(r"plan \S+: converged", timeout=120)
+    time.sleep(0.5)  # subscribe only after the plan was published
+    boxes = wait_plan(ros)
+    mounts, path, summary = boxes["mounts"][-1], boxes["attacker_path"][-1], boxes["summary"][-1]
+    assert mounts.plan_id == path.plan_id == summary.plan_id != ""
+    assert mounts.site_hash == load_site(CASE).site_hash
+    assert mounts.header.frame_id == "map" and len(boxes["path"][-1].poses) == len(path.waypoints)
+    expected = solve_game(load_site(CASE), SolverOptions(seed=0))
+    assert summary.detection_probability == pytest.approx(expected.detection_probability, abs=1e-6)
+    got = np.array([[m.position.x, m.position.y] for m in mounts.mounts])
+    np.testing.assert_allclose(got, expected.positions, atol=1e-5)
+    np.testing.assert_allclose([[p.x, p.y] for p in path.waypoints], expected.path, atol=1e-4)
+    assert all(math.isfinite(v) for v in (summary.cumulative_hazard, summary.attacker_residual,
+                                          summary.defender_residual, summary.exploitability))
+    epoch = mounts.mounts[0].schedule.epoch
+    assert all(m.schedule.epoch == epoch for m in mounts.mounts) and epoch.sec > 1_600_000_000
+
+    # evaluate service: the plan's own pair evaluates to the published P_d
+    client = ros.node.create_client(EvaluatePlacement, "/segame/planner/evaluate")
+    res = ros.call(client, EvaluatePlacement.Request(mounts=mounts.mounts, path=path))
+    assert res.success, res.message
+    assert res.detection_probability == pytest.approx(summary.detection_probability, abs=1e-9)
+    bad = EvaluatePlacement.Request(mounts=mounts.mounts[:-1], path=path)
+    res = ros.call(client, bad)
+    assert not res.success and "no mount for sensors" in res.message
+
+
+def test_resolve_while_responsive(processes, ros, tmp_path):
+    planner = processes.start("segame_planner", "planner", params_file=params_file(tmp_path, str(CASE)))
+    planner.wait_for_output(r"plan \S+: converged", timeout=120)
+    first = wait_plan(ros)["summary"][-1].plan_id
+    solve = ros.node.create_client(SolveSite, "/segame/planner/solve")
+    params = ros.node.create_client(GetParameters, "/planner/get_parameters")
+    assert solve.wait_for_service(timeout_sec=10) and params.wait_for_service(timeout_sec=10)
+    future = solve.call_async(SolveSite.Request(options_yaml="{initializer: stp_rrt, max_reinitializations: 1}"))
+    planner.wait_for_output(r"initializer stp_rrt", timeout=30)
+    answered_during_solve = 0
+    while not future.done():
+        p = params.call_async(GetParameters.Request(names=["frame_id"]))
+        t0 = time.monotonic()
+        assert ros.spin_until(p.done, timeout=5.0), "parameter query not answered while solving"
+        if not future.done():
+            answered_during_solve += 1
+            assert p.result().values[0].string_value == "map"
+            assert time.monotonic() - t0 < 2.0
+        ros.spin_until(future.done, timeout=0.3)
+        assert time.monotonic() - t0 < 120
+    assert answered_during_solve >= 1
+    result = future.result()
+    assert result.success, result.message
+    summaries = ros.collect(SolutionSummary, "/segame/plan/summary", PLAN_QOS)
+    assert ros.spin_until(lambda: summaries and summaries[-1].plan_id != first, timeout=10)
+
+
+def test_bad_site_fails_cleanly_then_recovers(processes, ros, tmp_path):
+    bad = tmp_path / "bad_site.yaml"
+    bad.write_text(yaml.safe_dump(modified(case_study_dict(), "sensors[3].building", "b42")))
+    planner = processes.start("segame_planner", "planner", params_file=params_file(tmp_path, str(bad)))
+    line = planner.wait_for_output(r"invalid input: .*", timeout=60).group(0)
+    assert "sensors[3].building" in line and "Traceback" not in planner.output
+    diags = ros.collect(DiagnosticArray, "/diagnostics", 10)
+    assert ros.spin_until(lambda: any(s.level == DiagnosticStatus.ERROR and "sensors[3].building" in s.message
+                                      for d in diags for s in d.status), timeout=10)
+    mounts = ros.collect(SensorMountArray, "/segame/plan/mounts", PLAN_QOS)
+    ros.spin_until(lambda: bool(mounts), timeout=2.0)
+    assert mounts == [] and planner.running()
+
+    solve = ros.node.create_client(SolveSite, "/segame/planner/solve")
+    res = ros.call(solve, SolveSite.Request(site_file=str(bad)))
+    assert not res.success and "sensors[3].building" in res.message
+    res = ros.call(solve, SolveSite.Request(site_file=str(CASE)), timeout=120)
+    assert res.success, res.message
+    assert ros.spin_until(lambda: bool(mounts), timeout=10)
+    assert all(math.isfinite(m.position.x) for m in mounts[-1].mounts)
+
+
+def test_bad_parameter_is_named_and_node_stays_up(processes, ros, tmp_path):
+    planner = processes.start("segame_planner", "planner",
+                              params_file=params_file(tmp_path, str(CASE), tolerance=-1.0))
+    planner.wait_for_output(r"parameter solver.tolerance: .*fix it in the params file", timeout=60)
+    diags = ros.collect(DiagnosticArray, "/diagnostics", 10)
+    assert ros.spin_until(lambda: any(s.level == DiagnosticStatus.ERROR for d in diags for s in d.status), 10)
+    mounts = ros.collect(SensorMountArray, "/segame/plan/mounts", PLAN_QOS)
+    ros.spin_until(lambda: bool(mounts), timeout=2.0)
+    assert mounts == [] and planner.running()
