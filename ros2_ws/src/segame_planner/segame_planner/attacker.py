@@ -83,9 +83,15 @@ class AttackerNlp:
             constraints.append(m.clearance - lower)  # <= 0
         g_all = ca.vertcat(*constraints)
         x = ca.vec(Z)
-        p = ca.vec(P)
-        self._solver = ca.nlpsol("attacker", "ipopt", {"x": x, "p": p, "f": objective_scale * J, "g": g_all},
+        # proximal term rho/2 |Z - Z_prev|^2 damps oscillating rounds; it vanishes at a fixed point
+        Z_prev = ca.MX.sym("Z_prev", N - 1, 2)
+        rho = ca.MX.sym("rho")
+        p = ca.vertcat(ca.vec(P), ca.vec(Z_prev), rho)
+        proximal = 0.5 * rho * ca.sumsqr(Z - Z_prev)
+        self._solver = ca.nlpsol("attacker", "ipopt",
+                                 {"x": x, "p": p, "f": objective_scale * (J + proximal), "g": g_all},
                                  ipopt_options(tolerance, max_iterations))
+        p = ca.vec(P)
         self._n_g = g_all.shape[0]
         x0, x1, y0, y1 = site.bounds
         self._lbx = np.concatenate([np.full(N - 1, x0), np.full(N - 1, y0)])
@@ -100,10 +106,12 @@ class AttackerNlp:
         inner = np.asarray(x).reshape(2, self.N - 1).T
         return np.vstack([m.start, inner, m.goal])
 
-    def solve(self, positions: np.ndarray, initial_path: np.ndarray) -> NlpResult:
+    def solve(self, positions: np.ndarray, initial_path: np.ndarray, proximal_weight: float = 0.0) -> NlpResult:
+        """Best response from `initial_path`; proximal_weight > 0 [1/m^2] penalises moving away from it."""
         t0 = time.perf_counter()
         x0 = np.clip(self._pack(initial_path), self._lbx, self._ubx)
-        sol = self._solver(x0=x0, p=positions.T.ravel(), lbx=self._lbx, ubx=self._ubx,
+        params = np.concatenate([positions.T.ravel(), x0, [proximal_weight]])
+        sol = self._solver(x0=x0, p=params, lbx=self._lbx, ubx=self._ubx,
                            lbg=-np.inf, ubg=np.zeros(self._n_g))
         stats = self._solver.stats()
         path = self._unpack(np.array(sol["x"]).ravel())

@@ -48,6 +48,9 @@ class SolverOptions:
     scan_points: int = 1000  # per building perimeter, defender scan
     grid_cell: float = 0.0  # [m]; 0 = automatic (half a step's reach)
     cycle_tolerance: float = 1e-3  # placements closer than this are the same [m]
+    stall_rounds: int = 6  # no new best residual for this many rounds = oscillation (limit cycle)
+    proximal_start: float = 1e-4  # first proximal damping weight on oscillation [1/m^2]
+    proximal_max: float = 1e-2  # beyond this an oscillating start counts as a limit cycle [1/m^2]
     seed: int = 0
     occlusion: bool | None = None  # None = as the site says
     exploitability: bool = True  # also solve the global attacker best response at the end
@@ -88,6 +91,8 @@ def parse_options(data: dict[str, Any] | None, base: SolverOptions | None = None
     for key in ("tolerance", "ipopt_tolerance", "cycle_tolerance", "escape_tolerance"):
         if getattr(opts, key) <= 0:
             raise SiteError(f"options.{key}", "must be > 0")
+    if opts.stall_rounds < 2:
+        raise SiteError("options.stall_rounds", "must be >= 2")
     if opts.max_rounds < 1:
         raise SiteError("options.max_rounds", "must be >= 1")
     if opts.scan_points < 16:
@@ -199,10 +204,10 @@ class GameSolver:
         return path
 
     def attacker_best_response(self, positions: np.ndarray, warm_path: np.ndarray | None,
-                               rng: np.random.Generator) -> NlpResult:
+                               rng: np.random.Generator, proximal_weight: float = 0.0) -> NlpResult:
         """NLP from the initialiser's path (first round) or from the previous path (warm start, local)."""
         start = self.initial_attacker_path(positions, rng) if warm_path is None else warm_path
-        result = self.attacker.solve(positions, start)
+        result = self.attacker.solve(positions, start, proximal_weight)
         self.timings["attacker"] += result.seconds
         return result
 
@@ -236,12 +241,13 @@ class GameSolver:
                 ev.global_detection_probability = detection_probability(g.hazard)
         return ev
 
-    def defender_response(self, path: np.ndarray, positions: np.ndarray, first_round: bool) -> NlpResult:
+    def defender_response(self, path: np.ndarray, positions: np.ndarray, first_round: bool,
+                          proximal_weight: float = 0.0) -> NlpResult:
         """First round: scan + NLP (global on the boundary). Later rounds: NLP from the current placement."""
         if first_round:
             result = defender_best_response(self.site, path, self.defender, self.options.scan_points)
         else:
-            result = self.defender.solve(path, positions)
+            result = self.defender.solve(path, positions, proximal_weight)
             if not result.success:
                 result = defender_best_response(self.site, path, self.defender, self.options.scan_points)
         self.timings["defender"] += result.seconds
@@ -266,12 +272,14 @@ class GameSolver:
             if first_path is None:
                 first_path, first_positions = a.copy(), d.copy()
             seen = [d.copy()]
+            residual_trace: list[float] = []
+            rho = 0.0  # proximal damping weight [1/m^2], raised when the rounds oscillate
             escapes = 0
             first_round = True
             restart_status = MAX_ROUNDS
             for k in range(1, o.max_rounds + 1):
                 total_rounds += 1
-                ra = self.attacker_best_response(d, a, rng)
+                ra = self.attacker_best_response(d, a, rng, rho)
                 attacker_ok = ra.success and valid_path(ra.solution, site)
                 a_new = ra.solution if valid_path(ra.solution, site) or not valid_path(a, site) else a
                 if not attacker_ok:
@@ -279,7 +287,7 @@ class GameSolver:
                 j_a = cumulative_hazard(a_new, d, site, self.consts)
                 if attacker_ok and (best is None or j_a > best[0]):
                     best = (j_a, a_new.copy(), d.copy())
-                rd = self.defender_response(a_new, d, first_round)
+                rd = self.defender_response(a_new, d, first_round, rho)
                 first_round = False
                 if not rd.success:
                     status_text = f"defender NLP: {rd.status}"
@@ -307,6 +315,21 @@ class GameSolver:
                 if any(np.max(np.abs(d - old)) < o.cycle_tolerance for old in seen[:-1]):
                     restart_status = LIMIT_CYCLE
                     status_text = f"placement revisited at round {k} of start {restart}"
+                    break
+                residual_trace.append(max(res_a, res_d))
+                w = o.stall_rounds
+                if len(residual_trace) > w and min(residual_trace[-w:]) >= min(residual_trace[:-w]):
+                    # no new best residual in w rounds: the pair oscillates instead of converging.
+                    # First damp the best responses (proximal term, exact at a fixed point), then restart.
+                    if rho < o.proximal_max:
+                        rho = o.proximal_start if rho == 0.0 else 10.0 * rho
+                        residual_trace = [min(residual_trace)]
+                        continue
+                    values = [r.defender_value for r in history[-w:]]
+                    restart_status = LIMIT_CYCLE
+                    status_text = (f"oscillation at round {k} of start {restart}: J_D in "
+                                   f"[{min(values):.5f}, {max(values):.5f}], residual stuck at "
+                                   f"{min(residual_trace):.2e}")
                     break
                 seen.append(d.copy())
             if converged is not None:

@@ -98,15 +98,22 @@ class DefenderNlp:
                      for j, s in enumerate(site.sensors)]
         R = ca.vertcat(*residuals)
         x = ca.vec(X)
-        p = ca.vec(Zp)
-        self._solver = ca.nlpsol("defender", "ipopt", {"x": x, "p": p, "f": -objective_scale * J, "g": R},
+        X_prev = ca.MX.sym("X_prev", M, 2)
+        rho = ca.MX.sym("rho")
+        proximal = 0.5 * rho * ca.sumsqr(X - X_prev)  # damping; zero at a fixed point
+        p = ca.vertcat(ca.vec(Zp), ca.vec(X_prev), rho)
+        self._solver = ca.nlpsol("defender", "ipopt",
+                                 {"x": x, "p": p, "f": -objective_scale * (J - proximal), "g": R},
                                  ipopt_options(tolerance, max_iterations))
+        p = ca.vec(Zp)
         self._M = M
         self._grad = ca.Function("defender_grad", [x, p], [ca.gradient(J, x), R, ca.jacobian(R, x)])
 
-    def solve(self, path: np.ndarray, initial_positions: np.ndarray) -> NlpResult:
+    def solve(self, path: np.ndarray, initial_positions: np.ndarray, proximal_weight: float = 0.0) -> NlpResult:
+        """Best response from `initial_positions`; proximal_weight > 0 [1/m^2] damps the move."""
         t0 = time.perf_counter()
-        sol = self._solver(x0=initial_positions.T.ravel(), p=path.T.ravel(), lbg=0.0, ubg=0.0)
+        x0 = initial_positions.T.ravel()
+        sol = self._solver(x0=x0, p=np.concatenate([path.T.ravel(), x0, [proximal_weight]]), lbg=0.0, ubg=0.0)
         stats = self._solver.stats()
         positions = np.array(sol["x"]).reshape(2, self._M).T
         return NlpResult(solution=positions, hazard=cumulative_hazard(path, positions, self.site),

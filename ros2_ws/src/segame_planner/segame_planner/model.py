@@ -83,6 +83,11 @@ def headings(consts: SensorConstants, times: np.ndarray) -> tuple[np.ndarray, np
     return np.cos(psi), np.sin(psi)
 
 
+def sigmoid(x, xp: ModuleType = np):
+    """1 / (1 + exp(-x)) as (1 + tanh(x / 2)) / 2: no overflow and finite gradients for narrow FOVs."""
+    return 0.5 * (1.0 + xp.tanh(0.5 * x))
+
+
 def smooth_max(values: list, eps: float, xp: ModuleType = np):
     """eps * log(sum exp(v / eps)), evaluated stably; >= max(v), <= max(v) + eps ln(len(v))."""
     m = values[0]
@@ -119,7 +124,7 @@ def sight_line_visibility(sx, sy, zx, zy, buildings: tuple[Building, ...], model
             g = [float(a[0]) * px + float(a[1]) * py - float(off) for a, off in zip(b.A, b.b, strict=True)]
             depths.append(-smooth_max(g, eps, xp))  # > 0 inside the building
         deepest = smooth_max(depths, eps, xp)
-        blocked = 1.0 / (1.0 + xp.exp(-model.occlusion_sharpness * (deepest - model.occlusion_margin)))
+        blocked = sigmoid(model.occlusion_sharpness * (deepest - model.occlusion_margin), xp)
         visibility = visibility * (1.0 - blocked)
     return visibility
 
@@ -138,7 +143,7 @@ def sensor_hazard(zx, zy, sx, sy, cos_h, sin_h, j: int, consts: SensorConstants,
     k = (model.peak_detection / (1.0 + model.sigma)) * decay
     if consts.directional[j]:
         cos_gamma = (dx * cos_h + dy * sin_h) / xp.sqrt(dist_sq + TINY_DISTANCE_SQ)
-        k = k / (1.0 + xp.exp(-float(consts.sharpness[j]) * (cos_gamma - float(consts.cos_half_fov[j]))))
+        k = k * sigmoid(float(consts.sharpness[j]) * (cos_gamma - float(consts.cos_half_fov[j])), xp)
     if model.occlusion:
         k = k * sight_line_visibility(sx, sy, zx, zy, site.buildings, model, xp)
     return -xp.log1p(-k)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .model import TINY_DISTANCE_SQ, headings, sensor_constants
+from .model import TINY_DISTANCE_SQ, headings, sensor_constants, sigmoid
 from .site import Site
 
 
@@ -39,7 +39,7 @@ def _pointwise_terms(path: np.ndarray, positions: np.ndarray, site: Site) -> np.
             r_hat = r / norm[:, None]
             cos_gamma = np.sum(r_hat * h, axis=1)
             c = consts.sharpness[j]
-            Psi = 1.0 / (1.0 + np.exp(-c * (cos_gamma - consts.cos_half_fov[j])))
+            Psi = sigmoid(c * (cos_gamma - consts.cos_half_fov[j]))
             grad_Psi = (c * Psi * (1.0 - Psi) / norm)[:, None] * (h - np.sum(h * r_hat, axis=1)[:, None] * r_hat)
         else:
             Psi = np.ones_like(D)

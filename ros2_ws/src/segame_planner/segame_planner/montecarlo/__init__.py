@@ -1,0 +1,1 @@
+"""Monte Carlo study of the paper (Table I ranges): scenarios, trials, executors, summary."""

@@ -1,0 +1,90 @@
+#!/usr/bin/env python3
+"""Solver benchmark (issue 3): prints every figure the README and issue notes quote.
+
+  scripts/bench_solver.py [--repeats 5] [--sites 20]
+
+1. Case study, full solve including solver build, `--repeats` seeds: median wall time,
+   attacker / defender solve times and IPOPT iterations per round, P_d, exploitability.
+2. Convergence on `--sites` random Monte Carlo sites (Table I ranges).
+3. Occlusion on the case study: P_d of the LNE placement with line of sight on vs off,
+   and the LNE solved with occlusion on.
+Run with one core: the script pins itself to CPU 0 where the OS allows.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+
+from segame_planner.bilevel import CONVERGED, GameSolver, SolverOptions, solve_game
+from segame_planner.model import cumulative_hazard, detection_probability
+from segame_planner.montecarlo.scenario import scenario
+from segame_planner.site import bundled_site, load_site
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--sites", type=int, default=20)
+    args = ap.parse_args()
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {0})
+    site = load_site(bundled_site("case_study"))
+
+    print("== case study: full solve (build + bilevel + global attacker), one core")
+    walls, a_t, d_t, a_it, d_it, rounds, pds, exps = [], [], [], [], [], [], [], []
+    for seed in range(args.repeats):
+        t0 = time.perf_counter()
+        sol = GameSolver(site, SolverOptions(seed=seed)).solve()
+        walls.append(time.perf_counter() - t0)
+        a_t += [r.attacker_seconds for r in sol.history]
+        d_t += [r.defender_seconds for r in sol.history]
+        a_it += [r.attacker_iterations for r in sol.history]
+        d_it += [r.defender_iterations for r in sol.history]
+        rounds.append(sol.rounds)
+        pds.append(sol.detection_probability)
+        exps.append(sol.exploitability)
+        print(f"  seed {seed}: {sol.status:<11} {walls[-1]:.2f} s  rounds {sol.rounds}"
+              f"  P_d {sol.detection_probability:.4f}  global attacker P_d {sol.global_detection_probability:.4f}"
+              f"  exploitability {sol.exploitability:.4f}"
+              f"  build {sol.build_seconds:.2f} s")
+    print(f"  median wall time        {statistics.median(walls):.2f} s (min {min(walls):.2f}, max {max(walls):.2f})")
+    print(f"  attacker NLP per round  {statistics.mean(a_t) * 1e3:.0f} ms, "
+          f"{statistics.mean(a_it):.0f} IPOPT iterations")
+    print(f"  defender BR per round   {statistics.mean(d_t) * 1e3:.0f} ms, "
+          f"{statistics.mean(d_it):.0f} IPOPT iterations")
+    print(f"  rounds (median)         {statistics.median(rounds)}")
+    print(f"  P_d (median)            {statistics.median(pds):.4f}")
+    share = 100 * statistics.median(exps) / statistics.median(pds)
+    print(f"  exploitability (median) {statistics.median(exps):.4f} = {share:.1f}% of P_d")
+
+    print(f"== convergence on {args.sites} random sites (Table I ranges, seeds 0..{args.sites - 1})")
+    converged, times, expl = 0, [], []
+    for seed in range(args.sites):
+        t0 = time.perf_counter()
+        sol = solve_game(scenario(seed), SolverOptions(seed=seed))
+        times.append(time.perf_counter() - t0)
+        converged += sol.status == CONVERGED
+        expl.append(sol.exploitability or 0.0)
+        print(f"  site {seed:2d}: {sol.status:<11} rounds {sol.rounds:3d} restarts {sol.reinitializations}"
+              f"  P_d {sol.detection_probability:.4f}  exploitability {expl[-1]:.4f}  {times[-1]:.1f} s")
+    print(f"  converged               {converged}/{args.sites} = {100 * converged / args.sites:.0f}%")
+    print(f"  time per site           median {statistics.median(times):.1f} s, mean {statistics.mean(times):.1f} s")
+
+    print("== occlusion on the case study (seed 0)")
+    sol = solve_game(site, SolverOptions(seed=0))
+    occluded = site.with_model(occlusion=True)
+    pd_off = sol.detection_probability
+    pd_on = detection_probability(cumulative_hazard(sol.path, sol.positions, occluded))
+    print(f"  paper LNE pair, no occlusion       P_d {pd_off:.4f}")
+    print(f"  same pair, buildings block sight   P_d {pd_on:.4f} ({100 * (pd_on - pd_off) / pd_off:+.1f}%)")
+    t0 = time.perf_counter()
+    sol_on = solve_game(site, SolverOptions(seed=0, occlusion=True))
+    print(f"  LNE solved with occlusion          P_d {sol_on.detection_probability:.4f}, {sol_on.status}, "
+          f"global attacker P_d {sol_on.global_detection_probability:.4f}, {time.perf_counter() - t0:.1f} s")
+
+
+if __name__ == "__main__":
+    main()
