@@ -1,17 +1,19 @@
 """The `planner` executable as its own process: latched plan, values equal to the library, services, bad input."""
 
+import json
 import math
+import subprocess
 import time
 
 import numpy as np
 import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from harness import executable
 from nav_msgs.msg import Path as NavPath
 from rcl_interfaces.srv import GetParameters
 from segame_msgs.msg import AttackerPath, SensorMountArray, SolutionSummary
 from segame_msgs.srv import EvaluatePlacement, SolveSite
-from segame_planner.bilevel import SolverOptions, solve_game
 from segame_planner.qos import PLAN_QOS
 from segame_planner.site import bundled_site, load_site
 from solver_sites import case_study_dict, modified
@@ -44,11 +46,19 @@ def test_late_subscriber_gets_plan_matching_the_library(processes, ros, tmp_path
     assert mounts.plan_id == path.plan_id == summary.plan_id != ""
     assert mounts.site_hash == load_site(CASE).site_hash
     assert mounts.header.frame_id == "map" and len(boxes["path"][-1].poses) == len(path.waypoints)
-    expected = solve_game(load_site(CASE), SolverOptions(seed=0))
-    assert summary.detection_probability == pytest.approx(expected.detection_probability, abs=1e-6)
+    # the same site through `segame solve` (separate process, same defaults) gives the same plan
+    out = tmp_path / "cli.json"
+    cli = subprocess.run([str(executable("segame_planner", "segame")), "solve", str(CASE), "--out", str(out),
+                          "--seed", "0"], capture_output=True, text=True, timeout=300)
+    assert cli.returncode == 0, cli.stderr
+    expected = json.loads(out.read_text())
+    assert summary.detection_probability == pytest.approx(expected["result"]["detection_probability"], abs=1e-6)
+    assert summary.exploitability == pytest.approx(expected["result"]["exploitability"], abs=1e-6)
     got = np.array([[m.position.x, m.position.y] for m in mounts.mounts])
-    np.testing.assert_allclose(got, expected.positions, atol=1e-5)
-    np.testing.assert_allclose([[p.x, p.y] for p in path.waypoints], expected.path, atol=1e-4)
+    np.testing.assert_allclose(got, [s["position"] for s in expected["sensors"]], atol=1e-5)
+    np.testing.assert_allclose([[p.x, p.y] for p in path.waypoints], expected["path"]["waypoints"], atol=1e-4)
+    assert [m.sensor_id for m in mounts.mounts] == [s["id"] for s in expected["sensors"]]
+    assert mounts.mounts[0].schedule.period == pytest.approx(expected["sensors"][0]["period"])
     assert all(math.isfinite(v) for v in (summary.cumulative_hazard, summary.attacker_residual,
                                           summary.defender_residual, summary.exploitability))
     epoch = mounts.mounts[0].schedule.epoch
