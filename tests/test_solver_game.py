@@ -19,7 +19,7 @@ def solution():
 
 def test_case_study_converges_to_a_stationary_pair(solution):
     assert solution.status == CONVERGED
-    assert max(solution.attacker_residual, solution.defender_residual) < solution.options.tolerance
+    assert max(solution.attacker_residual, solution.defender_residual) < solution.options.tolerance * solution.hazard
     last = solution.history[-1]
     assert last.defender_value == pytest.approx(solution.hazard)
     # the defender gains over its random start against the attacker's answer to it

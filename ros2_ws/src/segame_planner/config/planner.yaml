@@ -10,7 +10,7 @@ planner:
     diagnostics_period: 1.0      # [s]
     solver:
       initializer: grid          # grid | stp_rrt | straight
-      tolerance: 1.0e-5          # [1/m]
+      tolerance: 1.0e-4          # both residuals / J [1/m]
       max_rounds: 30
       max_reinitializations: 5
       occlusion: false

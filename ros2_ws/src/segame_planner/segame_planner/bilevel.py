@@ -40,7 +40,7 @@ SOLVER_FAILED = "solver_failed"
 @dataclass(frozen=True)
 class SolverOptions:
     initializer: str = "grid"  # attacker start each round: grid (default), stp_rrt (paper), straight
-    tolerance: float = 1e-5  # delta on both first-order residuals (2-norms) [1/m], the paper's value
+    tolerance: float = 1e-4  # delta on both first-order residuals (2-norms) relative to J [1/m]
     max_rounds: int = 30  # K_max per (re)initialisation
     max_reinitializations: int = 5  # R_max
     ipopt_tolerance: float = 1e-9
@@ -162,6 +162,11 @@ class PairEvaluation:
 
 
 ProgressCallback = Callable[[RoundRecord], None]
+
+
+def relative_residual(attacker_residual: float, defender_residual: float, hazard: float) -> float:
+    """max of both residuals divided by J [1/m]: K, and so J and its gradients, scale with p0."""
+    return max(attacker_residual, defender_residual) / max(hazard, 1e-12)
 
 
 def straight_path(site: Site) -> np.ndarray:
@@ -300,7 +305,7 @@ class GameSolver:
                 if progress:
                     progress(record)
                 a, d = a_new, d_new
-                if attacker_ok and rd.success and max(res_a, res_d) < o.tolerance:
+                if attacker_ok and rd.success and relative_residual(res_a, res_d, j_d) < o.tolerance:
                     # A first-order LNE. Ask the global attacker whether it is exploitable; if it is, and
                     # escapes remain, continue the game from the global path instead of stopping.
                     g = self.global_attacker(d) if o.exploitability else None
@@ -316,7 +321,7 @@ class GameSolver:
                     restart_status = LIMIT_CYCLE
                     status_text = f"placement revisited at round {k} of start {restart}"
                     break
-                residual_trace.append(max(res_a, res_d))
+                residual_trace.append(relative_residual(res_a, res_d, j_d))
                 w = o.stall_rounds
                 if len(residual_trace) > w and min(residual_trace[-w:]) >= min(residual_trace[:-w]):
                     # no new best residual in w rounds: the pair oscillates instead of converging.

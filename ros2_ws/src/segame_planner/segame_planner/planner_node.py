@@ -44,7 +44,7 @@ from .site import SiteError, bundled_site, load_site
 SOLVER_PARAMETERS = {
     # name: (default, description, range)
     "initializer": ("grid", "attacker start each round: grid | stp_rrt | straight", None),
-    "tolerance": (1e-5, "stationarity tolerance delta on both residuals [1/m]", (1e-12, 1.0)),
+    "tolerance": (1e-4, "stationarity tolerance delta on both residuals divided by J [1/m]", (1e-12, 1.0)),
     "max_rounds": (30, "bilevel rounds per (re)initialisation K_max", (1, 1000)),
     "max_reinitializations": (5, "random restarts R_max", (0, 100)),
     "occlusion": (False, "buildings block line of sight (smooth term)", None),
