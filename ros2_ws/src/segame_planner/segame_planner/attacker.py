@@ -2,7 +2,7 @@
 
 Decision variables are the interior waypoints z_1..z_{N-1} (z_0 = start and z_N = goal are
 fixed); the sensor positions are NLP parameters, so one solver is built per site and reused
-every bilevel round. Beyond the paper: every waypoint and every segment midpoint keeps
+every bilevel round. Beyond the paper: every waypoint and enough points along every segment keep
 `clearance` from each building through a smooth log-sum-exp constraint that under-estimates
 the true distance, and map limits are variable bounds.
 """
@@ -75,8 +75,13 @@ class AttackerNlp:
         dy = zy[1:] - zy[:-1]
         constraints = [(dx * dx + dy * dy) / reach_sq - 1.0]  # speed, <= 0
         eps = site.model.boundary_epsilon
-        px = ca.vertcat(Z[:, 0], 0.5 * (zx[1:] + zx[:-1]))
-        py = ca.vertcat(Z[:, 1], 0.5 * (zy[1:] + zy[:-1]))
+        # Points checked along each segment: with n interior points every point of a segment of length
+        # L is within L / (2 (n + 1)) of a checked one, so n = ceil(L / (2 clearance)) keeps it outside.
+        reach = m.max_speed * m.dt
+        n_inner = max(1, math.ceil(reach / (2.0 * m.clearance))) if m.clearance > 0 else 1
+        fractions = [(i + 1.0) / (n_inner + 1.0) for i in range(n_inner)]
+        px = ca.vertcat(Z[:, 0], *[zx[:-1] + f * (zx[1:] - zx[:-1]) for f in fractions])
+        py = ca.vertcat(Z[:, 1], *[zy[:-1] + f * (zy[1:] - zy[:-1]) for f in fractions])
         for b in site.buildings:
             g = [float(a[0]) * px + float(a[1]) * py - float(off) for a, off in zip(b.A, b.b, strict=True)]
             lower = smooth_max(g, eps, ca) - eps * math.log(len(b.A))  # <= true signed distance

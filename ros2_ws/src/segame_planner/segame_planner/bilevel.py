@@ -136,6 +136,7 @@ class GameSolution:
     global_path: np.ndarray | None = None  # global attacker best response against d*
     global_detection_probability: float | None = None
     timings: dict[str, float] = field(default_factory=dict)
+    limit_cycles: int = 0  # starts that ended in an oscillation or a revisited placement
 
     @property
     def exploitability(self) -> float | None:
@@ -270,6 +271,7 @@ class GameSolver:
         first_path = first_positions = None
         restarts_used = 0
         total_rounds = 0
+        cycles = 0
         for restart in range(o.max_reinitializations + 1):
             restarts_used = restart
             d = initial_placement(site, rng) if restart == 0 else random_placement(site, rng)
@@ -339,6 +341,7 @@ class GameSolver:
                 seen.append(d.copy())
             if converged is not None:
                 break
+            cycles += restart_status == LIMIT_CYCLE
             status = restart_status
         global_result = None
         if converged is not None:
@@ -358,7 +361,7 @@ class GameSolver:
             detection_probability=detection_probability(hazard), attacker_residual=res_a,
             defender_residual=res_d, rounds=total_rounds, reinitializations=restarts_used,
             solve_seconds=0.0, build_seconds=self.build_seconds, initial_path=first_path,
-            initial_positions=first_positions, history=history,
+            initial_positions=first_positions, history=history, limit_cycles=cycles,
         )
         if o.exploitability:
             g = global_result or self.global_attacker(d)

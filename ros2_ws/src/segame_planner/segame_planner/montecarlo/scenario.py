@@ -2,7 +2,7 @@
 
 Where Table I is silent (docs/model.md, "Monte Carlo"): 6-9 buildings, each a convex polygon of
 4-7 vertices on a circle of radius 6-14 m, 3 m apart and 15 m from start and goal; start (5, 5),
-goal (145, 145); v_max 2.5 m/s, horizon 120 s, N = 80; half-sweep 30-75 deg.
+goal (145, 145); v_max 2.5 m/s, horizon 120 s, N = 80; half-sweep 30-75 deg; p0 = 0.05, sigma = 0.001.
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ class ScenarioRanges:
     buildings_min: int = 6
     buildings_max: int = 9
     peak_detection: float = 0.05
+    sigma: float = 0.001  # the bias detects everywhere; larger values bury placement effects under a floor
     steps: int = 80
     horizon: float = 120.0  # [s]
     max_speed: float = 2.5  # [m/s]
@@ -83,7 +84,7 @@ def scenario_dict(seed: int, ranges: ScenarioRanges = ScenarioRanges()) -> dict:
         "map": {"x_min": 0.0, "x_max": L, "y_min": 0.0, "y_max": L},
         "attacker": {"start": start.tolist(), "goal": goal.tolist(), "max_speed": ranges.max_speed,
                      "horizon": ranges.horizon, "steps": ranges.steps, "clearance": 1.0},
-        "model": {"peak_detection": ranges.peak_detection},
+        "model": {"peak_detection": ranges.peak_detection, "sigma": ranges.sigma},
         "sensor_types": {"directional": {"range": float(rng_r), "fov_deg": float(fov)},
                          "omni": {"range": float(rng_r)}},
         "buildings": [{"id": b.id, "vertices": b.vertices.tolist()} for b in buildings],

@@ -1,0 +1,84 @@
+"""`segame montecarlo run | summary`."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from dataclasses import fields, replace
+from pathlib import Path
+
+from .runner import StudyConfig, StudyFileError, read_records, run_study
+from .scenario import ScenarioRanges
+
+
+def add_montecarlo_parser(sub) -> None:
+    mc = sub.add_parser("montecarlo", help="the paper's Monte Carlo study (Table II, Fig. 5)")
+    mcs = mc.add_subparsers(dest="mc_command", required=True)
+    run = mcs.add_parser("run", help="run (or resume) trials; finished trials are skipped")
+    run.add_argument("--trials", type=int, default=500)
+    run.add_argument("--out", required=True, help="CSV file, appended as trials finish")
+    run.add_argument("--first-seed", type=int, default=0)
+    run.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local processes (default: all cores)")
+    run.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (instead of --workers)")
+    run.add_argument("--max-rounds", type=int, default=StudyConfig.max_rounds)
+    run.add_argument("--max-reinitializations", type=int, default=StudyConfig.max_reinitializations)
+    defaults = ScenarioRanges()
+    for f in fields(ScenarioRanges):
+        run.add_argument("--" + f.name.replace("_", "-"), type=type(getattr(defaults, f.name)),
+                         default=getattr(defaults, f.name))
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(func=cmd_run)
+    summ = mcs.add_parser("summary", help="print Table II and write the figures")
+    summ.add_argument("file")
+    summ.add_argument("--figures", help="directory for the boxplot and baseline figures")
+    summ.set_defaults(func=cmd_summary)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from ..site import SiteError
+
+    ranges = replace(ScenarioRanges(), **{f.name: getattr(args, f.name) for f in fields(ScenarioRanges)})
+    config = StudyConfig(ranges=ranges, max_rounds=args.max_rounds, max_reinitializations=args.max_reinitializations)
+    if args.workers < 1:
+        raise SiteError("--workers", f"must be >= 1, got {args.workers}")
+    bar = None
+    if not args.quiet:
+        from tqdm import tqdm
+
+        bar = tqdm(total=args.trials, unit="trial", file=sys.stderr, dynamic_ncols=True)
+
+    def progress(record: dict, done: int, todo: int) -> None:
+        if bar is not None:
+            if bar.n == 0 and todo < args.trials:
+                bar.update(args.trials - todo)
+            bar.update(1)
+            bar.set_postfix(status=record["status"], seed=record["seed"])
+
+    t0 = time.perf_counter()
+    try:
+        ran = run_study(Path(args.out), args.trials, config, args.first_seed, args.workers, args.scheduler,
+                        progress)
+    except (StudyFileError, ValueError) as exc:
+        raise SiteError("montecarlo", str(exc)) from None
+    finally:
+        if bar is not None:
+            bar.close()
+    print(f"segame: {ran} trials run in {time.perf_counter() - t0:.1f} s; results in {args.out}")
+    return 0
+
+
+def cmd_summary(args: argparse.Namespace) -> int:
+    from ..site import SiteError
+    from .summary import summary_lines, write_figures
+
+    path = Path(args.file)
+    if not path.exists():
+        raise SiteError("montecarlo summary", f"{path} does not exist; run `segame montecarlo run --out {path}` first")
+    records = read_records(path)
+    print("\n".join(summary_lines(records)))
+    if args.figures and records:
+        for p in write_figures(records, Path(args.figures)):
+            print(f"wrote {p}")
+    return 0

@@ -1,0 +1,192 @@
+"""Monte Carlo trials: one pure function per trial, local-process or Dask executors, resumable CSV output."""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import math
+import os
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..bilevel import CONVERGED, GameSolver, SolverOptions
+from ..model import cumulative_hazard, detection_probability
+from .baselines import evenly_spaced_placement, greedy_coverage_placement
+from .scenario import ScenarioRanges, scenario
+
+# Columns of the output file, in order (docs/montecarlo.md describes each).
+COLUMNS = (
+    "seed", "status", "converged", "limit_cycles", "reinitializations", "rounds", "sensors", "buildings",
+    "pd_attacker_init", "pd_defender_init", "pd_attacker_lne", "pd_defender_lne",
+    "pd_global_vs_d0", "pd_global_vs_dstar", "pd_global_vs_greedy", "pd_global_vs_even",
+    "defender_gain", "exploitability", "attacker_residual", "defender_residual", "wall_seconds",
+)
+TIMING_COLUMNS = ("wall_seconds",)
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    ranges: ScenarioRanges = field(default_factory=ScenarioRanges)
+    max_rounds: int = 15  # K_max per start
+    max_reinitializations: int = 2  # R_max
+    tolerance: float = 1e-4
+    initializer: str = "grid"
+
+    def options(self, seed: int) -> SolverOptions:
+        return SolverOptions(seed=seed, max_rounds=self.max_rounds, max_reinitializations=self.max_reinitializations,
+                             tolerance=self.tolerance, initializer=self.initializer, exploitability=True)
+
+    def fingerprint(self) -> str:
+        return hashlib.sha256(json.dumps(asdict(self), sort_keys=True).encode()).hexdigest()[:16]
+
+
+def run_trial(seed: int, config: StudyConfig) -> dict:
+    """One trial, deterministic in (seed, config): the same record on any executor, timing aside."""
+    t0 = time.perf_counter()
+    site = scenario(seed, config.ranges)
+    solver = GameSolver(site, config.options(seed))
+    sol = solver.solve()
+    d0 = sol.initial_positions  # the random placement the first start began from
+
+    def global_pd(positions: np.ndarray) -> float:
+        g = solver.global_attacker(positions)
+        return detection_probability(g.hazard) if g.success else math.nan
+
+    first, last = sol.history[0], sol.history[-1]
+    pd_d0 = global_pd(d0)
+    pd_star = sol.global_detection_probability if sol.global_detection_probability is not None else math.nan
+    record = {
+        "seed": seed, "status": sol.status, "converged": int(sol.status == CONVERGED),
+        "limit_cycles": sol.limit_cycles,
+        "reinitializations": sol.reinitializations, "rounds": sol.rounds, "sensors": len(site.sensors),
+        "buildings": len(site.buildings),
+        "pd_attacker_init": detection_probability(first.attacker_value),
+        "pd_defender_init": detection_probability(cumulative_hazard(sol.initial_path, d0, site)),
+        "pd_attacker_lne": detection_probability(last.attacker_value),
+        "pd_defender_lne": sol.detection_probability,
+        "pd_global_vs_d0": pd_d0, "pd_global_vs_dstar": pd_star,
+        "pd_global_vs_greedy": global_pd(greedy_coverage_placement(site)),
+        "pd_global_vs_even": global_pd(evenly_spaced_placement(site)),
+        "defender_gain": pd_star / pd_d0 if pd_d0 > 0 else math.nan,
+        "exploitability": sol.exploitability if sol.exploitability is not None else math.nan,
+        "attacker_residual": sol.attacker_residual, "defender_residual": sol.defender_residual,
+        "wall_seconds": time.perf_counter() - t0,
+    }
+    return record
+
+
+class StudyFileError(ValueError):
+    """The output file belongs to another configuration, or cannot be used."""
+
+
+def meta_path(out: Path) -> Path:
+    return out.with_name(out.name + ".meta.json")
+
+
+def open_study(out: Path, config: StudyConfig) -> set[int]:
+    """Check (or create) the output's configuration sidecar; return the seeds already finished."""
+    meta = meta_path(out)
+    fp = config.fingerprint()
+    if meta.exists():
+        stored = json.loads(meta.read_text())
+        if stored.get("fingerprint") != fp:
+            raise StudyFileError(f"{out} was written by a different configuration (fingerprint "
+                                 f"{stored.get('fingerprint')} vs {fp}); pass another --out or the same options")
+    elif out.exists() and out.stat().st_size > 0:
+        raise StudyFileError(f"{out} exists without {meta.name}; it is not a segame study, refusing to overwrite it")
+    else:
+        meta.write_text(json.dumps({"fingerprint": fp, "config": asdict(config), "columns": COLUMNS}, indent=1))
+    return {r["seed"] for r in read_records(out)} if out.exists() else set()
+
+
+def read_records(out: Path) -> list[dict]:
+    """Every complete record of a study file (a line cut short by a crash is ignored)."""
+    if not out.exists():
+        return []
+    records = []
+    with open(out, newline="") as f:
+        for row in csv.DictReader(f):
+            if any(row.get(c) in (None, "") for c in COLUMNS):
+                continue
+            try:
+                records.append({c: _parse(c, row[c]) for c in COLUMNS})
+            except ValueError:
+                continue
+    return records
+
+
+def _parse(column: str, text: str):
+    if column == "status":
+        return text
+    value = float(text)
+    return int(value) if column in ("seed", "converged", "limit_cycles", "reinitializations", "rounds", "sensors",
+                                    "buildings") else value
+
+
+def append_record(out: Path, record: dict) -> None:
+    """Append one record and flush it to disk (a crash loses at most the trial in flight)."""
+    new = not out.exists() or out.stat().st_size == 0
+    with open(out, "a", newline="") as f:
+        if not new:
+            f.seek(0, os.SEEK_END)
+        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        if new:
+            w.writeheader()
+        w.writerow({c: (repr(record[c]) if isinstance(record[c], float) else record[c]) for c in COLUMNS})
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def local_executor(seeds: Iterable[int], config: StudyConfig, workers: int) -> Iterable[dict]:
+    """Trials in `workers` local processes, yielded as they finish."""
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    seeds = list(seeds)
+    if workers <= 1:
+        for s in seeds:
+            yield run_trial(s, config)
+        return
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = [pool.submit(run_trial, s, config) for s in seeds]
+        for f in as_completed(futures):
+            yield f.result()
+
+
+def dask_executor(seeds: Iterable[int], config: StudyConfig, address: str, connect_timeout: float = 10.0):
+    """Trials on a Dask distributed cluster at `address`, yielded as they finish."""
+    from distributed import Client, as_completed
+
+    try:
+        client = Client(address, timeout=f"{connect_timeout}s")
+    except (OSError, TimeoutError) as exc:
+        raise StudyFileError(f"cannot reach the Dask scheduler at {address}: {exc}; start it with "
+                             "`dask scheduler` or check --scheduler") from None
+    try:
+        futures = [client.submit(run_trial, s, config, pure=False, key=f"segame-trial-{s}") for s in seeds]
+        for f in as_completed(futures):
+            yield f.result()
+    finally:
+        client.close()
+
+
+def run_study(out: Path, trials: int, config: StudyConfig, first_seed: int = 0, workers: int = 1,
+              scheduler: str | None = None, progress: Callable[[dict, int, int], None] | None = None) -> int:
+    """Run the missing trials of seeds first_seed .. first_seed + trials - 1; returns how many ran."""
+    if trials <= 0:
+        raise StudyFileError(f"--trials must be > 0, got {trials}")
+    config.ranges.validate()
+    done = open_study(out, config)
+    todo = [s for s in range(first_seed, first_seed + trials) if s not in done]
+    stream = dask_executor(todo, config, scheduler) if scheduler else local_executor(todo, config, workers)
+    finished = 0
+    for record in stream:
+        append_record(out, record)
+        finished += 1
+        if progress:
+            progress(record, finished, len(todo))
+    return finished

@@ -1,0 +1,42 @@
+#!/usr/bin/env python3
+"""Monte Carlo benchmark (issue 4): runs the study and prints wall time, trials/min, convergence, Table II.
+
+  scripts/bench_montecarlo.py [--trials 500] [--workers 2] [--out out/bench_montecarlo.csv]
+
+Resumes an interrupted run of the same configuration (the reported wall time is then that of the
+last invocation only); delete the CSV and its .meta.json for a fresh measurement.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from pathlib import Path
+
+from segame_planner.montecarlo.runner import StudyConfig, read_records, run_study
+from segame_planner.montecarlo.summary import summary_lines, write_figures
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--trials", type=int, default=500)
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--out", default="out/bench_montecarlo.csv")
+    args = ap.parse_args()
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    ran = run_study(out, args.trials, StudyConfig(), workers=args.workers)
+    wall = time.perf_counter() - t0
+    records = read_records(out)
+    print(f"trials run now       {ran} (file holds {len(records)}) with {args.workers} workers")
+    print(f"wall time            {wall:.1f} s = {wall / 60:.1f} min")
+    print(f"trials per minute    {60 * ran / wall:.1f}")
+    print("\n".join(summary_lines(records)))
+    for p in write_figures(records, out.parent):
+        print(f"wrote {p}")
+
+
+if __name__ == "__main__":
+    main()

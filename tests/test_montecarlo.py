@@ -1,0 +1,91 @@
+"""Monte Carlo study: same records on Dask and local processes, crash-safe resume, clear errors."""
+
+import math
+import signal
+import subprocess
+import time
+from dataclasses import replace
+
+import pytest
+from harness import executable
+from segame_planner.montecarlo.runner import TIMING_COLUMNS, StudyConfig, read_records, run_study
+from segame_planner.montecarlo.scenario import ScenarioRanges, scenario_dict
+
+# Small trials so the test is about the machinery, not the solver: few steps, few rounds.
+FAST = StudyConfig(ranges=replace(ScenarioRanges(), steps=40, sensors_max=6), max_rounds=6,
+                   max_reinitializations=1)
+FAST_ARGS = ["--steps", "40", "--sensors-max", "6", "--max-rounds", "6", "--max-reinitializations", "1"]
+
+
+def _strip(records):
+    """Records without timing, NaN as None so that equal records compare equal."""
+    def clean(v):
+        return None if isinstance(v, float) and math.isnan(v) else v
+    return sorted(({k: clean(v) for k, v in r.items() if k not in TIMING_COLUMNS} for r in records),
+                  key=lambda r: r["seed"])
+
+
+def test_same_seed_same_scenario():
+    assert scenario_dict(11) == scenario_dict(11)
+    assert scenario_dict(11) != scenario_dict(12)
+
+
+def test_dask_cluster_and_local_processes_give_identical_records(tmp_path):
+    from distributed import LocalCluster
+
+    local = tmp_path / "local.csv"
+    assert run_study(local, 6, FAST, workers=2) == 6
+    with LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None,
+                      processes=True) as cluster:
+        remote = tmp_path / "dask.csv"
+        assert run_study(remote, 6, FAST, scheduler=cluster.scheduler_address) == 6
+    a, b = _strip(read_records(local)), _strip(read_records(remote))
+    assert [r["seed"] for r in a] == list(range(6))
+    assert a == b
+    assert all(r["pd_global_vs_dstar"] is not None for r in a)  # the global attacker found valid paths
+
+
+def test_killed_run_resumes_with_each_trial_once(tmp_path):
+    out = tmp_path / "study.csv"
+    segame = str(executable("segame_planner", "segame"))
+    argv = [segame, "montecarlo", "run", "--trials", "6", "--out", str(out), "--workers", "1", "--quiet", *FAST_ARGS]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.monotonic() + 300
+    while len(read_records(out)) < 2:
+        assert proc.poll() is None, proc.stderr.read().decode()
+        assert time.monotonic() < deadline
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    partial = len(read_records(out))
+    assert 2 <= partial < 6
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert f"{6 - partial} trials run" in done.stdout
+    seeds = [r["seed"] for r in read_records(out)]
+    assert sorted(seeds) == list(range(6))
+
+    # a different configuration never writes into this file
+    before = out.read_bytes()
+    other = subprocess.run([*argv[:-len(FAST_ARGS)], "--steps", "41"], capture_output=True, text=True, timeout=120)
+    assert other.returncode == 2 and "different configuration" in other.stderr
+    assert "Traceback" not in other.stderr and out.read_bytes() == before
+
+    summary = subprocess.run([segame, "montecarlo", "summary", str(out), "--figures", str(tmp_path / "fig")],
+                             capture_output=True, text=True, timeout=120)
+    assert summary.returncode == 0, summary.stderr
+    assert "Table II" in summary.stdout and "6 trials" in summary.stdout
+    assert (tmp_path / "fig" / "montecarlo_boxplot.png").stat().st_size > 5000
+
+
+@pytest.mark.parametrize("args,words", [
+    (["--trials", "0"], "--trials must be > 0"),
+    (["--trials", "3", "--range-min", "20"], "--range-min 20.0 is larger than --range-max"),
+    (["--trials", "3", "--scheduler", "tcp://127.0.0.1:9"], "cannot reach the Dask scheduler"),
+])
+def test_bad_study_arguments_are_one_line_errors(tmp_path, args, words):
+    proc = subprocess.run([str(executable("segame_planner", "segame")), "montecarlo", "run", "--out",
+                           str(tmp_path / "x.csv"), "--quiet", *args], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert words in proc.stderr and "Traceback" not in proc.stderr
+    assert proc.stderr.strip().count("\n") == 0
