@@ -28,6 +28,9 @@ class SiteError(ValueError):
         self.field = field_path
         self.problem = problem
 
+    def __reduce__(self):  # picklable, so it crosses process and Dask boundaries intact
+        return (SiteError, (self.field, self.problem))
+
 
 @dataclass(frozen=True)
 class ModelParams:

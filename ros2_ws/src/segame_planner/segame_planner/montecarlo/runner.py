@@ -46,8 +46,21 @@ class StudyConfig:
 
 
 def run_trial(seed: int, config: StudyConfig) -> dict:
-    """One trial, deterministic in (seed, config): the same record on any executor, timing aside."""
+    """One trial, deterministic in (seed, config): the same record on any executor, timing aside.
+
+    A trial that raises is recorded with status "error" (and NaN figures) instead of ending the study.
+    """
     t0 = time.perf_counter()
+    try:
+        return _trial(seed, config, t0)
+    except Exception as exc:  # noqa: BLE001 - one bad trial must not lose the others
+        record = {c: math.nan for c in COLUMNS}
+        record.update(seed=seed, status=f"error: {type(exc).__name__}", converged=0, limit_cycles=0,
+                      reinitializations=0, rounds=0, sensors=0, buildings=0, wall_seconds=time.perf_counter() - t0)
+        return record
+
+
+def _trial(seed: int, config: StudyConfig, t0: float) -> dict:
     site = scenario(seed, config.ranges)
     solver = GameSolver(site, config.options(seed))
     sol = solver.solve()

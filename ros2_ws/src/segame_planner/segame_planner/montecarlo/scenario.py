@@ -59,11 +59,15 @@ def scenario_dict(seed: int, ranges: ScenarioRanges = ScenarioRanges()) -> dict:
             continue
         n = int(rng.integers(4, 8))
         ang = np.sort(rng.uniform(0.0, 2 * math.pi, n))
-        if np.min(np.diff(np.concatenate([ang, [ang[0] + 2 * math.pi]]))) < 0.3:
+        gaps = np.diff(np.concatenate([ang, [ang[0] + 2 * math.pi]]))
+        if np.min(gaps) < 0.3 or np.max(gaps) > 2.5:  # no slivers; the centre stays well inside
             continue
         verts = c + r * np.stack([np.cos(ang), np.sin(ang)], axis=1)
         b = building_from_vertices(f"b{len(buildings)}", verts, "generated")
-        grown = building_from_vertices("grown", c + (r + 3.0) * np.stack([np.cos(ang), np.sin(ang)], axis=1), "g")
+        centroid = verts.mean(axis=0)
+        spread = verts - centroid
+        grown_verts = centroid + spread * (1.0 + 3.0 / np.linalg.norm(spread, axis=1, keepdims=True))
+        grown = building_from_vertices("grown", grown_verts, "generated")  # contains b, >= 3 m larger
         if any(polygons_overlap(grown, o) for o in buildings):
             continue
         buildings.append(b)

@@ -1,0 +1,133 @@
+"""Per-camera calibration: counts per degree, speed of each level, overshoot after Stop, command latency.
+
+Saved as JSON per camera (`save` / `load`). `calibrate` measures them on a live camera through the
+PanCamera interface: it pans to both hard limits at the fastest level to get counts per degree
+(the pan range is the spec's 355 deg), then for each level pans for `run_seconds`, fits the
+steady speed, stops, and measures how far the axis coasts.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .camera import PanCamera
+
+PAN_RANGE_DEG = 355.0
+
+
+@dataclass
+class Calibration:
+    camera_id: str
+    counts_per_degree: float  # native units per degree (Reolink counts; ONVIF generic-space x)
+    levels: list[int]  # speed levels measured
+    speeds: list[float]  # [deg/s] per level
+    overshoot: list[float]  # [deg] coast after Stop per level
+    latency: float  # command to motion [s]
+    zero_offset: float = 0.0  # native position of pan 0 deg (ONVIF generic space: -1)
+    pan_range: float = PAN_RANGE_DEG  # [deg]
+
+    def degrees(self, native: float) -> float:
+        return (native - self.zero_offset) / self.counts_per_degree
+
+    def coast_time(self, i: int) -> float:
+        """Seconds of travel after a Stop at level index i [s]."""
+        return self.overshoot[i] / self.speeds[i] if self.speeds[i] > 0 else 0.0
+
+    def validate(self) -> None:
+        if not (len(self.levels) == len(self.speeds) == len(self.overshoot) and self.levels):
+            raise ValueError("calibration: levels, speeds and overshoot must be non-empty lists of one length")
+        values = [self.counts_per_degree, self.latency, *self.speeds, *self.overshoot]
+        if not all(math.isfinite(v) for v in values) or self.counts_per_degree == 0 or min(self.speeds) <= 0:
+            raise ValueError("calibration: counts_per_degree and speeds must be finite and > 0; recalibrate")
+
+
+def save(cal: Calibration, path: str | Path) -> None:
+    cal.validate()
+    Path(path).write_text(json.dumps(asdict(cal), indent=1) + "\n")
+
+
+def load(path: str | Path) -> Calibration:
+    try:
+        data = json.loads(Path(path).read_text())
+        cal = Calibration(**data)
+    except (OSError, ValueError, TypeError) as exc:
+        raise ValueError(f"calibration file {path}: {exc}") from None
+    cal.validate()
+    return cal
+
+
+def reolink_default(camera_id: str, counts_per_degree: float = 20.0) -> Calibration:
+    """RLC-823A figures (levels 1-5 at zoom 0) for a camera not yet calibrated; overshoot = 1.09 s of travel."""
+    speeds = [1.5, 2.9, 4.6, 6.1, 7.8]
+    return Calibration(camera_id, counts_per_degree, [1, 2, 3, 4, 5], speeds, [1.09 * v for v in speeds], 0.05)
+
+
+def _wait_still(camera: PanCamera, poll: float, still_for: float, timeout: float,
+                sleep: Callable[[float], None]) -> float:
+    """Poll until the position has not changed for `still_for` seconds; return it."""
+    last = camera.position()
+    still_since = time.monotonic()
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        sleep(poll)
+        p = camera.position()
+        if abs(p - last) > 1e-9:
+            last, still_since = p, time.monotonic()
+        elif time.monotonic() - still_since >= still_for:
+            return p
+    return last
+
+
+def calibrate(camera: PanCamera, camera_id: str, levels: list[int] | None = None, run_seconds: float = 3.0,
+              poll: float = 0.05, fast_level: int | None = None, sleep: Callable[[float], None] = time.sleep,
+              log: Callable[[str], None] = print) -> Calibration:
+    """Measure a Calibration on a connected camera (moves it across its whole range)."""
+    levels = levels or list(camera.levels[:5])
+    fast = fast_level or max(camera.levels)
+    log(f"calibrate {camera_id}: finding the pan limits at level {fast}")
+    camera.move(-1, fast)
+    low = _wait_still(camera, poll, 0.5, 60.0, sleep)
+    camera.move(+1, fast)
+    high = _wait_still(camera, poll, 0.5, 60.0, sleep)
+    camera.stop()
+    counts_per_degree = (high - low) / PAN_RANGE_DEG
+    log(f"  limits {low:.3f} .. {high:.3f} native units: {counts_per_degree:.5f} per degree")
+    speeds, overshoots, latencies = [], [], []
+    direction = -1  # we start at the high limit
+    for level in levels:
+        start = camera.position()
+        t0 = time.monotonic()
+        camera.move(direction, level)
+        samples = []
+        while time.monotonic() - t0 < run_seconds:
+            sleep(poll)
+            samples.append((time.monotonic() - t0, camera.position()))
+        stop_sent = time.monotonic() - t0
+        at_stop = camera.position()
+        camera.stop()
+        settled = _wait_still(camera, poll, 0.5, 20.0, sleep)
+        t = np.array([s[0] for s in samples])
+        p = np.array([s[1] for s in samples]) / counts_per_degree
+        moved = np.flatnonzero(np.abs(p - start / counts_per_degree) > 0.05)
+        latency = float(t[moved[0]]) if len(moved) else 0.0
+        steady = t > max(latency, 0.0) + 0.3 * (run_seconds - latency)
+        speed = abs(float(np.polyfit(t[steady], p[steady], 1)[0])) if steady.sum() >= 3 else float("nan")
+        # coast after the Stop takes effect: the travel during the command latency is not overshoot
+        overshoot = max(0.0, abs(settled - at_stop) / abs(counts_per_degree) - speed * latency)
+        speeds.append(speed)
+        overshoots.append(overshoot)
+        latencies.append(latency)
+        log(f"  level {level}: {speed:.2f} deg/s, overshoot {overshoot:.2f} deg, first motion after {latency:.3f} s"
+            f" (stop sent at {stop_sent:.2f} s)")
+        direction = -direction
+    cal = Calibration(camera_id, counts_per_degree, list(levels), speeds, overshoots,
+                      float(np.median(latencies)), zero_offset=low)
+    cal.validate()
+    return cal

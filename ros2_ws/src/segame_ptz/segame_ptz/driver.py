@@ -1,0 +1,218 @@
+"""The PTZ driver's logic without ROS: link state machine with backoff, frames, schedule tracking.
+
+`PtzDriver.tick(now)` is called at the control rate with wall-clock time (UTC seconds, the
+clock the plan's epoch is in). It (re)connects when due, reads the pan, converts it to the map
+frame, lets the tracker pick a command and sends it. Any camera error drops the link and
+schedules a retry with exponential backoff (jittered, capped); a rejected password or a login
+lockout waits much longer, so a wrong password never becomes a login storm. The schedule is
+absolute in time, so after a reconnect the camera is simply driven back onto it (re-phased).
+"""
+
+from __future__ import annotations
+
+import math
+import random
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from segame_planner.model import pan_angle, pan_rate
+
+from .calibration import Calibration
+from .camera import AuthError, CameraError, PanCamera, RateLimited
+from .tracking import STOP, PanTracker
+
+LINK_UP, LINK_CONNECTING, LINK_DOWN, LINK_AUTH_FAILED = 0, 1, 2, 3
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """psi(t) = psi0 + (2 half_sweep / pi) asin(sin(2 pi (t - epoch) / period)), map frame [rad]."""
+
+    psi0: float
+    half_sweep: float
+    period: float
+    epoch: float  # [s, UTC]
+    plan_id: str = ""
+
+    def angle(self, t):
+        return pan_angle(np.asarray(t) - self.epoch, self.psi0, self.half_sweep, self.period)
+
+    def rate(self, t):
+        return pan_rate(np.asarray(t) - self.epoch, self.half_sweep, self.period)
+
+
+@dataclass(frozen=True)
+class MountFrame:
+    """How camera degrees map to the map frame: psi = home_heading + sign * radians(pan_deg)."""
+
+    home_heading: float  # map heading of camera pan 0 [rad]
+    clockwise: bool = True  # camera pan degrees grow clockwise (Reolink "Right")
+
+    @property
+    def sign(self) -> float:
+        return -1.0 if self.clockwise else 1.0
+
+    def to_map(self, pan_deg: float) -> float:
+        return wrap(self.home_heading + self.sign * math.radians(pan_deg))
+
+    def to_camera(self, psi, centre_deg: float):
+        """Camera degrees of map angles, choosing the 360 deg branch nearest `centre_deg`."""
+        deg = np.degrees(self.sign * (np.asarray(psi) - self.home_heading))
+        return deg + 360.0 * np.round((centre_deg - deg) / 360.0)
+
+
+def wrap(a: float) -> float:
+    """Angle wrapped to [-pi, pi)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@dataclass
+class DriverState:
+    link: int = LINK_CONNECTING
+    detail: str = "starting"
+    commanded: float = 0.0  # schedule angle now, map frame [rad]
+    commanded_rate: float = 0.0  # [rad/s]
+    measured: float = 0.0  # [rad], valid only if measured_valid
+    measured_valid: bool = False
+    error: float = 0.0  # measured - commanded, wrapped [rad]
+    plan_id: str = ""
+    reachable: bool = True  # the sweep fits inside the camera's pan range
+
+
+class Backoff:
+    """Exponential backoff with jitter: base, 2 base, 4 base ... up to cap [s]."""
+
+    def __init__(self, base: float = 0.5, cap: float = 30.0, rng: random.Random | None = None) -> None:
+        self.base, self.cap = base, cap
+        self.failures = 0
+        self._rng = rng or random.Random()
+
+    def next_delay(self, floor: float = 0.0) -> float:
+        self.failures += 1
+        delay = min(self.cap, self.base * 2 ** (self.failures - 1))
+        return max(floor, delay * (0.8 + 0.4 * self._rng.random()))
+
+    def reset(self) -> None:
+        self.failures = 0
+
+
+class PtzDriver:
+    def __init__(self, camera_factory: Callable[[], PanCamera], calibration: Calibration, frame: MountFrame,
+                 log: Callable[[str, str], None], backoff: Backoff | None = None,
+                 auth_retry: float = 60.0) -> None:
+        self._factory = camera_factory
+        self.cal = calibration
+        self.frame = frame
+        self._log = log  # (level, message)
+        self.backoff = backoff or Backoff()
+        self.auth_retry = auth_retry  # [s] wait after a rejected password or a lockout
+        self.tracker = PanTracker(calibration)
+        self.schedule: Schedule | None = None
+        self._camera: PanCamera | None = None
+        self._retry_at = 0.0
+        self._lock = threading.Lock()
+        self._state = DriverState()
+        self.connects = 0
+        self._last_sent: tuple[int, int] | None = None
+
+    # ------------------------------------------------------------ inputs
+    def set_schedule(self, schedule: Schedule) -> None:
+        with self._lock:
+            self.schedule = schedule
+            self._state.plan_id = schedule.plan_id
+            lo = self.frame.to_camera(schedule.psi0, self.cal.pan_range / 2) - math.degrees(abs(schedule.half_sweep))
+            hi = lo + 2 * math.degrees(abs(schedule.half_sweep))
+            self._state.reachable = bool(lo >= 0.0 and hi <= self.cal.pan_range)
+        if not self._state.reachable:
+            self._log("error", f"schedule sweeps camera pan {lo:.1f}..{hi:.1f} deg, outside 0..{self.cal.pan_range}"
+                               " deg; rotate the camera's home_heading or the plan's psi0")
+
+    def state(self) -> DriverState:
+        with self._lock:
+            return DriverState(**vars(self._state))
+
+    # ------------------------------------------------------------ control
+    def _set_link(self, link: int, detail: str) -> None:
+        with self._lock:
+            changed = self._state.link != link
+            self._state.link, self._state.detail = link, detail
+            if link != LINK_UP:
+                self._state.measured_valid = False
+        if changed:
+            level = "info" if link == LINK_UP else ("error" if link == LINK_AUTH_FAILED else "warn")
+            self._log(level, f"link {['up', 'connecting', 'down', 'auth failed'][link]}: {detail}")
+
+    def _drop(self, now: float, exc: Exception) -> None:
+        if self._camera is not None:
+            try:
+                self._camera.close()
+            except Exception:  # noqa: BLE001 - closing a broken link must not raise
+                pass
+        self._camera = None
+        self.tracker.reset()
+        self._last_sent = None
+        floor = self.auth_retry if isinstance(exc, AuthError | RateLimited) else 0.0
+        delay = self.backoff.next_delay(floor)
+        self._retry_at = now + delay
+        link = LINK_AUTH_FAILED if isinstance(exc, AuthError | RateLimited) else LINK_DOWN
+        self._set_link(link, f"{exc}; retrying in {delay:.1f} s")
+
+    def tick(self, now: float) -> None:
+        """One control step at wall time `now` [s, UTC]."""
+        sched = self.schedule
+        if sched is not None:
+            with self._lock:
+                self._state.commanded = wrap(float(sched.angle(now)))
+                self._state.commanded_rate = float(sched.rate(now))
+        if self._camera is None:
+            if now < self._retry_at:
+                return
+            self._set_link(LINK_CONNECTING, "connecting")
+            try:
+                cam = self._factory()
+                cam.connect()
+            except CameraError as exc:
+                self._drop(now, exc)
+                return
+            self._camera = cam
+            self.connects += 1
+            self.backoff.reset()
+            self._set_link(LINK_UP, "connected; re-phasing onto the schedule" if self.connects > 1 else "connected")
+        try:
+            pan_deg = self.cal.degrees(self._camera.position())
+            if not math.isfinite(pan_deg):
+                raise CameraError("camera reported a non-finite pan position")
+            measured = self.frame.to_map(pan_deg)
+            with self._lock:
+                self._state.measured, self._state.measured_valid = measured, True
+                if sched is not None:
+                    self._state.error = wrap(measured - self._state.commanded)
+            if sched is None:
+                command = STOP
+            else:
+                centre = float(self.frame.to_camera(sched.psi0, self.cal.pan_range / 2))
+
+                def target(t: np.ndarray) -> np.ndarray:
+                    return np.clip(self.frame.to_camera(sched.angle(t), centre), 0.0, self.cal.pan_range)
+
+                command = self.tracker.choose(now, pan_deg, target)
+            if command != self._last_sent:
+                if command == STOP:
+                    self._camera.stop()
+                else:
+                    self._camera.move(command[0], self.cal.levels[command[1]])
+                self.tracker.sent(now, command)
+                self._last_sent = command
+        except CameraError as exc:
+            self._drop(now, exc)
+
+    def close(self) -> None:
+        if self._camera is not None:
+            try:
+                self._camera.stop()
+            except CameraError:
+                pass
+            self._camera.close()
+            self._camera = None

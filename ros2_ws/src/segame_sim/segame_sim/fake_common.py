@@ -1,0 +1,44 @@
+"""Pieces both fake cameras share: credentials file, command line, HTTP(S) serving."""
+
+from __future__ import annotations
+
+import argparse
+import ssl
+from http.server import ThreadingHTTPServer
+from pathlib import Path
+
+import yaml
+
+
+def load_credentials(path: str) -> tuple[str, str]:
+    data = yaml.safe_load(Path(path).read_text())
+    return str(data["username"]), str(data["password"])
+
+
+def build_parser(prog: str) -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog=prog, description=f"{prog}: a fake PTZ camera on 127.0.0.1")
+    ap.add_argument("--port", type=int, default=0, help="0 = any free port (printed)")
+    ap.add_argument("--credentials-file", required=True, help="YAML {username, password}")
+    ap.add_argument("--counts-per-degree", type=float, default=20.0)
+    ap.add_argument("--latency", type=float, default=0.05, help="command latency [s]")
+    ap.add_argument("--no-overshoot", action="store_true")
+    ap.add_argument("--start-pan", type=float, default=177.5, help="[deg]")
+    ap.add_argument("--tls-cert", help="PEM certificate: serve HTTPS (the real default)")
+    ap.add_argument("--tls-key")
+    return ap
+
+
+def serve(server: ThreadingHTTPServer, name: str, tls_cert: str | None, tls_key: str | None) -> None:
+    scheme = "http"
+    if tls_cert:
+        ctx = ssl.SSLContext(ssl.PROTOCOL_TLS_SERVER)
+        ctx.load_cert_chain(tls_cert, tls_key)
+        server.socket = ctx.wrap_socket(server.socket, server_side=True)
+        scheme = "https"
+    print(f"{name} listening on {scheme}://127.0.0.1:{server.server_address[1]}", flush=True)
+    try:
+        server.serve_forever(poll_interval=0.1)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.server_close()

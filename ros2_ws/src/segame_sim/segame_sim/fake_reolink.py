@@ -1,0 +1,212 @@
+"""`fake_reolink`: a Reolink camera's HTTP API on 127.0.0.1, with its pan axis and its quirks.
+
+POST /cgi-bin/api.cgi?cmd=X[&token=T] with a JSON array body, as the real firmware:
+Login (token with leaseTime), Logout, PtzCtrl (Left / Right / Stop / ToPos, speed 1-64),
+GetPtzCurPos (raw Ppos / Tpos counts). Errors are code 1 with error.rspCode: -6 please login
+first (unknown or expired token), -7 login failed, -4 param error, -9 not supported (ToPos to an
+unknown preset: there is no absolute pan), -5 max session, -105 frequent logins.
+
+Test hooks (not on a real camera): POST /__fault (faults.py) and GET /__stats (counters). Credentials come from a
+YAML file ({username, password}), never from argv.
+"""
+
+from __future__ import annotations
+
+import json
+import secrets
+import sys
+import threading
+import time
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from urllib.parse import parse_qs, urlparse
+
+from .fake_common import build_parser, load_credentials, serve
+from .faults import Faults
+from .pan_model import PanModel, PanModelConfig
+
+
+class CameraState:
+    """Sessions, login throttling, faults and the pan axis of one fake camera."""
+
+    def __init__(self, username: str, password: str, model: PanModel, lease: float, max_sessions: int,
+                 login_burst: int, login_window: float, login_cooldown: float) -> None:
+        self.username, self.password = username, password
+        self.model = model
+        self.lease, self.max_sessions = lease, max_sessions
+        self.login_burst, self.login_window, self.login_cooldown = login_burst, login_window, login_cooldown
+        self.lock = threading.Lock()
+        self.sessions: dict[str, float] = {}  # token -> expiry (monotonic)
+        self.login_times: list[float] = []
+        self.locked_until = 0.0
+        self.faults = Faults(on_reboot_start=self.model.reset, on_reboot_end=self._rebooted,
+                             on_expire=self._expire_all)
+        self.stats = {"logins": 0, "failed_logins": 0, "throttled_logins": 0, "logouts": 0, "commands": 0,
+                      "requests": 0}
+
+    def _rebooted(self) -> None:
+        with self.lock:
+            self.sessions.clear()
+        self.model.reset(self.model.config.start_pan)
+
+    def _expire_all(self) -> None:
+        with self.lock:
+            self.sessions.clear()
+
+    def login(self, user: str, password: str) -> tuple[int, dict]:
+        now = time.monotonic()
+        with self.lock:
+            self.login_times = [t for t in self.login_times if now - t < self.login_window]
+            if now < self.locked_until:
+                self.stats["throttled_logins"] += 1
+                return -105, {}
+            self.login_times.append(now)
+            if len(self.login_times) > self.login_burst:
+                self.locked_until = now + self.login_cooldown
+                self.stats["throttled_logins"] += 1
+                return -105, {}
+            if user != self.username or not secrets.compare_digest(password, self.password):
+                self.stats["failed_logins"] += 1
+                return -7, {}
+            self.sessions = {t: e for t, e in self.sessions.items() if e > now}
+            if len(self.sessions) >= self.max_sessions:
+                return -5, {}
+            token = secrets.token_hex(8)
+            self.sessions[token] = now + self.lease
+            self.stats["logins"] += 1
+            return 0, {"Token": {"leaseTime": int(self.lease), "name": token}}
+
+    def valid(self, token: str | None) -> bool:
+        with self.lock:
+            exp = self.sessions.get(token or "")
+            return exp is not None and exp > time.monotonic()
+
+    def logout(self, token: str | None) -> None:
+        with self.lock:
+            if self.sessions.pop(token or "", None) is not None:
+                self.stats["logouts"] += 1
+
+
+def _error(cmd: str, code: int, detail: str) -> dict:
+    return {"cmd": cmd, "code": 1, "error": {"detail": detail, "rspCode": code}}
+
+
+def make_handler(state: CameraState):
+    class Handler(BaseHTTPRequestHandler):
+        protocol_version = "HTTP/1.1"
+
+        def log_message(self, fmt: str, *args) -> None:  # quiet: no request lines (they carry tokens)
+            pass
+
+        def _send(self, status: int, body: object) -> None:
+            data = json.dumps(body).encode()
+            self.send_response(status)
+            self.send_header("Content-Type", "application/json")
+            self.send_header("Content-Length", str(len(data)))
+            self.end_headers()
+            self.wfile.write(data)
+
+        def _drop(self) -> None:
+            self.close_connection = True
+            try:
+                self.connection.shutdown(2)
+            except OSError:
+                pass
+
+        def do_GET(self) -> None:  # noqa: N802
+            if urlparse(self.path).path == "/__stats":
+                with state.lock:
+                    stats = dict(state.stats, sessions=len(state.sessions), reboots=state.faults.reboots)
+                stats["pan_deg"] = state.model.pan_degrees()
+                self._send(200, stats)
+            else:
+                self._send(404, {"error": "not found"})
+
+        def do_POST(self) -> None:  # noqa: N802
+            url = urlparse(self.path)
+            length = int(self.headers.get("Content-Length", "0") or 0)
+            raw = self.rfile.read(length) if length else b""
+            if url.path == "/__fault":
+                req = json.loads(raw or b"{}")
+                state.faults.set(req.get("mode", "none"), float(req.get("seconds", 0.0)), float(req.get("delay", 2.0)))
+                self._send(200, {"ok": True})
+                return
+            fault = state.faults.active()
+            with state.lock:
+                state.stats["requests"] += 1
+            if fault in ("drop", "reboot"):
+                self._drop()
+                return
+            if fault == "http500":
+                self._send(500, {"error": "internal"})
+                return
+            if fault == "slow":
+                time.sleep(state.faults.delay)
+            if url.path != "/cgi-bin/api.cgi":
+                self._send(404, {"error": "not found"})
+                return
+            query = parse_qs(url.query)
+            token = query.get("token", [None])[0]
+            try:
+                body = json.loads(raw)
+                assert isinstance(body, list)
+            except (ValueError, AssertionError):
+                self._send(200, [_error(query.get("cmd", ["?"])[0], -4, "param error")])
+                return
+            self._send(200, [self._one(item, token) for item in body])
+
+        def _one(self, item: dict, token: str | None) -> dict:
+            cmd = item.get("cmd", "")
+            param = item.get("param", {}) or {}
+            if cmd == "Login":
+                user = param.get("User", {})
+                code, value = state.login(str(user.get("userName", "")), str(user.get("password", "")))
+                if code:
+                    detail = {-7: "login failed", -5: "max session", -105: "login frequently"}[code]
+                    return _error(cmd, code, detail)
+                return {"cmd": cmd, "code": 0, "value": value}
+            if not state.valid(token):
+                return _error(cmd, -6, "please login first")
+            if cmd == "Logout":
+                state.logout(token)
+                return {"cmd": cmd, "code": 0, "value": {"rspCode": 200}}
+            if cmd == "GetPtzCurPos":
+                return {"cmd": cmd, "code": 0,
+                        "value": {"PtzCurPos": {"channel": 0, "Ppos": state.model.counts(), "Tpos": 0}}}
+            if cmd == "PtzCtrl":
+                op = param.get("op")
+                speed = param.get("speed", 32)
+                if not isinstance(speed, int) or not 1 <= speed <= 64:
+                    return _error(cmd, -4, "param error")
+                with state.lock:
+                    state.stats["commands"] += 1
+                if op in ("Left", "Right", "Stop"):
+                    state.model.command({"Left": -1, "Right": 1, "Stop": 0}[op], speed)
+                    return {"cmd": cmd, "code": 0, "value": {"rspCode": 200}}
+                if op == "ToPos":
+                    return _error(cmd, -9, "not support")  # presets only; none are set on this camera
+                return _error(cmd, -4, "param error")
+            return _error(cmd, -9, "not support")
+
+    return Handler
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = build_parser("fake_reolink")
+    ap.add_argument("--lease", type=float, default=3600.0, help="token lease [s]")
+    ap.add_argument("--max-sessions", type=int, default=5)
+    ap.add_argument("--login-burst", type=int, default=5, help="logins allowed per window before -105")
+    ap.add_argument("--login-window", type=float, default=60.0)
+    ap.add_argument("--login-cooldown", type=float, default=30.0)
+    args = ap.parse_args(argv if argv is not None else sys.argv[1:])
+    user, password = load_credentials(args.credentials_file)
+    model = PanModel(PanModelConfig(counts_per_degree=args.counts_per_degree, latency=args.latency,
+                                    overshoot=not args.no_overshoot, start_pan=args.start_pan))
+    state = CameraState(user, password, model, args.lease, args.max_sessions, args.login_burst, args.login_window,
+                        args.login_cooldown)
+    server = ThreadingHTTPServer(("127.0.0.1", args.port), make_handler(state))
+    server.daemon_threads = True
+    serve(server, "fake_reolink", args.tls_cert, args.tls_key)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,140 @@
+"""Kinematic pan axis of a PTZ camera, as the fake cameras simulate it (no ROS, no network).
+
+Camera-native units on purpose: degrees, clockwise from the camera's home (increasing with
+the "Right" command), raw counts for position read-back. What it models, from measurements
+on an RLC-823A:
+- speed tiers: level 1..64 -> deg/s (1.5, 2.9, 4.6, 6.1, 7.8 for 1-5 at zoom 0; linear beyond);
+- command latency: a command takes effect `latency` seconds after it arrives;
+- overshoot: after Stop (and before a reversal) the axis coasts on for about 1.09 s of travel
+  (1.6 deg at level 1 .. 8.5 deg at level 5);
+- hard limits [0, 355] deg, counts = round(deg * counts_per_degree).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+RLC823A_SPEEDS = (1.5, 2.9, 4.6, 6.1, 7.8)  # [deg/s] measured, levels 1-5
+
+
+def tier_speed(level: int) -> float:
+    """Pan speed [deg/s] of a speed level 1..64 (measured for 1-5, linear at 1.56 deg/s per level beyond)."""
+    level = max(1, min(64, int(level)))
+    return RLC823A_SPEEDS[level - 1] if level <= 5 else RLC823A_SPEEDS[-1] + 1.56 * (level - 5)
+
+
+@dataclass
+class PanModelConfig:
+    counts_per_degree: float = 20.0  # [counts/deg]; not documented by Reolink, calibrate it
+    latency: float = 0.05  # [s] command to motion
+    coast_time: float = 1.09  # [s] travel time after Stop at the current speed (overshoot = speed * coast)
+    overshoot: bool = True
+    pan_min: float = 0.0  # [deg]
+    pan_max: float = 355.0  # [deg]
+    start_pan: float = 177.5  # [deg]
+    fixed_level: int | None = None  # ignore requested speeds (ONVIF on Reolink): always this level
+    speed_factor: float = 1.0  # this unit's speeds relative to the RLC-823A table (units differ)
+
+
+@dataclass
+class _Command:
+    at: float  # when it takes effect [s, clock]
+    direction: int  # -1 Left, 0 Stop, +1 Right
+    level: int
+
+
+@dataclass
+class PanModel:
+    config: PanModelConfig = field(default_factory=PanModelConfig)
+    clock: Callable[[], float] = time.monotonic
+
+    def __post_init__(self) -> None:
+        self._lock = threading.Lock()
+        self._t = self.clock()
+        self._pan = self.config.start_pan
+        self._velocity = 0.0  # [deg/s], + = Right
+        self._coast_until = -1.0  # while coasting, velocity holds until then
+        self._after_coast: tuple[int, int] | None = None  # (direction, level) to start when coasting ends
+        self._queue: list[_Command] = []
+
+    # ------------------------------------------------------------ commands
+    def command(self, direction: int, level: int = 1) -> None:
+        """Left (-1), Stop (0) or Right (+1) at a speed level; effective after the latency."""
+        with self._lock:
+            self._advance(self.clock())
+            if self.config.fixed_level is not None:
+                level = self.config.fixed_level
+            self._queue.append(_Command(self._t + self.config.latency, int(direction), int(level)))
+
+    def reset(self, pan: float | None = None) -> None:
+        """Power cycle: motion stops, pending commands are lost, optionally a new position."""
+        with self._lock:
+            self._t = self.clock()
+            self._velocity, self._coast_until, self._after_coast, self._queue = 0.0, -1.0, None, []
+            if pan is not None:
+                self._pan = pan
+
+    # ------------------------------------------------------------ state
+    def pan_degrees(self) -> float:
+        with self._lock:
+            self._advance(self.clock())
+            return self._pan
+
+    def counts(self) -> int:
+        return int(round(self.pan_degrees() * self.config.counts_per_degree))
+
+    def moving(self) -> bool:
+        with self._lock:
+            self._advance(self.clock())
+            return self._velocity != 0.0
+
+    # ------------------------------------------------------------ integration
+    def _speed(self, level: int) -> float:
+        return tier_speed(level) * self.config.speed_factor
+
+    def _apply(self, cmd: _Command) -> None:
+        speed = self._speed(cmd.level) * cmd.direction
+        moving = self._velocity != 0.0
+        coasting = self._coast_until > cmd.at
+        if cmd.direction == 0:
+            if moving and not coasting and self.config.overshoot:
+                self._coast_until = cmd.at + self.config.coast_time
+                self._after_coast = None
+            elif not coasting:
+                self._velocity = 0.0
+            else:
+                self._after_coast = None
+        elif moving and (speed > 0) != (self._velocity > 0) and self.config.overshoot:
+            if not coasting:
+                self._coast_until = cmd.at + self.config.coast_time
+            self._after_coast = (cmd.direction, cmd.level)  # reverse once the coast ends
+        elif coasting:
+            self._after_coast = (cmd.direction, cmd.level)
+        else:
+            self._velocity = speed
+
+    def _integrate(self, until: float) -> None:
+        while self._t < until:
+            step_end = until
+            if self._coast_until > self._t:
+                step_end = min(until, self._coast_until)
+            self._pan += self._velocity * (step_end - self._t)
+            if self._pan <= self.config.pan_min or self._pan >= self.config.pan_max:
+                self._pan = min(max(self._pan, self.config.pan_min), self.config.pan_max)
+                self._velocity = 0.0
+            self._t = step_end
+            if self._coast_until > 0 and self._t >= self._coast_until:
+                self._coast_until = -1.0
+                nxt, self._after_coast = self._after_coast, None
+                self._velocity = 0.0 if nxt is None else self._speed(nxt[1]) * nxt[0]
+
+    def _advance(self, now: float) -> None:
+        self._queue.sort(key=lambda c: c.at)
+        while self._queue and self._queue[0].at <= now:
+            cmd = self._queue.pop(0)
+            self._integrate(cmd.at)
+            self._apply(cmd)
+        self._integrate(now)
