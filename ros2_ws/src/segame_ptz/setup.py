@@ -20,7 +20,9 @@ setup(
     description="PTZ driver (Reolink HTTP, ONVIF) and drone detector nodes.",
     license="Apache-2.0",
     entry_points={
-        # ptz_driver and detector executables arrive with issue 6
-        "console_scripts": [],
+        "console_scripts": [
+            "ptz_driver = segame_ptz.ptz_driver_node:main",
+            "ptz_calibrate = segame_ptz.calibration_cli:main",
+        ],
     },
 )

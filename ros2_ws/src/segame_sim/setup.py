@@ -22,6 +22,8 @@ setup(
     entry_points={
         "console_scripts": [
             "interface_echo = segame_sim.interface_echo_node:main",
+            "fake_reolink = segame_sim.fake_reolink:main",
+            "fake_onvif = segame_sim.fake_onvif:main",
         ],
     },
 )

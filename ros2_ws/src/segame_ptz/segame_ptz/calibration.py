@@ -100,9 +100,9 @@ def calibrate(camera: PanCamera, camera_id: str, levels: list[int] | None = None
     counts_per_degree = (high - low) / PAN_RANGE_DEG
     log(f"  limits {low:.3f} .. {high:.3f} native units: {counts_per_degree:.5f} per degree")
     speeds, overshoots, latencies = [], [], []
-    direction = -1  # we start at the high limit
     for level in levels:
         start = camera.position()
+        direction = -1 if start > (low + high) / 2 else 1  # away from the nearer limit
         t0 = time.monotonic()
         camera.move(direction, level)
         samples = []
@@ -126,7 +126,6 @@ def calibrate(camera: PanCamera, camera_id: str, levels: list[int] | None = None
         latencies.append(latency)
         log(f"  level {level}: {speed:.2f} deg/s, overshoot {overshoot:.2f} deg, first motion after {latency:.3f} s"
             f" (stop sent at {stop_sent:.2f} s)")
-        direction = -direction
     cal = Calibration(camera_id, counts_per_degree, list(levels), speeds, overshoots,
                       float(np.median(latencies)), zero_offset=low)
     cal.validate()

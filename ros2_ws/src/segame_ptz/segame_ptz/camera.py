@@ -40,25 +40,28 @@ class PanCamera(Protocol):
 
 
 def http_client(base_url: str, timeout: float, tls_fingerprint: str | None, insecure_tls: bool) -> httpx.Client:
-    """httpx client with a timeout on every call. For https either a pinned sha256 certificate
-    fingerprint (self-signed camera certificates) or an explicit opt-out of verification."""
-    if base_url.startswith("https://"):
-        if not tls_fingerprint and not insecure_tls:
-            raise ValueError("https camera: give tls_fingerprint (sha256 of its certificate) or set insecure_tls")
-        ctx = ssl.create_default_context()
-        ctx.check_hostname = False
-        ctx.verify_mode = ssl.CERT_NONE  # trust comes from the pinned fingerprint, checked per response
-        return httpx.Client(base_url=base_url, timeout=timeout, verify=ctx)
-    return httpx.Client(base_url=base_url, timeout=timeout)
+    """httpx client with a timeout on every call.
 
-
-def check_pin(response: httpx.Response, tls_fingerprint: str | None) -> None:
-    """Refuse a response whose TLS peer certificate does not match the pinned sha256 fingerprint."""
+    https needs either a pinned sha256 certificate fingerprint or the explicit `insecure_tls` opt-out.
+    With a pin, the camera's certificate is fetched first (no credentials sent), compared with the pin,
+    and then made the only trust anchor: every later handshake fails unless the camera presents that
+    very certificate, so a password is never sent to an impostor.
+    """
+    if not base_url.startswith("https://"):
+        return httpx.Client(base_url=base_url, timeout=timeout)
+    if insecure_tls:
+        return httpx.Client(base_url=base_url, timeout=timeout, verify=False)
     if not tls_fingerprint:
-        return
-    stream = response.extensions.get("network_stream")
-    ssl_object = stream.get_extra_info("ssl_object") if stream is not None else None
-    der = ssl_object.getpeercert(binary_form=True) if ssl_object is not None else None
-    got = hashlib.sha256(der).hexdigest() if der else ""
+        raise ValueError("https camera: give tls_fingerprint (sha256 of its certificate) or set insecure_tls")
+    url = httpx.URL(base_url)
+    try:
+        pem = ssl.get_server_certificate((url.host, url.port or 443), timeout=timeout)
+    except OSError as exc:
+        raise CameraError(f"TLS: cannot fetch the camera's certificate ({type(exc).__name__})") from None
+    got = hashlib.sha256(ssl.PEM_cert_to_DER_cert(pem)).hexdigest()
     if got != tls_fingerprint.replace(":", "").lower():
         raise CameraError("TLS certificate does not match the pinned fingerprint; refusing to talk to this camera")
+    ctx = ssl.create_default_context(cadata=pem)
+    ctx.check_hostname = False  # cameras are addressed by IP; the pinned certificate is the identity
+    ctx.verify_flags |= ssl.VERIFY_X509_PARTIAL_CHAIN  # the leaf itself is the anchor, CA flag or not
+    return httpx.Client(base_url=base_url, timeout=timeout, verify=ctx)

@@ -18,7 +18,7 @@ from datetime import datetime, timezone
 
 import httpx
 
-from .camera import AuthError, CameraError, check_pin, http_client
+from .camera import AuthError, CameraError, http_client
 
 NS = {
     "s": "http://www.w3.org/2003/05/soap-envelope",
@@ -50,7 +50,6 @@ class OnvifClient:
                  tls_fingerprint: str | None = None, insecure_tls: bool = False,
                  ptz_path: str = "/onvif/ptz_service", media_path: str = "/onvif/media_service") -> None:
         self._http = http_client(base_url, timeout, tls_fingerprint, insecure_tls)
-        self._pin = tls_fingerprint
         self._user, self._password = username, password
         self._ptz, self._media = ptz_path, media_path
         self._profile: str | None = None
@@ -70,7 +69,6 @@ class OnvifClient:
             raise CameraError(f"{what}: no answer within {self._http.timeout.read} s") from None
         except httpx.HTTPError as exc:
             raise CameraError(f"{what}: {type(exc).__name__}") from None
-        check_pin(response, self._pin)
         try:
             root = ET.fromstring(response.content)
         except ET.ParseError:

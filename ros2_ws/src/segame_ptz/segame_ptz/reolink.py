@@ -15,7 +15,7 @@ import time
 
 import httpx
 
-from .camera import AuthError, CameraError, RateLimited, check_pin, http_client
+from .camera import AuthError, CameraError, RateLimited, http_client
 
 RENEW_FRACTION = 0.8  # renew the token at this fraction of its lease
 
@@ -26,7 +26,6 @@ class ReolinkClient:
     def __init__(self, base_url: str, username: str, password: str, timeout: float = 1.0,
                  tls_fingerprint: str | None = None, insecure_tls: bool = False, channel: int = 0) -> None:
         self._http = http_client(base_url, timeout, tls_fingerprint, insecure_tls)
-        self._pin = tls_fingerprint
         self._user, self._password = username, password
         self._channel = channel
         self._token: str | None = None
@@ -45,7 +44,6 @@ class ReolinkClient:
             raise CameraError(f"{cmd}: no answer within {self._http.timeout.read} s") from None
         except httpx.HTTPError as exc:
             raise CameraError(f"{cmd}: {type(exc).__name__}") from None
-        check_pin(response, self._pin)
         if response.status_code != 200:
             raise CameraError(f"{cmd}: HTTP {response.status_code}")
         try:
@@ -71,6 +69,12 @@ class ReolinkClient:
             raise AuthError("login failed: the camera rejected the user name or password (-7)")
         if code == -105:
             raise RateLimited("login refused: too many logins, the camera is locked for a while (-105)")
+        if code == -5 and self._token:
+            # our own previous session may be what fills the cap: end it, then try once more
+            self._logout(self._token)
+            self._token = None
+            reply = self._post("Login", body, None)
+            code = self._rsp_code(reply)
         if code == -5:
             raise CameraError("login refused: the camera's session limit is reached (-5)")
         if code:

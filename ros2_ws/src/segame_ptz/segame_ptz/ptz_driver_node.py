@@ -1,0 +1,189 @@
+"""`ptz_driver` node: one process per camera, runs the planned pan schedule over Reolink HTTP or ONVIF.
+
+The schedule comes from the planner's latched /segame/plan/mounts (the mount whose sensor_id is
+this camera_id) or from parameters; it is phased from the plan's epoch, so every camera sweeps in
+step with the others and with the attacker path the plan predicts. The control timer (its own
+callback group, so a slow camera never delays state publishing) runs segame_ptz.driver; the state
+timer publishes PtzState at `state_rate` (>= 10 Hz) whatever the link does.
+"""
+
+from __future__ import annotations
+
+import math
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.node import Node
+from segame_msgs.msg import PtzState, SensorMountArray
+from segame_planner.conversions import seconds_from_time
+from segame_planner.qos import PLAN_QOS, STATE_QOS
+from std_msgs.msg import Header
+
+from .calibration import Calibration, load, reolink_default
+from .credentials import CredentialsError, load_credentials
+from .driver import LINK_UP, Backoff, MountFrame, PtzDriver, Schedule
+from .onvif import OnvifClient
+from .reolink import ReolinkClient
+
+
+def onvif_default(camera_id: str) -> Calibration:
+    """ONVIF on Reolink: one speed (magnitude ignored, level 4 of the HTTP API, 6.1 deg/s), x in [-1, 1]."""
+    return Calibration(camera_id, 2.0 / 355.0, [1], [6.1], [1.09 * 6.1], 0.05, zero_offset=-1.0)
+
+
+def _float(description: str, lo: float, hi: float) -> ParameterDescriptor:
+    return ParameterDescriptor(description=description,
+                               floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi)])
+
+
+class PtzDriverNode(Node):
+    def __init__(self) -> None:
+        super().__init__("ptz_driver")
+        d = ParameterDescriptor
+        self.declare_parameter("camera_id", "ptzcam01", d(description="camera id = the plan's sensor_id"))
+        self.declare_parameter("backend", "reolink", d(description="reolink (HTTP API) | onvif"))
+        self.declare_parameter("address", "http://127.0.0.1:80", d(description="camera base URL, http or https"))
+        self.declare_parameter("credentials_file", "", d(description="YAML {username, password}, chmod 600"))
+        self.declare_parameter("credentials_env", "", d(description="env var holding the password (removed once read)"))
+        self.declare_parameter("username", "admin", d(description="user name when the password comes from env"))
+        self.declare_parameter("tls_fingerprint", "", d(description="sha256 of the camera's certificate (https)"))
+        self.declare_parameter("insecure_tls", False, d(description="https without pinning (explicit opt-out)"))
+        self.declare_parameter("calibration_file", "", d(description="JSON from ptz_calibrate; '' = RLC-823A defaults"))
+        self.declare_parameter("home_heading", 0.0, _float("map heading of camera pan 0 [rad], CCW from +x",
+                                                           -2 * math.pi, 2 * math.pi))
+        self.declare_parameter("pan_clockwise", True, d(description="camera pan grows clockwise seen from above"))
+        self.declare_parameter("frame_id", "map", d(description="frame of the angles (REP 105)"))
+        self.declare_parameter("control_rate", 20.0, _float("control loop rate [Hz]", 2.0, 100.0))
+        self.declare_parameter("state_rate", 20.0, _float("PtzState publication rate [Hz]", 10.0, 100.0))
+        self.declare_parameter("request_timeout", 0.5, _float("timeout of every camera call [s]", 0.05, 10.0))
+        self.declare_parameter("backoff_base", 0.5, _float("first retry delay after a link failure [s]", 0.05, 60.0))
+        self.declare_parameter("backoff_max", 30.0, _float("longest retry delay [s]", 0.1, 600.0))
+        self.declare_parameter("auth_retry", 60.0, _float("wait after a rejected password or lockout [s]", 1.0, 3600.0))
+        self.declare_parameter("schedule_source", "plan", d(description="plan (/segame/plan/mounts) | parameters"))
+        self.declare_parameter("schedule.psi0", 0.0, _float("sweep centre [rad], map frame", -2 * math.pi, 2 * math.pi))
+        self.declare_parameter("schedule.half_sweep", 0.5, _float("signed half-sweep [rad]", -math.pi, math.pi))
+        self.declare_parameter("schedule.period", 36.0, _float("sweep period [s]", 0.1, 3600.0))
+        self.declare_parameter("schedule.epoch", 0.0, _float("UTC time the sweep is phased from [s]", 0.0, 1e10))
+        p = self.get_parameter
+        self.camera_id = str(p("camera_id").value)
+        self.frame_id = str(p("frame_id").value)
+        self._fatal = ""
+        backend = str(p("backend").value)
+        path = str(p("calibration_file").value)
+        try:
+            user, password = load_credentials(str(p("credentials_file").value), str(p("credentials_env").value),
+                                              str(p("username").value))
+            if path:
+                cal = load(path)
+            else:
+                cal = onvif_default(self.camera_id) if backend == "onvif" else reolink_default(self.camera_id)
+            if backend not in ("reolink", "onvif"):
+                raise ValueError(f"backend: {backend!r} is not reolink or onvif")
+        except (CredentialsError, ValueError) as exc:
+            self._fatal = str(exc)
+            self.get_logger().error(f"cannot drive camera {self.camera_id}: {exc}")
+            user, password, cal = "", "", reolink_default(self.camera_id)
+        client_type = OnvifClient if backend == "onvif" else ReolinkClient
+        address = str(p("address").value)
+        timeout = float(p("request_timeout").value)
+        pin = str(p("tls_fingerprint").value) or None
+        insecure = bool(p("insecure_tls").value)
+
+        def factory():
+            return client_type(address, user, password, timeout=timeout, tls_fingerprint=pin, insecure_tls=insecure)
+
+        frame = MountFrame(float(p("home_heading").value), bool(p("pan_clockwise").value))
+        self.driver = PtzDriver(factory, cal, frame, self._log,
+                                Backoff(float(p("backoff_base").value), float(p("backoff_max").value)),
+                                auth_retry=float(p("auth_retry").value))
+        self._pub_state = self.create_publisher(PtzState, f"/segame/ptz/{self.camera_id}/state", STATE_QOS)
+        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        if str(p("schedule_source").value) == "parameters":
+            self.driver.set_schedule(Schedule(float(p("schedule.psi0").value), float(p("schedule.half_sweep").value),
+                                              float(p("schedule.period").value), float(p("schedule.epoch").value)))
+        else:
+            self.create_subscription(SensorMountArray, "/segame/plan/mounts", self._on_mounts, PLAN_QOS)
+        control = MutuallyExclusiveCallbackGroup()
+        publish = MutuallyExclusiveCallbackGroup()
+        if not self._fatal:
+            self.create_timer(1.0 / float(p("control_rate").value), self._control, callback_group=control)
+        self.create_timer(1.0 / float(p("state_rate").value), self._publish_state, callback_group=publish)
+        self.create_timer(1.0, self._publish_diagnostics, callback_group=publish)
+        self.get_logger().info(f"camera {self.camera_id}: {backend} at {address}, calibration "
+                               f"{path or 'defaults'}, schedule from {p('schedule_source').value}")
+
+    def _log(self, level: str, message: str) -> None:
+        logger = self.get_logger()
+        {"info": logger.info, "warn": logger.warning, "error": logger.error}[level](f"{self.camera_id}: {message}")
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_mounts(self, msg: SensorMountArray) -> None:
+        for mount in msg.mounts:
+            if mount.sensor_id == self.camera_id:
+                s = mount.schedule
+                values = (s.psi0, s.half_sweep, s.period)
+                if not all(math.isfinite(v) for v in values) or s.period <= 0:
+                    self._log("error", f"plan {msg.plan_id}: invalid schedule {values}; keeping the previous one")
+                    return
+                self.driver.set_schedule(Schedule(s.psi0, s.half_sweep, s.period, seconds_from_time(s.epoch),
+                                                  msg.plan_id))
+                self._log("info", f"plan {msg.plan_id}: psi0 {s.psi0:.3f} rad, half-sweep {s.half_sweep:.3f} rad, "
+                                  f"period {s.period:.1f} s, epoch {seconds_from_time(s.epoch):.3f}")
+                return
+        self._log("warn", f"plan {msg.plan_id} has no mount for sensor_id {self.camera_id!r}")
+
+    def _control(self) -> None:
+        self.driver.tick(self._now())
+
+    def _publish_state(self) -> None:
+        st = self.driver.state()
+        if self._fatal:
+            st.link, st.detail = 3, self._fatal
+        msg = PtzState(header=Header(stamp=self.get_clock().now().to_msg(), frame_id=self.frame_id),
+                       camera_id=self.camera_id, plan_id=st.plan_id, commanded_pan=st.commanded,
+                       measured_pan=st.measured if st.measured_valid else 0.0, measured_valid=st.measured_valid,
+                       tracking_error=st.error if st.measured_valid else 0.0, commanded_rate=st.commanded_rate,
+                       link_status=st.link, link_detail=st.detail)
+        self._pub_state.publish(msg)
+
+    def _publish_diagnostics(self) -> None:
+        st = self.driver.state()
+        level = DiagnosticStatus.OK if st.link == LINK_UP and st.reachable else DiagnosticStatus.ERROR
+        if self._fatal:
+            level = DiagnosticStatus.ERROR
+        msg = self._fatal or (st.detail if st.reachable else "schedule outside the camera's pan range")
+        values = [KeyValue(key="link", value=["up", "connecting", "down", "auth_failed"][st.link]),
+                  KeyValue(key="plan_id", value=st.plan_id),
+                  KeyValue(key="tracking_error_deg", value=f"{math.degrees(st.error):.2f}"),
+                  KeyValue(key="reconnects", value=str(max(0, self.driver.connects - 1)))]
+        self._pub_diag.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()), status=[
+            DiagnosticStatus(level=level, name=f"segame/ptz/{self.camera_id}", message=msg,
+                             hardware_id=self.camera_id, values=values)]))
+
+    def destroy_node(self) -> None:
+        self.driver.close()
+        super().destroy_node()
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = PtzDriverNode()
+    executor = MultiThreadedExecutor(num_threads=3)
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

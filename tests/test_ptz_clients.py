@@ -1,0 +1,175 @@
+"""Camera clients and calibration against the fake cameras as separate processes over real HTTP / SOAP."""
+
+import hashlib
+import json
+import os
+import ssl
+import subprocess
+import time
+
+import httpx
+import pytest
+from segame_ptz.calibration import calibrate, load, save
+from segame_ptz.camera import AuthError, CameraError, RateLimited
+from segame_ptz.credentials import CredentialsError, load_credentials
+from segame_ptz.onvif import OnvifClient, security_header
+from segame_ptz.reolink import ReolinkClient
+
+PASSWORD = "pw-Zq8#t1"
+
+
+@pytest.fixture
+def creds(tmp_path):
+    path = tmp_path / "camera.yaml"
+    path.write_text(f"username: admin\npassword: '{PASSWORD}'\n")
+    path.chmod(0o600)
+    return path
+
+
+def start_fake(processes, kind: str, creds, *args: str) -> str:
+    proc = processes.start("segame_sim", kind, "--credentials-file", str(creds), *args)
+    return proc.wait_for_output(r"listening on (\S+)", timeout=20).group(1)
+
+
+def stats(url: str) -> dict:
+    return httpx.get(f"{url}/__stats", verify=False).json()
+
+
+def fault(url: str, mode: str, seconds: float = 0.0, delay: float = 2.0) -> None:
+    httpx.post(f"{url}/__fault", json={"mode": mode, "seconds": seconds, "delay": delay}, verify=False)
+
+
+def test_reolink_session_lifecycle(processes, creds):
+    url = start_fake(processes, "fake_reolink", creds, "--lease", "2")
+    cam = ReolinkClient(url, "admin", PASSWORD, timeout=1.0)
+    assert PASSWORD not in repr(cam)
+    cam.connect()
+    p0 = cam.position()
+    assert stats(url)["logins"] == 1
+    time.sleep(1.8)  # past 80 % of the 2 s lease: the next call renews, and logs the old token out
+    cam.move(+1, 5)
+    time.sleep(0.5)
+    assert cam.position() > p0
+    s = stats(url)
+    assert s["logins"] == 2 and s["logouts"] == 1 and s["sessions"] == 1
+    fault(url, "expire_tokens")  # the camera forgets every session: -6, re-login, retried once
+    cam.stop()
+    assert stats(url)["logins"] == 3
+    cam.close()
+    assert stats(url)["sessions"] == 0
+
+
+def test_reolink_errors_are_told_apart(processes, creds):
+    url = start_fake(processes, "fake_reolink", creds, "--login-burst", "3")
+    with pytest.raises(AuthError, match="rejected"):
+        ReolinkClient(url, "admin", "wrong").connect()
+    ReolinkClient(url, "admin", PASSWORD).connect()
+    ReolinkClient(url, "admin", PASSWORD).connect()
+    with pytest.raises(RateLimited, match="-105"):
+        ReolinkClient(url, "admin", PASSWORD).connect()
+    fault(url, "http500", 5)
+    with pytest.raises(CameraError, match="HTTP 500"):
+        ReolinkClient(url, "admin", PASSWORD).position()
+    fault(url, "slow", 5, delay=1.0)
+    t0 = time.monotonic()
+    with pytest.raises(CameraError, match="no answer within"):
+        ReolinkClient(url, "admin", PASSWORD, timeout=0.3).position()
+    assert time.monotonic() - t0 < 0.9
+    fault(url, "drop", 5)
+    with pytest.raises(CameraError):
+        ReolinkClient(url, "admin", PASSWORD).position()
+
+
+def test_reolink_session_cap(processes, creds):
+    url = start_fake(processes, "fake_reolink", creds, "--max-sessions", "1")
+    other = ReolinkClient(url, "admin", PASSWORD)
+    other.connect()
+    ours = ReolinkClient(url, "admin", PASSWORD)
+    with pytest.raises(CameraError, match="-5"):
+        ours.connect()
+    other.close()
+    ours.connect()
+    assert stats(url)["sessions"] == 1
+
+
+def test_onvif_client_and_reolink_quirks(processes, creds):
+    url = start_fake(processes, "fake_onvif", creds, "--fixed-level", "4")
+    with pytest.raises(AuthError, match="NotAuthorized"):
+        OnvifClient(url, "admin", "wrong").connect()
+    cam = OnvifClient(url, "admin", PASSWORD)
+    cam.connect()
+    x0 = cam.position()
+    cam.move(+1, 1)
+    time.sleep(1.0)
+    cam.stop()
+    time.sleep(1.5)  # coast
+    x1 = cam.position()
+    moved = (x1 - x0) * 355.0 / 2.0
+    assert 6.0 < moved < 17.0  # ~6.1 deg/s for ~1 s plus ~6.6 deg of overshoot
+
+    def raw(body: str) -> None:
+        env = (f'<s:Envelope xmlns:s="http://www.w3.org/2003/05/soap-envelope" '
+               f'xmlns:tptz="http://www.onvif.org/ver20/ptz/wsdl" xmlns:tt="http://www.onvif.org/ver10/schema">'
+               f"<s:Header>{security_header('admin', PASSWORD)}</s:Header><s:Body>{body}</s:Body></s:Envelope>")
+        assert httpx.post(f"{url}/onvif/ptz_service", content=env).status_code == 200
+
+    # AbsoluteMove is accepted and ignored
+    raw('<tptz:AbsoluteMove><tptz:ProfileToken>profile_000</tptz:ProfileToken><tptz:Position>'
+        '<tt:PanTilt x="0.9" y="0"/></tptz:Position></tptz:AbsoluteMove>')
+    time.sleep(0.5)
+    assert cam.position() == pytest.approx(x1, abs=1e-6)
+    # ContinuousMove's magnitude is ignored: x = 0.05 pans as fast as x = 1
+    raw('<tptz:ContinuousMove><tptz:ProfileToken>profile_000</tptz:ProfileToken><tptz:Velocity>'
+        '<tt:PanTilt x="0.05" y="0"/></tptz:Velocity></tptz:ContinuousMove>')
+    time.sleep(0.6)
+    a = cam.position()
+    time.sleep(1.0)
+    b = cam.position()
+    cam.stop()
+    assert (b - a) * 355.0 / 2.0 == pytest.approx(6.1, rel=0.1)
+    assert stats(url)["absolute_moves_ignored"] == 1
+
+
+def test_tls_pinning(processes, creds, tmp_path):
+    cert, key = tmp_path / "cert.pem", tmp_path / "key.pem"
+    subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", str(key), "-out",
+                    str(cert), "-days", "1", "-subj", "/CN=camera"], check=True, capture_output=True)
+    der = ssl.PEM_cert_to_DER_cert(cert.read_text())
+    pin = hashlib.sha256(der).hexdigest()
+    url = start_fake(processes, "fake_reolink", creds, "--tls-cert", str(cert), "--tls-key", str(key))
+    assert url.startswith("https://")
+    with pytest.raises(ValueError, match="tls_fingerprint"):
+        ReolinkClient(url, "admin", PASSWORD)
+    ReolinkClient(url, "admin", PASSWORD, tls_fingerprint=pin).connect()
+    with pytest.raises(CameraError, match="pinned fingerprint"):
+        ReolinkClient(url, "admin", PASSWORD, tls_fingerprint="00" * 32).connect()
+    ReolinkClient(url, "admin", PASSWORD, insecure_tls=True).connect()
+
+
+def test_calibration_measures_the_camera(processes, creds, tmp_path):
+    url = start_fake(processes, "fake_reolink", creds, "--counts-per-degree", "13.5", "--latency", "0.08")
+    cam = ReolinkClient(url, "admin", PASSWORD)
+    cam.connect()
+    cal = calibrate(cam, "cam", levels=[1, 3], run_seconds=1.5, log=lambda _: None)
+    assert cal.counts_per_degree == pytest.approx(13.5, rel=0.01)
+    assert cal.speeds == pytest.approx([1.5, 4.6], rel=0.1)
+    assert cal.overshoot == pytest.approx([1.09 * 1.5, 1.09 * 4.6], rel=0.3)
+    assert 0.0 < cal.latency < 0.3
+    save(cal, tmp_path / "cal.json")
+    assert load(tmp_path / "cal.json") == cal
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({**json.loads((tmp_path / "cal.json").read_text()), "speeds": [0.0, 1.0]}))
+    with pytest.raises(ValueError, match="recalibrate"):
+        load(bad)
+
+
+def test_password_from_environment_is_removed(monkeypatch, tmp_path):
+    monkeypatch.setenv("SEGAME_TEST_PW", PASSWORD)
+    assert load_credentials("", "SEGAME_TEST_PW", "op") == ("op", PASSWORD)
+    assert "SEGAME_TEST_PW" not in os.environ
+    child = subprocess.run(["env"], capture_output=True, text=True)
+    assert PASSWORD not in child.stdout
+    with pytest.raises(CredentialsError, match="not set"):
+        load_credentials("", "SEGAME_TEST_PW", "op")
+    with pytest.raises(CredentialsError, match="credentials_file"):
+        load_credentials(str(tmp_path / "missing.yaml"), "", "op")
