@@ -3,8 +3,9 @@
 `PtzDriver.tick(now)` is called at the control rate with wall-clock time (UTC seconds, the
 clock the plan's epoch is in). It (re)connects when due, reads the pan, converts it to the map
 frame, lets the tracker pick a command and sends it. Any camera error drops the link and
-schedules a retry with exponential backoff (jittered, capped); a rejected password or a login
-lockout waits much longer, so a wrong password never becomes a login storm. The schedule is
+schedules a retry with exponential backoff (jittered, capped), keeping the client and its session
+(the client itself re-logs in on -6); a rejected password or a login lockout closes it and waits
+much longer, so neither a wrong password nor a flaky link becomes a login storm (-105). The schedule is
 absolute in time, so after a reconnect the camera is simply driven back onto it (re-phased).
 """
 
@@ -129,9 +130,16 @@ class PtzDriver:
             self._log("error", f"schedule sweeps camera pan {lo:.1f}..{hi:.1f} deg, outside 0..{self.cal.pan_range}"
                                " deg; rotate the camera's home_heading or the plan's psi0")
 
-    def state(self) -> DriverState:
+    def state(self, now: float | None = None) -> DriverState:
+        """Snapshot; with `now`, the commanded angle and rate are the schedule's at that instant (the error
+        stays the one measured at the last control tick)."""
         with self._lock:
-            return DriverState(**vars(self._state))
+            snap = DriverState(**vars(self._state))
+            sched = self.schedule
+        if now is not None and sched is not None:
+            snap.commanded = wrap(float(sched.angle(now)))
+            snap.commanded_rate = float(sched.rate(now))
+        return snap
 
     # ------------------------------------------------------------ control
     def _set_link(self, link: int, detail: str) -> None:
@@ -145,19 +153,20 @@ class PtzDriver:
             self._log(level, f"link {['up', 'connecting', 'down', 'auth failed'][link]}: {detail}")
 
     def _drop(self, now: float, exc: Exception) -> None:
-        if self._camera is not None:
+        """Link failure. A transport error keeps the client and its session (no new login: repeated
+        logins trip the camera's -105 lockout); rejected credentials or a lockout close it and wait long."""
+        hard = isinstance(exc, AuthError | RateLimited)
+        if hard and self._camera is not None:
             try:
                 self._camera.close()
             except Exception:  # noqa: BLE001 - closing a broken link must not raise
                 pass
-        self._camera = None
+            self._camera = None
         self.tracker.reset()
         self._last_sent = None
-        floor = self.auth_retry if isinstance(exc, AuthError | RateLimited) else 0.0
-        delay = self.backoff.next_delay(floor)
+        delay = self.backoff.next_delay(self.auth_retry if hard else 0.0)
         self._retry_at = now + delay
-        link = LINK_AUTH_FAILED if isinstance(exc, AuthError | RateLimited) else LINK_DOWN
-        self._set_link(link, f"{exc}; retrying in {delay:.1f} s")
+        self._set_link(LINK_AUTH_FAILED if hard else LINK_DOWN, f"{exc}; retrying in {delay:.1f} s")
 
     def tick(self, now: float) -> None:
         """One control step at wall time `now` [s, UTC]."""
@@ -166,9 +175,9 @@ class PtzDriver:
             with self._lock:
                 self._state.commanded = wrap(float(sched.angle(now)))
                 self._state.commanded_rate = float(sched.rate(now))
+        if now < self._retry_at:
+            return
         if self._camera is None:
-            if now < self._retry_at:
-                return
             self._set_link(LINK_CONNECTING, "connecting")
             try:
                 cam = self._factory()
@@ -177,13 +186,14 @@ class PtzDriver:
                 self._drop(now, exc)
                 return
             self._camera = cam
-            self.connects += 1
-            self.backoff.reset()
-            self._set_link(LINK_UP, "connected; re-phasing onto the schedule" if self.connects > 1 else "connected")
         try:
             pan_deg = self.cal.degrees(self._camera.position())
             if not math.isfinite(pan_deg):
                 raise CameraError("camera reported a non-finite pan position")
+            if self._state.link != LINK_UP:
+                self.connects += 1
+                self.backoff.reset()
+                self._set_link(LINK_UP, "connected; re-phasing onto the schedule" if self.connects > 1 else "connected")
             measured = self.frame.to_map(pan_deg)
             with self._lock:
                 self._state.measured, self._state.measured_valid = measured, True

@@ -116,8 +116,14 @@ class PtzDriverNode(Node):
                                f"{path or 'defaults'}, schedule from {p('schedule_source').value}")
 
     def _log(self, level: str, message: str) -> None:
-        logger = self.get_logger()
-        {"info": logger.info, "warn": logger.warning, "error": logger.error}[level](f"{self.camera_id}: {message}")
+        # one call site per severity: rclpy refuses a call site whose severity changes between calls
+        text = f"{self.camera_id}: {message}"
+        if level == "error":
+            self.get_logger().error(text)
+        elif level == "warn":
+            self.get_logger().warning(text)
+        else:
+            self.get_logger().info(text)
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
@@ -141,10 +147,11 @@ class PtzDriverNode(Node):
         self.driver.tick(self._now())
 
     def _publish_state(self) -> None:
-        st = self.driver.state()
+        stamp = self.get_clock().now()
+        st = self.driver.state(stamp.nanoseconds * 1e-9)
         if self._fatal:
             st.link, st.detail = 3, self._fatal
-        msg = PtzState(header=Header(stamp=self.get_clock().now().to_msg(), frame_id=self.frame_id),
+        msg = PtzState(header=Header(stamp=stamp.to_msg(), frame_id=self.frame_id),
                        camera_id=self.camera_id, plan_id=st.plan_id, commanded_pan=st.commanded,
                        measured_pan=st.measured if st.measured_valid else 0.0, measured_valid=st.measured_valid,
                        tracking_error=st.error if st.measured_valid else 0.0, commanded_rate=st.commanded_rate,

@@ -1,0 +1,155 @@
+"""`ptz_driver` processes against fake camera processes: schedule from the plan, faults, re-phasing, secrets."""
+
+import math
+import time
+from pathlib import Path
+
+import httpx
+import numpy as np
+import pytest
+import yaml
+from builtin_interfaces.msg import Time
+from segame_msgs.msg import PanSchedule, PtzState, SensorMount, SensorMountArray
+from segame_planner.model import pan_angle
+from segame_planner.qos import PLAN_QOS, STATE_QOS
+
+PASSWORD = "pw-Zq8#t1"
+PSI0, HALF, PERIOD = math.radians(90.0), math.radians(40.0), 32.0  # 5 deg/s sweep
+HOME = math.radians(270.0)  # camera pan 0 looks along -y; the sweep centre is at camera pan 180 deg
+
+
+@pytest.fixture
+def creds(tmp_path):
+    path = tmp_path / "camera.yaml"
+    path.write_text(f"username: admin\npassword: '{PASSWORD}'\n")
+    path.chmod(0o600)
+    return path
+
+
+def start_fake(processes, kind, creds, *args):
+    proc = processes.start("segame_sim", kind, "--credentials-file", str(creds), *args)
+    return proc.wait_for_output(r"listening on (\S+)", timeout=20).group(1)
+
+
+def driver_params(tmp_path: Path, url: str, creds: Path, camera="cam1", backend="reolink", **extra) -> Path:
+    params = {"camera_id": camera, "backend": backend, "address": url, "credentials_file": str(creds),
+              "home_heading": HOME, "request_timeout": 0.4, "backoff_base": 0.3, "backoff_max": 2.0,
+              "auth_retry": 60.0, **extra}
+    path = tmp_path / f"{camera}.yaml"
+    path.write_text(yaml.safe_dump({"ptz_driver": {"ros__parameters": params}}))
+    return path
+
+
+def wrap_deg(a):
+    return (np.asarray(a) + 180.0) % 360.0 - 180.0
+
+
+def collect_for(ros, box, seconds):
+    start = len(box)
+    ros.spin_until(lambda: False, timeout=seconds)
+    return box[start:]
+
+
+def fault(url, mode, seconds=0.0, delay=2.0):
+    httpx.post(f"{url}/__fault", json={"mode": mode, "seconds": seconds, "delay": delay})
+
+
+def settled(ros, box, timeout=25.0, within_deg=3.0, hold=2.0):
+    """Wait until the link is up and |tracking error| < within_deg for `hold` seconds; return the wait."""
+    t0 = time.monotonic()
+    good_since = None
+    while time.monotonic() - t0 < timeout:
+        ros.spin_until(lambda: False, timeout=0.1)
+        m = box[-1] if box else None
+        ok = m is not None and m.link_status == PtzState.LINK_UP and m.measured_valid and \
+            abs(math.degrees(m.tracking_error)) < within_deg
+        good_since = (good_since or time.monotonic()) if ok else None
+        if good_since and time.monotonic() - good_since >= hold:
+            return time.monotonic() - t0
+    raise AssertionError(f"not back on schedule within {timeout} s; last state: {box[-1] if box else None}")
+
+
+def test_driver_follows_the_plan_and_survives_faults(processes, ros, tmp_path, creds):
+    url = start_fake(processes, "fake_reolink", creds, "--latency", "0.05")
+    epoch = float(int(time.time()))
+    plan = SensorMountArray(plan_id="plan-7", mounts=[SensorMount(
+        sensor_id="cam1", schedule=PanSchedule(psi0=PSI0, half_sweep=HALF, period=PERIOD, epoch=Time(sec=int(epoch))))])
+    pub = ros.node.create_publisher(SensorMountArray, "/segame/plan/mounts", PLAN_QOS)
+    pub.publish(plan)  # latched: the driver starting later still gets it
+    driver = processes.start("segame_ptz", "ptz_driver", params_file=driver_params(tmp_path, url, creds))
+    states = ros.collect(PtzState, "/segame/ptz/cam1/state", STATE_QOS)
+    driver.wait_for_output(r"plan plan-7: psi0", timeout=30)
+    settled(ros, states, timeout=40)
+
+    window = collect_for(ros, states, 6.0)
+    assert len(window) >= 6.0 * 10  # >= 10 Hz
+    assert all(m.plan_id == "plan-7" for m in window)
+    stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in window])
+    expected = np.degrees(pan_angle(stamps - epoch, PSI0, HALF, PERIOD))
+    np.testing.assert_allclose(wrap_deg(np.degrees([m.commanded_pan for m in window]) - expected), 0.0, atol=1e-4)
+    errors = np.degrees([m.tracking_error for m in window])
+    assert np.sqrt(np.mean(errors ** 2)) < 3.0, f"RMS tracking error {np.sqrt(np.mean(errors ** 2)):.2f} deg"
+
+    for mode, seconds, delay in (("http500", 3.0, 0.0), ("drop", 3.0, 0.0), ("slow", 3.0, 1.0),
+                                 ("reboot", 3.0, 0.0)):
+        before = len(states)
+        fault(url, mode, seconds, delay)
+        outage = collect_for(ros, states, seconds)
+        assert len(outage) >= seconds * 10 * 0.9, f"state not published at 10 Hz during {mode}"
+        assert any(m.link_status != PtzState.LINK_UP for m in states[before:]), f"{mode} went unnoticed"
+        assert all(not m.measured_valid for m in states[before:] if m.link_status != PtzState.LINK_UP)
+        waited = settled(ros, states, timeout=30)
+        assert waited < 30, mode
+    assert "re-phasing onto the schedule" in driver.output
+
+    logins = httpx.get(f"{url}/__stats").json()["logins"]
+    fault(url, "expire_tokens")  # silent session loss: the client logs in again, tracking continues
+    settled(ros, states, timeout=10)
+    assert httpx.get(f"{url}/__stats").json()["logins"] > logins
+
+    assert PASSWORD not in driver.output
+    assert driver.stop() == 0
+    stats = httpx.get(f"{url}/__stats").json()
+    assert stats["sessions"] == 0 and stats["logouts"] >= 1  # logged out on shutdown
+
+
+def test_onvif_driver_with_parameter_schedule(processes, ros, tmp_path, creds):
+    url = start_fake(processes, "fake_onvif", creds, "--fixed-level", "4")
+    epoch = float(int(time.time()))
+    params = driver_params(tmp_path, url, creds, camera="cam2", backend="onvif", schedule_source="parameters",
+                           **{"schedule.psi0": PSI0, "schedule.half_sweep": HALF, "schedule.period": PERIOD,
+                              "schedule.epoch": epoch})
+    processes.start("segame_ptz", "ptz_driver", params_file=params)
+    states = ros.collect(PtzState, "/segame/ptz/cam2/state", STATE_QOS)
+    settled(ros, states, timeout=40, within_deg=6.0)
+    window = collect_for(ros, states, 8.0)
+    errors = np.degrees([m.tracking_error for m in window if m.measured_valid])
+    # one speed only (ONVIF on Reolink ignores the velocity): bang-bang tracking, looser than HTTP
+    assert np.sqrt(np.mean(errors ** 2)) < 6.0
+    fault(url, "drop", 2.0)
+    collect_for(ros, states, 2.0)
+    assert any(m.link_status == PtzState.LINK_DOWN for m in states[-40:])
+    settled(ros, states, timeout=30, within_deg=6.0)
+
+
+def test_wrong_password_is_one_error_not_a_login_storm(processes, ros, tmp_path, creds):
+    url = start_fake(processes, "fake_reolink", creds)
+    wrong = tmp_path / "wrong.yaml"
+    wrong.write_text("username: admin\npassword: 'not-the-password'\n")
+    wrong.chmod(0o600)
+    driver = processes.start("segame_ptz", "ptz_driver", params_file=driver_params(tmp_path, url, wrong))
+    states = ros.collect(PtzState, "/segame/ptz/cam1/state", STATE_QOS)
+    driver.wait_for_output(r"rejected the user name or password", timeout=20)
+    ros.spin_until(lambda: False, timeout=6.0)
+    assert states and states[-1].link_status == PtzState.LINK_AUTH_FAILED
+    assert "retrying in" in states[-1].link_detail
+    stats = httpx.get(f"{url}/__stats").json()
+    assert stats["failed_logins"] == 1 and stats["throttled_logins"] == 0
+    assert driver.output.count("rejected the user name or password") == 1
+    assert driver.running()
+    # the password is in no log, no argv and no environment of the driver process
+    pid = driver.popen.pid
+    for secret in (PASSWORD, "not-the-password"):
+        assert secret not in driver.output
+        assert secret.encode() not in Path(f"/proc/{pid}/cmdline").read_bytes()
+        assert secret.encode() not in Path(f"/proc/{pid}/environ").read_bytes()
