@@ -92,3 +92,17 @@ def test_solver_failure_reports_status_and_no_nan():
     doc = solution_to_dict(sol)
     json.dumps(doc, allow_nan=False)
     assert np.all(np.isfinite(sol.path)) and np.all(np.isfinite(sol.positions))
+
+
+def test_robust_placement_raises_the_global_attackers_detection():
+    """The double-oracle placement is at least as good against the global attacker as the LNE placement."""
+    sol = solve_game(load_site(bundled_site("case_study")), SolverOptions(seed=0, robust_rounds=4))
+    r = sol.robust
+    assert r is not None and r.start_detection_probability == pytest.approx(sol.global_detection_probability)
+    assert r.detection_probability >= r.start_detection_probability - 1e-9
+    # its path really is the global attacker's answer to the robust placement
+    from segame_planner.model import cumulative_hazard
+
+    assert cumulative_hazard(r.path, r.positions, sol.site) == pytest.approx(r.hazard, rel=1e-9)
+    plan = sol.robust_plan()
+    assert plan.detection_probability == r.detection_probability and plan.exploitability == 0.0

@@ -7,6 +7,7 @@ planner:
     frame_id: map
     schedule_epoch: 0.0          # 0 = phase the schedules from the moment the plan is published
     publish_markers: true
+    publish_placement: lne       # lne | robust (double-oracle placement; set solver.robust_rounds > 0)
     diagnostics_period: 1.0      # [s]
     solver:
       initializer: grid          # grid | stp_rrt | straight
@@ -16,3 +17,4 @@ planner:
       occlusion: false
       seed: 0
       exploitability: true
+      robust_rounds: 0             # e.g. 6: placement robust to the global attacker

@@ -56,6 +56,7 @@ class SolverOptions:
     exploitability: bool = True  # also solve the global attacker best response at the end
     rrt_iterations: int = 1500
     escape_tolerance: float = 0.01  # continue past an LNE the global attacker beats by more than this P_d [-]
+    robust_rounds: int = 0  # > 0: double-oracle robust placement after the LNE (robust.py), this many rounds
     max_escapes: int = 0  # how often per start the game continues from the global attacker's path
 
 
@@ -137,6 +138,7 @@ class GameSolution:
     global_detection_probability: float | None = None
     timings: dict[str, float] = field(default_factory=dict)
     limit_cycles: int = 0  # starts that ended in an oscillation or a revisited placement
+    robust: Any = None  # robust.RobustResult when options.robust_rounds > 0
 
     @property
     def exploitability(self) -> float | None:
@@ -144,6 +146,16 @@ class GameSolution:
         if self.global_detection_probability is None:
             return None
         return self.detection_probability - self.global_detection_probability
+
+    def robust_plan(self) -> GameSolution:
+        """This solution with the robust placement and its global attacker path as the plan."""
+        if self.robust is None:
+            raise ValueError("no robust placement: solve with options.robust_rounds > 0")
+        r = self.robust
+        return replace(self, path=r.path, positions=r.positions, hazard=r.hazard,
+                       detection_probability=r.detection_probability, global_path=r.path,
+                       global_detection_probability=r.detection_probability,
+                       status_text=f"{self.status_text}; robust placement ({r.rounds} double-oracle rounds)")
 
 
 @dataclass
@@ -368,6 +380,10 @@ class GameSolver:
             if g.success:
                 solution.global_path = g.solution
                 solution.global_detection_probability = detection_probability(g.hazard)
+                if o.robust_rounds > 0:
+                    from .robust import robust_placement
+
+                    solution.robust = robust_placement(self, d, a, g.solution, o.robust_rounds)
         solution.solve_seconds = time.perf_counter() - t_start + self.build_seconds
         solution.timings = dict(self.timings)
         return solution

@@ -50,6 +50,7 @@ SOLVER_PARAMETERS = {
     "occlusion": (False, "buildings block line of sight (smooth term)", None),
     "seed": (0, "random seed of initial placements", (0, 2**31 - 1)),
     "exploitability": (True, "also solve the global attacker best response", None),
+    "robust_rounds": (0, "double-oracle rounds for a placement robust to the global attacker (0 = off)", (0, 50)),
 }
 
 
@@ -80,6 +81,9 @@ class PlannerNode(Node):
                       "UTC time [s] the pan schedules are phased from; 0 = the time the plan is published",
                       (0.0, 1e10))
         self._declare("publish_markers", True, "publish RViz markers on /segame/plan/markers", None)
+        self._declare("publish_placement", "lne",
+                      "lne: the local Nash equilibrium; robust: the double-oracle placement and its global "
+                      "attacker path (needs solver.robust_rounds > 0)", None)
         self._declare("diagnostics_period", 1.0, "period of /diagnostics status [s]", (0.05, 60.0))
         for name, (default, description, rng) in SOLVER_PARAMETERS.items():
             self._declare(f"solver.{name}", default, description, rng)
@@ -183,6 +187,12 @@ class PlannerNode(Node):
             self._set_state("failed", message)
             outer.set_result((False, message, sol))
             return
+        if self.get_parameter("publish_placement").value == "robust":
+            if sol.robust is None:
+                self.get_logger().warning("publish_placement is robust but solver.robust_rounds is 0: "
+                                          "publishing the LNE placement")
+            else:
+                sol = sol.robust_plan()
         plan_id = self._publish_plan(sol)
         self._solver = solver
         g = sol.global_detection_probability

@@ -107,4 +107,8 @@ def summary_text(sol: GameSolution) -> str:
         f"rounds            {sol.rounds}   reinitialisations {sol.reinitializations}",
         f"solve time        {sol.solve_seconds:.2f} s (build {sol.build_seconds:.2f} s)",
     ]
+    if sol.robust is not None:
+        r = sol.robust
+        lines += [f"robust placement  global attacker P_d {r.detection_probability:.4f} (LNE placement "
+                  f"{r.start_detection_probability:.4f}), {r.rounds} rounds, {r.paths} paths, {r.seconds:.2f} s"]
     return "\n".join(lines)

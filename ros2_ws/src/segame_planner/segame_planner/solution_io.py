@@ -66,6 +66,11 @@ def solution_to_dict(sol: GameSolution) -> dict:
         "initial": {"path": sol.initial_path, "positions": sol.initial_positions},
         "global_path": sol.global_path,
         "history": [asdict(r) for r in sol.history],
+        "robust": None if sol.robust is None else {
+            "positions": sol.robust.positions, "path": sol.robust.path, "hazard": sol.robust.hazard,
+            "detection_probability": sol.robust.detection_probability,
+            "lne_placement_detection_probability": sol.robust.start_detection_probability,
+            "rounds": sol.robust.rounds, "paths": sol.robust.paths},
         "options": asdict(sol.options),
         "timings": sol.timings,
     }

@@ -22,7 +22,7 @@ def evenly_spaced_placement(site: Site) -> np.ndarray:
     return out
 
 
-def greedy_coverage_placement(site: Site, cells: int = 25, time_samples: int = 16, candidates: int = 200) -> np.ndarray:
+def greedy_coverage_placement(site: Site, cells: int = 25, time_samples: int = 12, candidates: int = 100) -> np.ndarray:
     """Sensor by sensor, the boundary point that adds the most space-time coverage.
 
     Coverage = sum over a cells x cells grid of the map and `time_samples` instants of the sweep of

@@ -1,0 +1,102 @@
+"""Robust placement: maximise the global attacker's best response, not the local equilibrium value.
+
+A local Nash equilibrium can be exploitable: the global attacker (grid search + NLP) may find a
+route class the local one never tried. This double-oracle refinement (beyond the paper) keeps a
+set of attacker paths, starting with the LNE path and the global attacker's answer to d*, and
+alternates:
+  d <- argmax_d min_i J(a_i, d)      (epigraph NLP: max t s.t. J(a_i, d) >= t, R(x_j) = 0)
+  a <- global attacker against d     (added to the set unless it is no better than the set)
+It stops when the global attacker finds nothing below the set's minimum (the placement is then
+optimal against every path in the set, and no cheaper path exists to the oracle's knowledge) or
+after `rounds`. The placement with the highest security level seen, P_d(global attacker vs d),
+is returned with that attacker path.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .attacker import ipopt_options, path_hazard_expression
+from .model import boundary_residual, cumulative_hazard, detection_probability
+from .site import Site
+
+
+@dataclass
+class RobustResult:
+    positions: np.ndarray  # (M, 2) [m]
+    path: np.ndarray  # the global attacker's best response to `positions` (N+1, 2) [m]
+    hazard: float  # J of that pair = the placement's security level [-]
+    detection_probability: float  # [-]
+    start_detection_probability: float  # security level of the LNE placement, for comparison [-]
+    rounds: int
+    paths: int  # attacker paths in the final set
+    seconds: float
+
+
+class RobustDefenderNlp:
+    """max t subject to J(a_i, X) >= t for `slots` parameter paths and R(x_j) = 0."""
+
+    def __init__(self, site: Site, slots: int, tolerance: float = 1e-8, max_iterations: int = 500,
+                 objective_scale: float = 10.0) -> None:
+        N, M = site.mission.steps, len(site.sensors)
+        X = ca.MX.sym("X", M, 2)
+        t = ca.MX.sym("t")
+        paths = [ca.MX.sym(f"A{i}", N + 1, 2) for i in range(slots)]
+        values = [path_hazard_expression(P[:N, 0], P[:N, 1], X, site) for P in paths]
+        eps = site.model.boundary_epsilon
+        R = [boundary_residual(X[j, 0], X[j, 1], site.building(s.building), eps, ca)
+             for j, s in enumerate(site.sensors)]
+        g = ca.vertcat(*[v - t for v in values], *R)
+        self._n_values, self._M, self.slots = slots, M, slots
+        self._solver = ca.nlpsol("robust_defender", "ipopt",
+                                 {"x": ca.vertcat(ca.vec(X), t), "p": ca.vertcat(*[ca.vec(P) for P in paths]),
+                                  "f": -objective_scale * t, "g": g},
+                                 ipopt_options(tolerance, max_iterations))
+
+    def solve(self, paths: list[np.ndarray], initial: np.ndarray, site: Site) -> tuple[np.ndarray, bool]:
+        padded = (paths + [paths[0]] * self.slots)[: self.slots]  # unused slots repeat a path: no effect
+        t0 = min(cumulative_hazard(p, initial, site) for p in paths)
+        sol = self._solver(x0=np.concatenate([initial.T.ravel(), [t0]]),
+                           p=np.concatenate([p.T.ravel() for p in padded]),
+                           lbg=np.concatenate([np.zeros(self._n_values), np.zeros(self._M)]),
+                           ubg=np.concatenate([np.full(self._n_values, np.inf), np.zeros(self._M)]))
+        x = np.array(sol["x"]).ravel()
+        return x[:-1].reshape(2, self._M).T, bool(self._solver.stats()["success"])
+
+
+def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_path: np.ndarray,
+                     rounds: int) -> RobustResult:
+    """Double-oracle refinement from the LNE pair; `solver` is the GameSolver (its global attacker)."""
+    t_start = time.perf_counter()
+    site = solver.site
+    nlp = RobustDefenderNlp(site, slots=rounds + 2, tolerance=solver.options.ipopt_tolerance,
+                            max_iterations=solver.options.ipopt_max_iterations)
+    paths = [path, global_path]
+    start_level = cumulative_hazard(global_path, positions, site)
+    best = (start_level, positions, global_path)
+    d = positions
+    done = 0
+    while done < rounds:
+        done += 1
+        d_new, ok = nlp.solve(paths, d, site)
+        if not ok or not np.all(np.isfinite(d_new)):
+            break
+        d = d_new
+        g = solver.global_attacker(d)
+        if not g.success:
+            break
+        level = cumulative_hazard(g.solution, d, site)
+        if level > best[0]:
+            best = (level, d.copy(), g.solution)
+        set_min = min(cumulative_hazard(p, d, site) for p in paths)
+        if level >= set_min - 1e-6 * max(set_min, 1e-12):
+            break  # the oracle finds no path cheaper than the set's: d is robust against it
+        paths.append(g.solution)
+    level, d_best, g_best = best
+    return RobustResult(positions=d_best, path=g_best, hazard=level, detection_probability=detection_probability(level),
+                        start_detection_probability=detection_probability(start_level), rounds=done,
+                        paths=len(paths), seconds=time.perf_counter() - t_start)
