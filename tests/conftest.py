@@ -20,7 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 os.environ["ROS_DOMAIN_ID"] = str(random.Random(os.getpid()).randint(1, 100))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
-from harness import NodeProcesses, RosTestNode  # noqa: E402
+from harness import CAMERA_PASSWORD, NodeProcesses, RosTestNode  # noqa: E402
 
 
 @pytest.fixture
@@ -46,3 +46,12 @@ def ros(request):
 @pytest.fixture(scope="session")
 def repo() -> Path:
     return REPO
+
+
+@pytest.fixture
+def creds(tmp_path):
+    """A 0600 credentials file for the fake cameras and the driver."""
+    path = tmp_path / "camera.yaml"
+    path.write_text(f"username: admin\npassword: '{CAMERA_PASSWORD}'\n")
+    path.chmod(0o600)
+    return path

@@ -10,6 +10,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+CAMERA_PASSWORD = "pw-Zq8#t1"  # of the fake cameras' credentials file (conftest.creds)
 INSTALL = Path(os.environ.get("SEGAME_INSTALL", Path(__file__).resolve().parents[1] / "ros2_ws" / "install"))
 
 
@@ -145,3 +146,9 @@ class RosTestNode:
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
+
+
+def start_fake_camera(processes: NodeProcesses, kind: str, creds: Path, *args: str) -> str:
+    """Start fake_reolink / fake_onvif with a credentials file; return its base URL once it listens."""
+    proc = processes.start("segame_sim", kind, "--credentials-file", str(creds), *args)
+    return proc.wait_for_output(r"listening on (\S+)", timeout=20).group(1)

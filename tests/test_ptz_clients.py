@@ -9,26 +9,12 @@ import time
 
 import httpx
 import pytest
+from harness import CAMERA_PASSWORD, start_fake_camera
 from segame_ptz.calibration import calibrate, load, save
 from segame_ptz.camera import AuthError, CameraError, RateLimited
 from segame_ptz.credentials import CredentialsError, load_credentials
 from segame_ptz.onvif import OnvifClient, security_header
 from segame_ptz.reolink import ReolinkClient
-
-PASSWORD = "pw-Zq8#t1"
-
-
-@pytest.fixture
-def creds(tmp_path):
-    path = tmp_path / "camera.yaml"
-    path.write_text(f"username: admin\npassword: '{PASSWORD}'\n")
-    path.chmod(0o600)
-    return path
-
-
-def start_fake(processes, kind: str, creds, *args: str) -> str:
-    proc = processes.start("segame_sim", kind, "--credentials-file", str(creds), *args)
-    return proc.wait_for_output(r"listening on (\S+)", timeout=20).group(1)
 
 
 def stats(url: str) -> dict:
@@ -40,9 +26,9 @@ def fault(url: str, mode: str, seconds: float = 0.0, delay: float = 2.0) -> None
 
 
 def test_reolink_session_lifecycle(processes, creds):
-    url = start_fake(processes, "fake_reolink", creds, "--lease", "2")
-    cam = ReolinkClient(url, "admin", PASSWORD, timeout=1.0)
-    assert PASSWORD not in repr(cam)
+    url = start_fake_camera(processes, "fake_reolink", creds, "--lease", "2")
+    cam = ReolinkClient(url, "admin", CAMERA_PASSWORD, timeout=1.0)
+    assert CAMERA_PASSWORD not in repr(cam)
     cam.connect()
     p0 = cam.position()
     assert stats(url)["logins"] == 1
@@ -60,31 +46,31 @@ def test_reolink_session_lifecycle(processes, creds):
 
 
 def test_reolink_errors_are_told_apart(processes, creds):
-    url = start_fake(processes, "fake_reolink", creds, "--login-burst", "3")
+    url = start_fake_camera(processes, "fake_reolink", creds, "--login-burst", "3")
     with pytest.raises(AuthError, match="rejected"):
         ReolinkClient(url, "admin", "wrong").connect()
-    ReolinkClient(url, "admin", PASSWORD).connect()
-    ReolinkClient(url, "admin", PASSWORD).connect()
+    ReolinkClient(url, "admin", CAMERA_PASSWORD).connect()
+    ReolinkClient(url, "admin", CAMERA_PASSWORD).connect()
     with pytest.raises(RateLimited, match="-105"):
-        ReolinkClient(url, "admin", PASSWORD).connect()
+        ReolinkClient(url, "admin", CAMERA_PASSWORD).connect()
     fault(url, "http500", 5)
     with pytest.raises(CameraError, match="HTTP 500"):
-        ReolinkClient(url, "admin", PASSWORD).position()
+        ReolinkClient(url, "admin", CAMERA_PASSWORD).position()
     fault(url, "slow", 5, delay=1.0)
     t0 = time.monotonic()
     with pytest.raises(CameraError, match="no answer within"):
-        ReolinkClient(url, "admin", PASSWORD, timeout=0.3).position()
+        ReolinkClient(url, "admin", CAMERA_PASSWORD, timeout=0.3).position()
     assert time.monotonic() - t0 < 0.9
     fault(url, "drop", 5)
     with pytest.raises(CameraError):
-        ReolinkClient(url, "admin", PASSWORD).position()
+        ReolinkClient(url, "admin", CAMERA_PASSWORD).position()
 
 
 def test_reolink_session_cap(processes, creds):
-    url = start_fake(processes, "fake_reolink", creds, "--max-sessions", "1")
-    other = ReolinkClient(url, "admin", PASSWORD)
+    url = start_fake_camera(processes, "fake_reolink", creds, "--max-sessions", "1")
+    other = ReolinkClient(url, "admin", CAMERA_PASSWORD)
     other.connect()
-    ours = ReolinkClient(url, "admin", PASSWORD)
+    ours = ReolinkClient(url, "admin", CAMERA_PASSWORD)
     with pytest.raises(CameraError, match="-5"):
         ours.connect()
     other.close()
@@ -93,10 +79,10 @@ def test_reolink_session_cap(processes, creds):
 
 
 def test_onvif_client_and_reolink_quirks(processes, creds):
-    url = start_fake(processes, "fake_onvif", creds, "--fixed-level", "4")
+    url = start_fake_camera(processes, "fake_onvif", creds, "--fixed-level", "4")
     with pytest.raises(AuthError, match="NotAuthorized"):
         OnvifClient(url, "admin", "wrong").connect()
-    cam = OnvifClient(url, "admin", PASSWORD)
+    cam = OnvifClient(url, "admin", CAMERA_PASSWORD)
     cam.connect()
     x0 = cam.position()
     cam.move(+1, 1)
@@ -110,7 +96,7 @@ def test_onvif_client_and_reolink_quirks(processes, creds):
     def raw(body: str) -> None:
         env = (f'<s:Envelope xmlns:s="http://www.w3.org/2003/05/soap-envelope" '
                f'xmlns:tptz="http://www.onvif.org/ver20/ptz/wsdl" xmlns:tt="http://www.onvif.org/ver10/schema">'
-               f"<s:Header>{security_header('admin', PASSWORD)}</s:Header><s:Body>{body}</s:Body></s:Envelope>")
+               f"<s:Header>{security_header('admin', CAMERA_PASSWORD)}</s:Header><s:Body>{body}</s:Body></s:Envelope>")
         assert httpx.post(f"{url}/onvif/ptz_service", content=env).status_code == 200
 
     # AbsoluteMove is accepted and ignored
@@ -136,19 +122,19 @@ def test_tls_pinning(processes, creds, tmp_path):
                     str(cert), "-days", "1", "-subj", "/CN=camera"], check=True, capture_output=True)
     der = ssl.PEM_cert_to_DER_cert(cert.read_text())
     pin = hashlib.sha256(der).hexdigest()
-    url = start_fake(processes, "fake_reolink", creds, "--tls-cert", str(cert), "--tls-key", str(key))
+    url = start_fake_camera(processes, "fake_reolink", creds, "--tls-cert", str(cert), "--tls-key", str(key))
     assert url.startswith("https://")
     with pytest.raises(ValueError, match="tls_fingerprint"):
-        ReolinkClient(url, "admin", PASSWORD)
-    ReolinkClient(url, "admin", PASSWORD, tls_fingerprint=pin).connect()
+        ReolinkClient(url, "admin", CAMERA_PASSWORD)
+    ReolinkClient(url, "admin", CAMERA_PASSWORD, tls_fingerprint=pin).connect()
     with pytest.raises(CameraError, match="pinned fingerprint"):
-        ReolinkClient(url, "admin", PASSWORD, tls_fingerprint="00" * 32).connect()
-    ReolinkClient(url, "admin", PASSWORD, insecure_tls=True).connect()
+        ReolinkClient(url, "admin", CAMERA_PASSWORD, tls_fingerprint="00" * 32).connect()
+    ReolinkClient(url, "admin", CAMERA_PASSWORD, insecure_tls=True).connect()
 
 
 def test_calibration_measures_the_camera(processes, creds, tmp_path):
-    url = start_fake(processes, "fake_reolink", creds, "--counts-per-degree", "13.5", "--latency", "0.08")
-    cam = ReolinkClient(url, "admin", PASSWORD)
+    url = start_fake_camera(processes, "fake_reolink", creds, "--counts-per-degree", "13.5", "--latency", "0.08")
+    cam = ReolinkClient(url, "admin", CAMERA_PASSWORD)
     cam.connect()
     cal = calibrate(cam, "cam", levels=[1, 3], run_seconds=1.5, log=lambda _: None)
     assert cal.counts_per_degree == pytest.approx(13.5, rel=0.01)
@@ -164,11 +150,11 @@ def test_calibration_measures_the_camera(processes, creds, tmp_path):
 
 
 def test_password_from_environment_is_removed(monkeypatch, tmp_path):
-    monkeypatch.setenv("SEGAME_TEST_PW", PASSWORD)
-    assert load_credentials("", "SEGAME_TEST_PW", "op") == ("op", PASSWORD)
+    monkeypatch.setenv("SEGAME_TEST_PW", CAMERA_PASSWORD)
+    assert load_credentials("", "SEGAME_TEST_PW", "op") == ("op", CAMERA_PASSWORD)
     assert "SEGAME_TEST_PW" not in os.environ
     child = subprocess.run(["env"], capture_output=True, text=True)
-    assert PASSWORD not in child.stdout
+    assert CAMERA_PASSWORD not in child.stdout
     with pytest.raises(CredentialsError, match="not set"):
         load_credentials("", "SEGAME_TEST_PW", "op")
     with pytest.raises(CredentialsError, match="credentials_file"):

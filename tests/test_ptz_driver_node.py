@@ -6,29 +6,19 @@ from pathlib import Path
 
 import httpx
 import numpy as np
-import pytest
 import yaml
 from builtin_interfaces.msg import Time
+from harness import CAMERA_PASSWORD, start_fake_camera
 from segame_msgs.msg import PanSchedule, PtzState, SensorMount, SensorMountArray
 from segame_planner.model import pan_angle
 from segame_planner.qos import PLAN_QOS, STATE_QOS
 
-PASSWORD = "pw-Zq8#t1"
 PSI0, HALF, PERIOD = math.radians(90.0), math.radians(40.0), 32.0  # 5 deg/s sweep
 HOME = math.radians(270.0)  # camera pan 0 looks along -y; the sweep centre is at camera pan 180 deg
 
 
-@pytest.fixture
-def creds(tmp_path):
-    path = tmp_path / "camera.yaml"
-    path.write_text(f"username: admin\npassword: '{PASSWORD}'\n")
-    path.chmod(0o600)
-    return path
 
 
-def start_fake(processes, kind, creds, *args):
-    proc = processes.start("segame_sim", kind, "--credentials-file", str(creds), *args)
-    return proc.wait_for_output(r"listening on (\S+)", timeout=20).group(1)
 
 
 def driver_params(tmp_path: Path, url: str, creds: Path, camera="cam1", backend="reolink", **extra) -> Path:
@@ -70,7 +60,7 @@ def settled(ros, box, timeout=25.0, within_deg=3.0, hold=2.0):
 
 
 def test_driver_follows_the_plan_and_survives_faults(processes, ros, tmp_path, creds):
-    url = start_fake(processes, "fake_reolink", creds, "--latency", "0.05")
+    url = start_fake_camera(processes, "fake_reolink", creds, "--latency", "0.05")
     epoch = float(int(time.time()))
     plan = SensorMountArray(plan_id="plan-7", mounts=[SensorMount(
         sensor_id="cam1", schedule=PanSchedule(psi0=PSI0, half_sweep=HALF, period=PERIOD, epoch=Time(sec=int(epoch))))])
@@ -107,14 +97,14 @@ def test_driver_follows_the_plan_and_survives_faults(processes, ros, tmp_path, c
     settled(ros, states, timeout=10)
     assert httpx.get(f"{url}/__stats").json()["logins"] > logins
 
-    assert PASSWORD not in driver.output
+    assert CAMERA_PASSWORD not in driver.output
     assert driver.stop() == 0
     stats = httpx.get(f"{url}/__stats").json()
     assert stats["sessions"] == 0 and stats["logouts"] >= 1  # logged out on shutdown
 
 
 def test_onvif_driver_with_parameter_schedule(processes, ros, tmp_path, creds):
-    url = start_fake(processes, "fake_onvif", creds, "--fixed-level", "4")
+    url = start_fake_camera(processes, "fake_onvif", creds, "--fixed-level", "4")
     epoch = float(int(time.time()))
     params = driver_params(tmp_path, url, creds, camera="cam2", backend="onvif", schedule_source="parameters",
                            **{"schedule.psi0": PSI0, "schedule.half_sweep": HALF, "schedule.period": PERIOD,
@@ -133,7 +123,7 @@ def test_onvif_driver_with_parameter_schedule(processes, ros, tmp_path, creds):
 
 
 def test_wrong_password_is_one_error_not_a_login_storm(processes, ros, tmp_path, creds):
-    url = start_fake(processes, "fake_reolink", creds)
+    url = start_fake_camera(processes, "fake_reolink", creds)
     wrong = tmp_path / "wrong.yaml"
     wrong.write_text("username: admin\npassword: 'not-the-password'\n")
     wrong.chmod(0o600)
@@ -149,7 +139,7 @@ def test_wrong_password_is_one_error_not_a_login_storm(processes, ros, tmp_path,
     assert driver.running()
     # the password is in no log, no argv and no environment of the driver process
     pid = driver.popen.pid
-    for secret in (PASSWORD, "not-the-password"):
+    for secret in (CAMERA_PASSWORD, "not-the-password"):
         assert secret not in driver.output
         assert secret.encode() not in Path(f"/proc/{pid}/cmdline").read_bytes()
         assert secret.encode() not in Path(f"/proc/{pid}/environ").read_bytes()

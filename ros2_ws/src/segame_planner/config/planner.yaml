@@ -12,7 +12,7 @@ planner:
     solver:
       initializer: grid          # grid | stp_rrt | straight
       tolerance: 1.0e-4          # both residuals / J [1/m]
-      max_rounds: 30
+      max_rounds: 40
       max_reinitializations: 5
       occlusion: false
       seed: 0

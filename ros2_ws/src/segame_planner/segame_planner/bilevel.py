@@ -41,16 +41,16 @@ SOLVER_FAILED = "solver_failed"
 class SolverOptions:
     initializer: str = "grid"  # attacker start each round: grid (default), stp_rrt (paper), straight
     tolerance: float = 1e-4  # delta on both first-order residuals (2-norms) relative to J [1/m]
-    max_rounds: int = 30  # K_max per (re)initialisation
+    max_rounds: int = 40  # K_max per (re)initialisation
     max_reinitializations: int = 5  # R_max
     ipopt_tolerance: float = 1e-9
     ipopt_max_iterations: int = 500
     scan_points: int = 1000  # per building perimeter, defender scan
     grid_cell: float = 0.0  # [m]; 0 = automatic (half a step's reach)
     cycle_tolerance: float = 1e-3  # placements closer than this are the same [m]
-    stall_rounds: int = 6  # no new best residual for this many rounds = oscillation (limit cycle)
-    proximal_start: float = 1e-4  # first proximal damping weight on oscillation [1/m^2]
-    proximal_max: float = 1e-2  # beyond this an oscillating start counts as a limit cycle [1/m^2]
+    stall_rounds: int = 4  # no new best residual for this many rounds = oscillation (limit cycle)
+    proximal_start: float = 1e-5  # first proximal damping weight on oscillation [1/m^2]
+    proximal_max: float = 1e-3  # beyond this an oscillating start counts as a limit cycle [1/m^2]
     seed: int = 0
     occlusion: bool | None = None  # None = as the site says
     exploitability: bool = True  # also solve the global attacker best response at the end

@@ -21,7 +21,6 @@ from nav_msgs.msg import Path as NavPath
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from segame_msgs.msg import AttackerPath, SensorMountArray, SolutionSummary
 from segame_msgs.srv import EvaluatePlacement, SolveSite
@@ -38,6 +37,7 @@ from .conversions import (
     positions_from_mounts,
     summary_message,
 )
+from .node_main import run_node
 from .qos import PLAN_QOS
 from .site import SiteError, bundled_site, load_site
 
@@ -45,7 +45,7 @@ SOLVER_PARAMETERS = {
     # name: (default, description, range)
     "initializer": ("grid", "attacker start each round: grid | stp_rrt | straight", None),
     "tolerance": (1e-4, "stationarity tolerance delta on both residuals divided by J [1/m]", (1e-12, 1.0)),
-    "max_rounds": (30, "bilevel rounds per (re)initialisation K_max", (1, 1000)),
+    "max_rounds": (40, "bilevel rounds per (re)initialisation K_max", (1, 1000)),
     "max_reinitializations": (5, "random restarts R_max", (0, 100)),
     "occlusion": (False, "buildings block line of sight (smooth term)", None),
     "seed": (0, "random seed of initial placements", (0, 2**31 - 1)),
@@ -294,18 +294,7 @@ class PlannerNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = PlannerNode()
-    executor = MultiThreadedExecutor(num_threads=4)
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except KeyboardInterrupt:
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(PlannerNode, threads=4, args=args)
 
 
 if __name__ == "__main__":

@@ -11,14 +11,13 @@ from __future__ import annotations
 
 import math
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from segame_msgs.msg import PtzState, SensorMountArray
 from segame_planner.conversions import seconds_from_time
+from segame_planner.node_main import run_node
 from segame_planner.qos import PLAN_QOS, STATE_QOS
 from std_msgs.msg import Header
 
@@ -178,18 +177,7 @@ class PtzDriverNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = PtzDriverNode()
-    executor = MultiThreadedExecutor(num_threads=3)
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except KeyboardInterrupt:
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(PtzDriverNode, threads=3, args=args)
 
 
 if __name__ == "__main__":

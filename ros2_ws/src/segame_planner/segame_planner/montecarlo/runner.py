@@ -32,8 +32,8 @@ TIMING_COLUMNS = ("wall_seconds",)
 @dataclass(frozen=True)
 class StudyConfig:
     ranges: ScenarioRanges = field(default_factory=ScenarioRanges)
-    max_rounds: int = 15  # K_max per start
-    max_reinitializations: int = 2  # R_max
+    max_rounds: int = 30  # K_max per start
+    max_reinitializations: int = 1  # R_max
     tolerance: float = 1e-4
     initializer: str = "grid"
 

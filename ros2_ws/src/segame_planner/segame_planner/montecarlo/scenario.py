@@ -2,7 +2,7 @@
 
 Where Table I is silent (docs/model.md, "Monte Carlo"): 6-9 buildings, each a convex polygon of
 4-7 vertices on a circle of radius 6-14 m, 3 m apart and 15 m from start and goal; start (5, 5),
-goal (145, 145); v_max 2.5 m/s, horizon 120 s, N = 80; half-sweep 30-75 deg; p0 = 0.05, sigma = 0.001.
+goal (145, 145); v_max 2.5 m/s, horizon 120 s, N = 60; half-sweep 30-75 deg; p0 = 0.05, sigma = 0.001.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ class ScenarioRanges:
     buildings_max: int = 9
     peak_detection: float = 0.05
     sigma: float = 0.001  # the bias detects everywhere; larger values bury placement effects under a floor
-    steps: int = 80
+    steps: int = 60
     horizon: float = 120.0  # [s]
     max_speed: float = 2.5  # [m/s]
 
