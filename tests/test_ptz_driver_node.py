@@ -116,10 +116,35 @@ def test_onvif_driver_with_parameter_schedule(processes, ros, tmp_path, creds):
     errors = np.degrees([m.tracking_error for m in window if m.measured_valid])
     # one speed only (ONVIF on Reolink ignores the velocity): bang-bang tracking, looser than HTTP
     assert np.sqrt(np.mean(errors ** 2)) < 6.0
-    fault(url, "drop", 2.0)
-    collect_for(ros, states, 2.0)
-    assert any(m.link_status == PtzState.LINK_DOWN for m in states[-40:])
-    settled(ros, states, timeout=30, within_deg=6.0)
+    for mode, seconds, delay in (("http500", 2.0, 0.0), ("drop", 2.0, 0.0), ("slow", 2.0, 1.0),
+                                 ("reboot", 2.0, 0.0)):
+        before = len(states)
+        fault(url, mode, seconds, delay)
+        outage = collect_for(ros, states, seconds)
+        assert len(outage) >= seconds * 10 * 0.9, f"state not published at 10 Hz during {mode}"
+        assert any(m.link_status != PtzState.LINK_UP for m in states[before:]), f"{mode} went unnoticed"
+        settled(ros, states, timeout=30, within_deg=6.0)
+
+
+def test_session_cap_is_waited_out(processes, ros, tmp_path, creds):
+    """Another client holds the camera's only session: the driver backs off (-5) and connects once it is free."""
+    from segame_ptz.reolink import ReolinkClient
+
+    url = start_fake_camera(processes, "fake_reolink", creds, "--max-sessions", "1")
+    other = ReolinkClient(url, "admin", CAMERA_PASSWORD)
+    other.connect()
+    epoch = float(int(time.time()))
+    params = driver_params(tmp_path, url, creds, schedule_source="parameters", session_retry=5.0,
+                           **{"schedule.psi0": PSI0, "schedule.half_sweep": HALF, "schedule.period": PERIOD,
+                              "schedule.epoch": epoch})
+    driver = processes.start("segame_ptz", "ptz_driver", params_file=params)
+    states = ros.collect(PtzState, "/segame/ptz/cam1/state", STATE_QOS)
+    driver.wait_for_output(r"session limit is reached \(-5\)", timeout=20)
+    assert ros.spin_until(lambda: bool(states) and states[-1].link_status == PtzState.LINK_DOWN, timeout=5)
+    assert "-5" in states[-1].link_detail
+    other.close()
+    settled(ros, states, timeout=30)
+    assert httpx.get(f"{url}/__stats").json()["throttled_logins"] == 0
 
 
 def test_wrong_password_is_one_error_not_a_login_storm(processes, ros, tmp_path, creds):

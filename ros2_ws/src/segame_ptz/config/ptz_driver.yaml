@@ -19,4 +19,5 @@ ptz_driver:
     backoff_base: 0.5                # [s]
     backoff_max: 30.0                # [s]
     auth_retry: 60.0                 # [s]
+    session_retry: 15.0              # [s]
     schedule_source: plan            # plan | parameters

@@ -21,6 +21,10 @@ class RateLimited(CameraError):
     """The camera refuses logins for a while (Reolink -105): wait longer before the next attempt."""
 
 
+class SessionLimit(CameraError):
+    """The camera's session cap is reached (Reolink -5): wait for a session to end, not hammer it."""
+
+
 class PanCamera(Protocol):
     """Continuous pan control with position read-back, in camera-native units."""
 

@@ -21,7 +21,7 @@ import numpy as np
 from segame_planner.model import pan_angle, pan_rate
 
 from .calibration import Calibration
-from .camera import AuthError, CameraError, PanCamera, RateLimited
+from .camera import AuthError, CameraError, PanCamera, RateLimited, SessionLimit
 from .tracking import STOP, PanTracker
 
 LINK_UP, LINK_CONNECTING, LINK_DOWN, LINK_AUTH_FAILED = 0, 1, 2, 3
@@ -102,13 +102,14 @@ class Backoff:
 class PtzDriver:
     def __init__(self, camera_factory: Callable[[], PanCamera], calibration: Calibration, frame: MountFrame,
                  log: Callable[[str, str], None], backoff: Backoff | None = None,
-                 auth_retry: float = 60.0) -> None:
+                 auth_retry: float = 60.0, session_retry: float = 15.0) -> None:
         self._factory = camera_factory
         self.cal = calibration
         self.frame = frame
         self._log = log  # (level, message)
         self.backoff = backoff or Backoff()
         self.auth_retry = auth_retry  # [s] wait after a rejected password or a lockout
+        self.session_retry = session_retry  # [s] least wait after a full session table (-5)
         self.tracker = PanTracker(calibration)
         self.schedule: Schedule | None = None
         self._camera: PanCamera | None = None
@@ -164,7 +165,8 @@ class PtzDriver:
             self._camera = None
         self.tracker.reset()
         self._last_sent = None
-        delay = self.backoff.next_delay(self.auth_retry if hard else 0.0)
+        floor = self.auth_retry if hard else (self.session_retry if isinstance(exc, SessionLimit) else 0.0)
+        delay = self.backoff.next_delay(floor)
         self._retry_at = now + delay
         self._set_link(LINK_AUTH_FAILED if hard else LINK_DOWN, f"{exc}; retrying in {delay:.1f} s")
 

@@ -61,6 +61,8 @@ class PtzDriverNode(Node):
         self.declare_parameter("backoff_base", 0.5, _float("first retry delay after a link failure [s]", 0.05, 60.0))
         self.declare_parameter("backoff_max", 30.0, _float("longest retry delay [s]", 0.1, 600.0))
         self.declare_parameter("auth_retry", 60.0, _float("wait after a rejected password or lockout [s]", 1.0, 3600.0))
+        self.declare_parameter("session_retry", 15.0, _float("least wait when the camera's sessions are all taken "
+                                                             "(-5) [s]", 0.5, 3600.0))
         self.declare_parameter("schedule_source", "plan", d(description="plan (/segame/plan/mounts) | parameters"))
         self.declare_parameter("schedule.psi0", 0.0, _float("sweep centre [rad], map frame", -2 * math.pi, 2 * math.pi))
         self.declare_parameter("schedule.half_sweep", 0.5, _float("signed half-sweep [rad]", -math.pi, math.pi))
@@ -97,7 +99,8 @@ class PtzDriverNode(Node):
         frame = MountFrame(float(p("home_heading").value), bool(p("pan_clockwise").value))
         self.driver = PtzDriver(factory, cal, frame, self._log,
                                 Backoff(float(p("backoff_base").value), float(p("backoff_max").value)),
-                                auth_retry=float(p("auth_retry").value))
+                                auth_retry=float(p("auth_retry").value),
+                                session_retry=float(p("session_retry").value))
         self._pub_state = self.create_publisher(PtzState, f"/segame/ptz/{self.camera_id}/state", STATE_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         if str(p("schedule_source").value) == "parameters":

@@ -15,7 +15,7 @@ import time
 
 import httpx
 
-from .camera import AuthError, CameraError, RateLimited, http_client
+from .camera import AuthError, CameraError, RateLimited, SessionLimit, http_client
 
 RENEW_FRACTION = 0.8  # renew the token at this fraction of its lease
 
@@ -76,7 +76,7 @@ class ReolinkClient:
             reply = self._post("Login", body, None)
             code = self._rsp_code(reply)
         if code == -5:
-            raise CameraError("login refused: the camera's session limit is reached (-5)")
+            raise SessionLimit("login refused: the camera's session limit is reached (-5)")
         if code:
             raise CameraError(f"login failed (rspCode {code})")
         token = reply["value"]["Token"]
