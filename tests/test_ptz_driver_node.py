@@ -59,6 +59,19 @@ def settled(ros, box, timeout=25.0, within_deg=3.0, hold=2.0):
     raise AssertionError(f"not back on schedule within {timeout} s; last state: {box[-1] if box else None}")
 
 
+def survive_faults(ros, states, url, seconds, within_deg):
+    """Each fault mode in turn: state keeps flowing at >= 10 Hz, the link is seen down, then the camera
+    is back on the schedule (re-phased) within 30 s."""
+    for mode, delay in (("http500", 0.0), ("drop", 0.0), ("slow", 1.0), ("reboot", 0.0)):
+        before = len(states)
+        fault(url, mode, seconds, delay)
+        outage = collect_for(ros, states, seconds)
+        assert len(outage) >= seconds * 10 * 0.9, f"state not published at 10 Hz during {mode}"
+        assert any(m.link_status != PtzState.LINK_UP for m in states[before:]), f"{mode} went unnoticed"
+        assert all(not m.measured_valid for m in states[before:] if m.link_status != PtzState.LINK_UP)
+        assert settled(ros, states, timeout=30, within_deg=within_deg) < 30, mode
+
+
 def test_driver_follows_the_plan_and_survives_faults(processes, ros, tmp_path, creds):
     url = start_fake_camera(processes, "fake_reolink", creds, "--latency", "0.05")
     epoch = float(int(time.time()))
@@ -80,16 +93,7 @@ def test_driver_follows_the_plan_and_survives_faults(processes, ros, tmp_path, c
     errors = np.degrees([m.tracking_error for m in window])
     assert np.sqrt(np.mean(errors ** 2)) < 3.0, f"RMS tracking error {np.sqrt(np.mean(errors ** 2)):.2f} deg"
 
-    for mode, seconds, delay in (("http500", 3.0, 0.0), ("drop", 3.0, 0.0), ("slow", 3.0, 1.0),
-                                 ("reboot", 3.0, 0.0)):
-        before = len(states)
-        fault(url, mode, seconds, delay)
-        outage = collect_for(ros, states, seconds)
-        assert len(outage) >= seconds * 10 * 0.9, f"state not published at 10 Hz during {mode}"
-        assert any(m.link_status != PtzState.LINK_UP for m in states[before:]), f"{mode} went unnoticed"
-        assert all(not m.measured_valid for m in states[before:] if m.link_status != PtzState.LINK_UP)
-        waited = settled(ros, states, timeout=30)
-        assert waited < 30, mode
+    survive_faults(ros, states, url, seconds=3.0, within_deg=3.0)
     assert "re-phasing onto the schedule" in driver.output
 
     logins = httpx.get(f"{url}/__stats").json()["logins"]
@@ -116,14 +120,7 @@ def test_onvif_driver_with_parameter_schedule(processes, ros, tmp_path, creds):
     errors = np.degrees([m.tracking_error for m in window if m.measured_valid])
     # one speed only (ONVIF on Reolink ignores the velocity): bang-bang tracking, looser than HTTP
     assert np.sqrt(np.mean(errors ** 2)) < 6.0
-    for mode, seconds, delay in (("http500", 2.0, 0.0), ("drop", 2.0, 0.0), ("slow", 2.0, 1.0),
-                                 ("reboot", 2.0, 0.0)):
-        before = len(states)
-        fault(url, mode, seconds, delay)
-        outage = collect_for(ros, states, seconds)
-        assert len(outage) >= seconds * 10 * 0.9, f"state not published at 10 Hz during {mode}"
-        assert any(m.link_status != PtzState.LINK_UP for m in states[before:]), f"{mode} went unnoticed"
-        settled(ros, states, timeout=30, within_deg=6.0)
+    survive_faults(ros, states, url, seconds=2.0, within_deg=6.0)
 
 
 def test_session_cap_is_waited_out(processes, ros, tmp_path, creds):

@@ -55,9 +55,7 @@ class SolverOptions:
     occlusion: bool | None = None  # None = as the site says
     exploitability: bool = True  # also solve the global attacker best response at the end
     rrt_iterations: int = 1500
-    escape_tolerance: float = 0.01  # continue past an LNE the global attacker beats by more than this P_d [-]
     robust_rounds: int = 0  # > 0: double-oracle robust placement after the LNE (robust.py), this many rounds
-    max_escapes: int = 0  # how often per start the game continues from the global attacker's path
 
 
 def parse_options(data: dict[str, Any] | None, base: SolverOptions | None = None) -> SolverOptions:
@@ -89,7 +87,7 @@ def parse_options(data: dict[str, Any] | None, base: SolverOptions | None = None
             value = float(value)
         changes[key] = value
     opts = replace(base, **changes)
-    for key in ("tolerance", "ipopt_tolerance", "cycle_tolerance", "escape_tolerance"):
+    for key in ("tolerance", "ipopt_tolerance", "cycle_tolerance"):
         if getattr(opts, key) <= 0:
             raise SiteError(f"options.{key}", "must be > 0")
     if opts.stall_rounds < 2:
@@ -278,7 +276,7 @@ class GameSolver:
         rng = np.random.default_rng(o.seed)
         history: list[RoundRecord] = []
         best: tuple[float, np.ndarray, np.ndarray] | None = None  # (J_A, a, d): best security level seen
-        converged: tuple[np.ndarray, np.ndarray, float, float, NlpResult | None] | None = None
+        converged: tuple[np.ndarray, np.ndarray, float, float] | None = None
         status, status_text = MAX_ROUNDS, ""
         first_path = first_positions = None
         restarts_used = 0
@@ -293,7 +291,6 @@ class GameSolver:
             seen = [d.copy()]
             residual_trace: list[float] = []
             rho = 0.0  # proximal damping weight [1/m^2], raised when the rounds oscillate
-            escapes = 0
             first_round = True
             restart_status = MAX_ROUNDS
             for k in range(1, o.max_rounds + 1):
@@ -320,16 +317,7 @@ class GameSolver:
                     progress(record)
                 a, d = a_new, d_new
                 if attacker_ok and rd.success and relative_residual(res_a, res_d, j_d) < o.tolerance:
-                    # A first-order LNE. Ask the global attacker whether it is exploitable; if it is, and
-                    # escapes remain, continue the game from the global path instead of stopping.
-                    g = self.global_attacker(d) if o.exploitability else None
-                    gap = (detection_probability(j_d) - detection_probability(g.hazard)) if g and g.success else 0.0
-                    if gap > o.escape_tolerance and escapes < o.max_escapes:
-                        escapes += 1
-                        a = g.solution
-                        seen = [d.copy()]
-                        continue
-                    converged = (a.copy(), d.copy(), res_a, res_d, g)
+                    converged = (a.copy(), d.copy(), res_a, res_d)
                     break
                 if any(np.max(np.abs(d - old)) < o.cycle_tolerance for old in seen[:-1]):
                     restart_status = LIMIT_CYCLE
@@ -355,9 +343,8 @@ class GameSolver:
                 break
             cycles += restart_status == LIMIT_CYCLE
             status = restart_status
-        global_result = None
         if converged is not None:
-            a, d, res_a, res_d, global_result = converged
+            a, d, res_a, res_d = converged
             status, status_text = CONVERGED, f"converged in {total_rounds} rounds"
         elif best is not None:
             _, a, d = best
@@ -376,7 +363,7 @@ class GameSolver:
             initial_positions=first_positions, history=history, limit_cycles=cycles,
         )
         if o.exploitability:
-            g = global_result or self.global_attacker(d)
+            g = self.global_attacker(d)
             if g.success:
                 solution.global_path = g.solution
                 solution.global_detection_probability = detection_probability(g.hazard)
