@@ -41,6 +41,18 @@ def perimeter_points(site: Site, building_index: int, count: int) -> np.ndarray:
                                site.model.boundary_epsilon)
 
 
+def sensor_candidates(site: Site, count: int) -> list[np.ndarray]:
+    """For each sensor, `count` candidate mounts on its building's smoothed boundary (shared per building)."""
+    per_building: dict[str, np.ndarray] = {}
+    ids = [b.id for b in site.buildings]
+    out = []
+    for s in site.sensors:
+        if s.building not in per_building:
+            per_building[s.building] = perimeter_points(site, ids.index(s.building), count)
+        out.append(per_building[s.building])
+    return out
+
+
 def random_placement(site: Site, rng: np.random.Generator) -> np.ndarray:
     """Each sensor at a uniformly random point of its building's perimeter: (M, 2) [m]."""
     out = np.zeros((len(site.sensors), 2))
@@ -69,12 +81,7 @@ def scan_best_response(site: Site, path: np.ndarray, scan_points: int = 1000) ->
     zx, zy = path[:-1, 0][None, :], path[:-1, 1][None, :]
     best = np.zeros((len(site.sensors), 2))
     total = 0.0
-    cache: dict[int, np.ndarray] = {}
-    for j in range(len(site.sensors)):
-        bi = int(consts.building_index[j])
-        if bi not in cache:
-            cache[bi] = perimeter_points(site, bi, scan_points)
-        cand = cache[bi]
+    for j, cand in enumerate(sensor_candidates(site, scan_points)):
         h = sensor_hazard(zx, zy, cand[:, 0:1], cand[:, 1:2], cos_h[j][None, :], sin_h[j][None, :], j, consts,
                           site).sum(axis=1)
         i = int(np.argmax(h))

@@ -236,6 +236,18 @@ def _mapping(data: Any, where: str) -> dict:
     return data
 
 
+def _entry_id(raw: Any, where: str, seen: set[str], what: str) -> tuple[dict, str]:
+    """The mapping of a list entry and its unique, non-empty id."""
+    raw = _mapping(raw, where)
+    entry_id = str(raw.get("id", ""))
+    if not entry_id:
+        raise SiteError(f"{where}.id", "is required")
+    if entry_id in seen:
+        raise SiteError(f"{where}.id", f"duplicate {what} id {entry_id!r}")
+    seen.add(entry_id)
+    return raw, entry_id
+
+
 def parse_model(data: dict | None, where: str = "model", base: ModelParams | None = None) -> ModelParams:
     """Model parameters from a mapping; unknown keys are errors (a typo must not pass silently)."""
     base = base or ModelParams()
@@ -281,14 +293,10 @@ def parse_site(data: Any, site_hash: str = "") -> Site:
     raw_buildings = data.get("buildings")
     if not isinstance(raw_buildings, list) or not raw_buildings:
         raise SiteError("buildings", "must be a non-empty list of {id, vertices}")
+    building_ids: set[str] = set()
     for i, raw in enumerate(raw_buildings):
         where = f"buildings[{i}]"
-        raw = _mapping(raw, where)
-        bid = str(raw.get("id", ""))
-        if not bid:
-            raise SiteError(f"{where}.id", "is required")
-        if any(b.id == bid for b in buildings):
-            raise SiteError(f"{where}.id", f"duplicate building id {bid!r}")
+        raw, bid = _entry_id(raw, where, building_ids, "building")
         b = building_from_vertices(bid, raw.get("vertices"), f"{where}.vertices")
         lo = b.vertices.min(axis=0)
         hi = b.vertices.max(axis=0)
@@ -305,15 +313,10 @@ def parse_site(data: Any, site_hash: str = "") -> Site:
     raw_sensors = data.get("sensors")
     if not isinstance(raw_sensors, list) or not raw_sensors:
         raise SiteError("sensors", "must be a non-empty list of {id, kind, building, ...}")
-    building_ids = {b.id for b in buildings}
+    sensor_ids: set[str] = set()
     for i, raw in enumerate(raw_sensors):
         where = f"sensors[{i}]"
-        raw = _mapping(raw, where)
-        sid = str(raw.get("id", ""))
-        if not sid:
-            raise SiteError(f"{where}.id", "is required")
-        if any(s.id == sid for s in sensors):
-            raise SiteError(f"{where}.id", f"duplicate sensor id {sid!r}")
+        raw, sid = _entry_id(raw, where, sensor_ids, "sensor")
         kind = raw.get("kind")
         if kind not in (DIRECTIONAL, OMNI):
             raise SiteError(f"{where}.kind", f"must be 'directional' or 'omni', got {kind!r}")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..defender import perimeter_points
+from ..defender import perimeter_points, sensor_candidates
 from ..model import headings, sensor_constants, sensor_hazard
 from ..site import Site
 
@@ -36,12 +36,7 @@ def greedy_coverage_placement(site: Site, cells: int = 25, time_samples: int = 1
     cos_h, sin_h = headings(consts, times)
     miss = np.ones((1, gx.size, time_samples))  # prod(1 - K) of sensors placed so far
     out = np.zeros((len(site.sensors), 2))
-    cache: dict[int, np.ndarray] = {}
-    for j in range(len(site.sensors)):
-        bi = int(consts.building_index[j])
-        if bi not in cache:
-            cache[bi] = perimeter_points(site, bi, candidates)
-        cand = cache[bi]
+    for j, cand in enumerate(sensor_candidates(site, candidates)):
         h = sensor_hazard(zx, zy, cand[:, 0, None, None], cand[:, 1, None, None], cos_h[j][None, None, :],
                           sin_h[j][None, None, :], j, consts, site)  # (C, G, T)
         new_miss = miss * np.exp(-h)
