@@ -21,6 +21,7 @@ import time
 from segame_planner.bilevel import CONVERGED, GameSolver, SolverOptions, solve_game
 from segame_planner.model import cumulative_hazard, detection_probability
 from segame_planner.montecarlo.scenario import scenario
+from segame_planner.montecarlo.summary import SENSITIVITY_TOLERANCES
 from segame_planner.site import bundled_site, load_site
 
 
@@ -61,16 +62,20 @@ def main() -> None:
     print(f"  exploitability (median) {statistics.median(exps):.4f} = {share:.1f}% of P_d")
 
     print(f"== convergence on {args.sites} random sites (Table I ranges, seeds 0..{args.sites - 1})")
-    converged, times, expl = 0, [], []
+    converged, times, expl, smallest = 0, [], [], []
     for seed in range(args.sites):
         t0 = time.perf_counter()
         sol = solve_game(scenario(seed), SolverOptions(seed=seed))
         times.append(time.perf_counter() - t0)
         converged += sol.status == CONVERGED
         expl.append(sol.exploitability or 0.0)
+        smallest.append(sol.min_relative_residual)
         print(f"  site {seed:2d}: {sol.status:<11} rounds {sol.rounds:3d} restarts {sol.reinitializations}"
-              f"  P_d {sol.detection_probability:.4f}  exploitability {expl[-1]:.4f}  {times[-1]:.1f} s")
+              f"  P_d {sol.detection_probability:.4f}  exploitability {expl[-1]:.4f}  {times[-1]:.1f} s"
+              f"  min residual/J {smallest[-1]:.1e}")
     print(f"  converged               {converged}/{args.sites} = {100 * converged / args.sites:.0f}%")
+    at = ", ".join(f"{d:.0e}: {sum(r < d for r in smallest)}/{args.sites}" for d in SENSITIVITY_TOLERANCES)
+    print(f"  converged at delta      {at}")
     print(f"  time per site           median {statistics.median(times):.1f} s, mean {statistics.mean(times):.1f} s")
 
     print("== occlusion on the case study (seed 0)")

@@ -28,6 +28,21 @@ def test_case_study_converges_to_a_stationary_pair(solution):
     assert solution.global_detection_probability <= solution.detection_probability + 1e-6
 
 
+def test_min_residual_predicts_convergence_at_a_looser_tolerance():
+    """The run is deterministic: with delta just above a strict run's smallest residual it stops there."""
+    site = load_site(bundled_site("case_study"))
+    strict = solve_game(site, SolverOptions(seed=1, tolerance=1e-12, max_rounds=4, max_reinitializations=0,
+                                            exploitability=False))
+    assert strict.status != CONVERGED
+    smallest = strict.min_relative_residual
+    first = next(i for i, r in enumerate(strict.history) if r.valid and r.relative_residual == smallest)
+    loose = solve_game(site, SolverOptions(seed=1, tolerance=smallest * 1.001, max_rounds=4, max_reinitializations=0,
+                                           exploitability=False))
+    assert loose.status == CONVERGED
+    assert loose.rounds == first + 1
+    assert loose.hazard == pytest.approx(strict.history[first].defender_value, rel=1e-12)
+
+
 def independent_detection_probability(doc: dict) -> float:
     """P_d from the JSON alone, in plain Python (no segame, no numpy): proves the file is complete."""
     m = doc["model"]

@@ -16,6 +16,7 @@ best-response value seen (the defender's best known security level) with that re
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
@@ -111,6 +112,12 @@ class RoundRecord:
     defender_iterations: int
     attacker_seconds: float
     defender_seconds: float
+    valid: bool = True  # both solvers succeeded and the path is feasible: the round may count as converged
+
+    @property
+    def relative_residual(self) -> float:
+        """The stopping rule's number: max residual / J_D [1/m]."""
+        return relative_residual(self.attacker_residual, self.defender_residual, self.defender_value)
 
 
 @dataclass
@@ -137,6 +144,15 @@ class GameSolution:
     timings: dict[str, float] = field(default_factory=dict)
     limit_cycles: int = 0  # starts that ended in an oscillation or a revisited placement
     robust: Any = None  # robust.RobustResult when options.robust_rounds > 0
+
+    @property
+    def min_relative_residual(self) -> float:
+        """Smallest stopping-rule residual of any valid round [1/m] (inf if none was valid).
+
+        The run is deterministic, so with a looser tolerance delta it would have stopped at the first
+        valid round below delta: it converges at delta exactly when this number is below delta.
+        """
+        return min((r.relative_residual for r in self.history if r.valid), default=math.inf)
 
     @property
     def exploitability(self) -> float | None:
@@ -311,19 +327,19 @@ class GameSolver:
                 j_d = cumulative_hazard(a_new, d_new, site, self.consts)
                 res_a, res_d = self.residuals(a_new, d_new)
                 record = RoundRecord(restart, k, j_a, j_d, res_a, res_d, ra.iterations, rd.iterations,
-                                     ra.seconds, rd.seconds)
+                                     ra.seconds, rd.seconds, valid=attacker_ok and rd.success)
                 history.append(record)
                 if progress:
                     progress(record)
                 a, d = a_new, d_new
-                if attacker_ok and rd.success and relative_residual(res_a, res_d, j_d) < o.tolerance:
+                if record.valid and record.relative_residual < o.tolerance:
                     converged = (a.copy(), d.copy(), res_a, res_d)
                     break
                 if any(np.max(np.abs(d - old)) < o.cycle_tolerance for old in seen[:-1]):
                     restart_status = LIMIT_CYCLE
                     status_text = f"placement revisited at round {k} of start {restart}"
                     break
-                residual_trace.append(relative_residual(res_a, res_d, j_d))
+                residual_trace.append(record.relative_residual)
                 w = o.stall_rounds
                 if len(residual_trace) > w and min(residual_trace[-w:]) >= min(residual_trace[:-w]):
                     # no new best residual in w rounds: the pair oscillates instead of converging.

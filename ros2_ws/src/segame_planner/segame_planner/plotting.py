@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon, Wedge  # noqa: E402
 
-from .bilevel import GameSolution, relative_residual  # noqa: E402
+from .bilevel import GameSolution  # noqa: E402
 from .model import boundary_residual, pan_angle  # noqa: E402
 from .site import Site  # noqa: E402
 
@@ -56,7 +56,7 @@ def draw_convergence(ax_j, ax_r, sol: GameSolution) -> None:
     ax_j.set_ylabel("J [-]")
     ax_j.legend(fontsize=7)
     ax_j.set_title("convergence")
-    res = [relative_residual(r.attacker_residual, r.defender_residual, r.defender_value) for r in sol.history]
+    res = [r.relative_residual for r in sol.history]
     ax_r.semilogy(rounds, res, "o-", label="max residual / J")
     ax_r.axhline(sol.options.tolerance, color="k", ls=":", label="tolerance")
     ax_r.set_xlabel("round")

@@ -24,7 +24,8 @@ COLUMNS = (
     "seed", "status", "converged", "limit_cycles", "reinitializations", "rounds", "sensors", "buildings",
     "pd_attacker_init", "pd_defender_init", "pd_attacker_lne", "pd_defender_lne",
     "pd_global_vs_d0", "pd_global_vs_dstar", "pd_global_vs_greedy", "pd_global_vs_even",
-    "defender_gain", "exploitability", "attacker_residual", "defender_residual", "wall_seconds",
+    "defender_gain", "exploitability", "attacker_residual", "defender_residual",
+    "min_relative_residual", "wall_seconds",
 )
 TIMING_COLUMNS = ("wall_seconds",)
 
@@ -42,7 +43,9 @@ class StudyConfig:
                              tolerance=self.tolerance, initializer=self.initializer, exploitability=True)
 
     def fingerprint(self) -> str:
-        return hashlib.sha256(json.dumps(asdict(self), sort_keys=True).encode()).hexdigest()[:16]
+        """Configuration and record schema: a file written with other columns is another study."""
+        doc = {"config": asdict(self), "columns": COLUMNS}
+        return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def run_trial(seed: int, config: StudyConfig) -> dict:
@@ -88,6 +91,7 @@ def _trial(seed: int, config: StudyConfig, t0: float) -> dict:
         "defender_gain": pd_star / pd_d0 if pd_d0 > 0 else math.nan,
         "exploitability": sol.exploitability if sol.exploitability is not None else math.nan,
         "attacker_residual": sol.attacker_residual, "defender_residual": sol.defender_residual,
+        "min_relative_residual": sol.min_relative_residual,
         "wall_seconds": time.perf_counter() - t0,
     }
     return record

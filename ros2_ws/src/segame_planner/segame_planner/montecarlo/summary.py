@@ -7,6 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
+# Stopping tolerances at which convergence is also reported: the paper gives no delta [1/m].
+SENSITIVITY_TOLERANCES = (1e-4, 3e-4, 1e-3, 3e-3)
+
 
 def mean_ci(values) -> tuple[float, float, int]:
     """Mean and the half-width of its normal 95% confidence interval (1.96 s / sqrt(n)), n finite values."""
@@ -38,8 +41,11 @@ def summary_lines(records: list[dict]) -> list[str]:
     cycles = int(sum(r["limit_cycles"] for r in records))
     trials_with_cycles = sum(1 for r in records if r["limit_cycles"] > 0)
     t_mean, t_ci, _ = mean_ci(_col(records, "wall_seconds"))
+    smallest = _col(records, "min_relative_residual")
+    at_delta = ", ".join(f"{d:.0e}: {100 * np.mean(smallest < d):.1f}%" for d in SENSITIVITY_TOLERANCES)
     lines += ["",
               f"converged          {conv}/{n} = {100 * conv / n:.1f}%",
+              f"converged at delta {at_delta} (exact for delta >= the study's tolerance)",
               f"limit cycles       {cycles} in {trials_with_cycles} trials; recovered by reinitialisation: "
               f"{recovered} trials",
               f"time per trial     {t_mean:.1f} +- {t_ci:.1f} s (one core)",
