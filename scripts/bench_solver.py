@@ -1,14 +1,14 @@
 #!/usr/bin/env python3
 """Solver benchmark (issue 3): prints every figure the README and issue notes quote.
 
-  scripts/bench_solver.py [--repeats 5] [--sites 20]
+  scripts/bench_solver.py [--repeats 5] [--sites 20] [--first-seed 0] [--skip-occlusion] [--cpu 0]
 
 1. Case study, full solve including solver build, `--repeats` seeds: median wall time,
    attacker / defender solve times and IPOPT iterations per round, P_d, exploitability.
 2. Convergence on `--sites` random Monte Carlo sites (Table I ranges).
 3. Occlusion on the case study: P_d of the LNE placement with line of sight on vs off,
    and the LNE solved with occlusion on.
-Run with one core: the script pins itself to CPU 0 where the OS allows.
+Run with one core: the script pins itself to CPU `--cpu` (0) where the OS allows.
 """
 
 from __future__ import annotations
@@ -29,9 +29,12 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--sites", type=int, default=20)
+    ap.add_argument("--first-seed", type=int, default=0, help="random sites are seeds first..first+sites-1")
+    ap.add_argument("--skip-occlusion", action="store_true", help="leave out part 3 (about 10 min)")
+    ap.add_argument("--cpu", type=int, default=0, help="the core to pin to")
     args = ap.parse_args()
     if hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {0})
+        os.sched_setaffinity(0, {args.cpu})
     site = load_site(bundled_site("case_study"))
 
     print("== case study: full solve (build + bilevel + global attacker), one core")
@@ -61,23 +64,27 @@ def main() -> None:
     share = 100 * statistics.median(exps) / statistics.median(pds)
     print(f"  exploitability (median) {statistics.median(exps):.4f} = {share:.1f}% of P_d")
 
-    print(f"== convergence on {args.sites} random sites (Table I ranges, seeds 0..{args.sites - 1})")
-    converged, times, expl, smallest = 0, [], [], []
-    for seed in range(args.sites):
-        t0 = time.perf_counter()
-        sol = solve_game(scenario(seed), SolverOptions(seed=seed))
-        times.append(time.perf_counter() - t0)
-        converged += sol.status == CONVERGED
-        expl.append(sol.exploitability or 0.0)
-        smallest.append(sol.min_relative_residual)
-        print(f"  site {seed:2d}: {sol.status:<11} rounds {sol.rounds:3d} restarts {sol.reinitializations}"
-              f"  P_d {sol.detection_probability:.4f}  exploitability {expl[-1]:.4f}  {times[-1]:.1f} s"
-              f"  min residual/J {smallest[-1]:.1e}")
-    print(f"  converged               {converged}/{args.sites} = {100 * converged / args.sites:.0f}%")
-    at = ", ".join(f"{d:.0e}: {sum(r < d for r in smallest)}/{args.sites}" for d in SENSITIVITY_TOLERANCES)
-    print(f"  converged at delta      {at}")
-    print(f"  time per site           median {statistics.median(times):.1f} s, mean {statistics.mean(times):.1f} s")
+    if args.sites > 0:
+        seeds = range(args.first_seed, args.first_seed + args.sites)
+        print(f"== convergence on {args.sites} random sites (Table I ranges, seeds {seeds[0]}..{seeds[-1]})")
+        converged, times, expl, smallest = 0, [], [], []
+        for seed in seeds:
+            t0 = time.perf_counter()
+            sol = solve_game(scenario(seed), SolverOptions(seed=seed))
+            times.append(time.perf_counter() - t0)
+            converged += sol.status == CONVERGED
+            expl.append(sol.exploitability or 0.0)
+            smallest.append(sol.min_relative_residual)
+            print(f"  site {seed:2d}: {sol.status:<11} rounds {sol.rounds:3d} restarts {sol.reinitializations}"
+                  f"  P_d {sol.detection_probability:.4f}  exploitability {expl[-1]:.4f}  {times[-1]:.1f} s"
+                  f"  min residual/J {smallest[-1]:.1e}")
+        print(f"  converged               {converged}/{args.sites} = {100 * converged / args.sites:.0f}%")
+        at = ", ".join(f"{d:.0e}: {sum(r < d for r in smallest)}/{args.sites}" for d in SENSITIVITY_TOLERANCES)
+        print(f"  converged at delta      {at}")
+        print(f"  time per site           median {statistics.median(times):.1f} s, mean {statistics.mean(times):.1f} s")
 
+    if args.skip_occlusion:
+        return
     print("== occlusion on the case study (seed 0)")
     sol = solve_game(site, SolverOptions(seed=0))
     occluded = site.with_model(occlusion=True)

@@ -1,0 +1,51 @@
+#!/usr/bin/env python3
+"""Why does a site not converge? Plain alternation on one Monte Carlo site, round by round.
+
+  scripts/diagnose_site.py SEED [--rounds 12]
+
+Runs undamped Gauss-Seidel rounds from the solver's first start (no proximal term, no restart)
+and prints per round: J_D, the stopping rule's residual / J, how far the path moved, and the
+sensors that moved most, with their type and their share of J. Oscillating sites show the
+same few sensors jumping back and forth by metres while J hardly changes.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+from segame_planner.bilevel import GameSolver, SolverOptions, relative_residual
+from segame_planner.defender import initial_placement
+from segame_planner.model import hazard_per_sensor
+from segame_planner.montecarlo.scenario import scenario
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("seed", type=int)
+    ap.add_argument("--rounds", type=int, default=12)
+    ap.add_argument("--top", type=int, default=3, help="sensors listed per round")
+    args = ap.parse_args()
+    site = scenario(args.seed)
+    solver = GameSolver(site, SolverOptions(seed=args.seed))
+    rng = np.random.default_rng(args.seed)
+    d = initial_placement(site, rng)
+    a = solver.initial_attacker_path(d, rng)
+    kinds = ["dir" if s.directional else "omni" for s in site.sensors]
+    print(f"site {args.seed}: {len(site.sensors)} sensors, {len(site.buildings)} buildings, N = {site.mission.steps}")
+    for k in range(1, args.rounds + 1):
+        a_new = solver.attacker_best_response(d, a, rng).solution
+        d_new = solver.defender_response(a_new, d, first_round=k == 1).solution
+        per_sensor = hazard_per_sensor(a_new, d_new, site).sum(axis=1)
+        hazard = float(per_sensor.sum())
+        residual = relative_residual(*solver.residuals(a_new, d_new), hazard)
+        moves = np.linalg.norm(d_new - d, axis=1)
+        top = np.argsort(-moves)[: args.top]
+        listed = ", ".join(f"s{j} {kinds[j]} {moves[j]:.1f} m ({100 * per_sensor[j] / hazard:.1f}% of J)" for j in top)
+        print(f"round {k:2d}: J_D {hazard:.5f}  residual/J {residual:.1e}  path moved {np.abs(a_new - a).max():5.1f} m"
+              f"  | {listed}")
+        a, d = a_new, d_new
+
+
+if __name__ == "__main__":
+    main()
