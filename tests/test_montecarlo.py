@@ -89,3 +89,20 @@ def test_bad_study_arguments_are_one_line_errors(tmp_path, args, words):
     assert proc.returncode == 2
     assert words in proc.stderr and "Traceback" not in proc.stderr
     assert proc.stderr.strip().count("\n") == 0
+
+
+def test_a_file_with_another_record_schema_is_refused(tmp_path, monkeypatch):
+    """A study written before a column was added must not get rows of the new shape appended."""
+    from segame_planner.montecarlo import runner
+
+    out = tmp_path / "study.csv"
+    assert run_study(out, 1, FAST) == 1
+    before = out.read_bytes()
+    monkeypatch.setattr(runner, "COLUMNS", (*runner.COLUMNS, "new_column"))
+    with pytest.raises(runner.StudyFileError, match="different configuration"):
+        run_study(out, 2, FAST)
+    assert out.read_bytes() == before
+    # the study's own schema still resumes it: only the missing trial runs
+    monkeypatch.undo()
+    assert run_study(out, 2, FAST) == 1
+    assert [r["seed"] for r in read_records(out)] == [0, 1]
