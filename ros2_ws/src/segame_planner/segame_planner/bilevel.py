@@ -36,6 +36,7 @@ CONVERGED = "converged"
 LIMIT_CYCLE = "limit_cycle"
 MAX_ROUNDS = "max_rounds"
 SOLVER_FAILED = "solver_failed"
+DESCENT_RHO_LIMIT = 10.0  # [1/m^2] a descent start whose proximal weight passes this sits at a kink of phi
 
 
 @dataclass(frozen=True)
@@ -56,6 +57,7 @@ class SolverOptions:
     occlusion: bool | None = None  # None = as the site says
     exploitability: bool = True  # also solve the global attacker best response at the end
     rrt_iterations: int = 1500
+    descent_rounds: int = 60  # > 0: after every start failed, one descent start (phi descent) of this many rounds
     robust_rounds: int = 0  # > 0: double-oracle robust placement after the LNE (robust.py), this many rounds
 
 
@@ -253,6 +255,48 @@ class GameSolver:
         self.timings["global"] += time.perf_counter() - t0
         return result
 
+    def descent(self, positions: np.ndarray, rng: np.random.Generator, restart: int, history: list[RoundRecord],
+                progress: ProgressCallback | None):
+        """The last start: a monotone descent of phi(a) = J(a, BR_D(a)), the hazard with the sensors adapting.
+
+        Each round the attacker answers the current placement with a proximal weight rho and the
+        defender answers exactly (its NLP from the current placement); the pair is kept only if
+        phi fell, else rho grows x4 (a trust region on the attacker's step). phi cannot return to an
+        earlier value, so this start cannot cycle; where phi is smooth its stationary points are
+        equilibria (Danskin: grad phi = grad_a J at the defender's answer); it stops at a kink,
+        where a sensor's best mount jumps, once rho exceeds 10 [1/m^2]. Returns (converged pair or
+        None, rounds, best (J_A, a, d) seen with an undamped attacker answer or None).
+        """
+        o, site = self.options, self.site
+        a = self.attacker_best_response(positions, self.initial_attacker_path(positions, rng), rng).solution
+        d = self.defender_response(a, positions, first_round=True).solution
+        phi = cumulative_hazard(a, d, site, self.consts)
+        rho, best = 0.0, None
+        for k in range(1, o.descent_rounds + 1):
+            ra = self.attacker_best_response(d, a, rng, rho)
+            attacker_ok = ra.success and valid_path(ra.solution, site)
+            j_a = cumulative_hazard(ra.solution, d, site, self.consts)
+            if attacker_ok and rho == 0.0 and (best is None or j_a > best[0]):
+                best = (j_a, ra.solution.copy(), d.copy())
+            rd = self.defender_response(ra.solution, d, first_round=False)
+            j_d = cumulative_hazard(ra.solution, rd.solution, site, self.consts)
+            res_a, res_d = self.residuals(ra.solution, rd.solution)
+            record = RoundRecord(restart, k, j_a, j_d, res_a, res_d, ra.iterations, rd.iterations, ra.seconds,
+                                 rd.seconds, valid=attacker_ok and rd.success)
+            history.append(record)
+            if progress:
+                progress(record)
+            if record.valid and record.relative_residual < o.tolerance:
+                return (ra.solution.copy(), rd.solution.copy(), res_a, res_d), k, best
+            if record.valid and j_d < phi:
+                a, d, phi = ra.solution, rd.solution, j_d
+                rho = 0.0 if rho <= o.proximal_start else rho / 2.0
+            else:
+                rho = o.proximal_start if rho == 0.0 else 4.0 * rho
+                if rho > DESCENT_RHO_LIMIT:
+                    return None, k, best
+        return None, o.descent_rounds, best
+
     # ------------------------------------------------------------ game
     def residuals(self, path: np.ndarray, positions: np.ndarray) -> tuple[float, float]:
         t0 = time.perf_counter()
@@ -359,6 +403,16 @@ class GameSolver:
                 break
             cycles += restart_status == LIMIT_CYCLE
             status = restart_status
+        if converged is None and o.descent_rounds > 0 and first_positions is not None:
+            restarts_used += 1
+            found, rounds_used, descent_best = self.descent(first_positions, rng, restarts_used, history, progress)
+            total_rounds += rounds_used
+            if descent_best is not None and (best is None or descent_best[0] > best[0]):
+                best = descent_best
+            if found is not None:
+                converged = found
+            else:
+                cycles += 1
         if converged is not None:
             a, d, res_a, res_d = converged
             status, status_text = CONVERGED, f"converged in {total_rounds} rounds"

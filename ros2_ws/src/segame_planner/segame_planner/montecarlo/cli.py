@@ -24,6 +24,8 @@ def add_montecarlo_parser(sub) -> None:
     run.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (instead of --workers)")
     run.add_argument("--max-rounds", type=int, default=StudyConfig.max_rounds)
     run.add_argument("--max-reinitializations", type=int, default=StudyConfig.max_reinitializations)
+    run.add_argument("--descent-rounds", type=int, default=StudyConfig.descent_rounds,
+                     help="rounds of the last-resort descent start (0 = off, the study's default: time budget)")
     defaults = ScenarioRanges()
     for f in fields(ScenarioRanges):
         run.add_argument("--" + f.name.replace("_", "-"), type=type(getattr(defaults, f.name)),
@@ -40,9 +42,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     from ..site import SiteError
 
     ranges = replace(ScenarioRanges(), **{f.name: getattr(args, f.name) for f in fields(ScenarioRanges)})
-    config = StudyConfig(ranges=ranges, max_rounds=args.max_rounds, max_reinitializations=args.max_reinitializations)
+    config = StudyConfig(ranges=ranges, max_rounds=args.max_rounds, max_reinitializations=args.max_reinitializations,
+                         descent_rounds=args.descent_rounds)
     if args.workers < 1:
         raise SiteError("--workers", f"must be >= 1, got {args.workers}")
+    for flag, value, least in (("--max-rounds", args.max_rounds, 1), ("--max-reinitializations",
+                                                                       args.max_reinitializations, 0),
+                               ("--descent-rounds", args.descent_rounds, 0)):
+        if value < least:
+            raise SiteError(flag, f"must be >= {least}, got {value}")
     bar = None
     if not args.quiet:
         from tqdm import tqdm

@@ -35,12 +35,14 @@ class StudyConfig:
     ranges: ScenarioRanges = field(default_factory=ScenarioRanges)
     max_rounds: int = 30  # K_max per start
     max_reinitializations: int = 1  # R_max
+    descent_rounds: int = 0  # the solver's last-resort descent start; off: 500 trials must fit in 30 min
     tolerance: float = 1e-4
     initializer: str = "grid"
 
     def options(self, seed: int) -> SolverOptions:
         return SolverOptions(seed=seed, max_rounds=self.max_rounds, max_reinitializations=self.max_reinitializations,
-                             tolerance=self.tolerance, initializer=self.initializer, exploitability=True)
+                             descent_rounds=self.descent_rounds, tolerance=self.tolerance,
+                             initializer=self.initializer, exploitability=True)
 
     def fingerprint(self) -> str:
         """Configuration and record schema: a file written with other columns is another study."""
