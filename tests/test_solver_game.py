@@ -3,6 +3,7 @@
 import json
 import math
 import subprocess
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -41,6 +42,21 @@ def test_min_residual_predicts_convergence_at_a_looser_tolerance():
     assert loose.status == CONVERGED
     assert loose.rounds == first + 1
     assert loose.hazard == pytest.approx(strict.history[first].defender_value, rel=1e-12)
+
+
+def test_descent_start_settles_a_site_the_alternation_does_not():
+    """Monte Carlo site 2 oscillates under alternation; the last-resort descent start converges on it."""
+    from segame_planner.montecarlo.scenario import scenario
+
+    site = scenario(2)
+    base = SolverOptions(seed=2, max_reinitializations=0, max_rounds=8, exploitability=False)
+    without = solve_game(site, replace(base, descent_rounds=0))
+    assert without.status != CONVERGED
+    with_descent = solve_game(site, base)
+    assert with_descent.status == CONVERGED
+    assert with_descent.history[-1].restart == 1 and with_descent.reinitializations == 1
+    assert with_descent.min_relative_residual < base.tolerance
+    assert with_descent.rounds > without.rounds
 
 
 def independent_detection_probability(doc: dict) -> float:
