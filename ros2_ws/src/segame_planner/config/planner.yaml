@@ -14,6 +14,7 @@ planner:
       tolerance: 1.0e-4          # both residuals / J [1/m]
       max_rounds: 40
       max_reinitializations: 5
+      descent_rounds: 60         # last-resort descent start after every start failed (0 = off)
       occlusion: false
       seed: 0
       exploitability: true

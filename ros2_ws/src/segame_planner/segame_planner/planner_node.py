@@ -47,6 +47,7 @@ SOLVER_PARAMETERS = {
     "tolerance": (1e-4, "stationarity tolerance delta on both residuals divided by J [1/m]", (1e-12, 1.0)),
     "max_rounds": (40, "bilevel rounds per (re)initialisation K_max", (1, 1000)),
     "max_reinitializations": (5, "random restarts R_max", (0, 100)),
+    "descent_rounds": (60, "rounds of the last-resort descent start after every start failed (0 = off)", (0, 1000)),
     "occlusion": (False, "buildings block line of sight (smooth term)", None),
     "seed": (0, "random seed of initial placements", (0, 2**31 - 1)),
     "exploitability": (True, "also solve the global attacker best response", None),
