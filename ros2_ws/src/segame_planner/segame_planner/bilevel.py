@@ -193,6 +193,16 @@ class PairEvaluation:
 ProgressCallback = Callable[[RoundRecord], None]
 
 
+@dataclass
+class PlayedRound:
+    record: RoundRecord
+    path: np.ndarray  # the attacker's answer (or the previous path if the answer was invalid) [m]
+    positions: np.ndarray  # the defender's answer to that path [m]
+    attacker: NlpResult
+    defender: NlpResult
+    attacker_ok: bool  # the attacker NLP succeeded with a valid path
+
+
 def relative_residual(attacker_residual: float, defender_residual: float, hazard: float) -> float:
     """max of both residuals divided by J [1/m]: K, and so J and its gradients, scale with p0."""
     return max(attacker_residual, defender_residual) / max(hazard, 1e-12)
@@ -255,6 +265,30 @@ class GameSolver:
         self.timings["global"] += time.perf_counter() - t0
         return result
 
+    def play_round(self, path: np.ndarray, positions: np.ndarray, rng: np.random.Generator, attacker_rho: float,
+                   defender_rho: float, first_round: bool, restart: int, k: int, history: list[RoundRecord],
+                   progress: ProgressCallback | None) -> PlayedRound:
+        """One round: the attacker answers `positions`, the defender answers that path; recorded and reported.
+
+        An invalid attacker answer is replaced by the previous path when that one was valid, so the
+        defender always answers a feasible path (the round is then not `valid`).
+        """
+        site = self.site
+        ra = self.attacker_best_response(positions, path, rng, attacker_rho)
+        answer_valid = valid_path(ra.solution, site)
+        a_new = ra.solution if answer_valid or not valid_path(path, site) else path
+        j_a = cumulative_hazard(a_new, positions, site, self.consts)
+        rd = self.defender_response(a_new, positions, first_round, defender_rho)
+        j_d = cumulative_hazard(a_new, rd.solution, site, self.consts)
+        res_a, res_d = self.residuals(a_new, rd.solution)
+        attacker_ok = ra.success and answer_valid
+        record = RoundRecord(restart, k, j_a, j_d, res_a, res_d, ra.iterations, rd.iterations, ra.seconds,
+                             rd.seconds, valid=attacker_ok and rd.success)
+        history.append(record)
+        if progress:
+            progress(record)
+        return PlayedRound(record, a_new, rd.solution, ra, rd, attacker_ok)
+
     def descent(self, positions: np.ndarray, rng: np.random.Generator, restart: int, history: list[RoundRecord],
                 progress: ProgressCallback | None):
         """The last start: a monotone descent of phi(a) = J(a, BR_D(a)), the hazard with the sensors adapting.
@@ -273,23 +307,15 @@ class GameSolver:
         phi = cumulative_hazard(a, d, site, self.consts)
         rho, best = 0.0, None
         for k in range(1, o.descent_rounds + 1):
-            ra = self.attacker_best_response(d, a, rng, rho)
-            attacker_ok = ra.success and valid_path(ra.solution, site)
-            j_a = cumulative_hazard(ra.solution, d, site, self.consts)
-            if attacker_ok and rho == 0.0 and (best is None or j_a > best[0]):
-                best = (j_a, ra.solution.copy(), d.copy())
-            rd = self.defender_response(ra.solution, d, first_round=False)
-            j_d = cumulative_hazard(ra.solution, rd.solution, site, self.consts)
-            res_a, res_d = self.residuals(ra.solution, rd.solution)
-            record = RoundRecord(restart, k, j_a, j_d, res_a, res_d, ra.iterations, rd.iterations, ra.seconds,
-                                 rd.seconds, valid=attacker_ok and rd.success)
-            history.append(record)
-            if progress:
-                progress(record)
+            rnd = self.play_round(a, d, rng, rho, 0.0, False, restart, k, history, progress)
+            record = rnd.record
+            if rnd.attacker_ok and rho == 0.0 and (best is None or record.attacker_value > best[0]):
+                best = (record.attacker_value, rnd.path.copy(), d.copy())
             if record.valid and record.relative_residual < o.tolerance:
-                return (ra.solution.copy(), rd.solution.copy(), res_a, res_d), k, best
-            if record.valid and j_d < phi:
-                a, d, phi = ra.solution, rd.solution, j_d
+                return (rnd.path.copy(), rnd.positions.copy(), record.attacker_residual,
+                        record.defender_residual), k, best
+            if record.valid and record.defender_value < phi:
+                a, d, phi = rnd.path, rnd.positions, record.defender_value
                 rho = 0.0 if rho <= o.proximal_start else rho / 2.0
             else:
                 rho = o.proximal_start if rho == 0.0 else 4.0 * rho
@@ -355,26 +381,16 @@ class GameSolver:
             restart_status = MAX_ROUNDS
             for k in range(1, o.max_rounds + 1):
                 total_rounds += 1
-                ra = self.attacker_best_response(d, a, rng, rho)
-                attacker_ok = ra.success and valid_path(ra.solution, site)
-                a_new = ra.solution if valid_path(ra.solution, site) or not valid_path(a, site) else a
-                if not attacker_ok:
-                    status_text = f"attacker NLP: {ra.status}"
-                j_a = cumulative_hazard(a_new, d, site, self.consts)
-                if attacker_ok and (best is None or j_a > best[0]):
-                    best = (j_a, a_new.copy(), d.copy())
-                rd = self.defender_response(a_new, d, first_round, rho)
+                rnd = self.play_round(a, d, rng, rho, rho, first_round, restart, k, history, progress)
                 first_round = False
-                if not rd.success:
-                    status_text = f"defender NLP: {rd.status}"
-                d_new = rd.solution
-                j_d = cumulative_hazard(a_new, d_new, site, self.consts)
-                res_a, res_d = self.residuals(a_new, d_new)
-                record = RoundRecord(restart, k, j_a, j_d, res_a, res_d, ra.iterations, rd.iterations,
-                                     ra.seconds, rd.seconds, valid=attacker_ok and rd.success)
-                history.append(record)
-                if progress:
-                    progress(record)
+                if not rnd.attacker_ok:
+                    status_text = f"attacker NLP: {rnd.attacker.status}"
+                if not rnd.defender.success:
+                    status_text = f"defender NLP: {rnd.defender.status}"
+                if rnd.attacker_ok and (best is None or rnd.record.attacker_value > best[0]):
+                    best = (rnd.record.attacker_value, rnd.path.copy(), d.copy())
+                record, a_new, d_new = rnd.record, rnd.path, rnd.positions
+                res_a, res_d = record.attacker_residual, record.defender_residual
                 a, d = a_new, d_new
                 if record.valid and record.relative_residual < o.tolerance:
                     converged = (a.copy(), d.copy(), res_a, res_d)
