@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-from segame_planner.bilevel import GameSolver, SolverOptions, relative_residual
+from segame_planner.bilevel import GameSolver, SolverOptions
 from segame_planner.defender import initial_placement
 from segame_planner.model import hazard_per_sensor
 from segame_planner.montecarlo.scenario import scenario
@@ -34,11 +34,10 @@ def main() -> None:
     kinds = ["dir" if s.directional else "omni" for s in site.sensors]
     print(f"site {args.seed}: {len(site.sensors)} sensors, {len(site.buildings)} buildings, N = {site.mission.steps}")
     for k in range(1, args.rounds + 1):
-        a_new = solver.attacker_best_response(d, a, rng).solution
-        d_new = solver.defender_response(a_new, d, first_round=k == 1).solution
+        rnd = solver.play_round(a, d, rng, 0.0, 0.0, k == 1, 0, k, history=[], progress=None)
+        a_new, d_new = rnd.path, rnd.positions
+        hazard, residual = rnd.record.defender_value, rnd.record.relative_residual
         per_sensor = hazard_per_sensor(a_new, d_new, site).sum(axis=1)
-        hazard = float(per_sensor.sum())
-        residual = relative_residual(*solver.residuals(a_new, d_new), hazard)
         moves = np.linalg.norm(d_new - d, axis=1)
         top = np.argsort(-moves)[: args.top]
         listed = ", ".join(f"s{j} {kinds[j]} {moves[j]:.1f} m ({100 * per_sensor[j] / hazard:.1f}% of J)" for j in top)

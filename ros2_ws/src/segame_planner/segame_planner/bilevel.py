@@ -202,6 +202,16 @@ class PlayedRound:
     defender: NlpResult
     attacker_ok: bool  # the attacker NLP succeeded with a valid path
 
+    def converged(self, tolerance: float) -> bool:
+        """The stopping rule: a valid round whose relative residual is below `tolerance`."""
+        return self.record.valid and self.record.relative_residual < tolerance
+
+    def best_security(self, best: tuple | None, answered: np.ndarray) -> tuple | None:
+        """(J_A, path, placement) with the higher attacker value: this round's, if the answer is usable."""
+        if self.attacker_ok and (best is None or self.record.attacker_value > best[0]):
+            return (self.record.attacker_value, self.path.copy(), answered.copy())
+        return best
+
 
 def relative_residual(attacker_residual: float, defender_residual: float, hazard: float) -> float:
     """max of both residuals divided by J [1/m]: K, and so J and its gradients, scale with p0."""
@@ -298,22 +308,21 @@ class GameSolver:
         phi fell, else rho grows x4 (a trust region on the attacker's step). phi cannot return to an
         earlier value, so this start cannot cycle; where phi is smooth its stationary points are
         equilibria (Danskin: grad phi = grad_a J at the defender's answer); it stops at a kink,
-        where a sensor's best mount jumps, once rho exceeds 10 [1/m^2]. Returns (converged pair or
-        None, rounds, best (J_A, a, d) seen with an undamped attacker answer or None).
+        where a sensor's best mount jumps, once rho exceeds 10 [1/m^2]. Returns ((a, d, record) if
+        converged else None, rounds, best (J_A, a, d) seen with an undamped attacker answer or None).
         """
-        o, site = self.options, self.site
-        a = self.attacker_best_response(positions, self.initial_attacker_path(positions, rng), rng).solution
+        o = self.options
+        a = self.attacker_best_response(positions, None, rng).solution
         d = self.defender_response(a, positions, first_round=True).solution
-        phi = cumulative_hazard(a, d, site, self.consts)
+        phi = cumulative_hazard(a, d, self.site, self.consts)
         rho, best = 0.0, None
         for k in range(1, o.descent_rounds + 1):
             rnd = self.play_round(a, d, rng, rho, 0.0, False, restart, k, history, progress)
             record = rnd.record
-            if rnd.attacker_ok and rho == 0.0 and (best is None or record.attacker_value > best[0]):
-                best = (record.attacker_value, rnd.path.copy(), d.copy())
-            if record.valid and record.relative_residual < o.tolerance:
-                return (rnd.path.copy(), rnd.positions.copy(), record.attacker_residual,
-                        record.defender_residual), k, best
+            if rho == 0.0:  # only an undamped answer measures the placement's security level
+                best = rnd.best_security(best, d)
+            if rnd.converged(o.tolerance):
+                return (rnd.path.copy(), rnd.positions.copy(), record), k, best
             if record.valid and record.defender_value < phi:
                 a, d, phi = rnd.path, rnd.positions, record.defender_value
                 rho = 0.0 if rho <= o.proximal_start else rho / 2.0
@@ -362,7 +371,7 @@ class GameSolver:
         rng = np.random.default_rng(o.seed)
         history: list[RoundRecord] = []
         best: tuple[float, np.ndarray, np.ndarray] | None = None  # (J_A, a, d): best security level seen
-        converged: tuple[np.ndarray, np.ndarray, float, float] | None = None
+        converged: tuple[np.ndarray, np.ndarray, RoundRecord] | None = None
         status, status_text = MAX_ROUNDS, ""
         first_path = first_positions = None
         restarts_used = 0
@@ -387,13 +396,10 @@ class GameSolver:
                     status_text = f"attacker NLP: {rnd.attacker.status}"
                 if not rnd.defender.success:
                     status_text = f"defender NLP: {rnd.defender.status}"
-                if rnd.attacker_ok and (best is None or rnd.record.attacker_value > best[0]):
-                    best = (rnd.record.attacker_value, rnd.path.copy(), d.copy())
-                record, a_new, d_new = rnd.record, rnd.path, rnd.positions
-                res_a, res_d = record.attacker_residual, record.defender_residual
-                a, d = a_new, d_new
-                if record.valid and record.relative_residual < o.tolerance:
-                    converged = (a.copy(), d.copy(), res_a, res_d)
+                best = rnd.best_security(best, d)
+                record, a, d = rnd.record, rnd.path, rnd.positions
+                if rnd.converged(o.tolerance):
+                    converged = (a.copy(), d.copy(), record)
                     break
                 if any(np.max(np.abs(d - old)) < o.cycle_tolerance for old in seen[:-1]):
                     restart_status = LIMIT_CYCLE
@@ -430,7 +436,8 @@ class GameSolver:
             else:
                 cycles += 1
         if converged is not None:
-            a, d, res_a, res_d = converged
+            a, d, record = converged
+            res_a, res_d = record.attacker_residual, record.defender_residual
             status, status_text = CONVERGED, f"converged in {total_rounds} rounds"
         elif best is not None:
             _, a, d = best

@@ -46,11 +46,6 @@ def cmd_run(args: argparse.Namespace) -> int:
                          descent_rounds=args.descent_rounds)
     if args.workers < 1:
         raise SiteError("--workers", f"must be >= 1, got {args.workers}")
-    for flag, value, least in (("--max-rounds", args.max_rounds, 1), ("--max-reinitializations",
-                                                                       args.max_reinitializations, 0),
-                               ("--descent-rounds", args.descent_rounds, 0)):
-        if value < least:
-            raise SiteError(flag, f"must be >= {least}, got {value}")
     bar = None
     if not args.quiet:
         from tqdm import tqdm

@@ -14,8 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..bilevel import CONVERGED, GameSolver, SolverOptions
+from ..bilevel import CONVERGED, GameSolver, SolverOptions, parse_options
 from ..model import cumulative_hazard, detection_probability
+from ..site import SiteError
 from .baselines import evenly_spaced_placement, greedy_coverage_placement
 from .scenario import ScenarioRanges, scenario
 
@@ -43,6 +44,16 @@ class StudyConfig:
         return SolverOptions(seed=seed, max_rounds=self.max_rounds, max_reinitializations=self.max_reinitializations,
                              descent_rounds=self.descent_rounds, tolerance=self.tolerance,
                              initializer=self.initializer, exploitability=True)
+
+    def validate(self) -> None:
+        """Ranges and solver settings, through the solver's own option checks; errors name the CLI flag."""
+        self.ranges.validate()
+        try:
+            parse_options({"max_rounds": self.max_rounds, "max_reinitializations": self.max_reinitializations,
+                           "descent_rounds": self.descent_rounds, "tolerance": self.tolerance,
+                           "initializer": self.initializer})
+        except SiteError as exc:
+            raise SiteError("--" + exc.field.removeprefix("options.").replace("_", "-"), exc.problem) from None
 
     def fingerprint(self) -> str:
         """Configuration and record schema: a file written with other columns is another study."""
@@ -198,7 +209,7 @@ def run_study(out: Path, trials: int, config: StudyConfig, first_seed: int = 0, 
     """Run the missing trials of seeds first_seed .. first_seed + trials - 1; returns how many ran."""
     if trials <= 0:
         raise StudyFileError(f"--trials must be > 0, got {trials}")
-    config.ranges.validate()
+    config.validate()
     done = open_study(out, config)
     todo = [s for s in range(first_seed, first_seed + trials) if s not in done]
     stream = dask_executor(todo, config, scheduler) if scheduler else local_executor(todo, config, workers)
