@@ -105,3 +105,29 @@ def test_defender_scan_is_the_per_sensor_optimum_and_nlp_polishes_it(case):
         assert abs(boundary_residual(*result.solution[j], site.building(s.building), eps)) < 1e-6
     assert defender.residual(path, result.solution) < 1e-6
     assert defender.residual(path, random_placement(site, np.random.default_rng(1))) > 1e-4
+
+
+def test_attacker_threads_a_gap_keeping_clearance_from_both_walls():
+    """One smooth-min constraint per point covers all buildings: through a 4 m gap the path keeps 1 m from each."""
+    doc = tiny_site_dict(steps=20)
+    doc["map"] = {"x_min": 0.0, "x_max": 30.0, "y_min": 0.0, "y_max": 20.0}
+    doc["attacker"].update(start=[2.0, 10.0], goal=[28.0, 10.0], max_speed=2.0, horizon=20.0, clearance=1.0)
+    doc["buildings"] = [{"id": "south", "vertices": [[10, 0], [14, 0], [14, 8], [10, 8]]},
+                        {"id": "north", "vertices": [[10, 12], [14, 12], [14, 20], [10, 20]]}]
+    doc["sensor_types"]["omni"]["range"] = 8.0
+    doc["sensors"] = [{"id": "o", "kind": "omni", "building": "south"}]
+    site = parse_site(doc)
+    positions = np.array([[12.0, 8.0]])  # on the south wall of the gap: the attacker hugs the north wall
+    attacker = AttackerNlp(site)
+    result = attacker.solve(positions, straight_path(site))
+    assert result.success, result.status
+    path = result.solution
+    assert path_collisions(path, site) == []
+    in_gap = path[(path[:, 0] > 10.0) & (path[:, 0] < 14.0)]
+    assert len(in_gap) >= 2
+    north, south = site.buildings[1], site.buildings[0]
+    # pressed against the north wall (its bound: 12 - clearance - eps ln 4 = 10.31 m), clear of both walls
+    assert np.max(in_gap[:, 1]) > 10.2
+    assert np.min(north.signed_distance(path)) >= site.mission.clearance - 1e-6
+    assert np.min(south.signed_distance(path)) >= site.mission.clearance - 1e-6
+    assert attacker.residual(path, positions) < 1e-5
