@@ -17,7 +17,8 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import nnls
 
-from .model import cumulative_hazard, headings, sensor_constants, sensor_hazard, smooth_max, smooth_min
+from .clearance import nearest_building_bound
+from .model import cumulative_hazard, headings, sensor_constants, sensor_hazard
 from .site import Site, segment_hits_building
 
 ACTIVE_TOLERANCE = 1e-4  # a normalised constraint within this of its bound counts as active [-]
@@ -75,40 +76,59 @@ class AttackerNlp:
         dx = zx[1:] - zx[:-1]
         dy = zy[1:] - zy[:-1]
         constraints = [(dx * dx + dy * dy) / reach_sq - 1.0]  # speed, <= 0
-        eps = site.model.boundary_epsilon
         # Points checked along each segment: with n interior points every point of a segment of length
         # L is within L / (2 (n + 1)) of a checked one, so n = ceil(L / (2 clearance)) keeps it outside.
-        reach = m.max_speed * m.dt
-        n_inner = max(1, math.ceil(reach / (2.0 * m.clearance))) if m.clearance > 0 else 1
-        fractions = [(i + 1.0) / (n_inner + 1.0) for i in range(n_inner)]
-        px = ca.vertcat(Z[:, 0], *[zx[:-1] + f * (zx[1:] - zx[:-1]) for f in fractions])
-        py = ca.vertcat(Z[:, 1], *[zy[:-1] + f * (zy[1:] - zy[:-1]) for f in fractions])
-        lowers = []  # per building, a smooth lower bound of each point's signed distance [m]
-        for b in site.buildings:
-            g = [float(a[0]) * px + float(a[1]) * py - float(off) for a, off in zip(b.A, b.b, strict=True)]
-            lowers.append(smooth_max(g, eps, ca) - eps * math.log(len(b.A)))
-        if lowers:
-            # One constraint per point for all buildings (a smooth min, again a lower bound): the far
-            # buildings drop out of it, and IPOPT's KKT system is B times smaller (3x faster rounds).
-            # Its temperature is a fraction of eps so that a gap between two buildings narrows by at
-            # most 2 (eps NEAREST_BUILDING_SMOOTHING ln 2) (0.09 m at eps 0.5 m) beyond the per-building bound.
-            constraints.append(m.clearance - smooth_min(lowers, eps * NEAREST_BUILDING_SMOOTHING, ca))  # <= 0
+        T, offsets = checked_point_map(site)
+        Tm = ca.sparsify(ca.DM(T))  # structural zeros stay zeros: the Hessian stays banded
+        px = ca.mtimes(Tm, Z[:, 0]) + ca.DM(offsets[:, 0])
+        py = ca.mtimes(Tm, Z[:, 1]) + ca.DM(offsets[:, 1])
+        eps = site.model.boundary_epsilon
+        # One constraint per point for all buildings (a smooth min of per-building lower bounds, again a
+        # lower bound; clearance.py): far buildings drop out of it, and IPOPT's KKT system is B times
+        # smaller than with one constraint per point and building. Its temperature is a fraction of eps
+        # so that a gap between two buildings narrows by at most 2 eps NEAREST_BUILDING_SMOOTHING ln 2
+        # (0.17 m at eps 0.5 m) beyond the per-building bounds.
+        bound = (nearest_building_bound(px, py, site.buildings, eps, eps * NEAREST_BUILDING_SMOOTHING, ca)
+                 if site.buildings else None)
+        if bound is not None:
+            constraints.append(m.clearance - bound.value)  # <= 0
         g_all = ca.vertcat(*constraints)
+        n_speed = N
         x = ca.vec(Z)
         # proximal term rho/2 |Z - Z_prev|^2 damps oscillating rounds; it vanishes at a fixed point
         Z_prev = ca.MX.sym("Z_prev", N - 1, 2)
         rho = ca.MX.sym("rho")
         p = ca.vertcat(ca.vec(P), ca.vec(Z_prev), rho)
         proximal = 0.5 * rho * ca.sumsqr(Z - Z_prev)
-        self._solver = ca.nlpsol("attacker", "ipopt",
-                                 {"x": x, "p": p, "f": objective_scale * (J + proximal), "g": g_all},
-                                 ipopt_options(tolerance, max_iterations))
+        f = objective_scale * (J + proximal)
+        # Hessian of the Lagrangian and constraint Jacobian: automatic for the objective and the speed
+        # constraints, closed form for the building constraints (their automatic Hessian alone took 55%
+        # of a round's time; both in closed form halve the round, same iterates).
+        lam_f = ca.MX.sym("lam_f")
+        lam_g = ca.MX.sym("lam_g", g_all.shape[0])
+        H = ca.hessian(lam_f * f + ca.dot(lam_g[:n_speed], constraints[0]), x)[0]
+        if bound is not None:
+            lam_b = lam_g[n_speed:]
+
+            def weighted(h):
+                return ca.mtimes([Tm.T, ca.diag(-lam_b * h), Tm])  # sum_i lam_i T_i^T (-d2u_i) T_i
+
+            H = H + ca.blockcat([[weighted(bound.hess_xx), weighted(bound.hess_xy)],
+                                 [weighted(bound.hess_xy), weighted(bound.hess_yy)]])
+        jacobian = ca.jacobian(constraints[0], x)
+        if bound is not None:
+            jacobian = ca.vertcat(jacobian, ca.horzcat(ca.mtimes(ca.diag(-bound.grad_x), Tm),
+                                                       ca.mtimes(ca.diag(-bound.grad_y), Tm)))
+        options = ipopt_options(tolerance, max_iterations)
+        options["hess_lag"] = ca.Function("attacker_hess_l", [x, p, lam_f, lam_g], [ca.triu(H)])
+        options["jac_g"] = ca.Function("attacker_jac_g", [x, p], [g_all, jacobian])
+        self._solver = ca.nlpsol("attacker", "ipopt", {"x": x, "p": p, "f": f, "g": g_all}, options)
         p = ca.vec(P)
         self._n_g = g_all.shape[0]
         x0, x1, y0, y1 = site.bounds
         self._lbx = np.concatenate([np.full(N - 1, x0), np.full(N - 1, y0)])
         self._ubx = np.concatenate([np.full(N - 1, x1), np.full(N - 1, y1)])
-        self._kkt = ca.Function("attacker_kkt", [x, p], [ca.gradient(J, x), g_all, ca.jacobian(g_all, x)])
+        self._kkt = ca.Function("attacker_kkt", [x, p], [ca.gradient(J, x), g_all, jacobian])
 
     def _pack(self, path: np.ndarray) -> np.ndarray:
         return path[1:-1].T.ravel()
@@ -157,6 +177,39 @@ class AttackerNlp:
             stationarity = float(np.linalg.norm(grad))
         violation = float(max(0.0, np.max(g)))
         return max(stationarity, violation)
+
+
+def checked_point_map(site: Site) -> tuple[np.ndarray, np.ndarray]:
+    """The points kept clear of buildings as linear maps of the interior waypoints z_1..z_{N-1}.
+
+    Returns T (P, N-1) and offsets (P, 2) with points = T @ Z + offsets (Z one coordinate column):
+    the interior waypoints, then n = ceil(v_max dt / (2 clearance)) evenly spaced points inside every
+    segment z_k -> z_{k+1}, k = 0..N-1 (z_0 = start and z_N = goal enter through the offsets).
+    """
+    m = site.mission
+    N = m.steps
+    reach = m.max_speed * m.dt
+    n_inner = max(1, math.ceil(reach / (2.0 * m.clearance))) if m.clearance > 0 else 1
+    fixed = {0: m.start, N: m.goal}
+    rows, offsets = [], []
+
+    def add(weights: dict[int, float]) -> None:
+        row, off = np.zeros(N - 1), np.zeros(2)
+        for k, w in weights.items():
+            if k in fixed:
+                off += w * fixed[k]
+            else:
+                row[k - 1] += w
+        rows.append(row)
+        offsets.append(off)
+
+    for k in range(1, N):
+        add({k: 1.0})
+    for i in range(n_inner):
+        f = (i + 1.0) / (n_inner + 1.0)
+        for k in range(N):
+            add({k: 1.0 - f, k + 1: f})
+    return np.array(rows), np.array(offsets)
 
 
 def path_collisions(path: np.ndarray, site: Site) -> list[tuple[int, str]]:

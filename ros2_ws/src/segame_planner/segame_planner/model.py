@@ -99,13 +99,6 @@ def smooth_max(values: list, eps: float, xp: ModuleType = np):
     return m + eps * xp.log(total)
 
 
-def smooth_min(values: list, eps: float, xp: ModuleType = np):
-    """-smooth_max(-v): <= min(v), >= min(v) - eps ln(len(v)); a single value is returned as it is."""
-    if len(values) == 1:
-        return values[0]
-    return -smooth_max([-v for v in values], eps, xp)
-
-
 def boundary_residual(x, y, building: Building, eps: float, xp: ModuleType = np):
     """Paper eq. (20): R(x) = -eps ln sum_k exp((A_k x - b_k) / eps); R = 0 is the smoothed boundary [m]."""
     g = [float(a[0]) * x + float(a[1]) * y - float(b) for a, b in zip(building.A, building.b, strict=True)]

@@ -25,7 +25,7 @@ def add_montecarlo_parser(sub) -> None:
     run.add_argument("--max-rounds", type=int, default=StudyConfig.max_rounds)
     run.add_argument("--max-reinitializations", type=int, default=StudyConfig.max_reinitializations)
     run.add_argument("--descent-rounds", type=int, default=StudyConfig.descent_rounds,
-                     help="rounds of the last-resort descent start (0 = off, the study's default: time budget)")
+                     help="rounds of the last-resort descent start (0 = off)")
     defaults = ScenarioRanges()
     for f in fields(ScenarioRanges):
         run.add_argument("--" + f.name.replace("_", "-"), type=type(getattr(defaults, f.name)),

@@ -34,11 +34,12 @@ TIMING_COLUMNS = ("wall_seconds",)
 @dataclass(frozen=True)
 class StudyConfig:
     ranges: ScenarioRanges = field(default_factory=ScenarioRanges)
-    max_rounds: int = 30  # K_max per start
-    max_reinitializations: int = 1  # R_max
-    descent_rounds: int = 0  # the solver's last-resort descent start; off: 500 trials must fit in 30 min
-    tolerance: float = 1e-4
-    initializer: str = "grid"
+    # The solver as shipped (its defaults): the study measures what the planner node runs.
+    max_rounds: int = SolverOptions.max_rounds  # K_max per start
+    max_reinitializations: int = SolverOptions.max_reinitializations  # R_max
+    descent_rounds: int = SolverOptions.descent_rounds  # the last-resort descent start (0 = off)
+    tolerance: float = SolverOptions.tolerance
+    initializer: str = SolverOptions.initializer
 
     def options(self, seed: int) -> SolverOptions:
         return SolverOptions(seed=seed, max_rounds=self.max_rounds, max_reinitializations=self.max_reinitializations,
