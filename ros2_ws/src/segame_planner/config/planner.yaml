@@ -13,7 +13,7 @@ planner:
       initializer: grid          # grid | stp_rrt | straight
       tolerance: 1.0e-4          # both residuals / J [1/m]
       max_rounds: 40
-      max_reinitializations: 5
+      max_reinitializations: 8
       descent_rounds: 60         # last-resort descent start after every start failed (0 = off)
       occlusion: false
       seed: 0

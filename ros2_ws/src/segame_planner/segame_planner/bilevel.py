@@ -44,7 +44,7 @@ class SolverOptions:
     initializer: str = "grid"  # attacker start each round: grid (default), stp_rrt (paper), straight
     tolerance: float = 1e-4  # delta on both first-order residuals (2-norms) relative to J [1/m]
     max_rounds: int = 40  # K_max per (re)initialisation
-    max_reinitializations: int = 5  # R_max
+    max_reinitializations: int = 8  # R_max (restarts 6-8 settled 11 of the 47 Monte Carlo sites that 5 left)
     ipopt_tolerance: float = 1e-9
     ipopt_max_iterations: int = 500
     scan_points: int = 1000  # per building perimeter, defender scan

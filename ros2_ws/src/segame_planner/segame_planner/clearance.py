@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from .model import log_sum_exp_terms
 from .site import Building
 
 
@@ -39,24 +40,18 @@ class ClearanceTerms:
     hess_yy: Any  # [1/m]
 
 
-def _softmax_weights(values: list, temperature: float, xp: ModuleType) -> tuple[list, Any, Any]:
-    """Weights exp((v - max) / T) / sum, the max and the log-sum (stable); returns (weights, max, log sum)."""
-    top = values[0]
-    for v in values[1:]:
-        top = xp.fmax(top, v)
-    exps = [xp.exp((v - top) / temperature) for v in values]
-    total = exps[0]
-    for e in exps[1:]:
-        total = total + e
-    return [e / total for e in exps], top, xp.log(total)
+def _softmax(values: list, temperature: float, xp: ModuleType) -> tuple[list, Any]:
+    """Weights exp(v / T) / sum and T ln sum exp(v / T) (stable, model.log_sum_exp_terms)."""
+    top, exps, total = log_sum_exp_terms(values, temperature, xp)
+    return [e / total for e in exps], top + temperature * xp.log(total)
 
 
 def building_bound(px, py, building: Building, eps: float, xp: ModuleType = np) -> ClearanceTerms:
     """l_b and its derivatives: a smooth lower bound of the signed distance to one convex building."""
     normals = [(float(a[0]), float(a[1])) for a in building.A]
     faces = [ax * px + ay * py - float(off) for (ax, ay), off in zip(normals, building.b, strict=True)]
-    weights, top, log_sum = _softmax_weights(faces, eps, xp)
-    value = top + eps * log_sum - eps * math.log(len(faces))
+    weights, smooth = _softmax(faces, eps, xp)
+    value = smooth - eps * math.log(len(faces))
     gx = gy = sxx = sxy = syy = 0
     for w, (ax, ay) in zip(weights, normals, strict=True):
         gx, gy = gx + w * ax, gy + w * ay
@@ -70,8 +65,8 @@ def nearest_building_bound(px, py, buildings: tuple[Building, ...] | list[Buildi
     per = [building_bound(px, py, b, eps, xp) for b in buildings]
     if len(per) == 1:
         return per[0]
-    weights, top, log_sum = _softmax_weights([-t.value for t in per], temperature, xp)
-    value = -(top + temperature * log_sum)
+    weights, smooth = _softmax([-t.value for t in per], temperature, xp)
+    value = -smooth
     gx = gy = hxx = hxy = hyy = 0
     oxx = oxy = oyy = 0  # sum_b v_b grad l_b grad l_b^T
     for v, t in zip(weights, per, strict=True):

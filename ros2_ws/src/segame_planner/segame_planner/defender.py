@@ -114,13 +114,23 @@ class DefenderNlp:
                                  ipopt_options(tolerance, max_iterations))
         p = ca.vec(Zp)
         self._M = M
+        # Each sensor inside its building's bounding box grown by 4 eps: never active, since R = 0 lies
+        # inside the polygon (within eps ln F of its edges), but it keeps IPOPT's trial steps near the
+        # building; a step thousands of metres away overflowed the hazard to NaN.
+        margin = 4.0 * eps
+        boxes = [site.building(s.building).vertices for s in site.sensors]
+        lower = np.array([v.min(axis=0) - margin for v in boxes])
+        upper = np.array([v.max(axis=0) + margin for v in boxes])
+        self._lbx, self._ubx = lower.T.ravel(), upper.T.ravel()
         self._grad = ca.Function("defender_grad", [x, p], [ca.gradient(J, x), R, ca.jacobian(R, x)])
 
     def solve(self, path: np.ndarray, initial_positions: np.ndarray, proximal_weight: float = 0.0) -> NlpResult:
         """Best response from `initial_positions`; proximal_weight > 0 [1/m^2] damps the move."""
         t0 = time.perf_counter()
         x0 = initial_positions.T.ravel()
-        sol = self._solver(x0=x0, p=np.concatenate([path.T.ravel(), x0, [proximal_weight]]), lbg=0.0, ubg=0.0)
+        x0 = np.clip(x0, self._lbx, self._ubx)
+        sol = self._solver(x0=x0, p=np.concatenate([path.T.ravel(), x0, [proximal_weight]]), lbx=self._lbx,
+                           ubx=self._ubx, lbg=0.0, ubg=0.0)
         stats = self._solver.stats()
         positions = np.array(sol["x"]).reshape(2, self._M).T
         return NlpResult(solution=positions, hazard=cumulative_hazard(path, positions, self.site),

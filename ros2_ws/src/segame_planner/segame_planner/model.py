@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from types import ModuleType
+from typing import Any
 
 import numpy as np
 
@@ -88,14 +89,21 @@ def sigmoid(x, xp: ModuleType = np):
     return 0.5 * (1.0 + xp.tanh(0.5 * x))
 
 
-def smooth_max(values: list, eps: float, xp: ModuleType = np):
-    """eps * log(sum exp(v / eps)), evaluated stably; >= max(v), <= max(v) + eps ln(len(v))."""
+def log_sum_exp_terms(values: list, eps: float, xp: ModuleType = np) -> tuple[Any, list, Any]:
+    """(m, [exp((v - m) / eps)], their sum) with m = max(v): the stable pieces of a log-sum-exp."""
     m = values[0]
     for v in values[1:]:
         m = xp.fmax(m, v)
-    total = 0
-    for v in values:
-        total = total + xp.exp((v - m) / eps)
+    exps = [xp.exp((v - m) / eps) for v in values]
+    total = exps[0]
+    for e in exps[1:]:
+        total = total + e
+    return m, exps, total
+
+
+def smooth_max(values: list, eps: float, xp: ModuleType = np):
+    """eps * log(sum exp(v / eps)), evaluated stably; >= max(v), <= max(v) + eps ln(len(v))."""
+    m, _, total = log_sum_exp_terms(values, eps, xp)
     return m + eps * xp.log(total)
 
 

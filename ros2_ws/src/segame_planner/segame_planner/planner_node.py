@@ -13,6 +13,7 @@ import threading
 import uuid
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
+from typing import Any
 
 import rclpy
 import yaml
@@ -27,7 +28,7 @@ from segame_msgs.srv import EvaluatePlacement, SolveSite
 from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 
-from .bilevel import SOLVER_FAILED, GameSolution, GameSolver, parse_options
+from .bilevel import SOLVER_FAILED, GameSolution, GameSolver, SolverOptions, parse_options
 from .conversions import (
     attacker_path_message,
     markers_message,
@@ -42,17 +43,23 @@ from .qos import PLAN_QOS
 from .site import SiteError, bundled_site, load_site
 
 SOLVER_PARAMETERS = {
-    # name: (default, description, range)
-    "initializer": ("grid", "attacker start each round: grid | stp_rrt | straight", None),
-    "tolerance": (1e-4, "stationarity tolerance delta on both residuals divided by J [1/m]", (1e-12, 1.0)),
-    "max_rounds": (40, "bilevel rounds per (re)initialisation K_max", (1, 1000)),
-    "max_reinitializations": (5, "random restarts R_max", (0, 100)),
-    "descent_rounds": (60, "rounds of the last-resort descent start after every start failed (0 = off)", (0, 1000)),
-    "occlusion": (False, "buildings block line of sight (smooth term)", None),
-    "seed": (0, "random seed of initial placements", (0, 2**31 - 1)),
-    "exploitability": (True, "also solve the global attacker best response", None),
-    "robust_rounds": (0, "double-oracle rounds for a placement robust to the global attacker (0 = off)", (0, 50)),
+    # name: (description, range); defaults are SolverOptions' (occlusion: the site's own setting = false)
+    "initializer": ("attacker start each round: grid | stp_rrt | straight", None),
+    "tolerance": ("stationarity tolerance delta on both residuals divided by J [1/m]", (1e-12, 1.0)),
+    "max_rounds": ("bilevel rounds per (re)initialisation K_max", (1, 1000)),
+    "max_reinitializations": ("random restarts R_max", (0, 100)),
+    "descent_rounds": ("rounds of the last-resort descent start after every start failed (0 = off)", (0, 1000)),
+    "occlusion": ("buildings block line of sight (smooth term)", None),
+    "seed": ("random seed of initial placements", (0, 2**31 - 1)),
+    "exploitability": ("also solve the global attacker best response", None),
+    "robust_rounds": ("double-oracle rounds for a placement robust to the global attacker (0 = off)", (0, 50)),
 }
+
+
+def solver_parameter_default(name: str) -> Any:
+    """The ROS parameter's default: the library's (a ROS parameter cannot be None, so occlusion is false)."""
+    value = getattr(SolverOptions(), name)
+    return False if value is None else value
 
 
 def _descriptor(description: str, rng) -> ParameterDescriptor:
@@ -86,8 +93,8 @@ class PlannerNode(Node):
                       "lne: the local Nash equilibrium; robust: the double-oracle placement and its global "
                       "attacker path (needs solver.robust_rounds > 0)", None)
         self._declare("diagnostics_period", 1.0, "period of /diagnostics status [s]", (0.05, 60.0))
-        for name, (default, description, rng) in SOLVER_PARAMETERS.items():
-            self._declare(f"solver.{name}", default, description, rng)
+        for name, (description, rng) in SOLVER_PARAMETERS.items():
+            self._declare(f"solver.{name}", solver_parameter_default(name), description, rng)
 
         self._pub_mounts = self.create_publisher(SensorMountArray, "/segame/plan/mounts", PLAN_QOS)
         self._pub_path = self.create_publisher(AttackerPath, "/segame/plan/attacker_path", PLAN_QOS)

@@ -24,6 +24,17 @@ def _col(records: list[dict], key: str) -> np.ndarray:
     return np.array([r[key] for r in records], dtype=float)
 
 
+def _settled_by_start(records: list[dict]) -> str:
+    """r: (trials converged after r restarts) / (trials that reached restart r), for each r seen."""
+    settled = [int(r["reinitializations"]) for r in records if r["converged"]]
+    last = max(int(r["reinitializations"]) for r in records)
+    parts = []
+    for start in range(last + 1):
+        reached = sum(1 for r in records if not r["converged"] or int(r["reinitializations"]) >= start)
+        parts.append(f"{start}: {settled.count(start)}/{reached}")
+    return "  ".join(parts)
+
+
 def summary_lines(records: list[dict]) -> list[str]:
     n = len(records)
     if n == 0:
@@ -48,6 +59,8 @@ def summary_lines(records: list[dict]) -> list[str]:
               f"converged at delta {at_delta} (exact for delta >= the study's tolerance)",
               f"limit cycles       {cycles} in {trials_with_cycles} trials; recovered by reinitialisation: "
               f"{recovered} trials",
+              f"settled at start   {_settled_by_start(records)}",
+              "                   (settled/reached after r restarts; r = R_max + 1 is the descent start)",
               f"time per trial     {t_mean:.1f} +- {t_ci:.1f} s (one core)",
               "",
               "Global (grid + NLP) attacker against each placement (P_d, mean +- 95% CI)"]
