@@ -131,3 +131,22 @@ def test_attacker_threads_a_gap_keeping_clearance_from_both_walls():
     assert np.min(north.signed_distance(path)) >= site.mission.clearance - 1e-6
     assert np.min(south.signed_distance(path)) >= site.mission.clearance - 1e-6
     assert attacker.residual(path, positions) < 1e-5
+
+
+def test_defender_box_bounds_hold_every_mount_with_room_to_spare():
+    """The defender's variable bounds (against wild IPOPT steps) never bind on the boundary R = 0."""
+    from segame_planner.montecarlo.scenario import scenario
+
+    site = scenario(4)
+    nlp = DefenderNlp(site)
+    M = len(site.sensors)
+    lower, upper = nlp._lbx.reshape(2, M).T, nlp._ubx.reshape(2, M).T
+    ids = [b.id for b in site.buildings]
+    eps = site.model.boundary_epsilon
+    for j, s in enumerate(site.sensors):
+        mounts = perimeter_points(site, ids.index(s.building), 200)
+        assert np.all(mounts - lower[j] >= 3.0 * eps) and np.all(upper[j] - mounts >= 3.0 * eps)
+    # and the box is tight enough to matter: no wider than the building plus the margin
+    widths = upper - lower
+    spans = np.array([np.ptp(site.building(s.building).vertices, axis=0) for s in site.sensors])
+    assert np.all(widths <= spans + 8.0 * eps + 1e-9)
