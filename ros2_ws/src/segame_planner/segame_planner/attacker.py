@@ -75,25 +75,7 @@ class AttackerNlp:
         reach_sq = (m.max_speed * m.dt) ** 2
         dx = zx[1:] - zx[:-1]
         dy = zy[1:] - zy[:-1]
-        constraints = [(dx * dx + dy * dy) / reach_sq - 1.0]  # speed, <= 0
-        # Points checked along each segment: with n interior points every point of a segment of length
-        # L is within L / (2 (n + 1)) of a checked one, so n = ceil(L / (2 clearance)) keeps it outside.
-        T, offsets = checked_point_map(site)
-        Tm = ca.sparsify(ca.DM(T))  # structural zeros stay zeros: the Hessian stays banded
-        px = ca.mtimes(Tm, Z[:, 0]) + ca.DM(offsets[:, 0])
-        py = ca.mtimes(Tm, Z[:, 1]) + ca.DM(offsets[:, 1])
-        eps = site.model.boundary_epsilon
-        # One constraint per point for all buildings (a smooth min of per-building lower bounds, again a
-        # lower bound; clearance.py): far buildings drop out of it, and IPOPT's KKT system is B times
-        # smaller than with one constraint per point and building. Its temperature is a fraction of eps
-        # so that a gap between two buildings narrows by at most 2 eps NEAREST_BUILDING_SMOOTHING ln 2
-        # (0.17 m at eps 0.5 m) beyond the per-building bounds.
-        bound = (nearest_building_bound(px, py, site.buildings, eps, eps * NEAREST_BUILDING_SMOOTHING, ca)
-                 if site.buildings else None)
-        if bound is not None:
-            constraints.append(m.clearance - bound.value)  # <= 0
-        g_all = ca.vertcat(*constraints)
-        n_speed = N
+        speed = (dx * dx + dy * dy) / reach_sq - 1.0  # <= 0
         x = ca.vec(Z)
         # proximal term rho/2 |Z - Z_prev|^2 damps oscillating rounds; it vanishes at a fixed point
         Z_prev = ca.MX.sym("Z_prev", N - 1, 2)
@@ -101,24 +83,35 @@ class AttackerNlp:
         p = ca.vertcat(ca.vec(P), ca.vec(Z_prev), rho)
         proximal = 0.5 * rho * ca.sumsqr(Z - Z_prev)
         f = objective_scale * (J + proximal)
+        T, offsets = checked_point_map(site)
+        lam_f = ca.MX.sym("lam_f")
+        lam_g = ca.MX.sym("lam_g", N + (len(T) if site.buildings else 0))
         # Hessian of the Lagrangian and constraint Jacobian: automatic for the objective and the speed
         # constraints, closed form for the building constraints (their automatic Hessian alone took 55%
         # of a round's time; both in closed form halve the round, same iterates).
-        lam_f = ca.MX.sym("lam_f")
-        lam_g = ca.MX.sym("lam_g", g_all.shape[0])
-        H = ca.hessian(lam_f * f + ca.dot(lam_g[:n_speed], constraints[0]), x)[0]
-        if bound is not None:
-            lam_b = lam_g[n_speed:]
+        g_all, jacobian = speed, ca.jacobian(speed, x)
+        H = ca.hessian(lam_f * f + ca.dot(lam_g[:N], speed), x)[0]
+        if site.buildings:
+            # One constraint per checked point for all buildings (a smooth min of per-building lower
+            # bounds, again a lower bound; clearance.py): far buildings drop out of it, and IPOPT's KKT
+            # system is B times smaller than with one constraint per point and building. Its temperature
+            # is a fraction of eps so that a gap between two buildings narrows by at most
+            # 2 eps NEAREST_BUILDING_SMOOTHING ln 2 (0.17 m at eps 0.5 m) beyond the per-building bounds.
+            Tm = ca.sparsify(ca.DM(T))  # structural zeros stay zeros: the Hessian stays banded
+            px = ca.mtimes(Tm, Z[:, 0]) + ca.DM(offsets[:, 0])
+            py = ca.mtimes(Tm, Z[:, 1]) + ca.DM(offsets[:, 1])
+            eps = site.model.boundary_epsilon
+            bound = nearest_building_bound(px, py, site.buildings, eps, eps * NEAREST_BUILDING_SMOOTHING, ca)
+            g_all = ca.vertcat(speed, m.clearance - bound.value)  # <= 0
+            jacobian = ca.vertcat(jacobian, ca.horzcat(ca.mtimes(ca.diag(-bound.grad_x), Tm),
+                                                       ca.mtimes(ca.diag(-bound.grad_y), Tm)))
+            lam_b = lam_g[N:]
 
             def weighted(h):
                 return ca.mtimes([Tm.T, ca.diag(-lam_b * h), Tm])  # sum_i lam_i T_i^T (-d2u_i) T_i
 
             H = H + ca.blockcat([[weighted(bound.hess_xx), weighted(bound.hess_xy)],
                                  [weighted(bound.hess_xy), weighted(bound.hess_yy)]])
-        jacobian = ca.jacobian(constraints[0], x)
-        if bound is not None:
-            jacobian = ca.vertcat(jacobian, ca.horzcat(ca.mtimes(ca.diag(-bound.grad_x), Tm),
-                                                       ca.mtimes(ca.diag(-bound.grad_y), Tm)))
         options = ipopt_options(tolerance, max_iterations)
         options["hess_lag"] = ca.Function("attacker_hess_l", [x, p, lam_f, lam_g], [ca.triu(H)])
         options["jac_g"] = ca.Function("attacker_jac_g", [x, p], [g_all, jacobian])
@@ -184,7 +177,9 @@ def checked_point_map(site: Site) -> tuple[np.ndarray, np.ndarray]:
 
     Returns T (P, N-1) and offsets (P, 2) with points = T @ Z + offsets (Z one coordinate column):
     the interior waypoints, then n = ceil(v_max dt / (2 clearance)) evenly spaced points inside every
-    segment z_k -> z_{k+1}, k = 0..N-1 (z_0 = start and z_N = goal enter through the offsets).
+    segment z_k -> z_{k+1}, k = 0..N-1 (z_0 = start and z_N = goal enter through the offsets). With n
+    interior points every point of a segment of length L is within L / (2 (n + 1)) of a checked one,
+    so that n keeps the whole segment outside the buildings.
     """
     m = site.mission
     N = m.steps

@@ -127,8 +127,7 @@ class DefenderNlp:
     def solve(self, path: np.ndarray, initial_positions: np.ndarray, proximal_weight: float = 0.0) -> NlpResult:
         """Best response from `initial_positions`; proximal_weight > 0 [1/m^2] damps the move."""
         t0 = time.perf_counter()
-        x0 = initial_positions.T.ravel()
-        x0 = np.clip(x0, self._lbx, self._ubx)
+        x0 = np.clip(initial_positions.T.ravel(), self._lbx, self._ubx)
         sol = self._solver(x0=x0, p=np.concatenate([path.T.ravel(), x0, [proximal_weight]]), lbx=self._lbx,
                            ubx=self._ubx, lbg=0.0, ubg=0.0)
         stats = self._solver.stats()
