@@ -16,8 +16,9 @@ import argparse
 import math
 
 import numpy as np
+from segame_common.pan_schedule import PanSchedule
 from segame_ptz.calibration import reolink_default
-from segame_ptz.driver import MountFrame, PtzDriver, Schedule
+from segame_ptz.driver import MountFrame, PtzDriver
 from segame_sim.pan_model import PanModel, PanModelConfig
 
 
@@ -54,7 +55,7 @@ class ModelCamera:
 def run(minutes: float, latency: float, rate: float, overshoot: bool, levels: list[int]) -> dict:
     epoch = 1_800_000_000.0
     clock = SimClock(epoch)
-    schedule = Schedule(psi0=math.radians(90.0), half_sweep=math.radians(45.0), period=36.0, epoch=epoch)
+    schedule = PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(45.0), period=36.0, epoch=epoch)
     cameras = []
     # Two cameras on one epoch: different mounts and start pans, and camera 2's axis really runs 5 % faster
     # and with 30 ms more latency than its calibration says (calibration drift), so the phase error is not 0.

@@ -75,8 +75,8 @@ def main() -> None:
     os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(110, 200)))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     import rclpy
+    from segame_common.qos import PLAN_QOS, STATE_QOS
     from segame_msgs.msg import PtzState, SolutionSummary
-    from segame_planner.qos import PLAN_QOS, STATE_QOS
     from segame_planner.site import bundled_site, load_site
 
     site_path = bundled_site(args.site)

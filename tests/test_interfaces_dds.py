@@ -5,7 +5,7 @@ import math
 import segame_msgs.msg as m
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point
-from segame_planner.qos import PLAN_QOS
+from segame_common.qos import PLAN_QOS
 from std_msgs.msg import Header
 
 ECHOED_TYPES = ("SensorSpec", "PanSchedule", "SensorMount", "SensorMountArray", "AttackerPath",

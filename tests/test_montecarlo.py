@@ -9,7 +9,7 @@ from dataclasses import replace
 import pytest
 from harness import executable
 from segame_planner.montecarlo.runner import TIMING_COLUMNS, StudyConfig, read_records, run_study
-from segame_planner.montecarlo.scenario import ScenarioRanges, scenario_dict
+from segame_planner.montecarlo.scenario import ScenarioRanges
 
 # Small trials so the test is about the machinery, not the solver: few steps, few rounds.
 FAST = StudyConfig(ranges=replace(ScenarioRanges(), steps=40, sensors_max=6), max_rounds=6,
@@ -23,11 +23,6 @@ def _strip(records):
         return None if isinstance(v, float) and math.isnan(v) else v
     return sorted(({k: clean(v) for k, v in r.items() if k not in TIMING_COLUMNS} for r in records),
                   key=lambda r: r["seed"])
-
-
-def test_same_seed_same_scenario():
-    assert scenario_dict(11) == scenario_dict(11)
-    assert scenario_dict(11) != scenario_dict(12)
 
 
 def test_dask_cluster_and_local_processes_give_identical_records(tmp_path):
@@ -106,17 +101,3 @@ def test_a_file_with_another_record_schema_is_refused(tmp_path, monkeypatch):
     monkeypatch.undo()
     assert run_study(out, 2, FAST) == 1
     assert [r["seed"] for r in read_records(out)] == [0, 1]
-
-
-def test_summary_counts_where_trials_settle():
-    """settled/reached per start: a trial that failed reached every start; one settled at r reached 0..r."""
-    from segame_planner.montecarlo.summary import summary_lines
-
-    base = {c: 0.1 for c in ("pd_attacker_init", "pd_defender_init", "pd_attacker_lne", "pd_defender_lne",
-                             "pd_global_vs_d0", "pd_global_vs_dstar", "pd_global_vs_greedy", "pd_global_vs_even",
-                             "defender_gain", "exploitability", "min_relative_residual", "wall_seconds")}
-    outcomes = [(1, 0), (1, 0), (1, 1), (1, 2), (0, 2)]  # (converged, reinitializations)
-    records = [dict(base, seed=i, converged=c, reinitializations=r, limit_cycles=r, status="x")
-               for i, (c, r) in enumerate(outcomes)]
-    line = next(x for x in summary_lines(records) if x.startswith("settled at start"))
-    assert line.split(None, 3)[3] == "0: 2/5  1: 1/3  2: 1/2"

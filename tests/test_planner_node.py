@@ -12,9 +12,9 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from harness import executable
 from nav_msgs.msg import Path as NavPath
 from rcl_interfaces.srv import GetParameters
+from segame_common.qos import PLAN_QOS
 from segame_msgs.msg import AttackerPath, SensorMountArray, SolutionSummary
 from segame_msgs.srv import EvaluatePlacement, SolveSite
-from segame_planner.qos import PLAN_QOS
 from segame_planner.site import bundled_site, load_site
 from solver_sites import case_study_dict, modified
 

@@ -1,5 +1,6 @@
 """`ptz_driver` processes against fake camera processes: schedule from the plan, faults, re-phasing, secrets."""
 
+import json
 import math
 import time
 from pathlib import Path
@@ -9,9 +10,9 @@ import numpy as np
 import yaml
 from builtin_interfaces.msg import Time
 from harness import CAMERA_PASSWORD, start_fake_camera
+from segame_common.pan_schedule import pan_angle
+from segame_common.qos import PLAN_QOS, STATE_QOS
 from segame_msgs.msg import PanSchedule, PtzState, SensorMount, SensorMountArray
-from segame_planner.model import pan_angle
-from segame_planner.qos import PLAN_QOS, STATE_QOS
 
 PSI0, HALF, PERIOD = math.radians(90.0), math.radians(40.0), 32.0  # 5 deg/s sweep
 HOME = math.radians(270.0)  # camera pan 0 looks along -y; the sweep centre is at camera pan 180 deg
@@ -72,14 +73,37 @@ def survive_faults(ros, states, url, seconds, within_deg):
         assert settled(ros, states, timeout=30, within_deg=within_deg) < 30, mode
 
 
+def true_pan_samples(ros, url: str, seconds: float) -> np.ndarray:
+    """(wall time [s], the fake camera's true pan [deg]) at about 10 Hz, read from its test hook."""
+    rows = []
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        t0 = time.time()
+        pan = httpx.get(f"{url}/__stats", timeout=2.0).json()["pan_deg"]
+        rows.append((0.5 * (t0 + time.time()), pan))
+        ros.spin_until(lambda: False, timeout=0.1)
+    return np.array(rows)
+
+
+def calibration_file(tmp_path: Path, counts_per_degree: float) -> Path:
+    """What ptz_calibrate writes for the fake camera (its counts per degree, the RLC-823A speed table)."""
+    speeds = [1.5, 2.9, 4.6, 6.1, 7.8]
+    path = tmp_path / "cal.json"
+    path.write_text(json.dumps({"camera_id": "cam1", "counts_per_degree": counts_per_degree, "levels": [1, 2, 3, 4, 5],
+                                "speeds": speeds, "overshoot": [1.09 * v for v in speeds], "latency": 0.05}))
+    return path
+
+
 def test_driver_follows_the_plan_and_survives_faults(processes, ros, tmp_path, creds):
-    url = start_fake_camera(processes, "fake_reolink", creds, "--latency", "0.05")
+    # 16 counts/deg, not the driver's nominal 20: the driver only aims right with the calibration it is given
+    url = start_fake_camera(processes, "fake_reolink", creds, "--latency", "0.05", "--counts-per-degree", "16")
     epoch = float(int(time.time()))
     plan = SensorMountArray(plan_id="plan-7", mounts=[SensorMount(
         sensor_id="cam1", schedule=PanSchedule(psi0=PSI0, half_sweep=HALF, period=PERIOD, epoch=Time(sec=int(epoch))))])
     pub = ros.node.create_publisher(SensorMountArray, "/segame/plan/mounts", PLAN_QOS)
     pub.publish(plan)  # latched: the driver starting later still gets it
-    driver = processes.start("segame_ptz", "ptz_driver", params_file=driver_params(tmp_path, url, creds))
+    driver = processes.start("segame_ptz", "ptz_driver", params_file=driver_params(
+        tmp_path, url, creds, calibration_file=str(calibration_file(tmp_path, 16.0))))
     states = ros.collect(PtzState, "/segame/ptz/cam1/state", STATE_QOS)
     driver.wait_for_output(r"plan plan-7: psi0", timeout=30)
     settled(ros, states, timeout=40)
@@ -90,8 +114,13 @@ def test_driver_follows_the_plan_and_survives_faults(processes, ros, tmp_path, c
     stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in window])
     expected = np.degrees(pan_angle(stamps - epoch, PSI0, HALF, PERIOD))
     np.testing.assert_allclose(wrap_deg(np.degrees([m.commanded_pan for m in window]) - expected), 0.0, atol=1e-4)
-    errors = np.degrees([m.tracking_error for m in window])
-    assert np.sqrt(np.mean(errors ** 2)) < 3.0, f"RMS tracking error {np.sqrt(np.mean(errors ** 2)):.2f} deg"
+    # where the camera really points (the fake's own pan axis, camera degrees clockwise from home)
+    # against the schedule, both in the test's own conversion: the driver's estimate is not trusted
+    truth = true_pan_samples(ros, url, seconds=6.0)
+    aim = wrap_deg(np.degrees(HOME - np.radians(truth[:, 1])) - np.degrees(pan_angle(truth[:, 0] - epoch, PSI0, HALF,
+                                                                                    PERIOD)))
+    rms = float(np.sqrt(np.mean(aim ** 2)))
+    assert rms < 3.0, f"true aim {rms:.2f} deg RMS off the plan"
 
     survive_faults(ros, states, url, seconds=3.0, within_deg=3.0)
     assert "re-phasing onto the schedule" in driver.output

@@ -17,7 +17,7 @@ setup(
     zip_safe=True,
     maintainer="segame developers",
     maintainer_email="segame@example.com",
-    description="PTZ driver (Reolink HTTP, ONVIF) and drone detector nodes.",
+    description="PTZ driver node (Reolink HTTP, ONVIF) and camera calibration.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

@@ -17,7 +17,7 @@ setup(
     zip_safe=True,
     maintainer="segame developers",
     maintainer_email="segame@example.com",
-    description="Simulated drone, fake Reolink and ONVIF cameras, interface echo node.",
+    description="Fake Reolink and ONVIF cameras, interface echo node.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

@@ -3,7 +3,8 @@
 uint8 LINK_UP = 0
 uint8 LINK_CONNECTING = 1
 uint8 LINK_DOWN = 2
-uint8 LINK_AUTH_FAILED = 3
+uint8 LINK_AUTH_FAILED = 3       # the camera refused the credentials or locked the user out
+uint8 LINK_CONFIG_ERROR = 4      # the driver's own configuration is unusable (backend, calibration, credentials file)
 
 std_msgs/Header header          # stamp: time of the measurement; frame_id: map frame
 string camera_id

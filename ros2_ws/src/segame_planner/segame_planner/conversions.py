@@ -5,28 +5,21 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from builtin_interfaces.msg import Duration, Time
+from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
 from nav_msgs.msg import Path
+from segame_common.pan_schedule import pan_angle
+from segame_common.time_conversions import time_from_seconds
 from segame_msgs.msg import AttackerPath, PanSchedule, SensorMount, SensorMountArray, SensorSpec, SolutionSummary
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 from .bilevel import CONVERGED, LIMIT_CYCLE, MAX_ROUNDS, SOLVER_FAILED, GameSolution
-from .model import alpha_from_range, pan_angle, sigmoid_sharpness
+from .model import alpha_from_range, sigmoid_sharpness
 from .site import Site
 
 STATUS_CODES = {CONVERGED: SolutionSummary.STATUS_CONVERGED, LIMIT_CYCLE: SolutionSummary.STATUS_LIMIT_CYCLE,
                 MAX_ROUNDS: SolutionSummary.STATUS_MAX_ROUNDS, SOLVER_FAILED: SolutionSummary.STATUS_SOLVER_FAILED}
-
-
-def time_from_seconds(seconds: float) -> Time:
-    sec = math.floor(seconds)
-    return Time(sec=int(sec), nanosec=int(round((seconds - sec) * 1e9)) % 1_000_000_000)
-
-
-def seconds_from_time(t: Time) -> float:
-    return t.sec + t.nanosec * 1e-9
 
 
 def _yaw_quaternion(yaw: float) -> Quaternion:

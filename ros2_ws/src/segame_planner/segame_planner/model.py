@@ -22,6 +22,7 @@ from types import ModuleType
 from typing import Any
 
 import numpy as np
+from segame_common.pan_schedule import pan_angle
 
 from .site import Building, ModelParams, Site
 
@@ -65,16 +66,6 @@ def sensor_constants(site: Site) -> SensorConstants:
         period=np.array([x.period for x in s]),
         building_index=np.array([ids.index(x.building) for x in s]),
     )
-
-
-def pan_angle(t: np.ndarray | float, psi0: float, half_sweep: float, period: float) -> np.ndarray:
-    """Triangular sweep psi(t) [rad], t in seconds after the schedule epoch (paper eq. 3)."""
-    return psi0 + (2.0 * half_sweep / math.pi) * np.arcsin(np.sin(2.0 * math.pi * np.asarray(t) / period))
-
-
-def pan_rate(t: np.ndarray | float, half_sweep: float, period: float) -> np.ndarray:
-    """d psi / dt [rad/s]: +-4 dpsi / T, the sign of cos(2 pi t / T) (the sweep's current direction)."""
-    return (4.0 * half_sweep / period) * np.sign(np.cos(2.0 * math.pi * np.asarray(t) / period))
 
 
 def headings(consts: SensorConstants, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

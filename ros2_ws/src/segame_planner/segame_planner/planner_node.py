@@ -17,12 +17,14 @@ from typing import Any
 
 import rclpy
 import yaml
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Path as NavPath
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
+from segame_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, diagnostic_status
+from segame_common.node_main import run_node
+from segame_common.qos import PLAN_QOS
 from segame_msgs.msg import AttackerPath, SensorMountArray, SolutionSummary
 from segame_msgs.srv import EvaluatePlacement, SolveSite
 from std_msgs.msg import Header
@@ -38,8 +40,6 @@ from .conversions import (
     positions_from_mounts,
     summary_message,
 )
-from .node_main import run_node
-from .qos import PLAN_QOS
 from .site import SiteError, bundled_site, load_site
 
 SOLVER_PARAMETERS = {
@@ -101,7 +101,7 @@ class PlannerNode(Node):
         self._pub_nav = self.create_publisher(NavPath, "/segame/plan/path", PLAN_QOS)
         self._pub_summary = self.create_publisher(SolutionSummary, "/segame/plan/summary", PLAN_QOS)
         self._pub_markers = self.create_publisher(MarkerArray, "/segame/plan/markers", PLAN_QOS)
-        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._diagnostics = DiagnosticsPublisher(self)
 
         self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="solver")
         self._lock = threading.Lock()
@@ -283,18 +283,13 @@ class PlannerNode(Node):
     def _publish_diagnostics(self) -> None:
         with self._lock:
             state, text, plan = self._state, self._state_text, self._plan
-        level = {"ready": DiagnosticStatus.OK, "solving": DiagnosticStatus.OK, "idle": DiagnosticStatus.WARN,
-                 "failed": DiagnosticStatus.ERROR}[state]
-        values = [KeyValue(key="state", value=state)]
+        level = {"ready": OK, "solving": OK, "idle": WARN, "failed": ERROR}[state]
+        values = {"state": state}
         if plan is not None:
             sol, plan_id, epoch = plan
-            values += [KeyValue(key="plan_id", value=plan_id), KeyValue(key="status", value=sol.status),
-                       KeyValue(key="detection_probability", value=f"{sol.detection_probability:.6f}"),
-                       KeyValue(key="schedule_epoch", value=f"{epoch:.3f}")]
-        status = DiagnosticStatus(level=level, name="segame/planner", message=f"{state}: {text}",
-                                  hardware_id="planner", values=values)
-        self._pub_diag.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),
-                                               status=[status]))
+            values.update(plan_id=plan_id, status=sol.status, detection_probability=f"{sol.detection_probability:.6f}",
+                          schedule_epoch=f"{epoch:.3f}")
+        self._diagnostics.publish(diagnostic_status("segame/planner", "planner", level, f"{state}: {text}", values))
 
     def destroy_node(self) -> None:
         self._worker.shutdown(wait=False, cancel_futures=True)

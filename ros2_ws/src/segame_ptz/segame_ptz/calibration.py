@@ -63,10 +63,26 @@ def load(path: str | Path) -> Calibration:
     return cal
 
 
-def reolink_default(camera_id: str, counts_per_degree: float = 20.0) -> Calibration:
-    """RLC-823A figures (levels 1-5 at zoom 0) for a camera not yet calibrated; overshoot = 1.09 s of travel."""
-    speeds = [1.5, 2.9, 4.6, 6.1, 7.8]
-    return Calibration(camera_id, counts_per_degree, [1, 2, 3, 4, 5], speeds, [1.09 * v for v in speeds], 0.05)
+# Nominal RLC-823A figures, used until `ptz_calibrate` has measured the camera (units differ: calibrate).
+RLC823A_COUNTS_PER_DEGREE = 20.0  # [counts/deg], not documented by Reolink
+RLC823A_LEVELS = (1, 2, 3, 4, 5)  # HTTP API speed levels used for tracking
+RLC823A_SPEEDS = (1.5, 2.9, 4.6, 6.1, 7.8)  # [deg/s] at those levels, zoom 0
+RLC823A_COAST = 1.09  # [s] of travel at the current speed after a Stop
+RLC823A_LATENCY = 0.05  # [s] command to motion
+ONVIF_LEVEL_INDEX = 3  # ONVIF on Reolink ignores the speed magnitude and moves at HTTP level 4
+
+
+def reolink_default(camera_id: str) -> Calibration:
+    """The nominal RLC-823A figures for a camera not yet calibrated (HTTP API)."""
+    return Calibration(camera_id, RLC823A_COUNTS_PER_DEGREE, list(RLC823A_LEVELS), list(RLC823A_SPEEDS),
+                       [RLC823A_COAST * v for v in RLC823A_SPEEDS], RLC823A_LATENCY)
+
+
+def onvif_default(camera_id: str) -> Calibration:
+    """ONVIF on Reolink: one speed (HTTP level 4), position x in [-1, 1] across the pan range."""
+    speed = RLC823A_SPEEDS[ONVIF_LEVEL_INDEX]
+    return Calibration(camera_id, 2.0 / PAN_RANGE_DEG, [1], [speed], [RLC823A_COAST * speed], RLC823A_LATENCY,
+                       zero_offset=-1.0)
 
 
 def _wait_still(camera: PanCamera, poll: float, still_for: float, timeout: float,

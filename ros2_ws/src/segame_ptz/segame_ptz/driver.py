@@ -18,30 +18,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from segame_planner.model import pan_angle, pan_rate
+from segame_common.link_status import LINK_AUTH_FAILED, LINK_CONNECTING, LINK_DOWN, LINK_UP, link_name
+from segame_common.pan_schedule import PanSchedule, wrap_angle
 
 from .calibration import Calibration
 from .camera import AuthError, CameraError, PanCamera, RateLimited, SessionLimit
 from .tracking import STOP, PanTracker
-
-LINK_UP, LINK_CONNECTING, LINK_DOWN, LINK_AUTH_FAILED = 0, 1, 2, 3
-
-
-@dataclass(frozen=True)
-class Schedule:
-    """psi(t) = psi0 + (2 half_sweep / pi) asin(sin(2 pi (t - epoch) / period)), map frame [rad]."""
-
-    psi0: float
-    half_sweep: float
-    period: float
-    epoch: float  # [s, UTC]
-    plan_id: str = ""
-
-    def angle(self, t):
-        return pan_angle(np.asarray(t) - self.epoch, self.psi0, self.half_sweep, self.period)
-
-    def rate(self, t):
-        return pan_rate(np.asarray(t) - self.epoch, self.half_sweep, self.period)
 
 
 @dataclass(frozen=True)
@@ -56,17 +38,12 @@ class MountFrame:
         return -1.0 if self.clockwise else 1.0
 
     def to_map(self, pan_deg: float) -> float:
-        return wrap(self.home_heading + self.sign * math.radians(pan_deg))
+        return wrap_angle(self.home_heading + self.sign * math.radians(pan_deg))
 
     def to_camera(self, psi, centre_deg: float):
         """Camera degrees of map angles, choosing the 360 deg branch nearest `centre_deg`."""
         deg = np.degrees(self.sign * (np.asarray(psi) - self.home_heading))
         return deg + 360.0 * np.round((centre_deg - deg) / 360.0)
-
-
-def wrap(a: float) -> float:
-    """Angle wrapped to [-pi, pi)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 @dataclass
@@ -111,7 +88,7 @@ class PtzDriver:
         self.auth_retry = auth_retry  # [s] wait after a rejected password or a lockout
         self.session_retry = session_retry  # [s] least wait after a full session table (-5)
         self.tracker = PanTracker(calibration)
-        self.schedule: Schedule | None = None
+        self.schedule: PanSchedule | None = None
         self._camera: PanCamera | None = None
         self._retry_at = 0.0
         self._lock = threading.Lock()
@@ -120,7 +97,7 @@ class PtzDriver:
         self._last_sent: tuple[int, int] | None = None
 
     # ------------------------------------------------------------ inputs
-    def set_schedule(self, schedule: Schedule) -> None:
+    def set_schedule(self, schedule: PanSchedule) -> None:
         with self._lock:
             self.schedule = schedule
             self._state.plan_id = schedule.plan_id
@@ -138,7 +115,7 @@ class PtzDriver:
             snap = DriverState(**vars(self._state))
             sched = self.schedule
         if now is not None and sched is not None:
-            snap.commanded = wrap(float(sched.angle(now)))
+            snap.commanded = wrap_angle(float(sched.angle(now)))
             snap.commanded_rate = float(sched.rate(now))
         return snap
 
@@ -151,7 +128,7 @@ class PtzDriver:
                 self._state.measured_valid = False
         if changed:
             level = "info" if link == LINK_UP else ("error" if link == LINK_AUTH_FAILED else "warn")
-            self._log(level, f"link {['up', 'connecting', 'down', 'auth failed'][link]}: {detail}")
+            self._log(level, f"link {link_name(link)}: {detail}")
 
     def _drop(self, now: float, exc: Exception) -> None:
         """Link failure. A transport error keeps the client and its session (no new login: repeated
@@ -175,7 +152,7 @@ class PtzDriver:
         sched = self.schedule
         if sched is not None:
             with self._lock:
-                self._state.commanded = wrap(float(sched.angle(now)))
+                self._state.commanded = wrap_angle(float(sched.angle(now)))
                 self._state.commanded_rate = float(sched.rate(now))
         if now < self._retry_at:
             return
@@ -200,7 +177,7 @@ class PtzDriver:
             with self._lock:
                 self._state.measured, self._state.measured_valid = measured, True
                 if sched is not None:
-                    self._state.error = wrap(measured - self._state.commanded)
+                    self._state.error = wrap_angle(measured - self._state.commanded)
             if sched is None:
                 command = STOP
             else:

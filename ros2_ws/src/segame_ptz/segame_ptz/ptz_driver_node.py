@@ -15,22 +15,19 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
+from segame_common.link_status import LINK_CONFIG_ERROR, LINK_UP, link_name
+from segame_common.node_main import run_node
+from segame_common.pan_schedule import PanSchedule
+from segame_common.qos import PLAN_QOS, STATE_QOS
+from segame_common.time_conversions import seconds_from_time
 from segame_msgs.msg import PtzState, SensorMountArray
-from segame_planner.conversions import seconds_from_time
-from segame_planner.node_main import run_node
-from segame_planner.qos import PLAN_QOS, STATE_QOS
 from std_msgs.msg import Header
 
-from .calibration import Calibration, load, reolink_default
+from .calibration import load, onvif_default, reolink_default
 from .credentials import CredentialsError, load_credentials
-from .driver import LINK_UP, Backoff, MountFrame, PtzDriver, Schedule
+from .driver import Backoff, MountFrame, PtzDriver
 from .onvif import OnvifClient
 from .reolink import ReolinkClient
-
-
-def onvif_default(camera_id: str) -> Calibration:
-    """ONVIF on Reolink: one speed (magnitude ignored, level 4 of the HTTP API, 6.1 deg/s), x in [-1, 1]."""
-    return Calibration(camera_id, 2.0 / 355.0, [1], [6.1], [1.09 * 6.1], 0.05, zero_offset=-1.0)
 
 
 def _float(description: str, lo: float, hi: float) -> ParameterDescriptor:
@@ -104,7 +101,7 @@ class PtzDriverNode(Node):
         self._pub_state = self.create_publisher(PtzState, f"/segame/ptz/{self.camera_id}/state", STATE_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         if str(p("schedule_source").value) == "parameters":
-            self.driver.set_schedule(Schedule(float(p("schedule.psi0").value), float(p("schedule.half_sweep").value),
+            self.driver.set_schedule(PanSchedule(float(p("schedule.psi0").value), float(p("schedule.half_sweep").value),
                                               float(p("schedule.period").value), float(p("schedule.epoch").value)))
         else:
             self.create_subscription(SensorMountArray, "/segame/plan/mounts", self._on_mounts, PLAN_QOS)
@@ -138,7 +135,7 @@ class PtzDriverNode(Node):
                 if not all(math.isfinite(v) for v in values) or s.period <= 0:
                     self._log("error", f"plan {msg.plan_id}: invalid schedule {values}; keeping the previous one")
                     return
-                self.driver.set_schedule(Schedule(s.psi0, s.half_sweep, s.period, seconds_from_time(s.epoch),
+                self.driver.set_schedule(PanSchedule(s.psi0, s.half_sweep, s.period, seconds_from_time(s.epoch),
                                                   msg.plan_id))
                 self._log("info", f"plan {msg.plan_id}: psi0 {s.psi0:.3f} rad, half-sweep {s.half_sweep:.3f} rad, "
                                   f"period {s.period:.1f} s, epoch {seconds_from_time(s.epoch):.3f}")
@@ -152,7 +149,7 @@ class PtzDriverNode(Node):
         stamp = self.get_clock().now()
         st = self.driver.state(stamp.nanoseconds * 1e-9)
         if self._fatal:
-            st.link, st.detail = 3, self._fatal
+            st.link, st.detail = LINK_CONFIG_ERROR, self._fatal
         msg = PtzState(header=Header(stamp=stamp.to_msg(), frame_id=self.frame_id),
                        camera_id=self.camera_id, plan_id=st.plan_id, commanded_pan=st.commanded,
                        measured_pan=st.measured if st.measured_valid else 0.0, measured_valid=st.measured_valid,
@@ -166,7 +163,7 @@ class PtzDriverNode(Node):
         if self._fatal:
             level = DiagnosticStatus.ERROR
         msg = self._fatal or (st.detail if st.reachable else "schedule outside the camera's pan range")
-        values = [KeyValue(key="link", value=["up", "connecting", "down", "auth_failed"][st.link]),
+        values = [KeyValue(key="link", value=link_name(LINK_CONFIG_ERROR if self._fatal else st.link)),
                   KeyValue(key="plan_id", value=st.plan_id),
                   KeyValue(key="tracking_error_deg", value=f"{math.degrees(st.error):.2f}"),
                   KeyValue(key="reconnects", value=str(max(0, self.driver.connects - 1)))]

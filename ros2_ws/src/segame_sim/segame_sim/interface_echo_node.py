@@ -7,7 +7,7 @@ For each type T it subscribes /segame/echo/in/T and republishes the message unch
 import rclpy
 import segame_msgs.msg as segame_msg
 from rclpy.node import Node
-from segame_planner.qos import PLAN_QOS
+from segame_common.qos import PLAN_QOS
 
 ECHOED_TYPES = (
     "SensorSpec", "PanSchedule", "SensorMount", "SensorMountArray", "AttackerPath",

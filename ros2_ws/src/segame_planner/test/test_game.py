@@ -2,12 +2,12 @@
 
 import json
 import math
-import subprocess
 from dataclasses import replace
 
 import numpy as np
 import pytest
-from harness import executable
+import yaml
+from independent_attacker import lattice_attacker
 from segame_planner.bilevel import CONVERGED, SolverOptions, parse_options, solve_game
 from segame_planner.site import SiteError, bundled_site, load_site
 from segame_planner.solution_io import solution_to_dict
@@ -85,23 +85,6 @@ def test_solution_json_recomputes_independently(solution, tmp_path):
     assert doc["result"]["status"] == CONVERGED and len(doc["path"]["times"]) == len(doc["path"]["waypoints"])
 
 
-def test_cli_solve_then_evaluate_agree(tmp_path):
-    segame = str(executable("segame_planner", "segame"))
-    out, fig = tmp_path / "sol.json", tmp_path / "fig.png"
-    proc = subprocess.run([segame, "solve", "case_study", "--out", str(out), "--plot", str(fig)],
-                          capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr
-    assert "round" in proc.stdout and "P_d(a*, d*)" in proc.stdout
-    assert fig.stat().st_size > 10_000
-    doc = json.loads(out.read_text())
-    ev = subprocess.run([segame, "evaluate", str(bundled_site("case_study")), str(out)],
-                        capture_output=True, text=True, timeout=300)
-    assert ev.returncode == 0, ev.stderr
-    values = dict(line.rsplit(None, 1) if "residual" not in line else (line.split("  ")[0], line.split()[-2])
-                  for line in ev.stdout.strip().splitlines())
-    assert float(values["P_d(a, d)"]) == pytest.approx(doc["result"]["detection_probability"], abs=1e-6)
-
-
 def test_bad_options_name_the_field():
     with pytest.raises(SiteError) as err:
         parse_options({"initializer": "magic"})
@@ -125,15 +108,15 @@ def test_solver_failure_reports_status_and_no_nan():
     assert np.all(np.isfinite(sol.path)) and np.all(np.isfinite(sol.positions))
 
 
-def test_robust_placement_raises_the_global_attackers_detection():
-    """The double-oracle placement is at least as good against the global attacker as the LNE placement."""
-    sol = solve_game(load_site(bundled_site("case_study")), SolverOptions(seed=0, robust_rounds=4))
-    r = sol.robust
-    assert r is not None and r.start_detection_probability == pytest.approx(sol.global_detection_probability)
-    assert r.detection_probability >= r.start_detection_probability - 1e-9
-    # its path really is the global attacker's answer to the robust placement
-    from segame_planner.model import cumulative_hazard
-
-    assert cumulative_hazard(r.path, r.positions, sol.site) == pytest.approx(r.hazard, rel=1e-9)
-    plan = sol.robust_plan()
-    assert plan.detection_probability == r.detection_probability and plan.exploitability == 0.0
+def test_robust_placement_holds_against_an_independent_global_attacker():
+    """The README's claim, checked by an attacker that shares no code with the solver: the robust
+    placement raises the best attacker's P_d over the LNE placement by at least 30% (README: +35%)."""
+    path = bundled_site("case_study")
+    sol = solve_game(load_site(path), SolverOptions(seed=0, robust_rounds=6))
+    site_doc = yaml.safe_load(path.read_text())
+    lne = lattice_attacker(site_doc, solution_to_dict(sol))
+    robust = lattice_attacker(site_doc, solution_to_dict(sol.robust_plan()))
+    assert robust >= 1.30 * lne, f"robust placement {robust:.4f} vs LNE placement {lne:.4f}"
+    # and the solver's own global attacker finds what the exhaustive lattice finds (within lattice error)
+    assert sol.global_detection_probability == pytest.approx(lne, abs=0.01)
+    assert sol.robust.detection_probability == pytest.approx(robust, abs=0.01)

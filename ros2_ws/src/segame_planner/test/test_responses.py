@@ -11,6 +11,7 @@ from segame_planner.defender import (
     DefenderNlp,
     defender_best_response,
     perimeter_points,
+    project_to_boundary,
     random_placement,
     scan_best_response,
 )
@@ -19,6 +20,11 @@ from segame_planner.model import boundary_residual, cumulative_hazard
 from segame_planner.site import parse_site
 from segame_planner.stp_rrt import stp_rrt_star
 from solver_sites import case_study_dict, tiny_site_dict
+
+
+def softmax(x: np.ndarray) -> np.ndarray:
+    w = np.exp(x - x.max())
+    return w / w.sum()
 
 
 def test_grid_search_matches_brute_force():
@@ -77,7 +83,8 @@ def test_grid_start_beats_straight_start(case):
     site, positions, attacker, _ = case
     from_grid = attacker.solve(positions, grid_best_path(site, positions)[0])
     from_line = attacker.solve(positions, straight_path(site))
-    assert from_grid.hazard <= from_line.hazard + 1e-9 or not from_line.success
+    assert from_grid.success and from_line.success, (from_grid.status, from_line.status)
+    assert from_grid.hazard < from_line.hazard
 
 
 def test_stp_rrt_path_is_feasible(case):
@@ -99,10 +106,21 @@ def test_defender_scan_is_the_per_sensor_optimum_and_nlp_polishes_it(case):
             trial[j] = q
             assert cumulative_hazard(path, trial, site) <= scan_value + 1e-12
     result = defender_best_response(site, path, defender, 400)
-    assert result.hazard >= scan_value - 1e-12
+    assert result.success, result.status
     eps = site.model.boundary_epsilon
     for j, s in enumerate(site.sensors):
         assert abs(boundary_residual(*result.solution[j], site.building(s.building), eps)) < 1e-6
+    # a local maximum on the boundary, checked without the NLP: sliding any one sensor 5 cm either way
+    # along its smoothed boundary (Newton-projected back onto R = 0) never raises J beyond second order
+    J = cumulative_hazard(path, result.solution, site)
+    for j, s in enumerate(site.sensors):
+        b = site.building(s.building)
+        normal = b.A.T @ softmax((b.A @ result.solution[j] - b.b) / eps)
+        tangent = np.array([-normal[1], normal[0]]) / np.linalg.norm(normal)
+        for step in (-0.05, 0.05):
+            trial = result.solution.copy()
+            trial[j] = project_to_boundary(trial[j:j + 1] + step * tangent, b, eps)[0]
+            assert cumulative_hazard(path, trial, site) <= J + 1e-6 * J, (s.id, step)
     assert defender.residual(path, result.solution) < 1e-6
     assert defender.residual(path, random_placement(site, np.random.default_rng(1))) > 1e-4
 
