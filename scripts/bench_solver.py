@@ -18,10 +18,12 @@ import os
 import statistics
 import time
 
-from segame_planner.bilevel import CONVERGED, GameSolver, SolverOptions, solve_game
+from segame_planner.bilevel import GameSolver, solve_game
 from segame_planner.model import cumulative_hazard, detection_probability
 from segame_planner.montecarlo.scenario import scenario
 from segame_planner.montecarlo.summary import SENSITIVITY_TOLERANCES
+from segame_planner.options import SolverOptions
+from segame_planner.records import CONVERGED
 from segame_planner.site import bundled_site, load_site
 
 

@@ -14,10 +14,11 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-from segame_planner.bilevel import GameSolver, SolverOptions
+from segame_planner.bilevel import GameSolver, SolveRun
 from segame_planner.defender import initial_placement
 from segame_planner.model import hazard_per_sensor
 from segame_planner.montecarlo.scenario import scenario
+from segame_planner.options import SolverOptions
 
 
 def main() -> None:
@@ -28,13 +29,13 @@ def main() -> None:
     args = ap.parse_args()
     site = scenario(args.seed)
     solver = GameSolver(site, SolverOptions(seed=args.seed))
-    rng = np.random.default_rng(args.seed)
-    d = initial_placement(site, rng)
-    a = solver.initial_attacker_path(d, rng)
+    run = SolveRun(np.random.default_rng(args.seed))
+    d = initial_placement(site, run.rng)
+    a = solver.initial_attacker_path(d, run.rng)
     kinds = ["dir" if s.directional else "omni" for s in site.sensors]
     print(f"site {args.seed}: {len(site.sensors)} sensors, {len(site.buildings)} buildings, N = {site.mission.steps}")
     for k in range(1, args.rounds + 1):
-        rnd = solver.play_round(a, d, rng, 0.0, 0.0, k == 1, 0, k, history=[], progress=None)
+        rnd = solver.play_round(run, a, d, restart=0, round_index=k, first_round=k == 1)
         a_new, d_new = rnd.path, rnd.positions
         hazard, residual = rnd.record.defender_value, rnd.record.relative_residual
         per_sensor = hazard_per_sensor(a_new, d_new, site).sum(axis=1)

@@ -46,7 +46,9 @@ def parse_option_pairs(pairs: list[str], options_file: str | None) -> dict:
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
-    from .bilevel import CONVERGED, SOLVER_FAILED, GameSolver, parse_options
+    from .bilevel import GameSolver
+    from .options import parse_options
+    from .records import CONVERGED, SOLVER_FAILED
 
     site = load_site(resolve_site(args.site))
     raw = parse_option_pairs(args.option, args.options_file)
@@ -84,7 +86,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from .bilevel import GameSolver, SolverOptions
+    from .bilevel import GameSolver
+    from .options import SolverOptions
     from .solution_io import read_solution, solution_arrays
 
     site = load_site(resolve_site(args.site))

@@ -14,8 +14,8 @@ from segame_msgs.msg import AttackerPath, PanSchedule, SensorMount, SensorMountA
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .bilevel import CONVERGED, LIMIT_CYCLE, MAX_ROUNDS, SOLVER_FAILED, GameSolution
 from .model import alpha_from_range, sigmoid_sharpness
+from .records import CONVERGED, LIMIT_CYCLE, MAX_ROUNDS, SOLVER_FAILED, GameSolution
 from .site import Site
 
 STATUS_CODES = {CONVERGED: SolutionSummary.STATUS_CONVERGED, LIMIT_CYCLE: SolutionSummary.STATUS_LIMIT_CYCLE,

@@ -90,6 +90,19 @@ def scan_best_response(site: Site, path: np.ndarray, scan_points: int = 1000) ->
     return best, total
 
 
+def placement_bounds(site: Site) -> tuple[np.ndarray, np.ndarray]:
+    """Variable bounds of a placement (x of all sensors, then y): each building's box grown by 4 eps [m].
+
+    Never active, since R = 0 lies inside the polygon (within eps ln F of its edges), but they keep
+    IPOPT's trial steps near the building; a step thousands of metres away overflows the hazard to NaN.
+    """
+    margin = 4.0 * site.model.boundary_epsilon
+    boxes = [site.building(s.building).vertices for s in site.sensors]
+    lower = np.array([v.min(axis=0) - margin for v in boxes])
+    upper = np.array([v.max(axis=0) + margin for v in boxes])
+    return lower.T.ravel(), upper.T.ravel()
+
+
 class DefenderNlp:
     """IPOPT defender best response for one site; parameters = the attacker path."""
 
@@ -114,14 +127,7 @@ class DefenderNlp:
                                  ipopt_options(tolerance, max_iterations))
         p = ca.vec(Zp)
         self._M = M
-        # Each sensor inside its building's bounding box grown by 4 eps: never active, since R = 0 lies
-        # inside the polygon (within eps ln F of its edges), but it keeps IPOPT's trial steps near the
-        # building; a step thousands of metres away overflowed the hazard to NaN.
-        margin = 4.0 * eps
-        boxes = [site.building(s.building).vertices for s in site.sensors]
-        lower = np.array([v.min(axis=0) - margin for v in boxes])
-        upper = np.array([v.max(axis=0) + margin for v in boxes])
-        self._lbx, self._ubx = lower.T.ravel(), upper.T.ravel()
+        self._lbx, self._ubx = placement_bounds(site)
         self._grad = ca.Function("defender_grad", [x, p], [ca.gradient(J, x), R, ca.jacobian(R, x)])
 
     def solve(self, path: np.ndarray, initial_positions: np.ndarray, proximal_weight: float = 0.0) -> NlpResult:

@@ -30,7 +30,7 @@ from segame_msgs.srv import EvaluatePlacement, SolveSite
 from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 
-from .bilevel import SOLVER_FAILED, GameSolution, GameSolver, SolverOptions, parse_options
+from .bilevel import GameSolver
 from .conversions import (
     attacker_path_message,
     markers_message,
@@ -40,6 +40,8 @@ from .conversions import (
     positions_from_mounts,
     summary_message,
 )
+from .options import SolverOptions, parse_options
+from .records import SOLVER_FAILED, GameSolution
 from .site import SiteError, bundled_site, load_site
 
 SOLVER_PARAMETERS = {

@@ -13,8 +13,8 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon, Wedge  # noqa: E402
 from segame_common.pan_schedule import pan_angle  # noqa: E402
 
-from .bilevel import GameSolution  # noqa: E402
 from .model import boundary_residual  # noqa: E402
+from .records import GameSolution  # noqa: E402
 from .site import Site  # noqa: E402
 
 

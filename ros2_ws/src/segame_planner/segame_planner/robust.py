@@ -21,6 +21,7 @@ import casadi as ca
 import numpy as np
 
 from .attacker import ipopt_options, path_hazard_expression
+from .defender import placement_bounds
 from .model import boundary_residual, cumulative_hazard, detection_probability
 from .site import Site
 
@@ -37,8 +38,20 @@ class RobustResult:
     seconds: float
 
 
+@dataclass(frozen=True)
+class RobustStep:
+    positions: np.ndarray  # (M, 2) [m]
+    success: bool
+    status: str  # IPOPT's return status
+
+
 class RobustDefenderNlp:
-    """max t subject to J(a_i, X) >= t for `slots` parameter paths and R(x_j) = 0."""
+    """max t subject to J(a_i, X) >= t for up to `slots` parameter paths and R(x_j) = 0.
+
+    Slots beyond the paths in use get infinite bounds, which IPOPT drops from the problem: no
+    duplicated rows, so the active constraints keep independent gradients (LICQ). The placement has
+    the defender NLP's box bounds, which keep IPOPT's trial steps near the buildings.
+    """
 
     def __init__(self, site: Site, slots: int, tolerance: float = 1e-8, max_iterations: int = 500,
                  objective_scale: float = 10.0) -> None:
@@ -51,21 +64,27 @@ class RobustDefenderNlp:
         R = [boundary_residual(X[j, 0], X[j, 1], site.building(s.building), eps, ca)
              for j, s in enumerate(site.sensors)]
         g = ca.vertcat(*[v - t for v in values], *R)
-        self._n_values, self._M, self.slots = slots, M, slots
+        self._M, self._N, self.slots = M, N, slots
+        lower, upper = placement_bounds(site)
+        self._lbx, self._ubx = np.append(lower, -np.inf), np.append(upper, np.inf)
         self._solver = ca.nlpsol("robust_defender", "ipopt",
                                  {"x": ca.vertcat(ca.vec(X), t), "p": ca.vertcat(*[ca.vec(P) for P in paths]),
                                   "f": -objective_scale * t, "g": g},
                                  ipopt_options(tolerance, max_iterations))
 
-    def solve(self, paths: list[np.ndarray], initial: np.ndarray, site: Site) -> tuple[np.ndarray, bool]:
-        padded = (paths + [paths[0]] * self.slots)[: self.slots]  # unused slots repeat a path: no effect
+    def solve(self, paths: list[np.ndarray], initial: np.ndarray, site: Site) -> RobustStep:
+        if not 1 <= len(paths) <= self.slots:
+            raise ValueError(f"paths: {len(paths)} given, the NLP has room for 1..{self.slots}")
+        unused = self.slots - len(paths)
+        params = np.concatenate([p.T.ravel() for p in paths] + [np.zeros(2 * (self._N + 1) * unused)])
         t0 = min(cumulative_hazard(p, initial, site) for p in paths)
-        sol = self._solver(x0=np.concatenate([initial.T.ravel(), [t0]]),
-                           p=np.concatenate([p.T.ravel() for p in padded]),
-                           lbg=np.concatenate([np.zeros(self._n_values), np.zeros(self._M)]),
-                           ubg=np.concatenate([np.full(self._n_values, np.inf), np.zeros(self._M)]))
+        x0 = np.clip(np.concatenate([initial.T.ravel(), [t0]]), self._lbx, self._ubx)
+        sol = self._solver(x0=x0, p=params, lbx=self._lbx, ubx=self._ubx,
+                           lbg=np.concatenate([np.zeros(len(paths)), np.full(unused, -np.inf), np.zeros(self._M)]),
+                           ubg=np.concatenate([np.full(self.slots, np.inf), np.zeros(self._M)]))
+        stats = self._solver.stats()
         x = np.array(sol["x"]).ravel()
-        return x[:-1].reshape(2, self._M).T, bool(self._solver.stats()["success"])
+        return RobustStep(x[:-1].reshape(2, self._M).T, bool(stats["success"]), str(stats["return_status"]))
 
 
 def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_path: np.ndarray,
@@ -82,10 +101,10 @@ def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_pat
     done = 0
     while done < rounds:
         done += 1
-        d_new, ok = nlp.solve(paths, d, site)
-        if not ok or not np.all(np.isfinite(d_new)):
+        step = nlp.solve(paths, d, site)
+        if not step.success or not np.all(np.isfinite(step.positions)):
             break
-        d = d_new
+        d = step.positions
         g = solver.global_attacker(d)
         if not g.success:
             break

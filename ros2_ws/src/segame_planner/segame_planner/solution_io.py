@@ -10,8 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from .bilevel import GameSolution
 from .model import alpha_from_range, sigmoid_sharpness
+from .records import GameSolution
 from .site import Site, SiteError
 
 FORMAT = "segame-solution/1"

@@ -8,7 +8,10 @@ import numpy as np
 import pytest
 import yaml
 from independent_attacker import lattice_attacker
-from segame_planner.bilevel import CONVERGED, SolverOptions, parse_options, solve_game
+from segame_planner.attacker import NlpResult
+from segame_planner.bilevel import GameSolver, SolveRun, solve_game, straight_path
+from segame_planner.options import SolverOptions, parse_options
+from segame_planner.records import CONVERGED, LIMIT_CYCLE, PlayedRound, RoundRecord
 from segame_planner.site import SiteError, bundled_site, load_site
 from segame_planner.solution_io import solution_to_dict
 
@@ -120,3 +123,42 @@ def test_robust_placement_holds_against_an_independent_global_attacker():
     # and the solver's own global attacker finds what the exhaustive lattice finds (within lattice error)
     assert sol.global_detection_probability == pytest.approx(lne, abs=0.01)
     assert sol.robust.detection_probability == pytest.approx(robust, abs=0.01)
+
+
+def test_unconverged_solution_reports_one_pair():
+    """Without a stationary pair, J_A* and the returned P_d describe the same pair: the best answer seen
+    and the placement it answered (a Table II row must not mix two rounds)."""
+    from segame_planner.montecarlo.scenario import scenario
+
+    sol = solve_game(scenario(2), SolverOptions(seed=2, max_rounds=8, max_reinitializations=0, descent_rounds=0,
+                                                exploitability=False))  # oscillates (see the descent test)
+    assert sol.status != CONVERGED
+    best = max((r for r in sol.history if r.valid), key=lambda r: r.attacker_value)
+    assert sol.returned_round is best
+    assert sol.attacker_value == pytest.approx(sol.hazard, rel=1e-12)
+    assert best is not sol.history[-1]  # this run's last round is not its best: the old J_A* mixed pairs
+
+
+def test_limit_cycle_is_seen_across_a_round_that_raised_the_damping():
+    """A 2-cycle whose first half falls on the round where the proximal weight was raised is still a cycle."""
+    site = load_site(bundled_site("case_study"))
+    options = SolverOptions(stall_rounds=2, max_rounds=8, exploitability=False)
+    solver = GameSolver(site, options)
+    d0 = np.zeros((len(site.sensors), 2))
+    placements = [d0 + c for c in (1.0, 2.0, 3.0, 4.0, 3.0, 4.0, 3.0, 4.0)]
+    residuals = [1.0, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1]  # stalls at round 4: damping raised there
+    path = straight_path(site)
+    rhos = []
+
+    def scripted_round(run, a, d, *, restart, round_index, attacker_rho=0.0, defender_rho=0.0, first_round=False):
+        rhos.append(attacker_rho)
+        r = residuals[round_index - 1]
+        record = RoundRecord(restart, round_index, 1.0, 1.0, r, r, 1, 1, 0.0, 0.0, valid=False)
+        run.record(record)
+        result = NlpResult(solution=path, hazard=1.0, success=True, status="ok", iterations=1, seconds=0.0)
+        return PlayedRound(record, path, d, placements[round_index - 1], result, result, True)
+
+    solver.play_round = scripted_round
+    outcome = solver.alternate(SolveRun(np.random.default_rng(0)), 0, path, d0)
+    assert rhos[4] > 0.0  # round 5 ran damped: the raise happened at round 4
+    assert outcome.status == LIMIT_CYCLE and outcome.rounds == 5, outcome.text

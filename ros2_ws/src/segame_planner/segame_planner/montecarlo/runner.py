@@ -14,8 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..bilevel import CONVERGED, GameSolver, SolverOptions, parse_options
+from ..bilevel import GameSolver
 from ..model import cumulative_hazard, detection_probability
+from ..options import SolverOptions, parse_options
+from ..records import CONVERGED
 from ..site import SiteError
 from .baselines import evenly_spaced_placement, greedy_coverage_placement
 from .scenario import ScenarioRanges, scenario
@@ -87,7 +89,7 @@ def _trial(seed: int, config: StudyConfig, t0: float) -> dict:
         g = solver.global_attacker(positions)
         return detection_probability(g.hazard) if g.success else math.nan
 
-    first, last = sol.history[0], sol.history[-1]
+    first = sol.history[0]
     pd_d0 = global_pd(d0)
     pd_star = sol.global_detection_probability if sol.global_detection_probability is not None else math.nan
     record = {
@@ -97,7 +99,8 @@ def _trial(seed: int, config: StudyConfig, t0: float) -> dict:
         "buildings": len(site.buildings),
         "pd_attacker_init": detection_probability(first.attacker_value),
         "pd_defender_init": detection_probability(cumulative_hazard(sol.initial_path, d0, site)),
-        "pd_attacker_lne": detection_probability(last.attacker_value),
+        # J_A* of the returned pair's own round, so J_A* and J_D* never mix two pairs
+        "pd_attacker_lne": detection_probability(sol.attacker_value) if sol.attacker_value is not None else math.nan,
         "pd_defender_lne": sol.detection_probability,
         "pd_global_vs_d0": pd_d0, "pd_global_vs_dstar": pd_star,
         "pd_global_vs_greedy": global_pd(greedy_coverage_placement(site)),
