@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Monte Carlo benchmark (issue 4): runs the study and prints wall time, trials/min, convergence, Table II.
+"""Monte Carlo benchmark: runs the study and prints wall time, trials/min, convergence, Table II.
 
   scripts/bench_montecarlo.py [--trials 500] [--workers 2] [--out out/bench_montecarlo.csv]
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""PTZ tracking benchmark (issue 6): pan tracking error over a simulated sweep, and phase error between cameras.
+"""PTZ tracking benchmark: pan tracking error over a simulated sweep, and phase error between cameras.
 
   scripts/bench_ptz.py [--minutes 5] [--latency 0.05] [--rate 20]
 

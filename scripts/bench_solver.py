@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Solver benchmark (issue 3): prints every figure the README and issue notes quote.
+"""Solver benchmark: prints every figure the README quotes for the solver.
 
   scripts/bench_solver.py [--repeats 5] [--sites 20] [--first-seed 0] [--skip-occlusion] [--cpu 0]
 

@@ -1,4 +1,4 @@
-"""Attacker best response: the paper's NLP (eq. 16) with building constraints, solved by IPOPT via CasADi.
+"""Attacker best response: the paper's NLP (eq. 14) with building constraints, solved by IPOPT via CasADi.
 
 Decision variables are the interior waypoints z_1..z_{N-1} (z_0 = start and z_N = goal are
 fixed); the sensor positions are NLP parameters, so one solver is built per site and reused

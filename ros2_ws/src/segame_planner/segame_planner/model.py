@@ -99,7 +99,7 @@ def smooth_max(values: list, eps: float, xp: ModuleType = np):
 
 
 def boundary_residual(x, y, building: Building, eps: float, xp: ModuleType = np):
-    """Paper eq. (20): R(x) = -eps ln sum_k exp((A_k x - b_k) / eps); R = 0 is the smoothed boundary [m]."""
+    """Paper eq. 21: R(x) = -eps ln sum_k exp((A_k x - b_k) / eps); R = 0 is the smoothed boundary [m]."""
     g = [float(a[0]) * x + float(a[1]) * y - float(b) for a, b in zip(building.A, building.b, strict=True)]
     return -smooth_max(g, eps, xp)
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -11,6 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon, Wedge  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 from segame_common.pan_schedule import pan_angle  # noqa: E402
 
 from .model import boundary_residual  # noqa: E402
@@ -61,6 +63,8 @@ def draw_convergence(ax_j, ax_r, sol: GameSolution) -> None:
     ax_r.semilogy(rounds, res, "o-", label="max residual / J")
     ax_r.axhline(sol.options.tolerance, color="k", ls=":", label="tolerance")
     ax_r.set_xlabel("round")
+    for ax in (ax_j, ax_r):
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax_r.set_ylabel("relative residual [1/m]")
     ax_r.legend(fontsize=7)
 
@@ -80,17 +84,31 @@ def draw_boundary_epsilons(ax, site: Site, epsilons: tuple[float, ...] = (2.0, 0
     ax.set_title(f"log-sum-exp boundary, building {b.id}")
 
 
+SUMMARY_WIDTH = 100  # characters per summary line: half the strip at 9 pt monospace
+
+
 def plot_solution(sol: GameSolution, out: str | Path) -> None:
-    fig, axes = plt.subplots(2, 3, figsize=(16, 10))
-    draw_strategies(axes[0, 0], sol.site, sol.initial_path, sol.initial_positions, "initial (a^0, d^0)")
+    """The two strategy maps large (they are what an operator reads), the traces and the boundary beside
+    them, and the summary in a strip underneath, wrapped so that it stays on the page."""
+    fig = plt.figure(figsize=(17, 8.8))
+    grid = fig.add_gridspec(4, 3, width_ratios=[1.0, 1.0, 0.62], height_ratios=[1.0, 1.0, 1.0, 0.55],
+                            hspace=0.45, wspace=0.18)
+    initial, lne = fig.add_subplot(grid[0:3, 0]), fig.add_subplot(grid[0:3, 1])
+    draw_strategies(initial, sol.site, sol.initial_path, sol.initial_positions, "initial (a^0, d^0)")
     title = f"LNE (a*, d*), P_d = {sol.detection_probability:.3f}"
-    draw_strategies(axes[0, 1], sol.site, sol.path, sol.positions, title, extra_path=sol.global_path)
-    axes[0, 1].legend(fontsize=7, loc="lower right")
-    draw_convergence(axes[0, 2], axes[1, 2], sol)
-    draw_boundary_epsilons(axes[1, 0], sol.site)
-    axes[1, 1].axis("off")
-    axes[1, 1].text(0.0, 1.0, summary_text(sol), va="top", family="monospace", fontsize=9)
-    fig.tight_layout()
+    draw_strategies(lne, sol.site, sol.path, sol.positions, title, extra_path=sol.global_path)
+    lne.legend(fontsize=8, loc="lower right")
+    draw_convergence(fig.add_subplot(grid[0, 2]), fig.add_subplot(grid[1, 2]), sol)
+    draw_boundary_epsilons(fig.add_subplot(grid[2, 2]), sol.site)
+    text = fig.add_subplot(grid[3, :])
+    text.axis("off")
+    lines = [w for line in summary_text(sol).splitlines()
+             for w in textwrap.wrap(line, SUMMARY_WIDTH, subsequent_indent=" " * 18)]
+    half = (len(lines) + 1) // 2
+    for column, chunk in enumerate((lines[:half], lines[half:])):
+        text.text(0.5 * column, 1.0, "\n".join(chunk), va="top", family="monospace", fontsize=9,
+                  transform=text.transAxes)
+    fig.subplots_adjust(left=0.04, right=0.99, top=0.96, bottom=0.02)
     fig.savefig(out, dpi=110)
     plt.close(fig)
 

@@ -7,8 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-# Stopping tolerances at which convergence is also reported: the paper gives no delta [1/m].
-SENSITIVITY_TOLERANCES = (1e-4, 3e-4, 1e-3, 3e-3)
+# Stopping tolerances at which convergence is also reported [1/m]; 1e-5 is the paper's delta (Sec. IV-A).
+# At or above the study's tolerance the rate is exact (the run would have stopped at the first valid round
+# below it); below it, a lower bound (the run stopped once it met its own tolerance).
+SENSITIVITY_TOLERANCES = (1e-5, 1e-4, 3e-4, 1e-3, 3e-3)
 
 
 def mean_ci(values) -> tuple[float, float, int]:
@@ -56,7 +58,7 @@ def summary_lines(records: list[dict]) -> list[str]:
     at_delta = ", ".join(f"{d:.0e}: {100 * np.mean(smallest < d):.1f}%" for d in SENSITIVITY_TOLERANCES)
     lines += ["",
               f"converged          {conv}/{n} = {100 * conv / n:.1f}%",
-              f"converged at delta {at_delta} (exact for delta >= the study's tolerance)",
+              f"converged at delta {at_delta} (exact for delta >= the study's tolerance, else a lower bound)",
               f"limit cycles       {cycles} in {trials_with_cycles} trials; recovered by reinitialisation: "
               f"{recovered} trials",
               f"settled at start   {_settled_by_start(records)}",
