@@ -1,4 +1,4 @@
-"""Defender best response: sensors slide on building boundaries (paper eq. 22, boundary residual eq. 21), IPOPT via CasADi.
+"""Defender best response (paper eq. 22): sensors slide on building boundaries (eq. 21), IPOPT via CasADi.
 
 Two solvers that check each other:
 - an exact 1-D scan: J separates over sensors once the path is fixed, so each sensor's best
