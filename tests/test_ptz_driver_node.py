@@ -13,6 +13,7 @@ from harness import CAMERA_PASSWORD, start_fake_camera
 from segame_common.pan_schedule import pan_angle
 from segame_common.qos import PLAN_QOS, STATE_QOS
 from segame_msgs.msg import PanSchedule, PtzState, SensorMount, SensorMountArray
+from segame_sim.pan_model import RLC823A_SPEEDS as FAKE_CAMERA_SPEEDS
 
 PSI0, HALF, PERIOD = math.radians(90.0), math.radians(40.0), 32.0  # 5 deg/s sweep
 HOME = math.radians(270.0)  # camera pan 0 looks along -y; the sweep centre is at camera pan 180 deg
@@ -86,8 +87,8 @@ def true_pan_samples(ros, url: str, seconds: float) -> np.ndarray:
 
 
 def calibration_file(tmp_path: Path, counts_per_degree: float) -> Path:
-    """What ptz_calibrate writes for the fake camera (its counts per degree, the RLC-823A speed table)."""
-    speeds = [1.5, 2.9, 4.6, 6.1, 7.8]
+    """What ptz_calibrate writes for the fake camera: its counts per degree and its own speed table."""
+    speeds = list(FAKE_CAMERA_SPEEDS)
     path = tmp_path / "cal.json"
     path.write_text(json.dumps({"camera_id": "cam1", "counts_per_degree": counts_per_degree, "levels": [1, 2, 3, 4, 5],
                                 "speeds": speeds, "overshoot": [1.09 * v for v in speeds], "latency": 0.05}))

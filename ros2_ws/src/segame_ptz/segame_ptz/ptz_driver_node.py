@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import math
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
+from segame_common.diagnostics import ERROR, OK, DiagnosticsPublisher, diagnostic_status
 from segame_common.link_status import LINK_CONFIG_ERROR, LINK_UP, link_name
 from segame_common.node_main import run_node
 from segame_common.pan_schedule import PanSchedule
@@ -99,7 +99,7 @@ class PtzDriverNode(Node):
                                 auth_retry=float(p("auth_retry").value),
                                 session_retry=float(p("session_retry").value))
         self._pub_state = self.create_publisher(PtzState, f"/segame/ptz/{self.camera_id}/state", STATE_QOS)
-        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._diagnostics = DiagnosticsPublisher(self)
         if str(p("schedule_source").value) == "parameters":
             self.driver.set_schedule(PanSchedule(float(p("schedule.psi0").value), float(p("schedule.half_sweep").value),
                                               float(p("schedule.period").value), float(p("schedule.epoch").value)))
@@ -159,17 +159,13 @@ class PtzDriverNode(Node):
 
     def _publish_diagnostics(self) -> None:
         st = self.driver.state()
-        level = DiagnosticStatus.OK if st.link == LINK_UP and st.reachable else DiagnosticStatus.ERROR
-        if self._fatal:
-            level = DiagnosticStatus.ERROR
-        msg = self._fatal or (st.detail if st.reachable else "schedule outside the camera's pan range")
-        values = [KeyValue(key="link", value=link_name(LINK_CONFIG_ERROR if self._fatal else st.link)),
-                  KeyValue(key="plan_id", value=st.plan_id),
-                  KeyValue(key="tracking_error_deg", value=f"{math.degrees(st.error):.2f}"),
-                  KeyValue(key="reconnects", value=str(max(0, self.driver.connects - 1)))]
-        self._pub_diag.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()), status=[
-            DiagnosticStatus(level=level, name=f"segame/ptz/{self.camera_id}", message=msg,
-                             hardware_id=self.camera_id, values=values)]))
+        level = OK if st.link == LINK_UP and st.reachable and not self._fatal else ERROR
+        message = self._fatal or (st.detail if st.reachable else "schedule outside the camera's pan range")
+        values = {"link": link_name(LINK_CONFIG_ERROR if self._fatal else st.link), "plan_id": st.plan_id,
+                  "tracking_error_deg": f"{math.degrees(st.error):.2f}",
+                  "reconnects": max(0, self.driver.connects - 1)}
+        self._diagnostics.publish(diagnostic_status(f"segame/ptz/{self.camera_id}", self.camera_id, level, message,
+                                                    values))
 
     def destroy_node(self) -> None:
         self.driver.close()

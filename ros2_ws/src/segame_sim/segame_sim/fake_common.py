@@ -9,6 +9,8 @@ from pathlib import Path
 
 import yaml
 
+from .pan_model import PanModelConfig
+
 
 def load_credentials(path: str) -> tuple[str, str]:
     data = yaml.safe_load(Path(path).read_text())
@@ -19,10 +21,11 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog=prog, description=f"{prog}: a fake PTZ camera on 127.0.0.1")
     ap.add_argument("--port", type=int, default=0, help="0 = any free port (printed)")
     ap.add_argument("--credentials-file", required=True, help="YAML {username, password}")
-    ap.add_argument("--counts-per-degree", type=float, default=20.0)
-    ap.add_argument("--latency", type=float, default=0.05, help="command latency [s]")
+    axis = PanModelConfig()
+    ap.add_argument("--counts-per-degree", type=float, default=axis.counts_per_degree)
+    ap.add_argument("--latency", type=float, default=axis.latency, help="command latency [s]")
     ap.add_argument("--no-overshoot", action="store_true")
-    ap.add_argument("--start-pan", type=float, default=177.5, help="[deg]")
+    ap.add_argument("--start-pan", type=float, default=axis.start_pan, help="[deg]")
     ap.add_argument("--tls-cert", help="PEM certificate: serve HTTPS (the real default)")
     ap.add_argument("--tls-key")
     return ap

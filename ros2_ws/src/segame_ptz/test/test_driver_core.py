@@ -1,0 +1,131 @@
+"""The driver core without ROS or HTTP: frames, backoff, and closed-loop tracking of a simulated axis.
+
+The axis below is written here from the camera's behaviour (constant speed per level, a command
+latency, a coast after Stop, hard end stops), with numbers unlike the driver's nominal figures
+except where the calibration given to the driver says so: the test reads where the axis really is.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from segame_common.pan_schedule import PanSchedule, wrap_angle
+from segame_ptz.calibration import Calibration
+from segame_ptz.camera import CameraError
+from segame_ptz.driver import Backoff, MountFrame, PtzDriver
+
+COUNTS_PER_DEG = 13.0
+SPEEDS = (1.2, 2.4, 4.1, 5.7, 7.3)  # [deg/s] at levels 1-5
+LATENCY, COAST = 0.12, 0.8  # [s]
+RMS_BOUND = 1.5  # [deg] true pan minus planned (measured 1.11 deg RMS, 2.90 deg max)
+
+
+class SimulatedAxis:
+    """Pan axis in camera degrees (clockwise), advanced by the test's clock."""
+
+    levels = (1, 2, 3, 4, 5)
+
+    def __init__(self, start_deg: float = 180.0) -> None:
+        self.t, self.pan, self.velocity = 0.0, start_deg, 0.0
+        self.pending: list[tuple[float, float, bool]] = []  # (time, velocity, is_stop)
+        self.coast_until = -1.0
+        self.fail = False
+
+    def advance(self, t: float) -> None:
+        for at, v, is_stop in sorted(p for p in self.pending if p[0] <= t):
+            self._move_to(at)
+            if is_stop and self.velocity != 0.0:
+                self.coast_until, self.after = at + COAST, 0.0
+            elif self.coast_until > at:
+                self.after = v
+            else:
+                self.velocity = v
+        self.pending = [p for p in self.pending if p[0] > t]
+        self._move_to(t)
+
+    def _move_to(self, t: float) -> None:
+        if self.coast_until > self.t and self.coast_until <= t:
+            self.pan += self.velocity * (self.coast_until - self.t)
+            self.t, self.velocity, self.coast_until = self.coast_until, self.after, -1.0
+        self.pan = min(max(self.pan + self.velocity * (t - self.t), 0.0), 355.0)
+        self.t = t
+
+    def connect(self) -> None:
+        if self.fail:
+            raise CameraError("connection refused")
+
+    def close(self) -> None:
+        pass
+
+    def move(self, direction: int, level: int) -> None:
+        self.pending.append((self.t + LATENCY, direction * SPEEDS[self.levels.index(level)], False))
+
+    def stop(self) -> None:
+        self.pending.append((self.t + LATENCY, 0.0, True))
+
+    def position(self) -> float:
+        if self.fail:
+            raise CameraError("timeout")
+        return self.pan * COUNTS_PER_DEG
+
+
+def calibrated() -> Calibration:
+    return Calibration("cam", COUNTS_PER_DEG, [1, 2, 3, 4, 5], list(SPEEDS), [COAST * v for v in SPEEDS], LATENCY)
+
+
+def test_mount_frame_round_trip_and_direction():
+    frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
+    assert frame.to_map(90.0) == pytest.approx(math.radians(180.0) - 2 * math.pi)  # 90 deg right of -y is -x
+    for deg in (10.0, 45.5, 180.0, 344.0):  # within 180 deg of the centre: one branch only
+        assert float(frame.to_camera(frame.to_map(deg), 180.0)) == pytest.approx(deg)
+    ccw = MountFrame(home_heading=0.0, clockwise=False)
+    assert ccw.to_map(30.0) == pytest.approx(math.radians(30.0))
+
+
+def test_backoff_doubles_to_its_cap_and_honours_a_floor():
+    import random
+
+    b = Backoff(base=0.5, cap=4.0, rng=random.Random(1))
+    delays = [b.next_delay() for _ in range(6)]
+    nominal = [0.5, 1.0, 2.0, 4.0, 4.0, 4.0]
+    assert all(0.8 * n <= d <= 1.2 * n for d, n in zip(delays, nominal, strict=True))
+    assert b.next_delay(floor=60.0) == 60.0
+    b.reset()
+    assert b.next_delay() <= 0.6
+
+
+def run_driver(axis: SimulatedAxis, schedule: PanSchedule, frame: MountFrame, seconds: float, rate: float = 20.0):
+    logs = []
+    driver = PtzDriver(lambda: axis, calibrated(), frame, lambda level, msg: logs.append((level, msg)))
+    driver.set_schedule(schedule)
+    truth = []
+    for k in range(int(seconds * rate)):
+        t = k / rate
+        axis.advance(t)
+        driver.tick(t)
+        truth.append((t, axis.pan))
+    return driver, np.array(truth), logs
+
+
+def test_tracking_follows_the_schedule_in_truth():
+    frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
+    schedule = PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(30.0), period=30.0, epoch=0.0)
+    driver, truth, _ = run_driver(SimulatedAxis(start_deg=180.0), schedule, frame, seconds=95.0)
+    settled = truth[truth[:, 0] > 15.0]
+    # the axis counts clockwise from home, home looks along map heading 270 deg: heading = 270 deg - pan
+    error = np.degrees([wrap_angle(math.radians(270.0 - pan) - float(schedule.angle(t))) for t, pan in settled])
+    rms = float(np.sqrt(np.mean(error ** 2)))
+    print(f"true RMS {rms:.3f} deg, max {np.max(np.abs(error)):.3f} deg")
+    assert rms < RMS_BOUND, f"true RMS {rms:.2f} deg"
+    assert np.max(np.abs(error)) < 3 * RMS_BOUND
+
+
+def test_lost_link_is_reported_and_retried_with_backoff():
+    frame = MountFrame(home_heading=0.0, clockwise=True)
+    axis = SimulatedAxis()
+    axis.fail = True
+    schedule = PanSchedule(psi0=math.radians(-180.0), half_sweep=0.3, period=20.0, epoch=0.0)
+    driver, _, logs = run_driver(axis, schedule, frame, seconds=3.0)
+    state = driver.state()
+    assert not state.measured_valid and "retrying in" in state.detail
+    assert any(level == "warn" and "link down" in msg for level, msg in logs)
