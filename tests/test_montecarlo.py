@@ -74,8 +74,13 @@ def test_killed_run_resumes_with_each_trial_once(tmp_path):
 
 
 @pytest.mark.parametrize("args,words", [
-    (["--trials", "0"], "--trials must be > 0"),
-    (["--trials", "3", "--range-min", "20"], "--range-min 20.0 is larger than --range-max"),
+    (["--trials", "0"], "--trials: must be > 0"),
+    (["--trials", "3", "--range-min", "20"], "--range-min: 20.0 is larger than --range-max"),
+    (["--trials", "3", "--map-size", "-150"], "--map-size: must be >= 40"),
+    (["--trials", "3", "--steps", "0"], "--steps: must be >= 2"),
+    (["--trials", "3", "--peak-detection", "2"], "--peak-detection: must be <= 0.999"),
+    (["--trials", "3", "--horizon", "inf"], "--horizon: must be a finite number"),
+    (["--trials", "1000000000"], "at most 1000000 trials"),
     (["--trials", "3", "--scheduler", "tcp://127.0.0.1:9"], "cannot reach the Dask scheduler"),
 ])
 def test_bad_study_arguments_are_one_line_errors(tmp_path, args, words):

@@ -6,14 +6,16 @@ Exit codes: 0 success, 1 the solver produced no valid pair, 2 bad input (named f
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
-import yaml
+from segame_common.bounded_load import LoadError, load_yaml, read_bounded
 
-from .site import SiteError, bundled_site, load_site
+from .site import SiteError, bundled_site, load_site, parse_model
 
 EXIT_OK, EXIT_SOLVER_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+FIGURE_TYPES = ("png", "pdf", "svg")
 
 
 def resolve_site(name: str) -> Path:
@@ -27,22 +29,42 @@ def resolve_site(name: str) -> Path:
         return p
 
 
+MAX_OPTIONS_BYTES = 64 * 1024
+
+
 def parse_option_pairs(pairs: list[str], options_file: str | None) -> dict:
+    """Options from --options-file and --option key=value pairs (values in YAML: 3, true, stp_rrt)."""
     data: dict = {}
-    if options_file:
-        try:
-            loaded = yaml.safe_load(Path(options_file).read_text())
-        except (OSError, yaml.YAMLError) as exc:
-            raise SiteError("--options-file", f"cannot read {options_file}: {exc}") from None
-        if loaded is not None and not isinstance(loaded, dict):
-            raise SiteError("--options-file", "must hold a mapping of option: value")
-        data.update(loaded or {})
-    for pair in pairs:
-        if "=" not in pair:
-            raise SiteError(f"--option {pair}", "must be key=value (e.g. --option initializer=stp_rrt)")
-        key, value = pair.split("=", 1)
-        data[key.strip()] = yaml.safe_load(value)
+    try:
+        if options_file:
+            loaded = load_yaml(read_bounded(options_file, "--options-file", MAX_OPTIONS_BYTES), "--options-file",
+                               MAX_OPTIONS_BYTES)
+            if loaded is not None and not isinstance(loaded, dict):
+                raise SiteError("--options-file", "must hold a mapping of option: value")
+            data.update(loaded or {})
+        for pair in pairs:
+            if "=" not in pair:
+                raise SiteError(f"--option {pair}", "must be key=value (e.g. --option initializer=stp_rrt)")
+            key, value = pair.split("=", 1)
+            data[key.strip()] = load_yaml(value, f"--option {key.strip()}", MAX_OPTIONS_BYTES)
+    except LoadError as exc:
+        raise SiteError(exc.field, exc.problem) from None
     return data
+
+
+def check_output(path: str | None, flag: str, suffixes: tuple[str, ...] | None = None) -> None:
+    """Refuse an output the solve could not write, before the solve runs."""
+    if not path:
+        return
+    target = Path(path)
+    if not target.parent.is_dir():
+        raise SiteError(flag, f"directory {target.parent} does not exist; create it first")
+    if not os.access(target.parent, os.W_OK):
+        raise SiteError(flag, f"directory {target.parent} is not writable")
+    if target.is_dir():
+        raise SiteError(flag, f"{target} is a directory; give a file name")
+    if suffixes is not None and target.suffix.lower().lstrip(".") not in suffixes:
+        raise SiteError(flag, f"unknown figure type {target.suffix!r}; use one of {', '.join(suffixes)}")
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
@@ -50,6 +72,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     from .options import parse_options
     from .records import CONVERGED, SOLVER_FAILED
 
+    check_output(args.out, "--out")
+    check_output(args.plot, "--plot", FIGURE_TYPES)
     site = load_site(resolve_site(args.site))
     raw = parse_option_pairs(args.option, args.options_file)
     if args.seed is not None:
@@ -92,10 +116,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     site = load_site(resolve_site(args.site))
     doc = read_solution(args.solution)
-    if doc["site"].get("hash") and site.site_hash and doc["site"]["hash"] != site.site_hash:
+    if doc.site.hash and site.site_hash and doc.site.hash != site.site_hash:
         print("segame: warning: the solution was solved for a different version of this site file", file=sys.stderr)
     path, positions = solution_arrays(doc, site)
-    occlusion = bool(doc["model"].get("occlusion", site.model.occlusion))
+    occlusion = parse_model(doc.model, where="solution.model").occlusion
     solver = GameSolver(site, SolverOptions(occlusion=occlusion))
     ev = solver.evaluate(path, positions, global_attacker=not args.no_global)
     g = ev.global_detection_probability
@@ -149,6 +173,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("segame: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # noqa: BLE001 - one line, not a traceback, whatever went wrong
+        print(f"segame: internal error: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}",
+              file=sys.stderr)
+        return EXIT_SOLVER_FAILED
 
 
 if __name__ == "__main__":

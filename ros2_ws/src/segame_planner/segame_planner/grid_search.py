@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .model import SensorConstants, headings, sensor_constants, sensor_hazard
-from .site import Site
+from .site import Site, SiteError
 
 
 @dataclass(frozen=True)
@@ -27,8 +27,14 @@ class Grid:
     moves: np.ndarray  # (n_moves, 2) integer (dx, dy) offsets in cells
 
 
-class UnreachableGoal(RuntimeError):
-    """No grid path reaches the goal within the horizon around the buildings."""
+class UnreachableGoal(SiteError):
+    """No grid path reaches the goal within the horizon around the buildings: the site's attacker.goal."""
+
+    def __init__(self, problem: str) -> None:
+        super().__init__("attacker.goal", problem)
+
+    def __reduce__(self):
+        return (UnreachableGoal, (self.problem,))
 
 
 def default_cell(site: Site) -> float:
@@ -119,8 +125,8 @@ def grid_best_path(site: Site, positions: np.ndarray, grid: Grid | None = None,
         if 0 <= py < ny and 0 <= px < nx and value[py, px] < final_best:
             final_best, final_arg = value[py, px], i
     if not np.isfinite(final_best):
-        raise UnreachableGoal("the goal cannot be reached within the horizon at max_speed around the buildings; "
-                              "raise attacker.horizon or attacker.max_speed")
+        raise UnreachableGoal("cannot be reached within the horizon at max_speed around the buildings on the "
+                              "search lattice; raise attacker.horizon or attacker.max_speed, or open a way to it")
     cells = [(gy, gx)]
     y, x = gy - grid.moves[final_arg][1], gx - grid.moves[final_arg][0]
     for k in range(N - 1, 0, -1):

@@ -9,42 +9,48 @@ from __future__ import annotations
 
 import hashlib
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
-import yaml
+from pydantic import ConfigDict, Field, with_config
+from segame_common.bounded_load import LoadError, load_yaml, read_bounded
+from segame_common.validation import SchemaError, validate
+
+from .site_schema import MAX_STEP_SENSOR_PRODUCT, AttackerSpec, SensorDefaults, SensorSpec, SiteFile
 
 DIRECTIONAL = "directional"
 OMNI = "omni"
 
 
-class SiteError(ValueError):
-    """A site or option that cannot be used; `field` is the dotted path of the bad entry."""
+MAX_SITE_BYTES = 4 * 1024 * 1024  # a site file; the largest bundled one is under 4 KiB
 
-    def __init__(self, field_path: str, problem: str) -> None:
-        super().__init__(f"{field_path}: {problem}")
-        self.field = field_path
-        self.problem = problem
+
+class SiteError(SchemaError):
+    """A site or option that cannot be used; `field` is the dotted path of the bad entry."""
 
     def __reduce__(self):  # picklable, so it crosses process and Dask boundaries intact
         return (SiteError, (self.field, self.problem))
 
 
+Real = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+
+
+@with_config(ConfigDict(extra="forbid"))
 @dataclass(frozen=True)
 class ModelParams:
-    """Detection model constants the paper leaves open (see docs/model.md)."""
+    """Detection model constants the paper leaves open (see docs/model.md); the types are the schema."""
 
-    sigma: float = 0.01  # minimal detection bias sigma [-]
-    decay_at_range: float = 0.1  # D(R)/D(0) before the bias [-]; alpha = (1/q - 1)/R^2
-    peak_detection: float = 0.01  # p0: per-step detection probability at zero distance, on the centreline [-]
-    fov_sharpness: float = 4.0  # k: sigmoid argument at the centreline; c = k / (1 - cos(fov/2)) [-]
-    boundary_epsilon: float = 0.5  # log-sum-exp smoothing of building boundaries [m]
-    occlusion: bool = False  # buildings block line of sight (smooth term); off for paper runs
-    occlusion_margin: float = 0.5  # a sight line must enter a building this deep to be half blocked [m]
-    occlusion_sharpness: float = 8.0  # slope of the occlusion sigmoid [1/m]
-    occlusion_samples: int = 8  # points sampled along each sight line [-]
+    sigma: Annotated[Real, Field(ge=0.0, le=1e3)] = 0.01  # minimal detection bias sigma [-]
+    decay_at_range: Annotated[Real, Field(ge=1e-6, le=1 - 1e-6)] = 0.1  # D(R)/D(0) before the bias [-]
+    peak_detection: Annotated[Real, Field(ge=1e-9, le=0.999)] = 0.01  # p0: per-step detection at zero distance [-]
+    fov_sharpness: Annotated[Real, Field(gt=0.0, le=1e3)] = 4.0  # k: c = k / (1 - cos(fov/2)) [-]
+    boundary_epsilon: Annotated[Real, Field(gt=0.0, le=1e3)] = 0.5  # log-sum-exp smoothing of boundaries [m]
+    occlusion: Annotated[bool, Field(strict=True)] = False  # buildings block line of sight (smooth term)
+    occlusion_margin: Annotated[Real, Field(gt=0.0, le=1e3)] = 0.5  # depth into a building for half blocking [m]
+    occlusion_sharpness: Annotated[Real, Field(gt=0.0, le=1e3)] = 8.0  # slope of the occlusion sigmoid [1/m]
+    occlusion_samples: Annotated[int, Field(strict=True, ge=2, le=64)] = 8  # points along each sight line [-]
 
 
 @dataclass(frozen=True)
@@ -200,167 +206,69 @@ def segment_hits_building(p0: np.ndarray, p1: np.ndarray, building: Building, cl
 
 # ---------------------------------------------------------------- YAML loading
 
-def _number(data: dict, key: str, where: str, *, default: Any = None, positive: bool = False,
-            nonnegative: bool = False, integer: bool = False, bounds: tuple[float, float] | None = None) -> Any:
-    if key not in data or data[key] is None:
-        if default is None:
-            raise SiteError(f"{where}.{key}", "is required")
-        return default
-    value = data[key]
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise SiteError(f"{where}.{key}", f"must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise SiteError(f"{where}.{key}", f"must be finite, got {value!r}")
-    if integer and int(value) != value:
-        raise SiteError(f"{where}.{key}", f"must be a whole number, got {value!r}")
-    if positive and value <= 0:
-        raise SiteError(f"{where}.{key}", f"must be > 0, got {value!r}")
-    if nonnegative and value < 0:
-        raise SiteError(f"{where}.{key}", f"must be >= 0, got {value!r}")
-    if bounds is not None and not bounds[0] <= value <= bounds[1]:
-        raise SiteError(f"{where}.{key}", f"must be in [{bounds[0]}, {bounds[1]}], got {value!r}")
-    return int(value) if integer else float(value)
-
-
-def _point(data: dict, key: str, where: str) -> np.ndarray:
-    value = data.get(key)
-    if (not isinstance(value, list | tuple) or len(value) != 2
-            or not all(isinstance(c, int | float) and not isinstance(c, bool) and math.isfinite(c) for c in value)):
-        raise SiteError(f"{where}.{key}", f"must be [x, y] in metres, got {value!r}")
-    return np.asarray(value, dtype=float)
-
-
-def _mapping(data: Any, where: str) -> dict:
+def parse_model(data: Any, where: str = "model", base: ModelParams | None = None) -> ModelParams:
+    """Model parameters from a mapping over `base`; unknown keys are errors (a typo must not pass silently)."""
+    if data is None:
+        data = {}
     if not isinstance(data, dict):
         raise SiteError(where, f"must be a mapping, got {type(data).__name__}")
-    return data
+    return validate(ModelParams, {**asdict(base or ModelParams()), **data}, prefix=where, error=SiteError)
 
 
-def _entry_id(raw: Any, where: str, seen: set[str], what: str) -> tuple[dict, str]:
-    """The mapping of a list entry and its unique, non-empty id."""
-    raw = _mapping(raw, where)
-    entry_id = str(raw.get("id", ""))
-    if not entry_id:
-        raise SiteError(f"{where}.id", "is required")
-    if entry_id in seen:
-        raise SiteError(f"{where}.id", f"duplicate {what} id {entry_id!r}")
-    seen.add(entry_id)
-    return raw, entry_id
-
-
-def parse_model(data: dict | None, where: str = "model", base: ModelParams | None = None) -> ModelParams:
-    """Model parameters from a mapping; unknown keys are errors (a typo must not pass silently)."""
-    base = base or ModelParams()
-    data = _mapping(data or {}, where)
-    known = set(ModelParams.__dataclass_fields__)
-    for key in data:
-        if key not in known:
-            raise SiteError(f"{where}.{key}", f"is not a model parameter; known: {', '.join(sorted(known))}")
-    occlusion = data.get("occlusion", base.occlusion)
-    if not isinstance(occlusion, bool):
-        raise SiteError(f"{where}.occlusion", f"must be true or false, got {occlusion!r}")
-    return ModelParams(
-        sigma=_number(data, "sigma", where, default=base.sigma, nonnegative=True),
-        decay_at_range=_number(data, "decay_at_range", where, default=base.decay_at_range, bounds=(1e-6, 1 - 1e-6)),
-        peak_detection=_number(data, "peak_detection", where, default=base.peak_detection, bounds=(1e-9, 0.999)),
-        fov_sharpness=_number(data, "fov_sharpness", where, default=base.fov_sharpness, positive=True),
-        boundary_epsilon=_number(data, "boundary_epsilon", where, default=base.boundary_epsilon, positive=True),
-        occlusion=occlusion,
-        occlusion_margin=_number(data, "occlusion_margin", where, default=base.occlusion_margin, positive=True),
-        occlusion_sharpness=_number(data, "occlusion_sharpness", where, default=base.occlusion_sharpness,
-                                    positive=True),
-        occlusion_samples=_number(data, "occlusion_samples", where, default=base.occlusion_samples, integer=True,
-                                  bounds=(2, 64)),
-    )
-
-
-def parse_site(data: Any, site_hash: str = "") -> Site:
-    """Build and validate a Site from the mapping a site YAML file holds."""
-    if data is None:
-        raise SiteError("site", "the file is empty; see docs/site-format.md for the schema")
-    data = _mapping(data, "site")
-    name = str(data.get("name", "site"))
-    frame_id = str(data.get("frame_id", "map"))
-
-    m = _mapping(data.get("map"), "map") if "map" in data else None
-    if m is None:
-        raise SiteError("map", "is required: {x_min, x_max, y_min, y_max} in metres")
-    bounds = tuple(_number(m, k, "map") for k in ("x_min", "x_max", "y_min", "y_max"))
-    if bounds[0] >= bounds[1] or bounds[2] >= bounds[3]:
-        raise SiteError("map", "needs x_min < x_max and y_min < y_max")
-
+def _buildings(spec: SiteFile, bounds: tuple[float, float, float, float]) -> list[Building]:
     buildings: list[Building] = []
-    raw_buildings = data.get("buildings")
-    if not isinstance(raw_buildings, list) or not raw_buildings:
-        raise SiteError("buildings", "must be a non-empty list of {id, vertices}")
-    building_ids: set[str] = set()
-    for i, raw in enumerate(raw_buildings):
+    for i, raw in enumerate(spec.buildings):
         where = f"buildings[{i}]"
-        raw, bid = _entry_id(raw, where, building_ids, "building")
-        b = building_from_vertices(bid, raw.get("vertices"), f"{where}.vertices")
-        lo = b.vertices.min(axis=0)
-        hi = b.vertices.max(axis=0)
+        if any(b.id == raw.id for b in buildings):
+            raise SiteError(f"{where}.id", f"duplicate building id {raw.id!r}")
+        b = building_from_vertices(raw.id, raw.vertices, f"{where}.vertices")
+        lo, hi = b.vertices.min(axis=0), b.vertices.max(axis=0)
         if lo[0] < bounds[0] or hi[0] > bounds[1] or lo[1] < bounds[2] or hi[1] > bounds[3]:
             raise SiteError(f"{where}.vertices", "lie partly outside the map; move the building or enlarge map")
         for other in buildings:
             if polygons_overlap(b, other):
-                raise SiteError(f"{where}.vertices", f"building {bid!r} overlaps building {other.id!r}; "
+                raise SiteError(f"{where}.vertices", f"building {raw.id!r} overlaps building {other.id!r}; "
                                 "separate them or merge them into one convex building")
         buildings.append(b)
+    return buildings
 
-    types = _mapping(data.get("sensor_types", {}), "sensor_types")
-    sensors: list[Sensor] = []
-    raw_sensors = data.get("sensors")
-    if not isinstance(raw_sensors, list) or not raw_sensors:
-        raise SiteError("sensors", "must be a non-empty list of {id, kind, building, ...}")
-    sensor_ids: set[str] = set()
-    for i, raw in enumerate(raw_sensors):
-        where = f"sensors[{i}]"
-        raw, sid = _entry_id(raw, where, sensor_ids, "sensor")
-        kind = raw.get("kind")
-        if kind not in (DIRECTIONAL, OMNI):
-            raise SiteError(f"{where}.kind", f"must be 'directional' or 'omni', got {kind!r}")
-        bid = raw.get("building")
-        if bid not in building_ids:
-            raise SiteError(f"{where}.building", f"unknown building {bid!r}; known: {', '.join(sorted(building_ids))}")
-        defaults = _mapping(types.get(kind, {}), f"sensor_types.{kind}")
-        merged = {**defaults, **raw}
-        rng = _number(merged, "range", where, positive=True)
-        if kind == DIRECTIONAL:
-            fov = math.radians(_number(merged, "fov_deg", where, bounds=(0.1, 359.0)))
-            psi0 = math.radians(_number(merged, "psi0_deg", where, default=0.0))
-            half = math.radians(_number(merged, "half_sweep_deg", where, default=45.0, bounds=(0.0, 177.5)))
-            rate = _number(merged, "pan_rate_deg_s", where, default=5.0)
-            if rate == 0.0 or half == 0.0:
-                period, half = 1.0, 0.0
-            else:
-                period = 4.0 * half / math.radians(abs(rate))
-                half = math.copysign(half, rate)
+
+def _sensor(raw: SensorSpec, defaults: SensorDefaults, building: Building, where: str) -> Sensor:
+    """One sensor, its kind's defaults filled in; angles from degrees to radians."""
+    given = raw.model_dump(exclude_unset=True)
+    merged = {**defaults.model_dump(exclude_none=True), **{k: v for k, v in given.items() if v is not None}}
+    if "range" not in merged:
+        raise SiteError(f"{where}.range", f"is required (or set sensor_types.{raw.kind}.range)")
+    if raw.kind == DIRECTIONAL:
+        if "fov_deg" not in merged:
+            raise SiteError(f"{where}.fov_deg", "is required (or set sensor_types.directional.fov_deg)")
+        fov = math.radians(merged["fov_deg"])
+        psi0 = math.radians(merged.get("psi0_deg", 0.0))
+        half = math.radians(merged.get("half_sweep_deg", 45.0))
+        rate = merged.get("pan_rate_deg_s", 5.0)
+        if rate == 0.0 or half == 0.0:
+            period, half = 1.0, 0.0
         else:
-            fov, psi0, half, period = 2 * math.pi, 0.0, 0.0, 1.0
-        init = None
-        if "position" in raw:
-            p = _point(raw, "position", where)
-            gap = abs(float(next(b for b in buildings if b.id == bid).signed_distance(p)))
-            if gap > 1.0:
-                raise SiteError(f"{where}.position", f"{p.tolist()} is {gap:.2f} m off the boundary of building "
-                                f"{bid!r}; give a point on its edge (within 1 m)")
-            init = (float(p[0]), float(p[1]))
-        sensors.append(Sensor(id=sid, kind=kind, building=bid, range=rng, fov=fov, psi0=psi0, half_sweep=half,
-                              period=period, initial_position=init))
+            period = 4.0 * half / math.radians(abs(rate))
+            half = math.copysign(half, rate)
+    else:
+        fov, psi0, half, period = 2 * math.pi, 0.0, 0.0, 1.0
+    init = None
+    if raw.position is not None:
+        p = np.asarray(raw.position, dtype=float)
+        gap = abs(float(building.signed_distance(p)))
+        if gap > 1.0:
+            raise SiteError(f"{where}.position", f"{p.tolist()} is {gap:.2f} m off the boundary of building "
+                            f"{building.id!r}; give a point on its edge (within 1 m)")
+        init = (float(p[0]), float(p[1]))
+    return Sensor(id=raw.id, kind=raw.kind, building=building.id, range=float(merged["range"]), fov=fov, psi0=psi0,
+                  half_sweep=half, period=period, initial_position=init)
 
-    a = _mapping(data.get("attacker"), "attacker") if "attacker" in data else None
-    if a is None:
-        raise SiteError("attacker", "is required: {start, goal, max_speed, horizon, steps}")
-    mission = Mission(
-        start=_point(a, "start", "attacker"),
-        goal=_point(a, "goal", "attacker"),
-        max_speed=_number(a, "max_speed", "attacker", positive=True),
-        horizon=_number(a, "horizon", "attacker", positive=True),
-        steps=_number(a, "steps", "attacker", integer=True, bounds=(2, 2000)),
-        launch_offset=_number(a, "launch_offset", "attacker", default=0.0),
-        clearance=_number(a, "clearance", "attacker", default=1.0, nonnegative=True),
-    )
+
+def _mission(spec: AttackerSpec, bounds: tuple[float, float, float, float], buildings: list[Building]) -> Mission:
+    mission = Mission(start=np.asarray(spec.start, dtype=float), goal=np.asarray(spec.goal, dtype=float),
+                      max_speed=spec.max_speed, horizon=spec.horizon, steps=spec.steps,
+                      launch_offset=spec.launch_offset, clearance=spec.clearance)
     for key, p in (("start", mission.start), ("goal", mission.goal)):
         if not (bounds[0] <= p[0] <= bounds[1] and bounds[2] <= p[1] <= bounds[3]):
             raise SiteError(f"attacker.{key}", f"{p.tolist()} is outside the map {list(bounds)}")
@@ -372,23 +280,46 @@ def parse_site(data: Any, site_hash: str = "") -> Site:
     if distance > mission.max_speed * mission.horizon:
         raise SiteError("attacker.horizon", f"goal is {distance:.1f} m away but max_speed * horizon = "
                         f"{mission.max_speed * mission.horizon:.1f} m; raise horizon or max_speed")
+    return mission
 
-    model = parse_model(data.get("model"))
-    return Site(name=name, frame_id=frame_id, bounds=bounds, buildings=tuple(buildings), sensors=tuple(sensors),
-                mission=mission, model=model, site_hash=site_hash)
+
+def parse_site(data: Any, site_hash: str = "") -> Site:
+    """Build and validate a Site from the mapping a site YAML file holds."""
+    if data is None:
+        raise SiteError("site", "the file is empty; see docs/site-format.md for the schema")
+    if not isinstance(data, dict):
+        raise SiteError("site", f"must be a mapping of the keys in docs/site-format.md, got {type(data).__name__}")
+    spec: SiteFile = validate(SiteFile, data, error=SiteError)
+    box = spec.map
+    bounds = (box.x_min, box.x_max, box.y_min, box.y_max)
+    if bounds[0] >= bounds[1] or bounds[2] >= bounds[3]:
+        raise SiteError("map", "needs x_min < x_max and y_min < y_max")
+    if spec.attacker.steps * len(spec.sensors) > MAX_STEP_SENSOR_PRODUCT:
+        raise SiteError("attacker.steps", f"{spec.attacker.steps} steps x {len(spec.sensors)} sensors is more than "
+                        f"{MAX_STEP_SENSOR_PRODUCT}; use fewer steps or sensors")
+    buildings = _buildings(spec, bounds)
+    by_id = {b.id: b for b in buildings}
+    sensors: list[Sensor] = []
+    for i, raw in enumerate(spec.sensors):
+        where = f"sensors[{i}]"
+        if any(s.id == raw.id for s in sensors):
+            raise SiteError(f"{where}.id", f"duplicate sensor id {raw.id!r}")
+        if raw.building not in by_id:
+            raise SiteError(f"{where}.building",
+                            f"unknown building {raw.building!r}; known: {', '.join(sorted(by_id))}")
+        sensors.append(_sensor(raw, getattr(spec.sensor_types, raw.kind), by_id[raw.building], where))
+    mission = _mission(spec.attacker, bounds, buildings)
+    return Site(name=spec.name, frame_id=spec.frame_id, bounds=bounds, buildings=tuple(buildings),
+                sensors=tuple(sensors), mission=mission, model=parse_model(spec.model), site_hash=site_hash)
 
 
 def load_site(path: str | Path) -> Site:
     """Read and validate a site YAML file; raises SiteError naming the bad field."""
-    path = Path(path)
     try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise SiteError("site", f"cannot read {path}: {exc.strerror}") from None
-    try:
-        data = yaml.safe_load(raw)
-    except yaml.YAMLError as exc:
-        raise SiteError("site", f"{path} is not valid YAML: {exc}") from None
+        raw = read_bounded(path, "site", MAX_SITE_BYTES)
+        data = load_yaml(raw, "site", MAX_SITE_BYTES)
+    except LoadError as exc:
+        raise SiteError(exc.field, exc.problem) from None
     return parse_site(data, site_hash=hashlib.sha256(raw).hexdigest())
 
 

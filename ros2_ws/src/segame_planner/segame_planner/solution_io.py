@@ -6,13 +6,27 @@ import json
 import math
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
+from pydantic import ConfigDict, Field
+from segame_common.bounded_load import LoadError, load_json, read_bounded
+from segame_common.validation import validate
 
 from .model import alpha_from_range, sigmoid_sharpness
 from .records import GameSolution
-from .site import Site, SiteError
+from .site import Site, SiteError, parse_model
+from .site_schema import (
+    MAX_SENSORS,
+    MAX_STEPS,
+    Coordinate,
+    Identifier,
+    Number,
+    Point,
+    Positive,
+    Strict,
+    Text,
+)
 
 FORMAT = "segame-solution/1"
 
@@ -82,33 +96,83 @@ def write_solution(sol: GameSolution, path: str | Path) -> None:
     Path(path).write_text(text + "\n")
 
 
-def read_solution(path: str | Path) -> dict:
-    """Load a solution file and check its shape; SiteError names what is wrong."""
+MAX_SOLUTION_BYTES = 64 * 1024 * 1024  # a 2000-step, 200-sensor solution with its history is a few MB
+
+
+class SolutionSensor(Strict):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    id: Identifier
+    kind: Literal["directional", "omni"]
+    building: Identifier
+    position: Point
+    range: Positive
+    fov: Number
+    alpha: Number
+    sharpness: Number
+    psi0: Number
+    half_sweep: Number
+    period: Positive
+
+
+class SolutionPath(Strict):
+    waypoints: Annotated[list[Point], Field(min_length=3, max_length=MAX_STEPS + 1)]
+    times: Annotated[list[Number], Field(min_length=3, max_length=MAX_STEPS + 1)]
+
+
+class SolutionSite(Strict):
+    name: Text
+    hash: Annotated[str, Field(strict=True, max_length=64)]
+    frame_id: Identifier
+    bounds: tuple[Coordinate, Coordinate, Coordinate, Coordinate]
+
+
+class SolutionFile(Strict):
+    """docs/solution-format.md. The parts `evaluate` reads are typed exactly; the record of how the
+    solve went (history, timings, options, result) is kept as written."""
+
+    format: Literal["segame-solution/1"]
+    site: SolutionSite
+    model: dict
+    mission: dict
+    buildings: list
+    sensors: Annotated[list[SolutionSensor], Field(min_length=1, max_length=MAX_SENSORS)]
+    path: SolutionPath
+    result: dict
+    initial: dict
+    global_path: list | None
+    history: list
+    robust: dict | None
+    options: dict
+    timings: dict
+
+
+def read_solution(path: str | Path) -> SolutionFile:
+    """Load a solution file and check it against its schema; SiteError names what is wrong."""
     try:
-        doc = json.loads(Path(path).read_text())
-    except OSError as exc:
-        raise SiteError("solution", f"cannot read {path}: {exc.strerror}") from None
-    except json.JSONDecodeError as exc:
-        raise SiteError("solution", f"{path} is not JSON: {exc}") from None
+        doc = load_json(read_bounded(path, "solution", MAX_SOLUTION_BYTES), "solution", MAX_SOLUTION_BYTES)
+    except LoadError as exc:
+        raise SiteError(exc.field, exc.problem) from None
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         raise SiteError("solution.format", f"expected {FORMAT!r}; was the file written by `segame solve`?")
-    for key in ("sensors", "path", "mission", "model"):
-        if key not in doc:
-            raise SiteError(f"solution.{key}", "is missing")
-    return doc
+    solution: SolutionFile = validate(SolutionFile, doc, prefix="solution", error=SiteError)
+    parse_model(solution.model, where="solution.model")
+    return solution
 
 
-def solution_arrays(doc: dict, site: Site) -> tuple[np.ndarray, np.ndarray]:
+def solution_arrays(doc: SolutionFile, site: Site) -> tuple[np.ndarray, np.ndarray]:
     """(path (N+1, 2), positions (M, 2)) of a solution, checked against the site's sensors and steps."""
-    path = np.asarray(doc["path"]["waypoints"], dtype=float)
-    ids = [s["id"] for s in doc["sensors"]]
+    path = np.asarray(doc.path.waypoints, dtype=float)
+    ids = [s.id for s in doc.sensors]
     if ids != [s.id for s in site.sensors]:
         raise SiteError("solution.sensors", f"sensor ids {ids} do not match the site's "
                         f"{[s.id for s in site.sensors]}; evaluate against the site it was solved for")
     if path.shape != (site.mission.steps + 1, 2):
         raise SiteError("solution.path.waypoints", f"has shape {path.shape}, the site needs "
                         f"({site.mission.steps + 1}, 2)")
-    positions = np.asarray([s["position"] for s in doc["sensors"]], dtype=float)
-    if not (np.all(np.isfinite(path)) and np.all(np.isfinite(positions))):
-        raise SiteError("solution", "holds non-finite coordinates")
+    positions = np.asarray([s.position for s in doc.sensors], dtype=float)
+    for j, (p, s) in enumerate(zip(positions, site.sensors, strict=True)):
+        gap = abs(float(site.building(s.building).signed_distance(p)))
+        if gap > 1.0:
+            raise SiteError(f"solution.sensors[{j}].position", f"{p.tolist()} is {gap:.2f} m off building "
+                            f"{s.building!r}; a sensor must be mounted on its building's boundary")
     return path, positions

@@ -29,14 +29,17 @@ def tiny_site_dict(steps: int = 5) -> dict:
     }
 
 
+DELETE = object()  # `modified(..., DELETE)` removes the key; None sets a YAML null
+
+
 def modified(base: dict, path: str, value) -> dict:
-    """Deep copy of `base` with the dotted/indexed `path` set to `value` (None deletes the key)."""
+    """Deep copy of `base` with the dotted/indexed `path` set to `value` (DELETE removes the key)."""
     doc = copy.deepcopy(base)
     keys = [int(k) if k.isdigit() else k for k in path.replace("[", ".").replace("]", "").split(".")]
     target = doc
     for k in keys[:-1]:
         target = target[k]
-    if value is None:
+    if value is DELETE:
         del target[keys[-1]]
     else:
         target[keys[-1]] = value

@@ -63,6 +63,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:
         ran = run_study(Path(args.out), args.trials, config, args.first_seed, args.workers, args.scheduler,
                         progress)
+    except SiteError:
+        raise
     except (StudyFileError, ValueError) as exc:
         raise SiteError("montecarlo", str(exc)) from None
     finally:

@@ -31,6 +31,8 @@ COLUMNS = (
     "min_relative_residual", "wall_seconds",
 )
 TIMING_COLUMNS = ("wall_seconds",)
+MAX_TRIALS = 1_000_000  # per run; a study file holds one row per trial
+MAX_SEED = 2**32 - 1
 
 
 @dataclass(frozen=True)
@@ -212,7 +214,10 @@ def run_study(out: Path, trials: int, config: StudyConfig, first_seed: int = 0, 
               scheduler: str | None = None, progress: Callable[[dict, int, int], None] | None = None) -> int:
     """Run the missing trials of seeds first_seed .. first_seed + trials - 1; returns how many ran."""
     if trials <= 0:
-        raise StudyFileError(f"--trials must be > 0, got {trials}")
+        raise SiteError("--trials", f"must be > 0, got {trials}")
+    if trials > MAX_TRIALS or not 0 <= first_seed <= MAX_SEED:
+        raise SiteError("--trials" if trials > MAX_TRIALS else "--first-seed",
+                        f"must keep seeds within 0..{MAX_SEED} and at most {MAX_TRIALS} trials per run")
     config.validate()
     done = open_study(out, config)
     todo = [s for s in range(first_seed, first_seed + trials) if s not in done]

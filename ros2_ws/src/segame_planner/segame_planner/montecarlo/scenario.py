@@ -8,39 +8,58 @@ goal (145, 145); v_max 2.5 m/s, horizon 120 s, N = 60; half-sweep 30-75 deg; p0 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
+from typing import Annotated
 
 import numpy as np
+from pydantic import ConfigDict, Field, with_config
+from segame_common.validation import validate
 
-from ..site import Site, building_from_vertices, parse_site, polygons_overlap
+from ..site import Site, SiteError, building_from_vertices, parse_site, polygons_overlap
+from ..site_schema import MAX_STEPS
 
 
+def _real(low: float, high: float, *, open_low: bool = False):
+    bound = {"gt": low} if open_low else {"ge": low}
+    return Annotated[float, Field(strict=True, allow_inf_nan=False, le=high, **bound)]
+
+
+def _count(low: int, high: int):
+    return Annotated[int, Field(strict=True, ge=low, le=high)]
+
+
+@with_config(ConfigDict(extra="forbid"))
 @dataclass(frozen=True)
 class ScenarioRanges:
-    map_size: float = 150.0  # [m]
-    range_min: float = 10.0  # sensor range [m]
-    range_max: float = 15.0
-    fov_min_deg: float = 10.0
-    fov_max_deg: float = 30.0
-    sensors_min: int = 5  # per type
-    sensors_max: int = 10
-    pan_rate_max_deg_s: float = 10.0  # |rate| <= this
-    buildings_min: int = 6
-    buildings_max: int = 9
-    peak_detection: float = 0.05
-    sigma: float = 0.001  # the bias detects everywhere; larger values bury placement effects under a floor
-    steps: int = 60
-    horizon: float = 120.0  # [s]
-    max_speed: float = 2.5  # [m/s]
+    """What varies between trials; the types bound each setting (the CLI flag is --<name with dashes>)."""
+
+    map_size: _real(40.0, 10_000.0) = 150.0  # [m]; start and goal sit 5 m in from the corners
+    range_min: _real(0.0, 1000.0, open_low=True) = 10.0  # sensor range [m]
+    range_max: _real(0.0, 1000.0, open_low=True) = 15.0
+    fov_min_deg: _real(0.1, 359.0) = 10.0
+    fov_max_deg: _real(0.1, 359.0) = 30.0
+    sensors_min: _count(1, 100) = 5  # per type
+    sensors_max: _count(1, 100) = 10
+    pan_rate_max_deg_s: _real(0.0, 360.0, open_low=True) = 10.0  # |rate| <= this
+    buildings_min: _count(1, 100) = 6
+    buildings_max: _count(1, 100) = 9
+    peak_detection: _real(1e-9, 0.999) = 0.05
+    sigma: _real(0.0, 1.0) = 0.001  # the bias detects everywhere; larger values bury placement effects
+    steps: _count(2, MAX_STEPS) = 60
+    horizon: _real(0.0, 1e6, open_low=True) = 120.0  # [s]
+    max_speed: _real(0.0, 1e3, open_low=True) = 2.5  # [m/s]
 
     def validate(self) -> None:
+        """Each setting against its bounds, then min <= max; errors name the command-line flag."""
+        try:
+            validate(ScenarioRanges, asdict(self), error=SiteError)
+        except SiteError as exc:
+            raise SiteError("--" + exc.field.replace("_", "-"), exc.problem) from None
         for lo, hi, name in ((self.range_min, self.range_max, "range"), (self.fov_min_deg, self.fov_max_deg, "fov"),
                              (self.sensors_min, self.sensors_max, "sensors"),
                              (self.buildings_min, self.buildings_max, "buildings")):
             if lo > hi:
-                raise ValueError(f"--{name}-min {lo} is larger than --{name}-max {hi}; swap them")
-            if lo <= 0:
-                raise ValueError(f"--{name}-min must be > 0, got {lo}")
+                raise SiteError(f"--{name}-min", f"{lo} is larger than --{name}-max {hi}; swap them")
 
 
 def scenario_dict(seed: int, ranges: ScenarioRanges = ScenarioRanges()) -> dict:

@@ -1,0 +1,84 @@
+"""The site file's schema (docs/site-format.md): structure, types, units and sizes, checked by pydantic.
+
+What a schema can say is said here: unknown keys, missing keys, numbers that are strings, ids that
+are null or lists, non-finite or absurd coordinates, list lengths. What needs geometry (convexity,
+overlaps, reachability, mounts on their building) is checked in site.py on the validated data.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+MAX_COORDINATE = 1.0e6  # [m]: 1000 km from the origin; a site is a few km across
+MAX_BUILDINGS = 500
+MAX_VERTICES = 64
+MAX_SENSORS = 200
+MAX_STEPS = 2000
+MAX_STEP_SENSOR_PRODUCT = 200_000  # N x M: the NLPs' size grows with it
+
+Number = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+Coordinate = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-MAX_COORDINATE, le=MAX_COORDINATE)]
+Positive = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0.0, le=MAX_COORDINATE)]
+NonNegative = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0, le=MAX_COORDINATE)]
+Point = tuple[Coordinate, Coordinate]
+Identifier = Annotated[str, Field(strict=True, min_length=1, max_length=64)]
+Text = Annotated[str, Field(strict=True, max_length=256)]
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class MapBox(Strict):
+    x_min: Coordinate
+    x_max: Coordinate
+    y_min: Coordinate
+    y_max: Coordinate
+
+
+class AttackerSpec(Strict):
+    start: Point
+    goal: Point
+    max_speed: Positive  # v_max [m/s]
+    horizon: Positive  # T_f [s]
+    steps: Annotated[int, Field(strict=True, ge=2, le=MAX_STEPS)]  # N
+    launch_offset: Number = 0.0  # time of z_0 after the schedule epoch [s]
+    clearance: NonNegative = 1.0  # from building walls [m]
+
+
+class SensorDefaults(Strict):
+    range: Positive | None = None  # [m]
+    fov_deg: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.1, le=359.0)] | None = None
+    half_sweep_deg: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0, le=177.5)] | None = None
+    psi0_deg: Number | None = None  # sweep centre, CCW from +x [deg]
+    pan_rate_deg_s: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-360.0, le=360.0)] | None = None
+
+
+class SensorTypes(Strict):
+    directional: SensorDefaults = SensorDefaults()
+    omni: SensorDefaults = SensorDefaults()
+
+
+class BuildingSpec(Strict):
+    id: Identifier
+    vertices: Annotated[list[Point], Field(min_length=3, max_length=MAX_VERTICES)]
+
+
+class SensorSpec(SensorDefaults):
+    id: Identifier
+    kind: Literal["directional", "omni"]
+    building: Identifier
+    position: Point | None = None  # optional initial mount, on the building's boundary
+
+
+class SiteFile(Strict):
+    name: Text = "site"
+    frame_id: Identifier = "map"
+    map: MapBox
+    attacker: AttackerSpec
+    model: dict = {}  # ModelParams' own schema (site.py) checks it
+    sensor_types: SensorTypes = SensorTypes()
+    buildings: Annotated[list[BuildingSpec], Field(min_length=1, max_length=MAX_BUILDINGS)]
+    sensors: Annotated[list[SensorSpec], Field(min_length=1, max_length=MAX_SENSORS)]
