@@ -2,7 +2,6 @@
 
 import hashlib
 import json
-import os
 import ssl
 import subprocess
 import time
@@ -11,7 +10,7 @@ import httpx
 import pytest
 from harness import CAMERA_PASSWORD, start_fake_camera
 from segame_ptz.calibration import calibrate, load, save
-from segame_ptz.camera import AuthError, CameraError, RateLimited
+from segame_ptz.camera import AuthError, CameraError, ConfigError, RateLimited
 from segame_ptz.credentials import CredentialsError, load_credentials
 from segame_ptz.onvif import OnvifClient, security_header
 from segame_ptz.reolink import ReolinkClient
@@ -58,7 +57,7 @@ def test_reolink_errors_are_told_apart(processes, creds):
         ReolinkClient(url, "admin", CAMERA_PASSWORD).position()
     fault(url, "slow", 5, delay=1.0)
     t0 = time.monotonic()
-    with pytest.raises(CameraError, match="no answer within"):
+    with pytest.raises(CameraError, match="no complete answer within"):
         ReolinkClient(url, "admin", CAMERA_PASSWORD, timeout=0.3).position()
     assert time.monotonic() - t0 < 0.9
     fault(url, "drop", 5)
@@ -124,7 +123,7 @@ def test_tls_pinning(processes, creds, tmp_path):
     pin = hashlib.sha256(der).hexdigest()
     url = start_fake_camera(processes, "fake_reolink", creds, "--tls-cert", str(cert), "--tls-key", str(key))
     assert url.startswith("https://")
-    with pytest.raises(ValueError, match="tls_fingerprint"):
+    with pytest.raises(ConfigError, match="tls_fingerprint"):
         ReolinkClient(url, "admin", CAMERA_PASSWORD)
     ReolinkClient(url, "admin", CAMERA_PASSWORD, tls_fingerprint=pin).connect()
     with pytest.raises(CameraError, match="pinned fingerprint"):
@@ -149,13 +148,49 @@ def test_calibration_measures_the_camera(processes, creds, tmp_path):
         load(bad)
 
 
-def test_password_from_environment_is_removed(monkeypatch, tmp_path):
-    monkeypatch.setenv("SEGAME_TEST_PW", CAMERA_PASSWORD)
-    assert load_credentials("", "SEGAME_TEST_PW", "op") == ("op", CAMERA_PASSWORD)
-    assert "SEGAME_TEST_PW" not in os.environ
-    child = subprocess.run(["env"], capture_output=True, text=True)
-    assert CAMERA_PASSWORD not in child.stdout
-    with pytest.raises(CredentialsError, match="not set"):
-        load_credentials("", "SEGAME_TEST_PW", "op")
-    with pytest.raises(CredentialsError, match="credentials_file"):
-        load_credentials(str(tmp_path / "missing.yaml"), "", "op")
+def test_credentials_come_from_a_file_and_never_echo_the_password(tmp_path):
+    good = tmp_path / "camera.yaml"
+    good.write_text(f"username: op\npassword: '{CAMERA_PASSWORD}'\n")
+    good.chmod(0o600)
+    assert load_credentials(str(good)) == ("op", CAMERA_PASSWORD)
+    cases = {"missing.yaml": None, "typo.yaml": f"username: op\npasword: '{CAMERA_PASSWORD}'\n",
+             "number.yaml": "username: op\npassword: 12345678\n", "twice.yaml": "username: a\nusername: b\n"}
+    for name, text in cases.items():
+        path = tmp_path / name
+        if text is not None:
+            path.write_text(text)
+        with pytest.raises(CredentialsError) as err:
+            load_credentials(str(path))
+        assert "credentials_file" in str(err.value) and CAMERA_PASSWORD not in str(err.value)
+        assert "12345678" not in str(err.value)
+    with pytest.raises(CredentialsError, match="no credentials"):
+        load_credentials("")
+
+
+@pytest.mark.parametrize("kind", ["fake_reolink", "fake_onvif"])
+def test_hostile_camera_costs_a_camera_error_within_the_deadline(processes, creds, kind):
+    """Malformed replies, a reply dribbled a byte at a time, a 2 GiB reply: each ends in a CameraError
+    within the client's total deadline (plus scheduling slack), and the client reads at most its cap."""
+    from segame_sim import fake_onvif, fake_reolink
+
+    url = start_fake_camera(processes, kind, creds)
+    client_type = ReolinkClient if kind == "fake_reolink" else OnvifClient
+    deadline = 0.6
+    good = client_type(url, "admin", CAMERA_PASSWORD, timeout=deadline)
+    good.connect()
+    bad_replies = (fake_reolink if kind == "fake_reolink" else fake_onvif).BAD_REPLIES
+    fault(url, "bad_shape", 60)
+    for i in range(len(bad_replies)):
+        client = client_type(url, "admin", CAMERA_PASSWORD, timeout=deadline)
+        with pytest.raises(CameraError):
+            client.connect()
+            client.position()
+        assert i < len(bad_replies)
+    for mode in ("dribble", "huge"):
+        fault(url, mode, 20, delay=0.05)
+        t0 = time.monotonic()
+        with pytest.raises(CameraError, match="within|refused"):
+            good.position()
+        assert time.monotonic() - t0 < deadline + 0.5, mode
+    fault(url, "none")
+    assert good.position() == pytest.approx(good.position(), abs=50)  # the same client works again

@@ -80,7 +80,7 @@ def _shown(value: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def first_error(exc: ValidationError, schema: Any, prefix: str = "") -> tuple[str, str]:
+def first_error(exc: ValidationError, schema: Any, prefix: str = "", show_input: bool = True) -> tuple[str, str]:
     """(dotted field, problem) of the first error of `exc`, raised validating against `schema`."""
     error = exc.errors(include_url=False)[0]
     loc = tuple(p for p in error["loc"] if not (isinstance(p, str) and (p.startswith("function-") or "[" in p)))
@@ -95,22 +95,23 @@ def first_error(exc: ValidationError, schema: Any, prefix: str = "") -> tuple[st
     problem = problem.replace("input should be", "must be")
     for words, symbol in _COMPARISONS:
         problem = problem.replace(words, symbol)
-    if kind != "missing":
+    if kind != "missing" and show_input:
         problem += f", got {_shown(error.get('input'))}"
     return field, problem
 
 
-def validate(schema: Any, data: Any, prefix: str = "", error: type | None = None) -> Any:
+def validate(schema: Any, data: Any, prefix: str = "", error: type | None = None, show_input: bool = True) -> Any:
     """Validate `data` against a pydantic model or a dataclass; raises `error` (SchemaError or a subclass
     taking (field, problem)) naming the first bad field. Strictness is the schema's, field by field
-    (numbers must be numbers, flags true or false), so containers may still be lists or tuples."""
+    (numbers must be numbers, flags true or false), so containers may still be lists or tuples.
+    show_input=False keeps the offending value out of the message (secrets)."""
     error = error or SchemaError
     adapter = schema if isinstance(schema, TypeAdapter) else TypeAdapter(schema)
     target = getattr(adapter, "_type", schema)
     try:
         return adapter.validate_python(data)
     except ValidationError as exc:
-        field, problem = first_error(exc, target, prefix)
+        field, problem = first_error(exc, target, prefix, show_input)
         raise error(field or prefix or "input", problem) from None
     except RecursionError:
         raise error(prefix or "input", "is nested too deeply") from None

@@ -118,28 +118,42 @@ def _scale(width: float):
 
 
 def positions_from_mounts(site: Site, mounts: list[SensorMount]) -> np.ndarray:
-    """Sensor positions (M, 2) in the site's sensor order; ValueError names a missing or unknown id."""
-    by_id = {m.sensor_id: m for m in mounts}
-    unknown = set(by_id) - {s.id for s in site.sensors}
-    if unknown:
-        raise ValueError(f"mounts: unknown sensor ids {sorted(unknown)}")
+    """Sensor positions (M, 2) in the site's sensor order; ValueError names the bad mount."""
+    by_id: dict[str, SensorMount] = {}
+    known = {s.id for s in site.sensors}
+    for i, m in enumerate(mounts):
+        if m.sensor_id not in known:
+            raise ValueError(f"mounts[{i}].sensor_id: unknown sensor {m.sensor_id[:64]!r}")
+        if m.sensor_id in by_id:
+            raise ValueError(f"mounts[{i}].sensor_id: {m.sensor_id!r} is given twice")
+        by_id[m.sensor_id] = m
     missing = [s.id for s in site.sensors if s.id not in by_id]
     if missing:
         raise ValueError(f"mounts: no mount for sensors {missing}")
     pos = np.array([[by_id[s.id].position.x, by_id[s.id].position.y] for s in site.sensors])
-    if not np.all(np.isfinite(pos)):
-        raise ValueError("mounts: non-finite position")
+    for j, s in enumerate(site.sensors):
+        i = mounts.index(by_id[s.id])
+        if not np.all(np.isfinite(pos[j])):
+            raise ValueError(f"mounts[{i}].position: must be finite")
+        gap = abs(float(site.building(s.building).signed_distance(pos[j])))
+        if gap > 1.0:
+            raise ValueError(f"mounts[{i}].position: {gap:.3g} m off the boundary of building {s.building!r}")
     return pos
 
 
 def path_from_message(site: Site, msg: AttackerPath) -> np.ndarray:
-    """Waypoints (N+1, 2); ValueError when the count or timing does not match the site's steps."""
-    pts = np.array([[p.x, p.y] for p in msg.waypoints], dtype=float).reshape(-1, 2)
+    """Waypoints (N+1, 2); ValueError names the count, timing or waypoint that does not fit the site."""
     n = site.mission.steps + 1
-    if len(pts) != n:
-        raise ValueError(f"path.waypoints: {len(pts)} given, the site needs {n} (steps + 1)")
-    if len(msg.times) and not np.allclose(np.asarray(msg.times), site.mission.dt * np.arange(n), atol=1e-6):
-        raise ValueError(f"path.times: must be k * dt with dt = {site.mission.dt} s")
-    if not np.all(np.isfinite(pts)):
-        raise ValueError("path.waypoints: non-finite coordinate")
+    if len(msg.waypoints) != n:
+        raise ValueError(f"path.waypoints: {len(msg.waypoints)} given, the site needs {n} (steps + 1)")
+    pts = np.array([[p.x, p.y] for p in msg.waypoints], dtype=float).reshape(-1, 2)
+    if len(msg.times) and (len(msg.times) != n or not np.allclose(np.asarray(msg.times), site.mission.dt * np.arange(n),
+                                                                   atol=1e-6)):
+        raise ValueError(f"path.times: must be {n} values k * dt with dt = {site.mission.dt} s")
+    x0, x1, y0, y1 = site.bounds
+    outside = ~(np.isfinite(pts).all(axis=1) & (pts[:, 0] >= x0) & (pts[:, 0] <= x1) & (pts[:, 1] >= y0)
+                & (pts[:, 1] <= y1))
+    if outside.any():
+        k = int(np.argmax(outside))
+        raise ValueError(f"path.waypoints[{k}]: {pts[k].tolist()} is outside the map {list(site.bounds)}")
     return pts

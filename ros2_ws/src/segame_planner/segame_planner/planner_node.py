@@ -16,12 +16,12 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
-import yaml
 from nav_msgs.msg import Path as NavPath
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
+from segame_common.bounded_load import LoadError, load_yaml
 from segame_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, diagnostic_status
 from segame_common.node_main import run_node
 from segame_common.qos import PLAN_QOS
@@ -43,6 +43,8 @@ from .conversions import (
 from .options import SolverOptions, parse_options
 from .records import SOLVER_FAILED, GameSolution
 from .site import SiteError, bundled_site, load_site
+
+MAX_OPTIONS_BYTES = 64 * 1024  # options_yaml of a solve request
 
 SOLVER_PARAMETERS = {
     # name: (description, range); defaults are SolverOptions' (occlusion: the site's own setting = false)
@@ -158,13 +160,18 @@ class PlannerNode(Node):
             site = load_site(Path(site_file))
             raw = self._options_from_parameters()
             if options_yaml:
-                extra = yaml.safe_load(options_yaml)
+                extra = load_yaml(options_yaml, "options_yaml", MAX_OPTIONS_BYTES)
                 if not isinstance(extra, dict):
                     raise SiteError("options_yaml", "must be a YAML mapping, e.g. '{occlusion: true}'")
                 raw.update(extra)
             options = parse_options(raw)
-        except (SiteError, yaml.YAMLError) as exc:
+        except (SiteError, LoadError) as exc:
             message = f"invalid input: {exc}"
+        except Exception as exc:  # noqa: BLE001 - whatever a request holds, the node answers and stays up
+            message = f"invalid input: {type(exc).__name__}: {str(exc)[:200]}"
+        else:
+            message = ""
+        if message:
             self.get_logger().error(message)
             self._set_state("failed", message)
             future.set_result((False, message, None))
@@ -203,8 +210,7 @@ class PlannerNode(Node):
                                           "publishing the LNE placement")
             else:
                 sol = sol.robust_plan()
-        plan_id = self._publish_plan(sol)
-        self._solver = solver
+        plan_id = self._publish_plan(sol, solver)
         g = sol.global_detection_probability
         self.get_logger().info(
             f"plan {plan_id}: {sol.status}, P_d = {sol.detection_probability:.4f}, J = {sol.hazard:.4f}, "
@@ -213,20 +219,22 @@ class PlannerNode(Node):
         self._set_state("ready", f"plan {plan_id}: {sol.status}, P_d = {sol.detection_probability:.4f}")
         outer.set_result((True, f"plan {plan_id}: {sol.status_text}", sol))
 
-    def _publish_plan(self, sol: GameSolution) -> str:
+    def _publish_plan(self, sol: GameSolution, solver: GameSolver) -> str:
+        """Record the plan (and the solver that evaluates against it) as current, then publish it: a client
+        that sees a plan id on a topic can evaluate against that plan at once."""
         self._plan_count += 1
         plan_id = f"{sol.site.site_hash[:12]}-{self._plan_count}-{uuid.uuid4().hex[:6]}"
         now = self.get_clock().now().nanoseconds * 1e-9
         epoch = float(self.get_parameter("schedule_epoch").value) or float(int(now) + 1)
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=str(self.get_parameter("frame_id").value))
+        with self._lock:
+            self._plan, self._solver = (sol, plan_id, epoch), solver
         self._pub_mounts.publish(mounts_message(sol.site, sol.positions, epoch, header, plan_id))
         self._pub_path.publish(attacker_path_message(sol, epoch, header, plan_id))
         self._pub_nav.publish(nav_path_message(sol, epoch, header))
         self._pub_summary.publish(summary_message(sol, header, plan_id))
         if self.get_parameter("publish_markers").value:
             self._pub_markers.publish(markers_message(sol, epoch, header, now))
-        with self._lock:
-            self._plan = (sol, plan_id, epoch)
         return plan_id
 
     def _drain_progress(self) -> None:
@@ -272,7 +280,13 @@ class PlannerNode(Node):
             response.success = False
             response.message = str(exc)
             return response
-        ev = solver.evaluate(path, positions, global_attacker=False)
+        try:
+            ev = solver.evaluate(path, positions, global_attacker=False)
+        except Exception as exc:  # noqa: BLE001 - a request must never take the node down
+            response.success = False
+            response.message = f"cannot evaluate this pair: {type(exc).__name__}: {str(exc)[:200]}"
+            self.get_logger().error(response.message)
+            return response
         response.success = True
         response.message = "" if ev.path_valid else "path violates the speed limit or enters a building"
         response.detection_probability = ev.detection_probability

@@ -22,9 +22,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--camera-id", required=True)
     ap.add_argument("--backend", choices=("reolink", "onvif"), default="reolink")
     ap.add_argument("--address", required=True, help="camera base URL")
-    ap.add_argument("--credentials-file", default="", help="YAML {username, password}")
-    ap.add_argument("--credentials-env", default="", help="env var holding the password")
-    ap.add_argument("--username", default="admin")
+    ap.add_argument("--credentials-file", required=True, help="YAML {username, password}, chmod 600")
     ap.add_argument("--tls-fingerprint", default=None)
     ap.add_argument("--insecure-tls", action="store_true")
     ap.add_argument("--levels", default="1,2,3,4,5", help="speed levels to measure (ONVIF: 1)")
@@ -32,7 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", required=True)
     args = ap.parse_args(argv)
     try:
-        user, password = load_credentials(args.credentials_file, args.credentials_env, args.username)
+        user, password = load_credentials(args.credentials_file)
         client_type = OnvifClient if args.backend == "onvif" else ReolinkClient
         camera = client_type(args.address, user, password, timeout=2.0, tls_fingerprint=args.tls_fingerprint,
                              insecure_tls=args.insecure_tls)

@@ -18,11 +18,18 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from segame_common.link_status import LINK_AUTH_FAILED, LINK_CONNECTING, LINK_DOWN, LINK_UP, link_name
+from segame_common.link_status import (
+    LINK_AUTH_FAILED,
+    LINK_CONFIG_ERROR,
+    LINK_CONNECTING,
+    LINK_DOWN,
+    LINK_UP,
+    link_name,
+)
 from segame_common.pan_schedule import PanSchedule, wrap_angle
 
 from .calibration import Calibration
-from .camera import AuthError, CameraError, PanCamera, RateLimited, SessionLimit
+from .camera import AuthError, CameraError, ConfigError, PanCamera, RateLimited, SessionLimit
 from .tracking import STOP, PanTracker
 
 
@@ -127,13 +134,14 @@ class PtzDriver:
             if link != LINK_UP:
                 self._state.measured_valid = False
         if changed:
-            level = "info" if link == LINK_UP else ("error" if link == LINK_AUTH_FAILED else "warn")
+            failed = link in (LINK_AUTH_FAILED, LINK_CONFIG_ERROR)
+            level = "info" if link == LINK_UP else ("error" if failed else "warn")
             self._log(level, f"link {link_name(link)}: {detail}")
 
     def _drop(self, now: float, exc: Exception) -> None:
         """Link failure. A transport error keeps the client and its session (no new login: repeated
         logins trip the camera's -105 lockout); rejected credentials or a lockout close it and wait long."""
-        hard = isinstance(exc, AuthError | RateLimited)
+        hard = isinstance(exc, AuthError | RateLimited | ConfigError)
         if hard and self._camera is not None:
             try:
                 self._camera.close()
@@ -145,7 +153,8 @@ class PtzDriver:
         floor = self.auth_retry if hard else (self.session_retry if isinstance(exc, SessionLimit) else 0.0)
         delay = self.backoff.next_delay(floor)
         self._retry_at = now + delay
-        self._set_link(LINK_AUTH_FAILED if hard else LINK_DOWN, f"{exc}; retrying in {delay:.1f} s")
+        link = LINK_CONFIG_ERROR if isinstance(exc, ConfigError) else (LINK_AUTH_FAILED if hard else LINK_DOWN)
+        self._set_link(link, f"{exc}; retrying in {delay:.1f} s")
 
     def tick(self, now: float) -> None:
         """One control step at wall time `now` [s, UTC]."""

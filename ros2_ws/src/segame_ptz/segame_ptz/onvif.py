@@ -6,6 +6,8 @@ timeouts, so it builds those four envelopes itself. On Reolink cameras Continuou
 velocity magnitude is ignored, so only one speed level exists here (`levels = (1,)`), and
 AbsoluteMove is not used (accepted and ignored, or a fault, depending on the model).
 Position: the generic pan space, x in [-1, 1].
+Replies are parsed with defusedxml (no DTDs, no entity expansion, no external references), within
+a total deadline and a size cap (link.py), and the fields read are checked against the schemas below.
 """
 
 from __future__ import annotations
@@ -15,10 +17,16 @@ import hashlib
 import os
 import xml.etree.ElementTree as ET
 from datetime import datetime, timezone
+from typing import Annotated
+from xml.sax.saxutils import escape
 
-import httpx
+import defusedxml.ElementTree as SafeET
+from defusedxml import DefusedXmlException
+from pydantic import BaseModel, ConfigDict, Field
+from segame_common.validation import SchemaError, validate
 
-from .camera import AuthError, CameraError, http_client
+from .camera import AuthError, CameraError
+from .link import exchange, http_client
 
 NS = {
     "s": "http://www.w3.org/2003/05/soap-envelope",
@@ -37,10 +45,29 @@ def security_header(username: str, password: str) -> str:
     created = datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
     digest = base64.b64encode(hashlib.sha1(nonce + created.encode() + password.encode()).digest()).decode()
     return (f'<wsse:Security xmlns:wsse="{WSSE}" xmlns:wsu="{WSU}"><wsse:UsernameToken>'
-            f"<wsse:Username>{username}</wsse:Username>"
+            f"<wsse:Username>{escape(username)}</wsse:Username>"
             f'<wsse:Password Type="{DIGEST}">{digest}</wsse:Password>'
             f"<wsse:Nonce>{base64.b64encode(nonce).decode()}</wsse:Nonce>"
             f"<wsu:Created>{created}</wsu:Created></wsse:UsernameToken></wsse:Security>")
+
+
+class _Field(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class ProfileToken(_Field):
+    token: Annotated[str, Field(strict=True, min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.:-]+$")]
+
+
+class PanTiltPosition(_Field):
+    x: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-1.05, le=1.05)]  # generic pan space
+
+
+def checked(schema: type[_Field], what: str, **values) -> _Field:
+    try:
+        return validate(schema, values, prefix=f"{what} reply")
+    except SchemaError as exc:
+        raise CameraError(str(exc)) from None
 
 
 class OnvifClient:
@@ -49,7 +76,8 @@ class OnvifClient:
     def __init__(self, base_url: str, username: str, password: str, timeout: float = 1.0,
                  tls_fingerprint: str | None = None, insecure_tls: bool = False,
                  ptz_path: str = "/onvif/ptz_service", media_path: str = "/onvif/media_service") -> None:
-        self._http = http_client(base_url, timeout, tls_fingerprint, insecure_tls)
+        self._http = http_client(base_url, timeout / 2.0, tls_fingerprint, insecure_tls)
+        self._deadline = timeout  # [s] total, per exchange
         self._user, self._password = username, password
         self._ptz, self._media = ptz_path, media_path
         self._profile: str | None = None
@@ -62,33 +90,28 @@ class OnvifClient:
                     f'xmlns:tptz="{NS["tptz"]}" xmlns:trt="{NS["trt"]}" xmlns:tt="{NS["tt"]}">'
                     f"<s:Header>{security_header(self._user, self._password)}</s:Header>"
                     f"<s:Body>{body}</s:Body></s:Envelope>")
+        status, content = exchange(self._http, path, what, self._deadline, content=envelope.encode(),
+                                   headers={"Content-Type": "application/soap+xml; charset=utf-8"})
         try:
-            response = self._http.post(path, content=envelope.encode(),
-                                       headers={"Content-Type": "application/soap+xml; charset=utf-8"})
-        except httpx.TimeoutException:
-            raise CameraError(f"{what}: no answer within {self._http.timeout.read} s") from None
-        except httpx.HTTPError as exc:
-            raise CameraError(f"{what}: {type(exc).__name__}") from None
-        try:
-            root = ET.fromstring(response.content)
-        except ET.ParseError:
-            raise CameraError(f"{what}: HTTP {response.status_code}, not SOAP") from None
+            root = SafeET.fromstring(content)
+        except (ET.ParseError, DefusedXmlException, ValueError):
+            raise CameraError(f"{what}: HTTP {status}, not SOAP (or XML with entities/DTDs, refused)") from None
         fault = root.find(".//s:Fault", NS)
         if fault is not None:
             sub = fault.findtext(".//s:Subcode/s:Value", default="", namespaces=NS)
             if "NotAuthorized" in sub:
                 raise AuthError(f"{what}: the camera rejected the user name or password (ONVIF NotAuthorized)")
-            raise CameraError(f"{what}: SOAP fault {sub or 'unknown'}")
-        if response.status_code != 200:
-            raise CameraError(f"{what}: HTTP {response.status_code}")
+            raise CameraError(f"{what}: SOAP fault {sub[:80] or 'unknown'}")
+        if status != 200:
+            raise CameraError(f"{what}: HTTP {status}")
         return root
 
     def connect(self) -> None:
         root = self._call(self._media, "<trt:GetProfiles/>", "GetProfiles")
         profile = root.find(".//trt:Profiles", NS)
-        if profile is None or not profile.get("token"):
+        if profile is None:
             raise CameraError("GetProfiles: the camera reports no media profile")
-        self._profile = profile.get("token")
+        self._profile = checked(ProfileToken, "GetProfiles", token=profile.get("token")).token
 
     def close(self) -> None:
         self._http.close()
@@ -115,6 +138,7 @@ class OnvifClient:
         if pt is None:
             raise CameraError("GetStatus: no pan position in the reply")
         try:
-            return float(pt.get("x", ""))
+            x = float(pt.get("x", ""))
         except ValueError:
-            raise CameraError("GetStatus: pan position is not a number") from None
+            raise CameraError(f"GetStatus reply.x: must be a number, got {pt.get('x', '')[:40]!r}") from None
+        return checked(PanTiltPosition, "GetStatus", x=x).x

@@ -24,8 +24,10 @@ from segame_msgs.msg import PtzState, SensorMountArray
 from std_msgs.msg import Header
 
 from .calibration import load, onvif_default, reolink_default
+from .camera import ConfigError
 from .credentials import CredentialsError, load_credentials
 from .driver import Backoff, MountFrame, PtzDriver
+from .link import check_address
 from .onvif import OnvifClient
 from .reolink import ReolinkClient
 
@@ -43,8 +45,8 @@ class PtzDriverNode(Node):
         self.declare_parameter("backend", "reolink", d(description="reolink (HTTP API) | onvif"))
         self.declare_parameter("address", "http://127.0.0.1:80", d(description="camera base URL, http or https"))
         self.declare_parameter("credentials_file", "", d(description="YAML {username, password}, chmod 600"))
-        self.declare_parameter("credentials_env", "", d(description="env var holding the password (removed once read)"))
-        self.declare_parameter("username", "admin", d(description="user name when the password comes from env"))
+        self.declare_parameter("credentials_env", "", d(description="refused: a password in the environment stays "
+                                                                     "readable in /proc; use credentials_file"))
         self.declare_parameter("tls_fingerprint", "", d(description="sha256 of the camera's certificate (https)"))
         self.declare_parameter("insecure_tls", False, d(description="https without pinning (explicit opt-out)"))
         self.declare_parameter("calibration_file", "", d(description="JSON from ptz_calibrate; '' = RLC-823A defaults"))
@@ -54,7 +56,8 @@ class PtzDriverNode(Node):
         self.declare_parameter("frame_id", "map", d(description="frame of the angles (REP 105)"))
         self.declare_parameter("control_rate", 20.0, _float("control loop rate [Hz]", 2.0, 100.0))
         self.declare_parameter("state_rate", 20.0, _float("PtzState publication rate [Hz]", 10.0, 100.0))
-        self.declare_parameter("request_timeout", 0.5, _float("timeout of every camera call [s]", 0.05, 10.0))
+        self.declare_parameter("request_timeout", 0.5, _float("total deadline of every camera exchange [s]", 0.05,
+                                                              10.0))
         self.declare_parameter("backoff_base", 0.5, _float("first retry delay after a link failure [s]", 0.05, 60.0))
         self.declare_parameter("backoff_max", 30.0, _float("longest retry delay [s]", 0.1, 600.0))
         self.declare_parameter("auth_retry", 60.0, _float("wait after a rejected password or lockout [s]", 1.0, 3600.0))
@@ -71,24 +74,27 @@ class PtzDriverNode(Node):
         self._fatal = ""
         backend = str(p("backend").value)
         path = str(p("calibration_file").value)
+        address = str(p("address").value)
+        pin = str(p("tls_fingerprint").value) or None
+        insecure = bool(p("insecure_tls").value)
         try:
-            user, password = load_credentials(str(p("credentials_file").value), str(p("credentials_env").value),
-                                              str(p("username").value))
+            if str(p("credentials_env").value):
+                raise CredentialsError("credentials_env: a password in the environment stays readable in "
+                                       "/proc/<pid>/environ; put it in credentials_file (chmod 600) instead")
+            user, password = load_credentials(str(p("credentials_file").value))
+            if backend not in ("reolink", "onvif"):
+                raise ValueError(f"backend: {backend!r} is not reolink or onvif")
+            check_address(address, pin, insecure)
             if path:
                 cal = load(path)
             else:
                 cal = onvif_default(self.camera_id) if backend == "onvif" else reolink_default(self.camera_id)
-            if backend not in ("reolink", "onvif"):
-                raise ValueError(f"backend: {backend!r} is not reolink or onvif")
-        except (CredentialsError, ValueError) as exc:
+        except (CredentialsError, ConfigError, ValueError) as exc:
             self._fatal = str(exc)
             self.get_logger().error(f"cannot drive camera {self.camera_id}: {exc}")
             user, password, cal = "", "", reolink_default(self.camera_id)
         client_type = OnvifClient if backend == "onvif" else ReolinkClient
-        address = str(p("address").value)
         timeout = float(p("request_timeout").value)
-        pin = str(p("tls_fingerprint").value) or None
-        insecure = bool(p("insecure_tls").value)
 
         def factory():
             return client_type(address, user, password, timeout=timeout, tls_fingerprint=pin, insecure_tls=insecure)

@@ -6,18 +6,88 @@ synchronous control loop with strict timeouts. Behaviour:
 - the token is renewed before its lease ends (at 80 % of leaseTime), the old one logged out;
 - a command answered with rspCode -6 (please login first) logs in again and is retried once;
 - -7 raises AuthError, -105 RateLimited, every other failure CameraError; every call has a timeout;
-- close() logs out. The password is held in memory only, never logged.
+- close() logs out. The password is held in memory only, never logged;
+- every exchange has a total deadline and a size cap (link.py), and every reply is checked against
+  its schema below before a field of it is used: a broken or hostile camera costs a CameraError.
+Replies may carry fields this driver does not read (firmware versions add them): those are ignored.
 """
 
 from __future__ import annotations
 
 import time
+from typing import Annotated
 
-import httpx
+from pydantic import BaseModel, ConfigDict, Field
+from segame_common.bounded_load import LoadError, load_json
+from segame_common.validation import SchemaError, validate
 
-from .camera import AuthError, CameraError, RateLimited, SessionLimit, http_client
+from .camera import AuthError, CameraError, RateLimited, SessionLimit
+from .link import MAX_REPLY_BYTES, exchange, http_client
 
 RENEW_FRACTION = 0.8  # renew the token at this fraction of its lease
+Int = Annotated[int, Field(strict=True)]
+Real = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+
+
+class _Reply(BaseModel):
+    model_config = ConfigDict(extra="ignore", frozen=True)
+
+
+class ReplyError(_Reply):
+    rspCode: Int  # noqa: N815 - the camera's spelling
+    detail: Annotated[str, Field(strict=True, max_length=512)] = ""
+
+
+class CommandReply(_Reply):
+    """One element of the JSON array the camera answers: code 0 with a value, or an error."""
+
+    cmd: Annotated[str, Field(strict=True, max_length=64)] = ""
+    code: Int
+    value: dict = {}
+    error: ReplyError | None = None
+
+    @property
+    def rsp_code(self) -> int:
+        if self.code == 0:
+            return 0
+        return self.error.rspCode if self.error is not None else -1
+
+
+class Token(_Reply):
+    name: Annotated[str, Field(strict=True, min_length=1, max_length=128)]
+    leaseTime: Annotated[int, Field(strict=True, ge=1, le=86_400)] = 3600  # noqa: N815 - [s]
+
+
+class LoginValue(_Reply):
+    Token: Token  # noqa: N815
+
+
+class PanPosition(_Reply):
+    Ppos: Real  # noqa: N815 - [counts]
+
+
+class PositionValue(_Reply):
+    PtzCurPos: PanPosition  # noqa: N815
+
+
+def parse_reply(cmd: str, status: int, body: bytes) -> CommandReply:
+    """The one reply of a single-command request, checked against its schema; CameraError otherwise."""
+    if status != 200:
+        raise CameraError(f"{cmd}: HTTP {status}")
+    try:
+        data = load_json(body, f"{cmd} reply", MAX_REPLY_BYTES)
+        if not isinstance(data, list) or len(data) != 1:
+            raise SchemaError(f"{cmd} reply", "must be a JSON array of one command result")
+        return validate(CommandReply, data[0], prefix=f"{cmd} reply")
+    except (LoadError, SchemaError) as exc:
+        raise CameraError(str(exc)) from None
+
+
+def reply_value(cmd: str, schema: type[_Reply], value: dict) -> _Reply:
+    try:
+        return validate(schema, value, prefix=f"{cmd} reply.value")
+    except SchemaError as exc:
+        raise CameraError(str(exc)) from None
 
 
 class ReolinkClient:
@@ -25,7 +95,8 @@ class ReolinkClient:
 
     def __init__(self, base_url: str, username: str, password: str, timeout: float = 1.0,
                  tls_fingerprint: str | None = None, insecure_tls: bool = False, channel: int = 0) -> None:
-        self._http = http_client(base_url, timeout, tls_fingerprint, insecure_tls)
+        self._http = http_client(base_url, timeout / 2.0, tls_fingerprint, insecure_tls)
+        self._deadline = timeout  # [s] total, per exchange
         self._user, self._password = username, password
         self._channel = channel
         self._token: str | None = None
@@ -36,25 +107,10 @@ class ReolinkClient:
         return f"ReolinkClient({self._http.base_url!s}, user={self._user!r})"
 
     # ------------------------------------------------------------ transport
-    def _post(self, cmd: str, body: list[dict], token: str | None) -> dict:
+    def _post(self, cmd: str, body: list[dict], token: str | None) -> CommandReply:
         params = {"cmd": cmd} | ({"token": token} if token else {})
-        try:
-            response = self._http.post("/cgi-bin/api.cgi", params=params, json=body)
-        except httpx.TimeoutException:
-            raise CameraError(f"{cmd}: no answer within {self._http.timeout.read} s") from None
-        except httpx.HTTPError as exc:
-            raise CameraError(f"{cmd}: {type(exc).__name__}") from None
-        if response.status_code != 200:
-            raise CameraError(f"{cmd}: HTTP {response.status_code}")
-        try:
-            reply = response.json()[0]
-        except (ValueError, IndexError, KeyError, TypeError):
-            raise CameraError(f"{cmd}: malformed reply") from None
-        return reply
-
-    @staticmethod
-    def _rsp_code(reply: dict) -> int:
-        return int(reply.get("error", {}).get("rspCode", -1)) if reply.get("code", 0) else 0
+        status, raw = exchange(self._http, "/cgi-bin/api.cgi", cmd, self._deadline, params=params, json=body)
+        return parse_reply(cmd, status, raw)
 
     # ------------------------------------------------------------ session
     def connect(self) -> None:
@@ -64,7 +120,7 @@ class ReolinkClient:
         body = [{"cmd": "Login", "param": {"User": {"Version": "0", "userName": self._user,
                                                      "password": self._password}}}]
         reply = self._post("Login", body, None)
-        code = self._rsp_code(reply)
+        code = reply.rsp_code
         if code == -7:
             raise AuthError("login failed: the camera rejected the user name or password (-7)")
         if code == -105:
@@ -74,15 +130,15 @@ class ReolinkClient:
             self._logout(self._token)
             self._token = None
             reply = self._post("Login", body, None)
-            code = self._rsp_code(reply)
+            code = reply.rsp_code
         if code == -5:
             raise SessionLimit("login refused: the camera's session limit is reached (-5)")
         if code:
             raise CameraError(f"login failed (rspCode {code})")
-        token = reply["value"]["Token"]
+        token = reply_value("Login", LoginValue, reply.value).Token
         old = self._token
-        self._token = str(token["name"])
-        self._renew_at = time.monotonic() + RENEW_FRACTION * float(token.get("leaseTime", 3600))
+        self._token = token.name
+        self._renew_at = time.monotonic() + RENEW_FRACTION * token.leaseTime
         self.logins += 1
         if old:
             self._logout(old)
@@ -100,18 +156,20 @@ class ReolinkClient:
         self._http.close()
 
     def _command(self, cmd: str, param: dict) -> dict:
+        """Run one command (logging in first when the token is due); its reply's value."""
         if self._token is None or time.monotonic() >= self._renew_at:
             self._login()
         body = [{"cmd": cmd, "action": 0, "param": param}]
         reply = self._post(cmd, body, self._token)
-        if self._rsp_code(reply) == -6:  # token expired or camera rebooted: log in again, retry once
+        if reply.rsp_code == -6:  # token expired or camera rebooted: log in again, retry once
             self._token = None
             self._login()
             reply = self._post(cmd, body, self._token)
-        code = self._rsp_code(reply)
+        code = reply.rsp_code
         if code:
-            raise CameraError(f"{cmd} failed (rspCode {code}: {reply.get('error', {}).get('detail', '')})")
-        return reply.get("value", {})
+            detail = reply.error.detail if reply.error is not None else ""
+            raise CameraError(f"{cmd} failed (rspCode {code}: {detail})")
+        return reply.value
 
     # ------------------------------------------------------------ PTZ
     def move(self, direction: int, level: int) -> None:
@@ -123,7 +181,4 @@ class ReolinkClient:
 
     def position(self) -> float:
         value = self._command("GetPtzCurPos", {"PtzCurPos": {"channel": self._channel}})
-        try:
-            return float(value["PtzCurPos"]["Ppos"])
-        except (KeyError, TypeError, ValueError):
-            raise CameraError("GetPtzCurPos: no Ppos in the reply") from None
+        return reply_value("GetPtzCurPos", PositionValue, value).PtzCurPos.Ppos

@@ -24,7 +24,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from urllib.parse import urlparse
 
 from .fake_common import build_parser, load_credentials, serve
-from .faults import Faults
+from .faults import Faults, send_dribbled, send_huge
 from .pan_model import PanModel, PanModelConfig
 
 NS = {
@@ -166,9 +166,34 @@ def make_handler(cam: OnvifCamera):
             if mode == "slow":
                 time.sleep(cam.faults.delay)
             status, data = cam.handle(raw)
-            self._send(status, data)
+            if mode == "bad_shape":
+                self._send(200, cam.faults.next_bad(BAD_REPLIES))
+            elif mode == "dribble":
+                self.close_connection = True
+                send_dribbled(self.wfile, status, data, "application/soap+xml; charset=utf-8", cam.faults.delay)
+            elif mode == "huge":
+                self.close_connection = True
+                send_huge(self.wfile, "application/soap+xml; charset=utf-8", cam.faults.until - time.monotonic())
+            else:
+                self._send(status, data)
 
     return Handler
+
+
+_ENV = '<s:Envelope xmlns:s="http://www.w3.org/2003/05/soap-envelope" xmlns:tt="http://www.onvif.org/ver10/schema">'
+# Malformed replies a client must survive: entity expansion, external entities, junk, missing or absurd values.
+BAD_REPLIES = (
+    b'<?xml version="1.0"?><!DOCTYPE l [<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">'
+    b'<!ENTITY c "&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;">]>' + _ENV.encode() + b"<s:Body>&c;</s:Body></s:Envelope>",
+    b'<?xml version="1.0"?><!DOCTYPE x [<!ENTITY e SYSTEM "file:///etc/passwd">]>' + _ENV.encode()
+    + b"<s:Body>&e;</s:Body></s:Envelope>",
+    (_ENV + '<s:Body><tt:Position><tt:PanTilt x="abc" y="0"/></tt:Position></s:Body></s:Envelope>').encode(),
+    (_ENV + '<s:Body><tt:Position><tt:PanTilt x="1e400" y="0"/></tt:Position></s:Body></s:Envelope>').encode(),
+    (_ENV + '<s:Body><tt:Position><tt:PanTilt x="17" y="0"/></tt:Position></s:Body></s:Envelope>').encode(),
+    (_ENV + '<s:Body><Profiles token="a b\'&lt;"/></s:Body></s:Envelope>').encode(),
+    b"<not-closed",
+    b"\xff\xfe",
+)
 
 
 def main(argv: list[str] | None = None) -> None:

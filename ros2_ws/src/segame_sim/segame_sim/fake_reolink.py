@@ -21,7 +21,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from urllib.parse import parse_qs, urlparse
 
 from .fake_common import build_parser, load_credentials, serve
-from .faults import Faults
+from .faults import Faults, send_dribbled, send_huge
 from .pan_model import PanModel, PanModelConfig
 
 
@@ -141,6 +141,9 @@ def make_handler(state: CameraState):
                 return
             if fault == "slow":
                 time.sleep(state.faults.delay)
+            if fault in ("bad_shape", "dribble", "huge"):
+                self._hostile(fault)
+                return
             if url.path != "/cgi-bin/api.cgi":
                 self._send(404, {"error": "not found"})
                 return
@@ -153,6 +156,24 @@ def make_handler(state: CameraState):
                 self._send(200, [_error(query.get("cmd", ["?"])[0], -4, "param error")])
                 return
             self._send(200, [self._one(item, token) for item in body])
+
+        def _hostile(self, fault: str) -> None:
+            self.close_connection = True
+            if fault == "bad_shape":
+                body = state.faults.next_bad(BAD_REPLIES)
+                self.send_response(200)
+                self.send_header("Content-Type", "application/json")
+                self.send_header("Content-Length", str(len(body)))
+                self.end_headers()
+                self.wfile.write(body)
+            elif fault == "dribble":
+                body = json.dumps([{"cmd": "GetPtzCurPos", "code": 0, "value": {"PtzCurPos": {
+                    "channel": 0, "Ppos": state.model.counts(), "Tpos": 0}}}]).encode()
+                send_dribbled(self.wfile, 200, body, "application/json", state.faults.delay)
+            else:
+                sent = send_huge(self.wfile, "application/json", state.faults.until - time.monotonic())
+                with state.lock:
+                    state.stats["huge_bytes_sent"] = state.stats.get("huge_bytes_sent", 0) + sent
 
         def _one(self, item: dict, token: str | None) -> dict:
             cmd = item.get("cmd", "")
@@ -188,6 +209,24 @@ def make_handler(state: CameraState):
             return _error(cmd, -9, "not support")
 
     return Handler
+
+
+# What broken firmware has been seen to answer, and what a fuzzer would try: every one must cost the
+# client a CameraError and nothing more.
+BAD_REPLIES = (
+    b"[5]",
+    b'[{"code": 0}]',
+    b'[{"cmd": "Login", "code": 1, "error": {"rspCode": "abc"}}]',
+    b'{"cmd": "Login", "code": 0}',
+    b"[]",
+    b'[{"cmd": "GetPtzCurPos", "code": 0, "value": {"PtzCurPos": {"Ppos": "12"}}}]',
+    b'[{"cmd": "Login", "code": 0, "value": {"Token": {"name": ["x"], "leaseTime": 3600}}}]',
+    b'[{"cmd": "Login", "code": 0, "value": {"Token": {"name": "t", "leaseTime": 1e400}}}]',
+    b"\xff\xfe\x00",
+    b"[" * 5000 + b"]" * 5000,
+    b'[{"code": 0, "code": 1}]',
+    b"not json at all",
+)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -2,7 +2,10 @@
 
 Modes: none | http500 | slow (every response `delay` s late) | drop (connections closed unanswered) |
 reboot (drop everything for `seconds`, then come back re-homed and with no sessions) |
-expire_tokens (sessions end now; Reolink only).
+expire_tokens (sessions end now; Reolink only) | and the hostile ones, what broken firmware or an
+impostor on the camera's address sends: bad_shape (each reply the next of a list of malformed
+bodies), dribble (the whole HTTP response, status line first, one byte every `delay` s), huge (a
+reply that declares 2 GiB and streams filler until the client hangs up or `seconds` pass).
 """
 
 from __future__ import annotations
@@ -11,7 +14,7 @@ import threading
 import time
 from collections.abc import Callable
 
-MODES = ("none", "http500", "slow", "drop", "reboot", "expire_tokens")
+MODES = ("none", "http500", "slow", "drop", "reboot", "expire_tokens", "bad_shape", "dribble", "huge")
 
 
 class Faults:
@@ -49,3 +52,44 @@ class Faults:
 
     def respond_delay(self) -> float:
         return self.delay if self.active() == "slow" else 0.0
+
+    def next_bad(self, bodies: tuple[bytes, ...]) -> bytes:
+        """The next malformed body of `bodies`, in turn."""
+        with self._lock:
+            self._bad = getattr(self, "_bad", -1) + 1
+            return bodies[self._bad % len(bodies)]
+
+
+HUGE_DECLARED = 2 * 1024 ** 3  # [bytes] what a `huge` reply claims
+HUGE_CHUNK = b" " * 65536
+
+
+def send_dribbled(wfile, status: int, body: bytes, content_type: str, delay: float, limit: float = 30.0) -> None:
+    """The full HTTP/1.1 response a byte at a time; stops when the client hangs up or after `limit` s."""
+    head = (f"HTTP/1.1 {status} OK\r\nContent-Type: {content_type}\r\nContent-Length: {len(body)}\r\n"
+            "Connection: close\r\n\r\n").encode()
+    end = time.monotonic() + limit
+    try:
+        for byte in head + body:
+            if time.monotonic() > end:
+                return
+            wfile.write(bytes([byte]))
+            wfile.flush()
+            time.sleep(delay)
+    except OSError:
+        return
+
+
+def send_huge(wfile, content_type: str, limit: float) -> int:
+    """Headers declaring HUGE_DECLARED bytes, then filler until the client hangs up or `limit` s; bytes sent."""
+    sent = 0
+    end = time.monotonic() + max(limit, 1.0)
+    try:
+        wfile.write((f"HTTP/1.1 200 OK\r\nContent-Type: {content_type}\r\nContent-Length: {HUGE_DECLARED}\r\n"
+                     "Connection: close\r\n\r\n").encode())
+        while time.monotonic() < end and sent < HUGE_DECLARED:
+            wfile.write(HUGE_CHUNK)
+            sent += len(HUGE_CHUNK)
+    except OSError:
+        pass
+    return sent
