@@ -9,11 +9,12 @@ import numpy as np
 import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import Point
 from harness import executable
 from nav_msgs.msg import Path as NavPath
 from rcl_interfaces.srv import GetParameters
 from segame_common.qos import PLAN_QOS
-from segame_msgs.msg import AttackerPath, SensorMountArray, SolutionSummary
+from segame_msgs.msg import AttackerPath, SensorMount, SensorMountArray, SolutionSummary
 from segame_msgs.srv import EvaluatePlacement, SolveSite
 from segame_planner.site import bundled_site, load_site
 from solver_sites import case_study_dict, modified
@@ -132,3 +133,66 @@ def test_bad_parameter_is_named_and_node_stays_up(processes, ros, tmp_path):
     mounts = ros.collect(SensorMountArray, "/segame/plan/mounts", PLAN_QOS)
     ros.spin_until(lambda: bool(mounts), timeout=2.0)
     assert mounts == [] and planner.running()
+
+
+HOSTILE_SITES = {  # file text -> a word the one-line answer must hold
+    "list for an id": (yaml.safe_dump(modified(case_study_dict(), "buildings[0].id", ["b1"])), "buildings[0].id"),
+    "mapping for an id": (yaml.safe_dump(modified(case_study_dict(), "sensors[0].id", {"a": 1})), "sensors[0].id"),
+    "letters in a vertex": (yaml.safe_dump(modified(case_study_dict(), "buildings[1].vertices",
+                                                    [[55, 10], ["7x", 12], [72, 28]])), "buildings[1].vertices[1][0]"),
+    "400-digit number": (yaml.safe_dump(case_study_dict()).replace("x_max: 100.0", "x_max: " + "9" * 400), "map.x_max"),
+    "100k nested brackets": ("a: " + "[" * 100_000 + "]" * 100_000, "nested deeper"),
+    "billion laughs": ("a: &a [x, x, x, x, x, x, x, x, x]\nb: &b [*a, *a, *a, *a, *a, *a, *a, *a, *a]\n"
+                       "c: [*b, *b, *b, *b, *b, *b, *b, *b, *b]\n", "alias"),
+    "binary file": ("\udcff\udcfe\x00\x01", "UTF-8"),
+    "duplicated key": (yaml.safe_dump(case_study_dict()) + "map: {x_min: 0, x_max: 5, y_min: 0, y_max: 5}\n",
+                       "given twice"),
+    "typo'd key": (yaml.safe_dump(modified(case_study_dict(), "sensor", [])), "did you mean 'sensors'"),
+    "5 MB file": ("name: x\n" + "# padding\n" * 500_000, "bytes allowed"),
+}
+
+
+def test_hostile_requests_get_one_line_answers_and_the_node_keeps_its_plan(processes, ros, tmp_path):
+    nested = tmp_path / "nested.yaml"
+    nested.write_text(HOSTILE_SITES["100k nested brackets"][0])
+    planner = processes.start("segame_planner", "planner", params_file=params_file(tmp_path, str(nested)))
+    planner.wait_for_output(r"invalid input: .*nested deeper", timeout=60)
+    solve = ros.node.create_client(SolveSite, "/segame/planner/solve")
+    evaluate = ros.node.create_client(EvaluatePlacement, "/segame/planner/evaluate")
+    mounts = ros.collect(SensorMountArray, "/segame/plan/mounts", PLAN_QOS)
+    paths = ros.collect(AttackerPath, "/segame/plan/attacker_path", PLAN_QOS)
+    good = ros.call(solve, SolveSite.Request(site_file=str(CASE)), timeout=120)
+    assert good.success, good.message
+    assert ros.spin_until(lambda: bool(mounts) and bool(paths), timeout=10)
+    plan_id = mounts[-1].plan_id
+    for label, (text, words) in HOSTILE_SITES.items():
+        site = tmp_path / "hostile.yaml"
+        site.write_bytes(text.encode("utf-8", "surrogateescape"))
+        res = ros.call(solve, SolveSite.Request(site_file=str(site)), timeout=60)
+        assert not res.success and words in res.message and "\n" not in res.message, (label, res.message)
+    for options, words in (("{max_rounds: '3'}", "options.max_rounds"), ("[1, 2]", "options_yaml"),
+                           ("{occlusion: 'no'}", "options.occlusion"), ("{a: &x 1, b: *x}", "alias"),
+                           ("{tolerence: 1e-3}", "did you mean 'tolerance'")):
+        res = ros.call(solve, SolveSite.Request(site_file=str(CASE), options_yaml=options), timeout=60)
+        assert not res.success and words in res.message, (options, res.message)
+    far = AttackerPath(plan_id=plan_id, waypoints=[Point(x=1e308, y=-1e308)] * len(paths[-1].waypoints))
+    res = ros.call(evaluate, EvaluatePlacement.Request(mounts=mounts[-1].mounts, path=far))
+    assert not res.success and "path.waypoints[0]" in res.message
+    moved = [SensorMount(sensor_id=m.sensor_id, position=Point(x=m.position.x + 18.0, y=m.position.y))
+             for m in mounts[-1].mounts]
+    res = ros.call(evaluate, EvaluatePlacement.Request(mounts=moved, path=paths[-1]))
+    assert not res.success and "off the boundary" in res.message
+    # every bad request left the published plan alone, and it still evaluates
+    res = ros.call(evaluate, EvaluatePlacement.Request(mounts=mounts[-1].mounts, path=paths[-1]))
+    assert res.success and mounts[-1].plan_id == plan_id, res.message
+    assert planner.running() and "Traceback" not in planner.output
+
+
+def test_evaluate_answers_for_the_plan_the_moment_it_is_published(processes, ros, tmp_path):
+    mounts = ros.collect(SensorMountArray, "/segame/plan/mounts", PLAN_QOS)
+    paths = ros.collect(AttackerPath, "/segame/plan/attacker_path", PLAN_QOS)
+    evaluate = ros.node.create_client(EvaluatePlacement, "/segame/planner/evaluate")
+    processes.start("segame_planner", "planner", params_file=params_file(tmp_path, str(CASE)))
+    assert ros.spin_until(lambda: bool(mounts) and bool(paths), timeout=120)
+    res = ros.call(evaluate, EvaluatePlacement.Request(mounts=mounts[-1].mounts, path=paths[-1]))
+    assert res.success, res.message

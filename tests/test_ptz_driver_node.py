@@ -195,3 +195,43 @@ def test_wrong_password_is_one_error_not_a_login_storm(processes, ros, tmp_path,
         assert secret not in driver.output
         assert secret.encode() not in Path(f"/proc/{pid}/cmdline").read_bytes()
         assert secret.encode() not in Path(f"/proc/{pid}/environ").read_bytes()
+
+
+def rss_mib(pid: int) -> float:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024.0
+    return 0.0
+
+
+def test_hostile_camera_costs_the_driver_a_backoff_not_the_process(processes, ros, tmp_path, creds):
+    url = start_fake_camera(processes, "fake_reolink", creds, "--latency", "0.05")
+    driver = processes.start("segame_ptz", "ptz_driver", params_file=driver_params(
+        tmp_path, url, creds, schedule_source="parameters", **{"schedule.psi0": PSI0, "schedule.half_sweep": HALF,
+                                                              "schedule.period": PERIOD}))
+    states = ros.collect(PtzState, "/segame/ptz/cam1/state", STATE_QOS)
+    settled(ros, states, timeout=40, within_deg=10.0, hold=1.0)
+    for mode in ("bad_shape", "dribble", "huge"):
+        before = len(states)
+        fault(url, mode, 4.0, delay=0.05)
+        outage = collect_for(ros, states, 4.0)
+        assert len(outage) >= 4.0 * 10 * 0.9, f"state not published at 10 Hz during {mode}"
+        assert any(m.link_status == PtzState.LINK_DOWN for m in states[before:]), f"{mode} went unnoticed"
+        assert driver.running() and rss_mib(driver.popen.pid) < 400, (mode, rss_mib(driver.popen.pid))
+        settled(ros, states, timeout=30, within_deg=10.0, hold=1.0)
+    fault(url, "dribble", 30.0, delay=0.05)  # the driver must stop promptly even mid-exchange
+    collect_for(ros, states, 1.0)
+    t0 = time.monotonic()
+    assert driver.stop() == 0
+    assert time.monotonic() - t0 < 2.0
+    assert "Traceback" not in driver.output
+
+
+def test_unpinned_https_is_a_config_error_and_the_driver_stays_up(processes, ros, tmp_path, creds):
+    driver = processes.start("segame_ptz", "ptz_driver", params_file=driver_params(
+        tmp_path, "https://127.0.0.1:9", creds))
+    states = ros.collect(PtzState, "/segame/ptz/cam1/state", STATE_QOS)
+    driver.wait_for_output(r"tls_fingerprint", timeout=20)
+    assert ros.spin_until(lambda: len(states) >= 10, timeout=10)
+    assert states[-1].link_status == PtzState.LINK_CONFIG_ERROR and "tls_fingerprint" in states[-1].link_detail
+    assert driver.running() and "Traceback" not in driver.output

@@ -117,6 +117,9 @@ def _scale(width: float):
     return Vector3(x=width, y=width, z=width)
 
 
+MAP_SLACK = 0.01  # [m] a solved path may touch the map's edge within IPOPT's tolerance
+
+
 def positions_from_mounts(site: Site, mounts: list[SensorMount]) -> np.ndarray:
     """Sensor positions (M, 2) in the site's sensor order; ValueError names the bad mount."""
     by_id: dict[str, SensorMount] = {}
@@ -150,9 +153,10 @@ def path_from_message(site: Site, msg: AttackerPath) -> np.ndarray:
     if len(msg.times) and (len(msg.times) != n or not np.allclose(np.asarray(msg.times), site.mission.dt * np.arange(n),
                                                                    atol=1e-6)):
         raise ValueError(f"path.times: must be {n} values k * dt with dt = {site.mission.dt} s")
+    slack = MAP_SLACK
     x0, x1, y0, y1 = site.bounds
-    outside = ~(np.isfinite(pts).all(axis=1) & (pts[:, 0] >= x0) & (pts[:, 0] <= x1) & (pts[:, 1] >= y0)
-                & (pts[:, 1] <= y1))
+    outside = ~(np.isfinite(pts).all(axis=1) & (pts[:, 0] >= x0 - slack) & (pts[:, 0] <= x1 + slack)
+                & (pts[:, 1] >= y0 - slack) & (pts[:, 1] <= y1 + slack))
     if outside.any():
         k = int(np.argmax(outside))
         raise ValueError(f"path.waypoints[{k}]: {pts[k].tolist()} is outside the map {list(site.bounds)}")
