@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import re
 import typing
 from typing import Any
 
@@ -33,8 +34,15 @@ _PROBLEMS = {
 }
 
 
+_VALIDATOR_TAG = re.compile(r"^(function|model|dataclass)-[a-z-]+\[.*\]$")  # pydantic's own loc entries
 _COMPARISONS = (("greater than or equal to", ">="), ("less than or equal to", "<="), ("greater than", ">"),
                 ("less than", "<"))
+
+
+def _key(key: object) -> str:
+    """A mapping key as a path element: plain names bare, anything else quoted."""
+    text = str(key)
+    return text if re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", text) else repr(text[:40])
 
 
 def dotted(loc: tuple) -> str:
@@ -83,12 +91,13 @@ def _shown(value: Any) -> str:
 def first_error(exc: ValidationError, schema: Any, prefix: str = "", show_input: bool = True) -> tuple[str, str]:
     """(dotted field, problem) of the first error of `exc`, raised validating against `schema`."""
     error = exc.errors(include_url=False)[0]
-    loc = tuple(p for p in error["loc"] if not (isinstance(p, str) and (p.startswith("function-") or "[" in p)))
+    loc = tuple(p for p in error["loc"] if not (isinstance(p, str) and _VALIDATOR_TAG.match(p)))
     field = dotted(((prefix,) if prefix else ()) + loc)
     kind = error["type"]
-    if kind in ("extra_forbidden", "unexpected_keyword_argument"):
+    if kind in ("extra_forbidden", "unexpected_keyword_argument") and loc:
         known = _known_keys(schema, loc[:-1])
         guess = difflib.get_close_matches(str(loc[-1]), known, n=1)
+        field = dotted(((prefix,) if prefix else ()) + loc[:-1] + (_key(loc[-1]),))
         hint = f"did you mean {guess[0]!r}?" if guess else f"known: {', '.join(sorted(known))}"
         return field, f"is not a known key; {hint}"
     problem = _PROBLEMS.get(kind) or error["msg"][0].lower() + error["msg"][1:]

@@ -70,6 +70,35 @@ def checked(schema: type[_Field], what: str, **values) -> _Field:
         raise CameraError(str(exc)) from None
 
 
+def parse_envelope(what: str, status: int, content: bytes) -> ET.Element:
+    """The SOAP reply's root, or the error it is: AuthError for NotAuthorized, CameraError otherwise."""
+    try:
+        root = SafeET.fromstring(content)
+    except (ET.ParseError, DefusedXmlException, ValueError):
+        raise CameraError(f"{what}: HTTP {status}, not SOAP (or XML with entities/DTDs, refused)") from None
+    fault = root.find(".//s:Fault", NS)
+    if fault is not None:
+        sub = fault.findtext(".//s:Subcode/s:Value", default="", namespaces=NS)
+        if "NotAuthorized" in sub:
+            raise AuthError(f"{what}: the camera rejected the user name or password (ONVIF NotAuthorized)")
+        raise CameraError(f"{what}: SOAP fault {sub[:80] or 'unknown'}")
+    if status != 200:
+        raise CameraError(f"{what}: HTTP {status}")
+    return root
+
+
+def pan_position(root: ET.Element) -> float:
+    """GetStatus reply -> generic-space pan x in [-1, 1]."""
+    pt = root.find(".//tt:Position/tt:PanTilt", NS)
+    if pt is None:
+        raise CameraError("GetStatus: no pan position in the reply")
+    try:
+        x = float(pt.get("x", ""))
+    except ValueError:
+        raise CameraError(f"GetStatus reply.x: must be a number, got {pt.get('x', '')[:40]!r}") from None
+    return checked(PanTiltPosition, "GetStatus", x=x).x
+
+
 class OnvifClient:
     levels = (1,)
 
@@ -92,19 +121,7 @@ class OnvifClient:
                     f"<s:Body>{body}</s:Body></s:Envelope>")
         status, content = exchange(self._http, path, what, self._deadline, content=envelope.encode(),
                                    headers={"Content-Type": "application/soap+xml; charset=utf-8"})
-        try:
-            root = SafeET.fromstring(content)
-        except (ET.ParseError, DefusedXmlException, ValueError):
-            raise CameraError(f"{what}: HTTP {status}, not SOAP (or XML with entities/DTDs, refused)") from None
-        fault = root.find(".//s:Fault", NS)
-        if fault is not None:
-            sub = fault.findtext(".//s:Subcode/s:Value", default="", namespaces=NS)
-            if "NotAuthorized" in sub:
-                raise AuthError(f"{what}: the camera rejected the user name or password (ONVIF NotAuthorized)")
-            raise CameraError(f"{what}: SOAP fault {sub[:80] or 'unknown'}")
-        if status != 200:
-            raise CameraError(f"{what}: HTTP {status}")
-        return root
+        return parse_envelope(what, status, content)
 
     def connect(self) -> None:
         root = self._call(self._media, "<trt:GetProfiles/>", "GetProfiles")
@@ -134,11 +151,4 @@ class OnvifClient:
     def position(self) -> float:
         root = self._call(self._ptz, f"<tptz:GetStatus><tptz:ProfileToken>{self._profile_token()}"
                           "</tptz:ProfileToken></tptz:GetStatus>", "GetStatus")
-        pt = root.find(".//tt:Position/tt:PanTilt", NS)
-        if pt is None:
-            raise CameraError("GetStatus: no pan position in the reply")
-        try:
-            x = float(pt.get("x", ""))
-        except ValueError:
-            raise CameraError(f"GetStatus reply.x: must be a number, got {pt.get('x', '')[:40]!r}") from None
-        return checked(PanTiltPosition, "GetStatus", x=x).x
+        return pan_position(root)
