@@ -31,7 +31,10 @@ class LoadError(ValueError):
         self.problem = problem
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml's parser where PyYAML has it: 4x faster
+
+
+class _UniqueKeyLoader(_SAFE_LOADER):
     """SafeLoader whose mappings refuse a key given twice."""
 
 
@@ -62,7 +65,7 @@ def _one_line(exc: yaml.YAMLError) -> str:
 
 def _check_events(text: str, field: str, max_depth: int) -> None:
     depth = 0
-    for event in yaml.parse(text, Loader=yaml.SafeLoader):
+    for event in yaml.parse(text, Loader=_SAFE_LOADER):
         if isinstance(event, yaml.AliasEvent):
             raise LoadError(field, f"uses a YAML alias (*{event.anchor}); write the value out instead")
         if isinstance(event, yaml.CollectionStartEvent):

@@ -24,7 +24,7 @@ DIRECTIONAL = "directional"
 OMNI = "omni"
 
 
-MAX_SITE_BYTES = 4 * 1024 * 1024  # a site file; the largest bundled one is under 4 KiB
+MAX_SITE_BYTES = 1024 * 1024  # a site file: 500 buildings of 64 vertices fit in 0.8 MB; bundled ones are < 4 KiB
 
 
 class SiteError(SchemaError):
