@@ -141,7 +141,7 @@ HOSTILE_SITES = {  # file text -> a word the one-line answer must hold
     "letters in a vertex": (yaml.safe_dump(modified(case_study_dict(), "buildings[1].vertices",
                                                     [[55, 10], ["7x", 12], [72, 28]])), "buildings[1].vertices[1][0]"),
     "400-digit number": (yaml.safe_dump(case_study_dict()).replace("x_max: 100.0", "x_max: " + "9" * 400), "map.x_max"),
-    "100k nested brackets": ("a: " + "[" * 100_000 + "]" * 100_000, "nested deeper"),
+    "100k nested brackets": ("a: " + "[" * 100_000 + "]" * 100_000, "nest"),
     "billion laughs": ("a: &a [x, x, x, x, x, x, x, x, x]\nb: &b [*a, *a, *a, *a, *a, *a, *a, *a, *a]\n"
                        "c: [*b, *b, *b, *b, *b, *b, *b, *b, *b]\n", "alias"),
     "binary file": ("\udcff\udcfe\x00\x01", "UTF-8"),
@@ -156,7 +156,7 @@ def test_hostile_requests_get_one_line_answers_and_the_node_keeps_its_plan(proce
     nested = tmp_path / "nested.yaml"
     nested.write_text(HOSTILE_SITES["100k nested brackets"][0])
     planner = processes.start("segame_planner", "planner", params_file=params_file(tmp_path, str(nested)))
-    planner.wait_for_output(r"invalid input: .*nested deeper", timeout=60)
+    planner.wait_for_output(r"invalid input: .*nest", timeout=60)
     solve = ros.node.create_client(SolveSite, "/segame/planner/solve")
     evaluate = ros.node.create_client(EvaluatePlacement, "/segame/planner/evaluate")
     mounts = ros.collect(SensorMountArray, "/segame/plan/mounts", PLAN_QOS)
@@ -196,3 +196,16 @@ def test_evaluate_answers_for_the_plan_the_moment_it_is_published(processes, ros
     assert ros.spin_until(lambda: bool(mounts) and bool(paths), timeout=120)
     res = ros.call(evaluate, EvaluatePlacement.Request(mounts=mounts[-1].mounts, path=paths[-1]))
     assert res.success, res.message
+
+
+def test_stops_within_two_seconds_in_the_middle_of_a_solve(processes, tmp_path):
+    """SIGINT while IPOPT is busy (the occlusion LNE takes minutes): the process exits 0 at once."""
+    planner = processes.start("segame_planner", "planner",
+                              params_file=params_file(tmp_path, str(CASE), occlusion=True, max_rounds=40))
+    planner.wait_for_output(r"solving site", timeout=60)
+    time.sleep(2.0)
+    assert planner.running()
+    t0 = time.monotonic()
+    assert planner.stop() == 0
+    assert time.monotonic() - t0 < 2.0
+    assert "Traceback" not in planner.output

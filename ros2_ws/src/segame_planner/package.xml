@@ -24,6 +24,7 @@
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-distributed-pip</exec_depend>  <!-- dask.distributed for the Monte Carlo study (pip) -->
   <exec_depend>python3-casadi-pip</exec_depend>  <!-- CasADi with IPOPT (pip) -->
+  <exec_depend>python3-pydantic</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

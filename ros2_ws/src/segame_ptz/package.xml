@@ -16,6 +16,9 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-httpx</exec_depend>
+  <exec_depend>python3-pydantic</exec_depend>
+  <exec_depend>python3-defusedxml</exec_depend>
+  <exec_depend>python3-httpcore</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

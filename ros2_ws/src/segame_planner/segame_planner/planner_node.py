@@ -11,7 +11,7 @@ from __future__ import annotations
 import queue
 import threading
 import uuid
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future
 from pathlib import Path
 from typing import Any
 
@@ -107,7 +107,7 @@ class PlannerNode(Node):
         self._pub_markers = self.create_publisher(MarkerArray, "/segame/plan/markers", PLAN_QOS)
         self._diagnostics = DiagnosticsPublisher(self)
 
-        self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="solver")
+        self._closing = threading.Event()  # set by destroy_node: a solve finishing later publishes nothing
         self._lock = threading.Lock()
         self._progress: queue.Queue = queue.Queue()
         self._pending: Future | None = None
@@ -184,10 +184,22 @@ class PlannerNode(Node):
             sol = solver.solve(self._progress.put)
             return solver, sol
 
-        inner = self._worker.submit(work)
-        inner.add_done_callback(lambda f: self._finish(f, future))
         self._pending = future
+        self._in_solver_thread(work, future)
         return future
+
+    def _in_solver_thread(self, work, outer: Future) -> None:
+        """Run `work` off the executor on a daemon thread: a stop (SIGINT/SIGTERM) does not wait for IPOPT."""
+        inner: Future = Future()
+
+        def target() -> None:
+            try:
+                inner.set_result(work())
+            except Exception as exc:  # noqa: BLE001 - reported by _finish, never raised in this thread
+                inner.set_exception(exc)
+
+        inner.add_done_callback(lambda f: None if self._closing.is_set() else self._finish(f, outer))
+        threading.Thread(target=target, name="solver", daemon=True).start()
 
     def _finish(self, inner: Future, outer: Future) -> None:
         try:
@@ -308,7 +320,7 @@ class PlannerNode(Node):
         self._diagnostics.publish(diagnostic_status("segame/planner", "planner", level, f"{state}: {text}", values))
 
     def destroy_node(self) -> None:
-        self._worker.shutdown(wait=False, cancel_futures=True)
+        self._closing.set()
         super().destroy_node()
 
 

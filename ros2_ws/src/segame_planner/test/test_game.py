@@ -136,7 +136,7 @@ def test_unconverged_solution_reports_one_pair():
     best = max((r for r in sol.history if r.valid), key=lambda r: r.attacker_value)
     assert sol.returned_round is best
     assert sol.attacker_value == pytest.approx(sol.hazard, rel=1e-12)
-    assert best is not sol.history[-1]  # this run's last round is not its best: the old J_A* mixed pairs
+    assert best is not sol.history[-1]  # the last round is not the best: J_A* from it would mix two pairs
 
 
 def test_limit_cycle_is_seen_across_a_round_that_raised_the_damping():
