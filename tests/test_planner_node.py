@@ -209,3 +209,19 @@ def test_stops_within_two_seconds_in_the_middle_of_a_solve(processes, tmp_path):
     assert planner.stop() == 0
     assert time.monotonic() - t0 < 2.0
     assert "Traceback" not in planner.output
+
+
+def test_runtime_parameter_changes_are_checked_by_the_option_schema(processes, ros, tmp_path):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    planner = processes.start("segame_planner", "planner", params_file=params_file(tmp_path, str(CASE)))
+    planner.wait_for_output(r"plan \S+: converged", timeout=120)
+    client = ros.node.create_client(SetParameters, "/planner/set_parameters")
+    text = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value="magic")
+    res = ros.call(client, SetParameters.Request(parameters=[Parameter(name="solver.initializer", value=text)]))
+    assert not res.results[0].successful and "solver.initializer" in res.results[0].reason
+    good = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value="stp_rrt")
+    res = ros.call(client, SetParameters.Request(parameters=[Parameter(name="solver.initializer", value=good)]))
+    assert res.results[0].successful, res.results[0].reason
+    assert planner.running()

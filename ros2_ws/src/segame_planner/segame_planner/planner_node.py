@@ -17,10 +17,11 @@ from typing import Any
 
 import rclpy
 from nav_msgs.msg import Path as NavPath
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from segame_common.bounded_load import LoadError, load_yaml
 from segame_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, diagnostic_status
 from segame_common.node_main import run_node
@@ -99,6 +100,7 @@ class PlannerNode(Node):
         self._declare("diagnostics_period", 1.0, "period of /diagnostics status [s]", (0.05, 60.0))
         for name, (description, rng) in SOLVER_PARAMETERS.items():
             self._declare(f"solver.{name}", solver_parameter_default(name), description, rng)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self._pub_mounts = self.create_publisher(SensorMountArray, "/segame/plan/mounts", PLAN_QOS)
         self._pub_path = self.create_publisher(AttackerPath, "/segame/plan/attacker_path", PLAN_QOS)
@@ -139,6 +141,22 @@ class PlannerNode(Node):
             self.get_logger().error(message)
             self._config_errors.append(f"parameter {name} invalid")
             self.declare_parameter(name, default, descriptor, ignore_override=True)
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """A runtime change is checked by the same schema as a solve request; refused with one line."""
+        solver = self._options_from_parameters()
+        for p in params:
+            if p.name.startswith("solver."):
+                solver[p.name.removeprefix("solver.")] = p.value
+            elif p.name == "publish_placement" and p.value not in ("lne", "robust"):
+                return SetParametersResult(successful=False, reason="publish_placement: must be lne or robust")
+            elif p.name == "frame_id" and not str(p.value):
+                return SetParametersResult(successful=False, reason="frame_id: must not be empty")
+        try:
+            parse_options(solver)
+        except SiteError as exc:
+            return SetParametersResult(successful=False, reason=str(exc).replace("options.", "solver.", 1))
+        return SetParametersResult(successful=True)
 
     def _site_file(self) -> str:
         return str(self.get_parameter("site_file").value) or self._default_site

@@ -33,27 +33,32 @@ from .reolink import ReolinkClient
 
 
 def _float(description: str, lo: float, hi: float) -> ParameterDescriptor:
-    return ParameterDescriptor(description=description,
+    return ParameterDescriptor(description=description, read_only=True,
                                floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi)])
+
+
+def _text(description: str) -> ParameterDescriptor:
+    """Read at start only (the link and the frame are built from them): a runtime set is refused."""
+    return ParameterDescriptor(description=description, read_only=True)
 
 
 class PtzDriverNode(Node):
     def __init__(self) -> None:
         super().__init__("ptz_driver")
-        d = ParameterDescriptor
-        self.declare_parameter("camera_id", "ptzcam01", d(description="camera id = the plan's sensor_id"))
-        self.declare_parameter("backend", "reolink", d(description="reolink (HTTP API) | onvif"))
-        self.declare_parameter("address", "http://127.0.0.1:80", d(description="camera base URL, http or https"))
-        self.declare_parameter("credentials_file", "", d(description="YAML {username, password}, chmod 600"))
-        self.declare_parameter("credentials_env", "", d(description="refused: a password in the environment stays "
+        d = _text
+        self.declare_parameter("camera_id", "ptzcam01", d("camera id = the plan's sensor_id"))
+        self.declare_parameter("backend", "reolink", d("reolink (HTTP API) | onvif"))
+        self.declare_parameter("address", "http://127.0.0.1:80", d("camera base URL, http or https"))
+        self.declare_parameter("credentials_file", "", d("YAML {username, password}, chmod 600"))
+        self.declare_parameter("credentials_env", "", d("refused: a password in the environment stays "
                                                                      "readable in /proc; use credentials_file"))
-        self.declare_parameter("tls_fingerprint", "", d(description="sha256 of the camera's certificate (https)"))
-        self.declare_parameter("insecure_tls", False, d(description="https without pinning (explicit opt-out)"))
-        self.declare_parameter("calibration_file", "", d(description="JSON from ptz_calibrate; '' = RLC-823A defaults"))
+        self.declare_parameter("tls_fingerprint", "", d("sha256 of the camera's certificate (https)"))
+        self.declare_parameter("insecure_tls", False, d("https without pinning (explicit opt-out)"))
+        self.declare_parameter("calibration_file", "", d("JSON from ptz_calibrate; '' = RLC-823A defaults"))
         self.declare_parameter("home_heading", 0.0, _float("map heading of camera pan 0 [rad], CCW from +x",
                                                            -2 * math.pi, 2 * math.pi))
-        self.declare_parameter("pan_clockwise", True, d(description="camera pan grows clockwise seen from above"))
-        self.declare_parameter("frame_id", "map", d(description="frame of the angles (REP 105)"))
+        self.declare_parameter("pan_clockwise", True, d("camera pan grows clockwise seen from above"))
+        self.declare_parameter("frame_id", "map", d("frame of the angles (REP 105)"))
         self.declare_parameter("control_rate", 20.0, _float("control loop rate [Hz]", 2.0, 100.0))
         self.declare_parameter("state_rate", 20.0, _float("PtzState publication rate [Hz]", 10.0, 100.0))
         self.declare_parameter("request_timeout", 0.5, _float("total deadline of every camera exchange [s]", 0.05,
@@ -63,7 +68,7 @@ class PtzDriverNode(Node):
         self.declare_parameter("auth_retry", 60.0, _float("wait after a rejected password or lockout [s]", 1.0, 3600.0))
         self.declare_parameter("session_retry", 15.0, _float("least wait when the camera's sessions are all taken "
                                                              "(-5) [s]", 0.5, 3600.0))
-        self.declare_parameter("schedule_source", "plan", d(description="plan (/segame/plan/mounts) | parameters"))
+        self.declare_parameter("schedule_source", "plan", d("plan (/segame/plan/mounts) | parameters"))
         self.declare_parameter("schedule.psi0", 0.0, _float("sweep centre [rad], map frame", -2 * math.pi, 2 * math.pi))
         self.declare_parameter("schedule.half_sweep", 0.5, _float("signed half-sweep [rad]", -math.pi, math.pi))
         self.declare_parameter("schedule.period", 36.0, _float("sweep period [s]", 0.1, 3600.0))
