@@ -1,0 +1,247 @@
+"""Frames a fixed-mount PTZ camera would see of the simulated facility, and the truth about each frame.
+
+A frame is drawn at the camera's true pan: sky and ground split at the horizon, clouds, trees that
+sway, buildings (faces clipped at the near plane, far to near), birds, and the drone, each drone part
+drawn anti-aliased at 1/16 px so that its centroid lands where the pinhole model puts it. While the
+camera pans, the exposure smears the scene: the background by a box blur of the pan's travel in
+pixels, the drone and the birds by averaging their images over the exposure. Then the exposure gain
+and seeded sensor noise. Images are BGR uint8 (OpenCV's order).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .camera_model import NEAR, PinholeCamera
+from .scene import CRAZYFLIE_ARM_WIDTH, Clutter, Drone, Prism
+
+SHIFT = 4  # cv2 fixed-point bits: coordinates to 1/16 px
+SCALE = 1 << SHIFT
+SKY_TOP, SKY_HORIZON = np.array([0.78, 0.55, 0.35]), np.array([0.95, 0.85, 0.75])  # BGR, 0..1
+GROUND = np.array([0.36, 0.46, 0.42])
+CLOUD = np.array([0.93, 0.93, 0.94])
+DRONE_COLOUR = np.array([0.10, 0.10, 0.11])
+BIRD_COLOUR = np.array([0.16, 0.18, 0.22])
+TREE_COLOUR = np.array([0.18, 0.35, 0.22])
+WALL, ROOF = np.array([0.55, 0.57, 0.60]), np.array([0.66, 0.66, 0.68])
+CLOUD_DISTANCE = 2000.0  # [m]
+BLUR_SAMPLES = 5  # sub-exposure images of moving targets
+
+
+@dataclass(frozen=True)
+class Exposure:
+    """How the shutter integrates: duration [s] and the pan rate during it [rad/s, CCW]."""
+
+    duration: float = 1.0 / 60.0
+    pan_rate: float = 0.0
+
+
+@dataclass(frozen=True)
+class FrameTruth:
+    """Where the drone is in this frame (mid-exposure), by the pinhole model."""
+
+    status: str  # in_view | occluded | out_of_frame
+    u: float  # [px] projection of the drone's centre
+    v: float  # [px]
+    size: float  # [px] its rotor-to-rotor span at that range
+    range: float  # [m]
+
+
+def _horizon_row(cam: PinholeCamera) -> float:
+    return cam.centre[1] - cam.focal * math.tan(cam.tilt)
+
+
+def sky_and_ground(cam: PinholeCamera) -> np.ndarray:
+    """The empty world: a sky gradient above the horizon, ground below (H, W, 3) float32 (a fresh copy)."""
+    return _sky_and_ground(cam.width, cam.height, _horizon_row(cam)).copy()
+
+
+@functools.lru_cache(maxsize=16)
+def _sky_and_ground(width: int, height: int, h: float) -> np.ndarray:
+    rows = np.arange(height, dtype=np.float32)[:, None]
+    w = np.clip(1.0 - (h - rows) / max(h, 1.0), 0.0, 1.0)
+    sky = SKY_TOP * (1.0 - w) + SKY_HORIZON * w
+    column = np.where(rows < h, sky, GROUND).astype(np.float32)
+    return np.repeat(column[:, None, :], width, axis=1)
+
+
+def _draw_clouds(img: np.ndarray, cam: PinholeCamera, clutter: Clutter, t: float) -> None:
+    q = 4  # clouds are soft and large: draw them at a quarter of the resolution
+    mask = np.zeros((cam.height // q + 1, cam.width // q + 1), np.float32)
+    pos = np.asarray(cam.position)
+    for az, el, radius in clutter.clouds_at(t):
+        direction = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+        point = pos + CLOUD_DISTANCE * direction
+        (u, v), depth = cam.project(point)
+        r = cam.focal * radius
+        if depth <= NEAR or not (-r < u < cam.width + r and -r < v < cam.height + r):
+            continue
+        axes = (max(1, int(r / q)), max(1, int(0.45 * r / q)))
+        cv2.ellipse(mask, (int(u / q), int(v / q)), axes, 0, 0, 360, 1.0, -1)
+    if mask.any():
+        mask = cv2.GaussianBlur(mask, (0, 0), 3.0)
+        alpha = 0.75 * cv2.resize(mask, (cam.width, cam.height), interpolation=cv2.INTER_LINEAR)[..., None]
+        img *= 1.0 - alpha
+        img += alpha * CLOUD
+
+
+def _clip_near(c: np.ndarray) -> np.ndarray:
+    """Sutherland-Hodgman: the part of a camera-frame polygon in front of the near plane."""
+    out = []
+    for i in range(len(c)):
+        p, q = c[i], c[(i + 1) % len(c)]
+        pin, qin = p[2] > NEAR, q[2] > NEAR
+        if pin:
+            out.append(p)
+        if pin != qin:
+            s = (NEAR - p[2]) / (q[2] - p[2])
+            out.append(p + s * (q - p))
+    return np.array(out)
+
+
+def _fill(img: np.ndarray, cam: PinholeCamera, camera_points: np.ndarray, colour: np.ndarray) -> None:
+    cx, cy = cam.centre
+    uv = np.column_stack([cx + cam.focal * camera_points[:, 0] / camera_points[:, 2],
+                          cy + cam.focal * camera_points[:, 1] / camera_points[:, 2]])
+    limit = 8.0 * max(cam.width, cam.height)  # keep cv2's fixed-point coordinates in range
+    pts = np.round(np.clip(uv, -limit, limit) * SCALE).astype(np.int32)
+    cv2.fillPoly(img, [pts], colour.tolist(), cv2.LINE_AA, SHIFT)
+
+
+def _draw_solids(img: np.ndarray, cam: PinholeCamera, buildings: list[Prism], clutter: Clutter, t: float) -> None:
+    """Buildings and trees, far to near (painter's order by mean depth)."""
+    items = []
+    eye = np.asarray(cam.position, dtype=float)
+    for b in buildings:
+        for verts, kind in b.faces():
+            c = cam.to_camera(verts)
+            normal = np.cross(verts[1] - verts[0], verts[2] - verts[0])  # outward (counter-clockwise footprint)
+            if np.all(c[:, 2] <= NEAR) or float(normal @ (eye - verts[0])) <= 1e-9:
+                continue  # behind the camera, or a face turned away (a camera on a wall sees none of its own)
+            shade = 0.8 + 0.2 * abs(normal[0]) / (np.linalg.norm(normal) + 1e-12)
+            items.append((float(np.mean(c[:, 2])), c, (ROOF if kind == "roof" else WALL * shade)))
+    bases, heights, sway = clutter.trees_at(t)
+    for (x, y), h, s in zip(bases, heights, sway, strict=True):
+        crown = np.array([[x + s + 0.35 * h * math.cos(a), y, 0.55 * h + 0.45 * h * math.sin(a)]
+                          for a in np.linspace(0.0, 2 * math.pi, 12, endpoint=False)])
+        trunk = np.array([[x - 0.2, y, 0.0], [x + 0.2, y, 0.0], [x + 0.2 + s * 0.5, y, 0.6 * h],
+                          [x - 0.2 + s * 0.5, y, 0.6 * h]])
+        for verts in (trunk, crown):
+            c = cam.to_camera(verts)
+            if np.any(c[:, 2] > NEAR):
+                items.append((float(np.mean(c[:, 2])), c, TREE_COLOUR))
+    for _, c, colour in sorted(items, key=lambda item: -item[0]):
+        clipped = _clip_near(c)
+        if len(clipped) >= 3:
+            _fill(img, cam, clipped, colour)
+
+
+def motion_blur(img: np.ndarray, cam: PinholeCamera, exposure: Exposure) -> np.ndarray:
+    """The background smeared along the pan: a box of the pan's travel during the exposure [px]."""
+    travel = abs(exposure.pan_rate) * exposure.duration * cam.focal
+    if travel < 1.0:
+        return img
+    return cv2.blur(img, (int(round(travel)), 1))
+
+
+def _visible(cam: PinholeCamera, point: np.ndarray, buildings: list[Prism]) -> bool:
+    return not any(b.blocks(np.asarray(cam.position, float), point) for b in buildings)
+
+
+def _target_mask(cam: PinholeCamera, parts: list[tuple[np.ndarray, float]], arms: bool, wings: float | None,
+                 origin: tuple[int, int], shape: tuple[int, int]) -> np.ndarray:
+    """Coverage (0..1) of one target in the window at `origin` (u0, v0) [px] of `shape`: discs for its
+    parts, its arms (or a bird's wings) as lines, all anti-aliased at 1/16 px."""
+    mask = np.zeros(shape, np.uint8)
+    ou, ov = origin
+
+    def fixed(u: float, v: float) -> tuple[int, int]:
+        return int(round((u - ou) * SCALE)), int(round((v - ov) * SCALE))
+
+    (uc, vc), dc = cam.project(parts[0][0])
+    if dc <= NEAR:
+        return mask.astype(np.float32)
+    for k, (centre, radius) in enumerate(parts):
+        (u, v), d = cam.project(centre)
+        if d <= NEAR:
+            continue
+        cv2.circle(mask, fixed(u, v), int(round(max(0.5, cam.focal * radius / d) * SCALE)), 255, -1, cv2.LINE_AA,
+                   SHIFT)
+        if arms and k > 0:
+            width = max(1, int(round(cam.focal * CRAZYFLIE_ARM_WIDTH / d)))
+            cv2.line(mask, fixed(uc, vc), fixed(u, v), 255, width, cv2.LINE_AA, SHIFT)
+    if wings is not None:
+        span = cam.focal * 0.3 / dc
+        for side in (-1.0, 1.0):
+            cv2.line(mask, fixed(uc, vc), fixed(uc + side * span * math.cos(wings), vc - span * math.sin(wings)), 255,
+                     1, cv2.LINE_AA, SHIFT)
+    return mask.astype(np.float32) / 255.0
+
+
+def composite_target(img: np.ndarray, cam: PinholeCamera, exposure: Exposure, parts: list[tuple[np.ndarray, float]],
+                     extent: float, colour: np.ndarray, arms: bool = False, wings: float | None = None) -> None:
+    """Blend one small target into `img`, averaged over the exposure while the camera pans (in place)."""
+    (u, v), depth = cam.project(parts[0][0])
+    if depth <= NEAR:
+        return
+    travel = abs(exposure.pan_rate) * exposure.duration * cam.focal
+    half = int(math.ceil(cam.focal * extent / depth + travel + 3))
+    u0, v0 = int(math.floor(u)) - half, int(math.floor(v)) - half
+    x0, y0, x1, y1 = max(u0, 0), max(v0, 0), min(u0 + 2 * half + 1, cam.width), min(v0 + 2 * half + 1, cam.height)
+    if x0 >= x1 or y0 >= y1:
+        return
+    shape = (2 * half + 1, 2 * half + 1)
+    offsets = np.linspace(-0.5, 0.5, BLUR_SAMPLES) * exposure.duration if exposure.pan_rate else [0.0]
+    alpha = np.mean([_target_mask(cam.with_pose(cam.yaw + exposure.pan_rate * dt), parts, arms, wings, (u0, v0),
+                                  shape) for dt in offsets], axis=0)
+    a = alpha[y0 - v0:y1 - v0, x0 - u0:x1 - u0, None]
+    roi = img[y0:y1, x0:x1]
+    roi *= 1.0 - a
+    roi += a * colour
+
+
+def drone_truth(cam: PinholeCamera, drone: Drone, buildings: list[Prism]) -> FrameTruth:
+    (u, v), depth = cam.project(drone.position)
+    distance = float(np.linalg.norm(drone.position - np.asarray(cam.position)))
+    size = cam.focal * 0.092 / depth if depth > NEAR else 0.0
+    if depth <= NEAR or not (0.0 <= u < cam.width and 0.0 <= v < cam.height):
+        return FrameTruth("out_of_frame", float(u) if depth > NEAR else math.nan,
+                          float(v) if depth > NEAR else math.nan, size, distance)
+    status = "in_view" if _visible(cam, drone.position, buildings) else "occluded"
+    return FrameTruth(status, float(u), float(v), size, distance)
+
+
+def render_frame(cam: PinholeCamera, t: float, buildings: list[Prism], drone: Drone | None, clutter: Clutter,
+                 exposure: Exposure = Exposure(), noise: float = 2.0, frame_seed: int = 0
+                 ) -> tuple[np.ndarray, FrameTruth | None]:
+    """One frame at mid-exposure time t [s] with the camera at `cam` (its true pan): (BGR uint8, truth)."""
+    img = sky_and_ground(cam)
+    _draw_clouds(img, cam, clutter, t)
+    _draw_solids(img, cam, buildings, clutter, t)
+    img = motion_blur(img, cam, exposure)
+    birds, wings = clutter.birds_at(t)
+    for bird, wing in zip(birds, wings, strict=True):
+        if bird[2] > 0.0 and _visible(cam, bird, buildings):
+            composite_target(img, cam, exposure, [(bird, 0.08)], 0.35, BIRD_COLOUR, wings=wing)
+    truth = None
+    if drone is not None:
+        truth = drone_truth(cam, drone, buildings)
+        if truth.status != "occluded":
+            composite_target(img, cam, exposure, drone.parts(), 0.07, DRONE_COLOUR, arms=True)
+    img *= clutter.gain_at(t)
+    if noise > 0.0:
+        img += sensor_noise(img.shape, noise / 255.0, clutter.seed, frame_seed)
+    return np.clip(img * 255.0, 0, 255).astype(np.uint8), truth
+
+
+def sensor_noise(shape: tuple[int, ...], sigma: float, seed: int, frame_seed: int) -> np.ndarray:
+    """Gaussian read noise, the same for the same (seed, frame): OpenCV's generator, 10x numpy's speed."""
+    cv2.setRNGSeed((seed * 1_000_003 + frame_seed) % (2**31))
+    out = np.empty(shape, np.float32)
+    cv2.randn(out, 0.0, sigma)
+    return out

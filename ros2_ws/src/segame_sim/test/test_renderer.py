@@ -1,0 +1,71 @@
+"""The renderer against the pinhole model, computed apart from the drawing: where the drone's darkness
+is centred, what occludes it, and that a seed fixes every frame."""
+
+import math
+
+import numpy as np
+import pytest
+from segame_sim.camera_model import PinholeCamera
+from segame_sim.renderer import Exposure, render_frame
+from segame_sim.scene import Clutter, Drone, Prism
+
+EMPTY_SKY = Clutter(seed=0, clouds=0, flocks=0, trees=0)
+
+
+def darkness_centroid(with_drone: np.ndarray, without: np.ndarray) -> tuple[float, float]:
+    """Centroid of what the drone darkened [px], pixel (i, j) centred at (i, j)."""
+    w = np.clip(without.astype(float) - with_drone.astype(float), 0.0, None).sum(axis=2)
+    ys, xs = np.nonzero(w)
+    return float((w[ys, xs] * xs).sum() / w[ys, xs].sum()), float((w[ys, xs] * ys).sum() / w[ys, xs].sum())
+
+
+def pinhole(cam: PinholeCamera, point: np.ndarray) -> tuple[float, float]:
+    """The projection written out from the camera's definition (independent of camera_model.project)."""
+    forward = np.array([math.cos(cam.yaw) * math.cos(cam.tilt), math.sin(cam.yaw) * math.cos(cam.tilt),
+                        math.sin(cam.tilt)])
+    right = np.array([math.sin(cam.yaw), -math.cos(cam.yaw), 0.0])
+    up = np.cross(right, forward)
+    d = point - np.asarray(cam.position)
+    f = (cam.width / 2) / math.tan(cam.hfov / 2)
+    return ((cam.width - 1) / 2 + f * (d @ right) / (d @ forward), (cam.height - 1) / 2 - f * (d @ up) / (d @ forward))
+
+
+@pytest.mark.parametrize("rate_deg", [0.0, 2.0, 5.0, 8.0])
+@pytest.mark.parametrize("range_m", [5.0, 12.0, 30.0, 60.0, 100.0])
+def test_drone_centroid_is_the_pinhole_projection(rate_deg, range_m):
+    rng = np.random.default_rng([int(rate_deg * 10), int(range_m)])
+    yaw = rng.uniform(-math.pi, math.pi)
+    cam = PinholeCamera(1280, 720, math.radians(80.0), (3.0, -2.0, 5.0), yaw=yaw, tilt=math.radians(4.0))
+    az, el = yaw + rng.uniform(-0.5, 0.5), rng.uniform(-0.2, 0.3)
+    position = np.asarray(cam.position) + range_m * np.array([math.cos(el) * math.cos(az),
+                                                               math.cos(el) * math.sin(az), math.sin(el)])
+    drone = Drone(position, yaw=rng.uniform(0.0, 2 * math.pi))
+    exposure = Exposure(1 / 60, math.radians(rate_deg))
+    frame, truth = render_frame(cam, 1.0, [], drone, EMPTY_SKY, exposure, noise=0.0)
+    background, _ = render_frame(cam, 1.0, [], None, EMPTY_SKY, exposure, noise=0.0)
+    u, v = pinhole(cam, position)
+    assert truth.status == "in_view" and truth.u == pytest.approx(u, abs=1e-6) and truth.v == pytest.approx(v, abs=1e-6)
+    cu, cv = darkness_centroid(frame, background)
+    assert math.hypot(cu - u, cv - v) < 0.5, (cu - u, cv - v, truth.size)
+
+
+def test_a_building_between_camera_and_drone_occludes_it():
+    cam = PinholeCamera(640, 360, math.radians(80.0), (0.0, 0.0, 4.0), yaw=0.0)
+    wall = Prism(np.array([[10.0, -5.0], [12.0, -5.0], [12.0, 5.0], [10.0, 5.0]]), height=8.0)
+    behind, above = Drone(np.array([30.0, 0.0, 5.0])), Drone(np.array([30.0, 0.0, 17.0]))  # sight line clears 8 m
+    frame, truth = render_frame(cam, 0.0, [wall], behind, EMPTY_SKY, noise=0.0)
+    empty, _ = render_frame(cam, 0.0, [wall], None, EMPTY_SKY, noise=0.0)
+    assert truth.status == "occluded" and np.array_equal(frame, empty)
+    _, truth = render_frame(cam, 0.0, [wall], above, EMPTY_SKY, noise=0.0)
+    assert truth.status == "in_view"
+    _, truth = render_frame(cam, 0.0, [wall], Drone(np.array([-30.0, 0.0, 5.0])), EMPTY_SKY, noise=0.0)
+    assert truth.status == "out_of_frame"
+
+
+def test_same_seed_same_frames_other_seed_other_clutter():
+    cam = PinholeCamera(640, 360, math.radians(80.0), (0.0, 0.0, 4.0), yaw=0.3, tilt=0.15)
+    drone = Drone(np.array([20.0, 6.0, 8.0]))
+    runs = [[render_frame(cam, t, [], drone, Clutter(seed=s, area=(-50, 50, -50, 50)), frame_seed=k)[0]
+             for k, t in enumerate((0.0, 1.0, 2.5))] for s in (4, 4, 5)]
+    assert all(np.array_equal(a, b) for a, b in zip(runs[0], runs[1], strict=True))
+    assert not all(np.array_equal(a, b) for a, b in zip(runs[0], runs[2], strict=True))
