@@ -83,11 +83,18 @@ def _draw_clouds(img: np.ndarray, cam: PinholeCamera, clutter: Clutter, t: float
             continue
         axes = (max(1, int(r / q)), max(1, int(0.45 * r / q)))
         cv2.ellipse(mask, (int(u / q), int(v / q)), axes, 0, 0, 360, 1.0, -1)
-    if mask.any():
-        mask = cv2.GaussianBlur(mask, (0, 0), 3.0)
-        alpha = 0.75 * cv2.resize(mask, (cam.width, cam.height), interpolation=cv2.INTER_LINEAR)[..., None]
-        img *= 1.0 - alpha
-        img += alpha * CLOUD
+    if not mask.any():
+        return
+    mask = cv2.GaussianBlur(mask, (0, 0), 3.0)
+    rows, cols = np.nonzero(mask > 1e-3)
+    # blend only the clouds' bounding box, at full resolution
+    y0, y1 = rows.min() * q, min((rows.max() + 1) * q, cam.height)
+    x0, x1 = cols.min() * q, min((cols.max() + 1) * q, cam.width)
+    full = cv2.resize(mask, (mask.shape[1] * q, mask.shape[0] * q), interpolation=cv2.INTER_LINEAR)
+    alpha = 0.75 * full[y0:y1, x0:x1, None]
+    roi = img[y0:y1, x0:x1]
+    roi *= 1.0 - alpha
+    roi += alpha * CLOUD
 
 
 def _clip_near(c: np.ndarray) -> np.ndarray:
@@ -118,9 +125,8 @@ def _draw_solids(img: np.ndarray, cam: PinholeCamera, buildings: list[Prism], cl
     items = []
     eye = np.asarray(cam.position, dtype=float)
     for b in buildings:
-        for verts, kind in b.faces():
+        for verts, normal, kind in b.faces():
             c = cam.to_camera(verts)
-            normal = np.cross(verts[1] - verts[0], verts[2] - verts[0])  # outward (counter-clockwise footprint)
             if np.all(c[:, 2] <= NEAR) or float(normal @ (eye - verts[0])) <= 1e-9:
                 continue  # behind the camera, or a face turned away (a camera on a wall sees none of its own)
             shade = 0.8 + 0.2 * abs(normal[0]) / (np.linalg.norm(normal) + 1e-12)

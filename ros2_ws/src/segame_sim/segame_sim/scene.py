@@ -26,12 +26,24 @@ class Prism:
     footprint: np.ndarray
     height: float  # [m]
 
-    def faces(self) -> list[tuple[np.ndarray, str]]:
-        """(vertices (k, 3), kind) for each wall and the roof."""
-        f, h = self.footprint, self.height
-        walls = [(np.array([[*f[i], 0.0], [*f[(i + 1) % len(f)], 0.0], [*f[(i + 1) % len(f)], h], [*f[i], h]]),
-                  "wall") for i in range(len(f))]
-        return [*walls, (np.column_stack([f, np.full(len(f), h)]), "roof")]
+    def __post_init__(self) -> None:
+        f = np.asarray(self.footprint, dtype=float)
+        area2 = float(np.sum(f[:, 0] * np.roll(f[:, 1], -1) - np.roll(f[:, 0], -1) * f[:, 1]))
+        object.__setattr__(self, "footprint", f if area2 > 0 else f[::-1].copy())  # counter-clockwise
+
+    def faces(self) -> list[tuple[np.ndarray, np.ndarray, str]]:
+        """(vertices (k, 3), outward normal (3,), kind) for each wall and the roof (computed once)."""
+        cached = self.__dict__.get("_faces")
+        if cached is None:
+            f, h = self.footprint, self.height
+            cached = []
+            for i in range(len(f)):
+                a, b = f[i], f[(i + 1) % len(f)]
+                cached.append((np.array([[*a, 0.0], [*b, 0.0], [*b, h], [*a, h]]),
+                               np.array([b[1] - a[1], a[0] - b[0], 0.0]), "wall"))
+            cached.append((np.column_stack([f, np.full(len(f), h)]), np.array([0.0, 0.0, 1.0]), "roof"))
+            object.__setattr__(self, "_faces", cached)
+        return cached
 
     def blocks(self, a: np.ndarray, b: np.ndarray) -> bool:
         """Does the segment a -> b (3-D) pass through this prism? (Cyrus-Beck clip on the footprint.)"""

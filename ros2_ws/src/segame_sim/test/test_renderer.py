@@ -69,3 +69,12 @@ def test_same_seed_same_frames_other_seed_other_clutter():
              for k, t in enumerate((0.0, 1.0, 2.5))] for s in (4, 4, 5)]
     assert all(np.array_equal(a, b) for a, b in zip(runs[0], runs[1], strict=True))
     assert not all(np.array_equal(a, b) for a, b in zip(runs[0], runs[2], strict=True))
+
+
+def test_footprint_order_does_not_matter():
+    square = np.array([[10.0, -5.0], [12.0, -5.0], [12.0, 5.0], [10.0, 5.0]])
+    cam = PinholeCamera(320, 180, math.radians(80.0), (0.0, 0.0, 4.0), yaw=0.0)
+    ccw, _ = render_frame(cam, 0.0, [Prism(square, 8.0)], None, EMPTY_SKY, noise=0.0)
+    cw, _ = render_frame(cam, 0.0, [Prism(square[::-1], 8.0)], None, EMPTY_SKY, noise=0.0)
+    empty, _ = render_frame(cam, 0.0, [], None, EMPTY_SKY, noise=0.0)
+    assert np.array_equal(ccw, cw) and not np.array_equal(ccw, empty)

@@ -1,0 +1,81 @@
+#!/usr/bin/env python3
+"""Simulated camera benchmark: frames rendered, and rendered + H.264-encoded (libx264 through PyAV),
+per second on one core, at 640x360, 1280x720 and 1920x1080, a busy scene (clutter on, panning 6 deg/s).
+
+  python scripts/bench_sim.py [--frames 60] [--cpu 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import time
+
+import numpy as np
+from segame_sim.camera_model import PinholeCamera
+from segame_sim.renderer import Exposure, render_frame
+from segame_sim.scene import Clutter, Drone, Prism
+
+RESOLUTIONS = ((640, 360), (1280, 720), (1920, 1080))
+
+
+def scene() -> tuple[list[Prism], Clutter]:
+    rng = np.random.default_rng(11)
+    buildings = []
+    for cx, cy in ((30, 20), (62, 18), (25, 58), (55, 48), (82, 54), (50, 82)):
+        r, n = rng.uniform(5, 9), int(rng.integers(4, 7))
+        a = np.sort(rng.uniform(0, 2 * math.pi, n))
+        buildings.append(Prism(np.column_stack([cx + r * np.cos(a), cy + r * np.sin(a)]), rng.uniform(6, 18)))
+    return buildings, Clutter(seed=11, area=(0.0, 100.0, 0.0, 100.0))
+
+
+def encoder(width: int, height: int):
+    """An in-memory libx264 stream at 15 fps (what a Reolink main stream carries), ultrafast, zero latency."""
+    import io
+
+    import av
+
+    container = av.open(io.BytesIO(), mode="w", format="mp4")
+    stream = container.add_stream("libx264", rate=15, options={"preset": "ultrafast", "tune": "zerolatency"})
+    stream.width, stream.height, stream.pix_fmt = width, height, "yuv420p"
+    return container, stream
+
+
+def run(width: int, height: int, frames: int, encode: bool) -> float:
+    buildings, clutter = scene()
+    cam = PinholeCamera(width, height, math.radians(80.0), (50.0, 0.5, 6.0), yaw=math.radians(90), tilt=0.08)
+    rate = math.radians(6.0)
+    container, stream = encoder(width, height) if encode else (None, None)
+    import av
+
+    t0 = time.perf_counter()
+    for k in range(frames):
+        t = k / 15.0
+        view = cam.with_pose(cam.yaw + rate * t)
+        drone = Drone(np.array([50.0 + 10 * math.sin(0.2 * t), 40.0, 9.0]))
+        img, _ = render_frame(view, t, buildings, drone, clutter, Exposure(1 / 60, rate), frame_seed=k)
+        if encode:
+            for packet in stream.encode(av.VideoFrame.from_ndarray(img, format="bgr24")):
+                container.mux(packet)
+    if encode:
+        for packet in stream.encode():
+            container.mux(packet)
+        container.close()
+    return frames / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--frames", type=int, default=60)
+    ap.add_argument("--cpu", type=int, default=0, help="pin to this core")
+    args = ap.parse_args()
+    os.sched_setaffinity(0, {args.cpu})
+    print(f"one core (cpu {args.cpu}), {args.frames} frames each, clutter on, panning 6 deg/s")
+    print(f"{'resolution':>11} {'render fps':>11} {'render+H.264 fps':>17}")
+    for w, h in RESOLUTIONS:
+        print(f"{w:>5}x{h:<5} {run(w, h, args.frames, False):11.1f} {run(w, h, args.frames, True):17.1f}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
