@@ -14,7 +14,8 @@ PYTHON_PACKAGES = ["segame_common", "segame_planner", "segame_ptz", "segame_sim"
 ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "scipy": "python3-scipy", "httpx": "python3-httpx",
                "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm", "casadi": "python3-casadi-pip",
                "distributed": "python3-distributed-pip", "cv2": "python3-opencv", "pydantic": "python3-pydantic",
-               "defusedxml": "python3-defusedxml", "httpcore": "python3-httpcore"}
+               "defusedxml": "python3-defusedxml", "httpcore": "python3-httpcore",
+               "av": "python3-av"}
 SOLVER_STACK = ("casadi", "scipy", "matplotlib", "segame_planner", "distributed")
 NODE_MODULES = ["segame_ptz.ptz_driver_node", "segame_ptz.calibration_cli", "segame_sim.fake_reolink",
                 "segame_sim.fake_onvif", "segame_sim.interface_echo_node", "segame_common.node_main"]

@@ -44,5 +44,5 @@ def test_signal_runs_destroy_node_and_exits_zero(sig):
     finally:
         proc.kill()
     assert proc.returncode == 0, out
-    assert "destroyed" in out and "returned" in out and "Traceback" not in out
-    assert elapsed < 2.0
+    assert "destroyed" in out and "returned" in out and "Traceback" not in out, out
+    assert elapsed < 2.0, f"{elapsed:.2f} s to stop:\n{out}"

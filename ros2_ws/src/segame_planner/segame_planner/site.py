@@ -16,9 +16,8 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import ConfigDict, Field, with_config
 from segame_common.bounded_load import LoadError, load_yaml, read_bounded
+from segame_common.site_schema import MAX_STEP_SENSOR_PRODUCT, AttackerSpec, SensorDefaults, SensorSpec, SiteFile
 from segame_common.validation import SchemaError, validate
-
-from .site_schema import MAX_STEP_SENSOR_PRODUCT, AttackerSpec, SensorDefaults, SensorSpec, SiteFile
 
 DIRECTIONAL = "directional"
 OMNI = "omni"

@@ -11,12 +11,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import ConfigDict, Field
 from segame_common.bounded_load import LoadError, load_json, read_bounded
-from segame_common.validation import validate
-
-from .model import alpha_from_range, sigmoid_sharpness
-from .records import GameSolution
-from .site import Site, SiteError, parse_model
-from .site_schema import (
+from segame_common.site_schema import (
     MAX_SENSORS,
     MAX_STEPS,
     Coordinate,
@@ -27,6 +22,11 @@ from .site_schema import (
     Strict,
     Text,
 )
+from segame_common.validation import validate
+
+from .model import alpha_from_range, sigmoid_sharpness
+from .records import GameSolution
+from .site import Site, SiteError, parse_model
 
 FORMAT = "segame-solution/1"
 

@@ -42,6 +42,8 @@ class CameraState:
                              on_expire=self._expire_all)
         self.stats = {"logins": 0, "failed_logins": 0, "throttled_logins": 0, "logouts": 0, "commands": 0,
                       "requests": 0}
+        self.video = None  # camera_video.CameraVideo when the camera renders video
+        self.stopping = threading.Event()  # set at shutdown: video streams end
 
     def _rebooted(self) -> None:
         with self.lock:
@@ -113,7 +115,11 @@ def make_handler(state: CameraState):
                 pass
 
         def do_GET(self) -> None:  # noqa: N802
-            if urlparse(self.path).path == "/__stats":
+            url = urlparse(self.path)
+            if url.path in ("/flv", "/cgi-bin/api.cgi") and state.video is not None:
+                self._video(url)
+                return
+            if url.path == "/__stats":
                 with state.lock:
                     stats = dict(state.stats, sessions=len(state.sessions), reboots=state.faults.reboots)
                 stats["pan_deg"] = state.model.pan_degrees()
@@ -156,6 +162,34 @@ def make_handler(state: CameraState):
                 self._send(200, [_error(query.get("cmd", ["?"])[0], -4, "param error")])
                 return
             self._send(200, [self._one(item, token) for item in body])
+
+        def _video(self, url) -> None:
+            """HTTP-FLV and Snap, authenticated by user and password in the query as on the camera."""
+            query = parse_qs(url.query)
+            user, password = query.get("user", [""])[0], query.get("password", [""])[0]
+            if state.faults.active() in ("drop", "reboot"):
+                self._drop()
+                return
+            if (user, password) != (state.username, state.password):
+                self._send(401, {"error": "unauthorized"})
+                return
+            if url.path == "/cgi-bin/api.cgi":
+                if query.get("cmd", [""])[0] != "Snap":
+                    self._send(400, [_error(query.get("cmd", ["?"])[0], -4, "param error")])
+                    return
+                data = state.video.snapshot_jpeg()
+                self.send_response(200)
+                self.send_header("Content-Type", "image/jpeg")
+                self.send_header("Content-Length", str(len(data)))
+                self.end_headers()
+                self.wfile.write(data)
+                return
+            self.close_connection = True
+            self.send_response(200)
+            self.send_header("Content-Type", "video/x-flv")
+            self.send_header("Connection", "close")
+            self.end_headers()
+            state.video.stream_flv(self.wfile, state.stopping)
 
         def _hostile(self, fault: str) -> None:
             self.close_connection = True
@@ -229,6 +263,38 @@ BAD_REPLIES = (
 )
 
 
+def add_video_arguments(ap) -> None:
+    v = ap.add_argument_group("video (rendered at this camera's pan; HTTP-FLV and Snap)")
+    v.add_argument("--video-site", help="site YAML of the world to render; omit for a camera without video")
+    v.add_argument("--video-mount", default="0,0,4", help="camera centre x,y,z in the map frame [m]")
+    v.add_argument("--video-home-heading", type=float, default=0.0, help="map heading of pan 0 [rad]")
+    v.add_argument("--video-size", default="640x360", help="WIDTHxHEIGHT [px]")
+    v.add_argument("--video-fps", type=float, default=15.0)
+    v.add_argument("--video-hfov-deg", type=float, default=87.0)
+    v.add_argument("--video-seed", type=int, default=0, help="clutter and noise seed")
+    v.add_argument("--video-drone", help="a hovering drone at x,y,z [m] (the sim node flies one instead)")
+    v.add_argument("--video-truth-log", help="CSV of every frame's truth (camera_video.TRUTH_COLUMNS)")
+
+
+def camera_video(args, model: PanModel):
+    import math
+    from pathlib import Path
+
+    import numpy as np
+
+    from .camera_video import CameraVideo, VideoConfig
+    from .scene import Drone
+    from .world import load_world
+
+    width, height = (int(x) for x in args.video_size.lower().split("x"))
+    mount = tuple(float(x) for x in args.video_mount.split(","))
+    config = VideoConfig(mount=mount, home_heading=args.video_home_heading, width=width, height=height,
+                         fps=args.video_fps, hfov=math.radians(args.video_hfov_deg), seed=args.video_seed)
+    hover = None if not args.video_drone else Drone(np.array([float(x) for x in args.video_drone.split(",")]))
+    log = Path(args.video_truth_log) if args.video_truth_log else None
+    return CameraVideo(config, load_world(args.video_site), model, lambda t: hover, log)
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = build_parser("fake_reolink")
     ap.add_argument("--lease", type=float, default=3600.0, help="token lease [s]")
@@ -236,12 +302,15 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--login-burst", type=int, default=5, help="logins allowed per window before -105")
     ap.add_argument("--login-window", type=float, default=60.0)
     ap.add_argument("--login-cooldown", type=float, default=30.0)
+    add_video_arguments(ap)
     args = ap.parse_args(argv if argv is not None else sys.argv[1:])
     user, password = load_credentials(args.credentials_file)
     model = PanModel(PanModelConfig(counts_per_degree=args.counts_per_degree, latency=args.latency,
                                     overshoot=not args.no_overshoot, start_pan=args.start_pan))
     state = CameraState(user, password, model, args.lease, args.max_sessions, args.login_burst, args.login_window,
                         args.login_cooldown)
+    if args.video_site:
+        state.video = camera_video(args, model)
     server = ThreadingHTTPServer(("127.0.0.1", args.port), make_handler(state))
     server.daemon_threads = True
     serve(server, "fake_reolink", args.tls_cert, args.tls_key)

@@ -83,6 +83,12 @@ class PanModel:
             self._advance(self.clock())
             return self._pan
 
+    def state(self) -> tuple[float, float]:
+        """(pan [deg], velocity [deg/s]) at the same instant, in camera degrees (+ = Right, clockwise)."""
+        with self._lock:
+            self._advance(self.clock())
+            return self._pan, self._velocity
+
     def counts(self) -> int:
         return int(round(self.pan_degrees() * self.config.counts_per_degree))
 

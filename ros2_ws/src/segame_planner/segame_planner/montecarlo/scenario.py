@@ -13,10 +13,10 @@ from typing import Annotated
 
 import numpy as np
 from pydantic import ConfigDict, Field, with_config
+from segame_common.site_schema import MAX_STEPS
 from segame_common.validation import validate
 
 from ..site import Site, SiteError, building_from_vertices, parse_site, polygons_overlap
-from ..site_schema import MAX_STEPS
 
 
 def _real(low: float, high: float, *, open_low: bool = False):

@@ -1,5 +1,7 @@
 """The site file's schema (docs/site-format.md): structure, types, units and sizes, checked by pydantic.
 
+Shared by the planner (which solves the 2-D game on it) and the sim (which builds the 3-D world from it).
+
 What a schema can say is said here: unknown keys, missing keys, numbers that are strings, ids that
 are null or lists, non-finite or absurd coordinates, list lengths. What needs geometry (convexity,
 overlaps, reachability, mounts on their building) is checked in site.py on the validated data.
@@ -64,6 +66,7 @@ class SensorTypes(Strict):
 class BuildingSpec(Strict):
     id: Identifier
     vertices: Annotated[list[Point], Field(min_length=3, max_length=MAX_VERTICES)]
+    height: Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0.0, le=1000.0)] = 10.0  # [m], sim only
 
 
 class SensorSpec(SensorDefaults):
@@ -71,6 +74,7 @@ class SensorSpec(SensorDefaults):
     kind: Literal["directional", "omni"]
     building: Identifier
     position: Point | None = None  # optional initial mount, on the building's boundary
+    mount_height: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0, le=1000.0)] = 4.0  # [m] above ground
 
 
 class SiteFile(Strict):

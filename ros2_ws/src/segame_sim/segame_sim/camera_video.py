@@ -1,0 +1,137 @@
+"""Video of a fake PTZ camera, rendered at the pan its own axis model reports, served as a Reolink serves it.
+
+One pan model per camera: the angle the HTTP API reports is the angle each frame is rendered at, taken
+at the instant the frame is drawn. Served like an RLC-823A: HTTP-FLV H.264 at
+`/flv?port=1935&app=bcs&stream=channel0_main.bcs&user=U&password=P` (the camera's own URL scheme, password
+in the query as its firmware wants it) and JPEG snapshots at `/cgi-bin/api.cgi?cmd=Snap&channel=0`.
+Each frame's truth goes to a CSV log (columns in TRUTH_COLUMNS; docs/ptz.md).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from .camera_model import PinholeCamera
+from .pan_model import PanModel
+from .renderer import Exposure, render_frame
+from .scene import Drone
+from .world import World
+
+TRUTH_COLUMNS = ("stream", "frame", "time_s", "pan_deg", "yaw_rad", "status", "u_px", "v_px", "size_px", "range_m")
+MAX_STREAM_SECONDS = 3600.0  # one client's stream ends after this, so no serving thread runs unbounded
+
+
+@dataclass(frozen=True)
+class VideoConfig:
+    mount: tuple[float, float, float]  # camera centre, map frame [m]
+    home_heading: float  # map heading of camera pan 0 [rad]
+    clockwise: bool = True  # camera pan grows clockwise seen from above (Reolink)
+    width: int = 640  # [px]
+    height: int = 360
+    fps: float = 15.0
+    hfov: float = math.radians(87.0)  # [rad] nominal wide end
+    tilt: float = 0.0  # [rad]
+    exposure: float = 1.0 / 60.0  # [s]
+    seed: int = 0
+
+
+class CameraVideo:
+    def __init__(self, config: VideoConfig, world: World, model: PanModel,
+                 drone_at: Callable[[float], Drone | None] = lambda t: None, truth_log: Path | None = None) -> None:
+        self.config, self.world, self.model, self.drone_at = config, world, model, drone_at
+        self._clutter = world.clutter(config.seed)
+        self._lock = threading.Lock()
+        self._streams = 0
+        self._log = None
+        if truth_log is not None:
+            self._log_file = open(truth_log, "w", newline="")  # noqa: SIM115 - kept open for the process's life
+            self._log = csv.writer(self._log_file)
+            self._log.writerow(TRUTH_COLUMNS)
+
+    def _camera(self, pan_deg: float) -> PinholeCamera:
+        c = self.config
+        sign = -1.0 if c.clockwise else 1.0
+        return PinholeCamera(c.width, c.height, c.hfov, c.mount, c.home_heading + sign * math.radians(pan_deg),
+                             c.tilt)
+
+    def frame(self, stream: int, index: int) -> np.ndarray:
+        """The frame the camera sees now, at its axis' pan; its truth is logged."""
+        c = self.config
+        t = self.model.clock()
+        pan, velocity = self.model.state()
+        cam = self._camera(pan)
+        rate = (-1.0 if c.clockwise else 1.0) * math.radians(velocity)
+        img, truth = render_frame(cam, t, list(self.world.buildings), self.drone_at(t), self._clutter,
+                                  Exposure(c.exposure, rate), frame_seed=stream * 1_000_000 + index)
+        if self._log is not None:
+            row = [stream, index, f"{t:.6f}", f"{pan:.6f}", f"{cam.yaw:.9f}"]
+            row += (["none", "", "", "", ""] if truth is None else
+                    [truth.status, f"{truth.u:.3f}", f"{truth.v:.3f}", f"{truth.size:.3f}", f"{truth.range:.3f}"])
+            with self._lock:
+                self._log.writerow(row)
+                self._log_file.flush()
+        return img
+
+    def snapshot_jpeg(self) -> bytes:
+        ok, data = cv2.imencode(".jpg", self.frame(0, 0), [cv2.IMWRITE_JPEG_QUALITY, 90])
+        return data.tobytes() if ok else b""
+
+    def stream_flv(self, wfile, stop: threading.Event) -> int:
+        """H.264 in FLV to `wfile` at the configured rate until the client hangs up; frames sent."""
+        import av
+
+        with self._lock:
+            self._streams += 1
+            stream_id = self._streams
+        sink = _Sink(wfile)
+        container = av.open(sink, mode="w", format="flv")
+        video = container.add_stream("libx264", rate=round(self.config.fps),
+                                     options={"preset": "ultrafast", "tune": "zerolatency", "g": "30"})
+        video.width, video.height, video.pix_fmt = self.config.width, self.config.height, "yuv420p"
+        period, start, sent = 1.0 / self.config.fps, time.monotonic(), 0
+        try:
+            while not stop.is_set() and not sink.closed and time.monotonic() - start < MAX_STREAM_SECONDS:
+                frame = av.VideoFrame.from_ndarray(self.frame(stream_id, sent), format="bgr24")
+                frame.pts = sent
+                for packet in video.encode(frame):
+                    container.mux(packet)
+                sent += 1
+                time.sleep(max(0.0, start + sent * period - time.monotonic()))
+        except (OSError, av.error.FFmpegError):
+            pass  # the client went away mid-packet
+        finally:
+            try:
+                container.close()
+            except (OSError, av.error.FFmpegError):
+                pass
+        return sent
+
+
+class _Sink:
+    """A write-only, non-seekable file for PyAV over the HTTP response; remembers a hang-up."""
+
+    def __init__(self, wfile) -> None:
+        self._wfile, self.closed = wfile, False
+
+    def write(self, data: bytes) -> int:
+        if self.closed:
+            raise OSError("client gone")
+        try:
+            self._wfile.write(data)
+            self._wfile.flush()
+        except OSError:
+            self.closed = True
+            raise
+        return len(data)
+
+    def seekable(self) -> bool:
+        return False

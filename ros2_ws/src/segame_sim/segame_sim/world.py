@@ -1,0 +1,42 @@
+"""The 3-D world of a site file: its buildings extruded to their heights, its map as the clutter's area.
+
+Reads the same file the planner solves (one schema, segame_common.site_schema); geometry the planner
+checks (convexity, overlaps) is the planner's to report, so a site that reaches the sim is one the
+operator has already solved.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from segame_common.bounded_load import load_yaml, read_bounded
+from segame_common.site_schema import SiteFile
+from segame_common.validation import validate
+
+from .scene import Clutter, Prism
+
+MAX_SITE_BYTES = 1024 * 1024
+
+
+@dataclass(frozen=True)
+class World:
+    buildings: tuple[Prism, ...]
+    area: tuple[float, float, float, float]  # x_min, x_max, y_min, y_max [m]
+    mount_heights: dict[str, float]  # sensor id -> [m] above ground
+    site_hash: str  # sha256 of the site file, as the plan carries it
+
+    def clutter(self, seed: int) -> Clutter:
+        return Clutter(seed=seed, area=self.area)
+
+
+def load_world(path: str | Path) -> World:
+    """The world of a site file; LoadError or SchemaError (both one line, naming the field) otherwise."""
+    raw = read_bounded(path, "site", MAX_SITE_BYTES)
+    spec: SiteFile = validate(SiteFile, load_yaml(raw, "site", MAX_SITE_BYTES))
+    buildings = tuple(Prism(np.asarray(b.vertices, dtype=float), b.height) for b in spec.buildings)
+    box = spec.map
+    return World(buildings, (box.x_min, box.x_max, box.y_min, box.y_max),
+                 {s.id: s.mount_height for s in spec.sensors}, hashlib.sha256(raw).hexdigest())
