@@ -235,3 +235,23 @@ def test_unpinned_https_is_a_config_error_and_the_driver_stays_up(processes, ros
     assert ros.spin_until(lambda: len(states) >= 10, timeout=10)
     assert states[-1].link_status == PtzState.LINK_CONFIG_ERROR and "tls_fingerprint" in states[-1].link_detail
     assert driver.running() and "Traceback" not in driver.output
+
+
+def test_lockout_at_token_renewal_stops_the_camera_first(processes, ros, tmp_path, creds):
+    """The camera locks logins out (-105) just as the token is due: the driver sends Stop on the token it
+    still holds before backing off, so the camera does not run on into its end stop."""
+    url = start_fake_camera(processes, "fake_reolink", creds, "--lease", "4", "--login-burst", "1",
+                            "--login-cooldown", "120")
+    driver = processes.start("segame_ptz", "ptz_driver", params_file=driver_params(
+        tmp_path, url, creds, schedule_source="parameters", **{"schedule.psi0": PSI0, "schedule.half_sweep": HALF,
+                                                              "schedule.period": PERIOD}))
+    states = ros.collect(PtzState, "/segame/ptz/cam1/state", STATE_QOS)
+    driver.wait_for_output(r"Stop sent on the current session", timeout=30)
+    assert ros.spin_until(lambda: bool(states) and states[-1].link_status == PtzState.LINK_LOCKED_OUT, timeout=5)
+    time.sleep(2.0)  # the coast after Stop is over
+    before = httpx.get(f"{url}/__stats").json()["pan_deg"]
+    time.sleep(3.0)
+    after = httpx.get(f"{url}/__stats").json()
+    assert abs(after["pan_deg"] - before) < 0.01, "the camera kept panning after control was lost"
+    assert 1.0 < after["pan_deg"] < 354.0  # nowhere near an end stop
+    assert after["throttled_logins"] == 1  # one refused renewal, no retry storm

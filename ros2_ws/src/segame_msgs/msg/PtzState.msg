@@ -3,8 +3,10 @@
 uint8 LINK_UP = 0
 uint8 LINK_CONNECTING = 1
 uint8 LINK_DOWN = 2
-uint8 LINK_AUTH_FAILED = 3       # the camera refused the credentials or locked the user out
+uint8 LINK_AUTH_FAILED = 3       # the camera refused the user name or password
 uint8 LINK_CONFIG_ERROR = 4      # the driver's own configuration is unusable (backend, calibration, credentials file)
+uint8 LINK_LOCKED_OUT = 5        # the camera refuses logins for a while (too many logins: Reolink -105)
+uint8 LINK_SESSIONS_FULL = 6     # every session of the camera is taken (Reolink -5)
 
 std_msgs/Header header          # stamp: time of the measurement; frame_id: map frame
 string camera_id

@@ -40,5 +40,8 @@ class PanCamera(Protocol):
 
     def stop(self) -> None: ...
 
+    def halt(self) -> None:
+        """Stop without starting a new session: sent before the driver gives the link up."""
+
     def position(self) -> float:
         """Current pan in native units (Reolink: counts; ONVIF: generic space x in [-1, 1])."""

@@ -23,6 +23,8 @@ from segame_common.link_status import (
     LINK_CONFIG_ERROR,
     LINK_CONNECTING,
     LINK_DOWN,
+    LINK_LOCKED_OUT,
+    LINK_SESSIONS_FULL,
     LINK_UP,
     link_name,
 )
@@ -31,6 +33,10 @@ from segame_common.pan_schedule import PanSchedule, wrap_angle
 from .calibration import Calibration
 from .camera import AuthError, CameraError, ConfigError, PanCamera, RateLimited, SessionLimit
 from .tracking import STOP, PanTracker
+
+# The link state each camera error leaves (the first match; anything else is LINK_DOWN).
+LINK_OF_ERROR = ((ConfigError, LINK_CONFIG_ERROR), (AuthError, LINK_AUTH_FAILED), (RateLimited, LINK_LOCKED_OUT),
+                 (SessionLimit, LINK_SESSIONS_FULL))
 
 
 @dataclass(frozen=True)
@@ -134,13 +140,20 @@ class PtzDriver:
             if link != LINK_UP:
                 self._state.measured_valid = False
         if changed:
-            failed = link in (LINK_AUTH_FAILED, LINK_CONFIG_ERROR)
+            failed = link in (LINK_AUTH_FAILED, LINK_CONFIG_ERROR, LINK_LOCKED_OUT)
             level = "info" if link == LINK_UP else ("error" if failed else "warn")
             self._log(level, f"link {link_name(link)}: {detail}")
 
     def _drop(self, now: float, exc: Exception) -> None:
-        """Link failure. A transport error keeps the client and its session (no new login: repeated
-        logins trip the camera's -105 lockout); rejected credentials or a lockout close it and wait long."""
+        """Link failure. First, while the session still works, Stop: a camera left panning runs into its end
+        stop. A transport error then keeps the client and its session (no new login: repeated logins trip
+        the camera's -105 lockout); rejected credentials, a lockout or a bad configuration close it and wait."""
+        if self._camera is not None and self._last_sent not in (None, STOP):
+            try:
+                self._camera.halt()
+                self._log("warn", f"link lost ({type(exc).__name__}): Stop sent on the current session")
+            except Exception:  # noqa: BLE001 - the link may be gone too; this was the last chance
+                self._log("error", "link lost and Stop could not be sent: the camera may still be panning")
         hard = isinstance(exc, AuthError | RateLimited | ConfigError)
         if hard and self._camera is not None:
             try:
@@ -153,7 +166,7 @@ class PtzDriver:
         floor = self.auth_retry if hard else (self.session_retry if isinstance(exc, SessionLimit) else 0.0)
         delay = self.backoff.next_delay(floor)
         self._retry_at = now + delay
-        link = LINK_CONFIG_ERROR if isinstance(exc, ConfigError) else (LINK_AUTH_FAILED if hard else LINK_DOWN)
+        link = next((state for kind, state in LINK_OF_ERROR if isinstance(exc, kind)), LINK_DOWN)
         self._set_link(link, f"{exc}; retrying in {delay:.1f} s")
 
     def tick(self, now: float) -> None:

@@ -144,6 +144,11 @@ class OnvifClient:
                    f'<tptz:Velocity><tt:PanTilt x="{x}" y="0"/></tptz:Velocity></tptz:ContinuousMove>',
                    "ContinuousMove")
 
+    def halt(self) -> None:
+        """Stop before the link is given up (ONVIF has no session to lose: the same as stop)."""
+        if self._profile is not None:
+            self.stop()
+
     def stop(self) -> None:
         self._call(self._ptz, f"<tptz:Stop><tptz:ProfileToken>{self._profile_token()}</tptz:ProfileToken>"
                    "<tptz:PanTilt>true</tptz:PanTilt><tptz:Zoom>false</tptz:Zoom></tptz:Stop>", "Stop")

@@ -155,9 +155,9 @@ class ReolinkClient:
             self._token = None
         self._http.close()
 
-    def _command(self, cmd: str, param: dict) -> dict:
-        """Run one command (logging in first when the token is due); its reply's value."""
-        if self._token is None or time.monotonic() >= self._renew_at:
+    def _command(self, cmd: str, param: dict, renew: bool = True) -> dict:
+        """Run one command (logging in first when the token is due, unless `renew` is off); its reply's value."""
+        if self._token is None or (renew and time.monotonic() >= self._renew_at):
             self._login()
         body = [{"cmd": cmd, "action": 0, "param": param}]
         reply = self._post(cmd, body, self._token)
@@ -175,6 +175,12 @@ class ReolinkClient:
     def move(self, direction: int, level: int) -> None:
         op = "Right" if direction > 0 else "Left"
         self._command("PtzCtrl", {"channel": self._channel, "op": op, "speed": int(min(max(level, 1), 64))})
+
+    def halt(self) -> None:
+        """Stop on the session as it is, never logging in: the last command before the link is given up
+        (a token refused renewal by a lockout is still valid until its lease ends)."""
+        if self._token is not None:
+            self._command("PtzCtrl", {"channel": self._channel, "op": "Stop", "speed": 32}, renew=False)
 
     def stop(self) -> None:
         self._command("PtzCtrl", {"channel": self._channel, "op": "Stop", "speed": 32})

@@ -30,6 +30,8 @@ class SimulatedAxis:
         self.pending: list[tuple[float, float, bool]] = []  # (time, velocity, is_stop)
         self.coast_until = -1.0
         self.fail = False
+        self.position_fails = False  # read-back lost while commands still reach the camera
+        self.halts = 0
 
     def advance(self, t: float) -> None:
         for at, v, is_stop in sorted(p for p in self.pending if p[0] <= t):
@@ -63,8 +65,12 @@ class SimulatedAxis:
     def stop(self) -> None:
         self.pending.append((self.t + LATENCY, 0.0, True))
 
+    def halt(self) -> None:
+        self.halts += 1
+        self.stop()
+
     def position(self) -> float:
-        if self.fail:
+        if self.fail or self.position_fails:
             raise CameraError("timeout")
         return self.pan * COUNTS_PER_DEG
 
@@ -129,3 +135,23 @@ def test_lost_link_is_reported_and_retried_with_backoff():
     state = driver.state()
     assert not state.measured_valid and "retrying in" in state.detail
     assert any(level == "warn" and "link down" in msg for level, msg in logs)
+
+
+def test_a_link_lost_while_panning_sends_stop_first():
+    """Read-back fails mid-sweep: the driver stops the camera before backing off, so it cannot run on."""
+    frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
+    schedule = PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(30.0), period=30.0, epoch=0.0)
+    axis = SimulatedAxis(start_deg=180.0)
+    logs = []
+    driver = PtzDriver(lambda: axis, calibrated(), frame, lambda level, msg: logs.append((level, msg)))
+    driver.set_schedule(schedule)
+    rate = 20.0
+    for k in range(int(40 * rate)):
+        t = k / rate
+        if k == int(20 * rate):
+            axis.position_fails = True
+            moving_at_loss = axis.velocity != 0.0
+        axis.advance(t)
+        driver.tick(t)
+    assert moving_at_loss and axis.halts >= 1 and axis.velocity == 0.0
+    assert any("Stop sent" in msg for _, msg in logs)
