@@ -167,7 +167,7 @@ def test_session_cap_is_waited_out(processes, ros, tmp_path, creds):
     driver = processes.start("segame_ptz", "ptz_driver", params_file=params)
     states = ros.collect(PtzState, "/segame/ptz/cam1/state", STATE_QOS)
     driver.wait_for_output(r"session limit is reached \(-5\)", timeout=20)
-    assert ros.spin_until(lambda: bool(states) and states[-1].link_status == PtzState.LINK_DOWN, timeout=5)
+    assert ros.spin_until(lambda: bool(states) and states[-1].link_status == PtzState.LINK_SESSIONS_FULL, timeout=5)
     assert "-5" in states[-1].link_detail
     other.close()
     settled(ros, states, timeout=30)
