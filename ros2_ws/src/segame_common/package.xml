@@ -3,7 +3,7 @@
 <package format="3">
   <name>segame_common</name>
   <version>0.1.0</version>
-  <description>What every segame node shares: named QoS profiles, the node main, time conversions, the triangular pan schedule, PTZ link status names and a diagnostics helper. rclpy and messages only.</description>
+  <description>What every segame node shares: named QoS profiles, the node main, time conversions, the triangular pan schedule, PTZ link status names, a diagnostics helper, bounded YAML/JSON loading, one-line schema errors and the site file schema. rclpy, messages and pydantic; never the solver.</description>
   <maintainer email="segame@example.com">segame developers</maintainer>
   <license>Apache-2.0</license>
 

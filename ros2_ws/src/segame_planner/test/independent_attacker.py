@@ -31,7 +31,7 @@ def _distance_to_polygon(px: np.ndarray, py: np.ndarray, vertices: np.ndarray) -
     return np.where(inside, -best, best)
 
 
-def _step_probability(px: np.ndarray, py: np.ndarray, t: float, doc: dict) -> np.ndarray:
+def step_probability(px: np.ndarray, py: np.ndarray, t: float, doc: dict) -> np.ndarray:
     """K(z, S, t) of the solution file's model over a grid of points (paper eqs. 15-18)."""
     m = doc["model"]
     survive = np.ones(px.shape)
@@ -65,7 +65,7 @@ def lattice_attacker(site_doc: dict, solution_doc: dict, moves_per_step: int = 4
     dt = mission["horizon"] / steps
     t0 = mission.get("launch_offset", 0.0)
     cost = np.full(px.shape, np.inf)
-    cost[start] = -math.log1p(-_step_probability(px[start], py[start], t0, solution_doc))
+    cost[start] = -math.log1p(-step_probability(px[start], py[start], t0, solution_doc))
     for k in range(1, steps + 1):
         moved = np.full(px.shape, np.inf)
         ny, nx = px.shape
@@ -75,6 +75,6 @@ def lattice_attacker(site_doc: dict, solution_doc: dict, moves_per_step: int = 4
             np.minimum(dst, src, out=dst)
         moved[blocked] = np.inf
         if k < steps:  # the hazard of step k is taken at z_k; z_N, the goal, adds none
-            moved -= np.log1p(-_step_probability(px, py, t0 + k * dt, solution_doc))
+            moved -= np.log1p(-step_probability(px, py, t0 + k * dt, solution_doc))
         cost = moved
     return float(-math.expm1(-cost[goal]))

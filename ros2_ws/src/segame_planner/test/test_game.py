@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import yaml
-from independent_attacker import lattice_attacker
+from independent_attacker import lattice_attacker, step_probability
 from segame_planner.attacker import NlpResult
 from segame_planner.bilevel import GameSolver, SolveRun, solve_game, straight_path
 from segame_planner.options import SolverOptions, parse_options
@@ -63,22 +63,10 @@ def test_descent_start_settles_a_site_the_alternation_does_not():
 
 
 def independent_detection_probability(doc: dict) -> float:
-    """P_d from the JSON alone, in plain Python (no segame, no numpy): proves the file is complete."""
-    m = doc["model"]
-    times = doc["path"]["times"]
-    pts = doc["path"]["waypoints"]
-    J = 0.0
-    for k in range(len(pts) - 1):
-        zx, zy, t = pts[k][0], pts[k][1], times[k]
-        for s in doc["sensors"]:
-            dx, dy = zx - s["position"][0], zy - s["position"][1]
-            d2 = dx * dx + dy * dy
-            K = m["peak_detection"] * (1 / (s["alpha"] * d2 + 1) + m["sigma"]) / (1 + m["sigma"])
-            if s["kind"] == "directional":
-                psi = s["psi0"] + 2 * s["half_sweep"] / math.pi * math.asin(math.sin(2 * math.pi * t / s["period"]))
-                cos_g = (dx * math.cos(psi) + dy * math.sin(psi)) / math.sqrt(d2 + 1e-6)
-                K /= 1 + math.exp(-s["sharpness"] * (cos_g - math.cos(s["fov"] / 2)))
-            J -= math.log1p(-K)
+    """P_d from the JSON alone, through the independent model of independent_attacker.py (no segame code):
+    proves the file is complete."""
+    times, pts = doc["path"]["times"], np.asarray(doc["path"]["waypoints"], dtype=float)
+    J = -sum(math.log1p(-float(step_probability(pts[k, 0], pts[k, 1], times[k], doc))) for k in range(len(pts) - 1))
     return -math.expm1(-J)
 
 
