@@ -144,7 +144,7 @@ def test_calibration_measures_the_camera(processes, creds, tmp_path):
     assert load(tmp_path / "cal.json") == cal
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps({**json.loads((tmp_path / "cal.json").read_text()), "speeds": [0.0, 1.0]}))
-    with pytest.raises(ValueError, match="recalibrate"):
+    with pytest.raises(ValueError, match=r"calibration.speeds\[0\]: must be > 0"):
         load(bad)
 
 

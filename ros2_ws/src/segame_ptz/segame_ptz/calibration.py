@@ -14,24 +14,35 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Annotated
 
 import numpy as np
+from pydantic import ConfigDict, Field, with_config
+from segame_common.bounded_load import LoadError, load_json, read_bounded
+from segame_common.validation import SchemaError, validate
 
 from .camera import PanCamera
 
 PAN_RANGE_DEG = 355.0
 
 
+Real = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+MAX_CALIBRATION_BYTES = 64 * 1024
+
+
+@with_config(ConfigDict(extra="forbid"))
 @dataclass
 class Calibration:
-    camera_id: str
-    counts_per_degree: float  # native units per degree (Reolink counts; ONVIF generic-space x)
-    levels: list[int]  # speed levels measured
-    speeds: list[float]  # [deg/s] per level
-    overshoot: list[float]  # [deg] coast after Stop per level
-    latency: float  # command to motion [s]
-    zero_offset: float = 0.0  # native position of pan 0 deg (ONVIF generic space: -1)
-    pan_range: float = PAN_RANGE_DEG  # [deg]
+    """One camera's measured figures; the field types are the calibration file's schema."""
+
+    camera_id: Annotated[str, Field(strict=True, min_length=1, max_length=64)]
+    counts_per_degree: Real  # native units per degree (Reolink counts; ONVIF generic-space x), != 0
+    levels: Annotated[list[Annotated[int, Field(strict=True, ge=1, le=64)]], Field(min_length=1, max_length=64)]
+    speeds: list[Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0.0, le=360.0)]]  # [deg/s] per level
+    overshoot: list[Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0, le=360.0)]]  # [deg] per level
+    latency: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0, le=5.0)]  # command to motion [s]
+    zero_offset: Real = 0.0  # native position of pan 0 deg (ONVIF generic space: -1)
+    pan_range: Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0.0, le=360.0)] = PAN_RANGE_DEG  # [deg]
 
     def degrees(self, native: float) -> float:
         return (native - self.zero_offset) / self.counts_per_degree
@@ -54,10 +65,12 @@ def save(cal: Calibration, path: str | Path) -> None:
 
 
 def load(path: str | Path) -> Calibration:
+    """A calibration file, checked against its schema; ValueError naming the field otherwise."""
     try:
-        data = json.loads(Path(path).read_text())
-        cal = Calibration(**data)
-    except (OSError, ValueError, TypeError) as exc:
+        data = load_json(read_bounded(path, "calibration", MAX_CALIBRATION_BYTES), "calibration",
+                         MAX_CALIBRATION_BYTES)
+        cal = validate(Calibration, data, prefix="calibration")
+    except (LoadError, SchemaError) as exc:
         raise ValueError(f"calibration file {path}: {exc}") from None
     cal.validate()
     return cal

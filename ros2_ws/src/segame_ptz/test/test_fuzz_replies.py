@@ -91,3 +91,16 @@ def test_xml_with_a_dtd_is_refused_before_any_entity_expands():
                 + ENVELOPE.replace("{x}", "0.1").replace("<s:Body>", "<s:Body>&e;").encode())
     with pytest.raises(CameraError, match="refused"):
         parse_envelope("GetStatus", 200, external)
+
+
+@FUZZ
+@given(data=json_values)
+def test_calibration_file_of_any_json(tmp_path_factory, data):
+    from segame_ptz.calibration import load
+
+    path = tmp_path_factory.mktemp("fuzz") / "cal.json"
+    path.write_text(json.dumps(data))
+    try:
+        load(path)
+    except ValueError as exc:
+        assert "\n" not in str(exc) and str(exc).startswith("calibration file")
