@@ -7,6 +7,7 @@ from pathlib import Path
 
 import httpx
 import numpy as np
+import pytest
 import yaml
 from builtin_interfaces.msg import Time
 from harness import CAMERA_PASSWORD, start_fake_camera
@@ -255,3 +256,27 @@ def test_lockout_at_token_renewal_stops_the_camera_first(processes, ros, tmp_pat
     assert abs(after["pan_deg"] - before) < 0.01, "the camera kept panning after control was lost"
     assert 1.0 < after["pan_deg"] < 354.0  # nowhere near an end stop
     assert after["throttled_logins"] == 1  # one refused renewal, no retry storm
+
+
+def test_uncalibrated_driver_says_so_and_sees_the_camera_differ(processes, ros, tmp_path, creds):
+    """No calibration file on a camera of 16 counts/deg (nominal: 20): WARN within 10 s, then the observed
+    speed shows the picture is wrong (ERROR, speed ratio near 16/20)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+    url = start_fake_camera(processes, "fake_reolink", creds, "--counts-per-degree", "16")
+    diags = ros.collect(DiagnosticArray, "/diagnostics", 10)
+    states = ros.collect(PtzState, "/segame/ptz/cam1/state", STATE_QOS)
+    processes.start("segame_ptz", "ptz_driver", params_file=driver_params(
+        tmp_path, url, creds, schedule_source="parameters", **{"schedule.psi0": PSI0, "schedule.half_sweep": HALF,
+                                                              "schedule.period": PERIOD}))
+
+    def said(level: int, words: str) -> bool:
+        return any(s.level == level and words in s.message for d in diags for s in d.status)
+
+    t0 = time.monotonic()
+    assert ros.spin_until(lambda: said(DiagnosticStatus.WARN, "nominal"), timeout=10.0)
+    assert time.monotonic() - t0 < 10.0
+    assert ros.spin_until(lambda: said(DiagnosticStatus.ERROR, "observed pan speed"), timeout=30.0)
+    last = states[-1]
+    assert last.calibration_status == PtzState.CALIBRATION_MISMATCH
+    assert last.speed_ratio == pytest.approx(16.0 / 20.0, abs=0.08)

@@ -18,3 +18,11 @@ float64 tracking_error          # measured - commanded, wrapped to [-pi, pi) [ra
 float64 commanded_rate          # pan rate the driver commands [rad/s], CCW positive
 uint8 link_status
 string link_detail              # e.g. "retrying in 4.0 s: connection refused"
+
+# Is the driver's picture of the camera true? (segame_ptz/calibration_check.py)
+uint8 CALIBRATION_UNCHECKED = 0  # calibrated, not enough steady motion seen yet
+uint8 CALIBRATION_CONFIRMED = 1  # observed pan speeds agree with the calibration
+uint8 CALIBRATION_NOMINAL = 2    # no calibration file: the camera model's nominal figures (angles may be off)
+uint8 CALIBRATION_MISMATCH = 3   # observed pan speeds disagree with the calibration: measured_pan is wrong
+uint8 calibration_status
+float64 speed_ratio             # median observed / calibrated pan speed over recent steady moves (0 = none yet)

@@ -31,6 +31,7 @@ from segame_common.link_status import (
 from segame_common.pan_schedule import PanSchedule, wrap_angle
 
 from .calibration import Calibration
+from .calibration_check import CalibrationCheck
 from .camera import AuthError, CameraError, ConfigError, PanCamera, RateLimited, SessionLimit
 from .tracking import STOP, PanTracker
 
@@ -92,7 +93,7 @@ class Backoff:
 class PtzDriver:
     def __init__(self, camera_factory: Callable[[], PanCamera], calibration: Calibration, frame: MountFrame,
                  log: Callable[[str, str], None], backoff: Backoff | None = None,
-                 auth_retry: float = 60.0, session_retry: float = 15.0) -> None:
+                 auth_retry: float = 60.0, session_retry: float = 15.0, nominal_calibration: bool = False) -> None:
         self._factory = camera_factory
         self.cal = calibration
         self.frame = frame
@@ -101,6 +102,7 @@ class PtzDriver:
         self.auth_retry = auth_retry  # [s] wait after a rejected password or a lockout
         self.session_retry = session_retry  # [s] least wait after a full session table (-5)
         self.tracker = PanTracker(calibration)
+        self.check = CalibrationCheck(calibration, nominal_calibration)
         self.schedule: PanSchedule | None = None
         self._camera: PanCamera | None = None
         self._retry_at = 0.0
@@ -195,6 +197,9 @@ class PtzDriver:
                 self.connects += 1
                 self.backoff.reset()
                 self._set_link(LINK_UP, "connected; re-phasing onto the schedule" if self.connects > 1 else "connected")
+            motion = self.tracker.motion
+            self.check.observe(now, pan_deg, (motion.direction, motion.level_index),
+                               max(motion.since + self.cal.latency, motion.coast_until) + 0.2)
             measured = self.frame.to_map(pan_deg)
             with self._lock:
                 self._state.measured, self._state.measured_valid = measured, True

@@ -14,7 +14,7 @@ import math
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
-from segame_common.diagnostics import ERROR, OK, DiagnosticsPublisher, diagnostic_status
+from segame_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, diagnostic_status
 from segame_common.link_status import LINK_CONFIG_ERROR, LINK_UP, link_name
 from segame_common.node_main import run_node
 from segame_common.pan_schedule import PanSchedule
@@ -24,12 +24,16 @@ from segame_msgs.msg import PtzState, SensorMountArray
 from std_msgs.msg import Header
 
 from .calibration import load, onvif_default, reolink_default
+from .calibration_check import CONFIRMED, MISMATCH, NOMINAL, UNCHECKED
 from .camera import ConfigError
 from .credentials import CredentialsError, load_credentials
 from .driver import Backoff, MountFrame, PtzDriver
 from .link import check_address
 from .onvif import OnvifClient
 from .reolink import ReolinkClient
+
+CALIBRATION_STATUS = {UNCHECKED: PtzState.CALIBRATION_UNCHECKED, CONFIRMED: PtzState.CALIBRATION_CONFIRMED,
+                      NOMINAL: PtzState.CALIBRATION_NOMINAL, MISMATCH: PtzState.CALIBRATION_MISMATCH}
 
 
 def _float(description: str, lo: float, hi: float) -> ParameterDescriptor:
@@ -108,7 +112,7 @@ class PtzDriverNode(Node):
         self.driver = PtzDriver(factory, cal, frame, self._log,
                                 Backoff(float(p("backoff_base").value), float(p("backoff_max").value)),
                                 auth_retry=float(p("auth_retry").value),
-                                session_retry=float(p("session_retry").value))
+                                session_retry=float(p("session_retry").value), nominal_calibration=not path)
         self._pub_state = self.create_publisher(PtzState, f"/segame/ptz/{self.camera_id}/state", STATE_QOS)
         self._diagnostics = DiagnosticsPublisher(self)
         if str(p("schedule_source").value) == "parameters":
@@ -165,16 +169,24 @@ class PtzDriverNode(Node):
                        camera_id=self.camera_id, plan_id=st.plan_id, commanded_pan=st.commanded,
                        measured_pan=st.measured if st.measured_valid else 0.0, measured_valid=st.measured_valid,
                        tracking_error=st.error if st.measured_valid else 0.0, commanded_rate=st.commanded_rate,
-                       link_status=st.link, link_detail=st.detail)
+                       link_status=st.link, link_detail=st.detail,
+                       calibration_status=CALIBRATION_STATUS[self.driver.check.status],
+                       speed_ratio=0.0 if math.isnan(self.driver.check.speed_ratio) else self.driver.check.speed_ratio)
         self._pub_state.publish(msg)
 
     def _publish_diagnostics(self) -> None:
         st = self.driver.state()
+        check = self.driver.check
         level = OK if st.link == LINK_UP and st.reachable and not self._fatal else ERROR
         message = self._fatal or (st.detail if st.reachable else "schedule outside the camera's pan range")
+        if check.status == MISMATCH:
+            level, message = ERROR, check.message()
+        elif check.status == NOMINAL and level == OK:
+            level, message = WARN, check.message()
         values = {"link": link_name(LINK_CONFIG_ERROR if self._fatal else st.link), "plan_id": st.plan_id,
                   "tracking_error_deg": f"{math.degrees(st.error):.2f}",
-                  "reconnects": max(0, self.driver.connects - 1)}
+                  "reconnects": max(0, self.driver.connects - 1), "calibration": check.status,
+                  "speed_ratio": f"{check.speed_ratio:.3f}"}
         self._diagnostics.publish(diagnostic_status(f"segame/ptz/{self.camera_id}", self.camera_id, level, message,
                                                     values))
 

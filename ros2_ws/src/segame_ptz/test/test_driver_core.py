@@ -155,3 +155,30 @@ def test_a_link_lost_while_panning_sends_stop_first():
         driver.tick(t)
     assert moving_at_loss and axis.halts >= 1 and axis.velocity == 0.0
     assert any("Stop sent" in msg for _, msg in logs)
+
+
+@pytest.mark.parametrize("counts_per_degree,speeds,expected", [
+    (COUNTS_PER_DEG, SPEEDS, "confirmed"),
+    (20.0, SPEEDS, "mismatch"),  # the nominal RLC-823A counts on a 13 counts/deg camera: angles 35% short
+    (COUNTS_PER_DEG, tuple(1.25 * v for v in SPEEDS), "mismatch"),  # a speed table 25% too fast
+])
+def test_calibration_check_tells_a_wrong_picture_within_ten_seconds(counts_per_degree, speeds, expected):
+    cal = Calibration("cam", counts_per_degree, [1, 2, 3, 4, 5], list(speeds), [COAST * v for v in speeds], LATENCY)
+    frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
+    driver = PtzDriver(lambda: SimulatedAxis(start_deg=180.0), cal, frame, lambda level, msg: None)
+    driver.set_schedule(PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(40.0), period=24.0, epoch=0.0))
+    axis = driver._factory()
+    driver._factory = lambda: axis
+    seconds = 10.0 if expected == "mismatch" else 30.0  # a wrong picture shows within 10 s; a right one takes longer
+    for k in range(int(seconds * 20)):
+        axis.advance(k / 20.0)
+        driver.tick(k / 20.0)
+    assert driver.check.status == expected, (driver.check.speed_ratio, driver.check.evidence.ratios)
+    if expected == "confirmed":
+        assert driver.check.speed_ratio == pytest.approx(1.0, abs=0.05)
+
+
+def test_nominal_figures_are_flagged_at_once():
+    driver = PtzDriver(lambda: SimulatedAxis(), calibrated(), MountFrame(0.0), lambda level, msg: None,
+                       nominal_calibration=True)
+    assert driver.check.status == "nominal" and "ptz_calibrate" in driver.check.message()

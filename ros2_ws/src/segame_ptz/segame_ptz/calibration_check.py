@@ -1,0 +1,76 @@
+"""Is the driver's picture of the camera true? The pan speed the camera shows, against its calibration.
+
+The driver converts native position counts to degrees with the calibration's counts per degree and
+predicts motion with its speed per level. If either is wrong (nominal figures on a camera that differs,
+or a camera that has changed), the driver tracks its own wrong picture while its tracking error looks
+small. What it can observe is the speed: over each window of a steady move (one command in force,
+past its latency and any coast), the observed degrees per second divided by the calibrated speed of
+that level should be 1. Counts per degree off by a factor and speeds off by a factor both show in it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .calibration import Calibration
+
+NOMINAL, CONFIRMED, MISMATCH, UNCHECKED = "nominal", "confirmed", "mismatch", "unchecked"
+TOLERANCE = 0.12  # |observed / calibrated - 1| beyond this is a mismatch (the fake's levels differ by 20-60%)
+WINDOW = 1.0  # [s] of steady motion per speed estimate
+EVIDENCE = 3  # windows before a verdict
+
+
+@dataclass
+class SpeedEvidence:
+    ratios: list[float]
+
+    @property
+    def median(self) -> float:
+        values = sorted(self.ratios)
+        return values[len(values) // 2] if values else math.nan
+
+
+class CalibrationCheck:
+    def __init__(self, calibration: Calibration, nominal: bool, keep: int = 15) -> None:
+        self.cal = calibration
+        self.nominal = nominal  # no calibration file: the camera model's nominal figures
+        self.keep = keep
+        self.evidence = SpeedEvidence([])
+        self._window: tuple[float, float, tuple[int, int]] | None = None  # (t0, pan0, command)
+
+    def observe(self, now: float, pan_deg: float, command: tuple[int, int], steady_since: float) -> None:
+        """One position reading [deg] at `now` [s] under `command` (direction, level index), which has
+        moved the axis at its own speed since `steady_since` [s]."""
+        if command[0] == 0 or now < steady_since:
+            self._window = None
+            return
+        if self._window is None or self._window[2] != command or self._window[0] < steady_since:
+            self._window = (now, pan_deg, command)
+            return
+        t0, pan0, _ = self._window
+        if now - t0 >= WINDOW:
+            expected = command[0] * self.cal.speeds[command[1]]
+            self.evidence.ratios = (self.evidence.ratios + [(pan_deg - pan0) / (now - t0) / expected])[-self.keep:]
+            self._window = (now, pan_deg, command)
+
+    @property
+    def speed_ratio(self) -> float:
+        """Median observed / calibrated speed over the recent windows (NaN before any)."""
+        return self.evidence.median
+
+    @property
+    def status(self) -> str:
+        if len(self.evidence.ratios) >= EVIDENCE and abs(self.speed_ratio - 1.0) > TOLERANCE:
+            return MISMATCH
+        if self.nominal:
+            return NOMINAL
+        return CONFIRMED if len(self.evidence.ratios) >= EVIDENCE else UNCHECKED
+
+    def message(self) -> str:
+        if self.status == MISMATCH:
+            return (f"observed pan speed is {self.speed_ratio:.2f} x the calibration's: the angles this driver "
+                    "reports are wrong; run ptz_calibrate")
+        if self.status == NOMINAL:
+            return "running on the camera model's nominal figures (no calibration_file): run ptz_calibrate"
+        return ""
