@@ -280,3 +280,21 @@ def test_uncalibrated_driver_says_so_and_sees_the_camera_differ(processes, ros, 
     last = states[-1]
     assert last.calibration_status == PtzState.CALIBRATION_MISMATCH
     assert last.speed_ratio == pytest.approx(16.0 / 20.0, abs=0.08)
+
+
+def test_one_file_holds_several_cameras_keyed_by_node_name(processes, ros, tmp_path, creds):
+    urls = [start_fake_camera(processes, "fake_reolink", creds) for _ in range(2)]
+    shared = {"credentials_file": str(creds), "schedule_source": "parameters", "schedule.psi0": PSI0,
+              "schedule.half_sweep": HALF, "schedule.period": PERIOD, "home_heading": HOME}
+    doc = {"/**": {"ros__parameters": shared},
+           "camA": {"ros__parameters": {"address": urls[0]}}, "camB": {"ros__parameters": {"address": urls[1]}}}
+    path = tmp_path / "cameras.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    boxes = {}
+    for name in ("camA", "camB"):
+        processes.start("segame_ptz", "ptz_driver", "--ros-args", "-r", f"__node:={name}", params_file=path,
+                        log_name=name)
+        boxes[name] = ros.collect(PtzState, f"/segame/ptz/{name}/state", STATE_QOS)
+    assert ros.spin_until(lambda: all(b and b[-1].link_status == PtzState.LINK_UP for b in boxes.values()), 30)
+    assert [boxes[n][-1].camera_id for n in ("camA", "camB")] == ["camA", "camB"]
+    assert all(httpx.get(f"{u}/__stats").json()["logins"] == 1 for u in urls)  # each driver its own camera

@@ -71,6 +71,7 @@ class DriverState:
     error: float = 0.0  # measured - commanded, wrapped [rad]
     plan_id: str = ""
     reachable: bool = True  # the sweep fits inside the camera's pan range
+    too_fast: bool = False  # the sweep is faster than the camera's fastest calibrated level
 
 
 class Backoff:
@@ -82,9 +83,10 @@ class Backoff:
         self._rng = rng or random.Random()
 
     def next_delay(self, floor: float = 0.0) -> float:
+        """The next wait [s]: doubling from `base`, jittered down by up to 20% so that it never passes `cap`."""
         self.failures += 1
         delay = min(self.cap, self.base * 2 ** (self.failures - 1))
-        return max(floor, delay * (0.8 + 0.4 * self._rng.random()))
+        return max(floor, delay * (0.8 + 0.2 * self._rng.random()))
 
     def reset(self) -> None:
         self.failures = 0
@@ -122,6 +124,12 @@ class PtzDriver:
         if not self._state.reachable:
             self._log("error", f"schedule sweeps camera pan {lo:.1f}..{hi:.1f} deg, outside 0..{self.cal.pan_range}"
                                " deg; rotate the camera's home_heading or the plan's psi0")
+        planned, fastest = math.degrees(schedule.speed), max(self.cal.speeds)
+        with self._lock:
+            self._state.too_fast = planned > fastest
+        if planned > fastest:
+            self._log("warn", f"the plan pans at {planned:.2f} deg/s, faster than the camera's fastest calibrated "
+                              f"level ({fastest:.2f} deg/s): it will fall behind the sweep")
 
     def state(self, now: float | None = None) -> DriverState:
         """Snapshot; with `now`, the commanded angle and rate are the schedule's at that instant (the error
@@ -129,9 +137,12 @@ class PtzDriver:
         with self._lock:
             snap = DriverState(**vars(self._state))
             sched = self.schedule
+            retry_at = self._retry_at
         if now is not None and sched is not None:
             snap.commanded = wrap_angle(float(sched.angle(now)))
             snap.commanded_rate = float(sched.rate(now))
+        if now is not None and snap.link != LINK_UP and retry_at > now:
+            snap.detail = f"{snap.detail}; retrying in {retry_at - now:.1f} s"  # counts down as it is published
         return snap
 
     # ------------------------------------------------------------ control
@@ -169,7 +180,7 @@ class PtzDriver:
         delay = self.backoff.next_delay(floor)
         self._retry_at = now + delay
         link = next((state for kind, state in LINK_OF_ERROR if isinstance(exc, kind)), LINK_DOWN)
-        self._set_link(link, f"{exc}; retrying in {delay:.1f} s")
+        self._set_link(link, f"{exc}; backing off {delay:.1f} s")
 
     def tick(self, now: float) -> None:
         """One control step at wall time `now` [s, UTC]."""

@@ -50,7 +50,7 @@ class PtzDriverNode(Node):
     def __init__(self) -> None:
         super().__init__("ptz_driver")
         d = _text
-        self.declare_parameter("camera_id", "ptzcam01", d("camera id = the plan's sensor_id"))
+        self.declare_parameter("camera_id", "", d("camera id = the plan's sensor_id; \"\" = this node's name"))
         self.declare_parameter("backend", "reolink", d("reolink (HTTP API) | onvif"))
         self.declare_parameter("address", "http://127.0.0.1:80", d("camera base URL, http or https"))
         self.declare_parameter("credentials_file", "", d("YAML {username, password}, chmod 600"))
@@ -78,7 +78,7 @@ class PtzDriverNode(Node):
         self.declare_parameter("schedule.period", 36.0, _float("sweep period [s]", 0.1, 3600.0))
         self.declare_parameter("schedule.epoch", 0.0, _float("UTC time the sweep is phased from [s]", 0.0, 1e10))
         p = self.get_parameter
-        self.camera_id = str(p("camera_id").value)
+        self.camera_id = str(p("camera_id").value) or self.get_name()
         self.frame_id = str(p("frame_id").value)
         self._fatal = ""
         backend = str(p("backend").value)
@@ -183,6 +183,8 @@ class PtzDriverNode(Node):
             level, message = ERROR, check.message()
         elif check.status == NOMINAL and level == OK:
             level, message = WARN, check.message()
+        elif st.too_fast and level == OK:
+            level, message = WARN, "the plan pans faster than the camera's fastest calibrated level"
         values = {"link": link_name(LINK_CONFIG_ERROR if self._fatal else st.link), "plan_id": st.plan_id,
                   "tracking_error_deg": f"{math.degrees(st.error):.2f}",
                   "reconnects": max(0, self.driver.connects - 1), "calibration": check.status,

@@ -94,7 +94,7 @@ def test_backoff_doubles_to_its_cap_and_honours_a_floor():
     b = Backoff(base=0.5, cap=4.0, rng=random.Random(1))
     delays = [b.next_delay() for _ in range(6)]
     nominal = [0.5, 1.0, 2.0, 4.0, 4.0, 4.0]
-    assert all(0.8 * n <= d <= 1.2 * n for d, n in zip(delays, nominal, strict=True))
+    assert all(0.8 * n <= d <= n for d, n in zip(delays, nominal, strict=True))  # jitter never passes the cap
     assert b.next_delay(floor=60.0) == 60.0
     b.reset()
     assert b.next_delay() <= 0.6
@@ -132,9 +132,21 @@ def test_lost_link_is_reported_and_retried_with_backoff():
     axis.fail = True
     schedule = PanSchedule(psi0=math.radians(-180.0), half_sweep=0.3, period=20.0, epoch=0.0)
     driver, _, logs = run_driver(axis, schedule, frame, seconds=3.0)
-    state = driver.state()
-    assert not state.measured_valid and "retrying in" in state.detail
     assert any(level == "warn" and "link down" in msg for level, msg in logs)
+    retry_at = driver._retry_at
+    first, later = driver.state(retry_at - 1.5), driver.state(retry_at - 0.5)
+    assert not first.measured_valid
+    assert "retrying in 1.5 s" in first.detail and "retrying in 0.5 s" in later.detail  # it counts down
+
+
+def test_a_plan_faster_than_the_camera_is_flagged():
+    logs = []
+    driver = PtzDriver(lambda: SimulatedAxis(), calibrated(), MountFrame(0.0), lambda level, msg: logs.append(msg))
+    fastest = math.radians(max(SPEEDS))
+    driver.set_schedule(PanSchedule(psi0=-math.pi, half_sweep=0.5, period=4 * 0.5 / (0.9 * fastest), epoch=0.0))
+    assert not driver.state().too_fast
+    driver.set_schedule(PanSchedule(psi0=-math.pi, half_sweep=0.5, period=4 * 0.5 / (1.1 * fastest), epoch=0.0))
+    assert driver.state().too_fast and any("faster than the camera's fastest" in m for m in logs)
 
 
 def test_a_link_lost_while_panning_sends_stop_first():
