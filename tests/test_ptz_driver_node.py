@@ -298,3 +298,35 @@ def test_one_file_holds_several_cameras_keyed_by_node_name(processes, ros, tmp_p
     assert ros.spin_until(lambda: all(b and b[-1].link_status == PtzState.LINK_UP for b in boxes.values()), 30)
     assert [boxes[n][-1].camera_id for n in ("camA", "camB")] == ["camA", "camB"]
     assert all(httpx.get(f"{u}/__stats").json()["logins"] == 1 for u in urls)  # each driver its own camera
+
+
+def test_commissioned_params_block_is_loaded_as_is(processes, ros, tmp_path, creds):
+    """ptz_calibrate turns two landmark sightings into the camera's params block; a driver started on it
+    reports the fake camera's true pan in the map frame."""
+    import subprocess
+
+    from harness import executable
+
+    true_home = math.radians(205.0)  # this camera's pan 0 looks 205 deg CCW from +x; pans clockwise
+    camera_xy, marks = (10.0, 5.0), [(60.0, 20.0), (-20.0, 40.0)]
+    sightings = []
+    for lx, ly in marks:
+        b = math.atan2(ly - camera_xy[1], lx - camera_xy[0])
+        sightings.append(f"{lx},{ly},{math.degrees(true_home - b) % 360.0:.3f}")
+    params = tmp_path / "camC-params.yaml"
+    run = subprocess.run([str(executable("segame_ptz", "ptz_calibrate")), "--camera-id", "camC", "--position",
+                          f"{camera_xy[0]},{camera_xy[1]}", f"--landmark={sightings[0]}", f"--landmark={sightings[1]}",
+                          "--params-out", str(params)], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0, run.stderr
+    doc = yaml.safe_load(params.read_text())
+    doc["camC"]["ros__parameters"].pop("calibration_file")  # "" here: this fake has the nominal figures
+    params.write_text(yaml.safe_dump(doc))
+    url = start_fake_camera(processes, "fake_reolink", creds)
+    shared = tmp_path / "shared.yaml"
+    shared.write_text(yaml.safe_dump({"/**": {"ros__parameters": {"address": url, "credentials_file": str(creds)}}}))
+    processes.start("segame_ptz", "ptz_driver", "--ros-args", "-r", "__node:=camC", "--params-file", str(shared),
+                    params_file=params, log_name="camC")
+    states = ros.collect(PtzState, "/segame/ptz/camC/state", STATE_QOS)
+    assert ros.spin_until(lambda: bool(states) and states[-1].measured_valid, timeout=30)
+    truth = true_home - math.radians(httpx.get(f"{url}/__stats").json()["pan_deg"])
+    assert abs(wrap_deg(math.degrees(states[-1].measured_pan - truth))) < 0.5
