@@ -8,7 +8,9 @@ and reports why on /diagnostics.
 
 from __future__ import annotations
 
+import os
 import queue
+import sys
 import threading
 import uuid
 from concurrent.futures import Future
@@ -46,6 +48,7 @@ from .records import SOLVER_FAILED, GameSolution
 from .site import SiteError, bundled_site, load_site
 
 MAX_OPTIONS_BYTES = 64 * 1024  # options_yaml of a solve request
+SOLVER_THREAD = "solver"
 
 SOLVER_PARAMETERS = {
     # name: (description, range); defaults are SolverOptions' (occlusion: the site's own setting = false)
@@ -217,7 +220,7 @@ class PlannerNode(Node):
                 inner.set_exception(exc)
 
         inner.add_done_callback(lambda f: None if self._closing.is_set() else self._finish(f, outer))
-        threading.Thread(target=target, name="solver", daemon=True).start()
+        threading.Thread(target=target, name=SOLVER_THREAD, daemon=True).start()
 
     def _finish(self, inner: Future, outer: Future) -> None:
         try:
@@ -344,6 +347,12 @@ class PlannerNode(Node):
 
 def main(args=None) -> None:
     run_node(PlannerNode, threads=4, args=args)
+    if any(t.name == SOLVER_THREAD and t.is_alive() for t in threading.enumerate()):
+        # The node is destroyed and rclpy shut down; IPOPT is still inside a solve on its daemon thread, and
+        # interpreter teardown under a running native solver aborts (SIGABRT). Nothing is left to clean up.
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(0)
 
 
 if __name__ == "__main__":
