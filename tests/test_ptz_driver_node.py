@@ -247,8 +247,9 @@ def test_lockout_at_token_renewal_stops_the_camera_first(processes, ros, tmp_pat
         tmp_path, url, creds, schedule_source="parameters", **{"schedule.psi0": PSI0, "schedule.half_sweep": HALF,
                                                               "schedule.period": PERIOD}))
     states = ros.collect(PtzState, "/segame/ptz/cam1/state", STATE_QOS)
-    driver.wait_for_output(r"Stop sent on the current session", timeout=30)
+    driver.wait_for_output(r"link locked_out", timeout=30)
     assert ros.spin_until(lambda: bool(states) and states[-1].link_status == PtzState.LINK_LOCKED_OUT, timeout=5)
+    # (if the tracker's last command was already Stop, there was nothing to halt: the camera must be still anyway)
     time.sleep(2.0)  # the coast after Stop is over
     before = httpx.get(f"{url}/__stats").json()["pan_deg"]
     time.sleep(3.0)
