@@ -1,0 +1,156 @@
+"""A background model that pans with the camera, and the small moving targets that stand out of it.
+
+Per pixel: the background grey level, its variance, and how many frames it has seen, kept in the
+current frame's coordinates: at every frame the model is warped by the ego-motion homography
+(ego_motion.py), so the panning scene stays registered and only what moves in the world differs.
+Pixels newly in view start fresh and are not judged until they have seen `warmup` frames. The
+threshold per pixel is the larger of a floor and `k` standard deviations of that pixel's own history,
+so a swaying crown or an edge that the warp cannot place to the pixel stops producing targets.
+Foreground pixels update the model slowly, so a target that hovers is not absorbed at once.
+Proposals are the connected foreground blobs between `min_area` and `max_area` pixels that are small
+targets in the frame itself: darker (or brighter) than everything around them by `min_local_contrast`
+(a black-hat / top-hat with a structuring element just larger than the blob). The edge of a swaying
+crown or a wall the warp misplaces differs from the model, but is no small object of its own.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+
+@dataclass(frozen=True)
+class BackgroundConfig:
+    alpha: float = 0.08  # [-] background learning rate per frame
+    alpha_foreground: float = 0.004  # [-] learning rate where the frame is foreground
+    alpha_variance: float = 0.02  # [-] the variance remembers longer than the mean: a whole sway of a crown
+    k_sigma: float = 4.0  # [-] threshold in the pixel's own standard deviations
+    floor: float = 25.0  # [grey levels] smallest difference that counts
+    initial_sigma: float = 6.0  # [grey levels] of a pixel that has just come into view
+    warmup: int = 4  # [frames] a pixel must have seen before it is judged
+    min_area: int = 2  # [px]
+    max_area: int = 100_000  # [px] (the detector lowers it to the target image at its nearest range)
+    min_local_contrast: float = 20.0  # [grey levels] of a blob against its own surroundings in the frame
+    min_fill: float = 0.25  # [-] blob area / box area of a blob above `compact_area`: crescents and slivers
+    compact_area: int = 50  # [px] (an edge that moved) are not small targets
+    max_elongation: float = 3.0  # [-] box sides longer than this many times the other (plus 2 px) are
+    # slivers along an edge whose blur changed (the pan slowing at a reversal), not a small target
+
+
+@dataclass(frozen=True)
+class Proposal:
+    u: float  # contrast-weighted centroid [px]
+    v: float  # [px]
+    x: int  # box left [px]
+    y: int  # box top [px]
+    width: int  # [px]
+    height: int  # [px]
+    area: int  # foreground pixels [px]
+    contrast: float  # peak |frame - background| [grey levels]
+
+
+class PanningBackground:
+    def __init__(self, config: BackgroundConfig = BackgroundConfig()) -> None:
+        self.config = config
+        self._mean: np.ndarray | None = None  # (H, W) float32 [grey levels], in the current frame's pixels
+        self._var: np.ndarray | None = None  # [grey levels^2]
+        self._seen: np.ndarray | None = None  # frames each pixel's model has seen
+
+    def reset(self) -> None:
+        self._mean = self._var = self._seen = None
+
+    def apply(self, gray: np.ndarray, homography: np.ndarray | None) -> list[Proposal]:
+        """Warp the model by `homography` (previous frame -> this one; None: the view jumped, start over),
+        find this frame's proposals and learn from it."""
+        c = self.config
+        frame = gray.astype(np.float32)
+        h, w = frame.shape
+        if self._mean is None or homography is None or self._mean.shape != (h, w):
+            self._mean, self._var = frame, np.full_like(frame, c.initial_sigma ** 2)
+            self._seen = np.ones_like(frame)
+            return []
+        size = (w, h)
+        mean = cv2.warpPerspective(self._mean, homography, size, flags=cv2.INTER_LINEAR,
+                                   borderMode=cv2.BORDER_REPLICATE)
+        var = cv2.warpPerspective(self._var, homography, size, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        seen = cv2.warpPerspective(self._seen, homography, size, flags=cv2.INTER_NEAREST,
+                                   borderMode=cv2.BORDER_CONSTANT, borderValue=-1.0)
+        fresh = seen < 0.0  # revealed by the pan: start from this frame
+        np.copyto(mean, frame, where=fresh)
+        np.copyto(var, np.float32(c.initial_sigma ** 2), where=fresh)
+        np.copyto(seen, np.float32(0.0), where=fresh)
+        judged = seen >= c.warmup
+        gain = _gain(frame, mean, judged)
+        if gain != 1.0:
+            mean *= np.float32(gain)
+        diff = frame - mean
+        d2 = diff * diff
+        thr2 = np.maximum(var * np.float32(c.k_sigma ** 2), np.float32(c.floor ** 2))
+        foreground = (d2 > thr2) & judged
+        proposals = _blobs(foreground, diff, gray, c)
+        rate = np.float32(c.alpha) - np.float32(c.alpha - c.alpha_foreground) * foreground
+        diff *= rate
+        mean += diff
+        np.minimum(d2, 4.0 * thr2, out=d2)
+        d2 -= var
+        d2 *= rate
+        var += np.float32(c.alpha_variance / c.alpha) * d2
+        seen += 1.0
+        np.minimum(seen, 1000.0, out=seen)
+        self._mean, self._var, self._seen = mean, var, seen
+        return proposals
+
+
+def _gain(frame: np.ndarray, mean: np.ndarray, judged: np.ndarray) -> float:
+    """Exposure change between the model and this frame (auto-exposure, a cloud over the sun): the
+    median brightness ratio over a sparse grid of judged pixels."""
+    f, m, j = frame[::8, ::8], mean[::8, ::8], judged[::8, ::8]
+    ok = j & (m > 8.0)
+    if np.count_nonzero(ok) < 50:
+        return 1.0
+    return float(np.clip(np.median(f[ok] / m[ok]), 0.7, 1.4))
+
+
+def _local_contrast(gray: np.ndarray, p: Proposal, window: np.ndarray) -> float:
+    """How much the blob stands out of its surroundings in the frame alone [grey levels]: the median over
+    its pixels of the larger of the black-hat and the top-hat, with a square element a little larger
+    than the blob (a median, because a staircase edge has single pixels that a maximum would pick).
+    Large blobs are judged at a reduced scale, so the element stays small (square: separable, fast)."""
+    scale = max(1, (max(p.width, p.height) + 4) // 12)
+    size = (max(p.width, p.height) + 4) // scale
+    pad = 2 * size * scale  # the element must fit inside whatever large object the blob borders
+    h, w = gray.shape
+    x0, y0, x1, y1 = max(p.x - pad, 0), max(p.y - pad, 0), min(p.x + p.width + pad, w), min(p.y + p.height + pad, h)
+    roi, mask = gray[y0:y1, x0:x1], np.zeros((y1 - y0, x1 - x0), bool)
+    mask[p.y - y0:p.y - y0 + p.height, p.x - x0:p.x - x0 + p.width] = window
+    if scale > 1:
+        roi = cv2.resize(roi, ((x1 - x0) // scale, (y1 - y0) // scale), interpolation=cv2.INTER_AREA)
+        mask = cv2.resize(mask.view(np.uint8), roi.shape[::-1], interpolation=cv2.INTER_NEAREST).view(bool)
+        if not mask.any():
+            return 0.0
+    kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (size | 1, size | 1))
+    dark = cv2.morphologyEx(roi, cv2.MORPH_BLACKHAT, kernel)[mask]
+    bright = cv2.morphologyEx(roi, cv2.MORPH_TOPHAT, kernel)[mask]
+    return float(max(np.median(dark), np.median(bright)))
+
+
+def _blobs(foreground: np.ndarray, contrast: np.ndarray, gray: np.ndarray, c: BackgroundConfig) -> list[Proposal]:
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(foreground.view(np.uint8), connectivity=8)
+    out = []
+    for i in range(1, n):
+        x, y, w, h, area = (int(s) for s in stats[i])
+        if not c.min_area <= area <= c.max_area or (area > c.compact_area and area < c.min_fill * w * h):
+            continue
+        if max(w, h) > c.max_elongation * min(w, h) + 2:
+            continue
+        window = labels[y:y + h, x:x + w] == i
+        weight = np.abs(contrast[y:y + h, x:x + w]) * window
+        total = float(weight.sum())
+        rows, cols = np.mgrid[y:y + h, x:x + w]
+        p = Proposal(float((weight * cols).sum() / total), float((weight * rows).sum() / total), x, y, w, h, area,
+                     float(weight.max()))
+        if _local_contrast(gray, p, window) >= c.min_local_contrast:
+            out.append(p)
+    return out

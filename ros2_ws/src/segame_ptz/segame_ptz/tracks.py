@@ -1,0 +1,204 @@
+"""Multi-frame confirmation of proposals: Kalman tracks in map-frame bearing and elevation.
+
+Tracking in the map frame, not the image, takes the pan out: a drone's bearing changes at its own
+angular rate whatever the camera does. Each track is a constant-velocity Kalman filter on
+(bearing, elevation, their rates) [rad, rad/s] with white-acceleration process noise; proposals are
+assigned greedily by Mahalanobis distance inside a chi-square gate. A track is confirmed once it has
+`confirm_hits` hits in its last `confirm_window` frames and is dropped after `coast` seconds without
+one. Its score weighs how steadily it is seen against what tells clutter from a small drone:
+- angular speed in body lengths per second: a target of span s [m] flying at most v [m/s] crosses at
+  most v / s of its own sizes per second whatever its range; birds (5-15 m/s, ~0.15 m body) cross
+  several times more;
+- steadiness of its image: flapping wings make a bird's blob area swing from frame to frame, a
+  drone's stays put;
+- company: birds fly in flocks, tracks that keep within a few degrees of each other at one angular
+  velocity; the attacker flies alone (a swarm would need this cue off: `flock_radius` 0).
+The blob's span is its size less the rim that the codec and the threshold add (`BLOB_RIM`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .background import Proposal
+
+CHI2_GATE_2DOF = 13.8  # 99.9 % of a true 2-D measurement falls inside
+BLOB_RIM = 1.5  # [px] sqrt(blob area) - target span, measured on rendered H.264 clips at 2-5 px spans
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    accel_sigma: float = 0.3  # [rad/s^2] white-acceleration process noise
+    initial_rate_sigma: float = 0.3  # [rad/s] of a new track's unknown angular rate
+    confirm_hits: int = 24  # M of ...
+    confirm_window: int = 30  # ... N frames (2 s at 15 fps)
+    coast: float = 1.5  # [s] a track lives this long without a hit
+    target_span: float = 0.092  # [m] rotor to rotor (Crazyflie 2.1)
+    target_max_speed: float = 1.0  # [m/s] fastest the target flies (Crazyflie's position controller)
+    flap_limit: float = 0.35  # [-] std of log blob area above which an image is called flapping
+    flock_radius: float = math.radians(4.0)  # [rad] tracks this close ...
+    flock_rate: float = math.radians(1.0)  # [rad/s] ... with angular velocities this close fly together
+    min_score: float = 0.5  # [-] a confirmed track with a lower score is not reported
+
+
+@dataclass(frozen=True)
+class Measurement:
+    bearing: float  # [rad], map frame, CCW
+    elevation: float  # [rad]
+    sigma: float  # [rad] 1-sigma of each
+    focal: float  # [px] of the frame: pixel sizes to angles
+    proposal: Proposal
+
+
+@dataclass
+class Track:
+    track_id: int
+    x: np.ndarray  # bearing, elevation [rad], their rates [rad/s]
+    p: np.ndarray
+    time: float  # [s] of the state
+    last_hit: float  # [s]
+    hits: deque = field(default_factory=lambda: deque(maxlen=64))  # True/False per frame since birth
+    log_sizes: deque = field(default_factory=lambda: deque(maxlen=20))  # ln(angular size [rad]) per hit
+    confirmed: bool = False
+    score: float = 0.0
+
+    def predict(self, t: float, accel_sigma: float) -> None:
+        dt = max(0.0, t - self.time)
+        f = np.eye(4)
+        f[0, 2] = f[1, 3] = dt
+        q1 = accel_sigma ** 2 * np.array([[dt ** 4 / 4, dt ** 3 / 2], [dt ** 3 / 2, dt ** 2]])
+        q = np.zeros((4, 4))
+        q[np.ix_([0, 2], [0, 2])] = q1
+        q[np.ix_([1, 3], [1, 3])] = q1
+        self.x, self.p, self.time = f @ self.x, f @ self.p @ f.T + q, t
+
+    def innovation(self, m: Measurement) -> tuple[np.ndarray, np.ndarray]:
+        r = np.array([_wrap(m.bearing - self.x[0]), m.elevation - self.x[1]])
+        s = self.p[:2, :2] + np.eye(2) * m.sigma ** 2
+        return r, s
+
+    def update(self, m: Measurement) -> None:
+        r, s = self.innovation(m)
+        k = self.p[:, :2] @ np.linalg.inv(s)
+        self.x = self.x + k @ r
+        self.x[0] = _wrap(self.x[0])
+        self.p = (np.eye(4) - k @ np.eye(2, 4)) @ self.p
+        self.last_hit = self.time
+        self.log_sizes.append(_log_span(m))
+
+    @property
+    def bearing_sigma(self) -> float:
+        return math.sqrt(max(self.p[0, 0], 0.0))
+
+    @property
+    def elevation_sigma(self) -> float:
+        return math.sqrt(max(self.p[1, 1], 0.0))
+
+
+def _log_span(m: Measurement) -> float:
+    """ln of the target's angular span [rad] from its blob."""
+    return math.log(max(math.sqrt(m.proposal.area) - BLOB_RIM, 1.0) / m.focal)
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+class Tracker:
+    def __init__(self, config: TrackerConfig = TrackerConfig()) -> None:
+        self.config = config
+        self.tracks: list[Track] = []
+        self._next_id = 1
+        self.confirmed_ever = 0
+
+    def reset(self) -> None:
+        self.tracks.clear()
+
+    def step(self, t: float, measurements: list[Measurement]) -> list[tuple[Track, Measurement]]:
+        """Advance every track to frame time t [s] and assign this frame's measurements; returns the
+        reported tracks (confirmed, scored at least min_score) that were seen in this frame."""
+        c = self.config
+        for track in self.tracks:
+            track.predict(t, c.accel_sigma)
+        pairs = self._assign(measurements)
+        seen = {id(track) for track, _ in pairs}
+        for track, m in pairs:
+            track.update(m)
+        for track in self.tracks:
+            track.hits.append(id(track) in seen)
+        used = {id(m) for _, m in pairs}
+        for m in measurements:
+            if id(m) not in used:
+                self.tracks.append(self._birth(t, m))
+        self.tracks = [tr for tr in self.tracks if self._alive(tr, t)]
+        reported = []
+        for track, m in pairs:
+            self._score(track, self._in_flock(track))
+            if track.confirmed and track.score >= c.min_score:
+                reported.append((track, m))
+        return reported
+
+    def _assign(self, measurements: list[Measurement]) -> list[tuple[Track, Measurement]]:
+        candidates = []
+        for ti, track in enumerate(self.tracks):
+            for mi, m in enumerate(measurements):
+                r, s = track.innovation(m)
+                d2 = float(r @ np.linalg.solve(s, r))
+                if d2 < CHI2_GATE_2DOF:
+                    candidates.append((d2, ti, mi))
+        pairs, used_t, used_m = [], set(), set()
+        for _, ti, mi in sorted(candidates):
+            if ti not in used_t and mi not in used_m:
+                used_t.add(ti)
+                used_m.add(mi)
+                pairs.append((self.tracks[ti], measurements[mi]))
+        return pairs
+
+    def _birth(self, t: float, m: Measurement) -> Track:
+        p = np.diag([m.sigma ** 2, m.sigma ** 2, self.config.initial_rate_sigma ** 2,
+                     self.config.initial_rate_sigma ** 2])
+        track = Track(self._next_id, np.array([m.bearing, m.elevation, 0.0, 0.0]), p, t, t)
+        track.hits.append(True)
+        track.log_sizes.append(_log_span(m))
+        self._next_id += 1
+        return track
+
+    def _alive(self, track: Track, t: float) -> bool:
+        c = self.config
+        if not track.confirmed:
+            recent = list(track.hits)[-c.confirm_window:]
+            if len(recent) - sum(recent) > c.confirm_window - c.confirm_hits:
+                return False  # a tentative track that can no longer be confirmed
+        return t - track.last_hit <= (c.coast if track.confirmed else c.coast / 3.0)
+
+    def _in_flock(self, track: Track) -> bool:
+        c = self.config
+        if c.flock_radius <= 0.0:
+            return False
+        for other in self.tracks:
+            if other is track or sum(other.hits) < c.confirm_hits // 2:
+                continue
+            apart = math.hypot(_wrap(other.x[0] - track.x[0]) * math.cos(track.x[1]), other.x[1] - track.x[1])
+            if apart < c.flock_radius and math.hypot(*(other.x[2:] - track.x[2:])) < c.flock_rate:
+                return True
+        return False
+
+    def _score(self, track: Track, in_flock: bool) -> None:
+        c = self.config
+        recent = list(track.hits)[-c.confirm_window:]
+        if not track.confirmed and sum(recent) >= c.confirm_hits:
+            track.confirmed = True
+            self.confirmed_ever += 1
+        steadiness = sum(recent) / c.confirm_window
+        rate = math.hypot(track.x[2] * math.cos(track.x[1]), track.x[3])  # [rad/s] on the sky
+        size = math.exp(float(np.median(track.log_sizes)))  # [rad] angular span of the target
+        crossing = rate / max(size, 1e-6)  # [spans per second]
+        limit = c.target_max_speed / c.target_span
+        speed_term = 1.0 if crossing <= limit else math.exp(-(crossing - limit) / (0.5 * limit))
+        flap = float(np.std(track.log_sizes)) * 2.0 if len(track.log_sizes) >= 5 else 0.0  # of ln(area)
+        flap_term = 1.0 if flap <= c.flap_limit else math.exp(-(flap - c.flap_limit) / 0.15)
+        track.score = steadiness * speed_term * flap_term * (0.2 if in_flock else 1.0)
