@@ -28,7 +28,7 @@ class DetectorConfig:
     background: BackgroundConfig = field(default_factory=BackgroundConfig)
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
     refine: RefineConfig = field(default_factory=RefineConfig)
-    use_registration: bool = True  # refine the reported pan increment on textured images
+    use_registration: bool = False  # refine the pan increment by registration (ego_motion.py: off, see there)
     max_gap: float = 0.5  # [s] a longer gap between frames restarts the background
     min_range: float = 1.5  # [m] nearest the target is looked for: blobs larger than its image there are not it
 

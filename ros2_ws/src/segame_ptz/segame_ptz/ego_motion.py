@@ -8,6 +8,11 @@ is refined by trying increments around the reported one on a quarter-resolution 
 the pixels with texture (edges of buildings, trees, horizon), and keeping the best (a parabola through
 the three lowest costs). Where too little of the image has texture (open sky), the reported increment
 stands: registration on featureless sky is what goes wrong by pixels.
+
+Measured on rendered clips whose pan is exact (tests' PASS scene, 640x360, H.264): the refined
+increment is off by 0.18 deg RMS (0.40 max), about a pixel, so the detector leaves it off by default
+(DetectorConfig.use_registration) and trusts PtzState's increments; it is there for a camera whose pan
+readback is coarse.
 """
 
 from __future__ import annotations
@@ -22,7 +27,8 @@ from .intrinsics import CameraGeometry
 
 REFINE_SCALE = 4  # registration runs at 1/4 resolution
 MIN_TEXTURE_FRACTION = 0.01  # [-] of the small image's pixels with a usable gradient
-TEXTURE_GRADIENT = 12.0  # [grey levels per small px] what counts as texture
+TEXTURE_GRADIENT = 12.0  # [grey levels per small px] what counts as texture (and the top 10 % of gradients)
+MARGIN = 3  # [small px] left out at the image border
 
 
 @dataclass(frozen=True)
@@ -57,21 +63,23 @@ class YawRefiner:
         previous, self._previous = self._previous, grad
         if previous is None:
             return yaw_cur, False
-        mask = grad > TEXTURE_GRADIENT
+        mask = grad > max(TEXTURE_GRADIENT, float(np.percentile(grad, 90)))
+        m = MARGIN
+        mask[:m], mask[-m:], mask[:, :m], mask[:, -m:] = False, False, False, False  # Sobel's border and the pan's
         if np.count_nonzero(mask) < MIN_TEXTURE_FRACTION * mask.size:
             return yaw_cur, False
         c = self.config
         offsets = np.linspace(-c.search, c.search, c.steps)
-        costs = np.empty(len(offsets))
         size = (self._small.width, self._small.height)
-        for i, d in enumerate(offsets):
-            h = self._small.homography(yaw_prev, yaw_cur + d)
-            warped = cv2.warpPerspective(previous, h, size, flags=cv2.INTER_LINEAR, borderValue=np.nan)
-            diff = np.abs(warped - grad)[mask]
-            diff = diff[np.isfinite(diff)]
-            costs[i] = np.mean(diff) if diff.size > 0.5 * np.count_nonzero(mask) else np.inf
+        warped = [cv2.warpPerspective(previous, self._small.homography(yaw_prev, yaw_cur + d), size,
+                                      flags=cv2.INTER_LINEAR, borderValue=np.nan) for d in offsets]
+        for w in warped:
+            mask &= np.isfinite(w)  # one set of pixels for every candidate, or the border decides
+        if np.count_nonzero(mask) < MIN_TEXTURE_FRACTION * mask.size:
+            return yaw_cur, False
+        costs = np.array([float(np.mean(np.abs(w[mask] - grad[mask]))) for w in warped])
         k = int(np.argmin(costs))
-        if not np.isfinite(costs[k]) or k in (0, len(offsets) - 1):
+        if k in (0, len(offsets) - 1):
             return yaw_cur, False  # the minimum is at the window's edge: no trustworthy answer
         a, b, cc = costs[k - 1], costs[k], costs[k + 1]
         denom = a - 2 * b + cc

@@ -1,0 +1,106 @@
+"""The detector's core on rendered clips with known truth (segame_sim's renderer, through H.264 and back).
+
+The renderer's camera model (segame_sim.camera_model) and the detector's (segame_ptz.intrinsics) are
+written apart; these tests hold the one to the other and the pipeline to the renderer's truth.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from segame_ptz.detector import Detector, DetectorConfig
+from segame_ptz.intrinsics import CameraGeometry
+from segame_sim.camera_model import PinholeCamera
+from segame_sim.clips import ClipSpec, PassSpec, render_clip
+from segame_sim.scene import Prism
+
+def shed(x: float, y: float) -> Prism:
+    """A 2 m x 2 m x 5 m kiosk: from far away, a small dark target that does not move in the world."""
+    return Prism(np.array([[x, y], [x + 2.0, y], [x + 2.0, y + 2.0], [x, y + 2.0]]), 5.0)
+
+
+BUILDINGS = [Prism(np.array([[40.0, 20.0], [52.0, 20.0], [52.0, 30.0], [40.0, 30.0]]), 12.0),
+             Prism(np.array([[58.0, 14.0], [66.0, 16.0], [64.0, 24.0]]), 8.0),
+             shed(20.0, -45.0), shed(45.0, -60.0), shed(70.0, -50.0), shed(5.0, -25.0)]
+AREA = (0.0, 100.0, 0.0, 100.0)
+
+
+def geometry(spec: ClipSpec) -> CameraGeometry:
+    return CameraGeometry(spec.width, spec.height, 0.5 * spec.width / math.tan(0.5 * spec.hfov),
+                          0.5 * (spec.width - 1), 0.5 * (spec.height - 1), spec.tilt)
+
+
+@pytest.mark.parametrize("yaw,tilt", [(0.3, 0.0), (2.5, 0.12), (-1.9, -0.08)])
+def test_detector_rays_agree_with_the_renderers_projection(yaw, tilt):
+    cam = PinholeCamera(1280, 720, math.radians(70.0), (3.0, -2.0, 4.0), yaw, tilt)
+    geo = CameraGeometry(1280, 720, cam.focal, *cam.centre, tilt)
+    rng = np.random.default_rng(5)
+    directions = yaw + rng.uniform(-0.5, 0.5, 40)
+    points = np.column_stack([3.0 + 30 * np.cos(directions), -2.0 + 30 * np.sin(directions),
+                              4.0 + rng.uniform(-6, 6, 40)])
+    uv, depth = cam.project(points)
+    bearing, elevation = geo.bearing_elevation(uv, yaw)
+    d = points - np.array(cam.position)
+    assert np.all(depth > 0)
+    np.testing.assert_allclose(bearing, np.arctan2(d[:, 1], d[:, 0]), atol=1e-9)
+    np.testing.assert_allclose(elevation, np.arctan2(d[:, 2], np.hypot(d[:, 0], d[:, 1])), atol=1e-9)
+
+
+def test_homography_moves_pixels_as_the_renderer_does():
+    cam = PinholeCamera(640, 360, math.radians(87.0), (0.0, 0.0, 4.0), 1.0, 0.1)
+    geo = CameraGeometry(640, 360, cam.focal, *cam.centre, 0.1)
+    far = np.array([[1000 * math.cos(1.0 + a), 1000 * math.sin(1.0 + a), 4.0 + 50 * b]
+                    for a, b in ((-0.3, 0.1), (0.0, 0.0), (0.25, -0.05), (0.6, 0.2))])
+    before, _ = cam.project(far)
+    after, _ = cam.with_pose(1.0 + math.radians(3.0)).project(far)
+    h = geo.homography(1.0, 1.0 + math.radians(3.0))
+    mapped = np.column_stack([before, np.ones(len(before))]) @ h.T
+    np.testing.assert_allclose(mapped[:, :2] / mapped[:, 2:], after, atol=0.05)  # points at 1 km: parallax < 0.05 px
+
+
+def score_clip(spec: ClipSpec, config: DetectorConfig = DetectorConfig()) -> dict:
+    detector = Detector(geometry(spec), config)
+    eligible = hits = 0
+    errors, tracks, true_tracks = [], set(), set()
+    for f in render_clip(spec, BUILDINGS, AREA):
+        result = detector.process(f.image, f.time, f.yaw)
+        hit = False
+        for s in result.sightings:
+            tracks.add(s.track_id)
+            t = f.truth
+            if t is not None and t.status == "in_view" and math.hypot(s.u - t.u, s.v - t.v) <= max(3.0, t.size):
+                hit = True
+                true_tracks.add(s.track_id)
+                d = f.drone - np.asarray(spec.mount)
+                errors.append((s.bearing - math.atan2(d[1], d[0]) + math.pi) % (2 * math.pi) - math.pi)
+        if f.truth is not None and f.truth.status == "in_view" and f.truth.size >= 4.0 and f.time > 3.0:
+            eligible += 1
+            hits += hit
+    return {"recall": hits / max(eligible, 1), "eligible": eligible, "errors": np.degrees(errors),
+            "false_tracks": len(tracks - true_tracks)}
+
+
+PASS = ClipSpec(duration=14.0, mount=(46.0, 19.5, 4.0), psi0=math.radians(-90.0), half_sweep=math.radians(30.0),
+                pan_rate=math.radians(6.0), seed=4,
+                drone=PassSpec(bearing=math.radians(-80.0), range=6.0, altitude=3.0, speed=0.7, t_mid=7.0))
+
+
+def test_a_drone_pass_is_tracked_from_a_panning_camera():
+    result = score_clip(PASS)
+    assert result["eligible"] > 60, "the clip does not show the drone at >= 4 px long enough"
+    assert result["recall"] >= 0.8, result
+    assert np.sqrt(np.mean(result["errors"] ** 2)) < 0.3, result
+    assert result["false_tracks"] == 0, result
+
+
+def test_the_same_scene_without_a_drone_reports_nothing():
+    result = score_clip(ClipSpec(**{**PASS.__dict__, "drone": None}))
+    assert result["false_tracks"] == 0, result
+
+
+def test_a_pan_it_cannot_place_in_time_reports_nothing():
+    detector = Detector(geometry(PASS))
+    reported = 0
+    for f in render_clip(PASS, BUILDINGS, AREA):
+        reported += len(detector.process(f.image, f.time, None if f.index % 3 == 0 else f.yaw).sightings)
+    assert reported == 0
