@@ -8,11 +8,12 @@ import math
 
 import numpy as np
 import pytest
-from segame_ptz.detector import Detector, DetectorConfig
+from segame_ptz.detector import Detector
 from segame_ptz.intrinsics import CameraGeometry
 from segame_sim.camera_model import PinholeCamera
 from segame_sim.clips import ClipSpec, PassSpec, render_clip
 from segame_sim.scene import Prism
+
 
 def shed(x: float, y: float) -> Prism:
     """A 2 m x 2 m x 5 m kiosk: from far away, a small dark target that does not move in the world."""
@@ -58,8 +59,8 @@ def test_homography_moves_pixels_as_the_renderer_does():
     np.testing.assert_allclose(mapped[:, :2] / mapped[:, 2:], after, atol=0.05)  # points at 1 km: parallax < 0.05 px
 
 
-def score_clip(spec: ClipSpec, config: DetectorConfig = DetectorConfig()) -> dict:
-    detector = Detector(geometry(spec), config)
+def score_clip(spec: ClipSpec) -> dict:
+    detector = Detector(geometry(spec))
     eligible = hits = 0
     errors, tracks, true_tracks = [], set(), set()
     for f in render_clip(spec, BUILDINGS, AREA):

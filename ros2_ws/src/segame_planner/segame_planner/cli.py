@@ -159,6 +159,12 @@ def build_parser() -> argparse.ArgumentParser:
         add_montecarlo_parser(sub)
     except ImportError:
         pass
+    try:  # the detector's offline run lives with the detector (segame_ptz), which this CLI does not need
+        from segame_ptz.detect_cli import add_detect_parser
+
+        add_detect_parser(sub)
+    except ImportError:
+        pass
     return parser
 
 
@@ -170,13 +176,22 @@ def main(argv: list[str] | None = None) -> int:
     except SiteError as exc:
         print(f"segame: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except ValueError as exc:
+        if args.command != "detect":
+            return _internal_error(exc)
+        print(f"segame: error: {exc}", file=sys.stderr)  # a recording, pan log or intrinsics file the detector refuses
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("segame: interrupted", file=sys.stderr)
         return 130
     except Exception as exc:  # noqa: BLE001 - one line, not a traceback, whatever went wrong
-        print(f"segame: internal error: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}",
-              file=sys.stderr)
-        return EXIT_SOLVER_FAILED
+        return _internal_error(exc)
+
+
+def _internal_error(exc: Exception) -> int:
+    print(f"segame: internal error: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}",
+          file=sys.stderr)
+    return EXIT_SOLVER_FAILED
 
 
 if __name__ == "__main__":

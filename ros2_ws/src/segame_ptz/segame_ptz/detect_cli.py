@@ -1,0 +1,130 @@
+"""`segame detect`: the detector's pipeline on a recording and its pan log, for re-scoring a field day.
+
+    segame detect VIDEO --pan-log PAN.csv --intrinsics FILE --out sightings.csv
+                  [--annotated out.mp4] [--video-start S] [--fps F]
+
+Frame k of VIDEO is taken at time video_start + (its presentation time, or k / fps when the
+container has none) on the pan log's clock. The pan log (CSV, header row) has columns `time_s`
+[s] and `pan_rad` [rad, map frame, CCW from +x]: PtzState.measured_pan against header.stamp, as a
+bag of the driver's state gives it. The sightings CSV (columns in SIGHTING_COLUMNS) and both file
+formats are documented in docs/detector.md. Errors are one line naming the file and field.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+from pathlib import Path
+
+import cv2
+
+from .detector import Detector
+from .intrinsics import CameraGeometry, load_intrinsics
+from .pan_history import PanHistory
+from .video_source import quiet_opencv
+
+SIGHTING_COLUMNS = ("time_s", "frame", "track_id", "bearing_rad", "elevation_rad", "bearing_sigma_rad",
+                    "elevation_sigma_rad", "u_px", "v_px", "box_x", "box_y", "box_w", "box_h", "score")
+MAX_PAN_ROWS = 10_000_000
+
+
+class DetectInputError(ValueError):
+    pass
+
+
+def read_pan_log(path: str) -> PanHistory:
+    history = PanHistory(max_gap=0.5, max_lead=0.15, keep=math.inf)
+    try:
+        with open(path, newline="") as f:
+            reader = csv.DictReader(f)
+            if not reader.fieldnames or not {"time_s", "pan_rad"} <= set(reader.fieldnames):
+                raise DetectInputError(f"{path}: header must name time_s and pan_rad, got {reader.fieldnames}")
+            for i, row in enumerate(reader, start=2):
+                if i > MAX_PAN_ROWS:
+                    raise DetectInputError(f"{path}: more than {MAX_PAN_ROWS} rows")
+                try:
+                    history.add(float(row["time_s"]), float(row["pan_rad"]))
+                except (TypeError, ValueError):
+                    raise DetectInputError(f"{path}:{i}: time_s and pan_rad must be numbers") from None
+    except OSError as exc:
+        raise DetectInputError(f"{path}: {exc.strerror}") from None
+    if history.newest is None:
+        raise DetectInputError(f"{path}: no readings")
+    return history
+
+
+def annotate(image, sightings) -> None:
+    for s in sightings:
+        x, y, w, h = s.box
+        cv2.rectangle(image, (x - 3, y - 3), (x + w + 2, y + h + 2), (0, 0, 255), 1)
+        cv2.putText(image, f"{s.track_id} {s.score:.2f}", (x, max(y - 6, 8)), cv2.FONT_HERSHEY_SIMPLEX, 0.4,
+                    (0, 0, 255), 1, cv2.LINE_AA)
+
+
+def run(args: argparse.Namespace) -> int:
+    quiet_opencv()
+    history = read_pan_log(args.pan_log)
+    spec = load_intrinsics(args.intrinsics)
+    if not Path(args.video).is_file():
+        raise DetectInputError(f"{args.video}: no such file")
+    cap = cv2.VideoCapture(args.video, cv2.CAP_FFMPEG)
+    if not cap.isOpened():
+        raise DetectInputError(f"{args.video}: not a video OpenCV's FFmpeg can read")
+    detector = Detector(CameraGeometry.from_file(spec, args.zoom))
+    fps = args.fps or cap.get(cv2.CAP_PROP_FPS) or 15.0
+    writer, frames, placed, count = None, 0, 0, 0
+    with open(args.out, "w", newline="") as out:
+        table = csv.writer(out)
+        table.writerow(SIGHTING_COLUMNS)
+        while True:
+            ok, image = cap.read()
+            if not ok:
+                break
+            pts = cap.get(cv2.CAP_PROP_POS_MSEC)
+            t = args.video_start + (pts / 1000.0 if pts > 0 or frames == 0 else frames / fps)
+            yaw = history.at(t)
+            result = detector.process(image, t, yaw)
+            placed += yaw is not None
+            for s in result.sightings:
+                table.writerow([f"{t:.6f}", frames, s.track_id, f"{s.bearing:.7f}", f"{s.elevation:.7f}",
+                                f"{s.bearing_sigma:.7f}", f"{s.elevation_sigma:.7f}", f"{s.u:.2f}", f"{s.v:.2f}",
+                                *s.box, f"{s.score:.3f}"])
+            count += len(result.sightings)
+            if args.annotated:
+                if writer is None:
+                    writer = cv2.VideoWriter(args.annotated, cv2.VideoWriter_fourcc(*"mp4v"), fps,
+                                             (image.shape[1], image.shape[0]))
+                annotate(image, result.sightings)
+                writer.write(image)
+            frames += 1
+    cap.release()
+    if writer is not None:
+        writer.release()
+    print(f"{frames} frames, {placed} placed in the pan log, {count} sightings -> {args.out}")
+    return 0
+
+
+def add_detect_parser(sub) -> None:
+    d = sub.add_parser("detect", help="run the drone detector on a recording and its pan log")
+    d.add_argument("video", help="recording (anything OpenCV's FFmpeg reads)")
+    d.add_argument("--pan-log", required=True, help="CSV with columns time_s [s], pan_rad [rad, map frame]")
+    d.add_argument("--intrinsics", required=True, help="intrinsics YAML (docs/detector.md)")
+    d.add_argument("--zoom", type=int, default=0, help="zoom level of the recording (index into hfov_by_zoom)")
+    d.add_argument("--out", required=True, help="sightings CSV to write")
+    d.add_argument("--annotated", help="write the video with the sightings drawn (MPEG-4)")
+    d.add_argument("--video-start", type=float, default=0.0, help="time of the first frame on the pan log's clock [s]")
+    d.add_argument("--fps", type=float, default=0.0, help="frame rate when the container's is missing or wrong")
+    d.set_defaults(func=run)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="segame detect")
+    add_detect_parser(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(["detect", *(sys.argv[1:] if argv is None else argv)])
+    try:
+        return run(args)
+    except ValueError as exc:
+        print(f"segame detect: error: {exc}", file=sys.stderr)
+        return 2

@@ -1,0 +1,252 @@
+"""`detector` node: one per camera, turns the camera's video into drone sightings on /segame/sightings.
+
+Video comes from the camera's stream URL (OpenCV's FFmpeg, video_source.py) or a sensor_msgs/Image
+topic; the pan at each frame's capture time from the camera's PtzState (pan_history.py); the mount
+from the plan (or parameters); the optics from an intrinsics file. Frames are judged on a worker
+thread (detector.py), never on the executor. A frame whose pan cannot be placed in time (no fresh
+PtzState, a link that is not up) is skipped and counted; nothing is published from it.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+from urllib.parse import quote
+
+import numpy as np
+from geometry_msgs.msg import Point
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.node import Node
+from segame_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, diagnostic_status
+from segame_common.node_main import run_node
+from segame_common.qos import EVENT_QOS, PLAN_QOS, STATE_QOS
+from segame_common.time_conversions import seconds_from_time, time_from_seconds
+from segame_msgs.msg import PtzState, SensorMountArray, Sighting, SightingArray
+from sensor_msgs.msg import Image
+from std_msgs.msg import Header
+
+from .credentials import load_credentials
+from .detector import Detector, DetectorConfig, DroneSighting
+from .intrinsics import CameraGeometry, load_intrinsics
+from .pan_history import PanHistory
+from .tracks import TrackerConfig
+from .video_source import Frame, VideoSource, redacted
+
+IMAGE_ENCODINGS = {"bgr8": 3, "rgb8": 3, "mono8": 1}
+
+
+def _float(description: str, lo: float, hi: float) -> ParameterDescriptor:
+    return ParameterDescriptor(description=description, read_only=True,
+                               floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi)])
+
+
+def _text(description: str) -> ParameterDescriptor:
+    return ParameterDescriptor(description=description, read_only=True)
+
+
+class DetectorNode(Node):
+    def __init__(self) -> None:
+        super().__init__("detector")
+        self._declare()
+        p = lambda name: self.get_parameter(name).value  # noqa: E731
+        self.camera_id = p("camera_id") or self.get_name()
+        self.frame_id = p("frame_id")
+        spec = load_intrinsics(p("intrinsics_file"))
+        tracker = TrackerConfig(target_span=p("target_span"), target_max_speed=p("target_max_speed"),
+                                min_score=p("min_score"))
+        self.detector = Detector(CameraGeometry.from_file(spec, p("zoom_level")), DetectorConfig(tracker=tracker))
+        self.history = PanHistory(max_gap=p("max_state_gap"), max_lead=p("max_state_lead"))
+        self.latency, self.pan_sigma = p("frame_latency"), p("pan_sigma")
+        self.mount: tuple[Point, str] | None = None
+        if p("mount_source") == "parameters":
+            self.mount = (Point(x=p("mount.x"), y=p("mount.y"), z=p("mount.z")), "")
+        elif p("mount_source") != "plan":
+            raise ValueError(f"mount_source: {p('mount_source')!r} is not plan | parameters")
+        self._lock = threading.Lock()
+        self.stats = {"frames": 0, "judged": 0, "no_pan": 0, "sightings": 0, "latency_sum": 0.0, "latency_max": 0.0,
+                      "window_frames": 0}
+        self._pub = self.create_publisher(SightingArray, "/segame/sightings", EVENT_QOS)
+        state_topic = p("state_topic") or f"/segame/ptz/{self.camera_id}/state"
+        self.create_subscription(PtzState, state_topic, self._on_state, STATE_QOS)
+        self.create_subscription(SensorMountArray, "/segame/plan/mounts", self._on_mounts, PLAN_QOS)
+        self._diagnostics = DiagnosticsPublisher(self)
+        self._frames = _Slot()
+        self.source: VideoSource | None = None
+        if p("image_topic"):
+            self.create_subscription(Image, p("image_topic"), self._on_image, 2)
+            self._input = f"topic {p('image_topic')}"
+        else:
+            url = self._video_url(p("video_url"), p("credentials_file"))
+            self.source = VideoSource(url, self._now, log=lambda s: self.get_logger().info(s))
+            self._input = redacted(url)
+        self._stop = threading.Event()
+        self._worker = threading.Thread(target=self._work, name="detector", daemon=True)
+        self._worker.start()
+        if self.source is not None:
+            self.source.start()
+        self.create_timer(1.0, self._publish_diagnostics)
+        self.get_logger().info(f"detector {self.camera_id}: video from {self._input}, PtzState from {state_topic}")
+
+    def _declare(self) -> None:
+        d, f = _text, _float
+        self.declare_parameter("camera_id", "", d("the plan's sensor_id of this camera; '' = this node's name"))
+        self.declare_parameter("video_url", "", d("stream URL; {user} and {password} are filled from "
+                                                  "credentials_file (Reolink: rtsp://{user}:{password}@HOST:554/"
+                                                  "h264Preview_01_main)"))
+        self.declare_parameter("credentials_file", "", d("YAML {username, password}, chmod 600; '' = none"))
+        self.declare_parameter("image_topic", "", d("read sensor_msgs/Image here instead of video_url"))
+        self.declare_parameter("intrinsics_file", "", d("intrinsics YAML (docs/detector.md)"))
+        self.declare_parameter("zoom_level", 0, ParameterDescriptor(
+            description="zoom level (index into hfov_by_zoom)", read_only=True,
+            integer_range=[IntegerRange(from_value=0, to_value=63, step=1)]))
+        self.declare_parameter("state_topic", "", d("PtzState topic; '' = /segame/ptz/<camera_id>/state"))
+        self.declare_parameter("frame_latency", 0.1, f("capture to decode delay of the stream [s]", 0.0, 5.0))
+        self.declare_parameter("max_state_gap", 0.3, f("longest PtzState gap a frame is placed in [s]", 0.02, 5.0))
+        self.declare_parameter("max_state_lead", 0.15, f("furthest past the newest PtzState a frame is placed [s]",
+                                                         0.0, 2.0))
+        self.declare_parameter("pan_sigma", math.radians(1.0), f("1-sigma of the reported pan [rad]", 0.0, 0.5))
+        self.declare_parameter("mount_source", "plan", d("plan (/segame/plan/mounts) | parameters"))
+        self.declare_parameter("mount.x", 0.0, f("camera position [m], map frame", -1e6, 1e6))
+        self.declare_parameter("mount.y", 0.0, f("camera position [m], map frame", -1e6, 1e6))
+        self.declare_parameter("mount.z", 0.0, f("camera height [m]", -1e3, 1e4))
+        self.declare_parameter("frame_id", "map", d("frame of the bearings (REP 105)"))
+        self.declare_parameter("target_span", 0.092, f("target rotor-to-rotor span [m]", 0.01, 10.0))
+        self.declare_parameter("target_max_speed", 1.0, f("fastest the target flies [m/s]", 0.1, 100.0))
+        self.declare_parameter("min_score", 0.5, f("least track score reported [-]", 0.0, 1.0))
+
+    def _video_url(self, template: str, credentials_file: str) -> str:
+        if not template:
+            raise ValueError("video_url: empty (or set image_topic)")
+        if "{user}" in template or "{password}" in template:
+            if not credentials_file:
+                raise ValueError("credentials_file: video_url asks for {user}/{password} and no file is given")
+            user, password = load_credentials(credentials_file)
+            return template.replace("{user}", quote(user, safe="")).replace("{password}", quote(password, safe=""))
+        return template
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_state(self, msg: PtzState) -> None:
+        if msg.link_status == PtzState.LINK_UP and msg.measured_valid:
+            self.history.add(seconds_from_time(msg.header.stamp), msg.measured_pan)
+
+    def _on_mounts(self, msg: SensorMountArray) -> None:
+        if self.get_parameter("mount_source").value != "plan":
+            return
+        for mount in msg.mounts:
+            if mount.sensor_id == self.camera_id:
+                self.mount = (mount.position, msg.plan_id)
+                return
+        self.get_logger().warning(f"plan {msg.plan_id}: no mount named {self.camera_id!r}; keeping the last one")
+
+    def _on_image(self, msg: Image) -> None:
+        channels = IMAGE_ENCODINGS.get(msg.encoding)
+        if channels is None or msg.height * msg.width * channels != len(msg.data) or msg.step != msg.width * channels:
+            self.get_logger().warning(f"image: encoding {msg.encoding!r} {msg.width}x{msg.height} refused "
+                                      "(bgr8, rgb8 or mono8, unpadded)", throttle_duration_sec=10.0)
+            return
+        image = np.frombuffer(msg.data, np.uint8).reshape(msg.height, msg.width, channels)
+        image = image[..., ::-1] if msg.encoding == "rgb8" else (image[..., 0] if channels == 1 else image)
+        # the stamp is the capture time already: `received` is set so that received - frame_latency is it
+        self._frames.put(Frame(np.ascontiguousarray(image), seconds_from_time(msg.header.stamp) + self.latency, 0))
+
+    def _work(self) -> None:
+        while not self._stop.is_set():
+            frame = self.source.take() if self.source is not None else self._frames.take()
+            if frame is None:
+                time.sleep(0.005)
+                continue
+            try:
+                self._judge(frame)
+            except Exception as exc:  # noqa: BLE001 - one bad frame must not end the detector
+                self.get_logger().error(f"frame {frame.index}: {type(exc).__name__}: {exc}",
+                                        throttle_duration_sec=5.0)
+
+    def _judge(self, frame: Frame) -> None:
+        t = frame.received - self.latency
+        yaw = self.history.at(t)
+        result = self.detector.process(frame.image, t, yaw, self.pan_sigma)
+        with self._lock:
+            self.stats["frames"] += 1
+            self.stats["window_frames"] += 1
+            self.stats["no_pan" if yaw is None else "judged"] += 1
+        if result.sightings and self.mount is not None:
+            self._publish(t, yaw, result.sightings)
+        latency = self._now() - frame.received
+        with self._lock:
+            self.stats["latency_sum"] += latency
+            self.stats["latency_max"] = max(self.stats["latency_max"], latency)
+
+    def _publish(self, t: float, yaw: float, sightings: list[DroneSighting]) -> None:
+        origin, plan_id = self.mount
+        header = Header(stamp=time_from_seconds(t), frame_id=self.frame_id)
+        out = [Sighting(header=header, camera_id=self.camera_id, plan_id=plan_id, pan_at_capture=float(yaw),
+                        box_x=int(s.box[0]), box_y=int(s.box[1]), box_width=int(s.box[2]), box_height=int(s.box[3]),
+                        u=float(s.u), v=float(s.v), score=float(s.score), ray_origin=origin,
+                        bearing=float(s.bearing), bearing_stddev=float(s.bearing_sigma), elevation=float(s.elevation),
+                        elevation_stddev=float(s.elevation_sigma), track_id=int(s.track_id)) for s in sightings]
+        self._pub.publish(SightingArray(header=header, sightings=out))
+        with self._lock:
+            self.stats["sightings"] += len(out)
+
+    def _publish_diagnostics(self) -> None:
+        with self._lock:
+            s = dict(self.stats)
+            n = max(s["window_frames"], 1)
+            self.stats.update(window_frames=0, latency_sum=0.0, latency_max=0.0)
+        state = self.source.state if self.source is not None else "topic"
+        level, message = OK, f"{state}, {s['window_frames']} frames/s"
+        if state in ("connecting", "reconnecting"):
+            level, message = ERROR, f"video {state}: {self.source.detail}"
+        elif s["window_frames"] == 0:
+            level, message = WARN, "no frames in the last second"
+        elif self.history.newest is None or self._now() - self.history.newest > 1.0:
+            level, message = WARN, "no PtzState with a measured pan: frames are not judged"
+        elif self.mount is None:
+            level, message = WARN, f"waiting for a plan mount named {self.camera_id!r}: sightings held back"
+        values = {"fps": s["window_frames"], "latency_mean_s": f"{s['latency_sum'] / n:.4f}",
+                  "latency_max_s": f"{s['latency_max']:.4f}", "frames": s["frames"], "skipped_no_pan": s["no_pan"],
+                  "sightings": s["sightings"], "stream_state": state}
+        if self.source is not None:
+            values.update(dropped=self.source.dropped, reconnects=self.source.reconnects)
+        self._diagnostics.publish(diagnostic_status(f"segame detector {self.camera_id}", self.camera_id, level,
+                                                    message, values))
+
+    def destroy_node(self) -> None:
+        self._stop.set()
+        if self.source is not None:
+            self.source.stop()
+        self._worker.join(3.0)
+        super().destroy_node()
+
+
+class _Slot:
+    """The newest frame from a topic callback, taken once by the worker."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._frame: Frame | None = None
+
+    def put(self, frame: Frame) -> None:
+        with self._lock:
+            self._frame = frame
+
+    def take(self) -> Frame | None:
+        with self._lock:
+            frame, self._frame = self._frame, None
+        return frame
+
+
+def main(args: list[str] | None = None) -> None:
+    try:
+        run_node(DetectorNode, args=args)
+    except ValueError as exc:  # LoadError, SchemaError, CredentialsError and bad parameters: one line, no traceback
+        print(f"detector: {exc}", file=sys.stderr)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()
