@@ -17,6 +17,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/PtzState.msg"
   "msg/Sighting.msg"
   "msg/SightingArray.msg"
+  "msg/CameraTruth.msg"
   "srv/SolveSite.srv"
   "srv/EvaluatePlacement.srv"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs

@@ -3,13 +3,18 @@
 <package format="3">
   <name>segame_sim</name>
   <version>0.1.0</version>
-  <description>Hardware stand-ins for tests and the demo: fake Reolink and ONVIF cameras on 127.0.0.1 over a kinematic pan model (the Reolink one optionally serving H.264 video rendered at its own pan), the renderer of the simulated facility, and an interface echo node.</description>
+  <description>The sim node (the test facility: world, drone, cameras with video, ground truth) and hardware stand-ins for tests and the demo: fake Reolink and ONVIF cameras on 127.0.0.1 over a kinematic pan model (the Reolink one optionally serving H.264 video rendered at its own pan), the renderer of the simulated facility, and an interface echo node.</description>
   <maintainer email="segame@example.com">segame developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>segame_msgs</exec_depend>
   <exec_depend>segame_common</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>

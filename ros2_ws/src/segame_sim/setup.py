@@ -18,13 +18,14 @@ setup(
     zip_safe=True,
     maintainer="segame developers",
     maintainer_email="segame@example.com",
-    description="Fake Reolink and ONVIF cameras, interface echo node.",
+    description="The sim node (world, drone, cameras with video, ground truth), fake Reolink and ONVIF cameras.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
             "interface_echo = segame_sim.interface_echo_node:main",
             "fake_reolink = segame_sim.fake_reolink:main",
             "fake_onvif = segame_sim.fake_onvif:main",
+            "sim = segame_sim.sim_node:main",
         ],
     },
 )

@@ -22,7 +22,7 @@ import numpy as np
 
 from .camera_model import PinholeCamera
 from .pan_model import PanModel
-from .renderer import Exposure, render_frame
+from .renderer import Exposure, FrameTruth, render_frame
 from .scene import Drone
 from .world import World
 
@@ -46,11 +46,14 @@ class VideoConfig:
 
 class CameraVideo:
     def __init__(self, config: VideoConfig, world: World, model: PanModel,
-                 drone_at: Callable[[float], Drone | None] = lambda t: None, truth_log: Path | None = None) -> None:
+                 drone_at: Callable[[float], Drone | None] = lambda t: None, truth_log: Path | None = None,
+                 on_truth: Callable[[int, int, float, float, FrameTruth | None], None] | None = None) -> None:
         self.config, self.world, self.model, self.drone_at = config, world, model, drone_at
+        self.on_truth = on_truth  # (stream, frame, time [s], map yaw [rad], truth) of every frame drawn
         self._clutter = world.clutter(config.seed)
         self._lock = threading.Lock()
         self._streams = 0
+        self.active_streams = 0  # clients being served now
         self._log = None
         if truth_log is not None:
             self._log_file = open(truth_log, "w", newline="")  # noqa: SIM115 - kept open for the process's life
@@ -72,6 +75,8 @@ class CameraVideo:
         rate = (-1.0 if c.clockwise else 1.0) * math.radians(velocity)
         img, truth = render_frame(cam, t, list(self.world.buildings), self.drone_at(t), self._clutter,
                                   Exposure(c.exposure, rate), frame_seed=stream * 1_000_000 + index)
+        if self.on_truth is not None:
+            self.on_truth(stream, index, t, cam.yaw, truth)
         if self._log is not None:
             row = [stream, index, f"{t:.6f}", f"{pan:.6f}", f"{cam.yaw:.9f}"]
             row += (["none", "", "", "", ""] if truth is None else
@@ -91,9 +96,11 @@ class CameraVideo:
 
         with self._lock:
             self._streams += 1
+            self.active_streams += 1
             stream_id = self._streams
         sink = _Sink(wfile)
-        container = av.open(sink, mode="w", format="flv")
+        # flush_packets: every packet leaves at once (AVIO would hold 32 KiB, seconds of a small stream)
+        container = av.open(sink, mode="w", format="flv", options={"flush_packets": "1"})
         video = container.add_stream("libx264", rate=round(self.config.fps),
                                      options={"preset": "ultrafast", "tune": "zerolatency", "g": "30"})
         video.width, video.height, video.pix_fmt = self.config.width, self.config.height, "yuv420p"
@@ -113,6 +120,8 @@ class CameraVideo:
                 container.close()
             except (OSError, av.error.FFmpegError):
                 pass
+            with self._lock:
+                self.active_streams -= 1
         return sent
 
 

@@ -27,6 +27,10 @@ class World:
     area: tuple[float, float, float, float]  # x_min, x_max, y_min, y_max [m]
     mount_heights: dict[str, float]  # sensor id -> [m] above ground
     site_hash: str  # sha256 of the site file, as the plan carries it
+    start: tuple[float, float] = (0.0, 0.0)  # attacker start [m]
+    goal: tuple[float, float] = (0.0, 0.0)  # attacker goal [m]
+    horizon: float = 1.0  # T_f [s]
+    sensor_kinds: dict[str, str] | None = None  # sensor id -> directional | omni
 
     def clutter(self, seed: int) -> Clutter:
         return Clutter(seed=seed, area=self.area)
@@ -38,5 +42,8 @@ def load_world(path: str | Path) -> World:
     spec: SiteFile = validate(SiteFile, load_yaml(raw, "site", MAX_SITE_BYTES))
     buildings = tuple(Prism(np.asarray(b.vertices, dtype=float), b.height) for b in spec.buildings)
     box = spec.map
+    a = spec.attacker
     return World(buildings, (box.x_min, box.x_max, box.y_min, box.y_max),
-                 {s.id: s.mount_height for s in spec.sensors}, hashlib.sha256(raw).hexdigest())
+                 {s.id: s.mount_height for s in spec.sensors}, hashlib.sha256(raw).hexdigest(),
+                 tuple(map(float, a.start)), tuple(map(float, a.goal)), float(a.horizon),
+                 {s.id: s.kind for s in spec.sensors})

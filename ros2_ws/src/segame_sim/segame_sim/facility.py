@@ -1,0 +1,84 @@
+"""The simulated facility's cameras, without ROS: each camera of a plan as a fake RLC-823A on 127.0.0.1
+(the HTTP API that ptz_driver drives, and the video rendered at that camera's own pan, fake_reolink.py),
+all rendering one world and one drone.
+
+Each camera's pan axis runs on the wall clock (time.time, the clock ROS stamps with on this machine),
+so the frame times, the truth and the drivers' PtzState stamps are on one clock.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from http.server import ThreadingHTTPServer
+from pathlib import Path
+
+from .camera_video import CameraVideo, VideoConfig
+from .fake_reolink import CameraState, make_handler
+from .pan_model import PanModel, PanModelConfig
+from .renderer import FrameTruth
+from .scene import Drone
+from .world import World
+
+HOME_MARGIN = math.radians(10.0)  # [rad] between a sweep's end and the camera's pan end stop
+
+
+@dataclass(frozen=True)
+class CameraSetup:
+    camera_id: str
+    mount: tuple[float, float, float]  # [m], map frame
+    psi0: float  # sweep centre [rad], map frame
+    half_sweep: float  # [rad]
+    width: int = 640  # [px]
+    height: int = 360
+    fps: float = 15.0
+    hfov: float = math.radians(87.0)  # [rad]
+    counts_per_degree: float = 20.0
+    seed: int = 0
+
+    @property
+    def home_heading(self) -> float:
+        """Map heading of camera pan 0 [rad]: the camera is mounted so that its clockwise pan range starts
+        HOME_MARGIN counter-clockwise of the sweep, and the whole sweep lies inside its end stops."""
+        return self.psi0 + abs(self.half_sweep) + HOME_MARGIN
+
+    @property
+    def start_pan_deg(self) -> float:
+        """Camera pan [deg, clockwise from home] that looks at the sweep centre."""
+        return math.degrees(self.home_heading - self.psi0)
+
+
+class SimCamera:
+    def __init__(self, setup: CameraSetup, world: World, credentials: tuple[str, str],
+                 drone_at: Callable[[float], Drone | None], truth_log: Path | None = None,
+                 on_truth: Callable[[int, int, float, float, FrameTruth | None], None] | None = None,
+                 port: int = 0) -> None:
+        self.setup = setup
+        model = PanModel(PanModelConfig(counts_per_degree=setup.counts_per_degree, start_pan=setup.start_pan_deg),
+                         clock=time.time)
+        self.state = CameraState(credentials[0], credentials[1], model, lease=3600.0, max_sessions=5, login_burst=5,
+                                 login_window=60.0, login_cooldown=30.0)
+        video = VideoConfig(mount=setup.mount, home_heading=setup.home_heading, width=setup.width, height=setup.height,
+                            fps=setup.fps, hfov=setup.hfov, seed=setup.seed)
+        self.state.video = CameraVideo(video, world, model, drone_at, truth_log, on_truth)
+        self.server = ThreadingHTTPServer(("127.0.0.1", port), make_handler(self.state))
+        self.server.daemon_threads = True
+        self._thread = threading.Thread(target=self.server.serve_forever, kwargs={"poll_interval": 0.1},
+                                        name=f"camera_{setup.camera_id}", daemon=True)
+        self._thread.start()
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.server.server_address[1]}"
+
+    @property
+    def active_streams(self) -> int:
+        return self.state.video.active_streams
+
+    def stop(self) -> None:
+        self.state.stopping.set()
+        self.server.shutdown()
+        self.server.server_close()

@@ -1,0 +1,158 @@
+"""The attacker's flight: a point-mass multirotor following a timed reference path, without ROS.
+
+The reference is a list of timed waypoints (the plan's predicted path on its launch time, the straight
+path a0, a CSV file) or a live setpoint (a vehicle's pose topic). The vehicle tracks it with a
+velocity command (feed-forward of the reference velocity plus a position gain), limited in speed and
+acceleration (Crazyflie 2.1: its position controller caps speed at 1 m/s), and the wind pushes it
+through linear drag: a mean wind plus seeded gusts (a sum of sines). Integration is in fixed steps of
+DT from the first time asked for, so the trajectory is the same whichever instants are sampled and
+however loaded the machine is; `state(t)` advances lazily and interpolates in the last STEPS_KEPT.
+Units: m, s, map frame (x east, y north, z up).
+"""
+
+from __future__ import annotations
+
+import bisect
+import csv
+import math
+import threading
+from collections import deque
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+DT = 0.01  # [s] integration step
+STEPS_KEPT = 2000  # 20 s of past states for late questions (video frames rendered a little behind)
+MAX_PATH_ROWS = 100_000
+
+
+@dataclass(frozen=True)
+class FlightLimits:
+    max_speed: float = 1.0  # [m/s]
+    max_accel: float = 2.0  # [m/s^2]
+    position_gain: float = 1.5  # [1/s]
+    drag: float = 0.6  # [1/s] linear drag coefficient: wind of w m/s pushes with drag * w m/s^2
+    wind: tuple[float, float] = (0.0, 0.0)  # [m/s] mean wind (x, y)
+    gust: float = 0.0  # [m/s] gust amplitude
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class TimedPath:
+    times: np.ndarray  # (n,) [s], absolute, increasing
+    points: np.ndarray  # (n, 3) [m]
+
+    def __post_init__(self) -> None:
+        if len(self.times) < 1 or len(self.times) != len(self.points) or np.any(np.diff(self.times) <= 0):
+            raise ValueError("path: needs >= 1 waypoint with strictly increasing times")
+
+    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Reference position [m] and velocity [m/s] at t: hold the first point before the path, the last after."""
+        ts, ps = self.times, self.points
+        if t <= ts[0] or len(ts) == 1:
+            return ps[0].copy(), np.zeros(3)
+        if t >= ts[-1]:
+            return ps[-1].copy(), np.zeros(3)
+        i = int(np.searchsorted(ts, t, side="right"))
+        s = (t - ts[i - 1]) / (ts[i] - ts[i - 1])
+        v = (ps[i] - ps[i - 1]) / (ts[i] - ts[i - 1])
+        return ps[i - 1] + s * (ps[i] - ps[i - 1]), v
+
+
+def straight_path(start: tuple[float, float], goal: tuple[float, float], horizon: float, launch: float,
+                  altitude: float) -> TimedPath:
+    """The straight-line path a0 from start to goal over the horizon."""
+    return TimedPath(np.array([launch, launch + horizon]),
+                     np.array([[*start, altitude], [*goal, altitude]], dtype=float))
+
+
+def read_path_csv(path: str | Path, launch: float, altitude: float) -> TimedPath:
+    """CSV with a header naming t_s, x_m, y_m and optionally z_m (default: `altitude`); t after `launch`."""
+    try:
+        with open(path, newline="") as f:
+            reader = csv.DictReader(f)
+            cols = set(reader.fieldnames or ())
+            if not {"t_s", "x_m", "y_m"} <= cols:
+                raise ValueError(f"{path}: header must name t_s, x_m, y_m (and optionally z_m), got "
+                                 f"{reader.fieldnames}")
+            rows = []
+            for i, row in enumerate(reader, start=2):
+                if i > MAX_PATH_ROWS:
+                    raise ValueError(f"{path}: more than {MAX_PATH_ROWS} rows")
+                try:
+                    rows.append([float(row["t_s"]), float(row["x_m"]), float(row["y_m"]),
+                                 float(row["z_m"]) if row.get("z_m") not in (None, "") else altitude])
+                except ValueError:
+                    raise ValueError(f"{path}:{i}: t_s, x_m, y_m, z_m must be numbers") from None
+    except OSError as exc:
+        raise ValueError(f"{path}: {exc.strerror}") from None
+    data = np.array(rows, dtype=float).reshape(-1, 4)
+    if not np.all(np.isfinite(data)):
+        raise ValueError(f"{path}: values must be finite")
+    return TimedPath(launch + data[:, 0], data[:, 1:])
+
+
+class Flight:
+    """The vehicle's state on a fixed-step clock; thread-safe (video threads and the truth timer ask)."""
+
+    def __init__(self, path: TimedPath, limits: FlightLimits = FlightLimits()) -> None:
+        self.limits = limits
+        self._path = path
+        self._lock = threading.Lock()
+        rng = np.random.default_rng([limits.seed, 4242])
+        self._gust = (rng.uniform(0.05, 0.5, (3, 2)), rng.uniform(0, 2 * math.pi, (3, 2)))
+        self._t: float | None = None
+        self._p = self._v = None
+        self._times: deque[float] = deque(maxlen=STEPS_KEPT)
+        self._states: deque[np.ndarray] = deque(maxlen=STEPS_KEPT)
+
+    def set_path(self, path: TimedPath) -> None:
+        """A new reference (a new plan, a new setpoint); the vehicle flies on from where it is."""
+        with self._lock:
+            self._path = path
+
+    def wind(self, t: float) -> np.ndarray:
+        freq, phase = self._gust
+        gust = self.limits.gust * np.sum(np.sin(2 * math.pi * freq * t + phase), axis=0) / 3.0
+        return np.array([self.limits.wind[0] + gust[0], self.limits.wind[1] + gust[1], 0.0])
+
+    def state(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Position [m] and velocity [m/s] at t [s]."""
+        with self._lock:
+            if self._t is None:
+                p0, _ = self._path.reference(t)
+                self._t, self._p, self._v = t, p0, np.zeros(3)
+                self._remember()
+            while self._t + DT <= t:
+                self._step()
+            if t >= self._times[0]:
+                i = bisect.bisect_right(self._times, t) - 1
+                a = self._states[i]
+                if i + 1 < len(self._states):
+                    s = (t - self._times[i]) / DT
+                    a = a + s * (self._states[i + 1] - a)
+                return a[:3].copy(), a[3:].copy()
+            return self._states[0][:3].copy(), self._states[0][3:].copy()
+
+    def _remember(self) -> None:
+        self._times.append(self._t)
+        self._states.append(np.concatenate([self._p, self._v]))
+
+    def _step(self) -> None:
+        lim = self.limits
+        ref, ref_v = self._path.reference(self._t)
+        command = ref_v + lim.position_gain * (ref - self._p)
+        speed = float(np.linalg.norm(command))
+        if speed > lim.max_speed:
+            command *= lim.max_speed / speed
+        accel = (command - self._v) / 0.25  # the velocity loop's time constant [s]
+        a = float(np.linalg.norm(accel))
+        if a > lim.max_accel:
+            accel *= lim.max_accel / a
+        accel += lim.drag * self.wind(self._t)  # the wind's push, which only the position loop corrects
+        self._v = self._v + DT * accel
+        self._p = self._p + DT * self._v
+        self._p[2] = max(self._p[2], 0.0)
+        self._t += DT
+        self._remember()

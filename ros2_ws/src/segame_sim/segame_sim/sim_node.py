@@ -1,0 +1,254 @@
+"""`sim` node: the test facility in one process. The world of the site file, the drone flying a path,
+and each directional camera of the plan as a fake RLC-823A (HTTP API + video at its own pan,
+facility.py) that ptz_driver and the detector use as they would a real camera.
+
+Publishes the drone's truth (nav_msgs/Odometry, /segame/sim/truth, `truth_rate` >= 50 Hz) and every
+rendered frame's truth (segame_msgs/CameraTruth, /segame/sim/<camera>/truth), also written to one CSV
+per camera in `truth_log_dir` (columns: camera_video.TRUTH_COLUMNS, docs/sim.md). The cameras start
+when the first plan for this site arrives: a plan whose site_hash is not this site's is refused, with
+a log line and an ERROR on /diagnostics, and the cameras already serving go on. Clock: the wall clock
+(docs/sim.md says why).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.node import Node
+from segame_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, diagnostic_status
+from segame_common.node_main import run_node
+from segame_common.qos import PLAN_QOS, STATE_QOS
+from segame_common.time_conversions import seconds_from_time, time_from_seconds
+from segame_msgs.msg import AttackerPath, CameraTruth, SensorMountArray, SensorSpec
+from std_msgs.msg import Header
+
+from .facility import CameraSetup, SimCamera
+from .fake_common import load_credentials
+from .flight import Flight, FlightLimits, TimedPath, read_path_csv, straight_path
+from .renderer import FrameTruth
+from .scene import Drone
+from .world import load_world
+
+STATUS = {"in_view": CameraTruth.STATUS_IN_VIEW, "occluded": CameraTruth.STATUS_OCCLUDED,
+          "out_of_frame": CameraTruth.STATUS_OUT_OF_FRAME}
+PATH_SOURCES = ("plan", "straight", "csv", "pose", "none")
+
+
+def _float(description: str, lo: float, hi: float) -> ParameterDescriptor:
+    return ParameterDescriptor(description=description, read_only=True,
+                               floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi)])
+
+
+def _int(description: str, lo: int, hi: int) -> ParameterDescriptor:
+    return ParameterDescriptor(description=description, read_only=True,
+                               integer_range=[IntegerRange(from_value=lo, to_value=hi, step=1)])
+
+
+class SimNode(Node):
+    def __init__(self) -> None:
+        super().__init__("sim")
+        self._declare()
+        p = lambda name: self.get_parameter(name).value  # noqa: E731
+        self.world = load_world(p("site_file"))
+        self.credentials = load_credentials(p("credentials_file"))
+        if p("path_source") not in PATH_SOURCES:
+            raise ValueError(f"path_source: {p('path_source')!r} is not one of {', '.join(PATH_SOURCES)}")
+        self.frame_id, self.altitude = p("frame_id"), p("altitude")
+        self.truth_dir = Path(p("truth_log_dir")) if p("truth_log_dir") else None
+        self.cameras: dict[str, SimCamera] = {}
+        self.problems: list[str] = []
+        self.plan_id = ""
+        limits = FlightLimits(max_speed=p("max_speed"), max_accel=p("max_accel"), wind=(p("wind_x"), p("wind_y")),
+                              gust=p("gust"), seed=p("seed"))
+        self.flight: Flight | None = None
+        start = self._now()
+        path = self._initial_path(p("path_source"), start)
+        if path is not None:
+            self.flight = Flight(path, limits)
+        self._limits = limits
+        self._truth_pub = self.create_publisher(Odometry, "/segame/sim/truth", STATE_QOS)
+        self._camera_pubs: dict[str, object] = {}
+        self.create_subscription(SensorMountArray, "/segame/plan/mounts", self._on_mounts, PLAN_QOS)
+        if p("path_source") == "plan":
+            self.create_subscription(AttackerPath, "/segame/plan/attacker_path", self._on_path, PLAN_QOS)
+        if p("path_source") == "pose":
+            self.create_subscription(PoseStamped, p("pose_topic"), self._on_pose, STATE_QOS)
+        self._diagnostics = DiagnosticsPublisher(self)
+        self.create_timer(1.0 / p("truth_rate"), self._publish_truth)
+        self.create_timer(1.0, self._publish_diagnostics)
+        self.get_logger().info(f"sim: site {self.world.site_hash[:12]}, drone path from {p('path_source')}; "
+                               "waiting for a plan")
+
+    def _declare(self) -> None:
+        text = lambda s: ParameterDescriptor(description=s, read_only=True)  # noqa: E731
+        self.declare_parameter("site_file", "", text("site YAML (the planner's)"))
+        self.declare_parameter("credentials_file", "", text("YAML {username, password} of every fake camera"))
+        self.declare_parameter("cameras", [""], text("sensor ids to simulate; [''] = every directional mount"))
+        self.declare_parameter("base_port", 0, _int("first camera's port (then +1 each); 0 = any free", 0, 65000))
+        self.declare_parameter("video_width", 640, _int("[px]", 64, 3840))
+        self.declare_parameter("video_height", 360, _int("[px]", 36, 2160))
+        self.declare_parameter("video_fps", 15.0, _float("[1/s]", 1.0, 60.0))
+        self.declare_parameter("video_hfov", math.radians(87.0), _float("horizontal field of view [rad]", 0.05, 3.0))
+        self.declare_parameter("counts_per_degree", 20.0, _float("fake cameras: pan counts per degree", 1.0, 1e3))
+        self.declare_parameter("seed", 0, _int("clutter, noise and gust seed", 0, 2**31 - 1))
+        self.declare_parameter("path_source", "plan", text("plan | straight | csv | pose | none"))
+        self.declare_parameter("path_csv", "", text("CSV t_s, x_m, y_m[, z_m] (t after launch)"))
+        self.declare_parameter("pose_topic", "/segame/redteam/pose", text("geometry_msgs/PoseStamped setpoint"))
+        self.declare_parameter("launch_delay", 5.0, _float("straight/csv: launch after start [s]", 0.0, 3600.0))
+        self.declare_parameter("altitude", 3.0, _float("flight altitude where the path has none [m]", 0.1, 500.0))
+        self.declare_parameter("max_speed", 1.0, _float("[m/s] (Crazyflie 2.1: 1)", 0.05, 50.0))
+        self.declare_parameter("max_accel", 2.0, _float("[m/s^2]", 0.05, 50.0))
+        self.declare_parameter("wind_x", 0.0, _float("mean wind east [m/s]", -30.0, 30.0))
+        self.declare_parameter("wind_y", 0.0, _float("mean wind north [m/s]", -30.0, 30.0))
+        self.declare_parameter("gust", 0.0, _float("gust amplitude [m/s]", 0.0, 30.0))
+        self.declare_parameter("truth_rate", 50.0, _float("Odometry rate [Hz]", 50.0, 1000.0))
+        self.declare_parameter("truth_log_dir", "", text("one truth CSV per camera here; '' = none"))
+        self.declare_parameter("frame_id", "map", text("world frame (REP 105)"))
+        self.declare_parameter("child_frame_id", "drone", text("the drone's body frame"))
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _initial_path(self, source: str, start: float) -> TimedPath | None:
+        w, launch = self.world, start + self.get_parameter("launch_delay").value
+        if source == "straight":
+            return straight_path(w.start, w.goal, w.horizon, launch, self.altitude)
+        if source == "csv":
+            try:
+                return read_path_csv(self.get_parameter("path_csv").value, launch, self.altitude)
+            except ValueError as exc:
+                self._problem(f"path_csv: {exc}; the drone stays on the ground")
+        return None
+
+    def _problem(self, text: str) -> None:
+        self.get_logger().error(text)
+        self.problems = [*self.problems[-4:], text]
+
+    def _drone_at(self, t: float) -> Drone | None:
+        if self.flight is None:
+            return None
+        p, v = self.flight.state(t)
+        yaw = math.atan2(v[1], v[0]) if np.hypot(v[0], v[1]) > 0.05 else 0.0
+        return Drone(p, yaw)
+
+    def _on_path(self, msg: AttackerPath) -> None:
+        if msg.site_hash != self.world.site_hash:
+            self._problem(f"attacker_path of plan {msg.plan_id}: site_hash {msg.site_hash[:12]} is not this "
+                          f"site's {self.world.site_hash[:12]}; ignored")
+            return
+        launch = seconds_from_time(msg.launch_time)
+        pts = np.array([[q.x, q.y, q.z if q.z > 0 else self.altitude] for q in msg.waypoints], dtype=float)
+        try:
+            path = TimedPath(launch + np.asarray(msg.times, dtype=float), pts)
+        except ValueError as exc:
+            self._problem(f"attacker_path of plan {msg.plan_id}: {exc}; ignored")
+            return
+        if self.flight is None:
+            self.flight = Flight(path, self._limits)
+        else:
+            self.flight.set_path(path)
+        self.get_logger().info(f"drone: flying plan {msg.plan_id}'s path, launch at {launch:.3f}")
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        q = msg.pose.position
+        if not all(math.isfinite(x) for x in (q.x, q.y, q.z)):
+            self._problem("pose: non-finite position; ignored")
+            return
+        path = TimedPath(np.array([self._now()]), np.array([[q.x, q.y, q.z]]))
+        if self.flight is None:
+            self.flight = Flight(path, self._limits)
+        else:
+            self.flight.set_path(path)
+
+    def _on_mounts(self, msg: SensorMountArray) -> None:
+        if msg.site_hash != self.world.site_hash:
+            self._problem(f"plan {msg.plan_id}: site_hash {msg.site_hash[:12]} is not this site's "
+                          f"{self.world.site_hash[:12]}; cameras unchanged")
+            return
+        wanted = [c for c in self.get_parameter("cameras").value if c]
+        mounts = {m.sensor_id: m for m in msg.mounts if m.spec.kind == SensorSpec.KIND_DIRECTIONAL}
+        for name in wanted:
+            if name not in mounts:
+                self._problem(f"cameras: {name!r} is not a directional mount of plan {msg.plan_id}")
+        self.plan_id = msg.plan_id
+        for sid, mount in mounts.items():
+            if (wanted and sid not in wanted) or sid in self.cameras:
+                continue
+            self._start_camera(sid, mount)
+
+    def _start_camera(self, sid: str, mount) -> None:
+        p = lambda name: self.get_parameter(name).value  # noqa: E731
+        height = self.world.mount_heights.get(sid, 4.0)
+        setup = CameraSetup(sid, (mount.position.x, mount.position.y, height), mount.schedule.psi0,
+                            mount.schedule.half_sweep, p("video_width"), p("video_height"), p("video_fps"),
+                            p("video_hfov"), p("counts_per_degree"), p("seed") + len(self.cameras))
+        port = p("base_port") + len(self.cameras) if p("base_port") else 0
+        log = self.truth_dir / f"{sid}.csv" if self.truth_dir is not None else None
+        if log is not None:
+            log.parent.mkdir(parents=True, exist_ok=True)
+        pub = self.create_publisher(CameraTruth, f"/segame/sim/{sid}/truth", STATE_QOS)
+        try:
+            camera = SimCamera(setup, self.world, self.credentials, self._drone_at, log,
+                               lambda *a, s=sid, q=pub: self._camera_truth(s, q, *a), port)
+        except OSError as exc:
+            self._problem(f"camera {sid}: cannot serve on port {port}: {exc.strerror}")
+            return
+        self.cameras[sid] = camera
+        self.get_logger().info(f"camera {sid} on {camera.url} home_heading={setup.home_heading:.9f} "
+                               f"mount={setup.mount[0]:.3f},{setup.mount[1]:.3f},{setup.mount[2]:.3f}")
+
+    def _camera_truth(self, sid: str, pub, stream: int, frame: int, t: float, yaw: float,
+                      truth: FrameTruth | None) -> None:
+        msg = CameraTruth(header=Header(stamp=time_from_seconds(t), frame_id=self.frame_id), camera_id=sid,
+                          stream=stream, frame=frame, pan=float(yaw))
+        if truth is None:
+            msg.status, msg.u, msg.v = CameraTruth.STATUS_NO_DRONE, math.nan, math.nan
+        else:
+            msg.status, msg.u, msg.v = STATUS[truth.status], truth.u, truth.v
+            msg.size, msg.range = truth.size, truth.range
+        pub.publish(msg)
+
+    def _publish_truth(self) -> None:
+        if self.flight is None:
+            return
+        t = self._now()
+        p, v = self.flight.state(t)
+        msg = Odometry(header=Header(stamp=time_from_seconds(t), frame_id=self.frame_id),
+                       child_frame_id=self.get_parameter("child_frame_id").value)
+        msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = (float(x) for x in p)
+        msg.pose.pose.orientation.w = 1.0
+        msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.linear.z = (float(x) for x in v)
+        self._truth_pub.publish(msg)
+
+    def _publish_diagnostics(self) -> None:
+        level = ERROR if self.problems else (OK if self.cameras else WARN)
+        message = self.problems[-1] if self.problems else (
+            f"{len(self.cameras)} cameras serving" if self.cameras else "waiting for a plan for this site")
+        values = {"plan_id": self.plan_id, "site_hash": self.world.site_hash, "drone": self.flight is not None}
+        for sid, cam in self.cameras.items():
+            values[f"{sid}.url"] = cam.url
+            values[f"{sid}.streams"] = cam.active_streams
+        self._diagnostics.publish(diagnostic_status("segame sim", "sim", level, message, values))
+
+    def destroy_node(self) -> None:
+        for camera in self.cameras.values():
+            camera.stop()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> None:
+    try:
+        run_node(SimNode, args=args)
+    except (ValueError, OSError, KeyError, TypeError) as exc:  # site, credentials, parameters: one line
+        print(f"sim: {type(exc).__name__ if isinstance(exc, (KeyError, TypeError)) else ''}{exc}", file=sys.stderr)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()

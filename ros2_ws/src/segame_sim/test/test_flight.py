@@ -1,0 +1,54 @@
+import math
+
+import numpy as np
+import pytest
+from segame_sim.flight import Flight, FlightLimits, TimedPath, read_path_csv, straight_path
+
+
+def test_the_vehicle_keeps_its_speed_and_acceleration_limits_and_reaches_the_goal():
+    path = straight_path((0.0, 0.0), (30.0, 0.0), horizon=10.0, launch=100.0, altitude=5.0)  # asks for 3 m/s
+    flight = Flight(path, FlightLimits(max_speed=1.0, max_accel=2.0))
+    ts = np.arange(95.0, 140.0, 0.05)
+    states = [flight.state(t) for t in ts]
+    speeds = np.array([np.linalg.norm(v) for _, v in states])
+    accels = np.abs(np.diff(speeds)) / 0.05
+    assert speeds.max() <= 1.0 + 1e-9
+    assert accels.max() <= 2.0 + 1e-6
+    assert np.allclose(states[0][0], [0.0, 0.0, 5.0])  # holds the start before launch
+    p, _ = flight.state(140.0)
+    assert np.linalg.norm(p - [30.0, 0.0, 5.0]) < 0.05  # 30 m at 1 m/s: there by 131 s
+
+
+def test_the_same_flight_whichever_instants_are_asked():
+    path = TimedPath(np.array([0.0, 4.0, 9.0]), np.array([[0, 0, 3], [3, 1, 3], [4, 5, 4.0]]))
+    limits = FlightLimits(wind=(1.0, -0.5), gust=0.8, seed=3)
+    dense, sparse = Flight(path, limits), Flight(path, limits)
+    for t in np.arange(0.0, 12.0, 0.013):
+        dense.state(t)
+    for t in (0.0, 12.0):
+        b = sparse.state(t)
+    a = dense.state(12.0)
+    assert np.allclose(a[0], b[0]) and np.allclose(a[1], b[1])
+
+
+def test_wind_pushes_the_vehicle_off_a_hover_and_the_loop_holds_it_near():
+    hover = TimedPath(np.array([0.0]), np.array([[0.0, 0.0, 2.0]]))
+    flight = Flight(hover, FlightLimits(wind=(3.0, 0.0), drag=0.6))
+    flight.state(0.0)  # the clock starts at the first question
+    p, _ = flight.state(30.0)
+    assert 0.1 < p[0] < 3.0 and abs(p[1]) < 1e-9  # pushed downwind, held within metres
+
+
+def test_path_csv_errors_name_the_row(tmp_path):
+    f = tmp_path / "p.csv"
+    f.write_text("t_s,x_m,y_m\n0,1,2\n1,x,3\n")
+    with pytest.raises(ValueError, match="p.csv:3"):
+        read_path_csv(f, 0.0, 2.0)
+    f.write_text("t,x,y\n")
+    with pytest.raises(ValueError, match="t_s, x_m, y_m"):
+        read_path_csv(f, 0.0, 2.0)
+    with pytest.raises(ValueError, match="No such file"):
+        read_path_csv(tmp_path / "none.csv", 0.0, 2.0)
+    f.write_text("t_s,x_m,y_m,z_m\n0,0,0,\n2,2,0,3\n")
+    path = read_path_csv(f, 10.0, 2.0)
+    assert path.points[0, 2] == 2.0 and path.times[1] == 12.0 and math.isclose(path.points[1, 2], 3.0)

@@ -1,0 +1,106 @@
+"""The facility in processes: `sim` serves a plan's camera, a `ptz_driver` pans it over the camera's HTTP
+API, a `detector` reads its video stream and PtzState, and the sightings point at the drone the sim
+flies (its truth on /segame/sim/truth). The plan is published by the test, as the planner would."""
+
+import bisect
+import csv
+import hashlib
+import math
+import re
+import time
+
+import numpy as np
+import yaml
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Point
+from nav_msgs.msg import Odometry
+from segame_common.qos import EVENT_QOS, PLAN_QOS, STATE_QOS
+from segame_msgs.msg import (AttackerPath, CameraTruth, PanSchedule, PtzState, SensorMount, SensorMountArray,
+                             SensorSpec, SightingArray)
+from test_ptz_driver_node import driver_params
+
+CAMERA = "ptzcam01"
+MOUNT = (47.5, 52.0)  # on hangar_east's south wall
+WIDTH, HEIGHT, HFOV = 640, 360, math.radians(87.0)
+
+
+def stamp(t: float) -> Time:
+    return Time(sec=int(t), nanosec=int((t % 1.0) * 1e9))
+
+
+def publish_plan(ros, site_hash: str, epoch: float):
+    mounts = ros.node.create_publisher(SensorMountArray, "/segame/plan/mounts", PLAN_QOS)
+    path = ros.node.create_publisher(AttackerPath, "/segame/plan/attacker_path", PLAN_QOS)
+    schedule = PanSchedule(psi0=math.radians(-90.0), half_sweep=math.radians(25.0), period=25.0, epoch=stamp(epoch))
+    mount = SensorMount(sensor_id=CAMERA, building_id="hangar_east", position=Point(x=MOUNT[0], y=MOUNT[1]),
+                        spec=SensorSpec(kind=SensorSpec.KIND_DIRECTIONAL, fov=0.5, range=35.0), schedule=schedule)
+    omni = SensorMount(sensor_id="radar01", building_id="maintenance", position=Point(x=30.0, y=24.0),
+                       spec=SensorSpec(kind=SensorSpec.KIND_OMNI, range=25.0))
+    mounts.publish(SensorMountArray(plan_id="test-plan", site_hash=site_hash, mounts=[mount, omni]))
+    # a slow pass 5 m in front of the camera, 1 m below it: the drone spans ~6 px at 640x360
+    waypoints = [Point(x=44.0, y=47.0, z=3.0), Point(x=51.0, y=47.0, z=3.0)]
+    path.publish(AttackerPath(plan_id="test-plan", site_hash=site_hash, launch_time=stamp(epoch + 4.0),
+                              waypoints=waypoints, times=[0.0, 20.0], max_speed=1.0))
+    return mounts, path
+
+
+def bearing_of_truth(odometry: list, t: float) -> float:
+    times = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in odometry]
+    i = min(max(bisect.bisect_left(times, t), 1), len(times) - 1)
+    a, b = odometry[i - 1].pose.pose.position, odometry[i].pose.pose.position
+    s = (t - times[i - 1]) / max(times[i] - times[i - 1], 1e-9)
+    x, y = a.x + s * (b.x - a.x), a.y + s * (b.y - a.y)
+    return math.atan2(y - MOUNT[1], x - MOUNT[0])
+
+
+def test_sim_driver_and_detector_see_the_drone(processes, ros, tmp_path, creds, repo):
+    site = repo / "ros2_ws" / "src" / "segame_planner" / "sites" / "airfield.yaml"
+    epoch = float(int(time.time()))
+    keep = publish_plan(ros, hashlib.sha256(site.read_bytes()).hexdigest(), epoch)  # noqa: F841 - latched
+    sim_params = tmp_path / "sim.yaml"
+    sim_params.write_text(yaml.safe_dump({"sim": {"ros__parameters": {
+        "site_file": str(site), "credentials_file": str(creds), "path_source": "plan", "video_width": WIDTH,
+        "video_height": HEIGHT, "video_fps": 10.0, "video_hfov": HFOV, "truth_log_dir": str(tmp_path / "truth")}}}))
+    sim = processes.start("segame_sim", "sim", params_file=sim_params)
+    found = sim.wait_for_output(rf"camera {CAMERA} on (http://127\.0\.0\.1:\d+) home_heading=(\S+)", timeout=30)
+    url, home = found.group(1), float(found.group(2))
+    processes.start("segame_ptz", "ptz_driver", params_file=driver_params(
+        tmp_path, url, creds, camera=CAMERA, home_heading=home, schedule_source="plan"))
+    intrinsics = tmp_path / "cam.yaml"
+    intrinsics.write_text(yaml.safe_dump({"width": WIDTH, "height": HEIGHT, "hfov_by_zoom": [HFOV]}))
+    detector_params = tmp_path / "detector.yaml"
+    detector_params.write_text(yaml.safe_dump({"detector": {"ros__parameters": {
+        "camera_id": CAMERA, "credentials_file": str(creds), "intrinsics_file": str(intrinsics),
+        "video_url": url + "/flv?port=1935&app=bcs&stream=channel0_main.bcs&user={user}&password={password}"}}}))
+    detector = processes.start("segame_ptz", "detector", params_file=detector_params)
+    odometry = ros.collect(Odometry, "/segame/sim/truth", STATE_QOS)
+    truths = ros.collect(CameraTruth, f"/segame/sim/{CAMERA}/truth", STATE_QOS)
+    states = ros.collect(PtzState, f"/segame/ptz/{CAMERA}/state", STATE_QOS)
+    sightings = ros.collect(SightingArray, "/segame/sightings", EVENT_QOS)
+    diagnostics = ros.collect(DiagnosticArray, "/diagnostics", 10)
+    assert ros.spin_until(lambda: any(s.link_status == PtzState.LINK_UP for s in states), timeout=30)
+    ros.spin_until(lambda: False, timeout=3.0)
+    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in odometry])
+    # the rate at the source (a busy test process may miss messages, which says nothing about the sim)
+    assert np.median(np.diff(stamps)) <= 1.0 / 48.0, f"truth every {np.median(np.diff(stamps)):.4f} s"
+    assert ros.spin_until(lambda: sum(len(a.sightings) for a in sightings) >= 20, timeout=40), detector.output
+    errors = {}  # track id -> bearing errors [deg]
+    for array in sightings:
+        for s in array.sightings:
+            t = s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec
+            error = math.degrees((s.bearing - bearing_of_truth(odometry, t) + math.pi) % (2 * math.pi) - math.pi)
+            errors.setdefault(s.track_id, []).append(error)
+            assert s.camera_id == CAMERA and s.plan_id == "test-plan"
+            assert abs(s.ray_origin.x - MOUNT[0]) < 1e-9
+    # the drone's tracks (others are clutter: bench_detector counts those): pan readback, frame latency and
+    # centroid together within a degree
+    drone = [e for track in errors.values() if np.median(np.abs(track)) < 2.0 for e in track]
+    assert len(drone) >= 20, errors
+    assert np.sqrt(np.mean(np.square(drone))) < 1.0, errors
+    assert any(t.status == CameraTruth.STATUS_IN_VIEW for t in truths)
+    rows = list(csv.DictReader((tmp_path / "truth" / f"{CAMERA}.csv").open()))
+    assert rows and {"in_view"} <= {r["status"] for r in rows}
+    names = {s.name for d in diagnostics for s in d.status}
+    assert f"segame detector {CAMERA}" in names and "segame sim" in names
+    assert not re.search(r"pw-Zq8", sim.output + detector.output)  # no password in any log
