@@ -16,8 +16,16 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point
 from nav_msgs.msg import Odometry
 from segame_common.qos import EVENT_QOS, PLAN_QOS, STATE_QOS
-from segame_msgs.msg import (AttackerPath, CameraTruth, PanSchedule, PtzState, SensorMount, SensorMountArray,
-                             SensorSpec, SightingArray)
+from segame_msgs.msg import (
+    AttackerPath,
+    CameraTruth,
+    PanSchedule,
+    PtzState,
+    SensorMount,
+    SensorMountArray,
+    SensorSpec,
+    SightingArray,
+)
 from test_ptz_driver_node import driver_params
 
 CAMERA = "ptzcam01"
