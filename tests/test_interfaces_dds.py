@@ -9,7 +9,7 @@ from segame_common.qos import PLAN_QOS
 from std_msgs.msg import Header
 
 ECHOED_TYPES = ("SensorSpec", "PanSchedule", "SensorMount", "SensorMountArray", "AttackerPath",
-                "SolutionSummary", "PtzState", "Sighting", "SightingArray")
+                "SolutionSummary", "PtzState", "Sighting", "SightingArray", "CameraTruth")
 
 
 def _header(frame: str = "map") -> Header:
@@ -27,7 +27,8 @@ def _mount(i: int) -> m.SensorMount:
 def _sighting(i: int) -> m.Sighting:
     return m.Sighting(header=_header(), camera_id=f"cam{i}", plan_id="p1", pan_at_capture=-1.25, box_x=10,
                       box_y=20, box_width=30 + i, box_height=40, score=0.875, ray_origin=Point(x=1.0, y=2.0),
-                      bearing=2.5, bearing_stddev=0.01, track_id=7 + i)
+                      bearing=2.5, bearing_stddev=0.01, track_id=7 + i, u=45.5, v=60.25, elevation=0.125,
+                      elevation_stddev=0.005)
 
 
 def sample_messages() -> dict:
@@ -53,6 +54,8 @@ def sample_messages() -> dict:
                                link_status=m.PtzState.LINK_DOWN, link_detail="retrying in 2.0 s"),
         "Sighting": _sighting(1),
         "SightingArray": m.SightingArray(header=_header(), sightings=[_sighting(1), _sighting(2)]),
+        "CameraTruth": m.CameraTruth(header=_header(), camera_id="cam2", stream=3, frame=1200, pan=-2.5,
+                                     status=m.CameraTruth.STATUS_OCCLUDED, u=320.25, v=-4.5, size=5.5, range=17.25),
     }
 
 
@@ -64,7 +67,7 @@ def test_sample_covers_every_message_type():
 
 def test_every_message_type_round_trips_between_processes(processes, ros):
     echo = processes.start("segame_sim", "interface_echo")
-    echo.wait_for_output("echoing 9 segame_msgs types")
+    echo.wait_for_output(f"echoing {len(ECHOED_TYPES)} segame_msgs types")
     ros.wait_for_node("interface_echo")
 
     samples = sample_messages()
