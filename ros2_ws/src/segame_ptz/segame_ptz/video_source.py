@@ -9,6 +9,7 @@ given (`redacted` strips user info and query strings, where Reolink URLs carry t
 
 from __future__ import annotations
 
+import os
 import random
 import threading
 from collections.abc import Callable
@@ -21,6 +22,15 @@ import numpy as np
 OPEN_TIMEOUT = 5.0  # [s]
 READ_TIMEOUT = 3.0  # [s]
 MAX_PIXELS = 3840 * 2160  # a larger frame is refused (size cap)
+# FFmpeg's defaults probe a live stream for 5 s before the first frame and buffer on top; a detector wants
+# the newest frame now (measured on the sim's HTTP-FLV: open 5.1 s with the defaults, 0.3 s with these)
+CAPTURE_OPTIONS = "fflags;nobuffer|flags;low_delay|analyzeduration;500000|probesize;32768"
+
+
+def low_delay_capture() -> None:
+    """Set OpenCV's FFmpeg capture options for this process (read when a capture opens) unless the
+    operator set their own."""
+    os.environ.setdefault("OPENCV_FFMPEG_CAPTURE_OPTIONS", CAPTURE_OPTIONS)
 
 
 def quiet_opencv() -> None:
@@ -61,6 +71,7 @@ class VideoSource:
         self.reconnects = 0
         self._thread = threading.Thread(target=self._run, name="video_source", daemon=True)
         quiet_opencv()
+        low_delay_capture()
 
     def start(self) -> None:
         self._thread.start()

@@ -101,8 +101,11 @@ class CameraVideo:
         sink = _Sink(wfile)
         # flush_packets: every packet leaves at once (AVIO would hold 32 KiB, seconds of a small stream)
         container = av.open(sink, mode="w", format="flv", options={"flush_packets": "1"})
+        # a keyframe every second: a client decodes from the first one it sees (OpenCV's FFmpeg drops what
+        # comes before), so it waits at most a second for its first frame
         video = container.add_stream("libx264", rate=round(self.config.fps),
-                                     options={"preset": "ultrafast", "tune": "zerolatency", "g": "30"})
+                                     options={"preset": "ultrafast", "tune": "zerolatency",
+                                              "g": str(max(1, round(self.config.fps)))})
         video.width, video.height, video.pix_fmt = self.config.width, self.config.height, "yuv420p"
         period, start, sent = 1.0 / self.config.fps, time.monotonic(), 0
         try:

@@ -1,0 +1,77 @@
+"""`sim` against bad input: a plan for another site, a camera name not in the plan, an unreadable path file,
+stream clients that stall, hang up mid-frame or come ten at once. One log line each, an ERROR on
+/diagnostics, and the sim keeps serving."""
+
+import hashlib
+import socket
+import time
+from urllib.parse import quote
+
+import cv2
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from harness import CAMERA_PASSWORD
+from test_sim_system import CAMERA, publish_plan
+
+FLV = "/flv?port=1935&app=bcs&stream=channel0_main.bcs&user=admin&password="
+SECRET = quote(CAMERA_PASSWORD, safe="")
+
+
+def sim_params(tmp_path, site, creds, **extra):
+    path = tmp_path / "sim.yaml"
+    path.write_text(yaml.safe_dump({"sim": {"ros__parameters": {
+        "site_file": str(site), "credentials_file": str(creds), "video_fps": 10.0, **extra}}}))
+    return path
+
+
+def stalled_client(port: int) -> socket.socket:
+    """Asks for the stream and never reads: the server's writes fill the socket buffer and block."""
+    s = socket.create_connection(("127.0.0.1", port))
+    s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    s.sendall(f"GET {FLV}{SECRET} HTTP/1.1\r\nHost: x\r\n\r\n".encode())
+    return s
+
+
+def test_sim_refuses_a_plan_for_another_site_and_a_missing_path_file(processes, ros, tmp_path, creds, repo):
+    site = repo / "ros2_ws" / "src" / "segame_planner" / "sites" / "airfield.yaml"
+    diagnostics = ros.collect(DiagnosticArray, "/diagnostics", 10)
+    sim = processes.start("segame_sim", "sim", params_file=sim_params(
+        tmp_path, site, creds, path_source="csv", path_csv=str(tmp_path / "missing.csv"), cameras=[CAMERA, "cam9"]))
+    sim.wait_for_output(r"path_csv: .*missing\.csv: No such file or directory; the drone stays on the ground")
+    keep = publish_plan(ros, "0" * 64, time.time())  # noqa: F841 - latched
+    sim.wait_for_output(r"plan test-plan: site_hash 000000000000 is not this site's \w{12}; cameras unchanged")
+    assert ros.spin_until(lambda: any(s.level == DiagnosticStatus.ERROR and "site_hash" in s.message
+                                      for d in diagnostics for s in d.status if s.name == "segame sim"), timeout=5)
+    keep = publish_plan(ros, hashlib.sha256(site.read_bytes()).hexdigest(), time.time())  # noqa: F841
+    sim.wait_for_output(r"cameras: 'cam9' is not a directional mount of plan test-plan")
+    sim.wait_for_output(rf"camera {CAMERA} on http://127\.0\.0\.1:\d+")
+    assert sim.running()
+
+
+def test_sim_serves_on_through_stalled_broken_and_many_clients(processes, ros, tmp_path, creds, repo):
+    site = repo / "ros2_ws" / "src" / "segame_planner" / "sites" / "airfield.yaml"
+    sim = processes.start("segame_sim", "sim", params_file=sim_params(tmp_path, site, creds, path_source="none"))
+    keep = publish_plan(ros, hashlib.sha256(site.read_bytes()).hexdigest(), time.time())  # noqa: F841
+    url = sim.wait_for_output(rf"camera {CAMERA} on (http://127\.0\.0\.1:\d+)").group(1)
+    port = int(url.rsplit(":", 1)[1])
+    stalled = [stalled_client(port) for _ in range(2)]
+    for _ in range(3):  # hang up in the middle of the stream
+        s = socket.create_connection(("127.0.0.1", port))
+        s.sendall(f"GET {FLV}{SECRET} HTTP/1.1\r\nHost: x\r\n\r\n".encode())
+        s.recv(3000)
+        s.close()
+    crowd = [cv2.VideoCapture(f"{url}{FLV}{SECRET}", cv2.CAP_FFMPEG) for _ in range(10)]
+    try:
+        read = [cap.read()[0] for cap in crowd]
+        assert sum(read) == 10, read
+        for cap in crowd[1:]:
+            cap.release()
+        frames = sum(crowd[0].read()[0] for _ in range(20))
+        assert frames == 20
+    finally:
+        for cap in crowd:
+            cap.release()
+        for s in stalled:
+            s.close()
+    assert sim.running()
+    assert "Traceback" not in sim.output
