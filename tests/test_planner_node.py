@@ -59,6 +59,8 @@ def test_late_subscriber_gets_plan_matching_the_library(processes, ros, tmp_path
     np.testing.assert_allclose(got, [s["position"] for s in expected["sensors"]], atol=1e-5)
     np.testing.assert_allclose([[p.x, p.y] for p in path.waypoints], expected["path"]["waypoints"], atol=1e-4)
     assert [m.sensor_id for m in mounts.mounts] == [s["id"] for s in expected["sensors"]]
+    raw = {s["id"]: s for s in yaml.safe_load(CASE.read_text())["sensors"]}
+    assert [m.position.z for m in mounts.mounts] == [raw[m.sensor_id].get("mount_height", 4.0) for m in mounts.mounts]
     assert mounts.mounts[0].schedule.period == pytest.approx(expected["sensors"][0]["period"])
     assert all(math.isfinite(v) for v in (summary.cumulative_hazard, summary.attacker_residual,
                                           summary.defender_residual, summary.exploitability))

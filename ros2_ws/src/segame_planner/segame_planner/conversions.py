@@ -38,7 +38,8 @@ def mounts_message(site: Site, positions: np.ndarray, epoch: float, header: Head
             fov_sharpness=sigmoid_sharpness(s.fov, m.fov_sharpness) if s.directional else 0.0)
         sched = PanSchedule(psi0=s.psi0, half_sweep=s.half_sweep, period=s.period, epoch=time_from_seconds(epoch))
         mounts.append(SensorMount(sensor_id=s.id, building_id=s.building,
-                                  position=Point(x=float(positions[j, 0]), y=float(positions[j, 1]), z=0.0),
+                                  position=Point(x=float(positions[j, 0]), y=float(positions[j, 1]),
+                                                 z=float(s.mount_height)),
                                   spec=spec, schedule=sched))
     return SensorMountArray(header=header, plan_id=plan_id, site_hash=site.site_hash, mounts=mounts)
 

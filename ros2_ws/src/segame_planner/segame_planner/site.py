@@ -92,6 +92,7 @@ class Sensor:
     half_sweep: float  # signed half-sweep [rad]; sign = initial pan direction
     period: float  # sweep period T [s]
     initial_position: tuple[float, float] | None = None  # optional starting mount [m]
+    mount_height: float = 4.0  # [m] above ground (the 2-D game ignores it; cameras and rays need it)
 
     @property
     def directional(self) -> bool:
@@ -261,7 +262,7 @@ def _sensor(raw: SensorSpec, defaults: SensorDefaults, building: Building, where
                             f"{building.id!r}; give a point on its edge (within 1 m)")
         init = (float(p[0]), float(p[1]))
     return Sensor(id=raw.id, kind=raw.kind, building=building.id, range=float(merged["range"]), fov=fov, psi0=psi0,
-                  half_sweep=half, period=period, initial_position=init)
+                  half_sweep=half, period=period, initial_position=init, mount_height=float(raw.mount_height))
 
 
 def _mission(spec: AttackerSpec, bounds: tuple[float, float, float, float], buildings: list[Building]) -> Mission:
