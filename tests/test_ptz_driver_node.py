@@ -281,6 +281,12 @@ def test_uncalibrated_driver_says_so_and_sees_the_camera_differ(processes, ros, 
     last = states[-1]
     assert last.calibration_status == PtzState.CALIBRATION_MISMATCH
     assert last.speed_ratio == pytest.approx(16.0 / 20.0, abs=0.08)
+    # the uncertainty it publishes covers the pan it gets wrong (the fake's true pan, converted here)
+    true = HOME - math.radians(httpx.get(f"{url}/__stats").json()["pan_deg"])
+    state = states[-1]
+    error = abs((state.measured_pan - true + math.pi) % (2 * math.pi) - math.pi)
+    assert math.radians(5.0) < 3.0 * state.measured_pan_stddev and error <= 3.0 * state.measured_pan_stddev, \
+        (math.degrees(error), math.degrees(state.measured_pan_stddev))
 
 
 def test_one_file_holds_several_cameras_keyed_by_node_name(processes, ros, tmp_path, creds):

@@ -14,6 +14,8 @@ string plan_id                  # plan whose schedule is being tracked ("" = sch
 float64 commanded_pan           # schedule psi(t) at header.stamp [rad], map frame, CCW positive
 float64 measured_pan            # last pan read back from the camera [rad], map frame (NaN-free: valid only if measured_valid)
 bool measured_valid             # false while no position has been read since (re)connect
+float64 measured_pan_stddev     # 1-sigma of measured_pan [rad]: count quantisation, the calibration's scale
+                                # error (large on nominal figures or a mismatch) and the motion since the reading
 float64 tracking_error          # measured - commanded, wrapped to [-pi, pi) [rad]
 float64 commanded_rate          # pan rate the driver commands [rad/s], CCW positive
 uint8 link_status

@@ -19,6 +19,11 @@ NOMINAL, CONFIRMED, MISMATCH, UNCHECKED = "nominal", "confirmed", "mismatch", "u
 TOLERANCE = 0.12  # |observed / calibrated - 1| beyond this is a mismatch (the fake's levels differ by 20-60%)
 WINDOW = 1.0  # [s] of steady motion per speed estimate
 EVIDENCE = 3  # windows before a verdict
+# 1-sigma relative error of counts per degree: an uncalibrated unit can be 20 % off (16 counts/deg against the
+# nominal 20); a calibrated one divides the counts between its end stops by the spec's 355 deg range, taken as
+# good to about a degree
+NOMINAL_SCALE_ERROR = 0.25
+CALIBRATED_SCALE_ERROR = 0.003
 
 
 @dataclass
@@ -66,6 +71,18 @@ class CalibrationCheck:
         if self.nominal:
             return NOMINAL
         return CONFIRMED if len(self.evidence.ratios) >= EVIDENCE else UNCHECKED
+
+    def pan_sigma(self, pan_deg: float, speed: float, age: float) -> float:
+        """1-sigma of a reading `pan_deg` [deg from the zero position] taken `age` [s] before it is used while
+        the axis turns at `speed` [deg/s]: count quantisation, the scale error (grows with the distance from
+        the zero, which is where a wrong counts per degree shows), and the motion since the reading [deg]."""
+        quantum = 1.0 / (abs(self.cal.counts_per_degree) * math.sqrt(12.0))
+        status = self.status
+        if status == MISMATCH:  # the observed speed says by how much the picture is off
+            scale = max(abs(self.speed_ratio - 1.0), NOMINAL_SCALE_ERROR / 2)
+        else:
+            scale = NOMINAL_SCALE_ERROR if status == NOMINAL else CALIBRATED_SCALE_ERROR
+        return math.sqrt(quantum ** 2 + (pan_deg * scale) ** 2 + (speed * age) ** 2)
 
     def message(self) -> str:
         if self.status == MISMATCH:

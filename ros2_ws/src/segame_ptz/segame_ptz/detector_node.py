@@ -59,6 +59,7 @@ class DetectorNode(Node):
         self.detector = Detector(CameraGeometry.from_file(spec, p("zoom_level")), DetectorConfig(tracker=tracker))
         self.history = PanHistory(max_gap=p("max_state_gap"), max_lead=p("max_state_lead"))
         self.latency, self.pan_sigma = p("frame_latency"), p("pan_sigma")
+        self.state_pan_sigma: float | None = None  # the driver's own figure, once it gives one
         self.mount: tuple[Point, str] | None = None
         if p("mount_source") == "parameters":
             self.mount = (Point(x=p("mount.x"), y=p("mount.y"), z=p("mount.z")), "")
@@ -106,7 +107,8 @@ class DetectorNode(Node):
         self.declare_parameter("max_state_gap", 0.3, f("longest PtzState gap a frame is placed in [s]", 0.02, 5.0))
         self.declare_parameter("max_state_lead", 0.15, f("furthest past the newest PtzState a frame is placed [s]",
                                                          0.0, 2.0))
-        self.declare_parameter("pan_sigma", math.radians(1.0), f("1-sigma of the reported pan [rad]", 0.0, 0.5))
+        self.declare_parameter("pan_sigma", math.radians(1.0), f("1-sigma of the pan until PtzState carries "
+                                                                 "measured_pan_stddev [rad]", 0.0, 0.5))
         self.declare_parameter("mount_source", "plan", d("plan (/segame/plan/mounts) | parameters"))
         self.declare_parameter("mount.x", 0.0, f("camera position [m], map frame", -1e6, 1e6))
         self.declare_parameter("mount.y", 0.0, f("camera position [m], map frame", -1e6, 1e6))
@@ -132,6 +134,8 @@ class DetectorNode(Node):
     def _on_state(self, msg: PtzState) -> None:
         if msg.link_status == PtzState.LINK_UP and msg.measured_valid:
             self.history.add(seconds_from_time(msg.header.stamp), msg.measured_pan)
+            if msg.measured_pan_stddev > 0.0 and math.isfinite(msg.measured_pan_stddev):
+                self.state_pan_sigma = msg.measured_pan_stddev
 
     def _on_mounts(self, msg: SensorMountArray) -> None:
         if self.get_parameter("mount_source").value != "plan":
@@ -168,7 +172,8 @@ class DetectorNode(Node):
     def _judge(self, frame: Frame) -> None:
         t = frame.received - self.latency
         yaw = self.history.at(t)
-        result = self.detector.process(frame.image, t, yaw, self.pan_sigma)
+        pan_sigma = self.state_pan_sigma if self.state_pan_sigma is not None else self.pan_sigma
+        result = self.detector.process(frame.image, t, yaw, pan_sigma)
         with self._lock:
             self.stats["frames"] += 1
             self.stats["window_frames"] += 1

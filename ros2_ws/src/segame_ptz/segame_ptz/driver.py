@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import random
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -60,6 +61,9 @@ class MountFrame:
         return deg + 360.0 * np.round((centre_deg - deg) / 360.0)
 
 
+READING_AGE = 0.025  # [s] mean age of a reading when PtzState carries it (published at 20 Hz between readings)
+
+
 @dataclass
 class DriverState:
     link: int = LINK_CONNECTING
@@ -68,6 +72,7 @@ class DriverState:
     commanded_rate: float = 0.0  # [rad/s]
     measured: float = 0.0  # [rad], valid only if measured_valid
     measured_valid: bool = False
+    measured_sigma: float = 0.0  # 1-sigma of `measured` [rad] (calibration_check.pan_sigma)
     error: float = 0.0  # measured - commanded, wrapped [rad]
     plan_id: str = ""
     reachable: bool = True  # the sweep fits inside the camera's pan range
@@ -201,7 +206,9 @@ class PtzDriver:
                 return
             self._camera = cam
         try:
+            asked = time.monotonic()
             pan_deg = self.cal.degrees(self._camera.position())
+            half_exchange = 0.5 * (time.monotonic() - asked)
             if not math.isfinite(pan_deg):
                 raise CameraError("camera reported a non-finite pan position")
             if self._state.link != LINK_UP:
@@ -212,8 +219,11 @@ class PtzDriver:
             self.check.observe(now, pan_deg, (motion.direction, motion.level_index),
                                max(motion.since + self.cal.latency, motion.coast_until) + 0.2)
             measured = self.frame.to_map(pan_deg)
+            speed = self.cal.speeds[motion.level_index] if motion.direction else 0.0
+            sigma = math.radians(self.check.pan_sigma(pan_deg, speed, half_exchange + READING_AGE))
             with self._lock:
                 self._state.measured, self._state.measured_valid = measured, True
+                self._state.measured_sigma = sigma
                 if sched is not None:
                     self._state.error = wrap_angle(measured - self._state.commanded)
             if sched is None:

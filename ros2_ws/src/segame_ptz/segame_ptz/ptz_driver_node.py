@@ -168,6 +168,7 @@ class PtzDriverNode(Node):
         msg = PtzState(header=Header(stamp=stamp.to_msg(), frame_id=self.frame_id),
                        camera_id=self.camera_id, plan_id=st.plan_id, commanded_pan=st.commanded,
                        measured_pan=st.measured if st.measured_valid else 0.0, measured_valid=st.measured_valid,
+                       measured_pan_stddev=st.measured_sigma if st.measured_valid else 0.0,
                        tracking_error=st.error if st.measured_valid else 0.0, commanded_rate=st.commanded_rate,
                        link_status=st.link, link_detail=st.detail,
                        calibration_status=CALIBRATION_STATUS[self.driver.check.status],

@@ -188,6 +188,13 @@ def test_calibration_check_tells_a_wrong_picture_within_ten_seconds(counts_per_d
     assert driver.check.status == expected, (driver.check.speed_ratio, driver.check.evidence.ratios)
     if expected == "confirmed":
         assert driver.check.speed_ratio == pytest.approx(1.0, abs=0.05)
+    # the pan's own uncertainty covers what it gets wrong: small on a true picture, large on a wrong one
+    st = driver.state()
+    true = frame.to_map(axis.pan)
+    error = abs((st.measured - true + math.pi) % (2 * math.pi) - math.pi)
+    assert error <= 3.0 * st.measured_sigma, (math.degrees(error), math.degrees(st.measured_sigma))
+    if expected == "confirmed":
+        assert math.degrees(st.measured_sigma) < 1.0
 
 
 def test_nominal_figures_are_flagged_at_once():
