@@ -9,8 +9,8 @@ one. Its score weighs how steadily it is seen against what tells clutter from a 
 - angular speed in body lengths per second: a target of span s [m] flying at most v [m/s] crosses at
   most v / s of its own sizes per second whatever its range; birds (5-15 m/s, ~0.15 m body) cross
   several times more;
-- steadiness of its image: flapping wings make a bird's blob area swing from frame to frame, a
-  drone's stays put;
+- steadiness of its image: flapping wings make a bird's blob area and box shape swing from frame to
+  frame, a drone's stay put;
 - company: birds fly in flocks, tracks that keep within a few degrees of each other at one angular
   velocity; the attacker flies alone (a swarm would need this cue off: `flock_radius` 0).
 The blob's span is its size less the rim that the codec and the threshold add (`BLOB_RIM`).
@@ -27,6 +27,9 @@ import numpy as np
 from .background import Proposal
 
 CHI2_GATE_2DOF = 13.8  # 99.9 % of a true 2-D measurement falls inside
+# std of ln(box height / width) counts this many times the std of ln(area) (measured on bench_detector's first
+# 6 passes and 3 clutter minutes at 1280x720: weight 2 gave 25 false tracks against 31 without, recall unchanged)
+ASPECT_WEIGHT = 2.0
 BLOB_RIM = 1.5  # [px] sqrt(blob area) - target span, measured on rendered H.264 clips at 2-5 px spans
 
 
@@ -63,6 +66,7 @@ class Track:
     last_hit: float  # [s]
     hits: deque = field(default_factory=lambda: deque(maxlen=64))  # True/False per frame since birth
     log_sizes: deque = field(default_factory=lambda: deque(maxlen=20))  # ln(angular size [rad]) per hit
+    log_aspects: deque = field(default_factory=lambda: deque(maxlen=20))  # ln(box height / width) per hit
     confirmed: bool = False
     score: float = 0.0
 
@@ -89,6 +93,7 @@ class Track:
         self.p = (np.eye(4) - k @ np.eye(2, 4)) @ self.p
         self.last_hit = self.time
         self.log_sizes.append(_log_span(m))
+        self.log_aspects.append(math.log(m.proposal.height / m.proposal.width))
 
     @property
     def bearing_sigma(self) -> float:
@@ -164,6 +169,7 @@ class Tracker:
         track = Track(self._next_id, np.array([m.bearing, m.elevation, 0.0, 0.0]), p, t, t)
         track.hits.append(True)
         track.log_sizes.append(_log_span(m))
+        track.log_aspects.append(math.log(m.proposal.height / m.proposal.width))
         self._next_id += 1
         return track
 
@@ -200,5 +206,7 @@ class Tracker:
         limit = c.target_max_speed / c.target_span
         speed_term = 1.0 if crossing <= limit else math.exp(-(crossing - limit) / (0.5 * limit))
         flap = float(np.std(track.log_sizes)) * 2.0 if len(track.log_sizes) >= 5 else 0.0  # of ln(area)
+        if len(track.log_aspects) >= 5:
+            flap = max(flap, float(np.std(track.log_aspects)) * ASPECT_WEIGHT)  # wings up, wings down
         flap_term = 1.0 if flap <= c.flap_limit else math.exp(-(flap - c.flap_limit) / 0.15)
         track.score = steadiness * speed_term * flap_term * (0.2 if in_flock else 1.0)
