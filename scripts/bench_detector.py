@@ -19,7 +19,7 @@ import argparse
 import math
 import os
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from segame_ptz.detector import Detector
@@ -64,14 +64,11 @@ class Tally:
     hits: int = 0
     encounters: int = 0
     detected: int = 0
-    delays: list = None
-    bearing_errors: list = None
+    delays: list = field(default_factory=list)
+    bearing_errors: list = field(default_factory=list)
     false_tracks: int = 0
     seconds: float = 0.0
-    per_frame: list = None  # (span px, range m, hit)
-
-    def __post_init__(self) -> None:
-        self.delays, self.bearing_errors, self.per_frame = [], [], []
+    per_frame: list = field(default_factory=list)  # (span px, range m, hit)
 
 
 def run_encounter(spec: ClipSpec, buildings, area, tally: Tally) -> None:

@@ -94,15 +94,14 @@ class Detector:
             return FrameResult([], [], math.nan, False)
         homography, registered = None, False
         if self._last is not None and 0.0 < t - self._last[0] <= self.config.max_gap:
-            judged_yaw, registered = yaw, False
+            judged_yaw = yaw
             if self.config.use_registration:
                 judged_yaw, registered = self._refiner.refine(gray, self._last[1], yaw)
-            else:
-                self._refiner.refine(gray, yaw, yaw)  # keep its previous image current
             homography = self._geometry.homography(self._last[1], judged_yaw)
         else:
             self.reset()
-            self._refiner.refine(gray, yaw, yaw)
+            if self.config.use_registration:
+                self._refiner.refine(gray, yaw, yaw)  # its first image
         self._last = (t, yaw)
         proposals = self.background.apply(gray, homography)
         return FrameResult(self._track(t, yaw, proposals, pan_sigma), proposals, yaw, registered)

@@ -17,10 +17,10 @@ from urllib.parse import quote
 
 import numpy as np
 from geometry_msgs.msg import Point
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 from segame_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, diagnostic_status
 from segame_common.node_main import run_node
+from segame_common.parameters import read_only_float, read_only_int, read_only_text
 from segame_common.qos import EVENT_QOS, PLAN_QOS, STATE_QOS
 from segame_common.time_conversions import seconds_from_time, time_from_seconds
 from segame_msgs.msg import PtzState, SensorMountArray, Sighting, SightingArray
@@ -35,15 +35,6 @@ from .tracks import TrackerConfig
 from .video_source import Frame, VideoSource, redacted
 
 IMAGE_ENCODINGS = {"bgr8": 3, "rgb8": 3, "mono8": 1}
-
-
-def _float(description: str, lo: float, hi: float) -> ParameterDescriptor:
-    return ParameterDescriptor(description=description, read_only=True,
-                               floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi)])
-
-
-def _text(description: str) -> ParameterDescriptor:
-    return ParameterDescriptor(description=description, read_only=True)
 
 
 class DetectorNode(Node):
@@ -91,7 +82,7 @@ class DetectorNode(Node):
         self.get_logger().info(f"detector {self.camera_id}: video from {self._input}, PtzState from {state_topic}")
 
     def _declare(self) -> None:
-        d, f = _text, _float
+        d, f = read_only_text, read_only_float
         self.declare_parameter("camera_id", "", d("the plan's sensor_id of this camera; '' = this node's name"))
         self.declare_parameter("video_url", "", d("stream URL; {user} and {password} are filled from "
                                                   "credentials_file (Reolink: rtsp://{user}:{password}@HOST:554/"
@@ -99,9 +90,7 @@ class DetectorNode(Node):
         self.declare_parameter("credentials_file", "", d("YAML {username, password}, chmod 600; '' = none"))
         self.declare_parameter("image_topic", "", d("read sensor_msgs/Image here instead of video_url"))
         self.declare_parameter("intrinsics_file", "", d("intrinsics YAML (docs/detector.md)"))
-        self.declare_parameter("zoom_level", 0, ParameterDescriptor(
-            description="zoom level (index into hfov_by_zoom)", read_only=True,
-            integer_range=[IntegerRange(from_value=0, to_value=63, step=1)]))
+        self.declare_parameter("zoom_level", 0, read_only_int("zoom level (index into hfov_by_zoom)", 0, 63))
         self.declare_parameter("state_topic", "", d("PtzState topic; '' = /segame/ptz/<camera_id>/state"))
         self.declare_parameter("frame_latency", 0.1, f("capture to decode delay of the stream [s]", 0.0, 5.0))
         self.declare_parameter("max_state_gap", 0.3, f("longest PtzState gap a frame is placed in [s]", 0.02, 5.0))
@@ -154,8 +143,7 @@ class DetectorNode(Node):
             return
         image = np.frombuffer(msg.data, np.uint8).reshape(msg.height, msg.width, channels)
         image = image[..., ::-1] if msg.encoding == "rgb8" else (image[..., 0] if channels == 1 else image)
-        # the stamp is the capture time already: `received` is set so that received - frame_latency is it
-        self._frames.put(Frame(np.ascontiguousarray(image), seconds_from_time(msg.header.stamp) + self.latency, 0))
+        self._frames.put(Frame(np.ascontiguousarray(image), self._now(), 0, seconds_from_time(msg.header.stamp)))
 
     def _work(self) -> None:
         while not self._stop.is_set():
@@ -170,7 +158,7 @@ class DetectorNode(Node):
                                         throttle_duration_sec=5.0)
 
     def _judge(self, frame: Frame) -> None:
-        t = frame.received - self.latency
+        t = frame.captured if frame.captured is not None else frame.received - self.latency
         yaw = self.history.at(t)
         pan_sigma = self.state_pan_sigma if self.state_pan_sigma is not None else self.pan_sigma
         result = self.detector.process(frame.image, t, yaw, pan_sigma)

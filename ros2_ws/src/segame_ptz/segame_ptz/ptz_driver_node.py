@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import math
 
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from segame_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, diagnostic_status
 from segame_common.link_status import LINK_CONFIG_ERROR, LINK_UP, link_name
 from segame_common.node_main import run_node
 from segame_common.pan_schedule import PanSchedule
+from segame_common.parameters import read_only_float as _float
+from segame_common.parameters import read_only_text as _text
 from segame_common.qos import PLAN_QOS, STATE_QOS
 from segame_common.time_conversions import seconds_from_time
 from segame_msgs.msg import PtzState, SensorMountArray
@@ -34,16 +35,6 @@ from .reolink import ReolinkClient
 
 CALIBRATION_STATUS = {UNCHECKED: PtzState.CALIBRATION_UNCHECKED, CONFIRMED: PtzState.CALIBRATION_CONFIRMED,
                       NOMINAL: PtzState.CALIBRATION_NOMINAL, MISMATCH: PtzState.CALIBRATION_MISMATCH}
-
-
-def _float(description: str, lo: float, hi: float) -> ParameterDescriptor:
-    return ParameterDescriptor(description=description, read_only=True,
-                               floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi)])
-
-
-def _text(description: str) -> ParameterDescriptor:
-    """Read at start only (the link and the frame are built from them): a runtime set is refused."""
-    return ParameterDescriptor(description=description, read_only=True)
 
 
 class PtzDriverNode(Node):

@@ -92,6 +92,9 @@ class Track:
         self.x[0] = _wrap(self.x[0])
         self.p = (np.eye(4) - k @ np.eye(2, 4)) @ self.p
         self.last_hit = self.time
+        self.remember_shape(m)
+
+    def remember_shape(self, m: Measurement) -> None:
         self.log_sizes.append(_log_span(m))
         self.log_aspects.append(math.log(m.proposal.height / m.proposal.width))
 
@@ -168,8 +171,7 @@ class Tracker:
                      self.config.initial_rate_sigma ** 2])
         track = Track(self._next_id, np.array([m.bearing, m.elevation, 0.0, 0.0]), p, t, t)
         track.hits.append(True)
-        track.log_sizes.append(_log_span(m))
-        track.log_aspects.append(math.log(m.proposal.height / m.proposal.width))
+        track.remember_shape(m)
         self._next_id += 1
         return track
 

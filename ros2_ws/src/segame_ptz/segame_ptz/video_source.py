@@ -52,6 +52,7 @@ class Frame:
     image: np.ndarray
     received: float  # [s] clock() when the frame was decoded
     index: int  # frames decoded since the stream (re)opened
+    captured: float | None = None  # [s] capture time when the source gives it (an Image stamp)
 
 
 class VideoSource:

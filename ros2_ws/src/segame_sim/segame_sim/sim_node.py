@@ -19,10 +19,12 @@ from pathlib import Path
 import numpy as np
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 from segame_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, diagnostic_status
 from segame_common.node_main import run_node
+from segame_common.parameters import read_only_float as _float
+from segame_common.parameters import read_only_int as _int
+from segame_common.parameters import read_only_text as text
 from segame_common.qos import PLAN_QOS, STATE_QOS
 from segame_common.time_conversions import seconds_from_time, time_from_seconds
 from segame_msgs.msg import AttackerPath, CameraTruth, SensorMountArray, SensorSpec
@@ -38,16 +40,6 @@ from .world import load_world
 STATUS = {"in_view": CameraTruth.STATUS_IN_VIEW, "occluded": CameraTruth.STATUS_OCCLUDED,
           "out_of_frame": CameraTruth.STATUS_OUT_OF_FRAME}
 PATH_SOURCES = ("plan", "straight", "csv", "pose", "none")
-
-
-def _float(description: str, lo: float, hi: float) -> ParameterDescriptor:
-    return ParameterDescriptor(description=description, read_only=True,
-                               floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi)])
-
-
-def _int(description: str, lo: int, hi: int) -> ParameterDescriptor:
-    return ParameterDescriptor(description=description, read_only=True,
-                               integer_range=[IntegerRange(from_value=lo, to_value=hi, step=1)])
 
 
 class SimNode(Node):
@@ -86,7 +78,6 @@ class SimNode(Node):
                                "waiting for a plan")
 
     def _declare(self) -> None:
-        text = lambda s: ParameterDescriptor(description=s, read_only=True)  # noqa: E731
         self.declare_parameter("site_file", "", text("site YAML (the planner's)"))
         self.declare_parameter("credentials_file", "", text("YAML {username, password} of every fake camera"))
         self.declare_parameter("cameras", [""], text("sensor ids to simulate; [''] = every directional mount"))
