@@ -62,6 +62,22 @@ def bearing_of_truth(odometry: list, t: float) -> float:
     return math.atan2(y - MOUNT[1], x - MOUNT[0])
 
 
+def drone_errors(sightings: list, odometry: list) -> tuple[list, dict]:
+    """The bearing errors [deg] of the drone's tracks, and every track's errors by track id. A track is the
+    drone's when its median error is under 2 deg: pan readback, frame latency and centroid together are
+    within a degree; the others are clutter (bench_detector counts those)."""
+    errors = {}
+    for array in sightings:
+        for s in array.sightings:
+            t = s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec
+            error = math.degrees((s.bearing - bearing_of_truth(odometry, t) + math.pi) % (2 * math.pi) - math.pi)
+            errors.setdefault(s.track_id, []).append(error)
+            assert s.camera_id == CAMERA and s.plan_id == "test-plan"
+            assert abs(s.ray_origin.x - MOUNT[0]) < 1e-9
+    drone = [e for track in errors.values() if np.median(np.abs(track)) < 2.0 for e in track]
+    return drone, errors
+
+
 def test_sim_driver_and_detector_see_the_drone(processes, ros, tmp_path, creds, repo):
     site = repo / "ros2_ws" / "src" / "segame_planner" / "sites" / "airfield.yaml"
     epoch = float(int(time.time()))
@@ -92,18 +108,9 @@ def test_sim_driver_and_detector_see_the_drone(processes, ros, tmp_path, creds, 
     stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in odometry])
     # the rate at the source (a busy test process may miss messages, which says nothing about the sim)
     assert np.median(np.diff(stamps)) <= 1.0 / 48.0, f"truth every {np.median(np.diff(stamps)):.4f} s"
-    assert ros.spin_until(lambda: sum(len(a.sightings) for a in sightings) >= 20, timeout=40), detector.output
-    errors = {}  # track id -> bearing errors [deg]
-    for array in sightings:
-        for s in array.sightings:
-            t = s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec
-            error = math.degrees((s.bearing - bearing_of_truth(odometry, t) + math.pi) % (2 * math.pi) - math.pi)
-            errors.setdefault(s.track_id, []).append(error)
-            assert s.camera_id == CAMERA and s.plan_id == "test-plan"
-            assert abs(s.ray_origin.x - MOUNT[0]) < 1e-9
-    # the drone's tracks (others are clutter: bench_detector counts those): pan readback, frame latency and
-    # centroid together within a degree
-    drone = [e for track in errors.values() if np.median(np.abs(track)) < 2.0 for e in track]
+    # wait for the drone's sightings, not any 20: a clutter track may take some of the first ones
+    assert ros.spin_until(lambda: len(drone_errors(sightings, odometry)[0]) >= 20, timeout=40), detector.output
+    drone, errors = drone_errors(sightings, odometry)
     assert len(drone) >= 20, errors
     assert np.sqrt(np.mean(np.square(drone))) < 1.0, errors
     assert any(t.status == CameraTruth.STATUS_IN_VIEW for t in truths)
