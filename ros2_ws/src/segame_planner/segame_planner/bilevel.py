@@ -12,8 +12,11 @@ projected gradient along the boundaries. A placement that returns to an earlier 
 cycle; a residual that stops improving is damped by a proximal term, then counts as a limit cycle
 too. A cycle or `max_rounds` triggers a reinitialisation from a new random placement, up to
 `max_reinitializations`, and then one descent start (descent.py), which cannot cycle.
-The returned pair is the first converged pair, else the best security level seen: the attacker
-answer with the highest value together with the placement it answered.
+The returned pair is the first converged pair, with the global attacker's answer to its placement
+(exploitability, never negative: the global value is the cheaper of that answer and a* itself).
+Without a converged pair, each start's placement with the highest local attacker value is a
+candidate; the one the global attacker does worst against returns with the global path, so the
+reported P_d is that placement's security level.
 """
 
 from __future__ import annotations
@@ -105,13 +108,23 @@ class GameSolver:
         self.timings["attacker"] += result.seconds
         return result
 
-    def global_attacker(self, positions: np.ndarray) -> NlpResult:
-        """Grid search + NLP from scratch: the near-global attacker best response."""
+    def global_attacker(self, positions: np.ndarray, local_path: np.ndarray | None = None) -> NlpResult:
+        """The global attacker best response: the lattice path (grid_search.py) polished by the NLP.
+
+        With `local_path` (an attacker answer found another way) the cheaper of the two valid paths is
+        returned, so the global value is never above a path the solver already holds.
+        """
         t0 = time.perf_counter()
-        path, _ = grid_best_path(self.site, positions, self.grid, self.consts)
-        result = self.attacker.solve(positions, path)
+        lattice, _ = grid_best_path(self.site, positions, self.grid, self.consts)
+        result = self.attacker.solve(positions, lattice)
         if not valid_path(result.solution, self.site):
-            result.success = False
+            fallback = cumulative_hazard(lattice, positions, self.site, self.consts)
+            result = NlpResult(lattice, fallback, True, f"lattice path ({result.status} in the polish)",
+                               result.iterations, result.seconds)
+        if local_path is not None and valid_path(local_path, self.site):
+            local = cumulative_hazard(local_path, positions, self.site, self.consts)
+            if local < result.hazard:
+                result = NlpResult(local_path.copy(), local, True, "local path", 0, 0.0)
         self.timings["global"] += time.perf_counter() - t0
         return result
 
@@ -190,9 +203,8 @@ class GameSolver:
                             attacker_residual=res_a, defender_residual=res_d,
                             path_valid=valid_path(path, self.site))
         if global_attacker:
-            g = self.global_attacker(positions)
-            if g.success:
-                ev.global_detection_probability = detection_probability(g.hazard)
+            g = self.global_attacker(positions, path)
+            ev.global_detection_probability = detection_probability(g.hazard)
         return ev
 
     def defender_response(self, path: np.ndarray, positions: np.ndarray, first_round: bool,
@@ -225,59 +237,87 @@ class GameSolver:
                 break
         if outcomes[-1].converged is None and o.descent_rounds > 0:
             outcomes.append(descent_start(self, run, first[1], restart=len(outcomes)))
-        solution = self._solution(outcomes, first, run.history)
-        self._attach_global_attacker(solution)
+        reinitializations = len(outcomes) - 1
+        checked = self._checked(outcomes[-1]) if outcomes[-1].converged is not None else None
+        solution = self._solution(outcomes, checked, first, run.history, reinitializations)
+        if o.robust_rounds > 0 and solution.global_path is not None:
+            from .robust import robust_placement
+
+            solution.robust = robust_placement(self, solution.positions, solution.path, solution.global_path,
+                                               o.robust_rounds)
         solution.solve_seconds = time.perf_counter() - t_start + self.build_seconds
         solution.timings = dict(self.timings)
         return solution
 
-    def _solution(self, outcomes: list[StartOutcome], first: tuple[np.ndarray, np.ndarray],
-                  history: list[RoundRecord]) -> GameSolution:
-        """The returned pair: the converged one, else the best security level seen, else the last pair."""
-        o = self.options
+    def _checked(self, outcome: StartOutcome) -> Checked:
+        """A converged start and, when asked for, the global attacker's answer to its placement."""
+        if not self.options.exploitability:
+            return Checked(outcome, None)
+        return Checked(outcome, self.global_attacker(outcome.positions, outcome.path))
+
+    def _solution(self, outcomes: list[StartOutcome], checked: Checked | None, first: tuple[np.ndarray, np.ndarray],
+                  history: list[RoundRecord], reinitializations: int) -> GameSolution:
+        """The returned pair: the converged one with its global attacker, else see _unconverged."""
         rounds = sum(x.rounds for x in outcomes)
-        best: SecurityLevel | None = None
-        for x in outcomes:
-            best = x.best.better(best) if x.best else best
+        if checked is None:
+            return self._unconverged(outcomes, first, history, rounds, reinitializations)
+        done = checked.outcome.converged
+        a, d = done.path, done.positions
+        hazard = cumulative_hazard(a, d, self.site, self.consts)
+        text = f"converged in {rounds} rounds"
+        g = checked.global_answer
+        return GameSolution(
+            site=self.site, options=self.options, status=CONVERGED, status_text=text, path=a, positions=d,
+            hazard=hazard, detection_probability=detection_probability(hazard),
+            attacker_residual=done.record.attacker_residual, defender_residual=done.record.defender_residual,
+            rounds=rounds, reinitializations=reinitializations, solve_seconds=0.0, build_seconds=self.build_seconds,
+            initial_path=first[0], initial_positions=first[1], history=history, returned_round=done.record,
+            limit_cycles=sum(x.status == LIMIT_CYCLE for x in outcomes),
+            global_path=None if g is None else g.solution,
+            global_detection_probability=None if g is None else detection_probability(g.hazard))
+
+    def _unconverged(self, outcomes: list[StartOutcome], first: tuple[np.ndarray, np.ndarray],
+                     history: list[RoundRecord], rounds: int, reinitializations: int) -> GameSolution:
+        """No stationary pair: of the placements with the best local security level of each start, the one
+        the global attacker does worst against, with that attacker's path: its P_d is a security level."""
+        o = self.options
         text = next((x.text for x in reversed(outcomes) if x.text), "")
-        done = outcomes[-1].converged
-        if done is not None:
-            a, d, returned = done.path, done.positions, done.record
-            res_a, res_d = returned.attacker_residual, returned.defender_residual
-            status, text = CONVERGED, f"converged in {rounds} rounds"
+        status = next(x.status for x in reversed(outcomes[:o.max_reinitializations + 1]))
+        candidates = [x.best for x in outcomes if x.best is not None]
+        if not candidates:
+            a, d, returned = outcomes[-1].path, outcomes[-1].positions, None
+            status, text = SOLVER_FAILED, text or "no valid attacker path found"
+            g = None
+        elif not o.exploitability:  # no global attacker: the highest value of the local one
+            best = max(candidates, key=lambda c: c.value)
+            a, d, returned, g = best.path, best.positions, best.record, None
+            text = text or f"no stationary pair within {o.max_rounds} rounds"
         else:
-            # the last alternation start names the status (a failed descent start does not change it)
-            status = next(x.status for x in reversed(outcomes[:o.max_reinitializations + 1]))
-            if best is not None:
-                a, d, returned = best.path, best.positions, best.record
-                text = text or f"no stationary pair within {o.max_rounds} rounds"
-            else:
-                a, d, returned = outcomes[-1].path, outcomes[-1].positions, None
-                status, text = SOLVER_FAILED, text or "no valid attacker path found"
-            res_a, res_d = self.residuals(a, d)
+            answers = [self.global_attacker(c.positions, c.path) for c in candidates]
+            i = int(np.argmax([x.hazard for x in answers]))
+            g, returned, d = answers[i], candidates[i].record, candidates[i].positions
+            a = g.solution
+            text = (f"{text or f'no stationary pair within {o.max_rounds} rounds'}; returned: the placement "
+                    f"answered in start {returned.restart} round {returned.round} (highest security level of "
+                    f"{len(candidates)} candidates) with the global attacker's path against it")
+        res_a, res_d = self.residuals(a, d)
         hazard = cumulative_hazard(a, d, self.site, self.consts)
         return GameSolution(
             site=self.site, options=o, status=status, status_text=text, path=a, positions=d, hazard=hazard,
             detection_probability=detection_probability(hazard), attacker_residual=res_a, defender_residual=res_d,
-            rounds=rounds, reinitializations=len(outcomes) - 1, solve_seconds=0.0, build_seconds=self.build_seconds,
+            rounds=rounds, reinitializations=reinitializations, solve_seconds=0.0, build_seconds=self.build_seconds,
             initial_path=first[0], initial_positions=first[1], history=history, returned_round=returned,
             limit_cycles=sum(x.status == LIMIT_CYCLE for x in outcomes),
-        )
+            global_path=None if g is None else g.solution,
+            global_detection_probability=None if g is None else detection_probability(g.hazard))
 
-    def _attach_global_attacker(self, solution: GameSolution) -> None:
-        """The global attacker against d* (exploitability) and, if asked, the robust placement from there."""
-        o = self.options
-        if not o.exploitability:
-            return
-        g = self.global_attacker(solution.positions)
-        if not g.success:
-            return
-        solution.global_path = g.solution
-        solution.global_detection_probability = detection_probability(g.hazard)
-        if o.robust_rounds > 0:
-            from .robust import robust_placement
 
-            solution.robust = robust_placement(self, solution.positions, solution.path, g.solution, o.robust_rounds)
+@dataclass
+class Checked:
+    """A converged start and the global attacker's answer to its placement."""
+
+    outcome: StartOutcome
+    global_answer: NlpResult | None  # None when options.exploitability is off
 
 
 def valid_path(path: np.ndarray, site: Site) -> bool:

@@ -1,10 +1,16 @@
-"""Time-expanded grid search: the near-global attacker path against a fixed placement.
+"""Time-expanded lattice search: the global attacker path against a fixed placement.
 
-Dynamic programming over (cell, step): V_k(c) = h(c, t_k) + min_m V_{k-1}(c - m), with the
-moves m all cell offsets reachable within v_max dt. Cells closer to a building than
-clearance + one cell are blocked, so a move between free cells never enters a building
-(distance is 1-Lipschitz and a move is at most two cells long). Exact on the grid; the NLP then
-refines the path in continuous space.
+Dynamic programming over (cell, step):
+    V_0(start) = h(start, t_0),   V_k(c) = h(c, t_k) + min_{m allowed at c} V_{k-1}(c - m)
+The moves m are every cell offset no longer than v_max dt, so with a cell of v_max dt / r the
+attacker flies any heading: after many steps its reachable set is the convex hull of the moves,
+whose narrowest radius is 0.89 v_max (r = 3, 4) or 0.95 v_max (r = 5), where 8 or 13 fixed moves
+give 0.71 v_max on the diagonals. A move is allowed at c only when the segment c - m -> c keeps the
+clearance from every building, tested exactly (geodesic.segments_clear), so every lattice path is
+flyable as it is. The lattice is laid so that the start is a cell centre; the last step goes from a
+cell to the exact goal. The spacing is the finest r <= 5 whose work N x cells x moves fits
+LATTICE_BUDGET. Exact on the lattice (test_responses brute-forces a small one); the NLP then
+polishes the path in continuous space (bilevel.GameSolver.global_attacker).
 """
 
 from __future__ import annotations
@@ -14,8 +20,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import SensorConstants, headings, sensor_constants, sensor_hazard
+from .geodesic import segment_distances, segments_clear, shortest_path, timed_along
+from .model import SensorConstants, cumulative_hazard, headings, sensor_constants, sensor_hazard
 from .site import Site, SiteError
+
+LATTICE_BUDGET = 2.5e8  # lattice moves examined per search, N x cells x moves (about 1 s of numpy) [-]
+FINEST_MOVES_PER_STEP = 5  # r: cells per step's reach at most [-]
+COARSEST_MOVES_PER_STEP = 2
 
 
 @dataclass(frozen=True)
@@ -23,49 +34,76 @@ class Grid:
     cell: float  # cell edge [m]
     xs: np.ndarray  # (nx,) cell centres [m]
     ys: np.ndarray  # (ny,) cell centres [m]
-    free: np.ndarray  # (ny, nx) bool
+    free: np.ndarray  # (ny, nx) bool: at least the clearance from every building
     moves: np.ndarray  # (n_moves, 2) integer (dx, dy) offsets in cells
+    allowed: np.ndarray  # (n_moves, ny, nx) bool: move i may end at the cell (segment clear, both ends free)
+    start: tuple[int, int]  # (iy, ix) of the start, a cell centre
+    goal_cells: np.ndarray  # flat indices of the cells from which the goal is one clear step away
 
 
-class UnreachableGoal(SiteError):
-    """No grid path reaches the goal within the horizon around the buildings: the site's attacker.goal."""
-
-    def __init__(self, problem: str) -> None:
-        super().__init__("attacker.goal", problem)
-
-    def __reduce__(self):
-        return (UnreachableGoal, (self.problem,))
+def lattice_moves(moves_per_step: float) -> np.ndarray:
+    """Integer offsets (dx, dy) no longer than `moves_per_step` cells."""
+    r = int(math.floor(moves_per_step + 1e-9))
+    return np.array([(dx, dy) for dy in range(-r, r + 1) for dx in range(-r, r + 1)
+                     if dx * dx + dy * dy <= moves_per_step * moves_per_step + 1e-9])
 
 
 def default_cell(site: Site) -> float:
-    """Half a step's reach, but no finer than 1/200 of the map's longer side [m]."""
+    """v_max dt / r for the largest r <= 5 (not below 2) whose search fits LATTICE_BUDGET [m]."""
     m = site.mission
     x0, x1, y0, y1 = site.bounds
-    return max(m.max_speed * m.dt / 2.0, max(x1 - x0, y1 - y0) / 200.0)
+    reach = m.max_speed * m.dt
+    for r in range(FINEST_MOVES_PER_STEP, COARSEST_MOVES_PER_STEP, -1):
+        cells = (x1 - x0) * (y1 - y0) / (reach / r) ** 2
+        if m.steps * cells * len(lattice_moves(r)) <= LATTICE_BUDGET:
+            return reach / r
+    return reach / COARSEST_MOVES_PER_STEP
+
+
+def _axis(lo: float, hi: float, through: float, cell: float) -> np.ndarray:
+    """Cell centres lo <= x <= hi spaced `cell` apart, one of them at `through`."""
+    first = through - math.floor((through - lo) / cell + 1e-9) * cell
+    return first + cell * np.arange(int(math.floor((hi - first) / cell + 1e-9)) + 1)
 
 
 def build_grid(site: Site, cell: float | None = None) -> Grid:
+    m = site.mission
+    reach = m.max_speed * m.dt
     cell = cell or default_cell(site)
+    if cell > reach:
+        raise SiteError("options.grid_cell", f"{cell:.3g} m is longer than one step's reach v_max dt = {reach:.3g} m; "
+                        "give a finer cell or 0 (chosen from the site)")
     x0, x1, y0, y1 = site.bounds
-    nx = max(int(math.floor((x1 - x0) / cell)), 2)
-    ny = max(int(math.floor((y1 - y0) / cell)), 2)
-    xs = x0 + (np.arange(nx) + 0.5) * (x1 - x0) / nx
-    ys = y0 + (np.arange(ny) + 0.5) * (y1 - y0) / ny
-    cell = max((x1 - x0) / nx, (y1 - y0) / ny)
+    xs, ys = _axis(x0, x1, m.start[0], cell), _axis(y0, y1, m.start[1], cell)
     X, Y = np.meshgrid(xs, ys)
-    pts = np.stack([X, Y], axis=-1)
-    reach = site.mission.max_speed * site.mission.dt / cell
-    r = int(math.floor(reach + 1e-9))
-    if r < 1:
-        raise ValueError(f"grid cell {cell:.3g} m is longer than one step's reach "
-                         f"{site.mission.max_speed * site.mission.dt:.3g} m; use a finer cell")
-    offsets = np.array([(dx, dy) for dy in range(-r, r + 1) for dx in range(-r, r + 1)
-                        if dx * dx + dy * dy <= reach * reach + 1e-9])
-    longest = float(np.max(np.linalg.norm(offsets, axis=1))) * cell
-    free = np.ones((ny, nx), dtype=bool)
+    pts = np.column_stack([X.ravel(), Y.ravel()])
+    free = np.ones(len(pts), dtype=bool)
     for b in site.buildings:
-        free &= b.signed_distance(pts) >= site.mission.clearance + longest / 2.0
-    return Grid(cell=cell, xs=xs, ys=ys, free=free, moves=offsets)
+        free &= segment_distances(pts, pts, b.vertices, b.A, b.b) >= m.clearance
+    free = free.reshape(X.shape)
+    moves = lattice_moves(reach / cell)
+    allowed = np.stack([_allowed(site, pts, free, move, cell) for move in moves])
+    start = (int(np.argmin(np.abs(ys - m.start[1]))), int(np.argmin(np.abs(xs - m.start[0]))))
+    near_goal = np.flatnonzero(free.ravel() & (np.linalg.norm(pts - m.goal, axis=1) <= reach + 1e-9))
+    near_goal = near_goal[segments_clear(pts[near_goal], np.repeat(m.goal[None], len(near_goal), 0),
+                                         site.buildings, m.clearance)]
+    return Grid(cell=cell, xs=xs, ys=ys, free=free, moves=moves, allowed=allowed, start=start, goal_cells=near_goal)
+
+
+def _allowed(site: Site, pts: np.ndarray, free: np.ndarray, move: np.ndarray, cell: float) -> np.ndarray:
+    """Where move (dx, dy) may end: both ends free and the segment clear of every building (exact)."""
+    ny, nx = free.shape
+    dx, dy = int(move[0]), int(move[1])
+    ok = np.zeros_like(free)
+    ok[max(0, dy):ny + min(0, dy), max(0, dx):nx + min(0, dx)] = \
+        free[max(0, -dy):ny - max(0, dy), max(0, -dx):nx - max(0, dx)]
+    ok &= free
+    if site.buildings and (dx or dy):
+        flat = np.flatnonzero(ok.ravel())
+        ends = pts[flat]
+        clear = segments_clear(ends - cell * move, ends, site.buildings, site.mission.clearance)
+        ok.ravel()[flat[~clear]] = False
+    return ok
 
 
 def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorConstants | None = None) -> np.ndarray:
@@ -82,60 +120,62 @@ def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorCo
     return total
 
 
-def _nearest_free(grid: Grid, p: np.ndarray) -> tuple[int, int]:
-    X, Y = np.meshgrid(grid.xs, grid.ys)
-    d = (X - p[0]) ** 2 + (Y - p[1]) ** 2
-    d[~grid.free] = np.inf
-    iy, ix = np.unravel_index(np.argmin(d), d.shape)
-    return int(iy), int(ix)
+def _forward(H: np.ndarray, grid: Grid) -> np.ndarray:
+    """V_k for k = 0..N-1 (N, ny, nx): the cheapest lattice path cost from the start to each cell at t_k."""
+    N, ny, nx = H.shape
+    values = np.full(H.shape, np.inf)
+    values[0][grid.start] = H[0][grid.start]
+    for k in range(1, N):
+        best = values[k]
+        for (dx, dy), ok in zip(grid.moves, grid.allowed, strict=True):
+            dst = (slice(max(0, dy), ny + min(0, dy)), slice(max(0, dx), nx + min(0, dx)))
+            src = (slice(max(0, -dy), ny - max(0, dy)), slice(max(0, -dx), nx - max(0, dx)))
+            np.minimum(best[dst], values[k - 1][src], out=best[dst], where=ok[dst])
+        best += H[k]
+    return values
+
+
+def _backtrack(values: np.ndarray, grid: Grid, last: tuple[int, int]) -> list[tuple[int, int]]:
+    """Cells of steps 0..N-1 of the cheapest path that is at `last` at step N-1."""
+    ny, nx = grid.free.shape
+    cells = [last]
+    y, x = last
+    for k in range(len(values) - 1, 0, -1):
+        best, pick = np.inf, None
+        for (dx, dy), ok in zip(grid.moves, grid.allowed, strict=True):
+            py, px = y - dy, x - dx
+            if ok[y, x] and 0 <= py < ny and 0 <= px < nx and values[k - 1][py, px] < best:
+                best, pick = values[k - 1][py, px], (py, px)
+        y, x = pick
+        cells.append(pick)
+    return cells[::-1]
 
 
 def grid_best_path(site: Site, positions: np.ndarray, grid: Grid | None = None,
                    consts: SensorConstants | None = None) -> tuple[np.ndarray, float]:
-    """Cheapest grid path z_0..z_N (start and goal exact) and its grid cost J [-]."""
+    """Cheapest lattice path z_0..z_N (start and goal exact) and its cost J [-].
+
+    When the lattice holds no path that reaches the goal in time (a goal almost v_max T away, or a
+    gap between buildings narrower than the lattice resolves), the path is the shortest way around
+    the buildings (geodesic.py) flown at the speed it needs; J is then its cost along that path.
+    """
     grid = grid or build_grid(site)
     m = site.mission
-    N = m.steps
     H = hazard_field(site, positions, grid, consts)
-    H[:, ~grid.free] = np.inf
-    ny, nx = grid.free.shape
-    pad = int(np.max(np.abs(grid.moves)))
-    sy, sx = _nearest_free(grid, m.start)
-    gy, gx = _nearest_free(grid, m.goal)
+    if len(grid.goal_cells):
+        values = _forward(H, grid)
+        last = values[-1].ravel()[grid.goal_cells]
+        i = int(np.argmin(last))
+        if np.isfinite(last[i]):
+            cells = _backtrack(values, grid, divmod(int(grid.goal_cells[i]), len(grid.xs)))
+            path = np.array([[grid.xs[cx], grid.ys[cy]] for cy, cx in cells] + [list(m.goal)])
+            return path, float(last[i])
+    return geodesic_path(site, positions, consts)
 
-    value = np.full((ny, nx), np.inf)
-    value[sy, sx] = H[0, sy, sx]
-    choice = np.zeros((N, ny, nx), dtype=np.int16)
-    for k in range(1, N):
-        padded = np.pad(value, pad, constant_values=np.inf)
-        best = np.full((ny, nx), np.inf)
-        arg = np.zeros((ny, nx), dtype=np.int16)
-        for i, (dx, dy) in enumerate(grid.moves):
-            # predecessor of (y, x) is (y - dy, x - dx)
-            cand = padded[pad - dy:pad - dy + ny, pad - dx:pad - dx + nx]
-            better = cand < best
-            best = np.where(better, cand, best)
-            arg = np.where(better, i, arg)
-        value = best + H[k]
-        choice[k] = arg
-    # last hop: z_{N-1} -> goal cell, no hazard at step N
-    final_best, final_arg = np.inf, -1
-    for i, (dx, dy) in enumerate(grid.moves):
-        py, px = gy - dy, gx - dx
-        if 0 <= py < ny and 0 <= px < nx and value[py, px] < final_best:
-            final_best, final_arg = value[py, px], i
-    if not np.isfinite(final_best):
-        raise UnreachableGoal("cannot be reached within the horizon at max_speed around the buildings on the "
-                              "search lattice; raise attacker.horizon or attacker.max_speed, or open a way to it")
-    cells = [(gy, gx)]
-    y, x = gy - grid.moves[final_arg][1], gx - grid.moves[final_arg][0]
-    for k in range(N - 1, 0, -1):
-        cells.append((y, x))
-        dx, dy = grid.moves[choice[k, y, x]]
-        y, x = y - dy, x - dx
-    cells.append((y, x))
-    cells.reverse()
-    path = np.array([[grid.xs[cx], grid.ys[cy]] for cy, cx in cells])
-    path[0] = m.start
-    path[-1] = m.goal
-    return path, float(final_best)
+
+def geodesic_path(site: Site, positions: np.ndarray, consts: SensorConstants | None = None) -> tuple[np.ndarray, float]:
+    """The shortest way around the buildings as waypoints z_0..z_N, and its cost J [-]."""
+    m = site.mission
+    way = shortest_path(m.start, m.goal, site.buildings, m.clearance, site.bounds)
+    path = timed_along(way, m.steps, m.max_speed * m.dt)
+    return path, cumulative_hazard(path, positions, site, consts)

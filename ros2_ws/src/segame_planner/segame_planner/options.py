@@ -34,7 +34,7 @@ class SolverOptions:
     ipopt_tolerance: Positive = 1e-9
     ipopt_max_iterations: Count(1, 100_000) = 500
     scan_points: Count(16, 100_000) = 1000  # per building perimeter, defender scan
-    grid_cell: NonNegative = 0.0  # [m]; 0 = automatic (half a step's reach)
+    grid_cell: NonNegative = 0.0  # global attacker's lattice [m]; 0 = from the site (grid_search.default_cell)
     cycle_tolerance: Positive = 1e-3  # placements closer than this are the same [m]
     stall_rounds: Count(2, 1000) = 4  # no new best residual for this many rounds = oscillation (limit cycle)
     proximal_start: NonNegative = 1e-5  # first proximal damping weight on oscillation [1/m^2]

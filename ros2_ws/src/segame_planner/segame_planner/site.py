@@ -19,6 +19,8 @@ from segame_common.bounded_load import LoadError, load_yaml, read_bounded
 from segame_common.site_schema import MAX_STEP_SENSOR_PRODUCT, AttackerSpec, SensorDefaults, SensorSpec, SiteFile
 from segame_common.validation import SchemaError, validate
 
+from .geodesic import segments_clear, shortest_path
+
 DIRECTIONAL = "directional"
 OMNI = "omni"
 
@@ -277,10 +279,24 @@ def _mission(spec: AttackerSpec, bounds: tuple[float, float, float, float], buil
                 raise SiteError(f"attacker.{key}", f"{p.tolist()} is inside building {b.id!r} or closer than "
                                 f"clearance {mission.clearance} m to it; move it into open space")
     distance = float(np.linalg.norm(mission.goal - mission.start))
-    if distance > mission.max_speed * mission.horizon:
+    flight = mission.max_speed * mission.horizon
+    if distance > flight:
         raise SiteError("attacker.horizon", f"goal is {distance:.1f} m away but max_speed * horizon = "
-                        f"{mission.max_speed * mission.horizon:.1f} m; raise horizon or max_speed")
+                        f"{flight:.1f} m; raise horizon or max_speed")
+    if not segments_clear(mission.start, mission.goal, buildings, mission.clearance)[0]:
+        way = shortest_path(mission.start, mission.goal, buildings, mission.clearance, bounds)
+        if not way.exists:
+            raise SiteError("attacker.goal", f"no way leads from the start to the goal {clearance_phrase(mission)} "
+                            "inside the map; open a gap between the buildings or lower attacker.clearance")
+        if way.length > flight:
+            raise SiteError("attacker.horizon", f"the way to the goal around the buildings is {way.length:.1f} m "
+                            f"{clearance_phrase(mission)} but max_speed * horizon = {flight:.1f} m; raise horizon or "
+                            "max_speed")
     return mission
+
+
+def clearance_phrase(mission: Mission) -> str:
+    return f"keeping clearance {mission.clearance:g} m from the walls"
 
 
 def parse_site(data: Any, site_hash: str = "") -> Site:

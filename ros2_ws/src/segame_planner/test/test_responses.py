@@ -27,35 +27,59 @@ def softmax(x: np.ndarray) -> np.ndarray:
     return w / w.sum()
 
 
+def sampled_clearance(p: np.ndarray, q: np.ndarray, site) -> float:
+    """Smallest distance [m] from 2001 points along p-q to any building, by each point's own distance."""
+    s = np.linspace(0.0, 1.0, 2001)[:, None]
+    points = p + s * (q - p)
+    best = np.inf
+    for b in site.buildings:
+        v = b.vertices
+        inside = np.all(points @ b.A.T - b.b <= 0.0, axis=1)
+        edge = np.full(len(points), np.inf)
+        for i in range(len(v)):
+            a, e = v[i], v[(i + 1) % len(v)] - v[i]
+            t = np.clip((points - a) @ e / (e @ e), 0.0, 1.0)
+            edge = np.minimum(edge, np.linalg.norm(points - a - t[:, None] * e, axis=1))
+        best = min(best, float(np.min(np.where(inside, 0.0, edge))))
+    return best
+
+
 def test_grid_search_matches_brute_force():
-    """On a tiny site, the DP's cost equals the minimum over every move sequence (13^4 of them)."""
+    """On a tiny site, the DP's cost equals the minimum over every move sequence that flies: each hop
+    no longer than v_max dt, inside the map, its whole segment (2001 samples) at least the clearance
+    from the building, the last hop to the exact goal (13^4 sequences)."""
     doc = tiny_site_dict(steps=5)
     doc["attacker"]["goal"] = [4.0, 1.5]
+    # a square whose corner the cheapest path between free cells would clip (1 m cells, 0.5 m clearance)
+    doc["buildings"] = [{"id": "b", "vertices": [[2.92, 3.18], [1.77, 2.56], [2.38, 1.41], [3.54, 2.02]]}]
     site = parse_site(doc)
     positions = random_placement(site, np.random.default_rng(3))
     grid = build_grid(site, cell=1.0)
     path, cost = grid_best_path(site, positions, grid)
     H = hazard_field(site, positions, grid)
-    H[:, ~grid.free] = np.inf
-    ny, nx = grid.free.shape
-    nearest = [(int(np.argmin(abs(grid.ys - p[1]))), int(np.argmin(abs(grid.xs - p[0]))))
-               for p in (site.mission.start, site.mission.goal)]
-    (sy, sx), (gy, gx) = nearest
-    moves = {tuple(m) for m in grid.moves}
-    best = math.inf
-    for seq in itertools.product(grid.moves, repeat=site.mission.steps - 1):
-        y, x, c = sy, sx, H[0, sy, sx]
-        for k, (dx, dy) in enumerate(seq, start=1):
-            y, x = y + dy, x + dx
-            if not (0 <= y < ny and 0 <= x < nx):
-                c = math.inf
-                break
-            c += H[k, y, x]
-        if (gx - x, gy - y) in moves:
-            best = min(best, c)
-    assert math.isfinite(best)
+    reach, clearance = site.mission.max_speed * site.mission.dt, site.mission.clearance
+    moves = [(dx, dy) for dx in range(-2, 3) for dy in range(-2, 3) if dx * dx + dy * dy <= 4]
+    x0, x1, y0, y1 = site.bounds
+    start = site.mission.start
+    best, flown = math.inf, 0
+    for seq in itertools.product(moves, repeat=site.mission.steps - 1):
+        points = [start]
+        for dx, dy in seq:
+            points.append(points[-1] + grid.cell * np.array([dx, dy]))
+        points.append(site.mission.goal)
+        points = np.array(points)
+        if np.any(points[:, 0] < x0) or np.any(points[:, 0] > x1) or np.any(points[:, 1] < y0) or \
+                np.any(points[:, 1] > y1) or np.linalg.norm(points[-1] - points[-2]) > reach:
+            continue
+        if any(sampled_clearance(points[k], points[k + 1], site) < clearance for k in range(len(points) - 1)):
+            continue
+        flown += 1
+        cells = [(int(np.argmin(abs(grid.ys - p[1]))), int(np.argmin(abs(grid.xs - p[0])))) for p in points[:-1]]
+        best = min(best, sum(H[k][c] for k, c in enumerate(cells)))
+    assert flown > 100 and math.isfinite(best)
     assert cost == pytest.approx(best, rel=1e-12)
-    assert path[0] == pytest.approx(site.mission.start) and path[-1] == pytest.approx(site.mission.goal)
+    assert path[0] == pytest.approx(start) and path[-1] == pytest.approx(site.mission.goal)
+    assert cumulative_hazard(path, positions, site) == pytest.approx(cost, rel=1e-12)
 
 
 @pytest.fixture(scope="module")
