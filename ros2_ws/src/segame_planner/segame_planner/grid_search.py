@@ -20,8 +20,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geodesic import segment_distances, segments_clear, shortest_path, timed_along
-from .model import SensorConstants, cumulative_hazard, headings, sensor_constants, sensor_hazard
+from .geodesic import segments_clear, shortest_path, timed_along
+from .model import (
+    TINY_DISTANCE_SQ,
+    SensorConstants,
+    cumulative_hazard,
+    fov_factor,
+    headings,
+    sensor_constants,
+    static_detection,
+    step_hazard,
+)
 from .site import Site, SiteError
 
 LATTICE_BUDGET = 2.5e8  # lattice moves examined per search, N x cells x moves (about 1 s of numpy) [-]
@@ -77,10 +86,7 @@ def build_grid(site: Site, cell: float | None = None) -> Grid:
     xs, ys = _axis(x0, x1, m.start[0], cell), _axis(y0, y1, m.start[1], cell)
     X, Y = np.meshgrid(xs, ys)
     pts = np.column_stack([X.ravel(), Y.ravel()])
-    free = np.ones(len(pts), dtype=bool)
-    for b in site.buildings:
-        free &= segment_distances(pts, pts, b.vertices, b.A, b.b) >= m.clearance
-    free = free.reshape(X.shape)
+    free = segments_clear(pts, pts, site.buildings, m.clearance).reshape(X.shape)
     moves = lattice_moves(reach / cell)
     allowed = np.stack([_allowed(site, pts, free, move, cell) for move in moves])
     start = (int(np.argmin(np.abs(ys - m.start[1]))), int(np.argmin(np.abs(xs - m.start[0]))))
@@ -107,31 +113,60 @@ def _allowed(site: Site, pts: np.ndarray, free: np.ndarray, move: np.ndarray, ce
 
 
 def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorConstants | None = None) -> np.ndarray:
-    """h(c, t_k) for every cell and steps k = 0..N-1: array (N, ny, nx) [-]."""
+    """h(c, t_k) for every cell and steps k = 0..N-1: array (N, ny, nx) [-].
+
+    The model's own pieces (model.sensor_hazard), with what does not change with time taken once per
+    sensor: an omni sensor's hazard, a directional one's range factor and bearing to every cell.
+    """
     consts = consts or sensor_constants(site)
-    times = site.mission.step_times[:-1]
-    cos_h, sin_h = headings(consts, times)
-    zx = np.broadcast_to(grid.xs[None, None, :], (1, len(grid.ys), len(grid.xs)))
-    zy = np.broadcast_to(grid.ys[None, :, None], (1, len(grid.ys), len(grid.xs)))
-    total = np.zeros((len(times), len(grid.ys), len(grid.xs)))
+    cos_h, sin_h = headings(consts, site.mission.step_times[:-1])
+    zx, zy = np.meshgrid(grid.xs, grid.ys)
+    total = np.zeros((cos_h.shape[1], len(grid.ys), len(grid.xs)))
+    still = np.zeros(zx.shape)  # the omni sensors' hazard, the same at every step
     for j in range(len(site.sensors)):
-        total += sensor_hazard(zx, zy, positions[j, 0], positions[j, 1], cos_h[j][:, None, None],
-                               sin_h[j][:, None, None], j, consts, site)
+        sx, sy = positions[j]
+        dx, dy = zx - sx, zy - sy
+        dist_sq = dx * dx + dy * dy
+        k = static_detection(dist_sq, sx, sy, zx, zy, j, consts, site)
+        if not consts.directional[j]:
+            still += step_hazard(k)
+            continue
+        norm = np.sqrt(dist_sq + TINY_DISTANCE_SQ)
+        ux, uy = dx / norm, dy / norm
+        for step in range(len(total)):
+            total[step] += step_hazard(k * fov_factor(ux * cos_h[j, step] + uy * sin_h[j, step], j, consts))
+    total += still
     return total
 
 
-def _forward(H: np.ndarray, grid: Grid) -> np.ndarray:
+def _window(grid: Grid, site: Site, k: int, steps: int) -> tuple[slice, slice]:
+    """Rows and columns of the cells a path can hold at step k: within k reaches of the start and
+    steps - k reaches of the goal (a bounding box of the two discs)."""
+    reach = site.mission.max_speed * site.mission.dt
+    box = []
+    for centres, s, g in ((grid.ys, grid.ys[grid.start[0]], site.mission.goal[1]),
+                          (grid.xs, grid.xs[grid.start[1]], site.mission.goal[0])):
+        lo = max(s - k * reach, g - (steps - k) * reach) - 1e-9
+        hi = min(s + k * reach, g + (steps - k) * reach) + 1e-9
+        box.append(slice(int(np.searchsorted(centres, lo)), int(np.searchsorted(centres, hi, side="right"))))
+    return box[0], box[1]
+
+
+def _forward(H: np.ndarray, grid: Grid, site: Site) -> np.ndarray:
     """V_k for k = 0..N-1 (N, ny, nx): the cheapest lattice path cost from the start to each cell at t_k."""
     N, ny, nx = H.shape
     values = np.full(H.shape, np.inf)
     values[0][grid.start] = H[0][grid.start]
     for k in range(1, N):
-        best = values[k]
+        rows, cols = _window(grid, site, k, N)
+        best, before = values[k], values[k - 1]
         for (dx, dy), ok in zip(grid.moves, grid.allowed, strict=True):
-            dst = (slice(max(0, dy), ny + min(0, dy)), slice(max(0, dx), nx + min(0, dx)))
-            src = (slice(max(0, -dy), ny - max(0, dy)), slice(max(0, -dx), nx - max(0, dx)))
-            np.minimum(best[dst], values[k - 1][src], out=best[dst], where=ok[dst])
-        best += H[k]
+            y0, y1 = max(rows.start, dy), min(rows.stop, ny + dy)
+            x0, x1 = max(cols.start, dx), min(cols.stop, nx + dx)
+            if y0 < y1 and x0 < x1:
+                dst = (slice(y0, y1), slice(x0, x1))
+                np.minimum(best[dst], before[y0 - dy:y1 - dy, x0 - dx:x1 - dx], out=best[dst], where=ok[dst])
+        best[rows, cols] += H[k][rows, cols]
     return values
 
 
@@ -163,7 +198,7 @@ def grid_best_path(site: Site, positions: np.ndarray, grid: Grid | None = None,
     m = site.mission
     H = hazard_field(site, positions, grid, consts)
     if len(grid.goal_cells):
-        values = _forward(H, grid)
+        values = _forward(H, grid, site)
         last = values[-1].ravel()[grid.goal_cells]
         i = int(np.argmin(last))
         if np.isfinite(last[i]):

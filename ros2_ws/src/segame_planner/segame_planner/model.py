@@ -128,24 +128,39 @@ def sight_line_visibility(sx, sy, zx, zy, buildings: tuple[Building, ...], model
     return visibility
 
 
+def static_detection(dist_sq, sx, sy, zx, zy, j: int, consts: SensorConstants, site: Site, xp: ModuleType = np):
+    """The heading-free part of K_j: p0 D_j V_j / (1 + sigma), with dist_sq = |x_j - z|^2 [-]."""
+    model = site.model
+    decay = 1.0 / (float(consts.alpha[j]) * dist_sq + 1.0) + model.sigma
+    k = (model.peak_detection / (1.0 + model.sigma)) * decay
+    if model.occlusion:
+        k = k * sight_line_visibility(sx, sy, zx, zy, site.buildings, model, xp)
+    return k
+
+
+def fov_factor(cos_gamma, j: int, consts: SensorConstants, xp: ModuleType = np):
+    """Psi_j: the sigmoid field of view at cos of the angle off the heading [-]."""
+    return sigmoid(float(consts.sharpness[j]) * (cos_gamma - float(consts.cos_half_fov[j])), xp)
+
+
+def step_hazard(k, xp: ModuleType = np):
+    """-ln(1 - K): one step's hazard of a per-step detection probability K [-]."""
+    return -xp.log1p(-k)
+
+
 def sensor_hazard(zx, zy, sx, sy, cos_h, sin_h, j: int, consts: SensorConstants, site: Site,
                   xp: ModuleType = np):
     """-ln(1 - K_j) of sensor j at (sx, sy) for targets (zx, zy) with headings (cos_h, sin_h).
 
     Arguments broadcast against each other (numpy) or are same-shape columns (CasADi).
     """
-    model = site.model
     dx = zx - sx
     dy = zy - sy
     dist_sq = dx * dx + dy * dy
-    decay = 1.0 / (float(consts.alpha[j]) * dist_sq + 1.0) + model.sigma
-    k = (model.peak_detection / (1.0 + model.sigma)) * decay
+    k = static_detection(dist_sq, sx, sy, zx, zy, j, consts, site, xp)
     if consts.directional[j]:
-        cos_gamma = (dx * cos_h + dy * sin_h) / xp.sqrt(dist_sq + TINY_DISTANCE_SQ)
-        k = k * sigmoid(float(consts.sharpness[j]) * (cos_gamma - float(consts.cos_half_fov[j])), xp)
-    if model.occlusion:
-        k = k * sight_line_visibility(sx, sy, zx, zy, site.buildings, model, xp)
-    return -xp.log1p(-k)
+        k = k * fov_factor((dx * cos_h + dy * sin_h) / xp.sqrt(dist_sq + TINY_DISTANCE_SQ), j, consts, xp)
+    return step_hazard(k, xp)
 
 
 def hazard_per_sensor(path: np.ndarray, positions: np.ndarray, site: Site,

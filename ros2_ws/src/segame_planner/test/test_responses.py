@@ -82,6 +82,23 @@ def test_grid_search_matches_brute_force():
     assert cumulative_hazard(path, positions, site) == pytest.approx(cost, rel=1e-12)
 
 
+@pytest.mark.parametrize("occlusion", [False, True])
+def test_lattice_hazard_field_is_the_model_at_every_cell(occlusion):
+    """The lattice takes the time-free parts of the hazard once per sensor; every cell and step still
+    equals model.hazard_at, the formula the NLPs use."""
+    from segame_planner.model import hazard_at
+
+    site = parse_site(case_study_dict()).with_model(occlusion=occlusion)
+    positions = random_placement(site, np.random.default_rng(5))
+    grid = build_grid(site, cell=2.0)
+    H = hazard_field(site, positions, grid)
+    X, Y = np.meshgrid(grid.xs, grid.ys)
+    points = np.column_stack([X.ravel(), Y.ravel()])
+    for k in (0, 17, 63):
+        expected = hazard_at(points, np.full(len(points), site.mission.step_times[k]), positions, site)
+        assert H[k].ravel() == pytest.approx(expected, rel=1e-11)
+
+
 @pytest.fixture(scope="module")
 def case():
     site = parse_site(case_study_dict())
