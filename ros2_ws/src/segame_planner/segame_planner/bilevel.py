@@ -111,20 +111,24 @@ class GameSolver:
     def global_attacker(self, positions: np.ndarray, local_path: np.ndarray | None = None) -> NlpResult:
         """The global attacker best response: the lattice path (grid_search.py) polished by the NLP.
 
-        With `local_path` (an attacker answer found another way) the cheaper of the two valid paths is
-        returned, so the global value is never above a path the solver already holds.
+        The cheapest valid path of the polished one, the lattice path itself (the NLP keeps a smooth
+        bound of the clearance, so near a corner its answer can cost more than the exact lattice path)
+        and `local_path` (an answer found another way) is returned: the global value is never above a
+        path the solver holds, and exploitability is never negative.
         """
         t0 = time.perf_counter()
         lattice, _ = grid_best_path(self.site, positions, self.grid, self.consts)
         result = self.attacker.solve(positions, lattice)
-        if not valid_path(result.solution, self.site):
-            fallback = cumulative_hazard(lattice, positions, self.site, self.consts)
-            result = NlpResult(lattice, fallback, True, f"lattice path ({result.status} in the polish)",
-                               result.iterations, result.seconds)
-        if local_path is not None and valid_path(local_path, self.site):
-            local = cumulative_hazard(local_path, positions, self.site, self.consts)
-            if local < result.hazard:
-                result = NlpResult(local_path.copy(), local, True, "local path", 0, 0.0)
+        best = result.hazard if valid_path(result.solution, self.site) else np.inf
+        for path, name in ((lattice, "lattice path"), (local_path, "local path")):
+            if path is not None and valid_path(path, self.site):
+                hazard = cumulative_hazard(path, positions, self.site, self.consts)
+                if hazard < best:
+                    best = hazard
+                    result = NlpResult(path.copy(), hazard, True, f"{name} ({result.status} in the polish)",
+                                       result.iterations, result.seconds)
+        if not np.isfinite(best):
+            result.success = False
         self.timings["global"] += time.perf_counter() - t0
         return result
 
@@ -204,7 +208,8 @@ class GameSolver:
                             path_valid=valid_path(path, self.site))
         if global_attacker:
             g = self.global_attacker(positions, path)
-            ev.global_detection_probability = detection_probability(g.hazard)
+            if g.success:
+                ev.global_detection_probability = detection_probability(g.hazard)
         return ev
 
     def defender_response(self, path: np.ndarray, positions: np.ndarray, first_round: bool,
@@ -253,7 +258,8 @@ class GameSolver:
         """A converged start and, when asked for, the global attacker's answer to its placement."""
         if not self.options.exploitability:
             return Checked(outcome, None)
-        return Checked(outcome, self.global_attacker(outcome.positions, outcome.path))
+        g = self.global_attacker(outcome.positions, outcome.path)
+        return Checked(outcome, g if g.success else None)
 
     def _solution(self, outcomes: list[StartOutcome], checked: Checked | None, first: tuple[np.ndarray, np.ndarray],
                   history: list[RoundRecord], reinitializations: int) -> GameSolution:
@@ -284,17 +290,18 @@ class GameSolver:
         text = next((x.text for x in reversed(outcomes) if x.text), "")
         status = next(x.status for x in reversed(outcomes[:o.max_reinitializations + 1]))
         candidates = [x.best for x in outcomes if x.best is not None]
+        answers = [self.global_attacker(c.positions, c.path) for c in candidates] if o.exploitability else []
+        levels = [x.hazard if x.success else -np.inf for x in answers]
+        g = None
         if not candidates:
             a, d, returned = outcomes[-1].path, outcomes[-1].positions, None
             status, text = SOLVER_FAILED, text or "no valid attacker path found"
-            g = None
-        elif not o.exploitability:  # no global attacker: the highest value of the local one
+        elif not answers or not np.isfinite(max(levels)):  # no global attacker: the local one's highest value
             best = max(candidates, key=lambda c: c.value)
-            a, d, returned, g = best.path, best.positions, best.record, None
+            a, d, returned = best.path, best.positions, best.record
             text = text or f"no stationary pair within {o.max_rounds} rounds"
         else:
-            answers = [self.global_attacker(c.positions, c.path) for c in candidates]
-            i = int(np.argmax([x.hazard for x in answers]))
+            i = int(np.argmax(levels))
             g, returned, d = answers[i], candidates[i].record, candidates[i].positions
             a = g.solution
             text = (f"{text or f'no stationary pair within {o.max_rounds} rounds'}; returned: the placement "

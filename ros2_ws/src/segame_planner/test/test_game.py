@@ -127,6 +127,23 @@ def test_unconverged_solution_reports_one_pair():
     assert best is not sol.history[-1]  # the last round is not the best: J_A* from it would mix two pairs
 
 
+def test_unconverged_solution_reports_a_security_level():
+    """Without a stationary pair the reported P_d is what the returned placement guarantees: the global
+    attacker's path against it, which an exhaustive lattice written apart does not beat (beyond its
+    lattice error), and not the highest local attacker value seen (which it may be far below)."""
+    from segame_planner.montecarlo.scenario import scenario, scenario_dict
+
+    sol = solve_game(scenario(2), SolverOptions(seed=2, max_rounds=8, max_reinitializations=1, descent_rounds=0))
+    assert sol.status != CONVERGED
+    assert sol.detection_probability == pytest.approx(sol.global_detection_probability, rel=1e-12)
+    assert sol.exploitability == pytest.approx(0.0, abs=1e-12)
+    assert "security level" in sol.status_text
+    independent = lattice_attacker(scenario_dict(2), solution_to_dict(sol), moves_per_step=5)
+    assert independent >= sol.detection_probability - 0.005
+    local = max(r.attacker_value for r in sol.history if r.valid)
+    assert sol.hazard <= local + 1e-9
+
+
 def test_limit_cycle_is_seen_across_a_round_that_raised_the_damping():
     """A 2-cycle whose first half falls on the round where the proximal weight was raised is still a cycle."""
     site = load_site(bundled_site("case_study"))
