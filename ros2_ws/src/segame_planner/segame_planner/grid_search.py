@@ -4,11 +4,12 @@ Dynamic programming over (cell, step):
     V_0(start) = h(start, t_0),   V_k(c) = h(c, t_k) + min_{m allowed at c} V_{k-1}(c - m)
 The moves m are every cell offset no longer than v_max dt, so with a cell of v_max dt / r the
 attacker flies any heading: after many steps its reachable set is the convex hull of the moves,
-whose narrowest radius is 0.89 v_max (r = 3, 4) or 0.95 v_max (r = 5), where 8 or 13 fixed moves
-give 0.71 v_max on the diagonals. A move is allowed at c only when the segment c - m -> c keeps the
+whose narrowest radius is 0.949 v_max (r^2 = 25, 81 moves), 0.943 (r^2 = 18, 61 moves) or 0.894
+(r^2 = 5, 21 moves), where 8 or 13 fixed moves give 0.71 v_max on the diagonals (every other
+r^2 <= 25 is slower for its cost). A move is allowed at c only when the segment c - m -> c keeps the
 clearance from every building, tested exactly (geodesic.segments_clear), so every lattice path is
 flyable as it is. The lattice is laid so that the start is a cell centre; the last step goes from a
-cell to the exact goal. The spacing is the finest r <= 5 whose work N x cells x moves fits
+cell to the exact goal. The spacing is the finest of those r whose work N x cells x moves fits
 LATTICE_BUDGET. Exact on the lattice (test_responses brute-forces a small one); the NLP then
 polishes the path in continuous space (bilevel.GameSolver.global_attacker).
 """
@@ -33,9 +34,9 @@ from .model import (
 )
 from .site import Site, SiteError
 
-LATTICE_BUDGET = 2.5e8  # lattice moves examined per search, N x cells x moves (about 1 s of numpy) [-]
-FINEST_MOVES_PER_STEP = 5  # r: cells per step's reach at most [-]
-COARSEST_MOVES_PER_STEP = 2
+LATTICE_BUDGET = 3.5e8  # lattice moves examined per search, N x cells x moves (about 0.5 s of numpy) [-]
+REACH_IN_CELLS_SQ = (25, 18, 5)  # r^2 for a cell of v_max dt / r, finest first (the fastest hulls per move)
+COARSEST_REACH_IN_CELLS_SQ = 2  # 9 moves, 0.71 v_max on the axes: when nothing finer fits the budget
 
 
 @dataclass(frozen=True)
@@ -58,15 +59,15 @@ def lattice_moves(moves_per_step: float) -> np.ndarray:
 
 
 def default_cell(site: Site) -> float:
-    """v_max dt / r for the largest r <= 5 (not below 2) whose search fits LATTICE_BUDGET [m]."""
+    """v_max dt / r for the finest r of REACH_IN_CELLS_SQ whose search fits LATTICE_BUDGET [m]."""
     m = site.mission
     x0, x1, y0, y1 = site.bounds
     reach = m.max_speed * m.dt
-    for r in range(FINEST_MOVES_PER_STEP, COARSEST_MOVES_PER_STEP, -1):
-        cells = (x1 - x0) * (y1 - y0) / (reach / r) ** 2
-        if m.steps * cells * len(lattice_moves(r)) <= LATTICE_BUDGET:
-            return reach / r
-    return reach / COARSEST_MOVES_PER_STEP
+    for r_sq in REACH_IN_CELLS_SQ:
+        cells = (x1 - x0) * (y1 - y0) / (reach * reach / r_sq)
+        if m.steps * cells * len(lattice_moves(math.sqrt(r_sq))) <= LATTICE_BUDGET:
+            return reach / math.sqrt(r_sq)
+    return reach / math.sqrt(COARSEST_REACH_IN_CELLS_SQ)
 
 
 def _axis(lo: float, hi: float, through: float, cell: float) -> np.ndarray:
