@@ -1,13 +1,16 @@
 #!/usr/bin/env python3
 """Solver benchmark: prints every figure the README quotes for the solver.
 
-  scripts/bench_solver.py [--repeats 5] [--sites 20] [--first-seed 0] [--skip-occlusion] [--cpu 0]
+  scripts/bench_solver.py [--repeats 5] [--sites 20] [--first-seed 0] [--skip-occlusion] [--scale] [--cpu 0]
 
 1. Case study, full solve including solver build, `--repeats` seeds: median wall time,
    attacker / defender solve times and IPOPT iterations per round, P_d, exploitability.
 2. Convergence on `--sites` random Monte Carlo sites (Table I ranges).
 3. Occlusion on the case study: P_d of the LNE placement with line of sight on vs off,
    and the LNE solved with occlusion on.
+4. With --scale: the bundled 1 km x 1 km site (N = 300, 40 sensors), full solve; and the case study's
+   solve time against N (horizon fixed, dt = T / N) and against M (the first M sensors), one seed
+   each, drawn in out/solver_scaling.png.
 Run with one core: the script pins itself to CPU `--cpu` (0) where the OS allows.
 """
 
@@ -33,6 +36,7 @@ def main() -> None:
     ap.add_argument("--sites", type=int, default=20)
     ap.add_argument("--first-seed", type=int, default=0, help="random sites are seeds first..first+sites-1")
     ap.add_argument("--skip-occlusion", action="store_true", help="leave out part 3 (about 10 min)")
+    ap.add_argument("--scale", action="store_true", help="also part 4: the 1 km site and the growth figure")
     ap.add_argument("--cpu", type=int, default=0, help="the core to pin to")
     args = ap.parse_args()
     if hasattr(os, "sched_setaffinity"):
@@ -85,6 +89,8 @@ def main() -> None:
         print(f"  converged at delta      {at}")
         print(f"  time per site           median {statistics.median(times):.1f} s, mean {statistics.mean(times):.1f} s")
 
+    if args.scale:
+        scale(site)
     if args.skip_occlusion:
         return
     print("== occlusion on the case study (seed 0)")
@@ -98,6 +104,51 @@ def main() -> None:
     sol_on = solve_game(site, SolverOptions(seed=0, occlusion=True))
     print(f"  LNE solved with occlusion          P_d {sol_on.detection_probability:.4f}, {sol_on.status}, "
           f"global attacker P_d {sol_on.global_detection_probability:.4f}, {time.perf_counter() - t0:.1f} s")
+
+
+def timed_solve(site) -> tuple[float, object]:
+    t0 = time.perf_counter()
+    sol = solve_game(site, SolverOptions(seed=0))
+    return time.perf_counter() - t0, sol
+
+
+def scale(case) -> None:
+    """Part 4: the 1 km site, then solve time against N and M on the case study."""
+    import yaml
+    from segame_planner.site import parse_site
+
+    print("== 1 km x 1 km site (bundled kilometre.yaml), full solve, seed 0")
+    wall, sol = timed_solve(load_site(bundled_site("kilometre")))
+    print(f"  {sol.status} {wall:.1f} s  rounds {sol.rounds} restarts {sol.reinitializations}"
+          f"  P_d {sol.detection_probability:.4f}  global attacker P_d {sol.global_detection_probability:.4f}"
+          f"  timings {', '.join(f'{k} {v:.1f} s' for k, v in sol.timings.items())}")
+    doc = yaml.safe_load(bundled_site("case_study").read_text())
+    by_n, by_m = [], []
+    for n in (50, 100, 200, 300):
+        wall, sol = timed_solve(parse_site({**doc, "attacker": {**doc["attacker"], "steps": n}}))
+        by_n.append((n, wall))
+        print(f"  case study N = {n:3d}: {wall:.2f} s, {sol.status}, rounds {sol.rounds}")
+    for m in (2, 4, 6, 8, 10):
+        sensors = doc["sensors"][:m // 2] + doc["sensors"][5:5 + m - m // 2]
+        wall, sol = timed_solve(parse_site({**doc, "sensors": sensors}))
+        by_m.append((m, wall))
+        print(f"  case study M = {m:2d}: {wall:.2f} s, {sol.status}, rounds {sol.rounds}")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.5))
+    for ax, data, label in ((axes[0], by_n, "steps N (M = 10)"), (axes[1], by_m, "sensors M (N = 100)")):
+        ax.plot(*zip(*data, strict=True), "o-")
+        ax.set_xlabel(label)
+        ax.set_ylabel("full solve [s]")
+        ax.grid(alpha=0.3)
+    fig.suptitle("case study: solve time, one core, seed 0 (one run per point)")
+    fig.tight_layout()
+    os.makedirs("out", exist_ok=True)
+    fig.savefig("out/solver_scaling.png", dpi=110)
+    print("  wrote out/solver_scaling.png")
 
 
 if __name__ == "__main__":

@@ -10,8 +10,9 @@ r^2 <= 25 is slower for its cost). A move is allowed at c only when the segment 
 clearance from every building, tested exactly (geodesic.segments_clear), so every lattice path is
 flyable as it is. The lattice is laid so that the start is a cell centre; the last step goes from a
 cell to the exact goal. The spacing is the finest of those r whose work N x cells x moves fits
-LATTICE_BUDGET. Exact on the lattice (test_responses brute-forces a small one); the NLP then
-polishes the path in continuous space (bilevel.GameSolver.global_attacker).
+LATTICE_BUDGET (r^2 = 5 when none does, memory permitting). Exact on the lattice (test_responses
+brute-forces a small one); the NLP then polishes the path in continuous space
+(bilevel.GameSolver.global_attacker).
 """
 
 from __future__ import annotations
@@ -34,9 +35,10 @@ from .model import (
 )
 from .site import Site, SiteError
 
-LATTICE_BUDGET = 3.5e8  # lattice moves examined per search, N x cells x moves (about 0.5 s of numpy) [-]
+LATTICE_BUDGET = 1e8  # lattice moves examined per search, N x cells x moves (about 0.15 s of numpy) [-]
 REACH_IN_CELLS_SQ = (25, 18, 5)  # r^2 for a cell of v_max dt / r, finest first (the fastest hulls per move)
-COARSEST_REACH_IN_CELLS_SQ = 2  # 9 moves, 0.71 v_max on the axes: when nothing finer fits the budget
+LATTICE_MEMORY = 4e7  # N x cells at most: the DP keeps V_k of every step (8 bytes each) [-]
+COARSEST_REACH_IN_CELLS_SQ = 2  # 9 moves, 0.71 v_max on the axes: only when r^2 = 5 does not fit in memory
 
 
 @dataclass(frozen=True)
@@ -59,7 +61,8 @@ def lattice_moves(moves_per_step: float) -> np.ndarray:
 
 
 def default_cell(site: Site) -> float:
-    """v_max dt / r for the finest r of REACH_IN_CELLS_SQ whose search fits LATTICE_BUDGET [m]."""
+    """v_max dt / r for the finest r of REACH_IN_CELLS_SQ whose search fits LATTICE_BUDGET, else the
+    coarsest of them when it fits LATTICE_MEMORY [m]."""
     m = site.mission
     x0, x1, y0, y1 = site.bounds
     reach = m.max_speed * m.dt
@@ -67,6 +70,8 @@ def default_cell(site: Site) -> float:
         cells = (x1 - x0) * (y1 - y0) / (reach * reach / r_sq)
         if m.steps * cells * len(lattice_moves(math.sqrt(r_sq))) <= LATTICE_BUDGET:
             return reach / math.sqrt(r_sq)
+    if m.steps * cells <= LATTICE_MEMORY:
+        return reach / math.sqrt(REACH_IN_CELLS_SQ[-1])
     return reach / math.sqrt(COARSEST_REACH_IN_CELLS_SQ)
 
 
