@@ -36,6 +36,8 @@ def main() -> None:
     ap.add_argument("--sites", type=int, default=20)
     ap.add_argument("--first-seed", type=int, default=0, help="random sites are seeds first..first+sites-1")
     ap.add_argument("--skip-occlusion", action="store_true", help="leave out part 3 (about 10 min)")
+    ap.add_argument("--tolerance", type=float, default=SolverOptions.tolerance,
+                    help="delta of part 2's solves (the paper's is 1e-5)")
     ap.add_argument("--scale", action="store_true", help="also part 4: the 1 km site and the growth figure")
     ap.add_argument("--cpu", type=int, default=0, help="the core to pin to")
     args = ap.parse_args()
@@ -43,9 +45,20 @@ def main() -> None:
         os.sched_setaffinity(0, {args.cpu})
     site = load_site(bundled_site("case_study"))
 
+    if args.repeats > 0:
+        case_study(site, args.repeats)
+    sites(args)
+    if args.scale:
+        scale(site)
+    if not args.skip_occlusion:
+        occlusion(site)
+
+
+def case_study(site, repeats: int) -> None:
+    """Part 1."""
     print("== case study: full solve (build + bilevel + global attacker), one core")
     walls, a_t, d_t, a_it, d_it, rounds, pds, exps = [], [], [], [], [], [], [], []
-    for seed in range(args.repeats):
+    for seed in range(repeats):
         t0 = time.perf_counter()
         sol = GameSolver(site, SolverOptions(seed=seed)).solve()
         walls.append(time.perf_counter() - t0)
@@ -70,13 +83,18 @@ def main() -> None:
     share = 100 * statistics.median(exps) / statistics.median(pds)
     print(f"  exploitability (median) {statistics.median(exps):.4f} = {share:.1f}% of P_d")
 
+
+
+def sites(args) -> None:
+    """Part 2."""
     if args.sites > 0:
         seeds = range(args.first_seed, args.first_seed + args.sites)
-        print(f"== convergence on {args.sites} random sites (Table I ranges, seeds {seeds[0]}..{seeds[-1]})")
+        print(f"== convergence on {args.sites} random sites (Table I ranges, seeds {seeds[0]}..{seeds[-1]}, "
+              f"delta {args.tolerance:g})")
         converged, times, expl, smallest = 0, [], [], []
         for seed in seeds:
             t0 = time.perf_counter()
-            sol = solve_game(scenario(seed), SolverOptions(seed=seed))
+            sol = solve_game(scenario(seed), SolverOptions(seed=seed, tolerance=args.tolerance))
             times.append(time.perf_counter() - t0)
             converged += sol.status == CONVERGED
             expl.append(sol.exploitability or 0.0)
@@ -89,10 +107,10 @@ def main() -> None:
         print(f"  converged at delta      {at}")
         print(f"  time per site           median {statistics.median(times):.1f} s, mean {statistics.mean(times):.1f} s")
 
-    if args.scale:
-        scale(site)
-    if args.skip_occlusion:
-        return
+
+
+def occlusion(site) -> None:
+    """Part 3."""
     print("== occlusion on the case study (seed 0)")
     sol = solve_game(site, SolverOptions(seed=0))
     occluded = site.with_model(occlusion=True)
