@@ -118,16 +118,21 @@ def _allowed(site: Site, pts: np.ndarray, free: np.ndarray, move: np.ndarray, ce
     return ok
 
 
-def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorConstants | None = None) -> np.ndarray:
+def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorConstants | None = None,
+                 windows: list[tuple[slice, slice]] | None = None) -> np.ndarray:
     """h(c, t_k) for every cell and steps k = 0..N-1: array (N, ny, nx) [-].
 
     The model's own pieces (model.sensor_hazard), with what does not change with time taken once per
-    sensor: an omni sensor's hazard, a directional one's range factor and bearing to every cell.
+    sensor: an omni sensor's hazard, a directional one's range factor and bearing to every cell. With
+    `windows` (rows, columns per step) a directional sensor is evaluated only there; the cells
+    outside hold the omni sensors' hazard alone (the search never reads them).
     """
     consts = consts or sensor_constants(site)
     cos_h, sin_h = headings(consts, site.mission.step_times[:-1])
     zx, zy = np.meshgrid(grid.xs, grid.ys)
-    total = np.zeros((cos_h.shape[1], len(grid.ys), len(grid.xs)))
+    steps = cos_h.shape[1]
+    windows = windows or [(slice(None), slice(None))] * steps
+    total = np.zeros((steps, len(grid.ys), len(grid.xs)))
     still = np.zeros(zx.shape)  # the omni sensors' hazard, the same at every step
     for j in range(len(site.sensors)):
         sx, sy = positions[j]
@@ -139,8 +144,9 @@ def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorCo
             continue
         norm = np.sqrt(dist_sq + TINY_DISTANCE_SQ)
         ux, uy = dx / norm, dy / norm
-        for step in range(len(total)):
-            total[step] += step_hazard(k * fov_factor(ux * cos_h[j, step] + uy * sin_h[j, step], j, consts))
+        for step, box in enumerate(windows):
+            cos_gamma = ux[box] * cos_h[j, step] + uy[box] * sin_h[j, step]
+            total[step][box] += step_hazard(k[box] * fov_factor(cos_gamma, j, consts))
     total += still
     return total
 
@@ -158,13 +164,13 @@ def _window(grid: Grid, site: Site, k: int, steps: int) -> tuple[slice, slice]:
     return box[0], box[1]
 
 
-def _forward(H: np.ndarray, grid: Grid, site: Site) -> np.ndarray:
+def _forward(H: np.ndarray, grid: Grid, windows: list[tuple[slice, slice]]) -> np.ndarray:
     """V_k for k = 0..N-1 (N, ny, nx): the cheapest lattice path cost from the start to each cell at t_k."""
     N, ny, nx = H.shape
     values = np.full(H.shape, np.inf)
     values[0][grid.start] = H[0][grid.start]
     for k in range(1, N):
-        rows, cols = _window(grid, site, k, N)
+        rows, cols = windows[k]
         best, before = values[k], values[k - 1]
         for (dx, dy), ok in zip(grid.moves, grid.allowed, strict=True):
             y0, y1 = max(rows.start, dy), min(rows.stop, ny + dy)
@@ -202,9 +208,10 @@ def grid_best_path(site: Site, positions: np.ndarray, grid: Grid | None = None,
     """
     grid = grid or build_grid(site)
     m = site.mission
-    H = hazard_field(site, positions, grid, consts)
+    windows = [_window(grid, site, k, m.steps) for k in range(m.steps)]
+    H = hazard_field(site, positions, grid, consts, windows)
     if len(grid.goal_cells):
-        values = _forward(H, grid, site)
+        values = _forward(H, grid, windows)
         last = values[-1].ravel()[grid.goal_cells]
         i = int(np.argmin(last))
         if np.isfinite(last[i]):
