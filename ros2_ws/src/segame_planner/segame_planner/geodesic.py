@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import heapq
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -104,10 +105,11 @@ def grown_corners(building, clearance: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Geodesic:
-    """The shortest path around the buildings; `points` empty when there is none."""
+    """The shortest path around the buildings; `points` empty when there is none or the search stopped."""
 
     points: np.ndarray  # (K, 2) start ... goal [m]
     length: float  # [m], inf when there is no way through
+    complete: bool = True  # False: the search ran out of its time budget before it could tell
 
     @property
     def exists(self) -> bool:
@@ -115,8 +117,10 @@ class Geodesic:
 
 
 def shortest_path(start: np.ndarray, goal: np.ndarray, buildings, clearance: float,
-                  bounds: tuple[float, float, float, float]) -> Geodesic:
-    """A* on the visibility graph of start, goal and the grown corners inside the map."""
+                  bounds: tuple[float, float, float, float], budget: float = math.inf) -> Geodesic:
+    """A* on the visibility graph of start, goal and the grown corners inside the map; it gives up
+    (complete = False) after `budget` seconds [s]: a map of hundreds of buildings can take minutes."""
+    deadline = time.monotonic() + budget
     start, goal = np.asarray(start, float), np.asarray(goal, float)
     corners = [grown_corners(b, clearance) for b in buildings]
     nodes = np.vstack([start[None], goal[None], *corners]) if corners else np.vstack([start, goal])
@@ -129,6 +133,8 @@ def shortest_path(start: np.ndarray, goal: np.ndarray, buildings, clearance: flo
     done = np.zeros(len(nodes), dtype=bool)
     queue = [(float(np.linalg.norm(goal - start)), 0)]
     while queue:
+        if time.monotonic() > deadline:
+            return Geodesic(points=np.empty((0, 2)), length=math.inf, complete=False)
         _, i = heapq.heappop(queue)
         if done[i]:
             continue

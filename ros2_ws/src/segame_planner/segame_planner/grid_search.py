@@ -38,6 +38,7 @@ from .site import Site, SiteError
 LATTICE_BUDGET = 1e8  # lattice moves examined per search, N x cells x moves (about 0.15 s of numpy) [-]
 REACH_IN_CELLS_SQ = (25, 18, 5)  # r^2 for a cell of v_max dt / r, finest first (the fastest hulls per move)
 LATTICE_MEMORY = 4e7  # N x cells at most: the DP keeps V_k of every step (8 bytes each) [-]
+WAY_SEARCH_BUDGET = 60.0  # [s] for the way around the buildings when the lattice cannot arrive
 COARSEST_REACH_IN_CELLS_SQ = 2  # 9 moves, 0.71 v_max on the axes: only when r^2 = 5 does not fit in memory
 
 
@@ -224,6 +225,10 @@ def grid_best_path(site: Site, positions: np.ndarray, grid: Grid | None = None,
 def geodesic_path(site: Site, positions: np.ndarray, consts: SensorConstants | None = None) -> tuple[np.ndarray, float]:
     """The shortest way around the buildings as waypoints z_0..z_N, and its cost J [-]."""
     m = site.mission
-    way = shortest_path(m.start, m.goal, site.buildings, m.clearance, site.bounds)
+    way = shortest_path(m.start, m.goal, site.buildings, m.clearance, site.bounds, WAY_SEARCH_BUDGET)
+    if not way.exists:
+        why = "within the search budget" if not way.complete else "at all"
+        raise SiteError("attacker.goal", f"the lattice holds no path in time and no way around the "
+                        f"{len(site.buildings)} buildings was found {why}; open a gap or lower attacker.clearance")
     path = timed_along(way, m.steps, m.max_speed * m.dt)
     return path, cumulative_hazard(path, positions, site, consts)

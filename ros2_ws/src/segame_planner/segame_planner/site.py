@@ -25,6 +25,7 @@ DIRECTIONAL = "directional"
 OMNI = "omni"
 
 
+WAY_CHECK_BUDGET = 3.0  # [s] of the site check's search for the way around the buildings
 MAX_SITE_BYTES = 1024 * 1024  # a site file: 500 buildings of 64 vertices fit in 0.8 MB; bundled ones are < 4 KiB
 
 
@@ -284,7 +285,9 @@ def _mission(spec: AttackerSpec, bounds: tuple[float, float, float, float], buil
         raise SiteError("attacker.horizon", f"goal is {distance:.1f} m away but max_speed * horizon = "
                         f"{flight:.1f} m; raise horizon or max_speed")
     if not segments_clear(mission.start, mission.goal, buildings, mission.clearance)[0]:
-        way = shortest_path(mission.start, mission.goal, buildings, mission.clearance, bounds)
+        way = shortest_path(mission.start, mission.goal, buildings, mission.clearance, bounds, WAY_CHECK_BUDGET)
+        if not way.complete:
+            return mission  # too many buildings to tell in time: the solver's lattice finds the way
         if not way.exists:
             raise SiteError("attacker.goal", f"no way leads from the start to the goal {clearance_phrase(mission)} "
                             "inside the map; open a gap between the buildings or lower attacker.clearance")

@@ -123,3 +123,20 @@ def test_a_goal_too_far_around_the_buildings_is_refused_by_name():
     with pytest.raises(SiteError) as err:
         parse_site(doc)
     assert err.value.field == "attacker.goal"
+
+
+def test_a_way_check_out_of_time_leaves_the_way_to_the_solver(monkeypatch):
+    """A site check that runs out of time (hundreds of buildings take minutes) accepts the site on its
+    straight line; a goal walled off is then named by the solver in one line (attacker.goal), not a
+    traceback."""
+    import segame_planner.site as site_module
+
+    monkeypatch.setattr(site_module, "WAY_CHECK_BUDGET", 0.0)
+    doc = diagonal_site(0.5)
+    doc["map"] = {"x_min": 0.0, "x_max": 60.0, "y_min": 0.0, "y_max": 40.0}
+    doc["attacker"].update(start=[5.0, 20.0], goal=[55.0, 20.0], horizon=30.0, steps=30)
+    doc["buildings"] = [{"id": "b", "vertices": [[28, 0.5], [32, 0.5], [32, 39.5], [28, 39.5]]}]
+    site = parse_site(doc)  # refused with the full check (test above)
+    with pytest.raises(SiteError) as err:
+        GameSolver(site, SolverOptions()).global_attacker(np.array([[28.0, 20.0], [32.0, 20.0]]))
+    assert err.value.field == "attacker.goal" and "no way around the 1 buildings" in err.value.problem
