@@ -80,6 +80,7 @@ def test_killed_run_resumes_with_each_trial_once(tmp_path):
     (["--trials", "3", "--steps", "0"], "--steps: must be >= 2"),
     (["--trials", "3", "--peak-detection", "2"], "--peak-detection: must be <= 0.999"),
     (["--trials", "3", "--horizon", "inf"], "--horizon: must be a finite number"),
+    (["--trials", "3", "--tolerance", "0"], "--tolerance: must be > 0"),
     (["--trials", "1000000000"], "at most 1000000 trials"),
     (["--trials", "3", "--scheduler", "tcp://127.0.0.1:9"], "cannot reach the Dask scheduler"),
 ])

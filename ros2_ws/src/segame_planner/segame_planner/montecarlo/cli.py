@@ -26,6 +26,8 @@ def add_montecarlo_parser(sub) -> None:
     run.add_argument("--max-reinitializations", type=int, default=StudyConfig.max_reinitializations)
     run.add_argument("--descent-rounds", type=int, default=StudyConfig.descent_rounds,
                      help="rounds of the last-resort descent start (0 = off)")
+    run.add_argument("--tolerance", type=float, default=StudyConfig.tolerance,
+                     help="delta of the stopping rule (relative residual) [1/m]; the paper's is 1e-5")
     defaults = ScenarioRanges()
     for f in fields(ScenarioRanges):
         run.add_argument("--" + f.name.replace("_", "-"), type=type(getattr(defaults, f.name)),
@@ -43,7 +45,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     ranges = replace(ScenarioRanges(), **{f.name: getattr(args, f.name) for f in fields(ScenarioRanges)})
     config = StudyConfig(ranges=ranges, max_rounds=args.max_rounds, max_reinitializations=args.max_reinitializations,
-                         descent_rounds=args.descent_rounds)
+                         descent_rounds=args.descent_rounds, tolerance=args.tolerance)
     if args.workers < 1:
         raise SiteError("--workers", f"must be >= 1, got {args.workers}")
     bar = None
