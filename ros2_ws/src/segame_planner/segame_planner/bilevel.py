@@ -117,12 +117,12 @@ class GameSolver:
         path the solver holds, and exploitability is never negative.
         """
         t0 = time.perf_counter()
-        lattice, _ = grid_best_path(self.site, positions, self.grid, self.consts)
+        lattice, lattice_hazard = grid_best_path(self.site, positions, self.grid, self.consts)
         result = self.attacker.solve(positions, lattice)
         best = result.hazard if valid_path(result.solution, self.site) else np.inf
-        for path, name in ((lattice, "lattice path"), (local_path, "local path")):
+        for path, name, known in ((lattice, "lattice path", lattice_hazard), (local_path, "local path", None)):
             if path is not None and valid_path(path, self.site):
-                hazard = cumulative_hazard(path, positions, self.site, self.consts)
+                hazard = known if known is not None else cumulative_hazard(path, positions, self.site, self.consts)
                 if hazard < best:
                     best = hazard
                     result = NlpResult(path.copy(), hazard, True, f"{name} ({result.status} in the polish)",
@@ -242,9 +242,7 @@ class GameSolver:
                 break
         if outcomes[-1].converged is None and o.descent_rounds > 0:
             outcomes.append(descent_start(self, run, first[1], restart=len(outcomes)))
-        reinitializations = len(outcomes) - 1
-        checked = self._checked(outcomes[-1]) if outcomes[-1].converged is not None else None
-        solution = self._solution(outcomes, checked, first, run.history, reinitializations)
+        solution = self._solution(outcomes, first, run.history)
         if o.robust_rounds > 0 and solution.global_path is not None:
             from .robust import robust_placement
 
@@ -254,77 +252,56 @@ class GameSolver:
         solution.timings = dict(self.timings)
         return solution
 
-    def _checked(self, outcome: StartOutcome) -> Checked:
-        """A converged start and, when asked for, the global attacker's answer to its placement."""
-        if not self.options.exploitability:
-            return Checked(outcome, None)
-        g = self.global_attacker(outcome.positions, outcome.path)
-        return Checked(outcome, g if g.success else None)
-
-    def _solution(self, outcomes: list[StartOutcome], checked: Checked | None, first: tuple[np.ndarray, np.ndarray],
-                  history: list[RoundRecord], reinitializations: int) -> GameSolution:
-        """The returned pair: the converged one with its global attacker, else see _unconverged."""
-        rounds = sum(x.rounds for x in outcomes)
-        if checked is None:
-            return self._unconverged(outcomes, first, history, rounds, reinitializations)
-        done = checked.outcome.converged
-        a, d = done.path, done.positions
-        hazard = cumulative_hazard(a, d, self.site, self.consts)
-        text = f"converged in {rounds} rounds"
-        g = checked.global_answer
-        return GameSolution(
-            site=self.site, options=self.options, status=CONVERGED, status_text=text, path=a, positions=d,
-            hazard=hazard, detection_probability=detection_probability(hazard),
-            attacker_residual=done.record.attacker_residual, defender_residual=done.record.defender_residual,
-            rounds=rounds, reinitializations=reinitializations, solve_seconds=0.0, build_seconds=self.build_seconds,
-            initial_path=first[0], initial_positions=first[1], history=history, returned_round=done.record,
-            limit_cycles=sum(x.status == LIMIT_CYCLE for x in outcomes),
-            global_path=None if g is None else g.solution,
-            global_detection_probability=None if g is None else detection_probability(g.hazard))
-
-    def _unconverged(self, outcomes: list[StartOutcome], first: tuple[np.ndarray, np.ndarray],
-                     history: list[RoundRecord], rounds: int, reinitializations: int) -> GameSolution:
-        """No stationary pair: of the placements with the best local security level of each start, the one
-        the global attacker does worst against, with that attacker's path: its P_d is a security level."""
+    def _solution(self, outcomes: list[StartOutcome], first: tuple[np.ndarray, np.ndarray],
+                  history: list[RoundRecord]) -> GameSolution:
+        """The returned pair: the converged one with the global attacker's answer to its placement, or
+        without a stationary pair, of each start's placement with the highest local attacker value, the
+        one the global attacker does worst against, with that attacker's path: its P_d is a security level."""
         o = self.options
-        text = next((x.text for x in reversed(outcomes) if x.text), "")
+        rounds = sum(x.rounds for x in outcomes)
+        done = outcomes[-1].converged
+        if done is not None:
+            g = self.global_attacker(done.positions, done.path) if o.exploitability else None
+            return self._package(outcomes, first, history, CONVERGED, f"converged in {rounds} rounds", done.path,
+                                 done.positions, done.record, g if g is not None and g.success else None)
+        reason = next((x.text for x in reversed(outcomes) if x.text), "")
+        text = reason or f"no stationary pair within {o.max_rounds} rounds"
+        # the last alternation start names the status (a failed descent start does not change it)
         status = next(x.status for x in reversed(outcomes[:o.max_reinitializations + 1]))
         candidates = [x.best for x in outcomes if x.best is not None]
+        if not candidates:
+            return self._package(outcomes, first, history, SOLVER_FAILED, reason or "no valid attacker path found",
+                                 outcomes[-1].path, outcomes[-1].positions, None, None)
         answers = [self.global_attacker(c.positions, c.path) for c in candidates] if o.exploitability else []
         levels = [x.hazard if x.success else -np.inf for x in answers]
-        g = None
-        if not candidates:
-            a, d, returned = outcomes[-1].path, outcomes[-1].positions, None
-            status, text = SOLVER_FAILED, text or "no valid attacker path found"
-        elif not answers or not np.isfinite(max(levels)):  # no global attacker: the local one's highest value
+        if not answers or not np.isfinite(max(levels)):  # no global attacker: the local one's highest value
             best = max(candidates, key=lambda c: c.value)
-            a, d, returned = best.path, best.positions, best.record
-            text = text or f"no stationary pair within {o.max_rounds} rounds"
+            return self._package(outcomes, first, history, status, text, best.path, best.positions, best.record, None)
+        i = int(np.argmax(levels))
+        returned = candidates[i].record
+        text += (f"; returned: the placement answered in start {returned.restart} round {returned.round} (highest "
+                 f"security level of {len(candidates)} candidates) with the global attacker's path against it")
+        return self._package(outcomes, first, history, status, text, answers[i].solution, candidates[i].positions,
+                             returned, answers[i])
+
+    def _package(self, outcomes: list[StartOutcome], first: tuple[np.ndarray, np.ndarray], history: list[RoundRecord],
+                 status: str, text: str, a: np.ndarray, d: np.ndarray, returned: RoundRecord | None,
+                 global_answer: NlpResult | None) -> GameSolution:
+        """The GameSolution of pair (a, d): residuals from the round when it converged, else evaluated."""
+        if status == CONVERGED:
+            res_a, res_d = returned.attacker_residual, returned.defender_residual
         else:
-            i = int(np.argmax(levels))
-            g, returned, d = answers[i], candidates[i].record, candidates[i].positions
-            a = g.solution
-            text = (f"{text or f'no stationary pair within {o.max_rounds} rounds'}; returned: the placement "
-                    f"answered in start {returned.restart} round {returned.round} (highest security level of "
-                    f"{len(candidates)} candidates) with the global attacker's path against it")
-        res_a, res_d = self.residuals(a, d)
+            res_a, res_d = self.residuals(a, d)
         hazard = cumulative_hazard(a, d, self.site, self.consts)
+        g = global_answer
         return GameSolution(
-            site=self.site, options=o, status=status, status_text=text, path=a, positions=d, hazard=hazard,
-            detection_probability=detection_probability(hazard), attacker_residual=res_a, defender_residual=res_d,
-            rounds=rounds, reinitializations=reinitializations, solve_seconds=0.0, build_seconds=self.build_seconds,
-            initial_path=first[0], initial_positions=first[1], history=history, returned_round=returned,
-            limit_cycles=sum(x.status == LIMIT_CYCLE for x in outcomes),
+            site=self.site, options=self.options, status=status, status_text=text, path=a, positions=d,
+            hazard=hazard, detection_probability=detection_probability(hazard), attacker_residual=res_a,
+            defender_residual=res_d, rounds=sum(x.rounds for x in outcomes), reinitializations=len(outcomes) - 1,
+            solve_seconds=0.0, build_seconds=self.build_seconds, initial_path=first[0], initial_positions=first[1],
+            history=history, returned_round=returned, limit_cycles=sum(x.status == LIMIT_CYCLE for x in outcomes),
             global_path=None if g is None else g.solution,
             global_detection_probability=None if g is None else detection_probability(g.hazard))
-
-
-@dataclass
-class Checked:
-    """A converged start and the global attacker's answer to its placement."""
-
-    outcome: StartOutcome
-    global_answer: NlpResult | None  # None when options.exploitability is off
 
 
 def valid_path(path: np.ndarray, site: Site) -> bool:

@@ -50,23 +50,16 @@ def _points_to_polygon(p: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     """Distance of points outside a polygon to its boundary [m]."""
     best = np.full(len(p), np.inf)
     for i in range(len(vertices)):
-        best = np.minimum(best, _point_to_segments_many(p, vertices[i], vertices[(i + 1) % len(vertices)]))
+        best = np.minimum(best, _point_to_segments(p, vertices[i], vertices[(i + 1) % len(vertices)]))
     return best
 
 
-def _point_to_segments(v: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distance of one point v to segments a_i b_i [m]."""
+def _point_to_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance [m] of points p to segments a b, broadcast row by row ((K, 2) or (2,) each)."""
     d = b - a
-    length_sq = np.maximum(np.sum(d * d, axis=1), 1e-300)
-    s = np.clip(np.sum((v - a) * d, axis=1) / length_sq, 0.0, 1.0)
-    return np.hypot(*(a + s[:, None] * d - v).T)
-
-
-def _point_to_segments_many(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distance of points p_i to one segment ab [m]."""
-    d = b - a
-    s = np.clip((p - a) @ d / max(float(d @ d), 1e-300), 0.0, 1.0)
-    return np.hypot(*(a + s[:, None] * d - p).T)
+    s = np.clip(np.sum((p - a) * d, axis=-1) / np.maximum(np.sum(d * d, axis=-1), 1e-300), 0.0, 1.0)
+    gap = a + s[..., None] * d - p
+    return np.hypot(gap[..., 0], gap[..., 1])
 
 
 def segments_clear(a: np.ndarray, b: np.ndarray, buildings, clearance: float) -> np.ndarray:
