@@ -30,6 +30,7 @@ def test_cli_solve_then_evaluate_agree(tmp_path):
 @pytest.mark.parametrize("path,value,field", [
     ("attacker.start", [25.0, 20.0], "attacker.start"),
     ("sensors[2].building", "b99", "sensors[2].building"),
+    ("attacker.max_speed", 1.28, "attacker.horizon"),  # the straight line fits, the way around b1 and b4 does not
 ])
 def test_cli_bad_site_exits_2_with_one_line(tmp_path, path, value, field):
     site = tmp_path / "bad.yaml"

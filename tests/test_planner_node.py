@@ -151,6 +151,8 @@ HOSTILE_SITES = {  # file text -> a word the one-line answer must hold
                        "given twice"),
     "typo'd key": (yaml.safe_dump(modified(case_study_dict(), "sensor", [])), "did you mean 'sensors'"),
     "5 MB file": ("name: x\n" + "# padding\n" * 500_000, "bytes allowed"),
+    "goal too far around the buildings": (yaml.safe_dump(modified(case_study_dict(), "attacker.max_speed", 1.28)),
+                                          "around the buildings"),
 }
 
 
@@ -174,7 +176,8 @@ def test_hostile_requests_get_one_line_answers_and_the_node_keeps_its_plan(proce
         assert not res.success and words in res.message and "\n" not in res.message, (label, res.message)
     for options, words in (("{max_rounds: '3'}", "options.max_rounds"), ("[1, 2]", "options_yaml"),
                            ("{occlusion: 'no'}", "options.occlusion"), ("{a: &x 1, b: *x}", "alias"),
-                           ("{tolerence: 1e-3}", "did you mean 'tolerance'")):
+                           ("{tolerence: 1e-3}", "did you mean 'tolerance'"),
+                           ("{grid_cell: 50.0}", "options.grid_cell")):
         res = ros.call(solve, SolveSite.Request(site_file=str(CASE), options_yaml=options), timeout=60)
         assert not res.success and words in res.message, (options, res.message)
     far = AttackerPath(plan_id=plan_id, waypoints=[Point(x=1e308, y=-1e308)] * len(paths[-1].waypoints))

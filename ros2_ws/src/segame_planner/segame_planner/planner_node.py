@@ -226,7 +226,11 @@ class PlannerNode(Node):
         try:
             solver, sol = inner.result()
         except Exception as exc:  # noqa: BLE001 - a solver crash must not take the node down
-            message = f"solver error: {type(exc).__name__}: {exc}"
+            # a SiteError here is input only the solver can judge (a lattice cell, a goal walled off)
+            if isinstance(exc, SiteError):
+                message = f"invalid input: {exc}"
+            else:
+                message = f"solver error: {type(exc).__name__}: {exc}"
             self.get_logger().error(message)
             self._set_state("failed", message)
             outer.set_result((False, message, None))
