@@ -1,25 +1,33 @@
 #!/usr/bin/env python3
-"""PTZ tracking benchmark: pan tracking error over a simulated sweep, and phase error between cameras.
+"""PTZ tracking benchmark: true pan against the plan on cameras whose numbers are not the driver's.
 
-  scripts/bench_ptz.py [--minutes 5] [--latency 0.05] [--rate 20]
+  scripts/bench_ptz.py [--minutes 5] [--rate 20]
 
 The driver's real logic (segame_ptz.driver.PtzDriver with its tracker) runs against the fake
-camera's kinematic pan model (segame_sim.pan_model: speed tiers, 1.09 s overshoot coast after
-Stop, command latency, 355 deg limits) on a simulated clock, so 5 minutes take seconds. Two
-cameras with different mounts follow one schedule epoch; their phase error is the difference
-of their tracking errors, also expressed as a time offset at the sweep's pan rate.
+camera's kinematic pan model (segame_sim.pan_model) on a simulated clock, so 5 minutes take
+seconds. Each camera is first calibrated by `segame_ptz.calibration.calibrate` (what
+`ptz_calibrate` runs) against the same axis, so the driver only knows what calibration measured.
+The cameras differ from the driver's nominal RLC-823A figures (20 counts/deg, 1.5-7.8 deg/s on
+levels 1-5, 50 ms latency, 1.09 s coast) in counts per degree, speed per level, latency and coast.
+Error is the axis' true pan (read from the model, not through the driver) minus the plan, both in
+the map frame; "extremes" is how far each turning point of the axis lies from the planned extreme.
+The last rows are two cameras on one epoch (phase error between them) and a camera driven on the
+nominal figures without calibration (what the driver believes against the truth, and its verdict).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from segame_common.pan_schedule import PanSchedule
-from segame_ptz.calibration import reolink_default
+from segame_ptz.calibration import Pacing, calibrate, reolink_default
 from segame_ptz.driver import MountFrame, PtzDriver
 from segame_sim.pan_model import PanModel, PanModelConfig
+
+EPOCH = 1_800_000_000.0
 
 
 class SimClock:
@@ -29,88 +37,156 @@ class SimClock:
     def __call__(self) -> float:
         return self.t
 
+    def sleep(self, dt: float) -> None:
+        self.t += dt
+
 
 class ModelCamera:
-    """PanCamera over a PanModel in-process: the same kinematics the fake cameras serve over HTTP."""
+    """PanCamera over a PanModel in-process: the kinematics the fake cameras serve over HTTP."""
 
-    levels = tuple(range(1, 65))
-
-    def __init__(self, model: PanModel, counts_per_degree: float) -> None:
-        self.model, self.cpd = model, counts_per_degree
+    def __init__(self, model: PanModel, levels: tuple[int, ...]) -> None:
+        self.model, self.levels = model, levels
+        self.commands = 0  # moves and stops sent (each is one HTTP request to a real camera)
 
     def connect(self) -> None: ...
 
     def close(self) -> None: ...
 
     def move(self, direction: int, level: int) -> None:
+        self.commands += 1
         self.model.command(direction, level)
 
     def stop(self) -> None:
+        self.commands += 1
         self.model.command(0, 1)
+
+    halt = stop
 
     def position(self) -> float:
         return float(self.model.counts())
 
 
-def run(minutes: float, latency: float, rate: float, overshoot: bool, levels: list[int]) -> dict:
-    epoch = 1_800_000_000.0
-    clock = SimClock(epoch)
-    schedule = PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(45.0), period=36.0, epoch=epoch)
-    cameras = []
-    # Two cameras on one epoch: different mounts and start pans, and camera 2's axis really runs 5 % faster
-    # and with 30 ms more latency than its calibration says (calibration drift), so the phase error is not 0.
-    for home, start_offset, speed_factor, extra_latency in ((math.radians(270.0), 0.0, 1.0, 0.0),
-                                                           (math.radians(200.0), 40.0, 1.05, 0.03)):
-        cal = reolink_default("bench")
-        idx = [cal.levels.index(lv) for lv in levels]
-        cal.levels = list(levels)
-        cal.speeds = [cal.speeds[i] for i in idx]
-        cal.overshoot = [cal.overshoot[i] if overshoot else 0.0 for i in idx]
-        cal.latency = latency
-        frame = MountFrame(home_heading=home, clockwise=True)
-        start = float(frame.to_camera(schedule.psi0, 177.5)) + start_offset
-        model = PanModel(PanModelConfig(counts_per_degree=cal.counts_per_degree, latency=latency + extra_latency,
-                                        overshoot=overshoot, start_pan=start,
-                                        fixed_level=levels[0] if len(levels) == 1 else None,
-                                        speed_factor=speed_factor), clock=clock)
-        driver = PtzDriver(lambda m=model, c=cal: ModelCamera(m, c.counts_per_degree), cal, frame,
-                           log=lambda lvl, msg: None)
-        driver.set_schedule(schedule)
-        cameras.append((driver, model, frame))
-    errors = [[], []]
-    dt = 1.0 / rate
-    steps = int(minutes * 60 * rate)
-    for _ in range(steps):
-        for i, (driver, model, frame) in enumerate(cameras):
-            driver.tick(clock.t)
-            truth = frame.to_map(model.pan_degrees())  # the axis itself, not the driver's reading
-            errors[i].append(math.degrees((truth - float(schedule.angle(clock.t)) + math.pi) % (2 * math.pi) - math.pi))
-        clock.t += dt
-    e = np.array(errors)[:, int(10 * rate):]  # skip the first 10 s (initial slew onto the schedule)
-    phase = e[0] - e[1]
-    pan_rate_deg = math.degrees(4 * abs(schedule.half_sweep) / schedule.period)
-    return {"rms": [float(np.sqrt(np.mean(x * x))) for x in e], "max": [float(np.max(np.abs(x))) for x in e],
-            "phase_rms": float(np.sqrt(np.mean(phase * phase))), "phase_max": float(np.max(np.abs(phase))),
-            "pan_rate": pan_rate_deg}
+@dataclass(frozen=True)
+class Quirks:
+    name: str
+    counts_per_degree: float  # [counts/deg]
+    speed_per_level: float | None  # [deg/s per level]; None = the RLC-823A table
+    latency: float  # [s]
+    coast_time: float  # [s]
+    onvif: bool = False  # one speed (ONVIF on Reolink ignores the velocity): HTTP level 4
+    coast_on_reversal: bool = True  # False: only a Stop coasts, a reversal turns at once
+
+    def axis(self, clock: SimClock, start_pan: float, speed_factor: float = 1.0) -> PanModel:
+        return PanModel(PanModelConfig(counts_per_degree=self.counts_per_degree, latency=self.latency,
+                                       coast_time=self.coast_time, start_pan=start_pan,
+                                       speed_per_level=self.speed_per_level, speed_factor=speed_factor,
+                                       fixed_level=4 if self.onvif else None,
+                                       coast_on_reversal=self.coast_on_reversal), clock=clock)
+
+    @property
+    def levels(self) -> tuple[int, ...]:
+        return (1,) if self.onvif else tuple(range(1, 65))
+
+
+CAMERAS = (
+    Quirks("project fake (driver's nominal figures)", 20.0, None, 0.05, 1.09),
+    Quirks("16 counts/deg, 1.55 deg/s per level, 80 ms, 0.3 s coast", 16.0, 1.55, 0.08, 0.3),
+    Quirks("13 counts/deg, 1.2 deg/s per level, 120 ms, 0.7 s coast", 13.0, 1.2, 0.12, 0.7),
+    Quirks("13 counts/deg, 1.2 deg/s per level, 120 ms, 0.7 s coast after a Stop only", 13.0, 1.2, 0.12, 0.7,
+           coast_on_reversal=False),
+    Quirks("ONVIF, 16 counts/deg, 1.55 deg/s per level, 80 ms, 0.3 s coast", 16.0, 1.55, 0.08, 0.3, onvif=True),
+    Quirks("ONVIF, project fake", 20.0, None, 0.05, 1.09, onvif=True),
+)
+
+
+def calibrated(quirks: Quirks, up_to_speed: float):
+    """What ptz_calibrate measures on this camera (its own axis, on the simulated clock)."""
+    clock = SimClock(0.0)
+    camera = ModelCamera(quirks.axis(clock, 177.5), quirks.levels)
+    levels = [1] if quirks.onvif else [1, 2, 3, 4, 5]
+    return calibrate(camera, "bench", levels, up_to_speed=up_to_speed, pacing=Pacing(clock.sleep, clock),
+                     log=lambda _: None)
+
+
+@dataclass
+class Trace:
+    errors: list[float]  # [deg] true pan minus plan, map frame
+    turns: list[float]  # [deg] |turning point - nearest planned extreme|
+    commands_per_minute: float = 0.0
+
+
+def follow(quirks: Quirks, schedule: PanSchedule, frame: MountFrame, minutes: float, rate: float,
+           cal=None, speed_factor: float = 1.0, start_offset: float = 0.0) -> tuple[Trace, PtzDriver]:
+    cal = cal or calibrated(quirks, math.degrees(schedule.speed) * 1.25)
+    clock = SimClock(EPOCH)
+    centre = float(frame.to_camera(schedule.psi0, cal.pan_range / 2))
+    model = quirks.axis(clock, centre + start_offset, speed_factor)
+    camera = ModelCamera(model, quirks.levels)
+    driver = PtzDriver(lambda: camera, cal, frame, log=lambda lvl, msg: None)
+    driver.set_schedule(schedule)
+    extremes = np.array([centre - math.degrees(abs(schedule.half_sweep)),
+                         centre + math.degrees(abs(schedule.half_sweep))])
+    trace = Trace([], [])
+    direction, turn = 0, None
+    for step in range(int(minutes * 60 * rate)):
+        driver.tick(clock.t)
+        pan, velocity = model.state()
+        if step >= 10 * rate:  # after the first 10 s (the slew onto the schedule)
+            planned = float(schedule.angle(clock.t))
+            trace.errors.append(math.degrees((frame.to_map(pan) - planned + math.pi) % (2 * math.pi) - math.pi))
+            if velocity != 0.0 and np.sign(velocity) != direction:
+                if direction != 0 and turn is not None:
+                    trace.turns.append(float(np.min(np.abs(extremes - turn))))
+                direction, turn = int(np.sign(velocity)), pan
+            elif direction != 0:
+                turn = max(turn, pan) if direction > 0 else min(turn, pan)
+        clock.t += 1.0 / rate
+    trace.commands_per_minute = camera.commands / minutes
+    return trace, driver
+
+
+def rms(x) -> float:
+    x = np.asarray(x)
+    return float(np.sqrt(np.mean(x * x)))
+
+
+def schedule_at(rate_deg_s: float, half_sweep_deg: float = 50.0) -> PanSchedule:
+    return PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(half_sweep_deg),
+                       period=4 * half_sweep_deg / rate_deg_s, epoch=EPOCH)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--minutes", type=float, default=5.0)
-    ap.add_argument("--latency", type=float, default=0.05)
+    ap.add_argument("--minutes", type=float, default=5.0, help="simulated minutes per row")
     ap.add_argument("--rate", type=float, default=20.0, help="control rate [Hz]")
     args = ap.parse_args()
-    print(f"schedule: psi0 90 deg, half-sweep 45 deg, period 36 s (pan rate {4 * 45 / 36:.1f} deg/s); "
-          f"{args.minutes} simulated minutes, latency {args.latency * 1e3:.0f} ms, control {args.rate:.0f} Hz")
-    for label, overshoot, levels in (("overshoot on, levels 1-5 (Reolink HTTP)", True, [1, 2, 3, 4, 5]),
-                                      ("overshoot on, level 4 only (ONVIF: speed ignored)", True, [4]),
-                                      ("overshoot off, levels 1-5", False, [1, 2, 3, 4, 5])):
-        r = run(args.minutes, args.latency, args.rate, overshoot, levels)
-        print(f"{label}:")
-        for i in range(2):
-            print(f"  camera {i + 1}: tracking error RMS {r['rms'][i]:.2f} deg, max {r['max'][i]:.2f} deg")
-        print(f"  phase error between the cameras: RMS {r['phase_rms']:.2f} deg, max {r['phase_max']:.2f} deg "
-              f"(= {r['phase_rms'] / r['pan_rate']:.3f} s RMS at {r['pan_rate']:.1f} deg/s)")
+    frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
+    print(f"100 deg sweeps (half-sweep 50 deg), {args.minutes} simulated minutes per row, control {args.rate:.0f} Hz;"
+          " true pan minus plan [deg] after the first 10 s\n")
+    print("| camera | sweep | RMS | max | extremes: worst / mean | levels calibrated |")
+    print("|---|---|---|---|---|---|")
+    for quirks in CAMERAS:
+        for speed in (2.0, 5.0, 8.0):
+            trace, driver = follow(quirks, schedule_at(speed), frame, args.minutes, args.rate)
+            print(f"| {quirks.name} | {speed:.0f} deg/s | {rms(trace.errors):.2f} | {np.max(np.abs(trace.errors)):.2f}"
+                  f" | {max(trace.turns):.2f} / {np.mean(trace.turns):.2f} ({len(trace.turns)} turns) | "
+                  f"{len(driver.cal.levels)} (fastest {max(driver.cal.speeds):.2f} deg/s) |")
+    sched = schedule_at(5.0)
+    quirks = CAMERAS[1]
+    cal = calibrated(quirks, 6.25)
+    a, _ = follow(quirks, sched, frame, args.minutes, args.rate, cal)
+    # camera 2 on the same epoch: another unit whose axis runs 5 % faster than the calibration says
+    b, _ = follow(quirks, sched, MountFrame(math.radians(200.0)), args.minutes, args.rate, cal, 1.05, 40.0)
+    phase = np.array(a.errors) - np.array(b.errors)
+    print(f"\ntwo cameras on one epoch ({quirks.name}, the second 5 % faster than its calibration, starting 40 deg "
+          f"off): phase error RMS {rms(phase):.2f} deg = {rms(phase) / 5.0:.3f} s at 5 deg/s, "
+          f"max {np.max(np.abs(phase)):.2f} deg")
+    nominal = reolink_default("bench")
+    trace, driver = follow(quirks, sched, frame, args.minutes, args.rate, nominal)
+    state = driver.state()
+    print(f"uncalibrated ({quirks.name}, the driver on nominal figures): true error RMS {rms(trace.errors):.1f} deg, "
+          f"the driver's own error {math.degrees(abs(state.error)):.1f} deg at the end; verdict "
+          f"{driver.check.status} (speed ratio {driver.check.evidence.median:.2f})")
 
 
 if __name__ == "__main__":

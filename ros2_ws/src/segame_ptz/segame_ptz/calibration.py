@@ -98,64 +98,92 @@ def onvif_default(camera_id: str) -> Calibration:
                        zero_offset=-1.0)
 
 
-def _wait_still(camera: PanCamera, poll: float, still_for: float, timeout: float,
-                sleep: Callable[[float], None]) -> float:
+@dataclass
+class Pacing:
+    """How calibration waits and tells time: wall clock for a camera, a simulated clock for a model."""
+
+    sleep: Callable[[float], None] = time.sleep
+    clock: Callable[[], float] = time.monotonic
+    poll: float = 0.05  # [s] between position readings
+
+
+def _wait_still(camera: PanCamera, pacing: Pacing, still_for: float, timeout: float) -> float:
     """Poll until the position has not changed for `still_for` seconds; return it."""
     last = camera.position()
-    still_since = time.monotonic()
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        sleep(poll)
+    still_since = pacing.clock()
+    deadline = still_since + timeout
+    while pacing.clock() < deadline:
+        pacing.sleep(pacing.poll)
         p = camera.position()
         if abs(p - last) > 1e-9:
-            last, still_since = p, time.monotonic()
-        elif time.monotonic() - still_since >= still_for:
+            last, still_since = p, pacing.clock()
+        elif pacing.clock() - still_since >= still_for:
             return p
     return last
 
 
+@dataclass
+class LevelRun:
+    level: int
+    speed: float  # [deg/s]
+    overshoot: float  # [deg]
+    latency: float  # [s]
+
+
+def _measure_level(camera: PanCamera, level: int, limits: tuple[float, float], counts_per_degree: float,
+                   run_seconds: float, pacing: Pacing) -> LevelRun:
+    """Pan at `level` for `run_seconds`, fit the steady speed, Stop, and measure the coast."""
+    low, high = limits
+    start = camera.position()
+    direction = -1 if start > (low + high) / 2 else 1  # away from the nearer limit
+    t0 = pacing.clock()
+    camera.move(direction, level)
+    samples = []
+    while pacing.clock() - t0 < run_seconds:
+        pacing.sleep(pacing.poll)
+        samples.append((pacing.clock() - t0, camera.position()))
+    at_stop = camera.position()
+    camera.stop()
+    settled = _wait_still(camera, pacing, 0.5, 20.0)
+    t = np.array([s[0] for s in samples])
+    p = np.array([s[1] for s in samples]) / counts_per_degree
+    moved = np.flatnonzero(np.abs(p - start / counts_per_degree) > 0.05)
+    latency = float(t[moved[0]]) if len(moved) else 0.0
+    steady = t > max(latency, 0.0) + 0.3 * (run_seconds - latency)
+    speed = abs(float(np.polyfit(t[steady], p[steady], 1)[0])) if steady.sum() >= 3 else float("nan")
+    # coast after the Stop takes effect: the travel during the command latency is not overshoot
+    overshoot = max(0.0, abs(settled - at_stop) / abs(counts_per_degree) - speed * latency)
+    return LevelRun(level, speed, overshoot, latency)
+
+
 def calibrate(camera: PanCamera, camera_id: str, levels: list[int] | None = None, run_seconds: float = 3.0,
-              poll: float = 0.05, fast_level: int | None = None, sleep: Callable[[float], None] = time.sleep,
+              fast_level: int | None = None, up_to_speed: float = 0.0, pacing: Pacing | None = None,
               log: Callable[[str], None] = print) -> Calibration:
-    """Measure a Calibration on a connected camera (moves it across its whole range)."""
-    levels = levels or list(camera.levels[:5])
+    """Measure a Calibration on a connected camera (moves it across its whole range).
+
+    `levels` are measured first; then further levels, in order, until one is at least `up_to_speed`
+    [deg/s] fast (a plan's fastest sweep), so the tracker has a level above every speed it must hold.
+    """
+    pacing = pacing or Pacing()
+    levels = list(levels or camera.levels[:5])
     fast = fast_level or max(camera.levels)
     log(f"calibrate {camera_id}: finding the pan limits at level {fast}")
     camera.move(-1, fast)
-    low = _wait_still(camera, poll, 0.5, 60.0, sleep)
+    low = _wait_still(camera, pacing, 0.5, 60.0)
     camera.move(+1, fast)
-    high = _wait_still(camera, poll, 0.5, 60.0, sleep)
+    high = _wait_still(camera, pacing, 0.5, 60.0)
     camera.stop()
     counts_per_degree = (high - low) / PAN_RANGE_DEG
     log(f"  limits {low:.3f} .. {high:.3f} native units: {counts_per_degree:.5f} per degree")
-    speeds, overshoots, latencies = [], [], []
-    for level in levels:
-        start = camera.position()
-        direction = -1 if start > (low + high) / 2 else 1  # away from the nearer limit
-        t0 = time.monotonic()
-        camera.move(direction, level)
-        samples = []
-        while time.monotonic() - t0 < run_seconds:
-            sleep(poll)
-            samples.append((time.monotonic() - t0, camera.position()))
-        stop_sent = time.monotonic() - t0
-        at_stop = camera.position()
-        camera.stop()
-        settled = _wait_still(camera, poll, 0.5, 20.0, sleep)
-        t = np.array([s[0] for s in samples])
-        p = np.array([s[1] for s in samples]) / counts_per_degree
-        moved = np.flatnonzero(np.abs(p - start / counts_per_degree) > 0.05)
-        latency = float(t[moved[0]]) if len(moved) else 0.0
-        steady = t > max(latency, 0.0) + 0.3 * (run_seconds - latency)
-        speed = abs(float(np.polyfit(t[steady], p[steady], 1)[0])) if steady.sum() >= 3 else float("nan")
-        # coast after the Stop takes effect: the travel during the command latency is not overshoot
-        overshoot = max(0.0, abs(settled - at_stop) / abs(counts_per_degree) - speed * latency)
-        speeds.append(speed)
-        overshoots.append(overshoot)
-        latencies.append(latency)
-        log(f"  level {level}: {speed:.2f} deg/s, overshoot {overshoot:.2f} deg, first motion after {latency:.3f} s"
-            f" (stop sent at {stop_sent:.2f} s)")
-    cal = Calibration(camera_id, counts_per_degree, list(levels), speeds, overshoots,
-                      float(np.median(latencies)), zero_offset=low)
+    runs: list[LevelRun] = []
+    more = [lv for lv in camera.levels if lv > max(levels)]
+    while levels or (more and max(r.speed for r in runs) < up_to_speed):
+        level = levels.pop(0) if levels else more.pop(0)
+        run = _measure_level(camera, level, (low, high), counts_per_degree, run_seconds, pacing)
+        runs.append(run)
+        log(f"  level {level}: {run.speed:.2f} deg/s, overshoot {run.overshoot:.2f} deg, "
+            f"first motion after {run.latency:.3f} s")
+    cal = Calibration(camera_id, counts_per_degree, [r.level for r in runs], [r.speed for r in runs],
+                      [r.overshoot for r in runs], float(np.median([r.latency for r in runs])), zero_offset=low)
     cal.validate()
     return cal

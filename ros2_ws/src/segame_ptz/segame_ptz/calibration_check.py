@@ -6,6 +6,9 @@ or a camera that has changed), the driver tracks its own wrong picture while its
 small. What it can observe is the speed: over each window of a steady move (one command in force,
 past its latency and any coast), the observed degrees per second divided by the calibrated speed of
 that level should be 1. Counts per degree off by a factor and speeds off by a factor both show in it.
+The tracker changes speed level often (two levels bracket the sweep's speed), so a window holds the
+travel the tracker's own motion model predicts, integrated reading by reading, against the travel seen:
+any window of one direction without a coast or reversal in it counts.
 """
 
 from __future__ import annotations
@@ -17,7 +20,8 @@ from .calibration import Calibration
 
 NOMINAL, CONFIRMED, MISMATCH, UNCHECKED = "nominal", "confirmed", "mismatch", "unchecked"
 TOLERANCE = 0.12  # |observed / calibrated - 1| beyond this is a mismatch (the fake's levels differ by 20-60%)
-WINDOW = 1.0  # [s] of steady motion per speed estimate
+WINDOW = 1.0  # [s] of motion in one direction per speed estimate
+SETTLE = 0.3  # [s] after a start or a turn before a window opens
 EVIDENCE = 3  # windows before a verdict
 # 1-sigma relative error of counts per degree: an uncalibrated unit can be 20 % off (16 counts/deg against the
 # nominal 20); a calibrated one divides the counts between its end stops by the spec's 355 deg range, taken as
@@ -36,28 +40,49 @@ class SpeedEvidence:
         return values[len(values) // 2] if values else math.nan
 
 
+@dataclass
+class _Window:
+    start: float  # [s]
+    pan: float  # [deg] read at the start
+    last: float  # [s] the latest reading
+    velocity: float  # [deg/s] the model's at the latest reading
+    predicted: float = 0.0  # [deg] travel the model predicts since the start
+
+    @property
+    def sign(self) -> float:
+        return math.copysign(1.0, self.velocity)
+
+
 class CalibrationCheck:
     def __init__(self, calibration: Calibration, nominal: bool, keep: int = 15) -> None:
         self.cal = calibration
         self.nominal = nominal  # no calibration file: the camera model's nominal figures
         self.keep = keep
         self.evidence = SpeedEvidence([])
-        self._window: tuple[float, float, tuple[int, int]] | None = None  # (t0, pan0, command)
+        self._window: _Window | None = None
+        self._moving: tuple[float, float] | None = None  # (since [s], direction) of the model's motion
 
-    def observe(self, now: float, pan_deg: float, command: tuple[int, int], steady_since: float) -> None:
-        """One position reading [deg] at `now` [s] under `command` (direction, level index), which has
-        moved the axis at its own speed since `steady_since` [s]."""
-        if command[0] == 0 or now < steady_since:
+    def observe(self, now: float, pan_deg: float, velocity: float) -> None:
+        """One position reading [deg] at `now` [s]; `velocity` [deg/s] is what the calibration says the axis
+        does now. A window starts `SETTLE` after the axis starts or turns (the latency is not known well
+        enough there) and ends at a Stop or reversal; level changes and coasts in one direction stay in it."""
+        w = self._window
+        if velocity == 0.0 or (w is not None and math.copysign(1.0, velocity) != w.sign) or \
+                (w is None and self._moving is not None and math.copysign(1.0, velocity) != self._moving[1]):
             self._window = None
+            self._moving = None if velocity == 0.0 else (now, math.copysign(1.0, velocity))
             return
-        if self._window is None or self._window[2] != command or self._window[0] < steady_since:
-            self._window = (now, pan_deg, command)
+        if self._moving is None:
+            self._moving = (now, math.copysign(1.0, velocity))
+        if w is None:
+            if now - self._moving[0] >= SETTLE:
+                self._window = _Window(now, pan_deg, now, velocity)
             return
-        t0, pan0, _ = self._window
-        if now - t0 >= WINDOW:
-            expected = command[0] * self.cal.speeds[command[1]]
-            self.evidence.ratios = (self.evidence.ratios + [(pan_deg - pan0) / (now - t0) / expected])[-self.keep:]
-            self._window = (now, pan_deg, command)
+        w.predicted += w.velocity * (now - w.last)  # the speed in force since the last reading
+        w.last, w.velocity = now, velocity
+        if now - w.start >= WINDOW:
+            self.evidence.ratios = (self.evidence.ratios + [(pan_deg - w.pan) / w.predicted])[-self.keep:]
+            self._window = _Window(now, pan_deg, now, velocity)
 
     @property
     def speed_ratio(self) -> float:

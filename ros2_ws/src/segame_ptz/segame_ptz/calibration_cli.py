@@ -37,6 +37,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tls-fingerprint", default=None)
     ap.add_argument("--insecure-tls", action="store_true")
     ap.add_argument("--levels", default="1,2,3,4,5", help="speed levels to measure (ONVIF: 1)")
+    ap.add_argument("--up-to-speed", type=float, default=10.0,
+                    help="then measure further levels until one pans at least this fast [deg/s]: the plan's "
+                         "fastest sweep must be below a calibrated level")
     ap.add_argument("--run-seconds", type=float, default=3.0)
     ap.add_argument("--out", help="calibration JSON to write (with --address)")
     ap.add_argument("--position", help="the camera's map position x,y [m] (commissioning)")
@@ -58,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
         levels = [1] if args.backend == "onvif" else [int(x) for x in args.levels.split(",")]
         camera.connect()
         try:
-            cal = calibrate(camera, args.camera_id, levels, args.run_seconds)
+            cal = calibrate(camera, args.camera_id, levels, args.run_seconds, up_to_speed=args.up_to_speed)
         finally:
             camera.stop()
             camera.close()

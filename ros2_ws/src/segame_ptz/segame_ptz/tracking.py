@@ -1,11 +1,17 @@
 """Closed-loop tracking of a pan schedule with only continuous moves (there is no absolute pan).
 
 Every control tick the tracker predicts, from the calibration, where the axis will be over the
-next `horizon` seconds under each candidate command (stop, or left / right at each calibrated
-level): the command acts after the latency; a stop or a reversal while moving first coasts for
-the level's overshoot. It sends the candidate whose predicted path stays closest to the schedule
-(sum of squared errors at `samples` instants). This times reversals and stops ahead of the
-turning points, so overshoot and latency are compensated rather than corrected after the fact.
+next `horizon` seconds under two-command plans: a command A sent now (stop, or left / right at a
+calibrated level), then optionally a command B sent `tau` seconds later. A command acts after the
+latency; a stop or a reversal while moving first coasts for the level's overshoot. It sends the A
+of the plan whose predicted path stays closest to the schedule (mean squared error at `samples`
+instants). The second command is what lets it hold the sweep to its end: a single held command
+cannot express "keep going, then reverse at the right instant", so it would turn early and cut
+every sweep short. With B the reversal (and the level the next leg needs) is planned ahead, timed
+so that latency and coast end at the schedule's turning point; re-planning each tick is the
+feedback. A reversal is sent as a Stop and then, while the Stop's coast lasts, the new direction:
+cameras differ in whether a reversal coasts, not in whether a Stop does (which calibration measures),
+and a command that arrives during a coast takes effect when it ends either way.
 Angles here are camera degrees (clockwise from the camera's home, as the camera counts).
 """
 
@@ -19,6 +25,7 @@ import numpy as np
 from .calibration import Calibration
 
 STOP = (0, 0)
+TURN_RESOLUTION = 0.01  # [s] a turning point of the schedule is located to this
 
 
 @dataclass
@@ -31,17 +38,41 @@ class Motion:
     coast_until: float = -1e9  # end of a coast in progress [s]
     coast_velocity: float = 0.0  # [deg/s]
     after_coast: tuple[int, int] = STOP
+    previous_velocity: float = 0.0  # [deg/s] in force until the command sent at `since` acts
+
+
+@dataclass
+class Prediction:
+    """The axis under one command sent now and held: piecewise-constant velocity from `starts`."""
+
+    starts: np.ndarray  # [s] segment start times
+    velocities: np.ndarray  # [deg/s] per segment
+    positions: np.ndarray  # [deg] at each segment start
+    coast_end: float  # [s] end of the last coast in the plan (-inf if none)
+    velocity: float  # [deg/s] once the command is in force
+    coast: float  # [s] a later stop or reversal coasts this long
+
+    def at(self, times: np.ndarray) -> np.ndarray:
+        j = np.clip(np.searchsorted(self.starts, times, side="right") - 1, 0, None)
+        return self.positions[j] + self.velocities[j] * (times - self.starts[j])
 
 
 class PanTracker:
-    def __init__(self, calibration: Calibration, horizon: float = 2.0, samples: int = 10,
-                 switch_penalty: float = 0.02) -> None:
+    def __init__(self, calibration: Calibration, horizon: float = 3.0, samples: int = 24,
+                 switch_step: float = 0.1, switch_penalty: float = 0.02, turn_weight: float = 20.0,
+                 level_dwell: float = 0.15) -> None:
         self.cal = calibration
-        self.horizon = horizon
+        self.horizon = horizon  # [s] predicted ahead of the latency
         self.samples = samples
         self.switch_penalty = switch_penalty  # [deg^2] discourages chattering between equal candidates
+        self.turn_weight = turn_weight  # weight of the schedule's turning points against one even sample
+        # [s] least time between two speed changes in one direction: between two levels that bracket the
+        # sweep's speed the best command alternates; this keeps it to a few requests a second
+        self.level_dwell = level_dwell
         self.motion = Motion()
         self.candidates = [STOP] + [(d, i) for i in range(len(calibration.levels)) for d in (-1, 1)]
+        self._velocities = np.array([self._velocity(c) for c in self.candidates])
+        self._delays = np.arange(switch_step, horizon, switch_step)  # [s] when B may be sent, after now
 
     def reset(self) -> None:
         """Forget the assumed motion (after a reconnect the camera may be doing anything)."""
@@ -51,49 +82,87 @@ class PanTracker:
         d, i = command
         return 0.0 if d == 0 else d * self.cal.speeds[i]
 
-    def predict(self, now: float, position: float, command: tuple[int, int], times: np.ndarray) -> np.ndarray:
-        """Positions [deg] at `times` if `command` is sent at `now` from `position`."""
+    def _reverses(self, v_from: float, v_to: float) -> bool:
+        return v_from != 0.0 and (v_to == 0.0 or np.sign(v_to) != np.sign(v_from))
+
+    def predict_held(self, now: float, position: float, command: tuple[int, int]) -> Prediction:
+        """The axis if `command` is sent at `now` from `position` and held."""
         m = self.motion
-        lat = self.cal.latency
-        current = (m.direction, m.level_index)
-        v_now = self._velocity(current)
+        current = (m.direction, m.level_index)  # the last command sent: in force once any coast ends
+        v_current = self._velocity(current)
+        v_cmd = self._velocity(command)
+        t_eff = now + self.cal.latency
+        segments: list[tuple[float, float]] = [(now, m.coast_velocity if now < m.coast_until else v_current)]
+        coast_end = -np.inf
         if now < m.coast_until:
-            v_now = m.coast_velocity
-        # segments: (start time, velocity)
-        segments: list[tuple[float, float]] = [(now, v_now)]
-        t_eff = now + lat
-        if now < m.coast_until:  # the coast in progress ends first
-            segments.append((m.coast_until, self._velocity(m.after_coast)))
-            if command != m.after_coast:
-                segments.append((max(t_eff, m.coast_until), self._velocity(command)))
+            coast_end = m.coast_until
+            segments.append((m.coast_until, v_current))
+        if t_eff < m.coast_until:  # acts while the coast goes on: it replaces what follows the coast
+            segments[-1] = (m.coast_until, v_cmd)
         elif command != current:
-            v_cmd = self._velocity(command)
-            reversing = v_now != 0.0 and (v_cmd == 0.0 or np.sign(v_cmd) != np.sign(v_now))
-            if reversing:
-                coast = self.cal.coast_time(m.level_index)
-                segments.append((t_eff + coast, v_cmd))
+            if self._reverses(v_current, v_cmd):
+                coast_end = t_eff + self.cal.coast_time(m.level_index)
+                segments.append((coast_end, v_cmd))
             else:
                 segments.append((t_eff, v_cmd))
-        starts = np.array([s[0] for s in segments])
-        vels = np.array([s[1] for s in segments])
-        out = np.empty_like(times)
-        for k, t in enumerate(times):
-            ends = np.append(starts[1:], np.inf)
-            dur = np.clip(np.minimum(ends, t) - starts, 0.0, None)
-            out[k] = position + float(np.sum(vels * dur))
-        return np.clip(out, 0.0, self.cal.pan_range)
+        starts = np.array([s for s, _ in segments])
+        velocities = np.array([v for _, v in segments])
+        positions = position + np.concatenate(([0.0], np.cumsum(velocities[:-1] * np.diff(starts))))
+        coast = self.cal.coast_time(command[1]) if command[0] else 0.0
+        return Prediction(starts, velocities, positions, coast_end, v_cmd, coast)
+
+    def predict(self, now: float, position: float, command: tuple[int, int], times: np.ndarray) -> np.ndarray:
+        """Positions [deg] at `times` if `command` is sent at `now` from `position` and held."""
+        return np.clip(self.predict_held(now, position, command).at(times), 0.0, self.cal.pan_range)
+
+    def _plan_costs(self, now: float, held: Prediction, times: np.ndarray, goal: np.ndarray,
+                    weights: np.ndarray) -> np.ndarray:
+        """Weighted mean squared error [deg^2] of every plan 'this command, then candidate B after each
+        delay' (delays x candidates)."""
+        effect = now + self._delays + self.cal.latency  # when B acts [s]
+        v_b = self._velocities
+        reverses = (held.velocity != 0.0) & ((v_b == 0.0) | (np.sign(v_b) != np.sign(held.velocity)))
+        start_b = np.where(reverses[None, :], effect[:, None] + held.coast, effect[:, None])
+        start_b = np.where(effect[:, None] < held.coast_end, held.coast_end, start_b)  # B follows a coast
+        p0 = held.at(start_b)
+        path = np.where(times[None, None, :] <= start_b[:, :, None], held.at(times)[None, None, :],
+                        p0[:, :, None] + v_b[None, :, None] * (times[None, None, :] - start_b[:, :, None]))
+        err = np.clip(path, 0.0, self.cal.pan_range) - goal[None, None, :]
+        return np.mean(weights * err * err, axis=2)
+
+    def _sample_times(self, now: float, target: Callable[[np.ndarray], np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Instants the plans are scored at and their weights: evenly spread over the horizon, plus the
+        schedule's turning points inside it, weighted `turn_weight`: a sweep must reach its planned
+        extremes, which a plain mean over the horizon would trade for a little less lag elsewhere."""
+        start = now + self.cal.latency
+        times = start + np.linspace(0.0, self.horizon, self.samples)
+        fine = start + np.arange(0.0, self.horizon, TURN_RESOLUTION)
+        slope = np.sign(np.diff(target(fine)))
+        turns = fine[1:-1][(slope[1:] != slope[:-1]) & (slope[1:] != 0) & (slope[:-1] != 0)]
+        times = np.concatenate((times, turns))
+        weights = np.concatenate((np.ones(len(times) - len(turns)), np.full(len(turns), self.turn_weight)))
+        return times, weights / weights.mean()
 
     def choose(self, now: float, position: float, target: Callable[[np.ndarray], np.ndarray]) -> tuple[int, int]:
         """Best command (direction, level index) for the next tick; target(t) gives schedule degrees."""
-        times = now + self.cal.latency + np.linspace(0.0, self.horizon, self.samples)
+        times, weights = self._sample_times(now, target)
         goal = target(times)
         current = (self.motion.direction, self.motion.level_index)
         best, best_cost = current, np.inf
+        dwelling = now - self.motion.since < self.level_dwell
         for cand in self.candidates:
-            err = self.predict(now, position, cand, times) - goal
-            cost = float(np.mean(err * err)) + (0.0 if cand == current else self.switch_penalty)
+            if dwelling and cand[0] == current[0] != 0 and cand != current:
+                continue
+            held = self.predict_held(now, position, cand)
+            err = np.clip(held.at(times), 0.0, self.cal.pan_range) - goal
+            cost = min(float(np.mean(weights * err * err)),
+                       float(np.min(self._plan_costs(now, held, times, goal, weights))))
+            cost += 0.0 if cand == current else self.switch_penalty
             if cost < best_cost:
                 best, best_cost = cand, cost
+        if now + self.cal.latency >= self.motion.coast_until and best != STOP and \
+                self._reverses(self._velocity(current), self._velocity(best)):
+            return STOP  # the new direction follows while the Stop's coast lasts (see the module docstring)
         return best
 
     def sent(self, now: float, command: tuple[int, int]) -> None:
@@ -102,13 +171,21 @@ class PanTracker:
         current = (m.direction, m.level_index)
         if command == current:
             return
-        v_now = m.coast_velocity if now < m.coast_until else self._velocity(current)
-        v_cmd = self._velocity(command)
         t_eff = now + self.cal.latency
-        if now < m.coast_until:
+        if t_eff < m.coast_until:  # arrives during a coast: the axis takes it up when the coast ends
             m.after_coast = command
-        elif v_now != 0.0 and (v_cmd == 0.0 or np.sign(v_cmd) != np.sign(v_now)):
-            m.coast_velocity = v_now
+        elif self._reverses(self._velocity(current), self._velocity(command)):
+            m.coast_velocity = self._velocity(current)
             m.coast_until = t_eff + self.cal.coast_time(m.level_index)
             m.after_coast = command
+        m.previous_velocity = self._velocity(current)
         m.direction, m.level_index, m.since = command[0], command[1], now
+
+    def velocity_at(self, t: float) -> float:
+        """The axis' velocity [deg/s] at `t` (not before the last command was sent) as the model has it."""
+        m = self.motion
+        if t < m.coast_until:
+            return m.coast_velocity
+        if t < m.since + self.cal.latency:
+            return m.previous_velocity
+        return self._velocity((m.direction, m.level_index))

@@ -17,7 +17,8 @@ from segame_ptz.driver import Backoff, MountFrame, PtzDriver
 COUNTS_PER_DEG = 13.0
 SPEEDS = (1.2, 2.4, 4.1, 5.7, 7.3)  # [deg/s] at levels 1-5
 LATENCY, COAST = 0.12, 0.8  # [s]
-RMS_BOUND = 1.5  # [deg] true pan minus planned (measured 1.11 deg RMS, 2.90 deg max)
+# [deg] true pan minus planned, and each turning point against the planned extreme (a field crew's floor)
+RMS_BOUND, MAX_BOUND, EXTREME_BOUND = 1.0, 3.0, 1.0
 
 
 class SimulatedAxis:
@@ -25,7 +26,8 @@ class SimulatedAxis:
 
     levels = (1, 2, 3, 4, 5)
 
-    def __init__(self, start_deg: float = 180.0) -> None:
+    def __init__(self, start_deg: float = 180.0, reversal_coasts: bool = False) -> None:
+        self.reversal_coasts = reversal_coasts  # a reversal while moving coasts like a Stop (else turns at once)
         self.t, self.pan, self.velocity = 0.0, start_deg, 0.0
         self.pending: list[tuple[float, float, bool]] = []  # (time, velocity, is_stop)
         self.coast_until = -1.0
@@ -34,10 +36,11 @@ class SimulatedAxis:
         self.halts = 0
 
     def advance(self, t: float) -> None:
-        for at, v, is_stop in sorted(p for p in self.pending if p[0] <= t):
+        for at, v, is_stop in sorted((p for p in self.pending if p[0] <= t), key=lambda p: p[0]):  # in order sent
             self._move_to(at)
-            if is_stop and self.velocity != 0.0:
-                self.coast_until, self.after = at + COAST, 0.0
+            turning = self.reversal_coasts and v * self.velocity < 0.0
+            if (is_stop or turning) and self.velocity != 0.0 and self.coast_until <= at:
+                self.coast_until, self.after = at + COAST, v
             elif self.coast_until > at:
                 self.after = v
             else:
@@ -47,9 +50,14 @@ class SimulatedAxis:
 
     def _move_to(self, t: float) -> None:
         if self.coast_until > self.t and self.coast_until <= t:
-            self.pan += self.velocity * (self.coast_until - self.t)
-            self.t, self.velocity, self.coast_until = self.coast_until, self.after, -1.0
+            self._travel(self.coast_until)
+            self.velocity, self.coast_until = self.after, -1.0
+        self._travel(t)
+
+    def _travel(self, t: float) -> None:
         self.pan = min(max(self.pan + self.velocity * (t - self.t), 0.0), 355.0)
+        if self.pan in (0.0, 355.0):  # an end stop halts the axis
+            self.velocity = 0.0
         self.t = t
 
     def connect(self) -> None:
@@ -113,17 +121,40 @@ def run_driver(axis: SimulatedAxis, schedule: PanSchedule, frame: MountFrame, se
     return driver, np.array(truth), logs
 
 
-def test_tracking_follows_the_schedule_in_truth():
+def turning_points(pan: np.ndarray) -> np.ndarray:
+    """Where the axis changes direction [deg] (the extreme pan between two opposite moves)."""
+    direction, turns, extreme = 0, [], None
+    for before, after in zip(pan[:-1], pan[1:], strict=True):
+        step = np.sign(after - before)
+        if step != 0 and step != direction:
+            if direction != 0:
+                turns.append(extreme)
+            direction = step
+        extreme = after
+    return np.array(turns)
+
+
+@pytest.mark.parametrize("reversal_coasts", [False, True])
+@pytest.mark.parametrize("speed", [3.0, 6.5])  # [deg/s] between two levels; near the fastest
+def test_tracking_follows_the_whole_sweep_in_truth(reversal_coasts, speed):
+    """On an axis with other numbers than the driver's defaults: RMS, max, and the sweep's extremes reached."""
     frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
-    schedule = PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(30.0), period=30.0, epoch=0.0)
-    driver, truth, _ = run_driver(SimulatedAxis(start_deg=180.0), schedule, frame, seconds=95.0)
+    half = 40.0  # [deg]
+    schedule = PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(half), period=4 * half / speed, epoch=0.0)
+    driver, truth, _ = run_driver(SimulatedAxis(start_deg=180.0, reversal_coasts=reversal_coasts), schedule, frame,
+                                  seconds=100.0)
     settled = truth[truth[:, 0] > 15.0]
     # the axis counts clockwise from home, home looks along map heading 270 deg: heading = 270 deg - pan
     error = np.degrees([wrap_angle(math.radians(270.0 - pan) - float(schedule.angle(t))) for t, pan in settled])
     rms = float(np.sqrt(np.mean(error ** 2)))
-    print(f"true RMS {rms:.3f} deg, max {np.max(np.abs(error)):.3f} deg")
+    turns = turning_points(settled[:, 1])
+    extreme_error = np.min(np.abs(turns[:, None] - np.array([180.0 - half, 180.0 + half])[None, :]), axis=1)
+    print(f"true RMS {rms:.3f} deg, max {np.max(np.abs(error)):.3f} deg, extremes within "
+          f"{np.max(extreme_error):.3f} deg over {len(turns)} turns")
     assert rms < RMS_BOUND, f"true RMS {rms:.2f} deg"
-    assert np.max(np.abs(error)) < 3 * RMS_BOUND
+    assert np.max(np.abs(error)) < MAX_BOUND
+    assert len(turns) >= 2 * (85.0 / schedule.period) - 1
+    assert np.max(extreme_error) < EXTREME_BOUND, extreme_error
 
 
 def test_lost_link_is_reported_and_retried_with_backoff():
@@ -201,3 +232,28 @@ def test_nominal_figures_are_flagged_at_once():
     driver = PtzDriver(lambda: SimulatedAxis(), calibrated(), MountFrame(0.0), lambda level, msg: None,
                        nominal_calibration=True)
     assert driver.check.status == "nominal" and "ptz_calibrate" in driver.check.message()
+
+
+class LinearAxis(SimulatedAxis):
+    """64 speed levels at 1.3 deg/s per level (a unit whose table is not the RLC-823A's)."""
+
+    levels = tuple(range(1, 65))
+
+    def move(self, direction: int, level: int) -> None:
+        self.pending.append((self.t + LATENCY, direction * 1.3 * level, False))
+
+
+def test_calibration_measures_levels_until_the_plan_speed_is_covered():
+    from segame_ptz.calibration import Pacing, calibrate
+
+    axis = LinearAxis(start_deg=100.0)
+
+    def sleep(dt: float) -> None:
+        axis.advance(axis.t + dt)
+
+    cal = calibrate(axis, "cam", [1, 2, 3], run_seconds=2.0, up_to_speed=9.0,
+                    pacing=Pacing(sleep, lambda: axis.t), log=lambda _: None)
+    assert cal.levels == [1, 2, 3, 4, 5, 6, 7]  # 7 x 1.3 = 9.1 deg/s is the first at or above 9
+    assert cal.speeds == pytest.approx([1.3 * lv for lv in cal.levels], rel=0.02)
+    assert cal.counts_per_degree == pytest.approx(COUNTS_PER_DEG, rel=1e-3)
+    assert cal.coast_time(6) == pytest.approx(COAST, abs=0.1)

@@ -12,6 +12,13 @@ import yaml
 from .pan_model import PanModelConfig
 
 
+def axis_config(args: argparse.Namespace, **extra: object) -> PanModelConfig:
+    """The pan axis the command line describes."""
+    return PanModelConfig(counts_per_degree=args.counts_per_degree, latency=args.latency,
+                          overshoot=not args.no_overshoot, start_pan=args.start_pan, coast_time=args.coast_time,
+                          speed_per_level=args.speed_per_level, **extra)
+
+
 def load_credentials(path: str) -> tuple[str, str]:
     data = yaml.safe_load(Path(path).read_text())
     return str(data["username"]), str(data["password"])
@@ -25,6 +32,10 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
     ap.add_argument("--counts-per-degree", type=float, default=axis.counts_per_degree)
     ap.add_argument("--latency", type=float, default=axis.latency, help="command latency [s]")
     ap.add_argument("--no-overshoot", action="store_true")
+    ap.add_argument("--coast-time", type=float, default=axis.coast_time,
+                    help="[s] of travel at the current speed after a Stop or before a reversal")
+    ap.add_argument("--speed-per-level", type=float, default=None,
+                    help="[deg/s per level] speeds linear in the level instead of the RLC-823A table")
     ap.add_argument("--start-pan", type=float, default=axis.start_pan, help="[deg]")
     ap.add_argument("--tls-cert", help="PEM certificate: serve HTTPS (the real default)")
     ap.add_argument("--tls-key")

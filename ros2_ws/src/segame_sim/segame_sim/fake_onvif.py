@@ -23,9 +23,9 @@ from datetime import datetime, timezone
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from urllib.parse import urlparse
 
-from .fake_common import build_parser, load_credentials, serve
+from .fake_common import axis_config, build_parser, load_credentials, serve
 from .faults import Faults, send_dribbled, send_huge
-from .pan_model import PanModel, PanModelConfig
+from .pan_model import PanModel
 
 NS = {
     "s": "http://www.w3.org/2003/05/soap-envelope",
@@ -201,9 +201,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--fixed-level", type=int, default=4, help="speed tier ContinuousMove always uses")
     args = ap.parse_args(argv if argv is not None else sys.argv[1:])
     user, password = load_credentials(args.credentials_file)
-    model = PanModel(PanModelConfig(counts_per_degree=args.counts_per_degree, latency=args.latency,
-                                    overshoot=not args.no_overshoot, start_pan=args.start_pan,
-                                    fixed_level=args.fixed_level))
+    model = PanModel(axis_config(args, fixed_level=args.fixed_level))
     server = ThreadingHTTPServer(("127.0.0.1", args.port), make_handler(OnvifCamera(user, password, model)))
     server.daemon_threads = True
     serve(server, "fake_onvif", args.tls_cert, args.tls_key)

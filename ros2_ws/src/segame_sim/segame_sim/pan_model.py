@@ -37,6 +37,8 @@ class PanModelConfig:
     start_pan: float = 177.5  # [deg]
     fixed_level: int | None = None  # ignore requested speeds (ONVIF on Reolink): always this level
     speed_factor: float = 1.0  # this unit's speeds relative to the RLC-823A table (units differ)
+    speed_per_level: float | None = None  # [deg/s per level] a unit whose speed is linear in the level instead
+    coast_on_reversal: bool = True  # a reversal while moving coasts like a Stop first (else it turns at once)
 
 
 @dataclass
@@ -99,6 +101,8 @@ class PanModel:
 
     # ------------------------------------------------------------ integration
     def _speed(self, level: int) -> float:
+        if self.config.speed_per_level is not None:
+            return self.config.speed_per_level * max(1, min(64, int(level))) * self.config.speed_factor
         return tier_speed(level) * self.config.speed_factor
 
     def _apply(self, cmd: _Command) -> None:
@@ -113,7 +117,8 @@ class PanModel:
                 self._velocity = 0.0
             else:
                 self._after_coast = None
-        elif moving and (speed > 0) != (self._velocity > 0) and self.config.overshoot:
+        elif moving and (speed > 0) != (self._velocity > 0) and self.config.overshoot and \
+                (self.config.coast_on_reversal or coasting):
             if not coasting:
                 self._coast_until = cmd.at + self.config.coast_time
             self._after_coast = (cmd.direction, cmd.level)  # reverse once the coast ends
