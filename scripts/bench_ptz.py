@@ -163,22 +163,24 @@ def main() -> None:
     frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
     print(f"100 deg sweeps (half-sweep 50 deg), {args.minutes} simulated minutes per row, control {args.rate:.0f} Hz;"
           " true pan minus plan [deg] after the first 10 s\n")
-    print("| camera | sweep | RMS | max | extremes: worst / mean | levels calibrated |")
-    print("|---|---|---|---|---|---|")
+    print("| camera | sweep | RMS | max | extremes: worst / mean | levels calibrated | commands per minute |")
+    print("|---|---|---|---|---|---|---|")
     for quirks in CAMERAS:
         for speed in (2.0, 5.0, 8.0):
             trace, driver = follow(quirks, schedule_at(speed), frame, args.minutes, args.rate)
-            print(f"| {quirks.name} | {speed:.0f} deg/s | {rms(trace.errors):.2f} | {np.max(np.abs(trace.errors)):.2f}"
-                  f" | {max(trace.turns):.2f} / {np.mean(trace.turns):.2f} ({len(trace.turns)} turns) | "
-                  f"{len(driver.cal.levels)} (fastest {max(driver.cal.speeds):.2f} deg/s) |")
+            beyond = " (faster than the camera: warned)" if driver.state().too_fast else ""
+            print(f"| {quirks.name} | {speed:.0f} deg/s{beyond} | {rms(trace.errors):.2f} | "
+                  f"{np.max(np.abs(trace.errors)):.2f} | {max(trace.turns):.2f} / {np.mean(trace.turns):.2f} "
+                  f"({len(trace.turns)} turns) | {len(driver.cal.levels)} (fastest {max(driver.cal.speeds):.2f} "
+                  f"deg/s) | {trace.commands_per_minute:.0f} |")
     sched = schedule_at(5.0)
     quirks = CAMERAS[1]
     cal = calibrated(quirks, 6.25)
     a, _ = follow(quirks, sched, frame, args.minutes, args.rate, cal)
     # camera 2 on the same epoch: another unit whose axis runs 5 % faster than the calibration says
-    b, _ = follow(quirks, sched, MountFrame(math.radians(200.0)), args.minutes, args.rate, cal, 1.05, 40.0)
+    b, _ = follow(quirks, sched, MountFrame(math.radians(200.0)), args.minutes, args.rate, cal, 1.05, 5.0)
     phase = np.array(a.errors) - np.array(b.errors)
-    print(f"\ntwo cameras on one epoch ({quirks.name}, the second 5 % faster than its calibration, starting 40 deg "
+    print(f"\ntwo cameras on one epoch ({quirks.name}, the second 5 % faster than its calibration, starting 5 deg "
           f"off): phase error RMS {rms(phase):.2f} deg = {rms(phase) / 5.0:.3f} s at 5 deg/s, "
           f"max {np.max(np.abs(phase)):.2f} deg")
     nominal = reolink_default("bench")

@@ -10,10 +10,10 @@ import httpx
 import pytest
 from harness import CAMERA_PASSWORD, start_fake_camera
 from segame_ptz.calibration import calibrate, load, save
-from segame_ptz.camera import AuthError, CameraError, ConfigError, RateLimited
+from segame_ptz.camera import AuthError, CameraError, ConfigError, LoginDeferred, RateLimited
 from segame_ptz.credentials import CredentialsError, load_credentials
 from segame_ptz.onvif import OnvifClient, security_header
-from segame_ptz.reolink import ReolinkClient
+from segame_ptz.reolink import LoginBudget, ReolinkClient
 
 
 def stats(url: str) -> dict:
@@ -26,7 +26,7 @@ def fault(url: str, mode: str, seconds: float = 0.0, delay: float = 2.0) -> None
 
 def test_reolink_session_lifecycle(processes, creds):
     url = start_fake_camera(processes, "fake_reolink", creds, "--lease", "2")
-    cam = ReolinkClient(url, "admin", CAMERA_PASSWORD, timeout=1.0)
+    cam = ReolinkClient(url, "admin", CAMERA_PASSWORD, timeout=1.0, login_budget=LoginBudget(10))
     assert CAMERA_PASSWORD not in repr(cam)
     cam.connect()
     p0 = cam.position()
@@ -42,6 +42,56 @@ def test_reolink_session_lifecycle(processes, creds):
     assert stats(url)["logins"] == 3
     cam.close()
     assert stats(url)["sessions"] == 0
+
+
+def test_login_budget_keeps_under_the_lockout_beside_another_client(processes, creds):
+    """Sessions lost again and again while another client logs in too: the client stops logging in before
+    the camera's -105 (more than 6 logins a minute here), and its reserved login still stops the camera."""
+    url = start_fake_camera(processes, "fake_reolink", creds, "--login-burst", "6", "--lease", "600")
+    for _ in range(2):  # a viewer app's logins, which the camera counts with ours
+        ReolinkClient(url, "admin", CAMERA_PASSWORD).connect()
+    cam = ReolinkClient(url, "admin", CAMERA_PASSWORD, login_budget=LoginBudget(4))
+    cam.connect()
+    cam.move(+1, 3)
+    deferred = None
+    for _ in range(6):
+        fault(url, "expire_tokens")
+        try:
+            cam.position()
+        except LoginDeferred as exc:
+            deferred = exc
+            break
+    assert deferred is not None and 50.0 < deferred.retry_after <= 60.0, deferred
+    assert stats(url)["logins"] == 2 + 3  # three ordinary logins of four: one is kept for a Stop
+    cam.halt()  # the camera ended the session: the reserved login sends Stop
+    time.sleep(1.5)  # the coast after Stop (1.09 s) is over
+    before = stats(url)["pan_deg"]
+    time.sleep(1.0)
+    after = stats(url)
+    assert after["throttled_logins"] == 0 and after["logins"] == 2 + 4
+    assert abs(after["pan_deg"] - before) < 0.01, "still panning"
+    fault(url, "expire_tokens")
+    with pytest.raises(LoginDeferred):
+        cam.halt()  # the reserve is spent too: nothing logs in again this minute
+    assert stats(url)["throttled_logins"] == 0
+
+
+def test_login_budget_counts_a_sliding_minute():
+    now = [100.0]
+    budget = LoginBudget(3, window=60.0, clock=lambda: now[0])
+    budget.take()
+    now[0] += 20.0
+    budget.take()
+    with pytest.raises(LoginDeferred) as exc:
+        budget.take()  # the third is kept for a Stop
+    assert exc.value.retry_after == pytest.approx(40.0)
+    budget.take(to_stop=True)
+    with pytest.raises(LoginDeferred):
+        budget.take(to_stop=True)
+    now[0] += 40.0  # the first attempt leaves the window
+    assert budget.available() is False and budget.available(to_stop=True) is True
+    now[0] += 20.0
+    assert budget.available()
 
 
 def test_reolink_errors_are_told_apart(processes, creds):

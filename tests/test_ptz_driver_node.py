@@ -238,25 +238,31 @@ def test_unpinned_https_is_a_config_error_and_the_driver_stays_up(processes, ros
     assert driver.running() and "Traceback" not in driver.output
 
 
-def test_lockout_at_token_renewal_stops_the_camera_first(processes, ros, tmp_path, creds):
-    """The camera locks logins out (-105) just as the token is due: the driver sends Stop on the token it
-    still holds before backing off, so the camera does not run on into its end stop."""
-    url = start_fake_camera(processes, "fake_reolink", creds, "--lease", "4", "--login-burst", "1",
-                            "--login-cooldown", "120")
+@pytest.mark.parametrize("cause", ["lockout", "password_changed"])
+def test_control_lost_at_token_renewal_stops_the_camera_first(processes, ros, tmp_path, creds, cause):
+    """The camera refuses the renewal of a still-valid token: logins locked out (-105), or the password changed
+    mid-run (-7). The driver sends Stop on the token it still holds before backing off, so the camera does
+    not run on into its end stop (the fake's own pan, sampled for 8 s)."""
+    burst = ("--login-burst", "1", "--login-cooldown", "120") if cause == "lockout" else ()
+    url = start_fake_camera(processes, "fake_reolink", creds, "--lease", "4", *burst)
     driver = processes.start("segame_ptz", "ptz_driver", params_file=driver_params(
         tmp_path, url, creds, schedule_source="parameters", **{"schedule.psi0": PSI0, "schedule.half_sweep": HALF,
                                                               "schedule.period": PERIOD}))
     states = ros.collect(PtzState, "/segame/ptz/cam1/state", STATE_QOS)
-    driver.wait_for_output(r"link locked_out", timeout=30)
-    assert ros.spin_until(lambda: bool(states) and states[-1].link_status == PtzState.LINK_LOCKED_OUT, timeout=5)
+    expected = PtzState.LINK_LOCKED_OUT if cause == "lockout" else PtzState.LINK_AUTH_FAILED
+    if cause == "password_changed":
+        driver.wait_for_output(r"link up", timeout=30)
+        httpx.post(f"{url}/__password", json={"password": "changed-by-the-admin"})
+    driver.wait_for_output(r"link (locked_out|auth_failed)", timeout=30)
+    assert ros.spin_until(lambda: bool(states) and states[-1].link_status == expected, timeout=5)
     # (if the tracker's last command was already Stop, there was nothing to halt: the camera must be still anyway)
     time.sleep(2.0)  # the coast after Stop is over
-    before = httpx.get(f"{url}/__stats").json()["pan_deg"]
-    time.sleep(3.0)
+    trace = true_pan_samples(ros, url, seconds=8.0)
     after = httpx.get(f"{url}/__stats").json()
-    assert abs(after["pan_deg"] - before) < 0.01, "the camera kept panning after control was lost"
-    assert 1.0 < after["pan_deg"] < 354.0  # nowhere near an end stop
-    assert after["throttled_logins"] == 1  # one refused renewal, no retry storm
+    assert np.ptp(trace[:, 1]) < 0.01, "the camera kept panning after control was lost"
+    assert 1.0 < np.min(trace[:, 1]) and np.max(trace[:, 1]) < 354.0  # nowhere near an end stop
+    refused = after["throttled_logins"] if cause == "lockout" else after["failed_logins"]
+    assert refused == 1  # one refused renewal, no retry storm
 
 
 def test_uncalibrated_driver_says_so_and_sees_the_camera_differ(processes, ros, tmp_path, creds):

@@ -15,6 +15,7 @@
     backoff_max: 30.0                # [s]
     auth_retry: 60.0                 # [s]
     session_retry: 15.0              # [s]
+    login_budget: 4                  # login attempts per minute across reconnects (one kept for a Stop)
     schedule_source: plan            # plan | parameters
     insecure_tls: false
 ptzcam01:

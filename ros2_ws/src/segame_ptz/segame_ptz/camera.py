@@ -26,6 +26,15 @@ class SessionLimit(CameraError):
     """The camera's session cap is reached (Reolink -5): wait for a session to end, not hammer it."""
 
 
+class LoginDeferred(CameraError):
+    """This driver's own login budget is spent (it keeps under the camera's -105 threshold, which other
+    clients' logins share): wait `retry_after` seconds, then log in."""
+
+    def __init__(self, message: str, retry_after: float) -> None:
+        super().__init__(message)
+        self.retry_after = retry_after  # [s]
+
+
 class PanCamera(Protocol):
     """Continuous pan control with position read-back, in camera-native units."""
 

@@ -33,7 +33,7 @@ from segame_common.pan_schedule import PanSchedule, wrap_angle
 
 from .calibration import Calibration
 from .calibration_check import CalibrationCheck
-from .camera import AuthError, CameraError, ConfigError, PanCamera, RateLimited, SessionLimit
+from .camera import AuthError, CameraError, ConfigError, LoginDeferred, PanCamera, RateLimited, SessionLimit
 from .tracking import STOP, PanTracker
 
 # The link state each camera error leaves (the first match; anything else is LINK_DOWN).
@@ -182,6 +182,8 @@ class PtzDriver:
         self.tracker.reset()
         self._last_sent = None
         floor = self.auth_retry if hard else (self.session_retry if isinstance(exc, SessionLimit) else 0.0)
+        if isinstance(exc, LoginDeferred):
+            floor = exc.retry_after
         delay = self.backoff.next_delay(floor)
         self._retry_at = now + delay
         link = next((state for kind, state in LINK_OF_ERROR if isinstance(exc, kind)), LINK_DOWN)

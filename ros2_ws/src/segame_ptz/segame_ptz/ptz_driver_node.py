@@ -18,6 +18,7 @@ from segame_common.link_status import LINK_CONFIG_ERROR, LINK_UP, link_name
 from segame_common.node_main import run_node
 from segame_common.pan_schedule import PanSchedule
 from segame_common.parameters import read_only_float as _float
+from segame_common.parameters import read_only_int
 from segame_common.parameters import read_only_text as _text
 from segame_common.qos import PLAN_QOS, STATE_QOS
 from segame_common.time_conversions import seconds_from_time
@@ -31,7 +32,7 @@ from .credentials import CredentialsError, load_credentials
 from .driver import Backoff, MountFrame, PtzDriver
 from .link import check_address
 from .onvif import OnvifClient
-from .reolink import ReolinkClient
+from .reolink import LoginBudget, ReolinkClient
 
 CALIBRATION_STATUS = {UNCHECKED: PtzState.CALIBRATION_UNCHECKED, CONFIRMED: PtzState.CALIBRATION_CONFIRMED,
                       NOMINAL: PtzState.CALIBRATION_NOMINAL, MISMATCH: PtzState.CALIBRATION_MISMATCH}
@@ -63,6 +64,9 @@ class PtzDriverNode(Node):
         self.declare_parameter("auth_retry", 60.0, _float("wait after a rejected password or lockout [s]", 1.0, 3600.0))
         self.declare_parameter("session_retry", 15.0, _float("least wait when the camera's sessions are all taken "
                                                              "(-5) [s]", 0.5, 3600.0))
+        self.declare_parameter("login_budget", 4, read_only_int(
+            "login attempts allowed per minute (Reolink), across reconnects; the camera locks out (-105) after "
+            "about 6, counting every client's; one is kept for a Stop", 2, 30))
         self.declare_parameter("schedule_source", "plan", d("plan (/segame/plan/mounts) | parameters"))
         self.declare_parameter("schedule.psi0", 0.0, _float("sweep centre [rad], map frame", -2 * math.pi, 2 * math.pi))
         self.declare_parameter("schedule.half_sweep", 0.5, _float("signed half-sweep [rad]", -math.pi, math.pi))
@@ -93,11 +97,15 @@ class PtzDriverNode(Node):
             self._fatal = str(exc)
             self.get_logger().error(f"cannot drive camera {self.camera_id}: {exc}")
             user, password, cal = "", "", reolink_default(self.camera_id)
-        client_type = OnvifClient if backend == "onvif" else ReolinkClient
         timeout = float(p("request_timeout").value)
+        budget = LoginBudget(int(p("login_budget").value))  # one for every client this node makes
 
         def factory():
-            return client_type(address, user, password, timeout=timeout, tls_fingerprint=pin, insecure_tls=insecure)
+            if backend == "onvif":  # WS-Security signs each request: no sessions, no logins to count
+                return OnvifClient(address, user, password, timeout=timeout, tls_fingerprint=pin,
+                                   insecure_tls=insecure)
+            return ReolinkClient(address, user, password, timeout=timeout, tls_fingerprint=pin, insecure_tls=insecure,
+                                 login_budget=budget)
 
         frame = MountFrame(float(p("home_heading").value), bool(p("pan_clockwise").value))
         self.driver = PtzDriver(factory, cal, frame, self._log,

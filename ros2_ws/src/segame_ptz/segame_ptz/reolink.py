@@ -15,13 +15,15 @@ Replies may carry fields this driver does not read (firmware versions add them):
 from __future__ import annotations
 
 import time
+from collections import deque
+from collections.abc import Callable
 from typing import Annotated
 
 from pydantic import BaseModel, ConfigDict, Field
 from segame_common.bounded_load import LoadError, load_json
 from segame_common.validation import SchemaError, validate
 
-from .camera import AuthError, CameraError, RateLimited, SessionLimit
+from .camera import AuthError, CameraError, LoginDeferred, RateLimited, SessionLimit
 from .link import MAX_REPLY_BYTES, exchange, http_client
 
 RENEW_FRACTION = 0.8  # renew the token at this fraction of its lease
@@ -90,11 +92,45 @@ def reply_value(cmd: str, schema: type[_Reply], value: dict) -> _Reply:
         raise CameraError(str(exc)) from None
 
 
+class LoginBudget:
+    """At most `logins` login attempts in any `window` seconds, counted across every client of one driver;
+    the last one is kept for a login whose only purpose is to send Stop.
+
+    An RLC-823A answers -105 and refuses logins for a while after about six in a minute, counting every
+    client's. A driver that kept within its own backoff could still be the one that trips it, beside a
+    viewer app or an NVR logging in; this budget keeps the driver's share well under the threshold. When
+    the session is lost while the camera pans and the budget is spent, the reserved login still stops it.
+    """
+
+    def __init__(self, logins: int = 4, window: float = 60.0, clock: Callable[[], float] = time.monotonic) -> None:
+        self.logins, self.window, self._clock = logins, window, clock
+        self._attempts: deque[float] = deque()
+
+    def _expire(self, now: float) -> None:
+        while self._attempts and self._attempts[0] <= now - self.window:
+            self._attempts.popleft()
+
+    def available(self, to_stop: bool = False) -> bool:
+        self._expire(self._clock())
+        return len(self._attempts) < self.logins - (0 if to_stop else 1)
+
+    def take(self, to_stop: bool = False) -> None:
+        """Count one login attempt (`to_stop`: the reserved one may be used); LoginDeferred (with the wait)
+        when the budget is spent."""
+        now = self._clock()
+        if not self.available(to_stop):
+            wait = self._attempts[0] + self.window - now
+            raise LoginDeferred(f"login budget spent ({self.logins} in {self.window:.0f} s, kept under the "
+                                f"camera's -105 lockout): next login in {wait:.1f} s", wait)
+        self._attempts.append(now)
+
+
 class ReolinkClient:
     levels = tuple(range(1, 65))
 
     def __init__(self, base_url: str, username: str, password: str, timeout: float = 1.0,
-                 tls_fingerprint: str | None = None, insecure_tls: bool = False, channel: int = 0) -> None:
+                 tls_fingerprint: str | None = None, insecure_tls: bool = False, channel: int = 0,
+                 login_budget: LoginBudget | None = None) -> None:
         self._http = http_client(base_url, timeout / 2.0, tls_fingerprint, insecure_tls)
         self._deadline = timeout  # [s] total, per exchange
         self._user, self._password = username, password
@@ -102,6 +138,7 @@ class ReolinkClient:
         self._token: str | None = None
         self._renew_at = 0.0
         self.logins = 0
+        self.budget = login_budget or LoginBudget()
 
     def __repr__(self) -> str:  # never show the password
         return f"ReolinkClient({self._http.base_url!s}, user={self._user!r})"
@@ -116,7 +153,8 @@ class ReolinkClient:
     def connect(self) -> None:
         self._login()
 
-    def _login(self) -> None:
+    def _login(self, to_stop: bool = False) -> None:
+        self.budget.take(to_stop)
         body = [{"cmd": "Login", "param": {"User": {"Version": "0", "userName": self._user,
                                                      "password": self._password}}}]
         reply = self._post("Login", body, None)
@@ -129,6 +167,7 @@ class ReolinkClient:
             # our own previous session may be what fills the cap: end it, then try once more
             self._logout(self._token)
             self._token = None
+            self.budget.take(to_stop)
             reply = self._post("Login", body, None)
             code = reply.rsp_code
         if code == -5:
@@ -156,14 +195,15 @@ class ReolinkClient:
         self._http.close()
 
     def _command(self, cmd: str, param: dict, renew: bool = True) -> dict:
-        """Run one command (logging in first when the token is due, unless `renew` is off); its reply's value."""
-        if self._token is None or (renew and time.monotonic() >= self._renew_at):
+        """Run one command (logging in first when the token is due, unless `renew` is off; a renewal waits
+        while the login budget is spent, the token being still valid); its reply's value."""
+        if self._token is None or (renew and time.monotonic() >= self._renew_at and self.budget.available()):
             self._login()
         body = [{"cmd": cmd, "action": 0, "param": param}]
         reply = self._post(cmd, body, self._token)
         if reply.rsp_code == -6:  # token expired or camera rebooted: log in again, retry once
             self._token = None
-            self._login()
+            self._login(to_stop=not renew)
             reply = self._post(cmd, body, self._token)
         code = reply.rsp_code
         if code:
@@ -177,10 +217,12 @@ class ReolinkClient:
         self._command("PtzCtrl", {"channel": self._channel, "op": op, "speed": int(min(max(level, 1), 64))})
 
     def halt(self) -> None:
-        """Stop on the session as it is, never logging in: the last command before the link is given up
-        (a token refused renewal by a lockout is still valid until its lease ends)."""
-        if self._token is not None:
-            self._command("PtzCtrl", {"channel": self._channel, "op": "Stop", "speed": 32}, renew=False)
+        """Stop on the session as it is: the last command before the link is given up (a token refused
+        renewal by a lockout is still valid until its lease ends). Only a session the camera has ended is
+        logged in again, on the login the budget keeps for this."""
+        if self._token is None:
+            self._login(to_stop=True)
+        self._command("PtzCtrl", {"channel": self._channel, "op": "Stop", "speed": 32}, renew=False)
 
     def stop(self) -> None:
         self._command("PtzCtrl", {"channel": self._channel, "op": "Stop", "speed": 32})

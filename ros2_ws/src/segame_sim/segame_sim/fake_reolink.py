@@ -136,6 +136,11 @@ def make_handler(state: CameraState):
                 state.faults.set(req.get("mode", "none"), float(req.get("seconds", 0.0)), float(req.get("delay", 2.0)))
                 self._send(200, {"ok": True})
                 return
+            if url.path == "/__password":  # the admin changes the password: sessions already open stay valid
+                with state.lock:
+                    state.password = str(json.loads(raw or b"{}").get("password", state.password))
+                self._send(200, {"ok": True})
+                return
             fault = state.faults.active()
             with state.lock:
                 state.stats["requests"] += 1
