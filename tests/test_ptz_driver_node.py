@@ -1,6 +1,5 @@
 """`ptz_driver` processes against fake camera processes: schedule from the plan, faults, re-phasing, secrets."""
 
-import json
 import math
 import time
 from pathlib import Path
@@ -14,7 +13,6 @@ from harness import CAMERA_PASSWORD, start_fake_camera
 from segame_common.pan_schedule import pan_angle
 from segame_common.qos import PLAN_QOS, STATE_QOS
 from segame_msgs.msg import PanSchedule, PtzState, SensorMount, SensorMountArray
-from segame_sim.pan_model import RLC823A_SPEEDS as FAKE_CAMERA_SPEEDS
 
 PSI0, HALF, PERIOD = math.radians(90.0), math.radians(40.0), 32.0  # 5 deg/s sweep
 HOME = math.radians(270.0)  # camera pan 0 looks along -y; the sweep centre is at camera pan 180 deg
@@ -87,25 +85,33 @@ def true_pan_samples(ros, url: str, seconds: float) -> np.ndarray:
     return np.array(rows)
 
 
-def calibration_file(tmp_path: Path, counts_per_degree: float) -> Path:
-    """What ptz_calibrate writes for the fake camera: its counts per degree and its own speed table."""
-    speeds = list(FAKE_CAMERA_SPEEDS)
-    path = tmp_path / "cal.json"
-    path.write_text(json.dumps({"camera_id": "cam1", "counts_per_degree": counts_per_degree, "levels": [1, 2, 3, 4, 5],
-                                "speeds": speeds, "overshoot": [1.09 * v for v in speeds], "latency": 0.05}))
-    return path
+def ptz_calibrate(tmp_path: Path, url: str, creds: Path) -> Path:
+    """The real ptz_calibrate process against the camera; the calibration file it writes."""
+    import subprocess
+
+    from harness import executable
+
+    out = tmp_path / "measured.json"
+    run = subprocess.run([str(executable("segame_ptz", "ptz_calibrate")), "--camera-id", "cam1", "--address", url,
+                          "--credentials-file", str(creds), "--run-seconds", "1.5", "--up-to-speed", "6.5",
+                          "--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    return out
 
 
 def test_driver_follows_the_plan_and_survives_faults(processes, ros, tmp_path, creds):
-    # 16 counts/deg, not the driver's nominal 20: the driver only aims right with the calibration it is given
-    url = start_fake_camera(processes, "fake_reolink", creds, "--latency", "0.05", "--counts-per-degree", "16")
+    # a camera unlike the driver's nominal figures (20 counts/deg, 1.5-7.8 deg/s, 50 ms, 1.09 s coast), measured
+    # by ptz_calibrate over HTTP: the driver only aims right with what calibration found
+    url = start_fake_camera(processes, "fake_reolink", creds, "--latency", "0.08", "--counts-per-degree", "16",
+                            "--speed-per-level", "1.55", "--coast-time", "0.3")
+    measured = ptz_calibrate(tmp_path, url, creds)
     epoch = float(int(time.time()))
     plan = SensorMountArray(plan_id="plan-7", mounts=[SensorMount(
         sensor_id="cam1", schedule=PanSchedule(psi0=PSI0, half_sweep=HALF, period=PERIOD, epoch=Time(sec=int(epoch))))])
     pub = ros.node.create_publisher(SensorMountArray, "/segame/plan/mounts", PLAN_QOS)
     pub.publish(plan)  # latched: the driver starting later still gets it
     driver = processes.start("segame_ptz", "ptz_driver", params_file=driver_params(
-        tmp_path, url, creds, calibration_file=str(calibration_file(tmp_path, 16.0))))
+        tmp_path, url, creds, calibration_file=str(measured)))
     states = ros.collect(PtzState, "/segame/ptz/cam1/state", STATE_QOS)
     driver.wait_for_output(r"plan plan-7: psi0", timeout=30)
     settled(ros, states, timeout=40)
@@ -118,11 +124,13 @@ def test_driver_follows_the_plan_and_survives_faults(processes, ros, tmp_path, c
     np.testing.assert_allclose(wrap_deg(np.degrees([m.commanded_pan for m in window]) - expected), 0.0, atol=1e-4)
     # where the camera really points (the fake's own pan axis, camera degrees clockwise from home)
     # against the schedule, both in the test's own conversion: the driver's estimate is not trusted
-    truth = true_pan_samples(ros, url, seconds=6.0)
-    aim = wrap_deg(np.degrees(HOME - np.radians(truth[:, 1])) - np.degrees(pan_angle(truth[:, 0] - epoch, PSI0, HALF,
-                                                                                    PERIOD)))
+    truth = true_pan_samples(ros, url, seconds=18.0)  # more than half a period: a reversal is in it
+    planned = np.degrees(pan_angle(truth[:, 0] - epoch, PSI0, HALF, PERIOD))
+    aim = wrap_deg(np.degrees(HOME - np.radians(truth[:, 1])) - planned)
     rms = float(np.sqrt(np.mean(aim ** 2)))
-    assert rms < 3.0, f"true aim {rms:.2f} deg RMS off the plan"
+    assert np.ptp(planned) > 30.0 and np.any(np.abs(planned - np.degrees(PSI0)) > np.degrees(HALF) - 2.0)
+    print(f"true aim {rms:.3f} deg RMS, {np.max(np.abs(aim)):.3f} deg max over {len(aim)} samples")
+    assert rms < 1.0 and np.max(np.abs(aim)) < 3.0, f"true aim {rms:.2f} deg RMS, {np.max(np.abs(aim)):.2f} max"
 
     survive_faults(ros, states, url, seconds=3.0, within_deg=3.0)
     assert "re-phasing onto the schedule" in driver.output
