@@ -1,14 +1,17 @@
 """A fake camera that renders video at its own pan, driven by a real ptz_driver: the frames read back from
-its HTTP-FLV stream (OpenCV's FFmpeg, as a detector reads a Reolink) move by the pan the camera made."""
+its HTTP-FLV and RTSP streams (OpenCV's FFmpeg, as a detector reads a Reolink) move by the pan the camera
+made. RTSP's own behaviour: Digest authentication, the sub stream, hostile clients."""
 
 import csv
 import math
+import socket
 import time
 from urllib.parse import quote
 
 import cv2
 import numpy as np
-from harness import CAMERA_PASSWORD, start_fake_camera
+import pytest
+from harness import CAMERA_PASSWORD
 from segame_common.qos import STATE_QOS
 from segame_msgs.msg import PtzState
 from test_ptz_driver_node import driver_params
@@ -38,12 +41,26 @@ def horizontal_shift(a: np.ndarray, b: np.ndarray) -> float:
     return dx
 
 
-def test_streamed_frames_move_by_the_cameras_pan(processes, ros, tmp_path, creds, repo):
+def start_video_camera(processes, creds, repo, log=None):
+    """A fake RLC-823A with video (HTTP-FLV and RTSP); its HTTP base URL and RTSP port."""
     site = repo / "ros2_ws" / "src" / "segame_planner" / "sites" / "airfield.yaml"
+    extra = ("--video-truth-log", str(log)) if log else ()
+    proc = processes.start("segame_sim", "fake_reolink", "--credentials-file", str(creds), "--video-site", str(site),
+                           "--video-mount", ",".join(map(str, MOUNT)), "--video-home-heading", str(HOME),
+                           "--video-fps", str(FPS), "--video-size", f"{WIDTH}x{HEIGHT}", "--rtsp-port", "0", *extra)
+    rtsp_port = int(proc.wait_for_output(r"rtsp on rtsp://127.0.0.1:(\d+)", timeout=20).group(1))
+    url = proc.wait_for_output(r"listening on (\S+)", timeout=20).group(1)
+    return url, rtsp_port
+
+
+def rtsp_url(port: int, password: str = CAMERA_PASSWORD, path: str = "/h264Preview_01_main") -> str:
+    return f"rtsp://admin:{quote(password, safe='')}@127.0.0.1:{port}{path}"
+
+
+@pytest.mark.parametrize("transport", ["flv", "rtsp"])
+def test_streamed_frames_move_by_the_cameras_pan(processes, ros, tmp_path, creds, repo, transport):
     log = tmp_path / "truth.csv"
-    url = start_fake_camera(processes, "fake_reolink", creds, "--video-site", str(site), "--video-mount",
-                            ",".join(map(str, MOUNT)), "--video-home-heading", str(HOME), "--video-fps", str(FPS),
-                            "--video-size", f"{WIDTH}x{HEIGHT}", "--video-truth-log", str(log))
+    url, rtsp_port = start_video_camera(processes, creds, repo, log)
     driver = processes.start("segame_ptz", "ptz_driver", params_file=driver_params(
         tmp_path, url, creds, home_heading=HOME, schedule_source="parameters",
         **{"schedule.psi0": math.radians(80.0), "schedule.half_sweep": math.radians(30.0), "schedule.period": 24.0,
@@ -51,8 +68,9 @@ def test_streamed_frames_move_by_the_cameras_pan(processes, ros, tmp_path, creds
     states = ros.collect(PtzState, "/segame/ptz/cam1/state", STATE_QOS)
     assert ros.spin_until(lambda: bool(states) and states[-1].link_status == PtzState.LINK_UP, timeout=30)
     ros.spin_until(lambda: False, timeout=4.0)  # onto the sweep
-    frames = read_frames(f"{url}/flv?port=1935&app=bcs&stream=channel0_main.bcs&user=admin&password="
-                         f"{quote(CAMERA_PASSWORD)}", 40)
+    stream = (f"{url}/flv?port=1935&app=bcs&stream=channel0_main.bcs&user=admin&password={quote(CAMERA_PASSWORD)}"
+              if transport == "flv" else rtsp_url(rtsp_port))
+    frames = read_frames(stream, 40)
     rows = [r for r in csv.DictReader(log.open()) if r["stream"] == "1"]
     assert len(rows) >= len(frames)
     focal = 0.5 * WIDTH / math.tan(0.5 * HFOV)
@@ -68,3 +86,19 @@ def test_streamed_frames_move_by_the_cameras_pan(processes, ros, tmp_path, creds
     assert moved > 40.0, f"the camera hardly panned ({moved:.1f} px over the window)"
     assert np.max(errors) < 1.0, f"frame-to-frame shift off by up to {np.max(errors):.2f} px"
     assert driver.running()
+
+
+def test_rtsp_authenticates_serves_the_sub_stream_and_outlives_hostile_clients(processes, creds, repo):
+    _, port = start_video_camera(processes, creds, repo)
+    assert not cv2.VideoCapture(rtsp_url(port, "wrong"), cv2.CAP_FFMPEG).isOpened()  # Digest: 401
+    assert not cv2.VideoCapture(rtsp_url(port, path="/h264Preview_09_main"), cv2.CAP_FFMPEG).isOpened()  # 404
+    hostile = []
+    for payload in (b"GARBAGE\r\n\r\n", b"OPTIONS rtsp://x RTSP/1.0\r\nCSeq: 1\r\n" + b"X: " + b"y" * 9000, b""):
+        conn = socket.create_connection(("127.0.0.1", port), timeout=5)
+        conn.sendall(payload)  # garbage, a request head past the cap, and one that connects and stalls
+        hostile.append(conn)
+    sub = read_frames(rtsp_url(port, path="/h264Preview_01_sub"), 5)
+    assert sub[0].shape == (HEIGHT // 2, WIDTH // 2, 3)
+    assert len(read_frames(rtsp_url(port), 5)) == 5  # served beside them
+    for conn in hostile:
+        conn.close()

@@ -23,8 +23,9 @@ OPEN_TIMEOUT = 5.0  # [s]
 READ_TIMEOUT = 3.0  # [s]
 MAX_PIXELS = 3840 * 2160  # a larger frame is refused (size cap)
 # FFmpeg's defaults probe a live stream for 5 s before the first frame and buffer on top; a detector wants
-# the newest frame now (measured on the sim's HTTP-FLV: open 5.1 s with the defaults, 0.3 s with these)
-CAPTURE_OPTIONS = "fflags;nobuffer|flags;low_delay|analyzeduration;500000|probesize;32768"
+# the newest frame now (measured on the sim's HTTP-FLV: open 5.1 s with the defaults, 0.3 s with these).
+# RTSP over TCP (interleaved): no lost packets smearing frames over a lossy link, and no UDP ports to open
+CAPTURE_OPTIONS = "rtsp_transport;tcp|fflags;nobuffer|flags;low_delay|analyzeduration;500000|probesize;32768"
 
 
 def low_delay_capture() -> None:

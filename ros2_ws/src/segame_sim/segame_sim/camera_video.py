@@ -13,7 +13,7 @@ import csv
 import math
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -90,32 +90,40 @@ class CameraVideo:
         ok, data = cv2.imencode(".jpg", self.frame(0, 0), [cv2.IMWRITE_JPEG_QUALITY, 90])
         return data.tobytes() if ok else b""
 
-    def stream_flv(self, wfile, stop: threading.Event) -> int:
-        """H.264 in FLV to `wfile` at the configured rate until the client hangs up; frames sent."""
-        import av
-
+    def paced_frames(self, stop: threading.Event, closed: Callable[[], bool]) -> Iterator[tuple[int, np.ndarray]]:
+        """(index, frame) of one client's stream at the configured rate, until `stop`, `closed()` or
+        MAX_STREAM_SECONDS; the client counts in `active_streams` meanwhile."""
         with self._lock:
             self._streams += 1
             self.active_streams += 1
             stream_id = self._streams
+        period, start, sent = 1.0 / self.config.fps, time.monotonic(), 0
+        try:
+            while not stop.is_set() and not closed() and time.monotonic() - start < MAX_STREAM_SECONDS:
+                yield sent, self.frame(stream_id, sent)
+                sent += 1
+                time.sleep(max(0.0, start + sent * period - time.monotonic()))
+        finally:
+            with self._lock:
+                self.active_streams -= 1
+
+    def stream_flv(self, wfile, stop: threading.Event) -> int:
+        """H.264 in FLV to `wfile` at the configured rate until the client hangs up; frames sent."""
+        import av
+
         sink = _Sink(wfile)
         # flush_packets: every packet leaves at once (AVIO would hold 32 KiB, seconds of a small stream)
         container = av.open(sink, mode="w", format="flv", options={"flush_packets": "1"})
-        # a keyframe every second: a client decodes from the first one it sees (OpenCV's FFmpeg drops what
-        # comes before), so it waits at most a second for its first frame
-        video = container.add_stream("libx264", rate=round(self.config.fps),
-                                     options={"preset": "ultrafast", "tune": "zerolatency",
-                                              "g": str(max(1, round(self.config.fps)))})
+        video = container.add_stream("libx264", rate=round(self.config.fps), options=h264_options(self.config.fps))
         video.width, video.height, video.pix_fmt = self.config.width, self.config.height, "yuv420p"
-        period, start, sent = 1.0 / self.config.fps, time.monotonic(), 0
+        sent = 0
         try:
-            while not stop.is_set() and not sink.closed and time.monotonic() - start < MAX_STREAM_SECONDS:
-                frame = av.VideoFrame.from_ndarray(self.frame(stream_id, sent), format="bgr24")
-                frame.pts = sent
+            for index, image in self.paced_frames(stop, lambda: sink.closed):
+                frame = av.VideoFrame.from_ndarray(image, format="bgr24")
+                frame.pts = index
                 for packet in video.encode(frame):
                     container.mux(packet)
-                sent += 1
-                time.sleep(max(0.0, start + sent * period - time.monotonic()))
+                sent = index + 1
         except (OSError, av.error.FFmpegError):
             pass  # the client went away mid-packet
         finally:
@@ -123,9 +131,13 @@ class CameraVideo:
                 container.close()
             except (OSError, av.error.FFmpegError):
                 pass
-            with self._lock:
-                self.active_streams -= 1
         return sent
+
+
+def h264_options(fps: float) -> dict[str, str]:
+    """libx264 as a camera streams: fast, no frame delay, and a keyframe every second (a client decodes from
+    the first one it sees, OpenCV's FFmpeg dropping what comes before, so it waits at most a second)."""
+    return {"preset": "ultrafast", "tune": "zerolatency", "g": str(max(1, round(fps)))}
 
 
 class _Sink:

@@ -1,6 +1,6 @@
 """The simulated facility's cameras, without ROS: each camera of a plan as a fake RLC-823A on 127.0.0.1
-(the HTTP API that ptz_driver drives, and the video rendered at that camera's own pan, fake_reolink.py),
-all rendering one world and one drone.
+(the HTTP API that ptz_driver drives, and the video rendered at that camera's own pan over HTTP-FLV and
+RTSP, fake_reolink.py and rtsp.py), all rendering one world and one drone.
 
 Each camera's pan axis runs on the wall clock (time.time, the clock ROS stamps with on this machine),
 so the frame times, the truth and the drivers' PtzState stamps are on one clock.
@@ -20,6 +20,7 @@ from .camera_video import CameraVideo, VideoConfig
 from .fake_reolink import CameraState, make_handler
 from .pan_model import PanModel, PanModelConfig
 from .renderer import FrameTruth
+from .rtsp import RtspServer
 from .scene import Drone
 from .world import World
 
@@ -55,7 +56,7 @@ class SimCamera:
     def __init__(self, setup: CameraSetup, world: World, credentials: tuple[str, str],
                  drone_at: Callable[[float], Drone | None], truth_log: Path | None = None,
                  on_truth: Callable[[int, int, float, float, FrameTruth | None], None] | None = None,
-                 port: int = 0) -> None:
+                 port: int = 0, rtsp_port: int = 0) -> None:
         self.setup = setup
         model = PanModel(PanModelConfig(counts_per_degree=setup.counts_per_degree, start_pan=setup.start_pan_deg),
                          clock=time.time)
@@ -65,6 +66,11 @@ class SimCamera:
                             fps=setup.fps, hfov=setup.hfov, seed=setup.seed)
         self.state.video = CameraVideo(video, world, model, drone_at, truth_log, on_truth)
         self.server = ThreadingHTTPServer(("127.0.0.1", port), make_handler(self.state))
+        try:
+            self.rtsp = RtspServer(self.state.video, credentials, rtsp_port)
+        except OSError:
+            self.server.server_close()
+            raise
         self.server.daemon_threads = True
         self._thread = threading.Thread(target=self.server.serve_forever, kwargs={"poll_interval": 0.1},
                                         name=f"camera_{setup.camera_id}", daemon=True)
@@ -80,5 +86,6 @@ class SimCamera:
 
     def stop(self) -> None:
         self.state.stopping.set()
+        self.rtsp.stop()
         self.server.shutdown()
         self.server.server_close()

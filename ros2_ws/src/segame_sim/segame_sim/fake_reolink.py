@@ -269,7 +269,7 @@ BAD_REPLIES = (
 
 
 def add_video_arguments(ap) -> None:
-    v = ap.add_argument_group("video (rendered at this camera's pan; HTTP-FLV and Snap)")
+    v = ap.add_argument_group("video (rendered at this camera's pan; HTTP-FLV, Snap and RTSP)")
     v.add_argument("--video-site", help="site YAML of the world to render; omit for a camera without video")
     v.add_argument("--video-mount", default="0,0,4", help="camera centre x,y,z in the map frame [m]")
     v.add_argument("--video-home-heading", type=float, default=0.0, help="map heading of pan 0 [rad]")
@@ -279,6 +279,8 @@ def add_video_arguments(ap) -> None:
     v.add_argument("--video-seed", type=int, default=0, help="clutter and noise seed")
     v.add_argument("--video-drone", help="a hovering drone at x,y,z [m] (the sim node flies one instead)")
     v.add_argument("--video-truth-log", help="CSV of every frame's truth (camera_video.TRUTH_COLUMNS)")
+    v.add_argument("--rtsp-port", type=int, default=None,
+                   help="also serve RTSP (rtsp://127.0.0.1:PORT/h264Preview_01_main, _sub) here; 0 = any free port")
 
 
 def camera_video(args, model: PanModel):
@@ -315,6 +317,11 @@ def main(argv: list[str] | None = None) -> None:
                         args.login_cooldown)
     if args.video_site:
         state.video = camera_video(args, model)
+        if args.rtsp_port is not None:
+            from .rtsp import RtspServer
+
+            rtsp = RtspServer(state.video, (user, password), args.rtsp_port)
+            print(f"fake_reolink rtsp on rtsp://127.0.0.1:{rtsp.port}", flush=True)
     server = ThreadingHTTPServer(("127.0.0.1", args.port), make_handler(state))
     server.daemon_threads = True
     serve(server, "fake_reolink", args.tls_cert, args.tls_key)
