@@ -44,8 +44,9 @@ class SimClock:
 class ModelCamera:
     """PanCamera over a PanModel in-process: the kinematics the fake cameras serve over HTTP."""
 
-    def __init__(self, model: PanModel, levels: tuple[int, ...]) -> None:
+    def __init__(self, model: PanModel, levels: tuple[int, ...], moves_at: int | None = None) -> None:
         self.model, self.levels = model, levels
+        self.moves_at = moves_at  # ONVIF on Reolink: every move at this HTTP level, whatever was asked
         self.commands = 0  # moves and stops sent (each is one HTTP request to a real camera)
 
     def connect(self) -> None: ...
@@ -54,7 +55,7 @@ class ModelCamera:
 
     def move(self, direction: int, level: int) -> None:
         self.commands += 1
-        self.model.command(direction, level)
+        self.model.command(direction, self.moves_at or level)
 
     def stop(self) -> None:
         self.commands += 1
@@ -80,12 +81,14 @@ class Quirks:
         return PanModel(PanModelConfig(counts_per_degree=self.counts_per_degree, latency=self.latency,
                                        coast_time=self.coast_time, start_pan=start_pan,
                                        speed_per_level=self.speed_per_level, speed_factor=speed_factor,
-                                       fixed_level=4 if self.onvif else None,
                                        coast_on_reversal=self.coast_on_reversal), clock=clock)
 
     @property
     def levels(self) -> tuple[int, ...]:
         return (1,) if self.onvif else tuple(range(1, 65))
+
+    def camera(self, model: PanModel) -> ModelCamera:
+        return ModelCamera(model, self.levels, 4 if self.onvif else None)
 
 
 CAMERAS = (
@@ -102,7 +105,7 @@ CAMERAS = (
 def calibrated(quirks: Quirks, up_to_speed: float):
     """What ptz_calibrate measures on this camera (its own axis, on the simulated clock)."""
     clock = SimClock(0.0)
-    camera = ModelCamera(quirks.axis(clock, 177.5), quirks.levels)
+    camera = quirks.camera(quirks.axis(clock, 177.5))
     levels = [1] if quirks.onvif else [1, 2, 3, 4, 5]
     return calibrate(camera, "bench", levels, up_to_speed=up_to_speed, pacing=Pacing(clock.sleep, clock),
                      log=lambda _: None)
@@ -121,7 +124,7 @@ def follow(quirks: Quirks, schedule: PanSchedule, frame: MountFrame, minutes: fl
     clock = SimClock(EPOCH)
     centre = float(frame.to_camera(schedule.psi0, cal.pan_range / 2))
     model = quirks.axis(clock, centre + start_offset, speed_factor)
-    camera = ModelCamera(model, quirks.levels)
+    camera = quirks.camera(model)
     driver = PtzDriver(lambda: camera, cal, frame, log=lambda lvl, msg: None)
     driver.set_schedule(schedule)
     extremes = np.array([centre - math.degrees(abs(schedule.half_sweep)),

@@ -9,6 +9,7 @@ import math
 import re
 import time
 
+import httpx
 import numpy as np
 import yaml
 from builtin_interfaces.msg import Time
@@ -26,6 +27,9 @@ from segame_msgs.msg import (
     SensorSpec,
     SightingArray,
 )
+from segame_ptz.calibration import onvif_default
+from segame_ptz.credentials import load_credentials
+from segame_ptz.onvif import OnvifClient
 from test_ptz_driver_node import driver_params
 
 CAMERA = "ptzcam01"
@@ -88,8 +92,8 @@ def test_sim_driver_and_detector_see_the_drone(processes, ros, tmp_path, creds, 
         "video_height": HEIGHT, "video_fps": 10.0, "video_hfov": HFOV, "truth_log_dir": str(tmp_path / "truth")}}}))
     sim = processes.start("segame_sim", "sim", params_file=sim_params)
     found = sim.wait_for_output(rf"camera {CAMERA} on (http://127\.0\.0\.1:\d+) rtsp rtsp://(127\.0\.0\.1:\d+)\S* "
-                                r"home_heading=(\S+)", timeout=30)
-    url, rtsp_host, home = found.group(1), found.group(2), float(found.group(3))
+                                r"onvif (http://\S+) home_heading=(\S+)", timeout=30)
+    url, rtsp_host, onvif_url, home = found.group(1), found.group(2), found.group(3), float(found.group(4))
     processes.start("segame_ptz", "ptz_driver", params_file=driver_params(
         tmp_path, url, creds, camera=CAMERA, home_heading=home, schedule_source="plan"))
     intrinsics = tmp_path / "cam.yaml"
@@ -120,3 +124,10 @@ def test_sim_driver_and_detector_see_the_drone(processes, ros, tmp_path, creds, 
     names = {s.name for d in diagnostics for s in d.status}
     assert f"segame detector {CAMERA}" in names and "segame sim" in names
     assert not re.search(r"pw-Zq8", sim.output + detector.output)  # no password in any log
+    # the same camera over ONVIF: one axis, whichever protocol reads it
+    onvif = OnvifClient(onvif_url, *load_credentials(str(creds)))
+    onvif.connect()
+    over_onvif = onvif_default(CAMERA).degrees(onvif.position())
+    over_http = httpx.get(f"{url}/__stats").json()["pan_deg"]
+    onvif.close()
+    assert abs(over_onvif - over_http) < 1.0, (over_onvif, over_http)

@@ -1,6 +1,6 @@
 """The simulated facility's cameras, without ROS: each camera of a plan as a fake RLC-823A on 127.0.0.1
-(the HTTP API that ptz_driver drives, and the video rendered at that camera's own pan over HTTP-FLV and
-RTSP, fake_reolink.py and rtsp.py), all rendering one world and one drone.
+(the HTTP API and ONVIF, either of which ptz_driver drives, and the video rendered at that camera's own
+pan over HTTP-FLV and RTSP: fake_reolink.py, fake_onvif.py, rtsp.py), all rendering one world and one drone.
 
 Each camera's pan axis runs on the wall clock (time.time, the clock ROS stamps with on this machine),
 so the frame times, the truth and the drivers' PtzState stamps are on one clock.
@@ -17,6 +17,8 @@ from http.server import ThreadingHTTPServer
 from pathlib import Path
 
 from .camera_video import CameraVideo, VideoConfig
+from .fake_onvif import OnvifCamera
+from .fake_onvif import make_handler as onvif_handler
 from .fake_reolink import CameraState, make_handler
 from .pan_model import PanModel, PanModelConfig
 from .renderer import FrameTruth
@@ -56,7 +58,7 @@ class SimCamera:
     def __init__(self, setup: CameraSetup, world: World, credentials: tuple[str, str],
                  drone_at: Callable[[float], Drone | None], truth_log: Path | None = None,
                  on_truth: Callable[[int, int, float, float, FrameTruth | None], None] | None = None,
-                 port: int = 0, rtsp_port: int = 0) -> None:
+                 port: int = 0, rtsp_port: int = 0, onvif_port: int = 0) -> None:
         self.setup = setup
         model = PanModel(PanModelConfig(counts_per_degree=setup.counts_per_degree, start_pan=setup.start_pan_deg),
                          clock=time.time)
@@ -68,17 +70,30 @@ class SimCamera:
         self.server = ThreadingHTTPServer(("127.0.0.1", port), make_handler(self.state))
         try:
             self.rtsp = RtspServer(self.state.video, credentials, rtsp_port)
+            # ONVIF on the same axis, as the camera answers both (ContinuousMove at HTTP level 4)
+            self.onvif = ThreadingHTTPServer(("127.0.0.1", onvif_port),
+                                             onvif_handler(OnvifCamera(credentials[0], credentials[1], model)))
         except OSError:
             self.server.server_close()
+            if hasattr(self, "rtsp"):
+                self.rtsp.stop()
             raise
+        self.onvif.daemon_threads = True
         self.server.daemon_threads = True
         self._thread = threading.Thread(target=self.server.serve_forever, kwargs={"poll_interval": 0.1},
                                         name=f"camera_{setup.camera_id}", daemon=True)
         self._thread.start()
+        self._onvif_thread = threading.Thread(target=self.onvif.serve_forever, kwargs={"poll_interval": 0.1},
+                                              name=f"onvif_{setup.camera_id}", daemon=True)
+        self._onvif_thread.start()
 
     @property
     def url(self) -> str:
         return f"http://127.0.0.1:{self.server.server_address[1]}"
+
+    @property
+    def onvif_url(self) -> str:
+        return f"http://127.0.0.1:{self.onvif.server_address[1]}"
 
     @property
     def active_streams(self) -> int:
@@ -87,5 +102,7 @@ class SimCamera:
     def stop(self) -> None:
         self.state.stopping.set()
         self.rtsp.stop()
+        self.onvif.shutdown()
+        self.onvif.server_close()
         self.server.shutdown()
         self.server.server_close()

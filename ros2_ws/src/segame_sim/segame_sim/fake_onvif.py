@@ -69,8 +69,9 @@ def digest_ok(header: ET.Element | None, username: str, password: str) -> bool:
 
 
 class OnvifCamera:
-    def __init__(self, username: str, password: str, model: PanModel) -> None:
+    def __init__(self, username: str, password: str, model: PanModel, level: int = 4) -> None:
         self.username, self.password, self.model = username, password, model
+        self.level = level  # the HTTP API speed level a ContinuousMove pans at, whatever its velocity
         self.faults = Faults(on_reboot_start=model.reset, on_reboot_end=lambda: model.reset(model.config.start_pan))
         self.lock = threading.Lock()
         self.stats = {"requests": 0, "auth_failures": 0, "commands": 0, "absolute_moves_ignored": 0}
@@ -98,7 +99,7 @@ class OnvifCamera:
             pt = op.find(".//tt:PanTilt", NS)
             x = float(pt.get("x", "0")) if pt is not None else 0.0
             # magnitude ignored, like Reolink firmware: only the sign counts (camera Right = +x)
-            self.model.command(0 if x == 0 else (1 if x > 0 else -1), 1)
+            self.model.command(0 if x == 0 else (1 if x > 0 else -1), self.level)
             return 200, envelope("<tptz:ContinuousMoveResponse/>")
         if name == "Stop":
             self.model.command(0, 1)
@@ -201,8 +202,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--fixed-level", type=int, default=4, help="speed tier ContinuousMove always uses")
     args = ap.parse_args(argv if argv is not None else sys.argv[1:])
     user, password = load_credentials(args.credentials_file)
-    model = PanModel(axis_config(args, fixed_level=args.fixed_level))
-    server = ThreadingHTTPServer(("127.0.0.1", args.port), make_handler(OnvifCamera(user, password, model)))
+    model = PanModel(axis_config(args))
+    server = ThreadingHTTPServer(("127.0.0.1", args.port),
+                                 make_handler(OnvifCamera(user, password, model, args.fixed_level)))
     server.daemon_threads = True
     serve(server, "fake_onvif", args.tls_cert, args.tls_key)
 

@@ -35,7 +35,6 @@ class PanModelConfig:
     pan_min: float = 0.0  # [deg]
     pan_max: float = 355.0  # [deg]
     start_pan: float = 177.5  # [deg]
-    fixed_level: int | None = None  # ignore requested speeds (ONVIF on Reolink): always this level
     speed_factor: float = 1.0  # this unit's speeds relative to the RLC-823A table (units differ)
     speed_per_level: float | None = None  # [deg/s per level] a unit whose speed is linear in the level instead
     coast_on_reversal: bool = True  # a reversal while moving coasts like a Stop first (else it turns at once)
@@ -67,8 +66,6 @@ class PanModel:
         """Left (-1), Stop (0) or Right (+1) at a speed level; effective after the latency."""
         with self._lock:
             self._advance(self.clock())
-            if self.config.fixed_level is not None:
-                level = self.config.fixed_level
             self._queue.append(_Command(self._t + self.config.latency, int(direction), int(level)))
 
     def reset(self, pan: float | None = None) -> None:

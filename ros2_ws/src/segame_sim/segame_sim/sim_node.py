@@ -82,6 +82,8 @@ class SimNode(Node):
         self.declare_parameter("credentials_file", "", text("YAML {username, password} of every fake camera"))
         self.declare_parameter("cameras", [""], text("sensor ids to simulate; [''] = every directional mount"))
         self.declare_parameter("base_port", 0, _int("first camera's port (then +1 each); 0 = any free", 0, 65000))
+        self.declare_parameter("onvif_base_port", 0, _int("first camera's ONVIF port (then +1 each); 0 = any free",
+                                                          0, 65000))
         self.declare_parameter("rtsp_base_port", 0, _int("first camera's RTSP port (then +1 each); 0 = any free",
                                                          0, 65000))
         self.declare_parameter("video_width", 640, _int("[px]", 64, 3840))
@@ -183,18 +185,20 @@ class SimNode(Node):
                             p("video_hfov"), p("counts_per_degree"), p("seed") + len(self.cameras))
         port = p("base_port") + len(self.cameras) if p("base_port") else 0
         rtsp_port = p("rtsp_base_port") + len(self.cameras) if p("rtsp_base_port") else 0
+        onvif_port = p("onvif_base_port") + len(self.cameras) if p("onvif_base_port") else 0
         log = self.truth_dir / f"{sid}.csv" if self.truth_dir is not None else None
         if log is not None:
             log.parent.mkdir(parents=True, exist_ok=True)
         pub = self.create_publisher(CameraTruth, f"/segame/sim/{sid}/truth", STATE_QOS)
         try:
             camera = SimCamera(setup, self.world, self.credentials, self._drone_at, log,
-                               lambda *a, s=sid, q=pub: self._camera_truth(s, q, *a), port, rtsp_port)
+                               lambda *a, s=sid, q=pub: self._camera_truth(s, q, *a), port, rtsp_port, onvif_port)
         except OSError as exc:
-            self._problem(f"camera {sid}: cannot serve on port {port} / RTSP {rtsp_port}: {exc.strerror}")
+            self._problem(f"camera {sid}: cannot serve on port {port} / RTSP {rtsp_port} / ONVIF {onvif_port}: "
+                          f"{exc.strerror}")
             return
         self.cameras[sid] = camera
-        self.get_logger().info(f"camera {sid} on {camera.url} rtsp {camera.rtsp.url()} "
+        self.get_logger().info(f"camera {sid} on {camera.url} rtsp {camera.rtsp.url()} onvif {camera.onvif_url} "
                                f"home_heading={setup.home_heading:.9f} "
                                f"mount={setup.mount[0]:.3f},{setup.mount[1]:.3f},{setup.mount[2]:.3f}")
 
