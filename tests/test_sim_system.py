@@ -16,7 +16,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point
 from nav_msgs.msg import Odometry
-from segame_common.qos import EVENT_QOS, PLAN_QOS, STATE_QOS
+from segame_common.qos import EVENT_QOS, IMAGE_QOS, PLAN_QOS, STATE_QOS
 from segame_msgs.msg import (
     AttackerPath,
     CameraTruth,
@@ -30,6 +30,7 @@ from segame_msgs.msg import (
 from segame_ptz.calibration import onvif_default
 from segame_ptz.credentials import load_credentials
 from segame_ptz.onvif import OnvifClient
+from sensor_msgs.msg import Image
 from test_ptz_driver_node import driver_params
 
 CAMERA = "ptzcam01"
@@ -131,3 +132,25 @@ def test_sim_driver_and_detector_see_the_drone(processes, ros, tmp_path, creds, 
     over_http = httpx.get(f"{url}/__stats").json()["pan_deg"]
     onvif.close()
     assert abs(over_onvif - over_http) < 1.0, (over_onvif, over_http)
+
+
+def test_sim_publishes_frames_as_images_stamped_like_their_truth(processes, ros, tmp_path, creds, repo):
+    """publish_images: each camera's frames on /segame/sim/<camera>/image (bgr8, the frame id from its
+    parameter), each stamped with the instant its truth message names."""
+    site = repo / "ros2_ws" / "src" / "segame_planner" / "sites" / "airfield.yaml"
+    keep = publish_plan(ros, hashlib.sha256(site.read_bytes()).hexdigest(), float(int(time.time())))  # noqa: F841
+    sim_params = tmp_path / "sim.yaml"
+    sim_params.write_text(yaml.safe_dump({"sim": {"ros__parameters": {
+        "site_file": str(site), "credentials_file": str(creds), "path_source": "none", "video_width": 320,
+        "video_height": 180, "video_fps": 5.0, "publish_images": True}}}))
+    truths = ros.collect(CameraTruth, f"/segame/sim/{CAMERA}/truth", STATE_QOS)
+    images = ros.collect(Image, f"/segame/sim/{CAMERA}/image", IMAGE_QOS)
+    processes.start("segame_sim", "sim", params_file=sim_params)
+    assert ros.spin_until(lambda: len(images) >= 5, timeout=30)
+    image = images[-1]
+    assert (image.encoding, image.width, image.height, image.step) == ("bgr8", 320, 180, 960)
+    assert image.header.frame_id == f"{CAMERA}_optical_frame" and len(image.data) == 320 * 180 * 3
+    truth_stamps = {(t.header.stamp.sec, t.header.stamp.nanosec) for t in truths}
+    assert all((m.header.stamp.sec, m.header.stamp.nanosec) in truth_stamps for m in images[:-1])
+    pixels = np.frombuffer(bytes(image.data), np.uint8).reshape(180, 320, 3)
+    assert pixels.std() > 5.0  # a rendered scene, not a blank frame

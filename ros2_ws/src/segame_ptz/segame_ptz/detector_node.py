@@ -21,7 +21,7 @@ from rclpy.node import Node
 from segame_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, diagnostic_status
 from segame_common.node_main import run_node
 from segame_common.parameters import read_only_float, read_only_int, read_only_text
-from segame_common.qos import EVENT_QOS, PLAN_QOS, STATE_QOS
+from segame_common.qos import EVENT_QOS, IMAGE_QOS, PLAN_QOS, STATE_QOS
 from segame_common.time_conversions import seconds_from_time, time_from_seconds
 from segame_msgs.msg import PtzState, SensorMountArray, Sighting, SightingArray
 from sensor_msgs.msg import Image
@@ -67,7 +67,7 @@ class DetectorNode(Node):
         self._frames = _Slot()
         self.source: VideoSource | None = None
         if p("image_topic"):
-            self.create_subscription(Image, p("image_topic"), self._on_image, 2)
+            self.create_subscription(Image, p("image_topic"), self._on_image, IMAGE_QOS)
             self._input = f"topic {p('image_topic')}"
         else:
             url = self._video_url(p("video_url"), p("credentials_file"))

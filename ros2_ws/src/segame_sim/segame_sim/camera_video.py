@@ -66,8 +66,9 @@ class CameraVideo:
         return PinholeCamera(c.width, c.height, c.hfov, c.mount, c.home_heading + sign * math.radians(pan_deg),
                              c.tilt)
 
-    def frame(self, stream: int, index: int) -> np.ndarray:
-        """The frame the camera sees now, at its axis' pan; its truth is logged."""
+    def frame(self, stream: int, index: int) -> tuple[np.ndarray, float]:
+        """The frame the camera sees now, at its axis' pan, and the instant it shows [s, the axis' clock];
+        its truth is logged."""
         c = self.config
         t = self.model.clock()
         pan, velocity = self.model.state()
@@ -84,23 +85,24 @@ class CameraVideo:
             with self._lock:
                 self._log.writerow(row)
                 self._log_file.flush()
-        return img
+        return img, t
 
     def snapshot_jpeg(self) -> bytes:
-        ok, data = cv2.imencode(".jpg", self.frame(0, 0), [cv2.IMWRITE_JPEG_QUALITY, 90])
+        ok, data = cv2.imencode(".jpg", self.frame(0, 0)[0], [cv2.IMWRITE_JPEG_QUALITY, 90])
         return data.tobytes() if ok else b""
 
-    def paced_frames(self, stop: threading.Event, closed: Callable[[], bool]) -> Iterator[tuple[int, np.ndarray]]:
-        """(index, frame) of one client's stream at the configured rate, until `stop`, `closed()` or
-        MAX_STREAM_SECONDS; the client counts in `active_streams` meanwhile."""
+    def paced_frames(self, stop: threading.Event, closed: Callable[[], bool],
+                     limit: float = MAX_STREAM_SECONDS) -> Iterator[tuple[int, np.ndarray, float]]:
+        """(index, frame, its instant [s]) of one client's stream at the configured rate, until `stop`,
+        `closed()` or `limit` seconds; the client counts in `active_streams` meanwhile."""
         with self._lock:
             self._streams += 1
             self.active_streams += 1
             stream_id = self._streams
         period, start, sent = 1.0 / self.config.fps, time.monotonic(), 0
         try:
-            while not stop.is_set() and not closed() and time.monotonic() - start < MAX_STREAM_SECONDS:
-                yield sent, self.frame(stream_id, sent)
+            while not stop.is_set() and not closed() and time.monotonic() - start < limit:
+                yield sent, *self.frame(stream_id, sent)
                 sent += 1
                 time.sleep(max(0.0, start + sent * period - time.monotonic()))
         finally:
@@ -118,7 +120,7 @@ class CameraVideo:
         video.width, video.height, video.pix_fmt = self.config.width, self.config.height, "yuv420p"
         sent = 0
         try:
-            for index, image in self.paced_frames(stop, lambda: sink.closed):
+            for index, image, _ in self.paced_frames(stop, lambda: sink.closed):
                 frame = av.VideoFrame.from_ndarray(image, format="bgr24")
                 frame.pts = index
                 for packet in video.encode(frame):

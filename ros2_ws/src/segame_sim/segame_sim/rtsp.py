@@ -262,7 +262,7 @@ class _Connection(socketserver.StreamRequestHandler):
         encoder.options = h264_options(c.fps)
         rtp = RtpStream(c.fps)
         try:
-            for index, image in video.paced_frames(self.server_ref.stop_event, self.ended.is_set):
+            for index, image, _ in video.paced_frames(self.server_ref.stop_event, self.ended.is_set):
                 if self.divisor != 1:
                     image = cv2.resize(image, (width, height), interpolation=cv2.INTER_AREA)
                 frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(image), format="bgr24")

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -25,9 +26,10 @@ from segame_common.node_main import run_node
 from segame_common.parameters import read_only_float as _float
 from segame_common.parameters import read_only_int as _int
 from segame_common.parameters import read_only_text as text
-from segame_common.qos import PLAN_QOS, STATE_QOS
+from segame_common.qos import IMAGE_QOS, PLAN_QOS, STATE_QOS
 from segame_common.time_conversions import seconds_from_time, time_from_seconds
 from segame_msgs.msg import AttackerPath, CameraTruth, SensorMountArray, SensorSpec
+from sensor_msgs.msg import Image
 from std_msgs.msg import Header
 
 from .facility import CameraSetup, SimCamera
@@ -84,6 +86,10 @@ class SimNode(Node):
         self.declare_parameter("base_port", 0, _int("first camera's port (then +1 each); 0 = any free", 0, 65000))
         self.declare_parameter("onvif_base_port", 0, _int("first camera's ONVIF port (then +1 each); 0 = any free",
                                                           0, 65000))
+        self.declare_parameter("publish_images", False, text("also publish each camera's frames as sensor_msgs/Image "
+                                                             "(bgr8) on /segame/sim/<camera>/image"))
+        self.declare_parameter("image_frame_id", "{camera}_optical_frame", text("frame id of the images; {camera} "
+                                                                                 "is the camera id"))
         self.declare_parameter("rtsp_base_port", 0, _int("first camera's RTSP port (then +1 each); 0 = any free",
                                                          0, 65000))
         self.declare_parameter("video_width", 640, _int("[px]", 64, 3840))
@@ -198,6 +204,11 @@ class SimNode(Node):
                           f"{exc.strerror}")
             return
         self.cameras[sid] = camera
+        if p("publish_images"):
+            image_pub = self.create_publisher(Image, f"/segame/sim/{sid}/image", IMAGE_QOS)
+            frame_id = str(p("image_frame_id")).replace("{camera}", sid)
+            threading.Thread(target=self._publish_images, args=(camera, image_pub, frame_id), name=f"images_{sid}",
+                             daemon=True).start()
         self.get_logger().info(f"camera {sid} on {camera.url} rtsp {camera.rtsp.url()} onvif {camera.onvif_url} "
                                f"home_heading={setup.home_heading:.9f} "
                                f"mount={setup.mount[0]:.3f},{setup.mount[1]:.3f},{setup.mount[2]:.3f}")
@@ -212,6 +223,16 @@ class SimNode(Node):
             msg.status, msg.u, msg.v = STATUS[truth.status], truth.u, truth.v
             msg.size, msg.range = truth.size, truth.range
         pub.publish(msg)
+
+    @staticmethod
+    def _publish_images(camera: SimCamera, pub, frame_id: str) -> None:
+        """The camera's frames as they are drawn (one more stream of it, stamped with the instant each shows),
+        on its own thread: rendering never waits in the executor."""
+        video = camera.state.video
+        for _, image, t in video.paced_frames(camera.state.stopping, lambda: False, limit=math.inf):
+            height, width = image.shape[:2]
+            pub.publish(Image(header=Header(stamp=time_from_seconds(t), frame_id=frame_id), height=height,
+                              width=width, encoding="bgr8", is_bigendian=0, step=3 * width, data=image.tobytes()))
 
     def _publish_truth(self) -> None:
         if self.flight is None:
