@@ -1,8 +1,13 @@
 #!/usr/bin/env python3
-"""Simulated camera benchmark: frames rendered, and rendered + H.264-encoded (libx264 through PyAV),
-per second on one core, at 640x360, 1280x720 and 1920x1080, a busy scene (clutter on, panning 6 deg/s).
+"""Simulated camera benchmark.
 
+Per core: frames rendered, and rendered + H.264-encoded (libx264 through PyAV), per second at 640x360,
+1280x720 and 1920x1080, a busy scene (clutter on, panning 6 deg/s):
   python scripts/bench_sim.py [--frames 60] [--cpu 0]
+Live (`--live`): the facility's cameras as the sim node serves them (segame_sim.facility.SimCamera, one
+process, every core it may use), each read over RTSP by its own decoding process (OpenCV's FFmpeg, as a
+detector reads it); frames per second each client receives, and the CPU the camera process used:
+  python scripts/bench_sim.py --live [--cameras 3] [--size 1280x720] [--fps 15] [--seconds 30]
 """
 
 from __future__ import annotations
@@ -65,11 +70,65 @@ def run(width: int, height: int, frames: int, encode: bool) -> float:
     return frames / (time.perf_counter() - t0)
 
 
+READER = """
+import os, sys, time
+os.environ["OPENCV_FFMPEG_CAPTURE_OPTIONS"] = "rtsp_transport;tcp|fflags;nobuffer|flags;low_delay"
+import cv2
+cap = cv2.VideoCapture(sys.argv[1], cv2.CAP_FFMPEG)
+frames, start, seconds = 0, None, float(sys.argv[2])
+while cap.isOpened():
+    ok, _ = cap.read()
+    if not ok:
+        break
+    start = start or time.monotonic()
+    frames += 1
+    if time.monotonic() - start >= seconds:
+        break
+print(frames / max(time.monotonic() - (start or time.monotonic()), 1e-9))
+"""
+
+
+def live(cameras: int, width: int, height: int, fps: float, seconds: float) -> None:
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from segame_sim.facility import CameraSetup, SimCamera
+    from segame_sim.world import load_world
+
+    site = Path(__file__).resolve().parents[1] / "ros2_ws/src/segame_planner/sites/airfield.yaml"
+    world = load_world(str(site))
+    served = [SimCamera(CameraSetup(f"cam{i}", (47.5 + 10 * i, 52.0, 4.0), math.radians(-90.0 + 20 * i),
+                                    math.radians(25.0), width, height, fps, seed=i), world, ("admin", "bench"),
+                        lambda t: Drone(np.array([48.0, 47.0, 3.0])))
+              for i in range(cameras)]
+    cpu0 = os.times()
+    readers = [subprocess.Popen([sys.executable, "-c", READER, cam.rtsp.url().replace("rtsp://", "rtsp://admin:bench@"),
+                                 str(seconds)], stdout=subprocess.PIPE, text=True) for cam in served]
+    rates = [float(r.communicate(timeout=seconds + 60)[0].strip() or 0.0) for r in readers]
+    cpu1 = os.times()
+    for cam in served:
+        cam.stop()
+    used = (cpu1.user - cpu0.user + cpu1.system - cpu0.system) / (cpu1.elapsed - cpu0.elapsed)
+    print(f"{cameras} cameras at {width}x{height}, {fps:g} fps asked, each read over RTSP by its own process for "
+          f"{seconds:g} s: received {' / '.join(f'{r:.1f}' for r in rates)} fps; the camera process used "
+          f"{used:.2f} cores (of {os.cpu_count()})")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--frames", type=int, default=60)
     ap.add_argument("--cpu", type=int, default=0, help="pin to this core")
+    ap.add_argument("--live", action="store_true", help="serve the facility's cameras and read them over RTSP")
+    ap.add_argument("--cameras", type=int, default=3)
+    ap.add_argument("--size", default="1280x720")
+    ap.add_argument("--fps", type=float, default=15.0)
+    ap.add_argument("--seconds", type=float, default=30.0)
     args = ap.parse_args()
+    if args.live:
+        width, height = (int(x) for x in args.size.split("x"))
+        live(args.cameras, width, height, args.fps, args.seconds)
+        return
     os.sched_setaffinity(0, {args.cpu})
     print(f"one core (cpu {args.cpu}), {args.frames} frames each, clutter on, panning 6 deg/s")
     print(f"{'resolution':>11} {'render fps':>11} {'render+H.264 fps':>17}")

@@ -245,9 +245,23 @@ def render_frame(cam: PinholeCamera, t: float, buildings: list[Prism], drone: Dr
     return np.clip(img * 255.0, 0, 255).astype(np.uint8), truth
 
 
+NOISE_BANK = 4  # full frames of noise generated per (shape, seed); each frame reads one at its own offset
+NOISE_MARGIN = 64  # [px] extra rows and columns of each, the room for those offsets
+
+
+@functools.lru_cache(maxsize=8)
+def _noise_bank(shape: tuple[int, ...], sigma: float, seed: int) -> np.ndarray:
+    cv2.setRNGSeed(seed % (2**31))
+    bank = np.empty((NOISE_BANK, shape[0] + NOISE_MARGIN, shape[1] + NOISE_MARGIN, *shape[2:]), np.float32)
+    cv2.randn(bank, 0.0, sigma)
+    return bank
+
+
 def sensor_noise(shape: tuple[int, ...], sigma: float, seed: int, frame_seed: int) -> np.ndarray:
-    """Gaussian read noise, the same for the same (seed, frame): OpenCV's generator, 10x numpy's speed."""
-    cv2.setRNGSeed((seed * 1_000_003 + frame_seed) % (2**31))
-    out = np.empty(shape, np.float32)
-    cv2.randn(out, 0.0, sigma)
-    return out
+    """Gaussian read noise, the same for the same (seed, frame): a window of one of NOISE_BANK pregenerated
+    frames at an offset drawn from the frame seed (a fresh full frame of draws cost a fifth of a 720p
+    render); consecutive frames read different frames of the bank at different offsets."""
+    bank = _noise_bank(tuple(shape), sigma, seed)
+    pick = np.random.default_rng([seed, frame_seed]).integers(0, (NOISE_BANK, NOISE_MARGIN, NOISE_MARGIN))
+    pick[0] = frame_seed % NOISE_BANK
+    return bank[pick[0], pick[1]:pick[1] + shape[0], pick[2]:pick[2] + shape[1]]
