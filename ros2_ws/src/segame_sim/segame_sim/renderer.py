@@ -149,10 +149,8 @@ def _draw_solids(img: np.ndarray, cam: PinholeCamera, buildings: list[Prism], cl
 
 def motion_blur(img: np.ndarray, cam: PinholeCamera, exposure: Exposure) -> np.ndarray:
     """The background smeared along the pan: a box of the pan's travel during the exposure [px]."""
-    travel = abs(exposure.pan_rate) * exposure.duration * cam.focal
-    if travel < 1.0:
-        return img
-    return cv2.blur(img, (int(round(travel)), 1))
+    box = int(round(abs(exposure.pan_rate) * exposure.duration * cam.focal))
+    return img if box < 2 else cv2.blur(img, (box, 1))  # a 1-px box is the image itself
 
 
 def _visible(cam: PinholeCamera, point: np.ndarray, buildings: list[Prism]) -> bool:
@@ -242,7 +240,8 @@ def render_frame(cam: PinholeCamera, t: float, buildings: list[Prism], drone: Dr
     img *= clutter.gain_at(t)
     if noise > 0.0:
         img += sensor_noise(img.shape, noise / 255.0, clutter.seed, frame_seed)
-    return np.clip(img * 255.0, 0, 255).astype(np.uint8), truth
+    np.maximum(img, 0.0, out=img)  # then scaled, rounded and saturated to uint8 in one pass (4x numpy's clip)
+    return cv2.convertScaleAbs(img, alpha=255.0), truth
 
 
 NOISE_BANK = 4  # full frames of noise generated per (shape, seed); each frame reads one at its own offset
