@@ -1,5 +1,5 @@
 """The facility in processes: `sim` serves a plan's camera, a `ptz_driver` pans it over the camera's HTTP
-API, a `detector` reads its RTSP stream and PtzState, and the sightings point at the drone the sim
+API, a `detector` reads its HTTP-FLV stream and PtzState, and the sightings point at the drone the sim
 flies (its truth on /segame/sim/truth). The plan is published by the test, as the planner would."""
 
 import bisect
@@ -94,7 +94,7 @@ def test_sim_driver_and_detector_see_the_drone(processes, ros, tmp_path, creds, 
     sim = processes.start("segame_sim", "sim", params_file=sim_params)
     found = sim.wait_for_output(rf"camera {CAMERA} on (http://127\.0\.0\.1:\d+) rtsp rtsp://(127\.0\.0\.1:\d+)\S* "
                                 r"onvif (http://\S+) home_heading=(\S+)", timeout=30)
-    url, rtsp_host, onvif_url, home = found.group(1), found.group(2), found.group(3), float(found.group(4))
+    url, onvif_url, home = found.group(1), found.group(3), float(found.group(4))
     processes.start("segame_ptz", "ptz_driver", params_file=driver_params(
         tmp_path, url, creds, camera=CAMERA, home_heading=home, schedule_source="plan"))
     intrinsics = tmp_path / "cam.yaml"
@@ -102,7 +102,7 @@ def test_sim_driver_and_detector_see_the_drone(processes, ros, tmp_path, creds, 
     detector_params = tmp_path / "detector.yaml"
     detector_params.write_text(yaml.safe_dump({"detector": {"ros__parameters": {
         "camera_id": CAMERA, "credentials_file": str(creds), "intrinsics_file": str(intrinsics),
-        "video_url": f"rtsp://{{user}}:{{password}}@{rtsp_host}/h264Preview_01_main"}}}))  # as a Reolink's
+        "video_url": url + "/flv?port=1935&app=bcs&stream=channel0_main.bcs&user={user}&password={password}"}}}))
     detector = processes.start("segame_ptz", "detector", params_file=detector_params)
     odometry = ros.collect(Odometry, "/segame/sim/truth", STATE_QOS)
     truths = ros.collect(CameraTruth, f"/segame/sim/{CAMERA}/truth", STATE_QOS)
