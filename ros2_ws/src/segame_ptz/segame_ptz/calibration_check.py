@@ -48,10 +48,6 @@ class _Window:
     velocity: float  # [deg/s] the model's at the latest reading
     predicted: float = 0.0  # [deg] travel the model predicts since the start
 
-    @property
-    def sign(self) -> float:
-        return math.copysign(1.0, self.velocity)
-
 
 class CalibrationCheck:
     def __init__(self, calibration: Calibration, nominal: bool, keep: int = 15) -> None:
@@ -66,14 +62,12 @@ class CalibrationCheck:
         """One position reading [deg] at `now` [s]; `velocity` [deg/s] is what the calibration says the axis
         does now. A window starts `SETTLE` after the axis starts or turns (the latency is not known well
         enough there) and ends at a Stop or reversal; level changes and coasts in one direction stay in it."""
-        w = self._window
-        if velocity == 0.0 or (w is not None and math.copysign(1.0, velocity) != w.sign) or \
-                (w is None and self._moving is not None and math.copysign(1.0, velocity) != self._moving[1]):
+        direction = math.copysign(1.0, velocity)
+        if velocity == 0.0 or self._moving is None or self._moving[1] != direction:  # stopped, started, turned
             self._window = None
-            self._moving = None if velocity == 0.0 else (now, math.copysign(1.0, velocity))
+            self._moving = None if velocity == 0.0 else (now, direction)
             return
-        if self._moving is None:
-            self._moving = (now, math.copysign(1.0, velocity))
+        w = self._window
         if w is None:
             if now - self._moving[0] >= SETTLE:
                 self._window = _Window(now, pan_deg, now, velocity)

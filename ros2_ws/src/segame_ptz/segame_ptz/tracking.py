@@ -111,21 +111,17 @@ class PanTracker:
         coast = self.cal.coast_time(command[1]) if command[0] else 0.0
         return Prediction(starts, velocities, positions, coast_end, v_cmd, coast)
 
-    def predict(self, now: float, position: float, command: tuple[int, int], times: np.ndarray) -> np.ndarray:
-        """Positions [deg] at `times` if `command` is sent at `now` from `position` and held."""
-        return np.clip(self.predict_held(now, position, command).at(times), 0.0, self.cal.pan_range)
-
-    def _plan_costs(self, now: float, held: Prediction, times: np.ndarray, goal: np.ndarray,
-                    weights: np.ndarray) -> np.ndarray:
-        """Weighted mean squared error [deg^2] of every plan 'this command, then candidate B after each
-        delay' (delays x candidates)."""
+    def _plan_costs(self, now: float, held: Prediction, held_path: np.ndarray, times: np.ndarray,
+                    goal: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """Weighted mean squared error [deg^2] of every plan 'this command (whose held path at `times` is
+        `held_path`), then candidate B after each delay' (delays x candidates)."""
         effect = now + self._delays + self.cal.latency  # when B acts [s]
         v_b = self._velocities
         reverses = (held.velocity != 0.0) & ((v_b == 0.0) | (np.sign(v_b) != np.sign(held.velocity)))
         start_b = np.where(reverses[None, :], effect[:, None] + held.coast, effect[:, None])
         start_b = np.where(effect[:, None] < held.coast_end, held.coast_end, start_b)  # B follows a coast
         p0 = held.at(start_b)
-        path = np.where(times[None, None, :] <= start_b[:, :, None], held.at(times)[None, None, :],
+        path = np.where(times[None, None, :] <= start_b[:, :, None], held_path[None, None, :],
                         p0[:, :, None] + v_b[None, :, None] * (times[None, None, :] - start_b[:, :, None]))
         err = np.clip(path, 0.0, self.cal.pan_range) - goal[None, None, :]
         return np.mean(weights * err * err, axis=2)
@@ -154,9 +150,10 @@ class PanTracker:
             if dwelling and cand[0] == current[0] != 0 and cand != current:
                 continue
             held = self.predict_held(now, position, cand)
-            err = np.clip(held.at(times), 0.0, self.cal.pan_range) - goal
+            held_path = held.at(times)
+            err = np.clip(held_path, 0.0, self.cal.pan_range) - goal
             cost = min(float(np.mean(weights * err * err)),
-                       float(np.min(self._plan_costs(now, held, times, goal, weights))))
+                       float(np.min(self._plan_costs(now, held, held_path, times, goal, weights))))
             cost += 0.0 if cand == current else self.switch_penalty
             if cost < best_cost:
                 best, best_cost = cand, cost

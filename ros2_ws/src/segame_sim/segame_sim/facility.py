@@ -12,6 +12,7 @@ import math
 import threading
 import time
 from collections.abc import Callable
+from contextlib import ExitStack
 from dataclasses import dataclass
 from http.server import ThreadingHTTPServer
 from pathlib import Path
@@ -67,17 +68,15 @@ class SimCamera:
         video = VideoConfig(mount=setup.mount, home_heading=setup.home_heading, width=setup.width, height=setup.height,
                             fps=setup.fps, hfov=setup.hfov, seed=setup.seed)
         self.state.video = CameraVideo(video, world, model, drone_at, truth_log, on_truth)
-        self.server = ThreadingHTTPServer(("127.0.0.1", port), make_handler(self.state))
-        try:
-            self.rtsp = RtspServer(self.state.video, credentials, rtsp_port)
+        with ExitStack() as undo:  # a port that cannot be had closes the ones already bound
+            self.server = ThreadingHTTPServer(("127.0.0.1", port), make_handler(self.state))
+            undo.callback(self.server.server_close)
             # ONVIF on the same axis, as the camera answers both (ContinuousMove at HTTP level 4)
             self.onvif = ThreadingHTTPServer(("127.0.0.1", onvif_port),
                                              onvif_handler(OnvifCamera(credentials[0], credentials[1], model)))
-        except OSError:
-            self.server.server_close()
-            if hasattr(self, "rtsp"):
-                self.rtsp.stop()
-            raise
+            undo.callback(self.onvif.server_close)
+            self.rtsp = RtspServer(self.state.video, credentials, rtsp_port)
+            undo.pop_all()
         self.onvif.daemon_threads = True
         self.server.daemon_threads = True
         self._thread = threading.Thread(target=self.server.serve_forever, kwargs={"poll_interval": 0.1},

@@ -146,8 +146,12 @@ class RtspServer:
         self._server = socketserver.ThreadingTCPServer(("127.0.0.1", port), handler, bind_and_activate=False)
         self._server.daemon_threads = True
         self._server.allow_reuse_address = True
-        self._server.server_bind()
-        self._server.server_activate()
+        try:
+            self._server.server_bind()
+            self._server.server_activate()
+        except OSError:
+            self._server.server_close()
+            raise
         self._thread = threading.Thread(target=self._server.serve_forever, kwargs={"poll_interval": 0.1},
                                         name="rtsp", daemon=True)
         self._thread.start()
