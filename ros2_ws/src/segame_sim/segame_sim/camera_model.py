@@ -9,6 +9,7 @@ Pixel (i, j) is centred at (u, v) = (i, j), as in OpenCV's drawing and calibrati
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -37,12 +38,8 @@ class PinholeCamera:
         return 0.5 * (self.width - 1), 0.5 * (self.height - 1)
 
     def rotation(self) -> np.ndarray:
-        """R whose rows are the camera's x (right), y (down), z (forward) axes in the map frame."""
-        cy, sy, ct, st = math.cos(self.yaw), math.sin(self.yaw), math.cos(self.tilt), math.sin(self.tilt)
-        forward = np.array([cy * ct, sy * ct, st])
-        right = np.array([sy, -cy, 0.0])
-        down = np.cross(forward, right)
-        return np.stack([right, down, forward])
+        """R whose rows are the camera's x (right), y (down), z (forward) axes in the map frame (read-only)."""
+        return _rotation(self.yaw, self.tilt)
 
     def with_pose(self, yaw: float, tilt: float | None = None) -> PinholeCamera:
         return PinholeCamera(self.width, self.height, self.hfov, self.position, yaw,
@@ -66,3 +63,15 @@ class PinholeCamera:
         cx, cy = self.centre
         ray = np.array([(u - cx) / self.focal, (v - cy) / self.focal, 1.0]) @ self.rotation()
         return math.atan2(ray[1], ray[0]), math.atan2(ray[2], math.hypot(ray[0], ray[1]))
+
+
+@functools.lru_cache(maxsize=64)
+def _rotation(yaw: float, tilt: float) -> np.ndarray:
+    """One per pose: a frame projects every part of the scene through the same R."""
+    cy, sy, ct, st = math.cos(yaw), math.sin(yaw), math.cos(tilt), math.sin(tilt)
+    forward = np.array([cy * ct, sy * ct, st])
+    right = np.array([sy, -cy, 0.0])
+    down = np.cross(forward, right)
+    r = np.stack([right, down, forward])
+    r.flags.writeable = False
+    return r

@@ -87,11 +87,12 @@ def _draw_clouds(img: np.ndarray, cam: PinholeCamera, clutter: Clutter, t: float
         return
     mask = cv2.GaussianBlur(mask, (0, 0), 3.0)
     rows, cols = np.nonzero(mask > 1e-3)
-    # blend only the clouds' bounding box, at full resolution
-    y0, y1 = rows.min() * q, min((rows.max() + 1) * q, cam.height)
-    x0, x1 = cols.min() * q, min((cols.max() + 1) * q, cam.width)
-    full = cv2.resize(mask, (mask.shape[1] * q, mask.shape[0] * q), interpolation=cv2.INTER_LINEAR)
-    alpha = 0.75 * full[y0:y1, x0:x1, None]
+    # blend only the clouds' bounding box, brought to full resolution alone
+    r0, r1, c0, c1 = rows.min(), rows.max() + 1, cols.min(), cols.max() + 1
+    y0, y1 = r0 * q, min(r1 * q, cam.height)
+    x0, x1 = c0 * q, min(c1 * q, cam.width)
+    full = cv2.resize(mask[r0:r1, c0:c1], ((c1 - c0) * q, (r1 - r0) * q), interpolation=cv2.INTER_LINEAR)
+    alpha = 0.75 * full[:y1 - y0, :x1 - x0, None]
     roi = img[y0:y1, x0:x1]
     roi *= 1.0 - alpha
     roi += alpha * CLOUD
