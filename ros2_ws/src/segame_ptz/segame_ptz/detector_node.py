@@ -46,7 +46,9 @@ class DetectorNode(Node):
         self.frame_id = p("frame_id")
         spec = load_intrinsics(p("intrinsics_file"))
         tracker = TrackerConfig(target_span=p("target_span"), target_max_speed=p("target_max_speed"),
-                                min_score=p("min_score"))
+                                min_score=p("min_score"), acquire_score=p("acquire_score"),
+                                acquire_time=p("acquire_time"), min_span=p("min_span"),
+                                max_aspect=p("max_aspect"))
         self.detector = Detector(CameraGeometry.from_file(spec, p("zoom_level")), DetectorConfig(tracker=tracker))
         self.history = PanHistory(max_gap=p("max_state_gap"), max_lead=p("max_state_lead"))
         self.latency, self.pan_sigma = p("frame_latency"), p("pan_sigma")
@@ -105,7 +107,15 @@ class DetectorNode(Node):
         self.declare_parameter("frame_id", "map", d("frame of the bearings (REP 105)"))
         self.declare_parameter("target_span", 0.092, f("target rotor-to-rotor span [m]", 0.01, 10.0))
         self.declare_parameter("target_max_speed", 1.0, f("fastest the target flies [m/s]", 0.1, 100.0))
-        self.declare_parameter("min_score", 0.5, f("least track score reported [-]", 0.0, 1.0))
+        self.declare_parameter("min_score", 0.5, f("least score of a track being reported [-]", 0.0, 1.0))
+        self.declare_parameter("acquire_score", 0.95, f("score a track holds for acquire_time before its first "
+                                                        "report [-]", 0.0, 1.0))
+        self.declare_parameter("acquire_time", 0.5, f("how long a track holds acquire_score before its first "
+                                                      "report [s]", 0.0, 10.0))
+        self.declare_parameter("max_aspect", 1.5, f("a track whose median box is more times taller than wide is "
+                                                    "not reported [-]", 0.5, 100.0))
+        self.declare_parameter("min_span", 1.0, f("a track whose median blob span is no more is not reported [px]",
+                                                  0.0, 100.0))
 
     def _video_url(self, template: str, credentials_file: str) -> str:
         if not template:

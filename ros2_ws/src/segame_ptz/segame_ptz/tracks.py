@@ -3,9 +3,12 @@
 Tracking in the map frame, not the image, takes the pan out: a drone's bearing changes at its own
 angular rate whatever the camera does. Each track is a constant-velocity Kalman filter on
 (bearing, elevation, their rates) [rad, rad/s] with white-acceleration process noise; proposals are
-assigned greedily by Mahalanobis distance inside a chi-square gate. A track is confirmed once it has
-`confirm_hits` hits in its last `confirm_window` frames and is dropped after `coast` seconds without
-one. Its score weighs how steadily it is seen against what tells clutter from a small drone:
+assigned greedily by Mahalanobis distance inside a chi-square gate, and only to a track of about
+their size. A track is confirmed once it has `confirm_hits` hits in its last `confirm_window` frames
+and is dropped after `coast` seconds without one; it is first reported once its score has held
+`acquire_score` for `acquire_time`, then while it scores `min_score`, and only while its blob is
+resolved (wider than `min_span`) and not tall (`max_aspect`). Its score weighs how steadily it is
+seen against what tells clutter from a small drone:
 - angular speed in body lengths per second: a target of span s [m] flying at most v [m/s] crosses at
   most v / s of its own sizes per second whatever its range; birds (5-15 m/s, ~0.15 m body) cross
   several times more;
@@ -37,8 +40,8 @@ BLOB_RIM = 1.5  # [px] sqrt(blob area) - target span, measured on rendered H.264
 class TrackerConfig:
     accel_sigma: float = 0.3  # [rad/s^2] white-acceleration process noise
     initial_rate_sigma: float = 0.3  # [rad/s] of a new track's unknown angular rate
-    confirm_hits: int = 24  # M of ...
-    confirm_window: int = 30  # ... N frames (2 s at 15 fps)
+    confirm_hits: int = 12  # M of ...
+    confirm_window: int = 15  # ... N frames (1 s at 15 fps)
     coast: float = 1.5  # [s] a track lives this long without a hit
     target_span: float = 0.092  # [m] rotor to rotor (Crazyflie 2.1)
     target_max_speed: float = 1.0  # [m/s] fastest the target flies (Crazyflie's position controller)
@@ -46,6 +49,11 @@ class TrackerConfig:
     flock_radius: float = math.radians(4.0)  # [rad] tracks this close ...
     flock_rate: float = math.radians(1.0)  # [rad/s] ... with angular velocities this close fly together
     min_score: float = 0.5  # [-] a confirmed track with a lower score is not reported
+    acquire_score: float = 0.95  # [-] a track is first reported once its score has held this ...
+    acquire_time: float = 0.5  # [s] ... this long; from then on down to min_score (hysteresis)
+    max_size_ratio: float = 3.0  # [-] a measurement this much larger or smaller than the track is not its
+    max_aspect: float = 1.5  # [-] a track whose median box height / width is more is not reported
+    min_span: float = 1.0  # [px] a track whose median blob span (sqrt(area) - BLOB_RIM) is no more is not reported
 
 
 @dataclass(frozen=True)
@@ -67,8 +75,11 @@ class Track:
     hits: deque = field(default_factory=lambda: deque(maxlen=64))  # True/False per frame since birth
     log_sizes: deque = field(default_factory=lambda: deque(maxlen=20))  # ln(angular size [rad]) per hit
     log_aspects: deque = field(default_factory=lambda: deque(maxlen=20))  # ln(box height / width) per hit
+    spans: deque = field(default_factory=lambda: deque(maxlen=20))  # blob span [px] per hit
     confirmed: bool = False
     score: float = 0.0
+    acquired: bool = False  # its score has held acquire_score for acquire_time: reported from now on
+    good_since: float | None = None  # [s] since when the score has held acquire_score
 
     def predict(self, t: float, accel_sigma: float) -> None:
         dt = max(0.0, t - self.time)
@@ -95,6 +106,7 @@ class Track:
         self.remember_shape(m)
 
     def remember_shape(self, m: Measurement) -> None:
+        self.spans.append(math.sqrt(m.proposal.area) - BLOB_RIM)
         self.log_sizes.append(_log_span(m))
         self.log_aspects.append(math.log(m.proposal.height / m.proposal.width))
 
@@ -146,7 +158,9 @@ class Tracker:
         reported = []
         for track, m in pairs:
             self._score(track, self._in_flock(track))
-            if track.confirmed and track.score >= c.min_score:
+            self._acquire(track, t)
+            if (track.confirmed and track.acquired and track.score >= c.min_score and self._resolved(track)
+                    and self._not_tall(track)):
                 reported.append((track, m))
         return reported
 
@@ -156,7 +170,7 @@ class Tracker:
             for mi, m in enumerate(measurements):
                 r, s = track.innovation(m)
                 d2 = float(r @ np.linalg.solve(s, r))
-                if d2 < CHI2_GATE_2DOF:
+                if d2 < CHI2_GATE_2DOF and self._same_size(track, m):
                     candidates.append((d2, ti, mi))
         pairs, used_t, used_m = [], set(), set()
         for _, ti, mi in sorted(candidates):
@@ -183,6 +197,34 @@ class Tracker:
                 return False  # a tentative track that can no longer be confirmed
         return t - track.last_hit <= (c.coast if track.confirmed else c.coast / 3.0)
 
+    def _same_size(self, track: Track, m: Measurement) -> bool:
+        """An object's image grows or shrinks by its range rate over its range, a few percent a frame: a blob
+        max_size_ratio larger or smaller than the track's is another object (a crown beside a passing bird)."""
+        return abs(_log_span(m) - float(np.median(track.log_sizes))) <= math.log(self.config.max_size_ratio)
+
+    def _not_tall(self, track: Track) -> bool:
+        """A quadrotor is never taller than wide: side on it is arms and rotors, from below an X; trees, poles
+        and people are."""
+        return float(np.median(track.log_aspects)) <= math.log(self.config.max_aspect)
+
+    def _resolved(self, track: Track) -> bool:
+        """A blob of a few pixels (span <= min_span) is what the codec and the threshold leave of any edge that
+        moves a little against the background, a crown's rim against a wall or the horizon; a drone that the
+        detector must see (>= 4 px) makes blobs several pixels across."""
+        return float(np.median(track.spans)) > self.config.min_span
+
+    def _acquire(self, track: Track, t: float) -> None:
+        """Clutter is seen in fits (a bird between wing beats, a crown against a wall) and scores high only
+        now and then; a drone in view holds a high score. Reporting starts after a hold, then keeps on."""
+        c = self.config
+        if track.acquired or not track.confirmed:
+            return
+        if track.score < c.acquire_score:
+            track.good_since = None
+            return
+        track.good_since = t if track.good_since is None else track.good_since
+        track.acquired = t - track.good_since >= c.acquire_time
+
     def _in_flock(self, track: Track) -> bool:
         c = self.config
         if c.flock_radius <= 0.0:
@@ -201,7 +243,7 @@ class Tracker:
         if not track.confirmed and sum(recent) >= c.confirm_hits:
             track.confirmed = True
             self.confirmed_ever += 1
-        steadiness = sum(recent) / c.confirm_window
+        steadiness = sum(recent) / len(recent)  # over the frames since birth while younger than the window
         rate = math.hypot(track.x[2] * math.cos(track.x[1]), track.x[3])  # [rad/s] on the sky
         size = math.exp(float(np.median(track.log_sizes)))  # [rad] angular span of the target
         crossing = rate / max(size, 1e-6)  # [spans per second]

@@ -1,6 +1,5 @@
 """Tracks on synthetic measurements: what is confirmed and reported, and what the clutter cues turn down."""
 
-
 from segame_ptz.background import Proposal
 from segame_ptz.tracks import Measurement, Tracker, TrackerConfig
 
@@ -8,20 +7,25 @@ FOCAL = 674.0  # [px] 1280 px across 87 deg
 FPS = 15.0
 
 
-def run(boxes, rate: float, seconds: float = 4.0, companions: int = 0) -> set:
-    """Feed a target moving at `rate` [rad/s] in bearing with blob boxes cycling through `boxes` (w, h);
-    return the ids reported in the last second."""
-    tracker = Tracker(TrackerConfig())
+def run(boxes, rate: float, seconds: float = 4.0, companions: int = 0, seen=lambda k: True, since: float | None = None,
+        first: list | None = None, config: TrackerConfig | None = None) -> set:
+    """Feed a target moving at `rate` [rad/s] in bearing with blob boxes cycling through `boxes` (w, h), seen in
+    the frames k where seen(k); return the ids reported from `since` (default: the last second) on, and append
+    the time of the first report to `first`."""
+    tracker = Tracker(config or TrackerConfig())
     reported = set()
+    since = seconds - 1.0 if since is None else since
     for k in range(int(seconds * FPS)):
         t = k / FPS
         ms = []
-        for c in range(companions + 1):
+        for c in range(companions + 1 if seen(k) else 0):
             w, h = boxes[k % len(boxes)]
             p = Proposal(0.0, 0.0, 0, 0, w, h, max(1, int(0.7 * w * h)), 80.0)
             ms.append(Measurement(0.3 + rate * t + c * 0.01, 0.05 + 0.004 * c, 0.7 / FOCAL, FOCAL, p))
         out = tracker.step(t, ms)
-        if t > seconds - 1.0:
+        if out and first is not None and not first:
+            first.append(t)
+        if t > since:
             reported |= {track.track_id for track, _ in out}
     return reported
 
@@ -40,3 +44,43 @@ def test_a_flapping_image_is_not():
 
 def test_a_flock_is_not():
     assert not run([(5, 5)], rate=0.02, companions=2)
+
+
+def test_a_blob_of_a_pixel_or_two_is_not():
+    config = TrackerConfig(min_span=1.0)
+    assert not run([(3, 3)], rate=0.005, config=config)  # 6 px of foreground: 2.4 px across, less the rim under 1 px
+    assert run([(4, 4)], rate=0.005, config=config)  # 11 px: 1.8 px of span
+
+
+def test_reporting_starts_once_the_score_has_held():
+    first: list = []
+    config = TrackerConfig(confirm_hits=12, confirm_window=15, acquire_score=0.95, acquire_time=0.5)
+    assert run([(5, 5)], rate=0.02, first=first, config=config)
+    # seen in every frame: confirmed at the 12th (t = 11/15 s) with a score of 1, reported once that has held 0.5 s
+    assert 11 / FPS + 0.5 - 1e-9 <= first[0] <= 11 / FPS + 0.5 + 1.5 / FPS
+
+
+def test_a_target_seen_only_in_fits_is_not():
+    fits = lambda k: k % 10 != 0  # noqa: E731 - 27 of 30 frames: confirmed (24), steadiness 0.9 < 0.95
+    assert not run([(5, 5)], rate=0.02, seconds=8.0, seen=fits, since=0.0, config=TrackerConfig(acquire_score=0.95))
+
+
+def test_an_acquired_target_is_reported_through_dips():
+    dips = lambda k: k < 60 or k % 5 != 0  # noqa: E731 - steady for 4 s, then missed in one frame of five
+    assert run([(5, 5)], rate=0.02, seconds=8.0, seen=dips)
+
+
+def test_a_tall_blob_is_not():
+    assert not run([(3, 8)], rate=0.005, config=TrackerConfig(max_aspect=1.5))  # a pole, a trunk, a crown
+    assert run([(8, 3)], rate=0.005, config=TrackerConfig(max_aspect=1.5))  # a quadrotor side on
+
+
+def test_a_track_does_not_take_over_a_blob_of_another_size():
+    tracker = Tracker(TrackerConfig(max_size_ratio=3.0))
+    ids = []
+    for k in range(40):
+        w = 5 if k < 20 else 20  # at the same place, a blob four times as wide: another object
+        p = Proposal(0.0, 0.0, 0, 0, w, w, int(0.7 * w * w), 80.0)
+        tracker.step(k / FPS, [Measurement(0.3, 0.05, 0.7 / FOCAL, FOCAL, p)])
+        ids.append({tr.track_id for tr in tracker.tracks if tr.hits[-1]})
+    assert ids[19] and ids[39] and not ids[19] & ids[39]
