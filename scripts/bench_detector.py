@@ -5,7 +5,7 @@ Encounters: drone passes through a sweeping camera's view at seeded ranges, alti
 pan rates; scored per frame against the renderer's truth. Clutter: the same scenes without a drone,
 every reported track a false track. Throughput: the detector alone on pre-rendered frames.
 
-  python scripts/bench_detector.py [--passes 12] [--clutter-minutes 5] [--figure recall.png]
+  python scripts/bench_detector.py [--passes 12] [--clutter-minutes 5] [--clutter-first 0] [--figure recall.png]
 
 Matching: a sighting is the drone's when its centroid is within max(3 px, the drone's span) of the
 drone's projection. Frame recall counts frames where the drone is in view and spans >= 4 px. An
@@ -169,35 +169,43 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--passes", type=int, default=12)
     ap.add_argument("--clutter-minutes", type=float, default=5.0)
-    ap.add_argument("--throughput-frames", type=int, default=60)
+    ap.add_argument("--clutter-first", type=int, default=0, help="first clutter clip (seed 1000 + this)")
+    ap.add_argument("--throughput-frames", type=int, default=60, help="0: no throughput part")
     ap.add_argument("--figure", default="")
     ap.add_argument("--cpu", type=int, default=0, help="pin to this core (-1: no pinning)")
     args = ap.parse_args()
     if args.cpu >= 0:
         os.sched_setaffinity(0, {args.cpu})
     buildings, area = site()
-    for width, height in ((640, 360), (1280, 720), (1920, 1080)):
+    for width, height in ((640, 360), (1280, 720), (1920, 1080)) if args.throughput_frames > 0 else ():
         fps, p99 = throughput(width, height, args.throughput_frames, buildings, area)
         print(f"throughput {width}x{height}: {fps:.1f} fps (p99 {1000 * p99:.1f} ms per frame)")
+    if args.passes > 0:
+        encounters(args.passes, buildings, area, args.figure)
+    clutter = Tally()
+    k = args.clutter_first
+    while clutter.seconds < 60.0 * args.clutter_minutes:
+        spec = encounter_spec(1000 + k, 1280, 720)
+        run_clutter(ClipSpec(**{**spec.__dict__, "drone": None, "duration": 60.0}), buildings, area, clutter)
+        k += 1
+    if clutter.seconds:
+        rate = clutter.false_tracks / (clutter.seconds / 3600)
+        print(f"clutter only (clips {args.clutter_first}-{k - 1}): {clutter.false_tracks} false tracks in "
+              f"{clutter.seconds / 60:.1f} min = {rate:.1f} per hour per camera")
+
+
+def encounters(passes: int, buildings, area, figure_path: str) -> None:
     tally = Tally()
-    for i in range(args.passes):
+    for i in range(passes):
         run_encounter(encounter_spec(i, 1280, 720), buildings, area, tally)
     errors = np.degrees(np.array(tally.bearing_errors))
     print(f"encounters: {tally.detected}/{tally.encounters} detected; frame recall {tally.hits}/{tally.eligible} = "
           f"{tally.hits / max(tally.eligible, 1):.3f}; first sighting after {np.median(tally.delays):.2f} s median, "
           f"{np.max(tally.delays):.2f} s max; bearing error RMS {np.sqrt(np.mean(errors ** 2)):.3f} deg "
           f"({len(errors)} sightings); false tracks in the encounter runs {tally.false_tracks}")
-    clutter = Tally()
-    k = 0
-    while clutter.seconds < 60.0 * args.clutter_minutes:
-        spec = encounter_spec(1000 + k, 1280, 720)
-        run_clutter(ClipSpec(**{**spec.__dict__, "drone": None, "duration": 60.0}), buildings, area, clutter)
-        k += 1
-    print(f"clutter only: {clutter.false_tracks} false tracks in {clutter.seconds / 60:.1f} min = "
-          f"{clutter.false_tracks / (clutter.seconds / 3600):.1f} per hour per camera")
-    if args.figure:
-        figure(args.figure, tally.per_frame)
-        print(f"figure: {args.figure}")
+    if figure_path:
+        figure(figure_path, tally.per_frame)
+        print(f"figure: {figure_path}")
 
 
 if __name__ == "__main__":
