@@ -5,8 +5,10 @@ path a0, a CSV file) or a live setpoint (a vehicle's pose topic). The vehicle tr
 velocity command (feed-forward of the reference velocity plus a position gain), limited in speed and
 acceleration (Crazyflie 2.1: its position controller caps speed at 1 m/s), and the wind pushes it
 through linear drag: a mean wind plus seeded gusts (a sum of sines). Integration is in fixed steps of
-DT from the first time asked for, so the trajectory is the same whichever instants are sampled and
-however loaded the machine is; `state(t)` advances lazily and interpolates in the last STEPS_KEPT.
+DT on a grid anchored at the first reference's first time (the launch), from rest at the reference's
+start: the trajectory is the same whichever instants are sampled, however loaded the machine is and
+whenever the sim started before the launch (in still air; wind moves a vehicle waiting for its launch
+from the moment the sim first asks). `state(t)` advances lazily and interpolates in the last STEPS_KEPT.
 Units: m, s, map frame (x east, y north, z up).
 """
 
@@ -102,7 +104,9 @@ class Flight:
         self._lock = threading.Lock()
         rng = np.random.default_rng([limits.seed, 4242])
         self._gust = (rng.uniform(0.05, 0.5, (3, 2)), rng.uniform(0, 2 * math.pi, (3, 2)))
-        self._t: float | None = None
+        self._epoch = float(path.times[0])  # [s] the integration grid runs through this instant
+        self._t: float | None = None  # [s] epoch + self._k DT, computed, not summed: one grid for every start
+        self._k = 0
         self._p = self._v = None
         self._times: deque[float] = deque(maxlen=STEPS_KEPT)
         self._states: deque[np.ndarray] = deque(maxlen=STEPS_KEPT)
@@ -121,8 +125,10 @@ class Flight:
         """Position [m] and velocity [m/s] at t [s]."""
         with self._lock:
             if self._t is None:
-                p0, _ = self._path.reference(t)
-                self._t, self._p, self._v = t, p0, np.zeros(3)
+                self._k = math.floor((t - self._epoch) / DT)
+                self._t = self._epoch + self._k * DT
+                p0, _ = self._path.reference(self._t)
+                self._p, self._v = p0, np.zeros(3)
                 self._remember()
             while self._t + DT <= t:
                 self._step()
@@ -154,5 +160,6 @@ class Flight:
         self._v = self._v + DT * accel
         self._p = self._p + DT * self._v
         self._p[2] = max(self._p[2], 0.0)
-        self._t += DT
+        self._k += 1
+        self._t = self._epoch + self._k * DT
         self._remember()
