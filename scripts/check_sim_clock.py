@@ -117,7 +117,7 @@ def main() -> None:
               differences(idle["truth"][::2], idle["truth"][1::2], gap), ("u", "v", "span"), "px")
     summarise("camera truth, loaded against idle", differences(idle["truth"], loaded["truth"], gap),
               ("u", "v", "span"), "px")
-    summarise("Odometry, loaded against idle", differences(idle["odometry"], loaded["odometry"], 0.1),
+    summarise("Odometry, loaded against idle", differences(idle["odometry"], loaded["odometry"], 0.03),
               ("x", "y", "z"), "m")
 
 

@@ -6,9 +6,10 @@ velocity command (feed-forward of the reference velocity plus a position gain), 
 acceleration (Crazyflie 2.1: its position controller caps speed at 1 m/s), and the wind pushes it
 through linear drag: a mean wind plus seeded gusts (a sum of sines). Integration is in fixed steps of
 DT on a grid anchored at the first reference's first time (the launch), from rest at the reference's
-start: the trajectory is the same whichever instants are sampled, however loaded the machine is and
-whenever the sim started before the launch (in still air; wind moves a vehicle waiting for its launch
-from the moment the sim first asks). `state(t)` advances lazily and interpolates in the last STEPS_KEPT.
+start, and from the launch itself when first asked later: the trajectory is the same whichever instants
+are sampled, however loaded the machine is and whenever the sim started (in still air; wind moves a
+vehicle waiting for its launch from the moment the sim first asks). `state(t)` advances lazily and
+interpolates in the last STEPS_KEPT.
 Units: m, s, map frame (x east, y north, z up).
 """
 
@@ -125,7 +126,7 @@ class Flight:
         """Position [m] and velocity [m/s] at t [s]."""
         with self._lock:
             if self._t is None:
-                self._k = math.floor((t - self._epoch) / DT)
+                self._k = min(0, math.floor((t - self._epoch) / DT))  # first asked after the launch: from it
                 self._t = self._epoch + self._k * DT
                 p0, _ = self._path.reference(self._t)
                 self._p, self._v = p0, np.zeros(3)

@@ -31,15 +31,18 @@ def test_the_same_flight_whichever_instants_are_asked():
     assert np.allclose(a[0], b[0]) and np.allclose(a[1], b[1])
 
 
-def test_the_same_flight_whenever_it_is_first_asked_before_launch():
-    """The sim starts whenever it starts; the drone's flight is a function of the path and time alone."""
+def test_the_same_flight_whenever_it_is_first_asked():
+    """The sim starts whenever it starts, before the launch or after it (a loaded machine, a restart); the
+    drone's flight is a function of the path and time alone."""
     path = TimedPath(np.array([100.0, 104.0, 109.0]), np.array([[0, 0, 3], [3, 1, 3], [4, 5, 4.0]]))
-    early, late = Flight(path), Flight(path)
+    early, late, after = Flight(path), Flight(path), Flight(path)
     early.state(91.2345)
     late.state(99.9871)
-    for t in np.arange(100.0, 112.0, 0.0371):
-        a, b = early.state(t), late.state(t)
+    after.state(103.4567)
+    for t in np.arange(103.5, 112.0, 0.0371):
+        a, b, c = early.state(t), late.state(t), after.state(t)
         assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]), t
+        assert np.array_equal(a[0], c[0]) and np.array_equal(a[1], c[1]), t
 
 
 def test_wind_pushes_the_vehicle_off_a_hover_and_the_loop_holds_it_near():
