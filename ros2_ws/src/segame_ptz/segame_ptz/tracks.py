@@ -50,7 +50,7 @@ class TrackerConfig:
     flock_rate: float = math.radians(1.0)  # [rad/s] ... with angular velocities this close fly together
     min_score: float = 0.5  # [-] a confirmed track with a lower score is not reported
     acquire_score: float = 0.95  # [-] a track is first reported once its score has held this ...
-    acquire_time: float = 0.5  # [s] ... this long; from then on down to min_score (hysteresis)
+    acquire_time: float = 0.8  # [s] ... this long; from then on down to min_score (hysteresis)
     max_size_ratio: float = 3.0  # [-] a measurement this much larger or smaller than the track is not its
     max_aspect: float = 1.5  # [-] a track whose median box height / width is more is not reported
     min_span: float = 1.0  # [px] a track whose median blob span (sqrt(area) - BLOB_RIM) is no more is not reported
