@@ -6,6 +6,12 @@ pan rates; scored per frame against the renderer's truth. Clutter: the same scen
 every reported track a false track. Throughput: the detector alone on pre-rendered frames.
 
   python scripts/bench_detector.py [--passes 12] [--clutter-minutes 5] [--clutter-first 0] [--figure recall.png]
+                                   [--record DIR] [--tracker key=value,...]
+
+--record DIR keeps each clip's frames as the tracker sees them (time, pan, proposals, truth) in DIR and reads
+them back on later runs, so that tracker settings (--tracker, fields of tracks.TrackerConfig) are compared
+on the same clips in seconds instead of rendering them again. A recording belongs to the renderer and the
+proposal stage that made it: empty DIR after changing either.
 
 Matching: a sighting is the drone's when its centroid is within max(3 px, the drone's span) of the
 drone's projection. Frame recall counts frames where the drone is in view and spans >= 4 px. An
@@ -16,15 +22,22 @@ sighting delay is from the run's start. The pan fed to the detector is the camer
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import os
+import pickle
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
-from segame_ptz.detector import Detector
+from segame_ptz.background import Proposal
+from segame_ptz.detector import Detector, DetectorConfig
 from segame_ptz.intrinsics import CameraGeometry
+from segame_ptz.tracks import TrackerConfig
 from segame_sim.clips import ClipSpec, PassSpec, render_clip
+from segame_sim.renderer import FrameTruth
 from segame_sim.scene import Prism
 
 MIN_SPAN = 4.0  # [px]
@@ -71,16 +84,57 @@ class Tally:
     per_frame: list = field(default_factory=list)  # (span px, range m, hit)
 
 
-def run_encounter(spec: ClipSpec, buildings, area, tally: Tally) -> None:
-    detector = Detector(geometry(spec))
+@dataclass(frozen=True)
+class TrackerInput:
+    """One frame as the tracking stage sees it, with its truth."""
+
+    time: float  # [s]
+    yaw: float  # [rad] the camera's true pan
+    proposals: list[Proposal]
+    truth: FrameTruth | None
+    drone: np.ndarray | None  # [m] the drone's position, map frame
+
+
+@dataclass(frozen=True)
+class Bench:
+    buildings: list
+    area: tuple
+    tracker: TrackerConfig = TrackerConfig()
+    record: Path | None = None
+
+    def frames(self, name: str, spec: ClipSpec) -> Iterator[TrackerInput]:
+        """The clip rendered and put through the proposal stage, or read back from its recording."""
+        path = self.record / f"{name}.pkl" if self.record is not None else None
+        if path is not None and path.exists():
+            with path.open("rb") as f:
+                yield from pickle.load(f)
+            return
+        stage = Detector(geometry(spec))
+        kept = []
+        for f in render_clip(spec, self.buildings, self.area):
+            frame = TrackerInput(f.time, f.yaw, stage.process(f.image, f.time, f.yaw).proposals, f.truth, f.drone)
+            kept.append(frame)
+            yield frame
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            with path.open("wb") as f:
+                pickle.dump(kept, f)
+
+    def sightings(self, name: str, spec: ClipSpec) -> Iterator[tuple[TrackerInput, list]]:
+        tracker = Detector(geometry(spec), DetectorConfig(tracker=self.tracker))
+        for frame in self.frames(name, spec):
+            yield frame, tracker.track(frame.time, frame.yaw, frame.proposals)
+
+
+def run_encounter(bench: Bench, i: int, tally: Tally) -> None:
+    spec = encounter_spec(i, 1280, 720)
     run_start, run_hit, run_frames = None, False, 0
     true_tracks, all_tracks = set(), set()
-    for f in render_clip(spec, buildings, area):
-        result = detector.process(f.image, f.time, f.yaw)
+    for f, sightings in bench.sightings(f"pass_{i}", spec):
         tally.frames += 1
         truth = f.truth
         hit = False
-        for s in result.sightings:
+        for s in sightings:
             all_tracks.add(s.track_id)
             if truth.status == "in_view" and math.hypot(s.u - truth.u, s.v - truth.v) <= max(3.0, truth.size):
                 hit = True
@@ -116,11 +170,12 @@ def _close_run(tally: Tally, frames: int, hit: bool, fps: float) -> None:
         tally.delays.pop()
 
 
-def run_clutter(spec: ClipSpec, buildings, area, tally: Tally) -> None:
-    detector = Detector(geometry(spec))
+def run_clutter(bench: Bench, k: int, tally: Tally) -> None:
+    spec = encounter_spec(1000 + k, 1280, 720)
+    spec = ClipSpec(**{**spec.__dict__, "drone": None, "duration": 60.0})
     tracks = set()
-    for f in render_clip(spec, buildings, area):
-        tracks.update(s.track_id for s in detector.process(f.image, f.time, f.yaw).sightings)
+    for _, sightings in bench.sightings(f"clutter_{k}", spec):
+        tracks.update(s.track_id for s in sightings)
         tally.frames += 1
     tally.false_tracks += len(tracks)
     tally.seconds += spec.duration
@@ -165,6 +220,18 @@ def figure(path: str, per_frame: list) -> None:
     fig.savefig(path, dpi=110)
 
 
+def tracker_settings(text: str) -> TrackerConfig:
+    """key=value,... over TrackerConfig's defaults (ints stay ints)."""
+    fields = {f.name: f.type for f in dataclasses.fields(TrackerConfig)}
+    values = {}
+    for item in filter(None, text.split(",")):
+        key, _, value = item.partition("=")
+        if key not in fields:
+            raise SystemExit(f"--tracker: {key!r} is not a field of TrackerConfig ({', '.join(fields)})")
+        values[key] = int(value) if fields[key] in ("int", int) else float(value)
+    return TrackerConfig(**values)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--passes", type=int, default=12)
@@ -172,21 +239,23 @@ def main() -> None:
     ap.add_argument("--clutter-first", type=int, default=0, help="first clutter clip (seed 1000 + this)")
     ap.add_argument("--throughput-frames", type=int, default=60, help="0: no throughput part")
     ap.add_argument("--figure", default="")
+    ap.add_argument("--record", default="", help="keep and reuse each clip's tracker input in this folder")
+    ap.add_argument("--tracker", default="", help="tracker settings, key=value,... (tracks.TrackerConfig)")
     ap.add_argument("--cpu", type=int, default=0, help="pin to this core (-1: no pinning)")
     args = ap.parse_args()
     if args.cpu >= 0:
         os.sched_setaffinity(0, {args.cpu})
     buildings, area = site()
+    bench = Bench(buildings, area, tracker_settings(args.tracker), Path(args.record) if args.record else None)
     for width, height in ((640, 360), (1280, 720), (1920, 1080)) if args.throughput_frames > 0 else ():
         fps, p99 = throughput(width, height, args.throughput_frames, buildings, area)
         print(f"throughput {width}x{height}: {fps:.1f} fps (p99 {1000 * p99:.1f} ms per frame)")
     if args.passes > 0:
-        encounters(args.passes, buildings, area, args.figure)
+        encounters(bench, args.passes, args.figure)
     clutter = Tally()
     k = args.clutter_first
     while clutter.seconds < 60.0 * args.clutter_minutes:
-        spec = encounter_spec(1000 + k, 1280, 720)
-        run_clutter(ClipSpec(**{**spec.__dict__, "drone": None, "duration": 60.0}), buildings, area, clutter)
+        run_clutter(bench, k, clutter)
         k += 1
     if clutter.seconds:
         rate = clutter.false_tracks / (clutter.seconds / 3600)
@@ -194,10 +263,10 @@ def main() -> None:
               f"{clutter.seconds / 60:.1f} min = {rate:.1f} per hour per camera")
 
 
-def encounters(passes: int, buildings, area, figure_path: str) -> None:
+def encounters(bench: Bench, passes: int, figure_path: str) -> None:
     tally = Tally()
     for i in range(passes):
-        run_encounter(encounter_spec(i, 1280, 720), buildings, area, tally)
+        run_encounter(bench, i, tally)
     errors = np.degrees(np.array(tally.bearing_errors))
     print(f"encounters: {tally.detected}/{tally.encounters} detected; frame recall {tally.hits}/{tally.eligible} = "
           f"{tally.hits / max(tally.eligible, 1):.3f}; first sighting after {np.median(tally.delays):.2f} s median, "

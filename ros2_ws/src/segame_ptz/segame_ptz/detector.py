@@ -104,9 +104,11 @@ class Detector:
                 self._refiner.refine(gray, yaw, yaw)  # its first image
         self._last = (t, yaw)
         proposals = self.background.apply(gray, homography)
-        return FrameResult(self._track(t, yaw, proposals, pan_sigma), proposals, yaw, registered)
+        return FrameResult(self.track(t, yaw, proposals, pan_sigma), proposals, yaw, registered)
 
-    def _track(self, t: float, yaw: float, proposals: list[Proposal], pan_sigma: float) -> list[DroneSighting]:
+    def track(self, t: float, yaw: float, proposals: list[Proposal], pan_sigma: float = 0.0) -> list[DroneSighting]:
+        """The tracking stage alone: this frame's sightings from its proposals (what process() does after the
+        background model; a recording of proposals can be replayed through it with other tracker settings)."""
         g = self._geometry
         if proposals:
             uv = np.array([[p.u, p.v] for p in proposals])
