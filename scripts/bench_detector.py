@@ -107,7 +107,7 @@ class Bench:
         path = self.record / f"{name}.pkl" if self.record is not None else None
         if path is not None and path.exists():
             with path.open("rb") as f:
-                yield from pickle.load(f)
+                yield from (TrackerInput(*fields) for fields in pickle.load(f))
             return
         stage = Detector(geometry(spec))
         kept = []
@@ -117,8 +117,8 @@ class Bench:
             yield frame
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)
-            with path.open("wb") as f:
-                pickle.dump(kept, f)
+            with path.open("wb") as f:  # plain tuples: readable whichever module runs this
+                pickle.dump([(k.time, k.yaw, k.proposals, k.truth, k.drone) for k in kept], f)
 
     def sightings(self, name: str, spec: ClipSpec) -> Iterator[tuple[TrackerInput, list]]:
         tracker = Detector(geometry(spec), DetectorConfig(tracker=self.tracker))
