@@ -112,7 +112,7 @@ class Bench:
         stage = Detector(geometry(spec))
         kept = []
         for f in render_clip(spec, self.buildings, self.area):
-            frame = TrackerInput(f.time, f.yaw, stage.process(f.image, f.time, f.yaw).proposals, f.truth, f.drone)
+            frame = TrackerInput(f.time, f.yaw, stage.propose(f.image, f.time, f.yaw)[0], f.truth, f.drone)
             kept.append(frame)
             yield frame
         if path is not None:

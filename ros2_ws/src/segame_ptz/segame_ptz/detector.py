@@ -82,6 +82,13 @@ class Detector:
     def process(self, image: np.ndarray, t: float, yaw: float | None, pan_sigma: float = 0.0) -> FrameResult:
         """One frame captured at t [s] with map-frame pan `yaw` [rad] (None: unknown, the frame is skipped)
         known to `pan_sigma` [rad]."""
+        proposals, registered = self.propose(image, t, yaw)
+        if yaw is None:
+            return FrameResult([], [], math.nan, False)
+        return FrameResult(self.track(t, yaw, proposals, pan_sigma), proposals, yaw, registered)
+
+    def propose(self, image: np.ndarray, t: float, yaw: float | None) -> tuple[list[Proposal], bool]:
+        """The stages before tracking: this frame's proposals, and whether registration refined the pan."""
         gray = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
         h, w = gray.shape
         if (w, h) != (self._geometry.width, self._geometry.height):
@@ -91,7 +98,7 @@ class Detector:
             self.reset()
         if yaw is None:
             self.reset()
-            return FrameResult([], [], math.nan, False)
+            return [], False
         homography, registered = None, False
         if self._last is not None and 0.0 < t - self._last[0] <= self.config.max_gap:
             judged_yaw = yaw
@@ -103,8 +110,7 @@ class Detector:
             if self.config.use_registration:
                 self._refiner.refine(gray, yaw, yaw)  # its first image
         self._last = (t, yaw)
-        proposals = self.background.apply(gray, homography)
-        return FrameResult(self.track(t, yaw, proposals, pan_sigma), proposals, yaw, registered)
+        return self.background.apply(gray, homography), registered
 
     def track(self, t: float, yaw: float, proposals: list[Proposal], pan_sigma: float = 0.0) -> list[DroneSighting]:
         """The tracking stage alone: this frame's sightings from its proposals (what process() does after the

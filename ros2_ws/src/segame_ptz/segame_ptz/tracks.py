@@ -167,10 +167,11 @@ class Tracker:
     def _assign(self, measurements: list[Measurement]) -> list[tuple[Track, Measurement]]:
         candidates = []
         for ti, track in enumerate(self.tracks):
+            size = float(np.median(track.log_sizes))
             for mi, m in enumerate(measurements):
                 r, s = track.innovation(m)
                 d2 = float(r @ np.linalg.solve(s, r))
-                if d2 < CHI2_GATE_2DOF and self._same_size(track, m):
+                if d2 < CHI2_GATE_2DOF and self._same_size(size, m):
                     candidates.append((d2, ti, mi))
         pairs, used_t, used_m = [], set(), set()
         for _, ti, mi in sorted(candidates):
@@ -197,10 +198,11 @@ class Tracker:
                 return False  # a tentative track that can no longer be confirmed
         return t - track.last_hit <= (c.coast if track.confirmed else c.coast / 3.0)
 
-    def _same_size(self, track: Track, m: Measurement) -> bool:
+    def _same_size(self, track_log_size: float, m: Measurement) -> bool:
         """An object's image grows or shrinks by its range rate over its range, a few percent a frame: a blob
-        max_size_ratio larger or smaller than the track's is another object (a crown beside a passing bird)."""
-        return abs(_log_span(m) - float(np.median(track.log_sizes))) <= math.log(self.config.max_size_ratio)
+        max_size_ratio larger or smaller than the track's (median ln span) is another object (a crown beside a
+        passing bird)."""
+        return abs(_log_span(m) - track_log_size) <= math.log(self.config.max_size_ratio)
 
     def _not_tall(self, track: Track) -> bool:
         """A quadrotor is never taller than wide: side on it is arms and rotors, from below an X; trees, poles

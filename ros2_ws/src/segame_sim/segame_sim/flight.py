@@ -106,8 +106,7 @@ class Flight:
         rng = np.random.default_rng([limits.seed, 4242])
         self._gust = (rng.uniform(0.05, 0.5, (3, 2)), rng.uniform(0, 2 * math.pi, (3, 2)))
         self._epoch = float(path.times[0])  # [s] the integration grid runs through this instant
-        self._t: float | None = None  # [s] epoch + self._k DT, computed, not summed: one grid for every start
-        self._k = 0
+        self._k: int | None = None  # steps from the epoch of the newest state; None before the first question
         self._p = self._v = None
         self._times: deque[float] = deque(maxlen=STEPS_KEPT)
         self._states: deque[np.ndarray] = deque(maxlen=STEPS_KEPT)
@@ -125,9 +124,8 @@ class Flight:
     def state(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Position [m] and velocity [m/s] at t [s]."""
         with self._lock:
-            if self._t is None:
+            if self._k is None:
                 self._k = min(0, math.floor((t - self._epoch) / DT))  # first asked after the launch: from it
-                self._t = self._epoch + self._k * DT
                 p0, _ = self._path.reference(self._t)
                 self._p, self._v = p0, np.zeros(3)
                 self._remember()
@@ -141,6 +139,11 @@ class Flight:
                     a = a + s * (self._states[i + 1] - a)
                 return a[:3].copy(), a[3:].copy()
             return self._states[0][:3].copy(), self._states[0][3:].copy()
+
+    @property
+    def _t(self) -> float:
+        """[s] of the newest state: computed from the step count, not summed, so every start shares one grid."""
+        return self._epoch + self._k * DT
 
     def _remember(self) -> None:
         self._times.append(self._t)
@@ -162,5 +165,4 @@ class Flight:
         self._p = self._p + DT * self._v
         self._p[2] = max(self._p[2], 0.0)
         self._k += 1
-        self._t = self._epoch + self._k * DT
         self._remember()
