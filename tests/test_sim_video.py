@@ -12,6 +12,7 @@ import cv2
 import numpy as np
 import pytest
 from harness import CAMERA_PASSWORD
+from scipy.optimize import minimize_scalar
 from segame_common.qos import STATE_QOS
 from segame_msgs.msg import PtzState
 from test_ptz_driver_node import driver_params
@@ -33,12 +34,23 @@ def read_frames(url: str, count: int) -> list[np.ndarray]:
     return frames
 
 
-def horizontal_shift(a: np.ndarray, b: np.ndarray) -> float:
-    """How far the scene moved right from a to b [px] (phase correlation, Hann window)."""
+def pan_between(a: np.ndarray, b: np.ndarray) -> float:
+    """How far the camera turned CCW from frame a to frame b [rad]: the yaw whose rotation homography
+    K R K^-1 (pinhole, principal point at the pixel grid's middle) best maps a onto b in least squares,
+    the border left out. Exact for a pure pan at any field position, where one image-wide shift is not."""
     ga, gb = (cv2.cvtColor(x, cv2.COLOR_BGR2GRAY).astype(np.float32) for x in (a, b))
-    window = cv2.createHanningWindow(ga.shape[::-1], cv2.CV_32F)
-    (dx, _), _ = cv2.phaseCorrelate(ga, gb, window)
-    return dx
+    h, w = ga.shape
+    focal = 0.5 * w / math.tan(0.5 * HFOV)
+    k = np.array([[focal, 0.0, 0.5 * (w - 1)], [0.0, focal, 0.5 * (h - 1)], [0.0, 0.0, 1.0]])
+    inner = (slice(20, h - 20), slice(20, w - 20))
+
+    def misfit(yaw: float) -> float:
+        c, s = math.cos(yaw), math.sin(yaw)
+        rotation = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])  # camera axes: x right, y down, z ahead
+        warped = cv2.warpPerspective(ga, k @ rotation @ np.linalg.inv(k), (w, h), flags=cv2.INTER_LINEAR)
+        return float(np.mean((warped[inner] - gb[inner]) ** 2))
+
+    return float(minimize_scalar(misfit, bounds=(-0.05, 0.05), method="bounded", options={"xatol": 1e-7}).x)
 
 
 def start_video_camera(processes, creds, repo, log=None):
@@ -73,18 +85,16 @@ def test_streamed_frames_move_by_the_cameras_pan(processes, ros, tmp_path, creds
     frames = read_frames(stream, 40)
     rows = [r for r in csv.DictReader(log.open()) if r["stream"] == "1"]
     assert len(rows) >= len(frames)
-    focal = 0.5 * WIDTH / math.tan(0.5 * HFOV)
+    focal = 0.5 * WIDTH / math.tan(0.5 * HFOV)  # [px]: an error in yaw [rad] times this is one at the centre
     errors, moved = [], 0.0
     for k in range(1, len(frames)):
-        # the camera's own axis (degrees clockwise from home) to the map frame, here and not by the fake:
-        # a CCW pan moves the scene right
+        # the camera's own axis (degrees clockwise from home) to the map frame, here and not by the fake
         yaw_before, yaw_after = (HOME - math.radians(float(rows[i]["pan_deg"])) for i in (k - 1, k))
-        expected = focal * (yaw_after - yaw_before)
-        moved += abs(expected)
-        errors.append(horizontal_shift(frames[k - 1], frames[k]) - expected)
+        moved += focal * abs(yaw_after - yaw_before)
+        errors.append(focal * (pan_between(frames[k - 1], frames[k]) - (yaw_after - yaw_before)))
     errors = np.abs(errors)
     assert moved > 40.0, f"the camera hardly panned ({moved:.1f} px over the window)"
-    assert np.max(errors) < 1.0, f"frame-to-frame shift off by up to {np.max(errors):.2f} px"
+    assert np.max(errors) < 0.5, f"frame-to-frame pan off by up to {np.max(errors):.2f} px"
     assert driver.running()
 
 

@@ -57,7 +57,11 @@ def _horizon_row(cam: PinholeCamera) -> float:
 
 
 def sky_and_ground(cam: PinholeCamera) -> np.ndarray:
-    """The empty world: a sky gradient above the horizon, ground below (H, W, 3) float32 (a fresh copy)."""
+    """The empty world: a sky gradient above the horizon, ground below (H, W, 3) uint8 (a fresh copy).
+
+    The background (this, clouds, solids) is built in uint8, the only depth OpenCV anti-aliases: on a
+    float image LINE_AA falls back to hard edges, and an edge would hop a whole pixel as the camera pans
+    where a lens shows its sub-pixel position in the pixels' coverage."""
     return _sky_and_ground(cam.width, cam.height, _horizon_row(cam)).copy()
 
 
@@ -66,13 +70,14 @@ def _sky_and_ground(width: int, height: int, h: float) -> np.ndarray:
     rows = np.arange(height, dtype=np.float32)[:, None]
     w = np.clip(1.0 - (h - rows) / max(h, 1.0), 0.0, 1.0)
     sky = SKY_TOP * (1.0 - w) + SKY_HORIZON * w
-    column = np.where(rows < h, sky, GROUND).astype(np.float32)
+    column = np.rint(255.0 * np.where(rows < h, sky, GROUND)).astype(np.uint8)
     return np.repeat(column[:, None, :], width, axis=1)
 
 
 def _draw_clouds(img: np.ndarray, cam: PinholeCamera, clutter: Clutter, t: float) -> None:
+    """Clouds onto the uint8 background (in place)."""
     q = 4  # clouds are soft and large: draw them at a quarter of the resolution
-    mask = np.zeros((cam.height // q + 1, cam.width // q + 1), np.float32)
+    mask = np.zeros((cam.height // q + 1, cam.width // q + 1), np.uint8)
     pos = np.asarray(cam.position)
     for az, el, radius in clutter.clouds_at(t):
         direction = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
@@ -81,11 +86,14 @@ def _draw_clouds(img: np.ndarray, cam: PinholeCamera, clutter: Clutter, t: float
         r = cam.focal * radius
         if depth <= NEAR or not (-r < u < cam.width + r and -r < v < cam.height + r):
             continue
-        axes = (max(1, int(r / q)), max(1, int(0.45 * r / q)))
-        cv2.ellipse(mask, (int(u / q), int(v / q)), axes, 0, 0, 360, 1.0, -1)
+        # sub-pixel centre and axes, so a cloud glides with the pan and does not hop by whole mask cells;
+        # mask cell c covers full-resolution pixels q*c..q*c+q-1, its centre at q*c + (q-1)/2
+        centre = (round((u - 0.5 * (q - 1)) / q * SCALE), round((v - 0.5 * (q - 1)) / q * SCALE))
+        axes = (max(SCALE, round(r / q * SCALE)), max(SCALE, round(0.45 * r / q * SCALE)))
+        cv2.ellipse(mask, centre, axes, 0, 0, 360, 255, -1, cv2.LINE_AA, SHIFT)
     if not mask.any():
         return
-    mask = cv2.GaussianBlur(mask, (0, 0), 3.0)
+    mask = cv2.GaussianBlur(mask.astype(np.float32) * (1.0 / 255.0), (0, 0), 3.0)
     rows, cols = np.nonzero(mask > 1e-3)
     # blend only the clouds' bounding box, brought to full resolution alone
     r0, r1, c0, c1 = rows.min(), rows.max() + 1, cols.min(), cols.max() + 1
@@ -93,9 +101,10 @@ def _draw_clouds(img: np.ndarray, cam: PinholeCamera, clutter: Clutter, t: float
     x0, x1 = c0 * q, min(c1 * q, cam.width)
     full = cv2.resize(mask[r0:r1, c0:c1], ((c1 - c0) * q, (r1 - r0) * q), interpolation=cv2.INTER_LINEAR)
     alpha = 0.75 * full[:y1 - y0, :x1 - x0, None]
-    roi = img[y0:y1, x0:x1]
+    roi = img[y0:y1, x0:x1].astype(np.float32)
     roi *= 1.0 - alpha
-    roi += alpha * CLOUD
+    roi += alpha * (255.0 * CLOUD)
+    img[y0:y1, x0:x1] = cv2.convertScaleAbs(roi)
 
 
 def _clip_near(c: np.ndarray) -> np.ndarray:
@@ -113,16 +122,17 @@ def _clip_near(c: np.ndarray) -> np.ndarray:
 
 
 def _fill(img: np.ndarray, cam: PinholeCamera, camera_points: np.ndarray, colour: np.ndarray) -> None:
+    """One polygon onto the uint8 `img`, its edges anti-aliased at 1/16 px (blended by coverage)."""
     cx, cy = cam.centre
     uv = np.column_stack([cx + cam.focal * camera_points[:, 0] / camera_points[:, 2],
                           cy + cam.focal * camera_points[:, 1] / camera_points[:, 2]])
     limit = 8.0 * max(cam.width, cam.height)  # keep cv2's fixed-point coordinates in range
     pts = np.round(np.clip(uv, -limit, limit) * SCALE).astype(np.int32)
-    cv2.fillPoly(img, [pts], colour.tolist(), cv2.LINE_AA, SHIFT)
+    cv2.fillPoly(img, [pts], (255.0 * colour).tolist(), cv2.LINE_AA, SHIFT)
 
 
 def _draw_solids(img: np.ndarray, cam: PinholeCamera, buildings: list[Prism], clutter: Clutter, t: float) -> None:
-    """Buildings and trees, far to near (painter's order by mean depth)."""
+    """Buildings and trees onto the uint8 background, far to near (painter's order by mean depth)."""
     items = []
     eye = np.asarray(cam.position, dtype=float)
     for b in buildings:
@@ -225,10 +235,10 @@ def render_frame(cam: PinholeCamera, t: float, buildings: list[Prism], drone: Dr
                  exposure: Exposure = Exposure(), noise: float = 2.0, frame_seed: int = 0
                  ) -> tuple[np.ndarray, FrameTruth | None]:
     """One frame at mid-exposure time t [s] with the camera at `cam` (its true pan): (BGR uint8, truth)."""
-    img = sky_and_ground(cam)
-    _draw_clouds(img, cam, clutter, t)
-    _draw_solids(img, cam, buildings, clutter, t)
-    img = motion_blur(img, cam, exposure)
+    background = sky_and_ground(cam)
+    _draw_clouds(background, cam, clutter, t)
+    _draw_solids(background, cam, buildings, clutter, t)
+    img = motion_blur(np.multiply(background, 1.0 / 255.0, dtype=np.float32), cam, exposure)
     birds, wings = clutter.birds_at(t)
     for bird, wing in zip(birds, wings, strict=True):
         if bird[2] > 0.0 and _visible(cam, bird, buildings):

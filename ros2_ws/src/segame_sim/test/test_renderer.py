@@ -78,3 +78,25 @@ def test_footprint_order_does_not_matter():
     cw, _ = render_frame(cam, 0.0, [Prism(square[::-1], 8.0)], None, EMPTY_SKY, noise=0.0)
     empty, _ = render_frame(cam, 0.0, [], None, EMPTY_SKY, noise=0.0)
     assert np.array_equal(ccw, cw) and not np.array_equal(ccw, empty)
+
+
+def test_a_walls_edge_shows_its_sub_pixel_position_in_the_pixels_coverage():
+    """A lens integrates: an edge a fraction of a pixel on darkens the pixel it crosses by that fraction. A
+    vertical wall edge stepped by eighths of a pixel, read back from one row of the frame, follows each step.
+    OpenCV's anti-aliased fill widens a polygon by about 0.7 px a side (its edges are drawn as 1-px
+    anti-aliased lines over a hard fill), so the edge stands a steady fraction of a pixel out."""
+    cam = PinholeCamera(640, 360, math.radians(80.0), (0.0, 0.0, 4.0), yaw=0.0)
+    f, row = 320.0 / math.tan(math.radians(40.0)), 100  # a row of sky above the horizon, crossing the wall
+    sky = render_frame(cam, 0.0, [], None, EMPTY_SKY, noise=0.0)[0][row, :, 1].astype(float)
+    errors = []
+    for k in range(9):
+        edge_u = 300.0 + k / 8.0  # [px] where the wall's left edge is seen
+        y_edge = -(edge_u - 319.5) * 10.0 / f  # its corner at x = 10 m, from u = cx - f y / x
+        wall = Prism(np.array([[10.0, y_edge - 20.0], [12.0, y_edge - 20.0], [12.0, y_edge], [10.0, y_edge]]), 8.0)
+        line = render_frame(cam, 0.0, [wall], None, EMPTY_SKY, noise=0.0)[0][row, :, 1].astype(float)
+        wall_level = line[320]
+        coverage = np.clip((sky[290:320] - line[290:320]) / (sky[290:320] - wall_level), 0.0, 1.0)
+        # pixel i spans [i - 0.5, i + 0.5]: the wall covers [edge_u, 319.5] of columns 290..319
+        errors.append((319.5 - coverage.sum()) - edge_u)
+    assert max(errors) - min(errors) < 0.15, errors  # hard edges: whole pixels, a spread of 7/8 px
+    assert abs(float(np.mean(errors))) < 1.0, errors
