@@ -19,7 +19,7 @@ from scipy.optimize import nnls
 
 from .clearance import nearest_building_bound
 from .model import cumulative_hazard, headings, sensor_constants, sensor_hazard
-from .site import Site, segment_hits_building
+from .site import Site, segments_hit_building
 
 ACTIVE_TOLERANCE = 1e-4  # a normalised constraint within this of its bound counts as active [-]
 NEAREST_BUILDING_SMOOTHING = 0.25  # soft-min temperature across buildings, a fraction of boundary_epsilon [-]
@@ -209,12 +209,9 @@ def checked_point_map(site: Site) -> tuple[np.ndarray, np.ndarray]:
 
 def path_collisions(path: np.ndarray, site: Site) -> list[tuple[int, str]]:
     """Segments (index k of z_k -> z_{k+1}) that enter a building, checked exactly."""
-    hits = []
-    for k in range(len(path) - 1):
-        for b in site.buildings:
-            if segment_hits_building(path[k], path[k + 1], b):
-                hits.append((k, b.id))
-    return hits
+    hits = [(int(k), b.id) for b in site.buildings
+            for k in np.flatnonzero(segments_hit_building(path[:-1], path[1:], b))]
+    return sorted(hits, key=lambda hit: hit[0])
 
 
 def max_speed_violation(path: np.ndarray, site: Site) -> float:

@@ -27,35 +27,27 @@ GROWTH_MARGIN = 1e-6  # grown corners sit this much beyond the clearance, so tou
 
 def segment_distances(a: np.ndarray, b: np.ndarray, vertices: np.ndarray, normals: np.ndarray,
                       offsets: np.ndarray) -> np.ndarray:
-    """Distance [m] of segments a_i b_i (arrays (K, 2)) to one convex polygon (0 where they meet it)."""
+    """Distance [m] of segments a_i b_i (arrays (K, 2)) to one convex polygon (0 where they meet it).
+
+    All segments against all V faces at once: arrays (K, V)."""
     a, b = np.atleast_2d(a), np.atleast_2d(b)
     d = b - a
-    t0, t1 = np.zeros(len(a)), np.ones(len(a))
-    meets = np.ones(len(a), dtype=bool)
-    for n, off in zip(normals, offsets, strict=True):  # Cyrus-Beck clipping against A x <= b
-        num, den = off - a @ n, d @ n
-        flat = np.abs(den) < 1e-12
-        meets &= ~(flat & (num < 0))
-        t = np.where(flat, 0.0, num / np.where(flat, 1.0, den))
-        t1 = np.where(~flat & (den > 0), np.minimum(t1, t), t1)
-        t0 = np.where(~flat & (den < 0), np.maximum(t0, t), t0)
-    meets &= t0 <= t1
-    best = np.minimum(_points_to_polygon(a, vertices), _points_to_polygon(b, vertices))
-    for v in vertices:
-        best = np.minimum(best, _point_to_segments(v, a, b))
+    num = offsets[None, :] - a @ normals.T  # Cyrus-Beck clipping against A x <= b
+    den = d @ normals.T
+    flat = np.abs(den) < 1e-12
+    t = num / np.where(flat, 1.0, den)
+    t0 = np.max(np.where(~flat & (den < 0), t, 0.0), axis=1)
+    t1 = np.min(np.where(~flat & (den > 0), t, 1.0), axis=1)
+    meets = ~np.any(flat & (num < 0), axis=1) & (t0 <= t1)
+    edge_start, edge_end = vertices, np.roll(vertices, -1, axis=0)
+    best = np.minimum(_point_to_segments(a[:, None], edge_start[None], edge_end[None]).min(axis=1),
+                      _point_to_segments(b[:, None], edge_start[None], edge_end[None]).min(axis=1))
+    best = np.minimum(best, _point_to_segments(vertices[None], a[:, None], b[:, None]).min(axis=1))
     return np.where(meets, 0.0, best)
 
 
-def _points_to_polygon(p: np.ndarray, vertices: np.ndarray) -> np.ndarray:
-    """Distance of points outside a polygon to its boundary [m]."""
-    best = np.full(len(p), np.inf)
-    for i in range(len(vertices)):
-        best = np.minimum(best, _point_to_segments(p, vertices[i], vertices[(i + 1) % len(vertices)]))
-    return best
-
-
 def _point_to_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distance [m] of points p to segments a b, broadcast row by row ((K, 2) or (2,) each)."""
+    """Distance [m] of points p to segments a b, broadcast against each other (last axis: x, y)."""
     d = b - a
     s = np.clip(np.sum((p - a) * d, axis=-1) / np.maximum(np.sum(d * d, axis=-1), 1e-300), 0.0, 1.0)
     gap = a + s[..., None] * d - p

@@ -21,6 +21,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 from .geodesic import segments_clear, shortest_path, timed_along
 from .model import (
@@ -166,20 +167,26 @@ def _window(grid: Grid, site: Site, k: int, steps: int) -> tuple[slice, slice]:
 
 
 def _forward(H: np.ndarray, grid: Grid, windows: list[tuple[slice, slice]]) -> np.ndarray:
-    """V_k for k = 0..N-1 (N, ny, nx): the cheapest lattice path cost from the start to each cell at t_k."""
+    """V_k for k = 0..N-1 (N, ny, nx): the cheapest lattice path cost from the start to each cell at t_k.
+
+    Each step takes the minimum over all moves at once: V_{k-1} sits in an infinite-bordered copy whose
+    (2r+1)^2 neighbourhood of every cell is a strided view, from which the moves' predecessors are
+    gathered; a move not allowed at a cell adds +inf there.
+    """
     N, ny, nx = H.shape
+    r = int(np.abs(grid.moves).max())
+    rows_back, cols_back = r - grid.moves[:, 1], r - grid.moves[:, 0]  # cell (y, x) - move, in the view
+    barrier = np.where(np.moveaxis(grid.allowed, 0, -1), 0.0, np.inf)  # (ny, nx, moves)
     values = np.full(H.shape, np.inf)
     values[0][grid.start] = H[0][grid.start]
+    bordered = np.full((ny + 2 * r, nx + 2 * r), np.inf)
+    neighbourhoods = sliding_window_view(bordered, (2 * r + 1, 2 * r + 1))  # (ny, nx, 2r+1, 2r+1)
     for k in range(1, N):
         rows, cols = windows[k]
-        best, before = values[k], values[k - 1]
-        for (dx, dy), ok in zip(grid.moves, grid.allowed, strict=True):
-            y0, y1 = max(rows.start, dy), min(rows.stop, ny + dy)
-            x0, x1 = max(cols.start, dx), min(cols.stop, nx + dx)
-            if y0 < y1 and x0 < x1:
-                dst = (slice(y0, y1), slice(x0, x1))
-                np.minimum(best[dst], before[y0 - dy:y1 - dy, x0 - dx:x1 - dx], out=best[dst], where=ok[dst])
-        best[rows, cols] += H[k][rows, cols]
+        bordered[r:r + ny, r:r + nx] = values[k - 1]
+        before = neighbourhoods[rows, cols][:, :, rows_back, cols_back]  # (rows, cols, moves)
+        before += barrier[rows, cols]
+        values[k][rows, cols] = before.min(axis=-1) + H[k][rows, cols]
     return values
 
 

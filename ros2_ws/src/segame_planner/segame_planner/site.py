@@ -183,28 +183,27 @@ def polygons_overlap(p: Building, q: Building) -> bool:
 
 
 def segment_hits_building(p0: np.ndarray, p1: np.ndarray, building: Building, clearance: float = 0.0) -> bool:
-    """Exact test: does segment p0-p1 come closer than `clearance` inside the polygon's half-spaces?
+    """Exact test: does segment p0-p1 come closer than `clearance` inside the polygon's half-spaces?"""
+    return bool(segments_hit_building(p0[None], p1[None], building, clearance)[0])
 
-    Clips the segment against every half-space A_k x <= b_k + clearance (Cyrus-Beck); a non-empty
-    remainder means the segment enters the (inflated) polygon.
+
+def segments_hit_building(p0: np.ndarray, p1: np.ndarray, building: Building, clearance: float = 0.0) -> np.ndarray:
+    """Which segments p0_i-p1_i (arrays (K, 2)) enter the polygon grown by `clearance` along its normals.
+
+    Clips each segment against every half-space A_k x <= b_k + clearance (Cyrus-Beck); a remainder
+    longer than 1e-9 of the segment means it enters.
     """
     d = p1 - p0
-    t0, t1 = 0.0, 1.0
+    t0, t1 = np.zeros(len(p0)), np.ones(len(p0))
+    outside = np.zeros(len(p0), dtype=bool)  # parallel to a face and beyond it
     for n, off in zip(building.A, building.b + clearance, strict=True):
-        num = off - n @ p0
-        den = n @ d
-        if abs(den) < 1e-12:
-            if num < 0:
-                return False
-            continue
-        t = num / den
-        if den > 0:
-            t1 = min(t1, t)
-        else:
-            t0 = max(t0, t)
-        if t0 > t1:
-            return False
-    return t1 - t0 > 1e-9
+        num, den = off - p0 @ n, d @ n
+        flat = np.abs(den) < 1e-12
+        outside |= flat & (num < 0)
+        t = num / np.where(flat, 1.0, den)
+        t1 = np.where(~flat & (den > 0), np.minimum(t1, t), t1)
+        t0 = np.where(~flat & (den < 0), np.maximum(t0, t), t0)
+    return ~outside & (t1 - t0 > 1e-9)
 
 
 # ---------------------------------------------------------------- YAML loading
