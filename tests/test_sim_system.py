@@ -136,21 +136,25 @@ def test_sim_driver_and_detector_see_the_drone(processes, ros, tmp_path, creds, 
 
 def test_sim_publishes_frames_as_images_stamped_like_their_truth(processes, ros, tmp_path, creds, repo):
     """publish_images: each camera's frames on /segame/sim/<camera>/image (bgr8, the frame id from its
-    parameter), each stamped with the instant its truth message names."""
+    parameter), each stamped with the instant its truth message names, and every frame drawn arrives (raw
+    640x360 frames of 0.7 MB, which best effort loses by the half in Fast DDS's fragments)."""
     site = repo / "ros2_ws" / "src" / "segame_planner" / "sites" / "airfield.yaml"
     keep = publish_plan(ros, hashlib.sha256(site.read_bytes()).hexdigest(), float(int(time.time())))  # noqa: F841
     sim_params = tmp_path / "sim.yaml"
     sim_params.write_text(yaml.safe_dump({"sim": {"ros__parameters": {
-        "site_file": str(site), "credentials_file": str(creds), "path_source": "none", "video_width": 320,
-        "video_height": 180, "video_fps": 5.0, "publish_images": True}}}))
+        "site_file": str(site), "credentials_file": str(creds), "path_source": "none", "video_width": 640,
+        "video_height": 360, "video_fps": 15.0, "publish_images": True}}}))
     truths = ros.collect(CameraTruth, f"/segame/sim/{CAMERA}/truth", STATE_QOS)
     images = ros.collect(Image, f"/segame/sim/{CAMERA}/image", IMAGE_QOS)
     processes.start("segame_sim", "sim", params_file=sim_params)
-    assert ros.spin_until(lambda: len(images) >= 5, timeout=30)
+    assert ros.spin_until(lambda: len(images) >= 45, timeout=40)
     image = images[-1]
-    assert (image.encoding, image.width, image.height, image.step) == ("bgr8", 320, 180, 960)
-    assert image.header.frame_id == f"{CAMERA}_optical_frame" and len(image.data) == 320 * 180 * 3
-    truth_stamps = {(t.header.stamp.sec, t.header.stamp.nanosec) for t in truths}
-    assert all((m.header.stamp.sec, m.header.stamp.nanosec) in truth_stamps for m in images[:-1])
-    pixels = np.frombuffer(bytes(image.data), np.uint8).reshape(180, 320, 3)
+    assert (image.encoding, image.width, image.height, image.step) == ("bgr8", 640, 360, 1920)
+    assert image.header.frame_id == f"{CAMERA}_optical_frame" and len(image.data) == 640 * 360 * 3
+    truth_stamps = sorted((t.header.stamp.sec, t.header.stamp.nanosec) for t in truths)
+    image_stamps = [(m.header.stamp.sec, m.header.stamp.nanosec) for m in images[:-1]]
+    assert set(image_stamps) <= set(truth_stamps)
+    drawn = [t for t in truth_stamps if image_stamps[0] <= t <= image_stamps[-1]]
+    assert len(image_stamps) >= 0.9 * len(drawn), f"{len(image_stamps)} of {len(drawn)} frames drawn arrived"
+    pixels = np.frombuffer(bytes(image.data), np.uint8).reshape(360, 640, 3)
     assert pixels.std() > 5.0  # a rendered scene, not a blank frame
