@@ -48,7 +48,7 @@ class DetectorNode(Node):
         tracker = TrackerConfig(target_span=p("target_span"), target_max_speed=p("target_max_speed"),
                                 min_score=p("min_score"), acquire_score=p("acquire_score"),
                                 acquire_time=p("acquire_time"), min_span=p("min_span"),
-                                max_aspect=p("max_aspect"))
+                                max_aspect=p("max_aspect"), min_fill=p("min_fill"))
         self.detector = Detector(CameraGeometry.from_file(spec, p("zoom_level")), DetectorConfig(tracker=tracker))
         self.history = PanHistory(max_gap=p("max_state_gap"), max_lead=p("max_state_lead"))
         self.latency, self.pan_sigma = p("frame_latency"), p("pan_sigma")
@@ -116,6 +116,8 @@ class DetectorNode(Node):
                                                     "not reported [-]", 0.5, 100.0))
         self.declare_parameter("min_span", 1.0, f("a track whose median blob span is no more is not reported [px]",
                                                   0.0, 100.0))
+        self.declare_parameter("min_fill", 0.6, f("a track whose median blob fills less of its box is not reported "
+                                                  "[-]", 0.0, 1.0))
 
     def _video_url(self, template: str, credentials_file: str) -> str:
         if not template:

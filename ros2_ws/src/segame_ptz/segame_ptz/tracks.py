@@ -7,8 +7,8 @@ assigned greedily by Mahalanobis distance inside a chi-square gate, and only to 
 their size. A track is confirmed once it has `confirm_hits` hits in its last `confirm_window` frames
 and is dropped after `coast` seconds without one; it is first reported once its score has held
 `acquire_score` for `acquire_time`, then while it scores `min_score`, and only while its blob is
-resolved (wider than `min_span`) and not tall (`max_aspect`). Its score weighs how steadily it is
-seen against what tells clutter from a small drone:
+resolved (wider than `min_span`), not tall (`max_aspect`) and compact (`min_fill`). Its score weighs how
+steadily it is seen against what tells clutter from a small drone:
 - angular speed in body lengths per second: a target of span s [m] flying at most v [m/s] crosses at
   most v / s of its own sizes per second whatever its range; birds (5-15 m/s, ~0.15 m body) cross
   several times more;
@@ -54,6 +54,7 @@ class TrackerConfig:
     max_size_ratio: float = 3.0  # [-] a measurement this much larger or smaller than the track is not its
     max_aspect: float = 1.5  # [-] a track whose median box height / width is more is not reported
     min_span: float = 1.0  # [px] a track whose median blob span (sqrt(area) - BLOB_RIM) is no more is not reported
+    min_fill: float = 0.6  # [-] a track whose median blob area / box area is less is not reported
 
 
 @dataclass(frozen=True)
@@ -76,6 +77,7 @@ class Track:
     log_sizes: deque = field(default_factory=lambda: deque(maxlen=20))  # ln(angular size [rad]) per hit
     log_aspects: deque = field(default_factory=lambda: deque(maxlen=20))  # ln(box height / width) per hit
     spans: deque = field(default_factory=lambda: deque(maxlen=20))  # blob span [px] per hit
+    fills: deque = field(default_factory=lambda: deque(maxlen=20))  # blob area / box area per hit
     confirmed: bool = False
     score: float = 0.0
     acquired: bool = False  # its score has held acquire_score for acquire_time: reported from now on
@@ -109,6 +111,7 @@ class Track:
         self.spans.append(math.sqrt(m.proposal.area) - BLOB_RIM)
         self.log_sizes.append(_log_span(m))
         self.log_aspects.append(math.log(m.proposal.height / m.proposal.width))
+        self.fills.append(m.proposal.area / (m.proposal.width * m.proposal.height))
 
     @property
     def bearing_sigma(self) -> float:
@@ -160,7 +163,7 @@ class Tracker:
             self._score(track, self._in_flock(track))
             self._acquire(track, t)
             if (track.confirmed and track.acquired and track.score >= c.min_score and self._resolved(track)
-                    and self._not_tall(track)):
+                    and self._not_tall(track) and self._compact(track)):
                 reported.append((track, m))
         return reported
 
@@ -208,6 +211,12 @@ class Tracker:
         """A quadrotor is never taller than wide: side on it is arms and rotors, from below an X; trees, poles
         and people are."""
         return float(np.median(track.log_aspects)) <= math.log(self.config.max_aspect)
+
+    def _compact(self, track: Track) -> bool:
+        """A quadrotor's blob fills most of its box (body, arms and rotors in one bar: 0.76-0.93 of it, the
+        median over each drone track of bench_detector's passes); a bird's spread wings make a thin slanted
+        V or streak that fills under half of its box (0.28-0.48 over the clutter tracks seen there)."""
+        return float(np.median(track.fills)) >= self.config.min_fill
 
     def _resolved(self, track: Track) -> bool:
         """A blob of a few pixels (span <= min_span) is what the codec and the threshold leave of any edge that

@@ -8,10 +8,10 @@ FPS = 15.0
 
 
 def run(boxes, rate: float, seconds: float = 4.0, companions: int = 0, seen=lambda k: True, since: float | None = None,
-        first: list | None = None, config: TrackerConfig | None = None) -> set:
-    """Feed a target moving at `rate` [rad/s] in bearing with blob boxes cycling through `boxes` (w, h), seen in
-    the frames k where seen(k); return the ids reported from `since` (default: the last second) on, and append
-    the time of the first report to `first`."""
+        first: list | None = None, config: TrackerConfig | None = None, fill: float = 0.7) -> set:
+    """Feed a target moving at `rate` [rad/s] in bearing with blob boxes cycling through `boxes` (w, h), `fill`
+    of each box foreground, seen in the frames k where seen(k); return the ids reported from `since` (default:
+    the last second) on, and append the time of the first report to `first`."""
     tracker = Tracker(config or TrackerConfig())
     reported = set()
     since = seconds - 1.0 if since is None else since
@@ -20,7 +20,7 @@ def run(boxes, rate: float, seconds: float = 4.0, companions: int = 0, seen=lamb
         ms = []
         for c in range(companions + 1 if seen(k) else 0):
             w, h = boxes[k % len(boxes)]
-            p = Proposal(0.0, 0.0, 0, 0, w, h, max(1, int(0.7 * w * h)), 80.0)
+            p = Proposal(0.0, 0.0, 0, 0, w, h, max(1, round(fill * w * h)), 80.0)
             ms.append(Measurement(0.3 + rate * t + c * 0.01, 0.05 + 0.004 * c, 0.7 / FOCAL, FOCAL, p))
         out = tracker.step(t, ms)
         if out and first is not None and not first:
@@ -73,6 +73,12 @@ def test_an_acquired_target_is_reported_through_dips():
 def test_a_tall_blob_is_not():
     assert not run([(3, 8)], rate=0.005, config=TrackerConfig(max_aspect=1.5))  # a pole, a trunk, a crown
     assert run([(8, 3)], rate=0.005, config=TrackerConfig(max_aspect=1.5))  # a quadrotor side on
+
+
+def test_a_blob_that_fills_little_of_its_box_is_not():
+    config = TrackerConfig(min_fill=0.6)
+    assert not run([(9, 6)], rate=0.005, fill=0.4, config=config)  # 22 of 54 px: a slanted wing streak
+    assert run([(9, 5)], rate=0.005, fill=0.8, config=config)  # 36 of 45 px: a quadrotor's bar
 
 
 def test_a_track_does_not_take_over_a_blob_of_another_size():
