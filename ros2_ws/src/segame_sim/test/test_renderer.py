@@ -6,7 +6,8 @@ import math
 import numpy as np
 import pytest
 from segame_sim.camera_model import PinholeCamera
-from segame_sim.renderer import Exposure, render_frame
+from segame_sim.renderer import Exposure, render_frame, sky_and_ground
+from segame_sim.renderer import _draw_clouds as draw_clouds
 from segame_sim.scene import Clutter, Drone, Prism
 
 EMPTY_SKY = Clutter(seed=0, clouds=0, flocks=0, trees=0)
@@ -100,3 +101,22 @@ def test_a_walls_edge_shows_its_sub_pixel_position_in_the_pixels_coverage():
         errors.append((319.5 - coverage.sum()) - edge_u)
     assert max(errors) - min(errors) < 0.15, errors  # hard edges: whole pixels, a spread of 7/8 px
     assert abs(float(np.mean(errors))) < 1.0, errors
+
+
+def test_a_cloud_is_drawn_where_the_pinhole_model_puts_it_at_any_sub_pixel_pan():
+    """Clouds are drawn at a quarter of the resolution: their centres must still land to a fraction of a
+    pixel (a cloud that snapped to the coarse grid would hop by up to 4 px as the camera pans)."""
+    sky = Clutter(seed=2, clouds=1, flocks=0, trees=0)
+    az, el, _ = sky.clouds_at(0.0)[0]
+    direction = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+    errors = []
+    for k in range(12):
+        cam = PinholeCamera(640, 360, math.radians(80.0), (0.0, 0.0, 4.0), yaw=az + k * 0.0007, tilt=el)
+        background = sky_and_ground(cam)
+        with_cloud = background.copy()
+        draw_clouds(with_cloud, cam, sky, 0.0)
+        w = np.abs(with_cloud.astype(float) - background).sum(axis=2)
+        ys, xs = np.nonzero(w)
+        u = float((w[ys, xs] * xs).sum() / w[ys, xs].sum())
+        errors.append(u - pinhole(cam, np.asarray(cam.position) + 2000.0 * direction)[0])
+    assert max(map(abs, errors)) < 0.3, errors
