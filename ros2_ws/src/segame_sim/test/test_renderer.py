@@ -120,3 +120,23 @@ def test_a_cloud_is_drawn_where_the_pinhole_model_puts_it_at_any_sub_pixel_pan()
         u = float((w[ys, xs] * xs).sum() / w[ys, xs].sum())
         errors.append(u - pinhole(cam, np.asarray(cam.position) + 2000.0 * direction)[0])
     assert max(map(abs, errors)) < 0.3, errors
+
+
+class OneCloud:
+    """A sky of one cloud (the part of Clutter that draw_clouds reads)."""
+
+    def __init__(self, azimuth: float, elevation: float, radius: float) -> None:
+        self.cloud = (azimuth, elevation, radius)
+
+    def clouds_at(self, t: float) -> list[tuple[float, float, float]]:
+        return [self.cloud]
+
+
+def test_a_cloud_just_beyond_the_frame_draws_nothing():
+    """A cloud just past the frame's corner leaves only a faint anti-aliased rim in its coarse mask, which
+    the blur takes below visibility; drawing it must leave the sky as it is, not fail (it failed, and took
+    the camera's render thread with it). The case is bench_detector's clutter clip 116, frame 222."""
+    cam = PinholeCamera(1280, 720, math.radians(87.0), (50.0, 0.5, 4.0), yaw=1.1524552550444003, tilt=0.05)
+    img = sky_and_ground(cam)
+    draw_clouds(img, cam, OneCloud(1.9719048047173091, 0.35801180135547284, 0.09698444561701267), 14.8)
+    assert np.array_equal(img, sky_and_ground(cam))
