@@ -42,12 +42,13 @@ def pan_between(a: np.ndarray, b: np.ndarray) -> float:
     h, w = ga.shape
     focal = 0.5 * w / math.tan(0.5 * HFOV)
     k = np.array([[focal, 0.0, 0.5 * (w - 1)], [0.0, focal, 0.5 * (h - 1)], [0.0, 0.0, 1.0]])
+    k_inv = np.linalg.inv(k)
     inner = (slice(20, h - 20), slice(20, w - 20))
 
     def misfit(yaw: float) -> float:
         c, s = math.cos(yaw), math.sin(yaw)
         rotation = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])  # camera axes: x right, y down, z ahead
-        warped = cv2.warpPerspective(ga, k @ rotation @ np.linalg.inv(k), (w, h), flags=cv2.INTER_LINEAR)
+        warped = cv2.warpPerspective(ga, k @ rotation @ k_inv, (w, h), flags=cv2.INTER_LINEAR)
         return float(np.mean((warped[inner] - gb[inner]) ** 2))
 
     return float(minimize_scalar(misfit, bounds=(-0.05, 0.05), method="bounded", options={"xatol": 1e-7}).x)

@@ -31,19 +31,27 @@ def segment_distances(a: np.ndarray, b: np.ndarray, vertices: np.ndarray, normal
 
     All segments against all V faces at once: arrays (K, V)."""
     a, b = np.atleast_2d(a), np.atleast_2d(b)
-    d = b - a
-    num = offsets[None, :] - a @ normals.T  # Cyrus-Beck clipping against A x <= b
-    den = d @ normals.T
-    flat = np.abs(den) < 1e-12
-    t = num / np.where(flat, 1.0, den)
-    t0 = np.max(np.where(~flat & (den < 0), t, 0.0), axis=1)
-    t1 = np.min(np.where(~flat & (den > 0), t, 1.0), axis=1)
-    meets = ~np.any(flat & (num < 0), axis=1) & (t0 <= t1)
+    t0, t1, beyond = clip_segments(a, b, normals, offsets)
+    meets = ~beyond & (t0 <= t1)
     edge_start, edge_end = vertices, np.roll(vertices, -1, axis=0)
     best = np.minimum(_point_to_segments(a[:, None], edge_start[None], edge_end[None]).min(axis=1),
                       _point_to_segments(b[:, None], edge_start[None], edge_end[None]).min(axis=1))
     best = np.minimum(best, _point_to_segments(vertices[None], a[:, None], b[:, None]).min(axis=1))
     return np.where(meets, 0.0, best)
+
+
+def clip_segments(a: np.ndarray, b: np.ndarray, normals: np.ndarray, offsets: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Cyrus-Beck clipping of segments a_i + t (b_i - a_i), t in [0, 1] (arrays (K, 2)), against the
+    half-spaces normals x <= offsets, all faces at once: the interval [t0, t1] of each segment inside (empty
+    when t0 > t1), and where a segment runs parallel to a face beyond it (then none of it is inside)."""
+    num = offsets[None, :] - a @ normals.T
+    den = (b - a) @ normals.T
+    flat = np.abs(den) < 1e-12
+    t = num / np.where(flat, 1.0, den)
+    t0 = np.max(np.where(~flat & (den < 0), t, 0.0), axis=1)
+    t1 = np.min(np.where(~flat & (den > 0), t, 1.0), axis=1)
+    return t0, t1, np.any(flat & (num < 0), axis=1)
 
 
 def _point_to_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -19,7 +19,7 @@ from segame_common.bounded_load import LoadError, load_yaml, read_bounded
 from segame_common.site_schema import MAX_STEP_SENSOR_PRODUCT, AttackerSpec, SensorDefaults, SensorSpec, SiteFile
 from segame_common.validation import SchemaError, validate
 
-from .geodesic import segments_clear, shortest_path
+from .geodesic import clip_segments, segments_clear, shortest_path
 
 DIRECTIONAL = "directional"
 OMNI = "omni"
@@ -193,17 +193,8 @@ def segments_hit_building(p0: np.ndarray, p1: np.ndarray, building: Building, cl
     Clips each segment against every half-space A_k x <= b_k + clearance (Cyrus-Beck); a remainder
     longer than 1e-9 of the segment means it enters.
     """
-    d = p1 - p0
-    t0, t1 = np.zeros(len(p0)), np.ones(len(p0))
-    outside = np.zeros(len(p0), dtype=bool)  # parallel to a face and beyond it
-    for n, off in zip(building.A, building.b + clearance, strict=True):
-        num, den = off - p0 @ n, d @ n
-        flat = np.abs(den) < 1e-12
-        outside |= flat & (num < 0)
-        t = num / np.where(flat, 1.0, den)
-        t1 = np.where(~flat & (den > 0), np.minimum(t1, t), t1)
-        t0 = np.where(~flat & (den < 0), np.maximum(t0, t), t0)
-    return ~outside & (t1 - t0 > 1e-9)
+    t0, t1, beyond = clip_segments(p0, p1, building.A, building.b + clearance)
+    return ~beyond & (t1 - t0 > 1e-9)
 
 
 # ---------------------------------------------------------------- YAML loading

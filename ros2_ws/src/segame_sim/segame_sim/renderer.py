@@ -91,10 +91,12 @@ def _draw_clouds(img: np.ndarray, cam: PinholeCamera, clutter: Clutter, t: float
         centre = (round((u - 0.5 * (q - 1)) / q * SCALE), round((v - 0.5 * (q - 1)) / q * SCALE))
         axes = (max(SCALE, round(r / q * SCALE)), max(SCALE, round(0.45 * r / q * SCALE)))
         cv2.ellipse(mask, centre, axes, 0, 0, 360, 255, -1, cv2.LINE_AA, SHIFT)
+    if not mask.any():
+        return  # no cloud in view: most frames
     mask = cv2.GaussianBlur(mask.astype(np.float32) * (1.0 / 255.0), (0, 0), 3.0)
     rows, cols = np.nonzero(mask > 1e-3)
     if not len(rows):
-        return  # no cloud, or only the faint anti-aliased rim of one beyond the frame's edge
+        return  # only the faint anti-aliased rim of a cloud beyond the frame's edge
     # blend only the clouds' bounding box, brought to full resolution alone
     r0, r1, c0, c1 = rows.min(), rows.max() + 1, cols.min(), cols.max() + 1
     y0, y1 = r0 * q, min(r1 * q, cam.height)
