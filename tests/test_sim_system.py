@@ -16,6 +16,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point
 from nav_msgs.msg import Odometry
+from rclpy.qos import QoSProfile
 from segame_common.qos import EVENT_QOS, IMAGE_QOS, PLAN_QOS, STATE_QOS
 from segame_msgs.msg import (
     AttackerPath,
@@ -144,15 +145,18 @@ def test_sim_publishes_frames_as_images_stamped_like_their_truth(processes, ros,
     sim_params.write_text(yaml.safe_dump({"sim": {"ros__parameters": {
         "site_file": str(site), "credentials_file": str(creds), "path_source": "none", "video_width": 640,
         "video_height": 360, "video_fps": 15.0, "publish_images": True}}}))
-    truths = ros.collect(CameraTruth, f"/segame/sim/{CAMERA}/truth", STATE_QOS)
+    # every truth message kept: this process takes 0.7 MB frames between them, and STATE_QOS keeps the newest 10
+    truths = ros.collect(CameraTruth, f"/segame/sim/{CAMERA}/truth", QoSProfile(depth=1000))
     images = ros.collect(Image, f"/segame/sim/{CAMERA}/image", IMAGE_QOS)
     processes.start("segame_sim", "sim", params_file=sim_params)
     assert ros.spin_until(lambda: len(images) >= 45, timeout=40)
-    image = images[-1]
+    received = list(images)
+    ros.spin_until(lambda: False, timeout=1.0)  # the newest frames' truth messages may arrive after them
+    image = received[-1]
     assert (image.encoding, image.width, image.height, image.step) == ("bgr8", 640, 360, 1920)
     assert image.header.frame_id == f"{CAMERA}_optical_frame" and len(image.data) == 640 * 360 * 3
     truth_stamps = sorted((t.header.stamp.sec, t.header.stamp.nanosec) for t in truths)
-    image_stamps = [(m.header.stamp.sec, m.header.stamp.nanosec) for m in images[:-1]]
+    image_stamps = [(m.header.stamp.sec, m.header.stamp.nanosec) for m in received]
     assert set(image_stamps) <= set(truth_stamps)
     drawn = [t for t in truth_stamps if image_stamps[0] <= t <= image_stamps[-1]]
     assert len(image_stamps) >= 0.9 * len(drawn), f"{len(image_stamps)} of {len(drawn)} frames drawn arrived"
