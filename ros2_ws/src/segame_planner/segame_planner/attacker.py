@@ -58,6 +58,23 @@ def path_hazard_expression(zx, zy, sensor_xy, site: Site):
     return total
 
 
+def separable_hessian(expr: ca.MX, x: ca.MX) -> ca.MX:
+    """Hessian of expr = sum_i f_i(u_i, v_i) in x = [u_1..u_n, v_1..v_n], from two directional derivatives.
+
+    J has this shape in the attacker's waypoints (each step's hazard sees one waypoint), so its
+    Hessian is n 2x2 blocks, and the gradient differentiated along all-u and along all-v gives every
+    block: two forward sweeps over one reverse sweep. With occlusion on, this costs half of what
+    ca.hessian of the whole Lagrangian does (22 against 48 ms on the case study), whose coloring
+    also has to cover the speed constraints coupling neighbouring waypoints.
+    """
+    n = x.shape[0] // 2
+    grad = ca.gradient(expr, x)
+    along_u = ca.jtimes(grad, x, ca.DM(np.r_[np.ones(n), np.zeros(n)]))
+    along_v = ca.jtimes(grad, x, ca.DM(np.r_[np.zeros(n), np.ones(n)]))
+    uu, uv, vv = along_u[:n], along_u[n:], along_v[n:]
+    return ca.blockcat([[ca.diag(uu), ca.diag(uv)], [ca.diag(uv), ca.diag(vv)]])
+
+
 class AttackerNlp:
     """IPOPT attacker best response for one site; parameters = sensor positions."""
 
@@ -86,11 +103,12 @@ class AttackerNlp:
         T, offsets = checked_point_map(site)
         lam_f = ca.MX.sym("lam_f")
         lam_g = ca.MX.sym("lam_g", N + (len(T) if site.buildings else 0))
-        # Hessian of the Lagrangian and constraint Jacobian: automatic for the objective and the speed
-        # constraints, closed form for the building constraints (their automatic Hessian alone took 55%
-        # of a round's time; both in closed form halve the round, same iterates).
+        # Hessian of the Lagrangian and constraint Jacobian: automatic for the speed constraints, J's
+        # own 2x2 blocks for the objective, closed form for the building constraints (their automatic
+        # Hessian alone took 55% of a round's time; both in closed form halve the round, same iterates).
         g_all, jacobian = speed, ca.jacobian(speed, x)
-        H = ca.hessian(lam_f * f + ca.dot(lam_g[:N], speed), x)[0]
+        H = ca.hessian(ca.dot(lam_g[:N], speed), x)[0] + (lam_f * objective_scale) * (
+            separable_hessian(J, x) + rho * ca.MX.eye(x.shape[0]))
         if site.buildings:
             # One constraint per checked point for all buildings (a smooth min of per-building lower
             # bounds, again a lower bound; clearance.py): far buildings drop out of it, and IPOPT's KKT

@@ -3,7 +3,7 @@
 import casadi as ca
 import numpy as np
 import pytest
-from segame_planner.attacker import path_hazard_expression
+from segame_planner.attacker import path_hazard_expression, separable_hessian
 from segame_planner.defender import random_placement
 from segame_planner.model import boundary_residual, cumulative_hazard
 from segame_planner.site import parse_site
@@ -50,3 +50,21 @@ def test_boundary_residual_gradient_matches(site, seed):
         p = b.vertices.mean(axis=0) + rng.normal(0, 8, 2)
         np.testing.assert_allclose(boundary_residual_gradient(p, b.A, b.b, 0.5), np.array(grad(p)).ravel(),
                                    rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("occlusion", [False, True])
+def test_separable_hessian_is_the_whole_hessian(site, occlusion):
+    """The NLPs' block Hessian of J equals CasADi's full one, in the waypoints and in the sensors."""
+    site = site.with_model(occlusion=occlusion)
+    rng = np.random.default_rng(7)
+    N, M = site.mission.steps, len(site.sensors)
+    path = np.cumsum(rng.normal(0.0, 1.5, (N + 1, 2)), axis=0) + rng.uniform(20, 80, 2)
+    positions = random_placement(site, rng)
+    Z = ca.MX.sym("Z", N, 2)  # the steps that carry hazard
+    X = ca.MX.sym("X", M, 2)
+    J = path_hazard_expression(Z[:, 0], Z[:, 1], X, site)
+    for x in (ca.vec(Z), ca.vec(X)):
+        f = ca.Function("h", [Z, X], [separable_hessian(J, x), ca.hessian(J, x)[0]])
+        blocks, whole = (np.array(ca.densify(v)) for v in f(path[:N], positions))
+        assert np.max(np.abs(whole)) > 1e-6
+        np.testing.assert_allclose(blocks, whole, rtol=1e-9, atol=1e-14)
