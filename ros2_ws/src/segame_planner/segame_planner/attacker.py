@@ -35,13 +35,15 @@ class NlpResult:
     seconds: float
 
 
-def ipopt_options(tolerance: float = 1e-8, max_iterations: int = 500) -> dict:
+def ipopt_options(tolerance: float = 1e-8, max_iterations: int = 500, barrier_start: float = 0.1) -> dict:
+    """IPOPT's settings; barrier_start is its mu_init (IPOPT's default 0.1) [-]."""
     return {
         "ipopt.print_level": 0,
         "ipopt.sb": "yes",
         "print_time": False,
         "ipopt.tol": tolerance,
         "ipopt.max_iter": max_iterations,
+        "ipopt.mu_init": barrier_start,
         "ipopt.hessian_approximation": "exact",
     }
 
@@ -79,7 +81,7 @@ class AttackerNlp:
     """IPOPT attacker best response for one site; parameters = sensor positions."""
 
     def __init__(self, site: Site, tolerance: float = 1e-8, max_iterations: int = 500,
-                 objective_scale: float = 10.0) -> None:
+                 objective_scale: float = 10.0, barrier_start: float = 0.1) -> None:
         self.site = site
         m = site.mission
         N, M = m.steps, len(site.sensors)
@@ -130,7 +132,7 @@ class AttackerNlp:
 
             H = H + ca.blockcat([[weighted(bound.hess_xx), weighted(bound.hess_xy)],
                                  [weighted(bound.hess_xy), weighted(bound.hess_yy)]])
-        options = ipopt_options(tolerance, max_iterations)
+        options = ipopt_options(tolerance, max_iterations, barrier_start)
         options["hess_lag"] = ca.Function("attacker_hess_l", [x, p, lam_f, lam_g], [ca.triu(H)])
         options["jac_g"] = ca.Function("attacker_jac_g", [x, p], [g_all, jacobian])
         self._solver = ca.nlpsol("attacker", "ipopt", {"x": x, "p": p, "f": f, "g": g_all}, options)

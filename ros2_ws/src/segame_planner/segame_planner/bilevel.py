@@ -78,7 +78,8 @@ class GameSolver:
         t0 = time.perf_counter()
         o = self.options
         self.consts = sensor_constants(site)
-        self.attacker = AttackerNlp(site, o.ipopt_tolerance, o.ipopt_max_iterations)
+        self.attacker = AttackerNlp(site, o.ipopt_tolerance, o.ipopt_max_iterations,
+                                    barrier_start=o.attacker_barrier_start)
         self.defender = DefenderNlp(site, o.ipopt_tolerance, o.ipopt_max_iterations)
         self.grid: Grid = build_grid(site, o.grid_cell or None)
         self.build_seconds = time.perf_counter() - t0

@@ -33,6 +33,9 @@ class SolverOptions:
     max_reinitializations: Count(0, 1000) = 8  # R_max: restarts after a start fails (docs/model.md)
     ipopt_tolerance: Positive = 1e-9
     ipopt_max_iterations: Count(1, 100_000) = 500
+    # IPOPT's first barrier parameter mu_init in the attacker NLP: its starts are feasible paths near the
+    # answer (the lattice path, the last round's), which IPOPT's own 0.1 pushes off the speed limits first
+    attacker_barrier_start: Annotated[float, Field(gt=0.0, le=1e3, allow_inf_nan=False, strict=True)] = 1e-5
     scan_points: Count(16, 100_000) = 1000  # per building perimeter, defender scan
     grid_cell: NonNegative = 0.0  # global attacker's lattice [m]; 0 = from the site (grid_search.default_cell)
     cycle_tolerance: Positive = 1e-3  # placements closer than this are the same [m]
