@@ -78,6 +78,19 @@ def segments_clear(a: np.ndarray, b: np.ndarray, buildings, clearance: float) ->
     return clear
 
 
+def point_clearances(points: np.ndarray, buildings, cap: float) -> np.ndarray:
+    """Distance [m] of points (K, 2) to the nearest building (0 inside one), exact below `cap` and `cap`
+    elsewhere: a point outside a building's bounding box grown by cap is at least cap from it."""
+    d = np.full(len(points), float(cap))
+    for building in buildings:
+        lo, hi = building.vertices.min(axis=0) - cap, building.vertices.max(axis=0) + cap
+        near = np.flatnonzero(np.all((points >= lo) & (points <= hi), axis=1))
+        if len(near):
+            d[near] = np.minimum(d[near], segment_distances(points[near], points[near], building.vertices,
+                                                            building.A, building.b))
+    return d
+
+
 def grown_corners(building, clearance: float) -> np.ndarray:
     """Vertices of a polyline circumscribed about the building's clearance outline, corner by corner (K, 2)."""
     radius = clearance + GROWTH_MARGIN

@@ -7,7 +7,8 @@ attacker flies any heading: after many steps its reachable set is the convex hul
 whose narrowest radius is 0.949 v_max (r^2 = 25, 81 moves), 0.943 (r^2 = 18, 61 moves) or 0.894
 (r^2 = 5, 21 moves), where 8 or 13 fixed moves give 0.71 v_max on the diagonals (every other
 r^2 <= 25 is slower for its cost). A move is allowed at c only when the segment c - m -> c keeps the
-clearance from every building, tested exactly (geodesic.segments_clear), so every lattice path is
+clearance from every building, tested exactly (geodesic.segments_clear, where the ends' own
+clearances d_a + d_b >= |m| + 2 clearance do not already prove it), so every lattice path is
 flyable as it is. The lattice is laid so that the start is a cell centre; the last step goes from a
 cell to the exact goal. The spacing is the finest of those r whose work N x cells x moves fits
 LATTICE_BUDGET (r^2 = 5 when none does, memory permitting). Exact on the lattice (test_responses
@@ -23,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
-from .geodesic import segments_clear, shortest_path, timed_along
+from .geodesic import point_clearances, segments_clear, shortest_path, timed_along
 from .model import (
     TINY_DISTANCE_SQ,
     SensorConstants,
@@ -94,9 +95,10 @@ def build_grid(site: Site, cell: float | None = None) -> Grid:
     xs, ys = _axis(x0, x1, m.start[0], cell), _axis(y0, y1, m.start[1], cell)
     X, Y = np.meshgrid(xs, ys)
     pts = np.column_stack([X.ravel(), Y.ravel()])
-    free = segments_clear(pts, pts, site.buildings, m.clearance).reshape(X.shape)
+    clearances = point_clearances(pts, site.buildings, cap=m.clearance + reach).reshape(X.shape)
+    free = clearances >= m.clearance
     moves = lattice_moves(reach / cell)
-    allowed = np.stack([_allowed(site, pts, free, move, cell) for move in moves])
+    allowed = np.stack([_allowed(site, pts, clearances, move, cell) for move in moves])
     start = (int(np.argmin(np.abs(ys - m.start[1]))), int(np.argmin(np.abs(xs - m.start[0]))))
     near_goal = np.flatnonzero(free.ravel() & (np.linalg.norm(pts - m.goal, axis=1) <= reach + 1e-9))
     near_goal = near_goal[segments_clear(pts[near_goal], np.repeat(m.goal[None], len(near_goal), 0),
@@ -104,18 +106,24 @@ def build_grid(site: Site, cell: float | None = None) -> Grid:
     return Grid(cell=cell, xs=xs, ys=ys, free=free, moves=moves, allowed=allowed, start=start, goal_cells=near_goal)
 
 
-def _allowed(site: Site, pts: np.ndarray, free: np.ndarray, move: np.ndarray, cell: float) -> np.ndarray:
-    """Where move (dx, dy) may end: both ends free and the segment clear of every building (exact)."""
-    ny, nx = free.shape
+def _allowed(site: Site, pts: np.ndarray, clearances: np.ndarray, move: np.ndarray, cell: float) -> np.ndarray:
+    """Where move (dx, dy) may end: both ends free and the segment clear of every building (exact).
+
+    A point of the segment a -> b is within s of a and within L - s of b, so it is at least
+    (d_a + d_b - L) / 2 from every building: where d_a + d_b >= L + 2 clearance the segment is clear
+    without the exact test, which is left for the cells near a building."""
+    ny, nx = clearances.shape
+    clearance = site.mission.clearance
     dx, dy = int(move[0]), int(move[1])
-    ok = np.zeros_like(free)
-    ok[max(0, dy):ny + min(0, dy), max(0, dx):nx + min(0, dx)] = \
-        free[max(0, -dy):ny - max(0, dy), max(0, -dx):nx - max(0, dx)]
-    ok &= free
+    before = np.zeros_like(clearances)  # clearance of the cell the move starts from, 0 off the map
+    before[max(0, dy):ny + min(0, dy), max(0, dx):nx + min(0, dx)] = \
+        clearances[max(0, -dy):ny - max(0, dy), max(0, -dx):nx - max(0, dx)]
+    ok = (before >= clearance) & (clearances >= clearance)
     if site.buildings and (dx or dy):
-        flat = np.flatnonzero(ok.ravel())
+        length = cell * math.hypot(dx, dy)
+        flat = np.flatnonzero(ok.ravel() & (before + clearances < length + 2.0 * clearance).ravel())
         ends = pts[flat]
-        clear = segments_clear(ends - cell * move, ends, site.buildings, site.mission.clearance)
+        clear = segments_clear(ends - cell * move, ends, site.buildings, clearance)
         ok.ravel()[flat[~clear]] = False
     return ok
 

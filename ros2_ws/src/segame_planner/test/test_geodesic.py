@@ -4,7 +4,7 @@ densely along each segment and along the polygon's boundary, with no clipping an
 import math
 
 import numpy as np
-from segame_planner.geodesic import segment_distances, segments_clear
+from segame_planner.geodesic import point_clearances, segment_distances, segments_clear
 from segame_planner.site import building_from_vertices, segments_hit_building
 
 SAMPLES = 200  # points along each segment and each polygon edge
@@ -64,3 +64,15 @@ def test_segments_hit_building_matches_sampled_points_in_the_grown_half_spaces()
     hits = segments_hit_building(a, b, building, clearance=1.0)
     assert np.array_equal(hits[decided], depth[decided] > 0.0)
     assert 0 < np.sum(hits) < len(a)
+
+
+def test_point_clearances_are_exact_below_the_cap_and_the_cap_beyond():
+    building, rng = hexagon(), np.random.default_rng(6)
+    points = rng.uniform([0.0, -10.0], [40.0, 30.0], (300, 2))
+    brute = np.array([brute_distance(p, p, building) for p in points])
+    d = point_clearances(points, [building], cap=5.0)
+    assert np.all(d <= brute + 1e-9)  # never above the true distance: it may stand in for it in a bound
+    near = brute < 5.0 - 12.0 / SAMPLES
+    assert np.all(brute[near] - d[near] <= 12.0 / SAMPLES)  # exact (to the sampling) below the cap
+    assert np.all(d[brute >= 5.0] == 5.0)
+    assert 0 < np.sum(d == 0.0) < np.sum(near) < len(points)  # inside, near and far were all drawn

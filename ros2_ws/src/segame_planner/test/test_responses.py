@@ -15,6 +15,7 @@ from segame_planner.defender import (
     random_placement,
     scan_best_response,
 )
+from segame_planner.geodesic import segments_clear
 from segame_planner.grid_search import build_grid, grid_best_path, hazard_field
 from segame_planner.model import boundary_residual, cumulative_hazard
 from segame_planner.site import parse_site
@@ -80,6 +81,26 @@ def test_grid_search_matches_brute_force():
     assert cost == pytest.approx(best, rel=1e-12)
     assert path[0] == pytest.approx(start) and path[-1] == pytest.approx(site.mission.goal)
     assert cumulative_hazard(path, positions, site) == pytest.approx(cost, rel=1e-12)
+
+
+def test_every_lattice_move_is_the_exact_clearance_test(case):
+    """The lattice's allowed moves, where the ends' own clearances decide most of them, against the exact
+    segment test run on every move from every cell of the case study."""
+    site = case[0]
+    grid = build_grid(site)
+    X, Y = np.meshgrid(grid.xs, grid.ys)
+    ends = np.column_stack([X.ravel(), Y.ravel()])
+    clearance = site.mission.clearance
+    ny, nx = grid.free.shape
+    for i, (dx, dy) in enumerate(grid.moves):
+        iy, ix = np.divmod(np.arange(ny * nx), nx)
+        on_map = (iy - dy >= 0) & (iy - dy < ny) & (ix - dx >= 0) & (ix - dx < nx)
+        starts = ends - grid.cell * np.array([dx, dy])
+        expected = on_map & segments_clear(starts, ends, site.buildings, clearance) \
+            & segments_clear(starts, starts, site.buildings, clearance) & segments_clear(ends, ends, site.buildings,
+                                                                                          clearance)
+        assert np.array_equal(grid.allowed[i].ravel(), expected), (dx, dy)
+    assert 0 < grid.allowed.sum() < grid.allowed.size
 
 
 @pytest.mark.parametrize("occlusion", [False, True])
