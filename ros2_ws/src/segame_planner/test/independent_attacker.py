@@ -42,7 +42,8 @@ def step_probability(px: np.ndarray, py: np.ndarray, t: float, doc: dict) -> np.
         if s["kind"] == "directional":
             psi = s["psi0"] + 2.0 * s["half_sweep"] / math.pi * math.asin(math.sin(2.0 * math.pi * t / s["period"]))
             cos_g = (dx * math.cos(psi) + dy * math.sin(psi)) / np.sqrt(d2 + 1e-6)
-            k = k / (1.0 + np.exp(-s["sharpness"] * (cos_g - math.cos(s["fov"] / 2.0))))
+            with np.errstate(over="ignore"):  # far outside a narrow FOV exp overflows to inf: k = 0 there
+                k = k / (1.0 + np.exp(-s["sharpness"] * (cos_g - math.cos(s["fov"] / 2.0))))
         survive *= 1.0 - k
     return 1.0 - survive
 
