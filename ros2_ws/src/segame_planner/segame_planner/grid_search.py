@@ -115,7 +115,7 @@ def _allowed(site: Site, pts: np.ndarray, clearances: np.ndarray, move: np.ndarr
     ny, nx = clearances.shape
     clearance = site.mission.clearance
     dx, dy = int(move[0]), int(move[1])
-    before = np.zeros_like(clearances)  # clearance of the cell the move starts from, 0 off the map
+    before = np.full_like(clearances, -np.inf)  # clearance of the cell the move starts from, -inf off the map
     before[max(0, dy):ny + min(0, dy), max(0, dx):nx + min(0, dx)] = \
         clearances[max(0, -dy):ny - max(0, dy), max(0, -dx):nx - max(0, dx)]
     ok = (before >= clearance) & (clearances >= clearance)

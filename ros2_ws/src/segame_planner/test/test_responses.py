@@ -83,10 +83,14 @@ def test_grid_search_matches_brute_force():
     assert cumulative_hazard(path, positions, site) == pytest.approx(cost, rel=1e-12)
 
 
-def test_every_lattice_move_is_the_exact_clearance_test(case):
+@pytest.mark.parametrize("clearance", [None, 0.0])
+def test_every_lattice_move_is_the_exact_clearance_test(clearance):
     """The lattice's allowed moves, where the ends' own clearances decide most of them, against the exact
-    segment test run on every move from every cell of the case study."""
-    site = case[0]
+    segment test run on every move from every cell of the case study (its own clearance, and none)."""
+    doc = case_study_dict()
+    if clearance is not None:
+        doc["attacker"]["clearance"] = clearance
+    site = parse_site(doc)
     grid = build_grid(site)
     X, Y = np.meshgrid(grid.xs, grid.ys)
     ends = np.column_stack([X.ravel(), Y.ravel()])
