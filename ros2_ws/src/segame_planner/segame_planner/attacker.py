@@ -22,6 +22,7 @@ from .model import cumulative_hazard, headings, sensor_constants, sensor_hazard
 from .site import Site, segments_hit_building
 
 ACTIVE_TOLERANCE = 1e-4  # a normalised constraint within this of its bound counts as active [-]
+IPOPT_BARRIER_START = 0.1  # IPOPT's own mu_init, its first barrier parameter [-]
 NEAREST_BUILDING_SMOOTHING = 0.25  # soft-min temperature across buildings, a fraction of boundary_epsilon [-]
 
 
@@ -35,8 +36,9 @@ class NlpResult:
     seconds: float
 
 
-def ipopt_options(tolerance: float = 1e-8, max_iterations: int = 500, barrier_start: float = 0.1) -> dict:
-    """IPOPT's settings; barrier_start is its mu_init (IPOPT's default 0.1) [-]."""
+def ipopt_options(tolerance: float = 1e-8, max_iterations: int = 500,
+                  barrier_start: float = IPOPT_BARRIER_START) -> dict:
+    """IPOPT's settings; barrier_start is its mu_init [-]."""
     return {
         "ipopt.print_level": 0,
         "ipopt.sb": "yes",
@@ -81,7 +83,7 @@ class AttackerNlp:
     """IPOPT attacker best response for one site; parameters = sensor positions."""
 
     def __init__(self, site: Site, tolerance: float = 1e-8, max_iterations: int = 500,
-                 objective_scale: float = 10.0, barrier_start: float = 0.1) -> None:
+                 objective_scale: float = 10.0, barrier_start: float = IPOPT_BARRIER_START) -> None:
         self.site = site
         m = site.mission
         N, M = m.steps, len(site.sensors)

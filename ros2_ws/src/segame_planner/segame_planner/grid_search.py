@@ -98,7 +98,7 @@ def build_grid(site: Site, cell: float | None = None) -> Grid:
     clearances = point_clearances(pts, site.buildings, cap=m.clearance + reach).reshape(X.shape)
     free = clearances >= m.clearance
     moves = lattice_moves(reach / cell)
-    allowed = np.stack([_allowed(site, pts, clearances, move, cell) for move in moves])
+    allowed = np.stack([_allowed(site, pts, clearances, free, move, cell) for move in moves])
     start = (int(np.argmin(np.abs(ys - m.start[1]))), int(np.argmin(np.abs(xs - m.start[0]))))
     near_goal = np.flatnonzero(free.ravel() & (np.linalg.norm(pts - m.goal, axis=1) <= reach + 1e-9))
     near_goal = near_goal[segments_clear(pts[near_goal], np.repeat(m.goal[None], len(near_goal), 0),
@@ -106,7 +106,8 @@ def build_grid(site: Site, cell: float | None = None) -> Grid:
     return Grid(cell=cell, xs=xs, ys=ys, free=free, moves=moves, allowed=allowed, start=start, goal_cells=near_goal)
 
 
-def _allowed(site: Site, pts: np.ndarray, clearances: np.ndarray, move: np.ndarray, cell: float) -> np.ndarray:
+def _allowed(site: Site, pts: np.ndarray, clearances: np.ndarray, free: np.ndarray, move: np.ndarray,
+             cell: float) -> np.ndarray:
     """Where move (dx, dy) may end: both ends free and the segment clear of every building (exact).
 
     A point of the segment a -> b is within s of a and within L - s of b, so it is at least
@@ -118,7 +119,7 @@ def _allowed(site: Site, pts: np.ndarray, clearances: np.ndarray, move: np.ndarr
     before = np.full_like(clearances, -np.inf)  # clearance of the cell the move starts from, -inf off the map
     before[max(0, dy):ny + min(0, dy), max(0, dx):nx + min(0, dx)] = \
         clearances[max(0, -dy):ny - max(0, dy), max(0, -dx):nx - max(0, dx)]
-    ok = (before >= clearance) & (clearances >= clearance)
+    ok = (before >= clearance) & free
     if site.buildings and (dx or dy):
         length = cell * math.hypot(dx, dy)
         flat = np.flatnonzero(ok.ravel() & (before + clearances < length + 2.0 * clearance).ravel())
