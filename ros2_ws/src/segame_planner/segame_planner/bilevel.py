@@ -46,6 +46,8 @@ from .records import (
 )
 from .site import Site
 
+LATTICE_ANSWERS_KEPT = 16  # placements whose lattice path GameSolver.lattice_answer remembers
+
 
 @dataclass
 class SolveRun:
@@ -82,6 +84,7 @@ class GameSolver:
                                     barrier_start=o.attacker_barrier_start)
         self.defender = DefenderNlp(site, o.ipopt_tolerance, o.ipopt_max_iterations)
         self.grid: Grid = build_grid(site, o.grid_cell or None)
+        self._lattice_answers: dict[bytes, tuple[np.ndarray, float]] = {}
         self.build_seconds = time.perf_counter() - t0
         self.timings: dict[str, float] = {"build": self.build_seconds, "init": 0.0, "attacker": 0.0,
                                           "defender": 0.0, "residual": 0.0, "global": 0.0}
@@ -91,7 +94,7 @@ class GameSolver:
         t0 = time.perf_counter()
         kind = self.options.initializer
         if kind == "grid":
-            path, _ = grid_best_path(self.site, positions, self.grid, self.consts)
+            path, _ = self.lattice_answer(positions)
         elif kind == "stp_rrt":
             from .stp_rrt import stp_rrt_star
 
@@ -100,6 +103,18 @@ class GameSolver:
             path = straight_path(self.site)
         self.timings["init"] += time.perf_counter() - t0
         return path
+
+    def lattice_answer(self, positions: np.ndarray) -> tuple[np.ndarray, float]:
+        """The cheapest lattice path against `positions` and its J [-], remembered for the last few
+        placements: the first start's placement is asked about again (its first path, then the global
+        attacker of a study), and the search is deterministic, so a remembered answer is the answer."""
+        key = np.ascontiguousarray(positions, dtype=float).tobytes()
+        if key not in self._lattice_answers:
+            if len(self._lattice_answers) >= LATTICE_ANSWERS_KEPT:
+                del self._lattice_answers[next(iter(self._lattice_answers))]
+            self._lattice_answers[key] = grid_best_path(self.site, positions, self.grid, self.consts)
+        path, hazard = self._lattice_answers[key]
+        return path.copy(), hazard
 
     def attacker_best_response(self, positions: np.ndarray, warm_path: np.ndarray | None,
                                rng: np.random.Generator, proximal_weight: float = 0.0) -> NlpResult:
@@ -118,7 +133,7 @@ class GameSolver:
         path the solver holds, and exploitability is never negative.
         """
         t0 = time.perf_counter()
-        lattice, lattice_hazard = grid_best_path(self.site, positions, self.grid, self.consts)
+        lattice, lattice_hazard = self.lattice_answer(positions)
         result = self.attacker.solve(positions, lattice)
         best = result.hazard if valid_path(result.solution, self.site) else np.inf
         for path, name, known in ((lattice, "lattice path", lattice_hazard), (local_path, "local path", None)):

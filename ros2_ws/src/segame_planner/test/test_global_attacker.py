@@ -140,3 +140,24 @@ def test_a_way_check_out_of_time_leaves_the_way_to_the_solver(monkeypatch):
     with pytest.raises(SiteError) as err:
         GameSolver(site, SolverOptions()).global_attacker(np.array([[28.0, 20.0], [32.0, 20.0]]))
     assert err.value.field == "attacker.goal" and "no way around the 1 buildings" in err.value.problem
+
+
+def test_a_remembered_lattice_answer_is_the_search_and_its_own_copy(monkeypatch):
+    """The lattice path of a placement asked about again comes from memory: the same path and J as a
+    fresh search, one search for both questions, and a caller that edits its path cannot edit the
+    memory. A moved placement is searched again."""
+    import segame_planner.bilevel as bilevel
+    from segame_planner.grid_search import grid_best_path
+
+    site = parse_site(ray_site(6.0, 9.0))
+    solver = GameSolver(site, SolverOptions())
+    searches = []
+    monkeypatch.setattr(bilevel, "grid_best_path", lambda *a: searches.append(1) or grid_best_path(*a))
+    first, first_hazard = solver.lattice_answer(CORNER[None])
+    first[1:-1] = 0.0
+    again, again_hazard = solver.lattice_answer(CORNER[None].copy())
+    fresh, fresh_hazard = grid_best_path(site, CORNER[None], solver.grid, solver.consts)
+    assert len(searches) == 1
+    assert np.array_equal(again, fresh) and again_hazard == fresh_hazard == first_hazard
+    solver.lattice_answer(CORNER[None] + [0.0, 1e-9])
+    assert len(searches) == 2
