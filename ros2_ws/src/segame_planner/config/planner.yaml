@@ -11,7 +11,7 @@ planner:
     diagnostics_period: 1.0      # [s]
     solver:
       initializer: grid          # grid | stp_rrt | straight
-      tolerance: 1.0e-4          # both residuals / J [1/m]
+      tolerance: 2.0e-4          # both residuals / J [1/m]
       max_rounds: 40
       max_reinitializations: 8
       descent_rounds: 60         # last-resort descent start after every start failed (0 = off)

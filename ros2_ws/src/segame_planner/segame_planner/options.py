@@ -28,7 +28,7 @@ def Count(low: int, high: int):  # noqa: N802 - reads as a type in the field lis
 @dataclass(frozen=True)
 class SolverOptions:
     initializer: Literal["grid", "stp_rrt", "straight"] = "grid"  # attacker start: grid, stp_rrt (paper), straight
-    tolerance: Positive = 1e-4  # delta on both first-order residuals (2-norms) relative to J [1/m]
+    tolerance: Positive = 2e-4  # delta on both first-order residuals (2-norms) relative to J [1/m]
     max_rounds: Count(1, 100_000) = 40  # K_max per (re)initialisation
     max_reinitializations: Count(0, 1000) = 8  # R_max: restarts after a start fails (docs/model.md)
     ipopt_tolerance: Positive = 1e-9

@@ -15,6 +15,10 @@ from segame_planner.records import CONVERGED, LIMIT_CYCLE, PlayedRound, RoundRec
 from segame_planner.site import SiteError, bundled_site, load_site
 from segame_planner.solution_io import solution_to_dict
 
+# A Monte Carlo site (and seed) that does not settle in 8 rounds of one start at the default tolerance,
+# and that the descent start settles: found by a search over sites 0-80 with these tests' own conditions.
+UNSETTLED_SITE = 24
+
 
 @pytest.fixture(scope="module")
 def solution():
@@ -48,11 +52,12 @@ def test_min_residual_predicts_convergence_at_a_looser_tolerance():
 
 
 def test_descent_start_settles_a_site_the_alternation_does_not():
-    """Monte Carlo site 4 does not settle in 8 rounds of alternation; the last-resort descent start converges on it."""
+    """A Monte Carlo site that does not settle in 8 rounds of alternation; the last-resort descent start
+    converges on it."""
     from segame_planner.montecarlo.scenario import scenario
 
-    site = scenario(4)
-    base = SolverOptions(seed=4, max_reinitializations=0, max_rounds=8, exploitability=False)
+    site = scenario(UNSETTLED_SITE)
+    base = SolverOptions(seed=UNSETTLED_SITE, max_reinitializations=0, max_rounds=8, exploitability=False)
     without = solve_game(site, replace(base, descent_rounds=0))
     assert without.status != CONVERGED
     with_descent = solve_game(site, base)
@@ -118,8 +123,9 @@ def test_unconverged_solution_reports_one_pair():
     and the placement it answered (a Table II row must not mix two rounds)."""
     from segame_planner.montecarlo.scenario import scenario
 
-    sol = solve_game(scenario(4), SolverOptions(seed=4, max_rounds=8, max_reinitializations=0, descent_rounds=0,
-                                                exploitability=False))  # does not settle (see the descent test)
+    options = SolverOptions(seed=UNSETTLED_SITE, max_rounds=8, max_reinitializations=0, descent_rounds=0,
+                            exploitability=False)
+    sol = solve_game(scenario(UNSETTLED_SITE), options)  # does not settle (see the descent test)
     assert sol.status != CONVERGED
     best = max((r for r in sol.history if r.valid), key=lambda r: r.attacker_value)
     assert sol.returned_round is best
@@ -133,12 +139,13 @@ def test_unconverged_solution_reports_a_security_level():
     lattice error), and not the highest local attacker value seen (which it may be far below)."""
     from segame_planner.montecarlo.scenario import scenario, scenario_dict
 
-    sol = solve_game(scenario(4), SolverOptions(seed=4, max_rounds=8, max_reinitializations=1, descent_rounds=0))
+    options = SolverOptions(seed=UNSETTLED_SITE, max_rounds=8, max_reinitializations=1, descent_rounds=0)
+    sol = solve_game(scenario(UNSETTLED_SITE), options)
     assert sol.status != CONVERGED
     assert sol.detection_probability == pytest.approx(sol.global_detection_probability, rel=1e-12)
     assert sol.exploitability == pytest.approx(0.0, abs=1e-12)
     assert "security level" in sol.status_text
-    independent = lattice_attacker(scenario_dict(4), solution_to_dict(sol), moves_per_step=5)
+    independent = lattice_attacker(scenario_dict(UNSETTLED_SITE), solution_to_dict(sol), moves_per_step=5)
     assert independent >= sol.detection_probability - 0.005
     local = max(r.attacker_value for r in sol.history if r.valid)
     assert sol.hazard <= local + 1e-9
