@@ -122,6 +122,11 @@ def occlusion(site) -> None:
     sol_on = solve_game(site, SolverOptions(seed=0, occlusion=True))
     print(f"  LNE solved with occlusion          P_d {sol_on.detection_probability:.4f}, {sol_on.status}, "
           f"global attacker P_d {sol_on.global_detection_probability:.4f}, {time.perf_counter() - t0:.1f} s")
+    iterations = sum(r.attacker_iterations for r in sol_on.history)
+    print(f"  its rounds                         {sol_on.rounds} ({sol_on.reinitializations} restarts); attacker "
+          f"{sol_on.timings['attacker']:.1f} s over {iterations} IPOPT iterations "
+          f"({1e3 * sol_on.timings['attacker'] / max(iterations, 1):.1f} ms each), defender "
+          f"{sol_on.timings['defender']:.1f} s")
 
 
 def timed_solve(site) -> tuple[float, object]:

@@ -110,19 +110,33 @@ def sight_line_visibility(sx, sy, zx, zy, buildings: tuple[Building, ...], model
 
     A building blocks the sight line sensor->target when points sampled along the line lie
     inside it deeper than occlusion_margin; depth uses smoothed signed distances so the factor
-    stays differentiable in both the sensor and the target position.
+    stays differentiable in both the sensor and the target position:
+      depth_i  = -eps ln sum_k exp(g_ik / eps)       g_ik = A_k p_i - b_k at sample p_i (< 0 inside)
+      deepest  =  eps ln sum_i exp(depth_i / eps)     blocked = sigmoid(s (deepest - margin))
+    Evaluated without a logarithm per sample: with m_i = max_k g_ik and E_i = sum_k exp((g_ik - m_i) / eps),
+    depth_i = -m_i - eps ln E_i <= -m_i, so deepest = T + eps ln sum_i exp((-m_i - T) / eps) / E_i with
+    T = max_i (-m_i), every term at most 1 and the largest at least 1 / (number of faces). And g_ik is
+    linear along the line, g_ik = (A_k x_j - b_k) + f_i A_k (z - x_j), so each face costs two products.
     """
     eps = model.boundary_epsilon
     fractions = [(i + 1.0) / (model.occlusion_samples + 1.0) for i in range(model.occlusion_samples)]
+    dx, dy = zx - sx, zy - sy
     visibility = 1.0
     for b in buildings:
-        depths = []
-        for s in fractions:
-            px = sx + s * (zx - sx)
-            py = sy + s * (zy - sy)
-            g = [float(a[0]) * px + float(a[1]) * py - float(off) for a, off in zip(b.A, b.b, strict=True)]
-            depths.append(-smooth_max(g, eps, xp))  # > 0 inside the building
-        deepest = smooth_max(depths, eps, xp)
+        at_sensor = [float(a[0]) * sx + float(a[1]) * sy - float(off) for a, off in zip(b.A, b.b, strict=True)]
+        along = [float(a[0]) * dx + float(a[1]) * dy for a in b.A]
+        outside, sums = [], []  # m_i and E_i of each sample
+        for f in fractions:
+            m, _, total = log_sum_exp_terms([g0 + f * dg for g0, dg in zip(at_sensor, along, strict=True)], eps, xp)
+            outside.append(m)
+            sums.append(total)
+        top = -outside[0]
+        for m in outside[1:]:
+            top = xp.fmax(top, -m)
+        weights = 0.0
+        for m, total in zip(outside, sums, strict=True):
+            weights = weights + xp.exp((-m - top) / eps) / total
+        deepest = top + eps * xp.log(weights)  # > 0 when the line enters the building
         blocked = sigmoid(model.occlusion_sharpness * (deepest - model.occlusion_margin), xp)
         visibility = visibility * (1.0 - blocked)
     return visibility
