@@ -130,12 +130,10 @@ def sight_line_visibility(sx, sy, zx, zy, buildings: tuple[Building, ...], model
             m, _, total = log_sum_exp_terms([g0 + f * dg for g0, dg in zip(at_sensor, along, strict=True)], eps, xp)
             outside.append(m)
             sums.append(total)
-        top = -outside[0]
-        for m in outside[1:]:
-            top = xp.fmax(top, -m)
-        weights = 0.0
-        for m, total in zip(outside, sums, strict=True):
-            weights = weights + xp.exp((-m - top) / eps) / total
+        top, shifted, _ = log_sum_exp_terms([-m for m in outside], eps, xp)
+        weights = shifted[0] / sums[0]
+        for e, total in zip(shifted[1:], sums[1:], strict=True):
+            weights = weights + e / total
         deepest = top + eps * xp.log(weights)  # > 0 when the line enters the building
         blocked = sigmoid(model.occlusion_sharpness * (deepest - model.occlusion_margin), xp)
         visibility = visibility * (1.0 - blocked)
