@@ -18,6 +18,8 @@ import numpy as np
 from scipy.optimize import nnls
 
 from .clearance import nearest_building_bound
+from .hazard_callbacks import HazardTerms
+from .hazard_jets import POINTS
 from .model import cumulative_hazard, headings, sensor_constants, sensor_hazard
 from .site import Site, segments_hit_building
 
@@ -103,7 +105,12 @@ class AttackerNlp:
         rho = ca.MX.sym("rho")
         p = ca.vertcat(ca.vec(P), ca.vec(Z_prev), rho)
         proximal = 0.5 * rho * ca.sumsqr(Z - Z_prev)
-        f = objective_scale * (J + proximal)
+        # with occlusion, J and its derivatives come in closed form (hazard_jets.py): CasADi's Hessian of
+        # the sight-line term costs nine evaluations of J; without it the automatic one is as cheap
+        self._terms = HazardTerms(site, POINTS) if site.model.occlusion and site.buildings else None
+        J_objective = J if self._terms is None else self._terms.objective(x, ca.vec(P))
+        J_hessian = separable_hessian(J, x) if self._terms is None else self._terms.hessian_blocks(x, ca.vec(P))
+        f = objective_scale * (J_objective + proximal)
         T, offsets = checked_point_map(site)
         lam_f = ca.MX.sym("lam_f")
         lam_g = ca.MX.sym("lam_g", N + (len(T) if site.buildings else 0))
@@ -112,7 +119,7 @@ class AttackerNlp:
         # Hessian alone took 55% of a round's time; both in closed form halve the round, same iterates).
         g_all, jacobian = speed, ca.jacobian(speed, x)
         H = ca.hessian(ca.dot(lam_g[:N], speed), x)[0] + (lam_f * objective_scale) * (
-            separable_hessian(J, x) + rho * ca.MX.eye(x.shape[0]))
+            J_hessian + rho * ca.MX.eye(x.shape[0]))
         if site.buildings:
             # One constraint per checked point for all buildings (a smooth min of per-building lower
             # bounds, again a lower bound; clearance.py): far buildings drop out of it, and IPOPT's KKT

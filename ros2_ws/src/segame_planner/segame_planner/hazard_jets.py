@@ -1,0 +1,181 @@
+"""Every sensor's step hazard with its gradient and 2x2 Hessian in closed form, numpy-vectorised.
+
+J = sum_k sum_j h_j(z_k, x_j) separates twice: each step's terms see one waypoint z_k, each
+sensor's terms one mount x_j. So the attacker's Hessian is one 2x2 block per waypoint and the
+defender's one 2x2 block per sensor, and both come from the same per-term derivatives. With
+occlusion on, CasADi's automatic Hessian of the sight-line term costs nine evaluations of J
+(docs/model.md); here value, gradients and both Hessians cost about as much as two.
+
+Working in log K (model.py: K = c0 D Psi V with c0 = p0 / (1 + sigma)):
+    l = ln D + ln Psi + sum_b ln(1 - blocked_b)          h = -ln(1 - K)
+    grad h = K / (1 - K) grad l                          hess h = K / (1 - K) hess l + K / (1 - K)^2 grad l grad l^T
+Distance and bearing depend on d = z - x, so their x-derivatives are the z-derivatives with the
+sign of the gradient flipped. The sight-line samples p_i = (1 - f_i) x + f_i z move with
+coefficient c_i = f_i in z and 1 - f_i in x. With face weights w_ik = softmax_k(g_ik / eps),
+a_i = sum_k w_ik A_k, Q_i = sum_k w_ik A_k A_k^T, the per-sample smooth max L_i = smooth_max_k g_ik,
+the sample weights u_i = softmax_i(-L_i / eps) and deepest = smooth_max_i(-L_i):
+    grad deepest = -sum_i u_i c_i a_i =: q
+    hess deepest = (-sum_i u_i c_i^2 Q_i + 2 sum_i u_i c_i^2 a_i a_i^T - q q^T) / eps
+    grad ln(1 - blocked) = -s blocked q
+    hess ln(1 - blocked) = -s blocked hess deepest - s^2 blocked (1 - blocked) q q^T
+Checked against CasADi's automatic derivatives of model.py in test/test_hazard_jets.py.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .model import TINY_DISTANCE_SQ, SensorConstants
+from .site import Site
+
+PAD_OFFSET = 1e9  # [m] a padding face (normal 0, offset this) lies far outside: its weight is exactly 0
+
+
+POINTS, SENSORS = "points", "sensors"  # what the derivatives are taken in
+
+
+@dataclass
+class HazardJets:
+    """Hazard of each sensor at each point, and the sums of its derivatives in the points or the sensors."""
+
+    value: np.ndarray  # (M, n) h_j(z_k) [-]
+    grad_points: np.ndarray  # (n, 2) sum over sensors of dh/dz_k [1/m]
+    grad_sensors: np.ndarray  # (M, 2) sum over points of dh/dx_j [1/m]
+    hess: np.ndarray  # (n, 2, 2) sums over sensors, or (M, 2, 2) over points, as `wrt` asked [1/m^2]
+
+
+@dataclass(frozen=True)
+class Faces:
+    """All buildings' faces padded to one count F: normals (B, F, 2), offsets (B, F), and the rows
+    (n_x, n_y, n_x n_x, n_x n_y, n_y n_y) of each building (B, 5, F) that weight a_i and Q_i."""
+
+    normals: np.ndarray
+    offsets: np.ndarray
+    moments: np.ndarray
+
+    @classmethod
+    def of(cls, site: Site) -> Faces:
+        count = max(len(b.b) for b in site.buildings)
+        normals = np.zeros((len(site.buildings), count, 2))
+        offsets = np.full((len(site.buildings), count), PAD_OFFSET)
+        for i, b in enumerate(site.buildings):
+            normals[i, :len(b.b)] = b.A
+            offsets[i, :len(b.b)] = b.b
+        nx, ny = normals[..., 0], normals[..., 1]
+        return cls(normals, offsets, np.stack([nx, ny, nx * nx, nx * ny, ny * ny], axis=1))
+
+
+def sym_outer(u: np.ndarray, v: np.ndarray | None = None) -> np.ndarray:
+    """The symmetric part of u v^T as (xx, xy, yy) for 2-vectors stored as (x, y) on the first axis."""
+    v = u if v is None else v
+    return np.stack([u[0] * v[0], 0.5 * (u[0] * v[1] + u[1] * v[0]), u[1] * v[1]])
+
+
+IDENTITY = np.array([1.0, 0.0, 1.0])  # the 2x2 identity as (xx, xy, yy)
+
+
+def log_decay_jets(d: np.ndarray, r2: np.ndarray, alpha: np.ndarray, sigma: float):
+    """D = 1 / (alpha r^2 + 1) + sigma, and z-gradient (2, M, n) and z-Hessian (3, M, n) of ln D; d = z - x."""
+    a = alpha[:, None]
+    q = 1.0 / (a * r2 + 1.0)
+    decay = q + sigma
+    grad = (-2.0 * a * q * q) * d
+    hess = (8.0 * a * a * q ** 3) * sym_outer(d) - (2.0 * a * q * q) * IDENTITY[:, None, None]
+    return decay, grad / decay, hess / decay - sym_outer(grad) / (decay * decay)
+
+
+def log_fov_jets(d: np.ndarray, r2: np.ndarray, heading: np.ndarray, consts: SensorConstants):
+    """Psi (sigmoid field of view, 1 for omni sensors), and z-gradient and z-Hessian of ln Psi."""
+    rho = np.sqrt(r2 + TINY_DISTANCE_SQ)
+    along = np.sum(d * heading, axis=0)
+    cos_gamma = along / rho
+    r3 = rho ** -3
+    grad_cos = heading / rho - (along * r3) * d
+    hess_cos = (-2.0 * r3) * sym_outer(heading, d) - (along * r3) * IDENTITY[:, None, None] + (
+        3.0 * along * rho ** -5) * sym_outer(d)
+    c = consts.sharpness[:, None]
+    fov = 0.5 * (1.0 + np.tanh(0.5 * c * (cos_gamma - consts.cos_half_fov[:, None])))
+    miss = 1.0 - fov
+    grad = (miss * c) * grad_cos
+    hess = (miss * c) * hess_cos - (fov * miss * c * c) * sym_outer(grad_cos)
+    omni = ~consts.directional
+    fov[omni], grad[:, omni], hess[:, omni] = 1.0, 0.0, 0.0
+    return fov, grad, hess
+
+
+def face_terms(x: np.ndarray, d: np.ndarray, fractions: np.ndarray, faces: Faces, eps: float):
+    """Per sample p_i = x + f_i d: -L_i (S, B, M, n), and a_i (2, ...) and Q_i (3, ...) of the module docstring.
+
+    g is laid out (building, face, sample, sensor, point): the max and the sum over faces run across
+    contiguous blocks, and the face-weighted moments of all samples are one matrix product per building.
+    """
+    B, F = faces.offsets.shape
+    M, n = d.shape[1:]
+    at_sensor = np.einsum("mc,bfc->bfm", x, faces.normals) - faces.offsets[:, :, None]  # (B, F, M)
+    along = np.einsum("cmn,bfc->bfmn", d, faces.normals)  # (B, F, M, n)
+    g = at_sensor[:, :, None, :, None] + fractions[:, None, None] * along[:, :, None]  # (B, F, S, M, n)
+    top = g.max(axis=1)
+    g -= top[:, None]
+    g *= 1.0 / eps
+    weights = np.exp(g, out=g)
+    total = weights.sum(axis=1)  # (B, S, M, n)
+    moments = np.matmul(faces.moments, weights.reshape(B, F, -1)).reshape(B, 5, -1, M, n) / total[:, None]
+    moments = moments.transpose(1, 2, 0, 3, 4)  # (5, S, B, M, n): a_x, a_y, Q_xx, Q_xy, Q_yy
+    inside = -(top + eps * np.log(total)).transpose(1, 0, 2, 3)
+    return inside, moments[:2], moments[2:]
+
+
+def visibility_jets(x: np.ndarray, d: np.ndarray, faces: Faces, site: Site, wrt: str):
+    """V = prod_b (1 - blocked_b), the gradients of ln V in z and in x, its Hessian in `wrt` (module docstring).
+
+    Arrays are laid out (component, sample, building, sensor, point): sums over samples run over axis 1.
+    """
+    model = site.model
+    eps, s = model.boundary_epsilon, model.occlusion_sharpness
+    f = (np.arange(model.occlusion_samples) + 1.0) / (model.occlusion_samples + 1.0)  # (S,)
+    inside, a, spread = face_terms(x, d, f, faces, eps)
+    curvature = 2.0 * sym_outer(a) - spread  # 2 a a^T - Q
+    peak = inside.max(axis=0)
+    u = np.exp((inside - peak) / eps)
+    sum_u = u.sum(axis=0)
+    u /= sum_u
+    deepest = peak + eps * np.log(sum_u)  # (B, M, n)
+    blocked = 0.5 * (1.0 + np.tanh(0.5 * s * (deepest - model.occlusion_margin)))
+    f = f[:, None, None, None]
+    pulled = np.sum((u * f) * a, axis=1)  # sum_i u_i f_i a_i (2, B, M, n)
+    q_points, q_sensors = -pulled, pulled - np.sum(u * a, axis=1)  # grad deepest: c_i = f_i, 1 - f_i
+    q = q_points if wrt == POINTS else q_sensors
+    c = f if wrt == POINTS else 1.0 - f
+    hess_deep = (np.sum((u * c * c) * curvature, axis=1) - sym_outer(q)) / eps
+    hess = np.sum((-s * blocked) * hess_deep - (s * s * blocked * (1.0 - blocked)) * sym_outer(q), axis=1)
+    return (np.prod(1.0 - blocked, axis=0), np.sum((-s * blocked) * q_points, axis=1),
+            np.sum((-s * blocked) * q_sensors, axis=1), hess)
+
+
+def as_matrices(hess: np.ndarray) -> np.ndarray:
+    """(3, n) as (xx, xy, yy) to (n, 2, 2)."""
+    return np.stack([np.stack([hess[0], hess[1]], axis=-1), np.stack([hess[1], hess[2]], axis=-1)], axis=-2)
+
+
+def hazard_jets(points: np.ndarray, cos_h: np.ndarray, sin_h: np.ndarray, positions: np.ndarray,
+                consts: SensorConstants, site: Site, faces: Faces | None = None, wrt: str = POINTS) -> HazardJets:
+    """h_j at points (n, 2) with the sensors' headings (M, n) there, both gradients, the Hessian in `wrt`."""
+    model = site.model
+    d = points.T[:, None, :] - positions.T[:, :, None]  # (2, M, n)
+    r2 = np.sum(d * d, axis=0)
+    decay, grad, hess = log_decay_jets(d, r2, consts.alpha, model.sigma)
+    fov, g_fov, h_fov = log_fov_jets(d, r2, np.stack([cos_h, sin_h]), consts)
+    k = (model.peak_detection / (1.0 + model.sigma)) * decay * fov
+    grad_points, hess = grad + g_fov, hess + h_fov
+    grad_sensors = -grad_points  # d = z - x
+    if model.occlusion and site.buildings:
+        visibility, g_points, g_sensors, h_v = visibility_jets(positions, d, faces or Faces.of(site), site, wrt)
+        k, hess = k * visibility, hess + h_v
+        grad_points, grad_sensors = grad_points + g_points, grad_sensors + g_sensors
+    odds = k / (1.0 - k)
+    grad, axis = (grad_points, 1) if wrt == POINTS else (grad_sensors, 2)  # the Hessian sums over sensors or points
+    total_hess = np.sum(odds * hess + (odds / (1.0 - k)) * sym_outer(grad), axis=axis)
+    return HazardJets(-np.log1p(-k), np.sum(odds * grad_points, axis=1).T, np.sum(odds * grad_sensors, axis=2).T,
+                      as_matrices(total_hess))
