@@ -1,13 +1,15 @@
 #!/usr/bin/env python3
 """Solver benchmark: prints every figure the README quotes for the solver.
 
-  scripts/bench_solver.py [--repeats 5] [--sites 20] [--first-seed 0] [--skip-occlusion] [--scale] [--cpu 0]
+  scripts/bench_solver.py [--repeats 5] [--sites 20] [--first-seed 0] [--skip-occlusion] [--occlusion-seeds 5]
+                           [--scale] [--cpu 0]
 
 1. Case study, full solve including solver build, `--repeats` seeds: median wall time,
    attacker / defender solve times and IPOPT iterations per round, P_d, exploitability.
 2. Convergence on `--sites` random Monte Carlo sites (Table I ranges).
-3. Occlusion on the case study: P_d of the LNE placement with line of sight on vs off,
-   and the LNE solved with occlusion on.
+3. Occlusion on the case study: P_d of the LNE placement with line of sight on vs off, and the LNE
+   solved with occlusion on and off from `--occlusion-seeds` seeds: wall times and the cost of an
+   IPOPT iteration of each NLP (the defender's first round, which adds the perimeter scan, left out).
 4. With --scale: the bundled 1 km x 1 km site (N = 300, 40 sensors), full solve; and the case study's
    solve time against N (horizon fixed, dt = T / N) and against M (the first M sensors), one seed
    each, drawn in out/solver_scaling.png.
@@ -35,7 +37,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--sites", type=int, default=20)
     ap.add_argument("--first-seed", type=int, default=0, help="random sites are seeds first..first+sites-1")
-    ap.add_argument("--skip-occlusion", action="store_true", help="leave out part 3 (about 10 min)")
+    ap.add_argument("--skip-occlusion", action="store_true", help="leave out part 3 (about a minute)")
+    ap.add_argument("--occlusion-seeds", type=int, default=5, help="part 3 solves the LNE from seeds 0..n-1")
     ap.add_argument("--tolerance", type=float, default=SolverOptions.tolerance,
                     help="delta of part 2's solves (the paper's is 1e-5)")
     ap.add_argument("--scale", action="store_true", help="also part 4: the 1 km site and the growth figure")
@@ -51,7 +54,7 @@ def main() -> None:
     if args.scale:
         scale(site)
     if not args.skip_occlusion:
-        occlusion(site)
+        occlusion(site, args.occlusion_seeds)
 
 
 def case_study(site, repeats: int) -> None:
@@ -109,24 +112,36 @@ def sites(args) -> None:
 
 
 
-def occlusion(site) -> None:
+def occlusion(site, seeds: int) -> None:
     """Part 3."""
-    print("== occlusion on the case study (seed 0)")
+    print("== occlusion on the case study")
     sol = solve_game(site, SolverOptions(seed=0))
     occluded = site.with_model(occlusion=True)
     pd_off = sol.detection_probability
     pd_on = detection_probability(cumulative_hazard(sol.path, sol.positions, occluded))
-    print(f"  paper LNE pair, no occlusion       P_d {pd_off:.4f}")
-    print(f"  same pair, buildings block sight   P_d {pd_on:.4f} ({100 * (pd_on - pd_off) / pd_off:+.1f}%)")
-    t0 = time.perf_counter()
-    sol_on = solve_game(site, SolverOptions(seed=0, occlusion=True))
-    print(f"  LNE solved with occlusion          P_d {sol_on.detection_probability:.4f}, {sol_on.status}, "
-          f"global attacker P_d {sol_on.global_detection_probability:.4f}, {time.perf_counter() - t0:.1f} s")
-    iterations = sum(r.attacker_iterations for r in sol_on.history)
-    print(f"  its rounds                         {sol_on.rounds} ({sol_on.reinitializations} restarts); attacker "
-          f"{sol_on.timings['attacker']:.1f} s over {iterations} IPOPT iterations "
-          f"({1e3 * sol_on.timings['attacker'] / max(iterations, 1):.1f} ms each), defender "
-          f"{sol_on.timings['defender']:.1f} s")
+    print(f"  paper LNE pair (seed 0), no occlusion  P_d {pd_off:.4f}")
+    print(f"  same pair, buildings block sight       P_d {pd_on:.4f} ({100 * (pd_on - pd_off) / pd_off:+.1f}%)")
+    walls, cost = {False: [], True: []}, {False: [0.0, 0, 0.0, 0], True: [0.0, 0, 0.0, 0]}
+    for seed in range(seeds):
+        for on in (False, True):
+            t0 = time.perf_counter()
+            s = solve_game(site, SolverOptions(seed=seed, occlusion=on))
+            walls[on].append(time.perf_counter() - t0)
+            c = cost[on]
+            c[0] += s.timings["attacker"]
+            c[1] += sum(r.attacker_iterations for r in s.history)
+            c[2] += sum(r.defender_seconds for r in s.history if r.round > 1)  # round 1 adds the perimeter scan
+            c[3] += sum(r.defender_iterations for r in s.history if r.round > 1)
+            if on:
+                print(f"  seed {seed}: LNE with occlusion {walls[on][-1]:5.1f} s, {s.status}, {s.rounds} rounds "
+                      f"({s.reinitializations} restarts), P_d {s.detection_probability:.4f}, global attacker P_d "
+                      f"{s.global_detection_probability:.4f}; without occlusion {walls[False][-1]:.2f} s")
+    print(f"  LNE with occlusion: median {statistics.median(walls[True]):.1f} s, max {max(walls[True]):.1f} s; "
+          f"without: median {statistics.median(walls[False]):.2f} s ({seeds} seeds)")
+    per = {on: (1e3 * c[0] / max(c[1], 1), 1e3 * c[2] / max(c[3], 1)) for on, c in cost.items()}
+    print(f"  per IPOPT iteration: attacker {per[True][0]:.2f} ms against {per[False][0]:.2f} ms without occlusion "
+          f"({per[True][0] / per[False][0]:.1f}x), defender {per[True][1]:.2f} against {per[False][1]:.2f} ms "
+          f"({per[True][1] / per[False][1]:.1f}x)")
 
 
 def timed_solve(site) -> tuple[float, object]:
