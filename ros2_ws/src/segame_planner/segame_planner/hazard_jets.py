@@ -30,6 +30,7 @@ import numpy as np
 from .model import TINY_DISTANCE_SQ, SensorConstants
 from .site import Site
 
+CHUNK_ELEMENTS = 1 << 21  # sight-line terms per chunk of points: 16 MiB per array of them
 PAD_OFFSET = 1e9  # [m] a padding face (normal 0, offset this) lies far outside: its weight is exactly 0
 
 
@@ -161,7 +162,27 @@ def as_matrices(hess: np.ndarray) -> np.ndarray:
 
 def hazard_jets(points: np.ndarray, cos_h: np.ndarray, sin_h: np.ndarray, positions: np.ndarray,
                 consts: SensorConstants, site: Site, faces: Faces | None = None, wrt: str = POINTS) -> HazardJets:
-    """h_j at points (n, 2) with the sensors' headings (M, n) there, both gradients, the Hessian in `wrt`."""
+    """h_j at points (n, 2) with the sensors' headings (M, n) there, both gradients, the Hessian in `wrt`.
+
+    Points are taken in chunks of at most CHUNK_ELEMENTS sight-line terms (buildings x faces x samples
+    x sensors x points), so memory stays bounded on a large site.
+    """
+    faces = faces if faces is not None or not site.buildings else Faces.of(site)
+    occluded = site.model.occlusion and faces is not None
+    per_point = len(positions) * (faces.offsets.size * site.model.occlusion_samples if occluded else 1)
+    step = max(1, CHUNK_ELEMENTS // per_point)
+    parts = [chunk_jets(points[i:i + step], cos_h[:, i:i + step], sin_h[:, i:i + step], positions, consts, site,
+                        faces, wrt) for i in range(0, len(points), step)]
+    value = np.concatenate([p.value for p in parts], axis=1)
+    grad_points = np.concatenate([p.grad_points for p in parts])
+    grad_sensors = np.sum([p.grad_sensors for p in parts], axis=0)
+    hess = np.concatenate([p.hess for p in parts]) if wrt == POINTS else np.sum([p.hess for p in parts], axis=0)
+    return HazardJets(value, grad_points, grad_sensors, hess)
+
+
+def chunk_jets(points: np.ndarray, cos_h: np.ndarray, sin_h: np.ndarray, positions: np.ndarray,
+               consts: SensorConstants, site: Site, faces: Faces | None, wrt: str) -> HazardJets:
+    """hazard_jets on one chunk of points."""
     model = site.model
     d = points.T[:, None, :] - positions.T[:, :, None]  # (2, M, n)
     r2 = np.sum(d * d, axis=0)
@@ -171,7 +192,7 @@ def hazard_jets(points: np.ndarray, cos_h: np.ndarray, sin_h: np.ndarray, positi
     grad_points, hess = grad + g_fov, hess + h_fov
     grad_sensors = -grad_points  # d = z - x
     if model.occlusion and site.buildings:
-        visibility, g_points, g_sensors, h_v = visibility_jets(positions, d, faces or Faces.of(site), site, wrt)
+        visibility, g_points, g_sensors, h_v = visibility_jets(positions, d, faces, site, wrt)
         k, hess = k * visibility, hess + h_v
         grad_points, grad_sensors = grad_points + g_points, grad_sensors + g_sensors
     odds = k / (1.0 - k)

@@ -119,3 +119,19 @@ def test_callbacks_hand_casadi_the_closed_form(role):
     hess = np.array(ca.densify(hess))
     got = np.array([[[hess[k, k], hess[k, n + k]], [hess[n + k, k], hess[n + k, n + k]]] for k in range(n)])
     np.testing.assert_allclose(got, blocks, rtol=1e-10, atol=1e-14)
+
+
+@pytest.mark.parametrize("wrt", [POINTS, SENSORS])
+def test_chunks_of_points_add_up_to_the_whole(wrt, monkeypatch):
+    """A large site is taken a few points at a time: the same numbers as all points at once."""
+    import segame_planner.hazard_jets as module
+
+    site = mixed_site(True)
+    path, positions = random_pair(site, 2)
+    consts = sensor_constants(site)
+    cos_h, sin_h = headings(consts, site.mission.step_times[:-1])
+    whole = hazard_jets(path[:-1], cos_h, sin_h, positions, consts, site, wrt=wrt)
+    monkeypatch.setattr(module, "CHUNK_ELEMENTS", 7 * len(positions) * Faces.of(site).offsets.size * 8)
+    chunked = hazard_jets(path[:-1], cos_h, sin_h, positions, consts, site, wrt=wrt)  # 30 points in chunks of 7
+    for name in ("value", "grad_points", "grad_sensors", "hess"):
+        np.testing.assert_allclose(getattr(chunked, name), getattr(whole, name), rtol=1e-13, atol=1e-300)
