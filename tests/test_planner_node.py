@@ -204,7 +204,7 @@ def test_evaluate_answers_for_the_plan_the_moment_it_is_published(processes, ros
 
 
 def test_stops_within_two_seconds_in_the_middle_of_a_solve(processes, tmp_path):
-    """SIGINT while IPOPT is busy (the occlusion LNE takes minutes): the process exits 0 at once."""
+    """SIGINT while IPOPT is busy (the occlusion LNE takes 8-20 s): the process exits 0 at once."""
     planner = processes.start("segame_planner", "planner",
                               params_file=params_file(tmp_path, str(CASE), occlusion=True, max_rounds=40))
     planner.wait_for_output(r"solving site", timeout=60)
