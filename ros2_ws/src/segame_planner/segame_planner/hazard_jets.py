@@ -3,8 +3,8 @@
 J = sum_k sum_j h_j(z_k, x_j) separates twice: each step's terms see one waypoint z_k, each
 sensor's terms one mount x_j. So the attacker's Hessian is one 2x2 block per waypoint and the
 defender's one 2x2 block per sensor, and both come from the same per-term derivatives. With
-occlusion on, CasADi's automatic Hessian of the sight-line term costs nine evaluations of J
-(docs/model.md); here value, gradients and both Hessians cost about as much as two.
+occlusion on, CasADi's automatic Hessian of the sight-line term cost 21 ms against 2.4 ms for J on
+the case study; here J, both gradients and one Hessian take about 3 ms (docs/model.md).
 
 Working in log K (model.py: K = c0 D Psi V with c0 = p0 / (1 + sigma)):
     l = ln D + ln Psi + sum_b ln(1 - blocked_b)          h = -ln(1 - K)
@@ -77,7 +77,10 @@ def sym_outer(u: np.ndarray, v: np.ndarray | None = None) -> np.ndarray:
 IDENTITY = np.array([1.0, 0.0, 1.0])  # the 2x2 identity as (xx, xy, yy)
 
 
-def log_decay_jets(d: np.ndarray, r2: np.ndarray, alpha: np.ndarray, sigma: float):
+Jets = tuple[np.ndarray, np.ndarray, np.ndarray]  # a factor, and the gradient and Hessian of its logarithm
+
+
+def log_decay_jets(d: np.ndarray, r2: np.ndarray, alpha: np.ndarray, sigma: float) -> Jets:
     """D = 1 / (alpha r^2 + 1) + sigma, and z-gradient (2, M, n) and z-Hessian (3, M, n) of ln D; d = z - x."""
     a = alpha[:, None]
     q = 1.0 / (a * r2 + 1.0)
@@ -87,7 +90,7 @@ def log_decay_jets(d: np.ndarray, r2: np.ndarray, alpha: np.ndarray, sigma: floa
     return decay, grad / decay, hess / decay - sym_outer(grad) / (decay * decay)
 
 
-def log_fov_jets(d: np.ndarray, r2: np.ndarray, heading: np.ndarray, consts: SensorConstants):
+def log_fov_jets(d: np.ndarray, r2: np.ndarray, heading: np.ndarray, consts: SensorConstants) -> Jets:
     """Psi (sigmoid field of view, 1 for omni sensors), and z-gradient and z-Hessian of ln Psi."""
     rho = np.sqrt(r2 + TINY_DISTANCE_SQ)
     along = np.sum(d * heading, axis=0)
@@ -106,7 +109,8 @@ def log_fov_jets(d: np.ndarray, r2: np.ndarray, heading: np.ndarray, consts: Sen
     return fov, grad, hess
 
 
-def face_terms(x: np.ndarray, d: np.ndarray, fractions: np.ndarray, faces: Faces, eps: float):
+def face_terms(x: np.ndarray, d: np.ndarray, fractions: np.ndarray, faces: Faces,
+               eps: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per sample p_i = x + f_i d: -L_i (S, B, M, n), and a_i (2, ...) and Q_i (3, ...) of the module docstring.
 
     g is laid out (building, face, sample, sensor, point): the max and the sum over faces run across
@@ -128,7 +132,8 @@ def face_terms(x: np.ndarray, d: np.ndarray, fractions: np.ndarray, faces: Faces
     return inside, moments[:2], moments[2:]
 
 
-def visibility_jets(x: np.ndarray, d: np.ndarray, faces: Faces, site: Site, wrt: str):
+def visibility_jets(x: np.ndarray, d: np.ndarray, faces: Faces, site: Site,
+                    wrt: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """V = prod_b (1 - blocked_b), the gradients of ln V in z and in x, its Hessian in `wrt` (module docstring).
 
     Arrays are laid out (component, sample, building, sensor, point): sums over samples run over axis 1.
