@@ -5,8 +5,8 @@ Encounters: drone passes through a sweeping camera's view at seeded ranges, alti
 pan rates; scored per frame against the renderer's truth. Clutter: the same scenes without a drone,
 every reported track a false track. Throughput: the detector alone on pre-rendered frames.
 
-  python scripts/bench_detector.py [--passes 12] [--clutter-minutes 5] [--clutter-first 0] [--figure recall.png]
-                                   [--record DIR] [--tracker key=value,...]
+  python scripts/bench_detector.py [--passes 12] [--first-pass 0] [--clutter-minutes 5] [--clutter-first 0]
+                                   [--figure recall.png] [--record DIR] [--tracker key=value,...]
 
 --record DIR keeps each clip's frames as the tracker sees them (time, pan, proposals, truth) in DIR and reads
 them back on later runs, so that tracker settings (--tracker, fields of tracks.TrackerConfig) are compared
@@ -235,6 +235,7 @@ def tracker_settings(text: str) -> TrackerConfig:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--passes", type=int, default=12)
+    ap.add_argument("--first-pass", type=int, default=0, help="encounter passes are first..first+passes-1")
     ap.add_argument("--clutter-minutes", type=float, default=5.0)
     ap.add_argument("--clutter-first", type=int, default=0, help="first clutter clip (seed 1000 + this)")
     ap.add_argument("--throughput-frames", type=int, default=60, help="0: no throughput part")
@@ -251,7 +252,7 @@ def main() -> None:
         fps, p99 = throughput(width, height, args.throughput_frames, buildings, area)
         print(f"throughput {width}x{height}: {fps:.1f} fps (p99 {1000 * p99:.1f} ms per frame)")
     if args.passes > 0:
-        encounters(bench, args.passes, args.figure)
+        encounters(bench, range(args.first_pass, args.first_pass + args.passes), args.figure)
     clutter = Tally()
     k = args.clutter_first
     while clutter.seconds < 60.0 * args.clutter_minutes:
@@ -263,12 +264,13 @@ def main() -> None:
               f"{clutter.seconds / 60:.1f} min = {rate:.1f} per hour per camera")
 
 
-def encounters(bench: Bench, passes: int, figure_path: str) -> None:
+def encounters(bench: Bench, passes: range, figure_path: str) -> None:
     tally = Tally()
-    for i in range(passes):
+    for i in passes:
         run_encounter(bench, i, tally)
     errors = np.degrees(np.array(tally.bearing_errors))
-    print(f"encounters: {tally.detected}/{tally.encounters} detected; frame recall {tally.hits}/{tally.eligible} = "
+    print(f"encounters (passes {passes.start}-{passes.stop - 1}): {tally.detected}/{tally.encounters} detected; "
+          f"frame recall {tally.hits}/{tally.eligible} = "
           f"{tally.hits / max(tally.eligible, 1):.3f}; first sighting after {np.median(tally.delays):.2f} s median, "
           f"{np.max(tally.delays):.2f} s max; bearing error RMS {np.sqrt(np.mean(errors ** 2)):.3f} deg "
           f"({len(errors)} sightings); false tracks in the encounter runs {tally.false_tracks}")
