@@ -46,8 +46,11 @@ class TrackerConfig:
     target_span: float = 0.092  # [m] rotor to rotor (Crazyflie 2.1)
     target_max_speed: float = 1.0  # [m/s] fastest the target flies (Crazyflie's position controller)
     flap_limit: float = 0.35  # [-] std of log blob area above which an image is called flapping
-    flock_radius: float = math.radians(4.0)  # [rad] tracks this close ...
-    flock_rate: float = math.radians(1.0)  # [rad/s] ... with angular velocities this close fly together
+    # a flock spreads a few metres, so mates that look like a small drone (2-3 px, 20-40 m away) sit 3-7 deg
+    # apart; on bench_detector's clutter clips 50-199 the false tracks' nearest mates were 2.8-6.9 deg away
+    # and 0.1-1.1 deg/s off their angular velocity, while the drone passed no moving track nearer than 7.2 deg
+    flock_radius: float = math.radians(6.0)  # [rad] tracks this close ...
+    flock_rate: float = math.radians(1.2)  # [rad/s] ... with angular velocities this close fly together
     min_score: float = 0.5  # [-] a confirmed track with a lower score is not reported
     acquire_score: float = 0.95  # [-] a track is first reported once its score has held this ...
     acquire_time: float = 0.8  # [s] ... this long; from then on down to min_score (hysteresis)

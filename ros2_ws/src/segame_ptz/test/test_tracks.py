@@ -1,5 +1,7 @@
 """Tracks on synthetic measurements: what is confirmed and reported, and what the clutter cues turn down."""
 
+import math
+
 from segame_ptz.background import Proposal
 from segame_ptz.tracks import Measurement, Tracker, TrackerConfig
 
@@ -8,10 +10,12 @@ FPS = 15.0
 
 
 def run(boxes, rate: float, seconds: float = 4.0, companions: int = 0, seen=lambda k: True, since: float | None = None,
-        first: list | None = None, config: TrackerConfig | None = None, fill: float = 0.7) -> set:
+        first: list | None = None, config: TrackerConfig | None = None, fill: float = 0.7,
+        spacing: float = 0.01) -> set:
     """Feed a target moving at `rate` [rad/s] in bearing with blob boxes cycling through `boxes` (w, h), `fill`
-    of each box foreground, seen in the frames k where seen(k); return the ids reported from `since` (default:
-    the last second) on, and append the time of the first report to `first`."""
+    of each box foreground, seen in the frames k where seen(k), and `companions` more `spacing` [rad] apart in
+    bearing; return the ids reported from `since` (default: the last second) on, and append the time of the
+    first report to `first`."""
     tracker = Tracker(config or TrackerConfig())
     reported = set()
     since = seconds - 1.0 if since is None else since
@@ -21,7 +25,7 @@ def run(boxes, rate: float, seconds: float = 4.0, companions: int = 0, seen=lamb
         for c in range(companions + 1 if seen(k) else 0):
             w, h = boxes[k % len(boxes)]
             p = Proposal(0.0, 0.0, 0, 0, w, h, max(1, round(fill * w * h)), 80.0)
-            ms.append(Measurement(0.3 + rate * t + c * 0.01, 0.05 + 0.004 * c, 0.7 / FOCAL, FOCAL, p))
+            ms.append(Measurement(0.3 + rate * t + c * spacing, 0.05 + 0.004 * c, 0.7 / FOCAL, FOCAL, p))
         out = tracker.step(t, ms)
         if out and first is not None and not first:
             first.append(t)
@@ -44,6 +48,8 @@ def test_a_flapping_image_is_not():
 
 def test_a_flock_is_not():
     assert not run([(5, 5)], rate=0.02, companions=2)
+    assert not run([(5, 5)], rate=0.02, companions=1, spacing=math.radians(5.5))  # mates a few metres apart
+    assert run([(5, 5)], rate=0.02, companions=1, spacing=math.radians(8.0))  # two objects that fly alone
 
 
 def test_a_blob_of_a_pixel_or_two_is_not():
