@@ -105,8 +105,9 @@ class AttackerNlp:
         rho = ca.MX.sym("rho")
         p = ca.vertcat(ca.vec(P), ca.vec(Z_prev), rho)
         proximal = 0.5 * rho * ca.sumsqr(Z - Z_prev)
-        # with occlusion, J and its derivatives come in closed form (hazard_jets.py): CasADi's Hessian of
-        # the sight-line term costs nine evaluations of J; without it the automatic one is as cheap
+        # with occlusion, J and its derivatives come in closed form (hazard_jets.py): CasADi's Hessian of the
+        # sight-line term cost 21 ms against 2.4 ms for J; without occlusion the automatic route is the faster
+        # (an attacker iteration 1.0 against 1.6 ms: the callbacks' Python overhead, docs/model.md)
         self._terms = HazardTerms(site, POINTS) if site.model.occlusion and site.buildings else None
         J_objective = J if self._terms is None else self._terms.objective(x, ca.vec(P))
         J_hessian = separable_hessian(J, x) if self._terms is None else self._terms.hessian_blocks(x, ca.vec(P))
