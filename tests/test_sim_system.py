@@ -106,7 +106,7 @@ def test_sim_driver_and_detector_see_the_drone(processes, ros, tmp_path, creds, 
         "video_url": url + "/flv?port=1935&app=bcs&stream=channel0_main.bcs&user={user}&password={password}"}}}))
     detector = processes.start("segame_ptz", "detector", params_file=detector_params)
     odometry = ros.collect(Odometry, "/segame/sim/truth", STATE_QOS)
-    truths = ros.collect(CameraTruth, f"/segame/sim/{CAMERA}/truth", STATE_QOS)
+    truths = ros.collect(CameraTruth, f"/segame/sim/{CAMERA}/truth", EVENT_QOS)
     states = ros.collect(PtzState, f"/segame/ptz/{CAMERA}/state", STATE_QOS)
     sightings = ros.collect(SightingArray, "/segame/sightings", EVENT_QOS)
     diagnostics = ros.collect(DiagnosticArray, "/diagnostics", 10)
@@ -145,20 +145,25 @@ def test_sim_publishes_frames_as_images_stamped_like_their_truth(processes, ros,
     sim_params.write_text(yaml.safe_dump({"sim": {"ros__parameters": {
         "site_file": str(site), "credentials_file": str(creds), "path_source": "none", "video_width": 640,
         "video_height": 360, "video_fps": 15.0, "publish_images": True}}}))
-    # every truth message kept: this process takes 0.7 MB frames between them, and STATE_QOS keeps the newest 10
+    # every truth message kept: this process takes 0.7 MB frames between them (the sim keeps the newest 50)
     truths = ros.collect(CameraTruth, f"/segame/sim/{CAMERA}/truth", QoSProfile(depth=1000))
     images = ros.collect(Image, f"/segame/sim/{CAMERA}/image", IMAGE_QOS)
     processes.start("segame_sim", "sim", params_file=sim_params)
     assert ros.spin_until(lambda: len(images) >= 45, timeout=40)
     received = list(images)
-    ros.spin_until(lambda: False, timeout=1.0)  # the newest frames' truth messages may arrive after them
+    image_stamps = [m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec for m in received]  # [ns]
+
+    def truth_stamps() -> set:
+        return {t.header.stamp.sec * 10 ** 9 + t.header.stamp.nanosec for t in truths}
+
+    # a truth message whose datagram was lost (0.7 MB frames fill the socket's buffer on a loaded machine) is
+    # sent again after the writer's next heartbeat, seconds later
+    ros.spin_until(lambda: set(image_stamps) <= truth_stamps(), timeout=10.0)
     image = received[-1]
     assert (image.encoding, image.width, image.height, image.step) == ("bgr8", 640, 360, 1920)
     assert image.header.frame_id == f"{CAMERA}_optical_frame" and len(image.data) == 640 * 360 * 3
-    truth_stamps = sorted((t.header.stamp.sec, t.header.stamp.nanosec) for t in truths)
-    image_stamps = [(m.header.stamp.sec, m.header.stamp.nanosec) for m in received]
-    assert set(image_stamps) <= set(truth_stamps)
-    drawn = [t for t in truth_stamps if image_stamps[0] <= t <= image_stamps[-1]]
+    assert set(image_stamps) <= truth_stamps()
+    drawn = [t for t in truth_stamps() if image_stamps[0] <= t <= image_stamps[-1]]
     assert len(image_stamps) >= 0.9 * len(drawn), f"{len(image_stamps)} of {len(drawn)} frames drawn arrived"
     pixels = np.frombuffer(bytes(image.data), np.uint8).reshape(360, 640, 3)
     assert pixels.std() > 5.0  # a rendered scene, not a blank frame

@@ -26,7 +26,7 @@ from segame_common.node_main import run_node
 from segame_common.parameters import read_only_float as _float
 from segame_common.parameters import read_only_int as _int
 from segame_common.parameters import read_only_text as text
-from segame_common.qos import IMAGE_QOS, PLAN_QOS, STATE_QOS
+from segame_common.qos import EVENT_QOS, IMAGE_QOS, PLAN_QOS, STATE_QOS
 from segame_common.time_conversions import seconds_from_time, time_from_seconds
 from segame_msgs.msg import AttackerPath, CameraTruth, SensorMountArray, SensorSpec
 from sensor_msgs.msg import Image
@@ -195,7 +195,9 @@ class SimNode(Node):
         log = self.truth_dir / f"{sid}.csv" if self.truth_dir is not None else None
         if log is not None:
             log.parent.mkdir(parents=True, exist_ok=True)
-        pub = self.create_publisher(CameraTruth, f"/segame/sim/{sid}/truth", STATE_QOS)
+        # one message per frame drawn, each needed by whoever matches frames to truth: a reader busy decoding a
+        # frame falls a few frames behind, which STATE_QOS's newest-10 history would drop under load
+        pub = self.create_publisher(CameraTruth, f"/segame/sim/{sid}/truth", EVENT_QOS)
         try:
             camera = SimCamera(setup, self.world, self.credentials, self._drone_at, log,
                                lambda *a, s=sid, q=pub: self._camera_truth(s, q, *a), port, rtsp_port, onvif_port)
