@@ -6,14 +6,16 @@ angular rate whatever the camera does. Each track is a constant-velocity Kalman 
 assigned greedily by Mahalanobis distance inside a chi-square gate, and only to a track of about
 their size. A track is confirmed once it has `confirm_hits` hits in its last `confirm_window` frames
 and is dropped after `coast` seconds without one; it is first reported once its score has held
-`acquire_score` for `acquire_time`, then while it scores `min_score`, and only while its blob is
-resolved (wider than `min_span`), not tall (`max_aspect`) and compact (`min_fill`). Its score weighs how
-steadily it is seen against what tells clutter from a small drone:
+`acquire_score` for `acquire_time` since confirmation, then while it scores `min_score`, and only while
+its blob is resolved (wider than `min_span`), not tall (`max_aspect`) and compact (`min_fill`). Its score
+weighs how steadily it is seen against what tells clutter from a small drone:
 - angular speed in body lengths per second: a target of span s [m] flying at most v [m/s] crosses at
   most v / s of its own sizes per second whatever its range; birds (5-15 m/s, ~0.15 m body) cross
   several times more;
 - steadiness of its image: flapping wings make a bird's blob area and box shape swing from frame to
-  frame, a drone's stay put;
+  frame, a drone's stay put (once past its first `settle_hits` blobs, which grow to the target's size
+  while the background model learns the pixels around it: revealed by the pan, or learnt with the
+  target in them);
 - company: birds fly in flocks, tracks that keep within a few degrees of each other at one angular
   velocity; the attacker flies alone (a swarm would need this cue off: `flock_radius` 0).
 The blob's span is its size less the rim that the codec and the threshold add (`BLOB_RIM`).
@@ -58,6 +60,9 @@ class TrackerConfig:
     max_aspect: float = 1.5  # [-] a track whose median box height / width is more is not reported
     min_span: float = 1.0  # [px] a track whose median blob span (sqrt(area) - BLOB_RIM) is no more is not reported
     min_fill: float = 0.6  # [-] a track whose median blob area / box area is less is not reported
+    # a drone brought into view by the pan (bench_detector's passes 13 and 16) made blobs of 4x4 then 9x7 px
+    # before its 17x7, and 5x3 before its 9x4: its first two blobs held its flapping cue low for 20 hits
+    settle_hits: int = 2  # [-] a track's first blobs left out of the flapping cue
 
 
 @dataclass(frozen=True)
@@ -81,6 +86,7 @@ class Track:
     log_aspects: deque = field(default_factory=lambda: deque(maxlen=20))  # ln(box height / width) per hit
     spans: deque = field(default_factory=lambda: deque(maxlen=20))  # blob span [px] per hit
     fills: deque = field(default_factory=lambda: deque(maxlen=20))  # blob area / box area per hit
+    shape_count: int = 0  # blobs remembered since birth
     confirmed: bool = False
     score: float = 0.0
     acquired: bool = False  # its score has held acquire_score for acquire_time: reported from now on
@@ -111,6 +117,7 @@ class Track:
         self.remember_shape(m)
 
     def remember_shape(self, m: Measurement) -> None:
+        self.shape_count += 1
         self.spans.append(math.sqrt(m.proposal.area) - BLOB_RIM)
         self.log_sizes.append(_log_span(m))
         self.log_aspects.append(math.log(m.proposal.height / m.proposal.width))
@@ -263,8 +270,10 @@ class Tracker:
         crossing = rate / max(size, 1e-6)  # [spans per second]
         limit = c.target_max_speed / c.target_span
         speed_term = 1.0 if crossing <= limit else math.exp(-(crossing - limit) / (0.5 * limit))
-        flap = float(np.std(track.log_sizes)) * 2.0 if len(track.log_sizes) >= 5 else 0.0  # of ln(area)
-        if len(track.log_aspects) >= 5:
-            flap = max(flap, float(np.std(track.log_aspects)) * ASPECT_WEIGHT)  # wings up, wings down
+        flap = 0.0
+        early = max(0, c.settle_hits - (track.shape_count - len(track.log_sizes)))
+        sizes, aspects = list(track.log_sizes)[early:], list(track.log_aspects)[early:]
+        if len(sizes) >= 5:
+            flap = max(float(np.std(sizes)) * 2.0, float(np.std(aspects)) * ASPECT_WEIGHT)  # of ln(area); wings
         flap_term = 1.0 if flap <= c.flap_limit else math.exp(-(flap - c.flap_limit) / 0.15)
         track.score = steadiness * speed_term * flap_term * (0.2 if in_flock else 1.0)

@@ -11,11 +11,11 @@ FPS = 15.0
 
 def run(boxes, rate: float, seconds: float = 4.0, companions: int = 0, seen=lambda k: True, since: float | None = None,
         first: list | None = None, config: TrackerConfig | None = None, fill: float = 0.7,
-        spacing: float = 0.01) -> set:
-    """Feed a target moving at `rate` [rad/s] in bearing with blob boxes cycling through `boxes` (w, h), `fill`
-    of each box foreground, seen in the frames k where seen(k), and `companions` more `spacing` [rad] apart in
-    bearing; return the ids reported from `since` (default: the last second) on, and append the time of the
-    first report to `first`."""
+        spacing: float = 0.01, opening: tuple = ()) -> set:
+    """Feed a target moving at `rate` [rad/s] in bearing with blob boxes cycling through `boxes` (w, h) after the
+    boxes of `opening`, `fill` of each box foreground, seen in the frames k where seen(k), and `companions` more
+    `spacing` [rad] apart in bearing; return the ids reported from `since` (default: the last second) on, and
+    append the time of the first report to `first`."""
     tracker = Tracker(config or TrackerConfig())
     reported = set()
     since = seconds - 1.0 if since is None else since
@@ -23,7 +23,7 @@ def run(boxes, rate: float, seconds: float = 4.0, companions: int = 0, seen=lamb
         t = k / FPS
         ms = []
         for c in range(companions + 1 if seen(k) else 0):
-            w, h = boxes[k % len(boxes)]
+            w, h = opening[k] if k < len(opening) else boxes[k % len(boxes)]
             p = Proposal(0.0, 0.0, 0, 0, w, h, max(1, round(fill * w * h)), 80.0)
             ms.append(Measurement(0.3 + rate * t + c * spacing, 0.05 + 0.004 * c, 0.7 / FOCAL, FOCAL, p))
         out = tracker.step(t, ms)
@@ -64,6 +64,13 @@ def test_reporting_starts_once_the_score_has_held():
     assert run([(5, 5)], rate=0.02, first=first, config=config)
     # seen in every frame: confirmed at the 12th (t = 11/15 s) with a score of 1, reported once that has held 0.5 s
     assert 11 / FPS + 0.5 - 1e-9 <= first[0] <= 11 / FPS + 0.5 + 1.5 / FPS
+
+
+def test_a_target_whose_first_blobs_grow_is_reported_without_waiting_for_them_to_age():
+    # the pan reveals the target, or the model learnt it into the background: its first blobs grow to its size
+    first: list = []
+    assert run([(17, 7)], rate=0.02, opening=((4, 4), (9, 7)), first=first)
+    assert first[0] <= 11 / FPS + 0.8 + 1.5 / FPS  # the hold from confirmation, not from the 21st hit
 
 
 def test_a_target_seen_only_in_fits_is_not():
