@@ -16,7 +16,10 @@ proposal stage that made it: empty DIR after changing either.
 Matching: a sighting is the drone's when its centroid is within max(3 px, the drone's span) of the
 drone's projection. Frame recall counts frames where the drone is in view and spans >= 4 px. An
 encounter is a run of >= 1 s of such frames; it is detected if any of its frames is, and its first
-sighting delay is from the run's start. The pan fed to the detector is the camera's true pan.
+sighting delay is from the run's start. A pass through the view (in view from entering until leaving)
+that holds an encounter is detected by any sighting while in view, its delay from entering the view
+(issue 14's "first sighting within 3 s of entering view"). The pan fed to the detector is the camera's
+true pan.
 """
 
 from __future__ import annotations
@@ -82,6 +85,34 @@ class Tally:
     false_tracks: int = 0
     seconds: float = 0.0
     per_frame: list = field(default_factory=list)  # (span px, range m, hit)
+    views: int = 0  # passes through the view with an encounter in them
+    views_detected: int = 0
+    view_delays: list = field(default_factory=list)  # [s] first sighting after entering the view
+
+
+@dataclass
+class ViewPass:
+    """One pass of the drone through the camera's view (in view from `start` until it leaves or the clip ends):
+    it counts when it holds an encounter (>= 1 s of frames at >= 4 px) and is detected by any sighting of the
+    drone while in view, whatever its span then."""
+
+    start: float  # [s]
+    run: int = 0  # [frames] at >= MIN_SPAN, up to now
+    longest: int = 0
+    first_hit: float | None = None  # [s]
+
+    def frame(self, t: float, eligible: bool, hit: bool) -> None:
+        self.run = self.run + 1 if eligible else 0
+        self.longest = max(self.longest, self.run)
+        if hit and self.first_hit is None:
+            self.first_hit = t
+
+    def close(self, tally: Tally, fps: float) -> None:
+        if self.longest >= fps:
+            tally.views += 1
+            if self.first_hit is not None:
+                tally.views_detected += 1
+                tally.view_delays.append(self.first_hit - self.start)
 
 
 @dataclass(frozen=True)
@@ -129,6 +160,7 @@ class Bench:
 def run_encounter(bench: Bench, i: int, tally: Tally) -> None:
     spec = encounter_spec(i, 1280, 720)
     run_start, run_hit, run_frames = None, False, 0
+    view: ViewPass | None = None
     true_tracks, all_tracks = set(), set()
     for f, sightings in bench.sightings(f"pass_{i}", spec):
         tally.frames += 1
@@ -144,6 +176,11 @@ def run_encounter(bench: Bench, i: int, tally: Tally) -> None:
         eligible = truth.status == "in_view" and truth.size >= MIN_SPAN
         if truth.status == "in_view":
             tally.per_frame.append((truth.size, truth.range, hit))
+            view = view or ViewPass(f.time)
+            view.frame(f.time, eligible, hit)
+        elif view is not None:
+            view.close(tally, spec.fps)
+            view = None
         if eligible:
             tally.eligible += 1
             tally.hits += hit
@@ -158,6 +195,8 @@ def run_encounter(bench: Bench, i: int, tally: Tally) -> None:
             run_start = None
     if run_start is not None:
         _close_run(tally, run_frames, run_hit, spec.fps)
+    if view is not None:
+        view.close(tally, spec.fps)
     tally.false_tracks += len(all_tracks - true_tracks)
     tally.seconds += spec.duration
 
@@ -274,6 +313,10 @@ def encounters(bench: Bench, passes: range, figure_path: str) -> None:
           f"{tally.hits / max(tally.eligible, 1):.3f}; first sighting after {np.median(tally.delays):.2f} s median, "
           f"{np.max(tally.delays):.2f} s max; bearing error RMS {np.sqrt(np.mean(errors ** 2)):.3f} deg "
           f"({len(errors)} sightings); false tracks in the encounter runs {tally.false_tracks}")
+    if tally.views:
+        print(f"passes through the view holding an encounter: {tally.views_detected}/{tally.views} detected while "
+              f"in view; first sighting after entering the view {np.median(tally.view_delays):.2f} s median, "
+              f"{np.max(tally.view_delays):.2f} s max")
     if figure_path:
         figure(figure_path, tally.per_frame)
         print(f"figure: {figure_path}")
