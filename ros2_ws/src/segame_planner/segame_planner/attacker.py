@@ -94,24 +94,25 @@ class AttackerNlp:
         P = ca.MX.sym("P", M, 2)
         zx = ca.vertcat(m.start[0], Z[:, 0], m.goal[0])
         zy = ca.vertcat(m.start[1], Z[:, 1], m.goal[1])
-        J = path_hazard_expression(zx[:N], zy[:N], P, site)
+        x = ca.vec(Z)
+        # with occlusion, J and its derivatives come in closed form (hazard_jets.py): CasADi's Hessian of the
+        # sight-line term cost 21 ms against 2.4 ms for J, and its graph took 0.6 s to build on the case
+        # study; without occlusion the automatic route is the faster (an attacker iteration 1.0 against
+        # 1.6 ms: the callbacks' Python overhead, docs/model.md)
+        self._terms = HazardTerms(site, POINTS) if site.model.occlusion and site.buildings else None
+        J = path_hazard_expression(zx[:N], zy[:N], P, site) if self._terms is None else self._terms.objective(
+            x, ca.vec(P))
         reach_sq = (m.max_speed * m.dt) ** 2
         dx = zx[1:] - zx[:-1]
         dy = zy[1:] - zy[:-1]
         speed = (dx * dx + dy * dy) / reach_sq - 1.0  # <= 0
-        x = ca.vec(Z)
         # proximal term rho/2 |Z - Z_prev|^2 damps oscillating rounds; it vanishes at a fixed point
         Z_prev = ca.MX.sym("Z_prev", N - 1, 2)
         rho = ca.MX.sym("rho")
         p = ca.vertcat(ca.vec(P), ca.vec(Z_prev), rho)
         proximal = 0.5 * rho * ca.sumsqr(Z - Z_prev)
-        # with occlusion, J and its derivatives come in closed form (hazard_jets.py): CasADi's Hessian of the
-        # sight-line term cost 21 ms against 2.4 ms for J; without occlusion the automatic route is the faster
-        # (an attacker iteration 1.0 against 1.6 ms: the callbacks' Python overhead, docs/model.md)
-        self._terms = HazardTerms(site, POINTS) if site.model.occlusion and site.buildings else None
-        J_objective = J if self._terms is None else self._terms.objective(x, ca.vec(P))
         J_hessian = separable_hessian(J, x) if self._terms is None else self._terms.hessian_blocks(x, ca.vec(P))
-        f = objective_scale * (J_objective + proximal)
+        f = objective_scale * (J + proximal)
         T, offsets = checked_point_map(site)
         lam_f = ca.MX.sym("lam_f")
         lam_g = ca.MX.sym("lam_g", N + (len(T) if site.buildings else 0))

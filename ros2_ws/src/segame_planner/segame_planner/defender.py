@@ -114,29 +114,27 @@ class DefenderNlp:
         N, M = site.mission.steps, len(site.sensors)
         X = ca.MX.sym("X", M, 2)
         Zp = ca.MX.sym("Zp", N + 1, 2)
-        J = path_hazard_expression(Zp[:N, 0], Zp[:N, 1], X, site)
+        x = ca.vec(X)
+        # with occlusion, J and its derivatives come in closed form (hazard_jets.py), as in the attacker
+        self._terms = HazardTerms(site, SENSORS) if site.model.occlusion and site.buildings else None
+        J = path_hazard_expression(Zp[:N, 0], Zp[:N, 1], X, site) if self._terms is None else self._terms.objective(
+            x, ca.vec(Zp))
         eps = site.model.boundary_epsilon
         residuals = [boundary_residual(X[j, 0], X[j, 1], site.building(s.building), eps, ca)
                      for j, s in enumerate(site.sensors)]
         R = ca.vertcat(*residuals)
-        x = ca.vec(X)
         X_prev = ca.MX.sym("X_prev", M, 2)
         rho = ca.MX.sym("rho")
         proximal = 0.5 * rho * ca.sumsqr(X - X_prev)  # damping; zero at a fixed point
         p = ca.vertcat(ca.vec(Zp), ca.vec(X_prev), rho)
         options = ipopt_options(tolerance, max_iterations)
-        # with occlusion, J and its derivatives come in closed form (hazard_jets.py), as in the attacker
-        self._terms = HazardTerms(site, SENSORS) if site.model.occlusion and site.buildings else None
         if self._terms is not None:
-            J_objective = self._terms.objective(x, ca.vec(Zp))
             lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", M)
             H = ca.hessian(ca.dot(lam_g, R), x)[0] - (lam_f * objective_scale) * (
                 self._terms.hessian_blocks(x, ca.vec(Zp)) - rho * ca.MX.eye(x.shape[0]))
             options["hess_lag"] = ca.Function("defender_hess_l", [x, p, lam_f, lam_g], [ca.triu(H)])
-        else:
-            J_objective = J
         self._solver = ca.nlpsol("defender", "ipopt",
-                                 {"x": x, "p": p, "f": -objective_scale * (J_objective - proximal), "g": R}, options)
+                                 {"x": x, "p": p, "f": -objective_scale * (J - proximal), "g": R}, options)
         p = ca.vec(Zp)
         self._M = M
         self._lbx, self._ubx = placement_bounds(site)
