@@ -110,7 +110,16 @@ def sight_line_visibility(sx, sy, zx, zy, buildings: tuple[Building, ...], model
 
     A building blocks the sight line sensor->target when points sampled along the line lie
     inside it deeper than occlusion_margin; depth uses smoothed signed distances so the factor
-    stays differentiable in both the sensor and the target position:
+    stays differentiable in both the sensor and the target position (building_blocked).
+    """
+    visibility = 1.0
+    for b in buildings:
+        visibility = visibility * (1.0 - building_blocked(sx, sy, zx, zy, b, model, xp))
+    return visibility
+
+
+def building_blocked(sx, sy, zx, zy, b: Building, model: ModelParams, xp: ModuleType = np):
+    """The fraction of the sight line sensor->target that building b blocks, in [0, 1):
       depth_i  = -eps ln sum_k exp(g_ik / eps)       g_ik = A_k p_i - b_k at sample p_i (< 0 inside)
       deepest  =  eps ln sum_i exp(depth_i / eps)     blocked = sigmoid(s (deepest - margin))
     Evaluated without a logarithm per sample: with m_i = max_k g_ik and E_i = sum_k exp((g_ik - m_i) / eps),
@@ -121,22 +130,52 @@ def sight_line_visibility(sx, sy, zx, zy, buildings: tuple[Building, ...], model
     eps = model.boundary_epsilon
     fractions = [(i + 1.0) / (model.occlusion_samples + 1.0) for i in range(model.occlusion_samples)]
     dx, dy = zx - sx, zy - sy
-    visibility = 1.0
+    at_sensor = [float(a[0]) * sx + float(a[1]) * sy - float(off) for a, off in zip(b.A, b.b, strict=True)]
+    along = [float(a[0]) * dx + float(a[1]) * dy for a in b.A]
+    outside, sums = [], []  # m_i and E_i of each sample
+    for f in fractions:
+        m, _, total = log_sum_exp_terms([g0 + f * dg for g0, dg in zip(at_sensor, along, strict=True)], eps, xp)
+        outside.append(m)
+        sums.append(total)
+    top, shifted, _ = log_sum_exp_terms([-m for m in outside], eps, xp)
+    weights = shifted[0] / sums[0]
+    for e, total in zip(shifted[1:], sums[1:], strict=True):
+        weights = weights + e / total
+    deepest = top + eps * xp.log(weights)  # > 0 when the line enters the building
+    return sigmoid(model.occlusion_sharpness * (deepest - model.occlusion_margin), xp)
+
+
+NEGLIGIBLE_LOG_BLOCKED = -60.0 * math.log(2.0)  # ln 2^-60: a blocked fraction below it leaves 1 - blocked exact
+
+
+def blocking_reach(b: Building, model: ModelParams) -> tuple[np.ndarray, float]:
+    """The centre c of b's vertices and a distance beyond which a sight line's blocked fraction is below
+    2^-60 (1 - blocked rounds to 1): if the line passes at D >= reach from c, every sample lies D - R
+    outside the circle of radius R about c around b, so max_k g_k >= kappa (D - R) with kappa the least
+    sin(interior angle / 2) over b's vertices (a point beside a vertex sees at least that share of its
+    distance in one face's g); then deepest <= -kappa (D - R) + eps ln S and blocked <= exp(s (deepest - m))."""
+    c = b.vertices.mean(axis=0)
+    radius = float(np.max(np.linalg.norm(b.vertices - c, axis=1)))
+    cos_turn = np.clip(np.sum(b.A * np.roll(b.A, -1, axis=0), axis=1), -1.0, 1.0)  # between adjacent normals
+    kappa = float(np.min(np.sqrt(0.5 * (1.0 + cos_turn))))  # cos(turn / 2) = sin(interior angle / 2)
+    slack = (model.boundary_epsilon * math.log(model.occlusion_samples) - model.occlusion_margin
+             - NEGLIGIBLE_LOG_BLOCKED / model.occlusion_sharpness)
+    return c, radius + max(slack, 0.0) / max(kappa, 1e-12)
+
+
+def sight_line_visibility_near(sx, sy, zx, zy, buildings: tuple[Building, ...], model: ModelParams) -> np.ndarray:
+    """sight_line_visibility on numpy arrays (any broadcastable shapes), each building's term evaluated
+    only on the sight lines that pass within its blocking_reach: the others' is exactly 1 in doubles."""
+    sx, sy, zx, zy = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (sx, sy, zx, zy)))
+    visibility = np.ones(sx.shape)
+    dx, dy = zx - sx, zy - sy
+    length_sq = np.maximum(dx * dx + dy * dy, 1e-300)
     for b in buildings:
-        at_sensor = [float(a[0]) * sx + float(a[1]) * sy - float(off) for a, off in zip(b.A, b.b, strict=True)]
-        along = [float(a[0]) * dx + float(a[1]) * dy for a in b.A]
-        outside, sums = [], []  # m_i and E_i of each sample
-        for f in fractions:
-            m, _, total = log_sum_exp_terms([g0 + f * dg for g0, dg in zip(at_sensor, along, strict=True)], eps, xp)
-            outside.append(m)
-            sums.append(total)
-        top, shifted, _ = log_sum_exp_terms([-m for m in outside], eps, xp)
-        weights = shifted[0] / sums[0]
-        for e, total in zip(shifted[1:], sums[1:], strict=True):
-            weights = weights + e / total
-        deepest = top + eps * xp.log(weights)  # > 0 when the line enters the building
-        blocked = sigmoid(model.occlusion_sharpness * (deepest - model.occlusion_margin), xp)
-        visibility = visibility * (1.0 - blocked)
+        c, reach = blocking_reach(b, model)
+        t = np.clip(((c[0] - sx) * dx + (c[1] - sy) * dy) / length_sq, 0.0, 1.0)  # nearest point to c
+        near = np.hypot(sx + t * dx - c[0], sy + t * dy - c[1]) < reach
+        if near.any():
+            visibility[near] *= 1.0 - building_blocked(sx[near], sy[near], zx[near], zy[near], b, model)
     return visibility
 
 
@@ -146,7 +185,8 @@ def static_detection(dist_sq, sx, sy, zx, zy, j: int, consts: SensorConstants, s
     decay = 1.0 / (float(consts.alpha[j]) * dist_sq + 1.0) + model.sigma
     k = (model.peak_detection / (1.0 + model.sigma)) * decay
     if model.occlusion:
-        k = k * sight_line_visibility(sx, sy, zx, zy, site.buildings, model, xp)
+        k = k * (sight_line_visibility_near(sx, sy, zx, zy, site.buildings, model) if xp is np else
+                 sight_line_visibility(sx, sy, zx, zy, site.buildings, model, xp))
     return k
 
 

@@ -4,7 +4,8 @@ import casadi as ca
 import numpy as np
 import pytest
 from scipy.special import expit, logsumexp
-from segame_planner.model import sight_line_visibility
+from segame_planner import model as model_module
+from segame_planner.model import sight_line_visibility, sight_line_visibility_near
 from segame_planner.site import parse_site
 from solver_sites import case_study_dict
 
@@ -59,3 +60,34 @@ def test_a_building_in_the_way_blocks_and_one_beside_it_does_not():
     beside = sight_line_visibility(20.0, 58.0, 80.0, 58.0, site.buildings, site.model)
     assert through < 1e-4
     assert beside > 0.999
+
+
+def test_visibility_near_buildings_is_the_whole_factor_to_the_last_bit(monkeypatch):
+    """Leaving out the lines that pass beyond a building's blocking reach changes no bit of V, also beside a
+    sliver of a building (a 2 deg tip: a line 1 m off the tip is 1 m from the polygon but only 0.02 m
+    from the tip face's plane), and the far lines are not evaluated."""
+    doc = case_study_dict()
+    doc["model"] = {**doc.get("model", {}), "occlusion": True}
+    doc["map"] = {"x_min": 0.0, "x_max": 100.0, "y_min": 0.0, "y_max": 100.0}
+    doc["buildings"] = [{"id": "sliver", "vertices": [[20, 40], [60, 40], [60, 41.4]]},
+                        {"id": "square", "vertices": [[70, 70], [80, 70], [80, 80], [70, 80]]}]
+    doc["sensors"] = [{"id": "o", "kind": "omni", "building": "square"}]
+    site = parse_site(doc)
+    rng = np.random.default_rng(3)
+    sensors = np.column_stack([rng.uniform(0, 100, 4000), rng.uniform(0, 100, 4000)])
+    targets = np.column_stack([rng.uniform(0, 100, 4000), rng.uniform(0, 100, 4000)])
+    # and lines that graze the sliver's sharp tip at (20, 40) from 0 to 10 m off, along its long side
+    off = np.linspace(0.0, 10.0, 2000)
+    sensors = np.vstack([sensors, np.column_stack([np.full(2000, 0.0), 40.0 - off])])
+    targets = np.vstack([targets, np.column_stack([np.full(2000, 100.0), 40.0 - off + 100.0 * 1.4 / 40.0])])
+    whole = sight_line_visibility(sensors[:, 0], sensors[:, 1], targets[:, 0], targets[:, 1], site.buildings,
+                                  site.model)
+    evaluated = []
+    blocked = model_module.building_blocked
+    monkeypatch.setattr(model_module, "building_blocked", lambda sx, *rest: evaluated.append(sx.size) or blocked(
+        sx, *rest))
+    near = sight_line_visibility_near(sensors[:, 0], sensors[:, 1], targets[:, 0], targets[:, 1], site.buildings,
+                                      site.model)
+    assert np.array_equal(near, whole)
+    assert np.sum(whole < 0.5) > 100 and np.sum((whole > 1e-6) & (whole < 1.0 - 1e-6)) > 50
+    assert sum(evaluated) < 0.6 * 2 * len(sensors)  # most lines pass far from one building or the other
