@@ -195,8 +195,8 @@ class SimNode(Node):
         log = self.truth_dir / f"{sid}.csv" if self.truth_dir is not None else None
         if log is not None:
             log.parent.mkdir(parents=True, exist_ok=True)
-        # one message per frame drawn, each needed by whoever matches frames to truth: a reader busy decoding a
-        # frame falls a few frames behind, which STATE_QOS's newest-10 history would drop under load
+        # one message per frame drawn, each needed by whoever matches frames to truth: STATE_QOS's newest 10
+        # (0.7 s at 15 fps) would drop for good what a reader stalled longer on a loaded machine had not acked
         pub = self.create_publisher(CameraTruth, f"/segame/sim/{sid}/truth", EVENT_QOS)
         try:
             camera = SimCamera(setup, self.world, self.credentials, self._drone_at, log,
