@@ -149,18 +149,14 @@ NEGLIGIBLE_LOG_BLOCKED = -60.0 * math.log(2.0)  # ln 2^-60: a blocked fraction b
 
 
 def blocking_reach(b: Building, model: ModelParams) -> tuple[np.ndarray, float]:
-    """The centre c of b's vertices and a distance beyond which a sight line's blocked fraction is below
-    2^-60 (1 - blocked rounds to 1): if the line passes at D >= reach from c, every sample lies D - R
-    outside the circle of radius R about c around b, so max_k g_k >= kappa (D - R) with kappa the least
-    sin(interior angle / 2) over b's vertices (a point beside a vertex sees at least that share of its
-    distance in one face's g); then deepest <= -kappa (D - R) + eps ln S and blocked <= exp(s (deepest - m))."""
-    c = b.vertices.mean(axis=0)
-    radius = float(np.max(np.linalg.norm(b.vertices - c, axis=1)))
-    cos_turn = np.clip(np.sum(b.A * np.roll(b.A, -1, axis=0), axis=1), -1.0, 1.0)  # between adjacent normals
-    kappa = float(np.min(np.sqrt(0.5 * (1.0 + cos_turn))))  # cos(turn / 2) = sin(interior angle / 2)
+    """The centre c of b's enclosing circle and a distance beyond which a sight line's blocked fraction is
+    below 2^-60 (1 - blocked rounds to 1): if the line passes at D >= reach from c, every sample lies D - R
+    outside the circle of radius R, so max_k g_k >= kappa (D - R) with kappa = b.sharpest_vertex; then
+    deepest <= -kappa (D - R) + eps ln S and blocked <= exp(s (deepest - m))."""
+    c, radius = b.enclosing_circle
     slack = (model.boundary_epsilon * math.log(model.occlusion_samples) - model.occlusion_margin
              - NEGLIGIBLE_LOG_BLOCKED / model.occlusion_sharpness)
-    return c, radius + max(slack, 0.0) / max(kappa, 1e-12)
+    return c, radius + max(slack, 0.0) / max(b.sharpest_vertex, 1e-12)
 
 
 def sight_line_visibility_near(sx, sy, zx, zy, buildings: tuple[Building, ...], model: ModelParams) -> np.ndarray:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import math
 from dataclasses import asdict, dataclass, field, replace
+from functools import cached_property
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -67,6 +68,19 @@ class Building:
     @property
     def perimeter(self) -> float:
         return float(np.sum(np.linalg.norm(np.roll(self.vertices, -1, axis=0) - self.vertices, axis=1)))
+
+    @cached_property
+    def enclosing_circle(self) -> tuple[np.ndarray, float]:
+        """The centre of the vertices and the radius about it that holds the polygon [m]."""
+        c = self.vertices.mean(axis=0)
+        return c, float(np.max(np.linalg.norm(self.vertices - c, axis=1)))
+
+    @cached_property
+    def sharpest_vertex(self) -> float:
+        """The least sin(interior angle / 2) over the vertices: outside the polygon, max_k (A_k x - b_k) is at
+        least this share of the distance to it (beside a vertex, one of its two faces sees that much) [-]."""
+        cos_turn = np.clip(np.sum(self.A * np.roll(self.A, -1, axis=0), axis=1), -1.0, 1.0)  # adjacent normals
+        return float(np.min(np.sqrt(0.5 * (1.0 + cos_turn))))  # cos(turn / 2) = sin(interior angle / 2)
 
     def point_at(self, s: np.ndarray) -> np.ndarray:
         """Points on the boundary at arc length s [m] from vertex 0, counter-clockwise; s wraps."""
