@@ -46,6 +46,7 @@ class DetectorNode(Node):
         self.frame_id = p("frame_id")
         spec = load_intrinsics(p("intrinsics_file"))
         tracker = TrackerConfig(target_span=p("target_span"), target_max_speed=p("target_max_speed"),
+                                thinnest_span_ratio=p("target_thinnest_span_ratio"),
                                 min_score=p("min_score"), acquire_score=p("acquire_score"),
                                 acquire_time=p("acquire_time"), min_span=p("min_span"),
                                 max_aspect=p("max_aspect"), min_fill=p("min_fill"))
@@ -107,6 +108,9 @@ class DetectorNode(Node):
         self.declare_parameter("frame_id", "map", d("frame of the bearings (REP 105)"))
         self.declare_parameter("target_span", 0.092, f("target rotor-to-rotor span [m]", 0.01, 10.0))
         self.declare_parameter("target_max_speed", 1.0, f("fastest the target flies [m/s]", 0.1, 100.0))
+        self.declare_parameter("target_thinnest_span_ratio", 0.69, f(
+            "the target image's equivalent span (sqrt of its blob area) at its thinnest, seen side on, over its "
+            "rotor-to-rotor span [-]", 0.05, 1.0))
         self.declare_parameter("min_score", 0.5, f("least score of a track being reported [-]", 0.0, 1.0))
         self.declare_parameter("acquire_score", 0.95, f("score a track holds for acquire_time before its first "
                                                         "report [-]", 0.0, 1.0))

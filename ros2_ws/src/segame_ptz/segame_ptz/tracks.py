@@ -10,8 +10,8 @@ and is dropped after `coast` seconds without one; it is first reported once its 
 its blob is resolved (wider than `min_span`), not tall (`max_aspect`) and compact (`min_fill`). Its score
 weighs how steadily it is seen against what tells clutter from a small drone:
 - angular speed in body lengths per second: a target of span s [m] flying at most v [m/s] crosses at
-  most v / s of its own sizes per second whatever its range; birds (5-15 m/s, ~0.15 m body) cross
-  several times more;
+  most v / s of its own sizes per second whatever its range (s its image's equivalent span at its
+  thinnest, side on); birds (5-15 m/s, ~0.15 m body) cross several times more;
 - steadiness of its image: flapping wings make a bird's blob area and box shape swing from frame to
   frame, a drone's stay put (once past its first `settle_hits` blobs, which grow to the target's size
   while the background model learns the pixels around it: revealed by the pan, or learnt with the
@@ -47,6 +47,11 @@ class TrackerConfig:
     coast: float = 1.5  # [s] a track lives this long without a hit
     target_span: float = 0.092  # [m] rotor to rotor (Crazyflie 2.1)
     target_max_speed: float = 1.0  # [m/s] fastest the target flies (Crazyflie's position controller)
+    # a blob's span (sqrt(area) - BLOB_RIM) is an equivalent diameter, short of the rotor-to-rotor span when the X
+    # frame is seen side on (its rotors foreshortened to thin ellipses): over the drone's blobs at >= 4 px in
+    # bench_detector's passes 0-95 it was 0.69 (5th percentile) to 1.0 (95th) of it; the speed cue counts in spans
+    # of the thinnest image, or a drone seen side on at full speed scores as a bird
+    thinnest_span_ratio: float = 0.69  # [-]
     flap_limit: float = 0.35  # [-] std of log blob area above which an image is called flapping
     # a flock spreads a few metres, so mates that look like a small drone (2-3 px, 20-40 m away) sit 3-7 deg
     # apart; on bench_detector's clutter clips 50-199 the false tracks' nearest mates were 2.8-6.9 deg away
@@ -268,7 +273,7 @@ class Tracker:
         rate = math.hypot(track.x[2] * math.cos(track.x[1]), track.x[3])  # [rad/s] on the sky
         size = math.exp(float(np.median(track.log_sizes)))  # [rad] angular span of the target
         crossing = rate / max(size, 1e-6)  # [spans per second]
-        limit = c.target_max_speed / c.target_span
+        limit = c.target_max_speed / (c.target_span * c.thinnest_span_ratio)
         speed_term = 1.0 if crossing <= limit else math.exp(-(crossing - limit) / (0.5 * limit))
         flap = 0.0
         early = max(0, c.settle_hits - (track.shape_count - len(track.log_sizes)))

@@ -42,6 +42,13 @@ def test_a_target_too_fast_for_its_size_is_not():
     assert not run([(5, 5)], rate=0.4)  # 0.4 rad/s on a 5 px blob: ~80 spans/s, a Crazyflie does <= 11
 
 
+def test_a_drone_seen_side_on_at_full_speed_is_reported_and_at_twice_it_is_not():
+    # 8x3 px, 18 px of foreground: 2.7 px of equivalent span, a Crazyflie side on at 17 m (3.6 px rotor to rotor);
+    # crossing at its 1 m/s it does 0.059 rad/s, 14.5 of those spans per second
+    assert run([(8, 3)], rate=0.059, fill=0.75)
+    assert not run([(8, 3)], rate=0.118, fill=0.75)
+
+
 def test_a_flapping_image_is_not():
     assert not run([(6, 2), (3, 6), (5, 3), (2, 6)], rate=0.02)
 
