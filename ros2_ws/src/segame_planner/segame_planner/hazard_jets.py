@@ -18,7 +18,9 @@ the sample weights u_i = softmax_i(-L_i / eps) and deepest = smooth_max_i(-L_i):
     hess deepest = (-sum_i u_i c_i^2 Q_i + 2 sum_i u_i c_i^2 a_i a_i^T - q q^T) / eps
     grad ln(1 - blocked) = -s blocked q
     hess ln(1 - blocked) = -s blocked hess deepest - s^2 blocked (1 - blocked) q q^T
-Checked against CasADi's automatic derivatives of model.py in test/test_hazard_jets.py.
+A building's terms are taken only on the sight lines that pass within its blocking reach
+(model.blocking_reach): on the others 1 - blocked is exactly 1, and its derivatives carry the factor
+blocked < 2^-60. Checked against CasADi's automatic derivatives of model.py in test/test_hazard_jets.py.
 """
 
 from __future__ import annotations
@@ -27,11 +29,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import TINY_DISTANCE_SQ, SensorConstants
+from .model import TINY_DISTANCE_SQ, SensorConstants, blocking_reach
 from .site import Site
 
 CHUNK_ELEMENTS = 1 << 21  # sight-line terms per chunk of points: 16 MiB per array of them
-PAD_OFFSET = 1e9  # [m] a padding face (normal 0, offset this) lies far outside: its weight is exactly 0
 
 
 POINTS, SENSORS = "points", "sensors"  # what the derivatives are taken in
@@ -48,24 +49,38 @@ class HazardJets:
 
 
 @dataclass(frozen=True)
-class Faces:
-    """All buildings' faces padded to one count F: normals (B, F, 2), offsets (B, F), and the rows
-    (n_x, n_y, n_x n_x, n_x n_y, n_y n_y) of each building (B, 5, F) that weight a_i and Q_i."""
+class BuildingFaces:
+    """One building's faces: normals (F, 2), offsets (F,), the rows (n_x, n_y, n_x n_x, n_x n_y, n_y n_y) (5, F)
+    that weight a_i and Q_i, and its blocking reach (model.blocking_reach: centre (2,) [m], reach [m])."""
 
     normals: np.ndarray
     offsets: np.ndarray
     moments: np.ndarray
+    centre: np.ndarray
+    reach: float
+
+
+@dataclass(frozen=True)
+class Faces:
+    """Every building's faces, for the sight-line terms."""
+
+    buildings: tuple[BuildingFaces, ...]
 
     @classmethod
     def of(cls, site: Site) -> Faces:
-        count = max(len(b.b) for b in site.buildings)
-        normals = np.zeros((len(site.buildings), count, 2))
-        offsets = np.full((len(site.buildings), count), PAD_OFFSET)
-        for i, b in enumerate(site.buildings):
-            normals[i, :len(b.b)] = b.A
-            offsets[i, :len(b.b)] = b.b
-        nx, ny = normals[..., 0], normals[..., 1]
-        return cls(normals, offsets, np.stack([nx, ny, nx * nx, nx * ny, ny * ny], axis=1))
+        out = []
+        for b in site.buildings:
+            normals = np.asarray(b.A, dtype=float)
+            nx, ny = normals[:, 0], normals[:, 1]
+            centre, reach = blocking_reach(b, site.model)
+            moments = np.stack([nx, ny, nx * nx, nx * ny, ny * ny])
+            out.append(BuildingFaces(normals, np.asarray(b.b, dtype=float), moments, centre, reach))
+        return cls(tuple(out))
+
+    @property
+    def size(self) -> int:
+        """Faces of all buildings."""
+        return sum(len(b.offsets) for b in self.buildings)
 
 
 def sym_outer(u: np.ndarray, v: np.ndarray | None = None) -> np.ndarray:
@@ -109,55 +124,72 @@ def log_fov_jets(d: np.ndarray, r2: np.ndarray, heading: np.ndarray, consts: Sen
     return fov, grad, hess
 
 
-def face_terms(x: np.ndarray, d: np.ndarray, fractions: np.ndarray, faces: Faces,
+def face_terms(x: np.ndarray, d: np.ndarray, fractions: np.ndarray, faces: BuildingFaces,
                eps: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per sample p_i = x + f_i d: -L_i (S, B, M, n), and a_i (2, ...) and Q_i (3, ...) of the module docstring.
+    """Per sample p_i = x + f_i d of K sight lines (x, d: (2, K)) past one building: -L_i (S, K), and a_i (2, S, K)
+    and Q_i (3, S, K) of the module docstring.
 
-    g is laid out (building, face, sample, sensor, point): the max and the sum over faces run across
-    contiguous blocks, and the face-weighted moments of all samples are one matrix product per building.
+    g is laid out (face, sample, line): the max and the sum over faces run across contiguous blocks, and
+    the face-weighted moments of all samples are one matrix product.
     """
-    B, F = faces.offsets.shape
-    M, n = d.shape[1:]
-    at_sensor = np.einsum("mc,bfc->bfm", x, faces.normals) - faces.offsets[:, :, None]  # (B, F, M)
-    along = np.einsum("cmn,bfc->bfmn", d, faces.normals)  # (B, F, M, n)
-    g = at_sensor[:, :, None, :, None] + fractions[:, None, None] * along[:, :, None]  # (B, F, S, M, n)
-    top = g.max(axis=1)
-    g -= top[:, None]
+    at_sensor = faces.normals @ x - faces.offsets[:, None]  # (F, K)
+    along = faces.normals @ d  # (F, K)
+    g = at_sensor[:, None] + fractions[None, :, None] * along[:, None]  # (F, S, K)
+    top = g.max(axis=0)
+    g -= top
     g *= 1.0 / eps
     weights = np.exp(g, out=g)
-    total = weights.sum(axis=1)  # (B, S, M, n)
-    moments = np.matmul(faces.moments, weights.reshape(B, F, -1)).reshape(B, 5, -1, M, n) / total[:, None]
-    moments = moments.transpose(1, 2, 0, 3, 4)  # (5, S, B, M, n): a_x, a_y, Q_xx, Q_xy, Q_yy
-    inside = -(top + eps * np.log(total)).transpose(1, 0, 2, 3)
-    return inside, moments[:2], moments[2:]
+    total = weights.sum(axis=0)  # (S, K)
+    moments = (faces.moments @ weights.reshape(len(faces.offsets), -1)).reshape(5, *total.shape) / total
+    return -(top + eps * np.log(total)), moments[:2], moments[2:]
+
+
+def near_lines(x: np.ndarray, d: np.ndarray, faces: BuildingFaces) -> tuple[np.ndarray, np.ndarray]:
+    """(sensor, point) indices of the sight lines x_j -> x_j + d_jk that pass within the building's reach:
+    on the others its blocked fraction is below 2^-60 and 1 - blocked is exactly 1."""
+    offset = faces.centre[:, None, None] - x.T[:, :, None]  # (2, M, 1)
+    length_sq = np.maximum(np.sum(d * d, axis=0), 1e-300)
+    t = np.clip(np.sum(offset * d, axis=0) / length_sq, 0.0, 1.0)  # the line's nearest point to the centre
+    gap = t * d - offset
+    return np.nonzero(np.sum(gap * gap, axis=0) < faces.reach ** 2)
 
 
 def visibility_jets(x: np.ndarray, d: np.ndarray, faces: Faces, site: Site,
                     wrt: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """V = prod_b (1 - blocked_b), the gradients of ln V in z and in x, its Hessian in `wrt` (module docstring).
+    """V = prod_b (1 - blocked_b), the gradients of ln V in z and in x (2, M, n), its Hessian in `wrt` (3, M, n)
+    (module docstring). Each building's terms are taken on the lines within its reach only (near_lines).
 
-    Arrays are laid out (component, sample, building, sensor, point): sums over samples run over axis 1.
+    Per building, arrays are laid out (component, sample, line): sums over samples run over axis 1.
     """
     model = site.model
     eps, s = model.boundary_epsilon, model.occlusion_sharpness
     f = (np.arange(model.occlusion_samples) + 1.0) / (model.occlusion_samples + 1.0)  # (S,)
-    inside, a, spread = face_terms(x, d, f, faces, eps)
-    curvature = 2.0 * sym_outer(a) - spread  # 2 a a^T - Q
-    peak = inside.max(axis=0)
-    u = np.exp((inside - peak) / eps)
-    sum_u = u.sum(axis=0)
-    u /= sum_u
-    deepest = peak + eps * np.log(sum_u)  # (B, M, n)
-    blocked = 0.5 * (1.0 + np.tanh(0.5 * s * (deepest - model.occlusion_margin)))
-    f = f[:, None, None, None]
-    pulled = np.sum((u * f) * a, axis=1)  # sum_i u_i f_i a_i (2, B, M, n)
-    q_points, q_sensors = -pulled, pulled - np.sum(u * a, axis=1)  # grad deepest: c_i = f_i, 1 - f_i
-    q = q_points if wrt == POINTS else q_sensors
-    c = f if wrt == POINTS else 1.0 - f
-    hess_deep = (np.sum((u * c * c) * curvature, axis=1) - sym_outer(q)) / eps
-    hess = np.sum((-s * blocked) * hess_deep - (s * s * blocked * (1.0 - blocked)) * sym_outer(q), axis=1)
-    return (np.prod(1.0 - blocked, axis=0), np.sum((-s * blocked) * q_points, axis=1),
-            np.sum((-s * blocked) * q_sensors, axis=1), hess)
+    shape = d.shape[1:]
+    lines = d.reshape(2, -1)
+    visibility, g_points, g_sensors, hess = (np.ones(lines.shape[1]), np.zeros(lines.shape), np.zeros(lines.shape),
+                                             np.zeros((3, lines.shape[1])))
+    c = (f if wrt == POINTS else 1.0 - f)[:, None]
+    for building in faces.buildings:
+        j, k = near_lines(x, d, building)
+        if not len(j):
+            continue
+        line = j * shape[1] + k
+        inside, a, spread = face_terms(x[j].T, lines[:, line], f, building, eps)
+        peak = inside.max(axis=0)
+        u = np.exp((inside - peak) / eps)
+        sum_u = u.sum(axis=0)
+        u /= sum_u
+        blocked = 0.5 * (1.0 + np.tanh(0.5 * s * (peak + eps * np.log(sum_u) - model.occlusion_margin)))  # (K,)
+        pulled = np.sum((u * f[:, None]) * a, axis=1)  # sum_i u_i f_i a_i (2, K)
+        q_points, q_sensors = -pulled, pulled - np.sum(u * a, axis=1)  # grad deepest: c_i = f_i, 1 - f_i
+        q = q_points if wrt == POINTS else q_sensors
+        hess_deep = (np.sum((u * c * c) * (2.0 * sym_outer(a) - spread), axis=1) - sym_outer(q)) / eps
+        visibility[line] *= 1.0 - blocked
+        g_points[:, line] -= (s * blocked) * q_points
+        g_sensors[:, line] -= (s * blocked) * q_sensors
+        hess[:, line] -= (s * blocked) * hess_deep + (s * s * blocked * (1.0 - blocked)) * sym_outer(q)
+    return (visibility.reshape(shape), g_points.reshape(2, *shape), g_sensors.reshape(2, *shape),
+            hess.reshape(3, *shape))
 
 
 def as_matrices(hess: np.ndarray) -> np.ndarray:
@@ -174,7 +206,7 @@ def hazard_jets(points: np.ndarray, cos_h: np.ndarray, sin_h: np.ndarray, positi
     """
     faces = faces if faces is not None or not site.buildings else Faces.of(site)
     occluded = site.model.occlusion and faces is not None
-    per_point = len(positions) * (faces.offsets.size * site.model.occlusion_samples if occluded else 1)
+    per_point = len(positions) * (faces.size * site.model.occlusion_samples if occluded else 1)
     step = max(1, CHUNK_ELEMENTS // per_point)
     parts = [chunk_jets(points[i:i + step], cos_h[:, i:i + step], sin_h[:, i:i + step], positions, consts, site,
                         faces, wrt) for i in range(0, len(points), step)]

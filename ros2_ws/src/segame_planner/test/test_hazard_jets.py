@@ -1,6 +1,6 @@
 """The closed-form hazard derivatives against CasADi's automatic derivatives of model.py's J.
 
-The site mixes a triangle, squares and a pentagon, so the face padding of hazard_jets.Faces is
+The site mixes a triangle, squares and a pentagon, so buildings of several face counts are
 exercised, and the sight lines cross buildings, so the occlusion factor is neither 0 nor 1 throughout.
 """
 
@@ -131,7 +131,7 @@ def test_chunks_of_points_add_up_to_the_whole(wrt, monkeypatch):
     consts = sensor_constants(site)
     cos_h, sin_h = headings(consts, site.mission.step_times[:-1])
     whole = hazard_jets(path[:-1], cos_h, sin_h, positions, consts, site, wrt=wrt)
-    monkeypatch.setattr(module, "CHUNK_ELEMENTS", 7 * len(positions) * Faces.of(site).offsets.size * 8)
+    monkeypatch.setattr(module, "CHUNK_ELEMENTS", 7 * len(positions) * Faces.of(site).size * 8)
     chunked = hazard_jets(path[:-1], cos_h, sin_h, positions, consts, site, wrt=wrt)  # 30 points in chunks of 7
     for name in ("value", "grad_points", "grad_sensors", "hess"):
         np.testing.assert_allclose(getattr(chunked, name), getattr(whole, name), rtol=1e-13, atol=1e-300)
