@@ -19,7 +19,14 @@ import numpy as np
 from .attacker import NlpResult, ipopt_options, path_hazard_expression
 from .hazard_callbacks import HazardTerms
 from .hazard_jets import SENSORS
-from .model import boundary_residual, cumulative_hazard, headings, sensor_constants, sensor_hazard
+from .model import (
+    boundary_residual,
+    cumulative_hazard,
+    headings,
+    sensor_constants,
+    sensor_hazard,
+    sight_line_visibility_near,
+)
 from .site import Building, Site
 
 
@@ -76,16 +83,24 @@ def initial_placement(site: Site, rng: np.random.Generator) -> np.ndarray:
 
 
 def scan_best_response(site: Site, path: np.ndarray, scan_points: int = 1000) -> tuple[np.ndarray, float]:
-    """Per-sensor argmax of J_j over perimeter samples; returns positions (M, 2) and total J [-]."""
+    """Per-sensor argmax of J_j over perimeter samples; returns positions (M, 2) and total J [-].
+
+    The candidates are shared per building, and so is the occlusion factor of their sight lines (it depends
+    on the geometry only): it is computed once per building.
+    """
     consts = sensor_constants(site)
     times = site.mission.step_times[:-1]
     cos_h, sin_h = headings(consts, times)
     zx, zy = path[:-1, 0][None, :], path[:-1, 1][None, :]
     best = np.zeros((len(site.sensors), 2))
     total = 0.0
-    for j, cand in enumerate(sensor_candidates(site, scan_points)):
-        h = sensor_hazard(zx, zy, cand[:, 0:1], cand[:, 1:2], cos_h[j][None, :], sin_h[j][None, :], j, consts,
-                          site).sum(axis=1)
+    visibility: dict[str, np.ndarray] = {}
+    for j, (sensor, cand) in enumerate(zip(site.sensors, sensor_candidates(site, scan_points), strict=True)):
+        sx, sy = cand[:, 0:1], cand[:, 1:2]
+        if site.model.occlusion and sensor.building not in visibility:
+            visibility[sensor.building] = sight_line_visibility_near(sx, sy, zx, zy, site.buildings, site.model)
+        h = sensor_hazard(zx, zy, sx, sy, cos_h[j][None, :], sin_h[j][None, :], j, consts, site,
+                          visibility=visibility.get(sensor.building)).sum(axis=1)
         i = int(np.argmax(h))
         best[j] = cand[i]
         total += float(h[i])

@@ -175,14 +175,18 @@ def sight_line_visibility_near(sx, sy, zx, zy, buildings: tuple[Building, ...], 
     return visibility
 
 
-def static_detection(dist_sq, sx, sy, zx, zy, j: int, consts: SensorConstants, site: Site, xp: ModuleType = np):
-    """The heading-free part of K_j: p0 D_j V_j / (1 + sigma), with dist_sq = |x_j - z|^2 [-]."""
+def static_detection(dist_sq, sx, sy, zx, zy, j: int, consts: SensorConstants, site: Site, xp: ModuleType = np,
+                     visibility=None):
+    """The heading-free part of K_j: p0 D_j V_j / (1 + sigma), with dist_sq = |x_j - z|^2 [-]; `visibility`: V of
+    these sight lines when the caller has it already (it depends on the geometry only, not on the sensor)."""
     model = site.model
     decay = 1.0 / (float(consts.alpha[j]) * dist_sq + 1.0) + model.sigma
     k = (model.peak_detection / (1.0 + model.sigma)) * decay
     if model.occlusion:
-        k = k * (sight_line_visibility_near(sx, sy, zx, zy, site.buildings, model) if xp is np else
-                 sight_line_visibility(sx, sy, zx, zy, site.buildings, model, xp))
+        if visibility is None:
+            visibility = (sight_line_visibility_near(sx, sy, zx, zy, site.buildings, model) if xp is np else
+                          sight_line_visibility(sx, sy, zx, zy, site.buildings, model, xp))
+        k = k * visibility
     return k
 
 
@@ -197,15 +201,16 @@ def step_hazard(k, xp: ModuleType = np):
 
 
 def sensor_hazard(zx, zy, sx, sy, cos_h, sin_h, j: int, consts: SensorConstants, site: Site,
-                  xp: ModuleType = np):
-    """-ln(1 - K_j) of sensor j at (sx, sy) for targets (zx, zy) with headings (cos_h, sin_h).
+                  xp: ModuleType = np, visibility=None):
+    """-ln(1 - K_j) of sensor j at (sx, sy) for targets (zx, zy) with headings (cos_h, sin_h); `visibility` as
+    static_detection takes it.
 
     Arguments broadcast against each other (numpy) or are same-shape columns (CasADi).
     """
     dx = zx - sx
     dy = zy - sy
     dist_sq = dx * dx + dy * dy
-    k = static_detection(dist_sq, sx, sy, zx, zy, j, consts, site, xp)
+    k = static_detection(dist_sq, sx, sy, zx, zy, j, consts, site, xp, visibility)
     if consts.directional[j]:
         k = k * fov_factor((dx * cos_h + dy * sin_h) / xp.sqrt(dist_sq + TINY_DISTANCE_SQ), j, consts, xp)
     return step_hazard(k, xp)

@@ -17,7 +17,7 @@ from segame_planner.defender import (
 )
 from segame_planner.geodesic import segments_clear
 from segame_planner.grid_search import build_grid, grid_best_path, hazard_field
-from segame_planner.model import boundary_residual, cumulative_hazard
+from segame_planner.model import boundary_residual, cumulative_hazard, headings, sensor_constants, sensor_hazard
 from segame_planner.site import parse_site
 from segame_planner.stp_rrt import stp_rrt_star
 from solver_sites import case_study_dict, tiny_site_dict
@@ -129,6 +129,28 @@ def case():
     site = parse_site(case_study_dict())
     positions = random_placement(site, np.random.default_rng(7))
     return site, positions, AttackerNlp(site), DefenderNlp(site)
+
+
+def test_occluded_scan_is_each_sensors_own_optimum():
+    """The scan computes the occlusion factor once per building for the sensors mounted there: each sensor's
+    choice is still the argmax of its own hazard, evaluated sensor by sensor with its own sight lines."""
+    doc = case_study_dict()
+    doc["model"] = {**doc.get("model", {}), "occlusion": True}
+    site = parse_site(doc)
+    path = np.linspace(site.mission.start, site.mission.goal, site.mission.steps + 1)
+    path[1:-1] += np.random.default_rng(5).normal(0.0, 8.0, path[1:-1].shape)
+    scan, total = scan_best_response(site, path, 120)
+    consts = sensor_constants(site)
+    cos_h, sin_h = headings(consts, site.mission.step_times[:-1])
+    expected = 0.0
+    for j, s in enumerate(site.sensors):
+        cand = perimeter_points(site, [b.id for b in site.buildings].index(s.building), 120)
+        h = [float(np.sum(sensor_hazard(path[:-1, 0], path[:-1, 1], q[0], q[1], cos_h[j], sin_h[j], j, consts, site)))
+             for q in cand]
+        assert np.array_equal(scan[j], cand[int(np.argmax(h))])
+        expected += max(h)
+    assert total == pytest.approx(expected, rel=1e-12)
+    assert len({s.building for s in site.sensors}) < len(site.sensors)  # buildings that carry two sensors
 
 
 def test_attacker_nlp_improves_and_is_feasible(case):
