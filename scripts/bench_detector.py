@@ -30,6 +30,7 @@ import math
 import os
 import pickle
 import time
+from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -88,6 +89,7 @@ class Tally:
     views: int = 0  # passes through the view with an encounter in them
     views_detected: int = 0
     view_delays: list = field(default_factory=list)  # [s] first sighting after entering the view
+    unreported: Counter = field(default_factory=Counter)  # frames at >= MIN_SPAN without a sighting, by reason
 
 
 @dataclass
@@ -151,10 +153,37 @@ class Bench:
             with path.open("wb") as f:  # plain tuples: readable whichever module runs this
                 pickle.dump([(k.time, k.yaw, k.proposals, k.truth, k.drone) for k in kept], f)
 
-    def sightings(self, name: str, spec: ClipSpec) -> Iterator[tuple[TrackerInput, list]]:
-        tracker = Detector(geometry(spec), DetectorConfig(tracker=self.tracker))
+    def sightings(self, name: str, spec: ClipSpec) -> Iterator[tuple[TrackerInput, list, Detector]]:
+        """Each frame with its sightings, and the detector (its tracks as they stand after the frame)."""
+        detector = Detector(geometry(spec), DetectorConfig(tracker=self.tracker))
         for frame in self.frames(name, spec):
-            yield frame, tracker.track(frame.time, frame.yaw, frame.proposals)
+            yield frame, detector.track(frame.time, frame.yaw, frame.proposals), detector
+
+
+def on_drone(u: float, v: float, truth: FrameTruth) -> bool:
+    """A sighting or proposal centred within max(3 px, the drone's span) of its projection."""
+    return math.hypot(u - truth.u, v - truth.v) <= max(3.0, truth.size)
+
+
+def why_unreported(frame: TrackerInput, detector: Detector) -> str:
+    """Which stage kept a frame of the drone in view from a sighting: the first one it did not pass."""
+    proposals = [p for p in frame.proposals if on_drone(p.u, p.v, frame.truth)]
+    if not proposals:
+        return "no proposal of the drone"
+    (bearing,), (elevation,) = detector.geometry.bearing_elevation([[proposals[0].u, proposals[0].v]], frame.yaw)
+    # the track updated with it this frame: its filtered direction lies within a few pixels of the measurement
+    tracks = [t for t in detector.tracker.tracks if t.last_hit == frame.time
+              and abs(t.x[0] - bearing) < 3e-3 and abs(t.x[1] - elevation) < 3e-3]
+    if not tracks:
+        return "its proposal in no track"
+    track = tracks[0]
+    if not track.confirmed:
+        return "track not confirmed yet (M of N)"
+    if not track.acquired:
+        return "track not acquired yet (score hold)"
+    if track.score < detector.tracker.config.min_score:
+        return "score below min_score"
+    return "a shape gate (span, aspect, fill)"
 
 
 def run_encounter(bench: Bench, i: int, tally: Tally) -> None:
@@ -162,13 +191,13 @@ def run_encounter(bench: Bench, i: int, tally: Tally) -> None:
     run_start, run_hit, run_frames = None, False, 0
     view: ViewPass | None = None
     true_tracks, all_tracks = set(), set()
-    for f, sightings in bench.sightings(f"pass_{i}", spec):
+    for f, sightings, detector in bench.sightings(f"pass_{i}", spec):
         tally.frames += 1
         truth = f.truth
         hit = False
         for s in sightings:
             all_tracks.add(s.track_id)
-            if truth.status == "in_view" and math.hypot(s.u - truth.u, s.v - truth.v) <= max(3.0, truth.size):
+            if truth.status == "in_view" and on_drone(s.u, s.v, truth):
                 hit = True
                 true_tracks.add(s.track_id)
                 d = f.drone - np.asarray(spec.mount)
@@ -184,6 +213,8 @@ def run_encounter(bench: Bench, i: int, tally: Tally) -> None:
         if eligible:
             tally.eligible += 1
             tally.hits += hit
+            if not hit:
+                tally.unreported[why_unreported(f, detector)] += 1
             if run_start is None:
                 run_start, run_hit, run_frames = f.time, False, 0
             run_frames += 1
@@ -213,7 +244,7 @@ def run_clutter(bench: Bench, k: int, tally: Tally) -> None:
     spec = encounter_spec(1000 + k, 1280, 720)
     spec = ClipSpec(**{**spec.__dict__, "drone": None, "duration": 60.0})
     tracks = set()
-    for _, sightings in bench.sightings(f"clutter_{k}", spec):
+    for _, sightings, _ in bench.sightings(f"clutter_{k}", spec):
         tracks.update(s.track_id for s in sightings)
         tally.frames += 1
     tally.false_tracks += len(tracks)
@@ -313,6 +344,8 @@ def encounters(bench: Bench, passes: range, figure_path: str) -> None:
           f"{tally.hits / max(tally.eligible, 1):.3f}; first sighting after {np.median(tally.delays):.2f} s median, "
           f"{np.max(tally.delays):.2f} s max; bearing error RMS {np.sqrt(np.mean(errors ** 2)):.3f} deg "
           f"({len(errors)} sightings); false tracks in the encounter runs {tally.false_tracks}")
+    print(f"frames at >= {MIN_SPAN:.0f} px without a sighting: " + "; ".join(
+        f"{reason} {count}" for reason, count in tally.unreported.most_common()))
     if tally.views:
         print(f"passes through the view holding an encounter: {tally.views_detected}/{tally.views} detected while "
               f"in view; first sighting after entering the view {np.median(tally.view_delays):.2f} s median, "

@@ -57,9 +57,10 @@ class PanningBackground:
         self._mean: np.ndarray | None = None  # (H, W) float32 [grey levels], in the current frame's pixels
         self._var: np.ndarray | None = None  # [grey levels^2]
         self._seen: np.ndarray | None = None  # frames each pixel's model has seen
+        self.foreground: np.ndarray | None = None  # (H, W) bool: the last frame's foreground, for diagnostics
 
     def reset(self) -> None:
-        self._mean = self._var = self._seen = None
+        self._mean = self._var = self._seen = self.foreground = None
 
     def apply(self, gray: np.ndarray, homography: np.ndarray | None) -> list[Proposal]:
         """Warp the model by `homography` (previous frame -> this one; None: the view jumped, start over),
@@ -70,6 +71,7 @@ class PanningBackground:
         if self._mean is None or homography is None or self._mean.shape != (h, w):
             self._mean, self._var = frame, np.full_like(frame, c.initial_sigma ** 2)
             self._seen = np.ones_like(frame)
+            self.foreground = None
             return []
         size = (w, h)
         mean = cv2.warpPerspective(self._mean, homography, size, flags=cv2.INTER_LINEAR,
@@ -89,6 +91,7 @@ class PanningBackground:
         d2 = diff * diff
         thr2 = np.maximum(var * np.float32(c.k_sigma ** 2), np.float32(c.floor ** 2))
         foreground = (d2 > thr2) & judged
+        self.foreground = foreground
         proposals = _blobs(foreground, diff, gray, c)
         rate = np.float32(c.alpha) - np.float32(c.alpha - c.alpha_foreground) * foreground
         diff *= rate
