@@ -39,7 +39,7 @@ import numpy as np
 from segame_ptz.background import Proposal
 from segame_ptz.detector import Detector, DetectorConfig
 from segame_ptz.intrinsics import CameraGeometry
-from segame_ptz.tracks import TrackerConfig
+from segame_ptz.tracks import BLOB_RIM, TrackerConfig
 from segame_sim.clips import ClipSpec, PassSpec, render_clip
 from segame_sim.renderer import FrameTruth
 from segame_sim.scene import Prism
@@ -90,6 +90,7 @@ class Tally:
     views_detected: int = 0
     view_delays: list = field(default_factory=list)  # [s] first sighting after entering the view
     unreported: Counter = field(default_factory=Counter)  # frames at >= MIN_SPAN without a sighting, by reason
+    span_ratios: list = field(default_factory=list)  # the drone's blob span / its rotor-to-rotor span, >= MIN_SPAN
 
 
 @dataclass
@@ -215,6 +216,8 @@ def run_encounter(bench: Bench, i: int, tally: Tally) -> None:
             tally.hits += hit
             if not hit:
                 tally.unreported[why_unreported(f, detector)] += 1
+            tally.span_ratios += [(math.sqrt(p.area) - BLOB_RIM) / truth.size for p in f.proposals
+                                  if on_drone(p.u, p.v, truth)][:1]
             if run_start is None:
                 run_start, run_hit, run_frames = f.time, False, 0
             run_frames += 1
@@ -344,6 +347,10 @@ def encounters(bench: Bench, passes: range, figure_path: str) -> None:
           f"{tally.hits / max(tally.eligible, 1):.3f}; first sighting after {np.median(tally.delays):.2f} s median, "
           f"{np.max(tally.delays):.2f} s max; bearing error RMS {np.sqrt(np.mean(errors ** 2)):.3f} deg "
           f"({len(errors)} sightings); false tracks in the encounter runs {tally.false_tracks}")
+    low, mid, high = np.percentile(tally.span_ratios, [5, 50, 95])
+    print(f"the drone's blob span (sqrt(area) - {BLOB_RIM} px) over its rotor-to-rotor span, frames at >= "
+          f"{MIN_SPAN:.0f} px: {low:.2f} / {mid:.2f} / {high:.2f} (5th / 50th / 95th percentile; "
+          f"tracks.TrackerConfig.thinnest_span_ratio)")
     print(f"frames at >= {MIN_SPAN:.0f} px without a sighting: " + "; ".join(
         f"{reason} {count}" for reason, count in tally.unreported.most_common()))
     if tally.views:

@@ -47,9 +47,11 @@ def main() -> None:
         _, labels, stats, _ = cv2.connectedComponentsWithStats(foreground.view("uint8"), connectivity=8)
         touching = sorted({int(k) for k in labels[max(v - r, 0):v + r + 1, max(u - r, 0):u + r + 1].ravel() if k})
         blobs = ", ".join(f"{stats[k][2]}x{stats[k][3]} px ({stats[k][4]} px on)" for k in touching) or "no blob"
-        proposed = any(bench.on_drone(p.u, p.v, truth) for p in proposals)
-        print(f"t {f.time:6.2f} s  drone {truth.size:4.1f} px at ({truth.u:6.1f}, {truth.v:5.1f})  blobs there: {blobs}"
-              f"  proposal: {'yes' if proposed else 'no'}")
+        drone = [p for p in proposals if bench.on_drone(p.u, p.v, truth)]
+        box = drone[0] if drone else None
+        proposal = f"{box.width}x{box.height} px, fill {box.area / (box.width * box.height):.2f}" if box else "none"
+        print(f"t {f.time:6.2f} s  drone {truth.size:4.1f} px at ({truth.u:6.1f}, {truth.v:5.1f}), {truth.range:4.1f} m"
+              f"  blobs there: {blobs}  proposal: {proposal}")
 
 
 if __name__ == "__main__":
