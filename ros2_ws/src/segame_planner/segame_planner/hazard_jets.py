@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import TINY_DISTANCE_SQ, SensorConstants, blocking_reach
+from .model import TINY_DISTANCE_SQ, SensorConstants, blocking_reach, passes_within
 from .site import Site
 
 CHUNK_ELEMENTS = 1 << 21  # sight-line terms per chunk of points: 16 MiB per array of them
@@ -147,11 +147,7 @@ def face_terms(x: np.ndarray, d: np.ndarray, fractions: np.ndarray, faces: Build
 def near_lines(x: np.ndarray, d: np.ndarray, faces: BuildingFaces) -> tuple[np.ndarray, np.ndarray]:
     """(sensor, point) indices of the sight lines x_j -> x_j + d_jk that pass within the building's reach:
     on the others its blocked fraction is below 2^-60 and 1 - blocked is exactly 1."""
-    offset = faces.centre[:, None, None] - x.T[:, :, None]  # (2, M, 1)
-    length_sq = np.maximum(np.sum(d * d, axis=0), 1e-300)
-    t = np.clip(np.sum(offset * d, axis=0) / length_sq, 0.0, 1.0)  # the line's nearest point to the centre
-    gap = t * d - offset
-    return np.nonzero(np.sum(gap * gap, axis=0) < faces.reach ** 2)
+    return np.nonzero(passes_within(x[:, 0:1], x[:, 1:2], d[0], d[1], faces.centre, faces.reach))
 
 
 def visibility_jets(x: np.ndarray, d: np.ndarray, faces: Faces, site: Site,

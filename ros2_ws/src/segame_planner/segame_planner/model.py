@@ -159,17 +159,22 @@ def blocking_reach(b: Building, model: ModelParams) -> tuple[np.ndarray, float]:
     return c, radius + max(slack, 0.0) / max(b.sharpest_vertex, 1e-12)
 
 
+def passes_within(sx, sy, dx, dy, centre: np.ndarray, reach: float) -> np.ndarray:
+    """Whether each segment (sx, sy) -> (sx + dx, sy + dy) passes within `reach` [m] of `centre` (numpy arrays
+    that broadcast)."""
+    length_sq = np.maximum(dx * dx + dy * dy, 1e-300)
+    t = np.clip(((centre[0] - sx) * dx + (centre[1] - sy) * dy) / length_sq, 0.0, 1.0)  # the nearest point
+    return np.hypot(sx + t * dx - centre[0], sy + t * dy - centre[1]) < reach
+
+
 def sight_line_visibility_near(sx, sy, zx, zy, buildings: tuple[Building, ...], model: ModelParams) -> np.ndarray:
     """sight_line_visibility on numpy arrays (any broadcastable shapes), each building's term evaluated
     only on the sight lines that pass within its blocking_reach: the others' is exactly 1 in doubles."""
     sx, sy, zx, zy = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (sx, sy, zx, zy)))
     visibility = np.ones(sx.shape)
     dx, dy = zx - sx, zy - sy
-    length_sq = np.maximum(dx * dx + dy * dy, 1e-300)
     for b in buildings:
-        c, reach = blocking_reach(b, model)
-        t = np.clip(((c[0] - sx) * dx + (c[1] - sy) * dy) / length_sq, 0.0, 1.0)  # nearest point to c
-        near = np.hypot(sx + t * dx - c[0], sy + t * dy - c[1]) < reach
+        near = passes_within(sx, sy, dx, dy, *blocking_reach(b, model))
         if near.any():
             visibility[near] *= 1.0 - building_blocked(sx[near], sy[near], zx[near], zy[near], b, model)
     return visibility
