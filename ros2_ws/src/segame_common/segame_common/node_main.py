@@ -7,15 +7,22 @@ rclpy's own handlers are off (they invalidate the context at once, while callbac
 threads may still be publishing). The order at a stop is fixed: stop taking callbacks and wait for
 those in flight (each bounded by its own deadline), then `destroy_node` (a camera driver sends Stop
 and logs out), then shut rclpy down.
+
+A node that cannot start from its configuration (a parameter out of its declared range or of the wrong
+type, a value or a file its constructor refuses with a ValueError or OSError naming the field) gets one
+line on stderr and exit code 2, not a traceback.
 """
 
 from __future__ import annotations
 
+import os
 import signal
+import sys
 import threading
 from collections.abc import Callable
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -23,6 +30,8 @@ from rclpy.signals import SignalHandlerOptions
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 SPIN_PERIOD = 0.1  # [s] longest wait between two looks at the stop flag
 CALLBACK_DRAIN_TIMEOUT = 1.5  # [s] longest wait for callbacks in flight at a stop
+CONFIGURATION_ERRORS = (ParameterException, ValueError, OSError)  # what a constructor raises for bad input
+CONFIGURATION_EXIT_CODE = 2
 
 
 def run_node(make_node: Callable[[], Node], threads: int = 4, args: list[str] | None = None) -> None:
@@ -32,11 +41,16 @@ def run_node(make_node: Callable[[], Node], threads: int = 4, args: list[str] | 
     for sig in STOP_SIGNALS:
         signal.signal(sig, lambda signum, frame: stop.set())
     node = None
+    refused: str | None = None
     executor = MultiThreadedExecutor(num_threads=threads)
     try:
-        node = make_node()
-        executor.add_node(node)
-        while not stop.is_set() and rclpy.ok():
+        try:
+            node = make_node()
+        except CONFIGURATION_ERRORS as exc:
+            refused = " ".join(str(exc).split()) or type(exc).__name__
+        if node is not None:
+            executor.add_node(node)
+        while node is not None and not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=SPIN_PERIOD)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -45,3 +59,6 @@ def run_node(make_node: Callable[[], Node], threads: int = 4, args: list[str] | 
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+    if refused is not None:
+        print(f"{os.path.basename(sys.argv[0]) or 'node'}: cannot start: {refused}", file=sys.stderr, flush=True)
+        raise SystemExit(CONFIGURATION_EXIT_CODE)

@@ -1,4 +1,5 @@
-"""run_node stops cleanly on SIGINT and on SIGTERM: the node's destroy_node runs, the exit code is 0."""
+"""run_node stops cleanly on SIGINT and on SIGTERM: the node's destroy_node runs, the exit code is 0. A node
+that cannot start from its configuration says why in one line and exits 2."""
 
 import os
 import signal
@@ -46,3 +47,34 @@ def test_signal_runs_destroy_node_and_exits_zero(sig):
     assert proc.returncode == 0, out
     assert "destroyed" in out and "returned" in out and "Traceback" not in out, out
     assert elapsed < 2.0, f"{elapsed:.2f} s to stop:\n{out}"
+
+
+REFUSING_NODE = textwrap.dedent("""
+    import sys
+    from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+    from rclpy.node import Node
+    from segame_common.node_main import run_node
+
+    class Picky(Node):
+        def __init__(self):
+            super().__init__("picky")
+            self.declare_parameter("gain", 0.5, ParameterDescriptor(
+                read_only=True, floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1.0)]))
+            self.declare_parameter("mode", "a")
+            if self.get_parameter("mode").value != "a":
+                raise ValueError(f"mode: {self.get_parameter('mode').value!r} is not a")
+
+    run_node(Picky, args=sys.argv)
+""")
+
+
+@pytest.mark.parametrize("override,named", [("gain:=1.5", "gain"), ("gain:=fast", "gain"), ("mode:=b", "mode")],
+                         ids=["out of range", "wrong type", "refused by the node"])
+def test_a_node_that_cannot_start_says_why_in_one_line(override, named):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(os.getpid() % 100 + 1))
+    proc = subprocess.run([sys.executable, "-c", REFUSING_NODE, "--ros-args", "-p", override], capture_output=True,
+                          text=True, env=env, timeout=20)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "cannot start" in lines[0] and named in lines[0], proc.stderr
+    assert "Traceback" not in proc.stderr + proc.stdout
