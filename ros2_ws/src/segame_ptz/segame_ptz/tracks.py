@@ -17,7 +17,8 @@ weighs how steadily it is seen against what tells clutter from a small drone:
   while the background model learns the pixels around it: revealed by the pan, or learnt with the
   target in them);
 - company: birds fly in flocks, tracks that keep within a few degrees of each other at one angular
-  velocity; the attacker flies alone (a swarm would need this cue off: `flock_radius` 0).
+  velocity; the attacker flies alone (a swarm would need this cue off: `flock_radius` 0). Two tracks nearer
+  than their spans are pieces of one object, not mates.
 The blob's span is its size less the rim that the codec and the threshold add (`BLOB_RIM`).
 """
 
@@ -259,6 +260,8 @@ class Tracker:
             if other is track or sum(other.hits) < c.confirm_hits // 2:
                 continue
             apart = math.hypot(_wrap(other.x[0] - track.x[0]) * math.cos(track.x[1]), other.x[1] - track.x[1])
+            if apart < math.exp(float(np.median(track.log_sizes))) + math.exp(float(np.median(other.log_sizes))):
+                continue  # nearer than their spans: pieces of one object (a split blob, a size-gated twin), not mates
             if apart < c.flock_radius and math.hypot(*(other.x[2:] - track.x[2:])) < c.flock_rate:
                 return True
         return False

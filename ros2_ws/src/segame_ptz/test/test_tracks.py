@@ -59,6 +59,12 @@ def test_a_flock_is_not():
     assert run([(5, 5)], rate=0.02, companions=1, spacing=math.radians(8.0))  # two objects that fly alone
 
 
+def test_a_target_whose_image_splits_in_two_is_not_its_own_flock():
+    # two 5x5 px pieces 0.7 px apart in bearing and 2.7 px in elevation, each tracked: one object (its two rotor
+    # pairs, or a track the size gate split off), not two mates; they are closer than their spans (2.7 px each)
+    assert run([(5, 5)], rate=0.02, companions=1, spacing=0.001)
+
+
 def test_a_blob_of_a_pixel_or_two_is_not():
     config = TrackerConfig(min_span=1.0)
     assert not run([(3, 3)], rate=0.005, config=config)  # 6 px of foreground: 2.4 px across, less the rim under 1 px
