@@ -114,8 +114,8 @@ class DetectorNode(Node):
         self.declare_parameter("min_score", 0.5, f("least score of a track being reported [-]", 0.0, 1.0))
         self.declare_parameter("acquire_score", 0.95, f("score a track holds for acquire_time before its first "
                                                         "report [-]", 0.0, 1.0))
-        self.declare_parameter("acquire_time", 0.8, f("how long a track holds acquire_score before its first "
-                                                      "report [s]", 0.0, 10.0))
+        self.declare_parameter("acquire_time", 1.4, f("how long a track holds acquire_score, from its first frames "
+                                                      "on, before its first report [s]", 0.0, 10.0))
         self.declare_parameter("max_aspect", 1.5, f("a track whose median box is more times taller than wide is "
                                                     "not reported [-]", 0.5, 100.0))
         self.declare_parameter("min_span", 1.0, f("a track whose median blob span is no more is not reported [px]",

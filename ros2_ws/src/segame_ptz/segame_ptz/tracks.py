@@ -5,8 +5,9 @@ angular rate whatever the camera does. Each track is a constant-velocity Kalman 
 (bearing, elevation, their rates) [rad, rad/s] with white-acceleration process noise; proposals are
 assigned greedily by Mahalanobis distance inside a chi-square gate, and only to a track of about
 their size. A track is confirmed once it has `confirm_hits` hits in its last `confirm_window` frames
-and is dropped after `coast` seconds without one; it is first reported once its score has held
-`acquire_score` for `acquire_time` since confirmation, then while it scores `min_score`, and only while
+and is dropped after `coast` seconds without one; it is first reported once it is confirmed and its score
+has held `acquire_score` for `acquire_time` (the hold counts from its first frames: the M of N runs inside
+it), then while it scores `min_score`, and only while
 its blob is resolved (wider than `min_span`), not tall (`max_aspect`) and compact (`min_fill`). Its score
 weighs how steadily it is seen against what tells clutter from a small drone:
 - angular speed in body lengths per second: a target of span s [m] flying at most v [m/s] crosses at
@@ -61,7 +62,11 @@ class TrackerConfig:
     flock_rate: float = math.radians(1.2)  # [rad/s] ... with angular velocities this close fly together
     min_score: float = 0.5  # [-] a confirmed track with a lower score is not reported
     acquire_score: float = 0.95  # [-] a track is first reported once its score has held this ...
-    acquire_time: float = 0.8  # [s] ... this long; from then on down to min_score (hysteresis)
+    # [s] ... this long (and it is confirmed); from then on down to min_score (hysteresis). Held from the first
+    # frames on, a track's early blobs count: replayed against a hold of 0.8 s after confirmation, 1.4 s from
+    # the start gave the same recall on bench_detector's passes 0-191 (0.839/0.649/0.681 against 0.840/0.655/0.683
+    # on 0-95/96-143/144-191) for 3 false tracks in 190 min of clutter 230-419 against 6
+    acquire_time: float = 1.4
     max_size_ratio: float = 3.0  # [-] a measurement this much larger or smaller than the track is not its
     max_aspect: float = 1.5  # [-] a track whose median box height / width is more is not reported
     min_span: float = 1.0  # [px] a track whose median blob span (sqrt(area) - BLOB_RIM) is no more is not reported
@@ -242,15 +247,16 @@ class Tracker:
 
     def _acquire(self, track: Track, t: float) -> None:
         """Clutter is seen in fits (a bird between wing beats, a crown against a wall) and scores high only
-        now and then; a drone in view holds a high score. Reporting starts after a hold, then keeps on."""
+        now and then; a drone in view holds a high score. Reporting starts after a hold that runs from the
+        track's first frames (the confirmation's M of N inside it), then keeps on."""
         c = self.config
-        if track.acquired or not track.confirmed:
+        if track.acquired:
             return
         if track.score < c.acquire_score:
             track.good_since = None
             return
         track.good_since = t if track.good_since is None else track.good_since
-        track.acquired = t - track.good_since >= c.acquire_time
+        track.acquired = track.confirmed and t - track.good_since >= c.acquire_time
 
     def _in_flock(self, track: Track) -> bool:
         c = self.config

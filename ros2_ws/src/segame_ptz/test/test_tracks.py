@@ -71,19 +71,20 @@ def test_a_blob_of_a_pixel_or_two_is_not():
     assert run([(4, 4)], rate=0.005, config=config)  # 11 px: 1.8 px of span
 
 
-def test_reporting_starts_once_the_score_has_held():
-    first: list = []
-    config = TrackerConfig(confirm_hits=12, confirm_window=15, acquire_score=0.95, acquire_time=0.5)
-    assert run([(5, 5)], rate=0.02, first=first, config=config)
-    # seen in every frame: confirmed at the 12th (t = 11/15 s) with a score of 1, reported once that has held 0.5 s
-    assert 11 / FPS + 0.5 - 1e-9 <= first[0] <= 11 / FPS + 0.5 + 1.5 / FPS
+def test_reporting_starts_once_confirmed_and_the_score_has_held_from_the_first_frames():
+    # seen in every frame: scored from the 2nd frame (t = 1/15 s) on at 1, confirmed at the 12th (t = 11/15 s)
+    for hold, expected in ((0.5, 11 / FPS), (1.4, 1 / FPS + 1.4)):
+        first: list = []
+        config = TrackerConfig(confirm_hits=12, confirm_window=15, acquire_score=0.95, acquire_time=hold)
+        assert run([(5, 5)], rate=0.02, first=first, config=config)
+        assert expected - 1e-9 <= first[0] <= expected + 1.5 / FPS, (hold, first)
 
 
 def test_a_target_whose_first_blobs_grow_is_reported_without_waiting_for_them_to_age():
     # the pan reveals the target, or the model learnt it into the background: its first blobs grow to its size
     first: list = []
     assert run([(17, 7)], rate=0.02, opening=((4, 4), (9, 7)), first=first)
-    assert first[0] <= 11 / FPS + 0.8 + 1.5 / FPS  # the hold from confirmation, not from the 21st hit
+    assert first[0] <= 1 / FPS + 1.4 + 1.5 / FPS  # the hold from the first frames, not from the 21st hit
 
 
 def test_a_target_seen_only_in_fits_is_not():
