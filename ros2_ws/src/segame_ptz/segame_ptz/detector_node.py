@@ -120,7 +120,7 @@ class DetectorNode(Node):
                                                     "not reported [-]", 0.5, 100.0))
         self.declare_parameter("min_span", 1.0, f("a track whose median blob span is no more is not reported [px]",
                                                   0.0, 100.0))
-        self.declare_parameter("min_fill", 0.6, f("a track whose median blob fills less of its box is not reported "
+        self.declare_parameter("min_fill", 0.55, f("a track whose median blob fills less of its box is not reported "
                                                   "[-]", 0.0, 1.0))
 
     def _video_url(self, template: str, credentials_file: str) -> str:

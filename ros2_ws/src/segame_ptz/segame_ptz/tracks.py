@@ -70,7 +70,12 @@ class TrackerConfig:
     max_size_ratio: float = 3.0  # [-] a measurement this much larger or smaller than the track is not its
     max_aspect: float = 1.5  # [-] a track whose median box height / width is more is not reported
     min_span: float = 1.0  # [px] a track whose median blob span (sqrt(area) - BLOB_RIM) is no more is not reported
-    min_fill: float = 0.6  # [-] a track whose median blob area / box area is less is not reported
+    # [-] a track whose median blob area / box area is less is not reported: above the birds' 0.28-0.48, and below
+    # the 20-blob medians of a drone close enough for its X to show (bench_detector's passes 154 and 173, 8-9 px at
+    # 8-9 m: blobs filling 0.55-0.72 and 0.56-0.80, 5th-95th percentile, medians dipping under 0.6); replayed
+    # against 0.6 on passes 0-191, recall 0.846/0.663/0.755 against 0.839/0.649/0.681 on 0-95/96-143/144-191, for
+    # 4 false tracks in 190 min of clutter 230-419 against 3
+    min_fill: float = 0.55
     # a drone brought into view by the pan (bench_detector's passes 13 and 16) made blobs of 4x4 then 9x7 px
     # before its 17x7, and 5x3 before its 9x4: its first two blobs held its flapping cue low for 20 hits
     settle_hits: int = 2  # [-] a track's first blobs left out of the flapping cue
@@ -235,8 +240,9 @@ class Tracker:
 
     def _compact(self, track: Track) -> bool:
         """A quadrotor's blob fills most of its box (body, arms and rotors in one bar: 0.76-0.93 of it, the
-        median over each drone track of bench_detector's passes); a bird's spread wings make a thin slanted
-        V or streak that fills under half of its box (0.28-0.48 over the clutter tracks seen there)."""
+        median over each drone track of bench_detector's passes; close enough for its X to show from below,
+        0.55-0.72); a bird's spread wings make a thin slanted V or streak that fills under half of its box
+        (0.28-0.48 over the clutter tracks seen there)."""
         return float(np.median(track.fills)) >= self.config.min_fill
 
     def _resolved(self, track: Track) -> bool:

@@ -108,6 +108,11 @@ def test_a_blob_that_fills_little_of_its_box_is_not():
     assert run([(9, 5)], rate=0.005, fill=0.8, config=config)  # 36 of 45 px: a quadrotor's bar
 
 
+def test_a_close_drone_whose_x_shows_is_reported_and_a_wing_streak_is_not():
+    assert run([(15, 10)], rate=0.005, fill=0.57)  # 86 of 150 px: the X frame from below, 9 m away
+    assert not run([(15, 10)], rate=0.005, fill=0.48)  # the fullest bird seen
+
+
 def test_a_track_does_not_take_over_a_blob_of_another_size():
     tracker = Tracker(TrackerConfig(max_size_ratio=3.0))
     ids = []
