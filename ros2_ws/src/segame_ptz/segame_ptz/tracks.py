@@ -140,6 +140,11 @@ class Track:
         self.fills.append(m.proposal.area / (m.proposal.width * m.proposal.height))
 
     @property
+    def angular_span(self) -> float:
+        """[rad] the target's angular span: the median over its remembered blobs."""
+        return math.exp(float(np.median(self.log_sizes)))
+
+    @property
     def bearing_sigma(self) -> float:
         return math.sqrt(max(self.p[0, 0], 0.0))
 
@@ -268,13 +273,14 @@ class Tracker:
         c = self.config
         if c.flock_radius <= 0.0:
             return False
+        span = track.angular_span
         for other in self.tracks:
             if other is track or sum(other.hits) < c.confirm_hits // 2:
                 continue
             apart = math.hypot(_wrap(other.x[0] - track.x[0]) * math.cos(track.x[1]), other.x[1] - track.x[1])
-            if apart < math.exp(float(np.median(track.log_sizes))) + math.exp(float(np.median(other.log_sizes))):
-                continue  # nearer than their spans: pieces of one object (a split blob, a size-gated twin), not mates
-            if apart < c.flock_radius and math.hypot(*(other.x[2:] - track.x[2:])) < c.flock_rate:
+            if apart >= c.flock_radius or apart < span + other.angular_span:
+                continue  # too far to fly together, or nearer than their spans: pieces of one object, not mates
+            if math.hypot(*(other.x[2:] - track.x[2:])) < c.flock_rate:
                 return True
         return False
 
@@ -286,8 +292,7 @@ class Tracker:
             self.confirmed_ever += 1
         steadiness = sum(recent) / len(recent)  # over the frames since birth while younger than the window
         rate = math.hypot(track.x[2] * math.cos(track.x[1]), track.x[3])  # [rad/s] on the sky
-        size = math.exp(float(np.median(track.log_sizes)))  # [rad] angular span of the target
-        crossing = rate / max(size, 1e-6)  # [spans per second]
+        crossing = rate / max(track.angular_span, 1e-6)  # [spans per second]
         limit = c.target_max_speed / (c.target_span * c.thinnest_span_ratio)
         speed_term = 1.0 if crossing <= limit else math.exp(-(crossing - limit) / (0.5 * limit))
         flap = 0.0
