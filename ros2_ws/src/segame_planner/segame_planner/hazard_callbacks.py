@@ -15,8 +15,9 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from .hazard_jets import POINTS, Faces, HazardJets, hazard_jets
+from .hazard_jets import POINTS, HazardJets, hazard_jets
 from .model import headings, sensor_constants
+from .sight_lines import Faces
 from .site import Site
 
 
@@ -30,7 +31,7 @@ class HazardTerms:
     def __init__(self, site: Site, role: str) -> None:
         self.site, self.role = site, role
         self.consts = sensor_constants(site)
-        self.faces = Faces.of(site) if site.buildings else None
+        self.faces = Faces.of(site.buildings, site.model)
         m = site.mission
         self.N, self.M = m.steps, len(site.sensors)
         self.cos_h, self.sin_h = headings(self.consts, m.step_times[:-1])

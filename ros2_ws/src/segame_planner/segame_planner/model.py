@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 from segame_common.pan_schedule import pan_angle
 
+from .sight_lines import Faces, visibility
 from .site import Building, ModelParams, Site
 
 TINY_DISTANCE_SQ = 1e-6  # [m^2] keeps the bearing defined when z meets x_j
@@ -145,39 +146,10 @@ def building_blocked(sx, sy, zx, zy, b: Building, model: ModelParams, xp: Module
     return sigmoid(model.occlusion_sharpness * (deepest - model.occlusion_margin), xp)
 
 
-NEGLIGIBLE_LOG_BLOCKED = -60.0 * math.log(2.0)  # ln 2^-60: a blocked fraction below it leaves 1 - blocked exact
-
-
-def blocking_reach(b: Building, model: ModelParams) -> tuple[np.ndarray, float]:
-    """The centre c of b's enclosing circle and a distance beyond which a sight line's blocked fraction is
-    below 2^-60 (1 - blocked rounds to 1): if the line passes at D >= reach from c, every sample lies D - R
-    outside the circle of radius R, so max_k g_k >= kappa (D - R) with kappa = b.sharpest_vertex; then
-    deepest <= -kappa (D - R) + eps ln S and blocked <= exp(s (deepest - m))."""
-    c, radius = b.enclosing_circle
-    slack = (model.boundary_epsilon * math.log(model.occlusion_samples) - model.occlusion_margin
-             - NEGLIGIBLE_LOG_BLOCKED / model.occlusion_sharpness)
-    return c, radius + max(slack, 0.0) / max(b.sharpest_vertex, 1e-12)
-
-
-def passes_within(sx, sy, dx, dy, centre: np.ndarray, reach: float) -> np.ndarray:
-    """Whether each segment (sx, sy) -> (sx + dx, sy + dy) passes within `reach` [m] of `centre` (numpy arrays
-    that broadcast)."""
-    length_sq = np.maximum(dx * dx + dy * dy, 1e-300)
-    t = np.clip(((centre[0] - sx) * dx + (centre[1] - sy) * dy) / length_sq, 0.0, 1.0)  # the nearest point
-    return np.hypot(sx + t * dx - centre[0], sy + t * dy - centre[1]) < reach
-
-
 def sight_line_visibility_near(sx, sy, zx, zy, buildings: tuple[Building, ...], model: ModelParams) -> np.ndarray:
-    """sight_line_visibility on numpy arrays (any broadcastable shapes), each building's term evaluated
-    only on the sight lines that pass within its blocking_reach: the others' is exactly 1 in doubles."""
-    sx, sy, zx, zy = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (sx, sy, zx, zy)))
-    visibility = np.ones(sx.shape)
-    dx, dy = zx - sx, zy - sy
-    for b in buildings:
-        near = passes_within(sx, sy, dx, dy, *blocking_reach(b, model))
-        if near.any():
-            visibility[near] *= 1.0 - building_blocked(sx[near], sy[near], zx[near], zy[near], b, model)
-    return visibility
+    """sight_line_visibility on numpy arrays (any broadcastable shapes), compiled (sight_lines.py): each building's
+    term is taken only where it blocks the line by 2^-60 or more, so 1 - blocked is exact where it is left out."""
+    return visibility(sx, sy, zx, zy, Faces.of(buildings, model))
 
 
 def static_detection(dist_sq, sx, sy, zx, zy, j: int, consts: SensorConstants, site: Site, xp: ModuleType = np,

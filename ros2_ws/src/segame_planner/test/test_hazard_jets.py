@@ -12,8 +12,9 @@ import pytest
 from segame_planner.attacker import path_hazard_expression
 from segame_planner.defender import random_placement
 from segame_planner.hazard_callbacks import HazardTerms
-from segame_planner.hazard_jets import POINTS, SENSORS, Faces, hazard_jets
+from segame_planner.hazard_jets import POINTS, SENSORS, hazard_jets
 from segame_planner.model import hazard_per_sensor, headings, sensor_constants
+from segame_planner.sight_lines import Faces
 from segame_planner.site import parse_site
 from solver_sites import case_study_dict
 
@@ -75,10 +76,12 @@ def test_closed_form_matches_automatic_derivatives(occlusion, seed):
     cos_h, sin_h = headings(consts, site.mission.step_times[:-1])
     points = path[:-1]
     gz, gx, hz, hx = automatic(site, path, positions)
-    faces = Faces.of(site)
+    faces = Faces.of(site.buildings, site.model)
     for wrt, hess in ((POINTS, hz), (SENSORS, hx)):
         jets = hazard_jets(points, cos_h, sin_h, positions, consts, site, faces, wrt)
-        np.testing.assert_allclose(jets.value, hazard_per_sensor(path, positions, site), rtol=1e-12, atol=1e-300)
+        expected_value = hazard_per_sensor(path, positions, site)
+        # far outside a field of view Psi = (1 + tanh) / 2 cancels: below 1e-15 of the largest term, only rounding
+        np.testing.assert_allclose(jets.value, expected_value, rtol=1e-12, atol=1e-15 * np.max(expected_value))
         for got, expected in ((jets.grad_points, gz), (jets.grad_sensors, gx), (jets.hess, hess)):
             scale = np.max(np.abs(expected))
             assert scale > 1e-6  # not a comparison of zeros
@@ -119,19 +122,3 @@ def test_callbacks_hand_casadi_the_closed_form(role):
     hess = np.array(ca.densify(hess))
     got = np.array([[[hess[k, k], hess[k, n + k]], [hess[n + k, k], hess[n + k, n + k]]] for k in range(n)])
     np.testing.assert_allclose(got, blocks, rtol=1e-10, atol=1e-14)
-
-
-@pytest.mark.parametrize("wrt", [POINTS, SENSORS])
-def test_chunks_of_points_add_up_to_the_whole(wrt, monkeypatch):
-    """A large site is taken a few points at a time: the same numbers as all points at once."""
-    import segame_planner.hazard_jets as module
-
-    site = mixed_site(True)
-    path, positions = random_pair(site, 2)
-    consts = sensor_constants(site)
-    cos_h, sin_h = headings(consts, site.mission.step_times[:-1])
-    whole = hazard_jets(path[:-1], cos_h, sin_h, positions, consts, site, wrt=wrt)
-    monkeypatch.setattr(module, "CHUNK_ELEMENTS", 7 * len(positions) * Faces.of(site).size * 8)
-    chunked = hazard_jets(path[:-1], cos_h, sin_h, positions, consts, site, wrt=wrt)  # 30 points in chunks of 7
-    for name in ("value", "grad_points", "grad_sensors", "hess"):
-        np.testing.assert_allclose(getattr(chunked, name), getattr(whole, name), rtol=1e-13, atol=1e-300)

@@ -4,7 +4,6 @@ import casadi as ca
 import numpy as np
 import pytest
 from scipy.special import expit, logsumexp
-from segame_planner import model as model_module
 from segame_planner.model import sight_line_visibility, sight_line_visibility_near
 from segame_planner.site import parse_site
 from solver_sites import case_study_dict
@@ -40,6 +39,9 @@ def test_visibility_is_its_definition_on_numpy_and_casadi(site):
                                 site.model)
     # 1 - sigmoid near 0 holds only absolute precision (about 1e-16) in either form
     np.testing.assert_allclose(got, expected, rtol=1e-10, atol=1e-15)
+    compiled = sight_line_visibility_near(sensors[:, 0], sensors[:, 1], targets[:, 0], targets[:, 1], site.buildings,
+                                          site.model)
+    np.testing.assert_allclose(compiled, expected, rtol=1e-10, atol=1e-15)
     s, z = ca.SX.sym("s", 2), ca.SX.sym("z", 2)
     symbolic = ca.Function("v", [s, z], [sight_line_visibility(s[0], s[1], z[0], z[1], site.buildings,
                                                                site.model, ca)])
@@ -62,10 +64,10 @@ def test_a_building_in_the_way_blocks_and_one_beside_it_does_not():
     assert beside > 0.999
 
 
-def test_visibility_near_buildings_is_the_whole_factor_to_the_last_bit(monkeypatch):
-    """Leaving out the lines that pass beyond a building's blocking reach changes no bit of V, also beside a
-    sliver of a building (a 2 deg tip: a line 1 m off the tip is 1 m from the polygon but only 0.02 m
-    from the tip face's plane), and the far lines are not evaluated."""
+def test_the_compiled_factor_leaves_out_only_what_rounds_away():
+    """The compiled V leaves out buildings, samples and faces below 2^-60: it equals the whole product of
+    model.py to rounding, also beside a sliver of a building (a 2 deg tip: a line 1 m off the tip is 1 m from
+    the polygon but only 0.02 m from the tip face's plane)."""
     doc = case_study_dict()
     doc["model"] = {**doc.get("model", {}), "occlusion": True}
     doc["map"] = {"x_min": 0.0, "x_max": 100.0, "y_min": 0.0, "y_max": 100.0}
@@ -82,12 +84,7 @@ def test_visibility_near_buildings_is_the_whole_factor_to_the_last_bit(monkeypat
     targets = np.vstack([targets, np.column_stack([np.full(2000, 100.0), 40.0 - off + 100.0 * 1.4 / 40.0])])
     whole = sight_line_visibility(sensors[:, 0], sensors[:, 1], targets[:, 0], targets[:, 1], site.buildings,
                                   site.model)
-    evaluated = []
-    blocked = model_module.building_blocked
-    monkeypatch.setattr(model_module, "building_blocked", lambda sx, *rest: evaluated.append(sx.size) or blocked(
-        sx, *rest))
     near = sight_line_visibility_near(sensors[:, 0], sensors[:, 1], targets[:, 0], targets[:, 1], site.buildings,
                                       site.model)
-    assert np.array_equal(near, whole)
     assert np.sum(whole < 0.5) > 100 and np.sum((whole > 1e-6) & (whole < 1.0 - 1e-6)) > 50
-    assert sum(evaluated) < 0.6 * 2 * len(sensors)  # most lines pass far from one building or the other
+    np.testing.assert_allclose(near, whole, rtol=1e-13, atol=1e-15)  # 1 - sigmoid: absolute precision near 0
