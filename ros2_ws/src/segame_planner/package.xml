@@ -19,7 +19,7 @@
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-numba</exec_depend>  <!-- the compiled sight-line terms (sight_lines.py, hazard_jets.py) -->
+  <exec_depend>python3-numba</exec_depend>  <!-- the compiled model terms (kernels.py) -->
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

@@ -16,8 +16,8 @@ import casadi as ca
 import numpy as np
 
 from .hazard_jets import POINTS, HazardJets, hazard_jets
+from .kernels import Faces
 from .model import headings, sensor_constants
-from .sight_lines import Faces
 from .site import Site
 
 

@@ -19,7 +19,7 @@ the sample weights u_i = softmax_i(-L_i / eps) and deepest = smooth_max_i(-L_i):
     hess deepest = (-sum_i u_i c_i^2 Q_i + 2 sum_i u_i c_i^2 a_i a_i^T - q q^T) / eps
     grad ln(1 - blocked) = -s blocked q
     hess ln(1 - blocked) = -s blocked hess deepest - s^2 blocked (1 - blocked) q q^T
-The sight-line terms are sight_lines.py's: a building's terms are left out where it blocks less than 2^-60
+The compiled loops are in kernels.py. There a building's terms are left out where it blocks less than 2^-60
 of the line (1 - blocked is then exactly 1, and its derivatives carry the factor blocked), and a pair whose
 K is 0 without them (Psi underflows outside a narrow field of view) skips its sight line: its terms are 0.
 Checked against CasADi's automatic derivatives of model.py in test/test_hazard_jets.py.
@@ -27,13 +27,12 @@ Checked against CasADi's automatic derivatives of model.py in test/test_hazard_j
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from .kernels import Faces, pair_sums
 from .model import TINY_DISTANCE_SQ, SensorConstants
-from .sight_lines import GX_X, GX_Y, GZ_X, GZ_Y, H_XX, H_XY, H_YY, Faces, compiled, visibility_jets
 from .site import Site
 
 POINTS, SENSORS = "points", "sensors"  # what the derivatives are taken in
@@ -48,85 +47,6 @@ class HazardJets:
     hess: np.ndarray  # (n, 2, 2) sums over sensors, or (M, 2, 2) over points, as `wrt` asked [1/m^2]
 
 
-@compiled
-def add_distance_terms(jet: np.ndarray, gx: float, gy: float, hxx: float, hxy: float, hyy: float) -> None:
-    """Add the z-derivatives of a term of d = z - x: its x-gradient is the z-gradient negated, its Hessian the same."""
-    jet[GZ_X] += gx
-    jet[GZ_Y] += gy
-    jet[GX_X] -= gx
-    jet[GX_Y] -= gy
-    jet[H_XX] += hxx
-    jet[H_XY] += hxy
-    jet[H_YY] += hyy
-
-
-@compiled
-def decay_jets(dx: float, dy: float, r2: float, alpha: float, sigma: float, jet: np.ndarray) -> float:
-    """D = 1 / (alpha r^2 + 1) + sigma; the derivatives of ln D go into the jet."""
-    q = 1.0 / (alpha * r2 + 1.0)
-    decay = q + sigma
-    slope = -2.0 * alpha * q * q  # grad D = slope d
-    curve = 8.0 * alpha * alpha * q ** 3  # hess D = curve d d^T + slope I
-    gx, gy = slope * dx / decay, slope * dy / decay
-    add_distance_terms(jet, gx, gy, (curve * dx * dx + slope) / decay - gx * gx, curve * dx * dy / decay - gx * gy,
-                       (curve * dy * dy + slope) / decay - gy * gy)
-    return decay
-
-
-@compiled
-def fov_jets(dx: float, dy: float, r2: float, hx: float, hy: float, sharpness: float, cos_half_fov: float,
-             jet: np.ndarray) -> float:
-    """Psi, the sigmoid field of view about the heading (hx, hy); the derivatives of ln Psi go into the jet."""
-    rho = math.sqrt(r2 + TINY_DISTANCE_SQ)
-    along = dx * hx + dy * hy
-    r3 = rho ** -3
-    r5 = 3.0 * along * rho ** -5
-    cx, cy = hx / rho - along * r3 * dx, hy / rho - along * r3 * dy  # grad cos(gamma)
-    cxx = -2.0 * r3 * hx * dx - along * r3 + r5 * dx * dx
-    cxy = -r3 * (hx * dy + hy * dx) + r5 * dx * dy
-    cyy = -2.0 * r3 * hy * dy - along * r3 + r5 * dy * dy
-    fov = 0.5 * (1.0 + math.tanh(0.5 * sharpness * (along / rho - cos_half_fov)))
-    first = (1.0 - fov) * sharpness
-    second = fov * first * sharpness
-    add_distance_terms(jet, first * cx, first * cy, first * cxx - second * cx * cx, first * cxy - second * cx * cy,
-                       first * cyy - second * cy * cy)
-    return fov
-
-
-@compiled
-def pair_sums(points: np.ndarray, cos_h: np.ndarray, sin_h: np.ndarray, sensors: tuple, model: tuple,
-              faces: tuple, occlusion: tuple, wrt_points: bool, value: np.ndarray, grad_points: np.ndarray,
-              grad_sensors: np.ndarray, hess: np.ndarray) -> None:
-    """h_j(z_k) of every pair into value, its gradients summed into grad_points and grad_sensors, its Hessian in z
-    or x summed over sensors or points into hess (rows xx, xy, yy)."""
-    positions, alpha, sharpness, cos_half_fov, directional = sensors
-    scale, sigma, occluded = model
-    terms = np.empty((len(occlusion[0]), 6))  # one building's sample terms on one line
-    jet = np.empty(7)
-    for j in range(len(positions)):
-        for k in range(len(points)):
-            jet[:] = 0.0
-            dx, dy = points[k, 0] - positions[j, 0], points[k, 1] - positions[j, 1]
-            r2 = dx * dx + dy * dy
-            detect = scale * decay_jets(dx, dy, r2, alpha[j], sigma, jet)
-            if directional[j]:
-                detect *= fov_jets(dx, dy, r2, cos_h[j, k], sin_h[j, k], sharpness[j], cos_half_fov[j], jet)
-            if occluded and detect > 0.0:  # outside a narrow field of view Psi underflows to 0, and so does K
-                detect *= visibility_jets(positions[j, 0], positions[j, 1], dx, dy, faces, occlusion, wrt_points,
-                                          terms, jet)
-            odds = detect / (1.0 - detect)  # h = -ln(1 - K): grad h = odds grad ln K
-            value[j, k] = -math.log1p(-detect)
-            grad_points[k, 0] += odds * jet[GZ_X]
-            grad_points[k, 1] += odds * jet[GZ_Y]
-            grad_sensors[j, 0] += odds * jet[GX_X]
-            grad_sensors[j, 1] += odds * jet[GX_Y]
-            gx, gy = (jet[GZ_X], jet[GZ_Y]) if wrt_points else (jet[GX_X], jet[GX_Y])
-            row, outer = (k if wrt_points else j), odds / (1.0 - detect)
-            hess[row, 0] += odds * jet[H_XX] + outer * gx * gx
-            hess[row, 1] += odds * jet[H_XY] + outer * gx * gy
-            hess[row, 2] += odds * jet[H_YY] + outer * gy * gy
-
-
 def hazard_jets(points: np.ndarray, cos_h: np.ndarray, sin_h: np.ndarray, positions: np.ndarray,
                 consts: SensorConstants, site: Site, faces: Faces | None = None, wrt: str = POINTS) -> HazardJets:
     """h_j at points (n, 2) with the sensors' headings (M, n) there, both gradients, the Hessian in `wrt`."""
@@ -139,7 +59,8 @@ def hazard_jets(points: np.ndarray, cos_h: np.ndarray, sin_h: np.ndarray, positi
     pair_sums(as_floats(points, dtype=float), as_floats(cos_h, dtype=float), as_floats(sin_h, dtype=float),
               (as_floats(positions, dtype=float), consts.alpha.astype(float), consts.sharpness.astype(float),
                consts.cos_half_fov.astype(float), consts.directional.astype(np.bool_)),
-              (model.peak_detection / (1.0 + model.sigma), float(model.sigma), bool(model.occlusion and faces.size)),
+              (model.peak_detection / (1.0 + model.sigma), float(model.sigma), TINY_DISTANCE_SQ,
+               bool(model.occlusion and faces.size)),
               faces.arrays, faces.occlusion, wrt == POINTS, value, grad_points, grad_sensors, hess)
     return HazardJets(value, grad_points, grad_sensors, as_matrices(hess.T))
 

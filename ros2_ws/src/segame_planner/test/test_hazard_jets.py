@@ -13,8 +13,8 @@ from segame_planner.attacker import path_hazard_expression
 from segame_planner.defender import random_placement
 from segame_planner.hazard_callbacks import HazardTerms
 from segame_planner.hazard_jets import POINTS, SENSORS, hazard_jets
+from segame_planner.kernels import Faces
 from segame_planner.model import hazard_per_sensor, headings, sensor_constants
-from segame_planner.sight_lines import Faces
 from segame_planner.site import parse_site
 from solver_sites import case_study_dict
 

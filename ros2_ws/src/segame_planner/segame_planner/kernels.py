@@ -1,9 +1,12 @@
-"""The line-of-sight factor V of model.py (sight_line_visibility) compiled with numba, with its derivatives.
+"""The solver's hot loops compiled with numba: the line-of-sight factor V of model.py and the hazard jets.
 
-model.py writes V once for numpy and CasADi; this module evaluates the same terms one sight line at a time
-in compiled loops, for the solver's hot paths: V on numpy arrays (visibility) and, for hazard_jets.py, the
-derivatives of ln V gathered into a pair's jet (visibility_jets; the formulas are in hazard_jets.py's
-docstring). Per sample p_i = x + f_i d of a line x -> x + d past a building with faces A_k p <= b_k:
+model.py writes the model once for numpy and CasADi; here the same terms are evaluated one sight line and
+one (sensor, point) pair at a time: V on numpy arrays (`visibility`, for model.py's numpy evaluations) and
+J with both gradients and one Hessian (`pair_sums`, for hazard_jets.py, whose docstring has the formulas).
+They live in one module because numba's cache of a compiled function is renewed only when its own file
+changes: a kernel here calling a compiled function of another file would keep a stale copy of it.
+
+Per sample p_i = x + f_i d of a line x -> x + d past a building with faces A_k p <= b_k:
     g_ik = A_k p_i - b_k,  -L_i = -smooth_max_k g_ik,  deepest = smooth_max_i(-L_i),
     blocked = sigmoid(s (deepest - margin))
 Terms below 2^-60 of the largest beside them are left out, as blocked < 2^-60 leaves 1 - blocked exact:
@@ -202,3 +205,83 @@ def visibility(sx, sy, zx, zy, faces: Faces) -> np.ndarray:
     line_visibilities(*(np.ascontiguousarray(v).ravel() for v in (sx, sy, zx, zy)), faces.arrays, faces.occlusion,
                       out)
     return out.reshape(sx.shape)
+
+
+@compiled
+def add_distance_terms(jet: np.ndarray, gx: float, gy: float, hxx: float, hxy: float, hyy: float) -> None:
+    """Add the z-derivatives of a term of d = z - x: its x-gradient is the z-gradient negated, its Hessian the same."""
+    jet[GZ_X] += gx
+    jet[GZ_Y] += gy
+    jet[GX_X] -= gx
+    jet[GX_Y] -= gy
+    jet[H_XX] += hxx
+    jet[H_XY] += hxy
+    jet[H_YY] += hyy
+
+
+@compiled
+def decay_jets(dx: float, dy: float, r2: float, alpha: float, sigma: float, jet: np.ndarray) -> float:
+    """D = 1 / (alpha r^2 + 1) + sigma; the derivatives of ln D go into the jet."""
+    q = 1.0 / (alpha * r2 + 1.0)
+    decay = q + sigma
+    slope = -2.0 * alpha * q * q  # grad D = slope d
+    curve = 8.0 * alpha * alpha * q ** 3  # hess D = curve d d^T + slope I
+    gx, gy = slope * dx / decay, slope * dy / decay
+    add_distance_terms(jet, gx, gy, (curve * dx * dx + slope) / decay - gx * gx, curve * dx * dy / decay - gx * gy,
+                       (curve * dy * dy + slope) / decay - gy * gy)
+    return decay
+
+
+@compiled
+def fov_jets(dx: float, dy: float, r2: float, hx: float, hy: float, sharpness: float, cos_half_fov: float,
+             tiny_sq: float, jet: np.ndarray) -> float:
+    """Psi, the sigmoid field of view about the heading (hx, hy); the derivatives of ln Psi go into the jet."""
+    rho = math.sqrt(r2 + tiny_sq)
+    along = dx * hx + dy * hy
+    r3 = rho ** -3
+    r5 = 3.0 * along * rho ** -5
+    cx, cy = hx / rho - along * r3 * dx, hy / rho - along * r3 * dy  # grad cos(gamma)
+    cxx = -2.0 * r3 * hx * dx - along * r3 + r5 * dx * dx
+    cxy = -r3 * (hx * dy + hy * dx) + r5 * dx * dy
+    cyy = -2.0 * r3 * hy * dy - along * r3 + r5 * dy * dy
+    fov = 0.5 * (1.0 + math.tanh(0.5 * sharpness * (along / rho - cos_half_fov)))
+    first = (1.0 - fov) * sharpness
+    second = fov * first * sharpness
+    add_distance_terms(jet, first * cx, first * cy, first * cxx - second * cx * cx, first * cxy - second * cx * cy,
+                       first * cyy - second * cy * cy)
+    return fov
+
+
+@compiled
+def pair_sums(points: np.ndarray, cos_h: np.ndarray, sin_h: np.ndarray, sensors: tuple, model: tuple,
+              faces: tuple, occlusion: tuple, wrt_points: bool, value: np.ndarray, grad_points: np.ndarray,
+              grad_sensors: np.ndarray, hess: np.ndarray) -> None:
+    """h_j(z_k) of every pair into value, its gradients summed into grad_points and grad_sensors, its Hessian in z
+    or x summed over sensors or points into hess (rows xx, xy, yy)."""
+    positions, alpha, sharpness, cos_half_fov, directional = sensors
+    scale, sigma, tiny_sq, occluded = model
+    terms = np.empty((len(occlusion[0]), 6))  # one building's sample terms on one line
+    jet = np.empty(7)
+    for j in range(len(positions)):
+        for k in range(len(points)):
+            jet[:] = 0.0
+            dx, dy = points[k, 0] - positions[j, 0], points[k, 1] - positions[j, 1]
+            r2 = dx * dx + dy * dy
+            detect = scale * decay_jets(dx, dy, r2, alpha[j], sigma, jet)
+            if directional[j]:
+                detect *= fov_jets(dx, dy, r2, cos_h[j, k], sin_h[j, k], sharpness[j], cos_half_fov[j], tiny_sq,
+                                   jet)
+            if occluded and detect > 0.0:  # outside a narrow field of view Psi underflows to 0, and so does K
+                detect *= visibility_jets(positions[j, 0], positions[j, 1], dx, dy, faces, occlusion, wrt_points,
+                                          terms, jet)
+            odds = detect / (1.0 - detect)  # h = -ln(1 - K): grad h = odds grad ln K
+            value[j, k] = -math.log1p(-detect)
+            grad_points[k, 0] += odds * jet[GZ_X]
+            grad_points[k, 1] += odds * jet[GZ_Y]
+            grad_sensors[j, 0] += odds * jet[GX_X]
+            grad_sensors[j, 1] += odds * jet[GX_Y]
+            gx, gy = (jet[GZ_X], jet[GZ_Y]) if wrt_points else (jet[GX_X], jet[GX_Y])
+            row, outer = (k if wrt_points else j), odds / (1.0 - detect)
+            hess[row, 0] += odds * jet[H_XX] + outer * gx * gx
+            hess[row, 1] += odds * jet[H_XY] + outer * gx * gy
+            hess[row, 2] += odds * jet[H_YY] + outer * gy * gy
