@@ -8,8 +8,9 @@
    attacker / defender solve times and IPOPT iterations per round, P_d, exploitability.
 2. Convergence on `--sites` random Monte Carlo sites (Table I ranges).
 3. Occlusion on the case study: P_d of the LNE placement with line of sight on vs off, and the LNE
-   solved with occlusion on and off from `--occlusion-seeds` seeds: wall times and the cost of an
-   IPOPT iteration of each NLP (the defender's first round, which adds the perimeter scan, left out).
+   solved with occlusion on and off from `--occlusion-seeds` seeds: wall times, the time per round of
+   the alternation, and the cost of an IPOPT iteration of each NLP (the defender's first round, which
+   adds the perimeter scan, left out).
 4. With --scale: the bundled 1 km x 1 km site (N = 300, 40 sensors), full solve; and the case study's
    solve time against N (horizon fixed, dt = T / N) and against M (the first M sensors), one seed
    each, drawn in out/solver_scaling.png.
@@ -24,7 +25,8 @@ import statistics
 import time
 
 from segame_planner.bilevel import GameSolver, solve_game
-from segame_planner.model import cumulative_hazard, detection_probability
+from segame_planner.hazard_jets import POINTS, SENSORS, hazard_jets
+from segame_planner.model import cumulative_hazard, detection_probability, headings, sensor_constants
 from segame_planner.montecarlo.scenario import scenario
 from segame_planner.montecarlo.summary import SENSITIVITY_TOLERANCES
 from segame_planner.options import SolverOptions
@@ -122,11 +124,15 @@ def occlusion(site, seeds: int) -> None:
     print(f"  paper LNE pair (seed 0), no occlusion  P_d {pd_off:.4f}")
     print(f"  same pair, buildings block sight       P_d {pd_on:.4f} ({100 * (pd_on - pd_off) / pd_off:+.1f}%)")
     walls, cost = {False: [], True: []}, {False: [0.0, 0, 0.0, 0], True: [0.0, 0, 0.0, 0]}
+    rounds = {False: 0, True: 0}
     for seed in range(seeds):
         for on in (False, True):
             t0 = time.perf_counter()
             s = solve_game(site, SolverOptions(seed=seed, occlusion=on))
+            if on and seed == min(1, seeds - 1):
+                jets_timing(occluded, s.path, s.positions, seed)
             walls[on].append(time.perf_counter() - t0)
+            rounds[on] += s.rounds
             c = cost[on]
             c[0] += s.timings["attacker"]
             c[1] += sum(r.attacker_iterations for r in s.history)
@@ -136,12 +142,40 @@ def occlusion(site, seeds: int) -> None:
                 print(f"  seed {seed}: LNE with occlusion {walls[on][-1]:5.1f} s, {s.status}, {s.rounds} rounds "
                       f"({s.reinitializations} restarts), P_d {s.detection_probability:.4f}, global attacker P_d "
                       f"{s.global_detection_probability:.4f}; without occlusion {walls[False][-1]:.2f} s")
+    per_round = {on: sum(walls[on]) / max(rounds[on], 1) for on in walls}
     print(f"  LNE with occlusion: median {statistics.median(walls[True]):.1f} s, max {max(walls[True]):.1f} s; "
           f"without: median {statistics.median(walls[False]):.2f} s ({seeds} seeds)")
+    print(f"  per round of the alternation: {1e3 * per_round[True]:.0f} ms with occlusion ({rounds[True]} rounds) "
+          f"against {1e3 * per_round[False]:.0f} ms without ({rounds[False]} rounds), "
+          f"{per_round[True] / per_round[False]:.1f}x")
     per = {on: (1e3 * c[0] / max(c[1], 1), 1e3 * c[2] / max(c[3], 1)) for on, c in cost.items()}
     print(f"  per IPOPT iteration: attacker {per[True][0]:.2f} ms against {per[False][0]:.2f} ms without occlusion "
           f"({per[True][0] / per[False][0]:.1f}x), defender {per[True][1]:.2f} against {per[False][1]:.2f} ms "
           f"({per[True][1] / per[False][1]:.1f}x)")
+
+
+def jets_timing(site, path, positions, seed: int) -> None:
+    """The occluded J with both gradients and one Hessian (hazard_jets), and J alone (model.cumulative_hazard), at
+    one LNE pair: the least of 7 batches of 20 evaluations each [ms]."""
+    consts = sensor_constants(site)
+    cos_h, sin_h = headings(consts, site.mission.step_times[:-1])
+    points = path[:site.mission.steps]
+
+    def least(evaluate) -> float:
+        evaluate()
+        batches = []
+        for _ in range(7):
+            t0 = time.perf_counter()
+            for _ in range(20):
+                evaluate()
+            batches.append((time.perf_counter() - t0) / 20)
+        return 1e3 * min(batches)
+
+    jets = {wrt: least(lambda wrt=wrt: hazard_jets(points, cos_h, sin_h, positions, consts, site, wrt=wrt))
+            for wrt in (POINTS, SENSORS)}
+    alone = least(lambda: cumulative_hazard(path, positions, site, consts))
+    print(f"  at seed {seed}'s occluded LNE: J with both gradients and the Hessian in the points "
+          f"{jets[POINTS]:.2f} ms, in the sensors {jets[SENSORS]:.2f} ms; J alone {alone:.2f} ms")
 
 
 def timed_solve(site) -> tuple[float, object]:
