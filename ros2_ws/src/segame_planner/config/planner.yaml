@@ -19,3 +19,4 @@ planner:
       seed: 0
       exploitability: true
       robust_rounds: 0             # e.g. 6: placement robust to the global attacker
+      unconverged_robust_rounds: 6 # no stationary pair: the robust placement, published when more secure

@@ -22,7 +22,7 @@ reported P_d is that placement's security level.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -258,15 +258,30 @@ class GameSolver:
                 break
         if outcomes[-1].converged is None and o.descent_rounds > 0:
             outcomes.append(descent_start(self, run, first[1], restart=len(outcomes)))
-        solution = self._solution(outcomes, first, run.history)
-        if o.robust_rounds > 0 and solution.global_path is not None:
-            from .robust import robust_placement
-
-            solution.robust = robust_placement(self, solution.positions, solution.path, solution.global_path,
-                                               o.robust_rounds)
+        solution = self.with_robust(self._solution(outcomes, first, run.history))
         solution.solve_seconds = time.perf_counter() - t_start + self.build_seconds
         solution.timings = dict(self.timings)
         return solution
+
+    def with_robust(self, solution: GameSolution) -> GameSolution:
+        """The double-oracle placement (robust.py) beside the solution when asked for; without a stationary pair,
+        also by default, and then it is the returned placement when its security level is the higher."""
+        from .robust import robust_placement
+
+        o = self.options
+        unsettled = solution.status != CONVERGED
+        rounds = o.robust_rounds or (o.unconverged_robust_rounds if unsettled else 0)
+        if rounds == 0 or solution.global_path is None:
+            return solution
+        solution.robust = robust_placement(self, solution.positions, solution.path, solution.global_path, rounds)
+        level, robust = solution.detection_probability, solution.robust.detection_probability
+        if not unsettled or robust <= level:
+            return solution
+        res_a, res_d = self.residuals(solution.robust.path, solution.robust.positions)
+        return replace(solution.robust_plan(), attacker_residual=res_a, defender_residual=res_d,
+                       status_text=f"{solution.status_text}; then the robust placement ({solution.robust.rounds} "
+                                   f"double-oracle rounds), whose security level P_d {robust:.4f} is above "
+                                   f"{level:.4f}, with the global attacker's path against it")
 
     def _solution(self, outcomes: list[StartOutcome], first: tuple[np.ndarray, np.ndarray],
                   history: list[RoundRecord]) -> GameSolution:

@@ -48,6 +48,9 @@ class SolverOptions:
     rrt_iterations: Count(1, 1_000_000) = 1500
     descent_rounds: Count(0, 100_000) = 60  # > 0: after every start failed, one descent start of this many rounds
     robust_rounds: Count(0, 1000) = 0  # > 0: double-oracle robust placement after the LNE (robust.py)
+    # no stationary pair: double-oracle rounds from the returned placement, whose placement is returned instead
+    # when its security level is higher (robust.py); robust_rounds > 0 takes precedence
+    unconverged_robust_rounds: Count(0, 1000) = 6
 
 
 def parse_options(data: Any, base: SolverOptions | None = None) -> SolverOptions:

@@ -61,6 +61,8 @@ SOLVER_PARAMETERS = {
     "seed": ("random seed of initial placements", (0, 2**31 - 1)),
     "exploitability": ("also solve the global attacker best response", None),
     "robust_rounds": ("double-oracle rounds for a placement robust to the global attacker (0 = off)", (0, 50)),
+    "unconverged_robust_rounds": ("without a stationary pair: double-oracle rounds, whose placement is published "
+                                  "when its security level is higher (0 = off)", (0, 50)),
 }
 
 

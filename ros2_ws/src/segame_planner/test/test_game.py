@@ -139,7 +139,8 @@ def test_unconverged_solution_reports_a_security_level():
     lattice error), and not the highest local attacker value seen (which it may be far below)."""
     from segame_planner.montecarlo.scenario import scenario, scenario_dict
 
-    options = SolverOptions(seed=UNSETTLED_SITE, max_rounds=8, max_reinitializations=1, descent_rounds=0)
+    options = SolverOptions(seed=UNSETTLED_SITE, max_rounds=8, max_reinitializations=1, descent_rounds=0,
+                            unconverged_robust_rounds=0)
     sol = solve_game(scenario(UNSETTLED_SITE), options)
     assert sol.status != CONVERGED
     assert sol.detection_probability == pytest.approx(sol.global_detection_probability, rel=1e-12)
@@ -149,6 +150,28 @@ def test_unconverged_solution_reports_a_security_level():
     assert independent >= sol.detection_probability - 0.005
     local = max(r.attacker_value for r in sol.history if r.valid)
     assert sol.hazard <= local + 1e-9
+
+
+def test_unconverged_solution_returns_the_robust_placement_when_it_is_more_secure():
+    """Without a stationary pair the double-oracle placement runs by default and is returned when its security
+    level is higher; an exhaustive lattice written apart finds it more secure too (beyond its lattice error)."""
+    from segame_planner.montecarlo.scenario import scenario, scenario_dict
+
+    options = SolverOptions(seed=UNSETTLED_SITE, max_rounds=8, max_reinitializations=1, descent_rounds=0,
+                            unconverged_robust_rounds=0)
+    candidate = solve_game(scenario(UNSETTLED_SITE), options)
+    sol = solve_game(scenario(UNSETTLED_SITE), replace(options, unconverged_robust_rounds=6))
+    assert sol.status == candidate.status != CONVERGED
+    assert sol.robust is not None and sol.robust.start_detection_probability == pytest.approx(
+        candidate.detection_probability, rel=1e-12)
+    assert sol.detection_probability == pytest.approx(sol.robust.detection_probability, rel=1e-12)
+    assert sol.detection_probability > candidate.detection_probability + 0.005  # the case this test is about
+    assert np.array_equal(sol.positions, sol.robust.positions) and "robust placement" in sol.status_text
+    assert (sol.attacker_residual, sol.defender_residual) != (candidate.attacker_residual, candidate.defender_residual)
+    site_doc = scenario_dict(UNSETTLED_SITE)
+    independent = [lattice_attacker(site_doc, solution_to_dict(s), moves_per_step=5) for s in (candidate, sol)]
+    assert independent[1] >= sol.detection_probability - 0.005
+    assert independent[1] > independent[0]
 
 
 def test_limit_cycle_is_seen_across_a_round_that_raised_the_damping():
