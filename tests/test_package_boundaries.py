@@ -15,7 +15,7 @@ ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "scipy": "pytho
                "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm", "casadi": "python3-casadi-pip",
                "distributed": "python3-distributed-pip", "cv2": "python3-opencv", "pydantic": "python3-pydantic",
                "defusedxml": "python3-defusedxml", "httpcore": "python3-httpcore",
-               "av": "python3-av"}
+               "av": "python3-av", "numba": "python3-numba"}
 SOLVER_STACK = ("casadi", "scipy", "matplotlib", "segame_planner", "distributed")
 NODE_MODULES = ["segame_ptz.ptz_driver_node", "segame_ptz.calibration_cli", "segame_sim.fake_reolink",
                 "segame_sim.fake_onvif", "segame_sim.interface_echo_node", "segame_common.node_main"]
