@@ -43,10 +43,9 @@ def blocking_reach(b: Building, model: ModelParams) -> tuple[np.ndarray, float]:
     return c, radius + max(slack, 0.0) / max(b.sharpest_vertex, 1e-12)
 
 
-@numba.vectorize(["b1(f8, f8, f8, f8, f8, f8, f8)"], cache=True)
+@compiled
 def passes_within(sx: float, sy: float, dx: float, dy: float, cx: float, cy: float, reach: float) -> bool:
-    """Whether the segment (sx, sy) -> (sx + dx, sy + dy) passes within `reach` [m] of (cx, cy): a ufunc, so it takes
-    numpy arrays that broadcast, and scalars inside compiled code."""
+    """Whether the segment (sx, sy) -> (sx + dx, sy + dy) passes within `reach` [m] of (cx, cy)."""
     length_sq = max(dx * dx + dy * dy, 1e-300)
     t = min(max(((cx - sx) * dx + (cy - sy) * dy) / length_sq, 0.0), 1.0)  # the nearest point
     return math.hypot(sx + t * dx - cx, sy + t * dy - cy) < reach
