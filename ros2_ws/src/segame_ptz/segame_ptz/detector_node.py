@@ -48,7 +48,9 @@ class DetectorNode(Node):
         tracker = TrackerConfig(target_span=p("target_span"), target_max_speed=p("target_max_speed"),
                                 thinnest_span_ratio=p("target_thinnest_span_ratio"),
                                 min_score=p("min_score"), acquire_score=p("acquire_score"),
-                                acquire_time=p("acquire_time"), min_span=p("min_span"),
+                                acquire_time=p("acquire_time"), steady_acquire_time=p("steady_acquire_time"),
+                                steady_flap=p("steady_flap"), steady_min_rate=p("steady_min_rate"),
+                                min_span=p("min_span"),
                                 max_aspect=p("max_aspect"), min_fill=p("min_fill"))
         self.detector = Detector(CameraGeometry.from_file(spec, p("zoom_level")), DetectorConfig(tracker=tracker))
         self.history = PanHistory(max_gap=p("max_state_gap"), max_lead=p("max_state_lead"))
@@ -116,6 +118,13 @@ class DetectorNode(Node):
                                                         "report [-]", 0.0, 1.0))
         self.declare_parameter("acquire_time", 1.4, f("how long a track holds acquire_score, from its first frames "
                                                       "on, before its first report [s]", 0.0, 10.0))
+        self.declare_parameter("steady_acquire_time", 0.9, f(
+            "the hold of a steady track instead: seen in every frame since birth, flapping no more than steady_flap "
+            "and moving at steady_min_rate or faster [s]", 0.0, 10.0))
+        self.declare_parameter("steady_flap", 0.25, f("most flapping cue (std of ln blob area) of a steady track [-]",
+                                                      0.0, 10.0))
+        self.declare_parameter("steady_min_rate", math.radians(0.5), f(
+            "least angular speed on the sky of a steady track [rad/s]", 0.0, 10.0))
         self.declare_parameter("max_aspect", 1.5, f("a track whose median box is more times taller than wide is "
                                                     "not reported [-]", 0.5, 100.0))
         self.declare_parameter("min_span", 1.0, f("a track whose median blob span is no more is not reported [px]",

@@ -7,7 +7,9 @@ assigned greedily by Mahalanobis distance inside a chi-square gate, and only to 
 their size. A track is confirmed once it has `confirm_hits` hits in its last `confirm_window` frames
 and is dropped after `coast` seconds without one; it is first reported once it is confirmed and its score
 has held `acquire_score` for `acquire_time` (the hold counts from its first frames: the M of N runs inside
-it), then while it scores `min_score`, and only while
+it), or for the shorter `steady_acquire_time` when it has been seen in every frame, barely flaps and moves
+on the sky (the clutter that holds a score that steadily stands still), then while it scores `min_score`,
+and only while
 its blob is resolved (wider than `min_span`), not tall (`max_aspect`) and compact (`min_fill`). Its score
 weighs how steadily it is seen against what tells clutter from a small drone:
 - angular speed in body lengths per second: a target of span s [m] flying at most v [m/s] crosses at
@@ -67,6 +69,13 @@ class TrackerConfig:
     # the start gave the same recall on bench_detector's passes 0-191 (0.839/0.649/0.681 against 0.840/0.655/0.683
     # on 0-95/96-143/144-191) for 3 false tracks in 190 min of clutter 230-419 against 6
     acquire_time: float = 1.4
+    # [s] the hold of a steady track: seen in every frame since birth, flapping no more than `steady_flap` and
+    # moving on the sky at `steady_min_rate` or faster. Clutter that holds a high score that steadily stands
+    # still: replayed on bench_detector's passes 0-191 and clutter 230-419 a 0.9 s hold for tracks seen in every
+    # frame with flap <= 0.15 gave 8 false tracks against 4, and the same hold with the rate floor gave 4
+    steady_acquire_time: float = 0.9
+    steady_flap: float = 0.25  # [-] (flap_limit's cue)
+    steady_min_rate: float = math.radians(0.5)  # [rad/s]
     max_size_ratio: float = 3.0  # [-] a measurement this much larger or smaller than the track is not its
     max_aspect: float = 1.5  # [-] a track whose median box height / width is more is not reported
     min_span: float = 1.0  # [px] a track whose median blob span (sqrt(area) - BLOB_RIM) is no more is not reported
@@ -107,6 +116,7 @@ class Track:
     score: float = 0.0
     acquired: bool = False  # its score has held acquire_score for acquire_time: reported from now on
     good_since: float | None = None  # [s] since when the score has held acquire_score
+    flap: float = 0.0  # [-] the flapping cue at the last score
 
     def predict(self, t: float, accel_sigma: float) -> None:
         dt = max(0.0, t - self.time)
@@ -138,6 +148,11 @@ class Track:
         self.log_sizes.append(_log_span(m))
         self.log_aspects.append(math.log(m.proposal.height / m.proposal.width))
         self.fills.append(m.proposal.area / (m.proposal.width * m.proposal.height))
+
+    @property
+    def sky_rate(self) -> float:
+        """[rad/s] the track's angular speed on the sky."""
+        return math.hypot(self.x[2] * math.cos(self.x[1]), self.x[3])
 
     @property
     def angular_span(self) -> float:
@@ -259,7 +274,9 @@ class Tracker:
     def _acquire(self, track: Track, t: float) -> None:
         """Clutter is seen in fits (a bird between wing beats, a crown against a wall) and scores high only
         now and then; a drone in view holds a high score. Reporting starts after a hold that runs from the
-        track's first frames (the confirmation's M of N inside it), then keeps on."""
+        track's first frames (the confirmation's M of N inside it), then keeps on. The hold is shorter for a
+        track seen in every frame that barely flaps and moves on the sky: what clutter holds a score that
+        steadily is a fixed thing the pan keeps revealing."""
         c = self.config
         if track.acquired:
             return
@@ -267,7 +284,9 @@ class Tracker:
             track.good_since = None
             return
         track.good_since = t if track.good_since is None else track.good_since
-        track.acquired = track.confirmed and t - track.good_since >= c.acquire_time
+        steady = all(track.hits) and track.flap <= c.steady_flap and track.sky_rate >= c.steady_min_rate
+        hold = c.steady_acquire_time if steady else c.acquire_time
+        track.acquired = track.confirmed and t - track.good_since >= hold
 
     def _in_flock(self, track: Track) -> bool:
         c = self.config
@@ -291,8 +310,7 @@ class Tracker:
             track.confirmed = True
             self.confirmed_ever += 1
         steadiness = sum(recent) / len(recent)  # over the frames since birth while younger than the window
-        rate = math.hypot(track.x[2] * math.cos(track.x[1]), track.x[3])  # [rad/s] on the sky
-        crossing = rate / max(track.angular_span, 1e-6)  # [spans per second]
+        crossing = track.sky_rate / max(track.angular_span, 1e-6)  # [spans per second]
         limit = c.target_max_speed / (c.target_span * c.thinnest_span_ratio)
         speed_term = 1.0 if crossing <= limit else math.exp(-(crossing - limit) / (0.5 * limit))
         flap = 0.0
@@ -300,5 +318,6 @@ class Tracker:
         sizes, aspects = list(track.log_sizes)[early:], list(track.log_aspects)[early:]
         if len(sizes) >= 5:
             flap = max(float(np.std(sizes)) * 2.0, float(np.std(aspects)) * ASPECT_WEIGHT)  # of ln(area); wings
+        track.flap = flap
         flap_term = 1.0 if flap <= c.flap_limit else math.exp(-(flap - c.flap_limit) / 0.15)
         track.score = steadiness * speed_term * flap_term * (0.2 if in_flock else 1.0)

@@ -72,12 +72,26 @@ def test_a_blob_of_a_pixel_or_two_is_not():
 
 
 def test_reporting_starts_once_confirmed_and_the_score_has_held_from_the_first_frames():
-    # seen in every frame: scored from the 2nd frame (t = 1/15 s) on at 1, confirmed at the 12th (t = 11/15 s)
+    # seen in every frame: scored from the 2nd frame (t = 1/15 s) on at 1, confirmed at the 12th (t = 11/15 s);
+    # still on the sky, so the full hold
     for hold, expected in ((0.5, 11 / FPS), (1.4, 1 / FPS + 1.4)):
         first: list = []
         config = TrackerConfig(confirm_hits=12, confirm_window=15, acquire_score=0.95, acquire_time=hold)
-        assert run([(5, 5)], rate=0.02, first=first, config=config)
+        assert run([(5, 5)], rate=0.0, first=first, config=config)
         assert expected - 1e-9 <= first[0] <= expected + 1.5 / FPS, (hold, first)
+
+
+def test_a_steady_target_that_moves_is_reported_sooner():
+    # seen in every frame with a steady blob, crossing 1.15 deg/s: the steady hold of 0.9 s from the 2nd frame
+    first: list = []
+    assert run([(5, 5)], rate=0.02, first=first)
+    assert 1 / FPS + 0.9 - 1e-9 <= first[0] <= 1 / FPS + 0.9 + 1.5 / FPS, first
+    # the full 1.4 s for one still on the sky, and for one whose blob swings by 0.29 in ln area (7x6 and 8x8 px
+    # in turn: under the flapping limit of the score, over the steady limit)
+    for boxes, rate in (([(5, 5)], 0.0), ([(7, 6), (8, 8)], 0.02)):
+        first = []
+        assert run(boxes, rate=rate, first=first)
+        assert first[0] >= 1 / FPS + 1.4 - 1e-9, (boxes, rate, first)
 
 
 def test_a_target_whose_first_blobs_grow_is_reported_without_waiting_for_them_to_age():
