@@ -72,7 +72,8 @@ class TrackerConfig:
     # [s] the hold of a steady track: seen in every frame since birth, flapping no more than `steady_flap` and
     # moving on the sky at `steady_min_rate` or faster. Clutter that holds a high score that steadily stands
     # still: replayed on bench_detector's passes 0-191 and clutter 230-419 a 0.9 s hold for tracks seen in every
-    # frame with flap <= 0.15 gave 8 false tracks against 4, and the same hold with the rate floor gave 4
+    # frame with flap <= 0.15 gave 8 false tracks against 4, the same hold with the rate floor 4, and with the rate
+    # floor and flap <= 0.25, 5 for 88 of 97 encounters against 84
     steady_acquire_time: float = 0.9
     steady_flap: float = 0.25  # [-] (flap_limit's cue)
     steady_min_rate: float = math.radians(0.5)  # [rad/s]
