@@ -51,6 +51,9 @@ def passes_within(sx: float, sy: float, dx: float, dy: float, cx: float, cy: flo
     return math.hypot(sx + t * dx - cx, sy + t * dy - cy) < reach
 
 
+_RECENT_FACES: dict[tuple[int, int], tuple] = {}  # Faces.of's last few: (buildings, model, faces)
+
+
 @dataclass(frozen=True)
 class Faces:
     """Every building's faces in flat arrays: building b's are rows start[b]:start[b + 1] of normals (F, 2) [-] and
@@ -66,6 +69,20 @@ class Faces:
 
     @classmethod
     def of(cls, buildings: tuple[Building, ...], model: ModelParams) -> Faces:
+        """The faces of these buildings under this model, kept for the last few pairs (by identity: both are
+        frozen), since model.py's numpy evaluations ask for the same pair once per sensor."""
+        key = (id(buildings), id(model))
+        kept = _RECENT_FACES.get(key)
+        if kept is not None and kept[0] is buildings and kept[1] is model:
+            return kept[2]
+        faces = cls._build(buildings, model)
+        if len(_RECENT_FACES) >= 16:
+            _RECENT_FACES.pop(next(iter(_RECENT_FACES)))
+        _RECENT_FACES[key] = (buildings, model, faces)  # holding both keeps their ids from being reused
+        return faces
+
+    @classmethod
+    def _build(cls, buildings: tuple[Building, ...], model: ModelParams) -> Faces:
         reaches = [blocking_reach(b, model) for b in buildings]
         samples = model.occlusion_samples
         return cls(normals=np.array([n for b in buildings for n in b.A], dtype=float).reshape(-1, 2),
