@@ -89,6 +89,8 @@ class Tally:
     views: int = 0  # passes through the view with an encounter in them
     views_detected: int = 0
     view_delays: list = field(default_factory=list)  # [s] first sighting after entering the view
+    # [s] first sighting after the drone first spans MIN_SPAN in the view (0 when it was seen before)
+    resolved_delays: list = field(default_factory=list)
     unreported: Counter = field(default_factory=Counter)  # frames at >= MIN_SPAN without a sighting, by reason
     span_ratios: list = field(default_factory=list)  # the drone's blob span / its rotor-to-rotor span, >= MIN_SPAN
 
@@ -103,9 +105,12 @@ class ViewPass:
     run: int = 0  # [frames] at >= MIN_SPAN, up to now
     longest: int = 0
     first_hit: float | None = None  # [s]
+    resolved: float | None = None  # [s] when the drone first spans MIN_SPAN in this view
 
     def frame(self, t: float, eligible: bool, hit: bool) -> None:
         self.run = self.run + 1 if eligible else 0
+        if eligible and self.resolved is None:
+            self.resolved = t
         self.longest = max(self.longest, self.run)
         if hit and self.first_hit is None:
             self.first_hit = t
@@ -116,6 +121,7 @@ class ViewPass:
             if self.first_hit is not None:
                 tally.views_detected += 1
                 tally.view_delays.append(self.first_hit - self.start)
+                tally.resolved_delays.append(max(self.first_hit - self.resolved, 0.0))
 
 
 @dataclass(frozen=True)
@@ -356,7 +362,8 @@ def encounters(bench: Bench, passes: range, figure_path: str) -> None:
     if tally.views:
         print(f"passes through the view holding an encounter: {tally.views_detected}/{tally.views} detected while "
               f"in view; first sighting after entering the view {np.median(tally.view_delays):.2f} s median, "
-              f"{np.max(tally.view_delays):.2f} s max")
+              f"{np.max(tally.view_delays):.2f} s max; after it first spans {MIN_SPAN:.0f} px there "
+              f"{np.median(tally.resolved_delays):.2f} s median, {np.max(tally.resolved_delays):.2f} s max")
     if figure_path:
         figure(figure_path, tally.per_frame)
         print(f"figure: {figure_path}")
