@@ -260,8 +260,8 @@ def run_clutter(bench: Bench, k: int, tally: Tally) -> None:
     tally.seconds += spec.duration
 
 
-def throughput(width: int, height: int, frames: int, buildings, area) -> tuple[float, float]:
-    spec = encounter_spec(0, width, height)
+def throughput(width: int, height: int, frames: int, buildings, area, pass_index: int = 0) -> tuple[float, float]:
+    spec = encounter_spec(pass_index, width, height)
     clip = list(render_clip(ClipSpec(**{**spec.__dict__, "duration": frames / spec.fps}), buildings, area))
     detector = Detector(geometry(spec))
     times = []
@@ -318,6 +318,7 @@ def main() -> None:
     ap.add_argument("--clutter-minutes", type=float, default=5.0)
     ap.add_argument("--clutter-first", type=int, default=0, help="first clutter clip (seed 1000 + this)")
     ap.add_argument("--throughput-frames", type=int, default=60, help="0: no throughput part")
+    ap.add_argument("--throughput-pass", type=int, default=0, help="the encounter pass whose first frames are timed")
     ap.add_argument("--figure", default="")
     ap.add_argument("--record", default="", help="keep and reuse each clip's tracker input in this folder")
     ap.add_argument("--tracker", default="", help="tracker settings, key=value,... (tracks.TrackerConfig)")
@@ -328,7 +329,7 @@ def main() -> None:
     buildings, area = site()
     bench = Bench(buildings, area, tracker_settings(args.tracker), Path(args.record) if args.record else None)
     for width, height in ((640, 360), (1280, 720), (1920, 1080)) if args.throughput_frames > 0 else ():
-        fps, p99 = throughput(width, height, args.throughput_frames, buildings, area)
+        fps, p99 = throughput(width, height, args.throughput_frames, buildings, area, args.throughput_pass)
         print(f"throughput {width}x{height}: {fps:.1f} fps (p99 {1000 * p99:.1f} ms per frame)")
     if args.passes > 0:
         encounters(bench, range(args.first_pass, args.first_pass + args.passes), args.figure)
