@@ -11,6 +11,11 @@ Proposals are the connected foreground blobs between `min_area` and `max_area` p
 targets in the frame itself: darker (or brighter) than everything around them by `min_local_contrast`
 (a black-hat / top-hat with a structuring element just larger than the blob). The edge of a swaying
 crown or a wall the warp misplaces differs from the model, but is no small object of its own.
+A drone that flies across such a change merges with it into one blob, which is discarded whole (too large, a
+crescent, a sliver). Inside a discarded blob the small objects of the frame itself are proposals too, marked
+`within_change`: pixels darker (or brighter) than their surroundings by `min_local_contrast` under a
+black-hat (top-hat) of `change_element` px. Clutter makes many of them (a crown's twigs, a wall's corner), so
+the tracker lets them extend a track but never start one (tracks.py).
 """
 
 from __future__ import annotations
@@ -37,6 +42,10 @@ class BackgroundConfig:
     compact_area: int = 50  # [px] (an edge that moved) are not small targets
     max_elongation: float = 3.0  # [-] box sides longer than this many times the other (plus 2 px) are
     # slivers along an edge whose blur changed (the pan slowing at a reversal), not a small target
+    change_element: int = 21  # [px] side of the element that finds small objects inside a discarded blob
+    # [px] discarded blobs are searched up to this many box pixels per frame in all: a change over most of the
+    # frame (the exposure, a jump of the view) is not searched, and the frame's time stays bounded
+    change_search_budget: int = 400_000
 
 
 @dataclass(frozen=True)
@@ -49,6 +58,7 @@ class Proposal:
     height: int  # [px]
     area: int  # foreground pixels [px]
     contrast: float  # peak |frame - background| [grey levels]
+    within_change: bool = False  # found inside a larger change that was discarded (see the module docstring)
 
 
 class PanningBackground:
@@ -141,19 +151,66 @@ def _local_contrast(gray: np.ndarray, p: Proposal, window: np.ndarray) -> float:
 
 def _blobs(foreground: np.ndarray, contrast: np.ndarray, gray: np.ndarray, c: BackgroundConfig) -> list[Proposal]:
     n, labels, stats, _ = cv2.connectedComponentsWithStats(foreground.view(np.uint8), connectivity=8)
-    out = []
+    out, discarded = [], []
     for i in range(1, n):
         x, y, w, h, area = (int(s) for s in stats[i])
-        if not c.min_area <= area <= c.max_area or (area > c.compact_area and area < c.min_fill * w * h):
+        if area < c.min_area:
             continue
-        if max(w, h) > c.max_elongation * min(w, h) + 2:
+        if not _target_shaped(w, h, area, c):
+            discarded.append((w * h, i))
             continue
         window = labels[y:y + h, x:x + w] == i
-        weight = np.abs(contrast[y:y + h, x:x + w]) * window
-        total = float(weight.sum())
-        rows, cols = np.mgrid[y:y + h, x:x + w]
-        p = Proposal(float((weight * cols).sum() / total), float((weight * rows).sum() / total), x, y, w, h, area,
-                     float(weight.max()))
+        p = _proposal(window, x, y, area, contrast)
         if _local_contrast(gray, p, window) >= c.min_local_contrast:
             out.append(p)
+    budget = c.change_search_budget
+    for box_area, i in sorted(discarded):
+        if box_area > budget:
+            break
+        budget -= box_area
+        out += _within_change(labels, i, stats[i], contrast, gray, c)
+    return out
+
+
+def _target_shaped(w: int, h: int, area: int, c: BackgroundConfig) -> bool:
+    """Not too large, no crescent, no sliver."""
+    if area > c.max_area or (area > c.compact_area and area < c.min_fill * w * h):
+        return False
+    return max(w, h) <= c.max_elongation * min(w, h) + 2
+
+
+def _proposal(window: np.ndarray, x: int, y: int, area: int, contrast: np.ndarray, within: bool = False) -> Proposal:
+    h, w = window.shape
+    weight = np.abs(contrast[y:y + h, x:x + w]) * window
+    total = float(weight.sum())
+    rows, cols = np.mgrid[y:y + h, x:x + w]
+    return Proposal(float((weight * cols).sum() / total), float((weight * rows).sum() / total), x, y, w, h, area,
+                    float(weight.max()), within)
+
+
+def _within_change(labels: np.ndarray, i: int, stat: np.ndarray, contrast: np.ndarray, gray: np.ndarray,
+                   c: BackgroundConfig) -> list[Proposal]:
+    """The small objects of the frame inside discarded blob i: its pixels darker than their surroundings (a
+    black-hat with a `change_element` square), or brighter (a top-hat), grouped, each a proposal if it is target
+    shaped and passes the local contrast of its own size. Dark and bright are grouped apart: between two dark
+    objects closer than the element the sky is a bright object of its own, which would join them."""
+    x, y, w, h = (int(s) for s in stat[:4])
+    pad = c.change_element
+    hh, ww = gray.shape
+    x0, y0, x1, y1 = max(x - pad, 0), max(y - pad, 0), min(x + w + pad, ww), min(y + h + pad, hh)
+    roi = gray[y0:y1, x0:x1]
+    inside = labels[y0:y1, x0:x1] == i
+    kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (c.change_element | 1, c.change_element | 1))
+    out = []
+    for operation in (cv2.MORPH_BLACKHAT, cv2.MORPH_TOPHAT):
+        standing_out = inside & (cv2.morphologyEx(roi, operation, kernel) >= c.min_local_contrast)
+        n, sub, stats, _ = cv2.connectedComponentsWithStats(standing_out.view(np.uint8), connectivity=8)
+        for k in range(1, n):
+            sx, sy, sw, sh, area = (int(s) for s in stats[k])
+            if area < c.min_area or not _target_shaped(sw, sh, area, c) or max(sw, sh) >= c.change_element:
+                continue
+            window = sub[sy:sy + sh, sx:sx + sw] == k
+            p = _proposal(window, x0 + sx, y0 + sy, area, contrast, within=True)
+            if _local_contrast(gray, p, window) >= c.min_local_contrast:
+                out.append(p)
     return out

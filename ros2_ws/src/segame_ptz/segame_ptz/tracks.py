@@ -1,17 +1,17 @@
 """Multi-frame confirmation of proposals: Kalman tracks in map-frame bearing and elevation.
 
-Tracking in the map frame, not the image, takes the pan out: a drone's bearing changes at its own
-angular rate whatever the camera does. Each track is a constant-velocity Kalman filter on
-(bearing, elevation, their rates) [rad, rad/s] with white-acceleration process noise; proposals are
-assigned greedily by Mahalanobis distance inside a chi-square gate, and only to a track of about
-their size. A track is confirmed once it has `confirm_hits` hits in its last `confirm_window` frames
-and is dropped after `coast` seconds without one; it is first reported once it is confirmed and its score
-has held `acquire_score` for `acquire_time` (the hold counts from its first frames: the M of N runs inside
-it), or for the shorter `steady_acquire_time` when it has been seen in every frame, barely flaps and moves
-on the sky (the clutter that holds a score that steadily stands still), then while it scores `min_score`,
-and only while
-its blob is resolved (wider than `min_span`), not tall (`max_aspect`) and compact (`min_fill`). Its score
-weighs how steadily it is seen against what tells clutter from a small drone:
+Tracking in the map frame, not the image, takes the pan out: a drone's bearing changes at its own angular rate
+whatever the camera does. Each track is a constant-velocity Kalman filter on (bearing, elevation, their rates)
+[rad, rad/s] with white-acceleration process noise; proposals are assigned greedily by Mahalanobis distance
+inside a chi-square gate, and only to a track of about their size. A proposal found inside a larger change
+(background.py: the drone across a crown's sway) extends a track that has `within_change_min_hits` hits, and
+never starts one: clutter makes many of them. A track is confirmed once it has `confirm_hits` hits in its last
+`confirm_window` frames and is dropped after `coast` seconds without one; it is first reported once it is
+confirmed and its score has held `acquire_score` for `acquire_time` (the hold counts from its first frames:
+the M of N runs inside it), or for the shorter `steady_acquire_time` when it has been seen in every frame,
+barely flaps and moves on the sky (the clutter that holds a score that steadily stands still), then while it
+scores `min_score`, and only while its blob is resolved (wider than `min_span`), not tall (`max_aspect`) and
+compact (`min_fill`). Its score weighs how steadily it is seen against what tells clutter from a small drone:
 - angular speed in body lengths per second: a target of span s [m] flying at most v [m/s] crosses at
   most v / s of its own sizes per second whatever its range (s its image's equivalent span at its
   thinnest, side on); birds (5-15 m/s, ~0.15 m body) cross several times more;
@@ -89,6 +89,10 @@ class TrackerConfig:
     # a drone brought into view by the pan (bench_detector's passes 13 and 16) made blobs of 4x4 then 9x7 px
     # before its 17x7, and 5x3 before its 9x4: its first two blobs held its flapping cue low for 20 hits
     settle_hits: int = 2  # [-] a track's first blobs left out of the flapping cue
+    # [-] hits a track needs before a proposal found inside a larger change (background.py) may extend it; such
+    # proposals never start a track. Replayed on bench_detector's passes 96-191 and clutter 380-419: 1 hit (any
+    # track) gave 12 false tracks in 80 min of clutter 380-459 against 3 without them; 6 gave 2
+    within_change_min_hits: int = 6
 
 
 @dataclass(frozen=True)
@@ -202,7 +206,7 @@ class Tracker:
             track.hits.append(id(track) in seen)
         used = {id(m) for _, m in pairs}
         for m in measurements:
-            if id(m) not in used:
+            if id(m) not in used and not m.proposal.within_change:  # those extend a track, never start one
                 self.tracks.append(self._birth(t, m))
         self.tracks = [tr for tr in self.tracks if self._alive(tr, t)]
         reported = []
@@ -219,6 +223,8 @@ class Tracker:
         for ti, track in enumerate(self.tracks):
             size = float(np.median(track.log_sizes))
             for mi, m in enumerate(measurements):
+                if m.proposal.within_change and sum(track.hits) < self.config.within_change_min_hits:
+                    continue
                 r, s = track.innovation(m)
                 d2 = float(r @ np.linalg.solve(s, r))
                 if d2 < CHI2_GATE_2DOF and self._same_size(size, m):

@@ -11,11 +11,11 @@ FPS = 15.0
 
 def run(boxes, rate: float, seconds: float = 4.0, companions: int = 0, seen=lambda k: True, since: float | None = None,
         first: list | None = None, config: TrackerConfig | None = None, fill: float = 0.7,
-        spacing: float = 0.01, opening: tuple = ()) -> set:
+        spacing: float = 0.01, opening: tuple = (), within_change=lambda k: False) -> set:
     """Feed a target moving at `rate` [rad/s] in bearing with blob boxes cycling through `boxes` (w, h) after the
-    boxes of `opening`, `fill` of each box foreground, seen in the frames k where seen(k), and `companions` more
-    `spacing` [rad] apart in bearing; return the ids reported from `since` (default: the last second) on, and
-    append the time of the first report to `first`."""
+    boxes of `opening`, `fill` of each box foreground, seen in the frames k where seen(k) (found inside a larger
+    change where within_change(k)), and `companions` more `spacing` [rad] apart in bearing; return the ids
+    reported from `since` (default: the last second) on, and append the time of the first report to `first`."""
     tracker = Tracker(config or TrackerConfig())
     reported = set()
     since = seconds - 1.0 if since is None else since
@@ -24,7 +24,7 @@ def run(boxes, rate: float, seconds: float = 4.0, companions: int = 0, seen=lamb
         ms = []
         for c in range(companions + 1 if seen(k) else 0):
             w, h = opening[k] if k < len(opening) else boxes[k % len(boxes)]
-            p = Proposal(0.0, 0.0, 0, 0, w, h, max(1, round(fill * w * h)), 80.0)
+            p = Proposal(0.0, 0.0, 0, 0, w, h, max(1, round(fill * w * h)), 80.0, within_change(k))
             ms.append(Measurement(0.3 + rate * t + c * spacing, 0.05 + 0.004 * c, 0.7 / FOCAL, FOCAL, p))
         out = tracker.step(t, ms)
         if out and first is not None and not first:
@@ -109,6 +109,17 @@ def test_a_target_seen_only_in_fits_is_not():
 def test_an_acquired_target_is_reported_through_dips():
     dips = lambda k: k < 60 or k % 5 != 0  # noqa: E731 - steady for 4 s, then missed in one frame of five
     assert run([(5, 5)], rate=0.02, seconds=8.0, seen=dips)
+
+
+def test_a_target_found_only_inside_larger_changes_never_starts_a_track_but_keeps_one_seen_before():
+    config = TrackerConfig(within_change_min_hits=6)
+    everywhere = lambda k: True  # noqa: E731
+    assert not run([(5, 5)], rate=0.02, since=0.0, within_change=everywhere, config=config)
+    # seen on its own for 8 frames, then the target flies into a crown's sway: found inside it from then on
+    after_8_frames = lambda k: k >= 8  # noqa: E731
+    assert run([(5, 5)], rate=0.02, seconds=6.0, within_change=after_8_frames, config=config)
+    after_4_frames = lambda k: k >= 4  # noqa: E731 - 4 hits: too few to be extended so
+    assert not run([(5, 5)], rate=0.02, seconds=6.0, since=0.0, within_change=after_4_frames, config=config)
 
 
 def test_a_tall_blob_is_not():

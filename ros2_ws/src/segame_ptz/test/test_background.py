@@ -1,0 +1,52 @@
+"""The proposal stage on drawn frames: a small target alone, and one inside a larger change (a crown that swayed)."""
+
+from dataclasses import replace
+
+import cv2
+import numpy as np
+from segame_ptz.background import BackgroundConfig, PanningBackground
+
+SKY, CROWN, DRONE = 180, 60, 100  # [grey levels]
+IDENTITY = np.eye(3)
+CONFIG = BackgroundConfig(max_area=2000)  # [px] the detector lowers it to the target's image at its nearest
+
+
+def scene(crown_x: int, drone: tuple[int, int] | None = None) -> np.ndarray:
+    """A 640x360 frame: sky, a dark crown (a disc of 90 px radius centred at crown_x) and a 7x4 px drone."""
+    frame = np.full((360, 640), SKY, np.uint8)
+    cv2.circle(frame, (crown_x, 180), 90, CROWN, -1)
+    if drone is not None:
+        u, v = drone
+        frame[v - 2:v + 2, u - 3:u + 4] = DRONE
+    return frame
+
+
+def proposals_after_learning(last: np.ndarray, config: BackgroundConfig = CONFIG) -> list:
+    """Learn the still scene with the crown at 300 px, then judge `last`."""
+    model = PanningBackground(config)
+    for _ in range(30):
+        model.apply(scene(300), IDENTITY)
+    return model.apply(last, IDENTITY)
+
+
+def near(proposals: list, u: float, v: float) -> list:
+    return [p for p in proposals if abs(p.u - u) <= 3 and abs(p.v - v) <= 3]
+
+
+def test_a_small_target_on_the_sky_is_a_proposal_of_its_own():
+    found = near(proposals_after_learning(scene(300, drone=(520, 100))), 520, 100)
+    assert len(found) == 1 and not found[0].within_change
+
+
+def test_a_target_inside_the_change_a_swaying_crown_makes_is_found_there():
+    # the crown swayed 40 px left: its right side shows sky where the model has the crown, a 40 px crescent of
+    # change that holds the drone
+    last = scene(260, drone=(370, 180))
+    found = near(proposals_after_learning(last), 370, 180)
+    assert len(found) == 1 and found[0].within_change
+    assert 5 <= found[0].width <= 9 and 2 <= found[0].height <= 6
+    assert not near(proposals_after_learning(last, replace(CONFIG, change_search_budget=0)), 370, 180)
+
+
+def test_the_change_alone_proposes_nothing():
+    assert proposals_after_learning(scene(260)) == []
