@@ -43,8 +43,9 @@ class BackgroundConfig:
     max_elongation: float = 3.0  # [-] box sides longer than this many times the other (plus 2 px) are
     # slivers along an edge whose blur changed (the pan slowing at a reversal), not a small target
     change_element: int = 21  # [px] side of the element that finds small objects inside a discarded blob
-    # [px] discarded blobs are searched up to this many box pixels per frame in all: a change over most of the
-    # frame (the exposure, a jump of the view) is not searched, and the frame's time stays bounded
+    # [px] discarded blobs are searched, smallest box first, up to this many box pixels per frame in all (each box
+    # with a margin of `change_element` around it): a change over most of the frame (the exposure, a jump of the
+    # view) is not searched, and the frame's time stays bounded
     change_search_budget: int = 400_000
 
 
