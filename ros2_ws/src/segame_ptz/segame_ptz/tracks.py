@@ -90,8 +90,9 @@ class TrackerConfig:
     # before its 17x7, and 5x3 before its 9x4: its first two blobs held its flapping cue low for 20 hits
     settle_hits: int = 2  # [-] a track's first blobs left out of the flapping cue
     # [-] hits a track needs before a proposal found inside a larger change (background.py) may extend it; such
-    # proposals never start a track. Replayed on bench_detector's passes 96-191 and clutter 380-419: 1 hit (any
-    # track) gave 12 false tracks in 80 min of clutter 380-459 against 3 without them; 6 gave 2
+    # proposals never start a track. Replayed on bench_detector's passes 96-239 and clutter 380-459, rendered with
+    # them: 1 hit (any track) gave 12 false tracks in those 80 min against 3 without such proposals, 6 hits 2;
+    # only confirmed tracks also gave 2, but lost pass 158's young track (first sighting 4.93 s against 2.67 s)
     within_change_min_hits: int = 6
 
 
