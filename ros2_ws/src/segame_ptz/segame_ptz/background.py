@@ -14,8 +14,8 @@ crown or a wall the warp misplaces differs from the model, but is no small objec
 A drone that flies across such a change merges with it into one blob, which is discarded whole (too large, a
 crescent, a sliver). Inside a discarded blob the small objects of the frame itself are proposals too, marked
 `within_change`: pixels darker (or brighter) than their surroundings by `min_local_contrast` under a
-black-hat (top-hat) of `change_element` px. Clutter makes many of them (a crown's twigs, a wall's corner), so
-the tracker lets them extend a track but never start one (tracks.py).
+black-hat (top-hat) of `change_element` px. There are many of them (0.7 a frame in bench_detector's passes 111
+and 158), so the tracker lets them extend a track but never start one (tracks.py).
 """
 
 from __future__ import annotations

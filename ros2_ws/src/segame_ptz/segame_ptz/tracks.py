@@ -5,7 +5,7 @@ whatever the camera does. Each track is a constant-velocity Kalman filter on (be
 [rad, rad/s] with white-acceleration process noise; proposals are assigned greedily by Mahalanobis distance
 inside a chi-square gate, and only to a track of about their size. A proposal found inside a larger change
 (background.py: the drone across a crown's sway) extends a track that has `within_change_min_hits` hits, and
-never starts one: clutter makes many of them. A track is confirmed once it has `confirm_hits` hits in its last
+never starts one: there are many of them. A track is confirmed once it has `confirm_hits` hits in its last
 `confirm_window` frames and is dropped after `coast` seconds without one; it is first reported once it is
 confirmed and its score has held `acquire_score` for `acquire_time` (the hold counts from its first frames:
 the M of N runs inside it), or for the shorter `steady_acquire_time` when it has been seen in every frame,
