@@ -292,8 +292,9 @@ def test_uncalibrated_driver_says_so_and_sees_the_camera_differ(processes, ros, 
     assert ros.spin_until(lambda: said(DiagnosticStatus.WARN, "nominal"), timeout=10.0)
     assert time.monotonic() - t0 < 10.0
     assert ros.spin_until(lambda: said(DiagnosticStatus.ERROR, "observed pan speed"), timeout=30.0)
+    # the state and the diagnostics are separate topics: the first state that says so may still be on its way
+    assert ros.spin_until(lambda: states[-1].calibration_status == PtzState.CALIBRATION_MISMATCH, timeout=2.0)
     last = states[-1]
-    assert last.calibration_status == PtzState.CALIBRATION_MISMATCH
     assert last.speed_ratio == pytest.approx(16.0 / 20.0, abs=0.08)
     # the uncertainty it publishes covers the pan it gets wrong (the fake's true pan, converted here)
     true = HOME - math.radians(httpx.get(f"{url}/__stats").json()["pan_deg"])
