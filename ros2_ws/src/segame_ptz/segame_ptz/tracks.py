@@ -223,8 +223,9 @@ class Tracker:
         candidates = []
         for ti, track in enumerate(self.tracks):
             size = float(np.median(track.log_sizes))
+            takes_within_change = sum(track.hits) >= self.config.within_change_min_hits
             for mi, m in enumerate(measurements):
-                if m.proposal.within_change and sum(track.hits) < self.config.within_change_min_hits:
+                if m.proposal.within_change and not takes_within_change:
                     continue
                 r, s = track.innovation(m)
                 d2 = float(r @ np.linalg.solve(s, r))
