@@ -45,6 +45,7 @@ from segame_sim.renderer import FrameTruth
 from segame_sim.scene import Prism
 
 MIN_SPAN = 4.0  # [px]
+SIGHTING_WITHIN = 3.0  # [s] issue 14: a first sighting within this long of entering the view
 
 
 def site() -> tuple[list[Prism], tuple[float, float, float, float]]:
@@ -91,6 +92,7 @@ class Tally:
     view_delays: list = field(default_factory=list)  # [s] first sighting after entering the view
     # [s] first sighting after the drone first spans MIN_SPAN in the view (0 when it was seen before)
     resolved_delays: list = field(default_factory=list)
+    slow_views: list = field(default_factory=list)  # (pass, view delay, resolved delay) over SIGHTING_WITHIN
     unreported: Counter = field(default_factory=Counter)  # frames at >= MIN_SPAN without a sighting, by reason
     span_ratios: list = field(default_factory=list)  # the drone's blob span / its rotor-to-rotor span, >= MIN_SPAN
 
@@ -101,6 +103,7 @@ class ViewPass:
     it counts when it holds an encounter (>= 1 s of frames at >= 4 px) and is detected by any sighting of the
     drone while in view, whatever its span then."""
 
+    pass_index: int
     start: float  # [s]
     run: int = 0  # [frames] at >= MIN_SPAN, up to now
     longest: int = 0
@@ -120,8 +123,11 @@ class ViewPass:
             tally.views += 1
             if self.first_hit is not None:
                 tally.views_detected += 1
-                tally.view_delays.append(self.first_hit - self.start)
-                tally.resolved_delays.append(max(self.first_hit - self.resolved, 0.0))
+                delay, resolved_delay = self.first_hit - self.start, max(self.first_hit - self.resolved, 0.0)
+                tally.view_delays.append(delay)
+                tally.resolved_delays.append(resolved_delay)
+                if delay > SIGHTING_WITHIN:
+                    tally.slow_views.append((self.pass_index, delay, resolved_delay))
 
 
 @dataclass(frozen=True)
@@ -212,7 +218,7 @@ def run_encounter(bench: Bench, i: int, tally: Tally) -> None:
         eligible = truth.status == "in_view" and truth.size >= MIN_SPAN
         if truth.status == "in_view":
             tally.per_frame.append((truth.size, truth.range, hit))
-            view = view or ViewPass(f.time)
+            view = view or ViewPass(i, f.time)
             view.frame(f.time, eligible, hit)
         elif view is not None:
             view.close(tally, spec.fps)
@@ -365,6 +371,10 @@ def encounters(bench: Bench, passes: range, figure_path: str) -> None:
               f"in view; first sighting after entering the view {np.median(tally.view_delays):.2f} s median, "
               f"{np.max(tally.view_delays):.2f} s max; after it first spans {MIN_SPAN:.0f} px there "
               f"{np.median(tally.resolved_delays):.2f} s median, {np.max(tally.resolved_delays):.2f} s max")
+        slow = ", ".join(f"pass {k} {delay:.2f} s ({resolved:.2f} s after {MIN_SPAN:.0f} px)"
+                         for k, delay, resolved in tally.slow_views)
+        print(f"first sighting over {SIGHTING_WITHIN:.0f} s after entering the view: {len(tally.slow_views)} of "
+              f"{tally.views_detected} views" + (f": {slow}" if slow else ""))
     if figure_path:
         figure(figure_path, tally.per_frame)
         print(f"figure: {figure_path}")
