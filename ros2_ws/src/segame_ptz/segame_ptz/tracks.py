@@ -56,7 +56,12 @@ class TrackerConfig:
     # bench_detector's passes 0-95 it was 0.69 (5th percentile) to 1.0 (95th) of it; the speed cue counts in spans
     # of the thinnest image, or a drone seen side on at full speed scores as a bird
     thinnest_span_ratio: float = 0.69  # [-]
-    flap_limit: float = 0.35  # [-] std of log blob area above which an image is called flapping
+    # [-] the flapping cue above which an image is called flapping: the std of ln(span^2), span = sqrt(area) -
+    # BLOB_RIM (the blob's area less its rim), or ASPECT_WEIGHT times that of ln(box height / width). Less the rim,
+    # a small blob's swing counts sqrt(area) / span times more than its raw area's. Replayed on bench_detector's
+    # passes 0-239 and clutter 230-459, the raw area at limit 0.35 gave 11 false tracks in 230 min against 6; at
+    # 0.30, 4 false tracks, but 4 views first seen over 3 s after the drone reached 4 px in them against 3
+    flap_limit: float = 0.35
     # a flock spreads a few metres, so mates that look like a small drone (2-3 px, 20-40 m away) sit 3-7 deg
     # apart; on bench_detector's clutter clips 50-199 the false tracks' nearest mates were 2.8-6.9 deg away
     # and 0.1-1.1 deg/s off their angular velocity, while the drone passed no moving track nearer than 7.2 deg
@@ -326,7 +331,7 @@ class Tracker:
         early = max(0, c.settle_hits - (track.shape_count - len(track.log_sizes)))
         sizes, aspects = list(track.log_sizes)[early:], list(track.log_aspects)[early:]
         if len(sizes) >= 5:
-            flap = max(float(np.std(sizes)) * 2.0, float(np.std(aspects)) * ASPECT_WEIGHT)  # of ln(area); wings
+            flap = max(float(np.std(sizes)) * 2.0, float(np.std(aspects)) * ASPECT_WEIGHT)  # ln(span^2); wings
         track.flap = flap
         flap_term = 1.0 if flap <= c.flap_limit else math.exp(-(flap - c.flap_limit) / 0.15)
         track.score = steadiness * speed_term * flap_term * (0.2 if in_flock else 1.0)
