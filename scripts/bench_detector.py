@@ -373,8 +373,9 @@ def encounters(bench: Bench, passes: range, figure_path: str) -> None:
               f"{np.median(tally.resolved_delays):.2f} s median, {np.max(tally.resolved_delays):.2f} s max")
         slow = ", ".join(f"pass {k} {delay:.2f} s ({resolved:.2f} s after {MIN_SPAN:.0f} px)"
                          for k, delay, resolved in tally.slow_views)
-        print(f"first sighting over {SIGHTING_WITHIN:.0f} s after entering the view: {len(tally.slow_views)} of "
-              f"{tally.views_detected} views" + (f": {slow}" if slow else ""))
+        print(f"first sighting over {SIGHTING_WITHIN:.0f} s after entering the view: {len(tally.slow_views)} of the "
+              f"{tally.views_detected} views detected ({tally.views - tally.views_detected} not detected at all)"
+              + (f": {slow}" if slow else ""))
     if figure_path:
         figure(figure_path, tally.per_frame)
         print(f"figure: {figure_path}")
