@@ -88,11 +88,9 @@ class Tally:
     seconds: float = 0.0
     per_frame: list = field(default_factory=list)  # (span px, range m, hit)
     views: int = 0  # passes through the view with an encounter in them
-    views_detected: int = 0
-    view_delays: list = field(default_factory=list)  # [s] first sighting after entering the view
-    # [s] first sighting after the drone first spans MIN_SPAN in the view (0 when it was seen before)
-    resolved_delays: list = field(default_factory=list)
-    slow_views: list = field(default_factory=list)  # (pass, view delay, resolved delay) over SIGHTING_WITHIN
+    # per view detected: (pass, first sighting after entering the view [s], after the drone first spans MIN_SPAN
+    # in it [s], 0 when it was seen before)
+    view_firsts: list = field(default_factory=list)
     unreported: Counter = field(default_factory=Counter)  # frames at >= MIN_SPAN without a sighting, by reason
     span_ratios: list = field(default_factory=list)  # the drone's blob span / its rotor-to-rotor span, >= MIN_SPAN
 
@@ -122,12 +120,8 @@ class ViewPass:
         if self.longest >= fps:
             tally.views += 1
             if self.first_hit is not None:
-                tally.views_detected += 1
-                delay, resolved_delay = self.first_hit - self.start, max(self.first_hit - self.resolved, 0.0)
-                tally.view_delays.append(delay)
-                tally.resolved_delays.append(resolved_delay)
-                if delay > SIGHTING_WITHIN:
-                    tally.slow_views.append((self.pass_index, delay, resolved_delay))
+                tally.view_firsts.append((self.pass_index, self.first_hit - self.start,
+                                          max(self.first_hit - self.resolved, 0.0)))
 
 
 @dataclass(frozen=True)
@@ -350,6 +344,21 @@ def main() -> None:
               f"{clutter.seconds / 60:.1f} min = {rate:.1f} per hour per camera")
 
 
+def report_views(tally: Tally) -> None:
+    """The passes through the view: how many were detected, how soon, and which came over SIGHTING_WITHIN."""
+    _, delays, resolved_delays = np.array(tally.view_firsts).T
+    detected = len(tally.view_firsts)
+    print(f"passes through the view holding an encounter: {detected}/{tally.views} detected while in view; first "
+          f"sighting after entering the view {np.median(delays):.2f} s median, {np.max(delays):.2f} s max; after it "
+          f"first spans {MIN_SPAN:.0f} px there {np.median(resolved_delays):.2f} s median, "
+          f"{np.max(resolved_delays):.2f} s max")
+    slow = [(k, delay, resolved) for k, delay, resolved in tally.view_firsts if delay > SIGHTING_WITHIN]
+    named = ", ".join(f"pass {k} {delay:.2f} s ({resolved:.2f} s after {MIN_SPAN:.0f} px)"
+                      for k, delay, resolved in slow)
+    print(f"first sighting over {SIGHTING_WITHIN:.0f} s after entering the view: {len(slow)} of the {detected} views "
+          f"detected ({tally.views - detected} not detected at all)" + (f": {named}" if named else ""))
+
+
 def encounters(bench: Bench, passes: range, figure_path: str) -> None:
     tally = Tally()
     for i in passes:
@@ -366,16 +375,8 @@ def encounters(bench: Bench, passes: range, figure_path: str) -> None:
           f"tracks.TrackerConfig.thinnest_span_ratio)")
     print(f"frames at >= {MIN_SPAN:.0f} px without a sighting: " + "; ".join(
         f"{reason} {count}" for reason, count in tally.unreported.most_common()))
-    if tally.views:
-        print(f"passes through the view holding an encounter: {tally.views_detected}/{tally.views} detected while "
-              f"in view; first sighting after entering the view {np.median(tally.view_delays):.2f} s median, "
-              f"{np.max(tally.view_delays):.2f} s max; after it first spans {MIN_SPAN:.0f} px there "
-              f"{np.median(tally.resolved_delays):.2f} s median, {np.max(tally.resolved_delays):.2f} s max")
-        slow = ", ".join(f"pass {k} {delay:.2f} s ({resolved:.2f} s after {MIN_SPAN:.0f} px)"
-                         for k, delay, resolved in tally.slow_views)
-        print(f"first sighting over {SIGHTING_WITHIN:.0f} s after entering the view: {len(tally.slow_views)} of the "
-              f"{tally.views_detected} views detected ({tally.views - tally.views_detected} not detected at all)"
-              + (f": {slow}" if slow else ""))
+    if tally.view_firsts:
+        report_views(tally)
     if figure_path:
         figure(figure_path, tally.per_frame)
         print(f"figure: {figure_path}")
