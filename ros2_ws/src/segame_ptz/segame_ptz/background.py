@@ -59,6 +59,10 @@ class Proposal:
     height: int  # [px]
     area: int  # foreground pixels [px]
     contrast: float  # peak |frame - background| [grey levels]
+    # [grey levels px] sum of |frame - background| over the blob. mass / contrast is the area the blob would fill at
+    # its peak contrast: as a blurred target fades, the threshold cuts its foreground narrower, and this much less
+    # (tracks.py's flapping cue)
+    mass: float
     within_change: bool = False  # found inside a larger change that was discarded (see the module docstring)
 
 
@@ -186,7 +190,7 @@ def _proposal(window: np.ndarray, x: int, y: int, area: int, contrast: np.ndarra
     total = float(weight.sum())
     rows, cols = np.mgrid[y:y + h, x:x + w]
     return Proposal(float((weight * cols).sum() / total), float((weight * rows).sum() / total), x, y, w, h, area,
-                    float(weight.max()), within)
+                    float(weight.max()), total, within)
 
 
 def _within_change(labels: np.ndarray, i: int, stat: np.ndarray, contrast: np.ndarray, gray: np.ndarray,

@@ -121,8 +121,9 @@ class DetectorNode(Node):
         self.declare_parameter("steady_acquire_time", 0.9, f(
             "the hold of a steady track instead: seen in every frame since birth, flapping no more than steady_flap "
             "and moving at steady_min_rate or faster [s]", 0.0, 10.0))
-        self.declare_parameter("steady_flap", 0.25, f("most flapping cue (std of ln blob area) of a steady track [-]",
-                                                      0.0, 10.0))
+        self.declare_parameter("steady_flap", 0.25, f(
+            "most flapping cue of a steady track: the std of ln of its blob's contrast mass over peak contrast, or "
+            "twice that of ln box height / width [-]", 0.0, 10.0))
         self.declare_parameter("steady_min_rate", math.radians(0.5), f(
             "least angular speed on the sky of a steady track [rad/s]", 0.0, 10.0))
         self.declare_parameter("max_aspect", 1.5, f("a track whose median box is more times taller than wide is "

@@ -15,10 +15,14 @@ compact (`min_fill`). Its score weighs how steadily it is seen against what tell
 - angular speed in body lengths per second: a target of span s [m] flying at most v [m/s] crosses at
   most v / s of its own sizes per second whatever its range (s its image's equivalent span at its
   thinnest, side on); birds (5-15 m/s, ~0.15 m body) cross several times more;
-- steadiness of its image: flapping wings make a bird's blob area and box shape swing from frame to
+- steadiness of its image: flapping wings make a bird's silhouette and box shape swing from frame to
   frame, a drone's stay put (once past its first `settle_hits` blobs, which grow to the target's size
   while the background model learns the pixels around it: revealed by the pan, or learnt with the
-  target in them);
+  target in them). The silhouette is the blob's contrast mass over its peak contrast, not its foreground
+  area: a drone crossing from sky to a darker background fades, and the threshold cuts its blurred image
+  narrower (bench_detector's pass 120: 34 to 10 px of foreground as its contrast falls from 108 to 43 grey
+  levels, 22 to 9 px of silhouette). A track that stands still on the sky keeps its background, and is
+  judged by its foreground area too (`silhouette_min_rate`);
 - company: birds fly in flocks, tracks that keep within a few degrees of each other at one angular
   velocity; the attacker flies alone (a swarm would need this cue off: `flock_radius` 0). Two tracks nearer
   than their spans are pieces of one object, not mates.
@@ -99,6 +103,12 @@ class TrackerConfig:
     # them: 1 hit (any track) gave 12 false tracks in those 80 min against 3 without such proposals, 6 hits 2;
     # only confirmed tracks also gave 2, but lost pass 158's young track (first sighting 4.93 s against 2.67 s)
     within_change_min_hits: int = 6
+    # [rad/s] a track slower than this on the sky is judged by its foreground area as well as its silhouette. A target
+    # that crosses its background fades and brightens with what is behind it, which the silhouette takes out; one
+    # that stands still keeps its background, and its foreground swings only with the target. Replayed on
+    # bench_detector's passes 0-143 and clutter 230-305, the silhouette alone gave the same recall and 2 false
+    # tracks more: fixed things near the horizon (0.06-0.15 deg/s) fading from 9 to 2 px as the model learnt them
+    silhouette_min_rate: float = math.radians(0.5)
 
 
 @dataclass(frozen=True)
@@ -120,6 +130,7 @@ class Track:
     hits: deque = field(default_factory=lambda: deque(maxlen=64))  # True/False per frame since birth
     log_sizes: deque = field(default_factory=lambda: deque(maxlen=20))  # ln(angular size [rad]) per hit
     log_aspects: deque = field(default_factory=lambda: deque(maxlen=20))  # ln(box height / width) per hit
+    log_silhouettes: deque = field(default_factory=lambda: deque(maxlen=20))  # ln(mass / contrast [px]) per hit (>= 0)
     spans: deque = field(default_factory=lambda: deque(maxlen=20))  # blob span [px] per hit
     fills: deque = field(default_factory=lambda: deque(maxlen=20))  # blob area / box area per hit
     shape_count: int = 0  # blobs remembered since birth
@@ -158,6 +169,7 @@ class Track:
         self.spans.append(math.sqrt(m.proposal.area) - BLOB_RIM)
         self.log_sizes.append(_log_span(m))
         self.log_aspects.append(math.log(m.proposal.height / m.proposal.width))
+        self.log_silhouettes.append(math.log(m.proposal.mass / m.proposal.contrast))
         self.fills.append(m.proposal.area / (m.proposal.width * m.proposal.height))
 
     @property
@@ -329,9 +341,12 @@ class Tracker:
         speed_term = 1.0 if crossing <= limit else math.exp(-(crossing - limit) / (0.5 * limit))
         flap = 0.0
         early = max(0, c.settle_hits - (track.shape_count - len(track.log_sizes)))
-        sizes, aspects = list(track.log_sizes)[early:], list(track.log_aspects)[early:]
-        if len(sizes) >= 5:
-            flap = max(float(np.std(sizes)) * 2.0, float(np.std(aspects)) * ASPECT_WEIGHT)  # ln(span^2); wings
+        silhouettes, aspects = list(track.log_silhouettes)[early:], list(track.log_aspects)[early:]
+        if len(silhouettes) >= 5:
+            swing = float(np.std(silhouettes))
+            if track.sky_rate < c.silhouette_min_rate:  # still: its background stays, its foreground counts too
+                swing = max(swing, 2.0 * float(np.std(list(track.log_sizes)[early:])))  # ln(span^2)
+            flap = max(swing, float(np.std(aspects)) * ASPECT_WEIGHT)  # wings
         track.flap = flap
         flap_term = 1.0 if flap <= c.flap_limit else math.exp(-(flap - c.flap_limit) / 0.15)
         track.score = steadiness * speed_term * flap_term * (0.2 if in_flock else 1.0)

@@ -48,5 +48,23 @@ def test_a_target_inside_the_change_a_swaying_crown_makes_is_found_there():
     assert not near(proposals_after_learning(last, replace(CONFIG, change_search_budget=0)), 370, 180)
 
 
+def test_a_blurred_targets_contrast_mass_follows_its_silhouette_more_than_its_foreground_does():
+    # the 7x4 px drone blurred (the optics, the codec) at two contrasts: the threshold cuts the fainter one's
+    # profile narrower, so its foreground shrinks; its contrast mass over its peak (the area it would fill at its
+    # peak contrast everywhere) shrinks half as much in ln
+    blobs = []
+    for darker in (100, 60):
+        frame = np.full((360, 640), SKY, np.float32)
+        frame[98:102, 517:524] = SKY - darker
+        blurred = np.clip(cv2.GaussianBlur(frame, (0, 0), 1.0), 0, 255).astype(np.uint8)
+        (blob,) = near(proposals_after_learning(blurred), 520, 100)
+        blobs.append(blob)
+    strong, faint = blobs
+    foreground_change = np.log(strong.area / faint.area)
+    silhouette_change = np.log((strong.mass / strong.contrast) / (faint.mass / faint.contrast))
+    assert foreground_change > 0.3
+    assert 0.0 <= silhouette_change < 0.6 * foreground_change
+
+
 def test_the_change_alone_proposes_nothing():
     assert proposals_after_learning(scene(260)) == []

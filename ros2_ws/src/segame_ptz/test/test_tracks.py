@@ -10,12 +10,13 @@ FPS = 15.0
 
 
 def run(boxes, rate: float, seconds: float = 4.0, companions: int = 0, seen=lambda k: True, since: float | None = None,
-        first: list | None = None, config: TrackerConfig | None = None, fill: float = 0.7,
-        spacing: float = 0.01, opening: tuple = (), within_change=lambda k: False) -> set:
+        first: list | None = None, config: TrackerConfig | None = None, fill: float = 0.7, spacing: float = 0.01,
+        opening: tuple = (), within_change=lambda k: False, silhouette: float | None = None) -> set:
     """Feed a target moving at `rate` [rad/s] in bearing with blob boxes cycling through `boxes` (w, h) after the
     boxes of `opening`, `fill` of each box foreground, seen in the frames k where seen(k) (found inside a larger
     change where within_change(k)), and `companions` more `spacing` [rad] apart in bearing; return the ids
-    reported from `since` (default: the last second) on, and append the time of the first report to `first`."""
+    reported from `since` (default: the last second) on, and append the time of the first report to `first`.
+    Each blob's contrast mass is its peak contrast times its silhouette [px]: its foreground area, or `silhouette`."""
     tracker = Tracker(config or TrackerConfig())
     reported = set()
     since = seconds - 1.0 if since is None else since
@@ -24,7 +25,8 @@ def run(boxes, rate: float, seconds: float = 4.0, companions: int = 0, seen=lamb
         ms = []
         for c in range(companions + 1 if seen(k) else 0):
             w, h = opening[k] if k < len(opening) else boxes[k % len(boxes)]
-            p = Proposal(0.0, 0.0, 0, 0, w, h, max(1, round(fill * w * h)), 80.0, within_change(k))
+            area = max(1, round(fill * w * h))
+            p = Proposal(0.0, 0.0, 0, 0, w, h, area, 80.0, 80.0 * (silhouette or area), within_change(k))
             ms.append(Measurement(0.3 + rate * t + c * spacing, 0.05 + 0.004 * c, 0.7 / FOCAL, FOCAL, p))
         out = tracker.step(t, ms)
         if out and first is not None and not first:
@@ -50,7 +52,23 @@ def test_a_drone_seen_side_on_at_full_speed_is_reported_and_at_twice_it_is_not()
 
 
 def test_a_flapping_image_is_not():
-    assert not run([(6, 2), (3, 6), (5, 3), (2, 6)], rate=0.02)
+    assert not run([(6, 2), (3, 6), (5, 3), (2, 6)], rate=0.02)  # its box
+    assert not run([(4, 4), (6, 6)], rate=0.02)  # its silhouette: 11 and 25 px in turn, 0.41 std in ln
+
+
+def test_a_fading_target_whose_foreground_swings_but_not_its_silhouette_is_not_flapping():
+    # 28 and 10 px of foreground in turn (0.51 std in ln), its contrast mass over its peak a steady 16 px: the
+    # threshold cuts a fading drone's blurred image narrower, a wing beat changes what is there
+    assert run([(8, 5), (5, 3)], rate=0.02, silhouette=16.0)
+    assert not run([(8, 5), (5, 3)], rate=0.02, silhouette=None)
+
+
+def test_a_target_still_on_the_sky_is_judged_by_its_foreground_too():
+    # it keeps its background, so what fades is the target (a fixed thing the model learns): the same blobs as a
+    # fading drone's, but still on the sky
+    config = TrackerConfig(silhouette_min_rate=math.radians(0.5))
+    assert not run([(8, 5), (5, 3)], rate=0.0, silhouette=16.0, config=config)
+    assert run([(8, 5), (5, 3)], rate=0.02, silhouette=16.0, config=config)  # 1.15 deg/s
 
 
 def test_a_flock_is_not():
@@ -86,9 +104,9 @@ def test_a_steady_target_that_moves_is_reported_sooner():
     first: list = []
     assert run([(5, 5)], rate=0.02, first=first)
     assert 1 / FPS + 0.9 - 1e-9 <= first[0] <= 1 / FPS + 0.9 + 1.5 / FPS, first
-    # the full 1.4 s for one still on the sky, and for one whose blob swings by 0.29 in ln area (7x6 and 8x8 px
-    # in turn: under the flapping limit of the score, over the steady limit)
-    for boxes, rate in (([(5, 5)], 0.0), ([(7, 6), (8, 8)], 0.02)):
+    # the full 1.4 s for one still on the sky, and for one whose silhouette swings by 0.27 std in ln (29 and 50 px
+    # of 7x6 and 9x8 px boxes in turn: under the flapping limit of the score, over the steady limit)
+    for boxes, rate in (([(5, 5)], 0.0), ([(7, 6), (9, 8)], 0.02)):
         first = []
         assert run(boxes, rate=rate, first=first)
         assert first[0] >= 1 / FPS + 1.4 - 1e-9, (boxes, rate, first)
@@ -143,7 +161,7 @@ def test_a_track_does_not_take_over_a_blob_of_another_size():
     ids = []
     for k in range(40):
         w = 5 if k < 20 else 20  # at the same place, a blob four times as wide: another object
-        p = Proposal(0.0, 0.0, 0, 0, w, w, int(0.7 * w * w), 80.0)
+        p = Proposal(0.0, 0.0, 0, 0, w, w, int(0.7 * w * w), 80.0, 80.0 * int(0.7 * w * w))
         tracker.step(k / FPS, [Measurement(0.3, 0.05, 0.7 / FOCAL, FOCAL, p)])
         ids.append({tr.track_id for tr in tracker.tracks if tr.hits[-1]})
     assert ids[19] and ids[39] and not ids[19] & ids[39]
