@@ -106,9 +106,11 @@ class TrackerConfig:
     # [rad/s] a track slower than this on the sky is judged by its foreground area as well as its silhouette. A target
     # that crosses its background fades and brightens with what is behind it, which the silhouette takes out; one
     # that stands still keeps its background, and its foreground swings only with the target. Replayed on
-    # bench_detector's passes 0-143 and clutter 230-305, the silhouette alone gave the same recall and 2 false
-    # tracks more: fixed things near the horizon (0.06-0.15 deg/s) fading from 9 to 2 px as the model learnt them
-    silhouette_min_rate: float = math.radians(0.5)
+    # bench_detector's passes 0-239 and clutter 230-379, the silhouette alone gave the same recall and 9 false tracks
+    # against 5: fixed things near the horizon (0.06-0.15 deg/s) fading from 9 to 2 px as the model learnt them, and
+    # a bird whose hold ran at 0.6-1.1 deg/s; 0.5 deg/s gave 6, 0.75 and 1 deg/s 5 (the drone's slow views crossed
+    # at 1.5-2 deg/s)
+    silhouette_min_rate: float = math.radians(1.0)
 
 
 @dataclass(frozen=True)

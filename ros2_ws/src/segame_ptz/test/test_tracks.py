@@ -66,7 +66,7 @@ def test_a_fading_target_whose_foreground_swings_but_not_its_silhouette_is_not_f
 def test_a_target_still_on_the_sky_is_judged_by_its_foreground_too():
     # it keeps its background, so what fades is the target (a fixed thing the model learns): the same blobs as a
     # fading drone's, but still on the sky
-    config = TrackerConfig(silhouette_min_rate=math.radians(0.5))
+    config = TrackerConfig(silhouette_min_rate=math.radians(1.0))
     assert not run([(8, 5), (5, 3)], rate=0.0, silhouette=16.0, config=config)
     assert run([(8, 5), (5, 3)], rate=0.02, silhouette=16.0, config=config)  # 1.15 deg/s
 
