@@ -60,11 +60,10 @@ class TrackerConfig:
     # bench_detector's passes 0-95 it was 0.69 (5th percentile) to 1.0 (95th) of it; the speed cue counts in spans
     # of the thinnest image, or a drone seen side on at full speed scores as a bird
     thinnest_span_ratio: float = 0.69  # [-]
-    # [-] the flapping cue above which an image is called flapping: the std of ln(span^2), span = sqrt(area) -
-    # BLOB_RIM (the blob's area less its rim), or ASPECT_WEIGHT times that of ln(box height / width). Less the rim,
-    # a small blob's swing counts sqrt(area) / span times more than its raw area's. Replayed on bench_detector's
-    # passes 0-239 and clutter 230-459, the raw area at limit 0.35 gave 11 false tracks in 230 min against 6; at
-    # 0.30, 4 false tracks, but 4 views first seen over 3 s after the drone reached 4 px in them against 3
+    # [-] the flapping cue above which an image is called flapping: the std of ln(silhouette) (for a track slower
+    # than `silhouette_min_rate`, also of ln(span^2), span = sqrt(area) - BLOB_RIM), or ASPECT_WEIGHT times that of
+    # ln(box height / width). Replayed on bench_detector's passes 0-239 (at 0.5 deg/s), 0.30 gave recall 0.836 and 8
+    # views first seen over 3 s after entering them, against 0.842 and 3 at 0.35
     flap_limit: float = 0.35
     # a flock spreads a few metres, so mates that look like a small drone (2-3 px, 20-40 m away) sit 3-7 deg
     # apart; on bench_detector's clutter clips 50-199 the false tracks' nearest mates were 2.8-6.9 deg away
@@ -107,7 +106,7 @@ class TrackerConfig:
     # that crosses its background fades and brightens with what is behind it, which the silhouette takes out; one
     # that stands still keeps its background, and its foreground swings only with the target. Replayed on
     # bench_detector's passes 0-239 and clutter 230-379, the silhouette alone gave the same recall and 9 false tracks
-    # against 5: fixed things near the horizon (0.06-0.15 deg/s) fading from 9 to 2 px as the model learnt them, and
+    # against 5: fixed things near the horizon (0.06-0.33 deg/s) fading from 9 to 2 px as the model learnt them, and
     # a bird whose hold ran at 0.6-1.1 deg/s; 0.5 deg/s gave 6, 0.75 and 1 deg/s 5 (the drone's slow views crossed
     # at 1.5-2 deg/s)
     silhouette_min_rate: float = math.radians(1.0)
