@@ -36,10 +36,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from segame_ptz.background import Proposal
-from segame_ptz.detector import Detector, DetectorConfig
-from segame_ptz.intrinsics import CameraGeometry
-from segame_ptz.tracks import BLOB_RIM, TrackerConfig
+from segame_detector.background import Proposal
+from segame_detector.detector import Detector, DetectorConfig
+from segame_detector.intrinsics import CameraGeometry
+from segame_detector.tracks import BLOB_RIM, TrackerConfig
 from segame_sim.clips import ClipSpec, PassSpec, render_clip
 from segame_sim.renderer import FrameTruth
 from segame_sim.scene import Prism

@@ -56,7 +56,7 @@ def start_nodes(procs: NodeProcesses, tmp: Path, args, width: int, height: int) 
     intrinsics.write_text(yaml.safe_dump({"width": width, "height": height, "hfov_by_zoom": [HFOV]}))
     source = {"image_topic": f"/segame/sim/{CAMERA}/image"} if args.input == "image" else {
         "video_url": url + "/flv?port=1935&app=bcs&stream=channel0_main.bcs&user={user}&password={password}"}
-    detector = procs.start("segame_ptz", "detector", params_file=write_params(tmp, "detector", {
+    detector = procs.start("segame_detector", "detector", params_file=write_params(tmp, "detector", {
         "camera_id": CAMERA, "credentials_file": str(creds), "intrinsics_file": str(intrinsics), **source}))
     return {"sim": sim, "ptz_driver": driver, "detector": detector}
 

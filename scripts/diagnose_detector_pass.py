@@ -21,7 +21,7 @@ import cv2
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_detector as bench  # noqa: E402
-from segame_ptz.detector import Detector  # noqa: E402
+from segame_detector.detector import Detector  # noqa: E402
 from segame_sim.clips import render_clip  # noqa: E402
 
 

@@ -41,7 +41,7 @@ def test_detector_without_a_pan_reports_nothing_and_rides_out_a_lost_stream(proc
         "mount_source": "parameters", "mount.x": 47.5, "mount.y": 52.0, "mount.z": 4.0,
         "video_url": f"http://127.0.0.1:{port}/flv?port=1935&app=bcs&stream=channel0_main.bcs"
                      "&user={user}&password={password}"}}}))
-    detector = processes.start("segame_ptz", "detector", params_file=params)
+    detector = processes.start("segame_detector", "detector", params_file=params)
     sightings = ros.collect(SightingArray, "/segame/sightings", EVENT_QOS)
     diagnostics = ros.collect(DiagnosticArray, "/diagnostics", 10)
     assert ros.spin_until(lambda: any("no PtzState" in s.message and int(value(s, "skipped_no_pan")) > 20

@@ -1,4 +1,5 @@
-"""Each package declares what it imports, and no camera or sim node loads the solver stack."""
+"""Each package declares what it imports, no node package imports another's internals, and no camera or sim
+node loads the solver stack."""
 
 import ast
 import subprocess
@@ -9,7 +10,11 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "ros2_ws" / "src"
-PYTHON_PACKAGES = ["segame_common", "segame_planner", "segame_ptz", "segame_sim"]
+PYTHON_PACKAGES = sorted(p.parent.name for p in SRC.glob("*/setup.py"))
+SHARED_PACKAGES = {"segame_common", "segame_msgs"}  # what every node package may import
+NODE_PACKAGES = [p for p in PYTHON_PACKAGES if p not in SHARED_PACKAGES]
+# (importer, imported module) pairs allowed to cross: the camera credentials loader moves to segame_common
+CROSSINGS = {("segame_detector", "segame_ptz.credentials")}
 # rosdep keys of the Python modules the packages import that are not ROS packages themselves
 ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "scipy": "python3-scipy", "httpx": "python3-httpx",
                "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm", "casadi": "python3-casadi-pip",
@@ -17,19 +22,29 @@ ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "scipy": "pytho
                "defusedxml": "python3-defusedxml", "httpcore": "python3-httpcore",
                "av": "python3-av", "numba": "python3-numba"}
 SOLVER_STACK = ("casadi", "scipy", "matplotlib", "segame_planner", "distributed")
-NODE_MODULES = ["segame_ptz.ptz_driver_node", "segame_ptz.calibration_cli", "segame_sim.fake_reolink",
-                "segame_sim.fake_onvif", "segame_sim.interface_echo_node", "segame_common.node_main"]
+NODE_MODULES = ["segame_ptz.ptz_driver_node", "segame_ptz.calibration_cli", "segame_detector.detector_node",
+                "segame_sim.fake_reolink", "segame_sim.fake_onvif", "segame_sim.interface_echo_node",
+                "segame_common.node_main"]
+# what `segame --help` must not load: the detector's pipeline and OpenCV (`segame montecarlo`'s parser takes its
+# defaults from the study's config, so the planner's solver loads with it)
+CLI_HEAVY = ("cv2", "segame_detector.detector", "segame_detector.video_source")
 
 
-def imported_top_modules(package: str) -> set[str]:
+def imported_modules(package: str) -> set[str]:
+    """Every absolute module name the package's sources import."""
     names = set()
     for path in (SRC / package / package).rglob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Import):
-                names.update(a.name.split(".")[0] for a in node.names)
+                names.update(a.name for a in node.names)
             elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-                names.add(node.module.split(".")[0])
-    return names - set(sys.stdlib_module_names) - {"__future__", package}
+                names.add(node.module)
+    return names
+
+
+def imported_top_modules(package: str) -> set[str]:
+    return ({name.split(".")[0] for name in imported_modules(package)} - set(sys.stdlib_module_names)
+            - {"__future__", package})
 
 
 def declared_dependencies(package: str) -> set[str]:
@@ -51,3 +66,26 @@ def test_node_module_does_not_load_the_solver(module):
     proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().splitlines()[-1:] in ([], [""]), f"{module} loads {proc.stdout.strip()}"
+
+
+@pytest.mark.parametrize("package", NODE_PACKAGES)
+def test_node_package_imports_no_other_node_package(package):
+    crossing = {name for name in imported_modules(package)
+                if name.split(".")[0] in NODE_PACKAGES and name.split(".")[0] != package
+                and (package, name) not in CROSSINGS}
+    assert not crossing, f"{package} imports {sorted(crossing)}: move what both need to segame_common"
+
+
+def test_cli_finds_registered_commands_without_loading_the_detector():
+    """`segame --help` lists `detect` (segame_detector) and `montecarlo` through the entry-point group,
+    without importing OpenCV or the detector's pipeline."""
+    probe = ("import sys\n"
+             "from segame_planner.cli import build_parser\n"
+             "commands = build_parser()._subparsers._group_actions[0].choices\n"
+             "print(' '.join(sorted(commands)))\n"
+             f"print(','.join(m for m in {CLI_HEAVY!r} if m in sys.modules))")
+    proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    commands, loaded = (proc.stdout.splitlines() + [""])[:2]
+    assert set(commands.split()) >= {"solve", "evaluate", "montecarlo", "detect"}, commands
+    assert not loaded, f"segame --help loads {loaded}"

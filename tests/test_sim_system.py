@@ -104,7 +104,7 @@ def test_sim_driver_and_detector_see_the_drone(processes, ros, tmp_path, creds, 
     detector_params.write_text(yaml.safe_dump({"detector": {"ros__parameters": {
         "camera_id": CAMERA, "credentials_file": str(creds), "intrinsics_file": str(intrinsics),
         "video_url": url + "/flv?port=1935&app=bcs&stream=channel0_main.bcs&user={user}&password={password}"}}}))
-    detector = processes.start("segame_ptz", "detector", params_file=detector_params)
+    detector = processes.start("segame_detector", "detector", params_file=detector_params)
     odometry = ros.collect(Odometry, "/segame/sim/truth", STATE_QOS)
     truths = ros.collect(CameraTruth, f"/segame/sim/{CAMERA}/truth", EVENT_QOS)
     states = ros.collect(PtzState, f"/segame/ptz/{CAMERA}/state", STATE_QOS)

@@ -12,7 +12,6 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>segame_msgs</exec_depend>
   <exec_depend>segame_common</exec_depend>
-  <exec_depend>segame_ptz</exec_depend>  <!-- `segame detect` runs the detector (optional import) -->
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>

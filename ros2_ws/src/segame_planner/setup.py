@@ -26,5 +26,8 @@ setup(
             "planner = segame_planner.planner_node:main",
             "segame = segame_planner.cli:main",
         ],
+        "segame.commands": [
+            "montecarlo = segame_planner.montecarlo.cli:add_montecarlo_parser",
+        ],
     },
 )

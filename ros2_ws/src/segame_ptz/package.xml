@@ -3,7 +3,7 @@
 <package format="3">
   <name>segame_ptz</name>
   <version>0.1.0</version>
-  <description>The ptz_driver node that runs planned pan schedules on Reolink cameras (HTTP API and ONVIF), ptz_calibrate, which measures a camera for it, and the detector node that turns a camera's video into drone sightings (OpenCV).</description>
+  <description>The ptz_driver node that runs planned pan schedules on Reolink cameras (HTTP API and ONVIF) and ptz_calibrate, which measures a camera for it.</description>
   <maintainer email="segame@example.com">segame developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -13,9 +13,6 @@
   <exec_depend>segame_common</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>geometry_msgs</exec_depend>
-  <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-httpx</exec_depend>

@@ -18,13 +18,12 @@ setup(
     zip_safe=True,
     maintainer="segame developers",
     maintainer_email="segame@example.com",
-    description="PTZ driver node (Reolink HTTP, ONVIF), camera calibration, and the OpenCV drone detector.",
+    description="PTZ driver node (Reolink HTTP, ONVIF) and camera calibration.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
             "ptz_driver = segame_ptz.ptz_driver_node:main",
             "ptz_calibrate = segame_ptz.calibration_cli:main",
-            "detector = segame_ptz.detector_node:main",
         ],
     },
 )

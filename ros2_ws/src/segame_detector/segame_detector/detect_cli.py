@@ -8,6 +8,10 @@ container has none) on the pan log's clock. The pan log (CSV, header row) has co
 [s] and `pan_rad` [rad, map frame, CCW from +x]: PtzState.measured_pan against header.stamp, as a
 bag of the driver's state gives it. The sightings CSV (columns in SIGHTING_COLUMNS) and both file
 formats are documented in docs/detector.md. Errors are one line naming the file and field.
+
+`segame` finds this subcommand through the `segame.commands` entry point and calls
+`add_detect_parser` for every `segame --help`: OpenCV and the detector are imported only when a
+recording is run.
 """
 
 from __future__ import annotations
@@ -18,16 +22,12 @@ import math
 import sys
 from pathlib import Path
 
-import cv2
-
-from .detector import Detector
-from .intrinsics import CameraGeometry, load_intrinsics
 from .pan_history import PanHistory
-from .video_source import quiet_opencv
 
 SIGHTING_COLUMNS = ("time_s", "frame", "track_id", "bearing_rad", "elevation_rad", "bearing_sigma_rad",
                     "elevation_sigma_rad", "u_px", "v_px", "box_x", "box_y", "box_w", "box_h", "score")
 MAX_PAN_ROWS = 10_000_000
+EXIT_BAD_INPUT = 2  # the `segame` CLI's code for an input it refuses
 
 
 class DetectInputError(ValueError):
@@ -56,6 +56,8 @@ def read_pan_log(path: str) -> PanHistory:
 
 
 def annotate(image, sightings) -> None:
+    import cv2
+
     for s in sightings:
         x, y, w, h = s.box
         cv2.rectangle(image, (x - 3, y - 3), (x + w + 2, y + h + 2), (0, 0, 255), 1)
@@ -64,6 +66,12 @@ def annotate(image, sightings) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import cv2
+
+    from .detector import Detector
+    from .intrinsics import CameraGeometry, load_intrinsics
+    from .video_source import quiet_opencv
+
     quiet_opencv()
     history = read_pan_log(args.pan_log)
     spec = load_intrinsics(args.intrinsics)
@@ -116,15 +124,13 @@ def add_detect_parser(sub) -> None:
     d.add_argument("--annotated", help="write the video with the sightings drawn (MPEG-4)")
     d.add_argument("--video-start", type=float, default=0.0, help="time of the first frame on the pan log's clock [s]")
     d.add_argument("--fps", type=float, default=0.0, help="frame rate when the container's is missing or wrong")
-    d.set_defaults(func=run)
+    d.set_defaults(func=run_reporting)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="segame detect")
-    add_detect_parser(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(["detect", *(sys.argv[1:] if argv is None else argv)])
+def run_reporting(args: argparse.Namespace) -> int:
+    """`run`, with a recording, pan log or intrinsics file the detector refuses told in one line (exit 2)."""
     try:
         return run(args)
     except ValueError as exc:
-        print(f"segame detect: error: {exc}", file=sys.stderr)
-        return 2
+        print(f"segame: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT

@@ -24,10 +24,10 @@ from segame_common.parameters import read_only_float, read_only_int, read_only_t
 from segame_common.qos import EVENT_QOS, IMAGE_QOS, PLAN_QOS, STATE_QOS
 from segame_common.time_conversions import seconds_from_time, time_from_seconds
 from segame_msgs.msg import PtzState, SensorMountArray, Sighting, SightingArray
+from segame_ptz.credentials import load_credentials
 from sensor_msgs.msg import Image
 from std_msgs.msg import Header
 
-from .credentials import load_credentials
 from .detector import Detector, DetectorConfig, DroneSighting
 from .intrinsics import CameraGeometry, load_intrinsics
 from .pan_history import PanHistory

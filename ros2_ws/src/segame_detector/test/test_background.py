@@ -4,7 +4,7 @@ from dataclasses import replace
 
 import cv2
 import numpy as np
-from segame_ptz.background import BackgroundConfig, PanningBackground
+from segame_detector.background import BackgroundConfig, PanningBackground
 
 SKY, CROWN, DRONE = 180, 60, 100  # [grey levels]
 IDENTITY = np.eye(3)

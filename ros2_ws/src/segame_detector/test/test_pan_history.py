@@ -1,6 +1,6 @@
 import math
 
-from segame_ptz.pan_history import PanHistory
+from segame_detector.pan_history import PanHistory
 
 
 def test_interpolates_between_readings_the_short_way_round():

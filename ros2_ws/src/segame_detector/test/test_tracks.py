@@ -2,8 +2,8 @@
 
 import math
 
-from segame_ptz.background import Proposal
-from segame_ptz.tracks import Measurement, Tracker, TrackerConfig
+from segame_detector.background import Proposal
+from segame_detector.tracks import Measurement, Tracker, TrackerConfig
 
 FOCAL = 674.0  # [px] 1280 px across 87 deg
 FPS = 15.0

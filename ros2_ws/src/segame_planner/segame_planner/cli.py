@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from importlib.metadata import entry_points
 from pathlib import Path
 
 from segame_common.bounded_load import LoadError, load_yaml, read_bounded
@@ -16,6 +17,7 @@ from .site import SiteError, bundled_site, load_site, parse_model
 
 EXIT_OK, EXIT_SOLVER_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 FIGURE_TYPES = ("png", "pdf", "svg")
+COMMANDS = "segame.commands"  # entry-point group of the subcommands other packages add
 
 
 def resolve_site(name: str) -> Path:
@@ -153,19 +155,24 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("solution")
     e.add_argument("--no-global", action="store_true", help="skip the global attacker (exploitability)")
     e.set_defaults(func=cmd_evaluate)
-    try:
-        from .montecarlo.cli import add_montecarlo_parser
-
-        add_montecarlo_parser(sub)
-    except ImportError:
-        pass
-    try:  # the detector's offline run lives with the detector (segame_ptz), which this CLI does not need
-        from segame_ptz.detect_cli import add_detect_parser
-
-        add_detect_parser(sub)
-    except ImportError:
-        pass
+    add_registered_commands(sub)
     return parser
+
+
+def add_registered_commands(sub) -> None:
+    """The subcommands other packages register in the COMMANDS entry-point group (`segame detect` from
+    segame_detector, `segame montecarlo` from here), each a function that adds its parser. This CLI never
+    imports those packages by name; each keeps its heavy imports out of the function that adds the parser."""
+    seen = {"solve", "evaluate"}
+    for entry in sorted(entry_points(group=COMMANDS), key=lambda e: e.name):
+        if entry.name in seen:  # the same package found twice on the path, or a name already taken
+            continue
+        try:
+            add_parser = entry.load()
+        except ImportError:  # the package is installed but one of its optional dependencies is not
+            continue
+        add_parser(sub)
+        seen.add(entry.name)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -175,11 +182,6 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except SiteError as exc:
         print(f"segame: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except ValueError as exc:
-        if args.command != "detect":
-            return _internal_error(exc)
-        print(f"segame: error: {exc}", file=sys.stderr)  # a recording, pan log or intrinsics file the detector refuses
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("segame: interrupted", file=sys.stderr)
