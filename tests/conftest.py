@@ -15,8 +15,6 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-# the planner's test sites (solver_sites.py) are shared with the planner node tests
-sys.path.insert(0, str(REPO / "ros2_ws" / "src" / "segame_planner" / "test"))
 
 # One ROS domain per test run, chosen before rclpy initialises, so parallel runs never hear each other.
 os.environ["ROS_DOMAIN_ID"] = str(random.Random(os.getpid()).randint(1, 100))

@@ -7,7 +7,7 @@ import pytest
 import yaml
 from harness import executable
 from segame_planner.site import bundled_site
-from solver_sites import case_study_dict, modified
+from segame_testing.sites import case_study_dict, modified
 
 
 def test_cli_solve_then_evaluate_agree(tmp_path):

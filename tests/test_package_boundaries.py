@@ -12,7 +12,8 @@ import pytest
 SRC = Path(__file__).resolve().parents[1] / "ros2_ws" / "src"
 PYTHON_PACKAGES = sorted(p.parent.name for p in SRC.glob("*/setup.py"))
 SHARED_PACKAGES = {"segame_common", "segame_msgs"}  # what every node package may import
-NODE_PACKAGES = [p for p in PYTHON_PACKAGES if p not in SHARED_PACKAGES]
+TEST_PACKAGES = {"segame_testing"}  # the tests' and benches' helpers: may import anything, no node imports them
+NODE_PACKAGES = [p for p in PYTHON_PACKAGES if p not in SHARED_PACKAGES | TEST_PACKAGES]
 # (importer, imported module) pairs allowed to cross: the camera credentials loader moves to segame_common
 CROSSINGS = {("segame_detector", "segame_ptz.credentials")}
 # rosdep keys of the Python modules the packages import that are not ROS packages themselves
@@ -71,7 +72,7 @@ def test_node_module_does_not_load_the_solver(module):
 @pytest.mark.parametrize("package", NODE_PACKAGES)
 def test_node_package_imports_no_other_node_package(package):
     crossing = {name for name in imported_modules(package)
-                if name.split(".")[0] in NODE_PACKAGES and name.split(".")[0] != package
+                if name.split(".")[0] in {*NODE_PACKAGES, *TEST_PACKAGES} - {package}
                 and (package, name) not in CROSSINGS}
     assert not crossing, f"{package} imports {sorted(crossing)}: move what both need to segame_common"
 

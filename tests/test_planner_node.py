@@ -17,7 +17,7 @@ from segame_common.qos import PLAN_QOS
 from segame_msgs.msg import AttackerPath, SensorMount, SensorMountArray, SolutionSummary
 from segame_msgs.srv import EvaluatePlacement, SolveSite
 from segame_planner.site import bundled_site, load_site
-from solver_sites import case_study_dict, modified
+from segame_testing.sites import case_study_dict, modified
 
 CASE = bundled_site("case_study")
 

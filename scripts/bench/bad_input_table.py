@@ -2,22 +2,20 @@
 """Prints the README's table of bad `segame` inputs: each run as a user would, with its exit code and the
 one line it prints. Node-side classes (services, camera replies) are exercised by tests/; see README.
 
-  python scripts/bad_input_table.py
+  python scripts/bench/bad_input_table.py
 """
 
 from __future__ import annotations
 
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import yaml
+from segame_testing.sites import case_study_dict, modified
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "ros2_ws" / "src" / "segame_planner" / "test"))
-from solver_sites import case_study_dict, modified  # noqa: E402
+REPO = Path(__file__).resolve().parents[2]
 
 SEGAME = REPO / "ros2_ws" / "install" / "segame_planner" / "lib" / "segame_planner" / "segame"
 

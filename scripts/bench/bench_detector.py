@@ -5,7 +5,7 @@ Encounters: drone passes through a sweeping camera's view at seeded ranges, alti
 pan rates; scored per frame against the renderer's truth. Clutter: the same scenes without a drone,
 every reported track a false track. Throughput: the detector alone on pre-rendered frames.
 
-  python scripts/bench_detector.py [--passes 12] [--first-pass 0] [--clutter-minutes 5] [--clutter-first 0]
+  python scripts/bench/bench_detector.py [--passes 12] [--first-pass 0] [--clutter-minutes 5] [--clutter-first 0]
                                    [--figure recall.png] [--record DIR] [--tracker key=value,...]
 
 --record DIR keeps each clip's frames as the tracker sees them (time, pan, proposals, truth) in DIR and reads

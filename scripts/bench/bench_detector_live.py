@@ -11,7 +11,7 @@ sensor_msgs/Image topic or the camera's HTTP-FLV stream. Printed:
 - decode to publish [ms], from the detector's own diagnostics (mean and max per 1 s window);
 - frames per second the detector judged, and the CPU each process used [cores].
 
-  python scripts/bench_detector_live.py [--input image|flv] [--size 1280x720] [--fps 15] [--seconds 60]
+  python scripts/bench/bench_detector_live.py [--input image|flv] [--size 1280x720] [--fps 15] [--seconds 60]
 
 Run from the repository after `source scripts/env.sh` (the nodes come from ros2_ws/install).
 """

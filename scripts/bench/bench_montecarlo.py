@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Monte Carlo benchmark: runs the study and prints wall time, trials/min, convergence, Table II.
 
-  scripts/bench_montecarlo.py [--trials 500] [--workers 2] [--out out/bench_montecarlo.csv]
+  scripts/bench/bench_montecarlo.py [--trials 500] [--workers 2] [--out out/bench_montecarlo.csv]
 
 Resumes an interrupted run of the same configuration (the reported wall time is then that of the
 last invocation only); delete the CSV and its .meta.json for a fresh measurement.

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """PTZ tracking benchmark: true pan against the plan on cameras whose numbers are not the driver's.
 
-  scripts/bench_ptz.py [--minutes 5] [--rate 20]
+  scripts/bench/bench_ptz.py [--minutes 5] [--rate 20]
 
 The driver's real logic (segame_ptz.driver.PtzDriver with its tracker) runs against the fake
 camera's kinematic pan model (segame_sim.pan_model) on a simulated clock, so 5 minutes take

@@ -3,11 +3,11 @@
 
 Per core: frames rendered, and rendered + H.264-encoded (libx264 through PyAV), per second at 640x360,
 1280x720 and 1920x1080, a busy scene (clutter on, panning 6 deg/s):
-  python scripts/bench_sim.py [--frames 60] [--cpu 0]
+  python scripts/bench/bench_sim.py [--frames 60] [--cpu 0]
 Live (`--live`): the facility's cameras as the sim node serves them (segame_sim.facility.SimCamera, one
 process, every core it may use), each read over RTSP by its own decoding process (OpenCV's FFmpeg, as a
 detector reads it); frames per second each client receives, and the CPU the camera process used:
-  python scripts/bench_sim.py --live [--cameras 3] [--size 1280x720] [--fps 15] [--seconds 30]
+  python scripts/bench/bench_sim.py --live [--cameras 3] [--size 1280x720] [--fps 15] [--seconds 30]
 """
 
 from __future__ import annotations
@@ -96,7 +96,7 @@ def live(cameras: int, width: int, height: int, fps: float, seconds: float) -> N
     from segame_sim.facility import CameraSetup, SimCamera
     from segame_sim.world import load_world
 
-    site = Path(__file__).resolve().parents[1] / "ros2_ws/src/segame_planner/sites/airfield.yaml"
+    site = Path(__file__).resolve().parents[2] / "ros2_ws/src/segame_planner/sites/airfield.yaml"
     world = load_world(str(site))
     served = [SimCamera(CameraSetup(f"cam{i}", (47.5 + 10 * i, 52.0, 4.0), math.radians(-90.0 + 20 * i),
                                     math.radians(25.0), width, height, fps, seed=i), world, ("admin", "bench"),

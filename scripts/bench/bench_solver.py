@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Solver benchmark: prints every figure the README quotes for the solver.
 
-  scripts/bench_solver.py [--repeats 5] [--sites 20] [--first-seed 0] [--skip-occlusion] [--occlusion-seeds 5]
+  scripts/bench/bench_solver.py [--repeats 5] [--sites 20] [--first-seed 0] [--skip-occlusion] [--occlusion-seeds 5]
                            [--scale] [--cpu 0]
 
 1. Case study, full solve including solver build, `--repeats` seeds: median wall time,

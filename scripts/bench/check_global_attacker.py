@@ -1,10 +1,10 @@
 #!/usr/bin/env python3
 """Checks the solver's global attacker against the exhaustive lattice written apart from it.
 
-  scripts/check_global_attacker.py [--seeds 0-5] [--moves-per-step 5]
+  scripts/bench/check_global_attacker.py [--seeds 0-5] [--moves-per-step 5]
 
 For each Monte Carlo site: solve it (the shipped defaults), then run the independent lattice attacker
-of ros2_ws/src/segame_planner/test/independent_attacker.py (its own model and lattice, from the site
+of ros2_ws/src/segame_testing/segame_testing/independent_attacker.py (its own model and lattice, from the site
 and solution documents only) against the returned placement. Prints the LNE P_d, the global
 attacker's P_d, the independent lattice's P_d, the reported exploitability and the exploitability
 against the better of the two attackers (a lower bound of the true one).
@@ -14,17 +14,13 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import sys
 import time
-from pathlib import Path
 
 from segame_planner.bilevel import solve_game
 from segame_planner.montecarlo.scenario import scenario, scenario_dict
 from segame_planner.options import SolverOptions
 from segame_planner.solution_io import solution_to_dict
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "ros2_ws" / "src" / "segame_planner" / "test"))
-from independent_attacker import lattice_attacker  # noqa: E402
+from segame_testing.independent_attacker import lattice_attacker
 
 
 def main() -> None:

@@ -11,7 +11,7 @@ frames; the Odometry likewise. Printed: frames drawn per run, the largest and th
 interpolation itself errs where the drone turns (a bound is printed: the same comparison of the idle run
 against itself with every other frame left out).
 
-  python scripts/check_sim_clock.py [--seconds 30] [--load 2] [--size 640x360] [--fps 15]
+  python scripts/bench/check_sim_clock.py [--seconds 30] [--load 2] [--size 640x360] [--fps 15]
 
 Run from the repository after `source scripts/env.sh`.
 """

@@ -2,7 +2,7 @@
 """Why the proposal stage lost the drone: one of bench_detector's encounter passes rendered again, and frame by
 frame over a time window the foreground blobs that touch the drone's projection and whether a proposal was made.
 
-  python scripts/diagnose_detector_pass.py PASS T0 T1
+  python scripts/bench/diagnose_detector_pass.py PASS T0 T1
 
 A blob larger than the target's image at min_range, a crescent or a sliver is discarded whole (background.py), so
 a drone that touches a larger change (a wall's edge the warp misplaces, a crown) is lost with it; a pixel whose own
@@ -14,15 +14,11 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import sys
-from pathlib import Path
 
+import bench_detector as bench  # this folder is sys.path[0] when the script runs
 import cv2
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import bench_detector as bench  # noqa: E402
-from segame_detector.detector import Detector  # noqa: E402
-from segame_sim.clips import render_clip  # noqa: E402
+from segame_detector.detector import Detector
+from segame_sim.clips import render_clip
 
 
 def main() -> None:

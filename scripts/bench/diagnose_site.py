@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Why does a site not converge? Plain alternation on one Monte Carlo site, round by round.
 
-  scripts/diagnose_site.py SEED [--rounds 12]
+  scripts/bench/diagnose_site.py SEED [--rounds 12]
 
 Runs undamped Gauss-Seidel rounds from the solver's first start (no proximal term, no restart)
 and prints per round: J_D, the stopping rule's residual / J, how far the path moved, and the

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Writes the bundled 1 km x 1 km scale site, ros2_ws/src/segame_planner/sites/kilometre.yaml.
 
-  scripts/make_kilometre_site.py [--seed 7] [--out ros2_ws/src/segame_planner/sites/kilometre.yaml]
+  scripts/bench/make_kilometre_site.py [--seed 7] [--out ros2_ws/src/segame_planner/sites/kilometre.yaml]
 
 30 rectangular buildings 30-60 m on a side, centred on a 160 m grid jittered by up to 20 m (the six
 grid points nearest the start and goal corners stay open); 20 directional sensors (range 120 m,
@@ -61,7 +61,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--out", default="ros2_ws/src/segame_planner/sites/kilometre.yaml")
     args = ap.parse_args()
-    header = (f"# 1 km x 1 km scale site, written by scripts/make_kilometre_site.py --seed {args.seed} (do not edit:\n"
+    header = ("# 1 km x 1 km scale site, written by scripts/bench/make_kilometre_site.py "
+              f"--seed {args.seed} (do not edit:\n"
               "# rerun the script). Schema: docs/site-format.md. Units: metres, seconds, degrees where _deg.\n")
     Path(args.out).write_text(header + yaml.safe_dump(kilometre_site(args.seed), sort_keys=False,
                                                       default_flow_style=None, width=120))

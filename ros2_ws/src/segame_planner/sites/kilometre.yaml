@@ -1,4 +1,4 @@
-# 1 km x 1 km scale site, written by scripts/make_kilometre_site.py --seed 7 (do not edit:
+# 1 km x 1 km scale site, written by scripts/bench/make_kilometre_site.py --seed 7 (do not edit:
 # rerun the script). Schema: docs/site-format.md. Units: metres, seconds, degrees where _deg.
 name: kilometre
 frame_id: map

@@ -10,7 +10,7 @@ def solution_doc():
     from segame_planner.options import SolverOptions
     from segame_planner.site import parse_site
     from segame_planner.solution_io import solution_to_dict
-    from solver_sites import case_study_dict
+    from segame_testing.sites import case_study_dict
 
     sol = solve_game(parse_site(case_study_dict()), SolverOptions(max_rounds=2, max_reinitializations=0,
                                                                   descent_rounds=0, exploitability=False))

@@ -12,7 +12,7 @@ from segame_planner.montecarlo.scenario import ScenarioRanges
 from segame_planner.options import parse_options
 from segame_planner.site import MAX_SITE_BYTES, SiteError, load_site, parse_site
 from segame_planner.solution_io import read_solution
-from solver_sites import case_study_dict
+from segame_testing.sites import case_study_dict
 
 FUZZ = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow,
                                                                          HealthCheck.function_scoped_fixture])

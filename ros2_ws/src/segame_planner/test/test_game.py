@@ -7,13 +7,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import yaml
-from independent_attacker import lattice_attacker, step_probability
 from segame_planner.attacker import NlpResult
 from segame_planner.bilevel import GameSolver, SolveRun, solve_game, straight_path
 from segame_planner.options import SolverOptions, parse_options
 from segame_planner.records import CONVERGED, LIMIT_CYCLE, PlayedRound, RoundRecord
 from segame_planner.site import SiteError, bundled_site, load_site
 from segame_planner.solution_io import solution_to_dict
+from segame_testing.independent_attacker import lattice_attacker, step_probability
 
 # A Monte Carlo site (and seed) that does not settle in 8 rounds of one start at the default tolerance,
 # and that the descent start settles: found by a search over sites 0-80 with these tests' own conditions.
@@ -68,7 +68,7 @@ def test_descent_start_settles_a_site_the_alternation_does_not():
 
 
 def independent_detection_probability(doc: dict) -> float:
-    """P_d from the JSON alone, through the independent model of independent_attacker.py (no segame code):
+    """P_d from the JSON alone, through segame_testing/independent_attacker.py (no segame code):
     proves the file is complete."""
     times, pts = doc["path"]["times"], np.asarray(doc["path"]["waypoints"], dtype=float)
     J = -sum(math.log1p(-float(step_probability(pts[k, 0], pts[k, 1], times[k], doc))) for k in range(len(pts) - 1))

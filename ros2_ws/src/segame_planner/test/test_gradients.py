@@ -8,7 +8,7 @@ from segame_planner.defender import random_placement
 from segame_planner.model import boundary_residual, cumulative_hazard
 from segame_planner.site import parse_site
 from segame_planner.stationarity import attacker_gradient, boundary_residual_gradient, defender_gradient
-from solver_sites import case_study_dict
+from segame_testing.sites import case_study_dict
 
 
 @pytest.fixture(scope="module")

@@ -16,7 +16,7 @@ from segame_planner.hazard_jets import POINTS, SENSORS, hazard_jets
 from segame_planner.kernels import Faces
 from segame_planner.model import hazard_per_sensor, headings, sensor_constants
 from segame_planner.site import parse_site
-from solver_sites import case_study_dict
+from segame_testing.sites import case_study_dict
 
 
 @functools.cache

@@ -6,7 +6,7 @@ import pytest
 from scipy.special import expit, logsumexp
 from segame_planner.model import sight_line_visibility, sight_line_visibility_near
 from segame_planner.site import parse_site
-from solver_sites import case_study_dict
+from segame_testing.sites import case_study_dict
 
 
 def visibility_by_definition(sensor, target, buildings, model) -> float:

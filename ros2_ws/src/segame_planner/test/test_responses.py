@@ -20,7 +20,7 @@ from segame_planner.grid_search import build_grid, grid_best_path, hazard_field
 from segame_planner.model import boundary_residual, cumulative_hazard, headings, sensor_constants, sensor_hazard
 from segame_planner.site import parse_site
 from segame_planner.stp_rrt import stp_rrt_star
-from solver_sites import case_study_dict, tiny_site_dict
+from segame_testing.sites import case_study_dict, tiny_site_dict
 
 
 def softmax(x: np.ndarray) -> np.ndarray:

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 from segame_planner.site import SiteError, load_site, parse_site, segment_hits_building
-from solver_sites import case_study_dict, modified
+from segame_testing.sites import case_study_dict, modified
 
 BAD_SITES = [
     ("non-convex polygon", "buildings[0].vertices", [[20, 15], [35, 15], [27, 20], [35, 30], [20, 30]],

@@ -1,0 +1,17 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>segame_testing</name>
+  <version>0.1.0</version>
+  <description>What the tests and the benches share: small sites for the solver (built from the bundled case study) and an attacker model written apart from the solver's, to check it against. No node imports it.</description>
+  <maintainer email="segame@example.com">segame developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>segame_planner</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
