@@ -53,6 +53,17 @@ class NodeProcess:
     def running(self) -> bool:
         return self.popen.poll() is None
 
+    def signal(self, name: str) -> None:
+        """Send SIGINT or SIGTERM (by name) to the process group."""
+        os.killpg(self.popen.pid, getattr(signal, name))
+
+    def wait(self, timeout: float) -> int | None:
+        """The exit code, or None if the process is still running after `timeout` seconds."""
+        try:
+            return self.popen.wait(timeout)
+        except subprocess.TimeoutExpired:
+            return None
+
     def stop(self, timeout: float = 10.0) -> int:
         """SIGINT (the node's KeyboardInterrupt path), then SIGTERM, then SIGKILL."""
         for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):

@@ -5,8 +5,11 @@ reads at least every SPIN_PERIOD. Nothing is raised into the middle of rclpy (an
 signal handler can land inside the executor's own bookkeeping and leave it half-built or locked), and
 rclpy's own handlers are off (they invalidate the context at once, while callbacks on the executor's
 threads may still be publishing). The order at a stop is fixed: stop taking callbacks and wait for
-those in flight (each bounded by its own deadline), then `destroy_node` (a camera driver sends Stop
-and logs out), then shut rclpy down.
+those in flight (each bounded by its own deadline, all by CALLBACK_DRAIN_TIMEOUT), then `destroy_node`
+(a camera driver sends Stop and logs out), then shut the executor and rclpy down. The wait is done
+here: rclpy 7.1.6's `Executor.shutdown(timeout_sec)` sets its shutdown flag and then tests it, so it
+returns at once, destroys its guard condition under the callbacks still running, and leaves callbacks
+handed to its threads to meet a destroyed node ("cannot use Destroyable", an exception never retrieved).
 
 A node that cannot start from its configuration (a parameter out of its declared range or of the wrong
 type, a value or a file its constructor refuses with a ValueError or OSError naming the field) gets one
@@ -19,6 +22,7 @@ import os
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable
 
 import rclpy
@@ -32,6 +36,21 @@ SPIN_PERIOD = 0.1  # [s] longest wait between two looks at the stop flag
 CALLBACK_DRAIN_TIMEOUT = 1.5  # [s] longest wait for callbacks in flight at a stop
 CONFIGURATION_ERRORS = (ParameterException, ValueError, OSError)  # what a constructor raises for bad input
 CONFIGURATION_EXIT_CODE = 2
+
+
+def drain_callbacks(executor: MultiThreadedExecutor, timeout: float) -> bool:
+    """Wait up to `timeout` [s] until every callback handed to the executor's threads has returned; whether
+    all have. A callback's exception is printed as one line (it is retrieved, so rclpy does not print it
+    again at garbage collection)."""
+    deadline = time.monotonic() + timeout
+    tasks = list(getattr(executor, "_futures", ()))  # the tasks MultiThreadedExecutor has submitted
+    while any(not task.done() for task in tasks) and time.monotonic() < deadline:
+        time.sleep(0.01)
+    for task in tasks:
+        if task.done() and task.exception() is not None:
+            print(f"{os.path.basename(sys.argv[0]) or 'node'}: a callback failed while stopping: "
+                  f"{type(task.exception()).__name__}: {task.exception()}", file=sys.stderr, flush=True)
+    return all(task.done() for task in tasks)
 
 
 def run_node(make_node: Callable[[], Node], threads: int = 4, args: list[str] | None = None) -> None:
@@ -55,9 +74,10 @@ def run_node(make_node: Callable[[], Node], threads: int = 4, args: list[str] | 
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        executor.shutdown(timeout_sec=CALLBACK_DRAIN_TIMEOUT)
+        drain_callbacks(executor, CALLBACK_DRAIN_TIMEOUT)
         if node is not None:
             node.destroy_node()
+        executor.shutdown(timeout_sec=0.0)
         rclpy.try_shutdown()
     if refused is not None:
         print(f"{os.path.basename(sys.argv[0]) or 'node'}: cannot start: {refused}", file=sys.stderr, flush=True)

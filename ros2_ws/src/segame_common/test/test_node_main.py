@@ -78,3 +78,49 @@ def test_a_node_that_cannot_start_says_why_in_one_line(override, named):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "cannot start" in lines[0] and named in lines[0], proc.stderr
     assert "Traceback" not in proc.stderr + proc.stdout
+
+
+SLOW_CALLBACK_NODE = textwrap.dedent("""
+    import time
+    from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+    from rclpy.node import Node
+    from segame_common.node_main import run_node
+
+    class Slow(Node):
+        def __init__(self):
+            super().__init__("slow")
+            self.create_timer(0.05, self._slow, callback_group=MutuallyExclusiveCallbackGroup())
+            self.create_timer(0.01, lambda: None, callback_group=MutuallyExclusiveCallbackGroup())
+            self.announced = False
+
+        def _slow(self):
+            if not self.announced:
+                print("in callback", flush=True)
+                self.announced = True
+            time.sleep(0.6)  # a camera exchange
+            print("callback ended", flush=True)
+
+        def destroy_node(self):
+            print("destroyed", flush=True)
+            super().destroy_node()
+
+    run_node(Slow, threads=3)
+""")
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_stop_waits_for_the_callback_in_flight_before_destroying_the_node(sig):
+    """The node is destroyed only once the callback running at the signal has returned, and no callback meets
+    a destroyed node (rclpy would print "exception was never retrieved: cannot use Destroyable")."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(os.getpid() % 100 + 1))
+    proc = subprocess.Popen([sys.executable, "-c", SLOW_CALLBACK_NODE], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, env=env)
+    try:
+        assert proc.stdout.readline().strip() == "in callback"
+        proc.send_signal(sig)
+        out, _ = proc.communicate(timeout=20)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, out
+    assert "destroyed" in out and out.rindex("callback ended") < out.index("destroyed"), out
+    assert "never retrieved" not in out and "Traceback" not in out, out

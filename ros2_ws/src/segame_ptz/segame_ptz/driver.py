@@ -113,7 +113,12 @@ class PtzDriver:
         self.schedule: PanSchedule | None = None
         self._camera: PanCamera | None = None
         self._retry_at = 0.0
-        self._lock = threading.Lock()
+        self._lock = threading.Lock()  # the state snapshot, read by the publishing thread
+        # Every exchange with the camera (a control tick, or close) holds `_io`: close's Stop cannot overtake a
+        # tick's move. Once `_closing` is set no tick starts or sends another command, so close's Stop is the
+        # last command, whenever the stop comes (inside a connect, a login, a move or a token renewal).
+        self._io = threading.Lock()
+        self._closing = threading.Event()
         self._state = DriverState()
         self.connects = 0
         self._last_sent: tuple[int, int] | None = None
@@ -190,7 +195,12 @@ class PtzDriver:
         self._set_link(link, f"{exc}; backing off {delay:.1f} s")
 
     def tick(self, now: float) -> None:
-        """One control step at wall time `now` [s, UTC]."""
+        """One control step at wall time `now` [s, UTC]; nothing once close() has begun."""
+        with self._io:
+            if not self._closing.is_set():
+                self._tick(now)
+
+    def _tick(self, now: float) -> None:
         sched = self.schedule
         if sched is not None:
             with self._lock:
@@ -207,6 +217,8 @@ class PtzDriver:
                 self._drop(now, exc)
                 return
             self._camera = cam
+            if self._closing.is_set():  # close() is waiting: it stops the camera on this session
+                return
         try:
             asked = time.monotonic()
             pan_deg = self.cal.degrees(self._camera.position())
@@ -236,7 +248,7 @@ class PtzDriver:
                     return np.clip(self.frame.to_camera(sched.angle(t), centre), 0.0, self.cal.pan_range)
 
                 command = self.tracker.choose(now, pan_deg, target)
-            if command != self._last_sent:
+            if command != self._last_sent and not self._closing.is_set():
                 if command == STOP:
                     self._camera.stop()
                 else:
@@ -246,11 +258,27 @@ class PtzDriver:
         except CameraError as exc:
             self._drop(now, exc)
 
-    def close(self) -> None:
-        if self._camera is not None:
+    def close(self, wait: float = 10.0) -> None:
+        """Stop the camera and log out; no command follows this Stop. Waits up to `wait` [s] for a tick inside
+        an exchange (each bounded by the request deadline) to end first, so that its move cannot land after
+        the Stop; past that the Stop is sent anyway."""
+        self._closing.set()
+        held = self._io.acquire(timeout=wait)
+        try:
+            if not held:
+                self._log("error", f"a control tick is still inside a camera exchange after {wait:.1f} s: "
+                                   "sending Stop beside it")
+            camera, self._camera = self._camera, None
+            if camera is None:
+                return
             try:
-                self._camera.stop()
-            except CameraError:
+                camera.halt()  # on the session as it is: no token renewal, a new login only if it has ended
+            except CameraError as exc:
+                self._log("error", f"stopping: Stop could not be sent ({exc}): the camera may still be panning")
+            try:
+                camera.close()
+            except Exception:  # noqa: BLE001 - logging out of a broken link must not raise
                 pass
-            self._camera.close()
-            self._camera = None
+        finally:
+            if held:
+                self._io.release()

@@ -257,3 +257,47 @@ def test_calibration_measures_levels_until_the_plan_speed_is_covered():
     assert cal.speeds == pytest.approx([1.3 * lv for lv in cal.levels], rel=0.02)
     assert cal.counts_per_degree == pytest.approx(COUNTS_PER_DEG, rel=1e-3)
     assert cal.coast_time(6) == pytest.approx(COAST, abs=0.1)
+
+
+class BlockingAxis(SimulatedAxis):
+    """An axis whose login hangs until the test lets it go, and which records every command in order."""
+
+    def __init__(self) -> None:
+        super().__init__(start_deg=180.0)
+        import threading
+
+        self.in_connect, self.release = threading.Event(), threading.Event()
+        self.commands: list[str] = []
+
+    def connect(self) -> None:
+        self.in_connect.set()
+        self.release.wait(5.0)
+
+    def move(self, direction: int, level: int) -> None:
+        self.commands.append("move")
+        super().move(direction, level)
+
+    def stop(self) -> None:
+        self.commands.append("stop")
+        super().stop()
+
+
+def test_a_stop_during_a_connect_is_the_last_command():
+    """close() called while a control tick is inside connect(): the tick's move must not follow the Stop."""
+    import threading
+    import time
+
+    axis = BlockingAxis()
+    driver = PtzDriver(lambda: axis, calibrated(), MountFrame(math.radians(270.0)), lambda level, msg: None)
+    driver.set_schedule(PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(30.0), period=30.0, epoch=0.0))
+    tick = threading.Thread(target=driver.tick, args=(7.0,))  # mid-sweep: the tracker would pan
+    tick.start()
+    assert axis.in_connect.wait(5.0)
+    closing = threading.Thread(target=driver.close)
+    closing.start()
+    time.sleep(0.2)  # close() is waiting for the tick
+    axis.release.set()
+    tick.join(5.0)
+    closing.join(5.0)
+    driver.tick(7.05)  # a tick after close sends nothing
+    assert axis.commands and axis.commands[-1] == "stop", axis.commands

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import argparse
 import ssl
+import threading
+import time
 from http.server import ThreadingHTTPServer
 from pathlib import Path
 
 import yaml
 
-from .pan_model import PanModelConfig
+from .pan_model import PanModel, PanModelConfig
 
 
 def axis_config(args: argparse.Namespace, **extra: object) -> PanModelConfig:
@@ -17,6 +19,27 @@ def axis_config(args: argparse.Namespace, **extra: object) -> PanModelConfig:
     return PanModelConfig(counts_per_degree=args.counts_per_degree, latency=args.latency,
                           overshoot=not args.no_overshoot, start_pan=args.start_pan, coast_time=args.coast_time,
                           speed_per_level=args.speed_per_level, **extra)
+
+
+class CommandLog:
+    """Every pan command the camera receives, one line each: wall time [s, UTC], op (Left | Right | Stop), level.
+    What a test reads to tell which command came last (the axis' own trace cannot tell a Stop from silence)."""
+
+    OPS = {-1: "Left", 0: "Stop", 1: "Right"}
+
+    def __init__(self, path: str) -> None:
+        self._file = open(path, "a", buffering=1)  # noqa: SIM115 - open for the life of the process
+        self._lock = threading.Lock()
+
+    def __call__(self, direction: int, level: int) -> None:
+        with self._lock:
+            self._file.write(f"{time.time():.6f} {self.OPS[direction]} {level}\n")
+
+
+def pan_model(args: argparse.Namespace, **extra: object) -> PanModel:
+    """The pan axis the command line describes, logging its commands when asked to."""
+    log = CommandLog(args.command_log) if args.command_log else None
+    return PanModel(axis_config(args, **extra), on_command=log)
 
 
 def load_credentials(path: str) -> tuple[str, str]:
@@ -37,6 +60,7 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
     ap.add_argument("--speed-per-level", type=float, default=None,
                     help="[deg/s per level] speeds linear in the level instead of the RLC-823A table")
     ap.add_argument("--start-pan", type=float, default=axis.start_pan, help="[deg]")
+    ap.add_argument("--command-log", help="append every pan command received to this file (time, op, level)")
     ap.add_argument("--tls-cert", help="PEM certificate: serve HTTPS (the real default)")
     ap.add_argument("--tls-key")
     return ap

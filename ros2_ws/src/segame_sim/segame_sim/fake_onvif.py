@@ -23,7 +23,7 @@ from datetime import datetime, timezone
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from urllib.parse import urlparse
 
-from .fake_common import axis_config, build_parser, load_credentials, serve
+from .fake_common import build_parser, load_credentials, pan_model, serve
 from .faults import Faults, send_dribbled, send_huge
 from .pan_model import PanModel
 
@@ -202,7 +202,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--fixed-level", type=int, default=4, help="speed tier ContinuousMove always uses")
     args = ap.parse_args(argv if argv is not None else sys.argv[1:])
     user, password = load_credentials(args.credentials_file)
-    model = PanModel(axis_config(args))
+    model = pan_model(args)
     server = ThreadingHTTPServer(("127.0.0.1", args.port),
                                  make_handler(OnvifCamera(user, password, model, args.fixed_level)))
     server.daemon_threads = True

@@ -20,7 +20,7 @@ import time
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from urllib.parse import parse_qs, urlparse
 
-from .fake_common import axis_config, build_parser, load_credentials, serve
+from .fake_common import build_parser, load_credentials, pan_model, serve
 from .faults import Faults, send_dribbled, send_huge
 from .pan_model import PanModel
 
@@ -312,7 +312,7 @@ def main(argv: list[str] | None = None) -> None:
     add_video_arguments(ap)
     args = ap.parse_args(argv if argv is not None else sys.argv[1:])
     user, password = load_credentials(args.credentials_file)
-    model = PanModel(axis_config(args))
+    model = pan_model(args)
     state = CameraState(user, password, model, args.lease, args.max_sessions, args.login_burst, args.login_window,
                         args.login_cooldown)
     if args.video_site:

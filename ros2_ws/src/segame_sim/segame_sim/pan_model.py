@@ -51,6 +51,7 @@ class _Command:
 class PanModel:
     config: PanModelConfig = field(default_factory=PanModelConfig)
     clock: Callable[[], float] = time.monotonic
+    on_command: Callable[[int, int], None] | None = None  # sees every command as it arrives (a test's log)
 
     def __post_init__(self) -> None:
         self._lock = threading.Lock()
@@ -67,6 +68,8 @@ class PanModel:
         with self._lock:
             self._advance(self.clock())
             self._queue.append(_Command(self._t + self.config.latency, int(direction), int(level)))
+            if self.on_command is not None:  # under the lock: the log's order is the order of arrival
+                self.on_command(int(direction), int(level))
 
     def reset(self, pan: float | None = None) -> None:
         """Power cycle: motion stops, pending commands are lost, optionally a new position."""
