@@ -20,6 +20,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/CameraTruth.msg"
   "srv/SolveSite.srv"
   "srv/EvaluatePlacement.srv"
+  "srv/RedteamAbort.srv"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 

@@ -20,6 +20,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-av</exec_depend>  <!-- PyAV: libx264 for the cameras' video -->
+  <exec_depend>python3-pymavlink</exec_depend>  <!-- fake_vehicle: MAVLink 2 -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -26,6 +26,7 @@ setup(
             "fake_reolink = segame_sim.fake_reolink:main",
             "fake_onvif = segame_sim.fake_onvif:main",
             "sim = segame_sim.sim_node:main",
+            "fake_vehicle = segame_sim.fake_vehicle:main",
         ],
     },
 )

@@ -77,10 +77,19 @@ class SensorSpec(SensorDefaults):
     mount_height: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0, le=1000.0)] = 4.0  # [m] above ground
 
 
+class GeodeticOrigin(Strict):
+    """WGS84 position of the map origin; map x points east and y north there (vehicles flying GPS use it)."""
+
+    latitude_deg: Annotated[float, Field(strict=True, allow_inf_nan=False, gt=-90.0, lt=90.0)]
+    longitude_deg: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-180.0, le=180.0)]
+    height_m: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-1000.0, le=10000.0)] = 0.0  # ellipsoidal
+
+
 class SiteFile(Strict):
     name: Text = "site"
     frame_id: Identifier = "map"
     map: MapBox
+    geodetic_origin: GeodeticOrigin | None = None  # optional, for vehicles that fly WGS84
     attacker: AttackerSpec
     model: dict = {}  # ModelParams' own schema (site.py) checks it
     sensor_types: SensorTypes = SensorTypes()
