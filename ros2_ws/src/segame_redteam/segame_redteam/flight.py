@@ -25,8 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .mavlink_vehicle import FOLLOW, HOLD, LAND, RETURN
 from .path import FlightPath
+from .vehicle import FOLLOW, HOLD, LAND, RETURN
 
 WAITING_FOR_LINK, READY, PREFLIGHT, ARMING, TAKEOFF = "waiting_for_link", "ready", "preflight", "arming", "takeoff"
 TO_START, WAITING_FOR_LAUNCH, FOLLOWING, DONE = "to_start", "waiting_for_launch", "following", "done"

@@ -19,19 +19,19 @@ import queue
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .frames import GeodeticFrame, LocalFrame
+from .vehicle import FOLLOW, HOLD, LAND, OTHER, RETURN, ClockOffset, Telemetry, TruthSample
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as mav  # noqa: E402
 
 PX4, ARDUPILOT = "px4", "ardupilot"
-FOLLOW, HOLD, LAND, RETURN, OTHER = "follow", "hold", "land", "return", "other"
 # PX4 (main, sub) and ArduCopter mode numbers of each way the core steers the vehicle
 PX4_MODES = {FOLLOW: (6, 0), HOLD: (4, 3), LAND: (4, 6), RETURN: (4, 5)}
 ARDUCOPTER_MODES = {FOLLOW: 4, HOLD: 17, LAND: 9, RETURN: 6}
@@ -41,30 +41,6 @@ POSITION_VELOCITY_MASK = (mav.POSITION_TARGET_TYPEMASK_AX_IGNORE | mav.POSITION_
                           | mav.POSITION_TARGET_TYPEMASK_AZ_IGNORE | mav.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE)
 R_ENU_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 R_FRD_FLU = np.diag([1.0, -1.0, -1.0])
-
-
-@dataclass(frozen=True)
-class TruthSample:
-    """The vehicle's state from its telemetry, in the map frame; t on the wall clock [s]."""
-
-    t: float
-    position: np.ndarray  # [m]
-    velocity: np.ndarray  # [m/s]
-    orientation: np.ndarray  # quaternion x, y, z, w of the body (FLU) in the map frame
-    boot_ms: int
-    geodetic_position: np.ndarray | None = None  # [m] map position from GLOBAL_POSITION_INT, when geodetic
-
-
-@dataclass
-class Telemetry:
-    heard_at: float = -math.inf  # [s] wall clock of the last message from the vehicle (the link is alive)
-    armed: bool = False
-    mode: str = OTHER  # FOLLOW | HOLD | LAND | RETURN | OTHER
-    mode_name: str = ""
-    battery_pct: float = math.nan
-    landed: bool | None = None
-    truth: TruthSample | None = None
-    last_ack: dict[int, int] = field(default_factory=dict)  # command -> MAV_RESULT
 
 
 @dataclass(frozen=True)
@@ -78,22 +54,6 @@ class MissionItem:
 
 class MissionError(RuntimeError):
     pass
-
-
-class ClockOffset:
-    """Vehicle boot time -> wall clock: the smallest (arrival - boot time) seen, the sample least delayed
-    by the link; starts over when the boot time runs backwards (the vehicle rebooted)."""
-
-    def __init__(self) -> None:
-        self.offset = math.inf
-        self._last_boot = -1
-
-    def stamp(self, boot_ms: int, arrival: float) -> float:
-        if boot_ms < self._last_boot:
-            self.offset = math.inf
-        self._last_boot = boot_ms
-        self.offset = min(self.offset, arrival - boot_ms * 1e-3)
-        return boot_ms * 1e-3 + self.offset
 
 
 def orientation_in_map(roll: float, pitch: float, yaw: float) -> np.ndarray:

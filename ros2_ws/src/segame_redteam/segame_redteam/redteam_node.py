@@ -42,10 +42,11 @@ from .flight import (
     common_period,
 )
 from .frames import LocalFrame
-from .mavlink_vehicle import ARDUPILOT, PX4, MavlinkVehicle, MissionError, MissionItem, TruthSample, mav
+from .mavlink_vehicle import ARDUPILOT, PX4, MavlinkVehicle, MissionError, MissionItem, mav
 from .path import FlightPath, path_from_waypoints, read_path_csv, straight_path
 from .site import load_redteam_site
 from .truth_log import TruthLog
+from .vehicle import TruthSample
 
 PATH_SOURCES = ("plan", "straight", "csv")
 VEHICLES = ("mavlink", "crazyflie")

@@ -6,7 +6,7 @@ import csv
 import math
 import threading
 
-from .mavlink_vehicle import TruthSample
+from .vehicle import TruthSample
 
 TRUTH_COLUMNS = ("time_s", "boot_ms", "x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s", "qx", "qy", "qz", "qw",
                  "gps_x_m", "gps_y_m", "gps_z_m", "state")

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from segame_redteam.flight import FlightConfig, Geofence, RedteamFlight, common_period, next_launch
 from segame_redteam.frames import LocalFrame
-from segame_redteam.mavlink_vehicle import HOLD, LAND, OTHER, Telemetry, TruthSample
 from segame_redteam.path import straight_path
+from segame_redteam.vehicle import HOLD, LAND, OTHER, Telemetry, TruthSample
 
 
 class ScriptedVehicle:

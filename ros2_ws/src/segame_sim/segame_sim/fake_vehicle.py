@@ -24,8 +24,8 @@ server mode). What it does, as the autopilots do:
   with an integrator, horizontal and vertical speed limits, an acceleration limit, wind through linear
   drag, Gaussian noise on the reported position. Truth (no noise) to a CSV at 50 Hz.
 Faults: packet loss both ways (`loss`), link drops (`link_drop START:SECONDS` after boot, nothing in or
-out), the first `reject_modes` mode changes refused, every `rerequest_every`-th mission item ignored once
-(so it is re-requested).
+out), gusts beyond the vehicle's authority (`gust START:SECONDS:NORTH:EAST`), the first `reject_modes`
+mode changes refused, every `rerequest_every`-th mission item ignored once (so it is re-requested).
 """
 
 from __future__ import annotations
@@ -86,6 +86,7 @@ class Config:
     noise: float = 0.02  # [m] reported position sigma
     loss: float = 0.0
     link_drops: list[tuple[float, float]] = field(default_factory=list)  # (start after boot [s], duration [s])
+    gusts: list[tuple[float, float, float, float]] = field(default_factory=list)  # start, duration [s], north, east
     reject_modes: int = 0
     rerequest_every: int = 0
     battery_seconds: float = 900.0  # flight time from full [s]
@@ -406,6 +407,9 @@ class FakeVehicle:
     def step(self, t: float) -> None:
         guide = self.guidance(t)
         wind = np.array([*self.cfg.wind, 0.0])
+        for start, length, north, east in self.cfg.gusts:
+            if start <= t < start + length:
+                wind += (north, east, 0.0)
         if guide is None:
             self.v[:] = 0.0
             self.integral[:] = 0.0
@@ -546,6 +550,13 @@ def _pair(text: str) -> tuple[float, float]:
     return float(a), float(b)
 
 
+def _gust(text: str) -> tuple[float, float, float, float]:
+    values = tuple(float(x) for x in text.split(":"))
+    if len(values) != 4:
+        raise ValueError(f"--gust: {text!r} is not START:SECONDS:NORTH:EAST")
+    return values
+
+
 def parse_args(argv: list[str]) -> Config:
     ap = argparse.ArgumentParser(prog="fake_vehicle", description=__doc__.splitlines()[0])
     ap.add_argument("--port", type=int, default=0, help="UDP port on 127.0.0.1 (0: any free)")
@@ -557,6 +568,7 @@ def parse_args(argv: list[str]) -> Config:
     ap.add_argument("--noise", type=float, default=0.02, help="reported position sigma [m]")
     ap.add_argument("--loss", type=float, default=0.0, help="packet loss probability, each way")
     ap.add_argument("--link-drop", action="append", default=[], help="START:SECONDS after boot, no packets")
+    ap.add_argument("--gust", action="append", default=[], help="START:SECONDS:NORTH:EAST, wind added [m/s]")
     ap.add_argument("--reject-modes", type=int, default=0, help="refuse the first N mode changes")
     ap.add_argument("--rerequest-every", type=int, default=0, help="ignore every N-th mission item once")
     ap.add_argument("--battery-seconds", type=float, default=900.0)
@@ -572,6 +584,7 @@ def parse_args(argv: list[str]) -> Config:
         ap.error("--loss: must be in [0, 1)")
     return Config(port=a.port, flavour=a.flavour, home=home, max_speed=a.max_speed, max_accel=a.max_accel,
                   wind=_pair(a.wind), noise=a.noise, loss=a.loss, link_drops=[_pair(x) for x in a.link_drop],
+                  gusts=[_gust(x) for x in a.gust],
                   reject_modes=a.reject_modes, rerequest_every=a.rerequest_every, battery_seconds=a.battery_seconds,
                   battery_start=a.battery_start, gcs_timeout=a.gcs_timeout, truth_log=a.truth_log, seed=a.seed)
 

@@ -37,6 +37,7 @@ from .fake_common import load_credentials
 from .flight import Flight, FlightLimits, TimedPath, read_path_csv, straight_path
 from .renderer import FrameTruth
 from .scene import Drone
+from .vehicle_truth import follow_vehicle_truth
 from .world import load_world
 
 STATUS = {"in_view": CameraTruth.STATUS_IN_VIEW, "occluded": CameraTruth.STATUS_OCCLUDED,
@@ -66,6 +67,10 @@ class SimNode(Node):
         if path is not None:
             self.flight = Flight(path, limits)
         self._limits = limits
+        if p("drone_source") == "redteam_truth":  # the vehicle's telemetry moves the drone, not a path
+            self.flight = follow_vehicle_truth(self, p("redteam_truth_topic"), STATE_QOS)
+        elif p("drone_source") != "plan":
+            raise ValueError(f"drone_source: {p('drone_source')!r} is not plan or redteam_truth")
         self._truth_pub = self.create_publisher(Odometry, "/segame/sim/truth", STATE_QOS)
         self._camera_pubs: dict[str, object] = {}
         self.create_subscription(SensorMountArray, "/segame/plan/mounts", self._on_mounts, PLAN_QOS)
@@ -99,6 +104,8 @@ class SimNode(Node):
         self.declare_parameter("counts_per_degree", 20.0, _float("fake cameras: pan counts per degree", 1.0, 1e3))
         self.declare_parameter("seed", 0, _int("clutter, noise and gust seed", 0, 2**31 - 1))
         self.declare_parameter("path_source", "plan", text("plan | straight | csv | pose | none"))
+        self.declare_parameter("drone_source", "plan", text("plan (fly path_source) | redteam_truth (the vehicle)"))
+        self.declare_parameter("redteam_truth_topic", "/segame/redteam/truth", text("nav_msgs/Odometry, map frame"))
         self.declare_parameter("path_csv", "", text("CSV t_s, x_m, y_m[, z_m] (t after launch)"))
         self.declare_parameter("pose_topic", "/segame/redteam/pose", text("geometry_msgs/PoseStamped setpoint"))
         self.declare_parameter("launch_delay", 5.0, _float("straight/csv: launch after start [s]", 0.0, 3600.0))

@@ -1,0 +1,72 @@
+"""The sim's drone flown from a vehicle's own telemetry (`drone_source: redteam_truth`): the red team flies a
+real or fake vehicle and the cameras draw it where the vehicle says it is.
+
+VehicleTrack keeps the last VEHICLE_SAMPLES_KEPT Odometry samples (map frame) and answers `state(t)` as
+flight.Flight does: linear interpolation between the samples around t, the newest sample carried on at
+its velocity for at most EXTRAPOLATE_AT_MOST (a frame drawn just after the last telemetry), then held.
+`set_path` is accepted and ignored: the vehicle, not the sim, flies the path.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+import threading
+from collections import deque
+
+import numpy as np
+
+VEHICLE_SAMPLES_KEPT = 2000  # 40-80 s of telemetry at 25-50 Hz, for frames rendered behind
+EXTRAPOLATE_AT_MOST = 0.5  # [s]
+
+
+class VehicleTrack:
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._times: deque[float] = deque(maxlen=VEHICLE_SAMPLES_KEPT)
+        self._states: deque[np.ndarray] = deque(maxlen=VEHICLE_SAMPLES_KEPT)
+
+    def add(self, t: float, position, velocity) -> bool:
+        """One sample; False (ignored) when non-finite or older than the newest."""
+        state = np.array([*position, *velocity], dtype=float)
+        if not (math.isfinite(t) and np.all(np.isfinite(state))):
+            return False
+        with self._lock:
+            if self._times and t <= self._times[-1]:
+                return False
+            self._times.append(t)
+            self._states.append(state)
+        return True
+
+    def set_path(self, path) -> None:
+        pass
+
+    def state(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        with self._lock:
+            if not self._times:
+                return np.zeros(3), np.zeros(3)
+            if t <= self._times[0]:
+                s = self._states[0]
+            elif t >= self._times[-1]:
+                s = self._states[-1].copy()
+                s[:3] += s[3:] * min(t - self._times[-1], EXTRAPOLATE_AT_MOST)
+            else:
+                i = bisect.bisect_right(self._times, t) - 1
+                w = (t - self._times[i]) / (self._times[i + 1] - self._times[i])
+                s = self._states[i] + w * (self._states[i + 1] - self._states[i])
+            return s[:3].copy(), s[3:].copy()
+
+
+def follow_vehicle_truth(node, topic: str, qos) -> VehicleTrack:
+    """A VehicleTrack fed by nav_msgs/Odometry on `topic` (the red team's /segame/redteam/truth)."""
+    from nav_msgs.msg import Odometry
+    from segame_common.time_conversions import seconds_from_time
+
+    track = VehicleTrack()
+
+    def on_odometry(msg: Odometry) -> None:
+        p, v = msg.pose.pose.position, msg.twist.twist.linear
+        track.add(seconds_from_time(msg.header.stamp), (p.x, p.y, p.z), (v.x, v.y, v.z))
+
+    node.create_subscription(Odometry, topic, on_odometry, qos)
+    return track
