@@ -40,14 +40,16 @@ import numpy as np
 from .background import Proposal
 
 CHI2_GATE_2DOF = 13.8  # 99.9 % of a true 2-D measurement falls inside
-# std of ln(box height / width) counts this many times the std of ln(area) (measured on bench_detector's first
-# 6 passes and 3 clutter minutes at 1280x720: weight 2 gave 25 false tracks against 31 without, recall unchanged)
+# std of ln(box height / width) counts this many times the std of ln(area): a flapping bird changes its shape more
+# than its size (docs/detector-tuning.md has the replays behind this and every TrackerConfig value)
 ASPECT_WEIGHT = 2.0
 BLOB_RIM = 1.5  # [px] sqrt(blob area) - target span, measured on rendered H.264 clips at 2-5 px spans
 
 
 @dataclass(frozen=True)
 class TrackerConfig:
+    """The tracker's settings; docs/detector-tuning.md gives the replays each value was chosen on."""
+
     accel_sigma: float = 0.3  # [rad/s^2] white-acceleration process noise
     initial_rate_sigma: float = 0.3  # [rad/s] of a new track's unknown angular rate
     confirm_hits: int = 12  # M of ...
@@ -55,60 +57,44 @@ class TrackerConfig:
     coast: float = 1.5  # [s] a track lives this long without a hit
     target_span: float = 0.092  # [m] rotor to rotor (Crazyflie 2.1)
     target_max_speed: float = 1.0  # [m/s] fastest the target flies (Crazyflie's position controller)
-    # a blob's span (sqrt(area) - BLOB_RIM) is an equivalent diameter, short of the rotor-to-rotor span when the X
-    # frame is seen side on (its rotors foreshortened to thin ellipses): over the drone's blobs at >= 4 px in
-    # bench_detector's passes 0-95 it was 0.69 (5th percentile) to 1.0 (95th) of it; the speed cue counts in spans
-    # of the thinnest image, or a drone seen side on at full speed scores as a bird
-    thinnest_span_ratio: float = 0.69  # [-]
+    # [-] the drone's thinnest image over its rotor-to-rotor span: a blob's span (sqrt(area) - BLOB_RIM) is an
+    # equivalent diameter, short of the span when the X frame is seen side on; the speed cue counts in spans of the
+    # thinnest image, or a drone seen side on at full speed scores as a bird
+    thinnest_span_ratio: float = 0.69
     # [-] the flapping cue above which an image is called flapping: the std of ln(silhouette) (for a track slower
     # than `silhouette_min_rate`, also of ln(span^2), span = sqrt(area) - BLOB_RIM), or ASPECT_WEIGHT times that of
-    # ln(box height / width). Replayed on bench_detector's passes 0-239 (at 0.5 deg/s), 0.30 gave recall 0.836 and 8
-    # views first seen over 3 s after entering them, against 0.842 and 3 at 0.35
+    # ln(box height / width)
     flap_limit: float = 0.35
-    # a flock spreads a few metres, so mates that look like a small drone (2-3 px, 20-40 m away) sit 3-7 deg
-    # apart; on bench_detector's clutter clips 50-199 the false tracks' nearest mates were 2.8-6.9 deg away
-    # and 0.1-1.1 deg/s off their angular velocity, while the drone passed no moving track nearer than 7.2 deg
+    # a flock spreads a few metres, so mates that look like a small drone (2-3 px, 20-40 m away) sit a few degrees
+    # apart and fly at nearly the same angular velocity; a drone seldom has such a mate
     flock_radius: float = math.radians(6.0)  # [rad] tracks this close ...
     flock_rate: float = math.radians(1.2)  # [rad/s] ... with angular velocities this close fly together
     min_score: float = 0.5  # [-] a confirmed track with a lower score is not reported
     acquire_score: float = 0.95  # [-] a track is first reported once its score has held this ...
-    # [s] ... this long (and it is confirmed); from then on down to min_score (hysteresis). Held from the first
-    # frames on, a track's early blobs count: replayed against a hold of 0.8 s after confirmation, 1.4 s from
-    # the start gave the same recall on bench_detector's passes 0-191 (0.839/0.649/0.681 against 0.840/0.655/0.683
-    # on 0-95/96-143/144-191) for 3 false tracks in 190 min of clutter 230-419 against 6
+    # [s] ... this long (and it is confirmed), counted from the track's first frames; from then on down to
+    # min_score (hysteresis)
     acquire_time: float = 1.4
-    # [s] the hold of a steady track: seen in every frame since birth, flapping no more than `steady_flap` and
-    # moving on the sky at `steady_min_rate` or faster. Clutter that holds a high score that steadily stands
-    # still: replayed on bench_detector's passes 0-191 and clutter 230-419 a 0.9 s hold for tracks seen in every
-    # frame with flap <= 0.15 gave 8 false tracks against 4, the same hold with the rate floor 4, and with the rate
-    # floor and flap <= 0.25, 5 for 88 of 97 encounters against 84
+    # [s] the shorter hold of a steady track: seen in every frame since birth, flapping no more than `steady_flap`
+    # and moving on the sky at `steady_min_rate` or faster (clutter that holds a high score that steadily stands
+    # still)
     steady_acquire_time: float = 0.9
     steady_flap: float = 0.25  # [-] (flap_limit's cue)
     steady_min_rate: float = math.radians(0.5)  # [rad/s]
     max_size_ratio: float = 3.0  # [-] a measurement this much larger or smaller than the track is not its
     max_aspect: float = 1.5  # [-] a track whose median box height / width is more is not reported
     min_span: float = 1.0  # [px] a track whose median blob span (sqrt(area) - BLOB_RIM) is no more is not reported
-    # [-] a track whose median blob area / box area is less is not reported: above the birds' 0.28-0.48, and below
-    # the 20-blob medians of a drone close enough for its X to show (bench_detector's passes 154 and 173, 8-9 px at
-    # 8-9 m: blobs filling 0.55-0.72 and 0.56-0.80, 5th-95th percentile, medians dipping under 0.6); replayed
-    # against 0.6 on passes 0-191, recall 0.846/0.663/0.755 against 0.839/0.649/0.681 on 0-95/96-143/144-191, for
-    # 4 false tracks in 190 min of clutter 230-419 against 3
+    # [-] a track whose median blob area / box area is less is not reported: above a flapping bird's fill, below
+    # that of a drone close enough for its X to show
     min_fill: float = 0.55
-    # a drone brought into view by the pan (bench_detector's passes 13 and 16) made blobs of 4x4 then 9x7 px
-    # before its 17x7, and 5x3 before its 9x4: its first two blobs held its flapping cue low for 20 hits
-    settle_hits: int = 2  # [-] a track's first blobs left out of the flapping cue
+    # [-] a track's first blobs left out of the flapping cue: a drone brought into view by the pan grows through
+    # its first blobs, which would hold the cue low
+    settle_hits: int = 2
     # [-] hits a track needs before a proposal found inside a larger change (background.py) may extend it; such
-    # proposals never start a track. Replayed on bench_detector's passes 96-239 and clutter 380-459, rendered with
-    # them: 1 hit (any track) gave 12 false tracks in those 80 min against 3 without such proposals, 6 hits 2;
-    # only confirmed tracks also gave 2, but lost pass 158's young track (first sighting 4.93 s against 2.67 s)
+    # proposals never start a track
     within_change_min_hits: int = 6
     # [rad/s] a track slower than this on the sky is judged by its foreground area as well as its silhouette. A target
     # that crosses its background fades and brightens with what is behind it, which the silhouette takes out; one
-    # that stands still keeps its background, and its foreground swings only with the target. Replayed on
-    # bench_detector's passes 0-239 and clutter 230-379, the silhouette alone gave the same recall and 9 false tracks
-    # against 5: fixed things near the horizon (0.06-0.33 deg/s) fading from 9 to 2 px as the model learnt them, and
-    # a bird whose hold ran at 0.6-1.1 deg/s; 0.5 deg/s gave 6, 0.75 and 1 deg/s 5 (the drone's slow views crossed
-    # at 1.5-2 deg/s)
+    # that stands still keeps its background, and its foreground swings only with the target
     silhouette_min_rate: float = math.radians(1.0)
 
 
