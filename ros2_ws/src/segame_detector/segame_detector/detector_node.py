@@ -37,6 +37,30 @@ from .video_source import Frame, VideoSource, redacted
 IMAGE_ENCODINGS = {"bgr8": 3, "rgb8": 3, "mono8": 1}
 
 
+# the tracker's settings a node may set: parameter -> (TrackerConfig field, description, range); the defaults are
+# TrackerConfig's
+TRACKER_PARAMETERS: dict[str, tuple[str, str, float, float]] = {
+    "target_span": ("target_span", "target rotor-to-rotor span [m]", 0.01, 10.0),
+    "target_max_speed": ("target_max_speed", "fastest the target flies [m/s]", 0.1, 100.0),
+    "target_thinnest_span_ratio": ("thinnest_span_ratio", "the target image's equivalent span (sqrt of its blob "
+                                   "area) at its thinnest, seen side on, over its rotor-to-rotor span [-]", 0.05, 1.0),
+    "min_score": ("min_score", "least score of a track being reported [-]", 0.0, 1.0),
+    "acquire_score": ("acquire_score", "score a track holds for acquire_time before its first report [-]", 0.0, 1.0),
+    "acquire_time": ("acquire_time", "how long a track holds acquire_score, from its first frames on, before its "
+                     "first report [s]", 0.0, 10.0),
+    "steady_acquire_time": ("steady_acquire_time", "the hold of a steady track instead: seen in every frame since "
+                            "birth, flapping no more than steady_flap and moving at steady_min_rate or faster [s]",
+                            0.0, 10.0),
+    "steady_flap": ("steady_flap", "most flapping cue of a steady track: the std of ln of its blob's contrast mass "
+                    "over peak contrast, or twice that of ln box height / width [-]", 0.0, 10.0),
+    "steady_min_rate": ("steady_min_rate", "least angular speed on the sky of a steady track [rad/s]", 0.0, 10.0),
+    "max_aspect": ("max_aspect", "a track whose median box is more times taller than wide is not reported [-]",
+                   0.5, 100.0),
+    "min_span": ("min_span", "a track whose median blob span is no more is not reported [px]", 0.0, 100.0),
+    "min_fill": ("min_fill", "a track whose median blob fills less of its box is not reported [-]", 0.0, 1.0),
+}
+
+
 class DetectorNode(Node):
     def __init__(self) -> None:
         super().__init__("detector")
@@ -45,13 +69,7 @@ class DetectorNode(Node):
         self.camera_id = p("camera_id") or self.get_name()
         self.frame_id = p("frame_id")
         spec = load_intrinsics(p("intrinsics_file"))
-        tracker = TrackerConfig(target_span=p("target_span"), target_max_speed=p("target_max_speed"),
-                                thinnest_span_ratio=p("target_thinnest_span_ratio"),
-                                min_score=p("min_score"), acquire_score=p("acquire_score"),
-                                acquire_time=p("acquire_time"), steady_acquire_time=p("steady_acquire_time"),
-                                steady_flap=p("steady_flap"), steady_min_rate=p("steady_min_rate"),
-                                min_span=p("min_span"),
-                                max_aspect=p("max_aspect"), min_fill=p("min_fill"))
+        tracker = TrackerConfig(**{field: p(name) for name, (field, *_) in TRACKER_PARAMETERS.items()})
         self.detector = Detector(CameraGeometry.from_file(spec, p("zoom_level")), DetectorConfig(tracker=tracker))
         self.history = PanHistory(max_gap=p("max_state_gap"), max_lead=p("max_state_lead"))
         self.latency, self.pan_sigma = p("frame_latency"), p("pan_sigma")
@@ -108,30 +126,9 @@ class DetectorNode(Node):
         self.declare_parameter("mount.y", 0.0, f("camera position [m], map frame", -1e6, 1e6))
         self.declare_parameter("mount.z", 0.0, f("camera height [m]", -1e3, 1e4))
         self.declare_parameter("frame_id", "map", d("frame of the bearings (REP 105)"))
-        self.declare_parameter("target_span", 0.092, f("target rotor-to-rotor span [m]", 0.01, 10.0))
-        self.declare_parameter("target_max_speed", 1.0, f("fastest the target flies [m/s]", 0.1, 100.0))
-        self.declare_parameter("target_thinnest_span_ratio", 0.69, f(
-            "the target image's equivalent span (sqrt of its blob area) at its thinnest, seen side on, over its "
-            "rotor-to-rotor span [-]", 0.05, 1.0))
-        self.declare_parameter("min_score", 0.5, f("least score of a track being reported [-]", 0.0, 1.0))
-        self.declare_parameter("acquire_score", 0.95, f("score a track holds for acquire_time before its first "
-                                                        "report [-]", 0.0, 1.0))
-        self.declare_parameter("acquire_time", 1.4, f("how long a track holds acquire_score, from its first frames "
-                                                      "on, before its first report [s]", 0.0, 10.0))
-        self.declare_parameter("steady_acquire_time", 0.9, f(
-            "the hold of a steady track instead: seen in every frame since birth, flapping no more than steady_flap "
-            "and moving at steady_min_rate or faster [s]", 0.0, 10.0))
-        self.declare_parameter("steady_flap", 0.25, f(
-            "most flapping cue of a steady track: the std of ln of its blob's contrast mass over peak contrast, or "
-            "twice that of ln box height / width [-]", 0.0, 10.0))
-        self.declare_parameter("steady_min_rate", math.radians(0.5), f(
-            "least angular speed on the sky of a steady track [rad/s]", 0.0, 10.0))
-        self.declare_parameter("max_aspect", 1.5, f("a track whose median box is more times taller than wide is "
-                                                    "not reported [-]", 0.5, 100.0))
-        self.declare_parameter("min_span", 1.0, f("a track whose median blob span is no more is not reported [px]",
-                                                  0.0, 100.0))
-        self.declare_parameter("min_fill", 0.55, f("a track whose median blob fills less of its box is not reported "
-                                                  "[-]", 0.0, 1.0))
+        defaults = TrackerConfig()
+        for name, (field, description, lo, hi) in TRACKER_PARAMETERS.items():
+            self.declare_parameter(name, getattr(defaults, field), f(description, lo, hi))
 
     def _video_url(self, template: str, credentials_file: str) -> str:
         if not template:
