@@ -9,9 +9,9 @@ import time
 import httpx
 import pytest
 from harness import CAMERA_PASSWORD, start_fake_camera
+from segame_common.credentials import CredentialsError, load_credentials
 from segame_ptz.calibration import calibrate, load, save
 from segame_ptz.camera import AuthError, CameraError, ConfigError, LoginDeferred, RateLimited
-from segame_ptz.credentials import CredentialsError, load_credentials
 from segame_ptz.onvif import OnvifClient, security_header
 from segame_ptz.reolink import LoginBudget, ReolinkClient
 
@@ -79,19 +79,46 @@ def test_login_budget_keeps_under_the_lockout_beside_another_client(processes, c
 def test_login_budget_counts_a_sliding_minute():
     now = [100.0]
     budget = LoginBudget(3, window=60.0, clock=lambda: now[0])
-    budget.take()
+
+    class Take:  # a login the camera answered: checked, then spent
+        def take(self, to_stop: bool = False) -> None:
+            budget.check(to_stop)
+            budget.spend()
+
+    budget_take = Take()
+    budget_take.take()
     now[0] += 20.0
-    budget.take()
+    budget_take.take()
     with pytest.raises(LoginDeferred) as exc:
-        budget.take()  # the third is kept for a Stop
+        budget_take.take()  # the third is kept for a Stop
     assert exc.value.retry_after == pytest.approx(40.0)
-    budget.take(to_stop=True)
+    budget_take.take(to_stop=True)
     with pytest.raises(LoginDeferred):
-        budget.take(to_stop=True)
+        budget_take.take(to_stop=True)
     now[0] += 40.0  # the first attempt leaves the window
     assert budget.available() is False and budget.available(to_stop=True) is True
     now[0] += 20.0
     assert budget.available()
+
+
+def test_logins_never_answered_do_not_spend_the_budget():
+    """A refused connection and a camera that accepts but never answers: each login fails within its
+    deadline and backs off, and none counts toward the lockout (the camera cannot have counted it)."""
+    import socket
+
+    with socket.socket() as listener:
+        listener.bind(("127.0.0.1", 0))
+        listener.listen(8)  # accepts, never answers
+        silent = f"http://127.0.0.1:{listener.getsockname()[1]}"
+        with socket.socket() as probe:
+            probe.bind(("127.0.0.1", 0))
+            refused = f"http://127.0.0.1:{probe.getsockname()[1]}"  # bound, not listening: refused
+            budget = LoginBudget(3)
+            for url in (refused, silent) * 4:
+                with pytest.raises(CameraError) as exc:
+                    ReolinkClient(url, "admin", CAMERA_PASSWORD, timeout=0.2, login_budget=budget).connect()
+                assert not isinstance(exc.value, LoginDeferred), exc.value
+            assert budget.available()
 
 
 def test_reolink_errors_are_told_apart(processes, creds):

@@ -352,3 +352,48 @@ def test_commissioned_params_block_is_loaded_as_is(processes, ros, tmp_path, cre
     assert ros.spin_until(lambda: bool(states) and states[-1].measured_valid, timeout=30)
     truth = true_home - math.radians(httpx.get(f"{url}/__stats").json()["pan_deg"])
     assert abs(wrap_deg(math.degrees(states[-1].measured_pan - truth))) < 0.5
+
+
+def first_command_after(log: Path, since: float, timeout: float) -> float:
+    """Wall time of the first pan command the fake logged after `since`, waiting up to `timeout` s."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        stamps = [float(line.split()[0]) for line in log.read_text().splitlines()] if log.exists() else []
+        later = [s for s in stamps if s >= since]
+        if later:
+            return later[0]
+        time.sleep(0.05)
+    return math.inf
+
+
+def test_a_camera_back_on_its_port_is_driven_again_within_backoff_max(processes, tmp_path, creds):
+    """The camera is not there when the driver starts (connections refused for 12 s), then vanishes mid-run
+    for 12 s: each time it is driven again within backoff_max of coming back on its port. Refused logins
+    must not spend the login budget (four a minute): if they did, the driver would wait out the minute."""
+    import socket
+
+    backoff_max = 4.0
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    log = tmp_path / "commands.log"
+    url = f"http://127.0.0.1:{port}"
+    driver = processes.start("segame_ptz", "ptz_driver", params_file=driver_params(
+        tmp_path, url, creds, backoff_base=0.3, backoff_max=backoff_max, schedule_source="parameters",
+        **{"schedule.psi0": PSI0, "schedule.half_sweep": HALF, "schedule.period": PERIOD}))
+    driver.wait_for_output(r"link down", timeout=60)
+    time.sleep(12.0)
+    waits = []
+    for outage in range(2):
+        camera = processes.start("segame_sim", "fake_reolink", "--credentials-file", str(creds), "--port", str(port),
+                                 "--command-log", str(log), log_name=f"fake-{outage}")
+        camera.wait_for_output(r"listening on", timeout=30)
+        back = time.time()
+        waits.append(first_command_after(log, back, timeout=70.0) - back)
+        if outage == 0:
+            time.sleep(3.0)
+            camera.popen.kill()  # the camera vanishes mid-run (power cut)
+            camera.popen.wait(5)
+            time.sleep(12.0)
+    print(f"driven again {waits} s after the camera came back")
+    assert max(waits) < backoff_max + 3.0, f"driven again {waits} s after the camera came back\n{driver.output}"

@@ -19,11 +19,11 @@ import sys
 from pathlib import Path
 
 import yaml
+from segame_common.credentials import CredentialsError, load_credentials
 
 from .calibration import calibrate, save
 from .camera import CameraError
 from .commissioning import frame_from_landmarks, params_block
-from .credentials import CredentialsError, load_credentials
 from .onvif import OnvifClient
 from .reolink import ReolinkClient
 

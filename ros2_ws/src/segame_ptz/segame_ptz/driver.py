@@ -12,13 +12,13 @@ absolute in time, so after a reconnect the camera is simply driven back onto it 
 from __future__ import annotations
 
 import math
-import random
 import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from segame_common.backoff import Backoff
 from segame_common.link_status import (
     LINK_AUTH_FAILED,
     LINK_CONFIG_ERROR,
@@ -77,24 +77,6 @@ class DriverState:
     plan_id: str = ""
     reachable: bool = True  # the sweep fits inside the camera's pan range
     too_fast: bool = False  # the sweep is faster than the camera's fastest calibrated level
-
-
-class Backoff:
-    """Exponential backoff with jitter: base, 2 base, 4 base ... up to cap [s]."""
-
-    def __init__(self, base: float = 0.5, cap: float = 30.0, rng: random.Random | None = None) -> None:
-        self.base, self.cap = base, cap
-        self.failures = 0
-        self._rng = rng or random.Random()
-
-    def next_delay(self, floor: float = 0.0) -> float:
-        """The next wait [s]: doubling from `base`, jittered down by up to 20% so that it never passes `cap`."""
-        self.failures += 1
-        delay = min(self.cap, self.base * 2 ** (self.failures - 1))
-        return max(floor, delay * (0.8 + 0.2 * self._rng.random()))
-
-    def reset(self) -> None:
-        self.failures = 0
 
 
 class PtzDriver:

@@ -13,6 +13,8 @@ import math
 
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
+from segame_common.backoff import Backoff
+from segame_common.credentials import CredentialsError, load_credentials
 from segame_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, diagnostic_status
 from segame_common.link_status import LINK_CONFIG_ERROR, LINK_UP, link_name
 from segame_common.node_main import run_node
@@ -28,8 +30,7 @@ from std_msgs.msg import Header
 from .calibration import load, onvif_default, reolink_default
 from .calibration_check import CONFIRMED, MISMATCH, NOMINAL, UNCHECKED
 from .camera import ConfigError
-from .credentials import CredentialsError, load_credentials
-from .driver import Backoff, MountFrame, PtzDriver
+from .driver import MountFrame, PtzDriver
 from .link import check_address
 from .onvif import OnvifClient
 from .reolink import LoginBudget, ReolinkClient

@@ -114,15 +114,18 @@ class LoginBudget:
         self._expire(self._clock())
         return len(self._attempts) < self.logins - (0 if to_stop else 1)
 
-    def take(self, to_stop: bool = False) -> None:
-        """Count one login attempt (`to_stop`: the reserved one may be used); LoginDeferred (with the wait)
-        when the budget is spent."""
-        now = self._clock()
+    def check(self, to_stop: bool = False) -> None:
+        """LoginDeferred (with the wait) when the budget is spent (`to_stop`: the reserved login may be used)."""
         if not self.available(to_stop):
-            wait = self._attempts[0] + self.window - now
+            wait = self._attempts[0] + self.window - self._clock()
             raise LoginDeferred(f"login budget spent ({self.logins} in {self.window:.0f} s, kept under the "
                                 f"camera's -105 lockout): next login in {wait:.1f} s", wait)
-        self._attempts.append(now)
+
+    def spend(self) -> None:
+        """Count one login the camera answered. A refused connection or a timeout is not counted: the
+        camera cannot have counted a login it never answered, and counting them would keep a camera that
+        comes back on its port waiting for the budget instead of the backoff."""
+        self._attempts.append(self._clock())
 
 
 class ReolinkClient:
@@ -147,6 +150,8 @@ class ReolinkClient:
     def _post(self, cmd: str, body: list[dict], token: str | None) -> CommandReply:
         params = {"cmd": cmd} | ({"token": token} if token else {})
         status, raw = exchange(self._http, "/cgi-bin/api.cgi", cmd, self._deadline, params=params, json=body)
+        if cmd == "Login":
+            self.budget.spend()  # the camera answered (whatever it said): it has counted this login
         return parse_reply(cmd, status, raw)
 
     # ------------------------------------------------------------ session
@@ -154,7 +159,7 @@ class ReolinkClient:
         self._login()
 
     def _login(self, to_stop: bool = False) -> None:
-        self.budget.take(to_stop)
+        self.budget.check(to_stop)
         body = [{"cmd": "Login", "param": {"User": {"Version": "0", "userName": self._user,
                                                      "password": self._password}}}]
         reply = self._post("Login", body, None)
@@ -167,7 +172,7 @@ class ReolinkClient:
             # our own previous session may be what fills the cap: end it, then try once more
             self._logout(self._token)
             self._token = None
-            self.budget.take(to_stop)
+            self.budget.check(to_stop)
             reply = self._post("Login", body, None)
             code = reply.rsp_code
         if code == -5:

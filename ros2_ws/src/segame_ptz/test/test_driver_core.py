@@ -12,7 +12,7 @@ import pytest
 from segame_common.pan_schedule import PanSchedule, wrap_angle
 from segame_ptz.calibration import Calibration
 from segame_ptz.camera import CameraError
-from segame_ptz.driver import Backoff, MountFrame, PtzDriver
+from segame_ptz.driver import MountFrame, PtzDriver
 
 COUNTS_PER_DEG = 13.0
 SPEEDS = (1.2, 2.4, 4.1, 5.7, 7.3)  # [deg/s] at levels 1-5
@@ -94,18 +94,6 @@ def test_mount_frame_round_trip_and_direction():
         assert float(frame.to_camera(frame.to_map(deg), 180.0)) == pytest.approx(deg)
     ccw = MountFrame(home_heading=0.0, clockwise=False)
     assert ccw.to_map(30.0) == pytest.approx(math.radians(30.0))
-
-
-def test_backoff_doubles_to_its_cap_and_honours_a_floor():
-    import random
-
-    b = Backoff(base=0.5, cap=4.0, rng=random.Random(1))
-    delays = [b.next_delay() for _ in range(6)]
-    nominal = [0.5, 1.0, 2.0, 4.0, 4.0, 4.0]
-    assert all(0.8 * n <= d <= n for d, n in zip(delays, nominal, strict=True))  # jitter never passes the cap
-    assert b.next_delay(floor=60.0) == 60.0
-    b.reset()
-    assert b.next_delay() <= 0.6
 
 
 def run_driver(axis: SimulatedAxis, schedule: PanSchedule, frame: MountFrame, seconds: float, rate: float = 20.0):

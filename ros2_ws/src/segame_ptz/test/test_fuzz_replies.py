@@ -6,8 +6,8 @@ import json
 
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from segame_common.credentials import CredentialsError, load_credentials
 from segame_ptz.camera import CameraError
-from segame_ptz.credentials import CredentialsError, load_credentials
 from segame_ptz.onvif import pan_position, parse_envelope
 from segame_ptz.reolink import LoginValue, PositionValue, parse_reply, reply_value
 
