@@ -397,3 +397,20 @@ def test_a_camera_back_on_its_port_is_driven_again_within_backoff_max(processes,
             time.sleep(12.0)
     print(f"driven again {waits} s after the camera came back")
     assert max(waits) < backoff_max + 3.0, f"driven again {waits} s after the camera came back\n{driver.output}"
+
+
+def test_a_fifo_as_credentials_file_is_one_line_and_the_driver_stays_stoppable(processes, ros, tmp_path):
+    """Opening a FIFO blocks until a writer comes: the driver would never publish and never see SIGINT. It is
+    refused as not a regular file, named in one line; the driver publishes config_error and stops on SIGINT."""
+    import os
+
+    fifo = tmp_path / "creds-fifo.yaml"
+    os.mkfifo(fifo)
+    driver = processes.start("segame_ptz", "ptz_driver", params_file=driver_params(
+        tmp_path, "http://127.0.0.1:9", fifo))
+    states = ros.collect(PtzState, "/segame/ptz/cam1/state", STATE_QOS)
+    driver.wait_for_output(r"not a regular file", timeout=60)
+    assert ros.spin_until(lambda: len(states) >= 5, timeout=20)
+    assert states[-1].link_status == PtzState.LINK_CONFIG_ERROR and str(fifo) in states[-1].link_detail
+    assert driver.stop(timeout=10.0) == 0 and "Traceback" not in driver.output
+    assert [line for line in driver.output.splitlines() if "not a regular file" in line][0].count(str(fifo)) == 1

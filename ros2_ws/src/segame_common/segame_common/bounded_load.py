@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
+import stat
 from pathlib import Path
 from typing import Any
 
@@ -139,13 +141,26 @@ def load_json(data: bytes | str, field: str, max_bytes: int, max_depth: int = MA
 
 
 def read_bounded(path: str | Path, field: str, max_bytes: int) -> bytes:
-    """A file's bytes, refusing one larger than `max_bytes` without reading it whole."""
+    """A regular file's bytes, refusing one larger than `max_bytes` without reading it whole. A FIFO, a
+    device or a directory is refused before a byte is read: opening a FIFO blocks until a writer comes
+    (a node that never starts and ignores SIGINT), /dev/zero never ends. It is opened non-blocking and
+    checked on the open descriptor, so what is checked is what is read."""
     path = Path(path)
+    named = "" if str(path) in field else f"{path} "  # the file once in the line, whatever the field says
     try:
-        with path.open("rb") as f:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    except OSError as exc:
+        raise LoadError(field, f"cannot read {path}: {exc.strerror or exc}") from None
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise LoadError(field, f"{named}is not a regular file (a FIFO, a device or a directory)")
+        os.set_blocking(fd, True)
+        with os.fdopen(fd, "rb", closefd=False) as f:
             data = f.read(max_bytes + 1)
     except OSError as exc:
         raise LoadError(field, f"cannot read {path}: {exc.strerror or exc}") from None
+    finally:
+        os.close(fd)
     if len(data) > max_bytes:
-        raise LoadError(field, f"{path} is larger than the {max_bytes} bytes allowed")
+        raise LoadError(field, f"{named}is larger than the {max_bytes} bytes allowed")
     return data
