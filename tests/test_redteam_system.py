@@ -117,6 +117,19 @@ def test_mission_read_back_item_by_item_and_no_arming_without_the_parameter(proc
         assert item.z == pytest.approx(3.0) and item.frame == 6  # MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
 
 
+def wait_spinning(ros, proc, pattern, timeout):
+    """proc.wait_for_output, with the test's node spun meanwhile (its subscriptions keep every message)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            return proc.wait_for_output(pattern, timeout=0.05)
+        except AssertionError:
+            if not proc.running():
+                raise
+            ros.spin_until(lambda: False, 0.2)
+    return proc.wait_for_output(pattern, timeout=0.1)
+
+
 def _interpolate(rows, t, keys):
     times = np.array([float(r["time_s"]) for r in rows])
     return np.array([np.interp(t, times, [float(r[k]) for r in rows]) for k in keys])
@@ -126,18 +139,18 @@ def test_truth_matches_the_vehicle_log_then_abort_holds_and_lands(processes, tmp
     vehicle, port, log = start_vehicle(processes, tmp_path, "ardupilot", "--loss", "0.05")
     truth = ros.collect(Odometry, "/segame/redteam/truth", STATE_QOS)
     node = start_redteam(processes, tmp_path, site, port, "ardupilot", upload_mission=False)
-    node.wait_for_output(r"state following", timeout=30)
-    time.sleep(4.0)
+    wait_spinning(ros, node, r"state following", timeout=30)
+    ros.spin_until(lambda: False, 4.0)
     client = ros.node.create_client(RedteamAbort, "/segame/redteam/abort")
     refused = ros.call(client, RedteamAbort.Request(action="sideways"), timeout=10)
     assert not refused.accepted and "action" in refused.message
     answer = ros.call(client, RedteamAbort.Request(action="hold"), timeout=10)
     assert answer.accepted and "hold" in answer.message
-    vehicle.wait_for_output(r"mode GUIDED -> BRAKE", timeout=5)
+    wait_spinning(ros, vehicle, r"mode GUIDED -> BRAKE", timeout=5)
     ros.spin_until(lambda: False, 2.0)
     assert ros.call(client, RedteamAbort.Request(action="land"), timeout=10).accepted
-    vehicle.wait_for_output(r"mode BRAKE -> LAND", timeout=5)
-    vehicle.wait_for_output(r"landed", timeout=15)
+    wait_spinning(ros, vehicle, r"mode BRAKE -> LAND", timeout=5)
+    wait_spinning(ros, vehicle, r"landed", timeout=15)
     node.stop()
     vehicle.stop()
     rows = vehicle_log(log)
@@ -156,13 +169,13 @@ def test_truth_matches_the_vehicle_log_then_abort_holds_and_lands(processes, tmp
 
 
 def test_link_loss_holds_then_lands(processes, tmp_path, site, ros):
-    # the link drops for 8 s, about 3 s into the path; the vehicle's own failsafes and the node's agree
-    vehicle, port, log = start_vehicle(processes, tmp_path, "px4", "--link-drop", "12:8")
+    # the link drops for 8 s, a few seconds into the path; the vehicle's own failsafes and the node's agree
+    vehicle, port, log = start_vehicle(processes, tmp_path, "px4", "--link-drop", "11:8")
     diagnostics = ros.collect(DiagnosticArray, "/diagnostics", 10)
     node = start_redteam(processes, tmp_path, site, port, "px4", upload_mission=False)
-    node.wait_for_output(r"state link_lost_hold", timeout=40)
-    node.wait_for_output(r"state link_lost_land", timeout=10)
-    vehicle.wait_for_output(r"landed", timeout=30)
+    wait_spinning(ros, node, r"state link_lost_hold", timeout=40)
+    wait_spinning(ros, node, r"state link_lost_land", timeout=10)
+    wait_spinning(ros, vehicle, r"landed", timeout=30)
     node.stop()
     modes = [r["mode"] for r in vehicle_log(log) if r["armed"] == "1"]
     assert "OFFBOARD" in modes and "AUTO.LOITER" in modes and "AUTO.LAND" in modes
@@ -171,12 +184,12 @@ def test_link_loss_holds_then_lands(processes, tmp_path, site, ros):
     ros.spin_until(lambda: False, 0.5)
     histories = [v.value for d in diagnostics for s in d.status if s.name == "segame redteam" for v in s.values
                  if v.key == "history"]
-    assert any("following > link_lost_hold > link_lost_land" in h for h in histories)
+    assert any("following > link_lost_hold > link_lost_land" in h for h in histories), histories[-1:]
 
 
 def test_geofence_breach_holds(processes, tmp_path, site):
     # a 12 m/s westerly gust beyond the vehicle's authority pushes it out of the fence (site box + 5 m)
-    vehicle, port, log = start_vehicle(processes, tmp_path, "px4", "--gust", "10:5:0:-12")
+    vehicle, port, log = start_vehicle(processes, tmp_path, "px4", "--gust", "3:5:0:-12")
     node = start_redteam(processes, tmp_path, site, port, "px4", upload_mission=False, launch_delay=30.0)
     node.wait_for_output(r"state hold: geofence breach at \[(-[5-9]|-1\d)", timeout=40)
     vehicle.wait_for_output(r"mode OFFBOARD -> AUTO.LOITER", timeout=5)

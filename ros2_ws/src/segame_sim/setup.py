@@ -27,6 +27,7 @@ setup(
             "fake_onvif = segame_sim.fake_onvif:main",
             "sim = segame_sim.sim_node:main",
             "fake_vehicle = segame_sim.fake_vehicle:main",
+            "fake_crazyflie = segame_sim.fake_crazyflie:main",
         ],
     },
 )

@@ -222,7 +222,10 @@ class RedteamNode(Node):
                 differences.insert(0, f"{len(got)} items read back, {len(sent)} sent")
             self.mission_status = (f"{len(sent)} items uploaded ({repeats} re-requested), read back: "
                                    + ("identical" if not differences else differences[0]))
-            (self.get_logger().info if not differences else self._problem)(f"mission: {self.mission_status}")
+            if differences:
+                self._problem(f"mission: {self.mission_status}")
+            else:
+                self.get_logger().info(f"mission: {self.mission_status}")
         except MissionError as exc:
             self.mission_status = str(exc)
             self._problem(f"mission: {exc} (the flight does not need it)")
@@ -240,11 +243,19 @@ class RedteamNode(Node):
 
     # ---- outputs --------------------------------------------------------------------------------------------
     def _tick(self) -> None:
-        self.flight.tick(time.time())
+        now = time.time()
+        try:
+            self.flight.tick(now)
+        except (ValueError, ArithmeticError, OSError) as exc:  # e.g. a setpoint the link cannot carry
+            self._problem(f"flight: {exc}; hold")
+            self.flight.abort("hold", now)
 
     def _on_state(self, state: str, reason: str) -> None:
         line = f"state {state}: {reason}"
-        (self.get_logger().warning if state in ALARM_STATES else self.get_logger().info)(line)
+        if state in ALARM_STATES:  # rclpy refuses two severities from one call site
+            self.get_logger().warning(line)
+        else:
+            self.get_logger().info(line)
         with self._lock:
             self.history = [*self.history[-9:], state]
         self._publish_diagnostics()

@@ -23,9 +23,10 @@ server mode). What it does, as the autopilots do:
 - Kinematics (fixed 10 ms steps on the wall clock): position loop with velocity feed-forward, velocity loop
   with an integrator, horizontal and vertical speed limits, an acceleration limit, wind through linear
   drag, Gaussian noise on the reported position. Truth (no noise) to a CSV at 50 Hz.
-Faults: packet loss both ways (`loss`), link drops (`link_drop START:SECONDS` after boot, nothing in or
-out), gusts beyond the vehicle's authority (`gust START:SECONDS:NORTH:EAST`), the first `reject_modes`
-mode changes refused, every `rerequest_every`-th mission item ignored once (so it is re-requested).
+Faults (times after the first arming): packet loss both ways (`loss`), link drops (`link_drop
+START:SECONDS`, nothing in or out), gusts beyond the vehicle's authority (`gust
+START:SECONDS:NORTH:EAST`), the first `reject_modes` mode changes refused, every `rerequest_every`-th
+mission item ignored once (so it is re-requested).
 """
 
 from __future__ import annotations
@@ -85,7 +86,8 @@ class Config:
     wind: tuple[float, float] = (0.0, 0.0)  # [m/s] north, east
     noise: float = 0.02  # [m] reported position sigma
     loss: float = 0.0
-    link_drops: list[tuple[float, float]] = field(default_factory=list)  # (start after boot [s], duration [s])
+    # faults in time after the first arming (a flight's own clock, whenever the ground station connected)
+    link_drops: list[tuple[float, float]] = field(default_factory=list)  # (start [s], duration [s])
     gusts: list[tuple[float, float, float, float]] = field(default_factory=list)  # start, duration [s], north, east
     reject_modes: int = 0
     rerequest_every: int = 0
@@ -126,6 +128,7 @@ class FakeVehicle:
         self.setpoint_at = -math.inf  # [s after boot]
         self.hold_at = np.zeros(3)
         self.armed_at = 0.0
+        self.first_armed_at = math.inf
         self.landed_since = 0.0
         self.battery = cfg.battery_start
         self.gcs_seen = -math.inf
@@ -145,6 +148,7 @@ class FakeVehicle:
         return time.monotonic() - self.boot
 
     def link_down(self, t: float) -> bool:
+        t -= self.first_armed_at
         return any(start <= t < start + length for start, length in self.cfg.link_drops)
 
     def send(self, msg) -> None:
@@ -293,6 +297,7 @@ class FakeVehicle:
             self.log(f"arming refused in {name}")
             return mav.MAV_RESULT_DENIED
         self.armed, self.armed_at, self.took_off = True, self.now(), False
+        self.first_armed_at = min(self.first_armed_at, self.armed_at)
         self.log(f"armed in {name}")
         return mav.MAV_RESULT_ACCEPTED
 
@@ -408,7 +413,7 @@ class FakeVehicle:
         guide = self.guidance(t)
         wind = np.array([*self.cfg.wind, 0.0])
         for start, length, north, east in self.cfg.gusts:
-            if start <= t < start + length:
+            if start <= t - self.first_armed_at < start + length:
                 wind += (north, east, 0.0)
         if guide is None:
             self.v[:] = 0.0
@@ -567,8 +572,9 @@ def parse_args(argv: list[str]) -> Config:
     ap.add_argument("--wind", default="0,0", help="north,east [m/s]")
     ap.add_argument("--noise", type=float, default=0.02, help="reported position sigma [m]")
     ap.add_argument("--loss", type=float, default=0.0, help="packet loss probability, each way")
-    ap.add_argument("--link-drop", action="append", default=[], help="START:SECONDS after boot, no packets")
-    ap.add_argument("--gust", action="append", default=[], help="START:SECONDS:NORTH:EAST, wind added [m/s]")
+    ap.add_argument("--link-drop", action="append", default=[], help="START:SECONDS after arming, no packets")
+    ap.add_argument("--gust", action="append", default=[],
+                    help="START:SECONDS:NORTH:EAST after arming, wind added [m/s]")
     ap.add_argument("--reject-modes", type=int, default=0, help="refuse the first N mode changes")
     ap.add_argument("--rerequest-every", type=int, default=0, help="ignore every N-th mission item once")
     ap.add_argument("--battery-seconds", type=float, default=900.0)
