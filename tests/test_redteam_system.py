@@ -196,3 +196,34 @@ def test_geofence_breach_holds(processes, tmp_path, site):
     node.stop()
     rows = vehicle_log(log)
     assert min(HOME_MAP[0] + float(r["east_m"]) for r in rows) < -5.0
+
+
+def test_crazyflie_flies_the_path_logs_at_50_hz_and_lands_on_abort(processes, tmp_path, site, ros):
+    log = tmp_path / "crazyflie.csv"
+    fake = processes.start("segame_sim", "fake_crazyflie", "--truth-log", str(log), "--loss", "0.05", "--seed", "2")
+    port = int(fake.wait_for_output(r"listening on udp://127\.0\.0\.1:(\d+)", timeout=20).group(1))
+    truth = ros.collect(Odometry, "/segame/redteam/truth", STATE_QOS)
+    node = start_redteam(processes, tmp_path, site, port, "px4", vehicle="crazyflie", url=f"udp://127.0.0.1:{port}",
+                         upload_mission=False, altitude=1.0)
+    wait_spinning(ros, node, r"state following", timeout=30)
+    start = len(truth)
+    ros.spin_until(lambda: False, 4.0)
+    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in truth[start:]]
+    assert len(stamps) / (stamps[-1] - stamps[0]) > 40.0  # the state estimate's log block at 50 Hz, 5 % lost
+    client = ros.node.create_client(RedteamAbort, "/segame/redteam/abort")
+    assert ros.call(client, RedteamAbort.Request(action="land"), timeout=10).accepted
+    wait_spinning(ros, fake, r"high-level command 8", timeout=5)
+    wait_spinning(ros, fake, r"landed \(high-level\)", timeout=15)
+    node.stop()
+    fake.stop()
+    rows = vehicle_log(log)
+    flying = [m for m in truth if m.pose.pose.position.z > 0.5]
+    errors = []
+    for msg in flying:
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        x, y, z = _interpolate(rows, t, ("x_m", "y_m", "z_m"))
+        p = msg.pose.pose.position
+        errors.append(math.dist((p.x, p.y, p.z), (HOME_MAP[0] + x, HOME_MAP[1] + y, HOME_MAP[2] + z)))
+    assert len(flying) > 150 and np.sqrt(np.mean(np.square(errors))) < 0.05
+    along = [float(r["x_m"]) for r in rows if r["flying"] == "1"]
+    assert max(along) > 2.0  # it flew east along the path before the abort
