@@ -117,7 +117,7 @@ def fly(backend: str, path: FlightPath, loss: float, seed: int, workdir: Path, s
     vehicle = make_vehicle(backend, port, origin)
     config = FlightConfig(allow_arm=True, geofence=SITE_BOX, ceiling=30.0, end_action="land")
     flight = RedteamFlight(vehicle, config)
-    launch = time.time() + 15.0 + (25.0 if backend == "crazyflie" else 0.0)
+    launch = time.time() + 15.0
     assert flight.set_path(path, launch) == ""
     try:
         end = launch + path.duration + 3.0

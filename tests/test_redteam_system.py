@@ -136,10 +136,11 @@ def _interpolate(rows, t, keys):
 
 
 def test_truth_matches_the_vehicle_log_then_abort_holds_and_lands(processes, tmp_path, site, ros):
-    vehicle, port, log = start_vehicle(processes, tmp_path, "ardupilot", "--loss", "0.05")
+    vehicle, port, log = start_vehicle(processes, tmp_path, "ardupilot", "--loss", "0.05", "--reject-modes", "2")
     truth = ros.collect(Odometry, "/segame/redteam/truth", STATE_QOS)
     node = start_redteam(processes, tmp_path, site, port, "ardupilot", upload_mission=False)
     wait_spinning(ros, node, r"state following", timeout=30)
+    assert vehicle.output.count("rejected (fault)") == 2  # GUIDED asked for again until it was taken
     ros.spin_until(lambda: False, 4.0)
     client = ros.node.create_client(RedteamAbort, "/segame/redteam/abort")
     refused = ros.call(client, RedteamAbort.Request(action="sideways"), timeout=10)
@@ -227,3 +228,31 @@ def test_crazyflie_flies_the_path_logs_at_50_hz_and_lands_on_abort(processes, tm
     assert len(flying) > 150 and np.sqrt(np.mean(np.square(errors))) < 0.05
     along = [float(r["x_m"]) for r in rows if r["flying"] == "1"]
     assert max(along) > 2.0  # it flew east along the path before the abort
+
+
+def test_sim_flies_its_drone_from_the_red_team_truth(processes, tmp_path, site, creds, ros):
+    params = tmp_path / "sim.yaml"
+    params.write_text(yaml.safe_dump({"sim": {"ros__parameters": {
+        "site_file": str(site), "credentials_file": str(creds), "path_source": "none",
+        "drone_source": "redteam_truth"}}}))
+    sim = processes.start("segame_sim", "sim", params_file=params)
+    sim.wait_for_output(r"waiting for a plan", timeout=30)
+    seen = ros.collect(Odometry, "/segame/sim/truth", STATE_QOS)
+    pub = ros.node.create_publisher(Odometry, "/segame/redteam/truth", STATE_QOS)
+    t0 = time.time()
+    for k in range(60):  # 3 s at 20 Hz: 2 m/s east from (30, 20, 4)
+        t = t0 + 0.05 * k
+        msg = Odometry()
+        msg.header.frame_id = "map"
+        msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), int((t % 1.0) * 1e9)
+        msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = 30.0 + 2.0 * (t - t0), 20.0, 4.0
+        msg.twist.twist.linear.x = 2.0
+        pub.publish(msg)
+        ros.spin_until(lambda: False, max(0.0, t + 0.05 - time.time()))
+    ros.spin_until(lambda: False, 0.5)
+    inside = [m for m in seen if t0 + 0.2 < m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 < t0 + 2.9]
+    assert len(inside) > 50  # the sim's own 50 Hz
+    for m in inside:
+        t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+        p = m.pose.pose.position
+        assert (p.x, p.y, p.z) == pytest.approx((30.0 + 2.0 * (t - t0), 20.0, 4.0), abs=0.02)
