@@ -205,7 +205,7 @@ def test_crazyflie_flies_the_path_logs_at_50_hz_and_lands_on_abort(processes, tm
     port = int(fake.wait_for_output(r"listening on udp://127\.0\.0\.1:(\d+)", timeout=20).group(1))
     truth = ros.collect(Odometry, "/segame/redteam/truth", STATE_QOS)
     node = start_redteam(processes, tmp_path, site, port, "px4", vehicle="crazyflie", url=f"udp://127.0.0.1:{port}",
-                         upload_mission=False, altitude=1.0)
+                         altitude=1.0)  # upload_mission stays true: a Crazyflie has no missions, the node skips it
     wait_spinning(ros, node, r"state following", timeout=30)
     start = len(truth)
     ros.spin_until(lambda: False, 4.0)

@@ -38,12 +38,23 @@ STATE_BLOCK = ["stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "stateEs
 STATUS_BLOCK = ["stabilizer.roll", "stabilizer.pitch", "stabilizer.yaw", "pm.vbat", "supervisor.info"]
 LOG_PERIOD_10MS = 2  # 50 Hz
 ASK_TIMEOUT, ASK_TRIES = 0.25, 20
+HANDOVER_COPIES = 3
 INT16_MAX_M = 32.767
 BATTERY_EMPTY, BATTERY_FULL = 3.0, 4.2  # [V] one LiPo cell
 
 
 def crtp_header(port: int, channel: int) -> int:
     return ((port & 0x0F) << 4) | (0b11 << 2) | (channel & 0x03)
+
+
+def go_to(goal, duration: float) -> bytes:
+    """High-level GO_TO_2: group mask 0 (all), absolute, smooth (not linear), x, y, z [m], yaw [rad], duration [s]."""
+    return struct.pack("<BBBBfffff", 12, 0, 0, 0, *(float(x) for x in goal), 0.0, duration)
+
+
+def land(height: float) -> bytes:
+    """High-level LAND_2 from `height` [m]: to 0 m at 0.5 m/s (at least 1 s), keeping the current yaw."""
+    return struct.pack("<BBff?f", 8, 0, 0.0, 0.0, True, max(float(height) / 0.5, 1.0))
 
 
 class CrazyflieError(RuntimeError):
@@ -72,6 +83,7 @@ class CrazyflieVehicle:
         self._stop = threading.Event()
         self._mode = OTHER
         self._home: np.ndarray | None = None
+        self._land_at = math.inf  # [s] monotonic: RETURN lands when its move is over
         self._reader = threading.Thread(target=self._read, daemon=True, name="crtp-read")
         self._reader.start()
         self._setup = threading.Thread(target=self._set_up_logging, daemon=True, name="crtp-setup")
@@ -101,6 +113,7 @@ class CrazyflieVehicle:
                 continue
             if not data:
                 continue
+            self._land_when_returned()
             arrival = time.time()
             with self._lock:
                 self._telemetry.heard_at = arrival
@@ -111,6 +124,13 @@ class CrazyflieVehicle:
                 with self._reply_event:
                     self._replies[(port, channel, payload[0])] = payload
                     self._reply_event.notify_all()
+
+    def _land_when_returned(self) -> None:
+        """RETURN's second half: land over home once the move there is over (the mode stays RETURN)."""
+        if time.monotonic() >= self._land_at:
+            self._land_at = math.inf
+            tel = self.telemetry()
+            self._hand_over(land(tel.truth.position[2] - self.local.origin[2] if tel.truth is not None else 1.0))
 
     def _ask(self, port: int, channel: int, payload: bytes, accept: Callable[[bytes], bool]) -> bytes:
         """Send until a reply on (port, channel) starting with the same command byte is accepted."""
@@ -227,23 +247,32 @@ class CrazyflieVehicle:
         """FOLLOW takes setpoints; HOLD, LAND and RETURN hand the vehicle to the on-board high-level commander."""
         tel = self.telemetry()
         here = self._crazyflie_frame(tel.truth.position) if tel.truth is not None else np.zeros(3)
+        self._land_at = math.inf
         if mode == FOLLOW:
             self._mode = FOLLOW
             if self._home is None:
                 self._home = here.copy()
             return
-        self._send(PORT_SETPOINT, 1, struct.pack("<BI", 0, 0))  # NOTIFY_SETPOINT_STOP
         if mode == HOLD:
-            self._send(PORT_HL, 0, struct.pack("<BBBfffff", 12, 0, 0, *here, 0.0, 1.0))
+            self._hand_over(go_to(here, 1.0))
         elif mode == LAND:
-            duration = max(here[2] / 0.5, 1.0)
-            self._send(PORT_HL, 0, struct.pack("<BBff?f", 8, 0, 0.0, 0.0, True, duration))
+            self._hand_over(land(here[2]))
         elif mode == RETURN:
             home = self._home if self._home is not None else np.zeros(3)
             goal = np.array([home[0], home[1], here[2]])
-            self._send(PORT_HL, 0, struct.pack("<BBBfffff", 12, 0, 0, *goal, 0.0,
-                                               max(float(np.linalg.norm(goal - here)) / 0.5, 1.0)))
+            duration = max(float(np.linalg.norm(goal - here)) / 0.5, 1.0)
+            self._hand_over(go_to(goal, duration))
+            self._land_at = time.monotonic() + duration + 0.5
         self._mode = mode
+
+    def _hand_over(self, command: bytes) -> None:
+        """The high-level command, then NOTIFY_SETPOINT_STOP (the low-level stream yields to it), each sent
+        HANDOVER_COPIES times: CRTP over UDP has no link-layer retries, and a stop without the command that
+        follows it leaves the Crazyflie with no setpoint at all, which stops its motors."""
+        for _ in range(HANDOVER_COPIES):
+            self._send(PORT_HL, 0, command)
+        for _ in range(HANDOVER_COPIES):
+            self._send(PORT_SETPOINT, 1, struct.pack("<BI", 0, 0))
 
     def send_setpoint(self, position, velocity, yaw: float = math.nan) -> None:
         """FULL_STATE: position [mm] and velocity [mm/s] as int16, level attitude, no rates."""

@@ -93,6 +93,7 @@ class RedteamNode(Node):
         self.history: list[str] = []
         self.plan_id = ""
         self.mission_status = "not uploaded"
+        self.uploads_mission = p("upload_mission") and p("vehicle") == "mavlink"  # a Crazyflie has no missions
         self._truth_pub = self.create_publisher(Odometry, p("truth_topic"), STATE_QOS)
         self._pose_pub = self.create_publisher(PoseStamped, p("pose_topic"), STATE_QOS)
         self._diagnostics = DiagnosticsPublisher(self)
@@ -193,14 +194,13 @@ class RedteamNode(Node):
         self.get_logger().info(f"plan {msg.plan_id}: sweep period {period:.3f} s for a late launch")
 
     def _take_path(self, path: FlightPath, launch: float, source: str) -> None:
-        refused = self.flight.set_path(path, launch) if not self.get_parameter("upload_mission").value else \
-            self.flight.fence_problem(path)
+        refused = self.flight.set_path(path, launch) if not self.uploads_mission else self.flight.fence_problem(path)
         if refused:
             self._problem(f"{source}: {refused}")
             return
         self.get_logger().info(f"path from {source}: {len(path.times)} waypoints over {path.duration:.1f} s, "
                                f"launch at {launch:.3f} (in {launch - time.time():.1f} s)")
-        if self.get_parameter("upload_mission").value and self._upload_thread is None:
+        if self.uploads_mission and self._upload_thread is None:
             self._upload_thread = threading.Thread(target=self._upload, args=(path, launch), daemon=True)
             self._upload_thread.start()
 

@@ -231,8 +231,8 @@ class FakeCrazyflie:
         if not data or not self.armed:
             return
         t, command = self.now(), data[0]
-        if command == 12 and len(data) >= 24:  # GO_TO_2: group, relative, x, y, z, yaw, duration
-            _, relative, x, y, z, _, duration = struct.unpack_from("<BBfffff", data, 1)
+        if command == 12 and len(data) >= 24:  # GO_TO_2: group, relative, linear, x, y, z, yaw, duration
+            _, relative, _, x, y, z, _, duration = struct.unpack_from("<BBBfffff", data, 1)
             goal = np.array([x, y, z]) + (self.p if relative else 0.0)
             self.move = Move(self.p.copy(), goal, t, max(duration, 0.1))
         elif command == 8 and len(data) >= 15:  # LAND_2: group, height, yaw, use current yaw, duration
