@@ -239,6 +239,8 @@ def test_sim_flies_its_drone_from_the_red_team_truth(processes, tmp_path, site, 
     sim.wait_for_output(r"waiting for a plan", timeout=30)
     seen = ros.collect(Odometry, "/segame/sim/truth", STATE_QOS)
     pub = ros.node.create_publisher(Odometry, "/segame/redteam/truth", STATE_QOS)
+    assert ros.spin_until(lambda: pub.get_subscription_count() > 0, 20)
+    assert ros.spin_until(lambda: False, 1.0) is False and not seen  # no drone before the vehicle's first sample
     t0 = time.time()
     for k in range(60):  # 3 s at 20 Hz: 2 m/s east from (30, 20, 4)
         t = t0 + 0.05 * k
@@ -256,3 +258,13 @@ def test_sim_flies_its_drone_from_the_red_team_truth(processes, tmp_path, site, 
         t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
         p = m.pose.pose.position
         assert (p.x, p.y, p.z) == pytest.approx((30.0 + 2.0 * (t - t0), 20.0, 4.0), abs=0.02)
+
+
+def test_a_bad_path_file_stops_the_node_with_one_line(processes, tmp_path, site):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t_s,x_m,y_m\n0,10,10\n5,abc,10\n")
+    node = start_redteam(processes, tmp_path, site, 9, "px4", path_csv=str(bad))
+    assert node.popen.wait(30) == 2
+    out = node.output.strip().splitlines()
+    assert out[-1].startswith("redteam: cannot start:") and "bad.csv:3.x_m: must be a number" in out[-1]
+    assert "Traceback" not in node.output

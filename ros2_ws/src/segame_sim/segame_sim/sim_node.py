@@ -67,8 +67,10 @@ class SimNode(Node):
         if path is not None:
             self.flight = Flight(path, limits)
         self._limits = limits
-        if p("drone_source") == "redteam_truth":  # the vehicle's telemetry moves the drone, not a path
-            self.flight = follow_vehicle_truth(self, p("redteam_truth_topic"), STATE_QOS)
+        if p("drone_source") == "redteam_truth":  # the vehicle's telemetry moves the drone, from its first sample
+            if p("path_source") != "none":
+                raise ValueError("path_source: must be none with drone_source redteam_truth (the vehicle flies)")
+            follow_vehicle_truth(self, p("redteam_truth_topic"), STATE_QOS, lambda t: setattr(self, "flight", t))
         elif p("drone_source") != "plan":
             raise ValueError(f"drone_source: {p('drone_source')!r} is not plan or redteam_truth")
         self._truth_pub = self.create_publisher(Odometry, "/segame/sim/truth", STATE_QOS)

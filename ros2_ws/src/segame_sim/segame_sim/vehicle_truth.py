@@ -13,6 +13,7 @@ import bisect
 import math
 import threading
 from collections import deque
+from collections.abc import Callable
 
 import numpy as np
 
@@ -38,6 +39,11 @@ class VehicleTrack:
             self._states.append(state)
         return True
 
+    @property
+    def empty(self) -> bool:
+        with self._lock:
+            return not self._times
+
     def set_path(self, path) -> None:
         pass
 
@@ -57,8 +63,9 @@ class VehicleTrack:
             return s[:3].copy(), s[3:].copy()
 
 
-def follow_vehicle_truth(node, topic: str, qos) -> VehicleTrack:
-    """A VehicleTrack fed by nav_msgs/Odometry on `topic` (the red team's /segame/redteam/truth)."""
+def follow_vehicle_truth(node, topic: str, qos, on_first: Callable[[VehicleTrack], None]) -> VehicleTrack:
+    """A VehicleTrack fed by nav_msgs/Odometry on `topic` (the red team's /segame/redteam/truth); `on_first` is
+    called with it when its first sample arrives (before that there is no drone to draw)."""
     from nav_msgs.msg import Odometry
     from segame_common.time_conversions import seconds_from_time
 
@@ -66,7 +73,9 @@ def follow_vehicle_truth(node, topic: str, qos) -> VehicleTrack:
 
     def on_odometry(msg: Odometry) -> None:
         p, v = msg.pose.pose.position, msg.twist.twist.linear
-        track.add(seconds_from_time(msg.header.stamp), (p.x, p.y, p.z), (v.x, v.y, v.z))
+        first = track.empty
+        if track.add(seconds_from_time(msg.header.stamp), (p.x, p.y, p.z), (v.x, v.y, v.z)) and first:
+            on_first(track)
 
     node.create_subscription(Odometry, topic, on_odometry, qos)
     return track
