@@ -268,3 +268,14 @@ def test_a_bad_path_file_stops_the_node_with_one_line(processes, tmp_path, site)
     out = node.output.strip().splitlines()
     assert out[-1].startswith("redteam: cannot start:") and "bad.csv:3.x_m: must be a number" in out[-1]
     assert "Traceback" not in node.output
+
+
+def test_low_battery_lands(processes, tmp_path, site):
+    # 28 % at arming, 1 % a second in the air: below the node's 25 % a few seconds after take-off
+    vehicle, port, log = start_vehicle(processes, tmp_path, "px4", "--battery-start", "28", "--battery-seconds", "100")
+    node = start_redteam(processes, tmp_path, site, port, "px4", upload_mission=False)
+    node.wait_for_output(r"state land: battery 2[0-4] % < 25 %", timeout=40)
+    vehicle.wait_for_output(r"mode \S+ -> AUTO.LAND", timeout=5)
+    vehicle.wait_for_output(r"landed", timeout=20)
+    node.stop()
+    assert min(float(r["battery_pct"]) for r in vehicle_log(log)) > 10.0  # the node landed it, not the vehicle
