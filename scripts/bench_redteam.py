@@ -112,7 +112,7 @@ def fly(backend: str, path: FlightPath, loss: float, seed: int, workdir: Path, s
     mid = 0.5 * (path.points.min(axis=0) + path.points.max(axis=0))
     origin = (float(mid[0]), float(mid[1]), 0.0) if backend == "crazyflie" else (
         float(path.points[0][0]), float(path.points[0][1]), 0.0)
-    log = workdir / f"truth-{backend}-{seed}.csv"
+    log = workdir / f"truth-{backend}-{path.max_speed():.1f}-{seed}.csv"
     proc, port = start_fake(backend, loss, log, seed, speed)
     vehicle = make_vehicle(backend, port, origin)
     config = FlightConfig(allow_arm=True, geofence=SITE_BOX, ceiling=30.0, end_action="land")
@@ -170,7 +170,7 @@ def main() -> None:
             r = fly(backend, flown, a.loss, a.seed, workdir, speed)
             print(f"{backend:10} {speed:6.1f} {flown.duration:6.1f}s {r['rms']:8.3f} {r['max']:8.3f} "
                   f"{r['tau']:+10.3f} {r['samples']:8d}", flush=True)
-    print(f"load after: {open('/proc/loadavg').read().split()[:3]}")
+    print(f"load after: {open('/proc/loadavg').read().split()[:3]}; the fakes' truth logs in {workdir}")
 
 
 if __name__ == "__main__":
