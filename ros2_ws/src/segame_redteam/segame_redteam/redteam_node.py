@@ -153,12 +153,15 @@ class RedteamNode(Node):
 
     def _make_vehicle(self):
         url = self.get_parameter("url").value
-        if self.get_parameter("vehicle").value == "crazyflie":
-            from .crazyflie import CrazyflieVehicle
+        try:
+            if self.get_parameter("vehicle").value == "crazyflie":
+                from .crazyflie import CrazyflieVehicle
 
-            return CrazyflieVehicle(url, self.local, on_truth=self._on_truth)
-        return MavlinkVehicle(url, self.get_parameter("flavour").value, self.local, self.site.geodetic,
-                              on_truth=self._on_truth)
+                return CrazyflieVehicle(url, self.local, on_truth=self._on_truth)
+            return MavlinkVehicle(url, self.get_parameter("flavour").value, self.local, self.site.geodetic,
+                                  on_truth=self._on_truth)
+        except (ValueError, TypeError, OSError) as exc:  # pymavlink parses the string itself
+            raise ValueError(f"url: cannot open {url!r}: {exc}") from None
 
     def _initial_path(self, source: str) -> FlightPath:
         if source == "straight":
