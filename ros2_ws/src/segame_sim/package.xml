@@ -3,7 +3,7 @@
 <package format="3">
   <name>segame_sim</name>
   <version>0.1.0</version>
-  <description>The sim node (the test facility: world, drone, cameras with video, ground truth) and hardware stand-ins for tests and the demo: fake Reolink and ONVIF cameras on 127.0.0.1 over a kinematic pan model (the Reolink one optionally serving H.264 video rendered at its own pan), the renderer of the simulated facility, and an interface echo node.</description>
+  <description>The sim node (the test facility: world, drone, cameras with video, ground truth) and hardware stand-ins for tests and the demo: fake Reolink and ONVIF cameras on 127.0.0.1 over a kinematic pan model (the Reolink one optionally serving H.264 video rendered at its own pan), the renderer of the simulated facility, a fake MAVLink 2 vehicle (PX4 and ArduPilot semantics) and a fake Crazyflie (CRTP over UDP) for the red team, and an interface echo node.</description>
   <maintainer email="segame@example.com">segame developers</maintainer>
   <license>Apache-2.0</license>
 
