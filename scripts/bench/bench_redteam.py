@@ -14,7 +14,7 @@ the same path slowed to 1 m/s (its first `--slow-seconds`). A Crazyflie's full-s
 positions in int16 millimetres (+-32.767 m from its origin), so it flies a `--cf-seconds` window of each;
 its position controller's speed limit (posCtlPid.xyVelMax, 1 m/s) is raised to 1.5 x the path's speed.
 
-    python scripts/bench_redteam.py [--loss 0.05] [--backends px4,ardupilot,crazyflie] [--speeds 1.0,2.5]
+    python scripts/bench/bench_redteam.py [--loss 0.05] [--backends px4,ardupilot,crazyflie] [--speeds 1.0,2.5]
 """
 
 from __future__ import annotations
