@@ -1,0 +1,381 @@
+"""Sightings from every camera of one plan -> tracks of drones in 3-D (no ROS).
+
+A sighting is a ray from the camera's mount (the plan's position for its camera_id). Each detector
+track (camera, track_id) is linked to at most one fused track, so later sightings of it go straight
+to that track's filter; a sighting without a link is associated afresh:
+1. against every 3-D track at once (kalman.gate_angles): the best whose angle innovation passes the
+   chi-square gate (2 dof) takes it; a camera joining a track so is a hand-over when it is new to it;
+2. else against the single-camera (ray) tracks of the other cameras seen within `pair_window`: the
+   two rays are triangulated (geometry.triangulate, the earlier ray's sigmas widened by the motion
+   `max_speed` allows in between); a fit that passes the gate (1 dof), lies in front of both cameras
+   within `max_range` and is no looser than `max_initial_sigma` promotes the ray track to 3-D;
+3. else it starts (or, linked, updates) a ray track: a bearing and an elevation, range unknown.
+A linked sighting that fails its track's gate `max_misses` times in a row is unlinked and associated
+afresh. Sightings are filtered in capture-time order `reorder_delay` after their stamp. A track that
+no sighting updates for `lost_timeout` ends, as does a 3-D track whose position sigma exceeds
+`max_position_sigma`; one that only one camera has updated for `single_camera_hold` becomes a ray
+track again (that camera's last ray), to be promoted anew when another camera sees it.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import kalman
+from .config import TrackerConfig
+from .geometry import Ray, chi2_quantile, direction, triangulate
+
+RAY = 0
+FUSED = 1
+PREGATE = 4.0  # a track whose NIS linearised at its prediction exceeds the gate this many times is not tried
+COUNTERS = ("received", "filtered", "other_plan", "unknown_camera", "invalid", "late", "future", "pending_full",
+            "gate_miss", "unlinked", "track_cap", "started", "promoted", "joined", "handovers", "demoted",
+            "ended")
+
+
+@dataclass(frozen=True)
+class Sighting:
+    """One camera's ray to a drone at the frame's capture time `t` [s]."""
+
+    t: float
+    camera_id: str
+    plan_id: str
+    bearing: float  # [rad] map frame, CCW from +x
+    elevation: float  # [rad]
+    bearing_sigma: float  # [rad] 1-sigma
+    elevation_sigma: float  # [rad] 1-sigma
+    detector_track: int = 0  # the detector's track id (0 = untracked: never linked)
+
+    def problem(self) -> str:
+        """'' if the sighting can be used, else the field that is wrong."""
+        for name in ("t", "bearing", "elevation", "bearing_sigma", "elevation_sigma"):
+            if not math.isfinite(getattr(self, name)):
+                return f"{name}: not finite"
+        if abs(self.elevation) >= math.pi / 2:
+            return f"elevation: {self.elevation!r} is not inside (-pi/2, pi/2)"
+        for name in ("bearing_sigma", "elevation_sigma"):
+            if not 0.0 < getattr(self, name) < 1.0:
+                return f"{name}: {getattr(self, name)!r} is not inside (0, 1) rad"
+        return ""
+
+
+@dataclass
+class Track:
+    track_id: int
+    kind: int
+    t: float  # [s] time of the state (its last update)
+    created: float  # [s]
+    x: np.ndarray | None = None  # FUSED: state (6,)
+    p: np.ndarray | None = None  # FUSED: covariance (6, 6)
+    ray: Ray | None = None  # RAY: the last ray
+    ray_camera: str = ""  # RAY: its camera
+    updates: int = 0
+    seen: dict[str, float] = field(default_factory=dict)  # camera -> time of its last update [s]
+    rays: dict[str, Ray] = field(default_factory=dict)  # camera -> its last ray
+    confirmed: bool = False
+    cue_camera: str = ""
+
+
+@dataclass(frozen=True)
+class TrackState:
+    """A track as published, predicted to `t`."""
+
+    track_id: int
+    kind: int
+    t: float
+    confirmed: bool
+    position: np.ndarray | None  # [m] FUSED
+    velocity: np.ndarray | None  # [m/s] FUSED
+    covariance: np.ndarray | None  # 6x6 FUSED
+    ray: Ray | None  # RAY
+    cameras: tuple[str, ...]
+    cue_camera: str
+    created: float
+    last_update: float
+    updates: int
+
+
+@dataclass
+class _Link:
+    track_id: int
+    misses: int = 0
+
+
+class FusedTracker:
+    def __init__(self, config: TrackerConfig | None = None) -> None:
+        self.cfg = config or TrackerConfig()
+        self.plan_id: str | None = None
+        self.mounts: dict[str, np.ndarray] = {}
+        self.tracks: dict[int, Track] = {}
+        self.counts = dict.fromkeys(COUNTERS, 0)
+        self.last_problem = ""
+        self._links: dict[tuple[str, int], _Link] = {}
+        # (capture time, camera, detector track, arrival): one order whatever the arrival order
+        self._pending: list[tuple[float, str, int, int, Sighting]] = []
+        self._order = itertools.count()
+        self._ids = itertools.count(1)
+        self._ended: list[int] = []
+        self._horizon = -math.inf  # [s] sightings up to here are filtered
+        self._gate2 = chi2_quantile(self.cfg.gate_probability, 2)
+        self._gate1 = chi2_quantile(self.cfg.gate_probability, 1)
+
+    # ---- input -------------------------------------------------------------------------------------
+    def set_plan(self, plan_id: str, mounts: dict[str, np.ndarray]) -> None:
+        """The plan sightings must name, and its camera mounts [m]. A new plan ends every track."""
+        if plan_id != self.plan_id:
+            for tid in list(self.tracks):
+                self._end(tid)
+            self._links.clear()
+            self._pending.clear()
+        self.plan_id = plan_id
+        self.mounts = {k: np.asarray(v, dtype=float).reshape(3) for k, v in mounts.items()}
+
+    def add(self, s: Sighting, now: float) -> bool:
+        """Queue one sighting; False (and counted) when it is refused."""
+        self.counts["received"] += 1
+        problem = s.problem()
+        if problem:
+            return self._refuse("invalid", problem)
+        if self.plan_id is None or s.plan_id != self.plan_id:
+            return self._refuse("other_plan", f"plan_id: {s.plan_id!r} is not the current plan {self.plan_id!r}")
+        if s.camera_id not in self.mounts:
+            return self._refuse("unknown_camera", f"camera_id: {s.camera_id!r} has no mount in plan {self.plan_id}")
+        if s.t > now + self.cfg.max_future:
+            return self._refuse("future", f"header.stamp: {s.t - now:.3f} s ahead of this tracker's clock")
+        if s.t <= self._horizon - self.cfg.lost_timeout:
+            return self._refuse("late", f"header.stamp: {self._horizon - s.t:.3f} s older than the newest filtered")
+        if len(self._pending) >= self.cfg.max_pending:
+            return self._refuse("pending_full", "too many sightings waiting")
+        heapq.heappush(self._pending, (s.t, s.camera_id, s.detector_track, next(self._order), s))
+        return True
+
+    def _refuse(self, counter: str, problem: str) -> bool:
+        self.counts[counter] += 1
+        self.last_problem = problem
+        return False
+
+    def advance(self, now: float) -> None:
+        """Filter every queued sighting older than `reorder_delay`, in time order, then end lost tracks."""
+        cutoff = now - self.cfg.reorder_delay
+        while self._pending and self._pending[0][0] <= cutoff:
+            s = heapq.heappop(self._pending)[-1]
+            self._horizon = max(self._horizon, s.t)
+            self._filter(s)
+        self._horizon = max(self._horizon, cutoff)
+        self._end_lost()
+        self._assign_cues()
+
+    # ---- one sighting --------------------------------------------------------------------------------
+    def _filter(self, s: Sighting) -> None:
+        origin = self.mounts[s.camera_id]
+        z = np.array([s.bearing, s.elevation])
+        r = np.diag([s.bearing_sigma ** 2, s.elevation_sigma ** 2])
+        key = (s.camera_id, s.detector_track)
+        link = self._links.get(key) if s.detector_track else None
+        track = self.tracks.get(link.track_id) if link else None
+        if link and track is None:
+            del self._links[key]
+            link = None
+        if track is not None and s.t < track.t:
+            self.counts["late"] += 1
+            return
+        self.counts["filtered"] += 1
+        if track is not None and track.kind == FUSED:
+            x, p = kalman.predict(track.x, track.p, s.t - track.t, self.cfg.process_noise)
+            x_new, p_new, nis = kalman.update_angles(x, p, origin, z, r)
+            if nis <= self._gate2:
+                self._store(track, s, x_new, p_new)
+                link.misses = 0
+                return
+            self.counts["gate_miss"] += 1
+            link.misses += 1
+            if link.misses < self.cfg.max_misses:
+                return
+            self.counts["unlinked"] += 1
+            del self._links[key]
+            track = None
+        ray = Ray(origin, s.bearing, s.elevation, s.bearing_sigma, s.elevation_sigma)
+        joined = self._gate_fused(s, origin, z, r)
+        if joined is not None:
+            target, x, p = joined
+            if track is not None:  # this camera's ray track turns out to be a 3-D track's drone
+                self._end(track.track_id)
+            self.counts["joined"] += 1
+            if s.camera_id not in self._contributing(target, s.t):
+                self.counts["handovers"] += 1
+            self._store(target, s, x, p)
+            self._link(key, target.track_id)
+            return
+        if self._promote(s, ray, track, key):
+            return
+        if track is None:
+            if len(self.tracks) >= self.cfg.max_tracks:
+                self.counts["track_cap"] += 1
+                return
+            track = Track(next(self._ids), RAY, s.t, s.t)
+            self.tracks[track.track_id] = track
+            self.counts["started"] += 1
+            self._link(key, track.track_id)
+        track.ray, track.ray_camera, track.t = ray, s.camera_id, s.t
+        track.updates += 1
+        track.seen[s.camera_id] = s.t
+        track.rays[s.camera_id] = ray
+
+    def _link(self, key: tuple[str, int], track_id: int) -> None:
+        if key[1]:
+            self._links[key] = _Link(track_id)
+
+    def _store(self, track: Track, s: Sighting, x: np.ndarray, p: np.ndarray) -> None:
+        track.x, track.p, track.t = x, p, s.t
+        track.updates += 1
+        track.seen[s.camera_id] = s.t
+        track.rays[s.camera_id] = Ray(self.mounts[s.camera_id], s.bearing, s.elevation, s.bearing_sigma,
+                                      s.elevation_sigma)
+        if not track.confirmed and track.updates >= self.cfg.confirm_updates and len(track.seen) >= 2:
+            track.confirmed = True
+
+    def _gate_fused(self, s: Sighting, origin: np.ndarray, z: np.ndarray,
+                    r: np.ndarray) -> tuple[Track, np.ndarray, np.ndarray] | None:
+        """The 3-D track this sighting fits best, with its updated state, or None. All tracks are tested
+        at once, linearised at their predictions; those within PREGATE times the gate are then updated
+        one by one (iterated), nearest first, and the first whose final NIS passes the gate takes it."""
+        fused = [t for t in self.tracks.values() if t.kind == FUSED and t.t <= s.t]
+        if not fused:
+            return None
+        nis = kalman.gate_angles(np.array([t.x for t in fused]), np.array([t.p for t in fused]),
+                                 np.array([s.t - t.t for t in fused]), self.cfg.process_noise, origin, z, r)
+        for j in np.argsort(nis):
+            if nis[j] > PREGATE * self._gate2:
+                break
+            track = fused[int(j)]
+            x, p = kalman.predict(track.x, track.p, s.t - track.t, self.cfg.process_noise)
+            x, p, final = kalman.update_angles(x, p, origin, z, r)
+            if final <= self._gate2:
+                return track, x, p
+        return None
+
+    def _promote(self, s: Sighting, ray: Ray, own: Track | None, key: tuple[str, int]) -> bool:
+        """Triangulate with another camera's ray track; on success that track becomes 3-D."""
+        cfg = self.cfg
+        partners = [t for t in self.tracks.values() if t.kind == RAY and t.ray_camera != s.camera_id
+                    and abs(s.t - t.t) <= cfg.pair_window]
+        if not partners:
+            return False
+        ranges = _ray_ranges(ray, [t.ray for t in partners])
+        best: tuple[float, Track, object] | None = None
+        for track, (r_own, r_other) in zip(partners, ranges, strict=True):
+            if not (0.0 < r_own <= cfg.max_range and 0.0 < r_other <= cfg.max_range):
+                continue
+            fit = triangulate([ray, _widened(track.ray, r_other, cfg.max_speed * abs(s.t - track.t))])
+            if fit is None or fit.chi2 > self._gate1 or np.any(fit.ranges <= 0.0) \
+                    or np.any(fit.ranges > cfg.max_range) \
+                    or math.sqrt(float(np.max(np.linalg.eigvalsh(fit.covariance)))) > cfg.max_initial_sigma:
+                continue
+            if best is None or fit.chi2 < best[0]:
+                best = (fit.chi2, track, fit)
+        if best is None:
+            return False
+        _, partner, fit = best
+        if own is not None and own.track_id != partner.track_id:
+            self._end(own.track_id)
+        x = np.concatenate((fit.position, np.zeros(3)))
+        p = np.zeros((6, 6))
+        p[0:3, 0:3] = fit.covariance
+        p[3:6, 3:6] = cfg.initial_speed_sigma ** 2 * np.eye(3)
+        partner.kind, partner.ray, partner.ray_camera = FUSED, None, ""
+        self._store(partner, s, x, p)
+        self._link(key, partner.track_id)
+        self.counts["promoted"] += 1
+        return True
+
+    # ---- lifetime, cues, output ----------------------------------------------------------------------
+    def _contributing(self, track: Track, t: float, within: float | None = None) -> tuple[str, ...]:
+        """Cameras that updated `track` within `within` (lost_timeout) before `t`."""
+        limit = self.cfg.lost_timeout if within is None else within
+        return tuple(sorted(c for c, seen in track.seen.items() if t - seen <= limit))
+
+    def _end(self, track_id: int) -> None:
+        if self.tracks.pop(track_id, None) is not None:
+            self._ended.append(track_id)
+            self.counts["ended"] += 1
+
+    def _end_lost(self) -> None:
+        limit = self.cfg.max_position_sigma ** 2
+        for tid, track in list(self.tracks.items()):
+            lost = self._horizon - track.t > self.cfg.lost_timeout
+            if not lost and track.kind == FUSED:
+                _, p = kalman.predict(track.x, track.p, self._horizon - track.t, self.cfg.process_noise)
+                lost = float(np.max(np.linalg.eigvalsh(p[0:3, 0:3]))) > limit
+            if lost:
+                self._end(tid)
+            elif track.kind == FUSED and len(self._contributing(track, self._horizon,
+                                                                self.cfg.single_camera_hold)) < 2:
+                camera = max(track.seen, key=track.seen.get)
+                track.kind, track.ray, track.ray_camera, track.x, track.p = RAY, track.rays[camera], camera, None, None
+                track.seen = {camera: track.seen[camera]}
+                self.counts["demoted"] += 1
+        live = set(self.tracks)
+        self._links = {k: v for k, v in self._links.items() if v.track_id in live}
+
+    def _assign_cues(self) -> None:
+        """The cue policy (docs/tracker.md): a confirmed 3-D track is given the nearest camera that sees
+        it, while fewer than `cue_cameras` cameras cue; a camera keeps its cue while it still sees it."""
+        busy = set()
+        for track in self.tracks.values():
+            if track.cue_camera and track.cue_camera in self._contributing(track, self._horizon):
+                busy.add(track.cue_camera)
+            else:
+                track.cue_camera = ""
+        for track in sorted(self.tracks.values(), key=lambda t: t.created):
+            if len(busy) >= self.cfg.cue_cameras:
+                return
+            if track.kind != FUSED or not track.confirmed or track.cue_camera:
+                continue
+            free = [c for c in self._contributing(track, self._horizon) if c not in busy]
+            if free:
+                track.cue_camera = min(free, key=lambda c: (float(np.linalg.norm(track.x[0:3] - self.mounts[c])), c))
+                busy.add(track.cue_camera)
+
+    def snapshot(self, now: float) -> tuple[list[TrackState], list[int]]:
+        """Every live track predicted to `now`, and the ids of those ended since the last snapshot."""
+        out = []
+        for track in sorted(self.tracks.values(), key=lambda t: t.track_id):
+            pos = vel = cov = None
+            if track.kind == FUSED:
+                x, cov = kalman.predict(track.x, track.p, max(0.0, now - track.t), self.cfg.process_noise)
+                pos, vel = x[0:3], x[3:6]
+            out.append(TrackState(track.track_id, track.kind, now, track.confirmed, pos, vel, cov, track.ray,
+                                  self._contributing(track, self._horizon), track.cue_camera, track.created,
+                                  track.t, track.updates))
+        ended, self._ended = self._ended, []
+        return out, ended
+
+
+def _ray_ranges(ray: Ray, others: list[Ray]) -> np.ndarray:
+    """Distances along `ray` and along each of `others` to their lines' closest approach (n, 2) [m],
+    all at once: the cheap test before a full triangulation. Parallel lines get -1 (never paired)."""
+    u = direction(ray.bearing, ray.elevation)
+    v = np.array([direction(o.bearing, o.elevation) for o in others])
+    w = ray.origin[None, :] - np.array([o.origin for o in others])
+    b = v @ u
+    d = w @ u
+    e = np.einsum("ni,ni->n", v, w)
+    denom = 1.0 - b * b
+    ok = denom > 1e-9
+    safe = np.where(ok, denom, 1.0)
+    s = np.where(ok, (b * e - d) / safe, -1.0)
+    t = np.where(ok, (e - b * d) / safe, -1.0)
+    return np.stack((s, t), axis=1)
+
+
+def _widened(ray: Ray, distance: float, motion: float) -> Ray:
+    """`ray` with its sigmas widened by `motion` [m] of the drone at `distance` [m] from its camera."""
+    extra = motion / max(distance, 1e-3)
+    horizontal = max(math.cos(ray.elevation), 1e-3)
+    return Ray(ray.origin, ray.bearing, ray.elevation, math.hypot(ray.bearing_sigma, extra / horizontal),
+               math.hypot(ray.elevation_sigma, extra))

@@ -1,0 +1,199 @@
+#!/usr/bin/env python3
+"""Fused-track accuracy and covariance honesty of segame_tracker on synthetic sightings.
+
+The cameras are the bundled case study's directional mounts as the solver places them (each at its
+mount_height, sweeping its planned schedule with an RLC-823A's 87 x 49 deg view, 15 fps, sightings
+within 35 m). Sightings carry the angles of the true position plus Gaussian noise of exactly the
+stated 1-sigmas (the detector's: 0.7 px centroid, a calibrated pan's 0.45 deg), after the detector's
+1 s acquisition, each frame detected with probability 0.9, delivered 0.1-0.15 s after capture.
+
+Two kinds of flight, each with two cameras (d1, d3: 29 m apart) and three (d1, d2, d3):
+- `cv`: Monte Carlo flights drawn from the filter's own model (constant velocity with white
+  acceleration of the same q), through the cameras' common ground; here the normalised estimation
+  error squared (NEES) must sit in its chi-square band: at each instant, the mean over the flights
+  that hold a 3-D track then lies in [chi2(0.025, M n) / M, chi2(0.975, M n) / M] (M flights, n = 6
+  for the state, 3 for the position); about 95% of instants should, by construction of the band.
+- paths: the plan's own attacker path (the LNE path a*, which keeps away from the sensors), the
+  straight path a0 from start to goal, and a 20 m square loitered over the first two cameras' midpoint
+  (90 deg turns), at 2 m/s and 8 m, repeated under fresh noise, with the tracker's default q.
+Position error is scored against truth where at least two cameras report the drone (a sighting in
+the last 0.2 s each) and every such camera is within 30 m; the figure is the RMS over those
+instants, of the filtered state (at the newest filtered sighting) and of the state as published
+(predicted `reorder_delay` ahead to the publish time).
+
+    python scripts/bench_tracker.py                 # ~1-2 min of CPU
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from dataclasses import replace
+
+import numpy as np
+from scipy import stats
+from segame_planner.bilevel import solve_game
+from segame_planner.site import bundled_site, load_site
+from segame_tracker.config import TrackerConfig
+from segame_tracker.synthetic import SweepCamera, constant_velocity_truth, detector_sigmas, observe
+from segame_tracker.tracker import FUSED, FusedTracker
+
+PLAN = "bench-plan"
+TICK = 0.1  # [s] the node's publication period
+SEEN_WINDOW = 0.2  # [s] a camera reports the drone if it sighted it this recently
+SCORED_RANGE = 30.0  # [m]
+
+
+def case_study_cameras() -> tuple[dict[str, SweepCamera], np.ndarray]:
+    site = load_site(bundled_site("case_study"))
+    sol = solve_game(site)
+    cams = {}
+    for j, s in enumerate(site.sensors):
+        if s.directional:
+            x, y = sol.positions[j]
+            cams[s.id] = SweepCamera(s.id, (float(x), float(y), s.mount_height), s.psi0, s.half_sweep, s.period,
+                                     phase=0.013 * j)
+    return cams, sol.path
+
+
+def fly(tracker: FusedTracker, cameras: list[SweepCamera], times: np.ndarray, states: np.ndarray,
+        rng: np.random.Generator) -> list[dict]:
+    """Run the tracker over one flight; one record per tick at which it holds a 3-D track."""
+    seen = observe(cameras, times, states[:, 0:3], rng, PLAN)
+    arrivals = sorted(((o.sighting.t + rng.uniform(0.1, 0.15), i) for i, o in enumerate(seen)))
+    mounts = {c.camera_id: np.array(c.position) for c in cameras}
+    tracker.set_plan(PLAN, mounts)
+    cfg = tracker.cfg
+    out, a = [], 0
+    cam_times = {c.camera_id: np.array([o.sighting.t for o in seen if o.sighting.camera_id == c.camera_id])
+                 for c in cameras}
+    for now in np.arange(times[0] + TICK, times[-1], TICK):
+        while a < len(arrivals) and arrivals[a][0] <= now:
+            tracker.add(seen[arrivals[a][1]].sighting, now)
+            a += 1
+        tracker.advance(now)
+        tau = now - cfg.reorder_delay
+        filtered, _ = tracker.snapshot(tau)
+        published, _ = tracker.snapshot(now)
+        fused = [(f, p) for f, p in zip(filtered, published, strict=True) if f.kind == FUSED]
+        if not fused:
+            continue
+        truth_tau = np.array([np.interp(tau, times, states[:, i]) for i in range(6)])
+        truth_now = np.array([np.interp(now, times, states[:, i]) for i in range(6)])
+        f, p = min(fused, key=lambda fp: float(np.linalg.norm(fp[0].position - truth_tau[0:3])))
+        reporting = [c for c in cameras
+                     if np.any((cam_times[c.camera_id] <= tau) & (cam_times[c.camera_id] > tau - SEEN_WINDOW))]
+        ranges = [float(np.linalg.norm(truth_tau[0:3] - np.array(c.position))) for c in reporting]
+        err = np.concatenate((f.position, f.velocity)) - truth_tau
+        out.append({"t": round(float(now - times[0]), 6), "two": len(reporting) >= 2 and max(ranges) <= SCORED_RANGE,
+                    "err": float(np.linalg.norm(err[0:3])),
+                    "err_now": float(np.linalg.norm(p.position - truth_now[0:3])),
+                    "nees": float(err @ np.linalg.solve(f.covariance, err)),
+                    "nees_pos": float(err[0:3] @ np.linalg.solve(f.covariance[0:3, 0:3], err[0:3]))})
+    return out
+
+
+def cv_flights(cams: list[SweepCamera], runs: int, q: float, seed: int) -> list[list[dict]]:
+    """Flights of the constant-velocity model, each through the cameras' common ground."""
+    rng = np.random.default_rng(seed)
+    centre = np.mean([c.position for c in cams[:2]], axis=0)
+    out = []
+    for _ in range(runs):
+        heading = rng.uniform(0, 2 * math.pi)
+        speed = rng.uniform(0.5, 2.0)
+        velocity = np.array([speed * math.cos(heading), speed * math.sin(heading), rng.normal(0.0, 0.1)])
+        start = centre + np.array([0.0, 0.0, rng.uniform(4.0, 8.0)]) - 15.0 * velocity / max(speed, 1e-9) \
+            + rng.normal(0.0, 3.0, 3) * np.array([1, 1, 0])
+        times, states = constant_velocity_truth(rng, start, velocity, 30.0, q)
+        tracker = FusedTracker(replace(TrackerConfig(), process_noise=q))
+        out.append(fly(tracker, cams, times, states, rng))
+    return out
+
+
+def path_flights(cams: list[SweepCamera], path: np.ndarray, speed: float, runs: int, seed: int,
+                 altitude: float = 8.0) -> list[list[dict]]:
+    """Flights along the polyline `path` (k, 2) at `speed` [m/s] and `altitude` [m], the tracker's defaults."""
+    rng = np.random.default_rng(seed)
+    knots = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1)))) / speed
+    times = np.arange(0.0, knots[-1], 0.01)
+    pos = np.stack((np.interp(times, knots, path[:, 0]), np.interp(times, knots, path[:, 1]),
+                    np.full(len(times), altitude)), axis=1)
+    states = np.concatenate((pos, np.gradient(pos, times, axis=0)), axis=1)
+    return [fly(FusedTracker(), cams, times, states, rng) for _ in range(runs)]
+
+
+def nees_band(flights: list[list[dict]], key: str, dof: int) -> tuple[float, int, float, float]:
+    """Fraction of instants whose mean NEES over the flights holding a track is inside its 95% band,
+    the number of instants, and the mean NEES over all samples with its band (as if independent)."""
+    by_t: dict[float, list[float]] = {}
+    for flight in flights:
+        for rec in flight:
+            by_t.setdefault(rec["t"], []).append(rec[key])
+    inside = total = 0
+    for values in by_t.values():
+        m = len(values)
+        if m < 5:
+            continue
+        lo, hi = stats.chi2.ppf([0.025, 0.975], m * dof) / m
+        total += 1
+        inside += lo <= float(np.mean(values)) <= hi
+    everything = [v for vals in by_t.values() for v in vals]
+    return inside / max(total, 1), total, float(np.mean(everything)), float(np.median(everything)) if everything \
+        else math.nan
+
+
+def report(name: str, flights: list[list[dict]], nees: bool) -> None:
+    recs = [r for f in flights for r in f]
+    two = [r for r in recs if r["two"]]
+    rms = math.sqrt(np.mean([r["err"] ** 2 for r in two])) if two else math.nan
+    rms_now = math.sqrt(np.mean([r["err_now"] ** 2 for r in two])) if two else math.nan
+    p95 = float(np.percentile([r["err"] for r in two], 95)) if two else math.nan
+    print(f"{name}: {len(flights)} flights, {len(recs)} ticks with a 3-D track, {len(two)} where >= 2 cameras "
+          f"within {SCORED_RANGE:.0f} m report it")
+    if not two:
+        return
+    print(f"  position error there: RMS {rms:.3f} m filtered (95th percentile {p95:.3f} m), RMS {rms_now:.3f} m "
+          f"as published ({TrackerConfig().reorder_delay:.1f} s ahead)")
+    if nees:
+        for key, dof in (("nees", 6), ("nees_pos", 3)):
+            frac, total, mean, median = nees_band(flights, key, dof)
+            print(f"  NEES ({'state, 6' if dof == 6 else 'position, 3'} dof): mean {mean:.2f} (median {median:.2f}); "
+                  f"{100 * frac:.1f}% of {total} instants inside the 95% band of the mean over flights")
+        for key, dof in (("nees", 6), ("nees_pos", 3)):
+            values = [r[key] for r in two]
+            if values:
+                inside = np.mean(np.array(values) <= stats.chi2.ppf(0.95, dof))
+                print(f"  where two cameras report: {key} mean {np.mean(values):.2f} (expected {dof}), "
+                      f"{100 * inside:.1f}% of samples below chi2(0.95, {dof})")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=40, help="Monte Carlo flights per camera set (cv)")
+    ap.add_argument("--plan-runs", type=int, default=5, help="noise draws of the plan's path")
+    ap.add_argument("--q", type=float, default=0.05, help="white-acceleration density of the cv flights and filter")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    t0 = time.process_time()
+    cams, path = case_study_cameras()
+    sb, se = detector_sigmas()
+    straight = np.array([path[0], path[-1]])
+    print("case study mounts: " + ", ".join(f"{k} ({c.position[0]:.1f}, {c.position[1]:.1f}, {c.position[2]:.1f})"
+                                              for k, c in cams.items()))
+    print(f"sighting 1-sigma: bearing {math.degrees(sb):.3f} deg, elevation {math.degrees(se):.3f} deg")
+    for label, ids in (("two cameras (d1, d3)", ["d1", "d3"]), ("three cameras (d1, d3, d2)", ["d1", "d3", "d2"])):
+        subset = [cams[i] for i in ids]
+        report(f"cv flights, q {args.q}, {label}", cv_flights(subset, args.runs, args.q, args.seed), nees=True)
+        middle = np.mean([c.position[0:2] for c in subset[:2]], axis=0)
+        loiter = middle + 10.0 * np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]] * 3 + [[1, 1]])
+        for name, poly, speed in (("the LNE path a*", path, 2.0), ("the straight path a0", straight, 2.0),
+                                  ("a 20 m square loiter, 3 laps, over the first two cameras' midpoint", loiter,
+                                   2.0)):
+            report(f"{name} at 2 m/s, 8 m, default q {TrackerConfig().process_noise}, {label}",
+                   path_flights(subset, poly, speed, args.plan_runs, args.seed), nees=True)
+    print(f"CPU {time.process_time() - t0:.1f} s")
+
+
+if __name__ == "__main__":
+    main()
