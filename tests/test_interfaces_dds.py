@@ -4,12 +4,13 @@ import math
 
 import segame_msgs.msg as m
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point
+from geometry_msgs.msg import Point, Vector3
 from segame_common.qos import PLAN_QOS
 from std_msgs.msg import Header
 
 ECHOED_TYPES = ("SensorSpec", "PanSchedule", "SensorMount", "SensorMountArray", "AttackerPath",
-                "SolutionSummary", "PtzState", "Sighting", "SightingArray", "CameraTruth")
+                "SolutionSummary", "PtzState", "Sighting", "SightingArray", "CameraTruth", "FusedTrack",
+                "FusedTrackArray")
 
 
 def _header(frame: str = "map") -> Header:
@@ -29,6 +30,15 @@ def _sighting(i: int) -> m.Sighting:
                       box_y=20, box_width=30 + i, box_height=40, score=0.875, ray_origin=Point(x=1.0, y=2.0),
                       bearing=2.5, bearing_stddev=0.01, track_id=7 + i, u=45.5, v=60.25, elevation=0.125,
                       elevation_stddev=0.005)
+
+
+def _track(i: int) -> m.FusedTrack:
+    return m.FusedTrack(header=_header(), track_id=3 + i, plan_id="plan-42", kind=m.FusedTrack.KIND_FUSED,
+                        confirmed=True, position=Point(x=1.5, y=-2.25, z=8.0), velocity=Vector3(x=0.5, y=-1.0, z=0.125),
+                        covariance=[0.01 * (k + 1) for k in range(36)], ray_origin=Point(x=4.0, y=5.0, z=4.0),
+                        bearing=-2.5, bearing_stddev=0.008, elevation=0.25, elevation_stddev=0.002,
+                        cameras=["cam1", f"cam{i}"], cue_camera="cam1", first_seen=Time(sec=1_765_000_050),
+                        last_update=Time(sec=1_765_000_060, nanosec=5), updates=120 + i)
 
 
 def sample_messages() -> dict:
@@ -58,6 +68,9 @@ def sample_messages() -> dict:
         "SightingArray": m.SightingArray(header=_header(), sightings=[_sighting(1), _sighting(2)]),
         "CameraTruth": m.CameraTruth(header=_header(), camera_id="cam2", stream=3, frame=1200, pan=-2.5,
                                      status=m.CameraTruth.STATUS_OCCLUDED, u=320.25, v=-4.5, size=5.5, range=17.25),
+        "FusedTrack": _track(1),
+        "FusedTrackArray": m.FusedTrackArray(header=_header(), plan_id="plan-42", tracks=[_track(1), _track(2)],
+                                             ended=[1, 2]),
     }
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "ros2_ws" / "src"
-PYTHON_PACKAGES = ["segame_common", "segame_planner", "segame_ptz", "segame_sim"]
+PYTHON_PACKAGES = ["segame_common", "segame_planner", "segame_ptz", "segame_sim", "segame_tracker"]
 # rosdep keys of the Python modules the packages import that are not ROS packages themselves
 ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "scipy": "python3-scipy", "httpx": "python3-httpx",
                "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm", "casadi": "python3-casadi-pip",
@@ -18,7 +18,8 @@ ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "scipy": "pytho
                "av": "python3-av", "numba": "python3-numba"}
 SOLVER_STACK = ("casadi", "scipy", "matplotlib", "segame_planner", "distributed")
 NODE_MODULES = ["segame_ptz.ptz_driver_node", "segame_ptz.calibration_cli", "segame_sim.fake_reolink",
-                "segame_sim.fake_onvif", "segame_sim.interface_echo_node", "segame_common.node_main"]
+                "segame_sim.fake_onvif", "segame_sim.interface_echo_node", "segame_common.node_main",
+                "segame_tracker.tracker_node"]
 
 
 def imported_top_modules(package: str) -> set[str]:

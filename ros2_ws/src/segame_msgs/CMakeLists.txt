@@ -18,6 +18,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Sighting.msg"
   "msg/SightingArray.msg"
   "msg/CameraTruth.msg"
+  "msg/FusedTrack.msg"
+  "msg/FusedTrackArray.msg"
   "srv/SolveSite.srv"
   "srv/EvaluatePlacement.srv"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs

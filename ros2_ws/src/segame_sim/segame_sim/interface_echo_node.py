@@ -11,7 +11,7 @@ from segame_common.qos import PLAN_QOS
 
 ECHOED_TYPES = (
     "SensorSpec", "PanSchedule", "SensorMount", "SensorMountArray", "AttackerPath",
-    "SolutionSummary", "PtzState", "Sighting", "SightingArray", "CameraTruth",
+    "SolutionSummary", "PtzState", "Sighting", "SightingArray", "CameraTruth", "FusedTrack", "FusedTrackArray",
 )
 
 

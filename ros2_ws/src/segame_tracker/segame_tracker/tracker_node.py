@@ -1,0 +1,109 @@
+"""`tracker` node: every camera's sightings -> fused drone tracks on /segame/tracks.
+
+Sightings come from /segame/sightings (every detector), the camera mounts from the planner's latched
+/segame/plan/mounts; the core (tracker.py) does the rest. A timer at `publish_rate` filters what has
+waited `reorder_delay` and publishes every live track predicted to now, with the ids of those that
+ended. Parameters are declared from TrackerConfig's fields (their descriptions and ranges).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import MISSING, fields
+
+from rclpy.node import Node
+from segame_common.diagnostics import OK, WARN, DiagnosticsPublisher, diagnostic_status
+from segame_common.node_main import run_node
+from segame_common.parameters import read_only_float, read_only_int, read_only_text
+from segame_common.qos import EVENT_QOS, PLAN_QOS, STATE_QOS
+from segame_msgs.msg import FusedTrackArray, SensorMountArray, SightingArray
+from std_msgs.msg import Header
+
+from .config import TrackerConfig
+from .conversions import mounts_from_plan, sighting_from_msg, tracks_message
+from .tracker import FUSED, FusedTracker
+
+PROBLEM_LOG_PERIOD = 5.0  # [s] at most one line per refused-input kind this often
+
+
+class TrackerNode(Node):
+    def __init__(self) -> None:
+        super().__init__("tracker")
+        self.declare_parameter("frame_id", "map", read_only_text("frame of positions and angles (REP 105)"))
+        self.declare_parameter("publish_rate", 10.0, read_only_float("/segame/tracks publication rate [Hz]", 1.0,
+                                                                     100.0))
+        self.declare_parameter("sightings_topic", "/segame/sightings", read_only_text("SightingArray input"))
+        self.declare_parameter("tracks_topic", "/segame/tracks", read_only_text("FusedTrackArray output"))
+        self.declare_parameter("mounts_topic", "/segame/plan/mounts", read_only_text("the plan's mounts"))
+        values = {}
+        for f in fields(TrackerConfig):
+            lo, hi = f.metadata["range"]
+            desc = f.metadata["description"]
+            default = f.default if f.default is not MISSING else None
+            descriptor = read_only_int(desc, lo, hi) if isinstance(default, int) else read_only_float(desc, lo, hi)
+            values[f.name] = self.declare_parameter(f.name, default, descriptor).value
+        self.core = FusedTracker(TrackerConfig(**values))
+        p = lambda name: self.get_parameter(name).value  # noqa: E731
+        self.frame_id = p("frame_id")
+        self._last_logged: dict[str, float] = {}
+        self._pub = self.create_publisher(FusedTrackArray, p("tracks_topic"), STATE_QOS)
+        self.create_subscription(SightingArray, p("sightings_topic"), self._on_sightings, EVENT_QOS)
+        self.create_subscription(SensorMountArray, p("mounts_topic"), self._on_mounts, PLAN_QOS)
+        self._diagnostics = DiagnosticsPublisher(self)
+        self.create_timer(1.0 / p("publish_rate"), self._publish)
+        self.create_timer(1.0, self._publish_diagnostics)
+        self.get_logger().info(f"tracker: sightings from {p('sightings_topic')}, tracks on {p('tracks_topic')}")
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_mounts(self, msg: SensorMountArray) -> None:
+        try:
+            mounts = mounts_from_plan(msg)
+        except ValueError as exc:
+            self.get_logger().error(f"plan {msg.plan_id}: {exc}; keeping plan {self.core.plan_id}")
+            return
+        if msg.plan_id != self.core.plan_id:
+            self.get_logger().info(f"plan {msg.plan_id}: {len(mounts)} mounts")
+        self.core.set_plan(msg.plan_id, mounts)
+
+    def _on_sightings(self, msg: SightingArray) -> None:
+        now = self._now()
+        for s in msg.sightings:
+            before = dict(self.core.counts)
+            if not self.core.add(sighting_from_msg(s), now):
+                kind = next((k for k, v in self.core.counts.items() if v != before[k] and k != "received"), "refused")
+                self._log_problem(kind, f"sighting from {s.camera_id!r} refused ({kind}): {self.core.last_problem}")
+
+    def _log_problem(self, kind: str, text: str) -> None:
+        t = time.monotonic()
+        if t - self._last_logged.get(kind, -math.inf) >= PROBLEM_LOG_PERIOD:
+            self._last_logged[kind] = t
+            self.get_logger().warning(text)
+
+    def _publish(self) -> None:
+        stamp = self.get_clock().now()
+        now = stamp.nanoseconds * 1e-9
+        self.core.advance(now)
+        states, ended = self.core.snapshot(now)
+        header = Header(stamp=stamp.to_msg(), frame_id=self.frame_id)
+        self._pub.publish(tracks_message(states, ended, header, self.core.plan_id or ""))
+
+    def _publish_diagnostics(self) -> None:
+        core = self.core
+        fused = sum(1 for t in core.tracks.values() if t.kind == FUSED)
+        level, message = (WARN, "no plan yet: every sighting is refused") if core.plan_id is None else \
+            (OK, f"{len(core.tracks)} tracks ({fused} 3-D)")
+        values = {"plan_id": core.plan_id or "", "tracks": len(core.tracks), "fused": fused,
+                  "confirmed": sum(1 for t in core.tracks.values() if t.confirmed),
+                  "pending": len(core._pending), **core.counts}
+        self._diagnostics.publish(diagnostic_status("segame/tracker", self.get_name(), level, message, values))
+
+
+def main(args=None) -> None:
+    run_node(TrackerNode, threads=2, args=args)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,90 @@
+"""The tracker as a process: two camera processes' sightings of one drone become one fused track,
+which ends when the sightings stop; a sighting of another plan is refused and counted."""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Point
+from harness import NodeProcess
+from segame_common.qos import EVENT_QOS, PLAN_QOS, STATE_QOS
+from segame_common.time_conversions import seconds_from_time, time_from_seconds
+from segame_msgs.msg import FusedTrack, FusedTrackArray, SensorMount, SensorMountArray, Sighting, SightingArray
+from std_msgs.msg import Header
+
+PUBLISHER = Path(__file__).resolve().parent / "sighting_publisher.py"
+PLAN = "plan-tracker-7"
+CAMERAS = {"west": ((0.0, 0.0, 4.0), math.radians(45)), "east": ((30.0, 0.0, 4.0), math.radians(135))}
+START, END, DURATION = np.array([5.0, 15.0, 8.0]), np.array([25.0, 18.0, 9.0]), 9.0
+LOST_TIMEOUT = 1.0
+
+
+def truth(t: float, t0: float) -> np.ndarray:
+    return START + (END - START) * (t - t0) / DURATION
+
+
+def test_two_cameras_one_drone_one_fused_track_that_ends(processes, ros, tmp_path):
+    params = tmp_path / "tracker.yaml"
+    params.write_text(f"/**:\n  ros__parameters:\n    lost_timeout: {LOST_TIMEOUT}\n    confirm_updates: 10\n")
+    tracker = processes.start("segame_tracker", "tracker", params_file=params)
+    tracker.wait_for_output("tracks on /segame/tracks", timeout=60)
+    tracks: list[FusedTrackArray] = ros.collect(FusedTrackArray, "/segame/tracks", STATE_QOS)
+    diagnostics: list[DiagnosticArray] = ros.collect(DiagnosticArray, "/diagnostics", 10)
+    mounts = [SensorMount(sensor_id=name, position=Point(x=p[0], y=p[1], z=p[2])) for name, (p, _) in CAMERAS.items()]
+    plan_pub = ros.node.create_publisher(SensorMountArray, "/segame/plan/mounts", PLAN_QOS)
+    plan_pub.publish(SensorMountArray(header=Header(frame_id="map"), plan_id=PLAN, mounts=mounts))
+    ros.wait_for_node("tracker", timeout=30)
+    assert ros.spin_until(lambda: any(m.plan_id == PLAN for m in tracks), timeout=30), "the plan never reached it"
+
+    stray = ros.node.create_publisher(SightingArray, "/segame/sightings", EVENT_QOS)
+    header = Header(stamp=time_from_seconds(time.time()), frame_id="map")
+    stray.publish(SightingArray(header=header, sightings=[Sighting(
+        header=header, camera_id="west", plan_id="another-plan", bearing=1.0, bearing_stddev=0.01, elevation=0.1,
+        elevation_stddev=0.01, track_id=99)]))
+
+    t0 = time.time() + 3.0
+    for seed, (name, (mount, heading)) in enumerate(CAMERAS.items()):
+        argv = [sys.executable, str(PUBLISHER), "--camera", name, "--mount", ",".join(map(str, mount)),
+                "--heading", str(heading), "--plan", PLAN, "--start", repr(t0), "--duration", str(DURATION),
+                "--line", ":".join(",".join(map(str, p)) for p in (START, END)), "--seed", str(seed + 1)]
+        proc = NodeProcess(argv, tmp_path / f"publisher-{name}.log", dict(__import__("os").environ))
+        processes.started.append(proc)
+    ros.spin_until(lambda: time.time() > t0 + DURATION + LOST_TIMEOUT + 2.0, timeout=DURATION + 30.0)
+    for proc in processes.started[1:]:
+        assert "done" in proc.output, proc.output
+
+    during = [m for m in tracks if t0 + 3.0 < seconds_from_time(m.header.stamp) < t0 + DURATION]
+    assert during, "no track messages during the flight"
+    ids = {t.track_id for m in tracks for t in m.tracks}
+    assert len(ids) == 1, f"one drone gave tracks {sorted(ids)}"
+    fused = [(m, t) for m in during for t in m.tracks if t.kind == FusedTrack.KIND_FUSED and t.confirmed]
+    assert len(fused) > 0.8 * len(during), f"{len(fused)} of {len(during)} messages hold a confirmed 3-D track"
+    for m, t in fused:
+        assert sorted(t.cameras) == ["east", "west"] and t.plan_id == PLAN
+        stamp = seconds_from_time(m.header.stamp)
+        error = np.linalg.norm(np.array([t.position.x, t.position.y, t.position.z]) - truth(stamp, t0))
+        assert error < 1.0, f"{error:.2f} m off at {stamp - t0:.1f} s"
+        cov = np.array(t.covariance).reshape(6, 6)
+        assert np.all(np.linalg.eigvalsh(cov) > 0)
+
+    (track_id,) = ids
+    ended = [m for m in tracks if track_id in m.ended]
+    assert len(ended) == 1, "the lost track must end exactly once"
+    end_stamp = seconds_from_time(ended[0].header.stamp)
+    assert t0 + DURATION - 1.0 < end_stamp < t0 + DURATION + LOST_TIMEOUT + 1.5
+    assert all(not m.tracks for m in tracks if seconds_from_time(m.header.stamp) >= end_stamp)
+
+    def counted(key: str) -> int:
+        for d in reversed(diagnostics):
+            for status in d.status:
+                if status.name == "segame/tracker":
+                    return int({kv.key: kv.value for kv in status.values}[key])
+        return -1
+
+    assert ros.spin_until(lambda: counted("other_plan") == 1, timeout=5), counted("other_plan")
+    assert tracker.running()
