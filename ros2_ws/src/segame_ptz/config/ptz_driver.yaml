@@ -17,6 +17,8 @@
     session_retry: 15.0              # [s]
     login_budget: 4                  # login attempts per minute across reconnects (one kept for a Stop)
     schedule_source: plan            # plan | parameters
+    cue_mode: "off"                  # off | on_confirm: hold a confirmed track the tracker names this camera for
+    cue_max_time: 15.0               # [s] longest cue (docs/tracker.md)
     insecure_tls: false
 ptzcam01:
   ros__parameters:

@@ -34,6 +34,7 @@ from segame_common.pan_schedule import PanSchedule, wrap_angle
 from .calibration import Calibration
 from .calibration_check import CalibrationCheck
 from .camera import AuthError, CameraError, ConfigError, LoginDeferred, PanCamera, RateLimited, SessionLimit
+from .cue import Cue
 from .tracking import STOP, PanTracker
 
 # The link state each camera error leaves (the first match; anything else is LINK_DOWN).
@@ -111,6 +112,7 @@ class PtzDriver:
         self.tracker = PanTracker(calibration)
         self.check = CalibrationCheck(calibration, nominal_calibration)
         self.schedule: PanSchedule | None = None
+        self.cue: Cue | None = None  # cue-to-track (cue.py), when the node enables it
         self._camera: PanCamera | None = None
         self._retry_at = 0.0
         self._lock = threading.Lock()
@@ -231,9 +233,10 @@ class PtzDriver:
                 command = STOP
             else:
                 centre = float(self.frame.to_camera(sched.psi0, self.cal.pan_range / 2))
+                angle = (self.cue.reference(now, sched.period) if self.cue else None) or sched.angle
 
                 def target(t: np.ndarray) -> np.ndarray:
-                    return np.clip(self.frame.to_camera(sched.angle(t), centre), 0.0, self.cal.pan_range)
+                    return np.clip(self.frame.to_camera(angle(t), centre), 0.0, self.cal.pan_range)
 
                 command = self.tracker.choose(now, pan_deg, target)
             if command != self._last_sent:

@@ -22,13 +22,14 @@ from segame_common.parameters import read_only_int
 from segame_common.parameters import read_only_text as _text
 from segame_common.qos import PLAN_QOS, STATE_QOS
 from segame_common.time_conversions import seconds_from_time
-from segame_msgs.msg import PtzState, SensorMountArray
+from segame_msgs.msg import FusedTrack, FusedTrackArray, PtzState, SensorMountArray
 from std_msgs.msg import Header
 
 from .calibration import load, onvif_default, reolink_default
 from .calibration_check import CONFIRMED, MISMATCH, NOMINAL, UNCHECKED
 from .camera import ConfigError
 from .credentials import CredentialsError, load_credentials
+from .cue import OFF, Cue, CueConfig, cue_track_from_msg
 from .driver import Backoff, MountFrame, PtzDriver
 from .link import check_address
 from .onvif import OnvifClient
@@ -72,6 +73,7 @@ class PtzDriverNode(Node):
         self.declare_parameter("schedule.half_sweep", 0.5, _float("signed half-sweep [rad]", -math.pi, math.pi))
         self.declare_parameter("schedule.period", 36.0, _float("sweep period [s]", 0.1, 3600.0))
         self.declare_parameter("schedule.epoch", 0.0, _float("UTC time the sweep is phased from [s]", 0.0, 1e10))
+        self._declare_cue()
         p = self.get_parameter
         self.camera_id = str(p("camera_id").value) or self.get_name()
         self.frame_id = str(p("frame_id").value)
@@ -112,6 +114,7 @@ class PtzDriverNode(Node):
                                 Backoff(float(p("backoff_base").value), float(p("backoff_max").value)),
                                 auth_retry=float(p("auth_retry").value),
                                 session_retry=float(p("session_retry").value), nominal_calibration=not path)
+        self._setup_cue()
         self._pub_state = self.create_publisher(PtzState, f"/segame/ptz/{self.camera_id}/state", STATE_QOS)
         self._diagnostics = DiagnosticsPublisher(self)
         if str(p("schedule_source").value) == "parameters":
@@ -127,6 +130,31 @@ class PtzDriverNode(Node):
         self.create_timer(1.0, self._publish_diagnostics, callback_group=publish)
         self.get_logger().info(f"camera {self.camera_id}: {backend} at {address}, calibration "
                                f"{path or 'defaults'}, schedule from {p('schedule_source').value}")
+
+    def _declare_cue(self) -> None:
+        self.declare_parameter("cue_mode", OFF, _text("cue-to-track: off | on_confirm (docs/tracker.md)"))
+        self.declare_parameter("cue_max_time", 15.0, _float("longest cue [s]", 0.5, 3600.0))
+        self.declare_parameter("cue_track_timeout", 1.0, _float("a cue ends when its track goes unheard this long "
+                                                                "[s]", 0.1, 60.0))
+        self.declare_parameter("cue_rest_time", 0.0, _float("least time between two cues [s]; 0 = one sweep period",
+                                                            0.0, 3600.0))
+        self.declare_parameter("tracks_topic", "/segame/tracks", _text("FusedTrackArray the cue follows"))
+
+    def _setup_cue(self) -> None:
+        p = self.get_parameter
+        cfg = CueConfig(str(p("cue_mode").value), float(p("cue_max_time").value),
+                        float(p("cue_track_timeout").value), float(p("cue_rest_time").value))
+        if cfg.mode != OFF:
+            self.driver.cue = Cue(self.camera_id, cfg, lambda text: self._log("info", text))
+            self.create_subscription(FusedTrackArray, str(p("tracks_topic").value), self._on_tracks, STATE_QOS)
+
+    def _on_tracks(self, msg: FusedTrackArray) -> None:
+        cue, sched, now = self.driver.cue, self.driver.schedule, self._now()
+        for t in msg.tracks:
+            if t.kind == FusedTrack.KIND_FUSED:
+                cue.offer(cue_track_from_msg(t), now)
+        for track_id in msg.ended:
+            cue.track_ended(int(track_id), now, sched.period if sched else 0.0)
 
     def _log(self, level: str, message: str) -> None:
         # one call site per severity: rclpy refuses a call site whose severity changes between calls
@@ -151,6 +179,8 @@ class PtzDriverNode(Node):
                     return
                 self.driver.set_schedule(PanSchedule(s.psi0, s.half_sweep, s.period, seconds_from_time(s.epoch),
                                                   msg.plan_id))
+                if self.driver.cue is not None:
+                    self.driver.cue.set_mount((mount.position.x, mount.position.y, mount.position.z))
                 self._log("info", f"plan {msg.plan_id}: psi0 {s.psi0:.3f} rad, half-sweep {s.half_sweep:.3f} rad, "
                                   f"period {s.period:.1f} s, epoch {seconds_from_time(s.epoch):.3f}")
                 return

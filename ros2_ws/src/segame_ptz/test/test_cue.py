@@ -1,0 +1,109 @@
+"""Cue-to-track: the policy's state machine, and a driver holding a moving drone on a simulated axis,
+then rejoining its sweep."""
+
+import math
+
+import numpy as np
+import pytest
+from segame_common.pan_schedule import PanSchedule, wrap_angle
+from segame_ptz.cue import ON_CONFIRM, Cue, CueConfig, CueTrack
+from segame_ptz.driver import MountFrame, PtzDriver
+from test_driver_core import SimulatedAxis, calibrated
+
+HFOV = math.radians(87.0)
+PERIOD = 40.0
+HELD = 2.0  # [s]
+
+
+def track(tid=1, stamp=0.0, confirmed=True, camera="cam", position=(10.0, 10.0, 5.0), velocity=(0.0, 0.0, 0.0)):
+    return CueTrack(tid, stamp, np.array(position), np.array(velocity), confirmed, camera)
+
+
+def test_a_cue_starts_only_on_a_confirmed_track_naming_this_camera_and_ends_on_time():
+    cue = Cue("cam", CueConfig(mode=ON_CONFIRM, max_time=5.0))
+    cue.set_mount((0.0, 0.0, 4.0))
+    cue.offer(track(confirmed=False), 0.0)
+    cue.offer(track(camera="other"), 0.0)
+    cue.offer(track(position=(math.nan, 1.0, 1.0)), 0.0)
+    assert cue.refused == 1
+    assert cue.reference(0.0, PERIOD) is None
+    cue.offer(track(position=(0.0, 10.0, 5.0), velocity=(-1.0, 0.0, 0.0)), 1.0)
+    bearing = cue.reference(1.0, PERIOD)
+    assert bearing is not None
+    assert bearing(np.array([0.0, 10.0])) == pytest.approx([math.pi / 2, 3 * math.pi / 4])
+    for t in np.arange(1.1, 6.0, 0.1):
+        cue.offer(track(stamp=t), t)
+        assert cue.reference(t, PERIOD) is not None
+    assert cue.reference(6.0, PERIOD) is None and "are up" in cue.last_end
+    cue.offer(track(stamp=6.1), 6.1)  # the same track is never cued twice
+    cue.offer(track(tid=2, stamp=6.1), 6.1)  # nor another within a sweep period
+    assert cue.reference(6.2, PERIOD) is None
+    later = 6.0 + PERIOD + 0.1
+    cue.offer(track(tid=2, stamp=later), later)
+    assert cue.reference(later, PERIOD) is not None and cue.count == 2
+
+
+def test_a_cue_ends_when_its_track_is_lost_or_ended_and_never_starts_when_off():
+    cue = Cue("cam", CueConfig(mode=ON_CONFIRM, track_timeout=1.0))
+    cue.set_mount((0.0, 0.0, 4.0))
+    cue.offer(track(), 0.0)
+    assert cue.reference(1.0, PERIOD) is not None
+    assert cue.reference(1.05, PERIOD) is None and "unheard" in cue.last_end
+    cue = Cue("cam", CueConfig(mode=ON_CONFIRM))
+    cue.set_mount((0.0, 0.0, 4.0))
+    cue.offer(track(), 0.0)
+    cue.track_ended(1, 0.5, PERIOD)
+    assert cue.reference(0.5, PERIOD) is None and cue.last_end == "the track ended"
+    off = Cue("cam", CueConfig())
+    off.set_mount((0.0, 0.0, 4.0))
+    off.offer(track(), 0.0)
+    assert off.reference(0.0, PERIOD) is None
+    with pytest.raises(ValueError, match="cue_mode"):
+        CueConfig(mode="always")
+
+
+def hold_and_rejoin(speed: float, cue_start=2.0, cue_time=8.0, rate=20.0, settle=10.0):
+    """A drone 25 m out flying across the view at `speed`; the cue begins at `cue_start`. Returns the
+    fraction of the cue's samples with the drone in the frame's central third, how long after the
+    cue's end the pan is back within 1 deg of psi(t) (and stays so for HELD s: passing through the
+    schedule on the way is not being on it), and the RMS error [deg] over `settle` s from then."""
+    axis = SimulatedAxis(start_deg=180.0)
+    frame = MountFrame(home_heading=math.pi, clockwise=True)
+    schedule = PanSchedule(0.0, math.radians(60.0), PERIOD, 0.0)  # 6 deg/s, within the axis' 7.3
+    driver = PtzDriver(lambda: axis, calibrated(), frame, lambda level, msg: None)
+    driver.set_schedule(schedule)
+    driver.cue = Cue("cam", CueConfig(mode=ON_CONFIRM, max_time=cue_time))
+    driver.cue.set_mount((0.0, 0.0, 4.0))
+    p0 = 25.0 * np.array([math.cos(math.radians(20)), math.sin(math.radians(20)), 0.0]) + [0, 0, 12.0]
+    v = speed * np.array([-math.sin(math.radians(20)), math.cos(math.radians(20)), 0.0])
+    central, after, t_back, since = [], [], math.inf, math.inf
+    end = cue_start + cue_time
+    for k in range(int((end + PERIOD + settle) * rate)):
+        t = k / rate
+        axis.advance(t)
+        position = p0 + v * (t - cue_start)
+        if k % 2 == 0 and t >= cue_start:  # /segame/tracks at 10 Hz
+            driver.cue.offer(CueTrack(1, t, position, v, True, "cam"), t)
+        driver.tick(t)
+        pan = frame.to_map(axis.pan)
+        if cue_start + 0.5 <= t < end:
+            central.append(abs(wrap_angle(math.atan2(position[1], position[0]) - pan)) <= HFOV / 6)
+        elif t >= end:
+            error = abs(wrap_angle(pan - float(schedule.angle(t))))
+            if t_back == math.inf:
+                since = min(since, t) if error <= math.radians(1.0) else math.inf
+                if t - since >= HELD:
+                    t_back = since
+            if t_back < math.inf:
+                after.append(error)
+            if t >= t_back + settle:
+                break
+    rms = math.degrees(math.sqrt(np.mean(np.square(after)))) if after else math.inf
+    return float(np.mean(central)), t_back - end, rms
+
+
+def test_a_cued_driver_holds_the_drone_centred_then_rejoins_the_sweep_within_a_period():
+    central, back_after, rms = hold_and_rejoin(2.5)
+    assert central >= 0.9, central
+    assert back_after <= PERIOD, back_after
+    assert rms <= 1.0, rms

@@ -1,0 +1,130 @@
+#!/usr/bin/env python3
+"""Cue-to-track on the fake camera's pan axis: how well a cued driver holds a drone in the central
+third of its frame, and how soon it is back on its sweep after the cue.
+
+The axis is segame_sim's PanModel (the fake RLC-823A's: speeds 1.5-7.8 deg/s at levels 1-5, 1.09 s
+coast after a Stop or before a reversal, 50 ms latency) on a simulated clock; the driver
+(segame_ptz.driver, its planner and the cue of segame_ptz.cue) runs at 20 Hz with the RLC-823A's
+nominal calibration, its sweep the case study's d1 schedule shape (half-sweep 60 deg, period 40 s:
+6 deg/s). The track it follows is the drone's truth at 10 Hz with white noise of `--noise` m on
+position and `--noise` m/s on velocity (the fused tracks' own spread is 0.1-0.3 m: bench_tracker.py).
+The drone crosses the view 25 m out (15 m with --near) at each speed; the cue starts 2 s in and
+lasts `cue_max_time`. Central third: |bearing of the drone - pan| <= 87 / 6 deg. Back on schedule:
+the first instant after the cue's end from which |pan - psi(t)| stays within 1 deg for 2 s.
+
+    python scripts/bench_cue.py                # ~1 min of CPU
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numpy as np
+from segame_common.pan_schedule import PanSchedule, wrap_angle
+from segame_ptz.calibration import reolink_default
+from segame_ptz.cue import ON_CONFIRM, Cue, CueConfig, CueTrack
+from segame_ptz.driver import MountFrame, PtzDriver
+from segame_sim.pan_model import PanModel, PanModelConfig
+
+HFOV = math.radians(87.0)
+RATE = 20.0  # [Hz] the driver's control loop
+HELD = 2.0  # [s]
+
+
+class Clock:
+    def __init__(self) -> None:
+        self.t = 0.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+class AxisCamera:
+    """The driver's PanCamera over a PanModel: what the fake Reolink serves over HTTP, without HTTP."""
+
+    def __init__(self, model: PanModel, counts_per_degree: float) -> None:
+        self.model, self.cpd = model, counts_per_degree
+
+    def connect(self) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+    def move(self, direction: int, level: int) -> None:
+        self.model.command(direction, level)
+
+    def stop(self) -> None:
+        self.model.command(0)
+
+    def halt(self) -> None:
+        self.stop()
+
+    def position(self) -> float:
+        return float(self.model.counts())
+
+
+def run(speed: float, distance: float, cue_time: float, noise: float, seed: int,
+        period: float = 40.0, cue_start: float = 2.0) -> tuple[float, float, float, float]:
+    """(central-third fraction, worst |drone - pan| [deg] during the cue, seconds back to psi(t), RMS [deg]
+    over the 10 s from then)."""
+    rng = np.random.default_rng(seed)
+    clock = Clock()
+    cal = reolink_default("cam")
+    model = PanModel(PanModelConfig(counts_per_degree=cal.counts_per_degree, start_pan=180.0), clock=clock)
+    frame = MountFrame(home_heading=math.pi, clockwise=True)
+    schedule = PanSchedule(0.0, math.radians(60.0), period, 0.0)
+    driver = PtzDriver(lambda: AxisCamera(model, cal.counts_per_degree), cal, frame, lambda level, msg: None)
+    driver.set_schedule(schedule)
+    driver.cue = Cue("cam", CueConfig(mode=ON_CONFIRM, max_time=cue_time))
+    driver.cue.set_mount((0.0, 0.0, 4.0))
+    start_bearing = math.radians(20.0)
+    p0 = np.array([distance * math.cos(start_bearing), distance * math.sin(start_bearing), 12.0])
+    v = speed * np.array([-math.sin(start_bearing), math.cos(start_bearing), 0.0])
+    off, after, t_back, since = [], [], math.inf, math.inf
+    end = cue_start + cue_time
+    for k in range(int((end + period + 10.0) * RATE)):
+        t = clock.t = k / RATE
+        position = p0 + v * (t - cue_start)
+        if k % 2 == 0 and t >= cue_start:
+            driver.cue.offer(CueTrack(1, t, position + rng.normal(0, noise, 3), v + rng.normal(0, noise, 3), True,
+                                      "cam"), t)
+        driver.tick(t)
+        pan = frame.to_map(model.pan_degrees())
+        if cue_start + 0.5 <= t < end:
+            off.append(abs(wrap_angle(math.atan2(position[1], position[0]) - pan)))
+        elif t >= end:
+            error = abs(wrap_angle(pan - float(schedule.angle(t))))
+            if t_back == math.inf:
+                since = min(since, t) if error <= math.radians(1.0) else math.inf
+                if t - since >= HELD:
+                    t_back = since
+            if t_back < math.inf:
+                after.append(error)
+                if t >= t_back + 10.0:
+                    break
+    off = np.array(off)
+    rms = math.degrees(math.sqrt(np.mean(np.square(after)))) if after else math.inf
+    return float(np.mean(off <= HFOV / 6)), math.degrees(float(off.max())), t_back - end, rms
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cue-time", type=float, default=15.0)
+    ap.add_argument("--noise", type=float, default=0.3)
+    ap.add_argument("--near", action="store_true", help="the drone crosses 15 m out instead of 25 m")
+    args = ap.parse_args()
+    t0 = time.process_time()
+    distance = 15.0 if args.near else 25.0
+    print(f"drone {distance:.0f} m out, cue {args.cue_time:.0f} s, track noise {args.noise} m, m/s; sweep period 40 s")
+    print(f"{'speed':>6} {'central third':>14} {'worst off':>10} {'back after':>11} {'RMS then':>9}")
+    for speed in (1.0, 2.0, 2.5):
+        central, worst, back, rms = run(speed, distance, args.cue_time, args.noise, seed=int(10 * speed))
+        print(f"{speed:4.1f} m/s {100 * central:12.1f}% {worst:8.1f} deg {back:9.1f} s {rms:7.2f} deg")
+    print(f"CPU {time.process_time() - t0:.1f} s")
+
+
+if __name__ == "__main__":
+    main()
