@@ -32,13 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-for pkg in ("segame_redteam", "segame_common", "segame_sim", "segame_planner"):
-    sys.path.insert(0, str(REPO / "ros2_ws" / "src" / pkg))
-
-from segame_redteam.flight import FOLLOWING, FlightConfig, RedteamFlight  # noqa: E402
-from segame_redteam.frames import LocalFrame  # noqa: E402
-from segame_redteam.path import FlightPath, path_from_waypoints  # noqa: E402
+from segame_redteam.flight import FOLLOWING, FlightConfig, RedteamFlight
+from segame_redteam.frames import LocalFrame
+from segame_redteam.path import FlightPath, path_from_waypoints
 
 SITE_BOX = (0.0, 120.0, 0.0, 80.0)  # the airfield's map
 ALTITUDE = 3.0
