@@ -31,7 +31,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from segame_redteam.flight import FOLLOWING, FlightConfig, RedteamFlight
 from segame_redteam.frames import LocalFrame
 from segame_redteam.path import FlightPath, path_from_waypoints
