@@ -11,8 +11,8 @@ export AMENT_PREFIX_PATH="$_segame_repo/.venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX
 source "$_segame_repo/ros2_ws/install/setup.bash"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export SEGAME_INSTALL="$_segame_repo/ros2_ws/install"
-# command-line tools (segame, ptz_calibrate) on PATH; node executables stay under lib/<pkg>, as ros2 run expects
-export PATH="$SEGAME_INSTALL/segame_planner/lib/segame_planner:$SEGAME_INSTALL/segame_ptz/lib/segame_ptz:$PATH"
+# command-line tools (segame, ptz_calibrate, segame_scenegen) on PATH; node executables stay under lib/<pkg>, as ros2 run expects
+export PATH="$SEGAME_INSTALL/segame_planner/lib/segame_planner:$SEGAME_INSTALL/segame_ptz/lib/segame_ptz:$SEGAME_INSTALL/segame_scenegen/lib/segame_scenegen:$PATH"
 unset _segame_repo
 eval "$_segame_nounset"
 unset _segame_nounset
