@@ -2,7 +2,7 @@
 """The detector on segame_scenegen's clips of one split, run as a black box (`segame detect`), scored by
 segame_scenegen.score against each clip's truth.csv.
 
-  python scripts/bench_heldout.py --split validation --encounters 6 --clutter-minutes 5 --cache DIR
+  python scripts/bench/bench_heldout.py --split validation --encounters 6 --clutter-minutes 5 --cache DIR
                                   [--offset 0] [--clutter-offset 0] [--gate-deg 1.0] [--cpu 1]
 
 Clips are generated into --cache (kept; a complete clip is reused). Prints: encounters first sighted within
