@@ -39,6 +39,8 @@ import numpy as np
 from segame_detector.background import Proposal
 from segame_detector.detector import Detector, DetectorConfig
 from segame_detector.intrinsics import CameraGeometry
+from segame_detector.synthetic import PanoramaClip
+from segame_detector.synthetic import frames as synthetic_frames
 from segame_detector.tracks import BLOB_RIM, TrackerConfig
 from segame_sim.clips import ClipSpec, PassSpec, render_clip
 from segame_sim.renderer import FrameTruth
@@ -273,6 +275,31 @@ def throughput(width: int, height: int, frames: int, buildings, area, pass_index
     return 1.0 / float(np.mean(times)), float(np.percentile(times, 99))
 
 
+def flood_cost(width: int, height: int, seconds: float) -> None:
+    """CPU per frame (process time, this process's every thread) on panorama clips built to flood the detector:
+    the wrong-signed pan log with a vibrating mount, and an RLC-823A-class barrel lens panned at 8 deg/s with the
+    mount vibrating."""
+    clips = {"wrong-sign pan, 0.03 deg vibration": PanoramaClip(width=width, height=height, log_sign=-1.0,
+                                                                vibration=math.radians(0.03), duration=seconds),
+             "lens k1 -0.05, 8 deg/s, 0.02 deg vibration": PanoramaClip(
+                 width=width, height=height, pan_rate=math.radians(8.0), vibration=math.radians(0.02),
+                 distortion=(-0.05, 0.0, 0.0, 0.0, 0.0), duration=seconds)}
+    for name, clip in clips.items():
+        detector = Detector(CameraGeometry(width, height, clip.focal, 0.5 * (width - 1), 0.5 * (height - 1), 0.0,
+                                           clip.distortion))
+        cpu, blobs, dropped = [], [], 0
+        for f in synthetic_frames(clip):
+            t0 = time.process_time()
+            result = detector.process(f.image, f.time, clip.logged_yaw(f.time))
+            cpu.append(time.process_time() - t0)
+            blobs.append(result.work.blobs)
+            dropped += result.work.blobs_dropped + result.track_work.measurements_dropped
+        ms = 1000 * np.array(cpu[1:])
+        print(f"flood {width}x{height}, {name}: CPU per frame {np.median(ms):.0f} ms median, "
+              f"{np.percentile(ms, 99):.0f} ms p99, {ms.max():.0f} ms max over {len(ms)} frames; blobs per frame "
+              f"{np.median(blobs):.0f} median, {max(blobs)} max; {dropped} blobs and proposals dropped by the budgets")
+
+
 def figure(path: str, per_frame: list) -> None:
     import matplotlib
 
@@ -323,6 +350,7 @@ def main() -> None:
     ap.add_argument("--record", default="", help="keep and reuse each clip's tracker input in this folder")
     ap.add_argument("--tracker", default="", help="tracker settings, key=value,... (tracks.TrackerConfig)")
     ap.add_argument("--cpu", type=int, default=0, help="pin to this core (-1: no pinning)")
+    ap.add_argument("--flood-seconds", type=float, default=0.0, help="CPU per frame on clips built to flood it")
     args = ap.parse_args()
     if args.cpu >= 0:
         os.sched_setaffinity(0, {args.cpu})
@@ -331,6 +359,8 @@ def main() -> None:
     for width, height in ((640, 360), (1280, 720), (1920, 1080)) if args.throughput_frames > 0 else ():
         fps, p99 = throughput(width, height, args.throughput_frames, buildings, area, args.throughput_pass)
         print(f"throughput {width}x{height}: {fps:.1f} fps (p99 {1000 * p99:.1f} ms per frame)")
+    if args.flood_seconds > 0:
+        flood_cost(1280, 720, args.flood_seconds)
     if args.passes > 0:
         encounters(bench, range(args.first_pass, args.first_pass + args.passes), args.figure)
     clutter = Tally()

@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 from segame_detector.detector import Detector
 from segame_detector.intrinsics import CameraGeometry
+from segame_detector.synthetic import PanoramaClip
+from segame_detector.synthetic import frames as synthetic_frames
 from segame_sim.camera_model import PinholeCamera
 from segame_sim.clips import ClipSpec, PassSpec, render_clip
 from segame_sim.scene import Prism
@@ -105,3 +107,43 @@ def test_a_pan_it_cannot_place_in_time_reports_nothing():
     for f in render_clip(PASS, BUILDINGS, AREA):
         reported += len(detector.process(f.image, f.time, None if f.index % 3 == 0 else f.yaw).sightings)
     assert reported == 0
+
+
+def flood_geometry(clip: PanoramaClip, distortion: tuple = (0.0,) * 5) -> CameraGeometry:
+    return CameraGeometry(clip.width, clip.height, clip.focal, 0.5 * (clip.width - 1), 0.5 * (clip.height - 1),
+                          0.0, distortion)
+
+
+def test_a_frame_that_floods_the_detector_costs_no_more_than_its_budget():
+    # sharp texture and thousands of dot-sized objects, a mount vibrating 0.03 deg a frame and a pan log of the
+    # wrong sign: every dot moves against the background model. The work is counted, not timed
+    clip = PanoramaClip(log_sign=-1.0, vibration=math.radians(0.03), duration=1.5)
+    detector = Detector(flood_geometry(clip))
+    bg, tr = detector.config.background, detector.config.tracker
+    works = []
+    for f in synthetic_frames(clip):
+        result = detector.process(f.image, f.time, clip.logged_yaw(f.time))
+        works.append((result.work, result.track_work))
+        assert result.work.examined <= bg.max_examined
+        assert result.work.change_pixels <= bg.change_search_budget
+        assert result.track_work.pairs_gated <= tr.max_tracks * tr.max_measurements
+        assert result.track_work.tracks <= tr.max_tracks
+    assert max(w.blobs for w, _ in works) > 10 * bg.max_examined, "the clip does not flood the proposal stage"
+    assert sum(w.blobs_dropped for w, _ in works) > 0 and sum(t.measurements_dropped for _, t in works) > 0
+
+
+def test_the_warp_follows_the_lens_so_its_edges_cost_nothing():
+    # barrel distortion (k1 -0.05) on sharp texture (blocks with window grids), panned at 8 deg/s with an exact
+    # pan: warped by the homography alone every edge away from the centre moves against the model; warped through
+    # the lens, hardly any
+    lens = (-0.05, 0.0, 0.0, 0.0, 0.0)
+    clip = PanoramaClip(pan_rate=math.radians(8.0), vibration=0.0, distortion=lens, duration=1.0, dots=0)
+
+    def blobs(distortion) -> float:
+        detector = Detector(flood_geometry(clip, distortion))
+        counts = [detector.process(f.image, f.time, clip.logged_yaw(f.time)).work.blobs
+                  for f in synthetic_frames(clip)]
+        return float(np.median(counts[5:]))  # once the model has warmed up
+
+    with_lens, without = blobs(lens), blobs((0.0,) * 5)
+    assert with_lens <= 0.25 * without and without > 100, (with_lens, without)

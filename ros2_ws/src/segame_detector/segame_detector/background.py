@@ -20,10 +20,13 @@ and 158), so the tracker lets them extend a track but never start one (tracks.py
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
+
+from .ego_motion import Warp
 
 
 @dataclass(frozen=True)
@@ -47,6 +50,12 @@ class BackgroundConfig:
     # with a margin of `change_element` around it): a change over most of the frame (the exposure, a jump of the
     # view) is not searched, and the frame's time stays bounded
     change_search_budget: int = 400_000
+    # [-] blobs whose local contrast is measured per frame, in all (the frame's own blobs first, in falling mean
+    # contrast, then the small objects found inside discarded changes): each test is a pair of morphology filters
+    # around the blob, the stage's unit of work. A frame that floods (a pan log of the wrong sign, a lens whose
+    # distortion the warp misses, a vibrating mount on sharp texture) has thousands of blobs; those past the budget
+    # are counted in `Work.blobs_dropped`, never examined
+    max_examined: int = 120
 
 
 @dataclass(frozen=True)
@@ -66,6 +75,17 @@ class Proposal:
     within_change: bool = False  # found inside a larger change that was discarded (see the module docstring)
 
 
+@dataclass
+class Work:
+    """What the proposal stage did in one frame, in units that do not depend on the machine's load."""
+
+    blobs: int = 0  # connected foreground blobs
+    examined: int = 0  # local-contrast tests run (BackgroundConfig.max_examined)
+    blobs_dropped: int = 0  # target-shaped blobs and small objects inside changes left unexamined: over the budget
+    change_pixels: int = 0  # box pixels searched inside discarded changes (BackgroundConfig.change_search_budget)
+    changes_skipped: int = 0  # discarded changes not searched: over the pixel budget
+
+
 class PanningBackground:
     def __init__(self, config: BackgroundConfig = BackgroundConfig()) -> None:
         self.config = config
@@ -73,27 +93,26 @@ class PanningBackground:
         self._var: np.ndarray | None = None  # [grey levels^2]
         self._seen: np.ndarray | None = None  # frames each pixel's model has seen
         self.foreground: np.ndarray | None = None  # (H, W) bool: the last frame's foreground, for diagnostics
+        self.work = Work()  # of the last frame
 
     def reset(self) -> None:
         self._mean = self._var = self._seen = self.foreground = None
 
-    def apply(self, gray: np.ndarray, homography: np.ndarray | None) -> list[Proposal]:
-        """Warp the model by `homography` (previous frame -> this one; None: the view jumped, start over),
+    def apply(self, gray: np.ndarray, warp: Warp | None) -> list[Proposal]:
+        """Warp the model by `warp` (previous frame -> this one; None: the view jumped, start over),
         find this frame's proposals and learn from it."""
         c = self.config
         frame = gray.astype(np.float32)
         h, w = frame.shape
-        if self._mean is None or homography is None or self._mean.shape != (h, w):
+        self.work = Work()
+        if self._mean is None or warp is None or self._mean.shape != (h, w):
             self._mean, self._var = frame, np.full_like(frame, c.initial_sigma ** 2)
             self._seen = np.ones_like(frame)
             self.foreground = None
             return []
-        size = (w, h)
-        mean = cv2.warpPerspective(self._mean, homography, size, flags=cv2.INTER_LINEAR,
-                                   borderMode=cv2.BORDER_REPLICATE)
-        var = cv2.warpPerspective(self._var, homography, size, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        seen = cv2.warpPerspective(self._seen, homography, size, flags=cv2.INTER_NEAREST,
-                                   borderMode=cv2.BORDER_CONSTANT, borderValue=-1.0)
+        mean = warp.apply(self._mean, cv2.INTER_LINEAR, cv2.BORDER_REPLICATE)
+        var = warp.apply(self._var, cv2.INTER_LINEAR, cv2.BORDER_REPLICATE)
+        seen = warp.apply(self._seen, cv2.INTER_NEAREST, cv2.BORDER_CONSTANT, -1.0)
         fresh = seen < 0.0  # revealed by the pan: start from this frame
         np.copyto(mean, frame, where=fresh)
         np.copyto(var, np.float32(c.initial_sigma ** 2), where=fresh)
@@ -107,7 +126,7 @@ class PanningBackground:
         thr2 = np.maximum(var * np.float32(c.k_sigma ** 2), np.float32(c.floor ** 2))
         foreground = (d2 > thr2) & judged
         self.foreground = foreground
-        proposals = _blobs(foreground, diff, gray, c)
+        proposals = _blobs(foreground, diff, gray, c, self.work)
         rate = np.float32(c.alpha) - np.float32(c.alpha - c.alpha_foreground) * foreground
         diff *= rate
         mean += diff
@@ -148,53 +167,78 @@ def _local_contrast(gray: np.ndarray, p: Proposal, window: np.ndarray) -> float:
         mask = cv2.resize(mask.view(np.uint8), roi.shape[::-1], interpolation=cv2.INTER_NEAREST).view(bool)
         if not mask.any():
             return 0.0
-    kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (size | 1, size | 1))
+    kernel = _square(size | 1)
     dark = cv2.morphologyEx(roi, cv2.MORPH_BLACKHAT, kernel)[mask]
     bright = cv2.morphologyEx(roi, cv2.MORPH_TOPHAT, kernel)[mask]
-    return float(max(np.median(dark), np.median(bright)))
+    return float(max(_median(dark), _median(bright)))
 
 
-def _blobs(foreground: np.ndarray, contrast: np.ndarray, gray: np.ndarray, c: BackgroundConfig) -> list[Proposal]:
+@functools.lru_cache(maxsize=64)
+def _square(side: int) -> np.ndarray:
+    return cv2.getStructuringElement(cv2.MORPH_RECT, (side, side))
+
+
+def _median(values: np.ndarray) -> float:
+    """np.median of a small array, without its generic overhead (it dominated a flooded frame's cost)."""
+    v = np.sort(values, axis=None)
+    n = len(v)
+    return float(v[n // 2]) if n % 2 else 0.5 * (float(v[n // 2 - 1]) + float(v[n // 2]))
+
+
+def _blobs(foreground: np.ndarray, contrast: np.ndarray, gray: np.ndarray, c: BackgroundConfig,
+           work: Work) -> list[Proposal]:
+    """The frame's proposals within its budget: blob shapes are judged on their stats all at once; the local
+    contrast test (the costly step) runs on at most `max_examined` blobs, the most contrasting first."""
     n, labels, stats, _ = cv2.connectedComponentsWithStats(foreground.view(np.uint8), connectivity=8)
-    out, discarded = [], []
-    for i in range(1, n):
-        x, y, w, h, area = (int(s) for s in stats[i])
-        if area < c.min_area:
-            continue
-        if not _target_shaped(w, h, area, c):
-            discarded.append((w * h, i))
-            continue
-        window = labels[y:y + h, x:x + w] == i
-        p = _proposal(window, x, y, area, contrast)
+    work.blobs = n - 1
+    if n <= 1:
+        return []
+    index = np.arange(1, n)
+    x, y, w, h, area = (stats[1:, k].astype(np.int64) for k in range(5))
+    big = area >= c.min_area
+    shaped = big & _target_shaped(w, h, area, c)
+    mass = np.bincount(labels.ravel(), weights=np.abs(contrast).ravel(), minlength=n)[1:]
+    candidates = index[shaped][np.argsort(-(mass[shaped] / area[shaped]), kind="stable")]
+    budget = c.max_examined
+    out = []
+    for i in candidates[:budget]:
+        bx, by, bw, bh, barea = (int(s) for s in stats[i])
+        window = labels[by:by + bh, bx:bx + bw] == i
+        p = _proposal(window, bx, by, barea, contrast)
         if _local_contrast(gray, p, window) >= c.min_local_contrast:
             out.append(p)
-    budget = c.change_search_budget
-    for box_area, i in sorted(discarded):
-        if box_area > budget:
+    work.examined = min(len(candidates), budget)
+    work.blobs_dropped = max(len(candidates) - budget, 0)
+    discarded = index[big & ~shaped]
+    boxes = (w * h)[big & ~shaped]
+    pixels = c.change_search_budget
+    for k, j in enumerate(np.argsort(boxes, kind="stable")):
+        if boxes[j] > pixels:
+            work.changes_skipped = len(boxes) - k
             break
-        budget -= box_area
-        out += _within_change(labels, i, stats[i], contrast, gray, c)
+        pixels -= int(boxes[j])
+        work.change_pixels += int(boxes[j])
+        out += _within_change(labels, int(discarded[j]), stats[discarded[j]], contrast, gray, c, work)
     return out
 
 
-def _target_shaped(w: int, h: int, area: int, c: BackgroundConfig) -> bool:
-    """Not too large, no crescent, no sliver."""
-    if area > c.max_area or (area > c.compact_area and area < c.min_fill * w * h):
-        return False
-    return max(w, h) <= c.max_elongation * min(w, h) + 2
+def _target_shaped(w, h, area, c: BackgroundConfig):
+    """Not too large, no crescent, no sliver (scalars or arrays of blob stats)."""
+    compact = (area <= c.compact_area) | (area >= c.min_fill * w * h)
+    return (area <= c.max_area) & compact & (np.maximum(w, h) <= c.max_elongation * np.minimum(w, h) + 2)
 
 
 def _proposal(window: np.ndarray, x: int, y: int, area: int, contrast: np.ndarray, within: bool = False) -> Proposal:
     h, w = window.shape
     weight = np.abs(contrast[y:y + h, x:x + w]) * window
     total = float(weight.sum())
-    rows, cols = np.mgrid[y:y + h, x:x + w]
-    return Proposal(float((weight * cols).sum() / total), float((weight * rows).sum() / total), x, y, w, h, area,
-                    float(weight.max()), total, within)
+    u = float(weight.sum(axis=0) @ np.arange(x, x + w)) / total
+    v = float(weight.sum(axis=1) @ np.arange(y, y + h)) / total
+    return Proposal(u, v, x, y, w, h, area, float(weight.max()), total, within)
 
 
 def _within_change(labels: np.ndarray, i: int, stat: np.ndarray, contrast: np.ndarray, gray: np.ndarray,
-                   c: BackgroundConfig) -> list[Proposal]:
+                   c: BackgroundConfig, work: Work) -> list[Proposal]:
     """The small objects of the frame inside discarded blob i: its pixels darker than their surroundings (a
     black-hat with a `change_element` square), or brighter (a top-hat), grouped, each a proposal if it is target
     shaped and passes the local contrast of its own size. Dark and bright are grouped apart: between two dark
@@ -205,7 +249,7 @@ def _within_change(labels: np.ndarray, i: int, stat: np.ndarray, contrast: np.nd
     x0, y0, x1, y1 = max(x - pad, 0), max(y - pad, 0), min(x + w + pad, ww), min(y + h + pad, hh)
     roi = gray[y0:y1, x0:x1]
     inside = labels[y0:y1, x0:x1] == i
-    kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (c.change_element | 1, c.change_element | 1))
+    kernel = _square(c.change_element | 1)
     out = []
     for operation in (cv2.MORPH_BLACKHAT, cv2.MORPH_TOPHAT):
         standing_out = inside & (cv2.morphologyEx(roi, operation, kernel) >= c.min_local_contrast)
@@ -214,6 +258,10 @@ def _within_change(labels: np.ndarray, i: int, stat: np.ndarray, contrast: np.nd
             sx, sy, sw, sh, area = (int(s) for s in stats[k])
             if area < c.min_area or not _target_shaped(sw, sh, area, c) or max(sw, sh) >= c.change_element:
                 continue
+            if work.examined >= c.max_examined:
+                work.blobs_dropped += 1
+                continue
+            work.examined += 1
             window = sub[sy:sy + sh, sx:sx + sw] == k
             p = _proposal(window, x0 + sx, y0 + sy, area, contrast, within=True)
             if _local_contrast(gray, p, window) >= c.min_local_contrast:

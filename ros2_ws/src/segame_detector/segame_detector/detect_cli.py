@@ -55,6 +55,29 @@ def read_pan_log(path: str) -> PanHistory:
     return history
 
 
+class BudgetTally:
+    """What the per-frame budgets dropped over a run (detector.FrameResult's work counters)."""
+
+    def __init__(self) -> None:
+        self.frames_over = self.blobs = self.proposals = self.births = self.changes = 0
+
+    def add(self, result) -> None:
+        w, t = result.work, result.track_work
+        dropped = (w.blobs_dropped, t.measurements_dropped, t.births_refused, w.changes_skipped)
+        self.frames_over += any(dropped)
+        self.blobs += w.blobs_dropped
+        self.proposals += t.measurements_dropped
+        self.births += t.births_refused
+        self.changes += w.changes_skipped
+
+    def __str__(self) -> str:
+        if not self.frames_over:
+            return "no frame over its budget"
+        return (f"{self.frames_over} frames over their budget (dropped: {self.blobs} blobs unexamined, least "
+                f"contrasting first; {self.changes} changes unsearched, largest first; {self.proposals} proposals "
+                f"untracked; {self.births} tracks not started)")
+
+
 def annotate(image, sightings) -> None:
     import cv2
 
@@ -83,6 +106,7 @@ def run(args: argparse.Namespace) -> int:
     detector = Detector(CameraGeometry.from_file(spec, args.zoom))
     fps = args.fps or cap.get(cv2.CAP_PROP_FPS) or 15.0
     writer, frames, placed, count = None, 0, 0, 0
+    budget = BudgetTally()
     with open(args.out, "w", newline="") as out:
         table = csv.writer(out)
         table.writerow(SIGHTING_COLUMNS)
@@ -95,6 +119,7 @@ def run(args: argparse.Namespace) -> int:
             yaw = history.at(t)
             result = detector.process(image, t, yaw)
             placed += yaw is not None
+            budget.add(result)
             for s in result.sightings:
                 table.writerow([f"{t:.6f}", frames, s.track_id, f"{s.bearing:.7f}", f"{s.elevation:.7f}",
                                 f"{s.bearing_sigma:.7f}", f"{s.elevation_sigma:.7f}", f"{s.u:.2f}", f"{s.v:.2f}",
@@ -110,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
     cap.release()
     if writer is not None:
         writer.release()
-    print(f"{frames} frames, {placed} placed in the pan log, {count} sightings -> {args.out}")
+    print(f"{frames} frames, {placed} placed in the pan log, {count} sightings -> {args.out}; {budget}")
     return 0
 
 

@@ -15,10 +15,10 @@ from dataclasses import dataclass, field, replace
 import cv2
 import numpy as np
 
-from .background import BackgroundConfig, PanningBackground, Proposal
-from .ego_motion import RefineConfig, YawRefiner
+from .background import BackgroundConfig, PanningBackground, Proposal, Work
+from .ego_motion import RefineConfig, Warp, YawRefiner
 from .intrinsics import CameraGeometry
-from .tracks import BLOB_RIM, Measurement, Tracker, TrackerConfig
+from .tracks import BLOB_RIM, Measurement, Tracker, TrackerConfig, TrackWork
 
 CENTROID_SIGMA = 0.7  # [px] 1-sigma of a blob centroid on a small target
 
@@ -53,6 +53,8 @@ class FrameResult:
     proposals: list[Proposal]
     yaw: float  # [rad] the pan the frame was judged at (the caller's)
     registered: bool  # the image refined the pan increment
+    work: Work = field(default_factory=Work)  # what the proposal stage did
+    track_work: TrackWork = field(default_factory=TrackWork)  # what the tracking stage did
 
 
 class Detector:
@@ -85,7 +87,8 @@ class Detector:
         proposals, registered = self.propose(image, t, yaw)
         if yaw is None:
             return FrameResult([], [], math.nan, False)
-        return FrameResult(self.track(t, yaw, proposals, pan_sigma), proposals, yaw, registered)
+        sightings = self.track(t, yaw, proposals, pan_sigma)
+        return FrameResult(sightings, proposals, yaw, registered, self.background.work, self.tracker.work)
 
     def propose(self, image: np.ndarray, t: float, yaw: float | None) -> tuple[list[Proposal], bool]:
         """The stages before tracking: this frame's proposals, and whether registration refined the pan."""
@@ -99,18 +102,18 @@ class Detector:
         if yaw is None:
             self.reset()
             return [], False
-        homography, registered = None, False
+        warp, registered = None, False
         if self._last is not None and 0.0 < t - self._last[0] <= self.config.max_gap:
             judged_yaw = yaw
             if self.config.use_registration:
                 judged_yaw, registered = self._refiner.refine(gray, self._last[1], yaw)
-            homography = self._geometry.homography(self._last[1], judged_yaw)
+            warp = Warp.between(self._geometry, self._last[1], judged_yaw)
         else:
             self.reset()
             if self.config.use_registration:
                 self._refiner.refine(gray, yaw, yaw)  # its first image
         self._last = (t, yaw)
-        return self.background.apply(gray, homography), registered
+        return self.background.apply(gray, warp), registered
 
     def track(self, t: float, yaw: float, proposals: list[Proposal], pan_sigma: float = 0.0) -> list[DroneSighting]:
         """The tracking stage alone: this frame's sightings from its proposals (what process() does after the

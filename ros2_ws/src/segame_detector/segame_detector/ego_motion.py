@@ -25,6 +25,62 @@ import numpy as np
 
 from .intrinsics import CameraGeometry
 
+MAP_STEP = 16  # [px] a lens's warp is computed on a grid this coarse and interpolated: it is smooth
+
+
+class Warp:
+    """Previous frame -> this one, for the background model: a homography (a pinhole camera) or, for a lens with
+    distortion, the pixel maps of the whole chain (undistort, rotate, distort again), computed once per frame on a
+    coarse grid. Warping by the homography alone would leave every edge off by the distortion's change across the
+    pan, and each such edge becomes work for the proposal stage."""
+
+    def __init__(self, homography: np.ndarray | None = None, maps: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        self.homography, self.maps = homography, maps
+
+    @classmethod
+    def between(cls, geometry: CameraGeometry, yaw_from: float, yaw_to: float) -> Warp:
+        if not any(geometry.distortion):
+            return cls(homography=geometry.homography(yaw_from, yaw_to))
+        return cls(maps=_lens_maps(geometry, yaw_from, yaw_to))
+
+    def apply(self, image: np.ndarray, interpolation: int, border: int, value: float = 0.0) -> np.ndarray:
+        h, w = image.shape
+        if self.maps is not None:
+            return cv2.remap(image, *self.maps, interpolation, borderMode=border, borderValue=value)
+        return cv2.warpPerspective(image, self.homography, (w, h), flags=interpolation, borderMode=border,
+                                   borderValue=value)
+
+
+_GRIDS: dict = {}
+
+
+def _grid(geometry: CameraGeometry) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
+    """Once per geometry: the undistorted rays (camera frame) through an even grid of pixels from corner to
+    corner, about MAP_STEP apart, and each pixel's place on that grid (to interpolate the grid's maps with)."""
+    if geometry not in _GRIDS:
+        nu = -(-(geometry.width - 1) // MAP_STEP) + 1
+        nv = -(-(geometry.height - 1) // MAP_STEP) + 1
+        uu, vv = np.meshgrid(np.linspace(0, geometry.width - 1, nu), np.linspace(0, geometry.height - 1, nv))
+        xy = geometry.normalised(np.column_stack([uu.ravel(), vv.ravel()]))
+        gu = np.arange(geometry.width, dtype=np.float32) * np.float32((nu - 1) / (geometry.width - 1))
+        gv = np.arange(geometry.height, dtype=np.float32) * np.float32((nv - 1) / (geometry.height - 1))
+        places = (np.broadcast_to(gu, (geometry.height, geometry.width)).copy(),
+                  np.broadcast_to(gv[:, None], (geometry.height, geometry.width)).copy())
+        _GRIDS.clear()  # one camera per detector: keep the newest only
+        _GRIDS[geometry] = (np.column_stack([xy, np.ones(len(xy))]).reshape(nv, nu, 3), places)
+    return _GRIDS[geometry]
+
+
+def _lens_maps(geometry: CameraGeometry, yaw_from: float, yaw_to: float) -> tuple[np.ndarray, np.ndarray]:
+    """For every pixel of the frame at `yaw_to`, where the same direction was in the frame at `yaw_from`."""
+    rays, places = _grid(geometry)
+    turn = geometry.rotation(yaw_from) @ geometry.rotation(yaw_to).T  # camera(to) -> camera(from)
+    back = rays.reshape(-1, 3) @ turn.T
+    back = back[:, :2] / np.maximum(back[:, 2:], 1e-9)
+    src = geometry.distorted(back).reshape(*rays.shape[:2], 2).astype(np.float32)
+    return tuple(cv2.remap(src[..., k], *places, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE) for k in (0, 1))
+
+
 REFINE_SCALE = 4  # registration runs at 1/4 resolution
 MIN_TEXTURE_FRACTION = 0.01  # [-] of the small image's pixels with a usable gradient
 TEXTURE_GRADIENT = 12.0  # [grey levels per small px] what counts as texture (and the top 10 % of gradients)

@@ -103,6 +103,13 @@ class CameraGeometry:
             return pts.reshape(-1, 2)
         return np.column_stack([(uv[:, 0] - self.cx) / self.focal, (uv[:, 1] - self.cy) / self.focal])
 
+    def distorted(self, xy: np.ndarray) -> np.ndarray:
+        """Ideal normalised image coordinates (n, 2) -> pixels (n, 2), through the lens distortion."""
+        xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        points = np.column_stack([xy, np.ones(len(xy))])
+        uv, _ = cv2.projectPoints(points, np.zeros(3), np.zeros(3), self.matrix, np.asarray(self.distortion))
+        return uv.reshape(-1, 2)
+
     def bearing_elevation(self, uv: np.ndarray, yaw: float) -> tuple[np.ndarray, np.ndarray]:
         """Map-frame bearing (CCW from +x) and elevation [rad] of the rays through pixels (n, 2)."""
         xy = self.normalised(uv)

@@ -31,7 +31,9 @@ The blob's span is its size less the rim that the codec and the threshold add (`
 
 from __future__ import annotations
 
+import functools
 import math
+import statistics
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -110,6 +112,23 @@ class TrackerConfig:
     # a bird whose hold ran at 0.6-1.1 deg/s; 0.5 deg/s gave 6, 0.75 and 1 deg/s 5 (the drone's slow views crossed
     # at 1.5-2 deg/s)
     silhouette_min_rate: float = math.radians(1.0)
+    # Caps that bound a frame's tracking work whatever the frame shows (gating is T x M vectorised; scoring and
+    # birth are per track). Past `max_measurements` a frame's proposals are dropped, those found inside a change
+    # first, then the least contrasting; past `max_tracks` no track is born (the strongest proposals are born
+    # first). Both are counted (`Tracker.work`). Clutter clips give a few proposals a frame and tens of tracks
+    max_measurements: int = 100
+    max_tracks: int = 300
+
+
+@dataclass
+class TrackWork:
+    """What the tracking stage did in one frame, in units that do not depend on the machine's load."""
+
+    measurements: int = 0  # proposals offered
+    measurements_dropped: int = 0  # over max_measurements
+    pairs_gated: int = 0  # track x measurement pairs tested (vectorised)
+    births_refused: int = 0  # unassigned proposals not started as tracks: the table was full (max_tracks)
+    tracks: int = 0  # alive after the frame
 
 
 @dataclass(frozen=True)
@@ -140,15 +159,10 @@ class Track:
     acquired: bool = False  # its score has held acquire_score for acquire_time: reported from now on
     good_since: float | None = None  # [s] since when the score has held acquire_score
     flap: float = 0.0  # [-] the flapping cue at the last score
+    median_log_size: float = 0.0  # [-] median of log_sizes, kept with it (gating reads it for every track)
 
     def predict(self, t: float, accel_sigma: float) -> None:
-        dt = max(0.0, t - self.time)
-        f = np.eye(4)
-        f[0, 2] = f[1, 3] = dt
-        q1 = accel_sigma ** 2 * np.array([[dt ** 4 / 4, dt ** 3 / 2], [dt ** 3 / 2, dt ** 2]])
-        q = np.zeros((4, 4))
-        q[np.ix_([0, 2], [0, 2])] = q1
-        q[np.ix_([1, 3], [1, 3])] = q1
+        f, q = _transition(max(0.0, t - self.time), accel_sigma)
         self.x, self.p, self.time = f @ self.x, f @ self.p @ f.T + q, t
 
     def innovation(self, m: Measurement) -> tuple[np.ndarray, np.ndarray]:
@@ -169,6 +183,7 @@ class Track:
         self.shape_count += 1
         self.spans.append(math.sqrt(m.proposal.area) - BLOB_RIM)
         self.log_sizes.append(_log_span(m))
+        self.median_log_size = statistics.median(self.log_sizes)
         self.log_aspects.append(math.log(m.proposal.height / m.proposal.width))
         self.log_silhouettes.append(math.log(m.proposal.mass / m.proposal.contrast))
         self.fills.append(m.proposal.area / (m.proposal.width * m.proposal.height))
@@ -181,7 +196,7 @@ class Track:
     @property
     def angular_span(self) -> float:
         """[rad] the target's angular span: the median over its remembered blobs."""
-        return math.exp(float(np.median(self.log_sizes)))
+        return math.exp(self.median_log_size)
 
     @property
     def bearing_sigma(self) -> float:
@@ -190,6 +205,20 @@ class Track:
     @property
     def elevation_sigma(self) -> float:
         return math.sqrt(max(self.p[1, 1], 0.0))
+
+
+@functools.lru_cache(maxsize=64)
+def _transition(dt: float, accel_sigma: float) -> tuple[np.ndarray, np.ndarray]:
+    """The constant-velocity model's transition and white-acceleration noise over dt [s] (every track of a frame
+    shares them)."""
+    f = np.eye(4)
+    f[0, 2] = f[1, 3] = dt
+    q1 = accel_sigma ** 2 * np.array([[dt ** 4 / 4, dt ** 3 / 2], [dt ** 3 / 2, dt ** 2]])
+    q = np.zeros((4, 4))
+    q[np.ix_([0, 2], [0, 2])] = q1
+    q[np.ix_([1, 3], [1, 3])] = q1
+    f.flags.writeable = q.flags.writeable = False
+    return f, q
 
 
 def _log_span(m: Measurement) -> float:
@@ -207,6 +236,7 @@ class Tracker:
         self.tracks: list[Track] = []
         self._next_id = 1
         self.confirmed_ever = 0
+        self.work = TrackWork()  # of the last step
 
     def reset(self) -> None:
         self.tracks.clear()
@@ -215,6 +245,7 @@ class Tracker:
         """Advance every track to frame time t [s] and assign this frame's measurements; returns the
         reported tracks (confirmed, scored at least min_score) that were seen in this frame."""
         c = self.config
+        measurements = self._capped(measurements)
         for track in self.tracks:
             track.predict(t, c.accel_sigma)
         pairs = self._assign(measurements)
@@ -226,35 +257,56 @@ class Tracker:
         used = {id(m) for _, m in pairs}
         for m in measurements:
             if id(m) not in used and not m.proposal.within_change:  # those extend a track, never start one
-                self.tracks.append(self._birth(t, m))
+                if len(self.tracks) < c.max_tracks:
+                    self.tracks.append(self._birth(t, m))
+                else:
+                    self.work.births_refused += 1
         self.tracks = [tr for tr in self.tracks if self._alive(tr, t)]
+        self.work.tracks = len(self.tracks)
+        flock = _Flock(self.tracks, c)
         reported = []
         for track, m in pairs:
-            self._score(track, self._in_flock(track))
+            self._score(track, flock.holds(track))
             self._acquire(track, t)
             if (track.confirmed and track.acquired and track.score >= c.min_score and self._resolved(track)
                     and self._not_tall(track) and self._compact(track)):
                 reported.append((track, m))
         return reported
 
+    def _capped(self, measurements: list[Measurement]) -> list[Measurement]:
+        """At most max_measurements, the frame's own proposals before those found inside a change, then the most
+        contrasting; strongest first, so that births (which the track cap may refuse) go to them first."""
+        self.work = TrackWork(measurements=len(measurements))
+        ranked = sorted(measurements, key=lambda m: (m.proposal.within_change, -m.proposal.contrast))
+        kept = ranked[:self.config.max_measurements]
+        self.work.measurements_dropped = len(ranked) - len(kept)
+        return kept
+
     def _assign(self, measurements: list[Measurement]) -> list[tuple[Track, Measurement]]:
-        candidates = []
-        for ti, track in enumerate(self.tracks):
-            size = float(np.median(track.log_sizes))
-            takes_within_change = sum(track.hits) >= self.config.within_change_min_hits
-            for mi, m in enumerate(measurements):
-                if m.proposal.within_change and not takes_within_change:
-                    continue
-                r, s = track.innovation(m)
-                d2 = float(r @ np.linalg.solve(s, r))
-                if d2 < CHI2_GATE_2DOF and self._same_size(size, m):
-                    candidates.append((d2, ti, mi))
+        """Greedy assignment by Mahalanobis distance inside the gate, every pair tested at once."""
+        if not self.tracks or not measurements:
+            return []
+        c = self.config
+        state = np.array([tr.x[:2] for tr in self.tracks])  # (T, 2)
+        cov = np.array([tr.p[:2, :2] for tr in self.tracks])  # (T, 2, 2)
+        size = np.array([tr.median_log_size for tr in self.tracks])
+        takes_within = np.array([sum(tr.hits) >= c.within_change_min_hits for tr in self.tracks])
+        obs = np.array([[m.bearing, m.elevation, m.sigma ** 2, _log_span(m), m.proposal.within_change]
+                        for m in measurements])  # (M, 5)
+        rb = (obs[None, :, 0] - state[:, 0, None] + math.pi) % (2 * math.pi) - math.pi
+        re = obs[None, :, 1] - state[:, 1, None]
+        a, b, d = cov[:, 0, 0, None] + obs[None, :, 2], cov[:, 0, 1, None], cov[:, 1, 1, None] + obs[None, :, 2]
+        d2 = (d * rb * rb - 2.0 * b * rb * re + a * re * re) / (a * d - b * b)
+        gated = ((d2 < CHI2_GATE_2DOF) & (np.abs(obs[None, :, 3] - size[:, None]) <= math.log(c.max_size_ratio))
+                 & (takes_within[:, None] | (obs[None, :, 4] == 0.0)))
+        self.work.pairs_gated = d2.size
+        ti, mi = np.nonzero(gated)
         pairs, used_t, used_m = [], set(), set()
-        for _, ti, mi in sorted(candidates):
-            if ti not in used_t and mi not in used_m:
-                used_t.add(ti)
-                used_m.add(mi)
-                pairs.append((self.tracks[ti], measurements[mi]))
+        for k in np.lexsort((mi, ti, d2[ti, mi])):
+            if ti[k] not in used_t and mi[k] not in used_m:
+                used_t.add(ti[k])
+                used_m.add(mi[k])
+                pairs.append((self.tracks[ti[k]], measurements[mi[k]]))
         return pairs
 
     def _birth(self, t: float, m: Measurement) -> Track:
@@ -274,29 +326,23 @@ class Tracker:
                 return False  # a tentative track that can no longer be confirmed
         return t - track.last_hit <= (c.coast if track.confirmed else c.coast / 3.0)
 
-    def _same_size(self, track_log_size: float, m: Measurement) -> bool:
-        """An object's image grows or shrinks by its range rate over its range, a few percent a frame: a blob
-        max_size_ratio larger or smaller than the track's (median ln span) is another object (a crown beside a
-        passing bird)."""
-        return abs(_log_span(m) - track_log_size) <= math.log(self.config.max_size_ratio)
-
     def _not_tall(self, track: Track) -> bool:
         """A quadrotor is never taller than wide: side on it is arms and rotors, from below an X; trees, poles
         and people are."""
-        return float(np.median(track.log_aspects)) <= math.log(self.config.max_aspect)
+        return statistics.median(track.log_aspects) <= math.log(self.config.max_aspect)
 
     def _compact(self, track: Track) -> bool:
         """A quadrotor's blob fills most of its box (body, arms and rotors in one bar: 0.76-0.93 of it, the
         median over each drone track of bench_detector's passes; close enough for its X to show from below,
         0.55-0.72); a bird's spread wings make a thin slanted V or streak that fills under half of its box
         (0.28-0.48 over the clutter tracks seen there)."""
-        return float(np.median(track.fills)) >= self.config.min_fill
+        return statistics.median(track.fills) >= self.config.min_fill
 
     def _resolved(self, track: Track) -> bool:
         """A blob of a few pixels (span <= min_span) is what the codec and the threshold leave of any edge that
         moves a little against the background, a crown's rim against a wall or the horizon; a drone that the
         detector must see (>= 4 px) makes blobs several pixels across."""
-        return float(np.median(track.spans)) > self.config.min_span
+        return statistics.median(track.spans) > self.config.min_span
 
     def _acquire(self, track: Track, t: float) -> None:
         """Clutter is seen in fits (a bird between wing beats, a crown against a wall) and scores high only
@@ -314,21 +360,6 @@ class Tracker:
         steady = all(track.hits) and track.flap <= c.steady_flap and track.sky_rate >= c.steady_min_rate
         hold = c.steady_acquire_time if steady else c.acquire_time
         track.acquired = track.confirmed and t - track.good_since >= hold
-
-    def _in_flock(self, track: Track) -> bool:
-        c = self.config
-        if c.flock_radius <= 0.0:
-            return False
-        span = track.angular_span
-        for other in self.tracks:
-            if other is track or sum(other.hits) < c.confirm_hits // 2:
-                continue
-            apart = math.hypot(_wrap(other.x[0] - track.x[0]) * math.cos(track.x[1]), other.x[1] - track.x[1])
-            if apart >= c.flock_radius or apart < span + other.angular_span:
-                continue  # too far to fly together, or nearer than their spans: pieces of one object, not mates
-            if math.hypot(*(other.x[2:] - track.x[2:])) < c.flock_rate:
-                return True
-        return False
 
     def _score(self, track: Track, in_flock: bool) -> None:
         c = self.config
@@ -351,3 +382,30 @@ class Tracker:
         track.flap = flap
         flap_term = 1.0 if flap <= c.flap_limit else math.exp(-(flap - c.flap_limit) / 0.15)
         track.score = steadiness * speed_term * flap_term * (0.2 if in_flock else 1.0)
+
+
+class _Flock:
+    """The flock cue over one frame's tracks, their states gathered once: a track flies in a flock when another
+    track (with half the confirmation's hits) keeps within `flock_radius` of it at an angular velocity within
+    `flock_rate`, and is no nearer than their spans (nearer, they are pieces of one object, not mates)."""
+
+    def __init__(self, tracks: list[Track], c: TrackerConfig) -> None:
+        self.c = c
+        mates = [tr for tr in tracks if sum(tr.hits) >= c.confirm_hits // 2] if c.flock_radius > 0.0 else []
+        self.mates = mates
+        self.x = np.array([tr.x for tr in mates]).reshape(-1, 4)
+        self.spans = np.array([tr.angular_span for tr in mates])
+        self.index = {id(tr): k for k, tr in enumerate(mates)}
+
+    def holds(self, track: Track) -> bool:
+        if not self.mates:
+            return False
+        x = track.x
+        apart = np.hypot(((self.x[:, 0] - x[0] + math.pi) % (2 * math.pi) - math.pi) * math.cos(x[1]),
+                         self.x[:, 1] - x[1])
+        rate_off = np.hypot(self.x[:, 2] - x[2], self.x[:, 3] - x[3])
+        mate = ((apart < self.c.flock_radius) & (apart >= track.angular_span + self.spans)
+                & (rate_off < self.c.flock_rate))
+        if id(track) in self.index:
+            mate[self.index[id(track)]] = False
+        return bool(mate.any())

@@ -5,9 +5,10 @@ from dataclasses import replace
 import cv2
 import numpy as np
 from segame_detector.background import BackgroundConfig, PanningBackground
+from segame_detector.ego_motion import Warp
 
 SKY, CROWN, DRONE = 180, 60, 100  # [grey levels]
-IDENTITY = np.eye(3)
+IDENTITY = Warp(homography=np.eye(3))
 CONFIG = BackgroundConfig(max_area=2000)  # [px] the detector lowers it to the target's image at its nearest
 
 
