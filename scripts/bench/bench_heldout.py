@@ -25,11 +25,9 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "ros2_ws" / "src" / "segame_scenegen"))
-
-from segame_scenegen.cli import generate  # noqa: E402
-from segame_scenegen.score import ClipScore, rms, score_clip  # noqa: E402
-from segame_scenegen.splits import SPLITS  # noqa: E402
+from segame_scenegen.cli import generate
+from segame_scenegen.score import ClipScore, rms, score_clip
+from segame_scenegen.splits import SPLITS
 
 
 def run_detect(clip: Path) -> tuple[float, float, int]:
