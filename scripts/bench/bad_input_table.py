@@ -1,12 +1,15 @@
 #!/usr/bin/env python3
-"""Prints the README's table of bad `segame` inputs: each run as a user would, with its exit code and the
-one line it prints. Node-side classes (services, camera replies) are exercised by tests/; see README.
+"""Prints the table of bad `segame` inputs (docs/benchmarks.md): each run as a user would, with its exit code
+and the one line it prints. Node-side classes (services, camera replies) are exercised by tests/.
 
-  python scripts/bench/bad_input_table.py
+  python scripts/bench/bad_input_table.py [--quick]
+
+--quick runs the first input of each group only.
 """
 
 from __future__ import annotations
 
+import argparse
 import subprocess
 import tempfile
 import time
@@ -53,9 +56,13 @@ def run(args: list[str]) -> tuple[int, str, float]:
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="the first input of each group only")
+    args = ap.parse_args()
+    keep = 1 if args.quick else None
     tmp = Path(tempfile.mkdtemp())
     rows = []
-    for label, text in site_cases().items():
+    for label, text in list(site_cases().items())[:keep]:
         path = tmp / "site.yaml"
         path.write_bytes(text.encode("utf-8", "surrogateescape"))
         rows.append((f"site: {label}", *run(["solve", str(path)])))
@@ -63,11 +70,11 @@ def main() -> None:
     for label, args in (("`--out` into a missing directory", ["solve", case, "--out", "/nonexistent/x.json"]),
                         ("unknown plot extension", ["solve", case, "--plot", str(tmp / "fig.bmp")]),
                         ("broken `--option` YAML", ["solve", case, "--option", "max_rounds=[3"]),
-                        ("`--option` typo", ["solve", case, "--option", "tolerence=1e-3"])):
+                        ("`--option` typo", ["solve", case, "--option", "tolerence=1e-3"]))[:keep]:
         rows.append((label, *run(args)))
     for label, args in (("`--map-size -150`", ["--map-size", "-150"]), ("`--steps 0`", ["--steps", "0"]),
                         ("`--peak-detection 2`", ["--peak-detection", "2"]), ("`--horizon inf`", ["--horizon", "inf"]),
-                        ("`--trials 1000000000`", ["--trials", "1000000000"])):
+                        ("`--trials 1000000000`", ["--trials", "1000000000"]))[:keep]:
         rows.append((f"montecarlo {label}", *run(["montecarlo", "run", "--out", str(tmp / "mc.csv"), "--quiet",
                                                   "--trials", "3", *args])))
     print("| input | exit | what the user reads | seconds |")

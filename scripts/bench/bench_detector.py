@@ -6,7 +6,7 @@ pan rates; scored per frame against the renderer's truth. Clutter: the same scen
 every reported track a false track. Throughput: the detector alone on pre-rendered frames.
 
   python scripts/bench/bench_detector.py [--passes 12] [--first-pass 0] [--clutter-minutes 5] [--clutter-first 0]
-                                   [--figure recall.png] [--record DIR] [--tracker key=value,...]
+                                   [--figure recall.png] [--record DIR] [--tracker key=value,...] [--quick]
 
 --record DIR keeps each clip's frames as the tracker sees them (time, pan, proposals, truth) in DIR and reads
 them back on later runs, so that tracker settings (--tracker, fields of tracks.TrackerConfig) are compared
@@ -63,13 +63,19 @@ def geometry(spec: ClipSpec) -> CameraGeometry:
                           0.5 * (spec.width - 1), 0.5 * (spec.height - 1), spec.tilt)
 
 
+QUICK = {"on": False}  # --quick: every clip 4 s at 320x180, so the smoke test runs each part in seconds
+
+
 def encounter_spec(i: int, width: int, height: int) -> ClipSpec:
+    if QUICK["on"]:
+        width, height = 320, 180
     rng = np.random.default_rng([i, 404])
     psi0 = math.radians(90.0)
     drone = PassSpec(bearing=psi0 + rng.uniform(-0.4, 0.4), range=float(rng.uniform(6.0, 40.0)),
                      altitude=float(rng.uniform(1.5, 9.0)), speed=float(rng.uniform(0.4, 1.0)),
-                     crossing=float(rng.choice([1, -1]) * rng.uniform(0.8, 2.3)), t_mid=15.0)
-    return ClipSpec(width=width, height=height, duration=30.0, mount=(50.0, 0.5, 4.0), psi0=psi0,
+                     crossing=float(rng.choice([1, -1]) * rng.uniform(0.8, 2.3)), t_mid=2.0 if QUICK["on"] else 15.0)
+    return ClipSpec(width=width, height=height, duration=4.0 if QUICK["on"] else 30.0, mount=(50.0, 0.5, 4.0),
+                    psi0=psi0,
                     half_sweep=math.radians(float(rng.uniform(25, 45))),
                     pan_rate=math.radians(float(rng.uniform(1.5, 8.0))),
                     sweep_phase=float(rng.uniform(0, 10)), seed=100 + i, drone=drone)
@@ -251,7 +257,7 @@ def _close_run(tally: Tally, frames: int, hit: bool, fps: float) -> None:
 
 def run_clutter(bench: Bench, k: int, tally: Tally) -> None:
     spec = encounter_spec(1000 + k, 1280, 720)
-    spec = ClipSpec(**{**spec.__dict__, "drone": None, "duration": 60.0})
+    spec = ClipSpec(**{**spec.__dict__, "drone": None, "duration": spec.duration if QUICK["on"] else 60.0})
     tracks = set()
     for _, sightings, _ in bench.sightings(f"clutter_{k}", spec):
         tracks.update(s.track_id for s in sightings)
@@ -323,12 +329,15 @@ def main() -> None:
     ap.add_argument("--record", default="", help="keep and reuse each clip's tracker input in this folder")
     ap.add_argument("--tracker", default="", help="tracker settings, key=value,... (tracks.TrackerConfig)")
     ap.add_argument("--cpu", type=int, default=0, help="pin to this core (-1: no pinning)")
+    ap.add_argument("--quick", action="store_true", help="clips of 4 s at 320x180 (the smoke test's run)")
     args = ap.parse_args()
+    QUICK["on"] = args.quick
     if args.cpu >= 0:
         os.sched_setaffinity(0, {args.cpu})
     buildings, area = site()
     bench = Bench(buildings, area, tracker_settings(args.tracker), Path(args.record) if args.record else None)
-    for width, height in ((640, 360), (1280, 720), (1920, 1080)) if args.throughput_frames > 0 else ():
+    sizes = ((320, 180),) if args.quick else ((640, 360), (1280, 720), (1920, 1080))
+    for width, height in sizes if args.throughput_frames > 0 else ():
         fps, p99 = throughput(width, height, args.throughput_frames, buildings, area, args.throughput_pass)
         print(f"throughput {width}x{height}: {fps:.1f} fps (p99 {1000 * p99:.1f} ms per frame)")
     if args.passes > 0:
@@ -364,12 +373,14 @@ def encounters(bench: Bench, passes: range, figure_path: str) -> None:
     for i in passes:
         run_encounter(bench, i, tally)
     errors = np.degrees(np.array(tally.bearing_errors))
+    delay, latest = (np.median(tally.delays), np.max(tally.delays)) if tally.delays else (math.nan, math.nan)
+    rms = np.sqrt(np.mean(errors ** 2)) if len(errors) else math.nan
     print(f"encounters (passes {passes.start}-{passes.stop - 1}): {tally.detected}/{tally.encounters} detected; "
           f"frame recall {tally.hits}/{tally.eligible} = "
-          f"{tally.hits / max(tally.eligible, 1):.3f}; first sighting after {np.median(tally.delays):.2f} s median, "
-          f"{np.max(tally.delays):.2f} s max; bearing error RMS {np.sqrt(np.mean(errors ** 2)):.3f} deg "
+          f"{tally.hits / max(tally.eligible, 1):.3f}; first sighting after {delay:.2f} s median, "
+          f"{latest:.2f} s max; bearing error RMS {rms:.3f} deg "
           f"({len(errors)} sightings); false tracks in the encounter runs {tally.false_tracks}")
-    low, mid, high = np.percentile(tally.span_ratios, [5, 50, 95])
+    low, mid, high = np.percentile(tally.span_ratios, [5, 50, 95]) if tally.span_ratios else [math.nan] * 3
     print(f"the drone's blob span (sqrt(area) - {BLOB_RIM} px) over its rotor-to-rotor span, frames at >= "
           f"{MIN_SPAN:.0f} px: {low:.2f} / {mid:.2f} / {high:.2f} (5th / 50th / 95th percentile; "
           f"tracks.TrackerConfig.thinnest_span_ratio)")

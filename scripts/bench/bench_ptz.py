@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """PTZ tracking benchmark: true pan against the plan on cameras whose numbers are not the driver's.
 
-  scripts/bench/bench_ptz.py [--minutes 5] [--rate 20]
+  scripts/bench/bench_ptz.py [--minutes 5] [--rate 20] [--quick]
 
 The driver's real logic (segame_ptz.driver.PtzDriver with its tracker) runs against the fake
 camera's kinematic pan model (segame_sim.pan_model) on a simulated clock, so 5 minutes take
@@ -162,18 +162,20 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--minutes", type=float, default=5.0, help="simulated minutes per row")
     ap.add_argument("--rate", type=float, default=20.0, help="control rate [Hz]")
+    ap.add_argument("--quick", action="store_true", help="one camera, one sweep (the smoke test's run)")
     args = ap.parse_args()
     frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
     print(f"100 deg sweeps (half-sweep 50 deg), {args.minutes} simulated minutes per row, control {args.rate:.0f} Hz;"
           " true pan minus plan [deg] after the first 10 s\n")
     print("| camera | sweep | RMS | max | extremes: worst / mean | levels calibrated | commands per minute |")
     print("|---|---|---|---|---|---|---|")
-    for quirks in CAMERAS:
-        for speed in (2.0, 5.0, 8.0):
+    for quirks in CAMERAS[1:2] if args.quick else CAMERAS:
+        for speed in (8.0,) if args.quick else (2.0, 5.0, 8.0):
             trace, driver = follow(quirks, schedule_at(speed), frame, args.minutes, args.rate)
             beyond = " (faster than the camera: warned)" if driver.state().too_fast else ""
+            worst, mean = (max(trace.turns), np.mean(trace.turns)) if trace.turns else (math.nan, math.nan)
             print(f"| {quirks.name} | {speed:.0f} deg/s{beyond} | {rms(trace.errors):.2f} | "
-                  f"{np.max(np.abs(trace.errors)):.2f} | {max(trace.turns):.2f} / {np.mean(trace.turns):.2f} "
+                  f"{np.max(np.abs(trace.errors)):.2f} | {worst:.2f} / {mean:.2f} "
                   f"({len(trace.turns)} turns) | {len(driver.cal.levels)} (fastest {max(driver.cal.speeds):.2f} "
                   f"deg/s) | {trace.commands_per_minute:.0f} |")
     sched = schedule_at(5.0)

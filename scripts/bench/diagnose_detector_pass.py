@@ -33,8 +33,11 @@ def main() -> None:
     spec = bench.encounter_spec(args.pass_index, 1280, 720)
     buildings, area = bench.site()
     detector = Detector(bench.geometry(spec))
+    print(f"pass {args.pass_index}, frames at {args.t0:g}-{args.t1:g} s with the drone in view: the foreground there")
     for f in render_clip(spec, buildings, area):
         proposals, _ = detector.propose(f.image, f.time, f.yaw)
+        if f.time > args.t1:
+            break
         truth, foreground = f.truth, detector.background.foreground
         if not args.t0 <= f.time <= args.t1 or truth.status != "in_view" or foreground is None:
             continue
