@@ -16,8 +16,9 @@ BENCH = REPO / "scripts" / "bench"
 RUNS = [
     ("bench_solver.py", ["--repeats", "1", "--sites", "0", "--skip-occlusion", "--cpu", "0"], "median wall time"),
     ("diagnose_site.py", ["0", "--rounds", "1"], "round  1:"),
-    ("check_global_attacker.py", ["--seeds", "0-0", "--moves-per-step", "1"], "mean exploitability"),
-    ("bench_montecarlo.py", ["--trials", "1", "--workers", "1", "--out", "{tmp}/mc.csv"], "trials"),
+    ("check_global_attacker.py", ["--quick", "--moves-per-step", "1"], "mean exploitability"),
+    ("bench_montecarlo.py", ["--quick", "--trials", "1", "--workers", "1", "--out", "{tmp}/mc.csv"],
+     "trials per minute"),
     ("make_kilometre_site.py", ["--out", "{tmp}/km.yaml"], "wrote"),
     ("bad_input_table.py", ["--quick"], "| site: list where an id belongs | 2 |"),
     ("bench_ptz.py", ["--quick", "--minutes", "0.25"], "two cameras on one epoch"),

@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """Monte Carlo benchmark: runs the study and prints wall time, trials/min, convergence, Table II.
 
-  scripts/bench/bench_montecarlo.py [--trials 500] [--workers 2] [--out out/bench_montecarlo.csv]
+  scripts/bench/bench_montecarlo.py [--trials 500] [--workers 2] [--out out/bench_montecarlo.csv] [--quick]
+
+--quick: small sites (60 m, 2 sensors of each type, 2 buildings, 12 steps), so a trial takes seconds.
 
 Resumes an interrupted run of the same configuration (the reported wall time is then that of the
 last invocation only); delete the CSV and its .meta.json for a fresh measurement.
@@ -15,6 +17,7 @@ import time
 from pathlib import Path
 
 from segame_planner.montecarlo.runner import StudyConfig, read_records, run_study
+from segame_planner.montecarlo.scenario import ScenarioRanges
 from segame_planner.montecarlo.summary import summary_lines, write_figures
 
 
@@ -23,11 +26,15 @@ def main() -> None:
     ap.add_argument("--trials", type=int, default=500)
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--out", default="out/bench_montecarlo.csv")
+    ap.add_argument("--quick", action="store_true", help="small sites (the smoke test's run)")
     args = ap.parse_args()
+    small = ScenarioRanges(map_size=60.0, sensors_min=2, sensors_max=2, buildings_min=2, buildings_max=2, steps=12,
+                           horizon=60.0)
+    config = StudyConfig(ranges=small) if args.quick else StudyConfig()
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    ran = run_study(out, args.trials, StudyConfig(), workers=args.workers)
+    ran = run_study(out, args.trials, config, workers=args.workers)
     wall = time.perf_counter() - t0
     records = read_records(out)
     print(f"trials run now       {ran} (file holds {len(records)}) with {args.workers} workers")

@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """Checks the solver's global attacker against the exhaustive lattice written apart from it.
 
-  scripts/bench/check_global_attacker.py [--seeds 0-5] [--moves-per-step 5]
+  scripts/bench/check_global_attacker.py [--seeds 0-5] [--moves-per-step 5] [--quick]
+
+--quick checks segame_testing's tiny site (one building, 8 steps) instead of the Monte Carlo sites.
 
 For each Monte Carlo site: solve it (the shipped defaults), then run the independent lattice attacker
 of ros2_ws/src/segame_testing/segame_testing/independent_attacker.py (its own model and lattice, from the site
@@ -19,22 +21,27 @@ import time
 from segame_planner.bilevel import solve_game
 from segame_planner.montecarlo.scenario import scenario, scenario_dict
 from segame_planner.options import SolverOptions
+from segame_planner.site import parse_site
 from segame_planner.solution_io import solution_to_dict
 from segame_testing.independent_attacker import lattice_attacker
+from segame_testing.sites import tiny_site_dict
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", default="0-5", help="first-last")
     ap.add_argument("--moves-per-step", type=int, default=5, help="the independent lattice's cell is v_max dt / this")
+    ap.add_argument("--quick", action="store_true", help="the tiny test site only (the smoke test's run)")
     args = ap.parse_args()
     first, last = (int(x) for x in args.seeds.split("-"))
+    seeds = [0] if args.quick else range(first, last + 1)
     reported, bounded = [], []
-    for seed in range(first, last + 1):
+    for seed in seeds:
+        doc = tiny_site_dict(steps=8) if args.quick else scenario_dict(seed)
         t0 = time.perf_counter()
-        sol = solve_game(scenario(seed), SolverOptions(seed=seed))
+        sol = solve_game(parse_site(doc) if args.quick else scenario(seed), SolverOptions(seed=seed))
         wall = time.perf_counter() - t0
-        independent = lattice_attacker(scenario_dict(seed), solution_to_dict(sol), args.moves_per_step)
+        independent = lattice_attacker(doc, solution_to_dict(sol), args.moves_per_step)
         g = sol.global_detection_probability
         reported.append(sol.exploitability)
         bounded.append(sol.detection_probability - min(g, independent))
