@@ -36,6 +36,9 @@ PX4, ARDUPILOT = "px4", "ardupilot"
 PX4_MODES = {FOLLOW: (6, 0), HOLD: (4, 3), LAND: (4, 6), RETURN: (4, 5)}
 ARDUCOPTER_MODES = {FOLLOW: 4, HOLD: 17, LAND: 9, RETURN: 6}
 ARDUCOPTER_ALSO_HOLD = (5,)  # LOITER holds too
+TELEMETRY_STREAMS = ((mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 25.0), (mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 25.0),
+                     (mav.MAVLINK_MSG_ID_ATTITUDE, 25.0), (mav.MAVLINK_MSG_ID_SYS_STATUS, 1.0),
+                     (mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, 1.0))  # (message id, rate [Hz])
 MISSION_TIMEOUT, MISSION_TRIES = 1.5, 5  # [s] per message, tries (the mission protocol's defaults)
 POSITION_VELOCITY_MASK = (mav.POSITION_TARGET_TYPEMASK_AX_IGNORE | mav.POSITION_TARGET_TYPEMASK_AY_IGNORE
                           | mav.POSITION_TARGET_TYPEMASK_AZ_IGNORE | mav.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE)
@@ -67,13 +70,14 @@ class MavlinkVehicle:
 
     def __init__(self, url: str, flavour: str, local: LocalFrame, geodetic: GeodeticFrame | None = None,
                  on_truth: Callable[[TruthSample], None] | None = None, system: int = 255,
-                 component: int = mav.MAV_COMP_ID_MISSIONPLANNER, target_system: int = 1,
-                 target_component: int = 1) -> None:
+                 component: int = mav.MAV_COMP_ID_MISSIONPLANNER, target_system: int = 0,
+                 target_component: int = 0) -> None:
         if flavour not in (PX4, ARDUPILOT):
             raise ValueError(f"flavour: {flavour!r} is not px4 or ardupilot")
         self.flavour, self.local, self.geodetic = flavour, local, geodetic
         self.on_truth = on_truth
-        self.target = (target_system, target_component)
+        # 0: the system and component of the first autopilot heartbeat heard
+        self.target: tuple[int, int] | None = (target_system, target_component) if target_system else None
         self.conn = mavutil.mavlink_connection(url, source_system=system, source_component=component,
                                                dialect="common", autoreconnect=True)
         self.conn.mav.robust_parsing = True
@@ -106,9 +110,19 @@ class MavlinkVehicle:
                 pass  # the link is down: the flight core sees the heartbeat stop
 
     def _heartbeat(self) -> None:
+        beats = 0
         while not self._stop.wait(1.0):
             self._send(mav.MAVLink_heartbeat_message(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0,
                                                      mav.MAV_STATE_ACTIVE, 3))
+            beats += 1
+            truth = self.telemetry().truth
+            if self.target is not None and beats % 3 == 1 and (truth is None or time.time() - truth.t > 2.0):
+                self._request_streams()
+
+    def _request_streams(self) -> None:
+        """SET_MESSAGE_INTERVAL for the telemetry the core reads (ArduPilot sends it only when asked)."""
+        for message_id, rate in TELEMETRY_STREAMS:
+            self.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, message_id, 1e6 / rate)
 
     def _read(self) -> None:
         self._send(mav.MAVLink_heartbeat_message(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0,
@@ -119,12 +133,19 @@ class MavlinkVehicle:
             except (OSError, mav.MAVError):
                 time.sleep(0.05)
                 continue
-            if msg is None or msg.get_srcSystem() != self.target[0]:
+            if msg is None or not self._from_target(msg):
                 continue
             try:
                 self._dispatch(msg, time.time())
             except (ValueError, ArithmeticError):
                 continue  # a field out of its range: the sample is dropped, the link goes on
+
+    def _from_target(self, msg) -> bool:
+        if self.target is None and msg.get_type() == "HEARTBEAT" and msg.type != mav.MAV_TYPE_GCS \
+                and msg.autopilot != mav.MAV_AUTOPILOT_INVALID:
+            self.target = (msg.get_srcSystem(), msg.get_srcComponent())
+            self._request_streams()
+        return self.target is not None and msg.get_srcSystem() == self.target[0]
 
     def _dispatch(self, msg, arrival: float) -> None:
         kind = msg.get_type()

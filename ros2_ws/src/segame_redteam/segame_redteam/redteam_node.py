@@ -213,6 +213,17 @@ class RedteamNode(Node):
         deadline = time.monotonic() + 30.0
         while vehicle.telemetry().heard_at < 0 and time.monotonic() < deadline:
             time.sleep(0.2)
+        if vehicle.telemetry().heard_at < 0:
+            self.mission_status = "not uploaded: no vehicle heard in 30 s"
+            self._problem(f"mission: {self.mission_status}")
+        else:
+            self._upload_and_read_back(path)
+        refused = self.flight.set_path(path, launch)
+        if refused:
+            self._problem(refused)
+
+    def _upload_and_read_back(self, path: FlightPath) -> None:
+        vehicle = self.vehicle
         try:
             items = mission_items(path, tuple(self.local.origin), vehicle.first_item_is_home())
             repeats = vehicle.upload_mission(items, log=self.get_logger().info)
@@ -232,9 +243,6 @@ class RedteamNode(Node):
         except MissionError as exc:
             self.mission_status = str(exc)
             self._problem(f"mission: {exc} (the flight does not need it)")
-        refused = self.flight.set_path(path, launch)
-        if refused:
-            self._problem(refused)
 
     def _on_abort(self, request: RedteamAbort.Request, response: RedteamAbort.Response) -> RedteamAbort.Response:
         refused = self.flight.abort(str(request.action)[:16], time.time())

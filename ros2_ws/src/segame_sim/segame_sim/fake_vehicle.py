@@ -5,10 +5,11 @@ client of it. It listens on one UDP port and sends to whoever last sent it a pac
 server mode). What it does, as the autopilots do:
 - HEARTBEAT at 1 Hz (type quadrotor, autopilot PX4 or ArduPilotMega, base_mode with CUSTOM_MODE_ENABLED
   and SAFETY_ARMED, custom_mode in the flavour's encoding: PX4 main mode << 16 | sub mode << 24;
-  ArduCopter's mode number); SYS_STATUS (battery) at 2 Hz; LOCAL_POSITION_NED, GLOBAL_POSITION_INT and
-  ATTITUDE at `telemetry_rate`; EXTENDED_SYS_STATE (landed state), HOME_POSITION and SYSTEM_TIME at 1 Hz.
+  ArduCopter's mode number); SYS_STATUS (battery), EXTENDED_SYS_STATE (landed state), HOME_POSITION and
+  SYSTEM_TIME at 1 Hz; LOCAL_POSITION_NED, GLOBAL_POSITION_INT and ATTITUDE at `telemetry_rate` (PX4) or
+  at the interval a ground station asks for (ArduPilot sends none before it is asked; PX4 takes it too).
 - COMMAND_LONG: DO_SET_MODE (176), COMPONENT_ARM_DISARM (400), NAV_TAKEOFF (22), NAV_LAND (21),
-  NAV_RETURN_TO_LAUNCH (20); each answered with COMMAND_ACK. SET_MODE (11) too.
+  NAV_RETURN_TO_LAUNCH (20), SET_MESSAGE_INTERVAL (511); each answered with COMMAND_ACK. SET_MODE (11) too.
 - PX4 flavour: OFFBOARD is refused unless setpoints arrived in the last 0.5 s; in OFFBOARD, no setpoint for
   COM_OF_LOSS_T (1 s) falls back to AUTO.LOITER. ArduPilot flavour: GUIDED ignores setpoints until a
   NAV_TAKEOFF has lifted it; a target not renewed for GUID_TIMEOUT (3 s) stops the vehicle where it is.
@@ -58,6 +59,7 @@ AC_STABILIZE, AC_AUTO, AC_GUIDED, AC_LOITER, AC_RTL, AC_LAND, AC_BRAKE = 0, 3, 4
 TRACK, HOLD, LAND, RTL, TAKEOFF, IDLE = "track", "hold", "land", "rtl", "takeoff", "idle"
 EARTH_A, EARTH_F = 6378137.0, 1.0 / 298.257223563
 MISSION_RETRY, MISSION_TRIES = 0.5, 5
+STREAMS = {32: "local_position", 33: "global_position", 30: "attitude"}  # message id -> its builder
 
 
 def mode_name(flavour: str, custom: int) -> str:
@@ -136,6 +138,11 @@ class FakeVehicle:
         self.mission: list = []
         self.upload: dict | None = None  # count, next seq, last request time, tries, ignored seqs
         self.download_count = 0
+        # PX4 streams its telemetry to a ground station by default; ArduPilot sends it when asked (SRx_ or
+        # SET_MESSAGE_INTERVAL), so its default is off
+        self.default_period = 1.0 / cfg.telemetry_rate if cfg.flavour == PX4 else math.inf
+        self.stream_period = {key: self.default_period for key in STREAMS}
+        self.stream_due = {key: 0.0 for key in STREAMS}
         self.truth = None
         if cfg.truth_log:
             self.truth_file = open(cfg.truth_log, "w", newline="")
@@ -242,6 +249,8 @@ class FakeVehicle:
             return self.takeoff(msg.param7)
         if c == mav.MAV_CMD_NAV_LAND:
             return self.set_mode(self.flavour_mode(LAND))
+        if c == mav.MAV_CMD_SET_MESSAGE_INTERVAL:
+            return self.set_interval(msg.param1, msg.param2)
         if c == mav.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             return self.set_mode(self.flavour_mode(RTL))
         return mav.MAV_RESULT_UNSUPPORTED
@@ -482,18 +491,43 @@ class FakeVehicle:
         return (lat0 + math.degrees(self.p[0] / meridian), lon0 + math.degrees(self.p[1] / (prime * math.cos(phi))),
                 alt0 - self.p[2])
 
+    def local_position(self, ms: int):
+        seen = self.p + self.noise_rng.normal(0.0, self.cfg.noise, 3)
+        return mav.MAVLink_local_position_ned_message(ms, *map(float, seen), *map(float, self.v))
+
+    def global_position(self, ms: int):
+        lat, lon, alt = self.geodetic()
+        noise = self.noise_rng.normal(0.0, self.cfg.noise, 3)
+        heading = math.degrees(math.atan2(self.v[1], self.v[0])) % 360.0
+        return mav.MAVLink_global_position_int_message(
+            ms, round((lat + noise[0] / 111_000.0) * 1e7), round((lon + noise[1] / 111_000.0) * 1e7),
+            round(alt * 1000), round((-self.p[2] + noise[2]) * 1000), *(int(round(x * 100)) for x in self.v),
+            int(heading * 100) % 36000)
+
+    def attitude(self, ms: int):
+        pitch, roll = -math.atan2(self.v[0], 20.0), math.atan2(self.v[1], 20.0)
+        return mav.MAVLink_attitude_message(ms, roll, pitch, 0.0, 0.0, 0.0, 0.0)
+
+    def set_interval(self, message_id: float, interval_us: float) -> int:
+        """MAV_CMD_SET_MESSAGE_INTERVAL: the interval [us] of one stream; -1 stops it, 0 restores the default."""
+        key = int(message_id)
+        if key not in STREAMS:
+            return mav.MAV_RESULT_UNSUPPORTED
+        if interval_us == 0:
+            self.stream_period[key] = self.default_period
+        elif interval_us < 0:
+            self.stream_period[key] = math.inf
+        else:
+            self.stream_period[key] = max(interval_us * 1e-6, 0.01)
+        self.stream_due[key] = 0.0  # due now, whatever the old period said
+        return mav.MAV_RESULT_ACCEPTED
+
     def telemetry(self, t: float) -> None:
         ms = int(t * 1000) & 0xFFFFFFFF
-        seen = self.p + self.noise_rng.normal(0.0, self.cfg.noise, 3)
-        self.send(mav.MAVLink_local_position_ned_message(ms, *map(float, seen), *map(float, self.v)))
-        lat, lon, alt = self.geodetic()
-        noise_deg = self.noise_rng.normal(0.0, self.cfg.noise, 2) / 111_000.0
-        heading = math.degrees(math.atan2(self.v[1], self.v[0])) % 360.0
-        self.send(mav.MAVLink_global_position_int_message(
-            ms, round((lat + noise_deg[0]) * 1e7), round((lon + noise_deg[1]) * 1e7), round(alt * 1000),
-            round(-seen[2] * 1000), *(int(round(x * 100)) for x in self.v), int(heading * 100) % 36000))
-        pitch, roll = -math.atan2(self.v[0], 20.0), math.atan2(self.v[1], 20.0)
-        self.send(mav.MAVLink_attitude_message(ms, roll, pitch, 0.0, 0.0, 0.0, 0.0))
+        for key, period in self.stream_period.items():
+            if t >= self.stream_due[key]:
+                self.stream_due[key] = t + period
+                self.send(getattr(self, STREAMS[key])(ms))
 
     def slow_telemetry(self, t: float) -> None:
         base = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mav.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
@@ -520,7 +554,7 @@ class FakeVehicle:
     def run(self, stop_after: float = math.inf) -> None:
         print(f"fake_vehicle: {self.cfg.flavour} listening on udp://127.0.0.1:{self.port}", flush=True)
         k = 0
-        next_fast = next_slow = next_truth = 0.0
+        next_slow = next_truth = 0.0
         try:
             while True:
                 t_step = (k + 1) * DT
@@ -534,9 +568,7 @@ class FakeVehicle:
                 k += 1
                 self.failsafes(t_step)
                 self.mission_timeouts()
-                if t_step >= next_fast:
-                    self.telemetry(t_step)
-                    next_fast = t_step + 1.0 / self.cfg.telemetry_rate
+                self.telemetry(t_step)
                 if t_step >= next_slow:
                     self.slow_telemetry(t_step)
                     next_slow = t_step + 1.0
