@@ -63,7 +63,7 @@ def start_vehicle(processes, tmp_path, flavour, *faults):
 
 def start_redteam(processes, tmp_path, site, port, flavour, **overrides):
     params = {"site_file": str(site), "url": f"udpout:127.0.0.1:{port}", "flavour": flavour,
-              "path_source": "csv", "path_csv": str(write_path(tmp_path)), "launch_delay": 9.0,
+              "path_source": "csv", "path_csv": str(write_path(tmp_path)), "launch_delay": 11.0,
               "vehicle_origin": list(HOME_MAP), "allow_arm": True, "truth_log": str(tmp_path / "redteam.csv"),
               "link_timeout": 1.5, "link_land_after": 4.0}
     params.update(overrides)
@@ -171,7 +171,7 @@ def test_truth_matches_the_vehicle_log_then_abort_holds_and_lands(processes, tmp
 
 def test_link_loss_holds_then_lands(processes, tmp_path, site, ros):
     # the link drops for 8 s, a few seconds into the path; the vehicle's own failsafes and the node's agree
-    vehicle, port, log = start_vehicle(processes, tmp_path, "px4", "--link-drop", "11:8")
+    vehicle, port, log = start_vehicle(processes, tmp_path, "px4", "--link-drop", "13:8")
     diagnostics = ros.collect(DiagnosticArray, "/diagnostics", 10)
     node = start_redteam(processes, tmp_path, site, port, "px4", upload_mission=False)
     wait_spinning(ros, node, r"state link_lost_hold", timeout=40)
