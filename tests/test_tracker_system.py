@@ -43,9 +43,11 @@ def test_two_cameras_one_drone_one_fused_track_that_ends(processes, ros, tmp_pat
 
     stray = ros.node.create_publisher(SightingArray, "/segame/sightings", EVENT_QOS)
     header = Header(stamp=time_from_seconds(time.time()), frame_id="map")
-    stray.publish(SightingArray(header=header, sightings=[Sighting(
-        header=header, camera_id="west", plan_id="another-plan", bearing=1.0, bearing_stddev=0.01, elevation=0.1,
-        elevation_stddev=0.01, track_id=99)]))
+    stray.publish(SightingArray(header=header, sightings=[
+        Sighting(header=header, camera_id="west", plan_id="another-plan", bearing=1.0, bearing_stddev=0.01,
+                 elevation=0.1, elevation_stddev=0.01, track_id=99),
+        Sighting(header=header, camera_id="west", plan_id=PLAN, bearing=math.nan, bearing_stddev=0.01,
+                 elevation=0.1, elevation_stddev=0.01, track_id=98)]))
 
     t0 = time.time() + 3.0
     for seed, (name, (mount, heading)) in enumerate(CAMERAS.items()):
@@ -86,5 +88,6 @@ def test_two_cameras_one_drone_one_fused_track_that_ends(processes, ros, tmp_pat
                     return int({kv.key: kv.value for kv in status.values}[key])
         return -1
 
-    assert ros.spin_until(lambda: counted("other_plan") == 1, timeout=5), counted("other_plan")
+    assert ros.spin_until(lambda: counted("other_plan") == 1 and counted("invalid") == 1, timeout=5)
+    assert "refused (invalid): bearing: not finite" in tracker.output
     assert tracker.running()

@@ -135,8 +135,9 @@ class FusedTracker:
         self.plan_id = plan_id
         self.mounts = {k: np.asarray(v, dtype=float).reshape(3) for k, v in mounts.items()}
 
-    def add(self, s: Sighting, now: float) -> bool:
-        """Queue one sighting; False (and counted) when it is refused."""
+    def add(self, s: Sighting, now: float) -> str:
+        """Queue one sighting: '' when queued, else the counter it was refused under (`last_problem` names
+        the field)."""
         self.counts["received"] += 1
         problem = s.problem()
         if problem:
@@ -152,12 +153,16 @@ class FusedTracker:
         if len(self._pending) >= self.cfg.max_pending:
             return self._refuse("pending_full", "too many sightings waiting")
         heapq.heappush(self._pending, (s.t, s.camera_id, s.detector_track, next(self._order), s))
-        return True
+        return ""
 
-    def _refuse(self, counter: str, problem: str) -> bool:
+    @property
+    def pending(self) -> int:
+        return len(self._pending)
+
+    def _refuse(self, counter: str, problem: str) -> str:
         self.counts[counter] += 1
         self.last_problem = problem
-        return False
+        return counter
 
     def advance(self, now: float) -> None:
         """Filter every queued sighting older than `reorder_delay`, in time order, then end lost tracks."""

@@ -71,10 +71,10 @@ class TrackerNode(Node):
     def _on_sightings(self, msg: SightingArray) -> None:
         now = self._now()
         for s in msg.sightings:
-            before = dict(self.core.counts)
-            if not self.core.add(sighting_from_msg(s), now):
-                kind = next((k for k, v in self.core.counts.items() if v != before[k] and k != "received"), "refused")
-                self._log_problem(kind, f"sighting from {s.camera_id!r} refused ({kind}): {self.core.last_problem}")
+            refused = self.core.add(sighting_from_msg(s), now)
+            if refused:
+                self._log_problem(refused, f"sighting from {s.camera_id!r} refused ({refused}): "
+                                           f"{self.core.last_problem}")
 
     def _log_problem(self, kind: str, text: str) -> None:
         t = time.monotonic()
@@ -97,7 +97,7 @@ class TrackerNode(Node):
             (OK, f"{len(core.tracks)} tracks ({fused} 3-D)")
         values = {"plan_id": core.plan_id or "", "tracks": len(core.tracks), "fused": fused,
                   "confirmed": sum(1 for t in core.tracks.values() if t.confirmed),
-                  "pending": len(core._pending), **core.counts}
+                  "pending": core.pending, **core.counts}
         self._diagnostics.publish(diagnostic_status("segame/tracker", self.get_name(), level, message, values))
 
 
