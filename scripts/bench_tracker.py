@@ -37,7 +37,7 @@ from segame_planner.bilevel import solve_game
 from segame_planner.site import bundled_site, load_site
 from segame_tracker.config import TrackerConfig
 from segame_tracker.synthetic import SweepCamera, constant_velocity_truth, detector_sigmas, observe
-from segame_tracker.tracker import FUSED, FusedTracker
+from segame_tracker.tracker import FUSED, FusedTracker, Sighting
 
 PLAN = "bench-plan"
 TICK = 0.1  # [s] the node's publication period
@@ -123,6 +123,30 @@ def path_flights(cams: list[SweepCamera], path: np.ndarray, speed: float, runs: 
     return [fly(FusedTracker(), cams, times, states, rng) for _ in range(runs)]
 
 
+def clutter_cost(cams: list[SweepCamera], seconds: float, rate: float, seed: int) -> None:
+    """CPU per sighting with the tracker at its cap: every camera reports `rate` rays a second in random
+    directions, each under a detector track of its own for 1 s, so tracks start, pair and end all the time."""
+    rng = np.random.default_rng(seed)
+    tracker = FusedTracker()
+    tracker.set_plan(PLAN, {c.camera_id: np.array(c.position) for c in cams})
+    n, spent, peak = 0, 0.0, 0
+    for k in range(int(seconds * rate)):
+        t = k / rate
+        batch = [Sighting(t, c.camera_id, PLAN, rng.uniform(-math.pi, math.pi), rng.uniform(0.0, 0.6),
+                          0.008, 0.002, 1 + int(t) * 1000 + int(rng.integers(0, 40))) for c in cams]
+        start = time.process_time()
+        for s in batch:
+            tracker.add(s, t)
+        tracker.advance(t)
+        tracker.snapshot(t)
+        spent += time.process_time() - start
+        n += len(batch)
+        peak = max(peak, len(tracker.tracks))
+    print(f"clutter: {n} random rays from {len(cams)} cameras at {rate:.0f} Hz each: {1e6 * spent / n:.0f} us CPU "
+          f"per sighting, at most {peak} tracks held (cap {tracker.cfg.max_tracks}), {tracker.counts['track_cap']} "
+          f"refused at the cap, {tracker.counts['promoted']} false promotions")
+
+
 def nees_band(flights: list[list[dict]], key: str, dof: int) -> tuple[float, int, float, float]:
     """Fraction of instants whose mean NEES over the flights holding a track is inside its 95% band,
     the number of instants, and the mean NEES over all samples with its band (as if independent)."""
@@ -192,6 +216,7 @@ def main() -> None:
                                    2.0)):
             report(f"{name} at 2 m/s, 8 m, default q {TrackerConfig().process_noise}, {label}",
                    path_flights(subset, poly, speed, args.plan_runs, args.seed), nees=True)
+    clutter_cost([cams[i] for i in ("d1", "d3", "d2")], 20.0, 30.0, args.seed)
     print(f"CPU {time.process_time() - t0:.1f} s")
 
 

@@ -22,20 +22,33 @@ STATE_SIZE = 6
 RELINEARISE = 0.02  # an update moving the position this fraction of the range is iterated
 
 
+_AXES = np.arange(3)
+
+
 def transition(dt: float) -> np.ndarray:
     f = np.eye(STATE_SIZE)
-    f[0:3, 3:6] = dt * np.eye(3)
+    f[_AXES, _AXES + 3] = dt
     return f
 
 
 def process_noise(dt: float, q: float) -> np.ndarray:
-    eye = np.eye(3)
-    return q * np.block([[dt ** 3 / 3.0 * eye, dt ** 2 / 2.0 * eye], [dt ** 2 / 2.0 * eye, dt * eye]])
+    m = np.zeros((STATE_SIZE, STATE_SIZE))
+    m[_AXES, _AXES] = q * dt ** 3 / 3.0
+    m[_AXES, _AXES + 3] = m[_AXES + 3, _AXES] = q * dt ** 2 / 2.0
+    m[_AXES + 3, _AXES + 3] = q * dt
+    return m
 
 
 def predict(x: np.ndarray, p: np.ndarray, dt: float, q: float) -> tuple[np.ndarray, np.ndarray]:
     f = transition(dt)
     return f @ x, f @ p @ f.T + process_noise(dt, q)
+
+
+def position_covariance(p: np.ndarray, dt: float, q: float) -> np.ndarray:
+    """The position block of the covariance `p` (..., 6, 6) predicted by `dt` (scalar or (...,)) [s]."""
+    dt = np.asarray(dt, dtype=float)[..., None, None]
+    return (p[..., 0:3, 0:3] + dt * (p[..., 0:3, 3:6] + p[..., 3:6, 0:3]) + dt * dt * p[..., 3:6, 3:6]
+            + (q * dt ** 3 / 3.0) * np.eye(3))
 
 
 def update_linear(x: np.ndarray, p: np.ndarray, z: np.ndarray, h: np.ndarray, r: np.ndarray,
@@ -96,10 +109,8 @@ def gate_angles(xs: np.ndarray, ps: np.ndarray, dts: np.ndarray, q: float, origi
     """
     if len(xs) == 0:
         return np.zeros(0)
-    dt = dts[:, None, None]
     pos = xs[:, 0:3] + dts[:, None] * xs[:, 3:6]
-    p_pos = (ps[:, 0:3, 0:3] + dt * (ps[:, 0:3, 3:6] + ps[:, 3:6, 0:3]) + dt * dt * ps[:, 3:6, 3:6]
-             + (q * dt ** 3 / 3.0) * np.eye(3)[None])
+    p_pos = position_covariance(ps, dts, q)
     h = angle_jacobian(pos, origin)  # (n, 2, 3)
     s = np.einsum("nij,njk,nlk->nil", h, p_pos, h) + r[None]
     nu = z[None, :] - angles(pos, origin)

@@ -271,10 +271,16 @@ class FusedTracker:
                     and abs(s.t - t.t) <= cfg.pair_window]
         if not partners:
             return False
-        ranges = _ray_ranges(ray, [t.ray for t in partners])
+        ranges, miss = _ray_ranges(ray, [t.ray for t in partners])
+        # a pair whose lines pass further apart than the gate's sigmas at those ranges (and the motion in
+        # between) allow is not triangulated: the cheap test, for every candidate at once
+        spread = np.hypot(max(ray.bearing_sigma, ray.elevation_sigma) * ranges[:, 0],
+                          np.array([max(t.ray.bearing_sigma, t.ray.elevation_sigma) for t in partners]) * ranges[:, 1])
+        allowed = math.sqrt(self._gate1) * spread + cfg.max_speed * np.abs(s.t - np.array([t.t for t in partners]))
         best: tuple[float, Track, object] | None = None
-        for track, (r_own, r_other) in zip(partners, ranges, strict=True):
-            if not (0.0 < r_own <= cfg.max_range and 0.0 < r_other <= cfg.max_range):
+        for j, track in enumerate(partners):
+            r_own, r_other = ranges[j]
+            if not (0.0 < r_own <= cfg.max_range and 0.0 < r_other <= cfg.max_range) or miss[j] > allowed[j]:
                 continue
             fit = triangulate([ray, _widened(track.ray, r_other, cfg.max_speed * abs(s.t - track.t))])
             if fit is None or fit.chi2 > self._gate1 or np.any(fit.ranges <= 0.0) \
@@ -314,8 +320,8 @@ class FusedTracker:
         for tid, track in list(self.tracks.items()):
             lost = self._horizon - track.t > self.cfg.lost_timeout
             if not lost and track.kind == FUSED:
-                _, p = kalman.predict(track.x, track.p, self._horizon - track.t, self.cfg.process_noise)
-                lost = float(np.max(np.linalg.eigvalsh(p[0:3, 0:3]))) > limit
+                p = kalman.position_covariance(track.p, self._horizon - track.t, self.cfg.process_noise)
+                lost = float(np.trace(p)) > limit and float(np.max(np.linalg.eigvalsh(p))) > limit
             if lost:
                 self._end(tid)
             elif track.kind == FUSED and len(self._contributing(track, self._horizon,
@@ -361,9 +367,9 @@ class FusedTracker:
         return out, ended
 
 
-def _ray_ranges(ray: Ray, others: list[Ray]) -> np.ndarray:
-    """Distances along `ray` and along each of `others` to their lines' closest approach (n, 2) [m],
-    all at once: the cheap test before a full triangulation. Parallel lines get -1 (never paired)."""
+def _ray_ranges(ray: Ray, others: list[Ray]) -> tuple[np.ndarray, np.ndarray]:
+    """Distances along `ray` and along each of `others` to their lines' closest approach (n, 2) [m], and
+    how far apart the lines pass there (n,) [m], all at once. Parallel lines get -1 (never paired)."""
     u = direction(ray.bearing, ray.elevation)
     v = np.array([direction(o.bearing, o.elevation) for o in others])
     w = ray.origin[None, :] - np.array([o.origin for o in others])
@@ -375,7 +381,8 @@ def _ray_ranges(ray: Ray, others: list[Ray]) -> np.ndarray:
     safe = np.where(ok, denom, 1.0)
     s = np.where(ok, (b * e - d) / safe, -1.0)
     t = np.where(ok, (e - b * d) / safe, -1.0)
-    return np.stack((s, t), axis=1)
+    gap = w + s[:, None] * u[None, :] - t[:, None] * v
+    return np.stack((s, t), axis=1), np.linalg.norm(gap, axis=1)
 
 
 def _widened(ray: Ray, distance: float, motion: float) -> Ray:
