@@ -14,8 +14,8 @@ PYTHON_PACKAGES = sorted(p.parent.name for p in SRC.glob("*/setup.py"))
 SHARED_PACKAGES = {"segame_common", "segame_msgs"}  # what every node package may import
 TEST_PACKAGES = {"segame_testing"}  # the tests' and benches' helpers: may import anything, no node imports them
 NODE_PACKAGES = [p for p in PYTHON_PACKAGES if p not in SHARED_PACKAGES | TEST_PACKAGES]
-# (importer, imported module) pairs allowed to cross: the camera credentials loader moves to segame_common
-CROSSINGS = {("segame_detector", "segame_ptz.credentials")}
+# (importer, imported module) pairs allowed to cross a package boundary: none
+CROSSINGS: set[tuple[str, str]] = set()
 # rosdep keys of the Python modules the packages import that are not ROS packages themselves
 ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "scipy": "python3-scipy", "httpx": "python3-httpx",
                "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm", "casadi": "python3-casadi-pip",

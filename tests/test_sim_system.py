@@ -17,6 +17,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point
 from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile
+from segame_common.credentials import load_credentials
 from segame_common.qos import EVENT_QOS, IMAGE_QOS, PLAN_QOS, STATE_QOS
 from segame_msgs.msg import (
     AttackerPath,
@@ -29,7 +30,6 @@ from segame_msgs.msg import (
     SightingArray,
 )
 from segame_ptz.calibration import onvif_default
-from segame_ptz.credentials import load_credentials
 from segame_ptz.onvif import OnvifClient
 from sensor_msgs.msg import Image
 from test_ptz_driver_node import driver_params

@@ -18,13 +18,13 @@ from urllib.parse import quote
 import numpy as np
 from geometry_msgs.msg import Point
 from rclpy.node import Node
+from segame_common.credentials import load_credentials
 from segame_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, diagnostic_status
 from segame_common.node_main import run_node
 from segame_common.parameters import read_only_float, read_only_int, read_only_text
 from segame_common.qos import EVENT_QOS, IMAGE_QOS, PLAN_QOS, STATE_QOS
 from segame_common.time_conversions import seconds_from_time, time_from_seconds
 from segame_msgs.msg import PtzState, SensorMountArray, Sighting, SightingArray
-from segame_ptz.credentials import load_credentials
 from sensor_msgs.msg import Image
 from std_msgs.msg import Header
 

@@ -10,7 +10,6 @@ given (`redacted` strips user info and query strings, where Reolink URLs carry t
 from __future__ import annotations
 
 import os
-import random
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -18,6 +17,7 @@ from urllib.parse import urlsplit, urlunsplit
 
 import cv2
 import numpy as np
+from segame_common.backoff import Backoff
 
 OPEN_TIMEOUT = 5.0  # [s]
 READ_TIMEOUT = 3.0  # [s]
@@ -62,7 +62,7 @@ class VideoSource:
     def __init__(self, url: str, clock: Callable[[], float], backoff_base: float = 1.0, backoff_max: float = 30.0,
                  log: Callable[[str], None] = lambda s: None) -> None:
         self._url, self._clock, self._log = url, clock, log
-        self._backoff_base, self._backoff_max = backoff_base, backoff_max
+        self._backoff = Backoff(backoff_base, backoff_max)
         self._lock = threading.Lock()
         self._newest: Frame | None = None
         self._stop = threading.Event()
@@ -93,7 +93,6 @@ class VideoSource:
         return cv2.VideoCapture(self._url, cv2.CAP_FFMPEG, params)
 
     def _run(self) -> None:
-        failures = 0
         while not self._stop.is_set():
             self.state, cap = "connecting", self._open()
             index = 0
@@ -104,8 +103,9 @@ class VideoSource:
             cap.release()
             if self._stop.is_set():
                 break
-            failures = 0 if index > 0 else failures + 1
-            delay = min(self._backoff_max, self._backoff_base * 2 ** min(failures, 10)) * random.uniform(0.8, 1.0)
+            if index > 0:
+                self._backoff.reset()
+            delay = self._backoff.next_delay()
             self.reconnects += 1
             self.state = "reconnecting"
             self.detail = (f"stream from {redacted(self._url)} ended after {index} frames; retrying in {delay:.1f} s"
