@@ -10,7 +10,6 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>segame_msgs</exec_depend>
   <exec_depend>segame_common</exec_depend>
-  <exec_depend>segame_ptz</exec_depend>  <!-- credentials loader only, until it moves to segame_common -->
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
