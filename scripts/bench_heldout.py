@@ -32,10 +32,15 @@ from segame_scenegen.score import ClipScore, rms, score_clip  # noqa: E402
 from segame_scenegen.splits import SPLITS  # noqa: E402
 
 
-def run_detect(clip: Path) -> tuple[float, float, int]:
-    """Runs `segame detect` on a clip (sightings.csv beside it, kept); returns (cpu s, wall s, frames)."""
+def run_detect(clip: Path, reuse: bool) -> tuple[float, float, int]:
+    """Runs `segame detect` on a clip (sightings.csv beside it, kept); returns (cpu s, wall s, frames).
+
+    With reuse, a sightings.csv newer than the video is kept and (0, 0, frames) returned.
+    """
     meta = json.loads((clip / "meta.json").read_text())
     out = clip / "sightings.csv"
+    if reuse and out.exists() and out.stat().st_size > 0 and out.stat().st_mtime > (clip / "video.mp4").stat().st_mtime:
+        return 0.0, 0.0, 0
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.monotonic()
     cmd = ["segame", "detect", str(clip / "video.mp4"), "--pan-log", str(clip / "pan.csv"),
@@ -70,6 +75,8 @@ def main() -> int:
     ap.add_argument("--clutter-offset", type=int, default=0, help="first clutter clip within the split")
     ap.add_argument("--cache", required=True, help="folder for the generated clips and their sightings")
     ap.add_argument("--gate-deg", type=float, default=1.0)
+    ap.add_argument("--clutter-duration", type=float, default=None, help="[s] clutter clips (default the split's 60)")
+    ap.add_argument("--reuse-sightings", action="store_true", help="keep a clip's sightings.csv from an earlier run")
     ap.add_argument("--cpu", type=int, default=-1, help="pin this process and its children to a core (-1: no)")
     ap.add_argument("--held-out-ok", action="store_true", help="the lead's decision to look at the held-out split")
     args = ap.parse_args()
@@ -85,13 +92,15 @@ def main() -> int:
     cache = Path(args.cache)
     t0 = time.process_time()
     enc = generate(cache, args.split, "encounter", args.encounters, args.offset)
-    clutter = generate(cache, args.split, "clutter", int(math.ceil(args.clutter_minutes)), args.clutter_offset)
+    per_clip = (args.clutter_duration or 60.0) / 60.0
+    clutter = generate(cache, args.split, "clutter", int(math.ceil(args.clutter_minutes / per_clip - 1e-9)),
+                       args.clutter_offset, args.clutter_duration)
     gen_cpu = time.process_time() - t0
     gate = math.radians(args.gate_deg)
     cpu_total, frames_total = 0.0, 0
     scores: list[tuple[Path, ClipScore, dict]] = []
     for clip in enc + clutter:
-        cpu, _wall, frames = run_detect(clip)
+        cpu, _wall, frames = run_detect(clip, args.reuse_sightings)
         cpu_total += cpu
         frames_total += frames
         meta = json.loads((clip / "meta.json").read_text())

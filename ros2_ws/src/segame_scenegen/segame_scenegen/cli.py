@@ -13,8 +13,9 @@ from .params import draw_clip
 from .splits import KINDS, SCENEGEN, SPLITS
 
 
-def clip_dir(root: Path, kind: str, seed: int) -> Path:
-    return root / f"{kind}_{seed:06d}"
+def clip_dir(root: Path, kind: str, seed: int, duration: float | None = None) -> Path:
+    """<kind>_<seed>, with _<duration>s when the duration is not the kind's default."""
+    return root / (f"{kind}_{seed:06d}" + (f"_{duration:g}s" if duration is not None else ""))
 
 
 def generate(root: Path, split: str, kind: str, count: int, offset: int = 0, duration: float | None = None,
@@ -22,7 +23,7 @@ def generate(root: Path, split: str, kind: str, count: int, offset: int = 0, dur
     """Clips `offset`..`offset + count - 1` of a split's range; a clip already complete in root is kept."""
     out = []
     for seed in SCENEGEN[split][kind].seeds(count, offset):
-        d = clip_dir(root, kind, seed)
+        d = clip_dir(root, kind, seed, duration)
         if not (d / "meta.json").exists():
             write_clip(draw_clip(seed, kind, duration=duration), d)
             if not quiet:
