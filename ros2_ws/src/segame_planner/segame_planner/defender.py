@@ -7,6 +7,7 @@ Two solvers that check each other:
 - the paper's NLP: maximise J over all positions subject to the log-sum-exp boundary residual
   R(x_j) = 0, started from the scan. The half-space constraints A x <= b of the paper are left
   out: they are implied by R = 0 and keeping both made IPOPT degenerate.
+Both end on the polygon itself (mounts.py): R = 0 cuts the corners, and a mount belongs on the wall.
 """
 
 from __future__ import annotations
@@ -16,9 +17,7 @@ import time
 import casadi as ca
 import numpy as np
 
-from .attacker import NlpResult, ipopt_options, path_hazard_expression
-from .hazard_callbacks import HazardTerms
-from .hazard_jets import SENSORS
+from .attacker import NlpResult, ipopt_options, occluded_terms, path_hazard_expression
 from .model import (
     boundary_residual,
     cumulative_hazard,
@@ -27,31 +26,18 @@ from .model import (
     sensor_hazard,
     sight_line_visibility_near,
 )
-from .site import Building, Site
-
-
-def project_to_boundary(points: np.ndarray, building: Building, eps: float, iterations: int = 8) -> np.ndarray:
-    """Newton steps onto the smoothed boundary R(x) = 0 (within eps ln 2 of the polygon at corners) [m]."""
-    p = np.array(points, dtype=float)
-    for _ in range(iterations):
-        g = (p @ building.A.T - building.b) / eps
-        w = np.exp(g - g.max(axis=-1, keepdims=True))
-        w /= w.sum(axis=-1, keepdims=True)
-        R = boundary_residual(p[..., 0], p[..., 1], building, eps)
-        grad = -(w @ building.A)  # dR/dx
-        p = p - (R / np.sum(grad * grad, axis=-1))[..., None] * grad
-    return p
+from .mounts import boundary_gaps, boundary_stationarity, on_boundary
+from .site import Site
 
 
 def perimeter_points(site: Site, building_index: int, count: int) -> np.ndarray:
-    """`count` points evenly spaced along the building's perimeter, on the smoothed boundary R = 0."""
+    """`count` points evenly spaced along the building's perimeter (on its edges) [m]."""
     b = site.buildings[building_index]
-    return project_to_boundary(b.point_at(np.linspace(0.0, b.perimeter, count, endpoint=False)), b,
-                               site.model.boundary_epsilon)
+    return b.point_at(np.linspace(0.0, b.perimeter, count, endpoint=False))
 
 
 def sensor_candidates(site: Site, count: int) -> list[np.ndarray]:
-    """For each sensor, `count` candidate mounts on its building's smoothed boundary (shared per building)."""
+    """For each sensor, `count` candidate mounts on its building's boundary (shared per building)."""
     per_building: dict[str, np.ndarray] = {}
     ids = [b.id for b in site.buildings]
     out = []
@@ -67,8 +53,7 @@ def random_placement(site: Site, rng: np.random.Generator) -> np.ndarray:
     out = np.zeros((len(site.sensors), 2))
     for j, s in enumerate(site.sensors):
         b = site.building(s.building)
-        out[j] = project_to_boundary(b.point_at(np.array([rng.uniform(0.0, b.perimeter)])), b,
-                                     site.model.boundary_epsilon)[0]
+        out[j] = b.point_at(np.array([rng.uniform(0.0, b.perimeter)]))[0]
     return out
 
 
@@ -78,7 +63,7 @@ def initial_placement(site: Site, rng: np.random.Generator) -> np.ndarray:
     for j, s in enumerate(site.sensors):
         if s.initial_position is not None:
             b = site.building(s.building)
-            out[j] = project_to_boundary(np.array([s.initial_position]), b, site.model.boundary_epsilon)[0]
+            out[j] = b.nearest_on_boundary(np.array(s.initial_position))[0]
     return out
 
 
@@ -126,12 +111,13 @@ class DefenderNlp:
     def __init__(self, site: Site, tolerance: float = 1e-8, max_iterations: int = 500,
                  objective_scale: float = 10.0) -> None:
         self.site = site
+        self.consts = sensor_constants(site)
         N, M = site.mission.steps, len(site.sensors)
         X = ca.MX.sym("X", M, 2)
         Zp = ca.MX.sym("Zp", N + 1, 2)
         x = ca.vec(X)
         # with occlusion, J and its derivatives come in closed form (hazard_jets.py), as in the attacker
-        self._terms = HazardTerms(site, SENSORS) if site.model.occlusion and site.buildings else None
+        self._terms = occluded_terms(site, "sensors")
         J = path_hazard_expression(Zp[:N, 0], Zp[:N, 1], X, site) if self._terms is None else self._terms.objective(
             x, ca.vec(Zp))
         eps = site.model.boundary_epsilon
@@ -153,32 +139,31 @@ class DefenderNlp:
         p = ca.vec(Zp)
         self._M = M
         self._lbx, self._ubx = placement_bounds(site)
-        self._grad = ca.Function("defender_grad", [x, p], [ca.gradient(J, x), R, ca.jacobian(R, x)])
+        self._grad = ca.Function("defender_grad", [x, p], [ca.gradient(J, x)])
 
     def solve(self, path: np.ndarray, initial_positions: np.ndarray, proximal_weight: float = 0.0) -> NlpResult:
-        """Best response from `initial_positions`; proximal_weight > 0 [1/m^2] damps the move."""
+        """Best response from `initial_positions`, ending on the polygon (mounts.on_boundary); proximal_weight > 0
+        [1/m^2] damps the move."""
         t0 = time.perf_counter()
         x0 = np.clip(initial_positions.T.ravel(), self._lbx, self._ubx)
         sol = self._solver(x0=x0, p=np.concatenate([path.T.ravel(), x0, [proximal_weight]]), lbx=self._lbx,
                            ubx=self._ubx, lbg=0.0, ubg=0.0)
         stats = self._solver.stats()
-        positions = np.array(sol["x"]).reshape(2, self._M).T
+        positions = on_boundary(self.site, path, np.array(sol["x"]).reshape(2, self._M).T, self.consts,
+                                lambda p: self.gradient(path, p))
         return NlpResult(solution=positions, hazard=cumulative_hazard(path, positions, self.site),
                          success=bool(stats["success"]), status=str(stats["return_status"]),
                          iterations=int(stats["iter_count"]), seconds=time.perf_counter() - t0)
 
+    def gradient(self, path: np.ndarray, positions: np.ndarray) -> np.ndarray:
+        """grad J with respect to each mount (M, 2) [1/m]."""
+        return np.array(self._grad(positions.T.ravel(), path.T.ravel())).ravel().reshape(2, self._M).T
+
     def residual(self, path: np.ndarray, positions: np.ndarray) -> float:
-        """Projected-gradient residual [1/m]: 2-norm of grad J along the boundary tangents (or max |R|)."""
-        grad, R, dR = (np.array(v) for v in self._grad(positions.T.ravel(), path.T.ravel()))
-        grad = grad.ravel()
-        M = self._M
-        tangential = np.zeros(M)
-        for j in range(M):
-            gj = np.array([grad[j], grad[M + j]])
-            nj = np.array([dR[j, j], dR[j, M + j]])
-            nj = nj / max(np.linalg.norm(nj), 1e-12)
-            tangential[j] = np.linalg.norm(gj - (gj @ nj) * nj)
-        return max(float(np.linalg.norm(tangential)), float(np.max(np.abs(R))))
+        """First-order residual on the polygons [1/m]: the 2-norm of each mount's ascent along its boundary
+        (mounts.boundary_stationarity), or the largest distance of a mount from its boundary."""
+        along = boundary_stationarity(self.site, positions, self.gradient(path, positions))
+        return max(float(np.linalg.norm(along)), float(np.max(boundary_gaps(self.site, positions))))
 
 
 def defender_best_response(site: Site, path: np.ndarray, nlp: DefenderNlp, scan_points: int = 1000) -> NlpResult:

@@ -9,7 +9,8 @@ alternates:
 It stops when the global attacker finds nothing below the set's minimum (the placement is then
 optimal against every path in the set, and no cheaper path exists to the oracle's knowledge) or
 after `rounds`. The placement with the highest security level seen, P_d(global attacker vs d),
-is returned with that attacker path.
+is returned with that attacker path. Each NLP placement is snapped onto the polygons (mounts.py) before
+the oracle answers it, so every level is measured at mounts on their walls.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import numpy as np
 from .attacker import ipopt_options, path_hazard_expression
 from .defender import placement_bounds
 from .model import boundary_residual, cumulative_hazard, detection_probability
+from .mounts import check_on_boundary, snap_to_boundary
 from .site import Site
 
 
@@ -99,12 +101,12 @@ def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_pat
     best = (start_level, positions, global_path)
     d = positions
     done = 0
-    while done < rounds:
+    while done < rounds and not solver.past_deadline():
         done += 1
         step = nlp.solve(paths, d, site)
         if not step.success or not np.all(np.isfinite(step.positions)):
             break
-        d = step.positions
+        d = snap_to_boundary(site, step.positions)
         g = solver.global_attacker(d)
         if not g.success:
             break
@@ -116,6 +118,7 @@ def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_pat
             break  # the oracle finds no path cheaper than the set's: d is robust against it
         paths.append(g.solution)
     level, d_best, g_best = best
+    check_on_boundary(site, d_best, "robust placement")
     return RobustResult(positions=d_best, path=g_best, hazard=level, detection_probability=detection_probability(level),
                         start_detection_probability=detection_probability(start_level), rounds=done,
                         paths=len(paths), seconds=time.perf_counter() - t_start)

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
+import stat
 from dataclasses import asdict, dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
@@ -92,6 +94,32 @@ class Building:
         idx = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(v) - 1)
         frac = (s - cum[idx]) / lengths[idx]
         return v[idx] + frac[..., None] * edges[idx]
+
+    @cached_property
+    def arc_starts(self) -> np.ndarray:
+        """Arc length of each vertex from vertex 0, counter-clockwise, and the perimeter last: (V + 1,) [m]."""
+        lengths = np.linalg.norm(np.roll(self.vertices, -1, axis=0) - self.vertices, axis=1)
+        return np.concatenate([[0.0], np.cumsum(lengths)])
+
+    def nearest_on_boundary(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The nearest point of the polygon's edges to each of `points` (..., 2), exactly: (points, edge index,
+        arc length from vertex 0) [m]. A point whose foot falls beyond an edge's ends gets that vertex itself."""
+        p = np.asarray(points, dtype=float)
+        v = self.vertices
+        e = np.roll(v, -1, axis=0) - v
+        t = np.clip(np.sum((p[..., None, :] - v) * e, axis=-1) / np.sum(e * e, axis=-1), 0.0, 1.0)  # (..., V)
+        feet = v + t[..., None] * e
+        i = np.argmin(np.sum((p[..., None, :] - feet) ** 2, axis=-1), axis=-1)
+        foot = np.take_along_axis(feet, i[..., None, None], axis=-2)[..., 0, :]
+        ti = np.take_along_axis(t, i[..., None], axis=-1)[..., 0]
+        foot = np.where((ti == 0.0)[..., None], v[i], np.where((ti == 1.0)[..., None], v[(i + 1) % len(v)], foot))
+        lengths = np.diff(self.arc_starts)
+        return foot, i, self.arc_starts[i] + ti * lengths[i]
+
+    def boundary_distance(self, points: np.ndarray) -> np.ndarray:
+        """Distance of each point to the polygon's edges (inside or out) [m]."""
+        p = np.asarray(points, dtype=float)
+        return np.linalg.norm(p - self.nearest_on_boundary(p)[0], axis=-1)
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """max_k (A_k x - b_k): > 0 outside, <= 0 inside (exact distance outside near edges) [m]."""
@@ -336,8 +364,21 @@ def parse_site(data: Any, site_hash: str = "") -> Site:
                 sensors=tuple(sensors), mission=mission, model=parse_model(spec.model), site_hash=site_hash)
 
 
+def refuse_unless_regular(path: str | Path, field: str) -> None:
+    """SiteError unless `path` is a regular file: opening a FIFO (or a terminal) to read it would block until
+    something writes to it, and a planner waiting there answers nothing."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return  # a missing or unreadable file: the read says why
+    if not stat.S_ISREG(mode):
+        kind = "a directory" if stat.S_ISDIR(mode) else "a FIFO" if stat.S_ISFIFO(mode) else "not a regular file"
+        raise SiteError(field, f"{path} is {kind}; give a regular file")
+
+
 def load_site(path: str | Path) -> Site:
     """Read and validate a site YAML file; raises SiteError naming the bad field."""
+    refuse_unless_regular(path, "site")
     try:
         raw = read_bounded(path, "site", MAX_SITE_BYTES)
         data = load_yaml(raw, "site", MAX_SITE_BYTES)

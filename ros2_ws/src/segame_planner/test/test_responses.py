@@ -11,21 +11,15 @@ from segame_planner.defender import (
     DefenderNlp,
     defender_best_response,
     perimeter_points,
-    project_to_boundary,
     random_placement,
     scan_best_response,
 )
-from segame_planner.geodesic import segments_clear
+from segame_planner.geodesic import point_clearances, segments_clear
 from segame_planner.grid_search import build_grid, grid_best_path, hazard_field
-from segame_planner.model import boundary_residual, cumulative_hazard, headings, sensor_constants, sensor_hazard
+from segame_planner.model import cumulative_hazard, headings, sensor_constants, sensor_hazard
 from segame_planner.site import parse_site
 from segame_planner.stp_rrt import stp_rrt_star
 from solver_sites import case_study_dict, tiny_site_dict
-
-
-def softmax(x: np.ndarray) -> np.ndarray:
-    w = np.exp(x - x.max())
-    return w / w.sum()
 
 
 def sampled_clearance(p: np.ndarray, q: np.ndarray, site) -> float:
@@ -96,14 +90,19 @@ def test_every_lattice_move_is_the_exact_clearance_test(clearance):
     ends = np.column_stack([X.ravel(), Y.ravel()])
     clearance = site.mission.clearance
     ny, nx = grid.free.shape
+    # a cell centre exactly `clearance` from a wall (the case study's lattice of v_max dt / 3 meets integer
+    # vertices) is a tie that the lattice's distances and the segment test may round either way: left out
+    tie = np.abs(point_clearances(ends, site.buildings, cap=clearance + 1.0) - clearance) < 1e-9
     for i, (dx, dy) in enumerate(grid.moves):
         iy, ix = np.divmod(np.arange(ny * nx), nx)
         on_map = (iy - dy >= 0) & (iy - dy < ny) & (ix - dx >= 0) & (ix - dx < nx)
-        starts = ends - grid.cell * np.array([dx, dy])
+        before = np.clip(iy - dy, 0, ny - 1) * nx + np.clip(ix - dx, 0, nx - 1)  # the cell the move leaves
+        starts = ends[before]
         expected = on_map & segments_clear(starts, ends, site.buildings, clearance) \
             & segments_clear(starts, starts, site.buildings, clearance) & segments_clear(ends, ends, site.buildings,
                                                                                           clearance)
-        assert np.array_equal(grid.allowed[i].ravel(), expected), (dx, dy)
+        decided = ~(tie | tie[before])
+        assert np.array_equal(grid.allowed[i].ravel()[decided], expected[decided]), (dx, dy)
     assert 0 < grid.allowed.sum() < grid.allowed.size
 
 
@@ -195,19 +194,17 @@ def test_defender_scan_is_the_per_sensor_optimum_and_nlp_polishes_it(case):
             assert cumulative_hazard(path, trial, site) <= scan_value + 1e-12
     result = defender_best_response(site, path, defender, 400)
     assert result.success, result.status
-    eps = site.model.boundary_epsilon
     for j, s in enumerate(site.sensors):
-        assert abs(boundary_residual(*result.solution[j], site.building(s.building), eps)) < 1e-6
+        assert site.building(s.building).boundary_distance(result.solution[j]) < 1e-6
     # a local maximum on the boundary, checked without the NLP: sliding any one sensor 5 cm either way
-    # along its smoothed boundary (Newton-projected back onto R = 0) never raises J beyond second order
+    # along its building's edges (round a corner too) never raises J beyond second order
     J = cumulative_hazard(path, result.solution, site)
     for j, s in enumerate(site.sensors):
         b = site.building(s.building)
-        normal = b.A.T @ softmax((b.A @ result.solution[j] - b.b) / eps)
-        tangent = np.array([-normal[1], normal[0]]) / np.linalg.norm(normal)
+        _, _, arc = b.nearest_on_boundary(result.solution[j])
         for step in (-0.05, 0.05):
             trial = result.solution.copy()
-            trial[j] = project_to_boundary(trial[j:j + 1] + step * tangent, b, eps)[0]
+            trial[j] = b.point_at(np.array([arc + step]))[0]
             assert cumulative_hazard(path, trial, site) <= J + 1e-6 * J, (s.id, step)
     assert defender.residual(path, result.solution) < 1e-6
     assert defender.residual(path, random_placement(site, np.random.default_rng(1))) > 1e-4

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..bilevel import GameSolver
 from ..model import cumulative_hazard, detection_probability
+from ..mounts import check_on_boundary
 from ..options import SolverOptions, parse_options
 from ..records import CONVERGED
 from ..site import SiteError
@@ -87,12 +88,15 @@ def _trial(seed: int, config: StudyConfig, t0: float) -> dict:
     sol = solver.solve()
     d0 = sol.initial_positions  # the random placement the first start began from
 
-    def global_pd(positions: np.ndarray) -> float:
+    check_on_boundary(site, sol.positions, f"trial {seed}: returned placement")
+
+    def global_pd(positions: np.ndarray, what: str) -> float:
+        check_on_boundary(site, positions, f"trial {seed}: {what}")
         g = solver.global_attacker(positions)
         return detection_probability(g.hazard) if g.success else math.nan
 
     first = sol.history[0]
-    pd_d0 = global_pd(d0)
+    pd_d0 = global_pd(d0, "initial placement")
     pd_star = sol.global_detection_probability if sol.global_detection_probability is not None else math.nan
     record = {
         "seed": seed, "status": sol.status, "converged": int(sol.status == CONVERGED),
@@ -105,8 +109,8 @@ def _trial(seed: int, config: StudyConfig, t0: float) -> dict:
         "pd_attacker_lne": detection_probability(sol.attacker_value) if sol.attacker_value is not None else math.nan,
         "pd_defender_lne": sol.detection_probability,
         "pd_global_vs_d0": pd_d0, "pd_global_vs_dstar": pd_star,
-        "pd_global_vs_greedy": global_pd(greedy_coverage_placement(site)),
-        "pd_global_vs_even": global_pd(evenly_spaced_placement(site)),
+        "pd_global_vs_greedy": global_pd(greedy_coverage_placement(site), "greedy placement"),
+        "pd_global_vs_even": global_pd(evenly_spaced_placement(site), "evenly spaced placement"),
         "defender_gain": pd_star / pd_d0 if pd_d0 > 0 else math.nan,
         "exploitability": sol.exploitability if sol.exploitability is not None else math.nan,
         "attacker_residual": sol.attacker_residual, "defender_residual": sol.defender_residual,
