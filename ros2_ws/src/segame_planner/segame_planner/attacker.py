@@ -15,11 +15,8 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-from scipy.optimize import nnls
 
 from .clearance import nearest_building_bound
-from .hazard_callbacks import HazardTerms
-from .hazard_jets import POINTS
 from .model import cumulative_hazard, headings, sensor_constants, sensor_hazard
 from .site import Site, segments_hit_building
 
@@ -99,7 +96,7 @@ class AttackerNlp:
         # sight-line term cost 21 ms against 2.4 ms for J, and its graph took 0.6 s to build on the case
         # study; without occlusion the automatic route is the faster (an attacker iteration 1.0 against
         # 1.6 ms: the callbacks' Python overhead, docs/model.md)
-        self._terms = HazardTerms(site, POINTS) if site.model.occlusion and site.buildings else None
+        self._terms = occluded_terms(site, "points")
         J = path_hazard_expression(zx[:N], zy[:N], P, site) if self._terms is None else self._terms.objective(
             x, ca.vec(P))
         reach_sq = (m.max_speed * m.dt) ** 2
@@ -158,8 +155,12 @@ class AttackerNlp:
         return path[1:-1].T.ravel()
 
     def _unpack(self, x: np.ndarray) -> np.ndarray:
+        """The path of a solution vector, inside the map: IPOPT relaxes its bounds by 1e-8 relative
+        (bound_relax_factor), which left waypoints 1.5e-6 m outside a 150 m map."""
         m = self.site.mission
+        x0, x1, y0, y1 = self.site.bounds
         inner = np.asarray(x).reshape(2, self.N - 1).T
+        inner = np.column_stack([np.clip(inner[:, 0], x0, x1), np.clip(inner[:, 1], y0, y1)])
         return np.vstack([m.start, inner, m.goal])
 
     def solve(self, positions: np.ndarray, initial_path: np.ndarray, proximal_weight: float = 0.0) -> NlpResult:
@@ -195,12 +196,59 @@ class AttackerNlp:
         columns.append(np.eye(n)[:, at_upper])
         C = np.hstack(columns)
         if C.shape[1]:
-            lam, _ = nnls(C, -grad, maxiter=50 * C.shape[1])
+            lam = nonnegative_least_squares(C, -grad, max_iterations=50 * C.shape[1])
             stationarity = float(np.linalg.norm(grad + C @ lam))
         else:
             stationarity = float(np.linalg.norm(grad))
         violation = float(max(0.0, np.max(g)))
         return max(stationarity, violation)
+
+
+def occluded_terms(site: Site, wrt: str):
+    """The closed-form hazard terms (hazard_callbacks.HazardTerms) with respect to "points" or "sensors" when
+    buildings block sight, else None; imported here, since their compiled loops (numba) take a second to load."""
+    if not (site.model.occlusion and site.buildings):
+        return None
+    from .hazard_callbacks import HazardTerms
+
+    return HazardTerms(site, wrt)
+
+
+def nonnegative_least_squares(C: np.ndarray, d: np.ndarray, max_iterations: int) -> np.ndarray:
+    """argmin_{lam >= 0} |C lam - d|_2 by an active-set method (Lawson and Hanson, Solving Least Squares
+    Problems, 1974, ch. 23) started with every column free: at a KKT point nearly every active constraint
+    carries a multiplier, so a few solves on the free set settle it where adding columns one by one from
+    none takes one solve per column. A free set whose solution has non-positive entries drops them; with
+    all positive, the column of the largest gradient on the rest joins; it stops when none has a positive
+    gradient (the KKT conditions of this convex problem). Out of iterations, the last non-negative
+    solution: its residual can only overstate the least one."""
+    n = C.shape[1]
+    free = np.ones(n, dtype=bool)
+    lam = np.zeros(n)
+    tolerance = 10.0 * np.finfo(float).eps * max(C.shape) * max(float(np.abs(C).sum(axis=0).max()), 1.0)
+    for _ in range(max_iterations):
+        trial = np.zeros(n)
+        if free.any():
+            trial[free] = _least_squares(C[:, free], d)
+        if np.any(trial[free] <= 0.0):
+            free &= trial > 0.0
+            continue
+        lam = trial
+        gradient = np.where(free, -np.inf, C.T @ (d - C @ lam))
+        if free.all() or np.max(gradient) <= tolerance:
+            break
+        free[int(np.argmax(gradient))] = True
+    return lam
+
+
+def _least_squares(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """argmin |A x - b|_2 through a QR factorisation, or the SVD when the columns are (nearly) dependent."""
+    if A.shape[0] >= A.shape[1]:
+        Q, R = np.linalg.qr(A)
+        diagonal = np.abs(np.diag(R))
+        if diagonal.min() > 1e-10 * max(diagonal.max(), 1e-300):
+            return np.linalg.solve(R, Q.T @ b)
+    return np.linalg.lstsq(A, b, rcond=None)[0]
 
 
 def checked_point_map(site: Site) -> tuple[np.ndarray, np.ndarray]:

@@ -1,6 +1,8 @@
 """`segame` command line: solve a site, evaluate a solution, run the Monte Carlo study.
 
 Exit codes: 0 success, 1 the solver produced no valid pair, 2 bad input (named field, no traceback).
+Modules are imported by the command that needs them (numpy, pydantic, CasADi and numba take most of a
+second): `segame --help` imports nothing beyond the standard library.
 """
 
 from __future__ import annotations
@@ -10,9 +12,10 @@ import os
 import sys
 from pathlib import Path
 
-from segame_common.bounded_load import LoadError, load_yaml, read_bounded
-
-from .site import SiteError, bundled_site, load_site, parse_model
+# The solver runs on one core; OpenBLAS's threads, started before this is read, only fight over it (one
+# attacker residual's least squares took 0.9 s with two threads against 0.03 s with one, on a loaded
+# 2-core machine). Set before numpy loads, unless the user chose otherwise.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 EXIT_OK, EXIT_SOLVER_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 FIGURE_TYPES = ("png", "pdf", "svg")
@@ -20,6 +23,8 @@ FIGURE_TYPES = ("png", "pdf", "svg")
 
 def resolve_site(name: str) -> Path:
     """A path, or the name of a bundled site (case_study, airfield)."""
+    from .site import bundled_site
+
     p = Path(name)
     if p.exists() or p.suffix in (".yaml", ".yml") or "/" in name:
         return p
@@ -34,6 +39,10 @@ MAX_OPTIONS_BYTES = 64 * 1024
 
 def parse_option_pairs(pairs: list[str], options_file: str | None) -> dict:
     """Options from --options-file and --option key=value pairs (values in YAML: 3, true, stp_rrt)."""
+    from segame_common.bounded_load import LoadError, load_yaml, read_bounded
+
+    from .site import SiteError
+
     data: dict = {}
     try:
         if options_file:
@@ -54,6 +63,8 @@ def parse_option_pairs(pairs: list[str], options_file: str | None) -> dict:
 
 def check_output(path: str | None, flag: str, suffixes: tuple[str, ...] | None = None) -> None:
     """Refuse an output the solve could not write, before the solve runs."""
+    from .site import SiteError
+
     if not path:
         return
     target = Path(path)
@@ -71,6 +82,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     from .bilevel import GameSolver
     from .options import parse_options
     from .records import CONVERGED, SOLVER_FAILED
+    from .site import load_site
 
     check_output(args.out, "--out")
     check_output(args.plot, "--plot", FIGURE_TYPES)
@@ -93,7 +105,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
               f"{r.defender_iterations:5d}", file=out, flush=True)
 
     sol = solver.solve(progress)
-    from .plotting import plot_solution, summary_text
+    from .records import summary_text
 
     print(summary_text(sol), file=out)
     if args.out:
@@ -102,6 +114,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
         write_solution(sol, args.out)
         print(f"  wrote {args.out}", file=out)
     if args.plot:
+        from .plotting import plot_solution
+
         plot_solution(sol, args.plot)
         print(f"  wrote {args.plot}", file=out)
     if sol.status == SOLVER_FAILED:
@@ -112,6 +126,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from .bilevel import GameSolver
     from .options import SolverOptions
+    from .site import load_site, parse_model
     from .solution_io import read_solution, solution_arrays
 
     site = load_site(resolve_site(args.site))
@@ -173,10 +188,12 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except SiteError as exc:
-        print(f"segame: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
     except ValueError as exc:
+        from .site import SiteError
+
+        if isinstance(exc, SiteError):
+            print(f"segame: error: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
         if args.command != "detect":
             return _internal_error(exc)
         print(f"segame: error: {exc}", file=sys.stderr)  # a recording, pan log or intrinsics file the detector refuses

@@ -24,7 +24,6 @@ from typing import Any
 import numpy as np
 from segame_common.pan_schedule import pan_angle
 
-from .kernels import Faces, visibility
 from .site import Building, ModelParams, Site
 
 TINY_DISTANCE_SQ = 1e-6  # [m^2] keeps the bearing defined when z meets x_j
@@ -149,6 +148,8 @@ def building_blocked(sx, sy, zx, zy, b: Building, model: ModelParams, xp: Module
 def sight_line_visibility_near(sx, sy, zx, zy, buildings: tuple[Building, ...], model: ModelParams) -> np.ndarray:
     """sight_line_visibility on numpy arrays (any broadcastable shapes), compiled (kernels.py): each building's
     term is taken only where it blocks the line by 2^-60 or more, so 1 - blocked is exact where it is left out."""
+    from .kernels import Faces, visibility  # numba takes a second to load: only for occlusion
+
     return visibility(sx, sy, zx, zy, Faces.of(buildings, model))
 
 

@@ -16,7 +16,7 @@ from matplotlib.ticker import MaxNLocator  # noqa: E402
 from segame_common.pan_schedule import pan_angle  # noqa: E402
 
 from .model import boundary_residual  # noqa: E402
-from .records import GameSolution  # noqa: E402
+from .records import GameSolution, summary_text  # noqa: E402
 from .site import Site  # noqa: E402
 
 
@@ -111,23 +111,3 @@ def plot_solution(sol: GameSolution, out: str | Path) -> None:
     fig.subplots_adjust(left=0.04, right=0.99, top=0.96, bottom=0.02)
     fig.savefig(out, dpi=110)
     plt.close(fig)
-
-
-def summary_text(sol: GameSolution) -> str:
-    g = sol.global_detection_probability
-    lines = [
-        f"status            {sol.status} ({sol.status_text})",
-        f"P_d(a*, d*)       {sol.detection_probability:.4f}",
-        f"J(a*, d*)         {sol.hazard:.4f}",
-        f"P_d global vs d*  {'n/a' if g is None else f'{g:.4f}'}",
-        f"exploitability    {'n/a' if g is None else f'{sol.exploitability:.4f}'}",
-        f"attacker residual {sol.attacker_residual:.2e} 1/m",
-        f"defender residual {sol.defender_residual:.2e} 1/m",
-        f"rounds            {sol.rounds}   reinitialisations {sol.reinitializations}",
-        f"solve time        {sol.solve_seconds:.2f} s (build {sol.build_seconds:.2f} s)",
-    ]
-    if sol.robust is not None:
-        r = sol.robust
-        lines += [f"robust placement  global attacker P_d {r.detection_probability:.4f} (LNE placement "
-                  f"{r.start_detection_probability:.4f}), {r.rounds} rounds, {r.paths} paths, {r.seconds:.2f} s"]
-    return "\n".join(lines)

@@ -169,3 +169,24 @@ class PairEvaluation:
         if self.global_detection_probability is None:
             return None
         return self.detection_probability - self.global_detection_probability
+
+
+def summary_text(sol: GameSolution) -> str:
+    """The lines `segame solve` prints and the figure shows."""
+    g = sol.global_detection_probability
+    lines = [
+        f"status            {sol.status} ({sol.status_text})",
+        f"P_d(a*, d*)       {sol.detection_probability:.4f}",
+        f"J(a*, d*)         {sol.hazard:.4f}",
+        f"P_d global vs d*  {'n/a' if g is None else f'{g:.4f}'}",
+        f"exploitability    {'n/a' if g is None else f'{sol.exploitability:.4f}'}",
+        f"attacker residual {sol.attacker_residual:.2e} 1/m",
+        f"defender residual {sol.defender_residual:.2e} 1/m",
+        f"rounds            {sol.rounds}   reinitialisations {sol.reinitializations}",
+        f"solve time        {sol.solve_seconds:.2f} s (build {sol.build_seconds:.2f} s)",
+    ]
+    if sol.robust is not None:
+        r = sol.robust
+        lines += [f"robust placement  global attacker P_d {r.detection_probability:.4f} (LNE placement "
+                  f"{r.start_detection_probability:.4f}), {r.rounds} rounds, {r.paths} paths, {r.seconds:.2f} s"]
+    return "\n".join(lines)

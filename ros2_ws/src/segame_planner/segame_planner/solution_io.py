@@ -26,7 +26,7 @@ from segame_common.validation import validate
 
 from .model import alpha_from_range, sigmoid_sharpness
 from .records import GameSolution
-from .site import Site, SiteError, parse_model
+from .site import Site, SiteError, parse_model, refuse_unless_regular
 
 FORMAT = "segame-solution/1"
 
@@ -56,8 +56,24 @@ def sensor_records(site: Site, positions: np.ndarray) -> list[dict]:
     } for j, s in enumerate(site.sensors)]
 
 
+def check_inside_map(site: Site, path: np.ndarray | None, what: str) -> None:
+    """Refuse to write a path with a waypoint outside the map: a reader may check the bounds exactly."""
+    if path is None:
+        return
+    x0, x1, y0, y1 = site.bounds
+    p = np.asarray(path, dtype=float)
+    outside = ~((p[:, 0] >= x0) & (p[:, 0] <= x1) & (p[:, 1] >= y0) & (p[:, 1] <= y1))
+    if outside.any():
+        k = int(np.flatnonzero(outside)[0])
+        raise ValueError(f"refusing to write {what}: waypoint {k} {p[k].tolist()} is outside the map "
+                         f"{list(site.bounds)}")
+
+
 def solution_to_dict(sol: GameSolution) -> dict:
     site = sol.site
+    for what, path in (("path", sol.path), ("initial.path", sol.initial_path), ("global_path", sol.global_path),
+                       ("robust.path", None if sol.robust is None else sol.robust.path)):
+        check_inside_map(site, path, what)
     mi = site.mission
     doc = {
         "format": FORMAT,
@@ -148,6 +164,7 @@ class SolutionFile(Strict):
 
 def read_solution(path: str | Path) -> SolutionFile:
     """Load a solution file and check it against its schema; SiteError names what is wrong."""
+    refuse_unless_regular(path, "solution")
     try:
         doc = load_json(read_bounded(path, "solution", MAX_SOLUTION_BYTES), "solution", MAX_SOLUTION_BYTES)
     except LoadError as exc:

@@ -1,4 +1,9 @@
-"""`segame montecarlo run | summary`."""
+"""`segame montecarlo run | summary`.
+
+The subcommand's flags come from the scenario ranges and the solver's defaults, whose modules take most of a
+second to import: `segame` registers a stand-in that takes the rest of the command line, and the real parser
+is built only when `segame montecarlo ...` runs, so `segame --help` and the other subcommands never pay for it.
+"""
 
 from __future__ import annotations
 
@@ -9,12 +14,30 @@ import time
 from dataclasses import fields, replace
 from pathlib import Path
 
-from .runner import StudyConfig, StudyFileError, read_records, run_study
-from .scenario import ScenarioRanges
+HELP = "the paper's Monte Carlo study (Table II, Fig. 5)"
+# the stand-in treats no argument as an option of its own: every one goes to the real parser, --help included
+NO_OPTIONS = "\x01"
 
 
 def add_montecarlo_parser(sub) -> None:
-    mc = sub.add_parser("montecarlo", help="the paper's Monte Carlo study (Table II, Fig. 5)")
+    """The stand-in `montecarlo` subcommand: its help line, and the rest of the arguments for cmd_montecarlo."""
+    stand_in = sub.add_parser("montecarlo", help=HELP, add_help=False, prefix_chars=NO_OPTIONS)
+    stand_in.add_argument("arguments", nargs=argparse.REMAINDER)
+    stand_in.set_defaults(func=cmd_montecarlo)
+
+
+def cmd_montecarlo(args: argparse.Namespace) -> int:
+    """Build the real `segame montecarlo` parser, parse the arguments the stand-in took, and run the command."""
+    parser = argparse.ArgumentParser(prog="segame montecarlo", description=HELP)
+    build_montecarlo_parser(parser)
+    inner = parser.parse_args(args.arguments)
+    return inner.func(inner)
+
+
+def build_montecarlo_parser(mc: argparse.ArgumentParser) -> None:
+    from .runner import StudyConfig
+    from .scenario import ScenarioRanges
+
     mcs = mc.add_subparsers(dest="mc_command", required=True)
     run = mcs.add_parser("run", help="run (or resume) trials; finished trials are skipped")
     run.add_argument("--trials", type=int, default=500)
@@ -42,6 +65,8 @@ def add_montecarlo_parser(sub) -> None:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from ..site import SiteError
+    from .runner import StudyConfig, StudyFileError, run_study
+    from .scenario import ScenarioRanges
 
     ranges = replace(ScenarioRanges(), **{f.name: getattr(args, f.name) for f in fields(ScenarioRanges)})
     config = StudyConfig(ranges=ranges, max_rounds=args.max_rounds, max_reinitializations=args.max_reinitializations,
@@ -78,6 +103,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_summary(args: argparse.Namespace) -> int:
     from ..site import SiteError
+    from .runner import read_records
     from .summary import summary_lines, write_figures
 
     path = Path(args.file)
