@@ -1,27 +1,32 @@
 #!/usr/bin/env python3
 """Checks the solver's global attacker against the exhaustive lattice written apart from it.
 
-  scripts/check_global_attacker.py [--seeds 0-5] [--moves-per-step 5]
+  scripts/check_global_attacker.py [--seeds 0-5 | --held-out] [--moves-per-step 5]
 
 For each Monte Carlo site: solve it (the shipped defaults), then run the independent lattice attacker
 of ros2_ws/src/segame_planner/test/independent_attacker.py (its own model and lattice, from the site
 and solution documents only) against the returned placement. Prints the LNE P_d, the global
 attacker's P_d, the independent lattice's P_d, the reported exploitability and the exploitability
-against the better of the two attackers (a lower bound of the true one).
+against the better of the two attackers (a lower bound of the true one). Floor (issue 39): the global
+attacker within 0.002 of the independent lattice on every site of the held-out set and of seeds 0-19.
 """
 
 from __future__ import annotations
 
-import argparse
-import statistics
-import sys
-import time
-from pathlib import Path
+import os
 
-from segame_planner.bilevel import solve_game
-from segame_planner.montecarlo.scenario import scenario, scenario_dict
-from segame_planner.options import SolverOptions
-from segame_planner.solution_io import solution_to_dict
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # one core: BLAS threads only contend (segame_planner/cli.py)
+
+import argparse  # noqa: E402
+import statistics  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from segame_planner.bilevel import solve_game  # noqa: E402
+from segame_planner.montecarlo.scenario import HELD_OUT_SEEDS, scenario, scenario_dict  # noqa: E402
+from segame_planner.options import SolverOptions  # noqa: E402
+from segame_planner.solution_io import solution_to_dict  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "ros2_ws" / "src" / "segame_planner" / "test"))
 from independent_attacker import lattice_attacker  # noqa: E402
@@ -30,11 +35,13 @@ from independent_attacker import lattice_attacker  # noqa: E402
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", default="0-5", help="first-last")
+    ap.add_argument("--held-out", action="store_true", help=f"the held-out sites, seeds {HELD_OUT_SEEDS[0]}-"
+                    f"{HELD_OUT_SEEDS[-1]} (instead of --seeds)")
     ap.add_argument("--moves-per-step", type=int, default=5, help="the independent lattice's cell is v_max dt / this")
     args = ap.parse_args()
     first, last = (int(x) for x in args.seeds.split("-"))
     reported, bounded = [], []
-    for seed in range(first, last + 1):
+    for seed in HELD_OUT_SEEDS if args.held_out else range(first, last + 1):
         t0 = time.perf_counter()
         sol = solve_game(scenario(seed), SolverOptions(seed=seed))
         wall = time.perf_counter() - t0
@@ -47,7 +54,8 @@ def main() -> None:
               f"  against the better attacker {bounded[-1]:.4f}", flush=True)
     print(f"mean exploitability {statistics.mean(reported):.4f}, against the better attacker "
           f"{statistics.mean(bounded):.4f}; sites where the independent lattice is cheaper by > 1e-4: "
-          f"{sum(b - r > 1e-4 for r, b in zip(reported, bounded, strict=True))}/{len(reported)}")
+          f"{sum(b - r > 1e-4 for r, b in zip(reported, bounded, strict=True))}/{len(reported)}; largest shortfall of "
+          f"the global attacker {max(b - r for r, b in zip(reported, bounded, strict=True)):.4f} (floor 0.002)")
 
 
 if __name__ == "__main__":

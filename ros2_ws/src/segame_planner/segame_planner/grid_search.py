@@ -4,14 +4,16 @@ Dynamic programming over (cell, step):
     V_0(start) = h(start, t_0),   V_k(c) = h(c, t_k) + min_{m allowed at c} V_{k-1}(c - m)
 The moves m are every cell offset no longer than v_max dt, so with a cell of v_max dt / r the
 attacker flies any heading: after many steps its reachable set is the convex hull of the moves,
-whose narrowest radius is 0.949 v_max (r^2 = 25, 81 moves), 0.943 (r^2 = 18, 61 moves) or 0.894
-(r^2 = 5, 21 moves), where 8 or 13 fixed moves give 0.71 v_max on the diagonals (every other
-r^2 <= 25 is slower for its cost). A move is allowed at c only when the segment c - m -> c keeps the
+whose narrowest radius is 0.949 v_max (r = 5, 81 moves), 0.884 (r = 4, 49 moves) or 0.894 (r = 3,
+29 moves), where 8 or 13 fixed moves give 0.71 v_max on the diagonals. r is a whole number, so the
+moves along the axes, (r, 0) and (0, r), fly at v_max: a way along a map edge or a street at full
+speed is on the lattice (r^2 = 18, whose hull is 0.943 v_max everywhere, flies the axes at 0.943 v_max
+only, and missed such a way on a held-out site). A move is allowed at c only when the segment c - m -> c keeps the
 clearance from every building, tested exactly (geodesic.segments_clear, where the ends' own
 clearances d_a + d_b >= |m| + 2 clearance do not already prove it), so every lattice path is
 flyable as it is. The lattice is laid so that the start is a cell centre; the last step goes from a
 cell to the exact goal. The spacing is the finest of those r whose work N x cells x moves fits
-LATTICE_BUDGET (r^2 = 5 when none does, memory permitting). Exact on the lattice (test_responses
+LATTICE_BUDGET (r = 3 when none does, memory permitting). Exact on the lattice (test_responses
 brute-forces a small one); the NLP then polishes the path in continuous space
 (bilevel.GameSolver.global_attacker).
 """
@@ -37,11 +39,11 @@ from .model import (
 )
 from .site import Site, SiteError
 
-LATTICE_BUDGET = 1e8  # lattice moves examined per search, N x cells x moves (about 0.15 s of numpy) [-]
-REACH_IN_CELLS_SQ = (25, 18, 5)  # r^2 for a cell of v_max dt / r, finest first (the fastest hulls per move)
+LATTICE_BUDGET = 1.2e8  # lattice moves examined per search, N x cells x moves: r = 5 on Table I sites [-]
+REACH_IN_CELLS_SQ = (25, 16, 9)  # r^2 for a cell of v_max dt / r, whole r, finest first
 LATTICE_MEMORY = 4e7  # N x cells at most: the DP keeps V_k of every step (8 bytes each) [-]
 WAY_SEARCH_BUDGET = 60.0  # [s] for the way around the buildings when the lattice cannot arrive
-COARSEST_REACH_IN_CELLS_SQ = 2  # 9 moves, 0.71 v_max on the axes: only when r^2 = 5 does not fit in memory
+COARSEST_REACH_IN_CELLS_SQ = 2  # 9 moves, 0.71 v_max on the axes: only when r = 3 does not fit in memory
 
 
 @dataclass(frozen=True)

@@ -161,3 +161,39 @@ def test_a_remembered_lattice_answer_is_the_search_and_its_own_copy(monkeypatch)
     assert np.array_equal(again, fresh) and again_hazard == fresh_hazard == first_hazard
     solver.lattice_answer(CORNER[None] + [0.0, 1e-9])
     assert len(searches) == 2
+
+
+def channel_site() -> dict:
+    """Omni sensors on the north wall of a long block; the cheap way runs round it through the channels between
+    the block and the west, south and east map edges, at 0.97 v_max (straight legs along the axes). A Table I
+    sized map: the lattice search is as large as the default budget takes at r = 5."""
+    way = 2 * math.hypot(6.0, 20.0) + 2 * 52.0 + 128.0  # (5, 80) -> round the block's corners -> (145, 80) [m]
+    return {"name": "channel", "map": {"x_min": 0.0, "x_max": 150.0, "y_min": 0.0, "y_max": 90.0},
+            "attacker": {"start": [5.0, 80.0], "goal": [145.0, 80.0], "max_speed": 2.5,
+                         "horizon": way / (0.97 * 2.5), "steps": 70, "clearance": 1.0},
+            "model": {"peak_detection": 0.05, "sigma": 0.001}, "sensor_types": {"omni": {"range": 15.0}},
+            "buildings": [{"id": "block", "vertices": [[12, 9], [138, 9], [138, 60], [12, 60]]}],
+            "sensors": [{"id": f"o{i}", "kind": "omni", "building": "block"} for i in range(5)]}
+
+
+def test_the_global_attacker_flies_the_axes_at_full_speed():
+    """The way through the channels needs the axis moves at v_max: the default lattice finds it, as cheap as
+    the exhaustive lattice written apart (within 0.002 in P_d); a lattice whose axis moves top out at
+    0.943 v_max (r^2 = 18) cannot fly it in time and answers over the sensors, far dearer."""
+    from dataclasses import asdict
+
+    from independent_attacker import lattice_attacker
+    from segame_planner.model import detection_probability
+    from segame_planner.solution_io import sensor_records
+
+    doc = channel_site()
+    site = parse_site(doc)
+    positions = np.array([[x, 60.0] for x in (20.0, 45.0, 75.0, 105.0, 130.0)])
+    independent = lattice_attacker(doc, {"model": asdict(site.model), "sensors": sensor_records(site, positions)}, 5)
+    answer = GameSolver(site, SolverOptions()).global_attacker(positions)
+    assert valid_path(answer.solution, site)
+    assert detection_probability(answer.hazard) <= independent + 0.002
+    assert np.min(answer.solution[:, 1]) < 9.0  # through the south channel
+    reach = site.mission.max_speed * site.mission.dt
+    capped = GameSolver(site, SolverOptions(grid_cell=reach / math.sqrt(18.0))).global_attacker(positions)
+    assert detection_probability(capped.hazard) > independent + 0.002

@@ -62,6 +62,11 @@ class ScenarioRanges:
                 raise SiteError(f"--{name}-min", f"{lo} is larger than --{name}-max {hi}; swap them")
 
 
+# Table I sites no test, tuning or earlier study used: the benches' held-out set (scripts/bench_solver.py,
+# scripts/check_global_attacker.py --held-out). Keep them out of everything else, or they stop being held out.
+HELD_OUT_SEEDS = range(9001, 9021)
+
+
 def scenario_dict(seed: int, ranges: ScenarioRanges = ScenarioRanges()) -> dict:
     """The site mapping of trial `seed` (same seed, same site)."""
     rng = np.random.default_rng([seed, 20261213])
