@@ -11,7 +11,10 @@
    solved with occlusion on and off from `--occlusion-seeds` seeds: wall times, the time per round of
    the alternation, and the cost of an IPOPT iteration of each NLP (the defender's first round, which
    adds the perimeter scan, left out).
-4. With --scale: the bundled 1 km x 1 km site (N = 300, 40 sensors), full solve; and the case study's
+4. With --held-out: every held-out Table I site (montecarlo.scenario.HELD_OUT_SEEDS, seeds 9001-9020) solved
+   with occlusion on and off, side by side: wall times, status, rounds, the ratio; and the floors of issue 39
+   (every occluded solve <= 30 s, median <= 10 s, within 3x of the unoccluded one).
+5. With --scale: the bundled 1 km x 1 km site (N = 300, 40 sensors), full solve; and the case study's
    solve time against N (horizon fixed, dt = T / N) and against M (the first M sensors), one seed
    each, drawn in out/solver_scaling.png.
 Run with one core: the script pins itself to CPU `--cpu` (0) where the OS allows.
@@ -19,19 +22,22 @@ Run with one core: the script pins itself to CPU `--cpu` (0) where the OS allows
 
 from __future__ import annotations
 
-import argparse
 import os
-import statistics
-import time
 
-from segame_planner.bilevel import GameSolver, solve_game
-from segame_planner.hazard_jets import POINTS, SENSORS, hazard_jets
-from segame_planner.model import cumulative_hazard, detection_probability, headings, sensor_constants
-from segame_planner.montecarlo.scenario import scenario
-from segame_planner.montecarlo.summary import SENSITIVITY_TOLERANCES
-from segame_planner.options import SolverOptions
-from segame_planner.records import CONVERGED
-from segame_planner.site import bundled_site, load_site
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # one core: BLAS threads only contend (segame_planner/cli.py)
+
+import argparse  # noqa: E402
+import statistics  # noqa: E402
+import time  # noqa: E402
+
+from segame_planner.bilevel import GameSolver, solve_game  # noqa: E402
+from segame_planner.hazard_jets import POINTS, SENSORS, hazard_jets  # noqa: E402
+from segame_planner.model import cumulative_hazard, detection_probability, headings, sensor_constants  # noqa: E402
+from segame_planner.montecarlo.scenario import HELD_OUT_SEEDS, scenario  # noqa: E402
+from segame_planner.montecarlo.summary import SENSITIVITY_TOLERANCES  # noqa: E402
+from segame_planner.options import SolverOptions  # noqa: E402
+from segame_planner.records import CONVERGED  # noqa: E402
+from segame_planner.site import bundled_site, load_site  # noqa: E402
 
 
 def main() -> None:
@@ -43,7 +49,9 @@ def main() -> None:
     ap.add_argument("--occlusion-seeds", type=int, default=5, help="part 3 solves the LNE from seeds 0..n-1")
     ap.add_argument("--tolerance", type=float, default=SolverOptions.tolerance,
                     help="delta of part 2's solves (the paper's is 1e-5)")
-    ap.add_argument("--scale", action="store_true", help="also part 4: the 1 km site and the growth figure")
+    ap.add_argument("--held-out", action="store_true", help="also part 4: the held-out sites, occlusion on and off")
+    ap.add_argument("--held-out-sites", type=int, default=20, help="part 4 takes the first this many held-out sites")
+    ap.add_argument("--scale", action="store_true", help="also part 5: the 1 km site and the growth figure")
     ap.add_argument("--cpu", type=int, default=0, help="the core to pin to")
     args = ap.parse_args()
     if hasattr(os, "sched_setaffinity"):
@@ -53,6 +61,8 @@ def main() -> None:
     if args.repeats > 0:
         case_study(site, args.repeats)
     sites(args)
+    if args.held_out:
+        held_out(args.held_out_sites)
     if args.scale:
         scale(site)
     if not args.skip_occlusion:
@@ -154,6 +164,29 @@ def occlusion(site, seeds: int) -> None:
           f"({per[True][1] / per[False][1]:.1f}x)")
 
 
+def held_out(count: int) -> None:
+    """Part 4."""
+    seeds = list(HELD_OUT_SEEDS)[:count]
+    print(f"== held-out Table I sites (seeds {seeds[0]}..{seeds[-1]}), occlusion on and off, one core")
+    walls = {False: [], True: []}
+    for seed in seeds:
+        line = []
+        for on in (False, True):
+            t0 = time.perf_counter()
+            sol = solve_game(scenario(seed), SolverOptions(seed=seed, occlusion=on))
+            walls[on].append(time.perf_counter() - t0)
+            robust = "" if sol.robust is None else f", robust P_d {sol.robust.detection_probability:.4f}"
+            line.append(f"{'on' if on else 'off'} {walls[on][-1]:6.1f} s {sol.status:<11} {sol.rounds:3d} rounds "
+                        f"{sol.reinitializations} restarts P_d {sol.detection_probability:.4f}{robust}")
+        print(f"  site {seed}: " + " | ".join(line) + f" | {walls[True][-1] / walls[False][-1]:.1f}x", flush=True)
+    on, off = walls[True], walls[False]
+    ratios = [a / b for a, b in zip(on, off, strict=True)]
+    print(f"  occluded: max {max(on):.1f} s, median {statistics.median(on):.1f} s, {sum(w <= 30.0 for w in on)}/"
+          f"{len(on)} within 30 s; unoccluded: max {max(off):.1f} s, median {statistics.median(off):.1f} s")
+    print(f"  occluded / unoccluded: max {max(ratios):.1f}x, median {statistics.median(ratios):.1f}x, "
+          f"{sum(r <= 3.0 for r in ratios)}/{len(ratios)} within 3x")
+
+
 def jets_timing(site, path, positions, seed: int) -> None:
     """The occluded J with both gradients and one Hessian (hazard_jets), and J alone (model.cumulative_hazard), at
     one LNE pair: the least of 7 batches of 20 evaluations each [ms]."""
@@ -185,7 +218,7 @@ def timed_solve(site) -> tuple[float, object]:
 
 
 def scale(case) -> None:
-    """Part 4: the 1 km site, then solve time against N and M on the case study."""
+    """Part 5: the 1 km site, then solve time against N and M on the case study."""
     import yaml
     from segame_planner.site import parse_site
 

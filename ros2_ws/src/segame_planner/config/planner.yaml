@@ -20,3 +20,4 @@ planner:
       exploitability: true
       robust_rounds: 0             # e.g. 6: placement robust to the global attacker
       unconverged_robust_rounds: 6 # no stationary pair: the robust placement, published when more secure
+      deadline: 0.0                # [s] for one solve, 0 = none: then the pair found so far is published

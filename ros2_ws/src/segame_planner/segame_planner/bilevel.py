@@ -30,6 +30,7 @@ from .attacker import AttackerNlp, NlpResult, max_speed_violation, path_collisio
 from .defender import DefenderNlp, defender_best_response, initial_placement, random_placement
 from .grid_search import Grid, build_grid, grid_best_path
 from .model import cumulative_hazard, detection_probability, sensor_constants
+from .mounts import check_on_boundary
 from .options import SolverOptions
 from .records import (
     CONVERGED,
@@ -88,6 +89,14 @@ class GameSolver:
         self.build_seconds = time.perf_counter() - t0
         self.timings: dict[str, float] = {"build": self.build_seconds, "init": 0.0, "attacker": 0.0,
                                           "defender": 0.0, "residual": 0.0, "global": 0.0}
+        self.deadline = np.inf  # perf_counter time past which no round begins (options.deadline, set by solve)
+        self.cancelled = False  # set from another thread (a newer request): the solve stops as at its deadline
+
+    def past_deadline(self) -> bool:
+        return self.cancelled or time.perf_counter() > self.deadline
+
+    def stop_reason(self) -> str:
+        return "cancelled" if self.cancelled else f"deadline of {self.options.deadline:g} s passed"
 
     # ------------------------------------------------------------ attacker
     def initial_attacker_path(self, positions: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -178,6 +187,9 @@ class GameSolver:
         best: SecurityLevel | None = None
         text = ""
         for k in range(1, o.max_rounds + 1):
+            if k > 1 and self.past_deadline():
+                return StartOutcome(None, best, k - 1, MAX_ROUNDS,
+                                    f"{self.stop_reason()} before round {k} of start {restart}", path, positions)
             rnd = self.play_round(run, path, positions, restart=restart, round_index=k, attacker_rho=rho,
                                   defender_rho=rho, first_round=k == 1)
             if not rnd.attacker_ok:
@@ -246,6 +258,7 @@ class GameSolver:
 
         t_start = time.perf_counter()
         o, site = self.options, self.site
+        self.deadline = t_start + o.deadline - self.build_seconds if o.deadline > 0 else np.inf
         run = SolveRun(np.random.default_rng(o.seed), progress)
         outcomes: list[StartOutcome] = []
         first: tuple[np.ndarray, np.ndarray] | None = None
@@ -254,9 +267,9 @@ class GameSolver:
             a = self.initial_attacker_path(d, run.rng)
             first = first or (a.copy(), d.copy())
             outcomes.append(self.alternate(run, restart, a, d))
-            if outcomes[-1].converged is not None:
+            if outcomes[-1].converged is not None or self.past_deadline():
                 break
-        if outcomes[-1].converged is None and o.descent_rounds > 0:
+        if outcomes[-1].converged is None and o.descent_rounds > 0 and not self.past_deadline():
             outcomes.append(descent_start(self, run, first[1], restart=len(outcomes)))
         solution = self.with_robust(self._solution(outcomes, first, run.history))
         solution.solve_seconds = time.perf_counter() - t_start + self.build_seconds
@@ -271,7 +284,7 @@ class GameSolver:
         o = self.options
         unsettled = solution.status != CONVERGED
         rounds = o.robust_rounds or (o.unconverged_robust_rounds if unsettled else 0)
-        if rounds == 0 or solution.global_path is None:
+        if rounds == 0 or solution.global_path is None or self.past_deadline():
             return solution
         solution.robust = robust_placement(self, solution.positions, solution.path, solution.global_path, rounds)
         level, robust = solution.detection_probability, solution.robust.detection_probability
@@ -323,6 +336,8 @@ class GameSolver:
             res_a, res_d = returned.attacker_residual, returned.defender_residual
         else:
             res_a, res_d = self.residuals(a, d)
+        check_on_boundary(self.site, d, "returned placement")
+        check_on_boundary(self.site, first[1], "initial placement")
         hazard = cumulative_hazard(a, d, self.site, self.consts)
         g = global_answer
         return GameSolution(

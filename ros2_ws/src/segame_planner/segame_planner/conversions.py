@@ -145,6 +145,78 @@ def positions_from_mounts(site: Site, mounts: list[SensorMount]) -> np.ndarray:
     return pos
 
 
+MODEL_FIELDS = ("sigma", "decay_at_range", "peak_detection")  # one per site (ModelParams), so equal on every mount
+
+
+def _finite(value: float, where: str, low: float | None = None, high: float | None = None, *,
+            open_low: bool = False) -> float:
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{where}: must be a finite number, got {value!r}")
+    if low is not None and (value < low or (open_low and value == low)):
+        raise ValueError(f"{where}: must be {'>' if open_low else '>='} {low:g}, got {value:g}")
+    if high is not None and value > high:
+        raise ValueError(f"{where}: must be <= {high:g}, got {value:g}")
+    return value
+
+
+def site_for_mounts(site: Site, mounts: list[SensorMount], path: AttackerPath, plan_epoch: float) -> Site:
+    """The site as the mounts describe it: each sensor with its mount's spec and pan schedule, the model's
+    constants from the specs (one value per site, so every mount must agree), and the path's launch time
+    after the mounts' shared epoch. ValueError names the field (mounts[i].schedule.period, ...)."""
+    from dataclasses import replace
+
+    from segame_common.time_conversions import seconds_from_time
+
+    order = {m.sensor_id: i for i, m in enumerate(mounts)}
+    model, sensors, epochs, shared = site.model, [], set(), {}
+    for s in site.sensors:
+        i = order[s.id]
+        spec, sched, where = mounts[i].spec, mounts[i].schedule, f"mounts[{i}]"
+        directional = spec.kind == SensorSpec.KIND_DIRECTIONAL
+        if spec.kind not in (SensorSpec.KIND_DIRECTIONAL, SensorSpec.KIND_OMNI):
+            raise ValueError(f"{where}.spec.kind: must be {SensorSpec.KIND_DIRECTIONAL} (directional) or "
+                             f"{SensorSpec.KIND_OMNI} (omni), got {spec.kind}")
+        for name, low, high in (("sigma", 0.0, 1e3), ("decay_at_range", 1e-6, 1 - 1e-6),
+                                ("peak_detection", 1e-9, 0.999)):
+            value = _finite(getattr(spec, name), f"{where}.spec.{name}", low, high)
+            if shared.setdefault(name, (value, i))[0] != value:
+                raise ValueError(f"{where}.spec.{name}: {value:g} differs from mounts[{shared[name][1]}]'s "
+                                 f"{shared[name][0]:g}; the model has one value per site")
+        rng = _finite(spec.range, f"{where}.spec.range", 0.0, 1e6, open_low=True)
+        fov, psi0, half, period = 2 * math.pi, 0.0, 0.0, 1.0
+        if directional:
+            fov = _finite(spec.fov, f"{where}.spec.fov", 0.0, 2 * math.pi, open_low=True)
+            k = _finite(spec.fov_sharpness, f"{where}.spec.fov_sharpness", 0.0, 1e6, open_low=True) * (
+                1.0 - math.cos(fov / 2.0))  # the model's factor k of c = k / (1 - cos(fov / 2))
+            if not math.isclose(shared.setdefault("fov_sharpness", (k, i))[0], k, rel_tol=1e-9):
+                raise ValueError(f"{where}.spec.fov_sharpness: gives the model factor {k:g}, mounts"
+                                 f"[{shared['fov_sharpness'][1]}] {shared['fov_sharpness'][0]:g}; one per site")
+            psi0 = _finite(sched.psi0, f"{where}.schedule.psi0", -1e3, 1e3)
+            half = _finite(sched.half_sweep, f"{where}.schedule.half_sweep", -math.pi, math.pi)
+            period = _finite(sched.period, f"{where}.schedule.period", 0.0, 1e6, open_low=True)
+        epochs.add(seconds_from_time(sched.epoch))
+        sensors.append(replace(s, kind="directional" if directional else "omni", range=rng, fov=fov, psi0=psi0,
+                               half_sweep=half, period=period))
+    if len(epochs) > 1:
+        raise ValueError("mounts: the schedules' epochs differ; give every mount the plan's one epoch")
+    epoch = epochs.pop() if epochs else plan_epoch
+    launch = seconds_from_time(path.launch_time)
+    offset = site.mission.launch_offset if launch == 0.0 and epoch == 0.0 else _finite(
+        launch - (epoch or plan_epoch), "path.launch_time", -1e9, 1e9)
+    model = replace(model, **{name: shared[name][0] for name in MODEL_FIELDS if name in shared})
+    if "fov_sharpness" in shared and not math.isclose(shared["fov_sharpness"][0], model.fov_sharpness, rel_tol=1e-9):
+        model = replace(model, fov_sharpness=shared["fov_sharpness"][0])  # else the site's own: c was derived from it
+    if math.isclose(offset, site.mission.launch_offset, rel_tol=0.0, abs_tol=1e-6):
+        offset = site.mission.launch_offset  # the plan's own launch time, to the nanoseconds of a Time message
+    return replace(site, sensors=tuple(sensors), model=model, mission=replace(site.mission, launch_offset=offset))
+
+
+def same_detection(a: Site, b: Site) -> bool:
+    """Whether two versions of a site detect alike: the same sensors, model and launch time."""
+    return (a.sensors, a.model, a.mission.launch_offset) == (b.sensors, b.model, b.mission.launch_offset)
+
+
 def path_from_message(site: Site, msg: AttackerPath) -> np.ndarray:
     """Waypoints (N+1, 2); ValueError names the count, timing or waypoint that does not fit the site."""
     n = site.mission.steps + 1

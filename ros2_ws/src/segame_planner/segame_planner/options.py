@@ -51,6 +51,9 @@ class SolverOptions:
     # no stationary pair: double-oracle rounds from the returned placement, whose placement is returned instead
     # when its security level is higher (robust.py); robust_rounds > 0 takes precedence
     unconverged_robust_rounds: Count(0, 1000) = 6
+    # wall-clock seconds for the whole solve (0 = none): past it no new round or start begins, and the pair found
+    # so far is returned as without a stationary pair (the robust rounds stop at it too)
+    deadline: Annotated[float, Field(ge=0.0, le=1e7, allow_inf_nan=False, strict=True)] = 0.0
 
 
 def parse_options(data: Any, base: SolverOptions | None = None) -> SolverOptions:

@@ -13,7 +13,8 @@ import queue
 import sys
 import threading
 import uuid
-from concurrent.futures import Future
+from concurrent.futures import Future, InvalidStateError
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +42,8 @@ from .conversions import (
     nav_path_message,
     path_from_message,
     positions_from_mounts,
+    same_detection,
+    site_for_mounts,
     summary_message,
 )
 from .options import SolverOptions, parse_options
@@ -63,6 +66,7 @@ SOLVER_PARAMETERS = {
     "robust_rounds": ("double-oracle rounds for a placement robust to the global attacker (0 = off)", (0, 50)),
     "unconverged_robust_rounds": ("without a stationary pair: double-oracle rounds, whose placement is published "
                                   "when its security level is higher (0 = off)", (0, 50)),
+    "deadline": ("wall-clock seconds for one solve (0 = none): past it the pair found so far is published", (0.0, 1e6)),
 }
 
 
@@ -118,6 +122,7 @@ class PlannerNode(Node):
         self._lock = threading.Lock()
         self._progress: queue.Queue = queue.Queue()
         self._pending: Future | None = None
+        self._cancel_current = lambda: None  # stops the running solve
         self._state, self._state_text = "idle", ""
         self._plan: tuple[GameSolution, str, float] | None = None
         self._solver: GameSolver | None = None
@@ -202,14 +207,33 @@ class PlannerNode(Node):
         self._set_state("solving", f"solving {site.name} ({Path(site_file).name})")
         self.get_logger().info(f"solving site {site.name!r} from {site_file} (initializer {options.initializer})")
 
+        cancelled = threading.Event()
+
         def work():
             solver = GameSolver(site, options)
+            self._cancel_current = lambda: (cancelled.set(), setattr(solver, "cancelled", True))
+            if cancelled.is_set():
+                solver.cancelled = True
             sol = solver.solve(self._progress.put)
             return solver, sol
 
+        self._cancel_current = cancelled.set  # until the solver exists
         self._pending = future
         self._in_solver_thread(work, future)
         return future
+
+    def _supersede(self) -> None:
+        """Stop the running solve (it returns at its next round) and answer its request: superseded, no plan."""
+        pending, cancel = self._pending, self._cancel_current
+        if pending is None or pending.done():
+            return
+        cancel()
+        message = "superseded by a newer solve request; its plan is not published"
+        self.get_logger().warning(f"solve {message}")
+        try:
+            pending.set_result((False, message, None))
+        except InvalidStateError:
+            pass  # it finished meanwhile
 
     def _in_solver_thread(self, work, outer: Future) -> None:
         """Run `work` off the executor on a daemon thread: a stop (SIGINT/SIGTERM) does not wait for IPOPT."""
@@ -225,6 +249,8 @@ class PlannerNode(Node):
         threading.Thread(target=target, name=SOLVER_THREAD, daemon=True).start()
 
     def _finish(self, inner: Future, outer: Future) -> None:
+        if outer.done():  # superseded: a newer solve runs, this one's outcome is dropped
+            return
         try:
             solver, sol = inner.result()
         except Exception as exc:  # noqa: BLE001 - a solver crash must not take the node down
@@ -288,10 +314,7 @@ class PlannerNode(Node):
 
     # ---------------------------------------------------------------- services
     def _on_solve(self, request: SolveSite.Request, response: SolveSite.Response) -> SolveSite.Response:
-        if self._pending is not None and not self._pending.done():
-            response.success = False
-            response.message = "a solve is already running; retry when /diagnostics says ready"
-            return response
+        self._supersede()
         site_file = request.site_file or self._site_file()
         future = self._start_solve(site_file, request.options_yaml or None)
         ok, message, sol = future.result()
@@ -315,11 +338,14 @@ class PlannerNode(Node):
         try:
             positions = positions_from_mounts(solver.site, list(request.mounts))
             path = path_from_message(solver.site, request.path)
+            described = site_for_mounts(solver.site, list(request.mounts), request.path, plan[2])
         except ValueError as exc:
             response.success = False
             response.message = str(exc)
             return response
         try:
+            if not same_detection(described, solver.site):  # the mounts' own specs and schedules: that site's solver
+                solver = GameSolver(described, replace(solver.options, occlusion=described.model.occlusion))
             ev = solver.evaluate(path, positions, global_attacker=False)
         except Exception as exc:  # noqa: BLE001 - a request must never take the node down
             response.success = False

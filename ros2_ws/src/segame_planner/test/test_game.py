@@ -15,8 +15,8 @@ from segame_planner.records import CONVERGED, LIMIT_CYCLE, PlayedRound, RoundRec
 from segame_planner.site import SiteError, bundled_site, load_site
 from segame_planner.solution_io import solution_to_dict
 
-# A Monte Carlo site (and seed) that does not settle in 8 rounds of one start at the default tolerance,
-# and that the descent start settles: found by a search over sites 0-80 with these tests' own conditions.
+# A Monte Carlo site (and seed) that does not settle in 8 rounds of one start at the default tolerance
+# (the tests below check that it still does not)
 UNSETTLED_SITE = 24
 
 
@@ -43,8 +43,9 @@ def test_min_residual_predicts_convergence_at_a_looser_tolerance():
                                             exploitability=False))
     assert strict.status != CONVERGED
     smallest = strict.min_relative_residual
-    first = next(i for i, r in enumerate(strict.history) if r.valid and r.relative_residual == smallest)
-    loose = solve_game(site, SolverOptions(seed=1, tolerance=smallest * 1.001, max_rounds=4, max_reinitializations=0,
+    loose_tolerance = smallest * 1.001
+    first = next(i for i, r in enumerate(strict.history) if r.valid and r.relative_residual < loose_tolerance)
+    loose = solve_game(site, SolverOptions(seed=1, tolerance=loose_tolerance, max_rounds=4, max_reinitializations=0,
                                            exploitability=False))
     assert loose.status == CONVERGED
     assert loose.rounds == first + 1
@@ -52,12 +53,10 @@ def test_min_residual_predicts_convergence_at_a_looser_tolerance():
 
 
 def test_descent_start_settles_a_site_the_alternation_does_not():
-    """A Monte Carlo site that does not settle in 8 rounds of alternation; the last-resort descent start
-    converges on it."""
-    from segame_planner.montecarlo.scenario import scenario
-
-    site = scenario(UNSETTLED_SITE)
-    base = SolverOptions(seed=UNSETTLED_SITE, max_reinitializations=0, max_rounds=8, exploitability=False)
+    """The case study takes two rounds to settle; given one, the alternation stops unsettled, and the
+    last-resort descent start after it converges."""
+    site = load_site(bundled_site("case_study"))
+    base = SolverOptions(seed=0, max_reinitializations=0, max_rounds=1, exploitability=False)
     without = solve_game(site, replace(base, descent_rounds=0))
     assert without.status != CONVERGED
     with_descent = solve_game(site, base)
@@ -125,7 +124,7 @@ def test_unconverged_solution_reports_one_pair():
 
     options = SolverOptions(seed=UNSETTLED_SITE, max_rounds=8, max_reinitializations=0, descent_rounds=0,
                             exploitability=False)
-    sol = solve_game(scenario(UNSETTLED_SITE), options)  # does not settle (see the descent test)
+    sol = solve_game(scenario(UNSETTLED_SITE), options)  # does not settle (asserted below)
     assert sol.status != CONVERGED
     best = max((r for r in sol.history if r.valid), key=lambda r: r.attacker_value)
     assert sol.returned_round is best
@@ -197,3 +196,19 @@ def test_limit_cycle_is_seen_across_a_round_that_raised_the_damping():
     outcome = solver.alternate(SolveRun(np.random.default_rng(0)), 0, path, d0)
     assert rhos[4] > 0.0  # round 5 ran damped: the raise happened at round 4
     assert outcome.status == LIMIT_CYCLE and outcome.rounds == 5, outcome.text
+
+
+def test_a_deadline_or_a_cancel_stops_the_solve_after_the_round_in_hand():
+    """Past its deadline (or cancelled from another thread) a solve begins no new round, start, descent or
+    robust round, and returns the pair it has, with mounts on their walls and the reason in its text."""
+    from segame_planner.mounts import BOUNDARY_TOLERANCE, boundary_gaps
+
+    site = load_site(bundled_site("case_study"))
+    sol = solve_game(site, SolverOptions(deadline=1e-6, exploitability=False))
+    assert sol.status != CONVERGED and sol.rounds == 1 and "deadline of 1e-06 s passed" in sol.status_text
+    assert sol.robust is None and np.max(boundary_gaps(site, sol.positions)) <= BOUNDARY_TOLERANCE
+    solver = GameSolver(site, SolverOptions(exploitability=False))
+    solver.cancelled = True
+    cancelled = solver.solve()
+    assert cancelled.rounds == 1 and "cancelled before round 2" in cancelled.status_text
+    assert solve_game(site, SolverOptions(seed=0)).rounds > 1  # without either, the case study takes more

@@ -79,3 +79,30 @@ def test_segment_check_is_exact():
     assert segment_hits_building(np.array([10.0, 31.0]), np.array([40.0, 31.0]), b1, clearance=1.5)
     assert segment_hits_building(np.array([33.0, 31.5]), np.array([36.5, 28.0]), b1)  # cuts the corner
     assert not segment_hits_building(np.array([34.0, 32.0]), np.array([37.0, 29.0]), b1)  # just misses it
+
+
+def test_a_fifo_as_site_file_is_refused_at_once(tmp_path):
+    """Reading a FIFO blocks until a writer comes: a site file that is not a regular file is refused by name
+    instead (the planner must not hang on a site_file parameter)."""
+    import os
+    import threading
+
+    fifo = tmp_path / "site.yaml"
+    os.mkfifo(fifo)
+    outcome = []
+
+    def load() -> None:
+        try:
+            load_site(fifo)
+        except SiteError as exc:
+            outcome.append(exc)
+
+    reader = threading.Thread(target=load, daemon=True)
+    reader.start()
+    reader.join(10.0)
+    if reader.is_alive():  # blocked in open(): release it before failing
+        os.close(os.open(fifo, os.O_WRONLY))
+    assert not reader.is_alive()
+    assert outcome and outcome[0].field == "site" and "FIFO" in outcome[0].problem
+    with pytest.raises(SiteError, match="directory"):
+        load_site(tmp_path)
