@@ -18,6 +18,8 @@ from segame_planner.solution_io import solution_to_dict
 # A Monte Carlo site (and seed) that does not settle in 8 rounds of one start at the default tolerance
 # (the tests below check that it still does not)
 UNSETTLED_SITE = 24
+# Another, whose highest local attacker value is not its last round's (site 24's is, since mounts sit on the walls)
+EARLIER_BEST_SITE = 25
 
 
 @pytest.fixture(scope="module")
@@ -122,9 +124,9 @@ def test_unconverged_solution_reports_one_pair():
     and the placement it answered (a Table II row must not mix two rounds)."""
     from segame_planner.montecarlo.scenario import scenario
 
-    options = SolverOptions(seed=UNSETTLED_SITE, max_rounds=8, max_reinitializations=0, descent_rounds=0,
+    options = SolverOptions(seed=EARLIER_BEST_SITE, max_rounds=8, max_reinitializations=0, descent_rounds=0,
                             exploitability=False)
-    sol = solve_game(scenario(UNSETTLED_SITE), options)  # does not settle (asserted below)
+    sol = solve_game(scenario(EARLIER_BEST_SITE), options)  # does not settle (asserted below)
     assert sol.status != CONVERGED
     best = max((r for r in sol.history if r.valid), key=lambda r: r.attacker_value)
     assert sol.returned_round is best
