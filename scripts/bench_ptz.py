@@ -48,6 +48,7 @@ class ModelCamera:
         self.model, self.levels = model, levels
         self.moves_at = moves_at  # ONVIF on Reolink: every move at this HTTP level, whatever was asked
         self.commands = 0  # moves and stops sent (each is one HTTP request to a real camera)
+        self.stops = 0
 
     def connect(self) -> None: ...
 
@@ -59,6 +60,7 @@ class ModelCamera:
 
     def stop(self) -> None:
         self.commands += 1
+        self.stops += 1
         self.model.command(0, 1)
 
     halt = stop
@@ -76,12 +78,14 @@ class Quirks:
     coast_time: float  # [s]
     onvif: bool = False  # one speed (ONVIF on Reolink ignores the velocity): HTTP level 4
     coast_on_reversal: bool = True  # False: only a Stop coasts, a reversal turns at once
+    coast_shape: str = "hold"  # hold | linear | fast (segame_sim.pan_model)
 
     def axis(self, clock: SimClock, start_pan: float, speed_factor: float = 1.0) -> PanModel:
         return PanModel(PanModelConfig(counts_per_degree=self.counts_per_degree, latency=self.latency,
                                        coast_time=self.coast_time, start_pan=start_pan,
                                        speed_per_level=self.speed_per_level, speed_factor=speed_factor,
-                                       coast_on_reversal=self.coast_on_reversal), clock=clock)
+                                       coast_on_reversal=self.coast_on_reversal, coast_shape=self.coast_shape),
+                        clock=clock)
 
     @property
     def levels(self) -> tuple[int, ...]:
@@ -102,6 +106,41 @@ CAMERAS = (
 )
 
 
+# issue 34's range: 8-25 counts/deg, 40-250 ms, 0.1-1.0 s coasts of either shape (corners and between), numbers
+# the driver's defaults do not share
+MATRIX = (
+    Quirks("8 c/deg, 1.1 deg/s/level, 250 ms, 1.0 s linear", 8.0, 1.1, 0.25, 1.0, coast_shape="linear"),
+    Quirks("8 c/deg, 1.4 deg/s/level, 40 ms, 0.1 s fast", 8.0, 1.4, 0.04, 0.1, coast_shape="fast"),
+    Quirks("25 c/deg, 1.6 deg/s/level, 250 ms, 0.1 s linear", 25.0, 1.6, 0.25, 0.1, coast_shape="linear"),
+    Quirks("25 c/deg, 1.2 deg/s/level, 40 ms, 1.0 s fast", 25.0, 1.2, 0.04, 1.0, coast_shape="fast"),
+    Quirks("12.5 c/deg, 1.3 deg/s/level, 120 ms, 0.45 s fast", 12.5, 1.3, 0.12, 0.45, coast_shape="fast"),
+    Quirks("9 c/deg, 1.3 deg/s/level, 200 ms, 0.9 s fast", 9.0, 1.3, 0.2, 0.9, coast_shape="fast"),
+    Quirks("9 c/deg, 1.3 deg/s/level, 200 ms, 0.9 s linear", 9.0, 1.3, 0.2, 0.9, coast_shape="linear"),
+    Quirks("22 c/deg, 1.5 deg/s/level, 50 ms, 0.15 s linear", 22.0, 1.5, 0.05, 0.15, coast_shape="linear"),
+    Quirks("10 c/deg, 1.25 deg/s/level, 150 ms, 0.7 s at speed then halt", 10.0, 1.25, 0.15, 0.7),
+)
+ONVIF_MATRIX = (
+    Quirks("ONVIF, one speed 6.2 deg/s, 100 ms, 0.5 s linear", 14.0, 1.55, 0.1, 0.5, onvif=True,
+           coast_shape="linear"),
+    Quirks("ONVIF, one speed 5.2 deg/s, 200 ms, 0.8 s fast", 11.0, 1.3, 0.2, 0.8, onvif=True, coast_shape="fast"),
+)
+
+
+def matrix(frame: MountFrame, minutes: float, rate: float) -> None:
+    """Issue 34's cameras: each calibrated first, then swept at 2, 5 and 8 deg/s (ONVIF at 5)."""
+    print("| camera | sweep | RMS | max | extremes: worst | Stops / turns | calibration check | coast fitted |")
+    print("|---|---|---|---|---|---|---|---|")
+    for quirks in MATRIX + ONVIF_MATRIX:
+        for speed in (5.0,) if quirks.onvif else (2.0, 5.0, 8.0):
+            trace, driver = follow(quirks, schedule_at(speed), frame, minutes, rate)
+            cal = driver.cal
+            worst = np.max(np.abs(trace.errors))
+            print(f"| {quirks.name} | {speed:.0f} deg/s | {rms(trace.errors):.2f} | {worst:.2f} | "
+                  f"{max(trace.turns):.2f} | {trace.stops} / {len(trace.turns)} | {driver.check.status} "
+                  f"({driver.check.speed_ratio:.3f}) | (1-s)^{cal.coast_exponent:.2f} over "
+                  f"{min(cal.coast_duration):.2f}-{max(cal.coast_duration):.2f} s |", flush=True)
+
+
 def calibrated(quirks: Quirks, up_to_speed: float):
     """What ptz_calibrate measures on this camera (its own axis, on the simulated clock)."""
     clock = SimClock(0.0)
@@ -116,6 +155,7 @@ class Trace:
     errors: list[float]  # [deg] true pan minus plan, map frame
     turns: list[float]  # [deg] |turning point - nearest planned extreme|
     commands_per_minute: float = 0.0
+    stops: int = 0  # Stops sent after the first 10 s
 
 
 def follow(quirks: Quirks, schedule: PanSchedule, frame: MountFrame, minutes: float, rate: float,
@@ -132,6 +172,8 @@ def follow(quirks: Quirks, schedule: PanSchedule, frame: MountFrame, minutes: fl
     trace = Trace([], [])
     direction, turn = 0, None
     for step in range(int(minutes * 60 * rate)):
+        if step == 10 * rate:
+            stops_before = camera.stops
         driver.tick(clock.t)
         pan, velocity = model.state()
         if step >= 10 * rate:  # after the first 10 s (the slew onto the schedule)
@@ -145,6 +187,7 @@ def follow(quirks: Quirks, schedule: PanSchedule, frame: MountFrame, minutes: fl
                 turn = max(turn, pan) if direction > 0 else min(turn, pan)
         clock.t += 1.0 / rate
     trace.commands_per_minute = camera.commands / minutes
+    trace.stops = camera.stops - stops_before
     return trace, driver
 
 
@@ -162,8 +205,15 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--minutes", type=float, default=5.0, help="simulated minutes per row")
     ap.add_argument("--rate", type=float, default=20.0, help="control rate [Hz]")
+    ap.add_argument("--matrix", action="store_true", help="issue 34's cameras only (8-25 counts/deg, 40-250 ms, "
+                    "0.1-1.0 s coasts of either shape)")
     args = ap.parse_args()
     frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
+    if args.matrix:
+        print(f"100 deg sweeps, {args.minutes} simulated minutes per row, control {args.rate:.0f} Hz; true pan minus "
+              "plan [deg] after the first 10 s\n")
+        matrix(frame, args.minutes, args.rate)
+        return
     print(f"100 deg sweeps (half-sweep 50 deg), {args.minutes} simulated minutes per row, control {args.rate:.0f} Hz;"
           " true pan minus plan [deg] after the first 10 s\n")
     print("| camera | sweep | RMS | max | extremes: worst / mean | levels calibrated | commands per minute |")

@@ -13,6 +13,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from dataclasses import field as dataclass_field
 from pathlib import Path
 from typing import Annotated
 
@@ -24,6 +25,7 @@ from segame_common.validation import SchemaError, validate
 from .camera import PanCamera
 
 PAN_RANGE_DEG = 355.0
+LIMIT_TIMEOUT = 120.0  # [s] to reach an end stop: the whole range at ONVIF's one speed (about 6 deg/s) takes a minute
 
 
 Real = Annotated[float, Field(strict=True, allow_inf_nan=False)]
@@ -43,17 +45,39 @@ class Calibration:
     latency: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0, le=5.0)]  # command to motion [s]
     zero_offset: Real = 0.0  # native position of pan 0 deg (ONVIF generic space: -1)
     pan_range: Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0.0, le=360.0)] = PAN_RANGE_DEG  # [deg]
+    # [s] per level: how long the coast after a Stop lasts; [] = overshoot / speed (travel at the speed, then halt)
+    coast_duration: list[Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0, le=10.0)]] = \
+        dataclass_field(default_factory=list)
+    # the coast's shape: its speed falls as (1 - s)^k over the fraction s of its duration (0: runs on at the
+    # speed then halts; 1: a linear decay; larger: a faster stop)
+    coast_exponent: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0, le=20.0)] = 0.0
+    # native units between two readings the camera can give (Reolink: 1 count); 0 = not measured
+    resolution: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0)] = 0.0
 
     def degrees(self, native: float) -> float:
         return (native - self.zero_offset) / self.counts_per_degree
 
     def coast_time(self, i: int) -> float:
-        """Seconds of travel after a Stop at level index i [s]."""
+        """How long the coast after a Stop at level index i lasts [s]."""
+        if self.coast_duration:
+            return self.coast_duration[i]
         return self.overshoot[i] / self.speeds[i] if self.speeds[i] > 0 else 0.0
+
+    def coast_fraction(self, s):
+        """Share of the coast's distance travelled after the fraction s of its duration (arrays too)."""
+        return 1.0 - (1.0 - np.clip(s, 0.0, 1.0)) ** (self.coast_exponent + 1.0)
+
+    @property
+    def quantum_deg(self) -> float:
+        """One step of the position reading [deg] (unmeasured: a count, or 1e-4 of ONVIF's [-1, 1] space)."""
+        native = self.resolution or (1.0 if abs(self.counts_per_degree) >= 1.0 else 1e-4)
+        return native / abs(self.counts_per_degree)
 
     def validate(self) -> None:
         if not (len(self.levels) == len(self.speeds) == len(self.overshoot) and self.levels):
             raise ValueError("calibration: levels, speeds and overshoot must be non-empty lists of one length")
+        if self.coast_duration and len(self.coast_duration) != len(self.levels):
+            raise ValueError("calibration.coast_duration: one per level, or none")
         values = [self.counts_per_degree, self.latency, *self.speeds, *self.overshoot]
         if not all(math.isfinite(v) for v in values) or self.counts_per_degree == 0 or min(self.speeds) <= 0:
             raise ValueError("calibration: counts_per_degree and speeds must be finite and > 0; recalibrate")
@@ -126,34 +150,104 @@ def _wait_still(camera: PanCamera, pacing: Pacing, still_for: float, timeout: fl
 class LevelRun:
     level: int
     speed: float  # [deg/s]
-    overshoot: float  # [deg]
+    overshoot: float  # [deg] the coast's distance
     latency: float  # [s]
+    coast: float  # [s] the coast's duration
+    exponent: float  # the coast's shape, (1 - s)^k
+    readings: list[float]  # every native reading, for the resolution
+    coast_samples: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0))  # (t [s] after it began, travel [deg])
+
+
+COAST_EXPONENTS = np.arange(0.0, 8.01, 0.25)  # shapes tried, from "runs on then halts" to a fast stop
+
+
+def _read(camera: PanCamera, pacing: Pacing) -> tuple[float, float]:
+    """(time [s], native position): the time is the exchange's midpoint, nearest when the camera read it."""
+    before = pacing.clock()
+    position = camera.position()
+    return 0.5 * (before + pacing.clock()), position
+
+
+def _send(action: Callable[[], None], pacing: Pacing) -> float:
+    """Send a command; the midpoint of its exchange [s], when the camera took it."""
+    before = pacing.clock()
+    action()
+    return 0.5 * (before + pacing.clock())
+
+
+def fit_coast(t: np.ndarray, travel: np.ndarray, distance: float, quantum: float,
+              exponents: np.ndarray = COAST_EXPONENTS) -> tuple[float, float]:
+    """(duration [s], exponent k) of the coast whose travel [deg] at times t [s] after it began best fits
+    distance * (1 - (1 - t / duration)^(k + 1)): least squares over a grid of shapes and durations."""
+    moving = t[np.abs(travel - distance) > 0.5 * quantum]
+    longest = float(moving.max()) if len(moving) else 0.0
+    step = float(np.median(np.diff(t))) if len(t) > 1 else 0.05
+    if distance < 3.0 * quantum or longest <= 0.0:  # too short to see its shape: as long as the last motion
+        return max(longest, 0.0) + 0.5 * step, 0.0
+    best = (np.inf, longest + 0.5 * step, 0.0)
+    for duration in np.linspace(max(longest, 0.01), longest + 2.0 * step, 41):
+        s = np.clip(t / duration, 0.0, 1.0)
+        for k in exponents:
+            err = float(np.sum((distance * (1.0 - (1.0 - s) ** (k + 1.0)) - travel) ** 2))
+            if err < best[0]:
+                best = (err, float(duration), float(k))
+    return best[1], best[2]
 
 
 def _measure_level(camera: PanCamera, level: int, limits: tuple[float, float], counts_per_degree: float,
                    run_seconds: float, pacing: Pacing) -> LevelRun:
-    """Pan at `level` for `run_seconds`, fit the steady speed, Stop, and measure the coast."""
+    """Pan at `level` for `run_seconds` and fit the steady speed; the latency is where that line leaves the
+    start. Stop, and fit the coast that follows: its distance, duration and shape."""
     low, high = limits
     start = camera.position()
     direction = -1 if start > (low + high) / 2 else 1  # away from the nearer limit
-    t0 = pacing.clock()
-    camera.move(direction, level)
+    sent = _send(lambda: camera.move(direction, level), pacing)
     samples = []
-    while pacing.clock() - t0 < run_seconds:
+    while pacing.clock() - sent < run_seconds:
         pacing.sleep(pacing.poll)
-        samples.append((pacing.clock() - t0, camera.position()))
-    at_stop = camera.position()
-    camera.stop()
-    settled = _wait_still(camera, pacing, 0.5, 20.0)
-    t = np.array([s[0] for s in samples])
-    p = np.array([s[1] for s in samples]) / counts_per_degree
-    moved = np.flatnonzero(np.abs(p - start / counts_per_degree) > 0.05)
-    latency = float(t[moved[0]]) if len(moved) else 0.0
-    steady = t > max(latency, 0.0) + 0.3 * (run_seconds - latency)
-    speed = abs(float(np.polyfit(t[steady], p[steady], 1)[0])) if steady.sum() >= 3 else float("nan")
-    # coast after the Stop takes effect: the travel during the command latency is not overshoot
-    overshoot = max(0.0, abs(settled - at_stop) / abs(counts_per_degree) - speed * latency)
-    return LevelRun(level, speed, overshoot, latency)
+        samples.append(_read(camera, pacing))
+    stopped = _send(camera.stop, pacing) - sent
+    coast = []
+    still_since, last = None, None
+    deadline = pacing.clock() + 20.0
+    while pacing.clock() < deadline:  # read faster during the coast: its shape is what is measured
+        pacing.sleep(pacing.poll / 2)
+        when, p = _read(camera, pacing)
+        coast.append((when - sent, p))
+        if last is not None and abs(p - last) <= 1e-9:
+            still_since = still_since if still_since is not None else when
+            if when - still_since >= 0.5:
+                break
+        else:
+            still_since = None
+        last = p
+    t = np.array([x[0] for x in samples]) - sent
+    p = (np.array([x[1] for x in samples]) - start) / counts_per_degree * direction  # [deg] travelled
+    moved = np.flatnonzero(np.abs(p) > 0.05)
+    first = float(t[moved[0]]) if len(moved) else 0.0
+    steady = t > first + 0.3 * (run_seconds - first)
+    if steady.sum() < 3:
+        return LevelRun(level, float("nan"), 0.0, first, 0.0, 0.0, [x[1] for x in samples])
+    slope, intercept = np.polyfit(t[steady], p[steady], 1)
+    latency = float(min(max(-intercept / slope, 0.0), first)) if slope > 0 else first
+    acts = stopped + latency  # the Stop takes effect
+    ct = np.array([x[0] for x in coast])
+    travel = (np.array([x[1] for x in coast]) - start) / counts_per_degree * direction - (slope * acts + intercept)
+    distance = max(0.0, float(travel[-1]))
+    after = ct >= acts
+    duration, exponent = fit_coast(ct[after] - acts, travel[after], distance, 1.0 / abs(counts_per_degree))
+    return LevelRun(level, float(abs(slope)), distance, latency, duration, exponent,
+                    [x[1] for x in samples + coast], (ct[after] - acts, travel[after]))
+
+
+def resolution_of(readings: list[float], counts_per_degree: float) -> float:
+    """The reading's step [native units]: the smallest gap between two distinct readings (an upper bound of
+    it), at most a count (Reolink) or 0.1 deg's worth (ONVIF's [-1, 1] space)."""
+    values = np.unique(np.asarray(readings, dtype=float))
+    gaps = np.diff(values)
+    gaps = gaps[gaps > 1e-12]
+    cap = 1.0 if abs(counts_per_degree) >= 1.0 else 0.1 * abs(counts_per_degree)
+    return float(min(gaps.min(), cap)) if len(gaps) else cap
 
 
 def calibrate(camera: PanCamera, camera_id: str, levels: list[int] | None = None, run_seconds: float = 3.0,
@@ -169,9 +263,9 @@ def calibrate(camera: PanCamera, camera_id: str, levels: list[int] | None = None
     fast = fast_level or max(camera.levels)
     log(f"calibrate {camera_id}: finding the pan limits at level {fast}")
     camera.move(-1, fast)
-    low = _wait_still(camera, pacing, 0.5, 60.0)
+    low = _wait_still(camera, pacing, 0.5, LIMIT_TIMEOUT)
     camera.move(+1, fast)
-    high = _wait_still(camera, pacing, 0.5, 60.0)
+    high = _wait_still(camera, pacing, 0.5, LIMIT_TIMEOUT)
     camera.stop()
     counts_per_degree = (high - low) / PAN_RANGE_DEG
     log(f"  limits {low:.3f} .. {high:.3f} native units: {counts_per_degree:.5f} per degree")
@@ -181,9 +275,17 @@ def calibrate(camera: PanCamera, camera_id: str, levels: list[int] | None = None
         level = levels.pop(0) if levels else more.pop(0)
         run = _measure_level(camera, level, (low, high), counts_per_degree, run_seconds, pacing)
         runs.append(run)
-        log(f"  level {level}: {run.speed:.2f} deg/s, overshoot {run.overshoot:.2f} deg, "
-            f"first motion after {run.latency:.3f} s")
+        log(f"  level {level}: {run.speed:.2f} deg/s, latency {run.latency:.3f} s; coast {run.overshoot:.2f} deg "
+            f"over {run.coast:.2f} s, speed falling as (1 - s)^{run.exponent:.2f}")
+    # one shape for the camera: that of the longest coasts (the short ones hardly show it)
+    weights = np.array([r.overshoot for r in runs]) ** 2
+    exponent = float(np.average([r.exponent for r in runs], weights=weights)) if weights.sum() > 0 else 0.0
+    resolution = resolution_of([x for r in runs for x in r.readings], counts_per_degree)
+    for r in runs:  # each level's duration again, on the camera's shape
+        r.coast = fit_coast(*r.coast_samples, r.overshoot, 1.0 / abs(counts_per_degree), np.array([exponent]))[0]
     cal = Calibration(camera_id, counts_per_degree, [r.level for r in runs], [r.speed for r in runs],
-                      [r.overshoot for r in runs], float(np.median([r.latency for r in runs])), zero_offset=low)
+                      [r.overshoot for r in runs], float(np.median([r.latency for r in runs])), zero_offset=low,
+                      coast_duration=[r.coast for r in runs], coast_exponent=exponent, resolution=resolution)
+    log(f"  coast shape (1 - s)^{exponent:.2f}; reading step {resolution:.6g} native units")
     cal.validate()
     return cal

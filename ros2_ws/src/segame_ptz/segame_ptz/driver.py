@@ -212,7 +212,7 @@ class PtzDriver:
                 self.backoff.reset()
                 self._set_link(LINK_UP, "connected; re-phasing onto the schedule" if self.connects > 1 else "connected")
             motion = self.tracker.motion
-            self.check.observe(now, pan_deg, self.tracker.velocity_at(now))
+            self.check.observe(now, pan_deg, self.tracker.velocity_at)
             measured = self.frame.to_map(pan_deg)
             speed = self.cal.speeds[motion.level_index] if motion.direction else 0.0
             sigma = math.radians(self.check.pan_sigma(pan_deg, speed, half_exchange + READING_AGE))

@@ -26,6 +26,7 @@ from .calibration import Calibration
 
 STOP = (0, 0)
 TURN_RESOLUTION = 0.01  # [s] a turning point of the schedule is located to this
+COAST_PIECES = 5  # a coast is predicted as this many constant-speed pieces (exact at their ends)
 
 
 @dataclass
@@ -36,7 +37,9 @@ class Motion:
     level_index: int = 0
     since: float = -1e9  # when the command was sent [s]
     coast_until: float = -1e9  # end of a coast in progress [s]
-    coast_velocity: float = 0.0  # [deg/s]
+    coast_start: float = -1e9  # [s] when it began
+    coast_level: int = 0  # the level index it coasts from
+    coast_sign: float = 0.0  # its direction
     after_coast: tuple[int, int] = STOP
     previous_velocity: float = 0.0  # [deg/s] in force until the command sent at `since` acts
 
@@ -51,6 +54,7 @@ class Prediction:
     coast_end: float  # [s] end of the last coast in the plan (-inf if none)
     velocity: float  # [deg/s] once the command is in force
     coast: float  # [s] a later stop or reversal coasts this long
+    coast_distance: float = 0.0  # [deg] and this far
 
     def at(self, times: np.ndarray) -> np.ndarray:
         j = np.clip(np.searchsorted(self.starts, times, side="right") - 1, 0, None)
@@ -60,7 +64,7 @@ class Prediction:
 class PanTracker:
     def __init__(self, calibration: Calibration, horizon: float = 3.0, samples: int = 24,
                  switch_step: float = 0.1, switch_penalty: float = 0.02, turn_weight: float = 20.0,
-                 level_dwell: float = 0.15) -> None:
+                 level_dwell: float = 0.15, stop_penalty: float = 0.1) -> None:
         self.cal = calibration
         self.horizon = horizon  # [s] predicted ahead of the latency
         self.samples = samples
@@ -69,6 +73,9 @@ class PanTracker:
         # [s] least time between two speed changes in one direction: between two levels that bracket the
         # sweep's speed the best command alternates; this keeps it to a few requests a second
         self.level_dwell = level_dwell
+        # [deg^2] a Stop while panning must buy more than this: between two levels that bracket the sweep's
+        # speed, Stop-then-the-same-direction during the coast looks as good as a level change, and hunts
+        self.stop_penalty = stop_penalty
         self.motion = Motion()
         self.candidates = [STOP] + [(d, i) for i in range(len(calibration.levels)) for d in (-1, 1)]
         self._velocities = np.array([self._velocity(c) for c in self.candidates])
@@ -85,6 +92,18 @@ class PanTracker:
     def _reverses(self, v_from: float, v_to: float) -> bool:
         return v_from != 0.0 and (v_to == 0.0 or np.sign(v_to) != np.sign(v_from))
 
+    def _coast_pieces(self, start: float, level_index: int, sign: float) -> list[tuple[float, float]]:
+        """A coast beginning at `start` from level `level_index` in direction `sign`, as (start [s], speed
+        [deg/s]) pieces: the calibrated distance over the calibrated duration, in the calibrated shape."""
+        duration = self.cal.coast_time(level_index)
+        if duration <= 0.0:
+            return []
+        distance = self.cal.overshoot[level_index]
+        s = np.linspace(0.0, 1.0, COAST_PIECES + 1)
+        travelled = distance * self.cal.coast_fraction(s)
+        speeds = sign * np.diff(travelled) / (duration / COAST_PIECES)
+        return [(start + duration * float(a), float(v)) for a, v in zip(s[:-1], speeds, strict=True)]
+
     def predict_held(self, now: float, position: float, command: tuple[int, int]) -> Prediction:
         """The axis if `command` is sent at `now` from `position` and held."""
         m = self.motion
@@ -92,16 +111,22 @@ class PanTracker:
         v_current = self._velocity(current)
         v_cmd = self._velocity(command)
         t_eff = now + self.cal.latency
-        segments: list[tuple[float, float]] = [(now, m.coast_velocity if now < m.coast_until else v_current)]
         coast_end = -np.inf
         if now < m.coast_until:
+            pieces = self._coast_pieces(m.coast_start, m.coast_level, m.coast_sign)
+            ahead = [(max(t, now), v) for k, (t, v) in enumerate(pieces) if k + 1 == len(pieces) or
+                     pieces[k + 1][0] > now]
+            segments: list[tuple[float, float]] = ahead or [(now, 0.0)]
             coast_end = m.coast_until
             segments.append((m.coast_until, v_current))
+        else:
+            segments = [(now, v_current)]
         if t_eff < m.coast_until:  # acts while the coast goes on: it replaces what follows the coast
             segments[-1] = (m.coast_until, v_cmd)
         elif command != current:
             if self._reverses(v_current, v_cmd):
                 coast_end = t_eff + self.cal.coast_time(m.level_index)
+                segments += self._coast_pieces(t_eff, m.level_index, float(np.sign(v_current)))
                 segments.append((coast_end, v_cmd))
             else:
                 segments.append((t_eff, v_cmd))
@@ -109,7 +134,8 @@ class PanTracker:
         velocities = np.array([v for _, v in segments])
         positions = position + np.concatenate(([0.0], np.cumsum(velocities[:-1] * np.diff(starts))))
         coast = self.cal.coast_time(command[1]) if command[0] else 0.0
-        return Prediction(starts, velocities, positions, coast_end, v_cmd, coast)
+        distance = self.cal.overshoot[command[1]] if command[0] else 0.0
+        return Prediction(starts, velocities, positions, coast_end, v_cmd, coast, distance)
 
     def _plan_costs(self, now: float, held: Prediction, held_path: np.ndarray, times: np.ndarray,
                     goal: np.ndarray, weights: np.ndarray) -> np.ndarray:
@@ -118,11 +144,18 @@ class PanTracker:
         effect = now + self._delays + self.cal.latency  # when B acts [s]
         v_b = self._velocities
         reverses = (held.velocity != 0.0) & ((v_b == 0.0) | (np.sign(v_b) != np.sign(held.velocity)))
-        start_b = np.where(reverses[None, :], effect[:, None] + held.coast, effect[:, None])
-        start_b = np.where(effect[:, None] < held.coast_end, held.coast_end, start_b)  # B follows a coast
-        p0 = held.at(start_b)
-        path = np.where(times[None, None, :] <= start_b[:, :, None], held_path[None, None, :],
-                        p0[:, :, None] + v_b[None, :, None] * (times[None, None, :] - start_b[:, :, None]))
+        follows = effect[:, None] < held.coast_end  # B acts during A's own coast: it follows that coast
+        coasts = reverses[None, :] & ~follows  # B stops or reverses A: A's coast first, then B
+        start_b = np.where(coasts, effect[:, None] + held.coast, effect[:, None])
+        start_b = np.where(follows, held.coast_end, start_b)
+        leaves = np.where(coasts, effect[:, None], start_b)  # where the path leaves A's held path
+        p0 = held.at(leaves)
+        t = times[None, None, :]
+        since = t - leaves[:, :, None]
+        coast = np.where(coasts[:, :, None], np.sign(held.velocity) * held.coast_distance *
+                         self.cal.coast_fraction(since / max(held.coast, 1e-9)), 0.0)
+        path = np.where(since <= 0.0, held_path[None, None, :],
+                        p0[:, :, None] + coast + v_b[None, :, None] * np.maximum(t - start_b[:, :, None], 0.0))
         err = np.clip(path, 0.0, self.cal.pan_range) - goal[None, None, :]
         return np.mean(weights * err * err, axis=2)
 
@@ -155,6 +188,8 @@ class PanTracker:
             cost = min(float(np.mean(weights * err * err)),
                        float(np.min(self._plan_costs(now, held, held_path, times, goal, weights))))
             cost += 0.0 if cand == current else self.switch_penalty
+            if cand == STOP and current != STOP:  # a Stop's coast is the least known motion: only for a turn
+                cost += self.stop_penalty
             if cost < best_cost:
                 best, best_cost = cand, cost
         if now + self.cal.latency >= self.motion.coast_until and best != STOP and \
@@ -172,7 +207,8 @@ class PanTracker:
         if t_eff < m.coast_until:  # arrives during a coast: the axis takes it up when the coast ends
             m.after_coast = command
         elif self._reverses(self._velocity(current), self._velocity(command)):
-            m.coast_velocity = self._velocity(current)
+            m.coast_start, m.coast_level = t_eff, m.level_index
+            m.coast_sign = float(np.sign(self._velocity(current)))
             m.coast_until = t_eff + self.cal.coast_time(m.level_index)
             m.after_coast = command
         m.previous_velocity = self._velocity(current)
@@ -181,8 +217,11 @@ class PanTracker:
     def velocity_at(self, t: float) -> float:
         """The axis' velocity [deg/s] at `t` (not before the last command was sent) as the model has it."""
         m = self.motion
-        if t < m.coast_until:
-            return m.coast_velocity
+        if m.coast_start <= t < m.coast_until:
+            duration = self.cal.coast_time(m.coast_level)
+            s = (t - m.coast_start) / duration
+            k = self.cal.coast_exponent
+            return m.coast_sign * self.cal.overshoot[m.coast_level] * (k + 1.0) * (1.0 - s) ** k / duration
         if t < m.since + self.cal.latency:
             return m.previous_velocity
         return self._velocity((m.direction, m.level_index))

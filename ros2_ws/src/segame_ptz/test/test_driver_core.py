@@ -289,3 +289,128 @@ def test_a_stop_during_a_connect_is_the_last_command():
     closing.join(5.0)
     driver.tick(7.05)  # a tick after close sends nothing
     assert axis.commands and axis.commands[-1] == "stop", axis.commands
+
+
+class DecayingCoastAxis(LinearAxis):
+    """A unit whose coast slows linearly to rest over LONG_COAST (half the distance of running on at speed),
+    integrated in 1 ms steps: 1.3 deg/s per level, 64 levels, a 230 ms latency."""
+
+    LONG_COAST, LATENCY = 0.85, 0.23
+
+    def move(self, direction: int, level: int) -> None:
+        self.pending.append((self.t + self.LATENCY, direction * 1.3 * level, False))
+
+    def stop(self) -> None:
+        self.pending.append((self.t + self.LATENCY, 0.0, True))
+
+    def advance(self, t: float) -> None:
+        for at, v, is_stop in sorted((p for p in self.pending if p[0] <= t), key=lambda p: p[0]):
+            self._move_to(at)
+            turning = v * self.velocity < 0.0
+            if (is_stop or turning) and self.velocity != 0.0 and self.coast_until <= at:
+                self.coast_until, self.after, self.coast_from = at + self.LONG_COAST, v, self.velocity
+            elif self.coast_until > at:
+                self.after = v
+            else:
+                self.velocity = v
+        self.pending = [p for p in self.pending if p[0] > t]
+        self._move_to(t)
+
+    def _move_to(self, t: float) -> None:
+        while self.coast_until > self.t and self.t < t:
+            step = min(0.001, t - self.t, self.coast_until - self.t)
+            s = (self.t + 0.5 * step - (self.coast_until - self.LONG_COAST)) / self.LONG_COAST
+            self.velocity = self.coast_from * (1.0 - s)
+            self._travel(self.t + step)
+            if self.t >= self.coast_until - 1e-12:
+                self.velocity, self.coast_until = self.after, -1.0
+        self._travel(t)
+
+
+def measured(axis: SimulatedAxis, up_to_speed: float = 8.0, levels: tuple[int, ...] = (1, 2, 3)) -> Calibration:
+    from segame_ptz.calibration import Pacing, calibrate
+
+    def sleep(dt: float) -> None:
+        axis.advance(axis.t + dt)
+
+    return calibrate(axis, "cam", list(levels), run_seconds=2.0, up_to_speed=up_to_speed,
+                     pacing=Pacing(sleep, lambda: axis.t), log=lambda _: None)
+
+
+def test_calibration_measures_the_coast_shape_and_duration():
+    """A linear decay over 0.85 s: exponent 1 and 0.85 s measured, not just the distance; a unit that runs on at
+    speed (the test's SimulatedAxis, 0.8 s): exponent 0."""
+    cal = measured(DecayingCoastAxis(start_deg=100.0))
+    assert cal.coast_exponent == pytest.approx(1.0, abs=0.3)
+    assert np.median(cal.coast_duration) == pytest.approx(DecayingCoastAxis.LONG_COAST, abs=0.1)
+    assert cal.latency == pytest.approx(DecayingCoastAxis.LATENCY, abs=0.02)
+    hold = measured(LinearAxis(start_deg=100.0))
+    assert hold.coast_exponent < 0.3 and np.median(hold.coast_duration) == pytest.approx(COAST, abs=0.1)
+
+
+def test_the_tracker_predicts_the_measured_coast():
+    """On the decaying-coast unit, calibrated: every sweep's extremes within 1 deg of the plan, max error 2 deg,
+    and about one Stop per turn (no hunting)."""
+    axis = DecayingCoastAxis(start_deg=180.0)
+    cal = measured(DecayingCoastAxis(start_deg=100.0))
+    frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
+    schedule = PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(35.0), period=4 * 35.0 / 6.0, epoch=0.0)
+    driver = PtzDriver(lambda: axis, cal, frame, lambda level, msg: None)
+    driver.set_schedule(schedule)
+    stops = []
+    original_stop = axis.stop
+    axis.stop = lambda: (stops.append(axis.t), original_stop())
+    truth = []
+    for k in range(int(75 * 20)):
+        t = k / 20.0
+        axis.advance(t)
+        driver.tick(t)
+        truth.append((t, axis.pan))
+    settled = np.array([row for row in truth if row[0] >= 10.0])
+    error = np.degrees([wrap_angle(math.radians(270.0 - pan) - float(schedule.angle(t))) for t, pan in settled])
+    turns = turning_points(settled[:, 1])
+    extreme_error = np.min(np.abs(turns[:, None] - np.array([145.0, 215.0])[None, :]), axis=1)
+    late_stops = [t for t in stops if t >= 10.0]
+    print(f"max {np.max(np.abs(error)):.2f} deg, extremes {np.max(extreme_error):.2f} deg, {len(late_stops)} Stops "
+          f"over {len(turns)} turns, check {driver.check.status} {driver.check.speed_ratio:.3f}")
+    assert np.max(np.abs(error)) <= 2.0 and np.max(extreme_error) <= 1.0, (np.max(np.abs(error)), extreme_error)
+    assert len(late_stops) <= 2 * len(turns) + 1
+    assert driver.check.status == "confirmed"
+
+
+class OnvifLikeAxis(DecayingCoastAxis):
+    """ONVIF on a Reolink: one speed (5.9 deg/s whatever is asked), the position in the generic space
+    x = 2 pan / 355 - 1, given to six decimals."""
+
+    levels = (1,)
+
+    def move(self, direction: int, level: int) -> None:
+        self.pending.append((self.t + self.LATENCY, direction * 5.9, False))
+
+    def position(self) -> float:
+        if self.fail or self.position_fails:
+            raise CameraError("timeout")
+        return round(2.0 * self.pan / 355.0 - 1.0, 6)
+
+
+def test_onvif_pan_sigma_is_the_reading_step_and_the_check_gives_a_verdict():
+    """One speed: the tracker pans and stops in turn, and the check still gets windows (it stayed UNCHECKED);
+    the pan's sigma is a fraction of a degree (it took one generic-space unit, 178 deg, as the reading step)."""
+    cal = measured(OnvifLikeAxis(start_deg=100.0), levels=(1,))
+    assert cal.levels == [1] and cal.counts_per_degree == pytest.approx(2.0 / 355.0, rel=1e-3)
+    axis = OnvifLikeAxis(start_deg=180.0)
+    frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
+    driver = PtzDriver(lambda: axis, cal, frame, lambda level, msg: None)
+    driver.set_schedule(PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(40.0), period=32.0, epoch=0.0))
+    statuses = []
+    for k in range(int(60 * 20)):
+        axis.advance(k / 20.0)
+        driver.tick(k / 20.0)
+        if k >= 30 * 20:
+            statuses.append(driver.check.status)
+    st = driver.state()
+    error = abs(wrap_angle(st.measured - frame.to_map(axis.pan)))
+    print(f"check {driver.check.status} {driver.check.speed_ratio:.3f} over {len(driver.check.evidence.ratios)} windows,"
+          f" sigma {math.degrees(st.measured_sigma):.3f} deg, error {math.degrees(error):.3f} deg")
+    assert set(statuses) == {"confirmed"}, sorted(set(statuses))
+    assert math.degrees(st.measured_sigma) < 1.0 and error <= 3.0 * st.measured_sigma

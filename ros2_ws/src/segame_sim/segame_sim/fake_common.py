@@ -18,7 +18,7 @@ def axis_config(args: argparse.Namespace, **extra: object) -> PanModelConfig:
     """The pan axis the command line describes."""
     return PanModelConfig(counts_per_degree=args.counts_per_degree, latency=args.latency,
                           overshoot=not args.no_overshoot, start_pan=args.start_pan, coast_time=args.coast_time,
-                          speed_per_level=args.speed_per_level, **extra)
+                          speed_per_level=args.speed_per_level, coast_shape=args.coast_shape, **extra)
 
 
 class CommandLog:
@@ -57,6 +57,9 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
     ap.add_argument("--no-overshoot", action="store_true")
     ap.add_argument("--coast-time", type=float, default=axis.coast_time,
                     help="[s] of travel at the current speed after a Stop or before a reversal")
+    ap.add_argument("--coast-shape", choices=("hold", "linear", "fast"), default=axis.coast_shape,
+                    help="how the coast slows: at the commanded speed then a halt, a linear decay, or a fast "
+                         "(exponential) stop, all over --coast-time")
     ap.add_argument("--speed-per-level", type=float, default=None,
                     help="[deg/s per level] speeds linear in the level instead of the RLC-823A table")
     ap.add_argument("--start-pan", type=float, default=axis.start_pan, help="[deg]")

@@ -6,12 +6,16 @@ on an RLC-823A:
 - speed tiers: level 1..64 -> deg/s (1.5, 2.9, 4.6, 6.1, 7.8 for 1-5 at zoom 0; linear beyond);
 - command latency: a command takes effect `latency` seconds after it arrives;
 - overshoot: after Stop (and before a reversal) the axis coasts on for about 1.09 s of travel
-  (1.6 deg at level 1 .. 8.5 deg at level 5);
+  (1.6 deg at level 1 .. 8.5 deg at level 5); units differ in how the coast slows (`coast_shape`):
+  "hold" runs on at the commanded speed for `coast_time` then halts (the RLC-823A as measured),
+  "linear" decays linearly to rest over `coast_time` (half the distance), "fast" decays exponentially
+  (time constant a quarter of `coast_time`) and halts at `coast_time` (a quarter of the distance);
 - hard limits [0, 355] deg, counts = round(deg * counts_per_degree).
 """
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections.abc import Callable
@@ -38,6 +42,29 @@ class PanModelConfig:
     speed_factor: float = 1.0  # this unit's speeds relative to the RLC-823A table (units differ)
     speed_per_level: float | None = None  # [deg/s per level] a unit whose speed is linear in the level instead
     coast_on_reversal: bool = True  # a reversal while moving coasts like a Stop first (else it turns at once)
+    coast_shape: str = "hold"  # hold | linear | fast: how the speed falls during the coast (see the docstring)
+
+
+FAST_DECAY = 4.0  # a "fast" coast's speed is v exp(-FAST_DECAY s) at the fraction s of coast_time
+
+
+def coast_fraction(shape: str, s: float) -> float:
+    """Travel after the fraction s in [0, 1] of the coast, as a fraction of v * coast_time."""
+    s = min(max(s, 0.0), 1.0)
+    if shape == "linear":
+        return s - 0.5 * s * s
+    if shape == "fast":
+        return (1.0 - math.exp(-FAST_DECAY * s)) / FAST_DECAY
+    return s
+
+
+def coast_speed(shape: str, s: float) -> float:
+    """Speed at the fraction s of the coast, as a fraction of the speed when it began."""
+    if shape == "linear":
+        return 1.0 - s
+    if shape == "fast":
+        return math.exp(-FAST_DECAY * s)
+    return 1.0
 
 
 @dataclass
@@ -58,7 +85,8 @@ class PanModel:
         self._t = self.clock()
         self._pan = self.config.start_pan
         self._velocity = 0.0  # [deg/s], + = Right
-        self._coast_until = -1.0  # while coasting, velocity holds until then
+        self._coast_until = -1.0  # while coasting, the coast's profile moves the axis until then
+        self._coast_start, self._coast_p0, self._coast_v0 = 0.0, 0.0, 0.0  # when, where and how fast it began
         self._after_coast: tuple[int, int] | None = None  # (direction, level) to start when coasting ends
         self._queue: list[_Command] = []
 
@@ -111,7 +139,7 @@ class PanModel:
         coasting = self._coast_until > cmd.at
         if cmd.direction == 0:
             if moving and not coasting and self.config.overshoot:
-                self._coast_until = cmd.at + self.config.coast_time
+                self._begin_coast(cmd.at)
                 self._after_coast = None
             elif not coasting:
                 self._velocity = 0.0
@@ -120,22 +148,34 @@ class PanModel:
         elif moving and (speed > 0) != (self._velocity > 0) and self.config.overshoot and \
                 (self.config.coast_on_reversal or coasting):
             if not coasting:
-                self._coast_until = cmd.at + self.config.coast_time
+                self._begin_coast(cmd.at)
             self._after_coast = (cmd.direction, cmd.level)  # reverse once the coast ends
         elif coasting:
             self._after_coast = (cmd.direction, cmd.level)
         else:
             self._velocity = speed
 
+    def _begin_coast(self, at: float) -> None:
+        self._coast_until = at + self.config.coast_time
+        self._coast_start, self._coast_p0, self._coast_v0 = at, self._pan, self._velocity
+
     def _integrate(self, until: float) -> None:
+        shape, coast = self.config.coast_shape, self.config.coast_time
         while self._t < until:
             step_end = until
-            if self._coast_until > self._t:
+            coasting = self._coast_until > self._t
+            if coasting:
                 step_end = min(until, self._coast_until)
-            self._pan += self._velocity * (step_end - self._t)
-            if self._pan <= self.config.pan_min or self._pan >= self.config.pan_max:
+                s = (step_end - self._coast_start) / coast if coast > 0 else 1.0
+                self._pan = self._coast_p0 + self._coast_v0 * coast * coast_fraction(shape, s)
+                self._velocity = self._coast_v0 * coast_speed(shape, s)
+            else:
+                self._pan += self._velocity * (step_end - self._t)
+            if (self._pan <= self.config.pan_min and self._velocity < 0.0) or \
+                    (self._pan >= self.config.pan_max and self._velocity > 0.0):  # runs into an end stop
                 self._pan = min(max(self._pan, self.config.pan_min), self.config.pan_max)
                 self._velocity = 0.0
+                self._coast_p0, self._coast_v0 = self._pan, 0.0  # an end stop ends the coast's travel too
             self._t = step_end
             if self._coast_until > 0 and self._t >= self._coast_until:
                 self._coast_until = -1.0
