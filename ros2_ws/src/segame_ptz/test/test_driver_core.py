@@ -410,7 +410,8 @@ def test_onvif_pan_sigma_is_the_reading_step_and_the_check_gives_a_verdict():
             statuses.append(driver.check.status)
     st = driver.state()
     error = abs(wrap_angle(st.measured - frame.to_map(axis.pan)))
-    print(f"check {driver.check.status} {driver.check.speed_ratio:.3f} over {len(driver.check.evidence.ratios)} windows,"
+    windows = len(driver.check.evidence.ratios)
+    print(f"check {driver.check.status} {driver.check.speed_ratio:.3f} over {windows} windows,"
           f" sigma {math.degrees(st.measured_sigma):.3f} deg, error {math.degrees(error):.3f} deg")
     assert set(statuses) == {"confirmed"}, sorted(set(statuses))
     assert math.degrees(st.measured_sigma) < 1.0 and error <= 3.0 * st.measured_sigma
