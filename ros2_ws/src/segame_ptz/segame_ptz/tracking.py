@@ -18,7 +18,7 @@ Angles here are camera degrees (clockwise from the camera's home, as the camera 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -41,7 +41,8 @@ class Motion:
     coast_level: int = 0  # the level index it coasts from
     coast_sign: float = 0.0  # its direction
     after_coast: tuple[int, int] = STOP
-    previous_velocity: float = 0.0  # [deg/s] in force until the command sent at `since` acts
+    # (when it acts [s], velocity [deg/s]) of the latest commands: several can be in flight within a latency
+    acting: list[tuple[float, float]] = field(default_factory=list)
 
 
 @dataclass
@@ -117,8 +118,12 @@ class PanTracker:
             ahead = [(max(t, now), v) for k, (t, v) in enumerate(pieces) if k + 1 == len(pieces) or
                      pieces[k + 1][0] > now]
             segments: list[tuple[float, float]] = ahead or [(now, 0.0)]
+            if segments[0][0] > now:  # the Stop is still in flight: the axis runs on until it acts
+                segments.insert(0, (now, self.velocity_at(now)))
             coast_end = m.coast_until
             segments.append((m.coast_until, v_current))
+        elif now < m.since + self.cal.latency:  # the last command is still in flight
+            segments = [(now, self.velocity_at(now)), (m.since + self.cal.latency, v_current)]
         else:
             segments = [(now, v_current)]
         if t_eff < m.coast_until:  # acts while the coast goes on: it replaces what follows the coast
@@ -211,7 +216,7 @@ class PanTracker:
             m.coast_sign = float(np.sign(self._velocity(current)))
             m.coast_until = t_eff + self.cal.coast_time(m.level_index)
             m.after_coast = command
-        m.previous_velocity = self._velocity(current)
+        m.acting = (m.acting + [(t_eff, self._velocity(command))])[-8:]
         m.direction, m.level_index, m.since = command[0], command[1], now
 
     def velocity_at(self, t: float) -> float:
@@ -222,6 +227,5 @@ class PanTracker:
             s = (t - m.coast_start) / duration
             k = self.cal.coast_exponent
             return m.coast_sign * self.cal.overshoot[m.coast_level] * (k + 1.0) * (1.0 - s) ** k / duration
-        if t < m.since + self.cal.latency:
-            return m.previous_velocity
-        return self._velocity((m.direction, m.level_index))
+        acted = [v for at, v in m.acting if at <= t]
+        return acted[-1] if acted else 0.0
