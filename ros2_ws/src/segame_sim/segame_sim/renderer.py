@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 
 from .camera_model import NEAR, PinholeCamera
-from .scene import CRAZYFLIE_ARM_WIDTH, Clutter, Drone, Prism
+from .scene import CRAZYFLIE_ARM_WIDTH, Clutter, Drone, Prism, WallMount, wall_mount
 
 SHIFT = 4  # cv2 fixed-point bits: coordinates to 1/16 px
 SCALE = 1 << SHIFT
@@ -166,8 +166,12 @@ def motion_blur(img: np.ndarray, cam: PinholeCamera, exposure: Exposure) -> np.n
     return img if box < 2 else cv2.blur(img, (box, 1))  # a 1-px box is the image itself
 
 
-def _visible(cam: PinholeCamera, point: np.ndarray, buildings: list[Prism]) -> bool:
-    return not any(b.blocks(np.asarray(cam.position, float), point) for b in buildings)
+def _visible(cam: PinholeCamera, point: np.ndarray, buildings: list[Prism], wall: WallMount | None = None) -> bool:
+    """Whether no building blocks the segment from the camera to `point`; the camera's own building (`wall`)
+    is tested from the wall's outer face, so the camera sees out of the wall it is on and not through it."""
+    eye = np.asarray(cam.position, float)
+    return not any(b.blocks(wall.origin if wall is not None and k == wall.building else eye, point)
+                   for k, b in enumerate(buildings))
 
 
 def _target_mask(cam: PinholeCamera, parts: list[tuple[np.ndarray, float]], arms: bool, wings: float | None,
@@ -222,32 +226,34 @@ def composite_target(img: np.ndarray, cam: PinholeCamera, exposure: Exposure, pa
     roi += a * colour
 
 
-def drone_truth(cam: PinholeCamera, drone: Drone, buildings: list[Prism]) -> FrameTruth:
+def drone_truth(cam: PinholeCamera, drone: Drone, buildings: list[Prism], wall: WallMount | None = None) -> FrameTruth:
     (u, v), depth = cam.project(drone.position)
     distance = float(np.linalg.norm(drone.position - np.asarray(cam.position)))
     size = cam.focal * 0.092 / depth if depth > NEAR else 0.0
     if depth <= NEAR or not (0.0 <= u < cam.width and 0.0 <= v < cam.height):
         return FrameTruth("out_of_frame", float(u) if depth > NEAR else math.nan,
                           float(v) if depth > NEAR else math.nan, size, distance)
-    status = "in_view" if _visible(cam, drone.position, buildings) else "occluded"
+    status = "in_view" if _visible(cam, drone.position, buildings, wall) else "occluded"
     return FrameTruth(status, float(u), float(v), size, distance)
 
 
 def render_frame(cam: PinholeCamera, t: float, buildings: list[Prism], drone: Drone | None, clutter: Clutter,
                  exposure: Exposure = Exposure(), noise: float = 2.0, frame_seed: int = 0
                  ) -> tuple[np.ndarray, FrameTruth | None]:
-    """One frame at mid-exposure time t [s] with the camera at `cam` (its true pan): (BGR uint8, truth)."""
+    """One frame at mid-exposure time t [s] with the camera at `cam` (its true pan): (BGR uint8, truth).
+    A camera within WALL_TOLERANCE of a building's boundary is on that wall and looks out of it."""
+    wall = wall_mount(buildings, cam.position)
     background = sky_and_ground(cam)
     _draw_clouds(background, cam, clutter, t)
     _draw_solids(background, cam, buildings, clutter, t)
     img = motion_blur(np.multiply(background, 1.0 / 255.0, dtype=np.float32), cam, exposure)
     birds, wings = clutter.birds_at(t)
     for bird, wing in zip(birds, wings, strict=True):
-        if bird[2] > 0.0 and _visible(cam, bird, buildings):
+        if bird[2] > 0.0 and _visible(cam, bird, buildings, wall):
             composite_target(img, cam, exposure, [(bird, 0.08)], 0.35, BIRD_COLOUR, wings=wing)
     truth = None
     if drone is not None:
-        truth = drone_truth(cam, drone, buildings)
+        truth = drone_truth(cam, drone, buildings, wall)
         if truth.status != "occluded":
             composite_target(img, cam, exposure, drone.parts(), 0.07, DRONE_COLOUR, arms=True)
     img *= clutter.gain_at(t)

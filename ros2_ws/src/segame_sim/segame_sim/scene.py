@@ -70,6 +70,36 @@ class Prism:
         return min(z0, z1) < self.height
 
 
+WALL_TOLERANCE = 0.5  # [m] a camera this near a building's boundary, inside or out, is mounted on that wall
+
+
+@dataclass(frozen=True)
+class WallMount:
+    """Where a camera mounted on a building's wall sees from, for that building alone: its position moved onto
+    the wall's outer face. The housing may sit a little inside the footprint (a mount given to a few cm), and
+    a ray leaving through the wall it is on must not count its own building as blocking it."""
+
+    building: int  # index of the camera's building in the list the renderer is given
+    origin: np.ndarray  # (3,) [m] on the wall's outer face, at the camera's height
+
+
+def wall_mount(buildings: list[Prism], position, tolerance: float = WALL_TOLERANCE) -> WallMount | None:
+    """The wall the camera at `position` is on: the nearest boundary point of any building within `tolerance`."""
+    eye = np.asarray(position, dtype=float)
+    best: tuple[float, int, np.ndarray] | None = None
+    for k, b in enumerate(buildings):
+        f = b.footprint
+        for i in range(len(f)):
+            a, edge = f[i], f[(i + 1) % len(f)] - f[i]
+            s = float(np.clip((eye[:2] - a) @ edge / max(float(edge @ edge), 1e-18), 0.0, 1.0))
+            foot = a + s * edge
+            distance = float(np.linalg.norm(eye[:2] - foot))
+            if distance <= tolerance and (best is None or distance < best[0]):
+                outward = np.array([edge[1], -edge[0]]) / max(float(np.linalg.norm(edge)), 1e-18)
+                best = (distance, k, np.array([*(foot + 1e-6 * outward), eye[2]]))
+    return None if best is None else WallMount(best[1], best[2])
+
+
 @dataclass(frozen=True)
 class Drone:
     """The attacker's body at one instant: centre [m] and heading [rad]."""

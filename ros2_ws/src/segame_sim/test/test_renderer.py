@@ -140,3 +140,22 @@ def test_a_cloud_just_beyond_the_frame_draws_nothing():
     img = sky_and_ground(cam)
     draw_clouds(img, cam, OneCloud(1.9719048047173091, 0.35801180135547284, 0.09698444561701267), 14.8)
     assert np.array_equal(img, sky_and_ground(cam))
+
+
+@pytest.mark.parametrize("depth", [0.314, 0.062, 0.001, 0.0, -0.05])  # inside the footprint by the issue's figures
+def test_a_camera_on_a_wall_looks_out_of_it_and_not_through_its_own_building(depth):
+    """A mount a few cm inside its building's footprint (or on it, or just outside) sees out of the wall it is
+    on; a drone behind the building it is on, or behind another, stays occluded."""
+    building = Prism(np.array([[0.0, 0.0], [20.0, 0.0], [20.0, 12.0], [0.0, 12.0]]), height=10.0)
+    other = Prism(np.array([[30.0, 18.0], [34.0, 18.0], [34.0, 22.0], [30.0, 22.0]]), height=10.0)
+    eye = (20.0 - depth, 6.0, 4.0)  # on the east wall
+    out = PinholeCamera(640, 360, math.radians(87.0), eye, yaw=math.radians(20.0))
+    ahead = Drone(np.array([40.0, 10.0, 3.0]))
+    frame, truth = render_frame(out, 0.0, [building, other], ahead, EMPTY_SKY, noise=0.0)
+    empty, _ = render_frame(out, 0.0, [building, other], None, EMPTY_SKY, noise=0.0)
+    assert truth.status == "in_view" and not np.array_equal(frame, empty)
+    _, truth = render_frame(out, 0.0, [building, other], Drone(np.array([40.0, 29.3, 3.0])), EMPTY_SKY, noise=0.0)
+    assert truth.status == "occluded"  # behind the other building
+    inward = out.with_pose(math.radians(170.0))
+    _, truth = render_frame(inward, 0.0, [building, other], Drone(np.array([-10.0, 7.0, 3.0])), EMPTY_SKY, noise=0.0)
+    assert truth.status == "occluded"  # through its own building
