@@ -113,3 +113,34 @@ def test_rtsp_authenticates_serves_the_sub_stream_and_outlives_hostile_clients(p
     assert len(read_frames(rtsp_url(port), 5)) == 5  # served beside them
     for conn in hostile:
         conn.close()
+
+
+@pytest.mark.parametrize("transport", ["flv", "rtsp"])
+def test_each_frame_is_stamped_with_its_capture_instant_from_the_stream(processes, tmp_path, creds, repo, transport):
+    """The detector's video source stamps each frame with the instant the camera drew it, read from the
+    stream (RTP timestamps with RTCP sender reports; FLV timestamps after the start the stream states), not
+    from when it arrived: every frame's stamp is one of the instants the camera's truth log gives, to the
+    streams' resolution (FLV: 1 ms; RTP: 90 kHz), however late the frame arrives."""
+    from segame_detector.video_source import VideoSource
+
+    log = tmp_path / "truth.csv"
+    url, rtsp_port = start_video_camera(processes, creds, repo, log)
+    stream = (f"{url}/flv?port=1935&app=bcs&stream=channel0_main.bcs&user=admin&password={quote(CAMERA_PASSWORD)}"
+              if transport == "flv" else rtsp_url(rtsp_port))
+    source = VideoSource(stream, time.time)
+    source.start()
+    frames, deadline = [], time.monotonic() + 30.0
+    while len(frames) < 30 and time.monotonic() < deadline:
+        frame = source.take()
+        if frame is not None:
+            frames.append(frame)
+        time.sleep(0.01)
+    source.stop()
+    assert len(frames) >= 30, f"{len(frames)} frames in 30 s ({source.state}: {source.detail})"
+    drawn = np.array([float(r["time_s"]) for r in csv.DictReader(log.open())])
+    tolerance = 0.0006 if transport == "flv" else 0.00002  # [s] half the FLV's ms; the RTP clock and rounding
+    for frame in frames:
+        assert frame.captured is not None
+        assert np.min(np.abs(drawn - frame.captured)) < tolerance, (frame.captured, frame.received)
+    delays = [f.received - f.captured for f in frames]
+    assert min(delays) > 0.0  # drawn before it arrived: the stamps are the camera's, on its clock

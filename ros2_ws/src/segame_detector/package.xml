@@ -15,6 +15,7 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
+  <exec_depend>python3-av</exec_depend>  <!-- PyAV: decoding with the stream's timestamps -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-pydantic</exec_depend>
 

@@ -1,21 +1,28 @@
 """A camera's video stream read on its own thread, newest frame wins, reconnecting with backoff.
 
-OpenCV's FFmpeg backend opens what a Reolink serves (RTSP `rtsp://HOST:554/h264Preview_01_main`,
-HTTP-FLV, a file). Opening and reading each have a deadline (OPEN_TIMEOUT, READ_TIMEOUT), so a
-camera that stalls mid-stream is a failed read, not a hung thread. A consumer slower than the stream
-gets the newest frame; the ones it never took are counted as dropped. The URL is never logged as
-given (`redacted` strips user info and query strings, where Reolink URLs carry the password).
+FFmpeg (through PyAV) opens what a Reolink serves (RTSP `rtsp://HOST:554/h264Preview_01_main`,
+HTTP-FLV, a file), and each frame carries its capture time from the stream itself (`CaptureClock`):
+on RTSP the RTP timestamp mapped to wall time by the RTCP sender reports (FFmpeg's
+`start_time_realtime`, the NTP time of the first report, plus the frame's time after it); on HTTP-FLV
+the frame's millisecond timestamp after the stream's start, the start taken from the stream's
+onMetaData where the sender states it (FLV_START_KEY, the sim does) and otherwise from the earliest
+arrival less timestamp seen (a lower envelope: the offset plus the least delay). So a frame's stamp does
+not move with the reader's load. Opening and reading each have a deadline (OPEN_TIMEOUT, READ_TIMEOUT),
+so a camera that stalls mid-stream is a failed read, not a hung thread. A consumer slower than the stream
+gets the newest frame; the ones it never took are counted as dropped. The URL is never logged as given
+(`redacted` strips user info and query strings, where Reolink URLs carry the password).
 """
 
 from __future__ import annotations
 
-import os
+import math
 import random
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 from urllib.parse import urlsplit, urlunsplit
 
+import av
 import cv2
 import numpy as np
 
@@ -25,13 +32,41 @@ MAX_PIXELS = 3840 * 2160  # a larger frame is refused (size cap)
 # FFmpeg's defaults probe a live stream for 5 s before the first frame and buffer on top; a detector wants
 # the newest frame now (measured on the sim's HTTP-FLV: open 5.1 s with the defaults, 0.3 s with these).
 # RTSP over TCP (interleaved): no lost packets smearing frames over a lossy link, and no UDP ports to open
-CAPTURE_OPTIONS = "rtsp_transport;tcp|fflags;nobuffer|flags;low_delay|analyzeduration;500000|probesize;32768"
+CAPTURE_OPTIONS = {"rtsp_transport": "tcp", "fflags": "nobuffer", "flags": "low_delay", "analyzeduration": "500000",
+                   "probesize": "32768"}
+FLV_START_KEY = "segame_stream_start"  # onMetaData: wall-clock instant [s] of FLV timestamp 0 (the sim states it)
 
 
-def low_delay_capture() -> None:
-    """Set OpenCV's FFmpeg capture options for this process (read when a capture opens) unless the
-    operator set their own."""
-    os.environ.setdefault("OPENCV_FFMPEG_CAPTURE_OPTIONS", CAPTURE_OPTIONS)
+class CaptureClock:
+    """Wall-clock capture time [s] of each frame of one opened stream, from the stream's own timestamps."""
+
+    def __init__(self, container, stream) -> None:
+        self._base = float(stream.time_base) if stream.time_base else 0.0
+        self._origin: float | None = None  # [s] wall time of pts 0
+        self._envelope = False
+        realtime = getattr(container, "start_time_realtime", None)
+        if container.format.name == "rtsp":
+            # RTCP SR: the NTP wall time [us] of the first report, pts counted from it
+            self._origin = realtime * 1e-6 if realtime else None
+        elif "flv" in container.format.name:
+            stated = container.metadata.get(FLV_START_KEY)
+            try:
+                self._origin = float(stated) if stated is not None else None
+            except ValueError:
+                self._origin = None
+            self._envelope = self._origin is None  # a camera that states no start: the earliest arrival
+        self._container = container
+
+    def captured(self, pts: int | None, arrival: float) -> float | None:
+        if pts is None or not self._base:
+            return None
+        if self._origin is None and self._container.format.name == "rtsp":
+            realtime = getattr(self._container, "start_time_realtime", None)  # the first report arrived later
+            self._origin = realtime * 1e-6 if realtime else None
+        since = pts * self._base
+        if self._envelope:
+            self._origin = min(self._origin if self._origin is not None else math.inf, arrival - since)
+        return None if self._origin is None else self._origin + since
 
 
 def quiet_opencv() -> None:
@@ -53,7 +88,7 @@ class Frame:
     image: np.ndarray
     received: float  # [s] clock() when the frame was decoded
     index: int  # frames decoded since the stream (re)opened
-    captured: float | None = None  # [s] capture time when the source gives it (an Image stamp)
+    captured: float | None = None  # [s] capture time from the stream (RTP/RTCP, FLV) or an Image stamp
 
 
 class VideoSource:
@@ -73,7 +108,7 @@ class VideoSource:
         self.reconnects = 0
         self._thread = threading.Thread(target=self._run, name="video_source", daemon=True)
         quiet_opencv()
-        low_delay_capture()
+        av.logging.set_level(av.logging.PANIC)  # the callers report a failed open or read in one line
 
     def start(self) -> None:
         self._thread.start()
@@ -87,21 +122,26 @@ class VideoSource:
             frame, self._newest = self._newest, None
         return frame
 
-    def _open(self) -> cv2.VideoCapture:
-        params = [cv2.CAP_PROP_OPEN_TIMEOUT_MSEC, int(OPEN_TIMEOUT * 1000),
-                  cv2.CAP_PROP_READ_TIMEOUT_MSEC, int(READ_TIMEOUT * 1000)]
-        return cv2.VideoCapture(self._url, cv2.CAP_FFMPEG, params)
+    def _open(self):
+        try:
+            return av.open(self._url, options=dict(CAPTURE_OPTIONS), timeout=(OPEN_TIMEOUT, READ_TIMEOUT))
+        except (av.error.FFmpegError, OSError, ValueError):
+            return None
 
     def _run(self) -> None:
         failures = 0
         while not self._stop.is_set():
-            self.state, cap = "connecting", self._open()
+            self.state, container = "connecting", self._open()
             index = 0
-            if cap.isOpened():
+            if container is not None:
                 self.state, self.detail = "streaming", ""
                 self._log(f"video: streaming from {redacted(self._url)}")
-                index = self._read(cap)
-            cap.release()
+                try:
+                    index = self._read(container)
+                except (av.error.FFmpegError, OSError, ValueError) as exc:
+                    self.detail = f"stream error: {type(exc).__name__}"
+                finally:
+                    container.close()
             if self._stop.is_set():
                 break
             failures = 0 if index > 0 else failures + 1
@@ -114,19 +154,25 @@ class VideoSource:
             self._stop.wait(delay)
         self.state = "stopped"
 
-    def _read(self, cap: cv2.VideoCapture) -> int:
+    def _read(self, container) -> int:
+        if not container.streams.video:
+            self.detail = "no video stream"
+            return 0
+        stream = container.streams.video[0]
+        clock = CaptureClock(container, stream)
         index = 0
-        while not self._stop.is_set():
-            ok, image = cap.read()
-            if not ok or image is None:
+        for decoded in container.decode(stream):
+            if self._stop.is_set():
+                break
+            if decoded.width * decoded.height > MAX_PIXELS:
+                self.detail = f"frame of {decoded.width}x{decoded.height} refused"
                 return index
-            if image.ndim != 3 or image.shape[0] * image.shape[1] > MAX_PIXELS:
-                self.detail = f"frame of shape {image.shape} refused"
-                return index
+            arrival = self._clock()
+            image = decoded.to_ndarray(format="bgr24")
             index += 1
             self.decoded += 1
             with self._lock:
                 if self._newest is not None:
                     self.dropped += 1
-                self._newest = Frame(image, self._clock(), index)
+                self._newest = Frame(image, arrival, index, clock.captured(decoded.pts, arrival))
         return index

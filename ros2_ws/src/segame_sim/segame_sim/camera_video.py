@@ -15,6 +15,7 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from fractions import Fraction
 from pathlib import Path
 
 import cv2
@@ -27,6 +28,7 @@ from .scene import Drone
 from .world import World
 
 TRUTH_COLUMNS = ("stream", "frame", "time_s", "pan_deg", "yaw_rad", "status", "u_px", "v_px", "size_px", "range_m")
+FLV_START_KEY = "segame_stream_start"  # onMetaData: the wall-clock instant [s] FLV timestamp 0 stands for
 MAX_STREAM_SECONDS = 3600.0  # one client's stream ends after this, so no serving thread runs unbounded
 
 
@@ -110,19 +112,28 @@ class CameraVideo:
                 self.active_streams -= 1
 
     def stream_flv(self, wfile, stop: threading.Event) -> int:
-        """H.264 in FLV to `wfile` at the configured rate until the client hangs up; frames sent."""
+        """H.264 in FLV to `wfile` at the configured rate until the client hangs up; frames sent.
+
+        Each frame's FLV timestamp is its render instant in ms after the stream's start, as a camera stamps
+        its capture instants; the start itself [s, wall clock] is stated in the stream's onMetaData as
+        FLV_START_KEY (a real camera states none: docs/detector.md says how a reader maps it then)."""
         import av
 
         sink = _Sink(wfile)
         # flush_packets: every packet leaves at once (AVIO would hold 32 KiB, seconds of a small stream)
         container = av.open(sink, mode="w", format="flv", options={"flush_packets": "1"})
+        start = self.model.clock()  # every frame of this stream is drawn at or after it
+        container.metadata[FLV_START_KEY] = f"{start:.6f}"
         video = container.add_stream("libx264", rate=round(self.config.fps), options=h264_options(self.config.fps))
         video.width, video.height, video.pix_fmt = self.config.width, self.config.height, "yuv420p"
-        sent = 0
+        video.time_base = Fraction(1, 1000)
+        video.codec_context.time_base = Fraction(1, 1000)
+        sent, last = 0, -1
         try:
-            for index, image, _ in self.paced_frames(stop, lambda: sink.closed):
+            for index, image, t in self.paced_frames(stop, lambda: sink.closed):
                 frame = av.VideoFrame.from_ndarray(image, format="bgr24")
-                frame.pts = index
+                frame.pts = last = max(last + 1, round((t - start) * 1000.0))  # [ms], strictly increasing
+                frame.time_base = Fraction(1, 1000)
                 for packet in video.encode(frame):
                     container.mux(packet)
                 sent = index + 1

@@ -12,6 +12,7 @@ one thread for at most IDLE_TIMEOUT.
 from __future__ import annotations
 
 import hashlib
+import math
 import re
 import secrets
 import socketserver
@@ -32,6 +33,8 @@ MAX_PAYLOAD = 1400  # [bytes] RTP payload, under a 1500-byte MTU
 IDLE_TIMEOUT = 60.0  # [s] without a request from the client (RTCP counts)
 PAYLOAD_TYPE = 96
 CLOCK_RATE = 90_000  # [Hz] RTP clock of video
+NTP_UNIX_OFFSET = 2_208_988_800  # [s] from the NTP era (1900) to the Unix epoch
+SENDER_REPORT_PERIOD = 1.0  # [s] between RTCP sender reports
 
 
 @dataclass
@@ -114,17 +117,25 @@ def rtp_payloads(nal: bytes) -> list[bytes]:
 
 
 class RtpStream:
-    """Sequence numbers, timestamps and the SSRC of one client's RTP stream."""
+    """Sequence numbers, timestamps and the SSRC of one client's RTP stream, and its RTCP sender reports.
 
-    def __init__(self, fps: float) -> None:
+    A frame's RTP timestamp is its render instant on the 90 kHz clock (a random origin at `start`, as
+    RFC 3550 asks); each sender report pairs one instant's RTP timestamp with its NTP wall time, which is
+    how a receiver maps every frame to the wall clock, as it does with a camera's capture instants."""
+
+    def __init__(self, start: float) -> None:
         self.seq = secrets.randbelow(1 << 16)
         self.ts0 = secrets.randbelow(1 << 32)
         self.ssrc = secrets.randbelow(1 << 32)
-        self.fps = fps
+        self.start = start  # [s] wall clock of RTP timestamp ts0
+        self.packets_sent = self.octets_sent = 0
 
-    def packets(self, annexb: bytes, index: int) -> list[bytes]:
-        """Interleaved ($, channel 0) RTP packets of frame `index`."""
-        ts = (self.ts0 + round(index * CLOCK_RATE / self.fps)) & 0xFFFFFFFF
+    def timestamp(self, t: float) -> int:
+        return (self.ts0 + round((t - self.start) * CLOCK_RATE)) & 0xFFFFFFFF
+
+    def packets(self, annexb: bytes, t: float) -> list[bytes]:
+        """Interleaved ($, channel 0) RTP packets of the frame drawn at wall time t [s]."""
+        ts = self.timestamp(t)
         payloads = [p for nal in nal_units(annexb) for p in rtp_payloads(nal)]
         out = []
         for k, payload in enumerate(payloads):
@@ -132,8 +143,18 @@ class RtpStream:
             header = struct.pack("!BBHII", 0x80, marker | PAYLOAD_TYPE, self.seq, ts, self.ssrc)
             self.seq = (self.seq + 1) & 0xFFFF
             packet = header + payload
+            self.packets_sent += 1
+            self.octets_sent += len(payload)
             out.append(b"$\x00" + struct.pack("!H", len(packet)) + packet)
         return out
+
+    def sender_report(self, t: float) -> bytes:
+        """Interleaved ($, channel 1) RTCP sender report (RFC 3550 6.4.1) for wall time t [s]."""
+        ntp = round((t + NTP_UNIX_OFFSET) * (1 << 32))
+        body = struct.pack("!IIIIII", self.ssrc, ntp >> 32, ntp & 0xFFFFFFFF, self.timestamp(t),
+                           self.packets_sent & 0xFFFFFFFF, self.octets_sent & 0xFFFFFFFF)
+        packet = struct.pack("!BBH", 0x80, 200, len(body) // 4) + body
+        return b"$\x01" + struct.pack("!H", len(packet)) + packet
 
 
 class RtspServer:
@@ -264,16 +285,20 @@ class _Connection(socketserver.StreamRequestHandler):
         encoder.framerate = Fraction(round(c.fps))
         encoder.time_base = Fraction(1, round(c.fps))
         encoder.options = h264_options(c.fps)
-        rtp = RtpStream(c.fps)
+        rtp = RtpStream(video.model.clock())
+        reported = -math.inf
         try:
-            for index, image, _ in video.paced_frames(self.server_ref.stop_event, self.ended.is_set):
+            for index, image, t in video.paced_frames(self.server_ref.stop_event, self.ended.is_set):
                 if self.divisor != 1:
                     image = cv2.resize(image, (width, height), interpolation=cv2.INTER_AREA)
                 frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(image), format="bgr24")
                 frame.pts = index
-                for packet in encoder.encode(frame):
-                    data = b"".join(rtp.packets(bytes(packet), index))
-                    with self.write_lock:
-                        self.wfile.write(data)
+                data = b""
+                if t - reported >= SENDER_REPORT_PERIOD:  # before the frame: its receiver can map it at once
+                    data, reported = rtp.sender_report(t), t
+                for packet in encoder.encode(frame):  # zerolatency: the packet of the frame just given
+                    data += b"".join(rtp.packets(bytes(packet), t))
+                with self.write_lock:
+                    self.wfile.write(data)
         except (OSError, av.error.FFmpegError):  # TimeoutError included
             self.ended.set()  # the client went away
