@@ -75,3 +75,35 @@ def test_sim_serves_on_through_stalled_broken_and_many_clients(processes, ros, t
             s.close()
     assert sim.running()
     assert "Traceback" not in sim.output
+
+
+def fast_path(ros, site_hash: str, launch: float):
+    from builtin_interfaces.msg import Time
+    from geometry_msgs.msg import Point
+    from segame_common.qos import PLAN_QOS
+    from segame_msgs.msg import AttackerPath
+
+    pub = ros.node.create_publisher(AttackerPath, "/segame/plan/attacker_path", PLAN_QOS)
+    # 50 m in 20 s: 2.5 m/s, the airfield's own attacker.max_speed
+    pub.publish(AttackerPath(plan_id="fast-plan", site_hash=site_hash, launch_time=Time(sec=int(launch)),
+                             waypoints=[Point(x=10.0, y=5.0, z=3.0), Point(x=60.0, y=5.0, z=3.0)], times=[0.0, 20.0],
+                             max_speed=2.5))
+    return pub
+
+
+def test_sim_flies_a_plan_at_the_sites_own_speed_and_refuses_one_it_cannot_fly(processes, ros, tmp_path, creds, repo):
+    from nav_msgs.msg import Odometry
+    from segame_common.qos import STATE_QOS
+
+    site = repo / "ros2_ws" / "src" / "segame_planner" / "sites" / "airfield.yaml"
+    site_hash = hashlib.sha256(site.read_bytes()).hexdigest()
+    keep = fast_path(ros, site_hash, time.time() + 2.0)  # noqa: F841 - latched
+    slow = processes.start("segame_sim", "sim", params_file=sim_params(tmp_path, site, creds, max_speed=1.0))
+    slow.wait_for_output(r"attacker_path of plan fast-plan: needs 2\.50 m/s, the drone's max_speed is 1\.00 m/s; "
+                         r"ignored")
+    assert slow.running()
+    slow.stop()
+    odometry = ros.collect(Odometry, "/segame/sim/truth", STATE_QOS)
+    sim = processes.start("segame_sim", "sim", params_file=sim_params(tmp_path, site, creds))  # max_speed: the site's
+    sim.wait_for_output(r"drone: flying plan fast-plan's path, launch at \S+, top speed 2\.50 of 2\.50 m/s")
+    assert ros.spin_until(lambda: any(m.twist.twist.linear.x > 2.3 for m in odometry), timeout=30)

@@ -50,6 +50,12 @@ class TimedPath:
         if len(self.times) < 1 or len(self.times) != len(self.points) or np.any(np.diff(self.times) <= 0):
             raise ValueError("path: needs >= 1 waypoint with strictly increasing times")
 
+    def top_speed(self) -> float:
+        """[m/s] the fastest leg's speed: what a vehicle needs to keep to the path."""
+        if len(self.times) < 2:
+            return 0.0
+        return float(np.max(np.linalg.norm(np.diff(self.points, axis=0), axis=1) / np.diff(self.times)))
+
     def reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Reference position [m] and velocity [m/s] at t: hold the first point before the path, the last after."""
         ts, ps = self.times, self.points

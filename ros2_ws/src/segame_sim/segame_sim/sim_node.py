@@ -59,8 +59,8 @@ class SimNode(Node):
         self.cameras: dict[str, SimCamera] = {}
         self.problems: list[str] = []
         self.plan_id = ""
-        limits = FlightLimits(max_speed=p("max_speed"), max_accel=p("max_accel"), wind=(p("wind_x"), p("wind_y")),
-                              gust=p("gust"), seed=p("seed"))
+        limits = FlightLimits(max_speed=p("max_speed") or self.world.max_speed, max_accel=p("max_accel"),
+                              wind=(p("wind_x"), p("wind_y")), gust=p("gust"), seed=p("seed"))
         self.flight: Flight | None = None
         start = self._now()
         path = self._initial_path(p("path_source"), start)
@@ -110,7 +110,8 @@ class SimNode(Node):
         self.declare_parameter("pose_topic", "/segame/redteam/pose", text("geometry_msgs/PoseStamped setpoint"))
         self.declare_parameter("launch_delay", 5.0, _float("straight/csv: launch after start [s]", 0.0, 3600.0))
         self.declare_parameter("altitude", 3.0, _float("flight altitude where the path has none [m]", 0.1, 500.0))
-        self.declare_parameter("max_speed", 1.0, _float("[m/s] (Crazyflie 2.1: 1)", 0.05, 50.0))
+        self.declare_parameter("max_speed", 0.0, _float("[m/s] the drone's top speed; 0 = the site's "
+                                                        "attacker.max_speed", 0.0, 50.0))
         self.declare_parameter("max_accel", 2.0, _float("[m/s^2]", 0.05, 50.0))
         self.declare_parameter("wind_x", 0.0, _float("mean wind east [m/s]", -30.0, 30.0))
         self.declare_parameter("wind_y", 0.0, _float("mean wind north [m/s]", -30.0, 30.0))
@@ -157,11 +158,16 @@ class SimNode(Node):
         except ValueError as exc:
             self._problem(f"attacker_path of plan {msg.plan_id}: {exc}; ignored")
             return
+        if path.top_speed() > self._limits.max_speed * 1.01:  # 1%: the planner's own rounding of its legs
+            self._problem(f"attacker_path of plan {msg.plan_id}: needs {path.top_speed():.2f} m/s, the drone's "
+                          f"max_speed is {self._limits.max_speed:.2f} m/s; ignored")
+            return
         if self.flight is None:
             self.flight = Flight(path, self._limits)
         else:
             self.flight.set_path(path)
-        self.get_logger().info(f"drone: flying plan {msg.plan_id}'s path, launch at {launch:.3f}")
+        self.get_logger().info(f"drone: flying plan {msg.plan_id}'s path, launch at {launch:.3f}, "
+                               f"top speed {path.top_speed():.2f} of {self._limits.max_speed:.2f} m/s")
 
     def _on_pose(self, msg: PoseStamped) -> None:
         q = msg.pose.position

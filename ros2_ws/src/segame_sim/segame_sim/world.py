@@ -31,6 +31,7 @@ class World:
     goal: tuple[float, float] = (0.0, 0.0)  # attacker goal [m]
     horizon: float = 1.0  # T_f [s]
     sensor_kinds: dict[str, str] | None = None  # sensor id -> directional | omni
+    max_speed: float = 1.0  # [m/s] the attacker's v_max (attacker.max_speed)
 
     def clutter(self, seed: int) -> Clutter:
         return Clutter(seed=seed, area=self.area)
@@ -46,4 +47,4 @@ def load_world(path: str | Path) -> World:
     return World(buildings, (box.x_min, box.x_max, box.y_min, box.y_max),
                  {s.id: s.mount_height for s in spec.sensors}, hashlib.sha256(raw).hexdigest(),
                  tuple(map(float, a.start)), tuple(map(float, a.goal)), float(a.horizon),
-                 {s.id: s.kind for s in spec.sensors})
+                 {s.id: s.kind for s in spec.sensors}, float(a.max_speed))
