@@ -4,6 +4,7 @@ stream clients that stall, hang up mid-frame or come ten at once. One log line e
 
 import hashlib
 import socket
+import struct
 import time
 from urllib.parse import quote
 
@@ -60,6 +61,11 @@ def test_sim_serves_on_through_stalled_broken_and_many_clients(processes, ros, t
         s.sendall(f"GET {FLV}{SECRET} HTTP/1.1\r\nHost: x\r\n\r\n".encode())
         s.recv(3000)
         s.close()
+    for _ in range(2):  # reset (RST) in the middle of the request
+        s = socket.create_connection(("127.0.0.1", port))
+        s.sendall(b"GET /cgi-bin/api.cgi?cmd=")
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+        s.close()
     crowd = [cv2.VideoCapture(f"{url}{FLV}{SECRET}", cv2.CAP_FFMPEG) for _ in range(10)]
     try:
         read = [cap.read()[0] for cap in crowd]
@@ -75,6 +81,8 @@ def test_sim_serves_on_through_stalled_broken_and_many_clients(processes, ros, t
             s.close()
     assert sim.running()
     assert "Traceback" not in sim.output
+    resets = [line for line in sim.output.splitlines() if "ConnectionResetError" in line]
+    assert 1 <= len(resets) <= 2 and all(line.startswith(f"camera {port}: client 127.0.0.1:") for line in resets)
 
 
 def fast_path(ros, site_hash: str, launch: float):
@@ -107,3 +115,63 @@ def test_sim_flies_a_plan_at_the_sites_own_speed_and_refuses_one_it_cannot_fly(p
     sim = processes.start("segame_sim", "sim", params_file=sim_params(tmp_path, site, creds))  # max_speed: the site's
     sim.wait_for_output(r"drone: flying plan fast-plan's path, launch at \S+, top speed 2\.50 of 2\.50 m/s")
     assert ros.spin_until(lambda: any(m.twist.twist.linear.x > 2.3 for m in odometry), timeout=30)
+
+
+def test_sim_refuses_a_non_convex_building_at_start(processes, tmp_path, creds, repo):
+    site = repo / "ros2_ws" / "src" / "segame_planner" / "sites" / "airfield.yaml"
+    spec = yaml.safe_load(site.read_text())
+    spec["buildings"][1]["vertices"] = [[15, 50], [35, 50], [25, 55], [35, 65], [15, 65]]  # a notch: not convex
+    bad = tmp_path / "notched.yaml"
+    bad.write_text(yaml.safe_dump(spec))
+    sim = processes.start("segame_sim", "sim", params_file=sim_params(tmp_path, bad, creds))
+    assert sim.popen.wait(30) == 2
+    lines = [line for line in sim.output.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("sim: cannot start: buildings[1].vertices: building "), sim.output
+    assert "is not convex" in lines[0]
+
+
+def test_sim_names_a_ragged_path_row(processes, tmp_path, creds, repo):
+    site = repo / "ros2_ws" / "src" / "segame_planner" / "sites" / "airfield.yaml"
+    path = tmp_path / "path.csv"
+    path.write_text("t_s,x_m,y_m\n0,10,10\n5,20\n10,30,30\n")  # row 3 lacks y_m
+    sim = processes.start("segame_sim", "sim", params_file=sim_params(tmp_path, site, creds, path_source="csv",
+                                                                      path_csv=str(path)))
+    sim.wait_for_output(r"path_csv: \S*path\.csv:3: has 2 fields, the header names 3; the drone stays on the ground")
+    assert sim.running() and "Traceback" not in sim.output and "TypeError" not in sim.output
+
+
+def test_sim_refuses_an_absurd_pose_keeps_the_last_good_one_and_clears_its_error(processes, ros, tmp_path, creds,
+                                                                                  repo):
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Odometry
+    from segame_common.qos import STATE_QOS
+
+    site = repo / "ros2_ws" / "src" / "segame_planner" / "sites" / "airfield.yaml"
+    diagnostics = ros.collect(DiagnosticArray, "/diagnostics", 10)
+    odometry = ros.collect(Odometry, "/segame/sim/truth", STATE_QOS)
+    pose = ros.node.create_publisher(PoseStamped, "/segame/redteam/pose", STATE_QOS)
+    sim = processes.start("segame_sim", "sim", params_file=sim_params(tmp_path, site, creds, path_source="pose"))
+
+    def send(x: float, y: float, z: float) -> None:
+        msg = PoseStamped()
+        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = x, y, z
+        pose.publish(msg)
+
+    def sim_status():
+        statuses = [s for d in diagnostics for s in d.status if s.name == "segame sim"]
+        return statuses[-1] if statuses else None
+
+    def near(x: float, y: float) -> bool:
+        return bool(odometry) and abs(odometry[-1].pose.pose.position.x - x) < 0.2 and \
+            abs(odometry[-1].pose.pose.position.y - y) < 0.2
+
+    assert ros.spin_until(lambda: (send(20.0, 30.0, 3.0), near(20.0, 30.0))[1], timeout=40)
+    send(1e308, 30.0, 3.0)
+    sim.wait_for_output(r"pose: \(1e\+308, 30, 3\) m is outside the site's map by more than 1000 m or above 1000 m; "
+                        r"ignored, the drone keeps its last setpoint")
+    assert ros.spin_until(lambda: sim_status() is not None and sim_status().level == DiagnosticStatus.ERROR, 10)
+    ros.spin_until(lambda: False, timeout=2.0)
+    assert near(20.0, 30.0)  # held where the last good setpoint put it
+    assert ros.spin_until(lambda: (send(22.0, 30.0, 3.0), near(22.0, 30.0))[1], timeout=30)
+    assert ros.spin_until(lambda: sim_status().level != DiagnosticStatus.ERROR, timeout=10), sim_status().message
+    assert sim.running() and "Traceback" not in sim.output

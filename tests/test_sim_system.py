@@ -127,12 +127,14 @@ def test_sim_driver_and_detector_see_the_drone(processes, ros, tmp_path, creds, 
     assert f"segame detector {CAMERA}" in names and "segame sim" in names
     assert not re.search(r"pw-Zq8", sim.output + detector.output)  # no password in any log
     # the same camera over ONVIF: one axis, whichever protocol reads it
+    # (the camera pans meanwhile: the ONVIF reading must lie between HTTP readings taken before and after it)
     onvif = OnvifClient(onvif_url, *load_credentials(str(creds)))
     onvif.connect()
+    before = httpx.get(f"{url}/__stats").json()["pan_deg"]
     over_onvif = onvif_default(CAMERA).degrees(onvif.position())
-    over_http = httpx.get(f"{url}/__stats").json()["pan_deg"]
+    after = httpx.get(f"{url}/__stats").json()["pan_deg"]
     onvif.close()
-    assert abs(over_onvif - over_http) < 1.0, (over_onvif, over_http)
+    assert min(before, after) - 0.1 < over_onvif < max(before, after) + 0.1, (before, over_onvif, after)
 
 
 def test_sim_publishes_frames_as_images_stamped_like_their_truth(processes, ros, tmp_path, creds, repo):

@@ -56,6 +56,10 @@ class CameraVideo:
         self._lock = threading.Lock()
         self._streams = 0
         self.active_streams = 0  # clients being served now
+        self._render_lock = threading.Lock()
+        self._drawn: tuple[int, np.ndarray, float, float, FrameTruth | None] | None = None  # the newest tick's frame
+        self._epoch = time.monotonic()  # [s] camera tick k is at _epoch + k / fps
+        self.renders = 0  # frames rendered (one per tick served, whatever the number of clients)
         self._log = None
         if truth_log is not None:
             self._log_file = open(truth_log, "w", newline="")  # noqa: SIM115 - kept open for the process's life
@@ -68,26 +72,47 @@ class CameraVideo:
         return PinholeCamera(c.width, c.height, c.hfov, c.mount, c.home_heading + sign * math.radians(pan_deg),
                              c.tilt)
 
-    def frame(self, stream: int, index: int) -> tuple[np.ndarray, float]:
-        """The frame the camera sees now, at its axis' pan, and the instant it shows [s, the axis' clock];
-        its truth is logged."""
-        c = self.config
-        t = self.model.clock()
-        pan, velocity = self.model.state()
-        cam = self._camera(pan)
-        rate = (-1.0 if c.clockwise else 1.0) * math.radians(velocity)
-        img, truth = render_frame(cam, t, list(self.world.buildings), self.drone_at(t), self._clutter,
-                                  Exposure(c.exposure, rate), frame_seed=stream * 1_000_000 + index)
+    def _tick_frame(self, tick: int) -> tuple[np.ndarray, float, float, FrameTruth | None]:
+        """The frame of camera tick `tick` (or a later one already drawn): rendered once, whichever client asks
+        first, and shared by every client of the camera (each encodes it on its own). (image, instant [s],
+        map yaw [rad], truth)."""
+        with self._render_lock:  # the other clients of this tick wait for its one render
+            if self._drawn is not None and self._drawn[0] >= tick:
+                return self._drawn[1:]
+            c = self.config
+            t = self.model.clock()
+            pan, velocity = self.model.state()
+            cam = self._camera(pan)
+            rate = (-1.0 if c.clockwise else 1.0) * math.radians(velocity)
+            img, truth = render_frame(cam, t, list(self.world.buildings), self.drone_at(t), self._clutter,
+                                      Exposure(c.exposure, rate), frame_seed=tick)
+            img.flags.writeable = False  # shared by every client's encoder
+            self._drawn = (tick, img, t, cam.yaw, truth)
+            self.renders += 1
+            return self._drawn[1:]
+
+    def _report(self, stream: int, index: int, t: float, yaw: float, truth: FrameTruth | None) -> None:
+        """One client's frame to the truth topic and log (its stream id and index: what it was sent)."""
         if self.on_truth is not None:
-            self.on_truth(stream, index, t, cam.yaw, truth)
+            self.on_truth(stream, index, t, yaw, truth)
         if self._log is not None:
-            row = [stream, index, f"{t:.6f}", f"{pan:.6f}", f"{cam.yaw:.9f}"]
+            pan = math.degrees((self.config.home_heading - yaw) * (1.0 if self.config.clockwise else -1.0))
+            row = [stream, index, f"{t:.6f}", f"{pan:.6f}", f"{yaw:.9f}"]
             row += (["none", "", "", "", ""] if truth is None else
                     [truth.status, f"{truth.u:.3f}", f"{truth.v:.3f}", f"{truth.size:.3f}", f"{truth.range:.3f}"])
             with self._lock:
                 self._log.writerow(row)
                 self._log_file.flush()
+
+    def frame(self, stream: int, index: int) -> tuple[np.ndarray, float]:
+        """The frame the camera sees now (the current tick's), and the instant it shows [s, the axis' clock];
+        its truth is logged under (stream, index)."""
+        img, t, yaw, truth = self._tick_frame(self._tick_now())
+        self._report(stream, index, t, yaw, truth)
         return img, t
+
+    def _tick_now(self) -> int:
+        return math.floor((time.monotonic() - self._epoch) * self.config.fps)
 
     def snapshot_jpeg(self) -> bytes:
         ok, data = cv2.imencode(".jpg", self.frame(0, 0)[0], [cv2.IMWRITE_JPEG_QUALITY, 90])
@@ -95,18 +120,23 @@ class CameraVideo:
 
     def paced_frames(self, stop: threading.Event, closed: Callable[[], bool],
                      limit: float = MAX_STREAM_SECONDS) -> Iterator[tuple[int, np.ndarray, float]]:
-        """(index, frame, its instant [s]) of one client's stream at the configured rate, until `stop`,
-        `closed()` or `limit` seconds; the client counts in `active_streams` meanwhile."""
+        """(index, frame, its instant [s]) of one client's stream on the camera's ticks (the configured rate,
+        one render per tick for all clients), until `stop`, `closed()` or `limit` seconds; a tick the client
+        was too late for is skipped. The client counts in `active_streams` meanwhile."""
         with self._lock:
             self._streams += 1
             self.active_streams += 1
             stream_id = self._streams
         period, start, sent = 1.0 / self.config.fps, time.monotonic(), 0
+        tick = self._tick_now() + 1
         try:
             while not stop.is_set() and not closed() and time.monotonic() - start < limit:
-                yield sent, *self.frame(stream_id, sent)
+                time.sleep(max(0.0, self._epoch + tick * period - time.monotonic()))
+                image, t, yaw, truth = self._tick_frame(tick)
+                self._report(stream_id, sent, t, yaw, truth)
+                yield sent, image, t
                 sent += 1
-                time.sleep(max(0.0, start + sent * period - time.monotonic()))
+                tick = max(tick + 1, self._tick_now() + 1)
         finally:
             with self._lock:
                 self.active_streams -= 1

@@ -9,6 +9,7 @@ so the frame times, the truth and the drivers' PtzState stamps are on one clock.
 from __future__ import annotations
 
 import math
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -26,6 +27,19 @@ from .renderer import FrameTruth
 from .rtsp import RtspServer
 from .scene import Drone
 from .world import World
+
+
+class QuietHTTPServer(ThreadingHTTPServer):
+    """The camera's HTTP server: a client that resets or breaks its connection costs one log line, not a
+    traceback (ThreadingHTTPServer prints the whole of it to stderr)."""
+
+    daemon_threads = True
+
+    def handle_error(self, request, client_address) -> None:
+        error = sys.exc_info()[1]
+        print(f"camera {self.server_address[1]}: client {client_address[0]}:{client_address[1]}: "
+              f"{type(error).__name__}: {error}", file=sys.stderr, flush=True)
+
 
 HOME_MARGIN = math.radians(10.0)  # [rad] between a sweep's end and the camera's pan end stop
 
@@ -69,10 +83,10 @@ class SimCamera:
                             fps=setup.fps, hfov=setup.hfov, seed=setup.seed)
         self.state.video = CameraVideo(video, world, model, drone_at, truth_log, on_truth)
         with ExitStack() as undo:  # a port that cannot be had closes the ones already bound
-            self.server = ThreadingHTTPServer(("127.0.0.1", port), make_handler(self.state))
+            self.server = QuietHTTPServer(("127.0.0.1", port), make_handler(self.state))
             undo.callback(self.server.server_close)
             # ONVIF on the same axis, as the camera answers both (ContinuousMove at HTTP level 4)
-            self.onvif = ThreadingHTTPServer(("127.0.0.1", onvif_port),
+            self.onvif = QuietHTTPServer(("127.0.0.1", onvif_port),
                                              onvif_handler(OnvifCamera(credentials[0], credentials[1], model)))
             undo.callback(self.onvif.server_close)
             self.rtsp = RtspServer(self.state.video, credentials, rtsp_port)

@@ -86,9 +86,13 @@ def read_path_csv(path: str | Path, launch: float, altitude: float) -> TimedPath
                 raise ValueError(f"{path}: header must name t_s, x_m, y_m (and optionally z_m), got "
                                  f"{reader.fieldnames}")
             rows = []
+            width = len(reader.fieldnames or ())
             for i, row in enumerate(reader, start=2):
                 if i > MAX_PATH_ROWS:
                     raise ValueError(f"{path}: more than {MAX_PATH_ROWS} rows")
+                if None in row or None in row.values():  # DictReader: extra fields under None, missing ones None
+                    fields = width + len(row.get(None) or ()) - sum(v is None for v in row.values())
+                    raise ValueError(f"{path}:{i}: has {fields} fields, the header names {width}")
                 try:
                     rows.append([float(row["t_s"]), float(row["x_m"]), float(row["y_m"]),
                                  float(row["z_m"]) if row.get("z_m") not in (None, "") else altitude])

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import sys
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +43,8 @@ from .world import load_world
 
 STATUS = {"in_view": CameraTruth.STATUS_IN_VIEW, "occluded": CameraTruth.STATUS_OCCLUDED,
           "out_of_frame": CameraTruth.STATUS_OUT_OF_FRAME}
+POSE_MARGIN = 1000.0  # [m] a setpoint farther than this outside the site's map is refused
+MAX_ALTITUDE = 1000.0  # [m]
 PATH_SOURCES = ("plan", "straight", "csv", "pose", "none")
 
 
@@ -57,7 +60,7 @@ class SimNode(Node):
         self.frame_id, self.altitude = p("frame_id"), p("altitude")
         self.truth_dir = Path(p("truth_log_dir")) if p("truth_log_dir") else None
         self.cameras: dict[str, SimCamera] = {}
-        self.problems: list[str] = []
+        self.problems: dict[str, str] = {}  # input -> its newest problem; good input of that kind clears it
         self.plan_id = ""
         limits = FlightLimits(max_speed=p("max_speed") or self.world.max_speed, max_accel=p("max_accel"),
                               wind=(p("wind_x"), p("wind_y")), gust=p("gust"), seed=p("seed"))
@@ -79,7 +82,12 @@ class SimNode(Node):
         if p("path_source") == "pose":
             self.create_subscription(PoseStamped, p("pose_topic"), self._on_pose, STATE_QOS)
         self._diagnostics = DiagnosticsPublisher(self)
-        self.create_timer(1.0 / p("truth_rate"), self._publish_truth)
+        # truth on a thread of its own, on fixed deadlines: the executor also serves the cameras' truth messages
+        # and plan callbacks, and a timer there fell to 11-20 Hz beside four stream clients
+        self._truth_stop = threading.Event()
+        self._truth_thread = threading.Thread(target=self._truth_loop, args=(1.0 / p("truth_rate"),),
+                                              name="truth", daemon=True)
+        self._truth_thread.start()
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(f"sim: site {self.world.site_hash[:12]}, drone path from {p('path_source')}; "
                                "waiting for a plan")
@@ -132,12 +140,19 @@ class SimNode(Node):
             try:
                 return read_path_csv(self.get_parameter("path_csv").value, launch, self.altitude)
             except ValueError as exc:
-                self._problem(f"path_csv: {exc}; the drone stays on the ground")
+                self._problem(f"path_csv: {exc}; the drone stays on the ground", "path_csv")
         return None
 
-    def _problem(self, text: str) -> None:
+    def _problem(self, text: str, source: str = "") -> None:
+        """One line naming the input, and an ERROR on /diagnostics until good input of the same `source`
+        (path_csv, attacker_path, pose, plan, cameras, camera <id>) comes."""
         self.get_logger().error(text)
-        self.problems = [*self.problems[-4:], text]
+        source = source or text.split(":", 1)[0]
+        self.problems.pop(source, None)
+        self.problems[source] = text
+
+    def _good(self, source: str) -> None:
+        self.problems.pop(source, None)
 
     def _drone_at(self, t: float) -> Drone | None:
         if self.flight is None:
@@ -149,47 +164,57 @@ class SimNode(Node):
     def _on_path(self, msg: AttackerPath) -> None:
         if msg.site_hash != self.world.site_hash:
             self._problem(f"attacker_path of plan {msg.plan_id}: site_hash {msg.site_hash[:12]} is not this "
-                          f"site's {self.world.site_hash[:12]}; ignored")
+                          f"site's {self.world.site_hash[:12]}; ignored", "attacker_path")
             return
         launch = seconds_from_time(msg.launch_time)
         pts = np.array([[q.x, q.y, q.z if q.z > 0 else self.altitude] for q in msg.waypoints], dtype=float)
         try:
             path = TimedPath(launch + np.asarray(msg.times, dtype=float), pts)
         except ValueError as exc:
-            self._problem(f"attacker_path of plan {msg.plan_id}: {exc}; ignored")
+            self._problem(f"attacker_path of plan {msg.plan_id}: {exc}; ignored", "attacker_path")
             return
         if path.top_speed() > self._limits.max_speed * 1.01:  # 1%: the planner's own rounding of its legs
             self._problem(f"attacker_path of plan {msg.plan_id}: needs {path.top_speed():.2f} m/s, the drone's "
-                          f"max_speed is {self._limits.max_speed:.2f} m/s; ignored")
+                          f"max_speed is {self._limits.max_speed:.2f} m/s; ignored", "attacker_path")
             return
         if self.flight is None:
             self.flight = Flight(path, self._limits)
         else:
             self.flight.set_path(path)
+        self._good("attacker_path")
         self.get_logger().info(f"drone: flying plan {msg.plan_id}'s path, launch at {launch:.3f}, "
                                f"top speed {path.top_speed():.2f} of {self._limits.max_speed:.2f} m/s")
 
     def _on_pose(self, msg: PoseStamped) -> None:
         q = msg.pose.position
         if not all(math.isfinite(x) for x in (q.x, q.y, q.z)):
-            self._problem("pose: non-finite position; ignored")
+            self._problem("pose: non-finite position; ignored", "pose")
+            return
+        x0, x1, y0, y1 = self.world.area
+        if not (x0 - POSE_MARGIN <= q.x <= x1 + POSE_MARGIN and y0 - POSE_MARGIN <= q.y <= y1 + POSE_MARGIN
+                and 0.0 <= q.z <= MAX_ALTITUDE):
+            self._problem(f"pose: ({q.x:.6g}, {q.y:.6g}, {q.z:.6g}) m is outside the site's map by more than "
+                          f"{POSE_MARGIN:g} m or above {MAX_ALTITUDE:g} m; ignored, the drone keeps its last setpoint",
+                          "pose")
             return
         path = TimedPath(np.array([self._now()]), np.array([[q.x, q.y, q.z]]))
         if self.flight is None:
             self.flight = Flight(path, self._limits)
         else:
             self.flight.set_path(path)
+        self._good("pose")
 
     def _on_mounts(self, msg: SensorMountArray) -> None:
         if msg.site_hash != self.world.site_hash:
             self._problem(f"plan {msg.plan_id}: site_hash {msg.site_hash[:12]} is not this site's "
-                          f"{self.world.site_hash[:12]}; cameras unchanged")
+                          f"{self.world.site_hash[:12]}; cameras unchanged", "plan")
             return
+        self._good("plan")
         wanted = [c for c in self.get_parameter("cameras").value if c]
         mounts = {m.sensor_id: m for m in msg.mounts if m.spec.kind == SensorSpec.KIND_DIRECTIONAL}
         for name in wanted:
             if name not in mounts:
-                self._problem(f"cameras: {name!r} is not a directional mount of plan {msg.plan_id}")
+                self._problem(f"cameras: {name!r} is not a directional mount of plan {msg.plan_id}", "cameras")
         self.plan_id = msg.plan_id
         for sid, mount in mounts.items():
             if (wanted and sid not in wanted) or sid in self.cameras:
@@ -249,6 +274,13 @@ class SimNode(Node):
             pub.publish(Image(header=Header(stamp=time_from_seconds(t), frame_id=frame_id), height=height,
                               width=width, encoding="bgr8", is_bigendian=0, step=3 * width, data=image.tobytes()))
 
+    def _truth_loop(self, period: float) -> None:
+        deadline = time.monotonic()
+        while not self._truth_stop.is_set():
+            self._publish_truth()
+            deadline = max(deadline + period, time.monotonic() - period)  # late: no burst to catch up
+            self._truth_stop.wait(max(0.0, deadline - time.monotonic()))
+
     def _publish_truth(self) -> None:
         if self.flight is None:
             return
@@ -263,7 +295,7 @@ class SimNode(Node):
 
     def _publish_diagnostics(self) -> None:
         level = ERROR if self.problems else (OK if self.cameras else WARN)
-        message = self.problems[-1] if self.problems else (
+        message = "; ".join(self.problems.values()) if self.problems else (
             f"{len(self.cameras)} cameras serving" if self.cameras else "waiting for a plan for this site")
         values = {"plan_id": self.plan_id, "site_hash": self.world.site_hash, "drone": self.flight is not None}
         for sid, cam in self.cameras.items():
@@ -272,6 +304,8 @@ class SimNode(Node):
         self._diagnostics.publish(diagnostic_status("segame sim", "sim", level, message, values))
 
     def destroy_node(self) -> None:
+        self._truth_stop.set()
+        self._truth_thread.join(timeout=2.0)
         for camera in self.cameras.values():
             camera.stop()
         super().destroy_node()

@@ -1,8 +1,8 @@
 """The 3-D world of a site file: its buildings extruded to their heights, its map as the clutter's area.
 
-Reads the same file the planner solves (one schema, segame_common.site_schema); geometry the planner
-checks (convexity, overlaps) is the planner's to report, so a site that reaches the sim is one the
-operator has already solved.
+Reads the same file the planner solves (one schema, segame_common.site_schema). A non-convex footprint
+is refused here too (the renderer's occlusion clip and the wall mounts assume convex buildings); overlaps
+are the planner's to report.
 """
 
 from __future__ import annotations
@@ -37,10 +37,22 @@ class World:
         return Clutter(seed=seed, area=self.area)
 
 
+def convex(footprint: np.ndarray) -> bool:
+    """Whether a simple polygon (n, 2) turns one way at every vertex (collinear vertices allowed)."""
+    edges = np.roll(footprint, -1, axis=0) - footprint
+    turns = edges[:, 0] * np.roll(edges, -1, axis=0)[:, 1] - edges[:, 1] * np.roll(edges, -1, axis=0)[:, 0]
+    scale = 1e-9 * float(np.max(np.abs(edges))) ** 2
+    return bool(np.all(turns >= -scale) or np.all(turns <= scale))
+
+
 def load_world(path: str | Path) -> World:
     """The world of a site file; LoadError or SchemaError (both one line, naming the field) otherwise."""
     raw = read_bounded(path, "site", MAX_SITE_BYTES)
     spec: SiteFile = validate(SiteFile, load_yaml(raw, "site", MAX_SITE_BYTES))
+    for i, b in enumerate(spec.buildings):
+        if not convex(np.asarray(b.vertices, dtype=float)):
+            raise ValueError(f"buildings[{i}].vertices: building {b.id!r} is not convex; the sim (like the planner's "
+                             "model) takes convex footprints only: split it into convex buildings")
     buildings = tuple(Prism(np.asarray(b.vertices, dtype=float), b.height) for b in spec.buildings)
     box = spec.map
     a = spec.attacker

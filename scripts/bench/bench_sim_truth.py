@@ -1,0 +1,111 @@
+"""The sim's Odometry truth rate with the planner's own plan on the airfield (3 cameras) and 2 HTTP-FLV
+clients on each camera, decoding as detectors would; prints the rate at the source (from the stamps), the
+frames each camera rendered against the frames its clients were sent, the sim's CPU and the load.
+
+    python scripts/bench/bench_sim_truth.py --seconds 30
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import subprocess
+import tempfile
+import threading
+import time
+from pathlib import Path
+from urllib.parse import quote
+
+import live_facility as lf  # noqa: F401 - sets the ROS domain first
+import numpy as np
+from geometry_msgs.msg import Point
+from nav_msgs.msg import Odometry
+from segame_common.qos import PLAN_QOS, STATE_QOS
+from segame_common.time_conversions import time_from_seconds
+from segame_msgs.msg import AttackerPath, PanSchedule, SensorMount, SensorMountArray, SensorSpec
+
+FLV = "/flv?port=1935&app=bcs&stream=channel0_main.bcs&user=admin&password="
+
+
+def publish_solution(ros, solution: dict, site_hash: str, epoch: float) -> tuple:
+    mounts = ros.node.create_publisher(SensorMountArray, "/segame/plan/mounts", PLAN_QOS)
+    path = ros.node.create_publisher(AttackerPath, "/segame/plan/attacker_path", PLAN_QOS)
+    msgs = [SensorMount(sensor_id=s["id"], building_id=s["building"],
+                        position=Point(x=s["position"][0], y=s["position"][1]),
+                        spec=SensorSpec(kind=SensorSpec.KIND_DIRECTIONAL, fov=s["fov"], range=s["range"]),
+                        schedule=PanSchedule(psi0=s["psi0"], half_sweep=s["half_sweep"], period=s["period"],
+                                             epoch=time_from_seconds(epoch)))
+            for s in solution["sensors"] if s["kind"] == "directional"]
+    mounts.publish(SensorMountArray(plan_id="bench", site_hash=site_hash, mounts=msgs))
+    points = [Point(x=float(x), y=float(y), z=3.0) for x, y in solution["path"]["waypoints"]]
+    path.publish(AttackerPath(plan_id="bench", site_hash=site_hash, launch_time=time_from_seconds(epoch),
+                              waypoints=points, times=solution["path"]["times"],
+                              max_speed=solution["mission"]["max_speed"]))
+    return mounts, path, len(msgs)
+
+
+def client(url: str, stop: threading.Event, counts: list, k: int) -> None:
+    import av
+
+    with av.open(url, options={"fflags": "nobuffer"}, timeout=(10.0, 5.0)) as container:
+        for _ in container.decode(container.streams.video[0]):
+            counts[k] += 1
+            if stop.is_set():
+                return
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=30.0)
+    parser.add_argument("--clients", type=int, default=2, help="HTTP-FLV clients per camera")
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        out = tmp / "solution.json"
+        subprocess.run(["segame", "solve", str(lf.SITE), "--out", str(out)], check=True, capture_output=True)
+        solution = json.loads(out.read_text())
+        ros, procs = lf.RosTestNode("bench_sim_truth"), lf.NodeProcesses(tmp)
+        try:
+            keep = publish_solution(ros, solution, lf.hashlib.sha256(lf.SITE.read_bytes()).hexdigest(),  # noqa: F841
+                                    float(int(time.time())) + 2.0)
+            creds = lf.write_credentials(tmp)
+            password = re.search(r"password: '(.*)'", creds.read_text()).group(1)
+            sim = procs.start("segame_sim", "sim", params_file=lf.write_params(tmp, "sim", {
+                "site_file": str(lf.SITE), "credentials_file": str(creds), "video_width": 640, "video_height": 360,
+                "video_fps": 15.0}))
+            deadline = time.monotonic() + 60
+            while len(re.findall(r"camera (\S+) on (http://127\.0\.0\.1:\d+)", sim.output)) < keep[2]:
+                assert time.monotonic() < deadline and sim.running(), sim.output
+                ros.spin_until(lambda: False, 0.2)
+            urls = [u for _, u in re.findall(r"camera (\S+) on (http://127\.0\.0\.1:\d+)", sim.output)]
+            stop, counts = threading.Event(), [0] * (len(urls) * args.clients)
+            streams = [f"{u}{FLV}{quote(password, safe='')}" for u in urls for _ in range(args.clients)]
+            threads = [threading.Thread(target=client, args=(s, stop, counts, k), daemon=True)
+                       for k, s in enumerate(streams)]
+            for t in threads:
+                t.start()
+            ros.spin_until(lambda: False, 5.0)  # the clients connected
+            odometry = ros.collect(Odometry, "/segame/sim/truth", STATE_QOS)
+            cpu0, sent0 = lf.cpu_seconds(sim.popen.pid), sum(counts)
+            ros.spin_until(lambda: False, args.seconds)
+            cpu = lf.cpu_seconds(sim.popen.pid) - cpu0
+            sent = sum(counts) - sent0
+            stop.set()
+            stamps = np.array([lf.seconds_of(m.header.stamp) for m in odometry])
+            gaps = np.diff(stamps)
+            print(f"{len(urls)} cameras, {args.clients} FLV clients each, 640x360 at 15 fps, {args.seconds:.0f} s")
+            print(f"Odometry at the source: {len(stamps) / (stamps[-1] - stamps[0]):.1f} Hz "
+                  f"(median gap {1e3 * np.median(gaps):.1f} ms, p95 {1e3 * np.percentile(gaps, 95):.1f} ms, "
+                  f"max {1e3 * gaps.max():.1f} ms)")
+            print(f"frames decoded by the clients: {sent / args.seconds:.1f} /s in all "
+                  f"({sent / args.seconds / len(counts):.1f} per client); sim CPU {cpu / args.seconds:.2f} cores")
+            print(f"load average: {Path('/proc/loadavg').read_text().strip()}")
+            del keep
+        finally:
+            procs.stop_all()
+            ros.close()
+
+
+if __name__ == "__main__":
+    main()
