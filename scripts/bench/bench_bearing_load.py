@@ -1,0 +1,131 @@
+"""Live bearing error against truth, at idle and with both cores loaded by other work: `sim`, `ptz_driver`
+and `detector` as processes (bench_detector_live.py's facility: the drone crosses 5 m in front of a camera
+panning by the plan), the detector on the camera's HTTP-FLV or RTSP stream, each frame stamped with the
+capture instant the stream carries. Each phase runs the same flight; the loaded one beside `--load` busy
+processes (one per core by default). Printed per phase: the drone's sightings, their bearing error
+against the sim's Odometry truth at each sighting's stamp (RMS, median, max) [deg], the frame-to-sighting
+delay, and the load average.
+
+  python scripts/bench/bench_bearing_load.py [--input flv|rtsp] [--seconds 40] [--load 2]
+
+Run from the repository after `source scripts/env.sh`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import bisect
+import math
+import multiprocessing
+import os
+import tempfile
+import time
+from pathlib import Path
+from urllib.parse import quote
+
+import numpy as np
+import yaml
+from live_facility import (
+    CAMERA,
+    HFOV,
+    MOUNT,
+    NodeProcesses,
+    RosTestNode,
+    publish_plan,
+    seconds_of,
+    start_sim,
+    write_credentials,
+    write_params,
+)
+from nav_msgs.msg import Odometry
+from segame_common.qos import EVENT_QOS, STATE_QOS
+from segame_msgs.msg import SightingArray
+
+WARM_UP = 12.0  # [s] discovery, the driver's login, the first frames
+DRONE_GATE = 2.0  # [deg] a track whose median error is under this is the drone's (others are clutter)
+
+
+def busy(stop) -> None:
+    while not stop.is_set():
+        sum(i * i for i in range(10_000))
+
+
+def bearing_error(odometry: list, sightings: list) -> np.ndarray:
+    times = [seconds_of(m.header.stamp) for m in odometry]
+    tracks: dict[int, list[float]] = {}
+    for t, bearing, track in sightings:
+        i = min(max(bisect.bisect_left(times, t), 1), len(times) - 1)
+        a, b = odometry[i - 1].pose.pose.position, odometry[i].pose.pose.position
+        s = (t - times[i - 1]) / max(times[i] - times[i - 1], 1e-9)
+        truth = math.atan2(a.y + s * (b.y - a.y) - MOUNT[1], a.x + s * (b.x - a.x) - MOUNT[0])
+        tracks.setdefault(track, []).append(math.degrees((bearing - truth + math.pi) % (2 * math.pi) - math.pi))
+    return np.array([e for errors in tracks.values() if np.median(np.abs(errors)) < DRONE_GATE for e in errors])
+
+
+def phase(args, loaded: bool) -> None:
+    stop = multiprocessing.Event()
+    hogs = [multiprocessing.Process(target=busy, args=(stop,), daemon=True) for _ in range(args.load if loaded else 0)]
+    for hog in hogs:
+        hog.start()
+    sightings: list[tuple[float, float, int]] = []
+    delays: list[float] = []
+    with tempfile.TemporaryDirectory(prefix="bench_bearing_") as tmpdir:
+        tmp = Path(tmpdir)
+        procs, ros = NodeProcesses(tmp), RosTestNode("bench_bearing_load")
+        try:
+            plan = publish_plan(ros, float(int(time.time())) + 3.0, WARM_UP + args.seconds + 10.0)  # noqa: F841
+            creds = write_credentials(tmp)
+            password = yaml.safe_load(creds.read_text())["password"]
+            sim, url, home = start_sim(procs, tmp, creds, video_width=640, video_height=360, video_fps=15.0)
+            procs.start("segame_ptz", "ptz_driver", params_file=write_params(tmp, "ptz_driver", {
+                "camera_id": CAMERA, "backend": "reolink", "address": url, "credentials_file": str(creds),
+                "home_heading": home, "schedule_source": "plan"}))
+            if args.input == "flv":
+                video = url + "/flv?port=1935&app=bcs&stream=channel0_main.bcs&user={user}&password={password}"
+            else:
+                port = int(sim.wait_for_output(rf"camera {CAMERA} on \S+ rtsp rtsp://127\.0\.0\.1:(\d+)").group(1))
+                video = f"rtsp://admin:{quote(password, safe='')}@127.0.0.1:{port}/h264Preview_01_main"
+            intrinsics = tmp / "intrinsics.yaml"
+            intrinsics.write_text(yaml.safe_dump({"width": 640, "height": 360, "hfov_by_zoom": [HFOV]}))
+            procs.start("segame_detector", "detector", params_file=write_params(tmp, "detector", {
+                "camera_id": CAMERA, "credentials_file": str(creds), "intrinsics_file": str(intrinsics),
+                "video_url": video}))
+            odometry = ros.collect(Odometry, "/segame/sim/truth", STATE_QOS)
+
+            def on_sightings(msg) -> None:
+                delays.append(time.time() - seconds_of(msg.header.stamp))
+                sightings.extend((seconds_of(s.header.stamp), s.bearing, s.track_id) for s in msg.sightings)
+
+            ros.node.create_subscription(SightingArray, "/segame/sightings", on_sightings, EVENT_QOS)
+            ros.spin_until(lambda: False, timeout=WARM_UP)
+            sightings.clear()
+            delays.clear()
+            ros.spin_until(lambda: False, timeout=args.seconds)
+            errors = bearing_error(list(odometry), sightings)
+        finally:
+            ros.close()
+            procs.stop_all()
+            stop.set()
+            for hog in hogs:
+                hog.join(2.0)
+    name = f"loaded ({args.load} busy processes)" if loaded else "idle (nothing of ours beside it)"
+    print(f"{name}: {len(errors)} drone sightings of {len(sightings)}; bearing error RMS "
+          f"{np.sqrt(np.mean(errors ** 2)) if len(errors) else math.nan:.3f} deg, median "
+          f"{np.median(np.abs(errors)) if len(errors) else math.nan:.3f}, max "
+          f"{np.max(np.abs(errors)) if len(errors) else math.nan:.3f}; frame to sighting median "
+          f"{1e3 * np.median(delays) if delays else math.nan:.0f} ms; load average {os.getloadavg()[0]:.2f}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--input", choices=("flv", "rtsp"), default="flv")
+    ap.add_argument("--seconds", type=float, default=40.0)
+    ap.add_argument("--load", type=int, default=os.cpu_count() or 2, help="busy processes in the loaded phase")
+    args = ap.parse_args()
+    print(f"{args.input}, 640x360 at 15 fps, {args.seconds:g} s per phase, {os.cpu_count()} cores")
+    phase(args, loaded=False)
+    phase(args, loaded=True)
+
+
+if __name__ == "__main__":
+    main()
