@@ -169,3 +169,27 @@ def test_sim_publishes_frames_as_images_stamped_like_their_truth(processes, ros,
     assert len(image_stamps) >= 0.9 * len(drawn), f"{len(image_stamps)} of {len(drawn)} frames drawn arrived"
     pixels = np.frombuffer(bytes(image.data), np.uint8).reshape(360, 640, 3)
     assert pixels.std() > 5.0  # a rendered scene, not a blank frame
+
+
+def test_sim_writes_each_cameras_address_and_home_heading_to_its_cameras_file(processes, ros, tmp_path, creds,
+                                                                              repo):
+    """cameras_file: what a supervisor reads to start each camera's driver and detector (the same as the
+    sim's log line says, no credentials), and the address answers as the camera."""
+    site = repo / "ros2_ws" / "src" / "segame_planner" / "sites" / "airfield.yaml"
+    keep = publish_plan(ros, hashlib.sha256(site.read_bytes()).hexdigest(), float(int(time.time())))  # noqa: F841
+    registry = tmp_path / "run" / "cameras.yaml"
+    sim_params = tmp_path / "sim.yaml"
+    sim_params.write_text(yaml.safe_dump({"sim": {"ros__parameters": {
+        "site_file": str(site), "credentials_file": str(creds), "path_source": "none", "video_fps": 5.0,
+        "cameras_file": str(registry)}}}))
+    sim = processes.start("segame_sim", "sim", params_file=sim_params)
+    found = sim.wait_for_output(rf"camera {CAMERA} on (http://127\.0\.0\.1:\d+) rtsp (\S+) onvif (\S+) "
+                                r"home_heading=(\S+)", timeout=30)
+    written = yaml.safe_load(registry.read_text())
+    camera = written["cameras"][CAMERA]
+    assert written["plan_id"] == "test-plan" and written["site_hash"] == hashlib.sha256(site.read_bytes()).hexdigest()
+    assert (camera["address"], camera["rtsp_url"], camera["onvif_address"]) == found.group(1, 2, 3)
+    assert abs(camera["home_heading"] - float(found.group(4))) < 1e-8
+    assert camera["mount"][:2] == list(MOUNT)
+    assert "pw-Zq8" not in registry.read_text()
+    assert httpx.get(camera["address"] + "/__stats").status_code == 200

@@ -13,12 +13,14 @@ a log line and an ERROR on /diagnostics, and the cameras already serving go on. 
 from __future__ import annotations
 
 import math
+import os
 import sys
 import threading
 import time
 from pathlib import Path
 
 import numpy as np
+import yaml
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -126,6 +128,8 @@ class SimNode(Node):
         self.declare_parameter("gust", 0.0, _float("gust amplitude [m/s]", 0.0, 30.0))
         self.declare_parameter("truth_rate", 50.0, _float("Odometry rate [Hz]", 50.0, 1000.0))
         self.declare_parameter("truth_log_dir", "", text("one truth CSV per camera here; '' = none"))
+        self.declare_parameter("cameras_file", "", text("YAML the sim writes each camera's addresses and home "
+                                                        "heading to (no credentials); '' = none"))
         self.declare_parameter("frame_id", "map", text("world frame (REP 105)"))
         self.declare_parameter("child_frame_id", "drone", text("the drone's body frame"))
 
@@ -249,9 +253,32 @@ class SimNode(Node):
             frame_id = str(p("image_frame_id")).replace("{camera}", sid)
             threading.Thread(target=self._publish_images, args=(camera, image_pub, frame_id), name=f"images_{sid}",
                              daemon=True).start()
+        self._write_cameras_file()
         self.get_logger().info(f"camera {sid} on {camera.url} rtsp {camera.rtsp.url()} onvif {camera.onvif_url} "
                                f"home_heading={setup.home_heading:.9f} "
                                f"mount={setup.mount[0]:.3f},{setup.mount[1]:.3f},{setup.mount[2]:.3f}")
+
+    def _write_cameras_file(self) -> None:
+        """Every serving camera's addresses and home heading, for whoever starts its driver and detector (a
+        facility supervisor): written whole to a temporary file and renamed, so a reader never sees half."""
+        path = self.get_parameter("cameras_file").value
+        if not path:
+            return
+        cameras = {sid: {"address": cam.url, "onvif_address": cam.onvif_url, "rtsp_url": cam.rtsp.url(),
+                         "rtsp_sub_url": cam.rtsp.url("/h264Preview_01_sub"),
+                         "flv_path": "/flv?port=1935&app=bcs&stream=channel0_main.bcs&user={user}&password={password}",
+                         "home_heading": float(cam.setup.home_heading), "mount": [float(x) for x in cam.setup.mount],
+                         "width": cam.setup.width, "height": cam.setup.height, "hfov": float(cam.setup.hfov)}
+                   for sid, cam in self.cameras.items()}
+        target = Path(path)
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            scratch = target.with_name(target.name + ".tmp")
+            scratch.write_text(yaml.safe_dump({"plan_id": self.plan_id, "site_hash": self.world.site_hash,
+                                               "cameras": cameras}, sort_keys=True))
+            os.replace(scratch, target)
+        except OSError as exc:
+            self._problem(f"cameras_file: {path}: {exc.strerror}", "cameras_file")
 
     def _camera_truth(self, sid: str, pub, stream: int, frame: int, t: float, yaw: float,
                       truth: FrameTruth | None) -> None:
