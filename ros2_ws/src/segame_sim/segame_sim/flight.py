@@ -50,6 +50,12 @@ class TimedPath:
         if len(self.times) < 1 or len(self.times) != len(self.points) or np.any(np.diff(self.times) <= 0):
             raise ValueError("path: needs >= 1 waypoint with strictly increasing times")
 
+    def top_speed(self) -> float:
+        """[m/s] the fastest leg's speed: what a vehicle needs to keep to the path."""
+        if len(self.times) < 2:
+            return 0.0
+        return float(np.max(np.linalg.norm(np.diff(self.points, axis=0), axis=1) / np.diff(self.times)))
+
     def reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Reference position [m] and velocity [m/s] at t: hold the first point before the path, the last after."""
         ts, ps = self.times, self.points
@@ -80,9 +86,13 @@ def read_path_csv(path: str | Path, launch: float, altitude: float) -> TimedPath
                 raise ValueError(f"{path}: header must name t_s, x_m, y_m (and optionally z_m), got "
                                  f"{reader.fieldnames}")
             rows = []
+            width = len(reader.fieldnames or ())
             for i, row in enumerate(reader, start=2):
                 if i > MAX_PATH_ROWS:
                     raise ValueError(f"{path}: more than {MAX_PATH_ROWS} rows")
+                if None in row or None in row.values():  # DictReader: extra fields under None, missing ones None
+                    fields = width + len(row.get(None) or ()) - sum(v is None for v in row.values())
+                    raise ValueError(f"{path}:{i}: has {fields} fields, the header names {width}")
                 try:
                     rows.append([float(row["t_s"]), float(row["x_m"]), float(row["y_m"]),
                                  float(row["z_m"]) if row.get("z_m") not in (None, "") else altitude])
