@@ -8,6 +8,8 @@ import subprocess
 import cv2
 import numpy as np
 from harness import executable
+from segame_detector.synthetic import PanoramaClip
+from segame_detector.synthetic import frames as synthetic_frames
 from segame_sim.clips import ClipSpec, render_clip
 from test_detector_core import AREA, BUILDINGS, PASS
 
@@ -71,3 +73,58 @@ def test_detect_refuses_bad_inputs_in_one_line(tmp_path):
         proc = segame(*args, "--out", str(tmp_path / "o.csv"))
         assert proc.returncode == 2, (args, proc.stderr)
         assert field in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+
+
+def test_detect_refuses_what_would_hang_or_crash_it_in_one_line(tmp_path):
+    video, pan_log, _ = record(tmp_path, ClipSpec(**{**PASS.__dict__, "codec": False, "duration": 1.0}))
+    huge = tmp_path / "huge.csv"
+    with huge.open("wb") as f:
+        f.truncate(300 * 1024 * 1024)  # sparse: 300 MB that cost no disk
+    far_centre = tmp_path / "far.yaml"
+    far_centre.write_text("width: 640\nheight: 360\nhfov_by_zoom: [1.5]\nprincipal_point: [1e300, 180]\n")
+    cam, out = str(tmp_path / "cam.yaml"), str(tmp_path / "o.csv")
+    for args, field in ((["--pan-log", "/dev/zero", "--intrinsics", cam, "--out", out], "/dev/zero"),
+                        (["--pan-log", str(huge), "--intrinsics", cam, "--out", out], "huge.csv"),
+                        (["--pan-log", str(pan_log), "--intrinsics", cam, "--out", str(tmp_path / "no" / "o.csv")],
+                         "--out"),
+                        (["--pan-log", str(pan_log), "--intrinsics", cam, "--out", out, "--video-start", "nan"],
+                         "--video-start"),
+                        (["--pan-log", str(pan_log), "--intrinsics", str(far_centre), "--out", out],
+                         "principal_point")):
+        proc = segame(str(video), *args)
+        assert proc.returncode == 2, (args, proc.stderr)
+        assert field in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+
+
+def record_panorama(tmp_path, clip: PanoramaClip):
+    """A synthetic panning clip (MPEG-4) with the pan log its clip gives (of the wrong sign, if it says so)."""
+    video, pan_log = tmp_path / "pano.mp4", tmp_path / "pano_pan.csv"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"mp4v"), clip.fps, (clip.width, clip.height))
+    for f in synthetic_frames(clip):
+        writer.write(f.image)
+    writer.release()
+    with pan_log.open("w") as f:
+        f.write("time_s,pan_rad\n" + "".join(f"{k / 30:.4f},{clip.logged_yaw(k / 30):.7f}\n"
+                                              for k in range(int(30 * clip.duration) + 30)))
+    (tmp_path / "pano.yaml").write_text(INTRINSICS.format(hfov=clip.hfov, tilt=0.0))
+    return video, pan_log, tmp_path / "pano.yaml"
+
+
+def test_detect_names_a_pan_log_that_turns_against_the_video(tmp_path):
+    clip = PanoramaClip(duration=2.5, dots=3000, vibration=0.0, log_sign=-1.0)
+    video, pan_log, cam = record_panorama(tmp_path, clip)
+    proc = segame(str(video), "--pan-log", str(pan_log), "--intrinsics", str(cam), "--out", str(tmp_path / "o.csv"))
+    assert proc.returncode == 2, proc.stderr
+    assert "pan_rad" in proc.stderr and "opposite" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_detect_tells_a_clock_offset_and_its_progress(tmp_path):
+    # the pan turns back at 2 s and the log runs 0.5 s behind the frames' times
+    clip = PanoramaClip(duration=3.0, dots=3000, vibration=0.0, pan_period=4.0, log_offset=0.5)
+    video, pan_log, cam = record_panorama(tmp_path, clip)
+    proc = segame(str(video), "--pan-log", str(pan_log), "--intrinsics", str(cam), "--out", str(tmp_path / "o.csv"),
+                  "--progress", "0.001")
+    assert proc.returncode == 0, proc.stderr
+    assert "--video-start" in proc.stderr and "+0.50 s" in proc.stderr, proc.stderr
+    progress = [line for line in proc.stderr.splitlines() if line.startswith("detect: ")]
+    assert progress and "fps" in progress[-1] and "sightings so far" in progress[-1], proc.stderr

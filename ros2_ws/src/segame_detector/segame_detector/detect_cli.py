@@ -18,15 +18,21 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 import math
 import sys
+import time
 from pathlib import Path
+
+from segame_common.bounded_load import read_bounded
 
 from .pan_history import PanHistory
 
 SIGHTING_COLUMNS = ("time_s", "frame", "track_id", "bearing_rad", "elevation_rad", "bearing_sigma_rad",
                     "elevation_sigma_rad", "u_px", "v_px", "box_x", "box_y", "box_w", "box_h", "score")
 MAX_PAN_ROWS = 10_000_000
+MAX_PAN_LOG_BYTES = 64 * 1024 * 1024  # a day of PtzState at 10 Hz is about 30 MB
+PAN_CHECK_FRAMES = 150  # [frames] read before the run to check the pan log against the image's motion
 EXIT_BAD_INPUT = 2  # the `segame` CLI's code for an input it refuses
 
 
@@ -36,20 +42,27 @@ class DetectInputError(ValueError):
 
 def read_pan_log(path: str) -> PanHistory:
     history = PanHistory(max_gap=0.5, max_lead=0.15, keep=math.inf)
+    raw = read_bounded(path, f"--pan-log {path}", MAX_PAN_LOG_BYTES)
     try:
-        with open(path, newline="") as f:
-            reader = csv.DictReader(f)
-            if not reader.fieldnames or not {"time_s", "pan_rad"} <= set(reader.fieldnames):
-                raise DetectInputError(f"{path}: header must name time_s and pan_rad, got {reader.fieldnames}")
-            for i, row in enumerate(reader, start=2):
-                if i > MAX_PAN_ROWS:
-                    raise DetectInputError(f"{path}: more than {MAX_PAN_ROWS} rows")
-                try:
-                    history.add(float(row["time_s"]), float(row["pan_rad"]))
-                except (TypeError, ValueError):
-                    raise DetectInputError(f"{path}:{i}: time_s and pan_rad must be numbers") from None
-    except OSError as exc:
-        raise DetectInputError(f"{path}: {exc.strerror}") from None
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise DetectInputError(f"{path}: not UTF-8 text (a CSV with columns time_s, pan_rad)") from None
+    reader = csv.DictReader(io.StringIO(text, newline=""))
+    try:
+        if not reader.fieldnames or not {"time_s", "pan_rad"} <= set(reader.fieldnames):
+            raise DetectInputError(f"{path}: header must name time_s and pan_rad, got {reader.fieldnames}")
+        for i, row in enumerate(reader, start=2):
+            if i > MAX_PAN_ROWS:
+                raise DetectInputError(f"{path}: more than {MAX_PAN_ROWS} rows")
+            try:
+                time_s, pan = float(row["time_s"]), float(row["pan_rad"])
+            except (TypeError, ValueError):
+                raise DetectInputError(f"{path}:{i}: time_s and pan_rad must be numbers") from None
+            if not (math.isfinite(time_s) and math.isfinite(pan)):
+                raise DetectInputError(f"{path}:{i}: time_s and pan_rad must be finite")
+            history.add(time_s, pan)
+    except csv.Error as exc:
+        raise DetectInputError(f"{path}:{reader.line_num}: {exc}") from None
     if history.newest is None:
         raise DetectInputError(f"{path}: no readings")
     return history
@@ -88,6 +101,100 @@ def annotate(image, sightings) -> None:
                     (0, 0, 255), 1, cv2.LINE_AA)
 
 
+def check_arguments(args: argparse.Namespace) -> None:
+    """Numbers and paths that are wrong before any file is read: one line naming the option."""
+    if not math.isfinite(args.video_start):
+        raise DetectInputError(f"--video-start: {args.video_start} is not a finite time [s]")
+    if not (math.isfinite(args.fps) and 0.0 <= args.fps <= 1000.0):
+        raise DetectInputError(f"--fps: {args.fps} is not a frame rate in [0, 1000] (0: the container's)")
+    for option, path in (("--out", args.out), ("--annotated", args.annotated)):
+        if path and not Path(path).resolve().parent.is_dir():
+            raise DetectInputError(f"{option}: the folder of {path} does not exist")
+
+
+class Recording:
+    """The video and each frame's time on the pan log's clock: video_start + its presentation time (k / fps where
+    the container gives none)."""
+
+    def __init__(self, path: str, video_start: float, fps: float) -> None:
+        import cv2
+
+        if not Path(path).is_file():
+            raise DetectInputError(f"{path}: no such file")
+        self.path, self.video_start = path, video_start
+        self._cap = cv2.VideoCapture(path, cv2.CAP_FFMPEG)
+        if not self._cap.isOpened():
+            raise DetectInputError(f"{path}: not a video OpenCV's FFmpeg can read")
+        self.fps = fps or self._cap.get(cv2.CAP_PROP_FPS) or 15.0
+        self.frame_count = int(max(self._cap.get(cv2.CAP_PROP_FRAME_COUNT), 0))
+
+    def frames(self):
+        """(index, time [s], image) until the end."""
+        import cv2
+
+        k = 0
+        while True:
+            ok, image = self._cap.read()
+            if not ok:
+                return
+            pts = self._cap.get(cv2.CAP_PROP_POS_MSEC)
+            yield k, self.video_start + (pts / 1000.0 if pts > 0 or k == 0 else k / self.fps), image
+            k += 1
+
+    def release(self) -> None:
+        self._cap.release()
+
+
+def check_pan_log(recording: Recording, history: PanHistory, geometry) -> str | None:
+    """Registers the first PAN_CHECK_FRAMES frames against the log (pan_check.py): a contradiction raises
+    DetectInputError; a likely clock offset is returned as a warning line."""
+    import cv2
+
+    from .pan_check import PanCheck
+
+    check = PanCheck(geometry)
+    for k, t, image in recording.frames():
+        if k >= PAN_CHECK_FRAMES:
+            break
+        check.add(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY), t)
+    verdict = check.verdict(history.at)
+    if verdict is None:
+        return None
+    if verdict.error():
+        raise DetectInputError(f"{recording.path} against --pan-log: {verdict.error()} (--no-pan-check to run anyway)")
+    return verdict.warning()
+
+
+class Progress:
+    """Frames done, frame rate and sightings so far, to stderr: a tqdm bar on a terminal, else a line every
+    `every` seconds (0: none)."""
+
+    def __init__(self, total: int, every: float) -> None:
+        self.every, self.total = every, total
+        self.start = self._last = time.monotonic()
+        self._bar = None
+        if every > 0 and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total or None, unit="frame", file=sys.stderr)
+
+    def update(self, frames: int, sightings: int) -> None:
+        if self._bar is not None:
+            self._bar.update(1)
+            self._bar.set_postfix(sightings=sightings, refresh=False)
+            return
+        now = time.monotonic()
+        if self.every > 0 and now - self._last >= self.every:
+            self._last = now
+            of = f"/{self.total}" if self.total else ""
+            print(f"detect: {frames}{of} frames, {frames / max(now - self.start, 1e-9):.1f} fps, {sightings} "
+                  "sightings so far", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
 def run(args: argparse.Namespace) -> int:
     import cv2
 
@@ -96,43 +203,43 @@ def run(args: argparse.Namespace) -> int:
     from .video_source import quiet_opencv
 
     quiet_opencv()
+    check_arguments(args)
     history = read_pan_log(args.pan_log)
     spec = load_intrinsics(args.intrinsics)
-    if not Path(args.video).is_file():
-        raise DetectInputError(f"{args.video}: no such file")
-    cap = cv2.VideoCapture(args.video, cv2.CAP_FFMPEG)
-    if not cap.isOpened():
-        raise DetectInputError(f"{args.video}: not a video OpenCV's FFmpeg can read")
-    detector = Detector(CameraGeometry.from_file(spec, args.zoom))
-    fps = args.fps or cap.get(cv2.CAP_PROP_FPS) or 15.0
+    geometry = CameraGeometry.from_file(spec, args.zoom)
+    recording = Recording(args.video, args.video_start, args.fps)
+    warning = None if args.no_pan_check else check_pan_log(recording, history, geometry)
+    if warning:
+        print(f"segame: warning: {warning}", file=sys.stderr)
+    recording.release()
+    recording = Recording(args.video, args.video_start, args.fps)
+    detector = Detector(geometry)
     writer, frames, placed, count = None, 0, 0, 0
     budget = BudgetTally()
+    progress = Progress(recording.frame_count, args.progress)
     with open(args.out, "w", newline="") as out:
         table = csv.writer(out)
         table.writerow(SIGHTING_COLUMNS)
-        while True:
-            ok, image = cap.read()
-            if not ok:
-                break
-            pts = cap.get(cv2.CAP_PROP_POS_MSEC)
-            t = args.video_start + (pts / 1000.0 if pts > 0 or frames == 0 else frames / fps)
+        for k, t, image in recording.frames():
             yaw = history.at(t)
             result = detector.process(image, t, yaw)
             placed += yaw is not None
             budget.add(result)
             for s in result.sightings:
-                table.writerow([f"{t:.6f}", frames, s.track_id, f"{s.bearing:.7f}", f"{s.elevation:.7f}",
+                table.writerow([f"{t:.6f}", k, s.track_id, f"{s.bearing:.7f}", f"{s.elevation:.7f}",
                                 f"{s.bearing_sigma:.7f}", f"{s.elevation_sigma:.7f}", f"{s.u:.2f}", f"{s.v:.2f}",
                                 *s.box, f"{s.score:.3f}"])
             count += len(result.sightings)
             if args.annotated:
                 if writer is None:
-                    writer = cv2.VideoWriter(args.annotated, cv2.VideoWriter_fourcc(*"mp4v"), fps,
+                    writer = cv2.VideoWriter(args.annotated, cv2.VideoWriter_fourcc(*"mp4v"), recording.fps,
                                              (image.shape[1], image.shape[0]))
                 annotate(image, result.sightings)
                 writer.write(image)
             frames += 1
-    cap.release()
+            progress.update(frames, count)
+    progress.close()
+    recording.release()
     if writer is not None:
         writer.release()
     print(f"{frames} frames, {placed} placed in the pan log, {count} sightings -> {args.out}; {budget}")
@@ -142,13 +249,18 @@ def run(args: argparse.Namespace) -> int:
 def add_detect_parser(sub) -> None:
     d = sub.add_parser("detect", help="run the drone detector on a recording and its pan log")
     d.add_argument("video", help="recording (anything OpenCV's FFmpeg reads)")
-    d.add_argument("--pan-log", required=True, help="CSV with columns time_s [s], pan_rad [rad, map frame]")
+    d.add_argument("--pan-log", required=True, help="CSV with columns time_s [s] and pan_rad [rad]: the camera's "
+                   "pan in the map frame, counter-clockwise from +x seen from above (REP 103), as PtzState's "
+                   "measured_pan; checked against the video's own motion on its first frames")
     d.add_argument("--intrinsics", required=True, help="intrinsics YAML (docs/detector.md)")
     d.add_argument("--zoom", type=int, default=0, help="zoom level of the recording (index into hfov_by_zoom)")
     d.add_argument("--out", required=True, help="sightings CSV to write")
     d.add_argument("--annotated", help="write the video with the sightings drawn (MPEG-4)")
     d.add_argument("--video-start", type=float, default=0.0, help="time of the first frame on the pan log's clock [s]")
     d.add_argument("--fps", type=float, default=0.0, help="frame rate when the container's is missing or wrong")
+    d.add_argument("--no-pan-check", action="store_true", help="skip checking the pan log against the video")
+    d.add_argument("--progress", type=float, default=10.0, metavar="SECONDS",
+                   help="progress to stderr: a bar on a terminal, else a line every SECONDS (0: none)")
     d.set_defaults(func=run_reporting)
 
 
@@ -156,6 +268,6 @@ def run_reporting(args: argparse.Namespace) -> int:
     """`run`, with a recording, pan log or intrinsics file the detector refuses told in one line (exit 2)."""
     try:
         return run(args)
-    except ValueError as exc:
+    except (ValueError, OSError) as exc:
         print(f"segame: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

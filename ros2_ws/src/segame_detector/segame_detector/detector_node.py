@@ -15,6 +15,7 @@ import threading
 import time
 from urllib.parse import quote
 
+import cv2
 import numpy as np
 from geometry_msgs.msg import Point
 from rclpy.node import Node
@@ -30,11 +31,13 @@ from std_msgs.msg import Header
 
 from .detector import Detector, DetectorConfig, DroneSighting
 from .intrinsics import CameraGeometry, load_intrinsics
+from .pan_check import PanCheck
 from .pan_history import PanHistory
 from .tracks import TrackerConfig
 from .video_source import Frame, VideoSource, redacted
 
 IMAGE_ENCODINGS = {"bgr8": 3, "rgb8": 3, "mono8": 1}
+PAN_VERDICT_PERIOD = 10.0  # [s] between judgements of the pan check (a few hundred ms of CPU each)
 
 
 class DetectorNode(Node):
@@ -54,6 +57,9 @@ class DetectorNode(Node):
                                 max_aspect=p("max_aspect"), min_fill=p("min_fill"))
         self.detector = Detector(CameraGeometry.from_file(spec, p("zoom_level")), DetectorConfig(tracker=tracker))
         self.history = PanHistory(max_gap=p("max_state_gap"), max_lead=p("max_state_lead"))
+        self.pan_check = PanCheck(self.detector.geometry)
+        self.pan_problem: tuple[int, str] | None = None  # (level, line) of the last verdict that found one
+        self._next_pan_verdict = 0.0
         self.latency, self.pan_sigma = p("frame_latency"), p("pan_sigma")
         self.state_pan_sigma: float | None = None  # the driver's own figure, once it gives one
         self.mount: tuple[Point, str] | None = None
@@ -189,6 +195,8 @@ class DetectorNode(Node):
         yaw = self.history.at(t)
         pan_sigma = self.state_pan_sigma if self.state_pan_sigma is not None else self.pan_sigma
         result = self.detector.process(frame.image, t, yaw, pan_sigma)
+        if yaw is not None:
+            self._check_pan(frame.image, t)
         with self._lock:
             self.stats["frames"] += 1
             self.stats["window_frames"] += 1
@@ -205,6 +213,24 @@ class DetectorNode(Node):
         with self._lock:
             self.stats["latency_sum"] += latency
             self.stats["latency_max"] = max(self.stats["latency_max"], latency)
+
+    def _check_pan(self, image: np.ndarray, t: float) -> None:
+        """Feeds the pan check (pan_check.py) and judges it every PAN_VERDICT_PERIOD s, on this worker thread."""
+        if self.pan_check.geometry is not self.detector.geometry:  # the stream's size is not the intrinsics'
+            self.pan_check = PanCheck(self.detector.geometry)
+        self.pan_check.add(image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY), t)
+        now = time.monotonic()
+        if now < self._next_pan_verdict:
+            return
+        self._next_pan_verdict = now + PAN_VERDICT_PERIOD
+        verdict = self.pan_check.verdict(self.history.at)
+        if verdict is None:
+            return
+        problem = (ERROR, verdict.error()) if verdict.error() else (WARN, verdict.warning()) if verdict.warning() \
+            else None
+        if problem != self.pan_problem and problem is not None:
+            self.get_logger().error(f"PtzState against the video: {problem[1]}")
+        self.pan_problem = problem
 
     def _publish(self, t: float, yaw: float, sightings: list[DroneSighting]) -> None:
         origin, plan_id = self.mount
@@ -231,6 +257,8 @@ class DetectorNode(Node):
             level, message = WARN, "no frames in the last second"
         elif self.history.newest is None or self._now() - self.history.newest > 1.0:
             level, message = WARN, "no PtzState with a measured pan: frames are not judged"
+        elif self.pan_problem is not None:
+            level, message = self.pan_problem[0], f"PtzState against the video: {self.pan_problem[1]}"
         elif self.mount is None:
             level, message = WARN, f"waiting for a plan mount named {self.camera_id!r}: sightings held back"
         elif s["window_over_budget"]:

@@ -24,7 +24,7 @@ from typing import Annotated
 
 import cv2
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 from segame_common.bounded_load import load_yaml, read_bounded
 from segame_common.validation import validate
 
@@ -43,6 +43,17 @@ class IntrinsicsFile(BaseModel):
     distortion: Annotated[list[Annotated[float, Field(strict=True, ge=-10.0, le=10.0)]],
                           Field(min_length=5, max_length=5)] = [0.0] * 5
     tilt: Annotated[float, Field(strict=True, ge=-1.5, le=1.5)] = 0.0
+
+    @field_validator("principal_point")
+    @classmethod
+    def _on_the_sensor(cls, value: tuple[float, float] | None, info: ValidationInfo) -> tuple[float, float] | None:
+        """An optical axis off the image by more than its own size is a typing error, not a lens."""
+        width, height = info.data.get("width"), info.data.get("height")
+        if value is not None and width and height:
+            if not (-width <= value[0] <= 2 * width and -height <= value[1] <= 2 * height):
+                raise ValueError(f"({value[0]:g}, {value[1]:g}) px is not within one image size of the "
+                                 f"{width}x{height} image")
+        return value
 
 
 def load_intrinsics(path: str | Path) -> IntrinsicsFile:

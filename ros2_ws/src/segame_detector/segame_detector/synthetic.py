@@ -29,6 +29,7 @@ class PanoramaClip:
     duration: float = 2.0  # [s]
     yaw0: float = 1.5  # [rad] map frame (clear of the panorama's seam at azimuth 0)
     pan_rate: float = math.radians(5.0)  # [rad/s] the camera's true rate
+    pan_period: float = 0.0  # [s] > 0: the pan sweeps back and forth (a triangle wave) with this period
     vibration: float = math.radians(0.03)  # [rad] 1-sigma per frame of the mount's yaw and tilt jitter
     distortion: tuple[float, ...] = (0.0,) * 5  # OpenCV (k1, k2, p1, p2, k3) of the lens
     dots: int = 20_000  # small dark objects on the panorama
@@ -46,12 +47,18 @@ class PanoramaClip:
         return np.array([[self.focal, 0.0, 0.5 * (self.width - 1)], [0.0, self.focal, 0.5 * (self.height - 1)],
                          [0.0, 0.0, 1.0]])
 
+    def _sweep(self, t: float) -> float:
+        if self.pan_period <= 0.0:
+            return self.pan_rate * t
+        phase = t % self.pan_period
+        return self.pan_rate * (min(phase, self.pan_period - phase) - 0.25 * self.pan_period)
+
     def true_yaw(self, t: float) -> float:
-        return self.yaw0 + self.pan_rate * t
+        return self.yaw0 + self._sweep(t)
 
     def logged_yaw(self, t: float) -> float:
         """The pan log's reading at t on its own clock."""
-        return self.yaw0 + self.log_sign * self.pan_rate * (t - self.log_offset)
+        return self.yaw0 + self.log_sign * self._sweep(t - self.log_offset)
 
 
 @dataclass(frozen=True)
