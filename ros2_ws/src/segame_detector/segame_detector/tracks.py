@@ -6,12 +6,13 @@ whatever the camera does. Each track is a constant-velocity Kalman filter on (be
 inside a chi-square gate, and only to a track of about their size. A proposal found inside a larger change
 (background.py: the drone across a crown's sway) extends a track that has `within_change_min_hits` hits, and
 never starts one: there are many of them. A track is confirmed once it has `confirm_hits` hits in its last
-`confirm_window` frames and is dropped after `coast` seconds without one; it is first reported once it is
-confirmed and its score has held `acquire_score` for `acquire_time` (the hold counts from its first frames:
-the M of N runs inside it), or for the shorter `steady_acquire_time` when it has been seen in every frame,
-barely flaps and moves on the sky (the clutter that holds a score that steadily stands still), then while it
-scores `min_score`, and only while its blob is resolved (wider than `min_span`), not tall (`max_aspect`) and
-compact (`min_fill`). Its score weighs how steadily it is seen against what tells clutter from a small drone:
+`confirm_window` frames and is dropped after `coast` seconds without one; it is first reported once it is confirmed
+and its clutter cues have held `acquire_score` for `acquire_time`, missing no more than `acquire_misses` of its
+last frames (the hold counts from its first frames: the M of N runs inside it), or for the shorter
+`steady_acquire_time` when it has been seen in every frame, barely flaps and moves on the sky (the clutter that
+holds a score that steadily stands still), then while it scores `min_score`, and only while its blob is resolved
+(wider than `min_span`), not tall (`max_aspect`) and compact (`min_fill`).
+Its score weighs how steadily it is seen against what tells clutter from a small drone:
 - angular speed in body lengths per second: a target of span s [m] flying at most v [m/s] crosses at
   most v / s of its own sizes per second whatever its range (s its image's equivalent span at its
   thinnest, side on); birds (5-15 m/s, ~0.15 m body) cross several times more;
@@ -79,6 +80,10 @@ class TrackerConfig:
     # the start gave the same recall on bench_detector's passes 0-191 (0.839/0.649/0.681 against 0.840/0.655/0.683
     # on 0-95/96-143/144-191) for 3 false tracks in 190 min of clutter 230-419 against 6
     acquire_time: float = 1.4
+    # [frames] misses in the last confirm_window frames that the hold rides out: it holds while the clutter cues
+    # (the score without its steadiness) keep acquire_score and the track misses no more than this many frames.
+    # Held on the score itself, one miss (14 of 15 frames, 0.933) restarted the 1.4 s hold
+    acquire_misses: int = 1
     # [s] the hold of a steady track: seen in every frame since birth, flapping no more than `steady_flap` and
     # moving on the sky at `steady_min_rate` or faster. Clutter that holds a high score that steadily stands
     # still: replayed on bench_detector's passes 0-191 and clutter 230-419 a 0.9 s hold for tracks seen in every
@@ -159,6 +164,7 @@ class Track:
     acquired: bool = False  # its score has held acquire_score for acquire_time: reported from now on
     good_since: float | None = None  # [s] since when the score has held acquire_score
     flap: float = 0.0  # [-] the flapping cue at the last score
+    cues: float = 0.0  # [-] the score's clutter cues (speed, flapping, flock) at the last score, steadiness apart
     median_log_size: float = 0.0  # [-] median of log_sizes, kept with it (gating reads it for every track)
 
     def predict(self, t: float, accel_sigma: float) -> None:
@@ -353,7 +359,8 @@ class Tracker:
         c = self.config
         if track.acquired:
             return
-        if track.score < c.acquire_score:
+        recent = list(track.hits)[-c.confirm_window:]
+        if track.cues < c.acquire_score or len(recent) - sum(recent) > c.acquire_misses:
             track.good_since = None
             return
         track.good_since = t if track.good_since is None else track.good_since
@@ -381,7 +388,8 @@ class Tracker:
             flap = max(swing, float(np.std(aspects)) * ASPECT_WEIGHT)  # wings
         track.flap = flap
         flap_term = 1.0 if flap <= c.flap_limit else math.exp(-(flap - c.flap_limit) / 0.15)
-        track.score = steadiness * speed_term * flap_term * (0.2 if in_flock else 1.0)
+        track.cues = speed_term * flap_term * (0.2 if in_flock else 1.0)
+        track.score = steadiness * track.cues
 
 
 class _Flock:

@@ -165,3 +165,14 @@ def test_a_track_does_not_take_over_a_blob_of_another_size():
         tracker.step(k / FPS, [Measurement(0.3, 0.05, 0.7 / FOCAL, FOCAL, p)])
         ids.append({tr.track_id for tr in tracker.tracks if tr.hits[-1]})
     assert ids[19] and ids[39] and not ids[19] & ids[39]
+
+
+def test_one_missed_frame_does_not_restart_the_acquisition_hold():
+    steady, missed, twice = [], [], []
+    run([(5, 5)], rate=0.02, first=steady)
+    run([(5, 5)], rate=0.02, first=missed, seen=lambda k: k != 12)  # one miss inside the 1.4 s hold
+    run([(5, 5)], rate=0.02, first=twice, seen=lambda k: k not in (10, 12))  # two: the hold starts over
+    assert steady and missed and twice
+    # a miss loses the shorter hold of a track seen in every frame, not the hold itself
+    assert missed[0] <= TrackerConfig().acquire_time + 1.5 / FPS, (steady, missed)
+    assert twice[0] >= missed[0] + 0.5, (missed, twice)
