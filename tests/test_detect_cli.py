@@ -3,6 +3,7 @@ reads an MPEG-4 file written by OpenCV and a pan log CSV, and its sightings CSV 
 
 import csv
 import math
+import re
 import subprocess
 
 import cv2
@@ -24,14 +25,20 @@ def record(tmp_path, spec: ClipSpec):
     video, pan_log = tmp_path / "day.mp4", tmp_path / "pan.csv"
     writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"mp4v"), spec.fps, (spec.width, spec.height))
     truth = []
-    with pan_log.open("w", newline="") as f:
-        log = csv.writer(f)
+    with pan_log.open("w", newline="") as f, (tmp_path / "truth.csv").open("w", newline="") as g:
+        log, truth_log = csv.writer(f), csv.writer(g)
         log.writerow(["time_s", "pan_rad"])
+        truth_log.writerow(["time_s", "bearing_rad", "elevation_rad", "u_px", "v_px", "span_px", "in_view"])
         for frame in render_clip(spec, BUILDINGS, AREA):
             writer.write(frame.image)
             log.writerow([f"{100.0 + frame.time:.6f}", f"{frame.yaw:.9f}"])
             d = frame.drone - np.asarray(spec.mount)
             truth.append(math.atan2(d[1], d[0]))
+            seen = frame.truth is not None and frame.truth.status == "in_view"
+            truth_log.writerow([f"{100.0 + frame.time:.6f}", f"{truth[-1]:.9f}",
+                                f"{math.atan2(d[2], math.hypot(d[0], d[1])):.9f}",
+                                f"{frame.truth.u:.3f}" if seen else 0, f"{frame.truth.v:.3f}" if seen else 0,
+                                f"{frame.truth.size:.3f}" if seen else 0, int(seen)])
     writer.release()
     (tmp_path / "cam.yaml").write_text(INTRINSICS.format(hfov=spec.hfov, tilt=spec.tilt))
     return video, pan_log, truth
@@ -46,8 +53,15 @@ def test_detect_scores_a_recording_against_its_pan_log(tmp_path):
     video, pan_log, truth = record(tmp_path, ClipSpec(**{**PASS.__dict__, "codec": False}))
     out = tmp_path / "sightings.csv"
     proc = segame(str(video), "--pan-log", str(pan_log), "--intrinsics", str(tmp_path / "cam.yaml"), "--out", str(out),
-                  "--video-start", "100.0", "--annotated", str(tmp_path / "annotated.mp4"))
+                  "--video-start", "100.0", "--annotated", str(tmp_path / "annotated.mp4"),
+                  "--truth", str(tmp_path / "truth.csv"))
     assert proc.returncode == 0, proc.stderr
+    scored = re.search(r"first sighted within 3 s: (\d+)/(\d+); frame recall where >= 4 px: (\d+)/(\d+) = [\d.]+; "
+                       r"false tracks: (\d+) of \d+ in [\d.]+ min; bearing error RMS ([\d.]+) deg", proc.stdout)
+    assert scored, proc.stdout
+    first, encounters, recalled, eligible, false_tracks, rms = (float(x) for x in scored.groups())
+    assert encounters >= 1 and first == encounters and recalled >= 0.7 * eligible > 30, proc.stdout
+    assert false_tracks == 0 and rms < 0.5, proc.stdout
     rows = list(csv.DictReader(out.open()))
     assert len(rows) > 60, proc.stdout
     errors = [math.degrees((float(r["bearing_rad"]) - truth[int(r["frame"])] + math.pi) % (2 * math.pi) - math.pi)

@@ -1,7 +1,7 @@
 """`segame detect`: the detector's pipeline on a recording and its pan log, for re-scoring a field day.
 
     segame detect VIDEO --pan-log PAN.csv --intrinsics FILE --out sightings.csv
-                  [--annotated out.mp4] [--video-start S] [--fps F]
+                  [--annotated out.mp4] [--video-start S] [--fps F] [--truth truth.csv]
 
 Frame k of VIDEO is taken at time video_start + (its presentation time, or k / fps when the
 container has none) on the pan log's clock. The pan log (CSV, header row) has columns `time_s`
@@ -200,6 +200,7 @@ def run(args: argparse.Namespace) -> int:
 
     from .detector import Detector
     from .intrinsics import CameraGeometry, load_intrinsics
+    from .scoring import read_truth, score
     from .video_source import quiet_opencv
 
     quiet_opencv()
@@ -207,6 +208,7 @@ def run(args: argparse.Namespace) -> int:
     history = read_pan_log(args.pan_log)
     spec = load_intrinsics(args.intrinsics)
     geometry = CameraGeometry.from_file(spec, args.zoom)
+    truth = read_truth(args.truth) if args.truth else None
     recording = Recording(args.video, args.video_start, args.fps)
     warning = None if args.no_pan_check else check_pan_log(recording, history, geometry)
     if warning:
@@ -216,6 +218,7 @@ def run(args: argparse.Namespace) -> int:
     detector = Detector(geometry)
     writer, frames, placed, count = None, 0, 0, 0
     budget = BudgetTally()
+    scored = []  # (time, track, bearing, u, v) for --truth
     progress = Progress(recording.frame_count, args.progress)
     with open(args.out, "w", newline="") as out:
         table = csv.writer(out)
@@ -230,6 +233,7 @@ def run(args: argparse.Namespace) -> int:
                                 f"{s.bearing_sigma:.7f}", f"{s.elevation_sigma:.7f}", f"{s.u:.2f}", f"{s.v:.2f}",
                                 *s.box, f"{s.score:.3f}"])
             count += len(result.sightings)
+            scored += [(t, s.track_id, s.bearing, s.u, s.v) for s in result.sightings]
             if args.annotated:
                 if writer is None:
                     writer = cv2.VideoWriter(args.annotated, cv2.VideoWriter_fourcc(*"mp4v"), recording.fps,
@@ -243,6 +247,8 @@ def run(args: argparse.Namespace) -> int:
     if writer is not None:
         writer.release()
     print(f"{frames} frames, {placed} placed in the pan log, {count} sightings -> {args.out}; {budget}")
+    if truth is not None:
+        print(f"against {args.truth}: {score(truth, scored)}")
     return 0
 
 
@@ -258,6 +264,8 @@ def add_detect_parser(sub) -> None:
     d.add_argument("--annotated", help="write the video with the sightings drawn (MPEG-4)")
     d.add_argument("--video-start", type=float, default=0.0, help="time of the first frame on the pan log's clock [s]")
     d.add_argument("--fps", type=float, default=0.0, help="frame rate when the container's is missing or wrong")
+    d.add_argument("--truth", help="score the sightings against this truth CSV (time_s, bearing_rad, "
+                   "elevation_rad, u_px, v_px, span_px, in_view; docs/detector.md)")
     d.add_argument("--no-pan-check", action="store_true", help="skip checking the pan log against the video")
     d.add_argument("--progress", type=float, default=10.0, metavar="SECONDS",
                    help="progress to stderr: a bar on a terminal, else a line every SECONDS (0: none)")

@@ -116,7 +116,8 @@ class DetectorNode(Node):
         self.declare_parameter("mount.z", 0.0, f("camera height [m]", -1e3, 1e4))
         self.declare_parameter("frame_id", "map", d("frame of the bearings (REP 105)"))
         self.declare_parameter("target_span", 0.092, f("target rotor-to-rotor span [m]", 0.01, 10.0))
-        self.declare_parameter("target_max_speed", 1.0, f("fastest the target flies [m/s]", 0.1, 100.0))
+        self.declare_parameter("target_max_speed", TrackerConfig().target_max_speed,
+                               f("fastest the target flies [m/s]", 0.1, 100.0))
         self.declare_parameter("target_thinnest_span_ratio", 0.69, f(
             "the target image's equivalent span (sqrt of its blob area) at its thinnest, seen side on, over its "
             "rotor-to-rotor span [-]", 0.05, 1.0))

@@ -57,7 +57,9 @@ class TrackerConfig:
     confirm_window: int = 15  # ... N frames (1 s at 15 fps)
     coast: float = 1.5  # [s] a track lives this long without a hit
     target_span: float = 0.092  # [m] rotor to rotor (Crazyflie 2.1)
-    target_max_speed: float = 1.0  # [m/s] fastest the target flies (Crazyflie's position controller)
+    # [m/s] fastest the target flies: the planner's attacker flies 2.5 m/s on the bundled airfield site, a real
+    # intruder 5-15 m/s (a Crazyflie under its position controller 1 m/s)
+    target_max_speed: float = 15.0
     # a blob's span (sqrt(area) - BLOB_RIM) is an equivalent diameter, short of the rotor-to-rotor span when the X
     # frame is seen side on (its rotors foreshortened to thin ellipses): over the drone's blobs at >= 4 px in
     # bench_detector's passes 0-95 it was 0.69 (5th percentile) to 1.0 (95th) of it; the speed cue counts in spans

@@ -40,15 +40,25 @@ def test_a_steady_small_target_is_reported_after_confirmation():
     assert run([(5, 5)], rate=0.02)
 
 
+CRAZYFLIE_POSITION_HOLD = TrackerConfig(target_max_speed=1.0)  # a target that flies at most 1 m/s
+
+
 def test_a_target_too_fast_for_its_size_is_not():
-    assert not run([(5, 5)], rate=0.4)  # 0.4 rad/s on a 5 px blob: ~80 spans/s, a Crazyflie does <= 11
+    # 0.4 rad/s on a 5 px blob: ~80 spans/s, a Crazyflie at 1 m/s does <= 11
+    assert not run([(5, 5)], rate=0.4, config=CRAZYFLIE_POSITION_HOLD)
 
 
 def test_a_drone_seen_side_on_at_full_speed_is_reported_and_at_twice_it_is_not():
     # 8x3 px, 18 px of foreground: 2.7 px of equivalent span, a Crazyflie side on at 17 m (3.6 px rotor to rotor);
     # crossing at its 1 m/s it does 0.059 rad/s, 14.5 of those spans per second
-    assert run([(8, 3)], rate=0.059, fill=0.75)
-    assert not run([(8, 3)], rate=0.118, fill=0.75)
+    assert run([(8, 3)], rate=0.059, fill=0.75, config=CRAZYFLIE_POSITION_HOLD)
+    assert not run([(8, 3)], rate=0.118, fill=0.75, config=CRAZYFLIE_POSITION_HOLD)
+
+
+def test_by_default_a_target_at_15_m_s_is_reported():
+    # the same drone side on at 15 m/s (0.88 rad/s at 17 m): the speed the default covers; at twice it, not
+    assert run([(8, 3)], rate=0.88, fill=0.75)
+    assert not run([(8, 3)], rate=1.9, fill=0.75)
 
 
 def test_a_flapping_image_is_not():
