@@ -12,7 +12,8 @@ import pytest
 SRC = Path(__file__).resolve().parents[1] / "ros2_ws" / "src"
 PYTHON_PACKAGES = sorted(p.parent.name for p in SRC.glob("*/setup.py"))
 SHARED_PACKAGES = {"segame_common", "segame_msgs"}  # what every node package may import
-NODE_PACKAGES = [p for p in PYTHON_PACKAGES if p not in SHARED_PACKAGES]
+TEST_PACKAGES = {"segame_testing"}  # the tests' and benches' helpers: may import anything, no node imports them
+NODE_PACKAGES = [p for p in PYTHON_PACKAGES if p not in SHARED_PACKAGES | TEST_PACKAGES]
 # (importer, imported module) pairs allowed to cross: the camera credentials loader moves to segame_common
 CROSSINGS = {("segame_detector", "segame_ptz.credentials")}
 # rosdep keys of the Python modules the packages import that are not ROS packages themselves
@@ -20,11 +21,12 @@ ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "scipy": "pytho
                "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm", "casadi": "python3-casadi-pip",
                "distributed": "python3-distributed-pip", "cv2": "python3-opencv", "pydantic": "python3-pydantic",
                "defusedxml": "python3-defusedxml", "httpcore": "python3-httpcore",
-               "av": "python3-av", "numba": "python3-numba"}
+               "av": "python3-av", "numba": "python3-numba",
+               "pymavlink": "python3-pymavlink"}
 SOLVER_STACK = ("casadi", "scipy", "matplotlib", "segame_planner", "distributed")
 NODE_MODULES = ["segame_ptz.ptz_driver_node", "segame_ptz.calibration_cli", "segame_detector.detector_node",
                 "segame_sim.fake_reolink", "segame_sim.fake_onvif", "segame_sim.interface_echo_node",
-                "segame_common.node_main"]
+                "segame_common.node_main", "segame_tracker.tracker_node"]
 # what `segame --help` must not load: the detector's pipeline and OpenCV (`segame montecarlo`'s parser takes its
 # defaults from the study's config, so the planner's solver loads with it)
 CLI_HEAVY = ("cv2", "segame_detector.detector", "segame_detector.video_source")
@@ -71,7 +73,7 @@ def test_node_module_does_not_load_the_solver(module):
 @pytest.mark.parametrize("package", NODE_PACKAGES)
 def test_node_package_imports_no_other_node_package(package):
     crossing = {name for name in imported_modules(package)
-                if name.split(".")[0] in NODE_PACKAGES and name.split(".")[0] != package
+                if name.split(".")[0] in {*NODE_PACKAGES, *TEST_PACKAGES} - {package}
                 and (package, name) not in CROSSINGS}
     assert not crossing, f"{package} imports {sorted(crossing)}: move what both need to segame_common"
 

@@ -12,13 +12,13 @@ absolute in time, so after a reconnect the camera is simply driven back onto it 
 from __future__ import annotations
 
 import math
-import random
 import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from segame_common.backoff import Backoff
 from segame_common.link_status import (
     LINK_AUTH_FAILED,
     LINK_CONFIG_ERROR,
@@ -34,6 +34,7 @@ from segame_common.pan_schedule import PanSchedule, wrap_angle
 from .calibration import Calibration
 from .calibration_check import CalibrationCheck
 from .camera import AuthError, CameraError, ConfigError, LoginDeferred, PanCamera, RateLimited, SessionLimit
+from .cue import Cue
 from .tracking import STOP, PanTracker
 
 # The link state each camera error leaves (the first match; anything else is LINK_DOWN).
@@ -79,24 +80,6 @@ class DriverState:
     too_fast: bool = False  # the sweep is faster than the camera's fastest calibrated level
 
 
-class Backoff:
-    """Exponential backoff with jitter: base, 2 base, 4 base ... up to cap [s]."""
-
-    def __init__(self, base: float = 0.5, cap: float = 30.0, rng: random.Random | None = None) -> None:
-        self.base, self.cap = base, cap
-        self.failures = 0
-        self._rng = rng or random.Random()
-
-    def next_delay(self, floor: float = 0.0) -> float:
-        """The next wait [s]: doubling from `base`, jittered down by up to 20% so that it never passes `cap`."""
-        self.failures += 1
-        delay = min(self.cap, self.base * 2 ** (self.failures - 1))
-        return max(floor, delay * (0.8 + 0.2 * self._rng.random()))
-
-    def reset(self) -> None:
-        self.failures = 0
-
-
 class PtzDriver:
     def __init__(self, camera_factory: Callable[[], PanCamera], calibration: Calibration, frame: MountFrame,
                  log: Callable[[str, str], None], backoff: Backoff | None = None,
@@ -111,9 +94,15 @@ class PtzDriver:
         self.tracker = PanTracker(calibration)
         self.check = CalibrationCheck(calibration, nominal_calibration)
         self.schedule: PanSchedule | None = None
+        self.cue: Cue | None = None  # cue-to-track (cue.py), when the node enables it
         self._camera: PanCamera | None = None
         self._retry_at = 0.0
-        self._lock = threading.Lock()
+        self._lock = threading.Lock()  # the state snapshot, read by the publishing thread
+        # Every exchange with the camera (a control tick, or close) holds `_io`: close's Stop cannot overtake a
+        # tick's move. Once `_closing` is set no tick starts or sends another command, so close's Stop is the
+        # last command, whenever the stop comes (inside a connect, a login, a move or a token renewal).
+        self._io = threading.Lock()
+        self._closing = threading.Event()
         self._state = DriverState()
         self.connects = 0
         self._last_sent: tuple[int, int] | None = None
@@ -190,7 +179,12 @@ class PtzDriver:
         self._set_link(link, f"{exc}; backing off {delay:.1f} s")
 
     def tick(self, now: float) -> None:
-        """One control step at wall time `now` [s, UTC]."""
+        """One control step at wall time `now` [s, UTC]; nothing once close() has begun."""
+        with self._io:
+            if not self._closing.is_set():
+                self._tick(now)
+
+    def _tick(self, now: float) -> None:
         sched = self.schedule
         if sched is not None:
             with self._lock:
@@ -207,6 +201,8 @@ class PtzDriver:
                 self._drop(now, exc)
                 return
             self._camera = cam
+            if self._closing.is_set():  # close() is waiting: it stops the camera on this session
+                return
         try:
             asked = time.monotonic()
             pan_deg = self.cal.degrees(self._camera.position())
@@ -231,12 +227,13 @@ class PtzDriver:
                 command = STOP
             else:
                 centre = float(self.frame.to_camera(sched.psi0, self.cal.pan_range / 2))
+                angle = (self.cue.reference(now, sched.period) if self.cue else None) or sched.angle
 
                 def target(t: np.ndarray) -> np.ndarray:
-                    return np.clip(self.frame.to_camera(sched.angle(t), centre), 0.0, self.cal.pan_range)
+                    return np.clip(self.frame.to_camera(angle(t), centre), 0.0, self.cal.pan_range)
 
                 command = self.tracker.choose(now, pan_deg, target)
-            if command != self._last_sent:
+            if command != self._last_sent and not self._closing.is_set():
                 if command == STOP:
                     self._camera.stop()
                 else:
@@ -246,11 +243,27 @@ class PtzDriver:
         except CameraError as exc:
             self._drop(now, exc)
 
-    def close(self) -> None:
-        if self._camera is not None:
+    def close(self, wait: float = 10.0) -> None:
+        """Stop the camera and log out; no command follows this Stop. Waits up to `wait` [s] for a tick inside
+        an exchange (each bounded by the request deadline) to end first, so that its move cannot land after
+        the Stop; past that the Stop is sent anyway."""
+        self._closing.set()
+        held = self._io.acquire(timeout=wait)
+        try:
+            if not held:
+                self._log("error", f"a control tick is still inside a camera exchange after {wait:.1f} s: "
+                                   "sending Stop beside it")
+            camera, self._camera = self._camera, None
+            if camera is None:
+                return
             try:
-                self._camera.stop()
-            except CameraError:
+                camera.halt()  # on the session as it is: no token renewal, a new login only if it has ended
+            except CameraError as exc:
+                self._log("error", f"stopping: Stop could not be sent ({exc}): the camera may still be panning")
+            try:
+                camera.close()
+            except Exception:  # noqa: BLE001 - logging out of a broken link must not raise
                 pass
-            self._camera.close()
-            self._camera = None
+        finally:
+            if held:
+                self._io.release()

@@ -12,7 +12,7 @@ import pytest
 from segame_common.pan_schedule import PanSchedule, wrap_angle
 from segame_ptz.calibration import Calibration
 from segame_ptz.camera import CameraError
-from segame_ptz.driver import Backoff, MountFrame, PtzDriver
+from segame_ptz.driver import MountFrame, PtzDriver
 
 COUNTS_PER_DEG = 13.0
 SPEEDS = (1.2, 2.4, 4.1, 5.7, 7.3)  # [deg/s] at levels 1-5
@@ -94,18 +94,6 @@ def test_mount_frame_round_trip_and_direction():
         assert float(frame.to_camera(frame.to_map(deg), 180.0)) == pytest.approx(deg)
     ccw = MountFrame(home_heading=0.0, clockwise=False)
     assert ccw.to_map(30.0) == pytest.approx(math.radians(30.0))
-
-
-def test_backoff_doubles_to_its_cap_and_honours_a_floor():
-    import random
-
-    b = Backoff(base=0.5, cap=4.0, rng=random.Random(1))
-    delays = [b.next_delay() for _ in range(6)]
-    nominal = [0.5, 1.0, 2.0, 4.0, 4.0, 4.0]
-    assert all(0.8 * n <= d <= n for d, n in zip(delays, nominal, strict=True))  # jitter never passes the cap
-    assert b.next_delay(floor=60.0) == 60.0
-    b.reset()
-    assert b.next_delay() <= 0.6
 
 
 def run_driver(axis: SimulatedAxis, schedule: PanSchedule, frame: MountFrame, seconds: float, rate: float = 20.0):
@@ -257,3 +245,47 @@ def test_calibration_measures_levels_until_the_plan_speed_is_covered():
     assert cal.speeds == pytest.approx([1.3 * lv for lv in cal.levels], rel=0.02)
     assert cal.counts_per_degree == pytest.approx(COUNTS_PER_DEG, rel=1e-3)
     assert cal.coast_time(6) == pytest.approx(COAST, abs=0.1)
+
+
+class BlockingAxis(SimulatedAxis):
+    """An axis whose login hangs until the test lets it go, and which records every command in order."""
+
+    def __init__(self) -> None:
+        super().__init__(start_deg=180.0)
+        import threading
+
+        self.in_connect, self.release = threading.Event(), threading.Event()
+        self.commands: list[str] = []
+
+    def connect(self) -> None:
+        self.in_connect.set()
+        self.release.wait(5.0)
+
+    def move(self, direction: int, level: int) -> None:
+        self.commands.append("move")
+        super().move(direction, level)
+
+    def stop(self) -> None:
+        self.commands.append("stop")
+        super().stop()
+
+
+def test_a_stop_during_a_connect_is_the_last_command():
+    """close() called while a control tick is inside connect(): the tick's move must not follow the Stop."""
+    import threading
+    import time
+
+    axis = BlockingAxis()
+    driver = PtzDriver(lambda: axis, calibrated(), MountFrame(math.radians(270.0)), lambda level, msg: None)
+    driver.set_schedule(PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(30.0), period=30.0, epoch=0.0))
+    tick = threading.Thread(target=driver.tick, args=(7.0,))  # mid-sweep: the tracker would pan
+    tick.start()
+    assert axis.in_connect.wait(5.0)
+    closing = threading.Thread(target=driver.close)
+    closing.start()
+    time.sleep(0.2)  # close() is waiting for the tick
+    axis.release.set()
+    tick.join(5.0)
+    closing.join(5.0)
+    driver.tick(7.05)  # a tick after close sends nothing
+    assert axis.commands and axis.commands[-1] == "stop", axis.commands

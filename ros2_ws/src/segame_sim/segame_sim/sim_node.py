@@ -37,6 +37,7 @@ from .fake_common import load_credentials
 from .flight import Flight, FlightLimits, TimedPath, read_path_csv, straight_path
 from .renderer import FrameTruth
 from .scene import Drone
+from .vehicle_truth import follow_vehicle_truth
 from .world import load_world
 
 STATUS = {"in_view": CameraTruth.STATUS_IN_VIEW, "occluded": CameraTruth.STATUS_OCCLUDED,
@@ -66,6 +67,12 @@ class SimNode(Node):
         if path is not None:
             self.flight = Flight(path, limits)
         self._limits = limits
+        if p("drone_source") == "redteam_truth":  # the vehicle's telemetry moves the drone, from its first sample
+            if p("path_source") != "none":
+                raise ValueError("path_source: must be none with drone_source redteam_truth (the vehicle flies)")
+            follow_vehicle_truth(self, p("redteam_truth_topic"), STATE_QOS, lambda t: setattr(self, "flight", t))
+        elif p("drone_source") != "plan":
+            raise ValueError(f"drone_source: {p('drone_source')!r} is not plan or redteam_truth")
         self._truth_pub = self.create_publisher(Odometry, "/segame/sim/truth", STATE_QOS)
         self._camera_pubs: dict[str, object] = {}
         self.create_subscription(SensorMountArray, "/segame/plan/mounts", self._on_mounts, PLAN_QOS)
@@ -92,22 +99,25 @@ class SimNode(Node):
                                                                                  "is the camera id"))
         self.declare_parameter("rtsp_base_port", 0, _int("first camera's RTSP port (then +1 each); 0 = any free",
                                                          0, 65000))
-        self.declare_parameter("video_width", 640, _int("[px]", 64, 3840))
-        self.declare_parameter("video_height", 360, _int("[px]", 36, 2160))
-        self.declare_parameter("video_fps", 15.0, _float("[1/s]", 1.0, 60.0))
-        self.declare_parameter("video_hfov", math.radians(87.0), _float("horizontal field of view [rad]", 0.05, 3.0))
-        self.declare_parameter("counts_per_degree", 20.0, _float("fake cameras: pan counts per degree", 1.0, 1e3))
+        self.declare_parameter("video_width", CameraSetup.width, _int("[px]", 64, 3840))
+        self.declare_parameter("video_height", CameraSetup.height, _int("[px]", 36, 2160))
+        self.declare_parameter("video_fps", CameraSetup.fps, _float("[1/s]", 1.0, 60.0))
+        self.declare_parameter("video_hfov", CameraSetup.hfov, _float("horizontal field of view [rad]", 0.05, 3.0))
+        self.declare_parameter("counts_per_degree", CameraSetup.counts_per_degree,
+                               _float("fake cameras: pan counts per degree", 1.0, 1e3))
         self.declare_parameter("seed", 0, _int("clutter, noise and gust seed", 0, 2**31 - 1))
         self.declare_parameter("path_source", "plan", text("plan | straight | csv | pose | none"))
+        self.declare_parameter("drone_source", "plan", text("plan (fly path_source) | redteam_truth (the vehicle)"))
+        self.declare_parameter("redteam_truth_topic", "/segame/redteam/truth", text("nav_msgs/Odometry, map frame"))
         self.declare_parameter("path_csv", "", text("CSV t_s, x_m, y_m[, z_m] (t after launch)"))
         self.declare_parameter("pose_topic", "/segame/redteam/pose", text("geometry_msgs/PoseStamped setpoint"))
         self.declare_parameter("launch_delay", 5.0, _float("straight/csv: launch after start [s]", 0.0, 3600.0))
         self.declare_parameter("altitude", 3.0, _float("flight altitude where the path has none [m]", 0.1, 500.0))
-        self.declare_parameter("max_speed", 1.0, _float("[m/s] (Crazyflie 2.1: 1)", 0.05, 50.0))
-        self.declare_parameter("max_accel", 2.0, _float("[m/s^2]", 0.05, 50.0))
+        self.declare_parameter("max_speed", FlightLimits.max_speed, _float("[m/s] (Crazyflie 2.1: 1)", 0.05, 50.0))
+        self.declare_parameter("max_accel", FlightLimits.max_accel, _float("[m/s^2]", 0.05, 50.0))
         self.declare_parameter("wind_x", 0.0, _float("mean wind east [m/s]", -30.0, 30.0))
         self.declare_parameter("wind_y", 0.0, _float("mean wind north [m/s]", -30.0, 30.0))
-        self.declare_parameter("gust", 0.0, _float("gust amplitude [m/s]", 0.0, 30.0))
+        self.declare_parameter("gust", FlightLimits.gust, _float("gust amplitude [m/s]", 0.0, 30.0))
         self.declare_parameter("truth_rate", 50.0, _float("Odometry rate [Hz]", 50.0, 1000.0))
         self.declare_parameter("truth_log_dir", "", text("one truth CSV per camera here; '' = none"))
         self.declare_parameter("frame_id", "map", text("world frame (REP 105)"))

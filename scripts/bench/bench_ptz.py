@@ -1,0 +1,200 @@
+#!/usr/bin/env python3
+"""PTZ tracking benchmark: true pan against the plan on cameras whose numbers are not the driver's.
+
+  scripts/bench/bench_ptz.py [--minutes 5] [--rate 20] [--quick]
+
+The driver's real logic (segame_ptz.driver.PtzDriver with its tracker) runs against the fake
+camera's kinematic pan model (segame_sim.pan_model) on a simulated clock, so 5 minutes take
+seconds. Each camera is first calibrated by `segame_ptz.calibration.calibrate` (what
+`ptz_calibrate` runs) against the same axis, so the driver only knows what calibration measured.
+The cameras differ from the driver's nominal RLC-823A figures (20 counts/deg, 1.5-7.8 deg/s on
+levels 1-5, 50 ms latency, 1.09 s coast) in counts per degree, speed per level, latency and coast.
+Error is the axis' true pan (read from the model, not through the driver) minus the plan, both in
+the map frame; "extremes" is how far each turning point of the axis lies from the planned extreme.
+The last rows are two cameras on one epoch (phase error between them) and a camera driven on the
+nominal figures without calibration (what the driver believes against the truth, and its verdict).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from segame_common.pan_schedule import PanSchedule
+from segame_ptz.calibration import Pacing, calibrate, reolink_default
+from segame_ptz.driver import MountFrame, PtzDriver
+from segame_sim.pan_model import PanModel, PanModelConfig
+
+EPOCH = 1_800_000_000.0
+
+
+class SimClock:
+    def __init__(self, t0: float) -> None:
+        self.t = t0
+
+    def __call__(self) -> float:
+        return self.t
+
+    def sleep(self, dt: float) -> None:
+        self.t += dt
+
+
+class ModelCamera:
+    """PanCamera over a PanModel in-process: the kinematics the fake cameras serve over HTTP."""
+
+    def __init__(self, model: PanModel, levels: tuple[int, ...], moves_at: int | None = None) -> None:
+        self.model, self.levels = model, levels
+        self.moves_at = moves_at  # ONVIF on Reolink: every move at this HTTP level, whatever was asked
+        self.commands = 0  # moves and stops sent (each is one HTTP request to a real camera)
+
+    def connect(self) -> None: ...
+
+    def close(self) -> None: ...
+
+    def move(self, direction: int, level: int) -> None:
+        self.commands += 1
+        self.model.command(direction, self.moves_at or level)
+
+    def stop(self) -> None:
+        self.commands += 1
+        self.model.command(0, 1)
+
+    halt = stop
+
+    def position(self) -> float:
+        return float(self.model.counts())
+
+
+@dataclass(frozen=True)
+class Quirks:
+    name: str
+    counts_per_degree: float  # [counts/deg]
+    speed_per_level: float | None  # [deg/s per level]; None = the RLC-823A table
+    latency: float  # [s]
+    coast_time: float  # [s]
+    onvif: bool = False  # one speed (ONVIF on Reolink ignores the velocity): HTTP level 4
+    coast_on_reversal: bool = True  # False: only a Stop coasts, a reversal turns at once
+
+    def axis(self, clock: SimClock, start_pan: float, speed_factor: float = 1.0) -> PanModel:
+        return PanModel(PanModelConfig(counts_per_degree=self.counts_per_degree, latency=self.latency,
+                                       coast_time=self.coast_time, start_pan=start_pan,
+                                       speed_per_level=self.speed_per_level, speed_factor=speed_factor,
+                                       coast_on_reversal=self.coast_on_reversal), clock=clock)
+
+    @property
+    def levels(self) -> tuple[int, ...]:
+        return (1,) if self.onvif else tuple(range(1, 65))
+
+    def camera(self, model: PanModel) -> ModelCamera:
+        return ModelCamera(model, self.levels, 4 if self.onvif else None)
+
+
+CAMERAS = (
+    Quirks("project fake (driver's nominal figures)", 20.0, None, 0.05, 1.09),
+    Quirks("16 counts/deg, 1.55 deg/s per level, 80 ms, 0.3 s coast", 16.0, 1.55, 0.08, 0.3),
+    Quirks("13 counts/deg, 1.2 deg/s per level, 120 ms, 0.7 s coast", 13.0, 1.2, 0.12, 0.7),
+    Quirks("13 counts/deg, 1.2 deg/s per level, 120 ms, 0.7 s coast after a Stop only", 13.0, 1.2, 0.12, 0.7,
+           coast_on_reversal=False),
+    Quirks("ONVIF, 16 counts/deg, 1.55 deg/s per level, 80 ms, 0.3 s coast", 16.0, 1.55, 0.08, 0.3, onvif=True),
+    Quirks("ONVIF, project fake", 20.0, None, 0.05, 1.09, onvif=True),
+)
+
+
+def calibrated(quirks: Quirks, up_to_speed: float):
+    """What ptz_calibrate measures on this camera (its own axis, on the simulated clock)."""
+    clock = SimClock(0.0)
+    camera = quirks.camera(quirks.axis(clock, 177.5))
+    levels = [1] if quirks.onvif else [1, 2, 3, 4, 5]
+    return calibrate(camera, "bench", levels, up_to_speed=up_to_speed, pacing=Pacing(clock.sleep, clock),
+                     log=lambda _: None)
+
+
+@dataclass
+class Trace:
+    errors: list[float]  # [deg] true pan minus plan, map frame
+    turns: list[float]  # [deg] |turning point - nearest planned extreme|
+    commands_per_minute: float = 0.0
+
+
+def follow(quirks: Quirks, schedule: PanSchedule, frame: MountFrame, minutes: float, rate: float,
+           cal=None, speed_factor: float = 1.0, start_offset: float = 0.0) -> tuple[Trace, PtzDriver]:
+    cal = cal or calibrated(quirks, math.degrees(schedule.speed) * 1.25)
+    clock = SimClock(EPOCH)
+    centre = float(frame.to_camera(schedule.psi0, cal.pan_range / 2))
+    model = quirks.axis(clock, centre + start_offset, speed_factor)
+    camera = quirks.camera(model)
+    driver = PtzDriver(lambda: camera, cal, frame, log=lambda lvl, msg: None)
+    driver.set_schedule(schedule)
+    extremes = np.array([centre - math.degrees(abs(schedule.half_sweep)),
+                         centre + math.degrees(abs(schedule.half_sweep))])
+    trace = Trace([], [])
+    direction, turn = 0, None
+    for step in range(int(minutes * 60 * rate)):
+        driver.tick(clock.t)
+        pan, velocity = model.state()
+        if step >= 10 * rate:  # after the first 10 s (the slew onto the schedule)
+            planned = float(schedule.angle(clock.t))
+            trace.errors.append(math.degrees((frame.to_map(pan) - planned + math.pi) % (2 * math.pi) - math.pi))
+            if velocity != 0.0 and np.sign(velocity) != direction:
+                if direction != 0 and turn is not None:
+                    trace.turns.append(float(np.min(np.abs(extremes - turn))))
+                direction, turn = int(np.sign(velocity)), pan
+            elif direction != 0:
+                turn = max(turn, pan) if direction > 0 else min(turn, pan)
+        clock.t += 1.0 / rate
+    trace.commands_per_minute = camera.commands / minutes
+    return trace, driver
+
+
+def rms(x) -> float:
+    x = np.asarray(x)
+    return float(np.sqrt(np.mean(x * x)))
+
+
+def schedule_at(rate_deg_s: float, half_sweep_deg: float = 50.0) -> PanSchedule:
+    return PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(half_sweep_deg),
+                       period=4 * half_sweep_deg / rate_deg_s, epoch=EPOCH)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--minutes", type=float, default=5.0, help="simulated minutes per row")
+    ap.add_argument("--rate", type=float, default=20.0, help="control rate [Hz]")
+    ap.add_argument("--quick", action="store_true", help="one camera, one sweep (the smoke test's run)")
+    args = ap.parse_args()
+    frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
+    print(f"100 deg sweeps (half-sweep 50 deg), {args.minutes} simulated minutes per row, control {args.rate:.0f} Hz;"
+          " true pan minus plan [deg] after the first 10 s\n")
+    print("| camera | sweep | RMS | max | extremes: worst / mean | levels calibrated | commands per minute |")
+    print("|---|---|---|---|---|---|---|")
+    for quirks in CAMERAS[1:2] if args.quick else CAMERAS:
+        for speed in (8.0,) if args.quick else (2.0, 5.0, 8.0):
+            trace, driver = follow(quirks, schedule_at(speed), frame, args.minutes, args.rate)
+            beyond = " (faster than the camera: warned)" if driver.state().too_fast else ""
+            worst, mean = (max(trace.turns), np.mean(trace.turns)) if trace.turns else (math.nan, math.nan)
+            print(f"| {quirks.name} | {speed:.0f} deg/s{beyond} | {rms(trace.errors):.2f} | "
+                  f"{np.max(np.abs(trace.errors)):.2f} | {worst:.2f} / {mean:.2f} "
+                  f"({len(trace.turns)} turns) | {len(driver.cal.levels)} (fastest {max(driver.cal.speeds):.2f} "
+                  f"deg/s) | {trace.commands_per_minute:.0f} |")
+    sched = schedule_at(5.0)
+    quirks = CAMERAS[1]
+    cal = calibrated(quirks, 6.25)
+    a, _ = follow(quirks, sched, frame, args.minutes, args.rate, cal)
+    # camera 2 on the same epoch: another unit whose axis runs 5 % faster than the calibration says
+    b, _ = follow(quirks, sched, MountFrame(math.radians(200.0)), args.minutes, args.rate, cal, 1.05, 5.0)
+    phase = np.array(a.errors) - np.array(b.errors)
+    print(f"\ntwo cameras on one epoch ({quirks.name}, the second 5 % faster than its calibration, starting 5 deg "
+          f"off): phase error RMS {rms(phase):.2f} deg = {rms(phase) / 5.0:.3f} s at 5 deg/s, "
+          f"max {np.max(np.abs(phase)):.2f} deg")
+    nominal = reolink_default("bench")
+    trace, driver = follow(quirks, sched, frame, args.minutes, args.rate, nominal)
+    state = driver.state()
+    print(f"uncalibrated ({quirks.name}, the driver on nominal figures): true error RMS {rms(trace.errors):.1f} deg, "
+          f"the driver's own error {math.degrees(abs(state.error)):.1f} deg at the end; verdict "
+          f"{driver.check.status} (speed ratio {driver.check.evidence.median:.2f})")
+
+
+if __name__ == "__main__":
+    main()
