@@ -14,8 +14,8 @@ PYTHON_PACKAGES = sorted(p.parent.name for p in SRC.glob("*/setup.py"))
 SHARED_PACKAGES = {"segame_common", "segame_msgs"}  # what every node package may import
 TEST_PACKAGES = {"segame_testing"}  # the tests' and benches' helpers: may import anything, no node imports them
 NODE_PACKAGES = [p for p in PYTHON_PACKAGES if p not in SHARED_PACKAGES | TEST_PACKAGES]
-# (importer, imported module) pairs allowed to cross: the camera credentials loader moves to segame_common
-CROSSINGS = {("segame_detector", "segame_ptz.credentials")}
+# (importer, imported module) pairs allowed to cross a package boundary: none
+CROSSINGS: set[tuple[str, str]] = set()
 # rosdep keys of the Python modules the packages import that are not ROS packages themselves
 ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "scipy": "python3-scipy", "httpx": "python3-httpx",
                "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm", "casadi": "python3-casadi-pip",
@@ -26,7 +26,7 @@ ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "scipy": "pytho
 SOLVER_STACK = ("casadi", "scipy", "matplotlib", "segame_planner", "distributed")
 NODE_MODULES = ["segame_ptz.ptz_driver_node", "segame_ptz.calibration_cli", "segame_detector.detector_node",
                 "segame_sim.fake_reolink", "segame_sim.fake_onvif", "segame_sim.interface_echo_node",
-                "segame_common.node_main"]
+                "segame_common.node_main", "segame_tracker.tracker_node"]
 # what `segame --help` must not load: the detector's pipeline and OpenCV (`segame montecarlo`'s parser takes its
 # defaults from the study's config, so the planner's solver loads with it)
 CLI_HEAVY = ("cv2", "segame_detector.detector", "segame_detector.video_source")

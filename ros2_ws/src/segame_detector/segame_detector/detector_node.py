@@ -18,13 +18,13 @@ from urllib.parse import quote
 import numpy as np
 from geometry_msgs.msg import Point
 from rclpy.node import Node
+from segame_common.credentials import load_credentials
 from segame_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, diagnostic_status
 from segame_common.node_main import run_node
 from segame_common.parameters import read_only_float, read_only_int, read_only_text
 from segame_common.qos import EVENT_QOS, IMAGE_QOS, PLAN_QOS, STATE_QOS
 from segame_common.time_conversions import seconds_from_time, time_from_seconds
 from segame_msgs.msg import PtzState, SensorMountArray, Sighting, SightingArray
-from segame_ptz.credentials import load_credentials
 from sensor_msgs.msg import Image
 from std_msgs.msg import Header
 
@@ -37,6 +37,30 @@ from .video_source import Frame, VideoSource, redacted
 IMAGE_ENCODINGS = {"bgr8": 3, "rgb8": 3, "mono8": 1}
 
 
+# the tracker's settings a node may set: parameter -> (TrackerConfig field, description, range); the defaults are
+# TrackerConfig's
+TRACKER_PARAMETERS: dict[str, tuple[str, str, float, float]] = {
+    "target_span": ("target_span", "target rotor-to-rotor span [m]", 0.01, 10.0),
+    "target_max_speed": ("target_max_speed", "fastest the target flies [m/s]", 0.1, 100.0),
+    "target_thinnest_span_ratio": ("thinnest_span_ratio", "the target image's equivalent span (sqrt of its blob "
+                                   "area) at its thinnest, seen side on, over its rotor-to-rotor span [-]", 0.05, 1.0),
+    "min_score": ("min_score", "least score of a track being reported [-]", 0.0, 1.0),
+    "acquire_score": ("acquire_score", "score a track holds for acquire_time before its first report [-]", 0.0, 1.0),
+    "acquire_time": ("acquire_time", "how long a track holds acquire_score, from its first frames on, before its "
+                     "first report [s]", 0.0, 10.0),
+    "steady_acquire_time": ("steady_acquire_time", "the hold of a steady track instead: seen in every frame since "
+                            "birth, flapping no more than steady_flap and moving at steady_min_rate or faster [s]",
+                            0.0, 10.0),
+    "steady_flap": ("steady_flap", "most flapping cue of a steady track: the std of ln of its blob's contrast mass "
+                    "over peak contrast, or twice that of ln box height / width [-]", 0.0, 10.0),
+    "steady_min_rate": ("steady_min_rate", "least angular speed on the sky of a steady track [rad/s]", 0.0, 10.0),
+    "max_aspect": ("max_aspect", "a track whose median box is more times taller than wide is not reported [-]",
+                   0.5, 100.0),
+    "min_span": ("min_span", "a track whose median blob span is no more is not reported [px]", 0.0, 100.0),
+    "min_fill": ("min_fill", "a track whose median blob fills less of its box is not reported [-]", 0.0, 1.0),
+}
+
+
 class DetectorNode(Node):
     def __init__(self) -> None:
         super().__init__("detector")
@@ -45,13 +69,7 @@ class DetectorNode(Node):
         self.camera_id = p("camera_id") or self.get_name()
         self.frame_id = p("frame_id")
         spec = load_intrinsics(p("intrinsics_file"))
-        tracker = TrackerConfig(target_span=p("target_span"), target_max_speed=p("target_max_speed"),
-                                thinnest_span_ratio=p("target_thinnest_span_ratio"),
-                                min_score=p("min_score"), acquire_score=p("acquire_score"),
-                                acquire_time=p("acquire_time"), steady_acquire_time=p("steady_acquire_time"),
-                                steady_flap=p("steady_flap"), steady_min_rate=p("steady_min_rate"),
-                                min_span=p("min_span"),
-                                max_aspect=p("max_aspect"), min_fill=p("min_fill"))
+        tracker = TrackerConfig(**{field: p(name) for name, (field, *_) in TRACKER_PARAMETERS.items()})
         self.detector = Detector(CameraGeometry.from_file(spec, p("zoom_level")), DetectorConfig(tracker=tracker))
         self.history = PanHistory(max_gap=p("max_state_gap"), max_lead=p("max_state_lead"))
         self.latency, self.pan_sigma = p("frame_latency"), p("pan_sigma")
@@ -63,7 +81,8 @@ class DetectorNode(Node):
             raise ValueError(f"mount_source: {p('mount_source')!r} is not plan | parameters")
         self._lock = threading.Lock()
         self.stats = {"frames": 0, "judged": 0, "no_pan": 0, "sightings": 0, "latency_sum": 0.0, "latency_max": 0.0,
-                      "window_frames": 0}
+                      "window_frames": 0, "blobs_dropped": 0, "proposals_dropped": 0, "births_refused": 0,
+                      "window_over_budget": 0}
         self._pub = self.create_publisher(SightingArray, "/segame/sightings", EVENT_QOS)
         state_topic = p("state_topic") or f"/segame/ptz/{self.camera_id}/state"
         self.create_subscription(PtzState, state_topic, self._on_state, STATE_QOS)
@@ -108,30 +127,9 @@ class DetectorNode(Node):
         self.declare_parameter("mount.y", 0.0, f("camera position [m], map frame", -1e6, 1e6))
         self.declare_parameter("mount.z", 0.0, f("camera height [m]", -1e3, 1e4))
         self.declare_parameter("frame_id", "map", d("frame of the bearings (REP 105)"))
-        self.declare_parameter("target_span", 0.092, f("target rotor-to-rotor span [m]", 0.01, 10.0))
-        self.declare_parameter("target_max_speed", 1.0, f("fastest the target flies [m/s]", 0.1, 100.0))
-        self.declare_parameter("target_thinnest_span_ratio", 0.69, f(
-            "the target image's equivalent span (sqrt of its blob area) at its thinnest, seen side on, over its "
-            "rotor-to-rotor span [-]", 0.05, 1.0))
-        self.declare_parameter("min_score", 0.5, f("least score of a track being reported [-]", 0.0, 1.0))
-        self.declare_parameter("acquire_score", 0.95, f("score a track holds for acquire_time before its first "
-                                                        "report [-]", 0.0, 1.0))
-        self.declare_parameter("acquire_time", 1.4, f("how long a track holds acquire_score, from its first frames "
-                                                      "on, before its first report [s]", 0.0, 10.0))
-        self.declare_parameter("steady_acquire_time", 0.9, f(
-            "the hold of a steady track instead: seen in every frame since birth, flapping no more than steady_flap "
-            "and moving at steady_min_rate or faster [s]", 0.0, 10.0))
-        self.declare_parameter("steady_flap", 0.25, f(
-            "most flapping cue of a steady track: the std of ln of its blob's contrast mass over peak contrast, or "
-            "twice that of ln box height / width [-]", 0.0, 10.0))
-        self.declare_parameter("steady_min_rate", math.radians(0.5), f(
-            "least angular speed on the sky of a steady track [rad/s]", 0.0, 10.0))
-        self.declare_parameter("max_aspect", 1.5, f("a track whose median box is more times taller than wide is "
-                                                    "not reported [-]", 0.5, 100.0))
-        self.declare_parameter("min_span", 1.0, f("a track whose median blob span is no more is not reported [px]",
-                                                  0.0, 100.0))
-        self.declare_parameter("min_fill", 0.55, f("a track whose median blob fills less of its box is not reported "
-                                                  "[-]", 0.0, 1.0))
+        defaults = TrackerConfig()
+        for name, (field, description, lo, hi) in TRACKER_PARAMETERS.items():
+            self.declare_parameter(name, getattr(defaults, field), f(description, lo, hi))
 
     def _video_url(self, template: str, credentials_file: str) -> str:
         if not template:
@@ -192,6 +190,12 @@ class DetectorNode(Node):
             self.stats["frames"] += 1
             self.stats["window_frames"] += 1
             self.stats["no_pan" if yaw is None else "judged"] += 1
+            w, tw = result.work, result.track_work
+            self.stats["blobs_dropped"] += w.blobs_dropped
+            self.stats["proposals_dropped"] += tw.measurements_dropped
+            self.stats["births_refused"] += tw.births_refused
+            self.stats["window_over_budget"] += bool(w.blobs_dropped or tw.measurements_dropped or tw.births_refused
+                                                     or w.changes_skipped)
         if result.sightings and self.mount is not None:
             self._publish(t, yaw, result.sightings)
         latency = self._now() - frame.received
@@ -215,7 +219,7 @@ class DetectorNode(Node):
         with self._lock:
             s = dict(self.stats)
             n = max(s["window_frames"], 1)
-            self.stats.update(window_frames=0, latency_sum=0.0, latency_max=0.0)
+            self.stats.update(window_frames=0, latency_sum=0.0, latency_max=0.0, window_over_budget=0)
         state = self.source.state if self.source is not None else "topic"
         level, message = OK, f"{state}, {s['window_frames']} frames/s"
         if state in ("connecting", "reconnecting"):
@@ -226,9 +230,13 @@ class DetectorNode(Node):
             level, message = WARN, "no PtzState with a measured pan: frames are not judged"
         elif self.mount is None:
             level, message = WARN, f"waiting for a plan mount named {self.camera_id!r}: sightings held back"
+        elif s["window_over_budget"]:
+            level, message = WARN, (f"{s['window_over_budget']} frames over their work budget in the last second "
+                                    "(least contrasting blobs left unexamined first): check the pan's sign and lens")
         values = {"fps": s["window_frames"], "latency_mean_s": f"{s['latency_sum'] / n:.4f}",
                   "latency_max_s": f"{s['latency_max']:.4f}", "frames": s["frames"], "skipped_no_pan": s["no_pan"],
-                  "sightings": s["sightings"], "stream_state": state}
+                  "sightings": s["sightings"], "stream_state": state, "blobs_dropped": s["blobs_dropped"],
+                  "proposals_dropped": s["proposals_dropped"], "births_refused": s["births_refused"]}
         if self.source is not None:
             values.update(dropped=self.source.dropped, reconnects=self.source.reconnects)
         self._diagnostics.publish(diagnostic_status(f"segame detector {self.camera_id}", self.camera_id, level,

@@ -31,7 +31,9 @@ The blob's span is its size less the rim that the codec and the threshold add (`
 
 from __future__ import annotations
 
+import functools
 import math
+import statistics
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -40,14 +42,16 @@ import numpy as np
 from .background import Proposal
 
 CHI2_GATE_2DOF = 13.8  # 99.9 % of a true 2-D measurement falls inside
-# std of ln(box height / width) counts this many times the std of ln(area) (measured on bench_detector's first
-# 6 passes and 3 clutter minutes at 1280x720: weight 2 gave 25 false tracks against 31 without, recall unchanged)
+# std of ln(box height / width) counts this many times the std of ln(area): a flapping bird changes its shape more
+# than its size (docs/detector-tuning.md has the replays behind this and every TrackerConfig value)
 ASPECT_WEIGHT = 2.0
 BLOB_RIM = 1.5  # [px] sqrt(blob area) - target span, measured on rendered H.264 clips at 2-5 px spans
 
 
 @dataclass(frozen=True)
 class TrackerConfig:
+    """The tracker's settings; docs/detector-tuning.md gives the replays each value was chosen on."""
+
     accel_sigma: float = 0.3  # [rad/s^2] white-acceleration process noise
     initial_rate_sigma: float = 0.3  # [rad/s] of a new track's unknown angular rate
     confirm_hits: int = 12  # M of ...
@@ -55,61 +59,62 @@ class TrackerConfig:
     coast: float = 1.5  # [s] a track lives this long without a hit
     target_span: float = 0.092  # [m] rotor to rotor (Crazyflie 2.1)
     target_max_speed: float = 1.0  # [m/s] fastest the target flies (Crazyflie's position controller)
-    # a blob's span (sqrt(area) - BLOB_RIM) is an equivalent diameter, short of the rotor-to-rotor span when the X
-    # frame is seen side on (its rotors foreshortened to thin ellipses): over the drone's blobs at >= 4 px in
-    # bench_detector's passes 0-95 it was 0.69 (5th percentile) to 1.0 (95th) of it; the speed cue counts in spans
-    # of the thinnest image, or a drone seen side on at full speed scores as a bird
-    thinnest_span_ratio: float = 0.69  # [-]
+    # [-] the drone's thinnest image over its rotor-to-rotor span: a blob's span (sqrt(area) - BLOB_RIM) is an
+    # equivalent diameter, short of the span when the X frame is seen side on; the speed cue counts in spans of the
+    # thinnest image, or a drone seen side on at full speed scores as a bird
+    thinnest_span_ratio: float = 0.69
     # [-] the flapping cue above which an image is called flapping: the std of ln(silhouette) (for a track slower
     # than `silhouette_min_rate`, also of ln(span^2), span = sqrt(area) - BLOB_RIM), or ASPECT_WEIGHT times that of
-    # ln(box height / width). Replayed on bench_detector's passes 0-239 (at 0.5 deg/s), 0.30 gave recall 0.836 and 8
-    # views first seen over 3 s after entering them, against 0.842 and 3 at 0.35
+    # ln(box height / width)
     flap_limit: float = 0.35
-    # a flock spreads a few metres, so mates that look like a small drone (2-3 px, 20-40 m away) sit 3-7 deg
-    # apart; on bench_detector's clutter clips 50-199 the false tracks' nearest mates were 2.8-6.9 deg away
-    # and 0.1-1.1 deg/s off their angular velocity, while the drone passed no moving track nearer than 7.2 deg
+    # a flock spreads a few metres, so mates that look like a small drone (2-3 px, 20-40 m away) sit a few degrees
+    # apart and fly at nearly the same angular velocity; a drone seldom has such a mate
     flock_radius: float = math.radians(6.0)  # [rad] tracks this close ...
     flock_rate: float = math.radians(1.2)  # [rad/s] ... with angular velocities this close fly together
     min_score: float = 0.5  # [-] a confirmed track with a lower score is not reported
     acquire_score: float = 0.95  # [-] a track is first reported once its score has held this ...
-    # [s] ... this long (and it is confirmed); from then on down to min_score (hysteresis). Held from the first
-    # frames on, a track's early blobs count: replayed against a hold of 0.8 s after confirmation, 1.4 s from
-    # the start gave the same recall on bench_detector's passes 0-191 (0.839/0.649/0.681 against 0.840/0.655/0.683
-    # on 0-95/96-143/144-191) for 3 false tracks in 190 min of clutter 230-419 against 6
+    # [s] ... this long (and it is confirmed), counted from the track's first frames; from then on down to
+    # min_score (hysteresis)
     acquire_time: float = 1.4
-    # [s] the hold of a steady track: seen in every frame since birth, flapping no more than `steady_flap` and
-    # moving on the sky at `steady_min_rate` or faster. Clutter that holds a high score that steadily stands
-    # still: replayed on bench_detector's passes 0-191 and clutter 230-419 a 0.9 s hold for tracks seen in every
-    # frame with flap <= 0.15 gave 8 false tracks against 4, the same hold with the rate floor 4, and with the rate
-    # floor and flap <= 0.25, 5 for 88 of 97 encounters against 84
+    # [s] the shorter hold of a steady track: seen in every frame since birth, flapping no more than `steady_flap`
+    # and moving on the sky at `steady_min_rate` or faster (clutter that holds a high score that steadily stands
+    # still)
     steady_acquire_time: float = 0.9
     steady_flap: float = 0.25  # [-] (flap_limit's cue)
     steady_min_rate: float = math.radians(0.5)  # [rad/s]
     max_size_ratio: float = 3.0  # [-] a measurement this much larger or smaller than the track is not its
     max_aspect: float = 1.5  # [-] a track whose median box height / width is more is not reported
     min_span: float = 1.0  # [px] a track whose median blob span (sqrt(area) - BLOB_RIM) is no more is not reported
-    # [-] a track whose median blob area / box area is less is not reported: above the birds' 0.28-0.48, and below
-    # the 20-blob medians of a drone close enough for its X to show (bench_detector's passes 154 and 173, 8-9 px at
-    # 8-9 m: blobs filling 0.55-0.72 and 0.56-0.80, 5th-95th percentile, medians dipping under 0.6); replayed
-    # against 0.6 on passes 0-191, recall 0.846/0.663/0.755 against 0.839/0.649/0.681 on 0-95/96-143/144-191, for
-    # 4 false tracks in 190 min of clutter 230-419 against 3
+    # [-] a track whose median blob area / box area is less is not reported: above a flapping bird's fill, below
+    # that of a drone close enough for its X to show
     min_fill: float = 0.55
-    # a drone brought into view by the pan (bench_detector's passes 13 and 16) made blobs of 4x4 then 9x7 px
-    # before its 17x7, and 5x3 before its 9x4: its first two blobs held its flapping cue low for 20 hits
-    settle_hits: int = 2  # [-] a track's first blobs left out of the flapping cue
+    # [-] a track's first blobs left out of the flapping cue: a drone brought into view by the pan grows through
+    # its first blobs, which would hold the cue low
+    settle_hits: int = 2
     # [-] hits a track needs before a proposal found inside a larger change (background.py) may extend it; such
-    # proposals never start a track. Replayed on bench_detector's passes 96-239 and clutter 380-459, rendered with
-    # them: 1 hit (any track) gave 12 false tracks in those 80 min against 3 without such proposals, 6 hits 2;
-    # only confirmed tracks also gave 2, but lost pass 158's young track (first sighting 4.93 s against 2.67 s)
+    # proposals never start a track
     within_change_min_hits: int = 6
     # [rad/s] a track slower than this on the sky is judged by its foreground area as well as its silhouette. A target
     # that crosses its background fades and brightens with what is behind it, which the silhouette takes out; one
-    # that stands still keeps its background, and its foreground swings only with the target. Replayed on
-    # bench_detector's passes 0-239 and clutter 230-379, the silhouette alone gave the same recall and 9 false tracks
-    # against 5: fixed things near the horizon (0.06-0.33 deg/s) fading from 9 to 2 px as the model learnt them, and
-    # a bird whose hold ran at 0.6-1.1 deg/s; 0.5 deg/s gave 6, 0.75 and 1 deg/s 5 (the drone's slow views crossed
-    # at 1.5-2 deg/s)
+    # that stands still keeps its background, and its foreground swings only with the target
     silhouette_min_rate: float = math.radians(1.0)
+    # Caps that bound a frame's tracking work whatever the frame shows (gating is T x M vectorised; scoring and
+    # birth are per track). Past `max_measurements` a frame's proposals are dropped, those found inside a change
+    # first, then the least contrasting; past `max_tracks` no track is born (the strongest proposals are born
+    # first). Both are counted (`Tracker.work`). Clutter clips give a few proposals a frame and tens of tracks
+    max_measurements: int = 100
+    max_tracks: int = 300
+
+
+@dataclass
+class TrackWork:
+    """What the tracking stage did in one frame, in units that do not depend on the machine's load."""
+
+    measurements: int = 0  # proposals offered
+    measurements_dropped: int = 0  # over max_measurements
+    pairs_gated: int = 0  # track x measurement pairs tested (vectorised)
+    births_refused: int = 0  # unassigned proposals not started as tracks: the table was full (max_tracks)
+    tracks: int = 0  # alive after the frame
 
 
 @dataclass(frozen=True)
@@ -140,15 +145,10 @@ class Track:
     acquired: bool = False  # its score has held acquire_score for acquire_time: reported from now on
     good_since: float | None = None  # [s] since when the score has held acquire_score
     flap: float = 0.0  # [-] the flapping cue at the last score
+    median_log_size: float = 0.0  # [-] median of log_sizes, kept with it (gating reads it for every track)
 
     def predict(self, t: float, accel_sigma: float) -> None:
-        dt = max(0.0, t - self.time)
-        f = np.eye(4)
-        f[0, 2] = f[1, 3] = dt
-        q1 = accel_sigma ** 2 * np.array([[dt ** 4 / 4, dt ** 3 / 2], [dt ** 3 / 2, dt ** 2]])
-        q = np.zeros((4, 4))
-        q[np.ix_([0, 2], [0, 2])] = q1
-        q[np.ix_([1, 3], [1, 3])] = q1
+        f, q = _transition(max(0.0, t - self.time), accel_sigma)
         self.x, self.p, self.time = f @ self.x, f @ self.p @ f.T + q, t
 
     def innovation(self, m: Measurement) -> tuple[np.ndarray, np.ndarray]:
@@ -169,6 +169,7 @@ class Track:
         self.shape_count += 1
         self.spans.append(math.sqrt(m.proposal.area) - BLOB_RIM)
         self.log_sizes.append(_log_span(m))
+        self.median_log_size = statistics.median(self.log_sizes)
         self.log_aspects.append(math.log(m.proposal.height / m.proposal.width))
         self.log_silhouettes.append(math.log(m.proposal.mass / m.proposal.contrast))
         self.fills.append(m.proposal.area / (m.proposal.width * m.proposal.height))
@@ -181,7 +182,7 @@ class Track:
     @property
     def angular_span(self) -> float:
         """[rad] the target's angular span: the median over its remembered blobs."""
-        return math.exp(float(np.median(self.log_sizes)))
+        return math.exp(self.median_log_size)
 
     @property
     def bearing_sigma(self) -> float:
@@ -190,6 +191,20 @@ class Track:
     @property
     def elevation_sigma(self) -> float:
         return math.sqrt(max(self.p[1, 1], 0.0))
+
+
+@functools.lru_cache(maxsize=64)
+def _transition(dt: float, accel_sigma: float) -> tuple[np.ndarray, np.ndarray]:
+    """The constant-velocity model's transition and white-acceleration noise over dt [s] (every track of a frame
+    shares them)."""
+    f = np.eye(4)
+    f[0, 2] = f[1, 3] = dt
+    q1 = accel_sigma ** 2 * np.array([[dt ** 4 / 4, dt ** 3 / 2], [dt ** 3 / 2, dt ** 2]])
+    q = np.zeros((4, 4))
+    q[np.ix_([0, 2], [0, 2])] = q1
+    q[np.ix_([1, 3], [1, 3])] = q1
+    f.flags.writeable = q.flags.writeable = False
+    return f, q
 
 
 def _log_span(m: Measurement) -> float:
@@ -207,6 +222,7 @@ class Tracker:
         self.tracks: list[Track] = []
         self._next_id = 1
         self.confirmed_ever = 0
+        self.work = TrackWork()  # of the last step
 
     def reset(self) -> None:
         self.tracks.clear()
@@ -215,6 +231,7 @@ class Tracker:
         """Advance every track to frame time t [s] and assign this frame's measurements; returns the
         reported tracks (confirmed, scored at least min_score) that were seen in this frame."""
         c = self.config
+        measurements = self._capped(measurements)
         for track in self.tracks:
             track.predict(t, c.accel_sigma)
         pairs = self._assign(measurements)
@@ -226,35 +243,56 @@ class Tracker:
         used = {id(m) for _, m in pairs}
         for m in measurements:
             if id(m) not in used and not m.proposal.within_change:  # those extend a track, never start one
-                self.tracks.append(self._birth(t, m))
+                if len(self.tracks) < c.max_tracks:
+                    self.tracks.append(self._birth(t, m))
+                else:
+                    self.work.births_refused += 1
         self.tracks = [tr for tr in self.tracks if self._alive(tr, t)]
+        self.work.tracks = len(self.tracks)
+        flock = _Flock(self.tracks, c)
         reported = []
         for track, m in pairs:
-            self._score(track, self._in_flock(track))
+            self._score(track, flock.holds(track))
             self._acquire(track, t)
             if (track.confirmed and track.acquired and track.score >= c.min_score and self._resolved(track)
                     and self._not_tall(track) and self._compact(track)):
                 reported.append((track, m))
         return reported
 
+    def _capped(self, measurements: list[Measurement]) -> list[Measurement]:
+        """At most max_measurements, the frame's own proposals before those found inside a change, then the most
+        contrasting; strongest first, so that births (which the track cap may refuse) go to them first."""
+        self.work = TrackWork(measurements=len(measurements))
+        ranked = sorted(measurements, key=lambda m: (m.proposal.within_change, -m.proposal.contrast))
+        kept = ranked[:self.config.max_measurements]
+        self.work.measurements_dropped = len(ranked) - len(kept)
+        return kept
+
     def _assign(self, measurements: list[Measurement]) -> list[tuple[Track, Measurement]]:
-        candidates = []
-        for ti, track in enumerate(self.tracks):
-            size = float(np.median(track.log_sizes))
-            takes_within_change = sum(track.hits) >= self.config.within_change_min_hits
-            for mi, m in enumerate(measurements):
-                if m.proposal.within_change and not takes_within_change:
-                    continue
-                r, s = track.innovation(m)
-                d2 = float(r @ np.linalg.solve(s, r))
-                if d2 < CHI2_GATE_2DOF and self._same_size(size, m):
-                    candidates.append((d2, ti, mi))
+        """Greedy assignment by Mahalanobis distance inside the gate, every pair tested at once."""
+        if not self.tracks or not measurements:
+            return []
+        c = self.config
+        state = np.array([tr.x[:2] for tr in self.tracks])  # (T, 2)
+        cov = np.array([tr.p[:2, :2] for tr in self.tracks])  # (T, 2, 2)
+        size = np.array([tr.median_log_size for tr in self.tracks])
+        takes_within = np.array([sum(tr.hits) >= c.within_change_min_hits for tr in self.tracks])
+        obs = np.array([[m.bearing, m.elevation, m.sigma ** 2, _log_span(m), m.proposal.within_change]
+                        for m in measurements])  # (M, 5)
+        rb = (obs[None, :, 0] - state[:, 0, None] + math.pi) % (2 * math.pi) - math.pi
+        re = obs[None, :, 1] - state[:, 1, None]
+        a, b, d = cov[:, 0, 0, None] + obs[None, :, 2], cov[:, 0, 1, None], cov[:, 1, 1, None] + obs[None, :, 2]
+        d2 = (d * rb * rb - 2.0 * b * rb * re + a * re * re) / (a * d - b * b)
+        gated = ((d2 < CHI2_GATE_2DOF) & (np.abs(obs[None, :, 3] - size[:, None]) <= math.log(c.max_size_ratio))
+                 & (takes_within[:, None] | (obs[None, :, 4] == 0.0)))
+        self.work.pairs_gated = d2.size
+        ti, mi = np.nonzero(gated)
         pairs, used_t, used_m = [], set(), set()
-        for _, ti, mi in sorted(candidates):
-            if ti not in used_t and mi not in used_m:
-                used_t.add(ti)
-                used_m.add(mi)
-                pairs.append((self.tracks[ti], measurements[mi]))
+        for k in np.lexsort((mi, ti, d2[ti, mi])):
+            if ti[k] not in used_t and mi[k] not in used_m:
+                used_t.add(ti[k])
+                used_m.add(mi[k])
+                pairs.append((self.tracks[ti[k]], measurements[mi[k]]))
         return pairs
 
     def _birth(self, t: float, m: Measurement) -> Track:
@@ -274,29 +312,23 @@ class Tracker:
                 return False  # a tentative track that can no longer be confirmed
         return t - track.last_hit <= (c.coast if track.confirmed else c.coast / 3.0)
 
-    def _same_size(self, track_log_size: float, m: Measurement) -> bool:
-        """An object's image grows or shrinks by its range rate over its range, a few percent a frame: a blob
-        max_size_ratio larger or smaller than the track's (median ln span) is another object (a crown beside a
-        passing bird)."""
-        return abs(_log_span(m) - track_log_size) <= math.log(self.config.max_size_ratio)
-
     def _not_tall(self, track: Track) -> bool:
         """A quadrotor is never taller than wide: side on it is arms and rotors, from below an X; trees, poles
         and people are."""
-        return float(np.median(track.log_aspects)) <= math.log(self.config.max_aspect)
+        return statistics.median(track.log_aspects) <= math.log(self.config.max_aspect)
 
     def _compact(self, track: Track) -> bool:
         """A quadrotor's blob fills most of its box (body, arms and rotors in one bar: 0.76-0.93 of it, the
         median over each drone track of bench_detector's passes; close enough for its X to show from below,
         0.55-0.72); a bird's spread wings make a thin slanted V or streak that fills under half of its box
         (0.28-0.48 over the clutter tracks seen there)."""
-        return float(np.median(track.fills)) >= self.config.min_fill
+        return statistics.median(track.fills) >= self.config.min_fill
 
     def _resolved(self, track: Track) -> bool:
         """A blob of a few pixels (span <= min_span) is what the codec and the threshold leave of any edge that
         moves a little against the background, a crown's rim against a wall or the horizon; a drone that the
         detector must see (>= 4 px) makes blobs several pixels across."""
-        return float(np.median(track.spans)) > self.config.min_span
+        return statistics.median(track.spans) > self.config.min_span
 
     def _acquire(self, track: Track, t: float) -> None:
         """Clutter is seen in fits (a bird between wing beats, a crown against a wall) and scores high only
@@ -314,21 +346,6 @@ class Tracker:
         steady = all(track.hits) and track.flap <= c.steady_flap and track.sky_rate >= c.steady_min_rate
         hold = c.steady_acquire_time if steady else c.acquire_time
         track.acquired = track.confirmed and t - track.good_since >= hold
-
-    def _in_flock(self, track: Track) -> bool:
-        c = self.config
-        if c.flock_radius <= 0.0:
-            return False
-        span = track.angular_span
-        for other in self.tracks:
-            if other is track or sum(other.hits) < c.confirm_hits // 2:
-                continue
-            apart = math.hypot(_wrap(other.x[0] - track.x[0]) * math.cos(track.x[1]), other.x[1] - track.x[1])
-            if apart >= c.flock_radius or apart < span + other.angular_span:
-                continue  # too far to fly together, or nearer than their spans: pieces of one object, not mates
-            if math.hypot(*(other.x[2:] - track.x[2:])) < c.flock_rate:
-                return True
-        return False
 
     def _score(self, track: Track, in_flock: bool) -> None:
         c = self.config
@@ -351,3 +368,30 @@ class Tracker:
         track.flap = flap
         flap_term = 1.0 if flap <= c.flap_limit else math.exp(-(flap - c.flap_limit) / 0.15)
         track.score = steadiness * speed_term * flap_term * (0.2 if in_flock else 1.0)
+
+
+class _Flock:
+    """The flock cue over one frame's tracks, their states gathered once: a track flies in a flock when another
+    track (with half the confirmation's hits) keeps within `flock_radius` of it at an angular velocity within
+    `flock_rate`, and is no nearer than their spans (nearer, they are pieces of one object, not mates)."""
+
+    def __init__(self, tracks: list[Track], c: TrackerConfig) -> None:
+        self.c = c
+        mates = [tr for tr in tracks if sum(tr.hits) >= c.confirm_hits // 2] if c.flock_radius > 0.0 else []
+        self.mates = mates
+        self.x = np.array([tr.x for tr in mates]).reshape(-1, 4)
+        self.spans = np.array([tr.angular_span for tr in mates])
+        self.index = {id(tr): k for k, tr in enumerate(mates)}
+
+    def holds(self, track: Track) -> bool:
+        if not self.mates:
+            return False
+        x = track.x
+        apart = np.hypot(((self.x[:, 0] - x[0] + math.pi) % (2 * math.pi) - math.pi) * math.cos(x[1]),
+                         self.x[:, 1] - x[1])
+        rate_off = np.hypot(self.x[:, 2] - x[2], self.x[:, 3] - x[3])
+        mate = ((apart < self.c.flock_radius) & (apart >= track.angular_span + self.spans)
+                & (rate_off < self.c.flock_rate))
+        if id(track) in self.index:
+            mate[self.index[id(track)]] = False
+        return bool(mate.any())

@@ -16,7 +16,6 @@ gets the newest frame; the ones it never took are counted as dropped. The URL is
 from __future__ import annotations
 
 import math
-import random
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -25,6 +24,7 @@ from urllib.parse import urlsplit, urlunsplit
 import av
 import cv2
 import numpy as np
+from segame_common.backoff import Backoff
 
 OPEN_TIMEOUT = 5.0  # [s]
 READ_TIMEOUT = 3.0  # [s]
@@ -97,7 +97,7 @@ class VideoSource:
     def __init__(self, url: str, clock: Callable[[], float], backoff_base: float = 1.0, backoff_max: float = 30.0,
                  log: Callable[[str], None] = lambda s: None) -> None:
         self._url, self._clock, self._log = url, clock, log
-        self._backoff_base, self._backoff_max = backoff_base, backoff_max
+        self._backoff = Backoff(backoff_base, backoff_max)
         self._lock = threading.Lock()
         self._newest: Frame | None = None
         self._stop = threading.Event()
@@ -129,7 +129,6 @@ class VideoSource:
             return None
 
     def _run(self) -> None:
-        failures = 0
         while not self._stop.is_set():
             self.state, container = "connecting", self._open()
             index = 0
@@ -144,8 +143,9 @@ class VideoSource:
                     container.close()
             if self._stop.is_set():
                 break
-            failures = 0 if index > 0 else failures + 1
-            delay = min(self._backoff_max, self._backoff_base * 2 ** min(failures, 10)) * random.uniform(0.8, 1.0)
+            if index > 0:
+                self._backoff.reset()
+            delay = self._backoff.next_delay()
             self.reconnects += 1
             self.state = "reconnecting"
             self.detail = (f"stream from {redacted(self._url)} ended after {index} frames; retrying in {delay:.1f} s"

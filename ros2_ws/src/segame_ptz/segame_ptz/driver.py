@@ -12,13 +12,13 @@ absolute in time, so after a reconnect the camera is simply driven back onto it 
 from __future__ import annotations
 
 import math
-import random
 import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from segame_common.backoff import Backoff
 from segame_common.link_status import (
     LINK_AUTH_FAILED,
     LINK_CONFIG_ERROR,
@@ -34,6 +34,7 @@ from segame_common.pan_schedule import PanSchedule, wrap_angle
 from .calibration import Calibration
 from .calibration_check import CalibrationCheck
 from .camera import AuthError, CameraError, ConfigError, LoginDeferred, PanCamera, RateLimited, SessionLimit
+from .cue import Cue
 from .tracking import STOP, PanTracker
 
 # The link state each camera error leaves (the first match; anything else is LINK_DOWN).
@@ -79,24 +80,6 @@ class DriverState:
     too_fast: bool = False  # the sweep is faster than the camera's fastest calibrated level
 
 
-class Backoff:
-    """Exponential backoff with jitter: base, 2 base, 4 base ... up to cap [s]."""
-
-    def __init__(self, base: float = 0.5, cap: float = 30.0, rng: random.Random | None = None) -> None:
-        self.base, self.cap = base, cap
-        self.failures = 0
-        self._rng = rng or random.Random()
-
-    def next_delay(self, floor: float = 0.0) -> float:
-        """The next wait [s]: doubling from `base`, jittered down by up to 20% so that it never passes `cap`."""
-        self.failures += 1
-        delay = min(self.cap, self.base * 2 ** (self.failures - 1))
-        return max(floor, delay * (0.8 + 0.2 * self._rng.random()))
-
-    def reset(self) -> None:
-        self.failures = 0
-
-
 class PtzDriver:
     def __init__(self, camera_factory: Callable[[], PanCamera], calibration: Calibration, frame: MountFrame,
                  log: Callable[[str, str], None], backoff: Backoff | None = None,
@@ -111,6 +94,7 @@ class PtzDriver:
         self.tracker = PanTracker(calibration)
         self.check = CalibrationCheck(calibration, nominal_calibration)
         self.schedule: PanSchedule | None = None
+        self.cue: Cue | None = None  # cue-to-track (cue.py), when the node enables it
         self._camera: PanCamera | None = None
         self._retry_at = 0.0
         self._lock = threading.Lock()  # the state snapshot, read by the publishing thread
@@ -243,9 +227,10 @@ class PtzDriver:
                 command = STOP
             else:
                 centre = float(self.frame.to_camera(sched.psi0, self.cal.pan_range / 2))
+                angle = (self.cue.reference(now, sched.period) if self.cue else None) or sched.angle
 
                 def target(t: np.ndarray) -> np.ndarray:
-                    return np.clip(self.frame.to_camera(sched.angle(t), centre), 0.0, self.cal.pan_range)
+                    return np.clip(self.frame.to_camera(angle(t), centre), 0.0, self.cal.pan_range)
 
                 command = self.tracker.choose(now, pan_deg, target)
             if command != self._last_sent and not self._closing.is_set():

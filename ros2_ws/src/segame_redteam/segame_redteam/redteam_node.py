@@ -93,6 +93,7 @@ class RedteamNode(Node):
         self.history: list[str] = []
         self.plan_id = ""
         self.mission_status = "not uploaded"
+        self.uploads_mission = p("upload_mission") and p("vehicle") == "mavlink"  # a Crazyflie has no missions
         self._truth_pub = self.create_publisher(Odometry, p("truth_topic"), STATE_QOS)
         self._pose_pub = self.create_publisher(PoseStamped, p("pose_topic"), STATE_QOS)
         self._diagnostics = DiagnosticsPublisher(self)
@@ -152,12 +153,15 @@ class RedteamNode(Node):
 
     def _make_vehicle(self):
         url = self.get_parameter("url").value
-        if self.get_parameter("vehicle").value == "crazyflie":
-            from .crazyflie import CrazyflieVehicle
+        try:
+            if self.get_parameter("vehicle").value == "crazyflie":
+                from .crazyflie import CrazyflieVehicle
 
-            return CrazyflieVehicle(url, self.local, on_truth=self._on_truth)
-        return MavlinkVehicle(url, self.get_parameter("flavour").value, self.local, self.site.geodetic,
-                              on_truth=self._on_truth)
+                return CrazyflieVehicle(url, self.local, on_truth=self._on_truth)
+            return MavlinkVehicle(url, self.get_parameter("flavour").value, self.local, self.site.geodetic,
+                                  on_truth=self._on_truth)
+        except (ValueError, TypeError, OSError) as exc:  # pymavlink parses the string itself
+            raise ValueError(f"url: cannot open {url!r}: {exc}") from None
 
     def _initial_path(self, source: str) -> FlightPath:
         if source == "straight":
@@ -193,14 +197,13 @@ class RedteamNode(Node):
         self.get_logger().info(f"plan {msg.plan_id}: sweep period {period:.3f} s for a late launch")
 
     def _take_path(self, path: FlightPath, launch: float, source: str) -> None:
-        refused = self.flight.set_path(path, launch) if not self.get_parameter("upload_mission").value else \
-            self.flight.fence_problem(path)
+        refused = self.flight.set_path(path, launch) if not self.uploads_mission else self.flight.fence_problem(path)
         if refused:
             self._problem(f"{source}: {refused}")
             return
         self.get_logger().info(f"path from {source}: {len(path.times)} waypoints over {path.duration:.1f} s, "
                                f"launch at {launch:.3f} (in {launch - time.time():.1f} s)")
-        if self.get_parameter("upload_mission").value and self._upload_thread is None:
+        if self.uploads_mission and self._upload_thread is None:
             self._upload_thread = threading.Thread(target=self._upload, args=(path, launch), daemon=True)
             self._upload_thread.start()
 
@@ -210,6 +213,17 @@ class RedteamNode(Node):
         deadline = time.monotonic() + 30.0
         while vehicle.telemetry().heard_at < 0 and time.monotonic() < deadline:
             time.sleep(0.2)
+        if vehicle.telemetry().heard_at < 0:
+            self.mission_status = "not uploaded: no vehicle heard in 30 s"
+            self._problem(f"mission: {self.mission_status}")
+        else:
+            self._upload_and_read_back(path)
+        refused = self.flight.set_path(path, launch)
+        if refused:
+            self._problem(refused)
+
+    def _upload_and_read_back(self, path: FlightPath) -> None:
+        vehicle = self.vehicle
         try:
             items = mission_items(path, tuple(self.local.origin), vehicle.first_item_is_home())
             repeats = vehicle.upload_mission(items, log=self.get_logger().info)
@@ -222,13 +236,13 @@ class RedteamNode(Node):
                 differences.insert(0, f"{len(got)} items read back, {len(sent)} sent")
             self.mission_status = (f"{len(sent)} items uploaded ({repeats} re-requested), read back: "
                                    + ("identical" if not differences else differences[0]))
-            (self.get_logger().info if not differences else self._problem)(f"mission: {self.mission_status}")
+            if differences:
+                self._problem(f"mission: {self.mission_status}")
+            else:
+                self.get_logger().info(f"mission: {self.mission_status}")
         except MissionError as exc:
             self.mission_status = str(exc)
             self._problem(f"mission: {exc} (the flight does not need it)")
-        refused = self.flight.set_path(path, launch)
-        if refused:
-            self._problem(refused)
 
     def _on_abort(self, request: RedteamAbort.Request, response: RedteamAbort.Response) -> RedteamAbort.Response:
         refused = self.flight.abort(str(request.action)[:16], time.time())
@@ -240,11 +254,19 @@ class RedteamNode(Node):
 
     # ---- outputs --------------------------------------------------------------------------------------------
     def _tick(self) -> None:
-        self.flight.tick(time.time())
+        now = time.time()
+        try:
+            self.flight.tick(now)
+        except (ValueError, ArithmeticError, OSError) as exc:  # e.g. a setpoint the link cannot carry
+            self._problem(f"flight: {exc}; hold")
+            self.flight.abort("hold", now)
 
     def _on_state(self, state: str, reason: str) -> None:
         line = f"state {state}: {reason}"
-        (self.get_logger().warning if state in ALARM_STATES else self.get_logger().info)(line)
+        if state in ALARM_STATES:  # rclpy refuses two severities from one call site
+            self.get_logger().warning(line)
+        else:
+            self.get_logger().info(line)
         with self._lock:
             self.history = [*self.history[-9:], state]
         self._publish_diagnostics()

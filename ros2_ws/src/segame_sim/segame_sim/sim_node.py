@@ -72,8 +72,10 @@ class SimNode(Node):
         if path is not None:
             self.flight = Flight(path, limits)
         self._limits = limits
-        if p("drone_source") == "redteam_truth":  # the vehicle's telemetry moves the drone, not a path
-            self.flight = follow_vehicle_truth(self, p("redteam_truth_topic"), STATE_QOS)
+        if p("drone_source") == "redteam_truth":  # the vehicle's telemetry moves the drone, from its first sample
+            if p("path_source") != "none":
+                raise ValueError("path_source: must be none with drone_source redteam_truth (the vehicle flies)")
+            follow_vehicle_truth(self, p("redteam_truth_topic"), STATE_QOS, lambda t: setattr(self, "flight", t))
         elif p("drone_source") != "plan":
             raise ValueError(f"drone_source: {p('drone_source')!r} is not plan or redteam_truth")
         self._truth_pub = self.create_publisher(Odometry, "/segame/sim/truth", STATE_QOS)
@@ -107,11 +109,12 @@ class SimNode(Node):
                                                                                  "is the camera id"))
         self.declare_parameter("rtsp_base_port", 0, _int("first camera's RTSP port (then +1 each); 0 = any free",
                                                          0, 65000))
-        self.declare_parameter("video_width", 640, _int("[px]", 64, 3840))
-        self.declare_parameter("video_height", 360, _int("[px]", 36, 2160))
-        self.declare_parameter("video_fps", 15.0, _float("[1/s]", 1.0, 60.0))
-        self.declare_parameter("video_hfov", math.radians(87.0), _float("horizontal field of view [rad]", 0.05, 3.0))
-        self.declare_parameter("counts_per_degree", 20.0, _float("fake cameras: pan counts per degree", 1.0, 1e3))
+        self.declare_parameter("video_width", CameraSetup.width, _int("[px]", 64, 3840))
+        self.declare_parameter("video_height", CameraSetup.height, _int("[px]", 36, 2160))
+        self.declare_parameter("video_fps", CameraSetup.fps, _float("[1/s]", 1.0, 60.0))
+        self.declare_parameter("video_hfov", CameraSetup.hfov, _float("horizontal field of view [rad]", 0.05, 3.0))
+        self.declare_parameter("counts_per_degree", CameraSetup.counts_per_degree,
+                               _float("fake cameras: pan counts per degree", 1.0, 1e3))
         self.declare_parameter("seed", 0, _int("clutter, noise and gust seed", 0, 2**31 - 1))
         self.declare_parameter("path_source", "plan", text("plan | straight | csv | pose | none"))
         self.declare_parameter("drone_source", "plan", text("plan (fly path_source) | redteam_truth (the vehicle)"))
@@ -122,10 +125,10 @@ class SimNode(Node):
         self.declare_parameter("altitude", 3.0, _float("flight altitude where the path has none [m]", 0.1, 500.0))
         self.declare_parameter("max_speed", 0.0, _float("[m/s] the drone's top speed; 0 = the site's "
                                                         "attacker.max_speed", 0.0, 50.0))
-        self.declare_parameter("max_accel", 2.0, _float("[m/s^2]", 0.05, 50.0))
+        self.declare_parameter("max_accel", FlightLimits.max_accel, _float("[m/s^2]", 0.05, 50.0))
         self.declare_parameter("wind_x", 0.0, _float("mean wind east [m/s]", -30.0, 30.0))
         self.declare_parameter("wind_y", 0.0, _float("mean wind north [m/s]", -30.0, 30.0))
-        self.declare_parameter("gust", 0.0, _float("gust amplitude [m/s]", 0.0, 30.0))
+        self.declare_parameter("gust", FlightLimits.gust, _float("gust amplitude [m/s]", 0.0, 30.0))
         self.declare_parameter("truth_rate", 50.0, _float("Odometry rate [Hz]", 50.0, 1000.0))
         self.declare_parameter("truth_log_dir", "", text("one truth CSV per camera here; '' = none"))
         self.declare_parameter("cameras_file", "", text("YAML the sim writes each camera's addresses and home "

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Annotated
 
 from pydantic import BaseModel, ConfigDict, Field
+
 from segame_common.bounded_load import LoadError, load_yaml, read_bounded
 from segame_common.validation import SchemaError, validate
 

@@ -14,7 +14,7 @@ the same path slowed to 1 m/s (its first `--slow-seconds`). A Crazyflie's full-s
 positions in int16 millimetres (+-32.767 m from its origin), so it flies a `--cf-seconds` window of each;
 its position controller's speed limit (posCtlPid.xyVelMax, 1 m/s) is raised to 1.5 x the path's speed.
 
-    python scripts/bench_redteam.py [--loss 0.05] [--backends px4,ardupilot,crazyflie] [--speeds 1.0,2.5]
+    python scripts/bench/bench_redteam.py [--loss 0.05] [--backends px4,ardupilot,crazyflie] [--speeds 1.0,2.5]
 """
 
 from __future__ import annotations
@@ -31,14 +31,9 @@ import time
 from pathlib import Path
 
 import numpy as np
-
-REPO = Path(__file__).resolve().parents[1]
-for pkg in ("segame_redteam", "segame_common", "segame_sim", "segame_planner"):
-    sys.path.insert(0, str(REPO / "ros2_ws" / "src" / pkg))
-
-from segame_redteam.flight import FOLLOWING, FlightConfig, RedteamFlight  # noqa: E402
-from segame_redteam.frames import LocalFrame  # noqa: E402
-from segame_redteam.path import FlightPath, path_from_waypoints  # noqa: E402
+from segame_redteam.flight import FOLLOWING, FlightConfig, RedteamFlight
+from segame_redteam.frames import LocalFrame
+from segame_redteam.path import FlightPath, path_from_waypoints
 
 SITE_BOX = (0.0, 120.0, 0.0, 80.0)  # the airfield's map
 ALTITUDE = 3.0
@@ -112,12 +107,12 @@ def fly(backend: str, path: FlightPath, loss: float, seed: int, workdir: Path, s
     mid = 0.5 * (path.points.min(axis=0) + path.points.max(axis=0))
     origin = (float(mid[0]), float(mid[1]), 0.0) if backend == "crazyflie" else (
         float(path.points[0][0]), float(path.points[0][1]), 0.0)
-    log = workdir / f"truth-{backend}-{seed}.csv"
+    log = workdir / f"truth-{backend}-{path.max_speed():.1f}-{seed}.csv"
     proc, port = start_fake(backend, loss, log, seed, speed)
     vehicle = make_vehicle(backend, port, origin)
     config = FlightConfig(allow_arm=True, geofence=SITE_BOX, ceiling=30.0, end_action="land")
     flight = RedteamFlight(vehicle, config)
-    launch = time.time() + 15.0 + (25.0 if backend == "crazyflie" else 0.0)
+    launch = time.time() + 15.0
     assert flight.set_path(path, launch) == ""
     try:
         end = launch + path.duration + 3.0
@@ -170,7 +165,7 @@ def main() -> None:
             r = fly(backend, flown, a.loss, a.seed, workdir, speed)
             print(f"{backend:10} {speed:6.1f} {flown.duration:6.1f}s {r['rms']:8.3f} {r['max']:8.3f} "
                   f"{r['tau']:+10.3f} {r['samples']:8d}", flush=True)
-    print(f"load after: {open('/proc/loadavg').read().split()[:3]}")
+    print(f"load after: {open('/proc/loadavg').read().split()[:3]}; the fakes' truth logs in {workdir}")
 
 
 if __name__ == "__main__":
