@@ -12,9 +12,6 @@
     frame_id: map
     frame_latency: 0.1               # [s] used only for a source without timestamps (the streams carry them)
     max_state_gap: 0.3               # [s] longest PtzState gap a frame is placed in
-    target_span: 0.092               # [m] Crazyflie 2.1 rotor to rotor
-    target_max_speed: 1.0            # [m/s]
-    min_score: 0.5
 det_ptzcam01:
   ros__parameters:
     camera_id: ptzcam01
