@@ -55,11 +55,13 @@ def read_truth(path: str) -> Truth:
             values = [float(x) for x in row]
         except ValueError:
             raise ValueError(f"{path}:{i}: every column must be a number") from None
-        bad = [name for name, x in zip(TRUTH_COLUMNS, values, strict=True) if not math.isfinite(x)]
-        if bad:
-            raise ValueError(f"{path}:{i}: {bad[0]} must be finite")
         if values[6] not in (0.0, 1.0):
             raise ValueError(f"{path}:{i}: in_view must be 0 or 1")
+        # out of view the drone has no pixel (nan); in view every column must be a finite number
+        bad = [name for name, x in zip(TRUTH_COLUMNS, values, strict=True) if not math.isfinite(x)
+               and (values[6] == 1.0 or name in ("time_s", "in_view"))]
+        if bad:
+            raise ValueError(f"{path}:{i}: {bad[0]} must be finite")
         if rows and values[0] <= rows[-1][0]:
             raise ValueError(f"{path}:{i}: time_s must increase")
         rows.append(values)

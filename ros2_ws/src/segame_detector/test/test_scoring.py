@@ -46,9 +46,15 @@ def test_an_encounter_first_sighted_after_3_s_does_not_count(tmp_path):
 @pytest.mark.parametrize("text,field", [("time_s,bearing\n1,2\n", "header"),
                                         (HEADER + "1,2,3,4,5,6,2\n", "in_view"),
                                         (HEADER + "1,nan,3,4,5,6,1\n", "bearing_rad"),
+                                        (HEADER + "nan,2,3,nan,nan,nan,0\n", "time_s"),
                                         (HEADER + "1,2,3,4,5,6,1\n1,2,3,4,5,6,1\n", "time_s")])
 def test_a_bad_truth_file_is_named(tmp_path, text, field):
     path = tmp_path / "t.csv"
     path.write_text(text)
     with pytest.raises(ValueError, match=field):
         read_truth(str(path))
+
+
+def test_out_of_view_rows_may_have_no_pixel(tmp_path):
+    truth = read_truth(truth_file(tmp_path, [(0.0, 1.0, 0.0, "nan", "nan", "nan", 0), (0.1, 1.0, 0.0, 5, 5, 6, 1)]))
+    assert list(truth.in_view) == [False, True]
