@@ -1,0 +1,1 @@
+"""Trial scoring and detection-model calibration; no module here imports ROS."""
