@@ -52,6 +52,9 @@ class Gates:
     time_samples: int = 21  # truth times tried inside the time gate
 
 
+DEFAULT_GATES = Gates()
+
+
 @dataclass(frozen=True)
 class FlightScore:
     detected: bool
@@ -85,7 +88,7 @@ def bearing_errors(sighting: Sighting, truth: Truth, gates: Gates) -> tuple[floa
     return at_stamp, least
 
 
-def score_flight(sightings: Sequence[Sighting], truth: Truth, gates: Gates = Gates()) -> FlightScore:
+def score_flight(sightings: Sequence[Sighting], truth: Truth, gates: Gates = DEFAULT_GATES) -> FlightScore:
     matched_stamps: list[float] = []
     errors: list[float] = []
     tracks: dict[tuple[str, int], bool] = {}

@@ -1,0 +1,64 @@
+"""From the sim's per-camera truth log (docs/sim.md: `truth_log_dir/<camera>.csv`) to what the trial scores.
+
+Each row is one frame the camera drew: its time, the camera's map-frame yaw, the drone's status (in_view,
+occluded, out_of_frame, no_drone) and pixel span. A frame where the drone is in line of sight (in_view or
+out_of_frame) is one hit/miss record of `segame calibrate-model`: a hit when a sighting of that camera
+stamped within half a frame period matched truth (scoring.py's gates). The floors' "in view at >= 4 px for
+>= 2 s" is the frames in view at that span times the frame period.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .calibration import FrameRecord
+from .scoring import DEFAULT_GATES, Gates, Sighting, Truth, bearing_errors, wrap_angle
+
+LINE_OF_SIGHT = ("in_view", "out_of_frame")
+
+
+@dataclass(frozen=True)
+class TruthFrame:
+    time: float  # [s]
+    yaw: float  # camera heading [rad], map frame
+    status: str
+    size_px: float  # the drone's span in the image [px]
+
+
+def frames_from_rows(rows: Iterable[dict]) -> list[TruthFrame]:
+    """Main-stream rows of the sim's truth CSV (sub-stream rows repeat the same instants at half size)."""
+    return [TruthFrame(float(r["time_s"]), float(r["yaw_rad"]), r["status"], float(r["size_px"] or 0.0))
+            for r in rows if r.get("stream", "main") == "main"]
+
+
+def seconds_in_view(frames: Sequence[TruthFrame], min_px: float = 4.0) -> float:
+    """Time the drone is in view at min_px or more: such frames times the median frame period [s]."""
+    if len(frames) < 2:
+        return 0.0
+    period = float(np.median(np.diff([f.time for f in frames])))
+    return period * sum(1 for f in frames if f.status == "in_view" and f.size_px >= min_px)
+
+
+def hit_miss_records(camera_id: str, frames: Sequence[TruthFrame], truth: Truth, sightings: Sequence[Sighting],
+                     gates: Gates = DEFAULT_GATES) -> list[FrameRecord]:
+    if len(frames) < 2:
+        return []
+    half = 0.5 * float(np.median(np.diff([f.time for f in frames])))
+    stamps = np.array(sorted(s.stamp for s in sightings if s.camera_id == camera_id
+                             and bearing_errors(s, truth, gates)[1] <= gates.bearing))
+    mount = np.asarray(truth.mounts[camera_id], dtype=float)
+    out = []
+    for f in frames:
+        if f.status not in LINE_OF_SIGHT:
+            continue
+        p = truth.position_at(f.time)
+        distance = math.hypot(p[0] - mount[0], p[1] - mount[1])  # the model's plane distance
+        off_axis = abs(float(wrap_angle(math.atan2(p[1] - mount[1], p[0] - mount[0]) - f.yaw)))
+        i = int(np.searchsorted(stamps, f.time - half))
+        hit = i < stamps.size and stamps[i] <= f.time + half
+        out.append(FrameRecord(camera_id, f.time, distance, off_axis, bool(hit)))
+    return out

@@ -1,0 +1,35 @@
+import math
+
+import numpy as np
+from segame_trial.frames import frames_from_rows, hit_miss_records, seconds_in_view
+from segame_trial.scoring import Sighting, Truth
+
+
+def test_in_view_time_counts_frames_at_the_span():
+    rows = [{"stream": "main", "time_s": 0.1 * i, "yaw_rad": 0.0, "status": "in_view" if 5 <= i < 30 else "no_drone",
+             "size_px": 3.0 if i < 10 else 6.0} for i in range(40)]
+    rows += [{"stream": "sub", "time_s": 0.1 * i, "yaw_rad": 0.0, "status": "in_view", "size_px": 3.0}
+             for i in range(40)]
+    frames = frames_from_rows(rows)
+    assert len(frames) == 40
+    assert math.isclose(seconds_in_view(frames, 4.0), 2.0)
+    assert math.isclose(seconds_in_view(frames, 2.0), 2.5)
+
+
+def test_frames_in_line_of_sight_become_records_hit_by_matching_sightings():
+    t = np.array([0.0, 10.0])
+    truth = Truth(t, np.array([[30.0, 0.0, 3.0], [30.0, 40.0, 3.0]]), {"cam": (0.0, 0.0, 4.0)}, 0.0, 10.0)
+    frames = frames_from_rows([{"time_s": 0.5 * i, "yaw_rad": 0.2, "status": "occluded" if i == 4 else "in_view",
+                                "size_px": 5.0} for i in range(8)])
+
+    def bearing(ti):
+        return math.atan2(4.0 * ti, 30.0)
+
+    sightings = [Sighting("cam", 1.02, bearing(1.02), 0, 0.01, 0.01, 1),  # frame at 1.0 s
+                 Sighting("cam", 2.5, bearing(2.5) + 0.5, 0, 0.01, 0.01, 2)]  # off truth: no hit
+    records = hit_miss_records("cam", frames, truth, sightings)
+    assert [r.time for r in records] == [0.0, 0.5, 1.0, 1.5, 2.5, 3.0, 3.5]  # the occluded frame left out
+    assert [r.hit for r in records] == [False, False, True, False, False, False, False]
+    r = records[2]
+    assert math.isclose(r.distance, math.hypot(30.0, 4.0))
+    assert math.isclose(r.off_axis, abs(math.atan2(4.0, 30.0) - 0.2))
