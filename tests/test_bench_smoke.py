@@ -28,6 +28,7 @@ RUNS = [
                            "--cpu", "-1"], "clutter only"),
     ("diagnose_detector_pass.py", ["0", "0", "0.3"], "pass 0, frames at 0-0.3 s"),
     ("bench_detector_live.py", ["--size", "320x180", "--seconds", "2"], "CPU [cores]:"),
+    ("bench_calibrate.py", ["--frames", "2000"], "| peak_detection | 0.3 |"),
     ("check_sim_clock.py", ["--seconds", "2", "--load", "0", "--size", "160x90"], "Odometry, loaded against idle"),
 ]
 
