@@ -60,8 +60,10 @@ def test_a_track_off_truth_is_a_false_track_and_the_rate_is_per_hour():
     good = [sighting(6.0 + 0.1 * i, OMEGA * (6.0 + 0.1 * i), track=1) for i in range(5)]
     off = [sighting(6.0 + 0.1 * i, OMEGA * (6.0 + 0.1 * i) + math.radians(20), track=2) for i in range(5)]
     wrong_camera = [sighting(7.0, OMEGA * 7.0, track=1, camera="far")]  # right bearing from the wrong mount
-    score = score_flight(good + off + wrong_camera, truth)
-    assert (score.tracks, score.false_tracks, score.matched) == (3, 2, 5)
+    # a track that matched once and then drifted off truth is the drone's track, not a false one
+    drifted = [sighting(9.0, OMEGA * 9.0, track=3)] + [sighting(9.1 + 0.1 * i, 2.5, track=3) for i in range(3)]
+    score = score_flight(good + off + wrong_camera + drifted, truth)
+    assert (score.tracks, score.false_tracks, score.matched) == (4, 2, 6)
     summary = summarize([score, score_flight([], truth)])
     assert (summary.flights, summary.detected) == (2, 1)
     assert summary.false_tracks_per_hour == pytest.approx(2 / (36.0 / 3600.0))
