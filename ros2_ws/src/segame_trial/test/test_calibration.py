@@ -86,3 +86,24 @@ def test_frames_fold_into_steps_a_hit_when_any_frame_hit():
     assert trials.distance.tolist() == [10.0, 15.0]
     with pytest.raises(ValueError, match="camera_id"):
         fold_into_steps([FrameRecord("b", 0.0, 1.0, 0.0, True)], cams, dt=0.5)
+
+
+def test_standard_errors_equal_the_expected_information_in_the_sites_own_parameters():
+    """Fisher information I = sum dK dK^T / (K (1 - K)), dK by central differences in p0, q, k themselves: no
+    logit/log coordinates and no delta method, so it checks both."""
+    trials = drawn_trials(20_000, seed=11)
+    fit = fit_model(trials, START)
+    names = ("peak_detection", "decay_at_range", "fov_sharpness")
+    k = detection_per_step(trials, fit.params)
+    grads = []
+    for n in names:
+        h = 1e-6 * fit.params[n]
+        up, down = dict(fit.params), dict(fit.params)
+        up[n] += h
+        down[n] -= h
+        grads.append((detection_per_step(trials, up) - detection_per_step(trials, down)) / (2 * h))
+    g = np.array(grads)
+    info = (g / (k * (1 - k))) @ g.T
+    expected_se = np.sqrt(np.diag(np.linalg.inv(info)))
+    for n, se in zip(names, expected_se, strict=True):
+        assert fit.standard_errors[n] == pytest.approx(se, rel=0.12), n
