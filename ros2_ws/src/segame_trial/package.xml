@@ -8,6 +8,12 @@
   <license>Apache-2.0</license>
 
   <exec_depend>segame_planner</exec_depend>
+  <exec_depend>segame_common</exec_depend>
+  <exec_depend>segame_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>python3-pydantic</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
