@@ -48,11 +48,14 @@ def publish_solution(ros, solution: dict, site_hash: str, epoch: float) -> tuple
 def client(url: str, stop: threading.Event, counts: list, k: int) -> None:
     import av
 
-    with av.open(url, options={"fflags": "nobuffer"}, timeout=(10.0, 5.0)) as container:
-        for _ in container.decode(container.streams.video[0]):
-            counts[k] += 1
-            if stop.is_set():
-                return
+    try:
+        with av.open(url, options={"fflags": "nobuffer"}, timeout=(10.0, 5.0)) as container:
+            for _ in container.decode(container.streams.video[0]):
+                counts[k] += 1
+                if stop.is_set():
+                    return
+    except (av.error.FFmpegError, OSError):  # the sim closed the stream at the end of the run
+        return
 
 
 def main() -> None:
