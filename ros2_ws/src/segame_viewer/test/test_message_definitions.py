@@ -26,5 +26,5 @@ def test_definition_names_each_used_type_once_and_decodes():
     msg.header.stamp.sec = 17
     decoded = decode(serialize_message(msg))
     assert decoded.header.stamp.sec == 17
-    assert decoded.status[0].level == DiagnosticStatus.WARN
+    assert decoded.status[0].level == 1  # WARN (a byte field: rclpy gives b"\x01", mcap_ros2 an int)
     assert (decoded.status[0].values[0].key, decoded.status[0].values[0].value) == ("k", "v")
