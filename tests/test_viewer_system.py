@@ -143,6 +143,15 @@ def publish_world(pubs: dict, now: float) -> None:
     pubs["tracks"].publish(FusedTrackArray(header=header, plan_id=PLAN, tracks=[track]))
 
 
+def publish_bad(pubs: dict, now: float) -> None:
+    """What the viewer cannot draw: one line naming the field each, and the node keeps going."""
+    header = Header(stamp=time_from_seconds(now), frame_id="map")
+    pubs["ptz"].publish(PtzState(header=header, camera_id="d1", commanded_pan=math.nan, measured_pan=math.inf,
+                                 measured_valid=True))
+    pubs["sightings"].publish(SightingArray(header=header, sightings=[Sighting(header=header, camera_id="d1",
+                                                                                 bearing=math.nan)]))
+
+
 WANTED = ("/viewer/site", "/viewer/plan", "/viewer/wedges", "/viewer/sightings", "/viewer/tracks", "/viewer/truth",
           "/diagnostics")
 
@@ -170,8 +179,12 @@ def test_a_foxglove_client_sees_the_plan_the_live_pan_sightings_tracks_and_truth
         assert ws.subprotocol in SUBPROTOCOLS
         client = FoxgloveClient(ws)
         deadline = time.monotonic() + 40.0
+        bad_sent = False
         next_publish = 0.0
         while time.monotonic() < deadline and not all(client.messages.get(t) for t in WANTED):
+            if client.messages.get("/viewer/wedges") and not bad_sent:  # the viewer has the plan by now
+                publish_bad(pubs, time.time())
+                bad_sent = True
             if time.monotonic() >= next_publish:
                 publish_world(pubs, time.time())
                 next_publish = time.monotonic() + 0.2
@@ -186,6 +199,9 @@ def test_a_foxglove_client_sees_the_plan_the_live_pan_sightings_tracks_and_truth
         check_sighting(client)
         check_track_and_truth(client)
         check_diagnostics(client)
+    viewer.wait_for_output("PtzState of 'd1': measured_pan/commanded_pan is not finite", timeout=10)
+    viewer.wait_for_output("sighting of 'd1': ray_origin, bearing or elevation is not finite", timeout=10)
+    assert "Traceback" not in viewer.output
     assert viewer.stop() == 0
 
 
@@ -251,3 +267,4 @@ def check_diagnostics(client: FoxgloveClient) -> None:
     assert viewer, [s.name for s in statuses]
     values = {kv.key: kv.value for kv in viewer[-1].values}
     assert values["plan_id"] == PLAN and int(values["port"]) == client.ws.remote_address[1]
+    assert int(values["wedges"]) >= 1 and int(values["sightings"]) >= 1
