@@ -21,6 +21,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 from mcap.reader import make_reader  # noqa: E402
 from mcap_ros2.decoder import DecoderFactory  # noqa: E402
 
@@ -115,12 +116,21 @@ def map_figure(trial: Trial, site: SiteView) -> str:
     return _png(fig)
 
 
+def near_pan(log: CameraLog) -> list[float]:
+    """Each sighting's bearing shifted by whole turns to lie within half a turn of the commanded pan then,
+    so bearing and pan are drawn on one branch."""
+    if not log.times:
+        return list(log.bearings)
+    pans = np.interp(log.sightings, log.times, log.commanded)
+    return [b + 2 * math.pi * round((p - b) / (2 * math.pi)) for b, p in zip(log.bearings, pans, strict=True)]
+
+
 def camera_figure(name: str, log: CameraLog) -> str:
     fig, ax = plt.subplots(figsize=(8, 2.6))
     ax.plot(log.times, [math.degrees(p) for p in log.commanded], color="#1f77b4", label="commanded pan")
     ax.plot(log.times, [math.degrees(p) for p in log.measured], color="#ff7f0e", ls="--", label="measured pan")
     if log.sightings:
-        ax.plot(log.sightings, [math.degrees(b) for b in log.bearings], "v", color="#2ca02c",
+        ax.plot(log.sightings, [math.degrees(b) for b in near_pan(log)], "v", color="#2ca02c",
                 label="sighting bearing")
     ax.set(xlabel="time since start [s]", ylabel="[deg]", title=name)
     ax.legend(loc="upper right", fontsize=8)
