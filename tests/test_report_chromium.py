@@ -87,7 +87,7 @@ def test_report_renders_the_plan_the_map_and_every_camera(tmp_path):
     pixels = np.asarray(Image.open(shot).convert("RGB"))
     assert pixels.shape[:2] == (HEIGHT, WIDTH)
     map_band, camera_band = pixels[100:900], pixels[900:]
-    # more red than the legend's line alone (about 7e-5 of the band)
+    # well above the legend's short line alone; the drawn path covers 1.7e-3 of the band
     assert share_of(map_band, (0xe6, 0x33, 0x33)) > 5e-4, "the predicted path (red) is not on the map"
     assert share_of(map_band, (0x8c, 0x99, 0xb3)) > 1e-2, "no buildings on the map"
     assert share_of(camera_band, (0x2c, 0xa0, 0x2c)) > 1e-5, "no sighting markers in the camera timelines"
