@@ -6,7 +6,10 @@
 1. three fake Reolink cameras on 127.0.0.1 (fake_reolink, real HTTP API, kinematic pan axis);
 2. the `planner` node solves the site and publishes the latched plan (mounts, schedules, path);
 3. one `ptz_driver` per directional sensor of the site, taking its schedule from the plan;
-4. this script listens on DDS and prints, per camera, link status and tracking error, and the plan.
+4. this script listens on DDS and prints, per camera, link status and tracking error, and the plan;
+5. the `recorder` writes every topic scoring needs to a ROS 2 MCAP bag (--record, default out/demo.mcap),
+   from which the trial report is rendered (out/demo_report.html); `--viewer` also serves the run to
+   the Foxglove app on ws://127.0.0.1:8765 (docs/viewer.md).
 All processes are stopped at the end (Ctrl-C too). Credentials live in a temporary 0600 file.
 """
 
@@ -71,6 +74,8 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--site", default="airfield")
     ap.add_argument("--seconds", type=float, default=30.0)
+    ap.add_argument("--record", default=str(REPO / "out" / "demo.mcap"), help="MCAP bag of the run ('': none)")
+    ap.add_argument("--viewer", action="store_true", help="serve the run to Foxglove on ws://127.0.0.1:8765")
     args = ap.parse_args()
     os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(110, 200)))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -88,6 +93,20 @@ def main() -> None:
     creds.chmod(0o600)
     procs = Procs(tmp)
     try:
+        if args.record:
+            rec_params = tmp / "recorder.yaml"
+            rec_params.write_text(yaml.safe_dump({"/**": {"ros__parameters": {"output": args.record,
+                                                                             "discovery_period": 0.2}}}))
+            _, rec_log = procs.start("recorder", [exe("segame_viewer", "recorder"), "--ros-args", "--params-file",
+                                                  str(rec_params)])
+            wait_line(rec_log, r"recorder: writing", 60)
+        if args.viewer:
+            view_params = tmp / "viewer.yaml"
+            view_params.write_text(yaml.safe_dump({"/**": {"ros__parameters": {"site_file": str(site_path)}}}))
+            _, view_log = procs.start("viewer", [exe("segame_viewer", "viewer"), "--ros-args", "--params-file",
+                                                 str(view_params)])
+            address = wait_line(view_log, r"serving (ws://\S+)", 60).group(1)
+            print(f"demo: Foxglove app -> Open connection -> {address}")
         urls = {}
         for s in cams:
             _, log = procs.start(f"fake_{s.id}", [exe("segame_sim", "fake_reolink"), "--credentials-file",
@@ -147,6 +166,21 @@ def main() -> None:
         pass
     finally:
         procs.stop()
+    if args.record and Path(args.record).exists():
+        report_on_bag(Path(args.record), site_path)
+
+
+def report_on_bag(bag: Path, site_path: Path) -> None:
+    """What the bag holds, topic by topic, and the run's HTML report beside it."""
+    from mcap.reader import make_reader
+    from segame_viewer.report import main as report_main
+
+    with bag.open("rb") as f:
+        summary = make_reader(f).get_summary()
+    counts = summary.statistics.channel_message_counts if summary and summary.statistics else {}
+    for channel_id, channel in sorted(summary.channels.items() if summary else [], key=lambda c: c[1].topic):
+        print(f"  bag {channel.topic}: {counts.get(channel_id, 0)} messages")
+    report_main([str(bag), "--site", str(site_path), "--out", str(bag.with_name(bag.stem + "_report.html"))])
 
 
 if __name__ == "__main__":
