@@ -111,9 +111,17 @@ def map_figure(trial: Trial, site: SiteView) -> str:
     for name, (x, y, _) in trial.mounts.items():
         ax.plot(x, y, "o", color="#ffcc1a", mec="k")
         ax.annotate(name, (x, y), textcoords="offset points", xytext=(4, 4))
-    ax.set(xlim=(x0, x1), ylim=(y0, y1), aspect="equal", xlabel="x [m]", ylabel="y [m]")
+    ax.set(aspect="equal", xlabel="x [m]", ylabel="y [m]")  # limits: the map and whatever flew outside it
     ax.legend(loc="upper left")
     return _png(fig)
+
+
+def _unwrap_valid(angles: list[float]) -> np.ndarray:
+    """Angles unwrapped across the gaps (NaN) where no measurement was valid; the gaps stay NaN."""
+    values = np.asarray(angles, dtype=float)
+    valid = np.isfinite(values)
+    values[valid] = np.unwrap(values[valid])
+    return values
 
 
 def near_pan(log: CameraLog) -> list[float]:
@@ -121,14 +129,16 @@ def near_pan(log: CameraLog) -> list[float]:
     so bearing and pan are drawn on one branch."""
     if not log.times:
         return list(log.bearings)
-    pans = np.interp(log.sightings, log.times, log.commanded)
+    pans = np.interp(log.sightings, log.times, np.unwrap(log.commanded))
     return [b + 2 * math.pi * round((p - b) / (2 * math.pi)) for b, p in zip(log.bearings, pans, strict=True)]
 
 
 def camera_figure(name: str, log: CameraLog) -> str:
     fig, ax = plt.subplots(figsize=(8, 2.6))
-    ax.plot(log.times, [math.degrees(p) for p in log.commanded], color="#1f77b4", label="commanded pan")
-    ax.plot(log.times, [math.degrees(p) for p in log.measured], color="#ff7f0e", ls="--", label="measured pan")
+    commanded = np.degrees(np.unwrap(log.commanded)) if log.times else []
+    measured = np.degrees(_unwrap_valid(log.measured))
+    ax.plot(log.times, commanded, color="#1f77b4", label="commanded pan")
+    ax.plot(log.times, measured, color="#ff7f0e", ls="--", label="measured pan")
     if log.sightings:
         ax.plot(log.sightings, [math.degrees(b) for b in near_pan(log)], "v", color="#2ca02c",
                 label="sighting bearing")
