@@ -14,12 +14,14 @@ import struct
 import time
 from pathlib import Path
 
+import cv2
+import numpy as np
 import pytest
 from geometry_msgs.msg import Point
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap_ros2._dynamic import generate_dynamic
 from nav_msgs.msg import Odometry
-from segame_common.qos import EVENT_QOS, PLAN_QOS, STATE_QOS
+from segame_common.qos import EVENT_QOS, IMAGE_QOS, PLAN_QOS, STATE_QOS
 from segame_common.time_conversions import time_from_seconds
 from segame_msgs.msg import (
     AttackerPath,
@@ -33,6 +35,7 @@ from segame_msgs.msg import (
     Sighting,
     SightingArray,
 )
+from sensor_msgs.msg import Image
 from std_msgs.msg import Header
 from websockets.sync.client import connect
 
@@ -47,6 +50,7 @@ SIGHTING_ORIGIN, BEARING, ELEVATION = (35.0, 22.0, 4.0), math.radians(50.0), mat
 RAY_LENGTH = 60.0
 TRUTH = (41.5, 37.25, 8.5)
 TRACK_POSITION, TRACK_VARIANCES = (40.0, 36.0, 8.0), (4.0, 1.0, 9.0)
+FRAME_LEFT_BGR = (40, 120, 220)
 BINARY_MESSAGE_DATA = 0x01
 SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
 
@@ -141,6 +145,10 @@ def publish_world(pubs: dict, now: float) -> None:
                        position=Point(x=TRACK_POSITION[0], y=TRACK_POSITION[1], z=TRACK_POSITION[2]),
                        covariance=covariance, cameras=["d1", "o1"])
     pubs["tracks"].publish(FusedTrackArray(header=header, plan_id=PLAN, tracks=[track]))
+    frame = np.zeros((48, 64, 3), dtype=np.uint8)
+    frame[:, :32] = FRAME_LEFT_BGR  # left half one colour, right half black
+    pubs["image"].publish(Image(header=header, height=48, width=64, encoding="bgr8", step=64 * 3,
+                                data=frame.tobytes()))
 
 
 def publish_bad(pubs: dict, now: float) -> None:
@@ -152,7 +160,8 @@ def publish_bad(pubs: dict, now: float) -> None:
                                                                                  bearing=math.nan)]))
 
 
-WANTED = ("/viewer/site", "/viewer/plan", "/viewer/wedges", "/viewer/sightings", "/viewer/tracks", "/viewer/truth",
+WANTED = ("/viewer/d1/image",
+          "/viewer/site", "/viewer/plan", "/viewer/wedges", "/viewer/sightings", "/viewer/tracks", "/viewer/truth",
           "/diagnostics")
 
 
@@ -167,7 +176,8 @@ def test_a_foxglove_client_sees_the_plan_the_live_pan_sightings_tracks_and_truth
             "ptz": node.create_publisher(PtzState, "/segame/ptz/d1/state", STATE_QOS),
             "sightings": node.create_publisher(SightingArray, "/segame/sightings", EVENT_QOS),
             "truth": node.create_publisher(Odometry, "/segame/sim/truth", STATE_QOS),
-            "tracks": node.create_publisher(FusedTrackArray, "/segame/tracks", STATE_QOS)}
+            "tracks": node.create_publisher(FusedTrackArray, "/segame/tracks", STATE_QOS),
+            "image": node.create_publisher(Image, "/segame/sim/d1/image", IMAGE_QOS)}
     pubs["plan"].publish(plan_message())
     pubs["path"].publish(AttackerPath(header=Header(frame_id="map"), plan_id=PLAN, times=[0.0, 25.0, 70.0],
                                       waypoints=[Point(x=x, y=y, z=z) for x, y, z in WAYPOINTS]))
@@ -181,7 +191,9 @@ def test_a_foxglove_client_sees_the_plan_the_live_pan_sightings_tracks_and_truth
         deadline = time.monotonic() + 40.0
         bad_sent = False
         next_publish = 0.0
-        while time.monotonic() < deadline and not all(client.messages.get(t) for t in WANTED):
+        while time.monotonic() < deadline and not (all(client.messages.get(t) for t in WANTED)
+                                                   and "0" not in (viewer_status(client).get("wedges", "0"),
+                                                                   viewer_status(client).get("sightings", "0"))):
             if client.messages.get("/viewer/wedges") and not bad_sent:  # the viewer has the plan by now
                 publish_bad(pubs, time.time())
                 bad_sent = True
@@ -199,6 +211,7 @@ def test_a_foxglove_client_sees_the_plan_the_live_pan_sightings_tracks_and_truth
         check_sighting(client)
         check_track_and_truth(client)
         check_diagnostics(client)
+        check_video(client)
     viewer.wait_for_output("PtzState of 'd1': measured_pan/commanded_pan is not finite", timeout=10)
     viewer.wait_for_output("sighting of 'd1': ray_origin, bearing or elevation is not finite", timeout=10)
     assert "Traceback" not in viewer.output
@@ -257,14 +270,33 @@ def check_track_and_truth(client: FoxgloveClient) -> None:
     assert xyz(truth.pose.position) == pytest.approx(TRUTH)
 
 
+def check_video(client: FoxgloveClient) -> None:
+    channel = client.channel("/viewer/d1/image")
+    assert channel["schemaName"] == "foxglove.CompressedImage"
+    image = protobuf_class(channel).FromString(client.messages["/viewer/d1/image"][-1])
+    assert image.format == "jpeg"
+    pixels = cv2.imdecode(np.frombuffer(image.data, dtype=np.uint8), cv2.IMREAD_COLOR)
+    assert pixels.shape == (48, 64, 3)
+    assert np.abs(pixels[8:40, 4:28].mean(axis=(0, 1)) - FRAME_LEFT_BGR).max() < 8
+    assert pixels[8:40, 36:60].max() < 16
+
+
+def viewer_status(client: FoxgloveClient) -> dict[str, str]:
+    """The values of the newest segame/viewer status on /diagnostics, decoded with mcap_ros2's CDR decoder
+    from the channel's advertised ros2msg schema ({} before one arrived)."""
+    if not client.messages.get("/diagnostics"):
+        return {}
+    channel = client.channel("/diagnostics")
+    decode = generate_dynamic(channel["schemaName"], channel["schema"])[channel["schemaName"]]
+    statuses = [s for payload in client.messages["/diagnostics"] for s in decode(payload).status
+                if s.name == "segame/viewer"]
+    return {kv.key: kv.value for kv in statuses[-1].values} if statuses else {}
+
+
 def check_diagnostics(client: FoxgloveClient) -> None:
     channel = client.channel("/diagnostics")
     assert (channel["encoding"], channel["schemaEncoding"]) == ("cdr", "ros2msg")
     assert channel["schemaName"] == "diagnostic_msgs/msg/DiagnosticArray"
-    decode = generate_dynamic(channel["schemaName"], channel["schema"])[channel["schemaName"]]
-    statuses = [s for payload in client.messages["/diagnostics"] for s in decode(payload).status]
-    viewer = [s for s in statuses if s.name == "segame/viewer"]
-    assert viewer, [s.name for s in statuses]
-    values = {kv.key: kv.value for kv in viewer[-1].values}
+    values = viewer_status(client)
     assert values["plan_id"] == PLAN and int(values["port"]) == client.ws.remote_address[1]
     assert int(values["wedges"]) >= 1 and int(values["sightings"]) >= 1
