@@ -27,6 +27,7 @@ setup(
             "segame = segame_planner.cli:main",
         ],
         "segame.commands": [
+            "export = segame_planner.export:add_export_parser",
             "montecarlo = segame_planner.montecarlo.cli:add_montecarlo_parser",
         ],
     },
