@@ -214,8 +214,9 @@ def _fmt(value: float | None, spec: str) -> str:
     return "-" if value is None else format(value, spec)
 
 
-SHEET_COLUMNS = ("#", "id", "kind", "x [m]", "y [m]", "h [m]", "psi0 [deg]", "brg [deg]", "sweep min..max [deg]",
-                 "T [s]", "phase [s]", "P_d")
+SHEET_HEADER = (f"{'#':>2s}  {'id':<12s} {'kind':<4s} {'x [m]':>9s} {'y [m]':>9s} {'h [m]':>5s} {'psi0':>6s} "
+                f"{'brg':>6s} {'sweep min..max [deg]':>20s} {'T [s]':>7s} {'phase':>5s} P_d   "
+                "(psi0, brg [deg]; phase [s])")
 
 
 def sheet_line(row: CameraRow) -> str:
@@ -274,7 +275,7 @@ def write_sheet(dep: Deployment, out: str | Path) -> None:
         ax.set_ylabel("y north [m]")
         for i, line in enumerate(sheet_header(dep)):
             fig.text(0.04, 0.975 - 0.016 * i, line, fontsize=7.5)
-        table = ["  ".join(SHEET_COLUMNS)] + [sheet_line(r) for r in dep.rows]
+        table = [SHEET_HEADER] + [sheet_line(r) for r in dep.rows]
         size = 6.0 if len(table) <= 40 else 4.0
         for i, line in enumerate(table):
             fig.text(0.03, 0.37 - 0.0125 * size / 6.0 * i, line, fontsize=size)
