@@ -26,8 +26,10 @@
   <exec_depend>python3-distributed-pip</exec_depend>  <!-- dask.distributed for the Monte Carlo study (pip) -->
   <exec_depend>python3-casadi-pip</exec_depend>  <!-- CasADi with IPOPT (pip) -->
   <exec_depend>python3-pydantic</exec_depend>
+  <exec_depend>python3-pyproj</exec_depend>  <!-- segame export: WGS84 GeoJSON -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pypdf-pip</test_depend>  <!-- the deployment sheet's text, read back -->
 
   <export>
     <build_type>ament_python</build_type>
