@@ -1,0 +1,1 @@
+"""One supervisor for a facility: every node of one description file as its own process."""

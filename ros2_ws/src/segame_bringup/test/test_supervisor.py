@@ -1,0 +1,177 @@
+"""The supervisor on small real processes from a test-only install tree (no ROS needed)."""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from segame_bringup.description import DescriptionError, load_description
+from segame_bringup.supervisor import Facility, FacilityError
+
+SLEEPER = f"""#!{sys.executable}
+import os, signal, sys, time
+def on_int(signum, frame):
+    with open(os.environ["STOP_LOG"], "a") as f:
+        f.write(os.environ["NODE"] + "\\n")
+    sys.exit(0)
+signal.signal(signal.SIGINT, on_int)
+if os.environ.get("TOUCH"):
+    time.sleep(0.3)
+    open(os.environ["TOUCH"], "w").close()
+print("args", sys.argv[1:], flush=True)
+while True:
+    time.sleep(0.05)
+"""
+
+STUBBORN = f"""#!{sys.executable}
+import signal, time
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+signal.signal(signal.SIGTERM, signal.SIG_IGN)
+print("ignoring", flush=True)
+while True:
+    time.sleep(0.05)
+"""
+
+DIES = f"""#!{sys.executable}
+import sys
+sys.exit(3)
+"""
+
+
+def _install(tmp_path: Path) -> Path:
+    lib = tmp_path / "install" / "fakepkg" / "lib" / "fakepkg"
+    lib.mkdir(parents=True)
+    for name, text in (("sleeper", SLEEPER), ("stubborn", STUBBORN), ("dies", DIES)):
+        (lib / name).write_text(text)
+        (lib / name).chmod(0o755)
+    return tmp_path / "install"
+
+
+def _describe(tmp_path: Path, body: str) -> Path:
+    path = tmp_path / "facility.yaml"
+    path.write_text(body)
+    return path
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def test_two_nodes_start_in_order_after_readiness_and_stop_in_reverse(tmp_path):
+    install = _install(tmp_path)
+    stop_log = tmp_path / "stops.txt"
+    (tmp_path / "a.yaml").write_text("a:\n  ros__parameters: {}\n")
+    path = _describe(
+        tmp_path,
+        f"""
+nodes:
+  - name: first
+    package: fakepkg
+    executable: sleeper
+    params_file: a.yaml
+    ros_args: ["-r", "__node:=first"]
+    env: {{NODE: first, STOP_LOG: "{stop_log}", TOUCH: "{tmp_path / "first.ready"}"}}
+    ready: {{file: first.ready, timeout_s: 10}}
+  - name: second
+    package: fakepkg
+    executable: sleeper
+    after: [first]
+    env: {{NODE: second, STOP_LOG: "{stop_log}"}}
+    ready: {{after_s: 0.2}}
+""",
+    )
+    with Facility.from_file(path, log_dir=tmp_path / "logs", ros_domain_id=77, install=install) as facility:
+        assert facility.start_order == ["first"]  # second waits for first's file
+        facility.wait_ready(10.0)
+        assert facility.start_order == ["first", "second"]
+        assert sorted(facility.alive()) == ["first", "second"]
+        pids = [p.process.pid for p in facility.nodes]
+        assert all(os.getpgid(pid) == pid for pid in pids)  # each its own process group
+        time.sleep(0.3)
+    assert stop_log.read_text().split() == ["second", "first"]
+    assert not any(_alive(pid) for pid in pids)
+    log = (tmp_path / "logs" / "first.log").read_text()
+    assert "--params-file" in log and str(tmp_path / "a.yaml") in log and "__node:=first" in log
+
+
+def test_a_node_ignoring_sigint_and_sigterm_is_killed(tmp_path):
+    install = _install(tmp_path)
+    path = _describe(
+        tmp_path,
+        """
+stop: {sigint_s: 0.5, sigterm_s: 0.5, sigkill_s: 2.0}
+nodes:
+  - {name: stubborn, package: fakepkg, executable: stubborn, ready: {after_s: 0.5}}
+""",
+    )
+    facility = Facility.from_file(path, log_dir=tmp_path / "logs", install=install)
+    with facility:
+        facility.wait_ready(10.0)
+        pid = facility.nodes[0].process.pid
+    assert "ignoring" in (tmp_path / "logs" / "stubborn.log").read_text()  # it had installed its handlers
+    assert facility.nodes[0].stopped_by == "SIGKILL"
+    assert facility.nodes[0].returncode == -9
+    assert not _alive(pid)
+
+
+def test_a_node_that_dies_is_reported(tmp_path):
+    install = _install(tmp_path)
+    path = _describe(
+        tmp_path,
+        """
+nodes:
+  - {name: broken, package: fakepkg, executable: dies, ready: {after_s: 2.0}}
+  - {name: later, package: fakepkg, executable: sleeper, after: [broken]}
+""",
+    )
+    with Facility.from_file(path, log_dir=tmp_path / "logs", install=install) as facility:
+        with pytest.raises(FacilityError, match="broken exited with code 3"):
+            facility.wait_ready(10.0)
+        assert facility.dead() == {"broken": 3}
+        assert facility.start_order == ["broken"]  # its dependant never started
+
+
+@pytest.mark.parametrize(
+    ("body", "field", "words"),
+    [
+        ("nodes:\n  - {name: a, package: fakepkg, executable: sleeper, aftre: []}\n", "nodes[0].aftre", "after"),
+        ("nodes:\n  - {name: a, package: fakepkg, executable: nosuch}\n", "nodes[0].executable", "nosuch"),
+        (
+            "nodes:\n  - {name: a, package: fakepkg, executable: sleeper, params_file: p.yaml}\n",
+            "nodes[0].params_file",
+            "does not exist",
+        ),
+        (
+            "nodes:\n  - {name: a, package: fakepkg, executable: sleeper, after: [b]}\n"
+            "  - {name: b, package: fakepkg, executable: sleeper}\n",
+            "nodes[0].after[0]",
+            "listed before",
+        ),
+        (
+            "nodes:\n  - {name: a, package: fakepkg, executable: sleeper, env: {CAM_PASSWORD: x}}\n",
+            "nodes[0].env",
+            "credentials_file",
+        ),
+        (
+            "nodes:\n  - {name: a, package: fakepkg, executable: sleeper, ready: {after_s: -1}}\n",
+            "nodes[0].ready.after_s",
+            ">=",
+        ),
+        ("nodes: []\n", "nodes", ""),
+    ],
+)
+def test_schema_errors_are_one_line_naming_the_field(tmp_path, body, field, words):
+    install = _install(tmp_path)
+    with pytest.raises(DescriptionError) as err:
+        load_description(_describe(tmp_path, body), install=install)
+    message = str(err.value)
+    assert "\n" not in message
+    assert err.value.field == field, message
+    assert words in message
