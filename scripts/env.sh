@@ -11,9 +11,9 @@ export AMENT_PREFIX_PATH="$_segame_repo/.venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX
 source "$_segame_repo/ros2_ws/install/setup.bash"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export SEGAME_INSTALL="$_segame_repo/ros2_ws/install"
-# command-line tools (segame, ptz_calibrate, segame_scenegen) and the nodes installed beside them (planner,
+# command-line tools (segame, ptz_calibrate, segame_scenegen, segame_facility) and the nodes installed beside them (planner,
 # ptz_driver, detector) on PATH; each executable stays under lib/<pkg>, as ros2 run expects
-export PATH="$SEGAME_INSTALL/segame_planner/lib/segame_planner:$SEGAME_INSTALL/segame_detector/lib/segame_detector:$SEGAME_INSTALL/segame_ptz/lib/segame_ptz:$SEGAME_INSTALL/segame_scenegen/lib/segame_scenegen:$PATH"
+export PATH="$SEGAME_INSTALL/segame_bringup/lib/segame_bringup:$SEGAME_INSTALL/segame_planner/lib/segame_planner:$SEGAME_INSTALL/segame_detector/lib/segame_detector:$SEGAME_INSTALL/segame_ptz/lib/segame_ptz:$SEGAME_INSTALL/segame_scenegen/lib/segame_scenegen:$PATH"
 unset _segame_repo
 eval "$_segame_nounset"
 unset _segame_nounset

@@ -31,6 +31,7 @@ class NodeProcess:
     state: str = "waiting"  # waiting | running | ready | exited | stopped
     process: subprocess.Popen | None = None
     started_at: float = 0.0
+    started_wall: float = 0.0  # a ready file older than this is an earlier run's
     returncode: int | None = None
     stopped_by: str = ""  # the signal that ended it on stop: SIGINT | SIGTERM | SIGKILL | "" (it had exited)
     log_path: Path | None = None
@@ -111,6 +112,7 @@ class Facility:
                 start_new_session=True,
             )
         proc.started_at = time.monotonic()
+        proc.started_wall = time.time()
         self.start_order.append(proc.node.name)
         self._set(proc, "running", f"pid {proc.process.pid}, log {proc.log_path}")
 
@@ -118,7 +120,13 @@ class Facility:
         ready = proc.node.spec.ready
         if time.monotonic() - proc.started_at < ready.after_s:
             return False
-        return proc.node.ready_file is None or proc.node.ready_file.exists()
+        ready_file = proc.node.ready_file
+        if ready_file is None:
+            return True
+        try:
+            return ready_file.stat().st_mtime >= proc.started_wall - 1.0  # 1 s for coarse file-system clocks
+        except OSError:
+            return False
 
     def poll(self) -> None:
         """One step: note exits, mark ready nodes, start nodes whose `after` nodes are all ready."""

@@ -87,8 +87,12 @@ nodes:
     ready: {{after_s: 0.2}}
 """,
     )
+    stale = tmp_path / "first.ready"
+    stale.touch()
+    os.utime(stale, (time.time() - 100, time.time() - 100))  # an earlier run's marker must not count
     with Facility.from_file(path, log_dir=tmp_path / "logs", ros_domain_id=77, install=install) as facility:
-        assert facility.start_order == ["first"]  # second waits for first's file
+        facility.poll()
+        assert facility.start_order == ["first"]  # second waits for first's fresh file
         facility.wait_ready(10.0)
         assert facility.start_order == ["first", "second"]
         assert sorted(facility.alive()) == ["first", "second"]
@@ -175,3 +179,13 @@ def test_schema_errors_are_one_line_naming_the_field(tmp_path, body, field, word
     assert "\n" not in message
     assert err.value.field == field, message
     assert words in message
+
+
+CONFIG = Path(__file__).resolve().parents[1] / "config"
+
+
+def test_the_shipped_sim_facility_resolves_against_the_install_tree():
+    facility = load_description(CONFIG / "sim_facility.yaml")  # $SEGAME_INSTALL, from scripts/env.sh
+    assert [node.name for node in facility.nodes] == ["planner", "sim"]
+    assert all(node.params_file.is_file() for node in facility.nodes)
+    assert all(node.executable.is_file() for node in facility.nodes)
