@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import signal
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -189,3 +191,30 @@ def test_the_shipped_sim_facility_resolves_against_the_install_tree():
     assert [node.name for node in facility.nodes] == ["planner", "sim"]
     assert all(node.params_file.is_file() for node in facility.nodes)
     assert all(node.executable.is_file() for node in facility.nodes)
+
+
+def test_the_console_script_prints_state_changes_and_stops_all_on_sigint(tmp_path):
+    install = _install(tmp_path)
+    stop_log = tmp_path / "stops.txt"
+    path = _describe(tmp_path, f"""
+nodes:
+  - {{name: first, package: fakepkg, executable: sleeper, env: {{NODE: first, STOP_LOG: "{stop_log}"}},
+     ready: {{after_s: 0.2}}}}
+  - {{name: second, package: fakepkg, executable: sleeper, after: [first],
+     env: {{NODE: second, STOP_LOG: "{stop_log}"}}, ready: {{after_s: 0.2}}}}
+""")
+    env = dict(os.environ, SEGAME_INSTALL=str(install))
+    cli = subprocess.Popen([sys.executable, "-m", "segame_bringup.cli", str(path), "--log-dir", str(tmp_path / "logs")],
+                           stdout=subprocess.PIPE, text=True, env=env)
+    lines = []
+    for line in cli.stdout:
+        lines.append(line.strip())
+        if line.startswith("second: ready"):
+            break
+    cli.send_signal(signal.SIGINT)
+    out, _ = cli.communicate(timeout=20)
+    lines += out.splitlines()
+    assert cli.returncode == 0, lines
+    stopped = [line.split(":")[0] for line in lines if "stopped by SIGINT" in line]
+    assert stopped == ["second", "first"], lines
+    assert stop_log.read_text().split() == ["second", "first"]
