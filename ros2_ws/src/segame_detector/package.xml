@@ -16,6 +16,7 @@
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-av</exec_depend>  <!-- PyAV: decoding with the stream's timestamps -->
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>  <!-- segame detect: progress on long runs -->
   <exec_depend>python3-pydantic</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
