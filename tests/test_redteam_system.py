@@ -195,6 +195,7 @@ def test_geofence_breach_holds(processes, tmp_path, site):
     node.wait_for_output(r"state hold: geofence breach at \[(-[5-9]|-1\d)", timeout=40)
     vehicle.wait_for_output(r"mode OFFBOARD -> AUTO.LOITER", timeout=5)
     node.stop()
+    vehicle.stop()  # its truth log is complete once it has exited
     rows = vehicle_log(log)
     assert min(HOME_MAP[0] + float(r["east_m"]) for r in rows) < -5.0
 

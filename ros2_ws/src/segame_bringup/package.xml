@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>segame_common</exec_depend>
+  <exec_depend>python3-pydantic</exec_depend>  <!-- the facility description schema -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -182,9 +182,9 @@ def test_the_global_attacker_flies_the_axes_at_full_speed():
     0.943 v_max (r^2 = 18) cannot fly it in time and answers over the sensors, far dearer."""
     from dataclasses import asdict
 
-    from independent_attacker import lattice_attacker
     from segame_planner.model import detection_probability
     from segame_planner.solution_io import sensor_records
+    from segame_testing.independent_attacker import lattice_attacker
 
     doc = channel_site()
     site = parse_site(doc)
