@@ -3,12 +3,9 @@ its ROS parameters from, so the defaults, the ranges and the core agree in one p
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass
 
-
-def setting(default, description: str, lo, hi):
-    return field(default=default, metadata={"description": description, "range": (lo, hi)})
+from segame_common.settings import check_settings, setting
 
 
 @dataclass(frozen=True)
@@ -56,10 +53,4 @@ class TrackerConfig:
         1, "most cameras of the plan assigned a cue at once (docs/tracker.md, cue policy) [-]", 0, 1000)
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            lo, hi = f.metadata["range"]
-            if isinstance(value, float) and not math.isfinite(value):
-                raise ValueError(f"{f.name}: must be finite, got {value!r}")
-            if not lo <= value <= hi:
-                raise ValueError(f"{f.name}: {value!r} is outside [{lo}, {hi}]")
+        check_settings(self)

@@ -4,11 +4,9 @@ ROS parameters from, so the defaults, the ranges and the core agree in one place
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 
-
-def setting(default, description: str, lo=None, hi=None):
-    return field(default=default, metadata={"description": description, "range": (lo, hi)})
+from segame_common.settings import check_settings, setting
 
 
 @dataclass(frozen=True)
@@ -26,13 +24,7 @@ class ViewerConfig:
     truth_topic: str = setting("/segame/sim/truth", "nav_msgs/Odometry of the drone's true position")
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            lo, hi = f.metadata["range"]
-            if isinstance(value, float) and not math.isfinite(value):
-                raise ValueError(f"{f.name}: must be finite, got {value!r}")
-            if lo is not None and not lo <= value <= hi:
-                raise ValueError(f"{f.name}: {value!r} is outside [{lo}, {hi}]")
+        check_settings(self)
 
 
 SCORER_TOPICS = ("/segame/plan/mounts", "/segame/plan/attacker_path", "/segame/plan/summary", "/segame/ptz/*/state",
