@@ -58,6 +58,15 @@ def _describe(tmp_path: Path, body: str) -> Path:
     return path
 
 
+def _wait_for_line(log: Path, text: str, timeout: float = 30.0) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if log.exists() and text in log.read_text():
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"{log} did not print {text!r} in {timeout:g} s")
+
+
 def _alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -100,7 +109,7 @@ nodes:
         assert sorted(facility.alive()) == ["first", "second"]
         pids = [p.process.pid for p in facility.nodes]
         assert all(os.getpgid(pid) == pid for pid in pids)  # each its own process group
-        time.sleep(0.3)
+        _wait_for_line(tmp_path / "logs" / "second.log", "args")  # its SIGINT handler is installed
     assert stop_log.read_text().split() == ["second", "first"]
     assert not any(_alive(pid) for pid in pids)
     log = (tmp_path / "logs" / "first.log").read_text()
@@ -121,6 +130,7 @@ nodes:
     with facility:
         facility.wait_ready(10.0)
         pid = facility.nodes[0].process.pid
+        _wait_for_line(tmp_path / "logs" / "stubborn.log", "ignoring")
     assert "ignoring" in (tmp_path / "logs" / "stubborn.log").read_text()  # it had installed its handlers
     assert facility.nodes[0].stopped_by == "SIGKILL"
     assert facility.nodes[0].returncode == -9
@@ -211,6 +221,7 @@ nodes:
         lines.append(line.strip())
         if line.startswith("second: ready"):
             break
+    _wait_for_line(tmp_path / "logs" / "second.log", "args")  # both SIGINT handlers are installed
     cli.send_signal(signal.SIGINT)
     out, _ = cli.communicate(timeout=20)
     lines += out.splitlines()

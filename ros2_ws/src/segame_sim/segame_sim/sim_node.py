@@ -227,6 +227,7 @@ class SimNode(Node):
             if (wanted and sid not in wanted) or sid in self.cameras:
                 continue
             self._start_camera(sid, mount)
+        self._write_cameras_file()  # once per plan, whole: a reader starting one driver per camera sees them all
 
     def _start_camera(self, sid: str, mount) -> None:
         p = lambda name: self.get_parameter(name).value  # noqa: E731
@@ -256,7 +257,6 @@ class SimNode(Node):
             frame_id = str(p("image_frame_id")).replace("{camera}", sid)
             threading.Thread(target=self._publish_images, args=(camera, image_pub, frame_id), name=f"images_{sid}",
                              daemon=True).start()
-        self._write_cameras_file()
         self.get_logger().info(f"camera {sid} on {camera.url} rtsp {camera.rtsp.url()} onvif {camera.onvif_url} "
                                f"home_heading={setup.home_heading:.9f} "
                                f"mount={setup.mount[0]:.3f},{setup.mount[1]:.3f},{setup.mount[2]:.3f}")
