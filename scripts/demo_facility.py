@@ -1,16 +1,14 @@
 #!/usr/bin/env python3
-"""The simulated test facility, end to end, without launch: every part is its own process.
+"""The simulated facility, the whole chain, through the one supervisor (segame_bringup):
 
-  scripts/demo_facility.py [--site airfield] [--seconds 30]
+  scripts/demo_facility.py [--seconds 30] [--description .../sim_facility.yaml] [--record out/demo.mcap] [--viewer]
 
-1. three fake Reolink cameras on 127.0.0.1 (fake_reolink, real HTTP API, kinematic pan axis);
-2. the `planner` node solves the site and publishes the latched plan (mounts, schedules, path);
-3. one `ptz_driver` per directional sensor of the site, taking its schedule from the plan;
-4. this script listens on DDS and prints, per camera, link status and tracking error, and the plan;
-5. the `recorder` writes every topic scoring needs to a ROS 2 MCAP bag (--record, default out/demo.mcap),
-   from which the trial report is rendered (out/demo_report.html); `--viewer` also serves the run to
-   the Foxglove app on ws://127.0.0.1:8765 (docs/viewer.md).
-All processes are stopped at the end (Ctrl-C too). Credentials live in a temporary 0600 file.
+planner -> sim (fake RLC-823A cameras, the drone flying the plan) -> a ptz_driver and a detector per camera,
+each its own process, started from the shipped description. This script listens on DDS and prints, per
+camera: frames with the drone in view (the sim's CameraTruth), sightings, how many match truth (the trial's
+gates) and their bearing error RMS; and how far the flown drone was from the planner's path. The recorder
+(--record) and the Foxglove viewer (--viewer) join as two more nodes of the same facility. Ctrl-C stops
+everything in reverse order. The cameras' login is a temporary 0600 file.
 """
 
 from __future__ import annotations
@@ -19,155 +17,185 @@ import argparse
 import math
 import os
 import random
-import re
-import signal
-import subprocess
+import secrets
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 REPO = Path(__file__).resolve().parents[1]
-INSTALL = Path(os.environ.get("SEGAME_INSTALL", REPO / "ros2_ws" / "install"))
+DESCRIPTION = REPO / "ros2_ws/src/segame_bringup/config/sim_facility.yaml"
+PER_CAMERA = ("ptz_${camera}", "detector_${camera}")
 
 
-def exe(pkg: str, name: str) -> str:
-    return str(INSTALL / pkg / "lib" / pkg / name)
+def credentials(directory: Path) -> Path:
+    path = directory / "camera.yaml"
+    path.write_text(f"username: admin\npassword: '{secrets.token_hex(9)}'\n")
+    path.chmod(0o600)
+    return path
 
 
-class Procs:
-    def __init__(self, logdir: Path) -> None:
-        self.logdir, self.items = logdir, []
+class Monitor:
+    """What the chain publishes, collected by one rclpy node in this process."""
 
-    def start(self, name: str, argv: list[str]) -> tuple[subprocess.Popen, Path]:
-        log = self.logdir / f"{name}.log"
-        p = subprocess.Popen(argv, stdout=open(log, "wb"), stderr=subprocess.STDOUT, start_new_session=True,
-                             env=dict(os.environ, PYTHONUNBUFFERED="1"))
-        self.items.append(p)
-        return p, log
+    def __init__(self) -> None:
+        import rclpy
+        from nav_msgs.msg import Odometry
+        from segame_common.qos import EVENT_QOS, PLAN_QOS, STATE_QOS
+        from segame_msgs.msg import AttackerPath, SightingArray
 
-    def stop(self) -> None:
-        for p in reversed(self.items):
-            if p.poll() is None:
-                os.killpg(p.pid, signal.SIGINT)
-        for p in self.items:
-            try:
-                p.wait(10)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-
-
-def wait_line(log: Path, pattern: str, timeout: float) -> re.Match:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        m = re.search(pattern, log.read_text(errors="replace")) if log.exists() else None
-        if m:
-            return m
-        time.sleep(0.1)
-    raise SystemExit(f"demo: {log.name} did not print {pattern!r} in {timeout} s; see {log}")
-
-
-def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--site", default="airfield")
-    ap.add_argument("--seconds", type=float, default=30.0)
-    ap.add_argument("--record", default=str(REPO / "out" / "demo.mcap"), help="MCAP bag of the run ('': none)")
-    ap.add_argument("--viewer", action="store_true", help="serve the run to Foxglove on ws://127.0.0.1:8765")
-    args = ap.parse_args()
-    os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(110, 200)))
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    import rclpy
-    from segame_common.qos import PLAN_QOS, STATE_QOS
-    from segame_msgs.msg import PtzState, SolutionSummary
-    from segame_planner.site import bundled_site, load_site
-
-    site_path = bundled_site(args.site)
-    site = load_site(site_path)
-    cams = [s for s in site.sensors if s.directional]
-    tmp = Path(tempfile.mkdtemp(prefix="segame-demo-"))
-    creds = tmp / "cameras.yaml"
-    creds.write_text("username: admin\npassword: " + os.urandom(9).hex() + "\n")
-    creds.chmod(0o600)
-    procs = Procs(tmp)
-    try:
-        if args.record:
-            rec_params = tmp / "recorder.yaml"
-            rec_params.write_text(yaml.safe_dump({"/**": {"ros__parameters": {"output": args.record,
-                                                                             "discovery_period": 0.2}}}))
-            _, rec_log = procs.start("recorder", [exe("segame_viewer", "recorder"), "--ros-args", "--params-file",
-                                                  str(rec_params)])
-            wait_line(rec_log, r"recorder: writing", 60)
-        if args.viewer:
-            view_params = tmp / "viewer.yaml"
-            view_params.write_text(yaml.safe_dump({"/**": {"ros__parameters": {"site_file": str(site_path)}}}))
-            _, view_log = procs.start("viewer", [exe("segame_viewer", "viewer"), "--ros-args", "--params-file",
-                                                 str(view_params)])
-            address = wait_line(view_log, r"serving (ws://\S+)", 60).group(1)
-            print(f"demo: Foxglove app -> Open connection -> {address}")
-        urls = {}
-        for s in cams:
-            _, log = procs.start(f"fake_{s.id}", [exe("segame_sim", "fake_reolink"), "--credentials-file",
-                                                  str(creds), "--latency", "0.05"])
-            urls[s.id] = wait_line(log, r"listening on (\S+)", 20).group(1)
-        planner_params = tmp / "planner.yaml"
-        planner_params.write_text(yaml.safe_dump({"planner": {"ros__parameters": {"site_file": str(site_path)}}}))
-        _, planner_log = procs.start("planner", [exe("segame_planner", "planner"), "--ros-args", "--params-file",
-                                                 str(planner_params)])
-        for s in cams:
-            # mount the camera so that the sweep centre is mid-range: pan 177.5 deg looks along psi0
-            params = {"camera_id": s.id, "address": urls[s.id], "credentials_file": str(creds),
-                      "home_heading": (s.psi0 + math.radians(177.5) + math.pi) % (2 * math.pi) - math.pi}
-            path = tmp / f"{s.id}.yaml"
-            path.write_text(yaml.safe_dump({"/**": {"ros__parameters": params}}))  # any node name
-            procs.start(f"ptz_driver_{s.id}", [exe("segame_ptz", "ptz_driver"), "--ros-args", "-r",
-                                               f"__node:=ptz_driver_{s.id}", "--params-file", str(path)])
-        print(f"demo: {len(cams)} fake cameras, planner and {len(cams)} drivers started; logs in {tmp}")
-        wait_line(planner_log, r"plan \S+:", 120)
         rclpy.init()
-        node = rclpy.create_node("demo_monitor")
-        states: dict[str, list] = {s.id: [] for s in cams}
-        summaries: list = []
-        for s in cams:
-            node.create_subscription(PtzState, f"/segame/ptz/{s.id}/state", states[s.id].append, STATE_QOS)
-        node.create_subscription(SolutionSummary, "/segame/plan/summary", summaries.append, PLAN_QOS)
-        t0 = time.monotonic()
-        next_print = t0 + 5.0
-        while time.monotonic() - t0 < args.seconds:
-            rclpy.spin_once(node, timeout_sec=0.05)
-            if time.monotonic() >= next_print:
-                next_print += 5.0
-                line = []
-                for s in cams:
-                    m = states[s.id][-1] if states[s.id] else None
-                    line.append(f"{s.id}: " + ("no state" if m is None else
-                                f"link {['up', 'connecting', 'down', 'auth'][m.link_status]}, "
-                                f"cmd {math.degrees(m.commanded_pan):7.1f} deg, "
-                                f"err {math.degrees(m.tracking_error):5.2f} deg"))
-                print(f"  t = {time.monotonic() - t0:4.0f} s  " + " | ".join(line), flush=True)
-        if summaries:
-            sm = summaries[-1]
-            print(f"plan {sm.plan_id}: status {sm.status_text}, P_d {sm.detection_probability:.4f}, "
-                  f"global attacker P_d {sm.global_attacker_detection_probability:.4f}")
-        for s in cams:
-            window = [m for m in states[s.id] if m.measured_valid][-200:]
-            if window:
-                e = np.degrees([m.tracking_error for m in window])
-                print(f"{s.id}: {len(states[s.id])} states ({len(states[s.id]) / args.seconds:.1f} Hz), "
-                      f"tracking error over the last {len(window)}: RMS {np.sqrt(np.mean(e ** 2)):.2f} deg, "
-                      f"max {np.max(np.abs(e)):.2f} deg")
-            else:
-                print(f"{s.id}: no valid state received")
-        node.destroy_node()
-        rclpy.try_shutdown()
+        self.rclpy, self.node = rclpy, rclpy.create_node("demo_monitor")
+        self.odometry, self.sightings, self.paths = [], [], []
+        self.truth: dict[str, dict[float, int]] = {}  # camera -> frame stamp -> CameraTruth status
+        self.node.create_subscription(Odometry, "/segame/sim/truth", self.odometry.append, STATE_QOS)
+        self.node.create_subscription(SightingArray, "/segame/sightings", self.sightings.append, EVENT_QOS)
+        self.node.create_subscription(AttackerPath, "/segame/plan/attacker_path", self.paths.append, PLAN_QOS)
+
+    def watch_camera(self, camera: str) -> None:
+        from segame_common.qos import EVENT_QOS
+        from segame_msgs.msg import CameraTruth
+
+        if camera in self.truth:
+            return
+        frames = self.truth[camera] = {}
+        self.node.create_subscription(CameraTruth, f"/segame/sim/{camera}/truth",
+                                      lambda m: frames.__setitem__(_seconds(m.header.stamp), m.status), EVENT_QOS)
+
+    def spin(self, seconds: float) -> None:
+        self.rclpy.spin_once(self.node, timeout_sec=seconds)
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        self.rclpy.try_shutdown()
+
+
+def _seconds(stamp) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def path_deviation(monitor: Monitor) -> str:
+    """How far the sim's drone was from the planner's attacker path at the same instants (after launch)."""
+    if not monitor.paths or len(monitor.odometry) < 2:
+        return "no plan path or no truth received"
+    path = monitor.paths[-1]
+    launch = _seconds(path.launch_time)
+    times = launch + np.asarray(path.times, dtype=float)
+    points = np.array([[p.x, p.y] for p in path.waypoints])
+    flown = [(_seconds(m.header.stamp), m.pose.pose.position) for m in monitor.odometry]
+    flown = [(t, p) for t, p in flown if times[0] <= t <= times[-1]]
+    if not flown:
+        return f"plan {path.plan_id}: the drone had not launched (launch at {launch:.1f})"
+    t = np.array([f[0] for f in flown])
+    planned = np.stack([np.interp(t, times, points[:, i]) for i in range(2)], axis=1)
+    gap = np.hypot(planned[:, 0] - [f[1].x for f in flown], planned[:, 1] - [f[1].y for f in flown])
+    return (f"plan {path.plan_id}: drone vs the planner's path over {t[-1] - t[0]:.0f} s of flight: "
+            f"median {np.median(gap):.2f} m, max {np.max(gap):.2f} m")
+
+
+def camera_report(monitor: Monitor, cameras) -> list[str]:
+    from segame_msgs.msg import CameraTruth
+    from segame_trial.conversions import sightings_from_arrays, truth_from_odometry
+    from segame_trial.scoring import DEFAULT_GATES, score_flight
+
+    mounts = {cam: tuple(entry.mount) for cam, entry in cameras.cameras.items()}
+    stamps = [_seconds(m.header.stamp) for m in monitor.odometry]
+    truth = truth_from_odometry(monitor.odometry, mounts, min(stamps), max(stamps)) if len(stamps) >= 2 else None
+    sightings = sightings_from_arrays(monitor.sightings)
+    gates = f"{math.degrees(DEFAULT_GATES.bearing):g} deg, {DEFAULT_GATES.time:g} s"
+    lines = []
+    for cam in sorted(mounts):
+        in_view = sum(status == CameraTruth.STATUS_IN_VIEW for status in monitor.truth.get(cam, {}).values())
+        frames = len(monitor.truth.get(cam, {}))
+        own = [s for s in sightings if s.camera_id == cam]
+        if truth is None:
+            lines.append(f"{cam}: {in_view} of {frames} frames in view, {len(own)} sightings, no truth received")
+            continue
+        score = score_flight(own, truth)
+        rms = "-" if score.bearing_rms is None else f"{math.degrees(score.bearing_rms):.2f} deg"
+        lines.append(f"{cam}: {in_view} of {frames} frames in view (CameraTruth), {score.sightings} sightings, "
+                     f"{score.matched} match truth ({gates}), bearing error RMS {rms}, "
+                     f"{score.tracks} tracks ({score.false_tracks} false)")
+    return lines
+
+
+def extra_nodes(facility, args, tmp: Path) -> None:
+    """The recorder and the viewer, as more nodes of the same facility (the one supervisor)."""
+    import yaml
+    from segame_bringup.description import NodeSpec
+
+    if args.record:
+        params = tmp / "recorder.yaml"
+        values = {"output": args.record, "discovery_period": 0.2}
+        params.write_text(yaml.safe_dump({"/**": {"ros__parameters": values}}))
+        facility.run(NodeSpec(name="recorder", package="segame_viewer", executable="recorder", params_file=str(params)))
+    if args.viewer:
+        params = tmp / "viewer.yaml"
+        site = REPO / "ros2_ws/src/segame_planner/sites/airfield.yaml"
+        params.write_text(yaml.safe_dump({"/**": {"ros__parameters": {"site_file": str(site)}}}))
+        facility.run(NodeSpec(name="viewer", package="segame_viewer", executable="viewer", params_file=str(params)))
+        print("demo: Foxglove app -> Open connection -> ws://127.0.0.1:8765 (see the viewer's log)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from segame_bringup.cameras import read_cameras_file
+    from segame_bringup.supervisor import Facility, FacilityError
+
+    tmp = Path(tempfile.mkdtemp(prefix="segame-demo-"))
+    log_dir = Path(args.log_dir or tmp / "logs")
+    creds = str(credentials(tmp))
+    overrides = {name: {"credentials_file": creds} for name in ("sim", *PER_CAMERA)}
+    domain = int(os.environ.get("ROS_DOMAIN_ID") or random.randint(110, 200))
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    facility = Facility.from_file(args.description, log_dir, ros_domain_id=domain, overrides=overrides)
+    monitor = Monitor()
+    print(f"demo: facility {args.description}, ROS domain {domain}, logs in {log_dir}", flush=True)
+    try:
+        with facility:
+            extra_nodes(facility, args, tmp)
+            deadline = time.monotonic() + args.ready_timeout
+            while not facility.ready():
+                for line in facility.events():
+                    print(f"  {line}", flush=True)
+                monitor.spin(0.05)
+                if time.monotonic() > deadline:
+                    raise FacilityError(f"not ready after {args.ready_timeout:g} s")
+            for line in facility.events():
+                print(f"  {line}", flush=True)
+            cameras = read_cameras_file(facility.cameras_file("sim"))
+            for cam in cameras.cameras:
+                monitor.watch_camera(cam)
+            print(f"demo: {len(cameras.cameras)} cameras of plan {cameras.plan_id}: every node ready; "
+                  f"watching for {args.seconds:g} s", flush=True)
+            t0 = time.monotonic()
+            next_print = t0 + 10.0
+            while time.monotonic() - t0 < args.seconds:
+                monitor.spin(0.05)
+                facility.poll()
+                for line in facility.events():
+                    print(f"  {line}", flush=True)
+                if time.monotonic() >= next_print:
+                    next_print += 10.0
+                    print(f"  t = {time.monotonic() - t0:3.0f} s: {len(monitor.sightings)} sighting messages, "
+                          f"{len(monitor.odometry)} truth", flush=True)
+            print(path_deviation(monitor))
+            for line in camera_report(monitor, cameras):
+                print(line)
+    except FacilityError as exc:
+        print(f"demo: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         pass
     finally:
-        procs.stop()
+        monitor.close()
+        for line in facility.events():
+            print(f"  {line}", flush=True)
     if args.record and Path(args.record).exists():
-        report_on_bag(Path(args.record), site_path)
+        report_on_bag(Path(args.record), REPO / "ros2_ws/src/segame_planner/sites/airfield.yaml")
+    return 0
 
 
 def report_on_bag(bag: Path, site_path: Path) -> None:
@@ -181,6 +209,17 @@ def report_on_bag(bag: Path, site_path: Path) -> None:
     for channel_id, channel in sorted(summary.channels.items() if summary else [], key=lambda c: c[1].topic):
         print(f"  bag {channel.topic}: {counts.get(channel_id, 0)} messages")
     report_main([str(bag), "--site", str(site_path), "--out", str(bag.with_name(bag.stem + "_report.html"))])
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--description", default=str(DESCRIPTION), help="facility description (docs/bringup.md)")
+    ap.add_argument("--seconds", type=float, default=30.0, help="[s] watched once every node is ready")
+    ap.add_argument("--ready-timeout", type=float, default=300.0, help="[s] for the planner's solve and the rest")
+    ap.add_argument("--log-dir", default="", help="one <node>.log per node here (default: a temporary folder)")
+    ap.add_argument("--record", default=str(REPO / "out" / "demo.mcap"), help="MCAP bag of the run ('': none)")
+    ap.add_argument("--viewer", action="store_true", help="serve the run to Foxglove on ws://127.0.0.1:8765")
+    return run(ap.parse_args())
 
 
 if __name__ == "__main__":

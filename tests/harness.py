@@ -10,6 +10,9 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from segame_bringup.description import NodeSpec, StopDeadlines
+from segame_bringup.supervisor import Facility
+
 CAMERA_PASSWORD = "pw-Zq8#t1"  # of the fake cameras' credentials file (conftest.creds)
 INSTALL = Path(os.environ.get("SEGAME_INSTALL", Path(__file__).resolve().parents[1] / "ros2_ws" / "install"))
 
@@ -23,14 +26,16 @@ def executable(package: str, name: str) -> Path:
 
 
 class NodeProcess:
-    """One running executable; output goes to a log file the test can wait on and read."""
+    """One running executable, started by the facility supervisor (segame_bringup); output goes to a log file
+    the test can wait on and read."""
 
-    def __init__(self, argv: list[str], log_path: Path, env: dict[str, str]) -> None:
-        self.argv = argv
-        self.log_path = log_path
-        self._log = open(log_path, "wb")
-        self.popen = subprocess.Popen(argv, stdout=self._log, stderr=subprocess.STDOUT, env=env,
-                                      start_new_session=True)
+    def __init__(self, facility: Facility, name: str) -> None:
+        self.facility = facility
+        self.name = name
+        self.proc = facility.node(name)
+        self.popen = self.proc.process
+        self.argv = self.popen.args
+        self.log_path = self.proc.log_path
 
     @property
     def output(self) -> str:
@@ -65,47 +70,31 @@ class NodeProcess:
             return None
 
     def stop(self, timeout: float = 10.0) -> int:
-        """SIGINT (the node's KeyboardInterrupt path), then SIGTERM, then SIGKILL."""
-        for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
-            if self.popen.poll() is not None:
-                break
-            try:
-                os.killpg(self.popen.pid, sig)
-            except ProcessLookupError:
-                break
-            try:
-                self.popen.wait(wait)
-            except subprocess.TimeoutExpired:
-                continue
-        self._log.close()
+        """The supervisor's stop: SIGINT (the node's KeyboardInterrupt path) for `timeout` s, then SIGTERM, SIGKILL."""
+        self.facility.stop_node(self.name, sigint_s=timeout)
         return self.popen.returncode
 
 
 class NodeProcesses:
-    """Factory for NodeProcess objects, remembering them so teardown stops every one."""
+    """Nodes started one by one through the facility supervisor, all stopped (in reverse) at teardown."""
 
     def __init__(self, log_dir: Path) -> None:
         self.log_dir = log_dir
+        self.facility = Facility.empty(log_dir, INSTALL, StopDeadlines(sigint_s=10.0, sigterm_s=3.0, sigkill_s=3.0))
         self.started: list[NodeProcess] = []
 
     def start(self, package: str, name: str, *args: str, params_file: Path | None = None,
               env: dict[str, str] | None = None, log_name: str | None = None) -> NodeProcess:
-        argv = [str(executable(package, name)), *args]
-        if params_file is not None:
-            argv += ["--ros-args", "--params-file", str(params_file)]
-        full_env = dict(os.environ)
-        full_env["PYTHONUNBUFFERED"] = "1"
-        full_env["RCUTILS_LOGGING_BUFFERED_STREAM"] = "0"
-        if env:
-            full_env.update(env)
-        log = self.log_dir / f"{log_name or name}-{len(self.started)}.log"
-        proc = NodeProcess(argv, log, full_env)
+        executable(package, name)  # a clear message when it is not installed
+        node = f"{log_name or name}-{len(self.started)}".replace("-", "_")
+        self.facility.run(NodeSpec(name=node, package=package, executable=name, args=list(args),
+                                   params_file=str(params_file or ""), env=env or {}))
+        proc = NodeProcess(self.facility, node)
         self.started.append(proc)
         return proc
 
     def stop_all(self) -> None:
-        for proc in reversed(self.started):
-            proc.stop()
+        self.facility.stop()
 
 
 class RosTestNode:

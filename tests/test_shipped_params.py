@@ -29,3 +29,22 @@ def test_shipped_intrinsics_match_the_sims_default_camera():
     sim = yaml.safe_load((SRC / "segame_sim/config/sim.yaml").read_text())["sim"]["ros__parameters"]
     assert (intrinsics.width, intrinsics.height) == (sim["video_width"], sim["video_height"])
     assert intrinsics.hfov_by_zoom[0] == sim["video_hfov"]
+
+
+def test_the_sim_facilitys_per_camera_templates_render_to_declared_parameters(tmp_path):
+    """config/facility_ptz_driver.yaml and facility_detector.yaml, rendered for a camera as the sim writes it."""
+    from segame_bringup.cameras import CamerasFile, camera_fields, render_params_file
+
+    cameras = CamerasFile(plan_id="p", site_hash="h", cameras={"ptzcam01": {
+        "address": "http://127.0.0.1:8000", "rtsp_url": "rtsp://127.0.0.1:8001/h264Preview_01_main",
+        "flv_path": "/flv?port=1935&app=bcs&stream=channel0_main.bcs&user={user}&password={password}",
+        "home_heading": 1.25, "mount": [1.0, 2.0, 4.0], "width": 640, "height": 360, "hfov": 1.5}})
+    config = SRC / "segame_bringup/config"
+    for template, node in (("facility_ptz_driver.yaml", "segame_ptz/segame_ptz/ptz_driver_node.py"),
+                           ("facility_detector.yaml", "segame_detector/segame_detector/detector_node.py")):
+        out = render_params_file(config / template, camera_fields("ptzcam01", cameras, "n", tmp_path),
+                                 tmp_path / template)
+        params = yaml.safe_load(out.read_text())["/**"]["ros__parameters"]
+        assert set(params) <= declared(SRC / node), set(params) - declared(SRC / node)
+        assert params["camera_id"] == "ptzcam01"
+    assert params["video_url"].startswith("http://127.0.0.1:8000/flv?") and "{password}" in params["video_url"]

@@ -273,13 +273,18 @@ class Facility:
                     f"{proc.node.name} not ready after {proc.node.spec.ready.timeout_s:g} s (log {proc.log_path})"
                 )
 
+    def ready(self) -> bool:
+        """One poll: True once every node is ready; FacilityError when one died or missed its own timeout.
+        For a program with its own loop (one spinning rclpy while the facility comes up)."""
+        self.poll()
+        self._check_start()
+        return all(self._is_done(p) for p in self.nodes)
+
     def wait_ready(self, timeout: float) -> None:
         """Until every node is ready; FacilityError when one dies, one misses its own timeout, or `timeout` ends."""
         deadline = time.monotonic() + timeout
         while True:
-            self.poll()
-            self._check_start()
-            if all(self._is_done(p) for p in self.nodes):
+            if self.ready():
                 return
             if time.monotonic() > deadline:
                 waiting = [p.node.name for p in self.nodes if not self._is_done(p)]

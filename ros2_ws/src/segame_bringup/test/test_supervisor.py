@@ -198,7 +198,8 @@ CONFIG = Path(__file__).resolve().parents[1] / "config"
 
 def test_the_shipped_sim_facility_resolves_against_the_install_tree():
     facility = load_description(CONFIG / "sim_facility.yaml")  # $SEGAME_INSTALL, from scripts/env.sh
-    assert [node.name for node in facility.nodes] == ["planner", "sim"]
+    assert [node.name for node in facility.nodes] == ["planner", "sim", "ptz_${camera}", "detector_${camera}"]
+    assert [node.is_template for node in facility.nodes] == [False, False, True, True]
     assert all(node.params_file.is_file() for node in facility.nodes)
     assert all(node.executable.is_file() for node in facility.nodes)
 

@@ -1,0 +1,11 @@
+# Template of each camera's detector params in sim_facility.yaml: ${field}s are filled from the sim's
+# cameras file (docs/bringup.md); every parameter: ros2_ws/src/segame_detector/config/detector.yaml and
+# docs/detector.md. {user} and {password} in the stream URL are the detector's to fill from credentials_file.
+/**:
+  ros__parameters:
+    camera_id: ${camera}
+    video_url: ${flv_url}          # the camera's HTTP-FLV main stream (its timestamps are the capture times)
+    credentials_file: camera.yaml
+    intrinsics_file: ros2_ws/src/segame_detector/config/intrinsics_sim_640x360.yaml   # the sim's 87 deg camera
+    mount_source: plan             # the camera's position from /segame/plan/mounts
+    frame_id: map
