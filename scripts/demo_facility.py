@@ -1,12 +1,15 @@
 #!/usr/bin/env python3
 """The simulated facility, the whole chain, through the one supervisor (segame_bringup):
 
-  scripts/demo_facility.py [--seconds 30] [--description .../sim_facility.yaml] [--record out/demo.mcap] [--viewer]
+  scripts/demo_facility.py [--seconds 0] [--lead 60] [--description .../sim_facility.yaml] [--record out/demo.mcap]
+                           [--viewer]
 
 planner -> sim (fake RLC-823A cameras, the drone flying the plan) -> a ptz_driver and a detector per camera,
 each its own process, started from the shipped description. This script listens on DDS and prints, per
 camera: frames with the drone in view (the sim's CameraTruth), sightings, how many match truth (the trial's
-gates) and their bearing error RMS; and how far the flown drone was from the planner's path. The recorder
+gates) and their bearing error RMS; and how far the flown drone was from the planner's path. The plan's
+epoch (its sweeps' phase and the drone's launch) is set --lead seconds after the start, so that the drone
+flies once the drivers and detectors are up; --seconds 0 watches until the plan's path ends. The recorder
 (--record) and the Foxglove viewer (--viewer) join as two more nodes of the same facility. Ctrl-C stops
 everything in reverse order. The cameras' login is a temporary 0600 file.
 """
@@ -89,10 +92,31 @@ def path_deviation(monitor: Monitor) -> str:
     if not flown:
         return f"plan {path.plan_id}: the drone had not launched (launch at {launch:.1f})"
     t = np.array([f[0] for f in flown])
-    planned = np.stack([np.interp(t, times, points[:, i]) for i in range(2)], axis=1)
-    gap = np.hypot(planned[:, 0] - [f[1].x for f in flown], planned[:, 1] - [f[1].y for f in flown])
-    return (f"plan {path.plan_id}: drone vs the planner's path over {t[-1] - t[0]:.0f} s of flight: "
-            f"median {np.median(gap):.2f} m, max {np.max(gap):.2f} m")
+    xy = np.array([(f[1].x, f[1].y) for f in flown])
+
+    def gaps(lag: float) -> np.ndarray:
+        planned = np.stack([np.interp(t - lag, times, points[:, i]) for i in range(2)], axis=1)
+        return np.hypot(*(planned - xy).T)
+
+    lags = np.arange(-2.0, 2.001, 0.02)
+    best = lags[int(np.argmin([np.median(gaps(lag)) for lag in lags]))]
+    return (f"plan {path.plan_id}: drone vs the planner's path over {t[-1] - t[0]:.0f} s of flight: median "
+            f"{np.median(gaps(0.0)):.2f} m, max {np.max(gaps(0.0)):.2f} m; it trails the path by {best:.2f} s "
+            f"(then median {np.median(gaps(best)):.2f} m, max {np.max(gaps(best)):.2f} m)")
+
+
+def watch_until_path_ends(monitor: Monitor) -> float:
+    """Seconds from now to 2 s past the plan path's last waypoint (waiting up to 10 s for the path)."""
+    deadline = time.monotonic() + 10.0
+    while not monitor.paths and time.monotonic() < deadline:
+        monitor.spin(0.05)
+    if not monitor.paths:
+        return 30.0
+    path = monitor.paths[-1]
+    launch = _seconds(path.launch_time)
+    if launch < time.time():
+        print(f"demo: the drone launched {time.time() - launch:.0f} s before every node was ready (raise --lead)")
+    return max(5.0, launch + path.times[-1] + 2.0 - time.time())
 
 
 def camera_report(monitor: Monitor, cameras) -> list[str]:
@@ -147,6 +171,7 @@ def run(args: argparse.Namespace) -> int:
     log_dir = Path(args.log_dir or tmp / "logs")
     creds = str(credentials(tmp))
     overrides = {name: {"credentials_file": creds} for name in ("sim", *PER_CAMERA)}
+    overrides["planner"] = {"schedule_epoch": float(int(time.time() + args.lead))}
     domain = int(os.environ.get("ROS_DOMAIN_ID") or random.randint(110, 200))
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -168,11 +193,12 @@ def run(args: argparse.Namespace) -> int:
             cameras = read_cameras_file(facility.cameras_file("sim"))
             for cam in cameras.cameras:
                 monitor.watch_camera(cam)
+            seconds = args.seconds or watch_until_path_ends(monitor)
             print(f"demo: {len(cameras.cameras)} cameras of plan {cameras.plan_id}: every node ready; "
-                  f"watching for {args.seconds:g} s", flush=True)
+                  f"watching for {seconds:.0f} s", flush=True)
             t0 = time.monotonic()
             next_print = t0 + 10.0
-            while time.monotonic() - t0 < args.seconds:
+            while time.monotonic() - t0 < seconds:
                 monitor.spin(0.05)
                 facility.poll()
                 for line in facility.events():
@@ -214,7 +240,10 @@ def report_on_bag(bag: Path, site_path: Path) -> None:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--description", default=str(DESCRIPTION), help="facility description (docs/bringup.md)")
-    ap.add_argument("--seconds", type=float, default=30.0, help="[s] watched once every node is ready")
+    ap.add_argument("--seconds", type=float, default=0.0,
+                    help="[s] watched once every node is ready; 0 = until the plan's path ends")
+    ap.add_argument("--lead", type=float, default=60.0,
+                    help="[s] the plan's epoch (the drone's launch) after the start: the bring-up's time")
     ap.add_argument("--ready-timeout", type=float, default=300.0, help="[s] for the planner's solve and the rest")
     ap.add_argument("--log-dir", default="", help="one <node>.log per node here (default: a temporary folder)")
     ap.add_argument("--record", default=str(REPO / "out" / "demo.mcap"), help="MCAP bag of the run ('': none)")

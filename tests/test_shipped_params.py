@@ -48,3 +48,27 @@ def test_the_sim_facilitys_per_camera_templates_render_to_declared_parameters(tm
         assert set(params) <= declared(SRC / node), set(params) - declared(SRC / node)
         assert params["camera_id"] == "ptzcam01"
     assert params["video_url"].startswith("http://127.0.0.1:8000/flv?") and "{password}" in params["video_url"]
+
+
+def test_the_real_facility_templates_load_and_render_to_declared_parameters(tmp_path):
+    """real_facility.template.yaml with its cameras file and params templates, as a user copies them."""
+    import shutil
+
+    from segame_bringup.cameras import camera_fields, read_cameras_file, render_params_file
+    from segame_bringup.description import load_description
+
+    config = SRC / "segame_bringup/config"
+    for name in ("real_facility", "real_cameras", "real_ptz_driver", "real_detector"):
+        shutil.copy(config / f"{name}.template.yaml", tmp_path)
+    (tmp_path / "planner.yaml").write_text("planner:\n  ros__parameters: {site_file: site.yaml}\n")
+    facility = load_description(tmp_path / "real_facility.template.yaml")
+    assert [n.name for n in facility.nodes] == ["planner", "ptz_${camera}", "detector_${camera}"]
+    cameras = read_cameras_file(tmp_path / "real_cameras.template.yaml")
+    for template, node in (("real_ptz_driver", "segame_ptz/segame_ptz/ptz_driver_node.py"),
+                           ("real_detector", "segame_detector/segame_detector/detector_node.py")):
+        out = render_params_file(tmp_path / f"{template}.template.yaml",
+                                 camera_fields("ptzcam02", cameras, "n", tmp_path), tmp_path / f"{template}.yaml")
+        params = yaml.safe_load(out.read_text())["/**"]["ros__parameters"]
+        assert set(params) <= declared(SRC / node), set(params) - declared(SRC / node)
+    assert params["video_url"] == "rtsp://{user}:{password}@192.0.2.22:554/h264Preview_01_main"
+    assert params["credentials_file"] == "/etc/segame/ptzcam02.yaml"

@@ -1,8 +1,10 @@
-# Template of a real facility: copy, fill in, then
+# Template of a real facility: copy this file and the three it names (real_cameras, real_ptz_driver,
+# real_detector .template.yaml) beside each other, fill them in, then
 #   segame_facility my_facility.yaml --log-dir log/facility
-# One ptz_driver and one detector per installed camera. Every params file names its camera's address and
-# a credentials_file (YAML {username, password}, chmod 600); credentials never go in this file, in env or
-# in ros_args. Paths are relative to this file's folder; workdir is where the nodes start.
+# One ptz_driver and one detector per camera of the cameras file (docs/bringup.md, "One node per camera").
+# Credentials never go in these files, in env or in ros_args: each params file names a credentials_file
+# (YAML {username, password}, chmod 600). Paths are relative to this file's folder; workdir is where the
+# nodes start (relative paths inside params files are relative to it).
 workdir: .
 stop:
   sigint_s: 5.0     # [s] a ptz_driver sends Stop to its camera on SIGINT: give it time
@@ -12,19 +14,20 @@ nodes:
   - name: planner
     package: segame_planner
     executable: planner
-    params_file: planner.yaml          # site_file: your site
+    params_file: planner.yaml          # your site_file (segame_planner/config/planner.yaml lists the rest)
     ready: {after_s: 2.0}
-  # - name: ptz_cam1
-  #   package: segame_ptz
-  #   executable: ptz_driver
-  #   params_file: ptz_cam1.yaml       # address: http://192.0.2.10, credentials_file: cam1.credentials.yaml,
-  #                                    # sensor_id, home heading (see segame_ptz/config/ptz_driver.yaml)
-  #   ros_args: ["-r", "__node:=ptz_cam1"]
-  #   after: [planner]
-  #   ready: {after_s: 2.0}
-  # - name: detector_cam1
-  #   package: segame_detector
-  #   executable: detector
-  #   params_file: detector_cam1.yaml  # stream URL, intrinsics (see segame_detector/config/detector.yaml)
-  #   ros_args: ["-r", "__node:=detector_cam1"]
-  #   after: [ptz_cam1]
+  - name: "ptz_${camera}"
+    package: segame_ptz
+    executable: ptz_driver
+    per_camera: {file: real_cameras.template.yaml}   # your cameras file
+    params_file: real_ptz_driver.template.yaml
+    ros_args: ["-r", "__node:=${node}"]
+    after: [planner]
+    ready: {after_s: 2.0}
+  - name: "detector_${camera}"
+    package: segame_detector
+    executable: detector
+    per_camera: {file: real_cameras.template.yaml}
+    params_file: real_detector.template.yaml
+    ros_args: ["-r", "__node:=${node}"]
+    after: ["ptz_${camera}"]
