@@ -185,6 +185,9 @@ def test_sim_writes_each_cameras_address_and_home_heading_to_its_cameras_file(pr
     sim = processes.start("segame_sim", "sim", params_file=sim_params)
     found = sim.wait_for_output(rf"camera {CAMERA} on (http://127\.0\.0\.1:\d+) rtsp (\S+) onvif (\S+) "
                                 r"home_heading=(\S+)", timeout=30)
+    deadline = time.monotonic() + 10.0  # written once every camera of the plan serves, after their log lines
+    while not registry.exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
     written = yaml.safe_load(registry.read_text())
     camera = written["cameras"][CAMERA]
     assert written["plan_id"] == "test-plan" and written["site_hash"] == hashlib.sha256(site.read_bytes()).hexdigest()
