@@ -2,11 +2,11 @@
 and `detector` as processes (bench_detector_live.py's facility: the drone crosses 5 m in front of a camera
 panning by the plan), the detector on the camera's HTTP-FLV or RTSP stream, each frame stamped with the
 capture instant the stream carries. Each phase runs the same flight; the loaded one beside `--load` busy
-processes (one per core by default). Printed per phase: the drone's sightings, their bearing error
-against the sim's Odometry truth at each sighting's stamp (RMS, median, max) [deg], the frame-to-sighting
-delay, and the load average.
+processes (one per core by default; `--load 0` runs the idle phase alone). Printed per phase: the drone's
+sightings, their bearing error against the sim's Odometry truth at each sighting's stamp (RMS, median,
+max) [deg], the frame-to-sighting delay, and the load average.
 
-  python scripts/bench/bench_bearing_load.py [--input flv|rtsp] [--seconds 40] [--load 2]
+  python scripts/bench/bench_bearing_load.py [--input flv|rtsp] [--seconds 40] [--load 2] [--warm-up 12]
 
 Run from the repository after `source scripts/env.sh`.
 """
@@ -41,7 +41,6 @@ from nav_msgs.msg import Odometry
 from segame_common.qos import EVENT_QOS, STATE_QOS
 from segame_msgs.msg import SightingArray
 
-WARM_UP = 12.0  # [s] discovery, the driver's login, the first frames
 DRONE_GATE = 2.0  # [deg] a track whose median error is under this is the drone's (others are clutter)
 
 
@@ -73,7 +72,7 @@ def phase(args, loaded: bool) -> None:
         tmp = Path(tmpdir)
         procs, ros = NodeProcesses(tmp), RosTestNode("bench_bearing_load")
         try:
-            plan = publish_plan(ros, float(int(time.time())) + 3.0, WARM_UP + args.seconds + 10.0)  # noqa: F841
+            plan = publish_plan(ros, float(int(time.time())) + 3.0, args.warm_up + args.seconds + 10.0)  # noqa: F841
             creds = write_credentials(tmp)
             password = yaml.safe_load(creds.read_text())["password"]
             sim, url, home = start_sim(procs, tmp, creds, video_width=640, video_height=360, video_fps=15.0)
@@ -97,7 +96,7 @@ def phase(args, loaded: bool) -> None:
                 sightings.extend((seconds_of(s.header.stamp), s.bearing, s.track_id) for s in msg.sightings)
 
             ros.node.create_subscription(SightingArray, "/segame/sightings", on_sightings, EVENT_QOS)
-            ros.spin_until(lambda: False, timeout=WARM_UP)
+            ros.spin_until(lambda: False, timeout=args.warm_up)
             sightings.clear()
             delays.clear()
             ros.spin_until(lambda: False, timeout=args.seconds)
@@ -120,11 +119,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--input", choices=("flv", "rtsp"), default="flv")
     ap.add_argument("--seconds", type=float, default=40.0)
-    ap.add_argument("--load", type=int, default=os.cpu_count() or 2, help="busy processes in the loaded phase")
+    ap.add_argument("--load", type=int, default=os.cpu_count() or 2,
+                    help="busy processes in the loaded phase (0: no loaded phase)")
+    ap.add_argument("--warm-up", type=float, default=12.0,
+                    help="[s] per phase before the figures start: discovery, the driver's login, the first frames")
     args = ap.parse_args()
     print(f"{args.input}, 640x360 at 15 fps, {args.seconds:g} s per phase, {os.cpu_count()} cores")
     phase(args, loaded=False)
-    phase(args, loaded=True)
+    if args.load > 0:
+        phase(args, loaded=True)
 
 
 if __name__ == "__main__":

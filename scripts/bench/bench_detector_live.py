@@ -12,6 +12,7 @@ sensor_msgs/Image topic or the camera's HTTP-FLV stream. Printed:
 - frames per second the detector judged, and the CPU each process used [cores].
 
   python scripts/bench/bench_detector_live.py [--input image|flv] [--size 1280x720] [--fps 15] [--seconds 60]
+      [--warm-up 10]
 
 Run from the repository after `source scripts/env.sh` (the nodes come from ros2_ws/install).
 """
@@ -42,8 +43,6 @@ from live_facility import (
 from segame_common.qos import EVENT_QOS
 from segame_msgs.msg import SightingArray
 
-WARM_UP = 10.0  # [s] discovery, the driver's login and calibration of its link, the first frames
-
 
 def start_nodes(procs: NodeProcesses, tmp: Path, args, width: int, height: int) -> dict:
     creds = write_credentials(tmp)
@@ -67,6 +66,8 @@ def main() -> None:
     ap.add_argument("--size", default="1280x720")
     ap.add_argument("--fps", type=float, default=15.0)
     ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("--warm-up", type=float, default=10.0,
+                    help="[s] before the figures start: discovery, the driver's login, link calibration, frames")
     args = ap.parse_args()
     width, height = (int(v) for v in args.size.split("x"))
     arrivals: list[tuple[float, float, int]] = []  # (arrival [s], frame stamp [s], sightings)
@@ -75,13 +76,13 @@ def main() -> None:
         procs = NodeProcesses(Path(tmpdir))
         ros = RosTestNode("bench_detector_live")
         try:
-            plan = publish_plan(ros, float(int(time.time())) + 3.0, WARM_UP + args.seconds + 10.0)  # noqa: F841
+            plan = publish_plan(ros, float(int(time.time())) + 3.0, args.warm_up + args.seconds + 10.0)  # noqa: F841
             nodes = start_nodes(procs, Path(tmpdir), args, width, height)
             ros.node.create_subscription(SightingArray, "/segame/sightings", lambda m: arrivals.append(
                 (time.time(), seconds_of(m.header.stamp), len(m.sightings))), EVENT_QOS)
             ros.node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: windows.extend(
                 {v.key: v.value for v in s.values} for s in m.status if s.name == f"segame detector {CAMERA}"), 10)
-            ros.spin_until(lambda: False, timeout=WARM_UP)
+            ros.spin_until(lambda: False, timeout=args.warm_up)
             arrivals.clear()
             windows.clear()
             pids = {name: proc.popen.pid for name, proc in nodes.items()}

@@ -15,6 +15,7 @@ positions in int16 millimetres (+-32.767 m from its origin), so it flies a `--cf
 its position controller's speed limit (posCtlPid.xyVelMax, 1 m/s) is raised to 1.5 x the path's speed.
 
     python scripts/bench/bench_redteam.py [--loss 0.05] [--backends px4,ardupilot,crazyflie] [--speeds 1.0,2.5]
+        [--lead 15]
 """
 
 from __future__ import annotations
@@ -103,7 +104,7 @@ def errors(path: FlightPath, t: np.ndarray, p: np.ndarray, launch: float, tau: f
     return np.linalg.norm(p - ref, axis=1)
 
 
-def fly(backend: str, path: FlightPath, loss: float, seed: int, workdir: Path, speed: float) -> dict:
+def fly(backend: str, path: FlightPath, loss: float, seed: int, workdir: Path, speed: float, lead: float) -> dict:
     mid = 0.5 * (path.points.min(axis=0) + path.points.max(axis=0))
     origin = (float(mid[0]), float(mid[1]), 0.0) if backend == "crazyflie" else (
         float(path.points[0][0]), float(path.points[0][1]), 0.0)
@@ -112,7 +113,7 @@ def fly(backend: str, path: FlightPath, loss: float, seed: int, workdir: Path, s
     vehicle = make_vehicle(backend, port, origin)
     config = FlightConfig(allow_arm=True, geofence=SITE_BOX, ceiling=30.0, end_action="land")
     flight = RedteamFlight(vehicle, config)
-    launch = time.time() + 15.0
+    launch = time.time() + lead
     assert flight.set_path(path, launch) == ""
     try:
         end = launch + path.duration + 3.0
@@ -146,6 +147,8 @@ def main() -> None:
     ap.add_argument("--slow-seconds", type=float, default=60.0)
     ap.add_argument("--cf-seconds", type=float, default=24.0)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--lead", type=float, default=15.0,
+                    help="[s] from the start to the planned launch: arming, take-off and the move to z_0 fit in it")
     a = ap.parse_args()
     workdir = Path(tempfile.mkdtemp(prefix="bench_redteam-"))
     waypoints, times = airfield_plan(Path(tempfile.gettempdir()) / "bench_redteam_airfield.json")
@@ -162,7 +165,7 @@ def main() -> None:
                 flown = window(flown, a.slow_seconds)
             if backend == "crazyflie":
                 flown = window(flown, a.cf_seconds)
-            r = fly(backend, flown, a.loss, a.seed, workdir, speed)
+            r = fly(backend, flown, a.loss, a.seed, workdir, speed, a.lead)
             print(f"{backend:10} {speed:6.1f} {flown.duration:6.1f}s {r['rms']:8.3f} {r['max']:8.3f} "
                   f"{r['tau']:+10.3f} {r['samples']:8d}", flush=True)
     print(f"load after: {open('/proc/loadavg').read().split()[:3]}; the fakes' truth logs in {workdir}")

@@ -16,6 +16,7 @@ from typing import Annotated
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
+from segame_common.timed_path import sample_timed_path
 from segame_common.validation import validate
 
 MAX_PATH_ROWS = 100_000
@@ -55,15 +56,7 @@ class FlightPath:
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Position [m] and velocity [m/s] at t [s] after the launch; the ends held before and after."""
-        ts, ps = self.times, self.points
-        if t <= ts[0]:
-            return ps[0].copy(), np.zeros(3)
-        if t >= ts[-1]:
-            return ps[-1].copy(), np.zeros(3)
-        i = int(np.searchsorted(ts, t, side="right"))
-        s = (t - ts[i - 1]) / (ts[i] - ts[i - 1])
-        v = (ps[i] - ps[i - 1]) / (ts[i] - ts[i - 1])
-        return ps[i - 1] + s * (ps[i] - ps[i - 1]), v
+        return sample_timed_path(self.times, self.points, t)
 
     def max_speed(self) -> float:
         return float(np.max(np.linalg.norm(np.diff(self.points, axis=0), axis=1) / np.diff(self.times)))

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from segame_common.timed_path import sample_timed_path
 
 DT = 0.01  # [s] integration step
 STEPS_KEPT = 2000  # 20 s of past states for late questions (video frames rendered a little behind)
@@ -58,15 +59,7 @@ class TimedPath:
 
     def reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Reference position [m] and velocity [m/s] at t: hold the first point before the path, the last after."""
-        ts, ps = self.times, self.points
-        if t <= ts[0] or len(ts) == 1:
-            return ps[0].copy(), np.zeros(3)
-        if t >= ts[-1]:
-            return ps[-1].copy(), np.zeros(3)
-        i = int(np.searchsorted(ts, t, side="right"))
-        s = (t - ts[i - 1]) / (ts[i] - ts[i - 1])
-        v = (ps[i] - ps[i - 1]) / (ts[i] - ts[i - 1])
-        return ps[i - 1] + s * (ps[i] - ps[i - 1]), v
+        return sample_timed_path(self.times, self.points, t)
 
 
 def straight_path(start: tuple[float, float], goal: tuple[float, float], horizon: float, launch: float,
