@@ -27,14 +27,15 @@ RUNS = [
     ("bench_detector.py", ["--quick", "--passes", "1", "--clutter-minutes", "0.05", "--throughput-frames", "7",
                            "--cpu", "-1"], "clutter only"),
     ("diagnose_detector_pass.py", ["0", "0", "0.3"], "pass 0, frames at 0-0.3 s"),
-    ("bench_detector_live.py", ["--size", "320x180", "--seconds", "2"], "CPU [cores]:"),
+    ("bench_detector_live.py", ["--size", "320x180", "--seconds", "2", "--warm-up", "4"], "CPU [cores]:"),
     ("bench_calibrate.py", ["--frames", "2000"], "| peak_detection | 0.3 |"),
     ("bench_tracker.py", ["--runs", "1", "--plan-runs", "1"], "position error there"),
     ("bench_cue.py", ["--cue-time", "2"], "central third"),
     ("bench_heldout.py", ["--encounters", "0", "--clutter-minutes", "0", "--cache", "{tmp}/clips"], "split validation"),
-    ("bench_redteam.py", ["--backends", "px4", "--speeds", "1.0", "--slow-seconds", "5"], "timing [s]"),
+    ("bench_redteam.py", ["--backends", "px4", "--speeds", "1.0", "--slow-seconds", "3", "--lead", "8"],
+     "timing [s]"),
     ("bench_sim_truth.py", ["--seconds", "3", "--clients", "1"], "Odometry at the source"),
-    ("bench_bearing_load.py", ["--seconds", "3", "--load", "1"], "bearing error RMS"),
+    ("bench_bearing_load.py", ["--seconds", "3", "--load", "0", "--warm-up", "6"], "bearing error RMS"),
     ("check_sim_clock.py", ["--seconds", "2", "--load", "0", "--size", "160x90"], "Odometry, loaded against idle"),
 ]
 

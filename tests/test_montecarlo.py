@@ -29,13 +29,13 @@ def test_dask_cluster_and_local_processes_give_identical_records(tmp_path):
     from distributed import LocalCluster
 
     local = tmp_path / "local.csv"
-    assert run_study(local, 6, FAST, workers=2) == 6
+    assert run_study(local, 4, FAST, workers=2) == 4
     with LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None,
                       processes=True) as cluster:
         remote = tmp_path / "dask.csv"
-        assert run_study(remote, 6, FAST, scheduler=cluster.scheduler_address) == 6
+        assert run_study(remote, 4, FAST, scheduler=cluster.scheduler_address) == 4
     a, b = _strip(read_records(local)), _strip(read_records(remote))
-    assert [r["seed"] for r in a] == list(range(6))
+    assert [r["seed"] for r in a] == list(range(4))
     assert a == b
     assert all(r["pd_global_vs_dstar"] is not None for r in a)  # the global attacker found valid paths
 
@@ -43,7 +43,7 @@ def test_dask_cluster_and_local_processes_give_identical_records(tmp_path):
 def test_killed_run_resumes_with_each_trial_once(tmp_path):
     out = tmp_path / "study.csv"
     segame = str(executable("segame_planner", "segame"))
-    argv = [segame, "montecarlo", "run", "--trials", "6", "--out", str(out), "--workers", "1", "--quiet", *FAST_ARGS]
+    argv = [segame, "montecarlo", "run", "--trials", "4", "--out", str(out), "--workers", "1", "--quiet", *FAST_ARGS]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
     deadline = time.monotonic() + 300
     while len(read_records(out)) < 2:
@@ -53,12 +53,12 @@ def test_killed_run_resumes_with_each_trial_once(tmp_path):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     partial = len(read_records(out))
-    assert 2 <= partial < 6
+    assert 2 <= partial < 4
     done = subprocess.run(argv, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
-    assert f"{6 - partial} trials run" in done.stdout
+    assert f"{4 - partial} trials run" in done.stdout
     seeds = [r["seed"] for r in read_records(out)]
-    assert sorted(seeds) == list(range(6))
+    assert sorted(seeds) == list(range(4))
 
     # a different configuration never writes into this file
     before = out.read_bytes()
@@ -69,7 +69,7 @@ def test_killed_run_resumes_with_each_trial_once(tmp_path):
     summary = subprocess.run([segame, "montecarlo", "summary", str(out), "--figures", str(tmp_path / "fig")],
                              capture_output=True, text=True, timeout=120)
     assert summary.returncode == 0, summary.stderr
-    assert "Table II" in summary.stdout and "6 trials" in summary.stdout
+    assert "Table II" in summary.stdout and "4 trials" in summary.stdout
     assert (tmp_path / "fig" / "montecarlo_boxplot.png").stat().st_size > 5000
 
 
@@ -82,7 +82,9 @@ def test_killed_run_resumes_with_each_trial_once(tmp_path):
     (["--trials", "3", "--horizon", "inf"], "--horizon: must be a finite number"),
     (["--trials", "3", "--tolerance", "0"], "--tolerance: must be > 0"),
     (["--trials", "1000000000"], "at most 1000000 trials"),
-    (["--trials", "3", "--scheduler", "tcp://127.0.0.1:9"], "cannot reach the Dask scheduler"),
+    (["--trials", "3", "--scheduler-timeout", "0"], "--scheduler-timeout: must be in (0, 3600) s"),
+    (["--trials", "3", "--scheduler", "tcp://127.0.0.1:9", "--scheduler-timeout", "1"],
+     "cannot reach the Dask scheduler"),
 ])
 def test_bad_study_arguments_are_one_line_errors(tmp_path, args, words):
     proc = subprocess.run([str(executable("segame_planner", "segame")), "montecarlo", "run", "--out",

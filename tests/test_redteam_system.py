@@ -280,3 +280,39 @@ def test_low_battery_lands(processes, tmp_path, site):
     vehicle.wait_for_output(r"landed", timeout=20)
     node.stop()
     assert min(float(r["battery_pct"]) for r in vehicle_log(log)) > 10.0  # the node landed it, not the vehicle
+
+
+def test_cflib_client_sets_a_parameter_and_leaving_in_the_air_keeps_the_hold(processes, tmp_path):
+    """The cflib client against fake_crazyflie with 5 % loss: a parameter written is the fake's, and the client
+    closing while the vehicle holds (handed to the high-level commander) leaves it flying: cflib's own
+    close_link would send the zero-thrust setpoint that stops the motors."""
+    from segame_redteam.crazyflie import CrazyflieVehicle
+    from segame_redteam.frames import LocalFrame
+    from segame_redteam.vehicle import FOLLOW, HOLD
+
+    log = tmp_path / "crazyflie.csv"
+    fake = processes.start("segame_sim", "fake_crazyflie", "--truth-log", str(log), "--loss", "0.05", "--seed", "4")
+    port = int(fake.wait_for_output(r"listening on udp://127\.0\.0\.1:(\d+)", timeout=20).group(1))
+    vehicle = CrazyflieVehicle(f"udp://127.0.0.1:{port}", LocalFrame((0.0, 0.0, 0.0)))
+    try:
+        vehicle.set_parameter("posCtlPid.xyVelMax", 1.75)
+        fake.wait_for_output(r"param posCtlPid\.xyVelMax = 1\.75", timeout=10)
+        deadline = time.monotonic() + 20.0
+        while vehicle.telemetry().truth is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        vehicle.request_mode(FOLLOW)
+        for k in range(60):  # 3 s of setpoints to 1 m up, armed after the first second
+            if k == 20:
+                vehicle.arm()
+            vehicle.send_setpoint([0.0, 0.0, 1.0], [0.0, 0.0, 0.0])
+            time.sleep(0.05)
+        assert vehicle.telemetry().truth.position[2] > 0.8 and vehicle.telemetry().landed is False
+        vehicle.request_mode(HOLD)
+        fake.wait_for_output(r"high-level command 12", timeout=5)
+    finally:
+        vehicle.close()
+    time.sleep(2.5)  # past the commander watchdog's 2 s: the hold is flown on board
+    fake.stop()
+    rows = vehicle_log(log)
+    assert "motors off" not in fake.output
+    assert rows[-1]["flying"] == "1" and float(rows[-1]["z_m"]) > 0.8

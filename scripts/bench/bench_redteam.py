@@ -12,7 +12,8 @@ truth is the fake's own log of its true state (not the telemetry the client saw)
 Paths: the airfield plan's attacker path (`segame solve airfield`, solved once here) at its 2.5 m/s, and
 the same path slowed to 1 m/s (its first `--slow-seconds`). A Crazyflie's full-state setpoint carries
 positions in int16 millimetres (+-32.767 m from its origin), so it flies a `--cf-seconds` window of each;
-its position controller's speed limit (posCtlPid.xyVelMax, 1 m/s) is raised to 1.5 x the path's speed.
+its position controller's speed limit (posCtlPid.xyVelMax, 1 m/s) is raised to 1.5 x the path's speed
+(a cflib parameter write).
 
     python scripts/bench/bench_redteam.py [--loss 0.05] [--backends px4,ardupilot,crazyflie] [--speeds 1.0,2.5]
         [--lead 15]
@@ -58,12 +59,11 @@ def window(path: FlightPath, seconds: float) -> FlightPath:
     return FlightPath(path.times[:keep].copy(), path.points[:keep].copy())
 
 
-def start_fake(backend: str, loss: float, log: Path, seed: int, speed: float) -> tuple[subprocess.Popen, int]:
+def start_fake(backend: str, loss: float, log: Path, seed: int) -> tuple[subprocess.Popen, int]:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path), "PYTHONUNBUFFERED": "1"}
     if backend == "crazyflie":
-        # the firmware's posCtlPid.xyVelMax is 1 m/s: raised (as a pilot would set it) for the faster path
         argv = [sys.executable, "-m", "segame_sim.fake_crazyflie", "--loss", str(loss), "--truth-log", str(log),
-                "--seed", str(seed), "--xy-vel-max", str(max(1.0, 1.5 * speed))]
+                "--seed", str(seed)]
     else:
         argv = [sys.executable, "-m", "segame_sim.fake_vehicle", "--flavour", backend, "--loss", str(loss),
                 "--truth-log", str(log), "--seed", str(seed)]
@@ -109,8 +109,10 @@ def fly(backend: str, path: FlightPath, loss: float, seed: int, workdir: Path, s
     origin = (float(mid[0]), float(mid[1]), 0.0) if backend == "crazyflie" else (
         float(path.points[0][0]), float(path.points[0][1]), 0.0)
     log = workdir / f"truth-{backend}-{path.max_speed():.1f}-{seed}.csv"
-    proc, port = start_fake(backend, loss, log, seed, speed)
+    proc, port = start_fake(backend, loss, log, seed)
     vehicle = make_vehicle(backend, port, origin)
+    if backend == "crazyflie":  # the firmware's 1 m/s, raised as a pilot would through cflib for the faster path
+        vehicle.set_parameter("posCtlPid.xyVelMax", max(1.0, 1.5 * speed))
     config = FlightConfig(allow_arm=True, geofence=SITE_BOX, ceiling=30.0, end_action="land")
     flight = RedteamFlight(vehicle, config)
     launch = time.time() + lead

@@ -18,6 +18,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-pymavlink</exec_depend>
+  <exec_depend>python3-cflib-pip</exec_depend>
   <exec_depend>python3-pydantic</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -134,34 +134,41 @@ def test_unconverged_solution_reports_one_pair():
     assert best is not sol.history[-1]  # the last round is not the best: J_A* from it would mix two pairs
 
 
-def test_unconverged_solution_reports_a_security_level():
+UNSETTLED_OPTIONS = SolverOptions(seed=UNSETTLED_SITE, max_rounds=8, max_reinitializations=1, descent_rounds=0,
+                                  unconverged_robust_rounds=0)
+
+
+@pytest.fixture(scope="module")
+def unsettled():
+    """The unsettled site solved without the double-oracle placement, and the exhaustive lattice attacker's
+    P_d against its placement (the two tests below read both; neither changes them)."""
+    from segame_planner.montecarlo.scenario import scenario, scenario_dict
+
+    sol = solve_game(scenario(UNSETTLED_SITE), UNSETTLED_OPTIONS)
+    return sol, lattice_attacker(scenario_dict(UNSETTLED_SITE), solution_to_dict(sol), moves_per_step=5)
+
+
+def test_unconverged_solution_reports_a_security_level(unsettled):
     """Without a stationary pair the reported P_d is what the returned placement guarantees: the global
     attacker's path against it, which an exhaustive lattice written apart does not beat (beyond its
     lattice error), and not the highest local attacker value seen (which it may be far below)."""
-    from segame_planner.montecarlo.scenario import scenario, scenario_dict
-
-    options = SolverOptions(seed=UNSETTLED_SITE, max_rounds=8, max_reinitializations=1, descent_rounds=0,
-                            unconverged_robust_rounds=0)
-    sol = solve_game(scenario(UNSETTLED_SITE), options)
+    sol, independent = unsettled
     assert sol.status != CONVERGED
     assert sol.detection_probability == pytest.approx(sol.global_detection_probability, rel=1e-12)
     assert sol.exploitability == pytest.approx(0.0, abs=1e-12)
     assert "security level" in sol.status_text
-    independent = lattice_attacker(scenario_dict(UNSETTLED_SITE), solution_to_dict(sol), moves_per_step=5)
     assert independent >= sol.detection_probability - 0.005
     local = max(r.attacker_value for r in sol.history if r.valid)
     assert sol.hazard <= local + 1e-9
 
 
-def test_unconverged_solution_returns_the_robust_placement_when_it_is_more_secure():
+def test_unconverged_solution_returns_the_robust_placement_when_it_is_more_secure(unsettled):
     """Without a stationary pair the double-oracle placement runs by default and is returned when its security
     level is higher; an exhaustive lattice written apart finds it more secure too (beyond its lattice error)."""
     from segame_planner.montecarlo.scenario import scenario, scenario_dict
 
-    options = SolverOptions(seed=UNSETTLED_SITE, max_rounds=8, max_reinitializations=1, descent_rounds=0,
-                            unconverged_robust_rounds=0)
-    candidate = solve_game(scenario(UNSETTLED_SITE), options)
-    sol = solve_game(scenario(UNSETTLED_SITE), replace(options, unconverged_robust_rounds=6))
+    candidate, candidate_independent = unsettled
+    sol = solve_game(scenario(UNSETTLED_SITE), replace(UNSETTLED_OPTIONS, unconverged_robust_rounds=6))
     assert sol.status == candidate.status != CONVERGED
     assert sol.robust is not None and sol.robust.start_detection_probability == pytest.approx(
         candidate.detection_probability, rel=1e-12)
@@ -170,9 +177,9 @@ def test_unconverged_solution_returns_the_robust_placement_when_it_is_more_secur
     assert np.array_equal(sol.positions, sol.robust.positions) and "robust placement" in sol.status_text
     assert (sol.attacker_residual, sol.defender_residual) != (candidate.attacker_residual, candidate.defender_residual)
     site_doc = scenario_dict(UNSETTLED_SITE)
-    independent = [lattice_attacker(site_doc, solution_to_dict(s), moves_per_step=5) for s in (candidate, sol)]
-    assert independent[1] >= sol.detection_probability - 0.005
-    assert independent[1] > independent[0]
+    independent = lattice_attacker(site_doc, solution_to_dict(sol), moves_per_step=5)
+    assert independent >= sol.detection_probability - 0.005
+    assert independent > candidate_independent
 
 
 def test_limit_cycle_is_seen_across_a_round_that_raised_the_damping():

@@ -1,15 +1,17 @@
-"""A Crazyflie 2.1 over CRTP on UDP (the link cflib's `udp://host:port` driver speaks: one CRTP packet per
-datagram), without ROS, with the methods the flight core calls on any vehicle.
+"""A Crazyflie 2.1 through cflib (its `udp://host:port` link: one CRTP packet per datagram), without ROS, with
+the methods the flight core calls on any vehicle.
 
-cflib itself is not used: every release pins packaging~=25.0 and the project's environment has 26; this
-client speaks the documented protocol directly, the part the red team needs:
-- logging (port 5): the log TOC read item by item, two blocks started at 20 ms (stateEstimate.x/y/z/vx/vy/vz;
-  stabilizer.roll/pitch/yaw, pm.vbat, supervisor.info): the truth at 50 Hz;
-- the generic commander (port 7): FULL_STATE setpoints (position, velocity feed-forward; int16 mm, so within
+- cflib connects (platform version, the log and parameter TOCs, every parameter read) and is asked again,
+  link closed and reopened, when that has not finished within CONNECT_DEADLINE;
+- logging: two blocks at 20 ms (stateEstimate.x/y/z/vx/vy/vz; stabilizer.roll/pitch/yaw, pm.vbat,
+  supervisor.info): the truth at 50 Hz;
+- the generic commander: FULL_STATE setpoints (position, velocity feed-forward; int16 mm, so within
   +-32.767 m of the Crazyflie's origin), and NOTIFY_SETPOINT_STOP before a high-level command;
-- the high-level commander (port 8), which flies on board without the link: GO_TO_2 to hold, LAND_2 to land,
-  GO_TO_2 home then LAND_2 to return;
-- the platform's arming request (port 13).
+- the high-level commander, which flies on board without the link: GO_TO to hold, LAND to land, GO_TO home
+  then LAND to return;
+- `set_parameter` for the position controller's limits (posCtlPid.xyVelMax), as a pilot sets them.
+cflib's UDP link assumes a lossless one (a simulator on the same host) and never resends; a radio link
+drops packets, so the driver is told to resend what expects an answer, as cflib's radio driver is.
 The Crazyflie's frame is x, y, z up from its origin, axes along the map's (`local.origin` is its map
 position; no NED here). Its firmware's commander watchdog levels it 0.5 s after the last setpoint and cuts
 the motors after 2 s: a lost link is a fall unless a high-level command was sent before (docs/redteam.md).
@@ -17,44 +19,40 @@ the motors after 2 s: a lost link is a fall unless a high-level command was sent
 
 from __future__ import annotations
 
+import logging
 import math
-import socket
-import struct
 import threading
 import time
 from collections.abc import Callable
 from urllib.parse import urlparse
 
+import cflib.crtp
 import numpy as np
+from cflib.crazyflie import Crazyflie
+from cflib.crazyflie.log import LogConfig
 from scipy.spatial.transform import Rotation
 
 from .frames import LocalFrame
 from .vehicle import FOLLOW, HOLD, LAND, OTHER, RETURN, ClockOffset, Telemetry, TruthSample
 
-PORT_LOG, PORT_SETPOINT, PORT_HL, PORT_PLATFORM = 5, 7, 8, 13
-LOG_FORMATS = {1: "<B", 2: "<H", 3: "<I", 4: "<b", 5: "<h", 6: "<i", 7: "<f"}
 STATE_BLOCK = ["stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "stateEstimate.vx", "stateEstimate.vy",
                "stateEstimate.vz"]
 STATUS_BLOCK = ["stabilizer.roll", "stabilizer.pitch", "stabilizer.yaw", "pm.vbat", "supervisor.info"]
-LOG_PERIOD_10MS = 2  # 50 Hz
-ASK_TIMEOUT, ASK_TRIES = 0.25, 20
+LOG_PERIOD_MS = 20  # 50 Hz
+CONNECT_DEADLINE = 5.0  # [s] for cflib's whole connection set-up
 HANDOVER_COPIES = 3
 INT16_MAX_M = 32.767
 BATTERY_EMPTY, BATTERY_FULL = 3.0, 4.2  # [V] one LiPo cell
+# the TOCs are fetched on every connection on purpose (no cache directory): cflib warns on each
+logging.getLogger("cflib.crazyflie.toccache").setLevel(logging.ERROR)
+_drivers = threading.Lock()
 
 
-def crtp_header(port: int, channel: int) -> int:
-    return ((port & 0x0F) << 4) | (0b11 << 2) | (channel & 0x03)
-
-
-def go_to(goal, duration: float) -> bytes:
-    """High-level GO_TO_2: group mask 0 (all), absolute, smooth (not linear), x, y, z [m], yaw [rad], duration [s]."""
-    return struct.pack("<BBBBfffff", 12, 0, 0, 0, *(float(x) for x in goal), 0.0, duration)
-
-
-def land(height: float) -> bytes:
-    """High-level LAND_2 from `height` [m]: to 0 m at 0.5 m/s (at least 1 s), keeping the current yaw."""
-    return struct.pack("<BBff?f", 8, 0, 0.0, 0.0, True, max(float(height) / 0.5, 1.0))
+def _init_drivers() -> None:
+    """cflib's link drivers, registered once per process (each call appends them again)."""
+    with _drivers:
+        if not cflib.crtp.CLASSES:
+            cflib.crtp.init_drivers()
 
 
 class CrazyflieError(RuntimeError):
@@ -68,133 +66,86 @@ class CrazyflieVehicle:
         parsed = urlparse(url)
         if parsed.scheme != "udp" or not parsed.hostname or not parsed.port:
             raise ValueError(f"url: {url!r} is not udp://host:port")
-        self.local, self.on_truth = local, on_truth
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.connect((parsed.hostname, parsed.port))
-        self.sock.settimeout(0.1)
+        _init_drivers()
+        self.url, self.local, self.on_truth = url, local, on_truth
         self._lock = threading.Lock()
-        self._telemetry = Telemetry(mode=OTHER, mode_name="crazyflie")
-        self._replies: dict[tuple[int, int, int], bytes] = {}  # (port, channel, command) -> reply
-        self._reply_event = threading.Condition()
-        self._toc: dict[str, tuple[int, int]] = {}  # name -> (id, type)
-        self._blocks: dict[int, list[str]] = {}
+        self._telemetry = Telemetry(mode=OTHER, mode_name="crazyflie: connecting")
         self._values: dict[str, float] = {}
         self._clock = ClockOffset()
         self._stop = threading.Event()
+        self._connected = threading.Event()
         self._mode = OTHER
         self._home: np.ndarray | None = None
         self._land_at = math.inf  # [s] monotonic: RETURN lands when its move is over
-        self._reader = threading.Thread(target=self._read, daemon=True, name="crtp-read")
-        self._reader.start()
-        self._setup = threading.Thread(target=self._set_up_logging, daemon=True, name="crtp-setup")
-        self._setup.start()
+        self._cf = Crazyflie(rw_cache=None)
+        self._cf.packet_received.add_callback(self._on_packet)
+        self._cf.fully_connected.add_callback(lambda uri: self._connected.set())
+        self._connector = threading.Thread(target=self._connect, daemon=True, name="cflib-connect")
+        self._connector.start()
 
     # ---- link ----------------------------------------------------------------------------------------------
-    def _send(self, port: int, channel: int, payload: bytes) -> None:
+    def _connect(self) -> None:
+        while not self._stop.is_set():
+            self._connected.clear()
+            self._cf.open_link(self.url)
+            if self._cf.link is not None:
+                self._cf.link.needs_resending = True
+            if self._connected.wait(CONNECT_DEADLINE):
+                break
+            self._cf.close_link()  # on the ground: its zero-thrust setpoint is harmless
+            self._note(f"crazyflie: no connection within {CONNECT_DEADLINE:g} s, trying again")
+        if not self._stop.is_set():
+            self._start_logging()
+
+    def _start_logging(self) -> None:
         try:
-            self.sock.send(bytes([crtp_header(port, channel)]) + payload[:30])
-        except OSError:
-            pass
+            for name, variables in (("state", STATE_BLOCK), ("status", STATUS_BLOCK)):
+                config = LogConfig(name, period_in_ms=LOG_PERIOD_MS)
+                for variable in variables:
+                    config.add_variable(variable)
+                self._cf.log.add_config(config)
+                config.data_received_cb.add_callback(self._on_log_data)
+                config.start()
+            self._note("crazyflie")
+        except (KeyError, AttributeError) as exc:  # a variable missing from the TOC, or the link went away
+            self._note(f"crazyflie: logging not set up: {exc}")
+
+    def _note(self, mode_name: str) -> None:
+        with self._lock:
+            self._telemetry.mode_name = mode_name
 
     def close(self) -> None:
+        """Leave the Crazyflie flying what it was last given: cflib's close_link sends a zero-thrust setpoint
+        first, which stops the motors, so in the air only the link is closed."""
         self._stop.set()
-        self._reader.join(timeout=2.0)
-        self._setup.join(timeout=2.0)
-        self.sock.close()
+        self._connected.set()
+        self._connector.join(timeout=CONNECT_DEADLINE + 2.0)
+        tel = self.telemetry()
+        if tel.landed is False and self._cf.link is not None:
+            link, self._cf.link = self._cf.link, None
+            link.close()
+        self._cf.close_link()
 
-    def _read(self) -> None:
-        while not self._stop.is_set():
-            try:
-                data = self.sock.recv(64)
-            except TimeoutError:
-                continue
-            except OSError:
-                time.sleep(0.05)
-                continue
-            if not data:
-                continue
-            self._land_when_returned()
-            arrival = time.time()
-            with self._lock:
-                self._telemetry.heard_at = arrival
-            port, channel, payload = data[0] >> 4, data[0] & 0x03, data[1:]
-            if port == PORT_LOG and channel == 2:
-                self._on_log_data(payload, arrival)
-            elif port in (PORT_LOG, PORT_PLATFORM) and payload:
-                with self._reply_event:
-                    self._replies[(port, channel, payload[0])] = payload
-                    self._reply_event.notify_all()
+    def _on_packet(self, _packet) -> None:
+        with self._lock:
+            self._telemetry.heard_at = time.time()
+        self._land_when_returned()
 
     def _land_when_returned(self) -> None:
         """RETURN's second half: land over home once the move there is over (the mode stays RETURN)."""
         if time.monotonic() >= self._land_at:
             self._land_at = math.inf
             tel = self.telemetry()
-            self._hand_over(land(tel.truth.position[2] - self.local.origin[2] if tel.truth is not None else 1.0))
-
-    def _ask(self, port: int, channel: int, payload: bytes, accept: Callable[[bytes], bool]) -> bytes:
-        """Send until a reply on (port, channel) starting with the same command byte is accepted."""
-        key = (port, channel, payload[0])
-        for _ in range(ASK_TRIES):
-            if self._stop.is_set():
-                break
-            with self._reply_event:
-                self._replies.pop(key, None)
-            self._send(port, channel, payload)
-            deadline = time.monotonic() + ASK_TIMEOUT
-            with self._reply_event:
-                while (left := deadline - time.monotonic()) > 0:
-                    reply = self._replies.get(key)
-                    if reply is not None and accept(reply):
-                        return reply
-                    self._reply_event.wait(left)
-        raise CrazyflieError(f"no answer on port {port} channel {channel} to command {payload[0]}")
+            height = tel.truth.position[2] - self.local.origin[2] if tel.truth is not None else 1.0
+            self._hand_over(lambda hl: hl.land(0.0, max(float(height) / 0.5, 1.0), yaw=None))
 
     # ---- logging -------------------------------------------------------------------------------------------
-    def _set_up_logging(self) -> None:
-        try:
-            info = self._ask(PORT_LOG, 0, bytes([3]), lambda r: len(r) >= 7)  # CMD_TOC_INFO_V2
-            count = struct.unpack_from("<H", info, 1)[0]
-            for index in range(count):
-                item = self._ask(PORT_LOG, 0, struct.pack("<BH", 2, index),
-                                 lambda r, i=index: len(r) >= 4 and struct.unpack_from("<H", r, 1)[0] == i)
-                group, name = item[4:].split(b"\0")[:2]
-                self._toc[f"{group.decode()}.{name.decode()}"] = (index, item[3] & 0x0F)
-            self._ask(PORT_LOG, 1, bytes([5]), lambda r: True)  # RESET: no blocks from an earlier session
-            for block, names in ((1, STATE_BLOCK), (2, STATUS_BLOCK)):
-                missing = [n for n in names if n not in self._toc]
-                if missing:
-                    raise CrazyflieError(f"log TOC lacks {missing}")
-                spec = b"".join(struct.pack("<BH", self._toc[n][1], self._toc[n][0]) for n in names)
-                self._check(self._ask(PORT_LOG, 1, bytes([6, block]) + spec, lambda r, b=block: r[1:2] == bytes([b])))
-                self._blocks[block] = names
-                self._check(self._ask(PORT_LOG, 1, bytes([3, block, LOG_PERIOD_10MS]),
-                                      lambda r, b=block: r[1:2] == bytes([b])))
-        except (CrazyflieError, ValueError, struct.error, UnicodeDecodeError) as exc:
-            with self._lock:
-                self._telemetry.mode_name = f"crazyflie: logging not set up: {exc}"
-
-    @staticmethod
-    def _check(reply: bytes) -> None:
-        if len(reply) < 3 or reply[2] != 0:
-            raise CrazyflieError(f"log block command {reply[0]} refused: error {reply[2] if len(reply) > 2 else '?'}")
-
-    def _on_log_data(self, payload: bytes, arrival: float) -> None:
-        names = self._blocks.get(payload[0]) if payload else None
-        if names is None or len(payload) < 4:
-            return
-        stamp_ms = int.from_bytes(payload[1:4], "little")
-        offset = 4
-        try:
-            for name in names:
-                fmt = LOG_FORMATS[self._toc[name][1]]
-                self._values[name] = struct.unpack_from(fmt, payload, offset)[0]
-                offset += struct.calcsize(fmt)
-        except (struct.error, KeyError):
-            return
-        if payload[0] == 2:
+    def _on_log_data(self, stamp_ms: int, data: dict, config: LogConfig) -> None:
+        arrival = time.time()
+        self._values.update(data)
+        if config.name == "status":
             self._on_status()
-        elif payload[0] == 1:
+        else:
             self._on_state(stamp_ms, arrival)
 
     def _on_status(self) -> None:
@@ -237,8 +188,14 @@ class CrazyflieVehicle:
     def first_item_is_home(self) -> bool:
         return False
 
+    def set_parameter(self, name: str, value: float) -> None:
+        """A firmware parameter (e.g. posCtlPid.xyVelMax), once connected; CrazyflieError otherwise."""
+        if not self._connected.wait(CONNECT_DEADLINE) or self._stop.is_set():
+            raise CrazyflieError(f"{name}: not connected to {self.url}")
+        self._cf.param.set_value(name, value)
+
     def arm(self) -> None:
-        self._send(PORT_PLATFORM, 0, bytes([1, 1]))
+        self._cf.supervisor.send_arming_request(True)
 
     def _crazyflie_frame(self, p_map) -> np.ndarray:
         return np.asarray(p_map, dtype=float) - np.asarray(self.local.origin)
@@ -254,25 +211,25 @@ class CrazyflieVehicle:
                 self._home = here.copy()
             return
         if mode == HOLD:
-            self._hand_over(go_to(here, 1.0))
+            self._hand_over(lambda hl: hl.go_to(*here, 0.0, 1.0))
         elif mode == LAND:
-            self._hand_over(land(here[2]))
+            self._hand_over(lambda hl: hl.land(0.0, max(float(here[2]) / 0.5, 1.0), yaw=None))
         elif mode == RETURN:
             home = self._home if self._home is not None else np.zeros(3)
             goal = np.array([home[0], home[1], here[2]])
             duration = max(float(np.linalg.norm(goal - here)) / 0.5, 1.0)
-            self._hand_over(go_to(goal, duration))
+            self._hand_over(lambda hl: hl.go_to(*goal, 0.0, duration))
             self._land_at = time.monotonic() + duration + 0.5
         self._mode = mode
 
-    def _hand_over(self, command: bytes) -> None:
+    def _hand_over(self, command: Callable) -> None:
         """The high-level command, then NOTIFY_SETPOINT_STOP (the low-level stream yields to it), each sent
-        HANDOVER_COPIES times: CRTP over UDP has no link-layer retries, and a stop without the command that
-        follows it leaves the Crazyflie with no setpoint at all, which stops its motors."""
+        HANDOVER_COPIES times: neither is answered, so cflib never resends them, and a stop without the
+        command that follows it leaves the Crazyflie with no setpoint at all, which stops its motors."""
         for _ in range(HANDOVER_COPIES):
-            self._send(PORT_HL, 0, command)
+            command(self._cf.high_level_commander)
         for _ in range(HANDOVER_COPIES):
-            self._send(PORT_SETPOINT, 1, struct.pack("<BI", 0, 0))
+            self._cf.commander.send_notify_setpoint_stop()
 
     def send_setpoint(self, position, velocity, yaw: float = math.nan) -> None:
         """FULL_STATE: position [mm] and velocity [mm/s] as int16, level attitude, no rates."""
@@ -282,5 +239,5 @@ class CrazyflieVehicle:
         if np.any(np.abs(p) > INT16_MAX_M) or np.any(np.abs(v) > INT16_MAX_M):
             raise ValueError(f"setpoint {np.round(p, 2).tolist()} is beyond +-{INT16_MAX_M} m of the Crazyflie's "
                              "origin (FULL_STATE carries int16 millimetres)")
-        mm = [int(round(x * 1000.0)) for x in (*p, *v)]
-        self._send(PORT_SETPOINT, 0, struct.pack("<BhhhhhhhhhIhhh", 6, *mm, 0, 0, 0, 0, 0, 0, 0))
+        self._cf.commander.send_full_state_setpoint(p.tolist(), v.tolist(), [0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0],
+                                                    0.0, 0.0, 0.0)

@@ -2,18 +2,28 @@
 per datagram (header byte port << 4 | 0b11 << 2 | channel, then up to 30 bytes), written from the CRTP
 documentation and the firmware's behaviour, not from any client of it.
 
-- Link (port 15): a null packet (0xFF) is answered with one, as the radio's ack would.
+- Link (port 15): a null packet (0xFF) is answered with one, as the radio's ack would; the link service's
+  source channel (1) answers "Bitcraze Crazyflie", as firmware that speaks versioned CRTP does.
+- Platform (port 13): channel 1 GET_PROTOCOL_VERSION -> PROTOCOL_VERSION (12: with the supervisor port),
+  GET_FIRMWARE_VERSION -> FIRMWARE.
+- Memories (port 4, channel 0): CMD_INFO_NBR -> none (no decks, no trajectory memory).
+- Parameters (port 2): the TOC (channel 0, as the log's, V2), READ (channel 1: id -> id, status 0, value)
+  and WRITE (channel 2: id, value -> id, value) of PARAMS; writing posCtlPid.xyVelMax / zVelMax changes the
+  position controller's limits, as on board.
 - Logging (port 5): the TOC (channel 0: CMD_TOC_INFO_V2 -> count, CRC, max packets and operations;
   CMD_TOC_ITEM_V2 -> index, type, group, name), blocks (channel 1: CREATE_BLOCK_V2, START_BLOCK with a
   period in 10 ms, STOP, DELETE, RESET; each answered [command, block, error]) and their data (channel 2:
   block id, a 24-bit millisecond timestamp, the variables in the block's order).
+- Commander (port 3): an RPYT setpoint; zero thrust stops the motors (what cflib's close_link sends, a fall
+  if the link is closed in the air).
 - Generic commander (port 7, channel 0): STOP (0), FULL_STATE (6: int16 mm, mm/s, mm/s^2, a compressed
   quaternion, int16 mrad/s) and POSITION (7: floats, yaw in degrees); channel 1: NOTIFY_SETPOINT_STOP.
   The commander's watchdog: no setpoint for 0.5 s levels the vehicle (it coasts to a stop, drifting with
   the wind), for 2 s cuts the motors (it falls).
 - High-level commander (port 8): TAKEOFF_2 (7), LAND_2 (8), STOP (3), GO_TO_2 (12), flown on board as
   smooth moves of the given duration (the watchdog does not apply to it).
-- Platform (port 13, channel 0): the arming request [1, arm]. supervisor.info's bits: 0 can be armed,
+- Arming: the supervisor's ARM_SYSTEM (port 9, channel 1: [1, arm]) or the older platform request (port 13,
+  channel 0: [1, arm]). supervisor.info's bits: 0 can be armed,
   1 is armed, 3 can fly, 4 is flying.
 - Kinematics (10 ms steps): the PID position controller with velocity feed-forward, its velocity limits
   (posCtlPid.xyVelMax, zVelMax: 1 m/s by default), an acceleration limit, wind, estimate noise; battery
@@ -38,7 +48,12 @@ import numpy as np
 
 DT = 0.01
 TRUTH_PERIOD = 0.02
+PORT_PARAM, PORT_RPYT, PORT_MEM, PORT_SUPERVISOR = 2, 3, 4, 9
 PORT_LINK, PORT_LOG, PORT_SETPOINT, PORT_HL, PORT_PLATFORM = 15, 5, 7, 8, 13
+PROTOCOL_VERSION, FIRMWARE = 12, b"2025.02"
+PARAM_FLOAT = 0x06
+PARAMS = [("posCtlPid", "xyVelMax"), ("posCtlPid", "zVelMax")]  # floats, read-write
+PARAMS_CRC = 0x2B41C9E7
 LOG_UINT8, LOG_UINT16, LOG_FLOAT = 1, 2, 7
 # (group, name, type): the TOC this fake serves
 TOC = [("stateEstimate", "x", LOG_FLOAT), ("stateEstimate", "y", LOG_FLOAT), ("stateEstimate", "z", LOG_FLOAT),
@@ -142,21 +157,34 @@ class FakeCrazyflie:
     # ---- CRTP in -------------------------------------------------------------------------------------------
     def handle(self, port: int, channel: int, data: bytes) -> None:
         if port == PORT_LINK:
-            if self.peer is not None and not self.link_down():
+            if channel == 1:  # link service source: the firmware's identity, which versioned clients look for
+                self.send(PORT_LINK, 1, b"Bitcraze Crazyflie")
+            elif self.peer is not None and not self.link_down():
                 self.sock.sendto(b"\xff", self.peer)
+        elif port == PORT_PLATFORM and channel == 1 and data:
+            self.send(PORT_PLATFORM, 1, bytes([0, PROTOCOL_VERSION]) if data[0] == 0 else bytes([1]) + FIRMWARE)
+        elif port == PORT_MEM and channel == 0 and data[:1] == b"\x01":  # CMD_INFO_NBR
+            self.send(PORT_MEM, 0, bytes([1, 0]))
+        elif port == PORT_PARAM:
+            self.on_param(channel, data)
+        elif port == PORT_RPYT and len(data) >= 14 and struct.unpack_from("<H", data, 12)[0] == 0:
+            if self.motors:
+                self.log("zero-thrust setpoint: motors off")
+            self.motors, self.target, self.move = False, None, None
         elif port == PORT_LOG:
             self.on_log(channel, data)
         elif port == PORT_SETPOINT:
             self.on_setpoint(channel, data)
         elif port == PORT_HL:
             self.on_high_level(data)
-        elif port == PORT_PLATFORM and channel == 0 and len(data) >= 2 and data[0] == 1:
+        elif port in (PORT_PLATFORM, PORT_SUPERVISOR) and channel == (0 if port == PORT_PLATFORM else 1) \
+                and len(data) >= 2 and data[0] == 1:
             if data[1] and not self.armed:
                 self.log("armed")
             self.armed = bool(data[1])
             if not self.armed:
                 self.motors = False
-            self.send(PORT_PLATFORM, 0, bytes([1, int(self.armed)]))
+            self.send(port, channel, bytes([1, int(self.armed)]))
 
     def on_log(self, channel: int, data: bytes) -> None:
         if not data:
@@ -171,6 +199,33 @@ class FakeCrazyflie:
                           + b"\0")
         elif channel == 1:
             self.on_log_control(data)
+
+    def param_value(self, index: int) -> float:
+        return self.cfg.xy_vel_max if PARAMS[index][1] == "xyVelMax" else self.cfg.z_vel_max
+
+    def on_param(self, channel: int, data: bytes) -> None:
+        if channel == 0 and data[:1] == b"\x03":  # CMD_TOC_INFO_V2
+            self.send(PORT_PARAM, 0, struct.pack("<BHI", 3, len(PARAMS), PARAMS_CRC))
+        elif channel == 0 and data[:1] == b"\x02" and len(data) >= 3:  # CMD_TOC_ITEM_V2
+            index = struct.unpack_from("<H", data, 1)[0]
+            if index < len(PARAMS):
+                group, name = PARAMS[index]
+                self.send(PORT_PARAM, 0, struct.pack("<BHB", 2, index, PARAM_FLOAT) + group.encode() + b"\0"
+                          + name.encode() + b"\0")
+        elif channel in (1, 2) and len(data) >= 2:
+            index = struct.unpack_from("<H", data, 0)[0]
+            if index >= len(PARAMS):
+                return
+            if channel == 2 and len(data) >= 6:
+                value = struct.unpack_from("<f", data, 2)[0]
+                if math.isfinite(value) and value > 0.0:
+                    if PARAMS[index][1] == "xyVelMax":
+                        self.cfg.xy_vel_max = value
+                    else:
+                        self.cfg.z_vel_max = value
+                    self.log(f"param {'.'.join(PARAMS[index])} = {value:g}")
+            status = b"\x00" if channel == 1 else b""
+            self.send(PORT_PARAM, channel, data[:2] + status + struct.pack("<f", self.param_value(index)))
 
     def on_log_control(self, data: bytes) -> None:
         command, block = data[0], data[1] if len(data) > 1 else 0

@@ -45,6 +45,8 @@ def build_montecarlo_parser(mc: argparse.ArgumentParser) -> None:
     run.add_argument("--first-seed", type=int, default=0)
     run.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local processes (default: all cores)")
     run.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (instead of --workers)")
+    run.add_argument("--scheduler-timeout", type=float, default=10.0,
+                     help="[s] to reach the scheduler before giving up")
     run.add_argument("--max-rounds", type=int, default=StudyConfig.max_rounds)
     run.add_argument("--max-reinitializations", type=int, default=StudyConfig.max_reinitializations)
     run.add_argument("--descent-rounds", type=int, default=StudyConfig.descent_rounds,
@@ -73,6 +75,8 @@ def cmd_run(args: argparse.Namespace) -> int:
                          descent_rounds=args.descent_rounds, tolerance=args.tolerance)
     if args.workers < 1:
         raise SiteError("--workers", f"must be >= 1, got {args.workers}")
+    if not 0.0 < args.scheduler_timeout < 3600.0:
+        raise SiteError("--scheduler-timeout", f"must be in (0, 3600) s, got {args.scheduler_timeout}")
     bar = None
     if not args.quiet:
         from tqdm import tqdm
@@ -89,7 +93,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     try:
         ran = run_study(Path(args.out), args.trials, config, args.first_seed, args.workers, args.scheduler,
-                        progress)
+                        progress, scheduler_timeout=args.scheduler_timeout)
     except SiteError:
         raise
     except (StudyFileError, ValueError) as exc:

@@ -215,7 +215,8 @@ def dask_executor(seeds: Iterable[int], config: StudyConfig, address: str, conne
 
 
 def run_study(out: Path, trials: int, config: StudyConfig, first_seed: int = 0, workers: int = 1,
-              scheduler: str | None = None, progress: Callable[[dict, int, int], None] | None = None) -> int:
+              scheduler: str | None = None, progress: Callable[[dict, int, int], None] | None = None,
+              scheduler_timeout: float = 10.0) -> int:
     """Run the missing trials of seeds first_seed .. first_seed + trials - 1; returns how many ran."""
     if trials <= 0:
         raise SiteError("--trials", f"must be > 0, got {trials}")
@@ -225,7 +226,8 @@ def run_study(out: Path, trials: int, config: StudyConfig, first_seed: int = 0, 
     config.validate()
     done = open_study(out, config)
     todo = [s for s in range(first_seed, first_seed + trials) if s not in done]
-    stream = dask_executor(todo, config, scheduler) if scheduler else local_executor(todo, config, workers)
+    stream = (dask_executor(todo, config, scheduler, scheduler_timeout) if scheduler
+              else local_executor(todo, config, workers))
     finished = 0
     for record in stream:
         append_record(out, record)
