@@ -88,7 +88,7 @@ def main() -> None:
                        for k, s in enumerate(streams)]
             for t in threads:
                 t.start()
-            ros.spin_until(lambda: all(counts), 30.0)  # every client has decoded a frame
+            ros.spin_until(lambda: all(counts), 5.0)  # every client has decoded a frame (at most 5 s)
             odometry = ros.collect(Odometry, "/segame/sim/truth", STATE_QOS)
             cpu0, sent0 = lf.cpu_seconds(sim.popen.pid), sum(counts)
             ros.spin_until(lambda: False, args.seconds)
