@@ -12,9 +12,11 @@ truth is the fake's own log of its true state (not the telemetry the client saw)
 Paths: the airfield plan's attacker path (`segame solve airfield`, solved once here) at its 2.5 m/s, and
 the same path slowed to 1 m/s (its first `--slow-seconds`). A Crazyflie's full-state setpoint carries
 positions in int16 millimetres (+-32.767 m from its origin), so it flies a `--cf-seconds` window of each;
-its position controller's speed limit (posCtlPid.xyVelMax, 1 m/s) is raised to 1.5 x the path's speed.
+its position controller's speed limit (posCtlPid.xyVelMax, 1 m/s) is raised to 1.5 x the path's speed
+(a cflib parameter write).
 
     python scripts/bench/bench_redteam.py [--loss 0.05] [--backends px4,ardupilot,crazyflie] [--speeds 1.0,2.5]
+        [--lead 15]
 """
 
 from __future__ import annotations
@@ -57,12 +59,11 @@ def window(path: FlightPath, seconds: float) -> FlightPath:
     return FlightPath(path.times[:keep].copy(), path.points[:keep].copy())
 
 
-def start_fake(backend: str, loss: float, log: Path, seed: int, speed: float) -> tuple[subprocess.Popen, int]:
+def start_fake(backend: str, loss: float, log: Path, seed: int) -> tuple[subprocess.Popen, int]:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path), "PYTHONUNBUFFERED": "1"}
     if backend == "crazyflie":
-        # the firmware's posCtlPid.xyVelMax is 1 m/s: raised (as a pilot would set it) for the faster path
         argv = [sys.executable, "-m", "segame_sim.fake_crazyflie", "--loss", str(loss), "--truth-log", str(log),
-                "--seed", str(seed), "--xy-vel-max", str(max(1.0, 1.5 * speed))]
+                "--seed", str(seed)]
     else:
         argv = [sys.executable, "-m", "segame_sim.fake_vehicle", "--flavour", backend, "--loss", str(loss),
                 "--truth-log", str(log), "--seed", str(seed)]
@@ -103,16 +104,18 @@ def errors(path: FlightPath, t: np.ndarray, p: np.ndarray, launch: float, tau: f
     return np.linalg.norm(p - ref, axis=1)
 
 
-def fly(backend: str, path: FlightPath, loss: float, seed: int, workdir: Path, speed: float) -> dict:
+def fly(backend: str, path: FlightPath, loss: float, seed: int, workdir: Path, speed: float, lead: float) -> dict:
     mid = 0.5 * (path.points.min(axis=0) + path.points.max(axis=0))
     origin = (float(mid[0]), float(mid[1]), 0.0) if backend == "crazyflie" else (
         float(path.points[0][0]), float(path.points[0][1]), 0.0)
     log = workdir / f"truth-{backend}-{path.max_speed():.1f}-{seed}.csv"
-    proc, port = start_fake(backend, loss, log, seed, speed)
+    proc, port = start_fake(backend, loss, log, seed)
     vehicle = make_vehicle(backend, port, origin)
+    if backend == "crazyflie":  # the firmware's 1 m/s, raised as a pilot would through cflib for the faster path
+        vehicle.set_parameter("posCtlPid.xyVelMax", max(1.0, 1.5 * speed))
     config = FlightConfig(allow_arm=True, geofence=SITE_BOX, ceiling=30.0, end_action="land")
     flight = RedteamFlight(vehicle, config)
-    launch = time.time() + 15.0
+    launch = time.time() + lead
     assert flight.set_path(path, launch) == ""
     try:
         end = launch + path.duration + 3.0
@@ -146,6 +149,8 @@ def main() -> None:
     ap.add_argument("--slow-seconds", type=float, default=60.0)
     ap.add_argument("--cf-seconds", type=float, default=24.0)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--lead", type=float, default=15.0,
+                    help="[s] from the start to the planned launch: arming, take-off and the move to z_0 fit in it")
     a = ap.parse_args()
     workdir = Path(tempfile.mkdtemp(prefix="bench_redteam-"))
     waypoints, times = airfield_plan(Path(tempfile.gettempdir()) / "bench_redteam_airfield.json")
@@ -162,7 +167,7 @@ def main() -> None:
                 flown = window(flown, a.slow_seconds)
             if backend == "crazyflie":
                 flown = window(flown, a.cf_seconds)
-            r = fly(backend, flown, a.loss, a.seed, workdir, speed)
+            r = fly(backend, flown, a.loss, a.seed, workdir, speed, a.lead)
             print(f"{backend:10} {speed:6.1f} {flown.duration:6.1f}s {r['rms']:8.3f} {r['max']:8.3f} "
                   f"{r['tau']:+10.3f} {r['samples']:8d}", flush=True)
     print(f"load after: {open('/proc/loadavg').read().split()[:3]}; the fakes' truth logs in {workdir}")
