@@ -15,9 +15,13 @@ SHARED_PACKAGES = {"segame_common", "segame_msgs"}  # what every node package ma
 TEST_PACKAGES = {"segame_testing"}  # the tests' and benches' helpers: may import anything, no node imports them
 NODE_PACKAGES = [p for p in PYTHON_PACKAGES if p not in SHARED_PACKAGES | TEST_PACKAGES]
 # (importer, imported module) pairs allowed to cross a package boundary: the trial predicts P_d and fits the
-# detection model with the planner's own model and site loader (one model, written once), never its nodes
+# detection model with the planner's own model and site loader (one model, written once), reads the solution
+# and builds its flights' plan messages with the planner's own reader and builders, never its nodes; it starts
+# its flights' processes through the one supervisor (segame_bringup's library, no ROS)
 CROSSINGS = {("segame_trial", "segame_planner.model"), ("segame_trial", "segame_planner.site"),
-             ("segame_trial", "segame_planner.cli")}
+             ("segame_trial", "segame_planner.cli"), ("segame_trial", "segame_planner.solution_io"),
+             ("segame_trial", "segame_planner.bilevel"), ("segame_trial", "segame_planner.conversions"),
+             ("segame_trial", "segame_bringup.supervisor")}
 # rosdep keys of the Python modules the packages import that are not ROS packages themselves
 ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "scipy": "python3-scipy", "httpx": "python3-httpx",
                "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm", "casadi": "python3-casadi-pip",

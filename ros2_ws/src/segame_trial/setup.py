@@ -19,9 +19,13 @@ setup(
     "detection model to the detector's hit/miss record (`segame calibrate-model`).",
     license="Apache-2.0",
     entry_points={
+        "console_scripts": [
+            "trial_plan = segame_trial.plan_node:main",
+        ],
         # subcommands of the `segame` CLI (segame_planner.cli loads this group)
         "segame.commands": [
             "calibrate-model = segame_trial.calibrate_cli:add_calibrate_parser",
+            "trial = segame_trial.trial_cli:add_trial_parser",
         ],
     },
 )

@@ -44,3 +44,20 @@ def modified(base: dict, path: str, value) -> dict:
     else:
         target[keys[-1]] = value
     return doc
+
+
+def short_trial_site_dict() -> dict:
+    """The short trial's site (tests/test_trial_system.py, bench_trial.py's tiny run): one camera on a hut,
+    sweeping south, and an 8 s crossing 6 m in front of it at 1.5 m/s; the model's FOV is the sim
+    camera's (`segame trial` sets the sim's view to it)."""
+    return {
+        "name": "short_trial",
+        "map": {"x_min": 0.0, "x_max": 40.0, "y_min": 0.0, "y_max": 25.0},
+        "attacker": {"start": [14.0, 7.0], "goal": [26.0, 7.0], "max_speed": 2.0, "horizon": 8.0, "steps": 8,
+                     "clearance": 1.0},
+        "model": {"peak_detection": 0.5, "decay_at_range": 0.2, "sigma": 0.01, "fov_sharpness": 4.0},
+        "sensor_types": {"directional": {"range": 10.0, "fov_deg": 60.0, "half_sweep_deg": 10.0}},
+        "buildings": [{"id": "hut", "vertices": [[18, 13], [22, 13], [22, 17], [18, 17]]}],
+        "sensors": [{"id": "cam1", "kind": "directional", "building": "hut", "psi0_deg": 270, "pan_rate_deg_s": 2,
+                     "position": [20.0, 13.0]}],
+    }

@@ -30,9 +30,15 @@ class TruthFrame:
 
 
 def frames_from_rows(rows: Iterable[dict]) -> list[TruthFrame]:
-    """Main-stream rows of the sim's truth CSV (sub-stream rows repeat the same instants at half size)."""
-    return [TruthFrame(float(r["time_s"]), float(r["yaw_rad"]), r["status"], float(r["size_px"] or 0.0))
-            for r in rows if r.get("stream", "main") == "main"]
+    """One frame per instant of the sim's truth CSV, in time order: each stream client of a camera logs the
+    frames it was sent (column `stream` is the client), the same instants with the same truth (in main-stream
+    pixels whatever the stream, docs/sim.md)."""
+    seen: dict[float, TruthFrame] = {}
+    for r in rows:
+        t = float(r["time_s"])
+        if t not in seen:
+            seen[t] = TruthFrame(t, float(r["yaw_rad"]), r["status"], float(r["size_px"] or 0.0))
+    return [seen[t] for t in sorted(seen)]
 
 
 def seconds_in_view(frames: Sequence[TruthFrame], min_px: float = 4.0) -> float:

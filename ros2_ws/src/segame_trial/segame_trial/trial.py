@@ -65,6 +65,8 @@ class FlightRecord(BaseModel):
     tracks: int = Field(ge=0)
     false_tracks: int = Field(ge=0)
     duration: float = Field(gt=0)
+    seconds_in_view: float | None = Field(None, ge=0, description="[s] longest any camera had it at >= 4 px")
+    wall: float | None = Field(None, ge=0, description="[s] wall time of the flight, start-up and stop included")
 
     def score(self) -> FlightScore:
         return FlightScore(self.detected, self.time_to_detection, self.sightings, self.matched, self.bearing_rms,
@@ -117,12 +119,12 @@ class RecordFile:
         self.records.append(record)
 
 
-def pending(records: RecordFile, flights: int, trial_seed: int) -> list[FlightDraw]:
-    """The draws of every (scenario, flight) not yet in the record file, scenarios interleaved so that a trial
-    stopped early still has every scenario flown about as often."""
-    done = records.done
+def pending(records: RecordFile, flights: int, trial_seed: int, only: Iterable[str] = ()) -> list[FlightDraw]:
+    """The draws of every (scenario, flight) not yet in the record file (of the scenarios named in `only`, when
+    given), scenarios interleaved so that a trial stopped early still has every scenario flown about as often."""
+    done, only = records.done, set(only)
     draws = [draw_flight(trial_seed, s, f) for f in range(flights) for s in range(len(SCENARIOS))]
-    return [d for d in draws if (d.scenario, d.flight) not in done]
+    return [d for d in draws if (d.scenario, d.flight) not in done and (not only or d.scenario in only)]
 
 
 @dataclass(frozen=True)

@@ -6,12 +6,11 @@ from segame_trial.scoring import Sighting, Truth
 
 
 def test_in_view_time_counts_frames_at_the_span():
-    rows = [{"stream": "main", "time_s": 0.1 * i, "yaw_rad": 0.0, "status": "in_view" if 5 <= i < 30 else "no_drone",
-             "size_px": 3.0 if i < 10 else 6.0} for i in range(40)]
-    rows += [{"stream": "sub", "time_s": 0.1 * i, "yaw_rad": 0.0, "status": "in_view", "size_px": 3.0}
-             for i in range(40)]
-    frames = frames_from_rows(rows)
-    assert len(frames) == 40
+    rows = [{"stream": client, "time_s": f"{0.1 * i:.6f}", "yaw_rad": 0.0,
+             "status": "in_view" if 5 <= i < 30 else "no_drone", "size_px": 3.0 if i < 10 else 6.0}
+            for i in range(40) for client in ("1", "2")]  # two clients of the camera: every instant twice
+    frames = frames_from_rows(rows[::-1])
+    assert len(frames) == 40 and all(a.time < b.time for a, b in zip(frames, frames[1:], strict=False))
     assert math.isclose(seconds_in_view(frames, 4.0), 2.0)
     assert math.isclose(seconds_in_view(frames, 2.0), 2.5)
 

@@ -1,0 +1,64 @@
+"""The trial's listener over DDS: every flight's sightings (/segame/sightings) and the sim's truth
+(/segame/sim/truth), kept per flight by the plan id the sightings name.
+
+One rclpy node in the trial's own process for the whole trial (the flights' nodes are the supervisor's
+processes); it is spun from the trial's loop between the supervisor's polls.
+"""
+
+from __future__ import annotations
+
+import time
+
+from .conversions import stamp_seconds
+
+
+class Collector:
+    def __init__(self, name: str = "segame_trial") -> None:
+        import rclpy
+        from nav_msgs.msg import Odometry
+        from segame_common.qos import EVENT_QOS, STATE_QOS
+        from segame_msgs.msg import SightingArray
+
+        self._rclpy = rclpy
+        if not rclpy.ok():
+            rclpy.init()
+        self.node = rclpy.create_node(name)
+        self.plan_id = ""
+        self.sightings: list = []
+        self.odometry: list = []
+        self.other_plan = 0  # sightings of another plan (an earlier flight's, or none)
+        self.node.create_subscription(SightingArray, "/segame/sightings", self._on_sightings, EVENT_QOS)
+        self.node.create_subscription(Odometry, "/segame/sim/truth", self._on_truth, STATE_QOS)
+
+    def begin(self, plan_id: str) -> None:
+        """Forget the last flight; keep what names `plan_id` from now on."""
+        self.plan_id, self.sightings, self.odometry, self.other_plan = plan_id, [], [], 0
+
+    def _on_sightings(self, msg) -> None:
+        mine = [s for s in msg.sightings if s.plan_id == self.plan_id]
+        self.other_plan += len(msg.sightings) - len(mine)
+        if mine:
+            msg.sightings = mine
+            self.sightings.append(msg)
+
+    def _on_truth(self, msg) -> None:
+        if self.plan_id:
+            self.odometry.append(msg)
+
+    def spin_for(self, seconds: float, poll=None) -> None:
+        """Take messages for `seconds`; `poll()` (the supervisor's step) is called about every 50 ms."""
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self._rclpy.spin_once(self.node, timeout_sec=min(0.05, max(0.0, deadline - time.monotonic())))
+            if poll is not None:
+                poll()
+
+    def truth_span(self) -> tuple[float, float] | None:
+        if not self.odometry:
+            return None
+        stamps = [stamp_seconds(m.header.stamp) for m in self.odometry]
+        return min(stamps), max(stamps)
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        self._rclpy.try_shutdown()

@@ -1,0 +1,146 @@
+"""What one flight of the trial flies, without ROS: the scenario's pair, the flown window, the plan file the
+`trial_plan` node publishes, the predicted P_d of that very flight, and the facility description.
+
+A scenario pairs a path with a placement (trial.SCENARIOS): a0 is segame_planner's straight path, a* the
+solution's path; d0 the solution's first placement (`initial.positions`), d* its placement. The solution is
+computed once per site (`segame solve`, kept in the trial's folder).
+
+The flown window: the steps of the path from the first to the last where the drone is within a directional
+camera's range plus `margin` (only directional cameras are simulated; the sim serves no omni sensor), so a
+flight does not spend minutes where no camera can see it. The flight's predicted P_d is the model's for the
+same window, the same cameras and the flight's own sweep phase: the schedule epoch is the planned one moved
+back by `sweep_phase` times the longest sweep period of the plan (one epoch for every camera: the plan's
+invariant), so each flight flies the phase it draws and the scenario's predicted column is the mean over its
+flights.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+WINDOW_MARGIN = 5.0  # [m] beyond a camera's range, where a flight's window begins and ends
+MAX_PLAN_BYTES = 1024 * 1024
+
+
+@dataclass(frozen=True)
+class Pair:
+    """One scenario's path (N+1, 2) [m] at the site's step times and placement (M, 2) [m]."""
+
+    path: np.ndarray
+    positions: np.ndarray
+
+
+def scenario_pairs(site, solution_file: str | Path) -> dict[str, Pair]:
+    """The four scenarios' pairs from a `segame solve --out` file of `site`."""
+    from segame_planner.bilevel import straight_path
+    from segame_planner.solution_io import read_solution, solution_arrays
+
+    from .trial import SCENARIOS, scenario_name
+
+    doc = read_solution(solution_file)
+    lne_path, lne_positions = solution_arrays(doc, site)
+    initial = np.asarray(doc.initial["positions"], dtype=float)
+    if initial.shape != lne_positions.shape:
+        raise ValueError(f"{solution_file}: initial.positions has shape {initial.shape}, the placement "
+                         f"{lne_positions.shape}")
+    paths = {"a0": straight_path(site), "a*": lne_path}
+    placements = {"d0": initial, "d*": lne_positions}
+    return {scenario_name(a, d): Pair(paths[a], placements[d]) for a, d in SCENARIOS}
+
+
+def camera_indices(site) -> list[int]:
+    return [j for j, s in enumerate(site.sensors) if s.directional]
+
+
+def flight_window(site, pair: Pair, margin: float = WINDOW_MARGIN) -> tuple[int, int]:
+    """(first, last) waypoint index of the flown window; the whole path when no camera comes near it."""
+    cams = camera_indices(site)
+    near = np.zeros(len(pair.path), dtype=bool)
+    for j in cams:
+        reach = site.sensors[j].range + margin
+        near |= np.hypot(*(pair.path - pair.positions[j]).T) <= reach
+    if not near.any():
+        return 0, len(pair.path) - 1
+    idx = np.flatnonzero(near)
+    return int(max(idx[0] - 1, 0)), int(min(idx[-1] + 1, len(pair.path) - 1))
+
+
+def sweep_period(site) -> float:
+    """The longest sweep period of the site's directional cameras [s]: what a flight's phase is a fraction of."""
+    return max(site.sensors[j].period for j in camera_indices(site))
+
+
+def flight_prediction(site, pair: Pair, window: tuple[int, int], sweep_phase: float,
+                      model: dict | None = None) -> float:
+    """The model's P_d of the flight: directional cameras only, steps of the window, the flight's sweep phase,
+    with the site's constants or a calibrated `model:` section over them."""
+    from segame_planner.model import detection_probability, hazard_per_sensor
+    from segame_planner.site import parse_model
+
+    if model:
+        site = site.with_model(**{k: getattr(parse_model(model, base=site.model), k) for k in model})
+    offset = site.mission.launch_offset + sweep_phase * sweep_period(site)
+    shifted = replace(site, mission=replace(site.mission, launch_offset=offset))
+    terms = hazard_per_sensor(pair.path, pair.positions, shifted)  # (M, N): step k covers [t_k, t_k+1)
+    first, last = window
+    return detection_probability(float(np.sum(terms[camera_indices(site), first:last])))
+
+
+class FlightPlan(BaseModel):
+    """The plan file of one flight (JSON), what the `trial_plan` node publishes as the latched plan."""
+
+    model_config = ConfigDict(extra="forbid")
+    plan_id: str = Field(min_length=1, max_length=128)
+    epoch: float = Field(gt=0.0, allow_inf_nan=False, description="[s, UTC] the pan schedules' epoch")
+    launch_time: float = Field(gt=0.0, allow_inf_nan=False, description="[s, UTC] the drone leaves waypoints[0]")
+    positions: list[tuple[float, float]] = Field(min_length=1, max_length=1000, description="[m] per site sensor")
+    waypoints: list[tuple[float, float]] = Field(min_length=2, max_length=100_000, description="[m]")
+    times: list[float] = Field(min_length=2, max_length=100_000, description="[s] after launch_time, increasing")
+    altitude: float = Field(3.0, gt=0.0, le=500.0, description="[m] of every waypoint")
+
+
+def read_flight_plan(path: str | Path) -> FlightPlan:
+    """The plan file at `path`, checked; ValueError (one line naming the field) otherwise."""
+    from segame_common.bounded_load import load_json, read_bounded
+    from segame_common.validation import validate
+
+    name = str(path)
+    plan = validate(FlightPlan, load_json(read_bounded(path, name, MAX_PLAN_BYTES), name, MAX_PLAN_BYTES), prefix=name)
+    if len(plan.times) != len(plan.waypoints):
+        raise ValueError(f"{name}.times: {len(plan.times)} times for {len(plan.waypoints)} waypoints")
+    if any(b <= a for a, b in zip(plan.times, plan.times[1:], strict=False)):
+        raise ValueError(f"{name}.times: must increase")
+    return plan
+
+
+def flight_plan(site, pair: Pair, window: tuple[int, int], plan_id: str, launch: float, sweep_phase: float,
+                altitude: float) -> FlightPlan:
+    """The flown window of `pair` launched at `launch` [s, UTC]; the epoch is the one the window's first step
+    has in the plan, moved back by the flight's sweep phase."""
+    first, last = window
+    m = site.mission
+    epoch = launch - m.launch_offset - first * m.dt - sweep_phase * sweep_period(site)
+    times = m.dt * np.arange(last - first + 1)
+    return FlightPlan(plan_id=plan_id, epoch=epoch, launch_time=launch,
+                      positions=[tuple(map(float, p)) for p in pair.positions],
+                      waypoints=[tuple(map(float, p)) for p in pair.path[first:last + 1]],
+                      times=[float(t) for t in times], altitude=altitude)
+
+
+def flight_seconds(site, window: tuple[int, int]) -> float:
+    return (window[1] - window[0]) * site.mission.dt
+
+
+def write_json(path: Path, model: BaseModel) -> Path:
+    path.write_text(model.model_dump_json(indent=1) + "\n")
+    return path
+
+
+def unique_plan_id(site_hash: str, scenario: str, flight: int, launch: float) -> str:
+    tag = scenario.strip("()").replace(",", "-").replace("*", "s")
+    return f"{site_hash[:12]}-trial-{tag}-{flight}-{int(math.floor(launch))}"

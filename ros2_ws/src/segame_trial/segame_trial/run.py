@@ -1,0 +1,249 @@
+"""The trial's flights: for each pending (scenario, flight), a facility (the flight's plan, the sim, a
+`ptz_driver` and a `detector` per camera) started by segame_bringup's supervisor, flown, scored, stopped.
+
+Each flight has its folder `<out>/flights/<scenario>-<flight>/`: the plan file, the params the nodes start
+with, the facility description, the nodes' logs and the sim's per-camera truth CSVs. The per-camera nodes are
+`per_camera` templates of the sim's cameras file (segame_bringup expands them once the sim has written it).
+The launch time is fixed in the plan before anything starts (the sim flies on a grid anchored at it): a
+facility not ready `READY_MARGIN` before its launch is stopped, the flight is not recorded (a rerun flies it),
+and the next flights get a longer start-up budget.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import random
+import secrets
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .flights import (
+    Pair,
+    camera_indices,
+    flight_plan,
+    flight_seconds,
+    flight_window,
+    unique_plan_id,
+    write_json,
+)
+from .trial import FlightDraw, FlightRecord, RecordFile, flight_record
+
+READY_MARGIN = 2.0  # [s] the facility must be ready this long before the launch
+TAIL = 1.5  # [s] listened to after the flight's end (the detector's last frames)
+FRAME_COLUMNS = ("camera_id", "time_s", "range_m", "off_axis_rad", "hit")
+
+
+@dataclass
+class FlightSettings:
+    width: int = 640
+    height: int = 360
+    fps: float = 10.0
+    hfov: float = 1.5184364492350666  # [rad] the sim's default camera
+    altitude: float = 3.0  # [m]
+    startup: float = 20.0  # [s] from writing the plan to the launch, the first flight's; then adapted
+    min_startup: float = 6.0  # [s]
+    max_wind: float = 2.0  # [m/s]
+    extra_nodes: list[dict] = field(default_factory=list)  # more description entries (e.g. a tracker, a recorder)
+
+
+class LateStart(RuntimeError):
+    """The facility was not ready before the flight's launch."""
+
+
+def write_credentials(folder: Path) -> Path:
+    path = folder / "camera.yaml"
+    if not path.exists():
+        path.write_text(f"username: admin\npassword: '{secrets.token_hex(8)}'\n")
+    path.chmod(0o600)
+    return path
+
+
+def _params(path: Path, values: dict, node: str = "/**") -> Path:
+    path.write_text(yaml.safe_dump({node: {"ros__parameters": values}}, sort_keys=False))
+    return path
+
+
+def camera_templates(folder: Path, credentials: Path, settings: FlightSettings) -> tuple[Path, Path]:
+    """The per-camera params templates (segame_bringup/cameras.py fields) and the detector's intrinsics."""
+    intrinsics = folder / "intrinsics.yaml"
+    intrinsics.write_text(yaml.safe_dump({"width": settings.width, "height": settings.height,
+                                          "hfov_by_zoom": [settings.hfov]}))
+    ptz = _params(folder / "ptz.template.yaml", {
+        "camera_id": "${camera}", "backend": "reolink", "address": "${address}", "credentials_file": str(credentials),
+        "home_heading": "${home_heading}", "schedule_source": "plan"})
+    detector = _params(folder / "detector.template.yaml", {
+        "camera_id": "${camera}", "video_url": "${flv_url}", "credentials_file": str(credentials),
+        "intrinsics_file": str(intrinsics)})
+    return ptz, detector
+
+
+def flight_description(folder: Path, plan_params: Path, sim_params: Path, ptz: Path, detector: Path,
+                       extra: list[dict]) -> Path:
+    nodes = [
+        {"name": "plan", "package": "segame_trial", "executable": "trial_plan", "params_file": str(plan_params),
+         "ready": {"after_s": 0.5}},
+        {"name": "sim", "package": "segame_sim", "executable": "sim", "params_file": str(sim_params),
+         "after": ["plan"], "cameras_parameter": "cameras_file", "ready": {"timeout_s": 120.0}},
+        {"name": "ptz_${camera}", "package": "segame_ptz", "executable": "ptz_driver", "params_file": str(ptz),
+         "per_camera": {"of": "sim"}, "ros_args": ["-r", "__node:=ptz_${camera}"], "ready": {"after_s": 0.5}},
+        {"name": "detector_${camera}", "package": "segame_detector", "executable": "detector",
+         "params_file": str(detector), "per_camera": {"of": "sim"}, "ros_args": ["-r", "__node:=detector_${camera}"],
+         "after": ["ptz_${camera}"], "ready": {"after_s": 0.5}},
+        *extra,
+    ]
+    path = folder / "facility.yaml"
+    path.write_text(yaml.safe_dump({"workdir": ".", "stop": {"sigint_s": 4.0, "sigterm_s": 2.0, "sigkill_s": 2.0},
+                                    "nodes": nodes}, sort_keys=False))
+    return path
+
+
+@dataclass
+class FlightResult:
+    record: FlightRecord
+    frames: list  # calibration.FrameRecord of every camera
+    seconds_in_view: float  # [s] the longest any camera had the drone in view at >= 4 px
+    wall: float  # [s] from writing the plan to the facility's stop
+
+
+class TrialRunner:
+    """Flies flights of one site's four scenarios; one DDS listener for all of them."""
+
+    def __init__(self, site, site_file: Path, pairs: dict[str, Pair], out: Path, settings: FlightSettings,
+                 ros_domain_id: int | None = None, log=print) -> None:
+        from .collector import Collector
+
+        self.site, self.site_file, self.pairs, self.out, self.settings = site, site_file, pairs, out, settings
+        self.log = log
+        self.out.mkdir(parents=True, exist_ok=True)
+        if ros_domain_id is None:  # the caller's domain, else one apart from the tests' 1-100
+            ros_domain_id = int(os.environ.get("ROS_DOMAIN_ID") or random.randint(101, 200))
+        self.ros_domain_id = ros_domain_id
+        os.environ["ROS_DOMAIN_ID"] = str(self.ros_domain_id)
+        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        self.credentials = write_credentials(self.out)
+        self.ptz_template, self.detector_template = camera_templates(self.out, self.credentials, settings)
+        self.collector = Collector()
+        self.ready_seconds: list[float] = []  # each flight's start-up [s]
+
+    def close(self) -> None:
+        self.collector.close()
+
+    # ---- one flight ----
+    def _prepare(self, draw: FlightDraw, launch: float) -> tuple[Path, object, tuple[int, int]]:
+        pair = self.pairs[draw.scenario]
+        window = flight_window(self.site, pair)
+        folder = self.out / "flights" / f"{draw.scenario.strip('()').replace(',', '-').replace('*', 's')}-{draw.flight}"
+        folder.mkdir(parents=True, exist_ok=True)
+        plan_id = unique_plan_id(self.site.site_hash, draw.scenario, draw.flight, launch)
+        plan = flight_plan(self.site, pair, window, plan_id, launch, draw.sweep_phase, self.settings.altitude)
+        plan_file = write_json(folder / "plan.json", plan)
+        plan_params = _params(folder / "plan.yaml", {"site_file": str(self.site_file), "plan_file": str(plan_file)})
+        s = self.settings
+        sim_params = _params(folder / "sim.yaml", {
+            "site_file": str(self.site_file), "credentials_file": str(self.credentials), "path_source": "plan",
+            "seed": int(draw.clutter_seed), "wind_x": float(draw.wind[0]), "wind_y": float(draw.wind[1]),
+            "video_width": s.width, "video_height": s.height, "video_fps": float(s.fps), "video_hfov": float(s.hfov),
+            "altitude": float(s.altitude), "truth_log_dir": str(folder / "truth"),
+            "cameras_file": str(folder / "cameras.yaml")})
+        description = flight_description(folder, plan_params, sim_params, self.ptz_template, self.detector_template,
+                                         s.extra_nodes)
+        return description, plan, window
+
+    def fly(self, draw: FlightDraw) -> FlightResult:
+        from segame_bringup.supervisor import Facility
+
+        t0 = time.monotonic()
+        launch = float(math.ceil(time.time() + self.settings.startup))
+        description, plan, window = self._prepare(draw, launch)
+        folder = description.parent
+        duration = flight_seconds(self.site, window)
+        self.collector.begin(plan.plan_id)
+        facility = Facility.from_file(description, log_dir=folder / "logs", ros_domain_id=self.ros_domain_id)
+        with facility:
+            facility.wait_ready(max(1.0, launch - READY_MARGIN - time.time()))
+            self._adapt_startup(time.monotonic() - t0)
+            for line in facility.events():
+                self.log(f"  {line}")
+            self.collector.spin_for(launch + duration + TAIL - time.time(), poll=facility.poll)
+            dead = facility.dead()
+        if dead:
+            raise RuntimeError(f"nodes exited during the flight: {dead} (logs in {folder / 'logs'})")
+        result = self._score(draw, plan, launch, duration, folder)
+        result.wall = time.monotonic() - t0
+        return result
+
+    def _adapt_startup(self, ready_seconds: float) -> None:
+        """The next flights' budget from this one's start-up: what it took, a quarter more and the margin."""
+        self.ready_seconds.append(ready_seconds)
+        self.settings.startup = max(self.settings.min_startup, 1.25 * max(self.ready_seconds[-3:]) + READY_MARGIN + 1.0)
+
+    def _score(self, draw: FlightDraw, plan, launch: float, duration: float, folder: Path) -> FlightResult:
+        from .conversions import sightings_from_arrays, truth_from_odometry
+        from .frames import frames_from_rows, hit_miss_records, seconds_in_view
+        from .scoring import score_flight
+
+        mounts = {self.site.sensors[j].id: (*plan.positions[j], self.site.sensors[j].mount_height)
+                  for j in camera_indices(self.site)}
+        truth = truth_from_odometry(self.collector.odometry, mounts, launch, launch + duration)
+        sightings = [s for s in sightings_from_arrays(self.collector.sightings)
+                     if launch <= s.stamp <= launch + duration]
+        score = score_flight(sightings, truth)
+        frames, in_view = [], 0.0
+        for camera in mounts:
+            path = folder / "truth" / f"{camera}.csv"
+            if not path.exists():
+                continue
+            with path.open(newline="") as f:
+                rows = [r for r in frames_from_rows(csv.DictReader(f)) if launch <= r.time <= launch + duration]
+            in_view = max(in_view, seconds_in_view(rows))
+            frames += hit_miss_records(camera, rows, truth, sightings)
+        record = flight_record(draw, score)
+        return FlightResult(record, frames, in_view, 0.0)
+
+
+def append_frames(path: Path, frames: list) -> None:
+    new = not path.exists()
+    with path.open("a", newline="") as f:
+        w = csv.writer(f)
+        if new:
+            w.writerow(FRAME_COLUMNS)
+        for r in frames:
+            w.writerow([r.camera_id, f"{r.time:.4f}", f"{r.distance:.4f}", f"{r.off_axis:.6f}", int(r.hit)])
+
+
+def fly_pending(runner: TrialRunner, records: RecordFile, draws: list[FlightDraw], progress=None) -> list[FlightResult]:
+    """Fly every draw, appending each record (and its frames) as it ends; a late start is retried once with a
+    longer start-up budget, then left for a rerun."""
+    results = []
+    for draw in draws:
+        for _ in range(2):
+            try:
+                result = runner.fly(draw)
+                break
+            except Exception as exc:  # noqa: BLE001 - a flight that fails is reported and left for a rerun
+                text = " ".join(str(exc).split())
+                print(f"segame trial: {draw.scenario} flight {draw.flight}: {type(exc).__name__}: {text}",
+                      file=sys.stderr)
+                runner.settings.startup *= 1.5
+                result = None
+        if result is None:
+            continue
+        records.append(result.record.model_copy(update={"seconds_in_view": result.seconds_in_view,
+                                                        "wall": result.wall}))
+        append_frames(records.path.with_name("frames.csv"), result.frames)
+        results.append(result)
+        if progress is not None:
+            progress(result)
+    return results
+
+
+def mean_or_nan(values) -> float:
+    values = list(values)
+    return float(np.mean(values)) if values else math.nan

@@ -1,0 +1,77 @@
+import json
+import math
+
+import numpy as np
+import pytest
+import yaml
+from segame_planner.site import load_site
+from segame_testing.sites import short_trial_site_dict
+from segame_trial.flights import (
+    Pair,
+    flight_plan,
+    flight_prediction,
+    flight_window,
+    read_flight_plan,
+    sweep_period,
+    write_json,
+)
+from segame_trial.trial import predicted_detection
+
+
+@pytest.fixture
+def site(tmp_path):
+    path = tmp_path / "short_trial.yaml"
+    path.write_text(yaml.safe_dump(short_trial_site_dict()))
+    return load_site(path)
+
+
+def straight(site) -> Pair:
+    m = site.mission
+    s = np.linspace(0.0, 1.0, m.steps + 1)[:, None]
+    return Pair(m.start + s * (m.goal - m.start), np.array([[20.0, 13.0]]))
+
+
+def test_whole_window_at_phase_zero_is_the_models_own_prediction(site):
+    """One camera, every step flown, the planned phase: the flight's prediction is predicted_detection's."""
+    pair = straight(site)
+    assert flight_window(site, pair) == (0, site.mission.steps)
+    assert math.isclose(flight_prediction(site, pair, (0, site.mission.steps), 0.0),
+                        predicted_detection(site, pair.path, pair.positions), rel_tol=1e-12)
+
+
+def test_a_whole_period_of_phase_is_no_phase_and_a_shorter_window_predicts_less(site):
+    pair = straight(site)
+    full = (0, site.mission.steps)
+    p = [flight_prediction(site, pair, full, phase) for phase in (0.0, 0.3, 1.0)]
+    assert math.isclose(p[0], p[2], rel_tol=1e-9) and not math.isclose(p[0], p[1], rel_tol=1e-3)
+    assert flight_prediction(site, pair, (2, 6), 0.3) < p[1]
+
+
+def test_window_keeps_only_the_steps_near_a_camera(site):
+    m = site.mission
+    far_west = np.column_stack([np.linspace(-100.0, 30.0, m.steps + 1), np.full(m.steps + 1, 7.0)])
+    # camera at (20, 13), range 10 m + 5 m margin: |x - 20| <= 13.7 m at y = 7 -> x >= 6.3 m, waypoint 7 of 8
+    # (x = 13.75) is the first inside; one step before it is kept, so the drone waits out of reach
+    assert flight_window(site, Pair(far_west, np.array([[20.0, 13.0]]))) == (6, 8)
+
+
+def test_plan_epoch_puts_the_windows_first_step_at_launch_and_moves_back_by_the_phase(site, tmp_path):
+    pair = straight(site)
+    plan = flight_plan(site, pair, (2, 6), "p1", launch=1000.0, sweep_phase=0.25, altitude=3.0)
+    assert plan.waypoints[0] == tuple(pair.path[2]) and len(plan.waypoints) == 5
+    assert plan.times == [0.0, 1.0, 2.0, 3.0, 4.0]
+    # step 2 is at t = launch_offset + 2 dt after the plan's epoch, then a quarter period earlier
+    assert math.isclose(plan.epoch, 1000.0 - 2.0 - 0.25 * sweep_period(site))
+    path = write_json(tmp_path / "plan.json", plan)
+    assert read_flight_plan(path) == plan
+
+
+def test_a_bad_plan_file_is_refused_naming_its_field(site, tmp_path):
+    plan = flight_plan(site, straight(site), (0, 8), "p1", launch=1000.0, sweep_phase=0.0, altitude=3.0)
+    doc = json.loads(plan.model_dump_json())
+    for change, field in (({"times": doc["times"][::-1]}, "times"), ({"times": doc["times"][:3]}, "times"),
+                          ({"epoch": -1.0}, "epoch"), ({"extra": 1}, "extra")):
+        path = tmp_path / "bad.json"
+        path.write_text(json.dumps({**doc, **change}))
+        with pytest.raises(ValueError, match=rf"bad\.json\.?{field}"):
+            read_flight_plan(path)
