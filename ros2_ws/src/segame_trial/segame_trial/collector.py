@@ -17,7 +17,7 @@ class Collector:
         import rclpy
         from nav_msgs.msg import Odometry
         from segame_common.qos import EVENT_QOS, STATE_QOS
-        from segame_msgs.msg import SightingArray
+        from segame_msgs.msg import FusedTrackArray, SightingArray
 
         self._rclpy = rclpy
         if not rclpy.ok():
@@ -29,10 +29,12 @@ class Collector:
         self.other_plan = 0  # sightings of another plan (an earlier flight's, or none)
         self.node.create_subscription(SightingArray, "/segame/sightings", self._on_sightings, EVENT_QOS)
         self.node.create_subscription(Odometry, "/segame/sim/truth", self._on_truth, STATE_QOS)
+        self.tracks: list = []  # FusedTrackArray, when a tracker runs
+        self.node.create_subscription(FusedTrackArray, "/segame/tracks", self._on_tracks, STATE_QOS)
 
     def begin(self, plan_id: str) -> None:
         """Forget the last flight; keep what names `plan_id` from now on."""
-        self.plan_id, self.sightings, self.odometry, self.other_plan = plan_id, [], [], 0
+        self.plan_id, self.sightings, self.odometry, self.tracks, self.other_plan = plan_id, [], [], [], 0
 
     def _on_sightings(self, msg) -> None:
         mine = [s for s in msg.sightings if s.plan_id == self.plan_id]
@@ -40,6 +42,10 @@ class Collector:
         if mine:
             msg.sightings = mine
             self.sightings.append(msg)
+
+    def _on_tracks(self, msg) -> None:
+        if msg.plan_id == self.plan_id and msg.tracks:
+            self.tracks.append(msg)
 
     def _on_truth(self, msg) -> None:
         if self.plan_id:

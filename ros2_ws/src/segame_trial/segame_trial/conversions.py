@@ -6,7 +6,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from .scoring import Sighting, Truth
+from .scoring import Sighting, TrackState, Truth
 
 
 def stamp_seconds(stamp) -> float:
@@ -33,3 +33,10 @@ def truth_from_odometry(odometry: Iterable, mounts: dict[str, tuple[float, float
     if len(times) < 2:
         raise ValueError("odometry: fewer than two distinct truth stamps")
     return Truth(np.array(times), np.array(positions), dict(mounts), start, end)
+
+
+def track_states(arrays: Iterable, plan_id: str) -> list[TrackState]:
+    """Every FusedTrack of the FusedTrackArray messages that names `plan_id`."""
+    return [TrackState(stamp_seconds(t.header.stamp), t.track_id, t.kind == 1, t.confirmed,
+                       (t.position.x, t.position.y, t.position.z))
+            for a in arrays for t in a.tracks if t.plan_id == plan_id]

@@ -37,6 +37,7 @@ from .trial import FlightDraw, FlightRecord, RecordFile, flight_record
 
 READY_MARGIN = 2.0  # [s] the facility must be ready this long before the launch
 TAIL = 1.5  # [s] listened to after the flight's end (the detector's last frames)
+BAG = "flight.mcap"
 FRAME_COLUMNS = ("camera_id", "time_s", "range_m", "off_axis_rad", "hit")
 
 
@@ -50,7 +51,9 @@ class FlightSettings:
     startup: float = 20.0  # [s] from writing the plan to the launch, the first flight's; then adapted
     min_startup: float = 6.0  # [s]
     max_wind: float = 2.0  # [m/s]
-    extra_nodes: list[dict] = field(default_factory=list)  # more description entries (e.g. a tracker, a recorder)
+    record: bool = False  # each flight's bag (segame_viewer's recorder) at <flight>/flight.mcap
+    tracker: bool = False  # segame_tracker's tracker in each flight, its tracks scored against truth
+    extra_nodes: list[dict] = field(default_factory=list)  # more description entries
 
 
 class LateStart(RuntimeError):
@@ -104,6 +107,10 @@ def flight_description(folder: Path, plan_params: Path, sim_params: Path, ptz: P
     return path
 
 
+def flight_folder(out: Path, scenario: str, flight: int) -> Path:
+    return out / "flights" / f"{scenario.strip('()').replace(',', '-').replace('*', 's')}-{flight}"
+
+
 @dataclass
 class FlightResult:
     record: FlightRecord
@@ -139,7 +146,7 @@ class TrialRunner:
     def _prepare(self, draw: FlightDraw, launch: float) -> tuple[Path, object, tuple[int, int]]:
         pair = self.pairs[draw.scenario]
         window = flight_window(self.site, pair)
-        folder = self.out / "flights" / f"{draw.scenario.strip('()').replace(',', '-').replace('*', 's')}-{draw.flight}"
+        folder = flight_folder(self.out, draw.scenario, draw.flight)
         folder.mkdir(parents=True, exist_ok=True)
         plan_id = unique_plan_id(self.site.site_hash, draw.scenario, draw.flight, launch)
         plan = flight_plan(self.site, pair, window, plan_id, launch, draw.sweep_phase, self.settings.altitude)
@@ -152,8 +159,16 @@ class TrialRunner:
             "video_width": s.width, "video_height": s.height, "video_fps": float(s.fps), "video_hfov": float(s.hfov),
             "altitude": float(s.altitude), "truth_log_dir": str(folder / "truth"),
             "cameras_file": str(folder / "cameras.yaml")})
+        extra = list(s.extra_nodes)
+        if s.record:
+            recorder = _params(folder / "recorder.yaml", {"output": str(folder / BAG), "discovery_period": 0.2})
+            extra.insert(0, {"name": "recorder", "package": "segame_viewer", "executable": "recorder",
+                             "params_file": str(recorder), "ready": {"after_s": 0.5}})
+        if s.tracker:
+            extra.append({"name": "tracker", "package": "segame_tracker", "executable": "tracker",
+                          "after": ["plan"], "ready": {"after_s": 0.5}})
         description = flight_description(folder, plan_params, sim_params, self.ptz_template, self.detector_template,
-                                         s.extra_nodes)
+                                         extra)
         return description, plan, window
 
     def fly(self, draw: FlightDraw) -> FlightResult:
@@ -185,9 +200,9 @@ class TrialRunner:
         self.settings.startup = max(self.settings.min_startup, 1.25 * max(self.ready_seconds[-3:]) + READY_MARGIN + 1.0)
 
     def _score(self, draw: FlightDraw, plan, launch: float, duration: float, folder: Path) -> FlightResult:
-        from .conversions import sightings_from_arrays, truth_from_odometry
+        from .conversions import sightings_from_arrays, track_states, truth_from_odometry
         from .frames import frames_from_rows, hit_miss_records, seconds_in_view
-        from .scoring import score_flight
+        from .scoring import score_flight, score_tracker
 
         mounts = {self.site.sensors[j].id: (*plan.positions[j], self.site.sensors[j].mount_height)
                   for j in camera_indices(self.site)}
@@ -205,6 +220,11 @@ class TrialRunner:
             in_view = max(in_view, seconds_in_view(rows))
             frames += hit_miss_records(camera, rows, truth, sightings)
         record = flight_record(draw, score)
+        if self.settings.tracker:
+            t = score_tracker(track_states(self.collector.tracks, plan.plan_id), truth)
+            record = record.model_copy(update={"tracker_tracks": t.tracks, "tracker_fused": t.fused,
+                                               "tracker_confirmed": t.confirmed,
+                                               "fused_position_rms": t.fused_position_rms})
         return FlightResult(record, frames, in_view, 0.0)
 
 

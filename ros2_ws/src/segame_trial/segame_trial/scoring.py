@@ -156,3 +156,33 @@ def summarize(scores: Sequence[FlightScore]) -> ScenarioSummary:
         false_tracks_per_hour=sum(s.false_tracks for s in scores) / hours if hours > 0 else 0.0,
         bearing_rms=math.sqrt(sq / matched) if matched else None,
     )
+
+
+@dataclass(frozen=True)
+class TrackState:
+    """One fused track as the tracker published it (segame_msgs/FusedTrack)."""
+
+    stamp: float  # the instant the state is predicted to [s]
+    track_id: int
+    fused: bool  # KIND_FUSED (else a one-camera ray)
+    confirmed: bool
+    position: tuple[float, float, float]  # [m], map frame (FUSED only)
+
+
+@dataclass(frozen=True)
+class TrackerScore:
+    tracks: int  # distinct track ids
+    fused: int  # of them ever 3-D
+    confirmed: int  # of them ever confirmed
+    fused_position_rms: float | None  # [m] 3-D states against truth at their stamps, inside the flight
+
+
+def score_tracker(states: Sequence[TrackState], truth: Truth) -> TrackerScore:
+    fused = [s for s in states if s.fused and truth.times[0] <= s.stamp <= truth.times[-1]]
+    errors = [float(np.linalg.norm(np.asarray(s.position) - truth.position_at(s.stamp))) for s in fused]
+    return TrackerScore(
+        tracks=len({s.track_id for s in states}),
+        fused=len({s.track_id for s in states if s.fused}),
+        confirmed=len({s.track_id for s in states if s.confirmed}),
+        fused_position_rms=float(np.sqrt(np.mean(np.square(errors)))) if errors else None,
+    )

@@ -67,6 +67,10 @@ class FlightRecord(BaseModel):
     duration: float = Field(gt=0)
     seconds_in_view: float | None = Field(None, ge=0, description="[s] longest any camera had it at >= 4 px")
     wall: float | None = Field(None, ge=0, description="[s] wall time of the flight, start-up and stop included")
+    tracker_tracks: int | None = Field(None, ge=0, description="with a tracker: its distinct tracks")
+    tracker_fused: int | None = Field(None, ge=0, description="of them ever 3-D (two cameras)")
+    tracker_confirmed: int | None = Field(None, ge=0)
+    fused_position_rms: float | None = Field(None, ge=0, description="[m] 3-D states against truth")
 
     def score(self) -> FlightScore:
         return FlightScore(self.detected, self.time_to_detection, self.sightings, self.matched, self.bearing_rms,

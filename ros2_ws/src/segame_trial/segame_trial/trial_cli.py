@@ -108,6 +108,7 @@ def cmd_trial(args: argparse.Namespace) -> int:
         return EXIT_BAD_INPUT
     draws = pending(records, args.flights, args.seed, args.scenario)
     settings = FlightSettings(width=args.width, height=args.height, fps=args.fps, startup=args.startup,
+                              record=args.record, tracker=args.tracker,
                               hfov=math.radians(args.hfov) if args.hfov else camera_fov(site))
     print(f"segame trial: {site.name}, {len(records.records)} flights recorded, {len(draws)} to fly; {out}",
           file=sys.stderr)
@@ -165,5 +166,66 @@ def add_trial_parser(sub) -> None:
                                                      "one of 101-200)")
     p.add_argument("--scenario", action="append", default=[], help="fly only this scenario, e.g. '(a0,d0)' "
                                                                     "(repeatable; default: all four)")
+    p.add_argument("--record", action="store_true",
+                   help="each flight's ROS 2 MCAP bag (segame_viewer's recorder), flights/<flight>/flight.mcap: "
+                        "`segame trial-rescore` reads them")
+    p.add_argument("--tracker", action="store_true", help="run segame_tracker's tracker in each flight and score "
+                                                           "its tracks (3-D ones against truth)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_trial)
+    r = sub.add_parser("trial-rescore", help="score a trial's flights again offline from their MCAP bags")
+    r.add_argument("site", help="the trial's site (file or bundled name)")
+    r.add_argument("out", help="the trial's folder (records.jsonl, flights/*/flight.mcap)")
+    r.set_defaults(func=cmd_rescore)
+
+
+RESCORE_FIELDS = ("detected", "sightings", "matched", "tracks", "false_tracks")
+RESCORE_RMS_TOLERANCE = 1e-4  # [rad] live and bag truth may differ by an Odometry sample between two stamps
+
+
+def cmd_rescore(args: argparse.Namespace) -> int:
+    """Each recorded flight's score from its bag beside its live record; exit 1 when one differs."""
+    import math
+
+    from segame_planner.cli import resolve_site
+    from segame_planner.site import load_site
+
+    from .bag import rescore_flight
+    from .flights import camera_indices, read_flight_plan
+    from .run import BAG, flight_folder
+    from .trial import RecordFile
+
+    try:
+        site = load_site(resolve_site(args.site))
+        records = RecordFile(Path(args.out) / "records.jsonl")
+    except (ValueError, OSError) as exc:
+        print(f"segame trial-rescore: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    differ = bags = 0
+    print("| flight | detected live / bag | sightings | matched | tracks | false | bearing RMS live / bag [deg] |")
+    print("|---|---|---|---|---|---|---|")
+    for r in records.records:
+        folder = flight_folder(Path(args.out), r.scenario, r.flight)
+        if not (folder / BAG).exists():
+            continue
+        plan = read_flight_plan(folder / "plan.json")
+        mounts = {site.sensors[j].id: (*plan.positions[j], site.sensors[j].mount_height) for j in camera_indices(site)}
+        bag = rescore_flight(folder / BAG, folder / "plan.json", mounts)
+        bags += 1
+        same = all(getattr(bag, f) == getattr(r, f) for f in RESCORE_FIELDS) and (
+            (bag.bearing_rms is None and r.bearing_rms is None)
+            or (None not in (bag.bearing_rms, r.bearing_rms)
+                and abs(bag.bearing_rms - r.bearing_rms) <= RESCORE_RMS_TOLERANCE))
+        differ += not same
+
+        def deg(x):
+            return "-" if x is None else f"{math.degrees(x):.4f}"
+
+        print(f"| {r.scenario} #{r.flight}{'' if same else ' DIFFERS'} | {r.detected} / {bag.detected} | "
+              f"{r.sightings} / {bag.sightings} | {r.matched} / {bag.matched} | {r.tracks} / {bag.tracks} | "
+              f"{r.false_tracks} / {bag.false_tracks} | {deg(r.bearing_rms)} / {deg(bag.bearing_rms)} |")
+    print(f"{bags} bags re-scored, {differ} differ from the live records")
+    if not bags:
+        print("segame trial-rescore: no flight has a bag (fly with --record)", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_FAILED if differ else EXIT_OK

@@ -1,0 +1,49 @@
+"""A flight scored again offline from its ROS 2 MCAP bag (segame_viewer's recorder, `segame trial --record`).
+
+The bag holds what the live listener took: /segame/sightings and /segame/sim/truth as the CDR bytes DDS
+delivered. They are decoded with mcap_ros2 (no ROS needed) and go through the same conversions and the same
+scorer as the live run, over the same window (the flight's plan file: its plan id, launch and duration), so a
+bag re-scored gives the live record's figures when the recorder heard what the listener heard.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .conversions import sightings_from_arrays, truth_from_odometry
+from .flights import read_flight_plan
+from .scoring import FlightScore, score_flight
+
+SIGHTINGS, TRUTH = "/segame/sightings", "/segame/sim/truth"
+
+
+def read_bag(path: str | Path) -> tuple[list, list]:
+    """(SightingArray messages, Odometry messages) of the bag, decoded, in log order."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    arrays, odometry = [], []
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _schema, channel, _message, msg in reader.iter_decoded_messages(topics=[SIGHTINGS, TRUTH]):
+            (arrays if channel.topic == SIGHTINGS else odometry).append(msg)
+    return arrays, odometry
+
+
+def rescore_flight(bag: str | Path, plan_file: str | Path,
+                   mounts: dict[str, tuple[float, float, float]]) -> FlightScore:
+    """The flight's score from its bag: the plan's sightings stamped inside its window, against the bag's truth."""
+    plan = read_flight_plan(plan_file)
+    arrays, odometry = read_bag(bag)
+    start, end = plan.launch_time, plan.launch_time + plan.times[-1]
+    sightings = [s for s in sightings_from_arrays(_of_plan(arrays, plan.plan_id)) if start <= s.stamp <= end]
+    return score_flight(sightings, truth_from_odometry(odometry, mounts, start, end))
+
+
+class _Array:
+    def __init__(self, sightings: list) -> None:
+        self.sightings = sightings
+
+
+def _of_plan(arrays: list, plan_id: str) -> list:
+    return [_Array([s for s in a.sightings if s.plan_id == plan_id]) for a in arrays]
