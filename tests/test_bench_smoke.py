@@ -36,6 +36,8 @@ RUNS = [
     ("bench_sim_truth.py", ["--seconds", "3", "--clients", "1"], "Odometry at the source"),
     ("bench_bearing_load.py", ["--seconds", "3", "--load", "1"], "bearing error RMS"),
     ("check_sim_clock.py", ["--seconds", "2", "--load", "0", "--size", "160x90"], "Odometry, loaded against idle"),
+    ("bench_trial.py", ["--site", "short", "--flights", "1", "--scenario", "(a0,d0)", "--out", "{tmp}/trial",
+                        "--width", "160", "--height", "90", "--fps", "15"], "| live bearing RMS over"),
 ]
 
 

@@ -21,6 +21,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>segame_bringup</exec_depend>
   <exec_depend>segame_tracker</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>

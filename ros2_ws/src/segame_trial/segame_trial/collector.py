@@ -15,6 +15,7 @@ from .conversions import stamp_seconds
 class Collector:
     def __init__(self, name: str = "segame_trial") -> None:
         import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
         from nav_msgs.msg import Odometry
         from segame_common.qos import EVENT_QOS, STATE_QOS
         from segame_msgs.msg import FusedTrackArray, SightingArray
@@ -30,11 +31,14 @@ class Collector:
         self.node.create_subscription(SightingArray, "/segame/sightings", self._on_sightings, EVENT_QOS)
         self.node.create_subscription(Odometry, "/segame/sim/truth", self._on_truth, STATE_QOS)
         self.tracks: list = []  # FusedTrackArray, when a tracker runs
+        self.status: dict[str, tuple[int, dict[str, str]]] = {}  # /diagnostics: name -> (level, values), newest
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, EVENT_QOS)
         self.node.create_subscription(FusedTrackArray, "/segame/tracks", self._on_tracks, STATE_QOS)
 
     def begin(self, plan_id: str) -> None:
         """Forget the last flight; keep what names `plan_id` from now on."""
         self.plan_id, self.sightings, self.odometry, self.tracks, self.other_plan = plan_id, [], [], [], 0
+        self.status = {}
 
     def _on_sightings(self, msg) -> None:
         mine = [s for s in msg.sightings if s.plan_id == self.plan_id]
@@ -42,6 +46,19 @@ class Collector:
         if mine:
             msg.sightings = mine
             self.sightings.append(msg)
+
+    def _on_diagnostics(self, msg) -> None:
+        for status in msg.status:
+            level = status.level if isinstance(status.level, int) else int.from_bytes(status.level, "little")
+            self.status[status.name] = (level, {v.key: v.value for v in status.values})
+
+    def detector_frames(self, camera_id: str) -> int:
+        """Frames the camera's detector has judged with a measured pan (its /diagnostics): 0 until it reports OK."""
+        level, values = self.status.get(f"segame detector {camera_id}", (1, {}))
+        try:
+            return int(values.get("frames", "0")) if level == 0 else 0
+        except ValueError:
+            return 0
 
     def _on_tracks(self, msg) -> None:
         if msg.plan_id == self.plan_id and msg.tracks:

@@ -5,8 +5,9 @@ Each flight has its folder `<out>/flights/<scenario>-<flight>/`: the plan file, 
 with, the facility description, the nodes' logs and the sim's per-camera truth CSVs. The per-camera nodes are
 `per_camera` templates of the sim's cameras file (segame_bringup expands them once the sim has written it).
 The launch time is fixed in the plan before anything starts (the sim flies on a grid anchored at it): a
-facility not ready `READY_MARGIN` before its launch is stopped, the flight is not recorded (a rerun flies it),
-and the next flights get a longer start-up budget.
+facility not ready, or whose detectors have not judged `WARM_FRAMES` frames each (their /diagnostics),
+`READY_MARGIN` before its launch is stopped and flown again with twice the start-up budget (a flight
+that fails `ATTEMPTS` times is not recorded: a rerun flies it). Each flight's budget is adapted from the last ones'.
 """
 
 from __future__ import annotations
@@ -35,7 +36,9 @@ from .flights import (
 )
 from .trial import FlightDraw, FlightRecord, RecordFile, flight_record
 
-READY_MARGIN = 2.0  # [s] the facility must be ready this long before the launch
+READY_MARGIN = 2.0  # [s] the facility must be ready, its detectors warm, this long before the launch
+ATTEMPTS = 3  # a flight's tries before it is left for a rerun
+WARM_FRAMES = 15  # frames each detector has judged (its background learnt) before the launch
 TAIL = 1.5  # [s] listened to after the flight's end (the detector's last frames)
 BAG = "flight.mcap"
 FRAME_COLUMNS = ("camera_id", "time_s", "range_m", "off_axis_rad", "hit")
@@ -183,6 +186,7 @@ class TrialRunner:
         facility = Facility.from_file(description, log_dir=folder / "logs", ros_domain_id=self.ros_domain_id)
         with facility:
             facility.wait_ready(max(1.0, launch - READY_MARGIN - time.time()))
+            self._wait_warm(launch, facility.poll)
             self._adapt_startup(time.monotonic() - t0)
             for line in facility.events():
                 self.log(f"  {line}")
@@ -193,6 +197,16 @@ class TrialRunner:
         result = self._score(draw, plan, launch, duration, folder)
         result.wall = time.monotonic() - t0
         return result
+
+    def _wait_warm(self, launch: float, poll) -> None:
+        """Until every camera's detector has judged WARM_FRAMES frames (its /diagnostics); LateStart when that is
+        not READY_MARGIN before the launch."""
+        cameras = [self.site.sensors[j].id for j in camera_indices(self.site)]
+        while min(self.collector.detector_frames(c) for c in cameras) < WARM_FRAMES:
+            if time.time() > launch - READY_MARGIN:
+                frames = {c: self.collector.detector_frames(c) for c in cameras}
+                raise LateStart(f"detectors not warm {READY_MARGIN:g} s before the launch: judged frames {frames}")
+            self.collector.spin_for(0.1, poll=poll)
 
     def _adapt_startup(self, ready_seconds: float) -> None:
         """The next flights' budget from this one's start-up: what it took, a quarter more and the margin."""
@@ -239,11 +253,11 @@ def append_frames(path: Path, frames: list) -> None:
 
 
 def fly_pending(runner: TrialRunner, records: RecordFile, draws: list[FlightDraw], progress=None) -> list[FlightResult]:
-    """Fly every draw, appending each record (and its frames) as it ends; a late start is retried once with a
-    longer start-up budget, then left for a rerun."""
+    """Fly every draw, appending each record (and its frames) as it ends; a flight that fails (a late start) is
+    flown again with twice the start-up budget, at most ATTEMPTS times, then left for a rerun."""
     results = []
     for draw in draws:
-        for _ in range(2):
+        for _ in range(ATTEMPTS):
             try:
                 result = runner.fly(draw)
                 break
@@ -251,7 +265,7 @@ def fly_pending(runner: TrialRunner, records: RecordFile, draws: list[FlightDraw
                 text = " ".join(str(exc).split())
                 print(f"segame trial: {draw.scenario} flight {draw.flight}: {type(exc).__name__}: {text}",
                       file=sys.stderr)
-                runner.settings.startup *= 1.5
+                runner.settings.startup *= 2.0
                 result = None
         if result is None:
             continue

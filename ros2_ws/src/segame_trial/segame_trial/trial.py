@@ -123,11 +123,12 @@ class RecordFile:
         self.records.append(record)
 
 
-def pending(records: RecordFile, flights: int, trial_seed: int, only: Iterable[str] = ()) -> list[FlightDraw]:
+def pending(records: RecordFile, flights: int, trial_seed: int, only: Iterable[str] = (),
+            max_wind: float = 2.0) -> list[FlightDraw]:
     """The draws of every (scenario, flight) not yet in the record file (of the scenarios named in `only`, when
     given), scenarios interleaved so that a trial stopped early still has every scenario flown about as often."""
     done, only = records.done, set(only)
-    draws = [draw_flight(trial_seed, s, f) for f in range(flights) for s in range(len(SCENARIOS))]
+    draws = [draw_flight(trial_seed, s, f, max_wind) for f in range(flights) for s in range(len(SCENARIOS))]
     return [d for d in draws if (d.scenario, d.flight) not in done and (not only or d.scenario in only)]
 
 

@@ -15,6 +15,8 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
+
 EXIT_OK, EXIT_BAD_INPUT, EXIT_FAILED = 0, 2, 1
 
 
@@ -72,6 +74,17 @@ def report(site, pairs, records, out: Path, calibrated: dict | None) -> str:
     return table
 
 
+def trial_wind(site) -> float:
+    """The strongest mean wind a flight draws [m/s]: 2 m/s, at most half the drone's top speed (a wind near
+    the top speed blows the sim's drone off its path: its position loop commands at most max_speed)."""
+    return min(2.0, 0.5 * site.mission.max_speed)
+
+
+def camera_height(site) -> float:
+    """The drone's altitude [m]: the cameras' median mount height, where the sim's level cameras look."""
+    return float(np.median([s.mount_height for s in site.sensors if s.directional]))
+
+
 def camera_fov(site) -> float:
     """The sim's camera view [rad]: the site's directional fov when all cameras share one (so the model and
     the video agree), else the sim's default RLC-823A view."""
@@ -106,9 +119,10 @@ def cmd_trial(args: argparse.Namespace) -> int:
     if unknown:
         print(f"segame trial: error: --scenario {unknown[0]}: not one of {', '.join(sorted(names))}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    draws = pending(records, args.flights, args.seed, args.scenario)
+    max_wind = trial_wind(site)
+    draws = pending(records, args.flights, args.seed, args.scenario, max_wind)
     settings = FlightSettings(width=args.width, height=args.height, fps=args.fps, startup=args.startup,
-                              record=args.record, tracker=args.tracker,
+                              record=args.record, tracker=args.tracker, altitude=args.altitude or camera_height(site),
                               hfov=math.radians(args.hfov) if args.hfov else camera_fov(site))
     print(f"segame trial: {site.name}, {len(records.records)} flights recorded, {len(draws)} to fly; {out}",
           file=sys.stderr)
@@ -119,7 +133,7 @@ def cmd_trial(args: argparse.Namespace) -> int:
 
             bar = tqdm(total=len(draws), unit="flight", file=sys.stderr, dynamic_ncols=True)
         runner = TrialRunner(site, site_path, pairs, out, settings, ros_domain_id=args.ros_domain_id,
-                             log=(lambda _line: None) if bar else print)
+                             log=(lambda _line: None) if bar or args.quiet else print)
 
         def progress(result) -> None:
             r = result.record
@@ -140,8 +154,13 @@ def cmd_trial(args: argparse.Namespace) -> int:
             calibrated = calibrated_model(site, out / "frames.csv", out / "calibrated.yaml")
         except ValueError as exc:
             print(f"segame trial: no calibrated column: {exc}", file=sys.stderr)
-    print(report(site, pairs, records, out, calibrated))
-    missing = len(pending(records, args.flights, args.seed, args.scenario))
+    try:
+        table = report(site, pairs, records, out, calibrated)
+    except ValueError as exc:  # a fit the site schema refuses (e.g. peak_detection at its bound)
+        print(f"segame trial: no calibrated column: {' '.join(str(exc).split())}", file=sys.stderr)
+        table = report(site, pairs, records, out, None)
+    print(table)
+    missing = len(pending(records, args.flights, args.seed, args.scenario, max_wind))
     if missing:
         print(f"segame trial: {missing} flights not flown; run the same command again to fly them", file=sys.stderr)
         return EXIT_FAILED
@@ -162,6 +181,8 @@ def add_trial_parser(sub) -> None:
                                         "(default: fitted to this trial's frames.csv)")
     p.add_argument("--no-fit", action="store_true", help="no calibrated column unless --calibrated is given")
     p.add_argument("--hfov", type=float, help="[deg] the sim's camera view (default: the site's directional fov)")
+    p.add_argument("--altitude", type=float, help="[m] the drone's (default: the cameras' median mount height: "
+                                                   "the sim's cameras are level)")
     p.add_argument("--ros-domain-id", type=int, help="DDS domain of the flights (default: $ROS_DOMAIN_ID, else "
                                                      "one of 101-200)")
     p.add_argument("--scenario", action="append", default=[], help="fly only this scenario, e.g. '(a0,d0)' "
