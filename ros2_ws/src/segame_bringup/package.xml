@@ -9,6 +9,7 @@
 
   <exec_depend>segame_common</exec_depend>
   <exec_depend>python3-pydantic</exec_depend>  <!-- the facility description schema -->
+  <exec_depend>python3-yaml</exec_depend>  <!-- the params files the supervisor writes -->
 
   <test_depend>python3-pytest</test_depend>
 
