@@ -67,6 +67,8 @@ class BuildingSpec(Strict):
     id: Identifier
     vertices: Annotated[list[Point], Field(min_length=3, max_length=MAX_VERTICES)]
     height: Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0.0, le=1000.0)] = 10.0  # [m], sim only
+    # the parts of its edges a sensor may be mounted on (default: every edge); each segment on one edge
+    mountable: Annotated[list[tuple[Point, Point]], Field(max_length=MAX_VERTICES * 4)] | None = None
 
 
 class SensorSpec(SensorDefaults):
@@ -75,6 +77,27 @@ class SensorSpec(SensorDefaults):
     building: Identifier
     position: Point | None = None  # optional initial mount, on the building's boundary
     mount_height: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0, le=1000.0)] = 4.0  # [m] above ground
+    fixed: Annotated[bool, Field(strict=True)] = False  # already installed: stays at `position`
+
+
+Separation = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0, le=1000.0)]  # [m]
+
+
+class TypeMounting(Strict):
+    min_separation: Separation | None = None  # [m]; None: mounting.min_separation
+    max_per_building: Annotated[int, Field(strict=True, ge=0, le=MAX_SENSORS)] | None = None  # None: no limit
+
+
+class PerTypeMounting(Strict):
+    directional: TypeMounting = TypeMounting()
+    omni: TypeMounting = TypeMounting()
+
+
+class MountingSpec(Strict):
+    """Rules a placement keeps (segame_planner/mounting.py); two sensors stay max(their types') apart."""
+
+    min_separation: Separation = 1.0  # [m] between any two sensors
+    per_type: PerTypeMounting = PerTypeMounting()
 
 
 class GeodeticOrigin(Strict):
@@ -93,5 +116,6 @@ class SiteFile(Strict):
     attacker: AttackerSpec
     model: dict = {}  # ModelParams' own schema (site.py) checks it
     sensor_types: SensorTypes = SensorTypes()
+    mounting: MountingSpec = MountingSpec()
     buildings: Annotated[list[BuildingSpec], Field(min_length=1, max_length=MAX_BUILDINGS)]
     sensors: Annotated[list[SensorSpec], Field(min_length=1, max_length=MAX_SENSORS)]

@@ -17,6 +17,7 @@ import time
 import casadi as ca
 import numpy as np
 
+from . import mounting
 from .attacker import NlpResult, ipopt_options, occluded_terms, path_hazard_expression
 from .model import (
     boundary_residual,
@@ -54,7 +55,7 @@ def random_placement(site: Site, rng: np.random.Generator) -> np.ndarray:
     for j, s in enumerate(site.sensors):
         b = site.building(s.building)
         out[j] = b.point_at(np.array([rng.uniform(0.0, b.perimeter)]))[0]
-    return out
+    return mounting.enforce(site, out)
 
 
 def initial_placement(site: Site, rng: np.random.Generator) -> np.ndarray:
@@ -64,7 +65,7 @@ def initial_placement(site: Site, rng: np.random.Generator) -> np.ndarray:
         if s.initial_position is not None:
             b = site.building(s.building)
             out[j] = b.nearest_on_boundary(np.array(s.initial_position))[0]
-    return out
+    return mounting.enforce(site, out)
 
 
 def scan_best_response(site: Site, path: np.ndarray, scan_points: int = 1000) -> tuple[np.ndarray, float]:
@@ -149,8 +150,8 @@ class DefenderNlp:
         sol = self._solver(x0=x0, p=np.concatenate([path.T.ravel(), x0, [proximal_weight]]), lbx=self._lbx,
                            ubx=self._ubx, lbg=0.0, ubg=0.0)
         stats = self._solver.stats()
-        positions = on_boundary(self.site, path, np.array(sol["x"]).reshape(2, self._M).T, self.consts,
-                                lambda p: self.gradient(path, p))
+        positions = mounting.enforce(self.site, on_boundary(self.site, path, np.array(sol["x"]).reshape(2, self._M).T,
+                                                            self.consts, lambda p: self.gradient(path, p)))
         return NlpResult(solution=positions, hazard=cumulative_hazard(path, positions, self.site),
                          success=bool(stats["success"]), status=str(stats["return_status"]),
                          iterations=int(stats["iter_count"]), seconds=time.perf_counter() - t0)
@@ -169,7 +170,7 @@ class DefenderNlp:
 def defender_best_response(site: Site, path: np.ndarray, nlp: DefenderNlp, scan_points: int = 1000) -> NlpResult:
     """Scan for the global per-sensor optimum, then polish with the NLP; keep the NLP only if valid."""
     t0 = time.perf_counter()
-    scan, _ = scan_best_response(site, path, scan_points)
+    scan = mounting.enforce(site, scan_best_response(site, path, scan_points)[0])  # the site's mounting rules
     polished = nlp.solve(path, scan)
     scan_hazard = cumulative_hazard(path, scan, site)
     if polished.success and polished.hazard >= scan_hazard - 1e-9:

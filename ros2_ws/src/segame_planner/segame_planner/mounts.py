@@ -15,9 +15,8 @@ from __future__ import annotations
 import numpy as np
 
 from .model import SensorConstants, hazard_per_sensor
+from .mounting import BOUNDARY_TOLERANCE, free_direction
 from .site import Building, Site
-
-BOUNDARY_TOLERANCE = 1e-6  # a returned mount is at most this far from its building's edges [m]
 VERTEX_TOLERANCE = 1e-9  # a mount this close to a vertex (in arc length) is at the vertex [m]
 POLISH_SHIFT = 1e-5  # a mount the snap moved further than this is re-optimised along the polygon [m]
 ROOT_STEPS = 8  # regula falsi steps for a slope's zero along an edge [-]
@@ -67,8 +66,11 @@ def vertex_at(building: Building, arc: float) -> int | None:
 def boundary_stationarity(site: Site, positions: np.ndarray, grad: np.ndarray) -> np.ndarray:
     """First-order residual of each mount maximising J along its polygon's boundary (M,) [1/m], from grad J (M, 2).
 
-    On an edge's inside: |grad . edge direction|. At a vertex, where the boundary turns, a maximum needs
-    J not to rise along either edge leaving it: the norm of the positive parts of grad . (each direction).
+    The directions a mount can move in: along its edge both ways, or at a vertex, where the boundary turns,
+    along either edge leaving it; less those the site's mounting rules block (mounting.free_direction: a
+    fixed sensor, a mountable segment's end, another sensor's separation). A maximum needs J not to rise along
+    any of them: the residual is the norm of the positive parts of grad . direction (on an edge's inside with
+    both ways free, |grad . edge direction|).
     """
     out = np.zeros(len(site.sensors))
     for j, s in enumerate(site.sensors):
@@ -77,11 +79,12 @@ def boundary_stationarity(site: Site, positions: np.ndarray, grad: np.ndarray) -
         v = b.vertices
         k = vertex_at(b, float(arc))
         if k is None:
-            out[j] = abs(float(grad[j] @ _unit(v[(int(edge) + 1) % len(v)] - v[int(edge)])))
+            along = _unit(v[(int(edge) + 1) % len(v)] - v[int(edge)])
+            directions = (along, -along)
         else:
-            ahead = float(grad[j] @ _unit(v[(k + 1) % len(v)] - v[k]))
-            back = float(grad[j] @ _unit(v[k - 1] - v[k]))
-            out[j] = float(np.hypot(max(ahead, 0.0), max(back, 0.0)))
+            directions = (_unit(v[(k + 1) % len(v)] - v[k]), _unit(v[k - 1] - v[k]))
+        rises = [max(float(grad[j] @ d), 0.0) for d in directions if free_direction(site, positions, j, d)]
+        out[j] = float(np.hypot(*rises)) if len(rises) == 2 else (rises[0] if rises else 0.0)
     return out
 
 

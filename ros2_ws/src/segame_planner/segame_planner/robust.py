@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from . import mounting
 from .attacker import ipopt_options, path_hazard_expression
 from .defender import placement_bounds
 from .model import boundary_residual, cumulative_hazard, detection_probability
@@ -106,7 +107,7 @@ def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_pat
         step = nlp.solve(paths, d, site)
         if not step.success or not np.all(np.isfinite(step.positions)):
             break
-        d = snap_to_boundary(site, step.positions)
+        d = mounting.enforce(site, snap_to_boundary(site, step.positions))  # on the walls, keeping the site's rules
         g = solver.global_attacker(d)
         if not g.success:
             break

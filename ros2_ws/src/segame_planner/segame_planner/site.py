@@ -23,6 +23,7 @@ from segame_common.site_schema import MAX_STEP_SENSOR_PRODUCT, AttackerSpec, Sen
 from segame_common.validation import SchemaError, validate
 
 from .geodesic import clip_segments, segments_clear, shortest_path
+from .mounting import MountingRules, check_room, parse_mounting
 
 DIRECTIONAL = "directional"
 OMNI = "omni"
@@ -174,6 +175,7 @@ class Site:
     mission: Mission
     model: ModelParams = field(default_factory=ModelParams)
     site_hash: str = ""
+    mounting: MountingRules | None = None  # None: mounting.default_rules
 
     def building(self, building_id: str) -> Building:
         for b in self.buildings:
@@ -360,8 +362,11 @@ def parse_site(data: Any, site_hash: str = "") -> Site:
                             f"unknown building {raw.building!r}; known: {', '.join(sorted(by_id))}")
         sensors.append(_sensor(raw, getattr(spec.sensor_types, raw.kind), by_id[raw.building], where))
     mission = _mission(spec.attacker, bounds, buildings)
-    return Site(name=spec.name, frame_id=spec.frame_id, bounds=bounds, buildings=tuple(buildings),
-                sensors=tuple(sensors), mission=mission, model=parse_model(spec.model), site_hash=site_hash)
+    site = Site(name=spec.name, frame_id=spec.frame_id, bounds=bounds, buildings=tuple(buildings),
+                sensors=tuple(sensors), mission=mission, model=parse_model(spec.model), site_hash=site_hash,
+                mounting=parse_mounting(spec, buildings, sensors, SiteError))
+    check_room(site, SiteError)
+    return site
 
 
 def refuse_unless_regular(path: str | Path, field: str) -> None:

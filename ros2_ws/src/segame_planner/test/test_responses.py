@@ -125,7 +125,7 @@ def test_lattice_hazard_field_is_the_model_at_every_cell(occlusion):
 
 @pytest.fixture(scope="module")
 def case():
-    site = parse_site(case_study_dict())
+    site = parse_site(dict(case_study_dict(), mounting={"min_separation": 0.0}))  # the paper's unconstrained defender
     positions = random_placement(site, np.random.default_rng(7))
     return site, positions, AttackerNlp(site), DefenderNlp(site)
 
