@@ -115,15 +115,18 @@ def enforce(site: Site, positions: np.ndarray) -> np.ndarray:
 
 def free_direction(site: Site, positions: np.ndarray, j: int, direction: np.ndarray) -> bool:
     """Whether mount j may move a little along the unit `direction` and keep the rules: not fixed, still on a
-    mountable segment, and no closer than its separation to any other mount (a step of FREE_STEP)."""
+    mountable segment, and not moving closer to another mount than their separation (a step of FREE_STEP)."""
     rules = site_rules(site)
     if j in rules.fixed:
         return False
     moved = positions[j] + FREE_STEP * np.asarray(direction, dtype=float)
     if distance_to_segments(moved, rules.segments[site.sensors[j].building]) > BOUNDARY_TOLERANCE:
         return False
-    gaps = np.linalg.norm(np.delete(positions, j, axis=0) - moved, axis=1)
-    return bool(np.all(gaps >= np.delete(rules.separation[j], j) - BOUNDARY_TOLERANCE))
+    others = np.delete(positions, j, axis=0)
+    before = np.linalg.norm(others - positions[j], axis=1)
+    after = np.linalg.norm(others - moved, axis=1)
+    closer_than_allowed = (after < np.delete(rules.separation[j], j) - BOUNDARY_TOLERANCE) & (after < before)
+    return not bool(np.any(closer_than_allowed))
 
 
 def violations(site: Site, positions: np.ndarray, tolerance: float = 1e-6) -> list[str]:
