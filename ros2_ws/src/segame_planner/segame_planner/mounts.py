@@ -17,6 +17,7 @@ import numpy as np
 from .model import SensorConstants, hazard_per_sensor
 from .mounting import BOUNDARY_TOLERANCE, free_direction
 from .site import Building, Site
+
 VERTEX_TOLERANCE = 1e-9  # a mount this close to a vertex (in arc length) is at the vertex [m]
 POLISH_SHIFT = 1e-5  # a mount the snap moved further than this is re-optimised along the polygon [m]
 ROOT_STEPS = 8  # regula falsi steps for a slope's zero along an edge [-]
