@@ -17,10 +17,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 from segame_planner.site import bundled_site, load_site
-from segame_sim.camera_model import PinholeCamera
-from segame_sim.renderer import Exposure, render_frame
-from segame_sim.scene import Drone
-from segame_sim.world import load_world
+from segame_sim.render.frame import Exposure, render_frame
+from segame_sim.render.pinhole import PinholeCamera
+from segame_sim.world.objects import Drone
+from segame_sim.world.site import load_world
 
 
 def mount_point(site, sensor) -> np.ndarray:

@@ -11,7 +11,7 @@ import numpy as np
 from harness import executable
 from segame_detector.synthetic import PanoramaClip
 from segame_detector.synthetic import frames as synthetic_frames
-from segame_sim.clips import ClipSpec, render_clip
+from segame_sim.render.clips import ClipSpec, render_clip
 from test_detector_core import AREA, BUILDINGS, PASS
 
 INTRINSICS = """width: 640

@@ -1,6 +1,6 @@
 """The detector's core on rendered clips with known truth (segame_sim's renderer, through H.264 and back).
 
-The renderer's camera model (segame_sim.camera_model) and the detector's (segame_detector.intrinsics) are
+The renderer's camera model (segame_sim.render.pinhole) and the detector's (segame_detector.intrinsics) are
 written apart; these tests hold the one to the other and the pipeline to the renderer's truth.
 """
 
@@ -12,9 +12,9 @@ from segame_detector.detector import Detector
 from segame_detector.intrinsics import CameraGeometry
 from segame_detector.synthetic import PanoramaClip
 from segame_detector.synthetic import frames as synthetic_frames
-from segame_sim.camera_model import PinholeCamera
-from segame_sim.clips import ClipSpec, PassSpec, render_clip
-from segame_sim.scene import Prism
+from segame_sim.render.clips import ClipSpec, PassSpec, render_clip
+from segame_sim.render.pinhole import PinholeCamera
+from segame_sim.world.objects import Prism
 
 
 def shed(x: float, y: float) -> Prism:

@@ -28,12 +28,17 @@ ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "scipy": "pytho
                "mcap_ros2": "python3-mcap-ros2-support-pip", "pyproj": "python3-pyproj"}
 SOLVER_STACK = ("casadi", "scipy", "matplotlib", "segame_planner", "distributed")
 NODE_MODULES = ["segame_ptz.ptz_driver_node", "segame_ptz.calibration_cli", "segame_detector.detector_node",
-                "segame_sim.fake_reolink", "segame_sim.fake_onvif", "segame_sim.interface_echo_node",
+                "segame_sim.fakes.reolink", "segame_sim.fakes.onvif", "segame_sim.interface_echo_node",
+                "segame_sim.sim_node",
                 "segame_common.node_main", "segame_tracker.tracker_node", "segame_viewer.viewer_node",
                 "segame_viewer.recorder_node"]
 # what `segame --help` must not load: the detector's pipeline and OpenCV (`segame montecarlo`'s parser takes its
 # defaults from the study's config, so the planner's solver loads with it)
 CLI_HEAVY = ("cv2", "segame_detector.detector", "segame_detector.video_source")
+# segame_sim's layers, lowest first: each may import only the layers below it, and none but the nodes ROS
+SIM_LAYERS = ["segame_sim.world", "segame_sim.render", "segame_sim.fakes", "segame_sim.plan_cameras"]
+ROS_MODULES = ("rclpy", "segame_msgs", "geometry_msgs", "nav_msgs", "sensor_msgs", "std_msgs", "diagnostic_msgs",
+               "segame_common.node_main", "segame_common.qos", "segame_common.diagnostics")
 
 
 def imported_modules(package: str) -> set[str]:
@@ -46,6 +51,25 @@ def imported_modules(package: str) -> set[str]:
             elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
                 names.add(node.module)
     return names
+
+
+def absolute_imports(path: Path, root: Path) -> set[str]:
+    """Every module the file imports, relative imports resolved against its place under `root` (the
+    package's source folder)."""
+    here = [root.name, *path.relative_to(root).parent.parts]
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = here[:len(here) - node.level + 1] if node.level else []
+            module = ".".join([*base, *([node.module] if node.module else [])])
+            names.update([module] if node.module else [f"{module}.{a.name}" for a in node.names])
+    return names
+
+
+def layer_of(module: str) -> int | None:
+    return next((i for i, layer in enumerate(SIM_LAYERS) if module == layer or module.startswith(layer + ".")), None)
 
 
 def imported_top_modules(package: str) -> set[str]:
@@ -95,3 +119,21 @@ def test_cli_finds_registered_commands_without_loading_the_detector():
     commands, loaded = (proc.stdout.splitlines() + [""])[:2]
     assert set(commands.split()) >= {"solve", "evaluate", "montecarlo", "detect"}, commands
     assert not loaded, f"segame --help loads {loaded}"
+
+
+def test_sim_layers_import_only_layers_below_and_no_ros():
+    """world <- render <- fakes <- plan_cameras <- the nodes: a renderer that reached into a fake, or a core
+    that imported ROS, would show here."""
+    root = SRC / "segame_sim" / "segame_sim"
+    wrong = []
+    for path in sorted(root.rglob("*.py")):
+        module = ".".join([root.name, *path.relative_to(root).with_suffix("").parts]).removesuffix(".__init__")
+        own = layer_of(module)
+        if own is None:
+            continue
+        for name in absolute_imports(path, root):
+            other = layer_of(name)
+            if (other is not None and other > own) or name.startswith(ROS_MODULES):
+                wrong.append(f"{module} imports {name}")
+    assert not wrong, wrong
+    assert layer_of("segame_sim.render.frame") == 1 and layer_of("segame_sim.sim_node") is None

@@ -248,7 +248,8 @@ def test_credentials_come_from_a_file_and_never_echo_the_password(tmp_path):
 def test_hostile_camera_costs_a_camera_error_within_the_deadline(processes, creds, kind):
     """Malformed replies, a reply dribbled a byte at a time, a 2 GiB reply: each ends in a CameraError
     within the client's total deadline (plus scheduling slack), and the client reads at most its cap."""
-    from segame_sim import fake_onvif, fake_reolink
+    from segame_sim.fakes import onvif as fake_onvif
+    from segame_sim.fakes import reolink as fake_reolink
 
     url = start_fake_camera(processes, kind, creds)
     client_type = ReolinkClient if kind == "fake_reolink" else OnvifClient

@@ -13,10 +13,10 @@ import subprocess
 import numpy as np
 import pytest
 from segame_common.pan_schedule import pan_angle
-from segame_sim.camera_model import PinholeCamera
-from segame_sim.renderer import render_frame
-from segame_sim.scene import WALL_TOLERANCE, Clutter, Drone
-from segame_sim.world import load_world
+from segame_sim.render.frame import render_frame
+from segame_sim.render.pinhole import PinholeCamera
+from segame_sim.world.objects import WALL_TOLERANCE, Clutter, Drone
+from segame_sim.world.site import load_world
 
 WIDTH, HEIGHT, HFOV, ALTITUDE = 320, 180, math.radians(87.0), 3.0
 

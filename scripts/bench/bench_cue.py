@@ -26,7 +26,7 @@ from segame_common.pan_schedule import PanSchedule, wrap_angle
 from segame_ptz.calibration import reolink_default
 from segame_ptz.cue import ON_CONFIRM, Cue, CueConfig, CueTrack
 from segame_ptz.driver import MountFrame, PtzDriver
-from segame_sim.pan_model import PanModel, PanModelConfig
+from segame_sim.fakes.pan_model import PanModel, PanModelConfig
 
 HFOV = math.radians(87.0)
 RATE = 20.0  # [Hz] the driver's control loop

@@ -42,9 +42,9 @@ from segame_detector.intrinsics import CameraGeometry
 from segame_detector.synthetic import PanoramaClip
 from segame_detector.synthetic import frames as synthetic_frames
 from segame_detector.tracks import BLOB_RIM, TrackerConfig
-from segame_sim.clips import ClipSpec, PassSpec, render_clip
-from segame_sim.renderer import FrameTruth
-from segame_sim.scene import Prism
+from segame_sim.render.clips import ClipSpec, PassSpec, render_clip
+from segame_sim.render.frame import FrameTruth
+from segame_sim.world.objects import Prism
 
 MIN_SPAN = 4.0  # [px]
 SIGHTING_WITHIN = 3.0  # [s] issue 14: a first sighting within this long of entering the view

@@ -4,7 +4,7 @@
   scripts/bench/bench_ptz.py [--minutes 5] [--rate 20] [--quick]
 
 The driver's real logic (segame_ptz.driver.PtzDriver with its tracker) runs against the fake
-camera's kinematic pan model (segame_sim.pan_model) on a simulated clock, so 5 minutes take
+camera's kinematic pan model (segame_sim.fakes.pan_model) on a simulated clock, so 5 minutes take
 seconds. Each camera is first calibrated by `segame_ptz.calibration.calibrate` (what
 `ptz_calibrate` runs) against the same axis, so the driver only knows what calibration measured.
 The cameras differ from the driver's nominal RLC-823A figures (20 counts/deg, 1.5-7.8 deg/s on
@@ -25,7 +25,7 @@ import numpy as np
 from segame_common.pan_schedule import PanSchedule
 from segame_ptz.calibration import Pacing, calibrate, reolink_default
 from segame_ptz.driver import MountFrame, PtzDriver
-from segame_sim.pan_model import PanModel, PanModelConfig
+from segame_sim.fakes.pan_model import PanModel, PanModelConfig
 
 EPOCH = 1_800_000_000.0
 
@@ -78,7 +78,7 @@ class Quirks:
     coast_time: float  # [s]
     onvif: bool = False  # one speed (ONVIF on Reolink ignores the velocity): HTTP level 4
     coast_on_reversal: bool = True  # False: only a Stop coasts, a reversal turns at once
-    coast_shape: str = "hold"  # hold | linear | fast (segame_sim.pan_model)
+    coast_shape: str = "hold"  # hold | linear | fast (segame_sim.fakes.pan_model)
 
     def axis(self, clock: SimClock, start_pan: float, speed_factor: float = 1.0) -> PanModel:
         return PanModel(PanModelConfig(counts_per_degree=self.counts_per_degree, latency=self.latency,

@@ -61,10 +61,10 @@ def start_fake(backend: str, loss: float, log: Path, seed: int, speed: float) ->
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path), "PYTHONUNBUFFERED": "1"}
     if backend == "crazyflie":
         # the firmware's posCtlPid.xyVelMax is 1 m/s: raised (as a pilot would set it) for the faster path
-        argv = [sys.executable, "-m", "segame_sim.fake_crazyflie", "--loss", str(loss), "--truth-log", str(log),
+        argv = [sys.executable, "-m", "segame_sim.fakes.crazyflie", "--loss", str(loss), "--truth-log", str(log),
                 "--seed", str(seed), "--xy-vel-max", str(max(1.0, 1.5 * speed))]
     else:
-        argv = [sys.executable, "-m", "segame_sim.fake_vehicle", "--flavour", backend, "--loss", str(loss),
+        argv = [sys.executable, "-m", "segame_sim.fakes.vehicle", "--flavour", backend, "--loss", str(loss),
                 "--truth-log", str(log), "--seed", str(seed)]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
     line = proc.stdout.readline()

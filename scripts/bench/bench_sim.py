@@ -4,7 +4,7 @@
 Per core: frames rendered, and rendered + H.264-encoded (libx264 through PyAV), per second at 640x360,
 1280x720 and 1920x1080, a busy scene (clutter on, panning 6 deg/s):
   python scripts/bench/bench_sim.py [--frames 60] [--cpu 0]
-Live (`--live`): the facility's cameras as the sim node serves them (segame_sim.facility.SimCamera, one
+Live (`--live`): the facility's cameras as the sim node serves them (segame_sim.plan_cameras.SimCamera, one
 process, every core it may use), each read over RTSP by its own decoding process (OpenCV's FFmpeg, as a
 detector reads it); frames per second each client receives, and the CPU the camera process used:
   python scripts/bench/bench_sim.py --live [--cameras 3] [--size 1280x720] [--fps 15] [--seconds 30]
@@ -18,9 +18,9 @@ import os
 import time
 
 import numpy as np
-from segame_sim.camera_model import PinholeCamera
-from segame_sim.renderer import Exposure, render_frame
-from segame_sim.scene import Clutter, Drone, Prism
+from segame_sim.render.frame import Exposure, render_frame
+from segame_sim.render.pinhole import PinholeCamera
+from segame_sim.world.objects import Clutter, Drone, Prism
 
 RESOLUTIONS = ((640, 360), (1280, 720), (1920, 1080))
 
@@ -93,8 +93,8 @@ def live(cameras: int, width: int, height: int, fps: float, seconds: float) -> N
     import sys
     from pathlib import Path
 
-    from segame_sim.facility import CameraSetup, SimCamera
-    from segame_sim.world import load_world
+    from segame_sim.plan_cameras import CameraSetup, SimCamera
+    from segame_sim.world.site import load_world
 
     site = Path(__file__).resolve().parents[2] / "ros2_ws/src/segame_planner/sites/airfield.yaml"
     world = load_world(str(site))

@@ -18,7 +18,7 @@ import os
 import bench_detector as bench  # this folder is sys.path[0] when the script runs
 import cv2
 from segame_detector.detector import Detector
-from segame_sim.clips import render_clip
+from segame_sim.render.clips import render_clip
 
 
 def main() -> None:

@@ -23,11 +23,11 @@ setup(
     entry_points={
         "console_scripts": [
             "interface_echo = segame_sim.interface_echo_node:main",
-            "fake_reolink = segame_sim.fake_reolink:main",
-            "fake_onvif = segame_sim.fake_onvif:main",
+            "fake_reolink = segame_sim.fakes.reolink:main",
+            "fake_onvif = segame_sim.fakes.onvif:main",
             "sim = segame_sim.sim_node:main",
-            "fake_vehicle = segame_sim.fake_vehicle:main",
-            "fake_crazyflie = segame_sim.fake_crazyflie:main",
+            "fake_vehicle = segame_sim.fakes.vehicle:main",
+            "fake_crazyflie = segame_sim.fakes.crazyflie:main",
         ],
     },
 )

@@ -1,10 +1,10 @@
 """`sim` node: the test facility in one process. The world of the site file, the drone flying a path,
 and each directional camera of the plan as a fake RLC-823A (HTTP API + video at its own pan,
-facility.py) that ptz_driver and the detector use as they would a real camera.
+plan_cameras.py) that ptz_driver and the detector use as they would a real camera.
 
 Publishes the drone's truth (nav_msgs/Odometry, /segame/sim/truth, `truth_rate` >= 50 Hz) and every
 rendered frame's truth (segame_msgs/CameraTruth, /segame/sim/<camera>/truth), also written to one CSV
-per camera in `truth_log_dir` (columns: camera_video.TRUTH_COLUMNS, docs/sim.md). The cameras start
+per camera in `truth_log_dir` (columns: fakes.video.TRUTH_COLUMNS, docs/sim.md). The cameras start
 when the first plan for this site arrives: a plan whose site_hash is not this site's is refused, with
 a log line and an ERROR on /diagnostics, and the cameras already serving go on. Clock: the wall clock
 (docs/sim.md says why).
@@ -17,6 +17,7 @@ import os
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -35,19 +36,34 @@ from segame_msgs.msg import AttackerPath, CameraTruth, SensorMountArray, SensorS
 from sensor_msgs.msg import Image
 from std_msgs.msg import Header
 
-from .facility import CameraSetup, SimCamera
-from .fake_common import load_credentials
-from .flight import Flight, FlightLimits, TimedPath, read_path_csv, straight_path
-from .renderer import FrameTruth
-from .scene import Drone
-from .vehicle_truth import follow_vehicle_truth
-from .world import load_world
+from .fakes.common import load_credentials
+from .plan_cameras import CameraSetup, SimCamera
+from .render.frame import FrameTruth
+from .world.flight import Flight, FlightLimits, TimedPath, read_path_csv, straight_path
+from .world.objects import Drone
+from .world.site import load_world
+from .world.vehicle_track import VehicleTrack
 
 STATUS = {"in_view": CameraTruth.STATUS_IN_VIEW, "occluded": CameraTruth.STATUS_OCCLUDED,
           "out_of_frame": CameraTruth.STATUS_OUT_OF_FRAME}
 POSE_MARGIN = 1000.0  # [m] a setpoint farther than this outside the site's map is refused
 MAX_ALTITUDE = 1000.0  # [m]
 PATH_SOURCES = ("plan", "straight", "csv", "pose", "none")
+
+
+def follow_vehicle_truth(node, topic: str, qos, on_first: Callable[[VehicleTrack], None]) -> VehicleTrack:
+    """A VehicleTrack fed by nav_msgs/Odometry on `topic` (the red team's /segame/redteam/truth); `on_first` is
+    called with it when its first sample arrives (before that there is no drone to draw)."""
+    track = VehicleTrack()
+
+    def on_odometry(msg: Odometry) -> None:
+        p, v = msg.pose.pose.position, msg.twist.twist.linear
+        first = track.empty
+        if track.add(seconds_from_time(msg.header.stamp), (p.x, p.y, p.z), (v.x, v.y, v.z)) and first:
+            on_first(track)
+
+    node.create_subscription(Odometry, topic, on_odometry, qos)
+    return track
 
 
 class SimNode(Node):

@@ -2,7 +2,7 @@ import math
 
 import numpy as np
 import pytest
-from segame_sim.flight import Flight, FlightLimits, TimedPath, read_path_csv, straight_path
+from segame_sim.world.flight import Flight, FlightLimits, TimedPath, read_path_csv, straight_path
 
 
 def test_the_vehicle_keeps_its_speed_and_acceleration_limits_and_reaches_the_goal():

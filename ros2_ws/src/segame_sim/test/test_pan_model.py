@@ -1,7 +1,7 @@
 """The fake cameras' pan axis on a hand-driven clock: speeds per level, latency, coast, end stops, counts."""
 
 import pytest
-from segame_sim.pan_model import PanModel, PanModelConfig, tier_speed
+from segame_sim.fakes.pan_model import PanModel, PanModelConfig, tier_speed
 
 
 class Clock:

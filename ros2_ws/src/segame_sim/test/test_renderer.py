@@ -5,10 +5,10 @@ import math
 
 import numpy as np
 import pytest
-from segame_sim.camera_model import PinholeCamera
-from segame_sim.renderer import Exposure, render_frame, sky_and_ground
-from segame_sim.renderer import _draw_clouds as draw_clouds
-from segame_sim.scene import Clutter, Drone, Prism
+from segame_sim.render.frame import Exposure, render_frame, sky_and_ground
+from segame_sim.render.frame import _draw_clouds as draw_clouds
+from segame_sim.render.pinhole import PinholeCamera
+from segame_sim.world.objects import Clutter, Drone, Prism
 
 EMPTY_SKY = Clutter(seed=0, clouds=0, flocks=0, trees=0)
 

@@ -6,10 +6,10 @@ import threading
 import time
 
 import numpy as np
-from segame_sim.camera_video import CameraVideo, VideoConfig
-from segame_sim.pan_model import PanModel, PanModelConfig
-from segame_sim.scene import Prism
-from segame_sim.world import World
+from segame_sim.fakes.pan_model import PanModel, PanModelConfig
+from segame_sim.fakes.video import CameraVideo, VideoConfig
+from segame_sim.world.objects import Prism
+from segame_sim.world.site import World
 
 WORLD = World((Prism(np.array([[10.0, -5.0], [14.0, -5.0], [14.0, 5.0], [10.0, 5.0]]), 8.0),), (-50, 50, -50, 50),
               {}, "0" * 64)

@@ -1,4 +1,4 @@
-"""The simulated facility as the cameras see it, without ROS: buildings in 3-D, the drone, and clutter.
+"""The objects of the simulated world as the cameras see them, without ROS: buildings in 3-D, the drone, and clutter.
 
 Everything that moves is a pure function of time and the seed, so two runs with one seed give the
 same world at the same instant whichever frames are asked for (no state advanced frame by frame).

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 from segame_common.pan_schedule import PanSchedule
 
-from .camera_model import PinholeCamera
-from .renderer import Exposure, FrameTruth, render_frame
-from .scene import Clutter, Drone, Prism
+from ..world.objects import Clutter, Drone, Prism
+from .frame import Exposure, FrameTruth, render_frame
+from .pinhole import PinholeCamera
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """The sim's drone from a vehicle's telemetry: interpolation, a short carry-on, then held."""
 
 import numpy as np
-from segame_sim.vehicle_truth import EXTRAPOLATE_AT_MOST, VehicleTrack
+from segame_sim.world.vehicle_track import EXTRAPOLATE_AT_MOST, VehicleTrack
 
 
 def test_interpolates_extrapolates_briefly_and_holds():

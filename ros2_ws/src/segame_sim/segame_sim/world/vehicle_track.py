@@ -13,7 +13,6 @@ import bisect
 import math
 import threading
 from collections import deque
-from collections.abc import Callable
 
 import numpy as np
 
@@ -61,21 +60,3 @@ class VehicleTrack:
                 w = (t - self._times[i]) / (self._times[i + 1] - self._times[i])
                 s = self._states[i] + w * (self._states[i + 1] - self._states[i])
             return s[:3].copy(), s[3:].copy()
-
-
-def follow_vehicle_truth(node, topic: str, qos, on_first: Callable[[VehicleTrack], None]) -> VehicleTrack:
-    """A VehicleTrack fed by nav_msgs/Odometry on `topic` (the red team's /segame/redteam/truth); `on_first` is
-    called with it when its first sample arrives (before that there is no drone to draw)."""
-    from nav_msgs.msg import Odometry
-    from segame_common.time_conversions import seconds_from_time
-
-    track = VehicleTrack()
-
-    def on_odometry(msg: Odometry) -> None:
-        p, v = msg.pose.pose.position, msg.twist.twist.linear
-        first = track.empty
-        if track.add(seconds_from_time(msg.header.stamp), (p.x, p.y, p.z), (v.x, v.y, v.z)) and first:
-            on_first(track)
-
-    node.create_subscription(Odometry, topic, on_odometry, qos)
-    return track

@@ -23,7 +23,7 @@ from datetime import datetime, timezone
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from urllib.parse import urlparse
 
-from .fake_common import build_parser, load_credentials, pan_model, serve
+from .common import build_parser, load_credentials, pan_model, serve
 from .faults import Faults, send_dribbled, send_huge
 from .pan_model import PanModel
 

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from .camera_model import NEAR, PinholeCamera
-from .scene import CRAZYFLIE_ARM_WIDTH, Clutter, Drone, Prism, WallMount, wall_mount
+from ..world.objects import CRAZYFLIE_ARM_WIDTH, Clutter, Drone, Prism, WallMount, wall_mount
+from .pinhole import NEAR, PinholeCamera
 
 SHIFT = 4  # cv2 fixed-point bits: coordinates to 1/16 px
 SCALE = 1 << SHIFT

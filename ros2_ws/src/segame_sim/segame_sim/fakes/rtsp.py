@@ -24,7 +24,7 @@ from fractions import Fraction
 import cv2
 import numpy as np
 
-from .camera_video import CameraVideo, h264_options
+from .video import CameraVideo, h264_options
 
 PATHS = {"/h264Preview_01_main": 1, "/h264Preview_01_sub": 2}  # path -> size divisor
 REALM = "segame fake RLC-823A"

@@ -1,6 +1,7 @@
 """The simulated facility's cameras, without ROS: each camera of a plan as a fake RLC-823A on 127.0.0.1
 (the HTTP API and ONVIF, either of which ptz_driver drives, and the video rendered at that camera's own
-pan over HTTP-FLV and RTSP: fake_reolink.py, fake_onvif.py, rtsp.py), all rendering one world and one drone.
+pan over HTTP-FLV and RTSP: fakes/reolink.py, fakes/onvif.py, fakes/video.py, fakes/rtsp.py), all rendering one
+world and one drone.
 
 Each camera's pan axis runs on the wall clock (time.time, the clock ROS stamps with on this machine),
 so the frame times, the truth and the drivers' PtzState stamps are on one clock.
@@ -18,15 +19,15 @@ from dataclasses import dataclass
 from http.server import ThreadingHTTPServer
 from pathlib import Path
 
-from .camera_video import CameraVideo, VideoConfig
-from .fake_onvif import OnvifCamera
-from .fake_onvif import make_handler as onvif_handler
-from .fake_reolink import CameraState, make_handler
-from .pan_model import PanModel, PanModelConfig
-from .renderer import FrameTruth
-from .rtsp import RtspServer
-from .scene import Drone
-from .world import World
+from .fakes.onvif import OnvifCamera
+from .fakes.onvif import make_handler as onvif_handler
+from .fakes.pan_model import PanModel, PanModelConfig
+from .fakes.reolink import CameraState, make_handler
+from .fakes.rtsp import RtspServer
+from .fakes.video import CameraVideo, VideoConfig
+from .render.frame import FrameTruth
+from .world.objects import Drone
+from .world.site import World
 
 
 class QuietHTTPServer(ThreadingHTTPServer):

@@ -16,7 +16,7 @@ from segame_common.bounded_load import load_yaml, read_bounded
 from segame_common.site_schema import SiteFile
 from segame_common.validation import validate
 
-from .scene import Clutter, Prism
+from .objects import Clutter, Prism
 
 MAX_SITE_BYTES = 1024 * 1024
 

@@ -20,7 +20,7 @@ import time
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from urllib.parse import parse_qs, urlparse
 
-from .fake_common import build_parser, load_credentials, pan_model, serve
+from .common import build_parser, load_credentials, pan_model, serve
 from .faults import Faults, send_dribbled, send_huge
 from .pan_model import PanModel
 
@@ -42,7 +42,7 @@ class CameraState:
                              on_expire=self._expire_all)
         self.stats = {"logins": 0, "failed_logins": 0, "throttled_logins": 0, "logouts": 0, "commands": 0,
                       "requests": 0}
-        self.video = None  # camera_video.CameraVideo when the camera renders video
+        self.video = None  # video.CameraVideo when the camera renders video
         self.stopping = threading.Event()  # set at shutdown: video streams end
 
     def _rebooted(self) -> None:
@@ -278,7 +278,7 @@ def add_video_arguments(ap) -> None:
     v.add_argument("--video-hfov-deg", type=float, default=87.0)
     v.add_argument("--video-seed", type=int, default=0, help="clutter and noise seed")
     v.add_argument("--video-drone", help="a hovering drone at x,y,z [m] (the sim node flies one instead)")
-    v.add_argument("--video-truth-log", help="CSV of every frame's truth (camera_video.TRUTH_COLUMNS)")
+    v.add_argument("--video-truth-log", help="CSV of every frame's truth (video.TRUTH_COLUMNS)")
     v.add_argument("--rtsp-port", type=int, default=None,
                    help="also serve RTSP (rtsp://127.0.0.1:PORT/h264Preview_01_main, _sub) here; 0 = any free port")
 
@@ -289,9 +289,9 @@ def camera_video(args, model: PanModel):
 
     import numpy as np
 
-    from .camera_video import CameraVideo, VideoConfig
-    from .scene import Drone
-    from .world import load_world
+    from ..world.objects import Drone
+    from ..world.site import load_world
+    from .video import CameraVideo, VideoConfig
 
     width, height = (int(x) for x in args.video_size.lower().split("x"))
     mount = tuple(float(x) for x in args.video_mount.split(","))

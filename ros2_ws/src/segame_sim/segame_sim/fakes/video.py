@@ -21,11 +21,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .camera_model import PinholeCamera
+from ..render.frame import Exposure, FrameTruth, render_frame
+from ..render.pinhole import PinholeCamera
+from ..world.objects import Drone
+from ..world.site import World
 from .pan_model import PanModel
-from .renderer import Exposure, FrameTruth, render_frame
-from .scene import Drone
-from .world import World
 
 TRUTH_COLUMNS = ("stream", "frame", "time_s", "pan_deg", "yaw_rad", "status", "u_px", "v_px", "size_px", "range_m")
 FLV_START_KEY = "segame_stream_start"  # onMetaData: the wall-clock instant [s] FLV timestamp 0 stands for
