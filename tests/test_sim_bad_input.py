@@ -6,13 +6,14 @@ import hashlib
 import socket
 import struct
 import time
+from concurrent.futures import ThreadPoolExecutor
 from urllib.parse import quote
 
-import cv2
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from harness import CAMERA_PASSWORD
 from test_sim_system import CAMERA, publish_plan
+from test_sim_video import open_stream
 
 FLV = "/flv?port=1935&app=bcs&stream=channel0_main.bcs&user=admin&password="
 SECRET = quote(CAMERA_PASSWORD, safe="")
@@ -66,7 +67,8 @@ def test_sim_serves_on_through_stalled_broken_and_many_clients(processes, ros, t
         s.sendall(b"GET /cgi-bin/api.cgi?cmd=")
         s.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
         s.close()
-    crowd = [cv2.VideoCapture(f"{url}{FLV}{SECRET}", cv2.CAP_FFMPEG) for _ in range(10)]
+    with ThreadPoolExecutor(10) as pool:  # ten clients at once
+        crowd = list(pool.map(lambda _: open_stream(f"{url}{FLV}{SECRET}"), range(10)))
     try:
         read = [cap.read()[0] for cap in crowd]
         assert sum(read) == 10, read

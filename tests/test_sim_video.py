@@ -4,6 +4,7 @@ made. RTSP's own behaviour: Digest authentication, the sub stream, hostile clien
 
 import csv
 import math
+import os
 import socket
 import time
 from urllib.parse import quote
@@ -20,10 +21,21 @@ from test_ptz_driver_node import driver_params
 HOME = math.radians(270.0)
 MOUNT = (60.0, 40.0, 4.0)
 FPS, WIDTH, HEIGHT, HFOV = 10.0, 640, 360, math.radians(87.0)
+MAX_TURN = 0.15  # [rad] the largest turn between two frames pan_between finds
+SEARCH = 0.012  # [rad] its fine search, either side of the grid's best
+
+
+def open_stream(url: str) -> cv2.VideoCapture:
+    """The stream opened by OpenCV's FFmpeg with the detector's short probe (0.5 s, 32 KiB: FFmpeg's default
+    reads some 10 s of an FLV or RTSP stream before its first frame). The frames probed are kept (no
+    `nobuffer`), so frame k read is the k-th frame the camera sent; the transport is FFmpeg's default (RTSP:
+    UDP first, refused with 461, then TCP)."""
+    os.environ["OPENCV_FFMPEG_CAPTURE_OPTIONS"] = "analyzeduration;500000|probesize;32768"
+    return cv2.VideoCapture(url, cv2.CAP_FFMPEG)
 
 
 def read_frames(url: str, count: int) -> list[np.ndarray]:
-    cap = cv2.VideoCapture(url, cv2.CAP_FFMPEG)
+    cap = open_stream(url)
     assert cap.isOpened(), url
     frames = []
     while len(frames) < count:
@@ -36,22 +48,43 @@ def read_frames(url: str, count: int) -> list[np.ndarray]:
 
 def pan_between(a: np.ndarray, b: np.ndarray) -> float:
     """How far the camera turned CCW from frame a to frame b [rad]: the yaw whose rotation homography
-    K R K^-1 (pinhole, principal point at the pixel grid's middle) best maps a onto b in least squares,
-    the border left out. Exact for a pure pan at any field position, where one image-wide shift is not."""
-    ga, gb = (cv2.cvtColor(x, cv2.COLOR_BGR2GRAY).astype(np.float32) for x in (a, b))
-    h, w = ga.shape
-    focal = 0.5 * w / math.tan(0.5 * HFOV)
-    k = np.array([[focal, 0.0, 0.5 * (w - 1)], [0.0, focal, 0.5 * (h - 1)], [0.0, 0.0, 1.0]])
-    k_inv = np.linalg.inv(k)
-    inner = (slice(20, h - 20), slice(20, w - 20))
+    K R K^-1 (pinhole, principal point at the pixel grid's middle) best maps a onto b in least squares, the
+    border and what a does not show left out. Exact for a pure pan at any field position, where one
+    image-wide shift is not. A grid over +-MAX_TURN at quarter size brackets the search (a loaded camera's
+    frames come up to a second apart), then a bounded search at full size."""
+    grey = [cv2.cvtColor(x, cv2.COLOR_BGR2GRAY).astype(np.float32) for x in (a, b)]
 
-    def misfit(yaw: float) -> float:
-        c, s = math.cos(yaw), math.sin(yaw)
-        rotation = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])  # camera axes: x right, y down, z ahead
-        warped = cv2.warpPerspective(ga, k @ rotation @ k_inv, (w, h), flags=cv2.INTER_LINEAR)
-        return float(np.mean((warped[inner] - gb[inner]) ** 2))
+    def misfit_at(scale: float, around: float | None = None):
+        """Misfit of a yaw at `scale`; with `around`, over the pixels a shows at every yaw within
+        SEARCH of it (one mask), else over what a shows at that yaw."""
+        ga, gb = (cv2.resize(g, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA) for g in grey)
+        h, w = ga.shape
+        focal = 0.5 * w / math.tan(0.5 * HFOV)
+        k = np.array([[focal, 0.0, 0.5 * (w - 1)], [0.0, focal, 0.5 * (h - 1)], [0.0, 0.0, 1.0]])
+        k_inv = np.linalg.inv(k)
+        border = round(20 * scale)
+        inner = (slice(border, h - border), slice(border, w - border))
 
-    return float(minimize_scalar(misfit, bounds=(-0.05, 0.05), method="bounded", options={"xatol": 1e-7}).x)
+        def homography(yaw: float) -> np.ndarray:
+            c, s = math.cos(yaw), math.sin(yaw)
+            return k @ np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]) @ k_inv  # camera: x right, y down
+
+        def seen(yaw: float) -> np.ndarray:
+            return cv2.warpPerspective(np.ones_like(ga), homography(yaw), (w, h), flags=cv2.INTER_NEAREST)[inner] > 0
+
+        fixed = None if around is None else seen(around - SEARCH) & seen(around + SEARCH)
+
+        def misfit(yaw: float) -> float:
+            mask = seen(yaw) if fixed is None else fixed
+            warped = cv2.warpPerspective(ga, homography(yaw), (w, h), flags=cv2.INTER_LINEAR)
+            return float(np.mean((warped[inner][mask] - gb[inner][mask]) ** 2))
+
+        return misfit
+
+    coarse, grid = misfit_at(0.25), np.arange(-MAX_TURN, MAX_TURN + 1e-9, 0.01)
+    best = float(grid[int(np.argmin([coarse(yaw) for yaw in grid]))])
+    return float(minimize_scalar(misfit_at(1.0, best), bounds=(best - SEARCH, best + SEARCH), method="bounded",
+                                 options={"xatol": 1e-7}).x)
 
 
 def start_video_camera(processes, creds, repo, log=None):
@@ -101,8 +134,8 @@ def test_streamed_frames_move_by_the_cameras_pan(processes, ros, tmp_path, creds
 
 def test_rtsp_authenticates_serves_the_sub_stream_and_outlives_hostile_clients(processes, creds, repo):
     _, port = start_video_camera(processes, creds, repo)
-    assert not cv2.VideoCapture(rtsp_url(port, "wrong"), cv2.CAP_FFMPEG).isOpened()  # Digest: 401
-    assert not cv2.VideoCapture(rtsp_url(port, path="/h264Preview_09_main"), cv2.CAP_FFMPEG).isOpened()  # 404
+    assert not open_stream(rtsp_url(port, "wrong")).isOpened()  # Digest: 401
+    assert not open_stream(rtsp_url(port, path="/h264Preview_09_main")).isOpened()  # 404
     hostile = []
     for payload in (b"GARBAGE\r\n\r\n", b"OPTIONS rtsp://x RTSP/1.0\r\nCSeq: 1\r\n" + b"X: " + b"y" * 9000, b""):
         conn = socket.create_connection(("127.0.0.1", port), timeout=5)
