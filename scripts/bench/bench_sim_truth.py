@@ -1,6 +1,7 @@
 """The sim's Odometry truth rate with the planner's own plan on the airfield (3 cameras) and 2 HTTP-FLV
 clients on each camera, decoding as detectors would; prints the rate at the source (from the stamps), the
-frames each camera rendered against the frames its clients were sent, the sim's CPU and the load.
+frames the clients decoded, the sim's CPU and the load. Each client decodes in a process of its own, as a
+detector does, so the subscriber that counts the Odometry does not share an interpreter with six decoders.
 
     python scripts/bench/bench_sim_truth.py --seconds 30
 """
@@ -9,10 +10,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import re
 import subprocess
 import tempfile
-import threading
 import time
 from pathlib import Path
 from urllib.parse import quote
@@ -45,13 +46,15 @@ def publish_solution(ros, solution: dict, site_hash: str, epoch: float) -> tuple
     return mounts, path, len(msgs)
 
 
-def client(url: str, stop: threading.Event, counts: list, k: int) -> None:
+def client(url: str, stop, decoded) -> None:
+    """One stream decoded until `stop` (a multiprocessing Event); `decoded` (a shared int) counts frames."""
     import av
 
     try:
         with av.open(url, options={"fflags": "nobuffer"}, timeout=(10.0, 5.0)) as container:
             for _ in container.decode(container.streams.video[0]):
-                counts[k] += 1
+                with decoded.get_lock():
+                    decoded.value += 1
                 if stop.is_set():
                     return
     except (av.error.FFmpegError, OSError):  # the sim closed the stream at the end of the run
@@ -82,19 +85,24 @@ def main() -> None:
                 assert time.monotonic() < deadline and sim.running(), sim.output
                 ros.spin_until(lambda: False, 0.2)
             urls = [u for _, u in re.findall(r"camera (\S+) on (http://127\.0\.0\.1:\d+)", sim.output)]
-            stop, counts = threading.Event(), [0] * (len(urls) * args.clients)
+            spawn = multiprocessing.get_context("spawn")  # a fresh interpreter: no fork of this ROS process
+            stop, counts = spawn.Event(), [spawn.Value("q", 0) for _ in range(len(urls) * args.clients)]
             streams = [f"{u}{FLV}{quote(password, safe='')}" for u in urls for _ in range(args.clients)]
-            threads = [threading.Thread(target=client, args=(s, stop, counts, k), daemon=True)
+            clients = [spawn.Process(target=client, args=(s, stop, counts[k]), daemon=True)
                        for k, s in enumerate(streams)]
-            for t in threads:
-                t.start()
-            ros.spin_until(lambda: False, 5.0)  # the clients connected
+            for c in clients:
+                c.start()
+            ros.spin_until(lambda: all(c.value > 0 for c in counts), 60.0)  # every client decoding
             odometry = ros.collect(Odometry, "/segame/sim/truth", STATE_QOS)
-            cpu0, sent0 = lf.cpu_seconds(sim.popen.pid), sum(counts)
+            cpu0, sent0 = lf.cpu_seconds(sim.popen.pid), sum(c.value for c in counts)
             ros.spin_until(lambda: False, args.seconds)
             cpu = lf.cpu_seconds(sim.popen.pid) - cpu0
-            sent = sum(counts) - sent0
+            sent = sum(c.value for c in counts) - sent0
             stop.set()
+            for c in clients:
+                c.join(timeout=10.0)
+                if c.is_alive():
+                    c.terminate()
             stamps = np.array([lf.seconds_of(m.header.stamp) for m in odometry])
             gaps = np.diff(stamps)
             print(f"{len(urls)} cameras, {args.clients} FLV clients each, 640x360 at 15 fps, {args.seconds:.0f} s")
@@ -102,7 +110,7 @@ def main() -> None:
                   f"(median gap {1e3 * np.median(gaps):.1f} ms, p95 {1e3 * np.percentile(gaps, 95):.1f} ms, "
                   f"max {1e3 * gaps.max():.1f} ms)")
             print(f"frames decoded by the clients: {sent / args.seconds:.1f} /s in all "
-                  f"({sent / args.seconds / len(counts):.1f} per client); sim CPU {cpu / args.seconds:.2f} cores")
+                  f"({sent / args.seconds / max(1, len(counts)):.1f} per client); sim CPU {cpu / args.seconds:.2f} cores")
             print(f"load average: {Path('/proc/loadavg').read_text().strip()}")
             del keep
         finally:
