@@ -113,8 +113,11 @@ def test_sim_flies_a_plan_at_the_sites_own_speed_and_refuses_one_it_cannot_fly(p
                          r"ignored")
     assert slow.running()
     slow.stop()
+    ros.node.destroy_publisher(keep)  # that launch may be long past: the next sim gets a path launched after it starts
     odometry = ros.collect(Odometry, "/segame/sim/truth", STATE_QOS)
     sim = processes.start("segame_sim", "sim", params_file=sim_params(tmp_path, site, creds))  # max_speed: the site's
+    sim.wait_for_output(r"waiting for a plan")
+    keep = fast_path(ros, site_hash, time.time() + 1.0)  # noqa: F841 - latched
     sim.wait_for_output(r"drone: flying plan fast-plan's path, launch at \S+, top speed 2\.50 of 2\.50 m/s")
     assert ros.spin_until(lambda: any(m.twist.twist.linear.x > 2.3 for m in odometry), timeout=30)
 

@@ -61,6 +61,12 @@ def client(url: str, stop, decoded) -> None:
         return
 
 
+def sim_cpu(pid: int) -> float:
+    """CPU seconds of the sim and its child processes (its truth process)."""
+    children = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
+    return lf.cpu_seconds(pid) + sum(lf.cpu_seconds(int(c)) for c in children)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=30.0)
@@ -94,9 +100,9 @@ def main() -> None:
                 c.start()
             ros.spin_until(lambda: all(c.value > 0 for c in counts), 60.0)  # every client decoding
             odometry = ros.collect(Odometry, "/segame/sim/truth", STATE_QOS)
-            cpu0, sent0 = lf.cpu_seconds(sim.popen.pid), sum(c.value for c in counts)
+            cpu0, sent0 = sim_cpu(sim.popen.pid), sum(c.value for c in counts)
             ros.spin_until(lambda: False, args.seconds)
-            cpu = lf.cpu_seconds(sim.popen.pid) - cpu0
+            cpu = sim_cpu(sim.popen.pid) - cpu0
             sent = sum(c.value for c in counts) - sent0
             stop.set()
             for c in clients:
@@ -110,7 +116,8 @@ def main() -> None:
                   f"(median gap {1e3 * np.median(gaps):.1f} ms, p95 {1e3 * np.percentile(gaps, 95):.1f} ms, "
                   f"max {1e3 * gaps.max():.1f} ms)")
             print(f"frames decoded by the clients: {sent / args.seconds:.1f} /s in all "
-                  f"({sent / args.seconds / max(1, len(counts)):.1f} per client); sim CPU {cpu / args.seconds:.2f} cores")
+                  f"({sent / args.seconds / max(1, len(counts)):.1f} per client); "
+                  f"sim CPU {cpu / args.seconds:.2f} cores (with its truth process)")
             print(f"load average: {Path('/proc/loadavg').read_text().strip()}")
             del keep
         finally:

@@ -16,14 +16,11 @@ import math
 import os
 import sys
 import threading
-import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import yaml
 from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from segame_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, diagnostic_status
 from segame_common.node_main import run_node
@@ -39,10 +36,10 @@ from std_msgs.msg import Header
 from .fakes.common import load_credentials
 from .plan_cameras import CameraSetup, SimCamera
 from .render.frame import FrameTruth
+from .truth_process import TruthSettings, follow_vehicle_truth, start_truth_process
 from .world.flight import Flight, FlightLimits, TimedPath, read_path_csv, straight_path
 from .world.objects import Drone
 from .world.site import load_world
-from .world.vehicle_track import VehicleTrack
 
 STATUS = {"in_view": CameraTruth.STATUS_IN_VIEW, "occluded": CameraTruth.STATUS_OCCLUDED,
           "out_of_frame": CameraTruth.STATUS_OUT_OF_FRAME}
@@ -51,23 +48,9 @@ MAX_ALTITUDE = 1000.0  # [m]
 PATH_SOURCES = ("plan", "straight", "csv", "pose", "none")
 
 
-def follow_vehicle_truth(node, topic: str, qos, on_first: Callable[[VehicleTrack], None]) -> VehicleTrack:
-    """A VehicleTrack fed by nav_msgs/Odometry on `topic` (the red team's /segame/redteam/truth); `on_first` is
-    called with it when its first sample arrives (before that there is no drone to draw)."""
-    track = VehicleTrack()
-
-    def on_odometry(msg: Odometry) -> None:
-        p, v = msg.pose.pose.position, msg.twist.twist.linear
-        first = track.empty
-        if track.add(seconds_from_time(msg.header.stamp), (p.x, p.y, p.z), (v.x, v.y, v.z)) and first:
-            on_first(track)
-
-    node.create_subscription(Odometry, topic, on_odometry, qos)
-    return track
-
-
 class SimNode(Node):
-    def __init__(self) -> None:
+    def __init__(self, truth_pipe, truth_process) -> None:
+        """`truth_pipe`, `truth_process`: truth_process.start_truth_process()'s, started before ROS."""
         super().__init__("sim")
         self._declare()
         p = lambda name: self.get_parameter(name).value  # noqa: E731
@@ -88,13 +71,14 @@ class SimNode(Node):
         if path is not None:
             self.flight = Flight(path, limits)
         self._limits = limits
+        vehicle_topic = ""
         if p("drone_source") == "redteam_truth":  # the vehicle's telemetry moves the drone, from its first sample
             if p("path_source") != "none":
                 raise ValueError("path_source: must be none with drone_source redteam_truth (the vehicle flies)")
-            follow_vehicle_truth(self, p("redteam_truth_topic"), STATE_QOS, lambda t: setattr(self, "flight", t))
+            vehicle_topic = p("redteam_truth_topic")
+            follow_vehicle_truth(self, vehicle_topic, STATE_QOS, lambda t: setattr(self, "flight", t))
         elif p("drone_source") != "plan":
             raise ValueError(f"drone_source: {p('drone_source')!r} is not plan or redteam_truth")
-        self._truth_pub = self.create_publisher(Odometry, "/segame/sim/truth", STATE_QOS)
         self._camera_pubs: dict[str, object] = {}
         self.create_subscription(SensorMountArray, "/segame/plan/mounts", self._on_mounts, PLAN_QOS)
         if p("path_source") == "plan":
@@ -102,12 +86,11 @@ class SimNode(Node):
         if p("path_source") == "pose":
             self.create_subscription(PoseStamped, p("pose_topic"), self._on_pose, STATE_QOS)
         self._diagnostics = DiagnosticsPublisher(self)
-        # truth on a thread of its own, on fixed deadlines: the executor also serves the cameras' truth messages
-        # and plan callbacks, and a timer there fell to 11-20 Hz beside four stream clients
-        self._truth_stop = threading.Event()
-        self._truth_thread = threading.Thread(target=self._truth_loop, args=(1.0 / p("truth_rate"),),
-                                              name="truth", daemon=True)
-        self._truth_thread.start()
+        # truth in a process of its own, flying its own copy of the drone: in this one a renderer holding the
+        # interpreter lock while preempted stalls it (11-20 Hz beside four stream clients on one thread)
+        self._truth_pipe, self._truth = truth_pipe, truth_process
+        self._truth_pipe.send(TruthSettings(p("truth_rate"), self.frame_id, p("child_frame_id"), limits, path,
+                                            vehicle_topic))
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(f"sim: site {self.world.site_hash[:12]}, drone path from {p('path_source')}; "
                                "waiting for a plan")
@@ -200,13 +183,22 @@ class SimNode(Node):
             self._problem(f"attacker_path of plan {msg.plan_id}: needs {path.top_speed():.2f} m/s, the drone's "
                           f"max_speed is {self._limits.max_speed:.2f} m/s; ignored", "attacker_path")
             return
-        if self.flight is None:
-            self.flight = Flight(path, self._limits)
-        else:
-            self.flight.set_path(path)
+        self._fly(path)
         self._good("attacker_path")
         self.get_logger().info(f"drone: flying plan {msg.plan_id}'s path, launch at {launch:.3f}, "
                                f"top speed {path.top_speed():.2f} of {self._limits.max_speed:.2f} m/s")
+
+    def _fly(self, path: TimedPath) -> None:
+        """The drone flies `path` from now on, here and in the truth process (the same path and instant)."""
+        at = self._now()
+        if self.flight is None:
+            self.flight = Flight(path, self._limits)
+        else:
+            self.flight.set_path(path, at=at)
+        try:
+            self._truth_pipe.send((path, at))
+        except OSError as exc:  # the truth process is gone: /diagnostics says so
+            self._problem(f"truth: the truth process does not take paths ({type(exc).__name__})", "truth")
 
     def _on_pose(self, msg: PoseStamped) -> None:
         q = msg.pose.position
@@ -220,11 +212,7 @@ class SimNode(Node):
                           f"{POSE_MARGIN:g} m or above {MAX_ALTITUDE:g} m; ignored, the drone keeps its last setpoint",
                           "pose")
             return
-        path = TimedPath(np.array([self._now()]), np.array([[q.x, q.y, q.z]]))
-        if self.flight is None:
-            self.flight = Flight(path, self._limits)
-        else:
-            self.flight.set_path(path)
+        self._fly(TimedPath(np.array([self._now()]), np.array([[q.x, q.y, q.z]])))
         self._good("pose")
 
     def _on_mounts(self, msg: SensorMountArray) -> None:
@@ -320,46 +308,33 @@ class SimNode(Node):
             pub.publish(Image(header=Header(stamp=time_from_seconds(t), frame_id=frame_id), height=height,
                               width=width, encoding="bgr8", is_bigendian=0, step=3 * width, data=image.tobytes()))
 
-    def _truth_loop(self, period: float) -> None:
-        deadline = time.monotonic()
-        while not self._truth_stop.is_set():
-            self._publish_truth()
-            deadline = max(deadline + period, time.monotonic() - period)  # late: no burst to catch up
-            self._truth_stop.wait(max(0.0, deadline - time.monotonic()))
-
-    def _publish_truth(self) -> None:
-        if self.flight is None:
-            return
-        t = self._now()
-        p, v = self.flight.state(t)
-        msg = Odometry(header=Header(stamp=time_from_seconds(t), frame_id=self.frame_id),
-                       child_frame_id=self.get_parameter("child_frame_id").value)
-        msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = (float(x) for x in p)
-        msg.pose.pose.orientation.w = 1.0
-        msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.linear.z = (float(x) for x in v)
-        self._truth_pub.publish(msg)
-
     def _publish_diagnostics(self) -> None:
         level = ERROR if self.problems else (OK if self.cameras else WARN)
         message = "; ".join(self.problems.values()) if self.problems else (
             f"{len(self.cameras)} cameras serving" if self.cameras else "waiting for a plan for this site")
-        values = {"plan_id": self.plan_id, "site_hash": self.world.site_hash, "drone": self.flight is not None}
+        if not self._truth.is_alive() and "truth" not in self.problems:
+            self._problem(f"truth: the truth process ended (exit code {self._truth.exitcode}); no Odometry", "truth")
+        values = {"plan_id": self.plan_id, "site_hash": self.world.site_hash, "drone": self.flight is not None,
+                  "truth_process": self._truth.is_alive()}
         for sid, cam in self.cameras.items():
             values[f"{sid}.url"] = cam.url
             values[f"{sid}.streams"] = cam.active_streams
         self._diagnostics.publish(diagnostic_status("segame sim", "sim", level, message, values))
 
     def destroy_node(self) -> None:
-        self._truth_stop.set()
-        self._truth_thread.join(timeout=2.0)
+        self._truth_pipe.close()  # the truth process ends when its pipe does
+        self._truth.join(timeout=2.0)
+        if self._truth.is_alive():
+            self._truth.terminate()
         for camera in self.cameras.values():
             camera.stop()
         super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> None:
+    truth_pipe, truth_process = start_truth_process()
     try:
-        run_node(SimNode, args=args)
+        run_node(lambda: SimNode(truth_pipe, truth_process), args=args)
     except (ValueError, OSError, KeyError, TypeError) as exc:  # site, credentials, parameters: one line
         print(f"sim: {type(exc).__name__ if isinstance(exc, (KeyError, TypeError)) else ''}{exc}", file=sys.stderr)
         sys.exit(2)

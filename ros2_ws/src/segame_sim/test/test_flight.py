@@ -2,7 +2,7 @@ import math
 
 import numpy as np
 import pytest
-from segame_sim.world.flight import Flight, FlightLimits, TimedPath, read_path_csv, straight_path
+from segame_sim.world.flight import STEPS_KEPT, Flight, FlightLimits, TimedPath, read_path_csv, straight_path
 
 
 def test_the_vehicle_keeps_its_speed_and_acceleration_limits_and_reaches_the_goal():
@@ -66,3 +66,34 @@ def test_path_csv_errors_name_the_row(tmp_path):
     f.write_text("t_s,x_m,y_m,z_m\n0,0,0,\n2,2,0,3\n")
     path = read_path_csv(f, 10.0, 2.0)
     assert path.points[0, 2] == 2.0 and path.times[1] == 12.0 and math.isclose(path.points[1, 2], 3.0)
+
+
+def test_a_new_path_at_an_instant_flies_one_trajectory_however_late_it_is_told():
+    """Two Flights told the same new path at the same instant, one before it integrated that far and one 3 s
+    after (it integrates the switch again), fly the same trajectory; a third told nothing flies another."""
+    first = TimedPath(np.array([0.0, 10.0]), np.array([[0, 0, 3], [10, 0, 3.0]]))
+    second = TimedPath(np.array([4.0, 14.0]), np.array([[4, 0, 3], [4, 10, 3.0]]))
+    limits = FlightLimits(max_speed=2.0, wind=(0.5, 0.2), gust=0.5, seed=1)
+    early, late, unchanged = Flight(first, limits), Flight(first, limits), Flight(first, limits)
+    early.state(3.0)
+    early.set_path(second, at=4.003)
+    for t in np.arange(0.0, 7.0, 0.05):
+        late.state(t)
+        unchanged.state(t)
+    late.set_path(second, at=4.003)
+    for t in (5.0, 7.0, 12.0):
+        a, b = early.state(t), late.state(t)
+        assert np.allclose(a[0], b[0], atol=1e-12) and np.allclose(a[1], b[1], atol=1e-12), t
+    assert np.linalg.norm(unchanged.state(12.0)[0] - early.state(12.0)[0]) > 3.0
+    assert np.allclose(early.state(4.0)[0], unchanged.state(4.0)[0])  # the same up to the switch
+
+
+def test_many_setpoints_fold_into_the_path_flown():
+    """A setpoint stream (a switch every 20 ms for 30 s) keeps only the switches the kept states need."""
+    path = TimedPath(np.array([0.0]), np.array([[0.0, 0.0, 3.0]]))
+    flight = Flight(path, FlightLimits(max_speed=2.0))
+    for t in np.arange(0.0, 30.0, 0.02):
+        flight.state(t)
+        flight.set_path(TimedPath(np.array([t]), np.array([[t / 10.0, 0.0, 3.0]])), at=t)
+    assert len(flight._switch_steps) <= STEPS_KEPT // 2 + 1
+    assert abs(flight.state(30.5)[0][0] - 2.98) < 0.1

@@ -120,11 +120,46 @@ class Flight:
         self._p = self._v = None
         self._times: deque[float] = deque(maxlen=STEPS_KEPT)
         self._states: deque[np.ndarray] = deque(maxlen=STEPS_KEPT)
+        self._switch_steps: list[int] = []  # the first grid step flown on each later path, increasing
+        self._switch_paths: list[TimedPath] = []
 
-    def set_path(self, path: TimedPath) -> None:
-        """A new reference (a new plan, a new setpoint); the vehicle flies on from where it is."""
+    def set_path(self, path: TimedPath, at: float | None = None) -> None:
+        """A new reference (a new plan, a new setpoint); the vehicle flies on from where it is. With `at` [s] the
+        reference changes at the first grid step at or after it, and states integrated past that step are
+        integrated again: two Flights told the same (path, at) fly one trajectory however late each is told
+        (the sim's cameras and its truth process). Without, it changes at the newest state integrated."""
         with self._lock:
-            self._path = path
+            if at is None:
+                if self._k is None:
+                    self._path, self._switch_steps, self._switch_paths = path, [], []
+                    return
+                step = self._k
+            else:
+                step = math.ceil((at - self._epoch) / DT - 1e-9)
+            keep = bisect.bisect_left(self._switch_steps, step)  # a later switch told earlier is replaced
+            self._switch_steps[keep:], self._switch_paths[keep:] = [step], [path]
+            if self._k is not None:
+                if step < self._k:
+                    self._rewind(step)
+                oldest = self._k - len(self._times) + 1  # switches no kept state predates: the path flown
+                fold = bisect.bisect_right(self._switch_steps, oldest) - 1
+                if fold >= 0:
+                    self._path = self._switch_paths[fold]
+                    del self._switch_steps[:fold + 1], self._switch_paths[:fold + 1]
+
+    def _reference(self, step: int) -> TimedPath:
+        """The path the vehicle flies at grid step `step`."""
+        i = bisect.bisect_right(self._switch_steps, step) - 1
+        return self._switch_paths[i] if i >= 0 else self._path
+
+    def _rewind(self, step: int) -> None:
+        """Back to the state at `step` (or the oldest kept, if older), to integrate again from it."""
+        oldest = self._k - len(self._times) + 1  # the step of the oldest state kept
+        while len(self._times) > 1 and self._k > max(step, oldest):
+            self._times.pop()
+            self._states.pop()
+            self._k -= 1
+        self._p, self._v = self._states[-1][:3].copy(), self._states[-1][3:].copy()
 
     def wind(self, t: float) -> np.ndarray:
         freq, phase = self._gust
@@ -136,7 +171,7 @@ class Flight:
         with self._lock:
             if self._k is None:
                 self._k = min(0, math.floor((t - self._epoch) / DT))  # first asked after the launch: from it
-                p0, _ = self._path.reference(self._t)
+                p0, _ = self._reference(self._k).reference(self._t)
                 self._p, self._v = p0, np.zeros(3)
                 self._remember()
             while self._t + DT <= t:
@@ -161,7 +196,7 @@ class Flight:
 
     def _step(self) -> None:
         lim = self.limits
-        ref, ref_v = self._path.reference(self._t)
+        ref, ref_v = self._reference(self._k).reference(self._t)
         command = ref_v + lim.position_gain * (ref - self._p)
         speed = float(np.linalg.norm(command))
         if speed > lim.max_speed:

@@ -1,0 +1,149 @@
+"""The sim's Odometry truth (/segame/sim/truth) in a process of its own, so that it keeps its rate beside the
+cameras' rendering and encoding (in one process they share one interpreter lock: a renderer preempted while
+holding it stalls the truth as long as the machine keeps it off a core).
+
+The process flies its own copy of the drone: the same Flight (a pure function of the paths and the instants
+they take effect, world/flight.py), told each new path with the instant the sim node gave its own, or the
+same vehicle telemetry (`drone_source: redteam_truth`), so its truth is the drone the cameras draw. It is
+forked before the sim starts ROS (a fork after rclpy.init would copy DDS threads' locks, and a fresh interpreter
+took seconds to import rclpy on a loaded machine), waits for its TruthSettings on the pipe, and ends when the
+sim closes the pipe (or dies), on SIGINT or SIGTERM.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import signal
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from .world.flight import Flight, FlightLimits, TimedPath
+from .world.vehicle_track import VehicleTrack
+
+
+@dataclass(frozen=True)
+class TruthSettings:
+    rate: float  # [Hz]
+    frame_id: str
+    child_frame_id: str
+    limits: FlightLimits
+    path: TimedPath | None  # the first path, if the sim has one at start
+    vehicle_topic: str = ""  # nav_msgs/Odometry of a vehicle to follow instead of flying paths
+
+
+def follow_vehicle_truth(node, topic: str, qos, on_first: Callable[[VehicleTrack], None]) -> VehicleTrack:
+    """A VehicleTrack fed by nav_msgs/Odometry on `topic` (the red team's /segame/redteam/truth); `on_first` is
+    called with it when its first sample arrives (before that there is no drone to draw)."""
+    from nav_msgs.msg import Odometry
+    from segame_common.time_conversions import seconds_from_time
+
+    track = VehicleTrack()
+
+    def on_odometry(msg: Odometry) -> None:
+        p, v = msg.pose.pose.position, msg.twist.twist.linear
+        first = track.empty
+        if track.add(seconds_from_time(msg.header.stamp), (p.x, p.y, p.z), (v.x, v.y, v.z)) and first:
+            on_first(track)
+
+    node.create_subscription(Odometry, topic, on_odometry, qos)
+    return track
+
+
+class _Drone:
+    """The drone as the sim node has it: None, a Flight told the node's (path, instant) pairs, or a track."""
+
+    def __init__(self, settings: TruthSettings) -> None:
+        self.limits = settings.limits
+        self.flight: Flight | VehicleTrack | None = None if settings.path is None else Flight(settings.path,
+                                                                                               settings.limits)
+
+    def tell(self, path: TimedPath, at: float) -> None:
+        if self.flight is None:
+            self.flight = Flight(path, self.limits)
+        else:
+            self.flight.set_path(path, at=at)
+
+
+def start_truth_process():
+    """The truth process, forked now (before rclpy.init, no thread running), and the sim's end of its pipe:
+    send it TruthSettings first, then (path, instant) pairs."""
+    fork = multiprocessing.get_context("fork")
+    ours, theirs = fork.Pipe()
+    process = fork.Process(target=serve_truth, args=(theirs, ours), name="sim_truth", daemon=True)
+    process.start()
+    theirs.close()
+    return ours, process
+
+
+def serve_truth(conn, sims_end=None) -> None:
+    """The process' body: publish the drone's state at the settings' rate until told to stop."""
+    if sims_end is not None:
+        sims_end.close()  # the sim's end, inherited by the fork: closed here, so the sim's close ends this
+    import rclpy
+    from nav_msgs.msg import Odometry
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+    from segame_common.qos import STATE_QOS
+    from segame_common.time_conversions import time_from_seconds
+    from std_msgs.msg import Header
+
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    try:
+        settings = conn.recv()
+    except (EOFError, OSError):  # the sim stopped before it started its node
+        return
+    rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node("sim_truth")
+    drone = _Drone(settings)
+    if settings.vehicle_topic:
+        follow_vehicle_truth(node, settings.vehicle_topic, STATE_QOS, lambda track: setattr(drone, "flight", track))
+    publisher = node.create_publisher(Odometry, "/segame/sim/truth", STATE_QOS)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    threading.Thread(target=_read_paths, args=(conn, drone, stop), daemon=True).start()
+    spinner = threading.Thread(target=_spin, args=(executor, stop), daemon=True)
+    spinner.start()
+
+    def publish() -> None:
+        if drone.flight is None:
+            return
+        t = node.get_clock().now().nanoseconds * 1e-9
+        p, v = drone.flight.state(t)
+        msg = Odometry(header=Header(stamp=time_from_seconds(t), frame_id=settings.frame_id),
+                       child_frame_id=settings.child_frame_id)
+        msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = (float(x) for x in p)
+        msg.pose.pose.orientation.w = 1.0
+        msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.linear.z = (float(x) for x in v)
+        publisher.publish(msg)
+
+    period, deadline = 1.0 / settings.rate, time.monotonic()
+    try:
+        while not stop.is_set():  # fixed deadlines; late: no burst to catch up
+            publish()
+            deadline = max(deadline + period, time.monotonic() - period)
+            stop.wait(max(0.0, deadline - time.monotonic()))
+    finally:
+        stop.set()
+        spinner.join(timeout=1.0)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def _spin(executor, stop: threading.Event) -> None:
+    while not stop.is_set():
+        executor.spin_once(timeout_sec=0.1)
+
+
+def _read_paths(conn, drone: _Drone, stop: threading.Event) -> None:
+    """(path, instant) pairs from the sim node until it closes the pipe or dies."""
+    try:
+        while not stop.is_set():
+            path, at = conn.recv()
+            drone.tell(path, at)
+    except (EOFError, OSError):
+        stop.set()
