@@ -6,13 +6,14 @@ import hashlib
 import socket
 import struct
 import time
+from concurrent.futures import ThreadPoolExecutor
 from urllib.parse import quote
 
-import cv2
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from harness import CAMERA_PASSWORD
 from test_sim_system import CAMERA, publish_plan
+from test_sim_video import open_stream
 
 FLV = "/flv?port=1935&app=bcs&stream=channel0_main.bcs&user=admin&password="
 SECRET = quote(CAMERA_PASSWORD, safe="")
@@ -66,7 +67,8 @@ def test_sim_serves_on_through_stalled_broken_and_many_clients(processes, ros, t
         s.sendall(b"GET /cgi-bin/api.cgi?cmd=")
         s.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
         s.close()
-    crowd = [cv2.VideoCapture(f"{url}{FLV}{SECRET}", cv2.CAP_FFMPEG) for _ in range(10)]
+    with ThreadPoolExecutor(10) as pool:  # ten clients at once
+        crowd = list(pool.map(lambda _: open_stream(f"{url}{FLV}{SECRET}"), range(10)))
     try:
         read = [cap.read()[0] for cap in crowd]
         assert sum(read) == 10, read
@@ -111,8 +113,11 @@ def test_sim_flies_a_plan_at_the_sites_own_speed_and_refuses_one_it_cannot_fly(p
                          r"ignored")
     assert slow.running()
     slow.stop()
+    ros.node.destroy_publisher(keep)  # that launch may be long past: the next sim gets a path launched after it starts
     odometry = ros.collect(Odometry, "/segame/sim/truth", STATE_QOS)
     sim = processes.start("segame_sim", "sim", params_file=sim_params(tmp_path, site, creds))  # max_speed: the site's
+    sim.wait_for_output(r"waiting for a plan")
+    keep = fast_path(ros, site_hash, time.time() + 1.0)  # noqa: F841 - latched
     sim.wait_for_output(r"drone: flying plan fast-plan's path, launch at \S+, top speed 2\.50 of 2\.50 m/s")
     assert ros.spin_until(lambda: any(m.twist.twist.linear.x > 2.3 for m in odometry), timeout=30)
 

@@ -62,10 +62,10 @@ def window(path: FlightPath, seconds: float) -> FlightPath:
 def start_fake(backend: str, loss: float, log: Path, seed: int) -> tuple[subprocess.Popen, int]:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path), "PYTHONUNBUFFERED": "1"}
     if backend == "crazyflie":
-        argv = [sys.executable, "-m", "segame_sim.fake_crazyflie", "--loss", str(loss), "--truth-log", str(log),
+        argv = [sys.executable, "-m", "segame_sim.fakes.crazyflie", "--loss", str(loss), "--truth-log", str(log),
                 "--seed", str(seed)]
     else:
-        argv = [sys.executable, "-m", "segame_sim.fake_vehicle", "--flavour", backend, "--loss", str(loss),
+        argv = [sys.executable, "-m", "segame_sim.fakes.vehicle", "--flavour", backend, "--loss", str(loss),
                 "--truth-log", str(log), "--seed", str(seed)]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
     line = proc.stdout.readline()
