@@ -1,5 +1,5 @@
-"""The parameter tables of docs/detector.md and docs/sim.md are the nodes' own declarations: names, types,
-defaults, ranges and descriptions (segame_common.parameter_docs writes them)."""
+"""The parameter tables of docs/detector.md, docs/sim.md and docs/ptz.md are the nodes' own declarations: names,
+types, defaults, ranges and descriptions (segame_common.parameter_docs writes them)."""
 
 from pathlib import Path
 
@@ -7,7 +7,8 @@ import pytest
 from segame_common.parameter_docs import render, targets
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
-TABLES = {"detector.md": "segame_detector.detector_node:DetectorNode", "sim.md": "segame_sim.sim_node:SimNode"}
+TABLES = {"detector.md": "segame_detector.detector_node:DetectorNode", "sim.md": "segame_sim.sim_node:SimNode",
+          "ptz.md": "segame_ptz.ptz_driver_node:PtzDriverNode"}
 
 
 @pytest.mark.parametrize("page", sorted(TABLES))

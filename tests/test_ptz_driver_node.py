@@ -74,13 +74,13 @@ def survive_faults(ros, states, url, seconds, within_deg):
 
 
 def true_pan_samples(ros, url: str, seconds: float) -> np.ndarray:
-    """(wall time [s], the fake camera's true pan [deg]) at about 10 Hz, read from its test hook."""
+    """(wall time [s], the fake camera's true pan [deg]) at about 10 Hz, read from its test hook, each timed by
+    the camera when it read its axis: how late the test's own requests are served does not enter the truth."""
     rows = []
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline:
-        t0 = time.time()
-        pan = httpx.get(f"{url}/__stats", timeout=2.0).json()["pan_deg"]
-        rows.append((0.5 * (t0 + time.time()), pan))
+        stats = httpx.get(f"{url}/__stats", timeout=2.0).json()
+        rows.append((stats["pan_time"], stats["pan_deg"]))
         ros.spin_until(lambda: False, timeout=0.1)
     return np.array(rows)
 
@@ -215,9 +215,10 @@ def rss_mib(pid: int) -> float:
 
 def test_hostile_camera_costs_the_driver_a_backoff_not_the_process(processes, ros, tmp_path, creds):
     url = start_fake_camera(processes, "fake_reolink", creds, "--latency", "0.05")
+    stop_deadline = 1.0  # [s] the Stop is tried again while the dribbling camera never answers it, this long
     driver = processes.start("segame_ptz", "ptz_driver", params_file=driver_params(
-        tmp_path, url, creds, schedule_source="parameters", **{"schedule.psi0": PSI0, "schedule.half_sweep": HALF,
-                                                              "schedule.period": PERIOD}))
+        tmp_path, url, creds, schedule_source="parameters", stop_deadline=stop_deadline,
+        **{"schedule.psi0": PSI0, "schedule.half_sweep": HALF, "schedule.period": PERIOD}))
     states = ros.collect(PtzState, "/segame/ptz/cam1/state", STATE_QOS)
     settled(ros, states, timeout=40, within_deg=10.0, hold=1.0)
     for mode in ("bad_shape", "dribble", "huge"):
@@ -232,8 +233,9 @@ def test_hostile_camera_costs_the_driver_a_backoff_not_the_process(processes, ro
     collect_for(ros, states, 1.0)
     t0 = time.monotonic()
     assert driver.stop() == 0
-    assert time.monotonic() - t0 < 2.0
-    assert "Traceback" not in driver.output
+    # the tick in flight (one request_timeout, 0.4 s), then Stops until the deadline (the last one 0.4 s more)
+    assert time.monotonic() - t0 < stop_deadline + 2.0
+    assert "Stop could not be sent in" in driver.output and "Traceback" not in driver.output
 
 
 def test_unpinned_https_is_a_config_error_and_the_driver_stays_up(processes, ros, tmp_path, creds):

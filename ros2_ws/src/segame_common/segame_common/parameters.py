@@ -3,6 +3,8 @@ them, so a runtime set is refused), with the ranges ROS checks on every set."""
 
 from __future__ import annotations
 
+from dataclasses import Field, fields
+
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
 
@@ -18,3 +20,26 @@ def read_only_float(description: str, lo: float, hi: float) -> ParameterDescript
 def read_only_int(description: str, lo: int, hi: int) -> ParameterDescriptor:
     return ParameterDescriptor(description=description, read_only=True,
                                integer_range=[IntegerRange(from_value=lo, to_value=hi, step=1)])
+
+
+def settings_descriptor(f: Field) -> ParameterDescriptor:
+    """The read-only descriptor of a settings field (segame_common.settings.setting): its description, and its
+    range unless it is text, a flag or unbounded."""
+    lo, hi = f.metadata["range"]
+    description = f.metadata["description"]
+    if lo is None or isinstance(f.default, bool | str):
+        return read_only_text(description)
+    if isinstance(f.default, int):
+        return read_only_int(description, lo, hi)
+    return read_only_float(description, float(lo), float(hi))
+
+
+def declare_settings(node, settings_class: type, prefix: str = "") -> None:
+    """One read-only parameter `prefix + field` per field of a settings dataclass, its default the field's."""
+    for f in fields(settings_class):
+        node.declare_parameter(prefix + f.name, f.default, settings_descriptor(f))
+
+
+def read_settings(node, settings_class: type, prefix: str = ""):
+    """The settings dataclass built from the node's parameters declared by `declare_settings`."""
+    return settings_class(**{f.name: node.get_parameter(prefix + f.name).value for f in fields(settings_class)})

@@ -19,6 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from segame_common.settings import check_settings, setting
 
 OFF = "off"
 ON_CONFIRM = "on_confirm"
@@ -27,18 +28,20 @@ MODES = (OFF, ON_CONFIRM)
 
 @dataclass(frozen=True)
 class CueConfig:
-    mode: str = OFF
-    max_time: float = 15.0  # [s] longest cue
-    track_timeout: float = 1.0  # [s] a cue ends when no message has carried its track for this long
-    rest_time: float = 0.0  # [s] least time between the end of a cue and the next; 0 = one sweep period
+    """The node declares `cue_<field>` parameters from these fields (their defaults, descriptions, ranges)."""
+
+    mode: str = setting(OFF, "cue-to-track: off | on_confirm (docs/tracker.md)")
+    max_time: float = setting(15.0, "longest cue [s]", 0.5, 3600.0)
+    track_timeout: float = setting(1.0, "a cue ends when its track goes unheard this long [s]", 0.1, 60.0)
+    rest_time: float = setting(0.0, "least time between two cues [s]; 0 = one sweep period", 0.0, 3600.0)
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
             raise ValueError(f"cue_mode: {self.mode!r} is not one of {', '.join(MODES)}")
-        for name in ("max_time", "track_timeout", "rest_time"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"cue_{name}: must be finite and >= 0, got {value!r}")
+        try:
+            check_settings(self)
+        except ValueError as exc:
+            raise ValueError(f"cue_{exc}") from None
 
 
 @dataclass(frozen=True)

@@ -63,6 +63,8 @@ class MountFrame:
 
 
 READING_AGE = 0.025  # [s] mean age of a reading when PtzState carries it (published at 20 Hz between readings)
+STOP_DEADLINE = 2.0  # [s] close(): the Stop is tried again until it is answered or this has passed
+STOP_RETRY_PAUSE = 0.05  # [s] between two tries when one fails at once (a refused connection)
 
 
 @dataclass
@@ -83,8 +85,15 @@ class DriverState:
 class PtzDriver:
     def __init__(self, camera_factory: Callable[[], PanCamera], calibration: Calibration, frame: MountFrame,
                  log: Callable[[str, str], None], backoff: Backoff | None = None,
-                 auth_retry: float = 60.0, session_retry: float = 15.0, nominal_calibration: bool = False) -> None:
+                 auth_retry: float = 60.0, session_retry: float = 15.0, nominal_calibration: bool = False,
+                 clock: Callable[[], float] | None = None, stop_deadline: float = STOP_DEADLINE) -> None:
         self._factory = camera_factory
+        # The wall clock `tick`'s `now` is on (None: every instant of a tick is `now`, a simulated clock). A
+        # reading is timed at its exchange's midpoint, carried forward by the motion model to the instant the
+        # command is chosen, and a command is recorded at its own exchange's midpoint: a tick that runs late,
+        # or an exchange that is slow, then shifts nothing the tracker predicts.
+        self._clock = clock
+        self.stop_deadline = stop_deadline  # [s] close() keeps trying its Stop this long
         self.cal = calibration
         self.frame = frame
         self._log = log  # (level, message)
@@ -204,9 +213,10 @@ class PtzDriver:
             if self._closing.is_set():  # close() is waiting: it stops the camera on this session
                 return
         try:
-            asked = time.monotonic()
+            asked = self._instant(now)
             pan_deg = self.cal.degrees(self._camera.position())
-            half_exchange = 0.5 * (time.monotonic() - asked)
+            answered = self._instant(now)
+            read_at, half_exchange = 0.5 * (asked + answered), 0.5 * (answered - asked)
             if not math.isfinite(pan_deg):
                 raise CameraError("camera reported a non-finite pan position")
             if self._state.link != LINK_UP:
@@ -214,7 +224,7 @@ class PtzDriver:
                 self.backoff.reset()
                 self._set_link(LINK_UP, "connected; re-phasing onto the schedule" if self.connects > 1 else "connected")
             motion = self.tracker.motion
-            self.check.observe(now, pan_deg, self.tracker.velocity_at)
+            self.check.observe(read_at, pan_deg, self.tracker.velocity_at)
             measured = self.frame.to_map(pan_deg)
             speed = self.cal.speeds[motion.level_index] if motion.direction else 0.0
             sigma = math.radians(self.check.pan_sigma(pan_deg, speed, half_exchange + READING_AGE))
@@ -232,34 +242,41 @@ class PtzDriver:
                 def target(t: np.ndarray) -> np.ndarray:
                     return np.clip(self.frame.to_camera(angle(t), centre), 0.0, self.cal.pan_range)
 
-                command = self.tracker.choose(now, pan_deg, target)
+                decide_at = max(self._instant(now), read_at)
+                position = pan_deg + self.tracker.travel(read_at, decide_at)
+                command = self.tracker.choose(decide_at, position, target)
             if command != self._last_sent and not self._closing.is_set():
+                before = self._instant(now)
                 if command == STOP:
                     self._camera.stop()
                 else:
                     self._camera.move(command[0], self.cal.levels[command[1]])
-                self.tracker.sent(now, command)
+                self.tracker.sent(0.5 * (before + self._instant(now)), command)
                 self._last_sent = command
         except CameraError as exc:
             self._drop(now, exc)
 
-    def close(self, wait: float = 10.0) -> None:
-        """Stop the camera and log out; no command follows this Stop. Waits up to `wait` [s] for a tick inside
-        an exchange (each bounded by the request deadline) to end first, so that its move cannot land after
-        the Stop; past that the Stop is sent anyway."""
+    def _instant(self, now: float) -> float:
+        return self._clock() if self._clock is not None else now
+
+    def close(self, deadline: float | None = None) -> None:
+        """Stop the camera and log out; no command follows this Stop. Within `deadline` [s] in all
+        (`stop_deadline` by default): it waits for a tick inside an exchange (each bounded by the request
+        deadline) to end first, so that its move cannot land after the Stop (past the deadline the Stop is sent
+        beside it), then sends Stop, again and again while it fails (a lost or timed-out Stop leaves the camera
+        panning), until one is answered or the deadline has passed."""
+        deadline = self.stop_deadline if deadline is None else deadline
+        end = time.monotonic() + deadline
         self._closing.set()
-        held = self._io.acquire(timeout=wait)
+        held = self._io.acquire(timeout=deadline)
         try:
             if not held:
-                self._log("error", f"a control tick is still inside a camera exchange after {wait:.1f} s: "
+                self._log("error", f"a control tick is still inside a camera exchange after {deadline:.1f} s: "
                                    "sending Stop beside it")
             camera, self._camera = self._camera, None
             if camera is None:
                 return
-            try:
-                camera.halt()  # on the session as it is: no token renewal, a new login only if it has ended
-            except CameraError as exc:
-                self._log("error", f"stopping: Stop could not be sent ({exc}): the camera may still be panning")
+            self._halt_until(camera, end)
             try:
                 camera.close()
             except Exception:  # noqa: BLE001 - logging out of a broken link must not raise
@@ -267,3 +284,23 @@ class PtzDriver:
         finally:
             if held:
                 self._io.release()
+
+    def _halt_until(self, camera: PanCamera, end: float) -> None:
+        """Stop on the session as it is (no token renewal, a new login only if it has ended), tried until one is
+        answered; no try starts after `end` [s, time.monotonic] but the first."""
+        tries = 0
+        while True:
+            tries += 1
+            started = time.monotonic()
+            try:
+                camera.halt()
+                if tries > 1:
+                    self._log("warn", f"stopping: Stop answered at try {tries}")
+                return
+            except CameraError as exc:
+                if time.monotonic() + STOP_RETRY_PAUSE >= end:
+                    self._log("error", f"stopping: Stop could not be sent in {tries} tries ({exc}): the camera may "
+                                       "still be panning")
+                    return
+                if time.monotonic() - started < STOP_RETRY_PAUSE:
+                    time.sleep(STOP_RETRY_PAUSE)

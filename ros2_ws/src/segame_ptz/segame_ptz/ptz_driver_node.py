@@ -19,9 +19,7 @@ from segame_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, dia
 from segame_common.link_status import LINK_CONFIG_ERROR, LINK_UP, link_name
 from segame_common.node_main import run_node
 from segame_common.pan_schedule import PanSchedule
-from segame_common.parameters import read_only_float as _float
-from segame_common.parameters import read_only_int
-from segame_common.parameters import read_only_text as _text
+from segame_common.parameters import declare_settings, read_only_text, read_settings
 from segame_common.qos import PLAN_QOS, STATE_QOS
 from segame_common.time_conversions import seconds_from_time
 from segame_msgs.msg import FusedTrack, FusedTrackArray, PtzState, SensorMountArray
@@ -35,6 +33,7 @@ from .driver import MountFrame, PtzDriver
 from .link import check_address
 from .onvif import OnvifClient
 from .reolink import LoginBudget, ReolinkClient
+from .settings import DriverSettings, ScheduleSettings
 
 CALIBRATION_STATUS = {UNCHECKED: PtzState.CALIBRATION_UNCHECKED, CONFIRMED: PtzState.CALIBRATION_CONFIRMED,
                       NOMINAL: PtzState.CALIBRATION_NOMINAL, MISMATCH: PtzState.CALIBRATION_MISMATCH}
@@ -43,52 +42,19 @@ CALIBRATION_STATUS = {UNCHECKED: PtzState.CALIBRATION_UNCHECKED, CONFIRMED: PtzS
 class PtzDriverNode(Node):
     def __init__(self) -> None:
         super().__init__("ptz_driver")
-        d = _text
-        self.declare_parameter("camera_id", "", d("camera id = the plan's sensor_id; \"\" = this node's name"))
-        self.declare_parameter("backend", "reolink", d("reolink (HTTP API) | onvif"))
-        self.declare_parameter("address", "http://127.0.0.1:80", d("camera base URL, http or https"))
-        self.declare_parameter("credentials_file", "", d("YAML {username, password}, chmod 600"))
-        self.declare_parameter("credentials_env", "", d("refused: a password in the environment stays "
-                                                                     "readable in /proc; use credentials_file"))
-        self.declare_parameter("tls_fingerprint", "", d("sha256 of the camera's certificate (https)"))
-        self.declare_parameter("insecure_tls", False, d("https without pinning (explicit opt-out)"))
-        self.declare_parameter("calibration_file", "", d("JSON from ptz_calibrate; '' = RLC-823A defaults"))
-        self.declare_parameter("home_heading", 0.0, _float("map heading of camera pan 0 [rad], CCW from +x",
-                                                           -2 * math.pi, 2 * math.pi))
-        self.declare_parameter("pan_clockwise", True, d("camera pan grows clockwise seen from above"))
-        self.declare_parameter("frame_id", "map", d("frame of the angles (REP 105)"))
-        self.declare_parameter("control_rate", 20.0, _float("control loop rate [Hz]", 2.0, 100.0))
-        self.declare_parameter("state_rate", 20.0, _float("PtzState publication rate [Hz]", 10.0, 100.0))
-        self.declare_parameter("request_timeout", 0.5, _float("total deadline of every camera exchange [s]", 0.05,
-                                                              10.0))
-        self.declare_parameter("backoff_base", 0.5, _float("first retry delay after a link failure [s]", 0.05, 60.0))
-        self.declare_parameter("backoff_max", 30.0, _float("longest retry delay [s]", 0.1, 600.0))
-        self.declare_parameter("auth_retry", 60.0, _float("wait after a rejected password or lockout [s]", 1.0, 3600.0))
-        self.declare_parameter("session_retry", 15.0, _float("least wait when the camera's sessions are all taken "
-                                                             "(-5) [s]", 0.5, 3600.0))
-        self.declare_parameter("login_budget", 4, read_only_int(
-            "login attempts allowed per minute (Reolink), across reconnects; the camera locks out (-105) after "
-            "about 6, counting every client's; one is kept for a Stop", 2, 30))
-        self.declare_parameter("schedule_source", "plan", d("plan (/segame/plan/mounts) | parameters"))
-        self.declare_parameter("schedule.psi0", 0.0, _float("sweep centre [rad], map frame", -2 * math.pi, 2 * math.pi))
-        self.declare_parameter("schedule.half_sweep", 0.5, _float("signed half-sweep [rad]", -math.pi, math.pi))
-        self.declare_parameter("schedule.period", 36.0, _float("sweep period [s]", 0.1, 3600.0))
-        self.declare_parameter("schedule.epoch", 0.0, _float("UTC time the sweep is phased from [s]", 0.0, 1e10))
-        self._declare_cue()
-        p = self.get_parameter
-        self.camera_id = str(p("camera_id").value) or self.get_name()
-        self.frame_id = str(p("frame_id").value)
+        self._declare()
+        cfg = read_settings(self, DriverSettings)
+        self.camera_id = cfg.camera_id or self.get_name()
+        self.frame_id = cfg.frame_id
         self._fatal = ""
-        backend = str(p("backend").value)
-        path = str(p("calibration_file").value)
-        address = str(p("address").value)
-        pin = str(p("tls_fingerprint").value) or None
-        insecure = bool(p("insecure_tls").value)
+        backend, path, address = cfg.backend, cfg.calibration_file, cfg.address
+        pin = cfg.tls_fingerprint or None
+        insecure = cfg.insecure_tls
         try:
-            if str(p("credentials_env").value):
+            if cfg.credentials_env:
                 raise CredentialsError("credentials_env: a password in the environment stays readable in "
                                        "/proc/<pid>/environ; put it in credentials_file (chmod 600) instead")
-            user, password = load_credentials(str(p("credentials_file").value))
+            user, password = load_credentials(cfg.credentials_file)
             if backend not in ("reolink", "onvif"):
                 raise ValueError(f"backend: {backend!r} is not reolink or onvif")
             check_address(address, pin, insecure)
@@ -100,8 +66,8 @@ class PtzDriverNode(Node):
             self._fatal = str(exc)
             self.get_logger().error(f"cannot drive camera {self.camera_id}: {exc}")
             user, password, cal = "", "", reolink_default(self.camera_id)
-        timeout = float(p("request_timeout").value)
-        budget = LoginBudget(int(p("login_budget").value))  # one for every client this node makes
+        timeout = cfg.request_timeout
+        budget = LoginBudget(cfg.login_budget)  # one for every client this node makes
 
         def factory():
             if backend == "onvif":  # WS-Security signs each request: no sessions, no logins to count
@@ -110,44 +76,40 @@ class PtzDriverNode(Node):
             return ReolinkClient(address, user, password, timeout=timeout, tls_fingerprint=pin, insecure_tls=insecure,
                                  login_budget=budget)
 
-        frame = MountFrame(float(p("home_heading").value), bool(p("pan_clockwise").value))
-        self.driver = PtzDriver(factory, cal, frame, self._log,
-                                Backoff(float(p("backoff_base").value), float(p("backoff_max").value)),
-                                auth_retry=float(p("auth_retry").value),
-                                session_retry=float(p("session_retry").value), nominal_calibration=not path)
+        frame = MountFrame(cfg.home_heading, cfg.pan_clockwise)
+        self.driver = PtzDriver(factory, cal, frame, self._log, Backoff(cfg.backoff_base, cfg.backoff_max),
+                                auth_retry=cfg.auth_retry, session_retry=cfg.session_retry,
+                                nominal_calibration=not path, clock=self._now, stop_deadline=cfg.stop_deadline)
         self._setup_cue()
         self._pub_state = self.create_publisher(PtzState, f"/segame/ptz/{self.camera_id}/state", STATE_QOS)
         self._diagnostics = DiagnosticsPublisher(self)
-        if str(p("schedule_source").value) == "parameters":
-            self.driver.set_schedule(PanSchedule(float(p("schedule.psi0").value), float(p("schedule.half_sweep").value),
-                                              float(p("schedule.period").value), float(p("schedule.epoch").value)))
+        if cfg.schedule_source == "parameters":
+            sched = read_settings(self, ScheduleSettings, "schedule.")
+            self.driver.set_schedule(PanSchedule(sched.psi0, sched.half_sweep, sched.period, sched.epoch))
         else:
             self.create_subscription(SensorMountArray, "/segame/plan/mounts", self._on_mounts, PLAN_QOS)
         control = MutuallyExclusiveCallbackGroup()
         publish = MutuallyExclusiveCallbackGroup()
         if not self._fatal:
-            self.create_timer(1.0 / float(p("control_rate").value), self._control, callback_group=control)
-        self.create_timer(1.0 / float(p("state_rate").value), self._publish_state, callback_group=publish)
+            self.create_timer(1.0 / cfg.control_rate, self._control, callback_group=control)
+        self.create_timer(1.0 / cfg.state_rate, self._publish_state, callback_group=publish)
         self.create_timer(1.0, self._publish_diagnostics, callback_group=publish)
         self.get_logger().info(f"camera {self.camera_id}: {backend} at {address}, calibration "
-                               f"{path or 'defaults'}, schedule from {p('schedule_source').value}")
+                               f"{path or 'defaults'}, schedule from {cfg.schedule_source}")
 
-    def _declare_cue(self) -> None:
-        self.declare_parameter("cue_mode", OFF, _text("cue-to-track: off | on_confirm (docs/tracker.md)"))
-        self.declare_parameter("cue_max_time", 15.0, _float("longest cue [s]", 0.5, 3600.0))
-        self.declare_parameter("cue_track_timeout", 1.0, _float("a cue ends when its track goes unheard this long "
-                                                                "[s]", 0.1, 60.0))
-        self.declare_parameter("cue_rest_time", 0.0, _float("least time between two cues [s]; 0 = one sweep period",
-                                                            0.0, 3600.0))
-        self.declare_parameter("tracks_topic", "/segame/tracks", _text("FusedTrackArray the cue follows"))
+    def _declare(self) -> None:
+        """Every parameter, from the core's settings dataclasses (segame_common.parameter_docs reads this)."""
+        declare_settings(self, DriverSettings)
+        declare_settings(self, ScheduleSettings, "schedule.")
+        declare_settings(self, CueConfig, "cue_")
+        self.declare_parameter("tracks_topic", "/segame/tracks", read_only_text("FusedTrackArray the cue follows"))
 
     def _setup_cue(self) -> None:
-        p = self.get_parameter
-        cfg = CueConfig(str(p("cue_mode").value), float(p("cue_max_time").value),
-                        float(p("cue_track_timeout").value), float(p("cue_rest_time").value))
+        cfg = read_settings(self, CueConfig, "cue_")
         if cfg.mode != OFF:
             self.driver.cue = Cue(self.camera_id, cfg, lambda text: self._log("info", text))
-            self.create_subscription(FusedTrackArray, str(p("tracks_topic").value), self._on_tracks, STATE_QOS)
+            self.create_subscription(FusedTrackArray, str(self.get_parameter("tracks_topic").value),
+                                     self._on_tracks, STATE_QOS)
 
     def _on_tracks(self, msg: FusedTrackArray) -> None:
         cue, sched, now = self.driver.cue, self.driver.schedule, self._now()

@@ -219,6 +219,13 @@ class PanTracker:
         m.acting = (m.acting + [(t_eff, self._velocity(command))])[-8:]
         m.direction, m.level_index, m.since = command[0], command[1], now
 
+    def travel(self, t0: float, t1: float, steps: int = 10) -> float:
+        """How far [deg] the model has the axis move from `t0` to `t1` (midpoint rule over `steps`)."""
+        if t1 <= t0:
+            return 0.0
+        dt = (t1 - t0) / steps
+        return sum(self.velocity_at(t0 + (k + 0.5) * dt) for k in range(steps)) * dt
+
     def velocity_at(self, t: float) -> float:
         """The axis' velocity [deg/s] at `t` (not before the last command was sent) as the model has it."""
         m = self.motion

@@ -291,6 +291,51 @@ def test_a_stop_during_a_connect_is_the_last_command():
     assert axis.commands and axis.commands[-1] == "stop", axis.commands
 
 
+class LossyStopAxis(SimulatedAxis):
+    """An axis whose first `lost` Stops time out (the request dies on the way: the camera never gets it)."""
+
+    def __init__(self, lost: int) -> None:
+        super().__init__(start_deg=180.0)
+        self.lost = lost
+
+    def halt(self) -> None:
+        if self.lost > 0:
+            self.lost -= 1
+            raise CameraError("PtzCtrl: no complete answer within 0.4 s")
+        super().halt()
+
+
+@pytest.mark.parametrize("lost", [1, 3])
+def test_a_stop_that_times_out_at_close_is_sent_again(lost):
+    """close() while the camera pans, its first Stops lost: the driver sends Stop again within its deadline, so
+    the axis (read here, not through the driver) comes to rest; one missed Stop would leave it panning."""
+    axis = LossyStopAxis(lost)
+    driver = PtzDriver(lambda: axis, calibrated(), MountFrame(math.radians(270.0)), lambda level, msg: None,
+                       stop_deadline=1.0)
+    driver.set_schedule(PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(30.0), period=30.0, epoch=0.0))
+    for k in range(60):  # 3 s into the sweep: panning
+        axis.advance(k / 20.0)
+        driver.tick(k / 20.0)
+    assert axis.velocity != 0.0
+    driver.close()
+    axis.advance(10.0)  # long after any coast
+    assert axis.halts == 1 and axis.velocity == 0.0
+
+
+def test_close_gives_up_on_a_dead_camera_within_its_deadline():
+    import time
+
+    axis = LossyStopAxis(lost=10 ** 6)
+    driver = PtzDriver(lambda: axis, calibrated(), MountFrame(math.radians(270.0)), lambda level, msg: None,
+                       stop_deadline=0.3)
+    driver.set_schedule(PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(30.0), period=30.0, epoch=0.0))
+    driver.tick(0.0)
+    t0 = time.monotonic()
+    driver.close()
+    # tried more than once, then gave up (a million tries 0.05 s apart would take 14 h)
+    assert time.monotonic() - t0 < 3.0 and axis.lost < 10 ** 6 - 1
+
+
 class DecayingCoastAxis(LinearAxis):
     """A unit whose coast slows linearly to rest over LONG_COAST (half the distance of running on at speed),
     integrated in 1 ms steps: 1.3 deg/s per level, 64 levels, a 230 ms latency."""

@@ -139,6 +139,7 @@ def make_handler(cam: OnvifCamera):
                 with cam.lock:
                     stats = dict(cam.stats, reboots=cam.faults.reboots)
                 stats["pan_deg"] = cam.model.pan_degrees()
+                stats["pan_time"] = time.time()  # [s, UTC] of that reading (a test times truth by it)
                 self._send(200, json.dumps(stats).encode(), "application/json")
             else:
                 self._send(404, b"not found", "text/plain")

@@ -123,6 +123,7 @@ def make_handler(state: CameraState):
                 with state.lock:
                     stats = dict(state.stats, sessions=len(state.sessions), reboots=state.faults.reboots)
                 stats["pan_deg"] = state.model.pan_degrees()
+                stats["pan_time"] = time.time()  # [s, UTC] of that reading (a test times truth by it)
                 self._send(200, stats)
             else:
                 self._send(404, {"error": "not found"})
