@@ -233,8 +233,9 @@ def test_hostile_camera_costs_the_driver_a_backoff_not_the_process(processes, ro
     collect_for(ros, states, 1.0)
     t0 = time.monotonic()
     assert driver.stop() == 0
-    # the tick in flight (one request_timeout, 0.4 s), then Stops until the deadline (the last one 0.4 s more)
-    assert time.monotonic() - t0 < stop_deadline + 2.0
+    # the tick in flight (one request_timeout, 0.4 s), then Stops until the deadline (the last one 0.4 s more), then
+    # the process' exit: far less than the 30 s one exchange would take without its deadline, at any load
+    assert time.monotonic() - t0 < stop_deadline + 5.0
     assert "Stop could not be sent in" in driver.output and "Traceback" not in driver.output
 
 

@@ -68,9 +68,15 @@ class Calibration:
         return 1.0 - (1.0 - np.clip(s, 0.0, 1.0)) ** (self.coast_exponent + 1.0)
 
     @property
+    def generic_space(self) -> bool:
+        """Position in ONVIF's generic space [-1, 1], which spans the pan range by definition: its scale is the
+        spec's range, not a guess like a Reolink's nominal counts per degree."""
+        return abs(self.counts_per_degree) < 1.0
+
+    @property
     def quantum_deg(self) -> float:
         """One step of the position reading [deg] (unmeasured: a count, or 1e-4 of ONVIF's [-1, 1] space)."""
-        native = self.resolution or (1.0 if abs(self.counts_per_degree) >= 1.0 else 1e-4)
+        native = self.resolution or (1e-4 if self.generic_space else 1.0)
         return native / abs(self.counts_per_degree)
 
     def validate(self) -> None:
@@ -158,6 +164,8 @@ class LevelRun:
     coast_samples: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0))  # (t [s] after it began, travel [deg])
 
 
+MIN_RUN_READINGS = 20  # position readings in a level's run, at least
+RUN_STRETCH = 4.0  # a run is made at most this many times `run_seconds` long to get them
 COAST_EXPONENTS = np.arange(0.0, 8.01, 0.25)  # shapes tried, from "runs on then halts" to a fast stop
 
 
@@ -203,7 +211,10 @@ def _measure_level(camera: PanCamera, level: int, limits: tuple[float, float], c
     direction = -1 if start > (low + high) / 2 else 1  # away from the nearer limit
     sent = _send(lambda: camera.move(direction, level), pacing)
     samples = []
-    while pacing.clock() - sent < run_seconds:
+    # at least MIN_RUN_READINGS: a slow link (or a loaded host) answers fewer readings than the poll asks for,
+    # and the steady speed needs several; the run is made longer for them, up to RUN_STRETCH times
+    while pacing.clock() - sent < run_seconds or \
+            (len(samples) < MIN_RUN_READINGS and pacing.clock() - sent < RUN_STRETCH * run_seconds):
         pacing.sleep(pacing.poll)
         samples.append(_read(camera, pacing))
     stopped = _send(camera.stop, pacing) - sent
@@ -225,7 +236,7 @@ def _measure_level(camera: PanCamera, level: int, limits: tuple[float, float], c
     p = (np.array([x[1] for x in samples]) - start) / counts_per_degree * direction  # [deg] travelled
     moved = np.flatnonzero(np.abs(p) > 0.05)
     first = float(t[moved[0]]) if len(moved) else 0.0
-    steady = t > first + 0.3 * (run_seconds - first)
+    steady = t > first + 0.3 * (float(t[-1]) - first)
     if steady.sum() < 3:
         return LevelRun(level, float("nan"), 0.0, first, 0.0, 0.0, [x[1] for x in samples])
     slope, intercept = np.polyfit(t[steady], p[steady], 1)

@@ -124,7 +124,9 @@ class CalibrationCheck:
         if status == MISMATCH:  # the observed speed says by how much the picture is off
             scale = max(abs(self.speed_ratio - 1.0), NOMINAL_SCALE_ERROR / 2)
         else:
-            scale = NOMINAL_SCALE_ERROR if status == NOMINAL else CALIBRATED_SCALE_ERROR
+            # ONVIF's generic space spans the spec's 355 deg whether calibrated or not: a calibration's scale
+            scale = NOMINAL_SCALE_ERROR if status == NOMINAL and not self.cal.generic_space else \
+                CALIBRATED_SCALE_ERROR
         return math.sqrt(quantum ** 2 + (pan_deg * scale) ** 2 + (speed * age) ** 2)
 
     def message(self) -> str:

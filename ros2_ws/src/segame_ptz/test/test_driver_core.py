@@ -460,3 +460,19 @@ def test_onvif_pan_sigma_is_the_reading_step_and_the_check_gives_a_verdict():
           f" sigma {math.degrees(st.measured_sigma):.3f} deg, error {math.degrees(error):.3f} deg")
     assert set(statuses) == {"confirmed"}, sorted(set(statuses))
     assert math.degrees(st.measured_sigma) < 1.0 and error <= 3.0 * st.measured_sigma
+
+
+def test_an_uncalibrated_onvif_pan_sigma_is_the_generic_spaces_not_a_guessed_scale():
+    """No calibration file on ONVIF: the generic space [-1, 1] spans the pan range by definition, so 205 deg from
+    the zero the 1-sigma is a fraction of a degree (a guessed 25 % scale error gave 51 deg); a Reolink on its
+    nominal 20 counts/deg keeps the wide sigma its guessed scale deserves."""
+    from segame_ptz.calibration import onvif_default, reolink_default
+    from segame_ptz.calibration_check import NOMINAL, CalibrationCheck
+
+    onvif, reolink = CalibrationCheck(onvif_default("cam"), nominal=True), CalibrationCheck(
+        reolink_default("cam"), nominal=True)
+    assert onvif.status == NOMINAL == reolink.status
+    # the pan read back 205 deg from the zero while still: how far off can a spec-scaled generic space be?
+    off = 205.0 * abs(355.0 / 354.0 - 1.0)  # the range a degree off the spec's 355 deg
+    assert off <= 3.0 * onvif.pan_sigma(205.0, 0.0, 0.0) < 2.0
+    assert reolink.pan_sigma(205.0, 0.0, 0.0) > 0.2 * 205.0 / 3.0  # 16 against 20 counts/deg is 20 % off
