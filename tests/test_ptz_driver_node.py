@@ -85,6 +85,15 @@ def true_pan_samples(ros, url: str, seconds: float) -> np.ndarray:
     return np.array(rows)
 
 
+def traced_pan(ros, trace: Path, seconds: float) -> np.ndarray:
+    """(wall time [s], true pan [deg]) the fake's own 50 Hz trace (--pan-trace) holds over the next `seconds`."""
+    start = time.time()
+    ros.spin_until(lambda: False, timeout=seconds)
+    complete = trace.read_text().split("\n")[:-1]  # the last piece may be a row still being written
+    rows = np.array([[float(x) for x in line.split()] for line in complete])
+    return rows[(rows[:, 0] >= start) & (rows[:, 0] <= start + seconds)]
+
+
 def ptz_calibrate(tmp_path: Path, url: str, creds: Path) -> Path:
     """The real ptz_calibrate process against the camera; the calibration file it writes."""
     import subprocess
@@ -102,8 +111,9 @@ def ptz_calibrate(tmp_path: Path, url: str, creds: Path) -> Path:
 def test_driver_follows_the_plan_and_survives_faults(processes, ros, tmp_path, creds):
     # a camera unlike the driver's nominal figures (20 counts/deg, 1.5-7.8 deg/s, 50 ms, 1.09 s coast), measured
     # by ptz_calibrate over HTTP: the driver only aims right with what calibration found
+    trace = tmp_path / "pan-trace.txt"
     url = start_fake_camera(processes, "fake_reolink", creds, "--latency", "0.08", "--counts-per-degree", "16",
-                            "--speed-per-level", "1.55", "--coast-time", "0.3")
+                            "--speed-per-level", "1.55", "--coast-time", "0.3", "--pan-trace", str(trace))
     measured = ptz_calibrate(tmp_path, url, creds)
     epoch = float(int(time.time()))
     plan = SensorMountArray(plan_id="plan-7", mounts=[SensorMount(
@@ -124,7 +134,7 @@ def test_driver_follows_the_plan_and_survives_faults(processes, ros, tmp_path, c
     np.testing.assert_allclose(wrap_deg(np.degrees([m.commanded_pan for m in window]) - expected), 0.0, atol=1e-4)
     # where the camera really points (the fake's own pan axis, camera degrees clockwise from home)
     # against the schedule, both in the test's own conversion: the driver's estimate is not trusted
-    truth = true_pan_samples(ros, url, seconds=18.0)  # more than half a period: a reversal is in it
+    truth = traced_pan(ros, trace, seconds=18.0)  # more than half a period: a reversal is in it
     planned = np.degrees(pan_angle(truth[:, 0] - epoch, PSI0, HALF, PERIOD))
     aim = wrap_deg(np.degrees(HOME - np.radians(truth[:, 1])) - planned)
     rms = float(np.sqrt(np.mean(aim ** 2)))

@@ -36,10 +36,32 @@ class CommandLog:
             self._file.write(f"{time.time():.6f} {self.OPS[direction]} {level}\n")
 
 
+PAN_TRACE_RATE = 50.0  # [Hz] rows of --pan-trace
+
+
+def trace_pan(model: PanModel, path: str, rate: float = PAN_TRACE_RATE) -> threading.Thread:
+    """Write the axis' true pan, one row per 1/rate s from a thread of its own: wall time [s, UTC] of the reading,
+    pan [deg]. A test's truth timed by the camera itself, at a rate that does not depend on the test's requests
+    (a loaded host serves those late and few)."""
+    out = open(path, "a", buffering=1)  # noqa: SIM115 - open for the life of the process
+
+    def run() -> None:
+        while True:
+            out.write(f"{time.time():.6f} {model.pan_degrees():.5f}\n")
+            time.sleep(1.0 / rate)
+
+    thread = threading.Thread(target=run, name="pan-trace", daemon=True)
+    thread.start()
+    return thread
+
+
 def pan_model(args: argparse.Namespace, **extra: object) -> PanModel:
-    """The pan axis the command line describes, logging its commands when asked to."""
+    """The pan axis the command line describes, logging its commands and tracing its pan when asked to."""
     log = CommandLog(args.command_log) if args.command_log else None
-    return PanModel(axis_config(args, **extra), on_command=log)
+    model = PanModel(axis_config(args, **extra), on_command=log)
+    if getattr(args, "pan_trace", None):
+        trace_pan(model, args.pan_trace)
+    return model
 
 
 def load_credentials(path: str) -> tuple[str, str]:
@@ -64,6 +86,7 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
                     help="[deg/s per level] speeds linear in the level instead of the RLC-823A table")
     ap.add_argument("--start-pan", type=float, default=axis.start_pan, help="[deg]")
     ap.add_argument("--command-log", help="append every pan command received to this file (time, op, level)")
+    ap.add_argument("--pan-trace", help="append the axis' true pan to this file at 50 Hz (wall time, deg)")
     ap.add_argument("--tls-cert", help="PEM certificate: serve HTTPS (the real default)")
     ap.add_argument("--tls-key")
     return ap
