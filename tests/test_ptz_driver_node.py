@@ -74,15 +74,24 @@ def survive_faults(ros, states, url, seconds, within_deg):
 
 
 def true_pan_samples(ros, url: str, seconds: float) -> np.ndarray:
-    """(wall time [s], the fake camera's true pan [deg]) at about 10 Hz, read from its test hook."""
+    """(wall time [s], the fake camera's true pan [deg]) at about 10 Hz, read from its test hook, each timed by
+    the camera when it read its axis: how late the test's own requests are served does not enter the truth."""
     rows = []
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline:
-        t0 = time.time()
-        pan = httpx.get(f"{url}/__stats", timeout=2.0).json()["pan_deg"]
-        rows.append((0.5 * (t0 + time.time()), pan))
+        stats = httpx.get(f"{url}/__stats", timeout=2.0).json()
+        rows.append((stats["pan_time"], stats["pan_deg"]))
         ros.spin_until(lambda: False, timeout=0.1)
     return np.array(rows)
+
+
+def traced_pan(ros, trace: Path, seconds: float) -> np.ndarray:
+    """(wall time [s], true pan [deg]) the fake's own 50 Hz trace (--pan-trace) holds over the next `seconds`."""
+    start = time.time()
+    ros.spin_until(lambda: False, timeout=seconds)
+    complete = trace.read_text().split("\n")[:-1]  # the last piece may be a row still being written
+    rows = np.array([[float(x) for x in line.split()] for line in complete])
+    return rows[(rows[:, 0] >= start) & (rows[:, 0] <= start + seconds)]
 
 
 def ptz_calibrate(tmp_path: Path, url: str, creds: Path) -> Path:
@@ -102,8 +111,9 @@ def ptz_calibrate(tmp_path: Path, url: str, creds: Path) -> Path:
 def test_driver_follows_the_plan_and_survives_faults(processes, ros, tmp_path, creds):
     # a camera unlike the driver's nominal figures (20 counts/deg, 1.5-7.8 deg/s, 50 ms, 1.09 s coast), measured
     # by ptz_calibrate over HTTP: the driver only aims right with what calibration found
+    trace = tmp_path / "pan-trace.txt"
     url = start_fake_camera(processes, "fake_reolink", creds, "--latency", "0.08", "--counts-per-degree", "16",
-                            "--speed-per-level", "1.55", "--coast-time", "0.3")
+                            "--speed-per-level", "1.55", "--coast-time", "0.3", "--pan-trace", str(trace))
     measured = ptz_calibrate(tmp_path, url, creds)
     epoch = float(int(time.time()))
     plan = SensorMountArray(plan_id="plan-7", mounts=[SensorMount(
@@ -124,7 +134,7 @@ def test_driver_follows_the_plan_and_survives_faults(processes, ros, tmp_path, c
     np.testing.assert_allclose(wrap_deg(np.degrees([m.commanded_pan for m in window]) - expected), 0.0, atol=1e-4)
     # where the camera really points (the fake's own pan axis, camera degrees clockwise from home)
     # against the schedule, both in the test's own conversion: the driver's estimate is not trusted
-    truth = true_pan_samples(ros, url, seconds=18.0)  # more than half a period: a reversal is in it
+    truth = traced_pan(ros, trace, seconds=18.0)  # more than half a period: a reversal is in it
     planned = np.degrees(pan_angle(truth[:, 0] - epoch, PSI0, HALF, PERIOD))
     aim = wrap_deg(np.degrees(HOME - np.radians(truth[:, 1])) - planned)
     rms = float(np.sqrt(np.mean(aim ** 2)))
@@ -215,9 +225,10 @@ def rss_mib(pid: int) -> float:
 
 def test_hostile_camera_costs_the_driver_a_backoff_not_the_process(processes, ros, tmp_path, creds):
     url = start_fake_camera(processes, "fake_reolink", creds, "--latency", "0.05")
+    stop_deadline = 1.0  # [s] the Stop is tried again while the dribbling camera never answers it, this long
     driver = processes.start("segame_ptz", "ptz_driver", params_file=driver_params(
-        tmp_path, url, creds, schedule_source="parameters", **{"schedule.psi0": PSI0, "schedule.half_sweep": HALF,
-                                                              "schedule.period": PERIOD}))
+        tmp_path, url, creds, schedule_source="parameters", stop_deadline=stop_deadline,
+        **{"schedule.psi0": PSI0, "schedule.half_sweep": HALF, "schedule.period": PERIOD}))
     states = ros.collect(PtzState, "/segame/ptz/cam1/state", STATE_QOS)
     settled(ros, states, timeout=40, within_deg=10.0, hold=1.0)
     for mode in ("bad_shape", "dribble", "huge"):
@@ -232,8 +243,10 @@ def test_hostile_camera_costs_the_driver_a_backoff_not_the_process(processes, ro
     collect_for(ros, states, 1.0)
     t0 = time.monotonic()
     assert driver.stop() == 0
-    assert time.monotonic() - t0 < 2.0
-    assert "Traceback" not in driver.output
+    # the tick in flight (one request_timeout, 0.4 s), then Stops until the deadline (the last one 0.4 s more), then
+    # the process' exit: far less than the 30 s one exchange would take without its deadline, at any load
+    assert time.monotonic() - t0 < stop_deadline + 5.0
+    assert "Stop could not be sent in" in driver.output and "Traceback" not in driver.output
 
 
 def test_unpinned_https_is_a_config_error_and_the_driver_stays_up(processes, ros, tmp_path, creds):

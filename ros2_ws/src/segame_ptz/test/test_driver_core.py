@@ -291,6 +291,51 @@ def test_a_stop_during_a_connect_is_the_last_command():
     assert axis.commands and axis.commands[-1] == "stop", axis.commands
 
 
+class LossyStopAxis(SimulatedAxis):
+    """An axis whose first `lost` Stops time out (the request dies on the way: the camera never gets it)."""
+
+    def __init__(self, lost: int) -> None:
+        super().__init__(start_deg=180.0)
+        self.lost = lost
+
+    def halt(self) -> None:
+        if self.lost > 0:
+            self.lost -= 1
+            raise CameraError("PtzCtrl: no complete answer within 0.4 s")
+        super().halt()
+
+
+@pytest.mark.parametrize("lost", [1, 3])
+def test_a_stop_that_times_out_at_close_is_sent_again(lost):
+    """close() while the camera pans, its first Stops lost: the driver sends Stop again within its deadline, so
+    the axis (read here, not through the driver) comes to rest; one missed Stop would leave it panning."""
+    axis = LossyStopAxis(lost)
+    driver = PtzDriver(lambda: axis, calibrated(), MountFrame(math.radians(270.0)), lambda level, msg: None,
+                       stop_deadline=1.0)
+    driver.set_schedule(PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(30.0), period=30.0, epoch=0.0))
+    for k in range(60):  # 3 s into the sweep: panning
+        axis.advance(k / 20.0)
+        driver.tick(k / 20.0)
+    assert axis.velocity != 0.0
+    driver.close()
+    axis.advance(10.0)  # long after any coast
+    assert axis.halts == 1 and axis.velocity == 0.0
+
+
+def test_close_gives_up_on_a_dead_camera_within_its_deadline():
+    import time
+
+    axis = LossyStopAxis(lost=10 ** 6)
+    driver = PtzDriver(lambda: axis, calibrated(), MountFrame(math.radians(270.0)), lambda level, msg: None,
+                       stop_deadline=0.3)
+    driver.set_schedule(PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(30.0), period=30.0, epoch=0.0))
+    driver.tick(0.0)
+    t0 = time.monotonic()
+    driver.close()
+    # tried more than once, then gave up (a million tries 0.05 s apart would take 14 h)
+    assert time.monotonic() - t0 < 3.0 and axis.lost < 10 ** 6 - 1
+
+
 class DecayingCoastAxis(LinearAxis):
     """A unit whose coast slows linearly to rest over LONG_COAST (half the distance of running on at speed),
     integrated in 1 ms steps: 1.3 deg/s per level, 64 levels, a 230 ms latency."""
@@ -415,3 +460,19 @@ def test_onvif_pan_sigma_is_the_reading_step_and_the_check_gives_a_verdict():
           f" sigma {math.degrees(st.measured_sigma):.3f} deg, error {math.degrees(error):.3f} deg")
     assert set(statuses) == {"confirmed"}, sorted(set(statuses))
     assert math.degrees(st.measured_sigma) < 1.0 and error <= 3.0 * st.measured_sigma
+
+
+def test_an_uncalibrated_onvif_pan_sigma_is_the_generic_spaces_not_a_guessed_scale():
+    """No calibration file on ONVIF: the generic space [-1, 1] spans the pan range by definition, so 205 deg from
+    the zero the 1-sigma is a fraction of a degree (a guessed 25 % scale error gave 51 deg); a Reolink on its
+    nominal 20 counts/deg keeps the wide sigma its guessed scale deserves."""
+    from segame_ptz.calibration import onvif_default, reolink_default
+    from segame_ptz.calibration_check import NOMINAL, CalibrationCheck
+
+    onvif, reolink = CalibrationCheck(onvif_default("cam"), nominal=True), CalibrationCheck(
+        reolink_default("cam"), nominal=True)
+    assert onvif.status == NOMINAL == reolink.status
+    # the pan read back 205 deg from the zero while still: how far off can a spec-scaled generic space be?
+    off = 205.0 * abs(355.0 / 354.0 - 1.0)  # the range a degree off the spec's 355 deg
+    assert off <= 3.0 * onvif.pan_sigma(205.0, 0.0, 0.0) < 2.0
+    assert reolink.pan_sigma(205.0, 0.0, 0.0) > 0.2 * 205.0 / 3.0  # 16 against 20 counts/deg is 20 % off
