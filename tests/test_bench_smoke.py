@@ -31,6 +31,8 @@ RUNS = [
     ("bench_calibrate.py", ["--frames", "2000"], "| peak_detection | 0.3 |"),
     ("bench_tracker.py", ["--runs", "1", "--plan-runs", "1"], "position error there"),
     ("bench_cue.py", ["--cue-time", "2"], "central third"),
+    ("bench_detcost.py", ["--encounters", "1", "--seconds", "0.5", "--cache", "{tmp}/clips", "--cpu", "-1"],
+     "rlc detection (training split)"),
     ("bench_heldout.py", ["--encounters", "0", "--clutter-minutes", "0", "--cache", "{tmp}/clips"], "split validation"),
     ("bench_redteam.py", ["--backends", "px4", "--speeds", "1.0", "--slow-seconds", "5"], "timing [s]"),
     ("bench_sim_truth.py", ["--seconds", "3", "--clients", "1"], "Odometry at the source"),

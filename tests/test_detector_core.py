@@ -8,7 +8,9 @@ import math
 
 import numpy as np
 import pytest
-from segame_detector.detector import Detector
+from segame_detector.background import BackgroundConfig
+from segame_detector.detector import Detector, DetectorConfig
+from segame_detector.ego_motion import AlignConfig
 from segame_detector.intrinsics import CameraGeometry
 from segame_detector.synthetic import PanoramaClip
 from segame_detector.synthetic import frames as synthetic_frames
@@ -109,6 +111,9 @@ def test_a_pan_it_cannot_place_in_time_reports_nothing():
     assert reported == 0
 
 
+UNALIGNED = DetectorConfig(background=BackgroundConfig(align=AlignConfig(enabled=False)))
+
+
 def flood_geometry(clip: PanoramaClip, distortion: tuple = (0.0,) * 5) -> CameraGeometry:
     return CameraGeometry(clip.width, clip.height, clip.focal, 0.5 * (clip.width - 1), 0.5 * (clip.height - 1),
                           0.0, distortion)
@@ -140,10 +145,39 @@ def test_the_warp_follows_the_lens_so_its_edges_cost_nothing():
     clip = PanoramaClip(pan_rate=math.radians(8.0), vibration=0.0, distortion=lens, duration=1.0, dots=0)
 
     def blobs(distortion) -> float:
-        detector = Detector(flood_geometry(clip, distortion))
+        # the residual alignment off: it would take out part of what the homography misses, and this is the lens's
+        detector = Detector(flood_geometry(clip, distortion), UNALIGNED)
         counts = [detector.process(f.image, f.time, clip.logged_yaw(f.time)).work.blobs
                   for f in synthetic_frames(clip)]
         return float(np.median(counts[5:]))  # once the model has warmed up
 
     with_lens, without = blobs(lens), blobs((0.0,) * 5)
     assert with_lens <= 0.25 * without and without > 100, (with_lens, without)
+
+
+def test_the_lens_is_undone_once_per_frame_however_many_blobs_the_frame_has(monkeypatch):
+    # a barrel lens on the flood clip: the warp's grid and the proposals' rays cost a few lens calls a frame (each
+    # on all their points at once), never one per blob or per proposal
+    import cv2
+
+    lens = (-0.05, 0.0, 0.0, 0.0, 0.0)
+    clip = PanoramaClip(log_sign=-1.0, vibration=math.radians(0.03), distortion=lens, duration=0.5)
+    detector = Detector(flood_geometry(clip, lens))
+    calls = {"n": 0}
+
+    def counted(original):
+        def call(*args, **kwargs):
+            calls["n"] += 1
+            return original(*args, **kwargs)
+        return call
+
+    for name in ("undistortPoints", "projectPoints"):
+        monkeypatch.setattr(cv2, name, counted(getattr(cv2, name)))
+    per_frame, proposals = [], []
+    for f in synthetic_frames(clip):
+        before = calls["n"]
+        result = detector.process(f.image, f.time, clip.logged_yaw(f.time))
+        per_frame.append(calls["n"] - before)
+        proposals.append(len(result.proposals))
+    assert max(proposals) > 20, "the clip does not give the lens many proposals to undo"
+    assert max(per_frame[2:]) <= 5, per_frame

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from .ego_motion import Warp
+from .ego_motion import ALIGN_SCALE, AlignConfig, Warp, residual_alignment
 
 
 @dataclass(frozen=True)
@@ -56,6 +56,8 @@ class BackgroundConfig:
     # distortion the warp misses, a vibrating mount on sharp texture) has thousands of blobs; those past the budget
     # are counted in `Work.blobs_dropped`, never examined
     max_examined: int = 120
+    # the residual alignment of the warp (ego_motion.residual_alignment): the pan reading's error taken out
+    align: AlignConfig = AlignConfig()
 
 
 @dataclass(frozen=True)
@@ -84,6 +86,8 @@ class Work:
     blobs_dropped: int = 0  # target-shaped blobs and small objects inside changes left unexamined: over the budget
     change_pixels: int = 0  # box pixels searched inside discarded changes (BackgroundConfig.change_search_budget)
     changes_skipped: int = 0  # discarded changes not searched: over the pixel budget
+    gated: int = 0  # local-contrast tests spent inside the gates of existing tracks (first, whatever their contrast)
+    residual_px: float = 0.0  # [px] the residual alignment's correction of the warp (0: none believed)
 
 
 class PanningBackground:
@@ -91,52 +95,60 @@ class PanningBackground:
         self.config = config
         self._mean: np.ndarray | None = None  # (H, W) float32 [grey levels], in the current frame's pixels
         self._var: np.ndarray | None = None  # [grey levels^2]
-        self._seen: np.ndarray | None = None  # frames each pixel's model has seen
+        self._seen: np.ndarray | None = None  # (H, W) uint8: frames each pixel's model has seen (0: none, saturates)
+        self._small: np.ndarray | None = None  # the mean shrunk ALIGN_SCALE times, for the residual alignment
         self.foreground: np.ndarray | None = None  # (H, W) bool: the last frame's foreground, for diagnostics
         self.work = Work()  # of the last frame
 
     def reset(self) -> None:
-        self._mean = self._var = self._seen = self.foreground = None
+        self._mean = self._var = self._seen = self._small = self.foreground = None
 
-    def apply(self, gray: np.ndarray, warp: Warp | None) -> list[Proposal]:
-        """Warp the model by `warp` (previous frame -> this one; None: the view jumped, start over),
-        find this frame's proposals and learn from it."""
+    def apply(self, gray: np.ndarray, warp: Warp | None, gates: np.ndarray | None = None) -> list[Proposal]:
+        """Warp the model by `warp` (previous frame -> this one; None: the view jumped, start over), align it to the
+        frame, find this frame's proposals and learn from it. `gates` (n, 3): (u, v, radius) [px] around where
+        existing tracks are expected; blobs there are examined first."""
         c = self.config
+        gray = np.ascontiguousarray(gray)
         frame = gray.astype(np.float32)
         h, w = frame.shape
         self.work = Work()
+        small = cv2.resize(gray, (w // ALIGN_SCALE, h // ALIGN_SCALE), interpolation=cv2.INTER_AREA).astype(np.float32)
         if self._mean is None or warp is None or self._mean.shape != (h, w):
             self._mean, self._var = frame, np.full_like(frame, c.initial_sigma ** 2)
-            self._seen = np.ones_like(frame)
+            self._seen = np.ones((h, w), np.uint8)
+            self._small = small
             self.foreground = None
             return []
+        if c.align.enabled and warp.turn is not None:
+            warp, self.work.residual_px = residual_alignment(self._small, small, warp, c.align)
         mean = warp.apply(self._mean, cv2.INTER_LINEAR, cv2.BORDER_REPLICATE)
         var = warp.apply(self._var, cv2.INTER_LINEAR, cv2.BORDER_REPLICATE)
-        seen = warp.apply(self._seen, cv2.INTER_NEAREST, cv2.BORDER_CONSTANT, -1.0)
-        fresh = seen < 0.0  # revealed by the pan: start from this frame
+        seen = warp.apply(self._seen, cv2.INTER_NEAREST, cv2.BORDER_CONSTANT, 0)  # 0: revealed by the pan
+        fresh = seen == 0
         np.copyto(mean, frame, where=fresh)
         np.copyto(var, np.float32(c.initial_sigma ** 2), where=fresh)
-        np.copyto(seen, np.float32(0.0), where=fresh)
         judged = seen >= c.warmup
         gain = _gain(frame, mean, judged)
         if gain != 1.0:
             mean *= np.float32(gain)
         diff = frame - mean
         d2 = diff * diff
-        thr2 = np.maximum(var * np.float32(c.k_sigma ** 2), np.float32(c.floor ** 2))
-        foreground = (d2 > thr2) & judged
+        thr2 = var * np.float32(c.k_sigma ** 2)
+        np.maximum(thr2, np.float32(c.floor ** 2), out=thr2)
+        foreground = d2 > thr2
+        foreground &= judged
         self.foreground = foreground
-        proposals = _blobs(foreground, diff, gray, c, self.work)
-        rate = np.float32(c.alpha) - np.float32(c.alpha - c.alpha_foreground) * foreground
-        diff *= rate
-        mean += diff
-        np.minimum(d2, 4.0 * thr2, out=d2)
-        d2 -= var
-        d2 *= rate
-        var += np.float32(c.alpha_variance / c.alpha) * d2
-        seen += 1.0
-        np.minimum(seen, 1000.0, out=seen)
+        proposals = _blobs(foreground, diff, gray, c, self.work, gates)
+        fg = foreground.view(np.uint8)
+        bg = cv2.bitwise_not(fg * np.uint8(255))
+        cv2.accumulateWeighted(frame, mean, c.alpha, mask=bg)
+        cv2.accumulateWeighted(frame, mean, c.alpha_foreground, mask=fg)
+        np.minimum(d2, thr2 * np.float32(4.0), out=d2)
+        cv2.accumulateWeighted(d2, var, c.alpha_variance, mask=bg)
+        cv2.accumulateWeighted(d2, var, c.alpha_variance * c.alpha_foreground / c.alpha, mask=fg)
+        cv2.add(seen, 1, dst=seen)  # saturates at 255
         self._mean, self._var, self._seen = mean, var, seen
+        self._small = cv2.resize(mean, (w // ALIGN_SCALE, h // ALIGN_SCALE), interpolation=cv2.INTER_AREA)
         return proposals
 
 
@@ -186,10 +198,11 @@ def _median(values: np.ndarray) -> float:
 
 
 def _blobs(foreground: np.ndarray, contrast: np.ndarray, gray: np.ndarray, c: BackgroundConfig,
-           work: Work) -> list[Proposal]:
+           work: Work, gates: np.ndarray | None = None) -> list[Proposal]:
     """The frame's proposals within its budget: blob shapes are judged on their stats all at once; the local
-    contrast test (the costly step) runs on at most `max_examined` blobs, the most contrasting first."""
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(foreground.view(np.uint8), connectivity=8)
+    contrast test (the costly step) runs on at most `max_examined` blobs: those inside the gates of existing tracks
+    first (and the discarded changes that reach into a gate searched first), then the most contrasting."""
+    n, labels, stats, centroids = cv2.connectedComponentsWithStats(foreground.view(np.uint8), connectivity=8)
     work.blobs = n - 1
     if n <= 1:
         return []
@@ -197,29 +210,86 @@ def _blobs(foreground: np.ndarray, contrast: np.ndarray, gray: np.ndarray, c: Ba
     x, y, w, h, area = (stats[1:, k].astype(np.int64) for k in range(5))
     big = area >= c.min_area
     shaped = big & _target_shaped(w, h, area, c)
-    mass = np.bincount(labels.ravel(), weights=np.abs(contrast).ravel(), minlength=n)[1:]
-    candidates = index[shaped][np.argsort(-(mass[shaped] / area[shaped]), kind="stable")]
-    budget = c.max_examined
-    out = []
-    for i in candidates[:budget]:
-        bx, by, bw, bh, barea = (int(s) for s in stats[i])
-        window = labels[by:by + bh, bx:bx + bw] == i
-        p = _proposal(window, bx, by, barea, contrast)
-        if _local_contrast(gray, p, window) >= c.min_local_contrast:
-            out.append(p)
-    work.examined = min(len(candidates), budget)
-    work.blobs_dropped = max(len(candidates) - budget, 0)
+    gated = _in_gates(centroids[1:], gates)
+    fg = np.flatnonzero(foreground)  # the mass of each blob from its own pixels only: a flood costs its pixels
+    mass = np.bincount(labels.ravel()[fg], weights=np.abs(contrast.ravel()[fg]), minlength=n)[1:]
+    order = np.lexsort((-(mass / np.maximum(area, 1)), ~gated))  # gated first, then falling mean contrast
+    candidates = index[order][shaped[order]]
+    first = int(np.count_nonzero(gated[candidates - 1]))
     discarded = index[big & ~shaped]
     boxes = (w * h)[big & ~shaped]
-    pixels = c.change_search_budget
-    for k, j in enumerate(np.argsort(boxes, kind="stable")):
-        if boxes[j] > pixels:
-            work.changes_skipped = len(boxes) - k
-            break
-        pixels -= int(boxes[j])
-        work.change_pixels += int(boxes[j])
-        out += _within_change(labels, int(discarded[j]), stats[discarded[j]], contrast, gray, c, work)
+    reach = _boxes_in_gates(stats[discarded], gates)
+    changes = np.lexsort((boxes, ~reach))  # those reaching into a gate first, then the smallest
+    budget, out = Budget(c.max_examined, c.change_search_budget), []
+    n_reach = int(np.count_nonzero(reach))
+
+    def examine(group: np.ndarray) -> None:
+        for i in group[:budget.left]:
+            out.extend(_examine(labels, int(i), stats[i], contrast, gray, c, budget, bool(gated[i - 1])))
+
+    def search(group: np.ndarray) -> None:
+        for k, j in enumerate(group):
+            if budget.spent:
+                work.changes_skipped += len(group) - k  # nothing left to examine what the search would find
+                return
+            if boxes[j] > budget.pixels:
+                work.changes_skipped += 1
+                continue
+            budget.pixels -= int(boxes[j])
+            work.change_pixels += int(boxes[j])
+            out.extend(_within_change(labels, int(discarded[j]), stats[discarded[j]], contrast, gray, c, budget))
+
+    examine(candidates[:first])
+    search(changes[:n_reach])
+    examine(candidates[first:])
+    search(changes[n_reach:])
+    work.examined, work.gated = budget.tests, budget.gated
+    work.blobs_dropped = len(candidates) - (budget.tests - budget.within) + budget.within_dropped
     return out
+
+
+class Budget:
+    """What is left of one frame's budget: `size` local-contrast tests and `pixels` of change to search."""
+
+    def __init__(self, size: int, pixels: int) -> None:
+        self.size, self.tests, self.gated, self.within, self.within_dropped = size, 0, 0, 0, 0
+        self.pixels = pixels  # [px] of discarded changes' boxes left to search
+
+    @property
+    def left(self) -> int:
+        return max(self.size - self.tests, 0)
+
+    @property
+    def spent(self) -> bool:
+        return self.tests >= self.size
+
+
+def _examine(labels: np.ndarray, i: int, stat: np.ndarray, contrast: np.ndarray, gray: np.ndarray,
+             c: BackgroundConfig, budget: Budget, gated: bool) -> list[Proposal]:
+    bx, by, bw, bh, barea = (int(s) for s in stat)
+    window = labels[by:by + bh, bx:bx + bw] == i
+    p = _proposal(window, bx, by, barea, contrast)
+    budget.tests += 1
+    budget.gated += bool(gated)
+    return [p] if _local_contrast(gray, p, window) >= c.min_local_contrast else []
+
+
+def _in_gates(points: np.ndarray, gates: np.ndarray | None) -> np.ndarray:
+    """(n,) bool: the points (n, 2) [px] inside any gate (u, v, radius)."""
+    if gates is None or len(gates) == 0 or len(points) == 0:
+        return np.zeros(len(points), bool)
+    d2 = (points[:, None, 0] - gates[None, :, 0]) ** 2 + (points[:, None, 1] - gates[None, :, 1]) ** 2
+    return np.any(d2 <= gates[None, :, 2] ** 2, axis=1)
+
+
+def _boxes_in_gates(stats: np.ndarray, gates: np.ndarray | None) -> np.ndarray:
+    """(n,) bool: the boxes (stats rows x, y, w, h) that reach into any gate."""
+    if gates is None or len(gates) == 0 or len(stats) == 0:
+        return np.zeros(len(stats), bool)
+    x, y, w, h = (stats[:, k, None].astype(np.float64) for k in range(4))
+    dx = np.maximum(np.maximum(x - gates[None, :, 0], gates[None, :, 0] - (x + w)), 0.0)
+    dy = np.maximum(np.maximum(y - gates[None, :, 1], gates[None, :, 1] - (y + h)), 0.0)
+    return np.any(dx * dx + dy * dy <= gates[None, :, 2] ** 2, axis=1)
 
 
 def _target_shaped(w, h, area, c: BackgroundConfig):
@@ -238,11 +308,12 @@ def _proposal(window: np.ndarray, x: int, y: int, area: int, contrast: np.ndarra
 
 
 def _within_change(labels: np.ndarray, i: int, stat: np.ndarray, contrast: np.ndarray, gray: np.ndarray,
-                   c: BackgroundConfig, work: Work) -> list[Proposal]:
+                   c: BackgroundConfig, budget: Budget) -> list[Proposal]:
     """The small objects of the frame inside discarded blob i: its pixels darker than their surroundings (a
     black-hat with a `change_element` square), or brighter (a top-hat), grouped, each a proposal if it is target
     shaped and passes the local contrast of its own size. Dark and bright are grouped apart: between two dark
-    objects closer than the element the sky is a bright object of its own, which would join them."""
+    objects closer than the element the sky is a bright object of its own, which would join them. Their shapes are
+    judged on their stats all at once; those past the budget are counted, never looped over."""
     x, y, w, h = (int(s) for s in stat[:4])
     pad = c.change_element
     hh, ww = gray.shape
@@ -254,16 +325,17 @@ def _within_change(labels: np.ndarray, i: int, stat: np.ndarray, contrast: np.nd
     for operation in (cv2.MORPH_BLACKHAT, cv2.MORPH_TOPHAT):
         standing_out = inside & (cv2.morphologyEx(roi, operation, kernel) >= c.min_local_contrast)
         n, sub, stats, _ = cv2.connectedComponentsWithStats(standing_out.view(np.uint8), connectivity=8)
-        for k in range(1, n):
-            sx, sy, sw, sh, area = (int(s) for s in stats[k])
-            if area < c.min_area or not _target_shaped(sw, sh, area, c) or max(sw, sh) >= c.change_element:
-                continue
-            if work.examined >= c.max_examined:
-                work.blobs_dropped += 1
-                continue
-            work.examined += 1
-            window = sub[sy:sy + sh, sx:sx + sw] == k
-            p = _proposal(window, x0 + sx, y0 + sy, area, contrast, within=True)
+        sw, sh, area = (stats[1:, k].astype(np.int64) for k in (2, 3, 4))
+        ok = (area >= c.min_area) & _target_shaped(sw, sh, area, c) & (np.maximum(sw, sh) < c.change_element)
+        found = np.flatnonzero(ok) + 1
+        take = found[:budget.left]
+        budget.within_dropped += len(found) - len(take)
+        for k in take:
+            sx, sy, bw, bh, barea = (int(s) for s in stats[k])
+            budget.tests += 1
+            budget.within += 1
+            window = sub[sy:sy + bh, sx:sx + bw] == k
+            p = _proposal(window, x0 + sx, y0 + sy, barea, contrast, within=True)
             if _local_contrast(gray, p, window) >= c.min_local_contrast:
                 out.append(p)
     return out

@@ -30,6 +30,14 @@ class DetectorConfig:
     refine: RefineConfig = field(default_factory=RefineConfig)
     use_registration: bool = False  # refine the pan increment by registration (ego_motion.py: off, see there)
     max_gap: float = 0.5  # [s] a longer gap between frames restarts the background
+    # Tracks whose gates come first in a frame over its budget: those with at least `gate_min_hits` hits, the most
+    # hits first, at most `max_gates` of them; a gate is the track's predicted pixel with a radius of `gate_sigmas`
+    # of its predicted bearing and elevation spread, plus `gate_margin`, at most `gate_max_radius`
+    max_gates: int = 40
+    gate_min_hits: int = 3
+    gate_sigmas: float = 4.0
+    gate_margin: float = 6.0  # [px]
+    gate_max_radius: float = 60.0  # [px]
     min_range: float = 1.5  # [m] nearest the target is looked for: blobs larger than its image there are not it
 
 
@@ -113,7 +121,24 @@ class Detector:
             if self.config.use_registration:
                 self._refiner.refine(gray, yaw, yaw)  # its first image
         self._last = (t, yaw)
-        return self.background.apply(gray, warp), registered
+        return self.background.apply(gray, warp, self.gates(t, yaw)), registered
+
+    def gates(self, t: float, yaw: float) -> np.ndarray:
+        """(n, 3) (u, v, radius) [px]: where the steadiest tracks are expected in the frame at time t and pan yaw,
+        the proposal stage's first call on its budget (and the tracking stage's)."""
+        c = self.config
+        tracks = [tr for tr in self.tracker.tracks if sum(tr.hits) >= c.gate_min_hits]
+        tracks = sorted(tracks, key=lambda tr: -sum(tr.hits))[:c.max_gates]
+        if not tracks:
+            return np.zeros((0, 3))
+        state = np.array([tr.x for tr in tracks])
+        dt = np.array([max(t - tr.time, 0.0) for tr in tracks])
+        sigma = np.array([math.sqrt(max(tr.p[0, 0], tr.p[1, 1], 0.0)) for tr in tracks])
+        rate_sigma = np.array([math.sqrt(max(tr.p[2, 2], tr.p[3, 3], 0.0)) for tr in tracks])
+        uv, ahead = self._geometry.pixels(state[:, 0] + state[:, 2] * dt, state[:, 1] + state[:, 3] * dt, yaw)
+        radius = np.minimum(self._geometry.focal * c.gate_sigmas * (sigma + rate_sigma * dt) + c.gate_margin,
+                            c.gate_max_radius)
+        return np.column_stack([uv, radius])[ahead]
 
     def track(self, t: float, yaw: float, proposals: list[Proposal], pan_sigma: float = 0.0) -> list[DroneSighting]:
         """The tracking stage alone: this frame's sightings from its proposals (what process() does after the
@@ -127,9 +152,30 @@ class Detector:
         sigma = CENTROID_SIGMA / g.focal
         measurements = [Measurement(float(b), float(e), sigma, g.focal, p)
                         for b, e, p in zip(bearings, elevations, proposals, strict=True)]
+        measurements, dropped = self._gated_first(measurements, t, yaw)
         out = []
-        for track, m in self.tracker.step(t, measurements):
+        reported = self.tracker.step(t, measurements)
+        self.tracker.work.measurements_dropped += dropped
+        self.tracker.work.measurements += dropped
+        for track, m in reported:
             p = m.proposal
             out.append(DroneSighting(t, m.bearing, m.elevation, math.hypot(sigma, pan_sigma), sigma,
                                      p.u, p.v, (p.x, p.y, p.width, p.height), track.score, track.track_id))
         return out
+
+    def _gated_first(self, measurements: list[Measurement], t: float, yaw: float) -> tuple[list[Measurement], int]:
+        """At most the tracker's max_measurements, those inside the gates of the steadiest tracks first, then the
+        tracker's own order (the frame's own proposals before those inside a change, then the most contrasting):
+        the drone's track keeps its proposal in a frame that floods (the drops are counted in the tracker's work)."""
+        cap = self.config.tracker.max_measurements
+        if len(measurements) <= cap:
+            return measurements, 0
+        gates = self.gates(t, yaw)
+        uv = np.array([[m.proposal.u, m.proposal.v] for m in measurements])
+        inside = np.zeros(len(measurements), bool)
+        if len(gates):
+            d2 = (uv[:, None, 0] - gates[None, :, 0]) ** 2 + (uv[:, None, 1] - gates[None, :, 1]) ** 2
+            inside = np.any(d2 <= gates[None, :, 2] ** 2, axis=1)
+        order = sorted(range(len(measurements)), key=lambda k: (not inside[k], measurements[k].proposal.within_change,
+                                                                -measurements[k].proposal.contrast))
+        return [measurements[k] for k in order[:cap]], len(measurements) - cap

@@ -17,6 +17,7 @@ readback is coarse.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -25,28 +26,52 @@ import numpy as np
 
 from .intrinsics import CameraGeometry
 
-MAP_STEP = 16  # [px] a lens's warp is computed on a grid this coarse and interpolated: it is smooth
+MAP_STEP = 16  # [px] the warp is computed on a grid this coarse and interpolated: it is smooth
+ALIGN_SCALE = 4  # the residual alignment runs at 1/4 resolution
 
 
 class Warp:
-    """Previous frame -> this one, for the background model: a homography (a pinhole camera) or, for a lens with
-    distortion, the pixel maps of the whole chain (undistort, rotate, distort again), computed once per frame on a
-    coarse grid. Warping by the homography alone would leave every edge off by the distortion's change across the
-    pan, and each such edge becomes work for the proposal stage."""
+    """Previous frame -> this one, for the background model: for every pixel of this frame, where the same direction
+    was in the previous one, through the lens (undistort, rotate, distort again). The rotation is applied to the rays
+    of a coarse grid of pixels (undistorted once per geometry) and the grid's source positions are interpolated to
+    every pixel (cv2.resize), so distortion costs the same as none: two resizes a frame, never a step per pixel or per
+    proposal. Warping by the homography alone would leave every edge off by the distortion's change across the pan,
+    and each such edge becomes work for the proposal stage. `Warp(homography=H)` is the pinhole warp by H itself."""
 
-    def __init__(self, homography: np.ndarray | None = None, maps: tuple[np.ndarray, np.ndarray] | None = None) -> None:
-        self.homography, self.maps = homography, maps
+    def __init__(self, homography: np.ndarray | None = None, maps: np.ndarray | None = None,
+                 geometry: CameraGeometry | None = None, turn: np.ndarray | None = None) -> None:
+        self.homography, self._maps, self.geometry, self.turn = homography, maps, geometry, turn
+        self._nodes: np.ndarray | None = None
 
     @classmethod
     def between(cls, geometry: CameraGeometry, yaw_from: float, yaw_to: float) -> Warp:
-        if not any(geometry.distortion):
-            return cls(homography=geometry.homography(yaw_from, yaw_to))
-        return cls(maps=_lens_maps(geometry, yaw_from, yaw_to))
+        """The warp of a pure rotation from pan yaw_from to yaw_to [rad]."""
+        return cls(geometry=geometry, turn=geometry.rotation(yaw_from) @ geometry.rotation(yaw_to).T)
+
+    def corrected(self, rotation: np.ndarray) -> Warp:
+        """The same warp after a small rotation of this frame's camera (camera frame): the residual alignment."""
+        return Warp(geometry=self.geometry, turn=self.turn @ rotation)
+
+    @property
+    def maps(self) -> np.ndarray | None:
+        """(H, W, 2) float32: each pixel's source position in the previous frame [px] (cv2.remap's map)."""
+        if self._maps is None and self.turn is not None:
+            self._maps = _expand(self._sources(), self.geometry, 1)
+        return self._maps
+
+    def small_maps(self, scale: int) -> np.ndarray:
+        """The map of the image shrunk `scale` times (cv2.INTER_AREA's pixel centres), in its own pixels."""
+        return _expand(self._sources(), self.geometry, scale)
+
+    def _sources(self) -> np.ndarray:
+        if self._nodes is None:
+            self._nodes = _node_sources(self.geometry, self.turn)
+        return self._nodes
 
     def apply(self, image: np.ndarray, interpolation: int, border: int, value: float = 0.0) -> np.ndarray:
         h, w = image.shape
         if self.maps is not None:
-            return cv2.remap(image, *self.maps, interpolation, borderMode=border, borderValue=value)
+            return cv2.remap(image, self.maps, None, interpolation, borderMode=border, borderValue=value)
         return cv2.warpPerspective(image, self.homography, (w, h), flags=interpolation, borderMode=border,
                                    borderValue=value)
 
@@ -54,31 +79,109 @@ class Warp:
 _GRIDS: dict = {}
 
 
-def _grid(geometry: CameraGeometry) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
-    """Once per geometry: the undistorted rays (camera frame) through an even grid of pixels from corner to
-    corner, about MAP_STEP apart, and each pixel's place on that grid (to interpolate the grid's maps with)."""
+def _nodes(geometry: CameraGeometry) -> np.ndarray:
+    """Once per geometry: the undistorted rays (camera frame) through the grid's nodes. Node (j, i) sits at pixel
+    ((i - 0.5) MAP_STEP - 0.5, (j - 0.5) MAP_STEP - 0.5), one node outside the image on each side, so that
+    cv2.resize's bilinear interpolation of the nodes to MAP_STEP times their number, cropped by MAP_STEP, puts every
+    pixel between four nodes (none is extrapolated)."""
     if geometry not in _GRIDS:
-        nu = -(-(geometry.width - 1) // MAP_STEP) + 1
-        nv = -(-(geometry.height - 1) // MAP_STEP) + 1
-        uu, vv = np.meshgrid(np.linspace(0, geometry.width - 1, nu), np.linspace(0, geometry.height - 1, nv))
+        nu, nv = -(-geometry.width // MAP_STEP) + 2, -(-geometry.height // MAP_STEP) + 2
+        uu, vv = np.meshgrid((np.arange(nu) - 0.5) * MAP_STEP - 0.5, (np.arange(nv) - 0.5) * MAP_STEP - 0.5)
         xy = geometry.normalised(np.column_stack([uu.ravel(), vv.ravel()]))
-        gu = np.arange(geometry.width, dtype=np.float32) * np.float32((nu - 1) / (geometry.width - 1))
-        gv = np.arange(geometry.height, dtype=np.float32) * np.float32((nv - 1) / (geometry.height - 1))
-        places = (np.broadcast_to(gu, (geometry.height, geometry.width)).copy(),
-                  np.broadcast_to(gv[:, None], (geometry.height, geometry.width)).copy())
         _GRIDS.clear()  # one camera per detector: keep the newest only
-        _GRIDS[geometry] = (np.column_stack([xy, np.ones(len(xy))]).reshape(nv, nu, 3), places)
+        _GRIDS[geometry] = np.column_stack([xy, np.ones(len(xy))]).reshape(nv, nu, 3)
     return _GRIDS[geometry]
 
 
-def _lens_maps(geometry: CameraGeometry, yaw_from: float, yaw_to: float) -> tuple[np.ndarray, np.ndarray]:
-    """For every pixel of the frame at `yaw_to`, where the same direction was in the frame at `yaw_from`."""
-    rays, places = _grid(geometry)
-    turn = geometry.rotation(yaw_from) @ geometry.rotation(yaw_to).T  # camera(to) -> camera(from)
+def _node_sources(geometry: CameraGeometry, turn: np.ndarray) -> np.ndarray:
+    """(nv, nu, 2) float32: where each node's direction was in the previous frame [px]."""
+    rays = _nodes(geometry)
     back = rays.reshape(-1, 3) @ turn.T
     back = back[:, :2] / np.maximum(back[:, 2:], 1e-9)
-    src = geometry.distorted(back).reshape(*rays.shape[:2], 2).astype(np.float32)
-    return tuple(cv2.remap(src[..., k], *places, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE) for k in (0, 1))
+    if any(geometry.distortion):
+        src = geometry.distorted(back)
+    else:
+        src = back * geometry.focal + np.array([geometry.cx, geometry.cy])
+    return src.reshape(*rays.shape[:2], 2).astype(np.float32)
+
+
+def _expand(nodes: np.ndarray, geometry: CameraGeometry, scale: int) -> np.ndarray:
+    """(h, w, 2) float32: every pixel's source position, bilinear between the nodes, for the image shrunk `scale`
+    times: an affine resampling of the node grid (node i at pixel (i - 0.5) MAP_STEP - 0.5 of the full image)."""
+    w, h = geometry.width // scale, geometry.height // scale
+    values = nodes if scale == 1 else (nodes + np.float32(0.5)) / np.float32(scale) - np.float32(0.5)
+    step = MAP_STEP / scale  # small pixels between nodes
+    offset = 0.5 / step + 0.5  # node coordinate of small pixel 0
+    to_nodes = np.float32([[1.0 / step, 0.0, offset], [0.0, 1.0 / step, offset]])
+    return cv2.warpAffine(values, to_nodes, (w, h), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                          borderMode=cv2.BORDER_REPLICATE)
+
+
+@dataclass(frozen=True)
+class AlignConfig:
+    """The residual alignment of the warp to the frame (PanningBackground): a pan reading is never exact (count
+    quantisation, latency jitter, a vibrating mount), and every edge the warp misplaces moves against the model."""
+
+    enabled: bool = True
+    max_residual: float = math.radians(0.4)  # [rad] largest correction believed (a reading off by more is a fault)
+    min_response: float = 0.08  # [-] phase correlation peak below which the frame has too little texture to align
+    min_texture: float = 4.0  # [grey levels^2 per small px^2] mean squared gradient of the small frame, at least
+    iterations: int = 2  # Lucas-Kanade steps after the phase correlation, for the sub-pixel part
+
+
+def residual_alignment(model_small: np.ndarray, frame_small: np.ndarray, warp: Warp,
+                       config: AlignConfig) -> tuple[Warp, float]:
+    """The warp corrected by the small rotation that best registers the model to this frame, and the correction's
+    size [px of the frame] (0: none believed). The shift is found on the images shrunk ALIGN_SCALE times: phase
+    correlation for the whole pixels, then Lucas-Kanade steps for the fraction (OpenCV's phase correlation alone is
+    biased by a tenth of a pixel); a shift at the principal point is then turned into the rotation that moves that
+    pixel so, which is exact at the centre and right to first order elsewhere."""
+    g = warp.geometry
+    if warp.turn is None:
+        return warp, 0.0
+    warped = cv2.remap(model_small, warp.small_maps(ALIGN_SCALE), None, cv2.INTER_LINEAR,
+                       borderMode=cv2.BORDER_REPLICATE)
+    (dx, dy), response = cv2.phaseCorrelate(warped, frame_small, _hanning(frame_small.shape))
+    if not response >= config.min_response:
+        return warp, 0.0
+    gx = cv2.Sobel(frame_small, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
+    gy = cv2.Sobel(frame_small, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
+    m = 2  # Sobel's border and the warp's replicated edge
+    gx, gy = gx[m:-m, m:-m], gy[m:-m, m:-m]
+    a, b, c = float(np.mean(gx * gx)), float(np.mean(gx * gy)), float(np.mean(gy * gy))
+    det = a * c - b * b
+    if min(a, c) < config.min_texture or det <= 0.1 * a * c:
+        return warp, 0.0  # too little texture, or texture along one direction only (the horizon): no 2-D shift
+    h, w = frame_small.shape
+    for _ in range(config.iterations):
+        moved = cv2.warpAffine(warped, np.float32([[1, 0, dx], [0, 1, dy]]), (w, h), flags=cv2.INTER_LINEAR,
+                               borderMode=cv2.BORDER_REPLICATE)[m:-m, m:-m]
+        it = moved - frame_small[m:-m, m:-m]  # moved(x) ~ frame(x) + grad . (d_true - d)
+        ex, ey = float(np.mean(gx * it)), float(np.mean(gy * it))
+        dx += (c * ex - b * ey) / det
+        dy += (a * ey - b * ex) / det
+    shift = math.hypot(dx, dy) * ALIGN_SCALE
+    if not shift <= g.focal * math.tan(config.max_residual):
+        return warp, 0.0
+    return warp.corrected(_rotation_moving_centre(g, dx * ALIGN_SCALE, dy * ALIGN_SCALE)), shift
+
+
+def _rotation_moving_centre(g: CameraGeometry, dx: float, dy: float) -> np.ndarray:
+    """The rotation (camera frame) that turns the principal ray into the ray of the pixel (cx - dx, cy - dy): the
+    frame shows at pixel p what the nominal warp puts at p - d."""
+    a = np.array([-dx / g.focal, -dy / g.focal, 1.0])
+    a /= np.linalg.norm(a)
+    axis = np.cross(np.array([0.0, 0.0, 1.0]), a)
+    s = float(np.linalg.norm(axis))
+    if s < 1e-12:
+        return np.eye(3)
+    rot, _ = cv2.Rodrigues(axis / s * math.asin(min(s, 1.0)))
+    return rot
+
+
+@functools.lru_cache(maxsize=4)
+def _hanning(shape: tuple[int, int]) -> np.ndarray:
+    return cv2.createHanningWindow(shape[::-1], cv2.CV_32F)
 
 
 REFINE_SCALE = 4  # registration runs at 1/4 resolution

@@ -121,6 +121,17 @@ class CameraGeometry:
         uv, _ = cv2.projectPoints(points, np.zeros(3), np.zeros(3), self.matrix, np.asarray(self.distortion))
         return uv.reshape(-1, 2)
 
+    def pixels(self, bearing: np.ndarray, elevation: np.ndarray, yaw: float) -> tuple[np.ndarray, np.ndarray]:
+        """Pixels (n, 2) of map-frame directions (bearing_elevation's inverse, through the lens) and whether each
+        is in front of the camera (n,)."""
+        b, e = np.asarray(bearing, np.float64), np.asarray(elevation, np.float64)
+        rays = np.column_stack([np.cos(e) * np.cos(b), np.cos(e) * np.sin(b), np.sin(e)]) @ self.rotation(yaw).T
+        ahead = rays[:, 2] > 1e-6
+        xy = rays[:, :2] / np.where(ahead, rays[:, 2], 1.0)[:, None]
+        if any(self.distortion):
+            return self.distorted(xy), ahead
+        return xy * self.focal + np.array([self.cx, self.cy]), ahead
+
     def bearing_elevation(self, uv: np.ndarray, yaw: float) -> tuple[np.ndarray, np.ndarray]:
         """Map-frame bearing (CCW from +x) and elevation [rad] of the rays through pixels (n, 2)."""
         xy = self.normalised(uv)

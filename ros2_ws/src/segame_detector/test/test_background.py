@@ -69,3 +69,23 @@ def test_a_blurred_targets_contrast_mass_follows_its_silhouette_more_than_its_fo
 
 def test_the_change_alone_proposes_nothing():
     assert proposals_after_learning(scene(260)) == []
+
+
+def test_a_frame_over_its_budget_examines_the_tracks_gates_first():
+    # 200 dark dots appear at once, each more contrasting than the target; the budget examines 20 blobs. Ranked by
+    # contrast alone the target is dropped; inside an existing track's gate it is examined first, and counted so
+    config = replace(CONFIG, max_examined=20)
+    last = scene(300, drone=(520, 100))
+    rng = np.random.default_rng(3)
+    for u, v in zip(rng.integers(20, 620, 200), rng.integers(250, 350, 200), strict=True):
+        last[v:v + 3, u:u + 3] = 20
+    model = PanningBackground(config)
+    for _ in range(30):
+        model.apply(scene(300), IDENTITY)
+    ungated = model.apply(last, IDENTITY)
+    assert not near(ungated, 520, 100) and model.work.blobs_dropped > 150, model.work
+    model = PanningBackground(config)
+    for _ in range(30):
+        model.apply(scene(300), IDENTITY)
+    gated = model.apply(last, IDENTITY, gates=np.array([[522.0, 98.0, 10.0]]))
+    assert len(near(gated, 520, 100)) == 1 and model.work.gated == 1 and model.work.examined == 20, model.work

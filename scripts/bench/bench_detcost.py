@@ -1,0 +1,142 @@
+#!/usr/bin/env python3
+"""The detector's CPU per frame at 1280x720 on one core, with and without an RLC-823A-class lens and an inexact pan,
+and its detection figures under those conditions, on segame_scenegen's encounter clips of the TRAINING split.
+
+  python scripts/bench/bench_detcost.py --encounters 4 --cache DIR [--offset 0] [--seconds 20] [--cpu 0]
+
+Each clip is rendered twice from its seed (kept in --cache): `exact`, the draw with no lens distortion and an exact
+pan log; `rlc`, the same scene through a barrel lens k1 = -0.05 (given in its intrinsics file, as docs/detector.md
+says) with a pan log quantised to 0.05 deg (20 counts/deg, the project's fake RLC-823A), stamped 20 ms late with
+3 ms jitter, and a mount vibrating 0.01-0.05 deg (drawn per clip, 4-15 Hz) that the log does not show. Frames are
+decoded before timing; each `Detector.process` call is timed with time.process_time (this process, one thread).
+Prints, per condition: frames per CPU-second, CPU per frame median / p99 / max, frames over 200 ms, what the
+budgets dropped, and the detection figures of segame_scenegen.score (frames >= 4 px found, encounters first
+sighted within 3 s, tracks that never matched the drone, bearing error RMS); with the load average.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+DEG = math.pi / 180.0
+QUANTUM = 0.05 * DEG  # [rad] 20 counts per degree
+LENS_K1 = -0.05
+
+
+def rlc(p, seed: int):
+    """The clip's parameters with the lens and the inexact pan of an RLC-823A-class camera."""
+    rng = np.random.default_rng([seed, 4040])
+    optics = dataclasses.replace(p.optics, distortion=(LENS_K1, 0.0, 1e-4, -1e-4, 0.0))
+    pan = dataclasses.replace(p.pan, quantum=QUANTUM, latency=0.02, stamp_jitter=0.003,
+                              vibration=float(rng.uniform(0.01, 0.05)) * DEG, vibration_hz=float(rng.uniform(4, 15)))
+    return dataclasses.replace(p, optics=optics, pan=pan)
+
+
+def exact(p):
+    optics = dataclasses.replace(p.optics, distortion=(0.0,) * 5)
+    pan = dataclasses.replace(p.pan, quantum=0.0, latency=0.0, stamp_jitter=0.0, vibration=0.0)
+    return dataclasses.replace(p, optics=optics, pan=pan)
+
+
+def clip_dirs(cache: Path, seeds: list[int], seconds: float | None) -> dict[str, list[Path]]:
+    from segame_scenegen.clip import write_clip
+    from segame_scenegen.params import draw_clip
+
+    out: dict[str, list[Path]] = {"exact": [], "rlc": []}
+    for seed in seeds:
+        p = draw_clip(seed, "encounter", duration=seconds)
+        for name, variant in (("exact", exact(p)), ("rlc", rlc(p, seed))):
+            d = cache / f"{name}_{seed:06d}_{p.duration:g}s"
+            if not (d / "meta.json").exists():
+                write_clip(variant, d)
+            out[name].append(d)
+    return out
+
+
+def run_clip(d: Path) -> dict:
+    import cv2
+    from segame_detector.detect_cli import SIGHTING_COLUMNS, Recording, read_pan_log
+    from segame_detector.detector import Detector
+    from segame_detector.intrinsics import CameraGeometry, load_intrinsics
+
+    meta = json.loads((d / "meta.json").read_text())
+    history = read_pan_log(str(d / "pan.csv"))
+    detector = Detector(CameraGeometry.from_file(load_intrinsics(d / "intrinsics.yaml")))
+    recording = Recording(str(d / "video.mp4"), meta["video_start_s"], 0.0)
+    frames = [(k, t, cv2.cvtColor(img, cv2.COLOR_BGR2GRAY) if img.ndim == 3 else img)
+              for k, t, img in recording.frames()]
+    recording.release()
+    cpu, dropped, aligned = [], 0, 0
+    with open(d / "sightings_bench.csv", "w", newline="") as fh:
+        table = csv.writer(fh)
+        table.writerow(SIGHTING_COLUMNS)
+        for k, t, grey in frames:
+            yaw = history.at(t)
+            t0 = time.process_time()
+            result = detector.process(grey, t, yaw)
+            cpu.append(time.process_time() - t0)
+            dropped += result.work.blobs_dropped + result.track_work.measurements_dropped
+            aligned += result.work.residual_px > 0
+            for s in result.sightings:
+                table.writerow([f"{t:.6f}", k, s.track_id, f"{s.bearing:.7f}", f"{s.elevation:.7f}",
+                                f"{s.bearing_sigma:.7f}", f"{s.elevation_sigma:.7f}", f"{s.u:.2f}", f"{s.v:.2f}",
+                                *s.box, f"{s.score:.3f}"])
+    return {"cpu": cpu, "dropped": dropped, "aligned": aligned, "fps": meta["params"]["fps"]}
+
+
+def report(name: str, dirs: list[Path], runs: list[dict]) -> None:
+    from segame_scenegen.score import rms, score_clip
+
+    ms = 1000.0 * np.array([c for r in runs for c in r["cpu"]])
+    load = open("/proc/loadavg").read().split()[:3]
+    print(f"{name}: {len(ms)} frames at 1280x720, {1000.0 * len(ms) / ms.sum():.1f} frames per CPU-second; CPU per "
+          f"frame median {np.median(ms):.1f} ms, p99 {np.percentile(ms, 99):.1f} ms, max {ms.max():.1f} ms, "
+          f"{int((ms > 200).sum())} over 200 ms; {sum(r['dropped'] for r in runs)} blobs and proposals dropped by "
+          f"the budgets; warp aligned in {sum(r['aligned'] for r in runs)} frames; load {' '.join(load)}")
+    scores = [score_clip(d / "truth.csv", d / "sightings_bench.csv", r["fps"]) for d, r in zip(dirs, runs,
+                                                                                                strict=True)]
+    eligible, found = sum(s.eligible for s in scores), sum(s.eligible_found for s in scores)
+    encounters = [s for s in scores if s.encounter]
+    errors = [e for s in scores for e in s.bearing_errors]
+    print(f"  {name} detection (training split): frames >= 4 px found {found}/{eligible}"
+          + (f" = {found / eligible:.3f}" if eligible else "")
+          + f"; encounters first sighted within 3 s {sum(s.sighted_in_time for s in encounters)}/{len(encounters)}"
+          f"; tracks never matching the drone {sum(s.false_tracks for s in scores)}"
+          f"; bearing error RMS {math.degrees(rms(errors)) if errors else float('nan'):.3f} deg "
+          f"over {len(errors)} sightings")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--encounters", type=int, default=4)
+    ap.add_argument("--offset", type=int, default=0, help="first encounter clip within the training split")
+    ap.add_argument("--seconds", type=float, default=None, help="[s] clip length (default the split's 20)")
+    ap.add_argument("--cache", required=True, help="folder for the rendered clips (kept, reused)")
+    ap.add_argument("--cpu", type=int, default=0, help="pin to this core (-1: no pinning)")
+    args = ap.parse_args()
+    if args.cpu >= 0:
+        os.sched_setaffinity(0, {args.cpu})
+    import cv2
+    from segame_scenegen.splits import SCENEGEN
+
+    cv2.setNumThreads(1)
+    seeds = list(SCENEGEN["train"]["encounter"].seeds(args.encounters, args.offset))
+    dirs = clip_dirs(Path(args.cache), seeds, args.seconds)
+    print(f"segame_scenegen training-split encounter seeds {seeds[0]}-{seeds[-1]}; one core, one thread")
+    for name in ("exact", "rlc"):
+        report(name, dirs[name], [run_clip(d) for d in dirs[name]])
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
