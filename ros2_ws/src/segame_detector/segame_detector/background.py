@@ -75,6 +75,7 @@ class Proposal:
     # (tracks.py's flapping cue)
     mass: float
     within_change: bool = False  # found inside a larger change that was discarded (see the module docstring)
+    darker: bool = True  # darker than the background model (its contrast summed with its sign)
 
 
 @dataclass
@@ -97,6 +98,7 @@ class PanningBackground:
         self._var: np.ndarray | None = None  # [grey levels^2]
         self._seen: np.ndarray | None = None  # (H, W) uint8: frames each pixel's model has seen (0: none, saturates)
         self._small: np.ndarray | None = None  # the mean shrunk ALIGN_SCALE times, for the residual alignment
+        self._initial_var: np.ndarray | None = None  # (H, W) the variance of a pixel just come into view
         self.foreground: np.ndarray | None = None  # (H, W) bool: the last frame's foreground, for diagnostics
         self.work = Work()  # of the last frame
 
@@ -114,7 +116,8 @@ class PanningBackground:
         self.work = Work()
         small = cv2.resize(gray, (w // ALIGN_SCALE, h // ALIGN_SCALE), interpolation=cv2.INTER_AREA).astype(np.float32)
         if self._mean is None or warp is None or self._mean.shape != (h, w):
-            self._mean, self._var = frame, np.full_like(frame, c.initial_sigma ** 2)
+            self._initial_var = np.full_like(frame, c.initial_sigma ** 2)
+            self._mean, self._var = frame, self._initial_var.copy()
             self._seen = np.ones((h, w), np.uint8)
             self._small = small
             self.foreground = None
@@ -124,26 +127,24 @@ class PanningBackground:
         mean = warp.apply(self._mean, cv2.INTER_LINEAR, cv2.BORDER_REPLICATE)
         var = warp.apply(self._var, cv2.INTER_LINEAR, cv2.BORDER_REPLICATE)
         seen = warp.apply(self._seen, cv2.INTER_NEAREST, cv2.BORDER_CONSTANT, 0)  # 0: revealed by the pan
-        fresh = seen == 0
-        np.copyto(mean, frame, where=fresh)
-        np.copyto(var, np.float32(c.initial_sigma ** 2), where=fresh)
-        judged = seen >= c.warmup
+        fresh = cv2.compare(seen, 0, cv2.CMP_EQ)  # 255 where revealed by the pan
+        mean = cv2.copyTo(frame, fresh, mean)
+        var = cv2.copyTo(self._initial_var, fresh, var)
+        judged = cv2.compare(seen, c.warmup - 1, cv2.CMP_GT)
         gain = _gain(frame, mean, judged)
         if gain != 1.0:
             mean *= np.float32(gain)
-        diff = frame - mean
-        d2 = diff * diff
-        thr2 = var * np.float32(c.k_sigma ** 2)
-        np.maximum(thr2, np.float32(c.floor ** 2), out=thr2)
-        foreground = d2 > thr2
-        foreground &= judged
+        diff = cv2.subtract(frame, mean)
+        d2 = cv2.multiply(diff, diff)
+        thr2 = cv2.max(var * np.float32(c.k_sigma ** 2), float(c.floor ** 2))
+        fg = cv2.bitwise_and(cv2.compare(d2, thr2, cv2.CMP_GT), judged)  # 255: foreground
+        bg = cv2.bitwise_not(fg)
+        foreground = cv2.bitwise_and(fg, 1).view(bool)
         self.foreground = foreground
         proposals = _blobs(foreground, diff, gray, c, self.work, gates)
-        fg = foreground.view(np.uint8)
-        bg = cv2.bitwise_not(fg * np.uint8(255))
         cv2.accumulateWeighted(frame, mean, c.alpha, mask=bg)
         cv2.accumulateWeighted(frame, mean, c.alpha_foreground, mask=fg)
-        np.minimum(d2, thr2 * np.float32(4.0), out=d2)
+        cv2.min(d2, thr2 * np.float32(4.0), dst=d2)
         cv2.accumulateWeighted(d2, var, c.alpha_variance, mask=bg)
         cv2.accumulateWeighted(d2, var, c.alpha_variance * c.alpha_foreground / c.alpha, mask=fg)
         cv2.add(seen, 1, dst=seen)  # saturates at 255
@@ -154,9 +155,9 @@ class PanningBackground:
 
 def _gain(frame: np.ndarray, mean: np.ndarray, judged: np.ndarray) -> float:
     """Exposure change between the model and this frame (auto-exposure, a cloud over the sun): the
-    median brightness ratio over a sparse grid of judged pixels."""
+    median brightness ratio over a sparse grid of judged pixels (judged: nonzero where judged)."""
     f, m, j = frame[::8, ::8], mean[::8, ::8], judged[::8, ::8]
-    ok = j & (m > 8.0)
+    ok = (j != 0) & (m > 8.0)
     if np.count_nonzero(ok) < 50:
         return 1.0
     return float(np.clip(np.median(f[ok] / m[ok]), 0.7, 1.4))
@@ -164,8 +165,8 @@ def _gain(frame: np.ndarray, mean: np.ndarray, judged: np.ndarray) -> float:
 
 def _local_contrast(gray: np.ndarray, p: Proposal, window: np.ndarray) -> float:
     """How much the blob stands out of its surroundings in the frame alone [grey levels]: the median over
-    its pixels of the larger of the black-hat and the top-hat, with a square element a little larger
-    than the blob (a median, because a staircase edge has single pixels that a maximum would pick).
+    its pixels of the black-hat (a blob darker than the model) or the top-hat (brighter), with a square element a
+    little larger than the blob (a median, because a staircase edge has single pixels that a maximum would pick).
     Large blobs are judged at a reduced scale, so the element stays small (square: separable, fast)."""
     scale = max(1, (max(p.width, p.height) + 4) // 12)
     size = (max(p.width, p.height) + 4) // scale
@@ -180,9 +181,8 @@ def _local_contrast(gray: np.ndarray, p: Proposal, window: np.ndarray) -> float:
         if not mask.any():
             return 0.0
     kernel = _square(size | 1)
-    dark = cv2.morphologyEx(roi, cv2.MORPH_BLACKHAT, kernel)[mask]
-    bright = cv2.morphologyEx(roi, cv2.MORPH_TOPHAT, kernel)[mask]
-    return float(max(_median(dark), _median(bright)))
+    side = cv2.MORPH_BLACKHAT if p.darker else cv2.MORPH_TOPHAT
+    return _median(cv2.morphologyEx(roi, side, kernel)[mask])
 
 
 @functools.lru_cache(maxsize=64)
@@ -298,13 +298,18 @@ def _target_shaped(w, h, area, c: BackgroundConfig):
     return (area <= c.max_area) & compact & (np.maximum(w, h) <= c.max_elongation * np.minimum(w, h) + 2)
 
 
-def _proposal(window: np.ndarray, x: int, y: int, area: int, contrast: np.ndarray, within: bool = False) -> Proposal:
+def _proposal(window: np.ndarray, x: int, y: int, area: int, contrast: np.ndarray, within: bool = False,
+              darker: bool | None = None) -> Proposal:
+    """The blob's proposal; `darker` by the sign of its contrast to the model unless given (inside a change: the
+    side of the hat that found it)."""
     h, w = window.shape
-    weight = np.abs(contrast[y:y + h, x:x + w]) * window
+    signed = contrast[y:y + h, x:x + w] * window
+    weight = np.abs(signed)
     total = float(weight.sum())
     u = float(weight.sum(axis=0) @ np.arange(x, x + w)) / total
     v = float(weight.sum(axis=1) @ np.arange(y, y + h)) / total
-    return Proposal(u, v, x, y, w, h, area, float(weight.max()), total, within)
+    darker = float(signed.sum()) < 0.0 if darker is None else darker
+    return Proposal(u, v, x, y, w, h, area, float(weight.max()), total, within, darker)
 
 
 def _within_change(labels: np.ndarray, i: int, stat: np.ndarray, contrast: np.ndarray, gray: np.ndarray,
@@ -335,7 +340,8 @@ def _within_change(labels: np.ndarray, i: int, stat: np.ndarray, contrast: np.nd
             budget.tests += 1
             budget.within += 1
             window = sub[sy:sy + bh, sx:sx + bw] == k
-            p = _proposal(window, x0 + sx, y0 + sy, barea, contrast, within=True)
+            p = _proposal(window, x0 + sx, y0 + sy, barea, contrast, within=True,
+                          darker=operation == cv2.MORPH_BLACKHAT)
             if _local_contrast(gray, p, window) >= c.min_local_contrast:
                 out.append(p)
     return out

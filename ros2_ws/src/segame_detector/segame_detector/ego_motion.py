@@ -107,14 +107,14 @@ def _node_sources(geometry: CameraGeometry, turn: np.ndarray) -> np.ndarray:
 
 def _expand(nodes: np.ndarray, geometry: CameraGeometry, scale: int) -> np.ndarray:
     """(h, w, 2) float32: every pixel's source position, bilinear between the nodes, for the image shrunk `scale`
-    times: an affine resampling of the node grid (node i at pixel (i - 0.5) MAP_STEP - 0.5 of the full image)."""
+    times. cv2.resize to `step` times the nodes puts node i at pixel (i + 0.5) step - 0.5, so the image's pixel x
+    is the resized one's x + step (a view: cv2.remap takes it as it is)."""
+    step = MAP_STEP // scale
     w, h = geometry.width // scale, geometry.height // scale
+    nv, nu = nodes.shape[:2]
     values = nodes if scale == 1 else (nodes + np.float32(0.5)) / np.float32(scale) - np.float32(0.5)
-    step = MAP_STEP / scale  # small pixels between nodes
-    offset = 0.5 / step + 0.5  # node coordinate of small pixel 0
-    to_nodes = np.float32([[1.0 / step, 0.0, offset], [0.0, 1.0 / step, offset]])
-    return cv2.warpAffine(values, to_nodes, (w, h), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                          borderMode=cv2.BORDER_REPLICATE)
+    full = cv2.resize(values, (nu * step, nv * step), interpolation=cv2.INTER_LINEAR)
+    return full[step:step + h, step:step + w]
 
 
 @dataclass(frozen=True)
