@@ -2,17 +2,23 @@
 declares (each node refuses an unknown or out-of-range value at start with one line), and the intrinsics
 file is valid for the sim's default camera."""
 
-import re
 from pathlib import Path
 
 import yaml
+from segame_common.parameter_docs import declared_parameters
 from segame_detector.intrinsics import load_intrinsics
 
 SRC = Path(__file__).resolve().parents[1] / "ros2_ws" / "src"
 
 
+NODES = {"segame_sim/segame_sim/sim_node.py": "segame_sim.sim_node:SimNode",
+         "segame_detector/segame_detector/detector_node.py": "segame_detector.detector_node:DetectorNode",
+         "segame_ptz/segame_ptz/ptz_driver_node.py": "segame_ptz.ptz_driver_node:PtzDriverNode"}
+
+
 def declared(module: Path) -> set[str]:
-    return set(re.findall(r'declare_parameter\(\s*"([^"]+)"', module.read_text()))
+    """The names the node's `_declare` declares (run against a recorder, as the parameter docs are)."""
+    return {d.name for d in declared_parameters(NODES[str(module.relative_to(SRC))])}
 
 
 def test_shipped_sim_and_detector_params_name_only_declared_parameters():
