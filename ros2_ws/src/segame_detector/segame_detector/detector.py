@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 
 from .background import BackgroundConfig, PanningBackground, Proposal, Work
+from .clutter_model import ClutterModel
 from .ego_motion import RefineConfig, Warp, YawRefiner
 from .intrinsics import CameraGeometry
 from .tracks import BLOB_RIM, Measurement, Tracker, TrackerConfig, TrackWork
@@ -58,12 +59,14 @@ class FrameResult:
 
 
 class Detector:
-    def __init__(self, geometry: CameraGeometry, config: DetectorConfig = DetectorConfig()) -> None:
+    def __init__(self, geometry: CameraGeometry, config: DetectorConfig = DetectorConfig(),
+                 clutter_model: ClutterModel | None = None) -> None:
+        """clutter_model: the classifier that scores tracks (clutter_model.py); None: the hand-set cues."""
         self.config = config
         self._nominal = geometry
         self._geometry = geometry
         self.background = PanningBackground(self._background_config(geometry))
-        self.tracker = Tracker(config.tracker)
+        self.tracker = Tracker(config.tracker, clutter_model)
         self._refiner = YawRefiner(geometry, config.refine)
         self._last: tuple[float, float] | None = None  # (time, yaw) of the previous frame
 

@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .background import Proposal
+from .clutter_model import ClutterModel, feature_row
 
 CHI2_GATE_2DOF = 13.8  # 99.9 % of a true 2-D measurement falls inside
 # std of ln(box height / width) counts this many times the std of ln(area): a flapping bird changes its shape more
@@ -111,6 +112,14 @@ class TrackerConfig:
     # first). Both are counted (`Tracker.work`). Clutter clips give a few proposals a frame and tens of tracks
     max_measurements: int = 100
     max_tracks: int = 300
+    # With a clutter classifier (clutter_model.py) the score is its calibrated probability that the track is the
+    # drone, and it replaces the cues and gates above (flapping, flock, holds, span, aspect, fill): a confirmed
+    # track is first reported once its probability has reached `acquire_probability` in `acquire_frames`
+    # successive scored frames, then while it keeps `keep_probability` (docs/detector-tuning.md: chosen on the
+    # validation split)
+    acquire_probability: float = 0.5
+    acquire_frames: int = 2
+    keep_probability: float = 0.3
 
 
 @dataclass
@@ -146,6 +155,10 @@ class Track:
     log_silhouettes: deque = field(default_factory=lambda: deque(maxlen=20))  # ln(mass / contrast [px]) per hit (>= 0)
     spans: deque = field(default_factory=lambda: deque(maxlen=20))  # blob span [px] per hit
     fills: deque = field(default_factory=lambda: deque(maxlen=20))  # blob area / box area per hit
+    log_contrasts: deque = field(default_factory=lambda: deque(maxlen=20))  # ln(peak contrast) per hit
+    innovations: deque = field(default_factory=lambda: deque(maxlen=10))  # Mahalanobis distance of each hit
+    within: deque = field(default_factory=lambda: deque(maxlen=20))  # the hit was found inside a change
+    good_frames: int = 0  # successive scored frames at acquire_probability (the classifier's hold)
     shape_count: int = 0  # blobs remembered since birth
     confirmed: bool = False
     score: float = 0.0
@@ -166,7 +179,9 @@ class Track:
 
     def update(self, m: Measurement) -> None:
         r, s = self.innovation(m)
-        k = self.p[:, :2] @ np.linalg.inv(s)
+        s_inv = np.linalg.inv(s)
+        self.innovations.append(math.sqrt(max(float(r @ s_inv @ r), 0.0)))
+        k = self.p[:, :2] @ s_inv
         self.x = self.x + k @ r
         self.x[0] = _wrap(self.x[0])
         self.p = (np.eye(4) - k @ np.eye(2, 4)) @ self.p
@@ -181,6 +196,8 @@ class Track:
         self.log_aspects.append(math.log(m.proposal.height / m.proposal.width))
         self.log_silhouettes.append(math.log(m.proposal.mass / m.proposal.contrast))
         self.fills.append(m.proposal.area / (m.proposal.width * m.proposal.height))
+        self.log_contrasts.append(math.log(max(m.proposal.contrast, 1e-3)))
+        self.within.append(m.proposal.within_change)
 
     @property
     def sky_rate(self) -> float:
@@ -225,8 +242,11 @@ def _wrap(a: float) -> float:
 
 
 class Tracker:
-    def __init__(self, config: TrackerConfig = TrackerConfig()) -> None:
+    def __init__(self, config: TrackerConfig = TrackerConfig(), model: ClutterModel | None = None) -> None:
         self.config = config
+        self.model = model
+        self.collect = False  # keep each scored track's features of the last step in `features` (training)
+        self.features: list[tuple[Track, Measurement, np.ndarray]] = []
         self.tracks: list[Track] = []
         self._next_id = 1
         self.confirmed_ever = 0
@@ -258,12 +278,36 @@ class Tracker:
         self.tracks = [tr for tr in self.tracks if self._alive(tr, t)]
         self.work.tracks = len(self.tracks)
         flock = _Flock(self.tracks, c)
+        if self.model is not None or self.collect:
+            self.features = [(track, m, track_features(track, flock, c)) for track, m in pairs]
+        if self.model is not None:
+            return self._classified(t)
         reported = []
         for track, m in pairs:
             self._score(track, flock.holds(track))
             self._acquire(track, t)
             if (track.confirmed and track.acquired and track.score >= c.min_score and self._resolved(track)
                     and self._not_tall(track) and self._compact(track)):
+                reported.append((track, m))
+        return reported
+
+    def _classified(self, t: float) -> list[tuple[Track, Measurement]]:
+        """The classifier's score and reporting rule (TrackerConfig: acquire_probability, acquire_frames,
+        keep_probability); confirmation (M of N) stays."""
+        c = self.config
+        if not self.features:
+            return []
+        probability = self.model.probability(np.array([row for _, _, row in self.features]))
+        reported = []
+        for (track, m, _), p in zip(self.features, probability, strict=True):
+            recent = list(track.hits)[-c.confirm_window:]
+            if not track.confirmed and sum(recent) >= c.confirm_hits:
+                track.confirmed = True
+                self.confirmed_ever += 1
+            track.score = track.cues = float(p)
+            track.good_frames = track.good_frames + 1 if p >= c.acquire_probability else 0
+            track.acquired = track.acquired or (track.confirmed and track.good_frames >= c.acquire_frames)
+            if track.acquired and p >= c.keep_probability:
                 reported.append((track, m))
         return reported
 
@@ -380,6 +424,35 @@ class Tracker:
         track.score = steadiness * track.cues
 
 
+def track_features(track: Track, flock: _Flock, c: TrackerConfig) -> np.ndarray:
+    """The clutter classifier's features of a track as it stands (clutter_model.FEATURES)."""
+    recent = list(track.hits)[-c.confirm_window:]
+    span_rad = max(track.angular_span, 1e-6)
+    limit = c.target_max_speed / (c.target_span * c.thinnest_span_ratio)  # [spans per second]
+    early = max(0, c.settle_hits - (track.shape_count - len(track.log_sizes)))
+    settled = list(track.log_silhouettes)[early:]
+    spans = np.maximum(np.array(track.spans), 1.0)
+    silhouettes = np.array(track.log_silhouettes)
+    areas = np.log(np.maximum((spans + BLOB_RIM) ** 2, 1.0))
+    mate_distance, mate_rate = flock.nearest(track)
+    values = {
+        "hits": sum(track.hits), "steadiness": sum(recent) / len(recent),
+        "speed_fraction": track.sky_rate / span_rad / limit,
+        "flap_silhouette": _std(settled), "flap_aspect": _std(list(track.log_aspects)[early:]),
+        "flap_size": _std(list(np.log(spans))[early:]), "contrast_swing": _std(list(track.log_contrasts)),
+        "fill": statistics.median(track.fills), "aspect": statistics.median(track.log_aspects),
+        "span": statistics.median(track.spans), "silhouette_ratio": float(np.median(silhouettes - areas)),
+        "contrast": math.exp(statistics.median(track.log_contrasts)),
+        "jitter": math.sqrt(statistics.fmean(x * x for x in track.innovations)) if track.innovations else 0.0,
+        "within_change": statistics.fmean(track.within), "mate_distance": mate_distance, "mate_rate": mate_rate,
+    }
+    return feature_row(values)
+
+
+def _std(values: list[float]) -> float:
+    return float(np.std(values)) if len(values) >= 2 else 0.0
+
+
 class _Flock:
     """The flock cue over one frame's tracks, their states gathered once: a track flies in a flock when another
     track (with half the confirmation's hits) keeps within `flock_radius` of it at an angular velocity within
@@ -405,3 +478,19 @@ class _Flock:
         if id(track) in self.index:
             mate[self.index[id(track)]] = False
         return bool(mate.any())
+
+    def nearest(self, track: Track) -> tuple[float, float]:
+        """The nearest other track (with half the confirmation's hits): its distance in the two tracks' spans
+        summed, and its angular velocity off this track's over this track's speed plus 1 deg/s (clutter_model's
+        mate_distance, mate_rate; (200, 10) when there is none)."""
+        others = np.ones(len(self.mates), bool)
+        if id(track) in self.index:
+            others[self.index[id(track)]] = False
+        if not others.any():
+            return 200.0, 10.0
+        x, mates, spans = track.x, self.x[others], self.spans[others]
+        apart = np.hypot(((mates[:, 0] - x[0] + math.pi) % (2 * math.pi) - math.pi) * math.cos(x[1]),
+                         mates[:, 1] - x[1]) / (track.angular_span + spans)
+        k = int(np.argmin(apart))
+        rate_off = math.hypot(mates[k, 2] - x[2], mates[k, 3] - x[3]) / (track.sky_rate + math.radians(1.0))
+        return float(apart[k]), float(min(rate_off, 10.0))

@@ -1,0 +1,134 @@
+"""The tracking stage replayed on proposal logs (proposal_log.py), scored as `segame detect --truth` scores.
+
+`replay` runs one log through a fresh tracker (hand-set cues, or a clutter model) and returns its sightings
+and, when asked, every scored track's features with its label: whether the blob that extended the track at
+that frame is the drone's (in view, centroid within max(3 px, span) of the truth, as scoring.py matches).
+`evaluate` sums the floors' figures over logs.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .clutter_model import ClutterModel
+from .detector import Detector, DetectorConfig
+from .proposal_log import ProposalLog
+from .scoring import MATCH_PX, Score, score
+from .tracks import TrackerConfig
+
+
+@dataclass
+class Replay:
+    sightings: list[tuple[float, int, float, float, float]]  # (time, track id, bearing, u, v)
+    rows: list[np.ndarray] = field(default_factory=list)  # features per scored track and frame
+    labels: list[bool] = field(default_factory=list)
+    track_ids: list[int] = field(default_factory=list)
+
+
+def truth_index(log: ProposalLog, t: float) -> int:
+    truth = log.truth
+    k = int(np.clip(np.searchsorted(truth.time, t), 0, len(truth.time) - 1))
+    if k > 0 and abs(truth.time[k - 1] - t) < abs(truth.time[k] - t):
+        k -= 1
+    return k
+
+
+def on_drone(log: ProposalLog, k: int, t: float, u: float, v: float) -> bool:
+    truth = log.truth
+    period = 1.0 / log.fps
+    if abs(truth.time[k] - t) > 0.5 * period or not truth.in_view[k]:
+        return False
+    return math.hypot(u - truth.u[k], v - truth.v[k]) <= max(MATCH_PX, truth.span[k])
+
+
+def replay(log: ProposalLog, config: TrackerConfig | None = None, model: ClutterModel | None = None,
+           collect: bool = False) -> Replay:
+    detector = Detector(log.geometry, DetectorConfig(tracker=config or TrackerConfig()), model)
+    detector.tracker.collect = collect
+    out = Replay([])
+    for t, yaw, proposals in log.frames():
+        if not math.isfinite(yaw):
+            detector.tracker.features = []
+            continue
+        sightings = detector.track(t, yaw, proposals)
+        out.sightings += [(t, s.track_id, s.bearing, s.u, s.v) for s in sightings]
+        if collect:
+            k = truth_index(log, t)
+            for track, m, row in detector.tracker.features:
+                out.rows.append(row)
+                out.labels.append(on_drone(log, k, t, m.proposal.u, m.proposal.v))
+                out.track_ids.append(track.track_id)
+    return out
+
+
+@dataclass
+class Totals:
+    """The floors' figures summed over logs (scoring.py's definitions)."""
+
+    encounters: int = 0
+    first_sighted: int = 0
+    eligible: int = 0
+    recalled: int = 0
+    false_tracks_clutter: int = 0
+    clutter_seconds: float = 0.0
+    false_tracks_encounter: int = 0
+    squared_error: float = 0.0
+    matched: int = 0
+    clips: int = 0
+
+    def add(self, s: Score, clutter: bool) -> None:
+        self.clips += 1
+        self.encounters += s.encounters
+        self.first_sighted += s.first_sighted
+        self.eligible += s.eligible_frames
+        self.recalled += s.recalled_frames
+        if clutter:
+            self.false_tracks_clutter += s.false_tracks
+            self.clutter_seconds += s.duration
+        else:
+            self.false_tracks_encounter += s.false_tracks
+        if s.matched:
+            self.squared_error += s.bearing_rms ** 2 * s.matched
+            self.matched += s.matched
+
+    @property
+    def encounter_share(self) -> float:
+        return self.first_sighted / self.encounters if self.encounters else math.nan
+
+    @property
+    def recall(self) -> float:
+        return self.recalled / self.eligible if self.eligible else math.nan
+
+    @property
+    def false_per_hour(self) -> float:
+        return 3600.0 * self.false_tracks_clutter / self.clutter_seconds if self.clutter_seconds else math.nan
+
+    @property
+    def bearing_rms_deg(self) -> float:
+        return math.degrees(math.sqrt(self.squared_error / self.matched)) if self.matched else math.nan
+
+    def line(self) -> str:
+        return (f"encounters first sighted within 3 s {self.first_sighted}/{self.encounters}"
+                f" = {self.encounter_share:.3f}; frame recall where >= 4 px {self.recalled}/{self.eligible}"
+                f" = {self.recall:.3f}; false tracks over clutter {self.false_tracks_clutter} in "
+                f"{self.clutter_seconds / 60:.1f} min = {self.false_per_hour:.1f} per hour (and "
+                f"{self.false_tracks_encounter} in the encounter clips); bearing error RMS "
+                f"{self.bearing_rms_deg:.3f} deg over {self.matched} sightings; {self.clips} clips")
+
+    def as_dict(self) -> dict:
+        return {"encounters": self.encounters, "first_sighted_within_3s": self.first_sighted,
+                "eligible_frames": self.eligible, "recalled_frames": self.recalled,
+                "false_tracks_clutter": self.false_tracks_clutter, "clutter_minutes": self.clutter_seconds / 60,
+                "false_tracks_encounter_clips": self.false_tracks_encounter,
+                "bearing_rms_deg": None if not self.matched else self.bearing_rms_deg, "clips": self.clips}
+
+
+def evaluate(logs: list[ProposalLog], config: TrackerConfig | None = None,
+             model: ClutterModel | None = None) -> Totals:
+    totals = Totals()
+    for log in logs:
+        totals.add(score(log.truth, replay(log, config, model).sightings), log.about.get("kind") == "clutter")
+    return totals

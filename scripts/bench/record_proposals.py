@@ -1,0 +1,120 @@
+#!/usr/bin/env python3
+"""Puts clips of both scene sources through the detector's proposal stage once and keeps the result
+(segame_detector.proposal_log: one .npz per clip), so that the tracker and the clutter classifier are
+trained and compared on them in seconds (`segame detect-train`).
+
+  python scripts/bench/record_proposals.py --out DIR [--scenegen CLIP_DIR ...]
+         [--sim-passes FIRST COUNT] [--sim-clutter FIRST COUNT] [--sim-record DIR] [--quick]
+
+--scenegen: segame_scenegen clip folders (docs/scenegen.md), read as `segame detect` reads a recording (video,
+pan log, intrinsics, truth). --sim-passes / --sim-clutter: bench_detector's encounter passes and clutter clips
+(segame_sim's renderer), rendered, or read back from bench_detector's own --record folder (--sim-record).
+Each log names its source, kind, seed and split (segame_scenegen.splits); a log already in DIR is kept.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import bench_detector as bd  # noqa: E402
+from segame_detector.detect_cli import Recording, read_pan_log  # noqa: E402
+from segame_detector.detector import Detector  # noqa: E402
+from segame_detector.intrinsics import CameraGeometry, load_intrinsics  # noqa: E402
+from segame_detector.proposal_log import write_log  # noqa: E402
+from segame_detector.scoring import Truth, read_truth  # noqa: E402
+from segame_scenegen.splits import split_of  # noqa: E402
+
+
+def record_scenegen(clip: Path, out: Path) -> Path:
+    meta = json.loads((clip / "meta.json").read_text())
+    kind, seed = meta["params"]["kind"], int(meta["params"]["seed"])
+    path = out / f"scenegen_{kind}_{seed:06d}.npz"
+    if path.exists():
+        return path
+    geometry = CameraGeometry.from_file(load_intrinsics(clip / "intrinsics.yaml"))
+    history = read_pan_log(str(clip / "pan.csv"))
+    truth = read_truth(str(clip / "truth.csv"))
+    recording = Recording(str(clip / "video.mp4"), float(meta["video_start_s"]), float(meta["params"]["fps"]))
+    detector = Detector(geometry)
+    times, yaws, proposals = [], [], []
+    for _k, t, image in recording.frames():
+        yaw = history.at(t)
+        found, _ = detector.propose(image, t, yaw)
+        times.append(t)
+        yaws.append(math.nan if yaw is None else yaw)
+        proposals.append(found)
+    recording.release()
+    about = {"source": "segame_scenegen", "kind": kind, "seed": seed, "split": split_of("segame_scenegen", kind, seed)}
+    write_log(path, times, yaws, proposals, geometry, float(meta["params"]["fps"]), truth, about)
+    return path
+
+
+def sim_truth(frames: list, spec) -> Truth:
+    """bench_detector's frame truth as scoring.Truth: in view, pixel, span; bearing from the mount."""
+    n = len(frames)
+    bearing, u, v, span, in_view = (np.full(n, np.nan) for _ in range(5))
+    for k, f in enumerate(frames):
+        if f.truth is not None and f.drone is not None:
+            d = np.asarray(f.drone) - np.asarray(spec.mount)
+            bearing[k] = math.atan2(d[1], d[0])
+            if f.truth.status == "in_view":
+                u[k], v[k], span[k], in_view[k] = f.truth.u, f.truth.v, f.truth.size, 1.0
+    in_view = np.nan_to_num(in_view) == 1.0
+    return Truth(np.array([f.time for f in frames]), bearing, u, v, span, in_view)
+
+
+def record_sim(bench: bd.Bench, kind: str, index: int, out: Path) -> Path:
+    path = out / f"sim_{kind}_{index:04d}.npz"
+    if path.exists():
+        return path
+    if kind == "encounter":
+        name, spec = f"pass_{index}", bd.encounter_spec(index, 1280, 720)
+    else:
+        spec = bd.encounter_spec(1000 + index, 1280, 720)
+        spec = bd.ClipSpec(**{**spec.__dict__, "drone": None, "duration": spec.duration if bd.QUICK["on"] else 60.0})
+        name = f"clutter_{index}"
+    frames = list(bench.frames(name, spec))
+    about = {"source": "bench_detector", "kind": kind, "seed": index, "split": split_of("bench_detector", kind, index)}
+    write_log(path, [f.time for f in frames], [f.yaw for f in frames], [f.proposals for f in frames],
+              bd.geometry(spec), spec.fps, sim_truth(frames, spec), about)
+    return path
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--scenegen", nargs="*", default=[])
+    ap.add_argument("--sim-passes", nargs=2, type=int, default=(0, 0), metavar=("FIRST", "COUNT"))
+    ap.add_argument("--sim-clutter", nargs=2, type=int, default=(0, 0), metavar=("FIRST", "COUNT"))
+    ap.add_argument("--sim-record", default="", help="bench_detector's --record folder to read clips back from")
+    ap.add_argument("--quick", action="store_true", help="sim clips of 4 s at 320x180 (the smoke test)")
+    args = ap.parse_args()
+    import cv2
+
+    cv2.setNumThreads(1)
+    bd.QUICK["on"] = args.quick
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    buildings, area = bd.site()
+    bench = bd.Bench(buildings, area, record=Path(args.sim_record) if args.sim_record else None)
+    jobs = [("scenegen", Path(c)) for c in args.scenegen]
+    jobs += [("encounter", i) for i in range(args.sim_passes[0], sum(args.sim_passes))]
+    jobs += [("clutter", i) for i in range(args.sim_clutter[0], sum(args.sim_clutter))]
+    for kind, what in jobs:
+        t0 = time.process_time()
+        path = record_scenegen(what, out) if kind == "scenegen" else record_sim(bench, kind, what, out)
+        print(f"record_proposals: {path} ({time.process_time() - t0:.1f} CPU s)", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
