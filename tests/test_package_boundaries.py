@@ -25,7 +25,7 @@ ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "scipy": "pytho
                "defusedxml": "python3-defusedxml", "httpcore": "python3-httpcore",
                "av": "python3-av", "numba": "python3-numba",
                "pymavlink": "python3-pymavlink", "foxglove": "python3-foxglove-sdk-pip", "mcap": "python3-mcap-pip",
-               "mcap_ros2": "python3-mcap-ros2-support-pip", "pyproj": "python3-pyproj"}
+               "mcap_ros2": "python3-mcap-ros2-support-pip", "pyproj": "python3-pyproj", "sklearn": "python3-sklearn"}
 SOLVER_STACK = ("casadi", "scipy", "matplotlib", "segame_planner", "distributed")
 NODE_MODULES = ["segame_ptz.ptz_driver_node", "segame_ptz.calibration_cli", "segame_detector.detector_node",
                 "segame_sim.fake_reolink", "segame_sim.fake_onvif", "segame_sim.interface_echo_node",

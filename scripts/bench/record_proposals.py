@@ -53,7 +53,8 @@ def record_scenegen(clip: Path, out: Path) -> Path:
         yaws.append(math.nan if yaw is None else yaw)
         proposals.append(found)
     recording.release()
-    about = {"source": "segame_scenegen", "kind": kind, "seed": seed, "split": split_of("segame_scenegen", kind, seed)}
+    about = {"source": "segame_scenegen", "kind": kind, "seed": seed, "split": split_of("segame_scenegen", kind, seed),
+             "duration": float(meta["params"]["duration"])}
     write_log(path, times, yaws, proposals, geometry, float(meta["params"]["fps"]), truth, about)
     return path
 

@@ -18,6 +18,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>  <!-- segame detect: progress on long runs -->
   <exec_depend>python3-pydantic</exec_depend>
+  <exec_depend>python3-sklearn</exec_depend>  <!-- segame detect-train: fits the clutter classifier -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -13,6 +13,7 @@ setup(
         (f"share/{package_name}", ["package.xml"]),
         (f"share/{package_name}/config", glob("config/*.yaml")),
     ],
+    package_data={package_name: ["models/clutter_model.json", "models/clutter_model.md"]},
     install_requires=["setuptools"],
     tests_require=["pytest"],
     zip_safe=True,
@@ -27,6 +28,7 @@ setup(
         # subcommands of the `segame` CLI (segame_planner.cli loads this group; no import between the packages)
         "segame.commands": [
             "detect = segame_detector.detect_cli:add_detect_parser",
+            "detect-train = segame_detector.clutter_train:add_train_parser",
         ],
     },
 )

@@ -24,17 +24,17 @@ import numpy as np
 
 from .clutter_model import FEATURES, ClutterModel, ModelFile
 from .proposal_log import ProposalLog, read_log
-from .replay import Totals, evaluate, replay
+from .replay import Replay, Totals, replay, rule_sightings
+from .scoring import score
 from .tracks import TrackerConfig
 
 RULES = [(p, n) for p in (0.3, 0.5, 0.7, 0.85) for n in (1, 2, 4)]  # (acquire_probability, acquire_frames)
 
 
-def examples(logs: list[ProposalLog]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def examples(replays: list[Replay]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(features, labels, clip index, weights) of every scored track and frame."""
     xs, ys, groups, weights = [], [], [], []
-    for g, log in enumerate(logs):
-        r = replay(log, collect=True)
+    for g, r in enumerate(replays):
         if not r.rows:
             continue
         y = np.array(r.labels, bool)
@@ -130,9 +130,24 @@ def describe(logs: list[ProposalLog]) -> dict:
     return {s: {k: sorted(v) for k, v in kinds.items()} for s, kinds in out.items()}
 
 
+def rule_config(acquire_p: float, frames: int) -> TrackerConfig:
+    return dataclasses.replace(TrackerConfig(), acquire_probability=acquire_p, acquire_frames=frames,
+                               keep_probability=min(0.3, acquire_p))
+
+
+def totals_of(logs: list[ProposalLog], replays: list[Replay], model: ClutterModel, config: TrackerConfig) -> Totals:
+    totals = Totals()
+    for log, r in zip(logs, replays, strict=True):
+        p = model.probability(np.array(r.rows)) if r.rows else np.zeros(0)
+        totals.add(score(log.truth, rule_sightings(r, p, config)), log.about.get("kind") == "clutter")
+    return totals
+
+
 def train(train_logs: list[ProposalLog], val_logs: list[ProposalLog], seed: int, say=print) -> tuple[dict, dict]:
     """(model file JSON, choices) fitted on train_logs, chosen on val_logs."""
-    x, y, groups, w = examples(train_logs)
+    train_replays = [replay(log, collect=True) for log in train_logs]
+    val_replays = [replay(log, collect=True) for log in val_logs]
+    x, y, groups, w = examples(train_replays)
     say(f"detect-train: {len(y)} examples ({int(y.sum())} of the drone) from {len(train_logs)} training clips")
     best = None
     table = []
@@ -141,18 +156,15 @@ def train(train_logs: list[ProposalLog], val_logs: list[ProposalLog], seed: int,
         spec = export(kind, fit_weighted(make, x, y, w), isotonic(p, y, w), {})
         model = ClutterModel(ModelFile.model_validate(spec))
         for acquire_p, frames in RULES:
-            config = dataclasses.replace(TrackerConfig(), acquire_probability=acquire_p, acquire_frames=frames,
-                                         keep_probability=min(0.3, acquire_p))
-            totals = evaluate(val_logs, config, model)
+            totals = totals_of(val_logs, val_replays, model, rule_config(acquire_p, frames))
             table.append({"kind": kind, "acquire_probability": acquire_p, "acquire_frames": frames,
                           "objective": objective(totals), **totals.as_dict()})
             say(f"  {kind}, acquire {acquire_p} x {frames}: {totals.line()}")
             if best is None or objective(totals) > best[0] + 1e-9:
                 best = (objective(totals), kind, spec, acquire_p, frames, totals)
     _, kind, spec, acquire_p, frames, totals = best
-    train_totals = evaluate(train_logs, dataclasses.replace(
-        TrackerConfig(), acquire_probability=acquire_p, acquire_frames=frames, keep_probability=min(0.3, acquire_p)),
-        ClutterModel(ModelFile.model_validate(spec)))
+    train_totals = totals_of(train_logs, train_replays, ClutterModel(ModelFile.model_validate(spec)),
+                             rule_config(acquire_p, frames))
     spec["card"] = {
         "trained_by": "segame detect-train", "seed": seed,
         "fitted_on": {"split": "train", "clips": describe(train_logs)},

@@ -198,6 +198,7 @@ class Progress:
 def run(args: argparse.Namespace) -> int:
     import cv2
 
+    from .clutter_model import DEFAULT_MODEL, load_clutter_model
     from .detector import Detector
     from .intrinsics import CameraGeometry, load_intrinsics
     from .scoring import read_truth, score
@@ -215,7 +216,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"segame: warning: {warning}", file=sys.stderr)
     recording.release()
     recording = Recording(args.video, args.video_start, args.fps)
-    detector = Detector(geometry)
+    model = None if args.clutter_model == "none" else load_clutter_model(args.clutter_model or DEFAULT_MODEL)
+    detector = Detector(geometry, clutter_model=model)
     writer, frames, placed, count = None, 0, 0, 0
     budget = BudgetTally()
     scored = []  # (time, track, bearing, u, v) for --truth
@@ -266,6 +268,8 @@ def add_detect_parser(sub) -> None:
     d.add_argument("--fps", type=float, default=0.0, help="frame rate when the container's is missing or wrong")
     d.add_argument("--truth", help="score the sightings against this truth CSV (time_s, bearing_rad, "
                    "elevation_rad, u_px, v_px, span_px, in_view; docs/detector.md)")
+    d.add_argument("--clutter-model", default="", metavar="FILE", help="clutter classifier model (JSON; default "
+                   "the one shipped with segame_detector; none: the hand-set track cues)")
     d.add_argument("--no-pan-check", action="store_true", help="skip checking the pan log against the video")
     d.add_argument("--progress", type=float, default=10.0, metavar="SECONDS",
                    help="progress to stderr: a bar on a terminal, else a line every SECONDS (0: none)")

@@ -29,6 +29,7 @@ from segame_msgs.msg import PtzState, SensorMountArray, Sighting, SightingArray
 from sensor_msgs.msg import Image
 from std_msgs.msg import Header
 
+from .clutter_model import DEFAULT_MODEL, load_clutter_model
 from .detector import Detector, DetectorConfig, DroneSighting
 from .intrinsics import CameraGeometry, load_intrinsics
 from .pan_check import PanCheck
@@ -61,6 +62,10 @@ TRACKER_PARAMETERS: dict[str, tuple[str, str, float, float]] = {
                    0.5, 100.0),
     "min_span": ("min_span", "a track whose median blob span is no more is not reported [px]", 0.0, 100.0),
     "min_fill": ("min_fill", "a track whose median blob fills less of its box is not reported [-]", 0.0, 1.0),
+    "acquire_probability": ("acquire_probability", "with the clutter model: probability a confirmed track reaches in "
+                            "acquire_frames successive frames before its first report [-]", 0.0, 1.0),
+    "keep_probability": ("keep_probability", "with the clutter model: least probability of a track being reported "
+                         "once acquired [-]", 0.0, 1.0),
 }
 
 
@@ -72,8 +77,12 @@ class DetectorNode(Node):
         self.camera_id = p("camera_id") or self.get_name()
         self.frame_id = p("frame_id")
         spec = load_intrinsics(p("intrinsics_file"))
-        tracker = TrackerConfig(**{field: p(name) for name, (field, *_) in TRACKER_PARAMETERS.items()})
-        self.detector = Detector(CameraGeometry.from_file(spec, p("zoom_level")), DetectorConfig(tracker=tracker))
+        tracker = TrackerConfig(acquire_frames=p("acquire_frames"),
+                                **{field: p(name) for name, (field, *_) in TRACKER_PARAMETERS.items()})
+        model_file = p("clutter_model_file")
+        model = None if model_file == "none" else load_clutter_model(model_file or DEFAULT_MODEL)
+        self.detector = Detector(CameraGeometry.from_file(spec, p("zoom_level")), DetectorConfig(tracker=tracker),
+                                 model)
         self.history = PanHistory(max_gap=p("max_state_gap"), max_lead=p("max_state_lead"))
         self.pan_check = PanCheck(self.detector.geometry)
         self.pan_problem: tuple[int, str] | None = None  # (level, line) of the last verdict that found one
@@ -134,6 +143,10 @@ class DetectorNode(Node):
         self.declare_parameter("mount.z", 0.0, f("camera height [m]", -1e3, 1e4))
         self.declare_parameter("frame_id", "map", d("frame of the bearings (REP 105)"))
         defaults = TrackerConfig()
+        self.declare_parameter("clutter_model_file", "", d("clutter classifier model (JSON, docs/detector.md); '' = "
+                                                           "the one shipped, none = the hand-set cues"))
+        self.declare_parameter("acquire_frames", defaults.acquire_frames, read_only_int(
+            "with the clutter model: successive frames at acquire_probability before a first report", 1, 100))
         for name, (field, description, lo, hi) in TRACKER_PARAMETERS.items():
             self.declare_parameter(name, getattr(defaults, field), f(description, lo, hi))
 

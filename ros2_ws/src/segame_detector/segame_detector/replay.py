@@ -26,6 +26,8 @@ class Replay:
     rows: list[np.ndarray] = field(default_factory=list)  # features per scored track and frame
     labels: list[bool] = field(default_factory=list)
     track_ids: list[int] = field(default_factory=list)
+    # per row: (time, confirmed by its hits, bearing, u, v) of the track's measurement at that frame
+    where: list[tuple[float, bool, float, float, float]] = field(default_factory=list)
 
 
 def truth_index(log: ProposalLog, t: float) -> int:
@@ -57,10 +59,29 @@ def replay(log: ProposalLog, config: TrackerConfig | None = None, model: Clutter
         out.sightings += [(t, s.track_id, s.bearing, s.u, s.v) for s in sightings]
         if collect:
             k = truth_index(log, t)
+            window = detector.tracker.config.confirm_window
             for track, m, row in detector.tracker.features:
+                confirmed = track.confirmed or sum(list(track.hits)[-window:]) >= detector.tracker.config.confirm_hits
+                out.where.append((t, confirmed, m.bearing, m.proposal.u, m.proposal.v))
                 out.rows.append(row)
                 out.labels.append(on_drone(log, k, t, m.proposal.u, m.proposal.v))
                 out.track_ids.append(track.track_id)
+    return out
+
+
+def rule_sightings(r: Replay, probability: np.ndarray, config: TrackerConfig) -> list:
+    """The sightings the classifier's reporting rule (Tracker._classified) gives on a collected replay, for
+    probabilities of its rows: the tracks and their measurements do not depend on the scores, so one replay
+    serves every model and rule."""
+    state: dict[int, list] = {}  # track id -> [confirmed, good frames, acquired]
+    out = []
+    for (t, confirmed, bearing, u, v), track_id, p in zip(r.where, r.track_ids, probability, strict=True):
+        s = state.setdefault(track_id, [False, 0, False])
+        s[0] = s[0] or confirmed
+        s[1] = s[1] + 1 if p >= config.acquire_probability else 0
+        s[2] = s[2] or (s[0] and s[1] >= config.acquire_frames)
+        if s[2] and p >= config.keep_probability:
+            out.append((t, track_id, bearing, u, v))
     return out
 
 

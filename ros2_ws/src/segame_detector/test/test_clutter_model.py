@@ -1,0 +1,110 @@
+"""The clutter classifier's model file: exported scikit-learn models evaluate as scikit-learn does, a bad file is
+one line naming it, the shipped model is the one its card describes, and the tracker reports by its probability."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from segame_detector.background import Proposal
+from segame_detector.clutter_model import DEFAULT_MODEL, FEATURES, ClutterModel, ModelFile, load_clutter_model
+from segame_detector.clutter_train import candidates, export, fit_weighted
+from segame_detector.tracks import Measurement, Tracker, TrackerConfig
+
+FOCAL = 674.0
+
+
+def toy_data(n: int = 600):
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(n, len(FEATURES)))
+    y = (x[:, 0] + 0.5 * x[:, 3] - x[:, 7] * x[:, 2] + rng.normal(scale=0.5, size=n)) > 0
+    return x, y
+
+
+@pytest.mark.parametrize("kind", ["trees", "logistic"])
+def test_an_exported_model_gives_scikit_learns_probabilities(kind):
+    x, y = toy_data()
+    fitted = fit_weighted(candidates(0)[kind], x, y, np.ones(len(y)))
+    spec = export(kind, fitted, {"x": [0.0, 1.0], "y": [0.0, 1.0]}, {})
+    model = ClutterModel(ModelFile.model_validate(json.loads(json.dumps(spec))))
+    probe = np.random.default_rng(4).normal(size=(300, len(FEATURES)))
+    assert np.abs(model.raw(probe) - fitted.predict_proba(probe)[:, 1]).max() < 1e-9
+
+
+def write(tmp_path, spec) -> str:
+    path = tmp_path / "model.json"
+    path.write_text(json.dumps(spec) if not isinstance(spec, str) else spec)
+    return str(path)
+
+
+def small_spec() -> dict:
+    return {"format": "segame-clutter-model/1", "features": list(FEATURES), "kind": "logistic",
+            "mean": [0.0] * len(FEATURES), "scale": [1.0] * len(FEATURES), "weights": [0.0] * len(FEATURES),
+            "bias": 0.0, "calibration": {"x": [0.0, 1.0], "y": [0.0, 1.0]}}
+
+
+@pytest.mark.parametrize("change, words", [
+    (lambda s: s.update(features=list(FEATURES[:-1])), "features"),
+    (lambda s: s.update(weights=[0.0]), "weights"),
+    (lambda s: s.update(kind="trees", trees=[{"feature": [0, -1], "threshold": [0, 0], "left": [0, -1],
+                                              "right": [1, -1], "value": [0, 0]}]), "children"),
+    (lambda s: s["calibration"].update(x=[1.0, 0.0]), "calibration"),
+    (lambda s: s.update(extra=1), "extra"),
+])
+def test_a_bad_model_file_is_one_line_naming_it(tmp_path, change, words):
+    spec = small_spec()
+    change(spec)
+    path = write(tmp_path, spec)
+    with pytest.raises(ValueError) as err:
+        load_clutter_model(path)
+    line = str(err.value)
+    assert path in line and words in line and "\n" not in line
+
+
+def test_an_oversized_or_broken_model_file_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="model.json"):
+        load_clutter_model(write(tmp_path, "{" * 10))
+    big = tmp_path / "big.json"
+    big.write_bytes(b" " * (5 * 1024 * 1024))
+    with pytest.raises(ValueError, match="big.json"):
+        load_clutter_model(big)
+
+
+def test_the_shipped_model_loads_and_its_card_names_both_sources_and_no_held_out_clip():
+    model = load_clutter_model(DEFAULT_MODEL)
+    card = model.card
+    assert set(card["fitted_on"]["clips"]) == {"segame_scenegen", "bench_detector"}
+    assert card["fitted_on"]["split"] == "train" and card["chosen_on"]["split"] == "validation"
+    from segame_scenegen.splits import split_of
+
+    for part, split in (("fitted_on", "train"), ("chosen_on", "validation")):
+        for source, kinds in card[part]["clips"].items():
+            for kind, seeds in kinds.items():
+                assert {split_of(source, kind, s) for s in seeds} == {split}
+    p = model.probability(np.zeros((3, len(FEATURES))))
+    assert np.all((p >= 0) & (p <= 1))
+
+
+def test_the_tracker_reports_what_the_model_calls_the_drone_and_not_what_it_calls_clutter():
+    """A logistic model on steadiness alone: a target seen every frame is reported after confirmation plus the
+    hold, one seen in 4 of 5 frames never (its steadiness stays 0.8, probability under acquire_probability)."""
+    spec = small_spec()
+    weights = [0.0] * len(FEATURES)
+    weights[FEATURES.index("steadiness")] = 40.0
+    spec.update(weights=weights, bias=-36.0)  # p = 0.5 at steadiness 0.9
+    model = ClutterModel(ModelFile.model_validate(spec))
+    config = TrackerConfig(acquire_probability=0.6, acquire_frames=3, keep_probability=0.3)
+
+    def first_report(seen) -> float | None:
+        tracker = Tracker(config, model)
+        for k in range(60):
+            t = k / 15.0
+            p = Proposal(0.0, 0.0, 0, 0, 5, 4, 14, 60.0, 840.0)
+            ms = [Measurement(0.3 + 0.02 * t, 0.05, 0.7 / FOCAL, FOCAL, p)] if seen(k) else []
+            if tracker.step(t, ms):
+                return t
+        return None
+
+    steady = first_report(lambda k: True)
+    assert steady is not None and math.isclose(steady, 11 / 15.0)  # at its confirmation (hit 12): held since birth
+    assert first_report(lambda k: k % 5 != 4) is None

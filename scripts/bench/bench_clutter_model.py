@@ -1,0 +1,92 @@
+#!/usr/bin/env python3
+"""The detector's floors on proposal logs (record_proposals.py) of one split, per scene source: the tracker
+replayed with the clutter classifier (the shipped model, or --model FILE) or with the hand-set cues
+(--model none), scored as `segame detect --truth` scores (segame_detector.scoring).
+
+  python scripts/bench/bench_clutter_model.py --logs DIR [DIR ...] --split validation [--model FILE|none]
+         [--tracker key=value,...] [--quick] [--held-out-ok]
+
+Prints, per source and over both: encounters (>= 1 s at >= 4 px in view) first sighted within 3 s, frame
+recall where the drone spans >= 4 px, false tracks per hour over the clutter clips (and those in the encounter
+clips), bearing error RMS. The held-out split runs only with --held-out-ok (the lead's decision, written down in
+docs/data-splits.md). --quick records one 4 s sim pass at 320x180 into a temporary folder and scores it (the
+smoke test).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import tempfile
+from collections import defaultdict
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from segame_detector.clutter_model import DEFAULT_MODEL, load_clutter_model  # noqa: E402
+from segame_detector.proposal_log import read_log  # noqa: E402
+from segame_detector.replay import Totals, evaluate  # noqa: E402
+from segame_detector.tracks import TrackerConfig  # noqa: E402
+
+
+def quick_logs(folder: Path) -> list[Path]:
+    import record_proposals as rp
+
+    rp.bd.QUICK["on"] = True
+    buildings, area = rp.bd.site()
+    return [rp.record_sim(rp.bd.Bench(buildings, area), "encounter", 0, folder)]
+
+
+def tracker_config(text: str, model_card: dict | None) -> TrackerConfig:
+    """The model's chosen reporting rule (its card), then key=value,... over it."""
+    config = TrackerConfig()
+    if model_card and "choice" in model_card:
+        ch = model_card["choice"]
+        config = dataclasses.replace(config, acquire_probability=ch["acquire_probability"],
+                                     acquire_frames=ch["acquire_frames"], keep_probability=ch["keep_probability"])
+    fields = {f.name: f.type for f in dataclasses.fields(TrackerConfig)}
+    for item in filter(None, text.split(",")):
+        key, _, value = item.partition("=")
+        if key not in fields:
+            raise SystemExit(f"--tracker: {key!r} is not a field of TrackerConfig")
+        config = dataclasses.replace(config, **{key: int(value) if fields[key] in ("int", int) else float(value)})
+    return config
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--logs", nargs="*", default=[])
+    ap.add_argument("--split", choices=("train", "validation", "held_out"), default="validation")
+    ap.add_argument("--model", default="", help="model file (default the shipped one; none: the hand-set cues)")
+    ap.add_argument("--tracker", default="", help="TrackerConfig key=value,... over the model's reporting rule")
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--held-out-ok", action="store_true", help="the lead's decision to look at the held-out split")
+    args = ap.parse_args()
+    if args.split == "held_out" and not args.held_out_ok:
+        print("bench_clutter_model: the held-out split is never looked at while tuning; the lead runs it with "
+              "--held-out-ok and writes the run down in docs/data-splits.md", file=sys.stderr)
+        return 2
+    tmp = tempfile.TemporaryDirectory() if args.quick else None
+    paths = quick_logs(Path(tmp.name)) if tmp else sorted(
+        p for d in args.logs for p in (Path(d).glob("*.npz") if Path(d).is_dir() else [Path(d)]))
+    logs = [read_log(p) for p in paths]
+    if not args.quick:
+        logs = [log for log in logs if log.about.get("split") == args.split]
+    model = None if args.model == "none" else load_clutter_model(args.model or DEFAULT_MODEL)
+    config = tracker_config(args.tracker, model.card if model else None)
+    what = "hand-set cues" if model is None else f"clutter model {args.model or DEFAULT_MODEL.name}"
+    print(f"split {args.split if not args.quick else 'quick'}; {what}; {len(logs)} logs")
+    groups = defaultdict(list)
+    for log in logs:
+        groups[log.about["source"]].append(log)
+    for source, group in sorted(groups.items()):
+        seeds = ", ".join(f"{g.about['kind'][0]}{g.about['seed']}" for g in group)
+        print(f"  {source} ({seeds}): {evaluate(group, config, model).line()}")
+    total = evaluate(logs, config, model) if logs else Totals()
+    print(f"both sources: {total.line()}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
