@@ -35,6 +35,9 @@ RUNS = [
     ("bench_redteam.py", ["--backends", "px4", "--speeds", "1.0", "--slow-seconds", "5"], "timing [s]"),
     ("bench_sim_truth.py", ["--seconds", "3", "--clients", "1"], "Odometry at the source"),
     ("bench_bearing_load.py", ["--seconds", "3", "--load", "1"], "bearing error RMS"),
+    ("record_proposals.py", ["--quick", "--sim-passes", "0", "1", "--out", "{tmp}/logs"], "record_proposals:"),
+    ("diagnose_cues.py", ["--quick", "--only", "as shipped"], "as shipped"),
+    ("bench_clutter_model.py", ["--quick", "--model", "none"], "both sources"),
     ("check_sim_clock.py", ["--seconds", "2", "--load", "0", "--size", "160x90"], "Odometry, loaded against idle"),
 ]
 

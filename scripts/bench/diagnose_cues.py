@@ -4,7 +4,7 @@ with its hand-set cues, and for every frame where the drone spans >= 4 px in vie
 not pass, and for a track that was not reported, the cue that held it down; then replays with each cue
 switched off in turn. Training-split logs only (the script refuses others).
 
-  python scripts/bench/diagnose_cues.py --logs DIR [--figure out.png]
+  python scripts/bench/diagnose_cues.py --logs DIR [--figure out.png] [--source S] [--only NAME,...] [--per-clip]
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ import argparse
 import dataclasses
 import math
 import sys
+import tempfile
 from collections import Counter, defaultdict
 from pathlib import Path
 
@@ -76,12 +77,22 @@ def first_failure(log, config: TrackerConfig) -> Counter:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--logs", nargs="+", required=True)
+    ap.add_argument("--logs", nargs="*", default=[])
+    ap.add_argument("--quick", action="store_true", help="one 4 s sim pass at 320x180, recorded to a temporary folder")
     ap.add_argument("--figure", default="")
+    ap.add_argument("--source", default="", help="only this source's logs (bench_detector, segame_scenegen)")
+    ap.add_argument("--only", default="", help="comma-separated ablation names to run (default all)")
+    ap.add_argument("--per-clip", action="store_true", help="the first failing stages of each clip too")
     args = ap.parse_args()
+    tmp = tempfile.TemporaryDirectory() if args.quick else None
+    if tmp:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from bench_clutter_model import quick_logs
+
+        args.logs = quick_logs(Path(tmp.name))
     paths = sorted(p for d in args.logs for p in (Path(d).glob("*.npz") if Path(d).is_dir() else [Path(d)]))
     logs = [read_log(p) for p in paths]
-    logs = [log for log in logs if log.about.get("split") == "train"]
+    logs = [log for log in logs if log.about.get("split") == "train" and args.source in ("", log.about["source"])]
     if not logs:
         print("diagnose_cues: no training-split logs", file=sys.stderr)
         return 2
@@ -94,11 +105,18 @@ def main() -> int:
         print(f"{source} (train: {names})")
         reasons = Counter()
         for log in group:
-            reasons += first_failure(log, TrackerConfig())
+            mine = first_failure(log, TrackerConfig())
+            reasons += mine
+            if args.per_clip and mine:
+                named = "; ".join(f"{r} {n}" for r, n in mine.most_common())
+                print(f"    {log.about['kind']} {log.about['seed']}: {named}")
         print("  frames >= 4 px unreported, first stage that stopped the drone: "
               + "; ".join(f"{r} {n}" for r, n in reasons.most_common()))
         rows = {}
+        wanted = set(filter(None, args.only.split(",")))
         for name, change in {**ABLATIONS, "every cue off": ALL_OFF}.items():
+            if wanted and name not in wanted:
+                continue
             totals = evaluate(group, dataclasses.replace(TrackerConfig(), **change))
             rows[name] = totals
             print(f"  {name}: {totals.line()}")

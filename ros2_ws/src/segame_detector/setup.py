@@ -28,7 +28,7 @@ setup(
         # subcommands of the `segame` CLI (segame_planner.cli loads this group; no import between the packages)
         "segame.commands": [
             "detect = segame_detector.detect_cli:add_detect_parser",
-            "detect-train = segame_detector.clutter_train:add_train_parser",
+            "detect-train = segame_detector.train_cli:add_train_parser",
         ],
     },
 )

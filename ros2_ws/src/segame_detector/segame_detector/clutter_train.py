@@ -8,7 +8,8 @@ and the reporting rule (TrackerConfig's acquire_probability, acquire_frames) are
 logs of the held-out split are refused. Each scored track at each frame is one example, labelled by whether the
 blob that extended it is the drone's; examples are weighted so that every clip's drone and clutter count alike
 (a long clutter clip does not outweigh a short encounter). The calibration is isotonic, fitted on out-of-fold
-predictions (folds by clip), so that it maps scores of clips a model has not seen. Deterministic for a seed.
+predictions (folds by clip), so that it maps scores of clips a model has not seen to the share of the drone
+among the scored tracks of the training clips. Deterministic for a seed.
 """
 
 from __future__ import annotations
@@ -17,7 +18,6 @@ import argparse
 import dataclasses
 import json
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -28,23 +28,36 @@ from .replay import Replay, Totals, replay, rule_sightings
 from .scoring import score
 from .tracks import TrackerConfig
 
-RULES = [(p, n) for p in (0.3, 0.5, 0.7, 0.85) for n in (1, 2, 4)]  # (acquire_probability, acquire_frames)
+RULES = [(p, n) for p in (0.5, 0.7, 0.85, 0.95) for n in (1, 3, 6)]  # (acquire_probability, acquire_frames)
 
 
-def examples(replays: list[Replay]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(features, labels, clip index, weights) of every scored track and frame."""
-    xs, ys, groups, weights = [], [], [], []
+MAX_CLUTTER_PER_CLIP = 3000  # clutter examples kept per clip (drawn with the seed): the fit's cost stays bounded
+
+
+def examples(replays: list[Replay], seed: int = 0) -> tuple[np.ndarray, ...]:
+    """(features, labels, clip index, fit weights, frequency weights) of the scored tracks and frames: every one
+    of the drone, at most MAX_CLUTTER_PER_CLIP others per clip. The fit weights balance each clip's drone against
+    its clutter; the frequency weights undo the subsampling (the calibration's)."""
+    rng = np.random.default_rng(seed)
+    xs, ys, groups, weights, frequency = [], [], [], [], []
     for g, r in enumerate(replays):
         if not r.rows:
             continue
         y = np.array(r.labels, bool)
+        keep = np.flatnonzero(y)
+        others = np.flatnonzero(~y)
+        keep = np.sort(np.concatenate([keep, rng.choice(others, min(len(others), MAX_CLUTTER_PER_CLIP),
+                                                         replace=False)]))
+        frequency.append(np.where(y[keep], 1.0, len(others) / max(min(len(others), MAX_CLUTTER_PER_CLIP), 1)))
+        y = y[keep]
+        r = Replay([], [r.rows[k] for k in keep])
         w = np.where(y, 1.0 / max(y.sum(), 1), 1.0 / max((~y).sum(), 1))
         xs.append(np.array(r.rows))
         ys.append(y)
         groups.append(np.full(len(y), g))
         weights.append(w)
     x, y, w = np.concatenate(xs), np.concatenate(ys), np.concatenate(weights)
-    return x, y, np.concatenate(groups), w * len(w) / w.sum()
+    return x, y, np.concatenate(groups), w * len(w) / w.sum(), np.concatenate(frequency)
 
 
 def candidates(seed: int) -> dict:
@@ -54,7 +67,7 @@ def candidates(seed: int) -> dict:
     from sklearn.preprocessing import StandardScaler
 
     return {"logistic": lambda: make_pipeline(StandardScaler(), LogisticRegression(C=1.0, max_iter=2000)),
-            "trees": lambda: GradientBoostingClassifier(n_estimators=120, max_depth=3, learning_rate=0.1,
+            "trees": lambda: GradientBoostingClassifier(n_estimators=80, max_depth=3, learning_rate=0.15,
                                                         subsample=0.8, min_samples_leaf=20, random_state=seed)}
 
 
@@ -68,10 +81,10 @@ def fit_weighted(make, x, y, w):
 
 
 def out_of_fold(make, x, y, w, groups, seed: int) -> np.ndarray:
-    """Each example's probability from a model fitted without its clip (at most 5 folds by clip)."""
+    """Each example's probability from a model fitted without its clip (at most 3 folds by clip)."""
     from sklearn.model_selection import GroupKFold
 
-    folds = GroupKFold(n_splits=min(5, len(np.unique(groups))), shuffle=True, random_state=seed)
+    folds = GroupKFold(n_splits=min(3, len(np.unique(groups))), shuffle=True, random_state=seed)
     p = np.zeros(len(y))
     for fit_idx, test_idx in folds.split(x, y, groups):
         if y[fit_idx].all() or not y[fit_idx].any():
@@ -81,10 +94,14 @@ def out_of_fold(make, x, y, w, groups, seed: int) -> np.ndarray:
     return p
 
 
-def isotonic(p: np.ndarray, y: np.ndarray, w: np.ndarray) -> dict:
+def isotonic(p: np.ndarray, y: np.ndarray, frequency: np.ndarray) -> dict:
+    """The map to the share of the drone among the training split's scored tracks at each score (the fit's class
+    balancing and the clutter's subsampling taken out again: the probability is a frequency of the scenes trained
+    on)."""
     from sklearn.isotonic import IsotonicRegression
 
-    iso = IsotonicRegression(y_min=0.0, y_max=1.0, out_of_bounds="clip").fit(p, y.astype(float), sample_weight=w)
+    iso = IsotonicRegression(y_min=0.0, y_max=1.0, out_of_bounds="clip").fit(p, y.astype(float),
+                                                                           sample_weight=frequency)
     xs = np.concatenate([[0.0], iso.X_thresholds_, [1.0]])
     ys = np.concatenate([[iso.y_thresholds_[0]], iso.y_thresholds_, [iso.y_thresholds_[-1]]])
     return {"x": [float(v) for v in np.clip(xs, 0, 1)], "y": [float(v) for v in np.clip(ys, 0, 1)]}
@@ -114,11 +131,12 @@ def export(kind: str, model, calibration: dict, card: dict) -> dict:
 
 def objective(t: Totals) -> float:
     """What the choice on validation maximises: the two recall floors' shares less half the false tracks per
-    hour of clutter (stated on the card)."""
+    hour of clutter, then (a tie-break for validation clips without an encounter) the drone's sightings at any
+    size, 1e-4 each (stated on the card)."""
     enc = 0.0 if math.isnan(t.encounter_share) else t.encounter_share
     recall = 0.0 if math.isnan(t.recall) else t.recall
     fph = 0.0 if math.isnan(t.false_per_hour) else t.false_per_hour
-    return enc + recall - 0.5 * fph
+    return enc + recall - 0.5 * fph + 1e-4 * t.matched
 
 
 def describe(logs: list[ProposalLog]) -> dict:
@@ -147,13 +165,13 @@ def train(train_logs: list[ProposalLog], val_logs: list[ProposalLog], seed: int,
     """(model file JSON, choices) fitted on train_logs, chosen on val_logs."""
     train_replays = [replay(log, collect=True) for log in train_logs]
     val_replays = [replay(log, collect=True) for log in val_logs]
-    x, y, groups, w = examples(train_replays)
+    x, y, groups, w, frequency = examples(train_replays, seed)
     say(f"detect-train: {len(y)} examples ({int(y.sum())} of the drone) from {len(train_logs)} training clips")
     best = None
     table = []
     for kind, make in candidates(seed).items():
         p = out_of_fold(make, x, y, w, groups, seed)
-        spec = export(kind, fit_weighted(make, x, y, w), isotonic(p, y, w), {})
+        spec = export(kind, fit_weighted(make, x, y, w), isotonic(p, y, frequency), {})
         model = ClutterModel(ModelFile.model_validate(spec))
         for acquire_p, frames in RULES:
             totals = totals_of(val_logs, val_replays, model, rule_config(acquire_p, frames))
@@ -169,7 +187,8 @@ def train(train_logs: list[ProposalLog], val_logs: list[ProposalLog], seed: int,
         "trained_by": "segame detect-train", "seed": seed,
         "fitted_on": {"split": "train", "clips": describe(train_logs)},
         "chosen_on": {"split": "validation", "clips": describe(val_logs),
-                      "objective": "encounters share + frame recall - 0.5 x false tracks per clutter hour"},
+                      "objective": "encounters share + frame recall - 0.5 x false tracks per clutter hour + 1e-4 x "
+                                   "the drone's sightings"},
         "examples": {"total": int(len(y)), "drone": int(y.sum())},
         "choice": {"kind": kind, "acquire_probability": acquire_p, "acquire_frames": frames,
                    "keep_probability": min(0.3, acquire_p)},
@@ -212,20 +231,3 @@ def run(args: argparse.Namespace) -> int:
         Path(args.card).write_text(card_markdown(spec))
     print(f"detect-train: {choice} -> {args.out}")
     return 0
-
-
-def add_train_parser(sub) -> None:
-    d = sub.add_parser("detect-train", help="fit the detector's clutter classifier on proposal logs")
-    d.add_argument("--logs", nargs="+", required=True, help="proposal logs (.npz) or folders of them")
-    d.add_argument("--out", required=True, help="model file to write (JSON)")
-    d.add_argument("--card", default="", help="model card to write (Markdown)")
-    d.add_argument("--seed", type=int, default=0)
-    d.set_defaults(func=run_reporting)
-
-
-def run_reporting(args: argparse.Namespace) -> int:
-    try:
-        return run(args)
-    except (ValueError, OSError) as exc:
-        print(f"segame: error: {exc}", file=sys.stderr)
-        return 2
