@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 from segame_detector.background import Proposal
-from segame_detector.clutter_model import FEATURES, ClutterModel, ModelFile, load_clutter_model
+from segame_detector.clutter_model import DEFAULT_MODEL, FEATURES, ClutterModel, ModelFile, load_clutter_model
 from segame_detector.clutter_train import candidates, export, fit_weighted
 from segame_detector.tracks import Measurement, Tracker, TrackerConfig
 
@@ -68,6 +68,21 @@ def test_an_oversized_or_broken_model_file_is_refused(tmp_path):
     big.write_bytes(b" " * (5 * 1024 * 1024))
     with pytest.raises(ValueError, match="big.json"):
         load_clutter_model(big)
+
+
+def test_the_shipped_model_loads_and_its_card_names_both_sources_and_no_held_out_clip():
+    model = load_clutter_model(DEFAULT_MODEL)
+    card = model.card
+    assert set(card["fitted_on"]["clips"]) == {"segame_scenegen", "bench_detector"}
+    assert card["fitted_on"]["split"] == "train" and card["chosen_on"]["split"] == "validation"
+    from segame_scenegen.splits import split_of
+
+    for part, split in (("fitted_on", "train"), ("chosen_on", "validation")):
+        for source, kinds in card[part]["clips"].items():
+            for kind, seeds in kinds.items():
+                assert {split_of(source, kind, s) for s in seeds} == {split}
+    p = model.probability(np.zeros((3, len(FEATURES))))
+    assert np.all((p >= 0) & (p <= 1))
 
 
 def test_the_tracker_reports_what_the_model_calls_the_drone_and_not_what_it_calls_clutter():
