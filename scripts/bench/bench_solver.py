@@ -11,9 +11,12 @@
    solved with occlusion on and off from `--occlusion-seeds` seeds: wall times, the time per round of
    the alternation, and the cost of an IPOPT iteration of each NLP (the defender's first round, which
    adds the perimeter scan, left out).
-4. With --held-out: every held-out Table I site (montecarlo.scenario.HELD_OUT_SEEDS, seeds 9001-9020) solved
-   with occlusion on and off, side by side: wall times, status, rounds, the ratio; and the floors of issue 39
-   (every occluded solve <= 30 s, median <= 10 s, within 3x of the unoccluded one).
+4. With --held-out: every held-out Table I site (montecarlo.scenario.HELD_OUT_SEEDS, seeds 39001-39020; or with
+   --held-out-set tuning the seeds the occluded solve was tuned on, TUNING_SEEDS 9001-9020) solved with occlusion
+   on and off, side by side: CPU time of this process beside wall time (the machine is shared: give the load
+   average printed with it), status, rounds, the ratio; and the floors of issue 39 (every occluded solve <= 30 s,
+   median <= 10 s, within 3x of the unoccluded one). --held-out-offset / --held-out-sites split the set between
+   two runs (one per core).
 5. With --scale: the bundled 1 km x 1 km site (N = 300, 40 sensors), full solve; and the case study's
    solve time against N (horizon fixed, dt = T / N) and against M (the first M sensors), one seed
    each, drawn in out/solver_scaling.png.
@@ -33,7 +36,7 @@ import time  # noqa: E402
 from segame_planner.bilevel import GameSolver, solve_game  # noqa: E402
 from segame_planner.hazard_jets import POINTS, SENSORS, hazard_jets  # noqa: E402
 from segame_planner.model import cumulative_hazard, detection_probability, headings, sensor_constants  # noqa: E402
-from segame_planner.montecarlo.scenario import HELD_OUT_SEEDS, scenario  # noqa: E402
+from segame_planner.montecarlo.scenario import HELD_OUT_SEEDS, TUNING_SEEDS, scenario  # noqa: E402
 from segame_planner.montecarlo.summary import SENSITIVITY_TOLERANCES  # noqa: E402
 from segame_planner.options import SolverOptions  # noqa: E402
 from segame_planner.records import CONVERGED  # noqa: E402
@@ -50,7 +53,11 @@ def main() -> None:
     ap.add_argument("--tolerance", type=float, default=SolverOptions.tolerance,
                     help="delta of part 2's solves (the paper's is 1e-5)")
     ap.add_argument("--held-out", action="store_true", help="also part 4: the held-out sites, occlusion on and off")
-    ap.add_argument("--held-out-sites", type=int, default=20, help="part 4 takes the first this many held-out sites")
+    ap.add_argument("--held-out-sites", type=int, default=20, help="part 4 takes this many sites of its set")
+    ap.add_argument("--held-out-offset", type=int, default=0, help="part 4 starts at this index of its set")
+    ap.add_argument("--held-out-set", choices=("held-out", "tuning"), default="held-out",
+                    help="part 4's seeds: the held-out set, or the set the occluded solve was tuned on")
+    ap.add_argument("--held-out-quick", action="store_true", help="part 4 on the tiny test site (the smoke run)")
     ap.add_argument("--scale", action="store_true", help="also part 5: the 1 km site and the growth figure")
     ap.add_argument("--cpu", type=int, default=0, help="the core to pin to")
     args = ap.parse_args()
@@ -62,7 +69,7 @@ def main() -> None:
         case_study(site, args.repeats)
     sites(args)
     if args.held_out:
-        held_out(args.held_out_sites)
+        held_out(args)
     if args.scale:
         scale(site)
     if not args.skip_occlusion:
@@ -164,27 +171,48 @@ def occlusion(site, seeds: int) -> None:
           f"({per[True][1] / per[False][1]:.1f}x)")
 
 
-def held_out(count: int) -> None:
-    """Part 4."""
-    seeds = list(HELD_OUT_SEEDS)[:count]
-    print(f"== held-out Table I sites (seeds {seeds[0]}..{seeds[-1]}), occlusion on and off, one core")
-    walls = {False: [], True: []}
-    for seed in seeds:
+def timed(site, options: SolverOptions):
+    """(wall s, CPU s of this process, solution) of one solve, solver build included."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    sol = solve_game(site, options)
+    return time.perf_counter() - t0, time.process_time() - c0, sol
+
+
+def held_out(args) -> None:
+    """Part 4: each site occluded and unoccluded, side by side, CPU time beside wall time (the machine is shared)."""
+    if args.held_out_quick:
+        from segame_planner.site import parse_site
+        from segame_testing.sites import tiny_site_dict
+
+        sites = [("tiny", parse_site(tiny_site_dict(steps=8)))]
+        print("== the tiny test site (--held-out-quick), occlusion on and off, one core")
+    else:
+        pool = HELD_OUT_SEEDS if args.held_out_set == "held-out" else TUNING_SEEDS
+        seeds = list(pool)[args.held_out_offset:args.held_out_offset + args.held_out_sites]
+        sites = [(str(seed), scenario(seed)) for seed in seeds]
+        print(f"== {args.held_out_set} Table I sites (seeds {seeds[0]}..{seeds[-1]}), occlusion on and off, one core")
+    print(f"  load average before {' '.join(open('/proc/loadavg').read().split()[:3])} (a shared machine: wall time is "
+          f"loaded, CPU time is this process's)")
+    runs: dict[bool, list] = {False: [], True: []}
+    for name, site in sites:
         line = []
         for on in (False, True):
-            t0 = time.perf_counter()
-            sol = solve_game(scenario(seed), SolverOptions(seed=seed, occlusion=on))
-            walls[on].append(time.perf_counter() - t0)
-            robust = "" if sol.robust is None else f", robust P_d {sol.robust.detection_probability:.4f}"
-            line.append(f"{'on' if on else 'off'} {walls[on][-1]:6.1f} s {sol.status:<11} {sol.rounds:3d} rounds "
-                        f"{sol.reinitializations} restarts P_d {sol.detection_probability:.4f}{robust}")
-        print(f"  site {seed}: " + " | ".join(line) + f" | {walls[True][-1] / walls[False][-1]:.1f}x", flush=True)
-    on, off = walls[True], walls[False]
-    ratios = [a / b for a, b in zip(on, off, strict=True)]
-    print(f"  occluded: max {max(on):.1f} s, median {statistics.median(on):.1f} s, {sum(w <= 30.0 for w in on)}/"
-          f"{len(on)} within 30 s; unoccluded: max {max(off):.1f} s, median {statistics.median(off):.1f} s")
-    print(f"  occluded / unoccluded: max {max(ratios):.1f}x, median {statistics.median(ratios):.1f}x, "
-          f"{sum(r <= 3.0 for r in ratios)}/{len(ratios)} within 3x")
+            wall, cpu, sol = timed(site, SolverOptions(seed=0, occlusion=on))
+            runs[on].append((wall, cpu))
+            robust = "" if sol.robust is None else f" robust P_d {sol.robust.detection_probability:.4f}"
+            line.append(f"{'on ' if on else 'off'} CPU {cpu:5.1f} s wall {wall:6.1f} s {sol.status:<11} "
+                        f"{sol.rounds:3d} rounds {sol.reinitializations} restarts P_d {sol.detection_probability:.4f}"
+                        f"{robust}")
+        ratio = runs[True][-1][1] / runs[False][-1][1]
+        print(f"  site {name}: " + " | ".join(line) + f" | CPU on/off {ratio:.1f}x", flush=True)
+    print(f"  load average after {' '.join(open('/proc/loadavg').read().split()[:3])}")
+    for label, index in (("CPU", 1), ("wall", 0)):
+        on, off = ([r[index] for r in runs[v]] for v in (True, False))
+        ratios = [a / b for a, b in zip(on, off, strict=True)]
+        print(f"  {label}: occluded max {max(on):.1f} s, median {statistics.median(on):.1f} s, "
+              f"{sum(w <= 30.0 for w in on)}/{len(on)} within 30 s; unoccluded max {max(off):.1f} s, median "
+              f"{statistics.median(off):.1f} s; occluded / unoccluded max {max(ratios):.1f}x, median "
+              f"{statistics.median(ratios):.1f}x, {sum(r <= 3.0 for r in ratios)}/{len(ratios)} within 3x")
 
 
 def jets_timing(site, path, positions, seed: int) -> None:

@@ -27,7 +27,7 @@ setup(
             "segame = segame_planner.cli:main",
         ],
         "segame.commands": [
-            "export = segame_planner.export:add_export_parser",
+            "export = segame_planner.export_cli:add_export_parser",
             "montecarlo = segame_planner.montecarlo.cli:add_montecarlo_parser",
         ],
     },

@@ -24,8 +24,6 @@ import sys
 import time
 from pathlib import Path
 
-from segame_common.bounded_load import read_bounded
-
 from .pan_history import PanHistory
 
 SIGHTING_COLUMNS = ("time_s", "frame", "track_id", "bearing_rad", "elevation_rad", "bearing_sigma_rad",
@@ -41,6 +39,8 @@ class DetectInputError(ValueError):
 
 
 def read_pan_log(path: str) -> PanHistory:
+    from segame_common.bounded_load import read_bounded  # yaml: not for `segame --help`, which loads this module
+
     history = PanHistory(max_gap=0.5, max_lead=0.15, keep=math.inf)
     raw = read_bounded(path, f"--pan-log {path}", MAX_PAN_LOG_BYTES)
     try:

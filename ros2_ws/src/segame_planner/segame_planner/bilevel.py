@@ -31,7 +31,7 @@ from .defender import DefenderNlp, defender_best_response, initial_placement, ra
 from .grid_search import Grid, build_grid, grid_best_path
 from .model import cumulative_hazard, detection_probability, sensor_constants
 from .mounts import check_on_boundary
-from .options import SolverOptions
+from .options import OCCLUDED_ROUND_BUDGET, SolverOptions
 from .records import (
     CONVERGED,
     LIMIT_CYCLE,
@@ -90,13 +90,27 @@ class GameSolver:
         self.timings: dict[str, float] = {"build": self.build_seconds, "init": 0.0, "attacker": 0.0,
                                           "defender": 0.0, "residual": 0.0, "global": 0.0}
         self.deadline = np.inf  # perf_counter time past which no round begins (options.deadline, set by solve)
+        budget = self.options.round_budget
+        self.round_budget = (OCCLUDED_ROUND_BUDGET if site.model.occlusion else 0) if budget is None else budget
+        self.rounds_played = 0
         self.cancelled = False  # set from another thread (a newer request): the solve stops as at its deadline
 
     def past_deadline(self) -> bool:
         return self.cancelled or time.perf_counter() > self.deadline
 
+    def out_of_rounds(self) -> bool:
+        """The alternation's rounds over all starts reached the budget (options.round_budget)."""
+        return 0 < self.round_budget <= self.rounds_played
+
+    def no_new_round(self) -> bool:
+        return self.past_deadline() or self.out_of_rounds()
+
     def stop_reason(self) -> str:
-        return "cancelled" if self.cancelled else f"deadline of {self.options.deadline:g} s passed"
+        if self.cancelled:
+            return "cancelled"
+        if self.past_deadline():
+            return f"deadline of {self.options.deadline:g} s passed"
+        return f"round budget of {self.round_budget} spent"
 
     # ------------------------------------------------------------ attacker
     def initial_attacker_path(self, positions: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -165,6 +179,7 @@ class GameSolver:
         defender always answers a feasible path (the round is then not `valid`).
         """
         site = self.site
+        self.rounds_played += 1
         ra = self.attacker_best_response(positions, path, run.rng, attacker_rho)
         answer_valid = valid_path(ra.solution, site)
         a_new = ra.solution if answer_valid or not valid_path(path, site) else path
@@ -187,7 +202,7 @@ class GameSolver:
         best: SecurityLevel | None = None
         text = ""
         for k in range(1, o.max_rounds + 1):
-            if k > 1 and self.past_deadline():
+            if k > 1 and self.no_new_round():
                 return StartOutcome(None, best, k - 1, MAX_ROUNDS,
                                     f"{self.stop_reason()} before round {k} of start {restart}", path, positions)
             rnd = self.play_round(run, path, positions, restart=restart, round_index=k, attacker_rho=rho,
@@ -259,6 +274,7 @@ class GameSolver:
         t_start = time.perf_counter()
         o, site = self.options, self.site
         self.deadline = t_start + o.deadline - self.build_seconds if o.deadline > 0 else np.inf
+        self.rounds_played = 0
         run = SolveRun(np.random.default_rng(o.seed), progress)
         outcomes: list[StartOutcome] = []
         first: tuple[np.ndarray, np.ndarray] | None = None
@@ -267,9 +283,9 @@ class GameSolver:
             a = self.initial_attacker_path(d, run.rng)
             first = first or (a.copy(), d.copy())
             outcomes.append(self.alternate(run, restart, a, d))
-            if outcomes[-1].converged is not None or self.past_deadline():
+            if outcomes[-1].converged is not None or self.no_new_round():
                 break
-        if outcomes[-1].converged is None and o.descent_rounds > 0 and not self.past_deadline():
+        if outcomes[-1].converged is None and o.descent_rounds > 0 and not self.no_new_round():
             outcomes.append(descent_start(self, run, first[1], restart=len(outcomes)))
         solution = self.with_robust(self._solution(outcomes, first, run.history))
         solution.solve_seconds = time.perf_counter() - t_start + self.build_seconds

@@ -32,7 +32,7 @@ def descent_start(solver: GameSolver, run: SolveRun, positions: np.ndarray, rest
     rho = 0.0
     best: SecurityLevel | None = None
     for k in range(1, o.descent_rounds + 1):
-        if k > 1 and solver.past_deadline():
+        if k > 1 and solver.no_new_round():
             return StartOutcome(None, best, k - 1, LIMIT_CYCLE, "", a, d)
         rnd = solver.play_round(run, a, d, restart=restart, round_index=k, attacker_rho=rho)
         if rho == 0.0:  # only an undamped answer measures the placement's security level

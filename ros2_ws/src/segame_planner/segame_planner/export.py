@@ -9,7 +9,7 @@
 
 Everything is read from the solution file (positions, schedules, model, path); the site file adds only what
 the solution does not carry (mount heights, geodetic origin) and must be the one the solution was solved on.
-The heavy imports (matplotlib, pyproj) happen inside the functions that need them, so `segame --help` stays fast.
+The heavy imports (matplotlib, pyproj) happen inside the functions that need them; the parser lives in export_cli.py.
 """
 
 from __future__ import annotations
@@ -310,11 +310,3 @@ def cmd_export(args) -> int:
     for p in written:
         print(p)
     return EXIT_OK
-
-
-def add_export_parser(sub) -> None:
-    e = sub.add_parser("export", help="write GeoJSON and a one-page deployment sheet (PDF) of a solution")
-    e.add_argument("solution", help="solution JSON from `segame solve --out`")
-    e.add_argument("--site", required=True, help="the site YAML the solution was solved on")
-    e.add_argument("--out", required=True, help="directory to write into (created)")
-    e.set_defaults(func=cmd_export)

@@ -20,6 +20,9 @@ NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False, strict=True)]
 Flag = Annotated[bool, Field(strict=True)]
 
 
+OCCLUDED_ROUND_BUDGET = 6  # SolverOptions.round_budget with occlusion on (docs/model.md)
+
+
 def Count(low: int, high: int):  # noqa: N802 - reads as a type in the field list
     return Annotated[int, Field(ge=low, le=high, strict=True)]
 
@@ -53,6 +56,11 @@ class SolverOptions:
     unconverged_robust_rounds: Count(0, 1000) = 6
     # wall-clock seconds for the whole solve (0 = none): past it no new round or start begins, and the pair found
     # so far is returned as without a stationary pair (the robust rounds stop at it too)
+    # rounds of the alternation over all its starts, the descent start's included (0 = none); past it no new round
+    # or start begins and the pair found so far is returned as without a stationary pair, with the robust placement
+    # (unconverged_robust_rounds). None = OCCLUDED_ROUND_BUDGET when buildings block sight, none without: there the
+    # best mounts jump between the faces of their buildings from round to round and few sites settle (docs/model.md)
+    round_budget: Count(0, 10_000_000) | None = None
     deadline: Annotated[float, Field(ge=0.0, le=1e7, allow_inf_nan=False, strict=True)] = 0.0
 
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .attacker import ipopt_options, path_hazard_expression
+from .attacker import ipopt_options, occluded_terms, path_hazard_expression
 from .defender import placement_bounds
 from .model import boundary_residual, cumulative_hazard, detection_probability
 from .mounts import check_on_boundary, snap_to_boundary
@@ -56,23 +56,41 @@ class RobustDefenderNlp:
     """
 
     def __init__(self, site: Site, slots: int, tolerance: float = 1e-8, max_iterations: int = 500,
-                 objective_scale: float = 10.0) -> None:
+                 objective_scale: float = 10.0, closed_form: bool = True) -> None:
         N, M = site.mission.steps, len(site.sensors)
         X = ca.MX.sym("X", M, 2)
         t = ca.MX.sym("t")
+        x = ca.vertcat(ca.vec(X), t)
         paths = [ca.MX.sym(f"A{i}", N + 1, 2) for i in range(slots)]
-        values = [path_hazard_expression(P[:N, 0], P[:N, 1], X, site) for P in paths]
+        # with occlusion, each J(a_i, X) and its derivatives come in closed form, as in the defender NLP (CasADi's
+        # graph of the occluded J over every slot took minutes to build and most of an occluded solve to run);
+        # one set of terms per slot, each keeping its last evaluation, so IPOPT's value, Jacobian and Hessian
+        # requests at one iterate cost one evaluation per slot. CasADi holds the callbacks by reference only:
+        # they must live as long as the solver.
+        self._terms = [occluded_terms(site, "sensors") if closed_form else None for _ in range(slots)]
+        terms = self._terms[0]
+        values = ([path_hazard_expression(P[:N, 0], P[:N, 1], X, site) for P in paths] if terms is None else
+                  [slot.objective(ca.vec(X), ca.vec(P)) for slot, P in zip(self._terms, paths, strict=True)])
         eps = site.model.boundary_epsilon
         R = [boundary_residual(X[j, 0], X[j, 1], site.building(s.building), eps, ca)
              for j, s in enumerate(site.sensors)]
         g = ca.vertcat(*[v - t for v in values], *R)
+        p = ca.vertcat(*[ca.vec(P) for P in paths])
+        options = ipopt_options(tolerance, max_iterations)
+        self.constraints = ca.Function("robust_g", [x, p], [g])
+        self.lagrangian_hessian: ca.Function | None = None  # the closed form's (upper triangle), when it is used
+        if terms is not None:
+            lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", slots + M)
+            H = ca.hessian(ca.dot(lam_g[slots:], ca.vertcat(*R)), x)[0]
+            for i, (slot, P) in enumerate(zip(self._terms, paths, strict=True)):  # g_i = J(a_i, X) - t: J's blocks
+                H = H + lam_g[i] * ca.diagcat(slot.hessian_blocks(ca.vec(X), ca.vec(P)), ca.MX(1, 1))
+            self.lagrangian_hessian = ca.Function("robust_hess_l", [x, p, lam_f, lam_g], [ca.triu(H)])
+            options["hess_lag"] = self.lagrangian_hessian
         self._M, self._N, self.slots = M, N, slots
         lower, upper = placement_bounds(site)
         self._lbx, self._ubx = np.append(lower, -np.inf), np.append(upper, np.inf)
-        self._solver = ca.nlpsol("robust_defender", "ipopt",
-                                 {"x": ca.vertcat(ca.vec(X), t), "p": ca.vertcat(*[ca.vec(P) for P in paths]),
-                                  "f": -objective_scale * t, "g": g},
-                                 ipopt_options(tolerance, max_iterations))
+        self._solver = ca.nlpsol("robust_defender", "ipopt", {"x": x, "p": p, "f": -objective_scale * t, "g": g},
+                                 options)
 
     def solve(self, paths: list[np.ndarray], initial: np.ndarray, site: Site) -> RobustStep:
         if not 1 <= len(paths) <= self.slots:

@@ -14,32 +14,18 @@ from __future__ import annotations
 
 import argparse
 import csv
-import math
 import sys
-from typing import Annotated
-
-from pydantic import BaseModel, ConfigDict, Field
 
 MAX_ROWS = 10_000_000
 EXIT_OK, EXIT_BAD_INPUT = 0, 2  # the `segame` CLI's codes
 COLUMNS = ("camera_id", "time_s", "range_m", "off_axis_rad", "hit")
 
 
-class RecordRow(BaseModel):
-    """One frame of one camera in RECORDS.csv."""
-
-    model_config = ConfigDict(extra="ignore")
-    camera_id: str
-    time_s: Annotated[float, Field(allow_inf_nan=False)]
-    range_m: Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
-    off_axis_rad: Annotated[float, Field(ge=0.0, le=math.pi)]
-    hit: Annotated[int, Field(ge=0, le=1)]
-
-
 def read_records(path: str) -> list:
     from segame_common.validation import validate
 
     from .calibration import FrameRecord
+    from .record_schema import RecordRow
 
     records = []
     try:

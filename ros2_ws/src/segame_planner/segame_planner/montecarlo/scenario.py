@@ -62,9 +62,11 @@ class ScenarioRanges:
                 raise SiteError(f"--{name}-min", f"{lo} is larger than --{name}-max {hi}; swap them")
 
 
-# Table I sites no test, tuning or earlier study used: the benches' held-out set (scripts/bench_solver.py,
-# scripts/check_global_attacker.py --held-out). Keep them out of everything else, or they stop being held out.
-HELD_OUT_SEEDS = range(9001, 9021)
+# Table I sites no test, tuning or earlier study used: the benches' held-out set (scripts/bench/bench_solver.py
+# --held-out, scripts/bench/check_global_attacker.py --held-out). Keep them out of everything else, or they stop
+# being held out. TUNING_SEEDS were the held-out set before the occluded solve was tuned on them (issue 39).
+HELD_OUT_SEEDS = range(39001, 39021)
+TUNING_SEEDS = range(9001, 9021)
 
 
 def scenario_dict(seed: int, ranges: ScenarioRanges = ScenarioRanges()) -> dict:
