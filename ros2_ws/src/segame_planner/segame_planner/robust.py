@@ -112,8 +112,19 @@ def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_pat
     """Double-oracle refinement from the LNE pair; `solver` is the GameSolver (its global attacker)."""
     t_start = time.perf_counter()
     site = solver.site
-    nlp = RobustDefenderNlp(site, slots=rounds + 2, tolerance=solver.options.ipopt_tolerance,
-                            max_iterations=solver.options.ipopt_max_iterations)
+    # Without occlusion one NLP with room for every path (CasADi's graph of J is slow to build); with occlusion an
+    # NLP of exactly as many slots as paths: a slot costs one closed-form evaluation per IPOPT iterate even when
+    # unused, and building one of these NLPs is cheap. An occluded solve of tuning site 9002 spent 53 % of its
+    # time in three robust NLP solves with 8 slots, 2-4 of them used (cProfile).
+    nlps: dict[int, RobustDefenderNlp] = {}
+
+    def nlp_for(paths_held: int) -> RobustDefenderNlp:
+        slots = paths_held if site.model.occlusion and site.buildings else rounds + 2
+        if slots not in nlps:
+            nlps[slots] = RobustDefenderNlp(site, slots=slots, tolerance=solver.options.ipopt_tolerance,
+                                            max_iterations=solver.options.ipopt_max_iterations)
+        return nlps[slots]
+
     paths = [path, global_path]
     start_level = cumulative_hazard(global_path, positions, site)
     best = (start_level, positions, global_path)
@@ -121,7 +132,7 @@ def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_pat
     done = 0
     while done < rounds and not solver.past_deadline():
         done += 1
-        step = nlp.solve(paths, d, site)
+        step = nlp_for(len(paths)).solve(paths, d, site)
         if not step.success or not np.all(np.isfinite(step.positions)):
             break
         d = snap_to_boundary(site, step.positions)
