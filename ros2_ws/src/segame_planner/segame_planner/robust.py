@@ -62,8 +62,8 @@ class RobustDefenderNlp:
         t = ca.MX.sym("t")
         x = ca.vertcat(ca.vec(X), t)
         paths = [ca.MX.sym(f"A{i}", N + 1, 2) for i in range(slots)]
-        # with occlusion, each J(a_i, X) and its derivatives come in closed form, as in the defender NLP (CasADi's
-        # graph of the occluded J over every slot took minutes to build and most of an occluded solve to run);
+        # with occlusion, each J(a_i, X) and its derivatives come in closed form, as in the defender NLP (not
+        # CasADi's symbolic graph of the occluded J, once per slot);
         # one set of terms per slot, each keeping its last evaluation, so IPOPT's value, Jacobian and Hessian
         # requests at one iterate cost one evaluation per slot. CasADi holds the callbacks by reference only:
         # they must live as long as the solver.
