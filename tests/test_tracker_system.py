@@ -4,6 +4,7 @@ which ends when the sightings stop; a sighting of another plan is refused and co
 from __future__ import annotations
 
 import math
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -11,7 +12,6 @@ from pathlib import Path
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point
-from harness import NodeProcess
 from segame_common.qos import EVENT_QOS, PLAN_QOS, STATE_QOS
 from segame_common.time_conversions import seconds_from_time, time_from_seconds
 from segame_msgs.msg import FusedTrack, FusedTrackArray, SensorMount, SensorMountArray, Sighting, SightingArray
@@ -50,15 +50,25 @@ def test_two_cameras_one_drone_one_fused_track_that_ends(processes, ros, tmp_pat
                  elevation=0.1, elevation_stddev=0.01, track_id=98)]))
 
     t0 = time.time() + 8.0  # the publishers' start (Python, rclpy, numpy) can take seconds on a loaded machine
+    publishers: list[tuple[subprocess.Popen, Path]] = []
     for seed, (name, (mount, heading)) in enumerate(CAMERAS.items()):
         argv = [sys.executable, str(PUBLISHER), "--camera", name, "--mount", ",".join(map(str, mount)),
                 "--heading", str(heading), "--plan", PLAN, "--start", repr(t0), "--duration", str(DURATION),
                 "--line", ":".join(",".join(map(str, p)) for p in (START, END)), "--seed", str(seed + 1)]
-        proc = NodeProcess(argv, tmp_path / f"publisher-{name}.log", dict(__import__("os").environ))
-        processes.started.append(proc)
-    ros.spin_until(lambda: time.time() > t0 + DURATION + LOST_TIMEOUT + 2.0, timeout=DURATION + 30.0)
-    for proc in processes.started[1:]:
-        assert "done" in proc.output, proc.output
+        log = tmp_path / f"publisher-{name}.log"  # a test fixture, not a node: started here, not by the supervisor
+        with log.open("w") as out:
+            publishers.append((subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT), log))
+    try:
+        ros.spin_until(lambda: time.time() > t0 + DURATION + LOST_TIMEOUT + 2.0, timeout=DURATION + 30.0)
+    finally:
+        for proc, _ in publishers:
+            try:
+                proc.wait(timeout=20.0)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+    for _, log in publishers:
+        assert "done" in log.read_text(), log.read_text()
 
     during = [m for m in tracks if t0 + 3.0 < seconds_from_time(m.header.stamp) < t0 + DURATION]
     assert during, "no track messages during the flight"

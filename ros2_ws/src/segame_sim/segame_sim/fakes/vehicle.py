@@ -352,6 +352,11 @@ class FakeVehicle:
 
     def on_mission_item(self, msg) -> None:
         up = self.upload
+        if up is None and self.mission and msg.seq == len(self.mission) - 1:
+            # the last item again: our MISSION_ACK was lost and the GCS resent it; answer it again, as autopilots do
+            self.send(mav.MAVLink_mission_ack_message(msg.get_srcSystem(), msg.get_srcComponent(),
+                                                      mav.MAV_MISSION_ACCEPTED, 0))
+            return
         if up is None or msg.seq != len(up["items"]):
             return
         every = self.cfg.rerequest_every
