@@ -59,9 +59,9 @@ def replay(log: ProposalLog, config: TrackerConfig | None = None, model: Clutter
         out.sightings += [(t, s.track_id, s.bearing, s.u, s.v) for s in sightings]
         if collect:
             k = truth_index(log, t)
-            window = detector.tracker.config.confirm_window
+            rule = detector.tracker.confirmation
             for track, m, row in detector.tracker.features:
-                confirmed = track.confirmed or sum(list(track.hits)[-window:]) >= detector.tracker.config.confirm_hits
+                confirmed = track.confirmed or rule.met(track)
                 out.where.append((t, confirmed, m.bearing, m.proposal.u, m.proposal.v))
                 out.rows.append(row)
                 out.labels.append(on_drone(log, k, t, m.proposal.u, m.proposal.v))

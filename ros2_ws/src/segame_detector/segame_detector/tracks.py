@@ -5,8 +5,9 @@ whatever the camera does. Each track is a constant-velocity Kalman filter on (be
 [rad, rad/s] with white-acceleration process noise; proposals are assigned greedily by Mahalanobis distance
 inside a chi-square gate, and only to a track of about their size. A proposal found inside a larger change
 (background.py: the drone across a crown's sway) extends a track that has `within_change_min_hits` hits, and
-never starts one: there are many of them. A track is confirmed once it has `confirm_hits` hits in its last
-`confirm_window` frames and is dropped after `coast` seconds without one; it is first reported once it is confirmed
+never starts one: there are many of them. A track is confirmed once it has been seen in `confirm_fraction` of
+its frames over the last `confirm_window` seconds of stream time (Tracker.confirmation: 12 of 15 frames at 15 fps,
+3 of 4 at 3 fps), and is dropped after `coast` seconds without a hit; it is first reported once it is confirmed
 and its clutter cues have held `acquire_score` for `acquire_time`, missing no more than `acquire_misses` of its
 last frames (the hold counts from its first frames: the M of N runs inside it), or for the shorter
 `steady_acquire_time` when it has been seen in every frame, barely flaps and moves on the sky (the clutter that
@@ -56,8 +57,14 @@ class TrackerConfig:
 
     accel_sigma: float = 0.3  # [rad/s^2] white-acceleration process noise
     initial_rate_sigma: float = 0.3  # [rad/s] of a new track's unknown angular rate
-    confirm_hits: int = 12  # M of ...
-    confirm_window: int = 15  # ... N frames (1 s at 15 fps)
+    # Confirmation, M of N frames with N the frames the stream gives in `confirm_window` seconds (capture stamps: a
+    # loaded machine that judges fewer frames confirms in the same stream time, on fewer frames) and M
+    # `confirm_fraction` of them; N is at least `confirm_min_frames` and M at least `confirm_min_hits`, so a slow
+    # stream (a few fps) still confirms, on a few frames more than the window holds
+    confirm_window: float = 1.0  # [s]
+    confirm_fraction: float = 0.8  # [-] (12 of 15 frames at 15 fps)
+    confirm_min_frames: int = 4
+    confirm_min_hits: int = 3
     coast: float = 1.5  # [s] a track lives this long without a hit
     target_span: float = 0.092  # [m] rotor to rotor (Crazyflie 2.1)
     # [m/s] fastest the target flies: the planner's attacker flies 2.5 m/s on the bundled airfield site, a real
@@ -80,7 +87,7 @@ class TrackerConfig:
     # [s] ... this long (and it is confirmed), counted from the track's first frames; from then on down to
     # min_score (hysteresis)
     acquire_time: float = 1.4
-    # [frames] misses in the last confirm_window frames that the hold rides out: it holds while the clutter cues
+    # [frames] misses in the confirmation's last N frames that the hold rides out: it holds while the clutter cues
     # (the score without its steadiness) keep acquire_score and the track misses no more than this many frames.
     # Held on the score itself, one miss (14 of 15 frames, 0.933) restarted the 1.4 s hold
     acquire_misses: int = 1
@@ -122,6 +129,9 @@ class TrackerConfig:
     keep_probability: float = 0.3
 
 
+MAX_HISTORY = 64  # [frames] a track's hit/miss record (Track.hits): the longest confirmation window N
+
+
 @dataclass
 class TrackWork:
     """What the tracking stage did in one frame, in units that do not depend on the machine's load."""
@@ -149,7 +159,7 @@ class Track:
     p: np.ndarray
     time: float  # [s] of the state
     last_hit: float  # [s]
-    hits: deque = field(default_factory=lambda: deque(maxlen=64))  # True/False per frame since birth
+    hits: deque = field(default_factory=lambda: deque(maxlen=MAX_HISTORY))  # True/False per frame since birth
     log_sizes: deque = field(default_factory=lambda: deque(maxlen=20))  # ln(angular size [rad]) per hit
     log_aspects: deque = field(default_factory=lambda: deque(maxlen=20))  # ln(box height / width) per hit
     log_silhouettes: deque = field(default_factory=lambda: deque(maxlen=20))  # ln(mass / contrast [px]) per hit (>= 0)
@@ -241,6 +251,37 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
+@dataclass(frozen=True)
+class Confirmation:
+    """The M of N rule of one frame: `hits` of the last `window` frames."""
+
+    hits: int
+    window: int
+
+    def recent(self, track: Track) -> list[bool]:
+        """The track's hit/miss record over the window (over its life while it is younger)."""
+        return list(track.hits)[-self.window:]
+
+    def met(self, track: Track) -> bool:
+        return sum(self.recent(track)) >= self.hits
+
+    def lost(self, track: Track) -> bool:
+        """The window's misses already rule the M out."""
+        recent = self.recent(track)
+        return len(recent) - sum(recent) > self.window - self.hits
+
+
+def confirmation_for(config: TrackerConfig, frame_interval: float | None) -> Confirmation:
+    """The M of N of a stream judged every `frame_interval` seconds of stream time (None: not known yet): N the
+    frames of `confirm_window` seconds, at least `confirm_min_frames` (and at most the track's record), M
+    `confirm_fraction` of them, at least `confirm_min_hits`."""
+    c = config
+    frames = c.confirm_window / frame_interval if frame_interval and frame_interval > 0.0 else 0.0
+    window = min(max(c.confirm_min_frames, round(frames)), MAX_HISTORY)
+    hits = min(max(c.confirm_min_hits, round(c.confirm_fraction * window)), window)
+    return Confirmation(hits, window)
+
+
 class Tracker:
     def __init__(self, config: TrackerConfig = TrackerConfig(), model: ClutterModel | None = None) -> None:
         self.config = config
@@ -251,6 +292,20 @@ class Tracker:
         self._next_id = 1
         self.confirmed_ever = 0
         self.work = TrackWork()  # of the last step
+        self._last_time: float | None = None  # [s] stream time of the last step
+        self._intervals: deque = deque(maxlen=15)  # [s] between the last steps, stream time
+        self.confirmation = confirmation_for(config, None)  # of the last step
+
+    @property
+    def frame_interval(self) -> float | None:
+        """[s] the median interval between the frames judged lately, in stream time (capture stamps)."""
+        return statistics.median(self._intervals) if self._intervals else None
+
+    def _clock(self, t: float) -> None:
+        if self._last_time is not None and t > self._last_time:
+            self._intervals.append(t - self._last_time)
+        self._last_time = t
+        self.confirmation = confirmation_for(self.config, self.frame_interval)
 
     def reset(self) -> None:
         self.tracks.clear()
@@ -259,6 +314,7 @@ class Tracker:
         """Advance every track to frame time t [s] and assign this frame's measurements; returns the
         reported tracks (confirmed, scored at least min_score) that were seen in this frame."""
         c = self.config
+        self._clock(t)
         measurements = self._capped(measurements)
         for track in self.tracks:
             track.predict(t, c.accel_sigma)
@@ -277,9 +333,9 @@ class Tracker:
                     self.work.births_refused += 1
         self.tracks = [tr for tr in self.tracks if self._alive(tr, t)]
         self.work.tracks = len(self.tracks)
-        flock = _Flock(self.tracks, c)
+        flock = _Flock(self.tracks, c, self.confirmation)
         if self.model is not None or self.collect:
-            self.features = [(track, m, track_features(track, flock, c)) for track, m in pairs]
+            self.features = [(track, m, track_features(track, flock, c, self.confirmation)) for track, m in pairs]
         if self.model is not None:
             return self._classified(t)
         reported = []
@@ -300,10 +356,7 @@ class Tracker:
         probability = self.model.probability(np.array([row for _, _, row in self.features]))
         reported = []
         for (track, m, _), p in zip(self.features, probability, strict=True):
-            recent = list(track.hits)[-c.confirm_window:]
-            if not track.confirmed and sum(recent) >= c.confirm_hits:
-                track.confirmed = True
-                self.confirmed_ever += 1
+            self._confirm(track)
             track.score = track.cues = float(p)
             track.good_frames = track.good_frames + 1 if p >= c.acquire_probability else 0
             track.acquired = track.acquired or (track.confirmed and track.good_frames >= c.acquire_frames)
@@ -358,10 +411,8 @@ class Tracker:
 
     def _alive(self, track: Track, t: float) -> bool:
         c = self.config
-        if not track.confirmed:
-            recent = list(track.hits)[-c.confirm_window:]
-            if len(recent) - sum(recent) > c.confirm_window - c.confirm_hits:
-                return False  # a tentative track that can no longer be confirmed
+        if not track.confirmed and self.confirmation.lost(track):
+            return False  # a tentative track that can no longer be confirmed
         return t - track.last_hit <= (c.coast if track.confirmed else c.coast / 3.0)
 
     def _not_tall(self, track: Track) -> bool:
@@ -391,7 +442,7 @@ class Tracker:
         c = self.config
         if track.acquired:
             return
-        recent = list(track.hits)[-c.confirm_window:]
+        recent = self.confirmation.recent(track)
         if track.cues < c.acquire_score or len(recent) - sum(recent) > c.acquire_misses:
             track.good_since = None
             return
@@ -400,12 +451,15 @@ class Tracker:
         hold = c.steady_acquire_time if steady else c.acquire_time
         track.acquired = track.confirmed and t - track.good_since >= hold
 
-    def _score(self, track: Track, in_flock: bool) -> None:
-        c = self.config
-        recent = list(track.hits)[-c.confirm_window:]
-        if not track.confirmed and sum(recent) >= c.confirm_hits:
+    def _confirm(self, track: Track) -> None:
+        if not track.confirmed and self.confirmation.met(track):
             track.confirmed = True
             self.confirmed_ever += 1
+
+    def _score(self, track: Track, in_flock: bool) -> None:
+        c = self.config
+        self._confirm(track)
+        recent = self.confirmation.recent(track)
         steadiness = sum(recent) / len(recent)  # over the frames since birth while younger than the window
         crossing = track.sky_rate / max(track.angular_span, 1e-6)  # [spans per second]
         limit = c.target_max_speed / (c.target_span * c.thinnest_span_ratio)
@@ -424,9 +478,9 @@ class Tracker:
         track.score = steadiness * track.cues
 
 
-def track_features(track: Track, flock: _Flock, c: TrackerConfig) -> np.ndarray:
+def track_features(track: Track, flock: _Flock, c: TrackerConfig, confirmation: Confirmation) -> np.ndarray:
     """The clutter classifier's features of a track as it stands (clutter_model.FEATURES)."""
-    recent = list(track.hits)[-c.confirm_window:]
+    recent = confirmation.recent(track)
     span_rad = max(track.angular_span, 1e-6)
     limit = c.target_max_speed / (c.target_span * c.thinnest_span_ratio)  # [spans per second]
     early = max(0, c.settle_hits - (track.shape_count - len(track.log_sizes)))
@@ -458,9 +512,10 @@ class _Flock:
     track (with half the confirmation's hits) keeps within `flock_radius` of it at an angular velocity within
     `flock_rate`, and is no nearer than their spans (nearer, they are pieces of one object, not mates)."""
 
-    def __init__(self, tracks: list[Track], c: TrackerConfig) -> None:
+    def __init__(self, tracks: list[Track], c: TrackerConfig, confirmation: Confirmation) -> None:
         self.c = c
-        mates = [tr for tr in tracks if sum(tr.hits) >= c.confirm_hits // 2] if c.flock_radius > 0.0 else []
+        least = confirmation.hits // 2
+        mates = [tr for tr in tracks if sum(tr.hits) >= least] if c.flock_radius > 0.0 else []
         self.mates = mates
         self.x = np.array([tr.x for tr in mates]).reshape(-1, 4)
         self.spans = np.array([tr.angular_span for tr in mates])

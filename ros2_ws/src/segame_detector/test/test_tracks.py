@@ -3,13 +3,14 @@
 import math
 
 from segame_detector.background import Proposal
-from segame_detector.tracks import Measurement, Tracker, TrackerConfig
+from segame_detector.tracks import Measurement, Tracker, TrackerConfig, confirmation_for
 
 FOCAL = 674.0  # [px] 1280 px across 87 deg
 FPS = 15.0
 
 
-def run(boxes, rate: float, seconds: float = 4.0, companions: int = 0, seen=lambda k: True, since: float | None = None,
+def run(boxes, rate: float, seconds: float = 4.0, fps: float = FPS, companions: int = 0, seen=lambda k: True,
+        since: float | None = None,
         first: list | None = None, config: TrackerConfig | None = None, fill: float = 0.7, spacing: float = 0.01,
         opening: tuple = (), within_change=lambda k: False, silhouette: float | None = None) -> set:
     """Feed a target moving at `rate` [rad/s] in bearing with blob boxes cycling through `boxes` (w, h) after the
@@ -20,8 +21,8 @@ def run(boxes, rate: float, seconds: float = 4.0, companions: int = 0, seen=lamb
     tracker = Tracker(config or TrackerConfig())
     reported = set()
     since = seconds - 1.0 if since is None else since
-    for k in range(int(seconds * FPS)):
-        t = k / FPS
+    for k in range(int(seconds * fps)):
+        t = k / fps
         ms = []
         for c in range(companions + 1 if seen(k) else 0):
             w, h = opening[k] if k < len(opening) else boxes[k % len(boxes)]
@@ -104,7 +105,7 @@ def test_reporting_starts_once_confirmed_and_the_score_has_held_from_the_first_f
     # still on the sky, so the full hold
     for hold, expected in ((0.5, 11 / FPS), (1.4, 1 / FPS + 1.4)):
         first: list = []
-        config = TrackerConfig(confirm_hits=12, confirm_window=15, acquire_score=0.95, acquire_time=hold)
+        config = TrackerConfig(acquire_score=0.95, acquire_time=hold)  # 12 of 15 frames at 15 fps
         assert run([(5, 5)], rate=0.0, first=first, config=config)
         assert expected - 1e-9 <= first[0] <= expected + 1.5 / FPS, (hold, first)
 
@@ -186,3 +187,23 @@ def test_one_missed_frame_does_not_restart_the_acquisition_hold():
     # a miss loses the shorter hold of a track seen in every frame, not the hold itself
     assert missed[0] <= TrackerConfig().acquire_time + 1.5 / FPS, (steady, missed)
     assert twice[0] >= missed[0] + 0.5, (missed, twice)
+
+
+def test_confirmation_counts_the_frames_of_a_second_of_stream_time():
+    config = TrackerConfig(confirm_window=1.0, confirm_fraction=0.8, confirm_min_frames=4, confirm_min_hits=3)
+    rules = {fps: confirmation_for(config, 1.0 / fps) for fps in (15.0, 10.0, 5.0, 3.0, 1.0)}
+    assert {fps: (r.hits, r.window) for fps, r in rules.items()} == {
+        15.0: (12, 15), 10.0: (8, 10), 5.0: (4, 5), 3.0: (3, 4), 1.0: (3, 4)}
+    assert (confirmation_for(config, None).hits, confirmation_for(config, None).window) == (3, 4)
+
+
+def test_a_slow_stream_confirms_and_reports_in_about_the_same_stream_time():
+    # the same steady target judged at 15 fps and, on a loaded machine, at 3 fps: both reported, the slow stream
+    # within a frame or so of the fast one's stream time (12 of 15 frames would take it 4 s at 3 fps)
+    times = {}
+    for fps in (15.0, 3.0):
+        first: list = []
+        assert run([(5, 5)], rate=0.02, fps=fps, seconds=4.0, first=first, since=0.0), fps
+        times[fps] = first[0]
+    assert times[15.0] <= 1.1, times
+    assert times[3.0] <= times[15.0] + 1.0 / 3.0 + 1e-9, times

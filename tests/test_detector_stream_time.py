@@ -1,0 +1,45 @@
+"""The detector's core confirms in stream time: the same rendered clip (segame_sim's renderer, through H.264 and
+back) judged at its full 15 fps and with two frames of three dropped, as a loaded machine drops them, gives a
+confirmed drone track in both, its first sighting in about the same stream time after the drone enters view.
+The drone comes into view 2.7 s into the clip (the background learnt by then): counted in frames (12 of 15), the
+confirmation at 5 fps came 1.2 s after the full rate's; counted in stream time, 0.2 s."""
+
+import math
+
+import numpy as np
+from segame_detector.detector import Detector
+from segame_detector.intrinsics import CameraGeometry
+from segame_sim.render.clips import ClipSpec, PassSpec, render_clip
+from segame_sim.world.objects import Prism
+
+BUILDINGS = [Prism(np.array([[40.0, 20.0], [52.0, 20.0], [52.0, 30.0], [40.0, 30.0]]), 12.0)]
+AREA = (0.0, 100.0, 0.0, 100.0)
+# a 2.5 m/s crossing 6 m out, on a camera sweeping 6 deg/s; the drone is in view from t = 2.7 s
+CLIP = ClipSpec(width=320, height=180, duration=5.0, mount=(46.0, 19.5, 4.0), psi0=math.radians(-90.0),
+                half_sweep=math.radians(30.0), pan_rate=math.radians(6.0), seed=4,
+                drone=PassSpec(bearing=math.radians(-80.0), range=6.0, altitude=3.0, speed=2.5, t_mid=4.5))
+MATCH_PX = 3.0
+
+
+def first_sighting(frames: list, keep_every: int) -> float | None:
+    """Stream time [s] of the first sighting on the drone (within its image of truth) of the detector fed every
+    `keep_every`-th frame, None when there is none."""
+    geometry = CameraGeometry(CLIP.width, CLIP.height, 0.5 * CLIP.width / math.tan(0.5 * CLIP.hfov),
+                              0.5 * (CLIP.width - 1), 0.5 * (CLIP.height - 1), CLIP.tilt)
+    detector = Detector(geometry)
+    for f in frames[::keep_every]:
+        for s in detector.process(f.image, f.time, f.yaw).sightings:
+            t = f.truth
+            if t is not None and t.status == "in_view" and math.hypot(s.u - t.u, s.v - t.v) <= max(MATCH_PX, t.size):
+                return f.time
+    return None
+
+
+def test_a_third_of_the_frames_confirms_the_drone_in_about_the_same_stream_time():
+    frames = list(render_clip(CLIP, BUILDINGS, AREA))
+    in_view = [f.time for f in frames if f.truth is not None and f.truth.status == "in_view" and f.truth.size >= 2.0]
+    assert in_view and in_view[0] >= 2.0 and in_view[-1] - in_view[0] >= 2.0, "the clip's drone: not 2 s in view"
+    full, third = first_sighting(frames, 1), first_sighting(frames, 3)
+    report = f"in view {in_view[0]:.2f}-{in_view[-1]:.2f} s; first sighting at 15 fps {full}, at 5 fps {third}"
+    assert full is not None and third is not None, report
+    assert third - full <= 0.5, report  # a frame and a bit of the decimated stream's
