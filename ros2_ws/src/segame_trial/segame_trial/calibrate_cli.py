@@ -59,6 +59,7 @@ def fit_document(fit) -> dict:
             "trials": fit.trials,
             "hits": fit.hits,
             "converged": fit.converged,
+            "at_bound": dict(fit.at_bound),
             "chi_square_p": fit.chi_square_p,
             "calibration_tables": tables,
         },
@@ -86,6 +87,9 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         yaml.safe_dump(doc, f, sort_keys=False)
     for name in fit.standard_errors:
         print(f"{name:16s} {fit.params[name]:.6g} +- {fit.standard_errors[name]:.2g}")
+    for name, side in fit.at_bound.items():
+        print(f"{name:16s} {fit.params[name]:.6g} at the site schema's {side} bound (the record pushes it past; "
+              "no standard error)")
     print(f"log-likelihood   {fit.log_likelihood:.2f} (constant rate {fit.null_log_likelihood:.2f}), "
           f"{fit.trials} steps, {fit.hits} hits")
     for by, p in fit.chi_square_p.items():

@@ -12,9 +12,12 @@ make one Bernoulli trial, a hit when any frame of the step was a hit, at the ran
 frame (the model evaluates the step at its start, t_k). Frames where truth has the drone hidden by a building are
 left out by the caller: the occlusion term is geometry, not fitted here.
 
-The likelihood is maximised over unbounded coordinates (logit p0, logit q, log k, log sigma); standard errors
-come from the inverse of the observed information (central differences of the log-likelihood) mapped back to
-the site's parameters by the delta method.
+The likelihood is maximised over the coordinates logit p0, logit q, log k, log sigma, bounded to the site
+schema's range of each parameter (segame_planner.site.ModelParams: p0 <= 0.999, ...), so the fit always loads as
+a site file's `model:` section. A record that pushes a parameter past its range (every step a hit: p0 -> 1)
+leaves it at the bound, and the fit names it (`Fit.at_bound`); standard errors come from the inverse of the
+observed information (central differences of the log-likelihood) of the parameters inside their range, mapped
+back to the site's parameters by the delta method; a parameter at its bound has none.
 """
 
 from __future__ import annotations
@@ -30,7 +33,28 @@ from scipy.stats import chi2
 from segame_planner.model import alpha_from_range, sigmoid, sigmoid_sharpness
 
 FITTED = ("peak_detection", "decay_at_range", "fov_sharpness", "sigma")
+LOGIT = ("peak_detection", "decay_at_range")  # fitted as logit, the others as log
 PROBABILITY_FLOOR = 1e-12  # keeps log(K) and log(1 - K) finite at a trial step of the optimiser
+OPEN_BOUND = 1e-6  # a schema bound that excludes its value (gt 0) or that log cannot reach (ge 0), as a fraction
+# of the upper bound
+AT_BOUND = 1e-6  # [free coordinate] a fitted value this near its bound is reported at it
+
+
+def schema_bounds(name: str) -> tuple[float, float]:
+    """(lowest, highest) value of model parameter `name` that the site schema accepts and the fit's coordinate
+    reaches, from segame_planner.site.ModelParams' own constraints."""
+    import typing
+
+    from segame_planner.site import ModelParams
+
+    lo, hi, lo_closed = -math.inf, math.inf, True
+    hint = typing.get_type_hints(ModelParams, include_extras=True)[name]
+    for c in (m for info in getattr(hint, "__metadata__", ()) for m in getattr(info, "metadata", ())):
+        lo, lo_closed = (c.ge, True) if hasattr(c, "ge") else (c.gt, False) if hasattr(c, "gt") else (lo, lo_closed)
+        hi = c.le if hasattr(c, "le") else c.lt * (1 - OPEN_BOUND) if hasattr(c, "lt") else hi
+    if name not in LOGIT and (lo <= 0.0 or not lo_closed):
+        lo = max(lo, 0.0) + OPEN_BOUND * hi
+    return float(lo), float(hi)
 
 
 @dataclass(frozen=True)
@@ -79,6 +103,7 @@ class Fit:
     tables: dict[str, list[CalibrationBin]] = field(default_factory=dict)  # by predicted, distance, off_axis
     chi_square_p: dict[str, float] = field(default_factory=dict)  # Hosmer-Lemeshow p-value of each table
     converged: bool = True
+    at_bound: dict[str, str] = field(default_factory=dict)  # parameter -> "lower" | "upper": held at its schema bound
 
 
 def fold_into_steps(records: Sequence[FrameRecord], cameras: dict[str, Camera], dt: float) -> Trials:
@@ -116,13 +141,16 @@ def detection_per_step(trials: Trials, params: dict[str, float]) -> np.ndarray:
 def _to_params(u: np.ndarray, names: tuple[str, ...], fixed: dict[str, float]) -> dict[str, float]:
     p = dict(fixed)
     for name, x in zip(names, u, strict=True):
-        p[name] = float(expit(x)) if name in ("peak_detection", "decay_at_range") else float(math.exp(x))
+        p[name] = float(expit(x)) if name in LOGIT else float(math.exp(x))
     return p
 
 
 def _to_free(params: dict[str, float], names: tuple[str, ...]) -> np.ndarray:
-    return np.array([logit(params[n]) if n in ("peak_detection", "decay_at_range") else math.log(params[n])
-                     for n in names])
+    return np.array([logit(params[n]) if n in LOGIT else math.log(params[n]) for n in names])
+
+
+def _free_bounds(names: tuple[str, ...]) -> list[tuple[float, float]]:
+    return [tuple(float(logit(v)) if n in LOGIT else math.log(v) for v in schema_bounds(n)) for n in names]
 
 
 def log_likelihood(trials: Trials, params: dict[str, float]) -> float:
@@ -174,12 +202,14 @@ def fit_model(trials: Trials, start: dict[str, float], fit_sigma: bool = False) 
     def nll(u: np.ndarray) -> float:
         return -log_likelihood(trials, _to_params(u, names, fixed))
 
-    res = minimize(nll, _to_free(start, names), method="BFGS", options={"gtol": 1e-6, "maxiter": 500})
+    bounds = _free_bounds(names)
+    u0 = np.clip(_to_free(start, names), [b[0] for b in bounds], [b[1] for b in bounds])
+    res = minimize(nll, u0, method="L-BFGS-B", bounds=bounds,
+                   options={"ftol": 1e-13, "gtol": 1e-7, "maxiter": 1000})
     params = _to_params(res.x, names, fixed)
-    cov = np.linalg.pinv(_hessian(nll, res.x))
-    jac = np.array([params[n] * (1 - params[n]) if n in ("peak_detection", "decay_at_range") else params[n]
-                    for n in names])  # d(param)/d(free coordinate)
-    se = {n: float(abs(jac[i]) * math.sqrt(max(cov[i, i], 0.0))) for i, n in enumerate(names)}
+    at_bound = {n: side for n, x, b in zip(names, res.x, bounds, strict=True)
+                for side, edge in (("lower", b[0]), ("upper", b[1])) if abs(x - edge) <= AT_BOUND}
+    se = _standard_errors(nll, res.x, names, params, at_bound)
     hits = int(trials.hit.sum())
     rate = min(max(hits / trials.hit.size, PROBABILITY_FLOOR), 1 - PROBABILITY_FLOOR)
     null = hits * math.log(rate) + (trials.hit.size - hits) * math.log1p(-rate)
@@ -187,4 +217,26 @@ def fit_model(trials: Trials, start: dict[str, float], fit_sigma: bool = False) 
     return Fit(params=params, standard_errors=se, log_likelihood=-float(res.fun), null_log_likelihood=null,
                trials=int(trials.hit.size), hits=hits, tables=tables,
                chi_square_p={by: hosmer_lemeshow(t)[1] for by, t in tables.items()},
-               converged=bool(res.success))
+               converged=bool(res.success), at_bound=at_bound)
+
+
+def _standard_errors(nll, u: np.ndarray, names: tuple[str, ...], params: dict[str, float],
+                     at_bound: dict[str, str]) -> dict[str, float]:
+    """Delta-method standard errors of the parameters inside their range (the information of those alone: a
+    parameter at its bound is held there)."""
+    free = [i for i, n in enumerate(names) if n not in at_bound]
+    if not free:
+        return {}
+
+    def inner(v: np.ndarray) -> float:
+        w = u.copy()
+        w[free] = v
+        return nll(w)
+
+    cov = np.linalg.pinv(_hessian(inner, u[free]))
+    out = {}
+    for k, i in enumerate(free):
+        n = names[i]
+        jac = params[n] * (1 - params[n]) if n in LOGIT else params[n]  # d(param)/d(free coordinate)
+        out[n] = float(abs(jac) * math.sqrt(max(cov[k, k], 0.0)))
+    return out

@@ -107,3 +107,30 @@ def test_standard_errors_equal_the_expected_information_in_the_sites_own_paramet
     expected_se = np.sqrt(np.diag(np.linalg.inv(info)))
     for n, se in zip(names, expected_se, strict=True):
         assert fit.standard_errors[n] == pytest.approx(se, rel=0.12), n
+
+
+def test_a_record_that_pushes_a_parameter_past_the_site_schema_leaves_it_at_its_bound_and_loads():
+    # every step a hit, close and on axis: the likelihood grows as p0 -> 1, past the schema's 0.999
+    from segame_planner.site import parse_model
+    from segame_trial.calibrate_cli import fit_document
+    from segame_trial.calibration import schema_bounds
+
+    n = 400
+    rng = np.random.default_rng(2)
+    trials = Trials(np.full(n, RANGE), np.full(n, FOV), np.ones(n, bool), rng.uniform(1.0, 3.0, n),
+                    rng.uniform(0.0, 0.1, n), np.ones(n))
+    fit = fit_model(trials, START)
+    assert schema_bounds("peak_detection") == (1e-9, 0.999)
+    assert fit.at_bound.get("peak_detection") == "upper", fit.at_bound
+    assert fit.params["peak_detection"] == pytest.approx(0.999, abs=1e-9)
+    assert "peak_detection" not in fit.standard_errors
+    model = parse_model(fit_document(fit)["model"])  # what a site file's `model:` takes, unchanged
+    for name in ("peak_detection", "decay_at_range", "fov_sharpness", "sigma"):
+        lo, hi = schema_bounds(name)
+        assert lo <= getattr(model, name) <= hi, name
+
+
+def test_a_fit_inside_the_schema_reports_no_bound():
+    fit = fit_model(drawn_trials(4_000, seed=5), START)
+    assert fit.at_bound == {}
+    assert set(fit.standard_errors) == {"peak_detection", "decay_at_range", "fov_sharpness"}
