@@ -87,6 +87,7 @@ class DetectorNode(Node):
         self.pan_check = PanCheck(self.detector.geometry)
         self.pan_problem: tuple[int, str] | None = None  # (level, line) of the last verdict that found one
         self._next_pan_verdict = 0.0
+        self._pan_judge: threading.Thread | None = None
         self.latency, self.pan_sigma = p("frame_latency"), p("pan_sigma")
         self.state_pan_sigma: float | None = None  # the driver's own figure, once it gives one
         self.mount: tuple[Point, str] | None = None
@@ -228,15 +229,26 @@ class DetectorNode(Node):
             self.stats["latency_max"] = max(self.stats["latency_max"], latency)
 
     def _check_pan(self, image: np.ndarray, t: float) -> None:
-        """Feeds the pan check (pan_check.py) and judges it every PAN_VERDICT_PERIOD s, on this worker thread."""
+        """Feeds the pan check (pan_check.py) and judges it every PAN_VERDICT_PERIOD s on a thread of its own, on
+        copies of its pairs and of the pan history: the judgement costs a few hundred ms of CPU, seconds of wall
+        time on a loaded machine, which on this worker thread left the detector blind that long."""
         if self.pan_check.geometry is not self.detector.geometry:  # the stream's size is not the intrinsics'
             self.pan_check = PanCheck(self.detector.geometry)
         self.pan_check.add(image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY), t)
         now = time.monotonic()
-        if now < self._next_pan_verdict:
+        if now < self._next_pan_verdict or (self._pan_judge is not None and self._pan_judge.is_alive()):
             return
         self._next_pan_verdict = now + PAN_VERDICT_PERIOD
-        verdict = self.pan_check.verdict(self.history.at)
+        self._pan_judge = threading.Thread(target=self._judge_pan, name="pan_verdict", daemon=True,
+                                           args=(self.pan_check, list(self.pan_check.pairs), self.history.snapshot()))
+        self._pan_judge.start()
+
+    def _judge_pan(self, check: PanCheck, pairs: list, history: PanHistory) -> None:
+        try:
+            verdict = check.verdict(history.at, pairs)
+        except Exception as exc:  # noqa: BLE001 - a failed judgement must not end the detector
+            self.get_logger().error(f"pan check: {type(exc).__name__}: {exc}", throttle_duration_sec=30.0)
+            return
         if verdict is None:
             return
         problem = (ERROR, verdict.error()) if verdict.error() else (WARN, verdict.warning()) if verdict.warning() \

@@ -101,10 +101,11 @@ class PanCheck:
         moved = self._row @ g.homography(a, b).T
         return float(np.dot(self._row_weights, moved[:, 0] / moved[:, 2] - self._row[:, 0]))
 
-    def verdict(self, pan_at: Callable[[float], float | None]) -> PanVerdict | None:
-        """None until MIN_PAIRS moving, textured pairs have been seen."""
+    def verdict(self, pan_at: Callable[[float], float | None], pairs: list | None = None) -> PanVerdict | None:
+        """None until MIN_PAIRS moving, textured pairs have been seen; over `pairs` (a copy of `self.pairs` taken
+        on the thread that adds them) when given."""
         rows = []
-        for t0, t1, measured in self.pairs:
+        for t0, t1, measured in self.pairs if pairs is None else pairs:
             predicted = self.predicted(pan_at, t0, t1)
             if predicted is not None and max(abs(predicted), abs(measured)) >= MIN_SHIFT:
                 rows.append((t0, t1, measured, predicted))

@@ -34,6 +34,12 @@ class PanHistory:
             self._times.popleft()
             self._pans.popleft()
 
+    def snapshot(self) -> PanHistory:
+        """A copy of the readings (for a reader on another thread)."""
+        copy = PanHistory(self.max_gap, self.max_lead, self.keep)
+        copy._times, copy._pans = deque(self._times), deque(self._pans)
+        return copy
+
     def clear(self) -> None:
         self._times.clear()
         self._pans.clear()

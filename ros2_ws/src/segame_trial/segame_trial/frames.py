@@ -4,7 +4,7 @@ Each row is one frame the camera drew: its time, the camera's map-frame yaw, the
 occluded, out_of_frame, no_drone) and pixel span. A frame where the drone is in line of sight (in_view or
 out_of_frame) is one hit/miss record of `segame calibrate-model`: a hit when a sighting of that camera
 stamped within half a frame period matched truth (scoring.py's gates). The floors' "in view at >= 4 px for
->= 2 s" is the frames in view at that span times the frame period.
+>= 2 s" is the stream time of the frames in view at that span (each until the next frame).
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ from .calibration import FrameRecord
 from .scoring import DEFAULT_GATES, Gates, Sighting, Truth, bearing_errors, wrap_angle
 
 LINE_OF_SIGHT = ("in_view", "out_of_frame")
+MAX_FRAME_GAP = 1.0  # [s] longest interval between frames counted as in view
 
 
 @dataclass(frozen=True)
@@ -41,12 +42,15 @@ def frames_from_rows(rows: Iterable[dict]) -> list[TruthFrame]:
     return [seen[t] for t in sorted(seen)]
 
 
-def seconds_in_view(frames: Sequence[TruthFrame], min_px: float = 4.0) -> float:
-    """Time the drone is in view at min_px or more: such frames times the median frame period [s]."""
+def seconds_in_view(frames: Sequence[TruthFrame], min_px: float = 4.0, max_gap: float = MAX_FRAME_GAP) -> float:
+    """Stream time [s] the drone is in view at min_px or more: each such frame counts until the next frame
+    (at most `max_gap`: a stream that stopped), so a sim that draws fewer frames on a loaded machine gives the
+    same figure (the count of such frames times the median period fell with the frame rate)."""
     if len(frames) < 2:
         return 0.0
-    period = float(np.median(np.diff([f.time for f in frames])))
-    return period * sum(1 for f in frames if f.status == "in_view" and f.size_px >= min_px)
+    times = np.array([f.time for f in frames])
+    shown = np.array([f.status == "in_view" and f.size_px >= min_px for f in frames[:-1]])
+    return float(np.sum(np.minimum(np.diff(times), max_gap)[shown]))
 
 
 def hit_miss_records(camera_id: str, frames: Sequence[TruthFrame], truth: Truth, sightings: Sequence[Sighting],

@@ -15,6 +15,24 @@ def test_in_view_time_counts_frames_at_the_span():
     assert math.isclose(seconds_in_view(frames, 2.0), 2.5)
 
 
+def test_in_view_time_is_stream_time_whatever_the_frames_drawn():
+    # the same 2 s in view (1.0-3.0 s), drawn at 10 fps and, on a loaded machine, at irregular 2-6 fps
+    def frames_at(times):
+        return frames_from_rows([{"time_s": f"{t:.6f}", "yaw_rad": 0.0, "size_px": 6.0,
+                                  "status": "in_view" if 1.0 <= t < 3.0 else "no_drone"} for t in times])
+
+    steady = frames_at(0.1 * np.arange(40))
+    rng = np.random.default_rng(4)
+    starved = frames_at(np.cumsum(np.r_[0.0, rng.choice([0.17, 0.25, 0.5], 20), 0.01]))
+    assert math.isclose(seconds_in_view(steady), 2.0)
+    in_view = [f.time for f in starved if f.status == "in_view"]
+    after = min(f.time for f in starved if f.time > in_view[-1])
+    assert math.isclose(seconds_in_view(starved), after - in_view[0])
+    assert abs(seconds_in_view(starved) - 2.0) <= 0.5  # within a frame interval at each end
+    gap = frames_at([0.0, 1.0, 1.1, 5.0])  # a stream that stopped counts at most MAX_FRAME_GAP
+    assert math.isclose(seconds_in_view(gap), 0.1 + 1.0)
+
+
 def test_frames_in_line_of_sight_become_records_hit_by_matching_sightings():
     t = np.array([0.0, 10.0])
     truth = Truth(t, np.array([[30.0, 0.0, 3.0], [30.0, 40.0, 3.0]]), {"cam": (0.0, 0.0, 4.0)}, 0.0, 10.0)
