@@ -3,7 +3,8 @@
 and timing error against the epoch, per backend and speed, with packet loss on the link.
 
 Each run starts the fake vehicle (segame_sim's fake_vehicle, or fake_crazyflie) as its own process on
-127.0.0.1 with `--loss`, and flies it with the red team's ROS-free core (the vehicle client and
+127.0.0.1 with `--loss`, through segame_bringup's supervisor (its log in the run's folder, its stop ordered),
+and flies it with the red team's ROS-free core (the vehicle client and
 flight.RedteamFlight, as the node does, at 20 Hz): arm, take off, wait at z_0, launch on the clock. The
 truth is the fake's own log of its true state (not the telemetry the client saw).
 - position RMS: |x(t) - z(t - launch)| over the path, t from the launch to the end of the path;
@@ -26,6 +27,7 @@ import csv
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -33,12 +35,16 @@ import time
 from pathlib import Path
 
 import numpy as np
+from segame_bringup.description import NodeSpec, StopDeadlines
+from segame_bringup.supervisor import Facility
 from segame_redteam.flight import FOLLOWING, FlightConfig, RedteamFlight
 from segame_redteam.frames import LocalFrame
 from segame_redteam.path import FlightPath, path_from_waypoints
 
 SITE_BOX = (0.0, 120.0, 0.0, 80.0)  # the airfield's map
 ALTITUDE = 3.0
+INSTALL = Path(__file__).resolve().parents[2] / "ros2_ws" / "install"
+FAKE_START_S = 30.0  # [s] for a fake to print its port
 FLYING_STATES = ("waiting_for_link", "ready", "preflight", "arming", "takeoff", "to_start", "waiting_for_launch",
                  FOLLOWING, "done", "land")
 
@@ -59,20 +65,26 @@ def window(path: FlightPath, seconds: float) -> FlightPath:
     return FlightPath(path.times[:keep].copy(), path.points[:keep].copy())
 
 
-def start_fake(backend: str, loss: float, log: Path, seed: int) -> tuple[subprocess.Popen, int]:
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path), "PYTHONUNBUFFERED": "1"}
+def start_fake(facility: Facility, backend: str, loss: float, log: Path, seed: int) -> tuple[str, int]:
+    """The fake as a node of `facility` (its name there) and the UDP port it listens on (from its log)."""
+    name = f"fake_{backend}_{len(facility.nodes)}"
+    args = ["--loss", str(loss), "--truth-log", str(log), "--seed", str(seed)]
     if backend == "crazyflie":
-        argv = [sys.executable, "-m", "segame_sim.fakes.crazyflie", "--loss", str(loss), "--truth-log", str(log),
-                "--seed", str(seed)]
+        spec = NodeSpec(name=name, package="segame_sim", executable="fake_crazyflie", args=args)
     else:
-        argv = [sys.executable, "-m", "segame_sim.fakes.vehicle", "--flavour", backend, "--loss", str(loss),
-                "--truth-log", str(log), "--seed", str(seed)]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
-    line = proc.stdout.readline()
-    if "127.0.0.1:" not in line:
-        proc.kill()
-        raise RuntimeError(f"{backend} fake did not start: {line!r}")
-    return proc, int(line.rsplit(":", 1)[1])
+        spec = NodeSpec(name=name, package="segame_sim", executable="fake_vehicle", args=["--flavour", backend, *args])
+    proc = facility.run(spec)
+    deadline = time.monotonic() + FAKE_START_S
+    while time.monotonic() < deadline:
+        text = proc.log_path.read_text(errors="replace") if proc.log_path.exists() else ""
+        match = re.search(r"listening on \S*127\.0\.0\.1:(\d+)", text)
+        if match:
+            return name, int(match.group(1))
+        if proc.process is None or proc.process.poll() is not None:
+            break
+        time.sleep(0.05)
+    facility.stop_node(name)
+    raise RuntimeError(f"{backend} fake did not start (log {proc.log_path})")
 
 
 def make_vehicle(backend: str, port: int, origin: tuple[float, float, float]):
@@ -104,12 +116,13 @@ def errors(path: FlightPath, t: np.ndarray, p: np.ndarray, launch: float, tau: f
     return np.linalg.norm(p - ref, axis=1)
 
 
-def fly(backend: str, path: FlightPath, loss: float, seed: int, workdir: Path, speed: float, lead: float) -> dict:
+def fly(facility: Facility, backend: str, path: FlightPath, loss: float, seed: int, workdir: Path, speed: float,
+        lead: float) -> dict:
     mid = 0.5 * (path.points.min(axis=0) + path.points.max(axis=0))
     origin = (float(mid[0]), float(mid[1]), 0.0) if backend == "crazyflie" else (
         float(path.points[0][0]), float(path.points[0][1]), 0.0)
     log = workdir / f"truth-{backend}-{path.max_speed():.1f}-{seed}.csv"
-    proc, port = start_fake(backend, loss, log, seed)
+    name, port = start_fake(facility, backend, loss, log, seed)
     vehicle = make_vehicle(backend, port, origin)
     if backend == "crazyflie":  # the firmware's 1 m/s, raised as a pilot would through cflib for the faster path
         vehicle.set_parameter("posCtlPid.xyVelMax", max(1.0, 1.5 * speed))
@@ -128,8 +141,7 @@ def fly(backend: str, path: FlightPath, loss: float, seed: int, workdir: Path, s
                 raise RuntimeError(f"{backend}: flight ended in {flight.state}: {flight.reason}")
     finally:
         vehicle.close()
-        proc.terminate()
-        proc.wait(5)
+        facility.stop_node(name)
     t, p = truth_in_map(log, backend, origin)
     launch = flight.launch
     on_path = (t >= launch) & (t <= launch + path.duration)
@@ -158,19 +170,25 @@ def main() -> None:
     print(f"airfield plan: {len(times)} waypoints over {plan.duration:.1f} s, top speed {plan.max_speed():.2f} m/s; "
           f"loss {a.loss:.0%} each way; load {open('/proc/loadavg').read().split()[:3]}")
     print(f"{'backend':10} {'speed':>6} {'flown':>7} {'RMS [m]':>8} {'max [m]':>8} {'timing [s]':>10} {'samples':>8}")
-    for speed in (float(s) for s in a.speeds.split(",")):
-        scale = plan.max_speed() / speed
-        path = FlightPath(plan.times * scale, plan.points) if scale > 1.0 else plan
-        for backend in a.backends.split(","):
-            flown = path
-            if scale > 1.0:
-                flown = window(flown, a.slow_seconds)
-            if backend == "crazyflie":
-                flown = window(flown, a.cf_seconds)
-            r = fly(backend, flown, a.loss, a.seed, workdir, speed, a.lead)
-            print(f"{backend:10} {speed:6.1f} {flown.duration:6.1f}s {r['rms']:8.3f} {r['max']:8.3f} "
-                  f"{r['tau']:+10.3f} {r['samples']:8d}", flush=True)
+    facility = Facility.empty(workdir / "logs", INSTALL, StopDeadlines(sigint_s=3.0, sigterm_s=2.0, sigkill_s=2.0))
+    with facility:
+        for speed in (float(s) for s in a.speeds.split(",")):
+            fly_speed(facility, a, plan, speed, workdir)
     print(f"load after: {open('/proc/loadavg').read().split()[:3]}; the fakes' truth logs in {workdir}")
+
+
+def fly_speed(facility: Facility, a: argparse.Namespace, plan: FlightPath, speed: float, workdir: Path) -> None:
+    scale = plan.max_speed() / speed
+    path = FlightPath(plan.times * scale, plan.points) if scale > 1.0 else plan
+    for backend in a.backends.split(","):
+        flown = path
+        if scale > 1.0:
+            flown = window(flown, a.slow_seconds)
+        if backend == "crazyflie":
+            flown = window(flown, a.cf_seconds)
+        r = fly(facility, backend, flown, a.loss, a.seed, workdir, speed, a.lead)
+        print(f"{backend:10} {speed:6.1f} {flown.duration:6.1f}s {r['rms']:8.3f} {r['max']:8.3f} "
+              f"{r['tau']:+10.3f} {r['samples']:8d}", flush=True)
 
 
 if __name__ == "__main__":
