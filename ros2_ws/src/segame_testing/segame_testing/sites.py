@@ -48,13 +48,14 @@ def modified(base: dict, path: str, value) -> dict:
 
 def short_trial_site_dict() -> dict:
     """The short trial's site (tests/test_trial_system.py, bench_trial.py's tiny run): one camera on a hut,
-    sweeping south, and an 8 s crossing 4 m in front of it at 0.75 m/s, in view most of it at 6-7 px in
-    160x90 (cheap frames: the sim and the detector keep a few frames a second on a loaded machine); the
-    model's FOV is the sim camera's (`segame trial` sets the sim's view to it)."""
+    sweeping south, and an 8 s crossing 4 m in front of it at 0.375 m/s, in view most of it at 6-7 px in
+    160x90 (cheap frames: the sim and the detector keep a few frames a second on a loaded machine; slow, so
+    that the drone stays several seconds in the camera's 30 deg whatever the sweep's phase); the model's FOV
+    is the sim camera's (`segame trial` sets the sim's view to it)."""
     return {
         "name": "short_trial",
         "map": {"x_min": 0.0, "x_max": 40.0, "y_min": 0.0, "y_max": 25.0},
-        "attacker": {"start": [17.0, 9.0], "goal": [23.0, 9.0], "max_speed": 1.0, "horizon": 8.0, "steps": 8,
+        "attacker": {"start": [18.5, 9.0], "goal": [21.5, 9.0], "max_speed": 1.0, "horizon": 8.0, "steps": 8,
                      "clearance": 1.0},
         "model": {"peak_detection": 0.5, "decay_at_range": 0.2, "sigma": 0.01, "fov_sharpness": 4.0},
         "sensor_types": {"directional": {"range": 10.0, "fov_deg": 30.0, "half_sweep_deg": 10.0}},

@@ -101,7 +101,7 @@ def flight_description(folder: Path, plan_params: Path, sim_params: Path, ptz: P
          "per_camera": {"of": "sim"}, "ros_args": ["-r", "__node:=ptz_${camera}"], "ready": {"after_s": 0.5}},
         {"name": "detector_${camera}", "package": "segame_detector", "executable": "detector",
          "params_file": str(detector), "per_camera": {"of": "sim"}, "ros_args": ["-r", "__node:=detector_${camera}"],
-         "after": ["ptz_${camera}"], "ready": {"after_s": 0.5}},
+         "ready": {"after_s": 0.5}},  # beside its driver, not after it: a flight's start-up is a node start shorter
         *extra,
     ]
     path = folder / "facility.yaml"

@@ -103,7 +103,7 @@ def cmd_trial(args: argparse.Namespace) -> int:
     from .run import FlightSettings, TrialRunner, fly_pending
     from .trial import SCENARIOS, RecordFile, pending, scenario_name
 
-    out = Path(args.out)
+    out = Path(args.out).resolve()  # the flights' descriptions name their files from their own folders
     out.mkdir(parents=True, exist_ok=True)
     try:
         site_path = resolve_site(args.site)
@@ -143,6 +143,7 @@ def cmd_trial(args: argparse.Namespace) -> int:
                 bar.update(1)
 
         try:
+            stop_on_sigterm()
             fly_pending(runner, records, draws, progress)
         finally:
             runner.close()
@@ -165,6 +166,24 @@ def cmd_trial(args: argparse.Namespace) -> int:
         print(f"segame trial: {missing} flights not flown; run the same command again to fly them", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_OK
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM: the trial stops as on Ctrl-C, the flight's facility stopping its nodes in order (a PTZ driver
+    sends Stop first); the process would otherwise end at once and leave them running in their own sessions."""
+
+
+def stop_on_sigterm() -> None:
+    """From now on SIGTERM raises Terminated in the main thread; once it has, further SIGTERMs and SIGINTs are
+    ignored so that they do not cut the ordered stop short."""
+    import signal
+
+    def terminated(signum, frame) -> None:
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        raise Terminated()
+
+    signal.signal(signal.SIGTERM, terminated)
 
 
 def add_trial_parser(sub) -> None:

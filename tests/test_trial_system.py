@@ -1,0 +1,150 @@
+"""The short trial: `segame trial` flies one flight per scenario on a one-camera site, every node a process
+started by segame_bringup's supervisor (the flight's plan, sim, ptz_driver, detector), and the scorer finds the
+drone's sightings where truth has it in view, at bearings that match truth.
+
+It fails when detections stop arriving (a flight whose drone the sim's truth shows in view at >= 4 px for
+IN_VIEW_S in one stretch with no sighting inside the 3 deg / 0.5 s gate of truth, or no flight with 3 such
+sightings) or when bearings stop matching truth (beyond the gate nothing matches; inside it, a pooled RMS over
+1 deg fails). The stretch is longer than the floor's 2 s (bench_trial.py measures the floor): a drone that
+weaves along a view's edge is in view in pieces, each shorter than the tracker's confirmation and hold.
+Small frames (160x90 at 15 fps) and an 8 s crossing keep it short; the detector confirms in stream time, so a
+loaded machine that judges fewer frames still detects. The site's solution is solved once for the module.
+
+A trial stopped by SIGTERM stops its flight's nodes as Ctrl-C does (the facility's ordered stop), and leaves no
+node running.
+"""
+
+import csv
+import json
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+from segame_testing.sites import short_trial_site_dict
+from segame_trial.frames import frames_from_rows
+
+BEARING_RMS_LIMIT = math.radians(1.0)  # [rad] the floor is 0.5 deg; the test leaves room for a noisy flight
+IN_VIEW_S = 3.0  # [s] in view in one stretch: such a flight must be detected
+SEGAME = [sys.executable, "-m", "segame_planner.cli"]
+SMALL = ["--width", "160", "--height", "90", "--fps", "15", "--no-fit", "--quiet"]
+
+
+@pytest.fixture(scope="module")
+def solved(tmp_path_factory) -> tuple[Path, Path]:
+    """(site file, its `segame solve` output), once for the module."""
+    folder = tmp_path_factory.mktemp("short_trial")
+    site = folder / "short_trial.yaml"
+    site.write_text(yaml.safe_dump(short_trial_site_dict()))
+    solution = folder / "solution.json"
+    proc = subprocess.run([*SEGAME, "solve", str(site), "--out", str(solution)], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0 and solution.exists(), proc.stderr[-2000:]
+    return site, solution
+
+
+def trial_folder(tmp_path: Path, solution: Path) -> Path:
+    out = tmp_path / "trial"
+    out.mkdir()
+    shutil.copy(solution, out / "solution.json")  # `segame trial` solves only when the folder has none
+    return out
+
+
+def test_short_trial_detects_in_view_flights_at_true_bearings(tmp_path, solved):
+    site, solution = solved
+    out = trial_folder(tmp_path, solution)
+    argv = [*SEGAME, "trial", str(site), "--flights", "1", "--out", str(out), "--startup", "15", *SMALL]
+    proc = subprocess.run(argv, capture_output=True, text=True, timeout=600,
+                          env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    assert proc.returncode == 0, f"exit {proc.returncode}:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
+    records = [json.loads(line) for line in (out / "records.jsonl").read_text().splitlines()]
+    assert sorted(r["scenario"] for r in records) == ["(a*,d*)", "(a*,d0)", "(a0,d*)", "(a0,d0)"]
+    brief = [{k: r[k] for k in ("scenario", "detected", "matched", "sightings", "seconds_in_view", "wall")}
+             for r in records]
+    # detections arrive and match truth: the straight crossing 4 m in front of the camera is seen
+    assert any(r["detected"] and r["matched"] >= 3 for r in records), brief
+    for r in brief:
+        r["stretch"] = longest_stretch_in_view(flight_folder(out, r["scenario"]))
+    missed = [r for r in brief if r["stretch"] >= IN_VIEW_S and not r["detected"]]
+    assert not missed, f"in view >= {IN_VIEW_S:g} s at >= 4 px in one stretch but never detected: {missed}"
+    matched = sum(r["matched"] for r in records)
+    rms = math.sqrt(sum((r["bearing_rms"] or 0.0) ** 2 * r["matched"] for r in records) / matched)
+    assert rms <= BEARING_RMS_LIMIT, f"{matched} matched sightings, bearing RMS {math.degrees(rms):.2f} deg: {brief}"
+    table = (out / "table.md").read_text()
+    assert all(name in table for name in ("(a0,d0)", "(a0,d*)", "(a*,d0)", "(a*,d*)")), table
+    # every flight's nodes were the supervisor's processes, each with its own log
+    logs = sorted(p.name for p in (out / "flights").glob("a0-d0-0/logs/*.log"))
+    assert logs == ["detector_cam1.log", "plan.log", "ptz_cam1.log", "sim.log"], logs
+
+
+def flight_folder(out: Path, scenario: str) -> Path:
+    return out / "flights" / f"{scenario.strip('()').replace(',', '-').replace('*', 's')}-0"
+
+
+def longest_stretch_in_view(folder: Path, min_px: float = 4.0) -> float:
+    """[s] the longest run of the flight's frames (the sim's truth CSV, inside the flown window) with the drone
+    in view at min_px or more, each frame counting until the next."""
+    plan = json.loads((folder / "plan.json").read_text())
+    start, end = plan["launch_time"], plan["launch_time"] + plan["times"][-1]
+    longest = 0.0
+    for path in (folder / "truth").glob("*.csv"):
+        with path.open(newline="") as f:
+            frames = [fr for fr in frames_from_rows(csv.DictReader(f)) if start <= fr.time <= end]
+        run_start = None
+        for a, b in zip(frames, frames[1:], strict=False):
+            shown = a.status == "in_view" and a.size_px >= min_px
+            run_start = (a.time if run_start is None else run_start) if shown else None
+            if run_start is not None:
+                longest = max(longest, b.time - run_start)
+    return longest
+
+
+def processes_naming(text: str, but: int) -> set[int]:
+    """Pids of the processes whose command line names `text` (the trial's folder: each node's params file is in
+    it), other than `but`."""
+    pids = set()
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit() and int(entry.name) != but:
+            try:
+                if text in (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace"):
+                    pids.add(int(entry.name))
+            except OSError:
+                pass
+    return pids
+
+
+def test_a_trial_stopped_by_sigterm_stops_its_flights_nodes(tmp_path, solved):
+    site, solution = solved
+    out = trial_folder(tmp_path, solution)
+    argv = [*SEGAME, "trial", str(site), "--flights", "1", "--scenario", "(a0,d0)", "--out", str(out),
+            "--startup", "60", *SMALL]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    logs = out / "flights" / "a0-d0-0" / "logs"
+    nodes: set[int] = set()
+    try:
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline and not (logs / "detector_cam1.log").exists():
+            time.sleep(0.2)
+        nodes = processes_naming(str(out), proc.pid)
+        assert (logs / "detector_cam1.log").exists() and len(nodes) >= 4, (nodes, proc.poll())
+        proc.send_signal(signal.SIGTERM)
+        stdout, stderr = proc.communicate(timeout=60)
+        left = {pid for pid in nodes if Path(f"/proc/{pid}").exists()
+                and "Z" not in Path(f"/proc/{pid}/stat").read_text().split()[2]}
+        assert not left, f"nodes left running after SIGTERM: {left}\n{stderr[-2000:]}"
+        assert proc.returncode != 0, stdout + stderr
+        assert "interrupted" in stderr, stderr[-2000:]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        for pid in nodes:  # what the trial left (without the ordered stop): this test started them
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass
