@@ -1,9 +1,8 @@
 """The one-camera facility that the live scripts run as processes: a plan published from here, `sim`
 serving its camera, and the nodes' parameter files (bench_detector_live.py, check_sim_clock.py).
 
-Importing this module puts the run in a ROS domain of its own (101-200, apart from the tests' 1-100)
-and makes the test harness (tests/harness.py) importable: nodes start from ros2_ws/install exactly as
-the system tests start them.
+Importing this module puts the run in a ROS domain of its own (101-200, apart from the tests' 1-100);
+nodes start from ros2_ws/install through segame_testing.processes, exactly as the system tests start them.
 """
 
 from __future__ import annotations
@@ -12,7 +11,6 @@ import hashlib
 import math
 import os
 import random
-import sys
 from pathlib import Path
 
 import yaml
@@ -20,13 +18,12 @@ import yaml
 REPO = Path(__file__).resolve().parents[2]
 os.environ["ROS_DOMAIN_ID"] = str(random.Random(os.getpid()).randint(101, 200))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-sys.path.insert(0, str(REPO / "tests"))
 
 from builtin_interfaces.msg import Time  # noqa: E402
 from geometry_msgs.msg import Point  # noqa: E402
-from harness import NodeProcess, NodeProcesses, RosTestNode  # noqa: E402,F401 - re-exported for the scripts
 from segame_common.qos import PLAN_QOS  # noqa: E402
 from segame_msgs.msg import AttackerPath, PanSchedule, SensorMount, SensorMountArray, SensorSpec  # noqa: E402
+from segame_testing.processes import NodeProcess, NodeProcesses, RosTestNode  # noqa: E402,F401 - for the scripts
 
 CAMERA = "ptzcam01"
 MOUNT = (47.5, 52.0)  # [m] on the airfield's hangar_east south wall

@@ -3,11 +3,13 @@
 <package format="3">
   <name>segame_testing</name>
   <version>0.1.0</version>
-  <description>What the tests and the benches share: small sites for the solver (built from the bundled case study) and an attacker model written apart from the solver's, to check it against. No node imports it.</description>
+  <description>What the tests and the benches share: node executables as processes, small sites for the solver (built from the bundled case study) and an attacker model written apart from the solver's, to check it against. No node imports it.</description>
   <maintainer email="segame@example.com">segame developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>segame_planner</exec_depend>
+  <exec_depend>segame_bringup</exec_depend>  <!-- processes: nodes started through the facility supervisor -->
+  <exec_depend>rclpy</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 
