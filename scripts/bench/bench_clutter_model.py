@@ -28,6 +28,7 @@ from segame_detector.clutter_model import DEFAULT_MODEL, load_clutter_model  # n
 from segame_detector.proposal_log import read_log  # noqa: E402
 from segame_detector.replay import Totals, evaluate  # noqa: E402
 from segame_detector.tracks import TrackerConfig  # noqa: E402
+from segame_testing.splits import held_out_refusal  # noqa: E402
 
 
 def quick_logs(folder: Path) -> list[Path]:
@@ -63,9 +64,9 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--held-out-ok", action="store_true", help="the lead's decision to look at the held-out split")
     args = ap.parse_args()
-    if args.split == "held_out" and not args.held_out_ok:
-        print("bench_clutter_model: the held-out split is never looked at while tuning; the lead runs it with "
-              "--held-out-ok and writes the run down in docs/data-splits.md", file=sys.stderr)
+    refusal = held_out_refusal("bench_clutter_model", args.split, args.held_out_ok)
+    if refusal:
+        print(refusal, file=sys.stderr)
         return 2
     tmp = tempfile.TemporaryDirectory() if args.quick else None
     paths = quick_logs(Path(tmp.name)) if tmp else sorted(

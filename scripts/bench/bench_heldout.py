@@ -28,6 +28,7 @@ from pathlib import Path
 from segame_scenegen.cli import generate
 from segame_scenegen.score import ClipScore, rms, score_clip
 from segame_scenegen.splits import SPLITS
+from segame_testing.splits import held_out_refusal
 
 
 def run_detect(clip: Path, reuse: bool) -> tuple[float, float, int]:
@@ -78,9 +79,9 @@ def main() -> int:
     ap.add_argument("--cpu", type=int, default=-1, help="pin this process and its children to a core (-1: no)")
     ap.add_argument("--held-out-ok", action="store_true", help="the lead's decision to look at the held-out split")
     args = ap.parse_args()
-    if args.split == "held_out" and not args.held_out_ok:
-        print("bench_heldout: the held-out split is never looked at while tuning; the lead runs it with "
-              "--held-out-ok and writes the run down in docs/data-splits.md", file=sys.stderr)
+    refusal = held_out_refusal("bench_heldout", args.split, args.held_out_ok)
+    if refusal:
+        print(refusal, file=sys.stderr)
         return 2
     if args.cpu >= 0:
         os.sched_setaffinity(0, {args.cpu})
