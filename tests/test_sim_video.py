@@ -7,12 +7,14 @@ import math
 import os
 import socket
 import time
+from dataclasses import dataclass
+from pathlib import Path
 from urllib.parse import quote
 
 import cv2
 import numpy as np
 import pytest
-from harness import CAMERA_PASSWORD
+from harness import CAMERA_PASSWORD, NodeProcess, NodeProcesses
 from scipy.optimize import minimize_scalar
 from segame_common.qos import STATE_QOS
 from segame_msgs.msg import PtzState
@@ -99,25 +101,58 @@ def start_video_camera(processes, creds, repo, log=None):
     return url, rtsp_port
 
 
+@dataclass(frozen=True)
+class SweptCamera:
+    url: str
+    rtsp_port: int
+    log: Path  # the camera's truth log: a row per frame sent, by stream (one per client) and index
+    driver: NodeProcess
+    on_sweep_at: float  # [s, monotonic] the driver has turned the camera onto its sweep by then
+
+
+@pytest.fixture(scope="module")
+def swept_camera(tmp_path_factory, repo):
+    """One fake camera with video, swept by a real ptz_driver (80 +- 30 deg every 24 s), shared by this module's
+    tests: each reads its own stream, told apart in the truth log by its stream id."""
+    folder = tmp_path_factory.mktemp("swept_camera")
+    creds = folder / "camera.yaml"
+    creds.write_text(f"username: admin\npassword: '{CAMERA_PASSWORD}'\n")
+    creds.chmod(0o600)
+    processes = NodeProcesses(folder)
+    try:
+        log = folder / "truth.csv"
+        url, rtsp_port = start_video_camera(processes, creds, repo, log)
+        driver = processes.start("segame_ptz", "ptz_driver", params_file=driver_params(
+            folder, url, creds, home_heading=HOME, schedule_source="parameters",
+            **{"schedule.psi0": math.radians(80.0), "schedule.half_sweep": math.radians(30.0),
+               "schedule.period": 24.0, "schedule.epoch": float(int(time.time()))}))
+        driver.wait_for_output(r"link up", timeout=30)
+        yield SweptCamera(url, rtsp_port, log, driver, time.monotonic() + 4.0)
+    finally:
+        processes.stop_all()
+
+
+def truth_rows(log: Path) -> list[dict]:
+    return list(csv.DictReader(log.open()))
+
+
 def rtsp_url(port: int, password: str = CAMERA_PASSWORD, path: str = "/h264Preview_01_main") -> str:
     return f"rtsp://admin:{quote(password, safe='')}@127.0.0.1:{port}{path}"
 
 
 @pytest.mark.parametrize("transport", ["flv", "rtsp"])
-def test_streamed_frames_move_by_the_cameras_pan(processes, ros, tmp_path, creds, repo, transport):
-    log = tmp_path / "truth.csv"
-    url, rtsp_port = start_video_camera(processes, creds, repo, log)
-    driver = processes.start("segame_ptz", "ptz_driver", params_file=driver_params(
-        tmp_path, url, creds, home_heading=HOME, schedule_source="parameters",
-        **{"schedule.psi0": math.radians(80.0), "schedule.half_sweep": math.radians(30.0), "schedule.period": 24.0,
-           "schedule.epoch": float(int(time.time()))}))
+def test_streamed_frames_move_by_the_cameras_pan(swept_camera, ros, transport):
+    cam = swept_camera
     states = ros.collect(PtzState, "/segame/ptz/cam1/state", STATE_QOS)
     assert ros.spin_until(lambda: bool(states) and states[-1].link_status == PtzState.LINK_UP, timeout=30)
-    ros.spin_until(lambda: False, timeout=4.0)  # onto the sweep
-    stream = (f"{url}/flv?port=1935&app=bcs&stream=channel0_main.bcs&user=admin&password={quote(CAMERA_PASSWORD)}"
-              if transport == "flv" else rtsp_url(rtsp_port))
+    ros.spin_until(lambda: False, timeout=max(0.0, cam.on_sweep_at - time.monotonic()))
+    stream = (f"{cam.url}/flv?port=1935&app=bcs&stream=channel0_main.bcs&user=admin&"
+              f"password={quote(CAMERA_PASSWORD)}" if transport == "flv" else rtsp_url(cam.rtsp_port))
+    before = {r["stream"] for r in truth_rows(cam.log)}
     frames = read_frames(stream, 40)
-    rows = [r for r in csv.DictReader(log.open()) if r["stream"] == "1"]
+    ours = {r["stream"] for r in truth_rows(cam.log)} - before
+    assert len(ours) == 1, ours  # the one client of this test
+    rows = [r for r in truth_rows(cam.log) if r["stream"] in ours]
     assert len(rows) >= len(frames)
     focal = 0.5 * WIDTH / math.tan(0.5 * HFOV)  # [px]: an error in yaw [rad] times this is one at the centre
     errors, moved = [], 0.0
@@ -129,11 +164,11 @@ def test_streamed_frames_move_by_the_cameras_pan(processes, ros, tmp_path, creds
     errors = np.abs(errors)
     assert moved > 40.0, f"the camera hardly panned ({moved:.1f} px over the window)"
     assert np.max(errors) < 0.5, f"frame-to-frame pan off by up to {np.max(errors):.2f} px"
-    assert driver.running()
+    assert cam.driver.running()
 
 
-def test_rtsp_authenticates_serves_the_sub_stream_and_outlives_hostile_clients(processes, creds, repo):
-    _, port = start_video_camera(processes, creds, repo)
+def test_rtsp_authenticates_serves_the_sub_stream_and_outlives_hostile_clients(swept_camera):
+    port = swept_camera.rtsp_port
     assert not open_stream(rtsp_url(port, "wrong")).isOpened()  # Digest: 401
     assert not open_stream(rtsp_url(port, path="/h264Preview_09_main")).isOpened()  # 404
     hostile = []
@@ -149,17 +184,17 @@ def test_rtsp_authenticates_serves_the_sub_stream_and_outlives_hostile_clients(p
 
 
 @pytest.mark.parametrize("transport", ["flv", "rtsp"])
-def test_each_frame_is_stamped_with_its_capture_instant_from_the_stream(processes, tmp_path, creds, repo, transport):
+def test_each_frame_is_stamped_with_its_capture_instant_from_the_stream(swept_camera, transport):
     """The detector's video source stamps each frame with the instant the camera drew it, read from the
     stream (RTP timestamps with RTCP sender reports; FLV timestamps after the start the stream states), not
     from when it arrived: every frame's stamp is one of the instants the camera's truth log gives, to the
     streams' resolution (FLV: 1 ms; RTP: 90 kHz), however late the frame arrives."""
     from segame_detector.video_source import VideoSource
 
-    log = tmp_path / "truth.csv"
-    url, rtsp_port = start_video_camera(processes, creds, repo, log)
-    stream = (f"{url}/flv?port=1935&app=bcs&stream=channel0_main.bcs&user=admin&password={quote(CAMERA_PASSWORD)}"
-              if transport == "flv" else rtsp_url(rtsp_port))
+    cam = swept_camera
+    stream = (f"{cam.url}/flv?port=1935&app=bcs&stream=channel0_main.bcs&user=admin&"
+              f"password={quote(CAMERA_PASSWORD)}" if transport == "flv" else rtsp_url(cam.rtsp_port))
+    before = {r["stream"] for r in truth_rows(cam.log)}
     source = VideoSource(stream, time.time)
     source.start()
     frames, deadline = [], time.monotonic() + 30.0
@@ -170,7 +205,7 @@ def test_each_frame_is_stamped_with_its_capture_instant_from_the_stream(processe
         time.sleep(0.01)
     source.stop()
     assert len(frames) >= 30, f"{len(frames)} frames in 30 s ({source.state}: {source.detail})"
-    drawn = np.array([float(r["time_s"]) for r in csv.DictReader(log.open())])
+    drawn = np.array([float(r["time_s"]) for r in truth_rows(cam.log) if r["stream"] not in before])  # ours
     tolerance = 0.0006 if transport == "flv" else 0.00002  # [s] half the FLV's ms; the RTP clock and rounding
     for frame in frames:
         assert frame.captured is not None
