@@ -5,11 +5,16 @@ the true angles plus noise of the stated sigmas), each at its capture time plus 
 
     python sighting_publisher.py --camera west --mount 0,0,4 --heading 0.785 --plan plan-7 \
         --start 1766530000.0 --line 5,15,8:25,18,9 --duration 10
+
+Without --start, it prints "ready" once a subscriber (the tracker) has matched its publisher, then reads
+the flight's start [s, UTC] from one line of stdin: the test starts every process at once and sets the
+start when all are ready, not a guessed lead ahead.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 
 import numpy as np
@@ -34,20 +39,26 @@ def main() -> None:
     ap.add_argument("--mount", type=triple, required=True)
     ap.add_argument("--heading", type=float, required=True)
     ap.add_argument("--plan", required=True)
-    ap.add_argument("--start", type=float, required=True, help="UTC time of the flight's start [s]")
+    ap.add_argument("--start", type=float, default=None, help="UTC time of the flight's start [s] (default: stdin)")
     ap.add_argument("--line", required=True, help="x,y,z:x,y,z start and end of the flight [m]")
     ap.add_argument("--duration", type=float, required=True)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
+    rclpy.init()
+    node = rclpy.create_node(f"sightings_{args.camera}")
+    pub = node.create_publisher(SightingArray, "/segame/sightings", EVENT_QOS)
+    start = args.start
+    if start is None:
+        while pub.get_subscription_count() == 0:
+            time.sleep(0.02)
+        print(f"{args.camera}: ready", flush=True)
+        start = float(sys.stdin.readline())
     a, b = (np.array(triple(p)) for p in args.line.split(":"))
     times = np.arange(0.0, args.duration, 0.01)
     positions = a + np.outer(times / args.duration, b - a)
     cam = SweepCamera(args.camera, args.mount, args.heading, phase=0.02 * args.seed)
     seen = [o.sighting for o in observe([cam], times, positions, np.random.default_rng(args.seed), args.plan,
-                                        t0=args.start)]
-    rclpy.init()
-    node = rclpy.create_node(f"sightings_{args.camera}")
-    pub = node.create_publisher(SightingArray, "/segame/sightings", EVENT_QOS)
+                                        t0=start)]
     print(f"{args.camera}: {len(seen)} sightings to publish", flush=True)
     k = 0
     while k < len(seen):

@@ -28,40 +28,57 @@ def truth(t: float, t0: float) -> np.ndarray:
     return START + (END - START) * (t - t0) / DURATION
 
 
+def start_publishers(tmp_path) -> list[tuple[subprocess.Popen, Path]]:
+    """One sighting publisher per camera (a test fixture, not a node: started here, not by the supervisor),
+    each waiting for the flight's start on its stdin once the tracker hears it."""
+    publishers = []
+    for seed, (name, (mount, heading)) in enumerate(CAMERAS.items()):
+        argv = [sys.executable, str(PUBLISHER), "--camera", name, "--mount", ",".join(map(str, mount)),
+                "--heading", str(heading), "--plan", PLAN, "--duration", str(DURATION),
+                "--line", ":".join(",".join(map(str, p)) for p in (START, END)), "--seed", str(seed + 1)]
+        log = tmp_path / f"publisher-{name}.log"
+        with log.open("w") as out:
+            publishers.append((subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=out, stderr=subprocess.STDOUT,
+                                                text=True), log))
+    return publishers
+
+
 def test_two_cameras_one_drone_one_fused_track_that_ends(processes, ros, tmp_path):
     params = tmp_path / "tracker.yaml"
     params.write_text(f"/**:\n  ros__parameters:\n    lost_timeout: {LOST_TIMEOUT}\n    confirm_updates: 10\n")
     tracker = processes.start("segame_tracker", "tracker", params_file=params)
-    tracker.wait_for_output("tracks on /segame/tracks", timeout=60)
-    tracks: list[FusedTrackArray] = ros.collect(FusedTrackArray, "/segame/tracks", STATE_QOS)
-    diagnostics: list[DiagnosticArray] = ros.collect(DiagnosticArray, "/diagnostics", 10)
-    mounts = [SensorMount(sensor_id=name, position=Point(x=p[0], y=p[1], z=p[2])) for name, (p, _) in CAMERAS.items()]
-    plan_pub = ros.node.create_publisher(SensorMountArray, "/segame/plan/mounts", PLAN_QOS)
-    plan_pub.publish(SensorMountArray(header=Header(frame_id="map"), plan_id=PLAN, mounts=mounts))
-    ros.wait_for_node("tracker", timeout=30)
-    assert ros.spin_until(lambda: any(m.plan_id == PLAN for m in tracks), timeout=30), "the plan never reached it"
-
-    stray = ros.node.create_publisher(SightingArray, "/segame/sightings", EVENT_QOS)
-    header = Header(stamp=time_from_seconds(time.time()), frame_id="map")
-    stray.publish(SightingArray(header=header, sightings=[
-        Sighting(header=header, camera_id="west", plan_id="another-plan", bearing=1.0, bearing_stddev=0.01,
-                 elevation=0.1, elevation_stddev=0.01, track_id=99),
-        Sighting(header=header, camera_id="west", plan_id=PLAN, bearing=math.nan, bearing_stddev=0.01,
-                 elevation=0.1, elevation_stddev=0.01, track_id=98)]))
-
-    t0 = time.time() + 8.0  # the publishers' start (Python, rclpy, numpy) can take seconds on a loaded machine
-    publishers: list[tuple[subprocess.Popen, Path]] = []
-    for seed, (name, (mount, heading)) in enumerate(CAMERAS.items()):
-        argv = [sys.executable, str(PUBLISHER), "--camera", name, "--mount", ",".join(map(str, mount)),
-                "--heading", str(heading), "--plan", PLAN, "--start", repr(t0), "--duration", str(DURATION),
-                "--line", ":".join(",".join(map(str, p)) for p in (START, END)), "--seed", str(seed + 1)]
-        log = tmp_path / f"publisher-{name}.log"  # a test fixture, not a node: started here, not by the supervisor
-        with log.open("w") as out:
-            publishers.append((subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT), log))
+    publishers = start_publishers(tmp_path)  # they start (Python, rclpy, numpy) beside the tracker
     try:
+        tracker.wait_for_output("tracks on /segame/tracks", timeout=60)
+        tracks: list[FusedTrackArray] = ros.collect(FusedTrackArray, "/segame/tracks", STATE_QOS)
+        diagnostics: list[DiagnosticArray] = ros.collect(DiagnosticArray, "/diagnostics", 10)
+        mounts = [SensorMount(sensor_id=name, position=Point(x=p[0], y=p[1], z=p[2]))
+                  for name, (p, _) in CAMERAS.items()]
+        plan_pub = ros.node.create_publisher(SensorMountArray, "/segame/plan/mounts", PLAN_QOS)
+        plan_pub.publish(SensorMountArray(header=Header(frame_id="map"), plan_id=PLAN, mounts=mounts))
+        ros.wait_for_node("tracker", timeout=30)
+        assert ros.spin_until(lambda: any(m.plan_id == PLAN for m in tracks), timeout=30), "the plan never reached it"
+
+        stray = ros.node.create_publisher(SightingArray, "/segame/sightings", EVENT_QOS)
+        header = Header(stamp=time_from_seconds(time.time()), frame_id="map")
+        stray.publish(SightingArray(header=header, sightings=[
+            Sighting(header=header, camera_id="west", plan_id="another-plan", bearing=1.0, bearing_stddev=0.01,
+                     elevation=0.1, elevation_stddev=0.01, track_id=99),
+            Sighting(header=header, camera_id="west", plan_id=PLAN, bearing=math.nan, bearing_stddev=0.01,
+                     elevation=0.1, elevation_stddev=0.01, track_id=98)]))
+
+        for proc, log in publishers:
+            ros.spin_until(lambda p=proc, f=log: "ready" in f.read_text() or p.poll() is not None, 60)
+            assert "ready" in log.read_text() and proc.poll() is None, log.read_text()
+        t0 = time.time() + 1.0  # the publishers draw their sightings, then wait for it
+        for proc, _ in publishers:
+            proc.stdin.write(f"{t0!r}\n")
+            proc.stdin.close()
         ros.spin_until(lambda: time.time() > t0 + DURATION + LOST_TIMEOUT + 2.0, timeout=DURATION + 30.0)
     finally:
         for proc, _ in publishers:
+            if not proc.stdin.closed:
+                proc.stdin.close()  # a publisher still waiting for its start exits
             try:
                 proc.wait(timeout=20.0)
             except subprocess.TimeoutExpired:
