@@ -135,6 +135,18 @@ def _interpolate(rows, t, keys):
     return np.array([np.interp(t, times, [float(r[k]) for r in rows]) for k in keys])
 
 
+def truth_errors(messages, rows, columns, signs) -> list[float]:
+    """Distance [m] of each Odometry message from the vehicle's own log at its stamp: the log's (east, north, up)
+    columns times `signs`, from HOME_MAP (the fake's NED has down, the Crazyflie's ENU z up)."""
+    errors = []
+    for msg in messages:
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        logged = np.asarray(HOME_MAP) + np.asarray(signs) * _interpolate(rows, t, columns)
+        p = msg.pose.pose.position
+        errors.append(math.dist((p.x, p.y, p.z), logged))
+    return errors
+
+
 def test_truth_matches_the_vehicle_log_then_abort_holds_and_lands(processes, tmp_path, site, ros):
     vehicle, port, log = start_vehicle(processes, tmp_path, "ardupilot", "--loss", "0.05", "--reject-modes", "2")
     truth = ros.collect(Odometry, "/segame/redteam/truth", STATE_QOS)
@@ -157,12 +169,7 @@ def test_truth_matches_the_vehicle_log_then_abort_holds_and_lands(processes, tmp
     rows = vehicle_log(log)
     airborne = [m for m in truth if m.pose.pose.position.z > 1.0]
     assert len(airborne) > 100
-    errors = []
-    for msg in airborne:
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        north, east, down = _interpolate(rows, t, ("north_m", "east_m", "down_m"))
-        p = msg.pose.pose.position
-        errors.append(math.dist((p.x, p.y, p.z), (HOME_MAP[0] + east, HOME_MAP[1] + north, HOME_MAP[2] - down)))
+    errors = truth_errors(airborne, rows, ("east_m", "north_m", "down_m"), (1.0, 1.0, -1.0))
     # the fake reports its position with 2 cm of noise; a wrong axis, origin or stamp is metres off
     assert np.sqrt(np.mean(np.square(errors))) < 0.08 and max(errors) < 0.25
     hold_rows = [r for r in rows if r["mode"] == "BRAKE"]
@@ -220,12 +227,7 @@ def test_crazyflie_flies_the_path_logs_at_50_hz_and_lands_on_abort(processes, tm
     fake.stop()
     rows = vehicle_log(log)
     flying = [m for m in truth if m.pose.pose.position.z > 0.5]
-    errors = []
-    for msg in flying:
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        x, y, z = _interpolate(rows, t, ("x_m", "y_m", "z_m"))
-        p = msg.pose.pose.position
-        errors.append(math.dist((p.x, p.y, p.z), (HOME_MAP[0] + x, HOME_MAP[1] + y, HOME_MAP[2] + z)))
+    errors = truth_errors(flying, rows, ("x_m", "y_m", "z_m"), (1.0, 1.0, 1.0))
     assert len(flying) > 150 and np.sqrt(np.mean(np.square(errors))) < 0.05
     along = [float(r["x_m"]) for r in rows if r["flying"] == "1"]
     assert max(along) > 2.0  # it flew east along the path before the abort
