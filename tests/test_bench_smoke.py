@@ -1,10 +1,15 @@
 """Every bench and diagnostic in scripts/bench runs with tiny arguments and prints its report, so the
 commands that docs/benchmarks.md quotes keep working. Figures are not judged here (they depend on the
-machine); each run must exit 0 and print the line its report starts with."""
+machine); each run must exit 0 and print the line its report starts with.
+
+The runs that keep no wall clock (solver, renderer and detector on recorded or generated frames, simulated
+clocks) start two at a time, one per core, when the module starts; the live ones (nodes as processes, flights
+on the wall clock) run one by one after them, with nothing of this module beside them."""
 
 import os
 import subprocess
 import sys
+from concurrent.futures import Future, ThreadPoolExecutor, wait
 from pathlib import Path
 
 import pytest
@@ -29,7 +34,7 @@ RUNS = [
     ("bench_detector.py", ["--quick", "--passes", "1", "--clutter-minutes", "0.05", "--throughput-frames", "7",
                            "--cpu", "-1"], "clutter only"),
     ("diagnose_detector_pass.py", ["0", "0", "0.3"], "pass 0, frames at 0-0.3 s"),
-    ("bench_detector_live.py", ["--size", "320x180", "--seconds", "2", "--warm-up", "4"], "CPU [cores]:"),
+    ("bench_detector_live.py", ["--size", "320x180", "--seconds", "1", "--warm-up", "1"], "CPU [cores]:"),
     ("bench_calibrate.py", ["--frames", "2000"], "| peak_detection | 0.3 |"),
     ("bench_tracker.py", ["--runs", "1", "--plan-runs", "1"], "position error there"),
     ("bench_cue.py", ["--cue-time", "2"], "central third"),
@@ -39,7 +44,7 @@ RUNS = [
     ("bench_redteam.py", ["--backends", "px4", "--speeds", "1.0", "--slow-seconds", "3", "--lead", "8"],
      "timing [s]"),
     ("bench_sim_truth.py", ["--seconds", "3", "--clients", "1"], "Odometry at the source"),
-    ("bench_bearing_load.py", ["--seconds", "3", "--load", "0", "--warm-up", "6"], "bearing error RMS"),
+    ("bench_bearing_load.py", ["--seconds", "1", "--load", "0", "--warm-up", "1"], "bearing error RMS"),
     ("record_proposals.py", ["--quick", "--sim-passes", "0", "1", "--out", "{tmp}/logs"], "record_proposals:"),
     ("diagnose_cues.py", ["--quick", "--only", "as shipped"], "as shipped"),
     ("bench_clutter_model.py", ["--quick", "--model", "none"], "both sources"),
@@ -49,11 +54,43 @@ RUNS = [
 ]
 
 
+# benches on the wall clock: processes over DDS, a vehicle's flight, a trial
+LIVE = {"bench_detector_live.py", "bench_redteam.py", "bench_sim_truth.py", "bench_bearing_load.py",
+        "check_sim_clock.py", "bench_trial.py"}
+
+
+def is_live(script: str, args: list[str]) -> bool:
+    return script in LIVE or "--live" in args
+
+
+def run_bench(script: str, args: list[str], cwd: Path) -> tuple[list[str], subprocess.CompletedProcess]:
+    argv = [sys.executable, str(BENCH / script), *(a.format(tmp=cwd) for a in args)]
+    return argv, subprocess.run(argv, capture_output=True, text=True, timeout=300, cwd=cwd,
+                                env={**os.environ, "PYTHONUNBUFFERED": "1"})
+
+
+@pytest.fixture(scope="module")
+def offline_runs(request, tmp_path_factory):
+    """The selected runs that keep no wall clock, started at once on two workers: {(script, args): future}."""
+    selected = [item.callspec.params for item in request.session.items
+                if item.module is request.module and item.originalname == "test_bench_runs"]
+    pool = ThreadPoolExecutor(max_workers=2)
+    futures = {(p["script"], tuple(p["args"])): pool.submit(run_bench, p["script"], p["args"],
+                                                             tmp_path_factory.mktemp("bench"))
+               for p in selected if not is_live(p["script"], p["args"])}
+    try:
+        yield futures
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
 @pytest.mark.parametrize("script, args, expected", RUNS, ids=[f"{s}:{' '.join(a[:2])}" for s, a, _ in RUNS])
-def test_bench_runs(script, args, expected, tmp_path):
-    argv = [sys.executable, str(BENCH / script), *(a.format(tmp=tmp_path) for a in args)]
-    proc = subprocess.run(argv, capture_output=True, text=True, timeout=300, cwd=tmp_path,
-                          env={**os.environ, "PYTHONUNBUFFERED": "1"})
+def test_bench_runs(script, args, expected, tmp_path, offline_runs: dict[tuple, Future]):
+    if is_live(script, args):
+        wait(offline_runs.values())  # alone on the machine, as far as this module goes
+        argv, proc = run_bench(script, args, tmp_path)
+    else:
+        argv, proc = offline_runs[(script, tuple(args))].result()
     assert proc.returncode == 0, f"{' '.join(argv)} exited {proc.returncode}:\n{proc.stdout[-2000:]}\n{proc.stderr}"
     assert expected in proc.stdout, f"{' '.join(argv)} did not print {expected!r}:\n{proc.stdout[-2000:]}"
 
