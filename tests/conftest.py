@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import os
 import random
+import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -20,7 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 os.environ["ROS_DOMAIN_ID"] = str(random.Random(os.getpid()).randint(1, 100))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
-from harness import CAMERA_PASSWORD, NodeProcesses, RosTestNode  # noqa: E402
+from harness import CAMERA_PASSWORD, NodeProcesses, RosTestNode, executable  # noqa: E402
 
 
 @pytest.fixture
@@ -55,3 +57,30 @@ def creds(tmp_path):
     path.write_text(f"username: admin\npassword: '{CAMERA_PASSWORD}'\n")
     path.chmod(0o600)
     return path
+
+
+@dataclass(frozen=True)
+class Solved:
+    """One `segame solve` run: its process (exit code, output) and the files it wrote."""
+    proc: subprocess.CompletedProcess
+    solution: Path
+    plot: Path
+
+
+@pytest.fixture(scope="session")
+def solved(tmp_path_factory):
+    """`solved(name)`: `segame solve NAME --seed 0 --out ... --plot ...` of a bundled site, run once per session
+    and shared by the tests that only read what it printed and wrote."""
+    runs: dict[str, Solved] = {}
+
+    def solve(name: str) -> Solved:
+        if name not in runs:
+            folder = tmp_path_factory.mktemp(f"solve_{name}")
+            solution, plot = folder / "solution.json", folder / "solution.png"
+            proc = subprocess.run([str(executable("segame_planner", "segame")), "solve", name, "--seed", "0",
+                                   "--out", str(solution), "--plot", str(plot)], capture_output=True, text=True,
+                                  timeout=300)
+            runs[name] = Solved(proc, solution, plot)
+        return runs[name]
+
+    return solve

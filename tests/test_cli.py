@@ -10,14 +10,13 @@ from segame_planner.site import bundled_site
 from segame_testing.sites import case_study_dict, modified
 
 
-def test_cli_solve_then_evaluate_agree(tmp_path):
+def test_cli_solve_then_evaluate_agree(solved):
     segame = str(executable("segame_planner", "segame"))
-    out, fig = tmp_path / "sol.json", tmp_path / "fig.png"
-    proc = subprocess.run([segame, "solve", "case_study", "--out", str(out), "--plot", str(fig)],
-                          capture_output=True, text=True, timeout=300)
+    run = solved("case_study")  # `segame solve case_study --seed 0 --out ... --plot ...`
+    proc, out = run.proc, run.solution
     assert proc.returncode == 0, proc.stderr
     assert "round" in proc.stdout and "P_d(a*, d*)" in proc.stdout
-    assert fig.stat().st_size > 10_000
+    assert run.plot.stat().st_size > 10_000
     doc = json.loads(out.read_text())
     ev = subprocess.run([segame, "evaluate", str(bundled_site("case_study")), str(out)],
                         capture_output=True, text=True, timeout=300)

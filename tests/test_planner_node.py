@@ -2,7 +2,6 @@
 
 import json
 import math
-import subprocess
 import time
 
 import numpy as np
@@ -10,7 +9,6 @@ import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Point
-from harness import executable
 from nav_msgs.msg import Path as NavPath
 from rcl_interfaces.srv import GetParameters
 from segame_common.qos import PLAN_QOS
@@ -38,7 +36,7 @@ def wait_plan(ros, timeout=60.0):
     return boxes
 
 
-def test_late_subscriber_gets_plan_matching_the_library(processes, ros, tmp_path):
+def test_late_subscriber_gets_plan_matching_the_library(processes, ros, tmp_path, solved):
     planner = processes.start("segame_planner", "planner", params_file=params_file(tmp_path, str(CASE)))
     planner.wait_for_output(r"plan \S+: converged", timeout=120)
     time.sleep(0.5)  # subscribe only after the plan was published
@@ -47,12 +45,10 @@ def test_late_subscriber_gets_plan_matching_the_library(processes, ros, tmp_path
     assert mounts.plan_id == path.plan_id == summary.plan_id != ""
     assert mounts.site_hash == load_site(CASE).site_hash
     assert mounts.header.frame_id == "map" and len(boxes["path"][-1].poses) == len(path.waypoints)
-    # the same site through `segame solve` (separate process, same defaults) gives the same plan
-    out = tmp_path / "cli.json"
-    cli = subprocess.run([str(executable("segame_planner", "segame")), "solve", str(CASE), "--out", str(out),
-                          "--seed", "0"], capture_output=True, text=True, timeout=300)
-    assert cli.returncode == 0, cli.stderr
-    expected = json.loads(out.read_text())
+    # the same site through `segame solve --seed 0` (separate process, same defaults) gives the same plan
+    cli = solved("case_study")
+    assert cli.proc.returncode == 0, cli.proc.stderr
+    expected = json.loads(cli.solution.read_text())
     assert summary.detection_probability == pytest.approx(expected["result"]["detection_probability"], abs=1e-6)
     assert summary.exploitability == pytest.approx(expected["result"]["exploitability"], abs=1e-6)
     got = np.array([[m.position.x, m.position.y] for m in mounts.mounts])

@@ -8,7 +8,6 @@ boundary, found from sampled boundary points) the line is moved onto the wall's 
 
 import json
 import math
-import subprocess
 
 import numpy as np
 import pytest
@@ -64,11 +63,11 @@ def own_wall(world, xy) -> tuple[int, np.ndarray]:
 
 
 @pytest.mark.parametrize("site_name", ["airfield", "case_study"])
-def test_the_drone_shows_wherever_it_is_in_view_on_the_planners_plan(tmp_path, repo, site_name):
+def test_the_drone_shows_wherever_it_is_in_view_on_the_planners_plan(repo, solved, site_name):
     site = repo / "ros2_ws" / "src" / "segame_planner" / "sites" / f"{site_name}.yaml"
-    out = tmp_path / "solution.json"
-    subprocess.run(["segame", "solve", str(site), "--out", str(out)], check=True, capture_output=True, timeout=300)
-    solution = json.loads(out.read_text())
+    run = solved(site_name)  # `segame solve` of the bundled copy of this site
+    assert run.proc.returncode == 0, run.proc.stderr
+    solution = json.loads(run.solution.read_text())
     world = load_world(site)
     path = np.array(solution["path"]["waypoints"], dtype=float)
     times = np.array(solution["path"]["times"], dtype=float)
