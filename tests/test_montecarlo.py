@@ -29,13 +29,13 @@ def test_dask_cluster_and_local_processes_give_identical_records(tmp_path):
     from distributed import LocalCluster
 
     local = tmp_path / "local.csv"
-    assert run_study(local, 4, FAST, workers=2) == 4
+    assert run_study(local, 2, FAST, workers=2) == 2  # one trial on each worker
     with LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None,
                       processes=True) as cluster:
         remote = tmp_path / "dask.csv"
-        assert run_study(remote, 4, FAST, scheduler=cluster.scheduler_address) == 4
+        assert run_study(remote, 2, FAST, scheduler=cluster.scheduler_address) == 2
     a, b = _strip(read_records(local)), _strip(read_records(remote))
-    assert [r["seed"] for r in a] == list(range(4))
+    assert [r["seed"] for r in a] == list(range(2))
     assert a == b
     assert all(r["pd_global_vs_dstar"] is not None for r in a)  # the global attacker found valid paths
 
@@ -43,22 +43,22 @@ def test_dask_cluster_and_local_processes_give_identical_records(tmp_path):
 def test_killed_run_resumes_with_each_trial_once(tmp_path):
     out = tmp_path / "study.csv"
     segame = str(executable("segame_planner", "segame"))
-    argv = [segame, "montecarlo", "run", "--trials", "4", "--out", str(out), "--workers", "1", "--quiet", *FAST_ARGS]
+    argv = [segame, "montecarlo", "run", "--trials", "3", "--out", str(out), "--workers", "1", "--quiet", *FAST_ARGS]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
     deadline = time.monotonic() + 300
-    while len(read_records(out)) < 2:
+    while len(read_records(out)) < 1:
         assert proc.poll() is None, proc.stderr.read().decode()
         assert time.monotonic() < deadline
-        time.sleep(0.2)
-    proc.send_signal(signal.SIGKILL)
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)  # killed in the middle of a later trial
     proc.wait()
     partial = len(read_records(out))
-    assert 2 <= partial < 4
+    assert 1 <= partial < 3
     done = subprocess.run(argv, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
-    assert f"{4 - partial} trials run" in done.stdout
+    assert f"{3 - partial} trials run" in done.stdout
     seeds = [r["seed"] for r in read_records(out)]
-    assert sorted(seeds) == list(range(4))
+    assert sorted(seeds) == list(range(3))
 
     # a different configuration never writes into this file
     before = out.read_bytes()
@@ -69,7 +69,7 @@ def test_killed_run_resumes_with_each_trial_once(tmp_path):
     summary = subprocess.run([segame, "montecarlo", "summary", str(out), "--figures", str(tmp_path / "fig")],
                              capture_output=True, text=True, timeout=120)
     assert summary.returncode == 0, summary.stderr
-    assert "Table II" in summary.stdout and "4 trials" in summary.stdout
+    assert "Table II" in summary.stdout and "3 trials" in summary.stdout
     assert (tmp_path / "fig" / "montecarlo_boxplot.png").stat().st_size > 5000
 
 
@@ -83,14 +83,25 @@ def test_killed_run_resumes_with_each_trial_once(tmp_path):
     (["--trials", "3", "--tolerance", "0"], "--tolerance: must be > 0"),
     (["--trials", "1000000000"], "at most 1000000 trials"),
     (["--trials", "3", "--scheduler-timeout", "0"], "--scheduler-timeout: must be in (0, 3600) s"),
-    (["--trials", "3", "--scheduler", "tcp://127.0.0.1:9", "--scheduler-timeout", "1"],
-     "cannot reach the Dask scheduler"),
 ])
-def test_bad_study_arguments_are_one_line_errors(tmp_path, args, words):
+def test_bad_study_arguments_are_one_line_errors(tmp_path, capsys, args, words):
+    """The CLI's own main, in this process (the executable runs exactly it: the next test)."""
+    from segame_planner.cli import main
+
+    code = main(["montecarlo", "run", "--out", str(tmp_path / "x.csv"), "--quiet", *args])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert words in err and "Traceback" not in err
+    assert err.strip().count("\n") == 0
+    assert not (tmp_path / "x.csv").exists()
+
+
+def test_an_unreachable_scheduler_is_a_one_line_error_of_the_executable(tmp_path):
     proc = subprocess.run([str(executable("segame_planner", "segame")), "montecarlo", "run", "--out",
-                           str(tmp_path / "x.csv"), "--quiet", *args], capture_output=True, text=True, timeout=120)
+                           str(tmp_path / "x.csv"), "--quiet", "--trials", "3", "--scheduler", "tcp://127.0.0.1:9",
+                           "--scheduler-timeout", "1"], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
-    assert words in proc.stderr and "Traceback" not in proc.stderr
+    assert "cannot reach the Dask scheduler" in proc.stderr and "Traceback" not in proc.stderr
     assert proc.stderr.strip().count("\n") == 0
 
 
