@@ -6,12 +6,13 @@ J with both gradients and one Hessian (`pair_sums`, for hazard_jets.py, whose do
 They live in one module because numba's cache of a compiled function is renewed only when its own file
 changes: a kernel here calling a compiled function of another file would keep a stale copy of it.
 
-Per sample p_i = x + f_i d of a line x -> x + d past a building with faces A_k p <= b_k:
-    g_ik = A_k p_i - b_k,  -L_i = -smooth_max_k g_ik,  deepest = smooth_max_i(-L_i),
-    blocked = sigmoid(s (deepest - margin))
+For a line x -> z past a building with faces A_k p <= b_k (model.penetration_depth has the derivation):
+    c_k = b_k - A_k x,  q_k = b_k - A_k z,  a_k = c_k - q_k,  h_k = sqrt(a_k^2 + tau^2)
+    pair k <= l:  w = h_l / (h_k + h_l) (1 for k = l),  T_kl = smooth_max(c_l + w (c_k - c_l), q_l + w (q_k - q_l))
+    depth = smooth_min_kl T_kl,  blocked = sigmoid(s (depth - margin))
 Terms below 2^-60 of the largest beside them are left out, as blocked < 2^-60 leaves 1 - blocked exact:
-whole buildings beyond their blocking reach (blocking_reach), then, from each sample's top face, whole
-buildings, samples and faces whose bound is below it.
+whole buildings beyond their blocking reach (blocking_reach), buildings whose least pair bound already puts
+blocked below it, and pairs whose weight in the smooth min is below it.
 """
 
 from __future__ import annotations
@@ -34,12 +35,13 @@ compiled = numba.njit(cache=True, nogil=True)  # cached beside the module; nogil
 
 def blocking_reach(b: Building, model: ModelParams) -> tuple[np.ndarray, float]:
     """The centre c of b's enclosing circle and a distance beyond which a sight line's blocked fraction is
-    below 2^-60 (1 - blocked rounds to 1): if the line passes at D >= reach from c, every sample lies D - R
-    outside the circle of radius R, so max_k g_k >= kappa (D - R) with kappa = b.sharpest_vertex; then
-    deepest <= -kappa (D - R) + eps ln S and blocked <= exp(s (deepest - m))."""
+    below 2^-60 (1 - blocked rounds to 1): if the line passes at D >= reach from c, every point of it lies D - R
+    outside the circle of radius R, so max_k (A_k p - b_k) >= kappa (D - R) with kappa = b.sharpest_vertex, the
+    exact depth is at most -kappa (D - R), the smoothed one at most tau (1 + ln 2) above it
+    (model.penetration_depth), and blocked <= exp(s (depth - m))."""
     c, radius = b.enclosing_circle
-    slack = (model.boundary_epsilon * math.log(model.occlusion_samples) - model.occlusion_margin
-             - NEGLIGIBLE_LOG_BLOCKED / model.occlusion_sharpness)
+    tau = model.occlusion_smoothing
+    slack = tau * (1.0 + math.log(2.0)) - model.occlusion_margin - NEGLIGIBLE_LOG_BLOCKED / model.occlusion_sharpness
     return c, radius + max(slack, 0.0) / max(b.sharpest_vertex, 1e-12)
 
 
@@ -58,7 +60,7 @@ _RECENT_FACES: dict[tuple[int, int], tuple] = {}  # Faces.of's last few: (buildi
 class Faces:
     """Every building's faces in flat arrays: building b's are rows start[b]:start[b + 1] of normals (F, 2) [-] and
     offsets (F,) [m]; centres (B, 2) [m] and reach (B,) [m] are each building's blocking reach; `occlusion` holds
-    the sample fractions f_i (S,) and eps [m], s [1/m] and the margin [m] of the model."""
+    the smoothing tau [m], s [1/m], the margin [m] of the model and the most faces of a building."""
 
     normals: np.ndarray
     offsets: np.ndarray
@@ -84,14 +86,13 @@ class Faces:
     @classmethod
     def _build(cls, buildings: tuple[Building, ...], model: ModelParams) -> Faces:
         reaches = [blocking_reach(b, model) for b in buildings]
-        samples = model.occlusion_samples
         return cls(normals=np.array([n for b in buildings for n in b.A], dtype=float).reshape(-1, 2),
                    offsets=np.array([v for b in buildings for v in b.b], dtype=float),
                    start=np.concatenate([[0], np.cumsum([len(b.b) for b in buildings])]).astype(np.int64),
                    centres=np.array([c for c, _ in reaches], dtype=float).reshape(-1, 2),
                    reach=np.array([r for _, r in reaches], dtype=float),
-                   occlusion=((np.arange(samples) + 1.0) / (samples + 1.0), float(model.boundary_epsilon),
-                              float(model.occlusion_sharpness), float(model.occlusion_margin)))
+                   occlusion=(float(model.occlusion_smoothing), float(model.occlusion_sharpness),
+                              float(model.occlusion_margin), max([len(b.b) for b in buildings], default=1)))
 
     @property
     def size(self) -> int:
@@ -104,102 +105,168 @@ class Faces:
         return self.normals, self.offsets, self.start, self.centres, self.reach
 
 
-@compiled
-def sample_terms(sx: float, sy: float, dx: float, dy: float, normals: np.ndarray, offsets: np.ndarray,
-                 occlusion: tuple, out: np.ndarray) -> bool:
-    """Per sample p_i of one sight line past one building's faces: out[i] = (-L_i, a_i, Q_i) with the face weights
-    w_ik = softmax_k(g_ik / eps), a_i = sum_k w_ik A_k and Q_i = sum_k w_ik A_k A_k^T (xx, xy, yy); -L_i = -inf for
-    a sample whose weight in deepest is below 2^-60. False where the building blocks less than 2^-60 of the line.
+def pair_count(faces: int) -> int:
+    """Pairs k <= l of a building's faces, each a bound of its depth."""
+    return faces * (faces + 1) // 2
 
-    The top face of each sample bounds -L_i within eps ln F below -max_k g_ik, so it bounds deepest and each
-    sample's weight before any exponential is taken.
-    """
-    fractions, eps, sharpness, margin = occlusion
-    inverse_eps = 1.0 / eps
-    deepest_top = -np.inf
-    for i in range(len(fractions)):
-        px, py = sx + fractions[i] * dx, sy + fractions[i] * dy
-        top = -np.inf
-        for m in range(len(offsets)):
-            top = max(top, normals[m, 0] * px + normals[m, 1] * py - offsets[m])
-        out[i, 0] = -top
-        deepest_top = max(deepest_top, -top)
-    if sharpness * (deepest_top + eps * math.log(len(fractions)) - margin) < NEGLIGIBLE_LOG_BLOCKED:
-        return False
-    cutoff = deepest_top - eps * math.log(len(offsets)) + eps * NEGLIGIBLE_LOG_BLOCKED  # u_i < 2^-60 below it
-    for i in range(len(fractions)):
-        top = -out[i, 0]
-        if -top < cutoff:
-            out[i, 0] = -np.inf
-            continue
-        px, py = sx + fractions[i] * dx, sy + fractions[i] * dy
-        total = ax = ay = qxx = qxy = qyy = 0.0
-        for m in range(len(offsets)):
-            nx, ny = normals[m, 0], normals[m, 1]
-            exponent = (nx * px + ny * py - offsets[m] - top) * inverse_eps  # 0 for the top face, as in its max
-            if exponent >= NEGLIGIBLE_LOG_BLOCKED:
-                w = math.exp(exponent) if exponent < 0.0 else 1.0
-                total += w
-                ax, ay = ax + w * nx, ay + w * ny
-                qxx, qxy, qyy = qxx + w * nx * nx, qxy + w * nx * ny, qyy + w * ny * ny
-        out[i, 0] = -(top + eps * math.log(total))
-        scale = 1.0 / total
-        out[i, 1], out[i, 2] = ax * scale, ay * scale
-        out[i, 3], out[i, 4], out[i, 5] = qxx * scale, qxy * scale, qyy * scale
-    return True
+
+pair_count = compiled(pair_count)
 
 
 @compiled
-def clear_jets(terms: np.ndarray, occlusion: tuple, wrt_points: bool, jet: np.ndarray, derivatives: bool) -> float:
-    """1 - blocked of one building from its sample_terms; with `derivatives`, those of ln(1 - blocked) go into the
-    jet: in z (c_i = f_i) or x (c_i = 1 - f_i) for the Hessian as wrt_points says (hazard_jets.py's docstring)."""
-    fractions, eps, sharpness, margin = occlusion
-    peak = -np.inf
-    for i in range(len(fractions)):
-        peak = max(peak, terms[i, 0])
-    sum_u = 0.0
-    for i in range(len(fractions)):  # terms[i, 0] becomes u_i before normalising (0 where left out)
-        terms[i, 0] = math.exp((terms[i, 0] - peak) / eps) if terms[i, 0] > -np.inf else 0.0
-        sum_u += terms[i, 0]
-    blocked = 0.5 * (1.0 + math.tanh(0.5 * sharpness * (peak + eps * math.log(sum_u) - margin)))
+def depth_bounds(sx: float, sy: float, zx: float, zy: float, normals: np.ndarray, offsets: np.ndarray, tau: float,
+                 ends: np.ndarray, bounds: np.ndarray) -> float:
+    """Each pair's bound T_kl of the depth into bounds (pairs k <= l in order), the ends' values (c, q, h) per face
+    into ends; returns the least bound (the smoothed depth is below it)."""
+    faces = len(offsets)
+    for m in range(faces):
+        ends[m, 0] = offsets[m] - normals[m, 0] * sx - normals[m, 1] * sy
+        ends[m, 1] = offsets[m] - normals[m, 0] * zx - normals[m, 1] * zy
+        ends[m, 2] = math.sqrt((ends[m, 0] - ends[m, 1]) ** 2 + tau * tau)
+    least = np.inf
+    i = 0
+    for k in range(faces):
+        for m in range(k, faces):
+            w = 1.0 if m == k else ends[m, 2] / (ends[k, 2] + ends[m, 2])
+            near = ends[m, 0] + w * (ends[k, 0] - ends[m, 0])
+            far = ends[m, 1] + w * (ends[k, 1] - ends[m, 1])
+            top = max(near, far)
+            bounds[i] = top + tau * math.log1p(math.exp(-abs(near - far) / tau))
+            least = min(least, bounds[i])
+            i += 1
+    return least
+
+
+@compiled
+def pair_jet(k: int, m: int, normals: np.ndarray, ends: np.ndarray, tau: float, wrt_points: bool,
+             out: np.ndarray) -> None:
+    """The derivatives of one pair's bound T_km: out = (grad_z (2), grad_x (2), Hessian in z or x (xx, xy, yy)).
+
+    T depends on the ends' distances y = (c_k, c_m, q_k, q_m); grad_x T = -(A_k dT/dc_k + A_m dT/dc_m),
+    grad_z T = -(A_k dT/dq_k + A_m dT/dq_m), and the Hessian is sum A_i A_j^T d2T/dy_i dy_j over the c (x) or
+    q (z) block, where the weight w = h_m / (h_k + h_m) moves with a_i = c_i - q_i (+1 in c, -1 in q)."""
+    ck, cm, qk, qm = ends[k, 0], ends[m, 0], ends[k, 1], ends[m, 1]
+    w = 1.0
+    wk = wm = wkk = wkm = wmm = 0.0  # dw/da_k, dw/da_m and the second derivatives
+    if m != k:
+        hk, hm = ends[k, 2], ends[m, 2]
+        total = hk + hm
+        dk, dm = (ck - qk) / hk, (cm - qm) / hm  # dh/da
+        ddk, ddm = tau * tau / hk ** 3, tau * tau / hm ** 3  # d2h/da2
+        w = hm / total
+        by_hk, by_hm = -hm / total ** 2, hk / total ** 2
+        wk, wm = by_hk * dk, by_hm * dm
+        wkk = 2.0 * hm / total ** 3 * dk * dk + by_hk * ddk
+        wmm = -2.0 * hk / total ** 3 * dm * dm + by_hm * ddm
+        wkm = (hm - hk) / total ** 3 * dk * dm
+    dc, dq = ck - cm, qk - qm
+    near, far = cm + w * dc, qm + w * dq
+    # first derivatives of near (alpha) and far (beta) in (c_k, c_m, q_k, q_m)
+    n_ck, n_cm, n_qk, n_qm = w + dc * wk, 1.0 - w + dc * wm, -dc * wk, -dc * wm
+    f_ck, f_cm, f_qk, f_qm = dq * wk, dq * wm, w - dq * wk, 1.0 - w - dq * wm
+    share = 0.5 * (1.0 + math.tanh(0.5 * (near - far) / tau))  # weight of near in the smooth max
+    t_ck, t_cm = share * n_ck + (1.0 - share) * f_ck, share * n_cm + (1.0 - share) * f_cm
+    t_qk, t_qm = share * n_qk + (1.0 - share) * f_qk, share * n_qm + (1.0 - share) * f_qm
+    if m == k:  # one variable per end: its two partials above split it
+        t_ck, t_cm, t_qk, t_qm = t_ck + t_cm, 0.0, t_qk + t_qm, 0.0
+    akx, aky, amx, amy = normals[k, 0], normals[k, 1], normals[m, 0], normals[m, 1]
+    out[0], out[1] = -(akx * t_qk + amx * t_qm), -(aky * t_qk + amy * t_qm)
+    out[2], out[3] = -(akx * t_ck + amx * t_cm), -(aky * t_ck + amy * t_cm)
+    # block second derivatives: both are (dc or dq) W + the cross terms with the weight's slope along (1, -1)
+    if wrt_points:
+        g_k, g_m = n_qk - f_qk, n_qm - f_qm
+        sk = share * dc + (1.0 - share) * dq
+        h_kk = sk * wkk - 2.0 * (1.0 - share) * wk
+        h_mm = sk * wmm + 2.0 * (1.0 - share) * wm
+        h_km = sk * wkm - (1.0 - share) * (wm - wk)
+    else:
+        g_k, g_m = n_ck - f_ck, n_cm - f_cm
+        sk = share * dc + (1.0 - share) * dq
+        h_kk = sk * wkk + 2.0 * share * wk
+        h_mm = sk * wmm - 2.0 * share * wm
+        h_km = sk * wkm + share * (wm - wk)
+    curve = share * (1.0 - share) / tau
+    if m == k:
+        g_k, g_m, h_kk, h_km, h_mm = g_k + g_m, 0.0, 0.0, 0.0, 0.0
+    h_kk += curve * g_k * g_k
+    h_mm += curve * g_m * g_m
+    h_km += curve * g_k * g_m
+    out[4] = h_kk * akx * akx + 2.0 * h_km * akx * amx + h_mm * amx * amx
+    out[5] = h_kk * akx * aky + h_km * (akx * amy + amx * aky) + h_mm * amx * amy
+    out[6] = h_kk * aky * aky + 2.0 * h_km * aky * amy + h_mm * amy * amy
+
+
+@compiled
+def clear_jets(sx: float, sy: float, zx: float, zy: float, normals: np.ndarray, offsets: np.ndarray,
+               occlusion: tuple, wrt_points: bool, ends: np.ndarray, bounds: np.ndarray, jet: np.ndarray,
+               derivatives: bool) -> float:
+    """1 - blocked of one building (1 exactly where it blocks less than 2^-60 of the line); with `derivatives`,
+    those of ln(1 - blocked) go into the jet: grad = -s blocked grad depth, Hessian = -s blocked hess depth
+    - s^2 blocked (1 - blocked) grad depth grad depth^T, with the smooth min's hess depth = sum u_i H_i
+    - (sum u_i g_i g_i^T - g g^T) / tau over the pairs' weights u_i."""
+    tau, sharpness, margin, _ = occlusion
+    least = depth_bounds(sx, sy, zx, zy, normals, offsets, tau, ends, bounds)
+    if sharpness * (least - margin) < NEGLIGIBLE_LOG_BLOCKED:
+        return 1.0
+    cutoff = least - tau * NEGLIGIBLE_LOG_BLOCKED  # a pair's weight in the smooth min is below 2^-60 above it
+    total = 0.0
+    for i in range(pair_count(len(offsets))):
+        if bounds[i] <= cutoff:
+            total += math.exp(-(bounds[i] - least) / tau)
+    depth = least - tau * math.log(total)
+    blocked = 0.5 * (1.0 + math.tanh(0.5 * sharpness * (depth - margin)))
     if not derivatives:
         return 1.0 - blocked
-    px = py = mx = my = hxx = hxy = hyy = 0.0  # sum u f a, sum u a, sum u c^2 (2 a a^T - Q)
-    for i in range(len(fractions)):
-        if terms[i, 0] == 0.0:
-            continue
-        u, f = terms[i, 0] / sum_u, fractions[i]
-        ax, ay = terms[i, 1], terms[i, 2]
-        px, py, mx, my = px + u * f * ax, py + u * f * ay, mx + u * ax, my + u * ay
-        w = u * (f if wrt_points else 1.0 - f) ** 2
-        hxx += w * (2.0 * ax * ax - terms[i, 3])
-        hxy += w * (2.0 * ax * ay - terms[i, 4])
-        hyy += w * (2.0 * ay * ay - terms[i, 5])
-    qx, qy = (-px, -py) if wrt_points else (px - mx, py - my)  # grad deepest
+    one = np.empty(7)
+    gzx = gzy = gxx = gxy = hxx = hxy = hyy = oxx = oxy = oyy = 0.0
+    i = 0
+    for k in range(len(offsets)):
+        for m in range(k, len(offsets)):
+            if bounds[i] <= cutoff:
+                u = math.exp(-(bounds[i] - least) / tau) / total
+                pair_jet(k, m, normals, ends, tau, wrt_points, one)
+                gzx, gzy, gxx, gxy = gzx + u * one[0], gzy + u * one[1], gxx + u * one[2], gxy + u * one[3]
+                hxx, hxy, hyy = hxx + u * one[4], hxy + u * one[5], hyy + u * one[6]
+                ox, oy = (one[0], one[1]) if wrt_points else (one[2], one[3])
+                oxx, oxy, oyy = oxx + u * ox * ox, oxy + u * ox * oy, oyy + u * oy * oy
+            i += 1
+    qx, qy = (gzx, gzy) if wrt_points else (gxx, gxy)  # grad depth in the Hessian's variables
+    hxx -= (oxx - qx * qx) / tau
+    hxy -= (oxy - qx * qy) / tau
+    hyy -= (oyy - qy * qy) / tau
     first, second = sharpness * blocked, sharpness * sharpness * blocked * (1.0 - blocked)
-    jet[GZ_X] += first * px
-    jet[GZ_Y] += first * py
-    jet[GX_X] -= first * (px - mx)
-    jet[GX_Y] -= first * (py - my)
-    jet[H_XX] -= first * (hxx - qx * qx) / eps + second * qx * qx
-    jet[H_XY] -= first * (hxy - qx * qy) / eps + second * qx * qy
-    jet[H_YY] -= first * (hyy - qy * qy) / eps + second * qy * qy
+    jet[GZ_X] -= first * gzx
+    jet[GZ_Y] -= first * gzy
+    jet[GX_X] -= first * gxx
+    jet[GX_Y] -= first * gxy
+    jet[H_XX] -= first * hxx + second * qx * qx
+    jet[H_XY] -= first * hxy + second * qx * qy
+    jet[H_YY] -= first * hyy + second * qy * qy
     return 1.0 - blocked
+
+
+def scratch(occlusion: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """Per-line scratch: each face's (c, q, h) and each pair's bound."""
+    faces = occlusion[3]
+    return np.empty((faces, 3)), np.empty(pair_count(faces))
+
+
+scratch = compiled(scratch)
 
 
 @compiled
 def visibility_jets(sx: float, sy: float, dx: float, dy: float, faces: tuple, occlusion: tuple, wrt_points: bool,
-                    terms: np.ndarray, jet: np.ndarray, derivatives: bool = True) -> float:
+                    ends: np.ndarray, bounds: np.ndarray, jet: np.ndarray, derivatives: bool = True) -> float:
     """V = prod_b (1 - blocked_b) of the sight line x -> x + d; with `derivatives`, those of ln V go into the jet.
-    `terms` is scratch of (S, 6)."""
+    `ends` and `bounds` are scratch (scratch())."""
     normals, offsets, start, centres, reach = faces
     visibility = 1.0
     for b in range(len(reach)):
         if not passes_within(sx, sy, dx, dy, centres[b, 0], centres[b, 1], reach[b]):
             continue
         lo, hi = start[b], start[b + 1]
-        if sample_terms(sx, sy, dx, dy, normals[lo:hi], offsets[lo:hi], occlusion, terms):
-            visibility *= clear_jets(terms, occlusion, wrt_points, jet, derivatives)
+        visibility *= clear_jets(sx, sy, sx + dx, sy + dy, normals[lo:hi], offsets[lo:hi], occlusion, wrt_points,
+                                 ends, bounds, jet, derivatives)
     return visibility
 
 
@@ -207,11 +274,11 @@ def visibility_jets(sx: float, sy: float, dx: float, dy: float, faces: tuple, oc
 def line_visibilities(sx: np.ndarray, sy: np.ndarray, zx: np.ndarray, zy: np.ndarray, faces: tuple,
                       occlusion: tuple, out: np.ndarray) -> None:
     """V of each sight line (sx, sy) -> (zx, zy) of flat arrays into out."""
-    terms = np.empty((len(occlusion[0]), 6))
+    ends, bounds = scratch(occlusion)
     unused = np.empty(7)
     for i in range(len(out)):
-        out[i] = visibility_jets(sx[i], sy[i], zx[i] - sx[i], zy[i] - sy[i], faces, occlusion, True, terms, unused,
-                                 False)
+        out[i] = visibility_jets(sx[i], sy[i], zx[i] - sx[i], zy[i] - sy[i], faces, occlusion, True, ends, bounds,
+                                 unused, False)
 
 
 def visibility(sx, sy, zx, zy, faces: Faces) -> np.ndarray:
@@ -276,7 +343,7 @@ def pair_sums(points: np.ndarray, cos_h: np.ndarray, sin_h: np.ndarray, sensors:
     or x summed over sensors or points into hess (rows xx, xy, yy)."""
     positions, alpha, sharpness, cos_half_fov, directional = sensors
     scale, sigma, tiny_sq, occluded = model
-    terms = np.empty((len(occlusion[0]), 6))  # one building's sample terms on one line
+    ends, bounds = scratch(occlusion)  # one building's terms on one line
     jet = np.empty(7)
     for j in range(len(positions)):
         for k in range(len(points)):
@@ -289,7 +356,7 @@ def pair_sums(points: np.ndarray, cos_h: np.ndarray, sin_h: np.ndarray, sensors:
                                    jet)
             if occluded and detect > 0.0:  # outside a narrow field of view Psi underflows to 0, and so does K
                 detect *= visibility_jets(positions[j, 0], positions[j, 1], dx, dy, faces, occlusion, wrt_points,
-                                          terms, jet)
+                                          ends, bounds, jet)
             odds = detect / (1.0 - detect)  # h = -ln(1 - K): grad h = odds grad ln K
             value[j, k] = -math.log1p(-detect)
             grad_points[k, 0] += odds * jet[GZ_X]

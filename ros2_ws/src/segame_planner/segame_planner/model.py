@@ -108,9 +108,9 @@ def sight_line_visibility(sx, sy, zx, zy, buildings: tuple[Building, ...], model
                           xp: ModuleType = np):
     """Smooth line-of-sight factor in (0, 1]: product over buildings of (1 - blocked fraction).
 
-    A building blocks the sight line sensor->target when points sampled along the line lie
-    inside it deeper than occlusion_margin; depth uses smoothed signed distances so the factor
-    stays differentiable in both the sensor and the target position (building_blocked).
+    A building blocks the sight line sensor->target by how deep the segment reaches into it
+    (penetration_depth, exact up to a smoothing of occlusion_smoothing), so the factor stays
+    differentiable in both the sensor and the target position (building_blocked).
     """
     visibility = 1.0
     for b in buildings:
@@ -120,29 +120,34 @@ def sight_line_visibility(sx, sy, zx, zy, buildings: tuple[Building, ...], model
 
 def building_blocked(sx, sy, zx, zy, b: Building, model: ModelParams, xp: ModuleType = np):
     """The fraction of the sight line sensor->target that building b blocks, in [0, 1):
-      depth_i  = -eps ln sum_k exp(g_ik / eps)       g_ik = A_k p_i - b_k at sample p_i (< 0 inside)
-      deepest  =  eps ln sum_i exp(depth_i / eps)     blocked = sigmoid(s (deepest - margin))
-    Evaluated without a logarithm per sample: with m_i = max_k g_ik and E_i = sum_k exp((g_ik - m_i) / eps),
-    depth_i = -m_i - eps ln E_i <= -m_i, so deepest = T + eps ln sum_i exp((-m_i - T) / eps) / E_i with
-    T = max_i (-m_i), every term at most 1 and the largest at least 1 / (number of faces). And g_ik is
-    linear along the line, g_ik = (A_k x_j - b_k) + f_i A_k (z - x_j), so each face costs two products.
+    sigmoid(s (depth - margin)) with depth the smoothed penetration depth of the segment (penetration_depth)."""
+    depth = penetration_depth(sx, sy, zx, zy, b, model.occlusion_smoothing, xp)
+    return sigmoid(model.occlusion_sharpness * (depth - model.occlusion_margin), xp)
+
+
+def penetration_depth(sx, sy, zx, zy, b: Building, tau: float, xp: ModuleType = np):
+    """How deep the segment x -> z reaches into the convex polygon b, smoothed at temperature tau [m].
+
+    Exact depth: D = max_{t in [0, 1]} min_k l_k(t), with l_k(t) = b_k - A_k p(t) the distance of p(t) = x + t (z - x)
+    inside face k (unit normals), so D > 0 iff the segment enters the interior (D < 0: it misses by at least
+    -D). By LP duality D = min over lambda in the simplex of max(lambda . c, lambda . q), with c_k = l_k(0) and
+    q_k = l_k(1) the distances of the two ends; the minimum sits on a vertex of the simplex (one face:
+    max(c_k, q_k)) or on an edge where lambda . a = 0, a = c - q (two faces whose distances cross on the segment,
+    weight |a_l| / (|a_k| + |a_l|) on face k). Smoothed: each pair of faces k <= l gets the weight
+    h(a_l) / (h(a_k) + h(a_l)) with h(a) = sqrt(a^2 + tau^2) (1 for k = l), its two end values are combined by a
+    smooth max and the pairs by a smooth min, both at temperature tau. Every pair's max(., .) bounds D from above
+    (weak duality, for any weight), so  D - tau ln(n_pairs) <= depth <= D + tau (1 + ln 2)  (docs/model.md).
     """
-    eps = model.boundary_epsilon
-    fractions = [(i + 1.0) / (model.occlusion_samples + 1.0) for i in range(model.occlusion_samples)]
-    dx, dy = zx - sx, zy - sy
-    at_sensor = [float(a[0]) * sx + float(a[1]) * sy - float(off) for a, off in zip(b.A, b.b, strict=True)]
-    along = [float(a[0]) * dx + float(a[1]) * dy for a in b.A]
-    outside, sums = [], []  # m_i and E_i of each sample
-    for f in fractions:
-        m, _, total = log_sum_exp_terms([g0 + f * dg for g0, dg in zip(at_sensor, along, strict=True)], eps, xp)
-        outside.append(m)
-        sums.append(total)
-    top, shifted, _ = log_sum_exp_terms([-m for m in outside], eps, xp)
-    weights = shifted[0] / sums[0]
-    for e, total in zip(shifted[1:], sums[1:], strict=True):
-        weights = weights + e / total
-    deepest = top + eps * xp.log(weights)  # > 0 when the line enters the building
-    return sigmoid(model.occlusion_sharpness * (deepest - model.occlusion_margin), xp)
+    c = [float(off) - float(a[0]) * sx - float(a[1]) * sy for a, off in zip(b.A, b.b, strict=True)]
+    q = [float(off) - float(a[0]) * zx - float(a[1]) * zy for a, off in zip(b.A, b.b, strict=True)]
+    h = [xp.sqrt((ck - qk) * (ck - qk) + tau * tau) for ck, qk in zip(c, q, strict=True)]
+    bounds = []
+    for k in range(len(c)):
+        bounds.append(smooth_max([c[k], q[k]], tau, xp))
+        for m in range(k + 1, len(c)):
+            weight = h[m] / (h[k] + h[m])
+            bounds.append(smooth_max([c[m] + weight * (c[k] - c[m]), q[m] + weight * (q[k] - q[m])], tau, xp))
+    return -smooth_max([-v for v in bounds], tau, xp)
 
 
 def sight_line_visibility_near(sx, sy, zx, zy, buildings: tuple[Building, ...], model: ModelParams) -> np.ndarray:

@@ -56,7 +56,7 @@ class ModelParams:
     occlusion: Annotated[bool, Field(strict=True)] = False  # buildings block line of sight (smooth term)
     occlusion_margin: Annotated[Real, Field(gt=0.0, le=1e3)] = 0.5  # depth into a building for half blocking [m]
     occlusion_sharpness: Annotated[Real, Field(gt=0.0, le=1e3)] = 8.0  # slope of the occlusion sigmoid [1/m]
-    occlusion_samples: Annotated[int, Field(strict=True, ge=2, le=64)] = 8  # points along each sight line [-]
+    occlusion_smoothing: Annotated[Real, Field(ge=1e-3, le=10.0)] = 0.1  # temperature of the smoothed depth [m]
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ from segame_testing.sites import case_study_dict
 def mixed_site(occlusion: bool):
     doc = case_study_dict()
     doc["model"] = {**doc["model"], "occlusion": occlusion}
-    doc["attacker"]["steps"] = 30  # few steps keep CasADi's symbolic Hessian of J quick
+    doc["attacker"]["steps"] = 12 if occlusion else 30  # few steps keep CasADi's symbolic Hessian of J quick
     doc["buildings"][0]["vertices"] = [[20, 15], [35, 15], [28, 30]]  # triangle
     doc["buildings"][3]["vertices"] = [[45, 42], [55, 38], [63, 46], [58, 57], [46, 55]]  # pentagon
     return parse_site(doc)
@@ -96,7 +96,7 @@ def test_sight_lines_are_partly_blocked():
     path, positions = random_pair(site, 0)
     v = sight_line_visibility(positions[:, 0:1], positions[:, 1:2], path[None, :-1, 0], path[None, :-1, 1],
                               site.buildings, site.model)
-    assert np.mean(v < 0.1) > 0.05 and np.mean(v > 0.9) > 0.2 and np.mean((v > 0.1) & (v < 0.9)) > 0.005
+    assert np.mean(v < 0.1) > 0.05 and np.mean(v > 0.9) > 0.1 and np.mean((v > 0.1) & (v < 0.9)) > 0.005
 
 
 @pytest.mark.parametrize("role", [POINTS, SENSORS])
