@@ -12,10 +12,9 @@ from __future__ import annotations
 
 import argparse
 import math
+import statistics
 import sys
 from pathlib import Path
-
-import numpy as np
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_FAILED = 0, 2, 1
 
@@ -82,7 +81,7 @@ def trial_wind(site) -> float:
 
 def camera_height(site) -> float:
     """The drone's altitude [m]: the cameras' median mount height, where the sim's level cameras look."""
-    return float(np.median([s.mount_height for s in site.sensors if s.directional]))
+    return float(statistics.median([s.mount_height for s in site.sensors if s.directional]))
 
 
 def camera_fov(site) -> float:
