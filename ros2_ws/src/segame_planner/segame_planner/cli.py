@@ -151,7 +151,12 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def build_parser() -> argparse.ArgumentParser:
+OWN_COMMANDS = ("solve", "evaluate")
+
+
+def build_parser(registered: bool = True) -> argparse.ArgumentParser:
+    """The CLI's parser; with `registered`, also the subcommands other packages add (finding them reads every
+    installed distribution's entry points and imports each parser's module: `segame solve` does without)."""
     parser = argparse.ArgumentParser(prog="segame", description="Surveillance-evasion game solver.")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("solve", help="solve a site to a local Nash equilibrium")
@@ -170,7 +175,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("solution")
     e.add_argument("--no-global", action="store_true", help="skip the global attacker (exploitability)")
     e.set_defaults(func=cmd_evaluate)
-    add_registered_commands(sub)
+    if registered:
+        add_registered_commands(sub)
     return parser
 
 
@@ -178,7 +184,7 @@ def add_registered_commands(sub) -> None:
     """The subcommands other packages register in the COMMANDS entry-point group (`segame detect` from
     segame_detector, `segame montecarlo` from here), each a function that adds its parser. This CLI never
     imports those packages by name; each keeps its heavy imports out of the function that adds the parser."""
-    seen = {"solve", "evaluate"}
+    seen = set(OWN_COMMANDS)
     for entry in sorted(entry_points(group=COMMANDS), key=lambda e: e.name):
         if entry.name in seen:  # the same package found twice on the path, or a name already taken
             continue
@@ -191,7 +197,8 @@ def add_registered_commands(sub) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else argv
+    parser = build_parser(registered=not argv or argv[0] not in OWN_COMMANDS)
     args = parser.parse_args(argv)
     try:
         return args.func(args)
