@@ -56,6 +56,7 @@ class SensorDefaults(Strict):
     half_sweep_deg: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0, le=177.5)] | None = None
     psi0_deg: Number | None = None  # sweep centre, CCW from +x [deg]
     pan_rate_deg_s: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-360.0, le=360.0)] | None = None
+    phase_deg: Number | None = None  # sweep phase phi: psi = psi0 + (2 dpsi / pi) asin(sin(2 pi t / T + phi)) [deg]
 
 
 class SensorTypes(Strict):
@@ -100,6 +101,19 @@ class MountingSpec(Strict):
     per_type: PerTypeMounting = PerTypeMounting()
 
 
+PanRate = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0.0, le=360.0)]  # [deg/s]
+
+
+class ScheduleSpec(Strict):
+    """Whether the defender chooses each directional sensor's sweep too (segame_planner/schedules.py), within
+    the pan speeds the cameras' driver can hold (docs/ptz.md: the RLC-823A's levels 1-5 pan 1.5-7.8 deg/s)."""
+
+    optimise: Annotated[bool, Field(strict=True)] = False
+    min_pan_rate_deg_s: PanRate = 1.5  # slowest speed level: below it the camera would stop and go
+    max_pan_rate_deg_s: PanRate = 7.8  # fastest speed level (uncalibrated RLC-823A figures)
+    min_half_sweep_deg: Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0.0, le=89.0)] = 5.0
+
+
 class GeodeticOrigin(Strict):
     """WGS84 position of the map origin; map x points east and y north there (vehicles flying GPS use it)."""
 
@@ -117,5 +131,6 @@ class SiteFile(Strict):
     model: dict = {}  # ModelParams' own schema (site.py) checks it
     sensor_types: SensorTypes = SensorTypes()
     mounting: MountingSpec = MountingSpec()
+    schedules: ScheduleSpec = ScheduleSpec()
     buildings: Annotated[list[BuildingSpec], Field(min_length=1, max_length=MAX_BUILDINGS)]
     sensors: Annotated[list[SensorSpec], Field(min_length=1, max_length=MAX_SENSORS)]

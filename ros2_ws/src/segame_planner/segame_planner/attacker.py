@@ -17,8 +17,8 @@ import casadi as ca
 import numpy as np
 
 from .clearance import nearest_building_bound
-from .model import cumulative_hazard, headings, sensor_constants, sensor_hazard
-from .site import Site, segments_hit_building
+from .model import cumulative_hazard, headings, mounts_of, placement_constants, sensor_constants, sensor_hazard
+from .site import Site, SiteError, segments_hit_building
 
 ACTIVE_TOLERANCE = 1e-4  # a normalised constraint within this of its bound counts as active [-]
 IPOPT_BARRIER_START = 0.1  # IPOPT's own mu_init, its first barrier parameter [-]
@@ -49,13 +49,15 @@ def ipopt_options(tolerance: float = 1e-8, max_iterations: int = 500,
     }
 
 
-def path_hazard_expression(zx, zy, sensor_xy, site: Site):
-    """Symbolic J over steps 0..N-1; zx, zy columns of length N, sensor_xy (M, 2) symbols."""
+def path_hazard_expression(zx, zy, sensor_xy, site: Site, cos_h=None, sin_h=None):
+    """Symbolic J over steps 0..N-1; zx, zy columns of length N, sensor_xy (M, 2) symbols; the headings (M, N)
+    are the site's schedules unless given (symbols when the defender chooses the schedules)."""
     consts = sensor_constants(site)
-    cos_h, sin_h = headings(consts, site.mission.step_times[:-1])
+    if cos_h is None:
+        cos_h, sin_h = (ca.DM(v) for v in headings(consts, site.mission.step_times[:-1]))
     total = 0
     for j in range(len(site.sensors)):
-        h = sensor_hazard(zx, zy, sensor_xy[j, 0], sensor_xy[j, 1], ca.DM(cos_h[j]), ca.DM(sin_h[j]), j, consts,
+        h = sensor_hazard(zx, zy, sensor_xy[j, 0], sensor_xy[j, 1], cos_h[j, :].T, sin_h[j, :].T, j, consts,
                           site, ca)
         total = total + ca.sum1(h)
     return total
@@ -97,8 +99,15 @@ class AttackerNlp:
         # study; without occlusion the automatic route is the faster (an attacker iteration 1.0 against
         # 1.6 ms: the callbacks' Python overhead, docs/model.md)
         self._terms = occluded_terms(site, "points")
-        J = path_hazard_expression(zx[:N], zy[:N], P, site) if self._terms is None else self._terms.objective(
-            x, ca.vec(P))
+        # a defender that chooses the schedules: the headings at the steps are parameters too (sensor_parameters)
+        self._schedules = site.schedules.optimise
+        if self._schedules and self._terms is not None:
+            raise SiteError("schedules.optimise", "is not available with occlusion on yet (the closed-form occluded "
+                            "terms take the site's schedules); switch one of them off")
+        Hc, Hs = ca.MX.sym("Hc", M, N), ca.MX.sym("Hs", M, N)
+        sensors = ca.vertcat(ca.vec(P), ca.vec(Hc), ca.vec(Hs)) if self._schedules else ca.vec(P)
+        J = (path_hazard_expression(zx[:N], zy[:N], P, site, *((Hc, Hs) if self._schedules else ()))
+             if self._terms is None else self._terms.objective(x, ca.vec(P)))
         reach_sq = (m.max_speed * m.dt) ** 2
         dx = zx[1:] - zx[:-1]
         dy = zy[1:] - zy[:-1]
@@ -106,7 +115,7 @@ class AttackerNlp:
         # proximal term rho/2 |Z - Z_prev|^2 damps oscillating rounds; it vanishes at a fixed point
         Z_prev = ca.MX.sym("Z_prev", N - 1, 2)
         rho = ca.MX.sym("rho")
-        p = ca.vertcat(ca.vec(P), ca.vec(Z_prev), rho)
+        p = ca.vertcat(sensors, ca.vec(Z_prev), rho)
         proximal = 0.5 * rho * ca.sumsqr(Z - Z_prev)
         J_hessian = separable_hessian(J, x) if self._terms is None else self._terms.hessian_blocks(x, ca.vec(P))
         f = objective_scale * (J + proximal)
@@ -144,7 +153,7 @@ class AttackerNlp:
         options["hess_lag"] = ca.Function("attacker_hess_l", [x, p, lam_f, lam_g], [ca.triu(H)])
         options["jac_g"] = ca.Function("attacker_jac_g", [x, p], [g_all, jacobian])
         self._solver = ca.nlpsol("attacker", "ipopt", {"x": x, "p": p, "f": f, "g": g_all}, options)
-        p = ca.vec(P)
+        p = sensors
         self._n_g = g_all.shape[0]
         x0, x1, y0, y1 = site.bounds
         self._lbx = np.concatenate([np.full(N - 1, x0), np.full(N - 1, y0)])
@@ -167,7 +176,7 @@ class AttackerNlp:
         """Best response from `initial_path`; proximal_weight > 0 [1/m^2] penalises moving away from it."""
         t0 = time.perf_counter()
         x0 = np.clip(self._pack(initial_path), self._lbx, self._ubx)
-        params = np.concatenate([positions.T.ravel(), x0, [proximal_weight]])
+        params = np.concatenate([self.sensor_parameters(positions), x0, [proximal_weight]])
         sol = self._solver(x0=x0, p=params, lbx=self._lbx, ubx=self._ubx,
                            lbg=-np.inf, ubg=np.zeros(self._n_g))
         stats = self._solver.stats()
@@ -175,6 +184,15 @@ class AttackerNlp:
         return NlpResult(solution=path, hazard=cumulative_hazard(path, positions, self.site),
                          success=bool(stats["success"]), status=str(stats["return_status"]),
                          iterations=int(stats["iter_count"]), seconds=time.perf_counter() - t0)
+
+    def sensor_parameters(self, positions: np.ndarray) -> np.ndarray:
+        """The NLP's sensor parameters of a placement: the mounts, and with schedules the headings at the steps."""
+        mounts = mounts_of(positions).T.ravel()
+        if not self._schedules:
+            return mounts
+        consts = placement_constants(sensor_constants(self.site), positions)
+        cos_h, sin_h = headings(consts, self.site.mission.step_times[:-1])
+        return np.concatenate([mounts, cos_h.T.ravel(), sin_h.T.ravel()])
 
     def residual(self, path: np.ndarray, positions: np.ndarray) -> float:
         """First-order KKT residual of `path` against `positions` [1/m].
@@ -184,7 +202,7 @@ class AttackerNlp:
         -grad J from the cone of active constraint normals (2-norm), or the largest constraint violation.
         """
         x = self._pack(path)
-        grad, g, G = (np.array(v) for v in self._kkt(x, positions.T.ravel()))
+        grad, g, G = (np.array(v) for v in self._kkt(x, self.sensor_parameters(positions)))
         grad = grad.ravel()
         g = g.ravel()
         G = G if isinstance(G, np.ndarray) else np.array(G)

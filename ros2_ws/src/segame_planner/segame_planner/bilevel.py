@@ -27,7 +27,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .attacker import AttackerNlp, NlpResult, max_speed_violation, path_collisions
-from .defender import DefenderNlp, defender_best_response, initial_placement, random_placement
+from .defender import defender_best_response, initial_placement, make_defender_nlp, random_placement
 from .grid_search import Grid, build_grid, grid_best_path
 from .model import cumulative_hazard, detection_probability, sensor_constants
 from .mounts import check_on_boundary
@@ -83,7 +83,7 @@ class GameSolver:
         self.consts = sensor_constants(site)
         self.attacker = AttackerNlp(site, o.ipopt_tolerance, o.ipopt_max_iterations,
                                     barrier_start=o.attacker_barrier_start)
-        self.defender = DefenderNlp(site, o.ipopt_tolerance, o.ipopt_max_iterations)
+        self.defender = make_defender_nlp(site, o.ipopt_tolerance, o.ipopt_max_iterations)
         self.grid: Grid = build_grid(site, o.grid_cell or None)
         self._lattice_answers: dict[bytes, tuple[np.ndarray, float]] = {}
         self.build_seconds = time.perf_counter() - t0
@@ -259,11 +259,11 @@ class GameSolver:
                           proximal_weight: float = 0.0) -> NlpResult:
         """First round: scan + NLP (global on the boundary). Later rounds: NLP from the current placement."""
         if first_round:
-            result = defender_best_response(self.site, path, self.defender, self.options.scan_points)
+            result = defender_best_response(self.site, path, self.defender, self.options.scan_points, positions)
         else:
             result = self.defender.solve(path, positions, proximal_weight)
             if not result.success:
-                result = defender_best_response(self.site, path, self.defender, self.options.scan_points)
+                result = defender_best_response(self.site, path, self.defender, self.options.scan_points, positions)
         self.timings["defender"] += result.seconds
         return result
 

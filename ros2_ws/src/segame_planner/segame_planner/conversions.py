@@ -14,7 +14,7 @@ from segame_msgs.msg import AttackerPath, PanSchedule, SensorMount, SensorMountA
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .model import alpha_from_range, sigmoid_sharpness
+from .model import SCHEDULE_COLUMNS, alpha_from_range, placement_constants, sensor_constants, sigmoid_sharpness
 from .records import CONVERGED, LIMIT_CYCLE, MAX_ROUNDS, SOLVER_FAILED, GameSolution
 from .site import Site
 
@@ -26,9 +26,18 @@ def _yaw_quaternion(yaw: float) -> Quaternion:
     return Quaternion(z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0))
 
 
+def schedule_epoch(epoch: float, period: float, phase: float) -> float:
+    """The epoch [s, UTC] of one camera's PanSchedule message: the plan's epoch delayed so that the driver's
+    psi0 + (2 dpsi / pi) asin(sin(2 pi (t - epoch_j) / T)) is the model's sweep with phase phi, i.e.
+    epoch_j = epoch + (-phi T / (2 pi) mod T), never before the plan's epoch."""
+    return epoch + (-phase * period / (2.0 * math.pi)) % period
+
+
 def mounts_message(site: Site, positions: np.ndarray, epoch: float, header: Header, plan_id: str) -> SensorMountArray:
-    """Mounts with pan schedules phased from `epoch` [s, UTC]."""
+    """Mounts with pan schedules phased from `epoch` [s, UTC]: the placement's own schedules when it carries
+    them (the defender chose them, schedules.py), else the site's; each sweep's phase is its message's epoch."""
     m = site.model
+    consts = placement_constants(sensor_constants(site), positions)
     mounts = []
     for j, s in enumerate(site.sensors):
         spec = SensorSpec(
@@ -36,7 +45,11 @@ def mounts_message(site: Site, positions: np.ndarray, epoch: float, header: Head
             decay_at_range=m.decay_at_range, alpha=alpha_from_range(s.range, m.decay_at_range), sigma=m.sigma,
             peak_detection=m.peak_detection,
             fov_sharpness=sigmoid_sharpness(s.fov, m.fov_sharpness) if s.directional else 0.0)
-        sched = PanSchedule(psi0=s.psi0, half_sweep=s.half_sweep, period=s.period, epoch=time_from_seconds(epoch))
+        psi0, half, period, phase = (float(getattr(consts, name)[j]) for name in SCHEDULE_COLUMNS)
+        if not s.directional:
+            psi0, half, period, phase = 0.0, 0.0, 1.0, 0.0
+        sched = PanSchedule(psi0=psi0, half_sweep=half, period=period,
+                            epoch=time_from_seconds(schedule_epoch(epoch, period, phase)))
         mounts.append(SensorMount(sensor_id=s.id, building_id=s.building,
                                   position=Point(x=float(positions[j, 0]), y=float(positions[j, 1]),
                                                  z=float(s.mount_height)),
@@ -91,10 +104,12 @@ def markers_message(sol: GameSolution, epoch: float, header: Header, now: float)
                                   scale=_scale(0.4)))
         mid += 1
     for j, s in enumerate(site.sensors):
-        x, y = sol.positions[j]
+        x, y = sol.positions[j, 0], sol.positions[j, 1]
         color = ColorRGBA(r=0.1, g=0.4, b=1.0, a=0.8) if s.directional else ColorRGBA(r=1.0, g=0.6, b=0.0, a=0.8)
         if s.directional:
-            psi = float(pan_angle(now - epoch, s.psi0, s.half_sweep, s.period))
+            c = placement_constants(sensor_constants(site), sol.positions)
+            psi = float(pan_angle(now - schedule_epoch(epoch, c.period[j], c.phase[j]), c.psi0[j], c.half_sweep[j],
+                                  c.period[j]))
             angles = np.linspace(psi - s.fov / 2, psi + s.fov / 2, 12)
         else:
             angles = np.linspace(0.0, 2 * math.pi, 36)
@@ -169,7 +184,7 @@ def site_for_mounts(site: Site, mounts: list[SensorMount], path: AttackerPath, p
     from segame_common.time_conversions import seconds_from_time
 
     order = {m.sensor_id: i for i, m in enumerate(mounts)}
-    model, sensors, epochs, shared = site.model, [], set(), {}
+    model, sensors, epochs, shared = site.model, [], {}, {}
     for s in site.sensors:
         i = order[s.id]
         spec, sched, where = mounts[i].spec, mounts[i].schedule, f"mounts[{i}]"
@@ -195,12 +210,17 @@ def site_for_mounts(site: Site, mounts: list[SensorMount], path: AttackerPath, p
             psi0 = _finite(sched.psi0, f"{where}.schedule.psi0", -1e3, 1e3)
             half = _finite(sched.half_sweep, f"{where}.schedule.half_sweep", -math.pi, math.pi)
             period = _finite(sched.period, f"{where}.schedule.period", 0.0, 1e6, open_low=True)
-        epochs.add(seconds_from_time(sched.epoch))
+        if directional:
+            epochs[s.id] = seconds_from_time(sched.epoch)
         sensors.append(replace(s, kind="directional" if directional else "omni", range=rng, fov=fov, psi0=psi0,
                                half_sweep=half, period=period))
-    if len(epochs) > 1:
-        raise ValueError("mounts: the schedules' epochs differ; give every mount the plan's one epoch")
-    epoch = epochs.pop() if epochs else plan_epoch
+    # each camera's epoch is its sweep's phase after the plan's (schedule_epoch); without a plan epoch the
+    # earliest mount's is the reference
+    epoch = plan_epoch or min(epochs.values(), default=0.0)
+    for i, s in enumerate(sensors):
+        if s.id in epochs:
+            delay = _finite(epochs[s.id] - epoch, f"mounts[{order[s.id]}].schedule.epoch", -1e9, 1e9)
+            sensors[i] = replace(s, phase=(-2.0 * math.pi * delay / s.period) % (2.0 * math.pi))
     launch = seconds_from_time(path.launch_time)
     offset = site.mission.launch_offset if launch == 0.0 and epoch == 0.0 else _finite(
         launch - (epoch or plan_epoch), "path.launch_time", -1e9, 1e9)

@@ -22,7 +22,10 @@ from .attacker import NlpResult, ipopt_options, occluded_terms, path_hazard_expr
 from .model import (
     boundary_residual,
     cumulative_hazard,
+    has_schedules,
     headings,
+    mounts_of,
+    placement_constants,
     sensor_constants,
     sensor_hazard,
     sight_line_visibility_near,
@@ -50,31 +53,54 @@ def sensor_candidates(site: Site, count: int) -> list[np.ndarray]:
 
 
 def random_placement(site: Site, rng: np.random.Generator) -> np.ndarray:
-    """Each sensor at a uniformly random point of its building's perimeter: (M, 2) [m]."""
+    """Each sensor at a uniformly random point of its building's perimeter: (M, 2) [m]; with the site's schedules
+    (projected onto their limits there) when the defender chooses them: (M, 6)."""
     out = np.zeros((len(site.sensors), 2))
     for j, s in enumerate(site.sensors):
         b = site.building(s.building)
         out[j] = b.point_at(np.array([rng.uniform(0.0, b.perimeter)]))[0]
-    return mounting.enforce(site, out)
+    return with_site_schedules(site, mounting.enforce(site, out))
 
 
 def initial_placement(site: Site, rng: np.random.Generator) -> np.ndarray:
-    """The site's given mounts where present, random boundary points elsewhere."""
-    out = random_placement(site, rng)
+    """The site's given mounts where present, random boundary points elsewhere (with schedules as above)."""
+    out = mounts_of(random_placement(site, rng))
     for j, s in enumerate(site.sensors):
         if s.initial_position is not None:
             b = site.building(s.building)
             out[j] = b.nearest_on_boundary(np.array(s.initial_position))[0]
-    return mounting.enforce(site, out)
+    return with_site_schedules(site, mounting.enforce(site, out))
 
 
-def scan_best_response(site: Site, path: np.ndarray, scan_points: int = 1000) -> tuple[np.ndarray, float]:
-    """Per-sensor argmax of J_j over perimeter samples; returns positions (M, 2) and total J [-].
+def with_site_schedules(site: Site, mounts: np.ndarray) -> np.ndarray:
+    """The mounts as the placement the defender plays: with schedules (schedules.py) when it chooses them."""
+    from .schedules import initial_schedules, optimised
+
+    return initial_schedules(site, mounts) if optimised(site) else mounts
+
+
+def make_defender_nlp(site: Site, tolerance: float = 1e-8, max_iterations: int = 500):
+    """The defender NLP of the site: over mounts, or over mounts and schedules (schedule_defender.py)."""
+    from .schedules import optimised
+
+    if optimised(site):
+        from .schedule_defender import ScheduleDefenderNlp
+
+        return ScheduleDefenderNlp(site, tolerance, max_iterations)
+    return DefenderNlp(site, tolerance, max_iterations)
+
+
+def scan_best_response(site: Site, path: np.ndarray, scan_points: int = 1000,
+                       placement: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+    """Per-sensor argmax of J_j over perimeter samples; returns positions (M, 2) and total J [-], at the
+    schedules `placement` carries (if it does), else the site's.
 
     The candidates are shared per building, and so is the occlusion factor of their sight lines (it depends
     on the geometry only): it is computed once per building.
     """
     consts = sensor_constants(site)
+    if placement is not None:
+        consts = placement_constants(consts, placement)
     times = site.mission.step_times[:-1]
     cos_h, sin_h = headings(consts, times)
     zx, zy = path[:-1, 0][None, :], path[:-1, 1][None, :]
@@ -167,10 +193,19 @@ class DefenderNlp:
         return max(float(np.linalg.norm(along)), float(np.max(boundary_gaps(self.site, positions))))
 
 
-def defender_best_response(site: Site, path: np.ndarray, nlp: DefenderNlp, scan_points: int = 1000) -> NlpResult:
-    """Scan for the global per-sensor optimum, then polish with the NLP; keep the NLP only if valid."""
+def defender_best_response(site: Site, path: np.ndarray, nlp: DefenderNlp, scan_points: int = 1000,
+                           placement: np.ndarray | None = None) -> NlpResult:
+    """Scan for the global per-sensor optimum, then polish with the NLP; keep the NLP only if valid.
+
+    With schedules (`placement` carries the current ones): the mounts are scanned at the current schedules,
+    then each schedule over its grid at its scanned mount (schedules.scan_schedules), then the joint NLP.
+    """
     t0 = time.perf_counter()
-    scan = mounting.enforce(site, scan_best_response(site, path, scan_points)[0])  # the site's mounting rules
+    scan = mounting.enforce(site, scan_best_response(site, path, scan_points, placement)[0])  # the mounting rules
+    if placement is not None and has_schedules(placement):
+        from .schedules import scan_schedules, with_schedules
+
+        scan = scan_schedules(site, path, with_schedules(scan, placement[:, 2:]))
     polished = nlp.solve(path, scan)
     scan_hazard = cumulative_hazard(path, scan, site)
     if polished.success and polished.hazard >= scan_hazard - 1e-9:

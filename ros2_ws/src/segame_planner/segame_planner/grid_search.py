@@ -33,6 +33,7 @@ from .model import (
     cumulative_hazard,
     fov_factor,
     headings,
+    placement_constants,
     sensor_constants,
     static_detection,
     step_hazard,
@@ -140,7 +141,7 @@ def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorCo
     `windows` (rows, columns per step) a directional sensor is evaluated only there; the cells
     outside hold the omni sensors' hazard alone (the search never reads them).
     """
-    consts = consts or sensor_constants(site)
+    consts = placement_constants(consts or sensor_constants(site), positions)
     cos_h, sin_h = headings(consts, site.mission.step_times[:-1])
     zx, zy = np.meshgrid(grid.xs, grid.ys)
     steps = cos_h.shape[1]
@@ -148,7 +149,7 @@ def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorCo
     total = np.zeros((steps, len(grid.ys), len(grid.xs)))
     still = np.zeros(zx.shape)  # the omni sensors' hazard, the same at every step
     for j in range(len(site.sensors)):
-        sx, sy = positions[j]
+        sx, sy = positions[j, 0], positions[j, 1]
         dx, dy = zx - sx, zy - sy
         dist_sq = dx * dx + dy * dy
         k = static_detection(dist_sq, sx, sy, zx, zy, j, consts, site)

@@ -4,7 +4,7 @@ Every function takes `xp`, either the numpy module or the casadi module: both pr
 sqrt, exp, log, log1p and fmax with the same meaning, so the NLPs (CasADi, symbolic) and the
 grid search / evaluation (numpy, vectorised) use the very same formulas.
 
-  psi_j(t)  = psi0 + (2 dpsi / pi) asin(sin(2 pi t / T))            pan angle [rad]
+  psi_j(t)  = psi0 + (2 dpsi / pi) asin(sin(2 pi t / T + phi))      pan angle [rad] (phi: the sweep's phase)
   D_j(z)    = 1 / (alpha |x_j - z|^2 + 1) + sigma                   distance decay [-]
   Psi_j     = 1 / (1 + exp(-c (cos gamma - cos(theta / 2))))        sigmoid FOV (1 for omni) [-]
   K_j       = p0 * D_j Psi_j V_j / (1 + sigma)                      per-step detection, < p0 < 1 [-]
@@ -12,12 +12,17 @@ grid search / evaluation (numpy, vectorised) use the very same formulas.
   P_d       = 1 - exp(-J)
 
 V_j is the smooth line-of-sight factor (1 unless occlusion is switched on).
+
+A placement is an array (M, 2) of mounts, or (M, 6) when the defender also chooses the schedules
+(schedules.py): columns 2-5 then hold each sensor's psi0 [rad], signed half-sweep [rad], period [s] and
+phase [rad] (omni rows are ignored), and every function here that takes `positions` uses those schedules
+(`placement_constants`) instead of the site's.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from types import ModuleType
 from typing import Any
 
@@ -41,6 +46,36 @@ class SensorConstants:
     half_sweep: np.ndarray  # signed [rad]
     period: np.ndarray  # [s]
     building_index: np.ndarray  # index into site.buildings
+    phase: np.ndarray  # phi [rad]: psi(t) = psi0 + (2 dpsi / pi) asin(sin(2 pi t / T + phi))
+
+
+MOUNT_COLUMNS = 2  # x, y [m]
+SCHEDULE_COLUMNS = ("psi0", "half_sweep", "period", "phase")  # columns 2..5 of a placement with schedules
+
+
+def mounts_of(placement: np.ndarray) -> np.ndarray:
+    """The mounts (M, 2) [m] of a placement with or without schedules."""
+    return np.asarray(placement)[:, :MOUNT_COLUMNS]
+
+
+def has_schedules(placement: np.ndarray) -> bool:
+    return np.asarray(placement).shape[1] == MOUNT_COLUMNS + len(SCHEDULE_COLUMNS)
+
+
+def placement_constants(consts: SensorConstants, placement: np.ndarray) -> SensorConstants:
+    """`consts` with the schedules a placement carries (columns 2-5), for its directional sensors."""
+    if not has_schedules(placement):
+        return consts
+    placement = np.asarray(placement, dtype=float)
+    d = consts.directional
+    columns = {name: np.where(d, placement[:, MOUNT_COLUMNS + i], getattr(consts, name))
+               for i, name in enumerate(SCHEDULE_COLUMNS)}
+    return replace(consts, **columns)
+
+
+def site_schedules(site: Site) -> np.ndarray:
+    """The site's own schedules as placement columns (M, 4): psi0, half_sweep, period, phase."""
+    return np.array([[s.psi0, s.half_sweep, s.period, s.phase] for s in site.sensors], dtype=float)
 
 
 def alpha_from_range(range_m: float, decay_at_range: float) -> float:
@@ -65,14 +100,34 @@ def sensor_constants(site: Site) -> SensorConstants:
         half_sweep=np.array([x.half_sweep for x in s]),
         period=np.array([x.period for x in s]),
         building_index=np.array([ids.index(x.building) for x in s]),
+        phase=np.array([x.phase for x in s]),
     )
 
 
 def headings(consts: SensorConstants, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """cos and sin of each sensor's heading at each time: arrays (M, T)."""
-    psi = np.stack([pan_angle(times, p, h, T) for p, h, T in zip(consts.psi0, consts.half_sweep, consts.period,
-                                                                  strict=True)])
+    """cos and sin of each sensor's heading at each time: arrays (M, T).
+
+    Through the clock the drivers run (segame_common.pan_schedule), the phase as a shift of time: the angle
+    the solver scores is the one a camera points at. `sweep_angle` is the same formula for both backends.
+    """
+    psi = np.stack([pan_angle(times + phi * T / (2.0 * math.pi), p, h, T)
+                    for p, h, T, phi in zip(consts.psi0, consts.half_sweep, consts.period, consts.phase, strict=True)])
     return np.cos(psi), np.sin(psi)
+
+
+def triangle_wave(u, xp: ModuleType = np):
+    """asin(sin(u)) as pi/2 - |w - pi| with w = (u + pi/2) mod 2 pi: the same values, and for CasADi a slope of
+    exactly +-1 and a zero second derivative away from the turning points (asin(sin u)'s automatic derivative
+    is 0/0 at them)."""
+    w = u + 0.5 * math.pi
+    w = w - 2.0 * math.pi * xp.floor(w / (2.0 * math.pi))
+    return 0.5 * math.pi - xp.fabs(w - math.pi)
+
+
+def sweep_angle(t, psi0, half_sweep, period, phase, xp: ModuleType = np):
+    """psi(t) = psi0 + (2 dpsi / pi) asin(sin(2 pi t / T + phi)) [rad] (paper eq. 3 with a phase), for numpy
+    or CasADi; t [s] after the schedule epoch."""
+    return psi0 + (2.0 / math.pi) * half_sweep * triangle_wave(2.0 * math.pi * t / period + phase, xp)
 
 
 def sigmoid(x, xp: ModuleType = np):
@@ -197,7 +252,7 @@ def sensor_hazard(zx, zy, sx, sy, cos_h, sin_h, j: int, consts: SensorConstants,
 def hazard_per_sensor(path: np.ndarray, positions: np.ndarray, site: Site,
                       consts: SensorConstants | None = None) -> np.ndarray:
     """Hazard terms (M, N) of each sensor at steps k = 0..N-1 of a path (N+1, 2) [-]."""
-    consts = consts or sensor_constants(site)
+    consts = placement_constants(consts or sensor_constants(site), positions)
     times = site.mission.step_times[:-1]
     cos_h, sin_h = headings(consts, times)
     zx, zy = path[:-1, 0], path[:-1, 1]
@@ -219,7 +274,7 @@ def detection_probability(hazard: float) -> float:
 def hazard_at(points: np.ndarray, times: np.ndarray, positions: np.ndarray, site: Site,
               consts: SensorConstants | None = None) -> np.ndarray:
     """Total hazard of all sensors at points (P, 2) and their own times (P,) [s]: array (P,) [-]."""
-    consts = consts or sensor_constants(site)
+    consts = placement_constants(consts or sensor_constants(site), positions)
     cos_h, sin_h = headings(consts, np.asarray(times, dtype=float))
     total = np.zeros(len(points))
     for j in range(len(site.sensors)):

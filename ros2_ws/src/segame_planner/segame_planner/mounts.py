@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .model import SensorConstants, hazard_per_sensor
+from .model import SensorConstants, hazard_per_sensor, mounts_of
 from .mounting import BOUNDARY_TOLERANCE, free_direction
 from .site import Building, Site
 
@@ -37,6 +37,7 @@ def snap_to_boundary(site: Site, positions: np.ndarray) -> np.ndarray:
 
 def boundary_gaps(site: Site, positions: np.ndarray) -> np.ndarray:
     """Distance of each mount to its building's edges (M,) [m]."""
+    positions = mounts_of(positions)  # a placement may carry schedules in its further columns
     return np.array([float(site.building(s.building).boundary_distance(positions[j]))
                      for j, s in enumerate(site.sensors)])
 

@@ -18,6 +18,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import rclpy
 from nav_msgs.msg import Path as NavPath
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
@@ -46,6 +47,7 @@ from .conversions import (
     site_for_mounts,
     summary_message,
 )
+from .model import site_schedules
 from .options import SolverOptions, parse_options
 from .records import SOLVER_FAILED, GameSolution
 from .site import SiteError, bundled_site, load_site
@@ -346,6 +348,8 @@ class PlannerNode(Node):
         try:
             if not same_detection(described, solver.site):  # the mounts' own specs and schedules: that site's solver
                 solver = GameSolver(described, replace(solver.options, occlusion=described.model.occlusion))
+            if described.schedules.optimise:  # the defender's placement carries the schedules the mounts give
+                positions = np.hstack([positions, site_schedules(described)])
             ev = solver.evaluate(path, positions, global_attacker=False)
         except Exception as exc:  # noqa: BLE001 - a request must never take the node down
             response.success = False

@@ -24,14 +24,15 @@ import numpy as np
 from . import mounting
 from .attacker import ipopt_options, occluded_terms, path_hazard_expression
 from .defender import placement_bounds
-from .model import boundary_residual, cumulative_hazard, detection_probability
+from .model import boundary_residual, cumulative_hazard, detection_probability, has_schedules, mounts_of
 from .mounts import check_on_boundary, snap_to_boundary
+from .schedules import ScheduleVariables, project_schedules, with_schedules
 from .site import Site
 
 
 @dataclass
 class RobustResult:
-    positions: np.ndarray  # (M, 2) [m]
+    positions: np.ndarray  # (M, 2) [m], or (M, 6) with the schedules the defender chose (model.py)
     path: np.ndarray  # the global attacker's best response to `positions` (N+1, 2) [m]
     hazard: float  # J of that pair = the placement's security level [-]
     detection_probability: float  # [-]
@@ -70,12 +71,23 @@ class RobustDefenderNlp:
         # they must live as long as the solver.
         self._terms = [occluded_terms(site, "sensors") if closed_form else None for _ in range(slots)]
         terms = self._terms[0]
-        values = ([path_hazard_expression(P[:N, 0], P[:N, 1], X, site) for P in paths] if terms is None else
-                  [slot.objective(ca.vec(X), ca.vec(P)) for slot, P in zip(self._terms, paths, strict=True)])
+        # the defender choosing the schedules: they are variables here too, with their limits (schedules.py)
+        self.schedules = ScheduleVariables(site) if site.schedules.optimise else None
+        if self.schedules is not None:
+            x = ca.vertcat(ca.vec(X), self.schedules.vector, t)
+            values = [self.schedules.hazard(P, X) for P in paths]
+        else:
+            values = ([path_hazard_expression(P[:N, 0], P[:N, 1], X, site) for P in paths] if terms is None else
+                      [slot.objective(ca.vec(X), ca.vec(P)) for slot, P in zip(self._terms, paths, strict=True)])
         eps = site.model.boundary_epsilon
         R = [boundary_residual(X[j, 0], X[j, 1], site.building(s.building), eps, ca)
              for j, s in enumerate(site.sensors)]
         g = ca.vertcat(*[v - t for v in values], *R)
+        self._limit_bounds = (np.zeros(0), np.zeros(0))
+        if self.schedules is not None:
+            limits, low, high = self.schedules.constraints(X)
+            g = ca.vertcat(g, limits)
+            self._limit_bounds = (low, high)
         p = ca.vertcat(*[ca.vec(P) for P in paths])
         options = ipopt_options(tolerance, max_iterations)
         self.constraints = ca.Function("robust_g", [x, p], [g])
@@ -89,6 +101,9 @@ class RobustDefenderNlp:
             options["hess_lag"] = self.lagrangian_hessian
         self._M, self._N, self.slots = M, N, slots
         lower, upper = placement_bounds(site)
+        if self.schedules is not None:
+            sched_lo, sched_hi = self.schedules.bounds()
+            lower, upper = np.concatenate([lower, sched_lo]), np.concatenate([upper, sched_hi])
         self._lbx, self._ubx = np.append(lower, -np.inf), np.append(upper, np.inf)
         self._solver = ca.nlpsol("robust_defender", "ipopt", {"x": x, "p": p, "f": -objective_scale * t, "g": g},
                                  options)
@@ -98,14 +113,22 @@ class RobustDefenderNlp:
             raise ValueError(f"paths: {len(paths)} given, the NLP has room for 1..{self.slots}")
         unused = self.slots - len(paths)
         params = np.concatenate([p.T.ravel() for p in paths] + [np.zeros(2 * (self._N + 1) * unused)])
+        if self.schedules is not None:
+            initial = project_schedules(site, initial)
         t0 = min(cumulative_hazard(p, initial, site) for p in paths)
-        x0 = np.clip(np.concatenate([initial.T.ravel(), [t0]]), self._lbx, self._ubx)
+        variables = mounts_of(initial).T.ravel()
+        if self.schedules is not None:
+            variables = np.concatenate([variables, self.schedules.pack(initial)])
+        x0 = np.clip(np.concatenate([variables, [t0]]), self._lbx, self._ubx)
+        low, high = self._limit_bounds
         sol = self._solver(x0=x0, p=params, lbx=self._lbx, ubx=self._ubx,
-                           lbg=np.concatenate([np.zeros(len(paths)), np.full(unused, -np.inf), np.zeros(self._M)]),
-                           ubg=np.concatenate([np.full(self.slots, np.inf), np.zeros(self._M)]))
+                           lbg=np.concatenate([np.zeros(len(paths)), np.full(unused, -np.inf), np.zeros(self._M), low]),
+                           ubg=np.concatenate([np.full(self.slots, np.inf), np.zeros(self._M), high]))
         stats = self._solver.stats()
         x = np.array(sol["x"]).ravel()
-        return RobustStep(x[:-1].reshape(2, self._M).T, bool(stats["success"]), str(stats["return_status"]))
+        mounts = x[:2 * self._M].reshape(2, self._M).T
+        placement = mounts if self.schedules is None else self.schedules.unpack(x[2 * self._M:-1], mounts, initial)
+        return RobustStep(placement, bool(stats["success"]), str(stats["return_status"]))
 
 
 def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_path: np.ndarray,
@@ -136,7 +159,9 @@ def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_pat
         step = nlp_for(len(paths)).solve(paths, d, site)
         if not step.success or not np.all(np.isfinite(step.positions)):
             break
-        d = mounting.enforce(site, snap_to_boundary(site, step.positions))  # on the walls, keeping the site's rules
+        d = mounting.enforce(site, snap_to_boundary(site, mounts_of(step.positions)))  # on the walls, by the rules
+        if has_schedules(step.positions):  # each schedule within its limits at its mount there
+            d = project_schedules(site, with_schedules(d, step.positions[:, 2:]))
         g = solver.global_attacker(d)
         if not g.success:
             break

@@ -139,10 +139,21 @@ class Sensor:
     period: float  # sweep period T [s]
     initial_position: tuple[float, float] | None = None  # optional starting mount [m]
     mount_height: float = 4.0  # [m] above ground (the 2-D game ignores it; cameras and rays need it)
+    phase: float = 0.0  # sweep phase phi [rad] (model.sweep_angle)
 
     @property
     def directional(self) -> bool:
         return self.kind == DIRECTIONAL
+
+
+@dataclass(frozen=True)
+class ScheduleRules:
+    """Whether the defender chooses the directional sensors' sweeps, and within what (schedules.py) [rad, s]."""
+
+    optimise: bool = False
+    min_pan_rate: float = math.radians(1.5)  # [rad/s]
+    max_pan_rate: float = math.radians(7.8)  # [rad/s]
+    min_half_sweep: float = math.radians(5.0)  # [rad]
 
 
 @dataclass(frozen=True)
@@ -176,6 +187,7 @@ class Site:
     model: ModelParams = field(default_factory=ModelParams)
     site_hash: str = ""
     mounting: MountingRules | None = None  # None: mounting.default_rules
+    schedules: ScheduleRules = field(default_factory=lambda: ScheduleRules())  # the defender's schedule choice
 
     def building(self, building_id: str) -> Building:
         for b in self.buildings:
@@ -298,8 +310,10 @@ def _sensor(raw: SensorSpec, defaults: SensorDefaults, building: Building, where
             raise SiteError(f"{where}.position", f"{p.tolist()} is {gap:.2f} m off the boundary of building "
                             f"{building.id!r}; give a point on its edge (within 1 m)")
         init = (float(p[0]), float(p[1]))
+    phase = math.radians(merged.get("phase_deg", 0.0)) if raw.kind == DIRECTIONAL else 0.0
     return Sensor(id=raw.id, kind=raw.kind, building=building.id, range=float(merged["range"]), fov=fov, psi0=psi0,
-                  half_sweep=half, period=period, initial_position=init, mount_height=float(raw.mount_height))
+                  half_sweep=half, period=period, initial_position=init, mount_height=float(raw.mount_height),
+                  phase=phase)
 
 
 def _mission(spec: AttackerSpec, bounds: tuple[float, float, float, float], buildings: list[Building]) -> Mission:
@@ -364,9 +378,19 @@ def parse_site(data: Any, site_hash: str = "") -> Site:
     mission = _mission(spec.attacker, bounds, buildings)
     site = Site(name=spec.name, frame_id=spec.frame_id, bounds=bounds, buildings=tuple(buildings),
                 sensors=tuple(sensors), mission=mission, model=parse_model(spec.model), site_hash=site_hash,
-                mounting=parse_mounting(spec, buildings, sensors, SiteError))
+                mounting=parse_mounting(spec, buildings, sensors, SiteError), schedules=_schedules(spec))
     check_room(site, SiteError)
     return site
+
+
+def _schedules(spec: SiteFile) -> ScheduleRules:
+    s = spec.schedules
+    if s.min_pan_rate_deg_s > s.max_pan_rate_deg_s:
+        raise SiteError("schedules.min_pan_rate_deg_s", f"{s.min_pan_rate_deg_s:g} is above max_pan_rate_deg_s "
+                        f"{s.max_pan_rate_deg_s:g}")
+    return ScheduleRules(optimise=s.optimise, min_pan_rate=math.radians(s.min_pan_rate_deg_s),
+                         max_pan_rate=math.radians(s.max_pan_rate_deg_s), min_half_sweep=math.radians(
+                             s.min_half_sweep_deg))
 
 
 def refuse_unless_regular(path: str | Path, field: str) -> None:

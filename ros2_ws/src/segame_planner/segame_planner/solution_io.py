@@ -24,7 +24,7 @@ from segame_common.site_schema import (
 )
 from segame_common.validation import validate
 
-from .model import alpha_from_range, sigmoid_sharpness
+from .model import alpha_from_range, mounts_of, placement_constants, sensor_constants, sigmoid_sharpness
 from .records import GameSolution
 from .site import Site, SiteError, parse_model, refuse_unless_regular
 
@@ -47,12 +47,15 @@ def _clean(value: Any) -> Any:
 
 
 def sensor_records(site: Site, positions: np.ndarray) -> list[dict]:
+    """Each sensor's mount and schedule: the placement's own schedules when it carries them (schedules.py)."""
     m = site.model
+    consts = placement_constants(sensor_constants(site), positions)
     return [{
-        "id": s.id, "kind": s.kind, "building": s.building, "position": positions[j].tolist(),
+        "id": s.id, "kind": s.kind, "building": s.building, "position": mounts_of(positions)[j].tolist(),
         "range": s.range, "fov": s.fov, "alpha": alpha_from_range(s.range, m.decay_at_range),
         "sharpness": sigmoid_sharpness(s.fov, m.fov_sharpness) if s.directional else 0.0,
-        "psi0": s.psi0, "half_sweep": s.half_sweep, "period": s.period,
+        "psi0": float(consts.psi0[j]), "half_sweep": float(consts.half_sweep[j]), "period": float(consts.period[j]),
+        "phase": float(consts.phase[j]),
     } for j, s in enumerate(site.sensors)]
 
 
@@ -128,6 +131,7 @@ class SolutionSensor(Strict):
     psi0: Number
     half_sweep: Number
     period: Positive
+    phase: Number = 0.0  # [rad]; files written before schedules were defender variables have none
 
 
 class SolutionPath(Strict):
@@ -177,7 +181,8 @@ def read_solution(path: str | Path) -> SolutionFile:
 
 
 def solution_arrays(doc: SolutionFile, site: Site) -> tuple[np.ndarray, np.ndarray]:
-    """(path (N+1, 2), positions (M, 2)) of a solution, checked against the site's sensors and steps."""
+    """(path (N+1, 2), positions (M, 2)) of a solution, checked against the site's sensors and steps; when the
+    site lets the defender choose the schedules, the placement carries the file's schedules: (M, 6)."""
     path = np.asarray(doc.path.waypoints, dtype=float)
     ids = [s.id for s in doc.sensors]
     if ids != [s.id for s in site.sensors]:
@@ -192,4 +197,6 @@ def solution_arrays(doc: SolutionFile, site: Site) -> tuple[np.ndarray, np.ndarr
         if gap > 1.0:
             raise SiteError(f"solution.sensors[{j}].position", f"{p.tolist()} is {gap:.2f} m off building "
                             f"{s.building!r}; a sensor must be mounted on its building's boundary")
+    if site.schedules.optimise:
+        positions = np.hstack([positions, [[s.psi0, s.half_sweep, s.period, s.phase] for s in doc.sensors]])
     return path, positions

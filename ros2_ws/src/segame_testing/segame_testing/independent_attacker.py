@@ -40,7 +40,8 @@ def step_probability(px: np.ndarray, py: np.ndarray, t: float, doc: dict) -> np.
         d2 = dx * dx + dy * dy
         k = m["peak_detection"] * (1.0 / (s["alpha"] * d2 + 1.0) + m["sigma"]) / (1.0 + m["sigma"])
         if s["kind"] == "directional":
-            psi = s["psi0"] + 2.0 * s["half_sweep"] / math.pi * math.asin(math.sin(2.0 * math.pi * t / s["period"]))
+            u = 2.0 * math.pi * t / s["period"] + s.get("phase", 0.0)  # files before phases were written have none
+            psi = s["psi0"] + 2.0 * s["half_sweep"] / math.pi * math.asin(math.sin(u))
             cos_g = (dx * math.cos(psi) + dy * math.sin(psi)) / np.sqrt(d2 + 1e-6)
             with np.errstate(over="ignore"):  # far outside a narrow FOV exp overflows to inf: k = 0 there
                 k = k / (1.0 + np.exp(-s["sharpness"] * (cos_g - math.cos(s["fov"] / 2.0))))
