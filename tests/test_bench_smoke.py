@@ -22,6 +22,8 @@ RUNS = [
     ("bench_montecarlo.py", ["--quick", "--trials", "1", "--workers", "1", "--out", "{tmp}/mc.csv"],
      "trials per minute"),
     ("make_kilometre_site.py", ["--out", "{tmp}/km.yaml"], "wrote"),
+    ("bench_schedules.py", ["--sites", "airfield", "--max-rounds", "1", "--restarts", "0", "--robust-rounds", "0"],
+     "| airfield | optimised |"),
     ("bad_input_table.py", ["--quick"], "| site: list where an id belongs | 2 |"),
     ("bench_ptz.py", ["--quick", "--minutes", "0.25"], "two cameras on one epoch"),
     ("bench_sim.py", ["--frames", "2", "--cpu", "0"], "render+H.264 fps"),

@@ -186,3 +186,35 @@ def test_the_game_with_schedules_returns_them_everywhere_the_defender_answers(ca
     times, pts = doc["path"]["times"], np.asarray(doc["path"]["waypoints"], dtype=float)
     J = -sum(math.log1p(-float(step_probability(pts[k, 0], pts[k, 1], times[k], doc))) for k in range(len(pts) - 1))
     assert -math.expm1(-J) == pytest.approx(sol.detection_probability, rel=1e-9)
+
+
+def test_the_plan_publishes_each_cameras_chosen_sweep_and_phase(case):
+    """mounts_message of a placement with schedules: the PanSchedule each ptz_driver receives points the camera where
+    the solver scored it at every step (the phase travels as the message's epoch), and the evaluate service's
+    reading of those mounts (site_for_mounts) gives back the same J."""
+    from segame_common.pan_schedule import PanSchedule
+    from segame_common.time_conversions import seconds_from_time, time_from_seconds
+    from segame_msgs.msg import AttackerPath
+    from segame_planner.conversions import mounts_message, site_for_mounts
+    from segame_planner.model import headings, placement_constants
+    from std_msgs.msg import Header
+
+    site, path, d0 = case
+    epoch = 1_800_000_000.0
+    placement = d0.copy()
+    index = directional_indices(site)
+    placement[index, 5] = np.linspace(0.4, 6.0, len(index))
+    mounts = list(mounts_message(site, placement, epoch, Header(frame_id="map"), "p").mounts)
+    times = site.mission.step_times[:-1]
+    cos_h, sin_h = headings(placement_constants(sensor_constants(site), placement), times)
+    for j in index:
+        s = mounts[j].schedule
+        sent = PanSchedule(s.psi0, s.half_sweep, s.period, seconds_from_time(s.epoch))
+        psi = sent.angle(epoch + times)
+        assert np.max(np.abs(np.cos(psi) - cos_h[j])) < 1e-6 and np.max(np.abs(np.sin(psi) - sin_h[j])) < 1e-6
+        assert seconds_from_time(s.epoch) >= epoch
+    launch = AttackerPath(launch_time=time_from_seconds(epoch + site.mission.launch_offset))
+    described = site_for_mounts(site, mounts, launch, epoch)
+    narrow = placement[:, :2]
+    assert cumulative_hazard(path, narrow, described) == pytest.approx(cumulative_hazard(path, placement, site),
+                                                                       rel=1e-6)
