@@ -28,13 +28,17 @@ def main() -> None:
     ap.add_argument("--restarts", type=int, default=SolverOptions.max_reinitializations)
     ap.add_argument("--descent-rounds", type=int, default=0)
     ap.add_argument("--robust-rounds", type=int, default=2, help="unconverged_robust_rounds")
+    ap.add_argument("--robust-placement", type=int, default=0,
+                    help="robust_rounds: also the double-oracle placement, and its security level")
     args = ap.parse_args()
     options = SolverOptions(max_rounds=args.max_rounds, max_reinitializations=args.restarts,
-                            descent_rounds=args.descent_rounds, unconverged_robust_rounds=args.robust_rounds)
+                            descent_rounds=args.descent_rounds, unconverged_robust_rounds=args.robust_rounds,
+                            robust_rounds=args.robust_placement)
     print(f"options: max_rounds {options.max_rounds}, restarts {options.max_reinitializations}, descent "
           f"{options.descent_rounds}, unconverged robust rounds {options.unconverged_robust_rounds}")
-    print("| site | schedules | status | rounds | P_d (returned pair) | global attacker P_d | CPU s | limits broken |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| site | schedules | status | rounds | P_d (returned pair) | global attacker P_d | robust placement's P_d "
+          "| CPU s | limits broken |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for name in args.sites:
         site = load_site(bundled_site(name))
         for optimise in (False, True):
@@ -44,9 +48,12 @@ def main() -> None:
             cpu = time.process_time() - t0
             g = sol.global_detection_probability
             broken = len(schedule_violations(s, sol.positions)) if optimise else "-"
+            robust = "-" if sol.robust is None else f"{sol.robust.detection_probability:.4f}"
+            if optimise and sol.robust is not None:
+                broken = f"{broken} + {len(schedule_violations(s, sol.robust.positions))}"
+            level = "-" if g is None else f"{g:.4f}"
             print(f"| {name} | {'optimised' if optimise else 'fixed'} | {sol.status} | {sol.rounds} | "
-                  f"{sol.detection_probability:.4f} | {'-' if g is None else f'{g:.4f}'} | {cpu:.1f} | {broken} |",
-                  flush=True)
+                  f"{sol.detection_probability:.4f} | {level} | {robust} | {cpu:.1f} | {broken} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -14,7 +14,14 @@ from segame_msgs.msg import AttackerPath, PanSchedule, SensorMount, SensorMountA
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .model import SCHEDULE_COLUMNS, alpha_from_range, placement_constants, sensor_constants, sigmoid_sharpness
+from .model import (
+    SCHEDULE_COLUMNS,
+    alpha_from_range,
+    phase_delay,
+    placement_constants,
+    sensor_constants,
+    sigmoid_sharpness,
+)
 from .records import CONVERGED, LIMIT_CYCLE, MAX_ROUNDS, SOLVER_FAILED, GameSolution
 from .site import Site
 
@@ -30,7 +37,7 @@ def schedule_epoch(epoch: float, period: float, phase: float) -> float:
     """The epoch [s, UTC] of one camera's PanSchedule message: the plan's epoch delayed so that the driver's
     psi0 + (2 dpsi / pi) asin(sin(2 pi (t - epoch_j) / T)) is the model's sweep with phase phi, i.e.
     epoch_j = epoch + (-phi T / (2 pi) mod T), never before the plan's epoch."""
-    return epoch + (-phase * period / (2.0 * math.pi)) % period
+    return epoch + phase_delay(period, phase)
 
 
 def mounts_message(site: Site, positions: np.ndarray, epoch: float, header: Header, plan_id: str) -> SensorMountArray:

@@ -25,7 +25,7 @@ from segame_common.bounded_load import LoadError, load_yaml, read_bounded
 from segame_common.site_schema import GeodeticOrigin, SiteFile
 from segame_common.validation import validate
 
-from .model import detection_probability, hazard_per_sensor
+from .model import detection_probability, hazard_per_sensor, phase_delay
 from .site import MAX_SITE_BYTES, Site, SiteError, load_site, parse_model
 from .solution_io import SolutionFile, read_solution, solution_arrays
 
@@ -82,7 +82,7 @@ def _geodetic_origin(site_path: str | Path) -> GeodeticOrigin | None:
 
 def _solution_site(site: Site, doc: SolutionFile) -> Site:
     """The site as the solution played it: the solution's model and each sensor's schedule."""
-    sensors = tuple(replace(s, psi0=r.psi0, half_sweep=r.half_sweep, period=r.period)
+    sensors = tuple(replace(s, psi0=r.psi0, half_sweep=r.half_sweep, period=r.period, phase=r.phase)
                     for s, r in zip(site.sensors, doc.sensors, strict=True))
     return replace(site, sensors=sensors, model=parse_model(doc.model, where="solution.model"))
 
@@ -101,7 +101,7 @@ def camera_rows(site: Site, positions: np.ndarray, path: np.ndarray) -> tuple[Ca
             sweep_min_deg=_wrap_deg(s.psi0 - abs(s.half_sweep)) if directional else None,
             sweep_max_deg=_wrap_deg(s.psi0 + abs(s.half_sweep)) if directional else None,
             period_s=s.period if directional else None,
-            phase_s=0.0 if directional else None,  # format segame-solution/1 phases every sweep from the epoch
+            phase_s=phase_delay(s.period, s.phase) if directional else None,
             first_direction=("CCW" if s.half_sweep >= 0 else "CW") if directional else None,
             detection_probability=detection_probability(float(per_sensor[j])),
         ))

@@ -115,6 +115,13 @@ def headings(consts: SensorConstants, times: np.ndarray) -> tuple[np.ndarray, np
     return np.cos(psi), np.sin(psi)
 
 
+def phase_delay(period: float, phase: float) -> float:
+    """The time after the epoch at which a sweep of phase phi passes psi0 in its first direction, in [0, T) [s]:
+    (-phi T / (2 pi)) mod T. A driver phasing psi0 + (2 dpsi / pi) asin(sin(2 pi (t - e) / T)) from
+    e = epoch + this sweeps as the model's sweep with phase phi (conversions.mounts_message)."""
+    return (-phase * period / (2.0 * math.pi)) % period
+
+
 def triangle_wave(u, xp: ModuleType = np):
     """asin(sin(u)) as pi/2 - |w - pi| with w = (u + pi/2) mod 2 pi: the same values, and for CasADi a slope of
     exactly +-1 and a zero second derivative away from the turning points (asin(sin u)'s automatic derivative
