@@ -90,6 +90,11 @@ class RobustDefenderNlp:
             self._limit_bounds = (low, high)
         p = ca.vertcat(*[ca.vec(P) for P in paths])
         options = ipopt_options(tolerance, max_iterations)
+        if self.schedules is not None:  # J's kinks in the schedules (schedule_defender.py): stop near one
+            from .schedule_defender import SCHEDULE_ACCEPTABLE, SCHEDULE_MAX_ITERATIONS
+
+            options.update({"ipopt.acceptable_tol": SCHEDULE_ACCEPTABLE, "ipopt.acceptable_iter": 5,
+                            "ipopt.max_iter": min(max_iterations, SCHEDULE_MAX_ITERATIONS)})
         self.constraints = ca.Function("robust_g", [x, p], [g])
         self.lagrangian_hessian: ca.Function | None = None  # the closed form's (upper triangle), when it is used
         if terms is not None:
@@ -128,7 +133,11 @@ class RobustDefenderNlp:
         x = np.array(sol["x"]).ravel()
         mounts = x[:2 * self._M].reshape(2, self._M).T
         placement = mounts if self.schedules is None else self.schedules.unpack(x[2 * self._M:-1], mounts, initial)
-        return RobustStep(placement, bool(stats["success"]), str(stats["return_status"]))
+        status = str(stats["return_status"])
+        # stopped beside a kink of J in the schedules: still a placement within every limit, and the oracle measures
+        # its security level before it can count (robust_placement keeps the best level seen)
+        usable = bool(stats["success"]) or (self.schedules is not None and status == "Maximum_Iterations_Exceeded")
+        return RobustStep(placement, usable, status)
 
 
 def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_path: np.ndarray,
