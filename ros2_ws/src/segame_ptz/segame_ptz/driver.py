@@ -165,11 +165,13 @@ class PtzDriver:
         stop. A transport error then keeps the client and its session (no new login: repeated logins trip
         the camera's -105 lockout); rejected credentials, a lockout or a bad configuration close it and wait."""
         if self._camera is not None and self._last_sent not in (None, STOP):
-            try:
-                self._camera.halt()
-                self._log("warn", f"link lost ({type(exc).__name__}): Stop sent on the current session")
-            except Exception:  # noqa: BLE001 - the link may be gone too; this was the last chance
-                self._log("error", "link lost and Stop could not be sent: the camera may still be panning")
+            tries, failure = self._halt_until(self._camera, time.monotonic() + self.stop_deadline)
+            if failure is None:
+                self._log("warn", f"link lost ({type(exc).__name__}): Stop sent on the current session"
+                                  + (f" at try {tries}" if tries > 1 else ""))
+            else:
+                self._log("error", f"link lost and Stop could not be sent in {tries} tries ({failure}): the camera "
+                                   "may still be panning")
         hard = isinstance(exc, AuthError | RateLimited | ConfigError)
         if hard and self._camera is not None:
             try:
@@ -276,7 +278,12 @@ class PtzDriver:
             camera, self._camera = self._camera, None
             if camera is None:
                 return
-            self._halt_until(camera, end)
+            tries, failure = self._halt_until(camera, end)
+            if failure is not None:
+                self._log("error", f"stopping: Stop could not be sent in {tries} tries ({failure}): the camera may "
+                                   "still be panning")
+            elif tries > 1:
+                self._log("warn", f"stopping: Stop answered at try {tries}")
             try:
                 camera.close()
             except Exception:  # noqa: BLE001 - logging out of a broken link must not raise
@@ -285,22 +292,18 @@ class PtzDriver:
             if held:
                 self._io.release()
 
-    def _halt_until(self, camera: PanCamera, end: float) -> None:
+    def _halt_until(self, camera: PanCamera, end: float) -> tuple[int, Exception | None]:
         """Stop on the session as it is (no token renewal, a new login only if it has ended), tried until one is
-        answered; no try starts after `end` [s, time.monotonic] but the first."""
+        answered; no try starts after `end` [s, time.monotonic] but the first. (tries, the last failure or None)."""
         tries = 0
         while True:
             tries += 1
             started = time.monotonic()
             try:
                 camera.halt()
-                if tries > 1:
-                    self._log("warn", f"stopping: Stop answered at try {tries}")
-                return
-            except CameraError as exc:
+                return tries, None
+            except Exception as exc:  # noqa: BLE001 - any failure of a Stop is a reason to send it again
                 if time.monotonic() + STOP_RETRY_PAUSE >= end:
-                    self._log("error", f"stopping: Stop could not be sent in {tries} tries ({exc}): the camera may "
-                                       "still be panning")
-                    return
+                    return tries, exc
                 if time.monotonic() - started < STOP_RETRY_PAUSE:
                     time.sleep(STOP_RETRY_PAUSE)

@@ -322,6 +322,27 @@ def test_a_stop_that_times_out_at_close_is_sent_again(lost):
     assert axis.halts == 1 and axis.velocity == 0.0
 
 
+@pytest.mark.parametrize("lost", [1, 3])
+def test_a_stop_lost_when_the_link_drops_is_sent_again(lost):
+    """The position read-back fails mid-sweep (the link drops) and the first Stops time out too: the driver sends
+    Stop again within its deadline before backing off, so the axis (read here) comes to rest; a single try
+    would leave it panning into its end stop."""
+    axis = LossyStopAxis(lost)
+    logs = []
+    driver = PtzDriver(lambda: axis, calibrated(), MountFrame(math.radians(270.0)),
+                       lambda level, msg: logs.append(msg), stop_deadline=1.0)
+    driver.set_schedule(PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(30.0), period=30.0, epoch=0.0))
+    for k in range(60):  # 3 s into the sweep: panning
+        axis.advance(k / 20.0)
+        driver.tick(k / 20.0)
+    assert axis.velocity != 0.0
+    axis.position_fails = True
+    driver.tick(3.0)
+    axis.advance(10.0)  # long after any coast, before any retry of the link
+    assert axis.halts == 1 and axis.velocity == 0.0, logs
+    assert any(f"Stop sent on the current session at try {lost + 1}" in m for m in logs), logs
+
+
 def test_close_gives_up_on_a_dead_camera_within_its_deadline():
     import time
 
