@@ -29,7 +29,7 @@ class DriverSettings:
     state_rate: float = setting(20.0, "PtzState publication rate [Hz]", 10.0, 100.0)
     request_timeout: float = setting(0.5, "total deadline of every camera exchange [s]", 0.05, 10.0)
     stop_deadline: float = setting(STOP_DEADLINE, "at a stop or a lost link, the Stop is sent again while it "
-                                                  "fails, for this long in all (a tick in flight included) [s]", 0.1, 60.0)
+                                                  "fails, this long in all (a tick in flight included) [s]", 0.1, 60.0)
     backoff_base: float = setting(0.5, "first retry delay after a link failure [s]", 0.05, 60.0)
     backoff_max: float = setting(30.0, "longest retry delay [s]", 0.1, 600.0)
     auth_retry: float = setting(60.0, "wait after a rejected password or lockout [s]", 1.0, 3600.0)
