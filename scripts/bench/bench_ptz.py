@@ -28,6 +28,8 @@ from segame_ptz.driver import MountFrame, PtzDriver
 from segame_sim.fakes.pan_model import PanModel, PanModelConfig
 
 EPOCH = 1_800_000_000.0
+# calibrated up to this many times the sweep's speed (a level above the sweep's)
+RETURN_SPEED = 1.25
 
 
 class SimClock:
@@ -49,6 +51,7 @@ class ModelCamera:
         self.moves_at = moves_at  # ONVIF on Reolink: every move at this HTTP level, whatever was asked
         self.commands = 0  # moves and stops sent (each is one HTTP request to a real camera)
         self.stops = 0
+        self.stop_times: list[float] = []  # [s] when each Stop was sent
 
     def connect(self) -> None: ...
 
@@ -61,6 +64,7 @@ class ModelCamera:
     def stop(self) -> None:
         self.commands += 1
         self.stops += 1
+        self.stop_times.append(self.model.clock())
         self.model.command(0, 1)
 
     halt = stop
@@ -128,17 +132,24 @@ ONVIF_MATRIX = (
 
 def matrix(frame: MountFrame, minutes: float, rate: float) -> None:
     """Issue 34's cameras: each calibrated first, then swept at 2, 5 and 8 deg/s (ONVIF at 5)."""
-    print("| camera | sweep | RMS | max | extremes: worst | Stops / turns | calibration check | coast fitted |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| camera | sweep | RMS | max | extremes: worst | Stops / turns | most Stops at one turn | calibration check "
+          "| coast fitted | floors |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for quirks in MATRIX + ONVIF_MATRIX:
         for speed in (5.0,) if quirks.onvif else (2.0, 5.0, 8.0):
             trace, driver = follow(quirks, schedule_at(speed), frame, minutes, rate)
             cal = driver.cal
             worst = np.max(np.abs(trace.errors))
+            shape = f"exp(-{cal.coast_decay:.2f} s)" if cal.coast_decay > 0 else f"(1-s)^{cal.coast_exponent:.2f}"
+            extreme = max(trace.turns) if trace.turns else math.nan
+            floors = (1.5, math.inf, math.inf) if quirks.onvif else (0.5, 2.0, 1.0)  # RMS, max, extremes
+            met = rms(trace.errors) <= floors[0] and worst <= floors[1] and extreme <= floors[2]  # NaN: missed
             print(f"| {quirks.name} | {speed:.0f} deg/s | {rms(trace.errors):.2f} | {worst:.2f} | "
-                  f"{max(trace.turns):.2f} | {trace.stops} / {len(trace.turns)} | {driver.check.status} "
-                  f"({driver.check.speed_ratio:.3f}) | (1-s)^{cal.coast_exponent:.2f} over "
-                  f"{min(cal.coast_duration):.2f}-{max(cal.coast_duration):.2f} s |", flush=True)
+                  f"{extreme:.2f} | {trace.stops} / {len(trace.turns)} | {trace.stops_per_turn} | "
+                  f"{driver.check.status} "
+                  f"({driver.check.speed_ratio:.3f}) | {shape} over "
+                  f"{min(cal.coast_duration):.2f}-{max(cal.coast_duration):.2f} s | {'met' if met else 'MISSED'} |",
+                  flush=True)
 
 
 def calibrated(quirks: Quirks, up_to_speed: float):
@@ -156,11 +167,12 @@ class Trace:
     turns: list[float]  # [deg] |turning point - nearest planned extreme|
     commands_per_minute: float = 0.0
     stops: int = 0  # Stops sent after the first 10 s
+    stops_per_turn: int = 0  # the most Stops sent after the first 10 s nearest one planned turning point
 
 
 def follow(quirks: Quirks, schedule: PanSchedule, frame: MountFrame, minutes: float, rate: float,
            cal=None, speed_factor: float = 1.0, start_offset: float = 0.0) -> tuple[Trace, PtzDriver]:
-    cal = cal or calibrated(quirks, math.degrees(schedule.speed) * 1.25)
+    cal = cal or calibrated(quirks, math.degrees(schedule.speed) * RETURN_SPEED)
     clock = SimClock(EPOCH)
     centre = float(frame.to_camera(schedule.psi0, cal.pan_range / 2))
     model = quirks.axis(clock, centre + start_offset, speed_factor)
@@ -188,7 +200,18 @@ def follow(quirks: Quirks, schedule: PanSchedule, frame: MountFrame, minutes: fl
         clock.t += 1.0 / rate
     trace.commands_per_minute = camera.commands / minutes
     trace.stops = camera.stops - stops_before
+    trace.stops_per_turn = most_stops_per_turn(schedule, [t for t in camera.stop_times if t >= EPOCH + 10.0])
     return trace, driver
+
+
+def most_stops_per_turn(schedule: PanSchedule, stops: list[float]) -> int:
+    """Each Stop counted at the planned turning point nearest it (psi(t) turns a quarter period after the epoch,
+    then every half period); the most any turning point got. A turn needs one; a hunting tracker sends many."""
+    if not stops:
+        return 0
+    half = schedule.period / 2.0
+    nearest = np.round((np.asarray(stops) - schedule.epoch - schedule.period / 4.0) / half)
+    return int(np.max(np.unique(nearest, return_counts=True)[1]))
 
 
 def rms(x) -> float:

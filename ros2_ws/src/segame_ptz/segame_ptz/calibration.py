@@ -51,6 +51,10 @@ class Calibration:
     # the coast's shape: its speed falls as (1 - s)^k over the fraction s of its duration (0: runs on at the
     # speed then halts; 1: a linear decay; larger: a faster stop)
     coast_exponent: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0, le=20.0)] = 0.0
+    # or (> 0, in place of coast_exponent): the speed falls as exp(-a s) and the axis halts at the coast's end (a
+    # drive that brakes hard and then creeps); a (1 - s)^k decay fits that only over a far longer duration, which
+    # would put the end of the coast, where the axis takes the next command, far too late
+    coast_decay: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0, le=50.0)] = 0.0
     # native units between two readings the camera can give (Reolink: 1 count); 0 = not measured
     resolution: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0)] = 0.0
 
@@ -65,7 +69,15 @@ class Calibration:
 
     def coast_fraction(self, s):
         """Share of the coast's distance travelled after the fraction s of its duration (arrays too)."""
-        return 1.0 - (1.0 - np.clip(s, 0.0, 1.0)) ** (self.coast_exponent + 1.0)
+        return coast_fraction(np.clip(s, 0.0, 1.0), self.coast_exponent, self.coast_decay)
+
+    def coast_speed(self, s):
+        """The coast's speed at the fraction s of its duration, over its mean speed (distance / duration)."""
+        s = np.clip(s, 0.0, 1.0)
+        a = self.coast_decay
+        if a > 0.0:
+            return a * np.exp(-a * s) / -np.expm1(-a)
+        return (self.coast_exponent + 1.0) * (1.0 - s) ** self.coast_exponent
 
     @property
     def generic_space(self) -> bool:
@@ -87,6 +99,14 @@ class Calibration:
         values = [self.counts_per_degree, self.latency, *self.speeds, *self.overshoot]
         if not all(math.isfinite(v) for v in values) or self.counts_per_degree == 0 or min(self.speeds) <= 0:
             raise ValueError("calibration: counts_per_degree and speeds must be finite and > 0; recalibrate")
+
+
+def coast_fraction(s, exponent: float, decay: float):
+    """Share of a coast's distance travelled after the fraction s in [0, 1] of its duration: speed falling as
+    (1 - s)^exponent, or, when decay > 0, as exp(-decay s) with a halt at the end."""
+    if decay > 0.0:
+        return np.expm1(-decay * s) / np.expm1(-decay)
+    return 1.0 - (1.0 - s) ** (exponent + 1.0)
 
 
 def save(cal: Calibration, path: str | Path) -> None:
@@ -159,14 +179,16 @@ class LevelRun:
     overshoot: float  # [deg] the coast's distance
     latency: float  # [s]
     coast: float  # [s] the coast's duration
-    exponent: float  # the coast's shape, (1 - s)^k
     readings: list[float]  # every native reading, for the resolution
     coast_samples: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0))  # (t [s] after it began, travel [deg])
 
 
 MIN_RUN_READINGS = 20  # position readings in a level's run, at least
 RUN_STRETCH = 4.0  # a run is made at most this many times `run_seconds` long to get them
-COAST_EXPONENTS = np.arange(0.0, 8.01, 0.25)  # shapes tried, from "runs on then halts" to a fast stop
+# shapes tried, (exponent, decay): from "runs on then halts" through a linear decay to a fast stop, and braking
+# hard then creeping to a halt
+COAST_SHAPES = tuple((float(k), 0.0) for k in np.arange(0.0, 8.01, 0.25)) + \
+    tuple((0.0, float(a)) for a in np.arange(0.5, 12.01, 0.5))
 
 
 def _read(camera: PanCamera, pacing: Pacing) -> tuple[float, float]:
@@ -184,22 +206,25 @@ def _send(action: Callable[[], None], pacing: Pacing) -> float:
 
 
 def fit_coast(t: np.ndarray, travel: np.ndarray, distance: float, quantum: float,
-              exponents: np.ndarray = COAST_EXPONENTS) -> tuple[float, float]:
-    """(duration [s], exponent k) of the coast whose travel [deg] at times t [s] after it began best fits
-    distance * (1 - (1 - t / duration)^(k + 1)): least squares over a grid of shapes and durations."""
+              shapes: tuple[tuple[float, float], ...] = COAST_SHAPES) -> tuple[float, tuple[float, float], float]:
+    """(duration [s], shape (exponent, decay), residual [deg^2]) of the coast whose travel [deg] at times t [s]
+    after it began best fits distance * coast_fraction(t / duration): least squares over a grid of shapes and
+    durations."""
     moving = t[np.abs(travel - distance) > 0.5 * quantum]
     longest = float(moving.max()) if len(moving) else 0.0
     step = float(np.median(np.diff(t))) if len(t) > 1 else 0.05
     if distance < 3.0 * quantum or longest <= 0.0:  # too short to see its shape: as long as the last motion
-        return max(longest, 0.0) + 0.5 * step, 0.0
-    best = (np.inf, longest + 0.5 * step, 0.0)
-    for duration in np.linspace(max(longest, 0.01), longest + 2.0 * step, 41):
+        return max(longest, 0.0) + 0.5 * step, (0.0, 0.0), 0.0
+    best = (np.inf, longest + 0.5 * step, (0.0, 0.0))
+    # the last motion seen is a lower bound of the duration only: a coast that slows to rest creeps the last of
+    # its distance below one reading step, so longer coasts are tried too and the samples decide
+    for duration in np.linspace(max(longest, 0.01), 2.0 * longest + 2.0 * step, 81):
         s = np.clip(t / duration, 0.0, 1.0)
-        for k in exponents:
-            err = float(np.sum((distance * (1.0 - (1.0 - s) ** (k + 1.0)) - travel) ** 2))
+        for shape in shapes:
+            err = float(np.sum((distance * coast_fraction(s, *shape) - travel) ** 2))
             if err < best[0]:
-                best = (err, float(duration), float(k))
-    return best[1], best[2]
+                best = (err, float(duration), shape)
+    return best[1], best[2], best[0]
 
 
 def _measure_level(camera: PanCamera, level: int, limits: tuple[float, float], counts_per_degree: float,
@@ -238,7 +263,7 @@ def _measure_level(camera: PanCamera, level: int, limits: tuple[float, float], c
     first = float(t[moved[0]]) if len(moved) else 0.0
     steady = t > first + 0.3 * (float(t[-1]) - first)
     if steady.sum() < 3:
-        return LevelRun(level, float("nan"), 0.0, first, 0.0, 0.0, [x[1] for x in samples])
+        return LevelRun(level, float("nan"), 0.0, first, 0.0, [x[1] for x in samples])
     slope, intercept = np.polyfit(t[steady], p[steady], 1)
     latency = float(min(max(-intercept / slope, 0.0), first)) if slope > 0 else first
     acts = stopped + latency  # the Stop takes effect
@@ -246,9 +271,23 @@ def _measure_level(camera: PanCamera, level: int, limits: tuple[float, float], c
     travel = (np.array([x[1] for x in coast]) - start) / counts_per_degree * direction - (slope * acts + intercept)
     distance = max(0.0, float(travel[-1]))
     after = ct >= acts
-    duration, exponent = fit_coast(ct[after] - acts, travel[after], distance, 1.0 / abs(counts_per_degree))
-    return LevelRun(level, float(abs(slope)), distance, latency, duration, exponent,
+    duration, _, _ = fit_coast(ct[after] - acts, travel[after], distance, 1.0 / abs(counts_per_degree))
+    return LevelRun(level, float(abs(slope)), distance, latency, duration,
                     [x[1] for x in samples + coast], (ct[after] - acts, travel[after]))
+
+
+LONGEST_COASTS = 3  # the camera's coast shape is fitted on this many of its longest coasts (short ones hardly show it)
+
+
+def camera_coast_shape(runs: list[LevelRun], quantum: float) -> tuple[float, float]:
+    """One coast shape (exponent, decay) for the camera: the one whose best fit, each coast at its own duration,
+    leaves the least squared residual summed over its longest coasts."""
+    longest = sorted((r for r in runs if len(r.coast_samples[0])), key=lambda r: -r.overshoot)[:LONGEST_COASTS]
+    if not longest or longest[0].overshoot < 3.0 * quantum:
+        return 0.0, 0.0
+    total = [sum(fit_coast(*r.coast_samples, r.overshoot, quantum, (shape,))[2] for r in longest)
+             for shape in COAST_SHAPES]
+    return COAST_SHAPES[int(np.argmin(total))]
 
 
 def resolution_of(readings: list[float], counts_per_degree: float) -> float:
@@ -287,16 +326,17 @@ def calibrate(camera: PanCamera, camera_id: str, levels: list[int] | None = None
         run = _measure_level(camera, level, (low, high), counts_per_degree, run_seconds, pacing)
         runs.append(run)
         log(f"  level {level}: {run.speed:.2f} deg/s, latency {run.latency:.3f} s; coast {run.overshoot:.2f} deg "
-            f"over {run.coast:.2f} s, speed falling as (1 - s)^{run.exponent:.2f}")
-    # one shape for the camera: that of the longest coasts (the short ones hardly show it)
-    weights = np.array([r.overshoot for r in runs]) ** 2
-    exponent = float(np.average([r.exponent for r in runs], weights=weights)) if weights.sum() > 0 else 0.0
+            f"over {run.coast:.2f} s")
+    quantum = 1.0 / abs(counts_per_degree)
+    exponent, decay = camera_coast_shape(runs, quantum)
     resolution = resolution_of([x for r in runs for x in r.readings], counts_per_degree)
     for r in runs:  # each level's duration again, on the camera's shape
-        r.coast = fit_coast(*r.coast_samples, r.overshoot, 1.0 / abs(counts_per_degree), np.array([exponent]))[0]
+        r.coast = fit_coast(*r.coast_samples, r.overshoot, quantum, ((exponent, decay),))[0]
     cal = Calibration(camera_id, counts_per_degree, [r.level for r in runs], [r.speed for r in runs],
                       [r.overshoot for r in runs], float(np.median([r.latency for r in runs])), zero_offset=low,
-                      coast_duration=[r.coast for r in runs], coast_exponent=exponent, resolution=resolution)
-    log(f"  coast shape (1 - s)^{exponent:.2f}; reading step {resolution:.6g} native units")
+                      coast_duration=[r.coast for r in runs], coast_exponent=exponent, coast_decay=decay,
+                      resolution=resolution)
+    shape = f"exp(-{decay:.2f} s), halting at the end" if decay > 0 else f"(1 - s)^{exponent:.2f}"
+    log(f"  coast: speed falling as {shape}; reading step {resolution:.6g} native units")
     cal.validate()
     return cal

@@ -232,7 +232,6 @@ class PanTracker:
         if m.coast_start <= t < m.coast_until:
             duration = self.cal.coast_time(m.coast_level)
             s = (t - m.coast_start) / duration
-            k = self.cal.coast_exponent
-            return m.coast_sign * self.cal.overshoot[m.coast_level] * (k + 1.0) * (1.0 - s) ** k / duration
+            return m.coast_sign * self.cal.overshoot[m.coast_level] * float(self.cal.coast_speed(s)) / duration
         acted = [v for at, v in m.acting if at <= t]
         return acted[-1] if acted else 0.0
