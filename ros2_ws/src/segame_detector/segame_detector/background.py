@@ -35,15 +35,15 @@ class BackgroundConfig:
     alpha_foreground: float = 0.004  # [-] learning rate where the frame is foreground
     alpha_variance: float = 0.02  # [-] the variance remembers longer than the mean: a whole sway of a crown
     k_sigma: float = 4.0  # [-] threshold in the pixel's own standard deviations
-    floor: float = 25.0  # [grey levels] smallest difference that counts
+    floor: float = 12.0  # [grey levels] smallest difference that counts (4 sigma of a quiet pixel's noise)
     initial_sigma: float = 6.0  # [grey levels] of a pixel that has just come into view
     warmup: int = 4  # [frames] a pixel must have seen before it is judged
     min_area: int = 2  # [px]
     max_area: int = 100_000  # [px] (the detector lowers it to the target image at its nearest range)
-    min_local_contrast: float = 20.0  # [grey levels] of a blob against its own surroundings in the frame
+    min_local_contrast: float = 12.0  # [grey levels] of a blob against its own surroundings in the frame
     min_fill: float = 0.25  # [-] blob area / box area of a blob above `compact_area`: crescents and slivers
     compact_area: int = 50  # [px] (an edge that moved) are not small targets
-    max_elongation: float = 3.0  # [-] box sides longer than this many times the other (plus 2 px) are
+    max_elongation: float = 5.0  # [-] box sides longer than this many times the other (plus 2 px) are
     # slivers along an edge whose blur changed (the pan slowing at a reversal), not a small target
     change_element: int = 21  # [px] side of the element that finds small objects inside a discarded blob
     # [px] discarded blobs are searched, smallest box first, up to this many box pixels per frame in all (each box
@@ -58,6 +58,16 @@ class BackgroundConfig:
     max_examined: int = 120
     # the residual alignment of the warp (ego_motion.residual_alignment): the pan reading's error taken out
     align: AlignConfig = AlignConfig()
+    # [px] a pixel is compared with the range of the model over the square of this radius around it, not with the
+    # model's own pixel: an edge or texture that the warp, a vibrating mount or a rolling shutter misplaces by up to
+    # this much stays inside that range, a small target darker (brighter) than everything there does not (0: the
+    # model's own pixel)
+    tolerance: int = 1
+    # [px] around foreground the variance learns at the foreground's rate too: a small target's rim and blur, under
+    # the threshold, would otherwise feed the variance where the target stands, and a slow target would raise its own
+    # threshold out of reach (0: only the foreground itself). The mean learns there at its usual rate, so a change
+    # that is not a target (a crown's sway) is learnt as fast as before
+    guard: int = 3
 
 
 @dataclass(frozen=True)
@@ -135,22 +145,34 @@ class PanningBackground:
         if gain != 1.0:
             mean *= np.float32(gain)
         diff = cv2.subtract(frame, mean)
-        d2 = cv2.multiply(diff, diff)
+        outside = _outside_range(frame, mean, c.tolerance) if c.tolerance > 0 else diff
+        d2 = cv2.multiply(outside, outside)
         thr2 = cv2.max(var * np.float32(c.k_sigma ** 2), float(c.floor ** 2))
         fg = cv2.bitwise_and(cv2.compare(d2, thr2, cv2.CMP_GT), judged)  # 255: foreground
-        bg = cv2.bitwise_not(fg)
         foreground = cv2.bitwise_and(fg, 1).view(bool)
         self.foreground = foreground
         proposals = _blobs(foreground, diff, gray, c, self.work, gates)
+        bg = cv2.bitwise_not(fg)
         cv2.accumulateWeighted(frame, mean, c.alpha, mask=bg)
         cv2.accumulateWeighted(frame, mean, c.alpha_foreground, mask=fg)
+        slow = cv2.dilate(fg, _square(2 * c.guard + 1)) if c.guard > 0 else fg
+        bg = cv2.bitwise_not(slow)
         cv2.min(d2, thr2 * np.float32(4.0), dst=d2)
         cv2.accumulateWeighted(d2, var, c.alpha_variance, mask=bg)
-        cv2.accumulateWeighted(d2, var, c.alpha_variance * c.alpha_foreground / c.alpha, mask=fg)
+        cv2.accumulateWeighted(d2, var, c.alpha_variance * c.alpha_foreground / c.alpha, mask=slow)
         cv2.add(seen, 1, dst=seen)  # saturates at 255
         self._mean, self._var, self._seen = mean, var, seen
         self._small = cv2.resize(mean, (w // ALIGN_SCALE, h // ALIGN_SCALE), interpolation=cv2.INTER_AREA)
         return proposals
+
+
+def _outside_range(frame: np.ndarray, mean: np.ndarray, radius: int) -> np.ndarray:
+    """How far each pixel of the frame lies outside the range of the model over the (2 radius + 1) square around
+    it [grey levels]: frame - max where brighter than all of it, frame - min where darker, 0 inside."""
+    element = _square(2 * radius + 1)
+    above = cv2.subtract(frame, cv2.dilate(mean, element))
+    below = cv2.subtract(frame, cv2.erode(mean, element))
+    return cv2.add(cv2.max(above, 0.0), cv2.min(below, 0.0))
 
 
 def _gain(frame: np.ndarray, mean: np.ndarray, judged: np.ndarray) -> float:

@@ -89,3 +89,30 @@ def test_a_frame_over_its_budget_examines_the_tracks_gates_first():
         model.apply(scene(300), IDENTITY)
     gated = model.apply(last, IDENTITY, gates=np.array([[522.0, 98.0, 10.0]]))
     assert len(near(gated, 520, 100)) == 1 and model.work.gated == 1 and model.work.examined == 20, model.work
+
+
+def textured(shift: int, drone: tuple[int, int] | None = None) -> np.ndarray:
+    """A 320x180 frame of smooth texture (blurred noise, gradients up to about 20 grey levels a pixel) moved `shift`
+    px right, and a 6x3 px dark drone."""
+    rng = np.random.default_rng(5)
+    texture = cv2.GaussianBlur(rng.normal(0.0, 1.0, (180, 340)).astype(np.float32), (0, 0), 1.5)
+    texture = 128.0 + texture * (50.0 / texture.std())
+    frame = texture[:, 10 - shift:330 - shift].copy()
+    if drone is not None:
+        u, v = drone
+        frame[v - 1:v + 2, u - 3:u + 3] = 40.0
+    return np.clip(frame, 0, 255).astype(np.uint8)
+
+
+def test_texture_the_warp_misplaces_by_a_pixel_proposes_nothing_but_the_drone():
+    # the model learns the texture in place; the last frame has it 1 px off (a pan reading off by a count, the
+    # mount's shake): every edge differs from the model's own pixel, none from the range of its neighbours (the
+    # frame's first column is new texture, which no warp here says)
+    for tolerance, floods in ((1, False), (0, True)):
+        model = PanningBackground(replace(CONFIG, tolerance=tolerance))
+        for _ in range(30):
+            model.apply(textured(0), IDENTITY)
+        found = [p for p in model.apply(textured(1, drone=(200, 90)), IDENTITY) if p.x > 0]
+        assert (len(found) > 5) == floods, (tolerance, len(found))
+        assert len(near(found, 200, 90)) == (0 if floods else 1)  # in the flood the budget drops the drone
+
