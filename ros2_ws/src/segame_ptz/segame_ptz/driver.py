@@ -156,14 +156,22 @@ class PtzDriver:
             if link != LINK_UP:
                 self._state.measured_valid = False
         if changed:
-            failed = link in (LINK_AUTH_FAILED, LINK_CONFIG_ERROR, LINK_LOCKED_OUT)
-            level = "info" if link == LINK_UP else ("error" if failed else "warn")
-            self._log(level, f"link {link_name(link)}: {detail}")
+            self._log_link(link, detail)
+
+    def _log_link(self, link: int, detail: str) -> None:
+        failed = link in (LINK_AUTH_FAILED, LINK_CONFIG_ERROR, LINK_LOCKED_OUT)
+        level = "info" if link == LINK_UP else ("error" if failed else "warn")
+        self._log(level, f"link {link_name(link)}: {detail}")
 
     def _drop(self, now: float, exc: Exception) -> None:
         """Link failure. First, while the session still works, Stop: a camera left panning runs into its end
         stop. A transport error then keeps the client and its session (no new login: repeated logins trip
-        the camera's -105 lockout); rejected credentials, a lockout or a bad configuration close it and wait."""
+        the camera's -105 lockout); rejected credentials, a lockout or a bad configuration close it and wait.
+        The state says the link is down from the failure on, also while Stop is being sent again."""
+        link = next((state for kind, state in LINK_OF_ERROR if isinstance(exc, kind)), LINK_DOWN)
+        with self._lock:
+            was_link = self._state.link
+            self._state.link, self._state.detail, self._state.measured_valid = link, f"{exc}; sending Stop", False
         if self._camera is not None and self._last_sent not in (None, STOP):
             tries, failure = self._halt_until(self._camera, time.monotonic() + self.stop_deadline)
             if failure is None:
@@ -186,8 +194,11 @@ class PtzDriver:
             floor = exc.retry_after
         delay = self.backoff.next_delay(floor)
         self._retry_at = now + delay
-        link = next((state for kind, state in LINK_OF_ERROR if isinstance(exc, kind)), LINK_DOWN)
-        self._set_link(link, f"{exc}; backing off {delay:.1f} s")
+        detail = f"{exc}; backing off {delay:.1f} s"
+        with self._lock:
+            self._state.detail = detail
+        if link != was_link:
+            self._log_link(link, detail)
 
     def tick(self, now: float) -> None:
         """One control step at wall time `now` [s, UTC]; nothing once close() has begun."""
