@@ -119,6 +119,12 @@ def scan_best_response(site: Site, path: np.ndarray, scan_points: int = 1000,
     return best, total
 
 
+def mount_residuals(X, site: Site) -> list:
+    """The boundary residual R_j (eq. 21's smoothed polygon boundary) of each sensor's mount row X[j] (CasADi)."""
+    eps = site.model.boundary_epsilon
+    return [boundary_residual(X[j, 0], X[j, 1], site.building(s.building), eps, ca) for j, s in enumerate(site.sensors)]
+
+
 def placement_bounds(site: Site) -> tuple[np.ndarray, np.ndarray]:
     """Variable bounds of a placement (x of all sensors, then y): each building's box grown by 4 eps [m].
 
@@ -147,10 +153,7 @@ class DefenderNlp:
         self._terms = occluded_terms(site, "sensors")
         J = path_hazard_expression(Zp[:N, 0], Zp[:N, 1], X, site) if self._terms is None else self._terms.objective(
             x, ca.vec(Zp))
-        eps = site.model.boundary_epsilon
-        residuals = [boundary_residual(X[j, 0], X[j, 1], site.building(s.building), eps, ca)
-                     for j, s in enumerate(site.sensors)]
-        R = ca.vertcat(*residuals)
+        R = ca.vertcat(*mount_residuals(X, site))
         X_prev = ca.MX.sym("X_prev", M, 2)
         rho = ca.MX.sym("rho")
         proximal = 0.5 * rho * ca.sumsqr(X - X_prev)  # damping; zero at a fixed point

@@ -23,8 +23,8 @@ import numpy as np
 
 from . import mounting
 from .attacker import ipopt_options, occluded_terms, path_hazard_expression
-from .defender import placement_bounds
-from .model import boundary_residual, cumulative_hazard, detection_probability, has_schedules, mounts_of
+from .defender import mount_residuals, placement_bounds
+from .model import cumulative_hazard, detection_probability, has_schedules, mounts_of
 from .mounts import check_on_boundary, snap_to_boundary
 from .schedules import ScheduleVariables, project_schedules, with_schedules
 from .site import Site
@@ -79,9 +79,7 @@ class RobustDefenderNlp:
         else:
             values = ([path_hazard_expression(P[:N, 0], P[:N, 1], X, site) for P in paths] if terms is None else
                       [slot.objective(ca.vec(X), ca.vec(P)) for slot, P in zip(self._terms, paths, strict=True)])
-        eps = site.model.boundary_epsilon
-        R = [boundary_residual(X[j, 0], X[j, 1], site.building(s.building), eps, ca)
-             for j, s in enumerate(site.sensors)]
+        R = mount_residuals(X, site)
         g = ca.vertcat(*[v - t for v in values], *R)
         self._limit_bounds = (np.zeros(0), np.zeros(0))
         if self.schedules is not None:

@@ -15,7 +15,7 @@ import numpy as np
 
 from . import mounting
 from .attacker import NlpResult, ipopt_options
-from .defender import placement_bounds
+from .defender import mount_residuals, placement_bounds
 from .model import (
     boundary_residual,
     cumulative_hazard,
@@ -46,8 +46,7 @@ class ScheduleDefenderNlp:
         x = ca.vertcat(ca.vec(X), self.schedules.vector)
         J = self.schedules.hazard(Zp, X)
         eps = site.model.boundary_epsilon
-        R = ca.vertcat(*[boundary_residual(X[j, 0], X[j, 1], site.building(s.building), eps, ca)
-                         for j, s in enumerate(site.sensors)])
+        R = ca.vertcat(*mount_residuals(X, site))
         limits, self._lower_limits, self._upper_limits = self.schedules.constraints(X)
         x_prev = ca.MX.sym("x_prev", x.shape[0])
         rho = ca.MX.sym("rho")
