@@ -43,7 +43,7 @@ RUNS = [
     ("bench_detcost.py", ["--encounters", "1", "--seconds", "0.5", "--cache", "{tmp}/clips", "--cpu", "-1"],
      "rlc detection (training split)"),
     ("bench_heldout.py", ["--encounters", "0", "--clutter-minutes", "0", "--cache", "{tmp}/clips"], "split validation"),
-    ("bench_redteam.py", ["--backends", "px4", "--speeds", "1.0", "--slow-seconds", "3", "--lead", "8"],
+    ("bench_redteam.py", ["--backends", "px4", "--speeds", "1.0", "--slow-seconds", "3", "--lead", "15"],
      "timing [s]"),
     ("bench_sim_truth.py", ["--seconds", "3", "--clients", "1"], "Odometry at the source"),
     ("bench_bearing_load.py", ["--seconds", "1", "--load", "0", "--warm-up", "1"], "bearing error RMS"),

@@ -10,6 +10,7 @@ truth is the fake's own log of its true state (not the telemetry the client saw)
 - position RMS: |x(t) - z(t - launch)| over the path, t from the launch to the end of the path;
 - timing error: the shift tau (|tau| <= 2 s, 5 ms grid) that best aligns x(t) with z(t - launch - tau):
   how late (+) or early (-) the vehicle flies the plan's clock.
+- late: how many seconds after the planned launch it launched (whole sweep periods when it reached z_0 too late).
 Paths: the airfield plan's attacker path (`segame solve airfield`, solved once here) at its 2.5 m/s, and
 the same path slowed to 1 m/s (its first `--slow-seconds`). A Crazyflie's full-state setpoint carries
 positions in int16 millimetres (+-32.767 m from its origin), so it flies a `--cf-seconds` window of each;
@@ -37,7 +38,7 @@ from pathlib import Path
 import numpy as np
 from segame_bringup.description import NodeSpec, StopDeadlines
 from segame_bringup.supervisor import Facility
-from segame_redteam.flight import FOLLOWING, FlightConfig, RedteamFlight
+from segame_redteam.flight import FOLLOWING, FlightConfig, RedteamFlight, common_period
 from segame_redteam.frames import LocalFrame
 from segame_redteam.path import FlightPath, path_from_waypoints
 
@@ -49,14 +50,16 @@ FLYING_STATES = ("waiting_for_link", "ready", "preflight", "arming", "takeoff", 
                  FOLLOWING, "done", "land")
 
 
-def airfield_plan(cache: Path) -> tuple[np.ndarray, np.ndarray]:
-    """The airfield plan's attacker path (waypoints [m], times [s] after the epoch), solved once."""
+def airfield_plan(cache: Path) -> tuple[np.ndarray, np.ndarray, float]:
+    """The airfield plan's attacker path (waypoints [m], times [s] after the epoch) and its directional
+    cameras' common sweep period [s] (a vehicle late at z_0 waits whole periods, as the node's does), solved once."""
     if not cache.exists():
         subprocess.run([sys.executable, "-m", "segame_planner.cli", "solve", "airfield", "--out", str(cache)],
                        check=True, env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)},
                        stdout=subprocess.DEVNULL)
     doc = json.loads(cache.read_text())
-    return np.array(doc["path"]["waypoints"], dtype=float), np.array(doc["path"]["times"], dtype=float)
+    period = common_period([s["period"] for s in doc["sensors"] if s["kind"] == "directional"])
+    return np.array(doc["path"]["waypoints"], dtype=float), np.array(doc["path"]["times"], dtype=float), period
 
 
 def window(path: FlightPath, seconds: float) -> FlightPath:
@@ -116,8 +119,9 @@ def errors(path: FlightPath, t: np.ndarray, p: np.ndarray, launch: float, tau: f
     return np.linalg.norm(p - ref, axis=1)
 
 
-def fly(facility: Facility, backend: str, path: FlightPath, loss: float, seed: int, workdir: Path, speed: float,
-        lead: float) -> dict:
+def fly(facility: Facility, backend: str, path: FlightPath, a: argparse.Namespace, workdir: Path, speed: float,
+        sweep_period: float) -> dict:
+    loss, seed, lead = a.loss, a.seed, a.lead
     mid = 0.5 * (path.points.min(axis=0) + path.points.max(axis=0))
     origin = (float(mid[0]), float(mid[1]), 0.0) if backend == "crazyflie" else (
         float(path.points[0][0]), float(path.points[0][1]), 0.0)
@@ -126,14 +130,14 @@ def fly(facility: Facility, backend: str, path: FlightPath, loss: float, seed: i
     vehicle = make_vehicle(backend, port, origin)
     if backend == "crazyflie":  # the firmware's 1 m/s, raised as a pilot would through cflib for the faster path
         vehicle.set_parameter("posCtlPid.xyVelMax", max(1.0, 1.5 * speed))
-    config = FlightConfig(allow_arm=True, geofence=SITE_BOX, ceiling=30.0, end_action="land")
+    config = FlightConfig(allow_arm=True, geofence=SITE_BOX, ceiling=30.0, end_action="land",
+                          sweep_period=sweep_period)
     flight = RedteamFlight(vehicle, config)
     launch = time.time() + lead
     assert flight.set_path(path, launch) == ""
     try:
-        end = launch + path.duration + 3.0
         next_tick = time.time()
-        while time.time() < end:
+        while time.time() < flight.launch + path.duration + 3.0:  # the launch a late vehicle moved on (flight.py)
             flight.tick(time.time())
             next_tick += 0.05
             time.sleep(max(0.0, next_tick - time.time()))
@@ -165,19 +169,21 @@ def main() -> None:
                     help="[s] from the start to the planned launch: arming, take-off and the move to z_0 fit in it")
     a = ap.parse_args()
     workdir = Path(tempfile.mkdtemp(prefix="bench_redteam-"))
-    waypoints, times = airfield_plan(Path(tempfile.gettempdir()) / "bench_redteam_airfield.json")
+    waypoints, times, period = airfield_plan(Path(tempfile.gettempdir()) / "bench_redteam_airfield.json")
     plan = path_from_waypoints(times, np.column_stack([waypoints, np.zeros(len(times))]), ALTITUDE)
     print(f"airfield plan: {len(times)} waypoints over {plan.duration:.1f} s, top speed {plan.max_speed():.2f} m/s; "
-          f"loss {a.loss:.0%} each way; load {open('/proc/loadavg').read().split()[:3]}")
-    print(f"{'backend':10} {'speed':>6} {'flown':>7} {'RMS [m]':>8} {'max [m]':>8} {'timing [s]':>10} {'samples':>8}")
+          f"sweep period {period:.2f} s; loss {a.loss:.0%} each way; load {open('/proc/loadavg').read().split()[:3]}")
+    print(f"{'backend':10} {'speed':>6} {'flown':>7} {'RMS [m]':>8} {'max [m]':>8} {'timing [s]':>10} "
+          f"{'samples':>8} {'late [s]':>8}")
     facility = Facility.empty(workdir / "logs", INSTALL, StopDeadlines(sigint_s=3.0, sigterm_s=2.0, sigkill_s=2.0))
     with facility:
         for speed in (float(s) for s in a.speeds.split(",")):
-            fly_speed(facility, a, plan, speed, workdir)
+            fly_speed(facility, a, plan, speed, workdir, period)
     print(f"load after: {open('/proc/loadavg').read().split()[:3]}; the fakes' truth logs in {workdir}")
 
 
-def fly_speed(facility: Facility, a: argparse.Namespace, plan: FlightPath, speed: float, workdir: Path) -> None:
+def fly_speed(facility: Facility, a: argparse.Namespace, plan: FlightPath, speed: float, workdir: Path,
+              sweep_period: float) -> None:
     scale = plan.max_speed() / speed
     path = FlightPath(plan.times * scale, plan.points) if scale > 1.0 else plan
     for backend in a.backends.split(","):
@@ -186,9 +192,9 @@ def fly_speed(facility: Facility, a: argparse.Namespace, plan: FlightPath, speed
             flown = window(flown, a.slow_seconds)
         if backend == "crazyflie":
             flown = window(flown, a.cf_seconds)
-        r = fly(facility, backend, flown, a.loss, a.seed, workdir, speed, a.lead)
+        r = fly(facility, backend, flown, a, workdir, speed, sweep_period)
         print(f"{backend:10} {speed:6.1f} {flown.duration:6.1f}s {r['rms']:8.3f} {r['max']:8.3f} "
-              f"{r['tau']:+10.3f} {r['samples']:8d}", flush=True)
+              f"{r['tau']:+10.3f} {r['samples']:8d} {r['late_launch']:8.1f}", flush=True)
 
 
 if __name__ == "__main__":
