@@ -4,6 +4,7 @@ reads the vehicle's own truth log, the node's log, /diagnostics and /segame/redt
 from __future__ import annotations
 
 import csv
+import itertools
 import math
 import os
 import time
@@ -97,8 +98,12 @@ def test_mission_read_back_item_by_item_and_no_arming_without_the_parameter(proc
     assert all(row["armed"] == "0" for row in vehicle_log(log))
     # read the mission back ourselves: a0 from the site's start to its goal, in WGS84
     link = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=250, dialect="common")
-    link.mav.mission_request_list_send(1, 1, 0)
-    count = link.recv_match(type="MISSION_COUNT", blocking=True, timeout=3)
+    count = None
+    for _ in range(5):  # a ground station asks again when the request or the count is lost (5 % each way)
+        link.mav.mission_request_list_send(1, 1, 0)
+        count = link.recv_match(type="MISSION_COUNT", blocking=True, timeout=1)
+        if count is not None:
+            break
     assert count is not None and count.count == 4
     items = []
     for seq in range(count.count):
@@ -303,11 +308,14 @@ def test_cflib_client_sets_a_parameter_and_leaving_in_the_air_keeps_the_hold(pro
         while vehicle.telemetry().truth is None and time.monotonic() < deadline:
             time.sleep(0.05)
         vehicle.request_mode(FOLLOW)
-        for k in range(60):  # 3 s of setpoints to 1 m up, armed after the first second
-            if k == 20:
+        deadline = time.monotonic() + 20.0
+        for k in itertools.count():  # setpoints to 1 m up at 20 Hz; armed after the first second, asked again
+            if k >= 20 and k % 20 == 0 and not vehicle.telemetry().armed:  # each second while a loss keeps it down
                 vehicle.arm()
             vehicle.send_setpoint([0.0, 0.0, 1.0], [0.0, 0.0, 0.0])
             time.sleep(0.05)
+            if vehicle.telemetry().truth.position[2] > 0.8 or time.monotonic() > deadline:
+                break
         assert vehicle.telemetry().truth.position[2] > 0.8 and vehicle.telemetry().landed is False
         vehicle.request_mode(HOLD)
         fake.wait_for_output(r"high-level command 12", timeout=5)
