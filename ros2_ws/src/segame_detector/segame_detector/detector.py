@@ -5,6 +5,11 @@ registration where there is texture, ego_motion.py), the panning background mode
 (background.py), each proposal's ray in the map frame (intrinsics.py), and multi-frame tracks
 (tracks.py). A frame whose pan is unknown (the caller could not place it in time) resets the model
 instead of being judged: nothing is reported from a frame the pipeline cannot register.
+
+Every window is stream time (the frames' capture stamps, stream_time.py): the background's learning rates
+and warm-up, set per frame at 15 fps, are paced by the stream time since the frame before, so a reader that
+judges a third of the frames learns the same scene in the same seconds, and only a gap longer than the
+background's memory (`max_gap`) starts it over.
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ from .background import BackgroundConfig, PanningBackground, Proposal, Work
 from .clutter_model import ClutterModel
 from .ego_motion import RefineConfig, Warp, YawRefiner
 from .intrinsics import CameraGeometry
+from .stream_time import StreamClock, learning_rate
 from .tracks import BLOB_RIM, Measurement, Tracker, TrackerConfig, TrackWork
 
 CENTROID_SIGMA = 0.7  # [px] 1-sigma of a blob centroid on a small target
@@ -30,7 +36,10 @@ class DetectorConfig:
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
     refine: RefineConfig = field(default_factory=RefineConfig)
     use_registration: bool = False  # refine the pan increment by registration (ego_motion.py: off, see there)
-    max_gap: float = 0.5  # [s] a longer gap between frames restarts the background
+    # [s] of stream time between two frames judged: a longer gap restarts the background. Past it the paced mean
+    # keeps under 1 % of what it knew ((1 - alpha)^(gap * 15 fps), BackgroundConfig.alpha) and the variance
+    # under a third: what is left is no model to judge against. A slow reader (a loaded machine, 1-3 frames/s) keeps it
+    max_gap: float = 4.0
     # Tracks whose gates come first in a frame over its budget: those with at least `gate_min_hits` hits, the most
     # hits first, at most `max_gates` of them; a gate is the track's predicted pixel with a radius of `gate_sigmas`
     # of its predicted bearing and elevation spread, plus `gate_margin`, at most `gate_max_radius`
@@ -73,10 +82,13 @@ class Detector:
         self.config = config
         self._nominal = geometry
         self._geometry = geometry
-        self.background = PanningBackground(self._background_config(geometry))
+        self._base_background = self._background_config(geometry)
+        self.background = PanningBackground(self._base_background)
         self.tracker = Tracker(config.tracker, clutter_model)
         self._refiner = YawRefiner(geometry, config.refine)
         self._last: tuple[float, float] | None = None  # (time, yaw) of the previous frame
+        self._clock = StreamClock()  # the stream time of the frames given
+        self._learning_since: float | None = None  # [s] stream time of the background's first frame since a restart
 
     def _background_config(self, geometry: CameraGeometry) -> BackgroundConfig:
         span = geometry.focal * self.config.tracker.target_span / self.config.min_range + 2 * BLOB_RIM  # [px]
@@ -91,6 +103,20 @@ class Detector:
         self.background.reset()
         self._refiner.reset()
         self._last = None
+        self._learning_since = None
+
+    @property
+    def learnt(self) -> float:
+        """[s] of stream time the background has learnt since it last started over (0: not learning)."""
+        return self._last[0] - self._learning_since if self._last and self._learning_since is not None else 0.0
+
+    def _paced(self, gap: float) -> BackgroundConfig:
+        """The background's settings for a frame `gap` [s] of stream time after the one before: its per-frame
+        learning rates for that gap, its warm-up in the frames of the same stream time at the stream's rate."""
+        base = self._base_background
+        return replace(base, alpha=learning_rate(base.alpha, gap),
+                       alpha_foreground=learning_rate(base.alpha_foreground, gap),
+                       alpha_variance=learning_rate(base.alpha_variance, gap), warmup=self._clock.frames(base.warmup))
 
     def process(self, image: np.ndarray, t: float, yaw: float | None, pan_sigma: float = 0.0) -> FrameResult:
         """One frame captured at t [s] with map-frame pan `yaw` [rad] (None: unknown, the frame is skipped)
@@ -108,13 +134,16 @@ class Detector:
         if (w, h) != (self._geometry.width, self._geometry.height):
             self._geometry = self._nominal.scaled_to(w, h)
             self._refiner = YawRefiner(self._geometry, self.config.refine)
-            self.background = PanningBackground(self._background_config(self._geometry))
+            self._base_background = self._background_config(self._geometry)
+            self.background = PanningBackground(self._base_background)
             self.reset()
+        gap = self._clock.tick(t)
         if yaw is None:
             self.reset()
             return [], False
         warp, registered = None, False
-        if self._last is not None and 0.0 < t - self._last[0] <= self.config.max_gap:
+        if self._last is not None and gap is not None and gap <= self.config.max_gap:
+            self.background.config = self._paced(gap)
             judged_yaw = yaw
             if self.config.use_registration:
                 judged_yaw, registered = self._refiner.refine(gray, self._last[1], yaw)
@@ -123,6 +152,7 @@ class Detector:
             self.reset()
             if self.config.use_registration:
                 self._refiner.refine(gray, yaw, yaw)  # its first image
+            self._learning_since = t
         self._last = (t, yaw)
         return self.background.apply(gray, warp, self.gates(t, yaw)), registered
 

@@ -4,8 +4,9 @@ Tracking in the map frame, not the image, takes the pan out: a drone's bearing c
 whatever the camera does. Each track is a constant-velocity Kalman filter on (bearing, elevation, their rates)
 [rad, rad/s] with white-acceleration process noise; proposals are assigned greedily by Mahalanobis distance
 inside a chi-square gate, and only to a track of about their size. A proposal found inside a larger change
-(background.py: the drone across a crown's sway) extends a track that has `within_change_min_hits` hits, and
-never starts one: there are many of them. A track is confirmed once it has been seen in `confirm_fraction` of
+(background.py: the drone across a crown's sway) extends a track that has `within_change_min_hits` hits (frames at
+15 fps: as many as the same stream time holds at the rate the stream is judged, stream_time.py), and never starts
+one: there are many of them. A track is confirmed once it has been seen in `confirm_fraction` of
 its frames over the last `confirm_window` seconds of stream time (Tracker.confirmation: 12 of 15 frames at 15 fps,
 3 of 4 at 3 fps), and is dropped after `coast` seconds without a hit; it is first reported once it is confirmed
 and its clutter cues have held `acquire_score` for `acquire_time`, missing no more than `acquire_misses` of its
@@ -43,6 +44,7 @@ import numpy as np
 
 from .background import Proposal
 from .clutter_model import ClutterModel, feature_row
+from .stream_time import StreamClock
 
 CHI2_GATE_2DOF = 13.8  # 99.9 % of a true 2-D measurement falls inside
 # std of ln(box height / width) counts this many times the std of ln(area): a flapping bird changes its shape more
@@ -106,8 +108,9 @@ class TrackerConfig:
     # [-] a track's first blobs left out of the flapping cue: a drone brought into view by the pan grows through
     # its first blobs, which would hold the cue low
     settle_hits: int = 2
-    # [-] hits a track needs before a proposal found inside a larger change (background.py) may extend it; such
-    # proposals never start a track
+    # [frames at stream_time.REFERENCE_INTERVAL] hits a track needs before a proposal found inside a larger change
+    # (background.py) may extend it (at another rate: those of the same stream time, at least confirm_min_hits);
+    # such proposals never start a track
     within_change_min_hits: int = 6
     # [rad/s] a track slower than this on the sky is judged by its foreground area as well as its silhouette. A target
     # that crosses its background fades and brightens with what is behind it, which the silhouette takes out; one
@@ -122,7 +125,8 @@ class TrackerConfig:
     # With a clutter classifier (clutter_model.py) the score is its calibrated probability that the track is the
     # drone, and it replaces the cues and gates above (flapping, flock, holds, span, aspect, fill): a confirmed
     # track is first reported once its probability has reached `acquire_probability` in `acquire_frames`
-    # successive scored frames, then while it keeps `keep_probability` (docs/detector-tuning.md: chosen on the
+    # successive scored frames (frames at stream_time.REFERENCE_INTERVAL: at another rate those of the same stream
+    # time, at least one), then while it keeps `keep_probability` (docs/detector-tuning.md: chosen on the
     # validation split)
     acquire_probability: float = 0.5
     acquire_frames: int = 2
@@ -292,19 +296,16 @@ class Tracker:
         self._next_id = 1
         self.confirmed_ever = 0
         self.work = TrackWork()  # of the last step
-        self._last_time: float | None = None  # [s] stream time of the last step
-        self._intervals: deque = deque(maxlen=15)  # [s] between the last steps, stream time
+        self.clock = StreamClock()  # the stream time of the steps
         self.confirmation = confirmation_for(config, None)  # of the last step
 
     @property
     def frame_interval(self) -> float | None:
         """[s] the median interval between the frames judged lately, in stream time (capture stamps)."""
-        return statistics.median(self._intervals) if self._intervals else None
+        return self.clock.interval
 
     def _clock(self, t: float) -> None:
-        if self._last_time is not None and t > self._last_time:
-            self._intervals.append(t - self._last_time)
-        self._last_time = t
+        self.clock.tick(t)
         self.confirmation = confirmation_for(self.config, self.frame_interval)
 
     def reset(self) -> None:
@@ -354,12 +355,13 @@ class Tracker:
         if not self.features:
             return []
         probability = self.model.probability(np.array([row for _, _, row in self.features]))
+        acquire_frames = self.clock.frames(c.acquire_frames)
         reported = []
         for (track, m, _), p in zip(self.features, probability, strict=True):
             self._confirm(track)
             track.score = track.cues = float(p)
             track.good_frames = track.good_frames + 1 if p >= c.acquire_probability else 0
-            track.acquired = track.acquired or (track.confirmed and track.good_frames >= c.acquire_frames)
+            track.acquired = track.acquired or (track.confirmed and track.good_frames >= acquire_frames)
             if track.acquired and p >= c.keep_probability:
                 reported.append((track, m))
         return reported
@@ -381,7 +383,8 @@ class Tracker:
         state = np.array([tr.x[:2] for tr in self.tracks])  # (T, 2)
         cov = np.array([tr.p[:2, :2] for tr in self.tracks])  # (T, 2, 2)
         size = np.array([tr.median_log_size for tr in self.tracks])
-        takes_within = np.array([sum(tr.hits) >= c.within_change_min_hits for tr in self.tracks])
+        least = self.clock.frames(c.within_change_min_hits, c.confirm_min_hits)
+        takes_within = np.array([sum(tr.hits) >= least for tr in self.tracks])
         obs = np.array([[m.bearing, m.elevation, m.sigma ** 2, _log_span(m), m.proposal.within_change]
                         for m in measurements])  # (M, 5)
         rb = (obs[None, :, 0] - state[:, 0, None] + math.pi) % (2 * math.pi) - math.pi

@@ -207,3 +207,14 @@ def test_a_slow_stream_confirms_and_reports_in_about_the_same_stream_time():
         times[fps] = first[0]
     assert times[15.0] <= 1.1, times
     assert times[3.0] <= times[15.0] + 1.0 / 3.0 + 1e-9, times
+
+
+def test_a_slow_stream_lets_a_change_extend_a_track_seen_as_long_in_stream_time():
+    # the 6 hits within_change_min_hits asks at 15 fps are 0.4 s: at 3 fps a track seen on its own for its first
+    # 3 frames (1 s, confirm_min_hits) is extended inside a crown's sway, one seen for 2 frames is not
+    config = TrackerConfig(within_change_min_hits=6)
+    after_3_frames = lambda k: k >= 3  # noqa: E731
+    assert run([(5, 5)], rate=0.02, fps=3.0, seconds=6.0, within_change=after_3_frames, config=config)
+    after_2_frames = lambda k: k >= 2  # noqa: E731
+    assert not run([(5, 5)], rate=0.02, fps=3.0, seconds=6.0, since=0.0, within_change=after_2_frames,
+                   config=config)

@@ -7,6 +7,7 @@ processes); it is spun from the trial's loop between the supervisor's polls.
 
 from __future__ import annotations
 
+import math
 import time
 
 from .conversions import stamp_seconds
@@ -52,13 +53,15 @@ class Collector:
             level = status.level if isinstance(status.level, int) else int.from_bytes(status.level, "little")
             self.status[status.name] = (level, {v.key: v.value for v in status.values})
 
-    def detector_frames(self, camera_id: str) -> int:
-        """Frames the camera's detector has judged with a measured pan (its /diagnostics): 0 until it reports OK."""
+    def detector_learnt(self, camera_id: str) -> float:
+        """[s] of stream time the camera's detector's background has learnt since it last started over (its
+        /diagnostics): 0 until it reports OK."""
         level, values = self.status.get(f"segame detector {camera_id}", (1, {}))
         try:
-            return int(values.get("frames", "0")) if level == 0 else 0
+            learnt = float(values.get("background_learnt_s", "0")) if level == 0 else 0.0
         except ValueError:
-            return 0
+            return 0.0
+        return learnt if math.isfinite(learnt) else 0.0
 
     def _on_tracks(self, msg) -> None:
         if msg.plan_id == self.plan_id and msg.tracks:

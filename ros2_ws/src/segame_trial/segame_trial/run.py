@@ -5,7 +5,8 @@ Each flight has its folder `<out>/flights/<scenario>-<flight>/`: the plan file, 
 with, the facility description, the nodes' logs and the sim's per-camera truth CSVs. The per-camera nodes are
 `per_camera` templates of the sim's cameras file (segame_bringup expands them once the sim has written it).
 The launch time is fixed in the plan before anything starts (the sim flies on a grid anchored at it): a
-facility not ready, or whose detectors have not judged `WARM_FRAMES` frames each (their /diagnostics),
+facility not ready, or whose detectors' backgrounds have not learnt `WARM_SECONDS` of stream time each (their
+/diagnostics),
 `READY_MARGIN` before its launch is stopped and flown again with twice the start-up budget (a flight
 that fails `ATTEMPTS` times is not recorded: a rerun flies it). Each flight's budget is adapted from the last ones'.
 """
@@ -38,7 +39,10 @@ from .trial import FlightDraw, FlightRecord, RecordFile, flight_record
 
 READY_MARGIN = 2.0  # [s] the facility must be ready, its detectors warm, this long before the launch
 ATTEMPTS = 3  # a flight's tries before it is left for a rerun
-WARM_FRAMES = 15  # frames each detector has judged (its background learnt) before the launch
+# [s] of stream time each detector's background has learnt before the launch (15 frames at the trial's 10 fps; a
+# loaded machine that judges fewer frames learns the same scene in the same stream time, segame_detector's
+# stream_time.py)
+WARM_SECONDS = 1.5
 TAIL = 1.5  # [s] listened to after the flight's end (the detector's last frames)
 BAG = "flight.mcap"
 FRAME_COLUMNS = ("camera_id", "time_s", "range_m", "off_axis_rad", "hit")
@@ -199,13 +203,14 @@ class TrialRunner:
         return result
 
     def _wait_warm(self, launch: float, poll) -> None:
-        """Until every camera's detector has judged WARM_FRAMES frames (its /diagnostics); LateStart when that is
-        not READY_MARGIN before the launch."""
+        """Until every camera's detector's background has learnt WARM_SECONDS of stream time (its /diagnostics);
+        LateStart when that is not READY_MARGIN before the launch."""
         cameras = [self.site.sensors[j].id for j in camera_indices(self.site)]
-        while min(self.collector.detector_frames(c) for c in cameras) < WARM_FRAMES:
+        while min(self.collector.detector_learnt(c) for c in cameras) < WARM_SECONDS:
             if time.time() > launch - READY_MARGIN:
-                frames = {c: self.collector.detector_frames(c) for c in cameras}
-                raise LateStart(f"detectors not warm {READY_MARGIN:g} s before the launch: judged frames {frames}")
+                learnt = {c: round(self.collector.detector_learnt(c), 2) for c in cameras}
+                raise LateStart(f"detectors not warm {READY_MARGIN:g} s before the launch: stream seconds learnt "
+                                f"{learnt}")
             self.collector.spin_for(0.1, poll=poll)
 
     def _adapt_startup(self, ready_seconds: float) -> None:
