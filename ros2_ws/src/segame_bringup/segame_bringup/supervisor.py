@@ -1,7 +1,11 @@
 """The facility supervisor (no ROS import): every node its own process, started in order, stopped in reverse.
 
 Each node runs in its own session and process group (a node's children are signalled with it),
-stdout and stderr to <log_dir>/<name>.log. A node starts once every node it lists `after` is ready;
+stdout and stderr to <log_dir>/<name>.log. A node dies with the supervisor: the kernel sends it SIGTERM (its
+clean stop: a PTZ driver sends Stop first) when the supervisor's thread that started it ends, however it ends
+(SIGKILL included), so a killed supervisor leaves no node behind (Linux's PR_SET_PDEATHSIG, set between fork and
+exec; a node started by a thread that ends before the facility is stopped would be stopped with that thread, so
+start and poll a facility from one long-lived thread). A node starts once every node it lists `after` is ready;
 ready means every readiness condition of that node holds. Stop goes through the nodes in reverse
 start order: SIGINT (a ROS node's clean shutdown: a PTZ driver sends Stop first), then SIGTERM,
 then SIGKILL, each with its deadline.
@@ -16,11 +20,12 @@ its own: a run's seed or frame size without editing the shipped files.
 
 from __future__ import annotations
 
+import ctypes
 import os
 import signal
 import subprocess
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -40,6 +45,19 @@ from segame_bringup.description import (
 from segame_bringup.expansion import expand_template
 
 POLL_S = 0.05
+PR_SET_PDEATHSIG = 1  # prctl(2): the signal the calling process gets when its parent (thread) ends
+PARENT_DEATH_SIGNAL = signal.SIGTERM
+_prctl = ctypes.CDLL(None, use_errno=True).prctl  # resolved here: the forked child only calls it
+
+
+def _dies_with(parent: int) -> Callable[[], None]:
+    """The child's step between fork and exec: ask for PARENT_DEATH_SIGNAL when `parent` ends, and end at once
+    if it has already ended (the child was reparented before it asked)."""
+    def ask() -> None:
+        _prctl(PR_SET_PDEATHSIG, int(PARENT_DEATH_SIGNAL), 0, 0, 0)
+        if os.getppid() != parent:
+            os.kill(os.getpid(), PARENT_DEATH_SIGNAL)
+    return ask
 
 
 class FacilityError(RuntimeError):
@@ -183,6 +201,7 @@ class Facility:
                 cwd=self.description.workdir,
                 env=self._env(proc.node),
                 start_new_session=True,
+                preexec_fn=_dies_with(os.getpid()),
             )
         proc.started_at = time.monotonic()
         proc.started_wall = time.time()

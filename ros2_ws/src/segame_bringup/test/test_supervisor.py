@@ -37,6 +37,18 @@ while True:
     time.sleep(0.05)
 """
 
+TERMINATED = f"""#!{sys.executable}
+import os, signal, sys, time
+def on_term(signum, frame):
+    with open(os.environ["STOP_LOG"], "a") as f:
+        f.write("SIGTERM\\n")
+    sys.exit(0)
+signal.signal(signal.SIGTERM, on_term)
+print("handling SIGTERM", flush=True)
+while True:
+    time.sleep(0.05)
+"""
+
 DIES = f"""#!{sys.executable}
 import sys
 sys.exit(3)
@@ -46,7 +58,7 @@ sys.exit(3)
 def _install(tmp_path: Path) -> Path:
     lib = tmp_path / "install" / "fakepkg" / "lib" / "fakepkg"
     lib.mkdir(parents=True)
-    for name, text in (("sleeper", SLEEPER), ("stubborn", STUBBORN), ("dies", DIES)):
+    for name, text in (("sleeper", SLEEPER), ("stubborn", STUBBORN), ("dies", DIES), ("terminated", TERMINATED)):
         (lib / name).write_text(text)
         (lib / name).chmod(0o755)
     return tmp_path / "install"
@@ -230,3 +242,45 @@ nodes:
     stopped = [line.split(":")[0] for line in lines if "stopped by SIGINT" in line]
     assert stopped == ["second", "first"], lines
     assert stop_log.read_text().split() == ["second", "first"]
+
+
+def _running(pid: int) -> bool:
+    """The process exists and is no zombie (an orphan's zombie waits for whoever reaps it)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError, IndexError):
+        return False
+    return state != "Z"
+
+
+def test_no_node_outlives_a_supervisor_killed_by_sigkill(tmp_path):
+    install = _install(tmp_path)
+    stop_log = tmp_path / "stops.txt"
+    path = _describe(tmp_path, f"""
+nodes:
+  - {{name: first, package: fakepkg, executable: sleeper, env: {{NODE: first, STOP_LOG: "{stop_log}"}},
+     ready: {{after_s: 0.2}}}}
+  - {{name: second, package: fakepkg, executable: terminated, after: [first], env: {{STOP_LOG: "{stop_log}"}},
+     ready: {{after_s: 0.2}}}}
+""")
+    env = dict(os.environ, SEGAME_INSTALL=str(install))
+    cli = subprocess.Popen([sys.executable, "-m", "segame_bringup.cli", str(path), "--log-dir", str(tmp_path / "logs")],
+                           stdout=subprocess.PIPE, text=True, env=env)
+    pids = []
+    for line in cli.stdout:
+        if ": running pid " in line:
+            pids.append(int(line.split(": running pid ")[1].split(",")[0]))
+        if line.startswith("second: ready"):
+            break
+    assert len(pids) == 2 and all(_running(pid) for pid in pids), pids
+    _wait_for_line(tmp_path / "logs" / "second.log", "handling SIGTERM")  # past exec, its handler installed
+    cli.kill()
+    cli.wait(timeout=10)
+    deadline = time.monotonic() + 10.0
+    while any(_running(pid) for pid in pids) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    survivors = [pid for pid in pids if _running(pid)]
+    for pid in survivors:
+        os.kill(pid, signal.SIGKILL)
+    assert not survivors, f"{survivors} of {pids} outlived the supervisor"
+    assert stop_log.read_text().split() == ["SIGTERM"]  # a node's clean stop (a PTZ driver sends Stop on it)
