@@ -4,7 +4,8 @@ panning by the plan), the detector on the camera's HTTP-FLV or RTSP stream, each
 capture instant the stream carries. Each phase runs the same flight; the loaded one beside `--load` busy
 processes (one per core by default; `--load 0` runs the idle phase alone). Printed per phase: the drone's
 sightings, their bearing error against the sim's Odometry truth at each sighting's stamp (RMS, median,
-max) [deg], the frame-to-sighting delay, and the load average.
+max) [deg], the frame-to-sighting delay, the load average, and what the detector's /diagnostics counted over
+the phase's measured seconds (frames taken, frames skipped for want of a pan, frames the reader dropped).
 
   python scripts/bench/bench_bearing_load.py [--input flv|rtsp] [--seconds 40] [--load 2] [--warm-up 12]
 
@@ -25,6 +26,7 @@ from urllib.parse import quote
 
 import numpy as np
 import yaml
+from diagnostic_msgs.msg import DiagnosticArray
 from live_facility import (
     CAMERA,
     HFOV,
@@ -59,6 +61,23 @@ def bearing_error(odometry: list, sightings: list) -> np.ndarray:
         truth = math.atan2(a.y + s * (b.y - a.y) - MOUNT[1], a.x + s * (b.x - a.x) - MOUNT[0])
         tracks.setdefault(track, []).append(math.degrees((bearing - truth + math.pi) % (2 * math.pi) - math.pi))
     return np.array([e for errors in tracks.values() if np.median(np.abs(errors)) < DRONE_GATE for e in errors])
+
+
+COUNTS = ("frames", "skipped_no_pan", "dropped")  # the detector's running totals on /diagnostics
+
+
+def detector_counts(ros) -> dict[str, int]:
+    """The detector's newest running totals (COUNTS), kept up to date from /diagnostics."""
+    counts: dict[str, int] = {}
+
+    def on_diagnostics(msg) -> None:
+        for status in msg.status:
+            if status.name == f"segame detector {CAMERA}":
+                values = {v.key: v.value for v in status.values}
+                counts.update({k: int(values[k]) for k in COUNTS if values.get(k, "").isdigit()})
+
+    ros.node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, EVENT_QOS)
+    return counts
 
 
 def phase(args, loaded: bool) -> None:
@@ -96,10 +115,13 @@ def phase(args, loaded: bool) -> None:
                 sightings.extend((seconds_of(s.header.stamp), s.bearing, s.track_id) for s in msg.sightings)
 
             ros.node.create_subscription(SightingArray, "/segame/sightings", on_sightings, EVENT_QOS)
+            counts = detector_counts(ros)
             ros.spin_until(lambda: False, timeout=args.warm_up)
             sightings.clear()
             delays.clear()
+            before = dict(counts)
             ros.spin_until(lambda: False, timeout=args.seconds)
+            counted = {k: counts.get(k, 0) - before.get(k, 0) for k in COUNTS}
             errors = bearing_error(list(odometry), sightings)
         finally:
             ros.close()
@@ -112,7 +134,9 @@ def phase(args, loaded: bool) -> None:
           f"{np.sqrt(np.mean(errors ** 2)) if len(errors) else math.nan:.3f} deg, median "
           f"{np.median(np.abs(errors)) if len(errors) else math.nan:.3f}, max "
           f"{np.max(np.abs(errors)) if len(errors) else math.nan:.3f}; frame to sighting median "
-          f"{1e3 * np.median(delays) if delays else math.nan:.0f} ms; load average {os.getloadavg()[0]:.2f}")
+          f"{1e3 * np.median(delays) if delays else math.nan:.0f} ms; load average {os.getloadavg()[0]:.2f}; detector "
+          f"{counted['frames'] / args.seconds:.1f} frames/s taken, {counted['skipped_no_pan']} skipped without a pan, "
+          f"{counted['dropped']} dropped by the reader")
 
 
 def main() -> None:

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from segame_sim.render.frame import Exposure, render_frame, sky_and_ground
+from segame_sim.render.frame import BIRD_COLOUR, Exposure, composite_target, render_frame, sky_and_ground
 from segame_sim.render.frame import _draw_clouds as draw_clouds
 from segame_sim.render.pinhole import PinholeCamera
 from segame_sim.world.objects import Clutter, Drone, Prism
@@ -159,3 +159,19 @@ def test_a_camera_on_a_wall_looks_out_of_it_and_not_through_its_own_building(dep
     inward = out.with_pose(math.radians(170.0))
     _, truth = render_frame(inward, 0.0, [building, other], Drone(np.array([-10.0, 7.0, 3.0])), EMPTY_SKY, noise=0.0)
     assert truth.status == "occluded"  # through its own building
+
+
+@pytest.mark.parametrize("range_m", [120.0, 1300.0])
+def test_an_unresolved_bird_darkens_the_frame_by_its_true_area(range_m):
+    # a 0.16 m bird 1.3 km away covers 0.005 px^2 of a 160 px, 30 deg frame; drawn as a full-contrast dot of the
+    # least drawable size, it was a steady small target (a flock of four: a false track on the short trial)
+    cam = PinholeCamera(160, 90, math.radians(30.0), (0.0, 0.0, 4.0), yaw=0.0)
+    bird = np.array([range_m, 0.3, 4.0 + math.tan(math.radians(1.0)) * range_m])  # on the sky, 1 deg up
+    sky = sky_and_ground(cam).astype(np.float32) / 255.0
+    frame = sky.copy()
+    composite_target(frame, cam, Exposure(1 / 60, 0.0), [(bird, 0.08)], 0.35, BIRD_COLOUR, wings=0.3)
+    coverage = float(np.sum(np.mean((sky - frame) / (sky - BIRD_COLOUR), axis=2)))  # [px^2] of full darkness
+    f = 80.0 / math.tan(math.radians(15.0))
+    d = float(np.linalg.norm(bird - np.asarray(cam.position)))
+    true_area = math.pi * (f * 0.08 / d) ** 2 + 2.0 * (f * 0.3 / d) * (f * 0.12 / d)  # body disc, two wings
+    assert coverage == pytest.approx(true_area, rel=0.05), (coverage, true_area)

@@ -2,7 +2,10 @@
 
 A frame is drawn at the camera's true pan: sky and ground split at the horizon, clouds, trees that
 sway, buildings (faces clipped at the near plane, far to near), birds, and the drone, each drone part
-drawn anti-aliased at 1/16 px so that its centroid lands where the pinhole model puts it. While the
+drawn anti-aliased at 1/16 px so that its centroid lands where the pinhole model puts it. A part narrower
+than a pixel (a disc under half a pixel in radius, a wing under a pixel deep) is drawn at that least size with
+its coverage scaled to its true projected area: an unresolved target darkens the frame by its area times its
+contrast, so a bird a kilometre away is not a full-contrast dot (the dot it was made a steady false track). While the
 camera pans, the exposure smears the scene: the background by a box blur of the pan's travel in
 pixels, the drone and the birds by averaging their images over the exposure. Then the exposure gain
 and seeded sensor noise. Images are BGR uint8 (OpenCV's order).
@@ -31,6 +34,9 @@ TREE_COLOUR = np.array([0.18, 0.35, 0.22])
 WALL, ROOF = np.array([0.55, 0.57, 0.60]), np.array([0.66, 0.66, 0.68])
 CLOUD_DISTANCE = 2000.0  # [m]
 BLUR_SAMPLES = 5  # sub-exposure images of moving targets
+LEAST_RADIUS = 0.5  # [px] a disc is drawn at least this large, a line at least 1 px wide
+BIRD_WING_SPAN = 0.3  # [m] each wing, body to tip
+BIRD_WING_CHORD = 0.12  # [m] a wing's depth (a pigeon-sized bird)
 
 
 @dataclass(frozen=True)
@@ -179,10 +185,19 @@ def _target_mask(cam: PinholeCamera, parts: list[tuple[np.ndarray, float]], arms
     """Coverage (0..1) of one target in the window at `origin` (u0, v0) [px] of `shape`: discs for its
     parts, its arms (or a bird's wings) as lines, all anti-aliased at 1/16 px."""
     mask = np.zeros(shape, np.uint8)
+    faint = np.zeros(shape, np.float32)  # parts narrower than a pixel, summed, each at its true area's share
     ou, ov = origin
 
     def fixed(u: float, v: float) -> tuple[int, int]:
         return int(round((u - ou) * SCALE)), int(round((v - ov) * SCALE))
+
+    def unresolved(true_area: float, draw) -> None:
+        """A part drawn at the least size (draw(layer) paints it 255), its coverage scaled to `true_area` [px^2]."""
+        layer = np.zeros(shape, np.uint8)
+        draw(layer)
+        drawn = float(layer.sum()) / 255.0
+        if drawn > 0.0:
+            np.add(faint, layer * np.float32(min(1.0, true_area / drawn) / 255.0), out=faint)
 
     (uc, vc), dc = cam.project(parts[0][0])
     if dc <= NEAR:
@@ -191,17 +206,26 @@ def _target_mask(cam: PinholeCamera, parts: list[tuple[np.ndarray, float]], arms
         (u, v), d = cam.project(centre)
         if d <= NEAR:
             continue
-        cv2.circle(mask, fixed(u, v), int(round(max(0.5, cam.focal * radius / d) * SCALE)), 255, -1, cv2.LINE_AA,
-                   SHIFT)
+        r = cam.focal * radius / d
+        at = fixed(u, v)
+        if r >= LEAST_RADIUS:
+            cv2.circle(mask, at, int(round(r * SCALE)), 255, -1, cv2.LINE_AA, SHIFT)
+        else:
+            unresolved(math.pi * r * r, lambda layer, at=at: cv2.circle(layer, at, int(round(LEAST_RADIUS * SCALE)),
+                                                                          255, -1, cv2.LINE_AA, SHIFT))
         if arms and k > 0:
             width = max(1, int(round(cam.focal * CRAZYFLIE_ARM_WIDTH / d)))
-            cv2.line(mask, fixed(uc, vc), fixed(u, v), 255, width, cv2.LINE_AA, SHIFT)
+            cv2.line(mask, fixed(uc, vc), at, 255, width, cv2.LINE_AA, SHIFT)
     if wings is not None:
-        span = cam.focal * 0.3 / dc
+        span, chord = cam.focal * BIRD_WING_SPAN / dc, cam.focal * BIRD_WING_CHORD / dc
         for side in (-1.0, 1.0):
-            cv2.line(mask, fixed(uc, vc), fixed(uc + side * span * math.cos(wings), vc - span * math.sin(wings)), 255,
-                     1, cv2.LINE_AA, SHIFT)
-    return mask.astype(np.float32) / 255.0
+            tip = fixed(uc + side * span * math.cos(wings), vc - span * math.sin(wings))
+            if chord >= 2 * LEAST_RADIUS:
+                cv2.line(mask, fixed(uc, vc), tip, 255, 1, cv2.LINE_AA, SHIFT)
+            else:
+                unresolved(span * chord, lambda layer, tip=tip: cv2.line(layer, fixed(uc, vc), tip, 255, 1,
+                                                                         cv2.LINE_AA, SHIFT))
+    return np.minimum(np.maximum(mask.astype(np.float32) / 255.0, faint), 1.0)
 
 
 def composite_target(img: np.ndarray, cam: PinholeCamera, exposure: Exposure, parts: list[tuple[np.ndarray, float]],
