@@ -4,8 +4,10 @@ panning by the plan), the detector on the camera's HTTP-FLV or RTSP stream, each
 capture instant the stream carries. Each phase runs the same flight; the loaded one beside `--load` busy
 processes (one per core by default; `--load 0` runs the idle phase alone). Printed per phase: the drone's
 sightings, their bearing error against the sim's Odometry truth at each sighting's stamp (RMS, median,
-max) [deg], the frame-to-sighting delay, the load average, and what the detector's /diagnostics counted over
-the phase's measured seconds (frames taken, frames skipped for want of a pan, frames the reader dropped).
+max) [deg], the part of it that is the pan the detector placed the frame at (each sighting's pan_at_capture
+against the sim's true pan at its stamp, from /segame/sim/<camera>/truth), the frame-to-sighting delay, the load
+average, and what the detector's /diagnostics counted over the phase's measured seconds (frames taken, frames
+skipped for want of a pan, frames the reader dropped).
 
   python scripts/bench/bench_bearing_load.py [--input flv|rtsp] [--seconds 40] [--load 2] [--warm-up 12]
 
@@ -41,7 +43,7 @@ from live_facility import (
 )
 from nav_msgs.msg import Odometry
 from segame_common.qos import EVENT_QOS, STATE_QOS
-from segame_msgs.msg import SightingArray
+from segame_msgs.msg import CameraTruth, SightingArray
 
 DRONE_GATE = 2.0  # [deg] a track whose median error is under this is the drone's (others are clutter)
 
@@ -51,10 +53,25 @@ def busy(stop) -> None:
         sum(i * i for i in range(10_000))
 
 
+def pan_error(camera_truth: list, sightings: list) -> np.ndarray:
+    """[deg] each sighting's pan at capture less the sim's true pan at its stamp (interpolated between frames)."""
+    frames = sorted((seconds_of(m.header.stamp), m.pan) for m in camera_truth)
+    times = [t for t, _ in frames]
+    out = []
+    for t, pan in ((t, pan) for t, _, _, pan in sightings):
+        i = bisect.bisect_left(times, t)
+        if 0 < i < len(times):
+            (t0, p0), (t1, p1) = frames[i - 1], frames[i]
+            p1 = p0 + (p1 - p0 + math.pi) % (2 * math.pi) - math.pi
+            true = p0 + (p1 - p0) * (t - t0) / max(t1 - t0, 1e-9)
+            out.append(math.degrees((pan - true + math.pi) % (2 * math.pi) - math.pi))
+    return np.array(out)
+
+
 def bearing_error(odometry: list, sightings: list) -> np.ndarray:
     times = [seconds_of(m.header.stamp) for m in odometry]
     tracks: dict[int, list[float]] = {}
-    for t, bearing, track in sightings:
+    for t, bearing, track, _ in sightings:
         i = min(max(bisect.bisect_left(times, t), 1), len(times) - 1)
         a, b = odometry[i - 1].pose.pose.position, odometry[i].pose.pose.position
         s = (t - times[i - 1]) / max(times[i] - times[i - 1], 1e-9)
@@ -85,7 +102,7 @@ def phase(args, loaded: bool) -> None:
     hogs = [multiprocessing.Process(target=busy, args=(stop,), daemon=True) for _ in range(args.load if loaded else 0)]
     for hog in hogs:
         hog.start()
-    sightings: list[tuple[float, float, int]] = []
+    sightings: list[tuple[float, float, int, float]] = []  # stamp, bearing, track, pan at capture
     delays: list[float] = []
     with tempfile.TemporaryDirectory(prefix="bench_bearing_") as tmpdir:
         tmp = Path(tmpdir)
@@ -109,10 +126,12 @@ def phase(args, loaded: bool) -> None:
                 "camera_id": CAMERA, "credentials_file": str(creds), "intrinsics_file": str(intrinsics),
                 "video_url": video}))
             odometry = ros.collect(Odometry, "/segame/sim/truth", STATE_QOS)
+            camera_truth = ros.collect(CameraTruth, f"/segame/sim/{CAMERA}/truth", EVENT_QOS)
 
             def on_sightings(msg) -> None:
                 delays.append(time.time() - seconds_of(msg.header.stamp))
-                sightings.extend((seconds_of(s.header.stamp), s.bearing, s.track_id) for s in msg.sightings)
+                sightings.extend((seconds_of(s.header.stamp), s.bearing, s.track_id, s.pan_at_capture)
+                                 for s in msg.sightings)
 
             ros.node.create_subscription(SightingArray, "/segame/sightings", on_sightings, EVENT_QOS)
             counts = detector_counts(ros)
@@ -123,6 +142,7 @@ def phase(args, loaded: bool) -> None:
             ros.spin_until(lambda: False, timeout=args.seconds)
             counted = {k: counts.get(k, 0) - before.get(k, 0) for k in COUNTS}
             errors = bearing_error(list(odometry), sightings)
+            pans = pan_error(list(camera_truth), sightings)
         finally:
             ros.close()
             procs.stop_all()
@@ -133,7 +153,9 @@ def phase(args, loaded: bool) -> None:
     print(f"{name}: {len(errors)} drone sightings of {len(sightings)}; bearing error RMS "
           f"{np.sqrt(np.mean(errors ** 2)) if len(errors) else math.nan:.3f} deg, median "
           f"{np.median(np.abs(errors)) if len(errors) else math.nan:.3f}, max "
-          f"{np.max(np.abs(errors)) if len(errors) else math.nan:.3f}; frame to sighting median "
+          f"{np.max(np.abs(errors)) if len(errors) else math.nan:.3f}; pan at capture against the true pan RMS "
+          f"{np.sqrt(np.mean(pans ** 2)) if len(pans) else math.nan:.3f}, max "
+          f"{np.max(np.abs(pans)) if len(pans) else math.nan:.3f} deg; frame to sighting median "
           f"{1e3 * np.median(delays) if delays else math.nan:.0f} ms; load average {os.getloadavg()[0]:.2f}; detector "
           f"{counted['frames'] / args.seconds:.1f} frames/s taken, {counted['skipped_no_pan']} skipped without a pan, "
           f"{counted['dropped']} dropped by the reader")
