@@ -19,7 +19,8 @@
     confirm_updates: 10         # sightings, from >= 2 cameras, before a 3-D track is confirmed
     max_misses: 5               # consecutive gate misses before a detector track is unlinked
     max_tracks: 32
-    reorder_delay: 0.2          # [s] sightings are filtered in capture order once this old
+    reorder_delay: 0.2          # [s] sightings are filtered in capture order once this old, and once no camera
+    max_reorder_delay: 1.5      # [s]   can still send an earlier one (its latency), waiting this at most
     max_pending: 5000
     max_future: 1.0             # [s]
     cue_cameras: 1              # cameras of the plan cueing at once (docs/tracker.md)

@@ -43,8 +43,12 @@ class TrackerConfig:
     max_tracks: int = setting(32, "most tracks held at once; sightings that would start more are counted and "
                                   "dropped [-]", 1, 10000)
     reorder_delay: float = setting(
-        0.2, "sightings are filtered in capture-time order once they are this old, so that cameras with "
-             "different latencies interleave correctly [s]", 0.0, 10.0)
+        0.2, "sightings are filtered in capture-time order once at least this old, and once no camera can still "
+             "send an earlier one (each camera's recent latency), so that cameras with different latencies "
+             "interleave correctly [s]", 0.0, 10.0)
+    max_reorder_delay: float = setting(
+        1.5, "longest a sighting waits for a slower camera's; a camera later than this loses its sightings as "
+             "late [s]", 0.0, 60.0)
     max_pending: int = setting(
         5000, "most sightings waiting for reorder_delay; more are counted and dropped [-]", 1, 10 ** 7)
     max_future: float = setting(
@@ -54,3 +58,6 @@ class TrackerConfig:
 
     def __post_init__(self) -> None:
         check_settings(self)
+        if self.max_reorder_delay < self.reorder_delay:
+            raise ValueError(f"max_reorder_delay: {self.max_reorder_delay!r} is below reorder_delay "
+                             f"{self.reorder_delay!r}")

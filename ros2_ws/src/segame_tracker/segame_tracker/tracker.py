@@ -11,7 +11,9 @@ to that track's filter; a sighting without a link is associated afresh:
    within `max_range` and is no looser than `max_initial_sigma` promotes the ray track to 3-D;
 3. else it starts (or, linked, updates) a ray track: a bearing and an elevation, range unknown.
 A linked sighting that fails its track's gate `max_misses` times in a row is unlinked and associated
-afresh. Sightings are filtered in capture-time order `reorder_delay` after their stamp. A track that
+afresh. Sightings are filtered in capture-time order (`advance`), once no camera can still send an earlier
+one (`cutoff`: each camera's sightings come in capture order, within its recent latency), waiting at least
+`reorder_delay` and at most `max_reorder_delay`. A track that
 no sighting updates for `lost_timeout` ends, as does a 3-D track whose position sigma exceeds
 `max_position_sigma`; one that only one camera has updated for `single_camera_hold` becomes a ray
 track again (that camera's last ray), to be promoted anew when another camera sees it.
@@ -22,6 +24,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -33,9 +36,12 @@ from .geometry import Ray, chi2_quantile, direction, triangulate
 RAY = 0
 FUSED = 1
 PREGATE = 4.0  # a track whose NIS linearised at its prediction exceeds the gate this many times is not tried
-COUNTERS = ("received", "filtered", "other_plan", "unknown_camera", "invalid", "late", "future", "pending_full",
-            "gate_miss", "unlinked", "track_cap", "started", "promoted", "joined", "handovers", "demoted",
-            "ended")
+# [s] a camera's latency (its sightings' arrival less capture) is its detector's and link's, not the drone's:
+# it is remembered this long across the gaps between its detections
+LATENCY_MEMORY = 10.0
+COUNTERS = ("received", "filtered", "other_plan", "unknown_camera", "invalid", "wrong_frame", "late", "future",
+            "pending_full", "gate_miss", "unlinked", "track_cap", "started", "promoted", "joined", "handovers",
+            "demoted", "ended")
 
 
 @dataclass(frozen=True)
@@ -121,6 +127,8 @@ class FusedTracker:
         self._ids = itertools.count(1)
         self._ended: list[int] = []
         self._horizon = -math.inf  # [s] sightings up to here are filtered
+        self._newest: dict[str, float] = {}  # camera -> newest stamp queued [s]
+        self._latency: dict[str, deque[tuple[float, float]]] = {}  # camera -> (when, came less stamp) [s] lately
         self._gate2 = chi2_quantile(self.cfg.gate_probability, 2)
         self._gate1 = chi2_quantile(self.cfg.gate_probability, 1)
 
@@ -135,10 +143,12 @@ class FusedTracker:
         self.plan_id = plan_id
         self.mounts = {k: np.asarray(v, dtype=float).reshape(3) for k, v in mounts.items()}
 
-    def add(self, s: Sighting, now: float) -> str:
+    def add(self, s: Sighting, now: float, frame_problem: str = "") -> str:
         """Queue one sighting: '' when queued, else the counter it was refused under (`last_problem` names
-        the field)."""
+        the field). `frame_problem`: the caller found its frame is not the plan's (the core has no frames)."""
         self.counts["received"] += 1
+        if frame_problem:
+            return self._refuse("wrong_frame", frame_problem)
         problem = s.problem()
         if problem:
             return self._refuse("invalid", problem)
@@ -153,6 +163,11 @@ class FusedTracker:
         if len(self._pending) >= self.cfg.max_pending:
             return self._refuse("pending_full", "too many sightings waiting")
         heapq.heappush(self._pending, (s.t, s.camera_id, s.detector_track, next(self._order), s))
+        self._newest[s.camera_id] = max(s.t, self._newest.get(s.camera_id, s.t))
+        latency = self._latency.setdefault(s.camera_id, deque())
+        latency.append((now, now - s.t))
+        while latency[0][0] < now - LATENCY_MEMORY:
+            latency.popleft()
         return ""
 
     @property
@@ -164,9 +179,28 @@ class FusedTracker:
         self.last_problem = problem
         return counter
 
+    @property
+    def horizon(self) -> float:
+        """[s] the newest capture time filtered (the tracks' states are as of here, published predicted to now)."""
+        return self._horizon
+
+    def cutoff(self, now: float) -> float:
+        """[s] queued sightings stamped up to here can be filtered at `now`: none still to come from any camera
+        is stamped earlier. A camera's sightings come in capture order, and lately came at most L after their
+        capture (its latency, over LATENCY_MEMORY), so nothing earlier than the later of its newest stamp and
+        now - L is to come from it. A camera 0.8 s behind another would otherwise find the track already past
+        its rays, and lose every one as late. At least `reorder_delay` ago, never more than
+        `max_reorder_delay` ago."""
+        cfg = self.cfg
+        cutoff = now - cfg.reorder_delay
+        for camera, latency in self._latency.items():
+            if latency and latency[-1][0] >= now - LATENCY_MEMORY:
+                cutoff = min(cutoff, max(self._newest[camera], now - max(lag for _, lag in latency)))
+        return max(cutoff, now - cfg.max_reorder_delay)
+
     def advance(self, now: float) -> None:
-        """Filter every queued sighting older than `reorder_delay`, in time order, then end lost tracks."""
-        cutoff = now - self.cfg.reorder_delay
+        """Filter every queued sighting up to `cutoff(now)`, in time order, then end lost tracks."""
+        cutoff = self.cutoff(now)
         while self._pending and self._pending[0][0] <= cutoff:
             s = heapq.heappop(self._pending)[-1]
             self._horizon = max(self._horizon, s.t)

@@ -8,7 +8,7 @@ import pytest
 from segame_tracker.config import TrackerConfig
 from segame_tracker.geometry import angles
 from segame_tracker.synthetic import SweepCamera, observe
-from segame_tracker.tracker import FUSED, RAY, FusedTracker, Sighting
+from segame_tracker.tracker import FUSED, LATENCY_MEMORY, RAY, FusedTracker, Sighting
 
 PLAN = "plan-a"
 WIDE = math.radians(170.0)
@@ -145,7 +145,7 @@ def test_sightings_arriving_out_of_order_are_filtered_in_time_order():
     times, pos = line_flight((5, 15, 8), (25, 18, 9))
     seen = [o.sighting for o in observe(cams, times, pos, np.random.default_rng(0), PLAN)]
     mounts = {c.camera_id: np.array(c.position) for c in cams}
-    end = times[-1] + 1.0
+    end = times[-1] + TrackerConfig().max_reorder_delay + 0.5
     reference = FusedTracker()
     reference.set_plan(PLAN, mounts)
     for s in seen:
@@ -182,3 +182,23 @@ def test_the_cue_goes_to_the_nearest_camera_and_only_one():
     assert tracks[0].cue_camera == "west"
     now, tracks, _ = run(FusedTracker(replace(TrackerConfig(), cue_cameras=0)), cams, times, pos)[-1]
     assert tracks[0].confirmed and tracks[0].cue_camera == ""
+
+
+def test_the_filter_waits_for_a_slow_camera_not_for_one_that_sent_once():
+    """East's sightings come 0.8 s after capture, west's 0.05 s: the tracker filters up to east's newest,
+    0.8 s back. A third camera's one sighting (0.05 s late, at a bird) does not hold it back further; east,
+    silent, is still waited for its latency (LATENCY_MEMORY), then not."""
+    cams = {"west": np.zeros(3), "east": np.array([30.0, 0.0, 0.0]), "north": np.array([15.0, 30.0, 0.0])}
+    tracker = FusedTracker()
+    tracker.set_plan(PLAN, cams)
+    arrivals = sorted([(t + 0.05, "west", t) for t in np.arange(0.0, 3.0, 0.1)]
+                      + [(t + 0.8, "east", t) for t in np.arange(0.0, 3.0, 0.1)] + [(2.95, "north", 2.9)])
+    for came, cam, t in arrivals:
+        tracker.add(Sighting(t, cam, PLAN, 1.0, 0.1, 0.01, 0.01, 1), came)
+        tracker.advance(came)
+        if came > 2.0:  # (before east's first came, nothing was known to wait for)
+            assert 0.7 < came - tracker.horizon < 0.95, (came, cam)
+    # east silent since 3.7 is waited for its latency, north's one sighting (2.9) is not waited past
+    assert tracker.cutoff(3.9) == pytest.approx(3.9 - 0.8, abs=1e-6)
+    assert tracker.cutoff(5.0) == pytest.approx(5.0 - 0.8, abs=1e-6)
+    assert tracker.cutoff(3.8 + LATENCY_MEMORY + 0.1) == pytest.approx(3.8 + LATENCY_MEMORY + 0.1 - 0.2)
