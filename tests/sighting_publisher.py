@@ -4,7 +4,7 @@ the true angles plus noise of the stated sigmas), each at its capture time plus 
 /segame/sightings, then exits.
 
     python sighting_publisher.py --camera west --mount 0,0,4 --heading 0.785 --plan plan-7 \
-        --start 1766530000.0 --line 5,15,8:25,18,9 --duration 10
+        --start 1766530000.0 --line 5,15,8:25,18,9 --duration 10 [--latency 0.1]
 
 Without --start, it prints "ready" once a subscriber (the tracker) has matched its publisher, then reads
 the flight's start [s, UTC] from one line of stdin: the test starts every process at once and sets the
@@ -25,7 +25,7 @@ from segame_msgs.msg import Sighting, SightingArray
 from segame_tracker.synthetic import SweepCamera, observe
 from std_msgs.msg import Header
 
-LATENCY = 0.1  # [s] capture to publication, as a detector's decode and judging take
+LATENCY = 0.1  # [s] capture to publication, as an idle detector's decode and judging take
 
 
 def triple(text: str) -> tuple[float, float, float]:
@@ -43,6 +43,7 @@ def main() -> None:
     ap.add_argument("--line", required=True, help="x,y,z:x,y,z start and end of the flight [m]")
     ap.add_argument("--duration", type=float, required=True)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--latency", type=float, default=LATENCY, help="[s] capture to publication")
     args = ap.parse_args()
     rclpy.init()
     node = rclpy.create_node(f"sightings_{args.camera}")
@@ -63,7 +64,7 @@ def main() -> None:
     k = 0
     while k < len(seen):
         now = time.time()
-        while k < len(seen) and seen[k].t + LATENCY <= now:
+        while k < len(seen) and seen[k].t + args.latency <= now:
             s = seen[k]
             header = Header(stamp=time_from_seconds(s.t), frame_id="map")
             x, y, z = args.mount
@@ -73,7 +74,7 @@ def main() -> None:
             msg.ray_origin.x, msg.ray_origin.y, msg.ray_origin.z = x, y, z
             pub.publish(SightingArray(header=header, sightings=[msg]))
             k += 1
-        time.sleep(0.01 if k >= len(seen) else min(0.05, max(0.0, seen[k].t + LATENCY - time.time())))
+        time.sleep(0.01 if k >= len(seen) else min(0.05, max(0.0, seen[k].t + args.latency - time.time())))
     print(f"{args.camera}: done", flush=True)
     time.sleep(0.5)  # let the last messages go out before the participant leaves
     node.destroy_node()

@@ -1,5 +1,7 @@
-"""The tracker as a process: two camera processes' sightings of one drone become one fused track,
-which ends when the sightings stop; a sighting of another plan is refused and counted."""
+"""The tracker as a process: two camera processes' sightings of one drone, one camera's arriving 0.1 s after
+capture and the other's 0.8 s (an idle detector's latency and a loaded one's), become one fused track of both,
+which ends when the sightings stop; a sighting of another plan, a non-finite one and one in another frame are
+refused and counted."""
 
 from __future__ import annotations
 
@@ -20,6 +22,7 @@ from std_msgs.msg import Header
 PUBLISHER = Path(__file__).resolve().parent / "sighting_publisher.py"
 PLAN = "plan-tracker-7"
 CAMERAS = {"west": ((0.0, 0.0, 4.0), math.radians(45)), "east": ((30.0, 0.0, 4.0), math.radians(135))}
+LATENCY = {"west": 0.1, "east": 0.8}  # [s] capture to publication
 START, END, DURATION = np.array([5.0, 15.0, 8.0]), np.array([25.0, 18.0, 9.0]), 9.0
 LOST_TIMEOUT = 2.0
 
@@ -35,7 +38,8 @@ def start_publishers(tmp_path) -> list[tuple[subprocess.Popen, Path]]:
     for seed, (name, (mount, heading)) in enumerate(CAMERAS.items()):
         argv = [sys.executable, str(PUBLISHER), "--camera", name, "--mount", ",".join(map(str, mount)),
                 "--heading", str(heading), "--plan", PLAN, "--duration", str(DURATION),
-                "--line", ":".join(",".join(map(str, p)) for p in (START, END)), "--seed", str(seed + 1)]
+                "--line", ":".join(",".join(map(str, p)) for p in (START, END)), "--seed", str(seed + 1),
+                "--latency", str(LATENCY[name])]
         log = tmp_path / f"publisher-{name}.log"
         with log.open("w") as out:
             publishers.append((subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=out, stderr=subprocess.STDOUT,
@@ -65,7 +69,9 @@ def test_two_cameras_one_drone_one_fused_track_that_ends(processes, ros, tmp_pat
             Sighting(header=header, camera_id="west", plan_id="another-plan", bearing=1.0, bearing_stddev=0.01,
                      elevation=0.1, elevation_stddev=0.01, track_id=99),
             Sighting(header=header, camera_id="west", plan_id=PLAN, bearing=math.nan, bearing_stddev=0.01,
-                     elevation=0.1, elevation_stddev=0.01, track_id=98)]))
+                     elevation=0.1, elevation_stddev=0.01, track_id=98),
+            Sighting(header=Header(stamp=header.stamp, frame_id="west_optical_frame"), camera_id="west", plan_id=PLAN,
+                     bearing=1.0, bearing_stddev=0.01, elevation=0.1, elevation_stddev=0.01, track_id=97)]))
 
         for proc, log in publishers:
             ros.spin_until(lambda p=proc, f=log: "ready" in f.read_text() or p.poll() is not None, 60)
@@ -89,21 +95,29 @@ def test_two_cameras_one_drone_one_fused_track_that_ends(processes, ros, tmp_pat
 
     during = [m for m in tracks if t0 + 3.0 < seconds_from_time(m.header.stamp) < t0 + DURATION]
     assert during, "no track messages during the flight"
-    ids = {t.track_id for m in tracks for t in m.tracks}
-    assert len(ids) == 1, f"one drone gave tracks {sorted(ids)}"
+    ids = {t.track_id for m in tracks for t in m.tracks if t.kind == FusedTrack.KIND_FUSED}
+    assert len(ids) == 1, f"one drone gave 3-D tracks {sorted(ids)}"
+    # the late camera's first rays come before the tracker knows its latency, after the other camera's of the
+    # same instants were filtered: a ray track of its own for a moment, merged into the first one's id
+    others = {t.track_id: seconds_from_time(m.header.stamp) for m in tracks for t in m.tracks if t.track_id not in ids}
+    assert all(stamp < t0 + 3.0 for stamp in others.values()), f"ray tracks beside the 3-D one: {others}"
     fused = [(m, t) for m in during for t in m.tracks if t.kind == FusedTrack.KIND_FUSED and t.confirmed]
     assert len(fused) > 0.8 * len(during), f"{len(fused)} of {len(during)} messages hold a confirmed 3-D track"
     # both cameras in (almost) every one: a publisher process stalled past lost_timeout on a loaded machine
     # drops out until its next sighting
     both = sum(sorted(t.cameras) == ["east", "west"] for _, t in fused)
     assert both >= 0.9 * len(fused), f"{both} of {len(fused)} confirmed tracks name both cameras"
+    errors = []
     for m, t in fused:
         assert t.plan_id == PLAN
         stamp = seconds_from_time(m.header.stamp)
-        error = np.linalg.norm(np.array([t.position.x, t.position.y, t.position.z]) - truth(stamp, t0))
-        assert error < 1.0, f"{error:.2f} m off at {stamp - t0:.1f} s"
+        errors.append(np.linalg.norm(np.array([t.position.x, t.position.y, t.position.z]) - truth(stamp, t0)))
+        assert errors[-1] < 1.5, f"{errors[-1]:.2f} m off at {stamp - t0:.1f} s"
         cov = np.array(t.covariance).reshape(6, 6)
         assert np.all(np.linalg.eigvalsh(cov) > 0)
+    # states are as of the slower camera's rays, 0.8 s back, and published predicted to now: 0.36-0.41 m RMS in
+    # the core on these flights (0.17-0.21 m with both cameras 0.1 s behind)
+    assert math.sqrt(np.mean(np.square(errors))) < 0.6
 
     (track_id,) = ids
     ended = [m for m in tracks if track_id in m.ended]
@@ -119,6 +133,10 @@ def test_two_cameras_one_drone_one_fused_track_that_ends(processes, ros, tmp_pat
                     return int({kv.key: kv.value for kv in status.values}[key])
         return -1
 
-    assert ros.spin_until(lambda: counted("other_plan") == 1 and counted("invalid") == 1, timeout=5)
+    assert ros.spin_until(lambda: counted("other_plan") == 1 and counted("invalid") == 1
+                          and counted("wrong_frame") == 1, timeout=5)
+    # none should be: a publisher stalled past max_reorder_delay on a loaded machine loses those it held
+    assert counted("late") <= 0.05 * counted("received"), f"{counted('late')} sightings lost as late"
     assert "refused (invalid): bearing: not finite" in tracker.output
+    assert "refused (wrong_frame): header.frame_id: 'west_optical_frame'" in tracker.output
     assert tracker.running()

@@ -326,8 +326,8 @@ class FusedTracker:
         if best is None:
             return False
         _, partner, fit = best
-        if own is not None and own.track_id != partner.track_id:
-            self._end(own.track_id)
+        if own is not None and own.track_id != partner.track_id:  # one drone, one id: the one it was first seen
+            partner = self._merge(own, partner)                   # under (a camera's rays can come in late)
         x = np.concatenate((fit.position, np.zeros(3)))
         p = np.zeros((6, 6))
         p[0:3, 0:3] = fit.covariance
@@ -337,6 +337,19 @@ class FusedTracker:
         self._link(key, partner.track_id)
         self.counts["promoted"] += 1
         return True
+
+    def _merge(self, a: Track, b: Track) -> Track:
+        """The older of two ray tracks of one drone, holding both's cameras and links; the other ends."""
+        keep, gone = (a, b) if (a.created, a.track_id) <= (b.created, b.track_id) else (b, a)
+        for camera, seen in gone.seen.items():
+            if seen >= keep.seen.get(camera, -math.inf):
+                keep.seen[camera], keep.rays[camera] = seen, gone.rays[camera]
+        keep.updates += gone.updates
+        for link in self._links.values():
+            if link.track_id == gone.track_id:
+                link.track_id = keep.track_id
+        self._end(gone.track_id)
+        return keep
 
     # ---- lifetime, cues, output ----------------------------------------------------------------------
     def _contributing(self, track: Track, t: float, within: float | None = None) -> tuple[str, ...]:

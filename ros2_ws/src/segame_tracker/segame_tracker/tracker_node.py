@@ -59,6 +59,10 @@ class TrackerNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_mounts(self, msg: SensorMountArray) -> None:
+        if msg.header.frame_id != self.frame_id:
+            self.get_logger().error(f"plan {msg.plan_id}: header.frame_id {msg.header.frame_id!r} is not this "
+                                    f"tracker's frame {self.frame_id!r}; keeping plan {self.core.plan_id}")
+            return
         try:
             mounts = mounts_from_plan(msg)
         except ValueError as exc:
@@ -71,7 +75,9 @@ class TrackerNode(Node):
     def _on_sightings(self, msg: SightingArray) -> None:
         now = self._now()
         for s in msg.sightings:
-            refused = self.core.add(sighting_from_msg(s), now)
+            frame = s.header.frame_id
+            refused = self.core.add(sighting_from_msg(s), now, "" if frame == self.frame_id else
+                                    f"header.frame_id: {frame!r} is not this tracker's frame {self.frame_id!r}")
             if refused:
                 self._log_problem(refused, f"sighting from {s.camera_id!r} refused ({refused}): "
                                            f"{self.core.last_problem}")
@@ -95,9 +101,11 @@ class TrackerNode(Node):
         fused = sum(1 for t in core.tracks.values() if t.kind == FUSED)
         level, message = (WARN, "no plan yet: every sighting is refused") if core.plan_id is None else \
             (OK, f"{len(core.tracks)} tracks ({fused} 3-D)")
+        lag = self._now() - core.horizon
         values = {"plan_id": core.plan_id or "", "tracks": len(core.tracks), "fused": fused,
                   "confirmed": sum(1 for t in core.tracks.values() if t.confirmed),
-                  "pending": core.pending, **core.counts}
+                  "pending": core.pending, "filtered_lag_s": f"{lag:.3f}" if math.isfinite(lag) else "",
+                  **core.counts}
         self._diagnostics.publish(diagnostic_status("segame/tracker", self.get_name(), level, message, values))
 
 
