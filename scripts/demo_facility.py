@@ -12,6 +12,10 @@ epoch (its sweeps' phase and the drone's launch) is set --lead seconds after the
 flies once the drivers and detectors are up; --seconds 0 watches until the plan's path ends. The recorder
 (--record) and the Foxglove viewer (--viewer) join as two more nodes of the same facility. Ctrl-C stops
 everything in reverse order. The cameras' login is a temporary 0600 file.
+
+The figures are over the watched window (from every node ready, for --seconds), and the bag is re-scored over
+the same window when the run ends (segame_trial.bag.score_cameras, the one scoring of both), printed beside the
+live figures: exit 1 when they differ.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 DESCRIPTION = REPO / "ros2_ws/src/segame_bringup/config/sim_facility.yaml"
 PER_CAMERA = ("ptz_${camera}", "detector_${camera}")
+TAIL = 1.5  # [s] listened to after the watched window: sightings of its last frames arrive after it
 
 
 def credentials(directory: Path) -> Path:
@@ -38,6 +43,13 @@ def credentials(directory: Path) -> Path:
     path.write_text(f"username: admin\npassword: '{secrets.token_hex(9)}'\n")
     path.chmod(0o600)
     return path
+
+
+def deeper(qos, depth: int = 1000):
+    """`qos` with a queue `depth` deep."""
+    from rclpy.qos import QoSProfile
+
+    return QoSProfile(history=qos.history, depth=depth, reliability=qos.reliability, durability=qos.durability)
 
 
 class Monitor:
@@ -53,8 +65,10 @@ class Monitor:
         self.rclpy, self.node = rclpy, rclpy.create_node("demo_monitor")
         self.odometry, self.sightings, self.paths = [], [], []
         self.truth: dict[str, dict[float, int]] = {}  # camera -> frame stamp -> CameraTruth status
-        self.node.create_subscription(Odometry, "/segame/sim/truth", self.odometry.append, STATE_QOS)
-        self.node.create_subscription(SightingArray, "/segame/sightings", self.sightings.append, EVENT_QOS)
+        # what is scored is kept whole however long this process is descheduled (the recorder keeps as deep a
+        # queue): 20 s of the sim's 50 Hz truth, not the named profile's 0.2 s
+        self.node.create_subscription(Odometry, "/segame/sim/truth", self.odometry.append, deeper(STATE_QOS))
+        self.node.create_subscription(SightingArray, "/segame/sightings", self.sightings.append, deeper(EVENT_QOS))
         self.node.create_subscription(AttackerPath, "/segame/plan/attacker_path", self.paths.append, PLAN_QOS)
 
     def watch_camera(self, camera: str) -> None:
@@ -119,30 +133,53 @@ def watch_until_path_ends(monitor: Monitor) -> float:
     return max(5.0, launch + path.times[-1] + 2.0 - time.time())
 
 
-def camera_report(monitor: Monitor, cameras) -> list[str]:
-    from segame_msgs.msg import CameraTruth
-    from segame_trial.conversions import sightings_from_arrays, truth_from_odometry
-    from segame_trial.scoring import DEFAULT_GATES, score_flight
+def camera_scores(arrays: list, odometry: list, cameras, window: tuple[float, float]) -> dict | None:
+    """Each camera's score over the watched window (segame_trial.bag.score_cameras: the one scoring of a live run
+    and of its bag); None without truth around the window."""
+    from segame_trial.bag import score_cameras
 
     mounts = {cam: tuple(entry.mount) for cam, entry in cameras.cameras.items()}
-    stamps = [_seconds(m.header.stamp) for m in monitor.odometry]
-    truth = truth_from_odometry(monitor.odometry, mounts, min(stamps), max(stamps)) if len(stamps) >= 2 else None
-    sightings = sightings_from_arrays(monitor.sightings)
+    try:
+        return score_cameras(arrays, odometry, mounts, *window)
+    except ValueError:
+        return None
+
+
+def camera_report(monitor: Monitor, cameras, window: tuple[float, float]) -> list[str]:
+    from segame_msgs.msg import CameraTruth
+    from segame_trial.scoring import DEFAULT_GATES
+
+    scores = camera_scores(monitor.sightings, monitor.odometry, cameras, window)
     gates = f"{math.degrees(DEFAULT_GATES.bearing):g} deg, {DEFAULT_GATES.time:g} s"
     lines = []
-    for cam in sorted(mounts):
-        in_view = sum(status == CameraTruth.STATUS_IN_VIEW for status in monitor.truth.get(cam, {}).values())
-        frames = len(monitor.truth.get(cam, {}))
-        own = [s for s in sightings if s.camera_id == cam]
-        if truth is None:
-            lines.append(f"{cam}: {in_view} of {frames} frames in view, {len(own)} sightings, no truth received")
+    for cam in sorted(cameras.cameras):
+        frames = [status for t, status in monitor.truth.get(cam, {}).items() if window[0] <= t <= window[1]]
+        in_view = sum(status == CameraTruth.STATUS_IN_VIEW for status in frames)
+        if scores is None:
+            lines.append(f"{cam}: {in_view} of {len(frames)} frames in view, no truth received")
             continue
-        score = score_flight(own, truth)
+        score = scores[cam]
         rms = "-" if score.bearing_rms is None else f"{math.degrees(score.bearing_rms):.2f} deg"
-        lines.append(f"{cam}: {in_view} of {frames} frames in view (CameraTruth), {score.sightings} sightings, "
+        lines.append(f"{cam}: {in_view} of {len(frames)} frames in view (CameraTruth), {score.sightings} sightings, "
                      f"{score.matched} match truth ({gates}), bearing error RMS {rms}, "
                      f"{score.tracks} tracks ({score.false_tracks} false)")
     return lines
+
+
+def rescore_bag(bag: Path, live: dict | None, cameras, window: tuple[float, float]) -> bool:
+    """The bag scored as the live run was (same window, same mounts), printed beside the live scores; whether
+    every figure is the same."""
+    from segame_trial.bag import read_bag, scores_agree
+
+    arrays, odometry = read_bag(bag)
+    again = camera_scores(arrays, odometry, cameras, window)
+    same = again is not None and all(scores_agree(live[cam], again[cam]) for cam in live)
+    print(f"demo: {bag} re-scored over the watched window {window[0]:.2f}-{window[1]:.2f}: "
+          f"{'the same as the live run' if same else 'DIFFERS from the live run'}")
+    for cam in sorted(cameras.cameras):
+        a, b = (None if s is None else s[cam] for s in (live, again))
+        print(f"  {cam}: live {a}\n  {' ' * len(cam)}  bag  {b}")
+    return same
 
 
 def extra_nodes(facility, args, tmp: Path) -> None:
@@ -176,7 +213,7 @@ def run(args: argparse.Namespace) -> int:
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     facility = Facility.from_file(args.description, log_dir, ros_domain_id=domain, overrides=overrides)
-    monitor = Monitor()
+    monitor, live = Monitor(), None
     print(f"demo: facility {args.description}, ROS domain {domain}, logs in {log_dir}", flush=True)
     try:
         with facility:
@@ -196,9 +233,9 @@ def run(args: argparse.Namespace) -> int:
             seconds = args.seconds or watch_until_path_ends(monitor)
             print(f"demo: {len(cameras.cameras)} cameras of plan {cameras.plan_id}: every node ready; "
                   f"watching for {seconds:.0f} s", flush=True)
-            t0 = time.monotonic()
+            t0, window = time.monotonic(), (time.time(), time.time() + seconds)
             next_print = t0 + 10.0
-            while time.monotonic() - t0 < seconds:
+            while time.monotonic() - t0 < seconds + TAIL:  # the tail: the detectors' last frames' sightings
                 monitor.spin(0.05)
                 facility.poll()
                 for line in facility.events():
@@ -208,8 +245,9 @@ def run(args: argparse.Namespace) -> int:
                     print(f"  t = {time.monotonic() - t0:3.0f} s: {len(monitor.sightings)} sighting messages, "
                           f"{len(monitor.odometry)} truth", flush=True)
             print(path_deviation(monitor))
-            for line in camera_report(monitor, cameras):
+            for line in camera_report(monitor, cameras, window):
                 print(line)
+            live = camera_scores(monitor.sightings, monitor.odometry, cameras, window)
     except FacilityError as exc:
         print(f"demo: {exc}", file=sys.stderr)
         return 1
@@ -219,8 +257,9 @@ def run(args: argparse.Namespace) -> int:
         monitor.close()
         for line in facility.events():
             print(f"  {line}", flush=True)
-    if args.record and Path(args.record).exists():
+    if args.record and Path(args.record).exists() and live is not None:
         report_on_bag(Path(args.record), REPO / "ros2_ws/src/segame_planner/sites/airfield.yaml")
+        return 0 if rescore_bag(Path(args.record), live, cameras, window) else 1
     return 0
 
 

@@ -15,6 +15,8 @@ from .flights import read_flight_plan
 from .scoring import FlightScore, score_flight
 
 SIGHTINGS, TRUTH = "/segame/sightings", "/segame/sim/truth"
+AGREE_FIELDS = ("detected", "sightings", "matched", "tracks", "false_tracks")
+AGREE_RMS = 1e-4  # [rad] two listeners may hold different Odometry samples around a stamp (one dropped under load)
 
 
 def read_bag(path: str | Path) -> tuple[list, list]:
@@ -38,6 +40,26 @@ def rescore_flight(bag: str | Path, plan_file: str | Path,
     start, end = plan.launch_time, plan.launch_time + plan.times[-1]
     sightings = [s for s in sightings_from_arrays(_of_plan(arrays, plan.plan_id)) if start <= s.stamp <= end]
     return score_flight(sightings, truth_from_odometry(odometry, mounts, start, end))
+
+
+def score_cameras(arrays: list, odometry: list, mounts: dict[str, tuple[float, float, float]], start: float,
+                  end: float) -> dict[str, FlightScore]:
+    """Each camera's score over the window [start, end] [s]: its sightings stamped inside it against the truth
+    around it (truth_from_odometry), whatever else the listener heard before or after; what a live run prints
+    and what its bag re-scores to (the demo, scripts/demo_facility.py)."""
+    truth = truth_from_odometry(odometry, mounts, start, end)
+    sightings = [s for s in sightings_from_arrays(arrays) if start <= s.stamp <= end and s.camera_id in mounts]
+    return {cam: score_flight([s for s in sightings if s.camera_id == cam], truth) for cam in sorted(mounts)}
+
+
+def scores_agree(a, b) -> bool:
+    """Whether two scores of one flight (FlightScore, or a trial's FlightRecord) give the same figures: every
+    count exactly, the bearing RMS within AGREE_RMS."""
+    if any(getattr(a, f) != getattr(b, f) for f in AGREE_FIELDS):
+        return False
+    if a.bearing_rms is None or b.bearing_rms is None:
+        return a.bearing_rms is None and b.bearing_rms is None
+    return abs(a.bearing_rms - b.bearing_rms) <= AGREE_RMS
 
 
 class _Array:

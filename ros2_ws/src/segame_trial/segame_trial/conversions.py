@@ -21,8 +21,9 @@ def sightings_from_arrays(arrays: Iterable) -> list[Sighting]:
 
 def truth_from_odometry(odometry: Iterable, mounts: dict[str, tuple[float, float, float]], start: float,
                         end: float) -> Truth:
-    """The drone's map-frame positions from nav_msgs/Odometry, sorted by stamp, duplicate stamps dropped."""
-    rows = sorted((stamp_seconds(m.header.stamp), m.pose.pose.position) for m in odometry)
+    """The drone's map-frame positions from nav_msgs/Odometry, sorted by stamp (the first kept of messages with
+    one stamp: positions do not compare)."""
+    rows = sorted(((stamp_seconds(m.header.stamp), m.pose.pose.position) for m in odometry), key=lambda r: r[0])
     times, positions, last = [], [], None
     for t, p in rows:
         if last is not None and t <= last:

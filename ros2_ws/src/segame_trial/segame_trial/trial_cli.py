@@ -218,10 +218,6 @@ def add_trial_parser(sub) -> None:
     r.set_defaults(func=cmd_rescore)
 
 
-RESCORE_FIELDS = ("detected", "sightings", "matched", "tracks", "false_tracks")
-RESCORE_RMS_TOLERANCE = 1e-4  # [rad] live and bag truth may differ by an Odometry sample between two stamps
-
-
 def cmd_rescore(args: argparse.Namespace) -> int:
     """Each recorded flight's score from its bag beside its live record; exit 1 when one differs."""
     import math
@@ -229,7 +225,7 @@ def cmd_rescore(args: argparse.Namespace) -> int:
     from segame_planner.cli import resolve_site
     from segame_planner.site import load_site
 
-    from .bag import rescore_flight
+    from .bag import rescore_flight, scores_agree
     from .flights import camera_indices, read_flight_plan
     from .run import BAG, flight_folder
     from .trial import RecordFile
@@ -251,10 +247,7 @@ def cmd_rescore(args: argparse.Namespace) -> int:
         mounts = {site.sensors[j].id: (*plan.positions[j], site.sensors[j].mount_height) for j in camera_indices(site)}
         bag = rescore_flight(folder / BAG, folder / "plan.json", mounts)
         bags += 1
-        same = all(getattr(bag, f) == getattr(r, f) for f in RESCORE_FIELDS) and (
-            (bag.bearing_rms is None and r.bearing_rms is None)
-            or (None not in (bag.bearing_rms, r.bearing_rms)
-                and abs(bag.bearing_rms - r.bearing_rms) <= RESCORE_RMS_TOLERANCE))
+        same = scores_agree(bag, r)
         differ += not same
 
         def deg(x):

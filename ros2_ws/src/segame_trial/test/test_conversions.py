@@ -30,6 +30,11 @@ def test_messages_become_a_scored_flight():
     assert score.detected and score.time_to_detection == pytest.approx(1.0) and score.bearing_rms < 1e-9
 
 
+def test_two_positions_with_one_stamp_keep_the_first():
+    truth = truth_from_odometry([odom(2.0, 5, 0), odom(1.0, 0, 0), odom(1.0, 1, 0)], {}, 0.0, 2.0)
+    assert list(truth.times) == [1.0, 2.0] and truth.positions[0][0] == 0.0
+
+
 def test_too_little_truth_is_named():
     with pytest.raises(ValueError, match="odometry"):
         truth_from_odometry([odom(1.0, 0, 0), odom(1.0, 0, 0)], {}, 0.0, 1.0)

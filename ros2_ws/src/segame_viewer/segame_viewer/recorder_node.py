@@ -24,7 +24,12 @@ from .message_definitions import ros2msg_definition
 from .node_parameters import declare_from
 from .recording import BagWriter
 
-DEPTH = 100  # per-topic queue of a subscription
+# Per-topic queue of a subscription: what the recorder may fall behind by before DDS drops the oldest (a
+# reliable KEEP_LAST reader overwrites, unseen). 1000 holds 20 s of the sim's 50 Hz truth, for a recorder
+# descheduled seconds on a loaded machine; a camera frame is 0.7-2.8 MB, so image topics keep a few.
+DEPTH = 1000
+IMAGE_DEPTH = 4
+IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
 # rosbag2's QoS YAML (enums as integers: reliability 1 reliable / 2 best effort, durability 1 transient local
 # / 2 volatile, history 1 keep last); durations "infinite" as rmw spells them.
 INFINITE = "{sec: 2147483647, nsec: 4294967295}"
@@ -65,11 +70,12 @@ class RecorderNode(Node):
     def _wanted(self, topic: str) -> bool:
         return any(fnmatch.fnmatchcase(topic, pattern) for pattern in self.config.topics)
 
-    def _qos(self, topic: str) -> QoSProfile:
+    def _qos(self, topic: str, type_name: str) -> QoSProfile:
         offered = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
         latched = any(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
         best_effort = any(q.reliability == ReliabilityPolicy.BEST_EFFORT for q in offered)
-        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
+        depth = IMAGE_DEPTH if type_name in IMAGE_TYPES else DEPTH
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                           reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
@@ -83,7 +89,7 @@ class RecorderNode(Node):
             type_name = types[0]
             try:
                 msg_type = message_class(type_name)
-                qos = self._qos(topic)
+                qos = self._qos(topic, type_name)
                 self.bag.add_topic(topic, type_name, qos_yaml(qos))
             except (OSError, ValueError, AttributeError, ModuleNotFoundError) as exc:
                 self._refused.add(topic)
