@@ -40,6 +40,8 @@ RUNS = [
     ("bench_calibrate.py", ["--frames", "2000"], "| peak_detection | 0.3 |"),
     ("bench_tracker.py", ["--runs", "1", "--plan-runs", "1"], "position error there"),
     ("bench_cue.py", ["--cue-time", "2"], "central third"),
+    ("bench_tracker_live.py", ["--site", "two_cameras", "--seconds", "1", "--width", "160", "--height", "90",
+                               "--fps", "5", "--min-pixels", "1"], "tracks:"),
     ("bench_detcost.py", ["--encounters", "1", "--seconds", "0.5", "--cache", "{tmp}/clips", "--cpu", "-1"],
      "rlc detection (training split)"),
     ("bench_heldout.py", ["--encounters", "0", "--clutter-minutes", "0", "--cache", "{tmp}/clips"], "split validation"),
@@ -58,7 +60,7 @@ RUNS = [
 
 # benches on the wall clock: processes over DDS, a vehicle's flight, a trial
 LIVE = {"bench_detector_live.py", "bench_redteam.py", "bench_sim_truth.py", "bench_bearing_load.py",
-        "check_sim_clock.py", "bench_trial.py"}
+        "check_sim_clock.py", "bench_trial.py", "bench_tracker_live.py"}
 
 
 def is_live(script: str, args: list[str]) -> bool:

@@ -1,0 +1,413 @@
+#!/usr/bin/env python3
+"""The tracker on the whole simulated chain: two cameras of the shipped facility see one drone, and their
+rays must fuse into one 3-D track; its position is scored against the sim's truth.
+
+What runs is what a user runs: ros2_ws/src/segame_bringup/config/sim_facility.yaml through the supervisor (the
+planner solving the airfield and publishing its plan, the sim serving the plan's cameras as fake RLC-823As, a
+ptz_driver and a detector per camera, each its own process, from the shipped parameter files), and the
+`tracker` with ros2_ws/src/segame_tracker/config/tracker.yaml. The only changes: the sim serves the two cameras
+asked (`--cameras`) at `--width`x`--height`, `--fps`, and flies the drone on its pose input (as the red team
+would). The drone holds a small circle (`--radius`, `--circle-period`) about the point both cameras see most of
+their sweeps (`common_point`: within `--max-range` of both, in line of sight, rays crossing at >= 30 deg), so it
+moves against the background.
+
+Printed: per camera, sightings, those on the drone (3 deg of truth at their stamp) and the capture-stamp lag
+that fits truth best (a stamp late by L shows as a bearing error of L times the drone's angular rate); the
+tracker's counters; the time from the drone's arrival to the first fused (3-D) track and to the first confirmed
+one; the RMS position error of every fused track message against truth at its stamp, and of the filtered state
+(the track at its last update).
+
+    python scripts/bench/bench_tracker_live.py [--seconds 60] [--cameras ptzcam01,ptzcam03]   # ~2-4 min of CPU
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import random
+import secrets
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+REPO = Path(__file__).resolve().parents[2]
+DESCRIPTION = REPO / "ros2_ws/src/segame_bringup/config/sim_facility.yaml"
+SITE = REPO / "ros2_ws/src/segame_planner/sites/airfield.yaml"
+TRACKER_PARAMS = REPO / "ros2_ws/src/segame_tracker/config/tracker.yaml"
+DRONE_SPAN = 0.09  # [m] the sim's Crazyflie, rotor to rotor
+MIN_CROSSING = math.radians(30.0)  # [rad] the two rays' horizontal crossing angle
+MATCH = math.radians(3.0)  # [rad] a sighting on the drone
+ON_DRONE = 2.0  # [m] a 3-D track whose median error is under this is the drone's
+
+
+def two_camera_site() -> dict:
+    """`--site two_cameras`: two huts 12 m apart, a camera on each one's south wall sweeping +-10 deg about the
+    point 7.8 m from both (5 px at 640 px across 87 deg), their rays crossing at 100 deg. The airfield's cameras
+    stand 29-38 m apart: the nearest point two of them see is 14.5 m from each, where the 9 cm drone spans 2.6 px
+    at 640x360 (1.3 px at 320x180), below what the detector reports."""
+    return {
+        "name": "two_cameras",
+        "map": {"x_min": 0.0, "x_max": 40.0, "y_min": 0.0, "y_max": 25.0},
+        "attacker": {"start": [3.0, 3.0], "goal": [37.0, 3.0], "max_speed": 2.5, "horizon": 20.0, "steps": 20,
+                     "clearance": 1.0},
+        "sensor_types": {"directional": {"range": 35.0, "fov_deg": 30.0, "half_sweep_deg": 10.0}},
+        "buildings": [{"id": "hut_west", "vertices": [[11, 13], [17, 13], [17, 17], [11, 17]]},
+                      {"id": "hut_east", "vertices": [[23, 13], [29, 13], [29, 17], [23, 17]]}],
+        "sensors": [{"id": "cam_west", "kind": "directional", "building": "hut_west", "psi0_deg": 320.2,
+                     "pan_rate_deg_s": 2, "position": [14.0, 13.0]},
+                    {"id": "cam_east", "kind": "directional", "building": "hut_east", "psi0_deg": 219.8,
+                     "pan_rate_deg_s": 2, "position": [26.0, 13.0]}],
+    }
+
+
+def seconds_of(stamp) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def joint_view_fraction(points: np.ndarray, mounts: list, schedules: list, half_view: float,
+                        horizon: float = 300.0) -> np.ndarray:
+    """Share of the next `horizon` seconds during which every camera's view (its pan psi(t) +- `half_view`, each
+    schedule (psi0, half_sweep, period, epoch)) holds each of `points` (n, 2)."""
+    from segame_common.pan_schedule import pan_angle
+
+    t = time.time() + np.arange(0.0, horizon, 0.1)
+    inside = np.ones((len(points), len(t)), dtype=bool)
+    for mount, (psi0, half, period, epoch) in zip(mounts, schedules, strict=True):
+        bearing = np.arctan2(points[:, 1] - mount[1], points[:, 0] - mount[0])
+        pan = pan_angle(t - epoch, psi0, half, period)
+        off = (bearing[:, None] - pan[None, :] + math.pi) % (2 * math.pi) - math.pi
+        inside &= np.abs(off) < half_view
+    return inside.mean(axis=1)
+
+
+def common_point(site, mounts: list, schedules: list, hfov: float, width: int, max_range: float,
+                 altitude: float, min_pixels: float) -> tuple[np.ndarray, float]:
+    """The point at `altitude` both cameras see for the largest share of their sweeps (10% margin inside the
+    view's edges), outside every building and in line of sight of both, no further than `max_range` and than
+    where the drone spans `min_pixels`, its rays crossing at >= MIN_CROSSING; and that share."""
+    from segame_planner.site import segments_hit_building
+
+    reach = min(max_range, DRONE_SPAN / (min_pixels * hfov / width))
+    a, b = (np.asarray(m[:2], dtype=float) for m in mounts)
+    lo, hi = np.minimum(a, b) - reach, np.maximum(a, b) + reach
+    gx, gy = np.meshgrid(np.arange(lo[0], hi[0], 0.25), np.arange(lo[1], hi[1], 0.25))
+    pts = np.stack([gx.ravel(), gy.ravel()], axis=1)
+    ra, rb = np.linalg.norm(pts - a, axis=1), np.linalg.norm(pts - b, axis=1)
+    ua, ub = (pts - a) / ra[:, None].clip(1e-9), (pts - b) / rb[:, None].clip(1e-9)
+    crossing = np.arccos(np.clip(np.abs(np.einsum("ni,ni->n", ua, ub)), 0.0, 1.0))
+    keep = (ra <= reach) & (rb <= reach) & (ra > 2.0) & (rb > 2.0) & (crossing >= MIN_CROSSING)
+    x0, x1, y0, y1 = site.bounds
+    keep &= (pts[:, 0] > x0 + 1) & (pts[:, 0] < x1 - 1) & (pts[:, 1] > y0 + 1) & (pts[:, 1] < y1 - 1)
+    pts, ra, rb = pts[keep], ra[keep], rb[keep]
+    clear = np.ones(len(pts), dtype=bool)
+    for building in site.buildings:
+        inside = np.all(building.A @ pts.T <= building.b[:, None] + 0.5, axis=0)
+        clear &= ~inside
+        for m in (a, b):  # the mount is on a wall: the sight line starts 5 cm out towards the point
+            start = m + 0.05 * (pts - m) / np.linalg.norm(pts - m, axis=1)[:, None]
+            clear &= ~segments_hit_building(start, pts, building)
+    pts, ra, rb = pts[clear], ra[clear], rb[clear]
+    if not len(pts):
+        raise SystemExit(f"no point within {reach:.1f} m of both cameras ({a}, {b}) is in the sight of both")
+    share = joint_view_fraction(pts, mounts, schedules, 0.9 * hfov / 2)
+    best = np.lexsort((np.maximum(ra, rb), -np.round(share, 2)))[0]
+    return np.array([*pts[best], altitude]), float(share[best])
+
+
+class Listener:
+    """What the chain publishes, collected by one rclpy node of this process."""
+
+    def __init__(self, cameras: list[str]) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from nav_msgs.msg import Odometry
+        from segame_common.qos import EVENT_QOS, PLAN_QOS, STATE_QOS
+        from segame_msgs.msg import CameraTruth, FusedTrackArray, SensorMountArray, SightingArray
+
+        rclpy.init()
+        self.rclpy = rclpy
+        self.node = rclpy.create_node("bench_tracker_live")
+        self.plans, self.odometry, self.sightings, self.tracks, self.diagnostics = [], [], [], [], {}
+        self.truth = {c: [] for c in cameras}
+        self.node.create_subscription(SensorMountArray, "/segame/plan/mounts", self.plans.append, PLAN_QOS)
+        self.node.create_subscription(Odometry, "/segame/sim/truth", self.odometry.append, STATE_QOS)
+        self.arrivals: list[float] = []  # [s] when each of `sightings` came
+        self.node.create_subscription(SightingArray, "/segame/sightings", self._on_sightings, EVENT_QOS)
+        self.node.create_subscription(FusedTrackArray, "/segame/tracks", self.tracks.append, STATE_QOS)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, EVENT_QOS)
+        for c in cameras:
+            self.node.create_subscription(CameraTruth, f"/segame/sim/{c}/truth", self.truth[c].append, EVENT_QOS)
+
+    def _on_sightings(self, msg) -> None:
+        self.sightings.append(msg)
+        self.arrivals.append(time.time())
+
+    def _on_diagnostics(self, msg) -> None:
+        for status in msg.status:
+            self.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
+
+    def spin_for(self, seconds: float, poll=None) -> None:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.rclpy.spin_once(self.node, timeout_sec=0.02)
+            if poll is not None:
+                poll()
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        self.rclpy.try_shutdown()
+
+
+def truth_arrays(odometry: list) -> tuple[np.ndarray, np.ndarray]:
+    rows = sorted((seconds_of(m.header.stamp), m.pose.pose.position) for m in odometry)
+    t = np.array([r[0] for r in rows])
+    keep = np.concatenate(([True], np.diff(t) > 0))
+    return t[keep], np.array([(p.x, p.y, p.z) for _, p in rows])[keep]
+
+
+def truth_at(times: np.ndarray, positions: np.ndarray, t) -> np.ndarray:
+    t = np.asarray(t, dtype=float)
+    return np.stack([np.interp(t, times, positions[:, i]) for i in range(3)], axis=-1)
+
+
+def angle_errors(stamps: np.ndarray, measured: np.ndarray, mount, times: np.ndarray,
+                 positions: np.ndarray) -> np.ndarray:
+    """(bearing, elevation) measured less the truth's from `mount` at `stamps` (n, 2) [rad]."""
+    d = truth_at(times, positions, stamps) - np.asarray(mount)
+    true = np.stack([np.arctan2(d[:, 1], d[:, 0]), np.arctan2(d[:, 2], np.hypot(d[:, 0], d[:, 1]))], axis=1)
+    e = measured - true
+    e[:, 0] = (e[:, 0] + math.pi) % (2 * math.pi) - math.pi
+    return e
+
+
+def true_pans(listener: Listener, camera: str, stamps: np.ndarray) -> np.ndarray:
+    """The camera's true pan (the sim's CameraTruth) at `stamps` [rad], unwrapped and interpolated."""
+    rows = sorted((seconds_of(m.header.stamp), m.pan) for m in listener.truth[camera])
+    t = np.array([r[0] for r in rows])
+    return np.interp(stamps, t, np.unwrap([r[1] for r in rows])) if len(rows) > 1 else np.full(len(stamps), np.nan)
+
+
+def camera_lines(listener: Listener, mounts: dict, times: np.ndarray, positions: np.ndarray) -> list[str]:
+    """Per camera: sightings, those on the drone, their angle errors against the stated sigmas, the capture-stamp
+    lag that fits truth best, and the pan the detector placed each frame at against the sim's true pan."""
+    lines = []
+    for cam, mount in mounts.items():
+        own = [s for a in listener.sightings for s in a.sightings if s.camera_id == cam]
+        own = [s for s in own if times[0] + 1 <= seconds_of(s.header.stamp) <= times[-1] - 1]
+        stamps = np.array([seconds_of(s.header.stamp) for s in own])
+        measured = np.array([(s.bearing, s.elevation) for s in own]).reshape(-1, 2)
+        sigmas = np.array([(s.bearing_stddev, s.elevation_stddev) for s in own]).reshape(-1, 2)
+        on = np.abs(angle_errors(stamps, measured, mount, times, positions)[:, 0]) < MATCH
+        if not on.any():
+            lines.append(f"{cam}: {len(own)} sightings, none on the drone")
+            continue
+        e = angle_errors(stamps[on], measured[on], mount, times, positions)
+        lags = np.arange(-1.0, 1.0001, 0.01)
+        fit = [float(np.sqrt(np.mean(angle_errors(stamps[on] + lag, measured[on], mount, times, positions)[:, 0] ** 2)))
+               for lag in lags]
+        pan = np.array([s.pan_at_capture for s, o in zip(own, on, strict=True) if o])
+        pan_error = (pan - true_pans(listener, cam, stamps[on]) + math.pi) % (2 * math.pi) - math.pi
+        nis = float(np.mean(np.sum((e / sigmas[on]) ** 2, axis=1)))
+        deg = math.degrees
+        lines.append(
+            f"{cam}: {len(own)} sightings, {int(on.sum())} on the drone; bearing error RMS "
+            f"{deg(math.sqrt(np.mean(e[:, 0] ** 2))):.3f} deg, elevation {deg(math.sqrt(np.mean(e[:, 1] ** 2))):.3f} "
+            f"deg (mean {deg(np.mean(e[:, 1])):+.3f}); stated sigmas median {deg(np.median(sigmas[:, 0])):.3f} / "
+            f"{deg(np.median(sigmas[:, 1])):.3f} deg; mean NIS {nis:.1f} (2 expected); stamp lag fitting truth best "
+            f"{lags[int(np.argmin(fit))]:+.2f} s; pan at capture less the sim's true pan: mean "
+            f"{deg(np.nanmean(pan_error)):+.3f} deg, RMS {deg(math.sqrt(np.nanmean(pan_error ** 2))):.3f} deg")
+    return lines
+
+
+def track_lines(listener: Listener, times: np.ndarray, positions: np.ndarray, arrived: float) -> list[str]:
+    """The fused (3-D) tracks against truth: per track id, and over the drone's own (those whose median error is
+    under ON_DRONE m; the others are tracks of clutter rays paired across the cameras)."""
+    fused = [(seconds_of(m.header.stamp), t) for m in listener.tracks for t in m.tracks
+             if t.kind == t.KIND_FUSED and times[0] <= seconds_of(m.header.stamp) <= times[-1]]
+    ids = {t.track_id for m in listener.tracks for t in m.tracks}
+    out = [f"tracks: {len(ids)} ids, {len({t.track_id for _, t in fused})} ever 3-D; "
+           f"{len(fused)} fused track states published"]
+    if not fused:
+        return out
+    stamps = np.array([s for s, _ in fused])
+    pos = np.array([(t.position.x, t.position.y, t.position.z) for _, t in fused])
+    err = np.linalg.norm(pos - truth_at(times, positions, stamps), axis=1)
+    nees = np.array([float(d @ np.linalg.solve(np.array(t.covariance).reshape(6, 6)[0:3, 0:3], d))
+                     for (_, t), d in zip(fused, pos - truth_at(times, positions, stamps), strict=True)])
+    track_ids = np.array([t.track_id for _, t in fused])
+    drone = np.zeros(len(fused), dtype=bool)
+    for tid in sorted(set(track_ids)):
+        own = track_ids == tid
+        drone |= own & (np.median(err[own]) < ON_DRONE)
+        out.append(f"  3-D track {tid}: {int(own.sum())} states over {np.ptp(stamps[own]):.1f} s, error median "
+                   f"{np.median(err[own]):.2f} m, max {np.max(err[own]):.2f} m")
+    if not drone.any():
+        out.append(f"no 3-D track on the drone (median error under {ON_DRONE} m)")
+        return out
+    confirmed = [s for (s, t), d in zip(fused, drone, strict=True) if d and t.confirmed]
+    out.append(f"first 3-D state of the drone {stamps[drone].min() - arrived:.1f} s after it reached its circle, "
+               f"first confirmed {(min(confirmed) - arrived) if confirmed else math.nan:.1f} s; "
+               f"{100 * drone.sum() / len(stamps[(stamps >= stamps[drone].min())]):.0f}% of the 3-D states since")
+    e = err[drone]
+    out.append(f"the drone's 3-D states against truth at their stamps: RMS {math.sqrt(np.mean(e ** 2)):.3f} m, "
+               f"median {np.median(e):.3f} m, 95th pct {np.percentile(e, 95):.3f} m over {int(drone.sum())} states "
+               f"({np.ptp(stamps[drone]):.0f} s); position NEES mean {np.mean(nees[drone]):.2f} (3 expected); "
+               f"all 3-D states: RMS {math.sqrt(np.mean(err ** 2)):.3f} m")
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    from geometry_msgs.msg import PoseStamped
+    from segame_bringup.description import NodeSpec
+    from segame_bringup.supervisor import Facility
+    from segame_common.qos import STATE_QOS
+    from segame_planner.site import load_site
+
+    cameras = args.cameras.split(",")
+    tmp = Path(tempfile.mkdtemp(prefix="bench-tracker-live-"))
+    creds = tmp / "camera.yaml"
+    creds.write_text(f"username: admin\npassword: '{secrets.token_hex(8)}'\n")
+    creds.chmod(0o600)
+    domain = int(os.environ.get("ROS_DOMAIN_ID") or random.randint(101, 200))
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    overrides = {"sim": {"credentials_file": str(creds), "path_source": "pose", "cameras": cameras,
+                         "video_width": args.width, "video_height": args.height, "video_fps": args.fps},
+                 "ptz_${camera}": {"credentials_file": str(creds)},
+                 "detector_${camera}": {"credentials_file": str(creds)}}
+    site_file = SITE
+    if args.site == "two_cameras":
+        site_file = tmp / "two_cameras.yaml"
+        site_file.write_text(yaml.safe_dump(two_camera_site()))
+        overrides["planner"] = {"site_file": str(site_file)}
+        overrides["sim"]["site_file"] = str(site_file)
+        cameras = overrides["sim"]["cameras"] = ["cam_west", "cam_east"]
+    site = load_site(site_file)
+    listener = Listener(cameras)
+    facility = Facility.from_file(DESCRIPTION, tmp / "logs", ros_domain_id=domain, overrides=overrides)
+    print(f"bench_tracker_live: logs in {tmp / 'logs'}, ROS domain {domain}, load {load()}", flush=True)
+    t_start = time.monotonic()
+    with facility:
+        facility.run(NodeSpec(name="tracker", package="segame_tracker", executable="tracker",
+                              params_file=str(TRACKER_PARAMS)))
+        while not facility.ready():
+            listener.spin_for(0.1, facility.poll)
+            if facility.dead() or time.monotonic() - t_start > args.ready_timeout:
+                print(f"not ready: {facility.events()} dead {facility.dead()}", file=sys.stderr)
+                return 1
+        plan = listener.plans[-1]
+        by_id = {m.sensor_id: m for m in plan.mounts}
+        mounts = {c: (by_id[c].position.x, by_id[c].position.y, by_id[c].position.z) for c in cameras}
+        schedules = [(by_id[c].schedule.psi0, by_id[c].schedule.half_sweep, by_id[c].schedule.period,
+                      seconds_of(by_id[c].schedule.epoch)) for c in cameras]
+        hfov = float(facility_hfov(facility))
+        centre, share = common_point(site, list(mounts.values()), schedules, hfov, args.width, args.max_range,
+                                     args.altitude, args.min_pixels)
+        ranges = [math.dist(centre, m) for m in mounts.values()]
+        print(f"plan {plan.plan_id}: mounts {mounts}; the drone circles {args.radius} m about "
+              f"({centre[0]:.2f}, {centre[1]:.2f}, {centre[2]:.2f}) at {ranges[0]:.1f} / {ranges[1]:.1f} m, in both "
+              f"views {100 * share:.0f}% of the next 5 min; ready after "
+              f"{time.monotonic() - t_start:.0f} s", flush=True)
+        pose = listener.node.create_publisher(PoseStamped, "/segame/redteam/pose", STATE_QOS)
+
+        def publish() -> None:
+            a = 2 * math.pi * time.time() / args.circle_period
+            msg = PoseStamped()
+            msg.header.frame_id = "map"
+            msg.pose.position.x = float(centre[0] + args.radius * math.cos(a))
+            msg.pose.position.y = float(centre[1] + args.radius * math.sin(a))
+            msg.pose.position.z = float(centre[2])
+            msg.pose.orientation.w = 1.0
+            pose.publish(msg)
+
+        timer = listener.node.create_timer(0.1, publish)  # noqa: F841 - kept alive by the node
+        warm = wait_warm(listener, cameras, facility.poll, args.ready_timeout)
+        print(f"detectors judging frames {warm:.0f} s after ready", flush=True)
+        arrived = wait_arrival(listener, centre, args.radius, facility.poll)
+        print(f"the drone is on its circle {time.time() - arrived:.1f} s ago; flying {args.seconds:g} s", flush=True)
+        listener.spin_for(args.seconds, facility.poll)
+        dead = facility.dead()
+    times, positions = truth_arrays([m for m in listener.odometry if seconds_of(m.header.stamp) >= arrived])
+    if len(times) < 2:
+        print("no truth after the drone's arrival", file=sys.stderr)
+        return 1
+    for line in camera_lines(listener, mounts, times, positions):
+        print(line)
+    for cam in cameras:
+        d = listener.diagnostics.get(f"segame detector {cam}", {})
+        late = [came - seconds_of(a.header.stamp) for a, came in zip(listener.sightings, listener.arrivals, strict=True)
+                if a.sightings and a.sightings[0].camera_id == cam]
+        quartiles = "/".join(f"{q:.2f}" for q in np.percentile(late, [50, 90, 100])) if late else "-"
+        print(f"detector {cam}: {d.get('fps', '-')} frames/s (its last /diagnostics); capture to arrival here "
+              f"median/90th/max {quartiles} s over {len(late)} sighting messages")
+    print("tracker:", {k: v for k, v in listener.diagnostics.get("segame/tracker", {}).items()})
+    for line in track_lines(listener, times, positions, arrived):
+        print(line)
+    print(f"dead nodes: {dead}; load {load()}; logs in {tmp / 'logs'}")
+    listener.close()
+    return 0
+
+
+def load() -> str:
+    return Path("/proc/loadavg").read_text().strip()
+
+
+def facility_hfov(facility) -> float:
+    from segame_bringup.cameras import read_cameras_file
+
+    entries = read_cameras_file(facility.cameras_file("sim")).cameras
+    return next(iter(entries.values())).hfov
+
+
+def wait_warm(listener: Listener, cameras: list[str], poll, timeout: float, frames: int = 15) -> float:
+    """Seconds until every camera's detector has judged `frames` frames (its /diagnostics, as the trial waits)."""
+    t0 = time.monotonic()
+
+    def judged(cam: str) -> int:
+        value = listener.diagnostics.get(f"segame detector {cam}", {}).get("frames", "0")
+        return int(value) if value.isdigit() else 0
+
+    while min(judged(c) for c in cameras) < frames:
+        if time.monotonic() - t0 > timeout:
+            raise SystemExit(f"detectors not judging frames after {timeout:g} s: {[judged(c) for c in cameras]}")
+        listener.spin_for(0.2, poll)
+    return time.monotonic() - t0
+
+
+def wait_arrival(listener: Listener, centre: np.ndarray, radius: float, poll, timeout: float = 60.0) -> float:
+    """Wall time the sim's drone came within 0.5 m of its circle."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        listener.spin_for(0.1, poll)
+        if listener.odometry:
+            p = listener.odometry[-1].pose.pose.position
+            if abs(math.dist((p.x, p.y), centre[:2]) - radius) < 0.5 and abs(p.z - centre[2]) < 0.5:
+                return seconds_of(listener.odometry[-1].header.stamp)
+    raise SystemExit("the drone never reached its circle")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--site", choices=("airfield", "two_cameras"), default="airfield",
+                    help="the shipped facility's airfield, or two cameras 12 m apart (two_camera_site)")
+    ap.add_argument("--cameras", default="ptzcam02,ptzcam03", help="two directional cameras of the airfield plan")
+    ap.add_argument("--seconds", type=float, default=60.0, help="[s] flown once the drone is on its circle")
+    ap.add_argument("--width", type=int, default=640)
+    ap.add_argument("--height", type=int, default=360)
+    ap.add_argument("--fps", type=float, default=10.0)
+    ap.add_argument("--max-range", type=float, default=12.0, help="[m] the common point's furthest camera")
+    ap.add_argument("--min-pixels", type=float, default=5.0, help="[px] the drone's span there, in both cameras")
+    ap.add_argument("--altitude", type=float, default=3.0, help="[m]")
+    ap.add_argument("--radius", type=float, default=0.6, help="[m] of the drone's circle")
+    ap.add_argument("--circle-period", type=float, default=8.0, help="[s]")
+    ap.add_argument("--ready-timeout", type=float, default=300.0, help="[s]")
+    return run(ap.parse_args())
+
+
+if __name__ == "__main__":
+    sys.exit(main())
