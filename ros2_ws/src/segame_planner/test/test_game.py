@@ -207,7 +207,7 @@ def test_limit_cycle_is_seen_across_a_round_that_raised_the_damping():
     assert outcome.status == LIMIT_CYCLE and outcome.rounds == 5, outcome.text
 
 
-def test_a_deadline_or_a_cancel_stops_the_solve_after_the_round_in_hand():
+def test_a_deadline_or_a_cancel_stops_the_solve_after_the_round_in_hand(solution):
     """Past its deadline (or cancelled from another thread) a solve begins no new round, start, descent or
     robust round, and returns the pair it has, with mounts on their walls and the reason in its text."""
     from segame_planner.mounts import BOUNDARY_TOLERANCE, boundary_gaps
@@ -220,4 +220,4 @@ def test_a_deadline_or_a_cancel_stops_the_solve_after_the_round_in_hand():
     solver.cancelled = True
     cancelled = solver.solve()
     assert cancelled.rounds == 1 and "cancelled before round 2" in cancelled.status_text
-    assert solve_game(site, SolverOptions(seed=0)).rounds > 1  # without either, the case study takes more
+    assert solution.rounds > 1  # without either (the module's solve, the same options), the case study takes more
