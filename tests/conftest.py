@@ -22,7 +22,17 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 os.environ["ROS_DOMAIN_ID"] = str(random.Random(os.getpid()).randint(1, 100))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
-from harness import CAMERA_PASSWORD, NodeProcesses, RosTestNode, executable  # noqa: E402
+import yaml  # noqa: E402
+from harness import (  # noqa: E402
+    CAMERA_PASSWORD,
+    SEGAME,
+    TRIAL_SMALL,
+    NodeProcesses,
+    RosTestNode,
+    executable,
+    trial_folder,
+)
+from segame_testing.sites import short_trial_site_dict  # noqa: E402
 
 
 @pytest.fixture
@@ -84,3 +94,35 @@ def solved(tmp_path_factory):
         return runs[name]
 
     return solve
+
+
+@pytest.fixture(scope="session")
+def short_trial_solved(tmp_path_factory) -> tuple[Path, Path]:
+    """(the short trial's site file, its `segame solve` output), once per session."""
+    folder = tmp_path_factory.mktemp("short_trial")
+    site = folder / "short_trial.yaml"
+    site.write_text(yaml.safe_dump(short_trial_site_dict()))
+    solution = folder / "solution.json"
+    proc = subprocess.run([*SEGAME, "solve", str(site), "--out", str(solution)], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0 and solution.exists(), proc.stderr[-2000:]
+    return site, solution
+
+
+@dataclass(frozen=True)
+class ShortTrial:
+    """One `segame trial` run of the short site: its process (exit code, output) and its --out folder."""
+    proc: subprocess.CompletedProcess
+    out: Path
+
+
+@pytest.fixture(scope="session")
+def short_trial(tmp_path_factory, short_trial_solved) -> ShortTrial:
+    """`segame trial` of the short site, one flight per scenario at 160x90, flown once per session: judged by
+    tests/test_trial_system.py and resumed (nothing left to fly) by bench_trial.py's smoke run."""
+    site, solution = short_trial_solved
+    out = trial_folder(tmp_path_factory.mktemp("short_trial_run"), solution)
+    argv = [*SEGAME, "trial", str(site), "--flights", "1", "--out", str(out), "--startup", "15", *TRIAL_SMALL]
+    proc = subprocess.run(argv, capture_output=True, text=True, timeout=600,
+                          env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    return ShortTrial(proc, out)

@@ -4,9 +4,12 @@ machine); each run must exit 0 and print the line its report starts with.
 
 The runs that keep no wall clock (solver, renderer and detector on recorded or generated frames, simulated
 clocks) start two at a time, one per core, when the module starts; the live ones (nodes as processes, flights
-on the wall clock) run one by one after them, with nothing of this module beside them."""
+on the wall clock) run one by one after them, with nothing of this module beside them. bench_trial.py resumes
+a copy of the session's short trial (conftest.short_trial, which tests/test_trial_system.py judges): every
+flight is recorded, so it flies none and prints its table from the records."""
 
 import os
+import shutil
 import subprocess
 import sys
 from concurrent.futures import Future, ThreadPoolExecutor, wait
@@ -51,7 +54,7 @@ RUNS = [
     ("diagnose_cues.py", ["--quick", "--only", "as shipped"], "as shipped"),
     ("bench_clutter_model.py", ["--quick", "--model", "none"], "both sources"),
     ("check_sim_clock.py", ["--seconds", "2", "--load", "0", "--size", "160x90"], "Odometry, loaded against idle"),
-    ("bench_trial.py", ["--site", "short", "--flights", "1", "--scenario", "(a0,d0)", "--out", "{tmp}/trial",
+    ("bench_trial.py", ["--site", "short", "--flights", "1", "--scenario", "(a0,d0)", "--out", "{trial}",
                         "--width", "160", "--height", "90", "--fps", "15"], "| live bearing RMS over"),
 ]
 
@@ -65,8 +68,9 @@ def is_live(script: str, args: list[str]) -> bool:
     return script in LIVE or "--live" in args
 
 
-def run_bench(script: str, args: list[str], cwd: Path) -> tuple[list[str], subprocess.CompletedProcess]:
-    argv = [sys.executable, str(BENCH / script), *(a.format(tmp=cwd) for a in args)]
+def run_bench(script: str, args: list[str], cwd: Path, trial: Path | None = None
+              ) -> tuple[list[str], subprocess.CompletedProcess]:
+    argv = [sys.executable, str(BENCH / script), *(a.format(tmp=cwd, trial=trial) for a in args)]
     return argv, subprocess.run(argv, capture_output=True, text=True, timeout=300, cwd=cwd,
                                 env={**os.environ, "PYTHONUNBUFFERED": "1"})
 
@@ -87,14 +91,21 @@ def offline_runs(request, tmp_path_factory):
 
 
 @pytest.mark.parametrize("script, args, expected", RUNS, ids=[f"{s}:{' '.join(a[:2])}" for s, a, _ in RUNS])
-def test_bench_runs(script, args, expected, tmp_path, offline_runs: dict[tuple, Future]):
+def test_bench_runs(script, args, expected, tmp_path, offline_runs: dict[tuple, Future], request):
+    resumes = any("{trial}" in a for a in args)
     if is_live(script, args):
         wait(offline_runs.values())  # alone on the machine, as far as this module goes
-        argv, proc = run_bench(script, args, tmp_path)
+        trial = None
+        if resumes:
+            trial = tmp_path / "trial"
+            shutil.copytree(request.getfixturevalue("short_trial").out, trial)
+        argv, proc = run_bench(script, args, tmp_path, trial)
     else:
         argv, proc = offline_runs[(script, tuple(args))].result()
     assert proc.returncode == 0, f"{' '.join(argv)} exited {proc.returncode}:\n{proc.stdout[-2000:]}\n{proc.stderr}"
     assert expected in proc.stdout, f"{' '.join(argv)} did not print {expected!r}:\n{proc.stdout[-2000:]}"
+    if resumes:  # the session's trial recorded every flight: the rerun flies none
+        assert " 0 to fly" in proc.stderr, proc.stderr[-2000:]
 
 
 def test_every_bench_is_run():

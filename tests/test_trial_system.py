@@ -8,7 +8,8 @@ sightings) or when bearings stop matching truth (beyond the gate nothing matches
 1 deg fails). The stretch is longer than the floor's 2 s (bench_trial.py measures the floor): a drone that
 weaves along a view's edge is in view in pieces, each shorter than the tracker's confirmation and hold.
 Small frames (160x90 at 15 fps) and an 8 s crossing keep it short; the detector confirms in stream time, so a
-loaded machine that judges fewer frames still detects. The site's solution is solved once for the module.
+loaded machine that judges fewer frames still detects. The site is solved, and the trial flown, once per session
+(conftest.short_trial: bench_trial.py's smoke run resumes the same trial).
 
 A trial stopped by SIGTERM stops its flight's nodes as Ctrl-C does (the facility's ordered stop), and leaves no
 node running.
@@ -18,50 +19,20 @@ import csv
 import json
 import math
 import os
-import shutil
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
-import pytest
-import yaml
-from segame_testing.sites import short_trial_site_dict
+from harness import SEGAME, TRIAL_SMALL, trial_folder
 from segame_trial.frames import frames_from_rows
 
 BEARING_RMS_LIMIT = math.radians(1.0)  # [rad] the floor is 0.5 deg; the test leaves room for a noisy flight
 IN_VIEW_S = 3.0  # [s] in view in one stretch: such a flight must be detected
-SEGAME = [sys.executable, "-m", "segame_planner.cli"]
-SMALL = ["--width", "160", "--height", "90", "--fps", "15", "--no-fit", "--quiet"]
 
 
-@pytest.fixture(scope="module")
-def solved(tmp_path_factory) -> tuple[Path, Path]:
-    """(site file, its `segame solve` output), once for the module."""
-    folder = tmp_path_factory.mktemp("short_trial")
-    site = folder / "short_trial.yaml"
-    site.write_text(yaml.safe_dump(short_trial_site_dict()))
-    solution = folder / "solution.json"
-    proc = subprocess.run([*SEGAME, "solve", str(site), "--out", str(solution)], capture_output=True, text=True,
-                          timeout=300)
-    assert proc.returncode == 0 and solution.exists(), proc.stderr[-2000:]
-    return site, solution
-
-
-def trial_folder(tmp_path: Path, solution: Path) -> Path:
-    out = tmp_path / "trial"
-    out.mkdir()
-    shutil.copy(solution, out / "solution.json")  # `segame trial` solves only when the folder has none
-    return out
-
-
-def test_short_trial_detects_in_view_flights_at_true_bearings(tmp_path, solved):
-    site, solution = solved
-    out = trial_folder(tmp_path, solution)
-    argv = [*SEGAME, "trial", str(site), "--flights", "1", "--out", str(out), "--startup", "15", *SMALL]
-    proc = subprocess.run(argv, capture_output=True, text=True, timeout=600,
-                          env={**os.environ, "PYTHONUNBUFFERED": "1"})
+def test_short_trial_detects_in_view_flights_at_true_bearings(short_trial):
+    proc, out = short_trial.proc, short_trial.out
     assert proc.returncode == 0, f"exit {proc.returncode}:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
     records = [json.loads(line) for line in (out / "records.jsonl").read_text().splitlines()]
     assert sorted(r["scenario"] for r in records) == ["(a*,d*)", "(a*,d0)", "(a0,d*)", "(a0,d0)"]
@@ -119,11 +90,11 @@ def processes_naming(text: str, but: int) -> set[int]:
     return pids
 
 
-def test_a_trial_stopped_by_sigterm_stops_its_flights_nodes(tmp_path, solved):
-    site, solution = solved
+def test_a_trial_stopped_by_sigterm_stops_its_flights_nodes(tmp_path, short_trial_solved):
+    site, solution = short_trial_solved
     out = trial_folder(tmp_path, solution)
     argv = [*SEGAME, "trial", str(site), "--flights", "1", "--scenario", "(a0,d0)", "--out", str(out),
-            "--startup", "60", *SMALL]
+            "--startup", "60", *TRIAL_SMALL]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     logs = out / "flights" / "a0-d0-0" / "logs"
     nodes: set[int] = set()
