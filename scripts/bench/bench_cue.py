@@ -27,6 +27,7 @@ from segame_ptz.calibration import reolink_default
 from segame_ptz.cue import ON_CONFIRM, Cue, CueConfig, CueTrack
 from segame_ptz.driver import MountFrame, PtzDriver
 from segame_sim.fakes.pan_model import PanModel, PanModelConfig
+from segame_testing.rejoin import Rejoin
 
 HFOV = math.radians(87.0)
 RATE = 20.0  # [Hz] the driver's control loop
@@ -83,7 +84,7 @@ def run(speed: float, distance: float, cue_time: float, noise: float, seed: int,
     start_bearing = math.radians(20.0)
     p0 = np.array([distance * math.cos(start_bearing), distance * math.sin(start_bearing), 12.0])
     v = speed * np.array([-math.sin(start_bearing), math.cos(start_bearing), 0.0])
-    off, after, t_back, since = [], [], math.inf, math.inf
+    off, rejoin = [], Rejoin(held=HELD)
     end = cue_start + cue_time
     for k in range(int((end + period + 10.0) * RATE)):
         t = clock.t = k / RATE
@@ -96,18 +97,11 @@ def run(speed: float, distance: float, cue_time: float, noise: float, seed: int,
         if cue_start + 0.5 <= t < end:
             off.append(abs(wrap_angle(math.atan2(position[1], position[0]) - pan)))
         elif t >= end:
-            error = abs(wrap_angle(pan - float(schedule.angle(t))))
-            if t_back == math.inf:
-                since = min(since, t) if error <= math.radians(1.0) else math.inf
-                if t - since >= HELD:
-                    t_back = since
-            if t_back < math.inf:
-                after.append(error)
-                if t >= t_back + 10.0:
-                    break
+            rejoin.add(t, abs(wrap_angle(pan - float(schedule.angle(t)))))
+            if t >= rejoin.back_at + 10.0:
+                break
     off = np.array(off)
-    rms = math.degrees(math.sqrt(np.mean(np.square(after)))) if after else math.inf
-    return float(np.mean(off <= HFOV / 6)), math.degrees(float(off.max())), t_back - end, rms
+    return float(np.mean(off <= HFOV / 6)), math.degrees(float(off.max())), rejoin.back_at - end, rejoin.rms_degrees()
 
 
 def main() -> None:
