@@ -8,6 +8,7 @@ import pytest
 from segame_common.pan_schedule import PanSchedule, wrap_angle
 from segame_ptz.cue import ON_CONFIRM, Cue, CueConfig, CueTrack
 from segame_ptz.driver import MountFrame, PtzDriver
+from segame_testing.rejoin import Rejoin
 from test_driver_core import SimulatedAxis, calibrated
 
 HFOV = math.radians(87.0)
@@ -76,7 +77,7 @@ def hold_and_rejoin(speed: float, cue_start=2.0, cue_time=8.0, rate=20.0, settle
     driver.cue.set_mount((0.0, 0.0, 4.0))
     p0 = 25.0 * np.array([math.cos(math.radians(20)), math.sin(math.radians(20)), 0.0]) + [0, 0, 12.0]
     v = speed * np.array([-math.sin(math.radians(20)), math.cos(math.radians(20)), 0.0])
-    central, after, t_back, since = [], [], math.inf, math.inf
+    central, rejoin = [], Rejoin(held=HELD)
     end = cue_start + cue_time
     for k in range(int((end + PERIOD + settle) * rate)):
         t = k / rate
@@ -89,17 +90,10 @@ def hold_and_rejoin(speed: float, cue_start=2.0, cue_time=8.0, rate=20.0, settle
         if cue_start + 0.5 <= t < end:
             central.append(abs(wrap_angle(math.atan2(position[1], position[0]) - pan)) <= HFOV / 6)
         elif t >= end:
-            error = abs(wrap_angle(pan - float(schedule.angle(t))))
-            if t_back == math.inf:
-                since = min(since, t) if error <= math.radians(1.0) else math.inf
-                if t - since >= HELD:
-                    t_back = since
-            if t_back < math.inf:
-                after.append(error)
-            if t >= t_back + settle:
+            rejoin.add(t, abs(wrap_angle(pan - float(schedule.angle(t)))))
+            if t >= rejoin.back_at + settle:
                 break
-    rms = math.degrees(math.sqrt(np.mean(np.square(after)))) if after else math.inf
-    return float(np.mean(central)), t_back - end, rms
+    return float(np.mean(central)), rejoin.back_at - end, rejoin.rms_degrees()
 
 
 def test_a_cued_driver_holds_the_drone_centred_then_rejoins_the_sweep_within_a_period():
