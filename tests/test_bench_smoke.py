@@ -42,7 +42,7 @@ RUNS = [
     ("bench_detector_live.py", ["--size", "320x180", "--seconds", "1", "--warm-up", "1"], "CPU [cores]:"),
     ("bench_calibrate.py", ["--frames", "2000"], "| peak_detection | 0.3 |"),
     ("bench_tracker.py", ["--runs", "1", "--plan-runs", "1"], "position error there"),
-    ("bench_cue.py", ["--cue-time", "2"], "central third"),
+    ("bench_cue.py", ["--cue-time", "2", "--speeds", "2.0"], "central third"),
     ("bench_detcost.py", ["--encounters", "1", "--seconds", "0.5", "--cache", "{tmp}/clips", "--cpu", "-1"],
      "rlc detection (training split)"),
     ("bench_heldout.py", ["--encounters", "0", "--clutter-minutes", "0", "--cache", "{tmp}/clips"], "split validation"),

@@ -109,12 +109,13 @@ def main() -> None:
     ap.add_argument("--cue-time", type=float, default=15.0)
     ap.add_argument("--noise", type=float, default=0.3)
     ap.add_argument("--near", action="store_true", help="the drone crosses 15 m out instead of 25 m")
+    ap.add_argument("--speeds", type=float, nargs="+", default=[1.0, 2.0, 2.5], help="[m/s] the drone's speeds")
     args = ap.parse_args()
     t0 = time.process_time()
     distance = 15.0 if args.near else 25.0
     print(f"drone {distance:.0f} m out, cue {args.cue_time:.0f} s, track noise {args.noise} m, m/s; sweep period 40 s")
     print(f"{'speed':>6} {'central third':>14} {'worst off':>10} {'back after':>11} {'RMS then':>9}")
-    for speed in (1.0, 2.0, 2.5):
+    for speed in args.speeds:
         central, worst, back, rms = run(speed, distance, args.cue_time, args.noise, seed=int(10 * speed))
         print(f"{speed:4.1f} m/s {100 * central:12.1f}% {worst:8.1f} deg {back:9.1f} s {rms:7.2f} deg")
     print(f"CPU {time.process_time() - t0:.1f} s")
