@@ -27,6 +27,7 @@ from segame_ptz.calibration import reolink_default
 from segame_ptz.cue import ON_CONFIRM, Cue, CueConfig, CueTrack
 from segame_ptz.driver import MountFrame, PtzDriver
 from segame_sim.fakes.pan_model import PanModel, PanModelConfig
+from segame_testing.rejoin import Rejoin
 
 HFOV = math.radians(87.0)
 RATE = 20.0  # [Hz] the driver's control loop
@@ -83,7 +84,7 @@ def run(speed: float, distance: float, cue_time: float, noise: float, seed: int,
     start_bearing = math.radians(20.0)
     p0 = np.array([distance * math.cos(start_bearing), distance * math.sin(start_bearing), 12.0])
     v = speed * np.array([-math.sin(start_bearing), math.cos(start_bearing), 0.0])
-    off, after, t_back, since = [], [], math.inf, math.inf
+    off, rejoin = [], Rejoin(held=HELD)
     end = cue_start + cue_time
     for k in range(int((end + period + 10.0) * RATE)):
         t = clock.t = k / RATE
@@ -96,18 +97,11 @@ def run(speed: float, distance: float, cue_time: float, noise: float, seed: int,
         if cue_start + 0.5 <= t < end:
             off.append(abs(wrap_angle(math.atan2(position[1], position[0]) - pan)))
         elif t >= end:
-            error = abs(wrap_angle(pan - float(schedule.angle(t))))
-            if t_back == math.inf:
-                since = min(since, t) if error <= math.radians(1.0) else math.inf
-                if t - since >= HELD:
-                    t_back = since
-            if t_back < math.inf:
-                after.append(error)
-                if t >= t_back + 10.0:
-                    break
+            rejoin.add(t, abs(wrap_angle(pan - float(schedule.angle(t)))))
+            if t >= rejoin.back_at + 10.0:
+                break
     off = np.array(off)
-    rms = math.degrees(math.sqrt(np.mean(np.square(after)))) if after else math.inf
-    return float(np.mean(off <= HFOV / 6)), math.degrees(float(off.max())), t_back - end, rms
+    return float(np.mean(off <= HFOV / 6)), math.degrees(float(off.max())), rejoin.back_at - end, rejoin.rms_degrees()
 
 
 def main() -> None:
@@ -115,12 +109,13 @@ def main() -> None:
     ap.add_argument("--cue-time", type=float, default=15.0)
     ap.add_argument("--noise", type=float, default=0.3)
     ap.add_argument("--near", action="store_true", help="the drone crosses 15 m out instead of 25 m")
+    ap.add_argument("--speeds", type=float, nargs="+", default=[1.0, 2.0, 2.5], help="[m/s] the drone's speeds")
     args = ap.parse_args()
     t0 = time.process_time()
     distance = 15.0 if args.near else 25.0
     print(f"drone {distance:.0f} m out, cue {args.cue_time:.0f} s, track noise {args.noise} m, m/s; sweep period 40 s")
     print(f"{'speed':>6} {'central third':>14} {'worst off':>10} {'back after':>11} {'RMS then':>9}")
-    for speed in (1.0, 2.0, 2.5):
+    for speed in args.speeds:
         central, worst, back, rms = run(speed, distance, args.cue_time, args.noise, seed=int(10 * speed))
         print(f"{speed:4.1f} m/s {100 * central:12.1f}% {worst:8.1f} deg {back:9.1f} s {rms:7.2f} deg")
     print(f"CPU {time.process_time() - t0:.1f} s")
