@@ -21,12 +21,38 @@ and 158), so the tracker lets them extend a track but never start one (tracks.py
 from __future__ import annotations
 
 import functools
+import time
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
 from .ego_motion import ALIGN_SCALE, AlignConfig, Warp, residual_alignment
+
+
+@dataclass(frozen=True)
+class FaintConfig:
+    """A spatial matched filter for targets whose residual is near the noise of one pixel: the range residual
+    (`_outside_range`) averaged over 2**level px squares (cv2.INTER_AREA) and smoothed by a 3x3 Gaussian, a
+    footprint of about 3 x 2**level px, so a target of that size keeps its contrast while the pixel noise falls by
+    about that factor. Each level keeps a variance of its own response (warped with the model, learning as the
+    pixel variance does), and a response beyond max(`floor`, `k_sigma` of it) is a faint blob; its proposal is
+    made of the full-resolution pixels of its box that differ from the model by `pixel_floor` on its side."""
+
+    # [-] the image shrunk 2**level times, e.g. (1, 2); () turns the channel off, as it is by default: on the sim's
+    # PASS clip it added a false track to the hand-set cues, and on segame_scenegen's train clips it found no more
+    # of the drone (docs/detector-tuning.md)
+    levels: tuple[int, ...] = ()
+    k_sigma: float = 4.0  # [-] threshold in the response's own standard deviations
+    floor: float = 4.0  # [grey levels] smallest response that counts
+    initial_sigma: float = 3.0  # [grey levels] of a response just come into view
+    pixel_floor: float = 4.0  # [grey levels] full-resolution pixels of a faint blob's box that belong to it
+    local_contrast: float = 6.0  # [grey levels] a faint proposal's local contrast in the frame (min_local_contrast)
+    max_blobs: int = 200  # faint blobs per level and frame made into proposals at most (largest response first)
+    # [-] local-contrast tests of the frame's budget (BackgroundConfig.max_examined) that go to the strongest faint
+    # blobs before the frame's own blobs outside the gates: a scene of swaying crowns fills the budget with its own
+    # blobs, of high contrast, and the faint drone would never be examined
+    reserve: int = 30
 
 
 @dataclass(frozen=True)
@@ -68,6 +94,8 @@ class BackgroundConfig:
     # threshold out of reach (0: only the foreground itself). The mean learns there at its usual rate, so a change
     # that is not a target (a crown's sway) is learnt as fast as before
     guard: int = 3
+    # the faint-target channel: the residual shrunk and smoothed at the drone's sizes (FaintConfig)
+    faint: FaintConfig = FaintConfig()
 
 
 @dataclass(frozen=True)
@@ -96,9 +124,10 @@ class Work:
     examined: int = 0  # local-contrast tests run (BackgroundConfig.max_examined)
     blobs_dropped: int = 0  # target-shaped blobs and small objects inside changes left unexamined: over the budget
     change_pixels: int = 0  # box pixels searched inside discarded changes (BackgroundConfig.change_search_budget)
-    changes_skipped: int = 0  # discarded changes not searched: over the pixel budget
+    changes_skipped: int = 0  # discarded changes not searched: in no gate that takes what they hold, over budget
     gated: int = 0  # local-contrast tests spent inside the gates of existing tracks (first, whatever their contrast)
     residual_px: float = 0.0  # [px] the residual alignment's correction of the warp (0: none believed)
+    faint_blobs: int = 0  # blobs of the faint-target channel (FaintConfig), all levels
 
 
 class PanningBackground:
@@ -111,15 +140,22 @@ class PanningBackground:
         self._initial_var: np.ndarray | None = None  # (H, W) the variance of a pixel just come into view
         self.foreground: np.ndarray | None = None  # (H, W) bool: the last frame's foreground, for diagnostics
         self.work = Work()  # of the last frame
+        self._faint_var: dict[int, np.ndarray] = {}  # level -> the variance of its response, in its pixels
+        self._faint_frames = 0  # frames the faint channel has learnt from since the model started
+        self.seconds: dict[str, float] = {}  # process time per stage of the last frame [s] (the benches')
 
     def reset(self) -> None:
         self._mean = self._var = self._seen = self._small = self.foreground = None
+        self._faint_var = {}
 
     def apply(self, gray: np.ndarray, warp: Warp | None, gates: np.ndarray | None = None) -> list[Proposal]:
         """Warp the model by `warp` (previous frame -> this one; None: the view jumped, start over), align it to the
-        frame, find this frame's proposals and learn from it. `gates` (n, 3): (u, v, radius) [px] around where
-        existing tracks are expected; blobs there are examined first."""
+        frame, find this frame's proposals and learn from it. `gates` (n, 3) or (n, 4): (u, v, radius) [px] around
+        where existing tracks are expected, blobs there examined first; the 4th column nonzero where the track takes
+        proposals found inside a change (tracks.TrackerConfig.within_change_min_hits): only discarded changes that
+        reach such a gate are searched, since what is found elsewhere is never used."""
         c = self.config
+        clock = _Clock()
         gray = np.ascontiguousarray(gray)
         frame = gray.astype(np.float32)
         h, w = frame.shape
@@ -130,13 +166,17 @@ class PanningBackground:
             self._mean, self._var = frame, self._initial_var.copy()
             self._seen = np.ones((h, w), np.uint8)
             self._small = small
+            self._faint_var, self._faint_frames = {}, 0
             self.foreground = None
+            self.seconds = clock.stages
             return []
         if c.align.enabled and warp.turn is not None:
             warp, self.work.residual_px = residual_alignment(self._small, small, warp, c.align)
+        clock.lap("align")
         mean = warp.apply(self._mean, cv2.INTER_LINEAR, cv2.BORDER_REPLICATE)
         var = warp.apply(self._var, cv2.INTER_LINEAR, cv2.BORDER_REPLICATE)
         seen = warp.apply(self._seen, cv2.INTER_NEAREST, cv2.BORDER_CONSTANT, 0)  # 0: revealed by the pan
+        clock.lap("warp")
         fresh = cv2.compare(seen, 0, cv2.CMP_EQ)  # 255 where revealed by the pan
         mean = cv2.copyTo(frame, fresh, mean)
         var = cv2.copyTo(self._initial_var, fresh, var)
@@ -151,7 +191,13 @@ class PanningBackground:
         fg = cv2.bitwise_and(cv2.compare(d2, thr2, cv2.CMP_GT), judged)  # 255: foreground
         foreground = cv2.bitwise_and(fg, 1).view(bool)
         self.foreground = foreground
-        proposals = _blobs(foreground, diff, gray, c, self.work, gates)
+        clock.lap("foreground")
+        faint = self._faint_blobs(outside, judged, fresh, warp) if c.faint.levels else []
+        clock.lap("faint")
+        made: list[Proposal] = []
+        proposals = _blobs(foreground, diff, gray, c, self.work, gates, faint, clock, made)
+        for p in made:  # the model learns at the foreground's rate under a faint proposal, as under a blob
+            fg[p.y:p.y + p.height, p.x:p.x + p.width] = 255
         bg = cv2.bitwise_not(fg)
         cv2.accumulateWeighted(frame, mean, c.alpha, mask=bg)
         cv2.accumulateWeighted(frame, mean, c.alpha_foreground, mask=fg)
@@ -163,16 +209,111 @@ class PanningBackground:
         cv2.add(seen, 1, dst=seen)  # saturates at 255
         self._mean, self._var, self._seen = mean, var, seen
         self._small = cv2.resize(mean, (w // ALIGN_SCALE, h // ALIGN_SCALE), interpolation=cv2.INTER_AREA)
+        clock.lap("learn")
+        self.seconds = clock.stages
         return proposals
+
+    def _faint_blobs(self, outside: np.ndarray, judged: np.ndarray, fresh: np.ndarray,
+                     warp: Warp) -> list[FaintBlob]:
+        """The faint-target channel (FaintConfig) at each of its levels: the blobs of its response, strongest first,
+        each with its full-resolution box."""
+        fc = self.config.faint
+        h, w = outside.shape
+        out: list[FaintBlob] = []
+        for level in fc.levels:
+            s = 2 ** level
+            size = (w // s, h // s)
+            response = cv2.GaussianBlur(cv2.resize(outside, size, interpolation=cv2.INTER_AREA), (3, 3), 0)
+            ok = cv2.compare(cv2.resize(judged, size, interpolation=cv2.INTER_AREA), 255, cv2.CMP_EQ)
+            new = cv2.compare(cv2.resize(fresh, size, interpolation=cv2.INTER_AREA), 0, cv2.CMP_GT)
+            var = self._faint_var.get(level)
+            if var is None or var.shape != response.shape[:2]:
+                var = np.full(response.shape, fc.initial_sigma ** 2, np.float32)
+            else:
+                var = warp.apply_shrunk(var, s, cv2.INTER_LINEAR, cv2.BORDER_REPLICATE)
+                var[new != 0] = _typical(var, ok, fc.initial_sigma ** 2)
+            r2 = cv2.multiply(response, response)
+            thr2 = cv2.max(var * np.float32(fc.k_sigma ** 2), float(fc.floor ** 2))
+            hot = cv2.bitwise_and(cv2.compare(r2, thr2, cv2.CMP_GT), ok)
+            out.extend(_faint_components(hot, response, r2 / thr2, s, fc.max_blobs))
+            slow = cv2.dilate(hot, _square(3))
+            cv2.min(r2, thr2 * np.float32(4.0), dst=r2)
+            a = max(self.config.alpha_variance, 1.0 / (self._faint_frames + 2))  # a running mean at first
+            cv2.accumulateWeighted(r2, var, a, mask=cv2.bitwise_not(slow))
+            cv2.accumulateWeighted(r2, var, a * self.config.alpha_foreground / self.config.alpha, mask=slow)
+            self._faint_var[level] = var
+        self._faint_frames += 1
+        return out
+
+
+@dataclass(frozen=True)
+class FaintBlob:
+    """A blob of the faint-target channel: its box at full resolution [px], where its response peaks, how far
+    beyond its threshold (response^2 / threshold^2 at the peak), and its side (darker than the model)."""
+
+    x: int
+    y: int
+    width: int
+    height: int
+    u: float
+    v: float
+    strength: float
+    darker: bool
+
+
+def _faint_components(hot: np.ndarray, response: np.ndarray, ratio: np.ndarray, scale: int,
+                      limit: int) -> list[FaintBlob]:
+    """The connected blobs of one level's `hot` mask (255 where the response is beyond its threshold), the
+    strongest `limit` of them, with their boxes grown by one shrunk pixel and taken to full resolution."""
+    n, labels, stats, centroids = cv2.connectedComponentsWithStats(hot, connectivity=8)
+    if n <= 1:
+        return []
+    on = np.flatnonzero(hot)
+    lab = labels.ravel()[on]
+    by_label = np.argsort(lab, kind="stable")
+    starts = np.searchsorted(lab[by_label], np.arange(1, n))
+    peak = np.concatenate([[0.0], np.maximum.reduceat(ratio.ravel()[on][by_label], starts)])
+    signed = np.bincount(lab, weights=response.ravel()[on], minlength=n)
+    order = 1 + np.argsort(-peak[1:])[:limit]
+    hh, ww = hot.shape
+    out = []
+    for i in order:
+        bx, by, bw, bh = (int(v) for v in stats[i, :4])
+        x0, y0 = max(bx - 1, 0) * scale, max(by - 1, 0) * scale
+        x1, y1 = min(bx + bw + 1, ww) * scale, min(by + bh + 1, hh) * scale
+        cu, cv = centroids[i]
+        out.append(FaintBlob(x0, y0, x1 - x0, y1 - y0, (cu + 0.5) * scale - 0.5, (cv + 0.5) * scale - 0.5,
+                             float(peak[i]), bool(signed[i] < 0.0)))
+    return out
+
+
+def _typical(var: np.ndarray, ok: np.ndarray, least: float) -> float:
+    """The variance a response just come into view starts at: twice the median of the judged ones (a sparse grid),
+    at least `least`."""
+    v, j = var[::4, ::4], ok[::4, ::4]
+    values = v[j != 0]
+    return max(2.0 * float(np.median(values)), least) if len(values) >= 50 else least
+
+
+class _Clock:
+    """Process time per stage of one frame [s], for the benches (a figure of the machine's load, never a verdict)."""
+
+    def __init__(self) -> None:
+        self.stages: dict[str, float] = {}
+        self._last = time.process_time()
+
+    def lap(self, stage: str) -> None:
+        now = time.process_time()
+        self.stages[stage] = self.stages.get(stage, 0.0) + now - self._last
+        self._last = now
 
 
 def _outside_range(frame: np.ndarray, mean: np.ndarray, radius: int) -> np.ndarray:
     """How far each pixel of the frame lies outside the range of the model over the (2 radius + 1) square around
     it [grey levels]: frame - max where brighter than all of it, frame - min where darker, 0 inside."""
     element = _square(2 * radius + 1)
-    above = cv2.subtract(frame, cv2.dilate(mean, element))
-    below = cv2.subtract(frame, cv2.erode(mean, element))
-    return cv2.add(cv2.max(above, 0.0), cv2.min(below, 0.0))
+    inside = cv2.min(cv2.max(frame, cv2.erode(mean, element)), cv2.dilate(mean, element))  # frame clipped to it
+    return cv2.subtract(frame, inside)
 
 
 def _gain(frame: np.ndarray, mean: np.ndarray, judged: np.ndarray) -> float:
@@ -220,14 +361,19 @@ def _median(values: np.ndarray) -> float:
 
 
 def _blobs(foreground: np.ndarray, contrast: np.ndarray, gray: np.ndarray, c: BackgroundConfig,
-           work: Work, gates: np.ndarray | None = None) -> list[Proposal]:
+           work: Work, gates: np.ndarray | None = None, faint: list[FaintBlob] | None = None,
+           clock: _Clock | None = None, faint_made: list[Proposal] | None = None) -> list[Proposal]:
     """The frame's proposals within its budget: blob shapes are judged on their stats all at once; the local
     contrast test (the costly step) runs on at most `max_examined` blobs: those inside the gates of existing tracks
-    first (and the discarded changes that reach into a gate searched first), then the most contrasting."""
+    first (the frame's own, then the faint channel's, then what is inside the discarded changes that reach the gate
+    of a track that takes such proposals), then the strongest faint blobs (FaintConfig.reserve tests), the frame's
+    own blobs in falling mean contrast, then the rest of the faint blobs. A faint blob where a proposal already
+    stands is not examined again. The faint channel's proposals are also appended to `faint_made`."""
+    clock = clock or _Clock()
+    faint = faint or []
+    work.faint_blobs = len(faint)
     n, labels, stats, centroids = cv2.connectedComponentsWithStats(foreground.view(np.uint8), connectivity=8)
     work.blobs = n - 1
-    if n <= 1:
-        return []
     index = np.arange(1, n)
     x, y, w, h, area = (stats[1:, k].astype(np.int64) for k in range(5))
     big = area >= c.min_area
@@ -240,14 +386,45 @@ def _blobs(foreground: np.ndarray, contrast: np.ndarray, gray: np.ndarray, c: Ba
     first = int(np.count_nonzero(gated[candidates - 1]))
     discarded = index[big & ~shaped]
     boxes = (w * h)[big & ~shaped]
-    reach = _boxes_in_gates(stats[discarded], gates)
-    changes = np.lexsort((boxes, ~reach))  # those reaching into a gate first, then the smallest
+    reach = _boxes_in_gates(stats[discarded], _taking_within(gates))
+    changes = np.lexsort((boxes, ~reach))[:int(np.count_nonzero(reach))]  # those reaching a gate, smallest first
+    work.changes_skipped = len(discarded) - len(changes)  # what is found there no track would take
+    faint_boxes = np.array([[b.x, b.y, b.width, b.height] for b in faint], float).reshape(-1, 4)
+    faint_gated = _in_gates(np.array([[b.u, b.v] for b in faint]).reshape(-1, 2), gates)
+    faint_order = np.argsort(~faint_gated, kind="stable")  # gated first, each part in falling strength
     budget, out = Budget(c.max_examined, c.change_search_budget), []
-    n_reach = int(np.count_nonzero(reach))
+    clock.lap("blobs")
 
     def examine(group: np.ndarray) -> None:
         for i in group[:budget.left]:
+            budget.own += 1
             out.extend(_examine(labels, int(i), stats[i], contrast, gray, c, budget, bool(gated[i - 1])))
+        clock.lap("blobs")
+
+    faint_done = np.zeros(len(faint), bool)
+
+    def examine_faint(group: np.ndarray, tests: int | None = None) -> None:
+        """Examines the group's faint blobs not yet dealt with, in order, at most `tests` of them (None: while the
+        budget lasts); one where a proposal already stands is dealt with unexamined."""
+        taken = _covered(faint_boxes, np.array([[p.u, p.v] for p in out]))
+        made: list[Proposal] = []
+        stop = budget.size if tests is None else min(budget.tests + tests, budget.size)
+        for k in group:
+            b = faint[k]
+            if faint_done[k]:
+                continue
+            if not (taken[k] or any(b.x <= p.u < b.x + b.width and b.y <= p.v < b.y + b.height for p in made)):
+                if budget.tests >= stop:
+                    break
+                budget.gated += bool(faint_gated[k])
+                p = _faint_proposal(b, contrast, gray, c, budget)
+                if p is not None:
+                    made.append(p)
+            faint_done[k] = True
+        out.extend(made)
+        if faint_made is not None:
+            faint_made.extend(made)
+        clock.lap("faint")
 
     def search(group: np.ndarray) -> None:
         for k, j in enumerate(group):
@@ -260,14 +437,57 @@ def _blobs(foreground: np.ndarray, contrast: np.ndarray, gray: np.ndarray, c: Ba
             budget.pixels -= int(boxes[j])
             work.change_pixels += int(boxes[j])
             out.extend(_within_change(labels, int(discarded[j]), stats[discarded[j]], contrast, gray, c, budget))
+        clock.lap("changes")
 
+    n_faint_gated = int(np.count_nonzero(faint_gated))
     examine(candidates[:first])
-    search(changes[:n_reach])
+    examine_faint(faint_order[:n_faint_gated])
+    search(changes)
+    # the reserve goes to faint blobs that hold none of the frame's own blobs (those are examined as they are)
+    alone = ~_covered(faint_boxes, centroids[candidates[first:]])
+    examine_faint(faint_order[alone[faint_order]], c.faint.reserve)
     examine(candidates[first:])
-    search(changes[n_reach:])
+    examine_faint(faint_order)
     work.examined, work.gated = budget.tests, budget.gated
-    work.blobs_dropped = len(candidates) - (budget.tests - budget.within) + budget.within_dropped
+    work.blobs_dropped = (len(candidates) - budget.own + budget.within_dropped
+                          + len(faint) - int(np.count_nonzero(faint_done)))
     return out
+
+
+def _covered(boxes: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """(n,) bool: the boxes (x, y, w, h) that hold any of the points uv (m, 2)."""
+    if len(boxes) == 0 or len(uv) == 0:
+        return np.zeros(len(boxes), bool)
+    x, y, w, h = (boxes[:, k, None] for k in range(4))
+    return np.any((x <= uv[None, :, 0]) & (uv[None, :, 0] < x + w) & (y <= uv[None, :, 1]) & (uv[None, :, 1] < y + h),
+                  axis=1)
+
+
+def _taking_within(gates: np.ndarray | None) -> np.ndarray | None:
+    """The gates of tracks that take proposals found inside a change (a 4th column, nonzero)."""
+    if gates is None or gates.ndim != 2 or gates.shape[1] < 4:
+        return None
+    return gates[gates[:, 3] != 0]
+
+
+def _faint_proposal(b: FaintBlob, contrast: np.ndarray, gray: np.ndarray, c: BackgroundConfig,
+                    budget: Budget) -> Proposal | None:
+    """A faint blob's proposal: the pixels of its box that differ from the model by the faint channel's
+    `pixel_floor` on the blob's side, if they are target shaped and stand out of the frame by its `local_contrast`
+    (a test of the budget's)."""
+    roi = contrast[b.y:b.y + b.height, b.x:b.x + b.width]
+    window = (roi < -c.faint.pixel_floor) if b.darker else (roi > c.faint.pixel_floor)
+    rows, cols = np.flatnonzero(window.any(axis=1)), np.flatnonzero(window.any(axis=0))
+    if len(rows) == 0:
+        return None
+    window = window[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1]
+    area = int(np.count_nonzero(window))
+    bh, bw = window.shape
+    if area < c.min_area or not _target_shaped(bw, bh, area, c):
+        return None
+    p = _proposal(window, b.x + int(cols[0]), b.y + int(rows[0]), area, contrast, darker=b.darker)
+    budget.tests += 1
+    return p if _local_contrast(gray, p, window) >= c.faint.local_contrast else None
 
 
 class Budget:
@@ -275,6 +495,7 @@ class Budget:
 
     def __init__(self, size: int, pixels: int) -> None:
         self.size, self.tests, self.gated, self.within, self.within_dropped = size, 0, 0, 0, 0
+        self.own = 0  # the frame's own blobs examined
         self.pixels = pixels  # [px] of discarded changes' boxes left to search
 
     @property

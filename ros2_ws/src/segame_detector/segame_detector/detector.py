@@ -127,13 +127,14 @@ class Detector:
         return self.background.apply(gray, warp, self.gates(t, yaw)), registered
 
     def gates(self, t: float, yaw: float) -> np.ndarray:
-        """(n, 3) (u, v, radius) [px]: where the steadiest tracks are expected in the frame at time t and pan yaw,
-        the proposal stage's first call on its budget (and the tracking stage's)."""
+        """(n, 4) (u, v, radius [px], takes within): where the steadiest tracks are expected in the frame at time t
+        and pan yaw, the proposal stage's first call on its budget (and the tracking stage's); the last column is 1
+        where the track has the hits to take a proposal found inside a change (the only changes searched)."""
         c = self.config
         tracks = [tr for tr in self.tracker.tracks if sum(tr.hits) >= c.gate_min_hits]
         tracks = sorted(tracks, key=lambda tr: -sum(tr.hits))[:c.max_gates]
         if not tracks:
-            return np.zeros((0, 3))
+            return np.zeros((0, 4))
         state = np.array([tr.x for tr in tracks])
         dt = np.array([max(t - tr.time, 0.0) for tr in tracks])
         sigma = np.array([math.sqrt(max(tr.p[0, 0], tr.p[1, 1], 0.0)) for tr in tracks])
@@ -141,7 +142,8 @@ class Detector:
         uv, ahead = self._geometry.pixels(state[:, 0] + state[:, 2] * dt, state[:, 1] + state[:, 3] * dt, yaw)
         radius = np.minimum(self._geometry.focal * c.gate_sigmas * (sigma + rate_sigma * dt) + c.gate_margin,
                             c.gate_max_radius)
-        return np.column_stack([uv, radius])[ahead]
+        takes = np.array([sum(tr.hits) >= c.tracker.within_change_min_hits for tr in tracks], float)
+        return np.column_stack([uv, radius, takes])[ahead]
 
     def track(self, t: float, yaw: float, proposals: list[Proposal], pan_sigma: float = 0.0) -> list[DroneSighting]:
         """The tracking stage alone: this frame's sightings from its proposals (what process() does after the

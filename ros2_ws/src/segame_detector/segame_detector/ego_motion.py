@@ -75,6 +75,16 @@ class Warp:
         return cv2.warpPerspective(image, self.homography, (w, h), flags=interpolation, borderMode=border,
                                    borderValue=value)
 
+    def apply_shrunk(self, image: np.ndarray, scale: int, interpolation: int, border: int) -> np.ndarray:
+        """The same warp on an image shrunk `scale` times (cv2.INTER_AREA's pixel centres: full pixel x is shrunk
+        pixel (x + 0.5) / scale - 0.5)."""
+        if self.turn is not None:
+            return cv2.remap(image, self.small_maps(scale), None, interpolation, borderMode=border)
+        h, w = image.shape[:2]
+        shrink = np.array([[1.0 / scale, 0.0, 0.5 / scale - 0.5], [0.0, 1.0 / scale, 0.5 / scale - 0.5], [0, 0, 1]])
+        homography = shrink @ self.homography @ np.linalg.inv(shrink)
+        return cv2.warpPerspective(image, homography, (w, h), flags=interpolation, borderMode=border)
+
 
 _GRIDS: dict = {}
 

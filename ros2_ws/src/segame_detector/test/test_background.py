@@ -4,7 +4,7 @@ from dataclasses import replace
 
 import cv2
 import numpy as np
-from segame_detector.background import BackgroundConfig, PanningBackground
+from segame_detector.background import BackgroundConfig, FaintConfig, PanningBackground
 from segame_detector.ego_motion import Warp
 
 SKY, CROWN, DRONE = 180, 60, 100  # [grey levels]
@@ -22,12 +22,13 @@ def scene(crown_x: int, drone: tuple[int, int] | None = None) -> np.ndarray:
     return frame
 
 
-def proposals_after_learning(last: np.ndarray, config: BackgroundConfig = CONFIG) -> list:
+def proposals_after_learning(last: np.ndarray, config: BackgroundConfig = CONFIG,
+                             gates: np.ndarray | None = None) -> list:
     """Learn the still scene with the crown at 300 px, then judge `last`."""
     model = PanningBackground(config)
     for _ in range(30):
         model.apply(scene(300), IDENTITY)
-    return model.apply(last, IDENTITY)
+    return model.apply(last, IDENTITY, gates)
 
 
 def near(proposals: list, u: float, v: float) -> list:
@@ -39,14 +40,18 @@ def test_a_small_target_on_the_sky_is_a_proposal_of_its_own():
     assert len(found) == 1 and not found[0].within_change
 
 
-def test_a_target_inside_the_change_a_swaying_crown_makes_is_found_there():
+def test_a_target_inside_the_change_a_swaying_crown_makes_is_found_there_when_a_track_takes_it():
     # the crown swayed 40 px left: its right side shows sky where the model has the crown, a 40 px crescent of
-    # change that holds the drone
+    # change that holds the drone. The change is searched only where it reaches the gate of a track with the hits to
+    # take a proposal found inside a change (4th column): elsewhere what it holds is never used
     last = scene(260, drone=(370, 180))
-    found = near(proposals_after_learning(last), 370, 180)
+    taking, young = np.array([[372.0, 182.0, 15.0, 1.0]]), np.array([[372.0, 182.0, 15.0, 0.0]])
+    found = near(proposals_after_learning(last, gates=taking), 370, 180)
     assert len(found) == 1 and found[0].within_change
     assert 5 <= found[0].width <= 9 and 2 <= found[0].height <= 6
-    assert not near(proposals_after_learning(last, replace(CONFIG, change_search_budget=0)), 370, 180)
+    assert not near(proposals_after_learning(last, replace(CONFIG, change_search_budget=0), taking), 370, 180)
+    assert not near(proposals_after_learning(last, gates=young), 370, 180)
+    assert not near(proposals_after_learning(last), 370, 180)
 
 
 def test_a_blurred_targets_contrast_mass_follows_its_silhouette_more_than_its_foreground_does():
@@ -116,3 +121,30 @@ def test_texture_the_warp_misplaces_by_a_pixel_proposes_nothing_but_the_drone():
         assert (len(found) > 5) == floods, (tolerance, len(found))
         assert len(near(found, 200, 90)) == (0 if floods else 1)  # in the flood the budget drops the drone
 
+
+
+def noisy_sky(rng: np.random.Generator, drone: tuple[int, int] | None = None, darker: float = 0.0) -> np.ndarray:
+    """A 320x180 frame of sky at 150 grey levels with fresh noise of 4 grey levels per pixel, and a 6x6 px drone
+    `darker` than the sky: 10 grey levels is under the per-pixel test's floor (12) and its 4 sigma (16)."""
+    frame = 150.0 + rng.normal(0.0, 4.0, (180, 320))
+    if drone is not None:
+        u, v = drone
+        frame[v - 3:v + 3, u - 3:u + 3] -= darker
+    return np.clip(frame, 0, 255).astype(np.uint8)
+
+
+def test_a_target_near_the_pixel_noise_is_found_by_the_faint_channel_alone():
+    # the per-pixel test cannot separate a 10-level target from 4-level noise; the residual averaged over the
+    # target's size (the faint channel) can, and the noise alone proposes almost nothing there
+    for levels in ((), (1, 2)):
+        rng = np.random.default_rng(8)
+        model = PanningBackground(replace(CONFIG, faint=FaintConfig(levels=levels)))
+        for _ in range(40):
+            model.apply(noisy_sky(rng), IDENTITY)
+        found, others = 0, 0
+        for _ in range(5):
+            proposals = model.apply(noisy_sky(rng, (160, 90), darker=10.0), IDENTITY)
+            found += len(near(proposals, 160, 90)) == 1
+            others += len(proposals) - len(near(proposals, 160, 90))
+        assert found == (5 if levels else 0), (levels, found)
+        assert others <= 2, (levels, others)
