@@ -65,7 +65,8 @@ class Prediction:
 class PanTracker:
     def __init__(self, calibration: Calibration, horizon: float = 3.0, samples: int = 24,
                  switch_step: float = 0.1, switch_penalty: float = 0.02, turn_weight: float = 20.0,
-                 level_dwell: float = 0.15, stop_penalty: float = 0.1) -> None:
+                 level_dwell: float = 0.15, stop_penalty: float = 0.1, turn_tolerance: float = 0.0,
+                 stop_only_to_turn: bool = False, score_until_met: bool = False) -> None:
         self.cal = calibration
         self.horizon = horizon  # [s] predicted ahead of the latency
         self.samples = samples
@@ -77,10 +78,16 @@ class PanTracker:
         # [deg^2] a Stop while panning must buy more than this: between two levels that bracket the sweep's
         # speed, Stop-then-the-same-direction during the coast looks as good as a level change, and hunts
         self.stop_penalty = stop_penalty
+        self.turn_tolerance = turn_tolerance  # [deg] a turning point's error counts only beyond this
+        self.stop_only_to_turn = stop_only_to_turn
+        self.score_until_met = score_until_met
         self.motion = Motion()
         self.candidates = [STOP] + [(d, i) for i in range(len(calibration.levels)) for d in (-1, 1)]
         self._velocities = np.array([self._velocity(c) for c in self.candidates])
         self._delays = np.arange(switch_step, horizon, switch_step)  # [s] when B may be sent, after now
+        self._coast_shapes = [self._coast_shape(i) for i in range(len(calibration.levels))]
+        self._all_followers = np.ones(len(self.candidates), dtype=bool)
+        self._turn_at = np.inf
 
     def reset(self) -> None:
         """Forget the assumed motion (after a reconnect the camera may be doing anything)."""
@@ -96,14 +103,17 @@ class PanTracker:
     def _coast_pieces(self, start: float, level_index: int, sign: float) -> list[tuple[float, float]]:
         """A coast beginning at `start` from level `level_index` in direction `sign`, as (start [s], speed
         [deg/s]) pieces: the calibrated distance over the calibrated duration, in the calibrated shape."""
+        offsets, speeds = self._coast_shapes[level_index]
+        return [(start + float(a), sign * float(v)) for a, v in zip(offsets, speeds, strict=True)]
+
+    def _coast_shape(self, level_index: int) -> tuple[np.ndarray, np.ndarray]:
+        """(start offsets [s], unsigned speeds [deg/s]) of the pieces of a coast from this level."""
         duration = self.cal.coast_time(level_index)
         if duration <= 0.0:
-            return []
-        distance = self.cal.overshoot[level_index]
+            return np.zeros(0), np.zeros(0)
         s = np.linspace(0.0, 1.0, COAST_PIECES + 1)
-        travelled = distance * self.cal.coast_fraction(s)
-        speeds = sign * np.diff(travelled) / (duration / COAST_PIECES)
-        return [(start + duration * float(a), float(v)) for a, v in zip(s[:-1], speeds, strict=True)]
+        travelled = self.cal.overshoot[level_index] * self.cal.coast_fraction(s)
+        return duration * s[:-1], np.diff(travelled) / (duration / COAST_PIECES)
 
     def predict_held(self, now: float, position: float, command: tuple[int, int]) -> Prediction:
         """The axis if `command` is sent at `now` from `position` and held."""
@@ -143,7 +153,7 @@ class PanTracker:
         return Prediction(starts, velocities, positions, coast_end, v_cmd, coast, distance)
 
     def _plan_costs(self, now: float, held: Prediction, held_path: np.ndarray, times: np.ndarray,
-                    goal: np.ndarray, weights: np.ndarray) -> np.ndarray:
+                    goal: np.ndarray, weights: np.ndarray, allowed: np.ndarray, turn_at: float) -> np.ndarray:
         """Weighted mean squared error [deg^2] of every plan 'this command (whose held path at `times` is
         `held_path`), then candidate B after each delay' (delays x candidates)."""
         effect = now + self._delays + self.cal.latency  # when B acts [s]
@@ -157,12 +167,31 @@ class PanTracker:
         p0 = held.at(leaves)
         t = times[None, None, :]
         since = t - leaves[:, :, None]
-        coast = np.where(coasts[:, :, None], np.sign(held.velocity) * held.coast_distance *
-                         self.cal.coast_fraction(since / max(held.coast, 1e-9)), 0.0)
-        path = np.where(since <= 0.0, held_path[None, None, :],
-                        p0[:, :, None] + coast + v_b[None, :, None] * np.maximum(t - start_b[:, :, None], 0.0))
-        err = np.clip(path, 0.0, self.cal.pan_range) - goal[None, None, :]
-        return np.mean(weights * err * err, axis=2)
+        path = np.repeat(p0[:, :, None], len(times), axis=2)
+        turning = np.flatnonzero(coasts.any(axis=0))  # only these second commands coast: the rest skip the shape
+        if len(turning):
+            fraction = self.cal.coast_fraction(since[:, turning, :] / max(held.coast, 1e-9))
+            path[:, turning, :] += np.where(coasts[:, turning, None],
+                                            np.sign(held.velocity) * held.coast_distance * fraction, 0.0)
+        path += v_b[None, :, None] * np.maximum(t - start_b[:, :, None], 0.0)
+        path = np.where(since <= 0.0, held_path[None, None, :], path)
+        err = np.minimum(np.maximum(path, 0.0), self.cal.pan_range) - goal[None, None, :]
+        if self.score_until_met:
+            # a turn (B reverses A) is scored until its return leg meets the schedule after the schedule's own
+            # turn: from there the next plans hold the schedule's speed, which a plan of two commands cannot say
+            after = (t >= start_b[:, :, None]) & (t > turn_at)
+            met = after[:, :, 1:] & after[:, :, :-1] & (err[:, :, 1:] * err[:, :, :-1] <= 0.0)
+            met = np.concatenate((np.zeros(met.shape[:2] + (1,), dtype=bool), met), axis=2)
+            turns = coasts & (v_b != 0.0)[None, :]
+            err = np.where(turns[:, :, None] & np.maximum.accumulate(met, axis=2), 0.0, err)
+        return np.where(allowed[None, :], self._score(err, weights), np.inf)
+
+    def _score(self, err: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """Weighted mean squared error [deg^2] over the last axis; at a turning point only the part beyond
+        `turn_tolerance` counts."""
+        if self.turn_tolerance > 0.0:
+            err = np.where(weights > 1.0 + 1e-9, np.maximum(np.abs(err) - self.turn_tolerance, 0.0), err)
+        return np.mean(weights * err * err, axis=-1)
 
     def _sample_times(self, now: float, target: Callable[[np.ndarray], np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """Instants the plans are scored at and their weights: evenly spread over the horizon, plus the
@@ -173,9 +202,11 @@ class PanTracker:
         fine = start + np.arange(0.0, self.horizon, TURN_RESOLUTION)
         slope = np.sign(np.diff(target(fine)))
         turns = fine[1:-1][(slope[1:] != slope[:-1]) & (slope[1:] != 0) & (slope[:-1] != 0)]
+        weights = np.concatenate((np.ones(len(times)), np.full(len(turns), self.turn_weight)))
         times = np.concatenate((times, turns))
-        weights = np.concatenate((np.ones(len(times) - len(turns)), np.full(len(turns), self.turn_weight)))
-        return times, weights / weights.mean()
+        order = np.argsort(times, kind="stable")  # in time order: a plan's path is followed sample by sample
+        self._turn_at = float(turns[0]) if len(turns) else np.inf
+        return times[order], weights[order] / weights.mean()
 
     def choose(self, now: float, position: float, target: Callable[[np.ndarray], np.ndarray]) -> tuple[int, int]:
         """Best command (direction, level index) for the next tick; target(t) gives schedule degrees."""
@@ -190,8 +221,9 @@ class PanTracker:
             held = self.predict_held(now, position, cand)
             held_path = held.at(times)
             err = np.clip(held_path, 0.0, self.cal.pan_range) - goal
-            cost = min(float(np.mean(weights * err * err)),
-                       float(np.min(self._plan_costs(now, held, held_path, times, goal, weights))))
+            plans = self._plan_costs(now, held, held_path, times, goal, weights, self._followers(current, cand),
+                                     self._turn_at)
+            cost = min(float(self._score(err, weights)), float(np.min(plans)))
             cost += 0.0 if cand == current else self.switch_penalty
             if cand == STOP and current != STOP:  # a Stop's coast is the least known motion: only for a turn
                 cost += self.stop_penalty
@@ -201,6 +233,13 @@ class PanTracker:
                 self._reverses(self._velocity(current), self._velocity(best)):
             return STOP  # the new direction follows while the Stop's coast lasts (see the module docstring)
         return best
+
+    def _followers(self, current: tuple[int, int], cand: tuple[int, int]) -> np.ndarray:
+        """Which second commands may follow `cand`: after a Stop sent while panning, only the other direction (a
+        Stop while panning is the first half of a turn, never a way to slow down: a level change is)."""
+        if not self.stop_only_to_turn or cand != STOP or current[0] == 0:
+            return self._all_followers
+        return np.array([d == -current[0] for d, _ in self.candidates])
 
     def sent(self, now: float, command: tuple[int, int]) -> None:
         """Record that `command` was sent at `now` (updates the motion model, coasts included)."""

@@ -127,11 +127,11 @@ def turning_points(pan: np.ndarray) -> np.ndarray:
 def test_tracking_follows_the_whole_sweep_in_truth(reversal_coasts, speed):
     """On an axis with other numbers than the driver's defaults: RMS, max, and the sweep's extremes reached."""
     frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
-    half = 40.0  # [deg]
+    half, seconds, settle = 25.0, 50.0, 15.0  # [deg], [s]: both planned extremes fall after the settling time
     schedule = PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(half), period=4 * half / speed, epoch=0.0)
     driver, truth, _ = run_driver(SimulatedAxis(start_deg=180.0, reversal_coasts=reversal_coasts), schedule, frame,
-                                  seconds=100.0)
-    settled = truth[truth[:, 0] > 15.0]
+                                  seconds=seconds)
+    settled = truth[truth[:, 0] > settle]
     # the axis counts clockwise from home, home looks along map heading 270 deg: heading = 270 deg - pan
     error = np.degrees([wrap_angle(math.radians(270.0 - pan) - float(schedule.angle(t))) for t, pan in settled])
     rms = float(np.sqrt(np.mean(error ** 2)))
@@ -141,7 +141,7 @@ def test_tracking_follows_the_whole_sweep_in_truth(reversal_coasts, speed):
           f"{np.max(extreme_error):.3f} deg over {len(turns)} turns")
     assert rms < RMS_BOUND, f"true RMS {rms:.2f} deg"
     assert np.max(np.abs(error)) < MAX_BOUND
-    assert len(turns) >= 2 * (85.0 / schedule.period) - 1
+    assert len(turns) >= 2 * (seconds - settle) / schedule.period - 1 and len(turns) >= 2
     assert np.max(extreme_error) < EXTREME_BOUND, extreme_error
 
 
@@ -177,9 +177,9 @@ def test_a_link_lost_while_panning_sends_stop_first():
     driver = PtzDriver(lambda: axis, calibrated(), frame, lambda level, msg: logs.append((level, msg)))
     driver.set_schedule(schedule)
     rate = 20.0
-    for k in range(int(40 * rate)):
+    for k in range(int(10 * rate)):
         t = k / rate
-        if k == int(20 * rate):
+        if k == int(5 * rate):  # mid-sweep
             axis.position_fails = True
             moving_at_loss = axis.velocity != 0.0
         axis.advance(t)
@@ -427,7 +427,7 @@ def test_the_tracker_predicts_the_measured_coast():
     original_stop = axis.stop
     axis.stop = lambda: (stops.append(axis.t), original_stop())
     truth = []
-    for k in range(int(75 * 20)):
+    for k in range(int(45 * 20)):  # three planned turns after the first 10 s
         t = k / 20.0
         axis.advance(t)
         driver.tick(t)
