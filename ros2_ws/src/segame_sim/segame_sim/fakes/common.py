@@ -36,6 +36,19 @@ class CommandLog:
             self._file.write(f"{time.time():.6f} {self.OPS[direction]} {level}\n")
 
 
+class RequestLog:
+    """Every API command the camera answers, one line each: wall time [s, UTC] and the command's name. What a test
+    reads to tell when a client was talking to the camera (its control loop live) in the camera's own time."""
+
+    def __init__(self, path: str) -> None:
+        self._file = open(path, "a", buffering=1)  # noqa: SIM115 - open for the life of the process
+        self._lock = threading.Lock()
+
+    def __call__(self, cmd: str) -> None:
+        with self._lock:
+            self._file.write(f"{time.time():.6f} {cmd}\n")
+
+
 PAN_TRACE_RATE = 50.0  # [Hz] rows of --pan-trace
 
 

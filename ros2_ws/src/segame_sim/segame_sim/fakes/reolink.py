@@ -20,7 +20,7 @@ import time
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from urllib.parse import parse_qs, urlparse
 
-from .common import build_parser, load_credentials, pan_model, serve
+from .common import RequestLog, build_parser, load_credentials, pan_model, serve
 from .faults import Faults, send_dribbled, send_huge
 from .pan_model import PanModel
 
@@ -44,6 +44,7 @@ class CameraState:
                       "requests": 0}
         self.video = None  # video.CameraVideo when the camera renders video
         self.stopping = threading.Event()  # set at shutdown: video streams end
+        self.request_log: RequestLog | None = None  # --request-log
 
     def _rebooted(self) -> None:
         with self.lock:
@@ -217,6 +218,8 @@ def make_handler(state: CameraState):
 
         def _one(self, item: dict, token: str | None) -> dict:
             cmd = item.get("cmd", "")
+            if state.request_log is not None and isinstance(cmd, str) and cmd.isalnum():
+                state.request_log(cmd)
             param = item.get("param", {}) or {}
             if cmd == "Login":
                 user = param.get("User", {})
@@ -310,12 +313,15 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--login-burst", type=int, default=5, help="logins allowed per window before -105")
     ap.add_argument("--login-window", type=float, default=60.0)
     ap.add_argument("--login-cooldown", type=float, default=30.0)
+    ap.add_argument("--request-log", help="append every API command answered to this file (time, command)")
     add_video_arguments(ap)
     args = ap.parse_args(argv if argv is not None else sys.argv[1:])
     user, password = load_credentials(args.credentials_file)
     model = pan_model(args)
     state = CameraState(user, password, model, args.lease, args.max_sessions, args.login_burst, args.login_window,
                         args.login_cooldown)
+    if args.request_log:
+        state.request_log = RequestLog(args.request_log)
     if args.video_site:
         state.video = camera_video(args, model)
         if args.rtsp_port is not None:
