@@ -210,8 +210,10 @@ def test_driver_follows_the_plan_and_survives_faults(processes, ros, tmp_path, c
 def test_onvif_driver_with_parameter_schedule(processes, ros, tmp_path, creds):
     url = start_fake_camera(processes, "fake_onvif", creds, "--fixed-level", "4")
     epoch = float(int(time.time()))
+    # a 20 deg half-sweep at 2.5 deg/s: after the reboot fault re-homes the camera, its one speed (6.1 deg/s) catches
+    # the sweep up within seconds (on the 40 deg, 5 deg/s sweep the catch-up took up to half a minute)
     params = driver_params(tmp_path, url, creds, camera="cam2", backend="onvif", schedule_source="parameters",
-                           **{"schedule.psi0": PSI0, "schedule.half_sweep": HALF, "schedule.period": PERIOD,
+                           **{"schedule.psi0": PSI0, "schedule.half_sweep": HALF / 2, "schedule.period": PERIOD,
                               "schedule.epoch": epoch})
     processes.start("segame_ptz", "ptz_driver", params_file=params)
     states = ros.collect(PtzState, "/segame/ptz/cam2/state", STATE_QOS)
@@ -315,7 +317,7 @@ def test_unpinned_https_is_a_config_error_and_the_driver_stays_up(processes, ros
 def test_control_lost_at_token_renewal_stops_the_camera_first(processes, ros, tmp_path, creds, cause):
     """The camera refuses the renewal of a still-valid token: logins locked out (-105), or the password changed
     mid-run (-7). The driver sends Stop on the token it still holds before backing off, so the camera does
-    not run on into its end stop (the fake's own pan, sampled for 8 s)."""
+    not run on into its end stop (the fake's own pan, sampled for 4 s)."""
     burst = ("--login-burst", "1", "--login-cooldown", "120") if cause == "lockout" else ()
     url = start_fake_camera(processes, "fake_reolink", creds, "--lease", "4", *burst)
     driver = processes.start("segame_ptz", "ptz_driver", params_file=driver_params(
@@ -330,7 +332,7 @@ def test_control_lost_at_token_renewal_stops_the_camera_first(processes, ros, tm
     assert ros.spin_until(lambda: bool(states) and states[-1].link_status == expected, timeout=5)
     # (if the tracker's last command was already Stop, there was nothing to halt: the camera must be still anyway)
     time.sleep(2.0)  # the coast after Stop is over
-    trace = true_pan_samples(ros, url, seconds=8.0)
+    trace = true_pan_samples(ros, url, seconds=4.0)  # a camera left panning moves >= 6 deg in it
     after = httpx.get(f"{url}/__stats").json()
     assert np.ptp(trace[:, 1]) < 0.01, "the camera kept panning after control was lost"
     assert 1.0 < np.min(trace[:, 1]) and np.max(trace[:, 1]) < 354.0  # nowhere near an end stop
