@@ -65,8 +65,7 @@ class Prediction:
 class PanTracker:
     def __init__(self, calibration: Calibration, horizon: float = 3.0, samples: int = 24,
                  switch_step: float = 0.1, switch_penalty: float = 0.02, turn_weight: float = 20.0,
-                 level_dwell: float = 0.15, stop_penalty: float = 0.1, turn_tolerance: float = 0.0,
-                 stop_only_to_turn: bool = False, score_until_met: bool = False) -> None:
+                 level_dwell: float = 0.15, stop_penalty: float = 0.1) -> None:
         self.cal = calibration
         self.horizon = horizon  # [s] predicted ahead of the latency
         self.samples = samples
@@ -78,16 +77,11 @@ class PanTracker:
         # [deg^2] a Stop while panning must buy more than this: between two levels that bracket the sweep's
         # speed, Stop-then-the-same-direction during the coast looks as good as a level change, and hunts
         self.stop_penalty = stop_penalty
-        self.turn_tolerance = turn_tolerance  # [deg] a turning point's error counts only beyond this
-        self.stop_only_to_turn = stop_only_to_turn
-        self.score_until_met = score_until_met
         self.motion = Motion()
         self.candidates = [STOP] + [(d, i) for i in range(len(calibration.levels)) for d in (-1, 1)]
         self._velocities = np.array([self._velocity(c) for c in self.candidates])
         self._delays = np.arange(switch_step, horizon, switch_step)  # [s] when B may be sent, after now
         self._coast_shapes = [self._coast_shape(i) for i in range(len(calibration.levels))]
-        self._all_followers = np.ones(len(self.candidates), dtype=bool)
-        self._turn_at = np.inf
 
     def reset(self) -> None:
         """Forget the assumed motion (after a reconnect the camera may be doing anything)."""
@@ -153,7 +147,7 @@ class PanTracker:
         return Prediction(starts, velocities, positions, coast_end, v_cmd, coast, distance)
 
     def _plan_costs(self, now: float, held: Prediction, held_path: np.ndarray, times: np.ndarray,
-                    goal: np.ndarray, weights: np.ndarray, allowed: np.ndarray, turn_at: float) -> np.ndarray:
+                    goal: np.ndarray, weights: np.ndarray) -> np.ndarray:
         """Weighted mean squared error [deg^2] of every plan 'this command (whose held path at `times` is
         `held_path`), then candidate B after each delay' (delays x candidates)."""
         effect = now + self._delays + self.cal.latency  # when B acts [s]
@@ -176,22 +170,7 @@ class PanTracker:
         path += v_b[None, :, None] * np.maximum(t - start_b[:, :, None], 0.0)
         path = np.where(since <= 0.0, held_path[None, None, :], path)
         err = np.minimum(np.maximum(path, 0.0), self.cal.pan_range) - goal[None, None, :]
-        if self.score_until_met:
-            # a turn (B reverses A) is scored until its return leg meets the schedule after the schedule's own
-            # turn: from there the next plans hold the schedule's speed, which a plan of two commands cannot say
-            after = (t >= start_b[:, :, None]) & (t > turn_at)
-            met = after[:, :, 1:] & after[:, :, :-1] & (err[:, :, 1:] * err[:, :, :-1] <= 0.0)
-            met = np.concatenate((np.zeros(met.shape[:2] + (1,), dtype=bool), met), axis=2)
-            turns = coasts & (v_b != 0.0)[None, :]
-            err = np.where(turns[:, :, None] & np.maximum.accumulate(met, axis=2), 0.0, err)
-        return np.where(allowed[None, :], self._score(err, weights), np.inf)
-
-    def _score(self, err: np.ndarray, weights: np.ndarray) -> np.ndarray:
-        """Weighted mean squared error [deg^2] over the last axis; at a turning point only the part beyond
-        `turn_tolerance` counts."""
-        if self.turn_tolerance > 0.0:
-            err = np.where(weights > 1.0 + 1e-9, np.maximum(np.abs(err) - self.turn_tolerance, 0.0), err)
-        return np.mean(weights * err * err, axis=-1)
+        return np.mean(weights * err * err, axis=2)
 
     def _sample_times(self, now: float, target: Callable[[np.ndarray], np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """Instants the plans are scored at and their weights: evenly spread over the horizon, plus the
@@ -204,9 +183,7 @@ class PanTracker:
         turns = fine[1:-1][(slope[1:] != slope[:-1]) & (slope[1:] != 0) & (slope[:-1] != 0)]
         weights = np.concatenate((np.ones(len(times)), np.full(len(turns), self.turn_weight)))
         times = np.concatenate((times, turns))
-        order = np.argsort(times, kind="stable")  # in time order: a plan's path is followed sample by sample
-        self._turn_at = float(turns[0]) if len(turns) else np.inf
-        return times[order], weights[order] / weights.mean()
+        return times, weights / weights.mean()
 
     def choose(self, now: float, position: float, target: Callable[[np.ndarray], np.ndarray]) -> tuple[int, int]:
         """Best command (direction, level index) for the next tick; target(t) gives schedule degrees."""
@@ -221,9 +198,8 @@ class PanTracker:
             held = self.predict_held(now, position, cand)
             held_path = held.at(times)
             err = np.clip(held_path, 0.0, self.cal.pan_range) - goal
-            plans = self._plan_costs(now, held, held_path, times, goal, weights, self._followers(current, cand),
-                                     self._turn_at)
-            cost = min(float(self._score(err, weights)), float(np.min(plans)))
+            cost = min(float(np.mean(weights * err * err)),
+                       float(np.min(self._plan_costs(now, held, held_path, times, goal, weights))))
             cost += 0.0 if cand == current else self.switch_penalty
             if cand == STOP and current != STOP:  # a Stop's coast is the least known motion: only for a turn
                 cost += self.stop_penalty
@@ -233,13 +209,6 @@ class PanTracker:
                 self._reverses(self._velocity(current), self._velocity(best)):
             return STOP  # the new direction follows while the Stop's coast lasts (see the module docstring)
         return best
-
-    def _followers(self, current: tuple[int, int], cand: tuple[int, int]) -> np.ndarray:
-        """Which second commands may follow `cand`: after a Stop sent while panning, only the other direction (a
-        Stop while panning is the first half of a turn, never a way to slow down: a level change is)."""
-        if not self.stop_only_to_turn or cand != STOP or current[0] == 0:
-            return self._all_followers
-        return np.array([d == -current[0] for d, _ in self.candidates])
 
     def sent(self, now: float, command: tuple[int, int]) -> None:
         """Record that `command` was sent at `now` (updates the motion model, coasts included)."""
