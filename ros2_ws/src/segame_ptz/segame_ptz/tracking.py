@@ -81,6 +81,7 @@ class PanTracker:
         self.candidates = [STOP] + [(d, i) for i in range(len(calibration.levels)) for d in (-1, 1)]
         self._velocities = np.array([self._velocity(c) for c in self.candidates])
         self._delays = np.arange(switch_step, horizon, switch_step)  # [s] when B may be sent, after now
+        self._coast_shapes = [self._coast_shape(i) for i in range(len(calibration.levels))]
 
     def reset(self) -> None:
         """Forget the assumed motion (after a reconnect the camera may be doing anything)."""
@@ -96,14 +97,17 @@ class PanTracker:
     def _coast_pieces(self, start: float, level_index: int, sign: float) -> list[tuple[float, float]]:
         """A coast beginning at `start` from level `level_index` in direction `sign`, as (start [s], speed
         [deg/s]) pieces: the calibrated distance over the calibrated duration, in the calibrated shape."""
+        offsets, speeds = self._coast_shapes[level_index]
+        return [(start + float(a), sign * float(v)) for a, v in zip(offsets, speeds, strict=True)]
+
+    def _coast_shape(self, level_index: int) -> tuple[np.ndarray, np.ndarray]:
+        """(start offsets [s], unsigned speeds [deg/s]) of the pieces of a coast from this level."""
         duration = self.cal.coast_time(level_index)
         if duration <= 0.0:
-            return []
-        distance = self.cal.overshoot[level_index]
+            return np.zeros(0), np.zeros(0)
         s = np.linspace(0.0, 1.0, COAST_PIECES + 1)
-        travelled = distance * self.cal.coast_fraction(s)
-        speeds = sign * np.diff(travelled) / (duration / COAST_PIECES)
-        return [(start + duration * float(a), float(v)) for a, v in zip(s[:-1], speeds, strict=True)]
+        travelled = self.cal.overshoot[level_index] * self.cal.coast_fraction(s)
+        return duration * s[:-1], np.diff(travelled) / (duration / COAST_PIECES)
 
     def predict_held(self, now: float, position: float, command: tuple[int, int]) -> Prediction:
         """The axis if `command` is sent at `now` from `position` and held."""
@@ -157,11 +161,15 @@ class PanTracker:
         p0 = held.at(leaves)
         t = times[None, None, :]
         since = t - leaves[:, :, None]
-        coast = np.where(coasts[:, :, None], np.sign(held.velocity) * held.coast_distance *
-                         self.cal.coast_fraction(since / max(held.coast, 1e-9)), 0.0)
-        path = np.where(since <= 0.0, held_path[None, None, :],
-                        p0[:, :, None] + coast + v_b[None, :, None] * np.maximum(t - start_b[:, :, None], 0.0))
-        err = np.clip(path, 0.0, self.cal.pan_range) - goal[None, None, :]
+        path = np.repeat(p0[:, :, None], len(times), axis=2)
+        turning = np.flatnonzero(coasts.any(axis=0))  # only these second commands coast: the rest skip the shape
+        if len(turning):
+            fraction = self.cal.coast_fraction(since[:, turning, :] / max(held.coast, 1e-9))
+            path[:, turning, :] += np.where(coasts[:, turning, None],
+                                            np.sign(held.velocity) * held.coast_distance * fraction, 0.0)
+        path += v_b[None, :, None] * np.maximum(t - start_b[:, :, None], 0.0)
+        path = np.where(since <= 0.0, held_path[None, None, :], path)
+        err = np.minimum(np.maximum(path, 0.0), self.cal.pan_range) - goal[None, None, :]
         return np.mean(weights * err * err, axis=2)
 
     def _sample_times(self, now: float, target: Callable[[np.ndarray], np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -173,8 +181,8 @@ class PanTracker:
         fine = start + np.arange(0.0, self.horizon, TURN_RESOLUTION)
         slope = np.sign(np.diff(target(fine)))
         turns = fine[1:-1][(slope[1:] != slope[:-1]) & (slope[1:] != 0) & (slope[:-1] != 0)]
+        weights = np.concatenate((np.ones(len(times)), np.full(len(turns), self.turn_weight)))
         times = np.concatenate((times, turns))
-        weights = np.concatenate((np.ones(len(times) - len(turns)), np.full(len(turns), self.turn_weight)))
         return times, weights / weights.mean()
 
     def choose(self, now: float, position: float, target: Callable[[np.ndarray], np.ndarray]) -> tuple[int, int]:
