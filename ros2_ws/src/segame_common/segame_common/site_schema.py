@@ -101,7 +101,9 @@ class MountingSpec(Strict):
     per_type: PerTypeMounting = PerTypeMounting()
 
 
-PanRate = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0.0, le=360.0)]  # [deg/s]
+# [deg/s]; the floor keeps a sweep period 4 dpsi / rate (and its square in the gradient) finite: 90 deg at 0.01 deg/s
+# is a period of 10 h, far beyond any mission
+PanRate = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.01, le=360.0)]
 
 
 class ScheduleSpec(Strict):

@@ -378,16 +378,28 @@ def parse_site(data: Any, site_hash: str = "") -> Site:
     mission = _mission(spec.attacker, bounds, buildings)
     site = Site(name=spec.name, frame_id=spec.frame_id, bounds=bounds, buildings=tuple(buildings),
                 sensors=tuple(sensors), mission=mission, model=parse_model(spec.model), site_hash=site_hash,
-                mounting=parse_mounting(spec, buildings, sensors, SiteError), schedules=_schedules(spec))
+                mounting=parse_mounting(spec, buildings, sensors, SiteError), schedules=_schedules(spec, sensors))
     check_room(site, SiteError)
     return site
 
 
-def _schedules(spec: SiteFile) -> ScheduleRules:
+def _schedules(spec: SiteFile, sensors: list[Sensor]) -> ScheduleRules:
+    """The schedule rules; with `optimise`, refused when some directional sensor has no sweep that keeps them: on an
+    edge both sweep limits stay half the field of view inside the wall's half-plane (schedules.wall_cone), which
+    leaves a half-sweep of at most 90 deg - fov / 2."""
     s = spec.schedules
     if s.min_pan_rate_deg_s > s.max_pan_rate_deg_s:
         raise SiteError("schedules.min_pan_rate_deg_s", f"{s.min_pan_rate_deg_s:g} is above max_pan_rate_deg_s "
                         f"{s.max_pan_rate_deg_s:g}")
+    for i, sensor in enumerate(sensors):
+        room = 90.0 - math.degrees(sensor.fov) / 2.0  # the widest half-sweep the wall rule leaves on an edge [deg]
+        if s.optimise and sensor.directional and s.min_half_sweep_deg > room:
+            own = spec.sensors[i].fov_deg is not None
+            field = ("schedules.min_half_sweep_deg" if room > 0.0 else
+                     f"sensors[{i}].fov_deg" if own else "sensor_types.directional.fov_deg")
+            raise SiteError(field, f"with schedules.optimise, sensor {sensor.id!r} (fov {math.degrees(sensor.fov):g} "
+                            f"deg) has no sweep of at least min_half_sweep_deg {s.min_half_sweep_deg:g} that keeps its "
+                            "field of view out of its wall: needs fov_deg / 2 + min_half_sweep_deg <= 90")
     return ScheduleRules(optimise=s.optimise, min_pan_rate=math.radians(s.min_pan_rate_deg_s),
                          max_pan_rate=math.radians(s.max_pan_rate_deg_s), min_half_sweep=math.radians(
                              s.min_half_sweep_deg))

@@ -12,7 +12,7 @@ from segame_planner.montecarlo.scenario import ScenarioRanges
 from segame_planner.options import parse_options
 from segame_planner.site import MAX_SITE_BYTES, SiteError, load_site, parse_site
 from segame_planner.solution_io import read_solution
-from segame_testing.sites import case_study_dict
+from segame_testing.sites import case_study_dict, tiny_site_dict
 
 FUZZ = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow,
                                                                          HealthCheck.function_scoped_fixture])
@@ -119,8 +119,57 @@ def test_bounded_loaders_raise_only_load_errors(text):
             assert "\n" not in str(exc)
 
 
+SCHEDULE_KEYS = ["optimise", "min_pan_rate_deg_s", "max_pan_rate_deg_s", "min_half_sweep_deg", "optimize"]
+rates = st.one_of(scalars, st.floats(min_value=0.0, max_value=400.0))
+
+
+def scheduled_site(section: dict, fov_deg: float = 40.0) -> dict:
+    doc = tiny_site_dict(steps=8)
+    doc["schedules"] = section
+    doc["sensor_types"]["directional"]["fov_deg"] = fov_deg
+    return doc
+
+
+def check_scheduled_site(doc) -> None:
+    """Parsed or refused in one line; parsed with schedules.optimise, every directional sensor has a start that keeps
+    every schedule limit (the site's sweep projected onto them at a boundary point), so the NLPs start feasible, and
+    the stopping rule's schedule residual is a number there."""
+    import numpy as np
+    from segame_planner.defender import initial_placement
+    from segame_planner.bilevel import straight_path
+    from segame_planner.schedules import schedule_residual, schedule_violations
+
+    try:
+        site = parse_site(doc)
+    except SiteError as exc:
+        assert exc.field and "\n" not in str(exc), repr(str(exc))
+        return
+    if site.schedules.optimise:
+        placement = initial_placement(site, np.random.default_rng(0))
+        assert schedule_violations(site, placement) == []
+        assert np.isfinite(schedule_residual(straight_path(site), placement, site))  # the stopping rule's term
+
+
+@FUZZ
+@given(section=st.one_of(values, st.dictionaries(st.sampled_from(SCHEDULE_KEYS), rates, max_size=5)))
+def test_schedules_section_of_any_shape(section):
+    check_scheduled_site(scheduled_site(section))
+
+
+@FUZZ
+@given(low=rates, high=rates, half=rates, fov=st.floats(min_value=0.1, max_value=359.0))
+@example(low=1.5, high=7.8, half=89.0, fov=40.0)  # no sweep of that width keeps a 40 deg view out of the wall
+@example(low=1.5, high=7.8, half=5.0, fov=300.0)  # no sweep at all does
+@example(low=1e-300, high=1e-300, half=5.0, fov=40.0)  # a period of 1e300 s overflowed the schedule gradient
+def test_schedule_limits_with_any_numbers(low, high, half, fov):
+    check_scheduled_site(scheduled_site({"optimise": True, "min_pan_rate_deg_s": low, "max_pan_rate_deg_s": high,
+                                         "min_half_sweep_deg": half}, fov))
+
+
 def test_valid_values_still_pass():
     """The fuzzing is not vacuous: the unmodified inputs parse."""
     site = parse_site(case_study_dict())
     assert len(site.sensors) == 10 and math.isclose(parse_options({"tolerance": 1e-3}).tolerance, 1e-3)
     ScenarioRanges().validate()
+    scheduled = parse_site(scheduled_site({"optimise": True, "min_half_sweep_deg": 70.0}))  # 20 + 70 <= 90
+    assert scheduled.schedules.optimise and math.isclose(scheduled.schedules.min_half_sweep, math.radians(70.0))
