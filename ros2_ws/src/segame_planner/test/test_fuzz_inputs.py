@@ -135,8 +135,8 @@ def check_scheduled_site(doc) -> None:
     every schedule limit (the site's sweep projected onto them at a boundary point), so the NLPs start feasible, and
     the stopping rule's schedule residual is a number there."""
     import numpy as np
-    from segame_planner.defender import initial_placement
     from segame_planner.bilevel import straight_path
+    from segame_planner.defender import initial_placement
     from segame_planner.schedules import schedule_residual, schedule_violations
 
     try:
