@@ -35,6 +35,7 @@ from .model import (
     headings,
     placement_constants,
     sensor_constants,
+    sight_line_visibility_near,
     static_detection,
     step_hazard,
 )
@@ -139,7 +140,10 @@ def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorCo
     The model's own pieces (model.sensor_hazard), with what does not change with time taken once per
     sensor: an omni sensor's hazard, a directional one's range factor and bearing to every cell. With
     `windows` (rows, columns per step) a directional sensor is evaluated only there; the cells
-    outside hold the omni sensors' hazard alone (the search never reads them).
+    outside hold the omni sensors' hazard alone (the search never reads them). With occlusion, a
+    directional sensor's sight lines are traced only to the cells its field of view reaches at some step:
+    elsewhere Psi is exactly 0 (the sigmoid underflows some 35 deg off a narrow view), and so is K
+    whatever V is.
     """
     consts = placement_constants(consts or sensor_constants(site), positions)
     cos_h, sin_h = headings(consts, site.mission.step_times[:-1])
@@ -152,17 +156,38 @@ def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorCo
         sx, sy = positions[j, 0], positions[j, 1]
         dx, dy = zx - sx, zy - sy
         dist_sq = dx * dx + dy * dy
-        k = static_detection(dist_sq, sx, sy, zx, zy, j, consts, site)
         if not consts.directional[j]:
-            still += step_hazard(k)
+            still += step_hazard(static_detection(dist_sq, sx, sy, zx, zy, j, consts, site,
+                                                  visibility=_visibility(site, sx, sy, zx, zy)))
             continue
         norm = np.sqrt(dist_sq + TINY_DISTANCE_SQ)
         ux, uy = dx / norm, dy / norm
+        fov = [fov_factor(ux[box] * cos_h[j, step] + uy[box] * sin_h[j, step], j, consts)
+               for step, box in enumerate(windows)]
+        seen = None
+        if site.model.occlusion and site.buildings:
+            seen = np.zeros(zx.shape, dtype=bool)
+            for box, f in zip(windows, fov, strict=True):
+                seen[box] |= f > 0.0
+        k = static_detection(dist_sq, sx, sy, zx, zy, j, consts, site, visibility=_visibility(site, sx, sy, zx, zy,
+                                                                                              seen))
         for step, box in enumerate(windows):
-            cos_gamma = ux[box] * cos_h[j, step] + uy[box] * sin_h[j, step]
-            total[step][box] += step_hazard(k[box] * fov_factor(cos_gamma, j, consts))
+            total[step][box] += step_hazard(k[box] * fov[step])
     total += still
     return total
+
+
+def _visibility(site: Site, sx: float, sy: float, zx: np.ndarray, zy: np.ndarray,
+                where: np.ndarray | None = None) -> np.ndarray | None:
+    """V of the sight lines from (sx, sy) to the cells (zx, zy) where `where` holds (all when None), 1 elsewhere;
+    None without occlusion (model.static_detection then has no V)."""
+    if not (site.model.occlusion and site.buildings):
+        return None
+    if where is None:
+        return sight_line_visibility_near(sx, sy, zx, zy, site.buildings, site.model)
+    out = np.ones(zx.shape)
+    out[where] = sight_line_visibility_near(sx, sy, zx[where], zy[where], site.buildings, site.model)
+    return out
 
 
 def _window(grid: Grid, site: Site, k: int, steps: int) -> tuple[slice, slice]:
