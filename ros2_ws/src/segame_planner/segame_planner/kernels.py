@@ -11,8 +11,9 @@ For a line x -> z past a building with faces A_k p <= b_k (model.penetration_dep
     pair k <= l:  w = h_l / (h_k + h_l) (1 for k = l),  T_kl = smooth_max(c_l + w (c_k - c_l), q_l + w (q_k - q_l))
     depth = smooth_min_kl T_kl,  blocked = sigmoid(s (depth - margin))
 Terms below 2^-60 of the largest beside them are left out, as blocked < 2^-60 leaves 1 - blocked exact:
-whole buildings beyond their blocking reach (blocking_reach), buildings whose least pair bound already puts
-blocked below it, and pairs whose weight in the smooth min is below it.
+whole buildings beyond their blocking reach (blocking_reach), buildings with a pair bound that already puts
+blocked below it (the search stops at the first), and pairs whose weight in the smooth min is below it; a
+two-term smooth max whose terms lie SMOOTH_GAP tau apart is their max to rounding.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import numpy as np
 from .site import Building, ModelParams
 
 NEGLIGIBLE_LOG_BLOCKED = -60.0 * math.log(2.0)  # ln 2^-60: a blocked fraction below it leaves 1 - blocked exact
+SMOOTH_GAP = 40.0  # a two-term smooth max whose terms are this many tau apart is their max: exp(-40) = 4e-18 [-]
 
 # A pair's jet, the derivatives of ln K it gathers: z-gradient, x-gradient, Hessian in z or x as `wrt` asks.
 GZ_X, GZ_Y, GX_X, GX_Y, H_XX, H_XY, H_YY = range(7)
@@ -114,24 +116,41 @@ pair_count = compiled(pair_count)
 
 
 @compiled
+def smooth_max_pair(a: float, b: float, tau: float) -> float:
+    """max(a, b) + tau ln(1 + exp(-|a - b| / tau)): model.smooth_max of two values. Past a gap of SMOOTH_GAP tau the
+    added term is below 4e-18 tau, beneath the rounding of the max unless that is within 1e-2 tau of zero, and is
+    left out (no exp and log1p for the pairs whose ends lie far apart, most of them)."""
+    gap = abs(a - b) / tau
+    top = max(a, b)
+    return top if gap > SMOOTH_GAP else top + tau * math.log1p(math.exp(-gap))
+
+
+@compiled
 def depth_bounds(sx: float, sy: float, zx: float, zy: float, normals: np.ndarray, offsets: np.ndarray, tau: float,
-                 ends: np.ndarray, bounds: np.ndarray) -> float:
+                 ends: np.ndarray, bounds: np.ndarray, enough: float) -> float:
     """Each pair's bound T_kl of the depth into bounds (pairs k <= l in order), the ends' values (c, q, h) per face
-    into ends; returns the least bound (the smoothed depth is below it)."""
+    into ends; returns the least bound (the smoothed depth is below it). Returns early, with bounds unfinished, at
+    the first bound below `enough`: the one-face bounds come first, and a line that misses the building by a wide
+    margin has a face with both ends far outside it."""
     faces = len(offsets)
+    least = np.inf
+    i = 0
     for m in range(faces):
         ends[m, 0] = offsets[m] - normals[m, 0] * sx - normals[m, 1] * sy
         ends[m, 1] = offsets[m] - normals[m, 0] * zx - normals[m, 1] * zy
         ends[m, 2] = math.sqrt((ends[m, 0] - ends[m, 1]) ** 2 + tau * tau)
-    least = np.inf
+        bounds[i] = smooth_max_pair(ends[m, 0], ends[m, 1], tau)  # pair (m, m): index i of the order k <= l
+        if bounds[i] < enough:
+            return bounds[i]
+        least = min(least, bounds[i])
+        i += faces - m
     i = 0
     for k in range(faces):
-        for m in range(k, faces):
-            w = 1.0 if m == k else ends[m, 2] / (ends[k, 2] + ends[m, 2])
-            near = ends[m, 0] + w * (ends[k, 0] - ends[m, 0])
-            far = ends[m, 1] + w * (ends[k, 1] - ends[m, 1])
-            top = max(near, far)
-            bounds[i] = top + tau * math.log1p(math.exp(-abs(near - far) / tau))
+        i += 1  # (k, k) is done
+        for m in range(k + 1, faces):
+            w = ends[m, 2] / (ends[k, 2] + ends[m, 2])
+            bounds[i] = smooth_max_pair(ends[m, 0] + w * (ends[k, 0] - ends[m, 0]),
+                                        ends[m, 1] + w * (ends[k, 1] - ends[m, 1]), tau)
             least = min(least, bounds[i])
             i += 1
     return least
@@ -205,8 +224,9 @@ def clear_jets(sx: float, sy: float, zx: float, zy: float, normals: np.ndarray, 
     - s^2 blocked (1 - blocked) grad depth grad depth^T, with the smooth min's hess depth = sum u_i H_i
     - (sum u_i g_i g_i^T - g g^T) / tau over the pairs' weights u_i."""
     tau, sharpness, margin, _ = occlusion
-    least = depth_bounds(sx, sy, zx, zy, normals, offsets, tau, ends, bounds)
-    if sharpness * (least - margin) < NEGLIGIBLE_LOG_BLOCKED:
+    enough = margin + NEGLIGIBLE_LOG_BLOCKED / sharpness  # a depth below it blocks less than 2^-60
+    least = depth_bounds(sx, sy, zx, zy, normals, offsets, tau, ends, bounds, enough)
+    if least < enough:
         return 1.0
     cutoff = least - tau * NEGLIGIBLE_LOG_BLOCKED  # a pair's weight in the smooth min is below 2^-60 above it
     total = 0.0
