@@ -24,7 +24,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
 
 from .geodesic import point_clearances, segments_clear, shortest_path, timed_along
 from .model import (
@@ -206,24 +205,26 @@ def _window(grid: Grid, site: Site, k: int, steps: int) -> tuple[slice, slice]:
 def _forward(H: np.ndarray, grid: Grid, windows: list[tuple[slice, slice]]) -> np.ndarray:
     """V_k for k = 0..N-1 (N, ny, nx): the cheapest lattice path cost from the start to each cell at t_k.
 
-    Each step takes the minimum over all moves at once: V_{k-1} sits in an infinite-bordered copy whose
-    (2r+1)^2 neighbourhood of every cell is a strided view, from which the moves' predecessors are
-    gathered; a move not allowed at a cell adds +inf there.
+    Each step takes the minimum over the moves, one move at a time over the step's window: V_{k-1} sits in an
+    infinite-bordered copy, shifted by the move it is a view of, and a move not allowed at a cell adds +inf there.
     """
     N, ny, nx = H.shape
     r = int(np.abs(grid.moves).max())
-    rows_back, cols_back = r - grid.moves[:, 1], r - grid.moves[:, 0]  # cell (y, x) - move, in the view
-    barrier = np.where(np.moveaxis(grid.allowed, 0, -1), 0.0, np.inf)  # (ny, nx, moves)
+    barrier = np.where(grid.allowed, 0.0, np.inf)  # (moves, ny, nx)
     values = np.full(H.shape, np.inf)
     values[0][grid.start] = H[0][grid.start]
     bordered = np.full((ny + 2 * r, nx + 2 * r), np.inf)
-    neighbourhoods = sliding_window_view(bordered, (2 * r + 1, 2 * r + 1))  # (ny, nx, 2r+1, 2r+1)
     for k in range(1, N):
         rows, cols = windows[k]
+        y0, y1, _ = rows.indices(ny)
+        x0, x1, _ = cols.indices(nx)
         bordered[r:r + ny, r:r + nx] = values[k - 1]
-        before = neighbourhoods[rows, cols][:, :, rows_back, cols_back]  # (rows, cols, moves)
-        before += barrier[rows, cols]
-        values[k][rows, cols] = before.min(axis=-1) + H[k][rows, cols]
+        best = np.full((y1 - y0, x1 - x0), np.inf)
+        arrived = np.empty_like(best)
+        for (dx, dy), wall in zip(grid.moves, barrier, strict=True):  # from cell (y - dy, x - dx)
+            np.add(bordered[r + y0 - dy:r + y1 - dy, r + x0 - dx:r + x1 - dx], wall[rows, cols], out=arrived)
+            np.minimum(best, arrived, out=best)
+        values[k][rows, cols] = best + H[k][rows, cols]
     return values
 
 
