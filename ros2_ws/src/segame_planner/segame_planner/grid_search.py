@@ -44,6 +44,7 @@ LATTICE_BUDGET = 1.2e8  # lattice moves examined per search, N x cells x moves: 
 REACH_IN_CELLS_SQ = (25, 16, 9)  # r^2 for a cell of v_max dt / r, whole r, finest first
 LATTICE_MEMORY = 4e7  # N x cells at most: the DP keeps V_k of every step (8 bytes each) [-]
 WAY_SEARCH_BUDGET = 60.0  # [s] for the way around the buildings when the lattice cannot arrive
+FOV_UNDERFLOW = 44.0  # model.sigmoid(x) = (1 + tanh(x / 2)) / 2 is exactly 0 for x <= -44: tanh(-22) rounds to -1
 COARSEST_REACH_IN_CELLS_SQ = 2  # 9 moves, 0.71 v_max on the axes: only when r = 3 does not fit in memory
 
 
@@ -161,7 +162,8 @@ def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorCo
             continue
         norm = np.sqrt(dist_sq + TINY_DISTANCE_SQ)
         ux, uy = dx / norm, dy / norm
-        fov = [fov_factor(ux[box] * cos_h[j, step] + uy[box] * sin_h[j, step], j, consts)
+        off_view = float(consts.cos_half_fov[j]) - FOV_UNDERFLOW / float(consts.sharpness[j])
+        fov = [_in_view(ux[box] * cos_h[j, step] + uy[box] * sin_h[j, step], off_view, j, consts)
                for step, box in enumerate(windows)]
         seen = None
         if site.model.occlusion and site.buildings:
@@ -174,6 +176,15 @@ def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorCo
             total[step][box] += step_hazard(k[box] * fov[step])
     total += still
     return total
+
+
+def _in_view(cos_gamma: np.ndarray, off_view: float, j: int, consts: SensorConstants) -> np.ndarray:
+    """fov_factor where cos_gamma > off_view, 0 elsewhere: there the sigmoid's argument is below -FOV_UNDERFLOW and
+    its value exactly 0, so the sigmoid is taken only at the cells in or near the view."""
+    out = np.zeros(cos_gamma.shape)
+    near = cos_gamma > off_view
+    out[near] = fov_factor(cos_gamma[near], j, consts)
+    return out
 
 
 def _visibility(site: Site, sx: float, sy: float, zx: np.ndarray, zy: np.ndarray,
