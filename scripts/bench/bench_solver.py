@@ -199,10 +199,11 @@ def held_out(args) -> None:
         for on in (False, True):
             wall, cpu, sol = timed(site, SolverOptions(seed=0, occlusion=on))
             runs[on].append((wall, cpu))
-            robust = "" if sol.robust is None else f" robust P_d {sol.robust.detection_probability:.4f}"
+            robust = "" if sol.robust is None else (f" robust P_d {sol.robust.detection_probability:.4f} in "
+                                                    f"{sol.robust.rounds} rounds {sol.robust.seconds:.1f} s")
             line.append(f"{'on ' if on else 'off'} CPU {cpu:5.1f} s wall {wall:6.1f} s {sol.status:<11} "
                         f"{sol.rounds:3d} rounds {sol.reinitializations} restarts P_d {sol.detection_probability:.4f}"
-                        f"{robust}")
+                        f" global attacker {sol.timings['global']:.1f} s{robust}")
         ratio = runs[True][-1][1] / runs[False][-1][1]
         print(f"  site {name}: " + " | ".join(line) + f" | CPU on/off {ratio:.1f}x", flush=True)
     print(f"  load average after {' '.join(open('/proc/loadavg').read().split()[:3])}")

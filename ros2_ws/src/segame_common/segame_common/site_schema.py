@@ -113,7 +113,7 @@ class ScheduleSpec(Strict):
     optimise: Annotated[bool, Field(strict=True)] = False
     min_pan_rate_deg_s: PanRate = 1.5  # slowest speed level: below it the camera would stop and go
     max_pan_rate_deg_s: PanRate = 7.8  # fastest speed level (uncalibrated RLC-823A figures)
-    min_half_sweep_deg: Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0.0, le=89.0)] = 5.0
+    min_half_sweep_deg: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.1, le=89.0)] = 5.0
 
 
 class GeodeticOrigin(Strict):

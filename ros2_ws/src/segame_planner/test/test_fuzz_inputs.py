@@ -137,7 +137,7 @@ def check_scheduled_site(doc) -> None:
     import numpy as np
     from segame_planner.bilevel import straight_path
     from segame_planner.defender import initial_placement
-    from segame_planner.schedules import schedule_residual, schedule_violations
+    from segame_planner.schedules import project_schedules, schedule_residual, schedule_violations
 
     try:
         site = parse_site(doc)
@@ -148,6 +148,10 @@ def check_scheduled_site(doc) -> None:
         placement = initial_placement(site, np.random.default_rng(0))
         assert schedule_violations(site, placement) == []
         assert np.isfinite(schedule_residual(straight_path(site), placement, site))  # the stopping rule's term
+        narrowest = placement.copy()  # the narrowest, fastest sweep the limits allow
+        narrowest[:, 3] = site.schedules.min_half_sweep
+        narrowest[:, 4] = 4.0 * site.schedules.min_half_sweep / site.schedules.max_pan_rate
+        assert np.isfinite(schedule_residual(straight_path(site), project_schedules(site, narrowest), site))
 
 
 @FUZZ
@@ -161,6 +165,7 @@ def test_schedules_section_of_any_shape(section):
 @example(low=1.5, high=7.8, half=89.0, fov=40.0)  # no sweep of that width keeps a 40 deg view out of the wall
 @example(low=1.5, high=7.8, half=5.0, fov=300.0)  # no sweep at all does
 @example(low=1e-300, high=1e-300, half=5.0, fov=40.0)  # a period of 1e300 s overflowed the schedule gradient
+@example(low=1.5, high=360.0, half=1e-300, fov=40.0)  # and one of 1e-302 s divided by its square, 0
 def test_schedule_limits_with_any_numbers(low, high, half, fov):
     check_scheduled_site(scheduled_site({"optimise": True, "min_pan_rate_deg_s": low, "max_pan_rate_deg_s": high,
                                          "min_half_sweep_deg": half}, fov))
