@@ -14,6 +14,7 @@ setup(
         (f"share/{package_name}/sites", glob("sites/*.yaml")),
         (f"share/{package_name}/config", glob("config/*.yaml")),
     ],
+    scripts=["bin/segame"],  # a plain launcher (bin/segame says why), beside the node's console script
     install_requires=["setuptools"],
     tests_require=["pytest"],
     zip_safe=True,
@@ -24,7 +25,6 @@ setup(
     entry_points={
         "console_scripts": [
             "planner = segame_planner.planner_node:main",
-            "segame = segame_planner.cli:main",
         ],
         "segame.commands": [
             "export = segame_planner.export_cli:add_export_parser",

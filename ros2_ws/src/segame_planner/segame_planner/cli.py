@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from importlib.metadata import entry_points
 from pathlib import Path
 
 # The solver runs on one core; OpenBLAS's threads, started before this is read, only fight over it (one
@@ -184,6 +183,8 @@ def add_registered_commands(sub) -> None:
     """The subcommands other packages register in the COMMANDS entry-point group (`segame detect` from
     segame_detector, `segame montecarlo` from here), each a function that adds its parser. This CLI never
     imports those packages by name; each keeps its heavy imports out of the function that adds the parser."""
+    from importlib.metadata import entry_points  # a tenth of a second: only for the commands that list them
+
     seen = set(OWN_COMMANDS)
     for entry in sorted(entry_points(group=COMMANDS), key=lambda e: e.name):
         if entry.name in seen:  # the same package found twice on the path, or a name already taken
