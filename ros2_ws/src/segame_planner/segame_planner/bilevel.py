@@ -306,7 +306,13 @@ class GameSolver:
         rounds = o.robust_rounds or (o.unconverged_robust_rounds if unsettled else 0)
         if rounds == 0 or solution.global_path is None or self.past_deadline():
             return solution
-        solution.robust = robust_placement(self, solution.positions, solution.path, solution.global_path, rounds)
+        start = (solution.positions, solution.path, solution.global_path)
+        level = cumulative_hazard(solution.global_path, solution.positions, self.site, self.consts)
+        for positions, path in self.fixed_schedule_starts():
+            g = self.global_attacker(positions, path)
+            if g.success and g.hazard > level:
+                start, level = (positions, path, g.solution), g.hazard
+        solution.robust = robust_placement(self, *start, rounds)
         level, robust = solution.detection_probability, solution.robust.detection_probability
         if not unsettled or robust <= level:
             return solution
@@ -315,6 +321,22 @@ class GameSolver:
                        status_text=f"{solution.status_text}; then the robust placement ({solution.robust.rounds} "
                                    f"double-oracle rounds), whose security level P_d {robust:.4f} is above "
                                    f"{level:.4f}, with the global attacker's path against it")
+
+    def fixed_schedule_starts(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """With the schedules the defender's (`schedules.optimise`): the game solved with the site's own sweeps (these
+        options), and its returned and robust placements with those sweeps projected onto the schedule limits at
+        their mounts (schedules.initial_schedules), each with its attacker path. They are placements the joint
+        defender may play, so its robust placement starts from the most secure of them and its own: a defender free
+        to choose its sweeps never ends below the fixed sweeps kept to the same limits. Empty otherwise."""
+        from .schedules import initial_schedules, optimised
+
+        if not optimised(self.site) or self.past_deadline():
+            return []
+        fixed_site = replace(self.site, schedules=replace(self.site.schedules, optimise=False))
+        fixed = GameSolver(fixed_site, self.options).solve()
+        pairs = [(fixed.positions, fixed.path)] + ([] if fixed.robust is None else
+                                                   [(fixed.robust.positions, fixed.robust.path)])
+        return [(initial_schedules(self.site, positions), path) for positions, path in pairs]
 
     def _solution(self, outcomes: list[StartOutcome], first: tuple[np.ndarray, np.ndarray],
                   history: list[RoundRecord]) -> GameSolution:

@@ -218,3 +218,25 @@ def test_the_plan_publishes_each_cameras_chosen_sweep_and_phase(case):
     narrow = placement[:, :2]
     assert cumulative_hazard(path, narrow, described) == pytest.approx(cumulative_hazard(path, placement, site),
                                                                        rel=1e-6)
+
+
+def test_the_joint_defender_ends_no_lower_than_the_fixed_sweeps_kept_to_the_limits():
+    """A defender that chooses its sweeps may play the fixed-sweep game's placements with those sweeps projected onto
+    the limits (GameSolver.fixed_schedule_starts); its robust placement, measured by the same global attacker, is at
+    least as secure as each of them. On the tiny site the joint alternation's own placement is less secure (P_d
+    0.096 against the projected fixed robust placement's 0.116), so a robust placement started from it alone fails."""
+    from segame_planner.bilevel import GameSolver
+    from segame_planner.model import detection_probability
+    from segame_planner.options import SolverOptions
+    from segame_testing.sites import tiny_site_dict
+
+    doc = tiny_site_dict(steps=8)
+    doc["schedules"] = {"optimise": True}
+    solver = GameSolver(parse_site(doc), SolverOptions(max_rounds=2, max_reinitializations=0, descent_rounds=0,
+                                                       robust_rounds=1))
+    sol = solver.solve()
+    starts = solver.fixed_schedule_starts()
+    assert len(starts) == 2 and all(schedule_violations(solver.site, p) == [] for p, _ in starts)
+    levels = [detection_probability(solver.global_attacker(p, a).hazard) for p, a in starts]
+    assert sol.robust.detection_probability >= max(levels) - 1e-12
+    assert schedule_violations(solver.site, sol.robust.positions) == []
