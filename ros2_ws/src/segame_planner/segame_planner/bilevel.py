@@ -28,7 +28,7 @@ import numpy as np
 
 from .attacker import AttackerNlp, NlpResult, max_speed_violation, path_collisions
 from .defender import defender_best_response, initial_placement, make_defender_nlp, random_placement
-from .grid_search import Grid, SightLines, build_grid, grid_best_path
+from .grid_search import Grid, build_grid, grid_best_path
 from .model import cumulative_hazard, detection_probability, sensor_constants
 from .mounts import check_on_boundary
 from .options import OCCLUDED_ROUND_BUDGET, SolverOptions
@@ -48,8 +48,6 @@ from .records import (
 from .site import Site
 
 LATTICE_ANSWERS_KEPT = 16  # placements whose lattice path GameSolver.lattice_answer remembers
-SIGHT_LINES_KEPT = 4  # mounts per sensor whose sight lines to the lattice are kept (grid_search.SightLines) [-]
-SIGHT_CELLS_KEPT = 4_000_000  # and at most this many lines in all (9 bytes each) [-]
 
 
 @dataclass
@@ -87,8 +85,6 @@ class GameSolver:
                                     barrier_start=o.attacker_barrier_start)
         self.defender = make_defender_nlp(site, o.ipopt_tolerance, o.ipopt_max_iterations)
         self.grid: Grid = build_grid(site, o.grid_cell or None)
-        kept = min(SIGHT_LINES_KEPT * len(site.sensors), SIGHT_CELLS_KEPT // (len(self.grid.xs) * len(self.grid.ys)))
-        self.sight = SightLines(site, self.grid, kept)
         self._lattice_answers: dict[bytes, tuple[np.ndarray, float]] = {}
         self.build_seconds = time.perf_counter() - t0
         self.timings: dict[str, float] = {"build": self.build_seconds, "init": 0.0, "attacker": 0.0,
@@ -139,7 +135,7 @@ class GameSolver:
         if key not in self._lattice_answers:
             if len(self._lattice_answers) >= LATTICE_ANSWERS_KEPT:
                 del self._lattice_answers[next(iter(self._lattice_answers))]
-            self._lattice_answers[key] = grid_best_path(self.site, positions, self.grid, self.consts, self.sight)
+            self._lattice_answers[key] = grid_best_path(self.site, positions, self.grid, self.consts)
         path, hazard = self._lattice_answers[key]
         return path.copy(), hazard
 

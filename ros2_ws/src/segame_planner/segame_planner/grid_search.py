@@ -134,7 +134,7 @@ def _allowed(site: Site, pts: np.ndarray, clearances: np.ndarray, free: np.ndarr
 
 
 def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorConstants | None = None,
-                 windows: list[tuple[slice, slice]] | None = None, sight: SightLines | None = None) -> np.ndarray:
+                 windows: list[tuple[slice, slice]] | None = None) -> np.ndarray:
     """h(c, t_k) for every cell and steps k = 0..N-1: array (N, ny, nx) [-].
 
     The model's own pieces (model.sensor_hazard), with what does not change with time taken once per
@@ -143,12 +143,11 @@ def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorCo
     outside hold the omni sensors' hazard alone (the search never reads them). With occlusion, a
     directional sensor's sight lines are traced only to the cells its field of view reaches at some step:
     elsewhere Psi is exactly 0 (the sigmoid underflows some 35 deg off a narrow view), and so is K
-    whatever V is; `sight` keeps the lines of earlier searches (SightLines).
+    whatever V is.
     """
     consts = placement_constants(consts or sensor_constants(site), positions)
     cos_h, sin_h = headings(consts, site.mission.step_times[:-1])
-    sight = sight or SightLines(site, grid)
-    zx, zy = sight.zx, sight.zy
+    zx, zy = np.meshgrid(grid.xs, grid.ys)
     steps = cos_h.shape[1]
     windows = windows or [(slice(None), slice(None))] * steps
     total = np.zeros((steps, len(grid.ys), len(grid.xs)))
@@ -159,7 +158,7 @@ def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorCo
         dist_sq = dx * dx + dy * dy
         if not consts.directional[j]:
             still += step_hazard(static_detection(dist_sq, sx, sy, zx, zy, j, consts, site,
-                                                  visibility=sight.visibility(sx, sy)))
+                                                  visibility=_visibility(site, sx, sy, zx, zy)))
             continue
         norm = np.sqrt(dist_sq + TINY_DISTANCE_SQ)
         ux, uy = dx / norm, dy / norm
@@ -171,7 +170,8 @@ def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorCo
             seen = np.zeros(zx.shape, dtype=bool)
             for box, f in zip(windows, fov, strict=True):
                 seen[box] |= f > 0.0
-        k = static_detection(dist_sq, sx, sy, zx, zy, j, consts, site, visibility=sight.visibility(sx, sy, seen))
+        k = static_detection(dist_sq, sx, sy, zx, zy, j, consts, site, visibility=_visibility(site, sx, sy, zx, zy,
+                                                                                              seen))
         for step, box in enumerate(windows):
             total[step][box] += step_hazard(k[box] * fov[step])
     total += still
@@ -187,37 +187,17 @@ def _in_view(cos_gamma: np.ndarray, off_view: float, j: int, consts: SensorConst
     return out
 
 
-class SightLines:
-    """V from a mount to the lattice's cells, remembered for the last `kept` mounts: the buildings do not move, so a
-    sensor that is where it was in an earlier search (still on its vertex, or a placement asked about again) traces
-    none of its lines twice. Cells are traced as they are asked for (a directional sensor asks for its view's)."""
-
-    def __init__(self, site: Site, grid: Grid, kept: int = 0) -> None:
-        self._site, self._kept = site, kept
-        self.zx, self.zy = np.meshgrid(grid.xs, grid.ys)
-        self._lines: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}  # mount -> (V, traced), oldest first
-        self.traced = 0  # sight lines traced so far (the cache's effect, for the benches)
-
-    def visibility(self, sx: float, sy: float, where: np.ndarray | None = None) -> np.ndarray | None:
-        """V of the lines from (sx, sy) to the cells where `where` holds (all when None), 1 where never asked;
-        None without occlusion (model.static_detection then has no V)."""
-        site = self._site
-        if not (site.model.occlusion and site.buildings):
-            return None
-        key = np.array([sx, sy], dtype=float).tobytes()
-        values, traced = self._lines.pop(key, (None, None))
-        if values is None:
-            values, traced = np.ones(self.zx.shape), np.zeros(self.zx.shape, dtype=bool)
-        need = ~traced if where is None else where & ~traced
-        if need.any():
-            values[need] = sight_line_visibility_near(sx, sy, self.zx[need], self.zy[need], site.buildings, site.model)
-            traced |= need
-            self.traced += int(need.sum())
-        if self._kept > 0:
-            self._lines[key] = (values, traced)
-            if len(self._lines) > self._kept:
-                del self._lines[next(iter(self._lines))]
-        return values
+def _visibility(site: Site, sx: float, sy: float, zx: np.ndarray, zy: np.ndarray,
+                where: np.ndarray | None = None) -> np.ndarray | None:
+    """V of the sight lines from (sx, sy) to the cells (zx, zy) where `where` holds (all when None), 1 elsewhere;
+    None without occlusion (model.static_detection then has no V)."""
+    if not (site.model.occlusion and site.buildings):
+        return None
+    if where is None:
+        return sight_line_visibility_near(sx, sy, zx, zy, site.buildings, site.model)
+    out = np.ones(zx.shape)
+    out[where] = sight_line_visibility_near(sx, sy, zx[where], zy[where], site.buildings, site.model)
+    return out
 
 
 def _window(grid: Grid, site: Site, k: int, steps: int) -> tuple[slice, slice]:
@@ -276,7 +256,7 @@ def _backtrack(values: np.ndarray, grid: Grid, last: tuple[int, int]) -> list[tu
 
 
 def grid_best_path(site: Site, positions: np.ndarray, grid: Grid | None = None,
-                   consts: SensorConstants | None = None, sight: SightLines | None = None) -> tuple[np.ndarray, float]:
+                   consts: SensorConstants | None = None) -> tuple[np.ndarray, float]:
     """Cheapest lattice path z_0..z_N (start and goal exact) and its cost J [-].
 
     When the lattice holds no path that reaches the goal in time (a goal almost v_max T away, or a
@@ -286,7 +266,7 @@ def grid_best_path(site: Site, positions: np.ndarray, grid: Grid | None = None,
     grid = grid or build_grid(site)
     m = site.mission
     windows = [_window(grid, site, k, m.steps) for k in range(m.steps)]
-    H = hazard_field(site, positions, grid, consts, windows, sight)
+    H = hazard_field(site, positions, grid, consts, windows)
     if len(grid.goal_cells):
         values = _forward(H, grid, windows)
         last = values[-1].ravel()[grid.goal_cells]

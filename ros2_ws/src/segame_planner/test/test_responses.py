@@ -15,7 +15,7 @@ from segame_planner.defender import (
     scan_best_response,
 )
 from segame_planner.geodesic import point_clearances, segments_clear
-from segame_planner.grid_search import SightLines, build_grid, grid_best_path, hazard_field
+from segame_planner.grid_search import build_grid, grid_best_path, hazard_field
 from segame_planner.model import cumulative_hazard, headings, sensor_constants, sensor_hazard
 from segame_planner.site import parse_site
 from segame_planner.stp_rrt import stp_rrt_star
@@ -121,24 +121,6 @@ def test_lattice_hazard_field_is_the_model_at_every_cell(occlusion):
     for k in (0, 17, 63):
         expected = hazard_at(points, np.full(len(points), site.mission.step_times[k]), positions, site)
         assert H[k].ravel() == pytest.approx(expected, rel=1e-11)
-
-
-def test_remembered_sight_lines_give_the_same_field_and_trace_only_what_moved():
-    """A lattice field from sight lines kept over searches (SightLines) is the field traced afresh, exactly; a second
-    search with one sensor moved traces that sensor's lines only, and one mount more than it keeps drops the oldest."""
-    site = parse_site(case_study_dict()).with_model(occlusion=True)
-    grid = build_grid(site, cell=2.0)
-    first = random_placement(site, np.random.default_rng(5))
-    moved = first.copy()
-    moved[0] = random_placement(site, np.random.default_rng(6))[0]
-    sight = SightLines(site, grid, kept=len(site.sensors))
-    np.testing.assert_array_equal(hazard_field(site, first, grid, sight=sight), hazard_field(site, first, grid))
-    traced = sight.traced
-    np.testing.assert_array_equal(hazard_field(site, moved, grid, sight=sight), hazard_field(site, moved, grid))
-    assert 0 < sight.traced - traced <= grid.free.size  # sensor 0's lines (those in its view)
-    traced = sight.traced
-    hazard_field(site, first, grid, sight=sight)  # sensor 0's first mount, the oldest of M + 1, was dropped
-    assert 0 < sight.traced - traced <= grid.free.size
 
 
 @pytest.fixture(scope="module")
