@@ -24,7 +24,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
 
 from .geodesic import point_clearances, segments_clear, shortest_path, timed_along
 from .model import (
@@ -35,6 +34,7 @@ from .model import (
     headings,
     placement_constants,
     sensor_constants,
+    sight_line_visibility_near,
     static_detection,
     step_hazard,
 )
@@ -44,6 +44,7 @@ LATTICE_BUDGET = 1.2e8  # lattice moves examined per search, N x cells x moves: 
 REACH_IN_CELLS_SQ = (25, 16, 9)  # r^2 for a cell of v_max dt / r, whole r, finest first
 LATTICE_MEMORY = 4e7  # N x cells at most: the DP keeps V_k of every step (8 bytes each) [-]
 WAY_SEARCH_BUDGET = 60.0  # [s] for the way around the buildings when the lattice cannot arrive
+FOV_UNDERFLOW = 44.0  # model.sigmoid(x) = (1 + tanh(x / 2)) / 2 is exactly 0 for x <= -44: tanh(-22) rounds to -1
 COARSEST_REACH_IN_CELLS_SQ = 2  # 9 moves, 0.71 v_max on the axes: only when r = 3 does not fit in memory
 
 
@@ -139,7 +140,10 @@ def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorCo
     The model's own pieces (model.sensor_hazard), with what does not change with time taken once per
     sensor: an omni sensor's hazard, a directional one's range factor and bearing to every cell. With
     `windows` (rows, columns per step) a directional sensor is evaluated only there; the cells
-    outside hold the omni sensors' hazard alone (the search never reads them).
+    outside hold the omni sensors' hazard alone (the search never reads them). With occlusion, a
+    directional sensor's sight lines are traced only to the cells its field of view reaches at some step:
+    elsewhere Psi is exactly 0 (the sigmoid underflows some 35 deg off a narrow view), and so is K
+    whatever V is.
     """
     consts = placement_constants(consts or sensor_constants(site), positions)
     cos_h, sin_h = headings(consts, site.mission.step_times[:-1])
@@ -152,17 +156,48 @@ def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorCo
         sx, sy = positions[j, 0], positions[j, 1]
         dx, dy = zx - sx, zy - sy
         dist_sq = dx * dx + dy * dy
-        k = static_detection(dist_sq, sx, sy, zx, zy, j, consts, site)
         if not consts.directional[j]:
-            still += step_hazard(k)
+            still += step_hazard(static_detection(dist_sq, sx, sy, zx, zy, j, consts, site,
+                                                  visibility=_visibility(site, sx, sy, zx, zy)))
             continue
         norm = np.sqrt(dist_sq + TINY_DISTANCE_SQ)
         ux, uy = dx / norm, dy / norm
+        off_view = float(consts.cos_half_fov[j]) - FOV_UNDERFLOW / float(consts.sharpness[j])
+        fov = [_in_view(ux[box] * cos_h[j, step] + uy[box] * sin_h[j, step], off_view, j, consts)
+               for step, box in enumerate(windows)]
+        seen = None
+        if site.model.occlusion and site.buildings:
+            seen = np.zeros(zx.shape, dtype=bool)
+            for box, f in zip(windows, fov, strict=True):
+                seen[box] |= f > 0.0
+        k = static_detection(dist_sq, sx, sy, zx, zy, j, consts, site, visibility=_visibility(site, sx, sy, zx, zy,
+                                                                                              seen))
         for step, box in enumerate(windows):
-            cos_gamma = ux[box] * cos_h[j, step] + uy[box] * sin_h[j, step]
-            total[step][box] += step_hazard(k[box] * fov_factor(cos_gamma, j, consts))
+            total[step][box] += step_hazard(k[box] * fov[step])
     total += still
     return total
+
+
+def _in_view(cos_gamma: np.ndarray, off_view: float, j: int, consts: SensorConstants) -> np.ndarray:
+    """fov_factor where cos_gamma > off_view, 0 elsewhere: there the sigmoid's argument is below -FOV_UNDERFLOW and
+    its value exactly 0, so the sigmoid is taken only at the cells in or near the view."""
+    out = np.zeros(cos_gamma.shape)
+    near = cos_gamma > off_view
+    out[near] = fov_factor(cos_gamma[near], j, consts)
+    return out
+
+
+def _visibility(site: Site, sx: float, sy: float, zx: np.ndarray, zy: np.ndarray,
+                where: np.ndarray | None = None) -> np.ndarray | None:
+    """V of the sight lines from (sx, sy) to the cells (zx, zy) where `where` holds (all when None), 1 elsewhere;
+    None without occlusion (model.static_detection then has no V)."""
+    if not (site.model.occlusion and site.buildings):
+        return None
+    if where is None:
+        return sight_line_visibility_near(sx, sy, zx, zy, site.buildings, site.model)
+    out = np.ones(zx.shape)
+    out[where] = sight_line_visibility_near(sx, sy, zx[where], zy[where], site.buildings, site.model)
+    return out
 
 
 def _window(grid: Grid, site: Site, k: int, steps: int) -> tuple[slice, slice]:
@@ -181,24 +216,26 @@ def _window(grid: Grid, site: Site, k: int, steps: int) -> tuple[slice, slice]:
 def _forward(H: np.ndarray, grid: Grid, windows: list[tuple[slice, slice]]) -> np.ndarray:
     """V_k for k = 0..N-1 (N, ny, nx): the cheapest lattice path cost from the start to each cell at t_k.
 
-    Each step takes the minimum over all moves at once: V_{k-1} sits in an infinite-bordered copy whose
-    (2r+1)^2 neighbourhood of every cell is a strided view, from which the moves' predecessors are
-    gathered; a move not allowed at a cell adds +inf there.
+    Each step takes the minimum over the moves, one move at a time over the step's window: V_{k-1} sits in an
+    infinite-bordered copy, shifted by the move it is a view of, and a move not allowed at a cell adds +inf there.
     """
     N, ny, nx = H.shape
     r = int(np.abs(grid.moves).max())
-    rows_back, cols_back = r - grid.moves[:, 1], r - grid.moves[:, 0]  # cell (y, x) - move, in the view
-    barrier = np.where(np.moveaxis(grid.allowed, 0, -1), 0.0, np.inf)  # (ny, nx, moves)
+    barrier = np.where(grid.allowed, 0.0, np.inf)  # (moves, ny, nx)
     values = np.full(H.shape, np.inf)
     values[0][grid.start] = H[0][grid.start]
     bordered = np.full((ny + 2 * r, nx + 2 * r), np.inf)
-    neighbourhoods = sliding_window_view(bordered, (2 * r + 1, 2 * r + 1))  # (ny, nx, 2r+1, 2r+1)
     for k in range(1, N):
         rows, cols = windows[k]
+        y0, y1, _ = rows.indices(ny)
+        x0, x1, _ = cols.indices(nx)
         bordered[r:r + ny, r:r + nx] = values[k - 1]
-        before = neighbourhoods[rows, cols][:, :, rows_back, cols_back]  # (rows, cols, moves)
-        before += barrier[rows, cols]
-        values[k][rows, cols] = before.min(axis=-1) + H[k][rows, cols]
+        best = np.full((y1 - y0, x1 - x0), np.inf)
+        arrived = np.empty_like(best)
+        for (dx, dy), wall in zip(grid.moves, barrier, strict=True):  # from cell (y - dy, x - dx)
+            np.add(bordered[r + y0 - dy:r + y1 - dy, r + x0 - dx:r + x1 - dx], wall[rows, cols], out=arrived)
+            np.minimum(best, arrived, out=best)
+        values[k][rows, cols] = best + H[k][rows, cols]
     return values
 
 
