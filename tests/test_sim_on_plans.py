@@ -86,7 +86,10 @@ def test_the_drone_shows_wherever_it_is_in_view_on_the_planners_plan(repo, solve
             frame, truth = render_frame(cam, t, list(world.buildings), drone, clutter, noise=0.0)
             empty, _ = render_frame(cam, t, list(world.buildings), None, clutter, noise=0.0)
             window = (slice(int(v) - 2, int(v) + 3), slice(int(u) - 2, int(u) + 3))
-            drawn = float(np.abs(frame[window].astype(float) - empty[window]).max()) > 20.0
+            change = float(np.abs(frame[window].astype(float) - empty[window]).max())
+            # a drone spanning half a pixel or more shows at full contrast; a smaller one darkens the frame by its
+            # true area (render/frame.py), faint against a wall, but any change at all where it is in view
+            drawn = change > (20.0 if truth.size >= 0.5 else 0.0)
             expected = seen_by_brute_force(eye, drone.position, world, own, onto_wall)
             if expected is None:
                 continue
