@@ -216,6 +216,13 @@ def test_the_shipped_sim_facility_resolves_against_the_install_tree():
     assert all(node.executable.is_file() for node in facility.nodes)
 
 
+def _start_console_script(install: Path, description: Path, log_dir: Path) -> subprocess.Popen:
+    """`segame_facility` (its module) on `description` against `install`, its stdout piped as text."""
+    env = dict(os.environ, SEGAME_INSTALL=str(install))
+    return subprocess.Popen([sys.executable, "-m", "segame_bringup.cli", str(description), "--log-dir", str(log_dir)],
+                            stdout=subprocess.PIPE, text=True, env=env)
+
+
 def test_the_console_script_prints_state_changes_and_stops_all_on_sigint(tmp_path):
     install = _install(tmp_path)
     stop_log = tmp_path / "stops.txt"
@@ -226,9 +233,7 @@ nodes:
   - {{name: second, package: fakepkg, executable: sleeper, after: [first],
      env: {{NODE: second, STOP_LOG: "{stop_log}"}}, ready: {{after_s: 0.2}}}}
 """)
-    env = dict(os.environ, SEGAME_INSTALL=str(install))
-    cli = subprocess.Popen([sys.executable, "-m", "segame_bringup.cli", str(path), "--log-dir", str(tmp_path / "logs")],
-                           stdout=subprocess.PIPE, text=True, env=env)
+    cli = _start_console_script(install, path, tmp_path / "logs")
     lines = []
     for line in cli.stdout:
         lines.append(line.strip())
@@ -263,9 +268,7 @@ nodes:
   - {{name: second, package: fakepkg, executable: terminated, after: [first], env: {{STOP_LOG: "{stop_log}"}},
      ready: {{after_s: 0.2}}}}
 """)
-    env = dict(os.environ, SEGAME_INSTALL=str(install))
-    cli = subprocess.Popen([sys.executable, "-m", "segame_bringup.cli", str(path), "--log-dir", str(tmp_path / "logs")],
-                           stdout=subprocess.PIPE, text=True, env=env)
+    cli = _start_console_script(install, path, tmp_path / "logs")
     pids = []
     for line in cli.stdout:
         if ": running pid " in line:
