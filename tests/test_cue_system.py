@@ -5,6 +5,7 @@ is lost, and still stops the camera when it exits."""
 from __future__ import annotations
 
 import math
+import threading
 import time
 
 import httpx
@@ -18,10 +19,12 @@ from segame_common.time_conversions import time_from_seconds
 from segame_msgs.msg import FusedTrack, FusedTrackArray, PanSchedule, PtzState, SensorMount, SensorMountArray
 from std_msgs.msg import Header
 
-PSI0, HALF, PERIOD = math.radians(90.0), math.radians(40.0), 32.0  # 5 deg/s sweep
+# a 5 deg/s sweep over 70-110 deg: the camera (7.8 deg/s at its top level) meets it again within half a period
+# from wherever the cue leaves it, so rejoining is judged against one period without waiting for most of one
+PSI0, HALF, PERIOD = math.radians(90.0), math.radians(20.0), 16.0
 HOME = math.radians(270.0)  # camera pan 0 looks along -y
 MOUNT = (10.0, -5.0, 4.0)
-DRONE_BEARING = math.radians(145.0)  # outside the sweep (50-130 deg): only a cue points there
+DRONE_BEARING = math.radians(125.0)  # outside the sweep: only a cue points there
 DRONE = (MOUNT[0] + 20.0 * math.cos(DRONE_BEARING), MOUNT[1] + 20.0 * math.sin(DRONE_BEARING), 10.0)
 
 
@@ -42,6 +45,31 @@ def tracks(track_id: int) -> FusedTrackArray:
     return FusedTrackArray(header=header, plan_id="plan-cue", tracks=[track])
 
 
+class TrackFeed:
+    """Track 5 on /segame/tracks at 10 Hz from a thread of its own while inside `with`: the test's own waits (an
+    HTTP read of the fake's axis, a spin) on a loaded machine must not read to the driver as a lost track."""
+
+    def __init__(self, publisher) -> None:
+        self.publisher = publisher
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def _run(self) -> None:
+        while not self._stop.wait(0.1):
+            self.publisher.publish(tracks(5))
+
+    def __enter__(self) -> TrackFeed:
+        self._stop.clear()
+        self.publisher.publish(tracks(5))
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+        return self
+
+    def __exit__(self, *_) -> None:
+        self._stop.set()
+        self._thread.join()
+
+
 def test_a_cued_driver_holds_the_track_then_rejoins_its_schedule_and_stops_on_exit(processes, ros, tmp_path, creds):
     url = start_fake_camera(processes, "fake_reolink", creds)  # the driver's nominal RLC-823A figures
     epoch = float(int(time.time()))
@@ -60,16 +88,18 @@ def test_a_cued_driver_holds_the_track_then_rejoins_its_schedule_and_stops_on_ex
                           and abs(math.degrees(states[-1].tracking_error)) < 3.0, timeout=40), "never on schedule"
 
     pub = ros.node.create_publisher(FusedTrackArray, "/segame/tracks", STATE_QOS)
+    heard = TrackFeed(pub)
     aims, deadline = [], time.monotonic() + 25.0
-    while time.monotonic() < deadline:  # /segame/tracks at 10 Hz while the drone is there
-        pub.publish(tracks(5))
-        ros.spin_until(lambda: False, timeout=0.1)
-        aims.append((time.monotonic(), true_aim(url)))
-        if len(aims) > 30 and all(off_by_deg(a, DRONE_BEARING) < 2.0 for _, a in aims[-30:]):
-            break
+    with heard:  # /segame/tracks at 10 Hz while the drone is there
+        while time.monotonic() < deadline:
+            ros.spin_until(lambda: False, timeout=0.1)
+            aims.append((time.monotonic(), true_aim(url)))
+            if len(aims) > 30 and all(off_by_deg(a, DRONE_BEARING) < 2.0 for _, a in aims[-30:]):
+                break
     assert "cue on track 5" in driver.output
     assert all(off_by_deg(a, DRONE_BEARING) < 2.0 for _, a in aims[-30:]), \
-        f"not holding the drone: {math.degrees(aims[-1][1]):.1f} deg, the drone at {math.degrees(DRONE_BEARING)}"
+        f"not holding the drone: {math.degrees(aims[-1][1]):.1f} deg, the drone at " \
+        f"{math.degrees(DRONE_BEARING):.1f}:\n{driver.output}"
 
     # the track is lost (no more messages): the cue ends and the camera goes back onto psi(t)
     lost_at = time.monotonic()
@@ -83,9 +113,8 @@ def test_a_cued_driver_holds_the_track_then_rejoins_its_schedule_and_stops_on_ex
     assert off_by_deg(aim, planned) < 3.0, "the driver says it is back, the camera disagrees"
 
     # the same track again is not cued a second time
-    for _ in range(20):
-        pub.publish(tracks(5))
-        ros.spin_until(lambda: False, timeout=0.1)
+    with heard:
+        ros.spin_until(lambda: False, timeout=2.0)
     assert driver.output.count("cue on track 5 for at most") == 1
 
     assert driver.stop() == 0

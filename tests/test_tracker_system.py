@@ -23,7 +23,7 @@ PUBLISHER = Path(__file__).resolve().parent / "sighting_publisher.py"
 PLAN = "plan-tracker-7"
 CAMERAS = {"west": ((0.0, 0.0, 4.0), math.radians(45)), "east": ((30.0, 0.0, 4.0), math.radians(135))}
 LATENCY = {"west": 0.1, "east": 0.8}  # [s] capture to publication
-START, END, DURATION = np.array([5.0, 15.0, 8.0]), np.array([25.0, 18.0, 9.0]), 9.0
+START, END, DURATION = np.array([5.0, 15.0, 8.0]), np.array([18.0, 17.0, 8.65]), 6.0  # 2.2 m/s
 LOST_TIMEOUT = 2.0
 
 

@@ -224,7 +224,8 @@ def camera_lines(listener: Listener, mounts: dict, times: np.ndarray, positions:
     return lines
 
 
-def track_lines(listener: Listener, times: np.ndarray, positions: np.ndarray, arrived: float) -> list[str]:
+def track_lines(listener: Listener, times: np.ndarray, positions: np.ndarray, arrived: float,
+                q: float) -> list[str]:
     """The fused (3-D) tracks against truth: per track id, and over the drone's own (those whose median error is
     under ON_DRONE m; the others are tracks of clutter rays paired across the cameras)."""
     fused = [(seconds_of(m.header.stamp), t) for m in listener.tracks for t in m.tracks
@@ -256,9 +257,49 @@ def track_lines(listener: Listener, times: np.ndarray, positions: np.ndarray, ar
     e = err[drone]
     out.append(f"the drone's 3-D states against truth at their stamps: RMS {math.sqrt(np.mean(e ** 2)):.3f} m, "
                f"median {np.median(e):.3f} m, 95th pct {np.percentile(e, 95):.3f} m over {int(drone.sum())} states "
-               f"({np.ptp(stamps[drone]):.0f} s); position NEES mean {np.mean(nees[drone]):.2f} (3 expected); "
-               f"all 3-D states: RMS {math.sqrt(np.mean(err ** 2)):.3f} m")
+               f"({np.ptp(stamps[drone]):.0f} s); all 3-D states: RMS {math.sqrt(np.mean(err ** 2)):.3f} m")
+    filtered = [filtered_state(t, s, q) for (s, t), d in zip(fused, drone, strict=True) if d]
+    at = np.array([f[0] for f in filtered])
+    d_f = np.array([f[1] for f in filtered]) - truth_at(times, positions, at)
+    nees_f = np.array([float(d @ np.linalg.solve(f[2], d)) for f, d in zip(filtered, d_f, strict=True)])
+    out.append(f"position NEES (3 expected): {nees_band(nees[drone], stamps[drone])} as published; "
+               f"{nees_band(nees_f, at)} as filtered (each state taken back to its last update, "
+               f"{np.median(stamps[drone] - at):.2f} s earlier at the median; error there RMS "
+               f"{math.sqrt(np.mean(np.sum(d_f ** 2, axis=1))):.3f} m)")
     return out
+
+
+def filtered_state(track, stamp: float, q: float) -> tuple[float, np.ndarray, np.ndarray]:
+    """(time, position, position covariance) of a published track at its last update: the message is the filter's
+    state there predicted to `stamp` by the constant-velocity model (x' = F x, P' = F P F^T + Q, Q the white
+    acceleration's q [[dt^3/3, dt^2/2], [dt^2/2, dt]] per axis), undone here."""
+    t = seconds_of(track.last_update)
+    dt = max(0.0, stamp - t)
+    eye = np.eye(3)
+    f_inv = np.block([[eye, -dt * eye], [np.zeros((3, 3)), eye]])
+    noise = q * np.block([[dt ** 3 / 3 * eye, dt ** 2 / 2 * eye], [dt ** 2 / 2 * eye, dt * eye]])
+    x = f_inv @ np.array([track.position.x, track.position.y, track.position.z,
+                          track.velocity.x, track.velocity.y, track.velocity.z])
+    p = f_inv @ (np.array(track.covariance).reshape(6, 6) - noise) @ f_inv.T
+    return t, x[:3], p[:3, :3]
+
+
+def nees_band(nees: np.ndarray, stamps: np.ndarray, spacing: float = 2.0) -> str:
+    """Mean NEES, the share of states inside chi-square(3)'s 95% interval, and the mean over states at least
+    `spacing` s apart (nearly independent: the filter forgets in about a second) against the 95% band of a mean
+    of that many (scipy.stats, independent of the tracker)."""
+    from scipy.stats import chi2
+
+    lo, hi = chi2.ppf([0.025, 0.975], 3)
+    picked, last = [], -math.inf
+    for k in np.argsort(stamps):
+        if stamps[k] - last >= spacing:
+            picked.append(k)
+            last = stamps[k]
+    n = len(picked)
+    band = chi2.ppf([0.025, 0.975], 3 * n) / n
+    return (f"mean {np.mean(nees):.2f}, {100 * np.mean((nees >= lo) & (nees <= hi)):.0f}% in [{lo:.2f}, {hi:.2f}]; "
+            f"{n} states {spacing:g} s apart: mean {np.mean(nees[picked]):.2f}, band [{band[0]:.2f}, {band[1]:.2f}]")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -346,7 +387,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"detector {cam}: {d.get('fps', '-')} frames/s (its last /diagnostics); capture to arrival here "
               f"median/90th/max {quartiles} s over {len(late)} sighting messages")
     print("tracker:", {k: v for k, v in listener.diagnostics.get("segame/tracker", {}).items()})
-    for line in track_lines(listener, times, positions, arrived):
+    q = yaml.safe_load(TRACKER_PARAMS.read_text())["/**"]["ros__parameters"]["process_noise"]
+    for line in track_lines(listener, times, positions, arrived, q):
         print(line)
     print(f"dead nodes: {dead}; load {load()}; logs in {tmp / 'logs'}")
     listener.close()

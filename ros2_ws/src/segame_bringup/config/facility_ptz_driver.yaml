@@ -7,6 +7,9 @@
     backend: reolink
     address: ${address}            # the sim's fake RLC-823A HTTP API
     credentials_file: camera.yaml
+    # the sim's fake RLC-823A axis, measured by ptz_calibrate (docs/tracker.md, "Calibration of the sim's
+    # cameras"); without it the driver states the 25 % nominal counts-per-degree error in every pan sigma
+    calibration_file: ros2_ws/src/segame_bringup/config/sim_camera_calibration.json
     home_heading: ${home_heading}  # [rad] map heading of the camera's pan 0, CCW from +x
     pan_clockwise: true
     schedule_source: plan          # phase psi(t) from the plan's epoch
