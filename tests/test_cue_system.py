@@ -25,6 +25,7 @@ PSI0, HALF, PERIOD = math.radians(90.0), math.radians(20.0), 16.0
 HOME = math.radians(270.0)  # camera pan 0 looks along -y
 MOUNT = (10.0, -5.0, 4.0)
 DRONE_BEARING = math.radians(125.0)  # outside the sweep: only a cue points there
+HOLD_S = 3.0  # [s] the cued camera must stay on the drone this long
 DRONE = (MOUNT[0] + 20.0 * math.cos(DRONE_BEARING), MOUNT[1] + 20.0 * math.sin(DRONE_BEARING), 10.0)
 
 
@@ -43,6 +44,15 @@ def tracks(track_id: int) -> FusedTrackArray:
                        confirmed=True, position=Point(x=DRONE[0], y=DRONE[1], z=DRONE[2]),
                        covariance=list(np.eye(6).ravel() * 0.01), cameras=["cam1"], cue_camera="cam1")
     return FusedTrackArray(header=header, plan_id="plan-cue", tracks=[track])
+
+
+def holds(aims: list[tuple[float, float]], seconds: float = HOLD_S) -> bool:
+    """The camera's true aim (time, angle) stayed within 2 deg of the drone over the last `seconds`, read at
+    least 5 times (the window is in time, not in reads: a loaded machine reads less often)."""
+    if not aims or aims[-1][0] - aims[0][0] < seconds:
+        return False
+    recent = [a for t, a in aims if t >= aims[-1][0] - seconds]
+    return len(recent) >= 5 and all(off_by_deg(a, DRONE_BEARING) < 2.0 for a in recent)
 
 
 class TrackFeed:
@@ -89,15 +99,15 @@ def test_a_cued_driver_holds_the_track_then_rejoins_its_schedule_and_stops_on_ex
 
     pub = ros.node.create_publisher(FusedTrackArray, "/segame/tracks", STATE_QOS)
     heard = TrackFeed(pub)
-    aims, deadline = [], time.monotonic() + 25.0
+    aims, deadline = [], time.monotonic() + 40.0
     with heard:  # /segame/tracks at 10 Hz while the drone is there
         while time.monotonic() < deadline:
             ros.spin_until(lambda: False, timeout=0.1)
             aims.append((time.monotonic(), true_aim(url)))
-            if len(aims) > 30 and all(off_by_deg(a, DRONE_BEARING) < 2.0 for _, a in aims[-30:]):
+            if holds(aims):
                 break
     assert "cue on track 5" in driver.output
-    assert all(off_by_deg(a, DRONE_BEARING) < 2.0 for _, a in aims[-30:]), \
+    assert holds(aims), \
         f"not holding the drone: {math.degrees(aims[-1][1]):.1f} deg, the drone at " \
         f"{math.degrees(DRONE_BEARING):.1f}:\n{driver.output}"
 

@@ -37,6 +37,28 @@ def test_shipped_intrinsics_match_the_sims_default_camera():
     assert intrinsics.hfov_by_zoom[0] == sim["video_hfov"]
 
 
+def test_the_sim_facilitys_intrinsics_match_its_cameras_and_its_calibration_the_sims_axis():
+    """facility_detector.yaml's intrinsics are the camera facility_sim.yaml serves (size, hfov), and the
+    calibration facility_ptz_driver.yaml names (measured by ptz_calibrate) is the sim's pan axis: its counts per
+    degree and the fake's speed table (segame_sim's pan model) within 2 %."""
+    from segame_ptz.calibration import load
+    from segame_sim.fakes.pan_model import PanModelConfig, tier_speed
+
+    config = SRC / "segame_bringup/config"
+    repo = SRC.parents[1]
+    sim = yaml.safe_load((SRC / "segame_sim/config/sim.yaml").read_text())["sim"]["ros__parameters"]
+    sim.update(yaml.safe_load((config / "facility_sim.yaml").read_text())["sim"]["ros__parameters"])
+    detector = yaml.safe_load((config / "facility_detector.yaml").read_text())["/**"]["ros__parameters"]
+    intrinsics = load_intrinsics(repo / detector["intrinsics_file"])
+    assert (intrinsics.width, intrinsics.height) == (sim["video_width"], sim["video_height"])
+    assert intrinsics.hfov_by_zoom[detector.get("zoom_level", 0)] == sim["video_hfov"]
+    driver = yaml.safe_load((config / "facility_ptz_driver.yaml").read_text())["/**"]["ros__parameters"]
+    cal = load(repo / driver["calibration_file"])
+    assert abs(cal.counts_per_degree / PanModelConfig().counts_per_degree - 1) < 0.02
+    for level, speed in zip(cal.levels, cal.speeds, strict=True):
+        assert abs(speed / tier_speed(level) - 1) < 0.02, (level, speed)
+
+
 def test_the_sim_facilitys_per_camera_templates_render_to_declared_parameters(tmp_path):
     """config/facility_ptz_driver.yaml and facility_detector.yaml, rendered for a camera as the sim writes it."""
     from segame_bringup.cameras import CamerasFile, camera_fields, render_params_file

@@ -6,6 +6,6 @@
     camera_id: ${camera}
     video_url: ${flv_url}          # the camera's HTTP-FLV main stream (its timestamps are the capture times)
     credentials_file: camera.yaml
-    intrinsics_file: ros2_ws/src/segame_bringup/config/facility_intrinsics.yaml   # facility_sim.yaml's 30 deg camera
+    intrinsics_file: ros2_ws/src/segame_detector/config/intrinsics_sim_640x360.yaml   # the sim's 87 deg camera
     mount_source: plan             # the camera's position from /segame/plan/mounts
     frame_id: map

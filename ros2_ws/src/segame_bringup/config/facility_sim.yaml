@@ -9,7 +9,5 @@ sim:
     max_speed: 0.0                 # [m/s] 0 = the site's attacker.max_speed, as the planner plans with
     video_width: 640               # [px] the detector's intrinsics scale with the width (same 16:9, same hfov)
     video_height: 360
-    video_hfov: 0.5235987755982988 # [rad] 30 deg: zoomed to the plan's field of view (the site's fov_deg), as
-                                   # the planner counts it; facility_intrinsics.yaml is the detector's match
     video_fps: 15.0
     seed: 0
