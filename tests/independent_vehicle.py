@@ -66,6 +66,7 @@ LOG_PERIOD_S = 0.025
 ITEM_TIMEOUT_S = 0.25  # the mission protocol's timeout for mission items
 MISSION_RETRIES = 5
 MAX_ITEMS = 400
+PEER_TIMEOUT_S = 10.0  # a ground station silent this long is no longer sent to (PX4's COM_DL_LOSS_T default)
 GRAVITY = 9.80665
 SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)  # Linux's value; Python does not name it
 
@@ -228,10 +229,10 @@ class Link:
         self.peers[addr] = arrival
 
     def write(self, buf: bytes) -> None:
-        """pymavlink's file interface: one message to every peer heard in the last 3 s."""
+        """pymavlink's file interface: one message to every peer heard in the last PEER_TIMEOUT_S."""
         now = time.time()
         for addr, heard in list(self.peers.items()):
-            if now - heard > 3.0:
+            if now - heard > PEER_TIMEOUT_S:
                 del self.peers[addr]
                 print(f"peer {addr[0]}:{addr[1]} silent for {now - heard:.1f} s: no longer sent to", flush=True)
             elif self.rng.random() >= self.loss:
@@ -656,6 +657,10 @@ class Vehicle:
         self.report["mission_downloads"].append({"requests": [], "ack": None})
         self.autopilot.mission_count_send(msg.get_srcSystem(), msg.get_srcComponent(),
                                           len(self.mission) if kind == 0 else 0, kind)
+        if self.args.stray_mission_ack:  # a late copy of the upload's ACK, as a link that repeats a datagram
+            self.args.stray_mission_ack = False
+            self.say("a stray MISSION_ACK (accepted) after the count (fault)")
+            self.mission_ack(self.sender(msg), mav.MAV_MISSION_ACCEPTED)
 
     def on_mission_request_int(self, msg) -> None:
         if not self.report["mission_downloads"]:
@@ -753,6 +758,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--drop-item-every", type=int, default=0, help="lose the first copy of every Nth item")
     parser.add_argument("--drop-first", action="append", default=[],
                         help="lose the first message of this type (COMMAND_LONG:N: of command N)")
+    parser.add_argument("--stray-mission-ack", action="store_true",
+                        help="repeat the upload's MISSION_ACK once, just after the first download's count")
     parser.add_argument("--loss", type=float, default=0.0, help="datagram loss each way [0-1]")
     parser.add_argument("--seed", type=int, default=7)
     args = parser.parse_args(argv)

@@ -86,9 +86,11 @@ class Vehicle:
 
 @pytest.fixture
 def vehicle(tmp_path):
-    # every 3rd mission item is lost once (re-requested after 250 ms), the first OFFBOARD request is lost (the
-    # ground station must send it again) and the first arming is refused by a pre-arm check
-    v = Vehicle(tmp_path, "--drop-item-every", "3", "--drop-first", "COMMAND_LONG:176", "--prearm-rejects", "1")
+    # every 3rd mission item is lost once (re-requested after 250 ms), the upload's MISSION_ACK comes again during
+    # the read-back, the first OFFBOARD request is lost (the ground station must send it again) and the first
+    # arming is refused by a pre-arm check
+    v = Vehicle(tmp_path, "--drop-item-every", "3", "--stray-mission-ack", "--drop-first", "COMMAND_LONG:176",
+                "--prearm-rejects", "1")
     try:
         yield v
     finally:
@@ -233,6 +235,7 @@ def test_redteam_flies_an_independent_px4_by_the_specification(processes, tmp_pa
     assert {tuple(c["to"]) for c in report["commands"]} == {(SYSTEM_ID, AUTOPILOT_COMPONENT)}  # not the gimbal
     modes_asked = [c for c in report["commands"] if c["command"] == 176]
     assert modes_asked[0]["params"] == [1.0, 6.0, 0.0]  # custom mode enabled, OFFBOARD
+    assert modes_asked[0]["confirmation"] >= 1  # the first was lost: its resend counts up (the command protocol)
     arming = [c for c in report["commands"] if c["command"] == 400 and c["params"][0] == 1.0]
     assert [c["result"] for c in arming[:2]] == [1, 0]  # TEMPORARILY_REJECTED, then armed on the next try
     assert report["setpoints"] and all(key.startswith("frame 1 mask") for key in report["setpoints"])

@@ -40,6 +40,7 @@ TELEMETRY_STREAMS = ((mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 25.0), (mav.MAVLINK
                      (mav.MAVLINK_MSG_ID_ATTITUDE, 25.0), (mav.MAVLINK_MSG_ID_SYS_STATUS, 1.0),
                      (mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, 1.0))  # (message id, rate [Hz])
 MISSION_TIMEOUT, MISSION_TRIES = 1.5, 5  # [s] per message, tries (the mission protocol's defaults)
+RESEND_WINDOW = 3.0  # [s] the same command sent again within this is a resend: its confirmation counts up
 POSITION_VELOCITY_MASK = (mav.POSITION_TARGET_TYPEMASK_AX_IGNORE | mav.POSITION_TARGET_TYPEMASK_AY_IGNORE
                           | mav.POSITION_TARGET_TYPEMASK_AZ_IGNORE | mav.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE)
 R_ENU_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
@@ -57,6 +58,12 @@ class MissionItem:
 
 class MissionError(RuntimeError):
     pass
+
+
+def mission_result(result: int) -> str:
+    """A MAV_MISSION_RESULT by its name (the number when it has none)."""
+    entry = mav.enums["MAV_MISSION_RESULT"].get(result)
+    return entry.name if entry else str(result)
 
 
 def orientation_in_map(roll: float, pitch: float, yaw: float) -> np.ndarray:
@@ -82,6 +89,7 @@ class MavlinkVehicle:
                                                dialect="common", autoreconnect=True)
         self.conn.mav.robust_parsing = True
         self._send_lock = threading.Lock()
+        self._resends: dict[tuple, tuple[int, float]] = {}  # command and params: (confirmation, when sent)
         self._state_lock = threading.Lock()
         self._telemetry = Telemetry()
         self._mission: queue.Queue = queue.Queue(maxsize=256)
@@ -214,8 +222,15 @@ class MavlinkVehicle:
         return (HOLD if custom in ARDUCOPTER_ALSO_HOLD else OTHER), f"ardupilot {custom}"
 
     def command(self, command: int, *params: float) -> None:
+        """COMMAND_LONG; the same command and params again within RESEND_WINDOW is a resend, and the command
+        protocol has a resend count its `confirmation` up (mavlink.io/en/services/command.html)."""
         p = [*params, *([0.0] * (7 - len(params)))]
-        self._send(mav.MAVLink_command_long_message(*self.target, command, 0, *p))
+        key, now = (command, *(round(float(v), 6) if math.isfinite(v) else str(v) for v in p)), time.monotonic()
+        with self._send_lock:
+            self._resends = {k: v for k, v in self._resends.items() if now - v[1] <= RESEND_WINDOW}
+            confirmation = min(self._resends[key][0] + 1, 255) if key in self._resends else 0
+            self._resends[key] = (confirmation, now)
+        self._send(mav.MAVLink_command_long_message(*self.target, command, confirmation, *p))
 
     def request_mode(self, mode: str) -> None:
         if self.flavour == PX4:
@@ -301,10 +316,11 @@ class MavlinkVehicle:
                 self._send(last_sent)
                 continue
             if msg.get_type() == "MISSION_ACK":
-                if msg.type == mav.MAV_MISSION_ACCEPTED and len(served) == len(messages):
-                    return repeats
-                name = mav.enums["MAV_MISSION_RESULT"].get(msg.type)
-                raise MissionError(f"mission upload refused: {name.name if name else msg.type}")
+                if msg.type == mav.MAV_MISSION_ACCEPTED:
+                    if len(served) == len(messages):
+                        return repeats
+                    continue  # a late copy of an earlier transfer's ACK: not an error code, so not an end
+                raise MissionError(f"mission upload refused: {mission_result(msg.type)}")
             if not 0 <= msg.seq < len(messages):
                 raise MissionError(f"mission upload: vehicle asked for item {msg.seq} of {len(messages)}")
             if msg.seq in served:
@@ -336,7 +352,9 @@ class MavlinkVehicle:
                 if msg is None:
                     break
                 if msg.get_type() == "MISSION_ACK":
-                    raise MissionError(f"mission read-back refused: result {msg.type}")
+                    if msg.type == mav.MAV_MISSION_ACCEPTED:
+                        continue  # the upload's ACK again (its last item came twice): only an error code ends this
+                    raise MissionError(f"mission read-back refused: {mission_result(msg.type)}")
                 if wanted(msg):
                     return msg
         raise MissionError(f"mission read-back: no {kinds[0]} after {MISSION_TRIES} tries")
