@@ -130,13 +130,16 @@ ONVIF_MATRIX = (
 )
 
 
-def matrix(frame: MountFrame, minutes: float, rate: float) -> None:
-    """Issue 34's cameras: each calibrated first, then swept at 2, 5 and 8 deg/s (ONVIF at 5)."""
+def matrix(frame: MountFrame, minutes: float, rate: float, rows: str = "", speeds: tuple[float, ...] = ()) -> None:
+    """Issue 34's cameras: each calibrated first, then swept at 2, 5 and 8 deg/s (ONVIF at 5); `rows` (camera
+    numbers, counted from 0 in MATRIX then ONVIF_MATRIX, "0,5") and `speeds` narrow it."""
+    cameras = MATRIX + ONVIF_MATRIX
+    chosen = [cameras[int(k)] for k in rows.split(",")] if rows else cameras
     print("| camera | sweep | RMS | max | extremes: worst | Stops / turns | most Stops at one turn | calibration check "
           "| coast fitted | floors |")
     print("|---|---|---|---|---|---|---|---|---|---|")
-    for quirks in MATRIX + ONVIF_MATRIX:
-        for speed in (5.0,) if quirks.onvif else (2.0, 5.0, 8.0):
+    for quirks in chosen:
+        for speed in [v for v in ((5.0,) if quirks.onvif else (2.0, 5.0, 8.0)) if not speeds or v in speeds]:
             trace, driver = follow(quirks, schedule_at(speed), frame, minutes, rate)
             cal = driver.cal
             worst = np.max(np.abs(trace.errors))
@@ -231,12 +234,14 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="one camera, one sweep (the smoke test's run)")
     ap.add_argument("--matrix", action="store_true", help="issue 34's cameras only (8-25 counts/deg, 40-250 ms, "
                     "0.1-1.0 s coasts of either shape)")
+    ap.add_argument("--rows", default="", help="with --matrix: these cameras only, by number from 0 (\"0,3\")")
+    ap.add_argument("--speeds", default="", help="with --matrix: these sweep speeds only [deg/s] (\"2,8\")")
     args = ap.parse_args()
     frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
     if args.matrix:
         print(f"100 deg sweeps, {args.minutes} simulated minutes per row, control {args.rate:.0f} Hz; true pan minus "
               "plan [deg] after the first 10 s\n")
-        matrix(frame, args.minutes, args.rate)
+        matrix(frame, args.minutes, args.rate, args.rows, tuple(float(v) for v in args.speeds.split(",") if v))
         return
     print(f"100 deg sweeps (half-sweep 50 deg), {args.minutes} simulated minutes per row, control {args.rate:.0f} Hz;"
           " true pan minus plan [deg] after the first 10 s\n")

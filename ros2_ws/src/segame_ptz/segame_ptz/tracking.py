@@ -192,6 +192,7 @@ class PanTracker:
         current = (self.motion.direction, self.motion.level_index)
         best, best_cost = current, np.inf
         dwelling = now - self.motion.since < self.level_dwell
+        v_current = self._velocity(current)
         for cand in self.candidates:
             if dwelling and cand[0] == current[0] != 0 and cand != current:
                 continue
@@ -201,12 +202,15 @@ class PanTracker:
             cost = min(float(np.mean(weights * err * err)),
                        float(np.min(self._plan_costs(now, held, held_path, times, goal, weights))))
             cost += 0.0 if cand == current else self.switch_penalty
-            if cand == STOP and current != STOP:  # a Stop's coast is the least known motion: only for a turn
+            # a Stop's coast is the least known motion: only for a turn. A reversal is sent as a Stop too (below),
+            # so it pays alike: else "reverse, then the same direction again during the coast" is a Stop that
+            # slows the axis down for free, and between two levels that bracket the sweep's speed it hunts
+            if self._reverses(v_current, self._velocity(cand)):
                 cost += self.stop_penalty
             if cost < best_cost:
                 best, best_cost = cand, cost
         if now + self.cal.latency >= self.motion.coast_until and best != STOP and \
-                self._reverses(self._velocity(current), self._velocity(best)):
+                self._reverses(v_current, self._velocity(best)):
             return STOP  # the new direction follows while the Stop's coast lasts (see the module docstring)
         return best
 

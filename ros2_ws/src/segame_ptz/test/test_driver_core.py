@@ -5,6 +5,7 @@ latency, a coast after Stop, hard end stops), with numbers unlike the driver's n
 except where the calibration given to the driver says so: the test reads where the axis really is.
 """
 
+import functools
 import math
 
 import numpy as np
@@ -403,10 +404,33 @@ def measured(axis: SimulatedAxis, up_to_speed: float = 8.0, levels: tuple[int, .
                      pacing=Pacing(sleep, lambda: axis.t), log=lambda _: None)
 
 
+@functools.cache
+def decaying_coast_calibration() -> Calibration:
+    """What calibration measures on the decaying-coast unit (levels until 8 deg/s), once for the tests that use it."""
+    return measured(DecayingCoastAxis(start_deg=100.0))
+
+
+def sweep_on(axis: DecayingCoastAxis, cal: Calibration, schedule: PanSchedule, seconds: float):
+    """The driver, calibrated with `cal`, on `axis` for `seconds` at 20 Hz: (driver, (t, true pan) rows, Stop times)."""
+    frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
+    driver = PtzDriver(lambda: axis, cal, frame, lambda level, msg: None)
+    driver.set_schedule(schedule)
+    stops = []
+    original_stop = axis.stop
+    axis.stop = lambda: (stops.append(axis.t), original_stop())
+    truth = []
+    for k in range(int(seconds * 20)):
+        t = k / 20.0
+        axis.advance(t)
+        driver.tick(t)
+        truth.append((t, axis.pan))
+    return driver, np.array(truth), stops
+
+
 def test_calibration_measures_the_coast_shape_and_duration():
     """A linear decay over 0.85 s: exponent 1 and 0.85 s measured, not just the distance; a unit that runs on at
     speed (the test's SimulatedAxis, 0.8 s): exponent 0."""
-    cal = measured(DecayingCoastAxis(start_deg=100.0))
+    cal = decaying_coast_calibration()
     assert cal.coast_exponent == pytest.approx(1.0, abs=0.3)
     assert np.median(cal.coast_duration) == pytest.approx(DecayingCoastAxis.LONG_COAST, abs=0.1)
     assert cal.latency == pytest.approx(DecayingCoastAxis.LATENCY, abs=0.02)
@@ -416,32 +440,33 @@ def test_calibration_measures_the_coast_shape_and_duration():
 
 def test_the_tracker_predicts_the_measured_coast():
     """On the decaying-coast unit, calibrated: every sweep's extremes within 1 deg of the plan, max error 2 deg,
-    and about one Stop per turn (no hunting)."""
-    axis = DecayingCoastAxis(start_deg=180.0)
-    cal = measured(DecayingCoastAxis(start_deg=100.0))
-    frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
+    and about one Stop per turn (no hunting). The axis starts where the sweep does, so both planned extremes
+    (the turns at 5.8 and 17.5 s) are judged from 3 s on."""
     schedule = PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(35.0), period=4 * 35.0 / 6.0, epoch=0.0)
-    driver = PtzDriver(lambda: axis, cal, frame, lambda level, msg: None)
-    driver.set_schedule(schedule)
-    stops = []
-    original_stop = axis.stop
-    axis.stop = lambda: (stops.append(axis.t), original_stop())
-    truth = []
-    for k in range(int(45 * 20)):  # three planned turns after the first 10 s
-        t = k / 20.0
-        axis.advance(t)
-        driver.tick(t)
-        truth.append((t, axis.pan))
-    settled = np.array([row for row in truth if row[0] >= 10.0])
+    driver, truth, stops = sweep_on(DecayingCoastAxis(start_deg=180.0), decaying_coast_calibration(), schedule, 20.0)
+    settled = truth[truth[:, 0] >= 3.0]
     error = np.degrees([wrap_angle(math.radians(270.0 - pan) - float(schedule.angle(t))) for t, pan in settled])
     turns = turning_points(settled[:, 1])
     extreme_error = np.min(np.abs(turns[:, None] - np.array([145.0, 215.0])[None, :]), axis=1)
-    late_stops = [t for t in stops if t >= 10.0]
-    print(f"max {np.max(np.abs(error)):.2f} deg, extremes {np.max(extreme_error):.2f} deg, {len(late_stops)} Stops "
+    late_stops = [t for t in stops if t >= 3.0]
+    print(f"max {np.max(np.abs(error)):.2f} deg, extremes {extreme_error} deg, {len(late_stops)} Stops "
           f"over {len(turns)} turns, check {driver.check.status} {driver.check.speed_ratio:.3f}")
+    assert len(turns) == 2 and np.min(turns) < 180.0 < np.max(turns)  # both ends
     assert np.max(np.abs(error)) <= 2.0 and np.max(extreme_error) <= 1.0, (np.max(np.abs(error)), extreme_error)
     assert len(late_stops) <= 2 * len(turns) + 1
     assert driver.check.status == "confirmed"
+
+
+def test_a_sweep_between_two_levels_is_held_without_stops():
+    """A 2 deg/s sweep on the decaying-coast unit lies between its levels 1 and 2 (1.3, 2.6 deg/s): the speed is
+    held by changing level. A Stop there, or a reversal taken back during its coast (sent as a Stop too), slows
+    the axis as well and scores alike, but each is a coast the camera may not repeat: none mid-sweep."""
+    schedule = PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(35.0), period=4 * 35.0 / 2.0, epoch=0.0)
+    driver, truth, stops = sweep_on(DecayingCoastAxis(start_deg=180.0), decaying_coast_calibration(), schedule, 14.0)
+    error = np.degrees([wrap_angle(math.radians(270.0 - pan) - float(schedule.angle(t))) for t, pan in truth[40:]])
+    print(f"{len(stops)} Stops in 14 s mid-sweep; RMS {np.sqrt(np.mean(error ** 2)):.2f} deg")
+    assert np.sqrt(np.mean(error ** 2)) < 0.5
+    assert not stops, f"Stops at {np.round(stops, 2)} s, mid-sweep (the first turn is at 17.5 s)"
 
 
 class OnvifLikeAxis(DecayingCoastAxis):
