@@ -18,8 +18,19 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-# One ROS domain per test run, chosen before rclpy initialises, so parallel runs never hear each other.
-os.environ["ROS_DOMAIN_ID"] = str(random.Random(os.getpid()).randint(1, 100))
+
+def ros_domain_id() -> int:
+    """One ROS domain (1-100) per pytest process, chosen before rclpy initialises, so parallel runs never hear each
+    other: under pytest-xdist the run's id draws one base and each worker takes the base plus its number, so two
+    workers of one run never share a domain."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER")  # gw0, gw1, ... in a pytest-xdist worker
+    if worker is None:
+        return random.Random(os.getpid()).randint(1, 100)
+    base = random.Random(os.environ.get("PYTEST_XDIST_TESTRUNUID", "")).randrange(100)
+    return 1 + (base + int(worker.removeprefix("gw"))) % 100
+
+
+os.environ["ROS_DOMAIN_ID"] = str(ros_domain_id())
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 import yaml  # noqa: E402
@@ -33,6 +44,42 @@ from harness import (  # noqa: E402
     trial_folder,
 )
 from segame_testing.sites import short_trial_site_dict  # noqa: E402
+
+# Session fixtures that cost a solve or a trial: under pytest-xdist the modules that use one run on one worker.
+SHARED_SESSION_FIXTURES = ("short_trial", "short_trial_solved", "solved", "solution_doc")
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "shares_session_fixture(name): the module asks for session fixture NAME at "
+                            "run time (request.getfixturevalue); under pytest-xdist it runs beside its other users")
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    """In a pytest-xdist worker (scripts/test runs `-n 2 --dist loadgroup`): each test module is one xdist group,
+    so its module fixtures are computed once, and modules that share an expensive session fixture (by name, or
+    marked `shares_session_fixture(name)` when they ask for it at run time) are one group, so it is computed once;
+    the system tests (tests/) come first, so the unit tests' many short modules even out the workers' ends."""
+    if not os.environ.get("PYTEST_XDIST_WORKER"):
+        return
+    parent: dict[str, str] = {}
+
+    def group(key: str) -> str:
+        while parent.setdefault(key, key) != key:
+            key = parent[key]
+        return key
+
+    def module(item) -> str:
+        return item.nodeid.split("::")[0]
+
+    for item in items:
+        shared = [f for f in SHARED_SESSION_FIXTURES if f in item.fixturenames]
+        shared += [mark.args[0] for mark in item.iter_markers("shares_session_fixture")]
+        for name in shared:
+            parent[group(module(item))] = group(name)
+    for item in items:
+        item.add_marker(pytest.mark.xdist_group(group(module(item))))
+    items.sort(key=lambda item: not item.nodeid.startswith("tests/"))
 
 
 @pytest.fixture

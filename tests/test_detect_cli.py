@@ -1,5 +1,6 @@
 """`segame detect` on a recording and its pan log, as a field crew re-scores a day: the installed CLI
-reads an MPEG-4 file written by OpenCV and a pan log CSV, and its sightings CSV points at the drone."""
+reads an MPEG-4 file written by OpenCV and a pan log CSV, and its sightings CSV points at the drone. The inputs
+it refuses are given to the same entry point (segame_planner.cli.main) in this process."""
 
 import csv
 import math
@@ -11,6 +12,7 @@ import numpy as np
 from harness import executable
 from segame_detector.synthetic import PanoramaClip
 from segame_detector.synthetic import frames as synthetic_frames
+from segame_planner.cli import main as cli_main
 from segame_sim.render.clips import ClipSpec, render_clip
 from test_detector_core import AREA, BUILDINGS, PASS
 
@@ -49,6 +51,19 @@ def segame(*args: str) -> subprocess.CompletedProcess:
                           text=True, timeout=300)
 
 
+def segame_here(capfd, *args: str) -> subprocess.CompletedProcess:
+    """`segame detect` called in this process, as the installed `segame` calls it (segame_planner.cli.main),
+    everything written to the file descriptors 1 and 2 captured (OpenCV's own warnings too): what the
+    subprocess would print, without a second interpreter's start per refused input."""
+    capfd.readouterr()
+    try:
+        code = cli_main(["detect", *args])
+    except SystemExit as exc:  # argparse's refusals
+        code = exc.code
+    out, err = capfd.readouterr()
+    return subprocess.CompletedProcess(["segame", "detect", *args], code, out, err)
+
+
 def test_detect_scores_a_recording_against_its_pan_log(tmp_path):
     video, pan_log, truth = record(tmp_path, ClipSpec(**{**PASS.__dict__, "codec": False}))
     out = tmp_path / "sightings.csv"
@@ -70,7 +85,7 @@ def test_detect_scores_a_recording_against_its_pan_log(tmp_path):
     assert cv2.VideoCapture(str(tmp_path / "annotated.mp4")).isOpened()
 
 
-def test_detect_refuses_bad_inputs_in_one_line(tmp_path):
+def test_detect_refuses_bad_inputs_in_one_line(tmp_path, capfd):
     video, pan_log, _ = record(tmp_path, ClipSpec(**{**PASS.__dict__, "codec": False, "duration": 1.0}))
     bad_log = tmp_path / "bad.csv"
     bad_log.write_text("t,pan\n0,0\n")
@@ -84,12 +99,12 @@ def test_detect_refuses_bad_inputs_in_one_line(tmp_path):
                         ([str(video), "--pan-log", str(pan_log), "--intrinsics", str(bad_cam)], "hfov_by_zoom"),
                         ([str(tmp_path / "none.mp4"), "--pan-log", str(pan_log), "--intrinsics", cam], "none.mp4"),
                         ([str(pan_log), "--pan-log", str(pan_log), "--intrinsics", cam], "pan.csv")):
-        proc = segame(*args, "--out", str(tmp_path / "o.csv"))
+        proc = segame_here(capfd, *args, "--out", str(tmp_path / "o.csv"))
         assert proc.returncode == 2, (args, proc.stderr)
         assert field in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
 
 
-def test_detect_refuses_what_would_hang_or_crash_it_in_one_line(tmp_path):
+def test_detect_refuses_what_would_hang_or_crash_it_in_one_line(tmp_path, capfd):
     video, pan_log, _ = record(tmp_path, ClipSpec(**{**PASS.__dict__, "codec": False, "duration": 1.0}))
     huge = tmp_path / "huge.csv"
     with huge.open("wb") as f:
@@ -105,7 +120,7 @@ def test_detect_refuses_what_would_hang_or_crash_it_in_one_line(tmp_path):
                          "--video-start"),
                         (["--pan-log", str(pan_log), "--intrinsics", str(far_centre), "--out", out],
                          "principal_point")):
-        proc = segame(str(video), *args)
+        proc = segame_here(capfd, str(video), *args)
         assert proc.returncode == 2, (args, proc.stderr)
         assert field in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
 
@@ -124,20 +139,21 @@ def record_panorama(tmp_path, clip: PanoramaClip):
     return video, pan_log, tmp_path / "pano.yaml"
 
 
-def test_detect_names_a_pan_log_that_turns_against_the_video(tmp_path):
+def test_detect_names_a_pan_log_that_turns_against_the_video(tmp_path, capfd):
     clip = PanoramaClip(duration=2.5, dots=3000, vibration=0.0, log_sign=-1.0)
     video, pan_log, cam = record_panorama(tmp_path, clip)
-    proc = segame(str(video), "--pan-log", str(pan_log), "--intrinsics", str(cam), "--out", str(tmp_path / "o.csv"))
+    proc = segame_here(capfd, str(video), "--pan-log", str(pan_log), "--intrinsics", str(cam), "--out",
+                       str(tmp_path / "o.csv"))
     assert proc.returncode == 2, proc.stderr
     assert "pan_rad" in proc.stderr and "opposite" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
 
 
-def test_detect_tells_a_clock_offset_and_its_progress(tmp_path):
+def test_detect_tells_a_clock_offset_and_its_progress(tmp_path, capfd):
     # the pan turns back at 2 s and the log runs 0.5 s behind the frames' times
     clip = PanoramaClip(duration=3.0, dots=3000, vibration=0.0, pan_period=4.0, log_offset=0.5)
     video, pan_log, cam = record_panorama(tmp_path, clip)
-    proc = segame(str(video), "--pan-log", str(pan_log), "--intrinsics", str(cam), "--out", str(tmp_path / "o.csv"),
-                  "--progress", "0.001")
+    proc = segame_here(capfd, str(video), "--pan-log", str(pan_log), "--intrinsics", str(cam), "--out",
+                       str(tmp_path / "o.csv"), "--progress", "0.001")
     assert proc.returncode == 0, proc.stderr
     assert "--video-start" in proc.stderr and "+0.50 s" in proc.stderr, proc.stderr
     progress = [line for line in proc.stderr.splitlines() if line.startswith("detect: ")]

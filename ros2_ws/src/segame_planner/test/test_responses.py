@@ -57,6 +57,14 @@ def test_grid_search_matches_brute_force():
     x0, x1, y0, y1 = site.bounds
     start = site.mission.start
     best, flown = math.inf, 0
+    segment_clear: dict[tuple, bool] = {}  # hops shared by many sequences are sampled once
+
+    def clear(a: np.ndarray, b: np.ndarray) -> bool:
+        key = (*a, *b)
+        if key not in segment_clear:
+            segment_clear[key] = sampled_clearance(a, b, site) >= clearance
+        return segment_clear[key]
+
     for seq in itertools.product(moves, repeat=site.mission.steps - 1):
         points = [start]
         for dx, dy in seq:
@@ -66,7 +74,7 @@ def test_grid_search_matches_brute_force():
         if np.any(points[:, 0] < x0) or np.any(points[:, 0] > x1) or np.any(points[:, 1] < y0) or \
                 np.any(points[:, 1] > y1) or np.linalg.norm(points[-1] - points[-2]) > reach:
             continue
-        if any(sampled_clearance(points[k], points[k + 1], site) < clearance for k in range(len(points) - 1)):
+        if not all(clear(points[k], points[k + 1]) for k in range(len(points) - 1)):
             continue
         flown += 1
         cells = [(int(np.argmin(abs(grid.ys - p[1]))), int(np.argmin(abs(grid.xs - p[0])))) for p in points[:-1]]
