@@ -7,7 +7,6 @@ Every node under test runs as its own process, started from the installed worksp
 from __future__ import annotations
 
 import os
-import random
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -18,68 +17,49 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-
-def ros_domain_id() -> int:
-    """One ROS domain (1-100) per pytest process, chosen before rclpy initialises, so parallel runs never hear each
-    other: under pytest-xdist the run's id draws one base and each worker takes the base plus its number, so two
-    workers of one run never share a domain."""
-    worker = os.environ.get("PYTEST_XDIST_WORKER")  # gw0, gw1, ... in a pytest-xdist worker
-    if worker is None:
-        return random.Random(os.getpid()).randint(1, 100)
-    base = random.Random(os.environ.get("PYTEST_XDIST_TESTRUNUID", "")).randrange(100)
-    return 1 + (base + int(worker.removeprefix("gw"))) % 100
-
-
-os.environ["ROS_DOMAIN_ID"] = str(ros_domain_id())
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-
 import yaml  # noqa: E402
 from harness import (  # noqa: E402
     CAMERA_PASSWORD,
     SEGAME,
+    SHARED_SESSION_FIXTURES,
     TRIAL_SMALL,
     NodeProcesses,
     RosTestNode,
     executable,
+    ros_domain_id,
     trial_folder,
 )
 from segame_testing.sites import short_trial_site_dict  # noqa: E402
 
-# Session fixtures that cost a solve or a trial: under pytest-xdist the modules that use one run on one worker.
-SHARED_SESSION_FIXTURES = ("short_trial", "short_trial_solved", "solved", "solution_doc")
+# One ROS domain per pytest process (per pytest-xdist worker), before any rclpy context is made.
+os.environ["ROS_DOMAIN_ID"] = str(ros_domain_id())
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 
-def pytest_configure(config):
-    config.addinivalue_line("markers", "shares_session_fixture(name): the module asks for session fixture NAME at "
-                            "run time (request.getfixturevalue); under pytest-xdist it runs beside its other users")
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_make_scheduler(config, log):
+    """scripts/test's `--dist loadfile` (each test module on one worker, so its module fixtures are computed
+    once), with each set of SHARED_SESSION_FIXTURES modules as one module."""
+    if config.getvalue("dist") != "loadfile":
+        return None
+    from xdist.scheduler import LoadFileScheduling
+
+    shared = {module: name for name, modules in SHARED_SESSION_FIXTURES.items() for module in modules}
+
+    class SharedFixtureScheduling(LoadFileScheduling):
+        def _split_scope(self, nodeid: str) -> str:
+            module = nodeid.split("::", 1)[0]
+            return shared.get(module, module)
+
+    return SharedFixtureScheduling(config, log)
 
 
-@pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config, items):
-    """In a pytest-xdist worker (scripts/test runs `-n 2 --dist loadgroup`): each test module is one xdist group,
-    so its module fixtures are computed once, and modules that share an expensive session fixture (by name, or
-    marked `shares_session_fixture(name)` when they ask for it at run time) are one group, so it is computed once;
-    the system tests (tests/) come first, so the unit tests' many short modules even out the workers' ends."""
-    if not os.environ.get("PYTEST_XDIST_WORKER"):
-        return
-    parent: dict[str, str] = {}
-
-    def group(key: str) -> str:
-        while parent.setdefault(key, key) != key:
-            key = parent[key]
-        return key
-
-    def module(item) -> str:
-        return item.nodeid.split("::")[0]
-
-    for item in items:
-        shared = [f for f in SHARED_SESSION_FIXTURES if f in item.fixturenames]
-        shared += [mark.args[0] for mark in item.iter_markers("shares_session_fixture")]
-        for name in shared:
-            parent[group(module(item))] = group(name)
-    for item in items:
-        item.add_marker(pytest.mark.xdist_group(group(module(item))))
-    items.sort(key=lambda item: not item.nodeid.startswith("tests/"))
+    """In a pytest-xdist worker: the system tests (tests/) first, so the longest modules start at once and the
+    unit tests' many short ones even out the workers' ends (scripts/test keeps this order: --no-loadscope-reorder).
+    The sort is stable: each module's tests stay together and in order."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        items.sort(key=lambda item: not item.nodeid.startswith("tests/"))
 
 
 @pytest.fixture

@@ -3,6 +3,8 @@ segame_testing.processes under the names the tests use, and the fake cameras' cr
 
 from __future__ import annotations
 
+import os
+import random
 import shutil
 import sys
 from pathlib import Path
@@ -13,6 +15,28 @@ CAMERA_PASSWORD = "pw-Zq8#t1"  # of the fake cameras' credentials file (conftest
 SEGAME = [sys.executable, "-m", "segame_planner.cli"]
 # the short trial's small frames (160x90 at 15 fps), no calibrated column
 TRIAL_SMALL = ["--width", "160", "--height", "90", "--fps", "15", "--no-fit", "--quiet"]
+
+
+# Modules that share a session fixture worth computing once (a solve, the short trial), by fixture: under
+# pytest-xdist (scripts/test) each set runs on one worker. test_bench_smoke asks for the short trial at run time
+# (bench_trial.py resumes it); tests/test_suite_groups.py fails when a module that uses one is missing here.
+SHARED_SESSION_FIXTURES = {
+    "short_trial": ("tests/test_bench_smoke.py", "tests/test_trial_system.py"),
+    "solved": ("tests/test_cli.py", "tests/test_planner_node.py", "tests/test_sim_on_plans.py"),
+    "solution_doc": tuple(f"ros2_ws/src/segame_planner/test/{name}.py"
+                          for name in ("test_export", "test_fuzz_inputs", "test_mounting")),
+}
+
+
+def ros_domain_id() -> int:
+    """One ROS domain (1-100) per pytest process, chosen before rclpy initialises, so parallel runs never hear each
+    other: under pytest-xdist the run's id draws one base and each worker takes the base plus its number, so two
+    workers of one run never share a domain."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER")  # gw0, gw1, ... in a pytest-xdist worker
+    if worker is None:
+        return random.Random(os.getpid()).randint(1, 100)
+    base = random.Random(os.environ.get("PYTEST_XDIST_TESTRUNUID", "")).randrange(100)
+    return 1 + (base + int(worker.removeprefix("gw"))) % 100
 
 
 def trial_folder(parent: Path, solution: Path) -> Path:

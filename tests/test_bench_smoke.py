@@ -20,7 +20,6 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 BENCH = REPO / "scripts" / "bench"
-pytestmark = pytest.mark.shares_session_fixture("short_trial")  # bench_trial.py's run resumes it
 
 # (script, tiny arguments, a fragment of the report it must print)
 RUNS = [
