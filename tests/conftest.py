@@ -38,8 +38,8 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 @pytest.hookimpl(optionalhook=True)
 def pytest_xdist_make_scheduler(config, log):
-    """scripts/test's `--dist loadfile` (each test module on one worker, so its module fixtures are computed
-    once), with each set of SHARED_SESSION_FIXTURES modules as one module."""
+    """The `--dist loadfile` of SEGAME_TEST_WORKERS=2 scripts/test (each test module on one worker, so its module
+    fixtures are computed once), with each set of SHARED_SESSION_FIXTURES modules as one module."""
     if config.getvalue("dist") != "loadfile":
         return None
     from xdist.scheduler import LoadFileScheduling

@@ -18,8 +18,9 @@ TRIAL_SMALL = ["--width", "160", "--height", "90", "--fps", "15", "--no-fit", "-
 
 
 # Modules that share a session fixture worth computing once (a solve, the short trial), by fixture: under
-# pytest-xdist (scripts/test) each set runs on one worker. test_bench_smoke asks for the short trial at run time
-# (bench_trial.py resumes it); tests/test_suite_groups.py fails when a module that uses one is missing here.
+# pytest-xdist (SEGAME_TEST_WORKERS=2 scripts/test) each set runs on one worker. test_bench_smoke asks for the
+# short trial at run time (bench_trial.py resumes it); tests/test_suite_groups.py fails when a module that uses
+# one is missing here.
 SHARED_SESSION_FIXTURES = {
     "short_trial": ("tests/test_bench_smoke.py", "tests/test_trial_system.py"),
     "solved": ("tests/test_cli.py", "tests/test_planner_node.py", "tests/test_sim_on_plans.py"),

@@ -4,8 +4,8 @@ machine); each run must exit 0 and print the line its report starts with.
 
 The runs that keep no wall clock (solver, renderer and detector on recorded or generated frames, simulated
 clocks) start two at a time, one per core, when the module starts; the live ones (nodes as processes, flights
-on the wall clock) run one by one after them, with nothing of this module beside them (under scripts/test the
-other pytest-xdist worker runs other modules meanwhile: no figure is judged here). bench_trial.py resumes
+on the wall clock) run one by one after them, with nothing of this module beside them (on two pytest-xdist
+workers the other runs other modules meanwhile: no figure is judged here). bench_trial.py resumes
 a copy of the session's short trial (conftest.short_trial, which tests/test_trial_system.py judges): every
 flight is recorded, so it flies none and prints its table from the records."""
 
