@@ -309,14 +309,15 @@ def test_cflib_client_sets_a_parameter_and_leaving_in_the_air_keeps_the_hold(pro
             time.sleep(0.05)
         vehicle.request_mode(FOLLOW)
         deadline = time.monotonic() + 20.0
-        for k in itertools.count():  # setpoints to 1 m up at 20 Hz; armed after the first second, asked again
+        # setpoints to 1 m up at 20 Hz until 0.9 m (the hold is judged at 0.8 m: room for the hold's own drift);
+        for k in itertools.count():  # armed after the first second, asked again
             if k >= 20 and k % 20 == 0 and not vehicle.telemetry().armed:  # each second while a loss keeps it down
                 vehicle.arm()
             vehicle.send_setpoint([0.0, 0.0, 1.0], [0.0, 0.0, 0.0])
             time.sleep(0.05)
-            if vehicle.telemetry().truth.position[2] > 0.8 or time.monotonic() > deadline:
+            if vehicle.telemetry().truth.position[2] > 0.9 or time.monotonic() > deadline:
                 break
-        assert vehicle.telemetry().truth.position[2] > 0.8 and vehicle.telemetry().landed is False
+        assert vehicle.telemetry().truth.position[2] > 0.9 and vehicle.telemetry().landed is False
         vehicle.request_mode(HOLD)
         fake.wait_for_output(r"high-level command 12", timeout=5)
     finally:
