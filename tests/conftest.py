@@ -7,7 +7,6 @@ Every node under test runs as its own process, started from the installed worksp
 from __future__ import annotations
 
 import os
-import random
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -18,21 +17,49 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-# One ROS domain per test run, chosen before rclpy initialises, so parallel runs never hear each other.
-os.environ["ROS_DOMAIN_ID"] = str(random.Random(os.getpid()).randint(1, 100))
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-
 import yaml  # noqa: E402
 from harness import (  # noqa: E402
     CAMERA_PASSWORD,
     SEGAME,
+    SHARED_SESSION_FIXTURES,
     TRIAL_SMALL,
     NodeProcesses,
     RosTestNode,
     executable,
+    ros_domain_id,
     trial_folder,
 )
 from segame_testing.sites import short_trial_site_dict  # noqa: E402
+
+# One ROS domain per pytest process (per pytest-xdist worker), before any rclpy context is made.
+os.environ["ROS_DOMAIN_ID"] = str(ros_domain_id())
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_make_scheduler(config, log):
+    """The `--dist loadfile` of SEGAME_TEST_WORKERS=2 scripts/test (each test module on one worker, so its module
+    fixtures are computed once), with each set of SHARED_SESSION_FIXTURES modules as one module."""
+    if config.getvalue("dist") != "loadfile":
+        return None
+    from xdist.scheduler import LoadFileScheduling
+
+    shared = {module: name for name, modules in SHARED_SESSION_FIXTURES.items() for module in modules}
+
+    class SharedFixtureScheduling(LoadFileScheduling):
+        def _split_scope(self, nodeid: str) -> str:
+            module = nodeid.split("::", 1)[0]
+            return shared.get(module, module)
+
+    return SharedFixtureScheduling(config, log)
+
+
+def pytest_collection_modifyitems(config, items):
+    """In a pytest-xdist worker: the system tests (tests/) first, so the longest modules start at once and the
+    unit tests' many short ones even out the workers' ends (scripts/test keeps this order: --no-loadscope-reorder).
+    The sort is stable: each module's tests stay together and in order."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        items.sort(key=lambda item: not item.nodeid.startswith("tests/"))
 
 
 @pytest.fixture
