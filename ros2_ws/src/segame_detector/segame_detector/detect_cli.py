@@ -24,6 +24,7 @@ import sys
 import time
 from pathlib import Path
 
+from .cli_errors import reporting
 from .pan_history import PanHistory
 
 SIGHTING_COLUMNS = ("time_s", "frame", "track_id", "bearing_rad", "elevation_rad", "bearing_sigma_rad",
@@ -31,7 +32,6 @@ SIGHTING_COLUMNS = ("time_s", "frame", "track_id", "bearing_rad", "elevation_rad
 MAX_PAN_ROWS = 10_000_000
 MAX_PAN_LOG_BYTES = 64 * 1024 * 1024  # a day of PtzState at 10 Hz is about 30 MB
 PAN_CHECK_FRAMES = 150  # [frames] read before the run to check the pan log against the image's motion
-EXIT_BAD_INPUT = 2  # the `segame` CLI's code for an input it refuses
 
 
 class DetectInputError(ValueError):
@@ -278,8 +278,4 @@ def add_detect_parser(sub) -> None:
 
 def run_reporting(args: argparse.Namespace) -> int:
     """`run`, with a recording, pan log or intrinsics file the detector refuses told in one line (exit 2)."""
-    try:
-        return run(args)
-    except (ValueError, OSError) as exc:
-        print(f"segame: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+    return reporting(run, args)

@@ -4,7 +4,8 @@ OpenCV, the detector or scikit-learn."""
 from __future__ import annotations
 
 import argparse
-import sys
+
+from .cli_errors import reporting
 
 
 def add_train_parser(sub) -> None:
@@ -20,8 +21,4 @@ def run_reporting(args: argparse.Namespace) -> int:
     """clutter_train.run, with logs it refuses told in one line (exit 2)."""
     from .clutter_train import run
 
-    try:
-        return run(args)
-    except (ValueError, OSError) as exc:
-        print(f"segame: error: {exc}", file=sys.stderr)
-        return 2
+    return reporting(run, args)
