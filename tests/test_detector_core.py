@@ -131,6 +131,7 @@ def test_a_frame_that_floods_the_detector_costs_no_more_than_its_budget():
         works.append((result.work, result.track_work))
         assert result.work.examined <= bg.max_examined
         assert result.work.change_pixels <= bg.change_search_budget
+        assert result.work.test_pixels <= bg.max_test_pixels
         assert result.track_work.pairs_gated <= tr.max_tracks * tr.max_measurements
         assert result.track_work.tracks <= tr.max_tracks
     assert max(w.blobs for w, _ in works) > 10 * bg.max_examined, "the clip does not flood the proposal stage"

@@ -82,6 +82,11 @@ class BackgroundConfig:
     # distortion the warp misses, a vibrating mount on sharp texture) has thousands of blobs; those past the budget
     # are counted in `Work.blobs_dropped`, never examined
     max_examined: int = 120
+    # [px] the tests' pixels per frame, in all: a test reads the frame around its blob (twice the element on each
+    # side, the element just larger than the blob), so a large blob's test reads tens of times a small one's. 120
+    # tests on the train clips' blobs read about 0.3 Mpx; a flood of large blobs (an edge the warp misplaces on every
+    # building) would read 15 Mpx. The test that would go past it, and every one after it, is dropped and counted
+    max_test_pixels: int = 1_000_000
     # the residual alignment of the warp (ego_motion.residual_alignment): the pan reading's error taken out
     align: AlignConfig = AlignConfig()
     # [px] a pixel is compared with the range of the model over the square of this radius around it, not with the
@@ -126,8 +131,12 @@ class Work:
     change_pixels: int = 0  # box pixels searched inside discarded changes (BackgroundConfig.change_search_budget)
     changes_skipped: int = 0  # discarded changes not searched: in no gate that takes what they hold, over budget
     gated: int = 0  # local-contrast tests spent inside the gates of existing tracks (first, whatever their contrast)
+    test_pixels: int = 0  # [px] the frame read by those tests (BackgroundConfig.max_test_pixels)
     residual_px: float = 0.0  # [px] the residual alignment's correction of the warp (0: none believed)
     faint_blobs: int = 0  # blobs of the faint-target channel (FaintConfig), all levels
+    # target-shaped blobs not proposed because they touch a pixel the model does not judge yet (the strip the pan
+    # has just revealed) or the frame's border: only part of the object is foreground, so its centroid is biased
+    blobs_cut: int = 0
 
 
 class PanningBackground:
@@ -181,6 +190,9 @@ class PanningBackground:
         mean = cv2.copyTo(frame, fresh, mean)
         var = cv2.copyTo(self._initial_var, fresh, var)
         judged = cv2.compare(seen, c.warmup - 1, cv2.CMP_GT)
+        # 255 next to (or on) a pixel not judged, and along the frame's border: a blob there may go on where nothing
+        # is judged, so what is foreground is part of an object
+        cut = cv2.dilate(cv2.bitwise_not(judged), _square(3), borderType=cv2.BORDER_CONSTANT, borderValue=255)
         gain = _gain(frame, mean, judged)
         if gain != 1.0:
             mean *= np.float32(gain)
@@ -195,7 +207,7 @@ class PanningBackground:
         faint = self._faint_blobs(outside, judged, fresh, warp) if c.faint.levels else []
         clock.lap("faint")
         made: list[Proposal] = []
-        proposals = _blobs(foreground, diff, gray, c, self.work, gates, faint, clock, made)
+        proposals = _blobs(foreground, cut, diff, gray, c, self.work, gates, faint, clock, made)
         for p in made:  # the model learns at the foreground's rate under a faint proposal, as under a blob
             fg[p.y:p.y + p.height, p.x:p.x + p.width] = 255
         bg = cv2.bitwise_not(fg)
@@ -331,11 +343,7 @@ def _local_contrast(gray: np.ndarray, p: Proposal, window: np.ndarray) -> float:
     its pixels of the black-hat (a blob darker than the model) or the top-hat (brighter), with a square element a
     little larger than the blob (a median, because a staircase edge has single pixels that a maximum would pick).
     Large blobs are judged at a reduced scale, so the element stays small (square: separable, fast)."""
-    scale = max(1, (max(p.width, p.height) + 4) // 12)
-    size = (max(p.width, p.height) + 4) // scale
-    pad = 2 * size * scale  # the element must fit inside whatever large object the blob borders
-    h, w = gray.shape
-    x0, y0, x1, y1 = max(p.x - pad, 0), max(p.y - pad, 0), min(p.x + p.width + pad, w), min(p.y + p.height + pad, h)
+    x0, y0, x1, y1, scale, size = _contrast_box(p.x, p.y, p.width, p.height, gray.shape)
     roi, mask = gray[y0:y1, x0:x1], np.zeros((y1 - y0, x1 - x0), bool)
     mask[p.y - y0:p.y - y0 + p.height, p.x - x0:p.x - x0 + p.width] = window
     if scale > 1:
@@ -346,6 +354,16 @@ def _local_contrast(gray: np.ndarray, p: Proposal, window: np.ndarray) -> float:
     kernel = _square(size | 1)
     side = cv2.MORPH_BLACKHAT if p.darker else cv2.MORPH_TOPHAT
     return _median(cv2.morphologyEx(roi, side, kernel)[mask])
+
+
+def _contrast_box(x: int, y: int, width: int, height: int, shape: tuple[int, ...]) -> tuple[int, ...]:
+    """The part of the frame the local-contrast test of a blob with this box reads (x0, y0, x1, y1), the scale it is
+    judged at and its element's side there."""
+    scale = max(1, (max(width, height) + 4) // 12)
+    size = (max(width, height) + 4) // scale
+    pad = 2 * size * scale  # the element must fit inside whatever large object the blob borders
+    h, w = shape[:2]
+    return max(x - pad, 0), max(y - pad, 0), min(x + width + pad, w), min(y + height + pad, h), scale, size
 
 
 @functools.lru_cache(maxsize=64)
@@ -360,10 +378,13 @@ def _median(values: np.ndarray) -> float:
     return float(v[n // 2]) if n % 2 else 0.5 * (float(v[n // 2 - 1]) + float(v[n // 2]))
 
 
-def _blobs(foreground: np.ndarray, contrast: np.ndarray, gray: np.ndarray, c: BackgroundConfig,
+def _blobs(foreground: np.ndarray, cut: np.ndarray, contrast: np.ndarray, gray: np.ndarray, c: BackgroundConfig,
            work: Work, gates: np.ndarray | None = None, faint: list[FaintBlob] | None = None,
            clock: _Clock | None = None, faint_made: list[Proposal] | None = None) -> list[Proposal]:
-    """The frame's proposals within its budget: blob shapes are judged on their stats all at once; the local
+    """The frame's proposals within its budget: a blob, or an object found inside a change, with a pixel where `cut`
+    is nonzero (next to a pixel not judged, or on the frame's border) is no proposal: it may be only part of an
+    object, and its centroid would be biased towards the judged side. Blob shapes are judged on their stats all at
+    once; the local
     contrast test (the costly step) runs on at most `max_examined` blobs: those inside the gates of existing tracks
     first (the frame's own, then the faint channel's, then what is inside the discarded changes that reach the gate
     of a track that takes such proposals), then the strongest faint blobs (FaintConfig.reserve tests), the frame's
@@ -377,28 +398,35 @@ def _blobs(foreground: np.ndarray, contrast: np.ndarray, gray: np.ndarray, c: Ba
     index = np.arange(1, n)
     x, y, w, h, area = (stats[1:, k].astype(np.int64) for k in range(5))
     big = area >= c.min_area
-    shaped = big & _target_shaped(w, h, area, c)
+    target = big & _target_shaped(w, h, area, c)
+    partial = np.zeros(n, bool)  # [label] a pixel where `cut` is nonzero
+    partial[labels.ravel()[np.flatnonzero(cv2.bitwise_and(cut, foreground.view(np.uint8)))]] = True
+    shaped = target & ~partial[1:]
+    work.blobs_cut = int(np.count_nonzero(target & partial[1:]))
     gated = _in_gates(centroids[1:], gates)
     fg = np.flatnonzero(foreground)  # the mass of each blob from its own pixels only: a flood costs its pixels
     mass = np.bincount(labels.ravel()[fg], weights=np.abs(contrast.ravel()[fg]), minlength=n)[1:]
     order = np.lexsort((-(mass / np.maximum(area, 1)), ~gated))  # gated first, then falling mean contrast
     candidates = index[order][shaped[order]]
     first = int(np.count_nonzero(gated[candidates - 1]))
-    discarded = index[big & ~shaped]
-    boxes = (w * h)[big & ~shaped]
+    discarded = index[big & ~target]
+    boxes = (w * h)[big & ~target]
     reach = _boxes_in_gates(stats[discarded], _taking_within(gates))
     changes = np.lexsort((boxes, ~reach))[:int(np.count_nonzero(reach))]  # those reaching a gate, smallest first
     work.changes_skipped = len(discarded) - len(changes)  # what is found there no track would take
     faint_boxes = np.array([[b.x, b.y, b.width, b.height] for b in faint], float).reshape(-1, 4)
     faint_gated = _in_gates(np.array([[b.u, b.v] for b in faint]).reshape(-1, 2), gates)
     faint_order = np.argsort(~faint_gated, kind="stable")  # gated first, each part in falling strength
-    budget, out = Budget(c.max_examined, c.change_search_budget), []
+    budget, out = Budget(c.max_examined, c.change_search_budget, c.max_test_pixels), []
     clock.lap("blobs")
 
     def examine(group: np.ndarray) -> None:
         for i in group[:budget.left]:
+            found = _examine(labels, int(i), stats[i], contrast, gray, c, budget, bool(gated[i - 1]))
+            if found is None:  # over the tests' pixels: this blob and the rest are dropped
+                break
             budget.own += 1
-            out.extend(_examine(labels, int(i), stats[i], contrast, gray, c, budget, bool(gated[i - 1])))
+            out.extend(found)
         clock.lap("blobs")
 
     faint_done = np.zeros(len(faint), bool)
@@ -417,7 +445,7 @@ def _blobs(foreground: np.ndarray, contrast: np.ndarray, gray: np.ndarray, c: Ba
                 if budget.tests >= stop:
                     break
                 budget.gated += bool(faint_gated[k])
-                p = _faint_proposal(b, contrast, gray, c, budget)
+                p = _faint_proposal(b, cut, contrast, gray, c, budget)
                 if p is not None:
                     made.append(p)
             faint_done[k] = True
@@ -436,7 +464,7 @@ def _blobs(foreground: np.ndarray, contrast: np.ndarray, gray: np.ndarray, c: Ba
                 continue
             budget.pixels -= int(boxes[j])
             work.change_pixels += int(boxes[j])
-            out.extend(_within_change(labels, int(discarded[j]), stats[discarded[j]], contrast, gray, c, budget))
+            out.extend(_within_change(labels, int(discarded[j]), stats[discarded[j]], cut, contrast, gray, c, budget))
         clock.lap("changes")
 
     n_faint_gated = int(np.count_nonzero(faint_gated))
@@ -448,7 +476,7 @@ def _blobs(foreground: np.ndarray, contrast: np.ndarray, gray: np.ndarray, c: Ba
     examine_faint(faint_order[alone[faint_order]], c.faint.reserve)
     examine(candidates[first:])
     examine_faint(faint_order)
-    work.examined, work.gated = budget.tests, budget.gated
+    work.examined, work.gated, work.test_pixels = budget.tests, budget.gated, budget.test_pixels
     work.blobs_dropped = (len(candidates) - budget.own + budget.within_dropped
                           + len(faint) - int(np.count_nonzero(faint_done)))
     return out
@@ -470,7 +498,7 @@ def _taking_within(gates: np.ndarray | None) -> np.ndarray | None:
     return gates[gates[:, 3] != 0]
 
 
-def _faint_proposal(b: FaintBlob, contrast: np.ndarray, gray: np.ndarray, c: BackgroundConfig,
+def _faint_proposal(b: FaintBlob, cut: np.ndarray, contrast: np.ndarray, gray: np.ndarray, c: BackgroundConfig,
                     budget: Budget) -> Proposal | None:
     """A faint blob's proposal: the pixels of its box that differ from the model by the faint channel's
     `pixel_floor` on the blob's side, if they are target shaped and stand out of the frame by its `local_contrast`
@@ -483,20 +511,36 @@ def _faint_proposal(b: FaintBlob, contrast: np.ndarray, gray: np.ndarray, c: Bac
     window = window[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1]
     area = int(np.count_nonzero(window))
     bh, bw = window.shape
-    if area < c.min_area or not _target_shaped(bw, bh, area, c):
+    x, y = b.x + int(cols[0]), b.y + int(rows[0])
+    if area < c.min_area or not _target_shaped(bw, bh, area, c) or cut[y:y + bh, x:x + bw][window].any():
         return None
-    p = _proposal(window, b.x + int(cols[0]), b.y + int(rows[0]), area, contrast, darker=b.darker)
-    budget.tests += 1
+    if not budget.take(x, y, bw, bh, gray.shape):
+        return None
+    p = _proposal(window, x, y, area, contrast, darker=b.darker)
     return p if _local_contrast(gray, p, window) >= c.faint.local_contrast else None
 
 
 class Budget:
-    """What is left of one frame's budget: `size` local-contrast tests and `pixels` of change to search."""
+    """What is left of one frame's budget: `size` local-contrast tests reading at most `test_pixels_cap` px of the
+    frame, and `pixels` of change to search."""
 
-    def __init__(self, size: int, pixels: int) -> None:
+    def __init__(self, size: int, pixels: int, test_pixels_cap: int = 10 ** 12) -> None:
         self.size, self.tests, self.gated, self.within, self.within_dropped = size, 0, 0, 0, 0
         self.own = 0  # the frame's own blobs examined
         self.pixels = pixels  # [px] of discarded changes' boxes left to search
+        self.test_pixels, self._test_pixels_cap = 0, test_pixels_cap  # [px] read by the tests so far, at most
+
+    def take(self, x: int, y: int, width: int, height: int, shape: tuple[int, ...]) -> bool:
+        """One local-contrast test of the blob with this box, if the tests' pixels allow it; once they do not, no
+        more tests this frame (the rest are dropped in their order)."""
+        x0, y0, x1, y1, _, _ = _contrast_box(x, y, width, height, shape)
+        cost = (x1 - x0) * (y1 - y0)
+        if self.tests >= self.size or self.test_pixels + cost > self._test_pixels_cap:
+            self.size = self.tests  # spent
+            return False
+        self.tests += 1
+        self.test_pixels += cost
+        return True
 
     @property
     def left(self) -> int:
@@ -508,11 +552,13 @@ class Budget:
 
 
 def _examine(labels: np.ndarray, i: int, stat: np.ndarray, contrast: np.ndarray, gray: np.ndarray,
-             c: BackgroundConfig, budget: Budget, gated: bool) -> list[Proposal]:
+             c: BackgroundConfig, budget: Budget, gated: bool) -> list[Proposal] | None:
+    """Blob i's proposal if it passes the local-contrast test ([] if not; None: the budget has no test left)."""
     bx, by, bw, bh, barea = (int(s) for s in stat)
+    if not budget.take(bx, by, bw, bh, gray.shape):
+        return None
     window = labels[by:by + bh, bx:bx + bw] == i
     p = _proposal(window, bx, by, barea, contrast)
-    budget.tests += 1
     budget.gated += bool(gated)
     return [p] if _local_contrast(gray, p, window) >= c.min_local_contrast else []
 
@@ -555,8 +601,8 @@ def _proposal(window: np.ndarray, x: int, y: int, area: int, contrast: np.ndarra
     return Proposal(u, v, x, y, w, h, area, float(weight.max()), total, within, darker)
 
 
-def _within_change(labels: np.ndarray, i: int, stat: np.ndarray, contrast: np.ndarray, gray: np.ndarray,
-                   c: BackgroundConfig, budget: Budget) -> list[Proposal]:
+def _within_change(labels: np.ndarray, i: int, stat: np.ndarray, cut: np.ndarray, contrast: np.ndarray,
+                   gray: np.ndarray, c: BackgroundConfig, budget: Budget) -> list[Proposal]:
     """The small objects of the frame inside discarded blob i: its pixels darker than their surroundings (a
     black-hat with a `change_element` square), or brighter (a top-hat), grouped, each a proposal if it is target
     shaped and passes the local contrast of its own size. Dark and bright are grouped apart: between two dark
@@ -568,19 +614,25 @@ def _within_change(labels: np.ndarray, i: int, stat: np.ndarray, contrast: np.nd
     x0, y0, x1, y1 = max(x - pad, 0), max(y - pad, 0), min(x + w + pad, ww), min(y + h + pad, hh)
     roi = gray[y0:y1, x0:x1]
     inside = labels[y0:y1, x0:x1] == i
+    edge = cut[y0:y1, x0:x1] != 0
     kernel = _square(c.change_element | 1)
     out = []
     for operation in (cv2.MORPH_BLACKHAT, cv2.MORPH_TOPHAT):
         standing_out = inside & (cv2.morphologyEx(roi, operation, kernel) >= c.min_local_contrast)
         n, sub, stats, _ = cv2.connectedComponentsWithStats(standing_out.view(np.uint8), connectivity=8)
         sw, sh, area = (stats[1:, k].astype(np.int64) for k in (2, 3, 4))
-        ok = (area >= c.min_area) & _target_shaped(sw, sh, area, c) & (np.maximum(sw, sh) < c.change_element)
+        partial = np.zeros(n, bool)  # an object with a pixel where `cut` is nonzero
+        partial[sub[edge]] = True
+        ok = ((area >= c.min_area) & _target_shaped(sw, sh, area, c) & (np.maximum(sw, sh) < c.change_element)
+              & ~partial[1:])
         found = np.flatnonzero(ok) + 1
         take = found[:budget.left]
         budget.within_dropped += len(found) - len(take)
-        for k in take:
+        for j, k in enumerate(take):
             sx, sy, bw, bh, barea = (int(s) for s in stats[k])
-            budget.tests += 1
+            if not budget.take(x0 + sx, y0 + sy, bw, bh, gray.shape):
+                budget.within_dropped += len(take) - j
+                break
             budget.within += 1
             window = sub[sy:sy + bh, sx:sx + bw] == k
             p = _proposal(window, x0 + sx, y0 + sy, barea, contrast, within=True,

@@ -99,7 +99,7 @@ class DetectorNode(Node):
         self.stats = {"frames": 0, "judged": 0, "no_pan": 0, "sightings": 0, "latency_sum": 0.0, "latency_max": 0.0,
                       "window_frames": 0, "blobs_dropped": 0, "proposals_dropped": 0, "births_refused": 0,
                       "window_over_budget": 0, "changes_skipped": 0, "gated_tests": 0, "aligned_frames": 0,
-                      "learnt_s": 0.0}
+                      "learnt_s": 0.0, "blobs_cut": 0}
         self._pub = self.create_publisher(SightingArray, "/segame/sightings", EVENT_QOS)
         state_topic = p("state_topic") or f"/segame/ptz/{self.camera_id}/state"
         self.create_subscription(PtzState, state_topic, self._on_state, STATE_QOS)
@@ -219,6 +219,7 @@ class DetectorNode(Node):
             self.stats["births_refused"] += tw.births_refused
             self.stats["changes_skipped"] += w.changes_skipped
             self.stats["gated_tests"] += w.gated
+            self.stats["blobs_cut"] += w.blobs_cut
             self.stats["aligned_frames"] += w.residual_px > 0
             self.stats["learnt_s"] = self.detector.learnt
             self.stats["window_over_budget"] += bool(w.blobs_dropped or tw.measurements_dropped or tw.births_refused
@@ -297,7 +298,8 @@ class DetectorNode(Node):
                   "sightings": s["sightings"], "stream_state": state, "blobs_dropped": s["blobs_dropped"],
                   "proposals_dropped": s["proposals_dropped"], "births_refused": s["births_refused"],
                   "changes_skipped": s["changes_skipped"], "gated_tests": s["gated_tests"],
-                  "aligned_frames": s["aligned_frames"], "background_learnt_s": f"{s['learnt_s']:.2f}"}
+                  "aligned_frames": s["aligned_frames"], "background_learnt_s": f"{s['learnt_s']:.2f}",
+                  "blobs_cut": s["blobs_cut"]}
         if self.source is not None:
             values.update(dropped=self.source.dropped, reconnects=self.source.reconnects)
         self._diagnostics.publish(diagnostic_status(f"segame detector {self.camera_id}", self.camera_id, level,

@@ -148,3 +148,66 @@ def test_a_target_near_the_pixel_noise_is_found_by_the_faint_channel_alone():
             others += len(proposals) - len(near(proposals, 160, 90))
         assert found == (5 if levels else 0), (levels, found)
         assert others <= 2, (levels, others)
+
+
+PAN_STEP = 5  # [px] the view moves left by this much a frame: the pan reveals a 5 px strip on the right
+
+
+def panned_sky(frame: int, drone: float | None = None) -> np.ndarray:
+    """A 320x180 view of a sky over a darker band, panned `frame` * PAN_STEP px, and a 7x4 px dark drone centred at
+    column `drone`, row 50 of this view (cut by the frame's border where it reaches over it)."""
+    world = np.full((180, 320 + 20 * PAN_STEP), SKY, np.uint8)
+    world[120:, :] = 120
+    view = world[:, frame * PAN_STEP:frame * PAN_STEP + 320].copy()
+    if drone is not None:
+        u = int(round(drone))
+        view[48:52, max(u - 3, 0):u + 4] = DRONE
+    return view
+
+
+def test_a_target_cut_by_the_strip_the_pan_has_not_judged_yet_or_by_the_border_is_not_proposed():
+    # with a 4 frame warm-up the last 4 strips the pan revealed (columns 300-319) are not judged yet: a drone across
+    # column 299/300 is foreground only on its judged side, and its centroid would lie 1.5 px towards it. A drone
+    # across the frame's left border is cut the same way. Whole, the same drone is proposed at its centre
+    pan = Warp(homography=np.array([[1.0, 0.0, -PAN_STEP], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]))
+    for u, whole in ((200.0, True), (299.0, False), (1.0, False), (313.0, False)):
+        model = PanningBackground(CONFIG)
+        model.apply(panned_sky(0), None)
+        for k in range(1, 8):
+            model.apply(panned_sky(k), pan)
+        proposals = model.apply(panned_sky(8, drone=u), pan)
+        found = [p for p in proposals if abs(p.v - 49.5) <= 3 and abs(p.u - u) <= 6]
+        assert len(proposals) == len(found), proposals  # the band and the sky propose nothing
+        if whole:
+            assert len(found) == 1 and abs(found[0].u - u) < 0.3 and model.work.blobs_cut == 0, found
+        else:  # the drone at 313 is all in the strip not judged: no blob at all
+            assert found == [] and model.work.blobs_cut == (0 if u > 300 else 1), (u, found, model.work)
+
+
+def squares(count: int) -> np.ndarray:
+    """The learnt scene with `count` dark 30x30 px squares on the sky, away from the crown."""
+    frame = scene(300)
+    spots = [(x, y) for x in (410, 470, 530, 590, 20, 80, 140) for y in (20, 120, 220, 300)][:count]
+    for x, y in spots:
+        frame[y:y + 30, x:x + 30] = DRONE
+    return frame
+
+
+def test_a_frame_of_large_blobs_reads_no_more_of_it_than_its_tests_pixels():
+    # each square's local-contrast test reads about 166x166 px of the frame around it (twice its element on each
+    # side): the tests stop at the frame's budget of pixels, whatever the number of blobs, and what they leave is
+    # counted as dropped; without the cap every square is examined
+    capped = replace(CONFIG, max_test_pixels=200_000)
+    for count in (12, 28):
+        model = PanningBackground(capped)
+        for _ in range(30):
+            model.apply(scene(300), IDENTITY)
+        model.apply(squares(count), IDENTITY)
+        w = model.work
+        assert w.blobs == count and 0 < w.examined < count and w.test_pixels <= 200_000, w
+        assert w.blobs_dropped == count - w.examined, w
+    uncapped = PanningBackground(replace(CONFIG, max_test_pixels=10 ** 9))
+    for _ in range(30):
+        uncapped.apply(scene(300), IDENTITY)
+    uncapped.apply(squares(28), IDENTITY)
+    assert uncapped.work.examined == 28 and uncapped.work.test_pixels > 500_000, uncapped.work
