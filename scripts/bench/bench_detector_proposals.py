@@ -111,7 +111,8 @@ def run_clip(clip: Path, background, window: float, max_frames: int, log_dir: st
         for stage, s in getattr(detector.background, "seconds", {}).items():
             r["seconds"][stage] += s
         work = detector.background.work
-        for name in ("blobs", "faint_blobs", "examined", "blobs_dropped", "changes_skipped"):
+        for name in ("blobs", "faint_blobs", "examined", "blobs_dropped", "changes_skipped", "blobs_cut",
+                     "test_pixels"):
             r["work"][name] += getattr(work, name, 0)
         r["frames"] += 1
         judged.append((k, t, math.nan if yaw is None else yaw, proposals))
