@@ -84,10 +84,10 @@ class BackgroundConfig:
     max_examined: int = 120
     # [px] the tests' pixels per frame, in all: a test reads the frame around its blob (twice the element on each
     # side, the element just larger than the blob), so a large blob's test reads tens of times a small one's: on
-    # segame_scenegen train encounter 2 a frame's tests read 0.46 Mpx (median of 50 frames, at most 0.99 Mpx), and
-    # 120 tests of blobs at the target's largest image (70 px at 1280x720) would read 15 Mpx. The test that would go
-    # past it, and every one after it, is dropped and counted
-    max_test_pixels: int = 1_000_000
+    # segame_scenegen train encounter 2 a frame's tests read 0.45 Mpx (mean of 244 frames), and 120 tests of blobs at
+    # the target's largest image (70 px at 1280x720) would read 15 Mpx; a cap of 1 Mpx lost the drone in 2 of that
+    # clip's 101 frames. The test that would go past it, and every one after it, is dropped and counted
+    max_test_pixels: int = 2_000_000
     # the residual alignment of the warp (ego_motion.residual_alignment): the pan reading's error taken out
     align: AlignConfig = AlignConfig()
     # [px] a pixel is compared with the range of the model over the square of this radius around it, not with the
