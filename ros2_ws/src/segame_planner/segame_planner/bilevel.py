@@ -73,8 +73,11 @@ def straight_path(site: Site) -> np.ndarray:
 class GameSolver:
     """Holds the two NLPs of one site (built once) and runs the bilevel scheme."""
 
-    def __init__(self, site: Site, options: SolverOptions | None = None) -> None:
+    def __init__(self, site: Site, options: SolverOptions | None = None, within: GameSolver | None = None) -> None:
+        """`within`: the solve this one is part of (its fixed-sweep sub-solve): this one stops at that one's deadline
+        and when that one is cancelled, not at a deadline of its own."""
         self.options = options or SolverOptions()
+        self.within = within
         if self.options.occlusion is not None:
             site = site.with_model(occlusion=self.options.occlusion)
         self.site = site
@@ -96,6 +99,8 @@ class GameSolver:
         self.cancelled = False  # set from another thread (a newer request): the solve stops as at its deadline
 
     def past_deadline(self) -> bool:
+        if self.within is not None and self.within.past_deadline():
+            return True
         return self.cancelled or time.perf_counter() > self.deadline
 
     def out_of_rounds(self) -> bool:
@@ -106,7 +111,7 @@ class GameSolver:
         return self.past_deadline() or self.out_of_rounds()
 
     def stop_reason(self) -> str:
-        if self.cancelled:
+        if self.cancelled or (self.within is not None and self.within.cancelled):
             return "cancelled"
         if self.past_deadline():
             return f"deadline of {self.options.deadline:g} s passed"
@@ -273,7 +278,8 @@ class GameSolver:
 
         t_start = time.perf_counter()
         o, site = self.options, self.site
-        self.deadline = t_start + o.deadline - self.build_seconds if o.deadline > 0 else np.inf
+        if self.within is None:
+            self.deadline = t_start + o.deadline - self.build_seconds if o.deadline > 0 else np.inf
         self.rounds_played = 0
         run = SolveRun(np.random.default_rng(o.seed), progress)
         outcomes: list[StartOutcome] = []
@@ -320,16 +326,17 @@ class GameSolver:
 
     def fixed_schedule_starts(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """With the schedules the defender's (`schedules.optimise`): the game solved with the site's own sweeps (these
-        options), and its returned and robust placements with those sweeps projected onto the schedule limits at
-        their mounts (schedules.initial_schedules), each with its attacker path. They are placements the joint
-        defender may play, so its robust placement starts from the most secure of them and its own: a defender free
-        to choose its sweeps never ends below the fixed sweeps kept to the same limits. Empty otherwise."""
+        options, within this solve's deadline), and its returned and robust placements with those sweeps projected
+        onto the schedule limits at their mounts (schedules.initial_schedules), each with its attacker path. They are
+        placements the joint defender may play, so its robust placement starts from the most secure of them and its
+        own: a defender free to choose its sweeps never ends below the fixed sweeps kept to the same limits. Empty
+        otherwise."""
         from .schedules import initial_schedules, optimised
 
         if not optimised(self.site) or self.past_deadline():
             return []
         fixed_site = replace(self.site, schedules=replace(self.site.schedules, optimise=False))
-        fixed = GameSolver(fixed_site, self.options).solve()
+        fixed = GameSolver(fixed_site, self.options, within=self).solve()
         pairs = [(fixed.positions, fixed.path)] + ([] if fixed.robust is None else
                                                    [(fixed.robust.positions, fixed.robust.path)])
         return [(initial_schedules(self.site, positions), path) for positions, path in pairs]

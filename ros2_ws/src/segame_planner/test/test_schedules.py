@@ -240,3 +240,35 @@ def test_the_joint_defender_ends_no_lower_than_the_fixed_sweeps_kept_to_the_limi
     levels = [detection_probability(solver.global_attacker(p, a).hazard) for p, a in starts]
     assert sol.robust.detection_probability >= max(levels) - 1e-12
     assert schedule_violations(solver.site, sol.robust.positions) == []
+
+
+def test_the_fixed_sweep_sub_solve_stops_with_the_solve_it_is_part_of(monkeypatch):
+    """The fixed-sweep game (GameSolver.fixed_schedule_starts) runs within its parent's deadline and cancellation: a
+    parent cancelled during the sub-solve's first round leaves it at that round, where on its own it plays on."""
+    from segame_planner.bilevel import GameSolver
+    from segame_planner.options import SolverOptions
+    from segame_testing.sites import tiny_site_dict
+
+    doc = tiny_site_dict(steps=8)
+    doc["schedules"] = {"optimise": True}
+    options = SolverOptions(max_rounds=3, max_reinitializations=0, descent_rounds=0, tolerance=1e-12,
+                            unconverged_robust_rounds=0)
+    parent = GameSolver(parse_site(doc), options)
+    played = []
+    original = GameSolver.play_round
+
+    def play_round(self, *args, **kwargs):
+        played.append(self is parent)
+        if self is not parent:
+            parent.cancelled = True  # as a newer request to the planner does, from another thread
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(GameSolver, "play_round", play_round)
+    starts = parent.fixed_schedule_starts()
+    assert played == [False] and len(starts) >= 1
+    parent.cancelled = False
+    played.clear()
+    alone = GameSolver(dataclasses.replace(parent.site, schedules=dataclasses.replace(parent.site.schedules,
+                                                                                      optimise=False)), options)
+    alone.solve()
+    assert len(played) > 1  # the tolerance is out of reach: only the stop ends the sub-solve after one round
