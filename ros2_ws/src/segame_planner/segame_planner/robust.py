@@ -8,7 +8,10 @@ alternates:
   a <- global attacker against d     (added to the set unless it is no better than the set)
 It stops when the global attacker finds nothing below the set's minimum (the placement is then
 optimal against every path in the set, and no cheaper path exists to the oracle's knowledge) or
-after `rounds`. The placement with the highest security level seen, P_d(global attacker vs d),
+after `rounds`. Before the oracle, a cheap valid path (GameSolver.screening_answer, a coarse lattice) is
+tried: when it is already below the best level seen and below the set's minimum, the oracle, which counts that
+path too, could neither make this placement the best nor end the rounds (`screened_out`), so the cheap path
+joins the set in the oracle's place. The placement with the highest security level seen, P_d(global attacker vs d),
 is returned with that attacker path. Each NLP placement is snapped onto the polygons (mounts.py) before
 the oracle answers it, so every level is measured at mounts on their walls.
 """
@@ -29,6 +32,11 @@ from .mounts import check_on_boundary, snap_to_boundary
 from .schedules import ScheduleVariables, project_schedules, with_schedules
 from .site import Site
 
+# IPOPT iterations of one robust NLP solve: on tuning site 9001 with occlusion they took 34-111; on 9003 and 9004
+# a few ran on for 5-9 s of CPU (several times the others); a placement stopped at the cap is on the walls after the
+# snap, and the oracle measures its level before it can count
+ROBUST_MAX_ITERATIONS = 150
+
 
 @dataclass
 class RobustResult:
@@ -40,6 +48,7 @@ class RobustResult:
     rounds: int
     paths: int  # attacker paths in the final set
     seconds: float
+    screened: int = 0  # rounds whose placement the cheap path answered in the global attacker's place
 
 
 @dataclass(frozen=True)
@@ -132,10 +141,23 @@ class RobustDefenderNlp:
         mounts = x[:2 * self._M].reshape(2, self._M).T
         placement = mounts if self.schedules is None else self.schedules.unpack(x[2 * self._M:-1], mounts, initial)
         status = str(stats["return_status"])
-        # stopped beside a kink of J in the schedules: still a placement within every limit, and the oracle measures
-        # its security level before it can count (robust_placement keeps the best level seen)
-        usable = bool(stats["success"]) or (self.schedules is not None and status == "Maximum_Iterations_Exceeded")
+        # stopped at the iteration cap (beside a kink of J in the schedules, or slow): still a placement, within every
+        # limit once snapped, and the oracle measures its security level before it can count (robust_placement keeps
+        # the best level seen)
+        usable = bool(stats["success"]) or status == "Maximum_Iterations_Exceeded"
         return RobustStep(placement, usable, status)
+
+
+def below_set(hazard: float, set_min: float) -> bool:
+    """An answer cheaper than every path of the set (to 1e-6 of its minimum): the set grows, the rounds go on."""
+    return hazard < set_min - 1e-6 * max(set_min, 1e-12)
+
+
+def screened_out(screen_hazard: float, best_level: float, set_min: float) -> bool:
+    """The cheap path alone settles the round: the global attacker's level of this placement, never above the cheap
+    path's J (it counts that path), would be below the best level seen (not the best) and below the set's minimum
+    (the rounds go on), so the oracle is not asked."""
+    return screen_hazard < best_level and below_set(screen_hazard, set_min)
 
 
 def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_path: np.ndarray,
@@ -153,14 +175,15 @@ def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_pat
         slots = paths_held if site.model.occlusion and site.buildings else rounds + 2
         if slots not in nlps:
             nlps[slots] = RobustDefenderNlp(site, slots=slots, tolerance=solver.options.ipopt_tolerance,
-                                            max_iterations=solver.options.ipopt_max_iterations)
+                                            max_iterations=min(solver.options.ipopt_max_iterations,
+                                                               ROBUST_MAX_ITERATIONS))
         return nlps[slots]
 
     paths = [path, global_path]
     start_level = cumulative_hazard(global_path, positions, site)
     best = (start_level, positions, global_path)
     d = positions
-    done = 0
+    done = screened = 0
     while done < rounds and not solver.past_deadline():
         done += 1
         step = nlp_for(len(paths)).solve(paths, d, site)
@@ -169,18 +192,23 @@ def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_pat
         d = mounting.enforce(site, snap_to_boundary(site, mounts_of(step.positions)))  # on the walls, by the rules
         if has_schedules(step.positions):  # each schedule within its limits at its mount there
             d = project_schedules(site, with_schedules(d, step.positions[:, 2:]))
-        g = solver.global_attacker(d)
+        set_min = min(cumulative_hazard(p, d, site) for p in paths)
+        screen = solver.screening_answer(d)
+        if screen is not None and screened_out(screen[1], best[0], set_min):
+            screened += 1
+            paths.append(screen[0])
+            continue
+        g = solver.global_attacker(d, None if screen is None else screen[0])
         if not g.success:
             break
         level = cumulative_hazard(g.solution, d, site)
         if level > best[0]:
             best = (level, d.copy(), g.solution)
-        set_min = min(cumulative_hazard(p, d, site) for p in paths)
-        if level >= set_min - 1e-6 * max(set_min, 1e-12):
+        if not below_set(level, set_min):
             break  # the oracle finds no path cheaper than the set's: d is robust against it
         paths.append(g.solution)
     level, d_best, g_best = best
     check_on_boundary(site, d_best, "robust placement")
     return RobustResult(positions=d_best, path=g_best, hazard=level, detection_probability=detection_probability(level),
                         start_detection_probability=detection_probability(start_level), rounds=done,
-                        paths=len(paths), seconds=time.perf_counter() - t_start)
+                        paths=len(paths), seconds=time.perf_counter() - t_start, screened=screened)
