@@ -199,8 +199,10 @@ def held_out(args) -> None:
         for on in (False, True):
             wall, cpu, sol = timed(site, SolverOptions(seed=0, occlusion=on))
             runs[on].append((wall, cpu))
-            robust = "" if sol.robust is None else (f" robust P_d {sol.robust.detection_probability:.4f} in "
-                                                    f"{sol.robust.rounds} rounds {sol.robust.seconds:.1f} s")
+            r = sol.robust
+            robust = "" if r is None else (f" robust P_d {r.start_detection_probability:.4f} -> "
+                                           f"{r.detection_probability:.4f} in {r.rounds} rounds "
+                                           f"{r.seconds:.1f} s")
             line.append(f"{'on ' if on else 'off'} CPU {cpu:5.1f} s wall {wall:6.1f} s {sol.status:<11} "
                         f"{sol.rounds:3d} rounds {sol.reinitializations} restarts P_d {sol.detection_probability:.4f}"
                         f" global attacker {sol.timings['global']:.1f} s{robust}")

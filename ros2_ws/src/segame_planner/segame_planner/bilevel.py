@@ -28,7 +28,7 @@ import numpy as np
 
 from .attacker import AttackerNlp, NlpResult, max_speed_violation, path_collisions
 from .defender import defender_best_response, initial_placement, make_defender_nlp, random_placement
-from .grid_search import REACH_IN_CELLS_SQ, Grid, build_grid, grid_best_path
+from .grid_search import Grid, build_grid, grid_best_path
 from .model import cumulative_hazard, detection_probability, sensor_constants
 from .mounts import check_on_boundary
 from .options import OCCLUDED_ROUND_BUDGET, SolverOptions
@@ -89,10 +89,9 @@ class GameSolver:
         self.defender = make_defender_nlp(site, o.ipopt_tolerance, o.ipopt_max_iterations)
         self.grid: Grid = build_grid(site, o.grid_cell or None)
         self._lattice_answers: dict[bytes, tuple[np.ndarray, float]] = {}
-        self._screening_grid: Grid | None = None  # built on the first screening_answer
         self.build_seconds = time.perf_counter() - t0
         self.timings: dict[str, float] = {"build": self.build_seconds, "init": 0.0, "attacker": 0.0,
-                                          "defender": 0.0, "residual": 0.0, "global": 0.0, "screening": 0.0}
+                                          "defender": 0.0, "residual": 0.0, "global": 0.0}
         self.deadline = np.inf  # perf_counter time past which no round begins (options.deadline, set by solve)
         budget = self.options.round_budget
         self.round_budget = (OCCLUDED_ROUND_BUDGET if site.model.occlusion else 0) if budget is None else budget
@@ -152,25 +151,6 @@ class GameSolver:
         result = self.attacker.solve(positions, start, proximal_weight)
         self.timings["attacker"] += result.seconds
         return result
-
-    def screening_answer(self, positions: np.ndarray) -> tuple[np.ndarray, float] | None:
-        """A valid attacker path against `positions` and its J [-], at a fraction of the global attacker's cost: the
-        lattice search on the coarsest cell of grid_search.REACH_IN_CELLS_SQ (v_max dt / 3: about a third of the
-        cells and of the moves), not polished. Its J bounds the placement's security level from above (a real
-        attacker can fly it), which is all robust.robust_placement asks of it. None when the solve's own lattice is
-        no finer, or the path is not valid."""
-        m = self.site.mission
-        cell = m.max_speed * m.dt / np.sqrt(REACH_IN_CELLS_SQ[-1])
-        if self.grid.cell >= cell * (1.0 - 1e-9):
-            return None
-        t0 = time.perf_counter()
-        if self._screening_grid is None:
-            self._screening_grid = build_grid(self.site, cell)
-        path, _ = grid_best_path(self.site, positions, self._screening_grid, self.consts)
-        answer = (path, cumulative_hazard(path, positions, self.site, self.consts)) if valid_path(path, self.site) \
-            else None
-        self.timings["screening"] += time.perf_counter() - t0
-        return answer
 
     def global_attacker(self, positions: np.ndarray, local_path: np.ndarray | None = None) -> NlpResult:
         """The global attacker best response: the lattice path (grid_search.py) polished by the NLP.

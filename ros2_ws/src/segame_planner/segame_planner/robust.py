@@ -8,10 +8,7 @@ alternates:
   a <- global attacker against d     (added to the set unless it is no better than the set)
 It stops when the global attacker finds nothing below the set's minimum (the placement is then
 optimal against every path in the set, and no cheaper path exists to the oracle's knowledge) or
-after `rounds`. Before the oracle, a cheap valid path (GameSolver.screening_answer, a coarse lattice) is
-tried: when it is already below the best level seen and below the set's minimum, the oracle, which counts that
-path too, could neither make this placement the best nor end the rounds (`screened_out`), so the cheap path
-joins the set in the oracle's place. The placement with the highest security level seen, P_d(global attacker vs d),
+after `rounds`. The placement with the highest security level seen, P_d(global attacker vs d),
 is returned with that attacker path. Each NLP placement is snapped onto the polygons (mounts.py) before
 the oracle answers it, so every level is measured at mounts on their walls.
 """
@@ -48,7 +45,6 @@ class RobustResult:
     rounds: int
     paths: int  # attacker paths in the final set
     seconds: float
-    screened: int = 0  # rounds whose placement the cheap path answered in the global attacker's place
 
 
 @dataclass(frozen=True)
@@ -148,18 +144,6 @@ class RobustDefenderNlp:
         return RobustStep(placement, usable, status)
 
 
-def below_set(hazard: float, set_min: float) -> bool:
-    """An answer cheaper than every path of the set (to 1e-6 of its minimum): the set grows, the rounds go on."""
-    return hazard < set_min - 1e-6 * max(set_min, 1e-12)
-
-
-def screened_out(screen_hazard: float, best_level: float, set_min: float) -> bool:
-    """The cheap path alone settles the round: the global attacker's level of this placement, never above the cheap
-    path's J (it counts that path), would be below the best level seen (not the best) and below the set's minimum
-    (the rounds go on), so the oracle is not asked."""
-    return screen_hazard < best_level and below_set(screen_hazard, set_min)
-
-
 def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_path: np.ndarray,
                      rounds: int) -> RobustResult:
     """Double-oracle refinement from the LNE pair; `solver` is the GameSolver (its global attacker)."""
@@ -183,7 +167,7 @@ def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_pat
     start_level = cumulative_hazard(global_path, positions, site)
     best = (start_level, positions, global_path)
     d = positions
-    done = screened = 0
+    done = 0
     while done < rounds and not solver.past_deadline():
         done += 1
         step = nlp_for(len(paths)).solve(paths, d, site)
@@ -192,23 +176,18 @@ def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_pat
         d = mounting.enforce(site, snap_to_boundary(site, mounts_of(step.positions)))  # on the walls, by the rules
         if has_schedules(step.positions):  # each schedule within its limits at its mount there
             d = project_schedules(site, with_schedules(d, step.positions[:, 2:]))
-        set_min = min(cumulative_hazard(p, d, site) for p in paths)
-        screen = solver.screening_answer(d)
-        if screen is not None and screened_out(screen[1], best[0], set_min):
-            screened += 1
-            paths.append(screen[0])
-            continue
-        g = solver.global_attacker(d, None if screen is None else screen[0])
+        g = solver.global_attacker(d)
         if not g.success:
             break
         level = cumulative_hazard(g.solution, d, site)
         if level > best[0]:
             best = (level, d.copy(), g.solution)
-        if not below_set(level, set_min):
+        set_min = min(cumulative_hazard(p, d, site) for p in paths)
+        if level >= set_min - 1e-6 * max(set_min, 1e-12):
             break  # the oracle finds no path cheaper than the set's: d is robust against it
         paths.append(g.solution)
     level, d_best, g_best = best
     check_on_boundary(site, d_best, "robust placement")
     return RobustResult(positions=d_best, path=g_best, hazard=level, detection_probability=detection_probability(level),
                         start_detection_probability=detection_probability(start_level), rounds=done,
-                        paths=len(paths), seconds=time.perf_counter() - t_start, screened=screened)
+                        paths=len(paths), seconds=time.perf_counter() - t_start)

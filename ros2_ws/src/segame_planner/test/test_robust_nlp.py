@@ -73,49 +73,6 @@ def test_round_budget_ends_the_alternation_with_the_robust_placement():
     assert sol.detection_probability >= sol.robust.start_detection_probability
 
 
-def test_a_screened_robust_round_never_hides_a_more_secure_placement(monkeypatch):
-    """robust.screened_out skips the global attacker only for a placement whose level, bounded by the cheap path's J,
-    is below the best seen and below the set's minimum: every placement the rounds visited, measured afterwards by
-    the global attacker (with the cheap path counted), is no more secure than the one returned, and none of the
-    screened ones would have ended the rounds. The cheap path is here the solve's own lattice path, and the rounds
-    start from a secure placement with the straight path in the set, so that some rounds are screened and some not."""
-    from segame_planner import robust
-    from segame_planner.bilevel import GameSolver, straight_path, valid_path
-    from segame_planner.model import cumulative_hazard
-    from segame_planner.options import SolverOptions
-
-    assert robust.screened_out(0.03, 0.04, 0.10)
-    assert not robust.screened_out(0.05, 0.04, 0.10)  # the placement may be the most secure: the oracle measures it
-    assert not robust.screened_out(0.03, 0.04, 0.03)  # the oracle may find nothing below the set: it decides
-    site = occluded_tiny_site()
-    solver = GameSolver(site, SolverOptions(max_rounds=2, max_reinitializations=0, descent_rounds=0,
-                                            unconverged_robust_rounds=0))
-    sol = solver.solve()
-    reach = site.mission.max_speed * site.mission.dt
-    coarse = GameSolver(site, SolverOptions(grid_cell=reach / 3)).screening_answer(sol.positions)
-    path, hazard = solver.screening_answer(sol.positions)  # the real one: valid, its J exact, above the oracle's
-    assert coarse is None and valid_path(path, site)
-    assert hazard == cumulative_hazard(path, sol.positions, site)
-    assert hazard >= solver.global_attacker(sol.positions).hazard - 1e-12
-    secure = robust.robust_placement(solver, sol.positions, sol.path, sol.global_path, rounds=4)
-    visited, decisions = [], []
-    monkeypatch.setattr(GameSolver, "screening_answer",
-                        lambda self, d: visited.append(d.copy()) or self.lattice_answer(d))
-    rule = robust.screened_out
-
-    def spy(*args):
-        decisions.append((args, rule(*args)))
-        return decisions[-1][1]
-
-    monkeypatch.setattr(robust, "screened_out", spy)
-    result = robust.robust_placement(solver, secure.positions, straight_path(site), secure.path, rounds=4)
-    assert 1 <= result.screened < len(visited)
-    levels = [solver.global_attacker(d, solver.lattice_answer(d)[0]).hazard for d in visited]
-    assert result.hazard >= max(levels) - 1e-12
-    for level, ((_, _, set_min), skipped) in zip(levels, decisions, strict=True):
-        assert not skipped or robust.below_set(level, set_min)
-
-
 def test_a_robust_nlp_stopped_at_its_iteration_cap_still_offers_its_placement():
     """robust.ROBUST_MAX_ITERATIONS caps each robust NLP solve: the placement IPOPT holds at the cap is offered to the
     oracle (which measures it before it can count), not dropped, which would end the rounds."""
