@@ -29,6 +29,11 @@ from .mounts import check_on_boundary, snap_to_boundary
 from .schedules import ScheduleVariables, project_schedules, with_schedules
 from .site import Site
 
+# IPOPT iterations of one robust NLP solve: on tuning site 9001 with occlusion they took 34-111; on 9003 and 9004
+# a few ran on for 5-9 s of CPU (several times the others); a placement stopped at the cap is on the walls after the
+# snap, and the oracle measures its level before it can count
+ROBUST_MAX_ITERATIONS = 150
+
 
 @dataclass
 class RobustResult:
@@ -132,9 +137,10 @@ class RobustDefenderNlp:
         mounts = x[:2 * self._M].reshape(2, self._M).T
         placement = mounts if self.schedules is None else self.schedules.unpack(x[2 * self._M:-1], mounts, initial)
         status = str(stats["return_status"])
-        # stopped beside a kink of J in the schedules: still a placement within every limit, and the oracle measures
-        # its security level before it can count (robust_placement keeps the best level seen)
-        usable = bool(stats["success"]) or (self.schedules is not None and status == "Maximum_Iterations_Exceeded")
+        # stopped at the iteration cap (beside a kink of J in the schedules, or slow): still a placement, within every
+        # limit once snapped, and the oracle measures its security level before it can count (robust_placement keeps
+        # the best level seen)
+        usable = bool(stats["success"]) or status == "Maximum_Iterations_Exceeded"
         return RobustStep(placement, usable, status)
 
 
@@ -153,7 +159,8 @@ def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_pat
         slots = paths_held if site.model.occlusion and site.buildings else rounds + 2
         if slots not in nlps:
             nlps[slots] = RobustDefenderNlp(site, slots=slots, tolerance=solver.options.ipopt_tolerance,
-                                            max_iterations=solver.options.ipopt_max_iterations)
+                                            max_iterations=min(solver.options.ipopt_max_iterations,
+                                                               ROBUST_MAX_ITERATIONS))
         return nlps[slots]
 
     paths = [path, global_path]

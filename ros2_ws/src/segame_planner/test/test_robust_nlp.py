@@ -71,3 +71,19 @@ def test_round_budget_ends_the_alternation_with_the_robust_placement():
     assert sol.rounds == 1 and len(sol.history) == 1 and "round budget of 1 spent" in sol.status_text
     assert sol.robust is not None and sol.global_path is not None
     assert sol.detection_probability >= sol.robust.start_detection_probability
+
+
+def test_a_robust_nlp_stopped_at_its_iteration_cap_still_offers_its_placement():
+    """robust.ROBUST_MAX_ITERATIONS caps each robust NLP solve: the placement IPOPT holds at the cap is offered to the
+    oracle (which measures it before it can count), not dropped, which would end the rounds."""
+    from segame_planner.mounts import check_on_boundary, snap_to_boundary
+
+    site = occluded_tiny_site()
+    nlp = RobustDefenderNlp(site, slots=2, max_iterations=2)
+    rng = np.random.default_rng(1)
+    start = random_placement(site, rng)
+    line = np.linspace(site.mission.start, site.mission.goal, site.mission.steps + 1)
+    bent = line + np.sin(np.linspace(0.0, np.pi, len(line)))[:, None] * np.array([1.5, -1.5])
+    step = nlp.solve([line, bent], start, site)
+    assert step.status == "Maximum_Iterations_Exceeded" and step.success
+    check_on_boundary(site, snap_to_boundary(site, step.positions), "capped placement")
