@@ -186,6 +186,7 @@ def test_driver_follows_the_plan_and_survives_faults(processes, ros, tmp_path, c
     stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in window])
     expected = np.degrees(pan_angle(stamps - epoch, PSI0, HALF, PERIOD))
     np.testing.assert_allclose(wrap_deg(np.degrees([m.commanded_pan for m in window]) - expected), 0.0, atol=1e-4)
+    assert len(planned), f"the driver was never live (a position read every 0.15 s for 3 s) in {gathered:.0f} s"
     assert np.ptp(planned) > 30.0 and np.any(np.abs(planned - np.degrees(PSI0)) > np.degrees(HALF) - 2.0), \
         f"the driver was live for {len(planned) / 50.0:.1f} s of {gathered:.0f} s, not across a turn"
     rms = float(np.sqrt(np.mean(aim ** 2)))
