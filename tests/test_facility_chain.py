@@ -24,8 +24,11 @@ from segame_msgs.msg import CameraTruth, SensorMountArray, SightingArray
 DESCRIPTION = "ros2_ws/src/segame_bringup/config/sim_facility.yaml"
 CAMERA = "ptzcam01"  # of the airfield site the shipped facility plans; the sim serves this one only (CPU)
 # small frames (a quarter of the shipped 640x360's render and decode: more frames when CPU is short); the
-# detector's intrinsics scale with the width. A 9 cm drone 2.5 m out spans ~6 px at 320 px across 87 deg.
-LIGHT = {"video_width": 320, "video_height": 180, "video_fps": 10.0}
+# detector's intrinsics scale with the width. A 9 cm drone 2.5 m out spans ~6 px at 320 px across 87 deg: the
+# wide view (the shipped 30 deg holds a drone 1 m below the camera only from 6.6 m out, where it spans 8 px)
+WIDE = math.radians(87.0)
+LIGHT = {"video_width": 320, "video_height": 180, "video_fps": 10.0, "video_hfov": WIDE}
+WIDE_INTRINSICS = "ros2_ws/src/segame_detector/config/intrinsics_sim_640x360.yaml"
 OUT = 2.5  # [m] from the camera, 1 m below it
 SWING = math.radians(12.0)  # [rad] the drone's bearing swings this far either side of the camera's pan ...
 SWING_S = 8.0  # [s] ... once per this period
@@ -84,7 +87,7 @@ def fly_in_view(ros, mount: tuple, schedule, truths: list):
 def test_the_shipped_sim_facility_sees_the_drone_where_truth_has_it(ros, tmp_path, creds, repo):
     overrides = {"sim": {"credentials_file": str(creds), "path_source": "pose", "cameras": [CAMERA], **LIGHT},
                  "ptz_${camera}": {"credentials_file": str(creds)},
-                 "detector_${camera}": {"credentials_file": str(creds)}}
+                 "detector_${camera}": {"credentials_file": str(creds), "intrinsics_file": WIDE_INTRINSICS}}
     plans = ros.collect(SensorMountArray, "/segame/plan/mounts", PLAN_QOS)
     odometry = ros.collect(Odometry, "/segame/sim/truth", STATE_QOS)
     sightings = ros.collect(SightingArray, "/segame/sightings", EVENT_QOS)

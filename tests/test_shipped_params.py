@@ -37,6 +37,21 @@ def test_shipped_intrinsics_match_the_sims_default_camera():
     assert intrinsics.hfov_by_zoom[0] == sim["video_hfov"]
 
 
+def test_the_sim_facility_films_the_wedge_its_plan_sweeps():
+    """facility_sim.yaml's camera view is its site's directional field of view (the wedge the planner sweeps and
+    the model scores), and the intrinsics file facility_detector.yaml names is that camera's: size and view."""
+    import math
+
+    config = SRC / "segame_bringup/config"
+    sim = yaml.safe_load((config / "facility_sim.yaml").read_text())["sim"]["ros__parameters"]
+    detector = yaml.safe_load((config / "facility_detector.yaml").read_text())["/**"]["ros__parameters"]
+    intrinsics = load_intrinsics(SRC.parents[1] / detector["intrinsics_file"])
+    assert (intrinsics.width, intrinsics.height) == (sim["video_width"], sim["video_height"])
+    assert intrinsics.hfov_by_zoom[0] == sim["video_hfov"]
+    site = yaml.safe_load((SRC.parents[1] / sim["site_file"]).read_text())
+    assert math.isclose(math.radians(site["sensor_types"]["directional"]["fov_deg"]), sim["video_hfov"])
+
+
 def test_the_sim_facilitys_per_camera_templates_render_to_declared_parameters(tmp_path):
     """config/facility_ptz_driver.yaml and facility_detector.yaml, rendered for a camera as the sim writes it."""
     from segame_bringup.cameras import CamerasFile, camera_fields, render_params_file

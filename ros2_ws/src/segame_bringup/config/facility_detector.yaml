@@ -6,6 +6,6 @@
     camera_id: ${camera}
     video_url: ${flv_url}          # the camera's HTTP-FLV main stream (its timestamps are the capture times)
     credentials_file: camera.yaml
-    intrinsics_file: ros2_ws/src/segame_detector/config/intrinsics_sim_640x360.yaml   # the sim's 87 deg camera
+    intrinsics_file: ros2_ws/src/segame_detector/config/intrinsics_sim_640x360_30deg.yaml   # the sim's camera at video_hfov 30 deg
     mount_source: plan             # the camera's position from /segame/plan/mounts
     frame_id: map

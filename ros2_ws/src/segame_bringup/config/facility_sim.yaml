@@ -9,5 +9,6 @@ sim:
     max_speed: 0.0                 # [m/s] 0 = the site's attacker.max_speed, as the planner plans with
     video_width: 640               # [px] the detector's intrinsics scale with the width (same 16:9, same hfov)
     video_height: 360
+    video_hfov: 0.5235987755982988   # [rad] 30 deg, the site's directional fov_deg: the wedge the plan sweeps
     video_fps: 15.0
     seed: 0
