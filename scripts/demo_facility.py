@@ -1,13 +1,16 @@
 #!/usr/bin/env python3
 """The simulated facility, the whole chain, through the one supervisor (segame_bringup):
 
-  scripts/demo_facility.py [--seconds 0] [--lead 60] [--description .../sim_facility.yaml] [--record out/demo.mcap]
-                           [--viewer]
+  scripts/demo_facility.py [--site case_study] [--seconds 0] [--lead 60] [--description .../sim_facility.yaml]
+                           [--record out/demo.mcap] [--viewer]
 
 planner -> sim (fake RLC-823A cameras, the drone flying the plan) -> a ptz_driver and a detector per camera,
-each its own process, started from the shipped description. This script listens on DDS and prints, per
-camera: frames with the drone in view (the sim's CameraTruth), sightings, how many match truth (the trial's
-gates) and their bearing error RMS; and how far the flown drone was from the planner's path. The plan's
+each its own process, started from the shipped description, the planner and the sim on --site (the case study,
+as `scripts/demo` solves; on the airfield's plan a camera that has the drone in view is 12 m or more from it,
+where a 9 cm drone spans under 2 px at 640x360 and 30 deg, below the detector's smallest blob). This script
+listens on DDS and prints, per camera: frames with the drone in view (the sim's CameraTruth), sightings, how
+many match truth (the trial's gates) and their bearing error RMS; and how far the flown drone was from the
+planner's path. The plan's
 epoch (its sweeps' phase and the drone's launch) is set --lead seconds after the start, so that the drone
 flies once the drivers and detectors are up; --seconds 0 watches until the plan's path ends. The recorder
 (--record) and the Foxglove viewer (--viewer) join as two more nodes of the same facility. Ctrl-C stops
@@ -34,6 +37,7 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 DESCRIPTION = REPO / "ros2_ws/src/segame_bringup/config/sim_facility.yaml"
+SITES = REPO / "ros2_ws/src/segame_planner/sites"
 PER_CAMERA = ("ptz_${camera}", "detector_${camera}")
 TAIL = 1.5  # [s] listened to after the watched window: sightings of its last frames arrive after it
 
@@ -194,8 +198,7 @@ def extra_nodes(facility, args, tmp: Path) -> None:
         facility.run(NodeSpec(name="recorder", package="segame_viewer", executable="recorder", params_file=str(params)))
     if args.viewer:
         params = tmp / "viewer.yaml"
-        site = REPO / "ros2_ws/src/segame_planner/sites/airfield.yaml"
-        params.write_text(yaml.safe_dump({"/**": {"ros__parameters": {"site_file": str(site)}}}))
+        params.write_text(yaml.safe_dump({"/**": {"ros__parameters": {"site_file": str(args.site)}}}))
         facility.run(NodeSpec(name="viewer", package="segame_viewer", executable="viewer", params_file=str(params)))
         print("demo: Foxglove app -> Open connection -> ws://127.0.0.1:8765 (see the viewer's log)")
 
@@ -208,7 +211,8 @@ def run(args: argparse.Namespace) -> int:
     log_dir = Path(args.log_dir or tmp / "logs")
     creds = str(credentials(tmp))
     overrides = {name: {"credentials_file": creds} for name in ("sim", *PER_CAMERA)}
-    overrides["planner"] = {"schedule_epoch": float(int(time.time() + args.lead))}
+    overrides["sim"]["site_file"] = str(args.site)
+    overrides["planner"] = {"site_file": str(args.site), "schedule_epoch": float(int(time.time() + args.lead))}
     domain = int(os.environ.get("ROS_DOMAIN_ID") or random.randint(110, 200))
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -258,7 +262,7 @@ def run(args: argparse.Namespace) -> int:
         for line in facility.events():
             print(f"  {line}", flush=True)
     if args.record and Path(args.record).exists() and live is not None:
-        report_on_bag(Path(args.record), REPO / "ros2_ws/src/segame_planner/sites/airfield.yaml")
+        report_on_bag(Path(args.record), args.site)
         return 0 if rescore_bag(Path(args.record), live, cameras, window) else 1
     return 0
 
@@ -276,8 +280,16 @@ def report_on_bag(bag: Path, site_path: Path) -> None:
     report_main([str(bag), "--site", str(site_path), "--out", str(bag.with_name(bag.stem + "_report.html"))])
 
 
+def site_path(name: str) -> Path:
+    """A bundled site's file (segame_planner/sites/NAME.yaml) or a site file's path, absolute (nodes run in the
+    description's workdir)."""
+    bundled = SITES / f"{name}.yaml"
+    return (bundled if bundled.exists() else Path(name)).resolve()
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--site", default="case_study", help="a bundled site's name or a site file, planned and flown")
     ap.add_argument("--description", default=str(DESCRIPTION), help="facility description (docs/bringup.md)")
     ap.add_argument("--seconds", type=float, default=0.0,
                     help="[s] watched once every node is ready; 0 = until the plan's path ends")
@@ -287,7 +299,9 @@ def main() -> int:
     ap.add_argument("--log-dir", default="", help="one <node>.log per node here (default: a temporary folder)")
     ap.add_argument("--record", default=str(REPO / "out" / "demo.mcap"), help="MCAP bag of the run ('': none)")
     ap.add_argument("--viewer", action="store_true", help="serve the run to Foxglove on ws://127.0.0.1:8765")
-    return run(ap.parse_args())
+    args = ap.parse_args()
+    args.site = site_path(args.site)
+    return run(args)
 
 
 if __name__ == "__main__":
