@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """The simulated facility, the whole chain, through the one supervisor (segame_bringup):
 
-  scripts/demo_facility.py [--site case_study] [--seconds 0] [--lead 60] [--description .../sim_facility.yaml]
-                           [--record out/demo.mcap] [--viewer]
+  scripts/demo_facility.py [--site case_study] [--cameras d4,...] [--seconds 0] [--lead 60]
+                           [--description .../sim_facility.yaml] [--record out/demo.mcap] [--viewer]
 
 planner -> sim (fake RLC-823A cameras, the drone flying the plan) -> a ptz_driver and a detector per camera,
 each its own process, started from the shipped description, the planner and the sim on --site (the case study,
@@ -212,6 +212,8 @@ def run(args: argparse.Namespace) -> int:
     creds = str(credentials(tmp))
     overrides = {name: {"credentials_file": creds} for name in ("sim", *PER_CAMERA)}
     overrides["sim"]["site_file"] = str(args.site)
+    if args.cameras:
+        overrides["sim"]["cameras"] = args.cameras.split(",")
     overrides["planner"] = {"site_file": str(args.site), "schedule_epoch": float(int(time.time() + args.lead))}
     domain = int(os.environ.get("ROS_DOMAIN_ID") or random.randint(110, 200))
     os.environ["ROS_DOMAIN_ID"] = str(domain)
@@ -290,6 +292,7 @@ def site_path(name: str) -> Path:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--site", default="case_study", help="a bundled site's name or a site file, planned and flown")
+    ap.add_argument("--cameras", default="", help="serve only these cameras of the plan (comma-separated ids; CPU)")
     ap.add_argument("--description", default=str(DESCRIPTION), help="facility description (docs/bringup.md)")
     ap.add_argument("--seconds", type=float, default=0.0,
                     help="[s] watched once every node is ready; 0 = until the plan's path ends")

@@ -118,11 +118,12 @@ class ShortTrial:
 
 @pytest.fixture(scope="session")
 def short_trial(tmp_path_factory, short_trial_solved) -> ShortTrial:
-    """`segame trial` of the short site, one flight per scenario at 160x90, flown once per session: judged by
-    tests/test_trial_system.py and resumed (nothing left to fly) by bench_trial.py's smoke run."""
+    """`segame trial` of the short site, one flight per scenario at 160x90, each recorded (its bag), flown once per
+    session: judged by tests/test_trial_system.py and resumed (nothing left to fly) by bench_trial.py's smoke run."""
     site, solution = short_trial_solved
     out = trial_folder(tmp_path_factory.mktemp("short_trial_run"), solution)
-    argv = [*SEGAME, "trial", str(site), "--flights", "1", "--out", str(out), "--startup", "15", *TRIAL_SMALL]
+    argv = [*SEGAME, "trial", str(site), "--flights", "1", "--out", str(out), "--startup", "15", "--record",
+            *TRIAL_SMALL]
     proc = subprocess.run(argv, capture_output=True, text=True, timeout=600,
                           env={**os.environ, "PYTHONUNBUFFERED": "1"})
     return ShortTrial(proc, out)

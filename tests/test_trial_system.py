@@ -11,6 +11,8 @@ Small frames (160x90 at 15 fps) and an 8 s crossing keep it short; the detector 
 loaded machine that judges fewer frames still detects. The site is solved, and the trial flown, once per session
 (conftest.short_trial: bench_trial.py's smoke run resumes the same trial).
 
+Each flight's bag, scored again offline (`segame trial-rescore`), gives the live figures.
+
 A trial stopped by SIGTERM stops its flight's nodes as Ctrl-C does (the facility's ordered stop), and leaves no
 node running.
 """
@@ -51,7 +53,21 @@ def test_short_trial_detects_in_view_flights_at_true_bearings(short_trial):
     assert all(name in table for name in ("(a0,d0)", "(a0,d*)", "(a*,d0)", "(a*,d*)")), table
     # every flight's nodes were the supervisor's processes, each with its own log
     logs = sorted(p.name for p in (out / "flights").glob("a0-d0-0/logs/*.log"))
-    assert logs == ["detector_cam1.log", "plan.log", "ptz_cam1.log", "sim.log"], logs
+    assert logs == ["detector_cam1.log", "plan.log", "ptz_cam1.log", "recorder.log", "sim.log"], logs
+
+
+def test_the_short_trials_bags_rescore_to_its_live_figures(short_trial, short_trial_solved):
+    """Each flight's MCAP bag (--record: segame_viewer's recorder, one more node of the flight's facility) scored
+    again offline by `segame trial-rescore` gives its live record's figures, sightings and all (equal figures on
+    no sighting would show nothing)."""
+    records = [json.loads(line) for line in (short_trial.out / "records.jsonl").read_text().splitlines()]
+    assert sum(r["sightings"] for r in records) > 0, records
+    proc = subprocess.run([*SEGAME, "trial-rescore", str(short_trial_solved[0]), str(short_trial.out)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, f"exit {proc.returncode}:\n{proc.stdout}\n{proc.stderr[-2000:]}"
+    assert f"{len(records)} bags re-scored, 0 differ from the live records" in proc.stdout, proc.stdout
+    rows = [line.split("|")[3].split("/") for line in proc.stdout.splitlines() if line.startswith("| (a")]
+    assert sorted(int(bag) for _, bag in rows) == sorted(r["sightings"] for r in records), proc.stdout
 
 
 def flight_folder(out: Path, scenario: str) -> Path:
