@@ -20,6 +20,7 @@ import random
 import secrets
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -257,9 +258,12 @@ def append_frames(path: Path, frames: list) -> None:
             w.writerow([r.camera_id, f"{r.time:.4f}", f"{r.distance:.4f}", f"{r.off_axis:.6f}", int(r.hit)])
 
 
-def fly_pending(runner: TrialRunner, records: RecordFile, draws: list[FlightDraw], progress=None) -> list[FlightResult]:
+def fly_pending(runner: TrialRunner, records: RecordFile, draws: list[FlightDraw], progress=None,
+                stopped: Callable[[], bool] = lambda: False) -> list[FlightResult]:
     """Fly every draw, appending each record (and its frames) as it ends; a flight that fails (a late start) is
-    flown again with twice the start-up budget, at most ATTEMPTS times, then left for a rerun."""
+    flown again with twice the start-up budget, at most ATTEMPTS times, then left for a rerun. Once `stopped()`
+    (a SIGTERM), a flight's failure is the stop itself (rclpy hands a signal raised inside its spin back as a
+    RuntimeError): KeyboardInterrupt, and nothing more is flown."""
     results = []
     for draw in draws:
         for _ in range(ATTEMPTS):
@@ -267,6 +271,8 @@ def fly_pending(runner: TrialRunner, records: RecordFile, draws: list[FlightDraw
                 result = runner.fly(draw)
                 break
             except Exception as exc:  # noqa: BLE001 - a flight that fails is reported and left for a rerun
+                if stopped():
+                    raise KeyboardInterrupt("stopped") from exc
                 text = " ".join(str(exc).split())
                 print(f"segame trial: {draw.scenario} flight {draw.flight}: {type(exc).__name__}: {text}",
                       file=sys.stderr)

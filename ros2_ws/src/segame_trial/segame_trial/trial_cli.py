@@ -14,6 +14,7 @@ import argparse
 import math
 import statistics
 import sys
+import threading
 from pathlib import Path
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_FAILED = 0, 2, 1
@@ -142,8 +143,7 @@ def cmd_trial(args: argparse.Namespace) -> int:
                 bar.update(1)
 
         try:
-            stop_on_sigterm()
-            fly_pending(runner, records, draws, progress)
+            fly_pending(runner, records, draws, progress, stopped=stop_on_sigterm().is_set)
         finally:
             runner.close()
             if bar is not None:
@@ -172,17 +172,22 @@ class Terminated(KeyboardInterrupt):
     sends Stop first); the process would otherwise end at once and leave them running in their own sessions."""
 
 
-def stop_on_sigterm() -> None:
-    """From now on SIGTERM raises Terminated in the main thread; once it has, further SIGTERMs and SIGINTs are
-    ignored so that they do not cut the ordered stop short."""
+def stop_on_sigterm() -> threading.Event:
+    """From now on SIGTERM raises Terminated in the main thread and sets the event returned (inside rclpy's spin
+    the exception comes back as a RuntimeError, so the runner asks the event); once it has, further SIGTERMs and
+    SIGINTs are ignored so that they do not cut the ordered stop short."""
     import signal
+
+    stop = threading.Event()
 
     def terminated(signum, frame) -> None:
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+        stop.set()
         raise Terminated()
 
     signal.signal(signal.SIGTERM, terminated)
+    return stop
 
 
 def add_trial_parser(sub) -> None:

@@ -1,0 +1,41 @@
+"""fly_pending's retries against a stop: a failing flight is flown again, a stopped trial flies nothing more."""
+
+import threading
+from types import SimpleNamespace
+
+import pytest
+from segame_trial.run import ATTEMPTS, fly_pending
+from segame_trial.trial import RecordFile, pending
+
+
+class FailingRunner:
+    """Every flight fails as rclpy fails one when a signal is raised inside its spin; `on_fly` runs first."""
+
+    def __init__(self, on_fly=lambda: None) -> None:
+        self.settings = SimpleNamespace(startup=20.0)
+        self.flown = 0
+        self.on_fly = on_fly
+
+    def fly(self, draw):
+        self.flown += 1
+        self.on_fly()
+        raise RuntimeError("Unable to convert call argument to Python object")
+
+
+def test_failing_flights_are_tried_again_then_left_for_a_rerun(tmp_path):
+    records = RecordFile(tmp_path / "records.jsonl")
+    draws = pending(records, 1, 0)
+    runner = FailingRunner()
+    assert fly_pending(runner, records, draws) == []
+    assert runner.flown == ATTEMPTS * len(draws)
+    assert runner.settings.startup == 20.0 * 2 ** (ATTEMPTS * len(draws))
+
+
+def test_a_stopped_trial_ends_at_the_failing_flight_and_flies_no_other(tmp_path):
+    records = RecordFile(tmp_path / "records.jsonl")
+    draws = pending(records, 2, 0)
+    stop = threading.Event()
+    runner = FailingRunner(on_fly=stop.set)  # the SIGTERM arrives during the first flight
+    with pytest.raises(KeyboardInterrupt):
+        fly_pending(runner, records, draws, stopped=stop.is_set)
+    assert runner.flown == 1
