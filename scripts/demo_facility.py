@@ -37,7 +37,6 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 DESCRIPTION = REPO / "ros2_ws/src/segame_bringup/config/sim_facility.yaml"
-SITES = REPO / "ros2_ws/src/segame_planner/sites"
 PER_CAMERA = ("ptz_${camera}", "detector_${camera}")
 TAIL = 1.5  # [s] listened to after the watched window: sightings of its last frames arrive after it
 
@@ -282,13 +281,6 @@ def report_on_bag(bag: Path, site_path: Path) -> None:
     report_main([str(bag), "--site", str(site_path), "--out", str(bag.with_name(bag.stem + "_report.html"))])
 
 
-def site_path(name: str) -> Path:
-    """A bundled site's file (segame_planner/sites/NAME.yaml) or a site file's path, absolute (nodes run in the
-    description's workdir)."""
-    bundled = SITES / f"{name}.yaml"
-    return (bundled if bundled.exists() else Path(name)).resolve()
-
-
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--site", default="case_study", help="a bundled site's name or a site file, planned and flown")
@@ -303,7 +295,9 @@ def main() -> int:
     ap.add_argument("--record", default=str(REPO / "out" / "demo.mcap"), help="MCAP bag of the run ('': none)")
     ap.add_argument("--viewer", action="store_true", help="serve the run to Foxglove on ws://127.0.0.1:8765")
     args = ap.parse_args()
-    args.site = site_path(args.site)
+    from segame_planner.cli import resolve_site
+
+    args.site = resolve_site(args.site).resolve()  # absolute: the nodes run in the description's workdir
     return run(args)
 
 
