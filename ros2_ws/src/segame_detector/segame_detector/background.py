@@ -382,15 +382,14 @@ def _median(values: np.ndarray) -> float:
 def _blobs(foreground: np.ndarray, cut: np.ndarray, contrast: np.ndarray, gray: np.ndarray, c: BackgroundConfig,
            work: Work, gates: np.ndarray | None = None, faint: list[FaintBlob] | None = None,
            clock: _Clock | None = None, faint_made: list[Proposal] | None = None) -> list[Proposal]:
-    """The frame's proposals within its budget: a blob, or an object found inside a change, with a pixel where `cut`
-    is nonzero (next to a pixel not judged, or on the frame's border) is no proposal: it may be only part of an
-    object, and its centroid would be biased towards the judged side. Blob shapes are judged on their stats all at
-    once; the local
-    contrast test (the costly step) runs on at most `max_examined` blobs: those inside the gates of existing tracks
-    first (the frame's own, then the faint channel's, then what is inside the discarded changes that reach the gate
-    of a track that takes such proposals), then the strongest faint blobs (FaintConfig.reserve tests), the frame's
-    own blobs in falling mean contrast, then the rest of the faint blobs. A faint blob where a proposal already
-    stands is not examined again. The faint channel's proposals are also appended to `faint_made`."""
+    """The frame's proposals within its budget: a blob, or an object found inside a change, with a pixel where `cut` is
+    nonzero (next to a pixel not judged, or on the frame's border) is no proposal: it may be only part of an object,
+    and its centroid would be biased towards the judged side. Blob shapes are judged on their stats all at once; the
+    local contrast test (the costly step) runs on at most `max_examined` blobs: those inside the gates of existing
+    tracks first (the frame's own, then the faint channel's, then what is inside the discarded changes that reach
+    the gate of a track that takes such proposals), then the strongest faint blobs (FaintConfig.reserve tests), the
+    frame's own blobs in falling mean contrast, then the rest of the faint blobs. A faint blob where a proposal
+    already stands is not examined again. The faint channel's proposals are also appended to `faint_made`."""
     clock = clock or _Clock()
     faint = faint or []
     work.faint_blobs = len(faint)
