@@ -5,6 +5,8 @@ redteam:
     vehicle: mavlink                 # mavlink | crazyflie
     url: udpout:127.0.0.1:14540      # pymavlink connection string; crazyflie: udp://127.0.0.1:19850
     flavour: px4                     # px4 | ardupilot
+    gcs_system_id: 255               # MAVLink system id of this ground station (QGC also uses 255: give one apart)
+    gcs_component_id: 190            # MAV_COMP_ID_MISSIONPLANNER
     path_source: plan                # plan | straight | csv
     path_csv: ""
     launch_delay: 20.0               # straight/csv: launch this long after the node starts [s]

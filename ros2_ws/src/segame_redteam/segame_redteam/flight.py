@@ -5,13 +5,15 @@ vehicle is at z_k at t_k, and keep the range officer's rules at every tick.
     waiting_for_link -> ready -> preflight -> arming -> takeoff -> to_start -> waiting_for_launch
         -> following -> done (hold, or land)
     any airborne state -> hold | land | return (abort), hold (geofence), link_lost_hold -> link_lost_land,
-        land (low battery); failed (a command refused too often: the vehicle is told to hold)
+        land (low battery); failed (a command refused too often, or refused for good: the vehicle is told to
+        hold); a hold or return the vehicle refuses becomes a land
 
 Rules: nothing is armed unless `allow_arm`; a path that leaves the geofence is refused before anything
 flies; outside the fence the vehicle holds; a link silent (no message at all) for `link_timeout` holds, and after
 `link_land_after` lands (the vehicle's own failsafe does the same when it stops hearing the ground
 station); battery below `low_battery_pct` lands. Aborts and safety states are final: the path never
-resumes by itself. Every state change goes to `on_state` with the reason.
+resumes by itself. Every state change goes to `on_state` with the reason, and so does each refusal the vehicle
+answers a command with (MAVLink's COMMAND_ACK, read by the client into Telemetry.answers).
 
 `tick(now)` runs at the setpoint rate (10-20 Hz) on the wall clock; the vehicle is anything with the
 methods of mavlink_vehicle.MavlinkVehicle that the core calls (the Crazyflie backend has them too).
@@ -26,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .path import FlightPath
-from .vehicle import FOLLOW, HOLD, LAND, RETURN
+from .vehicle import ACCEPTED, ARM, FOLLOW, HOLD, IN_PROGRESS, LAND, MODE, REFUSED, RETURN, TAKEOFF_COMMAND, UNSUPPORTED
 
 WAITING_FOR_LINK, READY, PREFLIGHT, ARMING, TAKEOFF = "waiting_for_link", "ready", "preflight", "arming", "takeoff"
 TO_START, WAITING_FOR_LAUNCH, FOLLOWING, DONE = "to_start", "waiting_for_launch", "following", "done"
@@ -36,6 +38,11 @@ ABORT_STATES = {HOLD: HOLDING, LAND: LANDING, RETURN: RETURNING}
 SAFETY_STATES = (HOLDING, LANDING, RETURNING, LINK_LOST_HOLD, LINK_LOST_LAND, FAILED)
 RESEND_PERIOD = 1.0  # [s] between repeats of a command the heartbeat does not yet show
 MAX_TRIES = 8  # repeats of one command before the flight fails
+# [s] a command the vehicle answered as taken (its heartbeat, at 1 Hz, shows the result) or as being worked on
+# is not sent again before this
+ANSWERED_WAIT = {ACCEPTED: 3.0, IN_PROGRESS: 5.0}
+SAFETY_REFUSALS = 3  # a hold or return refused this often (or once for good): land instead
+SAFETY_FALLBACK = {HOLD: LAND, RETURN: LAND}
 
 
 @dataclass(frozen=True)
@@ -113,6 +120,8 @@ class RedteamFlight:
         self._entered = 0.0
         self._sent_at = -math.inf
         self._tries = 0
+        self._refusals = 0  # refusals of the command this state sends
+        self._told_at = -math.inf  # [s] arrival of the last refusal put in the reason
         self._hold_at: np.ndarray | None = None
         self._link_lost_at = math.nan
 
@@ -146,16 +155,34 @@ class RedteamFlight:
         if state == self.state:
             return
         self.state, self.reason, self._entered = state, reason, now
-        self._sent_at, self._tries = -math.inf, 0
+        self._sent_at, self._tries, self._refusals = -math.inf, 0, 0
         self._hold_at = None
         self.on_state(state, reason)
 
-    def _due(self, now: float) -> bool:
-        """True when a command should be (re)sent now; counts the tries."""
-        if now - self._sent_at < RESEND_PERIOD:
+    def _due(self, now: float, tel, command: str) -> bool:
+        """True when `command` should be (re)sent now; counts the tries. The vehicle's answer to the last one
+        decides first: taken or being worked on, wait (ANSWERED_WAIT); refused for good, the flight fails."""
+        answer = self._answer(now, tel, command)
+        if answer is not None and answer.outcome == UNSUPPORTED:
+            self._enter(FAILED, now, f"{self.state}: the vehicle does not do {command} ({answer.name})")
+            return False
+        wait = ANSWERED_WAIT.get(answer.outcome, RESEND_PERIOD) if answer is not None else RESEND_PERIOD
+        if now - self._sent_at < wait:
             return False
         self._sent_at, self._tries = now, self._tries + 1
         return True
+
+    def _answer(self, now: float, tel, command: str):
+        """The vehicle's answer to `command` since this state began and last sent it (None without one); each
+        new refusal is counted and said in the reason."""
+        answer = tel.answers.get(command)
+        if answer is None or answer.at < max(self._sent_at, self._entered):
+            return None
+        if answer.outcome in (REFUSED, UNSUPPORTED) and answer.at != self._told_at:
+            self._told_at, self._refusals = answer.at, self._refusals + 1
+            self.reason = f"{self.state}: {command} refused by the vehicle ({answer.name}), refusal {self._refusals}"
+            self.on_state(self.state, self.reason)
+        return answer
 
     def tick(self, now: float) -> None:
         tel = self.vehicle.telemetry()
@@ -209,6 +236,13 @@ class RedteamFlight:
         tel = self.vehicle.telemetry()
         if tel.mode == wanted or not tel.armed:
             return
+        answer = self._answer(now, tel, MODE)
+        refused_for_good = answer is not None and answer.outcome == UNSUPPORTED
+        if wanted in SAFETY_FALLBACK and (refused_for_good or self._refusals >= SAFETY_REFUSALS):
+            self._enter(LANDING, now, f"{wanted} refused by the vehicle ({answer.name if answer else 'no answer'})"
+                        f": {SAFETY_FALLBACK[wanted]} instead")
+            self._command_safety(now, force=True)
+            return
         if force or now - self._sent_at >= RESEND_PERIOD:
             self._sent_at = now
             self.vehicle.request_mode(wanted)
@@ -240,7 +274,7 @@ class RedteamFlight:
                 return
         if tel.mode == FOLLOW:
             self._enter(ARMING, now, f"mode {tel.mode_name}")
-        elif self._due(now):
+        elif self._due(now, tel, MODE):
             self.vehicle.request_mode(FOLLOW)
 
     def _tick_arming(self, now: float, tel) -> None:
@@ -250,7 +284,7 @@ class RedteamFlight:
             self._enter(TAKEOFF, now, "armed")
         elif tel.mode != FOLLOW:
             self._enter(PREFLIGHT, now, f"mode changed to {tel.mode_name} before arming")
-        elif self._due(now):
+        elif self._due(now, tel, ARM):
             self.vehicle.arm()
 
     def _tick_takeoff(self, now: float, tel) -> None:
@@ -258,7 +292,7 @@ class RedteamFlight:
         z = float(self.path.points[0][2])
         top = np.array([here[0], here[1], z])
         if self.vehicle.needs_takeoff_command():
-            if tel.truth.position[2] - here[2] < 0.5 and self._due(now):
+            if tel.truth.position[2] - here[2] < 0.5 and self._due(now, tel, TAKEOFF_COMMAND):
                 self.vehicle.takeoff(z - self.vehicle.local.origin[2])
         else:
             self._setpoint(now, top, np.zeros(3))

@@ -5,7 +5,8 @@ autopilot's mode numbers exist only in here.
 One thread reads the link: it keeps the newest telemetry (thread-safe snapshot), hands truth samples to a
 callback and command acknowledgements and mission messages to waiting callers. A second sends the GCS
 heartbeat at 1 Hz (the vehicle's datalink-loss failsafe listens for it). Commands are sent without
-waiting (the flight core re-sends while the heartbeat does not show the wanted state); the mission
+waiting (the flight core re-sends while the heartbeat does not show the wanted state, and reads each
+COMMAND_ACK's result as the vehicle's answer: refused, refused for good, or still working); the mission
 transfer waits, with a deadline per message and a bounded number of tries (the protocol's 1.5 s, 5).
 Flavours: `px4` (custom_mode = main << 16 | sub << 24, OFFBOARD to follow setpoints, AUTO.LOITER to hold)
 and `ardupilot` (ArduCopter's mode numbers, GUIDED to follow, BRAKE to hold, mission item 0 = home).
@@ -25,7 +26,24 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .frames import GeodeticFrame, LocalFrame
-from .vehicle import FOLLOW, HOLD, LAND, OTHER, RETURN, ClockOffset, Telemetry, TruthSample
+from .vehicle import (
+    ACCEPTED,
+    ARM,
+    FOLLOW,
+    HOLD,
+    IN_PROGRESS,
+    LAND,
+    MODE,
+    OTHER,
+    REFUSED,
+    RETURN,
+    TAKEOFF_COMMAND,
+    UNSUPPORTED,
+    ClockOffset,
+    CommandAnswer,
+    Telemetry,
+    TruthSample,
+)
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
@@ -39,6 +57,12 @@ ARDUCOPTER_ALSO_HOLD = (5,)  # LOITER holds too
 TELEMETRY_STREAMS = ((mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 25.0), (mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 25.0),
                      (mav.MAVLINK_MSG_ID_ATTITUDE, 25.0), (mav.MAVLINK_MSG_ID_SYS_STATUS, 1.0),
                      (mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, 1.0))  # (message id, rate [Hz])
+# the core's commands by their MAV_CMD, and MAV_RESULT in the core's terms (mavlink.io/en/services/command.html:
+# TEMPORARILY_REJECTED and DENIED may pass later, FAILED and CANCELLED may pass on a retry, UNSUPPORTED never does)
+CORE_COMMANDS = {mav.MAV_CMD_DO_SET_MODE: MODE, mav.MAV_CMD_COMPONENT_ARM_DISARM: ARM,
+                 mav.MAV_CMD_NAV_TAKEOFF: TAKEOFF_COMMAND}
+RESULT_OUTCOMES = {mav.MAV_RESULT_ACCEPTED: ACCEPTED, mav.MAV_RESULT_IN_PROGRESS: IN_PROGRESS,
+                   mav.MAV_RESULT_UNSUPPORTED: UNSUPPORTED}
 MISSION_TIMEOUT, MISSION_TRIES = 1.5, 5  # [s] per message, tries (the mission protocol's defaults)
 RESEND_WINDOW = 3.0  # [s] the same command sent again within this is a resend: its confirmation counts up
 POSITION_VELOCITY_MASK = (mav.POSITION_TARGET_TYPEMASK_AX_IGNORE | mav.POSITION_TARGET_TYPEMASK_AY_IGNORE
@@ -171,9 +195,12 @@ class MavlinkVehicle:
         elif kind == "EXTENDED_SYS_STATE":
             with self._state_lock:
                 self._telemetry.landed = msg.landed_state == mav.MAV_LANDED_STATE_ON_GROUND
-        elif kind == "COMMAND_ACK":
+        elif kind == "COMMAND_ACK" and msg.command in CORE_COMMANDS:
+            entry = mav.enums["MAV_RESULT"].get(msg.result)
+            answer = CommandAnswer(RESULT_OUTCOMES.get(msg.result, REFUSED), entry.name if entry else str(msg.result),
+                                   arrival)
             with self._state_lock:
-                self._telemetry.last_ack[msg.command] = msg.result
+                self._telemetry.answers[CORE_COMMANDS[msg.command]] = answer
         elif kind == "ATTITUDE":
             self._attitude = (msg.roll, msg.pitch, msg.yaw)
         elif kind == "GLOBAL_POSITION_INT" and self.geodetic is not None:
@@ -206,7 +233,7 @@ class MavlinkVehicle:
         with self._state_lock:
             t = self._telemetry
             return Telemetry(t.heard_at, t.armed, t.mode, t.mode_name, t.battery_pct, t.landed, t.truth,
-                             dict(t.last_ack))
+                             dict(t.answers))
 
     # ---- modes and commands --------------------------------------------------------------------------------
     def decode_mode(self, custom: int) -> tuple[str, str]:

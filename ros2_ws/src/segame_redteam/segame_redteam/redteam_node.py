@@ -23,6 +23,7 @@ from rclpy.node import Node
 from segame_common.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, diagnostic_status
 from segame_common.node_main import run_node
 from segame_common.parameters import read_only_float as _float
+from segame_common.parameters import read_only_int
 from segame_common.parameters import read_only_text as text
 from segame_common.qos import PLAN_QOS, STATE_QOS
 from segame_common.time_conversions import seconds_from_time, time_from_seconds
@@ -125,6 +126,10 @@ class RedteamNode(Node):
         self.declare_parameter("url", "udpout:127.0.0.1:14540", text("pymavlink connection string, or the "
                                                                       "Crazyflie's udp://host:port"))
         self.declare_parameter("flavour", PX4, text("px4 | ardupilot (mode numbers, take-off, mission item 0)"))
+        self.declare_parameter("gcs_system_id", 255, read_only_int(
+            "MAVLink system id this ground station sends as (another GCS on the link needs its own)", 1, 255))
+        self.declare_parameter("gcs_component_id", mav.MAV_COMP_ID_MISSIONPLANNER, read_only_int(
+            "MAVLink component id this ground station sends as", 1, 255))
         self.declare_parameter("path_source", "plan", text("plan | straight | csv"))
         self.declare_parameter("path_csv", "", text("CSV t_s, x_m, y_m[, z_m] (t after launch)"))
         self.declare_parameter("launch_delay", 20.0, _float("straight/csv: launch after start [s]", 0.0, 3600.0))
@@ -159,7 +164,8 @@ class RedteamNode(Node):
 
                 return CrazyflieVehicle(url, self.local, on_truth=self._on_truth)
             return MavlinkVehicle(url, self.get_parameter("flavour").value, self.local, self.site.geodetic,
-                                  on_truth=self._on_truth)
+                                  on_truth=self._on_truth, system=self.get_parameter("gcs_system_id").value,
+                                  component=self.get_parameter("gcs_component_id").value)
         except (ValueError, TypeError, OSError) as exc:  # pymavlink parses the string itself
             raise ValueError(f"url: cannot open {url!r}: {exc}") from None
 

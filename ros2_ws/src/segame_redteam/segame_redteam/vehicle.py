@@ -9,6 +9,20 @@ from dataclasses import dataclass, field
 import numpy as np
 
 FOLLOW, HOLD, LAND, RETURN, OTHER = "follow", "hold", "land", "return", "other"
+MODE, ARM, TAKEOFF_COMMAND = "mode", "arm", "takeoff"  # the commands the flight core sends, by what they ask
+
+# How the vehicle answered a command (MAVLink's MAV_RESULT, mavlink.io/en/services/command.html, in the core's
+# terms): done; refused for now (send it again later); refused for good (this vehicle never does it); working.
+ACCEPTED, REFUSED, UNSUPPORTED, IN_PROGRESS = "accepted", "refused", "unsupported", "in_progress"
+
+
+@dataclass(frozen=True)
+class CommandAnswer:
+    """The vehicle's last answer to one of the core's commands."""
+
+    outcome: str  # ACCEPTED | REFUSED | UNSUPPORTED | IN_PROGRESS
+    name: str  # the vehicle's own word for it, for the log (e.g. MAV_RESULT_DENIED)
+    at: float  # [s] wall clock of its arrival
 
 
 @dataclass(frozen=True)
@@ -32,7 +46,7 @@ class Telemetry:
     battery_pct: float = math.nan
     landed: bool | None = None
     truth: TruthSample | None = None
-    last_ack: dict[int, int] = field(default_factory=dict)  # command -> MAV_RESULT
+    answers: dict[str, CommandAnswer] = field(default_factory=dict)  # MODE | ARM | TAKEOFF_COMMAND -> last answer
 
 
 class ClockOffset:

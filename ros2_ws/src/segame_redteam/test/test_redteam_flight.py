@@ -7,7 +7,19 @@ import pytest
 from segame_redteam.flight import FlightConfig, Geofence, RedteamFlight, common_period, next_launch
 from segame_redteam.frames import LocalFrame
 from segame_redteam.path import straight_path
-from segame_redteam.vehicle import HOLD, LAND, OTHER, Telemetry, TruthSample
+from segame_redteam.vehicle import (
+    ACCEPTED,
+    ARM,
+    HOLD,
+    LAND,
+    MODE,
+    OTHER,
+    REFUSED,
+    UNSUPPORTED,
+    CommandAnswer,
+    Telemetry,
+    TruthSample,
+)
 
 
 class ScriptedVehicle:
@@ -43,9 +55,29 @@ class ScriptedVehicle:
         self.position = np.asarray(p, dtype=float).copy()  # it flies there at once
 
 
+class RefusingVehicle(ScriptedVehicle):
+    """Answers each arm, and each mode request in `refused_modes`, with `outcome` a moment later, and
+    does nothing; the rest as ScriptedVehicle."""
+
+    def __init__(self, outcome, refused_modes=()):
+        super().__init__()
+        self.outcome, self.refused_modes, self.now = outcome, refused_modes, 0.0
+
+    def arm(self):
+        self.requests.append("arm")
+        self.tel.answers[ARM] = CommandAnswer(self.outcome, f"MAV_RESULT_{self.outcome.upper()}", self.now + 0.01)
+
+    def request_mode(self, mode):
+        if mode not in self.refused_modes:
+            return super().request_mode(mode)
+        self.requests.append(mode)
+        self.tel.answers[MODE] = CommandAnswer(self.outcome, f"MAV_RESULT_{self.outcome.upper()}", self.now + 0.01)
+
+
 def fly(flight, vehicle, t0, t1, dt=0.05, heard=True):
     t = t0
     while t < t1:
+        vehicle.now = t
         if heard:
             vehicle.tel.heard_at = t
         flight.tick(t)
@@ -53,11 +85,12 @@ def fly(flight, vehicle, t0, t1, dt=0.05, heard=True):
     return t
 
 
-def make(allow_arm=True, **kw):
-    vehicle = ScriptedVehicle()
+def make(allow_arm=True, vehicle=None, reasons=None, **kw):
+    vehicle = vehicle or ScriptedVehicle()
     states = []
+    reasons = [] if reasons is None else reasons
     flight = RedteamFlight(vehicle, FlightConfig(allow_arm=allow_arm, geofence=(0, 100, 0, 100), **kw),
-                           on_state=lambda s, r: states.append(s))
+                           on_state=lambda s, r: (states.append(s), reasons.append(r)))
     path = straight_path((10.0, 10.0), (30.0, 10.0), 20.0, 3.0)
     assert flight.set_path(path, launch=10.0) == ""
     return vehicle, flight, states
@@ -129,3 +162,38 @@ def test_geofence_box_margin_and_ceiling():
     fence = Geofence((0, 10, 0, 10), margin=2.0, ceiling=50.0)
     assert fence.contains([-1.9, 11.9, 3.0]) and not fence.contains([-2.1, 5.0, 3.0])
     assert not fence.contains([5.0, 5.0, 50.1])
+
+
+def test_a_refused_arm_is_said_each_time_and_repeated_until_the_tries_run_out():
+    reasons = []
+    vehicle, flight, states = make(vehicle=RefusingVehicle(REFUSED), reasons=reasons)
+    fly(flight, vehicle, 0.0, 14.0)
+    refusals = [r for r in reasons if "arm refused by the vehicle (MAV_RESULT_REFUSED)" in r]
+    assert vehicle.requests.count("arm") == 9 and len(refusals) == 8, reasons  # the 9th ends it first
+    assert states[-1] == "failed" and "arming" in flight.reason
+
+
+def test_an_unsupported_arm_fails_the_flight_at_once():
+    vehicle, flight, states = make(vehicle=RefusingVehicle(UNSUPPORTED))
+    fly(flight, vehicle, 0.0, 5.0)
+    assert vehicle.requests.count("arm") == 1
+    assert states[-1] == "failed" and "does not do arm (MAV_RESULT_UNSUPPORTED)" in flight.reason
+
+
+def test_an_accepted_command_waits_for_the_heartbeat_before_a_repeat():
+    vehicle, flight, _ = make(vehicle=RefusingVehicle(ACCEPTED))  # accepts, and never shows it armed
+    fly(flight, vehicle, 0.0, 4.5)  # preflight (1 s of setpoints), then arm at ~1.05 s
+    assert vehicle.requests.count("arm") == 2  # at ~1.05 and ~4.05 s: 3 s apart, not 1
+
+
+def test_a_hold_the_vehicle_refuses_three_times_becomes_a_land():
+    vehicle = RefusingVehicle(REFUSED, refused_modes=(HOLD,))
+    vehicle, flight, states = make(vehicle=vehicle)
+    vehicle.arm = ScriptedVehicle.arm.__get__(vehicle)  # arms at once
+    t = fly(flight, vehicle, 0.0, 12.0)
+    vehicle.now = t
+    assert flight.abort("hold", t) == ""
+    fly(flight, vehicle, t, t + 4.0)
+    assert vehicle.requests.count(HOLD) == 3, vehicle.requests
+    assert states[-1] == "land" and vehicle.requests[-1] == LAND and vehicle.tel.mode == LAND
+    assert "hold refused by the vehicle (MAV_RESULT_REFUSED): land instead" in flight.reason

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import threading
+import time
 
 import pytest
 
@@ -13,8 +14,10 @@ from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as mav  # noqa: E402
 from segame_redteam.frames import LocalFrame  # noqa: E402
 from segame_redteam.mavlink_vehicle import MavlinkVehicle, MissionError  # noqa: E402
+from segame_redteam.vehicle import ARM, IN_PROGRESS, MODE, REFUSED, UNSUPPORTED  # noqa: E402
 
 SYSTEM, COMPONENT = 42, 1
+GCS_SYSTEM, GCS_COMPONENT = 247, 191  # not pymavlink's nor the client's defaults
 
 
 @pytest.fixture
@@ -24,8 +27,10 @@ def link():
                                       dialect="common")
     port = peer.port.getsockname()[1]
     vehicle = MavlinkVehicle(f"udpout:127.0.0.1:{port}", "px4", LocalFrame((0.0, 0.0, 0.0)),
-                             target_system=SYSTEM, target_component=COMPONENT)
-    assert peer.recv_match(type="HEARTBEAT", blocking=True, timeout=5) is not None  # the peer knows its address
+                             target_system=SYSTEM, target_component=COMPONENT, system=GCS_SYSTEM,
+                             component=GCS_COMPONENT)
+    beat = peer.recv_match(type="HEARTBEAT", blocking=True, timeout=5)  # and now the peer knows its address
+    assert (beat.get_srcSystem(), beat.get_srcComponent()) == (GCS_SYSTEM, GCS_COMPONENT)
     try:
         yield peer, vehicle
     finally:
@@ -53,6 +58,26 @@ def test_a_resent_command_counts_its_confirmation_up_and_a_new_one_starts_at_zer
     sent = commands(peer, 5)
     assert [(m.command, m.confirmation) for m in sent] == [(176, 0), (400, 0), (176, 1), (176, 2), (176, 0)]
     assert (sent[0].param2, sent[4].param2, sent[4].param3) == (6.0, 4.0, 3.0)
+
+
+def test_command_acks_become_the_cores_answers_and_others_are_left_out(link):
+    peer, vehicle = link
+    for command, result in ((mav.MAV_CMD_COMPONENT_ARM_DISARM, mav.MAV_RESULT_DENIED),
+                            (mav.MAV_CMD_DO_SET_MODE, mav.MAV_RESULT_IN_PROGRESS),
+                            (mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAV_RESULT_UNSUPPORTED)):
+        peer.mav.command_ack_send(command, result, 0, 0, GCS_SYSTEM, GCS_COMPONENT)
+    deadline = time.monotonic() + 5.0
+    while len(vehicle.telemetry().answers) < 2 and time.monotonic() < deadline:
+        time.sleep(0.02)
+    answers = vehicle.telemetry().answers
+    assert set(answers) == {ARM, MODE}
+    assert (answers[ARM].outcome, answers[ARM].name) == (REFUSED, "MAV_RESULT_DENIED")
+    assert answers[MODE].outcome == IN_PROGRESS
+    peer.mav.command_ack_send(mav.MAV_CMD_COMPONENT_ARM_DISARM, mav.MAV_RESULT_UNSUPPORTED, 0, 0, GCS_SYSTEM,
+                              GCS_COMPONENT)
+    while vehicle.telemetry().answers[ARM].outcome != UNSUPPORTED and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert vehicle.telemetry().answers[ARM].outcome == UNSUPPORTED
 
 
 def serve_download(peer, first_reply, items: int) -> threading.Thread:
