@@ -254,15 +254,18 @@ class Upload:
 
 
 class Vehicle:
+    # the ids it answers as: an ArduCopter flavour (independent_arducopter.py) gives its own
+    system_id, component_id, companion_id = SYSTEM_ID, AUTOPILOT_COMPONENT, GIMBAL_COMPONENT
+
     def __init__(self, args: argparse.Namespace) -> None:
         self.args = args
         self.rng = random.Random(args.seed)
         self.link = Link(args.port, args.loss, self.rng)
         self.boot = time.time()
         self.t = self.boot
-        self.autopilot = mav.MAVLink(self.link, srcSystem=SYSTEM_ID, srcComponent=AUTOPILOT_COMPONENT)
-        self.gimbal = mav.MAVLink(self.link, srcSystem=SYSTEM_ID, srcComponent=GIMBAL_COMPONENT)
-        self.parser = mav.MAVLink(None, srcSystem=SYSTEM_ID, srcComponent=AUTOPILOT_COMPONENT)
+        self.autopilot = mav.MAVLink(self.link, srcSystem=self.system_id, srcComponent=self.component_id)
+        self.gimbal = mav.MAVLink(self.link, srcSystem=self.system_id, srcComponent=self.companion_id)
+        self.parser = mav.MAVLink(None, srcSystem=self.system_id, srcComponent=self.component_id)
         self.parser.robust_parsing = True
         self.limits = Limits()
         self.frame = Airframe(self.limits)
@@ -311,7 +314,8 @@ class Vehicle:
 
     # ---- the loop
     def run(self, stop: list[bool]) -> None:
-        print(f"independent_vehicle: system {SYSTEM_ID}, listening on udp://127.0.0.1:{self.link.port}", flush=True)
+        print(f"{type(self).__name__}: system {self.system_id}, listening on udp://127.0.0.1:{self.link.port}",
+              flush=True)
         while not stop[0]:
             select.select([self.link.sock], [], [], 0.01)
             for arrival, data, addr in sorted(self.link.receive(), key=lambda d: d[0]):
@@ -409,16 +413,20 @@ class Vehicle:
             self.drop_first.discard(name)
             self.say(f"dropped the first {name} (fault)")
             return
-        target = (getattr(msg, "target_system", SYSTEM_ID), getattr(msg, "target_component", AUTOPILOT_COMPONENT))
-        if target[0] not in (0, SYSTEM_ID) or target[1] not in (0, AUTOPILOT_COMPONENT):
-            if target[1] == GIMBAL_COMPONENT and kind in ("COMMAND_LONG", "COMMAND_INT"):
-                self.ack(msg, mav.MAV_RESULT_UNSUPPORTED, self.gimbal)
+        target = (getattr(msg, "target_system", self.system_id), getattr(msg, "target_component", self.component_id))
+        if target[0] not in (0, self.system_id) or target[1] not in (0, self.component_id):
+            if target[1] == self.companion_id and kind in ("COMMAND_LONG", "COMMAND_INT"):
+                self.companion_command(msg)
             key = f"{kind} to {target[0]}/{target[1]}"
             self.report["ignored"][key] = self.report["ignored"].get(key, 0) + 1
             return
         handler = getattr(self, f"on_{kind.lower()}", None)
         if handler is not None:
             handler(msg)
+
+    def companion_command(self, msg) -> None:
+        """A command to the gimbal: it answers, as a MAVLink component should, that it does none."""
+        self.ack(msg, mav.MAV_RESULT_UNSUPPORTED, self.gimbal)
 
     def sender(self, msg) -> tuple[int, int]:
         return msg.get_srcSystem(), msg.get_srcComponent()
@@ -767,9 +775,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     return args
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = parse_args(sys.argv[1:] if argv is None else argv)
-    vehicle = Vehicle(args)
+def run_vehicle(kind: type[Vehicle], args: argparse.Namespace) -> int:
+    """Run a vehicle of this kind until SIGINT or SIGTERM, then write its log and report."""
+    vehicle = kind(args)
     stop = [False]
 
     def request_stop(*_):
@@ -782,6 +790,10 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         vehicle.close()
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_vehicle(Vehicle, parse_args(sys.argv[1:] if argv is None else argv))
 
 
 if __name__ == "__main__":

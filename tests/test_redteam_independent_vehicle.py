@@ -1,6 +1,7 @@
 """The red team against a vehicle written apart from the project (tests/independent_vehicle.py, from the MAVLink
 specification and the PX4 user guide): `redteam` as a process, the plan published by the test, the verdict from
-the vehicle's own state log and its record of what the ground station sent."""
+the vehicle's own state log and its record of what the ground station sent. The ArduCopter flavour's check
+(tests/redteam_arducopter_check.py) shares this module's fixtures and helpers."""
 
 from __future__ import annotations
 
@@ -46,13 +47,13 @@ def site(repo, tmp_path):
 
 
 class Vehicle:
-    """tests/independent_vehicle.py as a process; its output, state log and report in tmp_path."""
+    """An independent vehicle (`script`) as a process; its output, state log and report in tmp_path."""
 
-    def __init__(self, tmp_path: Path, *faults: str) -> None:
+    def __init__(self, tmp_path: Path, *faults: str, script: Path = VEHICLE) -> None:
         lat, lon = geodetic_of(HOME_MAP[1], HOME_MAP[0], ORIGIN)
         self.out, self.log, self.report_path = (tmp_path / "vehicle.txt", tmp_path / "vehicle.csv",
                                                 tmp_path / "vehicle.json")
-        self.proc = subprocess.Popen([sys.executable, str(VEHICLE), "--home", f"{lat},{lon},400",
+        self.proc = subprocess.Popen([sys.executable, str(script), "--home", f"{lat},{lon},400",
                                       "--truth-log", str(self.log), "--report", str(self.report_path), *faults],
                                      stdout=self.out.open("w"), stderr=subprocess.STDOUT)
         self.port = int(self.wait_for(r"listening on udp://127\.0\.0\.1:(\d+)", 20).group(1))
@@ -84,11 +85,7 @@ class Vehicle:
             return list(csv.DictReader(f))
 
 
-@pytest.fixture
-def vehicle(tmp_path):
-    # every 3rd mission item is lost once (re-requested after 250 ms), the upload's MISSION_ACK comes again during
-    # the read-back, and the first arming is refused by a pre-arm check
-    v = Vehicle(tmp_path, "--drop-item-every", "3", "--stray-mission-ack", "--prearm-rejects", "1")
+def stopped(v: Vehicle):
     try:
         yield v
     finally:
@@ -98,6 +95,14 @@ def vehicle(tmp_path):
             if v.proc.poll() is None:
                 v.proc.kill()
                 v.proc.wait(5)
+
+
+@pytest.fixture
+def vehicle(tmp_path):
+    # every 3rd mission item is lost once (re-requested after 250 ms), the upload's MISSION_ACK comes again during
+    # the read-back, and the first arming is refused by a pre-arm check
+    yield from stopped(Vehicle(tmp_path, "--drop-item-every", "3", "--stray-mission-ack", "--prearm-rejects", "1"))
+
 
 
 def publish_plan(ros, site: Path, plan_id: str, launch: float):
@@ -246,3 +251,4 @@ def test_redteam_flies_an_independent_px4_by_the_specification(processes, tmp_pa
     assert [i["command"] for i in mission] == [22, 16, 16, 16] and {i["frame"] for i in mission} == {6}
     assert max(wgs84_error(i, wp) for i, wp in zip(mission[1:], WAYPOINTS, strict=True)) < 0.03
     assert wgs84_error(mission[0], WAYPOINTS[0]) < 0.03
+
