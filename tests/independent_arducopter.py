@@ -24,9 +24,9 @@ What it follows, and where from:
   where it booted), LOCAL_OFFSET_NED, BODY_NED or BODY_OFFSET_NED, with the type_mask combinations ArduPilot
   documents (position, velocity, acceleration, position + velocity, position + velocity + acceleration; all three
   axes of each); a target while the vehicle is landed (armed but no MAV_CMD_NAV_TAKEOFF yet, or landed again) is
-  not flown. A position + velocity target is a moving point: its position advances with its velocity until the
-  next one. GUID_TIMEOUT (`--guid-timeout`, 3 s) after the last target with a velocity or acceleration, those are
-  dropped and the vehicle stops; a position target alone has no timeout.
+  not flown. A target is a moving point: its position (where the vehicle is, if it has none) advances with its
+  velocity and acceleration until the next one. GUID_TIMEOUT (`--guid-timeout`, 3 s) after the last target with a
+  velocity or acceleration, those are dropped and the point stops; a position target alone has no timeout.
 - Failsafes: GCS failsafe (FS_GCS_ENABLE, `--fs-gcs-enable`: 0 off (ArduPilot's default), 1 RTL, 3 SmartRTL or RTL,
   4 SmartRTL or LAND, 5 LAND) when no HEARTBEAT from system SYSID_MYGCS (255) for FS_GCS_TIMEOUT (5 s), only once a
   GCS has been heard; landed it disarms; it stays in the failsafe's mode when the GCS returns. Auto-disarm
@@ -121,8 +121,8 @@ def copter_limits() -> Limits:
 
 @dataclass
 class GuidedTarget:
-    """A GUIDED target in the EKF origin's NED frame: position (None: not given), velocity, acceleration."""
-    pos: list[float] | None
+    """A GUIDED target in the EKF origin's NED frame: a point moving with its velocity and acceleration."""
+    pos: list[float]
     vel: list[float]
     acc: list[float]
     received: float
@@ -215,13 +215,9 @@ class ArduCopter(base.Vehicle):
         if moving and age > self.args.guid_timeout and not g.timed_out:
             g.timed_out = True
             self.say(f"GUIDED target {age:.2f} s old (GUID_TIMEOUT {self.args.guid_timeout:g} s): stopping")
-            if g.pos is not None:
-                g.pos = [g.pos[i] + g.vel[i] * self.args.guid_timeout for i in range(3)]
-            else:
-                g.pos = list(self.frame.pos)
+            timeout = self.args.guid_timeout
+            g.pos = [g.pos[i] + g.vel[i] * timeout + 0.5 * g.acc[i] * timeout**2 for i in range(3)]
             g.vel, g.acc = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
-        if g.pos is None:
-            return Target(pos=[None, None, None], vel=list(g.vel), acc=list(g.acc))
         if g.timed_out:
             return Target(pos=list(g.pos))
         moved = [g.pos[i] + g.vel[i] * age + 0.5 * g.acc[i] * age * age for i in range(3)]
@@ -470,7 +466,9 @@ class ArduCopter(base.Vehicle):
         if msg.coordinate_frame in (mav.MAV_FRAME_LOCAL_OFFSET_NED, mav.MAV_FRAME_BODY_OFFSET_NED):
             pos = [pos[i] + self.frame.pos[i] for i in range(3)]
         self.takeoff_alt = None  # a target replaces the take-off
-        self.guided = GuidedTarget(pos=pos if "pos" in used else None, vel=vel if "vel" in used else [0.0] * 3,
+        # without a position, the moving point starts where the vehicle is
+        self.guided = GuidedTarget(pos=pos if "pos" in used else list(self.frame.pos),
+                                   vel=vel if "vel" in used else [0.0] * 3,
                                    acc=acc if "acc" in used else [0.0] * 3, received=self.t)
         if not msg.type_mask & YAW_BIT and math.isfinite(msg.yaw):
             self.frame.yaw = msg.yaw
