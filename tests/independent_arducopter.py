@@ -15,11 +15,13 @@ What it follows, and where from:
 - Commands: every COMMAND_LONG / COMMAND_INT gets a COMMAND_ACK; refusals are MAV_RESULT_FAILED with a STATUSTEXT
   saying why, as ArduPilot gives them: arming while a pre-arm check fails (the first 2.5 s after boot and
   `--prearm-rejects` attempts: "PreArm: ..."; param2 21196 forces), in a mode that cannot arm (LAND, RTL, BRAKE,
-  AUTO), or a disarm in the air without 21196; a mode it cannot enter; a take-off when not armed, not landed, not
-  in a mode with a take-off, or not upwards. Unknown commands: MAV_RESULT_UNSUPPORTED. SET_MODE (message 11) is
-  answered with a COMMAND_ACK whose command is 11. MAV_CMD_DO_SET_MODE: param1 MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-  param2 the mode number. MAV_CMD_NAV_TAKEOFF param7 is the height above home [m]; NAV_LAND, NAV_RETURN_TO_LAUNCH,
-  NAV_LOITER_UNLIM change mode; DO_PAUSE_CONTINUE 0 stops a GUIDED vehicle where it is.
+  AUTO), or a disarm in the air without 21196; a mode it cannot enter (STABILIZE in the air: no pilot here) or does
+  not simulate (AUTO, ACRO, ALT_HOLD, CIRCLE and the rest; SMART_RTL is flown as RTL, its fall-back); a take-off when
+  not armed, not landed, not in a mode with a take-off, or not upwards. Unknown commands: MAV_RESULT_UNSUPPORTED.
+  SET_MODE (message 11) is answered with a COMMAND_ACK whose command is 11. MAV_CMD_DO_SET_MODE: param1
+  MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, param2 the mode number. MAV_CMD_NAV_TAKEOFF param7 is the height above home [m];
+  NAV_LAND, NAV_RETURN_TO_LAUNCH, NAV_LOITER_UNLIM change mode; DO_PAUSE_CONTINUE 0 stops a GUIDED vehicle where it
+  is.
 - GUIDED: SET_POSITION_TARGET_LOCAL_NED is taken only in GUIDED, in MAV_FRAME_LOCAL_NED (from the EKF origin, here
   where it booted), LOCAL_OFFSET_NED, BODY_NED or BODY_OFFSET_NED, with the type_mask combinations ArduPilot
   documents (position, velocity, acceleration, position + velocity, position + velocity + acceleration; all three
@@ -182,9 +184,7 @@ class ArduCopter(base.Vehicle):
         self.mode = mode
         self.paused = False
         self.guided = None
-        if mode in HOLDING or mode == GUIDED:
-            self.hold_point = list(self.frame.pos)
-        if mode == LAND:
+        if mode in HOLDING or mode in (GUIDED, LAND):
             self.hold_point = list(self.frame.pos)
         if mode == RTL:
             self.rtl_phase = "climb"
