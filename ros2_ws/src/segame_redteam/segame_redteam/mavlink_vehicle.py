@@ -64,6 +64,11 @@ CORE_COMMANDS = {mav.MAV_CMD_DO_SET_MODE: MODE, mav.MAV_CMD_COMPONENT_ARM_DISARM
 RESULT_OUTCOMES = {mav.MAV_RESULT_ACCEPTED: ACCEPTED, mav.MAV_RESULT_IN_PROGRESS: IN_PROGRESS,
                    mav.MAV_RESULT_UNSUPPORTED: UNSUPPORTED}
 MISSION_TIMEOUT, MISSION_TRIES = 1.5, 5  # [s] per message, tries (the mission protocol's defaults)
+# a global frame and its *_INT twin are one frame (MAV_FRAME: the *_INT ones are superseded by their twins)
+SAME_FRAME = {mav.MAV_FRAME_GLOBAL_INT: mav.MAV_FRAME_GLOBAL,
+              mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: mav.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+              mav.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: mav.MAV_FRAME_GLOBAL_TERRAIN_ALT}
+READ_BACK_HEIGHT_TOLERANCE = 0.01  # [m] ArduPilot keeps a mission item's height in whole centimetres
 RESEND_WINDOW = 3.0  # [s] the same command sent again within this is a resend: its confirmation counts up
 POSITION_VELOCITY_MASK = (mav.POSITION_TARGET_TYPEMASK_AX_IGNORE | mav.POSITION_TARGET_TYPEMASK_AY_IGNORE
                           | mav.POSITION_TARGET_TYPEMASK_AZ_IGNORE | mav.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE)
@@ -387,10 +392,14 @@ class MavlinkVehicle:
         raise MissionError(f"mission read-back: no {kinds[0]} after {MISSION_TRIES} tries")
 
     def item_matches(self, sent, got) -> str:
-        """'' when a read-back item is the one sent, else what differs."""
-        for name in ("seq", "frame", "command", "x", "y"):
+        """'' when a read-back item is the one sent, else what differs. A frame reads back as its synonym (the
+        common set makes each *_INT global frame the same as its float twin; ArduPilot stores a relative-altitude
+        flag, not the number) and a height to the centimetre ArduPilot keeps."""
+        if SAME_FRAME.get(sent.frame, sent.frame) != SAME_FRAME.get(got.frame, got.frame):
+            return f"item {sent.seq}: frame sent {sent.frame}, read back {got.frame}"
+        for name in ("seq", "command", "x", "y"):
             if getattr(sent, name) != getattr(got, name):
                 return f"item {sent.seq}: {name} sent {getattr(sent, name)}, read back {getattr(got, name)}"
-        if abs(sent.z - got.z) > 1e-3:
+        if abs(sent.z - got.z) > READ_BACK_HEIGHT_TOLERANCE:
             return f"item {sent.seq}: z sent {sent.z}, read back {got.z}"
         return ""
