@@ -2,7 +2,8 @@
 
 Exit codes: 0 success, 1 the solver produced no valid pair, 2 bad input (named field, no traceback).
 Modules are imported by the command that needs them (numpy, pydantic, CasADi and numba take most of a
-second): `segame --help` imports nothing beyond the standard library.
+second): `segame --help` imports nothing beyond the standard library, and a refused input (a missing file,
+an unknown option, an unwritable --out) is refused before the solver's stack (CasADi, numba, SciPy) loads.
 """
 
 from __future__ import annotations
@@ -80,18 +81,20 @@ def check_output(path: str | None, flag: str, suffixes: tuple[str, ...] | None =
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
-    from .bilevel import GameSolver
-    from .options import parse_options
-    from .records import CONVERGED, SOLVER_FAILED
-    from .site import load_site
-
     check_output(args.out, "--out")
     check_output(args.plot, "--plot", FIGURE_TYPES)
+    from .options import parse_options
+    from .site import load_site
+
     site = load_site(resolve_site(args.site))
     raw = parse_option_pairs(args.option, args.options_file)
     if args.seed is not None:
         raw["seed"] = args.seed
     options = parse_options(raw)
+    # the solver's stack (CasADi, and numba and SciPy with occlusion) only once every input has been accepted
+    from .bilevel import GameSolver
+    from .records import CONVERGED, SOLVER_FAILED
+
     out = sys.stderr if args.quiet else sys.stdout
     print(f"segame: solving {site.name} ({len(site.sensors)} sensors, {len(site.buildings)} buildings, "
           f"N = {site.mission.steps}, initializer {options.initializer})", file=out)
@@ -125,7 +128,6 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from .bilevel import GameSolver
     from .options import SolverOptions
     from .site import load_site, parse_model
     from .solution_io import read_solution, solution_arrays
@@ -136,6 +138,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         print("segame: warning: the solution was solved for a different version of this site file", file=sys.stderr)
     path, positions = solution_arrays(doc, site)
     occlusion = parse_model(doc.model, where="solution.model").occlusion
+    from .bilevel import GameSolver
+
     solver = GameSolver(site, SolverOptions(occlusion=occlusion))
     ev = solver.evaluate(path, positions, global_attacker=not args.no_global)
     g = ev.global_detection_probability

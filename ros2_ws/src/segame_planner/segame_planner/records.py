@@ -5,13 +5,15 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .attacker import NlpResult
 from .options import SolverOptions
 from .site import Site
+
+if TYPE_CHECKING:  # `segame evaluate` reads a solution file before, or without, loading CasADi
+    from .attacker import NlpResult
 
 CONVERGED = "converged"
 LIMIT_CYCLE = "limit_cycle"
