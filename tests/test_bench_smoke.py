@@ -23,7 +23,8 @@ BENCH = REPO / "scripts" / "bench"
 
 # (script, tiny arguments, a fragment of the report it must print)
 RUNS = [
-    ("bench_solver.py", ["--repeats", "1", "--sites", "0", "--skip-occlusion", "--cpu", "0"], "median wall time"),
+    ("bench_solver.py", ["--repeats", "1", "--sites", "0", "--skip-occlusion", "--cli", "1", "--cpu", "0"],
+     "segame solve case_study --out FILE: wall"),
     ("bench_solver.py", ["--repeats", "0", "--sites", "0", "--skip-occlusion", "--held-out", "--held-out-quick"],
      "occluded / unoccluded"),
     ("diagnose_site.py", ["0", "--rounds", "1"], "round  1:"),

@@ -17,6 +17,10 @@
    average printed with it), status, rounds, the ratio; and the floors of issue 39 (every occluded solve <= 30 s,
    median <= 10 s, within 3x of the unoccluded one). --held-out-offset / --held-out-sites split the set between
    two runs (one per core).
+6. With --cli K: the installed `segame` as a user runs it, K times each, one process per run: `segame --help`, a
+   refused input (a site file that does not exist) and `segame solve case_study`, each with the process's wall and
+   CPU time (user + sys of the child), and for the solve the solve time it prints (solver build included): the gap
+   is the process's start, its imports and writing the answer.
 5. With --scale: the bundled 1 km x 1 km site (N = 300, 40 sensors), full solve; and the case study's
    solve time against N (horizon fixed, dt = T / N) and against M (the first M sensors), one seed
    each, drawn in out/solver_scaling.png.
@@ -59,6 +63,7 @@ def main() -> None:
                     help="part 4's seeds: the held-out set, or the set the occluded solve was tuned on")
     ap.add_argument("--held-out-quick", action="store_true", help="part 4 on the tiny test site (the smoke run)")
     ap.add_argument("--scale", action="store_true", help="also part 5: the 1 km site and the growth figure")
+    ap.add_argument("--cli", type=int, default=0, metavar="K", help="also part 6: the installed CLI, K runs each")
     ap.add_argument("--cpu", type=int, default=0, help="the core to pin to")
     args = ap.parse_args()
     if hasattr(os, "sched_setaffinity"):
@@ -74,6 +79,8 @@ def main() -> None:
         scale(site)
     if not args.skip_occlusion:
         occlusion(site, args.occlusion_seeds)
+    if args.cli > 0:
+        cli_timing(args.cli)
 
 
 def case_study(site, repeats: int) -> None:
@@ -202,7 +209,7 @@ def held_out(args) -> None:
             r = sol.robust
             robust = "" if r is None else (f" robust P_d {r.start_detection_probability:.4f} -> "
                                            f"{r.detection_probability:.4f} in {r.rounds} rounds "
-                                           f"{r.seconds:.1f} s")
+                                           f"{r.seconds:.1f} s (per round {' '.join(f'{v:.4f}' for v in r.levels)})")
             line.append(f"{'on ' if on else 'off'} CPU {cpu:5.1f} s wall {wall:6.1f} s {sol.status:<11} "
                         f"{sol.rounds:3d} rounds {sol.reinitializations} restarts P_d {sol.detection_probability:.4f}"
                         f" global attacker {sol.timings['global']:.1f} s{robust}")
@@ -216,6 +223,53 @@ def held_out(args) -> None:
               f"{sum(w <= 30.0 for w in on)}/{len(on)} within 30 s; unoccluded max {max(off):.1f} s, median "
               f"{statistics.median(off):.1f} s; occluded / unoccluded max {max(ratios):.1f}x, median "
               f"{statistics.median(ratios):.1f}x, {sum(r <= 3.0 for r in ratios)}/{len(ratios)} within 3x")
+
+
+def run_child(argv: list[str]) -> tuple[float, float, int, str]:
+    """(wall s, CPU s of the child: user + sys, exit code, its output) of one process; the children's CPU totals
+    before and after it (it is the only child running) are its CPU."""
+    import resource
+    import subprocess
+
+    def children_cpu() -> float:
+        usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return usage.ru_utime + usage.ru_stime
+
+    c0, t0 = children_cpu(), time.perf_counter()
+    proc = subprocess.run(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, check=False)
+    return time.perf_counter() - t0, children_cpu() - c0, proc.returncode, proc.stdout
+
+
+def cli_timing(repeats: int) -> None:
+    """Part 6."""
+    import re
+    import shutil
+    import tempfile
+
+    exe = shutil.which("segame")
+    if exe is None:
+        raise SystemExit("bench_solver: `segame` is not on PATH (source scripts/env.sh)")
+    print(f"== the installed CLI ({exe}), {repeats} run(s) each; load average "
+          f"{' '.join(open('/proc/loadavg').read().split()[:3])}")
+    with tempfile.TemporaryDirectory() as tmp:
+        runs = (("segame --help", [exe, "--help"], 0),
+                ("segame solve MISSING.yaml (refused)", [exe, "solve", f"{tmp}/missing.yaml"], 2),
+                ("segame solve case_study --out FILE", [exe, "solve", "case_study", "--out", f"{tmp}/cs.json"], 0))
+        for label, argv, expected in runs:
+            walls, cpus, solves = [], [], []
+            for _ in range(repeats):
+                wall, cpu, code, output = run_child(argv)
+                if code != expected:
+                    raise SystemExit(f"bench_solver: {label} exited {code}, expected {expected}:\n{output}")
+                walls.append(wall)
+                cpus.append(cpu)
+                found = re.search(r"solve time\s+([0-9.]+) s", output)
+                if found:
+                    solves.append(float(found.group(1)))
+            solve = f"; solve time it prints {', '.join(f'{v:.2f}' for v in solves)} s" if solves else ""
+            print(f"  {label}: wall {', '.join(f'{v:.2f}' for v in walls)} s, CPU {', '.join(f'{v:.2f}' for v in cpus)}"
+                  f" s{solve}")
+    print(f"  load average after {' '.join(open('/proc/loadavg').read().split()[:3])}")
 
 
 def jets_timing(site, path, positions, seed: int) -> None:

@@ -45,6 +45,7 @@ class RobustResult:
     rounds: int
     paths: int  # attacker paths in the final set
     seconds: float
+    levels: tuple[float, ...] = ()  # P_d of the global attacker against each round's placement, in order [-]
 
 
 @dataclass(frozen=True)
@@ -168,6 +169,7 @@ def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_pat
     best = (start_level, positions, global_path)
     d = positions
     done = 0
+    levels: list[float] = []
     while done < rounds and not solver.past_deadline():
         done += 1
         step = nlp_for(len(paths)).solve(paths, d, site)
@@ -180,6 +182,7 @@ def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_pat
         if not g.success:
             break
         level = cumulative_hazard(g.solution, d, site)
+        levels.append(detection_probability(level))
         if level > best[0]:
             best = (level, d.copy(), g.solution)
         set_min = min(cumulative_hazard(p, d, site) for p in paths)
@@ -190,4 +193,4 @@ def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_pat
     check_on_boundary(site, d_best, "robust placement")
     return RobustResult(positions=d_best, path=g_best, hazard=level, detection_probability=detection_probability(level),
                         start_detection_probability=detection_probability(start_level), rounds=done,
-                        paths=len(paths), seconds=time.perf_counter() - t_start)
+                        paths=len(paths), seconds=time.perf_counter() - t_start, levels=tuple(levels))

@@ -4,6 +4,7 @@ import gc
 
 import casadi as ca
 import numpy as np
+import pytest
 from segame_planner.defender import random_placement
 from segame_planner.robust import RobustDefenderNlp
 from segame_planner.site import parse_site
@@ -71,6 +72,11 @@ def test_round_budget_ends_the_alternation_with_the_robust_placement():
     assert sol.rounds == 1 and len(sol.history) == 1 and "round budget of 1 spent" in sol.status_text
     assert sol.robust is not None and sol.global_path is not None
     assert sol.detection_probability >= sol.robust.start_detection_probability
+    # each round's level is the global attacker's against that round's placement: the best of them and the start's
+    # is the robust placement's
+    r = sol.robust
+    assert 1 <= len(r.levels) <= r.rounds
+    assert r.detection_probability == pytest.approx(max(r.start_detection_probability, *r.levels), rel=1e-12)
 
 
 def test_a_robust_nlp_stopped_at_its_iteration_cap_still_offers_its_placement():
