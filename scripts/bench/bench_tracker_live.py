@@ -127,13 +127,14 @@ class Listener:
         from diagnostic_msgs.msg import DiagnosticArray
         from nav_msgs.msg import Odometry
         from segame_common.qos import EVENT_QOS, PLAN_QOS, STATE_QOS
-        from segame_msgs.msg import CameraTruth, FusedTrackArray, SensorMountArray, SightingArray
+        from segame_msgs.msg import CameraTruth, FusedTrackArray, PtzState, SensorMountArray, SightingArray
 
         rclpy.init()
         self.rclpy = rclpy
         self.node = rclpy.create_node("bench_tracker_live")
         self.plans, self.odometry, self.sightings, self.tracks, self.diagnostics = [], [], [], [], {}
         self.truth = {c: [] for c in cameras}
+        self.states = {c: [] for c in cameras}
         self.node.create_subscription(SensorMountArray, "/segame/plan/mounts", self.plans.append, PLAN_QOS)
         self.node.create_subscription(Odometry, "/segame/sim/truth", self.odometry.append, STATE_QOS)
         self.arrivals: list[float] = []  # [s] when each of `sightings` came
@@ -142,6 +143,7 @@ class Listener:
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, EVENT_QOS)
         for c in cameras:
             self.node.create_subscription(CameraTruth, f"/segame/sim/{c}/truth", self.truth[c].append, EVENT_QOS)
+            self.node.create_subscription(PtzState, f"/segame/ptz/{c}/state", self.states[c].append, STATE_QOS)
 
     def _on_sightings(self, msg) -> None:
         self.sightings.append(msg)
@@ -204,7 +206,8 @@ def camera_lines(listener: Listener, mounts: dict, times: np.ndarray, positions:
         sigmas = np.array([(s.bearing_stddev, s.elevation_stddev) for s in own]).reshape(-1, 2)
         on = np.abs(angle_errors(stamps, measured, mount, times, positions)[:, 0]) < MATCH
         if not on.any():
-            lines.append(f"{cam}: {len(own)} sightings, none on the drone")
+            lines += [f"{cam}: {len(own)} sightings, none on the drone", state_line(listener, cam, times[0] + 1,
+                                                                                   times[-1] - 1)]
             continue
         e = angle_errors(stamps[on], measured[on], mount, times, positions)
         lags = np.arange(-1.0, 1.0001, 0.01)
@@ -221,7 +224,28 @@ def camera_lines(listener: Listener, mounts: dict, times: np.ndarray, positions:
             f"{deg(np.median(sigmas[:, 1])):.3f} deg; mean NIS {nis:.1f} (2 expected); stamp lag fitting truth best "
             f"{lags[int(np.argmin(fit))]:+.2f} s; pan at capture less the sim's true pan: mean "
             f"{deg(np.nanmean(pan_error)):+.3f} deg, RMS {deg(math.sqrt(np.nanmean(pan_error ** 2))):.3f} deg")
+        lines.append(state_line(listener, cam, times[0] + 1, times[-1] - 1))
     return lines
+
+
+def state_line(listener: Listener, cam: str, t0: float, t1: float) -> str:
+    """The driver's own readings (PtzState measured_pan at its stamp) against the sim's true pan there, with the
+    1-sigma the driver states: how much of the pan error at capture is the reading's and how much the frame's."""
+    states = [m for m in listener.states[cam] if m.measured_valid and t0 <= seconds_of(m.header.stamp) <= t1]
+    if len(states) < 2:
+        return f"  {cam} PtzState: {len(states)} readings with a measured pan"
+    stamps = np.array([seconds_of(m.header.stamp) for m in states])
+    err = (np.array([m.measured_pan for m in states]) - true_pans(listener, cam, stamps) + math.pi) % (2 * math.pi) \
+        - math.pi
+    sigma = np.array([m.measured_pan_stddev for m in states])
+    fresh = np.concatenate(([True], np.diff(stamps) > 0))
+    deg = math.degrees
+    gaps = "/".join(f"{g:.3f}" for g in np.percentile(np.diff(stamps[fresh]), [50, 90, 100]))
+    rms = deg(math.sqrt(np.nanmean(err ** 2)))
+    return (f"  {cam} PtzState: {int(fresh.sum())} readings ({len(states)} messages) over {np.ptp(stamps):.0f} s, "
+            f"gaps median/90th/max {gaps} s; measured less true pan mean {deg(np.nanmean(err)):+.3f} deg, RMS {rms:.3f}"
+            f" deg; stated 1-sigma median {deg(np.median(sigma)):.3f} deg; NIS {np.nanmean((err / sigma) ** 2):.1f} "
+            f"(1 expected)")
 
 
 def track_lines(listener: Listener, times: np.ndarray, positions: np.ndarray, arrived: float,

@@ -21,6 +21,7 @@
     max_tracks: 32
     reorder_delay: 0.2          # [s] sightings are filtered in capture order once this old, and once no camera
     max_reorder_delay: 1.5      # [s]   can still send an earlier one (its latency), waiting this at most
+    retrodiction_window: 5.0    # [s] a later sighting is filtered at its capture time, back this far
     max_pending: 5000
     max_future: 1.0             # [s]
     cue_cameras: 1              # cameras of the plan cueing at once (docs/tracker.md)

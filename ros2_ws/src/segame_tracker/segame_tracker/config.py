@@ -49,6 +49,10 @@ class TrackerConfig:
     max_reorder_delay: float = setting(
         1.5, "longest a sighting waits for a slower camera's; a camera later than this loses its sightings as "
              "late [s]", 0.0, 60.0)
+    retrodiction_window: float = setting(
+        5.0, "a sighting later than max_reorder_delay is still filtered at its capture time, the 3-D track going "
+             "back to its state before it and filtering the later sightings again, if it is at most this older "
+             "than the track's newest update [s]", 0.0, 60.0)
     max_pending: int = setting(
         5000, "most sightings waiting for reorder_delay; more are counted and dropped [-]", 1, 10 ** 7)
     max_future: float = setting(

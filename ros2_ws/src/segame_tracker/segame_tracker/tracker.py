@@ -13,7 +13,10 @@ to that track's filter; a sighting without a link is associated afresh:
 A linked sighting that fails its track's gate `max_misses` times in a row is unlinked and associated
 afresh. Sightings are filtered in capture-time order (`advance`), once no camera can still send an earlier
 one (`cutoff`: each camera's sightings come in capture order, within its recent latency), waiting at least
-`reorder_delay` and at most `max_reorder_delay`. A track that
+`reorder_delay` and at most `max_reorder_delay`. A sighting that comes after its 3-D track has filtered later
+ones (a camera later than that) is not lost: the track goes back to its state at the newest update before the
+sighting's capture time and filters it and every later one again in capture order (`_refilter`: exactly what
+filtering them in order would have given), as far back as `retrodiction_window`. A track that
 no sighting updates for `lost_timeout` ends, as does a 3-D track whose position sigma exceeds
 `max_position_sigma`; one that only one camera has updated for `single_camera_hold` becomes a ray
 track again (that camera's last ray), to be promoted anew when another camera sees it.
@@ -21,6 +24,7 @@ track again (that camera's last ray), to be promoted anew when another camera se
 
 from __future__ import annotations
 
+import bisect
 import heapq
 import itertools
 import math
@@ -35,13 +39,14 @@ from .geometry import Ray, chi2_quantile, direction, triangulate
 
 RAY = 0
 FUSED = 1
+MAX_STEPS = 2000  # most updates a 3-D track keeps to filter again, whatever retrodiction_window holds
 PREGATE = 4.0  # a track whose NIS linearised at its prediction exceeds the gate this many times is not tried
 # [s] a camera's latency (its sightings' arrival less capture) is its detector's and link's, not the drone's:
 # it is remembered this long across the gaps between its detections
 LATENCY_MEMORY = 10.0
 COUNTERS = ("received", "filtered", "other_plan", "unknown_camera", "invalid", "wrong_frame", "late", "future",
             "pending_full", "gate_miss", "unlinked", "track_cap", "started", "promoted", "joined", "handovers",
-            "demoted", "ended")
+            "demoted", "ended", "refiltered")
 
 
 @dataclass(frozen=True)
@@ -70,6 +75,18 @@ class Sighting:
         return ""
 
 
+@dataclass(frozen=True)
+class Step:
+    """A 3-D track's state just after one update, and the sighting of that update (None: the triangulation that
+    started the track, which cannot be filtered again)."""
+
+    t: float  # [s]
+    x: np.ndarray
+    p: np.ndarray
+    sighting: Sighting | None
+    nis: float = math.nan
+
+
 @dataclass
 class Track:
     track_id: int
@@ -85,6 +102,7 @@ class Track:
     rays: dict[str, Ray] = field(default_factory=dict)  # camera -> its last ray
     confirmed: bool = False
     cue_camera: str = ""
+    steps: list[Step] = field(default_factory=list)  # FUSED: its updates, oldest first, over retrodiction_window
 
 
 @dataclass(frozen=True)
@@ -129,6 +147,7 @@ class FusedTracker:
         self._horizon = -math.inf  # [s] sightings up to here are filtered
         self._newest: dict[str, float] = {}  # camera -> newest stamp queued [s]
         self._latency: dict[str, deque[tuple[float, float]]] = {}  # camera -> (when, came less stamp) [s] lately
+        self.nis_sum, self.nis_count = 0.0, 0  # over every update of a 3-D track (chi-square, 2 dof, if honest)
         self._gate2 = chi2_quantile(self.cfg.gate_probability, 2)
         self._gate1 = chi2_quantile(self.cfg.gate_probability, 1)
 
@@ -220,15 +239,14 @@ class FusedTracker:
         if link and track is None:
             del self._links[key]
             link = None
-        if track is not None and s.t < track.t:
-            self.counts["late"] += 1
-            return
-        self.counts["filtered"] += 1
         if track is not None and track.kind == FUSED:
-            x, p = kalman.predict(track.x, track.p, s.t - track.t, self.cfg.process_noise)
-            x_new, p_new, nis = kalman.update_angles(x, p, origin, z, r)
-            if nis <= self._gate2:
-                self._store(track, s, x_new, p_new)
+            update = self._update(track, s, origin, z, r)
+            if update is None:  # captured before the track's first state: nothing to filter it against
+                self.counts["late"] += 1
+                return
+            self.counts["filtered"] += 1
+            if update[1] <= self._gate2:
+                self._commit(track, s, *update)
                 link.misses = 0
                 return
             self.counts["gate_miss"] += 1
@@ -238,16 +256,21 @@ class FusedTracker:
             self.counts["unlinked"] += 1
             del self._links[key]
             track = None
+        elif track is not None and s.t < track.t:  # a ray track holds its camera's newest ray only
+            self.counts["late"] += 1
+            return
+        else:
+            self.counts["filtered"] += 1
         ray = Ray(origin, s.bearing, s.elevation, s.bearing_sigma, s.elevation_sigma)
         joined = self._gate_fused(s, origin, z, r)
         if joined is not None:
-            target, x, p = joined
+            target, steps, nis = joined
             if track is not None:  # this camera's ray track turns out to be a 3-D track's drone
                 self._end(track.track_id)
             self.counts["joined"] += 1
             if s.camera_id not in self._contributing(target, s.t):
                 self.counts["handovers"] += 1
-            self._store(target, s, x, p)
+            self._commit(target, s, steps, nis)
             self._link(key, target.track_id)
             return
         if self._promote(s, ray, track, key):
@@ -269,33 +292,83 @@ class FusedTracker:
         if key[1]:
             self._links[key] = _Link(track_id)
 
-    def _store(self, track: Track, s: Sighting, x: np.ndarray, p: np.ndarray) -> None:
+    def _update(self, track: Track, s: Sighting, origin: np.ndarray, z: np.ndarray,
+                r: np.ndarray) -> tuple[list[Step], float] | None:
+        """The track's updates with `s` filtered at its capture time, and its NIS there (chi-square, 2 dof, for the
+        track's drone); None when `s` was captured before the track's first state. A sighting older than the
+        track's newest update is filtered from the state just before it, and the later updates after it again
+        (`_refilter`), so that the order sightings come in does not change the track."""
+        k = bisect.bisect_right([step.t for step in track.steps], s.t) - 1
+        if k < 0:
+            return None
+        base = track.steps[k]
+        x, p = kalman.predict(base.x, base.p, s.t - base.t, self.cfg.process_noise)
+        x, p, nis = kalman.update_angles(x, p, origin, z, r)
+        steps = track.steps[:k + 1] + [Step(s.t, x, p, s, nis)]
+        return self._refilter(steps, track.steps[k + 1:]), nis
+
+    def _refilter(self, steps: list[Step], later: list[Step]) -> list[Step]:
+        """`steps` continued with the sightings of `later` filtered again, in their capture order."""
+        if later:
+            self.counts["refiltered"] += 1
+        q = self.cfg.process_noise
+        for step in later:
+            m, last = step.sighting, steps[-1]
+            x, p = kalman.predict(last.x, last.p, m.t - last.t, q)
+            x, p, nis = kalman.update_angles(x, p, self.mounts[m.camera_id], np.array([m.bearing, m.elevation]),
+                                             np.diag([m.bearing_sigma ** 2, m.elevation_sigma ** 2]))
+            steps.append(Step(m.t, x, p, m, nis))
+        return steps
+
+    def _commit(self, track: Track, s: Sighting, steps: list[Step], nis: float) -> None:
+        """`s` taken into `track`: its updates are now `steps` (kept over `retrodiction_window`)."""
+        newest = steps[-1]
+        keep = bisect.bisect_left([step.t for step in steps], newest.t - self.cfg.retrodiction_window)
+        track.steps = steps[max(keep - 1, 0, len(steps) - MAX_STEPS):]
+        track.x, track.p, track.t = newest.x, newest.p, newest.t
+        self.nis_sum += nis
+        self.nis_count += 1
+        self._count_update(track, s)
+
+    def _start_fused(self, track: Track, s: Sighting, x: np.ndarray, p: np.ndarray) -> None:
+        """`track` made 3-D by the triangulation (x, p) of `s` with another camera's ray."""
+        track.kind, track.ray, track.ray_camera = FUSED, None, ""
+        track.steps = [Step(s.t, x, p, None)]
         track.x, track.p, track.t = x, p, s.t
+        self._count_update(track, s)
+
+    def _count_update(self, track: Track, s: Sighting) -> None:
         track.updates += 1
-        track.seen[s.camera_id] = s.t
-        track.rays[s.camera_id] = Ray(self.mounts[s.camera_id], s.bearing, s.elevation, s.bearing_sigma,
-                                      s.elevation_sigma)
+        if s.t >= track.seen.get(s.camera_id, -math.inf):
+            track.seen[s.camera_id] = s.t
+            track.rays[s.camera_id] = Ray(self.mounts[s.camera_id], s.bearing, s.elevation, s.bearing_sigma,
+                                          s.elevation_sigma)
         if not track.confirmed and track.updates >= self.cfg.confirm_updates and len(track.seen) >= 2:
             track.confirmed = True
 
     def _gate_fused(self, s: Sighting, origin: np.ndarray, z: np.ndarray,
-                    r: np.ndarray) -> tuple[Track, np.ndarray, np.ndarray] | None:
-        """The 3-D track this sighting fits best, with its updated state, or None. All tracks are tested
-        at once, linearised at their predictions; those within PREGATE times the gate are then updated
-        one by one (iterated), nearest first, and the first whose final NIS passes the gate takes it."""
-        fused = [t for t in self.tracks.values() if t.kind == FUSED and t.t <= s.t]
+                    r: np.ndarray) -> tuple[Track, list[Step], float] | None:
+        """The 3-D track this sighting fits best, with its updates and the sighting's NIS, or None. All tracks
+        are tested at once, linearised at their states just before the sighting's capture; those within PREGATE
+        times the gate are then updated one by one (iterated), nearest first, and the first whose final NIS passes
+        the gate takes it."""
+        fused, bases = [], []
+        for track in self.tracks.values():
+            k = bisect.bisect_right([step.t for step in track.steps], s.t) - 1 if track.kind == FUSED else -1
+            if k >= 0:
+                fused.append(track)
+                bases.append(track.steps[k])
         if not fused:
             return None
-        nis = kalman.gate_angles(np.array([t.x for t in fused]), np.array([t.p for t in fused]),
-                                 np.array([s.t - t.t for t in fused]), self.cfg.process_noise, origin, z, r)
+        nis = kalman.gate_angles(np.array([b.x for b in bases]), np.array([b.p for b in bases]),
+                                 np.array([s.t - b.t for b in bases]), self.cfg.process_noise, origin, z, r)
         for j in np.argsort(nis):
             if nis[j] > PREGATE * self._gate2:
                 break
             track = fused[int(j)]
-            x, p = kalman.predict(track.x, track.p, s.t - track.t, self.cfg.process_noise)
-            x, p, final = kalman.update_angles(x, p, origin, z, r)
+            steps, final = self._update(track, s, origin, z, r)
             if final <= self._gate2:
-                return track, x, p
+                return track, steps, final
         return None
 
     def _promote(self, s: Sighting, ray: Ray, own: Track | None, key: tuple[str, int]) -> bool:
@@ -332,8 +405,7 @@ class FusedTracker:
         p = np.zeros((6, 6))
         p[0:3, 0:3] = fit.covariance
         p[3:6, 3:6] = cfg.initial_speed_sigma ** 2 * np.eye(3)
-        partner.kind, partner.ray, partner.ray_camera = FUSED, None, ""
-        self._store(partner, s, x, p)
+        self._start_fused(partner, s, x, p)
         self._link(key, partner.track_id)
         self.counts["promoted"] += 1
         return True
@@ -375,6 +447,7 @@ class FusedTracker:
                                                                 self.cfg.single_camera_hold)) < 2:
                 camera = max(track.seen, key=track.seen.get)
                 track.kind, track.ray, track.ray_camera, track.x, track.p = RAY, track.rays[camera], camera, None, None
+                track.steps = []
                 track.seen = {camera: track.seen[camera]}
                 self.counts["demoted"] += 1
         live = set(self.tracks)
