@@ -101,6 +101,7 @@ class Tally:
     view_firsts: list = field(default_factory=list)
     unreported: Counter = field(default_factory=Counter)  # frames at >= MIN_SPAN without a sighting, by reason
     span_ratios: list = field(default_factory=list)  # the drone's blob span / its rotor-to-rotor span, >= MIN_SPAN
+    centroid_errors: list = field(default_factory=list)  # (du, dv [px], span [px]) of each sighting on the drone
 
 
 @dataclass
@@ -215,6 +216,7 @@ def run_encounter(bench: Bench, i: int, tally: Tally) -> None:
             if truth.status == "in_view" and on_drone(s.u, s.v, truth):
                 hit = True
                 true_tracks.add(s.track_id)
+                tally.centroid_errors.append((s.u - truth.u, s.v - truth.v, truth.size))
                 d = f.drone - np.asarray(spec.mount)
                 tally.bearing_errors.append((s.bearing - math.atan2(d[1], d[0]) + math.pi) % (2 * math.pi) - math.pi)
         eligible = truth.status == "in_view" and truth.size >= MIN_SPAN
@@ -398,6 +400,24 @@ def report_views(tally: Tally) -> None:
           f"detected ({tally.views - detected} not detected at all)" + (f": {named}" if named else ""))
 
 
+def report_centroids(tally: Tally) -> None:
+    """The reported centroid (u, v) against the drone's projection, by the drone's span: the 1-sigma a sighting's
+    angles carry from the image (segame_detector.detector.DetectorConfig.ray_centroid_sigma)."""
+    if not tally.centroid_errors:
+        return
+    e = np.array(tally.centroid_errors)
+    parts = []
+    for lo, hi in ((0, 4), (4, 8), (8, 16), (16, math.inf)):
+        d = e[(e[:, 2] >= lo) & (e[:, 2] < hi)]
+        if len(d):
+            rms_u, rms_v = np.sqrt(np.mean(d[:, 0] ** 2)), np.sqrt(np.mean(d[:, 1] ** 2))
+            parts.append(f"span {lo:g}-{hi:g} px: u {rms_u:.3f} (mean {np.mean(d[:, 0]):+.3f}), v {rms_v:.3f} (mean "
+                         f"{np.mean(d[:, 1]):+.3f}) over {len(d)}")
+    print(f"centroid of the sightings on the drone less its projection, RMS [px]: all u "
+          f"{np.sqrt(np.mean(e[:, 0] ** 2)):.3f}, v {np.sqrt(np.mean(e[:, 1] ** 2)):.3f} over {len(e)}; "
+          + "; ".join(parts))
+
+
 def encounters(bench: Bench, passes: range, figure_path: str) -> None:
     tally = Tally()
     for i in passes:
@@ -414,6 +434,7 @@ def encounters(bench: Bench, passes: range, figure_path: str) -> None:
     print(f"the drone's blob span (sqrt(area) - {BLOB_RIM} px) over its rotor-to-rotor span, frames at >= "
           f"{MIN_SPAN:.0f} px: {low:.2f} / {mid:.2f} / {high:.2f} (5th / 50th / 95th percentile; "
           f"tracks.TrackerConfig.thinnest_span_ratio)")
+    report_centroids(tally)
     print(f"frames at >= {MIN_SPAN:.0f} px without a sighting: " + "; ".join(
         f"{reason} {count}" for reason, count in tally.unreported.most_common()))
     if tally.view_firsts:

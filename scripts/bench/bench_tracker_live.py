@@ -43,6 +43,7 @@ DRONE_SPAN = 0.09  # [m] the sim's Crazyflie, rotor to rotor
 MIN_CROSSING = math.radians(30.0)  # [rad] the two rays' horizontal crossing angle
 MATCH = math.radians(3.0)  # [rad] a sighting on the drone
 ON_DRONE = 2.0  # [m] a 3-D track whose median error is under this is the drone's
+PLACEMENT_GAP = 1.0  # [s] the detector node's default max_state_gap
 
 
 def two_camera_site() -> dict:
@@ -229,23 +230,32 @@ def camera_lines(listener: Listener, mounts: dict, times: np.ndarray, positions:
 
 
 def state_line(listener: Listener, cam: str, t0: float, t1: float) -> str:
-    """The driver's own readings (PtzState measured_pan at its stamp) against the sim's true pan there, with the
-    1-sigma the driver states: how much of the pan error at capture is the reading's and how much the frame's."""
-    states = [m for m in listener.states[cam] if m.measured_valid and t0 <= seconds_of(m.header.stamp) <= t1]
-    if len(states) < 2:
-        return f"  {cam} PtzState: {len(states)} readings with a measured pan"
-    stamps = np.array([seconds_of(m.header.stamp) for m in states])
-    err = (np.array([m.measured_pan for m in states]) - true_pans(listener, cam, stamps) + math.pi) % (2 * math.pi) \
-        - math.pi
-    sigma = np.array([m.measured_pan_stddev for m in states])
-    fresh = np.concatenate(([True], np.diff(stamps) > 0))
+    """The driver's PtzState readings placed at each of the sim's frame instants as the detector places a frame
+    (segame_detector's PanHistory, with the node's default max_state_gap), against the sim's true pan of that
+    frame, and the 1-sigma the placement states: the pan part of every sighting's bearing error, with or without
+    sightings."""
+    from segame_detector.pan_history import PanHistory
+
+    history = PanHistory(max_gap=PLACEMENT_GAP, keep=math.inf)
+    states = sorted((seconds_of(m.header.stamp), m.measured_pan, m.measured_pan_stddev) for m in listener.states[cam]
+                    if m.measured_valid)
+    for t, pan, sigma in states:
+        history.add(t, pan, sigma)
+    readings = np.array(sorted({t for t, _, _ in states}))
+    frames = sorted({(seconds_of(m.header.stamp), m.pan) for m in listener.truth[cam]
+                     if t0 <= seconds_of(m.header.stamp) <= t1})
+    placed = [(history.placed(t), pan) for t, pan in frames]
+    kept = [(p, pan) for p, pan in placed if p is not None]
+    if len(readings) < 2 or not kept:
+        return f"  {cam} PtzState: {len(readings)} readings, {len(kept)} of {len(frames)} frames placed"
+    err = np.array([(p.pan - pan + math.pi) % (2 * math.pi) - math.pi for p, pan in kept])
+    sigma = np.array([p.sigma for p in kept])
+    gaps = "/".join(f"{g:.3f}" for g in np.percentile(np.diff(readings), [50, 90, 100]))
     deg = math.degrees
-    gaps = "/".join(f"{g:.3f}" for g in np.percentile(np.diff(stamps[fresh]), [50, 90, 100]))
-    rms = deg(math.sqrt(np.nanmean(err ** 2)))
-    return (f"  {cam} PtzState: {int(fresh.sum())} readings ({len(states)} messages) over {np.ptp(stamps):.0f} s, "
-            f"gaps median/90th/max {gaps} s; measured less true pan mean {deg(np.nanmean(err)):+.3f} deg, RMS {rms:.3f}"
-            f" deg; stated 1-sigma median {deg(np.median(sigma)):.3f} deg; NIS {np.nanmean((err / sigma) ** 2):.1f} "
-            f"(1 expected)")
+    return (f"  {cam} PtzState: {len(readings)} readings, gaps median/90th/max {gaps} s; {len(kept)} of {len(frames)} "
+            f"frames placed: pan less the true pan mean {deg(np.mean(err)):+.3f} deg, RMS "
+            f"{deg(math.sqrt(np.mean(err ** 2))):.3f} deg; stated 1-sigma median {deg(np.median(sigma)):.3f} deg; "
+            f"NIS {np.mean((err / sigma) ** 2):.2f} (1 expected)")
 
 
 def track_lines(listener: Listener, times: np.ndarray, positions: np.ndarray, arrived: float,
@@ -409,7 +419,9 @@ def run(args: argparse.Namespace) -> int:
                 if a.sightings and a.sightings[0].camera_id == cam]
         quartiles = "/".join(f"{q:.2f}" for q in np.percentile(late, [50, 90, 100])) if late else "-"
         print(f"detector {cam}: {d.get('fps', '-')} frames/s (its last /diagnostics); capture to arrival here "
-              f"median/90th/max {quartiles} s over {len(late)} sighting messages")
+              f"median/90th/max {quartiles} s over {len(late)} sighting messages; "
+              + ", ".join(f"{k} {d.get(k, '-')}" for k in ("frames", "skipped_no_pan", "blobs_cut", "sightings",
+                                                          "background_learnt_s")))
     print("tracker:", {k: v for k, v in listener.diagnostics.get("segame/tracker", {}).items()})
     q = yaml.safe_load(TRACKER_PARAMS.read_text())["/**"]["ros__parameters"]["process_noise"]
     for line in track_lines(listener, times, positions, arrived, q):

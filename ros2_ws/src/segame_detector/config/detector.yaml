@@ -11,7 +11,7 @@
     mount_source: plan               # plan (/segame/plan/mounts) | parameters (mount.x, mount.y, mount.z)
     frame_id: map
     frame_latency: 0.1               # [s] used only for a source without timestamps (the streams carry them)
-    max_state_gap: 0.3               # [s] longest PtzState gap a frame is placed in
+    max_state_gap: 1.0               # [s] longest gap between PtzState readings a frame is placed in (a loaded driver reads every 0.2-0.6 s)
 det_ptzcam01:
   ros__parameters:
     camera_id: ptzcam01

@@ -27,7 +27,7 @@ from .intrinsics import CameraGeometry
 from .stream_time import StreamClock, learning_rate
 from .tracks import BLOB_RIM, Measurement, Tracker, TrackerConfig, TrackWork
 
-CENTROID_SIGMA = 0.7  # [px] 1-sigma of a blob centroid on a small target
+CENTROID_SIGMA = 0.7  # [px] 1-sigma of a blob centroid in the image tracker's filter (its gates, its noise)
 
 
 @dataclass(frozen=True)
@@ -49,6 +49,10 @@ class DetectorConfig:
     gate_margin: float = 6.0  # [px]
     gate_max_radius: float = 60.0  # [px]
     min_range: float = 1.5  # [m] nearest the target is looked for: blobs larger than its image there are not it
+    # [px] 1-sigma of a reported centroid against the target's true image, both axes: the image's share of each
+    # sighting's stated angle sigmas. Measured on the sim's rendered frames through H.264 (docs/detector.md,
+    # bench_detector.py's centroid line); the image tracker's CENTROID_SIGMA is a gate's, not this
+    ray_centroid_sigma: float = 0.7
 
 
 @dataclass(frozen=True)
@@ -192,9 +196,10 @@ class Detector:
         reported = self.tracker.step(t, measurements)
         self.tracker.work.measurements_dropped += dropped
         self.tracker.work.measurements += dropped
+        ray = self.config.ray_centroid_sigma / g.focal
         for track, m in reported:
             p = m.proposal
-            out.append(DroneSighting(t, m.bearing, m.elevation, math.hypot(sigma, pan_sigma), sigma,
+            out.append(DroneSighting(t, m.bearing, m.elevation, math.hypot(ray, pan_sigma), ray,
                                      p.u, p.v, (p.x, p.y, p.width, p.height), track.score, track.track_id))
         return out
 

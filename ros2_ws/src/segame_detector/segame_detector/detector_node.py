@@ -81,15 +81,14 @@ class DetectorNode(Node):
                                 **{field: p(name) for name, (field, *_) in TRACKER_PARAMETERS.items()})
         model_file = p("clutter_model_file")
         model = None if model_file == "none" else load_clutter_model(model_file or DEFAULT_MODEL)
-        self.detector = Detector(CameraGeometry.from_file(spec, p("zoom_level")), DetectorConfig(tracker=tracker),
-                                 model)
+        self.detector = Detector(CameraGeometry.from_file(spec, p("zoom_level")),
+                                 DetectorConfig(tracker=tracker, ray_centroid_sigma=p("centroid_sigma")), model)
         self.history = PanHistory(max_gap=p("max_state_gap"), max_lead=p("max_state_lead"))
         self.pan_check = PanCheck(self.detector.geometry)
         self.pan_problem: tuple[int, str] | None = None  # (level, line) of the last verdict that found one
         self._next_pan_verdict = 0.0
         self._pan_judge: threading.Thread | None = None
-        self.latency, self.pan_sigma = p("frame_latency"), p("pan_sigma")
-        self.state_pan_sigma: float | None = None  # the driver's own figure, once it gives one
+        self.latency, self.pan_sigma, self.capture_sigma = p("frame_latency"), p("pan_sigma"), p("capture_time_sigma")
         self.mount: tuple[Point, str] | None = None
         if p("mount_source") == "parameters":
             self.mount = (Point(x=p("mount.x"), y=p("mount.y"), z=p("mount.z")), "")
@@ -134,11 +133,19 @@ class DetectorNode(Node):
         self.declare_parameter("zoom_level", 0, read_only_int("zoom level (index into hfov_by_zoom)", 0, 63))
         self.declare_parameter("state_topic", "", d("PtzState topic; '' = /segame/ptz/<camera_id>/state"))
         self.declare_parameter("frame_latency", 0.1, f("capture to decode delay of the stream [s]", 0.0, 5.0))
-        self.declare_parameter("max_state_gap", 0.3, f("longest PtzState gap a frame is placed in [s]", 0.02, 5.0))
+        self.declare_parameter("max_state_gap", 1.0, f("longest gap between two PtzState readings a frame is placed in "
+                                                       "(the placement states what the gap may hide) [s]", 0.02, 5.0))
         self.declare_parameter("max_state_lead", 0.15, f("furthest past the newest PtzState a frame is placed [s]",
                                                          0.0, 2.0))
-        self.declare_parameter("pan_sigma", math.radians(1.0), f("1-sigma of the pan until PtzState carries "
+        self.declare_parameter("pan_sigma", math.radians(1.0), f("1-sigma of the pan where PtzState carries no "
                                                                  "measured_pan_stddev [rad]", 0.0, 0.5))
+        self.declare_parameter("centroid_sigma", DetectorConfig().ray_centroid_sigma, f(
+            "1-sigma of a reported centroid against the drone's true image, each axis [px]: the image's part of "
+            "each sighting's bearing and elevation sigmas (measured on rendered frames, docs/detector.md)", 0.01,
+            10.0))
+        self.declare_parameter("capture_time_sigma", 0.0, f(
+            "1-sigma of a frame's capture time against the PtzState stamps' clock [s]: times the pan rate at "
+            "capture, it is part of each sighting's bearing sigma", 0.0, 1.0))
         self.declare_parameter("mount_source", "plan", d("plan (/segame/plan/mounts) | parameters"))
         self.declare_parameter("mount.x", 0.0, f("camera position [m], map frame", -1e6, 1e6))
         self.declare_parameter("mount.y", 0.0, f("camera position [m], map frame", -1e6, 1e6))
@@ -167,9 +174,7 @@ class DetectorNode(Node):
 
     def _on_state(self, msg: PtzState) -> None:
         if msg.link_status == PtzState.LINK_UP and msg.measured_valid:
-            self.history.add(seconds_from_time(msg.header.stamp), msg.measured_pan)
-            if msg.measured_pan_stddev > 0.0 and math.isfinite(msg.measured_pan_stddev):
-                self.state_pan_sigma = msg.measured_pan_stddev
+            self.history.add(seconds_from_time(msg.header.stamp), msg.measured_pan, msg.measured_pan_stddev)
 
     def _on_mounts(self, msg: SensorMountArray) -> None:
         if self.get_parameter("mount_source").value != "plan":
@@ -204,8 +209,10 @@ class DetectorNode(Node):
 
     def _judge(self, frame: Frame) -> None:
         t = frame.captured if frame.captured is not None else frame.received - self.latency
-        yaw = self.history.at(t)
-        pan_sigma = self.state_pan_sigma if self.state_pan_sigma is not None else self.pan_sigma
+        placed = self.history.placed(t)
+        yaw = None if placed is None else placed.pan
+        pan_sigma = 0.0 if placed is None else \
+            math.hypot(placed.sigma or self.pan_sigma, placed.rate * self.capture_sigma)
         result = self.detector.process(frame.image, t, yaw, pan_sigma)
         if yaw is not None:
             self._check_pan(frame.image, t)

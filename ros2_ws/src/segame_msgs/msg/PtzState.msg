@@ -8,14 +8,16 @@ uint8 LINK_CONFIG_ERROR = 4      # the driver's own configuration is unusable (b
 uint8 LINK_LOCKED_OUT = 5        # the camera refuses logins for a while (too many logins: Reolink -105)
 uint8 LINK_SESSIONS_FULL = 6     # every session of the camera is taken (Reolink -5)
 
-std_msgs/Header header          # stamp: time of the measurement; frame_id: map frame
+std_msgs/Header header          # stamp: time of the measurement (the pan's reading, while measured_valid; else
+                                # the publication); frame_id: map frame
 string camera_id
 string plan_id                  # plan whose schedule is being tracked ("" = schedule from parameters)
 float64 commanded_pan           # schedule psi(t) at header.stamp [rad], map frame, CCW positive
 float64 measured_pan            # last pan read back from the camera [rad], map frame (NaN-free: valid only if measured_valid)
 bool measured_valid             # false while no position has been read since (re)connect
 float64 measured_pan_stddev     # 1-sigma of measured_pan [rad]: count quantisation, the calibration's scale
-                                # error (large on nominal figures or a mismatch) and the motion since the reading
+                                # error (large on nominal figures or a mismatch) and the motion over the reading's
+                                # exchange (the camera read its position somewhere inside it)
 float64 tracking_error          # measured - commanded, wrapped to [-pi, pi) [rad]
 float64 commanded_rate          # pan rate the driver commands [rad/s], CCW positive
 uint8 link_status

@@ -116,9 +116,10 @@ class CalibrationCheck:
         return CONFIRMED if len(self.evidence.ratios) >= EVIDENCE else UNCHECKED
 
     def pan_sigma(self, pan_deg: float, speed: float, age: float) -> float:
-        """1-sigma of a reading `pan_deg` [deg from the zero position] taken `age` [s] before it is used while
-        the axis turns at `speed` [deg/s]: count quantisation, the scale error (grows with the distance from
-        the zero, which is where a wrong counts per degree shows), and the motion since the reading [deg]."""
+        """1-sigma of a reading `pan_deg` [deg from the zero position] whose instant is known to `age` [s] (half
+        its exchange: the camera read its position somewhere inside it) while the axis turns at `speed` [deg/s]:
+        count quantisation, the scale error (grows with the distance from the zero, which is where a wrong counts
+        per degree shows), and the motion over that uncertainty [deg]."""
         quantum = self.cal.quantum_deg / math.sqrt(12.0)  # the reading's step, not one native unit (ONVIF: 178 deg)
         status = self.status
         if status == MISMATCH:  # the observed speed says by how much the picture is off

@@ -62,7 +62,6 @@ class MountFrame:
         return deg + 360.0 * np.round((centre_deg - deg) / 360.0)
 
 
-READING_AGE = 0.025  # [s] mean age of a reading when PtzState carries it (published at 20 Hz between readings)
 STOP_DEADLINE = 2.0  # [s] close(): the Stop is tried again until it is answered or this has passed
 STOP_RETRY_PAUSE = 0.05  # [s] between two tries when one fails at once (a refused connection)
 
@@ -76,6 +75,7 @@ class DriverState:
     measured: float = 0.0  # [rad], valid only if measured_valid
     measured_valid: bool = False
     measured_sigma: float = 0.0  # 1-sigma of `measured` [rad] (calibration_check.pan_sigma)
+    measured_at: float = 0.0  # [s] the instant `measured` was read (its exchange's midpoint), on `tick`'s clock
     error: float = 0.0  # measured - commanded, wrapped [rad]
     plan_id: str = ""
     reachable: bool = True  # the sweep fits inside the camera's pan range
@@ -134,16 +134,20 @@ class PtzDriver:
             self._log("warn", f"the plan pans at {planned:.2f} deg/s, faster than the camera's fastest calibrated "
                               f"level ({fastest:.2f} deg/s): it will fall behind the sweep")
 
-    def state(self, now: float | None = None) -> DriverState:
+    def state(self, now: float | None = None, at_reading: bool = False) -> DriverState:
         """Snapshot; with `now`, the commanded angle and rate are the schedule's at that instant (the error
-        stays the one measured at the last control tick)."""
+        stays the one measured at the last control tick); with `at_reading` too, at the instant the measured pan
+        was read instead, while it is valid (PtzState is stamped there: a reading published later is not the pan
+        at the publication's instant, and a detector placing frames by the stamp would be off by the pan's motion
+        since)."""
         with self._lock:
             snap = DriverState(**vars(self._state))
             sched = self.schedule
             retry_at = self._retry_at
-        if now is not None and sched is not None:
-            snap.commanded = wrap_angle(float(sched.angle(now)))
-            snap.commanded_rate = float(sched.rate(now))
+        at = snap.measured_at if now is not None and at_reading and snap.measured_valid else now
+        if at is not None and sched is not None:
+            snap.commanded = wrap_angle(float(sched.angle(at)))
+            snap.commanded_rate = float(sched.rate(at))
         if now is not None and snap.link != LINK_UP and retry_at > now:
             snap.detail = f"{snap.detail}; retrying in {retry_at - now:.1f} s"  # counts down as it is published
         return snap
@@ -240,10 +244,10 @@ class PtzDriver:
             self.check.observe(read_at, pan_deg, self.tracker.velocity_at)
             measured = self.frame.to_map(pan_deg)
             speed = self.cal.speeds[motion.level_index] if motion.direction else 0.0
-            sigma = math.radians(self.check.pan_sigma(pan_deg, speed, half_exchange + READING_AGE))
+            sigma = math.radians(self.check.pan_sigma(pan_deg, speed, half_exchange))
             with self._lock:
                 self._state.measured, self._state.measured_valid = measured, True
-                self._state.measured_sigma = sigma
+                self._state.measured_sigma, self._state.measured_at = sigma, read_at
                 if sched is not None:
                     self._state.error = wrap_angle(measured - self._state.commanded)
             if sched is None:

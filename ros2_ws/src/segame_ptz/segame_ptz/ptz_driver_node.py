@@ -21,7 +21,7 @@ from segame_common.node_main import run_node
 from segame_common.pan_schedule import PanSchedule
 from segame_common.parameters import declare_settings, read_only_text, read_settings
 from segame_common.qos import PLAN_QOS, STATE_QOS
-from segame_common.time_conversions import seconds_from_time
+from segame_common.time_conversions import seconds_from_time, time_from_seconds
 from segame_msgs.msg import FusedTrack, FusedTrackArray, PtzState, SensorMountArray
 from std_msgs.msg import Header
 
@@ -153,11 +153,12 @@ class PtzDriverNode(Node):
         self.driver.tick(self._now())
 
     def _publish_state(self) -> None:
-        stamp = self.get_clock().now()
-        st = self.driver.state(stamp.nanoseconds * 1e-9)
+        st = self.driver.state(self._now(), at_reading=True)
         if self._fatal:
             st.link, st.detail = LINK_CONFIG_ERROR, self._fatal
-        msg = PtzState(header=Header(stamp=stamp.to_msg(), frame_id=self.frame_id),
+        # stamped at the reading's instant while a pan is measured (PtzState.msg: the time of the measurement)
+        stamp = time_from_seconds(st.measured_at) if st.measured_valid else self.get_clock().now().to_msg()
+        msg = PtzState(header=Header(stamp=stamp, frame_id=self.frame_id),
                        camera_id=self.camera_id, plan_id=st.plan_id, commanded_pan=st.commanded,
                        measured_pan=st.measured if st.measured_valid else 0.0, measured_valid=st.measured_valid,
                        measured_pan_stddev=st.measured_sigma if st.measured_valid else 0.0,
