@@ -5,11 +5,14 @@ The cameras are the bundled case study's directional mounts as the solver places
 mount_height, sweeping its planned schedule with an RLC-823A's 87 x 49 deg view, 15 fps, sightings
 within 35 m). Sightings carry the angles of the true position plus Gaussian noise of exactly the
 stated 1-sigmas (the detector's: 0.7 px centroid, a calibrated pan's 0.45 deg), after the detector's
-1 s acquisition, each frame detected with probability 0.9, delivered 0.1-0.15 s after capture.
+1 s acquisition, each frame detected with probability 0.9, delivered 0.1-0.15 s after capture (`--latency
+chain`: as late as on the live chain, lognormal with its median and 90th percentile, capped at its most, in
+capture order per camera, so that many come after the tracker's wait and after the other camera's later ones).
 
 Two kinds of flight, each with two cameras (d1, d3: 29 m apart) and three (d1, d2, d3):
 - `cv`: Monte Carlo flights drawn from the filter's own model (constant velocity with white
-  acceleration of the same q), through the cameras' common ground; here the normalised estimation
+  acceleration of the same q, the velocity drawn from the filter's prior for a new track), through the
+  cameras' common ground; here the normalised estimation
   error squared (NEES) must sit in its chi-square band: at each instant, the mean over the flights
   that hold a 3-D track then lies in [chi2(0.025, M n) / M, chi2(0.975, M n) / M] (M flights, n = 6
   for the state, 3 for the position); about 95% of instants should, by construction of the band.
@@ -43,6 +46,7 @@ PLAN = "bench-plan"
 TICK = 0.1  # [s] the node's publication period
 SEEN_WINDOW = 0.2  # [s] a camera reports the drone if it sighted it this recently
 SCORED_RANGE = 30.0  # [m]
+CV_SPEED_SIGMA = 0.7  # [m/s] each axis: the cv flights' velocity, drawn from the filter's prior (set to this)
 
 
 def case_study_cameras() -> tuple[dict[str, SweepCamera], np.ndarray]:
@@ -57,18 +61,41 @@ def case_study_cameras() -> tuple[dict[str, SweepCamera], np.ndarray]:
     return cams, sol.path
 
 
+LATENCY = {"chain": None}  # --latency chain: (median, 90th percentile, most) [s] of the live chain's rays
+
+
+def arrival_times(seen: list, rng: np.random.Generator) -> list[tuple[float, int]]:
+    """(arrival, index) of each sighting in `seen`, in arrival order. By default 0.10-0.15 s after capture; with
+    --latency chain, lognormal with the live chain's median and 90th percentile, capped at its most, and in
+    capture order per camera (one detector thread publishes its frames in turn: a ray held up holds up the
+    camera's next ones too), so that many come after the tracker's wait and after later rays of the other."""
+    chain = LATENCY["chain"]
+    if chain is None:
+        return sorted((o.sighting.t + rng.uniform(0.1, 0.15), i) for i, o in enumerate(seen))
+    median, p90, most = chain
+    spread = math.log(p90 / median) / stats.norm.ppf(0.9)
+    last: dict[str, float] = {}
+    out = []
+    for i, o in sorted(enumerate(seen), key=lambda io: io[1].sighting.t):
+        cam = o.sighting.camera_id
+        came = max(last.get(cam, -math.inf), o.sighting.t + min(most, median * math.exp(spread * rng.normal())))
+        last[cam] = came
+        out.append((came, i))
+    return sorted(out)
+
+
 def fly(tracker: FusedTracker, cameras: list[SweepCamera], times: np.ndarray, states: np.ndarray,
         rng: np.random.Generator) -> list[dict]:
     """Run the tracker over one flight; one record per tick at which it holds a 3-D track."""
     seen = observe(cameras, times, states[:, 0:3], rng, PLAN)
-    arrivals = sorted(((o.sighting.t + rng.uniform(0.1, 0.15), i) for i, o in enumerate(seen)))
+    arrivals = arrival_times(seen, rng)
     mounts = {c.camera_id: np.array(c.position) for c in cameras}
     tracker.set_plan(PLAN, mounts)
     cfg = tracker.cfg
     out, a = [], 0
     cam_times = {c.camera_id: np.array([o.sighting.t for o in seen if o.sighting.camera_id == c.camera_id])
                  for c in cameras}
-    for now in np.arange(times[0] + TICK, times[-1], TICK):
+    for now in np.arange(times[0] + TICK, times[-1] + 3.0, TICK):  # 3 s more: the late rays come in
         while a < len(arrivals) and arrivals[a][0] <= now:
             tracker.add(seen[arrivals[a][1]].sighting, now)
             a += 1
@@ -78,6 +105,8 @@ def fly(tracker: FusedTracker, cameras: list[SweepCamera], times: np.ndarray, st
         published, _ = tracker.snapshot(now)
         fused = [(f, p) for f, p in zip(filtered, published, strict=True) if f.kind == FUSED]
         if not fused:
+            continue
+        if tau > times[-1]:
             continue
         truth_tau = np.array([np.interp(tau, times, states[:, i]) for i in range(6)])
         truth_now = np.array([np.interp(now, times, states[:, i]) for i in range(6)])
@@ -91,6 +120,10 @@ def fly(tracker: FusedTracker, cameras: list[SweepCamera], times: np.ndarray, st
                     "err_now": float(np.linalg.norm(p.position - truth_now[0:3])),
                     "nees": float(err @ np.linalg.solve(f.covariance, err)),
                     "nees_pos": float(err[0:3] @ np.linalg.solve(f.covariance[0:3, 0:3], err[0:3]))})
+    if out:
+        out[-1].update(nis_sum=getattr(tracker, "nis_sum", 0.0), nis_count=getattr(tracker, "nis_count", 0),
+                       late=tracker.counts["late"], refiltered=tracker.counts.get("refiltered", 0),
+                       received=tracker.counts["received"])
     return out
 
 
@@ -100,13 +133,12 @@ def cv_flights(cams: list[SweepCamera], runs: int, q: float, seed: int) -> list[
     centre = np.mean([c.position for c in cams[:2]], axis=0)
     out = []
     for _ in range(runs):
-        heading = rng.uniform(0, 2 * math.pi)
-        speed = rng.uniform(0.5, 2.0)
-        velocity = np.array([speed * math.cos(heading), speed * math.sin(heading), rng.normal(0.0, 0.1)])
-        start = centre + np.array([0.0, 0.0, rng.uniform(4.0, 8.0)]) - 15.0 * velocity / max(speed, 1e-9) \
-            + rng.normal(0.0, 3.0, 3) * np.array([1, 1, 0])
+        velocity = rng.normal(0.0, CV_SPEED_SIGMA, 3)  # the filter's own prior on a new track's velocity
+        speed = float(np.linalg.norm(velocity[0:2]))
+        start = centre + np.array([0.0, 0.0, rng.uniform(4.0, 8.0)]) - 15.0 * velocity * np.array([1, 1, 0]) \
+            / max(speed, 1e-9) + rng.normal(0.0, 3.0, 3) * np.array([1, 1, 0])
         times, states = constant_velocity_truth(rng, start, velocity, 30.0, q)
-        tracker = FusedTracker(replace(TrackerConfig(), process_noise=q))
+        tracker = FusedTracker(replace(TrackerConfig(), process_noise=q, initial_speed_sigma=CV_SPEED_SIGMA))
         out.append(fly(tracker, cams, times, states, rng))
     return out
 
@@ -179,6 +211,14 @@ def report(name: str, flights: list[list[dict]], nees: bool) -> None:
         return
     print(f"  position error there: RMS {rms:.3f} m filtered (95th percentile {p95:.3f} m), RMS {rms_now:.3f} m "
           f"as published ({TrackerConfig().reorder_delay:.1f} s ahead)")
+    ends = [f[-1] for f in flights if f and "nis_count" in f[-1]]
+    n_nis = sum(e["nis_count"] for e in ends)
+    if n_nis:
+        lo, hi = stats.chi2.ppf([0.025, 0.975], 2 * n_nis) / n_nis
+        print(f"  NIS of the updates of 3-D tracks (2 dof): mean {sum(e['nis_sum'] for e in ends) / n_nis:.3f} over "
+              f"{n_nis}, 95% band of such a mean [{lo:.3f}, {hi:.3f}] (as if independent); sightings "
+              f"{sum(e['received'] for e in ends)}, late {sum(e['late'] for e in ends)}, refiltered tracks "
+              f"{sum(e['refiltered'] for e in ends)} times")
     if nees:
         for key, dof in (("nees", 6), ("nees_pos", 3)):
             frac, total, mean, median = nees_band(flights, key, dof)
@@ -198,7 +238,12 @@ def main() -> None:
     ap.add_argument("--plan-runs", type=int, default=5, help="noise draws of the plan's path")
     ap.add_argument("--q", type=float, default=0.05, help="white-acceleration density of the cv flights and filter")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--latency", default="", help="'chain': rays as late as on the live chain (MEDIAN,P90,MOST "
+                                                  "of --chain-latency), else 0.10-0.15 s")
+    ap.add_argument("--chain-latency", default="1.05,1.8,2.65", help="[s] median, 90th percentile and most")
     args = ap.parse_args()
+    if args.latency == "chain":
+        LATENCY["chain"] = tuple(float(v) for v in args.chain_latency.split(","))
     t0 = time.process_time()
     cams, path = case_study_cameras()
     sb, se = detector_sigmas()

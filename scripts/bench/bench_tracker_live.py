@@ -249,7 +249,7 @@ def state_line(listener: Listener, cam: str, t0: float, t1: float) -> str:
     if len(readings) < 2 or not kept:
         return f"  {cam} PtzState: {len(readings)} readings, {len(kept)} of {len(frames)} frames placed"
     err = np.array([(p.pan - pan + math.pi) % (2 * math.pi) - math.pi for p, pan in kept])
-    sigma = np.array([p.sigma for p in kept])
+    sigma = np.array([p.sigma for p, _ in kept])
     gaps = "/".join(f"{g:.3f}" for g in np.percentile(np.diff(readings), [50, 90, 100]))
     deg = math.degrees
     return (f"  {cam} PtzState: {len(readings)} readings, gaps median/90th/max {gaps} s; {len(kept)} of {len(frames)} "

@@ -47,6 +47,7 @@ class TrackerNode(Node):
         p = lambda name: self.get_parameter(name).value  # noqa: E731
         self.frame_id = p("frame_id")
         self._last_logged: dict[str, float] = {}
+        self._nis_seen = (0.0, 0)  # the core's NIS sum and count at the last /diagnostics
         self._pub = self.create_publisher(FusedTrackArray, p("tracks_topic"), STATE_QOS)
         self.create_subscription(SightingArray, p("sightings_topic"), self._on_sightings, EVENT_QOS)
         self.create_subscription(SensorMountArray, p("mounts_topic"), self._on_mounts, PLAN_QOS)
@@ -102,7 +103,10 @@ class TrackerNode(Node):
         level, message = (WARN, "no plan yet: every sighting is refused") if core.plan_id is None else \
             (OK, f"{len(core.tracks)} tracks ({fused} 3-D)")
         lag = self._now() - core.horizon
+        nis_sum, nis_count = core.nis_sum - self._nis_seen[0], core.nis_count - self._nis_seen[1]
+        self._nis_seen = (core.nis_sum, core.nis_count)
         values = {"plan_id": core.plan_id or "", "tracks": len(core.tracks), "fused": fused,
+                  "nis_mean": f"{nis_sum / nis_count:.3f}" if nis_count else "", "nis_updates": nis_count,
                   "confirmed": sum(1 for t in core.tracks.values() if t.confirmed),
                   "pending": core.pending, "filtered_lag_s": f"{lag:.3f}" if math.isfinite(lag) else "",
                   **core.counts}
