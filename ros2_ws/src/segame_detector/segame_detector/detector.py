@@ -50,9 +50,10 @@ class DetectorConfig:
     gate_max_radius: float = 60.0  # [px]
     min_range: float = 1.5  # [m] nearest the target is looked for: blobs larger than its image there are not it
     # [px] 1-sigma of a reported centroid against the target's true image, both axes: the image's share of each
-    # sighting's stated angle sigmas. Measured on the sim's rendered frames through H.264 (docs/detector.md,
-    # bench_detector.py's centroid line); the image tracker's CENTROID_SIGMA is a gate's, not this
-    ray_centroid_sigma: float = 0.7
+    # sighting's stated angle sigmas. Measured on the sim's rendered frames through H.264 (bench_detector.py's
+    # centroid line: 0.084 px in u, 0.079 px in v RMS, docs/detector.md); the image tracker's CENTROID_SIGMA is
+    # a gate's, not this. A real camera's is to be measured the same way
+    ray_centroid_sigma: float = 0.09
 
 
 @dataclass(frozen=True)
