@@ -522,3 +522,47 @@ def test_an_uncalibrated_onvif_pan_sigma_is_the_generic_spaces_not_a_guessed_sca
     off = 205.0 * abs(355.0 / 354.0 - 1.0)  # the range a degree off the spec's 355 deg
     assert off <= 3.0 * onvif.pan_sigma(205.0, 0.0, 0.0) < 2.0
     assert reolink.pan_sigma(205.0, 0.0, 0.0) > 0.2 * 205.0 / 3.0  # 16 against 20 counts/deg is 20 % off
+
+
+class SlowReadAxis(SimulatedAxis):
+    """An axis whose position read takes `exchange` [s] of the test's clock, the camera reading itself at the
+    exchange's middle (a loaded link): the reading is the pan of that instant, not of when it is published."""
+
+    def __init__(self, clock: list[float], exchange: float) -> None:
+        super().__init__(start_deg=180.0)
+        self.clock, self.exchange = clock, exchange
+        self.read_at: list[float] = []
+        self.read_pan: list[float] = []
+
+    def position(self) -> float:
+        self.clock[0] += 0.5 * self.exchange
+        self.advance(self.clock[0])
+        self.read_at.append(self.clock[0])
+        self.read_pan.append(self.pan)
+        counts = super().position()
+        self.clock[0] += 0.5 * self.exchange
+        self.advance(self.clock[0])
+        return counts
+
+
+def test_the_state_is_given_at_the_instant_its_pan_was_read():
+    """PtzState's stamp is the reading's instant: the state at the reading holds the pan the axis had then and the
+    schedule's angle then, whenever it is asked for afterwards (the detector places frames by that stamp)."""
+    clock = [0.0]
+    axis = SlowReadAxis(clock, exchange=0.08)
+    frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
+    driver = PtzDriver(lambda: axis, calibrated(), frame, lambda level, msg: None, clock=lambda: clock[0])
+    schedule = PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(30.0), period=20.0, epoch=0.0)
+    driver.set_schedule(schedule)
+    for k in range(200):
+        clock[0] = max(clock[0], k / 20.0)
+        driver.tick(clock[0])
+    clock[0] += 0.17  # published later: the axis moves on meanwhile
+    axis.advance(clock[0])
+    st = driver.state(clock[0], at_reading=True)
+    read = axis.read_at[-1]
+    assert st.measured_at == pytest.approx(read, abs=1e-12)
+    assert abs(math.degrees(wrap_angle(st.measured - frame.to_map(axis.read_pan[-1])))) < 1e-9
+    assert abs(axis.pan - axis.read_pan[-1]) > 0.1  # the axis moved on between the reading and the publication
+    assert abs(math.degrees(wrap_angle(st.commanded - schedule.angle(read)))) < 1e-9
+    assert abs(math.degrees(wrap_angle(driver.state(clock[0]).commanded - schedule.angle(clock[0])))) < 1e-9
