@@ -21,7 +21,7 @@ from .tracker import Sighting
 RLC823A_HFOV = math.radians(87.0)  # the RLC-823A's widest horizontal field of view (docs/ptz.md)
 RLC823A_VFOV = math.radians(49.0)  # at 16:9
 FRAME_WIDTH = 640  # [px] the detector's frames
-CENTROID_SIGMA_PX = 0.7  # segame_ptz.detector.CENTROID_SIGMA
+CENTROID_SIGMA_PX = 0.7  # [px] conservative beside what the detector's rays state (its centroid_sigma, 0.09 px)
 CALIBRATED_PAN_SIGMA = math.radians(0.45)  # docs/ptz.md: a calibrated driver's pan 1-sigma 144 deg from zero
 
 
