@@ -39,6 +39,7 @@ from .video_source import Frame, VideoSource, redacted
 
 IMAGE_ENCODINGS = {"bgr8": 3, "rgb8": 3, "mono8": 1}
 PAN_VERDICT_PERIOD = 10.0  # [s] between judgements of the pan check (a few hundred ms of CPU each)
+STATE_WAIT = 0.6  # [s] longest a frame waits for a PtzState reading after its capture (a loaded driver's gap)
 
 
 # the tracker's settings a node may set: parameter -> (TrackerConfig field, description, range); the defaults are
@@ -209,6 +210,7 @@ class DetectorNode(Node):
 
     def _judge(self, frame: Frame) -> None:
         t = frame.captured if frame.captured is not None else frame.received - self.latency
+        self._await_reading(t)
         placed = self.history.placed(t)
         yaw = None if placed is None else placed.pan
         pan_sigma = 0.0 if placed is None else \
@@ -237,6 +239,18 @@ class DetectorNode(Node):
         with self._lock:
             self.stats["latency_sum"] += latency
             self.stats["latency_max"] = max(self.stats["latency_max"], latency)
+
+    def _await_reading(self, t: float) -> None:
+        """Wait (on this worker thread) up to STATE_WAIT for a PtzState reading at or after the capture time `t`:
+        PtzState is stamped when the pan was read, and a loaded driver reads every 0.2-0.6 s, so a frame judged
+        soon after its capture often has no reading after it yet; placed past the newest by more than
+        max_state_lead it would be skipped, and its background with it."""
+        deadline = time.monotonic() + STATE_WAIT
+        while not self._stop.is_set() and time.monotonic() < deadline:
+            newest = self.history.newest
+            if newest is None or newest >= t:
+                return
+            time.sleep(0.01)
 
     def _check_pan(self, image: np.ndarray, t: float) -> None:
         """Feeds the pan check (pan_check.py) and judges it every PAN_VERDICT_PERIOD s on a thread of its own, on
