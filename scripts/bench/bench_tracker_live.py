@@ -43,6 +43,7 @@ DRONE_SPAN = 0.09  # [m] the sim's Crazyflie, rotor to rotor
 MIN_CROSSING = math.radians(30.0)  # [rad] the two rays' horizontal crossing angle
 MATCH = math.radians(3.0)  # [rad] a sighting on the drone
 ON_DRONE = 2.0  # [m] a 3-D track whose median error is under this is the drone's
+PLACEMENT_GAP = 1.0  # [s] the detector node's default max_state_gap
 
 
 def two_camera_site() -> dict:
@@ -127,13 +128,14 @@ class Listener:
         from diagnostic_msgs.msg import DiagnosticArray
         from nav_msgs.msg import Odometry
         from segame_common.qos import EVENT_QOS, PLAN_QOS, STATE_QOS
-        from segame_msgs.msg import CameraTruth, FusedTrackArray, SensorMountArray, SightingArray
+        from segame_msgs.msg import CameraTruth, FusedTrackArray, PtzState, SensorMountArray, SightingArray
 
         rclpy.init()
         self.rclpy = rclpy
         self.node = rclpy.create_node("bench_tracker_live")
         self.plans, self.odometry, self.sightings, self.tracks, self.diagnostics = [], [], [], [], {}
         self.truth = {c: [] for c in cameras}
+        self.states = {c: [] for c in cameras}
         self.node.create_subscription(SensorMountArray, "/segame/plan/mounts", self.plans.append, PLAN_QOS)
         self.node.create_subscription(Odometry, "/segame/sim/truth", self.odometry.append, STATE_QOS)
         self.arrivals: list[float] = []  # [s] when each of `sightings` came
@@ -142,6 +144,7 @@ class Listener:
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, EVENT_QOS)
         for c in cameras:
             self.node.create_subscription(CameraTruth, f"/segame/sim/{c}/truth", self.truth[c].append, EVENT_QOS)
+            self.node.create_subscription(PtzState, f"/segame/ptz/{c}/state", self.states[c].append, STATE_QOS)
 
     def _on_sightings(self, msg) -> None:
         self.sightings.append(msg)
@@ -204,7 +207,8 @@ def camera_lines(listener: Listener, mounts: dict, times: np.ndarray, positions:
         sigmas = np.array([(s.bearing_stddev, s.elevation_stddev) for s in own]).reshape(-1, 2)
         on = np.abs(angle_errors(stamps, measured, mount, times, positions)[:, 0]) < MATCH
         if not on.any():
-            lines.append(f"{cam}: {len(own)} sightings, none on the drone")
+            lines += [f"{cam}: {len(own)} sightings, none on the drone", state_line(listener, cam, times[0] + 1,
+                                                                                   times[-1] - 1)]
             continue
         e = angle_errors(stamps[on], measured[on], mount, times, positions)
         lags = np.arange(-1.0, 1.0001, 0.01)
@@ -221,7 +225,37 @@ def camera_lines(listener: Listener, mounts: dict, times: np.ndarray, positions:
             f"{deg(np.median(sigmas[:, 1])):.3f} deg; mean NIS {nis:.1f} (2 expected); stamp lag fitting truth best "
             f"{lags[int(np.argmin(fit))]:+.2f} s; pan at capture less the sim's true pan: mean "
             f"{deg(np.nanmean(pan_error)):+.3f} deg, RMS {deg(math.sqrt(np.nanmean(pan_error ** 2))):.3f} deg")
+        lines.append(state_line(listener, cam, times[0] + 1, times[-1] - 1))
     return lines
+
+
+def state_line(listener: Listener, cam: str, t0: float, t1: float) -> str:
+    """The driver's PtzState readings placed at each of the sim's frame instants as the detector places a frame
+    (segame_detector's PanHistory, with the node's default max_state_gap), against the sim's true pan of that
+    frame, and the 1-sigma the placement states: the pan part of every sighting's bearing error, with or without
+    sightings."""
+    from segame_detector.pan_history import PanHistory
+
+    history = PanHistory(max_gap=PLACEMENT_GAP, keep=math.inf)
+    states = sorted((seconds_of(m.header.stamp), m.measured_pan, m.measured_pan_stddev) for m in listener.states[cam]
+                    if m.measured_valid)
+    for t, pan, sigma in states:
+        history.add(t, pan, sigma)
+    readings = np.array(sorted({t for t, _, _ in states}))
+    frames = sorted({(seconds_of(m.header.stamp), m.pan) for m in listener.truth[cam]
+                     if t0 <= seconds_of(m.header.stamp) <= t1})
+    placed = [(history.placed(t), pan) for t, pan in frames]
+    kept = [(p, pan) for p, pan in placed if p is not None]
+    if len(readings) < 2 or not kept:
+        return f"  {cam} PtzState: {len(readings)} readings, {len(kept)} of {len(frames)} frames placed"
+    err = np.array([(p.pan - pan + math.pi) % (2 * math.pi) - math.pi for p, pan in kept])
+    sigma = np.array([p.sigma for p, _ in kept])
+    gaps = "/".join(f"{g:.3f}" for g in np.percentile(np.diff(readings), [50, 90, 100]))
+    deg = math.degrees
+    return (f"  {cam} PtzState: {len(readings)} readings, gaps median/90th/max {gaps} s; {len(kept)} of {len(frames)} "
+            f"frames placed: pan less the true pan mean {deg(np.mean(err)):+.3f} deg, RMS "
+            f"{deg(math.sqrt(np.mean(err ** 2))):.3f} deg; stated 1-sigma median {deg(np.median(sigma)):.3f} deg; "
+            f"NIS {np.mean((err / sigma) ** 2):.2f} (1 expected)")
 
 
 def track_lines(listener: Listener, times: np.ndarray, positions: np.ndarray, arrived: float,
@@ -385,7 +419,9 @@ def run(args: argparse.Namespace) -> int:
                 if a.sightings and a.sightings[0].camera_id == cam]
         quartiles = "/".join(f"{q:.2f}" for q in np.percentile(late, [50, 90, 100])) if late else "-"
         print(f"detector {cam}: {d.get('fps', '-')} frames/s (its last /diagnostics); capture to arrival here "
-              f"median/90th/max {quartiles} s over {len(late)} sighting messages")
+              f"median/90th/max {quartiles} s over {len(late)} sighting messages; "
+              + ", ".join(f"{k} {d.get(k, '-')}" for k in ("frames", "skipped_no_pan", "blobs_cut", "sightings",
+                                                          "background_learnt_s")))
     print("tracker:", {k: v for k, v in listener.diagnostics.get("segame/tracker", {}).items()})
     q = yaml.safe_load(TRACKER_PARAMS.read_text())["/**"]["ros__parameters"]["process_noise"]
     for line in track_lines(listener, times, positions, arrived, q):
