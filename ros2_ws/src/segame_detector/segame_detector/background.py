@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import functools
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -57,6 +57,12 @@ class FaintConfig:
 
 @dataclass(frozen=True)
 class BackgroundConfig:
+    # [-] the model is kept, warped, compared and learnt at 1/scale of the frame's resolution (cv2.INTER_AREA): those
+    # steps touch every pixel and were two thirds of a 1280x720 frame's cost at full resolution; at 2 they cost a
+    # quarter. Each blob found there is refined at full resolution around itself only (_FullRes: its pixels,
+    # centroid, contrast mass and local-contrast test from the full frame against the model interpolated there), so
+    # a proposal's geometry is the frame's. Sizes and budgets below are full-resolution pixels whatever the scale
+    scale: int = 2
     alpha: float = 0.08  # [-] background learning rate per frame
     alpha_foreground: float = 0.004  # [-] learning rate where the frame is foreground
     alpha_variance: float = 0.02  # [-] the variance remembers longer than the mean: a whole sway of a crown
@@ -138,6 +144,9 @@ class Work:
     # target-shaped blobs not proposed because they touch a pixel the model does not judge yet (the strip the pan
     # has just revealed) or the frame's border: only part of the object is foreground, so its centroid is biased
     blobs_cut: int = 0
+    # [px] full-resolution pixels read to refine blobs found at the model's scale (BackgroundConfig.scale): a few
+    # pixels around each blob examined, so bounded by the tests' budget
+    refined_pixels: int = 0
 
 
 class PanningBackground:
@@ -167,14 +176,17 @@ class PanningBackground:
         c = self.config
         clock = _Clock()
         gray = np.ascontiguousarray(gray)
-        frame = gray.astype(np.float32)
-        h, w = frame.shape
+        h, w = gray.shape
+        s = max(int(c.scale), 1)
+        shrunk = gray if s == 1 else cv2.resize(gray, (w // s, h // s), interpolation=cv2.INTER_AREA)
+        frame = shrunk.astype(np.float32)
         self.work = Work()
-        small = cv2.resize(gray, (w // ALIGN_SCALE, h // ALIGN_SCALE), interpolation=cv2.INTER_AREA).astype(np.float32)
-        if self._mean is None or warp is None or self._mean.shape != (h, w):
+        small = cv2.resize(shrunk, (w // ALIGN_SCALE, h // ALIGN_SCALE), interpolation=cv2.INTER_AREA)
+        small = small.astype(np.float32)
+        if self._mean is None or warp is None or self._mean.shape != frame.shape:
             self._initial_var = np.full_like(frame, c.initial_sigma ** 2)
             self._mean, self._var = frame, self._initial_var.copy()
-            self._seen = np.ones((h, w), np.uint8)
+            self._seen = np.ones(frame.shape, np.uint8)
             self._small = small
             self._faint_var, self._faint_frames = {}, 0
             self.foreground = None
@@ -183,9 +195,9 @@ class PanningBackground:
         if c.align.enabled and warp.turn is not None:
             warp, self.work.residual_px = residual_alignment(self._small, small, warp, c.align)
         clock.lap("align")
-        mean = warp.apply(self._mean, cv2.INTER_LINEAR, cv2.BORDER_REPLICATE)
-        var = warp.apply(self._var, cv2.INTER_LINEAR, cv2.BORDER_REPLICATE)
-        seen = warp.apply(self._seen, cv2.INTER_NEAREST, cv2.BORDER_CONSTANT, 0)  # 0: revealed by the pan
+        mean = warp.apply_shrunk(self._mean, s, cv2.INTER_LINEAR, cv2.BORDER_REPLICATE)
+        var = warp.apply_shrunk(self._var, s, cv2.INTER_LINEAR, cv2.BORDER_REPLICATE)
+        seen = warp.apply_shrunk(self._seen, s, cv2.INTER_NEAREST, cv2.BORDER_CONSTANT, 0)  # 0: revealed by the pan
         clock.lap("warp")
         fresh = cv2.compare(seen, 0, cv2.CMP_EQ)  # 255 where revealed by the pan
         mean = cv2.copyTo(frame, fresh, mean)
@@ -208,13 +220,16 @@ class PanningBackground:
         faint = self._faint_blobs(outside, judged, fresh, warp) if c.faint.levels else []
         clock.lap("faint")
         made: list[Proposal] = []
-        proposals = _blobs(foreground, cut, diff, gray, c, self.work, gates, faint, clock, made)
+        full = _FullRes(gray, mean, thr2, diff, cut, s, c.tolerance)
+        proposals = _blobs(foreground, full, c, self.work, gates, faint, clock, made)
+        self.work.refined_pixels = full.pixels
         for p in made:  # the model learns at the foreground's rate under a faint proposal, as under a blob
-            fg[p.y:p.y + p.height, p.x:p.x + p.width] = 255
+            fg[p.y // s:-(-(p.y + p.height) // s), p.x // s:-(-(p.x + p.width) // s)] = 255
         bg = cv2.bitwise_not(fg)
         cv2.accumulateWeighted(frame, mean, c.alpha, mask=bg)
         cv2.accumulateWeighted(frame, mean, c.alpha_foreground, mask=fg)
-        slow = cv2.dilate(fg, _square(2 * c.guard + 1)) if c.guard > 0 else fg
+        guard = -(-c.guard // s)  # [model px]
+        slow = cv2.dilate(fg, _square(2 * guard + 1)) if guard > 0 else fg
         bg = cv2.bitwise_not(slow)
         cv2.min(d2, thr2 * np.float32(4.0), dst=d2)
         cv2.accumulateWeighted(d2, var, c.alpha_variance, mask=bg)
@@ -232,9 +247,10 @@ class PanningBackground:
         each with its full-resolution box."""
         fc = self.config.faint
         h, w = outside.shape
+        model = max(int(self.config.scale), 1)
         out: list[FaintBlob] = []
         for level in fc.levels:
-            s = 2 ** level
+            s = max(2 ** level // model, 1)  # the model's image shrunk this many times: the frame 2**level times
             size = (w // s, h // s)
             response = cv2.GaussianBlur(cv2.resize(outside, size, interpolation=cv2.INTER_AREA), (3, 3), 0)
             ok = cv2.compare(cv2.resize(judged, size, interpolation=cv2.INTER_AREA), 255, cv2.CMP_EQ)
@@ -243,12 +259,12 @@ class PanningBackground:
             if var is None or var.shape != response.shape[:2]:
                 var = np.full(response.shape, fc.initial_sigma ** 2, np.float32)
             else:
-                var = warp.apply_shrunk(var, s, cv2.INTER_LINEAR, cv2.BORDER_REPLICATE)
+                var = warp.apply_shrunk(var, s * model, cv2.INTER_LINEAR, cv2.BORDER_REPLICATE)
                 var[new != 0] = _typical(var, ok, fc.initial_sigma ** 2)
             r2 = cv2.multiply(response, response)
             thr2 = cv2.max(var * np.float32(fc.k_sigma ** 2), float(fc.floor ** 2))
             hot = cv2.bitwise_and(cv2.compare(r2, thr2, cv2.CMP_GT), ok)
-            out.extend(_faint_components(hot, response, r2 / thr2, s, fc.max_blobs))
+            out.extend(_faint_components(hot, response, r2 / thr2, s * model, fc.max_blobs))
             slow = cv2.dilate(hot, _square(3))
             cv2.min(r2, thr2 * np.float32(4.0), dst=r2)
             a = max(self.config.alpha_variance, 1.0 / (self._faint_frames + 2))  # a running mean at first
@@ -277,7 +293,8 @@ class FaintBlob:
 def _faint_components(hot: np.ndarray, response: np.ndarray, ratio: np.ndarray, scale: int,
                       limit: int) -> list[FaintBlob]:
     """The connected blobs of one level's `hot` mask (255 where the response is beyond its threshold), the
-    strongest `limit` of them, with their boxes grown by one shrunk pixel and taken to full resolution."""
+    strongest `limit` of them, with their boxes grown by one shrunk pixel and taken to full resolution (`scale`: the
+    frame's pixels per pixel of `hot`)."""
     n, labels, stats, centroids = cv2.connectedComponentsWithStats(hot, connectivity=8)
     if n <= 1:
         return []
@@ -379,9 +396,9 @@ def _median(values: np.ndarray) -> float:
     return float(v[n // 2]) if n % 2 else 0.5 * (float(v[n // 2 - 1]) + float(v[n // 2]))
 
 
-def _blobs(foreground: np.ndarray, cut: np.ndarray, contrast: np.ndarray, gray: np.ndarray, c: BackgroundConfig,
-           work: Work, gates: np.ndarray | None = None, faint: list[FaintBlob] | None = None,
-           clock: _Clock | None = None, faint_made: list[Proposal] | None = None) -> list[Proposal]:
+def _blobs(foreground: np.ndarray, full: _FullRes, c: BackgroundConfig, work: Work, gates: np.ndarray | None = None,
+           faint: list[FaintBlob] | None = None, clock: _Clock | None = None,
+           faint_made: list[Proposal] | None = None) -> list[Proposal]:
     """The frame's proposals within its budget: a blob, or an object found inside a change, with a pixel where `cut` is
     nonzero (next to a pixel not judged, or on the frame's border) is no proposal: it may be only part of an object,
     and its centroid would be biased towards the judged side. Blob shapes are judged on their stats all at once; the
@@ -389,7 +406,9 @@ def _blobs(foreground: np.ndarray, cut: np.ndarray, contrast: np.ndarray, gray: 
     tracks first (the frame's own, then the faint channel's, then what is inside the discarded changes that reach
     the gate of a track that takes such proposals), then the strongest faint blobs (FaintConfig.reserve tests), the
     frame's own blobs in falling mean contrast, then the rest of the faint blobs. A faint blob where a proposal
-    already stands is not examined again. The faint channel's proposals are also appended to `faint_made`."""
+    already stands is not examined again. The faint channel's proposals are also appended to `faint_made`.
+    `foreground` and `full`'s model are at the model's scale; blobs are shaped, gated and budgeted by their boxes in
+    the frame's pixels, and each one examined is refined at full resolution (_FullRes.refine)."""
     clock = clock or _Clock()
     faint = faint or []
     work.faint_blobs = len(faint)
@@ -397,21 +416,22 @@ def _blobs(foreground: np.ndarray, cut: np.ndarray, contrast: np.ndarray, gray: 
     work.blobs = n - 1
     index = np.arange(1, n)
     x, y, w, h, area = (stats[1:, k].astype(np.int64) for k in range(5))
-    big = area >= c.min_area
-    target = big & _target_shaped(w, h, area, c)
+    sc = _at_scale(c, full.s)
+    big = area >= sc.min_area
+    target = big & _target_shaped(w, h, area, sc)
     partial = np.zeros(n, bool)  # [label] a pixel where `cut` is nonzero
-    partial[labels.ravel()[np.flatnonzero(cv2.bitwise_and(cut, foreground.view(np.uint8)))]] = True
+    partial[labels.ravel()[np.flatnonzero(cv2.bitwise_and(full.cut, foreground.view(np.uint8)))]] = True
     shaped = target & ~partial[1:]
     work.blobs_cut = int(np.count_nonzero(target & partial[1:]))
-    gated = _in_gates(centroids[1:], gates)
+    gated = _in_gates(full.centres(centroids[1:]), gates)
     fg = np.flatnonzero(foreground)  # the mass of each blob from its own pixels only: a flood costs its pixels
-    mass = np.bincount(labels.ravel()[fg], weights=np.abs(contrast.ravel()[fg]), minlength=n)[1:]
+    mass = np.bincount(labels.ravel()[fg], weights=np.abs(full.diff.ravel()[fg]), minlength=n)[1:]
     order = np.lexsort((-(mass / np.maximum(area, 1)), ~gated))  # gated first, then falling mean contrast
     candidates = index[order][shaped[order]]
     first = int(np.count_nonzero(gated[candidates - 1]))
     discarded = index[big & ~target]
-    boxes = (w * h)[big & ~target]
-    reach = _boxes_in_gates(stats[discarded], _taking_within(gates))
+    boxes = (w * h)[big & ~target] * full.s ** 2  # [px of the frame]
+    reach = _boxes_in_gates(full.boxes(stats[discarded]), _taking_within(gates))
     changes = np.lexsort((boxes, ~reach))[:int(np.count_nonzero(reach))]  # those reaching a gate, smallest first
     work.changes_skipped = len(discarded) - len(changes)  # what is found there no track would take
     faint_boxes = np.array([[b.x, b.y, b.width, b.height] for b in faint], float).reshape(-1, 4)
@@ -422,7 +442,7 @@ def _blobs(foreground: np.ndarray, cut: np.ndarray, contrast: np.ndarray, gray: 
 
     def examine(group: np.ndarray) -> None:
         for i in group[:budget.left]:
-            found = _examine(labels, int(i), stats[i], contrast, gray, c, budget, bool(gated[i - 1]))
+            found = _examine(labels, int(i), stats[i], full, c, budget, bool(gated[i - 1]))
             if found is None:  # over the tests' pixels: this blob and the rest are dropped
                 break
             budget.own += 1
@@ -445,7 +465,7 @@ def _blobs(foreground: np.ndarray, cut: np.ndarray, contrast: np.ndarray, gray: 
                 if budget.tests >= stop:
                     break
                 budget.gated += bool(faint_gated[k])
-                p = _faint_proposal(b, cut, contrast, gray, c, budget)
+                p = _faint_proposal(b, full, c, budget)
                 if p is not None:
                     made.append(p)
             faint_done[k] = True
@@ -464,7 +484,7 @@ def _blobs(foreground: np.ndarray, cut: np.ndarray, contrast: np.ndarray, gray: 
                 continue
             budget.pixels -= int(boxes[j])
             work.change_pixels += int(boxes[j])
-            out.extend(_within_change(labels, int(discarded[j]), stats[discarded[j]], cut, contrast, gray, c, budget))
+            out.extend(_within_change(labels, int(discarded[j]), stats[discarded[j]], full, c, budget))
         clock.lap("changes")
 
     n_faint_gated = int(np.count_nonzero(faint_gated))
@@ -472,7 +492,7 @@ def _blobs(foreground: np.ndarray, cut: np.ndarray, contrast: np.ndarray, gray: 
     examine_faint(faint_order[:n_faint_gated])
     search(changes)
     # the reserve goes to faint blobs that hold none of the frame's own blobs (those are examined as they are)
-    alone = ~_covered(faint_boxes, centroids[candidates[first:]])
+    alone = ~_covered(faint_boxes, full.centres(centroids[candidates[first:]]))
     examine_faint(faint_order[alone[faint_order]], c.faint.reserve)
     examine(candidates[first:])
     examine_faint(faint_order)
@@ -498,12 +518,11 @@ def _taking_within(gates: np.ndarray | None) -> np.ndarray | None:
     return gates[gates[:, 3] != 0]
 
 
-def _faint_proposal(b: FaintBlob, cut: np.ndarray, contrast: np.ndarray, gray: np.ndarray, c: BackgroundConfig,
-                    budget: Budget) -> Proposal | None:
-    """A faint blob's proposal: the pixels of its box that differ from the model by the faint channel's
-    `pixel_floor` on the blob's side, if they are target shaped and stand out of the frame by its `local_contrast`
-    (a test of the budget's)."""
-    roi = contrast[b.y:b.y + b.height, b.x:b.x + b.width]
+def _faint_proposal(b: FaintBlob, full: _FullRes, c: BackgroundConfig, budget: Budget) -> Proposal | None:
+    """A faint blob's proposal: the full-resolution pixels of its box that differ from the model by the faint
+    channel's `pixel_floor` on the blob's side, if they are target shaped and stand out of the frame by its
+    `local_contrast` (a test of the budget's)."""
+    roi = full.diff_roi(b.x, b.y, b.x + b.width, b.y + b.height)
     window = (roi < -c.faint.pixel_floor) if b.darker else (roi > c.faint.pixel_floor)
     rows, cols = np.flatnonzero(window.any(axis=1)), np.flatnonzero(window.any(axis=0))
     if len(rows) == 0:
@@ -512,12 +531,12 @@ def _faint_proposal(b: FaintBlob, cut: np.ndarray, contrast: np.ndarray, gray: n
     area = int(np.count_nonzero(window))
     bh, bw = window.shape
     x, y = b.x + int(cols[0]), b.y + int(rows[0])
-    if area < c.min_area or not _target_shaped(bw, bh, area, c) or cut[y:y + bh, x:x + bw][window].any():
+    if area < c.min_area or not _target_shaped(bw, bh, area, c) or full.cut_roi(x, y, x + bw, y + bh)[window].any():
         return None
-    if not budget.take(x, y, bw, bh, gray.shape):
+    if not budget.take(x, y, bw, bh, full.gray.shape):
         return None
-    p = _proposal(window, x, y, area, contrast, darker=b.darker)
-    return p if _local_contrast(gray, p, window) >= c.faint.local_contrast else None
+    p = _proposal(window, x, y, area, full.diff_roi(x, y, x + bw, y + bh), darker=b.darker)
+    return p if _local_contrast(full.gray, p, window) >= c.faint.local_contrast else None
 
 
 class Budget:
@@ -551,16 +570,21 @@ class Budget:
         return self.tests >= self.size
 
 
-def _examine(labels: np.ndarray, i: int, stat: np.ndarray, contrast: np.ndarray, gray: np.ndarray,
-             c: BackgroundConfig, budget: Budget, gated: bool) -> list[Proposal] | None:
-    """Blob i's proposal if it passes the local-contrast test ([] if not; None: the budget has no test left)."""
-    bx, by, bw, bh, barea = (int(s) for s in stat)
-    if not budget.take(bx, by, bw, bh, gray.shape):
+def _examine(labels: np.ndarray, i: int, stat: np.ndarray, full: _FullRes, c: BackgroundConfig, budget: Budget,
+             gated: bool) -> list[Proposal] | None:
+    """Blob i's proposal, refined at full resolution, if it is target shaped there and passes the local-contrast
+    test ([] if not; None: the budget has no test left)."""
+    bx, by, bw, bh = (int(v) * full.s for v in stat[:4])
+    if not budget.take(bx, by, bw, bh, full.gray.shape):
         return None
-    window = labels[by:by + bh, bx:bx + bw] == i
-    p = _proposal(window, bx, by, barea, contrast)
     budget.gated += bool(gated)
-    return [p] if _local_contrast(gray, p, window) >= c.min_local_contrast else []
+    window, x, y = full.refine(labels, i, stat)
+    area = int(np.count_nonzero(window))
+    h, w = window.shape
+    if full.s > 1 and (area < c.min_area or not _target_shaped(w, h, area, c)):
+        return []
+    p = _proposal(window, x, y, area, full.diff_roi(x, y, x + w, y + h))
+    return [p] if _local_contrast(full.gray, p, window) >= c.min_local_contrast else []
 
 
 def _in_gates(points: np.ndarray, gates: np.ndarray | None) -> np.ndarray:
@@ -589,10 +613,11 @@ def _target_shaped(w, h, area, c: BackgroundConfig):
 
 def _proposal(window: np.ndarray, x: int, y: int, area: int, contrast: np.ndarray, within: bool = False,
               darker: bool | None = None) -> Proposal:
-    """The blob's proposal; `darker` by the sign of its contrast to the model unless given (inside a change: the
-    side of the hat that found it)."""
+    """The blob's proposal from its window and the frame's difference to the model over its box (`contrast`, the
+    window's shape); `darker` by the sign of its contrast to the model unless given (inside a change: the side of
+    the hat that found it)."""
     h, w = window.shape
-    signed = contrast[y:y + h, x:x + w] * window
+    signed = contrast * window
     weight = np.abs(signed)
     total = float(weight.sum())
     u = float(weight.sum(axis=0) @ np.arange(x, x + w)) / total
@@ -601,20 +626,22 @@ def _proposal(window: np.ndarray, x: int, y: int, area: int, contrast: np.ndarra
     return Proposal(u, v, x, y, w, h, area, float(weight.max()), total, within, darker)
 
 
-def _within_change(labels: np.ndarray, i: int, stat: np.ndarray, cut: np.ndarray, contrast: np.ndarray,
-                   gray: np.ndarray, c: BackgroundConfig, budget: Budget) -> list[Proposal]:
+def _within_change(labels: np.ndarray, i: int, stat: np.ndarray, full: _FullRes, c: BackgroundConfig,
+                   budget: Budget) -> list[Proposal]:
     """The small objects of the frame inside discarded blob i: its pixels darker than their surroundings (a
     black-hat with a `change_element` square), or brighter (a top-hat), grouped, each a proposal if it is target
     shaped and passes the local contrast of its own size. Dark and bright are grouped apart: between two dark
     objects closer than the element the sky is a bright object of its own, which would join them. Their shapes are
-    judged on their stats all at once; those past the budget are counted, never looped over."""
-    x, y, w, h = (int(s) for s in stat[:4])
+    judged on their stats all at once; those past the budget are counted, never looped over. The search is in the
+    frame's own pixels, the change's mask taken there from the model's scale."""
+    x, y, w, h = (int(s) * full.s for s in stat[:4])
     pad = c.change_element
-    hh, ww = gray.shape
+    gray = full.gray
+    hh, ww = full.h, full.w
     x0, y0, x1, y1 = max(x - pad, 0), max(y - pad, 0), min(x + w + pad, ww), min(y + h + pad, hh)
     roi = gray[y0:y1, x0:x1]
-    inside = labels[y0:y1, x0:x1] == i
-    edge = cut[y0:y1, x0:x1] != 0
+    inside = full.nearest(labels, x0, y0, x1, y1) == i
+    edge = full.cut_roi(x0, y0, x1, y1) != 0
     kernel = _square(c.change_element | 1)
     out = []
     for operation in (cv2.MORPH_BLACKHAT, cv2.MORPH_TOPHAT):
@@ -635,8 +662,93 @@ def _within_change(labels: np.ndarray, i: int, stat: np.ndarray, cut: np.ndarray
                 break
             budget.within += 1
             window = sub[sy:sy + bh, sx:sx + bw] == k
-            p = _proposal(window, x0 + sx, y0 + sy, barea, contrast, within=True,
+            px, py = x0 + sx, y0 + sy
+            p = _proposal(window, px, py, barea, full.diff_roi(px, py, px + bw, py + bh), within=True,
                           darker=operation == cv2.MORPH_BLACKHAT)
             if _local_contrast(gray, p, window) >= c.min_local_contrast:
                 out.append(p)
     return out
+
+
+def _at_scale(c: BackgroundConfig, scale: int) -> BackgroundConfig:
+    """The blob-shape settings for blobs at the model's scale (areas over scale^2): a blob there is judged by them
+    first, then once more on its refined pixels by the settings themselves."""
+    if scale == 1:
+        return c
+    a = scale * scale
+    return replace(c, min_area=max(c.min_area // a, 1), max_area=-(-c.max_area // a),
+                   compact_area=max(c.compact_area // a, 1))
+
+
+class _FullRes:
+    """The frame at full resolution beside the model at 1/`s` of it: what the proposal stage reads at full resolution
+    around a blob (its refinement, its local-contrast test, the search inside a change), counted in `pixels`. The
+    model's mean and threshold are interpolated there (bilinear, cv2.INTER_AREA's pixel centres), the frame's
+    masks taken to the nearest model pixel. At `s` 1 the model's own arrays are read as they are."""
+
+    def __init__(self, gray: np.ndarray, mean: np.ndarray, thr2: np.ndarray, diff: np.ndarray, cut: np.ndarray,
+                 s: int, tolerance: int) -> None:
+        self.gray, self.mean, self.thr2, self.diff, self.cut, self.s = gray, mean, thr2, diff, cut, s
+        self.tolerance = tolerance
+        self.h, self.w = mean.shape[0] * s, mean.shape[1] * s  # the frame's pixels the model covers
+        self.pixels = 0
+
+    def centres(self, uv: np.ndarray) -> np.ndarray:
+        """Model pixel positions (n, 2) in the frame's pixels."""
+        return uv if self.s == 1 else (uv + 0.5) * self.s - 0.5
+
+    def boxes(self, stats: np.ndarray) -> np.ndarray:
+        """connectedComponentsWithStats rows (x, y, w, h, ...) at the model's scale as boxes in the frame's pixels."""
+        return stats if self.s == 1 else stats[:, :4] * self.s
+
+    def _model_roi(self, model: np.ndarray, x0: int, y0: int, x1: int, y1: int) -> np.ndarray:
+        """The model array interpolated to the frame's pixels [y0:y1, x0:x1]."""
+        s = self.s
+        hy0, hx0 = max(y0 // s - 1, 0), max(x0 // s - 1, 0)
+        hy1, hx1 = min(-(-y1 // s) + 1, model.shape[0]), min(-(-x1 // s) + 1, model.shape[1])
+        up = cv2.resize(model[hy0:hy1, hx0:hx1], ((hx1 - hx0) * s, (hy1 - hy0) * s), interpolation=cv2.INTER_LINEAR)
+        return up[y0 - hy0 * s:y1 - hy0 * s, x0 - hx0 * s:x1 - hx0 * s]
+
+    def nearest(self, model: np.ndarray, x0: int, y0: int, x1: int, y1: int) -> np.ndarray:
+        """An array at the model's scale (labels, masks) taken to the frame's pixels [y0:y1, x0:x1]."""
+        s = self.s
+        if s == 1:
+            return model[y0:y1, x0:x1]
+        part = model[y0 // s:-(-y1 // s), x0 // s:-(-x1 // s)]
+        up = np.repeat(np.repeat(part, s, axis=0), s, axis=1)
+        return up[y0 - (y0 // s) * s:y1 - (y0 // s) * s, x0 - (x0 // s) * s:x1 - (x0 // s) * s]
+
+    def cut_roi(self, x0: int, y0: int, x1: int, y1: int) -> np.ndarray:
+        return self.nearest(self.cut, x0, y0, x1, y1)
+
+    def diff_roi(self, x0: int, y0: int, x1: int, y1: int) -> np.ndarray:
+        """frame - model over the frame's pixels [y0:y1, x0:x1] [grey levels]."""
+        if self.s == 1:
+            return self.diff[y0:y1, x0:x1]
+        self.pixels += (y1 - y0) * (x1 - x0)
+        return self.gray[y0:y1, x0:x1].astype(np.float32) - self._model_roi(self.mean, x0, y0, x1, y1)
+
+    def refine(self, labels: np.ndarray, i: int, stat: np.ndarray) -> tuple[np.ndarray, int, int]:
+        """Blob i of the model's scale as the frame's pixels: (window, x, y), the window's box at (x, y). At full
+        resolution: the pixels within one model pixel of the blob that lie outside the model's range (the tolerance
+        of the model's scale) on the blob's side by the threshold of the model pixel they are in; the blob's own
+        pixels taken to the frame's if none does."""
+        bx, by, bw, bh = (int(v) for v in stat[:4])
+        if self.s == 1:
+            return labels[by:by + bh, bx:bx + bw] == i, bx, by
+        s = self.s
+        own = labels[by:by + bh, bx:bx + bw] == i
+        darker = float(np.sum(self.diff[by:by + bh, bx:bx + bw][own])) < 0.0
+        x0, y0 = max(bx - 1, 0) * s, max(by - 1, 0) * s
+        x1, y1 = min(bx + bw + 1, self.mean.shape[1]) * s, min(by + bh + 1, self.mean.shape[0]) * s
+        blob = self.nearest(labels, x0, y0, x1, y1) == i
+        near = cv2.dilate(blob.view(np.uint8), _square(2 * s + 1)).view(bool)
+        frame = self.gray[y0:y1, x0:x1].astype(np.float32)
+        outside = _outside_range(frame, self._model_roi(self.mean, x0, y0, x1, y1), self.tolerance)
+        self.pixels += outside.size
+        side = outside < 0 if darker else outside > 0
+        window = near & side & (cv2.multiply(outside, outside) > self._model_roi(self.thr2, x0, y0, x1, y1))
+        if not window.any():
+            window = blob
+        rows, cols = np.flatnonzero(window.any(axis=1)), np.flatnonzero(window.any(axis=0))
+        return window[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1], x0 + int(cols[0]), y0 + int(rows[0])

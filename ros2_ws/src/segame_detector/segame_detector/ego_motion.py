@@ -42,6 +42,7 @@ class Warp:
                  geometry: CameraGeometry | None = None, turn: np.ndarray | None = None) -> None:
         self.homography, self._maps, self.geometry, self.turn = homography, maps, geometry, turn
         self._nodes: np.ndarray | None = None
+        self._shrunk: dict[int, np.ndarray] = {}  # scale -> small_maps(scale)
 
     @classmethod
     def between(cls, geometry: CameraGeometry, yaw_from: float, yaw_to: float) -> Warp:
@@ -61,7 +62,9 @@ class Warp:
 
     def small_maps(self, scale: int) -> np.ndarray:
         """The map of the image shrunk `scale` times (cv2.INTER_AREA's pixel centres), in its own pixels."""
-        return _expand(self._sources(), self.geometry, scale)
+        if scale not in self._shrunk:
+            self._shrunk[scale] = _expand(self._sources(), self.geometry, scale)
+        return self._shrunk[scale]
 
     def _sources(self) -> np.ndarray:
         if self._nodes is None:
@@ -75,15 +78,19 @@ class Warp:
         return cv2.warpPerspective(image, self.homography, (w, h), flags=interpolation, borderMode=border,
                                    borderValue=value)
 
-    def apply_shrunk(self, image: np.ndarray, scale: int, interpolation: int, border: int) -> np.ndarray:
+    def apply_shrunk(self, image: np.ndarray, scale: int, interpolation: int, border: int,
+                     value: float = 0.0) -> np.ndarray:
         """The same warp on an image shrunk `scale` times (cv2.INTER_AREA's pixel centres: full pixel x is shrunk
         pixel (x + 0.5) / scale - 0.5)."""
+        if scale == 1:
+            return self.apply(image, interpolation, border, value)
         if self.turn is not None:
-            return cv2.remap(image, self.small_maps(scale), None, interpolation, borderMode=border)
+            return cv2.remap(image, self.small_maps(scale), None, interpolation, borderMode=border, borderValue=value)
         h, w = image.shape[:2]
         shrink = np.array([[1.0 / scale, 0.0, 0.5 / scale - 0.5], [0.0, 1.0 / scale, 0.5 / scale - 0.5], [0, 0, 1]])
         homography = shrink @ self.homography @ np.linalg.inv(shrink)
-        return cv2.warpPerspective(image, homography, (w, h), flags=interpolation, borderMode=border)
+        return cv2.warpPerspective(image, homography, (w, h), flags=interpolation, borderMode=border,
+                                   borderValue=value)
 
 
 _GRIDS: dict = {}

@@ -88,7 +88,7 @@ def test_a_frame_over_its_budget_examines_the_tracks_gates_first():
     for _ in range(30):
         model.apply(scene(300), IDENTITY)
     ungated = model.apply(last, IDENTITY)
-    assert not near(ungated, 520, 100) and model.work.blobs_dropped > 150, model.work
+    assert not near(ungated, 520, 100) and model.work.blobs_dropped > 120, model.work  # dots 1-2 px apart are one blob
     model = PanningBackground(config)
     for _ in range(30):
         model.apply(scene(300), IDENTITY)
