@@ -117,9 +117,19 @@ class CameraGeometry:
     def distorted(self, xy: np.ndarray) -> np.ndarray:
         """Ideal normalised image coordinates (n, 2) -> pixels (n, 2), through the lens distortion."""
         xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-        points = np.column_stack([xy, np.ones(len(xy))])
-        uv, _ = cv2.projectPoints(points, np.zeros(3), np.zeros(3), self.matrix, np.asarray(self.distortion))
-        return uv.reshape(-1, 2)
+        if len(self.distortion) > 5:  # the rational or thin-prism models: OpenCV's own
+            points = np.column_stack([xy, np.ones(len(xy))])
+            uv, _ = cv2.projectPoints(points, np.zeros(3), np.zeros(3), self.matrix, np.asarray(self.distortion))
+            return uv.reshape(-1, 2)
+        # OpenCV's (k1, k2, p1, p2, k3) model written out: cv2.projectPoints also works out its Jacobians, 15 times
+        # the cost on the warp's grid of a few thousand nodes, every frame
+        k1, k2, p1, p2, k3 = (tuple(self.distortion) + (0.0,) * 5)[:5]
+        x, y = xy[:, 0], xy[:, 1]
+        r2 = x * x + y * y
+        radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
+        yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
+        return np.column_stack([xd * self.focal + self.cx, yd * self.focal + self.cy])
 
     def pixels(self, bearing: np.ndarray, elevation: np.ndarray, yaw: float) -> tuple[np.ndarray, np.ndarray]:
         """Pixels (n, 2) of map-frame directions (bearing_elevation's inverse, through the lens) and whether each

@@ -51,3 +51,15 @@ def test_a_calibrated_camera_matrix_loads_as_the_camera_it_calibrated(tmp_path):
     # 0.003 deg is 0.05 px: half a pixel of convention (w/2 for (w-1)/2) would be 0.03 deg
     np.testing.assert_allclose(np.degrees(got_b), np.degrees(bearings), atol=0.003)
     np.testing.assert_allclose(np.degrees(got_e), np.degrees(elevations), atol=0.003)
+
+
+def test_the_lens_projects_as_opencv_projects():
+    # the detector writes OpenCV's five-coefficient lens out (the warp's grid is projected every frame); OpenCV's
+    # own projection of the same rays is the reference, for barrel, pincushion and decentred lenses
+    rng = np.random.default_rng(11)
+    xy = rng.uniform(-0.8, 0.8, (500, 2))
+    for distortion in ((-0.05, 0.0, 1e-4, -1e-4, 0.0), (0.08, -0.02, -3e-4, 2e-4, 0.004), (-0.3, 0.1, 0.0, 0.0, -0.02)):
+        geometry = CameraGeometry(WIDTH, HEIGHT, FOCAL, CX, CY, 0.0, distortion)
+        uv, _ = cv2.projectPoints(np.column_stack([xy, np.ones(len(xy))]), np.zeros(3), np.zeros(3),
+                                  geometry.matrix, np.asarray(distortion))
+        np.testing.assert_allclose(geometry.distorted(xy), uv.reshape(-1, 2), atol=1e-6)

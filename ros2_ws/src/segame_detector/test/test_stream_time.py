@@ -25,7 +25,8 @@ def learnt_step(fps: float, before: float = 2.0, after: float = 1.0) -> float:
         detector.process(still if k < n_before else stepped, k / fps, 0.0)
     k = detector.background.config.scale  # the model is kept at 1/k of the frame's pixels
     rows, cols = PATCH
-    return float(np.mean(detector.background._mean[rows.start // k:rows.stop // k, cols.start // k:cols.stop // k])) - SKY
+    patch = detector.background._mean[rows.start // k:rows.stop // k, cols.start // k:cols.stop // k]
+    return float(np.mean(patch)) - SKY
 
 
 def test_a_second_of_stream_time_teaches_the_background_as_much_at_3_fps_as_at_15():
