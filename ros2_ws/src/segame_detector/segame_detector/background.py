@@ -147,6 +147,9 @@ class Work:
     # [px] full-resolution pixels read to refine blobs found at the model's scale (BackgroundConfig.scale): a few
     # pixels around each blob examined, so bounded by the tests' budget
     refined_pixels: int = 0
+    # [px] the model's pixels (the frame's over BackgroundConfig.scale^2): what each per-pixel step (warp, compare,
+    # learn) touches, whatever the frame shows
+    model_pixels: int = 0
 
 
 class PanningBackground:
@@ -222,7 +225,7 @@ class PanningBackground:
         made: list[Proposal] = []
         full = _FullRes(gray, mean, thr2, diff, cut, s, c.tolerance)
         proposals = _blobs(foreground, full, c, self.work, gates, faint, clock, made)
-        self.work.refined_pixels = full.pixels
+        self.work.refined_pixels, self.work.model_pixels = full.pixels, int(frame.size)
         for p in made:  # the model learns at the foreground's rate under a faint proposal, as under a blob
             fg[p.y // s:-(-(p.y + p.height) // s), p.x // s:-(-(p.x + p.width) // s)] = 255
         bg = cv2.bitwise_not(fg)

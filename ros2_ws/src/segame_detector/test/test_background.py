@@ -211,3 +211,33 @@ def test_a_frame_of_large_blobs_reads_no_more_of_it_than_its_tests_pixels():
         uncapped.apply(scene(300), IDENTITY)
     uncapped.apply(squares(28), IDENTITY)
     assert uncapped.work.examined == 28 and uncapped.work.test_pixels > 500_000, uncapped.work
+
+
+def dotted(count: int, shift: int = 0) -> np.ndarray:
+    """A 640x360 sky with `count` dark 3x3 px dots on a fixed grid of places, all moved `shift` px right."""
+    frame = np.full((360, 640), SKY, np.uint8)
+    rng = np.random.default_rng(21)
+    for u, v in zip(rng.integers(8, 620, count), rng.integers(8, 340, count), strict=True):
+        frame[v:v + 3, u + shift:u + shift + 3] = CROWN
+    return frame
+
+
+def test_a_frame_with_more_edges_than_its_budget_costs_the_budget_not_the_edges():
+    # the scene learnt in place, the last frame 4 px off (a pan reading off by more than the tolerance): each dot's
+    # two edges are foreground. The per-pixel steps work on the model's pixels, a quarter of the frame's, whatever
+    # it shows; what is read at full resolution (the tests, the refinement around each blob examined) stays within
+    # the tests' budget however many edges there are; the rest is counted as dropped
+    capped = replace(CONFIG, max_examined=40, max_test_pixels=100_000)
+    works = {}
+    for count in (100, 400, 1600):
+        model, still = PanningBackground(capped), dotted(count)
+        for _ in range(8):
+            model.apply(still, IDENTITY)
+        model.apply(dotted(count, shift=4), IDENTITY)
+        works[count] = w = model.work
+        assert w.model_pixels == 640 * 360 // 4, w
+        assert w.examined <= 40 and w.test_pixels <= 100_000 and w.refined_pixels <= w.test_pixels, w
+    assert works[1600].blobs > 4 * works[100].blobs and works[1600].examined == works[400].examined == 40, works
+    assert works[1600].blobs_dropped > works[400].blobs_dropped > 0, works
+    full_reads = {n: w.refined_pixels + w.test_pixels for n, w in works.items()}
+    assert full_reads[1600] <= 1.5 * full_reads[400], full_reads
