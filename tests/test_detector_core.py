@@ -112,6 +112,7 @@ def test_a_pan_it_cannot_place_in_time_reports_nothing():
 
 
 UNALIGNED = DetectorConfig(background=BackgroundConfig(align=AlignConfig(enabled=False)))
+FULL_RES = DetectorConfig(background=BackgroundConfig(align=AlignConfig(enabled=False), scale=1))
 
 
 def flood_geometry(clip: PanoramaClip, distortion: tuple = (0.0,) * 5) -> CameraGeometry:
@@ -145,15 +146,19 @@ def test_the_warp_follows_the_lens_so_its_edges_cost_nothing():
     lens = (-0.05, 0.0, 0.0, 0.0, 0.0)
     clip = PanoramaClip(pan_rate=math.radians(8.0), vibration=0.0, distortion=lens, duration=1.0, dots=0)
 
-    def blobs(distortion) -> float:
+    def blobs(distortion, config: DetectorConfig) -> float:
         # the residual alignment off: it would take out part of what the homography misses, and this is the lens's
-        detector = Detector(flood_geometry(clip, distortion), UNALIGNED)
+        detector = Detector(flood_geometry(clip, distortion), config)
         counts = [detector.process(f.image, f.time, clip.logged_yaw(f.time)).work.blobs
                   for f in synthetic_frames(clip)]
         return float(np.median(counts[5:]))  # once the model has warmed up
 
-    with_lens, without = blobs(lens), blobs((0.0,) * 5)
+    # the model at full resolution (the warp's full map), and as shipped at half (its shrunk map), where a frame
+    # pixel's tolerance hides much of what the homography misses: 15.5 blobs a frame against 9 through the lens
+    with_lens, without = blobs(lens, FULL_RES), blobs((0.0,) * 5, FULL_RES)
     assert with_lens <= 0.25 * without and without > 100, (with_lens, without)
+    with_lens, without = blobs(lens, UNALIGNED), blobs((0.0,) * 5, UNALIGNED)
+    assert with_lens <= 0.75 * without and without > 10, (with_lens, without)
 
 
 def test_the_lens_is_undone_once_per_frame_however_many_blobs_the_frame_has(monkeypatch):

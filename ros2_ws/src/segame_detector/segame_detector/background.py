@@ -534,7 +534,7 @@ def _faint_proposal(b: FaintBlob, full: _FullRes, c: BackgroundConfig, budget: B
     area = int(np.count_nonzero(window))
     bh, bw = window.shape
     x, y = b.x + int(cols[0]), b.y + int(rows[0])
-    if area < c.min_area or not _target_shaped(bw, bh, area, c) or full.cut_roi(x, y, x + bw, y + bh)[window].any():
+    if area < c.min_area or not _shaped(bw, bh, area, c) or full.cut_roi(x, y, x + bw, y + bh)[window].any():
         return None
     if not budget.take(x, y, bw, bh, full.gray.shape):
         return None
@@ -581,12 +581,12 @@ def _examine(labels: np.ndarray, i: int, stat: np.ndarray, full: _FullRes, c: Ba
     if not budget.take(bx, by, bw, bh, full.gray.shape):
         return None
     budget.gated += bool(gated)
-    window, x, y = full.refine(labels, i, stat)
+    window, x, y, contrast = full.refine(labels, i, stat)
     area = int(np.count_nonzero(window))
     h, w = window.shape
-    if full.s > 1 and (area < c.min_area or not _target_shaped(w, h, area, c)):
+    if full.s > 1 and (area < c.min_area or not _shaped(w, h, area, c)):
         return []
-    p = _proposal(window, x, y, area, full.diff_roi(x, y, x + w, y + h))
+    p = _proposal(window, x, y, area, contrast)
     return [p] if _local_contrast(full.gray, p, window) >= c.min_local_contrast else []
 
 
@@ -606,6 +606,12 @@ def _boxes_in_gates(stats: np.ndarray, gates: np.ndarray | None) -> np.ndarray:
     dx = np.maximum(np.maximum(x - gates[None, :, 0], gates[None, :, 0] - (x + w)), 0.0)
     dy = np.maximum(np.maximum(y - gates[None, :, 1], gates[None, :, 1] - (y + h)), 0.0)
     return np.any(dx * dx + dy * dy <= gates[None, :, 2] ** 2, axis=1)
+
+
+def _shaped(w: int, h: int, area: int, c: BackgroundConfig) -> bool:
+    """_target_shaped of one blob (plain numbers: numpy's per-call cost was a tenth of a test's)."""
+    compact = area <= c.compact_area or area >= c.min_fill * w * h
+    return area <= c.max_area and compact and max(w, h) <= c.max_elongation * min(w, h) + 2
 
 
 def _target_shaped(w, h, area, c: BackgroundConfig):
@@ -731,27 +737,28 @@ class _FullRes:
         self.pixels += (y1 - y0) * (x1 - x0)
         return self.gray[y0:y1, x0:x1].astype(np.float32) - self._model_roi(self.mean, x0, y0, x1, y1)
 
-    def refine(self, labels: np.ndarray, i: int, stat: np.ndarray) -> tuple[np.ndarray, int, int]:
-        """Blob i of the model's scale as the frame's pixels: (window, x, y), the window's box at (x, y). At full
-        resolution: the pixels within one model pixel of the blob that lie outside the model's range (the tolerance
-        of the model's scale) on the blob's side by the threshold of the model pixel they are in; the blob's own
-        pixels taken to the frame's if none does."""
+    def refine(self, labels: np.ndarray, i: int, stat: np.ndarray) -> tuple[np.ndarray, int, int, np.ndarray]:
+        """Blob i of the model's scale as the frame's pixels: (window, x, y, contrast), the window's box at (x, y)
+        and the frame's difference to the model over it. At full resolution: the pixels within one model pixel of
+        the blob that differ from the model interpolated there on the blob's side by the threshold of the model
+        pixel they are in; the blob's own pixels taken to the frame's if none does."""
         bx, by, bw, bh = (int(v) for v in stat[:4])
         if self.s == 1:
-            return labels[by:by + bh, bx:bx + bw] == i, bx, by
+            return labels[by:by + bh, bx:bx + bw] == i, bx, by, self.diff[by:by + bh, bx:bx + bw]
         s = self.s
         own = labels[by:by + bh, bx:bx + bw] == i
         darker = float(np.sum(self.diff[by:by + bh, bx:bx + bw][own])) < 0.0
         x0, y0 = max(bx - 1, 0) * s, max(by - 1, 0) * s
         x1, y1 = min(bx + bw + 1, self.mean.shape[1]) * s, min(by + bh + 1, self.mean.shape[0]) * s
-        blob = self.nearest(labels, x0, y0, x1, y1) == i
-        near = cv2.dilate(blob.view(np.uint8), _square(2 * s + 1)).view(bool)
-        frame = self.gray[y0:y1, x0:x1].astype(np.float32)
-        outside = _outside_range(frame, self._model_roi(self.mean, x0, y0, x1, y1), self.tolerance)
-        self.pixels += outside.size
-        side = outside < 0 if darker else outside > 0
-        window = near & side & (cv2.multiply(outside, outside) > self._model_roi(self.thr2, x0, y0, x1, y1))
+        small = labels[y0 // s:y1 // s, x0 // s:x1 // s] == i
+        blob = np.repeat(np.repeat(small, s, axis=0), s, axis=1)
+        near = np.repeat(np.repeat(cv2.dilate(small.view(np.uint8), _square(3)).view(bool), s, axis=0), s, axis=1)
+        diff = self.gray[y0:y1, x0:x1].astype(np.float32) - self._model_roi(self.mean, x0, y0, x1, y1)
+        self.pixels += diff.size
+        thr2 = np.repeat(np.repeat(self.thr2[y0 // s:y1 // s, x0 // s:x1 // s], s, axis=0), s, axis=1)
+        window = near & ((diff < 0) if darker else (diff > 0)) & (diff * diff > thr2)
         if not window.any():
             window = blob
         rows, cols = np.flatnonzero(window.any(axis=1)), np.flatnonzero(window.any(axis=0))
-        return window[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1], x0 + int(cols[0]), y0 + int(rows[0])
+        r0, r1, c0, c1 = int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
+        return window[r0:r1, c0:c1], x0 + c0, y0 + r0, diff[r0:r1, c0:c1]
