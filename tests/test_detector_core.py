@@ -112,7 +112,7 @@ def test_a_pan_it_cannot_place_in_time_reports_nothing():
 
 
 UNALIGNED = DetectorConfig(background=BackgroundConfig(align=AlignConfig(enabled=False)))
-FULL_RES = DetectorConfig(background=BackgroundConfig(align=AlignConfig(enabled=False), scale=1))
+HALF_RES = DetectorConfig(background=BackgroundConfig(align=AlignConfig(enabled=False), scale=2))
 
 
 def flood_geometry(clip: PanoramaClip, distortion: tuple = (0.0,) * 5) -> CameraGeometry:
@@ -153,11 +153,11 @@ def test_the_warp_follows_the_lens_so_its_edges_cost_nothing():
                   for f in synthetic_frames(clip)]
         return float(np.median(counts[5:]))  # once the model has warmed up
 
-    # the model at full resolution (the warp's full map), and as shipped at half (its shrunk map), where a frame
-    # pixel's tolerance hides much of what the homography misses: 15.5 blobs a frame against 9 through the lens
-    with_lens, without = blobs(lens, FULL_RES), blobs((0.0,) * 5, FULL_RES)
-    assert with_lens <= 0.25 * without and without > 100, (with_lens, without)
+    # the model at full resolution (the warp's full map), and at half (its shrunk map), where a frame pixel's
+    # tolerance hides much of what the homography misses: 15.5 blobs a frame against 9 through the lens
     with_lens, without = blobs(lens, UNALIGNED), blobs((0.0,) * 5, UNALIGNED)
+    assert with_lens <= 0.25 * without and without > 100, (with_lens, without)
+    with_lens, without = blobs(lens, HALF_RES), blobs((0.0,) * 5, HALF_RES)
     assert with_lens <= 0.75 * without and without > 10, (with_lens, without)
 
 

@@ -58,11 +58,14 @@ class FaintConfig:
 @dataclass(frozen=True)
 class BackgroundConfig:
     # [-] the model is kept, warped, compared and learnt at 1/scale of the frame's resolution (cv2.INTER_AREA): those
-    # steps touch every pixel and were two thirds of a 1280x720 frame's cost at full resolution; at 2 they cost a
-    # quarter. Each blob found there is refined at full resolution around itself only (_FullRes: its pixels,
-    # centroid, contrast mass and local-contrast test from the full frame against the model interpolated there), so
-    # a proposal's geometry is the frame's. Sizes and budgets below are full-resolution pixels whatever the scale
-    scale: int = 2
+    # steps touch every pixel, and at 2 they cost a quarter. Each blob found there is refined at full resolution
+    # around itself only (_FullRes: its pixels, centroid, contrast mass and local-contrast test from the full frame
+    # against the model interpolated there), so a proposal's geometry is the frame's. Sizes and budgets below are
+    # full-resolution pixels whatever the scale. 1 by default: at 2 the 2x2 mean halves a 4-10 px drone's contrast,
+    # and segame_scenegen's training drones were proposed in 115 of their 300 frames >= 4 px against 151 at 1, while
+    # the frame's cost on those clips is mostly its local-contrast tests, which the scale does not change
+    # (docs/benchmarks.md, issue 40)
+    scale: int = 1
     alpha: float = 0.08  # [-] background learning rate per frame
     alpha_foreground: float = 0.004  # [-] learning rate where the frame is foreground
     alpha_variance: float = 0.02  # [-] the variance remembers longer than the mean: a whole sway of a crown

@@ -88,7 +88,7 @@ def test_a_frame_over_its_budget_examines_the_tracks_gates_first():
     for _ in range(30):
         model.apply(scene(300), IDENTITY)
     ungated = model.apply(last, IDENTITY)
-    assert not near(ungated, 520, 100) and model.work.blobs_dropped > 120, model.work  # dots 1-2 px apart are one blob
+    assert not near(ungated, 520, 100) and model.work.blobs_dropped > 150, model.work
     model = PanningBackground(config)
     for _ in range(30):
         model.apply(scene(300), IDENTITY)
@@ -224,10 +224,10 @@ def dotted(count: int, shift: int = 0) -> np.ndarray:
 
 def test_a_frame_with_more_edges_than_its_budget_costs_the_budget_not_the_edges():
     # the scene learnt in place, the last frame 4 px off (a pan reading off by more than the tolerance): each dot's
-    # two edges are foreground. The per-pixel steps work on the model's pixels, a quarter of the frame's, whatever
-    # it shows; what is read at full resolution (the tests, the refinement around each blob examined) stays within
-    # the tests' budget however many edges there are; the rest is counted as dropped
-    capped = replace(CONFIG, max_examined=40, max_test_pixels=100_000)
+    # two edges are foreground. With the model at half resolution the per-pixel steps work on its pixels, a quarter
+    # of the frame's, whatever it shows; what is read at full resolution (the tests, the refinement around each
+    # blob examined) stays within the tests' budget however many edges there are; the rest is counted as dropped
+    capped = replace(CONFIG, max_examined=40, max_test_pixels=100_000, scale=2)
     works = {}
     for count in (100, 400, 1600):
         model, still = PanningBackground(capped), dotted(count)
