@@ -8,7 +8,9 @@ the frame's millisecond timestamp after the stream's start, the start taken from
 onMetaData where the sender states it (FLV_START_KEY, the sim does) and otherwise from the earliest
 arrival less timestamp seen (a lower envelope: the offset plus the least delay). So a frame's stamp does
 not move with the reader's load. Opening and reading each have a deadline (OPEN_TIMEOUT, READ_TIMEOUT),
-so a camera that stalls mid-stream is a failed read, not a hung thread. A consumer slower than the stream
+so a camera that stalls mid-stream is a failed read, not a hung thread. The reconnect backoff grows only
+while the camera cannot be opened: one that answers and then stalls (a slow but live one) is opened again
+after the backoff's base. A consumer slower than the stream
 gets the newest frame; the ones it never took are counted as dropped. The URL is never logged as given
 (`redacted` strips user info and query strings, where Reolink URLs carry the password).
 """
@@ -29,11 +31,12 @@ from segame_common.backoff import Backoff
 OPEN_TIMEOUT = 5.0  # [s]
 READ_TIMEOUT = 3.0  # [s]
 MAX_PIXELS = 3840 * 2160  # a larger frame is refused (size cap)
-# FFmpeg's defaults probe a live stream for 5 s before the first frame and buffer on top; a detector wants
-# the newest frame now (measured on the sim's HTTP-FLV: open 5.1 s with the defaults, 0.3 s with these).
-# RTSP over TCP (interleaved): no lost packets smearing frames over a lossy link, and no UDP ports to open
-CAPTURE_OPTIONS = {"rtsp_transport": "tcp", "fflags": "nobuffer", "flags": "low_delay", "analyzeduration": "500000",
-                   "probesize": "32768"}
+# FFmpeg's defaults probe a live stream for 5 s before the first frame; a detector wants the newest frame now
+# (measured on the sim's HTTP-FLV: open 5.1 s with the defaults, 0.3 s with these). No `fflags nobuffer`: it
+# drops the packets read while probing, the stream's first keyframe among them, so the decoder waits for the
+# next one (a GOP later: at a camera's 1-2 fps under load, longer than READ_TIMEOUT, and the stream is never
+# read). RTSP over TCP (interleaved): no lost packets smearing frames over a lossy link, and no UDP ports to open
+CAPTURE_OPTIONS = {"rtsp_transport": "tcp", "flags": "low_delay", "analyzeduration": "500000", "probesize": "32768"}
 FLV_START_KEY = "segame_stream_start"  # onMetaData: wall-clock instant [s] of FLV timestamp 0 (the sim states it)
 
 
@@ -133,6 +136,7 @@ class VideoSource:
             self.state, container = "connecting", self._open()
             index = 0
             if container is not None:
+                self._backoff.reset()  # the camera answered: if it then stalls, it is opened again after the base
                 self.state, self.detail = "streaming", ""
                 self._log(f"video: streaming from {redacted(self._url)}")
                 try:
@@ -143,8 +147,6 @@ class VideoSource:
                     container.close()
             if self._stop.is_set():
                 break
-            if index > 0:
-                self._backoff.reset()
             delay = self._backoff.next_delay()
             self.reconnects += 1
             self.state = "reconnecting"
