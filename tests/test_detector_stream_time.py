@@ -5,7 +5,10 @@ The drone comes into view 2.7 s into the clip (the background learnt by then): c
 confirmation at 5 fps came 1.2 s after the full rate's; counted in stream time, 0.2 s.
 A reader of one frame in ten (1.5 frames/s, 0.67 s of stream time between the frames judged) still sees the drone,
 and nothing else: the background's rates and warm-up are paced in stream time, and it starts over only after a gap
-longer than its memory (it started over after 0.5 s before, so such a reader saw nothing)."""
+longer than its memory (it started over after 0.5 s before, so such a reader saw nothing).
+A frame whose pan cannot be placed (PtzState late or missing) is skipped like one the reader never took: with one
+frame in three unplaced the drone is confirmed as at 5 fps (each such frame restarted the background before, and
+it never warmed up)."""
 
 import math
 from dataclasses import replace
@@ -27,15 +30,17 @@ LONG_CLIP = replace(CLIP, duration=8.0, drone=replace(CLIP.drone, t_mid=5.5))
 MATCH_PX = 3.0
 
 
-def sightings(frames: list, keep_every: int, clip: ClipSpec = CLIP) -> tuple[list[float], list[float]]:
+def sightings(frames: list, keep_every: int, clip: ClipSpec = CLIP, unplaced_every: int = 0
+              ) -> tuple[list[float], list[float]]:
     """Stream times [s] of the sightings on the drone (within its image of truth) and of those off it, the
-    detector fed every `keep_every`-th frame."""
+    detector fed every `keep_every`-th frame, every `unplaced_every`-th of those with its pan unknown (0: none)."""
     geometry = CameraGeometry(clip.width, clip.height, 0.5 * clip.width / math.tan(0.5 * clip.hfov),
                               0.5 * (clip.width - 1), 0.5 * (clip.height - 1), clip.tilt)
     detector = Detector(geometry)
     on_drone, off = [], []
-    for f in frames[::keep_every]:
-        for s in detector.process(f.image, f.time, f.yaw).sightings:
+    for k, f in enumerate(frames[::keep_every]):
+        yaw = None if unplaced_every and k % unplaced_every == unplaced_every - 1 else f.yaw
+        for s in detector.process(f.image, f.time, yaw).sightings:
             t = f.truth
             hit = t is not None and t.status == "in_view" and math.hypot(s.u - t.u, s.v - t.v) <= max(MATCH_PX, t.size)
             (on_drone if hit else off).append(f.time)
@@ -66,3 +71,12 @@ def test_a_reader_of_one_frame_in_ten_sees_the_drone_and_nothing_else():
     report = f"in view {in_view[0]:.2f}-{in_view[-1]:.2f} s; on / off the drone at 15 fps {full}, at 1.5 fps {tenth}"
     assert full[0] and tenth[0], report
     assert not full[1] and not tenth[1], report
+
+
+def test_frames_whose_pan_is_unknown_are_skipped_and_the_background_kept():
+    frames = list(render_clip(CLIP, BUILDINGS, AREA))
+    third = sightings(frames, 3)
+    unplaced = sightings(frames, 1, unplaced_every=3)  # frames 2, 5, 8 ... have no pan
+    report = f"on / off the drone at 5 fps {third}, at 15 fps with one frame in three unplaced {unplaced}"
+    assert unplaced[0] and third[0] and unplaced[0][0] - third[0][0] <= 0.5, report
+    assert not unplaced[1], report

@@ -3,8 +3,9 @@
 Per frame (grey levels): the ego-motion homography of the pan since the previous frame (refined by
 registration where there is texture, ego_motion.py), the panning background model and its proposals
 (background.py), each proposal's ray in the map frame (intrinsics.py), and multi-frame tracks
-(tracks.py). A frame whose pan is unknown (the caller could not place it in time) resets the model
-instead of being judged: nothing is reported from a frame the pipeline cannot register.
+(tracks.py). A frame whose pan is unknown (the caller could not place it in time) is skipped: nothing is
+reported from a frame the pipeline cannot register, and the model is kept as it was, so the next frame whose pan is
+known is registered against the last one judged (a pan is known at both ends) like a frame a slow reader skipped.
 
 Every window is stream time (the frames' capture stamps, stream_time.py): the background's learning rates
 and warm-up, set per frame at 15 fps, are paced by the stream time since the frame before, so a reader that
@@ -137,10 +138,9 @@ class Detector:
             self._base_background = self._background_config(self._geometry)
             self.background = PanningBackground(self._base_background)
             self.reset()
-        gap = self._clock.tick(t)
-        if yaw is None:
-            self.reset()
+        if yaw is None:  # skipped, as a frame the reader never took: the stream time runs on to the next one judged
             return [], False
+        gap = self._clock.tick(t)
         warp, registered = None, False
         if self._last is not None and gap is not None and gap <= self.config.max_gap:
             self.background.config = self._paced(gap)
