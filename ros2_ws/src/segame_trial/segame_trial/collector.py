@@ -12,6 +12,8 @@ import time
 
 from .conversions import stamp_seconds
 
+ERROR = 2  # diagnostic_msgs/DiagnosticStatus.ERROR
+
 
 class Collector:
     def __init__(self, name: str = "segame_trial") -> None:
@@ -55,13 +57,24 @@ class Collector:
 
     def detector_learnt(self, camera_id: str) -> float:
         """[s] of stream time the camera's detector's background has learnt since it last started over (its
-        /diagnostics): 0 until it reports OK."""
-        level, values = self.status.get(f"segame detector {camera_id}", (1, {}))
+        /diagnostics): 0 until it reports, and while its video is down (ERROR). A WARN counts: a detector judging
+        under a frame a second says "no frames in the last second" every other second, its background learning."""
+        level, values = self.status.get(f"segame detector {camera_id}", (ERROR, {}))
         try:
-            learnt = float(values.get("background_learnt_s", "0")) if level == 0 else 0.0
+            learnt = float(values.get("background_learnt_s", "0")) if level < ERROR else 0.0
         except ValueError:
             return 0.0
         return learnt if math.isfinite(learnt) else 0.0
+
+    def detector_summary(self, camera_id: str) -> str:
+        """One line of what the camera's detector last said: learnt, frames judged and skipped, reconnects."""
+        status = self.status.get(f"segame detector {camera_id}")
+        if status is None:
+            return f"{camera_id}: no diagnostics"
+        level, v = status
+        return (f"{camera_id}: learnt {v.get('background_learnt_s', '?')} s, {v.get('frames', '?')} frames "
+                f"({v.get('skipped_no_pan', '?')} without a pan), {v.get('fps', '?')} frames/s, "
+                f"{v.get('reconnects', '?')} reconnects, level {level}")
 
     def _on_tracks(self, msg) -> None:
         if msg.plan_id == self.plan_id and msg.tracks:

@@ -45,6 +45,10 @@ ATTEMPTS = 3  # a flight's tries before it is left for a rerun
 # stream_time.py)
 WARM_SECONDS = 1.5
 TAIL = 1.5  # [s] listened to after the flight's end (the detector's last frames)
+# [Hz] each driver's control loop and PtzState: the least PtzState rate the drivers promise. At their 20 Hz default
+# five drivers took 55-75 % of a core (11-15 % each, load 18-23), the sim that draws all five cameras 11-14 %: the
+# cameras were starved of the CPU their consumers spent polling them
+DRIVER_RATE = 10.0
 BAG = "flight.mcap"
 FRAME_COLUMNS = ("camera_id", "time_s", "range_m", "off_axis_rad", "hit")
 
@@ -81,14 +85,25 @@ def _params(path: Path, values: dict, node: str = "/**") -> Path:
     return path
 
 
+def sim_camera_calibration() -> Path:
+    """The sim's fake RLC-823A axis as ptz_calibrate measured it (segame_bringup's config): its seven speed levels
+    reach 10.9 deg/s, where the RLC-823A defaults stop at 7.8 (the plans' sweeps reach 10 deg/s)."""
+    from ament_index_python.packages import get_package_share_directory
+
+    return Path(get_package_share_directory("segame_bringup")) / "config" / "sim_camera_calibration.json"
+
+
 def camera_templates(folder: Path, credentials: Path, settings: FlightSettings) -> tuple[Path, Path]:
-    """The per-camera params templates (segame_bringup/cameras.py fields) and the detector's intrinsics."""
+    """The per-camera params templates (segame_bringup/cameras.py fields) and the detector's intrinsics; the
+    drivers as the shipped facility's (segame_bringup's facility_ptz_driver.yaml): the sim camera's calibration,
+    pan clockwise."""
     intrinsics = folder / "intrinsics.yaml"
     intrinsics.write_text(yaml.safe_dump({"width": settings.width, "height": settings.height,
                                           "hfov_by_zoom": [settings.hfov]}))
     ptz = _params(folder / "ptz.template.yaml", {
         "camera_id": "${camera}", "backend": "reolink", "address": "${address}", "credentials_file": str(credentials),
-        "home_heading": "${home_heading}", "schedule_source": "plan"})
+        "calibration_file": str(sim_camera_calibration()), "home_heading": "${home_heading}", "pan_clockwise": True,
+        "schedule_source": "plan", "control_rate": DRIVER_RATE, "state_rate": DRIVER_RATE})
     detector = _params(folder / "detector.template.yaml", {
         "camera_id": "${camera}", "video_url": "${flv_url}", "credentials_file": str(credentials),
         "intrinsics_file": str(intrinsics)})
@@ -209,9 +224,8 @@ class TrialRunner:
         cameras = [self.site.sensors[j].id for j in camera_indices(self.site)]
         while min(self.collector.detector_learnt(c) for c in cameras) < WARM_SECONDS:
             if time.time() > launch - READY_MARGIN:
-                learnt = {c: round(self.collector.detector_learnt(c), 2) for c in cameras}
-                raise LateStart(f"detectors not warm {READY_MARGIN:g} s before the launch: stream seconds learnt "
-                                f"{learnt}")
+                raise LateStart(f"detectors not warm {READY_MARGIN:g} s before the launch: "
+                                + "; ".join(self.collector.detector_summary(c) for c in cameras))
             self.collector.spin_for(0.1, poll=poll)
 
     def _adapt_startup(self, ready_seconds: float) -> None:
