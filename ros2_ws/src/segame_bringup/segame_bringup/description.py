@@ -71,6 +71,8 @@ class NodeSpec(BaseModel):
                                    description="the node writes its cameras file to this parameter's path, "
                                                "which the supervisor sets; ready once the file is written")
     per_camera: PerCamera | None = None
+    nice: int = Field(0, ge=0, le=19, description="added to the supervisor's niceness: a consumer of a simulated "
+                                                  "device below the device's process (the sim stands for hardware)")
 
     @field_validator("ros_args", "args")
     @classmethod

@@ -50,13 +50,15 @@ PARENT_DEATH_SIGNAL = signal.SIGTERM
 _prctl = ctypes.CDLL(None, use_errno=True).prctl  # resolved here: the forked child only calls it
 
 
-def _dies_with(parent: int) -> Callable[[], None]:
+def _dies_with(parent: int, nice: int = 0) -> Callable[[], None]:
     """The child's step between fork and exec: ask for PARENT_DEATH_SIGNAL when `parent` ends, and end at once
-    if it has already ended (the child was reparented before it asked)."""
+    if it has already ended (the child was reparented before it asked); then its `nice` increment."""
     def ask() -> None:
         _prctl(PR_SET_PDEATHSIG, int(PARENT_DEATH_SIGNAL), 0, 0, 0)
         if os.getppid() != parent:
             os.kill(os.getpid(), PARENT_DEATH_SIGNAL)
+        if nice:
+            os.nice(nice)
     return ask
 
 
@@ -201,7 +203,7 @@ class Facility:
                 cwd=self.description.workdir,
                 env=self._env(proc.node),
                 start_new_session=True,
-                preexec_fn=_dies_with(os.getpid()),
+                preexec_fn=_dies_with(os.getpid(), proc.node.spec.nice),
             )
         proc.started_at = time.monotonic()
         proc.started_wall = time.time()

@@ -166,6 +166,22 @@ nodes:
         assert facility.start_order == ["broken"]  # its dependant never started
 
 
+def test_a_node_runs_at_its_nice_increment(tmp_path):
+    """`nice` adds to the supervisor's niceness (the trial's per-camera nodes run below the sim's cameras)."""
+    install = _install(tmp_path)
+    path = _describe(tmp_path, """
+nodes:
+  - {name: plain, package: fakepkg, executable: sleeper}
+  - {name: lower, package: fakepkg, executable: sleeper, nice: 4}
+""")
+    with Facility.from_file(path, log_dir=tmp_path / "logs", install=install) as facility:
+        facility.wait_ready(10.0)
+        pids = {n.node.name: n.process.pid for n in facility.nodes}
+        niceness = {name: os.getpriority(os.PRIO_PROCESS, pid) for name, pid in pids.items()}
+    assert niceness["lower"] - niceness["plain"] == 4, niceness
+    assert niceness["plain"] == os.nice(0)
+
+
 @pytest.mark.parametrize(
     ("body", "field", "words"),
     [

@@ -49,6 +49,10 @@ TAIL = 1.5  # [s] listened to after the flight's end (the detector's last frames
 # five drivers took 55-75 % of a core (11-15 % each, load 18-23), the sim that draws all five cameras 11-14 %: the
 # cameras were starved of the CPU their consumers spent polling them
 DRIVER_RATE = 10.0
+# added niceness of the per-camera nodes: the sim stands for five cameras' own hardware, and as one process among
+# eleven it had one eleventh of the CPU (a process's fair share: 11-15 %, 0.1-0.3 frames/s per camera, each stream
+# stalling past the detector's 3 s read deadline); below it the consumers take what the cameras leave
+CONSUMER_NICE = 5
 BAG = "flight.mcap"
 FRAME_COLUMNS = ("camera_id", "time_s", "range_m", "off_axis_rad", "hit")
 
@@ -60,7 +64,7 @@ class FlightSettings:
     fps: float = 10.0
     hfov: float = 1.5184364492350666  # [rad] the sim's default camera
     altitude: float = 3.0  # [m]
-    startup: float = 20.0  # [s] from writing the plan to the launch, the first flight's; then adapted
+    startup: float = 45.0  # [s] from writing the plan to the launch, the first flight's; then adapted
     min_startup: float = 6.0  # [s]
     max_wind: float = 2.0  # [m/s]
     record: bool = False  # each flight's bag (segame_viewer's recorder) at <flight>/flight.mcap
@@ -118,10 +122,11 @@ def flight_description(folder: Path, plan_params: Path, sim_params: Path, ptz: P
         {"name": "sim", "package": "segame_sim", "executable": "sim", "params_file": str(sim_params),
          "after": ["plan"], "cameras_parameter": "cameras_file", "ready": {"timeout_s": 120.0}},
         {"name": "ptz_${camera}", "package": "segame_ptz", "executable": "ptz_driver", "params_file": str(ptz),
-         "per_camera": {"of": "sim"}, "ros_args": ["-r", "__node:=ptz_${camera}"], "ready": {"after_s": 0.5}},
+         "per_camera": {"of": "sim"}, "ros_args": ["-r", "__node:=ptz_${camera}"], "ready": {"after_s": 0.5},
+         "nice": CONSUMER_NICE},
         {"name": "detector_${camera}", "package": "segame_detector", "executable": "detector",
          "params_file": str(detector), "per_camera": {"of": "sim"}, "ros_args": ["-r", "__node:=detector_${camera}"],
-         "ready": {"after_s": 0.5}},  # beside its driver, not after it: a flight's start-up is a node start shorter
+         "ready": {"after_s": 0.5}, "nice": CONSUMER_NICE},  # beside its driver: a start-up one node start shorter
         *extra,
     ]
     path = folder / "facility.yaml"

@@ -199,7 +199,8 @@ def add_trial_parser(sub) -> None:
     p.add_argument("--width", type=int, default=640, help="[px] the sim's main stream")
     p.add_argument("--height", type=int, default=360, help="[px]")
     p.add_argument("--fps", type=float, default=10.0, help="[1/s]")
-    p.add_argument("--startup", type=float, default=20.0, help="[s] from a flight's start to its launch")
+    p.add_argument("--startup", type=float, default=45.0, help="[s] from a flight's start to its launch (the first "
+                   "flight's; then adapted to what the last ones took)")
     p.add_argument("--calibrated", help="a `segame calibrate-model` output for the calibrated column "
                                         "(default: fitted to this trial's frames.csv)")
     p.add_argument("--no-fit", action="store_true", help="no calibrated column unless --calibrated is given")
