@@ -29,6 +29,7 @@ nodes:
     ros_args: ["-r", "__node:=${node}"]
     after: [sim]
     ready: {after_s: 1.0}
+    nice: 5                     # below the sim, which stands for the cameras' own hardware (docs/bringup.md)
   - name: "detector_${camera}"
     package: segame_detector
     executable: detector
@@ -37,3 +38,4 @@ nodes:
     ros_args: ["-r", "__node:=${node}"]
     after: ["ptz_${camera}"]
     ready: {after_s: 1.0}
+    nice: 5

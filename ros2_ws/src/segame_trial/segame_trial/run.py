@@ -45,10 +45,6 @@ ATTEMPTS = 3  # a flight's tries before it is left for a rerun
 # stream_time.py)
 WARM_SECONDS = 1.5
 TAIL = 1.5  # [s] listened to after the flight's end (the detector's last frames)
-# [Hz] each driver's control loop and PtzState: the least PtzState rate the drivers promise. At their 20 Hz default
-# five drivers took 55-75 % of a core (11-15 % each, load 18-23), the sim that draws all five cameras 11-14 %: the
-# cameras were starved of the CPU their consumers spent polling them
-DRIVER_RATE = 10.0
 # added niceness of the per-camera nodes: the sim stands for five cameras' own hardware, and as one process among
 # eleven it had one eleventh of the CPU (a process's fair share: 11-15 %, 0.1-0.3 frames/s per camera, each stream
 # stalling past the detector's 3 s read deadline); below it the consumers take what the cameras leave
@@ -107,7 +103,7 @@ def camera_templates(folder: Path, credentials: Path, settings: FlightSettings) 
     ptz = _params(folder / "ptz.template.yaml", {
         "camera_id": "${camera}", "backend": "reolink", "address": "${address}", "credentials_file": str(credentials),
         "calibration_file": str(sim_camera_calibration()), "home_heading": "${home_heading}", "pan_clockwise": True,
-        "schedule_source": "plan", "control_rate": DRIVER_RATE, "state_rate": DRIVER_RATE})
+        "schedule_source": "plan"})
     detector = _params(folder / "detector.template.yaml", {
         "camera_id": "${camera}", "video_url": "${flv_url}", "credentials_file": str(credentials),
         "intrinsics_file": str(intrinsics)})

@@ -26,4 +26,4 @@ def test_the_drivers_top_speed_covers_every_sweep(tmp_path, site_name):
     site = load_site(bundled_site(site_name))
     rates = {s.id: math.degrees(4.0 * abs(s.half_sweep) / s.period) for s in site.sensors if s.directional}
     assert rates and max(rates.values()) <= top, (rates, top)
-    assert params["pan_clockwise"] is True and params["state_rate"] >= 10.0  # PtzState's least promised rate
+    assert params["pan_clockwise"] is True
