@@ -29,7 +29,10 @@ import numpy as np
 from segame_common.backoff import Backoff
 
 OPEN_TIMEOUT = 5.0  # [s]
-READ_TIMEOUT = 3.0  # [s]
+# [s] a read with no frame this long is a stalled camera: hang up and reopen. Longer than the gaps of a slow but
+# live one (a loaded sim serving 0.3-0.8 frames/s per camera had 3 s gaps; at a 3 s deadline each detector hung up
+# and reopened 2-5 times a minute, each costing a probe, a new encoder and the backoff's base)
+READ_TIMEOUT = 10.0
 MAX_PIXELS = 3840 * 2160  # a larger frame is refused (size cap)
 # FFmpeg's defaults probe a live stream for 5 s before the first frame; a detector wants the newest frame now
 # (measured on the sim's HTTP-FLV: open 5.1 s with the defaults, 0.3 s with these). No `fflags nobuffer`: it
