@@ -45,6 +45,10 @@ ATTEMPTS = 3  # a flight's tries before it is left for a rerun
 # stream_time.py)
 WARM_SECONDS = 1.5
 TAIL = 1.5  # [s] listened to after the flight's end (the detector's last frames)
+# added niceness of the per-camera nodes: the sim stands for five cameras' own hardware, and as one process among
+# eleven it had one eleventh of the CPU (a process's fair share: 11-15 %, 0.1-0.3 frames/s per camera, each stream
+# stalling past the detector's 3 s read deadline); below it the consumers take what the cameras leave
+CONSUMER_NICE = 5
 BAG = "flight.mcap"
 FRAME_COLUMNS = ("camera_id", "time_s", "range_m", "off_axis_rad", "hit")
 
@@ -56,7 +60,7 @@ class FlightSettings:
     fps: float = 10.0
     hfov: float = 1.5184364492350666  # [rad] the sim's default camera
     altitude: float = 3.0  # [m]
-    startup: float = 20.0  # [s] from writing the plan to the launch, the first flight's; then adapted
+    startup: float = 45.0  # [s] from writing the plan to the launch, the first flight's; then adapted
     min_startup: float = 6.0  # [s]
     max_wind: float = 2.0  # [m/s]
     record: bool = False  # each flight's bag (segame_viewer's recorder) at <flight>/flight.mcap
@@ -81,14 +85,25 @@ def _params(path: Path, values: dict, node: str = "/**") -> Path:
     return path
 
 
+def sim_camera_calibration() -> Path:
+    """The sim's fake RLC-823A axis as ptz_calibrate measured it (segame_bringup's config): its seven speed levels
+    reach 10.9 deg/s, where the RLC-823A defaults stop at 7.8 (the plans' sweeps reach 10 deg/s)."""
+    from ament_index_python.packages import get_package_share_directory
+
+    return Path(get_package_share_directory("segame_bringup")) / "config" / "sim_camera_calibration.json"
+
+
 def camera_templates(folder: Path, credentials: Path, settings: FlightSettings) -> tuple[Path, Path]:
-    """The per-camera params templates (segame_bringup/cameras.py fields) and the detector's intrinsics."""
+    """The per-camera params templates (segame_bringup/cameras.py fields) and the detector's intrinsics; the
+    drivers as the shipped facility's (segame_bringup's facility_ptz_driver.yaml): the sim camera's calibration,
+    pan clockwise."""
     intrinsics = folder / "intrinsics.yaml"
     intrinsics.write_text(yaml.safe_dump({"width": settings.width, "height": settings.height,
                                           "hfov_by_zoom": [settings.hfov]}))
     ptz = _params(folder / "ptz.template.yaml", {
         "camera_id": "${camera}", "backend": "reolink", "address": "${address}", "credentials_file": str(credentials),
-        "home_heading": "${home_heading}", "schedule_source": "plan"})
+        "calibration_file": str(sim_camera_calibration()), "home_heading": "${home_heading}", "pan_clockwise": True,
+        "schedule_source": "plan"})
     detector = _params(folder / "detector.template.yaml", {
         "camera_id": "${camera}", "video_url": "${flv_url}", "credentials_file": str(credentials),
         "intrinsics_file": str(intrinsics)})
@@ -103,10 +118,11 @@ def flight_description(folder: Path, plan_params: Path, sim_params: Path, ptz: P
         {"name": "sim", "package": "segame_sim", "executable": "sim", "params_file": str(sim_params),
          "after": ["plan"], "cameras_parameter": "cameras_file", "ready": {"timeout_s": 120.0}},
         {"name": "ptz_${camera}", "package": "segame_ptz", "executable": "ptz_driver", "params_file": str(ptz),
-         "per_camera": {"of": "sim"}, "ros_args": ["-r", "__node:=ptz_${camera}"], "ready": {"after_s": 0.5}},
+         "per_camera": {"of": "sim"}, "ros_args": ["-r", "__node:=ptz_${camera}"], "ready": {"after_s": 0.5},
+         "nice": CONSUMER_NICE},
         {"name": "detector_${camera}", "package": "segame_detector", "executable": "detector",
          "params_file": str(detector), "per_camera": {"of": "sim"}, "ros_args": ["-r", "__node:=detector_${camera}"],
-         "ready": {"after_s": 0.5}},  # beside its driver, not after it: a flight's start-up is a node start shorter
+         "ready": {"after_s": 0.5}, "nice": CONSUMER_NICE},  # beside its driver: a start-up one node start shorter
         *extra,
     ]
     path = folder / "facility.yaml"
@@ -209,9 +225,8 @@ class TrialRunner:
         cameras = [self.site.sensors[j].id for j in camera_indices(self.site)]
         while min(self.collector.detector_learnt(c) for c in cameras) < WARM_SECONDS:
             if time.time() > launch - READY_MARGIN:
-                learnt = {c: round(self.collector.detector_learnt(c), 2) for c in cameras}
-                raise LateStart(f"detectors not warm {READY_MARGIN:g} s before the launch: stream seconds learnt "
-                                f"{learnt}")
+                raise LateStart(f"detectors not warm {READY_MARGIN:g} s before the launch: "
+                                + "; ".join(self.collector.detector_summary(c) for c in cameras))
             self.collector.spin_for(0.1, poll=poll)
 
     def _adapt_startup(self, ready_seconds: float) -> None:
