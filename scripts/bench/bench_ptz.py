@@ -25,6 +25,7 @@ import numpy as np
 from segame_common.pan_schedule import PanSchedule
 from segame_ptz.calibration import Pacing, calibrate, reolink_default
 from segame_ptz.driver import MountFrame, PtzDriver
+from segame_ptz.tracking import PanTracker
 from segame_sim.fakes.pan_model import PanModel, PanModelConfig
 
 EPOCH = 1_800_000_000.0
@@ -130,7 +131,8 @@ ONVIF_MATRIX = (
 )
 
 
-def matrix(frame: MountFrame, minutes: float, rate: float, rows: str = "", speeds: tuple[float, ...] = ()) -> None:
+def matrix(frame: MountFrame, minutes: float, rate: float, rows: str = "", speeds: tuple[float, ...] = (),
+           turn_scoring: str = "instant") -> None:
     """Issue 34's cameras: each calibrated first, then swept at 2, 5 and 8 deg/s (ONVIF at 5); `rows` (camera
     numbers, counted from 0 in MATRIX then ONVIF_MATRIX, "0,5") and `speeds` narrow it."""
     cameras = MATRIX + ONVIF_MATRIX
@@ -140,7 +142,7 @@ def matrix(frame: MountFrame, minutes: float, rate: float, rows: str = "", speed
     print("|---|---|---|---|---|---|---|---|---|---|")
     for quirks in chosen:
         for speed in [v for v in ((5.0,) if quirks.onvif else (2.0, 5.0, 8.0)) if not speeds or v in speeds]:
-            trace, driver = follow(quirks, schedule_at(speed), frame, minutes, rate)
+            trace, driver = follow(quirks, schedule_at(speed), frame, minutes, rate, turn_scoring=turn_scoring)
             cal = driver.cal
             worst = np.max(np.abs(trace.errors))
             shape = f"exp(-{cal.coast_decay:.2f} s)" if cal.coast_decay > 0 else f"(1-s)^{cal.coast_exponent:.2f}"
@@ -174,13 +176,15 @@ class Trace:
 
 
 def follow(quirks: Quirks, schedule: PanSchedule, frame: MountFrame, minutes: float, rate: float,
-           cal=None, speed_factor: float = 1.0, start_offset: float = 0.0) -> tuple[Trace, PtzDriver]:
+           cal=None, speed_factor: float = 1.0, start_offset: float = 0.0,
+           turn_scoring: str = "instant") -> tuple[Trace, PtzDriver]:
     cal = cal or calibrated(quirks, math.degrees(schedule.speed) * RETURN_SPEED)
     clock = SimClock(EPOCH)
     centre = float(frame.to_camera(schedule.psi0, cal.pan_range / 2))
     model = quirks.axis(clock, centre + start_offset, speed_factor)
     camera = quirks.camera(model)
     driver = PtzDriver(lambda: camera, cal, frame, log=lambda lvl, msg: None)
+    driver.tracker = PanTracker(cal, turn_scoring=turn_scoring)
     driver.set_schedule(schedule)
     extremes = np.array([centre - math.degrees(abs(schedule.half_sweep)),
                          centre + math.degrees(abs(schedule.half_sweep))])
@@ -236,12 +240,15 @@ def main() -> None:
                     "0.1-1.0 s coasts of either shape)")
     ap.add_argument("--rows", default="", help="with --matrix: these cameras only, by number from 0 (\"0,3\")")
     ap.add_argument("--speeds", default="", help="with --matrix: these sweep speeds only [deg/s] (\"2,8\")")
+    ap.add_argument("--turn-scoring", choices=("instant", "extreme"), default="instant",
+                    help="with --matrix: how the tracker scores the schedule's turning points (segame_ptz.tracking)")
     args = ap.parse_args()
     frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
     if args.matrix:
         print(f"100 deg sweeps, {args.minutes} simulated minutes per row, control {args.rate:.0f} Hz; true pan minus "
               "plan [deg] after the first 10 s\n")
-        matrix(frame, args.minutes, args.rate, args.rows, tuple(float(v) for v in args.speeds.split(",") if v))
+        matrix(frame, args.minutes, args.rate, args.rows, tuple(float(v) for v in args.speeds.split(",") if v),
+               args.turn_scoring)
         return
     print(f"100 deg sweeps (half-sweep 50 deg), {args.minutes} simulated minutes per row, control {args.rate:.0f} Hz;"
           " true pan minus plan [deg] after the first 10 s\n")

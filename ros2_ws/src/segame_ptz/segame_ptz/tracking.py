@@ -62,15 +62,53 @@ class Prediction:
         return self.positions[j] + self.velocities[j] * (times - self.starts[j])
 
 
+def caught_up(err: np.ndarray, after_turn: np.ndarray, turned: np.ndarray | bool) -> np.ndarray:
+    """The error of a plan that turns, once the axis has caught up with the schedule after the turn: none. A plan
+    has no third command to take the sweep's speed up again; without this every turn would be scored as if the
+    level it reverses at were held to the horizon's end, and only levels near the sweep's would turn."""
+    first = np.argmax(after_turn, axis=-1)[..., None]  # the first instant after the turn (0 if none)
+    side = np.sign(np.take_along_axis(err, first, axis=-1))
+    crossed = np.maximum.accumulate(after_turn & (err * side <= 0.0), axis=-1)
+    return np.where(crossed & turned, 0.0, err)
+
+
+@dataclass
+class Samples:
+    """Where the plans are scored: instants with their weights (summing to 1) and planned angles, and the
+    schedule's turning points inside the horizon, each judged over a window of instants around it."""
+
+    times: np.ndarray  # [s]
+    weights: np.ndarray  # of each instant's squared error; 0 for the windows' ends
+    goal: np.ndarray  # [deg] the schedule at `times`
+    turn_signs: np.ndarray  # +1 where the schedule turns at a maximum, -1 at a minimum
+    planned: np.ndarray  # [deg] the planned extremes
+    window_times: np.ndarray  # [s] (turns x 2) each turn's window
+    window_samples: np.ndarray  # (turns x 2) the indices of its ends in `times`
+
+
 class PanTracker:
     def __init__(self, calibration: Calibration, horizon: float = 3.0, samples: int = 24,
                  switch_step: float = 0.1, switch_penalty: float = 0.02, turn_weight: float = 20.0,
+                 turn_scoring: str = "instant", extreme_weight: float = 10.0, extreme_tolerance: float = 0.5,
                  level_dwell: float = 0.15, stop_penalty: float = 0.1) -> None:
         self.cal = calibration
         self.horizon = horizon  # [s] predicted ahead of the latency
         self.samples = samples
         self.switch_penalty = switch_penalty  # [deg^2] discourages chattering between equal candidates
-        self.turn_weight = turn_weight  # weight of the schedule's turning points against one even sample
+        # How a turning point of the schedule inside the horizon is scored. "instant": the position at the planned
+        # instant, `turn_weight` times one even sample. "extreme" (not the default: on the 9 counts/deg 0.9 s
+        # exponential-coast camera it raised the max error, docs/ptz.md): the predicted extreme, and a plan that
+        # turns is not charged once it has caught up with the sweep (it has no third command to resume its speed)
+        if turn_scoring not in ("instant", "extreme"):
+            raise ValueError(f"turn_scoring: 'instant' or 'extreme', not {turn_scoring!r}")
+        self.turn_scoring = turn_scoring
+        self.turn_weight = turn_weight
+        # [1/deg^2 x deg^2] a sweep must reach its planned extremes: each turning point of the schedule inside the
+        # horizon scores the plan's predicted extreme near it against the planned one, beyond `extreme_tolerance`
+        # [deg]. Not the position at the planned instant: after a coast the axis cannot be at the extreme at that
+        # instant and on the sweep around it too, and holding it there costs more error than the turn saves
+        self.extreme_weight = extreme_weight
+        self.extreme_tolerance = extreme_tolerance
         # [s] least time between two speed changes in one direction: between two levels that bracket the
         # sweep's speed the best command alternates; this keeps it to a few requests a second
         self.level_dwell = level_dwell
@@ -82,6 +120,9 @@ class PanTracker:
         self._velocities = np.array([self._velocity(c) for c in self.candidates])
         self._delays = np.arange(switch_step, horizon, switch_step)  # [s] when B may be sent, after now
         self._coast_shapes = [self._coast_shape(i) for i in range(len(calibration.levels))]
+        # [s] a turn of the axis lies this near the schedule's: the longest coast and a latency either way
+        self._turn_window = max(calibration.coast_time(i) for i in range(len(calibration.levels))) + \
+            calibration.latency + 0.5
 
     def reset(self) -> None:
         """Forget the assumed motion (after a reconnect the camera may be doing anything)."""
@@ -146,10 +187,10 @@ class PanTracker:
         distance = self.cal.overshoot[command[1]] if command[0] else 0.0
         return Prediction(starts, velocities, positions, coast_end, v_cmd, coast, distance)
 
-    def _plan_costs(self, now: float, held: Prediction, held_path: np.ndarray, times: np.ndarray,
-                    goal: np.ndarray, weights: np.ndarray) -> np.ndarray:
-        """Weighted mean squared error [deg^2] of every plan 'this command (whose held path at `times` is
-        `held_path`), then candidate B after each delay' (delays x candidates)."""
+    def _plan_costs(self, now: float, held: Prediction, held_path: np.ndarray, samples: Samples) -> np.ndarray:
+        """Cost [deg^2] of every plan 'this command (whose held path at the sample times is `held_path`), then
+        candidate B after each delay' (delays x candidates): weighted mean squared error and missed extremes."""
+        times = samples.times
         effect = now + self._delays + self.cal.latency  # when B acts [s]
         v_b = self._velocities
         reverses = (held.velocity != 0.0) & ((v_b == 0.0) | (np.sign(v_b) != np.sign(held.velocity)))
@@ -169,26 +210,79 @@ class PanTracker:
                                             np.sign(held.velocity) * held.coast_distance * fraction, 0.0)
         path += v_b[None, :, None] * np.maximum(t - start_b[:, :, None], 0.0)
         path = np.where(since <= 0.0, held_path[None, None, :], path)
-        err = np.minimum(np.maximum(path, 0.0), self.cal.pan_range) - goal[None, None, :]
-        return np.mean(weights * err * err, axis=2)
+        err = np.minimum(np.maximum(path, 0.0), self.cal.pan_range) - samples.goal
+        if self.turn_scoring == "extreme":
+            err = caught_up(err, times[None, None, :] > start_b[:, :, None], coasts[:, :, None])
+        cost = np.sum(samples.weights * err * err, axis=2)
+        if len(samples.turn_signs):
+            # where B's coast ends the path turns (or halts); before `leaves` it is A's, whose corners are its own
+            peaks = p0 + np.where(coasts, np.sign(held.velocity) * held.coast_distance, 0.0)
+            cost += self._missed_extremes(held, path, leaves, start_b, p0, peaks, samples)
+        return cost
 
-    def _sample_times(self, now: float, target: Callable[[np.ndarray], np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """Instants the plans are scored at and their weights: evenly spread over the horizon, plus the
-        schedule's turning points inside it, weighted `turn_weight`: a sweep must reach its planned
-        extremes, which a plain mean over the horizon would trade for a little less lag elsewhere."""
+    def _missed_extremes(self, held: Prediction, path: np.ndarray, leaves: np.ndarray, start_b: np.ndarray,
+                         p0: np.ndarray, peaks: np.ndarray, samples: Samples) -> np.ndarray:
+        """Extreme penalty of each plan (delays x candidates). A plan's path is monotone between its corners: A's
+        segment starts before it leaves A, where it leaves, where B's coast ends, and the window's two ends; its
+        extreme over a turn's window is the furthest of these."""
+        total = np.zeros(leaves.shape)
+        for j, sign in enumerate(samples.turn_signs):
+            w0, w1 = samples.window_times[j]
+            i0, i1 = samples.window_samples[j]
+            inside = (held.starts > w0) & (held.starts < w1)
+            corner_t, corner_p = held.starts[inside], held.positions[inside]
+            a_corners = np.where(corner_t[None, None, :] < leaves[:, :, None], sign * corner_p, -np.inf)
+            furthest = np.maximum(sign * path[:, :, i0], sign * path[:, :, i1])
+            if a_corners.shape[2]:
+                furthest = np.maximum(furthest, a_corners.max(axis=2))
+            furthest = np.maximum(furthest, np.where((leaves >= w0) & (leaves <= w1), sign * p0, -np.inf))
+            furthest = np.maximum(furthest, np.where((start_b >= w0) & (start_b <= w1), sign * peaks, -np.inf))
+            total += self._extreme_penalty(sign * furthest, samples.planned[j])
+        return total
+
+    def _held_missed_extremes(self, held: Prediction, held_path: np.ndarray, samples: Samples) -> float:
+        total = 0.0
+        for j, sign in enumerate(samples.turn_signs):
+            w0, w1 = samples.window_times[j]
+            i0, i1 = samples.window_samples[j]
+            inside = (held.starts > w0) & (held.starts < w1)
+            furthest = max(sign * held_path[i0], sign * held_path[i1], *(sign * held.positions[inside]))
+            total += float(self._extreme_penalty(np.asarray(sign * furthest), samples.planned[j]))
+        return total
+
+    def _extreme_penalty(self, extreme: np.ndarray, planned: float) -> np.ndarray:
+        missed = np.abs(np.clip(extreme, 0.0, self.cal.pan_range) - planned) - self.extreme_tolerance
+        return self.extreme_weight * np.square(np.maximum(missed, 0.0))
+
+    def _samples(self, now: float, target: Callable[[np.ndarray], np.ndarray]) -> Samples:
+        """Instants the plans are scored at, evenly spread over the horizon, and the schedule's turning points
+        inside it: at the planned instant ("instant"), or as the extremes of windows (`_turn_window` either way)
+        that end inside it ("extreme"). A sweep must reach its planned extremes, which a plain mean over the
+        horizon would trade for a little less lag elsewhere."""
         start = now + self.cal.latency
-        times = start + np.linspace(0.0, self.horizon, self.samples)
+        even = start + np.linspace(0.0, self.horizon, self.samples)
         fine = start + np.arange(0.0, self.horizon, TURN_RESOLUTION)
         slope = np.sign(np.diff(target(fine)))
-        turns = fine[1:-1][(slope[1:] != slope[:-1]) & (slope[1:] != 0) & (slope[:-1] != 0)]
-        weights = np.concatenate((np.ones(len(times)), np.full(len(turns), self.turn_weight)))
-        times = np.concatenate((times, turns))
-        return times, weights / weights.mean()
+        at_turn = (slope[1:] != slope[:-1]) & (slope[1:] != 0) & (slope[:-1] != 0)
+        turns, signs = fine[1:-1][at_turn], slope[:-1][at_turn]
+        if self.turn_scoring == "instant":
+            times = np.concatenate((even, turns))
+            weights = np.concatenate((np.ones(len(even)), np.full(len(turns), self.turn_weight)))
+            return Samples(times, weights / weights.sum(), target(times), np.zeros(0), np.zeros(0),
+                           np.zeros((0, 2)), np.zeros((0, 2), int))
+        keep = turns + self._turn_window <= start + self.horizon
+        turns, signs = turns[keep], signs[keep]
+        windows = np.stack((np.maximum(turns - self._turn_window, now), turns + self._turn_window), axis=1) \
+            if len(turns) else np.zeros((0, 2))
+        times = np.concatenate((even, windows.ravel()))
+        weights = np.concatenate((np.full(len(even), 1.0 / len(even)), np.zeros(windows.size)))
+        first = len(even) + 2 * np.arange(len(turns))
+        return Samples(times, weights, target(times), signs, target(turns) if len(turns) else np.zeros(0),
+                       windows, np.stack((first, first + 1), axis=1) if len(turns) else np.zeros((0, 2), int))
 
     def choose(self, now: float, position: float, target: Callable[[np.ndarray], np.ndarray]) -> tuple[int, int]:
         """Best command (direction, level index) for the next tick; target(t) gives schedule degrees."""
-        times, weights = self._sample_times(now, target)
-        goal = target(times)
+        samples = self._samples(now, target)
         current = (self.motion.direction, self.motion.level_index)
         best, best_cost = current, np.inf
         dwelling = now - self.motion.since < self.level_dwell
@@ -197,10 +291,14 @@ class PanTracker:
             if dwelling and cand[0] == current[0] != 0 and cand != current:
                 continue
             held = self.predict_held(now, position, cand)
-            held_path = held.at(times)
-            err = np.clip(held_path, 0.0, self.cal.pan_range) - goal
-            cost = min(float(np.mean(weights * err * err)),
-                       float(np.min(self._plan_costs(now, held, held_path, times, goal, weights))))
+            held_path = held.at(samples.times)
+            err = np.clip(held_path, 0.0, self.cal.pan_range) - samples.goal
+            if self.turn_scoring == "extreme":
+                err = caught_up(err, samples.times > held.coast_end, np.isfinite(held.coast_end))
+            cost = float(np.sum(samples.weights * err * err))
+            if len(samples.turn_signs):
+                cost += self._held_missed_extremes(held, held_path, samples)
+            cost = min(cost, float(np.min(self._plan_costs(now, held, held_path, samples))))
             cost += 0.0 if cand == current else self.switch_penalty
             # a Stop's coast is the least known motion: only for a turn. A reversal is sent as a Stop too (below),
             # so it pays alike: else "reverse, then the same direction again during the coast" is a Stop that

@@ -1,0 +1,50 @@
+"""The tracker's "extreme" turn scoring against closed forms: a Stop's predicted peak, and a turn caught up."""
+
+import numpy as np
+import pytest
+from segame_ptz.calibration import Calibration
+from segame_ptz.tracking import STOP, PanTracker, caught_up
+
+LATENCY, COAST, SPEED_PER_LEVEL = 0.25, 1.0, 1.1  # [s], [s], [deg/s]: a linear coast over 1 s covers v / 2 deg
+
+
+def linear_coast_calibration() -> Calibration:
+    speeds = [SPEED_PER_LEVEL * k for k in range(1, 9)]
+    return Calibration("cam", 10.0, list(range(1, 9)), speeds, [v * COAST / 2.0 for v in speeds], LATENCY,
+                       coast_duration=[COAST] * 8, coast_exponent=1.0)
+
+
+def turn_at(now: float, extreme: float, turn: float, speed: float = 8.0):
+    """A schedule rising at `speed` to `extreme` at `now + turn`, then falling."""
+    return lambda t: extreme - speed * np.abs(np.asarray(t) - (now + turn))
+
+
+@pytest.mark.parametrize("short", [0.0, 0.4, 1.5])  # [deg] where the Stop's coast ends, short of the extreme
+def test_a_stop_is_scored_by_where_its_coast_ends(short):
+    """Moving at 7.7 deg/s, a Stop sent now peaks at p + v latency + v T / 2 (closed form of a linear decay): no
+    penalty within the tolerance, the weight times the squared miss beyond it; not the position at the planned
+    instant, where the axis is still coasting."""
+    cal = linear_coast_calibration()
+    tracker = PanTracker(cal, turn_scoring="extreme", extreme_tolerance=0.5, extreme_weight=10.0)
+    now, v = 100.0, cal.speeds[6]
+    tracker.motion.direction, tracker.motion.level_index, tracker.motion.since = 1, 6, now - 5.0
+    tracker.motion.acting = [(now - 5.0 + LATENCY, v)]
+    extreme = 200.0
+    position = extreme - short - v * LATENCY - v * COAST / 2.0
+    samples = tracker._samples(now, turn_at(now, extreme, turn=0.6))
+    assert list(samples.turn_signs) == [1.0] and samples.planned[0] == pytest.approx(extreme, abs=0.1)
+    held = tracker.predict_held(now, position, STOP)
+    penalty = tracker._held_missed_extremes(held, held.at(samples.times), samples)
+    assert penalty == pytest.approx(10.0 * max(short - 0.5, 0.0) ** 2, abs=0.05)
+
+
+def test_a_turn_that_has_caught_up_with_the_sweep_costs_nothing_more():
+    err = np.array([[0.3, 1.0, 0.5, -0.2, 0.4], [0.3, 1.0, 0.5, 0.2, 0.1]])
+    after = np.broadcast_to([False, True, True, True, True], err.shape)  # the turn ends after the first instant
+    np.testing.assert_allclose(caught_up(err, after, True), [[0.3, 1.0, 0.5, 0.0, 0.0], err[1]])
+    np.testing.assert_allclose(caught_up(err, after, False), err)  # a plan that does not turn keeps its error
+
+
+def test_an_unknown_turn_scoring_is_refused():
+    with pytest.raises(ValueError, match="turn_scoring"):
+        PanTracker(linear_coast_calibration(), turn_scoring="peak")
