@@ -35,6 +35,7 @@ RUNS = [
      "| airfield | optimised |"),
     ("bad_input_table.py", ["--quick"], "| site: list where an id belongs | 2 |"),
     ("bench_ptz.py", ["--quick", "--minutes", "0.25"], "two cameras on one epoch"),
+    ("bench_ptz_turn_bound.py", ["--rows", "4", "--cap", "1.25", "--step", "0.05"], "least RMS"),
     ("bench_sim.py", ["--frames", "2", "--cpu", "0"], "render+H.264 fps"),
     ("bench_sim.py", ["--live", "--cameras", "1", "--size", "160x90", "--seconds", "2"], "cameras at 160x90"),
     ("bench_detector.py", ["--quick", "--passes", "1", "--clutter-minutes", "0.05", "--throughput-frames", "7",
