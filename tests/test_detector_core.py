@@ -103,12 +103,16 @@ def test_the_same_scene_without_a_drone_reports_nothing():
     assert result["false_tracks"] == 0, result
 
 
-def test_a_pan_it_cannot_place_in_time_reports_nothing():
+def test_a_frame_whose_pan_cannot_be_placed_reports_nothing_and_the_model_is_kept():
+    # one frame in three without a pan: those report nothing, and the background learnt from the others is kept
+    # (restarting it on each would leave it never warm, and nothing reported at all)
     detector = Detector(geometry(PASS))
-    reported = 0
+    from_unplaced = from_placed = 0
     for f in render_clip(PASS, BUILDINGS, AREA):
-        reported += len(detector.process(f.image, f.time, None if f.index % 3 == 0 else f.yaw).sightings)
-    assert reported == 0
+        placed = f.index % 3 != 0
+        reported = len(detector.process(f.image, f.time, f.yaw if placed else None).sightings)
+        from_placed, from_unplaced = from_placed + reported * placed, from_unplaced + reported * (not placed)
+    assert from_unplaced == 0 and from_placed > 0, (from_unplaced, from_placed)
 
 
 UNALIGNED = DetectorConfig(background=BackgroundConfig(align=AlignConfig(enabled=False)))
