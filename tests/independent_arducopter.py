@@ -145,14 +145,13 @@ class Item:
 
 class ArduCopter(base.Vehicle):
     system_id, component_id, companion_id = SYSTEM_ID, AUTOPILOT_COMPONENT, COMPANION_COMPONENT
+    streams, stream_refusal, fastest_interval = STREAMS, mav.MAV_RESULT_FAILED, 0.0025
 
     def __init__(self, args: argparse.Namespace) -> None:
         super().__init__(args)
         self.limits = copter_limits()
         self.frame = Airframe(self.limits)
         self.mode = STABILIZE
-        self.intervals = dict(STREAMS)
-        self.due = {msg_id: self.boot for msg_id in STREAMS}
         self.flying = False  # ArduPilot's "not land_complete"
         self.airborne = False
         self.landed_since = self.boot
@@ -386,28 +385,6 @@ class ArduCopter(base.Vehicle):
             self.paused, self.guided, self.hold_point = True, None, list(self.frame.pos)
         else:
             self.paused = False
-        return mav.MAV_RESULT_ACCEPTED
-
-    def cmd_interval(self, params: list[float]) -> int:
-        msg_id, interval_us = int(params[0]), params[1]
-        if msg_id not in STREAMS:
-            return mav.MAV_RESULT_FAILED
-        if interval_us == -1:
-            self.intervals[msg_id] = 0.0
-        elif interval_us == 0:
-            self.intervals[msg_id] = STREAMS[msg_id]
-        elif interval_us > 0:
-            self.intervals[msg_id] = max(interval_us * 1e-6, 0.0025)
-        else:
-            return mav.MAV_RESULT_FAILED
-        self.due[msg_id] = self.t
-        return mav.MAV_RESULT_ACCEPTED
-
-    def cmd_request(self, params: list[float]) -> int:
-        msg_id = int(params[0])
-        if msg_id not in STREAMS:
-            return mav.MAV_RESULT_FAILED
-        self.send(msg_id)
         return mav.MAV_RESULT_ACCEPTED
 
     def cmd_set_home(self, params: list[float]) -> int:

@@ -256,6 +256,9 @@ class Upload:
 class Vehicle:
     # the ids it answers as: an ArduCopter flavour (independent_arducopter.py) gives its own
     system_id, component_id, companion_id = SYSTEM_ID, AUTOPILOT_COMPONENT, GIMBAL_COMPONENT
+    # the streams it sends (message id: default interval [s]), how it refuses a bad stream request, and the
+    # shortest interval it streams at [s]: PX4's here
+    streams, stream_refusal, fastest_interval = STREAMS, mav.MAV_RESULT_DENIED, 0.02
 
     def __init__(self, args: argparse.Namespace) -> None:
         self.args = args
@@ -282,8 +285,8 @@ class Vehicle:
         self.mission: list = []
         self.upload: Upload | None = None
         self.drop_first = set(args.drop_first)
-        self.intervals = dict(STREAMS)
-        self.due = {msg_id: self.boot for msg_id in STREAMS}
+        self.intervals = dict(self.streams)
+        self.due = {msg_id: self.boot for msg_id in self.streams}
         self.next_log = self.boot
         self.gimbal_due = self.boot
         self.log = open(args.truth_log, "w") if args.truth_log else None  # noqa: SIM115 - open until exit
@@ -521,23 +524,23 @@ class Vehicle:
 
     def cmd_interval(self, params: list[float]) -> int:
         msg_id, interval_us = int(params[0]), params[1]
-        if msg_id not in STREAMS:
-            return mav.MAV_RESULT_DENIED
+        if msg_id not in self.streams:
+            return self.stream_refusal
         if interval_us == -1:
             self.intervals[msg_id] = 0.0
         elif interval_us == 0:
-            self.intervals[msg_id] = STREAMS[msg_id]
+            self.intervals[msg_id] = self.streams[msg_id]
         elif interval_us > 0:
-            self.intervals[msg_id] = max(interval_us * 1e-6, 0.02)
+            self.intervals[msg_id] = max(interval_us * 1e-6, self.fastest_interval)
         else:
-            return mav.MAV_RESULT_DENIED
+            return self.stream_refusal
         self.due[msg_id] = self.t
         return mav.MAV_RESULT_ACCEPTED
 
     def cmd_request(self, params: list[float]) -> int:
         msg_id = int(params[0])
-        if msg_id not in STREAMS:
-            return mav.MAV_RESULT_DENIED
+        if msg_id not in self.streams:
+            return self.stream_refusal
         self.send(msg_id)
         return mav.MAV_RESULT_ACCEPTED
 
