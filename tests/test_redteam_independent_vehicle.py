@@ -159,6 +159,22 @@ def diagnostics_value(messages, key: str) -> str | None:
     return values[-1] if values else None
 
 
+def launch_after_preview(ros, site, vehicle, preview, flight, diagnostics) -> tuple[float, float]:
+    """With the preview node unarmed and the flight node hearing the vehicle, publish a plan launching now and
+    stop the preview; (the plan's launch, the flight's launch) [s] once it follows. The vehicle, not at z_0 yet,
+    takes the first sweep period it can make; the flight's launch only times what the test does next: the
+    verdict is the vehicle's log."""
+    wait_spinning(ros, preview, r"state ready: arming not allowed \(allow_arm is false\)", 10)
+    wait_spinning(ros, flight, r"state ready: vehicle heard", 30)
+    assert "command 400" not in vehicle.output and "armed in" not in vehicle.output
+    plan_launch = time.time()
+    keep = publish_plan(ros, site, "flight", plan_launch)  # noqa: F841 - latched until the flight follows
+    preview.stop()
+    wait_spinning(ros, flight, r"state following", 120)
+    assert ros.spin_until(lambda: diagnostics_value(diagnostics, "launch") not in (None, "", "none"), 10)
+    return plan_launch, float(diagnostics_value(diagnostics, "launch"))
+
+
 def launch_of(rows_t, rows_p, plan_launch: float, until: float) -> tuple[int, float, float]:
     """(k, rms, timing): the sweep period k after the plan's launch that the vehicle's own log fits best, the
     position RMS [m] against z(t - launch - k T) from that launch to `until`, and the shift of that clock
@@ -197,16 +213,7 @@ def test_redteam_flies_an_independent_px4_by_the_specification(processes, tmp_pa
     flight = start_redteam(processes, tmp_path, site, vehicle.port, "redteam_flight", allow_arm=True,
                            path_source="plan", upload_mission=False)
     wait_spinning(ros, preview, r"mission: 4 items uploaded \((\d+) re-requested\), read back: identical", 60)
-    wait_spinning(ros, preview, r"state ready: arming not allowed \(allow_arm is false\)", 10)
-    wait_spinning(ros, flight, r"state ready: vehicle heard", 30)
-    assert "command 400" not in vehicle.output and "armed in" not in vehicle.output
-    # the plan: launching now; the vehicle, not at z_0 yet, takes the first sweep period it can make
-    plan_launch = time.time()
-    keep = publish_plan(ros, site, "flight", plan_launch)  # noqa: F841 - latched
-    preview.stop()
-    wait_spinning(ros, flight, r"state following", 120)
-    assert ros.spin_until(lambda: diagnostics_value(diagnostics, "launch") not in (None, "", "none"), 10)
-    launch = float(diagnostics_value(diagnostics, "launch"))  # only to time the abort: the verdict is the log's
+    plan_launch, launch = launch_after_preview(ros, site, vehicle, preview, flight, diagnostics)
     ros.spin_until(lambda: False, max(0.0, launch + ABORT_AT - time.time()))
     client = ros.node.create_client(RedteamAbort, "/segame/redteam/abort")
     abort_sent = time.time()
@@ -280,15 +287,7 @@ def test_redteam_flies_an_independent_arducopter_by_its_documentation(processes,
                            flavour="ardupilot", path_source="plan", upload_mission=False)
     uploaded = wait_spinning(ros, preview, r"mission: \d+ items uploaded \((\d+) re-requested\), read back: (.*)", 60)
     assert uploaded.group(2) == "identical", uploaded.group(0)  # item 0 (home) not compared, the rest as sent
-    wait_spinning(ros, preview, r"state ready: arming not allowed \(allow_arm is false\)", 10)
-    wait_spinning(ros, flight, r"state ready: vehicle heard", 30)
-    assert "command 400" not in vehicle.output and "armed in" not in vehicle.output
-    plan_launch = time.time()
-    keep = publish_plan(ros, site, "flight", plan_launch)  # noqa: F841 - latched
-    preview.stop()
-    wait_spinning(ros, flight, r"state following", 120)
-    assert ros.spin_until(lambda: diagnostics_value(diagnostics, "launch") not in (None, "", "none"), 10)
-    launch = float(diagnostics_value(diagnostics, "launch"))
+    plan_launch, launch = launch_after_preview(ros, site, vehicle, preview, flight, diagnostics)
     ros.spin_until(lambda: False, max(0.0, launch + TIMES[-1] - time.time()))
     vehicle.wait_for(r"mode GUIDED -> LAND", 10)
     vehicle.wait_for(r"disarmed \(landed in LAND\)", 30)
