@@ -322,7 +322,8 @@ class DetectorNode(Node):
                   "aligned_frames": s["aligned_frames"], "background_learnt_s": f"{s['learnt_s']:.2f}",
                   "blobs_cut": s["blobs_cut"]}
         if self.source is not None:
-            values.update(dropped=self.source.dropped, reconnects=self.source.reconnects)
+            values.update(dropped=self.source.dropped, unclocked=self.source.unclocked,
+                          reconnects=self.source.reconnects)
         self._diagnostics.publish(diagnostic_status(f"segame detector {self.camera_id}", self.camera_id, level,
                                                     message, values))
 

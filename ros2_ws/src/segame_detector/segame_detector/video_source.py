@@ -40,6 +40,11 @@ MAX_PIXELS = 3840 * 2160  # a larger frame is refused (size cap)
 # next one (a GOP later: at a camera's 1-2 fps under load, longer than READ_TIMEOUT, and the stream is never
 # read). RTSP over TCP (interleaved): no lost packets smearing frames over a lossy link, and no UDP ports to open
 CAPTURE_OPTIONS = {"rtsp_transport": "tcp", "flags": "low_delay", "analyzeduration": "500000", "probesize": "32768"}
+# [s] how long an RTSP stream's frames are held back waiting for its first RTCP sender report (RFC 3550 sends one
+# every 5 s at most; FFmpeg's server and Reolink's send the first within a second): until then a frame has no
+# capture time, and one stamped on arrival instead would carry the reader's load into its bearing. A camera that
+# sends no report in this long is read anyway, its frames unstamped (the detector then uses its frame_latency)
+SENDER_REPORT_WAIT = 6.0
 FLV_START_KEY = "segame_stream_start"  # onMetaData: wall-clock instant [s] of FLV timestamp 0 (the sim states it)
 
 
@@ -62,6 +67,10 @@ class CaptureClock:
                 self._origin = None
             self._envelope = self._origin is None  # a camera that states no start: the earliest arrival
         self._container = container
+
+    def awaits_report(self) -> bool:
+        """An RTSP stream whose first RTCP sender report has not come: its frames' capture times are not known yet."""
+        return self._container.format.name == "rtsp" and self._origin is None
 
     def captured(self, pts: int | None, arrival: float) -> float | None:
         if pts is None or not self._base:
@@ -111,6 +120,7 @@ class VideoSource:
         self.detail = ""
         self.decoded = 0
         self.dropped = 0
+        self.unclocked = 0  # frames held back: decoded before the stream stated its clock
         self.reconnects = 0
         self._thread = threading.Thread(target=self._run, name="video_source", daemon=True)
         quiet_opencv()
@@ -165,7 +175,7 @@ class VideoSource:
             return 0
         stream = container.streams.video[0]
         clock = CaptureClock(container, stream)
-        index = 0
+        index, opened = 0, self._clock()
         for decoded in container.decode(stream):
             if self._stop.is_set():
                 break
@@ -173,11 +183,15 @@ class VideoSource:
                 self.detail = f"frame of {decoded.width}x{decoded.height} refused"
                 return index
             arrival = self._clock()
-            image = decoded.to_ndarray(format="bgr24")
+            captured = clock.captured(decoded.pts, arrival)
             index += 1
             self.decoded += 1
+            if captured is None and clock.awaits_report() and arrival - opened < SENDER_REPORT_WAIT:
+                self.unclocked += 1
+                continue
+            image = decoded.to_ndarray(format="bgr24")
             with self._lock:
                 if self._newest is not None:
                     self.dropped += 1
-                self._newest = Frame(image, arrival, index, clock.captured(decoded.pts, arrival))
+                self._newest = Frame(image, arrival, index, captured)
         return index

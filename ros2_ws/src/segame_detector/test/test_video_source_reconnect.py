@@ -74,3 +74,59 @@ def test_a_camera_that_answers_but_stalls_is_retried_at_the_base_delay():
     away = _attempts(VideoSource("http://127.0.0.1:9/flv", time.time, backoff_base=1.0, backoff_max=30.0),
                      opened=False, attempts=6)
     assert away[-1] >= 0.8 * 30.0, away  # 1, 2, 4, 8, 16, 30 (jittered down by at most 20 %)
+
+
+class _RtspStream:
+    """What PyAV shows of an RTSP camera's video: the RTCP sender report's wall time (`start_time_realtime`)
+    is unknown until the report arrives, after `report_after` frames (or never)."""
+
+    def __init__(self, frames: int, report_after: int | None) -> None:
+        self.format = type("Format", (), {"name": "rtsp"})()
+        self.metadata: dict[str, str] = {}
+        self.start_time_realtime = None
+        stream = type("Stream", (), {"time_base": Fraction(1, 90000)})()
+        self.streams = type("Streams", (), {"video": [stream]})()
+        self._frames, self._report_after = frames, report_after
+
+    def decode(self, stream):
+        for k in range(self._frames):
+            if self._report_after is not None and k == self._report_after:
+                self.start_time_realtime = 1_700_000_000_000_000  # [us] NTP time of RTP pts 0
+            yield _Decoded(pts=9000 * k)
+
+
+class _Decoded:
+    width, height = 8, 6
+
+    def __init__(self, pts: int) -> None:
+        self.pts = pts
+
+    def to_ndarray(self, format: str) -> np.ndarray:
+        return np.zeros((self.height, self.width, 3), np.uint8)
+
+
+def _read_through(container: _RtspStream, clock) -> VideoSource:
+    """The source after reading the whole stream (nothing takes a frame: all but the newest count as dropped)."""
+    source = VideoSource("rtsp://127.0.0.1:9/h264Preview_01_main", clock)
+    source._read(container)
+    return source
+
+
+def test_rtsp_frames_decoded_before_the_first_sender_report_are_held_back():
+    """Until the first RTCP sender report no frame of an RTSP stream has a capture time; one handed out then
+    would be stamped on arrival, the reader's load in its bearing. Those frames are held back and counted."""
+    source = _read_through(_RtspStream(frames=10, report_after=3), time.time)
+    assert source.unclocked == 3 and source.dropped == 10 - 3 - 1, (source.unclocked, source.dropped)
+    assert source._newest.captured == 1_700_000_000.0 + 0.9  # pts 81000 at 90 kHz after the report's origin
+
+
+def test_an_rtsp_camera_that_sends_no_sender_report_is_read_after_the_wait():
+    """A camera that never sends a report is not a camera never read: after SENDER_REPORT_WAIT its frames
+    are handed out unstamped (the detector then uses its frame_latency)."""
+    from segame_detector.video_source import SENDER_REPORT_WAIT
+
+    ticks = iter(np.arange(0.0, 100.0, 1.0))  # [s] one second between decoded frames
+    source = _read_through(_RtspStream(frames=10, report_after=None), lambda: float(next(ticks)))
+    waited = int(np.ceil(SENDER_REPORT_WAIT)) - 1  # frames decoded within the wait (the clock starts at the open)
+    assert source.unclocked == waited and source.dropped == 10 - waited - 1, (source.unclocked, source.dropped)
+    assert source._newest is not None and source._newest.captured is None
