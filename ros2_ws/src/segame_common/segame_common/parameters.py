@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import Field, fields
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
 
 def read_only_text(description: str) -> ParameterDescriptor:
@@ -27,6 +27,8 @@ def settings_descriptor(f: Field) -> ParameterDescriptor:
     range unless it is text, a flag or unbounded."""
     lo, hi = f.metadata["range"]
     description = f.metadata["description"]
+    if isinstance(f.default, tuple):  # a list of names (topics, patterns)
+        return ParameterDescriptor(description=description, read_only=True, type=ParameterType.PARAMETER_STRING_ARRAY)
     if lo is None or isinstance(f.default, bool | str):
         return read_only_text(description)
     if isinstance(f.default, int):
@@ -37,9 +39,14 @@ def settings_descriptor(f: Field) -> ParameterDescriptor:
 def declare_settings(node, settings_class: type, prefix: str = "") -> None:
     """One read-only parameter `prefix + field` per field of a settings dataclass, its default the field's."""
     for f in fields(settings_class):
-        node.declare_parameter(prefix + f.name, f.default, settings_descriptor(f))
+        default = list(f.default) if isinstance(f.default, tuple) else f.default  # ROS arrays are lists
+        node.declare_parameter(prefix + f.name, default, settings_descriptor(f))
 
 
 def read_settings(node, settings_class: type, prefix: str = ""):
     """The settings dataclass built from the node's parameters declared by `declare_settings`."""
-    return settings_class(**{f.name: node.get_parameter(prefix + f.name).value for f in fields(settings_class)})
+    values = {}
+    for f in fields(settings_class):
+        value = node.get_parameter(prefix + f.name).value
+        values[f.name] = tuple(value) if isinstance(f.default, tuple) else value
+    return settings_class(**values)

@@ -55,6 +55,17 @@ from .site import SiteError, bundled_site, load_site
 MAX_OPTIONS_BYTES = 64 * 1024  # options_yaml of a solve request
 SOLVER_THREAD = "solver"
 
+NODE_PARAMETERS = (
+    # name, default, description, range
+    ("site_file", "", "site YAML to solve (docs/site-format.md); \"\" = the bundled case study", None),
+    ("frame_id", "map", "frame of every published pose (REP 105)", None),
+    ("schedule_epoch", 0.0, "UTC time [s] the pan schedules are phased from; 0 = the time the plan is published",
+     (0.0, 1e10)),
+    ("publish_markers", True, "publish RViz markers on /segame/plan/markers", None),
+    ("publish_placement", "lne", "lne: the local Nash equilibrium; robust: the double-oracle placement and its "
+     "global attacker path (needs solver.robust_rounds > 0)", None),
+    ("diagnostics_period", 1.0, "period of /diagnostics status [s]", (0.05, 60.0)),
+)
 SOLVER_PARAMETERS = {
     # name: (description, range); defaults are SolverOptions' (occlusion: the site's own setting = false)
     "initializer": ("attacker start each round: grid | stp_rrt | straight", None),
@@ -89,6 +100,16 @@ def _descriptor(description: str, rng) -> ParameterDescriptor:
     return d
 
 
+def _declare_checked(node: PlannerNode, name: str, default, descriptor: ParameterDescriptor) -> None:
+    try:
+        node.declare_parameter(name, default, descriptor)
+    except (InvalidParameterValueException, rclpy.exceptions.InvalidParameterTypeException) as exc:
+        message = f"parameter {name}: {exc}; fix it in the params file (default {default!r} used)"
+        node.get_logger().error(message)
+        node._config_errors.append(f"parameter {name} invalid")
+        node.declare_parameter(name, default, descriptor, ignore_override=True)
+
+
 class PlannerNode(Node):
     def __init__(self) -> None:
         super().__init__("planner")
@@ -99,18 +120,7 @@ class PlannerNode(Node):
         except FileNotFoundError:
             pass
         self._default_site = default_site
-        self._declare("site_file", "", "site YAML to solve (docs/site-format.md); \"\" = the bundled case study", None)
-        self._declare("frame_id", "map", "frame of every published pose (REP 105)", None)
-        self._declare("schedule_epoch", 0.0,
-                      "UTC time [s] the pan schedules are phased from; 0 = the time the plan is published",
-                      (0.0, 1e10))
-        self._declare("publish_markers", True, "publish RViz markers on /segame/plan/markers", None)
-        self._declare("publish_placement", "lne",
-                      "lne: the local Nash equilibrium; robust: the double-oracle placement and its global "
-                      "attacker path (needs solver.robust_rounds > 0)", None)
-        self._declare("diagnostics_period", 1.0, "period of /diagnostics status [s]", (0.05, 60.0))
-        for name, (description, rng) in SOLVER_PARAMETERS.items():
-            self._declare(f"solver.{name}", solver_parameter_default(name), description, rng)
+        self._declare()
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self._pub_mounts = self.create_publisher(SensorMountArray, "/segame/plan/mounts", PLAN_QOS)
@@ -144,15 +154,13 @@ class PlannerNode(Node):
             self._start_solve(self._site_file(), None)
 
     # ---------------------------------------------------------------- parameters
-    def _declare(self, name: str, default, description: str, rng) -> None:
-        descriptor = _descriptor(description, rng)
-        try:
-            self.declare_parameter(name, default, descriptor)
-        except (InvalidParameterValueException, rclpy.exceptions.InvalidParameterTypeException) as exc:
-            message = f"parameter {name}: {exc}; fix it in the params file (default {default!r} used)"
-            self.get_logger().error(message)
-            self._config_errors.append(f"parameter {name} invalid")
-            self.declare_parameter(name, default, descriptor, ignore_override=True)
+    def _declare(self) -> None:
+        """Every parameter; a params-file value out of its range or of the wrong type is reported once (an ERROR
+        on /diagnostics, no solve) and its default is kept, so the node stays up for a corrected set."""
+        for name, default, description, rng in NODE_PARAMETERS:
+            _declare_checked(self, name, default, _descriptor(description, rng))
+        for name, (description, rng) in SOLVER_PARAMETERS.items():
+            _declare_checked(self, f"solver.{name}", solver_parameter_default(name), _descriptor(description, rng))
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         """A runtime change is checked by the same schema as a solve request; refused with one line."""

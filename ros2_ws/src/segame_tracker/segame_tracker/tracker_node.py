@@ -10,12 +10,11 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import MISSING, fields
 
 from rclpy.node import Node
 from segame_common.diagnostics import OK, WARN, DiagnosticsPublisher, diagnostic_status
 from segame_common.node_main import run_node
-from segame_common.parameters import read_only_float, read_only_int, read_only_text
+from segame_common.parameters import declare_settings, read_only_float, read_only_text, read_settings
 from segame_common.qos import EVENT_QOS, PLAN_QOS, STATE_QOS
 from segame_msgs.msg import FusedTrackArray, SensorMountArray, SightingArray
 from std_msgs.msg import Header
@@ -30,20 +29,8 @@ PROBLEM_LOG_PERIOD = 5.0  # [s] at most one line per refused-input kind this oft
 class TrackerNode(Node):
     def __init__(self) -> None:
         super().__init__("tracker")
-        self.declare_parameter("frame_id", "map", read_only_text("frame of positions and angles (REP 105)"))
-        self.declare_parameter("publish_rate", 10.0, read_only_float("/segame/tracks publication rate [Hz]", 1.0,
-                                                                     100.0))
-        self.declare_parameter("sightings_topic", "/segame/sightings", read_only_text("SightingArray input"))
-        self.declare_parameter("tracks_topic", "/segame/tracks", read_only_text("FusedTrackArray output"))
-        self.declare_parameter("mounts_topic", "/segame/plan/mounts", read_only_text("the plan's mounts"))
-        values = {}
-        for f in fields(TrackerConfig):
-            lo, hi = f.metadata["range"]
-            desc = f.metadata["description"]
-            default = f.default if f.default is not MISSING else None
-            descriptor = read_only_int(desc, lo, hi) if isinstance(default, int) else read_only_float(desc, lo, hi)
-            values[f.name] = self.declare_parameter(f.name, default, descriptor).value
-        self.core = FusedTracker(TrackerConfig(**values))
+        self._declare()
+        self.core = FusedTracker(read_settings(self, TrackerConfig))
         p = lambda name: self.get_parameter(name).value  # noqa: E731
         self.frame_id = p("frame_id")
         self._last_logged: dict[str, float] = {}
@@ -55,6 +42,15 @@ class TrackerNode(Node):
         self.create_timer(1.0 / p("publish_rate"), self._publish)
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(f"tracker: sightings from {p('sightings_topic')}, tracks on {p('tracks_topic')}")
+
+    def _declare(self) -> None:
+        self.declare_parameter("frame_id", "map", read_only_text("frame of positions and angles (REP 105)"))
+        self.declare_parameter("publish_rate", 10.0, read_only_float("/segame/tracks publication rate [Hz]", 1.0,
+                                                                     100.0))
+        self.declare_parameter("sightings_topic", "/segame/sightings", read_only_text("SightingArray input"))
+        self.declare_parameter("tracks_topic", "/segame/tracks", read_only_text("FusedTrackArray output"))
+        self.declare_parameter("mounts_topic", "/segame/plan/mounts", read_only_text("the plan's mounts"))
+        declare_settings(self, TrackerConfig)
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9

@@ -18,10 +18,10 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from segame_common.diagnostics import OK, WARN, DiagnosticsPublisher, diagnostic_status
 from segame_common.node_main import run_node
+from segame_common.parameters import declare_settings, read_settings
 
 from .config import RecorderConfig
 from .message_definitions import ros2msg_definition
-from .node_parameters import declare_from
 from .recording import BagWriter
 
 # Per-topic queue of a subscription: what the recorder may fall behind by before DDS drops the oldest (a
@@ -58,7 +58,8 @@ def share_dir(package: str) -> Path:
 class RecorderNode(Node):
     def __init__(self) -> None:
         super().__init__("recorder")
-        self.config = cfg = declare_from(self, RecorderConfig)
+        self._declare()
+        self.config = cfg = read_settings(self, RecorderConfig)
         Path(cfg.output).parent.mkdir(parents=True, exist_ok=True)
         self.bag = BagWriter(cfg.output, lambda t: ros2msg_definition(t, share_dir), int(cfg.max_megabytes * 1e6))
         self._refused: set[str] = set()
@@ -66,6 +67,9 @@ class RecorderNode(Node):
         self.create_timer(cfg.discovery_period, self._discover)
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(f"recorder: writing {cfg.output}, topics {', '.join(cfg.topics)}")
+
+    def _declare(self) -> None:
+        declare_settings(self, RecorderConfig)
 
     def _wanted(self, topic: str) -> bool:
         return any(fnmatch.fnmatchcase(topic, pattern) for pattern in self.config.topics)

@@ -27,6 +27,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from segame_common.diagnostics import DIAGNOSTICS_TOPIC, OK, WARN, DiagnosticsPublisher, diagnostic_status
 from segame_common.node_main import run_node
+from segame_common.parameters import declare_settings, read_settings
 from segame_common.qos import EVENT_QOS, IMAGE_QOS, PLAN_QOS, STATE_QOS
 from segame_common.time_conversions import seconds_from_time
 from segame_msgs.msg import AttackerPath, FusedTrackArray, PtzState, SensorMountArray, SightingArray
@@ -36,7 +37,6 @@ from . import scene
 from .config import ViewerConfig
 from .conversions import mounts_from_plan, ray_from_sighting, tracks_from_msg, waypoints_from_path
 from .message_definitions import ros2msg_definition
-from .node_parameters import declare_from
 from .site import load_site_view
 
 PROBLEM_LOG_PERIOD = 5.0  # [s] at most one line per refused-input kind this often
@@ -51,7 +51,8 @@ def share_dir(package: str) -> Path:
 class ViewerNode(Node):
     def __init__(self) -> None:
         super().__init__("viewer")
-        self.config = cfg = declare_from(self, ViewerConfig)
+        self._declare()
+        self.config = cfg = read_settings(self, ViewerConfig)
         self.site = load_site_view(cfg.site_file) if cfg.site_file else None
         self._lock = threading.Lock()
         self._mounts: dict[str, scene.MountView] = {}
@@ -81,6 +82,9 @@ class ViewerNode(Node):
         self.create_timer(1.0, self._republish_static)
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(f"viewer: serving ws://{cfg.host}:{self.server.port}")
+
+    def _declare(self) -> None:
+        declare_settings(self, ViewerConfig)
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
