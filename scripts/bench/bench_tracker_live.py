@@ -26,6 +26,7 @@ import argparse
 import math
 import os
 import random
+import re
 import secrets
 import sys
 import tempfile
@@ -87,12 +88,18 @@ def joint_view_fraction(points: np.ndarray, mounts: list, schedules: list, half_
 
 
 def common_point(site, mounts: list, schedules: list, hfov: float, width: int, max_range: float,
-                 altitude: float, min_pixels: float) -> tuple[np.ndarray, float]:
-    """The point at `altitude` both cameras see for the largest share of their sweeps (10% margin inside the
-    view's edges), outside every building and in line of sight of both, no further than `max_range` and than
-    where the drone spans `min_pixels`, its rays crossing at >= MIN_CROSSING; and that share."""
+                 altitude: float | None, min_pixels: float, height: int | None = None,
+                 radius: float = 0.0) -> tuple[np.ndarray, float]:
+    """The point at `altitude` (None: the mounts' mean height) both cameras see for the largest share of their
+    sweeps (10% margin inside the view's edges), outside every building and in line of sight of both, no further
+    than `max_range` and than where the drone spans `min_pixels`, its rays crossing at >= MIN_CROSSING, and inside
+    both cameras' vertical view (the sim's cameras do not tilt: at 30 deg across 16:9 they see 8.6 deg above and
+    below the horizon) with the same margin wherever the drone is on its circle of `radius`; and that share."""
     from segame_planner.site import segments_hit_building
 
+    if altitude is None:
+        altitude = float(np.mean([m[2] for m in mounts]))
+    vertical = math.atan(math.tan(hfov / 2) * (height or width * 9 / 16) / width)  # [rad] half the vertical view
     reach = min(max_range, DRONE_SPAN / (min_pixels * hfov / width))
     a, b = (np.asarray(m[:2], dtype=float) for m in mounts)
     lo, hi = np.minimum(a, b) - reach, np.maximum(a, b) + reach
@@ -102,6 +109,8 @@ def common_point(site, mounts: list, schedules: list, hfov: float, width: int, m
     ua, ub = (pts - a) / ra[:, None].clip(1e-9), (pts - b) / rb[:, None].clip(1e-9)
     crossing = np.arccos(np.clip(np.abs(np.einsum("ni,ni->n", ua, ub)), 0.0, 1.0))
     keep = (ra <= reach) & (rb <= reach) & (ra > 2.0) & (rb > 2.0) & (crossing >= MIN_CROSSING)
+    for r, m in ((ra, mounts[0]), (rb, mounts[1])):  # the steepest the drone is seen at, nearest on its circle
+        keep &= np.arctan2(abs(altitude - m[2]), np.maximum(r - radius, 1e-3)) <= 0.9 * vertical
     x0, x1, y0, y1 = site.bounds
     keep &= (pts[:, 0] > x0 + 1) & (pts[:, 0] < x1 - 1) & (pts[:, 1] > y0 + 1) & (pts[:, 1] < y1 - 1)
     pts, ra, rb = pts[keep], ra[keep], rb[keep]
@@ -114,7 +123,8 @@ def common_point(site, mounts: list, schedules: list, hfov: float, width: int, m
             clear &= ~segments_hit_building(start, pts, building)
     pts, ra, rb = pts[clear], ra[clear], rb[clear]
     if not len(pts):
-        raise SystemExit(f"no point within {reach:.1f} m of both cameras ({a}, {b}) is in the sight of both")
+        raise SystemExit(f"no point within {reach:.1f} m of both cameras ({a}, {b}) is in the sight and the "
+                         "vertical view of both")
     share = joint_view_fraction(pts, mounts, schedules, 0.9 * hfov / 2)
     best = np.lexsort((np.maximum(ra, rb), -np.round(share, 2)))[0]
     return np.array([*pts[best], altitude]), float(share[best])
@@ -134,6 +144,7 @@ class Listener:
         self.rclpy = rclpy
         self.node = rclpy.create_node("bench_tracker_live")
         self.plans, self.odometry, self.sightings, self.tracks, self.diagnostics = [], [], [], [], {}
+        self.history: dict[str, list[tuple[float, dict]]] = {}  # status name -> (arrival, values), every message
         self.truth = {c: [] for c in cameras}
         self.states = {c: [] for c in cameras}
         self.node.create_subscription(SensorMountArray, "/segame/plan/mounts", self.plans.append, PLAN_QOS)
@@ -152,7 +163,9 @@ class Listener:
 
     def _on_diagnostics(self, msg) -> None:
         for status in msg.status:
-            self.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
+            values = {kv.key: kv.value for kv in status.values}
+            self.diagnostics[status.name] = values
+            self.history.setdefault(status.name, []).append((time.time(), values))
 
     def spin_for(self, seconds: float, poll=None) -> None:
         deadline = time.monotonic() + seconds
@@ -195,7 +208,8 @@ def true_pans(listener: Listener, camera: str, stamps: np.ndarray) -> np.ndarray
     return np.interp(stamps, t, np.unwrap([r[1] for r in rows])) if len(rows) > 1 else np.full(len(stamps), np.nan)
 
 
-def camera_lines(listener: Listener, mounts: dict, times: np.ndarray, positions: np.ndarray) -> list[str]:
+def camera_lines(listener: Listener, mounts: dict, times: np.ndarray, positions: np.ndarray, min_pixels: float,
+                 min_rate: float) -> list[str]:
     """Per camera: sightings, those on the drone, their angle errors against the stated sigmas, the capture-stamp
     lag that fits truth best, and the pan the detector placed each frame at against the sim's true pan."""
     lines = []
@@ -207,8 +221,9 @@ def camera_lines(listener: Listener, mounts: dict, times: np.ndarray, positions:
         sigmas = np.array([(s.bearing_stddev, s.elevation_stddev) for s in own]).reshape(-1, 2)
         on = np.abs(angle_errors(stamps, measured, mount, times, positions)[:, 0]) < MATCH
         if not on.any():
-            lines += [f"{cam}: {len(own)} sightings, none on the drone", state_line(listener, cam, times[0] + 1,
-                                                                                   times[-1] - 1)]
+            lines += [f"{cam}: {len(own)} sightings, none on the drone",
+                      why_no_sightings(listener, cam, times[0] + 1, times[-1] - 1, min_pixels, min_rate),
+                      state_line(listener, cam, times[0] + 1, times[-1] - 1)]
             continue
         e = angle_errors(stamps[on], measured[on], mount, times, positions)
         lags = np.arange(-1.0, 1.0001, 0.01)
@@ -259,7 +274,7 @@ def state_line(listener: Listener, cam: str, t0: float, t1: float) -> str:
 
 
 def track_lines(listener: Listener, times: np.ndarray, positions: np.ndarray, arrived: float,
-                q: float) -> list[str]:
+                q: float, mounts: dict) -> list[str]:
     """The fused (3-D) tracks against truth: per track id, and over the drone's own (those whose median error is
     under ON_DRONE m; the others are tracks of clutter rays paired across the cameras)."""
     fused = [(seconds_of(m.header.stamp), t) for m in listener.tracks for t in m.tracks
@@ -300,7 +315,94 @@ def track_lines(listener: Listener, times: np.ndarray, positions: np.ndarray, ar
                f"{nees_band(nees_f, at)} as filtered (each state taken back to its last update, "
                f"{np.median(stamps[drone] - at):.2f} s earlier at the median; error there RMS "
                f"{math.sqrt(np.mean(np.sum(d_f ** 2, axis=1))):.3f} m)")
-    return out
+    return out + [two_camera_line([t for (_, t), d in zip(fused, drone, strict=True) if d], stamps[drone],
+                                  filtered, times, positions, mounts)]
+
+
+def two_camera_line(tracks: list, stamps: np.ndarray, filtered: list, times: np.ndarray, positions: np.ndarray,
+                    mounts: dict, reach: float = 30.0) -> str:
+    """Issue 36's figure: the drone's 3-D states that two cameras updated (`cameras`), with the drone within `reach`
+    of both, against truth, as published and as filtered (at their last update), with the filtered NEES."""
+    both = np.array([len(t.cameras) >= 2 for t in tracks])
+    truth = truth_at(times, positions, stamps)
+    near = np.max([np.linalg.norm(truth - np.asarray(m), axis=1) for m in mounts.values()], axis=0) <= reach
+    keep = both & near
+    if not keep.any():
+        return f"no 3-D state of the drone updated by two cameras within {reach:g} m"
+    pub = np.array([(t.position.x, t.position.y, t.position.z) for t in tracks])[keep] - truth[keep]
+    at = np.array([f[0] for f in filtered])[keep]
+    d_f = np.array([f[1] for f in filtered])[keep] - truth_at(times, positions, at)
+    nees_f = np.array([float(d @ np.linalg.solve(f[2], d)) for f, d in
+                       zip([f for f, k in zip(filtered, keep, strict=True) if k], d_f, strict=True)])
+    rms = lambda d: math.sqrt(np.mean(np.sum(d ** 2, axis=1)))  # noqa: E731
+    return (f"two cameras, <= {reach:g} m from both: {int(keep.sum())} states; position error RMS {rms(d_f):.3f} m "
+            f"filtered, {rms(pub):.3f} m as published; NEES as filtered {nees_band(nees_f, at)}")
+
+
+CUE_LINE = re.compile(r"^\[\w+\] \[(?P<stamp>[0-9.]+)\] \[[^]]*\]: cue on track (?P<track>\d+) "
+                      r"(?P<what>for at most|ends after)")
+BACK_WITHIN = math.radians(1.0)  # [rad] back on the schedule: within this of psi(t) ...
+BACK_HOLD = 2.0  # [s] ... and staying so this long (bench_cue.py's definition)
+
+
+def cue_spans(log: Path) -> list[tuple[int, float, float]]:
+    """(track id, start, end) of each cue a driver's log names [s, ROS time]; end NaN while it lasts."""
+    spans: list[list] = []
+    for line in log.read_text(errors="replace").splitlines() if log.exists() else []:
+        m = CUE_LINE.match(line)
+        if m and m["what"] == "for at most":
+            spans.append([int(m["track"]), float(m["stamp"]), math.nan])
+        elif m and spans and spans[-1][0] == int(m["track"]):
+            spans[-1][2] = float(m["stamp"])
+    return [tuple(x) for x in spans]
+
+
+def cue_lines(log_dir: Path, listener: Listener, schedules: dict, width: int) -> list[str]:
+    """Each cue the drivers logged: the share of the cue's frames (the sim's CameraTruth of the cued camera) with
+    the drone in the central third of the frame's width, and, after it ends, when the camera's true pan is back
+    within BACK_WITHIN of psi(t) for BACK_HOLD s, against the sweep's period."""
+    from segame_common.pan_schedule import pan_angle
+
+    out = []
+    for cam, (psi0, half, period, epoch) in schedules.items():
+        rows = sorted((seconds_of(m.header.stamp), m) for m in listener.truth[cam])
+        t = np.array([r[0] for r in rows])
+        for track, start, end in cue_spans(log_dir / f"ptz_{cam}.log"):
+            last = end if math.isfinite(end) else (t[-1] if len(t) else start)
+            during = [m for s, m in rows if start <= s <= last]
+            central = [m.status == m.STATUS_IN_VIEW and abs(m.u - 0.5 * (width - 1)) <= width / 6 for m in during]
+            line = (f"cue {cam} on track {track}: {last - start:.1f} s, drone in the central third in "
+                    f"{100 * np.mean(central) if central else math.nan:.1f}% of {len(during)} frames")
+            if not math.isfinite(end):
+                out.append(line + "; it had not ended when the flight did")
+                continue
+            after = t > end
+            off = np.array([(m.pan - pan_angle(s - epoch, psi0, half, period) + math.pi) % (2 * math.pi) - math.pi
+                            for s, m in rows if s > end])
+            back = next((t[after][k] - end for k in range(len(off)) if np.all(
+                np.abs(off[k:][t[after][k:] <= t[after][k] + BACK_HOLD]) < BACK_WITHIN)
+                and t[after][-1] >= t[after][k] + BACK_HOLD), math.nan)
+            at_period = off[t[after] <= end + period]
+            out.append(line + f"; back within {math.degrees(BACK_WITHIN):g} deg of psi(t) (for {BACK_HOLD:g} s) "
+                       f"{back:.1f} s after it ended (sweep period {period:.1f} s); off psi(t) one period after: "
+                       f"{math.degrees(abs(at_period[-1])) if len(at_period) else math.nan:.2f} deg")
+    return out or ["cues: none logged by the drivers"]
+
+
+def nis_line(listener: Listener, t0: float, t1: float) -> str:
+    """The tracker's NIS over the flight (its /diagnostics: the mean over each second's updates of 3-D tracks and
+    their number), pooled, against the 95% band of a mean of that many chi-square(2) draws (scipy.stats)."""
+    from scipy.stats import chi2
+
+    rows = [(float(v["nis_mean"]), int(v["nis_updates"])) for t, v in listener.history.get("segame/tracker", [])
+            if t0 <= t <= t1 and v.get("nis_mean") and v.get("nis_updates", "0").isdigit()
+            and int(v["nis_updates"]) > 0]
+    n = sum(k for _, k in rows)
+    if not n:
+        return "tracker NIS: no update of a 3-D track"
+    band = chi2.ppf([0.025, 0.975], 2 * n) / n
+    return (f"tracker NIS (2 dof) over the flight: mean {sum(m * k for m, k in rows) / n:.3f} over {n} updates, "
+            f"95% band [{band[0]:.3f}, {band[1]:.3f}]")
 
 
 def filtered_state(track, stamp: float, q: float) -> tuple[float, np.ndarray, np.ndarray]:
@@ -353,13 +455,14 @@ def run(args: argparse.Namespace) -> int:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     overrides = {"sim": {"credentials_file": str(creds), "path_source": "pose", "cameras": cameras,
                          "video_width": args.width, "video_height": args.height, "video_fps": args.fps},
-                 "ptz_${camera}": {"credentials_file": str(creds)},
+                 "ptz_${camera}": {"credentials_file": str(creds), "cue_mode": "on_confirm" if args.cue else "off"},
                  "detector_${camera}": {"credentials_file": str(creds)}}
+    overrides["planner"] = {"solver.deadline": args.solve_deadline}
     site_file = SITE
     if args.site == "two_cameras":
         site_file = tmp / "two_cameras.yaml"
         site_file.write_text(yaml.safe_dump(two_camera_site()))
-        overrides["planner"] = {"site_file": str(site_file)}
+        overrides["planner"]["site_file"] = str(site_file)
         overrides["sim"]["site_file"] = str(site_file)
         cameras = overrides["sim"]["cameras"] = ["cam_west", "cam_east"]
     site = load_site(site_file)
@@ -382,7 +485,7 @@ def run(args: argparse.Namespace) -> int:
                       seconds_of(by_id[c].schedule.epoch)) for c in cameras]
         hfov = float(facility_hfov(facility))
         centre, share = common_point(site, list(mounts.values()), schedules, hfov, args.width, args.max_range,
-                                     args.altitude, args.min_pixels)
+                                     args.altitude, args.min_pixels, args.height, args.radius)
         ranges = [math.dist(centre, m) for m in mounts.values()]
         print(f"plan {plan.plan_id}: mounts {mounts}; the drone circles {args.radius} m about "
               f"({centre[0]:.2f}, {centre[1]:.2f}, {centre[2]:.2f}) at {ranges[0]:.1f} / {ranges[1]:.1f} m, in both "
@@ -402,16 +505,20 @@ def run(args: argparse.Namespace) -> int:
 
         timer = listener.node.create_timer(0.1, publish)  # noqa: F841 - kept alive by the node
         warm = wait_warm(listener, cameras, facility.poll, args.ready_timeout)
-        print(f"detectors judging frames {warm:.0f} s after ready", flush=True)
+        rates = ", ".join(f"{c} {judged(listener, c, 'fps'):.0f}" for c in cameras)
+        print(f"detectors warm {warm:.0f} s after ready (frames judged in their last second: {rates}); "
+              f"load {load()}", flush=True)
         arrived = wait_arrival(listener, centre, args.radius, facility.poll)
         print(f"the drone is on its circle {time.time() - arrived:.1f} s ago; flying {args.seconds:g} s", flush=True)
+        flight = time.time()
         listener.spin_for(args.seconds, facility.poll)
+        flight = (flight, time.time())
         dead = facility.dead()
     times, positions = truth_arrays([m for m in listener.odometry if seconds_of(m.header.stamp) >= arrived])
     if len(times) < 2:
         print("no truth after the drone's arrival", file=sys.stderr)
         return 1
-    for line in camera_lines(listener, mounts, times, positions):
+    for line in camera_lines(listener, mounts, times, positions, args.min_pixels, args.min_judged_rate):
         print(line)
     for cam in cameras:
         d = listener.diagnostics.get(f"segame detector {cam}", {})
@@ -422,9 +529,15 @@ def run(args: argparse.Namespace) -> int:
               f"median/90th/max {quartiles} s over {len(late)} sighting messages; "
               + ", ".join(f"{k} {d.get(k, '-')}" for k in ("frames", "skipped_no_pan", "blobs_cut", "sightings",
                                                           "background_learnt_s")))
+        rate = judged_rate(listener, cam, *flight)
+        print(f"detector {cam} judged {rate:.2f} frames/s over the flight"
+              + (f" (under --min-judged-rate {args.min_judged_rate:g})" if rate < args.min_judged_rate else ""))
     print("tracker:", {k: v for k, v in listener.diagnostics.get("segame/tracker", {}).items()})
+    print(nis_line(listener, *flight))
     q = yaml.safe_load(TRACKER_PARAMS.read_text())["/**"]["ros__parameters"]["process_noise"]
-    for line in track_lines(listener, times, positions, arrived, q):
+    for line in track_lines(listener, times, positions, arrived, q, mounts):
+        print(line)
+    for line in cue_lines(tmp / "logs", listener, dict(zip(cameras, schedules, strict=True)), args.width):
         print(line)
     print(f"dead nodes: {dead}; load {load()}; logs in {tmp / 'logs'}")
     listener.close()
@@ -442,19 +555,73 @@ def facility_hfov(facility) -> float:
     return next(iter(entries.values())).hfov
 
 
-def wait_warm(listener: Listener, cameras: list[str], poll, timeout: float, frames: int = 15) -> float:
-    """Seconds until every camera's detector has judged `frames` frames (its /diagnostics, as the trial waits)."""
+def judged(listener: Listener, cam: str, key: str = "frames") -> float:
+    """The newest value of a detector's /diagnostics counter `key` (0 before the first)."""
+    value = listener.diagnostics.get(f"segame detector {cam}", {}).get(key, "0")
+    try:
+        return float(value)
+    except ValueError:
+        return 0.0
+
+
+def wait_warm(listener: Listener, cameras: list[str], poll, timeout: float, learnt: float = 3.0,
+              frames: int = 15) -> float:
+    """Seconds until every camera's detector has judged `frames` frames and learnt its background for `learnt` s of
+    stream time (its /diagnostics): the events a detector needs before it can report, waited for however slowly a
+    loaded machine gets there; past `timeout` the bench stops, naming each detector's state."""
     t0 = time.monotonic()
-
-    def judged(cam: str) -> int:
-        value = listener.diagnostics.get(f"segame detector {cam}", {}).get("frames", "0")
-        return int(value) if value.isdigit() else 0
-
-    while min(judged(c) for c in cameras) < frames:
+    while min(min(judged(listener, c), judged(listener, c, "background_learnt_s") * frames / learnt)
+              for c in cameras) < frames:
         if time.monotonic() - t0 > timeout:
-            raise SystemExit(f"detectors not judging frames after {timeout:g} s: {[judged(c) for c in cameras]}")
+            raise SystemExit(f"detectors not warm after {timeout:g} s: " + "; ".join(
+                f"{c} " + ", ".join(f"{k} {listener.diagnostics.get(f'segame detector {c}', {}).get(k, '-')}"
+                                   for k in ("stream_state", "frames", "background_learnt_s", "reconnects"))
+                for c in cameras))
         listener.spin_for(0.2, poll)
     return time.monotonic() - t0
+
+
+def judged_rate(listener: Listener, cam: str, t0: float, t1: float) -> float:
+    """Frames a second the camera's detector judged between wall times t0 and t1 (its `frames` counter)."""
+    rows = [(t, float(v.get("frames", "nan"))) for t, v in listener.history.get(f"segame detector {cam}", [])
+            if t0 <= t <= t1]
+    return (rows[-1][1] - rows[0][1]) / (rows[-1][0] - rows[0][0]) if len(rows) > 1 and rows[-1][0] > rows[0][0] \
+        else math.nan
+
+
+def counter_rise(listener: Listener, cam: str, key: str, t0: float, t1: float) -> str:
+    rows = [v.get(key) for t, v in listener.history.get(f"segame detector {cam}", []) if t0 <= t <= t1]
+    rows = [float(r) for r in rows if r not in (None, "")]
+    return f"{rows[-1] - rows[0]:.0f}" if len(rows) > 1 else "-"
+
+
+def why_no_sightings(listener: Listener, cam: str, t0: float, t1: float, min_pixels: float,
+                     min_rate: float) -> str:
+    """What the flight gave a camera that reported nothing on the drone (wall times t0..t1): the sim's frames with
+    the drone in view and at least `min_pixels` across, and what its detector did with the frames it judged; and
+    the first of those that explains it."""
+    truth = [m for m in listener.truth[cam] if t0 <= seconds_of(m.header.stamp) <= t1]
+    seen = [m for m in truth if m.status == m.STATUS_IN_VIEW and m.size >= min_pixels]
+    rate = judged_rate(listener, cam, t0, t1)
+    rise = {k: counter_rise(listener, cam, k, t0, t1) for k in ("frames", "skipped_no_pan", "blobs_cut",
+                                                                 "reconnects", "unclocked")}
+    learnt = judged(listener, cam, "background_learnt_s")
+    if not seen:
+        verdict = f"the drone was never in its view at >= {min_pixels:g} px"
+    elif not rate > 0:
+        verdict = "its detector judged no frame"
+    elif rate < min_rate:
+        verdict = f"its detector judged {rate:.2f} frames/s, under the {min_rate:g} it needs (CPU)"
+    elif float(rise["skipped_no_pan"] if rise["skipped_no_pan"] != "-" else 0) > 0.5 * len(seen):
+        verdict = "most frames had no PtzState to place them"
+    elif learnt < 1.0:
+        verdict = "its background kept starting over"
+    else:
+        verdict = "the detector refused the drone's blobs (blobs_cut) or its tracks"
+    return (f"  {cam} no sightings on the drone: {verdict}. Sim frames {len(truth)}, the drone in view at >= "
+            f"{min_pixels:g} px in {len(seen)} (median span {np.median([m.size for m in seen]) if seen else 0:.1f} "
+            f"px); detector judged {rate:.2f} frames/s, " + ", ".join(f"{k} +{v}" for k, v in rise.items())
+            + f", background learnt {learnt:.1f} s")
 
 
 def wait_arrival(listener: Listener, centre: np.ndarray, radius: float, poll, timeout: float = 60.0) -> float:
@@ -480,10 +647,17 @@ def main() -> int:
     ap.add_argument("--fps", type=float, default=10.0)
     ap.add_argument("--max-range", type=float, default=12.0, help="[m] the common point's furthest camera")
     ap.add_argument("--min-pixels", type=float, default=5.0, help="[px] the drone's span there, in both cameras")
-    ap.add_argument("--altitude", type=float, default=3.0, help="[m]")
+    ap.add_argument("--altitude", type=float, default=None,
+                    help="[m] of the drone's circle; default the mounts' mean height (inside both vertical views)")
     ap.add_argument("--radius", type=float, default=0.6, help="[m] of the drone's circle")
     ap.add_argument("--circle-period", type=float, default=8.0, help="[s]")
-    ap.add_argument("--ready-timeout", type=float, default=300.0, help="[s]")
+    ap.add_argument("--ready-timeout", type=float, default=300.0,
+                    help="[s] for the plan, and for the detectors to warm")
+    ap.add_argument("--solve-deadline", type=float, default=30.0,
+                    help="[s] the planner's solver.deadline (0 = none: minutes on a loaded machine)")
+    ap.add_argument("--cue", action="store_true", help="drivers with cue_mode on_confirm: the cue figures")
+    ap.add_argument("--min-judged-rate", type=float, default=2.0,
+                    help="[frames/s] a detector judging fewer is named as the reason it reports nothing")
     return run(ap.parse_args())
 
 
