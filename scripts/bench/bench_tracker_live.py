@@ -339,7 +339,7 @@ def two_camera_line(tracks: list, stamps: np.ndarray, filtered: list, times: np.
             f"filtered, {rms(pub):.3f} m as published; NEES as filtered {nees_band(nees_f, at)}")
 
 
-CUE_LINE = re.compile(r"^\[\w+\] \[(?P<stamp>[0-9.]+)\] \[[^]]*\]: cue on track (?P<track>\d+) "
+CUE_LINE = re.compile(r"^\[\w+\] \[(?P<stamp>[0-9.]+)\] \[[^]]*\]: (\S+: )?cue on track (?P<track>\d+) "
                       r"(?P<what>for at most|ends after)")
 BACK_WITHIN = math.radians(1.0)  # [rad] back on the schedule: within this of psi(t) ...
 BACK_HOLD = 2.0  # [s] ... and staying so this long (bench_cue.py's definition)
@@ -367,7 +367,9 @@ def cue_lines(log_dir: Path, listener: Listener, schedules: dict, width: int) ->
     for cam, (psi0, half, period, epoch) in schedules.items():
         rows = sorted((seconds_of(m.header.stamp), m) for m in listener.truth[cam])
         t = np.array([r[0] for r in rows])
-        for track, start, end in cue_spans(log_dir / f"ptz_{cam}.log"):
+        spans = cue_spans(log_dir / f"ptz_{cam}.log")
+        for k, (track, start, end) in enumerate(spans):
+            following = spans[k + 1][1] if k + 1 < len(spans) else math.inf  # the next cue's start
             last = end if math.isfinite(end) else (t[-1] if len(t) else start)
             during = [m for s, m in rows if start <= s <= last]
             central = [m.status == m.STATUS_IN_VIEW and abs(m.u - 0.5 * (width - 1)) <= width / 6 for m in during]
@@ -376,16 +378,20 @@ def cue_lines(log_dir: Path, listener: Listener, schedules: dict, width: int) ->
             if not math.isfinite(end):
                 out.append(line + "; it had not ended when the flight did")
                 continue
-            after = t > end
+            after = (t > end) & (t < following)
             off = np.array([(m.pan - pan_angle(s - epoch, psi0, half, period) + math.pi) % (2 * math.pi) - math.pi
-                            for s, m in rows if s > end])
+                            for s, m in rows if end < s < following])
             back = next((t[after][k] - end for k in range(len(off)) if np.all(
                 np.abs(off[k:][t[after][k:] <= t[after][k] + BACK_HOLD]) < BACK_WITHIN)
                 and t[after][-1] >= t[after][k] + BACK_HOLD), math.nan)
             at_period = off[t[after] <= end + period]
+            whole = t[after][-1] >= end + period if after.any() else False
             out.append(line + f"; back within {math.degrees(BACK_WITHIN):g} deg of psi(t) (for {BACK_HOLD:g} s) "
-                       f"{back:.1f} s after it ended (sweep period {period:.1f} s); off psi(t) one period after: "
-                       f"{math.degrees(abs(at_period[-1])) if len(at_period) else math.nan:.2f} deg")
+                       f"{back:.1f} s after it ended (sweep period {period:.1f} s); off psi(t) "
+                       + (f"one period after: {math.degrees(abs(at_period[-1])):.2f} deg" if whole and len(at_period)
+                          else f"{math.degrees(abs(at_period[-1])) if len(at_period) else math.nan:.2f} deg "
+                               f"{t[after][-1] - end if after.any() else 0:.1f} s after (the next cue or the "
+                               "flight's end came first)"))
     return out or ["cues: none logged by the drivers"]
 
 
@@ -465,6 +471,13 @@ def run(args: argparse.Namespace) -> int:
         overrides["planner"]["site_file"] = str(site_file)
         overrides["sim"]["site_file"] = str(site_file)
         cameras = overrides["sim"]["cameras"] = ["cam_west", "cam_east"]
+    if args.centroid_sigma is not None:
+        overrides["detector_${camera}"]["centroid_sigma"] = args.centroid_sigma
+    tracker_params = tmp / "tracker.yaml"
+    tracker_yaml = yaml.safe_load(TRACKER_PARAMS.read_text())
+    if args.process_noise is not None:
+        tracker_yaml["/**"]["ros__parameters"]["process_noise"] = args.process_noise
+    tracker_params.write_text(yaml.safe_dump(tracker_yaml))
     site = load_site(site_file)
     listener = Listener(cameras)
     facility = Facility.from_file(DESCRIPTION, tmp / "logs", ros_domain_id=domain, overrides=overrides)
@@ -472,7 +485,7 @@ def run(args: argparse.Namespace) -> int:
     t_start = time.monotonic()
     with facility:
         facility.run(NodeSpec(name="tracker", package="segame_tracker", executable="tracker",
-                              params_file=str(TRACKER_PARAMS)))
+                              params_file=str(tracker_params)))
         while not facility.ready():
             listener.spin_for(0.1, facility.poll)
             if facility.dead() or time.monotonic() - t_start > args.ready_timeout:
@@ -530,11 +543,17 @@ def run(args: argparse.Namespace) -> int:
               + ", ".join(f"{k} {d.get(k, '-')}" for k in ("frames", "skipped_no_pan", "blobs_cut", "sightings",
                                                           "background_learnt_s")))
         rate = judged_rate(listener, cam, *flight)
+        own = np.array(sorted(seconds_of(a.header.stamp) for a in listener.sightings
+                              if a.sightings and a.sightings[0].camera_id == cam and a.header.stamp.sec
+                              and seconds_of(a.header.stamp) >= arrived))
+        gaps = "/".join(f"{g:.2f}" for g in np.percentile(np.diff(own), [50, 90, 100])) if len(own) > 2 else "-"
+        print(f"detector {cam}: first sighting {own[0] - arrived if len(own) else math.nan:.1f} s after the drone "
+              f"reached its circle; gaps between its sighting messages median/90th/max {gaps} s")
         print(f"detector {cam} judged {rate:.2f} frames/s over the flight"
               + (f" (under --min-judged-rate {args.min_judged_rate:g})" if rate < args.min_judged_rate else ""))
     print("tracker:", {k: v for k, v in listener.diagnostics.get("segame/tracker", {}).items()})
     print(nis_line(listener, *flight))
-    q = yaml.safe_load(TRACKER_PARAMS.read_text())["/**"]["ros__parameters"]["process_noise"]
+    q = tracker_yaml["/**"]["ros__parameters"]["process_noise"]
     for line in track_lines(listener, times, positions, arrived, q, mounts):
         print(line)
     for line in cue_lines(tmp / "logs", listener, dict(zip(cameras, schedules, strict=True)), args.width):
@@ -656,6 +675,10 @@ def main() -> int:
     ap.add_argument("--solve-deadline", type=float, default=30.0,
                     help="[s] the planner's solver.deadline (0 = none: minutes on a loaded machine)")
     ap.add_argument("--cue", action="store_true", help="drivers with cue_mode on_confirm: the cue figures")
+    ap.add_argument("--centroid-sigma", type=float, default=None,
+                    help="[px] the detectors' centroid_sigma (default: the shipped one)")
+    ap.add_argument("--process-noise", type=float, default=None,
+                    help="[m^2/s^3] the tracker's process_noise (default: config/tracker.yaml's)")
     ap.add_argument("--min-judged-rate", type=float, default=2.0,
                     help="[frames/s] a detector judging fewer is named as the reason it reports nothing")
     return run(ap.parse_args())

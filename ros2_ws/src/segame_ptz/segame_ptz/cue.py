@@ -8,7 +8,9 @@ constant-velocity prediction, instead of psi(t). When the cue ends the reference
 and the same planner drives the camera onto the schedule's current phase (where the sweep is now,
 not where it was when the cue began), so the plan's timing is kept. A camera cues the track the
 tracker names it for (FusedTrack.cue_camera), each track once, and not again within `rest_time`
-of its last cue (0 = one sweep period), so it sweeps at least a full period between two cues.
+of its last cue (0 = one sweep period), so it sweeps at least a full period between two cues. A cue ends
+when its track names another camera: the tracker gives the cue to another camera once the cued one no longer
+sees the drone, and only the tracker's count of cueing cameras (`cue_cameras`) may leave their sweeps.
 """
 
 from __future__ import annotations
@@ -109,6 +111,8 @@ class Cue:
                 self._end(now, period, f"its {self.cfg.max_time:.1f} s are up")
             elif now - self.last_heard > self.cfg.track_timeout:
                 self._end(now, period, f"the track went unheard for {self.cfg.track_timeout:.1f} s")
+            elif self.active.cue_camera not in ("", self.camera_id):  # the tracker holds cue_cameras at once
+                self._end(now, period, f"the tracker gave the cue to {self.active.cue_camera}")
             if self.active is None:
                 return None
             track, mount = self.active, self.mount

@@ -63,6 +63,20 @@ def test_a_cue_ends_when_its_track_is_lost_or_ended_and_never_starts_when_off():
         CueConfig(mode="always")
 
 
+def test_a_cue_ends_when_the_tracker_gives_its_track_to_another_camera():
+    """Live (bench_tracker_live.py --cue): cam_west's detector lost the drone while cued, the tracker named
+    cam_east, and both cameras left their sweeps for one track while cue_cameras is 1."""
+    cue = Cue("cam", CueConfig(mode=ON_CONFIRM))
+    cue.set_mount((0.0, 0.0, 4.0))
+    cue.offer(track(), 0.0)
+    cue.offer(track(stamp=0.1, camera=""), 0.1)  # named nobody for a moment: the cue holds
+    assert cue.reference(0.1, PERIOD) is not None
+    cue.offer(track(stamp=0.2, camera="other"), 0.2)
+    assert cue.reference(0.2, PERIOD) is None and "other" in cue.last_end
+    cue.offer(track(stamp=0.3), 0.3)  # the same track is not cued again
+    assert cue.reference(0.3, PERIOD) is None
+
+
 def hold_and_rejoin(speed: float, cue_start=2.0, cue_time=8.0, rate=20.0, settle=10.0):
     """A drone 25 m out flying across the view at `speed`; the cue begins at `cue_start`. Returns the
     fraction of the cue's samples with the drone in the frame's central third, how long after the
