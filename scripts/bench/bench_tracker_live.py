@@ -180,7 +180,7 @@ class Listener:
 
 
 def truth_arrays(odometry: list) -> tuple[np.ndarray, np.ndarray]:
-    rows = sorted((seconds_of(m.header.stamp), m.pose.pose.position) for m in odometry)
+    rows = sorted(((seconds_of(m.header.stamp), m.pose.pose.position) for m in odometry), key=lambda r: r[0])
     t = np.array([r[0] for r in rows])
     keep = np.concatenate(([True], np.diff(t) > 0))
     return t[keep], np.array([(p.x, p.y, p.z) for _, p in rows])[keep]
@@ -345,6 +345,26 @@ BACK_WITHIN = math.radians(1.0)  # [rad] back on the schedule: within this of ps
 BACK_HOLD = 2.0  # [s] ... and staying so this long (bench_cue.py's definition)
 
 
+def pair_line(listener: Listener, mounts: dict, times: np.ndarray, positions: np.ndarray, params: dict) -> str:
+    """How close in capture time the two cameras' sightings of the drone (MATCH of truth) came: a 3-D track starts
+    only from two rays within the tracker's pair_window."""
+    stamps = []
+    for cam, mount in mounts.items():
+        own = [s for a in listener.sightings for s in a.sightings if s.camera_id == cam
+               and times[0] <= seconds_of(s.header.stamp) <= times[-1]]
+        t = np.array([seconds_of(s.header.stamp) for s in own])
+        measured = np.array([(s.bearing, s.elevation) for s in own]).reshape(-1, 2)
+        on = np.abs(angle_errors(t, measured, mount, times, positions)[:, 0]) < MATCH if len(t) else t.astype(bool)
+        stamps.append(np.unique(t[on]))
+    if not all(len(s) for s in stamps):
+        return "two-camera pairs: a camera had no sighting on the drone"
+    gap = np.abs(stamps[0][:, None] - stamps[1][None, :]).min(axis=1)
+    window = params.get("pair_window", 0.3)
+    return (f"two-camera pairs: closest {gap.min():.2f} s apart; {int(np.sum(gap <= window))} of {len(gap)} of the "
+            f"first camera's sightings on the drone had the other's within pair_window {window:g} s, "
+            f"{int(np.sum(gap <= 1.0))} within 1 s")
+
+
 def cue_spans(log: Path) -> list[tuple[int, float, float]]:
     """(track id, start, end) of each cue a driver's log names [s, ROS time]; end NaN while it lasts."""
     spans: list[list] = []
@@ -365,7 +385,7 @@ def cue_lines(log_dir: Path, listener: Listener, schedules: dict, width: int) ->
 
     out = []
     for cam, (psi0, half, period, epoch) in schedules.items():
-        rows = sorted((seconds_of(m.header.stamp), m) for m in listener.truth[cam])
+        rows = sorted(((seconds_of(m.header.stamp), m) for m in listener.truth[cam]), key=lambda r: r[0])
         t = np.array([r[0] for r in rows])
         spans = cue_spans(log_dir / f"ptz_{cam}.log")
         for k, (track, start, end) in enumerate(spans):
@@ -551,6 +571,7 @@ def run(args: argparse.Namespace) -> int:
               f"reached its circle; gaps between its sighting messages median/90th/max {gaps} s")
         print(f"detector {cam} judged {rate:.2f} frames/s over the flight"
               + (f" (under --min-judged-rate {args.min_judged_rate:g})" if rate < args.min_judged_rate else ""))
+    print(pair_line(listener, mounts, times, positions, tracker_yaml["/**"]["ros__parameters"]))
     print("tracker:", {k: v for k, v in listener.diagnostics.get("segame/tracker", {}).items()})
     print(nis_line(listener, *flight))
     q = tracker_yaml["/**"]["ros__parameters"]["process_noise"]
