@@ -8,14 +8,18 @@ ptz_driver and a detector per camera, each its own process, from the shipped par
 `tracker` with ros2_ws/src/segame_tracker/config/tracker.yaml. The only changes: the sim serves the two cameras
 asked (`--cameras`) at `--width`x`--height`, `--fps`, and flies the drone on its pose input (as the red team
 would). The drone holds a small circle (`--radius`, `--circle-period`) about the point both cameras see most of
-their sweeps (`common_point`: within `--max-range` of both, in line of sight, rays crossing at >= 30 deg), so it
-moves against the background.
+their sweeps (`common_point`: within `--max-range` of both, in line of sight and inside both vertical views, rays
+crossing at >= 30 deg), at the cameras' height unless `--altitude`, so it moves against the background. The
+bench waits on events (the plan; each detector's judged frames and learnt background), not fixed sleeps, and
+names why a camera reported nothing. With `--cue` the drivers cue (`cue_mode: on_confirm`) and each cue is scored:
+the drone in the central third of the cued camera's frame, and the camera's return to psi(t) afterwards.
 
 Printed: per camera, sightings, those on the drone (3 deg of truth at their stamp) and the capture-stamp lag
 that fits truth best (a stamp late by L shows as a bearing error of L times the drone's angular rate); the
 tracker's counters; the time from the drone's arrival to the first fused (3-D) track and to the first confirmed
 one; the RMS position error of every fused track message against truth at its stamp, and of the filtered state
-(the track at its last update).
+(the track at its last update), where two cameras updated it within 30 m; NEES and the tracker's NIS with their
+95 % bands.
 
     python scripts/bench/bench_tracker_live.py [--seconds 60] [--cameras ptzcam01,ptzcam03]   # ~2-4 min of CPU
 """
@@ -49,9 +53,8 @@ PLACEMENT_GAP = 1.0  # [s] the detector node's default max_state_gap
 
 def two_camera_site() -> dict:
     """`--site two_cameras`: two huts 12 m apart, a camera on each one's south wall sweeping +-10 deg about the
-    point 7.8 m from both (5 px at 640 px across 87 deg), their rays crossing at 100 deg. The airfield's cameras
-    stand 29-38 m apart: the nearest point two of them see is 14.5 m from each, where the 9 cm drone spans 2.6 px
-    at 640x360 (1.3 px at 320x180), below what the detector reports."""
+    point between them (the planner puts the cameras on the huts' facing walls, 6 m apart: the drone 3.8 m from
+    both, 14 px at 320 px across 30 deg). The airfield's cameras stand 29-38 m apart."""
     return {
         "name": "two_cameras",
         "map": {"x_min": 0.0, "x_max": 40.0, "y_min": 0.0, "y_max": 25.0},
