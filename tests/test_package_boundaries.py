@@ -21,7 +21,13 @@ NODE_PACKAGES = [p for p in PYTHON_PACKAGES if p not in SHARED_PACKAGES | TEST_P
 CROSSINGS = {("segame_trial", "segame_planner.model"), ("segame_trial", "segame_planner.site"),
              ("segame_trial", "segame_planner.cli"), ("segame_trial", "segame_planner.solution_io"),
              ("segame_trial", "segame_planner.bilevel"), ("segame_trial", "segame_planner.conversions"),
-             ("segame_trial", "segame_bringup.supervisor")}
+             ("segame_trial", "segame_bringup.supervisor"),
+             # the trial's report shows the trial's own scoring, rows and record file (never a second copy),
+             # of a site read by the planner's loader
+             ("segame_viewer", "segame_trial.bag"), ("segame_viewer", "segame_trial.flights"),
+             ("segame_viewer", "segame_trial.run"), ("segame_viewer", "segame_trial.scoring"),
+             ("segame_viewer", "segame_trial.trial"), ("segame_viewer", "segame_trial.trial_cli"),
+             ("segame_viewer", "segame_planner.cli"), ("segame_viewer", "segame_planner.site")}
 # rosdep keys of the Python modules the packages import that are not ROS packages themselves
 ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "scipy": "python3-scipy", "httpx": "python3-httpx",
                "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm", "casadi": "python3-casadi-pip",

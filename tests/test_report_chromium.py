@@ -1,7 +1,9 @@
-"""A trial's HTML report (segame_viewer.report), rendered by headless Chromium (Debian's `chromium`):
-the page's text names the plan and every camera, and the screenshot shows the figures' colours where
-they belong: the predicted path's red and the buildings' blue-grey on the map, each camera's sighting
-markers' green in the timelines."""
+"""The HTML reports rendered by headless Chromium (Debian's `chromium`). A run's (segame_viewer.report): the
+page's text names the plan and every camera, and the screenshot shows the figures' colours where they belong:
+the predicted path's red and the buildings' blue-grey on the map, each camera's sighting markers' green in the
+timelines. A trial's (`segame trial-report` of segame_testing.trial_dir's folder): the page's tables as
+Chromium lays them out, and in the screenshot the P_d figure's points, the maps' matched and unmatched rays
+and the bearing errors' points, each in its band of the page."""
 
 from __future__ import annotations
 
@@ -10,16 +12,17 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
-from ament_index_python.packages import get_package_share_directory
 from geometry_msgs.msg import Point
 from nav_msgs.msg import Odometry
 from PIL import Image
 from rclpy.serialization import serialize_message
 from segame_common.time_conversions import time_from_seconds
 from segame_msgs.msg import AttackerPath, PtzState, SensorMount, SensorMountArray, Sighting, SightingArray
-from segame_viewer.message_definitions import ros2msg_definition
+from segame_planner.cli import main as segame_main
+from segame_testing.trial_dir import definition, write_trial_dir
 from segame_viewer.recording import BagWriter
 from segame_viewer.report import main as report_main
+from segame_viewer.trial_report import MATCHED, SCENARIO_COLOURS, UNMATCHED
 from std_msgs.msg import Header
 
 SITE = Path(__file__).resolve().parents[1] / "ros2_ws/src/segame_planner/sites/case_study.yaml"
@@ -28,10 +31,6 @@ FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-
          "--disable-background-networking", "--disable-component-update", "--disable-sync", "--hide-scrollbars"]
 CAMERAS = {"d1": (35.0, 22.0, 4.0), "d4": (75.0, 50.0, 4.0)}
 WIDTH, HEIGHT = 1000, 2000
-
-
-def definition(type_name: str) -> str:
-    return ros2msg_definition(type_name, lambda p: Path(get_package_share_directory(p)))
 
 
 def write_trial(path: Path) -> None:
@@ -92,3 +91,40 @@ def test_report_renders_the_plan_the_map_and_every_camera(tmp_path):
     assert share_of(map_band, (0x8c, 0x99, 0xb3)) > 1e-2, "no buildings on the map"
     assert share_of(camera_band, (0x2c, 0xa0, 0x2c)) > 1e-5, "no sighting markers in the camera timelines"
     assert share_of(camera_band, (0x1f, 0x77, 0xb4)) > 1e-4, "no commanded pan in the camera timelines"
+
+
+
+def first_row(pixels: np.ndarray, colour: str, last: bool = False) -> int:
+    """The first (or last) screenshot row holding the colour (within 20 per channel)."""
+    rows = np.flatnonzero(np.any(np.all(np.abs(pixels.astype(int) - rgb_of(colour)) <= 20, axis=-1), axis=1))
+    assert rows.size, f"{colour} is nowhere on the page"
+    return int(rows[-1] if last else rows[0])
+
+
+def rgb_of(colour: str) -> tuple[int, int, int]:
+    return tuple(int(colour[i:i + 2], 16) for i in (1, 3, 5))
+
+
+def test_trial_report_renders_the_tables_and_every_figure(tmp_path):
+    site, out = write_trial_dir(tmp_path)
+    assert segame_main(["trial-report", str(site), str(out)]) == 0
+    page, shot, width, height = out / "report.html", tmp_path / "trial.png", 1000, 4000
+    common = [CHROMIUM, *FLAGS, f"--user-data-dir={tmp_path / 'chromium-profile'}", f"--window-size={width},{height}"]
+    dom = subprocess.run([*common, "--dump-dom", page.as_uri()], capture_output=True, text=True, timeout=60,
+                         check=True).stdout
+    text = " ".join(dom.split())
+    assert "4 flights recorded, 3 with a bag" in text and "9 matched sightings in the bags" in text
+    assert '<tr data-scenario="(a0,d0)"><td>(a0,d0)</td>' in text
+    subprocess.run([*common, f"--screenshot={shot}", page.as_uri()], capture_output=True, timeout=60, check=True)
+    pixels = np.asarray(Image.open(shot).convert("RGB"))
+    assert pixels.shape[:2] == (height, width)
+    # down the page: the P_d figure's site-model points, the maps' rays, the bearing errors' (a*,d*) points,
+    # the camera timelines' commanded pan
+    pd, maps = first_row(pixels, "#1f77b4"), first_row(pixels, UNMATCHED)
+    errors, timelines = first_row(pixels, SCENARIO_COLOURS[3]), first_row(pixels, "#1f77b4", last=True)
+    assert pd < maps < errors < timelines, (pd, maps, errors, timelines)
+    assert share_of(pixels[pd:maps], rgb_of("#ff7f0e"), 20) > 1e-5, "no calibrated points in the P_d figure"
+    band = pixels[maps - 300:errors]  # the two maps side by side, (a0,d0) left and (a*,d*) right
+    half = width // 2
+    assert share_of(band[:, :half], rgb_of(MATCHED), 20) > 1e-4 and share_of(band[:, half:], rgb_of(MATCHED), 20) > 1e-4
+    assert share_of(band[:, :half], rgb_of(UNMATCHED), 20) > 3 * share_of(band[:, half:], rgb_of(UNMATCHED), 20)

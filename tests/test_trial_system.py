@@ -51,6 +51,11 @@ def test_short_trial_detects_in_view_flights_at_true_bearings(short_trial):
     assert rms <= BEARING_RMS_LIMIT, f"{matched} matched sightings, bearing RMS {math.degrees(rms):.2f} deg: {brief}"
     table = (out / "table.md").read_text()
     assert all(name in table for name in ("(a0,d0)", "(a0,d*)", "(a*,d0)", "(a*,d*)")), table
+    # the trial's page (segame trial-report, at the end): each flight's bag associated by the scorer as live
+    page = (out / "report.html").read_text()
+    for r in records:
+        row = page.split(f'<tr data-flight="{r["scenario"]}-{r["flight"]}">')[1].split("</tr>")[0]
+        assert row.endswith(f"<td>{r['matched']} / {r['sightings']}</td>"), (r["scenario"], row)
     # every flight's nodes were the supervisor's processes, each with its own log
     logs = sorted(p.name for p in (out / "flights").glob("a0-d0-0/logs/*.log"))
     assert logs == ["detector_cam1.log", "plan.log", "ptz_cam1.log", "recorder.log", "sim.log"], logs

@@ -12,6 +12,15 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- trial_dir: a trial folder written without flying (the trial report's tests) -->
+  <exec_depend>segame_trial</exec_depend>
+  <exec_depend>segame_viewer</exec_depend>
+  <exec_depend>segame_msgs</exec_depend>
+  <exec_depend>segame_common</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
 
   <export>
     <build_type>ament_python</build_type>

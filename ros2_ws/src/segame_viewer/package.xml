@@ -24,6 +24,8 @@
   <exec_depend>python3-mcap-pip</exec_depend>
   <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>segame_trial</exec_depend>
+  <exec_depend>segame_planner</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -26,5 +26,9 @@ setup(
             "viewer = segame_viewer.viewer_node:main",
             "recorder = segame_viewer.recorder_node:main",
         ],
+        # subcommands of the `segame` CLI (segame_planner.cli loads this group)
+        "segame.commands": [
+            "trial-report = segame_viewer.trial_report_cli:add_trial_report_parser",
+        ],
     },
 )

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from .conversions import sightings_from_arrays, truth_from_odometry
 from .flights import read_flight_plan
-from .scoring import FlightScore, score_flight
+from .scoring import FlightScore, Sighting, Truth, score_flight
 
 SIGHTINGS, TRUTH = "/segame/sightings", "/segame/sim/truth"
 AGREE_FIELDS = ("detected", "sightings", "matched", "tracks", "false_tracks")
@@ -32,14 +32,20 @@ def read_bag(path: str | Path) -> tuple[list, list]:
     return arrays, odometry
 
 
-def rescore_flight(bag: str | Path, plan_file: str | Path,
-                   mounts: dict[str, tuple[float, float, float]]) -> FlightScore:
-    """The flight's score from its bag: the plan's sightings stamped inside its window, against the bag's truth."""
+def flight_inputs(bag: str | Path, plan_file: str | Path,
+                  mounts: dict[str, tuple[float, float, float]]) -> tuple[list[Sighting], Truth]:
+    """What the scorer takes from a flight's bag: the plan's sightings stamped inside its window, and the truth."""
     plan = read_flight_plan(plan_file)
     arrays, odometry = read_bag(bag)
     start, end = plan.launch_time, plan.launch_time + plan.times[-1]
     sightings = [s for s in sightings_from_arrays(_of_plan(arrays, plan.plan_id)) if start <= s.stamp <= end]
-    return score_flight(sightings, truth_from_odometry(odometry, mounts, start, end))
+    return sightings, truth_from_odometry(odometry, mounts, start, end)
+
+
+def rescore_flight(bag: str | Path, plan_file: str | Path,
+                   mounts: dict[str, tuple[float, float, float]]) -> FlightScore:
+    """The flight's score from its bag: the plan's sightings stamped inside its window, against the bag's truth."""
+    return score_flight(*flight_inputs(bag, plan_file, mounts))
 
 
 def score_cameras(arrays: list, odometry: list, mounts: dict[str, tuple[float, float, float]], start: float,

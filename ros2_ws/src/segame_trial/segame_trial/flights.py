@@ -57,6 +57,11 @@ def camera_indices(site) -> list[int]:
     return [j for j, s in enumerate(site.sensors) if s.directional]
 
 
+def flight_mounts(site, plan: FlightPlan) -> dict[str, tuple[float, float, float]]:
+    """Each directional camera's mount in the flight (its plan's placement, the site's mount height) [m]."""
+    return {site.sensors[j].id: (*plan.positions[j], site.sensors[j].mount_height) for j in camera_indices(site)}
+
+
 def flight_window(site, pair: Pair, margin: float = WINDOW_MARGIN) -> tuple[int, int]:
     """(first, last) waypoint index of the flown window; the whole path when no camera comes near it."""
     cams = camera_indices(site)

@@ -30,6 +30,7 @@ import yaml
 from .flights import (
     Pair,
     camera_indices,
+    flight_mounts,
     flight_plan,
     flight_seconds,
     flight_window,
@@ -239,8 +240,7 @@ class TrialRunner:
         from .frames import frames_from_rows, hit_miss_records, seconds_in_view
         from .scoring import score_flight, score_tracker
 
-        mounts = {self.site.sensors[j].id: (*plan.positions[j], self.site.sensors[j].mount_height)
-                  for j in camera_indices(self.site)}
+        mounts = flight_mounts(self.site, plan)
         truth = truth_from_odometry(self.collector.odometry, mounts, launch, launch + duration)
         sightings = [s for s in sightings_from_arrays(self.collector.sightings)
                      if launch <= s.stamp <= launch + duration]

@@ -88,20 +88,36 @@ def bearing_errors(sighting: Sighting, truth: Truth, gates: Gates) -> tuple[floa
     return at_stamp, least
 
 
-def score_flight(sightings: Sequence[Sighting], truth: Truth, gates: Gates = DEFAULT_GATES) -> FlightScore:
-    matched_stamps: list[float] = []
-    errors: list[float] = []
-    tracks: dict[tuple[str, int], bool] = {}
+@dataclass(frozen=True)
+class Association:
+    """One sighting as the scorer judged it: matched to truth or not, and its bearing error at its own stamp."""
+
+    sighting: Sighting
+    matched: bool
+    error: float  # [rad] absolute, truth at the sighting's stamp
+
+
+def associate(sightings: Sequence[Sighting], truth: Truth, gates: Gates = DEFAULT_GATES) -> list[Association]:
+    """Each sighting matched or not by the gates (what score_flight counts; the trial report draws it)."""
+    out = []
     for s in sightings:
         if s.camera_id not in truth.mounts:
             raise ValueError(f"sighting.camera_id: {s.camera_id!r} is not a camera of this flight")
         at_stamp, least = bearing_errors(s, truth, gates)
-        hit = least <= gates.bearing
-        key = (s.camera_id, s.track_id)
-        tracks[key] = tracks.get(key, False) or hit
-        if hit:
-            matched_stamps.append(s.stamp)
-            errors.append(at_stamp)
+        out.append(Association(s, least <= gates.bearing, at_stamp))
+    return out
+
+
+def score_flight(sightings: Sequence[Sighting], truth: Truth, gates: Gates = DEFAULT_GATES) -> FlightScore:
+    matched_stamps: list[float] = []
+    errors: list[float] = []
+    tracks: dict[tuple[str, int], bool] = {}
+    for a in associate(sightings, truth, gates):
+        key = (a.sighting.camera_id, a.sighting.track_id)
+        tracks[key] = tracks.get(key, False) or a.matched
+        if a.matched:
+            matched_stamps.append(a.sighting.stamp)
+            errors.append(a.error)
     first = min(matched_stamps) if matched_stamps else None
     return FlightScore(
         detected=first is not None,

@@ -5,7 +5,8 @@
 DIR holds `solution.json` (`segame solve`, once; reused when present), `records.jsonl` (one line per flown
 flight: a rerun flies only what is missing), `frames.csv` (every camera's hit/miss per frame in line of sight,
 what `segame calibrate-model` reads), `calibrated.yaml` (that fit, made at the end unless --calibrated gives
-one), `table.md` and `predicted_vs_empirical.png`, and `flights/` (each flight's plan, params and logs).
+one), `table.md`, `predicted_vs_empirical.png` and `report.html` (`segame trial-report`, segame_viewer's), and
+`flights/` (each flight's plan, params and logs).
 """
 
 from __future__ import annotations
@@ -51,12 +52,13 @@ def calibrated_model(site, frames: Path, out: Path) -> dict | None:
     return doc["model"]
 
 
-def report(site, pairs, records, out: Path, calibrated: dict | None) -> str:
-    """table.md and the figure from every recorded flight; the predicted columns are the means of the
-    flights' own predictions (their windows and sweep phases)."""
+def scenario_rows(site, pairs, records, calibrated: dict | None) -> list:
+    """The table's rows (trial.ScenarioRow) from every recorded flight; the predicted columns are the means of
+    the flights' own predictions (their windows and sweep phases). ValueError when the site schema refuses
+    the calibrated model."""
     from .flights import flight_prediction, flight_window
     from .run import mean_or_nan
-    from .trial import SCENARIOS, format_table, plot_predicted_vs_empirical, scenario_name, table_rows
+    from .trial import SCENARIOS, scenario_name, table_rows
 
     def predicted(model: dict | None) -> dict[str, float]:
         out = {}
@@ -67,7 +69,14 @@ def report(site, pairs, records, out: Path, calibrated: dict | None) -> str:
             out[name] = mean_or_nan(flight_prediction(site, pairs[name], window, phase, model) for phase in flown)
         return out
 
-    rows = table_rows(records.records, predicted(None), predicted(calibrated) if calibrated else None)
+    return table_rows(records.records, predicted(None), predicted(calibrated) if calibrated else None)
+
+
+def report(site, pairs, records, out: Path, calibrated: dict | None) -> str:
+    """table.md and the figure from every recorded flight (scenario_rows)."""
+    from .trial import format_table, plot_predicted_vs_empirical
+
+    rows = scenario_rows(site, pairs, records, calibrated)
     table = format_table(rows)
     (out / "table.md").write_text(table + "\n")
     plot_predicted_vs_empirical(rows, out / "predicted_vs_empirical.png")
@@ -158,13 +167,30 @@ def cmd_trial(args: argparse.Namespace) -> int:
         table = report(site, pairs, records, out, calibrated)
     except ValueError as exc:  # a fit the site schema refuses (e.g. peak_detection at its bound)
         print(f"segame trial: no calibrated column: {' '.join(str(exc).split())}", file=sys.stderr)
-        table = report(site, pairs, records, out, None)
+        table, calibrated = report(site, pairs, records, out, None), None
     print(table)
+    model_file = None if calibrated is None else (args.calibrated or out / "calibrated.yaml")
+    write_trial_page(site_path, out, model_file)
     missing = len(pending(records, args.flights, args.seed, args.scenario, max_wind))
     if missing:
         print(f"segame trial: {missing} flights not flown; run the same command again to fly them", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_OK
+
+
+def write_trial_page(site_path: Path, out: Path, model_file: Path | str | None) -> None:
+    """DIR/report.html by `segame trial-report` (segame_viewer registers it), with the calibrated column
+    of the table (model_file) or none; one line, not a failed trial, when that command is not installed."""
+    from segame_planner.cli import main as segame_main
+
+    argv = ["trial-report", str(site_path), str(out)]
+    argv += ["--calibrated", str(model_file)] if model_file else ["--no-calibrated"]
+    try:
+        code = segame_main(argv)
+    except SystemExit as exc:  # argparse: no such command (segame_viewer not installed)
+        code = exc.code
+    if code != 0:
+        print(f"segame trial: no report.html (segame trial-report exit {code})", file=sys.stderr)
 
 
 class Terminated(KeyboardInterrupt):
@@ -232,7 +258,7 @@ def cmd_rescore(args: argparse.Namespace) -> int:
     from segame_planner.site import load_site
 
     from .bag import rescore_flight, scores_agree
-    from .flights import camera_indices, read_flight_plan
+    from .flights import flight_mounts, read_flight_plan
     from .run import BAG, flight_folder
     from .trial import RecordFile
 
@@ -249,8 +275,7 @@ def cmd_rescore(args: argparse.Namespace) -> int:
         folder = flight_folder(Path(args.out), r.scenario, r.flight)
         if not (folder / BAG).exists():
             continue
-        plan = read_flight_plan(folder / "plan.json")
-        mounts = {site.sensors[j].id: (*plan.positions[j], site.sensors[j].mount_height) for j in camera_indices(site)}
+        mounts = flight_mounts(site, read_flight_plan(folder / "plan.json"))
         bag = rescore_flight(folder / BAG, folder / "plan.json", mounts)
         bags += 1
         same = scores_agree(bag, r)

@@ -88,19 +88,30 @@ def _add(trial: Trial, type_name: str, topic: str, msg, t0: float) -> None:
             trial.rays.append(((s.ray_origin.x, s.ray_origin.y, s.ray_origin.z), s.bearing, s.elevation))
 
 
-def _png(fig) -> str:
+def figure_png(fig) -> str:
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=100)
     plt.close(fig)
     return base64.b64encode(buffer.getvalue()).decode()
 
 
-def map_figure(trial: Trial, site: SiteView) -> str:
-    fig, ax = plt.subplots(figsize=(7, 7))
+def draw_site(ax, site: SiteView) -> None:
+    """The map's edge and the buildings' footprints."""
     x0, x1, y0, y1 = site.bounds
     ax.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], color="0.5", lw=1)
     for b in site.buildings:
         ax.fill([v[0] for v in b.vertices], [v[1] for v in b.vertices], color="#8c99b3")
+
+
+def draw_mounts(ax, mounts: dict[str, tuple[float, float, float]]) -> None:
+    for name, (x, y, _) in mounts.items():
+        ax.plot(x, y, "o", color="#ffcc1a", mec="k")
+        ax.annotate(name, (x, y), textcoords="offset points", xytext=(4, 4))
+
+
+def map_figure(trial: Trial, site: SiteView) -> str:
+    fig, ax = plt.subplots(figsize=(7, 7))
+    draw_site(ax, site)
     for origin, bearing, elevation in trial.rays:
         end = ray_end(origin, bearing, elevation, RAY_LENGTH)
         ax.plot([origin[0], end[0]], [origin[1], end[1]], color="#33cc4d", lw=0.6, alpha=0.6)
@@ -108,12 +119,10 @@ def map_figure(trial: Trial, site: SiteView) -> str:
         ax.plot(*zip(*trial.predicted, strict=True), color="#e63333", lw=2, label="predicted path")
     if trial.truth:
         ax.plot(*zip(*trial.truth, strict=True), color="#222222", lw=1.5, ls="--", label="true path")
-    for name, (x, y, _) in trial.mounts.items():
-        ax.plot(x, y, "o", color="#ffcc1a", mec="k")
-        ax.annotate(name, (x, y), textcoords="offset points", xytext=(4, 4))
+    draw_mounts(ax, trial.mounts)
     ax.set(aspect="equal", xlabel="x [m]", ylabel="y [m]")  # limits: the map and whatever flew outside it
     ax.legend(loc="upper left")
-    return _png(fig)
+    return figure_png(fig)
 
 
 def _unwrap_valid(angles: list[float]) -> np.ndarray:
@@ -145,16 +154,21 @@ def camera_figure(name: str, log: CameraLog) -> str:
     ax.set(xlabel="time since start [s]", ylabel="[deg]", title=name)
     ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
-    return _png(fig)
+    return figure_png(fig)
 
 
-def render(trial: Trial, site: SiteView, title: str) -> str:
-    cameras = "\n".join(
-        f'<section class="camera" data-camera="{html.escape(n)}"><h3>{html.escape(n)}</h3>'
+def camera_sections(trial: Trial, heading: str = "h3") -> str:
+    """Each camera's section: its counts and its pan/sightings timeline."""
+    return "\n".join(
+        f'<section class="camera" data-camera="{html.escape(n)}"><{heading}>{html.escape(n)}</{heading}>'
         f'<p>{len(log.times)} PTZ states, {len(log.sightings)} sightings</p>'
         f'<img alt="pan and sightings of {html.escape(n)}" '
         f'src="data:image/png;base64,{camera_figure(n, log)}"></section>'
         for n, log in sorted(trial.cameras.items()))
+
+
+def render(trial: Trial, site: SiteView, title: str) -> str:
+    cameras = camera_sections(trial)
     return f"""<!doctype html>
 <html><head><meta charset="utf-8"><title>{html.escape(title)}</title>
 <style>body{{font-family:sans-serif;margin:2em;max-width:60em}} img{{max-width:100%}}</style></head>
