@@ -1,9 +1,9 @@
 """The HTML reports rendered by headless Chromium (Debian's `chromium`). A run's (segame_viewer.report): the
 page's text names the plan and every camera, and the screenshot shows the figures' colours where they belong:
 the predicted path's red and the buildings' blue-grey on the map, each camera's sighting markers' green in the
-timelines. A trial's (`segame trial-report` of segame_testing.trial_dir's folder): the page's tables as
-Chromium lays them out, and in the screenshot the P_d figure's points, the maps' matched and unmatched rays
-and the bearing errors' points, each in its band of the page."""
+timelines. A trial's (`segame trial-report` of segame_testing.trial_dir's folder): in the screenshot, down the
+page, the P_d figure's site-model and calibrated points, the two maps side by side with matched rays on both and
+unmatched ones on (a0,d0)'s only, the bearing errors' points, the camera timelines."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ from segame_planner.cli import main as segame_main
 from segame_testing.trial_dir import definition, write_trial_dir
 from segame_viewer.recording import BagWriter
 from segame_viewer.report import main as report_main
-from segame_viewer.trial_report import MATCHED, SCENARIO_COLOURS, UNMATCHED
+from segame_viewer.trial_report import SCENARIO_COLOURS, UNMATCHED
 from std_msgs.msg import Header
 
 SITE = Path(__file__).resolve().parents[1] / "ros2_ws/src/segame_planner/sites/case_study.yaml"
@@ -105,16 +105,12 @@ def rgb_of(colour: str) -> tuple[int, int, int]:
     return tuple(int(colour[i:i + 2], 16) for i in (1, 3, 5))
 
 
-def test_trial_report_renders_the_tables_and_every_figure(tmp_path):
+def test_trial_report_shows_every_figure_in_its_place(tmp_path):
     site, out = write_trial_dir(tmp_path)
     assert segame_main(["trial-report", str(site), str(out)]) == 0
     page, shot, width, height = out / "report.html", tmp_path / "trial.png", 1000, 4000
     common = [CHROMIUM, *FLAGS, f"--user-data-dir={tmp_path / 'chromium-profile'}", f"--window-size={width},{height}"]
-    dom = subprocess.run([*common, "--dump-dom", page.as_uri()], capture_output=True, text=True, timeout=60,
-                         check=True).stdout
-    text = " ".join(dom.split())
-    assert "4 flights recorded, 3 with a bag" in text and "9 matched sightings in the bags" in text
-    assert '<tr data-scenario="(a0,d0)"><td>(a0,d0)</td>' in text
+    # one launch, the screenshot (the page's text and numbers: ros2_ws/src/segame_viewer/test/test_trial_report.py)
     subprocess.run([*common, f"--screenshot={shot}", page.as_uri()], capture_output=True, timeout=60, check=True)
     pixels = np.asarray(Image.open(shot).convert("RGB"))
     assert pixels.shape[:2] == (height, width)
@@ -124,7 +120,11 @@ def test_trial_report_renders_the_tables_and_every_figure(tmp_path):
     errors, timelines = first_row(pixels, SCENARIO_COLOURS[3]), first_row(pixels, "#1f77b4", last=True)
     assert pd < maps < errors < timelines, (pd, maps, errors, timelines)
     assert share_of(pixels[pd:maps], rgb_of("#ff7f0e"), 20) > 1e-5, "no calibrated points in the P_d figure"
-    band = pixels[maps - 300:errors]  # the two maps side by side, (a0,d0) left and (a*,d*) right
+    band = pixels[maps - 300:errors].astype(int)  # the maps side by side, (a0,d0) left and (a*,d*) right
+    r, g, b = band[..., 0], band[..., 1], band[..., 2]
+    # by hue: the maps are drawn smaller than their PNG, so a thin ray's pixels are blends of its colour
+    magenta, green = (r - g > 60) & (b - g > 60), (g - r > 60) & (g - b > 40)
     half = width // 2
-    assert share_of(band[:, :half], rgb_of(MATCHED), 20) > 1e-4 and share_of(band[:, half:], rgb_of(MATCHED), 20) > 1e-4
-    assert share_of(band[:, :half], rgb_of(UNMATCHED), 20) > 3 * share_of(band[:, half:], rgb_of(UNMATCHED), 20)
+    left, right = (magenta[:, :half].sum(), green[:, :half].sum()), (magenta[:, half:].sum(), green[:, half:].sum())
+    assert left[1] > 3 * right[0] and right[1] > 3 * right[0], f"matched rays (green) {left[1]}, {right[1]} px"
+    assert left[0] > 3 * right[0], f"unmatched rays (magenta): {left[0]} px left, {right[0]} right (its legend)"

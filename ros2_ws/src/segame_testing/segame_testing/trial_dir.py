@@ -5,7 +5,7 @@ bearing errors against the bag's truth.
 
 Flights (short trial site: one camera, cam1):
 - (a0,d0) #0: 6 sightings of track 1 at +-0.5 deg from truth (matched), 2 of track 2 at +20 deg (unmatched);
-- (a0,d0) #1: truth only, no sighting;
+- (a0,d0) #1: no sighting, and the bag's truth ends 2 s before the window does;
 - (a0,d*) #0: a record and a plan, no bag;
 - (a*,d*) #0: 3 sightings of track 1 at +1.0 deg (matched);
 - (a*,d0): no flight.
@@ -37,11 +37,12 @@ class PlannedFlight:
     tracks: tuple[int, ...]  # each sighting's track id
     offset: float = 2.0  # [s] after launch, the first sighting; then one every 0.5 s
     bag: bool = True
+    truth_until: float = math.inf  # [s] after launch, the bag's last truth (a recorder that lost it)
 
 
 FLIGHTS = (
     PlannedFlight("(a0,d0)", 0, 0.25, (0.5, -0.5, 0.5, -0.5, 0.5, -0.5, 20.0, 20.0), (1, 1, 1, 1, 1, 1, 2, 2)),
-    PlannedFlight("(a0,d0)", 1, 0.75, (), ()),
+    PlannedFlight("(a0,d0)", 1, 0.75, (), (), truth_until=6.0),
     PlannedFlight("(a0,d*)", 0, 0.5, (), (), bag=False),
     PlannedFlight("(a*,d*)", 0, 0.1, (1.0, 1.0, 1.0), (1, 1, 1), offset=3.0),
 )
@@ -109,7 +110,8 @@ def write_bag(path: Path, plan, mounts: dict, planned: PlannedFlight) -> None:
         x, y = np.interp(t, times, xy[:, 0]), np.interp(t, times, xy[:, 1])
         truth = Odometry(header=header)
         truth.pose.pose.position = Point(x=float(x), y=float(y), z=plan.altitude)
-        bag.write("/segame/sim/truth", serialize_message(truth), int(t * 1e9))
+        if t <= plan.launch_time + planned.truth_until + 1e-6:
+            bag.write("/segame/sim/truth", serialize_message(truth), int(t * 1e9))
         pan = math.radians(270.0) + math.radians(10.0) * math.sin(0.5 * (t - t0))
         bag.write("/segame/ptz/cam1/state", serialize_message(PtzState(
             header=header, camera_id="cam1", plan_id=plan.plan_id, commanded_pan=pan, measured_pan=pan + 0.01,

@@ -49,6 +49,7 @@ class Trial:
     rays: list[tuple[tuple[float, float, float], float, float]] = field(default_factory=list)
     cameras: dict[str, CameraLog] = field(default_factory=dict)
     messages: int = 0
+    t0: float = 0.0  # [s] log time of the bag's first message: where every figure's time starts
 
 
 def _stamp(header) -> float:
@@ -62,7 +63,7 @@ def read_trial(bag: str | Path) -> Trial:
         for schema, channel, message, msg in make_reader(f, decoder_factories=[DecoderFactory()]) \
                 .iter_decoded_messages(log_time_order=True):
             trial.messages += 1
-            t0 = message.log_time * 1e-9 if t0 is None else t0
+            t0 = trial.t0 = message.log_time * 1e-9 if t0 is None else t0
             _add(trial, schema.name, channel.topic, msg, t0)
     return trial
 
@@ -142,8 +143,12 @@ def near_pan(log: CameraLog) -> list[float]:
     return [b + 2 * math.pi * round((p - b) / (2 * math.pi)) for b, p in zip(log.bearings, pans, strict=True)]
 
 
-def camera_figure(name: str, log: CameraLog) -> str:
+def camera_figure(name: str, log: CameraLog, window: tuple[float, float] | None = None) -> str:
+    """The camera's commanded and measured pan and its sightings' bearings over time; `window` [s] (a trial
+    flight's, in the figure's time) shaded."""
     fig, ax = plt.subplots(figsize=(8, 2.6))
+    if window is not None:
+        ax.axvspan(*window, color="0.9", label="flight window")
     commanded = np.degrees(np.unwrap(log.commanded)) if log.times else []
     measured = np.degrees(_unwrap_valid(log.measured))
     ax.plot(log.times, commanded, color="#1f77b4", label="commanded pan")
@@ -157,13 +162,13 @@ def camera_figure(name: str, log: CameraLog) -> str:
     return figure_png(fig)
 
 
-def camera_sections(trial: Trial, heading: str = "h3") -> str:
-    """Each camera's section: its counts and its pan/sightings timeline."""
+def camera_sections(trial: Trial, heading: str = "h3", window: tuple[float, float] | None = None) -> str:
+    """Each camera's section: its counts and its pan/sightings timeline (camera_figure)."""
     return "\n".join(
         f'<section class="camera" data-camera="{html.escape(n)}"><{heading}>{html.escape(n)}</{heading}>'
         f'<p>{len(log.times)} PTZ states, {len(log.sightings)} sightings</p>'
         f'<img alt="pan and sightings of {html.escape(n)}" '
-        f'src="data:image/png;base64,{camera_figure(n, log)}"></section>'
+        f'src="data:image/png;base64,{camera_figure(n, log, window)}"></section>'
         for n, log in sorted(trial.cameras.items()))
 
 

@@ -67,6 +67,10 @@ def load_flight(site, out: Path, record) -> FlightView:
         inside = (truth.times >= truth.start) & (truth.times <= truth.end)
         view.truth = truth.positions[inside, :2]
         view.run = report.read_trial(folder / BAG)
+        if truth.times[0] > truth.start or truth.times[-1] < truth.end:  # np.interp holds truth at its ends
+            view.problem = (f"{folder / BAG}: its truth covers {truth.times[0] - plan.launch_time:.1f} to "
+                            f"{truth.times[-1] - plan.launch_time:.1f} s of the 0 to {plan.times[-1]:.1f} s window: "
+                            "its association is not the live one")
     except Exception as exc:  # noqa: BLE001 - a bad plan or bag is one line on the page, not a lost report
         view.problem = f"{folder}: {type(exc).__name__}: {' '.join(str(exc).split())}"
     return view
@@ -84,7 +88,8 @@ def pd_figure(rows) -> str:
 
 
 def scenario_map(site: SiteView, name: str, flights: list[FlightView]) -> str:
-    fig, ax = plt.subplots(figsize=(6, 6))
+    x0, x1, y0, y1 = site.bounds
+    fig, ax = plt.subplots(figsize=(6, min(8.0, max(3.0, 5.0 * (y1 - y0) / (x1 - x0) + 1.0))))  # the map's aspect
     report.draw_site(ax, site)
     for view in flights:
         for a in view.associations:
@@ -99,7 +104,6 @@ def scenario_map(site: SiteView, name: str, flights: list[FlightView]) -> str:
     ax.plot([], [], color=MATCHED, label="matched sighting")
     ax.plot([], [], color=UNMATCHED, label="unmatched sighting")
     report.draw_mounts(ax, next((v.mounts for v in flights if v.mounts), {}))
-    x0, x1, y0, y1 = site.bounds
     pad = 0.05 * max(x1 - x0, y1 - y0)  # the map, rays cut at its edge: the paths stay legible
     ax.set(aspect="equal", xlabel="x [m]", ylabel="y [m]", title=name, xlim=(x0 - pad, x1 + pad),
            ylim=(y0 - pad, y1 + pad))
@@ -122,6 +126,12 @@ def bearing_error_figure(by_scenario: dict[str, list[FlightView]]) -> str:
     ax.legend(loc="best", fontsize=8)
     fig.tight_layout()
     return report.figure_png(fig)
+
+
+def _window(view: FlightView) -> tuple[float, float]:
+    """The flight's window in its bag's figure time [s]."""
+    start = view.launch - view.run.t0
+    return start, start + view.record.duration
 
 
 def _num(x: float | None, fmt: str) -> str:
@@ -192,7 +202,8 @@ def render_trial(rows, flights: list[FlightView], site: SiteView, title: str, no
     cameras = "\n".join(
         f'<section class="flight" data-flight="{html.escape(v.record.scenario)}-{v.record.flight}">'
         f"<h3>{html.escape(v.record.scenario)} #{v.record.flight}</h3>"
-        + (report.camera_sections(v.run, "h4") if v.run is not None else f"<p>{html.escape(v.problem)}</p>")
+        + (f'<p class="note">{html.escape(v.problem)}</p>' if v.problem else "")
+        + (report.camera_sections(v.run, "h4", _window(v)) if v.run is not None else "")
         + "</section>" for v in flights)
     bagged = sum(v.run is not None for v in flights)
     note = "".join(f'<p class="note">{html.escape(n)}</p>' for n in notes)

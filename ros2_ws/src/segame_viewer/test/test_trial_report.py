@@ -80,6 +80,7 @@ def test_the_flight_table_and_the_bags_association(page):
     assert first[1:] == ["yes", "2.0", "8", "6", "0.50", "2", "1", "4.5", "6 / 8"]
     assert flights["(a0,d0)-1"][1:] == ["no", "-", "0", "0", "-", "0", "0", "4.5", "0 / 0"]
     assert flights["(a0,d*)-0"][-1] == "-" and "no bag (fly with --record)" in text
+    assert "its truth covers -1.0 to 6.0 s of the 0 to 8.0 s window: its association is not the live one" in text
     assert flights["(a*,d*)-0"][-1] == "3 / 3"
     pooled = math.sqrt((6 * 0.5 ** 2 + 3 * 1.0 ** 2) / 9)  # the chosen errors [deg]
     summary = re.search(r'<p id="bearing-summary">(.*?)</p>', text).group(1)
