@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from PIL import Image
 from segame_planner.cli import main as segame_main
-from segame_testing.trial_dir import FLIGHTS, write_trial_dir
+from segame_testing.trial_dir import FLIGHTS, write_site, write_trial_dir
 from segame_trial.trial import RecordFile, table_rows
 from segame_viewer.trial_report import MATCHED, SCENARIO_COLOURS, UNMATCHED, scenario_table
 
@@ -115,8 +115,8 @@ def test_without_a_calibrated_model_the_column_is_left_out(page):
 
 
 def test_a_folder_without_records_is_one_line(tmp_path, capsys):
-    site, out = write_trial_dir(tmp_path)
-    (out / "records.jsonl").unlink()
+    site, out = write_site(tmp_path), tmp_path / "trial"
+    out.mkdir()
     assert segame_main(["trial-report", str(site), str(out)]) == 2
     err = capsys.readouterr().err
     assert err.startswith("segame trial-report: error: ") and "records.jsonl: no such file" in err
