@@ -37,6 +37,7 @@ BLUR_SAMPLES = 5  # sub-exposure images of moving targets
 LEAST_RADIUS = 0.5  # [px] a disc is drawn at least this large, a line at least 1 px wide
 BIRD_WING_SPAN = 0.3  # [m] each wing, body to tip
 BIRD_WING_CHORD = 0.12  # [m] a wing's depth (a pigeon-sized bird)
+BIRD_EXTENT = 0.35  # [m] a bird's half-size for its drawing window (wing tips and the exposure's smear inside)
 
 
 @dataclass(frozen=True)
@@ -228,18 +229,27 @@ def _target_mask(cam: PinholeCamera, parts: list[tuple[np.ndarray, float]], arms
     return np.minimum(np.maximum(mask.astype(np.float32) / 255.0, faint), 1.0)
 
 
-def composite_target(img: np.ndarray, cam: PinholeCamera, exposure: Exposure, parts: list[tuple[np.ndarray, float]],
-                     extent: float, colour: np.ndarray, arms: bool = False, wings: float | None = None) -> None:
-    """Blend one small target into `img`, averaged over the exposure while the camera pans (in place)."""
-    (u, v), depth = cam.project(parts[0][0])
+def _target_window(cam: PinholeCamera, exposure: Exposure, centre: np.ndarray, extent: float
+                   ) -> tuple[int, int, int, int, int, int, int] | None:
+    """The window a target of `extent` [m] at `centre` is drawn in, (u0, v0, half, x0, y0, x1, y1) [px]: its
+    square of side 2 half + 1 from (u0, v0) and the part of it inside the frame; None when that part is empty."""
+    (u, v), depth = cam.project(centre)
     if depth <= NEAR:
-        return
+        return None
     travel = abs(exposure.pan_rate) * exposure.duration * cam.focal
     half = int(math.ceil(cam.focal * extent / depth + travel + 3))
     u0, v0 = int(math.floor(u)) - half, int(math.floor(v)) - half
     x0, y0, x1, y1 = max(u0, 0), max(v0, 0), min(u0 + 2 * half + 1, cam.width), min(v0 + 2 * half + 1, cam.height)
-    if x0 >= x1 or y0 >= y1:
+    return None if x0 >= x1 or y0 >= y1 else (u0, v0, half, x0, y0, x1, y1)
+
+
+def composite_target(img: np.ndarray, cam: PinholeCamera, exposure: Exposure, parts: list[tuple[np.ndarray, float]],
+                     extent: float, colour: np.ndarray, arms: bool = False, wings: float | None = None) -> None:
+    """Blend one small target into `img`, averaged over the exposure while the camera pans (in place)."""
+    window = _target_window(cam, exposure, parts[0][0], extent)
+    if window is None:
         return
+    u0, v0, half, x0, y0, x1, y1 = window
     shape = (2 * half + 1, 2 * half + 1)
     offsets = np.linspace(-0.5, 0.5, BLUR_SAMPLES) * exposure.duration if exposure.pan_rate else [0.0]
     alpha = np.mean([_target_mask(cam.with_pose(cam.yaw + exposure.pan_rate * dt), parts, arms, wings, (u0, v0),
@@ -273,8 +283,10 @@ def render_frame(cam: PinholeCamera, t: float, buildings: list[Prism], drone: Dr
     img = motion_blur(np.multiply(background, 1.0 / 255.0, dtype=np.float32), cam, exposure)
     birds, wings = clutter.birds_at(t)
     for bird, wing in zip(birds, wings, strict=True):
-        if bird[2] > 0.0 and _visible(cam, bird, buildings, wall):
-            composite_target(img, cam, exposure, [(bird, 0.08)], 0.35, BIRD_COLOUR, wings=wing)
+        # the frame first: the line of sight costs a test per building, and most birds are out of the frame
+        if (bird[2] > 0.0 and _target_window(cam, exposure, bird, BIRD_EXTENT) is not None
+                and _visible(cam, bird, buildings, wall)):
+            composite_target(img, cam, exposure, [(bird, 0.08)], BIRD_EXTENT, BIRD_COLOUR, wings=wing)
     truth = None
     if drone is not None:
         truth = drone_truth(cam, drone, buildings, wall)
