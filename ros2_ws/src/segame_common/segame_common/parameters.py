@@ -22,6 +22,12 @@ def read_only_int(description: str, lo: int, hi: int) -> ParameterDescriptor:
                                integer_range=[IntegerRange(from_value=lo, to_value=hi, step=1)])
 
 
+def settable(descriptor: ParameterDescriptor) -> ParameterDescriptor:
+    """The same descriptor for a parameter a node takes at runtime too (its ranges still checked on every set)."""
+    descriptor.read_only = False
+    return descriptor
+
+
 def settings_descriptor(f: Field) -> ParameterDescriptor:
     """The read-only descriptor of a settings field (segame_common.settings.setting): its description, and its
     range unless it is text, a flag or unbounded."""

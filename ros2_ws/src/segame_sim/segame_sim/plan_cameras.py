@@ -15,7 +15,7 @@ import threading
 import time
 from collections.abc import Callable
 from contextlib import ExitStack
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from http.server import ThreadingHTTPServer
 from pathlib import Path
 
@@ -57,17 +57,33 @@ class CameraSetup:
     hfov: float = math.radians(87.0)  # [rad]
     counts_per_degree: float = 20.0
     seed: int = 0
+    installed_home: float | None = None  # [rad] the home heading of a camera already installed (moved, not turned)
 
     @property
     def home_heading(self) -> float:
         """Map heading of camera pan 0 [rad]: the camera is mounted so that its clockwise pan range starts
-        HOME_MARGIN counter-clockwise of the sweep, and the whole sweep lies inside its end stops."""
+        HOME_MARGIN counter-clockwise of the sweep, and the whole sweep lies inside its end stops (a camera
+        moved to another plan's mount keeps the home it was installed with)."""
+        if self.installed_home is not None:
+            return self.installed_home
         return self.psi0 + abs(self.half_sweep) + HOME_MARGIN
 
     @property
     def start_pan_deg(self) -> float:
         """Camera pan [deg, clockwise from home] that looks at the sweep centre."""
-        return math.degrees(self.home_heading - self.psi0)
+        return math.degrees(self.home_heading - self.psi0) % 360.0
+
+
+def sweep_problem(home: float, psi0: float, half_sweep: float, axis: PanModelConfig | None = None) -> str:
+    """'' when the sweep psi0 +- half_sweep [rad, map] lies within the pan axis' end stops (the RLC-823A's unless
+    `axis` is given) from `home` [rad, the map heading of pan 0], else why not."""
+    axis = axis or PanModelConfig()
+    centre = math.degrees(home - psi0) % 360.0  # clockwise pan of the sweep centre [deg]
+    half = math.degrees(abs(half_sweep))
+    if axis.pan_min <= centre - half and centre + half <= axis.pan_max:
+        return ""
+    return (f"the sweep {math.degrees(psi0):.1f} +- {half:.1f} deg needs pans {centre - half:.1f}..{centre + half:.1f} "
+            f"deg from home {math.degrees(home):.1f} deg, outside {axis.pan_min:g}..{axis.pan_max:g}")
 
 
 class SimCamera:
@@ -100,6 +116,23 @@ class SimCamera:
         self._onvif_thread = threading.Thread(target=self.onvif.serve_forever, kwargs={"poll_interval": 0.1},
                                               name=f"onvif_{setup.camera_id}", daemon=True)
         self._onvif_thread.start()
+
+    def move(self, mount: tuple[float, float, float], psi0: float, half_sweep: float) -> str:
+        """The camera re-installed at another plan's `mount` with its home heading (and so its drivers' pan frame)
+        kept; '' when done, else why not (the new sweep would cross the pan's end stops from that home)."""
+        s = self.setup
+        why = sweep_problem(s.home_heading, psi0, half_sweep, self.state.model.config)
+        if why:
+            return why
+        self.setup = replace(s, mount=tuple(float(x) for x in mount), psi0=psi0, half_sweep=half_sweep,
+                             installed_home=s.home_heading)
+        self.state.video.move(self.setup.mount)
+        return ""
+
+    def new_flight(self, seed: int, truth_log: Path | None) -> None:
+        """Clutter and noise of `seed`, truth rows to `truth_log`: the next flight, as a fresh camera would draw it."""
+        self.setup = replace(self.setup, seed=seed)
+        self.state.video.new_flight(seed, truth_log)
 
     @property
     def url(self) -> str:

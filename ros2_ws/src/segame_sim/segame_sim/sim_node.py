@@ -16,6 +16,7 @@ import math
 import os
 import sys
 import threading
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +28,7 @@ from segame_common.node_main import run_node
 from segame_common.parameters import read_only_float as _float
 from segame_common.parameters import read_only_int as _int
 from segame_common.parameters import read_only_text as text
+from segame_common.parameters import settable
 from segame_common.qos import EVENT_QOS, IMAGE_QOS, PLAN_QOS, STATE_QOS
 from segame_common.time_conversions import seconds_from_time, time_from_seconds
 from segame_msgs.msg import AttackerPath, CameraTruth, SensorMountArray, SensorSpec
@@ -34,7 +36,7 @@ from sensor_msgs.msg import Image
 from std_msgs.msg import Header
 
 from .fakes.common import load_credentials
-from .plan_cameras import CameraSetup, SimCamera
+from .plan_cameras import CameraSetup, SimCamera, sweep_problem
 from .render.frame import FrameTruth
 from .truth_process import TruthSettings, follow_vehicle_truth, start_truth_process
 from .world.flight import Flight, FlightLimits, TimedPath, read_path_csv, straight_path
@@ -46,6 +48,22 @@ STATUS = {"in_view": CameraTruth.STATUS_IN_VIEW, "occluded": CameraTruth.STATUS_
 POSE_MARGIN = 1000.0  # [m] a setpoint farther than this outside the site's map is refused
 MAX_ALTITUDE = 1000.0  # [m]
 PATH_SOURCES = ("plan", "straight", "csv", "pose", "none")
+NEW_FLIGHT_PARAMETERS = ("seed", "wind_x", "wind_y", "truth_log_dir")  # set at runtime: the next flight
+
+
+def camera_homes(items: list[str]) -> dict[str, float]:
+    """`camera_homes` entries ID=HEADING [rad] as {id: heading}; ValueError (one line naming the entry)."""
+    homes = {}
+    for k, item in enumerate(i for i in items if i):
+        sid, sep, value = item.partition("=")
+        try:
+            heading = float(value)
+        except ValueError:
+            heading = math.nan
+        if not sep or not sid or not math.isfinite(heading):
+            raise ValueError(f"camera_homes[{k}]: {item!r} is not ID=HEADING (a finite heading in rad)")
+        homes[sid] = heading
+    return homes
 
 
 class SimNode(Node):
@@ -61,6 +79,7 @@ class SimNode(Node):
         self.frame_id, self.altitude = p("frame_id"), p("altitude")
         self.truth_dir = Path(p("truth_log_dir")) if p("truth_log_dir") else None
         self.cameras: dict[str, SimCamera] = {}
+        self.homes = camera_homes(p("camera_homes"))
         self.problems: dict[str, str] = {}  # input -> its newest problem; good input of that kind clears it
         self.plan_id = ""
         limits = FlightLimits(max_speed=p("max_speed") or self.world.max_speed, max_accel=p("max_accel"),
@@ -92,6 +111,7 @@ class SimNode(Node):
         self._truth_pipe.send(TruthSettings(p("truth_rate"), self.frame_id, p("child_frame_id"), limits, path,
                                             vehicle_topic))
         self.create_timer(1.0, self._publish_diagnostics)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
         self.get_logger().info(f"sim: site {self.world.site_hash[:12]}, drone path from {p('path_source')}; "
                                "waiting for a plan")
 
@@ -114,7 +134,8 @@ class SimNode(Node):
         self.declare_parameter("video_hfov", CameraSetup.hfov, _float("horizontal field of view [rad]", 0.05, 3.0))
         self.declare_parameter("counts_per_degree", CameraSetup.counts_per_degree,
                                _float("fake cameras: pan counts per degree", 1.0, 1e3))
-        self.declare_parameter("seed", 0, _int("clutter, noise and gust seed", 0, 2**31 - 1))
+        self.declare_parameter("seed", 0, settable(_int("clutter, noise and gust seed (a set starts a new flight, "
+                                                        "see truth_log_dir)", 0, 2**31 - 1)))
         self.declare_parameter("path_source", "plan", text("plan | straight | csv | pose | none"))
         self.declare_parameter("drone_source", "plan", text("plan (fly path_source) | redteam_truth (the vehicle)"))
         self.declare_parameter("redteam_truth_topic", "/segame/redteam/truth", text("nav_msgs/Odometry, map frame"))
@@ -125,11 +146,19 @@ class SimNode(Node):
         self.declare_parameter("max_speed", 0.0, _float("[m/s] the drone's top speed; 0 = the site's "
                                                         "attacker.max_speed", 0.0, 50.0))
         self.declare_parameter("max_accel", FlightLimits.max_accel, _float("[m/s^2]", 0.05, 50.0))
-        self.declare_parameter("wind_x", 0.0, _float("mean wind east [m/s]", -30.0, 30.0))
-        self.declare_parameter("wind_y", 0.0, _float("mean wind north [m/s]", -30.0, 30.0))
+        self.declare_parameter("wind_x", 0.0, settable(_float("mean wind east [m/s] (a set starts a new flight)",
+                                                              -30.0, 30.0)))
+        self.declare_parameter("wind_y", 0.0, settable(_float("mean wind north [m/s] (a set starts a new flight)",
+                                                              -30.0, 30.0)))
         self.declare_parameter("gust", FlightLimits.gust, _float("gust amplitude [m/s]", 0.0, 30.0))
         self.declare_parameter("truth_rate", 50.0, _float("Odometry rate [Hz]", 50.0, 1000.0))
-        self.declare_parameter("truth_log_dir", "", text("one truth CSV per camera here; '' = none"))
+        self.declare_parameter("truth_log_dir", "", settable(text(
+            "one truth CSV per camera here; '' = none. Setting it, seed, wind_x or wind_y at runtime starts a new "
+            "flight: no drone until the next attacker_path, which it flies from its first point; every camera's "
+            "clutter of the new seed and its truth CSV in the new folder")))
+        self.declare_parameter("camera_homes", [""], text(
+            "ID=HEADING [rad] per camera: the home heading it is installed with, so that the sweeps of every plan "
+            "it will serve lie within its pan's end stops ([''] = each camera's first plan's sweep + 10 deg)"))
         self.declare_parameter("cameras_file", "", text("YAML the sim writes each camera's addresses and home "
                                                         "heading to (no credentials); '' = none"))
         self.declare_parameter("frame_id", "map", text("world frame (REP 105)"))
@@ -200,6 +229,37 @@ class SimNode(Node):
         except OSError as exc:  # the truth process is gone: /diagnostics says so
             self._problem(f"truth: the truth process does not take paths ({type(exc).__name__})", "truth")
 
+    def _on_parameters_set(self, params) -> None:
+        """A runtime set of seed, wind_x, wind_y or truth_log_dir: the next flight (NEW_FLIGHT_PARAMETERS)."""
+        if any(q.name in NEW_FLIGHT_PARAMETERS for q in params):
+            self._new_flight()
+
+    def _new_flight(self) -> None:
+        """As a sim started afresh with the current parameters, its cameras kept serving: no drone until the next
+        path (flown from its first point, from rest, here and in the truth process), every camera's clutter and
+        noise of the seed, truth rows to the new folder."""
+        p = lambda name: self.get_parameter(name).value  # noqa: E731
+        self._limits = replace(self._limits, wind=(p("wind_x"), p("wind_y")), seed=p("seed"))
+        self.flight = None
+        try:
+            self._truth_pipe.send(self._limits)
+        except OSError as exc:
+            self._problem(f"truth: the truth process does not take flights ({type(exc).__name__})", "truth")
+        self.truth_dir = Path(p("truth_log_dir")) if p("truth_log_dir") else None
+        try:
+            if self.truth_dir is not None:
+                self.truth_dir.mkdir(parents=True, exist_ok=True)
+            for index, (sid, camera) in enumerate(self.cameras.items()):
+                camera.new_flight(p("seed") + index, self.truth_dir / f"{sid}.csv" if self.truth_dir else None)
+        except OSError as exc:
+            self._problem(f"truth_log_dir: {self.truth_dir}: {exc.strerror}; no truth log", "truth_log_dir")
+            for index, camera in enumerate(self.cameras.values()):
+                camera.new_flight(p("seed") + index, None)
+        else:
+            self._good("truth_log_dir")
+        self.get_logger().info(f"new flight: seed {p('seed')}, wind ({p('wind_x'):.3f}, {p('wind_y'):.3f}) m/s, "
+                               f"truth to {self.truth_dir}; the drone waits for a path")
+
     def _on_pose(self, msg: PoseStamped) -> None:
         q = msg.pose.position
         if not all(math.isfinite(x) for x in (q.x, q.y, q.z)):
@@ -228,10 +288,30 @@ class SimNode(Node):
                 self._problem(f"cameras: {name!r} is not a directional mount of plan {msg.plan_id}", "cameras")
         self.plan_id = msg.plan_id
         for sid, mount in mounts.items():
-            if (wanted and sid not in wanted) or sid in self.cameras:
+            if wanted and sid not in wanted:
                 continue
-            self._start_camera(sid, mount)
+            if sid in self.cameras:
+                self._move_camera(sid, mount, msg.plan_id)
+            else:
+                self._start_camera(sid, mount)
         self._write_cameras_file()  # once per plan, whole: a reader starting one driver per camera sees them all
+
+    def _move_camera(self, sid: str, mount, plan_id: str) -> None:
+        """A serving camera to this plan's mount and sweep, its home heading, addresses and streams kept; a sweep
+        its pan range cannot reach from that home leaves it where it was (one line, ERROR on /diagnostics)."""
+        camera = self.cameras[sid]
+        s = camera.setup
+        where = (mount.position.x, mount.position.y, self.world.mount_heights.get(sid, 4.0))
+        if (np.allclose(where, s.mount, rtol=0.0, atol=1e-9) and mount.schedule.psi0 == s.psi0
+                and mount.schedule.half_sweep == s.half_sweep):
+            return
+        why = camera.move(where, mount.schedule.psi0, mount.schedule.half_sweep)
+        if why:
+            self._problem(f"camera {sid}: plan {plan_id}: {why}; camera unchanged", f"camera {sid}")
+            return
+        self._good(f"camera {sid}")
+        self.get_logger().info(f"camera {sid} moved for plan {plan_id}: mount={where[0]:.3f},{where[1]:.3f},"
+                               f"{where[2]:.3f} home_heading={camera.setup.home_heading:.9f} (kept)")
 
     def _start_camera(self, sid: str, mount) -> None:
         p = lambda name: self.get_parameter(name).value  # noqa: E731
@@ -239,6 +319,12 @@ class SimNode(Node):
         setup = CameraSetup(sid, (mount.position.x, mount.position.y, height), mount.schedule.psi0,
                             mount.schedule.half_sweep, p("video_width"), p("video_height"), p("video_fps"),
                             p("video_hfov"), p("counts_per_degree"), p("seed") + len(self.cameras))
+        home = self.homes.get(sid)
+        why = "" if home is None else sweep_problem(home, setup.psi0, setup.half_sweep)
+        if why:
+            self._problem(f"camera_homes: {sid}: {why}; installed with the sweep's own home")
+        elif home is not None:
+            setup = replace(setup, installed_home=home)
         port = p("base_port") + len(self.cameras) if p("base_port") else 0
         rtsp_port = p("rtsp_base_port") + len(self.cameras) if p("rtsp_base_port") else 0
         onvif_port = p("onvif_base_port") + len(self.cameras) if p("onvif_base_port") else 0

@@ -59,6 +59,10 @@ class _Drone:
         self.flight: Flight | VehicleTrack | None = None if settings.path is None else Flight(settings.path,
                                                                                                settings.limits)
 
+    def new_flight(self, limits: FlightLimits) -> None:
+        """The sim's next flight: no drone until its first path, flown with `limits` from the path's start."""
+        self.limits, self.flight = limits, None
+
     def tell(self, path: TimedPath, at: float) -> None:
         if self.flight is None:
             self.flight = Flight(path, self.limits)
@@ -68,7 +72,7 @@ class _Drone:
 
 def start_truth_process():
     """The truth process, forked now (before rclpy.init, no thread running), and the sim's end of its pipe:
-    send it TruthSettings first, then (path, instant) pairs."""
+    send it TruthSettings first, then (path, instant) pairs and the FlightLimits of each new flight."""
     fork = multiprocessing.get_context("fork")
     ours, theirs = fork.Pipe()
     process = fork.Process(target=serve_truth, args=(theirs, ours), name="sim_truth", daemon=True)
@@ -140,10 +144,14 @@ def _spin(executor, stop: threading.Event) -> None:
 
 
 def _read_paths(conn, drone: _Drone, stop: threading.Event) -> None:
-    """(path, instant) pairs from the sim node until it closes the pipe or dies."""
+    """(path, instant) pairs, and FlightLimits that start a new flight, from the sim node until it closes the pipe
+    or dies."""
     try:
         while not stop.is_set():
-            path, at = conn.recv()
-            drone.tell(path, at)
+            message = conn.recv()
+            if isinstance(message, FlightLimits):
+                drone.new_flight(message)
+            else:
+                drone.tell(*message)
     except (EOFError, OSError):
         stop.set()

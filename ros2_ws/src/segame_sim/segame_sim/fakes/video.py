@@ -14,7 +14,7 @@ import math
 import threading
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from fractions import Fraction
 from pathlib import Path
 
@@ -60,11 +60,35 @@ class CameraVideo:
         self._drawn: tuple[int, np.ndarray, float, float, FrameTruth | None] | None = None  # the newest tick's frame
         self._epoch = time.monotonic()  # [s] camera tick k is at _epoch + k / fps
         self.renders = 0  # frames rendered (one per tick served, whatever the number of clients)
-        self._log = None
-        if truth_log is not None:
-            self._log_file = open(truth_log, "w", newline="")  # noqa: SIM115 - kept open for the process's life
-            self._log = csv.writer(self._log_file)
-            self._log.writerow(TRUTH_COLUMNS)
+        self._log = self._log_file = None
+        self._open_log(truth_log)
+
+    def _open_log(self, truth_log: Path | None) -> None:
+        """Truth rows to `truth_log` from now on (a fresh file with its header; the last one closed); None: none."""
+        with self._lock:
+            if self._log_file is not None:
+                self._log_file.close()
+            self._log = self._log_file = None
+            if truth_log is not None:
+                self._log_file = open(truth_log, "w", newline="")  # noqa: SIM115 - kept open until the next flight
+                self._log = csv.writer(self._log_file)
+                self._log.writerow(TRUTH_COLUMNS)
+                self._log_file.flush()
+
+    def new_flight(self, seed: int, truth_log: Path | None) -> None:
+        """The next flight's world, as a sim started afresh with `seed` would draw it: its clutter and noise, and its
+        truth log."""
+        with self._render_lock:
+            self.config = replace(self.config, seed=seed)
+            self._clutter = self.world.clutter(seed)
+            self._drawn = None
+        self._open_log(truth_log)
+
+    def move(self, mount: tuple[float, float, float]) -> None:
+        """The camera re-installed at `mount` [m] with its home heading kept (a new plan's placement)."""
+        with self._render_lock:
+            self.config = replace(self.config, mount=tuple(float(x) for x in mount))
+            self._drawn = None
 
     def _camera(self, pan_deg: float) -> PinholeCamera:
         c = self.config
@@ -101,8 +125,9 @@ class CameraVideo:
             row += (["none", "", "", "", ""] if truth is None else
                     [truth.status, f"{truth.u:.3f}", f"{truth.v:.3f}", f"{truth.size:.3f}", f"{truth.range:.3f}"])
             with self._lock:
-                self._log.writerow(row)
-                self._log_file.flush()
+                if self._log is not None:  # a new flight may have closed it meanwhile
+                    self._log.writerow(row)
+                    self._log_file.flush()
 
     def frame(self, stream: int, index: int) -> tuple[np.ndarray, float]:
         """The frame the camera sees now (the current tick's), and the instant it shows [s, the axis' clock];
