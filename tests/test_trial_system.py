@@ -51,9 +51,15 @@ def test_short_trial_detects_in_view_flights_at_true_bearings(short_trial):
     assert rms <= BEARING_RMS_LIMIT, f"{matched} matched sightings, bearing RMS {math.degrees(rms):.2f} deg: {brief}"
     table = (out / "table.md").read_text()
     assert all(name in table for name in ("(a0,d0)", "(a0,d*)", "(a*,d0)", "(a*,d*)")), table
-    # every flight's nodes were the supervisor's processes, each with its own log
+    # every flight's nodes were the supervisor's processes, each with its own log; the first flight's facility
+    # flew the next ones (their folders name its logs), each with a recorder of its own
     logs = sorted(p.name for p in (out / "flights").glob("a0-d0-0/logs/*.log"))
-    assert logs == ["detector_cam1.log", "plan.log", "ptz_cam1.log", "recorder.log", "sim.log"], logs
+    base = ["detector_cam1.log", "plan.log", "ptz_cam1.log", "recorder.log", "sim.log"]
+    assert [name for name in logs if not name.startswith("recorder_")] == base, logs
+    reused = [f for f in (out / "flights").iterdir() if (f / "logs.txt").exists()]
+    assert reused and all(not (f / "logs").exists() for f in reused), sorted(p.name for p in reused)
+    facilities = {Path((f / "logs.txt").read_text().strip()) for f in reused}
+    assert all(d.is_dir() and (d / "sim.log").exists() for d in facilities), facilities
 
 
 def test_the_short_trials_bags_rescore_to_its_live_figures(short_trial, short_trial_solved):

@@ -22,6 +22,7 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>segame_bringup</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>segame_tracker</exec_depend>

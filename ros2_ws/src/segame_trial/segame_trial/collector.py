@@ -27,6 +27,7 @@ class Collector:
         if not rclpy.ok():
             rclpy.init()
         self.node = rclpy.create_node(name)
+        self._clients: dict[str, object] = {}  # parameter service clients by node name
         self.plan_id = ""
         self.sightings: list = []
         self.odometry: list = []
@@ -91,6 +92,32 @@ class Collector:
             self._rclpy.spin_once(self.node, timeout_sec=min(0.05, max(0.0, deadline - time.monotonic())))
             if poll is not None:
                 poll()
+
+    def set_parameters(self, node: str, values: dict, timeout: float, poll=None) -> None:
+        """Set `values` on the node `node` through its ROS parameter service, all at once (one callback sees them
+        together), spinning meanwhile; RuntimeError (one line) when it is not answered in `timeout` [s] or refuses."""
+        from rcl_interfaces.srv import SetParametersAtomically
+        from rclpy.parameter import Parameter
+
+        client = self._clients.get(node)
+        if client is None:
+            client = self._clients[node] = self.node.create_client(SetParametersAtomically,
+                                                                   f"/{node}/set_parameters_atomically")
+        deadline = time.monotonic() + timeout
+        while not client.service_is_ready():
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"{node}: no parameter service within {timeout:g} s")
+            self.spin_for(0.05, poll=poll)
+        request = SetParametersAtomically.Request(
+            parameters=[Parameter(name, value=value).to_parameter_msg() for name, value in values.items()])
+        future = client.call_async(request)
+        while not future.done():
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"{node}: set {', '.join(values)} not answered within {timeout:g} s")
+            self.spin_for(0.05, poll=poll)
+        result = future.result().result
+        if not result.successful:
+            raise RuntimeError(f"{node}: set {', '.join(values)} refused: {result.reason}")
 
     def truth_span(self) -> tuple[float, float] | None:
         if not self.odometry:

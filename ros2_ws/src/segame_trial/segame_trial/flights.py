@@ -75,6 +75,38 @@ def sweep_period(site) -> float:
     return max(site.sensors[j].period for j in camera_indices(site))
 
 
+PAN_END_STOP = 355.0  # [deg] the sim's RLC-823A pans 0..355 clockwise from its home (segame_sim's PanModelConfig)
+HOME_MARGIN = 10.0  # [deg] the sim's own choice: pan 0 this far counter-clockwise of a camera's first sweep
+
+
+def camera_homes(site, placements: list[np.ndarray]) -> dict[str, float]:
+    """Per directional camera, a home heading [rad, map] from which the sweep of every placement lies within the
+    pan's end stops, so one sim serves every scenario by moving its cameras (`sim`'s `camera_homes`): the sim's own
+    home for the first placement when it serves all, else the heading on a 0.5 deg grid with the most room to
+    the stops. A camera no home serves for all placements is left out (the sim homes it on its first plan)."""
+    from segame_planner.model import SCHEDULE_COLUMNS, placement_constants, sensor_constants
+
+    base = sensor_constants(site)
+    consts = [placement_constants(base, np.asarray(positions, dtype=float)) for positions in placements]
+    sweeps = {site.sensors[j].id: [(math.degrees(float(getattr(c, SCHEDULE_COLUMNS[0])[j])),
+                                    abs(math.degrees(float(getattr(c, SCHEDULE_COLUMNS[1])[j])))) for c in consts]
+              for j in camera_indices(site)}
+
+    def room(home: float, arcs) -> float:  # [deg] the least distance of a sweep end to an end stop
+        return min(min((home - psi) % 360.0 - half, PAN_END_STOP - (home - psi) % 360.0 - half) for psi, half in arcs)
+
+    homes = {}
+    for sid, arcs in sweeps.items():
+        first = arcs[0][0] + arcs[0][1] + HOME_MARGIN
+        if room(first, arcs) >= 0.0:
+            homes[sid] = math.radians(first)
+            continue
+        best = max(np.arange(0.0, 360.0, 0.5), key=lambda h: room(float(h), arcs))
+        if room(float(best), arcs) >= 0.0:
+            homes[sid] = math.radians(float(best))
+    return homes
+
+
 def flight_prediction(site, pair: Pair, window: tuple[int, int], sweep_phase: float,
                       model: dict | None = None) -> float:
     """The model's P_d of the flight: directional cameras only, steps of the window, the flight's sweep phase,

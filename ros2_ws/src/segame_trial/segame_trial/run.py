@@ -1,14 +1,21 @@
-"""The trial's flights: for each pending (scenario, flight), a facility (the flight's plan, the sim, a
-`ptz_driver` and a `detector` per camera) started by segame_bringup's supervisor, flown, scored, stopped.
+"""The trial's flights: for each pending (scenario, flight), the flight's plan flown by one facility (the plan's
+`trial_plan` node, the sim, a `ptz_driver` and a `detector` per camera) started by segame_bringup's supervisor for
+the first flight and kept running for the next ones, scored while it runs.
 
 Each flight has its folder `<out>/flights/<scenario>-<flight>/`: the plan file, the params the nodes start
-with, the facility description, the nodes' logs and the sim's per-camera truth CSVs. The per-camera nodes are
-`per_camera` templates of the sim's cameras file (segame_bringup expands them once the sim has written it).
-The launch time is fixed in the plan before anything starts (the sim flies on a grid anchored at it): a
+with (or are set to), the facility description and the sim's per-camera truth CSVs; the nodes' logs are in the
+folder of the facility's first flight (`logs.txt` names it). The per-camera nodes are `per_camera` templates of
+the sim's cameras file (segame_bringup expands them once the sim has written it). The next flight goes to the
+running nodes through their ROS parameters: the sim's `seed`, `wind_x`, `wind_y` and `truth_log_dir` in one set
+(a new flight: no drone until the next path, every camera's clutter of the seed, docs/sim.md), then
+`trial_plan`'s `plan_file` (the sim moves its cameras to the plan's mounts, home headings kept; the drivers phase
+to the new epoch; the detectors name the plan); with `--record` a recorder per flight. A placement the sim's
+cameras cannot reach from their home headings gets a facility of its own.
+The launch time is fixed in the plan before the flight is sent (the sim flies on a grid anchored at it): a
 facility not ready, or whose detectors' backgrounds have not learnt `WARM_SECONDS` of stream time each (their
-/diagnostics),
-`READY_MARGIN` before its launch is stopped and flown again with twice the start-up budget (a flight
-that fails `ATTEMPTS` times is not recorded: a rerun flies it). Each flight's budget is adapted from the last ones'.
+/diagnostics), `READY_MARGIN` before its launch is stopped and the flight flown again in a fresh one with twice
+the start-up budget (a flight that fails `ATTEMPTS` times is not recorded: a rerun flies it). Each facility's
+budget is adapted from the last ones'.
 """
 
 from __future__ import annotations
@@ -29,6 +36,7 @@ import yaml
 
 from .flights import (
     Pair,
+    camera_homes,
     camera_indices,
     flight_plan,
     flight_seconds,
@@ -45,6 +53,14 @@ ATTEMPTS = 3  # a flight's tries before it is left for a rerun
 # stream_time.py)
 WARM_SECONDS = 1.5
 TAIL = 1.5  # [s] listened to after the flight's end (the detector's last frames)
+# [s] from sending the next flight to a running facility to its launch: the drivers phase to the new epoch, the
+# detectors report on /diagnostics (1 Hz) that they are still warm; the window's first step is out of every
+# camera's reach, so the drone waits there while the pans settle
+NEXT_LEAD = 6.0
+# [s] more when the cameras move to the other placement: each detector's background, warped with the pan, meets a
+# scene it has not seen and learns it again (not measured: about the first flight's warm-up at this trial's rates)
+MOVE_LEAD = 6.0
+PARAMETER_TIMEOUT = 10.0  # [s] a node's parameter service answers a set within this
 # added niceness of the per-camera nodes: the sim stands for five cameras' own hardware, and as one process among
 # eleven it had one eleventh of the CPU (a process's fair share: 11-15 %, 0.1-0.3 frames/s per camera, each stream
 # stalling past the detector's 3 s read deadline); below it the consumers take what the cameras leave
@@ -160,10 +176,16 @@ class TrialRunner:
         os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         self.credentials = write_credentials(self.out)
         self.ptz_template, self.detector_template = camera_templates(self.out, self.credentials, settings)
+        # every placement's sweeps within each camera's pan range: one facility moves its cameras between them
+        self.homes = camera_homes(site, [pair.positions for pair in pairs.values()])
         self.collector = Collector()
-        self.ready_seconds: list[float] = []  # each flight's start-up [s]
+        self.ready_seconds: list[float] = []  # each facility's start-up [s]
+        self.facility = None  # the running facility (segame_bringup's Facility), kept from flight to flight
+        self._recorder, self._recorders = "", 0  # with --record: the flight's recorder node, recorders started
+        self._placement = ""  # of the running facility's last flight ('d0' | 'd*')
 
     def close(self) -> None:
+        self.stop_facility()
         self.collector.close()
 
     # ---- one flight ----
@@ -182,7 +204,8 @@ class TrialRunner:
             "seed": int(draw.clutter_seed), "wind_x": float(draw.wind[0]), "wind_y": float(draw.wind[1]),
             "video_width": s.width, "video_height": s.height, "video_fps": float(s.fps), "video_hfov": float(s.hfov),
             "altitude": float(s.altitude), "truth_log_dir": str(folder / "truth"),
-            "cameras_file": str(folder / "cameras.yaml")})
+            "cameras_file": str(folder / "cameras.yaml"),
+            "camera_homes": [f"{sid}={home!r}" for sid, home in self.homes.items()] or [""]})
         extra = list(s.extra_nodes)
         if s.record:
             recorder = _params(folder / "recorder.yaml", {"output": str(folder / BAG), "discovery_period": 0.2})
@@ -196,25 +219,118 @@ class TrialRunner:
         return description, plan, window
 
     def fly(self, draw: FlightDraw) -> FlightResult:
+        """One flight: in the running facility when there is one (the next flight sent through the nodes'
+        parameters, `_fly_next`), else in one started for it (`_fly_first`), which is kept running for the next.
+        A flight that fails stops the facility: its next try starts a fresh one."""
+        t0 = time.monotonic()
+        try:
+            if self.facility is not None:
+                result = self._fly_next(draw, t0)
+                if result is not None:
+                    return result
+                self.stop_facility()  # its cameras cannot serve this placement: a facility of its own
+            return self._fly_first(draw, t0)
+        except BaseException:
+            self.stop_facility()
+            raise
+
+    def stop_facility(self) -> None:
+        """Stop the running facility (reverse order, SIGINT first), if any."""
+        facility, self.facility = self.facility, None
+        if facility is not None:
+            facility.stop()
+            for line in facility.events():
+                self.log(f"  {line}")
+
+    def _fly_first(self, draw: FlightDraw, t0: float) -> FlightResult:
         from segame_bringup.supervisor import Facility
 
-        t0 = time.monotonic()
         launch = float(math.ceil(time.time() + self.settings.startup))
         description, plan, window = self._prepare(draw, launch)
         folder = description.parent
+        (folder / "logs.txt").unlink(missing_ok=True)  # a try in the last facility named its logs
         duration = flight_seconds(self.site, window)
         self.collector.begin(plan.plan_id)
         facility = Facility.from_file(description, log_dir=folder / "logs", ros_domain_id=self.ros_domain_id)
-        with facility:
-            facility.wait_ready(max(1.0, launch - READY_MARGIN - time.time()))
-            self._wait_warm(launch, facility.poll)
-            self._adapt_startup(time.monotonic() - t0)
-            for line in facility.events():
-                self.log(f"  {line}")
-            self.collector.spin_for(launch + duration + TAIL - time.time(), poll=facility.poll)
-            dead = facility.dead()
+        self.facility = facility.__enter__()
+        self._recorder = "recorder" if self.settings.record else ""
+        facility.wait_ready(max(1.0, launch - READY_MARGIN - time.time()))
+        self._wait_warm(launch, facility.poll)
+        self._adapt_startup(time.monotonic() - t0)
+        return self._fly_window(draw, plan, launch, duration, folder, t0)
+
+    def _fly_next(self, draw: FlightDraw, t0: float) -> FlightResult | None:
+        """The next flight in the running facility: the sim told its seed, wind and truth folder (a new flight,
+        docs/sim.md), then `trial_plan` its plan file (the sim moves its cameras to the plan's mounts, the drivers
+        phase to its epoch, the detectors name it). None when the sim's cameras did not take the plan's mounts."""
+        moved = self._placement != placement(draw.scenario)
+        launch = float(math.ceil(time.time() + NEXT_LEAD + (MOVE_LEAD if moved else 0.0)))
+        description, plan, window = self._prepare(draw, launch)
+        folder = description.parent
+        (folder / "logs.txt").write_text(f"{self.facility.log_dir}\n")  # the facility's logs, of its first flight
+        duration = flight_seconds(self.site, window)
+        sim = yaml.safe_load((folder / "sim.yaml").read_text())["/**"]["ros__parameters"]
+        self.collector.begin(plan.plan_id)
+        poll = self.facility.poll
+        if self.settings.record:
+            self._start_recorder(folder, launch - READY_MARGIN)
+        self.collector.set_parameters("sim", {k: sim[k] for k in ("seed", "wind_x", "wind_y", "truth_log_dir")},
+                                      PARAMETER_TIMEOUT, poll)
+        self.collector.set_parameters("trial_plan", {"plan_file": str(folder / "plan.json")}, PARAMETER_TIMEOUT, poll)
+        if not self._cameras_placed(plan, launch - READY_MARGIN, poll):
+            return None
+        self._wait_warm(launch, poll)
+        return self._fly_window(draw, plan, launch, duration, folder, t0)
+
+    def _start_recorder(self, folder: Path, deadline: float) -> None:
+        """This flight's recorder (its own bag, `folder`/BAG) started in the running facility and ready before
+        `deadline` [s, UTC]; LateStart otherwise."""
+        from segame_bringup.description import NodeSpec
+
+        self._recorders += 1
+        name = f"recorder_{self._recorders}"
+        self.facility.run(NodeSpec.model_validate({"name": name, "package": "segame_viewer", "executable": "recorder",
+                                                   "params_file": str(folder / "recorder.yaml"),
+                                                   "ready": {"after_s": 0.5}}))
+        self._recorder = name
+        while self.facility.node(name).state != "ready":
+            if self.facility.node(name).state != "running" or time.time() > deadline:
+                raise LateStart(f"{name}: {self.facility.node(name).state}, not ready {READY_MARGIN:g} s before "
+                                "the launch")
+            self.collector.spin_for(0.05, poll=self.facility.poll)
+
+    def _cameras_placed(self, plan, deadline: float, poll) -> bool:
+        """Whether the sim's cameras file names `plan` with every camera at the plan's position (before
+        `deadline` [s, UTC]); LateStart when the sim has not written it for the plan by then."""
+        path = self.facility.cameras_file("sim")
+        want = {self.site.sensors[j].id: plan.positions[j] for j in camera_indices(self.site)}
+        while True:
+            try:
+                doc = yaml.safe_load(path.read_text()) or {}
+            except (OSError, yaml.YAMLError):
+                doc = {}
+            if doc.get("plan_id") == plan.plan_id:
+                cameras = doc.get("cameras") or {}
+                return all(sid in cameras and np.allclose(cameras[sid]["mount"][:2], xy, atol=1e-6)
+                           for sid, xy in want.items())
+            if time.time() > deadline:
+                raise LateStart(f"the sim's cameras file does not name plan {plan.plan_id} {READY_MARGIN:g} s "
+                                "before the launch")
+            self.collector.spin_for(0.1, poll=poll)
+
+    def _fly_window(self, draw: FlightDraw, plan, launch: float, duration: float, folder: Path,
+                    t0: float) -> FlightResult:
+        """Listen from the launch to the window's end and the tail, then score; the facility keeps running."""
+        self._placement = placement(draw.scenario)
+        for line in self.facility.events():
+            self.log(f"  {line}")
+        self.collector.spin_for(launch + duration + TAIL - time.time(), poll=self.facility.poll)
+        if self._recorder:  # the flight's bag closed whole before it is scored and the next one begins
+            self.facility.stop_node(self._recorder)
+            self._recorder = ""
+        dead = self.facility.dead()
         if dead:
-            raise RuntimeError(f"nodes exited during the flight: {dead} (logs in {folder / 'logs'})")
+            raise RuntimeError(f"nodes exited during the flight: {dead} (logs in {self.facility.log_dir})")
         result = self._score(draw, plan, launch, duration, folder)
         result.wall = time.monotonic() - t0
         return result
@@ -273,6 +389,27 @@ def append_frames(path: Path, frames: list) -> None:
             w.writerow([r.camera_id, f"{r.time:.4f}", f"{r.distance:.4f}", f"{r.off_axis:.6f}", int(r.hit)])
 
 
+def placement(scenario: str) -> str:
+    """The placement a scenario flies ('d0' or 'd*' of '(a*,d0)')."""
+    return scenario.strip("()").split(",")[1]
+
+
+def facility_order(draws: list[FlightDraw]) -> list[FlightDraw]:
+    """The draws round by round (a round: every scenario's flight k) as `trial.pending` interleaves them, each
+    round's flights grouped by placement, the placement the last round ended with first: the running facility
+    moves its cameras once a round, not at every flight, and a trial stopped early has still flown every
+    scenario about as often."""
+    rounds: dict[int, list[FlightDraw]] = {}
+    for d in draws:
+        rounds.setdefault(d.flight, []).append(d)
+    out: list[FlightDraw] = []
+    for k in sorted(rounds):
+        last = placement(out[-1].scenario) if out else ""
+        seen = list(dict.fromkeys(placement(d.scenario) for d in rounds[k]))  # in the round's own order
+        out += sorted(rounds[k], key=lambda d: (placement(d.scenario) != last, seen.index(placement(d.scenario))))
+    return out
+
+
 def fly_pending(runner: TrialRunner, records: RecordFile, draws: list[FlightDraw], progress=None,
                 stopped: Callable[[], bool] = lambda: False) -> list[FlightResult]:
     """Fly every draw, appending each record (and its frames) as it ends; a flight that fails (a late start) is
@@ -280,7 +417,7 @@ def fly_pending(runner: TrialRunner, records: RecordFile, draws: list[FlightDraw
     (a SIGTERM), a flight's failure is the stop itself (rclpy hands a signal raised inside its spin back as a
     RuntimeError): KeyboardInterrupt, and nothing more is flown."""
     results = []
-    for draw in draws:
+    for draw in facility_order(draws):
         for _ in range(ATTEMPTS):
             try:
                 result = runner.fly(draw)

@@ -75,3 +75,36 @@ def test_a_bad_plan_file_is_refused_naming_its_field(site, tmp_path):
         path.write_text(json.dumps({**doc, **change}))
         with pytest.raises(ValueError, match=rf"bad\.json\.?{field}"):
             read_flight_plan(path)
+
+
+def pans_reached(home: float, psi0: float, half: float) -> np.ndarray:
+    """[deg] the clockwise pans of a sweep's headings from `home`, sampled, unwrapped along the sweep."""
+    return np.unwrap(np.radians((np.degrees(home) - np.linspace(psi0 - half, psi0 + half, 721)) % 360.0),
+                     period=2 * math.pi) * 180.0 / math.pi
+
+
+def test_camera_homes_put_every_placements_sweep_inside_the_pan_stops():
+    from segame_planner.cli import resolve_site
+    from segame_trial.flights import PAN_END_STOP, camera_homes, camera_indices
+
+    site = load_site(resolve_site("case_study"))
+    m = len(site.sensors)
+    degrees = np.radians
+
+    def placement(psi0_deg: float, half_deg: float) -> np.ndarray:
+        return np.column_stack([np.zeros((m, 2)), np.full(m, degrees(psi0_deg)), np.full(m, degrees(half_deg)),
+                                np.full(m, 20.0), np.zeros(m)])
+
+    # the first placement's own home (its sweep + 10 deg) puts the second's across the stop: pans 320..380
+    placements = [placement(0.0, 30.0), placement(50.0, 30.0)]
+    homes = camera_homes(site, placements)
+    assert sorted(homes) == sorted(site.sensors[j].id for j in camera_indices(site))
+    for home in homes.values():
+        assert abs(math.degrees(home) - 40.0) > 1.0  # not the first placement's own home
+        for psi0, half in ((0.0, 30.0), (50.0, 30.0)):
+            pans = pans_reached(home, degrees(psi0), degrees(half))
+            assert pans.min() >= 0.0 and pans.max() <= PAN_END_STOP, (math.degrees(home), pans.min(), pans.max())
+    # one that serves both is the first's own home; sweeps covering the circle between them get none
+    assert all(abs(math.degrees(h) - 40.0) < 1e-9 for h in camera_homes(site, [placement(0.0, 30.0),
+                                                                            placement(-60.0, 20.0)]).values())
+    assert camera_homes(site, [placement(0.0, 100.0), placement(180.0, 100.0)]) == {}
