@@ -21,7 +21,7 @@ NODE_PACKAGES = [p for p in PYTHON_PACKAGES if p not in SHARED_PACKAGES | TEST_P
 CROSSINGS = {("segame_trial", "segame_planner.model"), ("segame_trial", "segame_planner.site"),
              ("segame_trial", "segame_planner.cli"), ("segame_trial", "segame_planner.solution_io"),
              ("segame_trial", "segame_planner.bilevel"), ("segame_trial", "segame_planner.conversions"),
-             ("segame_trial", "segame_bringup.supervisor")}
+             ("segame_trial", "segame_bringup.supervisor"), ("segame_trial", "segame_bringup.description")}
 # rosdep keys of the Python modules the packages import that are not ROS packages themselves
 ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "scipy": "python3-scipy", "httpx": "python3-httpx",
                "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm", "casadi": "python3-casadi-pip",

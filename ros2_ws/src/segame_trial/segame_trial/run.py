@@ -53,9 +53,10 @@ ATTEMPTS = 3  # a flight's tries before it is left for a rerun
 # stream_time.py)
 WARM_SECONDS = 1.5
 TAIL = 1.5  # [s] listened to after the flight's end (the detector's last frames)
-# [s] from sending the next flight to a running facility to its launch: the drivers phase to the new epoch, the
-# detectors report on /diagnostics (1 Hz) that they are still warm; the window's first step is out of every
-# camera's reach, so the drone waits there while the pans settle
+# [s] from sending the next flight to a running facility to its launch, at least: the drivers phase to the new
+# epoch, the detectors report on /diagnostics (1 Hz) that they are still warm; the window's first step is out of
+# every camera's reach, so the drone waits there while the pans settle. Then adapted as the start-up budget is,
+# and doubled after a next flight that was late (the facility kept)
 NEXT_LEAD = 6.0
 # [s] more when the cameras move to the other placement: each detector's background, warped with the pan, meets a
 # scene it has not seen and learns it again (not measured: about the first flight's warm-up at this trial's rates)
@@ -183,6 +184,7 @@ class TrialRunner:
         self.facility = None  # the running facility (segame_bringup's Facility), kept from flight to flight
         self._recorder, self._recorders = "", 0  # with --record: the flight's recorder node, recorders started
         self._placement = ""  # of the running facility's last flight ('d0' | 'd*')
+        self.next_lead = NEXT_LEAD  # [s] from sending the next flight to its launch; adapted, doubled when late
 
     def close(self) -> None:
         self.stop_facility()
@@ -221,14 +223,25 @@ class TrialRunner:
     def fly(self, draw: FlightDraw) -> FlightResult:
         """One flight: in the running facility when there is one (the next flight sent through the nodes'
         parameters, `_fly_next`), else in one started for it (`_fly_first`), which is kept running for the next.
-        A flight that fails stops the facility: its next try starts a fresh one."""
+        A next flight late for its launch keeps the facility (the next try with twice the lead) unless one of its
+        nodes has exited; any other failure stops it, and the next try starts a fresh one."""
         t0 = time.monotonic()
-        try:
-            if self.facility is not None:
+        if self.facility is not None:
+            try:
                 result = self._fly_next(draw, t0)
-                if result is not None:
-                    return result
-                self.stop_facility()  # its cameras cannot serve this placement: a facility of its own
+            except LateStart:  # the running nodes were slow to take it: the next try gives them twice as long
+                self.next_lead *= 2.0
+                self._stop_recorder()
+                if self.facility.dead():
+                    self.stop_facility()
+                raise
+            except BaseException:
+                self.stop_facility()
+                raise
+            if result is not None:
+                return result
+            self.stop_facility()  # its cameras cannot serve this placement: a facility of its own
+        try:
             return self._fly_first(draw, t0)
         except BaseException:
             self.stop_facility()
@@ -264,7 +277,7 @@ class TrialRunner:
         docs/sim.md), then `trial_plan` its plan file (the sim moves its cameras to the plan's mounts, the drivers
         phase to its epoch, the detectors name it). None when the sim's cameras did not take the plan's mounts."""
         moved = self._placement != placement(draw.scenario)
-        launch = float(math.ceil(time.time() + NEXT_LEAD + (MOVE_LEAD if moved else 0.0)))
+        launch = float(math.ceil(time.time() + self.next_lead + (MOVE_LEAD if moved else 0.0)))
         description, plan, window = self._prepare(draw, launch)
         folder = description.parent
         (folder / "logs.txt").write_text(f"{self.facility.log_dir}\n")  # the facility's logs, of its first flight
@@ -278,9 +291,17 @@ class TrialRunner:
                                       PARAMETER_TIMEOUT, poll)
         self.collector.set_parameters("trial_plan", {"plan_file": str(folder / "plan.json")}, PARAMETER_TIMEOUT, poll)
         if not self._cameras_placed(plan, launch - READY_MARGIN, poll):
+            self._stop_recorder()
             return None
         self._wait_warm(launch, poll)
+        # the next flight's lead from this one's: what sending it took, a quarter more and the margin
+        self.next_lead = max(NEXT_LEAD, 1.25 * (time.monotonic() - t0) + READY_MARGIN + 1.0)
         return self._fly_window(draw, plan, launch, duration, folder, t0)
+
+    def _stop_recorder(self) -> None:
+        if self._recorder and self.facility is not None:
+            self.facility.stop_node(self._recorder)
+        self._recorder = ""
 
     def _start_recorder(self, folder: Path, deadline: float) -> None:
         """This flight's recorder (its own bag, `folder`/BAG) started in the running facility and ready before
@@ -325,9 +346,7 @@ class TrialRunner:
         for line in self.facility.events():
             self.log(f"  {line}")
         self.collector.spin_for(launch + duration + TAIL - time.time(), poll=self.facility.poll)
-        if self._recorder:  # the flight's bag closed whole before it is scored and the next one begins
-            self.facility.stop_node(self._recorder)
-            self._recorder = ""
+        self._stop_recorder()  # the flight's bag closed whole before it is scored and the next one begins
         dead = self.facility.dead()
         if dead:
             raise RuntimeError(f"nodes exited during the flight: {dead} (logs in {self.facility.log_dir})")
