@@ -47,14 +47,16 @@ def encoder(width: int, height: int):
     return container, stream
 
 
-def run(width: int, height: int, frames: int, encode: bool) -> float:
+def run(width: int, height: int, frames: int, encode: bool) -> tuple[float, float]:
+    """(frames per second of wall time, CPU [ms] per frame of this process): the CPU figure is what a frame costs
+    whatever else the core runs."""
     buildings, clutter = scene()
     cam = PinholeCamera(width, height, math.radians(80.0), (50.0, 0.5, 6.0), yaw=math.radians(90), tilt=0.08)
     rate = math.radians(6.0)
     container, stream = encoder(width, height) if encode else (None, None)
     import av
 
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     for k in range(frames):
         t = k / 15.0
         view = cam.with_pose(cam.yaw + rate * t)
@@ -67,7 +69,7 @@ def run(width: int, height: int, frames: int, encode: bool) -> float:
         for packet in stream.encode():
             container.mux(packet)
         container.close()
-    return frames / (time.perf_counter() - t0)
+    return frames / (time.perf_counter() - t0), 1e3 * (time.process_time() - cpu0) / max(frames, 1)
 
 
 READER = """
@@ -131,9 +133,11 @@ def main() -> None:
         return
     os.sched_setaffinity(0, {args.cpu})
     print(f"one core (cpu {args.cpu}), {args.frames} frames each, clutter on, panning 6 deg/s")
-    print(f"{'resolution':>11} {'render fps':>11} {'render+H.264 fps':>17}")
+    print(f"{'resolution':>11} {'render fps':>11} {'render+H.264 fps':>17} {'render CPU [ms]':>16} "
+          f"{'render+H.264 CPU [ms]':>22}")
     for w, h in RESOLUTIONS:
-        print(f"{w:>5}x{h:<5} {run(w, h, args.frames, False):11.1f} {run(w, h, args.frames, True):17.1f}", flush=True)
+        (fps, cpu), (fps_h264, cpu_h264) = run(w, h, args.frames, False), run(w, h, args.frames, True)
+        print(f"{w:>5}x{h:<5} {fps:11.1f} {fps_h264:17.1f} {cpu:16.1f} {cpu_h264:22.1f}", flush=True)
 
 
 if __name__ == "__main__":
