@@ -21,7 +21,7 @@ NODE_PACKAGES = [p for p in PYTHON_PACKAGES if p not in SHARED_PACKAGES | TEST_P
 CROSSINGS = {("segame_trial", "segame_planner.model"), ("segame_trial", "segame_planner.site"),
              ("segame_trial", "segame_planner.cli"), ("segame_trial", "segame_planner.solution_io"),
              ("segame_trial", "segame_planner.bilevel"), ("segame_trial", "segame_planner.conversions"),
-             ("segame_trial", "segame_bringup.supervisor"),
+             ("segame_trial", "segame_bringup.supervisor"), ("segame_trial", "segame_bringup.description"),
              # the trial's report shows the trial's own scoring, rows and record file (never a second copy),
              # of a site read by the planner's loader
              ("segame_viewer", "segame_trial.bag"), ("segame_viewer", "segame_trial.flights"),
