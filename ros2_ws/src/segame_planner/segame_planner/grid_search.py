@@ -58,6 +58,41 @@ class Grid:
     allowed: np.ndarray  # (n_moves, ny, nx) bool: move i may end at the cell (segment clear, both ends free)
     start: tuple[int, int]  # (iy, ix) of the start, a cell centre
     goal_cells: np.ndarray  # flat indices of the cells from which the goal is one clear step away
+    exceptions: LatticeExceptions  # the cells where a disallowed move would matter (_forward)
+
+
+@dataclass(frozen=True)
+class LatticeExceptions:
+    """The free cells with a move that is not allowed although it leaves a cell a path can hold (a free cell or
+    the start): a segment between two free cells that clips a building's clearance. Everywhere else the minimum
+    over all moves is the minimum over the allowed ones (_forward)."""
+
+    cells: np.ndarray  # (n, 2) (iy, ix)
+    sources: np.ndarray  # (n, moves) flat index of each move's source cell in the search's bordered array
+    barrier: np.ndarray  # (n, moves) 0 where the move is allowed, +inf where not
+
+    @classmethod
+    def of(cls, free: np.ndarray, allowed: np.ndarray, moves: np.ndarray, start: tuple[int, int]) -> LatticeExceptions:
+        ny, nx = free.shape
+        r = int(np.abs(moves).max())
+        holdable = free.copy()
+        holdable[start] = True
+        bordered = np.zeros((ny + 2 * r, nx + 2 * r), dtype=bool)
+        bordered[r:r + ny, r:r + nx] = holdable
+        matters = np.zeros((ny, nx), dtype=bool)
+        for (dx, dy), ok in zip(moves, allowed, strict=True):
+            source = bordered[r - dy:r - dy + ny, r - dx:r - dx + nx]
+            matters |= source & ~ok
+        matters &= free
+        iy, ix = np.nonzero(matters)
+        sources = (iy[:, None] - moves[None, :, 1] + r) * (nx + 2 * r) + (ix[:, None] - moves[None, :, 0] + r)
+        barrier = np.where(allowed[:, iy, ix].T, 0.0, np.inf)
+        return cls(np.column_stack([iy, ix]), sources, barrier)
+
+    def within(self, y0: int, y1: int, x0: int, x1: int) -> np.ndarray:
+        """Which of the cells lie in rows y0..y1-1 and columns x0..x1-1."""
+        iy, ix = self.cells[:, 0], self.cells[:, 1]
+        return (iy >= y0) & (iy < y1) & (ix >= x0) & (ix < x1)
 
 
 def lattice_moves(moves_per_step: float) -> np.ndarray:
@@ -107,7 +142,8 @@ def build_grid(site: Site, cell: float | None = None) -> Grid:
     near_goal = np.flatnonzero(free.ravel() & (np.linalg.norm(pts - m.goal, axis=1) <= reach + 1e-9))
     near_goal = near_goal[segments_clear(pts[near_goal], np.repeat(m.goal[None], len(near_goal), 0),
                                          site.buildings, m.clearance)]
-    return Grid(cell=cell, xs=xs, ys=ys, free=free, moves=moves, allowed=allowed, start=start, goal_cells=near_goal)
+    return Grid(cell=cell, xs=xs, ys=ys, free=free, moves=moves, allowed=allowed, start=start, goal_cells=near_goal,
+                exceptions=LatticeExceptions.of(free, allowed, moves, start))
 
 
 def _allowed(site: Site, pts: np.ndarray, clearances: np.ndarray, free: np.ndarray, move: np.ndarray,
@@ -216,27 +252,68 @@ def _window(grid: Grid, site: Site, k: int, steps: int) -> tuple[slice, slice]:
 def _forward(H: np.ndarray, grid: Grid, windows: list[tuple[slice, slice]]) -> np.ndarray:
     """V_k for k = 0..N-1 (N, ny, nx): the cheapest lattice path cost from the start to each cell at t_k.
 
-    Each step takes the minimum over the moves, one move at a time over the step's window: V_{k-1} sits in an
-    infinite-bordered copy, shifted by the move it is a view of, and a move not allowed at a cell adds +inf there.
+    The moves are a disc of cells, each of its rows dy a run of offsets |dx| <= w(dy): the minimum over the disc
+    is the minimum over dy of V_{k-1}'s running minimum of half-width w(dy) along x, shifted by dy (a few array
+    passes per step, not one per move). That is the minimum over every move; where a move is not allowed the
+    lattice differs from it only at the cells LatticeExceptions lists (their minimum is taken move by move) and
+    at the cells that are not free (never reached). V_{k-1} sits in an infinite-bordered copy, so a move from
+    off the map costs +inf. Exactly the minimum over the allowed moves (test_lattice_search.py checks it move
+    by move).
     """
     N, ny, nx = H.shape
     r = int(np.abs(grid.moves).max())
-    barrier = np.where(grid.allowed, 0.0, np.inf)  # (moves, ny, nx)
+    half_widths = _row_half_widths(grid.moves)
+    exceptions = grid.exceptions
+    unfree = np.where(grid.free, 0.0, np.inf)
     values = np.full(H.shape, np.inf)
     values[0][grid.start] = H[0][grid.start]
     bordered = np.full((ny + 2 * r, nx + 2 * r), np.inf)
+    flat = bordered.ravel()
     for k in range(1, N):
         rows, cols = windows[k]
         y0, y1, _ = rows.indices(ny)
         x0, x1, _ = cols.indices(nx)
+        if y1 <= y0 or x1 <= x0:
+            continue
         bordered[r:r + ny, r:r + nx] = values[k - 1]
-        best = np.full((y1 - y0, x1 - x0), np.inf)
-        arrived = np.empty_like(best)
-        for (dx, dy), wall in zip(grid.moves, barrier, strict=True):  # from cell (y - dy, x - dx)
-            np.add(bordered[r + y0 - dy:r + y1 - dy, r + x0 - dx:r + x1 - dx], wall[rows, cols], out=arrived)
-            np.minimum(best, arrived, out=best)
+        best = _disc_minimum(bordered[y0:y1 + 2 * r, x0:x1 + 2 * r], r, half_widths)
+        inside = exceptions.within(y0, y1, x0, x1)
+        if inside.any():
+            cells = exceptions.cells[inside]
+            best[cells[:, 0] - y0, cells[:, 1] - x0] = np.min(flat[exceptions.sources[inside]]
+                                                               + exceptions.barrier[inside], axis=1)
+        best += unfree[rows, cols]
         values[k][rows, cols] = best + H[k][rows, cols]
     return values
+
+
+def _row_half_widths(moves: np.ndarray) -> dict[int, int]:
+    """w(dy) of a disc of moves: each row dy holds exactly the offsets -w(dy)..w(dy)."""
+    widths = {}
+    for dy in np.unique(moves[:, 1]):
+        dxs = np.sort(moves[moves[:, 1] == dy, 0])
+        w = int(dxs[-1])
+        if not np.array_equal(dxs, np.arange(-w, w + 1)):
+            raise ValueError(f"lattice moves of row {dy} are not a run -w..w: {dxs}")
+        widths[int(dy)] = w
+    return widths
+
+
+def _disc_minimum(block: np.ndarray, r: int, half_widths: dict[int, int]) -> np.ndarray:
+    """min over the moves (dx, dy) of block[r + i - dy, r + j - dx] for the block's inner (rows - 2r, cols - 2r)."""
+    ny, nx = block.shape[0] - 2 * r, block.shape[1] - 2 * r
+    running = [block]  # running[w][:, c - w]: the minimum of block[:, c - w..c + w]
+    for w in range(1, max(half_widths.values()) + 1):
+        last = running[-1]
+        if w == 1:
+            running.append(np.minimum(np.minimum(last[:, :-2], last[:, 1:-1]), last[:, 2:]))
+        else:
+            running.append(np.minimum(last[:, :-2], last[:, 2:]))
+    best = None
+    for dy, w in half_widths.items():
+        view = running[w][r - dy:r - dy + ny, r - w:r - w + nx]
+        best = view.copy() if best is None else np.minimum(best, view, out=best)
+    return best
 
 
 def _backtrack(values: np.ndarray, grid: Grid, last: tuple[int, int]) -> list[tuple[int, int]]:

@@ -1,0 +1,43 @@
+"""The lattice search's fast paths against the plain ones: the DP's disc minimum against a minimum taken move by
+move over the allowed moves, on Table I sites (bit for bit)."""
+
+import numpy as np
+import pytest
+from segame_planner.defender import random_placement
+from segame_planner.grid_search import _forward, _window, build_grid, hazard_field
+from segame_planner.montecarlo.scenario import scenario
+
+
+def forward_move_by_move(H: np.ndarray, grid, windows) -> np.ndarray:
+    """V_k = H_k + min over the moves allowed at each cell of V_{k-1} at the move's source (+inf off the map)."""
+    N, ny, nx = H.shape
+    values = np.full(H.shape, np.inf)
+    values[0][grid.start] = H[0][grid.start]
+    for k in range(1, N):
+        rows, cols = windows[k]
+        best = np.full((ny, nx), np.inf)
+        for (dx, dy), ok in zip(grid.moves, grid.allowed, strict=True):
+            source = np.full((ny, nx), np.inf)
+            source[max(0, dy):ny + min(0, dy), max(0, dx):nx + min(0, dx)] = \
+                values[k - 1][max(0, -dy):ny - max(0, dy), max(0, -dx):nx - max(0, dx)]
+            best = np.minimum(best, np.where(ok, source, np.inf))
+        values[k][rows, cols] = (best + H[k])[rows, cols]
+    return values
+
+
+def lattice_case(site, seed: int, cell: float | None = None):
+    positions = random_placement(site, np.random.default_rng(seed))
+    grid = build_grid(site, cell)
+    windows = [_window(grid, site, k, site.mission.steps) for k in range(site.mission.steps)]
+    return grid, windows, hazard_field(site, positions, grid, None, windows)
+
+
+@pytest.mark.parametrize("seed, cell", [(71001, 2.5), (71002, 1.7), (71003, 1.25)])  # disc radius 2, 2.9, 4
+def test_disc_minimum_is_the_minimum_over_the_allowed_moves(seed, cell):
+    site = scenario(seed)
+    grid, windows, H = lattice_case(site, seed, cell)
+    assert len(grid.exceptions.cells) > 0  # the sites' buildings clip some moves between free cells
+    fast, plain = _forward(H, grid, windows), forward_move_by_move(H, grid, windows)
+    assert np.isfinite(fast[-1]).any()
+    assert np.array_equal(fast, plain)
+
