@@ -175,16 +175,18 @@ def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorCo
 
     The model's own pieces (model.sensor_hazard), with what does not change with time taken once per
     sensor: an omni sensor's hazard, a directional one's range factor and bearing to every cell. With
-    `windows` (rows, columns per step) a directional sensor is evaluated only there; the cells
-    outside hold the omni sensors' hazard alone (the search never reads them). With occlusion, a
-    directional sensor's sight lines are traced only to the cells its field of view reaches at some step:
+    `windows` (rows, columns per step, as the search passes them) a directional sensor is evaluated only
+    there; the cells outside hold the omni sensors' hazard alone (the search never reads them). With occlusion,
+    a directional sensor's sight lines are traced only to the cells its field of view reaches at some step:
     elsewhere Psi is exactly 0 (the sigmoid underflows some 35 deg off a narrow view), and so is K
-    whatever V is.
+    whatever V is; with `windows`, only to the free cells too (a path never holds the others, and their
+    value there leaves V out).
     """
     consts = placement_constants(consts or sensor_constants(site), positions)
     cos_h, sin_h = headings(consts, site.mission.step_times[:-1])
     zx, zy = np.meshgrid(grid.xs, grid.ys)
     steps = cos_h.shape[1]
+    searched = windows is not None
     windows = windows or [(slice(None), slice(None))] * steps
     total = np.zeros((steps, len(grid.ys), len(grid.xs)))
     still = np.zeros(zx.shape)  # the omni sensors' hazard, the same at every step
@@ -206,6 +208,8 @@ def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorCo
             seen = np.zeros(zx.shape, dtype=bool)
             for box, f in zip(windows, fov, strict=True):
                 seen[box] |= f > 0.0
+            if searched:
+                seen &= grid.free
         k = static_detection(dist_sq, sx, sy, zx, zy, j, consts, site, visibility=_visibility(site, sx, sy, zx, zy,
                                                                                               seen))
         for step, box in enumerate(windows):

@@ -21,8 +21,15 @@ from .model import headings, sensor_constants
 from .site import Site
 
 
-def _column(values: np.ndarray) -> ca.DM:
-    return ca.DM(np.ascontiguousarray(values, dtype=float).reshape(-1, 1))
+def _column(values: np.ndarray, row: bool = False) -> ca.DM:
+    """A dense column (or row) DM of the values (CasADi's fastest way in from numpy: a sparsity and the nonzeros)."""
+    values = np.ascontiguousarray(values, dtype=float).ravel()
+    return ca.DM(ca.Sparsity.dense(*((1, len(values)) if row else (len(values), 1))), values)
+
+
+def _values(arg: ca.DM) -> np.ndarray:
+    """The nonzeros of a dense DM as a flat array (faster than np.array(DM), which goes through DM.full())."""
+    return np.array(arg.nonzeros(), dtype=float)
 
 
 class HazardTerms:
@@ -72,7 +79,7 @@ class HazardTerms:
             in_x, in_p = jets.grad_points[1:], jets.grad_sensors
         else:
             in_x, in_p = jets.grad_sensors, np.vstack([jets.grad_points, np.zeros((1, 2))])
-        return [_column(in_x.T.ravel()).T, _column(in_p.T.ravel()).T]
+        return [_column(in_x.T.ravel(), row=True), _column(in_p.T.ravel(), row=True)]
 
     def objective(self, x: ca.MX, p: ca.MX) -> ca.MX:
         """J(x, p) as an expression whose gradient CasADi takes from the closed form."""
@@ -106,7 +113,7 @@ class _Callback(ca.Callback):
         return ca.Sparsity.dense(*self.outputs[i])
 
     def eval(self, arg: list) -> list:
-        return self.terms.evaluate(self.kind, np.array(arg[0]).ravel(), np.array(arg[1]).ravel())
+        return self.terms.evaluate(self.kind, _values(arg[0]), _values(arg[1]))
 
     def has_jacobian(self) -> bool:
         return self.kind == "value"

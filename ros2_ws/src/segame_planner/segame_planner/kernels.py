@@ -278,7 +278,8 @@ scratch = compiled(scratch)
 def visibility_jets(sx: float, sy: float, dx: float, dy: float, faces: tuple, occlusion: tuple, wrt_points: bool,
                     ends: np.ndarray, bounds: np.ndarray, jet: np.ndarray, derivatives: bool = True) -> float:
     """V = prod_b (1 - blocked_b) of the sight line x -> x + d; with `derivatives`, those of ln V go into the jet.
-    `ends` and `bounds` are scratch (scratch())."""
+    Without them, the product stops at a building that leaves exactly 0. `ends` and `bounds` are scratch
+    (scratch())."""
     normals, offsets, start, centres, reach = faces
     visibility = 1.0
     for b in range(len(reach)):
@@ -287,6 +288,8 @@ def visibility_jets(sx: float, sy: float, dx: float, dy: float, faces: tuple, oc
         lo, hi = start[b], start[b + 1]
         visibility *= clear_jets(sx, sy, sx + dx, sy + dy, normals[lo:hi], offsets[lo:hi], occlusion, wrt_points,
                                  ends, bounds, jet, derivatives)
+        if visibility == 0.0 and not derivatives:  # a building blocks the whole line: the rest cannot change V
+            break
     return visibility
 
 
