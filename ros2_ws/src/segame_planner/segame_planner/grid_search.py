@@ -206,25 +206,24 @@ def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorCo
         seen = None
         if site.model.occlusion and site.buildings:
             seen = np.zeros(zx.shape, dtype=bool)
-            for box, f in zip(windows, fov, strict=True):
-                seen[box] |= f > 0.0
+            for box, (near, f) in zip(windows, fov, strict=True):
+                seen[box][near] |= f > 0.0
             if searched:
                 seen &= grid.free
         k = static_detection(dist_sq, sx, sy, zx, zy, j, consts, site, visibility=_visibility(site, sx, sy, zx, zy,
                                                                                               seen))
-        for step, box in enumerate(windows):
-            total[step][box] += step_hazard(k[box] * fov[step])
+        for step, (box, (near, f)) in enumerate(zip(windows, fov, strict=True)):
+            total[step][box][near] += step_hazard(k[box][near] * f)
     total += still
     return total
 
 
-def _in_view(cos_gamma: np.ndarray, off_view: float, j: int, consts: SensorConstants) -> np.ndarray:
-    """fov_factor where cos_gamma > off_view, 0 elsewhere: there the sigmoid's argument is below -FOV_UNDERFLOW and
-    its value exactly 0, so the sigmoid is taken only at the cells in or near the view."""
-    out = np.zeros(cos_gamma.shape)
+def _in_view(cos_gamma: np.ndarray, off_view: float, j: int, consts: SensorConstants) -> tuple[np.ndarray, np.ndarray]:
+    """The cells where cos_gamma > off_view and fov_factor there: elsewhere the sigmoid's argument is below
+    -FOV_UNDERFLOW and its value exactly 0, and so is the step's hazard (-log1p(-0) adds nothing), so the sigmoid and
+    the hazard are taken only at the cells in or near the view."""
     near = cos_gamma > off_view
-    out[near] = fov_factor(cos_gamma[near], j, consts)
-    return out
+    return near, fov_factor(cos_gamma[near], j, consts)
 
 
 def _visibility(site: Site, sx: float, sy: float, zx: np.ndarray, zy: np.ndarray,
