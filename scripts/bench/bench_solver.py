@@ -21,6 +21,8 @@
    refused input (a site file that does not exist) and `segame solve case_study`, each with the process's wall and
    CPU time (user + sys of the child), and for the solve the solve time it prints (solver build included): the gap
    is the process's start, its imports and writing the answer.
+7. With --cli-phases: one child process that runs what `segame solve case_study --out FILE` runs, with the CPU time
+   (time.process_time) of each import and step: where the CLI's time goes.
 5. With --scale: the bundled 1 km x 1 km site (N = 300, 40 sensors), full solve; and the case study's
    solve time against N (horizon fixed, dt = T / N) and against M (the first M sensors), one seed
    each, drawn in out/solver_scaling.png.
@@ -64,6 +66,7 @@ def main() -> None:
     ap.add_argument("--held-out-quick", action="store_true", help="part 4 on the tiny test site (the smoke run)")
     ap.add_argument("--scale", action="store_true", help="also part 5: the 1 km site and the growth figure")
     ap.add_argument("--cli", type=int, default=0, metavar="K", help="also part 6: the installed CLI, K runs each")
+    ap.add_argument("--cli-phases", action="store_true", help="also part 7: the case-study CLI's CPU by step")
     ap.add_argument("--cpu", type=int, default=0, help="the core to pin to")
     args = ap.parse_args()
     if hasattr(os, "sched_setaffinity"):
@@ -81,6 +84,8 @@ def main() -> None:
         occlusion(site, args.occlusion_seeds)
     if args.cli > 0:
         cli_timing(args.cli)
+    if args.cli_phases:
+        cli_phases()
 
 
 def case_study(site, repeats: int) -> None:
@@ -270,6 +275,44 @@ def cli_timing(repeats: int) -> None:
             print(f"  {label}: wall {', '.join(f'{v:.2f}' for v in walls)} s, CPU {', '.join(f'{v:.2f}' for v in cpus)}"
                   f" s{solve}")
     print(f"  load average after {' '.join(open('/proc/loadavg').read().split()[:3])}")
+
+
+CLI_PHASES = """
+import os, sys, tempfile, time
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+marks = [time.process_time()]
+def mark(name):
+    marks.append(time.process_time())
+    print(f"  {name:<44} {marks[-1] - marks[-2]:.3f} s CPU")
+import numpy; mark("import numpy")
+import pydantic; mark("import pydantic")
+import yaml; mark("import yaml")
+import segame_common.site_schema; mark("import segame_common.site_schema")
+from segame_planner.site import bundled_site, load_site; from segame_planner.options import parse_options
+mark("import segame_planner.site, .options")
+import casadi; mark("import casadi")
+from segame_planner.bilevel import GameSolver; from segame_planner.records import summary_text
+from segame_planner.solution_io import write_solution; mark("import the solver's modules")
+site = load_site(bundled_site("case_study")); options = parse_options({}); mark("read the site and the options")
+solver = GameSolver(site, options); mark("build the solvers (NLPs, lattice)")
+solution = solver.solve(); mark("solve")
+summary_text(solution)
+with tempfile.TemporaryDirectory() as tmp:
+    write_solution(solution, os.path.join(tmp, "cs.json"))
+mark("summary and solution file")
+print(f"  total {marks[-1] - marks[0]:.3f} s CPU (the interpreter's own start not included); the solve's parts "
+      + ", ".join(f"{k} {v:.3f}" for k, v in solution.timings.items()) + " s wall")
+"""
+
+
+def cli_phases() -> None:
+    """Part 7."""
+    import subprocess
+    import sys
+
+    print(f"== the case-study CLI's CPU by import and step, one child process; load average "
+          f"{' '.join(open('/proc/loadavg').read().split()[:3])}")
+    subprocess.run([sys.executable, "-c", CLI_PHASES], check=True)
 
 
 def jets_timing(site, path, positions, seed: int) -> None:
