@@ -134,3 +134,58 @@ def test_a_live_run_and_its_bag_score_alike(processes, ros, tmp_path):
     first = min(seconds_from_time(m.header.stamp) for m in live[1])
     assert first < min(seconds_from_time(m.header.stamp) for m in truth)
     assert sum(len(a.sightings) for a in arrays) > sum(len(a.sightings) for a in live[0])
+
+
+def test_every_message_queued_in_a_subscription_is_written(ros, tmp_path):
+    """rclpy's executor hands a subscription one message per wake-up: a recorder woken less often than a 50 Hz
+    topic arrives (a loaded machine) falls behind on that topic alone, and what is queued when it stops is lost.
+    The recorder runs in this process in its own context (its own DDS participant), so that its executor runs
+    only when the test spins it: messages are published and acknowledged by its reader first, then one wake-up
+    must write all of them, and the stop must write those still queued."""
+    import rclpy
+    from rclpy.duration import Duration
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from segame_viewer.recorder_node import RecorderNode
+
+    batch = 300
+    bag = tmp_path / "queued.mcap"
+    publisher = ros.node.create_publisher(Odometry, "/segame/sim/truth", QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=2 * batch, reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE))  # keeps every message until the reader has acknowledged it
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        recorder = RecorderNode(context=context, parameter_overrides=[
+            Parameter("output", value=str(bag)), Parameter("topics", value=["/segame/sim/truth"]),
+            Parameter("discovery_period", value=0.1)])
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(recorder)
+
+        def spin_until(predicate, timeout: float = 20.0) -> bool:
+            deadline = time.monotonic() + timeout
+            while not predicate() and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.05)
+            return predicate()
+
+        assert spin_until(lambda: recorder.bag.topics() == ["/segame/sim/truth"])
+        assert ros.spin_until(lambda: publisher.get_subscription_count() == 1)
+        for i in range(batch):
+            publisher.publish(odometry(1000.0 + i, (i, 0, 0)))
+        assert publisher.wait_for_all_acked(Duration(seconds=30))
+        assert spin_until(lambda: recorder.bag.messages > 0)  # one wake-up of the subscription
+        assert recorder.bag.messages == batch
+        for i in range(batch, 2 * batch):
+            publisher.publish(odometry(1000.0 + i, (i, 0, 0)))
+        assert publisher.wait_for_all_acked(Duration(seconds=30))
+        recorder.destroy_node()  # the stop: nothing spun since they arrived
+        executor.shutdown(timeout_sec=0.0)
+    finally:
+        rclpy.try_shutdown(context=context)
+
+    _, truth = read_bag(bag)
+    assert [seconds_from_time(m.header.stamp) - 1000.0 for m in truth] == list(range(2 * batch))
+    with bag.open("rb") as f:
+        log_times = [m.log_time for _, _, m in make_reader(f).iter_messages()]
+    assert log_times == sorted(log_times) and abs(log_times[-1] * 1e-9 - time.time()) < 60.0

@@ -3,19 +3,26 @@
 Topics are found in the ROS graph every `discovery_period` (shell patterns match any topic); each is
 subscribed with the QoS its publishers offer (transient local if any publisher latches, best effort if
 any publisher is), so a latched plan published before the recorder started is still recorded. The file's
-summary is written when the node stops (SIGINT/SIGTERM through node_main); a bag whose recorder was
-killed keeps its chunks, which `mcap recover` restores.
+summary is written when the node stops (SIGINT/SIGTERM through node_main), after the messages still queued
+in its subscriptions; a bag whose recorder was killed keeps its chunks, which `mcap recover` restores.
+
+rclpy's executor hands a subscription one message per wake-up, and on a loaded machine the recorder wakes
+fewer times a second than the sim's truth arrives (50 Hz): each callback therefore writes every message
+queued on its topic, so no topic's queue grows beside the others. Each message is logged at the instant
+DDS received it and published at its writer's source timestamp.
 """
 
 from __future__ import annotations
 
 import fnmatch
+import functools
 import importlib
 from pathlib import Path
 
 from ament_index_python.packages import get_package_share_directory
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
 from segame_common.diagnostics import OK, WARN, DiagnosticsPublisher, diagnostic_status
 from segame_common.node_main import run_node
 from segame_common.parameters import declare_settings, read_settings
@@ -56,13 +63,15 @@ def share_dir(package: str) -> Path:
 
 
 class RecorderNode(Node):
-    def __init__(self) -> None:
-        super().__init__("recorder")
+    def __init__(self, **node_options) -> None:
+        """`node_options`: rclpy Node's keyword arguments (a context, parameter overrides)."""
+        super().__init__("recorder", **node_options)
         self._declare()
         self.config = cfg = read_settings(self, RecorderConfig)
         Path(cfg.output).parent.mkdir(parents=True, exist_ok=True)
         self.bag = BagWriter(cfg.output, lambda t: ros2msg_definition(t, share_dir), int(cfg.max_megabytes * 1e6))
         self._refused: set[str] = set()
+        self._recorded: dict[str, Subscription] = {}
         self._diagnostics = DiagnosticsPublisher(self)
         self.create_timer(cfg.discovery_period, self._discover)
         self.create_timer(1.0, self._publish_diagnostics)
@@ -99,11 +108,33 @@ class RecorderNode(Node):
                 self._refused.add(topic)
                 self.get_logger().error(f"{topic}: type {type_name} cannot be recorded: {exc}")
                 continue
-            self.create_subscription(msg_type, topic, lambda data, t=topic: self._on_message(t, data), qos, raw=True)
+            self._recorded[topic] = self.create_subscription(
+                msg_type, topic, functools.partial(self._on_message, topic), qos, raw=True)
             self.get_logger().info(f"recording {topic} ({type_name})")
 
-    def _on_message(self, topic: str, data: bytes) -> None:
-        if not self.bag.write(topic, data, self.get_clock().now().nanoseconds) and self.bag.dropped == 1:
+    def _on_message(self, topic: str, data: bytes, info: dict) -> None:
+        self._write(topic, data, info)
+        self._write_queued(topic)
+
+    def _write_queued(self, topic: str) -> int:
+        """Write the messages queued on `topic`'s subscription (at most its depth: a publisher faster than the
+        disk cannot hold this callback for ever); how many. Called from the topic's callback (its callback group
+        runs one at a time) or at the stop, after node_main has waited for the callbacks in flight."""
+        subscription = self._recorded[topic]
+        taken = 0
+        with subscription.handle:
+            while taken < subscription.qos_profile.depth:
+                message = subscription.handle.take_message(subscription.msg_type, True)
+                if message is None:
+                    break
+                self._write(topic, *message)
+                taken += 1
+        return taken
+
+    def _write(self, topic: str, data: bytes, info: dict) -> None:
+        received = info.get("received_timestamp") or self.get_clock().now().nanoseconds
+        written = self.bag.write(topic, data, received, info.get("source_timestamp") or received)
+        if not written and self.bag.dropped == 1:
             self.get_logger().warning(f"{self.config.output}: max_megabytes {self.config.max_megabytes} reached; "
                                       "later messages are dropped")
 
@@ -115,6 +146,8 @@ class RecorderNode(Node):
         self._diagnostics.publish(diagnostic_status("segame/recorder", self.get_name(), level, message, values))
 
     def destroy_node(self) -> None:
+        for topic in self._recorded:  # what DDS delivered before the stop, not yet handed to a callback
+            self._write_queued(topic)
         self.bag.close()
         super().destroy_node()
 
