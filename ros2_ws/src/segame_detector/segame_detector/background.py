@@ -368,16 +368,18 @@ def _local_contrast(gray: np.ndarray, p: Proposal, window: np.ndarray) -> float:
     little larger than the blob (a median, because a staircase edge has single pixels that a maximum would pick).
     Large blobs are judged at a reduced scale, so the element stays small (square: separable, fast)."""
     x0, y0, x1, y1, scale, size = _contrast_box(p.x, p.y, p.width, p.height, gray.shape)
-    roi, mask = gray[y0:y1, x0:x1], np.zeros((y1 - y0, x1 - x0), bool)
-    mask[p.y - y0:p.y - y0 + p.height, p.x - x0:p.x - x0 + p.width] = window
-    if scale > 1:
-        roi = cv2.resize(roi, ((x1 - x0) // scale, (y1 - y0) // scale), interpolation=cv2.INTER_AREA)
-        mask = cv2.resize(mask.view(np.uint8), roi.shape[::-1], interpolation=cv2.INTER_NEAREST).view(bool)
-        if not mask.any():
-            return 0.0
-    kernel = _square(size | 1)
+    roi = gray[y0:y1, x0:x1]
     side = cv2.MORPH_BLACKHAT if p.darker else cv2.MORPH_TOPHAT
-    return _median(cv2.morphologyEx(roi, side, kernel)[mask])
+    if scale == 1:
+        hat = cv2.morphologyEx(roi, side, _square(size | 1))
+        return _median(hat[p.y - y0:p.y - y0 + p.height, p.x - x0:p.x - x0 + p.width][window])
+    mask = np.zeros((y1 - y0, x1 - x0), bool)
+    mask[p.y - y0:p.y - y0 + p.height, p.x - x0:p.x - x0 + p.width] = window
+    roi = cv2.resize(roi, ((x1 - x0) // scale, (y1 - y0) // scale), interpolation=cv2.INTER_AREA)
+    mask = cv2.resize(mask.view(np.uint8), roi.shape[::-1], interpolation=cv2.INTER_NEAREST).view(bool)
+    if not mask.any():
+        return 0.0
+    return _median(cv2.morphologyEx(roi, side, _square(size | 1))[mask])
 
 
 def _contrast_box(x: int, y: int, width: int, height: int, shape: tuple[int, ...]) -> tuple[int, ...]:
@@ -385,7 +387,11 @@ def _contrast_box(x: int, y: int, width: int, height: int, shape: tuple[int, ...
     judged at and its element's side there."""
     scale = max(1, (max(width, height) + 4) // 12)
     size = (max(width, height) + 4) // scale
-    pad = 2 * size * scale  # the element must fit inside whatever large object the blob borders
+    # a closing (dilate, then erode) at a pixel reads the frame within twice the element's half side of it, so at
+    # full resolution that margin gives the hat over the blob exactly, as the whole frame's would; a blob judged at a
+    # reduced scale keeps a margin of twice the element, a multiple of the scale, so that its shrunk grid is the one
+    # the test was chosen on
+    pad = (size | 1) - 1 if scale == 1 else 2 * size * scale
     h, w = shape[:2]
     return max(x - pad, 0), max(y - pad, 0), min(x + width + pad, w), min(y + height + pad, h), scale, size
 
@@ -629,13 +635,17 @@ def _proposal(window: np.ndarray, x: int, y: int, area: int, contrast: np.ndarra
     window's shape); `darker` by the sign of its contrast to the model unless given (inside a change: the side of
     the hat that found it)."""
     h, w = window.shape
-    signed = contrast * window
+    signed = np.multiply(contrast, window, dtype=np.float32)
     weight = np.abs(signed)
-    total = float(weight.sum())
-    u = float(weight.sum(axis=0) @ np.arange(x, x + w)) / total
-    v = float(weight.sum(axis=1) @ np.arange(y, y + h)) / total
-    darker = float(signed.sum()) < 0.0 if darker is None else darker
-    return Proposal(u, v, x, y, w, h, area, float(weight.max()), total, within, darker)
+    darker = cv2.sumElems(signed)[0] < 0.0 if darker is None else darker
+    if w != 2:  # one pass for the mass and both first moments (a test's numpy calls cost more than its filters)
+        m = cv2.moments(weight)
+        total, du, dv = m["m00"], m["m10"], m["m01"]
+    else:  # OpenCV reads a one-channel array two columns wide as a list of points, not as an image
+        total = float(weight.sum())
+        du, dv = float(weight[:, 1].sum()), float(weight.sum(axis=1) @ np.arange(h))
+    return Proposal(x + du / total, y + dv / total, x, y, w, h, area, cv2.minMaxLoc(weight)[1], total, within,
+                    darker)
 
 
 def _within_change(labels: np.ndarray, i: int, stat: np.ndarray, full: _FullRes, c: BackgroundConfig,

@@ -1,0 +1,67 @@
+"""The local-contrast test and a proposal's figures, against brute force: what they read and what they give."""
+
+import cv2
+import numpy as np
+from segame_detector.background import BackgroundConfig, PanningBackground, _local_contrast, _proposal
+from segame_detector.ego_motion import Warp
+
+IDENTITY = Warp(homography=np.eye(3))
+
+
+def textured(seed: int = 3) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return cv2.GaussianBlur(rng.normal(120, 30, (240, 320)).clip(0, 255).astype(np.uint8), (5, 5), 0)
+
+
+def test_the_local_contrast_of_a_small_blob_is_the_whole_frames_hat_there():
+    # brute force: the black-/top-hat of the whole frame with the blob's element, its median over the blob's pixels;
+    # the test reads only the frame around the blob, and must give the same number wherever the blob is (borders too)
+    gray = textured()
+    rng = np.random.default_rng(4)
+    checked = 0
+    for _ in range(60):
+        w, h = (int(v) for v in rng.integers(1, 16, 2))
+        x, y = int(rng.integers(0, 320 - w)), int(rng.integers(0, 240 - h))
+        window = rng.random((h, w)) < 0.6
+        window[h // 2, w // 2] = True
+        for darker in (True, False):
+            diff = np.full((h, w), -20.0 if darker else 20.0, np.float32)
+            p = _proposal(window, x, y, int(window.sum()), diff)
+            side = (max(w, h) + 4) | 1  # one element at full resolution for blobs under 20 px
+            hat = cv2.morphologyEx(gray, cv2.MORPH_BLACKHAT if darker else cv2.MORPH_TOPHAT,
+                                   cv2.getStructuringElement(cv2.MORPH_RECT, (side, side)))
+            assert _local_contrast(gray, p, window) == float(np.median(hat[y:y + h, x:x + w][window])), (x, y, w, h)
+            checked += 1
+    assert checked == 120
+
+
+def test_a_small_blobs_test_reads_the_frame_within_its_elements_reach_only():
+    # a 3x3 dot's element is 7 px: its closing reads 6 px around it, so its test reads 15 x 15 px of the frame,
+    # not the 31 x 31 px of a margin of twice the element
+    sky = np.full((240, 320), 180, np.uint8)
+    dot = sky.copy()
+    dot[100:103, 150:153] = 80
+    model = PanningBackground(BackgroundConfig(max_area=2000))
+    for _ in range(10):
+        model.apply(sky, IDENTITY)
+    found = model.apply(dot, IDENTITY)
+    assert len(found) == 1 and model.work.examined == 1, model.work
+    assert model.work.test_pixels == 15 * 15, model.work
+
+
+def test_a_proposals_centroid_peak_and_mass_are_the_weighted_sums_of_its_pixels():
+    # brute force over the pixels of windows of every width and height from 1 to 6, two wide among them (OpenCV
+    # would read a one-channel array of two columns as points)
+    rng = np.random.default_rng(5)
+    for w in range(1, 7):
+        for h in range(1, 7):
+            window = rng.random((h, w)) < 0.7
+            window[0, 0] = True
+            contrast = rng.normal(0.0, 30.0, (h, w)).astype(np.float32)
+            p = _proposal(window, 40, 70, int(window.sum()), contrast)
+            weight = np.abs(contrast.astype(np.float64)) * window
+            ys, xs = np.mgrid[70:70 + h, 40:40 + w]
+            assert abs(p.mass - weight.sum()) <= 1e-4 * weight.sum(), (w, h)
+            assert abs(p.u - (weight * xs).sum() / weight.sum()) < 1e-4, (w, h)
+            assert abs(p.v - (weight * ys).sum() / weight.sum()) < 1e-4, (w, h)
+            assert abs(p.contrast - weight.max()) < 1e-4 and p.darker == ((contrast * window).sum() < 0), (w, h)
