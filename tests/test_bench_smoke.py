@@ -52,6 +52,8 @@ RUNS = [
      "rlc detection (training split)"),
     ("bench_detector_proposals.py", ["--encounters", "1", "--clutter", "1", "--seconds", "0.5", "--cache",
                                      "{tmp}/clips", "--cpu", "-1"], "CPU per frame [ms]: proposal stage"),
+    ("diagnose_proposals.py", ["--encounters", "1", "--seconds", "0.2", "--cache", "{tmp}/clips", "--cpu", "-1"],
+     "frames >= 4 px"),
     ("bench_heldout.py", ["--encounters", "0", "--clutter-minutes", "0", "--cache", "{tmp}/clips"], "split validation"),
     ("bench_redteam.py", ["--backends", "px4", "--speeds", "1.0", "--slow-seconds", "3", "--lead", "15"],
      "timing [s]"),
