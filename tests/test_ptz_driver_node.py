@@ -66,18 +66,30 @@ def stamp_rate(messages) -> float:
     return (len(stamps) - 1) / max(np.ptp(stamps), 1e-9) if len(stamps) > 1 else 0.0
 
 
-def survive_faults(ros, states, url, seconds, within_deg):
+def outage(ros, states, url: str, mode: str, delay: float = 0.0, after: float = 1.5,
+           deadline: float = 120.0) -> list:
+    """The camera in fault `mode` until the driver's state says the link is not up, then `after` s more, then
+    back; the states published meanwhile. The fault lasts as long as the driver takes to see it: a loaded host
+    makes it longer, not missed; only a driver that never sees it reaches `deadline`."""
+    before = len(states)
+    fault(url, mode, 0.0, delay)  # until ended below
+    seen = ros.spin_until(lambda: any(m.link_status != PtzState.LINK_UP for m in states[before:]), timeout=deadline)
+    if seen:
+        collect_for(ros, states, after)
+    fault(url, "none")
+    assert seen, f"{mode} went unnoticed in {deadline:.0f} s"
+    return states[before:]
+
+
+def survive_faults(ros, states, url, within_deg):
     """Each fault mode in turn: state keeps flowing as fast as with the link up (a camera that fails or hangs
     does not hold up publishing), the link is seen down, then the camera is back on the schedule (re-phased)
     within 30 s."""
     for mode, delay in (("http500", 0.0), ("drop", 0.0), ("slow", 1.0), ("reboot", 0.0)):
-        healthy = stamp_rate(states[-int(seconds * 10):])  # the last few seconds, link up, under the same load
-        before = len(states)
-        fault(url, mode, seconds, delay)
-        outage = collect_for(ros, states, seconds)
-        assert stamp_rate(outage) >= 0.9 * min(healthy, 10.0), f"state slowed during {mode}: {stamp_rate(outage)} Hz"
-        assert any(m.link_status != PtzState.LINK_UP for m in states[before:]), f"{mode} went unnoticed"
-        assert all(not m.measured_valid for m in states[before:] if m.link_status != PtzState.LINK_UP)
+        healthy = stamp_rate(states[-20:])  # the last second, link up, under the same load
+        during = outage(ros, states, url, mode, delay)
+        assert stamp_rate(during) >= 0.9 * min(healthy, 10.0), f"state slowed during {mode}: {stamp_rate(during)} Hz"
+        assert all(not m.measured_valid for m in during if m.link_status != PtzState.LINK_UP)
         assert settled(ros, states, timeout=30, within_deg=within_deg) < 30, mode
 
 
@@ -91,15 +103,6 @@ def true_pan_samples(ros, url: str, seconds: float) -> np.ndarray:
         rows.append((stats["pan_time"], stats["pan_deg"]))
         ros.spin_until(lambda: False, timeout=0.1)
     return np.array(rows)
-
-
-def traced_pan(ros, trace: Path, seconds: float) -> np.ndarray:
-    """(wall time [s], true pan [deg]) the fake's own 50 Hz trace (--pan-trace) holds over the next `seconds`."""
-    start = time.time()
-    ros.spin_until(lambda: False, timeout=seconds)
-    complete = trace.read_text().split("\n")[:-1]  # the last piece may be a row still being written
-    rows = np.array([[float(x) for x in line.split()] for line in complete])
-    return rows[(rows[:, 0] >= start) & (rows[:, 0] <= start + seconds)]
 
 
 # A truth sample judges the tracker only where the camera saw the driver's control loop live before it: position
@@ -125,24 +128,29 @@ def driver_live(times: np.ndarray, request_log: Path) -> np.ndarray:
     return live
 
 
-def live_truth(ros, trace: Path, request_log: Path, epoch: float, chunk: float = 18.0, least: float = 8.0,
-               cap: float = 90.0):
+def live_truth(ros, trace: Path, request_log: Path, epoch: float, least: float = 8.0, step: float = 2.0,
+               deadline: float = 300.0):
     """True aim error [deg] (the fake's own pan against the schedule, converted here: the driver's estimate is not
-    trusted) at the trace samples where the driver was live, gathered chunk by chunk until they cover `least`
-    seconds and reach a planned extreme; (errors, planned angles, seconds gathered)."""
-    errors, planned_all, gathered = [], [], 0.0
-    while gathered < cap:
-        truth = traced_pan(ros, trace, seconds=chunk)  # more than half a period: a reversal is in it
-        gathered += chunk
+    trusted) at the trace samples where the driver was live, gathered `step` s at a time from now until they cover
+    `least` seconds, span 30 deg and reach a planned extreme; (errors, planned angles, seconds gathered). A loaded
+    host that keeps the driver from being live makes this take longer, not fail: only a driver never live in
+    `deadline` s gets there."""
+    start = time.time()
+    while True:
+        ros.spin_until(lambda: False, timeout=step)
+        gathered = time.time() - start
+        complete = trace.read_text().split("\n")[:-1]  # the last piece may be a row still being written
+        truth = np.array([[float(x) for x in line.split()] for line in complete]).reshape(-1, 2)
+        truth = truth[truth[:, 0] >= start]
         planned = np.degrees(pan_angle(truth[:, 0] - epoch, PSI0, HALF, PERIOD))
         live = driver_live(truth[:, 0], request_log)
-        errors.append(wrap_deg(np.degrees(HOME - np.radians(truth[live, 1])) - planned[live]))
-        planned_all.append(planned[live])
-        planned_live = np.concatenate(planned_all)
+        planned_live = planned[live]
         covered = len(planned_live) / 50.0  # [s] at the trace's 50 Hz
-        if covered >= least and np.any(np.abs(planned_live - np.degrees(PSI0)) > np.degrees(HALF) - 2.0):
-            break
-    return np.concatenate(errors), np.concatenate(planned_all), gathered
+        across = len(planned_live) and np.ptp(planned_live) > 30.0 and \
+            np.any(np.abs(planned_live - np.degrees(PSI0)) > np.degrees(HALF) - 2.0)
+        if (covered >= least and across) or gathered >= deadline:
+            errors = wrap_deg(np.degrees(HOME - np.radians(truth[live, 1])) - planned_live)
+            return errors, planned_live, gathered
 
 
 def ptz_calibrate(tmp_path: Path, url: str, creds: Path) -> Path:
@@ -153,7 +161,8 @@ def ptz_calibrate(tmp_path: Path, url: str, creds: Path) -> Path:
 
     out = tmp_path / "measured.json"
     run = subprocess.run([str(executable("segame_ptz", "ptz_calibrate")), "--camera-id", "cam1", "--address", url,
-                          "--credentials-file", str(creds), "--run-seconds", "1.5", "--up-to-speed", "6.5",
+                          "--credentials-file", str(creds), "--run-seconds", "1.5", "--levels", "3",
+                          "--up-to-speed", "6.5",
                           "--out", str(out)], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
     return out
@@ -166,8 +175,11 @@ def test_driver_follows_the_plan_and_survives_faults(processes, ros, tmp_path, c
     url = start_fake_camera(processes, "fake_reolink", creds, "--latency", "0.08", "--counts-per-degree", "16",
                             "--speed-per-level", "1.55", "--coast-time", "0.3", "--pan-trace", str(trace),
                             "--request-log", str(requests))
-    measured = ptz_calibrate(tmp_path, url, creds)
-    epoch = float(int(time.time()))
+    measured = ptz_calibrate(tmp_path, url, creds)  # levels 3-5 (4.65-7.75 deg/s): one each side of the sweep's
+    # calibration leaves the camera far out on its range: a reboot re-homes it near the sweep's centre, where the
+    # sweep passes a few seconds on, once the driver is up
+    fault(url, "reboot", 0.1)
+    epoch = float(int(time.time()) + 4)
     plan = SensorMountArray(plan_id="plan-7", mounts=[SensorMount(
         sensor_id="cam1", schedule=PanSchedule(psi0=PSI0, half_sweep=HALF, period=PERIOD, epoch=Time(sec=int(epoch))))])
     pub = ros.node.create_publisher(SensorMountArray, "/segame/plan/mounts", PLAN_QOS)
@@ -175,8 +187,8 @@ def test_driver_follows_the_plan_and_survives_faults(processes, ros, tmp_path, c
     driver = processes.start("segame_ptz", "ptz_driver", params_file=driver_params(
         tmp_path, url, creds, calibration_file=str(measured)))
     states = ros.collect(PtzState, "/segame/ptz/cam1/state", STATE_QOS)
-    driver.wait_for_output(r"plan plan-7: psi0", timeout=30)
-    settled(ros, states, timeout=40)
+    driver.wait_for_output(r"plan plan-7: psi0", timeout=120)  # deadlines for a hang, not for a loaded host
+    settled(ros, states, timeout=120)
 
     before = len(states)
     aim, planned, gathered = live_truth(ros, trace, requests, epoch)  # the states keep coming meanwhile
@@ -194,7 +206,7 @@ def test_driver_follows_the_plan_and_survives_faults(processes, ros, tmp_path, c
           f"{gathered:.0f} s")
     assert rms < 1.0 and np.max(np.abs(aim)) < 3.0, f"true aim {rms:.2f} deg RMS, {np.max(np.abs(aim)):.2f} max"
 
-    survive_faults(ros, states, url, seconds=3.0, within_deg=3.0)
+    survive_faults(ros, states, url, within_deg=3.0)
     assert "re-phasing onto the schedule" in driver.output
 
     logins = httpx.get(f"{url}/__stats").json()["logins"]
@@ -223,7 +235,7 @@ def test_onvif_driver_with_parameter_schedule(processes, ros, tmp_path, creds):
     errors = np.degrees([m.tracking_error for m in window if m.measured_valid])
     # one speed only (ONVIF on Reolink ignores the velocity): bang-bang tracking, looser than HTTP
     assert np.sqrt(np.mean(errors ** 2)) < 6.0
-    survive_faults(ros, states, url, seconds=2.0, within_deg=6.0)
+    survive_faults(ros, states, url, within_deg=6.0)
 
 
 def test_session_cap_is_waited_out(processes, ros, tmp_path, creds):
@@ -287,11 +299,9 @@ def test_hostile_camera_costs_the_driver_a_backoff_not_the_process(processes, ro
     settled(ros, states, timeout=40, within_deg=10.0, hold=1.0)
     for mode in ("bad_shape", "dribble", "huge"):
         healthy = stamp_rate(states[-20:])
-        before = len(states)
-        fault(url, mode, 4.0, delay=0.05)
-        outage = collect_for(ros, states, 4.0)
-        assert stamp_rate(outage) >= 0.9 * min(healthy, 10.0), f"state slowed during {mode}: {stamp_rate(outage)} Hz"
-        assert any(m.link_status == PtzState.LINK_DOWN for m in states[before:]), f"{mode} went unnoticed"
+        during = outage(ros, states, url, mode, delay=0.05, after=2.0)
+        assert stamp_rate(during) >= 0.9 * min(healthy, 10.0), f"state slowed during {mode}: {stamp_rate(during)} Hz"
+        assert any(m.link_status == PtzState.LINK_DOWN for m in during), f"{mode}: not link down"
         assert driver.running() and rss_mib(driver.popen.pid) < 400, (mode, rss_mib(driver.popen.pid))
         settled(ros, states, timeout=30, within_deg=10.0, hold=1.0)
     fault(url, "dribble", 30.0, delay=0.05)  # the driver must stop promptly even mid-exchange

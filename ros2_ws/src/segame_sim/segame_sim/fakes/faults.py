@@ -26,15 +26,21 @@ class Faults:
         self.reboots = 0
 
     def set(self, mode: str, seconds: float = 0.0, delay: float = 2.0) -> None:
+        """Put `mode` in force for `seconds` (0: until another mode is set). A reboot in progress ends when its
+        time is up or when another mode is set: the camera comes back re-homed either way."""
         if mode not in MODES:
             raise ValueError(f"unknown fault mode {mode!r}; one of {', '.join(MODES)}")
         with self._lock:
+            rebooting = self.mode == "reboot"
             if mode == "expire_tokens":
                 self._on_expire()
                 self.mode, self.until = "none", 0.0
-                return
-            self.mode, self.delay = mode, delay
-            self.until = time.monotonic() + seconds if seconds > 0 else 0.0
+            else:
+                self.mode, self.delay = mode, delay
+                self.until = time.monotonic() + seconds if seconds > 0 else 0.0
+        if rebooting:
+            self.reboots += 1
+            self._on_reboot_end()
         if mode == "reboot":
             self._on_reboot_start()
 
