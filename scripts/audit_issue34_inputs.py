@@ -105,7 +105,7 @@ def case_planner(folder: Path, procs: NodeProcesses, ros: RosTestNode) -> list[t
     os.mkfifo(fifo)
     planner = procs.start("segame_planner", "planner", params_file=planner_params(folder, str(fifo)))
     try:
-        line = planner.wait_for_output(r".*not a regular file.*", timeout=90).group(0)
+        line = planner.wait_for_output(r".*(FIFO|not a regular file).*", timeout=90).group(0)
         rows.append(("planner site_file FIFO", str(fifo) in line and planner.running(), line.strip()[:150]))
     except AssertionError:
         rows.append(("planner site_file FIFO", False, planner.output[-200:]))
@@ -136,6 +136,7 @@ def case_planner(folder: Path, procs: NodeProcesses, ros: RosTestNode) -> list[t
               if done else f"not answered in {wait:.0f} s")
     rows.append(("huge-options solve superseded", done and not huge.result().success and normal.result().success,
                  detail))
+    planner.stop()  # its latched plan is for another site than the sim's: an ERROR of its own there
     return rows
 
 
