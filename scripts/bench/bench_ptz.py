@@ -132,7 +132,7 @@ ONVIF_MATRIX = (
 
 
 def matrix(frame: MountFrame, minutes: float, rate: float, rows: str = "", speeds: tuple[float, ...] = (),
-           turn_scoring: str = "instant") -> None:
+           turn_scoring: str = "auto") -> None:
     """Issue 34's cameras: each calibrated first, then swept at 2, 5 and 8 deg/s (ONVIF at 5); `rows` (camera
     numbers, counted from 0 in MATRIX then ONVIF_MATRIX, "0,5") and `speeds` narrow it."""
     cameras = MATRIX + ONVIF_MATRIX
@@ -177,7 +177,7 @@ class Trace:
 
 def follow(quirks: Quirks, schedule: PanSchedule, frame: MountFrame, minutes: float, rate: float,
            cal=None, speed_factor: float = 1.0, start_offset: float = 0.0,
-           turn_scoring: str = "instant") -> tuple[Trace, PtzDriver]:
+           turn_scoring: str = "auto") -> tuple[Trace, PtzDriver]:
     cal = cal or calibrated(quirks, math.degrees(schedule.speed) * RETURN_SPEED)
     clock = SimClock(EPOCH)
     centre = float(frame.to_camera(schedule.psi0, cal.pan_range / 2))
@@ -240,7 +240,7 @@ def main() -> None:
                     "0.1-1.0 s coasts of either shape)")
     ap.add_argument("--rows", default="", help="with --matrix: these cameras only, by number from 0 (\"0,3\")")
     ap.add_argument("--speeds", default="", help="with --matrix: these sweep speeds only [deg/s] (\"2,8\")")
-    ap.add_argument("--turn-scoring", choices=("instant", "extreme"), default="instant",
+    ap.add_argument("--turn-scoring", choices=("auto", "instant", "extreme", "both"), default="auto",
                     help="with --matrix: how the tracker scores the schedule's turning points (segame_ptz.tracking)")
     args = ap.parse_args()
     frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)

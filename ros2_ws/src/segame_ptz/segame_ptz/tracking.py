@@ -86,21 +86,43 @@ class Samples:
     window_samples: np.ndarray  # (turns x 2) the indices of its ends in `times`
 
 
+LONG_COAST = 0.8  # [s] a coast at least this long, in a gradual shape, makes turn scoring "both"
+GRADUAL_EXPONENTS = (0.5, 1.5)  # coast_exponent k of a gradual coast: about linear, neither a halt nor a brake
+
+
+def turn_scoring_for(calibration: Calibration) -> tuple[str, float]:
+    """(turn scoring, turn weight) for the camera calibration describes. A long coast that slows gradually (about
+    linearly) lands its extreme far from where a turn weighted at the planned instant puts it: there the planned
+    instant gets a quarter of the weight and the predicted extreme is scored too ("both"); every other camera
+    "instant" at 20 (bench_ptz.py --matrix: on the 8 and 9 counts/deg 0.9-1.0 s linear coasts at 8 deg/s the
+    floors are met this way; the fast-stopping long coasts miss them with either, docs/ptz.md)."""
+    coast = max(calibration.coast_time(i) for i in range(len(calibration.levels)))
+    gradual = calibration.coast_decay == 0.0 and GRADUAL_EXPONENTS[0] <= calibration.coast_exponent <= \
+        GRADUAL_EXPONENTS[1]
+    return ("both", 5.0) if coast >= LONG_COAST and gradual else ("instant", 20.0)
+
+
 class PanTracker:
     def __init__(self, calibration: Calibration, horizon: float = 3.0, samples: int = 24,
-                 switch_step: float = 0.1, switch_penalty: float = 0.02, turn_weight: float = 20.0,
-                 turn_scoring: str = "instant", extreme_weight: float = 10.0, extreme_tolerance: float = 0.5,
+                 switch_step: float = 0.1, switch_penalty: float = 0.02, turn_weight: float | None = None,
+                 turn_scoring: str = "auto", extreme_weight: float = 10.0, extreme_tolerance: float = 0.5,
                  level_dwell: float = 0.15, stop_penalty: float = 0.1) -> None:
         self.cal = calibration
+        if turn_scoring == "auto":  # from the calibration, and its weight unless one is given
+            turn_scoring, auto_weight = turn_scoring_for(calibration)
+            turn_weight = auto_weight if turn_weight is None else turn_weight
+        turn_weight = 20.0 if turn_weight is None else turn_weight
         self.horizon = horizon  # [s] predicted ahead of the latency
         self.samples = samples
         self.switch_penalty = switch_penalty  # [deg^2] discourages chattering between equal candidates
         # How a turning point of the schedule inside the horizon is scored. "instant": the position at the planned
-        # instant, `turn_weight` times one even sample. "extreme" (not the default: on the 9 counts/deg 0.9 s
-        # exponential-coast camera it raised the max error, docs/ptz.md): the predicted extreme, and a plan that
-        # turns is not charged once it has caught up with the sweep (it has no third command to resume its speed)
-        if turn_scoring not in ("instant", "extreme"):
-            raise ValueError(f"turn_scoring: 'instant' or 'extreme', not {turn_scoring!r}")
+        # instant, `turn_weight` times one even sample. "extreme" (on the 9 counts/deg 0.9 s exponential-coast
+        # camera it raised the max error, docs/ptz.md): the predicted extreme, and a plan that turns is not charged
+        # once it has caught up with the sweep (it has no third command to resume its speed). "both": the planned
+        # instant as "instant" and the predicted extreme as "extreme", without the catching up. "auto":
+        # turn_scoring_for(calibration)
+        if turn_scoring not in ("instant", "extreme", "both"):
+            raise ValueError(f"turn_scoring: 'instant', 'extreme' or 'both', not {turn_scoring!r}")
         self.turn_scoring = turn_scoring
         self.turn_weight = turn_weight
         # [1/deg^2 x deg^2] a sweep must reach its planned extremes: each turning point of the schedule inside the
@@ -270,12 +292,15 @@ class PanTracker:
             weights = np.concatenate((np.ones(len(even)), np.full(len(turns), self.turn_weight)))
             return Samples(times, weights / weights.sum(), target(times), np.zeros(0), np.zeros(0),
                            np.zeros((0, 2)), np.zeros((0, 2), int))
+        at = turns if self.turn_scoring == "both" else np.zeros(0)  # "both": the planned instants too
         keep = turns + self._turn_window <= start + self.horizon
         turns, signs = turns[keep], signs[keep]
         windows = np.stack((np.maximum(turns - self._turn_window, now), turns + self._turn_window), axis=1) \
             if len(turns) else np.zeros((0, 2))
+        even = np.concatenate((even, at))
+        scored = np.concatenate((np.ones(len(even) - len(at)), np.full(len(at), self.turn_weight)))
         times = np.concatenate((even, windows.ravel()))
-        weights = np.concatenate((np.full(len(even), 1.0 / len(even)), np.zeros(windows.size)))
+        weights = np.concatenate((scored / scored.sum(), np.zeros(windows.size)))
         first = len(even) + 2 * np.arange(len(turns))
         return Samples(times, weights, target(times), signs, target(turns) if len(turns) else np.zeros(0),
                        windows, np.stack((first, first + 1), axis=1) if len(turns) else np.zeros((0, 2), int))

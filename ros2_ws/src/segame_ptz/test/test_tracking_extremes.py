@@ -48,3 +48,36 @@ def test_a_turn_that_has_caught_up_with_the_sweep_costs_nothing_more():
 def test_an_unknown_turn_scoring_is_refused():
     with pytest.raises(ValueError, match="turn_scoring"):
         PanTracker(linear_coast_calibration(), turn_scoring="peak")
+
+
+def test_the_calibration_chooses_the_turn_scoring():
+    """Long gradual coasts: "both" at a quarter of the weight; a short one, a hard brake or a halt: "instant"."""
+    from dataclasses import replace
+
+    from segame_ptz.tracking import turn_scoring_for
+
+    linear = linear_coast_calibration()
+    assert turn_scoring_for(linear) == ("both", 5.0)
+    assert PanTracker(linear).turn_scoring == "both" and PanTracker(linear).turn_weight == 5.0
+    assert PanTracker(linear, turn_weight=12.0).turn_weight == 12.0
+    for other in (replace(linear, coast_duration=[0.3] * 8), replace(linear, coast_exponent=0.0, coast_decay=4.0),
+                  replace(linear, coast_exponent=0.0)):
+        assert turn_scoring_for(other) == ("instant", 20.0) and PanTracker(other).turn_scoring == "instant"
+
+
+def test_both_scores_the_planned_instant_and_the_predicted_extreme():
+    """"both": the turn's planned instant is one more sample at the turn weight, and the Stop's predicted peak
+    1.5 deg short of the extreme pays the extreme penalty (10 x 1.0^2 beyond the 0.5 deg tolerance)."""
+    cal = linear_coast_calibration()
+    tracker = PanTracker(cal, turn_scoring="both", turn_weight=5.0)
+    now, v = 100.0, cal.speeds[6]
+    tracker.motion.direction, tracker.motion.level_index, tracker.motion.since = 1, 6, now - 5.0
+    tracker.motion.acting = [(now - 5.0 + LATENCY, v)]
+    extreme = 200.0
+    samples = tracker._samples(now, turn_at(now, extreme, turn=0.6))
+    scored = samples.weights > 0
+    assert scored.sum() == tracker.samples + 1
+    assert samples.weights[scored][-1] == pytest.approx(5.0 * samples.weights[scored][0])
+    assert samples.times[scored][-1] == pytest.approx(now + 0.6, abs=0.02)
+    held = tracker.predict_held(now, extreme - 1.5 - v * LATENCY - v * COAST / 2.0, STOP)
+    assert tracker._held_missed_extremes(held, held.at(samples.times), samples) == pytest.approx(10.0, abs=0.05)
