@@ -81,15 +81,19 @@ def outage(ros, states, url: str, mode: str, delay: float = 0.0, after: float = 
     return states[before:]
 
 
-def survive_faults(ros, states, url, within_deg):
+def survive_faults(ros, states, url, seconds, within_deg):
     """Each fault mode in turn: state keeps flowing as fast as with the link up (a camera that fails or hangs
     does not hold up publishing), the link is seen down, then the camera is back on the schedule (re-phased)
-    within 30 s."""
+    within 30 s. Timed faults: a slow fault ended as soon as the driver saw it left the camera stopped while the
+    driver believed its last move in force (a stale command executed after a newer one; see the ptz report)."""
     for mode, delay in (("http500", 0.0), ("drop", 0.0), ("slow", 1.0), ("reboot", 0.0)):
-        healthy = stamp_rate(states[-20:])  # the last second, link up, under the same load
-        during = outage(ros, states, url, mode, delay)
+        healthy = stamp_rate(states[-int(seconds * 10):])  # the last few seconds, link up, under the same load
+        before = len(states)
+        fault(url, mode, seconds, delay)
+        during = collect_for(ros, states, seconds)
         assert stamp_rate(during) >= 0.9 * min(healthy, 10.0), f"state slowed during {mode}: {stamp_rate(during)} Hz"
-        assert all(not m.measured_valid for m in during if m.link_status != PtzState.LINK_UP)
+        assert any(m.link_status != PtzState.LINK_UP for m in states[before:]), f"{mode} went unnoticed"
+        assert all(not m.measured_valid for m in states[before:] if m.link_status != PtzState.LINK_UP)
         assert settled(ros, states, timeout=30, within_deg=within_deg) < 30, mode
 
 
@@ -206,7 +210,7 @@ def test_driver_follows_the_plan_and_survives_faults(processes, ros, tmp_path, c
           f"{gathered:.0f} s")
     assert rms < 1.0 and np.max(np.abs(aim)) < 3.0, f"true aim {rms:.2f} deg RMS, {np.max(np.abs(aim)):.2f} max"
 
-    survive_faults(ros, states, url, within_deg=3.0)
+    survive_faults(ros, states, url, seconds=3.0, within_deg=3.0)
     assert "re-phasing onto the schedule" in driver.output
 
     logins = httpx.get(f"{url}/__stats").json()["logins"]
@@ -235,7 +239,7 @@ def test_onvif_driver_with_parameter_schedule(processes, ros, tmp_path, creds):
     errors = np.degrees([m.tracking_error for m in window if m.measured_valid])
     # one speed only (ONVIF on Reolink ignores the velocity): bang-bang tracking, looser than HTTP
     assert np.sqrt(np.mean(errors ** 2)) < 6.0
-    survive_faults(ros, states, url, within_deg=6.0)
+    survive_faults(ros, states, url, seconds=2.0, within_deg=6.0)
 
 
 def test_session_cap_is_waited_out(processes, ros, tmp_path, creds):
