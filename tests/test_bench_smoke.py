@@ -62,6 +62,7 @@ RUNS = [
     ("record_proposals.py", ["--quick", "--sim-passes", "0", "1", "--out", "{tmp}/logs"], "record_proposals:"),
     ("diagnose_cues.py", ["--quick", "--only", "as shipped"], "as shipped"),
     ("bench_clutter_model.py", ["--quick", "--model", "none"], "both sources"),
+    ("audit_bad_inputs.py", ["--only", "detect", "--log-dir", "{tmp}/audit"], "| detect --pan-log /dev/zero | yes"),
     ("check_sim_clock.py", ["--seconds", "2", "--load", "0", "--size", "160x90"], "Odometry, loaded against idle"),
     ("bench_trial.py", ["--site", "short", "--flights", "1", "--scenario", "(a0,d0)", "--out", "{trial}",
                         "--width", "160", "--height", "90", "--fps", "15"], "| live bearing RMS over"),

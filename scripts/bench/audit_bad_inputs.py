@@ -3,7 +3,7 @@
 it; one row per case: what came back, and whether it is the one line naming the field (exit 2 for a CLI, the
 node up and answering for a node).
 
-  scripts/audit_issue34_inputs.py [--only NAME,NAME] [--log-dir DIR]
+  scripts/bench/audit_bad_inputs.py [--only NAME,NAME] [--log-dir DIR]
 
 Independent of the suite's tests for these cases: its own inputs, its own judgement of the outputs.
 """
@@ -25,7 +25,7 @@ import numpy as np
 import yaml
 from segame_testing.processes import NodeProcesses, RosTestNode, executable
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 SITES = REPO / "ros2_ws" / "src" / "segame_planner" / "sites"
 PASSWORD = "audit-pw-7f3"
 
