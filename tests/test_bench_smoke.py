@@ -41,6 +41,8 @@ RUNS = [
     ("bench_sim.py", ["--live", "--cameras", "1", "--size", "160x90", "--seconds", "2"], "cameras at 160x90"),
     ("bench_detector.py", ["--quick", "--passes", "1", "--clutter-minutes", "0.05", "--throughput-frames", "7",
                            "--cpu", "-1"], "clutter only"),
+    ("bench_centroid_sigma.py", ["--fit-ranges", "3", "--check-ranges", "4", "--seeds", "1", "--seconds", "1.5"],
+     "CHECK set:"),
     ("diagnose_detector_pass.py", ["0", "0", "0.3"], "pass 0, frames at 0-0.3 s"),
     ("bench_detector_live.py", ["--size", "320x180", "--seconds", "1", "--warm-up", "1"], "CPU [cores]:"),
     ("bench_calibrate.py", ["--frames", "2000"], "| peak_detection | 0.3 |"),

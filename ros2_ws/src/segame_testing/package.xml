@@ -10,6 +10,9 @@
   <exec_depend>segame_planner</exec_depend>
   <exec_depend>segame_bringup</exec_depend>  <!-- processes: nodes started through the facility supervisor -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>segame_detector</exec_depend>  <!-- centroid_clips: the detector on rendered clips -->
+  <exec_depend>segame_sim</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 

@@ -50,11 +50,14 @@ class DetectorConfig:
     gate_margin: float = 6.0  # [px]
     gate_max_radius: float = 60.0  # [px]
     min_range: float = 1.5  # [m] nearest the target is looked for: blobs larger than its image there are not it
-    # [px] 1-sigma of a reported centroid against the target's true image, both axes: the image's share of each
-    # sighting's stated angle sigmas. Measured on the sim's rendered frames through H.264 (bench_detector.py's
-    # centroid line: 0.084 px in u, 0.079 px in v RMS, docs/detector.md); the image tracker's CENTROID_SIGMA is
-    # a gate's, not this. A real camera's is to be measured the same way
-    ray_centroid_sigma: float = 0.09
+    # 1-sigma of a reported centroid against the target's true image, each axis: the image's share of each
+    # sighting's stated angle sigmas, sqrt(ray_centroid_sigma^2 + (ray_centroid_sigma_per_span * extent)^2) [px], the
+    # extent the blob box's width (u: bearing) or height (v: elevation) [px]: a larger image's centroid strays more
+    # along it (blur, the rotors, the background's edge). Fitted on the sim's rendered frames through H.264
+    # (bench_centroid_sigma.py, docs/detector.md); the image tracker's CENTROID_SIGMA is a gate's, not this. A real
+    # camera's is to be measured the same way
+    ray_centroid_sigma: float = 0.09  # [px]
+    ray_centroid_sigma_per_span: float = 0.012  # [px per px of extent]
 
 
 @dataclass(frozen=True)
@@ -197,10 +200,11 @@ class Detector:
         reported = self.tracker.step(t, measurements)
         self.tracker.work.measurements_dropped += dropped
         self.tracker.work.measurements += dropped
-        ray = self.config.ray_centroid_sigma / g.focal
         for track, m in reported:
             p = m.proposal
-            out.append(DroneSighting(t, m.bearing, m.elevation, math.hypot(ray, pan_sigma), ray,
+            ray_u, ray_v = (math.hypot(self.config.ray_centroid_sigma, self.config.ray_centroid_sigma_per_span * extent)
+                            / g.focal for extent in (p.width, p.height))
+            out.append(DroneSighting(t, m.bearing, m.elevation, math.hypot(ray_u, pan_sigma), ray_v,
                                      p.u, p.v, (p.x, p.y, p.width, p.height), track.score, track.track_id))
         return out
 

@@ -83,7 +83,8 @@ class DetectorNode(Node):
         model_file = p("clutter_model_file")
         model = None if model_file == "none" else load_clutter_model(model_file or DEFAULT_MODEL)
         self.detector = Detector(CameraGeometry.from_file(spec, p("zoom_level")),
-                                 DetectorConfig(tracker=tracker, ray_centroid_sigma=p("centroid_sigma")), model)
+                                 DetectorConfig(tracker=tracker, ray_centroid_sigma=p("centroid_sigma"),
+                                                ray_centroid_sigma_per_span=p("centroid_sigma_per_span")), model)
         self.history = PanHistory(max_gap=p("max_state_gap"), max_lead=p("max_state_lead"))
         self.pan_check = PanCheck(self.detector.geometry)
         self.pan_problem: tuple[int, str] | None = None  # (level, line) of the last verdict that found one
@@ -141,9 +142,13 @@ class DetectorNode(Node):
         self.declare_parameter("pan_sigma", math.radians(1.0), f("1-sigma of the pan where PtzState carries no "
                                                                  "measured_pan_stddev [rad]", 0.0, 0.5))
         self.declare_parameter("centroid_sigma", DetectorConfig().ray_centroid_sigma, f(
-            "1-sigma of a reported centroid against the drone's true image, each axis [px]: the image's part of "
-            "each sighting's bearing and elevation sigmas (measured on rendered frames, docs/detector.md)", 0.01,
-            10.0))
+            "1-sigma of a reported centroid against the drone's true image, each axis, at a blob of no extent [px]: "
+            "the image's part of each sighting's bearing and elevation sigmas, sqrt(centroid_sigma^2 + "
+            "(centroid_sigma_per_span * extent)^2), the extent the blob box's width (bearing) or height "
+            "(elevation) (fitted on rendered frames, docs/detector.md)", 0.01, 10.0))
+        self.declare_parameter("centroid_sigma_per_span", DetectorConfig().ray_centroid_sigma_per_span, f(
+            "growth of a reported centroid's 1-sigma with the blob's extent on that axis [px per px] (see "
+            "centroid_sigma)", 0.0, 1.0))
         self.declare_parameter("capture_time_sigma", 0.0, f(
             "1-sigma of a frame's capture time against the PtzState stamps' clock [s]: times the pan rate at "
             "capture, it is part of each sighting's bearing sigma", 0.0, 1.0))
