@@ -5,7 +5,7 @@ with the blob box's width (u, bearing) or height (v, elevation) as its extent, o
 on a CHECK set (other seeds, other ranges) by the mean normalised squared error of each axis against its
 chi-square 95 % band, beside the constant 0.09 px it replaces.
 
-  python scripts/bench/bench_centroid_sigma.py [--fit-ranges 2 3 ...] [--check-ranges ...] [--seeds 4]
+  python scripts/bench/bench_centroid_sigma.py [--fit-ranges 2 3 ...] [--check-ranges ...] [--seeds 3]
                                                [--seconds 3] [--size 640x360] [--save FILE.npz]
 
 The clips: segame_testing.centroid_clips.hover_clip (the drone crossing at a fixed range at 0.2-2 m/s, the camera
