@@ -30,7 +30,10 @@ Text = Annotated[str, Field(strict=True, max_length=256)]
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    """Each model compiles its validator on its first validation, not at import (a CLI that refuses a missing
+    file never pays for it); so the defaults below are `model_construct()`, the fields' own defaults unvalidated."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, defer_build=True)
 
 
 class MapBox(Strict):
@@ -60,8 +63,8 @@ class SensorDefaults(Strict):
 
 
 class SensorTypes(Strict):
-    directional: SensorDefaults = SensorDefaults()
-    omni: SensorDefaults = SensorDefaults()
+    directional: SensorDefaults = SensorDefaults.model_construct()
+    omni: SensorDefaults = SensorDefaults.model_construct()
 
 
 class BuildingSpec(Strict):
@@ -90,15 +93,15 @@ class TypeMounting(Strict):
 
 
 class PerTypeMounting(Strict):
-    directional: TypeMounting = TypeMounting()
-    omni: TypeMounting = TypeMounting()
+    directional: TypeMounting = TypeMounting.model_construct()
+    omni: TypeMounting = TypeMounting.model_construct()
 
 
 class MountingSpec(Strict):
     """Rules a placement keeps (segame_planner/mounting.py); two sensors stay max(their types') apart."""
 
     min_separation: Separation = 1.0  # [m] between any two sensors
-    per_type: PerTypeMounting = PerTypeMounting()
+    per_type: PerTypeMounting = PerTypeMounting.model_construct()
 
 
 # [deg/s]; the floor keeps a sweep period 4 dpsi / rate (and its square in the gradient) finite: 90 deg at 0.01 deg/s
@@ -131,8 +134,8 @@ class SiteFile(Strict):
     geodetic_origin: GeodeticOrigin | None = None  # optional, for vehicles that fly WGS84
     attacker: AttackerSpec
     model: dict = {}  # ModelParams' own schema (site.py) checks it
-    sensor_types: SensorTypes = SensorTypes()
-    mounting: MountingSpec = MountingSpec()
-    schedules: ScheduleSpec = ScheduleSpec()
+    sensor_types: SensorTypes = SensorTypes.model_construct()
+    mounting: MountingSpec = MountingSpec.model_construct()
+    schedules: ScheduleSpec = ScheduleSpec.model_construct()
     buildings: Annotated[list[BuildingSpec], Field(min_length=1, max_length=MAX_BUILDINGS)]
     sensors: Annotated[list[SensorSpec], Field(min_length=1, max_length=MAX_SENSORS)]

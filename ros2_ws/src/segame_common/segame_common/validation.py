@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import re
 import typing
 from typing import Any
@@ -109,13 +110,31 @@ def first_error(exc: ValidationError, schema: Any, prefix: str = "", show_input:
     return field, problem
 
 
+@functools.lru_cache(maxsize=256)
+def _adapter(schema: Any) -> TypeAdapter:
+    """One TypeAdapter per schema: building one compiles its validator (tens of ms for a dataclass), so a node
+    validating every request, or a site read twice, builds it once."""
+    return TypeAdapter(schema)
+
+
+def _hashable(schema: Any) -> bool:
+    try:
+        hash(schema)
+    except TypeError:  # e.g. Annotated around a list: no cache key, an adapter of its own
+        return False
+    return True
+
+
 def validate(schema: Any, data: Any, prefix: str = "", error: type | None = None, show_input: bool = True) -> Any:
     """Validate `data` against a pydantic model or a dataclass; raises `error` (SchemaError or a subclass
     taking (field, problem)) naming the first bad field. Strictness is the schema's, field by field
     (numbers must be numbers, flags true or false), so containers may still be lists or tuples.
     show_input=False keeps the offending value out of the message (secrets)."""
     error = error or SchemaError
-    adapter = schema if isinstance(schema, TypeAdapter) else TypeAdapter(schema)
+    if isinstance(schema, TypeAdapter):
+        adapter = schema
+    else:
+        adapter = _adapter(schema) if _hashable(schema) else TypeAdapter(schema)
     target = getattr(adapter, "_type", schema)
     try:
         return adapter.validate_python(data)

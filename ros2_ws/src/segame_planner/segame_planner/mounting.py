@@ -29,7 +29,8 @@ if TYPE_CHECKING:  # site.py imports this module while it builds a Site
 
     from .site import Building, Sensor, Site
 
-DEFAULT_MIN_SEPARATION = MountingSpec().min_separation  # [m]: no crew puts two sensors on one bracket
+# [m]: no crew puts two sensors on one bracket (the field's default: an instance would build the schema)
+DEFAULT_MIN_SEPARATION = MountingSpec.model_fields["min_separation"].default
 ON_EDGE_TOLERANCE = 1e-3  # [m]: a mountable segment's ends must lie this close to one edge of their building
 SEPARATION_SLACK = 1e-7  # [m]: candidates on a separation circle sit this far outside it, against round-off
 BOUNDARY_TOLERANCE = 1e-6  # [m]: the solver's contract, a returned mount is at most this far from its edges
