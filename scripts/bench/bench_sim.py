@@ -21,17 +21,13 @@ import numpy as np
 from segame_sim.render.frame import Exposure, render_frame
 from segame_sim.render.pinhole import PinholeCamera
 from segame_sim.world.objects import Clutter, Drone, Prism
+from segame_testing.render_scenes import busy_buildings
 
 RESOLUTIONS = ((640, 360), (1280, 720), (1920, 1080))
 
 
 def scene() -> tuple[list[Prism], Clutter]:
-    rng = np.random.default_rng(11)
-    buildings = []
-    for cx, cy in ((30, 20), (62, 18), (25, 58), (55, 48), (82, 54), (50, 82)):
-        r, n = rng.uniform(5, 9), int(rng.integers(4, 7))
-        a = np.sort(rng.uniform(0, 2 * math.pi, n))
-        buildings.append(Prism(np.column_stack([cx + r * np.cos(a), cy + r * np.sin(a)]), rng.uniform(6, 18)))
+    buildings = busy_buildings()
     return buildings, Clutter(seed=11, area=(0.0, 100.0, 0.0, 100.0))
 
 

@@ -11,23 +11,14 @@ import numpy as np
 import segame_sim.render.frame as frame
 from segame_sim.render.frame import Exposure, render_frame
 from segame_sim.render.pinhole import PinholeCamera
-from segame_sim.world.objects import Clutter, Drone, Prism
+from segame_sim.world.objects import Clutter, Drone
+from segame_testing.render_scenes import busy_buildings
 
 DIGEST = "5c7559cf63f6369c3e53c1d647dbccd056644d784467648ecb4669ea00e96217"
 
 
-def scene() -> list[Prism]:
-    rng = np.random.default_rng(11)
-    buildings = []
-    for cx, cy in ((30, 20), (62, 18), (25, 58), (55, 48), (82, 54), (50, 82)):
-        r, n = rng.uniform(5, 9), int(rng.integers(4, 7))
-        a = np.sort(rng.uniform(0, 2 * math.pi, n))
-        buildings.append(Prism(np.column_stack([cx + r * np.cos(a), cy + r * np.sin(a)]), rng.uniform(6, 18)))
-    return buildings
-
-
 def test_the_frames_of_a_busy_scene_are_the_pinned_ones(monkeypatch):
-    buildings, clutter = scene(), Clutter(seed=11, area=(0.0, 100.0, 0.0, 100.0))
+    buildings, clutter = busy_buildings(), Clutter(seed=11, area=(0.0, 100.0, 0.0, 100.0))
     cam = PinholeCamera(320, 180, math.radians(80.0), (50.0, 0.5, 6.0), yaw=math.radians(90), tilt=0.0)
     drawn = []  # (drone?, in the frame?) of every target composited: the scene must exercise birds and the drone
     composite = frame.composite_target
