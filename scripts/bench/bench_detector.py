@@ -181,6 +181,10 @@ def on_drone(u: float, v: float, truth: FrameTruth) -> bool:
     return math.hypot(u - truth.u, v - truth.v) <= max(3.0, truth.size)
 
 
+# the tracker's reason a track seen this frame was not reported, as this bench's table words it
+TRACKER_STAGES = {"confirm": "track not confirmed yet (M of N)", "hold": "track not acquired yet (score hold)",
+                  "score": "score below min_score", "shape": "a shape gate (span, aspect, fill)"}
+
 def why_unreported(frame: TrackerInput, detector: Detector) -> str:
     """Which stage kept a frame of the drone in view from a sighting: the first one it did not pass."""
     proposals = [p for p in frame.proposals if on_drone(p.u, p.v, frame.truth)]
@@ -192,14 +196,7 @@ def why_unreported(frame: TrackerInput, detector: Detector) -> str:
               and abs(t.x[0] - bearing) < 3e-3 and abs(t.x[1] - elevation) < 3e-3]
     if not tracks:
         return "its proposal in no track"
-    track = tracks[0]
-    if not track.confirmed:
-        return "track not confirmed yet (M of N)"
-    if not track.acquired:
-        return "track not acquired yet (score hold)"
-    if track.score < detector.tracker.config.min_score:
-        return "score below min_score"
-    return "a shape gate (span, aspect, fill)"
+    return TRACKER_STAGES[detector.tracker.unreported_reason(tracks[0]) or "shape"]
 
 
 def run_encounter(bench: Bench, i: int, tally: Tally) -> None:

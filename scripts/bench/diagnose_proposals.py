@@ -81,12 +81,7 @@ class Probe:
         mine = [tr for tr, m in self.pairs if near(m.proposal)]
         if not mine:
             return "birth"
-        tr = mine[0]
-        if not tr.confirmed:
-            return "confirm"
-        if not tr.acquired:
-            return "hold"
-        return "score" if tr.score < tracker.config.min_score else "shape"
+        return tracker.unreported_reason(mine[0]) or "reported"
 
 
 def judge(probe: Probe, foreground: np.ndarray, u: float, v: float, radius: float) -> dict:

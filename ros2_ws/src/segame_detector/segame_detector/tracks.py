@@ -343,10 +343,22 @@ class Tracker:
         for track, m in pairs:
             self._score(track, flock.holds(track))
             self._acquire(track, t)
-            if (track.confirmed and track.acquired and track.score >= c.min_score and self._resolved(track)
-                    and self._not_tall(track) and self._compact(track)):
+            if self.unreported_reason(track) is None:
                 reported.append((track, m))
         return reported
+
+    def unreported_reason(self, track: Track) -> str | None:
+        """Why a scored track seen this frame is not reported (None: it is): "confirm" (not M of N yet), "hold"
+        (not acquired yet), "score" (below min_score) or "shape" (unresolved, tall or not compact)."""
+        if not track.confirmed:
+            return "confirm"
+        if not track.acquired:
+            return "hold"
+        if track.score < self.config.min_score:
+            return "score"
+        if not (self._resolved(track) and self._not_tall(track) and self._compact(track)):
+            return "shape"
+        return None
 
     def _classified(self, t: float) -> list[tuple[Track, Measurement]]:
         """The classifier's score and reporting rule (TrackerConfig: acquire_probability, acquire_frames,
