@@ -85,8 +85,8 @@ def survive_faults(ros, states, url, seconds, within_deg):
     """Each fault mode in turn: state keeps flowing as fast as with the link up (a camera that fails or hangs
     does not hold up publishing), the link is seen down, then the camera is back on the schedule (re-phased)
     within 30 s. The faults are timed: a slow fault ended as soon as the driver sees it can leave the camera
-    stopped while the driver believes its last move in force (a late command executed after a newer one), a fault
-    of the driver this test does not judge."""
+    stopped while the driver believes its last move in force (a late command executed after a newer one); the
+    driver's resend of that move (stall.py) is judged by test_driver_core.py, not here."""
     for mode, delay in (("http500", 0.0), ("drop", 0.0), ("slow", 1.0), ("reboot", 0.0)):
         healthy = stamp_rate(states[-int(seconds * 10):])  # the last few seconds, link up, under the same load
         before = len(states)

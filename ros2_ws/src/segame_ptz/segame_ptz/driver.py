@@ -35,6 +35,7 @@ from .calibration import Calibration
 from .calibration_check import CalibrationCheck
 from .camera import AuthError, CameraError, ConfigError, LoginDeferred, PanCamera, RateLimited, SessionLimit
 from .cue import Cue
+from .stall import StallWatch
 from .tracking import STOP, PanTracker
 
 # The link state each camera error leaves (the first match; anything else is LINK_DOWN).
@@ -102,6 +103,7 @@ class PtzDriver:
         self.session_retry = session_retry  # [s] least wait after a full session table (-5)
         self.tracker = PanTracker(calibration)
         self.check = CalibrationCheck(calibration, nominal_calibration)
+        self.stall = StallWatch(calibration.quantum_deg)  # a move the camera dropped: sent again (stall.py)
         self.schedule: PanSchedule | None = None
         self.cue: Cue | None = None  # cue-to-track (cue.py), when the node enables it
         self._camera: PanCamera | None = None
@@ -192,6 +194,7 @@ class PtzDriver:
                 pass
             self._camera = None
         self.tracker.reset()
+        self.stall.reset()
         self._last_sent = None
         floor = self.auth_retry if hard else (self.session_retry if isinstance(exc, SessionLimit) else 0.0)
         if isinstance(exc, LoginDeferred):
@@ -242,6 +245,9 @@ class PtzDriver:
                 self._set_link(LINK_UP, "connected; re-phasing onto the schedule" if self.connects > 1 else "connected")
             motion = self.tracker.motion
             self.check.observe(read_at, pan_deg, self.tracker.velocity_at)
+            resend = self.stall.observe(read_at, pan_deg, self.tracker.velocity_at)
+            if resend:
+                self._take_stall(pan_deg)
             measured = self.frame.to_map(pan_deg)
             speed = self.cal.speeds[motion.level_index] if motion.direction else 0.0
             sigma = math.radians(self.check.pan_sigma(pan_deg, speed, half_exchange))
@@ -262,7 +268,7 @@ class PtzDriver:
                 decide_at = max(self._instant(now), read_at)
                 position = pan_deg + self.tracker.travel(read_at, decide_at)
                 command = self.tracker.choose(decide_at, position, target)
-            if command != self._last_sent and not self._closing.is_set():
+            if (command != self._last_sent or resend) and not self._closing.is_set():
                 before = self._instant(now)
                 if command == STOP:
                     self._camera.stop()
@@ -272,6 +278,13 @@ class PtzDriver:
                 self._last_sent = command
         except CameraError as exc:
             self._drop(now, exc)
+
+    def _take_stall(self, pan_deg: float) -> None:
+        """The readings say the axis is still while the model has it moving: the camera is not doing what was
+        last sent. The model takes the truth (stopped), and this tick sends its choice whatever was sent last."""
+        self._log("warn", f"pan still at {pan_deg:.2f} deg while the last command ({self._last_sent}) should move "
+                          f"it: sending the command again (resend {self.stall.resends})")
+        self.tracker.reset()
 
     def _instant(self, now: float) -> float:
         return self._clock() if self._clock is not None else now

@@ -181,7 +181,8 @@ class PtzDriverNode(Node):
             level, message = WARN, "the plan pans faster than the camera's fastest calibrated level"
         values = {"link": link_name(LINK_CONFIG_ERROR if self._fatal else st.link), "plan_id": st.plan_id,
                   "tracking_error_deg": f"{math.degrees(st.error):.2f}",
-                  "reconnects": max(0, self.driver.connects - 1), "calibration": check.status,
+                  "reconnects": max(0, self.driver.connects - 1), "resends": self.driver.stall.resends,
+                  "calibration": check.status,
                   "speed_ratio": f"{check.speed_ratio:.3f}"}
         self._diagnostics.publish(diagnostic_status(f"segame/ptz/{self.camera_id}", self.camera_id, level, message,
                                                     values))

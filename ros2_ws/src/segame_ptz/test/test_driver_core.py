@@ -144,6 +144,7 @@ def test_tracking_follows_the_whole_sweep_in_truth(reversal_coasts, speed):
     assert np.max(np.abs(error)) < MAX_BOUND
     assert len(turns) >= 2 * (seconds - settle) / schedule.period - 1 and len(turns) >= 2
     assert np.max(extreme_error) < EXTREME_BOUND, extreme_error
+    assert driver.stall.resends == 0  # an axis that does what it is told is never sent a command twice
 
 
 def test_lost_link_is_reported_and_retried_with_backoff():
@@ -566,3 +567,48 @@ def test_the_state_is_given_at_the_instant_its_pan_was_read():
     assert abs(axis.pan - axis.read_pan[-1]) > 0.1  # the axis moved on between the reading and the publication
     assert abs(math.degrees(wrap_angle(st.commanded - schedule.angle(read)))) < 1e-9
     assert abs(math.degrees(wrap_angle(driver.state(clock[0]).commanded - schedule.angle(clock[0])))) < 1e-9
+
+
+class LateStopAxis(SimulatedAxis):
+    """An axis whose first Stop sent after `late_from` [s] is executed `delay` [s] late (a slow link that answers
+    out of order): it lands after the move sent next and leaves the axis stopped."""
+
+    def __init__(self, late_from: float, delay: float) -> None:
+        super().__init__(start_deg=180.0)
+        self.late_from, self.delay = late_from, delay
+        self.late_stop_at: float | None = None  # [s] when that Stop acts
+
+    def stop(self) -> None:
+        if self.late_stop_at is None and self.t >= self.late_from:
+            self.late_stop_at = self.t + LATENCY + self.delay
+            self.pending.append((self.late_stop_at, 0.0, True))
+            return
+        super().stop()
+
+
+def longest_still(truth: np.ndarray) -> float:
+    """The longest time [s] the axis' pan did not change between two samples."""
+    longest = run = 0.0
+    for (t0, p0), (t1, p1) in zip(truth[:-1], truth[1:], strict=True):
+        run = run + (t1 - t0) if p1 == p0 else 0.0
+        longest = max(longest, run)
+    return longest
+
+
+def test_a_move_overtaken_by_a_late_stop_is_sent_again():
+    """A Stop executed after the move that followed it stops the axis while the driver believes the move is in
+    force. At the sweep's speed the tracker holds its fastest level, so its choice does not change and nothing
+    would be sent again: the still readings make it send the move again, once, and count it."""
+    frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
+    half = 40.0  # [deg]: a leg of 11 s at the fastest level
+    schedule = PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(half), period=4 * half / SPEEDS[-1],
+                           epoch=0.0)
+    axis = LateStopAxis(late_from=12.0, delay=1.5)  # the Stop at the turn at 15.5 s lands after the reversal
+    driver, truth, logs = run_driver(axis, schedule, frame, seconds=24.0)
+    assert axis.late_stop_at is not None
+    after = truth[truth[:, 0] >= axis.late_stop_at]
+    before = truth[(truth[:, 0] > 5.0) & (truth[:, 0] < axis.late_stop_at)]
+    assert longest_still(before) < 1.0  # the sweep's own turns: a Stop's coast, then the other way
+    assert longest_still(after) < 2.0, f"the axis sat still {longest_still(after):.1f} s after the late Stop"
+    assert driver.stall.resends == 1
+    assert any("sending the command again" in msg for _, msg in logs)
