@@ -45,9 +45,9 @@ class StallWatch:
 
     def observe(self, now: float, pan_deg: float, velocity_at: Callable[[float], float]) -> bool:
         """One reading [deg] at `now` [s]; `velocity_at(t)` [deg/s] is the model's axis. True: send again now."""
-        run = self._run
-        if velocity_at(now) == 0.0 or run is None or abs(pan_deg - run.pan) > self.still_deg:
-            self._run = None if velocity_at(now) == 0.0 else _StillRun(now, pan_deg, now)
+        run, moving = self._run, velocity_at(now) != 0.0
+        if not moving or run is None or abs(pan_deg - run.pan) > self.still_deg:
+            self._run = _StillRun(now, pan_deg, now) if moving else None
             return False
         step = (now - run.last) / SUBSTEPS
         run.predicted += sum(velocity_at(run.last + (k + 0.5) * step) for k in range(SUBSTEPS)) * step
