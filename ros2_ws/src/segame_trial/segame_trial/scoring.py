@@ -140,7 +140,8 @@ def wilson_interval(successes: int, trials: int, z: float = WILSON_Z95) -> tuple
     z2 = z * z
     centre = (p + z2 / (2 * n)) / (1 + z2 / n)
     half = z / (1 + z2 / n) * math.sqrt(p * (1 - p) / n + z2 / (4 * n * n))
-    return max(0.0, centre - half), min(1.0, centre + half)
+    # the interval holds p exactly (its z-statistic is 0); rounding alone puts 10/10's upper end at 1 - 1e-16
+    return max(0.0, min(p, centre - half)), min(1.0, max(p, centre + half))
 
 
 @dataclass(frozen=True)

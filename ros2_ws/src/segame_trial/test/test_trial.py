@@ -75,6 +75,16 @@ def test_table_and_figure(tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_the_figure_of_ten_of_ten_and_none_of_seven(tmp_path):
+    # 10 / 10 and 0 / 7 are the counts whose Wilson ends fell past p by rounding: matplotlib refused the bars
+    records = [flight_record(draw_flight(1, 0, f), score(True, 2.0)) for f in range(10)]
+    records += [flight_record(draw_flight(1, 1, f), score(False, None)) for f in range(7)]
+    rows = table_rows(records, dict(zip(NAMES, [0.2, 0.5, 0.1, 0.4], strict=True)))
+    assert (rows[0].summary.detected, rows[1].summary.flights) == (10, 7)
+    plot_predicted_vs_empirical(rows, tmp_path / "pd.png")
+    assert (tmp_path / "pd.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
 def test_predicted_uses_the_calibrated_constants():
     site = load_site(resolve_site("case_study"))
     path, positions = straight_path(site), initial_placement(site, np.random.default_rng(0))

@@ -28,6 +28,13 @@ def test_wilson_matches_scipy(k, n):
     assert hi == pytest.approx(ci.high, abs=1e-12)
 
 
+def test_wilson_holds_the_observed_proportion_for_every_count():
+    # a figure's error bars are p minus each end: an end past p by rounding (10/10: 1 - 1e-16) is a negative bar
+    outside = [(k, n) for n in range(1, 201) for k in range(n + 1)
+               if not wilson_interval(k, n)[0] <= k / n <= wilson_interval(k, n)[1]]
+    assert outside == []
+
+
 def test_wilson_refuses_impossible_counts():
     with pytest.raises(ValueError, match="successes"):
         wilson_interval(3, 2)
