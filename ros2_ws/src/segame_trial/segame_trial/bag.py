@@ -35,8 +35,13 @@ def read_bag(path: str | Path) -> tuple[list, list]:
 def flight_inputs(bag: str | Path, plan_file: str | Path,
                   mounts: dict[str, tuple[float, float, float]]) -> tuple[list[Sighting], Truth]:
     """What the scorer takes from a flight's bag: the plan's sightings stamped inside its window, and the truth."""
-    plan = read_flight_plan(plan_file)
-    arrays, odometry = read_bag(bag)
+    return flight_inputs_from(*read_bag(bag), read_flight_plan(plan_file), mounts)
+
+
+def flight_inputs_from(arrays: list, odometry: list, plan,
+                       mounts: dict[str, tuple[float, float, float]]) -> tuple[list[Sighting], Truth]:
+    """flight_inputs of a bag already decoded: its SightingArray and Odometry messages, and the flight's plan
+    (flights.FlightPlan)."""
     start, end = plan.launch_time, plan.launch_time + plan.times[-1]
     sightings = [s for s in sightings_from_arrays(_of_plan(arrays, plan.plan_id)) if start <= s.stamp <= end]
     return sightings, truth_from_odometry(odometry, mounts, start, end)

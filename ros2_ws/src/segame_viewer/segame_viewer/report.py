@@ -24,6 +24,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from mcap.reader import make_reader  # noqa: E402
 from mcap_ros2.decoder import DecoderFactory  # noqa: E402
+from segame_trial.bag import SIGHTINGS, TRUTH  # noqa: E402
 
 from .scene import SiteView, ray_end  # noqa: E402
 from .site import load_site_view  # noqa: E402
@@ -48,22 +49,35 @@ class Trial:
     truth: list[tuple[float, float]] = field(default_factory=list)
     rays: list[tuple[tuple[float, float, float], float, float]] = field(default_factory=list)
     cameras: dict[str, CameraLog] = field(default_factory=dict)
-    messages: int = 0
+    messages: int = 0  # decoded: those of the READ_TYPES topics
     t0: float = 0.0  # [s] log time of the bag's first message: where every figure's time starts
+    sighting_arrays: list = field(default_factory=list)  # the scorer's inputs as decoded (segame_trial.bag)
+    odometry: list = field(default_factory=list)
 
 
 def _stamp(header) -> float:
     return header.stamp.sec + header.stamp.nanosec * 1e-9
 
 
+READ_TYPES = ("segame_msgs/msg/SensorMountArray", "segame_msgs/msg/AttackerPath", "nav_msgs/msg/Odometry",
+              "segame_msgs/msg/PtzState", "segame_msgs/msg/SightingArray")  # what _add reads; nothing else decoded
+
+
 def read_trial(bag: str | Path) -> Trial:
+    """The bag's figures' inputs, each message of a topic whose type `_add` reads decoded once (CDR decoding in
+    Python is most of a report's time: a camera's video and diagnostics are skipped undecoded)."""
     trial = Trial()
     t0 = None
     with Path(bag).open("rb") as f:
-        for schema, channel, message, msg in make_reader(f, decoder_factories=[DecoderFactory()]) \
-                .iter_decoded_messages(log_time_order=True):
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()  # None in a bag cut short (no index): every topic is read
+        topics = None if summary is None else [
+            c.topic for c in summary.channels.values()
+            if c.schema_id in summary.schemas and summary.schemas[c.schema_id].name in READ_TYPES]
+        first = next(reader.iter_messages(log_time_order=True), None)
+        t0 = trial.t0 = 0.0 if first is None else first[2].log_time * 1e-9
+        for schema, channel, _message, msg in reader.iter_decoded_messages(topics=topics, log_time_order=True):
             trial.messages += 1
-            t0 = trial.t0 = message.log_time * 1e-9 if t0 is None else t0
             _add(trial, schema.name, channel.topic, msg, t0)
     return trial
 
@@ -74,14 +88,18 @@ def _add(trial: Trial, type_name: str, topic: str, msg, t0: float) -> None:
         trial.mounts = {m.sensor_id: (m.position.x, m.position.y, m.position.z) for m in msg.mounts}
     elif type_name == "segame_msgs/msg/AttackerPath":
         trial.predicted = [(w.x, w.y) for w in msg.waypoints]
-    elif type_name == "nav_msgs/msg/Odometry" and topic in ("/segame/sim/truth", "/segame/redteam/truth"):
+    elif type_name == "nav_msgs/msg/Odometry" and topic in (TRUTH, "/segame/redteam/truth"):
         trial.truth.append((msg.pose.pose.position.x, msg.pose.pose.position.y))
+        if topic == TRUTH:
+            trial.odometry.append(msg)
     elif type_name == "segame_msgs/msg/PtzState":
         log = trial.cameras.setdefault(msg.camera_id, CameraLog())
         log.times.append(_stamp(msg.header) - t0)
         log.commanded.append(msg.commanded_pan)
         log.measured.append(msg.measured_pan if msg.measured_valid else math.nan)
     elif type_name == "segame_msgs/msg/SightingArray":
+        if topic == SIGHTINGS:
+            trial.sighting_arrays.append(msg)
         for s in msg.sightings:
             log = trial.cameras.setdefault(s.camera_id, CameraLog())
             log.sightings.append(_stamp(s.header) - t0)
@@ -179,7 +197,7 @@ def render(trial: Trial, site: SiteView, title: str) -> str:
 <style>body{{font-family:sans-serif;margin:2em;max-width:60em}} img{{max-width:100%}}</style></head>
 <body><h1>{html.escape(title)}</h1>
 <p id="summary">plan {html.escape(trial.plan_id or "none")}: {len(trial.mounts)} mounts, {len(trial.rays)} sightings,
-{len(trial.truth)} truth samples, {trial.messages} messages</p>
+{len(trial.truth)} truth samples, {trial.messages} messages read</p>
 <h2>Map</h2>
 <img id="map" alt="map with paths and detections" src="data:image/png;base64,{map_figure(trial, site)}">
 <h2>Cameras</h2>

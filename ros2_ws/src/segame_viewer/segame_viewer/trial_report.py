@@ -26,6 +26,7 @@ from .scene import SiteView, ray_end
 
 MATCHED, UNMATCHED = "#33cc4d", "#cc33cc"  # a sighting's ray, matched to truth or not
 PLANNED, TRUE = "#e63333", "#222222"
+NO_BAG = "no bag (fly with --record)"
 SCENARIO_COLOURS = ("#17becf", "#bcbd22", "#e377c2", "#8c564b")  # trial.SCENARIOS' order, apart from the others
 
 
@@ -49,7 +50,7 @@ class FlightView:
 
 def load_flight(site, out: Path, record) -> FlightView:
     """The flight's plan and bag (flights/<flight>/), its sightings associated with truth by the scorer."""
-    from segame_trial.bag import flight_inputs
+    from segame_trial.bag import flight_inputs_from
     from segame_trial.flights import flight_mounts, read_flight_plan
     from segame_trial.run import BAG, flight_folder
     from segame_trial.scoring import associate
@@ -60,13 +61,14 @@ def load_flight(site, out: Path, record) -> FlightView:
         plan = read_flight_plan(folder / "plan.json")
         view.launch, view.planned, view.mounts = plan.launch_time, list(plan.waypoints), flight_mounts(site, plan)
         if not (folder / BAG).exists():
-            view.problem = f"{folder / BAG}: no bag (fly with --record)"
+            view.problem = f"{folder / BAG}: {NO_BAG}"
             return view
-        sightings, truth = flight_inputs(folder / BAG, folder / "plan.json", view.mounts)
+        view.run = report.read_trial(folder / BAG)
+        sightings, truth = flight_inputs_from(view.run.sighting_arrays, view.run.odometry, plan, view.mounts)
+        view.run.sighting_arrays, view.run.odometry = [], []  # decoded messages held for forty flights are GB
         view.associations = associate(sightings, truth)
         inside = (truth.times >= truth.start) & (truth.times <= truth.end)
         view.truth = truth.positions[inside, :2]
-        view.run = report.read_trial(folder / BAG)
         if truth.times[0] > truth.start or truth.times[-1] < truth.end:  # np.interp holds truth at its ends
             view.problem = (f"{folder / BAG}: its truth covers {truth.times[0] - plan.launch_time:.1f} to "
                             f"{truth.times[-1] - plan.launch_time:.1f} s of the 0 to {plan.times[-1]:.1f} s window: "
@@ -230,6 +232,22 @@ table{{border-collapse:collapse}} td,th{{border:1px solid #999;padding:2px 6px;t
 """
 
 
+def flight_problems(flights: list[FlightView]) -> list[str]:
+    """One note for every flight whose figures are missing or not the live ones (each flight's own line stands in
+    its section): a forty-flight trial flown without --record is one line, not forty."""
+    problems = [v for v in flights if v.problem]
+    if not problems:
+        return []
+    no_bag = [v for v in problems if v.run is None and v.problem.endswith(NO_BAG)]
+    notes = [f"{len(no_bag)} of {len(flights)} flights have {NO_BAG}: no map, bearing or camera figure of theirs"] \
+        if no_bag else []
+    others = [v for v in problems if v not in no_bag]
+    if others:
+        notes.append(f"{len(others)} of {len(flights)} flights' figures are incomplete (each in its section); "
+                     f"the first: {others[0].problem}")
+    return notes
+
+
 def calibrated_section(path: Path | None) -> dict | None:
     """The `model:` section of a `segame calibrate-model` output, or None without one."""
     if path is None:
@@ -266,6 +284,6 @@ def write_trial_report(site_arg: str, out: Path, page: Path, model_file: Path | 
         notes.append(f"no calibrated column: {' '.join(str(exc).split())}")
         rows = scenario_rows(site, pairs, records, None)
     flights = [load_flight(site, out, r) for r in records.records]
-    notes += [v.problem for v in flights if v.problem]
+    notes += flight_problems(flights)
     page.write_text(render_trial(rows, flights, load_site_view(site_path), title or f"trial {out.name}", notes))
     return notes

@@ -71,6 +71,18 @@ def test_the_scenario_table_carries_the_records_figures(page):
         assert 0 < calibrated < site < 1, (name, cells)
 
 
+def test_what_is_missing_is_one_note_per_kind_and_a_line_in_each_flight(page):
+    text, _ = page
+    head = text[:text.index("<h2>")]  # the notes above the tables
+    assert re.findall(r'<p class="note">(.*?)</p>', head) == [
+        "1 of 4 flights have no bag (fly with --record): no map, bearing or camera figure of theirs",
+        re.findall(r'<p class="note">(1 of 4 flights&#x27; figures are incomplete .*?)</p>', head)[0]]
+    assert "its truth covers" in head
+    sections = dict(re.findall(r'<section class="flight" data-flight="([^"]+)">(.*?)</section>', text, re.S))
+    noted = {k for k, body in sections.items() if '<p class="note">' in body}
+    assert noted == {"(a0,d*)-0", "(a0,d0)-1"}
+
+
 def test_the_flight_table_and_the_bags_association(page):
     text, _ = page
     flights = rows(text, "data-flight")
