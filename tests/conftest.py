@@ -149,8 +149,8 @@ def short_trial(tmp_path_factory, short_trial_solved) -> ShortTrial:
     session: judged by tests/test_trial_system.py and resumed (nothing left to fly) by bench_trial.py's smoke run."""
     site, solution = short_trial_solved
     out = trial_folder(tmp_path_factory.mktemp("short_trial_run"), solution)
-    argv = [*SEGAME, "trial", str(site), "--flights", "1", "--out", str(out), "--startup", "15", "--record",
-            *TRIAL_SMALL]
+    argv = [*SEGAME, "trial", str(site), "--flights", "1", "--out", str(out), "--startup", "15",
+            *TRIAL_SMALL]  # recorded by default
     proc = subprocess.run(argv, capture_output=True, text=True, timeout=600,
                           env={**os.environ, "PYTHONUNBUFFERED": "1"})
     return ShortTrial(proc, out)

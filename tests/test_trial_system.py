@@ -68,7 +68,7 @@ def test_short_trial_detects_in_view_flights_at_true_bearings(short_trial):
 
 
 def test_the_short_trials_bags_rescore_to_its_live_figures(short_trial, short_trial_solved):
-    """Each flight's MCAP bag (--record: segame_viewer's recorder, one more node of the flight's facility) scored
+    """Each flight's MCAP bag (the default: segame_viewer's recorder, one more node of the flight's facility) scored
     again offline by `segame trial-rescore` gives its live record's figures, sightings and all (equal figures on
     no sighting would show nothing)."""
     records = [json.loads(line) for line in (short_trial.out / "records.jsonl").read_text().splitlines()]

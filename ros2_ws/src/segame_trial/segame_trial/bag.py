@@ -1,4 +1,4 @@
-"""A flight scored again offline from its ROS 2 MCAP bag (segame_viewer's recorder, `segame trial --record`).
+"""A flight scored again offline from its ROS 2 MCAP bag (segame_viewer's recorder in every `segame trial` flight).
 
 The bag holds what the live listener took: /segame/sightings and /segame/sim/truth as the CDR bytes DDS
 delivered. They are decoded with mcap_ros2 (no ROS needed) and go through the same conversions and the same

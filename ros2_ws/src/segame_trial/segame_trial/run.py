@@ -9,7 +9,7 @@ the sim's cameras file (segame_bringup expands them once the sim has written it)
 running nodes through their ROS parameters: the sim's `seed`, `wind_x`, `wind_y` and `truth_log_dir` in one set
 (a new flight: no drone until the next path, every camera's clutter of the seed, docs/sim.md), then
 `trial_plan`'s `plan_file` (the sim moves its cameras to the plan's mounts, home headings kept; the drivers phase
-to the new epoch; the detectors name the plan); with `--record` a recorder per flight. A placement the sim's
+to the new epoch; the detectors name the plan); a recorder per flight (unless `--no-record`). A placement the sim's
 cameras cannot reach from their home headings gets a facility of its own.
 The launch time is fixed in the plan before the flight is sent (the sim flies on a grid anchored at it): a
 facility not ready, or whose detectors' backgrounds have not learnt `WARM_SECONDS` of stream time each (their
@@ -183,7 +183,7 @@ class TrialRunner:
         self.collector = Collector()
         self.ready_seconds: list[float] = []  # each facility's start-up [s]
         self.facility = None  # the running facility (segame_bringup's Facility), kept from flight to flight
-        self._recorder, self._recorders = "", 0  # with --record: the flight's recorder node, recorders started
+        self._recorder, self._recorders = "", 0  # unless --no-record: the flight's recorder node, recorders started
         self._placement = ""  # of the running facility's last flight ('d0' | 'd*')
         self.next_lead = NEXT_LEAD  # [s] from sending the next flight to its launch; adapted, doubled when late
 

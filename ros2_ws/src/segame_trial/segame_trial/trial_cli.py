@@ -237,9 +237,9 @@ def add_trial_parser(sub) -> None:
                                                      "one of 101-200)")
     p.add_argument("--scenario", action="append", default=[], help="fly only this scenario, e.g. '(a0,d0)' "
                                                                     "(repeatable; default: all four)")
-    p.add_argument("--record", action="store_true",
+    p.add_argument("--record", action=argparse.BooleanOptionalAction, default=True,
                    help="each flight's ROS 2 MCAP bag (segame_viewer's recorder), flights/<flight>/flight.mcap: "
-                        "`segame trial-rescore` reads them")
+                        "the report's maps and timelines and `segame trial-rescore` read them (default: on)")
     p.add_argument("--tracker", action="store_true", help="run segame_tracker's tracker in each flight and score "
                                                            "its tracks (3-D ones against truth)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -289,6 +289,6 @@ def cmd_rescore(args: argparse.Namespace) -> int:
               f"{r.false_tracks} / {bag.false_tracks} | {deg(r.bearing_rms)} / {deg(bag.bearing_rms)} |")
     print(f"{bags} bags re-scored, {differ} differ from the live records")
     if not bags:
-        print("segame trial-rescore: no flight has a bag (fly with --record)", file=sys.stderr)
+        print("segame trial-rescore: no flight has a bag (flown with --no-record?)", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_FAILED if differ else EXIT_OK

@@ -3,9 +3,10 @@ PNG (no network, no JavaScript).
 
 From the record file: predicted against empirical P_d per scenario (95 % Wilson intervals; the calibrated
 model's column when the trial has one), the per-scenario table and each flight's figures. From each flight's
-bag (`--record`), scored by segame_trial's own association: each scenario's map (its flights' true paths, the
-planned path, each sighting as a ray, matched and unmatched apart), the matched sightings' bearing error
-against truth over time, and each camera's pan and sightings over time (segame_viewer.report's figures).
+bag (every flight's, unless flown with `--no-record`), scored by segame_trial's own association: each
+scenario's map (its flights' true paths, the planned path, each sighting as a ray, matched and unmatched apart),
+the matched sightings' bearing error against truth over time, and each camera's pan and sightings over time
+(segame_viewer.report's figures).
 
     segame trial-report SITE DIR [--html FILE] [--calibrated FILE | --no-calibrated]
 """
@@ -26,7 +27,7 @@ from .scene import SiteView, ray_end
 
 MATCHED, UNMATCHED = "#33cc4d", "#cc33cc"  # a sighting's ray, matched to truth or not
 PLANNED, TRUE = "#e63333", "#222222"
-NO_BAG = "no bag (fly with --record)"
+NO_BAG = "no bag (flown with --no-record, or its recorder wrote none)"
 SCENARIO_COLOURS = ("#17becf", "#bcbd22", "#e377c2", "#8c564b")  # trial.SCENARIOS' order, apart from the others
 
 
@@ -234,7 +235,7 @@ table{{border-collapse:collapse}} td,th{{border:1px solid #999;padding:2px 6px;t
 
 def flight_problems(flights: list[FlightView]) -> list[str]:
     """One note for every flight whose figures are missing or not the live ones (each flight's own line stands in
-    its section): a forty-flight trial flown without --record is one line, not forty."""
+    its section): a forty-flight trial flown with --no-record is one line, not forty."""
     problems = [v for v in flights if v.problem]
     if not problems:
         return []

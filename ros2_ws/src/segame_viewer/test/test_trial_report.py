@@ -75,7 +75,8 @@ def test_what_is_missing_is_one_note_per_kind_and_a_line_in_each_flight(page):
     text, _ = page
     head = text[:text.index("<h2>")]  # the notes above the tables
     assert re.findall(r'<p class="note">(.*?)</p>', head) == [
-        "1 of 4 flights have no bag (fly with --record): no map, bearing or camera figure of theirs",
+        "1 of 4 flights have no bag (flown with --no-record, or its recorder wrote none): no map, bearing or camera "
+        "figure of theirs",
         re.findall(r'<p class="note">(1 of 4 flights&#x27; figures are incomplete .*?)</p>', head)[0]]
     assert "its truth covers" in head
     sections = dict(re.findall(r'<section class="flight" data-flight="([^"]+)">(.*?)</section>', text, re.S))
@@ -91,7 +92,7 @@ def test_the_flight_table_and_the_bags_association(page):
     # detected, t first, sightings, matched, RMS, tracks, false tracks, in view, bag: matched / sightings
     assert first[1:] == ["yes", "2.0", "8", "6", "0.50", "2", "1", "4.5", "6 / 8"]
     assert flights["(a0,d0)-1"][1:] == ["no", "-", "0", "0", "-", "0", "0", "4.5", "0 / 0"]
-    assert flights["(a0,d*)-0"][-1] == "-" and "no bag (fly with --record)" in text
+    assert flights["(a0,d*)-0"][-1] == "-" and "no bag (flown with --no-record" in text
     assert "its truth covers -1.0 to 6.0 s of the 0 to 8.0 s window: its association is not the live one" in text
     assert flights["(a*,d*)-0"][-1] == "3 / 3"
     pooled = math.sqrt((6 * 0.5 ** 2 + 3 * 1.0 ** 2) / 9)  # the chosen errors [deg]
