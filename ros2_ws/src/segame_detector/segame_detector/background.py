@@ -115,7 +115,7 @@ class BackgroundConfig:
 
 @dataclass(frozen=True)
 class Proposal:
-    u: float  # contrast-weighted centroid [px]
+    u: float  # centroid of the pixels weighed by the share of each the target covers (_proposal) [px]
     v: float  # [px]
     x: int  # box left [px]
     y: int  # box top [px]
@@ -547,7 +547,8 @@ def _faint_proposal(b: FaintBlob, full: _FullRes, c: BackgroundConfig, budget: B
         return None
     if not budget.take(x, y, bw, bh, full.gray.shape):
         return None
-    p = _proposal(window, x, y, area, full.diff_roi(x, y, x + bw, y + bh), darker=b.darker)
+    p = _proposal(window, x, y, area, full.diff_roi(x, y, x + bw, y + bh), full.gray[y:y + bh, x:x + bw],
+                  darker=b.darker)
     return p if _local_contrast(full.gray, p, window) >= c.faint.local_contrast else None
 
 
@@ -595,7 +596,7 @@ def _examine(labels: np.ndarray, i: int, stat: np.ndarray, full: _FullRes, c: Ba
     h, w = window.shape
     if full.s > 1 and (area < c.min_area or not _shaped(w, h, area, c)):
         return []
-    p = _proposal(window, x, y, area, contrast)
+    p = _proposal(window, x, y, area, contrast, full.gray[y:y + h, x:x + w])
     return [p] if _local_contrast(full.gray, p, window) >= c.min_local_contrast else []
 
 
@@ -629,23 +630,32 @@ def _target_shaped(w, h, area, c: BackgroundConfig):
     return (area <= c.max_area) & compact & (np.maximum(w, h) <= c.max_elongation * np.minimum(w, h) + 2)
 
 
-def _proposal(window: np.ndarray, x: int, y: int, area: int, contrast: np.ndarray, within: bool = False,
-              darker: bool | None = None) -> Proposal:
-    """The blob's proposal from its window and the frame's difference to the model over its box (`contrast`, the
-    window's shape); `darker` by the sign of its contrast to the model unless given (inside a change: the side of
-    the hat that found it)."""
+def _proposal(window: np.ndarray, x: int, y: int, area: int, contrast: np.ndarray, frame: np.ndarray,
+              within: bool = False, darker: bool | None = None) -> Proposal:
+    """The blob's proposal from its window, the frame's difference to the model over its box (`contrast`) and the
+    frame's grey levels there (`frame`), both the window's shape; `darker` by the sign of its contrast to the model
+    unless given (inside a change: the side of the hat that found it).
+
+    The centroid weighs each pixel by the share of it the target covers: its difference to the model over the
+    difference the target's own tone (its most extreme grey level in the window) makes against the model there. A
+    target across an edge of the background (on the horizon, half on sky and half on ground) is then weighed by its
+    silhouette: weighed by the difference alone, its side against the brighter background pulled the centroid
+    0.7 px up (test_centroid_on_a_skyline). On an even background the two weights are proportional."""
     h, w = window.shape
     signed = np.multiply(contrast, window, dtype=np.float32)
-    weight = np.abs(signed)
+    difference = np.abs(signed)
     darker = cv2.sumElems(signed)[0] < 0.0 if darker is None else darker
-    if w != 2:  # one pass for the mass and both first moments (a test's numpy calls cost more than its filters)
+    tone = float(frame[window].min() if darker else frame[window].max())
+    full_cover = np.abs(np.subtract(frame, contrast, dtype=np.float32) - tone)  # the model less the target's tone
+    weight = difference / np.maximum(np.maximum(full_cover, difference), 1e-3)
+    if w != 2:  # one pass for both first moments (a test's numpy calls cost more than its filters)
         m = cv2.moments(weight)
         total, du, dv = m["m00"], m["m10"], m["m01"]
     else:  # OpenCV reads a one-channel array two columns wide as a list of points, not as an image
         total = float(weight.sum())
         du, dv = float(weight[:, 1].sum()), float(weight.sum(axis=1) @ np.arange(h))
-    return Proposal(x + du / total, y + dv / total, x, y, w, h, area, cv2.minMaxLoc(weight)[1], total, within,
-                    darker)
+    return Proposal(x + du / total, y + dv / total, x, y, w, h, area, cv2.minMaxLoc(difference)[1],
+                    cv2.sumElems(difference)[0], within, darker)
 
 
 def _within_change(labels: np.ndarray, i: int, stat: np.ndarray, full: _FullRes, c: BackgroundConfig,
@@ -685,7 +695,8 @@ def _within_change(labels: np.ndarray, i: int, stat: np.ndarray, full: _FullRes,
             budget.within += 1
             window = sub[sy:sy + bh, sx:sx + bw] == k
             px, py = x0 + sx, y0 + sy
-            p = _proposal(window, px, py, barea, full.diff_roi(px, py, px + bw, py + bh), within=True,
+            p = _proposal(window, px, py, barea, full.diff_roi(px, py, px + bw, py + bh),
+                          gray[py:py + bh, px:px + bw], within=True,
                           darker=operation == cv2.MORPH_BLACKHAT)
             if _local_contrast(gray, p, window) >= c.min_local_contrast:
                 out.append(p)

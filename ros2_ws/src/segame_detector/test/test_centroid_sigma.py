@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from segame_testing.centroid_clips import centroid_errors, hover_clip, nis_band
+from segame_testing.centroid_clips import centroid_errors, hover_clip, nis_band, skyline_clip
 
 OVERSTATED = 0.25  # mean NIS under this: the stated sigma more than twice the error
 
@@ -26,3 +26,13 @@ def test_stated_centroid_sigma_is_honest_by_span(range_m):
         low = OVERSTATED if axis == 0 else 0.0
         assert low <= nis <= high, (f"span {np.mean(e[:, 4]):.1f} px: {name}'s mean NIS {nis:.2f} outside "
                                            f"[{low}, {high:.2f}] over {len(e)}")
+
+
+def test_centroid_on_a_skyline():
+    # the drone on the horizon, 14 px across: its upper half against the sky differs from the model by three times
+    # what its lower half against the ground does; its centroid is its silhouette's all the same (weighed by the
+    # difference it sat 0.70 px high on these seeds)
+    e = np.concatenate([centroid_errors(skyline_clip(3.8, seed)) for seed in (2, 12)])
+    assert len(e) >= 15, f"{len(e)} sightings on the drone"
+    assert abs(np.mean(e[:, 1])) <= 0.2 and np.sqrt(np.mean(e[:, 1] ** 2)) <= 0.3, (
+        f"elevation (v) error mean {np.mean(e[:, 1]):+.3f} px, RMS {np.sqrt(np.mean(e[:, 1] ** 2)):.3f} px")

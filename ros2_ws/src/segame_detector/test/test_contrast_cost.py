@@ -26,7 +26,7 @@ def test_the_local_contrast_of_a_small_blob_is_the_whole_frames_hat_there():
         window[h // 2, w // 2] = True
         for darker in (True, False):
             diff = np.full((h, w), -20.0 if darker else 20.0, np.float32)
-            p = _proposal(window, x, y, int(window.sum()), diff)
+            p = _proposal(window, x, y, int(window.sum()), diff, gray[y:y + h, x:x + w])
             side = (max(w, h) + 4) | 1  # one element at full resolution for blobs under 20 px
             hat = cv2.morphologyEx(gray, cv2.MORPH_BLACKHAT if darker else cv2.MORPH_TOPHAT,
                                    cv2.getStructuringElement(cv2.MORPH_RECT, (side, side)))
@@ -51,17 +51,33 @@ def test_a_small_blobs_test_reads_the_frame_within_its_elements_reach_only():
 
 def test_a_proposals_centroid_peak_and_mass_are_the_weighted_sums_of_its_pixels():
     # brute force over the pixels of windows of every width and height from 1 to 6, two wide among them (OpenCV
-    # would read a one-channel array of two columns as points)
+    # would read a one-channel array of two columns as points), on an even background: there a pixel's share of the
+    # target is its difference over the most extreme one's, so the centroid is the difference-weighted one
     rng = np.random.default_rng(5)
     for w in range(1, 7):
         for h in range(1, 7):
             window = rng.random((h, w)) < 0.7
             window[0, 0] = True
-            contrast = rng.normal(0.0, 30.0, (h, w)).astype(np.float32)
-            p = _proposal(window, 40, 70, int(window.sum()), contrast)
+            sign = rng.choice([-1.0, 1.0])
+            contrast = (sign * np.abs(rng.normal(0.0, 30.0, (h, w)))).astype(np.float32)
+            frame = np.rint(128.0 + contrast).astype(np.uint8)
+            contrast = frame.astype(np.float32) - 128.0  # the model an even 128
+            p = _proposal(window, 40, 70, int(window.sum()), contrast, frame)
             weight = np.abs(contrast.astype(np.float64)) * window
             ys, xs = np.mgrid[70:70 + h, 40:40 + w]
             assert abs(p.mass - weight.sum()) <= 1e-4 * weight.sum(), (w, h)
-            assert abs(p.u - (weight * xs).sum() / weight.sum()) < 1e-4, (w, h)
-            assert abs(p.v - (weight * ys).sum() / weight.sum()) < 1e-4, (w, h)
+            if weight.sum() > 0:
+                assert abs(p.u - (weight * xs).sum() / weight.sum()) < 1e-4, (w, h)
+                assert abs(p.v - (weight * ys).sum() / weight.sum()) < 1e-4, (w, h)
             assert abs(p.contrast - weight.max()) < 1e-4 and p.darker == ((contrast * window).sum() < 0), (w, h)
+
+
+def test_a_target_across_an_edge_of_the_model_is_weighed_by_its_silhouette():
+    # a 4 x 6 px target of tone 20 on the edge between a bright (220) and a dark (80) background, its top 3 rows on
+    # the bright side: its pixels differ by 200 above and 60 below, yet it covers them all, so its centroid is its
+    # middle, row 2.5 of the window (weighed by the difference it would be at row 1.69)
+    model = np.vstack([np.full((3, 6), 220.0), np.full((3, 6), 80.0)]).astype(np.float32)
+    frame = np.full((6, 6), 20, np.uint8)
+    p = _proposal(np.ones((6, 6), bool), 10, 30, 36, frame - model, frame)
+    assert abs(p.v - 32.5) < 1e-4 and abs(p.u - 12.5) < 1e-4, p
+    assert abs(p.mass - 18 * 200 - 18 * 60) < 1e-3 and p.contrast == 200.0 and p.darker, p

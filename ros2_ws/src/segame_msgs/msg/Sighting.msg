@@ -8,7 +8,7 @@ uint32 box_x                    # pixel box: left column [px]
 uint32 box_y                    # top row [px]
 uint32 box_width                # [px]
 uint32 box_height               # [px]
-float64 u                       # contrast-weighted centroid: column [px] (pixel centres at integers)
+float64 u                       # silhouette centroid (each pixel by the share the target covers): column [px] (pixel centres at integers)
 float64 v                       # row [px]
 float64 score                   # track confidence in [0, 1] [-]
 geometry_msgs/Point ray_origin  # camera position [m], map frame

@@ -4,6 +4,7 @@ bench_centroid_sigma.py, which measures and fits DetectorConfig's ray sigma (doc
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -26,6 +27,16 @@ def hover_clip(range_m: float, seed: int, width: int = 640, height: int = 360, d
     return ClipSpec(width=width, height=height, duration=duration, psi0=psi0, half_sweep=math.radians(30.0),
                     pan_rate=math.radians(float(rng.uniform(1.5, 6.0))), sweep_phase=float(rng.uniform(0.0, 10.0)),
                     seed=seed, drone=drone)
+
+
+def skyline_clip(range_m: float, seed: int, width: int = 320, height: int = 180, duration: float = 3.0) -> ClipSpec:
+    """hover_clip's drone on the horizon: at the camera's height with the camera level, so its image straddles the
+    sky and the ground, as on bench_tracker_live.py's two_cameras site (30 deg across, a 2 deg/s sweep of +-10 deg,
+    the drone at up to 0.6 m/s)."""
+    spec = hover_clip(range_m, seed, width, height, duration)
+    drone = dataclasses.replace(spec.drone, altitude=spec.mount[2], speed=min(spec.drone.speed, 0.6))
+    return dataclasses.replace(spec, hfov=math.radians(30.0), tilt=0.0, half_sweep=math.radians(10.0),
+                               pan_rate=math.radians(2.0), drone=drone)
 
 
 def geometry(spec: ClipSpec) -> CameraGeometry:
