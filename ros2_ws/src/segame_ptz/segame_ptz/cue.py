@@ -11,6 +11,11 @@ tracker names it for (FusedTrack.cue_camera), each track once, and not again wit
 of its last cue (0 = one sweep period), so it sweeps at least a full period between two cues. A cue ends
 when its track names another camera: the tracker gives the cue to another camera once the cued one no longer
 sees the drone, and only the tracker's count of cueing cameras (`cue_cameras`) may leave their sweeps.
+
+A cued track that one camera alone sees is published as a ray (range unknown); the cue follows it all the same
+(`along_ray`): the drone is on that ray, at the range from this camera of the last 3-D state if the ray is this
+camera's own, else where the ray passes nearest the last 3-D state's prediction, moving on at that state's
+velocity. Only a 3-D track starts a cue.
 """
 
 from __future__ import annotations
@@ -26,6 +31,8 @@ from segame_common.settings import check_settings, setting
 OFF = "off"
 ON_CONFIRM = "on_confirm"
 MODES = (OFF, ON_CONFIRM)
+KIND_RAY = 0  # segame_msgs/FusedTrack.KIND_RAY
+OWN_RAY = 0.5  # [m] a ray starting this close to this camera's mount is its own
 
 
 @dataclass(frozen=True)
@@ -47,8 +54,18 @@ class CueConfig:
 
 
 @dataclass(frozen=True)
+class CueRay:
+    """A track one camera alone sees (segame_msgs/FusedTrack of kind RAY): its last ray."""
+
+    origin: np.ndarray  # [m] that camera's mount, map frame
+    bearing: float  # [rad] map frame, CCW from +x
+    elevation: float  # [rad]
+
+
+@dataclass(frozen=True)
 class CueTrack:
-    """What a cue needs of one fused track (segame_msgs/FusedTrack of kind FUSED)."""
+    """What a cue needs of one fused track (segame_msgs/FusedTrack): of kind FUSED its state, of kind RAY its ray
+    (`ray`, `stamp` its capture time; position and velocity then unused)."""
 
     track_id: int
     stamp: float  # [s] the instant position and velocity hold at
@@ -56,6 +73,7 @@ class CueTrack:
     velocity: np.ndarray  # [m/s]
     confirmed: bool
     cue_camera: str
+    ray: CueRay | None = None
 
 
 class Cue:
@@ -64,6 +82,7 @@ class Cue:
         self.cfg = config
         self.mount: np.ndarray | None = None
         self.active: CueTrack | None = None
+        self.last_fused: CueTrack | None = None  # the cued track's newest 3-D state: a ray's range and motion
         self.started = self.last_heard = -math.inf
         self.rest_until = -math.inf
         self.cued: set[int] = set()  # track ids already cued: each once
@@ -82,17 +101,25 @@ class Cue:
             self._offer(track, now)
 
     def _offer(self, track: CueTrack, now: float) -> None:
-        if not (math.isfinite(track.stamp) and np.all(np.isfinite(track.position))
-                and np.all(np.isfinite(track.velocity))):
+        ray = track.ray
+        values = (track.position, track.velocity) if ray is None else (ray.origin, ray.bearing, ray.elevation)
+        if not (math.isfinite(track.stamp) and all(np.all(np.isfinite(v)) for v in values)):
             self.refused += 1  # a track that cannot be pointed at: the camera keeps what it does
             return
         if self.active is not None and track.track_id == self.active.track_id:
-            self.active, self.last_heard = track, now
+            if ray is None:
+                self.active = self.last_fused = track
+            elif self.last_fused is not None and self.mount is not None:
+                self.active = along_ray(track, self.last_fused, self.mount)
+            self.last_heard = now
             return
+        if ray is not None:
+            return  # a ray (range unknown) only carries on a cue
         if (self.cfg.mode == ON_CONFIRM and self.active is None and self.mount is not None and track.confirmed
                 and track.cue_camera == self.camera_id and track.track_id not in self.cued
                 and now >= self.rest_until):
             self.active, self.started, self.last_heard = track, now, now
+            self.last_fused = track
             self.cued.add(track.track_id)
             self.count += 1
             self._log(f"cue on track {track.track_id} for at most {self.cfg.max_time:.1f} s")
@@ -122,7 +149,7 @@ class Cue:
         self._log(f"cue on track {self.active.track_id} ends after {now - self.started:.1f} s ({why}); back to "
                   f"the schedule")
         self.last_end = why
-        self.active = None
+        self.active = self.last_fused = None
         self.rest_until = now + (self.cfg.rest_time or period)
 
 
@@ -133,8 +160,30 @@ def bearing(track: CueTrack, mount: np.ndarray, t) -> np.ndarray:
     return np.arctan2(p[:, 1] - mount[1], p[:, 0] - mount[0]).reshape(np.shape(dt))
 
 
+def along_ray(track: CueTrack, fused: CueTrack, mount: np.ndarray) -> CueTrack:
+    """A ray track as a state to point at: the point of its ray at the last 3-D state's range from `mount` (the
+    ray is this camera's) or nearest that state's prediction to the ray's instant (another camera's), moving at
+    that state's velocity from the ray's instant on."""
+    ray = track.ray
+    ce = math.cos(ray.elevation)
+    u = np.array([ce * math.cos(ray.bearing), ce * math.sin(ray.bearing), math.sin(ray.elevation)])
+    predicted = fused.position + (track.stamp - fused.stamp) * fused.velocity
+    if float(np.linalg.norm(ray.origin - mount)) < OWN_RAY:
+        along = float(np.linalg.norm(predicted - ray.origin))
+    else:
+        along = max(float(np.dot(predicted - ray.origin, u)), 0.0)
+    return CueTrack(track.track_id, track.stamp, ray.origin + along * u, fused.velocity, track.confirmed,
+                    track.cue_camera, ray)
+
+
 def cue_track_from_msg(msg) -> CueTrack:
-    """A segame_msgs/FusedTrack of kind FUSED as a CueTrack (duck-typed: this module imports no ROS)."""
+    """A segame_msgs/FusedTrack as a CueTrack (duck-typed: this module imports no ROS); of kind RAY its ray,
+    stamped at the ray's capture (last_update)."""
+    if msg.kind == KIND_RAY:
+        return CueTrack(int(msg.track_id), msg.last_update.sec + msg.last_update.nanosec * 1e-9, np.zeros(3),
+                        np.zeros(3), bool(msg.confirmed), msg.cue_camera,
+                        CueRay(np.array([msg.ray_origin.x, msg.ray_origin.y, msg.ray_origin.z]), float(msg.bearing),
+                               float(msg.elevation)))
     return CueTrack(int(msg.track_id), msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9,
                     np.array([msg.position.x, msg.position.y, msg.position.z]),
                     np.array([msg.velocity.x, msg.velocity.y, msg.velocity.z]), bool(msg.confirmed), msg.cue_camera)

@@ -22,7 +22,7 @@ from segame_common.pan_schedule import PanSchedule
 from segame_common.parameters import declare_settings, read_only_text, read_settings
 from segame_common.qos import PLAN_QOS, STATE_QOS
 from segame_common.time_conversions import seconds_from_time, time_from_seconds
-from segame_msgs.msg import FusedTrack, FusedTrackArray, PtzState, SensorMountArray
+from segame_msgs.msg import FusedTrackArray, PtzState, SensorMountArray
 from std_msgs.msg import Header
 
 from .calibration import load, onvif_default, reolink_default
@@ -113,9 +113,8 @@ class PtzDriverNode(Node):
 
     def _on_tracks(self, msg: FusedTrackArray) -> None:
         cue, sched, now = self.driver.cue, self.driver.schedule, self._now()
-        for t in msg.tracks:
-            if t.kind == FusedTrack.KIND_FUSED:
-                cue.offer(cue_track_from_msg(t), now)
+        for t in msg.tracks:  # a ray carries on a cue only (cue.py)
+            cue.offer(cue_track_from_msg(t), now)
         for track_id in msg.ended:
             cue.track_ended(int(track_id), now, sched.period if sched else 0.0)
 

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 from segame_common.pan_schedule import PanSchedule, wrap_angle
-from segame_ptz.cue import ON_CONFIRM, Cue, CueConfig, CueTrack
+from segame_ptz.cue import ON_CONFIRM, Cue, CueConfig, CueRay, CueTrack
 from segame_ptz.driver import MountFrame, PtzDriver
 from segame_testing.rejoin import Rejoin
 from test_driver_core import SimulatedAxis, calibrated
@@ -75,6 +75,31 @@ def test_a_cue_ends_when_the_tracker_gives_its_track_to_another_camera():
     assert cue.reference(0.2, PERIOD) is None and "other" in cue.last_end
     cue.offer(track(stamp=0.3), 0.3)  # the same track is not cued again
     assert cue.reference(0.3, PERIOD) is None
+
+
+def test_a_cue_follows_its_track_while_one_camera_alone_sees_it():
+    """Live (bench_tracker_live.py --cue): the cued camera's detector lost the drone while the camera turned, the
+    3-D track became the other camera's ray, and the cue ended a second later, 14-63 % of it on the drone."""
+    cue = Cue("cam", CueConfig(mode=ON_CONFIRM, track_timeout=1.0))
+    cue.set_mount((0.0, 0.0, 4.0))
+    cue.offer(track(position=(10.0, 0.0, 4.0), velocity=(0.0, 1.0, 0.0)), 0.0)
+    # the other camera's ray, from (10, -10, 4) due north at 1.5 s: the drone on it nearest (10, 1.5, 4)
+    other = CueRay(np.array([10.0, -10.0, 4.0]), math.pi / 2, 0.0)
+    for t in np.arange(0.5, 3.0, 0.5):
+        cue.offer(CueTrack(1, 1.5, np.zeros(3), np.zeros(3), True, "", other), t)
+    bearing = cue.reference(2.5, PERIOD)
+    assert bearing is not None, cue.last_end
+    assert bearing(np.array([1.5, 2.5])) == pytest.approx([math.atan2(1.5, 10.0), math.atan2(2.5, 10.0)])
+    # its own ray at 3 s, 30 deg left of the 3-D state's bearing: the drone 10.1 m out (that state's range) on it
+    own = CueRay(np.array([0.0, 0.0, 4.0]), math.radians(30.0), 0.0)
+    cue.offer(CueTrack(1, 3.0, np.zeros(3), np.zeros(3), True, "cam", own), 3.2)
+    bearing = cue.reference(3.2, PERIOD)
+    assert bearing is not None
+    r = math.hypot(10.0, 3.0)
+    assert bearing(np.array([3.0, 4.0])) == pytest.approx(
+        [math.radians(30.0), math.atan2(r * math.sin(math.radians(30.0)) + 1.0, r * math.cos(math.radians(30.0)))])
+    cue.offer(CueTrack(2, 3.2, np.zeros(3), np.zeros(3), True, "cam", own), 3.2)  # a ray never starts a cue
+    assert cue.active.track_id == 1 and cue.count == 1
 
 
 def hold_and_rejoin(speed: float, cue_start=2.0, cue_time=8.0, rate=20.0, settle=10.0):
