@@ -48,6 +48,7 @@ RUNS = [
     ("bench_calibrate.py", ["--frames", "2000"], "| peak_detection | 0.3 |"),
     ("bench_tracker.py", ["--runs", "1", "--plan-runs", "1"], "position error there"),
     ("bench_cue.py", ["--cue-time", "2", "--speeds", "2.0"], "central third"),
+    ("fit_tracker_noise.py", ["--synthetic", "1", "--seconds", "30", "--q", "0.01"], "CHECK q 0.01"),
     ("bench_tracker_live.py", ["--site", "two_cameras", "--seconds", "1", "--width", "160", "--height", "90",
                                "--fps", "5", "--min-pixels", "1"], "tracks:"),
     ("bench_detcost.py", ["--encounters", "1", "--seconds", "0.5", "--cache", "{tmp}/clips", "--cpu", "-1"],

@@ -247,6 +247,62 @@ def camera_lines(listener: Listener, mounts: dict, times: np.ndarray, positions:
     return lines
 
 
+INTRINSICS = REPO / "ros2_ws/src/segame_detector/config/intrinsics_sim_640x360_30deg.yaml"  # facility_detector.yaml's
+
+
+def stage_lines(listener: Listener, mounts: dict, times: np.ndarray, positions: np.ndarray, width: int,
+                height: int) -> list[str]:
+    """Each sighting on the drone taken apart against the sim's truth of the frame it was measured in (its
+    CameraTruth, matched by stamp): the stamp (sighting less frame), the geometry (the ray the detector's intrinsics
+    give the frame's true pixel at its true pan, less the direction from the plan's mount to the drone's truth at
+    the frame's stamp: scaling, principal point, tilt, mount height), the centroid (sighting's pixel less the
+    frame's), the pan (pan at capture less true), the conversion (the sighting's angles less the ray of its own
+    pixel at its pan at capture) and the whole error against truth at the sighting's stamp. Elevation in px is
+    the angle times the focal length."""
+    from segame_detector.intrinsics import CameraGeometry, load_intrinsics
+
+    g = CameraGeometry.from_file(load_intrinsics(INTRINSICS)).scaled_to(width, height)
+    deg = math.degrees
+    out = []
+    for cam, mount in mounts.items():
+        frames = sorted(((seconds_of(m.header.stamp), m) for m in listener.truth[cam]
+                         if m.status == m.STATUS_IN_VIEW), key=lambda r: r[0])
+        if not frames:
+            continue
+        ft = np.array([f[0] for f in frames])
+        own = [s for a in listener.sightings for s in a.sightings if s.camera_id == cam
+               and times[0] <= seconds_of(s.header.stamp) <= times[-1]]
+        rows = []
+        for s in own:
+            t = seconds_of(s.header.stamp)
+            k = int(np.argmin(np.abs(ft - t)))
+            ft_k, m = frames[k]
+            if abs(ft_k - t) > 0.05 or math.hypot(s.u - m.u, s.v - m.v) > max(3.0, m.size):
+                continue
+            d = truth_at(times, positions, ft_k) - np.asarray(mount)
+            true = (math.atan2(d[1], d[0]), math.atan2(d[2], math.hypot(d[0], d[1])))
+            b_px, e_px = g.bearing_elevation(np.array([[m.u, m.v]]), m.pan)
+            b_own, e_own = g.bearing_elevation(np.array([[s.u, s.v]]), s.pan_at_capture)
+            whole = angle_errors(np.array([t]), np.array([[s.bearing, s.elevation]]), mount, times, positions)[0]
+            wrap = lambda a: (a + math.pi) % (2 * math.pi) - math.pi  # noqa: E731
+            rows.append((t - ft_k, wrap(b_px[0] - true[0]), e_px[0] - true[1], s.u - m.u, s.v - m.v,
+                         wrap(s.pan_at_capture - m.pan), wrap(s.bearing - b_own[0]), s.elevation - e_own[0],
+                         whole[0], whole[1]))
+        if not rows:
+            out.append(f"stages {cam}: no sighting on the drone matched to a frame's truth")
+            continue
+        r = np.array(rows)
+        ms = lambda x: f"{np.mean(x):+.3f} / {math.sqrt(np.mean(x ** 2)):.3f}"  # noqa: E731
+        f = g.focal
+        out.append(
+            f"stages {cam} ({len(r)} sightings; mean / RMS): stamp less frame {ms(r[:, 0] * 1e3)} ms; geometry "
+            f"bearing {ms(r[:, 1] * f)} px, elevation {ms(r[:, 2] * f)} px; centroid u {ms(r[:, 3])} px, v "
+            f"{ms(r[:, 4])} px (v down); pan {ms(r[:, 5] * f)} px; conversion bearing {ms(r[:, 6] * f)} px, "
+            f"elevation {ms(r[:, 7] * f)} px; whole error bearing {ms(r[:, 8] * f)} px, elevation "
+            f"{ms(r[:, 9] * f)} px ({deg(math.sqrt(np.mean(r[:, 9] ** 2))):.3f} deg)")
+    return out
+
+
 def state_line(listener: Listener, cam: str, t0: float, t1: float) -> str:
     """The driver's PtzState readings placed at each of the sim's frame instants as the detector places a frame
     (segame_detector's PanHistory, with the node's default max_state_gap), against the sim's true pan of that
@@ -487,6 +543,8 @@ def run(args: argparse.Namespace) -> int:
                  "ptz_${camera}": {"credentials_file": str(creds), "cue_mode": "on_confirm" if args.cue else "off"},
                  "detector_${camera}": {"credentials_file": str(creds)}}
     overrides["planner"] = {"solver.deadline": args.solve_deadline}
+    if args.seed is not None:
+        overrides["sim"]["seed"] = args.seed
     site_file = SITE
     if args.site == "two_cameras":
         site_file = tmp / "two_cameras.yaml"
@@ -556,6 +614,8 @@ def run(args: argparse.Namespace) -> int:
         return 1
     for line in camera_lines(listener, mounts, times, positions, args.min_pixels, args.min_judged_rate):
         print(line)
+    for line in stage_lines(listener, mounts, times, positions, args.width, args.height):
+        print(line)
     for cam in cameras:
         d = listener.diagnostics.get(f"segame detector {cam}", {})
         late = [came - seconds_of(a.header.stamp) for a, came in zip(listener.sightings, listener.arrivals, strict=True)
@@ -582,9 +642,35 @@ def run(args: argparse.Namespace) -> int:
         print(line)
     for line in cue_lines(tmp / "logs", listener, dict(zip(cameras, schedules, strict=True)), args.width):
         print(line)
+    if args.save:
+        save_run(args.save, listener, mounts, *truth_arrays(listener.odometry), plan.plan_id,
+                 tracker_yaml["/**"]["ros__parameters"])
     print(f"dead nodes: {dead}; load {load()}; logs in {tmp / 'logs'}")
     listener.close()
     return 0
+
+
+def save_run(path: str, listener: Listener, mounts: dict, times: np.ndarray, positions: np.ndarray, plan_id: str,
+             params: dict) -> None:
+    """The flight's sightings and truth (numpy .npz) for fit_tracker_noise.py to filter again: `sightings` (n, 10)
+    capture time, camera index into `cameras`, bearing, elevation, their sigmas, detector track id, u, v, pan at
+    capture; `mounts` (cameras, 3); `truth_t`, `truth_p` (the drone's truth, its flight to the circle too); `frames`
+    (m, 7) every CameraTruth: stamp, camera index, true pan, status, u, v, span; `published` (k, 46) every 3-D track
+    published: stamp, last update, track id, cameras, position, velocity, covariance (36, row-major)."""
+    cameras = list(mounts)
+    rows = [(seconds_of(s.header.stamp), cameras.index(s.camera_id), s.bearing, s.elevation, s.bearing_stddev,
+             s.elevation_stddev, s.track_id, s.u, s.v, s.pan_at_capture)
+            for a in listener.sightings for s in a.sightings if s.camera_id in mounts]
+    frames = [(seconds_of(m.header.stamp), cameras.index(c), m.pan, m.status, m.u, m.v, m.size)
+              for c in cameras for m in listener.truth[c]]
+    published = [(seconds_of(m.header.stamp), seconds_of(t.last_update), t.track_id, len(t.cameras),
+                  t.position.x, t.position.y, t.position.z, t.velocity.x, t.velocity.y, t.velocity.z, *t.covariance)
+                 for m in listener.tracks for t in m.tracks if t.kind == t.KIND_FUSED]
+    np.savez(path, sightings=np.array(rows).reshape(-1, 10), cameras=np.array(cameras),
+             mounts=np.array([mounts[c] for c in cameras]), truth_t=times, truth_p=positions, plan_id=plan_id,
+             process_noise=params["process_noise"], frames=np.array(frames).reshape(-1, 7),
+             published=np.array(published).reshape(-1, 46))
+    print(f"saved {len(rows)} sightings and {len(times)} truth samples in {path}")
 
 
 def load() -> str:
@@ -703,6 +789,8 @@ def main() -> int:
                     help="[px] the detectors' centroid_sigma (default: the shipped one)")
     ap.add_argument("--process-noise", type=float, default=None,
                     help="[m^2/s^3] the tracker's process_noise (default: config/tracker.yaml's)")
+    ap.add_argument("--seed", type=int, default=None, help="the sim's seed (clutter, sensor noise; default its own)")
+    ap.add_argument("--save", default="", help="keep the sightings and truth here (.npz) for fit_tracker_noise.py")
     ap.add_argument("--min-judged-rate", type=float, default=2.0,
                     help="[frames/s] a detector judging fewer is named as the reason it reports nothing")
     return run(ap.parse_args())
