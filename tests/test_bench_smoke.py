@@ -48,6 +48,8 @@ RUNS = [
     ("bench_calibrate.py", ["--frames", "2000"], "| peak_detection | 0.3 |"),
     ("bench_tracker.py", ["--runs", "1", "--plan-runs", "1"], "position error there"),
     ("bench_cue.py", ["--cue-time", "2", "--speeds", "2.0"], "central third"),
+    ("bench_cue.py", ["--cue-time", "4", "--speeds", "2.0", "--rays", "other", "--fused-time", "1", "--ray-time", "2"],
+     "a ray (other)"),
     ("fit_tracker_noise.py", ["--synthetic", "1", "--seconds", "30", "--q", "0.01"], "CHECK q 0.01"),
     ("bench_tracker_live.py", ["--site", "two_cameras", "--seconds", "1", "--width", "160", "--height", "90",
                                "--fps", "5", "--min-pixels", "1"], "tracks:"),

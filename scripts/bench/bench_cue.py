@@ -9,7 +9,10 @@ nominal calibration, its sweep the case study's d1 schedule shape (half-sweep 60
 6 deg/s). The track it follows is the drone's truth at 10 Hz with white noise of `--noise` m on
 position and `--noise` m/s on velocity (the fused tracks' own spread is 0.1-0.3 m: bench_tracker.py).
 The drone crosses the view 25 m out (15 m with --near) at each speed; the cue starts 2 s in and
-lasts `cue_max_time`. Central third: |bearing of the drone - pan| <= 87 / 6 deg. Back on schedule:
+lasts `cue_max_time`. With `--rays own|other|drop` the track is a ray (one camera alone sees it, range unknown) for
+`--ray-time` s after every `--fused-time` s of 3-D track: this camera's own ray or another camera's (20 m south of
+this one), the true direction with 0.1 deg of noise, or nothing offered at all (how the driver took a ray before it
+followed one: it dropped them). Central third: |bearing of the drone - pan| <= 87 / 6 deg. Back on schedule:
 the first instant after the cue's end from which |pan - psi(t)| stays within 1 deg for 2 s.
 
     python scripts/bench/bench_cue.py                # ~1 min of CPU
@@ -24,7 +27,7 @@ import time
 import numpy as np
 from segame_common.pan_schedule import PanSchedule, wrap_angle
 from segame_ptz.calibration import reolink_default
-from segame_ptz.cue import ON_CONFIRM, Cue, CueConfig, CueTrack
+from segame_ptz.cue import ON_CONFIRM, Cue, CueConfig, CueRay, CueTrack
 from segame_ptz.driver import MountFrame, PtzDriver
 from segame_sim.fakes.pan_model import PanModel, PanModelConfig
 from segame_testing.rejoin import Rejoin
@@ -67,8 +70,27 @@ class AxisCamera:
         return float(self.model.counts())
 
 
+OTHER_MOUNT = np.array([0.0, -20.0, 4.0])  # [m] the camera whose ray `--rays other` offers
+
+
+def offered(position: np.ndarray, v: np.ndarray, t: float, rays: str, ray_at: bool, noise: float,
+            rng: np.random.Generator) -> CueTrack | None:
+    """The track as the tracker publishes it at t: 3-D with `noise`, or (`ray_at`) a ray of kind `rays`."""
+    if not ray_at or rays == "none":
+        return CueTrack(1, t, position + rng.normal(0, noise, 3), v + rng.normal(0, noise, 3), True, "cam")
+    if rays == "drop":
+        return None
+    origin = np.array([0.0, 0.0, 4.0]) if rays == "own" else OTHER_MOUNT
+    d = position - origin
+    sigma = math.radians(0.1)
+    ray = CueRay(origin, math.atan2(d[1], d[0]) + rng.normal(0, sigma),
+                 math.atan2(d[2], math.hypot(d[0], d[1])) + rng.normal(0, sigma))
+    return CueTrack(1, t, np.zeros(3), np.zeros(3), True, "cam" if rays == "own" else "", ray)
+
+
 def run(speed: float, distance: float, cue_time: float, noise: float, seed: int,
-        period: float = 40.0, cue_start: float = 2.0) -> tuple[float, float, float, float]:
+        period: float = 40.0, cue_start: float = 2.0, rays: str = "none", fused_time: float = 3.0,
+        ray_time: float = 5.0) -> tuple[float, float, float, float]:
     """(central-third fraction, worst |drone - pan| [deg] during the cue, seconds back to psi(t), RMS [deg]
     over the 10 s from then)."""
     rng = np.random.default_rng(seed)
@@ -89,9 +111,11 @@ def run(speed: float, distance: float, cue_time: float, noise: float, seed: int,
     for k in range(int((end + period + 10.0) * RATE)):
         t = clock.t = k / RATE
         position = p0 + v * (t - cue_start)
-        if k % 2 == 0 and t >= cue_start:
-            driver.cue.offer(CueTrack(1, t, position + rng.normal(0, noise, 3), v + rng.normal(0, noise, 3), True,
-                                      "cam"), t)
+        if k % 2 == 0 and cue_start <= t < end:
+            ray_at = (t - cue_start) % (fused_time + ray_time) >= fused_time
+            track = offered(position, v, t, rays, ray_at, noise, rng)
+            if track is not None:
+                driver.cue.offer(track, t)
         driver.tick(t)
         pan = frame.to_map(model.pan_degrees())
         if cue_start + 0.5 <= t < end:
@@ -110,13 +134,20 @@ def main() -> None:
     ap.add_argument("--noise", type=float, default=0.3)
     ap.add_argument("--near", action="store_true", help="the drone crosses 15 m out instead of 25 m")
     ap.add_argument("--speeds", type=float, nargs="+", default=[1.0, 2.0, 2.5], help="[m/s] the drone's speeds")
+    ap.add_argument("--rays", choices=("none", "own", "other", "drop"), default="none",
+                    help="the track a ray for --ray-time s after every --fused-time s: whose ray, or none offered")
+    ap.add_argument("--fused-time", type=float, default=3.0, help="[s]")
+    ap.add_argument("--ray-time", type=float, default=5.0, help="[s]")
     args = ap.parse_args()
     t0 = time.process_time()
     distance = 15.0 if args.near else 25.0
-    print(f"drone {distance:.0f} m out, cue {args.cue_time:.0f} s, track noise {args.noise} m, m/s; sweep period 40 s")
+    print(f"drone {distance:.0f} m out, cue {args.cue_time:.0f} s, track noise {args.noise} m, m/s; sweep period 40 s"
+          + (f"; a ray ({args.rays}) {args.ray_time:g} s after every {args.fused_time:g} s of 3-D track"
+             if args.rays != "none" else ""))
     print(f"{'speed':>6} {'central third':>14} {'worst off':>10} {'back after':>11} {'RMS then':>9}")
     for speed in args.speeds:
-        central, worst, back, rms = run(speed, distance, args.cue_time, args.noise, seed=int(10 * speed))
+        central, worst, back, rms = run(speed, distance, args.cue_time, args.noise, seed=int(10 * speed),
+                                        rays=args.rays, fused_time=args.fused_time, ray_time=args.ray_time)
         print(f"{speed:4.1f} m/s {100 * central:12.1f}% {worst:8.1f} deg {back:9.1f} s {rms:7.2f} deg")
     print(f"CPU {time.process_time() - t0:.1f} s")
 
