@@ -7,11 +7,14 @@ and its detection figures under those conditions, on segame_scenegen's encounter
 Each clip is rendered twice from its seed (kept in --cache): `exact`, the draw with no lens distortion and an exact
 pan log; `rlc`, the same scene through a barrel lens k1 = -0.05 (given in its intrinsics file, as docs/detector.md
 says) with a pan log quantised to 0.05 deg (20 counts/deg, the project's fake RLC-823A), stamped 20 ms late with
-3 ms jitter, and a mount vibrating 0.01-0.05 deg (drawn per clip, 4-15 Hz) that the log does not show. Frames are
+3 ms jitter, and a mount vibrating 0.01-0.05 deg (drawn per clip, 4-15 Hz) that the log does not show. A third
+condition, `rawlens`, runs the `rlc` clip with its distortion left out of the geometry (a lens not undone: every
+edge away from the centre moves against the model, the frame full of edges the budgets are for). Frames are
 decoded before timing; each `Detector.process` call is timed with time.process_time (this process, one thread).
-Prints, per condition: frames per CPU-second, CPU per frame median / p99 / max, frames over 200 ms, what the
-budgets dropped, and the detection figures of segame_scenegen.score (frames >= 4 px found, encounters first
-sighted within 3 s, tracks that never matched the drone, bearing error RMS); with the load average.
+Prints, per condition: frames per CPU-second, CPU per frame median / p99 / max, frames over 200 ms, the stages of the
+costliest frame (PanningBackground.seconds, the tracking stage) and its work counts, what the budgets dropped, and the
+detection figures of segame_scenegen.score (frames >= 4 px found, encounters first sighted within 3 s, tracks that
+never matched the drone, bearing error RMS); with the load average.
 """
 
 from __future__ import annotations
@@ -63,7 +66,8 @@ def clip_dirs(cache: Path, seeds: list[int], seconds: float | None) -> dict[str,
     return out
 
 
-def run_clip(d: Path) -> dict:
+def run_clip(d: Path, lens: bool = True) -> dict:
+    """The detector over clip d, its lens undone (lens) or left out of the geometry."""
     import cv2
     from segame_detector.detect_cli import SIGHTING_COLUMNS, Recording, read_pan_log
     from segame_detector.detector import Detector
@@ -71,12 +75,13 @@ def run_clip(d: Path) -> dict:
 
     meta = json.loads((d / "meta.json").read_text())
     history = read_pan_log(str(d / "pan.csv"))
-    detector = Detector(CameraGeometry.from_file(load_intrinsics(d / "intrinsics.yaml")))
+    geometry = CameraGeometry.from_file(load_intrinsics(d / "intrinsics.yaml"))
+    detector = Detector(geometry if lens else dataclasses.replace(geometry, distortion=(0.0,) * 5))
     recording = Recording(str(d / "video.mp4"), meta["video_start_s"], 0.0)
     frames = [(k, t, cv2.cvtColor(img, cv2.COLOR_BGR2GRAY) if img.ndim == 3 else img)
               for k, t, img in recording.frames()]
     recording.release()
-    cpu, dropped, aligned = [], 0, 0
+    cpu, dropped, aligned, worst = [], 0, 0, (0.0, "")
     with open(d / "sightings_bench.csv", "w", newline="") as fh:
         table = csv.writer(fh)
         table.writerow(SIGHTING_COLUMNS)
@@ -85,13 +90,26 @@ def run_clip(d: Path) -> dict:
             t0 = time.process_time()
             result = detector.process(grey, t, yaw)
             cpu.append(time.process_time() - t0)
+            if cpu[-1] > worst[0]:
+                worst = (cpu[-1], _stages(detector, result, cpu[-1]))
             dropped += result.work.blobs_dropped + result.track_work.measurements_dropped
             aligned += result.work.residual_px > 0
             for s in result.sightings:
                 table.writerow([f"{t:.6f}", k, s.track_id, f"{s.bearing:.7f}", f"{s.elevation:.7f}",
                                 f"{s.bearing_sigma:.7f}", f"{s.elevation_sigma:.7f}", f"{s.u:.2f}", f"{s.v:.2f}",
                                 *s.box, f"{s.score:.3f}"])
-    return {"cpu": cpu, "dropped": dropped, "aligned": aligned, "fps": meta["params"]["fps"]}
+    return {"cpu": cpu, "dropped": dropped, "aligned": aligned, "fps": meta["params"]["fps"], "worst": worst}
+
+
+def _stages(detector, result, seconds: float) -> str:
+    """One frame's process time per stage [ms] and its work counts."""
+    stages = dict(detector.background.seconds)
+    stages["track"] = seconds - sum(stages.values())
+    w, t = result.work, result.track_work
+    return (" ".join(f"{k} {1000.0 * v:.1f}" for k, v in stages.items())
+            + f"; blobs {w.blobs}, tests {w.examined} reading {w.test_pixels} px, changes {w.changes_searched} "
+              f"reading {w.change_pixels} px, tracks {t.tracks}, proposals {t.measurements}, "
+              f"assignment steps {t.assignment_steps}")
 
 
 def report(name: str, dirs: list[Path], runs: list[dict]) -> None:
@@ -103,6 +121,8 @@ def report(name: str, dirs: list[Path], runs: list[dict]) -> None:
           f"frame median {np.median(ms):.1f} ms, p99 {np.percentile(ms, 99):.1f} ms, max {ms.max():.1f} ms, "
           f"{int((ms > 200).sum())} over 200 ms; {sum(r['dropped'] for r in runs)} blobs and proposals dropped by "
           f"the budgets; warp aligned in {sum(r['aligned'] for r in runs)} frames; load {' '.join(load)}")
+    worst = max((r["worst"] for r in runs), key=lambda w: w[0])
+    print(f"  {name} costliest frame [ms]: {worst[1]}")
     scores = [score_clip(d / "truth.csv", d / "sightings_bench.csv", r["fps"]) for d, r in zip(dirs, runs,
                                                                                                 strict=True)]
     eligible, found = sum(s.eligible for s in scores), sum(s.eligible_found for s in scores)
@@ -135,6 +155,7 @@ def main() -> int:
     print(f"segame_scenegen training-split encounter seeds {seeds[0]}-{seeds[-1]}; one core, one thread")
     for name in ("exact", "rlc"):
         report(name, dirs[name], [run_clip(d) for d in dirs[name]])
+    report("rawlens", dirs["rlc"], [run_clip(d, lens=False) for d in dirs["rlc"]])
     return 0
 
 

@@ -81,10 +81,13 @@ class BackgroundConfig:
     max_elongation: float = 5.0  # [-] box sides longer than this many times the other (plus 2 px) are
     # slivers along an edge whose blur changed (the pan slowing at a reversal), not a small target
     change_element: int = 21  # [px] side of the element that finds small objects inside a discarded blob
-    # [px] discarded blobs are searched, smallest box first, up to this many box pixels per frame in all (each box
-    # with a margin of `change_element` around it): a change over most of the frame (the exposure, a jump of the
-    # view) is not searched, and the frame's time stays bounded
+    # [px] discarded blobs are searched, smallest box first, up to this many pixels per frame in all, each box counted
+    # with the margin of `change_element` on each side that its search reads: a change over most of the frame (the
+    # exposure, a jump of the view) is not searched, and the frame's time stays bounded
     change_search_budget: int = 400_000
+    # [-] discarded blobs searched per frame at most: each search is a fixed cost (two hats and two labellings of its
+    # box) however small the box, and a frame full of edges has thousands of small changes
+    max_changes: int = 40
     # [-] blobs whose local contrast is measured per frame, in all (the frame's own blobs first, in falling mean
     # contrast, then the small objects found inside discarded changes): each test is a pair of morphology filters
     # around the blob, the stage's unit of work. A frame that floods (a pan log of the wrong sign, a lens whose
@@ -138,7 +141,10 @@ class Work:
     blobs: int = 0  # connected foreground blobs
     examined: int = 0  # local-contrast tests run (BackgroundConfig.max_examined)
     blobs_dropped: int = 0  # target-shaped blobs and small objects inside changes left unexamined: over the budget
-    change_pixels: int = 0  # box pixels searched inside discarded changes (BackgroundConfig.change_search_budget)
+    # [px] read by the searches inside discarded changes, each box with its margin
+    # (BackgroundConfig.change_search_budget)
+    change_pixels: int = 0
+    changes_searched: int = 0  # discarded changes searched (BackgroundConfig.max_changes)
     changes_skipped: int = 0  # discarded changes not searched: in no gate that takes what they hold, over budget
     gated: int = 0  # local-contrast tests spent inside the gates of existing tracks (first, whatever their contrast)
     test_pixels: int = 0  # [px] the frame read by those tests (BackgroundConfig.max_test_pixels)
@@ -442,8 +448,10 @@ def _blobs(foreground: np.ndarray, full: _FullRes, c: BackgroundConfig, work: Wo
     candidates = index[order][shaped[order]]
     first = int(np.count_nonzero(gated[candidates - 1]))
     discarded = index[big & ~target]
-    boxes = (w * h)[big & ~target] * full.s ** 2  # [px of the frame]
-    reach = _boxes_in_gates(full.boxes(stats[discarded]), _taking_within(gates))
+    pad = 2 * c.change_element  # the margin the search reads on both sides of the box
+    boxes = (w * full.s + pad) * (h * full.s + pad)  # [px of the frame] what a search of each blob reads
+    boxes = boxes[big & ~target]
+    reach = _boxes_in_gates(full.boxes(stats[discarded]), _taking_within(gates), (full.h, full.w))
     changes = np.lexsort((boxes, ~reach))[:int(np.count_nonzero(reach))]  # those reaching a gate, smallest first
     work.changes_skipped = len(discarded) - len(changes)  # what is found there no track would take
     faint_boxes = np.array([[b.x, b.y, b.width, b.height] for b in faint], float).reshape(-1, 4)
@@ -488,7 +496,7 @@ def _blobs(foreground: np.ndarray, full: _FullRes, c: BackgroundConfig, work: Wo
 
     def search(group: np.ndarray) -> None:
         for k, j in enumerate(group):
-            if budget.spent:
+            if budget.spent or k >= c.max_changes:
                 work.changes_skipped += len(group) - k  # nothing left to examine what the search would find
                 return
             if boxes[j] > budget.pixels:
@@ -496,6 +504,7 @@ def _blobs(foreground: np.ndarray, full: _FullRes, c: BackgroundConfig, work: Wo
                 continue
             budget.pixels -= int(boxes[j])
             work.change_pixels += int(boxes[j])
+            work.changes_searched += 1
             out.extend(_within_change(labels, int(discarded[j]), stats[discarded[j]], full, c, budget))
         clock.lap("changes")
 
@@ -600,21 +609,33 @@ def _examine(labels: np.ndarray, i: int, stat: np.ndarray, full: _FullRes, c: Ba
 
 
 def _in_gates(points: np.ndarray, gates: np.ndarray | None) -> np.ndarray:
-    """(n,) bool: the points (n, 2) [px] inside any gate (u, v, radius)."""
+    """(n,) bool: the points (n, 2) [px] inside any gate (u, v, radius). Each gate tests only the points of its own
+    column (sorted by u once), so a frame of many blobs costs its blobs, not its blobs times its gates."""
+    inside = np.zeros(len(points), bool)
     if gates is None or len(gates) == 0 or len(points) == 0:
-        return np.zeros(len(points), bool)
-    d2 = (points[:, None, 0] - gates[None, :, 0]) ** 2 + (points[:, None, 1] - gates[None, :, 1]) ** 2
-    return np.any(d2 <= gates[None, :, 2] ** 2, axis=1)
+        return inside
+    order = np.argsort(points[:, 0], kind="stable")
+    u = points[order, 0]
+    for gu, gv, r in gates[:, :3]:
+        k = order[np.searchsorted(u, gu - r, "left"):np.searchsorted(u, gu + r, "right")]
+        near = (points[k, 0] - gu) ** 2 + (points[k, 1] - gv) ** 2 <= r * r
+        inside[k[near]] = True
+    return inside
 
 
-def _boxes_in_gates(stats: np.ndarray, gates: np.ndarray | None) -> np.ndarray:
-    """(n,) bool: the boxes (stats rows x, y, w, h) that reach into any gate."""
+def _boxes_in_gates(stats: np.ndarray, gates: np.ndarray | None, shape: tuple[int, ...]) -> np.ndarray:
+    """(n,) bool: the boxes (stats rows x, y, w, h, in a frame of `shape`) that hold a pixel of any gate's disc (u,
+    v, radius). The discs are drawn once and summed (an integral image), each box then read at its four corners: a
+    frame of many changes costs its pixels and its boxes, not its boxes times its gates."""
     if gates is None or len(gates) == 0 or len(stats) == 0:
         return np.zeros(len(stats), bool)
-    x, y, w, h = (stats[:, k, None].astype(np.float64) for k in range(4))
-    dx = np.maximum(np.maximum(x - gates[None, :, 0], gates[None, :, 0] - (x + w)), 0.0)
-    dy = np.maximum(np.maximum(y - gates[None, :, 1], gates[None, :, 1] - (y + h)), 0.0)
-    return np.any(dx * dx + dy * dy <= gates[None, :, 2] ** 2, axis=1)
+    discs = np.zeros(shape[:2], np.uint8)
+    for gu, gv, r in gates[:, :3]:
+        cv2.circle(discs, (int(round(gu)), int(round(gv))), int(round(r)), 1, -1)
+    total = cv2.integral(discs)
+    x0, y0 = stats[:, 0].astype(np.int64), stats[:, 1].astype(np.int64)
+    x1, y1 = x0 + stats[:, 2], y0 + stats[:, 3]
+    return (total[y1, x1] - total[y0, x1] - total[y1, x0] + total[y0, x0]) > 0
 
 
 def _shaped(w: int, h: int, area: int, c: BackgroundConfig) -> bool:

@@ -144,6 +144,9 @@ class TrackWork:
     measurements_dropped: int = 0  # over max_measurements
     pairs_gated: int = 0  # track x measurement pairs tested (vectorised)
     births_refused: int = 0  # unassigned proposals not started as tracks: the table was full (max_tracks)
+    # gated pairs the greedy assignment looked at, nearest first, until every track or proposal was used: at most
+    # the gated pairs, which max_tracks x max_measurements bounds
+    assignment_steps: int = 0
     tracks: int = 0  # alive after the frame
 
 
@@ -193,12 +196,13 @@ class Track:
 
     def update(self, m: Measurement) -> None:
         r, s = self.innovation(m)
-        s_inv = np.linalg.inv(s)
+        a, b, d = float(s[0, 0]), float(s[0, 1]), float(s[1, 1])
+        s_inv = np.array([[d, -b], [-b, a]]) / (a * d - b * b)  # the 2x2 inverse written out (linalg.inv's cost)
         self.innovations.append(math.sqrt(max(float(r @ s_inv @ r), 0.0)))
         k = self.p[:, :2] @ s_inv
         self.x = self.x + k @ r
         self.x[0] = _wrap(self.x[0])
-        self.p = (np.eye(4) - k @ np.eye(2, 4)) @ self.p
+        self.p = self.p - k @ self.p[:2, :]
         self.last_hit = self.time
         self.remember_shape(m)
 
@@ -407,12 +411,18 @@ class Tracker:
                  & (takes_within[:, None] | (obs[None, :, 4] == 0.0)))
         self.work.pairs_gated = d2.size
         ti, mi = np.nonzero(gated)
+        order = np.lexsort((mi, ti, d2[ti, mi]))
         pairs, used_t, used_m = [], set(), set()
-        for k in np.lexsort((mi, ti, d2[ti, mi])):
-            if ti[k] not in used_t and mi[k] not in used_m:
-                used_t.add(ti[k])
-                used_m.add(mi[k])
-                pairs.append((self.tracks[ti[k]], measurements[mi[k]]))
+        most = min(len(self.tracks), len(measurements))
+        for k in order.tolist():  # nearest first; stops once either side is used up
+            if len(pairs) == most:
+                break
+            self.work.assignment_steps += 1
+            t_k, m_k = int(ti[k]), int(mi[k])
+            if t_k not in used_t and m_k not in used_m:
+                used_t.add(t_k)
+                used_m.add(m_k)
+                pairs.append((self.tracks[t_k], measurements[m_k]))
         return pairs
 
     def _birth(self, t: float, m: Measurement) -> Track:
@@ -483,10 +493,10 @@ class Tracker:
         early = max(0, c.settle_hits - (track.shape_count - len(track.log_sizes)))
         silhouettes, aspects = list(track.log_silhouettes)[early:], list(track.log_aspects)[early:]
         if len(silhouettes) >= 5:
-            swing = float(np.std(silhouettes))
+            swing = _std(silhouettes)
             if track.sky_rate < c.silhouette_min_rate:  # still: its background stays, its foreground counts too
-                swing = max(swing, 2.0 * float(np.std(list(track.log_sizes)[early:])))  # ln(span^2)
-            flap = max(swing, float(np.std(aspects)) * ASPECT_WEIGHT)  # wings
+                swing = max(swing, 2.0 * _std(list(track.log_sizes)[early:]))  # ln(span^2)
+            flap = max(swing, _std(aspects) * ASPECT_WEIGHT)  # wings
         track.flap = flap
         flap_term = 1.0 if flap <= c.flap_limit else math.exp(-(flap - c.flap_limit) / 0.15)
         track.cues = speed_term * flap_term * (0.2 if in_flock else 1.0)
@@ -519,7 +529,13 @@ def track_features(track: Track, flock: _Flock, c: TrackerConfig, confirmation: 
 
 
 def _std(values: list[float]) -> float:
-    return float(np.std(values)) if len(values) >= 2 else 0.0
+    """The population standard deviation (np.std's) of a short list, 0 under two values (np.std's generic overhead
+    was most of a scored track's cost)."""
+    n = len(values)
+    if n < 2:
+        return 0.0
+    mean = math.fsum(values) / n
+    return math.sqrt(max(math.fsum((v - mean) ** 2 for v in values) / n, 0.0))
 
 
 class _Flock:

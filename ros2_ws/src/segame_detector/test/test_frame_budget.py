@@ -1,0 +1,77 @@
+"""Each stage's work in a frame full of edges is its budget's, not the edges': counted in work units, never timed."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+from segame_detector.background import BackgroundConfig, PanningBackground, Proposal
+from segame_detector.ego_motion import Warp
+from segame_detector.tracks import Measurement, Tracker, TrackerConfig
+
+SKY, BAR = 180, 60  # [grey levels]
+IDENTITY = Warp(homography=np.eye(3))
+CAPPED = BackgroundConfig(max_area=2000, max_examined=120, max_test_pixels=200_000, change_search_budget=300_000,
+                          max_changes=12)
+WHOLE_FRAME = np.array([[320.0, 180.0, 800.0, 1.0]])  # one gate over the frame, of a track that takes changes
+
+
+def barred(count: int, shift: int = 0) -> np.ndarray:
+    """A 640x360 sky with `count` dark 40x3 px bars at fixed places, all moved `shift` px down: each bar's moved
+    edges are slivers (discarded changes, searched when they reach a gate)."""
+    frame = np.full((360, 640), SKY, np.uint8)
+    rng = np.random.default_rng(40)
+    for u, v in zip(rng.integers(8, 590, count), rng.integers(8, 340, count), strict=True):
+        frame[v + shift:v + shift + 3, u:u + 40] = BAR
+    return frame
+
+
+def edge_work(count: int, config: BackgroundConfig = CAPPED):
+    model, still = PanningBackground(config), barred(count)
+    for _ in range(8):
+        model.apply(still, IDENTITY)
+    model.apply(barred(count, shift=4), IDENTITY, WHOLE_FRAME)
+    return model.work
+
+
+def test_a_frame_of_more_changes_than_its_budget_searches_the_budget_not_the_changes():
+    works = {count: edge_work(count) for count in (20, 80, 320)}
+    for w in works.values():
+        assert w.changes_searched <= CAPPED.max_changes and w.change_pixels <= CAPPED.change_search_budget, w
+        assert w.examined <= CAPPED.max_examined and w.test_pixels <= CAPPED.max_test_pixels, w
+    assert works[320].blobs > 8 * works[20].blobs, works  # the edges grow ...
+    assert works[320].changes_searched == works[80].changes_searched == CAPPED.max_changes, works  # ... the work not
+    assert works[320].changes_skipped > works[80].changes_skipped > 0, works
+    # each search is counted with the margin it reads (a 21 px element's on each side), however small its box
+    assert works[20].change_pixels > works[20].changes_searched * 42 * 42, works[20]
+
+
+def measurements(count: int, rng: np.random.Generator, spread: float) -> list[Measurement]:
+    """`count` dot-sized proposals scattered `spread` [rad] (1-sigma) around one direction."""
+    out = []
+    for b, e in zip(rng.normal(0.0, spread, count), rng.normal(0.0, spread, count), strict=True):
+        p = Proposal(0.0, 0.0, 0, 0, 3, 3, 9, 40.0, 200.0)
+        out.append(Measurement(float(b), float(e), math.radians(0.05), 700.0, p))
+    return out
+
+
+def test_a_crowd_of_proposals_costs_the_tracker_its_caps_not_the_crowd():
+    # proposals scattered over 10 deg (few gate each other: new tracks are born until the table is full) and packed
+    # within 0.1 deg (every track gates every proposal: the assignment's longest walk)
+    config = replace(TrackerConfig(), max_measurements=30, max_tracks=40)
+    for spread in (0.1, 0.001):
+        steps = {}
+        for count in (30, 120, 480):
+            tracker, rng = Tracker(config), np.random.default_rng(7)
+            most = {"kept": 0, "tracks": 0, "pairs": 0, "steps": 0}
+            for k in range(10):
+                tracker.step(k / 15.0, measurements(count, rng, spread))
+                w = tracker.work
+                for key, value in (("kept", w.measurements - w.measurements_dropped), ("tracks", w.tracks),
+                                   ("pairs", w.pairs_gated), ("steps", w.assignment_steps)):
+                    most[key] = max(most[key], value)
+            steps[count] = most
+            assert most["kept"] <= 30 and most["tracks"] <= 40 and most["steps"] <= most["pairs"] <= 40 * 30, most
+        assert steps[480]["kept"] == steps[120]["kept"] == 30, steps  # four times the crowd, the same work
+        assert steps[480]["steps"] <= steps[120]["pairs"], steps
+        if spread > 0.01:
+            assert steps[480]["tracks"] == steps[120]["tracks"] == 40 and steps[480]["pairs"] == 40 * 30, steps
