@@ -630,8 +630,10 @@ def _boxes_in_gates(stats: np.ndarray, gates: np.ndarray | None, shape: tuple[in
     if gates is None or len(gates) == 0 or len(stats) == 0:
         return np.zeros(len(stats), bool)
     discs = np.zeros(shape[:2], np.uint8)
+    h, w = shape[:2]
     for gu, gv, r in gates[:, :3]:
-        cv2.circle(discs, (int(round(gu)), int(round(gv))), int(round(r)), 1, -1)
+        if -r <= gu <= w + r and -r <= gv <= h + r:  # a disc off the frame holds none of its pixels (nor fits an int)
+            cv2.circle(discs, (int(round(gu)), int(round(gv))), int(round(r)), 1, -1)
     total = cv2.integral(discs)
     x0, y0 = stats[:, 0].astype(np.int64), stats[:, 1].astype(np.int64)
     x1, y1 = x0 + stats[:, 2], y0 + stats[:, 3]

@@ -75,3 +75,20 @@ def test_a_crowd_of_proposals_costs_the_tracker_its_caps_not_the_crowd():
         assert steps[480]["steps"] <= steps[120]["pairs"], steps
         if spread > 0.01:
             assert steps[480]["tracks"] == steps[120]["tracks"] == 40 and steps[480]["pairs"] == 40 * 30, steps
+
+
+def test_the_gates_found_column_by_column_are_those_every_pair_finds():
+    # checked against the brute-force test of every blob against every gate; a track predicted far off the frame
+    # (a wide lens near 90 deg off axis) gives a gate no int holds, and it holds nothing
+    from segame_detector.background import _boxes_in_gates, _in_gates
+
+    rng = np.random.default_rng(1)
+    points = rng.uniform(0.0, 640.0, (5000, 2))
+    gates = np.column_stack([rng.uniform(0.0, 640.0, (40, 2)), rng.uniform(5.0, 60.0, 40), np.ones(40)])
+    d2 = (points[:, None, 0] - gates[None, :, 0]) ** 2 + (points[:, None, 1] - gates[None, :, 1]) ** 2
+    brute = np.any(d2 <= gates[None, :, 2] ** 2, axis=1)
+    assert np.array_equal(_in_gates(points, gates), brute) and 0 < brute.sum() < len(brute)
+    far = np.array([[1e12, 5.0, 60.0, 1.0], [12.0, 12.0, 3.0, 1.0]])
+    boxes = np.array([[10, 10, 5, 5, 20], [300, 100, 4, 4, 16]])
+    assert _boxes_in_gates(boxes, far, (360, 640)).tolist() == [True, False]
+    assert _in_gates(np.array([[12.0, 12.0], [300.0, 100.0]]), far).tolist() == [True, False]
