@@ -117,14 +117,16 @@ class RobustDefenderNlp:
         self._solver = ca.nlpsol("robust_defender", "ipopt", {"x": x, "p": p, "f": -objective_scale * t, "g": g},
                                  options)
 
-    def solve(self, paths: list[np.ndarray], initial: np.ndarray, site: Site) -> RobustStep:
+    def solve(self, paths: list[np.ndarray], initial: np.ndarray, site: Site, least: float | None = None) -> RobustStep:
+        """From `initial` with t at the least J(a_i, initial) over the paths: `least` when the caller has it (the
+        same value; robust_placement measures every path at each placement it snaps), else evaluated here."""
         if not 1 <= len(paths) <= self.slots:
             raise ValueError(f"paths: {len(paths)} given, the NLP has room for 1..{self.slots}")
         unused = self.slots - len(paths)
         params = np.concatenate([p.T.ravel() for p in paths] + [np.zeros(2 * (self._N + 1) * unused)])
         if self.schedules is not None:
             initial = project_schedules(site, initial)
-        t0 = min(cumulative_hazard(p, initial, site) for p in paths)
+        t0 = min(cumulative_hazard(p, initial, site) for p in paths) if least is None else least
         variables = mounts_of(initial).T.ravel()
         if self.schedules is not None:
             variables = np.concatenate([variables, self.schedules.pack(initial)])
@@ -168,11 +170,12 @@ def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_pat
     start_level = cumulative_hazard(global_path, positions, site)
     best = (start_level, positions, global_path)
     d = positions
+    least = min(cumulative_hazard(path, positions, site), start_level)  # the set's value at d: the NLP's first t
     done = 0
     levels: list[float] = []
     while done < rounds and not solver.past_deadline():
         done += 1
-        step = nlp_for(len(paths)).solve(paths, d, site)
+        step = nlp_for(len(paths)).solve(paths, d, site, least)
         if not step.success or not np.all(np.isfinite(step.positions)):
             break
         d = mounting.enforce(site, snap_to_boundary(site, mounts_of(step.positions)))  # on the walls, by the rules
@@ -189,6 +192,7 @@ def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_pat
         if level >= set_min - 1e-6 * max(set_min, 1e-12):
             break  # the oracle finds no path cheaper than the set's: d is robust against it
         paths.append(g.solution)
+        least = min(set_min, level)
     level, d_best, g_best = best
     check_on_boundary(site, d_best, "robust placement")
     return RobustResult(positions=d_best, path=g_best, hazard=level, detection_probability=detection_probability(level),
