@@ -20,11 +20,18 @@ from .kernels import Faces
 from .model import headings, sensor_constants
 from .site import Site
 
+_DENSE: dict[tuple[int, int], ca.Sparsity] = {}  # one dense sparsity per shape a callback returns
+
 
 def _column(values: np.ndarray, row: bool = False) -> ca.DM:
-    """A dense column (or row) DM of the values (CasADi's fastest way in from numpy: a sparsity and the nonzeros)."""
+    """A dense column (or row) DM of the values (CasADi's fastest way in from numpy: a sparsity and the nonzeros).
+    Each conversion costs a tenth of a millisecond or more, many times the sums it carries on a small site, so each
+    callback returns one array (hessian_blocks and the gradient split it in the graph) and the sparsity is kept."""
     values = np.ascontiguousarray(values, dtype=float).ravel()
-    return ca.DM(ca.Sparsity.dense(*((1, len(values)) if row else (len(values), 1))), values)
+    shape = (1, len(values)) if row else (len(values), 1)
+    if shape not in _DENSE:
+        _DENSE[shape] = ca.Sparsity.dense(*shape)
+    return ca.DM(_DENSE[shape], values)
 
 
 def _values(arg: ca.DM) -> np.ndarray:
@@ -46,7 +53,7 @@ class HazardTerms:
         self.n_x = 2 * (self.N - 1) if role == POINTS else 2 * self.M
         self.n_p = 2 * self.M if role == POINTS else 2 * (self.N + 1)
         self._value = _Callback(f"{role}_hazard", self, "value", [(1, 1)])
-        self._blocks = _Callback(f"{role}_hazard_hessian", self, "blocks", [(self.block_count, 1)] * 3)
+        self._blocks = _Callback(f"{role}_hazard_hessian", self, "blocks", [(3 * self.block_count, 1)])
 
     @property
     def block_count(self) -> int:
@@ -73,13 +80,13 @@ class HazardTerms:
             return [float(np.sum(jets.value))]
         if kind == "blocks":
             h = jets.hess[1:] if self.role == POINTS else jets.hess  # the attacker's z_0 is fixed
-            return [_column(h[:, 0, 0]), _column(h[:, 0, 1]), _column(h[:, 1, 1])]
-        # the gradient as rows, in x and in p
+            return [_column(np.concatenate([h[:, 0, 0], h[:, 0, 1], h[:, 1, 1]]))]
+        # the gradient as one row, in x then in p
         if self.role == POINTS:
             in_x, in_p = jets.grad_points[1:], jets.grad_sensors
         else:
             in_x, in_p = jets.grad_sensors, np.vstack([jets.grad_points, np.zeros((1, 2))])
-        return [_column(in_x.T.ravel(), row=True), _column(in_p.T.ravel(), row=True)]
+        return [_column(np.concatenate([in_x.T.ravel(), in_p.T.ravel()]), row=True)]
 
     def objective(self, x: ca.MX, p: ca.MX) -> ca.MX:
         """J(x, p) as an expression whose gradient CasADi takes from the closed form."""
@@ -87,7 +94,8 @@ class HazardTerms:
 
     def hessian_blocks(self, x: ca.MX, p: ca.MX) -> ca.MX:
         """The Hessian of J in x: diagonal blocks [[xx, xy], [xy, yy]] over the coordinate-major layout."""
-        uu, uv, vv = self._blocks(x, p)
+        n = self.block_count
+        uu, uv, vv = ca.vertsplit(self._blocks(x, p), [0, n, 2 * n, 3 * n])
         return ca.blockcat([[ca.diag(uu), ca.diag(uv)], [ca.diag(uv), ca.diag(vv)]])
 
 
@@ -120,6 +128,7 @@ class _Callback(ca.Callback):
 
     def get_jacobian(self, name: str, inames: list, onames: list, opts: dict) -> ca.Function:
         t = self.terms
-        self._gradient = _Callback(f"{name}_closed_form", t, "gradient", [(1, t.n_x), (1, t.n_p)])
+        self._gradient = _Callback(f"{name}_closed_form", t, "gradient", [(1, t.n_x + t.n_p)])
         x, p, _ = ca.MX.sym("x", t.n_x), ca.MX.sym("p", t.n_p), ca.MX.sym("out", 1)
-        return ca.Function(name, [x, p, _], self._gradient(x, p), inames, onames, opts)
+        in_x, in_p = ca.horzsplit(self._gradient(x, p), [0, t.n_x, t.n_x + t.n_p])
+        return ca.Function(name, [x, p, _], [in_x, in_p], inames, onames, opts)
