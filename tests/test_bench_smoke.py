@@ -66,6 +66,8 @@ RUNS = [
     ("bench_clutter_model.py", ["--quick", "--model", "none"], "both sources"),
     ("audit_bad_inputs.py", ["--only", "detect", "--log-dir", "{tmp}/audit"], "| detect --pan-log /dev/zero | yes"),
     ("check_sim_clock.py", ["--seconds", "2", "--load", "0", "--size", "160x90"], "Odometry, loaded against idle"),
+    ("in_view_forecast.py", ["airfield", "--flights", "1", "--fps", "1", "--width", "160", "--height", "90"],
+     "in one stretch:"),
     ("bench_trial.py", ["--site", "short", "--flights", "1", "--scenario", "(a0,d0)", "--out", "{trial}",
                         "--width", "160", "--height", "90", "--fps", "15"], "| live bearing RMS over"),
 ]

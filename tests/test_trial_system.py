@@ -17,7 +17,6 @@ A trial stopped by SIGTERM stops its flight's nodes as Ctrl-C does (the facility
 node running.
 """
 
-import csv
 import json
 import math
 import os
@@ -27,7 +26,6 @@ import time
 from pathlib import Path
 
 from harness import SEGAME, TRIAL_SMALL, trial_folder
-from segame_trial.frames import frames_from_rows
 
 BEARING_RMS_LIMIT = math.radians(1.0)  # [rad] the floor is 0.5 deg; the test leaves room for a noisy flight
 IN_VIEW_S = 3.0  # [s] in view in one stretch: such a flight must be detected
@@ -38,13 +36,11 @@ def test_short_trial_detects_in_view_flights_at_true_bearings(short_trial):
     assert proc.returncode == 0, f"exit {proc.returncode}:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
     records = [json.loads(line) for line in (out / "records.jsonl").read_text().splitlines()]
     assert sorted(r["scenario"] for r in records) == ["(a*,d*)", "(a*,d0)", "(a0,d*)", "(a0,d0)"]
-    brief = [{k: r[k] for k in ("scenario", "detected", "matched", "sightings", "seconds_in_view", "wall")}
+    brief = [{k: r[k] for k in ("scenario", "detected", "matched", "sightings", "stretch_in_view", "wall")}
              for r in records]
     # detections arrive and match truth: the straight crossing 4 m in front of the camera is seen
     assert any(r["detected"] and r["matched"] >= 3 for r in records), brief
-    for r in brief:
-        r["stretch"] = longest_stretch_in_view(flight_folder(out, r["scenario"]))
-    missed = [r for r in brief if r["stretch"] >= IN_VIEW_S and not r["detected"]]
+    missed = [r for r in brief if r["stretch_in_view"] >= IN_VIEW_S and not r["detected"]]
     assert not missed, f"in view >= {IN_VIEW_S:g} s at >= 4 px in one stretch but never detected: {missed}"
     matched = sum(r["matched"] for r in records)
     rms = math.sqrt(sum((r["bearing_rms"] or 0.0) ** 2 * r["matched"] for r in records) / matched)
@@ -79,28 +75,6 @@ def test_the_short_trials_bags_rescore_to_its_live_figures(short_trial, short_tr
     assert f"{len(records)} bags re-scored, 0 differ from the live records" in proc.stdout, proc.stdout
     rows = [line.split("|")[3].split("/") for line in proc.stdout.splitlines() if line.startswith("| (a")]
     assert sorted(int(bag) for _, bag in rows) == sorted(r["sightings"] for r in records), proc.stdout
-
-
-def flight_folder(out: Path, scenario: str) -> Path:
-    return out / "flights" / f"{scenario.strip('()').replace(',', '-').replace('*', 's')}-0"
-
-
-def longest_stretch_in_view(folder: Path, min_px: float = 4.0) -> float:
-    """[s] the longest run of the flight's frames (the sim's truth CSV, inside the flown window) with the drone
-    in view at min_px or more, each frame counting until the next."""
-    plan = json.loads((folder / "plan.json").read_text())
-    start, end = plan["launch_time"], plan["launch_time"] + plan["times"][-1]
-    longest = 0.0
-    for path in (folder / "truth").glob("*.csv"):
-        with path.open(newline="") as f:
-            frames = [fr for fr in frames_from_rows(csv.DictReader(f)) if start <= fr.time <= end]
-        run_start = None
-        for a, b in zip(frames, frames[1:], strict=False):
-            shown = a.status == "in_view" and a.size_px >= min_px
-            run_start = (a.time if run_start is None else run_start) if shown else None
-            if run_start is not None:
-                longest = max(longest, b.time - run_start)
-    return longest
 
 
 def processes_naming(text: str, but: int) -> set[int]:

@@ -25,7 +25,6 @@ import numpy as np
 import yaml
 
 REPO = Path(__file__).resolve().parents[2]
-IN_VIEW_S = 2.0  # [s] the floor's "in view >= 4 px for >= 2 s" (frames.seconds_in_view counts >= 4 px)
 
 
 def site_argument(name: str, out: Path) -> str:
@@ -39,14 +38,18 @@ def site_argument(name: str, out: Path) -> str:
 
 
 def floors(records: list[dict]) -> list[str]:
-    in_view = [r for r in records if (r.get("seconds_in_view") or 0.0) >= IN_VIEW_S]
-    hit = sum(r["detected"] for r in in_view)
+    from segame_trial.scoring import IN_VIEW_SECONDS
+    from segame_trial.trial import FlightRecord, records_in_view
+
+    found = records_in_view(FlightRecord.model_validate(r) for r in records)
     matched = sum(r["matched"] for r in records)
     rms = math.sqrt(sum((r["bearing_rms"] or 0.0) ** 2 * r["matched"] for r in records) / matched) if matched else None
     walls = [r["wall"] for r in records if r.get("wall")]
     lines = ["| floor | asked | measured |", "|---|---|---|"]
-    share = f"{hit}/{len(in_view)} ({100.0 * hit / len(in_view):.0f}%)" if in_view else "no flight in view"
-    lines.append(f"| flights in view >= 4 px for >= {IN_VIEW_S:g} s, detected | >= 90% | {share} |")
+    share = f"{found.detected}/{found.in_view} ({100.0 * found.fraction:.0f}%)" if found.in_view else \
+        "no flight in view"
+    lines.append(f"| flights in view >= 4 px for >= {IN_VIEW_SECONDS:g} s in one stretch, detected | >= 90% | "
+                 f"{share} |")
     lines.append(f"| live bearing RMS over {matched} matched sightings | <= 0.5 deg | "
                  f"{'-' if rms is None else f'{math.degrees(rms):.3f} deg'} |")
     if walls:

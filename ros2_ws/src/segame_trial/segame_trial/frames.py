@@ -4,7 +4,9 @@ Each row is one frame the camera drew: its time, the camera's map-frame yaw, the
 occluded, out_of_frame, no_drone) and pixel span. A frame where the drone is in line of sight (in_view or
 out_of_frame) is one hit/miss record of `segame calibrate-model`: a hit when a sighting of that camera
 stamped within half a frame period matched truth (scoring.py's gates). The floors' "in view at >= 4 px for
->= 2 s" is the stream time of the frames in view at that span (each until the next frame).
+>= 2 s" is the longest stretch of stream time in one camera with every frame in view at that span
+(`longest_in_view`: a drone that weaves along a view's edge is in view in pieces, and a detector confirms and
+holds a track on a stretch, not on the pieces' sum); `seconds_in_view` is the sum of the pieces.
 """
 
 from __future__ import annotations
@@ -51,6 +53,20 @@ def seconds_in_view(frames: Sequence[TruthFrame], min_px: float = 4.0, max_gap: 
     times = np.array([f.time for f in frames])
     shown = np.array([f.status == "in_view" and f.size_px >= min_px for f in frames[:-1]])
     return float(np.sum(np.minimum(np.diff(times), max_gap)[shown]))
+
+
+def longest_in_view(frames: Sequence[TruthFrame], min_px: float = 4.0, max_gap: float = MAX_FRAME_GAP) -> float:
+    """The longest run of stream time [s] with the drone in view at min_px or more in successive frames, each
+    counting until the next frame (at most `max_gap`, as in seconds_in_view; a longer gap ends the run): the
+    floor's measure."""
+    longest = run = 0.0
+    for a, b in zip(frames, frames[1:], strict=False):
+        if a.status == "in_view" and a.size_px >= min_px:
+            run += min(b.time - a.time, max_gap)
+            longest = max(longest, run)
+        if not (a.status == "in_view" and a.size_px >= min_px) or b.time - a.time > max_gap:
+            run = 0.0  # out of view, or the stream stopped: the next stretch starts afresh
+    return longest
 
 
 def hit_miss_records(camera_id: str, frames: Sequence[TruthFrame], truth: Truth, sightings: Sequence[Sighting],

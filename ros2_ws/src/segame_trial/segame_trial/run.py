@@ -157,8 +157,9 @@ def flight_folder(out: Path, scenario: str, flight: int) -> Path:
 class FlightResult:
     record: FlightRecord
     frames: list  # calibration.FrameRecord of every camera
-    seconds_in_view: float  # [s] the longest any camera had the drone in view at >= 4 px
+    seconds_in_view: float  # [s] the longest any camera had the drone in view at >= 4 px (its pieces summed)
     wall: float  # [s] from writing the plan to the facility's stop
+    stretch_in_view: float = 0.0  # [s] the longest stretch any camera had it so (frames.longest_in_view)
 
 
 class TrialRunner:
@@ -372,7 +373,7 @@ class TrialRunner:
 
     def _score(self, draw: FlightDraw, plan, launch: float, duration: float, folder: Path) -> FlightResult:
         from .conversions import sightings_from_arrays, track_states, truth_from_odometry
-        from .frames import frames_from_rows, hit_miss_records, seconds_in_view
+        from .frames import frames_from_rows, hit_miss_records, longest_in_view, seconds_in_view
         from .scoring import score_flight, score_tracker
 
         mounts = flight_mounts(self.site, plan)
@@ -380,7 +381,7 @@ class TrialRunner:
         sightings = [s for s in sightings_from_arrays(self.collector.sightings)
                      if launch <= s.stamp <= launch + duration]
         score = score_flight(sightings, truth)
-        frames, in_view = [], 0.0
+        frames, in_view, stretch = [], 0.0, 0.0
         for camera in mounts:
             path = folder / "truth" / f"{camera}.csv"
             if not path.exists():
@@ -388,6 +389,7 @@ class TrialRunner:
             with path.open(newline="") as f:
                 rows = [r for r in frames_from_rows(csv.DictReader(f)) if launch <= r.time <= launch + duration]
             in_view = max(in_view, seconds_in_view(rows))
+            stretch = max(stretch, longest_in_view(rows))
             frames += hit_miss_records(camera, rows, truth, sightings)
         record = flight_record(draw, score)
         if self.settings.tracker:
@@ -395,7 +397,7 @@ class TrialRunner:
             record = record.model_copy(update={"tracker_tracks": t.tracks, "tracker_fused": t.fused,
                                                "tracker_confirmed": t.confirmed,
                                                "fused_position_rms": t.fused_position_rms})
-        return FlightResult(record, frames, in_view, 0.0)
+        return FlightResult(record, frames, in_view, 0.0, stretch)
 
 
 def append_frames(path: Path, frames: list) -> None:
@@ -452,6 +454,7 @@ def fly_pending(runner: TrialRunner, records: RecordFile, draws: list[FlightDraw
         if result is None:
             continue
         records.append(result.record.model_copy(update={"seconds_in_view": result.seconds_in_view,
+                                                        "stretch_in_view": result.stretch_in_view,
                                                         "wall": result.wall}))
         append_frames(records.path.with_name("frames.csv"), result.frames)
         results.append(result)

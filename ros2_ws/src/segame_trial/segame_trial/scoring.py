@@ -11,12 +11,15 @@ sighting received is a confirmed one; a track none of whose sightings match is a
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 WILSON_Z95 = 1.959963984540054  # the 0.975 quantile of the standard normal
+# [s] issue 31's floor counts the flights where truth had the drone in view at >= 4 px (frames.seconds_in_view) for
+# at least this long
+IN_VIEW_SECONDS = 2.0
 
 
 @dataclass(frozen=True)
@@ -144,6 +147,27 @@ def wilson_interval(successes: int, trials: int, z: float = WILSON_Z95) -> tuple
 
 
 @dataclass(frozen=True)
+class InViewDetection:
+    """The floor's ratio: of the flights in which truth had the drone in view long enough (`in_view`), how many
+    were detected. A flight whose time in view is not known (None: a record written before it was measured)
+    is in neither count."""
+
+    in_view: int
+    detected: int
+
+    @property
+    def fraction(self) -> float | None:
+        return self.detected / self.in_view if self.in_view else None
+
+
+def in_view_detection(flights: Iterable[tuple[float | None, bool]],
+                      min_seconds: float = IN_VIEW_SECONDS) -> InViewDetection:
+    """InViewDetection of (seconds in view [s], detected) per flight: in view when seconds >= min_seconds."""
+    shown = [detected for seconds, detected in flights if seconds is not None and seconds >= min_seconds]
+    return InViewDetection(len(shown), sum(bool(d) for d in shown))
+
+
+@dataclass(frozen=True)
 class ScenarioSummary:
     flights: int
     detected: int
@@ -152,11 +176,17 @@ class ScenarioSummary:
     median_time_to_detection: float | None  # [s], over detected flights
     false_tracks_per_hour: float
     bearing_rms: float | None  # pooled over every matched sighting [rad]
+    in_view: InViewDetection | None = None  # when the flights' seconds in view are given
 
 
-def summarize(scores: Sequence[FlightScore]) -> ScenarioSummary:
+def summarize(scores: Sequence[FlightScore],
+              seconds_in_view: Sequence[float | None] | None = None) -> ScenarioSummary:
+    """The scenario's figures over its flights; with `seconds_in_view` (one per flight, frames.seconds_in_view)
+    also the floor's in-view flights and how many of them were detected."""
     if not scores:
         raise ValueError("summarize: no flights")
+    if seconds_in_view is not None and len(seconds_in_view) != len(scores):
+        raise ValueError(f"summarize: {len(seconds_in_view)} seconds in view for {len(scores)} flights")
     n = len(scores)
     k = sum(s.detected for s in scores)
     times = [s.time_to_detection for s in scores if s.time_to_detection is not None]
@@ -171,6 +201,8 @@ def summarize(scores: Sequence[FlightScore]) -> ScenarioSummary:
         median_time_to_detection=float(np.median(times)) if times else None,
         false_tracks_per_hour=sum(s.false_tracks for s in scores) / hours if hours > 0 else 0.0,
         bearing_rms=math.sqrt(sq / matched) if matched else None,
+        in_view=None if seconds_in_view is None else in_view_detection(
+            zip(seconds_in_view, (s.detected for s in scores), strict=True)),
     )
 
 

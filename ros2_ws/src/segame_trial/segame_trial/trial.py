@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from .scoring import FlightScore, ScenarioSummary, summarize
+from .scoring import IN_VIEW_SECONDS, FlightScore, InViewDetection, ScenarioSummary, in_view_detection, summarize
 
 SCENARIOS = (("a0", "d0"), ("a0", "d*"), ("a*", "d0"), ("a*", "d*"))
 MAX_RECORD_LINE = 64 * 1024  # bytes; a record is a few hundred
@@ -66,6 +66,8 @@ class FlightRecord(BaseModel):
     false_tracks: int = Field(ge=0)
     duration: float = Field(gt=0)
     seconds_in_view: float | None = Field(None, ge=0, description="[s] longest any camera had it at >= 4 px")
+    stretch_in_view: float | None = Field(None, ge=0, description="[s] longest stretch any camera had it at >= 4 "
+                                          "px (frames.longest_in_view): the floor's measure")
     wall: float | None = Field(None, ge=0, description="[s] wall time of the flight, start-up and stop included")
     tracker_tracks: int | None = Field(None, ge=0, description="with a tracker: its distinct tracks")
     tracker_fused: int | None = Field(None, ge=0, description="of them ever 3-D (two cameras)")
@@ -142,22 +144,36 @@ class ScenarioRow:
 
 def table_rows(records: Iterable[FlightRecord], predicted: dict[str, float],
                calibrated: dict[str, float] | None = None) -> list[ScenarioRow]:
-    by: dict[str, list[FlightScore]] = {}
+    by: dict[str, list[FlightRecord]] = {}
     for r in records:
-        by.setdefault(r.scenario, []).append(r.score())
+        by.setdefault(r.scenario, []).append(r)
     rows = []
     for a, d in SCENARIOS:
         name = scenario_name(a, d)
-        scores = by.get(name, [])
-        rows.append(ScenarioRow(name, predicted[name], None if calibrated is None else calibrated[name],
-                                summarize(scores) if scores else None))
+        flown = by.get(name, [])
+        summary = summarize([r.score() for r in flown], [r.stretch_in_view for r in flown]) if flown else None
+        rows.append(ScenarioRow(name, predicted[name], None if calibrated is None else calibrated[name], summary))
     return rows
+
+
+def records_in_view(records: Iterable[FlightRecord]) -> InViewDetection:
+    """The floor's count over every scenario: flights in view >= 4 px for IN_VIEW_SECONDS in one stretch, and of
+    them detected."""
+    return in_view_detection((r.stretch_in_view, r.detected) for r in records)
+
+
+def format_in_view(found: InViewDetection) -> str:
+    """One line of the floor's ratio (docs/trial.md)."""
+    head = f"flights in view at >= 4 px for >= {IN_VIEW_SECONDS:g} s: {found.in_view}"
+    if not found.in_view:
+        return head + " (no detection fraction)"
+    return f"{head}, detected {found.detected} ({100.0 * found.fraction:.0f} %)"
 
 
 def format_table(rows: Sequence[ScenarioRow]) -> str:
     head = "| scenario | predicted P_d | calibrated P_d | empirical P_d [95% Wilson] | flights | t first [s] " \
-           "| false tracks/h | bearing RMS [deg] |"
-    out = [head, "|" + "---|" * 8]
+           f"| false tracks/h | bearing RMS [deg] | in view >= {IN_VIEW_SECONDS:g} s: detected |"
+    out = [head, "|" + "---|" * 9]
 
     def num(x: float | None, fmt: str) -> str:
         return "-" if x is None else format(x, fmt)
@@ -166,12 +182,14 @@ def format_table(rows: Sequence[ScenarioRow]) -> str:
         s = r.summary
         if s is None:
             calibrated = num(r.predicted_calibrated, '.3f')
-            out.append(f"| {r.scenario} | {r.predicted:.3f} | {calibrated} | - | 0 | - | - | - |")
+            out.append(f"| {r.scenario} | {r.predicted:.3f} | {calibrated} | - | 0 | - | - | - | - |")
             continue
         rms = None if s.bearing_rms is None else math.degrees(s.bearing_rms)
+        in_view = "-" if s.in_view is None else f"{s.in_view.detected} of {s.in_view.in_view}"
         out.append(f"| {r.scenario} | {r.predicted:.3f} | {num(r.predicted_calibrated, '.3f')} | "
                    f"{s.detection_probability:.3f} [{s.interval[0]:.3f}, {s.interval[1]:.3f}] | {s.flights} | "
-                   f"{num(s.median_time_to_detection, '.1f')} | {s.false_tracks_per_hour:.1f} | {num(rms, '.2f')} |")
+                   f"{num(s.median_time_to_detection, '.1f')} | {s.false_tracks_per_hour:.1f} | {num(rms, '.2f')} | "
+                   f"{in_view} |")
     return "\n".join(out)
 
 

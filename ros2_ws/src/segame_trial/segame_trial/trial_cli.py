@@ -74,10 +74,10 @@ def scenario_rows(site, pairs, records, calibrated: dict | None) -> list:
 
 def report(site, pairs, records, out: Path, calibrated: dict | None) -> str:
     """table.md and the figure from every recorded flight (scenario_rows)."""
-    from .trial import format_table, plot_predicted_vs_empirical
+    from .trial import format_in_view, format_table, plot_predicted_vs_empirical, records_in_view
 
     rows = scenario_rows(site, pairs, records, calibrated)
-    table = format_table(rows)
+    table = format_table(rows) + "\n\n" + format_in_view(records_in_view(records.records))
     (out / "table.md").write_text(table + "\n")
     plot_predicted_vs_empirical(rows, out / "predicted_vs_empirical.png")
     return table

@@ -1,7 +1,7 @@
 import math
 
 import numpy as np
-from segame_trial.frames import frames_from_rows, hit_miss_records, seconds_in_view
+from segame_trial.frames import frames_from_rows, hit_miss_records, longest_in_view, seconds_in_view
 from segame_trial.scoring import Sighting, Truth
 
 
@@ -31,6 +31,23 @@ def test_in_view_time_is_stream_time_whatever_the_frames_drawn():
     assert abs(seconds_in_view(starved) - 2.0) <= 0.5  # within a frame interval at each end
     gap = frames_at([0.0, 1.0, 1.1, 5.0])  # a stream that stopped counts at most MAX_FRAME_GAP
     assert math.isclose(seconds_in_view(gap), 0.1 + 1.0)
+
+
+def test_the_longest_stretch_in_view_by_hand():
+    # frames at these times [s]; in view where marked, the one at 1.2 at 3 px. Stretches at >= 4 px: 0.0-0.5-1.0
+    # (1.0 s: the frame at 0.5 counts until 1.0), then 2.0 until 2.4 and 2.4 until the frame at 5.0 (capped at
+    # 1 s, and the gap ends the stretch: 1.4 s), then 5.0-5.5 (0.5 s)
+    times = [0.0, 0.5, 1.0, 1.2, 1.3, 2.0, 2.4, 5.0, 5.5, 6.0]
+    shown = [1, 1, 0, 1, 0, 1, 1, 1, 0, 0]
+    sizes = [6, 6, 6, 6, 6, 6, 6, 6, 6, 6]
+    sizes[3] = 3  # 1.2 is in view but too small: 0.0 s there
+    frames = frames_from_rows([{"time_s": t, "yaw_rad": 0.0, "status": "in_view" if s else "out_of_frame",
+                                "size_px": z} for t, s, z in zip(times, shown, sizes, strict=True)])
+    assert math.isclose(longest_in_view(frames), 1.4)
+    assert math.isclose(seconds_in_view(frames), 1.0 + 1.4 + 0.5)  # the pieces summed
+    assert math.isclose(longest_in_view(frames, min_px=2.0), 1.4)
+    assert math.isclose(longest_in_view(frames, max_gap=3.0), 0.4 + 2.6 + 0.5)  # the gap no longer ends it
+    assert longest_in_view(frames[:1]) == 0.0
 
 
 def test_frames_in_line_of_sight_become_records_hit_by_matching_sightings():

@@ -13,10 +13,12 @@ from segame_trial.trial import (
     RecordFile,
     draw_flight,
     flight_record,
+    format_in_view,
     format_table,
     pending,
     plot_predicted_vs_empirical,
     predicted_detection,
+    records_in_view,
     scenario_name,
     table_rows,
 )
@@ -70,6 +72,17 @@ def test_table_and_figure(tmp_path):
     assert rows[1].summary is None
     text = format_table(rows)
     assert "0.750 [" in text and "| (a0,d*) | 0.500 | 0.600 | - | 0 |" in text
+    assert rows[0].summary.in_view.in_view == 0 and text.splitlines()[2].endswith("| 0 of 0 |")
+    # the floor's column: flights in view >= 2 s in one stretch (3.1, 2.0 and 4.0 s; 1.5 s and unknown are not)
+    stretches = [3.1, 1.5, 2.0, None, 4.0]
+    flown = [flight_record(draw_flight(1, 1, f), score(f in (0, 1, 4))).model_copy(update={"stretch_in_view": s})
+             for f, s in enumerate(stretches)]
+    row = table_rows(records + flown, predicted)[1]
+    assert (row.summary.in_view.in_view, row.summary.in_view.detected) == (3, 2)
+    assert format_table([row]).splitlines()[2].endswith("| 2 of 3 |")
+    assert format_in_view(records_in_view(records + flown)) == \
+        "flights in view at >= 4 px for >= 2 s: 3, detected 2 (67 %)"
+    assert format_in_view(records_in_view(records)).endswith(": 0 (no detection fraction)")
     png = tmp_path / "pd.png"
     plot_predicted_vs_empirical(rows, png)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -3,7 +3,15 @@ import math
 import numpy as np
 import pytest
 from scipy.stats import binomtest
-from segame_trial.scoring import Gates, Sighting, Truth, score_flight, summarize, wilson_interval
+from segame_trial.scoring import (
+    Gates,
+    Sighting,
+    Truth,
+    in_view_detection,
+    score_flight,
+    summarize,
+    wilson_interval,
+)
 
 OMEGA = 0.2  # [rad/s] the drone circles the camera at this angular rate
 RADIUS = 50.0
@@ -80,3 +88,20 @@ def test_bearings_wrap_across_pi():
 def test_unknown_camera_is_named():
     with pytest.raises(ValueError, match="camera_id"):
         score_flight([sighting(5.0, 0.0, camera="nope")], circling_truth())
+
+
+def test_the_floors_in_view_flights_and_their_detected_share_by_hand():
+    # (longest stretch in view [s], detected): 2.0 counts (>= 2 s), 1.99 does not, None is not known
+    flights = [(None, True), (1.99, True), (2.0, False), (5.5, True), (0.0, False), (3.0, True)]
+    found = in_view_detection(flights)
+    assert (found.in_view, found.detected) == (3, 2)
+    assert found.fraction == pytest.approx(2 / 3)
+    assert in_view_detection(flights, min_seconds=3.0).in_view == 2
+    assert in_view_detection([(1.0, True)]).fraction is None
+    truth = circling_truth()
+    scores = [score_flight([sighting(6.0, OMEGA * 6.0)] if hit else [], truth) for _, hit in flights]
+    summary = summarize(scores, [s for s, _ in flights])
+    assert summary.in_view == found and summary.detected == sum(s.detected for s in scores)
+    assert summarize(scores).in_view is None
+    with pytest.raises(ValueError, match="seconds in view"):
+        summarize(scores, [1.0])
