@@ -43,11 +43,11 @@ def encoder(width: int, height: int):
     return container, stream
 
 
-def run(width: int, height: int, frames: int, encode: bool) -> tuple[float, float]:
+def run(width: int, height: int, frames: int, encode: bool, hfov: float = math.radians(80.0)) -> tuple[float, float]:
     """(frames per second of wall time, CPU [ms] per frame of this process): the CPU figure is what a frame costs
     whatever else the core runs."""
     buildings, clutter = scene()
-    cam = PinholeCamera(width, height, math.radians(80.0), (50.0, 0.5, 6.0), yaw=math.radians(90), tilt=0.08)
+    cam = PinholeCamera(width, height, hfov, (50.0, 0.5, 6.0), yaw=math.radians(90), tilt=0.08)
     rate = math.radians(6.0)
     container, stream = encoder(width, height) if encode else (None, None)
     import av
@@ -122,17 +122,19 @@ def main() -> None:
     ap.add_argument("--size", default="1280x720")
     ap.add_argument("--fps", type=float, default=15.0)
     ap.add_argument("--seconds", type=float, default=30.0)
+    ap.add_argument("--hfov", type=float, default=80.0, help="[deg] the camera's view (the trial's sites: 30)")
     args = ap.parse_args()
     if args.live:
         width, height = (int(x) for x in args.size.split("x"))
         live(args.cameras, width, height, args.fps, args.seconds)
         return
     os.sched_setaffinity(0, {args.cpu})
-    print(f"one core (cpu {args.cpu}), {args.frames} frames each, clutter on, panning 6 deg/s")
+    print(f"one core (cpu {args.cpu}), {args.frames} frames each, clutter on, panning 6 deg/s, hfov {args.hfov:g} deg")
     print(f"{'resolution':>11} {'render fps':>11} {'render+H.264 fps':>17} {'render CPU [ms]':>16} "
           f"{'render+H.264 CPU [ms]':>22}")
     for w, h in RESOLUTIONS:
-        (fps, cpu), (fps_h264, cpu_h264) = run(w, h, args.frames, False), run(w, h, args.frames, True)
+        hfov = math.radians(args.hfov)
+        (fps, cpu), (fps_h264, cpu_h264) = run(w, h, args.frames, False, hfov), run(w, h, args.frames, True, hfov)
         print(f"{w:>5}x{h:<5} {fps:11.1f} {fps_h264:17.1f} {cpu:16.1f} {cpu_h264:22.1f}", flush=True)
 
 

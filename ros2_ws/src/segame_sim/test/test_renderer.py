@@ -175,3 +175,27 @@ def test_an_unresolved_bird_darkens_the_frame_by_its_true_area(range_m):
     d = float(np.linalg.norm(bird - np.asarray(cam.position)))
     true_area = math.pi * (f * 0.08 / d) ** 2 + 2.0 * (f * 0.3 / d) * (f * 0.12 / d)  # body disc, two wings
     assert coverage == pytest.approx(true_area, rel=0.05), (coverage, true_area)
+
+
+def test_a_polygon_left_out_of_the_view_would_have_drawn_no_pixel():
+    """Brute force against `outside_view`: random quads around and behind a 30 deg camera, each drawn alone onto a
+    blank frame by the renderer's own fill (near-plane clip, 1/16 px anti-aliasing); every quad the cull leaves
+    out draws nothing, and it does leave out most of those that draw nothing."""
+    from segame_sim.render.frame import _clip_near, _fill, outside_view
+
+    cam = PinholeCamera(160, 90, math.radians(30.0), (0.0, 0.0, 4.0), yaw=0.3, tilt=0.0)
+    rng = np.random.default_rng(8)
+    culled = empty = 0
+    for _ in range(1500):
+        centre = rng.uniform([-40.0, -40.0, 0.0], [40.0, 40.0, 12.0])
+        quad = cam.to_camera(centre + rng.uniform(-4.0, 4.0, (4, 3)))
+        img = np.zeros((cam.height, cam.width, 3), np.uint8)
+        clipped = _clip_near(quad)
+        if len(clipped) >= 3:
+            _fill(img, cam, clipped, np.array([1.0, 1.0, 1.0]))
+        drawn = bool(img.any())
+        empty += not drawn
+        if outside_view(cam, quad):
+            culled += 1
+            assert not drawn, quad
+    assert empty >= 1000 and culled >= 0.8 * empty, (culled, empty)

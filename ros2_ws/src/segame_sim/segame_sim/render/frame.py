@@ -140,26 +140,43 @@ def _fill(img: np.ndarray, cam: PinholeCamera, camera_points: np.ndarray, colour
     cv2.fillPoly(img, [pts], (255.0 * colour).tolist(), cv2.LINE_AA, SHIFT)
 
 
+CULL_MARGIN = 2.0  # [px] a polygon wholly this far beyond an edge of the frame is not drawn (its anti-aliased rim
+# reaches under a pixel past its edge)
+_CROWN_COS = np.array([math.cos(a) for a in np.linspace(0.0, 2 * math.pi, 12, endpoint=False)])
+_CROWN_SIN = np.array([math.sin(a) for a in np.linspace(0.0, 2 * math.pi, 12, endpoint=False)])
+
+
+def outside_view(cam: PinholeCamera, c: np.ndarray, margin: float = CULL_MARGIN) -> bool:
+    """Whether the polygon of camera-frame points `c` (k, 3) lies wholly on the far side of one of the planes
+    through the camera centre and the frame's edges moved out by `margin` [px]: then no part of it in front of
+    the near plane projects inside the frame (a half-space is convex), and drawing it would change no pixel."""
+    x, y, z = c[:, 0], c[:, 1], c[:, 2]
+    f, (cx, cy) = cam.focal, cam.centre
+    return bool(np.all(f * x + (cx + margin) * z < 0.0) or np.all(f * x - (cam.width + margin - cx) * z > 0.0)
+                or np.all(f * y + (cy + margin) * z < 0.0) or np.all(f * y - (cam.height + margin - cy) * z > 0.0))
+
+
 def _draw_solids(img: np.ndarray, cam: PinholeCamera, buildings: list[Prism], clutter: Clutter, t: float) -> None:
-    """Buildings and trees onto the uint8 background, far to near (painter's order by mean depth)."""
+    """Buildings and trees onto the uint8 background, far to near (painter's order by mean depth); a polygon
+    outside the view is left out (the same pixels: `outside_view`)."""
     items = []
     eye = np.asarray(cam.position, dtype=float)
     for b in buildings:
         for verts, normal, kind in b.faces():
             c = cam.to_camera(verts)
-            if np.all(c[:, 2] <= NEAR) or float(normal @ (eye - verts[0])) <= 1e-9:
-                continue  # behind the camera, or a face turned away (a camera on a wall sees none of its own)
+            if np.all(c[:, 2] <= NEAR) or float(normal @ (eye - verts[0])) <= 1e-9 or outside_view(cam, c):
+                continue  # behind the camera, a face turned away (a camera on a wall sees none of its own), or aside
             shade = 0.8 + 0.2 * abs(normal[0]) / (np.linalg.norm(normal) + 1e-12)
             items.append((float(np.mean(c[:, 2])), c, (ROOF if kind == "roof" else WALL * shade)))
     bases, heights, sway = clutter.trees_at(t)
     for (x, y), h, s in zip(bases, heights, sway, strict=True):
-        crown = np.array([[x + s + 0.35 * h * math.cos(a), y, 0.55 * h + 0.45 * h * math.sin(a)]
-                          for a in np.linspace(0.0, 2 * math.pi, 12, endpoint=False)])
+        crown = np.column_stack([x + s + 0.35 * h * _CROWN_COS, np.full(_CROWN_COS.size, y),
+                                 0.55 * h + 0.45 * h * _CROWN_SIN])
         trunk = np.array([[x - 0.2, y, 0.0], [x + 0.2, y, 0.0], [x + 0.2 + s * 0.5, y, 0.6 * h],
                           [x - 0.2 + s * 0.5, y, 0.6 * h]])
         for verts in (trunk, crown):
             c = cam.to_camera(verts)
-            if np.any(c[:, 2] > NEAR):
+            if np.any(c[:, 2] > NEAR) and not outside_view(cam, c):
                 items.append((float(np.mean(c[:, 2])), c, TREE_COLOUR))
     for _, c, colour in sorted(items, key=lambda item: -item[0]):
         clipped = _clip_near(c)
@@ -271,12 +288,30 @@ def drone_truth(cam: PinholeCamera, drone: Drone, buildings: list[Prism], wall: 
     return FrameTruth(status, float(u), float(v), size, distance)
 
 
+_WALLS: dict[tuple, tuple[tuple[Prism, ...], WallMount | None]] = {}  # (building ids, position) -> wall
+MAX_WALLS = 64
+
+
+def _wall_of(buildings: list[Prism], position) -> WallMount | None:
+    """wall_mount of a camera, worked out once per (buildings, position): a camera draws every frame from the same
+    mount. The entry holds its buildings, so their ids in its key stay theirs."""
+    key = (tuple(id(b) for b in buildings), tuple(float(x) for x in position))
+    hit = _WALLS.get(key)
+    if hit is not None:
+        return hit[1]
+    if len(_WALLS) >= MAX_WALLS:
+        _WALLS.clear()
+    wall = wall_mount(buildings, position)
+    _WALLS[key] = (tuple(buildings), wall)
+    return wall
+
+
 def render_frame(cam: PinholeCamera, t: float, buildings: list[Prism], drone: Drone | None, clutter: Clutter,
                  exposure: Exposure = Exposure(), noise: float = 2.0, frame_seed: int = 0
                  ) -> tuple[np.ndarray, FrameTruth | None]:
     """One frame at mid-exposure time t [s] with the camera at `cam` (its true pan): (BGR uint8, truth).
     A camera within WALL_TOLERANCE of a building's boundary is on that wall and looks out of it."""
-    wall = wall_mount(buildings, cam.position)
+    wall = _wall_of(buildings, cam.position)
     background = sky_and_ground(cam)
     _draw_clouds(background, cam, clutter, t)
     _draw_solids(background, cam, buildings, clutter, t)
