@@ -57,15 +57,17 @@ def seconds_in_view(frames: Sequence[TruthFrame], min_px: float = 4.0, max_gap: 
 
 def longest_in_view(frames: Sequence[TruthFrame], min_px: float = 4.0, max_gap: float = MAX_FRAME_GAP) -> float:
     """The longest run of stream time [s] with the drone in view at min_px or more in successive frames, each
-    counting until the next frame (at most `max_gap`, as in seconds_in_view; a longer gap ends the run): the
-    floor's measure."""
+    counting until the next frame, at most `max_gap` (as in seconds_in_view): the floor's measure. A run ends at
+    a frame that does not show it; a sim that draws a frame every 2 s on a loaded machine shows a drone in view
+    for 10 s as five successive frames, a run of 5 s (the count is short by what the frames did not show, not
+    cut to a frame's worth)."""
     longest = run = 0.0
     for a, b in zip(frames, frames[1:], strict=False):
         if a.status == "in_view" and a.size_px >= min_px:
             run += min(b.time - a.time, max_gap)
             longest = max(longest, run)
-        if not (a.status == "in_view" and a.size_px >= min_px) or b.time - a.time > max_gap:
-            run = 0.0  # out of view, or the stream stopped: the next stretch starts afresh
+        else:
+            run = 0.0
     return longest
 
 

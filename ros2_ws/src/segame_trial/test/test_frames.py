@@ -35,18 +35,22 @@ def test_in_view_time_is_stream_time_whatever_the_frames_drawn():
 
 def test_the_longest_stretch_in_view_by_hand():
     # frames at these times [s]; in view where marked, the one at 1.2 at 3 px. Stretches at >= 4 px: 0.0-0.5-1.0
-    # (1.0 s: the frame at 0.5 counts until 1.0), then 2.0 until 2.4 and 2.4 until the frame at 5.0 (capped at
-    # 1 s, and the gap ends the stretch: 1.4 s), then 5.0-5.5 (0.5 s)
+    # (1.0 s: the frame at 0.5 counts until 1.0), then 2.0 until 2.4 (0.4 s), 2.4 until the frame at 5.0 (the
+    # gap capped at 1 s) and 5.0 until 5.5 (0.5 s): 1.9 s
     times = [0.0, 0.5, 1.0, 1.2, 1.3, 2.0, 2.4, 5.0, 5.5, 6.0]
     shown = [1, 1, 0, 1, 0, 1, 1, 1, 0, 0]
     sizes = [6, 6, 6, 6, 6, 6, 6, 6, 6, 6]
     sizes[3] = 3  # 1.2 is in view but too small: 0.0 s there
     frames = frames_from_rows([{"time_s": t, "yaw_rad": 0.0, "status": "in_view" if s else "out_of_frame",
                                 "size_px": z} for t, s, z in zip(times, shown, sizes, strict=True)])
-    assert math.isclose(longest_in_view(frames), 1.4)
-    assert math.isclose(seconds_in_view(frames), 1.0 + 1.4 + 0.5)  # the pieces summed
-    assert math.isclose(longest_in_view(frames, min_px=2.0), 1.4)
-    assert math.isclose(longest_in_view(frames, max_gap=3.0), 0.4 + 2.6 + 0.5)  # the gap no longer ends it
+    assert math.isclose(longest_in_view(frames), 1.9)
+    assert math.isclose(seconds_in_view(frames), 1.0 + 1.9)  # the pieces summed
+    assert math.isclose(longest_in_view(frames, min_px=2.0), 1.9)  # 1.2 now counts, but 1.3 does not show it
+    assert math.isclose(longest_in_view(frames, max_gap=3.0), 0.4 + 2.6 + 0.5)
+    # a loaded sim's frames 1.6 s apart, five in a row in view: five capped frames, not one
+    slow = frames_from_rows([{"time_s": 1.6 * i, "yaw_rad": 0.0, "status": "in_view" if 2 <= i < 7 else "no_drone",
+                              "size_px": 6.0} for i in range(10)])
+    assert math.isclose(longest_in_view(slow), 5.0)
     assert longest_in_view(frames[:1]) == 0.0
 
 
