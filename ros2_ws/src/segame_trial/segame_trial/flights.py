@@ -62,17 +62,35 @@ def flight_mounts(site, plan: FlightPlan) -> dict[str, tuple[float, float, float
     return {site.sensors[j].id: (*plan.positions[j], site.sensors[j].mount_height) for j in camera_indices(site)}
 
 
+def _near(site, pair: Pair, j: int, margin: float) -> np.ndarray:
+    """Which waypoints of the pair's path are within camera j's range plus `margin` of its mount."""
+    return np.hypot(*(pair.path - pair.positions[j]).T) <= site.sensors[j].range + margin
+
+
 def flight_window(site, pair: Pair, margin: float = WINDOW_MARGIN) -> tuple[int, int]:
     """(first, last) waypoint index of the flown window; the whole path when no camera comes near it."""
-    cams = camera_indices(site)
     near = np.zeros(len(pair.path), dtype=bool)
-    for j in cams:
-        reach = site.sensors[j].range + margin
-        near |= np.hypot(*(pair.path - pair.positions[j]).T) <= reach
+    for j in camera_indices(site):
+        near |= _near(site, pair, j, margin)
     if not near.any():
         return 0, len(pair.path) - 1
     idx = np.flatnonzero(near)
     return int(max(idx[0] - 1, 0)), int(min(idx[-1] + 1, len(pair.path) - 1))
+
+
+def simulated_cameras(site, pairs, margin: float = WINDOW_MARGIN) -> list[str]:
+    """The directional cameras the trial's sim serves for flights of `pairs` (an iterable of Pair): those some
+    pair's flown window comes within range plus `margin` of, the same reach that bounds the window; every
+    directional camera when none does. A camera the path never comes that near would see the drone only beyond
+    its range, where the model gives it next to no hazard and (at the trial's 640x360 and the bundled sites' 30
+    deg view, 4 px within 27.5 m) under the floor's 4 px; it would cost a render, an encoder, a driver and a
+    detector of the machine the other cameras share."""
+    keep = set()
+    for pair in pairs:
+        first, last = flight_window(site, pair, margin)
+        flown = Pair(pair.path[first:last + 1], pair.positions)
+        keep |= {j for j in camera_indices(site) if _near(site, flown, j, margin).any()}
+    return [site.sensors[j].id for j in camera_indices(site) if j in keep or not keep]
 
 
 def sweep_period(site) -> float:

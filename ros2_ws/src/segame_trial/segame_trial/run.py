@@ -42,6 +42,7 @@ from .flights import (
     flight_plan,
     flight_seconds,
     flight_window,
+    simulated_cameras,
     unique_plan_id,
     write_json,
 )
@@ -170,6 +171,7 @@ class TrialRunner:
         from .collector import Collector
 
         self.site, self.site_file, self.pairs, self.out, self.settings = site, site_file, pairs, out, settings
+        self.cameras = simulated_cameras(site, pairs.values())  # narrowed to the flown scenarios' by `simulate`
         self.log = log
         self.out.mkdir(parents=True, exist_ok=True)
         if ros_domain_id is None:  # the caller's domain, else one apart from the tests' 1-100
@@ -187,6 +189,11 @@ class TrialRunner:
         self._recorder, self._recorders = "", 0  # with --record: the flight's recorder node, recorders started
         self._placement = ""  # of the running facility's last flight ('d0' | 'd*')
         self.next_lead = NEXT_LEAD  # [s] from sending the next flight to its launch; adapted, doubled when late
+
+    def simulate(self, scenarios) -> None:
+        """Serve only the cameras the named scenarios' flights come near (flights.simulated_cameras), from the
+        next facility on."""
+        self.cameras = simulated_cameras(self.site, [self.pairs[name] for name in scenarios])
 
     def close(self) -> None:
         self.stop_facility()
@@ -208,7 +215,7 @@ class TrialRunner:
             "seed": int(draw.clutter_seed), "wind_x": float(draw.wind[0]), "wind_y": float(draw.wind[1]),
             "video_width": s.width, "video_height": s.height, "video_fps": float(s.fps), "video_hfov": float(s.hfov),
             "altitude": float(s.altitude), "truth_log_dir": str(folder / "truth"),
-            "cameras_file": str(folder / "cameras.yaml"),
+            "cameras_file": str(folder / "cameras.yaml"), "cameras": list(self.cameras),
             "camera_homes": [f"{sid}={home!r}" for sid, home in self.homes.items()] or [""]})
         extra = list(s.extra_nodes)
         if s.record:
@@ -326,7 +333,8 @@ class TrialRunner:
         """Whether the sim's cameras file names `plan` with every camera at the plan's position (before
         `deadline` [s, UTC]); LateStart when the sim has not written it for the plan by then."""
         path = self.facility.cameras_file("sim")
-        want = {self.site.sensors[j].id: plan.positions[j] for j in camera_indices(self.site)}
+        want = {self.site.sensors[j].id: plan.positions[j] for j in camera_indices(self.site)
+                if self.site.sensors[j].id in self.cameras}
         while True:
             try:
                 doc = yaml.safe_load(path.read_text()) or {}
@@ -359,7 +367,7 @@ class TrialRunner:
     def _wait_warm(self, launch: float, poll) -> None:
         """Until every camera's detector's background has learnt WARM_SECONDS of stream time (its /diagnostics);
         LateStart when that is not READY_MARGIN before the launch."""
-        cameras = [self.site.sensors[j].id for j in camera_indices(self.site)]
+        cameras = list(self.cameras)
         while min(self.collector.detector_learnt(c) for c in cameras) < WARM_SECONDS:
             if time.time() > launch - READY_MARGIN:
                 raise LateStart(f"detectors not warm {READY_MARGIN:g} s before the launch: "

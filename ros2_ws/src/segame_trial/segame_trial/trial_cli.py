@@ -143,6 +143,8 @@ def cmd_trial(args: argparse.Namespace) -> int:
             bar = tqdm(total=len(draws), unit="flight", file=sys.stderr, dynamic_ncols=True)
         runner = TrialRunner(site, site_path, pairs, out, settings, ros_domain_id=args.ros_domain_id,
                              log=(lambda _line: None) if bar or args.quiet else print)
+        runner.simulate({d.scenario for d in draws})
+        print(f"segame trial: simulating cameras {', '.join(runner.cameras)}", file=sys.stderr)
 
         def progress(result) -> None:
             r = result.record

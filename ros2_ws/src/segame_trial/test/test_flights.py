@@ -108,3 +108,22 @@ def test_camera_homes_put_every_placements_sweep_inside_the_pan_stops():
     assert all(abs(math.degrees(h) - 40.0) < 1e-9 for h in camera_homes(site, [placement(0.0, 30.0),
                                                                             placement(-60.0, 20.0)]).values())
     assert camera_homes(site, [placement(0.0, 100.0), placement(180.0, 100.0)]) == {}
+
+
+def test_the_sim_serves_only_the_cameras_a_flown_path_comes_within_range_of():
+    from segame_planner.cli import resolve_site
+    from segame_trial.flights import simulated_cameras
+
+    site = load_site(resolve_site("case_study"))  # d1..d5 directional, range 30 m, reach with the margin 35 m
+    assert [s.range for s in site.sensors[:5]] == [30.0] * 5
+    path = np.column_stack([np.linspace(0.0, 100.0, 101), np.zeros(101)])  # along y = 0
+    positions = np.array([[50.0, 10.0], [50.0, 60.0], [50.0, 34.0], [50.0, 36.0], [150.0, 0.0]]
+                         + [[0.0, 0.0]] * (len(site.sensors) - 5))
+    # by hand: d1 10 m off the path, d3 34 m (inside 35), d2 60 m and d4 36 m beyond; d5 50 m past the path's end,
+    # and further past the window's, which ends one waypoint after the last one near a camera (x = 84: d1 reaches
+    # x = 50 + sqrt(35^2 - 10^2) = 83.5)
+    assert simulated_cameras(site, [Pair(path, positions)]) == ["d1", "d3"]
+    beside_d4 = Pair(path + [0.0, 2.0], positions)  # 34 m from d4, and d2 58 m
+    assert simulated_cameras(site, [Pair(path, positions), beside_d4]) == ["d1", "d3", "d4"]
+    far = Pair(path + [0.0, -500.0], positions)  # near none: every camera, as the window is the whole path
+    assert simulated_cameras(site, [far]) == ["d1", "d2", "d3", "d4", "d5"]
