@@ -80,6 +80,7 @@ def main() -> int:
     ap.add_argument("--fps", type=float, default=10.0)
     ap.add_argument("--hfov", type=float, help="[deg] (default: the trial's, the site's directional fov)")
     ap.add_argument("--trial", help="a trial folder: its records' live stretch beside the forecast")
+    ap.add_argument("--scenario", action="append", default=[], help="only this scenario (repeatable)")
     args = ap.parse_args()
     site = load_site(resolve_site(args.site))
     buildings = list(load_world(resolve_site(args.site)).buildings)
@@ -102,6 +103,8 @@ def main() -> int:
     total = reached = 0
     for s, (a, d) in enumerate(SCENARIOS):
         name = scenario_name(a, d)
+        if args.scenario and name not in args.scenario:
+            continue
         window = flight_window(site, pairs[name])
         cells = []
         for f in range(args.flights):
