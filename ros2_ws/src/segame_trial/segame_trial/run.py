@@ -42,6 +42,7 @@ from .flights import (
     flight_plan,
     flight_seconds,
     flight_window,
+    simulated_cameras,
     unique_plan_id,
     write_json,
 )
@@ -157,8 +158,9 @@ def flight_folder(out: Path, scenario: str, flight: int) -> Path:
 class FlightResult:
     record: FlightRecord
     frames: list  # calibration.FrameRecord of every camera
-    seconds_in_view: float  # [s] the longest any camera had the drone in view at >= 4 px
+    seconds_in_view: float  # [s] the longest any camera had the drone in view at >= 4 px (its pieces summed)
     wall: float  # [s] from writing the plan to the facility's stop
+    stretch_in_view: float = 0.0  # [s] the longest stretch any camera had it so (frames.longest_in_view)
 
 
 class TrialRunner:
@@ -169,6 +171,7 @@ class TrialRunner:
         from .collector import Collector
 
         self.site, self.site_file, self.pairs, self.out, self.settings = site, site_file, pairs, out, settings
+        self.cameras = simulated_cameras(site, pairs.values())  # narrowed to the flown scenarios' by `simulate`
         self.log = log
         self.out.mkdir(parents=True, exist_ok=True)
         if ros_domain_id is None:  # the caller's domain, else one apart from the tests' 1-100
@@ -186,6 +189,11 @@ class TrialRunner:
         self._recorder, self._recorders = "", 0  # unless --no-record: the flight's recorder node, recorders started
         self._placement = ""  # of the running facility's last flight ('d0' | 'd*')
         self.next_lead = NEXT_LEAD  # [s] from sending the next flight to its launch; adapted, doubled when late
+
+    def simulate(self, scenarios) -> None:
+        """Serve only the cameras the named scenarios' flights come near (flights.simulated_cameras), from the
+        next facility on."""
+        self.cameras = simulated_cameras(self.site, [self.pairs[name] for name in scenarios])
 
     def close(self) -> None:
         self.stop_facility()
@@ -207,7 +215,7 @@ class TrialRunner:
             "seed": int(draw.clutter_seed), "wind_x": float(draw.wind[0]), "wind_y": float(draw.wind[1]),
             "video_width": s.width, "video_height": s.height, "video_fps": float(s.fps), "video_hfov": float(s.hfov),
             "altitude": float(s.altitude), "truth_log_dir": str(folder / "truth"),
-            "cameras_file": str(folder / "cameras.yaml"),
+            "cameras_file": str(folder / "cameras.yaml"), "cameras": list(self.cameras),
             "camera_homes": [f"{sid}={home!r}" for sid, home in self.homes.items()] or [""]})
         extra = list(s.extra_nodes)
         if s.record:
@@ -325,7 +333,8 @@ class TrialRunner:
         """Whether the sim's cameras file names `plan` with every camera at the plan's position (before
         `deadline` [s, UTC]); LateStart when the sim has not written it for the plan by then."""
         path = self.facility.cameras_file("sim")
-        want = {self.site.sensors[j].id: plan.positions[j] for j in camera_indices(self.site)}
+        want = {self.site.sensors[j].id: plan.positions[j] for j in camera_indices(self.site)
+                if self.site.sensors[j].id in self.cameras}
         while True:
             try:
                 doc = yaml.safe_load(path.read_text()) or {}
@@ -358,7 +367,7 @@ class TrialRunner:
     def _wait_warm(self, launch: float, poll) -> None:
         """Until every camera's detector's background has learnt WARM_SECONDS of stream time (its /diagnostics);
         LateStart when that is not READY_MARGIN before the launch."""
-        cameras = [self.site.sensors[j].id for j in camera_indices(self.site)]
+        cameras = list(self.cameras)
         while min(self.collector.detector_learnt(c) for c in cameras) < WARM_SECONDS:
             if time.time() > launch - READY_MARGIN:
                 raise LateStart(f"detectors not warm {READY_MARGIN:g} s before the launch: "
@@ -372,7 +381,7 @@ class TrialRunner:
 
     def _score(self, draw: FlightDraw, plan, launch: float, duration: float, folder: Path) -> FlightResult:
         from .conversions import sightings_from_arrays, track_states, truth_from_odometry
-        from .frames import frames_from_rows, hit_miss_records, seconds_in_view
+        from .frames import frames_from_rows, hit_miss_records, longest_in_view, seconds_in_view
         from .scoring import score_flight, score_tracker
 
         mounts = flight_mounts(self.site, plan)
@@ -380,7 +389,7 @@ class TrialRunner:
         sightings = [s for s in sightings_from_arrays(self.collector.sightings)
                      if launch <= s.stamp <= launch + duration]
         score = score_flight(sightings, truth)
-        frames, in_view = [], 0.0
+        frames, in_view, stretch = [], 0.0, 0.0
         for camera in mounts:
             path = folder / "truth" / f"{camera}.csv"
             if not path.exists():
@@ -388,6 +397,7 @@ class TrialRunner:
             with path.open(newline="") as f:
                 rows = [r for r in frames_from_rows(csv.DictReader(f)) if launch <= r.time <= launch + duration]
             in_view = max(in_view, seconds_in_view(rows))
+            stretch = max(stretch, longest_in_view(rows))
             frames += hit_miss_records(camera, rows, truth, sightings)
         record = flight_record(draw, score)
         if self.settings.tracker:
@@ -395,7 +405,7 @@ class TrialRunner:
             record = record.model_copy(update={"tracker_tracks": t.tracks, "tracker_fused": t.fused,
                                                "tracker_confirmed": t.confirmed,
                                                "fused_position_rms": t.fused_position_rms})
-        return FlightResult(record, frames, in_view, 0.0)
+        return FlightResult(record, frames, in_view, 0.0, stretch)
 
 
 def append_frames(path: Path, frames: list) -> None:
@@ -452,6 +462,7 @@ def fly_pending(runner: TrialRunner, records: RecordFile, draws: list[FlightDraw
         if result is None:
             continue
         records.append(result.record.model_copy(update={"seconds_in_view": result.seconds_in_view,
+                                                        "stretch_in_view": result.stretch_in_view,
                                                         "wall": result.wall}))
         append_frames(records.path.with_name("frames.csv"), result.frames)
         results.append(result)
