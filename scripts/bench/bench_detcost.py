@@ -24,7 +24,6 @@ import csv
 import dataclasses
 import json
 import math
-import os
 import sys
 import time
 from pathlib import Path
@@ -144,12 +143,10 @@ def main() -> int:
     ap.add_argument("--cache", required=True, help="folder for the rendered clips (kept, reused)")
     ap.add_argument("--cpu", type=int, default=0, help="pin to this core (-1: no pinning)")
     args = ap.parse_args()
-    if args.cpu >= 0:
-        os.sched_setaffinity(0, {args.cpu})
-    import cv2
     from segame_scenegen.splits import SCENEGEN
+    from segame_testing.splits import one_core
 
-    cv2.setNumThreads(1)
+    one_core(args.cpu)
     seeds = list(SCENEGEN["train"]["encounter"].seeds(args.encounters, args.offset))
     dirs = clip_dirs(Path(args.cache), seeds, args.seconds)
     print(f"segame_scenegen training-split encounter seeds {seeds[0]}-{seeds[-1]}; one core, one thread")

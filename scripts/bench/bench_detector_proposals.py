@@ -24,7 +24,6 @@ import argparse
 import dataclasses
 import json
 import math
-import os
 import sys
 import time
 from collections import defaultdict
@@ -201,24 +200,18 @@ def main() -> int:
     ap.add_argument("--cpu", type=int, default=0, help="pin to this core (-1: no pinning)")
     args = ap.parse_args()
     from segame_scenegen.splits import split_of
-    from segame_testing.splits import held_out_refusal
+    from segame_testing.splits import one_core, refused
 
     clips = [Path(c) for c in args.clips]
     splits = {split_of("segame_scenegen", *(lambda m: (m["kind"], int(m["seed"])))(
         json.loads((c / "meta.json").read_text())["params"])) for c in clips}
-    for split in splits | ({args.split} if args.encounters or args.clutter else set()):
-        refusal = held_out_refusal("bench_detector_proposals", split or "", args.held_out_ok)
-        if refusal:
-            print(refusal, file=sys.stderr)
-            return 2
+    if refused("bench_detector_proposals", splits | ({args.split} if args.encounters or args.clutter else set()),
+               args.held_out_ok):
+        return 2
     if (args.encounters or args.clutter) and not args.cache:
         print("bench_detector_proposals: --cache is needed to render clips", file=sys.stderr)
         return 2
-    if args.cpu >= 0:
-        os.sched_setaffinity(0, {args.cpu})
-    import cv2
-
-    cv2.setNumThreads(1)
+    one_core(args.cpu)
     background = parse_settings(args.set)
     if args.encounters or args.clutter:
         cache = Path(args.cache)

@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import resource
 import statistics
 import subprocess
@@ -28,7 +27,7 @@ from pathlib import Path
 from segame_scenegen.cli import generate
 from segame_scenegen.score import ClipScore, rms, score_clip
 from segame_scenegen.splits import SPLITS
-from segame_testing.splits import held_out_refusal
+from segame_testing.splits import one_core, refused
 
 
 def run_detect(clip: Path, reuse: bool) -> tuple[float, float, int]:
@@ -79,15 +78,9 @@ def main() -> int:
     ap.add_argument("--cpu", type=int, default=-1, help="pin this process and its children to a core (-1: no)")
     ap.add_argument("--held-out-ok", action="store_true", help="the lead's decision to look at the held-out split")
     args = ap.parse_args()
-    refusal = held_out_refusal("bench_heldout", args.split, args.held_out_ok)
-    if refusal:
-        print(refusal, file=sys.stderr)
+    if refused("bench_heldout", [args.split], args.held_out_ok):
         return 2
-    if args.cpu >= 0:
-        os.sched_setaffinity(0, {args.cpu})
-    import cv2
-
-    cv2.setNumThreads(1)
+    one_core(args.cpu)
     cache = Path(args.cache)
     t0 = time.process_time()
     enc = generate(cache, args.split, "encounter", args.encounters, args.offset)

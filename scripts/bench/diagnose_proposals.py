@@ -29,7 +29,6 @@ import argparse
 import csv
 import json
 import math
-import os
 import sys
 from collections import Counter
 from pathlib import Path
@@ -217,7 +216,7 @@ def main() -> int:
     args = ap.parse_args()
     from bench_detector_proposals import parse_settings, rendered
     from segame_scenegen.splits import split_of
-    from segame_testing.splits import held_out_refusal
+    from segame_testing.splits import one_core, refused
 
     clips = [Path(c) for c in args.clips]
     if args.encounters:
@@ -225,18 +224,10 @@ def main() -> int:
             print("diagnose_proposals: --cache is needed to render clips", file=sys.stderr)
             return 2
         clips += rendered(Path(args.cache), args.split, "encounter", args.encounters, args.offset, args.seconds)
-    for c in clips:
-        p = json.loads((c / "meta.json").read_text())["params"]
-        refusal = held_out_refusal("diagnose_proposals", split_of("segame_scenegen", p["kind"], int(p["seed"])) or "",
-                                   False)
-        if refusal:
-            print(refusal, file=sys.stderr)
-            return 2
-    if args.cpu >= 0:
-        os.sched_setaffinity(0, {args.cpu})
-    import cv2
-
-    cv2.setNumThreads(1)
+    metas = [json.loads((c / "meta.json").read_text())["params"] for c in clips]
+    if refused("diagnose_proposals", [split_of("segame_scenegen", p["kind"], int(p["seed"])) for p in metas], False):
+        return 2
+    one_core(args.cpu)
     background = parse_settings(args.set)
     probe = Probe()
     rows: list[dict] = []
