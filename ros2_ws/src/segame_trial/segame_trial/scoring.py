@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 WILSON_Z95 = 1.959963984540054  # the 0.975 quantile of the standard normal
-# [s] issue 31's floor counts the flights where truth had the drone in view at >= 4 px (frames.seconds_in_view) for
-# at least this long
+# [s] issue 31's floor counts the flights where truth had the drone in view at >= 4 px in one stretch
+# (frames.longest_in_view) for at least this long
 IN_VIEW_SECONDS = 2.0
 
 
@@ -182,8 +182,8 @@ class ScenarioSummary:
 
 def summarize(scores: Sequence[FlightScore],
               seconds_in_view: Sequence[float | None] | None = None) -> ScenarioSummary:
-    """The scenario's figures over its flights; with `seconds_in_view` (one per flight, frames.seconds_in_view)
-    also the floor's in-view flights and how many of them were detected."""
+    """The scenario's figures over its flights; with `seconds_in_view` (one per flight, its longest stretch in
+    view: frames.longest_in_view) also the floor's in-view flights and how many of them were detected."""
     if not scores:
         raise ValueError("summarize: no flights")
     if seconds_in_view is not None and len(seconds_in_view) != len(scores):
