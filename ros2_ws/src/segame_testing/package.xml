@@ -15,6 +15,7 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-opencv</exec_depend>  <!-- splits.one_core: a bench's OpenCV single-threaded -->
   <!-- trial_dir: a trial folder written without flying (the trial report's tests) -->
   <exec_depend>segame_trial</exec_depend>
   <exec_depend>segame_viewer</exec_depend>
