@@ -68,9 +68,14 @@ class CaptureClock:
             self._envelope = self._origin is None  # a camera that states no start: the earliest arrival
         self._container = container
 
-    def awaits_report(self) -> bool:
-        """An RTSP stream whose first RTCP sender report has not come: its frames' capture times are not known yet."""
-        return self._container.format.name == "rtsp" and self._origin is None
+    def withholds(self, since_open: float) -> bool:
+        """Whether a frame without a capture time, `since_open` [s] after the stream opened, is held back rather
+        than handed out unstamped (stamped on arrival, the reader's load in its bearing). Only on a stream that
+        states its clock, and only for SENDER_REPORT_WAIT: an RTSP stream before its first RTCP sender report,
+        and FFmpeg's RTSP demuxer hands the first keyframe after PLAY out with no pts; after the wait a camera
+        that sends no report (or no timestamps) is still read, unstamped."""
+        states_clock = self._container.format.name == "rtsp" or (self._origin is not None and not self._envelope)
+        return states_clock and since_open < SENDER_REPORT_WAIT
 
     def captured(self, pts: int | None, arrival: float) -> float | None:
         if pts is None or not self._base:
@@ -120,7 +125,7 @@ class VideoSource:
         self.detail = ""
         self.decoded = 0
         self.dropped = 0
-        self.unclocked = 0  # frames held back: decoded before the stream stated its clock
+        self.unclocked = 0  # frames held back: decoded without a capture time from a stream that states one
         self.reconnects = 0
         self._thread = threading.Thread(target=self._run, name="video_source", daemon=True)
         quiet_opencv()
@@ -186,7 +191,7 @@ class VideoSource:
             captured = clock.captured(decoded.pts, arrival)
             index += 1
             self.decoded += 1
-            if captured is None and clock.awaits_report() and arrival - opened < SENDER_REPORT_WAIT:
+            if captured is None and clock.withholds(arrival - opened):
                 self.unclocked += 1
                 continue
             image = decoded.to_ndarray(format="bgr24")

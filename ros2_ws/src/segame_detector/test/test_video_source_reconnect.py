@@ -76,23 +76,27 @@ def test_a_camera_that_answers_but_stalls_is_retried_at_the_base_delay():
     assert away[-1] >= 0.8 * 30.0, away  # 1, 2, 4, 8, 16, 30 (jittered down by at most 20 %)
 
 
+REPORTED = 1_700_000_000_000_000  # [us] the sender report's NTP time of RTP pts 0
+
+
 class _RtspStream:
     """What PyAV shows of an RTSP camera's video: the RTCP sender report's wall time (`start_time_realtime`)
-    is unknown until the report arrives, after `report_after` frames (or never)."""
+    is unknown until the report arrives, after `report_after` frames (or never); with `first_without_pts` the
+    first frame has no pts, as FFmpeg's RTSP demuxer gives the first keyframe after PLAY."""
 
-    def __init__(self, frames: int, report_after: int | None) -> None:
+    def __init__(self, frames: int, report_after: int | None, first_without_pts: bool = False) -> None:
         self.format = type("Format", (), {"name": "rtsp"})()
         self.metadata: dict[str, str] = {}
-        self.start_time_realtime = None
+        self.start_time_realtime = REPORTED if report_after == 0 else None  # 0: read with the open's probe
         stream = type("Stream", (), {"time_base": Fraction(1, 90000)})()
         self.streams = type("Streams", (), {"video": [stream]})()
-        self._frames, self._report_after = frames, report_after
+        self._frames, self._report_after, self._first_without_pts = frames, report_after, first_without_pts
 
     def decode(self, stream):
         for k in range(self._frames):
             if self._report_after is not None and k == self._report_after:
-                self.start_time_realtime = 1_700_000_000_000_000  # [us] NTP time of RTP pts 0
-            yield _Decoded(pts=9000 * k)
+                self.start_time_realtime = REPORTED
+            yield _Decoded(pts=None if k == 0 and self._first_without_pts else 9000 * k)
 
 
 class _Decoded:
@@ -118,6 +122,16 @@ def test_rtsp_frames_decoded_before_the_first_sender_report_are_held_back():
     source = _read_through(_RtspStream(frames=10, report_after=3), time.time)
     assert source.unclocked == 3 and source.dropped == 10 - 3 - 1, (source.unclocked, source.dropped)
     assert source._newest.captured == 1_700_000_000.0 + 0.9  # pts 81000 at 90 kHz after the report's origin
+
+
+def test_an_rtsp_frame_without_a_pts_is_held_back_though_the_report_came():
+    """The first keyframe after PLAY comes out of FFmpeg's RTSP demuxer with no pts although the sender report
+    preceded it: it has no capture time either, and is held back and counted, not handed out unstamped."""
+
+    source = VideoSource("rtsp://127.0.0.1:9/h264Preview_01_main", time.time)
+    source._read(_RtspStream(frames=10, report_after=0, first_without_pts=True))
+    assert source.unclocked == 1 and source.dropped == 10 - 1 - 1, (source.unclocked, source.dropped)
+    assert source._newest.captured == 1_700_000_000.0 + 0.9
 
 
 def test_an_rtsp_camera_that_sends_no_sender_report_is_read_after_the_wait():
