@@ -69,9 +69,11 @@ def trace_pan(model: PanModel, path: str, rate: float = PAN_TRACE_RATE) -> threa
 
 
 def pan_model(args: argparse.Namespace, **extra: object) -> PanModel:
-    """The pan axis the command line describes, logging its commands and tracing its pan when asked to."""
+    """The pan axis the command line describes, logging its commands and tracing its pan when asked to. Its clock
+    is the wall clock, as a camera's is set by NTP: the instants its video states (RTCP sender reports, the FLV's
+    stated start) are then on the clock of a detector's PtzState stamps."""
     log = CommandLog(args.command_log) if args.command_log else None
-    model = PanModel(axis_config(args, **extra), on_command=log)
+    model = PanModel(axis_config(args, **extra), clock=time.time, on_command=log)
     if getattr(args, "pan_trace", None):
         trace_pan(model, args.pan_trace)
     return model
