@@ -48,7 +48,8 @@ NODE_MODULES = ["segame_ptz.ptz_driver_node", "segame_ptz.calibration_cli", "seg
 # defaults from the study's config, so the planner's solver loads with it)
 CLI_HEAVY = ("cv2", "segame_detector.detector", "segame_detector.video_source")
 # segame_sim's layers, lowest first: each may import only the layers below it, and none but the nodes ROS
-SIM_LAYERS = ["segame_sim.world", "segame_sim.render", "segame_sim.fakes", "segame_sim.plan_cameras"]
+SIM_LAYERS = ["segame_sim.world", "segame_sim.render", "segame_sim.fakes", "segame_sim.plan_cameras",
+              "segame_sim.camera_process"]
 ROS_MODULES = ("rclpy", "segame_msgs", "geometry_msgs", "nav_msgs", "sensor_msgs", "std_msgs", "diagnostic_msgs",
                "segame_common.node_main", "segame_common.qos", "segame_common.diagnostics")
 
@@ -134,8 +135,8 @@ def test_cli_finds_registered_commands_without_loading_the_detector():
 
 
 def test_sim_layers_import_only_layers_below_and_no_ros():
-    """world <- render <- fakes <- plan_cameras <- the nodes: a renderer that reached into a fake, or a core
-    that imported ROS, would show here."""
+    """world <- render <- fakes <- plan_cameras <- camera_process <- the nodes: a renderer that reached into a
+    fake, or a core that imported ROS, would show here."""
     root = SRC / "segame_sim" / "segame_sim"
     wrong = []
     for path in sorted(root.rglob("*.py")):

@@ -1,9 +1,11 @@
-"""The sim's Odometry truth rate with the planner's own plan on the airfield (3 cameras) and 2 HTTP-FLV
-clients on each camera, decoding as detectors would; prints the rate at the source (from the stamps), the
-frames the clients decoded, the sim's CPU and the load. Each client decodes in a process of its own, as a
-detector does, so the subscriber that counts the Odometry does not share an interpreter with six decoders.
+"""The sim's Odometry truth rate and the frames each camera delivers, with the planner's own plan on the airfield
+(3 cameras) and 2 HTTP-FLV clients on each camera, decoding as detectors would; prints the rate at the source
+(from the stamps), the frames per second each camera's clients decoded, the CPU of the sim and every process
+under it (truth, camera processes), and the load. Each client decodes in a process of its own, as a detector
+does, so the subscriber that counts the Odometry does not share an interpreter with six decoders. `--load N`
+runs N busy loops (`python -c 'while 1: pass'`) beside it, one per core for N = 2 here.
 
-    python scripts/bench/bench_sim_truth.py --seconds 30
+    python scripts/bench/bench_sim_truth.py --seconds 30 [--load 2] [--fps 10]
 """
 
 from __future__ import annotations
@@ -61,17 +63,44 @@ def client(url: str, stop, decoded) -> None:
         return
 
 
+def descendants(pid: int) -> list[int]:
+    """`pid` and every process under it (the sim: its truth process, its camera spawner and cameras)."""
+    try:
+        children = [int(c) for task in Path(f"/proc/{pid}/task").iterdir()
+                    for c in (task / "children").read_text().split()]
+    except OSError:
+        return []
+    return [pid] + [d for c in children for d in descendants(c)]
+
+
 def sim_cpu(pid: int) -> float:
-    """CPU seconds of the sim and its child processes (its truth process)."""
-    children = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
-    return lf.cpu_seconds(pid) + sum(lf.cpu_seconds(int(c)) for c in children)
+    """CPU seconds of the sim and every process under it."""
+    total = 0.0
+    for p in descendants(pid):
+        try:
+            total += lf.cpu_seconds(p)
+        except OSError:
+            pass
+    return total
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=30.0)
     parser.add_argument("--clients", type=int, default=2, help="HTTP-FLV clients per camera")
+    parser.add_argument("--fps", type=float, default=15.0, help="the cameras' video_fps")
+    parser.add_argument("--load", type=int, default=0, help="busy loops run beside the sim")
     args = parser.parse_args()
+    busy = [subprocess.Popen(["python", "-c", "while 1: pass"]) for _ in range(args.load)]
+    try:
+        measure(args)
+    finally:
+        for loop in busy:
+            loop.kill()
+            loop.wait()
+
+
+def measure(args) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         out = tmp / "solution.json"
@@ -85,7 +114,7 @@ def main() -> None:
             password = re.search(r"password: '(.*)'", creds.read_text()).group(1)
             sim = procs.start("segame_sim", "sim", params_file=lf.write_params(tmp, "sim", {
                 "site_file": str(lf.SITE), "credentials_file": str(creds), "video_width": 640, "video_height": 360,
-                "video_fps": 15.0}))
+                "video_fps": args.fps}))
             deadline = time.monotonic() + 60
             while len(re.findall(r"camera (\S+) on (http://127\.0\.0\.1:\d+)", sim.output)) < keep[2]:
                 assert time.monotonic() < deadline and sim.running(), sim.output
@@ -100,10 +129,11 @@ def main() -> None:
                 c.start()
             ros.spin_until(lambda: all(c.value > 0 for c in counts), 60.0)  # every client decoding
             odometry = ros.collect(Odometry, "/segame/sim/truth", STATE_QOS)
-            cpu0, sent0 = sim_cpu(sim.popen.pid), sum(c.value for c in counts)
+            cpu0, sent0 = sim_cpu(sim.popen.pid), [c.value for c in counts]
             ros.spin_until(lambda: False, args.seconds)
             cpu = sim_cpu(sim.popen.pid) - cpu0
-            sent = sum(c.value for c in counts) - sent0
+            per_client = [c.value - s0 for c, s0 in zip(counts, sent0, strict=True)]
+            sent = sum(per_client)
             stop.set()
             for c in clients:
                 c.join(timeout=10.0)
@@ -111,13 +141,19 @@ def main() -> None:
                     c.terminate()
             stamps = np.array([lf.seconds_of(m.header.stamp) for m in odometry])
             gaps = np.diff(stamps)
-            print(f"{len(urls)} cameras, {args.clients} FLV clients each, 640x360 at 15 fps, {args.seconds:.0f} s")
+            print(f"{len(urls)} cameras, {args.clients} FLV clients each, 640x360 at {args.fps:g} fps, "
+                  f"{args.seconds:.0f} s, {args.load} busy loops beside; "
+                  f"sim processes: {len(descendants(sim.popen.pid))}")
             print(f"Odometry at the source: {len(stamps) / (stamps[-1] - stamps[0]):.1f} Hz "
                   f"(median gap {1e3 * np.median(gaps):.1f} ms, p95 {1e3 * np.percentile(gaps, 95):.1f} ms, "
                   f"max {1e3 * gaps.max():.1f} ms)")
             print(f"frames decoded by the clients: {sent / args.seconds:.1f} /s in all "
                   f"({sent / args.seconds / max(1, len(counts)):.1f} per client); "
-                  f"sim CPU {cpu / args.seconds:.2f} cores (with its truth process)")
+                  f"sim CPU {cpu / args.seconds:.2f} cores (with every process under it)")
+            for k, url in enumerate(urls):
+                rates = [n / args.seconds for n in per_client[k * args.clients:(k + 1) * args.clients]]
+                print(f"  camera {k} ({url}): {' / '.join(f'{r:.1f}' for r in rates)} frames/s per client "
+                      f"(of {args.fps:g})")
             print(f"load average: {Path('/proc/loadavg').read_text().strip()}")
             del keep
         finally:

@@ -86,6 +86,17 @@ def sweep_problem(home: float, psi0: float, half_sweep: float, axis: PanModelCon
             f"deg from home {math.degrees(home):.1f} deg, outside {axis.pan_min:g}..{axis.pan_max:g}")
 
 
+def moved_setup(setup: CameraSetup, mount: tuple[float, float, float], psi0: float,
+                half_sweep: float) -> tuple[CameraSetup, str]:
+    """`setup` re-installed at `mount` [m] for the sweep psi0 +- half_sweep [rad] with its home heading kept, and ''; or
+    `setup` and why not (the sweep crosses the RLC-823A's pan end stops from that home)."""
+    why = sweep_problem(setup.home_heading, psi0, half_sweep)
+    if why:
+        return setup, why
+    return replace(setup, mount=tuple(float(x) for x in mount), psi0=psi0, half_sweep=half_sweep,
+                   installed_home=setup.home_heading), ""
+
+
 class SimCamera:
     def __init__(self, setup: CameraSetup, world: World, credentials: tuple[str, str],
                  drone_at: Callable[[float], Drone | None], truth_log: Path | None = None,
@@ -120,14 +131,11 @@ class SimCamera:
     def move(self, mount: tuple[float, float, float], psi0: float, half_sweep: float) -> str:
         """The camera re-installed at another plan's `mount` with its home heading (and so its drivers' pan frame)
         kept; '' when done, else why not (the new sweep would cross the pan's end stops from that home)."""
-        s = self.setup
-        why = sweep_problem(s.home_heading, psi0, half_sweep, self.state.model.config)
-        if why:
-            return why
-        self.setup = replace(s, mount=tuple(float(x) for x in mount), psi0=psi0, half_sweep=half_sweep,
-                             installed_home=s.home_heading)
-        self.state.video.move(self.setup.mount)
-        return ""
+        setup, why = moved_setup(self.setup, mount, psi0, half_sweep)
+        if not why:
+            self.setup = setup
+            self.state.video.move(self.setup.mount)
+        return why
 
     def new_flight(self, seed: int, truth_log: Path | None) -> None:
         """Clutter and noise of `seed`, truth rows to `truth_log`: the next flight, as a fresh camera would draw it."""

@@ -1,6 +1,6 @@
-"""`sim` node: the test facility in one process. The world of the site file, the drone flying a path,
-and each directional camera of the plan as a fake RLC-823A (HTTP API + video at its own pan,
-plan_cameras.py) that ptz_driver and the detector use as they would a real camera.
+"""`sim` node: the test facility. The world of the site file, the drone flying a path, and each directional
+camera of the plan as a fake RLC-823A (HTTP API + video at its own pan, plan_cameras.py) in a process of its own
+(camera_process.py) that ptz_driver and the detector use as they would a real camera.
 
 Publishes the drone's truth (nav_msgs/Odometry, /segame/sim/truth, `truth_rate` >= 50 Hz) and every
 rendered frame's truth (segame_msgs/CameraTruth, /segame/sim/<camera>/truth), also written to one CSV
@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 import os
 import sys
-import threading
 from dataclasses import replace
 from pathlib import Path
 
@@ -35,12 +34,13 @@ from segame_msgs.msg import AttackerPath, CameraTruth, SensorMountArray, SensorS
 from sensor_msgs.msg import Image
 from std_msgs.msg import Header
 
+from .camera_process import CameraOrder, CameraProcess, CameraSpawner, CameraStartError, start_camera_spawner
 from .fakes.common import load_credentials
-from .plan_cameras import CameraSetup, SimCamera, sweep_problem
+from .plan_cameras import CameraSetup, sweep_problem
 from .render.frame import FrameTruth
-from .truth_process import TruthSettings, follow_vehicle_truth, start_truth_process
+from .truth_process import TruthSettings, follow_vehicle, start_truth_process
+from .world.drone_copy import DroneCopy
 from .world.flight import Flight, FlightLimits, TimedPath, read_path_csv, straight_path
-from .world.objects import Drone
 from .world.site import load_world
 
 STATUS = {"in_view": CameraTruth.STATUS_IN_VIEW, "occluded": CameraTruth.STATUS_OCCLUDED,
@@ -49,6 +49,8 @@ POSE_MARGIN = 1000.0  # [m] a setpoint farther than this outside the site's map 
 MAX_ALTITUDE = 1000.0  # [m]
 PATH_SOURCES = ("plan", "straight", "csv", "pose", "none")
 NEW_FLIGHT_PARAMETERS = ("seed", "wind_x", "wind_y", "truth_log_dir")  # set at runtime: the next flight
+CAMERA_START_TIMEOUT = 60.0  # [s] for a camera process to serve (its fork, its ports; a loaded machine)
+CAMERA_STOP_TIMEOUT = 5.0  # [s] for the camera processes to end their streams and exit, then killed
 
 
 def camera_homes(items: list[str]) -> dict[str, float]:
@@ -67,9 +69,11 @@ def camera_homes(items: list[str]) -> dict[str, float]:
 
 
 class SimNode(Node):
-    def __init__(self, truth_pipe, truth_process) -> None:
-        """`truth_pipe`, `truth_process`: truth_process.start_truth_process()'s, started before ROS."""
+    def __init__(self, truth_pipe, truth_process, spawner: CameraSpawner) -> None:
+        """`truth_pipe`, `truth_process`: truth_process.start_truth_process()'s; `spawner`:
+        camera_process.start_camera_spawner()'s; both forked before ROS."""
         super().__init__("sim")
+        self._spawner = spawner
         self._declare()
         p = lambda name: self.get_parameter(name).value  # noqa: E731
         self.world = load_world(p("site_file"))
@@ -78,24 +82,24 @@ class SimNode(Node):
             raise ValueError(f"path_source: {p('path_source')!r} is not one of {', '.join(PATH_SOURCES)}")
         self.frame_id, self.altitude = p("frame_id"), p("altitude")
         self.truth_dir = Path(p("truth_log_dir")) if p("truth_log_dir") else None
-        self.cameras: dict[str, SimCamera] = {}
+        self.cameras: dict[str, CameraProcess] = {}
+        self.slots: dict[str, int] = {}  # camera -> its index (ports, seed), kept when its process ends
         self.homes = camera_homes(p("camera_homes"))
         self.problems: dict[str, str] = {}  # input -> its newest problem; good input of that kind clears it
         self.plan_id = ""
         limits = FlightLimits(max_speed=p("max_speed") or self.world.max_speed, max_accel=p("max_accel"),
                               wind=(p("wind_x"), p("wind_y")), gust=p("gust"), seed=p("seed"))
-        self.flight: Flight | None = None
         start = self._now()
         path = self._initial_path(p("path_source"), start)
-        if path is not None:
-            self.flight = Flight(path, limits)
+        # the drone as this node decides it; every camera process and the truth process fly a copy told the same
+        self.drone = DroneCopy(limits, None if path is None else Flight(path, limits))
         self._limits = limits
         vehicle_topic = ""
         if p("drone_source") == "redteam_truth":  # the vehicle's telemetry moves the drone, from its first sample
             if p("path_source") != "none":
                 raise ValueError("path_source: must be none with drone_source redteam_truth (the vehicle flies)")
             vehicle_topic = p("redteam_truth_topic")
-            follow_vehicle_truth(self, vehicle_topic, STATE_QOS, lambda t: setattr(self, "flight", t))
+            follow_vehicle(self, vehicle_topic, STATE_QOS, self._on_vehicle_sample)
         elif p("drone_source") != "plan":
             raise ValueError(f"drone_source: {p('drone_source')!r} is not plan or redteam_truth")
         self._camera_pubs: dict[str, object] = {}
@@ -189,12 +193,10 @@ class SimNode(Node):
     def _good(self, source: str) -> None:
         self.problems.pop(source, None)
 
-    def _drone_at(self, t: float) -> Drone | None:
-        if self.flight is None:
-            return None
-        p, v = self.flight.state(t)
-        yaw = math.atan2(v[1], v[0]) if np.hypot(v[0], v[1]) > 0.05 else 0.0
-        return Drone(p, yaw)
+    def _on_vehicle_sample(self, t: float, position: tuple, velocity: tuple) -> None:
+        self.drone.add_sample(t, position, velocity)
+        for camera in self.cameras.values():
+            camera.add_sample(t, position, velocity)
 
     def _on_path(self, msg: AttackerPath) -> None:
         if msg.site_hash != self.world.site_hash:
@@ -220,10 +222,9 @@ class SimNode(Node):
     def _fly(self, path: TimedPath) -> None:
         """The drone flies `path` from now on, here and in the truth process (the same path and instant)."""
         at = self._now()
-        if self.flight is None:
-            self.flight = Flight(path, self._limits)
-        else:
-            self.flight.set_path(path, at=at)
+        self.drone.tell(path, at)
+        for camera in self.cameras.values():
+            camera.tell(path, at)
         try:
             self._truth_pipe.send((path, at))
         except OSError as exc:  # the truth process is gone: /diagnostics says so
@@ -240,7 +241,7 @@ class SimNode(Node):
         noise of the seed, truth rows to the new folder."""
         p = lambda name: self.get_parameter(name).value  # noqa: E731
         self._limits = replace(self._limits, wind=(p("wind_x"), p("wind_y")), seed=p("seed"))
-        self.flight = None
+        self.drone.new_flight(self._limits)
         try:
             self._truth_pipe.send(self._limits)
         except OSError as exc:
@@ -249,14 +250,14 @@ class SimNode(Node):
         try:
             if self.truth_dir is not None:
                 self.truth_dir.mkdir(parents=True, exist_ok=True)
-            for index, (sid, camera) in enumerate(self.cameras.items()):
-                camera.new_flight(p("seed") + index, self.truth_dir / f"{sid}.csv" if self.truth_dir else None)
         except OSError as exc:
             self._problem(f"truth_log_dir: {self.truth_dir}: {exc.strerror}; no truth log", "truth_log_dir")
-            for index, camera in enumerate(self.cameras.values()):
-                camera.new_flight(p("seed") + index, None)
+            self.truth_dir = None
         else:
             self._good("truth_log_dir")
+        for sid, camera in self.cameras.items():
+            camera.new_flight(self._limits, p("seed") + self.slots[sid],
+                              self.truth_dir / f"{sid}.csv" if self.truth_dir else None)
         self.get_logger().info(f"new flight: seed {p('seed')}, wind ({p('wind_x'):.3f}, {p('wind_y'):.3f}) m/s, "
                                f"truth to {self.truth_dir}; the drone waits for a path")
 
@@ -287,13 +288,16 @@ class SimNode(Node):
             if name not in mounts:
                 self._problem(f"cameras: {name!r} is not a directional mount of plan {msg.plan_id}", "cameras")
         self.plan_id = msg.plan_id
+        starting = []
         for sid, mount in mounts.items():
             if wanted and sid not in wanted:
                 continue
             if sid in self.cameras:
                 self._move_camera(sid, mount, msg.plan_id)
-            else:
-                self._start_camera(sid, mount)
+            elif sid not in self.slots:  # a camera whose process ended stays down
+                starting += [camera] if (camera := self._start_camera(sid, mount)) else []
+        for camera in starting:  # forked one after the other, their starts waited for together
+            self._serve_camera(camera)
         self._write_cameras_file()  # once per plan, whole: a reader starting one driver per camera sees them all
 
     def _move_camera(self, sid: str, mount, plan_id: str) -> None:
@@ -313,43 +317,54 @@ class SimNode(Node):
         self.get_logger().info(f"camera {sid} moved for plan {plan_id}: mount={where[0]:.3f},{where[1]:.3f},"
                                f"{where[2]:.3f} home_heading={camera.setup.home_heading:.9f} (kept)")
 
-    def _start_camera(self, sid: str, mount) -> None:
+    def _start_camera(self, sid: str, mount) -> tuple[CameraProcess, tuple] | None:
+        """The camera's process forked (not yet serving), with its ports, or None (one line)."""
         p = lambda name: self.get_parameter(name).value  # noqa: E731
+        slot = self.slots.setdefault(sid, len(self.slots))
         height = self.world.mount_heights.get(sid, 4.0)
         setup = CameraSetup(sid, (mount.position.x, mount.position.y, height), mount.schedule.psi0,
                             mount.schedule.half_sweep, p("video_width"), p("video_height"), p("video_fps"),
-                            p("video_hfov"), p("counts_per_degree"), p("seed") + len(self.cameras))
+                            p("video_hfov"), p("counts_per_degree"), p("seed") + slot)
         home = self.homes.get(sid)
         why = "" if home is None else sweep_problem(home, setup.psi0, setup.half_sweep)
         if why:
             self._problem(f"camera_homes: {sid}: {why}; installed with the sweep's own home")
         elif home is not None:
             setup = replace(setup, installed_home=home)
-        port = p("base_port") + len(self.cameras) if p("base_port") else 0
-        rtsp_port = p("rtsp_base_port") + len(self.cameras) if p("rtsp_base_port") else 0
-        onvif_port = p("onvif_base_port") + len(self.cameras) if p("onvif_base_port") else 0
+        ports = tuple(p(name) + slot if p(name) else 0 for name in ("base_port", "rtsp_base_port", "onvif_base_port"))
         log = self.truth_dir / f"{sid}.csv" if self.truth_dir is not None else None
         if log is not None:
             log.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            camera = self._spawner.start(CameraOrder(setup, self.world, self.credentials, self.drone, log, ports,
+                                                     p("publish_images")))
+        except CameraStartError as exc:
+            self._problem(f"camera {sid}: {exc}")
+            return None
+        return camera, ports
+
+    def _serve_camera(self, started: tuple[CameraProcess, tuple]) -> None:
+        """A forked camera serving (its truth and images published as they come), or one line why not."""
+        p = lambda name: self.get_parameter(name).value  # noqa: E731
+        camera, (port, rtsp_port, onvif_port) = started
+        sid, setup = camera.setup.camera_id, camera.setup
+        try:
+            camera.wait_ready(CAMERA_START_TIMEOUT)
+        except CameraStartError as exc:
+            self._problem(f"camera {sid}: cannot serve on port {port} / RTSP {rtsp_port} / ONVIF {onvif_port}: {exc}")
+            return
         # one message per frame drawn, each needed by whoever matches frames to truth: STATE_QOS's newest 10
         # (0.7 s at 15 fps) would drop for good what a reader stalled longer on a loaded machine had not acked
-        pub = self.create_publisher(CameraTruth, f"/segame/sim/{sid}/truth", EVENT_QOS)
-        try:
-            camera = SimCamera(setup, self.world, self.credentials, self._drone_at, log,
-                               lambda *a, s=sid, q=pub: self._camera_truth(s, q, *a), port, rtsp_port, onvif_port)
-        except OSError as exc:
-            self._problem(f"camera {sid}: cannot serve on port {port} / RTSP {rtsp_port} / ONVIF {onvif_port}: "
-                          f"{exc.strerror}")
-            return
+        truth_pub = self.create_publisher(CameraTruth, f"/segame/sim/{sid}/truth", EVENT_QOS)
+        image_pub = (self.create_publisher(Image, f"/segame/sim/{sid}/image", IMAGE_QOS) if p("publish_images")
+                     else None)
+        frame_id = str(p("image_frame_id")).replace("{camera}", sid)
+        camera.listen(lambda *truth: self._camera_truth(sid, truth_pub, *truth),
+                      lambda t, image: self._publish_image(image_pub, frame_id, t, image))
         self.cameras[sid] = camera
-        if p("publish_images"):
-            image_pub = self.create_publisher(Image, f"/segame/sim/{sid}/image", IMAGE_QOS)
-            frame_id = str(p("image_frame_id")).replace("{camera}", sid)
-            threading.Thread(target=self._publish_images, args=(camera, image_pub, frame_id), name=f"images_{sid}",
-                             daemon=True).start()
-        self.get_logger().info(f"camera {sid} on {camera.url} rtsp {camera.rtsp.url()} onvif {camera.onvif_url} "
+        self.get_logger().info(f"camera {sid} on {camera.url} rtsp {camera.rtsp_url()} onvif {camera.onvif_url} "
                                f"home_heading={setup.home_heading:.9f} "
-                               f"mount={setup.mount[0]:.3f},{setup.mount[1]:.3f},{setup.mount[2]:.3f}")
+                               f"mount={setup.mount[0]:.3f},{setup.mount[1]:.3f},{setup.mount[2]:.3f} pid={camera.pid}")
 
     def _write_cameras_file(self) -> None:
         """Every serving camera's addresses and home heading, for whoever starts its driver and detector (a
@@ -357,8 +372,8 @@ class SimNode(Node):
         path = self.get_parameter("cameras_file").value
         if not path:
             return
-        cameras = {sid: {"address": cam.url, "onvif_address": cam.onvif_url, "rtsp_url": cam.rtsp.url(),
-                         "rtsp_sub_url": cam.rtsp.url("/h264Preview_01_sub"),
+        cameras = {sid: {"address": cam.url, "onvif_address": cam.onvif_url, "rtsp_url": cam.rtsp_url(),
+                         "rtsp_sub_url": cam.rtsp_url("/h264Preview_01_sub"),
                          "flv_path": "/flv?port=1935&app=bcs&stream=channel0_main.bcs&user={user}&password={password}",
                          "home_heading": float(cam.setup.home_heading), "mount": [float(x) for x in cam.setup.mount],
                          "width": cam.setup.width, "height": cam.setup.height, "hfov": float(cam.setup.hfov)}
@@ -385,42 +400,55 @@ class SimNode(Node):
         pub.publish(msg)
 
     @staticmethod
-    def _publish_images(camera: SimCamera, pub, frame_id: str) -> None:
-        """The camera's frames as they are drawn (one more stream of it, stamped with the instant each shows),
-        on its own thread: rendering never waits in the executor."""
-        video = camera.state.video
-        for _, image, t in video.paced_frames(camera.state.stopping, lambda: False, limit=math.inf):
-            height, width = image.shape[:2]
-            pub.publish(Image(header=Header(stamp=time_from_seconds(t), frame_id=frame_id), height=height,
-                              width=width, encoding="bgr8", is_bigendian=0, step=3 * width, data=image.tobytes()))
+    def _publish_image(pub, frame_id: str, t: float, image: np.ndarray) -> None:
+        """A frame its camera process sent (one more stream of it), stamped with the instant it shows."""
+        height, width = image.shape[:2]
+        pub.publish(Image(header=Header(stamp=time_from_seconds(t), frame_id=frame_id), height=height, width=width,
+                          encoding="bgr8", is_bigendian=0, step=3 * width, data=image.tobytes()))
+
+    def _reap_cameras(self) -> None:
+        """A camera whose process ended: one line, an ERROR on /diagnostics; the other cameras go on."""
+        for sid, camera in list(self.cameras.items()):
+            if camera.ended.is_set():
+                del self.cameras[sid]
+                camera.join(0.0)
+                self._problem(f"camera {sid}: its process (pid {camera.pid}) ended; the sim's other cameras go on, "
+                              "this one stays down", f"camera {sid}")
+                self._write_cameras_file()
 
     def _publish_diagnostics(self) -> None:
+        self._reap_cameras()
         level = ERROR if self.problems else (OK if self.cameras else WARN)
         message = "; ".join(self.problems.values()) if self.problems else (
             f"{len(self.cameras)} cameras serving" if self.cameras else "waiting for a plan for this site")
         if not self._truth.is_alive() and "truth" not in self.problems:
             self._problem(f"truth: the truth process ended (exit code {self._truth.exitcode}); no Odometry", "truth")
-        values = {"plan_id": self.plan_id, "site_hash": self.world.site_hash, "drone": self.flight is not None,
+        values = {"plan_id": self.plan_id, "site_hash": self.world.site_hash, "drone": self.drone.flight is not None,
                   "truth_process": self._truth.is_alive()}
         for sid, cam in self.cameras.items():
             values[f"{sid}.url"] = cam.url
             values[f"{sid}.streams"] = cam.active_streams
+            values[f"{sid}.pid"] = cam.pid
         self._diagnostics.publish(diagnostic_status("segame sim", "sim", level, message, values))
 
     def destroy_node(self) -> None:
+        for camera in self.cameras.values():  # told together, so their clients' streams end together
+            camera.stop()
+        for camera in self.cameras.values():
+            camera.join(CAMERA_STOP_TIMEOUT)
+        self._spawner.close()
         self._truth_pipe.close()  # the truth process ends when its pipe does
         self._truth.join(timeout=2.0)
         if self._truth.is_alive():
             self._truth.terminate()
-        for camera in self.cameras.values():
-            camera.stop()
         super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> None:
-    truth_pipe, truth_process = start_truth_process()
+    spawner = start_camera_spawner()  # first: the truth process closes its pipe, so only this process holds it
+    truth_pipe, truth_process = start_truth_process(inherited=(spawner.connection,))
     try:
-        run_node(lambda: SimNode(truth_pipe, truth_process), args=args)
+        run_node(lambda: SimNode(truth_pipe, truth_process, spawner), args=args)
     except (ValueError, OSError, KeyError, TypeError) as exc:  # site, credentials, parameters: one line
         print(f"sim: {type(exc).__name__ if isinstance(exc, (KeyError, TypeError)) else ''}{exc}", file=sys.stderr)
         sys.exit(2)

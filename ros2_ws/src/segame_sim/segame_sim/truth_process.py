@@ -2,8 +2,8 @@
 cameras' rendering and encoding (in one process they share one interpreter lock: a renderer preempted while
 holding it stalls the truth as long as the machine keeps it off a core).
 
-The process flies its own copy of the drone: the same Flight (a pure function of the paths and the instants
-they take effect, world/flight.py), told each new path with the instant the sim node gave its own, or the
+The process flies its own copy of the drone (world/drone_copy.py; a Flight is a pure function of the paths and
+the instants they take effect), told each new path with the instant the sim node gave its own, or the
 same vehicle telemetry (`drone_source: redteam_truth`), so its truth is the drone the cameras draw. It is
 forked before the sim starts ROS (a fork after rclpy.init would copy DDS threads' locks, and a fresh interpreter
 took seconds to import rclpy on a loaded machine), waits for its TruthSettings on the pipe, and ends when the
@@ -18,9 +18,10 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from multiprocessing.connection import Connection
 
+from .world.drone_copy import DroneCopy
 from .world.flight import Flight, FlightLimits, TimedPath
-from .world.vehicle_track import VehicleTrack
 
 
 @dataclass(frozen=True)
@@ -33,58 +34,35 @@ class TruthSettings:
     vehicle_topic: str = ""  # nav_msgs/Odometry of a vehicle to follow instead of flying paths
 
 
-def follow_vehicle_truth(node, topic: str, qos, on_first: Callable[[VehicleTrack], None]) -> VehicleTrack:
-    """A VehicleTrack fed by nav_msgs/Odometry on `topic` (the red team's /segame/redteam/truth); `on_first` is
-    called with it when its first sample arrives (before that there is no drone to draw)."""
+def follow_vehicle(node, topic: str, qos, on_sample: Callable[[float, tuple, tuple], None]) -> None:
+    """`on_sample(t [s], position [m], velocity [m/s])` for each nav_msgs/Odometry on `topic` (the red team's
+    /segame/redteam/truth), map frame; DroneCopy.add_sample takes them."""
     from nav_msgs.msg import Odometry
     from segame_common.time_conversions import seconds_from_time
 
-    track = VehicleTrack()
-
     def on_odometry(msg: Odometry) -> None:
         p, v = msg.pose.pose.position, msg.twist.twist.linear
-        first = track.empty
-        if track.add(seconds_from_time(msg.header.stamp), (p.x, p.y, p.z), (v.x, v.y, v.z)) and first:
-            on_first(track)
+        on_sample(seconds_from_time(msg.header.stamp), (p.x, p.y, p.z), (v.x, v.y, v.z))
 
     node.create_subscription(Odometry, topic, on_odometry, qos)
-    return track
 
 
-class _Drone:
-    """The drone as the sim node has it: None, a Flight told the node's (path, instant) pairs, or a track."""
-
-    def __init__(self, settings: TruthSettings) -> None:
-        self.limits = settings.limits
-        self.flight: Flight | VehicleTrack | None = None if settings.path is None else Flight(settings.path,
-                                                                                               settings.limits)
-
-    def new_flight(self, limits: FlightLimits) -> None:
-        """The sim's next flight: no drone until its first path, flown with `limits` from the path's start."""
-        self.limits, self.flight = limits, None
-
-    def tell(self, path: TimedPath, at: float) -> None:
-        if self.flight is None:
-            self.flight = Flight(path, self.limits)
-        else:
-            self.flight.set_path(path, at=at)
-
-
-def start_truth_process():
+def start_truth_process(inherited: tuple[Connection, ...] = ()):
     """The truth process, forked now (before rclpy.init, no thread running), and the sim's end of its pipe:
-    send it TruthSettings first, then (path, instant) pairs and the FlightLimits of each new flight."""
+    send it TruthSettings first, then (path, instant) pairs and the FlightLimits of each new flight. `inherited`:
+    the sim's ends of other pipes, closed in the fork so that only the sim holds them."""
     fork = multiprocessing.get_context("fork")
     ours, theirs = fork.Pipe()
-    process = fork.Process(target=serve_truth, args=(theirs, ours), name="sim_truth", daemon=True)
+    process = fork.Process(target=serve_truth, args=(theirs, (ours, *inherited)), name="sim_truth", daemon=True)
     process.start()
     theirs.close()
     return ours, process
 
 
-def serve_truth(conn, sims_end=None) -> None:
+def serve_truth(conn, sims_ends: tuple[Connection, ...] = ()) -> None:
     """The process' body: publish the drone's state at the settings' rate until told to stop."""
-    if sims_end is not None:
-        sims_end.close()  # the sim's end, inherited by the fork: closed here, so the sim's close ends this
+    for end in sims_ends:
+        end.close()  # the sim's ends, inherited by the fork: closed here, so the sim's close ends this
     import rclpy
     from nav_msgs.msg import Odometry
     from rclpy.executors import SingleThreadedExecutor
@@ -102,9 +80,9 @@ def serve_truth(conn, sims_end=None) -> None:
         return
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("sim_truth")
-    drone = _Drone(settings)
+    drone = DroneCopy(settings.limits, None if settings.path is None else Flight(settings.path, settings.limits))
     if settings.vehicle_topic:
-        follow_vehicle_truth(node, settings.vehicle_topic, STATE_QOS, lambda track: setattr(drone, "flight", track))
+        follow_vehicle(node, settings.vehicle_topic, STATE_QOS, drone.add_sample)
     publisher = node.create_publisher(Odometry, "/segame/sim/truth", STATE_QOS)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
@@ -143,7 +121,7 @@ def _spin(executor, stop: threading.Event) -> None:
         executor.spin_once(timeout_sec=0.1)
 
 
-def _read_paths(conn, drone: _Drone, stop: threading.Event) -> None:
+def _read_paths(conn, drone: DroneCopy, stop: threading.Event) -> None:
     """(path, instant) pairs, and FlightLimits that start a new flight, from the sim node until it closes the pipe
     or dies."""
     try:

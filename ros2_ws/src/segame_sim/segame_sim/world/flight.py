@@ -116,6 +116,18 @@ class Flight:
         self._switch_steps: list[int] = []  # the first grid step flown on each later path, increasing
         self._switch_paths: list[TimedPath] = []
 
+    def __getstate__(self) -> dict:
+        """Everything but the lock, copied under it: a Flight pickled to another process (a sim camera's) flies
+        on there as this one would, told the same (path, at) pairs."""
+        with self._lock:
+            state = {k: v.copy() if isinstance(v, (deque, list)) else v for k, v in self.__dict__.items()
+                     if k != "_lock"}
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._lock = threading.Lock()
+
     def set_path(self, path: TimedPath, at: float | None = None) -> None:
         """A new reference (a new plan, a new setpoint); the vehicle flies on from where it is. With `at` [s] the
         reference changes at the first grid step at or after it, and states integrated past that step are

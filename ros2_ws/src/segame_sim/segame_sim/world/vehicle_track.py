@@ -26,6 +26,16 @@ class VehicleTrack:
         self._times: deque[float] = deque(maxlen=VEHICLE_SAMPLES_KEPT)
         self._states: deque[np.ndarray] = deque(maxlen=VEHICLE_SAMPLES_KEPT)
 
+    def __getstate__(self) -> dict:
+        """The samples without the lock: a track pickled to another process (a sim camera's) answers as this one."""
+        with self._lock:
+            return {"times": list(self._times), "states": list(self._states)}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__()
+        self._times.extend(state["times"])
+        self._states.extend(state["states"])
+
     def add(self, t: float, position, velocity) -> bool:
         """One sample; False (ignored) when non-finite or older than the newest."""
         state = np.array([*position, *velocity], dtype=float)
