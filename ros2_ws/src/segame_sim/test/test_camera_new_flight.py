@@ -1,6 +1,7 @@
 """A serving camera told the next flight (a seed, a truth log) or moved to another plan's mount draws what a
-camera started afresh with those draws, and the truth process' drone starts the next flight from the path's
-first point, as a fresh one: the trial flies its flights in one running facility on this."""
+camera started afresh with those draws, and a copy of the drone (the truth process', a camera process') starts
+the next flight from the path's first point, as a fresh one: the trial flies its flights in one running facility
+on this."""
 
 import csv
 import math
@@ -9,7 +10,7 @@ import numpy as np
 from segame_sim.fakes.pan_model import PanModel, PanModelConfig
 from segame_sim.fakes.video import CameraVideo, VideoConfig
 from segame_sim.plan_cameras import CameraSetup, SimCamera
-from segame_sim.truth_process import TruthSettings, _Drone
+from segame_sim.world.drone_copy import DroneCopy
 from segame_sim.world.flight import Flight, FlightLimits, TimedPath
 from segame_sim.world.objects import Drone, Prism
 from segame_sim.world.site import World
@@ -66,9 +67,10 @@ def test_a_camera_moves_only_to_a_sweep_its_pan_range_reaches_from_its_home():
         camera.stop()
 
 
-def test_the_truth_drone_starts_the_next_flight_from_its_path_as_a_fresh_flight():
+def test_a_drone_copy_starts_the_next_flight_from_its_path_as_a_fresh_flight():
+    """As the truth process' and each camera process' copy do."""
     path = TimedPath(np.array([100.0, 110.0]), np.array([[0.0, 0.0, 3.0], [10.0, 0.0, 3.0]]))
-    drone = _Drone(TruthSettings(50.0, "map", "drone", FlightLimits(), path))
+    drone = DroneCopy(FlightLimits(), Flight(path, FlightLimits()))
     drone.flight.state(105.0)
     limits = FlightLimits(wind=(0.5, -0.25), seed=9)
     nxt = TimedPath(np.array([200.0, 210.0]), np.array([[-5.0, 4.0, 3.0], [5.0, 4.0, 3.0]]))
