@@ -83,7 +83,8 @@ class SimNode(Node):
         self.frame_id, self.altitude = p("frame_id"), p("altitude")
         self.truth_dir = Path(p("truth_log_dir")) if p("truth_log_dir") else None
         self.cameras: dict[str, CameraProcess] = {}
-        self.slots: dict[str, int] = {}  # camera -> its index (ports, seed), kept when its process ends
+        self.slots: dict[str, int] = {}  # camera -> its index (ports, seed), from its first start
+        self.down: set[str] = set()  # cameras whose process ended: not started again
         self.homes = camera_homes(p("camera_homes"))
         self.problems: dict[str, str] = {}  # input -> its newest problem; good input of that kind clears it
         self.plan_id = ""
@@ -294,8 +295,10 @@ class SimNode(Node):
                 continue
             if sid in self.cameras:
                 self._move_camera(sid, mount, msg.plan_id)
-            elif sid not in self.slots:  # a camera whose process ended stays down
-                starting += [camera] if (camera := self._start_camera(sid, mount)) else []
+            elif sid not in self.down:
+                started = self._start_camera(sid, mount)
+                if started is not None:
+                    starting.append(started)
         for camera in starting:  # forked one after the other, their starts waited for together
             self._serve_camera(camera)
         self._write_cameras_file()  # once per plan, whole: a reader starting one driver per camera sees them all
@@ -411,6 +414,7 @@ class SimNode(Node):
         for sid, camera in list(self.cameras.items()):
             if camera.ended.is_set():
                 del self.cameras[sid]
+                self.down.add(sid)
                 camera.join(0.0)
                 self._problem(f"camera {sid}: its process (pid {camera.pid}) ended; the sim's other cameras go on, "
                               "this one stays down", f"camera {sid}")
