@@ -4,9 +4,10 @@
 Per core: frames rendered, and rendered + H.264-encoded (libx264 through PyAV), per second at 640x360,
 1280x720 and 1920x1080, a busy scene (clutter on, panning 6 deg/s):
   python scripts/bench/bench_sim.py [--frames 60] [--cpu 0]
-Live (`--live`): the facility's cameras as the sim node serves them (segame_sim.plan_cameras.SimCamera, one
-process, every core it may use), each read over RTSP by its own decoding process (OpenCV's FFmpeg, as a
-detector reads it); frames per second each client receives, and the CPU the camera process used:
+Live (`--live`): fake cameras (segame_sim.plan_cameras.SimCamera) all in this one process, every core it may
+use, each read over RTSP by its own decoding process (OpenCV's FFmpeg, as a detector reads it); frames per
+second each client receives, and the CPU the camera process used (the sim node gives each camera a process of
+its own: bench_sim_truth.py measures that):
   python scripts/bench/bench_sim.py --live [--cameras 3] [--size 1280x720] [--fps 15] [--seconds 30]
 """
 
