@@ -1,7 +1,7 @@
 """Each simulated camera in a process of its own: its whole fake RLC-823A (HTTP API, ONVIF, RTSP, HTTP-FLV, Snap;
 plan_cameras.SimCamera), so that its renders and encodes hold no other camera's interpreter lock, nor the sim
-node's (in one process, three cameras and the node's DDS side shared one lock: 0.2-1.5 of 10 fps per camera
-beside other work).
+node's (three cameras sharing the node's process served 2.0-2.5 of 10 fps to each client beside two busy loops,
+each in its own 3.6-4.8: docs/sim.md, "Processes").
 
 A spawner is forked before the sim starts ROS (start_camera_spawner: a fork after rclpy.init would copy DDS
 threads' locks, and a fresh interpreter takes seconds to import the renderer on a loaded machine); it forks one
