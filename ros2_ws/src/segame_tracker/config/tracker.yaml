@@ -24,4 +24,5 @@
     retrodiction_window: 5.0    # [s] a later sighting is filtered at its capture time, back this far
     max_pending: 5000
     max_future: 1.0             # [s]
+    coast_frames: 6             # a cued track outlives lost_timeout by up to this many of its camera's frames
     cue_cameras: 1              # cameras of the plan cueing at once (docs/tracker.md)

@@ -35,6 +35,10 @@ class TrackerConfig:
     single_camera_hold: float = setting(
         2.0, "a 3-D track that only one camera has updated for this long is a ray again (range unknown): one "
              "camera's angles alone let the filter's range walk, even onto the camera [s]", 0.0, 600.0)
+    coast_frames: int = setting(
+        6, "a cued track is kept on its prediction past lost_timeout while the sightings it misses are at most this "
+           "many of its cue camera's frame intervals (the camera's recent interval between sightings), and while "
+           "its predicted bearing's gate from that camera still fits in the camera's view [-]", 1, 1000)
     confirm_updates: int = setting(
         10, "sightings a 3-D track takes, from at least two cameras, before it is confirmed [-]", 1, 100000)
     max_misses: int = setting(

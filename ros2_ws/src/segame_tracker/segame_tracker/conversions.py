@@ -7,11 +7,11 @@ import math
 import numpy as np
 from geometry_msgs.msg import Point, Vector3
 from segame_common.time_conversions import seconds_from_time, time_from_seconds
-from segame_msgs.msg import FusedTrack, FusedTrackArray, SensorMountArray
+from segame_msgs.msg import FusedTrack, FusedTrackArray, SensorMountArray, SensorSpec
 from segame_msgs.msg import Sighting as SightingMsg
 from std_msgs.msg import Header
 
-from .tracker import FUSED, Sighting, TrackState
+from .tracker import FULL_VIEW, FUSED, Sighting, TrackState
 
 
 def sighting_from_msg(msg: SightingMsg) -> Sighting:
@@ -30,6 +30,20 @@ def mounts_from_plan(msg: SensorMountArray) -> dict[str, np.ndarray]:
             raise ValueError(f"mounts[{i}].sensor_id: {m.sensor_id!r} repeats")
         mounts[m.sensor_id] = np.array(p, dtype=float)
     return mounts
+
+
+def views_from_plan(msg: SensorMountArray) -> dict[str, float]:
+    """Every mount's full horizontal view [rad] (an omni sensor's FULL_VIEW); ValueError naming the first directional
+    one whose `spec.fov` is not inside (0, 2 pi]."""
+    views: dict[str, float] = {}
+    for i, m in enumerate(msg.mounts):
+        if m.spec.kind == SensorSpec.KIND_OMNI:
+            views[m.sensor_id] = FULL_VIEW
+            continue
+        if not (math.isfinite(m.spec.fov) and 0.0 < m.spec.fov <= FULL_VIEW):
+            raise ValueError(f"mounts[{i}].spec.fov: {m.spec.fov!r} is not inside (0, 2 pi]")
+        views[m.sensor_id] = float(m.spec.fov)
+    return views
 
 
 def track_to_msg(state: TrackState, header: Header, plan_id: str) -> FusedTrack:

@@ -19,7 +19,10 @@ sighting's capture time and filters it and every later one again in capture orde
 filtering them in order would have given), as far back as `retrodiction_window`. A track that
 no sighting updates for `lost_timeout` ends, as does a 3-D track whose position sigma exceeds
 `max_position_sigma`; one that only one camera has updated for `single_camera_hold` becomes a ray
-track again (that camera's last ray), to be promoted anew when another camera sees it.
+track again (that camera's last ray), to be promoted anew when another camera sees it. A cued track is coasted on
+its prediction past `lost_timeout` while its gap is at most `coast_frames` of its cue camera's frame intervals (a
+detector judging one frame a second misses two in a row often) and, if 3-D, while the gate of its predicted bearing
+from that camera still fits in the camera's view (`_coasting`).
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ import numpy as np
 
 from . import kalman
 from .config import TrackerConfig
-from .geometry import Ray, chi2_quantile, direction, triangulate
+from .geometry import Ray, angle_jacobian, chi2_quantile, direction, triangulate
 
 RAY = 0
 FUSED = 1
@@ -44,6 +47,8 @@ PREGATE = 4.0  # a track whose NIS linearised at its prediction exceeds the gate
 # [s] a camera's latency (its sightings' arrival less capture) is its detector's and link's, not the drone's:
 # it is remembered this long across the gaps between its detections
 LATENCY_MEMORY = 10.0
+FRAME_MEMORY = 20  # a camera's frame interval is the median over its newest this many distinct capture times
+FULL_VIEW = 2.0 * math.pi  # [rad] a camera whose view the plan does not give: no frame bounds its cued track
 COUNTERS = ("received", "filtered", "other_plan", "unknown_camera", "invalid", "wrong_frame", "late", "future",
             "pending_full", "gate_miss", "unlinked", "track_cap", "started", "promoted", "joined", "handovers",
             "demoted", "ended", "refiltered")
@@ -135,6 +140,7 @@ class FusedTracker:
         self.cfg = config or TrackerConfig()
         self.plan_id: str | None = None
         self.mounts: dict[str, np.ndarray] = {}
+        self.views: dict[str, float] = {}  # camera -> its full horizontal field of view [rad]
         self.tracks: dict[int, Track] = {}
         self.counts = dict.fromkeys(COUNTERS, 0)
         self.last_problem = ""
@@ -147,13 +153,16 @@ class FusedTracker:
         self._horizon = -math.inf  # [s] sightings up to here are filtered
         self._newest: dict[str, float] = {}  # camera -> newest stamp queued [s]
         self._latency: dict[str, deque[tuple[float, float]]] = {}  # camera -> (when, came less stamp) [s] lately
+        self._frames: dict[str, deque[float]] = {}  # camera -> its newest distinct capture times [s]
         self.nis_sum, self.nis_count = 0.0, 0  # over every update of a 3-D track (chi-square, 2 dof, if honest)
         self._gate2 = chi2_quantile(self.cfg.gate_probability, 2)
         self._gate1 = chi2_quantile(self.cfg.gate_probability, 1)
 
     # ---- input -------------------------------------------------------------------------------------
-    def set_plan(self, plan_id: str, mounts: dict[str, np.ndarray]) -> None:
-        """The plan sightings must name, and its camera mounts [m]. A new plan ends every track."""
+    def set_plan(self, plan_id: str, mounts: dict[str, np.ndarray], views: dict[str, float] | None = None) -> None:
+        """The plan sightings must name, its camera mounts [m] and their full horizontal views [rad] (a cued track
+        is coasted while its predicted bearing fits in its camera's view; none given: FULL_VIEW). A new plan ends
+        every track."""
         if plan_id != self.plan_id:
             for tid in list(self.tracks):
                 self._end(tid)
@@ -161,6 +170,7 @@ class FusedTracker:
             self._pending.clear()
         self.plan_id = plan_id
         self.mounts = {k: np.asarray(v, dtype=float).reshape(3) for k, v in mounts.items()}
+        self.views = {k: float((views or {}).get(k, FULL_VIEW)) for k in self.mounts}
 
     def add(self, s: Sighting, now: float, frame_problem: str = "") -> str:
         """Queue one sighting: '' when queued, else the counter it was refused under (`last_problem` names
@@ -187,7 +197,19 @@ class FusedTracker:
         latency.append((now, now - s.t))
         while latency[0][0] < now - LATENCY_MEMORY:
             latency.popleft()
+        frames = self._frames.setdefault(s.camera_id, deque(maxlen=FRAME_MEMORY))
+        if s.t not in frames:
+            frames.append(s.t)
         return ""
+
+    def frame_interval(self, camera: str) -> float:
+        """[s] the median interval between `camera`'s newest distinct capture times (the frames its detector judged
+        and found something in), 0 while fewer than two are known."""
+        frames = self._frames.get(camera)
+        if not frames or len(frames) < 2:
+            return 0.0
+        gaps = np.diff(np.sort(np.fromiter(frames, dtype=float)))
+        return float(np.median(gaps))
 
     @property
     def pending(self) -> int:
@@ -362,13 +384,17 @@ class FusedTracker:
             return None
         nis = kalman.gate_angles(np.array([b.x for b in bases]), np.array([b.p for b in bases]),
                                  np.array([s.t - b.t for b in bases]), self.cfg.process_noise, origin, z, r)
+        tried = False
         for j in np.argsort(nis):
             if nis[j] > PREGATE * self._gate2:
                 break
+            tried = True
             track = fused[int(j)]
             steps, final = self._update(track, s, origin, z, r)
             if final <= self._gate2:
                 return track, steps, final
+        if tried:  # near a 3-D track but outside its gate: a false blob beside the drone, or another drone
+            self.counts["gate_miss"] += 1
         return None
 
     def _promote(self, s: Sighting, ray: Ray, own: Track | None, key: tuple[str, int]) -> bool:
@@ -434,17 +460,39 @@ class FusedTracker:
             self._ended.append(track_id)
             self.counts["ended"] += 1
 
+    def _cue_window(self, camera: str) -> float:
+        """[s] how long a track cued to `camera` may go without a sighting: `coast_frames` of its frame interval,
+        never less than `lost_timeout`."""
+        return max(self.cfg.lost_timeout, self.cfg.coast_frames * self.frame_interval(camera))
+
+    def _coasting(self, track: Track, gap: float) -> bool:
+        """Whether a cued `track` unseen for `gap` [s] is kept on its prediction: the gap is within its cue camera's
+        `_cue_window`, and (3-D) the gate of its predicted bearing from that camera is within half the camera's
+        view, so that the camera pointed at the prediction still has the drone in frame."""
+        camera = track.cue_camera
+        if not camera or camera not in self.mounts or gap > self._cue_window(camera):
+            return False
+        if track.kind != FUSED:
+            return True
+        q = self.cfg.process_noise
+        position = track.x[0:3] + gap * track.x[3:6]
+        bearing_row = angle_jacobian(position[None, :], self.mounts[camera])[0][0]
+        variance = float(bearing_row @ kalman.position_covariance(track.p, gap, q) @ bearing_row)
+        return math.sqrt(self._gate2 * variance) <= 0.5 * self.views[camera]
+
     def _end_lost(self) -> None:
         limit = self.cfg.max_position_sigma ** 2
         for tid, track in list(self.tracks.items()):
-            lost = self._horizon - track.t > self.cfg.lost_timeout
+            gap = self._horizon - track.t
+            lost = gap > self.cfg.lost_timeout and not self._coasting(track, gap)
             if not lost and track.kind == FUSED:
-                p = kalman.position_covariance(track.p, self._horizon - track.t, self.cfg.process_noise)
+                p = kalman.position_covariance(track.p, gap, self.cfg.process_noise)
                 lost = float(np.trace(p)) > limit and float(np.max(np.linalg.eigvalsh(p))) > limit
             if lost:
                 self._end(tid)
-            elif track.kind == FUSED and len(self._contributing(track, self._horizon,
-                                                                self.cfg.single_camera_hold)) < 2:
+            elif track.kind == FUSED and len(self._contributing(track, track.t, self.cfg.single_camera_hold)) < 2:
+                # its newest updates, over single_camera_hold, are one camera's alone (a track no camera updates
+                # is coasting on its prediction: nothing walks its range)
                 camera = max(track.seen, key=track.seen.get)
                 track.kind, track.ray, track.ray_camera, track.x, track.p = RAY, track.rays[camera], camera, None, None
                 track.steps = []
@@ -455,11 +503,13 @@ class FusedTracker:
 
     def _assign_cues(self) -> None:
         """The cue policy (docs/tracker.md): a confirmed 3-D track is given the nearest camera that sees
-        it, while fewer than `cue_cameras` cameras cue; a camera keeps its cue while it still sees it."""
+        it, while fewer than `cue_cameras` cameras cue; a camera keeps its cue while it still sees it (within its
+        `_cue_window`: the frames its detector may miss in a row)."""
         busy = set()
         for track in self.tracks.values():
-            if track.cue_camera and track.cue_camera in self._contributing(track, self._horizon):
-                busy.add(track.cue_camera)
+            camera = track.cue_camera
+            if camera and camera in self._contributing(track, self._horizon, self._cue_window(camera)):
+                busy.add(camera)
             else:
                 track.cue_camera = ""
         for track in sorted(self.tracks.values(), key=lambda t: t.created):

@@ -20,7 +20,7 @@ from segame_msgs.msg import FusedTrackArray, SensorMountArray, SightingArray
 from std_msgs.msg import Header
 
 from .config import TrackerConfig
-from .conversions import mounts_from_plan, sighting_from_msg, tracks_message
+from .conversions import mounts_from_plan, sighting_from_msg, tracks_message, views_from_plan
 from .tracker import FUSED, FusedTracker
 
 PROBLEM_LOG_PERIOD = 5.0  # [s] at most one line per refused-input kind this often
@@ -61,13 +61,13 @@ class TrackerNode(Node):
                                     f"tracker's frame {self.frame_id!r}; keeping plan {self.core.plan_id}")
             return
         try:
-            mounts = mounts_from_plan(msg)
+            mounts, views = mounts_from_plan(msg), views_from_plan(msg)
         except ValueError as exc:
             self.get_logger().error(f"plan {msg.plan_id}: {exc}; keeping plan {self.core.plan_id}")
             return
         if msg.plan_id != self.core.plan_id:
             self.get_logger().info(f"plan {msg.plan_id}: {len(mounts)} mounts")
-        self.core.set_plan(msg.plan_id, mounts)
+        self.core.set_plan(msg.plan_id, mounts, views)
 
     def _on_sightings(self, msg: SightingArray) -> None:
         now = self._now()
