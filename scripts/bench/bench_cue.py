@@ -16,6 +16,16 @@ followed one: it dropped them). Central third: |bearing of the drone - pan| <= 8
 the first instant after the cue's end from which |pan - psi(t)| stays within 1 deg for 2 s.
 
     python scripts/bench/bench_cue.py                # ~1 min of CPU
+    python scripts/bench/bench_cue.py --chain --fps 1.25 --coast-frames 1 6
+
+`--chain`: the loop closed through the tracker. The cued camera and a second one fixed 20 m south, facing the
+drone's crossing, judge `--fps` frames a second each (a loaded detector on the sim: 1-2), every frame in which the
+drone is inside the camera's view (its true pan on the axis) reported with probability `--p-detect`, at the
+detector's stated 1-sigmas (segame_tracker.synthetic), `--latency` s after capture; segame_tracker's core filters
+them (its defaults, `coast_frames` as given) and its tracks, predicted to now at 10 Hz, are what the driver cues on.
+The cue starts when the tracker confirms the track and names this camera; its time runs until it ends (its
+`cue_max_time`, the track's end, or the tracker moving it). Central third of the cue's time, as above, and how
+each cue ended.
 """
 
 from __future__ import annotations
@@ -31,8 +41,12 @@ from segame_ptz.cue import ON_CONFIRM, Cue, CueConfig, CueRay, CueTrack
 from segame_ptz.driver import MountFrame, PtzDriver
 from segame_sim.fakes.pan_model import PanModel, PanModelConfig
 from segame_testing.rejoin import Rejoin
+from segame_tracker.config import TrackerConfig
+from segame_tracker.synthetic import detector_sigmas
+from segame_tracker.tracker import FUSED, FusedTracker, Sighting, TrackState
 
-HFOV = math.radians(87.0)
+HFOV = math.radians(87.0)  # --hfov
+VFOV = math.radians(49.0)
 RATE = 20.0  # [Hz] the driver's control loop
 HELD = 2.0  # [s]
 
@@ -128,6 +142,105 @@ def run(speed: float, distance: float, cue_time: float, noise: float, seed: int,
     return float(np.mean(off <= HFOV / 6)), math.degrees(float(off.max())), rejoin.back_at - end, rejoin.rms_degrees()
 
 
+def as_cue_track(state: TrackState) -> CueTrack:
+    """A published track as the driver reads it (segame_ptz.cue.cue_track_from_msg without the message)."""
+    if state.kind == FUSED:
+        return CueTrack(state.track_id, state.t, state.position, state.velocity, state.confirmed, state.cue_camera)
+    ray = state.ray
+    return CueTrack(state.track_id, state.last_update, np.zeros(3), np.zeros(3), state.confirmed, state.cue_camera,
+                    CueRay(ray.origin, ray.bearing, ray.elevation))
+
+
+def sighted(origin: np.ndarray, pan: float, position: np.ndarray, t: float, camera: str,
+            rng: np.random.Generator) -> Sighting | None:
+    """The drone as `camera` at `origin` panned to `pan` [rad, map] reports it at `t`, or None when out of view."""
+    d = position - origin
+    bearing, elevation = math.atan2(d[1], d[0]), math.atan2(d[2], math.hypot(d[0], d[1]))
+    if abs(wrap_angle(bearing - pan)) > HFOV / 2 or abs(elevation) > VFOV / 2:
+        return None
+    sb, se = detector_sigmas()
+    return Sighting(t, camera, "bench", wrap_angle(bearing + sb * rng.normal()), elevation + se * rng.normal(), sb,
+                    se, 1)
+
+
+def run_chain(speed: float, distance: float, fps: float, coast_frames: int, p_detect: float, latency: float,
+              seed: int, seconds: float = 60.0, period: float = 40.0) -> tuple[float, list[tuple[float, str]]]:
+    """(central-third fraction over every cue's time, [(duration [s], why it ended)] per cue) with the tracker in
+    the loop (`--chain`)."""
+    rng = np.random.default_rng(seed)
+    clock = Clock()
+    cal = reolink_default("cam")
+    model = PanModel(PanModelConfig(counts_per_degree=cal.counts_per_degree, start_pan=180.0), clock=clock)
+    frame = MountFrame(home_heading=math.pi, clockwise=True)
+    schedule = PanSchedule(0.0, math.radians(60.0), period, 0.0)
+    driver = PtzDriver(lambda: AxisCamera(model, cal.counts_per_degree), cal, frame, lambda level, msg: None)
+    driver.set_schedule(schedule)
+    mounts = {"cam": np.array([0.0, 0.0, 4.0]), "other": OTHER_MOUNT}
+    driver.cue = Cue("cam", CueConfig(mode=ON_CONFIRM))
+    driver.cue.set_mount(mounts["cam"])
+    tracker = FusedTracker(TrackerConfig(coast_frames=coast_frames))
+    tracker.set_plan("bench", mounts, {c: HFOV for c in mounts})
+    start_bearing = math.radians(20.0)
+    p0 = np.array([distance * math.cos(start_bearing), distance * math.sin(start_bearing), 12.0])
+    v = speed * np.array([-math.sin(start_bearing), math.cos(start_bearing), 0.0])
+    other_heading = math.atan2(p0[1] - OTHER_MOUNT[1], p0[0] - OTHER_MOUNT[0])
+    next_frame = {"cam": 0.0, "other": 0.37 / fps}
+    queue: list[tuple[float, Sighting]] = []
+    inside, cues, started = [], [], None
+    for k in range(int(seconds * RATE)):
+        t = clock.t = k / RATE
+        position = p0 + v * t
+        pan = frame.to_map(model.pan_degrees())
+        for camera, heading in (("cam", pan), ("other", other_heading)):
+            if t >= next_frame[camera]:
+                next_frame[camera] += 1.0 / fps
+                s = sighted(mounts[camera], heading, position, t, camera, rng)
+                if s is not None and rng.random() < p_detect:
+                    queue.append((t + latency, s))
+        if k % 2 == 0:
+            for _, s in [q for q in queue if q[0] <= t]:
+                tracker.add(s, t)
+            queue = [q for q in queue if q[0] > t]
+            tracker.advance(t)
+            states, ended = tracker.snapshot(t)
+            for state in states:
+                driver.cue.offer(as_cue_track(state), t)
+            for track_id in ended:
+                driver.cue.track_ended(track_id, t, period)
+        driver.tick(t)
+        if driver.cue.active is not None:
+            started = t if started is None else started
+            inside.append(abs(wrap_angle(math.atan2(position[1], position[0]) - pan)) <= HFOV / 6)
+        elif started is not None:
+            cues.append((t - started, driver.cue.last_end))
+            started = None
+    if started is not None:
+        cues.append((seconds - started, "the flight's end"))
+    return (float(np.mean(inside)) if inside else math.nan), cues
+
+
+def main_chain(args: argparse.Namespace) -> None:
+    distance = 15.0 if args.near else 25.0
+    print(f"tracker in the loop: drone {distance:.0f} m out, both cameras judging {args.fps:g} frames/s, p_detect "
+          f"{args.p_detect:g}, sightings {args.latency:g} s after capture, view {math.degrees(HFOV):.0f} deg")
+    for coast in args.coast_frames:
+        for speed in args.speeds:
+            shares, cues = [], []
+            for seed in range(args.seeds):
+                share, these = run_chain(speed, distance, args.fps, coast, args.p_detect, args.latency, seed)
+                if these:
+                    shares.append((share, sum(d for d, _ in these)))
+                cues += these
+            total = sum(w for _, w in shares)
+            share = sum(s * w for s, w in shares) / total if total else math.nan
+            ends: dict[str, int] = {}
+            for _, why in cues:
+                ends[why] = ends.get(why, 0) + 1
+            print(f"coast_frames {coast}, {speed:.1f} m/s: {len(cues)} cues over {args.seeds} flights, {total:.1f} s "
+                  f"cued, {100 * share:.1f}% of it in the central third; mean cue {total / max(len(cues), 1):.1f} s; "
+                  f"ended: " + "; ".join(f"{n} x {why}" for why, n in sorted(ends.items())), flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cue-time", type=float, default=15.0)
@@ -138,8 +251,21 @@ def main() -> None:
                     help="the track a ray for --ray-time s after every --fused-time s: whose ray, or none offered")
     ap.add_argument("--fused-time", type=float, default=3.0, help="[s]")
     ap.add_argument("--ray-time", type=float, default=5.0, help="[s]")
+    ap.add_argument("--chain", action="store_true", help="the tracker in the loop (the docstring's --chain)")
+    ap.add_argument("--fps", type=float, default=1.25, help="[Hz] --chain: frames each detector judges a second")
+    ap.add_argument("--p-detect", type=float, default=0.8, help="--chain: a frame with the drone in view reports it")
+    ap.add_argument("--latency", type=float, default=0.5, help="[s] --chain: sightings come this long after capture")
+    ap.add_argument("--coast-frames", type=int, nargs="+", default=[1, 6], help="--chain: the tracker's coast_frames")
+    ap.add_argument("--seeds", type=int, default=5, help="--chain: flights per speed and coast_frames")
+    ap.add_argument("--hfov", type=float, default=87.0, help="[deg] the cameras' horizontal view")
     args = ap.parse_args()
+    global HFOV, VFOV
+    HFOV, VFOV = math.radians(args.hfov), math.radians(args.hfov) * 9 / 16
     t0 = time.process_time()
+    if args.chain:
+        main_chain(args)
+        print(f"CPU {time.process_time() - t0:.1f} s")
+        return
     distance = 15.0 if args.near else 25.0
     print(f"drone {distance:.0f} m out, cue {args.cue_time:.0f} s, track noise {args.noise} m, m/s; sweep period 40 s"
           + (f"; a ray ({args.rays}) {args.ray_time:g} s after every {args.fused_time:g} s of 3-D track"

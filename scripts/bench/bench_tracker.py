@@ -38,6 +38,7 @@ import numpy as np
 from scipy import stats
 from segame_planner.bilevel import solve_game
 from segame_planner.site import bundled_site, load_site
+from segame_tracker import kalman
 from segame_tracker.config import TrackerConfig
 from segame_tracker.synthetic import SweepCamera, constant_velocity_truth, detector_sigmas, observe
 from segame_tracker.tracker import FUSED, FusedTracker, Sighting
@@ -84,10 +85,47 @@ def arrival_times(seen: list, rng: np.random.Generator) -> list[tuple[float, int
     return sorted(out)
 
 
+def with_false_blobs(seen: list, rng: np.random.Generator, rate: float, offset: float) -> tuple[list, set[int]]:
+    """`seen` with, beside a `rate` fraction of its sightings, a false blob in the same frame under the same detector
+    track, `offset` [rad] above the drone at its bearing (seed 101's cam_west on the live chain: 45 px, 2.25 deg);
+    and the ids of the false blobs' Sighting objects."""
+    out, false = [], set()
+    for o in seen:
+        out.append(o)
+        if rng.random() < rate:
+            s = o.sighting
+            blob = Sighting(s.t, s.camera_id, s.plan_id, s.bearing, s.elevation + offset, s.bearing_sigma,
+                            s.elevation_sigma, s.detector_track)
+            out.append(type(o)(blob, o.truth))
+            false.add(id(blob))
+    return out, false
+
+
+def innovations(tracker: FusedTracker, into: dict, false: set[int]) -> None:
+    """Every update of every 3-D track into `into`, keyed (track, capture time, camera, arrival): (NIS, log det 2 pi S
+    with S from the state before it, whether its sighting is a false blob)."""
+    q = tracker.cfg.process_noise
+    for track in tracker.tracks.values():
+        if track.kind != FUSED:
+            continue
+        for before, step in zip(track.steps, track.steps[1:], strict=False):
+            s = step.sighting
+            if s is None:
+                continue
+            x, p = kalman.predict(before.x, before.p, step.t - before.t, q)
+            h = kalman.angle_jacobian(x[None, 0:3], tracker.mounts[s.camera_id])[0]
+            innovation = h @ p[0:3, 0:3] @ h.T + np.diag([s.bearing_sigma ** 2, s.elevation_sigma ** 2])
+            into[(track.track_id, step.t, s.camera_id, id(s))] = (
+                step.nis, float(np.linalg.slogdet(2 * math.pi * innovation)[1]), id(s) in false)
+
+
 def fly(tracker: FusedTracker, cameras: list[SweepCamera], times: np.ndarray, states: np.ndarray,
-        rng: np.random.Generator) -> list[dict]:
-    """Run the tracker over one flight; one record per tick at which it holds a 3-D track."""
+        rng: np.random.Generator, blobs: tuple[float, float] = (0.0, 0.0)) -> list[dict]:
+    """Run the tracker over one flight; one record per tick at which it holds a 3-D track (the last also holds the
+    flight's updates, `innovations`, and its false blobs' count). `blobs`: (rate, offset) of with_false_blobs."""
     seen = observe(cameras, times, states[:, 0:3], rng, PLAN)
+    seen, false = with_false_blobs(seen, rng, *blobs) if blobs[0] > 0 else (seen, set())
+    updates: dict = {}
     arrivals = arrival_times(seen, rng)
     mounts = {c.camera_id: np.array(c.position) for c in cameras}
     tracker.set_plan(PLAN, mounts)
@@ -100,6 +138,7 @@ def fly(tracker: FusedTracker, cameras: list[SweepCamera], times: np.ndarray, st
             tracker.add(seen[arrivals[a][1]].sighting, now)
             a += 1
         tracker.advance(now)
+        innovations(tracker, updates, false)
         tau = now - cfg.reorder_delay
         filtered, _ = tracker.snapshot(tau)
         published, _ = tracker.snapshot(now)
@@ -123,7 +162,8 @@ def fly(tracker: FusedTracker, cameras: list[SweepCamera], times: np.ndarray, st
     if out:
         out[-1].update(nis_sum=getattr(tracker, "nis_sum", 0.0), nis_count=getattr(tracker, "nis_count", 0),
                        late=tracker.counts["late"], refiltered=tracker.counts.get("refiltered", 0),
-                       received=tracker.counts["received"])
+                       received=tracker.counts["received"], updates=updates, false_blobs=len(false),
+                       gate_miss=tracker.counts["gate_miss"])
     return out
 
 
@@ -143,15 +183,20 @@ def cv_flights(cams: list[SweepCamera], runs: int, q: float, seed: int) -> list[
     return out
 
 
-def path_flights(cams: list[SweepCamera], path: np.ndarray, speed: float, runs: int, seed: int,
-                 altitude: float = 8.0) -> list[list[dict]]:
-    """Flights along the polyline `path` (k, 2) at `speed` [m/s] and `altitude` [m], the tracker's defaults."""
-    rng = np.random.default_rng(seed)
+def path_states(path: np.ndarray, speed: float, altitude: float = 8.0) -> tuple[np.ndarray, np.ndarray]:
+    """Times (n,) and states (n, 6) along the polyline `path` (k, 2) at `speed` [m/s] and `altitude` [m]."""
     knots = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1)))) / speed
     times = np.arange(0.0, knots[-1], 0.01)
     pos = np.stack((np.interp(times, knots, path[:, 0]), np.interp(times, knots, path[:, 1]),
                     np.full(len(times), altitude)), axis=1)
-    states = np.concatenate((pos, np.gradient(pos, times, axis=0)), axis=1)
+    return times, np.concatenate((pos, np.gradient(pos, times, axis=0)), axis=1)
+
+
+def path_flights(cams: list[SweepCamera], path: np.ndarray, speed: float, runs: int, seed: int,
+                 altitude: float = 8.0) -> list[list[dict]]:
+    """Flights along the polyline `path` (k, 2) at `speed` [m/s] and `altitude` [m], the tracker's defaults."""
+    rng = np.random.default_rng(seed)
+    times, states = path_states(path, speed, altitude)
     return [fly(FusedTracker(), cams, times, states, rng) for _ in range(runs)]
 
 
@@ -177,6 +222,107 @@ def clutter_cost(cams: list[SweepCamera], seconds: float, rate: float, seed: int
     print(f"clutter: {n} random rays from {len(cams)} cameras at {rate:.0f} Hz each: {1e6 * spent / n:.0f} us CPU "
           f"per sighting, at most {peak} tracks held (cap {tracker.cfg.max_tracks}), {tracker.counts['track_cap']} "
           f"refused at the cap, {tracker.counts['promoted']} false promotions")
+
+
+FIT_SEEDS = tuple(range(1, 5))  # the training flights q is chosen on (innovations only, no truth)
+CHECK_SEEDS = tuple(range(101, 109))  # the flights NEES and NIS are then shown on
+HONESTY_SPEED = 2.0  # [m/s] the planner's attacker speed on its paths
+SPACING = 2.0  # [s] between the states a flight's NEES mean is taken over (nearly independent)
+
+
+def honesty_paths(pair: list[SweepCamera], path: np.ndarray) -> dict[str, np.ndarray]:
+    """The planner's kinds of target, each where both cameras of `pair` see it: 10 m off their baseline's middle
+    (on the baseline itself their rays are collinear), a straight 50 m leg along the baseline; a 20 m square
+    loitered twice over the middle (90 deg corners); and the LNE path a*'s own shape, 20 m either side of its
+    sharpest turn (its last 10 m, the hook onto the goal, left out), moved so that turn is at the leg's middle
+    (a* itself keeps away from the sensors: no two cameras see it)."""
+    a, b = (np.array(c.position[0:2]) for c in pair)
+    along = (b - a) / np.linalg.norm(b - a)
+    side = 0.5 * (a + b) + 10.0 * np.array([-along[1], along[0]])
+    arc = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))))
+    heading = np.unwrap(np.arctan2(np.diff(path[:, 1]), np.diff(path[:, 0])))
+    turn = np.abs(np.convolve(np.diff(heading), np.ones(5), "same"))  # [rad] over 5 vertices
+    turn[arc[1:-1] > arc[-1] - 10.0] = 0.0
+    centre = int(np.argmax(turn)) + 1
+    near = np.abs(arc - arc[centre]) <= 20.0
+    return {"straight": side + np.outer([-25.0, 25.0], along),
+            "turning": 0.5 * (a + b) + 10.0 * np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]] * 2 + [[1, 1]]),
+            "planner path": path[near] - path[centre] + side}
+
+
+def honesty_flights(pair: list[SweepCamera], polyline: np.ndarray, q: float, seeds: tuple[int, ...],
+                    blobs: tuple[float, float]) -> list[list[dict]]:
+    times, states = path_states(polyline, HONESTY_SPEED)
+    cfg = replace(TrackerConfig(), process_noise=q)
+    return [fly(FusedTracker(cfg), pair, times, states, np.random.default_rng([seed, 36]), blobs) for seed in seeds]
+
+
+def innovation_score(flights: list[list[dict]]) -> tuple[float, int, float, int, int]:
+    """Over the flights' 3-D tracks' updates: mean log-likelihood of the innovations, their number, mean NIS, the
+    false blobs taken into a 3-D track and the false blobs drawn."""
+    rows = [v for f in flights if f and "updates" in f[-1] for v in f[-1]["updates"].values()]
+    if not rows:
+        return math.nan, 0, math.nan, 0, 0
+    loglik = float(np.mean([-0.5 * (logdet + nis) for nis, logdet, _ in rows]))
+    return (loglik, len(rows), float(np.mean([nis for nis, _, _ in rows])), sum(blob for _, _, blob in rows),
+            sum(f[-1]["false_blobs"] for f in flights if f and "false_blobs" in f[-1]))
+
+
+def spaced_nees(flights: list[list[dict]], key: str = "nees_pos") -> np.ndarray:
+    """Each flight's NEES at ticks SPACING apart (nearly independent draws)."""
+    out = []
+    for flight in flights:
+        last = -math.inf
+        for rec in flight:
+            if rec["t"] - last >= SPACING:
+                out.append(rec[key])
+                last = rec["t"]
+    return np.array(out)
+
+
+def honesty(cams: dict[str, SweepCamera], path: np.ndarray, grid: list[float], blobs: tuple[float, float]) -> None:
+    """q chosen on FIT_SEEDS' flights of every kind by their NIS (no truth): the q whose mean NIS is nearest its
+    expected 2; NEES and NIS against their 95 % bands on CHECK_SEEDS' flights, at that q and at the shipped default.
+    (The innovations' likelihood per update, printed too, is no fair judge here: the gate drops the updates a small
+    q cannot explain, so a smaller q keeps fewer and likelier ones.)"""
+    pair = [cams["d1"], cams["d3"]]
+    kinds = honesty_paths(pair, path)
+    print(f"honesty: cameras d1, d3; {HONESTY_SPEED:g} m/s at 8 m; false blobs beside {100 * blobs[0]:.0f}% of the "
+          f"sightings, {math.degrees(blobs[1]):.2f} deg above the drone; FIT seeds {FIT_SEEDS}, CHECK seeds "
+          f"{CHECK_SEEDS}")
+    fitted = []
+    for q in grid:
+        loglik, n, nis, taken, drawn = innovation_score(
+            [f for poly in kinds.values() for f in honesty_flights(pair, poly, q, FIT_SEEDS, blobs)])
+        print(f"  FIT q {q:g}: {n} updates, innovation log-likelihood {loglik:.3f} per update, NIS {nis:.3f}, "
+              f"false blobs taken {taken} of {drawn}", flush=True)
+        fitted.append((abs(nis - 2.0), q))
+    chosen = min(fitted)[1]
+    print(f"  chosen by the FIT flights' NIS nearest its expected 2: q {chosen:g} m^2/s^3")
+    for q in dict.fromkeys((chosen, TrackerConfig().process_noise)):
+        for kind, poly in kinds.items():
+            check_line(f"CHECK q {q:g}, {kind}", honesty_flights(pair, poly, q, CHECK_SEEDS, blobs))
+
+
+def check_line(name: str, flights: list[list[dict]]) -> None:
+    _, n, nis, taken, drawn = innovation_score(flights)
+    nees = spaced_nees(flights)
+    if not n or not len(nees):
+        print(f"  {name}: no 3-D track")
+        return
+    nis_band = stats.chi2.ppf([0.025, 0.975], 2 * n) / n
+    nees_band_m = stats.chi2.ppf([0.025, 0.975], 3 * len(nees)) / len(nees)
+    frac, instants, _, _ = nees_band(flights, "nees_pos", 3)
+    recs = [r for f in flights for r in f]
+    rms = math.sqrt(np.mean([r["err"] ** 2 for r in recs]))
+    two = spaced_nees([[r for r in f if r["two"]] for f in flights])
+    one = spaced_nees([[r for r in f if not r["two"]] for f in flights])
+    print(f"  {name}: NEES (position, 3 dof) {np.mean(nees):.2f} over {len(nees)} states {SPACING:g} s apart, band "
+          f"[{nees_band_m[0]:.2f}, {nees_band_m[1]:.2f}]; {100 * frac:.1f}% of {instants} instants inside the band of "
+          f"the mean over flights; largest {np.max(nees):.1f}; NIS {nis:.3f} over {n} updates, band "
+          f"[{nis_band[0]:.3f}, {nis_band[1]:.3f}]; false blobs taken {taken} of {drawn}; error RMS {rms:.3f} m; NEES "
+          f"where two cameras report {np.mean(two) if len(two) else math.nan:.2f} ({len(two)}), elsewhere "
+          f"{np.mean(one) if len(one) else math.nan:.2f} ({len(one)})", flush=True)
 
 
 def nees_band(flights: list[list[dict]], key: str, dof: int) -> tuple[float, int, float, float]:
@@ -241,11 +387,20 @@ def main() -> None:
     ap.add_argument("--latency", default="", help="'chain': rays as late as on the live chain (MEDIAN,P90,MOST "
                                                   "of --chain-latency), else 0.10-0.15 s")
     ap.add_argument("--chain-latency", default="1.05,1.8,2.65", help="[s] median, 90th percentile and most")
+    ap.add_argument("--honesty", action="store_true", help="only q's fit on FIT_SEEDS and NEES/NIS on CHECK_SEEDS")
+    ap.add_argument("--fit-q", type=float, nargs="+", default=[0.01, 0.02, 0.05, 0.1, 0.2, 0.5],
+                    help="[m^2/s^3] the process noise densities the FIT flights choose among")
+    ap.add_argument("--blob-rate", type=float, default=0.05, help="fraction of sightings with a false blob beside")
+    ap.add_argument("--blob-offset", type=float, default=2.25, help="[deg] the false blob's elevation above the drone")
     args = ap.parse_args()
     if args.latency == "chain":
         LATENCY["chain"] = tuple(float(v) for v in args.chain_latency.split(","))
     t0 = time.process_time()
     cams, path = case_study_cameras()
+    if args.honesty:
+        honesty(cams, path, args.fit_q, (args.blob_rate, math.radians(args.blob_offset)))
+        print(f"CPU {time.process_time() - t0:.1f} s")
+        return
     sb, se = detector_sigmas()
     straight = np.array([path[0], path[-1]])
     print("case study mounts: " + ", ".join(f"{k} ({c.position[0]:.1f}, {c.position[1]:.1f}, {c.position[2]:.1f})"
