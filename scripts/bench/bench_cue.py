@@ -181,7 +181,8 @@ def run_chain(speed: float, distance: float, fps: float, coast_frames: int, p_de
     tracker = FusedTracker(TrackerConfig(coast_frames=coast_frames))
     tracker.set_plan("bench", mounts, {c: HFOV for c in mounts})
     start_bearing = math.radians(20.0)
-    p0 = np.array([distance * math.cos(start_bearing), distance * math.sin(start_bearing), 12.0])
+    height = 4.0 + distance * math.tan(VFOV / 4)  # inside the vertical view (half way up its upper half)
+    p0 = np.array([distance * math.cos(start_bearing), distance * math.sin(start_bearing), height])
     v = speed * np.array([-math.sin(start_bearing), math.cos(start_bearing), 0.0])
     other_heading = math.atan2(p0[1] - OTHER_MOUNT[1], p0[0] - OTHER_MOUNT[0])
     next_frame = {"cam": 0.0, "other": 0.37 / fps}
