@@ -11,7 +11,7 @@ from segame_common.settings import check_settings, setting
 @dataclass(frozen=True)
 class TrackerConfig:
     process_noise: float = setting(
-        0.5, "spectral density q of the constant-velocity model's white acceleration, each axis [m^2/s^3]",
+        0.2, "spectral density q of the constant-velocity model's white acceleration, each axis [m^2/s^3]",
         1e-6, 1e3)
     initial_speed_sigma: float = setting(
         2.0, "1-sigma of each velocity component when a track is first triangulated [m/s]", 0.01, 100.0)
