@@ -33,11 +33,11 @@ def mounts_from_plan(msg: SensorMountArray) -> dict[str, np.ndarray]:
 
 
 def views_from_plan(msg: SensorMountArray) -> dict[str, float]:
-    """Every mount's full horizontal view [rad] (an omni sensor's FULL_VIEW); ValueError naming the first directional
-    one whose `spec.fov` is not inside (0, 2 pi]."""
+    """Every mount's full horizontal view [rad]: FULL_VIEW for an omni sensor and for a spec that states none (fov 0,
+    the message's default); ValueError naming the first directional one whose `spec.fov` is not inside [0, 2 pi]."""
     views: dict[str, float] = {}
     for i, m in enumerate(msg.mounts):
-        if m.spec.kind == SensorSpec.KIND_OMNI:
+        if m.spec.kind == SensorSpec.KIND_OMNI or m.spec.fov == 0.0:
             views[m.sensor_id] = FULL_VIEW
             continue
         if not (math.isfinite(m.spec.fov) and 0.0 < m.spec.fov <= FULL_VIEW):
