@@ -37,6 +37,7 @@ from test_ptz_driver_node import driver_params
 CAMERA = "ptzcam01"
 MOUNT = (47.5, 52.0)  # on hangar_east's south wall
 WIDTH, HEIGHT, HFOV = 640, 360, math.radians(87.0)
+DRONE_FRAMES = 400  # frames the detector takes to report the drone 20 times: 40 s of the camera's 10 fps
 
 
 def stamp(t: float) -> Time:
@@ -116,8 +117,15 @@ def test_sim_driver_and_detector_see_the_drone(processes, ros, tmp_path, creds, 
     # truth keeps coming at the source (a busy test process may miss messages, which says nothing about the sim);
     # its 50 Hz rate against load is bench_sim_truth's figure: a bound 5x the period fails only a wrong rate
     assert np.median(np.diff(stamps)) <= 5.0 / 50.0, f"truth every {np.median(np.diff(stamps)):.4f} s"
-    # wait for the drone's sightings, not any 20: a clutter track may take some of the first ones
-    assert ros.spin_until(lambda: len(drone_errors(sightings, odometry)[0]) >= 20, timeout=40), detector.output
+    # wait for the drone's sightings, not any 20: a clutter track may take some of the first ones; the wait is
+    # counted in the frames the detector took (a loaded machine renders fewer a second), capped in wall time
+    def frames_taken() -> int:
+        return max((int(kv.value) for d in diagnostics for st in d.status if st.name == f"segame detector {CAMERA}"
+                    for kv in st.values if kv.key == "frames"), default=0)
+
+    ros.spin_until(lambda: len(drone_errors(sightings, odometry)[0]) >= 20 or frames_taken() >= DRONE_FRAMES,
+                   timeout=240)
+    assert len(drone_errors(sightings, odometry)[0]) >= 20, f"{frames_taken()} frames taken\n{detector.output}"
     drone, errors = drone_errors(sightings, odometry)
     assert len(drone) >= 20, errors
     assert np.sqrt(np.mean(np.square(drone))) < 1.0, errors
