@@ -62,6 +62,47 @@ class Prediction:
         return self.positions[j] + self.velocities[j] * (times - self.starts[j])
 
 
+@dataclass
+class HeldPlans:
+    """Every candidate command's Prediction as rows of one array (padded to one number of segments by repeating
+    each row's last segment, which changes none of its values), so that all plans are scored at once."""
+
+    starts: np.ndarray  # (candidates x segments) [s]
+    velocities: np.ndarray  # [deg/s]
+    positions: np.ndarray  # [deg]
+    coast_end: np.ndarray  # (candidates,) [s]
+    velocity: np.ndarray  # [deg/s]
+    coast: np.ndarray  # [s]
+    coast_distance: np.ndarray  # [deg]
+
+    @classmethod
+    def of(cls, predictions: list[Prediction]) -> HeldPlans:
+        width = max(len(p.starts) for p in predictions)
+
+        def padded(name: str) -> np.ndarray:
+            rows = np.empty((len(predictions), width))
+            for k, p in enumerate(predictions):
+                values = getattr(p, name)
+                rows[k, :len(values)], rows[k, len(values):] = values, values[-1]
+            return rows
+
+        def column(name: str) -> np.ndarray:
+            return np.array([getattr(p, name) for p in predictions], dtype=float)
+
+        return cls(padded("starts"), padded("velocities"), padded("positions"), column("coast_end"),
+                   column("velocity"), column("coast"), column("coast_distance"))
+
+    def at(self, times: np.ndarray) -> np.ndarray:
+        """Each row's position at `times` (candidates x ...), as Prediction.at row by row: the segment is the last
+        whose start is not after the time (the starts are sorted)."""
+        shape = (len(self.starts),) + (1,) * (times.ndim - 1) + (self.starts.shape[1],)
+        starts = self.starts.reshape(shape)
+        j = np.maximum(np.sum(starts <= times[..., None], axis=-1) - 1, 0)
+        return np.take_along_axis(self.positions.reshape(shape), j[..., None], axis=-1)[..., 0] + \
+            np.take_along_axis(self.velocities.reshape(shape), j[..., None], axis=-1)[..., 0] * \
+            (times - np.take_along_axis(starts, j[..., None], axis=-1)[..., 0])
+
+
 def caught_up(err: np.ndarray, after_turn: np.ndarray, turned: np.ndarray | bool) -> np.ndarray:
     """The error of a plan that turns, once the axis has caught up with the schedule after the turn: none. A plan
     has no third command to take the sweep's speed up again; without this every turn would be scored as if the
@@ -138,6 +179,7 @@ class PanTracker:
         # speed, Stop-then-the-same-direction during the coast looks as good as a level change, and hunts
         self.stop_penalty = stop_penalty
         self.motion = Motion()
+        self._work: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]] = {}
         self.candidates = [STOP] + [(d, i) for i in range(len(calibration.levels)) for d in (-1, 1)]
         self._velocities = np.array([self._velocity(c) for c in self.candidates])
         self._delays = np.arange(switch_step, horizon, switch_step)  # [s] when B may be sent, after now
@@ -209,67 +251,85 @@ class PanTracker:
         distance = self.cal.overshoot[command[1]] if command[0] else 0.0
         return Prediction(starts, velocities, positions, coast_end, v_cmd, coast, distance)
 
-    def _plan_costs(self, now: float, held: Prediction, held_path: np.ndarray, samples: Samples) -> np.ndarray:
-        """Cost [deg^2] of every plan 'this command (whose held path at the sample times is `held_path`), then
-        candidate B after each delay' (delays x candidates): weighted mean squared error and missed extremes."""
-        times = samples.times
-        effect = now + self._delays + self.cal.latency  # when B acts [s]
-        v_b = self._velocities
-        reverses = (held.velocity != 0.0) & ((v_b == 0.0) | (np.sign(v_b) != np.sign(held.velocity)))
-        follows = effect[:, None] < held.coast_end  # B acts during A's own coast: it follows that coast
-        coasts = reverses[None, :] & ~follows  # B stops or reverses A: A's coast first, then B
-        start_b = np.where(coasts, effect[:, None] + held.coast, effect[:, None])
-        start_b = np.where(follows, held.coast_end, start_b)
-        leaves = np.where(coasts, effect[:, None], start_b)  # where the path leaves A's held path
+    def _plan_costs(self, now: float, held: HeldPlans, held_path: np.ndarray, samples: Samples) -> np.ndarray:
+        """Cost [deg^2] of every plan 'command A (a row of `held`, whose held path at the sample times is that row
+        of `held_path`), then candidate B after each delay' (A x delays x B): weighted mean squared error and
+        missed extremes. A plan leaves A's path where B acts, or where A's own coast ends if B acts during it;
+        from there on it is one of two paths per A and delay (B coasts first, because it stops or reverses A, or
+        it does not) plus B's velocity times the time since B is in force, so only that sum is formed per B."""
+        t = samples.times[None, None, :]
+        effect = (now + self._delays + self.cal.latency)[None, :]  # when B acts [s] (1 x delays)
+        v_a = held.velocity[:, None]
+        reverses = (v_a != 0.0) & ((self._velocities == 0.0) | (np.sign(self._velocities) != np.sign(v_a)))
+        follows = effect < held.coast_end[:, None]  # B acts during A's own coast: it follows that coast (A x delays)
+        coasts = reverses[:, None, :] & ~follows[..., None]  # B stops or reverses A: A's coast first, then B
+        leaves = np.where(follows, held.coast_end[:, None], effect)  # where the path leaves A's held path
         p0 = held.at(leaves)
-        t = times[None, None, :]
-        since = t - leaves[:, :, None]
-        path = np.repeat(p0[:, :, None], len(times), axis=2)
-        turning = np.flatnonzero(coasts.any(axis=0))  # only these second commands coast: the rest skip the shape
-        if len(turning):
-            fraction = self.cal.coast_fraction(since[:, turning, :] / max(held.coast, 1e-9))
-            path[:, turning, :] += np.where(coasts[:, turning, None],
-                                            np.sign(held.velocity) * held.coast_distance * fraction, 0.0)
-        path += v_b[None, :, None] * np.maximum(t - start_b[:, :, None], 0.0)
-        path = np.where(since <= 0.0, held_path[None, None, :], path)
-        err = np.minimum(np.maximum(path, 0.0), self.cal.pan_range) - samples.goal
+        coasting_from = effect + held.coast[:, None]  # where B is in force after A's coast (A x delays)
+        start_b = np.where(coasts, coasting_from[..., None], leaves[..., None])
+        fraction = self.cal.coast_fraction((t - effect[..., None]) / np.maximum(held.coast, 1e-9)[:, None, None])
+        coasted = p0[..., None] + np.where(~follows[..., None], (np.sign(held.velocity) * held.coast_distance)[
+            :, None, None] * fraction, 0.0)  # (A x delays x times) the path of a B that coasts, less B's own motion
+        # B first, so that each array operation runs over whole (A x delays x times) blocks, and in place: a fresh
+        # array of this size costs more in page faults than the arithmetic
+        v_b = self._velocities[:, None, None, None]
+        path, scratch = self._buffers((len(v_b), *leaves.shape, t.shape[-1]))
+        np.multiply(v_b, np.maximum(t - leaves[..., None], 0.0), out=path)
+        path += p0[..., None]
+        np.multiply(v_b, np.maximum(t - coasting_from[..., None], 0.0), out=scratch)
+        scratch += coasted
+        np.copyto(path, scratch, where=np.moveaxis(coasts, 2, 0)[..., None])
+        np.copyto(path, held_path[:, None, :], where=t <= leaves[..., None])
+        np.maximum(path, 0.0, out=path)
+        np.minimum(path, self.cal.pan_range, out=path)
+        err = np.subtract(path, samples.goal, out=scratch)
         if self.turn_scoring == "extreme":
-            err = caught_up(err, times[None, None, :] > start_b[:, :, None], coasts[:, :, None])
-        cost = np.sum(samples.weights * err * err, axis=2)
+            err = caught_up(err, t > np.moveaxis(start_b, 2, 0)[..., None], np.moveaxis(coasts, 2, 0)[..., None])
+        cost = np.moveaxis(np.multiply(err, err, out=err) @ samples.weights, 0, 2)
+        path = np.moveaxis(path, 0, 2)
         if len(samples.turn_signs):
             # where B's coast ends the path turns (or halts); before `leaves` it is A's, whose corners are its own
-            peaks = p0 + np.where(coasts, np.sign(held.velocity) * held.coast_distance, 0.0)
+            peaks = p0[..., None] + np.where(coasts, (np.sign(held.velocity) * held.coast_distance)[:, None, None],
+                                             0.0)
             cost += self._missed_extremes(held, path, leaves, start_b, p0, peaks, samples)
         return cost
 
-    def _missed_extremes(self, held: Prediction, path: np.ndarray, leaves: np.ndarray, start_b: np.ndarray,
+    def _buffers(self, shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """Two work arrays of this shape, kept between ticks (the number of sample times changes with the turns
+        inside the horizon, so one pair per shape)."""
+        if shape not in self._work:
+            self._work[shape] = (np.empty(shape), np.empty(shape))
+        return self._work[shape]
+
+    def _missed_extremes(self, held: HeldPlans, path: np.ndarray, leaves: np.ndarray, start_b: np.ndarray,
                          p0: np.ndarray, peaks: np.ndarray, samples: Samples) -> np.ndarray:
-        """Extreme penalty of each plan (delays x candidates). A plan's path is monotone between its corners: A's
-        segment starts before it leaves A, where it leaves, where B's coast ends, and the window's two ends; its
-        extreme over a turn's window is the furthest of these."""
-        total = np.zeros(leaves.shape)
+        """Extreme penalty of each plan (A x delays x B; `leaves` and `p0` A x delays). A plan's path is monotone
+        between its corners: A's segment starts before it leaves A, where it leaves, where B's coast ends, and the
+        window's two ends; its extreme over a turn's window is the furthest of these."""
+        total = np.zeros(start_b.shape)
+        starts = held.starts[:, None, :]
         for j, sign in enumerate(samples.turn_signs):
             w0, w1 = samples.window_times[j]
             i0, i1 = samples.window_samples[j]
-            inside = (held.starts > w0) & (held.starts < w1)
-            corner_t, corner_p = held.starts[inside], held.positions[inside]
-            a_corners = np.where(corner_t[None, None, :] < leaves[:, :, None], sign * corner_p, -np.inf)
-            furthest = np.maximum(sign * path[:, :, i0], sign * path[:, :, i1])
-            if a_corners.shape[2]:
-                furthest = np.maximum(furthest, a_corners.max(axis=2))
-            furthest = np.maximum(furthest, np.where((leaves >= w0) & (leaves <= w1), sign * p0, -np.inf))
+            inside = (starts > w0) & (starts < w1) & (starts < leaves[..., None])
+            a_corners = np.where(inside, sign * held.positions[:, None, :], -np.inf).max(axis=-1)
+            furthest = np.maximum(np.maximum(sign * path[..., i0], sign * path[..., i1]), a_corners[..., None])
+            at_leaving = np.where((leaves >= w0) & (leaves <= w1), sign * p0, -np.inf)
+            furthest = np.maximum(furthest, at_leaving[..., None])
             furthest = np.maximum(furthest, np.where((start_b >= w0) & (start_b <= w1), sign * peaks, -np.inf))
             total += self._extreme_penalty(sign * furthest, samples.planned[j])
         return total
 
-    def _held_missed_extremes(self, held: Prediction, held_path: np.ndarray, samples: Samples) -> float:
-        total = 0.0
+    def _held_missed_extremes(self, held: HeldPlans, held_path: np.ndarray, samples: Samples) -> np.ndarray:
+        """Extreme penalty of each command held (A,)."""
+        total = np.zeros(len(held.starts))
         for j, sign in enumerate(samples.turn_signs):
             w0, w1 = samples.window_times[j]
             i0, i1 = samples.window_samples[j]
             inside = (held.starts > w0) & (held.starts < w1)
-            furthest = max(sign * held_path[i0], sign * held_path[i1], *(sign * held.positions[inside]))
-            total += float(self._extreme_penalty(np.asarray(sign * furthest), samples.planned[j]))
+            corners = np.where(inside, sign * held.positions, -np.inf).max(axis=-1)
+            furthest = np.maximum(np.maximum(sign * held_path[:, i0], sign * held_path[:, i1]), corners)
+            total += self._extreme_penalty(sign * furthest, samples.planned[j])
         return total
 
     def _extreme_penalty(self, extreme: np.ndarray, planned: float) -> np.ndarray:
@@ -309,29 +369,26 @@ class PanTracker:
         """Best command (direction, level index) for the next tick; target(t) gives schedule degrees."""
         samples = self._samples(now, target)
         current = (self.motion.direction, self.motion.level_index)
-        best, best_cost = current, np.inf
-        dwelling = now - self.motion.since < self.level_dwell
         v_current = self._velocity(current)
-        for cand in self.candidates:
-            if dwelling and cand[0] == current[0] != 0 and cand != current:
-                continue
-            held = self.predict_held(now, position, cand)
-            held_path = held.at(samples.times)
-            err = np.clip(held_path, 0.0, self.cal.pan_range) - samples.goal
-            if self.turn_scoring == "extreme":
-                err = caught_up(err, samples.times > held.coast_end, np.isfinite(held.coast_end))
-            cost = float(np.sum(samples.weights * err * err))
-            if len(samples.turn_signs):
-                cost += self._held_missed_extremes(held, held_path, samples)
-            cost = min(cost, float(np.min(self._plan_costs(now, held, held_path, samples))))
-            cost += 0.0 if cand == current else self.switch_penalty
-            # a Stop's coast is the least known motion: only for a turn. A reversal is sent as a Stop too (below),
-            # so it pays alike: else "reverse, then the same direction again during the coast" is a Stop that
-            # slows the axis down for free, and between two levels that bracket the sweep's speed it hunts
-            if self._reverses(v_current, self._velocity(cand)):
-                cost += self.stop_penalty
-            if cost < best_cost:
-                best, best_cost = cand, cost
+        held = HeldPlans.of([self.predict_held(now, position, cand) for cand in self.candidates])
+        held_path = held.at(np.broadcast_to(samples.times, (len(self.candidates), len(samples.times))))
+        err = np.clip(held_path, 0.0, self.cal.pan_range) - samples.goal
+        if self.turn_scoring == "extreme":
+            err = caught_up(err, samples.times > held.coast_end[:, None], np.isfinite(held.coast_end)[:, None])
+        cost = np.sum(samples.weights * err * err, axis=-1)
+        if len(samples.turn_signs):
+            cost = cost + self._held_missed_extremes(held, held_path, samples)
+        cost = np.minimum(cost, self._plan_costs(now, held, held_path, samples).min(axis=(1, 2)))
+        changes = np.array([cand != current for cand in self.candidates])
+        cost = cost + np.where(changes, self.switch_penalty, 0.0)
+        # a Stop's coast is the least known motion: only for a turn. A reversal is sent as a Stop too (below), so it
+        # pays alike: else "reverse, then the same direction again during the coast" is a Stop that slows the axis
+        # down for free, and between two levels that bracket the sweep's speed it hunts
+        cost = cost + np.where([self._reverses(v_current, v) for v in self._velocities], self.stop_penalty, 0.0)
+        if now - self.motion.since < self.level_dwell:  # no level change in one direction within the dwell
+            cost = np.where([cand[0] == current[0] != 0 and cand != current for cand in self.candidates], np.inf,
+                            cost)
+        best = self.candidates[int(np.argmin(cost))] if np.isfinite(cost).any() else current
         if now + self.cal.latency >= self.motion.coast_until and best != STOP and \
                 self._reverses(v_current, self._velocity(best)):
             return STOP  # the new direction follows while the Stop's coast lasts (see the module docstring)

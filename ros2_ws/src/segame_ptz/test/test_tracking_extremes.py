@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 from segame_ptz.calibration import Calibration
-from segame_ptz.tracking import STOP, PanTracker, caught_up
+from segame_ptz.tracking import STOP, HeldPlans, PanTracker, caught_up
 
 LATENCY, COAST, SPEED_PER_LEVEL = 0.25, 1.0, 1.1  # [s], [s], [deg/s]: a linear coast over 1 s covers v / 2 deg
 
@@ -33,8 +33,8 @@ def test_a_stop_is_scored_by_where_its_coast_ends(short):
     position = extreme - short - v * LATENCY - v * COAST / 2.0
     samples = tracker._samples(now, turn_at(now, extreme, turn=0.6))
     assert list(samples.turn_signs) == [1.0] and samples.planned[0] == pytest.approx(extreme, abs=0.1)
-    held = tracker.predict_held(now, position, STOP)
-    penalty = tracker._held_missed_extremes(held, held.at(samples.times), samples)
+    held = HeldPlans.of([tracker.predict_held(now, position, STOP)])
+    penalty = tracker._held_missed_extremes(held, held.at(samples.times[None, :]), samples)[0]
     assert penalty == pytest.approx(10.0 * max(short - 0.5, 0.0) ** 2, abs=0.05)
 
 
@@ -79,5 +79,6 @@ def test_both_scores_the_planned_instant_and_the_predicted_extreme():
     assert scored.sum() == tracker.samples + 1
     assert samples.weights[scored][-1] == pytest.approx(5.0 * samples.weights[scored][0])
     assert samples.times[scored][-1] == pytest.approx(now + 0.6, abs=0.02)
-    held = tracker.predict_held(now, extreme - 1.5 - v * LATENCY - v * COAST / 2.0, STOP)
-    assert tracker._held_missed_extremes(held, held.at(samples.times), samples) == pytest.approx(10.0, abs=0.05)
+    held = HeldPlans.of([tracker.predict_held(now, extreme - 1.5 - v * LATENCY - v * COAST / 2.0, STOP)])
+    assert tracker._held_missed_extremes(held, held.at(samples.times[None, :]), samples)[0] == \
+        pytest.approx(10.0, abs=0.05)
