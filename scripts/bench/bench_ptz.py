@@ -132,7 +132,7 @@ ONVIF_MATRIX = (
 
 
 def matrix(frame: MountFrame, minutes: float, rate: float, rows: str = "", speeds: tuple[float, ...] = (),
-           turn_scoring: str = "auto") -> None:
+           tracker: dict | None = None) -> None:
     """Issue 34's cameras: each calibrated first, then swept at 2, 5 and 8 deg/s (ONVIF at 5); `rows` (camera
     numbers, counted from 0 in MATRIX then ONVIF_MATRIX, "0,5") and `speeds` narrow it."""
     cameras = MATRIX + ONVIF_MATRIX
@@ -142,7 +142,7 @@ def matrix(frame: MountFrame, minutes: float, rate: float, rows: str = "", speed
     print("|---|---|---|---|---|---|---|---|---|---|")
     for quirks in chosen:
         for speed in [v for v in ((5.0,) if quirks.onvif else (2.0, 5.0, 8.0)) if not speeds or v in speeds]:
-            trace, driver = follow(quirks, schedule_at(speed), frame, minutes, rate, turn_scoring=turn_scoring)
+            trace, driver = follow(quirks, schedule_at(speed), frame, minutes, rate, tracker=tracker)
             cal = driver.cal
             worst = np.max(np.abs(trace.errors))
             shape = f"exp(-{cal.coast_decay:.2f} s)" if cal.coast_decay > 0 else f"(1-s)^{cal.coast_exponent:.2f}"
@@ -177,14 +177,14 @@ class Trace:
 
 def follow(quirks: Quirks, schedule: PanSchedule, frame: MountFrame, minutes: float, rate: float,
            cal=None, speed_factor: float = 1.0, start_offset: float = 0.0,
-           turn_scoring: str = "auto") -> tuple[Trace, PtzDriver]:
+           tracker: dict | None = None) -> tuple[Trace, PtzDriver]:
     cal = cal or calibrated(quirks, math.degrees(schedule.speed) * RETURN_SPEED)
     clock = SimClock(EPOCH)
     centre = float(frame.to_camera(schedule.psi0, cal.pan_range / 2))
     model = quirks.axis(clock, centre + start_offset, speed_factor)
     camera = quirks.camera(model)
     driver = PtzDriver(lambda: camera, cal, frame, log=lambda lvl, msg: None)
-    driver.tracker = PanTracker(cal, turn_scoring=turn_scoring)
+    driver.tracker = PanTracker(cal, **(tracker or {}))
     driver.set_schedule(schedule)
     extremes = np.array([centre - math.degrees(abs(schedule.half_sweep)),
                          centre + math.degrees(abs(schedule.half_sweep))])
@@ -242,13 +242,21 @@ def main() -> None:
     ap.add_argument("--speeds", default="", help="with --matrix: these sweep speeds only [deg/s] (\"2,8\")")
     ap.add_argument("--turn-scoring", choices=("auto", "instant", "extreme", "both"), default="auto",
                     help="with --matrix: how the tracker scores the schedule's turning points (segame_ptz.tracking)")
+    ap.add_argument("--turn-plans", choices=("auto", "on", "off"), default="auto",  # auto: the tracker's default
+                    help="with --matrix: the tracker's three-command turn plans (PanTracker(turn_plans=...))")
+    ap.add_argument("--extreme-tolerance", type=float, default=None,
+                    help="with --matrix: [deg] a turn's extreme this near the planned one costs nothing")
     args = ap.parse_args()
     frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
     if args.matrix:
         print(f"100 deg sweeps, {args.minutes} simulated minutes per row, control {args.rate:.0f} Hz; true pan minus "
               "plan [deg] after the first 10 s\n")
-        matrix(frame, args.minutes, args.rate, args.rows, tuple(float(v) for v in args.speeds.split(",") if v),
-               args.turn_scoring)
+        tracker = {"turn_scoring": args.turn_scoring}
+        if args.turn_plans != "auto":
+            tracker["turn_plans"] = args.turn_plans == "on"
+        if args.extreme_tolerance is not None:
+            tracker["extreme_tolerance"] = args.extreme_tolerance
+        matrix(frame, args.minutes, args.rate, args.rows, tuple(float(v) for v in args.speeds.split(",") if v), tracker)
         return
     print(f"100 deg sweeps (half-sweep 50 deg), {args.minutes} simulated minutes per row, control {args.rate:.0f} Hz;"
           " true pan minus plan [deg] after the first 10 s\n")

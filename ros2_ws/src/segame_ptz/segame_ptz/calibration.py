@@ -183,6 +183,8 @@ class LevelRun:
     coast_samples: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0))  # (t [s] after it began, travel [deg])
 
 
+RETURN_SEEN = 0.3  # [deg] back from the furthest reading: the reversal after the coast has begun
+RETURN_READ = 0.5  # [s] the return read this long after that, for its line
 MIN_RUN_READINGS = 20  # position readings in a level's run, at least
 RUN_STRETCH = 4.0  # a run is made at most this many times `run_seconds` long to get them
 # shapes tried, (exponent, decay): from "runs on then halts" through a linear decay to a fast stop, and braking
@@ -205,26 +207,28 @@ def _send(action: Callable[[], None], pacing: Pacing) -> float:
     return 0.5 * (before + pacing.clock())
 
 
-def fit_coast(t: np.ndarray, travel: np.ndarray, distance: float, quantum: float,
-              shapes: tuple[tuple[float, float], ...] = COAST_SHAPES) -> tuple[float, tuple[float, float], float]:
-    """(duration [s], shape (exponent, decay), residual [deg^2]) of the coast whose travel [deg] at times t [s]
-    after it began best fits distance * coast_fraction(t / duration): least squares over a grid of shapes and
-    durations."""
-    moving = t[np.abs(travel - distance) > 0.5 * quantum]
-    longest = float(moving.max()) if len(moving) else 0.0
-    step = float(np.median(np.diff(t))) if len(t) > 1 else 0.05
-    if distance < 3.0 * quantum or longest <= 0.0:  # too short to see its shape: as long as the last motion
-        return max(longest, 0.0) + 0.5 * step, (0.0, 0.0), 0.0
-    best = (np.inf, longest + 0.5 * step, (0.0, 0.0))
-    # the last motion seen is a lower bound of the duration only: a coast that slows to rest creeps the last of
-    # its distance below one reading step, so longer coasts are tried too and the samples decide
-    for duration in np.linspace(max(longest, 0.01), 2.0 * longest + 2.0 * step, 81):
-        s = np.clip(t / duration, 0.0, 1.0)
-        for shape in shapes:
-            err = float(np.sum((distance * coast_fraction(s, *shape) - travel) ** 2))
-            if err < best[0]:
-                best = (err, float(duration), shape)
-    return best[1], best[2], best[0]
+def fit_coast(t: np.ndarray, travel: np.ndarray, return_speed: float, shapes: tuple[tuple[float, float], ...] =
+              COAST_SHAPES) -> tuple[float, tuple[float, float], float, float]:
+    """(duration [s], shape (exponent, decay), distance [deg], residual [deg^2]) of the coast that best fits the
+    travel [deg] at times t [s] after the Stop took effect, a reversal at `return_speed` [deg/s] following it:
+    distance * coast_fraction(t / duration) until the coast ends, then back at that speed. Least squares over a
+    grid of shapes and durations, the distance in closed form. The reversal's start times the coast's end: a coast
+    that slows to rest creeps the last of its distance below one reading step, where the travel alone cannot
+    tell when it ended, and the end is when the axis takes the next command, which is what the tracker needs."""
+    if len(t) < 2:
+        return 0.0, (0.0, 0.0), max(float(travel.max()) if len(t) else 0.0, 0.0), 0.0
+    durations = np.arange(0.0, max(float(t.max()) - 0.1, 0.0) + 1e-9, 0.005)[:, None]
+    back = return_speed * np.maximum(t[None, :] - durations, 0.0)  # (durations x samples)
+    s = np.clip(t[None, :] / np.maximum(durations, 1e-9), 0.0, 1.0)
+    best = (np.inf, 0.0, (0.0, 0.0), 0.0)
+    for shape in shapes:
+        g = coast_fraction(s, *shape)
+        distance = np.maximum(np.sum(g * (travel + back), axis=1) / np.maximum(np.sum(g * g, axis=1), 1e-12), 0.0)
+        err = np.sum((distance[:, None] * g - back - travel) ** 2, axis=1)
+        k = int(np.argmin(err))
+        if err[k] < best[0]:
+            best = (float(err[k]), float(durations[k, 0]), shape, float(distance[k]))
+    return best[1], best[2], best[3], best[0]
 
 
 def _measure_level(camera: PanCamera, level: int, limits: tuple[float, float], counts_per_degree: float,
@@ -243,20 +247,24 @@ def _measure_level(camera: PanCamera, level: int, limits: tuple[float, float], c
         pacing.sleep(pacing.poll)
         samples.append(_read(camera, pacing))
     stopped = _send(camera.stop, pacing) - sent
+    # the reversal at once, while the Stop's coast lasts: the axis takes it up when the coast ends (as it takes
+    # the driver's at a turn), and the start of the return shows when that is
+    _send(lambda: camera.move(-direction, level), pacing)
     coast = []
-    still_since, last = None, None
+    peak, back_since = -np.inf, None
     deadline = pacing.clock() + 20.0
     while pacing.clock() < deadline:  # read faster during the coast: its shape is what is measured
         pacing.sleep(pacing.poll / 2)
         when, p = _read(camera, pacing)
         coast.append((when - sent, p))
-        if last is not None and abs(p - last) <= 1e-9:
-            still_since = still_since if still_since is not None else when
-            if when - still_since >= 0.5:
+        travel_now = (p - start) / counts_per_degree * direction
+        peak = max(peak, travel_now)
+        if peak - travel_now > RETURN_SEEN:  # on its way back: read on for the return's line
+            back_since = when if back_since is None else back_since
+            if when - back_since >= RETURN_READ:
                 break
-        else:
-            still_since = None
-        last = p
+    camera.stop()
+    _wait_still(camera, pacing, 0.5, LIMIT_TIMEOUT)
     t = np.array([x[0] for x in samples]) - sent
     p = (np.array([x[1] for x in samples]) - start) / counts_per_degree * direction  # [deg] travelled
     moved = np.flatnonzero(np.abs(p) > 0.05)
@@ -269,9 +277,8 @@ def _measure_level(camera: PanCamera, level: int, limits: tuple[float, float], c
     acts = stopped + latency  # the Stop takes effect
     ct = np.array([x[0] for x in coast])
     travel = (np.array([x[1] for x in coast]) - start) / counts_per_degree * direction - (slope * acts + intercept)
-    distance = max(0.0, float(travel[-1]))
     after = ct >= acts
-    duration, _, _ = fit_coast(ct[after] - acts, travel[after], distance, 1.0 / abs(counts_per_degree))
+    duration, _, distance, _ = fit_coast(ct[after] - acts, travel[after], float(slope))
     return LevelRun(level, float(abs(slope)), distance, latency, duration,
                     [x[1] for x in samples + coast], (ct[after] - acts, travel[after]))
 
@@ -285,8 +292,7 @@ def camera_coast_shape(runs: list[LevelRun], quantum: float) -> tuple[float, flo
     longest = sorted((r for r in runs if len(r.coast_samples[0])), key=lambda r: -r.overshoot)[:LONGEST_COASTS]
     if not longest or longest[0].overshoot < 3.0 * quantum:
         return 0.0, 0.0
-    total = [sum(fit_coast(*r.coast_samples, r.overshoot, quantum, (shape,))[2] for r in longest)
-             for shape in COAST_SHAPES]
+    total = [sum(fit_coast(*r.coast_samples, r.speed, (shape,))[3] for r in longest) for shape in COAST_SHAPES]
     return COAST_SHAPES[int(np.argmin(total))]
 
 
@@ -330,8 +336,8 @@ def calibrate(camera: PanCamera, camera_id: str, levels: list[int] | None = None
     quantum = 1.0 / abs(counts_per_degree)
     exponent, decay = camera_coast_shape(runs, quantum)
     resolution = resolution_of([x for r in runs for x in r.readings], counts_per_degree)
-    for r in runs:  # each level's duration again, on the camera's shape
-        r.coast = fit_coast(*r.coast_samples, r.overshoot, quantum, ((exponent, decay),))[0]
+    for r in runs:  # each level's coast again, on the camera's shape
+        r.coast, _, r.overshoot, _ = fit_coast(*r.coast_samples, r.speed, ((exponent, decay),))
     cal = Calibration(camera_id, counts_per_degree, [r.level for r in runs], [r.speed for r in runs],
                       [r.overshoot for r in runs], float(np.median([r.latency for r in runs])), zero_offset=low,
                       coast_duration=[r.coast for r in runs], coast_exponent=exponent, coast_decay=decay,

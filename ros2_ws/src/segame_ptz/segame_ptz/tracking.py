@@ -134,20 +134,24 @@ GRADUAL_EXPONENTS = (0.5, 1.5)  # coast_exponent k of a gradual coast: about lin
 def turn_scoring_for(calibration: Calibration) -> tuple[str, float]:
     """(turn scoring, turn weight) for the camera calibration describes. A long coast that slows gradually (about
     linearly) lands its extreme far from where a turn weighted at the planned instant puts it: there the planned
-    instant gets a quarter of the weight and the predicted extreme is scored too ("both"); every other camera
-    "instant" at 20 (bench_ptz.py --matrix: on the 8 and 9 counts/deg 0.9-1.0 s linear coasts at 8 deg/s the
-    floors are met this way; the fast-stopping long coasts miss them with either, docs/ptz.md)."""
+    instant gets a quarter of the weight and the predicted extreme is scored too ("both"). A long coast that stops
+    quickly (a brake that creeps, or an exponent above the gradual range) is nearly still for most of its duration,
+    so the axis cannot be at the extreme at the planned instant and on the sweep around it too: only the predicted
+    extreme is scored ("extreme"). Every other camera "instant" at 20 (bench_ptz.py --matrix, docs/ptz.md)."""
     coast = max(calibration.coast_time(i) for i in range(len(calibration.levels)))
     gradual = calibration.coast_decay == 0.0 and GRADUAL_EXPONENTS[0] <= calibration.coast_exponent <= \
         GRADUAL_EXPONENTS[1]
-    return ("both", 5.0) if coast >= LONG_COAST and gradual else ("instant", 20.0)
+    quick = calibration.coast_decay > 0.0 or calibration.coast_exponent > GRADUAL_EXPONENTS[1]
+    if coast >= LONG_COAST and gradual:
+        return "both", 5.0
+    return ("extreme", 20.0) if coast >= LONG_COAST and quick else ("instant", 20.0)
 
 
 class PanTracker:
     def __init__(self, calibration: Calibration, horizon: float = 3.0, samples: int = 24,
                  switch_step: float = 0.1, switch_penalty: float = 0.02, turn_weight: float | None = None,
                  turn_scoring: str = "auto", extreme_weight: float = 10.0, extreme_tolerance: float = 0.5,
-                 level_dwell: float = 0.15, stop_penalty: float = 0.1) -> None:
+                 level_dwell: float = 0.15, stop_penalty: float = 0.1, turn_plans: bool = False) -> None:
         self.cal = calibration
         if turn_scoring == "auto":  # from the calibration, and its weight unless one is given
             turn_scoring, auto_weight = turn_scoring_for(calibration)
@@ -178,6 +182,9 @@ class PanTracker:
         # [deg^2] a Stop while panning must buy more than this: between two levels that bracket the sweep's
         # speed, Stop-then-the-same-direction during the coast looks as good as a level change, and hunts
         self.stop_penalty = stop_penalty
+        # three-command turn plans (_turn_plan_cost), off by default: on the two long fast-stopping coasts of
+        # bench_ptz's matrix they lowered one camera's max error and raised the other's (docs/ptz.md)
+        self.turn_plans = turn_plans
         self.motion = Motion()
         self._work: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]] = {}
         self.candidates = [STOP] + [(d, i) for i in range(len(calibration.levels)) for d in (-1, 1)]
@@ -251,16 +258,19 @@ class PanTracker:
         distance = self.cal.overshoot[command[1]] if command[0] else 0.0
         return Prediction(starts, velocities, positions, coast_end, v_cmd, coast, distance)
 
-    def _plan_costs(self, now: float, held: HeldPlans, held_path: np.ndarray, samples: Samples) -> np.ndarray:
+    def _plan_costs(self, now: float, held: HeldPlans, held_path: np.ndarray, samples: Samples,
+                    v_b: np.ndarray | None = None) -> np.ndarray:
         """Cost [deg^2] of every plan 'command A (a row of `held`, whose held path at the sample times is that row
         of `held_path`), then candidate B after each delay' (A x delays x B): weighted mean squared error and
-        missed extremes. A plan leaves A's path where B acts, or where A's own coast ends if B acts during it;
-        from there on it is one of two paths per A and delay (B coasts first, because it stops or reverses A, or
-        it does not) plus B's velocity times the time since B is in force, so only that sum is formed per B."""
+        missed extremes; B is every candidate, or the velocities `v_b`. A plan leaves A's path where B acts, or
+        where A's own coast ends if B acts during it; from there on it is one of two paths per A and delay (B coasts
+        first, because it stops or reverses A, or it does not) plus B's velocity times the time since B is in force,
+        so only that sum is formed per B."""
         t = samples.times[None, None, :]
         effect = (now + self._delays + self.cal.latency)[None, :]  # when B acts [s] (1 x delays)
         v_a = held.velocity[:, None]
-        reverses = (v_a != 0.0) & ((self._velocities == 0.0) | (np.sign(self._velocities) != np.sign(v_a)))
+        velocities = self._velocities if v_b is None else v_b
+        reverses = (v_a != 0.0) & ((velocities == 0.0) | (np.sign(velocities) != np.sign(v_a)))
         follows = effect < held.coast_end[:, None]  # B acts during A's own coast: it follows that coast (A x delays)
         coasts = reverses[:, None, :] & ~follows[..., None]  # B stops or reverses A: A's coast first, then B
         leaves = np.where(follows, held.coast_end[:, None], effect)  # where the path leaves A's held path
@@ -272,7 +282,7 @@ class PanTracker:
             :, None, None] * fraction, 0.0)  # (A x delays x times) the path of a B that coasts, less B's own motion
         # B first, so that each array operation runs over whole (A x delays x times) blocks, and in place: a fresh
         # array of this size costs more in page faults than the arithmetic
-        v_b = self._velocities[:, None, None, None]
+        v_b = velocities[:, None, None, None]
         path, scratch = self._buffers((len(v_b), *leaves.shape, t.shape[-1]))
         np.multiply(v_b, np.maximum(t - leaves[..., None], 0.0), out=path)
         path += p0[..., None]
@@ -293,6 +303,35 @@ class PanTracker:
                                              0.0)
             cost += self._missed_extremes(held, path, leaves, start_b, p0, peaks, samples)
         return cost
+
+    def _turn_plan_cost(self, now: float, position: float, samples: Samples) -> float:
+        """Least cost of the turn plans 'hold the current command, the fastest level in its direction after a
+        delay, then a Stop and the reversal after another' (a third command, which the two-command plans lack): a
+        coast that stops quickly reaches the extreme only from a burst just before the Stop (its distance grows with
+        the speed it starts from), and the two-command plans run ahead for the last second or more of the sweep
+        instead. inf when no turn lies ahead or the axis is not panning towards it."""
+        m, fastest = self.motion, len(self.cal.levels) - 1
+        current = (m.direction, m.level_index)
+        if not len(samples.turn_signs) or m.direction != samples.turn_signs[0] or m.level_index == fastest or \
+                now < m.coast_until:
+            return np.inf
+        held = self.predict_held(now, position, current)
+        v_burst = self._velocity((m.direction, fastest))
+        plans = []
+        for delay in self._delays[1::2]:
+            at = now + delay + self.cal.latency
+            if at <= held.starts[-1]:
+                continue
+            starts, velocities = np.append(held.starts, at), np.append(held.velocities, v_burst)
+            positions = np.append(held.positions, held.positions[-1] + held.velocities[-1] * (at - held.starts[-1]))
+            plans.append(Prediction(starts, velocities, positions, held.coast_end, v_burst,
+                                    self.cal.coast_time(fastest), self.cal.overshoot[fastest]))
+        if not plans:
+            return np.inf
+        bursts = HeldPlans.of(plans)
+        path = bursts.at(np.broadcast_to(samples.times, (len(plans), len(samples.times))))
+        reversals = np.array([0.0] + [-m.direction * v for v in self.cal.speeds])
+        return float(self._plan_costs(now, bursts, path, samples, reversals).min())
 
     def _buffers(self, shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
         """Two work arrays of this shape, kept between ticks (the number of sample times changes with the turns
@@ -379,6 +418,9 @@ class PanTracker:
         if len(samples.turn_signs):
             cost = cost + self._held_missed_extremes(held, held_path, samples)
         cost = np.minimum(cost, self._plan_costs(now, held, held_path, samples).min(axis=(1, 2)))
+        if self.turn_plans:
+            k = self.candidates.index(current)
+            cost[k] = min(cost[k], self._turn_plan_cost(now, position, samples))
         changes = np.array([cand != current for cand in self.candidates])
         cost = cost + np.where(changes, self.switch_penalty, 0.0)
         # a Stop's coast is the least known motion: only for a turn. A reversal is sent as a Stop too (below), so it

@@ -51,7 +51,8 @@ def test_an_unknown_turn_scoring_is_refused():
 
 
 def test_the_calibration_chooses_the_turn_scoring():
-    """Long gradual coasts: "both" at a quarter of the weight; a short one, a hard brake or a halt: "instant"."""
+    """Long gradual coasts: "both" at a quarter of the weight; long ones that stop quickly: "extreme"; a short one
+    or a halt: "instant"."""
     from dataclasses import replace
 
     from segame_ptz.tracking import turn_scoring_for
@@ -60,7 +61,10 @@ def test_the_calibration_chooses_the_turn_scoring():
     assert turn_scoring_for(linear) == ("both", 5.0)
     assert PanTracker(linear).turn_scoring == "both" and PanTracker(linear).turn_weight == 5.0
     assert PanTracker(linear, turn_weight=12.0).turn_weight == 12.0
-    for other in (replace(linear, coast_duration=[0.3] * 8), replace(linear, coast_exponent=0.0, coast_decay=4.0),
+    for quick in (replace(linear, coast_exponent=0.0, coast_decay=4.0), replace(linear, coast_exponent=3.0)):
+        assert turn_scoring_for(quick) == ("extreme", 20.0) and PanTracker(quick).turn_scoring == "extreme"
+    for other in (replace(linear, coast_duration=[0.3] * 8), replace(linear, coast_exponent=0.0, coast_decay=4.0,
+                                                                    coast_duration=[0.45] * 8),
                   replace(linear, coast_exponent=0.0)):
         assert turn_scoring_for(other) == ("instant", 20.0) and PanTracker(other).turn_scoring == "instant"
 
