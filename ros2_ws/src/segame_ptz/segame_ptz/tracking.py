@@ -125,6 +125,9 @@ class Samples:
     planned: np.ndarray  # [deg] the planned extremes
     window_times: np.ndarray  # [s] (turns x 2) each turn's window
     window_samples: np.ndarray  # (turns x 2) the indices of its ends in `times`
+    steady: float = 0.0  # the schedule's direction (+1, -1) if it does not turn inside the horizon and a level is
+    # no faster than it, else 0
+    paced: bool = False  # a level is no faster than the schedule now: levels can hold its speed
 
 
 LONG_COAST = 0.8  # [s] a coast at least this long, in a gradual shape, makes turn scoring "both"
@@ -151,7 +154,8 @@ class PanTracker:
     def __init__(self, calibration: Calibration, horizon: float = 3.0, samples: int = 24,
                  switch_step: float = 0.1, switch_penalty: float = 0.02, turn_weight: float | None = None,
                  turn_scoring: str = "auto", extreme_weight: float = 10.0, extreme_tolerance: float = 0.5,
-                 level_dwell: float = 0.15, stop_penalty: float = 0.1, turn_plans: bool = False) -> None:
+                 level_dwell: float = 0.15, stop_penalty: float = 0.1, turn_plans: bool = False,
+                 stops_for_turns_only: bool = True) -> None:
         self.cal = calibration
         if turn_scoring == "auto":  # from the calibration, and its weight unless one is given
             turn_scoring, auto_weight = turn_scoring_for(calibration)
@@ -182,6 +186,10 @@ class PanTracker:
         # [deg^2] a Stop while panning must buy more than this: between two levels that bracket the sweep's
         # speed, Stop-then-the-same-direction during the coast looks as good as a level change, and hunts
         self.stop_penalty = stop_penalty
+        # no Stop or reversal while the axis pans the way the schedule does and the schedule does not turn
+        # inside the horizon, and no Stop taken back during its coast (off: the per-candidate reference of
+        # test_tracking_batched)
+        self.stops_for_turns_only = stops_for_turns_only
         # three-command turn plans (_turn_plan_cost), off by default: on the two long fast-stopping coasts of
         # bench_ptz's matrix they lowered one camera's max error and raised the other's (docs/ptz.md)
         self.turn_plans = turn_plans
@@ -386,11 +394,15 @@ class PanTracker:
         slope = np.sign(np.diff(target(fine)))
         at_turn = (slope[1:] != slope[:-1]) & (slope[1:] != 0) & (slope[:-1] != 0)
         turns, signs = fine[1:-1][at_turn], slope[:-1][at_turn]
+        # a camera whose slowest level is faster than the sweep pans and stops in turn (ONVIF's one speed): steady 0
+        rate = abs(float(target(fine[1]) - target(fine[0]))) / TURN_RESOLUTION
+        paced = rate >= min(self.cal.speeds)
+        steady = float(slope[0]) if paced and not len(turns) else 0.0
         if self.turn_scoring == "instant":
             times = np.concatenate((even, turns))
             weights = np.concatenate((np.ones(len(even)), np.full(len(turns), self.turn_weight)))
             return Samples(times, weights / weights.sum(), target(times), np.zeros(0), np.zeros(0),
-                           np.zeros((0, 2)), np.zeros((0, 2), int))
+                           np.zeros((0, 2)), np.zeros((0, 2), int), steady, paced)
         at = turns if self.turn_scoring == "both" else np.zeros(0)  # "both": the planned instants too
         keep = turns + self._turn_window <= start + self.horizon
         turns, signs = turns[keep], signs[keep]
@@ -402,7 +414,8 @@ class PanTracker:
         weights = np.concatenate((scored / scored.sum(), np.zeros(windows.size)))
         first = len(even) + 2 * np.arange(len(turns))
         return Samples(times, weights, target(times), signs, target(turns) if len(turns) else np.zeros(0),
-                       windows, np.stack((first, first + 1), axis=1) if len(turns) else np.zeros((0, 2), int))
+                       windows, np.stack((first, first + 1), axis=1) if len(turns) else np.zeros((0, 2), int),
+                       steady, paced)
 
     def choose(self, now: float, position: float, target: Callable[[np.ndarray], np.ndarray]) -> tuple[int, int]:
         """Best command (direction, level index) for the next tick; target(t) gives schedule degrees."""
@@ -426,7 +439,16 @@ class PanTracker:
         # a Stop's coast is the least known motion: only for a turn. A reversal is sent as a Stop too (below), so it
         # pays alike: else "reverse, then the same direction again during the coast" is a Stop that slows the axis
         # down for free, and between two levels that bracket the sweep's speed it hunts
-        cost = cost + np.where([self._reverses(v_current, v) for v in self._velocities], self.stop_penalty, 0.0)
+        stops = np.array([self._reverses(v_current, v) for v in self._velocities])
+        cost = cost + np.where(stops, self.stop_penalty, 0.0)
+        if self.stops_for_turns_only and v_current != 0.0 and np.sign(v_current) == samples.steady:
+            # panning the schedule's way with no turn ahead: a Stop would only slow the axis for the coast and
+            # let it go on (a short coast makes that cheap: 3 Stops a turn on a 0.1 s coast); levels do that
+            cost = np.where(stops, np.inf, cost)
+        m = self.motion
+        if self.stops_for_turns_only and samples.paced and current == STOP and now < m.coast_until:
+            # a Stop is not taken back while it coasts (the same way again is that Stop as a slow-down, hunting)
+            cost = np.where([cand[0] == m.coast_sign for cand in self.candidates], np.inf, cost)
         if now - self.motion.since < self.level_dwell:  # no level change in one direction within the dwell
             cost = np.where([cand[0] == current[0] != 0 and cand != current for cand in self.candidates], np.inf,
                             cost)

@@ -153,7 +153,8 @@ def test_the_batched_choice_is_the_per_candidate_one(scoring):
         def target(t, now=now, speed=speed, extreme=extreme, turn=turn, sign=sign):
             return extreme - sign * speed * np.abs(np.asarray(t) - (now + turn))
 
-        batched, reference = PanTracker(cal, turn_scoring=scoring), PerCandidateTracker(cal, turn_scoring=scoring)
+        batched = PanTracker(cal, turn_scoring=scoring, stops_for_turns_only=False)
+        reference = PerCandidateTracker(cal, turn_scoring=scoring, stops_for_turns_only=False)
         random_state(batched, rng, now)
         reference.motion = batched.motion
         position = float(target(now)) + float(rng.normal(0.0, 3.0))
