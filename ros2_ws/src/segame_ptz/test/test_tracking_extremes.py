@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 from segame_ptz.calibration import Calibration
-from segame_ptz.tracking import STOP, PanTracker, caught_up
+from segame_ptz.tracking import STOP, HeldPlans, PanTracker, caught_up
 
 LATENCY, COAST, SPEED_PER_LEVEL = 0.25, 1.0, 1.1  # [s], [s], [deg/s]: a linear coast over 1 s covers v / 2 deg
 
@@ -33,8 +33,8 @@ def test_a_stop_is_scored_by_where_its_coast_ends(short):
     position = extreme - short - v * LATENCY - v * COAST / 2.0
     samples = tracker._samples(now, turn_at(now, extreme, turn=0.6))
     assert list(samples.turn_signs) == [1.0] and samples.planned[0] == pytest.approx(extreme, abs=0.1)
-    held = tracker.predict_held(now, position, STOP)
-    penalty = tracker._held_missed_extremes(held, held.at(samples.times), samples)
+    held = HeldPlans.of([tracker.predict_held(now, position, STOP)])
+    penalty = tracker._held_missed_extremes(held, held.at(samples.times[None, :]), samples)[0]
     assert penalty == pytest.approx(10.0 * max(short - 0.5, 0.0) ** 2, abs=0.05)
 
 
@@ -51,7 +51,8 @@ def test_an_unknown_turn_scoring_is_refused():
 
 
 def test_the_calibration_chooses_the_turn_scoring():
-    """Long gradual coasts: "both" at a quarter of the weight; a short one, a hard brake or a halt: "instant"."""
+    """Long gradual coasts: "both" at a quarter of the weight; long ones that stop quickly: "extreme"; a short one
+    or a halt: "instant"."""
     from dataclasses import replace
 
     from segame_ptz.tracking import turn_scoring_for
@@ -60,7 +61,10 @@ def test_the_calibration_chooses_the_turn_scoring():
     assert turn_scoring_for(linear) == ("both", 5.0)
     assert PanTracker(linear).turn_scoring == "both" and PanTracker(linear).turn_weight == 5.0
     assert PanTracker(linear, turn_weight=12.0).turn_weight == 12.0
-    for other in (replace(linear, coast_duration=[0.3] * 8), replace(linear, coast_exponent=0.0, coast_decay=4.0),
+    for quick in (replace(linear, coast_exponent=0.0, coast_decay=4.0), replace(linear, coast_exponent=3.0)):
+        assert turn_scoring_for(quick) == ("extreme", 20.0) and PanTracker(quick).turn_scoring == "extreme"
+    for other in (replace(linear, coast_duration=[0.3] * 8), replace(linear, coast_exponent=0.0, coast_decay=4.0,
+                                                                    coast_duration=[0.45] * 8),
                   replace(linear, coast_exponent=0.0)):
         assert turn_scoring_for(other) == ("instant", 20.0) and PanTracker(other).turn_scoring == "instant"
 
@@ -79,5 +83,6 @@ def test_both_scores_the_planned_instant_and_the_predicted_extreme():
     assert scored.sum() == tracker.samples + 1
     assert samples.weights[scored][-1] == pytest.approx(5.0 * samples.weights[scored][0])
     assert samples.times[scored][-1] == pytest.approx(now + 0.6, abs=0.02)
-    held = tracker.predict_held(now, extreme - 1.5 - v * LATENCY - v * COAST / 2.0, STOP)
-    assert tracker._held_missed_extremes(held, held.at(samples.times), samples) == pytest.approx(10.0, abs=0.05)
+    held = HeldPlans.of([tracker.predict_held(now, extreme - 1.5 - v * LATENCY - v * COAST / 2.0, STOP)])
+    assert tracker._held_missed_extremes(held, held.at(samples.times[None, :]), samples)[0] == \
+        pytest.approx(10.0, abs=0.05)
