@@ -137,7 +137,7 @@ def build_grid(site: Site, cell: float | None = None) -> Grid:
     clearances = point_clearances(pts, site.buildings, cap=m.clearance + reach).reshape(X.shape)
     free = clearances >= m.clearance
     moves = lattice_moves(reach / cell)
-    allowed = np.stack([_allowed(site, pts, clearances, free, move, cell) for move in moves])
+    allowed = _allowed(site, pts, clearances, free, moves, cell)
     start = (int(np.argmin(np.abs(ys - m.start[1]))), int(np.argmin(np.abs(xs - m.start[0]))))
     near_goal = np.flatnonzero(free.ravel() & (np.linalg.norm(pts - m.goal, axis=1) <= reach + 1e-9))
     near_goal = near_goal[segments_clear(pts[near_goal], np.repeat(m.goal[None], len(near_goal), 0),
@@ -146,27 +146,37 @@ def build_grid(site: Site, cell: float | None = None) -> Grid:
                 exceptions=LatticeExceptions.of(free, allowed, moves, start))
 
 
-def _allowed(site: Site, pts: np.ndarray, clearances: np.ndarray, free: np.ndarray, move: np.ndarray,
+def _allowed(site: Site, pts: np.ndarray, clearances: np.ndarray, free: np.ndarray, moves: np.ndarray,
              cell: float) -> np.ndarray:
-    """Where move (dx, dy) may end: both ends free and the segment clear of every building (exact).
+    """Where each move (dx, dy) may end (n_moves, ny, nx): both ends free and the segment clear of every building
+    (exact).
 
     A point of the segment a -> b is within s of a and within L - s of b, so it is at least
     (d_a + d_b - L) / 2 from every building: where d_a + d_b >= L + 2 clearance the segment is clear
-    without the exact test, which is left for the cells near a building."""
+    without the exact test, which is left for the cells near a building; one test takes every move's segments
+    (its cost is mostly per call and per building)."""
     ny, nx = clearances.shape
     clearance = site.mission.clearance
-    dx, dy = int(move[0]), int(move[1])
-    before = np.full_like(clearances, -np.inf)  # clearance of the cell the move starts from, -inf off the map
-    before[max(0, dy):ny + min(0, dy), max(0, dx):nx + min(0, dx)] = \
-        clearances[max(0, -dy):ny - max(0, dy), max(0, -dx):nx - max(0, dx)]
-    ok = (before >= clearance) & free
-    if site.buildings and (dx or dy):
-        length = cell * math.hypot(dx, dy)
-        flat = np.flatnonzero(ok.ravel() & (before + clearances < length + 2.0 * clearance).ravel())
-        ends = pts[flat]
-        clear = segments_clear(ends - cell * move, ends, site.buildings, clearance)
-        ok.ravel()[flat[~clear]] = False
-    return ok
+    allowed = np.empty((len(moves), ny, nx), dtype=bool)
+    tested = []  # (move, the cells whose segment the exact test decides)
+    for i, (dx, dy) in enumerate(moves.tolist()):
+        before = np.full_like(clearances, -np.inf)  # clearance of the cell the move starts from, -inf off the map
+        before[max(0, dy):ny + min(0, dy), max(0, dx):nx + min(0, dx)] = \
+            clearances[max(0, -dy):ny - max(0, dy), max(0, -dx):nx - max(0, dx)]
+        allowed[i] = (before >= clearance) & free
+        if site.buildings and (dx or dy):
+            length = cell * math.hypot(dx, dy)
+            tested.append((i, np.flatnonzero(allowed[i].ravel() & (before + clearances < length + 2.0 * clearance
+                                                                     ).ravel())))
+    if tested:
+        ends = np.concatenate([pts[flat] for _, flat in tested])
+        clear = segments_clear(np.concatenate([pts[flat] - cell * moves[i] for i, flat in tested]), ends,
+                               site.buildings, clearance)
+        by_move, at = allowed.reshape(len(moves), -1), 0
+        for i, flat in tested:
+            by_move[i, flat[~clear[at:at + len(flat)]]] = False
+            at += len(flat)
+    return allowed
 
 
 def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorConstants | None = None,
@@ -175,20 +185,20 @@ def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorCo
 
     The model's own pieces (model.sensor_hazard), with what does not change with time taken once per
     sensor: an omni sensor's hazard, a directional one's range factor and bearing to every cell. With
-    `windows` (rows, columns per step, as the search passes them) a directional sensor is evaluated only
-    there; the cells outside hold the omni sensors' hazard alone (the search never reads them). With occlusion,
-    a directional sensor's sight lines are traced only to the cells its field of view reaches at some step:
-    elsewhere Psi is exactly 0 (the sigmoid underflows some 35 deg off a narrow view), and so is K
-    whatever V is; with `windows`, only to the free cells too (a path never holds the others, and their
-    value there leaves V out).
+    `windows` (rows, columns per step, as the search passes them) a directional sensor is evaluated only at the
+    cells a path that arrives in time can hold at that step (_holdable_cells); the other cells hold the omni
+    sensors' hazard alone (a path through them never reaches the goal, so the search's answer never reads them).
+    With occlusion, a directional sensor's sight lines are traced only to the cells its field of view reaches at
+    some step: elsewhere Psi is exactly 0 (the sigmoid underflows some 35 deg off a narrow view), and so is K
+    whatever V is.
     """
     consts = placement_constants(consts or sensor_constants(site), positions)
     cos_h, sin_h = headings(consts, site.mission.step_times[:-1])
-    zx, zy = np.meshgrid(grid.xs, grid.ys)
+    zx, zy = (axis.ravel() for axis in np.meshgrid(grid.xs, grid.ys))
     steps = cos_h.shape[1]
-    searched = windows is not None
-    windows = windows or [(slice(None), slice(None))] * steps
-    total = np.zeros((steps, len(grid.ys), len(grid.xs)))
+    every = np.arange(zx.size)
+    cells = [every] * steps if windows is None else _holdable_cells(grid, site, windows)
+    total = np.zeros((steps, zx.size))
     still = np.zeros(zx.shape)  # the omni sensors' hazard, the same at every step
     for j in range(len(site.sensors)):
         sx, sy = positions[j, 0], positions[j, 1]
@@ -201,29 +211,51 @@ def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorCo
         norm = np.sqrt(dist_sq + TINY_DISTANCE_SQ)
         ux, uy = dx / norm, dy / norm
         off_view = float(consts.cos_half_fov[j]) - FOV_UNDERFLOW / float(consts.sharpness[j])
-        fov = [_in_view(ux[box] * cos_h[j, step] + uy[box] * sin_h[j, step], off_view, j, consts)
-               for step, box in enumerate(windows)]
+        fov = [_in_view(ux[at] * cos_h[j, step] + uy[at] * sin_h[j, step], at, off_view, j, consts)
+               for step, at in enumerate(cells)]
         seen = None
         if site.model.occlusion and site.buildings:
             seen = np.zeros(zx.shape, dtype=bool)
-            for box, (near, f) in zip(windows, fov, strict=True):
-                seen[box][near] |= f > 0.0
-            if searched:
-                seen &= grid.free
+            for near, f in fov:
+                seen[near[f > 0.0]] = True
         k = static_detection(dist_sq, sx, sy, zx, zy, j, consts, site, visibility=_visibility(site, sx, sy, zx, zy,
                                                                                               seen))
-        for step, (box, (near, f)) in enumerate(zip(windows, fov, strict=True)):
-            total[step][box][near] += step_hazard(k[box][near] * f)
+        for step, (near, f) in enumerate(fov):
+            total[step, near] += step_hazard(k[near] * f)
     total += still
-    return total
+    return total.reshape(steps, len(grid.ys), len(grid.xs))
 
 
-def _in_view(cos_gamma: np.ndarray, off_view: float, j: int, consts: SensorConstants) -> tuple[np.ndarray, np.ndarray]:
-    """The cells where cos_gamma > off_view and fov_factor there: elsewhere the sigmoid's argument is below
-    -FOV_UNDERFLOW and its value exactly 0, and so is the step's hazard (-log1p(-0) adds nothing), so the sigmoid and
-    the hazard are taken only at the cells in or near the view."""
+def _holdable_cells(grid: Grid, site: Site, windows: list[tuple[slice, slice]]) -> list[np.ndarray]:
+    """Per step k, the flat indices of the cells of window k that a lattice path arriving in time can hold at t_k:
+    free (or the start), within k reaches of the start and N - k reaches of the goal (every move, the last to the
+    exact goal included, is at most v_max dt long). A cell a path holds just before one of these is one of the
+    previous step's (within one reach of it), so the search's values on them, its answer and the path it backtracks
+    depend on these cells alone."""
+    m = site.mission
+    reach, ny, nx = m.max_speed * m.dt, len(grid.ys), len(grid.xs)
+    zx, zy = np.meshgrid(grid.xs, grid.ys)
+    slack = 1e-6  # [steps]: a move may exceed v_max dt by its rounding (lattice_moves, build_grid's 1e-9)
+    first = np.ceil(np.hypot(zx - grid.xs[grid.start[1]], zy - grid.ys[grid.start[0]]) / reach - slack)
+    last = m.steps - np.ceil(np.hypot(zx - m.goal[0], zy - m.goal[1]) / reach - slack)
+    holdable = grid.free.copy()
+    holdable[grid.start] = True
+    first[~holdable] = np.inf
+    cells = []
+    for k, (rows, cols) in enumerate(windows):
+        y0, x0 = rows.indices(ny)[0], cols.indices(nx)[0]
+        iy, ix = np.nonzero((first[rows, cols] <= k) & (last[rows, cols] >= k))
+        cells.append((iy + y0) * nx + (ix + x0))
+    return cells
+
+
+def _in_view(cos_gamma: np.ndarray, at: np.ndarray, off_view: float, j: int,
+             consts: SensorConstants) -> tuple[np.ndarray, np.ndarray]:
+    """Of the cells `at` (flat indices) with these cos_gamma, the ones where cos_gamma > off_view, and fov_factor
+    there: elsewhere the sigmoid's argument is below -FOV_UNDERFLOW and its value exactly 0, and so is the step's
+    hazard (-log1p(-0) adds nothing), so the sigmoid and the hazard are taken only at the cells in or near the view."""
     near = cos_gamma > off_view
-    return near, fov_factor(cos_gamma[near], j, consts)
+    return at[near], fov_factor(cos_gamma[near], j, consts)
 
 
 def _visibility(site: Site, sx: float, sy: float, zx: np.ndarray, zy: np.ndarray,
@@ -293,7 +325,7 @@ def _forward(H: np.ndarray, grid: Grid, windows: list[tuple[slice, slice]]) -> n
 def _row_half_widths(moves: np.ndarray) -> dict[int, int]:
     """w(dy) of a disc of moves: each row dy holds exactly the offsets -w(dy)..w(dy)."""
     widths = {}
-    for dy in np.unique(moves[:, 1]):
+    for dy in sorted({int(dy) for dy in moves[:, 1]}):  # not np.unique, whose first call loads numpy.ma (0.05 s)
         dxs = np.sort(moves[moves[:, 1] == dy, 0])
         w = int(dxs[-1])
         if not np.array_equal(dxs, np.arange(-w, w + 1)):

@@ -41,3 +41,25 @@ def test_disc_minimum_is_the_minimum_over_the_allowed_moves(seed, cell):
     assert np.isfinite(fast[-1]).any()
     assert np.array_equal(fast, plain)
 
+
+
+@pytest.mark.parametrize("name", ["case_study", "71004"])
+def test_the_search_values_every_cell_a_path_in_time_holds_as_the_full_field_does(name):
+    """The search evaluates the directional sensors only at the cells a path that arrives in time can hold; at every
+    such cell and step (reached from the start and within (N - k) reaches of the goal) its values equal those of the
+    search over the whole field, bit for bit."""
+    from segame_planner.site import bundled_site, load_site
+
+    site = load_site(bundled_site(name)) if not name.isdigit() else scenario(int(name))
+    grid, windows, H = lattice_case(site, 4)
+    full = _forward(hazard_field(site, random_placement(site, np.random.default_rng(4)), grid), grid, windows)
+    fast = _forward(H, grid, windows)
+    m = site.mission
+    X, Y = np.meshgrid(grid.xs, grid.ys)
+    to_goal = np.hypot(X - m.goal[0], Y - m.goal[1])
+    held = 0
+    for k in range(m.steps):
+        arrives = np.isfinite(full[k]) & (to_goal <= (m.steps - k) * m.max_speed * m.dt + 1e-9)
+        assert np.array_equal(fast[k][arrives], full[k][arrives]), k
+        held += int(arrives.sum())
+    assert held > m.steps and not np.array_equal(fast, full)  # the search left some cells out
