@@ -301,13 +301,13 @@ class GameSolver:
     def with_robust(self, solution: GameSolution) -> GameSolution:
         """The double-oracle placement (robust.py) beside the solution when asked for; without a stationary pair,
         also by default, and then it is the returned placement when its security level is the higher."""
-        from .robust import robust_placement
-
         o = self.options
         unsettled = solution.status != CONVERGED
         rounds = o.robust_rounds or (o.unconverged_robust_rounds if unsettled else 0)
         if rounds == 0 or solution.global_path is None or self.past_deadline():
             return solution
+        from .robust import robust_placement
+
         start = (solution.positions, solution.path, solution.global_path)
         level = cumulative_hazard(solution.global_path, solution.positions, self.site, self.consts)
         for positions, path in self.fixed_schedule_starts():

@@ -17,6 +17,9 @@ from pathlib import Path
 # attacker residual's least squares took 0.9 s with two threads against 0.03 s with one, on a loaded
 # 2-core machine). Set before numpy loads, unless the user chose otherwise.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+# pydantic looks for plugins of its own through every installed distribution's entry points when it builds its
+# first validator (0.03 s of each start here, 262 distributions); segame uses none
+os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
 
 EXIT_OK, EXIT_SOLVER_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 FIGURE_TYPES = ("png", "pdf", "svg")
