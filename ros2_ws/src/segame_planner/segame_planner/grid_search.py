@@ -190,7 +190,7 @@ def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorCo
     sensors' hazard alone (a path through them never reaches the goal, so the search's answer never reads them).
     With occlusion, a directional sensor's sight lines are traced only to the cells its field of view reaches at
     some step: elsewhere Psi is exactly 0 (the sigmoid underflows some 35 deg off a narrow view), and so is K
-    whatever V is.
+    whatever V is; with `windows`, an omni sensor's only to the cells held at some step (the others hold V = 1).
     """
     consts = placement_constants(consts or sensor_constants(site), positions)
     cos_h, sin_h = headings(consts, site.mission.step_times[:-1])
@@ -200,13 +200,18 @@ def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorCo
     cells = [every] * steps if windows is None else _holdable_cells(grid, site, windows)
     total = np.zeros((steps, zx.size))
     still = np.zeros(zx.shape)  # the omni sensors' hazard, the same at every step
+    held = None  # with `windows`, the cells held at some step: an omni sensor's sight lines are traced to these only
+    if windows is not None and site.model.occlusion and site.buildings:
+        held = np.zeros(zx.shape, dtype=bool)
+        for at in cells:
+            held[at] = True
     for j in range(len(site.sensors)):
         sx, sy = positions[j, 0], positions[j, 1]
         dx, dy = zx - sx, zy - sy
         dist_sq = dx * dx + dy * dy
         if not consts.directional[j]:
             still += step_hazard(static_detection(dist_sq, sx, sy, zx, zy, j, consts, site,
-                                                  visibility=_visibility(site, sx, sy, zx, zy)))
+                                                  visibility=_visibility(site, sx, sy, zx, zy, held)))
             continue
         norm = np.sqrt(dist_sq + TINY_DISTANCE_SQ)
         ux, uy = dx / norm, dy / norm

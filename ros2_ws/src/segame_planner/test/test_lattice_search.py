@@ -43,14 +43,14 @@ def test_disc_minimum_is_the_minimum_over_the_allowed_moves(seed, cell):
 
 
 
-@pytest.mark.parametrize("name", ["case_study", "71004"])
-def test_the_search_values_every_cell_a_path_in_time_holds_as_the_full_field_does(name):
+@pytest.mark.parametrize("name, occlusion", [("case_study", False), ("71004", False), ("71005", True)])
+def test_the_search_values_every_cell_a_path_in_time_holds_as_the_full_field_does(name, occlusion):
     """The search evaluates the directional sensors only at the cells a path that arrives in time can hold; at every
     such cell and step (reached from the start and within (N - k) reaches of the goal) its values equal those of the
     search over the whole field, bit for bit."""
     from segame_planner.site import bundled_site, load_site
 
-    site = load_site(bundled_site(name)) if not name.isdigit() else scenario(int(name))
+    site = (load_site(bundled_site(name)) if not name.isdigit() else scenario(int(name))).with_model(occlusion=occlusion)
     grid, windows, H = lattice_case(site, 4)
     full = _forward(hazard_field(site, random_placement(site, np.random.default_rng(4)), grid), grid, windows)
     fast = _forward(H, grid, windows)
