@@ -139,6 +139,12 @@ def sweep_angle(t, psi0, half_sweep, period, phase, xp: ModuleType = np):
 
 def sigmoid(x, xp: ModuleType = np):
     """1 / (1 + exp(-x)) as (1 + tanh(x / 2)) / 2: no overflow and finite gradients for narrow FOVs."""
+    if isinstance(x, np.ndarray):  # the same operations in place on one temporary (the lattice's field, J)
+        y = np.multiply(x, 0.5)
+        np.tanh(y, out=y)
+        y += 1.0
+        y *= 0.5
+        return y
     return 0.5 * (1.0 + xp.tanh(0.5 * x))
 
 
@@ -237,11 +243,19 @@ def static_detection(dist_sq, sx, sy, zx, zy, j: int, consts: SensorConstants, s
 
 def fov_factor(cos_gamma, j: int, consts: SensorConstants, xp: ModuleType = np):
     """Psi_j: the sigmoid field of view at cos of the angle off the heading [-]."""
+    if isinstance(cos_gamma, np.ndarray):
+        x = np.subtract(cos_gamma, float(consts.cos_half_fov[j]))
+        x *= float(consts.sharpness[j])
+        return sigmoid(x, xp)
     return sigmoid(float(consts.sharpness[j]) * (cos_gamma - float(consts.cos_half_fov[j])), xp)
 
 
 def step_hazard(k, xp: ModuleType = np):
     """-ln(1 - K): one step's hazard of a per-step detection probability K [-]."""
+    if isinstance(k, np.ndarray):
+        y = np.negative(k)
+        np.log1p(y, out=y)
+        return np.negative(y, out=y)
     return -xp.log1p(-k)
 
 

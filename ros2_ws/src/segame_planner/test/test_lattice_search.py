@@ -50,7 +50,8 @@ def test_the_search_values_every_cell_a_path_in_time_holds_as_the_full_field_doe
     search over the whole field, bit for bit."""
     from segame_planner.site import bundled_site, load_site
 
-    site = (load_site(bundled_site(name)) if not name.isdigit() else scenario(int(name))).with_model(occlusion=occlusion)
+    site = load_site(bundled_site(name)) if not name.isdigit() else scenario(int(name))
+    site = site.with_model(occlusion=occlusion)
     grid, windows, H = lattice_case(site, 4)
     full = _forward(hazard_field(site, random_placement(site, np.random.default_rng(4)), grid), grid, windows)
     fast = _forward(H, grid, windows)
