@@ -15,6 +15,7 @@ import pytest
 from geometry_msgs.msg import Point
 from segame_common.qos import PLAN_QOS
 from segame_msgs.msg import PanSchedule, SensorMount, SensorMountArray, SensorSpec
+from segame_sim.camera_process import CAMERA_NICE
 from test_sim_bad_input import FLV, SECRET, sim_params
 from test_sim_video import open_stream
 
@@ -110,3 +111,20 @@ def test_no_camera_process_outlives_the_sim(sim, ending):
         os.kill(node.popen.pid, signal.SIGKILL)  # nothing told: the pipes close with the process
         node.wait(30.0)
     assert wait_until(lambda: all(gone(pid) for pid in left)), [pid for pid in left if not gone(pid)]
+
+
+def niceness(pid: int) -> int:
+    """The nice field of /proc/<pid>/stat (the 19th; the 17th after the command's closing parenthesis)."""
+    return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[16])
+
+
+def test_the_cameras_render_below_the_node_and_its_truth(sim):
+    """Rendering is the sim's work that gives way: each camera process runs CAMERA_NICE below the node, and every
+    other process of the sim (the Odometry truth, the spawner) at the node's own niceness."""
+    node, serving = sim
+    cameras = {pid for _, pid in serving.values()}
+    others = set(under(node.popen.pid)) - cameras
+    assert len(others) >= 2  # the truth process and the camera spawner
+    own = niceness(node.popen.pid)
+    assert {pid: niceness(pid) for pid in cameras} == {pid: min(19, own + CAMERA_NICE) for pid in cameras}
+    assert {pid: niceness(pid) for pid in others} == dict.fromkeys(others, own)

@@ -35,6 +35,10 @@ from .world.flight import FlightLimits, TimedPath
 from .world.site import World
 
 STATUS_PERIOD = 1.0  # [s] between two reports of the camera's stream count to the node
+# added niceness of each camera process: its renders and encodes are the sim's work that can give way, the node's
+# DDS side and the Odometry truth (both at the sim's own niceness) must not; the trial's per-camera drivers and
+# detectors run 5 below the sim (segame_trial.run.CONSUMER_NICE), still below the cameras
+CAMERA_NICE = 3
 
 
 @dataclass(frozen=True)
@@ -222,6 +226,7 @@ def _serve_spawns(conn: Connection, sims_end: Connection) -> None:
         if pid == 0:
             conn.close()
             signal.signal(signal.SIGCHLD, signal.SIG_DFL)
+            os.nice(CAMERA_NICE)
             code = 1
             try:
                 code = serve_camera(Connection(fd), order)

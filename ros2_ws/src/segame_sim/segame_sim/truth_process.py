@@ -23,6 +23,9 @@ from multiprocessing.connection import Connection
 from .world.drone_copy import DroneCopy
 from .world.flight import Flight, FlightLimits, TimedPath
 
+# [s] of missed ticks the truth publishes at once on waking late; more (a process stopped, not preempted) is dropped
+MAX_BACKLOG = 0.2
+
 
 @dataclass(frozen=True)
 class TruthSettings:
@@ -45,6 +48,15 @@ def follow_vehicle(node, topic: str, qos, on_sample: Callable[[float, tuple, tup
         on_sample(seconds_from_time(msg.header.stamp), (p.x, p.y, p.z), (v.x, v.y, v.z))
 
     node.create_subscription(Odometry, topic, on_odometry, qos)
+
+
+def next_deadline(deadline: float, period: float, now: float, max_backlog: float = MAX_BACKLOG) -> float:
+    """The tick after `deadline` [s] on the fixed schedule (absolute deadlines, no drift): a tick the process woke
+    late for is published at once, stamped when it is published (the instant it describes), and the next comes on
+    schedule, so the mean rate holds. A backlog longer than `max_backlog` [s] (the process was stopped) starts the
+    schedule again from `now` rather than bursting it out."""
+    following = deadline + period
+    return following if now - following <= max_backlog else now
 
 
 def start_truth_process(inherited: tuple[Connection, ...] = ()):
@@ -104,9 +116,9 @@ def serve_truth(conn, sims_ends: tuple[Connection, ...] = ()) -> None:
 
     period, deadline = 1.0 / settings.rate, time.monotonic()
     try:
-        while not stop.is_set():  # fixed deadlines; late: no burst to catch up
+        while not stop.is_set():
             publish()
-            deadline = max(deadline + period, time.monotonic() - period)
+            deadline = next_deadline(deadline, period, time.monotonic())
             stop.wait(max(0.0, deadline - time.monotonic()))
     finally:
         stop.set()
