@@ -104,7 +104,6 @@ def with_false_blobs(seen: list, rng: np.random.Generator, rate: float, offset: 
 def innovations(tracker: FusedTracker, into: dict, false: set[int]) -> None:
     """Every update of every 3-D track into `into`, keyed (track, capture time, camera, arrival): (NIS, log det 2 pi S
     with S from the state before it, whether its sighting is a false blob)."""
-    q = tracker.cfg.process_noise
     for track in tracker.tracks.values():
         if track.kind != FUSED:
             continue
@@ -112,7 +111,8 @@ def innovations(tracker: FusedTracker, into: dict, false: set[int]) -> None:
             s = step.sighting
             if s is None:
                 continue
-            x, p = kalman.predict(before.x, before.p, step.t - before.t, q)
+            dt = step.t - before.t
+            x, p = kalman.predict(before.x, before.p, dt, float(tracker.imm.effective_noise(before.modes.mu, dt)))
             h = kalman.angle_jacobian(x[None, 0:3], tracker.mounts[s.camera_id])[0]
             innovation = h @ p[0:3, 0:3] @ h.T + np.diag([s.bearing_sigma ** 2, s.elevation_sigma ** 2])
             into[(track.track_id, step.t, s.camera_id, id(s))] = (
@@ -250,10 +250,11 @@ def honesty_paths(pair: list[SweepCamera], path: np.ndarray) -> dict[str, np.nda
             "planner path": path[near] - path[centre] + side}
 
 
-def honesty_flights(pair: list[SweepCamera], polyline: np.ndarray, q: float, seeds: tuple[int, ...],
+def honesty_flights(pair: list[SweepCamera], polyline: np.ndarray, q: float | dict, seeds: tuple[int, ...],
                     blobs: tuple[float, float]) -> list[list[dict]]:
+    """`q`: the single filter's q (both IMM modes), or a dict of TrackerConfig fields."""
     times, states = path_states(polyline, HONESTY_SPEED)
-    cfg = replace(TrackerConfig(), process_noise=q)
+    cfg = replace(TrackerConfig(), **(q if isinstance(q, dict) else {"process_noise": q, "manoeuvre_noise": q}))
     return [fly(FusedTracker(cfg), pair, times, states, np.random.default_rng([seed, 36]), blobs) for seed in seeds]
 
 
@@ -302,6 +303,28 @@ def honesty(cams: dict[str, SweepCamera], path: np.ndarray, grid: list[float], b
     for q in dict.fromkeys((chosen, TrackerConfig().process_noise)):
         for kind, poly in kinds.items():
             check_line(f"CHECK q {q:g}, {kind}", honesty_flights(pair, poly, q, CHECK_SEEDS, blobs))
+
+
+def honesty_imm(cams: dict[str, SweepCamera], path: np.ndarray, grid: list[dict], blobs: tuple[float, float]) -> None:
+    """IMM settings chosen on FIT_SEEDS' flights of every kind by truth (training flights): the setting whose worst
+    kind's mean position NEES is nearest its expected 3 (|log(NEES / 3)|); then CHECK_SEEDS once at that setting."""
+    pair = [cams["d1"], cams["d3"]]
+    kinds = honesty_paths(pair, path)
+    print(f"honesty (IMM): cameras d1, d3; FIT seeds {FIT_SEEDS}, CHECK seeds {CHECK_SEEDS}")
+    fitted = []
+    for setting in grid:
+        worst, parts = 0.0, []
+        for kind, poly in kinds.items():
+            flights = honesty_flights(pair, poly, setting, FIT_SEEDS, blobs)
+            nees, nis = spaced_nees(flights), innovation_score(flights)[2]
+            worst = max(worst, abs(math.log(np.mean(nees) / 3.0)) if len(nees) else math.inf)
+            parts.append(f"{kind} NEES {np.mean(nees):.2f} NIS {nis:.3f}")
+        print(f"  FIT {setting}: {'; '.join(parts)}; worst |log(NEES/3)| {worst:.3f}", flush=True)
+        fitted.append((worst, len(fitted)))
+    chosen = grid[min(fitted)[1]]
+    print(f"  chosen on the FIT flights: {chosen}")
+    for kind, poly in kinds.items():
+        check_line(f"CHECK {kind}", honesty_flights(pair, poly, chosen, CHECK_SEEDS, blobs))
 
 
 def check_line(name: str, flights: list[list[dict]]) -> None:
@@ -390,6 +413,8 @@ def main() -> None:
     ap.add_argument("--honesty", action="store_true", help="only q's fit on FIT_SEEDS and NEES/NIS on CHECK_SEEDS")
     ap.add_argument("--fit-q", type=float, nargs="+", default=[0.01, 0.02, 0.05, 0.1, 0.2, 0.5],
                     help="[m^2/s^3] the process noise densities the FIT flights choose among")
+    ap.add_argument("--imm", type=str, nargs="+", default=[],
+                    help="with --honesty: IMM settings to fit, each 'q_low,q_high,quiet_time,manoeuvre_time'")
     ap.add_argument("--blob-rate", type=float, default=0.05, help="fraction of sightings with a false blob beside")
     ap.add_argument("--blob-offset", type=float, default=2.25, help="[deg] the false blob's elevation above the drone")
     args = ap.parse_args()
@@ -398,7 +423,12 @@ def main() -> None:
     t0 = time.process_time()
     cams, path = case_study_cameras()
     if args.honesty:
-        honesty(cams, path, args.fit_q, (args.blob_rate, math.radians(args.blob_offset)))
+        blobs = (args.blob_rate, math.radians(args.blob_offset))
+        if args.imm:
+            names = ("process_noise", "manoeuvre_noise", "quiet_time", "manoeuvre_time")
+            honesty_imm(cams, path, [dict(zip(names, map(float, s.split(",")), strict=True)) for s in args.imm], blobs)
+        else:
+            honesty(cams, path, args.fit_q, blobs)
         print(f"CPU {time.process_time() - t0:.1f} s")
         return
     sb, se = detector_sigmas()

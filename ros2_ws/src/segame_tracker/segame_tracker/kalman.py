@@ -44,9 +44,11 @@ def predict(x: np.ndarray, p: np.ndarray, dt: float, q: float) -> tuple[np.ndarr
     return f @ x, f @ p @ f.T + process_noise(dt, q)
 
 
-def position_covariance(p: np.ndarray, dt: float, q: float) -> np.ndarray:
-    """The position block of the covariance `p` (..., 6, 6) predicted by `dt` (scalar or (...,)) [s]."""
+def position_covariance(p: np.ndarray, dt: float, q: float | np.ndarray) -> np.ndarray:
+    """The position block of the covariance `p` (..., 6, 6) predicted by `dt` and with noise `q` (each scalar or
+    (...,)) [s]."""
     dt = np.asarray(dt, dtype=float)[..., None, None]
+    q = np.asarray(q, dtype=float)[..., None, None]
     return (p[..., 0:3, 0:3] + dt * (p[..., 0:3, 3:6] + p[..., 3:6, 0:3]) + dt * dt * p[..., 3:6, 3:6]
             + (q * dt ** 3 / 3.0) * np.eye(3))
 
@@ -72,6 +74,14 @@ def angle_residual(x: np.ndarray, origin: np.ndarray, z: np.ndarray) -> np.ndarr
 
 def update_angles(x: np.ndarray, p: np.ndarray, origin: np.ndarray, z: np.ndarray, r: np.ndarray,
                   iterations: int = 8, relinearise: float = RELINEARISE) -> tuple[np.ndarray, np.ndarray, float]:
+    """`update_angles_with_innovation` without the innovation covariance."""
+    x_new, p_new, nis, _ = update_angles_with_innovation(x, p, origin, z, r, iterations, relinearise)
+    return x_new, p_new, nis
+
+
+def update_angles_with_innovation(x: np.ndarray, p: np.ndarray, origin: np.ndarray, z: np.ndarray, r: np.ndarray,
+                                  iterations: int = 8, relinearise: float = RELINEARISE
+                                  ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
     """Extended Kalman update with one (bearing, elevation) `z` [rad] seen from `origin`, noise `r` (2x2).
 
     The angles' Jacobian scales as 1 / range, so an update that moves the position by more than
@@ -81,7 +91,8 @@ def update_angles(x: np.ndarray, p: np.ndarray, origin: np.ndarray, z: np.ndarra
     prior long along that camera's ray): the plain update then moves it metres and comes out
     overconfident. Small updates stay single-pass: iterating them lets the noise of one camera's
     angles walk a track along its ray. Returns the state, the covariance and the NIS linearised at
-    the last point (the plain NIS for a linear h; chi-square with 2 dof for the true track)."""
+    the last point (the plain NIS for a linear h; chi-square with 2 dof for the true track) and the innovation
+    covariance S (2x2) there."""
     xi = x
     for _ in range(iterations):
         h = np.zeros((2, STATE_SIZE))
@@ -97,15 +108,16 @@ def update_angles(x: np.ndarray, p: np.ndarray, origin: np.ndarray, z: np.ndarra
             break
     i_kh = np.eye(len(x)) - k @ h
     p_new = i_kh @ p @ i_kh.T + k @ r @ k.T
-    return xi, 0.5 * (p_new + p_new.T), float(nu @ s_inv @ nu)
+    return xi, 0.5 * (p_new + p_new.T), float(nu @ s_inv @ nu), s
 
 
-def gate_angles(xs: np.ndarray, ps: np.ndarray, dts: np.ndarray, q: float, origin: np.ndarray, z: np.ndarray,
-                r: np.ndarray) -> np.ndarray:
+def gate_angles(xs: np.ndarray, ps: np.ndarray, dts: np.ndarray, q: float | np.ndarray, origin: np.ndarray,
+                z: np.ndarray, r: np.ndarray) -> np.ndarray:
     """Normalised innovation squared of one sighting against many tracks at once.
 
     xs (n, 6) and ps (n, 6, 6) are the tracks' states, predicted by dts (n,) [s] to the sighting's time
-    (only their position blocks are needed). Returns NIS (n,), chi-square with 2 dof for the true track.
+    (only their position blocks are needed), q scalar or (n,).
+    Returns NIS (n,), chi-square with 2 dof for the true track.
     """
     if len(xs) == 0:
         return np.zeros(0)

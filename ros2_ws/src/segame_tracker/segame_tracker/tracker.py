@@ -39,6 +39,8 @@ import numpy as np
 from . import kalman
 from .config import TrackerConfig
 from .geometry import Ray, angle_jacobian, chi2_quantile, direction, triangulate
+from .imm import ImmModel, ImmState
+from .imm import update_angles as imm_update
 
 RAY = 0
 FUSED = 1
@@ -90,6 +92,7 @@ class Step:
     p: np.ndarray
     sighting: Sighting | None
     nis: float = math.nan
+    modes: ImmState | None = None  # the IMM's two modes, (x, p) being their combined moments
 
 
 @dataclass
@@ -157,6 +160,8 @@ class FusedTracker:
         self.nis_sum, self.nis_count = 0.0, 0  # over every update of a 3-D track (chi-square, 2 dof, if honest)
         self._gate2 = chi2_quantile(self.cfg.gate_probability, 2)
         self._gate1 = chi2_quantile(self.cfg.gate_probability, 1)
+        self.imm = ImmModel((self.cfg.process_noise, self.cfg.manoeuvre_noise), self.cfg.quiet_time,
+                            self.cfg.manoeuvre_time)
 
     # ---- input -------------------------------------------------------------------------------------
     def set_plan(self, plan_id: str, mounts: dict[str, np.ndarray], views: dict[str, float] | None = None) -> None:
@@ -323,23 +328,31 @@ class FusedTracker:
         k = bisect.bisect_right([step.t for step in track.steps], s.t) - 1
         if k < 0:
             return None
-        base = track.steps[k]
-        x, p = kalman.predict(base.x, base.p, s.t - base.t, self.cfg.process_noise)
-        x, p, nis = kalman.update_angles(x, p, origin, z, r)
-        steps = track.steps[:k + 1] + [Step(s.t, x, p, s, nis)]
-        return self._refilter(steps, track.steps[k + 1:]), nis
+        step = self._step(track.steps[k], s, origin, z, r)
+        return self._refilter(track.steps[:k + 1] + [step], track.steps[k + 1:]), step.nis
+
+    def _step(self, last: Step, s: Sighting, origin: np.ndarray, z: np.ndarray, r: np.ndarray) -> Step:
+        """The IMM's update after `last` with `s`; its NIS is that of the combined (published) estimate's
+        prediction, updated the same way as each mode (iterated where it moves far)."""
+        dt = s.t - last.t
+        modes = imm_update(self.imm, last.modes, dt, origin, z, r)
+        x_pred, p_pred = kalman.predict(last.x, last.p, dt, float(self.imm.effective_noise(last.modes.mu, dt)))
+        nis = kalman.update_angles(x_pred, p_pred, origin, z, r)[2]
+        x, p = modes.combined()
+        return Step(s.t, x, p, s, nis, modes)
+
+    def _noise(self, track: Track, dt: float | np.ndarray) -> np.ndarray:
+        """q of `track`'s combined estimate predicted by dt from its newest update (imm.effective_noise)."""
+        return self.imm.effective_noise(track.steps[-1].modes.mu, dt)
 
     def _refilter(self, steps: list[Step], later: list[Step]) -> list[Step]:
         """`steps` continued with the sightings of `later` filtered again, in their capture order."""
         if later:
             self.counts["refiltered"] += 1
-        q = self.cfg.process_noise
         for step in later:
-            m, last = step.sighting, steps[-1]
-            x, p = kalman.predict(last.x, last.p, m.t - last.t, q)
-            x, p, nis = kalman.update_angles(x, p, self.mounts[m.camera_id], np.array([m.bearing, m.elevation]),
-                                             np.diag([m.bearing_sigma ** 2, m.elevation_sigma ** 2]))
-            steps.append(Step(m.t, x, p, m, nis))
+            m = step.sighting
+            steps.append(self._step(steps[-1], m, self.mounts[m.camera_id], np.array([m.bearing, m.elevation]),
+                                    np.diag([m.bearing_sigma ** 2, m.elevation_sigma ** 2])))
         return steps
 
     def _commit(self, track: Track, s: Sighting, steps: list[Step], nis: float) -> None:
@@ -355,7 +368,7 @@ class FusedTracker:
     def _start_fused(self, track: Track, s: Sighting, x: np.ndarray, p: np.ndarray) -> None:
         """`track` made 3-D by the triangulation (x, p) of `s` with another camera's ray."""
         track.kind, track.ray, track.ray_camera = FUSED, None, ""
-        track.steps = [Step(s.t, x, p, None)]
+        track.steps = [Step(s.t, x, p, None, modes=ImmState.start(x, p, self.imm.stationary()))]
         track.x, track.p, track.t = x, p, s.t
         self._count_update(track, s)
 
@@ -382,8 +395,9 @@ class FusedTracker:
                 bases.append(track.steps[k])
         if not fused:
             return None
-        nis = kalman.gate_angles(np.array([b.x for b in bases]), np.array([b.p for b in bases]),
-                                 np.array([s.t - b.t for b in bases]), self.cfg.process_noise, origin, z, r)
+        dts = np.array([s.t - b.t for b in bases])
+        q = self.imm.effective_noise(np.array([b.modes.mu for b in bases]), dts)
+        nis = kalman.gate_angles(np.array([b.x for b in bases]), np.array([b.p for b in bases]), dts, q, origin, z, r)
         tried = False
         for j in np.argsort(nis):
             if nis[j] > PREGATE * self._gate2:
@@ -474,7 +488,7 @@ class FusedTracker:
             return False
         if track.kind != FUSED:
             return True
-        q = self.cfg.process_noise
+        q = self._noise(track, gap)
         position = track.x[0:3] + gap * track.x[3:6]
         bearing_row = angle_jacobian(position[None, :], self.mounts[camera])[0][0]
         variance = float(bearing_row @ kalman.position_covariance(track.p, gap, q) @ bearing_row)
@@ -486,7 +500,7 @@ class FusedTracker:
             gap = self._horizon - track.t
             lost = gap > self.cfg.lost_timeout and not self._coasting(track, gap)
             if not lost and track.kind == FUSED:
-                p = kalman.position_covariance(track.p, gap, self.cfg.process_noise)
+                p = kalman.position_covariance(track.p, gap, self._noise(track, gap))
                 lost = float(np.trace(p)) > limit and float(np.max(np.linalg.eigvalsh(p))) > limit
             if lost:
                 self._end(tid)
@@ -528,7 +542,8 @@ class FusedTracker:
         for track in sorted(self.tracks.values(), key=lambda t: t.track_id):
             pos = vel = cov = None
             if track.kind == FUSED:
-                x, cov = kalman.predict(track.x, track.p, max(0.0, now - track.t), self.cfg.process_noise)
+                dt = max(0.0, now - track.t)
+                x, cov = kalman.predict(track.x, track.p, dt, float(self._noise(track, dt)))
                 pos, vel = x[0:3], x[3:6]
             out.append(TrackState(track.track_id, track.kind, now, track.confirmed, pos, vel, cov, track.ray,
                                   self._contributing(track, self._horizon), track.cue_camera, track.created,

@@ -6,6 +6,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from segame_tracker.config import TrackerConfig
+from segame_tracker.imm import ImmState
 from segame_tracker.synthetic import SweepCamera, observe
 from segame_tracker.tracker import FUSED, FusedTracker, Sighting, Step, Track
 
@@ -23,7 +24,7 @@ def tracker_holding_one_track(t0: float = 10.0) -> tuple[FusedTracker, int]:
     x = np.array([RANGE, 0.0, 0.0, 0.0, 0.0, 0.0])
     p = np.diag([POSITION_SIGMA ** 2] * 3 + [1e-6] * 3)
     track = Track(100, FUSED, t0, t0, x=x, p=p, updates=20, seen={"cam": t0, "other": t0}, confirmed=True,
-                  steps=[Step(t0, x, p, None)])
+                  steps=[Step(t0, x, p, None, modes=ImmState.start(x, p, tracker.imm.stationary()))])
     tracker.tracks[track.track_id] = track
     return tracker, track.track_id
 
