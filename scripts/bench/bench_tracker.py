@@ -178,7 +178,8 @@ def cv_flights(cams: list[SweepCamera], runs: int, q: float, seed: int) -> list[
         start = centre + np.array([0.0, 0.0, rng.uniform(4.0, 8.0)]) - 15.0 * velocity * np.array([1, 1, 0]) \
             / max(speed, 1e-9) + rng.normal(0.0, 3.0, 3) * np.array([1, 1, 0])
         times, states = constant_velocity_truth(rng, start, velocity, 30.0, q)
-        tracker = FusedTracker(replace(TrackerConfig(), process_noise=q, initial_speed_sigma=CV_SPEED_SIGMA))
+        tracker = FusedTracker(replace(TrackerConfig(), process_noise=q, manoeuvre_noise=q,
+                                       initial_speed_sigma=CV_SPEED_SIGMA))
         out.append(fly(tracker, cams, times, states, rng))
     return out
 

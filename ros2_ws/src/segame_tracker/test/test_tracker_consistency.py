@@ -43,7 +43,9 @@ def flight(rng, on_arrival: bool):
     times, states = constant_velocity_truth(rng, start, velocity, 6.0, Q)
     seen = observe(CAMERAS, times, states[:, 0:3], rng, PLAN, sigmas=(0.004, 0.002), p_detect=1.0,
                    acquire_time=0.0)
-    tracker = FusedTracker(replace(TrackerConfig(), process_noise=Q, initial_speed_sigma=SPEED_SIGMA))
+    # the flights are one constant-velocity model's: both IMM modes are it
+    tracker = FusedTracker(replace(TrackerConfig(), process_noise=Q, manoeuvre_noise=Q,
+                                   initial_speed_sigma=SPEED_SIGMA))
     tracker.set_plan(PLAN, {c.camera_id: np.array(c.position) for c in CAMERAS})
     queue = arrivals(seen, rng)
     k = 0
