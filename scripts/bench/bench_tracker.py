@@ -306,11 +306,13 @@ def honesty(cams: dict[str, SweepCamera], path: np.ndarray, grid: list[float], b
             check_line(f"CHECK q {q:g}, {kind}", honesty_flights(pair, poly, q, CHECK_SEEDS, blobs))
 
 
-def honesty_imm(cams: dict[str, SweepCamera], path: np.ndarray, grid: list[dict], blobs: tuple[float, float]) -> None:
-    """IMM settings chosen on FIT_SEEDS' flights of every kind by truth (training flights): the setting whose worst
-    kind's mean position NEES is nearest its expected 3 (|log(NEES / 3)|); then CHECK_SEEDS once at that setting."""
+def honesty_imm(cams: dict[str, SweepCamera], path: np.ndarray, grid: list[dict], blobs: tuple[float, float],
+                only: list[str]) -> None:
+    """IMM settings chosen on FIT_SEEDS' flights of every kind (or those named in `only`) by truth (training
+    flights): the setting whose worst kind's mean position NEES is nearest its expected 3 (|log(NEES / 3)|); then
+    CHECK_SEEDS once at that setting."""
     pair = [cams["d1"], cams["d3"]]
-    kinds = honesty_paths(pair, path)
+    kinds = {k: v for k, v in honesty_paths(pair, path).items() if not only or k in only}
     print(f"honesty (IMM): cameras d1, d3; FIT seeds {FIT_SEEDS}, CHECK seeds {CHECK_SEEDS}")
     fitted = []
     for setting in grid:
@@ -416,6 +418,8 @@ def main() -> None:
                     help="[m^2/s^3] the process noise densities the FIT flights choose among")
     ap.add_argument("--imm", type=str, nargs="+", default=[],
                     help="with --honesty: IMM settings to fit, each 'q_low,q_high,quiet_time,manoeuvre_time'")
+    ap.add_argument("--kinds", nargs="+", default=[], choices=["straight", "turning", "planner path"],
+                    help="with --imm: only these kinds of flight (default all)")
     ap.add_argument("--blob-rate", type=float, default=0.05, help="fraction of sightings with a false blob beside")
     ap.add_argument("--blob-offset", type=float, default=2.25, help="[deg] the false blob's elevation above the drone")
     args = ap.parse_args()
@@ -427,7 +431,8 @@ def main() -> None:
         blobs = (args.blob_rate, math.radians(args.blob_offset))
         if args.imm:
             names = ("process_noise", "manoeuvre_noise", "quiet_time", "manoeuvre_time")
-            honesty_imm(cams, path, [dict(zip(names, map(float, s.split(",")), strict=True)) for s in args.imm], blobs)
+            honesty_imm(cams, path, [dict(zip(names, map(float, s.split(",")), strict=True)) for s in args.imm], blobs,
+                        args.kinds)
         else:
             honesty(cams, path, args.fit_q, blobs)
         print(f"CPU {time.process_time() - t0:.1f} s")

@@ -4,6 +4,7 @@ geometry): the intersection of two bearing lines by Cramer's rule, and a constan
 import math
 
 import numpy as np
+from scipy import stats
 from segame_tracker.tracker import FUSED, FusedTracker, Sighting
 
 PLAN = "plan-closed-form"
@@ -119,4 +120,5 @@ def test_a_ray_later_than_the_reorder_wait_is_filtered_at_its_capture_time():
     assert np.allclose(track.position, ordered.position, rtol=0.0, atol=1e-9)
     assert np.allclose(track.velocity, ordered.velocity, rtol=0.0, atol=1e-9)
     assert np.allclose(track.covariance, ordered.covariance, rtol=1e-9, atol=1e-12)
-    assert np.linalg.norm(track.position - truth) < 0.1
+    error = track.position - truth  # within the track's own stated covariance (NEES, 3 dof, its 99.9 % quantile)
+    assert error @ np.linalg.solve(track.covariance[0:3, 0:3], error) < stats.chi2.ppf(0.999, 3)
