@@ -47,6 +47,8 @@ STATE_WAIT = 0.6  # [s] longest a frame waits for a PtzState reading after its c
 TRACKER_PARAMETERS: dict[str, tuple[str, str, float, float]] = {
     "target_span": ("target_span", "target rotor-to-rotor span [m]", 0.01, 10.0),
     "target_max_speed": ("target_max_speed", "fastest the target flies [m/s]", 0.1, 100.0),
+    "target_max_accel": ("target_max_accel", "hardest the target accelerates or turns: with target_max_speed it "
+                         "sets how far a track's gate reaches at the range its image gives [m/s^2]", 0.0, 200.0),
     "target_thinnest_span_ratio": ("thinnest_span_ratio", "the target image's equivalent span (sqrt of its blob "
                                    "area) at its thinnest, seen side on, over its rotor-to-rotor span [-]", 0.05, 1.0),
     "min_score": ("min_score", "least score of a track being reported [-]", 0.0, 1.0),

@@ -2,8 +2,10 @@
 
 Tracking in the map frame, not the image, takes the pan out: a drone's bearing changes at its own angular rate
 whatever the camera does. Each track is a constant-velocity Kalman filter on (bearing, elevation, their rates)
-[rad, rad/s] with white-acceleration process noise; proposals are assigned greedily by Mahalanobis distance
-inside a chi-square gate, and only to a track of about their size. A proposal found inside a larger change
+[rad, rad/s] with white-acceleration process noise as large as the target may bend its bearing at the range
+its image gives (a near drone at its top speed turns fast: `target_max_speed`, `target_max_accel`); proposals are
+assigned to tracks all at once, the least summed negative log-likelihood over the pairs inside a chi-square gate,
+and only to a track of about their size. A proposal found inside a larger change
 (background.py: the drone across a crown's sway) extends a track that has `within_change_min_hits` hits (frames at
 15 fps: as many as the same stream time holds at the rate the stream is judged, stream_time.py), and never starts
 one: there are many of them. A track is confirmed once it has been seen in `confirm_fraction` of
@@ -42,11 +44,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .assignment import assign
 from .background import Proposal
 from .clutter_model import ClutterModel, feature_row
 from .stream_time import StreamClock
 
 CHI2_GATE_2DOF = 13.8  # 99.9 % of a true 2-D measurement falls inside
+GATE_SIGMAS = math.sqrt(CHI2_GATE_2DOF)  # [-] the gate's radius along one axis, in sigmas
+# [-] the largest angular acceleration of a straight flight at speed v past the camera at nearest range r, over
+# (v / r)^2: theta = atan(v t / r) bends fastest 30 deg either side of the nearest point, by 3 sqrt(3) / 8 (v / r)^2
+STRAIGHT_PASS_BEND = 3.0 * math.sqrt(3.0) / 8.0
 # std of ln(box height / width) counts this many times the std of ln(area): a flapping bird changes its shape more
 # than its size (docs/detector-tuning.md has the replays behind this and every TrackerConfig value)
 ASPECT_WEIGHT = 2.0
@@ -72,6 +79,8 @@ class TrackerConfig:
     # [m/s] fastest the target flies: the planner's attacker flies 2.5 m/s on the bundled airfield site, a real
     # intruder 5-15 m/s (a Crazyflie under its position controller 1 m/s)
     target_max_speed: float = 15.0
+    # [m/s^2] hardest the target accelerates or turns: a quadrotor tilted 45 deg pulls about g
+    target_max_accel: float = 10.0
     # [-] the drone's thinnest image over its rotor-to-rotor span: a blob's span (sqrt(area) - BLOB_RIM) is an
     # equivalent diameter, short of the span when the X frame is seen side on; the speed cue counts in spans of the
     # thinnest image, or a drone seen side on at full speed scores as a bird
@@ -99,7 +108,14 @@ class TrackerConfig:
     steady_acquire_time: float = 0.9
     steady_flap: float = 0.25  # [-] (flap_limit's cue)
     steady_min_rate: float = math.radians(0.5)  # [rad/s]
-    max_size_ratio: float = 3.0  # [-] a measurement this much larger or smaller than the track is not its
+    # [-] a measurement this much larger than the track is not its; a smaller one may be: the threshold cuts a drone
+    # into pieces (segame_scenegen's 14-22 px drones gave blobs of 2-35 px), it never makes it larger than it is
+    max_size_ratio: float = 3.0
+    # [px per px] 1-sigma of a measurement's centroid beside its own, for the track, grows with the larger of the
+    # blob's extent and the track's (the median of its blobs' larger extents): a near drone's pieces differ from frame
+    # to frame and their centroids land anywhere within its image (segame_scenegen train encounter 0, a drone of
+    # 20-45 px at 3 m: pieces of 9-163 px, 30-110 px off a track that took their centroids as points)
+    centroid_spread: float = 0.1
     max_aspect: float = 1.5  # [-] a track whose median box height / width is more is not reported
     min_span: float = 1.0  # [px] a track whose median blob span (sqrt(area) - BLOB_RIM) is no more is not reported
     # [-] a track whose median blob area / box area is less is not reported: above a flapping bird's fill, below
@@ -144,8 +160,8 @@ class TrackWork:
     measurements_dropped: int = 0  # over max_measurements
     pairs_gated: int = 0  # track x measurement pairs tested (vectorised)
     births_refused: int = 0  # unassigned proposals not started as tracks: the table was full (max_tracks)
-    # gated pairs the greedy assignment looked at, nearest first, until every track or proposal was used: at most
-    # the gated pairs, which max_tracks x max_measurements bounds
+    # the assignment's steps (assignment.assign: one vectorised pass over a group of gated pairs' proposals each, at
+    # most n (n + 1) / 2 for a group n tracks or proposals wide), which max_tracks and max_measurements bound
     assignment_steps: int = 0
     tracks: int = 0  # alive after the frame
 
@@ -184,18 +200,23 @@ class Track:
     flap: float = 0.0  # [-] the flapping cue at the last score
     cues: float = 0.0  # [-] the score's clutter cues (speed, flapping, flock) at the last score, steadiness apart
     median_log_size: float = 0.0  # [-] median of log_sizes, kept with it (gating reads it for every track)
+    extents: deque = field(default_factory=lambda: deque(maxlen=20))  # the blob's larger extent [rad] per hit
+    median_extent: float = 0.0  # [rad] median of extents, kept with it
 
-    def predict(self, t: float, accel_sigma: float) -> None:
-        f, q = _transition(max(0.0, t - self.time), accel_sigma)
-        self.x, self.p, self.time = f @ self.x, f @ self.p @ f.T + q, t
+    def predict(self, t: float, c: TrackerConfig) -> None:
+        """Moves the state on to t [s], its spread grown by the hardest the target may bend at this image's range
+        (hardest_bend), at least `accel_sigma`: a near drone at its top speed turns its bearing fast."""
+        f, q = _transition(max(0.0, t - self.time))
+        accel = max(c.accel_sigma, hardest_bend(self.angular_span, c) / GATE_SIGMAS)
+        self.x, self.p, self.time = f @ self.x, f @ self.p @ f.T + q * (accel * accel), t
 
-    def innovation(self, m: Measurement) -> tuple[np.ndarray, np.ndarray]:
+    def innovation(self, m: Measurement, spread: float) -> tuple[np.ndarray, np.ndarray]:
         r = np.array([_wrap(m.bearing - self.x[0]), m.elevation - self.x[1]])
-        s = self.p[:2, :2] + np.eye(2) * m.sigma ** 2
+        s = self.p[:2, :2] + np.eye(2) * measurement_variance(m.sigma, _extent(m), self.median_extent, spread)
         return r, s
 
-    def update(self, m: Measurement) -> None:
-        r, s = self.innovation(m)
+    def update(self, m: Measurement, spread: float) -> None:
+        r, s = self.innovation(m, spread)
         a, b, d = float(s[0, 0]), float(s[0, 1]), float(s[1, 1])
         s_inv = np.array([[d, -b], [-b, a]]) / (a * d - b * b)  # the 2x2 inverse written out (linalg.inv's cost)
         self.innovations.append(math.sqrt(max(float(r @ s_inv @ r), 0.0)))
@@ -216,6 +237,8 @@ class Track:
         self.fills.append(m.proposal.area / (m.proposal.width * m.proposal.height))
         self.log_contrasts.append(math.log(max(m.proposal.contrast, 1e-3)))
         self.within.append(m.proposal.within_change)
+        self.extents.append(_extent(m))
+        self.median_extent = statistics.median(self.extents)
 
     @property
     def sky_rate(self) -> float:
@@ -236,18 +259,42 @@ class Track:
         return math.sqrt(max(self.p[1, 1], 0.0))
 
 
+def fastest_rate(angular_span: float, c: TrackerConfig) -> float:
+    """[rad/s] the fastest a target whose image spans `angular_span` [rad] crosses the sky: at its top speed, at
+    the nearest range that image allows (the image at its thinnest, seen side on); the speed cue's limit in rad/s."""
+    return c.target_max_speed * angular_span / (c.target_span * c.thinnest_span_ratio)
+
+
+def hardest_bend(angular_span: float, c: TrackerConfig) -> float:
+    """[rad/s^2] the largest angular acceleration of such a target at that range: its own acceleration across the
+    line of sight, plus the bend of a straight flight past the camera at its top speed (STRAIGHT_PASS_BEND)."""
+    nearest = c.target_span * c.thinnest_span_ratio / max(angular_span, 1e-9)  # [m]
+    return c.target_max_accel / nearest + STRAIGHT_PASS_BEND * (c.target_max_speed / nearest) ** 2
+
+
 @functools.lru_cache(maxsize=64)
-def _transition(dt: float, accel_sigma: float) -> tuple[np.ndarray, np.ndarray]:
-    """The constant-velocity model's transition and white-acceleration noise over dt [s] (every track of a frame
-    shares them)."""
+def _transition(dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The constant-velocity model's transition and white-acceleration noise over dt [s], the noise for an
+    acceleration sigma of 1 rad/s^2 (every track of a frame shares them; each scales the noise by its own)."""
     f = np.eye(4)
     f[0, 2] = f[1, 3] = dt
-    q1 = accel_sigma ** 2 * np.array([[dt ** 4 / 4, dt ** 3 / 2], [dt ** 3 / 2, dt ** 2]])
+    q1 = np.array([[dt ** 4 / 4, dt ** 3 / 2], [dt ** 3 / 2, dt ** 2]])
     q = np.zeros((4, 4))
     q[np.ix_([0, 2], [0, 2])] = q1
     q[np.ix_([1, 3], [1, 3])] = q1
     f.flags.writeable = q.flags.writeable = False
     return f, q
+
+
+def measurement_variance(sigma, blob_extent, track_extent, spread: float):
+    """[rad^2] a measurement's variance for a track: its centroid's own sigma, and `centroid_spread` of the larger of
+    the blob's and the track's extent (numbers or arrays)."""
+    return sigma * sigma + (spread * np.maximum(blob_extent, track_extent)) ** 2
+
+
+def _extent(m: Measurement) -> float:
+    """[rad] the blob's larger extent."""
+    return max(m.proposal.width, m.proposal.height) / m.focal
 
 
 def _log_span(m: Measurement) -> float:
@@ -322,11 +369,11 @@ class Tracker:
         self._clock(t)
         measurements = self._capped(measurements)
         for track in self.tracks:
-            track.predict(t, c.accel_sigma)
+            track.predict(t, c)
         pairs = self._assign(measurements)
         seen = {id(track) for track, _ in pairs}
         for track, m in pairs:
-            track.update(m)
+            track.update(m, c.centroid_spread)
         for track in self.tracks:
             track.hits.append(id(track) in seen)
         used = {id(m) for _, m in pairs}
@@ -392,42 +439,39 @@ class Tracker:
         return kept
 
     def _assign(self, measurements: list[Measurement]) -> list[tuple[Track, Measurement]]:
-        """Greedy assignment by Mahalanobis distance inside the gate, every pair tested at once."""
+        """Global assignment over the gated pairs (every pair tested at once): as many tracks extended as the gates
+        allow, at the least summed cost. A pair's cost is its negative log-likelihood, the Mahalanobis distance plus
+        ln det of the innovation's spread (over the measurement's own): a young track, whose rate is still unknown,
+        gates widely and pays for it, so it does not take an established track's proposal by being first."""
         if not self.tracks or not measurements:
             return []
         c = self.config
         state = np.array([tr.x[:2] for tr in self.tracks])  # (T, 2)
         cov = np.array([tr.p[:2, :2] for tr in self.tracks])  # (T, 2, 2)
         size = np.array([tr.median_log_size for tr in self.tracks])
+        extent = np.array([tr.median_extent for tr in self.tracks])
         least = self.clock.frames(c.within_change_min_hits, c.confirm_min_hits)
         takes_within = np.array([sum(tr.hits) >= least for tr in self.tracks])
-        obs = np.array([[m.bearing, m.elevation, m.sigma ** 2, _log_span(m), m.proposal.within_change]
-                        for m in measurements])  # (M, 5)
+        obs = np.array([[m.bearing, m.elevation, m.sigma ** 2, _log_span(m), m.proposal.within_change, _extent(m)]
+                        for m in measurements])  # (M, 6)
         rb = (obs[None, :, 0] - state[:, 0, None] + math.pi) % (2 * math.pi) - math.pi
         re = obs[None, :, 1] - state[:, 1, None]
-        a, b, d = cov[:, 0, 0, None] + obs[None, :, 2], cov[:, 0, 1, None], cov[:, 1, 1, None] + obs[None, :, 2]
-        d2 = (d * rb * rb - 2.0 * b * rb * re + a * re * re) / (a * d - b * b)
-        gated = ((d2 < CHI2_GATE_2DOF) & (np.abs(obs[None, :, 3] - size[:, None]) <= math.log(c.max_size_ratio))
+        var = measurement_variance(np.sqrt(obs[None, :, 2]), obs[None, :, 5], extent[:, None], c.centroid_spread)
+        a, b, d = cov[:, 0, 0, None] + var, cov[:, 0, 1, None], cov[:, 1, 1, None] + var
+        det = a * d - b * b
+        d2 = (d * rb * rb - 2.0 * b * rb * re + a * re * re) / det
+        gated = ((d2 < CHI2_GATE_2DOF) & (obs[None, :, 3] - size[:, None] <= math.log(c.max_size_ratio))
                  & (takes_within[:, None] | (obs[None, :, 4] == 0.0)))
         self.work.pairs_gated = d2.size
-        ti, mi = np.nonzero(gated)
-        order = np.lexsort((mi, ti, d2[ti, mi]))
-        pairs, used_t, used_m = [], set(), set()
-        most = min(len(self.tracks), len(measurements))
-        for k in order.tolist():  # nearest first; stops once either side is used up
-            if len(pairs) == most:
-                break
-            self.work.assignment_steps += 1
-            t_k, m_k = int(ti[k]), int(mi[k])
-            if t_k not in used_t and m_k not in used_m:
-                used_t.add(t_k)
-                used_m.add(m_k)
-                pairs.append((self.tracks[t_k], measurements[m_k]))
-        return pairs
+        cost = d2 + np.log(det / (obs[None, :, 2] * obs[None, :, 2]))  # ln det(S / sigma^2) >= 0
+        pairs, self.work.assignment_steps = assign(cost, gated)
+        return [(self.tracks[i], measurements[j]) for i, j in pairs]
 
     def _birth(self, t: float, m: Measurement) -> Track:
-        p = np.diag([m.sigma ** 2, m.sigma ** 2, self.config.initial_rate_sigma ** 2,
-                     self.config.initial_rate_sigma ** 2])
+        """A track on an unassigned proposal; its rate unknown up to the fastest the target crosses at that image's
+        range (fastest_rate, at the gate's edge), at least `initial_rate_sigma`."""
+        rate = max(self.config.initial_rate_sigma, fastest_rate(math.exp(_log_span(m)), self.config) / GATE_SIGMAS)
+        p = np.diag([m.sigma ** 2, m.sigma ** 2, rate ** 2, rate ** 2])
         track = Track(self._next_id, np.array([m.bearing, m.elevation, 0.0, 0.0]), p, t, t)
         track.hits.append(True)
         track.remember_shape(m)
