@@ -15,6 +15,7 @@ from segame_sim.fakes.pan_model import PanModel, PanModelConfig
 EPOCH = 1_000.0  # [s] the simulated clock's schedule epoch
 SPEED, HALF_SWEEP = 8.0, 50.0  # [deg/s], [deg]: the fastest sweep of the issue's floors
 RATE = 20.0  # [Hz] the driver's control rate
+SUBSTEPS = 10  # true pan samples per tick
 EXTREME_FLOOR = 1.0  # [deg] every turning point this near the planned extreme
 
 
@@ -72,8 +73,10 @@ def calibrated(name: str):
                      pacing=Pacing(clock.sleep, clock), log=lambda _: None)
 
 
-def sweep(name: str, seconds: float):
-    """(turning points of the true pan [deg], planned extremes [deg], Stops after the first 10 s, turns)."""
+def sweep(name: str, seconds: float, timed_stops: bool = False):
+    """(turning points of the true pan [deg], planned extremes [deg], Stops after the first 10 s, calibration);
+    with `timed_stops` the driver's Stop timed between two ticks is sent at its instant, as the node's one-shot
+    timer sends it. The true pan is sampled at ten times the tick rate, so a turn between two ticks is seen."""
     cal = calibrated(name)
     frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
     schedule = PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(HALF_SWEEP),
@@ -82,13 +85,20 @@ def sweep(name: str, seconds: float):
     clock = Clock(EPOCH)
     camera = ModelCamera(axis(name, clock, centre))
     driver = PtzDriver(lambda: camera, cal, frame, log=lambda level, msg: None)
+    driver.control_period = 1.0 / RATE if timed_stops else None
     driver.set_schedule(schedule)
     pans = []
-    for _ in range(int(seconds * RATE)):
-        driver.tick(clock.t)
-        pans.append(camera.model.state()[0])
-        clock.t += 1.0 / RATE
-    pan = np.array(pans[int(10 * RATE):])  # after the slew onto the sweep
+    for k in range(int(seconds * RATE)):
+        tick = EPOCH + k / RATE
+        driver.tick(tick)
+        for step in range(SUBSTEPS):
+            clock.t = tick + step / (RATE * SUBSTEPS)
+            if driver.stop_at is not None and clock.t >= driver.stop_at:
+                clock.t = driver.stop_at
+                driver.timed_stop(clock.t)
+            pans.append(camera.model.state()[0])
+    clock.t = EPOCH + int(seconds * RATE) / RATE
+    pan = np.array(pans[int(10 * RATE * SUBSTEPS):])  # after the slew onto the sweep
     moving = np.sign(np.diff(pan))
     moving = moving[moving != 0]
     flips = np.flatnonzero(np.diff(moving) != 0)
@@ -118,3 +128,45 @@ def test_calibration_times_the_coast_to_its_end(name):
     cal = calibrated(name)
     assert cal.coast_decay > 0.0  # the shape: a brake that creeps, not a (1 - s)^k decay
     np.testing.assert_allclose(cal.coast_duration, coast, rtol=0.05)
+
+
+def test_the_turns_stop_is_sent_between_ticks_at_its_planned_instant():
+    """On the 25 c/deg camera (its 1.0 s coast stops quickly: the tracker aims each extreme at the edge of its
+    tolerance, `extreme_tolerance` beyond the planned one) a Stop sent only at a tick lands the extreme up to one
+    tick's travel (8 deg/s / 20 Hz = 0.4 deg) past that aim, a turn at a time (0.08-0.39 deg); the Stop timed
+    between two ticks lands every extreme within a quarter of it. (On the 9 c/deg camera the tracker itself aims
+    some turns 0.18 deg further, so its extremes are no test of the timing.)"""
+    name, quarter_tick = "25 c/deg, 40 ms, 1.0 s", SPEED / RATE / 4.0
+    for timed, within in ((True, True), (False, False)):
+        turns, extremes, stops, cal = sweep(name, 62.0, timed_stops=timed)
+        tolerance = PtzDriver(lambda: None, cal, MountFrame(0.0), log=lambda level, msg: None).tracker.extreme_tolerance
+        beyond_aim = np.abs(np.min(np.abs(turns[:, None] - extremes[None, :]), axis=1) - tolerance)
+        print(f"timed Stops {timed}: extremes {np.round(beyond_aim, 3)} deg from the aim, {len(stops)} Stops")
+        assert len(turns) >= 4 and len(stops) <= len(turns) + 1
+        assert (np.max(beyond_aim) < quarter_tick) == within, (timed, np.round(beyond_aim, 3))
+
+
+def test_a_stop_pending_at_close_is_never_sent_after_closes_stop():
+    """close() while a Stop is timed between two ticks: close's Stop is the last command, the pending one is
+    dropped (the node's one-shot timer may still fire after close)."""
+    name = "25 c/deg, 40 ms, 1.0 s"
+    cal = calibrated(name)
+    frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
+    schedule = PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(HALF_SWEEP),
+                           period=4 * HALF_SWEEP / SPEED, epoch=EPOCH)
+    clock = Clock(EPOCH)
+    camera = ModelCamera(axis(name, clock, float(frame.to_camera(schedule.psi0, cal.pan_range / 2))))
+    sent, move, stop = [], camera.move, camera.stop
+    camera.move = lambda direction, level: (sent.append((direction, level)), move(direction, level))
+    camera.stop = camera.halt = lambda: (sent.append((0, 0)), stop())
+    driver = PtzDriver(lambda: camera, cal, frame, log=lambda level, msg: None)
+    driver.control_period = 1.0 / RATE
+    driver.set_schedule(schedule)
+    while driver.stop_at is None and clock.t < EPOCH + 30.0:
+        clock.t += 1.0 / RATE
+        driver.tick(clock.t)
+    assert driver.stop_at is not None  # a turn's Stop was timed between two ticks
+    driver.close()
+    count = len(sent)
+    driver.timed_stop(driver.stop_at)
+    assert sent[-1] == (0, 0) and len(sent) == count

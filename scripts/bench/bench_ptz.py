@@ -132,7 +132,7 @@ ONVIF_MATRIX = (
 
 
 def matrix(frame: MountFrame, minutes: float, rate: float, rows: str = "", speeds: tuple[float, ...] = (),
-           tracker: dict | None = None) -> None:
+           tracker: dict | None = None, timed_stops: bool = True) -> None:
     """Issue 34's cameras: each calibrated first, then swept at 2, 5 and 8 deg/s (ONVIF at 5); `rows` (camera
     numbers, counted from 0 in MATRIX then ONVIF_MATRIX, "0,5") and `speeds` narrow it."""
     cameras = MATRIX + ONVIF_MATRIX
@@ -142,7 +142,8 @@ def matrix(frame: MountFrame, minutes: float, rate: float, rows: str = "", speed
     print("|---|---|---|---|---|---|---|---|---|---|")
     for quirks in chosen:
         for speed in [v for v in ((5.0,) if quirks.onvif else (2.0, 5.0, 8.0)) if not speeds or v in speeds]:
-            trace, driver = follow(quirks, schedule_at(speed), frame, minutes, rate, tracker=tracker)
+            trace, driver = follow(quirks, schedule_at(speed), frame, minutes, rate, tracker=tracker,
+                                   timed_stops=timed_stops)
             cal = driver.cal
             worst = np.max(np.abs(trace.errors))
             shape = f"exp(-{cal.coast_decay:.2f} s)" if cal.coast_decay > 0 else f"(1-s)^{cal.coast_exponent:.2f}"
@@ -177,7 +178,7 @@ class Trace:
 
 def follow(quirks: Quirks, schedule: PanSchedule, frame: MountFrame, minutes: float, rate: float,
            cal=None, speed_factor: float = 1.0, start_offset: float = 0.0,
-           tracker: dict | None = None) -> tuple[Trace, PtzDriver]:
+           tracker: dict | None = None, timed_stops: bool = True) -> tuple[Trace, PtzDriver]:
     cal = cal or calibrated(quirks, math.degrees(schedule.speed) * RETURN_SPEED)
     clock = SimClock(EPOCH)
     centre = float(frame.to_camera(schedule.psi0, cal.pan_range / 2))
@@ -185,6 +186,7 @@ def follow(quirks: Quirks, schedule: PanSchedule, frame: MountFrame, minutes: fl
     camera = quirks.camera(model)
     driver = PtzDriver(lambda: camera, cal, frame, log=lambda lvl, msg: None)
     driver.tracker = PanTracker(cal, **(tracker or {}))
+    driver.control_period = 1.0 / rate if timed_stops else None  # the node's one-shot Stop timer (driver.stop_at)
     driver.set_schedule(schedule)
     extremes = np.array([centre - math.degrees(abs(schedule.half_sweep)),
                          centre + math.degrees(abs(schedule.half_sweep))])
@@ -204,7 +206,11 @@ def follow(quirks: Quirks, schedule: PanSchedule, frame: MountFrame, minutes: fl
                 direction, turn = int(np.sign(velocity)), pan
             elif direction != 0:
                 turn = max(turn, pan) if direction > 0 else min(turn, pan)
-        clock.t += 1.0 / rate
+        next_tick = clock.t + 1.0 / rate
+        if driver.stop_at is not None and driver.stop_at < next_tick:
+            clock.t = max(clock.t, driver.stop_at)
+            driver.timed_stop(clock.t)
+        clock.t = next_tick
     trace.commands_per_minute = camera.commands / minutes
     trace.stops = camera.stops - stops_before
     trace.stops_per_turn = most_stops_per_turn(schedule, [t for t in camera.stop_times if t >= EPOCH + 10.0])
@@ -246,6 +252,9 @@ def main() -> None:
                     help="with --matrix: the tracker's three-command turn plans (PanTracker(turn_plans=...))")
     ap.add_argument("--extreme-tolerance", type=float, default=None,
                     help="with --matrix: [deg] a turn's extreme this near the planned one costs nothing")
+    ap.add_argument("--timed-stops", choices=("on", "off"), default="on",
+                    help="with --matrix: the turn's Stop sent at its instant between two ticks (the node's one-shot "
+                         "timer), or only at a tick")
     args = ap.parse_args()
     frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
     if args.matrix:
@@ -256,7 +265,8 @@ def main() -> None:
             tracker["turn_plans"] = args.turn_plans == "on"
         if args.extreme_tolerance is not None:
             tracker["extreme_tolerance"] = args.extreme_tolerance
-        matrix(frame, args.minutes, args.rate, args.rows, tuple(float(v) for v in args.speeds.split(",") if v), tracker)
+        matrix(frame, args.minutes, args.rate, args.rows, tuple(float(v) for v in args.speeds.split(",") if v), tracker,
+               args.timed_stops == "on")
         return
     print(f"100 deg sweeps (half-sweep 50 deg), {args.minutes} simulated minutes per row, control {args.rate:.0f} Hz;"
           " true pan minus plan [deg] after the first 10 s\n")

@@ -117,6 +117,10 @@ class PtzDriver:
         self._state = DriverState()
         self.connects = 0
         self._last_sent: tuple[int, int] | None = None
+        # [s] the time between two ticks, if known: the turn's Stop is then sent at its planned instant between
+        # them (`stop_at`, on `tick`'s clock, for the caller to call timed_stop then; None: none pending)
+        self.control_period: float | None = None
+        self.stop_at: float | None = None
 
     # ------------------------------------------------------------ inputs
     def set_schedule(self, schedule: PanSchedule) -> None:
@@ -214,6 +218,7 @@ class PtzDriver:
                 self._tick(now)
 
     def _tick(self, now: float) -> None:
+        self.stop_at = None  # every decision replaces a Stop still pending
         sched = self.schedule
         if sched is not None:
             with self._lock:
@@ -267,7 +272,7 @@ class PtzDriver:
 
                 decide_at = max(self._instant(now), read_at)
                 position = pan_deg + self.tracker.travel(read_at, decide_at)
-                command = self.tracker.choose(decide_at, position, target)
+                command = self.tracker.choose(decide_at, position, target, self.control_period)
             if (command != self._last_sent or resend) and not self._closing.is_set():
                 before = self._instant(now)
                 if command == STOP:
@@ -276,8 +281,25 @@ class PtzDriver:
                     self._camera.move(command[0], self.cal.levels[command[1]])
                 self.tracker.sent(0.5 * (before + self._instant(now)), command)
                 self._last_sent = command
+            if command == self._last_sent and command != STOP:
+                self.stop_at = self.tracker.stop_at
         except CameraError as exc:
             self._drop(now, exc)
+
+    def timed_stop(self, now: float) -> None:
+        """Send the Stop the last tick timed (`stop_at`), at wall time `now`: nothing if a later decision, a lost
+        link or close() came first (close's Stop stays the last command)."""
+        with self._io:
+            if self._closing.is_set() or self.stop_at is None or self._camera is None:
+                return
+            self.stop_at = None
+            try:
+                before = self._instant(now)
+                self._camera.stop()
+                self.tracker.sent(0.5 * (before + self._instant(now)), STOP)
+                self._last_sent = STOP
+            except CameraError as exc:
+                self._drop(now, exc)
 
     def _take_stall(self, pan_deg: float) -> None:
         """The readings say the axis is still while the model has it moving: the camera is not doing what was

@@ -92,6 +92,9 @@ class PtzDriverNode(Node):
         publish = MutuallyExclusiveCallbackGroup()
         if not self._fatal:
             self.create_timer(1.0 / cfg.control_rate, self._control, callback_group=control)
+            # one-shot, armed by a tick whose turn's Stop falls before the next tick (driver.stop_at)
+            self._stop_timer = self.create_timer(1.0, self._timed_stop, callback_group=control, autostart=False)
+            self.driver.control_period = 1.0 / cfg.control_rate
         self.create_timer(1.0 / cfg.state_rate, self._publish_state, callback_group=publish)
         self.create_timer(1.0, self._publish_diagnostics, callback_group=publish)
         self.get_logger().info(f"camera {self.camera_id}: {backend} at {address}, calibration "
@@ -149,7 +152,15 @@ class PtzDriverNode(Node):
         self._log("warn", f"plan {msg.plan_id} has no mount for sensor_id {self.camera_id!r}")
 
     def _control(self) -> None:
+        self._stop_timer.cancel()
         self.driver.tick(self._now())
+        if self.driver.stop_at is not None:
+            self._stop_timer.timer_period_ns = max(int((self.driver.stop_at - self._now()) * 1e9), 1)
+            self._stop_timer.reset()
+
+    def _timed_stop(self) -> None:
+        self._stop_timer.cancel()
+        self.driver.timed_stop(self._now())
 
     def _publish_state(self) -> None:
         st = self.driver.state(self._now(), at_reading=True)

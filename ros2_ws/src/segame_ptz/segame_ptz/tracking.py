@@ -26,6 +26,7 @@ from .calibration import Calibration
 
 STOP = (0, 0)
 TURN_RESOLUTION = 0.01  # [s] a turning point of the schedule is located to this
+TIMED_STOP_STEPS = 10  # a Stop between two ticks is timed to a tenth of the tick
 COAST_PIECES = 5  # a coast is predicted as this many constant-speed pieces (exact at their ends)
 
 
@@ -128,6 +129,7 @@ class Samples:
     steady: float = 0.0  # the schedule's direction (+1, -1) if it does not turn inside the horizon and a level is
     # no faster than it, else 0
     paced: bool = False  # a level is no faster than the schedule now: levels can hold its speed
+    turns_ahead: bool = False  # the schedule turns inside the horizon
 
 
 LONG_COAST = 0.8  # [s] a coast at least this long, in a gradual shape, makes turn scoring "both"
@@ -194,6 +196,7 @@ class PanTracker:
         # bench_ptz's matrix they lowered one camera's max error and raised the other's (docs/ptz.md)
         self.turn_plans = turn_plans
         self.motion = Motion()
+        self.stop_at: float | None = None  # [s] choose(next_tick=...): when to send the turn's Stop, or None
         self._work: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]] = {}
         self.candidates = [STOP] + [(d, i) for i in range(len(calibration.levels)) for d in (-1, 1)]
         self._velocities = np.array([self._velocity(c) for c in self.candidates])
@@ -267,15 +270,16 @@ class PanTracker:
         return Prediction(starts, velocities, positions, coast_end, v_cmd, coast, distance)
 
     def _plan_costs(self, now: float, held: HeldPlans, held_path: np.ndarray, samples: Samples,
-                    v_b: np.ndarray | None = None) -> np.ndarray:
+                    v_b: np.ndarray | None = None, delays: np.ndarray | None = None) -> np.ndarray:
         """Cost [deg^2] of every plan 'command A (a row of `held`, whose held path at the sample times is that row
         of `held_path`), then candidate B after each delay' (A x delays x B): weighted mean squared error and
         missed extremes; B is every candidate, or the velocities `v_b`. A plan leaves A's path where B acts, or
         where A's own coast ends if B acts during it; from there on it is one of two paths per A and delay (B coasts
         first, because it stops or reverses A, or it does not) plus B's velocity times the time since B is in force,
-        so only that sum is formed per B."""
+        so only that sum is formed per B. `delays` [s]: when B is sent, after now (`_delays` by default)."""
         t = samples.times[None, None, :]
-        effect = (now + self._delays + self.cal.latency)[None, :]  # when B acts [s] (1 x delays)
+        delays = self._delays if delays is None else delays
+        effect = (now + delays + self.cal.latency)[None, :]  # when B acts [s] (1 x delays)
         v_a = held.velocity[:, None]
         velocities = self._velocities if v_b is None else v_b
         reverses = (v_a != 0.0) & ((velocities == 0.0) | (np.sign(velocities) != np.sign(v_a)))
@@ -311,6 +315,23 @@ class PanTracker:
                                              0.0)
             cost += self._missed_extremes(held, path, leaves, start_b, p0, peaks, samples)
         return cost
+
+    def _timed_stop(self, now: float, held: HeldPlans, held_path: np.ndarray, samples: Samples, next_tick: float,
+                    best_cost: float) -> float | None:
+        """The instant before the next tick to send the turn's Stop (then the reversal), or None. A tick places
+        the Stop, and so the extreme of a long coast, in steps of the speed times the tick (0.4 deg at 8 deg/s and
+        20 Hz): the plans "hold, Stop or reverse after d" are scored at d on a grid over two ticks, and the best
+        is taken only if it lies before the next tick and, with the Stop's penalty, beats the command the tick
+        itself would send (`best_cost`: holding, or the Stop now); one after it is left to the next tick, which
+        sees it again."""
+        k = self.candidates.index((self.motion.direction, self.motion.level_index))
+        row = HeldPlans(*(getattr(held, name)[k:k + 1] for name in HeldPlans.__dataclass_fields__))
+        delays = next_tick * np.arange(1, 2 * TIMED_STOP_STEPS) / TIMED_STOP_STEPS
+        delays = delays[delays < self.horizon]
+        reversals = np.array([0.0] + [-self.motion.direction * v for v in self.cal.speeds])
+        costs = self._plan_costs(now, row, held_path[k:k + 1], samples, reversals, delays)[0].min(axis=-1)
+        j = int(np.argmin(costs))
+        return now + float(delays[j]) if delays[j] < next_tick and costs[j] + self.stop_penalty < best_cost else None
 
     def _turn_plan_cost(self, now: float, position: float, samples: Samples) -> float:
         """Least cost of the turn plans 'hold the current command, the fastest level in its direction after a
@@ -402,7 +423,7 @@ class PanTracker:
             times = np.concatenate((even, turns))
             weights = np.concatenate((np.ones(len(even)), np.full(len(turns), self.turn_weight)))
             return Samples(times, weights / weights.sum(), target(times), np.zeros(0), np.zeros(0),
-                           np.zeros((0, 2)), np.zeros((0, 2), int), steady, paced)
+                           np.zeros((0, 2)), np.zeros((0, 2), int), steady, paced, bool(at_turn.any()))
         at = turns if self.turn_scoring == "both" else np.zeros(0)  # "both": the planned instants too
         keep = turns + self._turn_window <= start + self.horizon
         turns, signs = turns[keep], signs[keep]
@@ -415,10 +436,14 @@ class PanTracker:
         first = len(even) + 2 * np.arange(len(turns))
         return Samples(times, weights, target(times), signs, target(turns) if len(turns) else np.zeros(0),
                        windows, np.stack((first, first + 1), axis=1) if len(turns) else np.zeros((0, 2), int),
-                       steady, paced)
+                       steady, paced, bool(at_turn.any()))
 
-    def choose(self, now: float, position: float, target: Callable[[np.ndarray], np.ndarray]) -> tuple[int, int]:
-        """Best command (direction, level index) for the next tick; target(t) gives schedule degrees."""
+    def choose(self, now: float, position: float, target: Callable[[np.ndarray], np.ndarray],
+               next_tick: float | None = None) -> tuple[int, int]:
+        """Best command (direction, level index) for the next tick; target(t) gives schedule degrees. With
+        `next_tick` [s] (the time to the next tick), `stop_at` is the instant before it at which the turn's Stop
+        is best sent while the command now is held, or None (see _timed_stop)."""
+        self.stop_at = None
         samples = self._samples(now, target)
         current = (self.motion.direction, self.motion.level_index)
         v_current = self._velocity(current)
@@ -453,6 +478,12 @@ class PanTracker:
             cost = np.where([cand[0] == current[0] != 0 and cand != current for cand in self.candidates], np.inf,
                             cost)
         best = self.candidates[int(np.argmin(cost))] if np.isfinite(cost).any() else current
+        turning = best == current or self._reverses(v_current, self._velocity(best))  # holds, or stops now
+        if next_tick is not None and turning and v_current != 0.0 and samples.turns_ahead and \
+                now >= self.motion.coast_until:
+            self.stop_at = self._timed_stop(now, held, held_path, samples, next_tick,
+                                            float(cost[self.candidates.index(best)]))
+            best = current if self.stop_at is not None else best
         if now + self.cal.latency >= self.motion.coast_until and best != STOP and \
                 self._reverses(v_current, self._velocity(best)):
             return STOP  # the new direction follows while the Stop's coast lasts (see the module docstring)
