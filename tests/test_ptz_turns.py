@@ -73,14 +73,13 @@ def calibrated(name: str):
                      pacing=Pacing(clock.sleep, clock), log=lambda _: None)
 
 
-def sweep(name: str, seconds: float, timed_stops: bool = False):
+def sweep(name: str, seconds: float, timed_stops: bool = False, period: float = 4 * HALF_SWEEP / SPEED):
     """(turning points of the true pan [deg], planned extremes [deg], Stops after the first 10 s, calibration);
     with `timed_stops` the driver's Stop timed between two ticks is sent at its instant, as the node's one-shot
     timer sends it. The true pan is sampled at ten times the tick rate, so a turn between two ticks is seen."""
     cal = calibrated(name)
     frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
-    schedule = PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(HALF_SWEEP),
-                           period=4 * HALF_SWEEP / SPEED, epoch=EPOCH)
+    schedule = PanSchedule(psi0=math.radians(90.0), half_sweep=math.radians(HALF_SWEEP), period=period, epoch=EPOCH)
     centre = float(frame.to_camera(schedule.psi0, cal.pan_range / 2))
     clock = Clock(EPOCH)
     camera = ModelCamera(axis(name, clock, centre))
@@ -90,11 +89,13 @@ def sweep(name: str, seconds: float, timed_stops: bool = False):
     pans = []
     for k in range(int(seconds * RATE)):
         tick = EPOCH + k / RATE
+        clock.t = tick
         driver.tick(tick)
+        stop_at = driver.stop_at
         for step in range(SUBSTEPS):
             clock.t = tick + step / (RATE * SUBSTEPS)
-            if driver.stop_at is not None and clock.t >= driver.stop_at:
-                clock.t = driver.stop_at
+            if stop_at is not None and clock.t >= stop_at:
+                clock.t, stop_at = stop_at, None
                 driver.timed_stop(clock.t)
             pans.append(camera.model.state()[0])
     clock.t = EPOCH + int(seconds * RATE) / RATE
@@ -131,19 +132,19 @@ def test_calibration_times_the_coast_to_its_end(name):
 
 
 def test_the_turns_stop_is_sent_between_ticks_at_its_planned_instant():
-    """On the 25 c/deg camera (its 1.0 s coast stops quickly: the tracker aims each extreme at the edge of its
-    tolerance, `extreme_tolerance` beyond the planned one) a Stop sent only at a tick lands the extreme up to one
-    tick's travel (8 deg/s / 20 Hz = 0.4 deg) past that aim, a turn at a time (0.08-0.39 deg); the Stop timed
-    between two ticks lands every extreme within a quarter of it. (On the 9 c/deg camera the tracker itself aims
-    some turns 0.18 deg further, so its extremes are no test of the timing.)"""
+    """On the 25 c/deg camera (its 1.0 s coast stops quickly: the tracker aims each extreme at one place, the edge
+    of its tolerance beyond the planned one) a Stop sent only at a tick places the extremes as the turns fall in the
+    tick, over most of one tick's travel (8 deg/s / 20 Hz = 0.4 deg); the Stop timed between two ticks lands every
+    extreme within a quarter of it of every other. (On the 9 c/deg camera the tracker itself aims some turns
+    0.18 deg further, so its extremes are no test of the timing.)"""
     name, quarter_tick = "25 c/deg, 40 ms, 1.0 s", SPEED / RATE / 4.0
     for timed, within in ((True, True), (False, False)):
-        turns, extremes, stops, cal = sweep(name, 62.0, timed_stops=timed)
-        tolerance = PtzDriver(lambda: None, cal, MountFrame(0.0), log=lambda level, msg: None).tracker.extreme_tolerance
-        beyond_aim = np.abs(np.min(np.abs(turns[:, None] - extremes[None, :]), axis=1) - tolerance)
-        print(f"timed Stops {timed}: extremes {np.round(beyond_aim, 3)} deg from the aim, {len(stops)} Stops")
+        # each turn 0.7 tick later in the tick than the one before (so every phase is met): 0.035 s a half period
+        turns, extremes, stops, cal = sweep(name, 62.0, timed_stops=timed, period=4 * HALF_SWEEP / SPEED + 0.07)
+        missed = np.min(np.abs(turns[:, None] - extremes[None, :]), axis=1)
+        print(f"timed Stops {timed}: extremes missed by {np.round(missed, 3)} deg, {len(stops)} Stops")
         assert len(turns) >= 4 and len(stops) <= len(turns) + 1
-        assert (np.max(beyond_aim) < quarter_tick) == within, (timed, np.round(beyond_aim, 3))
+        assert (np.ptp(missed) < quarter_tick) == within, (timed, np.round(missed, 3))
 
 
 def test_a_stop_pending_at_close_is_never_sent_after_closes_stop():
