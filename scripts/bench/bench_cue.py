@@ -102,6 +102,17 @@ def offered(position: np.ndarray, v: np.ndarray, t: float, rays: str, ray_at: bo
     return CueTrack(1, t, np.zeros(3), np.zeros(3), True, "cam" if rays == "own" else "", ray)
 
 
+def swept_driver(clock: Clock, period: float) -> tuple[PtzDriver, PanModel, MountFrame, PanSchedule]:
+    """A Reolink-like camera at the origin on the simulated `clock`, sweeping 0 +- 60 deg every `period` [s]."""
+    cal = reolink_default("cam")
+    model = PanModel(PanModelConfig(counts_per_degree=cal.counts_per_degree, start_pan=180.0), clock=clock)
+    frame = MountFrame(home_heading=math.pi, clockwise=True)
+    schedule = PanSchedule(0.0, math.radians(60.0), period, 0.0)
+    driver = PtzDriver(lambda: AxisCamera(model, cal.counts_per_degree), cal, frame, lambda level, msg: None)
+    driver.set_schedule(schedule)
+    return driver, model, frame, schedule
+
+
 def run(speed: float, distance: float, cue_time: float, noise: float, seed: int,
         period: float = 40.0, cue_start: float = 2.0, rays: str = "none", fused_time: float = 3.0,
         ray_time: float = 5.0) -> tuple[float, float, float, float]:
@@ -109,12 +120,7 @@ def run(speed: float, distance: float, cue_time: float, noise: float, seed: int,
     over the 10 s from then)."""
     rng = np.random.default_rng(seed)
     clock = Clock()
-    cal = reolink_default("cam")
-    model = PanModel(PanModelConfig(counts_per_degree=cal.counts_per_degree, start_pan=180.0), clock=clock)
-    frame = MountFrame(home_heading=math.pi, clockwise=True)
-    schedule = PanSchedule(0.0, math.radians(60.0), period, 0.0)
-    driver = PtzDriver(lambda: AxisCamera(model, cal.counts_per_degree), cal, frame, lambda level, msg: None)
-    driver.set_schedule(schedule)
+    driver, model, frame, schedule = swept_driver(clock, period)
     driver.cue = Cue("cam", CueConfig(mode=ON_CONFIRM, max_time=cue_time))
     driver.cue.set_mount((0.0, 0.0, 4.0))
     start_bearing = math.radians(20.0)
@@ -169,12 +175,7 @@ def run_chain(speed: float, distance: float, fps: float, coast_frames: int, p_de
     the loop (`--chain`)."""
     rng = np.random.default_rng(seed)
     clock = Clock()
-    cal = reolink_default("cam")
-    model = PanModel(PanModelConfig(counts_per_degree=cal.counts_per_degree, start_pan=180.0), clock=clock)
-    frame = MountFrame(home_heading=math.pi, clockwise=True)
-    schedule = PanSchedule(0.0, math.radians(60.0), period, 0.0)
-    driver = PtzDriver(lambda: AxisCamera(model, cal.counts_per_degree), cal, frame, lambda level, msg: None)
-    driver.set_schedule(schedule)
+    driver, model, frame, schedule = swept_driver(clock, period)
     mounts = {"cam": np.array([0.0, 0.0, 4.0]), "other": OTHER_MOUNT}
     driver.cue = Cue("cam", CueConfig(mode=ON_CONFIRM))
     driver.cue.set_mount(mounts["cam"])
