@@ -2,7 +2,7 @@
 """Where the drone's track breaks: the tracking stage replayed on proposal logs (record_proposals.py), frame by
 frame, following the drone's proposal (the one within max(3 px, span) of its truth, as scoring.py matches).
 
-  python scripts/bench/diagnose_association.py --logs DIR [DIR ...] [--split train] [--tracker key=value,...]
+  python scripts/bench/diagnose_association.py --logs DIR [DIR ...] | --quick [--split train] [--tracker key=value,...]
          [--model none|FILE] [--frames OUT.csv]
 
 In each frame where the drone has a proposal, what became of it: it extended the track that held the drone's
@@ -19,6 +19,7 @@ import argparse
 import csv
 import math
 import sys
+import tempfile
 from collections import Counter, defaultdict
 from pathlib import Path
 
@@ -26,7 +27,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_clutter_model import tracker_config  # noqa: E402
+from bench_clutter_model import quick_logs, tracker_config  # noqa: E402
 from segame_detector.clutter_model import load_clutter_model  # noqa: E402
 from segame_detector.detector import Detector, DetectorConfig  # noqa: E402
 from segame_detector.proposal_log import read_log  # noqa: E402
@@ -107,7 +108,9 @@ def follow(log, config, model) -> list[dict]:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--logs", nargs="+")
+    ap.add_argument("--logs", nargs="+", default=[])
+    ap.add_argument("--quick", action="store_true", help="one 4 s sim pass recorded into a temporary folder (as "
+                    "bench_clutter_model --quick)")
     ap.add_argument("--split", choices=("train", "validation", "held_out"), default="train")
     ap.add_argument("--tracker", default="")
     ap.add_argument("--model", default="none")
@@ -118,7 +121,11 @@ def main() -> int:
     if refusal:
         print(refusal, file=sys.stderr)
         return 2
-    paths = sorted(p for d in args.logs for p in (Path(d).glob("*.npz") if Path(d).is_dir() else [Path(d)]))
+    if not args.logs and not args.quick:
+        ap.error("give --logs DIR [DIR ...] (record_proposals.py output) or --quick")
+    tmp = tempfile.TemporaryDirectory() if args.quick else None
+    paths = quick_logs(Path(tmp.name)) if tmp else sorted(
+        p for d in args.logs for p in (Path(d).glob("*.npz") if Path(d).is_dir() else [Path(d)]))
     logs = [log for log in map(read_log, paths) if log.about.get("split") == args.split
             and log.about.get("kind") == "encounter"]
     model = None if args.model == "none" else load_clutter_model(args.model)
