@@ -8,7 +8,6 @@ import os
 import re
 import signal
 import threading
-import time
 from pathlib import Path
 
 import pytest
@@ -16,6 +15,7 @@ from geometry_msgs.msg import Point
 from segame_common.qos import PLAN_QOS
 from segame_msgs.msg import PanSchedule, SensorMount, SensorMountArray, SensorSpec
 from segame_sim.camera_process import CAMERA_NICE
+from segame_testing.processes import process_gone, wait_until
 from test_sim_bad_input import FLV, SECRET, sim_params
 from test_sim_video import open_stream
 
@@ -42,19 +42,6 @@ def under(pid: int) -> list[int]:
     return found
 
 
-def gone(pid: int) -> bool:
-    """No such process, or only its zombie left."""
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] == "Z"
-    except FileNotFoundError:
-        return True
-
-
-def wait_until(predicate, timeout: float = 60.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while not predicate() and time.monotonic() < deadline:
-        time.sleep(0.1)
-    return predicate()
 
 
 @pytest.fixture
@@ -87,13 +74,13 @@ def test_each_camera_draws_in_its_own_process_and_one_killed_leaves_the_other_st
     watcher = threading.Thread(target=watch, daemon=True)
     watcher.start()
     try:
-        assert wait_until(lambda: frames[0] >= 3), "the survivor's stream never started"
+        assert wait_until(lambda: frames[0] >= 3, timeout=60.0), "the survivor's stream never started"
         os.kill(doomed, signal.SIGKILL)
         node.wait_for_output(rf"camera ptzcam01: its process \(pid {doomed}\) ended; the sim's other cameras go on",
                              timeout=60)
         assert len(re.findall(r"camera ptzcam01: its process", node.output)) == 1
         after = frames[0]
-        assert wait_until(lambda: frames[0] >= after + 5), "the other camera stopped streaming"
+        assert wait_until(lambda: frames[0] >= after + 5, timeout=60.0), "the other camera stopped streaming"
         assert node.running()
     finally:
         stop.set()
@@ -110,7 +97,8 @@ def test_no_camera_process_outlives_the_sim(sim, ending):
     else:
         os.kill(node.popen.pid, signal.SIGKILL)  # nothing told: the pipes close with the process
         node.wait(30.0)
-    assert wait_until(lambda: all(gone(pid) for pid in left)), [pid for pid in left if not gone(pid)]
+    assert wait_until(lambda: all(process_gone(pid) for pid in left), timeout=60.0), \
+        [pid for pid in left if not process_gone(pid)]
 
 
 def niceness(pid: int) -> int:

@@ -17,6 +17,7 @@ from segame_sim.world.drone_copy import DroneCopy
 from segame_sim.world.flight import FlightLimits, TimedPath
 from segame_sim.world.objects import Prism
 from segame_sim.world.site import World
+from segame_testing.processes import process_gone, wait_until
 
 WORLD = World((Prism(np.array([[10.0, -5.0], [14.0, -5.0], [14.0, 5.0], [10.0, 5.0]]), 8.0),), (-50, 50, -50, 50),
               {}, "0" * 64)
@@ -24,20 +25,6 @@ CREDENTIALS = ("admin", "pw")
 MOUNTS = ((0.0, 0.0, 4.0), (0.0, 2.0, 4.0))
 
 
-def gone(pid: int) -> bool:
-    """No such process, or only its zombie left."""
-    try:
-        with open(f"/proc/{pid}/stat") as stat:
-            return stat.read().rsplit(")", 1)[1].split()[0] == "Z"
-    except FileNotFoundError:
-        return True
-
-
-def wait_until(predicate, timeout: float = 30.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while not predicate() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    return predicate()
 
 
 def snap(camera) -> bytes:
@@ -72,7 +59,7 @@ def cameras():
 
 def test_frames_are_drawn_in_the_cameras_process_with_the_callers_drone(cameras):
     _, drone, started, truths = cameras
-    assert all(camera.pid != os.getpid() and not gone(camera.pid) for camera in started)
+    assert all(camera.pid != os.getpid() and not process_gone(camera.pid) for camera in started)
     now = time.time()
     path = TimedPath(np.array([now - 1.0, now + 60.0]), np.array([[6.0, -1.0, 4.0], [6.0, 1.0, 4.0]]))
     at = time.time()
@@ -81,7 +68,7 @@ def test_frames_are_drawn_in_the_cameras_process_with_the_callers_drone(cameras)
         camera.tell(path, at)
     for camera, received in zip(started, truths, strict=True):
         snap(camera)
-        assert wait_until(lambda received=received: any(t[4] is not None for t in received))
+        assert wait_until(lambda received=received: any(t[4] is not None for t in received), timeout=30.0)
         stream, frame, t, yaw, truth = next(t for t in received if t[4] is not None)
         p = drone.drone_at(t).position
         mount = np.array(camera.setup.mount)
@@ -116,8 +103,9 @@ def test_no_camera_process_outlives_the_node_that_started_it():
     node.start()
     try:
         started = [pids.get(timeout=120.0) for _ in range(len(MOUNTS) + 1)]
-        assert not any(gone(pid) for pid in started)
+        assert not any(process_gone(pid) for pid in started)
     finally:
         os.kill(node.pid, signal.SIGKILL)  # its ends of the pipes closed by the kernel, nothing told
         node.join(10.0)
-    assert wait_until(lambda: all(gone(pid) for pid in started)), [pid for pid in started if not gone(pid)]
+    assert wait_until(lambda: all(process_gone(pid) for pid in started), timeout=30.0), \
+        [pid for pid in started if not process_gone(pid)]

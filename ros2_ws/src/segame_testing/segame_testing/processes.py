@@ -16,6 +16,21 @@ from segame_bringup.description import NodeSpec, StopDeadlines, install_prefix
 from segame_bringup.supervisor import Facility
 
 
+def process_gone(pid: int) -> bool:
+    """No such process, or only its zombie left."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] == "Z"
+    except FileNotFoundError:
+        return True
+
+
+def wait_until(predicate: Callable[[], bool], timeout: float, poll: float = 0.05) -> bool:
+    """Poll `predicate` until it holds or `timeout` [s] passes; its last value."""
+    deadline = time.monotonic() + timeout
+    while not predicate() and time.monotonic() < deadline:
+        time.sleep(poll)
+    return predicate()
+
 def executable(package: str, name: str) -> Path:
     """Path of an installed node executable, exactly what `ros2 run package name` runs."""
     path = install_prefix() / package / "lib" / package / name
