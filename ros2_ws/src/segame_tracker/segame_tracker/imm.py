@@ -29,10 +29,14 @@ class ImmModel:
     quiet_time: float  # mean time in the quiet mode before a manoeuvre [s]
     manoeuvre_time: float  # mean duration of a manoeuvre [s]
 
+    def _rates_and_leave(self, dt: np.ndarray | float) -> tuple[float, float, np.ndarray]:
+        """The rates out of each mode [1/s] and (1 - exp(-(a + b) dt)) / (a + b) [s], the chain's closed form."""
+        a, b = 1.0 / self.quiet_time, 1.0 / self.manoeuvre_time
+        return a, b, -np.expm1(-(a + b) * np.maximum(np.asarray(dt, dtype=float), 0.0)) / (a + b)
+
     def transition(self, dt: float) -> np.ndarray:
         """Pi(dt)[i, j]: probability of mode j at t + dt given mode i at t."""
-        a, b = 1.0 / self.quiet_time, 1.0 / self.manoeuvre_time
-        leave = -math.expm1(-(a + b) * max(dt, 0.0)) / (a + b)
+        a, b, leave = self._rates_and_leave(dt)
         return np.array([[1.0 - a * leave, a * leave], [b * leave, 1.0 - b * leave]])
 
     def stationary(self) -> np.ndarray:
@@ -42,9 +46,7 @@ class ImmModel:
     def effective_noise(self, mu: np.ndarray, dt: np.ndarray | float) -> np.ndarray:
         """q of the combined estimate's prediction by dt (scalar or (n,)) from mode probabilities mu ((2,) or
         (n, 2))."""
-        dt = np.asarray(dt, dtype=float)
-        a, b = 1.0 / self.quiet_time, 1.0 / self.manoeuvre_time
-        leave = -np.expm1(-(a + b) * np.maximum(dt, 0.0)) / (a + b)
+        a, b, leave = self._rates_and_leave(dt)
         mu = np.asarray(mu, dtype=float)
         high = mu[..., 1] * (1.0 - b * leave) + mu[..., 0] * a * leave
         return self.noises[0] + (self.noises[1] - self.noises[0]) * high
