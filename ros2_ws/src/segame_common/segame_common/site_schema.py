@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 MAX_COORDINATE = 1.0e6  # [m]: 1000 km from the origin; a site is a few km across
 MAX_BUILDINGS = 500
@@ -19,6 +19,7 @@ MAX_VERTICES = 64
 MAX_SENSORS = 200
 MAX_STEPS = 2000
 MAX_STEP_SENSOR_PRODUCT = 200_000  # N x M: the NLPs' size grows with it
+MAX_MISSIONS = 16  # start/goal pairs: each is one attacker NLP and one lattice search per global answer
 
 Number = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 Coordinate = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-MAX_COORDINATE, le=MAX_COORDINATE)]
@@ -43,14 +44,37 @@ class MapBox(Strict):
     y_max: Coordinate
 
 
-class AttackerSpec(Strict):
+class MissionSpec(Strict):
     start: Point
     goal: Point
+
+
+class AttackerSpec(Strict):
+    """One start and goal (`start`, `goal`), or several the intruder chooses from (`missions`); the other keys are
+    shared by every mission."""
+
+    start: Point | None = None
+    goal: Point | None = None
+    missions: Annotated[list[MissionSpec], Field(min_length=1, max_length=MAX_MISSIONS)] | None = None
     max_speed: Positive  # v_max [m/s]
     horizon: Positive  # T_f [s]
     steps: Annotated[int, Field(strict=True, ge=2, le=MAX_STEPS)]  # N
     launch_offset: Number = 0.0  # time of z_0 after the schedule epoch [s]
     clearance: NonNegative = 1.0  # from building walls [m]
+
+    @model_validator(mode="after")
+    def one_way_to_give_the_missions(self) -> AttackerSpec:
+        if self.missions is None and (self.start is None or self.goal is None):
+            raise ValueError("needs start and goal, or a list of missions")
+        if self.missions is not None and (self.start is not None or self.goal is not None):
+            raise ValueError("give start and goal or missions, not both")
+        return self
+
+    def pairs(self) -> list[tuple[Point, Point]]:
+        """Every (start, goal) the intruder may choose, in the file's order."""
+        if self.missions is None:
+            return [(self.start, self.goal)]
+        return [(m.start, m.goal) for m in self.missions]
 
 
 class SensorDefaults(Strict):

@@ -101,11 +101,12 @@ def first_error(exc: ValidationError, schema: Any, prefix: str = "", show_input:
         field = dotted(((prefix,) if prefix else ()) + loc[:-1] + (_key(loc[-1]),))
         hint = f"did you mean {guess[0]!r}?" if guess else f"known: {', '.join(sorted(known))}"
         return field, f"is not a known key; {hint}"
-    problem = _PROBLEMS.get(kind) or error["msg"][0].lower() + error["msg"][1:]
+    message = error["msg"].removeprefix("Value error, ")  # a schema's own check says what is wrong itself
+    problem = _PROBLEMS.get(kind) or message[0].lower() + message[1:]
     problem = problem.replace("input should be", "must be")
     for words, symbol in _COMPARISONS:
         problem = problem.replace(words, symbol)
-    if kind != "missing" and show_input:
+    if kind not in ("missing", "value_error") and show_input:  # a check of several keys: the input is all of them
         problem += f", got {_shown(error.get('input'))}"
     return field, problem
 

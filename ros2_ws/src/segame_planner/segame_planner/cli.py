@@ -95,13 +95,14 @@ def cmd_solve(args: argparse.Namespace) -> int:
         raw["seed"] = args.seed
     options = parse_options(raw)
     # the solver's stack (CasADi, and numba and SciPy with occlusion) only once every input has been accepted
-    from .bilevel import GameSolver
+    from .entries import game_solver
     from .records import CONVERGED, SOLVER_FAILED
 
     out = sys.stderr if args.quiet else sys.stdout
-    print(f"segame: solving {site.name} ({len(site.sensors)} sensors, {len(site.buildings)} buildings, "
+    several = f", {len(site.missions)} missions" if len(site.missions) > 1 else ""
+    print(f"segame: solving {site.name} ({len(site.sensors)} sensors, {len(site.buildings)} buildings{several}, "
           f"N = {site.mission.steps}, initializer {options.initializer})", file=out)
-    solver = GameSolver(site, options)
+    solver = game_solver(site, options)
     print(f"  solvers built in {solver.build_seconds:.2f} s", file=out)
     print(f"  {'start':>5} {'round':>5} {'J_A':>9} {'J_D':>9} {'res_A':>9} {'res_D':>9} {'it_A':>5} {'it_D':>5}",
           file=out)
@@ -141,9 +142,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         print("segame: warning: the solution was solved for a different version of this site file", file=sys.stderr)
     path, positions = solution_arrays(doc, site)
     occlusion = parse_model(doc.model, where="solution.model").occlusion
-    from .bilevel import GameSolver
+    from .entries import game_solver
 
-    solver = GameSolver(site, SolverOptions(occlusion=occlusion))
+    solver = game_solver(site, SolverOptions(occlusion=occlusion))
     ev = solver.evaluate(path, positions, global_attacker=not args.no_global)
     g = ev.global_detection_probability
     print(f"P_d(a, d)          {ev.detection_probability:.6f}")

@@ -47,6 +47,7 @@ from .conversions import (
     site_for_mounts,
     summary_message,
 )
+from .entries import MissionGame, game_solver
 from .model import site_schedules
 from .options import SolverOptions, parse_options
 from .records import SOLVER_FAILED, GameSolution
@@ -137,7 +138,7 @@ class PlannerNode(Node):
         self._cancel_current = lambda: None  # stops the running solve
         self._state, self._state_text = "idle", ""
         self._plan: tuple[GameSolution, str, float] | None = None
-        self._solver: GameSolver | None = None
+        self._solver: GameSolver | MissionGame | None = None
         self._plan_count = 0
 
         services = ReentrantCallbackGroup()
@@ -220,7 +221,7 @@ class PlannerNode(Node):
         cancelled = threading.Event()
 
         def work():
-            solver = GameSolver(site, options)
+            solver = game_solver(site, options)
             self._cancel_current = lambda: (cancelled.set(), setattr(solver, "cancelled", True))
             if cancelled.is_set():
                 solver.cancelled = True
@@ -294,7 +295,7 @@ class PlannerNode(Node):
         self._set_state("ready", f"plan {plan_id}: {sol.status}, P_d = {sol.detection_probability:.4f}")
         outer.set_result((True, f"plan {plan_id}: {sol.status_text}", sol))
 
-    def _publish_plan(self, sol: GameSolution, solver: GameSolver) -> str:
+    def _publish_plan(self, sol: GameSolution, solver: GameSolver | MissionGame) -> str:
         """Record the plan (and the solver that evaluates against it) as current, then publish it: a client
         that sees a plan id on a topic can evaluate against that plan at once."""
         self._plan_count += 1
@@ -355,7 +356,7 @@ class PlannerNode(Node):
             return response
         try:
             if not same_detection(described, solver.site):  # the mounts' own specs and schedules: that site's solver
-                solver = GameSolver(described, replace(solver.options, occlusion=described.model.occlusion))
+                solver = game_solver(described, replace(solver.options, occlusion=described.model.occlusion))
             if described.schedules.optimise:  # the defender's placement carries the schedules the mounts give
                 positions = np.hstack([positions, site_schedules(described)])
             ev = solver.evaluate(path, positions, global_attacker=False)

@@ -124,6 +124,11 @@ class GameSolution:
     timings: dict[str, float] = field(default_factory=dict)
     limit_cycles: int = 0  # starts that ended in an oscillation or a revisited placement
     robust: Any = None  # robust.RobustResult when options.robust_rounds > 0
+    # a site of several missions (site.missions, entries.py): the mission `path` flies, the one the global attacker
+    # takes against `positions` (its `global_path`), and that attacker's P_d on each mission [-]
+    path_mission: int = 0
+    attacker_mission: int | None = None
+    mission_detection_probabilities: tuple[float, ...] = ()
 
     @property
     def min_relative_residual(self) -> float:
@@ -153,7 +158,9 @@ class GameSolution:
         r = self.robust
         return replace(self, path=r.path, positions=r.positions, hazard=r.hazard,
                        detection_probability=r.detection_probability, global_path=r.path,
-                       global_detection_probability=r.detection_probability,
+                       global_detection_probability=r.detection_probability, path_mission=r.mission,
+                       attacker_mission=r.mission if self.attacker_mission is not None else None,
+                       mission_detection_probabilities=r.mission_detection_probabilities,
                        status_text=f"{self.status_text}; robust placement ({r.rounds} double-oracle rounds)")
 
 
@@ -187,6 +194,10 @@ def summary_text(sol: GameSolution) -> str:
         f"rounds            {sol.rounds}   reinitialisations {sol.reinitializations}",
         f"solve time        {sol.solve_seconds:.2f} s (build {sol.build_seconds:.2f} s)",
     ]
+    if sol.mission_detection_probabilities:
+        levels = ", ".join(f"{p:.4f}" for p in sol.mission_detection_probabilities)
+        lines += [f"missions          global attacker P_d per mission [{levels}]: it takes mission "
+                  f"{sol.attacker_mission}; the path above flies mission {sol.path_mission}"]
     if sol.robust is not None:
         r = sol.robust
         lines += [f"robust placement  global attacker P_d {r.detection_probability:.4f} (LNE placement "

@@ -46,6 +46,8 @@ class RobustResult:
     paths: int  # attacker paths in the final set
     seconds: float
     levels: tuple[float, ...] = ()  # P_d of the global attacker against each round's placement, in order [-]
+    mission: int = 0  # of several missions (entries.py): the one `path` flies
+    mission_detection_probabilities: tuple[float, ...] = ()  # of several: the global attacker's P_d on each [-]
 
 
 @dataclass(frozen=True)
@@ -148,8 +150,10 @@ class RobustDefenderNlp:
 
 
 def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_path: np.ndarray,
-                     rounds: int) -> RobustResult:
-    """Double-oracle refinement from the LNE pair; `solver` is the GameSolver (its global attacker)."""
+                     rounds: int, more_paths: tuple[np.ndarray, ...] = ()) -> RobustResult:
+    """Double-oracle refinement from the LNE pair; `solver` is the GameSolver (its global attacker), or the game of
+    several missions (entries.MissionGame, whose oracle answers with the cheapest mission's path). `more_paths` join
+    the set from the first round (the other missions' answers to `positions`)."""
     t_start = time.perf_counter()
     site = solver.site
     # Without occlusion one NLP with room for every path (CasADi's graph of J is slow to build); with occlusion an
@@ -159,18 +163,18 @@ def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_pat
     nlps: dict[int, RobustDefenderNlp] = {}
 
     def nlp_for(paths_held: int) -> RobustDefenderNlp:
-        slots = paths_held if site.model.occlusion and site.buildings else rounds + 2
+        slots = paths_held if site.model.occlusion and site.buildings else rounds + 2 + len(more_paths)
         if slots not in nlps:
             nlps[slots] = RobustDefenderNlp(site, slots=slots, tolerance=solver.options.ipopt_tolerance,
                                             max_iterations=min(solver.options.ipopt_max_iterations,
                                                                ROBUST_MAX_ITERATIONS))
         return nlps[slots]
 
-    paths = [path, global_path]
+    paths = [path, global_path, *more_paths]
     start_level = cumulative_hazard(global_path, positions, site)
     best = (start_level, positions, global_path)
     d = positions
-    least = min(cumulative_hazard(path, positions, site), start_level)  # the set's value at d: the NLP's first t
+    least = min(cumulative_hazard(p, positions, site) for p in paths)  # the set's value at d: the NLP's first t
     done = 0
     levels: list[float] = []
     while done < rounds and not solver.past_deadline():

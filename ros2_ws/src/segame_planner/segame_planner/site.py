@@ -188,6 +188,20 @@ class Site:
     site_hash: str = ""
     mounting: MountingRules | None = None  # None: mounting.default_rules
     schedules: ScheduleRules = field(default_factory=lambda: ScheduleRules())  # the defender's schedule choice
+    # the (start, goal) pairs the intruder chooses from when the file lists several (attacker.missions), the first
+    # of them `mission`'s own; empty: `mission` is the only one
+    entries: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
+
+    @property
+    def missions(self) -> tuple[Mission, ...]:
+        """Every mission the intruder may fly: start and goal its own, the rest `mission`'s."""
+        if not self.entries:
+            return (self.mission,)
+        return tuple(replace(self.mission, start=start, goal=goal) for start, goal in self.entries)
+
+    def for_mission(self, index: int) -> Site:
+        """This site with mission `index` as its only one (the attacker's NLP and lattice are per mission)."""
+        return replace(self, mission=self.missions[index], entries=())
 
     def building(self, building_id: str) -> Building:
         for b in self.buildings:
@@ -316,34 +330,50 @@ def _sensor(raw: SensorSpec, defaults: SensorDefaults, building: Building, where
                   phase=phase)
 
 
-def _mission(spec: AttackerSpec, bounds: tuple[float, float, float, float], buildings: list[Building]) -> Mission:
-    mission = Mission(start=np.asarray(spec.start, dtype=float), goal=np.asarray(spec.goal, dtype=float),
-                      max_speed=spec.max_speed, horizon=spec.horizon, steps=spec.steps,
-                      launch_offset=spec.launch_offset, clearance=spec.clearance)
+def _missions(spec: AttackerSpec, bounds: tuple[float, float, float, float],
+              buildings: list[Building]) -> list[Mission]:
+    """Every mission of the file, each checked; errors name `attacker.start` or `attacker.missions[i].start`."""
+    missions = []
+    for i, (start, goal) in enumerate(spec.pairs()):
+        where = "attacker" if spec.missions is None else f"attacker.missions[{i}]"
+        mission = Mission(start=np.asarray(start, dtype=float), goal=np.asarray(goal, dtype=float),
+                          max_speed=spec.max_speed, horizon=spec.horizon, steps=spec.steps,
+                          launch_offset=spec.launch_offset, clearance=spec.clearance)
+        missions.append(_mission(mission, where, bounds, buildings))
+    return missions
+
+
+def _mission(mission: Mission, where: str, bounds: tuple[float, float, float, float],
+             buildings: list[Building]) -> Mission:
     for key, p in (("start", mission.start), ("goal", mission.goal)):
         if not (bounds[0] <= p[0] <= bounds[1] and bounds[2] <= p[1] <= bounds[3]):
-            raise SiteError(f"attacker.{key}", f"{p.tolist()} is outside the map {list(bounds)}")
+            raise SiteError(f"{where}.{key}", f"{p.tolist()} is outside the map {list(bounds)}")
         for b in buildings:
             if b.signed_distance(p) < mission.clearance:
-                raise SiteError(f"attacker.{key}", f"{p.tolist()} is inside building {b.id!r} or closer than "
+                raise SiteError(f"{where}.{key}", f"{p.tolist()} is inside building {b.id!r} or closer than "
                                 f"clearance {mission.clearance} m to it; move it into open space")
     distance = float(np.linalg.norm(mission.goal - mission.start))
     flight = mission.max_speed * mission.horizon
     if distance > flight:
-        raise SiteError("attacker.horizon", f"goal is {distance:.1f} m away but max_speed * horizon = "
+        raise SiteError(_too_far(where), f"goal is {distance:.1f} m away but max_speed * horizon = "
                         f"{flight:.1f} m; raise horizon or max_speed")
     if not segments_clear(mission.start, mission.goal, buildings, mission.clearance)[0]:
         way = shortest_path(mission.start, mission.goal, buildings, mission.clearance, bounds, WAY_CHECK_BUDGET)
         if not way.complete:
             return mission  # too many buildings to tell in time: the solver's lattice finds the way
         if not way.exists:
-            raise SiteError("attacker.goal", f"no way leads from the start to the goal {clearance_phrase(mission)} "
+            raise SiteError(f"{where}.goal", f"no way leads from the start to the goal {clearance_phrase(mission)} "
                             "inside the map; open a gap between the buildings or lower attacker.clearance")
         if way.length > flight:
-            raise SiteError("attacker.horizon", f"the way to the goal around the buildings is {way.length:.1f} m "
+            raise SiteError(_too_far(where), f"the way to the goal around the buildings is {way.length:.1f} m "
                             f"{clearance_phrase(mission)} but max_speed * horizon = {flight:.1f} m; raise horizon or "
                             "max_speed")
     return mission
+
+
+def _too_far(where: str) -> str:
+    """The field a goal out of reach names: the horizon of the one mission, the goal of one of several."""
+    return "attacker.horizon" if where == "attacker" else f"{where}.goal"
 
 
 def clearance_phrase(mission: Mission) -> str:
@@ -375,9 +405,11 @@ def parse_site(data: Any, site_hash: str = "") -> Site:
             raise SiteError(f"{where}.building",
                             f"unknown building {raw.building!r}; known: {', '.join(sorted(by_id))}")
         sensors.append(_sensor(raw, getattr(spec.sensor_types, raw.kind), by_id[raw.building], where))
-    mission = _mission(spec.attacker, bounds, buildings)
+    missions = _missions(spec.attacker, bounds, buildings)
+    entries = () if len(missions) == 1 else tuple((m.start, m.goal) for m in missions)
     site = Site(name=spec.name, frame_id=spec.frame_id, bounds=bounds, buildings=tuple(buildings),
-                sensors=tuple(sensors), mission=mission, model=parse_model(spec.model), site_hash=site_hash,
+                sensors=tuple(sensors), mission=missions[0], model=parse_model(spec.model), site_hash=site_hash,
+                entries=entries,
                 mounting=parse_mounting(spec, buildings, sensors, SiteError), schedules=_schedules(spec, sensors))
     check_room(site, SiteError)
     return site

@@ -12,6 +12,7 @@ import numpy as np
 from pydantic import ConfigDict, Field
 from segame_common.bounded_load import LoadError, load_json, read_bounded
 from segame_common.site_schema import (
+    MAX_MISSIONS,
     MAX_SENSORS,
     MAX_STEPS,
     Coordinate,
@@ -77,7 +78,7 @@ def solution_to_dict(sol: GameSolution) -> dict:
     for what, path in (("path", sol.path), ("initial.path", sol.initial_path), ("global_path", sol.global_path),
                        ("robust.path", None if sol.robust is None else sol.robust.path)):
         check_inside_map(site, path, what)
-    mi = site.mission
+    mi = site.missions[sol.path_mission]  # the mission `path` flies
     doc = {
         "format": FORMAT,
         "site": {"name": site.name, "hash": site.site_hash, "frame_id": site.frame_id, "bounds": list(site.bounds)},
@@ -107,7 +108,19 @@ def solution_to_dict(sol: GameSolution) -> dict:
         "options": asdict(sol.options),
         "timings": sol.timings,
     }
+    if len(site.missions) > 1:
+        add_missions(doc, sol)
     return _clean(doc)
+
+
+def add_missions(doc: dict, sol: GameSolution) -> None:
+    """A site of several missions: every start and goal, and which of them each path flies (entries.py)."""
+    doc["missions"] = [{"start": m.start, "goal": m.goal} for m in sol.site.missions]
+    doc["result"].update({"path_mission": sol.path_mission, "attacker_mission": sol.attacker_mission,
+                          "mission_detection_probabilities": list(sol.mission_detection_probabilities)})
+    if doc["robust"] is not None:
+        doc["robust"].update({"mission": sol.robust.mission, "mission_detection_probabilities":
+                              list(sol.robust.mission_detection_probabilities)})
 
 
 def write_solution(sol: GameSolution, path: str | Path) -> None:
@@ -139,6 +152,11 @@ class SolutionPath(Strict):
     times: Annotated[list[Number], Field(min_length=3, max_length=MAX_STEPS + 1)]
 
 
+class SolutionMission(Strict):
+    start: Point
+    goal: Point
+
+
 class SolutionSite(Strict):
     name: Text
     hash: Annotated[str, Field(strict=True, max_length=64)]
@@ -164,6 +182,8 @@ class SolutionFile(Strict):
     robust: dict | None
     options: dict
     timings: dict
+    # several missions only: each one's start and goal; result.path_mission, result.attacker_mission index them
+    missions: Annotated[list[SolutionMission], Field(min_length=2, max_length=MAX_MISSIONS)] | None = None
 
 
 def read_solution(path: str | Path) -> SolutionFile:

@@ -34,6 +34,7 @@ def load_redteam_site(path: str | Path) -> RedteamSite:
     g = spec.geodetic_origin
     geodetic = GeodeticFrame(g.latitude_deg, g.longitude_deg, g.height_m) if g is not None else None
     a, m = spec.attacker, spec.map
-    return RedteamSite((m.x_min, m.x_max, m.y_min, m.y_max), tuple(map(float, a.start)), tuple(map(float, a.goal)),
+    start, goal = a.pairs()[0]  # the first mission: the red team flies one
+    return RedteamSite((m.x_min, m.x_max, m.y_min, m.y_max), tuple(map(float, start)), tuple(map(float, goal)),
                        float(a.horizon), float(a.launch_offset), geodetic, hashlib.sha256(raw).hexdigest(),
                        spec.frame_id)

@@ -63,3 +63,21 @@ def short_trial_site_dict() -> dict:
         "sensors": [{"id": "cam1", "kind": "directional", "building": "hut", "psi0_deg": 270, "pan_rate_deg_s": 2,
                      "position": [20.0, 13.0]}],
     }
+
+
+def missions_site_dict() -> dict:
+    """Two missions across a 40 x 30 m yard with one hut in its middle, watched by two sensors on the hut: mission 0
+    flies past the hut, mission 1 along the yard's south edge, 12 m from its wall (the intruder's best entry is
+    not the first listed)."""
+    return {
+        "name": "two_missions",
+        "map": {"x_min": 0.0, "x_max": 40.0, "y_min": 0.0, "y_max": 30.0},
+        "attacker": {"missions": [{"start": [2.0, 15.0], "goal": [38.0, 15.0]},
+                                  {"start": [2.0, 1.5], "goal": [38.0, 1.5]}],
+                     "max_speed": 2.5, "horizon": 20.0, "steps": 20, "clearance": 0.5},
+        "model": {"peak_detection": 0.2},
+        "sensor_types": {"directional": {"range": 10.0, "fov_deg": 40.0}, "omni": {"range": 8.0}},
+        "buildings": [{"id": "hut", "vertices": [[18, 13], [22, 13], [22, 17], [18, 17]]}],
+        "sensors": [{"id": "d", "kind": "directional", "building": "hut", "psi0_deg": 90, "pan_rate_deg_s": 20},
+                    {"id": "o", "kind": "omni", "building": "hut"}],
+    }

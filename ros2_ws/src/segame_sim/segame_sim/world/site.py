@@ -56,7 +56,8 @@ def load_world(path: str | Path) -> World:
     buildings = tuple(Prism(np.asarray(b.vertices, dtype=float), b.height) for b in spec.buildings)
     box = spec.map
     a = spec.attacker
+    start, goal = a.pairs()[0]
     return World(buildings, (box.x_min, box.x_max, box.y_min, box.y_max),
                  {s.id: s.mount_height for s in spec.sensors}, hashlib.sha256(raw).hexdigest(),
-                 tuple(map(float, a.start)), tuple(map(float, a.goal)), float(a.horizon),
+                 tuple(map(float, start)), tuple(map(float, goal)), float(a.horizon),
                  {s.id: s.kind for s in spec.sensors}, float(a.max_speed))
