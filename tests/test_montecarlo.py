@@ -13,8 +13,9 @@ from segame_planner.montecarlo.scenario import ScenarioRanges
 
 # Small trials so the test is about the machinery, not the solver: few steps, few rounds.
 FAST = StudyConfig(ranges=replace(ScenarioRanges(), steps=40, sensors_max=6), max_rounds=6,
-                   max_reinitializations=1)
-FAST_ARGS = ["--steps", "40", "--sensors-max", "6", "--max-rounds", "6", "--max-reinitializations", "1"]
+                   max_reinitializations=1, schedule_rounds=2, schedule_robust_rounds=1)
+FAST_ARGS = ["--steps", "40", "--sensors-max", "6", "--max-rounds", "6", "--max-reinitializations", "1",
+             "--schedule-rounds", "2", "--schedule-robust-rounds", "1"]
 
 
 def _strip(records):
@@ -38,6 +39,7 @@ def test_dask_cluster_and_local_processes_give_identical_records(tmp_path):
     assert [r["seed"] for r in a] == list(range(2))
     assert a == b
     assert all(r["pd_global_vs_dstar"] is not None for r in a)  # the global attacker found valid paths
+    assert all(r["pd_global_vs_robust_schedules"] is not None for r in a)  # and against the chosen sweeps
 
 
 def test_killed_run_resumes_with_each_trial_once(tmp_path):
@@ -83,6 +85,7 @@ def test_killed_run_resumes_with_each_trial_once(tmp_path):
     (["--trials", "3", "--tolerance", "0"], "--tolerance: must be > 0"),
     (["--trials", "1000000000"], "at most 1000000 trials"),
     (["--trials", "3", "--scheduler-timeout", "0"], "--scheduler-timeout: must be in (0, 3600) s"),
+    (["--trials", "3", "--schedule-rounds", "-1"], "--schedule-rounds: must be >= 0"),
 ])
 def test_bad_study_arguments_are_one_line_errors(tmp_path, capsys, args, words):
     """The CLI's own main, in this process (the executable runs exactly it: the next test)."""

@@ -14,6 +14,7 @@ def test_summary_counts_where_trials_settle():
 
     base = {c: 0.1 for c in ("pd_attacker_init", "pd_defender_init", "pd_attacker_lne", "pd_defender_lne",
                              "pd_global_vs_d0", "pd_global_vs_dstar", "pd_global_vs_greedy", "pd_global_vs_even",
+                             "pd_global_vs_dstar_schedules", "pd_global_vs_robust_schedules", "mounting_violations",
                              "defender_gain", "exploitability", "min_relative_residual", "wall_seconds")}
     outcomes = [(1, 0), (1, 0), (1, 1), (1, 2), (0, 2)]  # (converged, reinitializations)
     records = [dict(base, seed=i, converged=c, reinitializations=r, limit_cycles=r, status="x")

@@ -1,9 +1,11 @@
-"""Baseline placements the paper never compared against: greedy coverage and evenly spaced mounts."""
+"""Baseline placements the paper never compared against: greedy coverage and evenly spaced mounts, both within the
+site's mounting rules (mounting.py: mountable segments, the separation between sensors)."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from .. import mounting
 from ..defender import perimeter_points, sensor_candidates
 from ..model import headings, sensor_constants, sensor_hazard
 from ..site import Site
@@ -19,7 +21,7 @@ def evenly_spaced_placement(site: Site) -> np.ndarray:
         pts = perimeter_points(site, bi, 1000 * len(members))
         for n, j in enumerate(members):
             out[j] = pts[int((n + 0.5) * 1000)]
-    return out
+    return mounting.enforce(site, out)
 
 
 def greedy_coverage_placement(site: Site, cells: int = 25, time_samples: int = 12, candidates: int = 100) -> np.ndarray:
@@ -36,12 +38,16 @@ def greedy_coverage_placement(site: Site, cells: int = 25, time_samples: int = 1
     cos_h, sin_h = headings(consts, times)
     miss = np.ones((1, gx.size, time_samples))  # prod(1 - K) of sensors placed so far
     out = np.zeros((len(site.sensors), 2))
+    separation = mounting.site_rules(site).separation
     for j, cand in enumerate(sensor_candidates(site, candidates)):
         h = sensor_hazard(zx, zy, cand[:, 0, None, None], cand[:, 1, None, None], cos_h[j][None, None, :],
                           sin_h[j][None, None, :], j, consts, site)  # (C, G, T)
         new_miss = miss * np.exp(-h)
         gain = np.sum(1.0 - new_miss, axis=(1, 2))
+        # a candidate too near a sensor placed before it is not a mount (two cameras on one bracket)
+        near = np.any(np.linalg.norm(cand[:, None, :] - out[None, :j], axis=2) < separation[j, :j], axis=1)
+        gain[near] = -np.inf
         best = int(np.argmax(gain))
         out[j] = cand[best]
         miss = new_miss[best:best + 1]
-    return out
+    return mounting.enforce(site, out)  # the rules whatever the candidates held (segments, fixed sensors)

@@ -57,6 +57,10 @@ def build_montecarlo_parser(mc: argparse.ArgumentParser) -> None:
     for f in fields(ScenarioRanges):
         run.add_argument("--" + f.name.replace("_", "-"), type=type(getattr(defaults, f.name)),
                          default=getattr(defaults, f.name))
+    run.add_argument("--schedule-rounds", type=int, default=StudyConfig.schedule_rounds,
+                     help="round budget of the defender that chooses its sweeps too (0 = not played)")
+    run.add_argument("--schedule-robust-rounds", type=int, default=StudyConfig.schedule_robust_rounds,
+                     help="double-oracle rounds of its robust placement (0 = none)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_run)
     summ = mcs.add_parser("summary", help="print Table II and write the figures")
@@ -72,7 +76,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     ranges = replace(ScenarioRanges(), **{f.name: getattr(args, f.name) for f in fields(ScenarioRanges)})
     config = StudyConfig(ranges=ranges, max_rounds=args.max_rounds, max_reinitializations=args.max_reinitializations,
-                         descent_rounds=args.descent_rounds, tolerance=args.tolerance)
+                         descent_rounds=args.descent_rounds, tolerance=args.tolerance,
+                         schedule_rounds=args.schedule_rounds, schedule_robust_rounds=args.schedule_robust_rounds)
     if args.workers < 1:
         raise SiteError("--workers", f"must be >= 1, got {args.workers}")
     if not 0.0 < args.scheduler_timeout < 3600.0:

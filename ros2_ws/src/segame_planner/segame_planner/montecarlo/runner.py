@@ -9,17 +9,18 @@ import math
 import os
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
+from .. import mounting
 from ..bilevel import GameSolver
-from ..model import cumulative_hazard, detection_probability
+from ..model import cumulative_hazard, detection_probability, mounts_of
 from ..mounts import check_on_boundary
 from ..options import SolverOptions, parse_options
-from ..records import CONVERGED
-from ..site import SiteError
+from ..records import CONVERGED, GameSolution
+from ..site import ScheduleRules, Site, SiteError
 from .baselines import evenly_spaced_placement, greedy_coverage_placement
 from .scenario import ScenarioRanges, scenario
 
@@ -28,10 +29,11 @@ COLUMNS = (
     "seed", "status", "converged", "limit_cycles", "reinitializations", "rounds", "sensors", "buildings",
     "pd_attacker_init", "pd_defender_init", "pd_attacker_lne", "pd_defender_lne",
     "pd_global_vs_d0", "pd_global_vs_dstar", "pd_global_vs_greedy", "pd_global_vs_even",
+    "pd_global_vs_dstar_schedules", "pd_global_vs_robust_schedules", "schedule_rounds", "mounting_violations",
     "defender_gain", "exploitability", "attacker_residual", "defender_residual",
-    "min_relative_residual", "wall_seconds",
+    "min_relative_residual", "wall_seconds", "cpu_seconds",
 )
-TIMING_COLUMNS = ("wall_seconds",)
+TIMING_COLUMNS = ("wall_seconds", "cpu_seconds")
 MAX_TRIALS = 1_000_000  # per run; a study file holds one row per trial
 MAX_SEED = 2**32 - 1
 
@@ -45,6 +47,10 @@ class StudyConfig:
     descent_rounds: int = SolverOptions.descent_rounds  # the last-resort descent start (0 = off)
     tolerance: float = SolverOptions.tolerance
     initializer: str = SolverOptions.initializer
+    # the placements with the schedules the defender's (schedules.optimise): the joint alternation's round budget
+    # (0 = not played: both columns NaN) and the robust placement's double-oracle rounds from it
+    schedule_rounds: int = 6
+    schedule_robust_rounds: int = 2
 
     def options(self, seed: int) -> SolverOptions:
         return SolverOptions(seed=seed, max_rounds=self.max_rounds, max_reinitializations=self.max_reinitializations,
@@ -57,9 +63,12 @@ class StudyConfig:
         try:
             parse_options({"max_rounds": self.max_rounds, "max_reinitializations": self.max_reinitializations,
                            "descent_rounds": self.descent_rounds, "tolerance": self.tolerance,
-                           "initializer": self.initializer})
+                           "initializer": self.initializer, "round_budget": self.schedule_rounds,
+                           "robust_rounds": self.schedule_robust_rounds})
         except SiteError as exc:
-            raise SiteError("--" + exc.field.removeprefix("options.").replace("_", "-"), exc.problem) from None
+            flag = {"options.round_budget": "--schedule-rounds", "options.robust_rounds": "--schedule-robust-rounds"}
+            raise SiteError(flag.get(exc.field, "--" + exc.field.removeprefix("options.").replace("_", "-")),
+                            exc.problem) from None
 
     def fingerprint(self) -> str:
         """Configuration and record schema: a file written with other columns is another study."""
@@ -72,14 +81,16 @@ def run_trial(seed: int, config: StudyConfig) -> dict:
 
     A trial that raises is recorded with status "error" (and NaN figures) instead of ending the study.
     """
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
-        return _trial(seed, config, t0)
+        record = _trial(seed, config, t0)
     except Exception as exc:  # noqa: BLE001 - one bad trial must not lose the others
         record = {c: math.nan for c in COLUMNS}
         record.update(seed=seed, status=f"error: {type(exc).__name__}", converged=0, limit_cycles=0,
-                      reinitializations=0, rounds=0, sensors=0, buildings=0, wall_seconds=time.perf_counter() - t0)
-        return record
+                      reinitializations=0, rounds=0, sensors=0, buildings=0, schedule_rounds=0, mounting_violations=0,
+                      wall_seconds=time.perf_counter() - t0)
+    record["cpu_seconds"] = time.process_time() - c0  # this process's CPU: what the trial costs on an idle core
+    return record
 
 
 def _trial(seed: int, config: StudyConfig, t0: float) -> dict:
@@ -97,6 +108,9 @@ def _trial(seed: int, config: StudyConfig, t0: float) -> dict:
 
     first = sol.history[0]
     pd_d0 = global_pd(d0, "initial placement")
+    greedy, even = greedy_coverage_placement(site), evenly_spaced_placement(site)
+    joint = schedule_placements(site, sol, config, seed)
+    placements = [d0, sol.positions, greedy, even] + [p for p in (joint.lne, joint.robust) if p is not None]
     pd_star = sol.global_detection_probability if sol.global_detection_probability is not None else math.nan
     record = {
         "seed": seed, "status": sol.status, "converged": int(sol.status == CONVERGED),
@@ -109,8 +123,11 @@ def _trial(seed: int, config: StudyConfig, t0: float) -> dict:
         "pd_attacker_lne": detection_probability(sol.attacker_value) if sol.attacker_value is not None else math.nan,
         "pd_defender_lne": sol.detection_probability,
         "pd_global_vs_d0": pd_d0, "pd_global_vs_dstar": pd_star,
-        "pd_global_vs_greedy": global_pd(greedy_coverage_placement(site), "greedy placement"),
-        "pd_global_vs_even": global_pd(evenly_spaced_placement(site), "evenly spaced placement"),
+        "pd_global_vs_greedy": global_pd(greedy, "greedy placement"),
+        "pd_global_vs_even": global_pd(even, "evenly spaced placement"),
+        "pd_global_vs_dstar_schedules": joint.lne_level, "pd_global_vs_robust_schedules": joint.robust_level,
+        "schedule_rounds": joint.rounds,
+        "mounting_violations": sum(len(mounting.violations(site, mounts_of(p))) for p in placements),
         "defender_gain": pd_star / pd_d0 if pd_d0 > 0 else math.nan,
         "exploitability": sol.exploitability if sol.exploitability is not None else math.nan,
         "attacker_residual": sol.attacker_residual, "defender_residual": sol.defender_residual,
@@ -118,6 +135,46 @@ def _trial(seed: int, config: StudyConfig, t0: float) -> dict:
         "wall_seconds": time.perf_counter() - t0,
     }
     return record
+
+
+@dataclass(frozen=True)
+class SchedulePlacements:
+    """The placements of the defender that chooses its sweeps too, and the global attacker's P_d against each."""
+
+    lne: np.ndarray | None = None  # (M, 6) the joint alternation's returned placement
+    lne_level: float = math.nan
+    robust: np.ndarray | None = None  # (M, 6) the robust placement
+    robust_level: float = math.nan
+    rounds: int = 0  # rounds of the joint alternation
+
+
+def schedule_placements(site: Site, fixed: GameSolution, config: StudyConfig, seed: int) -> SchedulePlacements:
+    """The trial's site with `schedules.optimise`: the joint alternation within `schedule_rounds` rounds (its returned
+    placement: the LNE's when it converged, else the most secure of its starts'), then the robust placement from
+    the more secure, under the global attacker, of that placement and the fixed-sweep LNE's with its sweeps
+    projected onto the limits (as GameSolver.fixed_schedule_starts, here with the fixed LNE the trial solved)."""
+    if config.schedule_rounds == 0:
+        return SchedulePlacements()
+    from ..robust import robust_placement
+    from ..schedules import initial_schedules
+
+    joint = replace(site, schedules=ScheduleRules(optimise=True))
+    options = replace(config.options(seed), round_budget=config.schedule_rounds, robust_rounds=0,
+                      unconverged_robust_rounds=0)
+    solver = GameSolver(joint, options)
+    lne = solver.solve()
+    lne_level = lne.global_detection_probability if lne.global_detection_probability is not None else math.nan
+    out = SchedulePlacements(lne=lne.positions, lne_level=lne_level, rounds=lne.rounds)
+    if config.schedule_robust_rounds == 0 or lne.global_path is None:
+        return out
+    start = (lne.positions, lne.path, lne.global_path)
+    level = cumulative_hazard(lne.global_path, lne.positions, joint)
+    projected = initial_schedules(joint, mounts_of(fixed.positions))
+    g = solver.global_attacker(projected, fixed.path)
+    if g.success and g.hazard > level:
+        start = (projected, fixed.path, g.solution)
+    robust = robust_placement(solver, *start, config.schedule_robust_rounds)
+    return replace(out, robust=robust.positions, robust_level=robust.detection_probability)
 
 
 class StudyFileError(ValueError):
@@ -165,7 +222,7 @@ def _parse(column: str, text: str):
         return text
     value = float(text)
     return int(value) if column in ("seed", "converged", "limit_cycles", "reinitializations", "rounds", "sensors",
-                                    "buildings") else value
+                                    "buildings", "schedule_rounds", "mounting_violations") else value
 
 
 def append_record(out: Path, record: dict) -> None:

@@ -66,10 +66,20 @@ def summary_lines(records: list[dict]) -> list[str]:
               f"time per trial     {t_mean:.1f} +- {t_ci:.1f} s (one core)",
               "",
               "Global (grid + NLP) attacker against each placement (P_d, mean +- 95% CI)"]
-    for label, key in (("random d0", "pd_global_vs_d0"), ("LNE d*", "pd_global_vs_dstar"),
-                       ("greedy coverage", "pd_global_vs_greedy"), ("evenly spaced", "pd_global_vs_even")):
+    for label, key in (("(a) LNE d*, the site's sweeps", "pd_global_vs_dstar"),
+                       ("(b) LNE, chosen sweeps", "pd_global_vs_dstar_schedules"),
+                       ("(c) robust, chosen sweeps", "pd_global_vs_robust_schedules"),
+                       ("(d) greedy coverage", "pd_global_vs_greedy"), ("(e) random d0", "pd_global_vs_d0"),
+                       ("evenly spaced", "pd_global_vs_even")):
         m, c, k = mean_ci(_col(records, key))
-        lines.append(f"  {label:16} {m:.3f} +- {c:.3f}  (n = {k})")
+        lines.append(f"  {label:30} {m:.4f} +- {c:.4f}  (n = {k})")
+    random_mean = np.nanmean(_col(records, "pd_global_vs_d0"))
+    ratios = ", ".join(f"{name} {np.nanmean(_col(records, key)) / random_mean:.2f}x" for name, key in
+                       (("(a)", "pd_global_vs_dstar"), ("(b)", "pd_global_vs_dstar_schedules"),
+                        ("(c)", "pd_global_vs_robust_schedules"), ("(d)", "pd_global_vs_greedy")))
+    lines.append(f"  against (e), ratio of means: {ratios}")
+    broken = int(np.nansum(_col(records, "mounting_violations")))
+    lines.append(f"  mounting rules broken by any scored placement: {broken}")
     g, gc, _ = mean_ci(_col(records, "defender_gain"))
     ratio = np.nanmean(_col(records, "pd_global_vs_dstar")) / np.nanmean(_col(records, "pd_global_vs_d0"))
     paper = np.nanmean(_col(records, "pd_defender_lne")) / np.nanmean(_col(records, "pd_defender_init"))
