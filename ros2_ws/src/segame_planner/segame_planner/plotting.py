@@ -40,9 +40,9 @@ def draw_strategies(ax, site: Site, path: np.ndarray, positions: np.ndarray, tit
     if extra_path is not None:
         ax.plot(extra_path[:, 0], extra_path[:, 1], "--", color="tab:green", lw=1, label="global attacker")
     ax.plot(path[:, 0], path[:, 1], "-", color="tab:red", lw=1.5, label="attacker")
-    m = site.mission
-    ax.plot(*m.start, "ks")
-    ax.plot(*m.goal, "k*", ms=10)
+    for m in site.missions:  # every start and goal the intruder may choose
+        ax.plot(*m.start, "ks")
+        ax.plot(*m.goal, "k*", ms=10)
     x0, x1, y0, y1 = site.bounds
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
