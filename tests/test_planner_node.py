@@ -227,3 +227,27 @@ def test_runtime_parameter_changes_are_checked_by_the_option_schema(processes, r
     res = ros.call(client, SetParameters.Request(parameters=[Parameter(name="solver.initializer", value=good)]))
     assert res.results[0].successful, res.results[0].reason
     assert planner.running()
+
+
+def test_a_site_of_two_missions_publishes_the_plan_of_the_attackers_best_entry(processes, ros, tmp_path):
+    """The node solves a site of several missions as the library does (entries.py): the published path flies the
+    mission the global attacker takes (the second listed), and the plan can be evaluated."""
+    from segame_planner.entries import game_solver
+    from segame_planner.options import SolverOptions
+    from segame_testing.sites import missions_site_dict
+
+    site_file = tmp_path / "two_missions.yaml"
+    site_file.write_text(yaml.safe_dump(missions_site_dict()))
+    expected = game_solver(load_site(site_file), SolverOptions(seed=0)).solve()
+    assert expected.path_mission == expected.attacker_mission == 1
+    processes.start("segame_planner", "planner", params_file=params_file(tmp_path, str(site_file)))
+    boxes = wait_plan(ros, timeout=120)
+    path, summary = boxes["attacker_path"][-1], boxes["summary"][-1]
+    start = missions_site_dict()["attacker"]["missions"][1]["start"]
+    assert [path.waypoints[0].x, path.waypoints[0].y] == pytest.approx(start)
+    assert summary.global_attacker_detection_probability == pytest.approx(
+        expected.global_detection_probability, abs=1e-9)
+    evaluate = ros.node.create_client(EvaluatePlacement, "/segame/planner/evaluate")
+    res = ros.call(evaluate, EvaluatePlacement.Request(mounts=boxes["mounts"][-1].mounts, path=path))
+    assert res.success, res.message
+    assert res.detection_probability == pytest.approx(expected.detection_probability, abs=1e-9)
