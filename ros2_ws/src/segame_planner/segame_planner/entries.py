@@ -119,11 +119,11 @@ class MissionGame:
         text = (f"mission {mission} of {len(self.solvers)} ({why}; missions tried {sorted(tried)}): "
                 f"{sol.status_text}; the global attacker takes mission {best}")
         g = answers[best]
-        plan = {}
+        plan = {"path_mission": mission}
         if sol.status != CONVERGED and g.success:  # as bilevel without a stationary pair: P_d is a security level
             plan = {"path": g.solution, "path_mission": best, "hazard": g.hazard,
                     "detection_probability": detection_probability(g.hazard)}
-        return replace(sol, site=self.site, status_text=text, path_mission=mission, attacker_mission=best,
+        return replace(sol, site=self.site, status_text=text, attacker_mission=best,
                        mission_detection_probabilities=levels,
                        global_path=g.solution if g.success else None,
                        global_detection_probability=detection_probability(g.hazard) if g.success else None,

@@ -116,3 +116,17 @@ def test_solve_and_evaluate_a_site_of_two_missions(tmp_path, capsys):
     assert main(["evaluate", str(site_file), str(out)]) == 0
     printed = dict(line.rsplit(None, 1) for line in capsys.readouterr().out.splitlines())
     assert float(printed["P_d global vs d"]) == pytest.approx(doc.result["global_detection_probability"], abs=1e-6)
+
+
+def test_without_a_stationary_pair_the_plan_is_the_security_level_over_the_missions():
+    """One round, no restart: the returned path is the global attacker's on its cheapest mission, so P_d is the
+    placement's security level over both missions."""
+    site = parse_site(missions_site_dict())
+    sol = game_solver(site, SolverOptions(max_rounds=1, max_reinitializations=0, descent_rounds=0,
+                                          unconverged_robust_rounds=0)).solve()
+    assert sol.status != "converged"
+    assert sol.path_mission == sol.attacker_mission
+    assert sol.detection_probability == pytest.approx(sol.global_detection_probability, abs=1e-12)
+    assert sol.detection_probability == pytest.approx(min(sol.mission_detection_probabilities), abs=1e-12)
+    doc = solution_to_dict(sol)
+    assert doc["path"]["waypoints"][0] == pytest.approx(doc["missions"][sol.path_mission]["start"])
