@@ -25,6 +25,8 @@ BENCH = REPO / "scripts" / "bench"
 RUNS = [
     ("bench_solver.py", ["--repeats", "1", "--sites", "0", "--skip-occlusion", "--cli", "1", "--cpu", "0"],
      "segame solve case_study --out FILE: wall"),
+    ("bench_solver.py", ["--repeats", "0", "--sites", "0", "--skip-occlusion", "--cli-phases", "--cpu", "0"],
+     "the interpreter's start and exit"),
     ("bench_solver.py", ["--repeats", "0", "--sites", "0", "--skip-occlusion", "--held-out", "--held-out-quick"],
      "occluded / unoccluded"),
     ("diagnose_site.py", ["0", "--rounds", "1"], "round  1:"),

@@ -22,7 +22,8 @@
    CPU time (user + sys of the child), and for the solve the solve time it prints (solver build included): the gap
    is the process's start, its imports and writing the answer.
 7. With --cli-phases: one child process that runs what `segame solve case_study --out FILE` runs, with the CPU time
-   (time.process_time) of each import and step: where the CLI's time goes.
+   (time.process_time) of each import and step, and the rest of the child's user + sys (the interpreter's own
+   start and exit): where the CLI's time goes.
 5. With --scale: the bundled 1 km x 1 km site (N = 300, 40 sensors), full solve; and the case study's
    solve time against N (horizon fixed, dt = T / N) and against M (the first M sensors), one seed
    each, drawn in out/solver_scaling.png.
@@ -301,18 +302,25 @@ with tempfile.TemporaryDirectory() as tmp:
     write_solution(solution, os.path.join(tmp, "cs.json"))
 mark("summary and solution file")
 print(f"  total {marks[-1] - marks[0]:.3f} s CPU (the interpreter's own start not included); the solve's parts "
-      + ", ".join(f"{k} {v:.3f}" for k, v in solution.timings.items()) + " s wall")
+      + ", ".join(f"{k} {v:.3f}" for k, v in solution.timings.items()) + " s wall", flush=True)
+import gc; gc.freeze()  # as bin/segame exits
 """
 
 
 def cli_phases() -> None:
     """Part 7."""
-    import subprocess
+    import re
     import sys
 
     print(f"== the case-study CLI's CPU by import and step, one child process; load average "
           f"{' '.join(open('/proc/loadavg').read().split()[:3])}")
-    subprocess.run([sys.executable, "-c", CLI_PHASES], check=True)
+    wall, cpu, code, output = run_child([sys.executable, "-c", CLI_PHASES])
+    if code != 0:
+        raise SystemExit(f"bench_solver: the CLI phases' child exited {code}:\n{output}")
+    print(output, end="")
+    inside = float(re.search(r"total ([0-9.]+) s CPU", output).group(1))
+    print(f"  the interpreter's start and exit {cpu - inside:.3f} s CPU (the child's user + sys {cpu:.3f} s, "
+          f"wall {wall:.3f} s)")
 
 
 def jets_timing(site, path, positions, seed: int) -> None:
