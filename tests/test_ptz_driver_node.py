@@ -501,3 +501,35 @@ def test_a_fifo_as_credentials_file_is_one_line_and_the_driver_stays_stoppable(p
     assert states[-1].link_status == PtzState.LINK_CONFIG_ERROR and str(fifo) in states[-1].link_detail
     assert driver.stop(timeout=10.0) == 0 and "Traceback" not in driver.output
     assert [line for line in driver.output.splitlines() if "not a regular file" in line][0].count(str(fifo)) == 1
+
+
+def test_a_timed_stop_reaches_the_camera_after_its_planned_instant_and_before_the_next_tick(processes, ros, tmp_path,
+                                                                                            creds):
+    """The turn's Stop between two ticks goes through the node's one-shot timer (driver.stop_at). The driver
+    reports each one it sent with the instant it planned; the fake's own logs show that Stop arriving at or after
+    that instant, before the next tick's position read, with no command between the tick that planned it and it.
+    Only the order of events is judged: a loaded host delays them all, and a timer that fires at once (before its
+    instant), late (the next tick cancels it) or never sends no such Stop."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    commands, requests = tmp_path / "commands.log", tmp_path / "requests.log"
+    url = start_fake_camera(processes, "fake_reolink", creds, "--command-log", str(commands), "--request-log",
+                            str(requests))
+    diags = ros.collect(DiagnosticArray, "/diagnostics", 10)
+    processes.start("segame_ptz", "ptz_driver", params_file=driver_params(  # 5 deg/s, a turn every 4 s
+        tmp_path, url, creds, schedule_source="parameters", **{"schedule.psi0": PSI0, "schedule.half_sweep":
+                                                              math.radians(10.0), "schedule.period": 8.0}))
+
+    def planned() -> list[float]:
+        return sorted({float(v.value) for d in diags for s in d.status if s.name == "segame/ptz/cam1"
+                       for v in s.values if v.key == "last_timed_stop" and v.value})
+
+    assert ros.spin_until(lambda: len(planned()) >= 3, timeout=240.0), f"timed Stops reported: {planned()}"
+    reads = np.array([float(line.split()[0]) for line in requests.read_text().splitlines()
+                      if line.endswith(" GetPtzCurPos")])
+    sent = [line.split() for line in commands.read_text().splitlines()]
+    for at in planned()[:-1]:  # the last may not have its next tick logged yet
+        tick, next_tick = reads[reads < at].max(), reads[reads > at].min()
+        between = [(float(t), op) for t, op, _ in sent if tick < float(t) < next_tick]
+        assert between and between[0][1] == "Stop" and between[0][0] >= at and len(between) == 1, \
+            f"planned {at:.3f}: the tick read at {tick:.3f}, the next at {next_tick:.3f}; commands between {between}"

@@ -147,9 +147,8 @@ def test_the_turns_stop_is_sent_between_ticks_at_its_planned_instant():
         assert (np.ptp(missed) < quarter_tick) == within, (timed, np.round(missed, 3))
 
 
-def test_a_stop_pending_at_close_is_never_sent_after_closes_stop():
-    """close() while a Stop is timed between two ticks: close's Stop is the last command, the pending one is
-    dropped (the node's one-shot timer may still fire after close)."""
+def driver_with_a_timed_stop():
+    """(driver, commands sent, clock) on the 25 c/deg camera, ticked at 20 Hz until a tick has timed a Stop."""
     name = "25 c/deg, 40 ms, 1.0 s"
     cal = calibrated(name)
     frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
@@ -167,7 +166,27 @@ def test_a_stop_pending_at_close_is_never_sent_after_closes_stop():
         clock.t += 1.0 / RATE
         driver.tick(clock.t)
     assert driver.stop_at is not None  # a turn's Stop was timed between two ticks
+    return driver, sent, clock
+
+
+def test_a_stop_pending_at_close_is_never_sent_after_closes_stop():
+    """close() while a Stop is timed between two ticks: close's Stop is the last command, the pending one is
+    dropped (the node's one-shot timer may still fire after close)."""
+    driver, sent, _ = driver_with_a_timed_stop()
     driver.close()
     count = len(sent)
     driver.timed_stop(driver.stop_at)
     assert sent[-1] == (0, 0) and len(sent) == count
+
+
+def test_a_timed_stop_goes_before_the_next_decision_whenever_the_tick_comes():
+    """A control loop that runs late has its next tick ready before the Stop's timer fires: that tick must not take
+    the Stop back. A tick before the Stop's instant sends nothing and leaves it pending; one after it sends the Stop
+    first (counted late), then decides."""
+    driver, sent, clock = driver_with_a_timed_stop()
+    count, at = len(sent), driver.stop_at
+    driver.tick(at - 1e-3)
+    assert len(sent) == count and driver.stop_at == at and driver.timed_stops == 0
+    clock.t = at + 0.02
+    driver.tick(clock.t)
+    assert sent[count] == (0, 0) and driver.late_timed_stops == 1 and driver.timed_stops == 0

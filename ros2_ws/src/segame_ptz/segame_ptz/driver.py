@@ -121,6 +121,10 @@ class PtzDriver:
         # them (`stop_at`, on `tick`'s clock, for the caller to call timed_stop then; None: none pending)
         self.control_period: float | None = None
         self.stop_at: float | None = None
+        # timed Stops sent by timed_stop, with the instant the last was planned for [s], and by a tick that came after
+        # that instant (the caller's timer late)
+        self.timed_stops, self.late_timed_stops = 0, 0
+        self.last_timed_stop: float | None = None
 
     # ------------------------------------------------------------ inputs
     def set_schedule(self, schedule: PanSchedule) -> None:
@@ -212,10 +216,16 @@ class PtzDriver:
             self._log_link(link, detail)
 
     def tick(self, now: float) -> None:
-        """One control step at wall time `now` [s, UTC]; nothing once close() has begun."""
+        """One control step at wall time `now` [s, UTC]; nothing once close() has begun. The Stop the last tick timed
+        (`stop_at`) goes before the next decision: a tick that comes before its instant does nothing (the caller's
+        timer sends it; a control loop that runs late has its next tick ready first, which would take back every
+        timed Stop), one that comes after sends it first."""
         with self._io:
-            if not self._closing.is_set():
-                self._tick(now)
+            if self._closing.is_set() or (self.stop_at is not None and now < self.stop_at):
+                return
+            if self.stop_at is not None and self._send_timed_stop(now):
+                self.late_timed_stops += 1
+            self._tick(now)
 
     def _tick(self, now: float) -> None:
         self.stop_at = None  # every decision replaces a Stop still pending
@@ -290,16 +300,24 @@ class PtzDriver:
         """Send the Stop the last tick timed (`stop_at`), at wall time `now`: nothing if a later decision, a lost
         link or close() came first (close's Stop stays the last command)."""
         with self._io:
-            if self._closing.is_set() or self.stop_at is None or self._camera is None:
-                return
-            self.stop_at = None
-            try:
-                before = self._instant(now)
-                self._camera.stop()
-                self.tracker.sent(0.5 * (before + self._instant(now)), STOP)
-                self._last_sent = STOP
-            except CameraError as exc:
-                self._drop(now, exc)
+            planned = self.stop_at
+            if not self._closing.is_set() and self._send_timed_stop(now):
+                self.timed_stops, self.last_timed_stop = self.timed_stops + 1, planned
+
+    def _send_timed_stop(self, now: float) -> bool:
+        """Send the pending timed Stop (holding `_io`); whether it was sent."""
+        if self.stop_at is None or self._camera is None:
+            return False
+        self.stop_at = None
+        try:
+            before = self._instant(now)
+            self._camera.stop()
+            self.tracker.sent(0.5 * (before + self._instant(now)), STOP)
+            self._last_sent = STOP
+            return True
+        except CameraError as exc:
+            self._drop(now, exc)
+            return False
 
     def _take_stall(self, pan_deg: float) -> None:
         """The readings say the axis is still while the model has it moving: the camera is not doing what was

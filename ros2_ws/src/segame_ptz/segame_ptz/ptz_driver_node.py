@@ -180,7 +180,7 @@ class PtzDriverNode(Node):
 
     def _publish_diagnostics(self) -> None:
         st = self.driver.state()
-        check = self.driver.check
+        check, last_timed = self.driver.check, self.driver.last_timed_stop
         level = OK if st.link == LINK_UP and st.reachable and not self._fatal else ERROR
         message = self._fatal or (st.detail if st.reachable else "schedule outside the camera's pan range")
         if check.status == MISMATCH:
@@ -192,6 +192,10 @@ class PtzDriverNode(Node):
         values = {"link": link_name(LINK_CONFIG_ERROR if self._fatal else st.link), "plan_id": st.plan_id,
                   "tracking_error_deg": f"{math.degrees(st.error):.2f}",
                   "reconnects": max(0, self.driver.connects - 1), "resends": self.driver.stall.resends,
+                  # the turn's Stops sent between two ticks, and the instant the last was planned for [s, UTC]
+                  "timed_stops": self.driver.timed_stops,
+                  "last_timed_stop": "" if last_timed is None else f"{last_timed:.6f}",
+                  "timed_stops_late": self.driver.late_timed_stops,  # sent by the tick after it: the timer late
                   "calibration": check.status,
                   "speed_ratio": f"{check.speed_ratio:.3f}"}
         self._diagnostics.publish(diagnostic_status(f"segame/ptz/{self.camera_id}", self.camera_id, level, message,

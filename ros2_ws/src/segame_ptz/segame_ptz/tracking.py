@@ -427,6 +427,10 @@ class PanTracker:
         at = turns if self.turn_scoring == "both" else np.zeros(0)  # "both": the planned instants too
         keep = turns + self._turn_window <= start + self.horizon
         turns, signs = turns[keep], signs[keep]
+        # a turn inside the horizon whose window does not fit in it yet is not scored: until it is, no Stop either
+        # (else a plan that turns early is charged only until it crosses the sweep's incoming leg, which caught_up
+        # forgives, and the axis Stops seconds early and takes it back: 2 Stops at one turn at 2 deg/s, docs/ptz.md)
+        steady = float(slope[0]) if paced and not len(turns) else 0.0
         windows = np.stack((np.maximum(turns - self._turn_window, now), turns + self._turn_window), axis=1) \
             if len(turns) else np.zeros((0, 2))
         even = np.concatenate((even, at))
@@ -466,7 +470,8 @@ class PanTracker:
         # down for free, and between two levels that bracket the sweep's speed it hunts
         stops = np.array([self._reverses(v_current, v) for v in self._velocities])
         cost = cost + np.where(stops, self.stop_penalty, 0.0)
-        if self.stops_for_turns_only and v_current != 0.0 and np.sign(v_current) == samples.steady:
+        no_stops = self.stops_for_turns_only and v_current != 0.0 and np.sign(v_current) == samples.steady
+        if no_stops:
             # panning the schedule's way with no turn ahead: a Stop would only slow the axis for the coast and
             # let it go on (a short coast makes that cheap: 3 Stops a turn on a 0.1 s coast); levels do that
             cost = np.where(stops, np.inf, cost)
@@ -479,7 +484,7 @@ class PanTracker:
                             cost)
         best = self.candidates[int(np.argmin(cost))] if np.isfinite(cost).any() else current
         turning = best == current or self._reverses(v_current, self._velocity(best))  # holds, or stops now
-        if next_tick is not None and turning and v_current != 0.0 and samples.turns_ahead and \
+        if next_tick is not None and turning and v_current != 0.0 and samples.turns_ahead and not no_stops and \
                 now >= self.motion.coast_until:
             self.stop_at = self._timed_stop(now, held, held_path, samples, next_tick,
                                             float(cost[self.candidates.index(best)]))
