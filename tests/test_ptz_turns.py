@@ -109,15 +109,18 @@ def sweep(name: str, seconds: float, timed_stops: bool = False, period: float = 
     return turns, np.array([centre - HALF_SWEEP, centre + HALF_SWEEP]), stops, cal
 
 
+@pytest.mark.parametrize("timed", [True, False], ids=["timed", "at_ticks"])
 @pytest.mark.parametrize("name", list(CAMERAS))
-def test_every_turn_reaches_its_planned_extreme_without_hunting(name):
+def test_every_turn_reaches_its_planned_extreme_without_hunting(name, timed):
     """62 simulated seconds at 8 deg/s (4 turns after the first 10 s): every turning point of the true pan within
-    1 deg of the planned extreme, and one Stop per turn (a turn needs one; a tracker that hunts sends several)."""
-    turns, extremes, stops, _ = sweep(name, 62.0)
+    1 deg of the planned extreme with the turn's Stop timed between ticks (as the node sends it), within 1 deg and
+    one tick's travel more with Stops at ticks only (a node whose timer comes late sends it at the next tick), and
+    one Stop per turn (a turn needs one; a tracker that hunts sends several)."""
+    turns, extremes, stops, _ = sweep(name, 62.0, timed_stops=timed)
     missed = np.min(np.abs(turns[:, None] - extremes[None, :]), axis=1)
     print(f"{name}: extremes missed by {np.round(missed, 2)} deg, {len(stops)} Stops over {len(turns)} turns")
     assert len(turns) >= 4
-    assert np.max(missed) <= EXTREME_FLOOR, np.round(missed, 2)
+    assert np.max(missed) <= EXTREME_FLOOR + (0.0 if timed else SPEED / RATE), np.round(missed, 2)
     assert len(stops) <= len(turns) + 1, (len(stops), len(turns))
 
 

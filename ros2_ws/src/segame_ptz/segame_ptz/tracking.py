@@ -155,7 +155,7 @@ def turn_scoring_for(calibration: Calibration) -> tuple[str, float]:
 class PanTracker:
     def __init__(self, calibration: Calibration, horizon: float = 3.0, samples: int = 24,
                  switch_step: float = 0.1, switch_penalty: float = 0.02, turn_weight: float | None = None,
-                 turn_scoring: str = "auto", extreme_weight: float = 10.0, extreme_tolerance: float = 0.5,
+                 turn_scoring: str = "auto", extreme_weight: float = 10.0, extreme_tolerance: float = 0.8,
                  level_dwell: float = 0.15, stop_penalty: float = 0.1, turn_plans: bool = False,
                  stops_for_turns_only: bool = True) -> None:
         self.cal = calibration
@@ -178,8 +178,10 @@ class PanTracker:
         self.turn_weight = turn_weight
         # [1/deg^2 x deg^2] a sweep must reach its planned extremes: each turning point of the schedule inside the
         # horizon scores the plan's predicted extreme near it against the planned one, beyond `extreme_tolerance`
-        # [deg]. Not the position at the planned instant: after a coast the axis cannot be at the extreme at that
-        # instant and on the sweep around it too, and holding it there costs more error than the turn saves
+        # [deg] (0.8: on bench_ptz's matrix 0.9 let an extreme miss by 1 deg, 0.7 left the 9 c/deg RMS floor
+        # missed, docs/ptz.md). Not the position at the planned instant: after a coast the axis cannot be at the
+        # extreme at that instant and on the sweep around it too, and holding it there costs more error than the turn
+        # saves
         self.extreme_weight = extreme_weight
         self.extreme_tolerance = extreme_tolerance
         # [s] least time between two speed changes in one direction: between two levels that bracket the

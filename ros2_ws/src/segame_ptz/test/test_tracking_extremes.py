@@ -73,7 +73,7 @@ def test_both_scores_the_planned_instant_and_the_predicted_extreme():
     """"both": the turn's planned instant is one more sample at the turn weight, and the Stop's predicted peak
     1.5 deg short of the extreme pays the extreme penalty (10 x 1.0^2 beyond the 0.5 deg tolerance)."""
     cal = linear_coast_calibration()
-    tracker = PanTracker(cal, turn_scoring="both", turn_weight=5.0)
+    tracker = PanTracker(cal, turn_scoring="both", turn_weight=5.0, extreme_tolerance=0.5)
     now, v = 100.0, cal.speeds[6]
     tracker.motion.direction, tracker.motion.level_index, tracker.motion.since = 1, 6, now - 5.0
     tracker.motion.acting = [(now - 5.0 + LATENCY, v)]
