@@ -155,7 +155,7 @@ def turn_scoring_for(calibration: Calibration) -> tuple[str, float]:
 class PanTracker:
     def __init__(self, calibration: Calibration, horizon: float = 3.0, samples: int = 24,
                  switch_step: float = 0.1, switch_penalty: float = 0.02, turn_weight: float | None = None,
-                 turn_scoring: str = "auto", extreme_weight: float = 10.0, extreme_tolerance: float = 0.5,
+                 turn_scoring: str = "auto", extreme_weight: float = 10.0, extreme_tolerance: float = 0.8,
                  level_dwell: float = 0.15, stop_penalty: float = 0.1, turn_plans: bool = False,
                  stops_for_turns_only: bool = True) -> None:
         self.cal = calibration
@@ -178,8 +178,10 @@ class PanTracker:
         self.turn_weight = turn_weight
         # [1/deg^2 x deg^2] a sweep must reach its planned extremes: each turning point of the schedule inside the
         # horizon scores the plan's predicted extreme near it against the planned one, beyond `extreme_tolerance`
-        # [deg]. Not the position at the planned instant: after a coast the axis cannot be at the extreme at that
-        # instant and on the sweep around it too, and holding it there costs more error than the turn saves
+        # [deg] (0.8: on bench_ptz's matrix 0.9 let an extreme miss by 1 deg, 0.7 left the 9 c/deg RMS floor
+        # missed, docs/ptz.md). Not the position at the planned instant: after a coast the axis cannot be at the
+        # extreme at that instant and on the sweep around it too, and holding it there costs more error than the turn
+        # saves
         self.extreme_weight = extreme_weight
         self.extreme_tolerance = extreme_tolerance
         # [s] least time between two speed changes in one direction: between two levels that bracket the
@@ -427,6 +429,10 @@ class PanTracker:
         at = turns if self.turn_scoring == "both" else np.zeros(0)  # "both": the planned instants too
         keep = turns + self._turn_window <= start + self.horizon
         turns, signs = turns[keep], signs[keep]
+        # a turn inside the horizon whose window does not fit in it yet is not scored: until it is, no Stop either
+        # (else a plan that turns early is charged only until it crosses the sweep's incoming leg, which caught_up
+        # forgives, and the axis Stops seconds early and takes it back: 2 Stops at one turn at 2 deg/s, docs/ptz.md)
+        steady = float(slope[0]) if paced and not len(turns) else 0.0
         windows = np.stack((np.maximum(turns - self._turn_window, now), turns + self._turn_window), axis=1) \
             if len(turns) else np.zeros((0, 2))
         even = np.concatenate((even, at))
@@ -466,7 +472,8 @@ class PanTracker:
         # down for free, and between two levels that bracket the sweep's speed it hunts
         stops = np.array([self._reverses(v_current, v) for v in self._velocities])
         cost = cost + np.where(stops, self.stop_penalty, 0.0)
-        if self.stops_for_turns_only and v_current != 0.0 and np.sign(v_current) == samples.steady:
+        no_stops = self.stops_for_turns_only and v_current != 0.0 and np.sign(v_current) == samples.steady
+        if no_stops:
             # panning the schedule's way with no turn ahead: a Stop would only slow the axis for the coast and
             # let it go on (a short coast makes that cheap: 3 Stops a turn on a 0.1 s coast); levels do that
             cost = np.where(stops, np.inf, cost)
@@ -479,7 +486,7 @@ class PanTracker:
                             cost)
         best = self.candidates[int(np.argmin(cost))] if np.isfinite(cost).any() else current
         turning = best == current or self._reverses(v_current, self._velocity(best))  # holds, or stops now
-        if next_tick is not None and turning and v_current != 0.0 and samples.turns_ahead and \
+        if next_tick is not None and turning and v_current != 0.0 and samples.turns_ahead and not no_stops and \
                 now >= self.motion.coast_until:
             self.stop_at = self._timed_stop(now, held, held_path, samples, next_tick,
                                             float(cost[self.candidates.index(best)]))
