@@ -430,7 +430,7 @@ def _blobs(foreground: np.ndarray, full: _FullRes, c: BackgroundConfig, work: Wo
     clock = clock or _Clock()
     faint = faint or []
     work.faint_blobs = len(faint)
-    n, labels, stats, centroids = cv2.connectedComponentsWithStats(foreground.view(np.uint8), connectivity=8)
+    n, labels, stats, centroids, (py, px, lab) = _label(foreground.view(np.uint8))
     work.blobs = n - 1
     index = np.arange(1, n)
     x, y, w, h, area = (stats[1:, k].astype(np.int64) for k in range(5))
@@ -438,12 +438,12 @@ def _blobs(foreground: np.ndarray, full: _FullRes, c: BackgroundConfig, work: Wo
     big = area >= sc.min_area
     target = big & _target_shaped(w, h, area, sc)
     partial = np.zeros(n, bool)  # [label] a pixel where `cut` is nonzero
-    partial[labels.ravel()[np.flatnonzero(cv2.bitwise_and(full.cut, foreground.view(np.uint8)))]] = True
+    partial[lab[full.cut[py, px] != 0]] = True
     shaped = target & ~partial[1:]
     work.blobs_cut = int(np.count_nonzero(target & partial[1:]))
     gated = _in_gates(full.centres(centroids[1:]), gates)
-    fg = np.flatnonzero(foreground)  # the mass of each blob from its own pixels only: a flood costs its pixels
-    mass = np.bincount(labels.ravel()[fg], weights=np.abs(full.diff.ravel()[fg]), minlength=n)[1:]
+    # the mass of each blob from its own pixels only: a flood costs its pixels
+    mass = np.bincount(lab, weights=np.abs(full.diff[py, px]), minlength=n)[1:]
     order = np.lexsort((-(mass / np.maximum(area, 1)), ~gated))  # gated first, then falling mean contrast
     candidates = index[order][shaped[order]]
     first = int(np.count_nonzero(gated[candidates - 1]))
@@ -521,6 +521,39 @@ def _blobs(foreground: np.ndarray, full: _FullRes, c: BackgroundConfig, work: Wo
     work.blobs_dropped = (len(candidates) - budget.own + budget.within_dropped
                           + len(faint) - int(np.count_nonzero(faint_done)))
     return out
+
+
+# [-] share of the pixels at most foreground for the blobs' stats to be gathered from the foreground's own pixels
+# (_label); a denser foreground (a flood) takes OpenCV's stats pass over the whole frame, which costs the same
+# whatever it holds: 7-9 ms at 1280x720 on the shared machine against 1.6 ms from 11 000 foreground pixels, 43 ms
+# from 700 000
+SPARSE_FOREGROUND = 0.04
+
+
+def _label(mask: np.ndarray) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
+    """The 8-connected blobs of mask (uint8, nonzero: foreground) as cv2.connectedComponentsWithStats gives them (n,
+    labels, stats, centroids), and the foreground's pixels (rows, columns, labels) in raster order. OpenCV's stats
+    pass reads every pixel of the frame, the background's too (its label 0 gets stats of its own); a sparse
+    foreground's stats are summed over its own pixels instead, the same numbers."""
+    points = cv2.findNonZero(mask)
+    if points is None or len(points) > SPARSE_FOREGROUND * mask.size:
+        n, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=cv2.CV_32S)
+        py, px = np.nonzero(mask)
+        return n, labels, stats, centroids, (py, px, labels[py, px])
+    n, labels = cv2.connectedComponents(mask, connectivity=8, ltype=cv2.CV_32S)
+    points = points.reshape(-1, 2)  # (x, y) per pixel
+    px, py = points[:, 0], points[:, 1]
+    lab = labels[py, px]
+    area = np.bincount(lab, minlength=n)
+    low, high = np.full((2, n), np.iinfo(np.int32).max, np.int32), np.full((2, n), -1, np.int32)
+    for k, v in enumerate((px, py)):
+        np.minimum.at(low[k], lab, v)
+        np.maximum.at(high[k], lab, v)
+    stats = np.zeros((n, 5), np.int32)
+    stats[1:, :2], stats[1:, 2:4], stats[:, 4] = low[:, 1:].T, (high - low + 1)[:, 1:].T, area
+    centroids = np.zeros((n, 2))
+    centroids[1:] = np.column_stack([np.bincount(lab, weights=v, minlength=n)[1:] for v in (px, py)]) / area[1:, None]
+    return n, labels, stats, centroids, (py, px, lab)
 
 
 def _covered(boxes: np.ndarray, uv: np.ndarray) -> np.ndarray:
