@@ -1,90 +1,101 @@
 """Least-cost assignment of tracks to proposals over the gated pairs, without the solver stack.
 
-The node must not load SciPy (tests/test_package_boundaries.py), so the assignment is written here: the gated pairs
-are split into their connected groups (a track and the proposals in its gate, the tracks whose gates hold those,
-and so on), a group of one track or one proposal is solved by its least cost, and a larger group by the Hungarian
-method (shortest augmenting paths with potentials, Kuhn-Munkres in the form of Jonker and Volgenant), one
-vectorised pass over the group's columns per step. Every group is assigned as many pairs as its gates allow
-before costs are weighed (an ungated pair costs more than any sum of gated ones).
+The node must not load SciPy (tests/test_package_boundaries.py), so the assignment is written here: shortest
+augmenting paths with potentials (the Hungarian method in the form of Jonker and Volgenant), walked on the gated
+pairs only. A frame's gates are sparse (a proposal lies in the gates of a few tracks) but chained: young tracks,
+whose rate is unknown up to the target's top speed, gate widely, so on segame_scenegen's training clips most of a
+frame's 100 proposals and 200 tracks are one connected group, and a walk over a dense matrix of that group cost a
+vectorised pass over all its columns per step. Here a step is one pair taken off a heap and the edges of one row.
+
+Every row may stay unassigned at a cost above any sum of gated costs (its own column of that cost), so as many
+pairs as the gates allow are made before costs are weighed.
 """
 
 from __future__ import annotations
 
+import heapq
+
 import numpy as np
 
-UNGATED = 1e9  # the cost of a pair outside the gates: above any sum of gated costs
+UNASSIGNED = 1e9  # the cost of leaving a row without a pair: above any sum of gated costs
 
 
 def assign(cost: np.ndarray, gated: np.ndarray) -> tuple[list[tuple[int, int]], int]:
     """Pairs (row, column) of least summed cost among the gated entries of cost (R, C), each row and column used at
-    most once and as many pairs as the gates allow; and the steps taken (one vectorised pass over a group's
-    columns each, at most n (n + 1) / 2 for a group whose smaller side is n)."""
-    rows, cols = np.flatnonzero(gated.any(axis=1)), np.flatnonzero(gated.any(axis=0))
+    most once and as many pairs as the gates allow; and the steps taken (one pair off the heap each: at most
+    n (n + 1) / 2 for n = min(R, C), none for a row whose least-cost column no row before it took)."""
+    if gated.shape[0] > gated.shape[1]:  # walk from the smaller side: its rows are placed one by one
+        pairs, steps = assign(cost.T, gated.T)
+        return [(i, j) for j, i in pairs], steps
+    rows, cols = np.nonzero(gated)
     if not rows.size:
         return [], 0
-    g = gated[np.ix_(rows, cols)]
-    c = np.where(g, cost[np.ix_(rows, cols)], UNGATED)
-    row_group, col_group = _groups(g)
-    pairs, steps = [], 0
-    for label in np.unique(row_group):
-        r, k = np.flatnonzero(row_group == label), np.flatnonzero(col_group == label)
-        sub = c[np.ix_(r, k)]
-        if r.size == 1 or k.size == 1:
-            i, j = np.unravel_index(int(np.argmin(sub)), sub.shape)
-            found, n = [(int(i), int(j))], 1
-        elif r.size <= k.size:
-            found, n = _hungarian(sub)
+    weights = cost[rows, cols]
+    starts = np.searchsorted(rows, np.arange(gated.shape[0] + 1))
+    edges = [list(zip(cols[a:b].tolist(), weights[a:b].tolist(), strict=True))
+             for a, b in zip(starts[:-1].tolist(), starts[1:].tolist(), strict=True)]
+    holder, steps = _augment(edges)
+    return sorted((i, j) for j, i in holder.items() if j >= 0), steps
+
+
+def _augment(edges: list[list[tuple[int, float]]]) -> tuple[dict[int, int], int]:
+    """Column -> row of the least-cost assignment of every row of `edges` (row i's gated (column, cost) pairs) to a
+    column of its own or to its own unassigned column (-1 - i); and the steps taken.
+
+    Dual feasibility is kept throughout (cost - u[row] - v[column] >= 0 on every edge, 0 on those assigned). Warm
+    start: u is each row's least cost and a row whose least-cost column is still free takes it; each row left over
+    walks a shortest augmenting path (_walk)."""
+    n = len(edges)
+    edges = [e + [(-1 - i, UNASSIGNED)] for i, e in enumerate(edges)]
+    u = [min(w for _, w in e) for e in edges]
+    v: dict[int, float] = {}  # column -> potential (0 when absent)
+    holder: dict[int, int] = {}  # column -> row
+    held: list[int | None] = [None] * n  # row -> column
+    left = []
+    for i, e in enumerate(edges):
+        j = min(e, key=lambda cw: cw[1])[0]
+        if j in holder:
+            left.append(i)
         else:
-            found, n = _hungarian(sub.T)
-            found = [(j, i) for i, j in found]
-        steps += n
-        pairs += [(int(rows[r[i]]), int(cols[k[j]])) for i, j in found if sub[i, j] < UNGATED]
-    return pairs, steps
+            holder[j], held[i] = i, j
+    steps = sum(_walk(start, edges, u, v, holder, held) for start in left)
+    return holder, steps
 
 
-def _groups(gated: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Connected groups of the bipartite graph of gated pairs (every row and column holds one): each side takes the
-    least label across its pairs until none changes, as many rounds as the longest chain of gates."""
-    n, m = gated.shape
-    row, col = np.arange(n), np.full(m, n)
-    big = n + m
+def _walk(start: int, edges: list[list[tuple[int, float]]], u: list[float], v: dict[int, float],
+          holder: dict[int, int], held: list[int | None]) -> int:
+    """Places row `start`: a Dijkstra tree over the reduced costs to the nearest free column, the potentials moved by
+    the distances (the tree's edges stay feasible, the path's become tight), the path flipped. Returns its steps."""
+    dist: dict[int, float] = {}  # column -> tentative distance
+    parent: dict[int, int] = {}  # column -> the row it was reached from
+    done: dict[int, float] = {}  # column -> final distance
+    reached = {start: 0.0}  # row -> distance
+    heap: list[tuple[float, int]] = []
+    row, base = start, 0.0
     while True:
-        new_col = np.minimum(col, np.where(gated, row[:, None], big).min(axis=0))
-        new_row = np.minimum(row, np.where(gated, new_col[None, :], big).min(axis=1))
-        if np.array_equal(new_row, row) and np.array_equal(new_col, col):
-            return row, col
-        row, col = new_row, new_col
-
-
-def _hungarian(a: np.ndarray) -> tuple[list[tuple[int, int]], int]:
-    """Least-cost assignment of every row of a (n, m), n <= m, to its own column; and the steps taken."""
-    n, m = a.shape
-    u, v = np.zeros(n + 1), np.zeros(m + 1)
-    p = np.zeros(m + 1, int)  # p[j]: the row (1-based) holding column j; column 0 is the row being placed
-    way = np.zeros(m + 1, int)
-    steps = 0
-    for i in range(1, n + 1):
-        p[0], j0 = i, 0
-        minv, used = np.full(m + 1, np.inf), np.zeros(m + 1, bool)
+        for j, w in edges[row]:
+            if j not in done:
+                d = base + w - u[row] - v.get(j, 0.0)
+                if d < dist.get(j, float("inf")):
+                    dist[j], parent[j] = d, row
+                    heapq.heappush(heap, (d, j))
         while True:
-            steps += 1
-            used[j0] = True
-            i0 = p[j0]
-            reduced = a[i0 - 1] - u[i0] - v[1:]
-            free = ~used[1:]
-            better = free & (reduced < minv[1:])
-            minv[1:][better] = reduced[better]
-            way[1:][better] = j0
-            j1 = int(np.argmin(np.where(free, minv[1:], np.inf))) + 1
-            delta = minv[j1]
-            u[p[used]] += delta
-            v[used] -= delta
-            minv[~used] -= delta
-            j0 = j1
-            if p[j0] == 0:
+            base, j = heapq.heappop(heap)
+            if j not in done:
                 break
-        while j0:
-            j1 = way[j0]
-            p[j0] = p[j1]
-            j0 = j1
-    return [(int(p[j]) - 1, j - 1) for j in range(1, m + 1) if p[j]], steps
+        done[j] = base
+        if j not in holder:
+            break
+        row = holder[j]
+        reached[row] = base
+    for k, dk in reached.items():
+        u[k] += base - dk
+    for col, dc in done.items():
+        v[col] = v.get(col, 0.0) - (base - dc)
+    while True:  # flip the path from the free column back to the start
+        row = parent[j]
+        previous = held[row]
+        holder[j], held[row] = row, j
+        if row == start:
+            return len(done)
+        j = previous
