@@ -36,7 +36,6 @@ The blob's span is its size less the rim that the codec and the threshold add (`
 
 from __future__ import annotations
 
-import functools
 import math
 import statistics
 from collections import deque
@@ -203,30 +202,6 @@ class Track:
     extents: deque = field(default_factory=lambda: deque(maxlen=20))  # the blob's larger extent [rad] per hit
     median_extent: float = 0.0  # [rad] median of extents, kept with it
 
-    def predict(self, t: float, c: TrackerConfig) -> None:
-        """Moves the state on to t [s], its spread grown by the hardest the target may bend at this image's range
-        (hardest_bend), at least `accel_sigma`: a near drone at its top speed turns its bearing fast."""
-        f, q = _transition(max(0.0, t - self.time))
-        accel = max(c.accel_sigma, hardest_bend(self.angular_span, c) / GATE_SIGMAS)
-        self.x, self.p, self.time = f @ self.x, f @ self.p @ f.T + q * (accel * accel), t
-
-    def innovation(self, m: Measurement, spread: float) -> tuple[np.ndarray, np.ndarray]:
-        r = np.array([_wrap(m.bearing - self.x[0]), m.elevation - self.x[1]])
-        s = self.p[:2, :2] + np.eye(2) * measurement_variance(m.sigma, _extent(m), self.median_extent, spread)
-        return r, s
-
-    def update(self, m: Measurement, spread: float) -> None:
-        r, s = self.innovation(m, spread)
-        a, b, d = float(s[0, 0]), float(s[0, 1]), float(s[1, 1])
-        s_inv = np.array([[d, -b], [-b, a]]) / (a * d - b * b)  # the 2x2 inverse written out (linalg.inv's cost)
-        self.innovations.append(math.sqrt(max(float(r @ s_inv @ r), 0.0)))
-        k = self.p[:, :2] @ s_inv
-        self.x = self.x + k @ r
-        self.x[0] = _wrap(self.x[0])
-        self.p = self.p - k @ self.p[:2, :]
-        self.last_hit = self.time
-        self.remember_shape(m)
-
     def remember_shape(self, m: Measurement) -> None:
         self.shape_count += 1
         self.spans.append(math.sqrt(m.proposal.area) - BLOB_RIM)
@@ -259,6 +234,53 @@ class Track:
         return math.sqrt(max(self.p[1, 1], 0.0))
 
 
+def predict_all(tracks: list[Track], t: float, c: TrackerConfig) -> None:
+    """Moves every track's state on to t [s] (one batched product for the frame's tracks): the constant-velocity
+    model, its spread grown by white acceleration as hard as the target may bend at the track's image's range
+    (hardest_bend), at least `accel_sigma`: a near drone at its top speed turns its bearing fast."""
+    if not tracks:
+        return
+    dt = np.maximum(t - np.array([tr.time for tr in tracks]), 0.0)
+    x = np.array([tr.x for tr in tracks])  # (T, 4)
+    p = np.array([tr.p for tr in tracks])  # (T, 4, 4)
+    span = np.exp(np.array([tr.median_log_size for tr in tracks]))
+    accel = np.maximum(c.accel_sigma, hardest_bend(span, c) / GATE_SIGMAS)
+    f = np.broadcast_to(np.eye(4), p.shape).copy()
+    f[:, 0, 2] = f[:, 1, 3] = dt
+    q = np.zeros_like(p)
+    for a, b in ((0, 2), (1, 3)):  # each axis's white-acceleration noise for 1 rad/s^2, times accel^2
+        q[:, a, a], q[:, a, b], q[:, b, b] = dt ** 4 / 4, dt ** 3 / 2, dt ** 2
+        q[:, b, a] = q[:, a, b]
+    x = np.einsum("tij,tj->ti", f, x)
+    p = f @ p @ f.transpose(0, 2, 1) + q * (accel * accel)[:, None, None]
+    for k, tr in enumerate(tracks):
+        tr.x, tr.p, tr.time = x[k], p[k], t
+
+
+def update_all(pairs: list[tuple[Track, Measurement]], spread: float) -> None:
+    """The Kalman update of each track by its measurement, all pairs at once (one batched product for the frame):
+    the measurement's variance for the track its centroid's plus `spread` of the larger of the blob's and the
+    track's extent (measurement_variance); each innovation's Mahalanobis distance is remembered."""
+    if not pairs:
+        return
+    x = np.array([tr.x for tr, _ in pairs])  # (n, 4)
+    p = np.array([tr.p for tr, _ in pairs])  # (n, 4, 4)
+    obs = np.array([[m.bearing, m.elevation, m.sigma, _extent(m), tr.median_extent] for tr, m in pairs])
+    r = np.column_stack([(obs[:, 0] - x[:, 0] + math.pi) % (2 * math.pi) - math.pi, obs[:, 1] - x[:, 1]])
+    var = measurement_variance(obs[:, 2], obs[:, 3], obs[:, 4], spread)
+    a, b, d = p[:, 0, 0] + var, p[:, 0, 1], p[:, 1, 1] + var
+    s_inv = np.stack([np.column_stack([d, -b]), np.column_stack([-b, a])], axis=1) / (a * d - b * b)[:, None, None]
+    distance = np.sqrt(np.maximum(np.einsum("ni,nij,nj->n", r, s_inv, r), 0.0))
+    k = p[:, :, :2] @ s_inv  # (n, 4, 2)
+    x = x + np.einsum("nij,nj->ni", k, r)
+    x[:, 0] = (x[:, 0] + math.pi) % (2 * math.pi) - math.pi
+    p = p - k @ p[:, :2, :]
+    for n, (tr, m) in enumerate(pairs):
+        tr.x, tr.p, tr.last_hit = x[n], p[n], tr.time
+        tr.innovations.append(float(distance[n]))
+        tr.remember_shape(m)
+
+
 def fastest_rate(angular_span: float, c: TrackerConfig) -> float:
     """[rad/s] the fastest a target whose image spans `angular_span` [rad] crosses the sky: at its top speed, at
     the nearest range that image allows (the image at its thinnest, seen side on); the speed cue's limit in rad/s."""
@@ -268,22 +290,8 @@ def fastest_rate(angular_span: float, c: TrackerConfig) -> float:
 def hardest_bend(angular_span: float, c: TrackerConfig) -> float:
     """[rad/s^2] the largest angular acceleration of such a target at that range: its own acceleration across the
     line of sight, plus the bend of a straight flight past the camera at its top speed (STRAIGHT_PASS_BEND)."""
-    nearest = c.target_span * c.thinnest_span_ratio / max(angular_span, 1e-9)  # [m]
+    nearest = c.target_span * c.thinnest_span_ratio / np.maximum(angular_span, 1e-9)  # [m] (numbers or arrays)
     return c.target_max_accel / nearest + STRAIGHT_PASS_BEND * (c.target_max_speed / nearest) ** 2
-
-
-@functools.lru_cache(maxsize=64)
-def _transition(dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """The constant-velocity model's transition and white-acceleration noise over dt [s], the noise for an
-    acceleration sigma of 1 rad/s^2 (every track of a frame shares them; each scales the noise by its own)."""
-    f = np.eye(4)
-    f[0, 2] = f[1, 3] = dt
-    q1 = np.array([[dt ** 4 / 4, dt ** 3 / 2], [dt ** 3 / 2, dt ** 2]])
-    q = np.zeros((4, 4))
-    q[np.ix_([0, 2], [0, 2])] = q1
-    q[np.ix_([1, 3], [1, 3])] = q1
-    f.flags.writeable = q.flags.writeable = False
-    return f, q
 
 
 def measurement_variance(sigma, blob_extent, track_extent, spread: float):
@@ -300,10 +308,6 @@ def _extent(m: Measurement) -> float:
 def _log_span(m: Measurement) -> float:
     """ln of the target's angular span [rad] from its blob."""
     return math.log(max(math.sqrt(m.proposal.area) - BLOB_RIM, 1.0) / m.focal)
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
 
 
 @dataclass(frozen=True)
@@ -368,12 +372,10 @@ class Tracker:
         c = self.config
         self._clock(t)
         measurements = self._capped(measurements)
-        for track in self.tracks:
-            track.predict(t, c)
+        predict_all(self.tracks, t, c)
         pairs = self._assign(measurements)
         seen = {id(track) for track, _ in pairs}
-        for track, m in pairs:
-            track.update(m, c.centroid_spread)
+        update_all(pairs, c.centroid_spread)
         for track in self.tracks:
             track.hits.append(id(track) in seen)
         used = {id(m) for _, m in pairs}
@@ -391,8 +393,8 @@ class Tracker:
         if self.model is not None:
             return self._classified(t)
         reported = []
-        for track, m in pairs:
-            self._score(track, flock.holds(track))
+        for (track, m), in_flock in zip(pairs, flock.holds([track for track, _ in pairs]), strict=True):
+            self._score(track, bool(in_flock))
             self._acquire(track, t)
             if self.unreported_reason(track) is None:
                 reported.append((track, m))
@@ -596,18 +598,21 @@ class _Flock:
         self.spans = np.array([tr.angular_span for tr in mates])
         self.index = {id(tr): k for k, tr in enumerate(mates)}
 
-    def holds(self, track: Track) -> bool:
-        if not self.mates:
-            return False
-        x = track.x
-        apart = np.hypot(((self.x[:, 0] - x[0] + math.pi) % (2 * math.pi) - math.pi) * math.cos(x[1]),
-                         self.x[:, 1] - x[1])
-        rate_off = np.hypot(self.x[:, 2] - x[2], self.x[:, 3] - x[3])
-        mate = ((apart < self.c.flock_radius) & (apart >= track.angular_span + self.spans)
-                & (rate_off < self.c.flock_rate))
-        if id(track) in self.index:
-            mate[self.index[id(track)]] = False
-        return bool(mate.any())
+    def holds(self, tracks: list[Track]) -> np.ndarray:
+        """(n,) bool: which of the tracks fly in a flock (every track against every mate at once)."""
+        if not self.mates or not tracks:
+            return np.zeros(len(tracks), bool)
+        x = np.array([tr.x for tr in tracks])[:, :, None]  # (n, 4, 1) against the mates' (m,)
+        mates = self.x.T[None]  # (1, 4, m)
+        apart = np.hypot(((mates[:, 0] - x[:, 0] + math.pi) % (2 * math.pi) - math.pi) * np.cos(x[:, 1]),
+                         mates[:, 1] - x[:, 1])
+        rate_off = np.hypot(mates[:, 2] - x[:, 2], mates[:, 3] - x[:, 3])
+        spans = np.array([tr.angular_span for tr in tracks])[:, None]
+        mate = (apart < self.c.flock_radius) & (apart >= spans + self.spans[None]) & (rate_off < self.c.flock_rate)
+        for k, tr in enumerate(tracks):
+            if id(tr) in self.index:
+                mate[k, self.index[id(tr)]] = False
+        return mate.any(axis=1)
 
     def nearest(self, track: Track) -> tuple[float, float]:
         """The nearest other track (with half the confirmation's hits): its distance in the two tracks' spans
