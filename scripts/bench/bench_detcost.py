@@ -11,10 +11,10 @@ says) with a pan log quantised to 0.05 deg (20 counts/deg, the project's fake RL
 condition, `rawlens`, runs the `rlc` clip with its distortion left out of the geometry (a lens not undone: every
 edge away from the centre moves against the model, the frame full of edges the budgets are for). Frames are
 decoded before timing; each `Detector.process` call is timed with time.process_time (this process, one thread).
-Prints, per condition: frames per CPU-second, CPU per frame median / p99 / max, frames over 200 ms, the stages of the
-costliest frame (PanningBackground.seconds, the tracking stage) and its work counts, what the budgets dropped, and the
-detection figures of segame_scenegen.score (frames >= 4 px found, encounters first sighted within 3 s, tracks that
-never matched the drone, bearing error RMS); with the load average.
+Prints, per condition: frames per CPU-second, CPU per frame median / p99 / max, frames over 200 ms, each stage's
+median over the frames and the stages of the costliest frame (PanningBackground.seconds, the tracking stage) and its
+work counts, what the budgets dropped, and the detection figures of segame_scenegen.score (frames >= 4 px found,
+encounters first sighted within 3 s, tracks that never matched the drone, bearing error RMS); with the load average.
 """
 
 from __future__ import annotations
@@ -80,7 +80,7 @@ def run_clip(d: Path, lens: bool = True) -> dict:
     frames = [(k, t, cv2.cvtColor(img, cv2.COLOR_BGR2GRAY) if img.ndim == 3 else img)
               for k, t, img in recording.frames()]
     recording.release()
-    cpu, dropped, aligned, worst = [], 0, 0, (0.0, "")
+    cpu, dropped, aligned, worst, stages = [], 0, 0, (0.0, ""), {}
     with open(d / "sightings_bench.csv", "w", newline="") as fh:
         table = csv.writer(fh)
         table.writerow(SIGHTING_COLUMNS)
@@ -91,19 +91,29 @@ def run_clip(d: Path, lens: bool = True) -> dict:
             cpu.append(time.process_time() - t0)
             if cpu[-1] > worst[0]:
                 worst = (cpu[-1], _stages(detector, result, cpu[-1]))
+            for stage, seconds in _stage_seconds(detector, cpu[-1]).items():
+                stages.setdefault(stage, []).append(seconds)
             dropped += result.work.blobs_dropped + result.track_work.measurements_dropped
             aligned += result.work.residual_px > 0
             for s in result.sightings:
                 table.writerow([f"{t:.6f}", k, s.track_id, f"{s.bearing:.7f}", f"{s.elevation:.7f}",
                                 f"{s.bearing_sigma:.7f}", f"{s.elevation_sigma:.7f}", f"{s.u:.2f}", f"{s.v:.2f}",
                                 *s.box, f"{s.score:.3f}"])
-    return {"cpu": cpu, "dropped": dropped, "aligned": aligned, "fps": meta["params"]["fps"], "worst": worst}
+    return {"cpu": cpu, "dropped": dropped, "aligned": aligned, "fps": meta["params"]["fps"], "worst": worst,
+            "stages": stages}
+
+
+def _stage_seconds(detector, seconds: float) -> dict[str, float]:
+    """The last frame's process time per stage [s]: the proposal stage's own (PanningBackground.seconds), the
+    tracking stage what is left of the frame's."""
+    stages = dict(detector.background.seconds)
+    stages["track"] = seconds - sum(stages.values())
+    return stages
 
 
 def _stages(detector, result, seconds: float) -> str:
     """One frame's process time per stage [ms] and its work counts."""
-    stages = dict(detector.background.seconds)
-    stages["track"] = seconds - sum(stages.values())
+    stages = _stage_seconds(detector, seconds)
     w, t = result.work, result.track_work
     return (" ".join(f"{k} {1000.0 * v:.1f}" for k, v in stages.items())
             + f"; blobs {w.blobs}, tests {w.examined} reading {w.test_pixels} px, changes {w.changes_searched} "
@@ -122,6 +132,9 @@ def report(name: str, dirs: list[Path], runs: list[dict]) -> None:
           f"the budgets; warp aligned in {sum(r['aligned'] for r in runs)} frames; load {' '.join(load)}")
     worst = max((r["worst"] for r in runs), key=lambda w: w[0])
     print(f"  {name} costliest frame [ms]: {worst[1]}")
+    names = dict.fromkeys(k for r in runs for k in r["stages"])
+    medians = {k: 1000.0 * np.median([v for r in runs for v in r["stages"].get(k, [])]) for k in names}
+    print(f"  {name} median per stage [ms]: " + " ".join(f"{k} {v:.1f}" for k, v in medians.items()))
     scores = [score_clip(d / "truth.csv", d / "sightings_bench.csv", r["fps"]) for d, r in zip(dirs, runs,
                                                                                                 strict=True)]
     eligible, found = sum(s.eligible for s in scores), sum(s.eligible_found for s in scores)

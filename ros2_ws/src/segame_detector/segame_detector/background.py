@@ -457,12 +457,13 @@ def _blobs(foreground: np.ndarray, full: _FullRes, c: BackgroundConfig, work: Wo
     faint_boxes = np.array([[b.x, b.y, b.width, b.height] for b in faint], float).reshape(-1, 4)
     faint_gated = _in_gates(np.array([[b.u, b.v] for b in faint]).reshape(-1, 2), gates)
     faint_order = np.argsort(~faint_gated, kind="stable")  # gated first, each part in falling strength
+    rows = stats.tolist()  # a blob's box as plain ints: each test's arithmetic on numpy scalars cost more
     budget, out = Budget(c.max_examined, c.change_search_budget, c.max_test_pixels), []
     clock.lap("blobs")
 
     def examine(group: np.ndarray) -> None:
         for i in group[:budget.left]:
-            found = _examine(labels, int(i), stats[i], full, c, budget, bool(gated[i - 1]))
+            found = _examine(labels, int(i), rows[i], full, c, budget, bool(gated[i - 1]))
             if found is None:  # over the tests' pixels: this blob and the rest are dropped
                 break
             budget.own += 1
@@ -505,7 +506,7 @@ def _blobs(foreground: np.ndarray, full: _FullRes, c: BackgroundConfig, work: Wo
             budget.pixels -= int(boxes[j])
             work.change_pixels += int(boxes[j])
             work.changes_searched += 1
-            out.extend(_within_change(labels, int(discarded[j]), stats[discarded[j]], full, c, budget))
+            out.extend(_within_change(labels, int(discarded[j]), rows[discarded[j]], full, c, budget))
         clock.lap("changes")
 
     n_faint_gated = int(np.count_nonzero(faint_gated))
@@ -625,11 +626,11 @@ class Budget:
         return self.tests >= self.size
 
 
-def _examine(labels: np.ndarray, i: int, stat: np.ndarray, full: _FullRes, c: BackgroundConfig, budget: Budget,
+def _examine(labels: np.ndarray, i: int, stat: list[int], full: _FullRes, c: BackgroundConfig, budget: Budget,
              gated: bool) -> list[Proposal] | None:
     """Blob i's proposal, refined at full resolution, if it is target shaped there and passes the local-contrast
     test ([] if not; None: the budget has no test left)."""
-    bx, by, bw, bh = (int(v) * full.s for v in stat[:4])
+    bx, by, bw, bh = (v * full.s for v in stat[:4])
     if not budget.take(bx, by, bw, bh, full.gray.shape):
         return None
     budget.gated += bool(gated)
@@ -714,7 +715,7 @@ def _proposal(window: np.ndarray, x: int, y: int, area: int, contrast: np.ndarra
                     cv2.sumElems(difference)[0], within, darker)
 
 
-def _within_change(labels: np.ndarray, i: int, stat: np.ndarray, full: _FullRes, c: BackgroundConfig,
+def _within_change(labels: np.ndarray, i: int, stat: list[int], full: _FullRes, c: BackgroundConfig,
                    budget: Budget) -> list[Proposal]:
     """The small objects of the frame inside discarded blob i: its pixels darker than their surroundings (a
     black-hat with a `change_element` square), or brighter (a top-hat), grouped, each a proposal if it is target
@@ -722,7 +723,7 @@ def _within_change(labels: np.ndarray, i: int, stat: np.ndarray, full: _FullRes,
     objects closer than the element the sky is a bright object of its own, which would join them. Their shapes are
     judged on their stats all at once; those past the budget are counted, never looped over. The search is in the
     frame's own pixels, the change's mask taken there from the model's scale."""
-    x, y, w, h = (int(s) * full.s for s in stat[:4])
+    x, y, w, h = (s * full.s for s in stat[:4])
     pad = c.change_element
     gray = full.gray
     hh, ww = full.h, full.w
@@ -817,12 +818,12 @@ class _FullRes:
         self.pixels += (y1 - y0) * (x1 - x0)
         return self.gray[y0:y1, x0:x1].astype(np.float32) - self._model_roi(self.mean, x0, y0, x1, y1)
 
-    def refine(self, labels: np.ndarray, i: int, stat: np.ndarray) -> tuple[np.ndarray, int, int, np.ndarray]:
+    def refine(self, labels: np.ndarray, i: int, stat: list[int]) -> tuple[np.ndarray, int, int, np.ndarray]:
         """Blob i of the model's scale as the frame's pixels: (window, x, y, contrast), the window's box at (x, y)
         and the frame's difference to the model over it. At full resolution: the pixels within one model pixel of
         the blob that differ from the model interpolated there on the blob's side by the threshold of the model
         pixel they are in; the blob's own pixels taken to the frame's if none does."""
-        bx, by, bw, bh = (int(v) for v in stat[:4])
+        bx, by, bw, bh = stat[:4]
         if self.s == 1:
             return labels[by:by + bh, bx:bx + bw] == i, bx, by, self.diff[by:by + bh, bx:bx + bw]
         s = self.s
