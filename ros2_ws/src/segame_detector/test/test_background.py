@@ -241,3 +241,19 @@ def test_a_frame_with_more_edges_than_its_budget_costs_the_budget_not_the_edges(
     assert works[1600].blobs_dropped > works[400].blobs_dropped > 0, works
     full_reads = {n: w.refined_pixels + w.test_pixels for n, w in works.items()}
     assert full_reads[1600] <= 1.5 * full_reads[400], full_reads
+
+
+def test_the_blobs_stats_from_the_foregrounds_own_pixels_are_opencvs():
+    from segame_detector.background import SPARSE_FOREGROUND, _label
+
+    rng = np.random.default_rng(40)
+    sparse = set()
+    for share in (0.0, 0.002, 0.01, 0.3):  # none, sparse (summed over its own pixels), a flood (OpenCV's pass)
+        mask = cv2.dilate((rng.uniform(size=(360, 640)) < share).astype(np.uint8), np.ones((2, 3), np.uint8))
+        n, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+        got_n, got_labels, got_stats, got_centroids, (rows, cols, lab) = _label(mask)
+        assert got_n == n and np.array_equal(got_labels, labels), share
+        assert np.array_equal(got_stats[1:], stats[1:]) and np.allclose(got_centroids[1:], centroids[1:]), share
+        assert np.array_equal(lab, labels[rows, cols]) and len(rows) == np.count_nonzero(mask), share
+        sparse.add(0 < np.count_nonzero(mask) <= SPARSE_FOREGROUND * mask.size)
+    assert sparse == {True, False}  # both ways were taken
