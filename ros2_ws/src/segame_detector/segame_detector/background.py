@@ -524,10 +524,10 @@ def _blobs(foreground: np.ndarray, full: _FullRes, c: BackgroundConfig, work: Wo
     return out
 
 
-# [-] share of the pixels at most foreground for the blobs' stats to be gathered from the foreground's own pixels
+# [-] the largest share of the frame's pixels in the foreground whose blobs' stats are summed over its own pixels
 # (_label); a denser foreground (a flood) takes OpenCV's stats pass over the whole frame, which costs the same
-# whatever it holds: 7-9 ms at 1280x720 on the shared machine against 1.6 ms from 11 000 foreground pixels, 43 ms
-# from 700 000
+# whatever the frame holds: on the shared machine at 1280x720 that pass took 7-9 ms, the sums 1.6 ms over 11 000
+# foreground pixels and 43 ms over 700 000
 SPARSE_FOREGROUND = 0.04
 
 
