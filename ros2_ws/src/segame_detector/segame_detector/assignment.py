@@ -22,7 +22,7 @@ UNASSIGNED = 1e9  # the cost of leaving a row without a pair: above any sum of g
 
 def assign(cost: np.ndarray, gated: np.ndarray) -> tuple[list[tuple[int, int]], int]:
     """Pairs (row, column) of least summed cost among the gated entries of cost (R, C), each row and column used at
-    most once and as many pairs as the gates allow; and the steps taken (one pair off the heap each: at most
+    most once and as many pairs as the gates allow; and the steps taken (one column settled off the heap each: at most
     n (n + 1) / 2 for n = min(R, C), none for a row whose least-cost column no row before it took)."""
     if gated.shape[0] > gated.shape[1]:  # walk from the smaller side: its rows are placed one by one
         pairs, steps = assign(cost.T, gated.T)

@@ -159,8 +159,8 @@ class TrackWork:
     measurements_dropped: int = 0  # over max_measurements
     pairs_gated: int = 0  # track x measurement pairs tested (vectorised)
     births_refused: int = 0  # unassigned proposals not started as tracks: the table was full (max_tracks)
-    # the assignment's steps (assignment.assign: one vectorised pass over a group of gated pairs' proposals each, at
-    # most n (n + 1) / 2 for a group n tracks or proposals wide), which max_tracks and max_measurements bound
+    # the assignment's steps (assignment.assign: one column settled off its heap each, at most n (n + 1) / 2 for n the
+    # fewer of the frame's tracks and proposals), which max_tracks and max_measurements bound
     assignment_steps: int = 0
     tracks: int = 0  # alive after the frame
 
