@@ -430,7 +430,7 @@ def _blobs(foreground: np.ndarray, full: _FullRes, c: BackgroundConfig, work: Wo
     clock = clock or _Clock()
     faint = faint or []
     work.faint_blobs = len(faint)
-    n, labels, stats, centroids = cv2.connectedComponentsWithStats(foreground.view(np.uint8), connectivity=8)
+    n, labels, stats, centroids, (py, px, lab) = _label(foreground.view(np.uint8))
     work.blobs = n - 1
     index = np.arange(1, n)
     x, y, w, h, area = (stats[1:, k].astype(np.int64) for k in range(5))
@@ -438,12 +438,12 @@ def _blobs(foreground: np.ndarray, full: _FullRes, c: BackgroundConfig, work: Wo
     big = area >= sc.min_area
     target = big & _target_shaped(w, h, area, sc)
     partial = np.zeros(n, bool)  # [label] a pixel where `cut` is nonzero
-    partial[labels.ravel()[np.flatnonzero(cv2.bitwise_and(full.cut, foreground.view(np.uint8)))]] = True
+    partial[lab[full.cut[py, px] != 0]] = True
     shaped = target & ~partial[1:]
     work.blobs_cut = int(np.count_nonzero(target & partial[1:]))
     gated = _in_gates(full.centres(centroids[1:]), gates)
-    fg = np.flatnonzero(foreground)  # the mass of each blob from its own pixels only: a flood costs its pixels
-    mass = np.bincount(labels.ravel()[fg], weights=np.abs(full.diff.ravel()[fg]), minlength=n)[1:]
+    # the mass of each blob from its own pixels only: a flood costs its pixels
+    mass = np.bincount(lab, weights=np.abs(full.diff[py, px]), minlength=n)[1:]
     order = np.lexsort((-(mass / np.maximum(area, 1)), ~gated))  # gated first, then falling mean contrast
     candidates = index[order][shaped[order]]
     first = int(np.count_nonzero(gated[candidates - 1]))
@@ -457,12 +457,13 @@ def _blobs(foreground: np.ndarray, full: _FullRes, c: BackgroundConfig, work: Wo
     faint_boxes = np.array([[b.x, b.y, b.width, b.height] for b in faint], float).reshape(-1, 4)
     faint_gated = _in_gates(np.array([[b.u, b.v] for b in faint]).reshape(-1, 2), gates)
     faint_order = np.argsort(~faint_gated, kind="stable")  # gated first, each part in falling strength
+    rows = stats.tolist()  # a blob's box as plain ints: each test's arithmetic on numpy scalars cost more
     budget, out = Budget(c.max_examined, c.change_search_budget, c.max_test_pixels), []
     clock.lap("blobs")
 
     def examine(group: np.ndarray) -> None:
         for i in group[:budget.left]:
-            found = _examine(labels, int(i), stats[i], full, c, budget, bool(gated[i - 1]))
+            found = _examine(labels, int(i), rows[i], full, c, budget, bool(gated[i - 1]))
             if found is None:  # over the tests' pixels: this blob and the rest are dropped
                 break
             budget.own += 1
@@ -505,7 +506,7 @@ def _blobs(foreground: np.ndarray, full: _FullRes, c: BackgroundConfig, work: Wo
             budget.pixels -= int(boxes[j])
             work.change_pixels += int(boxes[j])
             work.changes_searched += 1
-            out.extend(_within_change(labels, int(discarded[j]), stats[discarded[j]], full, c, budget))
+            out.extend(_within_change(labels, int(discarded[j]), rows[discarded[j]], full, c, budget))
         clock.lap("changes")
 
     n_faint_gated = int(np.count_nonzero(faint_gated))
@@ -521,6 +522,39 @@ def _blobs(foreground: np.ndarray, full: _FullRes, c: BackgroundConfig, work: Wo
     work.blobs_dropped = (len(candidates) - budget.own + budget.within_dropped
                           + len(faint) - int(np.count_nonzero(faint_done)))
     return out
+
+
+# [-] the largest share of the frame's pixels in the foreground whose blobs' stats are summed over its own pixels
+# (_label); a denser foreground (a flood) takes OpenCV's stats pass over the whole frame, which costs the same
+# whatever the frame holds: on the shared machine at 1280x720 that pass took 7-9 ms, the sums 1.6 ms over 11 000
+# foreground pixels and 43 ms over 700 000
+SPARSE_FOREGROUND = 0.04
+
+
+def _label(mask: np.ndarray) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
+    """The 8-connected blobs of mask (uint8, nonzero: foreground) as cv2.connectedComponentsWithStats gives them (n,
+    labels, stats, centroids), and the foreground's pixels (rows, columns, labels) in raster order. OpenCV's stats
+    pass reads every pixel of the frame, the background's too (its label 0 gets stats of its own); a sparse
+    foreground's stats are summed over its own pixels instead, the same numbers."""
+    points = cv2.findNonZero(mask)
+    if points is None or len(points) > SPARSE_FOREGROUND * mask.size:
+        n, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=cv2.CV_32S)
+        py, px = np.nonzero(mask)
+        return n, labels, stats, centroids, (py, px, labels[py, px])
+    n, labels = cv2.connectedComponents(mask, connectivity=8, ltype=cv2.CV_32S)
+    points = points.reshape(-1, 2)  # (x, y) per pixel
+    px, py = points[:, 0], points[:, 1]
+    lab = labels[py, px]
+    area = np.bincount(lab, minlength=n)
+    low, high = np.full((2, n), np.iinfo(np.int32).max, np.int32), np.full((2, n), -1, np.int32)
+    for k, v in enumerate((px, py)):
+        np.minimum.at(low[k], lab, v)
+        np.maximum.at(high[k], lab, v)
+    stats = np.zeros((n, 5), np.int32)
+    stats[1:, :2], stats[1:, 2:4], stats[:, 4] = low[:, 1:].T, (high - low + 1)[:, 1:].T, area
+    centroids = np.zeros((n, 2))
+    centroids[1:] = np.column_stack([np.bincount(lab, weights=v, minlength=n)[1:] for v in (px, py)]) / area[1:, None]
+    return n, labels, stats, centroids, (py, px, lab)
 
 
 def _covered(boxes: np.ndarray, uv: np.ndarray) -> np.ndarray:
@@ -592,11 +626,11 @@ class Budget:
         return self.tests >= self.size
 
 
-def _examine(labels: np.ndarray, i: int, stat: np.ndarray, full: _FullRes, c: BackgroundConfig, budget: Budget,
+def _examine(labels: np.ndarray, i: int, stat: list[int], full: _FullRes, c: BackgroundConfig, budget: Budget,
              gated: bool) -> list[Proposal] | None:
     """Blob i's proposal, refined at full resolution, if it is target shaped there and passes the local-contrast
     test ([] if not; None: the budget has no test left)."""
-    bx, by, bw, bh = (int(v) * full.s for v in stat[:4])
+    bx, by, bw, bh = (v * full.s for v in stat[:4])
     if not budget.take(bx, by, bw, bh, full.gray.shape):
         return None
     budget.gated += bool(gated)
@@ -681,7 +715,7 @@ def _proposal(window: np.ndarray, x: int, y: int, area: int, contrast: np.ndarra
                     cv2.sumElems(difference)[0], within, darker)
 
 
-def _within_change(labels: np.ndarray, i: int, stat: np.ndarray, full: _FullRes, c: BackgroundConfig,
+def _within_change(labels: np.ndarray, i: int, stat: list[int], full: _FullRes, c: BackgroundConfig,
                    budget: Budget) -> list[Proposal]:
     """The small objects of the frame inside discarded blob i: its pixels darker than their surroundings (a
     black-hat with a `change_element` square), or brighter (a top-hat), grouped, each a proposal if it is target
@@ -689,7 +723,7 @@ def _within_change(labels: np.ndarray, i: int, stat: np.ndarray, full: _FullRes,
     objects closer than the element the sky is a bright object of its own, which would join them. Their shapes are
     judged on their stats all at once; those past the budget are counted, never looped over. The search is in the
     frame's own pixels, the change's mask taken there from the model's scale."""
-    x, y, w, h = (int(s) * full.s for s in stat[:4])
+    x, y, w, h = (s * full.s for s in stat[:4])
     pad = c.change_element
     gray = full.gray
     hh, ww = full.h, full.w
@@ -784,12 +818,12 @@ class _FullRes:
         self.pixels += (y1 - y0) * (x1 - x0)
         return self.gray[y0:y1, x0:x1].astype(np.float32) - self._model_roi(self.mean, x0, y0, x1, y1)
 
-    def refine(self, labels: np.ndarray, i: int, stat: np.ndarray) -> tuple[np.ndarray, int, int, np.ndarray]:
+    def refine(self, labels: np.ndarray, i: int, stat: list[int]) -> tuple[np.ndarray, int, int, np.ndarray]:
         """Blob i of the model's scale as the frame's pixels: (window, x, y, contrast), the window's box at (x, y)
         and the frame's difference to the model over it. At full resolution: the pixels within one model pixel of
         the blob that differ from the model interpolated there on the blob's side by the threshold of the model
         pixel they are in; the blob's own pixels taken to the frame's if none does."""
-        bx, by, bw, bh = (int(v) for v in stat[:4])
+        bx, by, bw, bh = stat[:4]
         if self.s == 1:
             return labels[by:by + bh, bx:bx + bw] == i, bx, by, self.diff[by:by + bh, bx:bx + bw]
         s = self.s
