@@ -436,10 +436,12 @@ def cue_spans(log: Path) -> list[tuple[int, float, float]]:
     return [tuple(x) for x in spans]
 
 
-def cue_lines(log_dir: Path, listener: Listener, schedules: dict, width: int) -> list[str]:
+def cue_lines(log_dir: Path, listener: Listener, schedules: dict, width: int,
+              misses: tuple[dict, float, np.ndarray, np.ndarray] | None = None) -> list[str]:
     """Each cue the drivers logged: the share of the cue's frames (the sim's CameraTruth of the cued camera) with
     the drone in the central third of the frame's width, and, after it ends, when the camera's true pan is back
-    within BACK_WITHIN of psi(t) for BACK_HOLD s, against the sweep's period."""
+    within BACK_WITHIN of psi(t) for BACK_HOLD s, against the sweep's period. With `misses` (mounts, hfov, truth
+    times and positions), each cue's frames outside the central third taken apart (cue_miss_line)."""
     from segame_common.pan_schedule import pan_angle
 
     out = []
@@ -454,6 +456,11 @@ def cue_lines(log_dir: Path, listener: Listener, schedules: dict, width: int) ->
             central = [m.status == m.STATUS_IN_VIEW and abs(m.u - 0.5 * (width - 1)) <= width / 6 for m in during]
             line = (f"cue {cam} on track {track}: {last - start:.1f} s, drone in the central third in "
                     f"{100 * np.mean(central) if central else math.nan:.1f}% of {len(during)} frames")
+            if misses is not None:
+                mounts, hfov, times, positions = misses
+                why = cue_miss_line(listener, cam, track, [(s, m) for s, m in rows if start <= s <= last],
+                                    mounts[cam], hfov, times, positions)
+                line = line + "\n" + why
             if not math.isfinite(end):
                 out.append(line + "; it had not ended when the flight did")
                 continue
@@ -472,6 +479,57 @@ def cue_lines(log_dir: Path, listener: Listener, schedules: dict, width: int) ->
                                f"{t[after][-1] - end if after.any() else 0:.1f} s after (the next cue or the "
                                "flight's end came first)"))
     return out or ["cues: none logged by the drivers"]
+
+
+def cue_miss_line(listener: Listener, cam: str, track: int, during: list, mount: tuple, hfov: float,
+                  times: np.ndarray, positions: np.ndarray) -> str:
+    """Why the cue's frames outside the central third were: the cued track's bearing from the camera (its newest
+    published state before the frame, predicted to the frame's stamp at its velocity; or the ray's bearing)
+    against the drone's true bearing (`track off`), or the camera's true pan against that track bearing (`camera
+    behind`), each beyond the central third's half-width; `no track` when no state of it came before the frame."""
+    half = math.atan(math.tan(0.5 * hfov) / 3.0)  # [rad] the central third's half-width at the frame's centre
+    states = sorted((seconds_of(m.header.stamp), t) for m in listener.tracks for t in m.tracks if t.track_id == track)
+    stamps = np.array([s for s, _ in states])
+    origin = np.array(mount)
+    counts = {"outside": 0, "no track": 0, "track off": 0, "camera behind": 0, "both": 0, "other ray": 0}
+    track_off, behind = [], []
+    for s, m in during:
+        true_bearing = math.atan2(*(truth_at(times, positions, s)[1::-1] - origin[1::-1]))
+        if abs(wrap_angle(true_bearing - m.pan)) <= half:
+            continue
+        counts["outside"] += 1
+        k = int(np.searchsorted(stamps, s, side="right")) - 1
+        if k < 0:
+            counts["no track"] += 1
+            continue
+        stamp, t = states[k]
+        if t.kind != t.KIND_FUSED and math.dist((t.ray_origin.x, t.ray_origin.y), origin[0:2]) > 0.5:
+            counts["other ray"] += 1  # the cue follows the other camera's ray at the last 3-D state's range
+            continue
+        if t.kind == t.KIND_FUSED:
+            at = np.array([t.position.x, t.position.y]) + (s - stamp) * np.array([t.velocity.x, t.velocity.y])
+            bearing = math.atan2(at[1] - origin[1], at[0] - origin[0])
+        else:
+            bearing = t.bearing
+        off, lag = abs(wrap_angle(bearing - true_bearing)), abs(wrap_angle(m.pan - bearing))
+        track_off.append(off)
+        behind.append(lag)
+        key = "both" if off > half and lag > half else "track off" if off > half else "camera behind" if lag > half \
+            else "both"
+        counts[key] += 1
+    if not counts["outside"]:
+        return f"  cue {cam} on track {track}: no frame outside the central third"
+    return (f"  cue {cam} on track {track}: {counts['outside']} frames outside the central third (+-"
+            f"{math.degrees(half):.1f} deg): the track's bearing over it off the drone's in {counts['track off']}, "
+            f"the camera over it off the track's bearing in {counts['camera behind']}, each under it but adding up or "
+            f"both over it in {counts['both']}, no state of the track yet in {counts['no track']}, the track the "
+            f"other camera's ray in {counts['other ray']}; median |track - "
+            f"truth| {math.degrees(float(np.median(track_off))) if track_off else math.nan:.1f} deg, median |pan - "
+            f"track| {math.degrees(float(np.median(behind))) if behind else math.nan:.1f} deg")
+
+
+def wrap_angle(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
 
 
 def nis_line(listener: Listener, t0: float, t1: float) -> str:
@@ -640,7 +698,8 @@ def run(args: argparse.Namespace) -> int:
     q = tracker_yaml["/**"]["ros__parameters"]["process_noise"]
     for line in track_lines(listener, times, positions, arrived, q, mounts):
         print(line)
-    for line in cue_lines(tmp / "logs", listener, dict(zip(cameras, schedules, strict=True)), args.width):
+    for line in cue_lines(tmp / "logs", listener, dict(zip(cameras, schedules, strict=True)), args.width,
+                          (mounts, hfov, times, positions)):
         print(line)
     if args.save:
         save_run(args.save, listener, mounts, *truth_arrays(listener.odometry), plan.plan_id,
