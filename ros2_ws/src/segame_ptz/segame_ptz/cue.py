@@ -14,8 +14,9 @@ sees the drone, and only the tracker's count of cueing cameras (`cue_cameras`) m
 
 A cued track that one camera alone sees is published as a ray (range unknown); the cue follows it all the same
 (`along_ray`): the drone is on that ray, at the range from this camera of the last 3-D state if the ray is this
-camera's own, else where the ray passes nearest the last 3-D state's prediction, moving on at that state's
-velocity. Only a 3-D track starts a cue.
+camera's own, else where the ray passes nearest the last 3-D state's prediction, and is held there until the next
+ray: a ray says nothing of the drone's motion, and the last 3-D state's velocity, carried over the planner's
+horizon, goes stale on a turn (docs/tracker.md, cue-to-track live). Only a 3-D track starts a cue.
 """
 
 from __future__ import annotations
@@ -162,8 +163,8 @@ def bearing(track: CueTrack, mount: np.ndarray, t) -> np.ndarray:
 
 def along_ray(track: CueTrack, fused: CueTrack, mount: np.ndarray) -> CueTrack:
     """A ray track as a state to point at: the point of its ray at the last 3-D state's range from `mount` (the
-    ray is this camera's) or nearest that state's prediction to the ray's instant (another camera's), moving at
-    that state's velocity from the ray's instant on."""
+    ray is this camera's) or nearest that state's prediction to the ray's instant (another camera's), standing
+    still from the ray's instant on (the next ray moves it)."""
     ray = track.ray
     ce = math.cos(ray.elevation)
     u = np.array([ce * math.cos(ray.bearing), ce * math.sin(ray.bearing), math.sin(ray.elevation)])
@@ -172,7 +173,7 @@ def along_ray(track: CueTrack, fused: CueTrack, mount: np.ndarray) -> CueTrack:
         along = float(np.linalg.norm(predicted - ray.origin))
     else:
         along = max(float(np.dot(predicted - ray.origin, u)), 0.0)
-    return CueTrack(track.track_id, track.stamp, ray.origin + along * u, fused.velocity, track.confirmed,
+    return CueTrack(track.track_id, track.stamp, ray.origin + along * u, np.zeros(3), track.confirmed,
                     track.cue_camera, ray)
 
 

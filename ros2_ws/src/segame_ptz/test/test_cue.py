@@ -89,15 +89,15 @@ def test_a_cue_follows_its_track_while_one_camera_alone_sees_it():
         cue.offer(CueTrack(1, 1.5, np.zeros(3), np.zeros(3), True, "", other), t)
     bearing = cue.reference(2.5, PERIOD)
     assert bearing is not None, cue.last_end
-    assert bearing(np.array([1.5, 2.5])) == pytest.approx([math.atan2(1.5, 10.0), math.atan2(2.5, 10.0)])
+    # held there: a ray says nothing of the drone's motion (the 3-D state's 1 m/s would have it at (10, 2.5) at 2.5 s)
+    assert bearing(np.array([1.5, 2.5])) == pytest.approx([math.atan2(1.5, 10.0), math.atan2(1.5, 10.0)])
     # its own ray at 3 s, 30 deg left of the 3-D state's bearing: the drone 10.1 m out (that state's range) on it
     own = CueRay(np.array([0.0, 0.0, 4.0]), math.radians(30.0), 0.0)
     cue.offer(CueTrack(1, 3.0, np.zeros(3), np.zeros(3), True, "cam", own), 3.2)
     bearing = cue.reference(3.2, PERIOD)
     assert bearing is not None
-    r = math.hypot(10.0, 3.0)
-    assert bearing(np.array([3.0, 4.0])) == pytest.approx(
-        [math.radians(30.0), math.atan2(r * math.sin(math.radians(30.0)) + 1.0, r * math.cos(math.radians(30.0)))])
+    assert bearing(np.array([3.0, 4.0])) == pytest.approx([math.radians(30.0), math.radians(30.0)])
+    assert float(np.linalg.norm(cue.active.position - cue.mount)) == pytest.approx(math.hypot(10.0, 3.0))
     cue.offer(CueTrack(2, 3.2, np.zeros(3), np.zeros(3), True, "cam", own), 3.2)  # a ray never starts a cue
     assert cue.active.track_id == 1 and cue.count == 1
 
