@@ -330,6 +330,28 @@ def honesty_imm(cams: dict[str, SweepCamera], path: np.ndarray, grid: list[dict]
         check_line(f"CHECK {kind}", honesty_flights(pair, poly, chosen, CHECK_SEEDS, blobs))
 
 
+DIAGNOSE_SEEDS = 1000  # the first seed of --diagnose's flights: neither FIT nor CHECK flights
+
+
+def diagnose(cams: dict[str, SweepCamera], path: np.ndarray, grid: list[dict], blobs: tuple[float, float],
+             only: list[str], flights: int) -> None:
+    """Each setting's mean position NEES on `flights` flights of each kind (seeds from DIAGNOSE_SEEDS on), with the
+    standard error of the flights' own means: enough flights to tell a NEES of 2.3 from 3 where FIT's 4 and CHECK's 8
+    cannot; nothing is chosen on them."""
+    pair = [cams["d1"], cams["d3"]]
+    kinds = {k: v for k, v in honesty_paths(pair, path).items() if not only or k in only}
+    seeds = tuple(range(DIAGNOSE_SEEDS, DIAGNOSE_SEEDS + flights))
+    for setting in grid:
+        for kind, poly in kinds.items():
+            flown = honesty_flights(pair, poly, setting, seeds, blobs)
+            nees = spaced_nees(flown)
+            means = [np.mean(spaced_nees([f])) for f in flown if f]
+            print(f"  DIAGNOSE {setting}, {kind}: NEES (position, 3 dof) {np.mean(nees):.2f} over {len(nees)} states "
+                  f"{SPACING:g} s apart of {len(means)} flights (seeds {seeds[0]}-{seeds[-1]}); the flights' means "
+                  f"{np.mean(means):.2f} +- {np.std(means) / math.sqrt(len(means)):.2f} (standard error); NIS "
+                  f"{innovation_score(flown)[2]:.3f}", flush=True)
+
+
 def check_line(name: str, flights: list[list[dict]]) -> None:
     _, n, nis, taken, drawn = innovation_score(flights)
     nees = spaced_nees(flights)
@@ -420,6 +442,8 @@ def main() -> None:
                     help="with --honesty: IMM settings to fit, each 'q_low,q_high,quiet_time,manoeuvre_time'")
     ap.add_argument("--kinds", nargs="+", default=[], choices=["straight", "turning", "planner path"],
                     help="with --imm: only these kinds of flight (default all)")
+    ap.add_argument("--diagnose", type=int, default=0,
+                    help="with --imm: only each setting's NEES on this many flights of each kind (seeds 1000 on)")
     ap.add_argument("--blob-rate", type=float, default=0.05, help="fraction of sightings with a false blob beside")
     ap.add_argument("--blob-offset", type=float, default=2.25, help="[deg] the false blob's elevation above the drone")
     args = ap.parse_args()
@@ -431,8 +455,11 @@ def main() -> None:
         blobs = (args.blob_rate, math.radians(args.blob_offset))
         if args.imm:
             names = ("process_noise", "manoeuvre_noise", "quiet_time", "manoeuvre_time")
-            honesty_imm(cams, path, [dict(zip(names, map(float, s.split(",")), strict=True)) for s in args.imm], blobs,
-                        args.kinds)
+            grid = [dict(zip(names, map(float, s.split(",")), strict=True)) for s in args.imm]
+            if args.diagnose:
+                diagnose(cams, path, grid, blobs, args.kinds, args.diagnose)
+            else:
+                honesty_imm(cams, path, grid, blobs, args.kinds)
         else:
             honesty(cams, path, args.fit_q, blobs)
         print(f"CPU {time.process_time() - t0:.1f} s")
