@@ -6,9 +6,9 @@
     sightings_topic: /segame/sightings
     tracks_topic: /segame/tracks
     mounts_topic: /segame/plan/mounts
-    process_noise: 0.0001       # [m^2/s^3] quiet mode's white acceleration, each axis: IMM, fitted on FIT seeds (docs)
+    process_noise: 0.02         # [m^2/s^3] quiet mode's white acceleration, each axis: IMM, fitted on FIT seeds (docs)
     manoeuvre_noise: 1.0         # [m^2/s^3] the manoeuvring mode's (IMM); equal to process_noise: one CV filter
-    quiet_time: 30.0            # [s] mean time before a manoeuvre (IMM switching rate)
+    quiet_time: 10.0            # [s] mean time before a manoeuvre (IMM switching rate)
     manoeuvre_time: 1.0         # [s] mean duration of a manoeuvre
     initial_speed_sigma: 2.0    # [m/s] velocity 1-sigma of a new 3-D track
     max_speed: 5.0              # [m/s] motion allowed between two cameras' rays when pairing them

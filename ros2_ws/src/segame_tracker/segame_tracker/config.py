@@ -11,13 +11,13 @@ from segame_common.settings import check_settings, setting
 @dataclass(frozen=True)
 class TrackerConfig:
     process_noise: float = setting(
-        1e-4, "spectral density q of the quiet (straight-leg) constant-velocity mode's white acceleration, each axis "
+        0.02, "spectral density q of the quiet (straight-leg) constant-velocity mode's white acceleration, each axis "
              "[m^2/s^3]", 1e-6, 1e3)
     manoeuvre_noise: float = setting(
         1.0, "spectral density q of the manoeuvring (turning) constant-velocity mode's white acceleration, each axis; "
              "equal to process_noise: one constant-velocity filter [m^2/s^3]", 1e-6, 1e3)
     quiet_time: float = setting(
-        30.0, "mean time a drone flies in the quiet mode before it manoeuvres: the IMM's switching rate [s]",
+        10.0, "mean time a drone flies in the quiet mode before it manoeuvres: the IMM's switching rate [s]",
         0.01, 1e4)
     manoeuvre_time: float = setting(
         1.0, "mean duration of a manoeuvre: the IMM's rate back to the quiet mode [s]", 0.01, 1e4)
