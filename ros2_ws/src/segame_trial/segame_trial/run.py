@@ -170,7 +170,8 @@ class TrialRunner:
                  ros_domain_id: int | None = None, log=print) -> None:
         from .collector import Collector
 
-        self.site, self.site_file, self.pairs, self.out, self.settings = site, site_file, pairs, out, settings
+        self.site, self.pairs, self.out, self.settings = site, pairs, out, settings
+        self.site_file = Path(site_file).resolve()  # each flight's nodes start in the flight's own folder
         self.cameras = simulated_cameras(site, pairs.values())  # narrowed to the flown scenarios' by `simulate`
         self.log = log
         self.out.mkdir(parents=True, exist_ok=True)

@@ -115,7 +115,7 @@ def cmd_trial(args: argparse.Namespace) -> int:
     out = Path(args.out).resolve()  # the flights' descriptions name their files from their own folders
     out.mkdir(parents=True, exist_ok=True)
     try:
-        site_path = resolve_site(args.site).resolve()  # the plan node reads it from its flight's folder
+        site_path = resolve_site(args.site)
         site = load_site(site_path)
         pairs = scenario_pairs(site, ensure_solution(site_path, out))
         records = RecordFile(out / "records.jsonl")
