@@ -198,8 +198,11 @@ class GameSolver:
         run.record(record)
         return PlayedRound(record, a_new, positions, rd.solution, ra, rd, attacker_ok)
 
-    def alternate(self, run: SolveRun, restart: int, path: np.ndarray, positions: np.ndarray) -> StartOutcome:
-        """One start of Alg. 1's inner loop from (a^0, d^0), until a stationary pair, a cycle or K_max rounds."""
+    def alternate(self, run: SolveRun, restart: int, path: np.ndarray, positions: np.ndarray,
+                  scan_first: bool = True) -> StartOutcome:
+        """One start of Alg. 1's inner loop from (a^0, d^0), until a stationary pair, a cycle or K_max rounds.
+        `scan_first`: the first defender answer scans the boundary (a random start); False for a start that is
+        already an equilibrium of a nearby game, which the rounds only move locally."""
         o = self.options
         seen = [positions.copy()]
         residual_trace: list[float] = []
@@ -211,7 +214,7 @@ class GameSolver:
                 return StartOutcome(None, best, k - 1, MAX_ROUNDS,
                                     f"{self.stop_reason()} before round {k} of start {restart}", path, positions)
             rnd = self.play_round(run, path, positions, restart=restart, round_index=k, attacker_rho=rho,
-                                  defender_rho=rho, first_round=k == 1)
+                                  defender_rho=rho, first_round=scan_first and k == 1)
             if not rnd.attacker_ok:
                 text = f"attacker NLP: {rnd.attacker.status}"
             if not rnd.defender.success:

@@ -58,7 +58,8 @@ def build_montecarlo_parser(mc: argparse.ArgumentParser) -> None:
         run.add_argument("--" + f.name.replace("_", "-"), type=type(getattr(defaults, f.name)),
                          default=getattr(defaults, f.name))
     run.add_argument("--schedule-rounds", type=int, default=StudyConfig.schedule_rounds,
-                     help="round budget of the defender that chooses its sweeps too (0 = not played)")
+                     help="rounds of the joint alternation (the defender chooses its sweeps too) from the "
+                          "fixed-sweep equilibrium (0 = not played)")
     run.add_argument("--schedule-robust-rounds", type=int, default=StudyConfig.schedule_robust_rounds,
                      help="double-oracle rounds of its robust placement (0 = none)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -47,9 +47,9 @@ class StudyConfig:
     descent_rounds: int = SolverOptions.descent_rounds  # the last-resort descent start (0 = off)
     tolerance: float = SolverOptions.tolerance
     initializer: str = SolverOptions.initializer
-    # the placements with the schedules the defender's (schedules.optimise): the joint alternation's round budget
-    # (0 = not played: both columns NaN) and the robust placement's double-oracle rounds from it
-    schedule_rounds: int = 6
+    # the placements with the schedules the defender's (schedules.optimise): the joint alternation's rounds from the
+    # fixed-sweep equilibrium (0 = not played: both columns NaN) and the robust placement's double-oracle rounds
+    schedule_rounds: int = 1
     schedule_robust_rounds: int = 2
 
     def options(self, seed: int) -> SolverOptions:
@@ -149,31 +149,41 @@ class SchedulePlacements:
 
 
 def schedule_placements(site: Site, fixed: GameSolution, config: StudyConfig, seed: int) -> SchedulePlacements:
-    """The trial's site with `schedules.optimise`: the joint alternation within `schedule_rounds` rounds (its returned
-    placement: the LNE's when it converged, else the most secure of its starts'), then the robust placement from
-    the more secure, under the global attacker, of that placement and the fixed-sweep LNE's with its sweeps
-    projected onto the limits (as GameSolver.fixed_schedule_starts, here with the fixed LNE the trial solved)."""
+    """The trial's site with `schedules.optimise`, started from the fixed-sweep equilibrium the trial solved: its
+    mounts with the site's sweeps projected onto the schedule limits (schedules.initial_schedules) and its path,
+    then up to `schedule_rounds` rounds of the joint alternation (local answers: the start is an equilibrium of the
+    game with the sweeps held). The defender keeps, of that start and the alternation's placements, the one the
+    global attacker does worst against (a defender free to choose its sweeps never ends below the fixed sweeps kept
+    to the same limits), and the robust placement starts from it."""
     if config.schedule_rounds == 0:
         return SchedulePlacements()
+    from ..bilevel import SolveRun
     from ..robust import robust_placement
     from ..schedules import initial_schedules
 
     joint = replace(site, schedules=ScheduleRules(optimise=True))
-    options = replace(config.options(seed), round_budget=config.schedule_rounds, robust_rounds=0,
+    options = replace(config.options(seed), max_rounds=config.schedule_rounds, robust_rounds=0,
                       unconverged_robust_rounds=0)
     solver = GameSolver(joint, options)
-    lne = solver.solve()
-    lne_level = lne.global_detection_probability if lne.global_detection_probability is not None else math.nan
-    out = SchedulePlacements(lne=lne.positions, lne_level=lne_level, rounds=lne.rounds)
-    if config.schedule_robust_rounds == 0 or lne.global_path is None:
+    start = initial_schedules(joint, mounts_of(fixed.positions))
+    outcome = solver.alternate(SolveRun(np.random.default_rng(seed)), 0, fixed.path, start, scan_first=False)
+    candidates = [(start, fixed.path), (outcome.positions, outcome.path)]
+    if outcome.best is not None:
+        candidates.append((outcome.best.positions, outcome.best.path))
+    secure: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
+    for i, (positions, path) in enumerate(candidates):
+        if any(np.array_equal(positions, earlier) for earlier, _ in candidates[:i]):
+            continue
+        g = solver.global_attacker(positions, path)
+        if g.success and (secure is None or g.hazard > secure[0]):
+            secure = (g.hazard, positions, path, g.solution)
+    if secure is None:
+        return SchedulePlacements(rounds=outcome.rounds)
+    level, positions, path, global_path = secure
+    out = SchedulePlacements(lne=positions, lne_level=detection_probability(level), rounds=outcome.rounds)
+    if config.schedule_robust_rounds == 0:
         return out
-    start = (lne.positions, lne.path, lne.global_path)
-    level = cumulative_hazard(lne.global_path, lne.positions, joint)
-    projected = initial_schedules(joint, mounts_of(fixed.positions))
-    g = solver.global_attacker(projected, fixed.path)
-    if g.success and g.hazard > level:
-        start = (projected, fixed.path, g.solution)
-    robust = robust_placement(solver, *start, config.schedule_robust_rounds)
+    robust = robust_placement(solver, positions, path, global_path, config.schedule_robust_rounds)
     return replace(out, robust=robust.positions, robust_level=robust.detection_probability)
 
 
