@@ -252,6 +252,8 @@ def main() -> None:
                     help="with --matrix: the tracker's three-command turn plans (PanTracker(turn_plans=...))")
     ap.add_argument("--extreme-tolerance", type=float, default=None,
                     help="with --matrix: [deg] a turn's extreme this near the planned one costs nothing")
+    ap.add_argument("--extreme-weight", type=float, default=None,
+                    help="with --matrix: [1/deg^2 x deg^2] what an extreme beyond the tolerance costs, squared")
     ap.add_argument("--timed-stops", choices=("on", "off"), default="on",
                     help="with --matrix: the turn's Stop sent at its instant between two ticks (the node's one-shot "
                          "timer), or only at a tick")
@@ -265,6 +267,8 @@ def main() -> None:
             tracker["turn_plans"] = args.turn_plans == "on"
         if args.extreme_tolerance is not None:
             tracker["extreme_tolerance"] = args.extreme_tolerance
+        if args.extreme_weight is not None:
+            tracker["extreme_weight"] = args.extreme_weight
         matrix(frame, args.minutes, args.rate, args.rows, tuple(float(v) for v in args.speeds.split(",") if v), tracker,
                args.timed_stops == "on")
         return

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """What one turn of a sweep can achieve on a camera, by brute force: a bound for bench_ptz's floors.
 
-  scripts/bench/bench_ptz_turn_bound.py [--rows 0,3,5,6] [--speed 8] [--cap 1.25,2]
+  scripts/bench/bench_ptz_turn_bound.py [--rows 0,3,5,6] [--speed 8] [--cap 1.25,2] [--extreme 1]
 
 Independent of the tracker: the camera is the fake's kinematics (segame_sim.fakes.pan_model's coast
 shapes, a row of bench_ptz's MATRIX), the plan a triangle turning at speed V at t = 0. The class of
@@ -68,17 +68,21 @@ def main() -> None:
     ap.add_argument("--speed", type=float, default=8.0, help="sweep speed [deg/s]")
     ap.add_argument("--cap", default="1.25,2", help="levels up to these multiples of the speed")
     ap.add_argument("--step", type=float, default=0.01, help="grid step [s] and [deg]")
+    ap.add_argument("--extreme", type=float, default=EXTREME_FLOOR,
+                    help="[deg] the extreme's limit (issue 34's floor 1; less: the margin a tracker keeps)")
     args = ap.parse_args()
     half_period = schedule_at(args.speed).period / 2.0
     print(f"one turn at {args.speed:.0f} deg/s, half period {half_period:.1f} s, grid {args.step}\n")
-    print("| camera | levels up to | least max (extreme <= 1) | its extreme error | least RMS (max <= 2, extreme <= 1) "
+    limit = f"{args.extreme:g}"
+    print(f"| camera | levels up to | least max (extreme <= {limit}) | its extreme error | least RMS (max <= 2, "
+          f"extreme <= {limit}) "
           "| its max / extreme |")
     print("|---|---|---|---|---|---|")
     for k in (int(r) for r in args.rows.split(",")):
         quirks = MATRIX[k]
         for cap in (float(c) for c in args.cap.split(",")):
             grid = turn_grid(quirks, args.speed, cap, args.step)
-            reach = grid[grid[:, 1] <= EXTREME_FLOOR]
+            reach = grid[grid[:, 1] <= args.extreme]
             best = reach[np.argmin(reach[:, 0])] if len(reach) else None
             floors = reach[reach[:, 0] <= MAX_FLOOR]
             cheap = floors[np.argmin(floors[:, 2])] if len(floors) else None

@@ -194,8 +194,10 @@ class PanTracker:
         # inside the horizon, and no Stop taken back during its coast (off: the per-candidate reference of
         # test_tracking_batched)
         self.stops_for_turns_only = stops_for_turns_only
-        # three-command turn plans (_turn_plan_cost), off by default: on the two long fast-stopping coasts of
-        # bench_ptz's matrix they lowered one camera's max error and raised the other's (docs/ptz.md)
+        # three-command turn plans (_turn_plan_cost, a burst at the fastest level before the Stop), off by default:
+        # on bench_ptz's matrix at 8 deg/s they lower the 25 c/deg 1.0 s fast coast's RMS (0.64 -> 0.57 deg, still
+        # above 0.5) and raise the 9 c/deg 0.9 s fast coast's above its floors (0.48 / 1.69 -> 0.51 / 1.95 deg RMS /
+        # max), docs/ptz.md
         self.turn_plans = turn_plans
         self.motion = Motion()
         self.stop_at: float | None = None  # [s] choose(next_tick=...): when to send the turn's Stop, or None
@@ -340,7 +342,9 @@ class PanTracker:
         delay, then a Stop and the reversal after another' (a third command, which the two-command plans lack): a
         coast that stops quickly reaches the extreme only from a burst just before the Stop (its distance grows with
         the speed it starts from), and the two-command plans run ahead for the last second or more of the sweep
-        instead. inf when no turn lies ahead or the axis is not panning towards it."""
+        instead. Every burst delay (`_delays`) is one row of one batched choice (bursts at every faster level gave
+        the same figures on the matrix's two fast coasts at 8 deg/s, docs/ptz.md). inf when no turn lies ahead or
+        the axis is not panning towards it."""
         m, fastest = self.motion, len(self.cal.levels) - 1
         current = (m.direction, m.level_index)
         if not len(samples.turn_signs) or m.direction != samples.turn_signs[0] or m.level_index == fastest or \
@@ -349,7 +353,7 @@ class PanTracker:
         held = self.predict_held(now, position, current)
         v_burst = self._velocity((m.direction, fastest))
         plans = []
-        for delay in self._delays[1::2]:
+        for delay in self._delays:
             at = now + delay + self.cal.latency
             if at <= held.starts[-1]:
                 continue

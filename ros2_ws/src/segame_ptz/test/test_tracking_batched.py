@@ -153,7 +153,8 @@ def test_the_batched_choice_is_the_per_candidate_one(scoring):
         def target(t, now=now, speed=speed, extreme=extreme, turn=turn, sign=sign):
             return extreme - sign * speed * np.abs(np.asarray(t) - (now + turn))
 
-        batched = PanTracker(cal, turn_scoring=scoring, stops_for_turns_only=False)
+        batched = PanTracker(cal, turn_scoring=scoring, stops_for_turns_only=False,
+                             turn_plans=False)  # the reference has the two-command plans only
         reference = PerCandidateTracker(cal, turn_scoring=scoring, stops_for_turns_only=False)
         random_state(batched, rng, now)
         reference.motion = batched.motion

@@ -86,3 +86,29 @@ def test_both_scores_the_planned_instant_and_the_predicted_extreme():
     held = HeldPlans.of([tracker.predict_held(now, extreme - 1.5 - v * LATENCY - v * COAST / 2.0, STOP)])
     assert tracker._held_missed_extremes(held, held.at(samples.times[None, :]), samples)[0] == \
         pytest.approx(10.0, abs=0.05)
+
+
+def fast_coast_calibration() -> Calibration:
+    """A 1.0 s coast that brakes hard (speed exp(-4 s), then halt), 1.2 deg/s per level, 40 ms latency: the 25
+    counts/deg camera of bench_ptz's matrix, whose overshoot is v T (1 - e^-4) / 4."""
+    speeds = [1.2 * k for k in range(1, 10)]
+    return Calibration("cam", 25.0, list(range(1, 10)), speeds, [v * (1.0 - np.exp(-4.0)) / 4.0 for v in speeds],
+                       0.04, coast_duration=[1.0] * 9, coast_decay=4.0)
+
+
+@pytest.mark.parametrize("turn", [1.1, 1.2])  # [s] to the schedule's turn
+def test_a_fast_coast_holds_its_level_and_bursts_later(turn):
+    """On the sweep at 7.2 deg/s, the turn at 8 deg/s 1.1-1.2 s ahead: a fast-stopping coast reaches the extreme
+    only from a burst, and with two commands the burst goes now and runs ahead of the sweep for the rest of it.
+    The turn plans (hold, the burst after a delay, then the Stop) keep the level now."""
+    cal = fast_coast_calibration()
+    now, extreme = 100.0, 200.0
+    schedule = turn_at(now, extreme, turn)
+    choices = {}
+    for turn_plans in (True, False):
+        tracker = PanTracker(cal, turn_plans=turn_plans)
+        m = tracker.motion
+        m.direction, m.level_index, m.since, m.acting = 1, 5, now - 5.0, [(now - 5.0 + cal.latency, cal.speeds[5])]
+        choices[turn_plans] = tracker.choose(now, schedule(now), schedule)
+    assert choices[True] == (1, 5)
+    assert choices[False][0] == 1 and choices[False][1] > 5
