@@ -156,7 +156,7 @@ class PanTracker:
     def __init__(self, calibration: Calibration, horizon: float = 3.0, samples: int = 24,
                  switch_step: float = 0.1, switch_penalty: float = 0.02, turn_weight: float | None = None,
                  turn_scoring: str = "auto", extreme_weight: float = 10.0, extreme_tolerance: float = 0.8,
-                 level_dwell: float = 0.15, stop_penalty: float = 0.1, turn_plans: bool = False,
+                 level_dwell: float = 0.15, stop_penalty: float = 0.1, turn_plans: bool | None = None,
                  stops_for_turns_only: bool = True) -> None:
         self.cal = calibration
         if turn_scoring == "auto":  # from the calibration, and its weight unless one is given
@@ -194,11 +194,12 @@ class PanTracker:
         # inside the horizon, and no Stop taken back during its coast (off: the per-candidate reference of
         # test_tracking_batched)
         self.stops_for_turns_only = stops_for_turns_only
-        # three-command turn plans (_turn_plan_cost, a burst at the fastest level before the Stop), off by default:
-        # on bench_ptz's matrix at 8 deg/s they lower the 25 c/deg 1.0 s fast coast's RMS (0.64 -> 0.57 deg, still
-        # above 0.5) and raise the 9 c/deg 0.9 s fast coast's above its floors (0.48 / 1.69 -> 0.51 / 1.95 deg RMS /
-        # max), docs/ptz.md
-        self.turn_plans = turn_plans
+        # three-command turn plans (_turn_plan_cost, a burst at the fastest level before the Stop). None: unless
+        # turns are scored by their extreme alone. On bench_ptz's matrix at 8 deg/s they bring the long linear coasts'
+        # extremes in (8 c/deg 0.95 -> 0.39 deg, 9 c/deg 0.86 -> 0.76) and change no other "instant" or "both" row's
+        # floors; on the "extreme" ones they lower the 25 c/deg RMS (0.64 -> 0.57, still above 0.5) and raise the 9
+        # c/deg one's above its floors (0.48 / 1.69 -> 0.51 / 1.95 deg RMS / max), docs/ptz.md
+        self.turn_plans = turn_scoring != "extreme" if turn_plans is None else turn_plans
         self.motion = Motion()
         self.stop_at: float | None = None  # [s] choose(next_tick=...): when to send the turn's Stop, or None
         self._work: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]] = {}

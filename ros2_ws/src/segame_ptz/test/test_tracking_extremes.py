@@ -61,8 +61,10 @@ def test_the_calibration_chooses_the_turn_scoring():
     assert turn_scoring_for(linear) == ("both", 5.0)
     assert PanTracker(linear).turn_scoring == "both" and PanTracker(linear).turn_weight == 5.0
     assert PanTracker(linear, turn_weight=12.0).turn_weight == 12.0
+    assert PanTracker(linear).turn_plans and not PanTracker(linear, turn_plans=False).turn_plans
     for quick in (replace(linear, coast_exponent=0.0, coast_decay=4.0), replace(linear, coast_exponent=3.0)):
         assert turn_scoring_for(quick) == ("extreme", 20.0) and PanTracker(quick).turn_scoring == "extreme"
+        assert not PanTracker(quick).turn_plans and PanTracker(quick, turn_plans=True).turn_plans
     for other in (replace(linear, coast_duration=[0.3] * 8), replace(linear, coast_exponent=0.0, coast_decay=4.0,
                                                                     coast_duration=[0.45] * 8),
                   replace(linear, coast_exponent=0.0)):
