@@ -280,7 +280,8 @@ def cli_timing(repeats: int) -> None:
 
 CLI_PHASES = """
 import os, sys, tempfile, time
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # both as segame_planner.cli sets them before its imports
+os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
 marks = [time.process_time()]
 def mark(name):
     marks.append(time.process_time())
