@@ -16,13 +16,12 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .clearance import nearest_building_bound
+from .clearance import NEAREST_BUILDING_SMOOTHING, nearest_building_bound
 from .model import cumulative_hazard, headings, mounts_of, placement_constants, sensor_constants, sensor_hazard
 from .site import Site, SiteError, segments_hit_building
 
 ACTIVE_TOLERANCE = 1e-4  # a normalised constraint within this of its bound counts as active [-]
 IPOPT_BARRIER_START = 0.1  # IPOPT's own mu_init, its first barrier parameter [-]
-NEAREST_BUILDING_SMOOTHING = 0.25  # soft-min temperature across buildings, a fraction of boundary_epsilon [-]
 
 
 @dataclass

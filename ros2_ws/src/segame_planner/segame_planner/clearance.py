@@ -27,6 +27,8 @@ import numpy as np
 from .model import log_sum_exp_terms
 from .site import Building
 
+NEAREST_BUILDING_SMOOTHING = 0.25  # soft-min temperature across buildings, a fraction of boundary_epsilon [-]
+
 
 @dataclass
 class ClearanceTerms:

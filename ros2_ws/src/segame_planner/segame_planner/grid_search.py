@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .clearance import NEAREST_BUILDING_SMOOTHING, nearest_building_bound
 from .geodesic import point_clearances, segments_clear, shortest_path, timed_along
 from .model import (
     TINY_DISTANCE_SQ,
@@ -135,7 +136,7 @@ def build_grid(site: Site, cell: float | None = None) -> Grid:
     X, Y = np.meshgrid(xs, ys)
     pts = np.column_stack([X.ravel(), Y.ravel()])
     clearances = point_clearances(pts, site.buildings, cap=m.clearance + reach).reshape(X.shape)
-    free = clearances >= m.clearance
+    free = (clearances >= m.clearance) & _inside_smooth_bound(site, pts).reshape(X.shape)
     moves = lattice_moves(reach / cell)
     allowed = _allowed(site, pts, clearances, free, moves, cell)
     start = (int(np.argmin(np.abs(ys - m.start[1]))), int(np.argmin(np.abs(xs - m.start[0]))))
@@ -144,6 +145,17 @@ def build_grid(site: Site, cell: float | None = None) -> Grid:
                                          site.buildings, m.clearance)]
     return Grid(cell=cell, xs=xs, ys=ys, free=free, moves=moves, allowed=allowed, start=start, goal_cells=near_goal,
                 exceptions=LatticeExceptions.of(free, allowed, moves, start))
+
+
+def _inside_smooth_bound(site: Site, pts: np.ndarray) -> np.ndarray:
+    """Points where the attacker NLP's smooth clearance bound (clearance.py) holds too: that bound closes
+    gaps between buildings a little wider than 2 clearance, and a lattice path through one starts the
+    NLP where no path near it is feasible (it ends Infeasible_Problem_Detected)."""
+    if not site.buildings:
+        return np.ones(len(pts), dtype=bool)
+    eps = site.model.boundary_epsilon
+    bound = nearest_building_bound(pts[:, 0], pts[:, 1], site.buildings, eps, eps * NEAREST_BUILDING_SMOOTHING)
+    return bound.value >= site.mission.clearance
 
 
 def _allowed(site: Site, pts: np.ndarray, clearances: np.ndarray, free: np.ndarray, moves: np.ndarray,

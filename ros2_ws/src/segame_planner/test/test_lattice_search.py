@@ -32,7 +32,7 @@ def lattice_case(site, seed: int, cell: float | None = None):
     return grid, windows, hazard_field(site, positions, grid, None, windows)
 
 
-@pytest.mark.parametrize("seed, cell", [(71001, 2.5), (71002, 1.7), (71003, 1.25)])  # disc radius 2, 2.9, 4
+@pytest.mark.parametrize("seed, cell", [(71006, 2.5), (71002, 1.7), (71003, 1.25)])  # disc radius 2, 2.9, 4
 def test_disc_minimum_is_the_minimum_over_the_allowed_moves(seed, cell):
     site = scenario(seed)
     grid, windows, H = lattice_case(site, seed, cell)
@@ -64,3 +64,17 @@ def test_the_search_values_every_cell_a_path_in_time_holds_as_the_full_field_doe
         assert np.array_equal(fast[k][arrives], full[k][arrives]), k
         held += int(arrives.sum())
     assert held > m.steps and not np.array_equal(fast, full)  # the search left some cells out
+
+
+def test_lattice_paths_keep_to_the_attacker_nlps_smooth_clearance_bound():
+    """An exactly valid lattice path can pass a gap between two buildings that the NLP's smooth bound
+    closes, where every attacker NLP from it ends Infeasible_Problem_Detected (Table I tuning site 9006)."""
+    from segame_planner.clearance import NEAREST_BUILDING_SMOOTHING, nearest_building_bound
+    from segame_planner.defender import initial_placement
+    from segame_planner.grid_search import grid_best_path
+
+    site = scenario(9006).with_model(occlusion=True)
+    path, _ = grid_best_path(site, initial_placement(site, np.random.default_rng(0)))
+    eps = site.model.boundary_epsilon
+    bound = nearest_building_bound(path[:, 0], path[:, 1], site.buildings, eps, eps * NEAREST_BUILDING_SMOOTHING)
+    assert bound.value.min() >= site.mission.clearance
