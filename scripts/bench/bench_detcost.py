@@ -14,7 +14,9 @@ decoded before timing; each `Detector.process` call is timed with time.process_t
 Prints, per condition: frames per CPU-second, CPU per frame median / p99 / max, frames over 200 ms, each stage's
 median over the frames and the stages of the costliest frame (PanningBackground.seconds, the tracking stage) and its
 work counts, what the budgets dropped, and the detection figures of segame_scenegen.score (frames >= 4 px found,
-encounters first sighted within 3 s, tracks that never matched the drone, bearing error RMS); with the load average.
+encounters first sighted within 3 s, tracks that never matched the drone, bearing error RMS); with the load average;
+then each clip's frames >= 4 px found under the three conditions side by side. The drone is never >= 4 px found in
+encounters 0-1; it is in 2-6 (`--encounters 5 --offset 2`), where the conditions' detection can be compared.
 """
 
 from __future__ import annotations
@@ -121,7 +123,8 @@ def _stages(detector, result, seconds: float) -> str:
               f"assignment steps {t.assignment_steps}")
 
 
-def report(name: str, dirs: list[Path], runs: list[dict]) -> None:
+def report(name: str, dirs: list[Path], runs: list[dict]) -> list:
+    """Prints the condition's cost and detection; returns its clips' scores."""
     from segame_scenegen.score import rms, score_clip
 
     ms = 1000.0 * np.array([c for r in runs for c in r["cpu"]])
@@ -146,6 +149,15 @@ def report(name: str, dirs: list[Path], runs: list[dict]) -> None:
           f"; tracks never matching the drone {sum(s.false_tracks for s in scores)}"
           f"; bearing error RMS {math.degrees(rms(errors)) if errors else float('nan'):.3f} deg "
           f"over {len(errors)} sightings")
+    return scores
+
+
+def side_by_side(dirs: list[Path], scores: dict[str, list]) -> None:
+    """Each clip's frames >= 4 px found under every condition, so a lens or pan that loses the drone shows by clip."""
+    names = " / ".join(scores)
+    for k, d in enumerate(dirs):
+        found = " / ".join(f"{s[k].eligible_found}/{s[k].eligible}" for s in scores.values())
+        print(f"  {d.name.split('_', 1)[1]}: frames >= 4 px found {names} {found}")
 
 
 def main() -> int:
@@ -163,9 +175,10 @@ def main() -> int:
     seeds = list(SCENEGEN["train"]["encounter"].seeds(args.encounters, args.offset))
     dirs = clip_dirs(Path(args.cache), seeds, args.seconds)
     print(f"segame_scenegen training-split encounter seeds {seeds[0]}-{seeds[-1]}; one core, one thread")
-    for name in ("exact", "rlc"):
-        report(name, dirs[name], [run_clip(d) for d in dirs[name]])
-    report("rawlens", dirs["rlc"], [run_clip(d, lens=False) for d in dirs["rlc"]])
+    scores = {name: report(name, dirs[name], [run_clip(d) for d in dirs[name]]) for name in ("exact", "rlc")}
+    scores["rawlens"] = report("rawlens", dirs["rlc"], [run_clip(d, lens=False) for d in dirs["rlc"]])
+    print("by clip (training split):")
+    side_by_side(dirs["exact"], scores)
     return 0
 
 
