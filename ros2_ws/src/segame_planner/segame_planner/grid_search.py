@@ -160,8 +160,9 @@ def _inside_smooth_bound(site: Site, pts: np.ndarray) -> np.ndarray:
 
 def _allowed(site: Site, pts: np.ndarray, clearances: np.ndarray, free: np.ndarray, moves: np.ndarray,
              cell: float) -> np.ndarray:
-    """Where each move (dx, dy) may end (n_moves, ny, nx): both ends free and the segment clear of every building
-    (exact).
+    """Where each move (dx, dy) may end (n_moves, ny, nx): its end free, its start at the exact clearance (the
+    mission's start may lie where only the NLP's smooth bound fails; every other cell a path holds is free) and
+    the segment clear of every building (exact).
 
     A point of the segment a -> b is within s of a and within L - s of b, so it is at least
     (d_a + d_b - L) / 2 from every building: where d_a + d_b >= L + 2 clearance the segment is clear

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from segame_planner.attacker import AttackerNlp, max_speed_violation, path_collisions
 from segame_planner.bilevel import straight_path
+from segame_planner.clearance import NEAREST_BUILDING_SMOOTHING, nearest_building_bound
 from segame_planner.defender import (
     DefenderNlp,
     defender_best_response,
@@ -88,7 +89,9 @@ def test_grid_search_matches_brute_force():
 @pytest.mark.parametrize("clearance", [None, 0.0])
 def test_every_lattice_move_is_the_exact_clearance_test(clearance):
     """The lattice's allowed moves, where the ends' own clearances decide most of them, against the exact
-    segment test run on every move from every cell of the case study (its own clearance, and none)."""
+    segment test run on every move from every cell of the case study (its own clearance, and none), with the
+    move's end inside the attacker NLP's smooth clearance bound too (a path the NLP can start from; the move's
+    start needs only the exact clearance, as the mission's start does)."""
     doc = case_study_dict()
     if clearance is not None:
         doc["attacker"]["clearance"] = clearance
@@ -101,6 +104,9 @@ def test_every_lattice_move_is_the_exact_clearance_test(clearance):
     # a cell centre exactly `clearance` from a wall (the case study's lattice of v_max dt / 3 meets integer
     # vertices) is a tie that the lattice's distances and the segment test may round either way: left out
     tie = np.abs(point_clearances(ends, site.buildings, cap=clearance + 1.0) - clearance) < 1e-9
+    eps = site.model.boundary_epsilon
+    smooth_free = nearest_building_bound(ends[:, 0], ends[:, 1], site.buildings, eps,
+                                         eps * NEAREST_BUILDING_SMOOTHING).value >= clearance
     for i, (dx, dy) in enumerate(grid.moves):
         iy, ix = np.divmod(np.arange(ny * nx), nx)
         on_map = (iy - dy >= 0) & (iy - dy < ny) & (ix - dx >= 0) & (ix - dx < nx)
@@ -108,7 +114,8 @@ def test_every_lattice_move_is_the_exact_clearance_test(clearance):
         starts = ends[before]
         expected = on_map & segments_clear(starts, ends, site.buildings, clearance) \
             & segments_clear(starts, starts, site.buildings, clearance) & segments_clear(ends, ends, site.buildings,
-                                                                                          clearance)
+                                                                                          clearance) \
+            & smooth_free
         decided = ~(tie | tie[before])
         assert np.array_equal(grid.allowed[i].ravel()[decided], expected[decided]), (dx, dy)
     assert 0 < grid.allowed.sum() < grid.allowed.size
