@@ -284,13 +284,7 @@ class PtzDriver:
                 position = pan_deg + self.tracker.travel(read_at, decide_at)
                 command = self.tracker.choose(decide_at, position, target, self.control_period)
             if (command != self._last_sent or resend) and not self._closing.is_set():
-                before = self._instant(now)
-                if command == STOP:
-                    self._camera.stop()
-                else:
-                    self._camera.move(command[0], self.cal.levels[command[1]])
-                self.tracker.sent(0.5 * (before + self._instant(now)), command)
-                self._last_sent = command
+                self._send(now, command)
             if command == self._last_sent and command != STOP:
                 self.stop_at = self.tracker.stop_at
         except CameraError as exc:
@@ -310,14 +304,22 @@ class PtzDriver:
             return False
         self.stop_at = None
         try:
-            before = self._instant(now)
-            self._camera.stop()
-            self.tracker.sent(0.5 * (before + self._instant(now)), STOP)
-            self._last_sent = STOP
+            self._send(now, STOP)
             return True
         except CameraError as exc:
             self._drop(now, exc)
             return False
+
+    def _send(self, now: float, command: tuple[int, int]) -> None:
+        """Send `command` (STOP or (direction, level index)) and tell the tracker when it went: the midpoint of the
+        request on the camera's clock."""
+        before = self._instant(now)
+        if command == STOP:
+            self._camera.stop()
+        else:
+            self._camera.move(command[0], self.cal.levels[command[1]])
+        self.tracker.sent(0.5 * (before + self._instant(now)), command)
+        self._last_sent = command
 
     def _take_stall(self, pan_deg: float) -> None:
         """The readings say the axis is still while the model has it moving: the camera is not doing what was
