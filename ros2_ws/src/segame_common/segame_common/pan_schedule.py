@@ -57,6 +57,6 @@ class PanSchedule:
         return 4.0 * abs(self.half_sweep) / self.period
 
 
-def wrap_angle(a: float) -> float:
-    """Angle wrapped to [-pi, pi) [rad]."""
+def wrap_angle(a: float | np.ndarray) -> float | np.ndarray:
+    """Angle wrapped to [-pi, pi) [rad] (a number, or an array elementwise)."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi

@@ -42,6 +42,7 @@ from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
+from segame_common.pan_schedule import wrap_angle
 
 from .assignment import assign
 from .background import Proposal
@@ -266,14 +267,14 @@ def update_all(pairs: list[tuple[Track, Measurement]], spread: float) -> None:
     x = np.array([tr.x for tr, _ in pairs])  # (n, 4)
     p = np.array([tr.p for tr, _ in pairs])  # (n, 4, 4)
     obs = np.array([[m.bearing, m.elevation, m.sigma, _extent(m), tr.median_extent] for tr, m in pairs])
-    r = np.column_stack([(obs[:, 0] - x[:, 0] + math.pi) % (2 * math.pi) - math.pi, obs[:, 1] - x[:, 1]])
+    r = np.column_stack([wrap_angle(obs[:, 0] - x[:, 0]), obs[:, 1] - x[:, 1]])
     var = measurement_variance(obs[:, 2], obs[:, 3], obs[:, 4], spread)
     a, b, d = p[:, 0, 0] + var, p[:, 0, 1], p[:, 1, 1] + var
     s_inv = np.stack([np.column_stack([d, -b]), np.column_stack([-b, a])], axis=1) / (a * d - b * b)[:, None, None]
     distance = np.sqrt(np.maximum(np.einsum("ni,nij,nj->n", r, s_inv, r), 0.0))
     k = p[:, :, :2] @ s_inv  # (n, 4, 2)
     x = x + np.einsum("nij,nj->ni", k, r)
-    x[:, 0] = (x[:, 0] + math.pi) % (2 * math.pi) - math.pi
+    x[:, 0] = wrap_angle(x[:, 0])
     p = p - k @ p[:, :2, :]
     for n, (tr, m) in enumerate(pairs):
         tr.x, tr.p, tr.last_hit = x[n], p[n], tr.time
@@ -456,7 +457,7 @@ class Tracker:
         takes_within = np.array([sum(tr.hits) >= least for tr in self.tracks])
         obs = np.array([[m.bearing, m.elevation, m.sigma ** 2, _log_span(m), m.proposal.within_change, _extent(m)]
                         for m in measurements])  # (M, 6)
-        rb = (obs[None, :, 0] - state[:, 0, None] + math.pi) % (2 * math.pi) - math.pi
+        rb = wrap_angle(obs[None, :, 0] - state[:, 0, None])
         re = obs[None, :, 1] - state[:, 1, None]
         var = measurement_variance(np.sqrt(obs[None, :, 2]), obs[None, :, 5], extent[:, None], c.centroid_spread)
         a, b, d = cov[:, 0, 0, None] + var, cov[:, 0, 1, None], cov[:, 1, 1, None] + var
@@ -604,7 +605,7 @@ class _Flock:
             return np.zeros(len(tracks), bool)
         x = np.array([tr.x for tr in tracks])[:, :, None]  # (n, 4, 1) against the mates' (m,)
         mates = self.x.T[None]  # (1, 4, m)
-        apart = np.hypot(((mates[:, 0] - x[:, 0] + math.pi) % (2 * math.pi) - math.pi) * np.cos(x[:, 1]),
+        apart = np.hypot(wrap_angle(mates[:, 0] - x[:, 0]) * np.cos(x[:, 1]),
                          mates[:, 1] - x[:, 1])
         rate_off = np.hypot(mates[:, 2] - x[:, 2], mates[:, 3] - x[:, 3])
         spans = np.array([tr.angular_span for tr in tracks])[:, None]
@@ -624,7 +625,7 @@ class _Flock:
         if not others.any():
             return 200.0, 10.0
         x, mates, spans = track.x, self.x[others], self.spans[others]
-        apart = np.hypot(((mates[:, 0] - x[0] + math.pi) % (2 * math.pi) - math.pi) * math.cos(x[1]),
+        apart = np.hypot(wrap_angle(mates[:, 0] - x[0]) * math.cos(x[1]),
                          mates[:, 1] - x[1]) / (track.angular_span + spans)
         k = int(np.argmin(apart))
         rate_off = math.hypot(mates[k, 2] - x[2], mates[k, 3] - x[3]) / (track.sky_rate + math.radians(1.0))
