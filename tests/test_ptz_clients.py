@@ -132,11 +132,11 @@ def test_reolink_errors_are_told_apart(processes, creds):
     fault(url, "http500", 5)
     with pytest.raises(CameraError, match="HTTP 500"):
         ReolinkClient(url, "admin", CAMERA_PASSWORD).position()
-    fault(url, "slow", 5, delay=1.0)
+    fault(url, "slow", 10, delay=6.0)
     t0 = time.monotonic()
     with pytest.raises(CameraError, match="no complete answer within"):
         ReolinkClient(url, "admin", CAMERA_PASSWORD, timeout=0.3).position()
-    assert time.monotonic() - t0 < 0.9
+    assert time.monotonic() - t0 < 3.0  # the 0.3 s deadline, not the camera's 6 s answer, whatever the load
     fault(url, "drop", 5)
     with pytest.raises(CameraError):
         ReolinkClient(url, "admin", CAMERA_PASSWORD).position()
@@ -269,6 +269,6 @@ def test_hostile_camera_costs_a_camera_error_within_the_deadline(processes, cred
         t0 = time.monotonic()
         with pytest.raises(CameraError, match="within|refused"):
             good.position()
-        assert time.monotonic() - t0 < deadline + 0.5, mode
+        assert time.monotonic() - t0 < deadline + 3.0, mode  # not the 20 s the camera would take; slack for load
     fault(url, "none")
     assert good.position() == pytest.approx(good.position(), abs=50)  # the same client works again

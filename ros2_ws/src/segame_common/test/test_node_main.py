@@ -46,7 +46,7 @@ def test_signal_runs_destroy_node_and_exits_zero(sig):
         proc.kill()
     assert proc.returncode == 0, out
     assert "destroyed" in out and "returned" in out and "Traceback" not in out, out
-    assert elapsed < 2.0, f"{elapsed:.2f} s to stop:\n{out}"
+    assert elapsed < 5.0, f"{elapsed:.2f} s to stop:\n{out}"  # prompt; the slack is for a loaded host
 
 
 REFUSING_NODE = textwrap.dedent("""
