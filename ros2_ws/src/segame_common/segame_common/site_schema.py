@@ -45,8 +45,28 @@ class MapBox(Strict):
 
 
 class MissionSpec(Strict):
-    start: Point
-    goal: Point
+    """Where the intruder enters (`start`, or anywhere on `entry`, a segment of a map edge) and where it ends (`goal`,
+    or anywhere inside `goal_region`, a convex polygon)."""
+
+    start: Point | None = None
+    entry: tuple[Point, Point] | None = None
+    goal: Point | None = None
+    goal_region: Annotated[list[Point], Field(min_length=3, max_length=MAX_VERTICES)] | None = None
+
+    @model_validator(mode="after")
+    def one_start_and_one_goal(self) -> MissionSpec:
+        if (self.start is None) == (self.entry is None):
+            raise ValueError("needs start or entry, exactly one of them")
+        if (self.goal is None) == (self.goal_region is None):
+            raise ValueError("needs goal or goal_region, exactly one of them")
+        return self
+
+    def nominal(self) -> tuple[Point, Point]:
+        """The start, or the entry's midpoint; the goal, or the mean of the region's vertices (inside it: convex)."""
+        start = self.start if self.entry is None else tuple((a + b) / 2.0 for a, b in zip(*self.entry, strict=True))
+        goal = self.goal if self.goal_region is None else tuple(
+            sum(c) / len(self.goal_region) for c in zip(*self.goal_region, strict=True))
+        return start, goal
 
 
 class AttackerSpec(Strict):
@@ -71,10 +91,15 @@ class AttackerSpec(Strict):
         return self
 
     def pairs(self) -> list[tuple[Point, Point]]:
-        """Every (start, goal) the intruder may choose, in the file's order."""
+        """Every mission's nominal (start, goal) in the file's order (MissionSpec.nominal): what the sim and the red
+        team fly."""
+        return [m.nominal() for m in self.mission_specs()]
+
+    def mission_specs(self) -> list[MissionSpec]:
+        """Every mission the intruder may choose, in the file's order."""
         if self.missions is None:
-            return [(self.start, self.goal)]
-        return [(m.start, m.goal) for m in self.missions]
+            return [MissionSpec.model_construct(start=self.start, goal=self.goal, entry=None, goal_region=None)]
+        return list(self.missions)
 
 
 class SensorDefaults(Strict):

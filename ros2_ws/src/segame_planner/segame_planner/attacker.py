@@ -18,7 +18,7 @@ import numpy as np
 
 from .clearance import NEAREST_BUILDING_SMOOTHING, nearest_building_bound
 from .model import cumulative_hazard, headings, mounts_of, placement_constants, sensor_constants, sensor_hazard
-from .site import Site, SiteError, segments_hit_building
+from .site import Mission, Site, SiteError, segments_hit_building
 
 ACTIVE_TOLERANCE = 1e-4  # a normalised constraint within this of its bound counts as active [-]
 IPOPT_BARRIER_START = 0.1  # IPOPT's own mu_init, its first barrier parameter [-]
@@ -88,10 +88,11 @@ class AttackerNlp:
         m = site.mission
         N, M = m.steps, len(site.sensors)
         self.N = N
-        Z = ca.MX.sym("Z", N - 1, 2)
+        # the waypoints the NLP chooses: z_1..z_{N-1}, and z_0 on an entry segment, z_N in a goal region
+        self._free = free_steps(m)
+        Z = ca.MX.sym("Z", len(self._free), 2)
         P = ca.MX.sym("P", M, 2)
-        zx = ca.vertcat(m.start[0], Z[:, 0], m.goal[0])
-        zy = ca.vertcat(m.start[1], Z[:, 1], m.goal[1])
+        zx, zy = (self._free_path(Z[:, c], m.start[c], m.goal[c]) for c in (0, 1))
         x = ca.vec(Z)
         # with occlusion, J and its derivatives come in closed form (hazard_jets.py): CasADi's Hessian of the
         # sight-line term cost 21 ms against 2.4 ms for J, and its graph took 0.6 s to build on the case
@@ -100,6 +101,9 @@ class AttackerNlp:
         self._terms = occluded_terms(site, "points")
         # a defender that chooses the schedules: the headings at the steps are parameters too (sensor_parameters)
         self._schedules = site.schedules.optimise
+        if self._terms is not None and (m.entry is not None or m.goal_region is not None):
+            raise SiteError("model.occlusion", "is not available with an entry segment or a goal region yet (the "
+                            "closed-form occluded terms hold z_0 and z_N fixed); switch one of them off")
         if self._schedules and self._terms is not None:
             raise SiteError("schedules.optimise", "is not available with occlusion on yet (the closed-form occluded "
                             "terms take the site's schedules); switch one of them off")
@@ -112,7 +116,7 @@ class AttackerNlp:
         dy = zy[1:] - zy[:-1]
         speed = (dx * dx + dy * dy) / reach_sq - 1.0  # <= 0
         # proximal term rho/2 |Z - Z_prev|^2 damps oscillating rounds; it vanishes at a fixed point
-        Z_prev = ca.MX.sym("Z_prev", N - 1, 2)
+        Z_prev = ca.MX.sym("Z_prev", len(self._free), 2)
         rho = ca.MX.sym("rho")
         p = ca.vertcat(sensors, ca.vec(Z_prev), rho)
         proximal = 0.5 * rho * ca.sumsqr(Z - Z_prev)
@@ -120,7 +124,8 @@ class AttackerNlp:
         f = objective_scale * (J + proximal)
         T, offsets = checked_point_map(site)
         lam_f = ca.MX.sym("lam_f")
-        lam_g = ca.MX.sym("lam_g", N + (len(T) if site.buildings else 0))
+        region = m.goal_region
+        lam_g = ca.MX.sym("lam_g", N + (len(T) if site.buildings else 0) + (0 if region is None else len(region.b)))
         # Hessian of the Lagrangian and constraint Jacobian: automatic for the speed constraints, J's
         # own 2x2 blocks for the objective, closed form for the building constraints (their automatic
         # Hessian alone took 55% of a round's time; both in closed form halve the round, same iterates).
@@ -141,35 +146,44 @@ class AttackerNlp:
             g_all = ca.vertcat(speed, m.clearance - bound.value)  # <= 0
             jacobian = ca.vertcat(jacobian, ca.horzcat(ca.mtimes(ca.diag(-bound.grad_x), Tm),
                                                        ca.mtimes(ca.diag(-bound.grad_y), Tm)))
-            lam_b = lam_g[N:]
+            lam_b = lam_g[N:N + len(T)]
 
             def weighted(h):
                 return ca.mtimes([Tm.T, ca.diag(-lam_b * h), Tm])  # sum_i lam_i T_i^T (-d2u_i) T_i
 
             H = H + ca.blockcat([[weighted(bound.hess_xx), weighted(bound.hess_xy)],
                                  [weighted(bound.hess_xy), weighted(bound.hess_yy)]])
+        if region is not None:  # A z_N <= b: linear, nothing to the Hessian
+            inside = ca.mtimes(ca.DM(region.A), ca.vertcat(zx[N], zy[N])) - ca.DM(region.b)
+            g_all = ca.vertcat(g_all, inside)
+            jacobian = ca.vertcat(jacobian, ca.jacobian(inside, x))
         options = ipopt_options(tolerance, max_iterations, barrier_start)
         options["hess_lag"] = ca.Function("attacker_hess_l", [x, p, lam_f, lam_g], [ca.triu(H)])
         options["jac_g"] = ca.Function("attacker_jac_g", [x, p], [g_all, jacobian])
         self._solver = ca.nlpsol("attacker", "ipopt", {"x": x, "p": p, "f": f, "g": g_all}, options)
         p = sensors
         self._n_g = g_all.shape[0]
-        x0, x1, y0, y1 = site.bounds
-        self._lbx = np.concatenate([np.full(N - 1, x0), np.full(N - 1, y0)])
-        self._ubx = np.concatenate([np.full(N - 1, x1), np.full(N - 1, y1)])
+        self._lbx, self._ubx = waypoint_bounds(site, self._free)
         self._kkt = ca.Function("attacker_kkt", [x, p], [ca.gradient(J, x), g_all, jacobian])
 
+    def _free_path(self, column, start: float, goal: float):
+        """One coordinate of z_0..z_N: the free rows of `column` where the NLP chooses them, else the fixed end."""
+        first = column[0] if self._free[0] == 0 else start
+        last = column[-1] if self._free[-1] == self.N else goal
+        inner = column[int(self._free[0] == 0):len(self._free) - int(self._free[-1] == self.N)]
+        return ca.vertcat(first, inner, last)
+
     def _pack(self, path: np.ndarray) -> np.ndarray:
-        return path[1:-1].T.ravel()
+        return path[self._free].T.ravel()
 
     def _unpack(self, x: np.ndarray) -> np.ndarray:
-        """The path of a solution vector, inside the map: IPOPT relaxes its bounds by 1e-8 relative
+        """The path of a solution vector, inside its bounds: IPOPT relaxes them by 1e-8 relative
         (bound_relax_factor), which left waypoints 1.5e-6 m outside a 150 m map."""
         m = self.site.mission
-        x0, x1, y0, y1 = self.site.bounds
-        inner = np.asarray(x).reshape(2, self.N - 1).T
-        inner = np.column_stack([np.clip(inner[:, 0], x0, x1), np.clip(inner[:, 1], y0, y1)])
-        return np.vstack([m.start, inner, m.goal])
+        chosen = np.clip(np.asarray(x), self._lbx, self._ubx).reshape(2, len(self._free)).T
+        path = np.vstack([m.start, np.zeros((self.N - 1, 2)), m.goal])
+        path[self._free] = chosen
+        return path
 
     def solve(self, positions: np.ndarray, initial_path: np.ndarray, proximal_weight: float = 0.0) -> NlpResult:
         """Best response from `initial_path`; proximal_weight > 0 [1/m^2] penalises moving away from it."""
@@ -268,12 +282,30 @@ def _least_squares(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.linalg.lstsq(A, b, rcond=None)[0]
 
 
-def checked_point_map(site: Site) -> tuple[np.ndarray, np.ndarray]:
-    """The points kept clear of buildings as linear maps of the interior waypoints z_1..z_{N-1}.
+def free_steps(mission: Mission) -> np.ndarray:
+    """The steps k whose waypoint z_k the attacker chooses: 1..N-1, with 0 when it enters on a segment and N when
+    it ends in a region."""
+    first = 0 if mission.entry is not None else 1
+    last = mission.steps if mission.goal_region is not None else mission.steps - 1
+    return np.arange(first, last + 1)
 
-    Returns T (P, N-1) and offsets (P, 2) with points = T @ Z + offsets (Z one coordinate column):
-    the interior waypoints, then n = ceil(v_max dt / (2 clearance)) evenly spaced points inside every
-    segment z_k -> z_{k+1}, k = 0..N-1 (z_0 = start and z_N = goal enter through the offsets). With n
+
+def waypoint_bounds(site: Site, free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The map's limits on every chosen waypoint, and the entry's box (mission.start_box) on z_0 (x's, then y's)."""
+    x0, x1, y0, y1 = site.bounds
+    lo = np.column_stack([np.full(len(free), x0), np.full(len(free), y0)])
+    hi = np.column_stack([np.full(len(free), x1), np.full(len(free), y1)])
+    if free[0] == 0:
+        lo[0], hi[0] = site.mission.start_box()
+    return lo.T.ravel(), hi.T.ravel()
+
+
+def checked_point_map(site: Site) -> tuple[np.ndarray, np.ndarray]:
+    """The points kept clear of buildings as linear maps of the waypoints the attacker chooses (free_steps).
+
+    Returns T (P, F) and offsets (P, 2) with points = T @ Z + offsets (Z one coordinate column of the F chosen
+    waypoints): those waypoints, then n = ceil(v_max dt / (2 clearance)) evenly spaced points inside every
+    segment z_k -> z_{k+1}, k = 0..N-1 (a fixed z_0 = start or z_N = goal enters through the offsets). With n
     interior points every point of a segment of length L is within L / (2 (n + 1)) of a checked one,
     so that n keeps the whole segment outside the buildings.
     """
@@ -281,21 +313,23 @@ def checked_point_map(site: Site) -> tuple[np.ndarray, np.ndarray]:
     N = m.steps
     reach = m.max_speed * m.dt
     n_inner = max(1, math.ceil(reach / (2.0 * m.clearance))) if m.clearance > 0 else 1
-    fixed = {0: m.start, N: m.goal}
+    free = free_steps(m)
+    column = {int(k): i for i, k in enumerate(free)}
+    fixed = {k: p for k, p in ((0, m.start), (N, m.goal)) if k not in column}
     rows, offsets = [], []
 
     def add(weights: dict[int, float]) -> None:
-        row, off = np.zeros(N - 1), np.zeros(2)
+        row, off = np.zeros(len(free)), np.zeros(2)
         for k, w in weights.items():
             if k in fixed:
                 off += w * fixed[k]
             else:
-                row[k - 1] += w
+                row[column[k]] += w
         rows.append(row)
         offsets.append(off)
 
-    for k in range(1, N):
-        add({k: 1.0})
+    for k in free:
+        add({int(k): 1.0})
     for i in range(n_inner):
         f = (i + 1.0) / (n_inner + 1.0)
         for k in range(N):

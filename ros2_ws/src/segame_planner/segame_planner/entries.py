@@ -71,14 +71,15 @@ class MissionGame:
         return answers[cheapest(answers)]
 
     def mission_of(self, path: np.ndarray | None) -> int | None:
-        """The mission a path flies: one the oracle answered with, else the one whose start and goal it joins."""
+        """The mission a path flies: one the oracle answered with, else the first whose ends it joins (Mission.flies:
+        its start, or a point of its entry; its goal, or a point of its region)."""
         if path is None:
             return None
         known = self._mission_of.get(np.ascontiguousarray(path).tobytes())
         if known is not None:
             return known
         for i, m in enumerate(self.site.missions):
-            if np.allclose(path[0], m.start, atol=1e-9) and np.allclose(path[-1], m.goal, atol=1e-9):
+            if m.flies(path):
                 return i
         return None
 

@@ -39,7 +39,7 @@ from .model import (
     static_detection,
     step_hazard,
 )
-from .site import Site, SiteError
+from .site import Mission, Site, SiteError
 
 LATTICE_BUDGET = 1.2e8  # lattice moves examined per search, N x cells x moves: r = 5 on Table I sites [-]
 REACH_IN_CELLS_SQ = (25, 16, 9)  # r^2 for a cell of v_max dt / r, whole r, finest first
@@ -57,15 +57,17 @@ class Grid:
     free: np.ndarray  # (ny, nx) bool: at least the clearance from every building
     moves: np.ndarray  # (n_moves, 2) integer (dx, dy) offsets in cells
     allowed: np.ndarray  # (n_moves, ny, nx) bool: move i may end at the cell (segment clear, both ends free)
-    start: tuple[int, int]  # (iy, ix) of the start, a cell centre
-    goal_cells: np.ndarray  # flat indices of the cells from which the goal is one clear step away
+    start: tuple[int, int]  # (iy, ix) of the (nominal) start, a cell centre
+    sources: np.ndarray  # flat indices of the cells a path may start at: the start's, or every one on the entry
+    goal_cells: np.ndarray  # flat indices of the cells from which the goal (region) is one clear step away
+    goal_points: np.ndarray  # (len(goal_cells), 2) where each of them ends: the goal, or its nearest region point [m]
     exceptions: LatticeExceptions  # the cells where a disallowed move would matter (_forward)
 
 
 @dataclass(frozen=True)
 class LatticeExceptions:
     """The free cells with a move that is not allowed although it leaves a cell a path can hold (a free cell or
-    the start): a segment between two free cells that clips a building's clearance. Everywhere else the minimum
+    a start cell): a segment between two free cells that clips a building's clearance. Everywhere else the minimum
     over all moves is the minimum over the allowed ones (_forward)."""
 
     cells: np.ndarray  # (n, 2) (iy, ix)
@@ -73,11 +75,11 @@ class LatticeExceptions:
     barrier: np.ndarray  # (n, moves) 0 where the move is allowed, +inf where not
 
     @classmethod
-    def of(cls, free: np.ndarray, allowed: np.ndarray, moves: np.ndarray, start: tuple[int, int]) -> LatticeExceptions:
+    def of(cls, free: np.ndarray, allowed: np.ndarray, moves: np.ndarray, sources: np.ndarray) -> LatticeExceptions:
         ny, nx = free.shape
         r = int(np.abs(moves).max())
         holdable = free.copy()
-        holdable[start] = True
+        holdable.reshape(-1)[sources] = True
         bordered = np.zeros((ny + 2 * r, nx + 2 * r), dtype=bool)
         bordered[r:r + ny, r:r + nx] = holdable
         matters = np.zeros((ny, nx), dtype=bool)
@@ -140,11 +142,43 @@ def build_grid(site: Site, cell: float | None = None) -> Grid:
     moves = lattice_moves(reach / cell)
     allowed = _allowed(site, pts, clearances, free, moves, cell)
     start = (int(np.argmin(np.abs(ys - m.start[1]))), int(np.argmin(np.abs(xs - m.start[0]))))
-    near_goal = np.flatnonzero(free.ravel() & (np.linalg.norm(pts - m.goal, axis=1) <= reach + 1e-9))
-    near_goal = near_goal[segments_clear(pts[near_goal], np.repeat(m.goal[None], len(near_goal), 0),
-                                         site.buildings, m.clearance)]
-    return Grid(cell=cell, xs=xs, ys=ys, free=free, moves=moves, allowed=allowed, start=start, goal_cells=near_goal,
-                exceptions=LatticeExceptions.of(free, allowed, moves, start))
+    sources = np.array([start[0] * len(xs) + start[1]])
+    if m.entry is not None:  # the cell centres on the entry (the lattice's axis on its edge runs through the start)
+        lo, hi = m.start_box()
+        sources = np.flatnonzero(np.all((pts >= lo - 1e-9) & (pts <= hi + 1e-9), axis=1))
+    ends = _goal_points(m, pts)
+    near_goal = np.flatnonzero(free.ravel() & (np.linalg.norm(pts - ends, axis=1) <= reach + 1e-9))
+    near_goal = near_goal[segments_clear(pts[near_goal], ends[near_goal], site.buildings, m.clearance)]
+    return Grid(cell=cell, xs=xs, ys=ys, free=free, moves=moves, allowed=allowed, start=start, sources=sources,
+                goal_cells=near_goal, goal_points=ends[near_goal],
+                exceptions=LatticeExceptions.of(free, allowed, moves, sources))
+
+
+def _goal_points(mission: Mission, pts: np.ndarray) -> np.ndarray:
+    """Where a path whose last cell is each of `pts` ends: the goal, or the nearest point of the goal region (the
+    cell itself inside it; z_N adds nothing to J, so any point of the region in reach serves)."""
+    region = mission.goal_region
+    if region is None:
+        return np.repeat(mission.goal[None], len(pts), axis=0)
+    inside = region.signed_distance(pts) <= 0.0
+    return np.where(inside[:, None], pts, region.nearest_on_boundary(pts)[0])
+
+
+def _distance_to_goal(mission: Mission, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+    """Distance of points to the goal, or to the goal region (0 inside it) [m]."""
+    if mission.goal_region is None:
+        return np.hypot(px - mission.goal[0], py - mission.goal[1])
+    pts = np.stack([px, py], axis=-1)
+    return np.linalg.norm(pts - _goal_points(mission, pts.reshape(-1, 2)).reshape(pts.shape), axis=-1)
+
+
+def _distance_to_start(mission: Mission, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+    """Distance of points to the start, or to the entry segment [m]."""
+    a, b = mission.start_segment()
+    e = b - a
+    t = np.zeros(px.shape) if not np.any(e) else np.clip(((px - a[0]) * e[0] + (py - a[1]) * e[1]) / np.dot(e, e),
+                                                             0.0, 1.0)
+    return np.hypot(px - a[0] - t * e[0], py - a[1] - t * e[1])
 
 
 def _inside_smooth_bound(site: Site, pts: np.ndarray) -> np.ndarray:
@@ -246,18 +280,21 @@ def hazard_field(site: Site, positions: np.ndarray, grid: Grid, consts: SensorCo
 
 def _holdable_cells(grid: Grid, site: Site, windows: list[tuple[slice, slice]]) -> list[np.ndarray]:
     """Per step k, the flat indices of the cells of window k that a lattice path arriving in time can hold at t_k:
-    free (or the start), within k reaches of the start and N - k reaches of the goal (every move, the last to the
-    exact goal included, is at most v_max dt long). A cell a path holds just before one of these is one of the
-    previous step's (within one reach of it), so the search's values on them, its answer and the path it backtracks
-    depend on these cells alone."""
+    free (or a start cell), within k reaches of the start (or entry) and N - k reaches of the goal (or region)
+    (every move, the last to the goal included, is at most v_max dt long). A cell a path holds just before one of
+    these is one of the previous step's (within one reach of it), so the search's values on them, its answer and the
+    path it backtracks depend on these cells alone."""
     m = site.mission
     reach, ny, nx = m.max_speed * m.dt, len(grid.ys), len(grid.xs)
     zx, zy = np.meshgrid(grid.xs, grid.ys)
     slack = 1e-6  # [steps]: a move may exceed v_max dt by its rounding (lattice_moves, build_grid's 1e-9)
-    first = np.ceil(np.hypot(zx - grid.xs[grid.start[1]], zy - grid.ys[grid.start[0]]) / reach - slack)
-    last = m.steps - np.ceil(np.hypot(zx - m.goal[0], zy - m.goal[1]) / reach - slack)
+    if m.entry is None:
+        first = np.ceil(np.hypot(zx - grid.xs[grid.start[1]], zy - grid.ys[grid.start[0]]) / reach - slack)
+    else:
+        first = np.ceil(_distance_to_start(m, zx, zy) / reach - slack)
+    last = m.steps - np.ceil(_distance_to_goal(m, zx, zy) / reach - slack)
     holdable = grid.free.copy()
-    holdable[grid.start] = True
+    holdable.reshape(-1)[grid.sources] = True
     first[~holdable] = np.inf
     cells = []
     for k, (rows, cols) in enumerate(windows):
@@ -290,14 +327,16 @@ def _visibility(site: Site, sx: float, sy: float, zx: np.ndarray, zy: np.ndarray
 
 
 def _window(grid: Grid, site: Site, k: int, steps: int) -> tuple[slice, slice]:
-    """Rows and columns of the cells a path can hold at step k: within k reaches of the start and
-    steps - k reaches of the goal (a bounding box of the two discs)."""
-    reach = site.mission.max_speed * site.mission.dt
+    """Rows and columns of the cells a path can hold at step k: within k reaches of the start (or entry) and
+    steps - k reaches of the goal (or region): a bounding box of the two grown sets."""
+    m = site.mission
+    reach = m.max_speed * m.dt
+    starts = np.array([[grid.xs[grid.start[1]], grid.ys[grid.start[0]]]]) if m.entry is None else m.entry
+    goals = m.goal[None] if m.goal_region is None else m.goal_region.vertices
     box = []
-    for centres, s, g in ((grid.ys, grid.ys[grid.start[0]], site.mission.goal[1]),
-                          (grid.xs, grid.xs[grid.start[1]], site.mission.goal[0])):
-        lo = max(s - k * reach, g - (steps - k) * reach) - 1e-9
-        hi = min(s + k * reach, g + (steps - k) * reach) + 1e-9
+    for axis, centres in ((1, grid.ys), (0, grid.xs)):
+        lo = max(starts[:, axis].min() - k * reach, goals[:, axis].min() - (steps - k) * reach) - 1e-9
+        hi = min(starts[:, axis].max() + k * reach, goals[:, axis].max() + (steps - k) * reach) + 1e-9
         box.append(slice(int(np.searchsorted(centres, lo)), int(np.searchsorted(centres, hi, side="right"))))
     return box[0], box[1]
 
@@ -319,7 +358,7 @@ def _forward(H: np.ndarray, grid: Grid, windows: list[tuple[slice, slice]]) -> n
     exceptions = grid.exceptions
     unfree = np.where(grid.free, 0.0, np.inf)
     values = np.full(H.shape, np.inf)
-    values[0][grid.start] = H[0][grid.start]
+    values[0].reshape(-1)[grid.sources] = H[0].reshape(-1)[grid.sources]
     bordered = np.full((ny + 2 * r, nx + 2 * r), np.inf)
     flat = bordered.ravel()
     for k in range(1, N):
@@ -387,7 +426,8 @@ def _backtrack(values: np.ndarray, grid: Grid, last: tuple[int, int]) -> list[tu
 
 def grid_best_path(site: Site, positions: np.ndarray, grid: Grid | None = None,
                    consts: SensorConstants | None = None) -> tuple[np.ndarray, float]:
-    """Cheapest lattice path z_0..z_N (start and goal exact) and its cost J [-].
+    """Cheapest lattice path z_0..z_N (from the start or a cell of the entry, to the goal or a point of the region)
+    and its cost J [-].
 
     When the lattice holds no path that reaches the goal in time (a goal almost v_max T away, or a
     gap between buildings narrower than the lattice resolves), the path is the shortest way around
@@ -403,7 +443,7 @@ def grid_best_path(site: Site, positions: np.ndarray, grid: Grid | None = None,
         i = int(np.argmin(last))
         if np.isfinite(last[i]):
             cells = _backtrack(values, grid, divmod(int(grid.goal_cells[i]), len(grid.xs)))
-            path = np.array([[grid.xs[cx], grid.ys[cy]] for cy, cx in cells] + [list(m.goal)])
+            path = np.array([[grid.xs[cx], grid.ys[cy]] for cy, cx in cells] + [list(grid.goal_points[i])])
             return path, float(last[i])
     return geodesic_path(site, positions, consts)
 

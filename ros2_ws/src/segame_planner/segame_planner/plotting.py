@@ -40,9 +40,15 @@ def draw_strategies(ax, site: Site, path: np.ndarray, positions: np.ndarray, tit
     if extra_path is not None:
         ax.plot(extra_path[:, 0], extra_path[:, 1], "--", color="tab:green", lw=1, label="global attacker")
     ax.plot(path[:, 0], path[:, 1], "-", color="tab:red", lw=1.5, label="attacker")
-    for m in site.missions:  # every start and goal the intruder may choose
-        ax.plot(*m.start, "ks")
-        ax.plot(*m.goal, "k*", ms=10)
+    for m in site.missions:  # every start (or entry) and goal (or region) the intruder may choose
+        if m.entry is None:
+            ax.plot(*m.start, "ks")
+        else:
+            ax.plot(m.entry[:, 0], m.entry[:, 1], "k-", lw=4, solid_capstyle="butt")
+        if m.goal_region is None:
+            ax.plot(*m.goal, "k*", ms=10)
+        else:
+            ax.add_patch(plt.Polygon(m.goal_region.vertices, closed=True, fill=False, hatch="//", color="k"))
     x0, x1, y0, y1 = site.bounds
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)

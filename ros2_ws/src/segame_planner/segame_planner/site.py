@@ -165,10 +165,40 @@ class Mission:
     steps: int  # N [-]
     launch_offset: float = 0.0  # time of z_0 after the schedule epoch [s]
     clearance: float = 1.0  # minimum distance from building walls [m]
+    # the intruder enters anywhere on this segment of a map edge, (2, 2) ends [m]; None: at `start` (then `start` is
+    # only the nominal entry, the segment's midpoint: the straight initial path and the way check start there)
+    entry: np.ndarray | None = None
+    # it ends anywhere inside this convex polygon (A x <= b); None: at `goal` (else `goal` is the nominal end, the
+    # mean of the region's vertices)
+    goal_region: Building | None = None
 
     @property
     def dt(self) -> float:
         return self.horizon / self.steps
+
+    def start_box(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds of z_0 [m]: the entry lies on a map edge, so its bounding box is the segment
+        itself (the edge's coordinate pinned, the other between the ends); the start alone without an entry."""
+        if self.entry is None:
+            return self.start.copy(), self.start.copy()
+        return self.entry.min(axis=0), self.entry.max(axis=0)
+
+    def start_segment(self) -> tuple[np.ndarray, np.ndarray]:
+        """The ends of the entry, or the start twice [m]."""
+        return (self.entry[0], self.entry[1]) if self.entry is not None else (self.start, self.start)
+
+    def starts_at(self, point: np.ndarray, tolerance: float = 1e-6) -> bool:
+        lo, hi = self.start_box()
+        return bool(np.all(point >= lo - tolerance) and np.all(point <= hi + tolerance))
+
+    def ends_at(self, point: np.ndarray, tolerance: float = 1e-6) -> bool:
+        if self.goal_region is None:
+            return bool(np.all(np.abs(point - self.goal) <= tolerance))
+        return bool(self.goal_region.signed_distance(point) <= tolerance)
+
+    def flies(self, path: np.ndarray) -> bool:
+        """Whether `path` starts where this mission enters and ends where it may end."""
+        return self.starts_at(path[0]) and self.ends_at(path[-1])
 
     @property
     def step_times(self) -> np.ndarray:
@@ -188,16 +218,17 @@ class Site:
     site_hash: str = ""
     mounting: MountingRules | None = None  # None: mounting.default_rules
     schedules: ScheduleRules = field(default_factory=lambda: ScheduleRules())  # the defender's schedule choice
-    # the (start, goal) pairs the intruder chooses from when the file lists several (attacker.missions), the first
-    # of them `mission`'s own; empty: `mission` is the only one
-    entries: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
+    # the ends the intruder chooses from when the file lists several missions (attacker.missions), each (start, goal,
+    # entry, goal_region) as in Mission, the first of them `mission`'s own; empty: `mission` is the only one
+    entries: tuple[tuple[np.ndarray, np.ndarray, np.ndarray | None, Building | None], ...] = ()
 
     @property
     def missions(self) -> tuple[Mission, ...]:
-        """Every mission the intruder may fly: start and goal its own, the rest `mission`'s."""
+        """Every mission the intruder may fly: its ends its own, the rest `mission`'s."""
         if not self.entries:
             return (self.mission,)
-        return tuple(replace(self.mission, start=start, goal=goal) for start, goal in self.entries)
+        return tuple(replace(self.mission, start=start, goal=goal, entry=entry, goal_region=region)
+                     for start, goal, entry, region in self.entries)
 
     def for_mission(self, index: int) -> Site:
         """This site with mission `index` as its only one (the attacker's NLP and lattice are per mission)."""
@@ -334,46 +365,126 @@ def _missions(spec: AttackerSpec, bounds: tuple[float, float, float, float],
               buildings: list[Building]) -> list[Mission]:
     """Every mission of the file, each checked; errors name `attacker.start` or `attacker.missions[i].start`."""
     missions = []
-    for i, (start, goal) in enumerate(spec.pairs()):
+    for i, raw in enumerate(spec.mission_specs()):
         where = "attacker" if spec.missions is None else f"attacker.missions[{i}]"
+        start, goal = raw.nominal()
         mission = Mission(start=np.asarray(start, dtype=float), goal=np.asarray(goal, dtype=float),
                           max_speed=spec.max_speed, horizon=spec.horizon, steps=spec.steps,
                           launch_offset=spec.launch_offset, clearance=spec.clearance)
+        if raw.entry is not None:
+            mission = replace(mission, entry=_entry(raw.entry, f"{where}.entry", bounds, buildings, spec.clearance))
+        if raw.goal_region is not None:
+            mission = replace(mission, goal_region=_goal_region(raw.goal_region, f"{where}.goal_region", bounds,
+                                                                buildings, spec.clearance))
         missions.append(_mission(mission, where, bounds, buildings))
     return missions
 
 
+def _entry(ends: Any, where: str, bounds: tuple[float, float, float, float], buildings: list[Building],
+           clearance: float) -> np.ndarray:
+    """An entry segment: on one edge of the map, not a point, clear of every building by the clearance."""
+    e = np.asarray(ends, dtype=float)
+    x0, x1, y0, y1 = bounds
+    on_edge = (np.allclose(e[:, 0], x0, atol=1e-6, rtol=0.0) or np.allclose(e[:, 0], x1, atol=1e-6, rtol=0.0)
+               or np.allclose(e[:, 1], y0, atol=1e-6, rtol=0.0) or np.allclose(e[:, 1], y1, atol=1e-6, rtol=0.0))
+    if not on_edge or not np.all((e[:, 0] >= x0 - 1e-6) & (e[:, 0] <= x1 + 1e-6) & (e[:, 1] >= y0 - 1e-6)
+                                 & (e[:, 1] <= y1 + 1e-6)):
+        raise SiteError(where, f"{e.tolist()} is not a segment of one map edge {list(bounds)}; give both ends on "
+                        "the same edge (x = x_min, x = x_max, y = y_min or y = y_max)")
+    if float(np.linalg.norm(e[1] - e[0])) < 1e-3:
+        raise SiteError(where, "is shorter than 1 mm; give a start instead")
+    e = np.column_stack([np.clip(e[:, 0], x0, x1), np.clip(e[:, 1], y0, y1)])
+    if not segments_clear(e[0], e[1], buildings, clearance)[0]:
+        raise SiteError(where, f"passes closer than clearance {clearance:g} m to a building; shorten it")
+    return e
+
+
+def _goal_region(vertices: Any, where: str, bounds: tuple[float, float, float, float], buildings: list[Building],
+                 clearance: float) -> Building:
+    """A goal region: a convex polygon inside the map that keeps the clearance from every building (so every point
+    of it is a place the intruder may end)."""
+    region = building_from_vertices("goal_region", vertices, where)
+    lo, hi = region.vertices.min(axis=0), region.vertices.max(axis=0)
+    if lo[0] < bounds[0] or hi[0] > bounds[1] or lo[1] < bounds[2] or hi[1] > bounds[3]:
+        raise SiteError(where, f"lies partly outside the map {list(bounds)}")
+    edges = np.roll(region.vertices, -1, axis=0)
+    for b in buildings:
+        if polygons_overlap(region, b) or not np.all(segments_clear(region.vertices, edges, [b], clearance)):
+            raise SiteError(where, f"overlaps building {b.id!r} or comes closer than clearance {clearance:g} m to it; "
+                            "keep the region in open space")
+    return region
+
+
+def set_distance(mission: Mission) -> float:
+    """The least distance from a point the mission may start at to one it may end at [m]."""
+    a, b = mission.start_segment()
+    region = mission.goal_region
+    if region is None:
+        return _point_to_segment(mission.goal, a, b)
+    if np.all(region.A @ a <= region.b) or np.all(region.A @ b <= region.b):
+        return 0.0
+    t0, t1, beyond = clip_segments(a[None], b[None], region.A, region.b)
+    if not beyond[0] and t1[0] >= t0[0]:
+        return 0.0
+    return min(float(region.boundary_distance(a)), float(region.boundary_distance(b)),
+               min(_point_to_segment(v, a, b) for v in region.vertices))
+
+
+def _point_to_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    e = b - a
+    t = 0.0 if not np.any(e) else float(np.clip(np.dot(p - a, e) / np.dot(e, e), 0.0, 1.0))
+    return float(np.linalg.norm(p - a - t * e))
+
+
 def _mission(mission: Mission, where: str, bounds: tuple[float, float, float, float],
              buildings: list[Building]) -> Mission:
-    for key, p in (("start", mission.start), ("goal", mission.goal)):
+    """The start and the goal (or the nominal ones of an entry and a goal region, checked with them) inside the map
+    and clear; some end in reach of some start, in a straight line and around the buildings."""
+    keys = ("start" if mission.entry is None else "entry", "goal" if mission.goal_region is None else "goal_region")
+    for key, p in zip(keys, (mission.start, mission.goal), strict=True):
         if not (bounds[0] <= p[0] <= bounds[1] and bounds[2] <= p[1] <= bounds[3]):
             raise SiteError(f"{where}.{key}", f"{p.tolist()} is outside the map {list(bounds)}")
         for b in buildings:
             if b.signed_distance(p) < mission.clearance:
                 raise SiteError(f"{where}.{key}", f"{p.tolist()} is inside building {b.id!r} or closer than "
                                 f"clearance {mission.clearance} m to it; move it into open space")
-    distance = float(np.linalg.norm(mission.goal - mission.start))
+    too_far = _too_far(where, keys[1])
+    distance = set_distance(mission)
     flight = mission.max_speed * mission.horizon
     if distance > flight:
-        raise SiteError(_too_far(where), f"goal is {distance:.1f} m away but max_speed * horizon = "
+        raise SiteError(too_far, f"goal is {distance:.1f} m away but max_speed * horizon = "
                         f"{flight:.1f} m; raise horizon or max_speed")
     if not segments_clear(mission.start, mission.goal, buildings, mission.clearance)[0]:
         way = shortest_path(mission.start, mission.goal, buildings, mission.clearance, bounds, WAY_CHECK_BUDGET)
         if not way.complete:
             return mission  # too many buildings to tell in time: the solver's lattice finds the way
         if not way.exists:
-            raise SiteError(f"{where}.goal", f"no way leads from the start to the goal {clearance_phrase(mission)} "
-                            "inside the map; open a gap between the buildings or lower attacker.clearance")
-        if way.length > flight:
-            raise SiteError(_too_far(where), f"the way to the goal around the buildings is {way.length:.1f} m "
+            raise SiteError(f"{where}.{keys[1]}", f"no way leads from the start to the goal "
+                            f"{clearance_phrase(mission)} inside the map; open a gap between the buildings or lower "
+                            "attacker.clearance")
+        # from the nominal ends: a way from any other start to any other end is at most this much shorter (the entry
+        # and the region are clear and convex, so their points are that far apart in a straight line)
+        slack = nominal_slack(mission)
+        if way.length - slack > flight:
+            raise SiteError(too_far, f"the way to the goal around the buildings is {way.length - slack:.1f} m "
                             f"{clearance_phrase(mission)} but max_speed * horizon = {flight:.1f} m; raise horizon or "
                             "max_speed")
     return mission
 
 
-def _too_far(where: str) -> str:
+def nominal_slack(mission: Mission) -> float:
+    """How much closer than the nominal start and goal any start and end of the mission can be [m]."""
+    a, b = mission.start_segment()
+    half = float(np.linalg.norm(b - a)) / 2.0
+    region = mission.goal_region
+    radius = 0.0 if region is None else float(np.max(np.linalg.norm(region.vertices - mission.goal, axis=1)))
+    return half + radius
+
+
+def _too_far(where: str, goal_key: str = "goal") -> str:
     """The field a goal out of reach names: the horizon of the one mission, the goal of one of several."""
-    return "attacker.horizon" if where == "attacker" else f"{where}.goal"
+    return "attacker.horizon" if where == "attacker" else f"{where}.{goal_key}"
+
 
 
 def clearance_phrase(mission: Mission) -> str:
@@ -406,7 +517,7 @@ def parse_site(data: Any, site_hash: str = "") -> Site:
                             f"unknown building {raw.building!r}; known: {', '.join(sorted(by_id))}")
         sensors.append(_sensor(raw, getattr(spec.sensor_types, raw.kind), by_id[raw.building], where))
     missions = _missions(spec.attacker, bounds, buildings)
-    entries = () if len(missions) == 1 else tuple((m.start, m.goal) for m in missions)
+    entries = () if len(missions) == 1 else tuple((m.start, m.goal, m.entry, m.goal_region) for m in missions)
     site = Site(name=spec.name, frame_id=spec.frame_id, bounds=bounds, buildings=tuple(buildings),
                 sensors=tuple(sensors), mission=missions[0], model=parse_model(spec.model), site_hash=site_hash,
                 entries=entries,

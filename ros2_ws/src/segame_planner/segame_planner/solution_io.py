@@ -15,6 +15,7 @@ from segame_common.site_schema import (
     MAX_MISSIONS,
     MAX_SENSORS,
     MAX_STEPS,
+    MAX_VERTICES,
     Coordinate,
     Identifier,
     Number,
@@ -27,7 +28,7 @@ from segame_common.validation import validate
 
 from .model import alpha_from_range, mounts_of, placement_constants, sensor_constants, sigmoid_sharpness
 from .records import GameSolution
-from .site import Site, SiteError, parse_model, refuse_unless_regular
+from .site import Mission, Site, SiteError, parse_model, refuse_unless_regular
 
 FORMAT = "segame-solution/1"
 
@@ -83,7 +84,7 @@ def solution_to_dict(sol: GameSolution) -> dict:
         "format": FORMAT,
         "site": {"name": site.name, "hash": site.site_hash, "frame_id": site.frame_id, "bounds": list(site.bounds)},
         "model": asdict(site.model),
-        "mission": {"start": mi.start, "goal": mi.goal, "max_speed": mi.max_speed, "horizon": mi.horizon,
+        "mission": {**mission_ends(mi), "max_speed": mi.max_speed, "horizon": mi.horizon,
                     "steps": mi.steps, "dt": mi.dt, "launch_offset": mi.launch_offset, "clearance": mi.clearance},
         "buildings": [{"id": b.id, "vertices": b.vertices} for b in site.buildings],
         "sensors": sensor_records(site, sol.positions),
@@ -113,9 +114,20 @@ def solution_to_dict(sol: GameSolution) -> dict:
     return _clean(doc)
 
 
+def mission_ends(mission: Mission) -> dict:
+    """Where a mission starts and ends: its start and goal (the nominal ones with an entry or a goal region), and
+    its entry segment and goal region's vertices when it has them."""
+    ends = {"start": mission.start, "goal": mission.goal}
+    if mission.entry is not None:
+        ends["entry"] = mission.entry
+    if mission.goal_region is not None:
+        ends["goal_region"] = mission.goal_region.vertices
+    return ends
+
+
 def add_missions(doc: dict, sol: GameSolution) -> None:
     """A site of several missions: every start and goal, and which of them each path flies (entries.py)."""
-    doc["missions"] = [{"start": m.start, "goal": m.goal} for m in sol.site.missions]
+    doc["missions"] = [mission_ends(m) for m in sol.site.missions]
     doc["result"].update({"path_mission": sol.path_mission, "attacker_mission": sol.attacker_mission,
                           "mission_detection_probabilities": list(sol.mission_detection_probabilities)})
     if doc["robust"] is not None:
@@ -153,8 +165,10 @@ class SolutionPath(Strict):
 
 
 class SolutionMission(Strict):
-    start: Point
-    goal: Point
+    start: Point  # the nominal one with an entry
+    goal: Point  # the nominal one with a goal region
+    entry: tuple[Point, Point] | None = None
+    goal_region: Annotated[list[Point], Field(min_length=3, max_length=MAX_VERTICES)] | None = None
 
 
 class SolutionSite(Strict):
