@@ -133,10 +133,15 @@ def polish_on_boundary(site: Site, snapped: np.ndarray, shifted: np.ndarray, gra
         sides.append(((corner - min(width, before), corner, _unit(v[k % n] - v[(k - 1) % n])),
                       (corner, corner + min(width, after), _unit(v[(k + 1) % n] - v[k % n]))))
 
+    by_building: dict[str, tuple[Building, list[int]]] = {}  # the movers of each building, placed in one call
+    for i, b in enumerate(buildings):
+        by_building.setdefault(b.id, (b, []))[1].append(i)
+    groups = [(b, np.array(at)) for b, at in by_building.values()]
+
     def place(arcs: np.ndarray) -> np.ndarray:
         p = out.copy()
-        for i, (j, b) in enumerate(zip(movers, buildings, strict=True)):
-            p[j] = b.point_at(np.array([arcs[i]]))[0]
+        for b, at in groups:
+            p[movers[at]] = b.point_at(arcs[at])
         return p
 
     candidates = [out.copy(), place(np.array(corners))]

@@ -87,35 +87,39 @@ class Building:
 
     def point_at(self, s: np.ndarray) -> np.ndarray:
         """Points on the boundary at arc length s [m] from vertex 0, counter-clockwise; s wraps."""
-        v = self.vertices
-        edges = np.roll(v, -1, axis=0) - v
-        lengths = np.linalg.norm(edges, axis=1)
-        cum = np.concatenate([[0.0], np.cumsum(lengths)])
+        v, edges, lengths, cum = self.vertices, self.edges, self.edge_lengths, self.arc_starts
         s = np.mod(np.asarray(s, dtype=float), cum[-1])
         idx = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(v) - 1)
         frac = (s - cum[idx]) / lengths[idx]
         return v[idx] + frac[..., None] * edges[idx]
 
     @cached_property
+    def edges(self) -> np.ndarray:
+        """Edge k from vertex k to vertex k + 1: (V, 2) [m] (the defender's boundary searches ask for them
+        thousands of times a solve)."""
+        return np.roll(self.vertices, -1, axis=0) - self.vertices
+
+    @cached_property
+    def edge_lengths(self) -> np.ndarray:
+        return np.linalg.norm(self.edges, axis=1)
+
+    @cached_property
     def arc_starts(self) -> np.ndarray:
         """Arc length of each vertex from vertex 0, counter-clockwise, and the perimeter last: (V + 1,) [m]."""
-        lengths = np.linalg.norm(np.roll(self.vertices, -1, axis=0) - self.vertices, axis=1)
-        return np.concatenate([[0.0], np.cumsum(lengths)])
+        return np.concatenate([[0.0], np.cumsum(self.edge_lengths)])
 
     def nearest_on_boundary(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The nearest point of the polygon's edges to each of `points` (..., 2), exactly: (points, edge index,
         arc length from vertex 0) [m]. A point whose foot falls beyond an edge's ends gets that vertex itself."""
         p = np.asarray(points, dtype=float)
-        v = self.vertices
-        e = np.roll(v, -1, axis=0) - v
-        t = np.clip(np.sum((p[..., None, :] - v) * e, axis=-1) / np.sum(e * e, axis=-1), 0.0, 1.0)  # (..., V)
+        v, e = self.vertices, self.edges
+        t = np.clip(np.sum((p[..., None, :] - v) * e, axis=-1) / self.edge_lengths ** 2, 0.0, 1.0)  # (..., V)
         feet = v + t[..., None] * e
         i = np.argmin(np.sum((p[..., None, :] - feet) ** 2, axis=-1), axis=-1)
         foot = np.take_along_axis(feet, i[..., None, None], axis=-2)[..., 0, :]
         ti = np.take_along_axis(t, i[..., None], axis=-1)[..., 0]
         foot = np.where((ti == 0.0)[..., None], v[i], np.where((ti == 1.0)[..., None], v[(i + 1) % len(v)], foot))
-        lengths = np.diff(self.arc_starts)
-        return foot, i, self.arc_starts[i] + ti * lengths[i]
+        return foot, i, self.arc_starts[i] + ti * self.edge_lengths[i]
 
     def boundary_distance(self, points: np.ndarray) -> np.ndarray:
         """Distance of each point to the polygon's edges (inside or out) [m]."""
