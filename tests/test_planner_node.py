@@ -116,6 +116,17 @@ def test_bad_site_fails_cleanly_then_recovers(processes, ros, tmp_path):
     solve = ros.node.create_client(SolveSite, "/segame/planner/solve")
     res = ros.call(solve, SolveSite.Request(site_file=str(bad)))
     assert not res.success and "sensors[3].building" in res.message
+    off_edge = tmp_path / "off_edge.yaml"  # an entry segment that is on no map edge
+    attacker = {k: v for k, v in case_study_dict()["attacker"].items() if k not in ("start", "goal")}
+    attacker["missions"] = [{"entry": [[0.0, 10.0], [20.0, 40.0]], "goal": [95.0, 95.0]}]
+    off_edge.write_text(yaml.safe_dump(modified(case_study_dict(), "attacker", attacker)))
+    res = ros.call(solve, SolveSite.Request(site_file=str(off_edge)))
+    assert not res.success and "attacker.missions[0].entry" in res.message and planner.running()
+    west_edge = tmp_path / "west_edge.yaml"  # the same on the map's west edge: solved
+    attacker["missions"] = [{"entry": [[0.0, 10.0], [0.0, 90.0]], "goal": [95.0, 95.0]}]
+    west_edge.write_text(yaml.safe_dump(modified(case_study_dict(), "attacker", attacker)))
+    res = ros.call(solve, SolveSite.Request(site_file=str(west_edge)), timeout=120)
+    assert res.success, res.message
     res = ros.call(solve, SolveSite.Request(site_file=str(CASE)), timeout=120)
     assert res.success, res.message
     assert ros.spin_until(lambda: bool(mounts), timeout=10)
