@@ -11,7 +11,7 @@ from segame_planner.cli import main
 from segame_planner.entries import game_solver
 from segame_planner.model import cumulative_hazard, detection_probability
 from segame_planner.options import SolverOptions
-from segame_planner.site import SiteError, parse_site
+from segame_planner.site import SiteError, bundled_site, load_site, parse_site
 from segame_planner.solution_io import read_solution, solution_to_dict
 from segame_testing.sites import modified
 
@@ -145,3 +145,9 @@ def test_the_solution_file_carries_the_entry_and_region(solved_yard, tmp_path, c
     assert main(["solve", str(bad), "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "attacker.missions[0].entry" in err[0] and "Traceback" not in err[0]
+
+
+def test_the_bundled_site_of_entry_segments():
+    site = load_site(bundled_site("case_study_edges"))
+    assert [m.entry.tolist() for m in site.missions] == [[[0.0, 0.0], [0.0, 100.0]], [[0.0, 0.0], [100.0, 0.0]]]
+    assert all(m.goal_region is not None and m.ends_at(np.array([90.0, 90.0])) for m in site.missions)
