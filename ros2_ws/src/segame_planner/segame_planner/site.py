@@ -104,6 +104,16 @@ class Building:
         return np.linalg.norm(self.edges, axis=1)
 
     @cached_property
+    def _edge_squares(self) -> np.ndarray:
+        """|edge|^2 as a sum of squares: edge_lengths squared differs in its last bits, and those move the iterates."""
+        return np.sum(self.edges * self.edges, axis=-1)
+
+    @cached_property
+    def _arc_lengths(self) -> np.ndarray:
+        """Each edge's length as the difference of its ends' arc lengths (to the last bit what arc_starts holds)."""
+        return np.diff(self.arc_starts)
+
+    @cached_property
     def arc_starts(self) -> np.ndarray:
         """Arc length of each vertex from vertex 0, counter-clockwise, and the perimeter last: (V + 1,) [m]."""
         return np.concatenate([[0.0], np.cumsum(self.edge_lengths)])
@@ -113,13 +123,13 @@ class Building:
         arc length from vertex 0) [m]. A point whose foot falls beyond an edge's ends gets that vertex itself."""
         p = np.asarray(points, dtype=float)
         v, e = self.vertices, self.edges
-        t = np.clip(np.sum((p[..., None, :] - v) * e, axis=-1) / self.edge_lengths ** 2, 0.0, 1.0)  # (..., V)
+        t = np.clip(np.sum((p[..., None, :] - v) * e, axis=-1) / self._edge_squares, 0.0, 1.0)  # (..., V)
         feet = v + t[..., None] * e
         i = np.argmin(np.sum((p[..., None, :] - feet) ** 2, axis=-1), axis=-1)
         foot = np.take_along_axis(feet, i[..., None, None], axis=-2)[..., 0, :]
         ti = np.take_along_axis(t, i[..., None], axis=-1)[..., 0]
         foot = np.where((ti == 0.0)[..., None], v[i], np.where((ti == 1.0)[..., None], v[(i + 1) % len(v)], foot))
-        return foot, i, self.arc_starts[i] + ti * self.edge_lengths[i]
+        return foot, i, self.arc_starts[i] + ti * self._arc_lengths[i]
 
     def boundary_distance(self, points: np.ndarray) -> np.ndarray:
         """Distance of each point to the polygon's edges (inside or out) [m]."""
