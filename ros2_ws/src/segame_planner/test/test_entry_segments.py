@@ -151,3 +151,17 @@ def test_the_bundled_site_of_entry_segments():
     site = load_site(bundled_site("case_study_edges"))
     assert [m.entry.tolist() for m in site.missions] == [[[0.0, 0.0], [0.0, 100.0]], [[0.0, 0.0], [100.0, 0.0]]]
     assert all(m.goal_region is not None and m.ends_at(np.array([90.0, 90.0])) for m in site.missions)
+
+
+def test_occlusion_with_an_entry_is_refused_by_name(tmp_path, capsys):
+    doc = modified(yard_dict({"entry": ENTRY, "goal_region": REGION}), "model.occlusion", True)
+    with pytest.raises(SiteError) as err:
+        GameSolver(parse_site(doc))
+    assert err.value.field == "model.occlusion"
+    site_file = tmp_path / "occluded.yaml"
+    site_file.write_text(yaml.safe_dump(doc))
+    capsys.readouterr()
+    assert main(["solve", str(site_file), "--quiet"]) == 2
+    err_lines = capsys.readouterr().err.strip().splitlines()
+    refusals = [line for line in err_lines if "model.occlusion" in line]
+    assert len(refusals) == 1 and not any("Traceback" in line for line in err_lines)
