@@ -34,6 +34,7 @@ RUNS = [
     ("bench_montecarlo.py", ["--quick", "--trials", "1", "--workers", "1", "--out", "{tmp}/mc.csv",
                              "--schedule-rounds", "1", "--schedule-robust-rounds", "1"], "EXTRAPOLATED from their CPU"),
     ("bench_exploitability.py", ["--robust-rounds", "1"], "robust d_r"),
+    ("bench_trial_cost.py", ["--seeds", "1", "--first-start"], '"status": '),
     ("make_kilometre_site.py", ["--out", "{tmp}/km.yaml"], "wrote"),
     ("bench_schedules.py", ["--sites", "airfield", "--max-rounds", "1", "--restarts", "0", "--robust-rounds", "0"],
      "| airfield | optimised |"),
