@@ -9,6 +9,16 @@ source "$_segame_repo/.venv/bin/activate"
 export AMENT_PREFIX_PATH="$_segame_repo/.venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
 # shellcheck disable=SC1091
 source "$_segame_repo/ros2_ws/install/setup.bash"
+# The ROS wheels' bootstrapper (a .pth of the venv) re-executes every Python start once, to start it again with the
+# ROS libraries on LD_LIBRARY_PATH (some 30 ms of each start). Asked here once for the path it sets, every Python
+# this shell starts begins with that path and the bootstrapper's own mark that it is set, and runs once.
+if [ -z "${_ROS_WHEELS_BOOTSTRAP_COMPLETE:-}" ]; then
+  # shellcheck disable=SC2016
+  if _segame_ld="$(python -c 'import os; print(os.environ.get("LD_LIBRARY_PATH", ""))')"; then
+    export LD_LIBRARY_PATH="$_segame_ld" _ROS_WHEELS_BOOTSTRAP_COMPLETE=1
+  fi
+  unset _segame_ld
+fi
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export SEGAME_INSTALL="$_segame_repo/ros2_ws/install"
 # command-line tools (segame, ptz_calibrate, segame_scenegen, segame_facility) and the nodes installed beside them (planner,
