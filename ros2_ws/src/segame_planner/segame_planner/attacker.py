@@ -18,6 +18,7 @@ import numpy as np
 
 from .clearance import NEAREST_BUILDING_SMOOTHING, nearest_building_bound
 from .model import cumulative_hazard, headings, mounts_of, placement_constants, sensor_constants, sensor_hazard
+from .nlp_cache import kept_functions
 from .site import Site, SiteError, segments_hit_building
 
 ACTIVE_TOLERANCE = 1e-4  # a normalised constraint within this of its bound counts as active [-]
@@ -85,9 +86,28 @@ class AttackerNlp:
     def __init__(self, site: Site, tolerance: float = 1e-8, max_iterations: int = 500,
                  objective_scale: float = 10.0, barrier_start: float = IPOPT_BARRIER_START) -> None:
         self.site = site
+        N = site.mission.steps
+        self.N = N
+        self._terms = occluded_terms(site, "points")
+        # a defender that chooses the schedules: the headings at the steps are parameters too (sensor_parameters)
+        self._schedules = site.schedules.optimise
+        if self._schedules and self._terms is not None:
+            raise SiteError("schedules.optimise", "is not available with occlusion on yet (the closed-form occluded "
+                            "terms take the site's schedules); switch one of them off")
+        arguments = (site, tolerance, max_iterations, objective_scale, barrier_start)
+        functions = (self._functions(*arguments) if self._terms is not None else
+                     kept_functions("attacker", arguments, lambda: self._functions(*arguments)))
+        self._solver, self._kkt = functions["solver"], functions["kkt"]
+        self._n_g = N + (len(checked_point_map(site)[0]) if site.buildings else 0)
+        x0, x1, y0, y1 = site.bounds
+        self._lbx = np.concatenate([np.full(N - 1, x0), np.full(N - 1, y0)])
+        self._ubx = np.concatenate([np.full(N - 1, x1), np.full(N - 1, y1)])
+
+    def _functions(self, site: Site, tolerance: float, max_iterations: int, objective_scale: float,
+                   barrier_start: float) -> dict[str, ca.Function]:
+        """The NLP's CasADi functions: the IPOPT solver and the KKT pieces of `residual`."""
         m = site.mission
         N, M = m.steps, len(site.sensors)
-        self.N = N
         Z = ca.MX.sym("Z", N - 1, 2)
         P = ca.MX.sym("P", M, 2)
         zx = ca.vertcat(m.start[0], Z[:, 0], m.goal[0])
@@ -97,12 +117,6 @@ class AttackerNlp:
         # sight-line term cost 21 ms against 2.4 ms for J, and its graph took 0.6 s to build on the case
         # study; without occlusion the automatic route is the faster (an attacker iteration 1.0 against
         # 1.6 ms: the callbacks' Python overhead, docs/model.md)
-        self._terms = occluded_terms(site, "points")
-        # a defender that chooses the schedules: the headings at the steps are parameters too (sensor_parameters)
-        self._schedules = site.schedules.optimise
-        if self._schedules and self._terms is not None:
-            raise SiteError("schedules.optimise", "is not available with occlusion on yet (the closed-form occluded "
-                            "terms take the site's schedules); switch one of them off")
         Hc, Hs = ca.MX.sym("Hc", M, N), ca.MX.sym("Hs", M, N)
         sensors = ca.vertcat(ca.vec(P), ca.vec(Hc), ca.vec(Hs)) if self._schedules else ca.vec(P)
         J = (path_hazard_expression(zx[:N], zy[:N], P, site, *((Hc, Hs) if self._schedules else ()))
@@ -151,13 +165,9 @@ class AttackerNlp:
         options = ipopt_options(tolerance, max_iterations, barrier_start)
         options["hess_lag"] = ca.Function("attacker_hess_l", [x, p, lam_f, lam_g], [ca.triu(H)])
         options["jac_g"] = ca.Function("attacker_jac_g", [x, p], [g_all, jacobian])
-        self._solver = ca.nlpsol("attacker", "ipopt", {"x": x, "p": p, "f": f, "g": g_all}, options)
-        p = sensors
-        self._n_g = g_all.shape[0]
-        x0, x1, y0, y1 = site.bounds
-        self._lbx = np.concatenate([np.full(N - 1, x0), np.full(N - 1, y0)])
-        self._ubx = np.concatenate([np.full(N - 1, x1), np.full(N - 1, y1)])
-        self._kkt = ca.Function("attacker_kkt", [x, p], [ca.gradient(J, x), g_all, jacobian])
+        solver = ca.nlpsol("attacker", "ipopt", {"x": x, "p": p, "f": f, "g": g_all}, options)
+        kkt = ca.Function("attacker_kkt", [x, sensors], [ca.gradient(J, x), g_all, jacobian])
+        return {"solver": solver, "kkt": kkt}
 
     def _pack(self, path: np.ndarray) -> np.ndarray:
         return path[1:-1].T.ravel()

@@ -31,6 +31,7 @@ from .model import (
     sight_line_visibility_near,
 )
 from .mounts import boundary_gaps, boundary_stationarity, on_boundary
+from .nlp_cache import kept_functions
 from .site import Site
 
 
@@ -145,12 +146,22 @@ class DefenderNlp:
                  objective_scale: float = 10.0) -> None:
         self.site = site
         self.consts = sensor_constants(site)
+        # with occlusion, J and its derivatives come in closed form (hazard_jets.py), as in the attacker
+        self._terms = occluded_terms(site, "sensors")
+        arguments = (site, tolerance, max_iterations, objective_scale)
+        functions = (self._functions(*arguments) if self._terms is not None else
+                     kept_functions("defender", arguments, lambda: self._functions(*arguments)))
+        self._solver, self._grad = functions["solver"], functions["gradient"]
+        self._M = len(site.sensors)
+        self._lbx, self._ubx = placement_bounds(site)
+
+    def _functions(self, site: Site, tolerance: float, max_iterations: int,
+                   objective_scale: float) -> dict[str, ca.Function]:
+        """The NLP's CasADi functions: the IPOPT solver and grad J in the mounts."""
         N, M = site.mission.steps, len(site.sensors)
         X = ca.MX.sym("X", M, 2)
         Zp = ca.MX.sym("Zp", N + 1, 2)
         x = ca.vec(X)
-        # with occlusion, J and its derivatives come in closed form (hazard_jets.py), as in the attacker
-        self._terms = occluded_terms(site, "sensors")
         J = path_hazard_expression(Zp[:N, 0], Zp[:N, 1], X, site) if self._terms is None else self._terms.objective(
             x, ca.vec(Zp))
         R = ca.vertcat(*mount_residuals(X, site))
@@ -164,12 +175,9 @@ class DefenderNlp:
             H = ca.hessian(ca.dot(lam_g, R), x)[0] - (lam_f * objective_scale) * (
                 self._terms.hessian_blocks(x, ca.vec(Zp)) - rho * ca.MX.eye(x.shape[0]))
             options["hess_lag"] = ca.Function("defender_hess_l", [x, p, lam_f, lam_g], [ca.triu(H)])
-        self._solver = ca.nlpsol("defender", "ipopt",
-                                 {"x": x, "p": p, "f": -objective_scale * (J - proximal), "g": R}, options)
-        p = ca.vec(Zp)
-        self._M = M
-        self._lbx, self._ubx = placement_bounds(site)
-        self._grad = ca.Function("defender_grad", [x, p], [ca.gradient(J, x)])
+        solver = ca.nlpsol("defender", "ipopt", {"x": x, "p": p, "f": -objective_scale * (J - proximal), "g": R},
+                           options)
+        return {"solver": solver, "gradient": ca.Function("defender_grad", [x, ca.vec(Zp)], [ca.gradient(J, x)])}
 
     def solve(self, path: np.ndarray, initial_positions: np.ndarray, proximal_weight: float = 0.0) -> NlpResult:
         """Best response from `initial_positions`, ending on the polygon (mounts.on_boundary); proximal_weight > 0
