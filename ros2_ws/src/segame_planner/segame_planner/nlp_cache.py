@@ -4,7 +4,8 @@ building them again.
 Building the attacker and defender NLPs of the case study (their graphs, CasADi's derivatives of them) is about
 0.11 s of CPU of the CLI's 1 s; loading the same functions serialized takes about a third of that. An entry's key
 is a digest of everything the functions are built from: the NLP's kind and arguments (the site among them,
-pickled), the source of this package's modules and CasADi's version, so an entry is never read for anything else.
+pickled), the source of this package's and segame_common's modules (the pan law of the headings is there) and
+CasADi's version, so an entry is never read for anything else.
 Only functions without Python callbacks can be kept (the occluded NLPs' closed-form terms are callbacks).
 
 Where: $SEGAME_NLP_CACHE, or ~/.cache/segame/nlp; SEGAME_NLP_CACHE=off keeps nothing. The KEPT entries used last
@@ -40,11 +41,15 @@ def cache_directory() -> Path | None:
 
 @functools.cache
 def _code_digest() -> bytes:
-    """What the functions' construction depends on besides its arguments: this package's source and CasADi."""
+    """What the functions' construction depends on besides its arguments: the source of this package and of
+    segame_common (the pan law the headings come from, among others), and CasADi's version."""
+    import segame_common
+
     digest = hashlib.sha256(f"{ca.__version__} {sys.version_info[:2]}".encode())
-    for source in sorted(Path(__file__).parent.glob("*.py")):
-        digest.update(source.name.encode())
-        digest.update(source.read_bytes())
+    for package in (Path(__file__).parent, Path(segame_common.__file__).parent):
+        for source in sorted(package.glob("*.py")):
+            digest.update(f"{package.name}/{source.name}".encode())
+            digest.update(source.read_bytes())
     return digest.digest()
 
 

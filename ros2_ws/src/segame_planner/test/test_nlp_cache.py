@@ -1,12 +1,14 @@
 """A site's NLPs kept on disk (nlp_cache.py): a later solver of the same site loads them and answers bit for bit as
 the one that built them; anything else that goes into them (a moved sensor, another tolerance) builds anew; a
-damaged entry is built again; SEGAME_NLP_CACHE=off keeps nothing."""
+damaged entry is built again; SEGAME_NLP_CACHE=off keeps nothing; the key changes with segame_common's pan law."""
+
+from pathlib import Path
 
 import numpy as np
 import pytest
-from segame_planner import attacker, defender
+from segame_planner import attacker, defender, nlp_cache
 from segame_planner.bilevel import GameSolver
-from segame_planner.nlp_cache import CACHE_VARIABLE
+from segame_planner.nlp_cache import CACHE_VARIABLE, entry_key
 from segame_planner.options import SolverOptions
 from segame_planner.site import parse_site
 from segame_testing.sites import modified, tiny_site_dict
@@ -82,3 +84,15 @@ def test_off_keeps_nothing(tmp_path, monkeypatch, builds):
     GameSolver(site(), OPTIONS)
     assert builds == ["AttackerNlp", "DefenderNlp"] * 2
     assert not list(tmp_path.rglob("*.pickle"))
+
+
+def test_the_key_covers_the_pan_law_of_segame_common(monkeypatch):
+    before = entry_key("attacker", ("arguments",))
+    read = Path.read_bytes
+    monkeypatch.setattr(Path, "read_bytes", lambda self: read(self) + (b"#" if self.name == "pan_schedule.py" else b""))
+    nlp_cache._code_digest.cache_clear()
+    try:
+        assert entry_key("attacker", ("arguments",)) != before
+    finally:
+        monkeypatch.undo()
+        nlp_cache._code_digest.cache_clear()
