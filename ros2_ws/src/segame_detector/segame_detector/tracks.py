@@ -57,6 +57,10 @@ STRAIGHT_PASS_BEND = 3.0 * math.sqrt(3.0) / 8.0
 # std of ln(box height / width) counts this many times the std of ln(area): a flapping bird changes its shape more
 # than its size (docs/detector-tuning.md has the replays behind this and every TrackerConfig value)
 ASPECT_WEIGHT = 2.0
+# [frames at stream_time.REFERENCE_INTERVAL] the stream time of blob shapes the flapping cue reads (its window in
+# stream time, as every window of the detector), and the fewest shapes it judges
+FLAP_MEMORY = 20
+FLAP_MIN_SHAPES = 5
 BLOB_RIM = 1.5  # [px] sqrt(blob area) - target span, measured on rendered H.264 clips at 2-5 px spans
 
 
@@ -538,11 +542,14 @@ class Tracker:
         speed_term = 1.0 if crossing <= limit else math.exp(-(crossing - limit) / (0.5 * limit))
         flap = 0.0
         early = max(0, c.settle_hits - (track.shape_count - len(track.log_sizes)))
-        silhouettes, aspects = list(track.log_silhouettes)[early:], list(track.log_aspects)[early:]
-        if len(silhouettes) >= 5:
+        # the shapes of the last FLAP_MEMORY reference frames of stream time: at a third of the frames a step in the
+        # drone's contrast (a cloud's edge behind it) would hold the cue for three times as long
+        kept = self.clock.frames(FLAP_MEMORY, FLAP_MIN_SHAPES)
+        silhouettes, aspects = list(track.log_silhouettes)[early:][-kept:], list(track.log_aspects)[early:][-kept:]
+        if len(silhouettes) >= FLAP_MIN_SHAPES:
             swing = _std(silhouettes)
             if track.sky_rate < c.silhouette_min_rate:  # still: its background stays, its foreground counts too
-                swing = max(swing, 2.0 * _std(list(track.log_sizes)[early:]))  # ln(span^2)
+                swing = max(swing, 2.0 * _std(list(track.log_sizes)[early:][-kept:]))  # ln(span^2)
             flap = max(swing, _std(aspects) * ASPECT_WEIGHT)  # wings
         track.flap = flap
         flap_term = 1.0 if flap <= c.flap_limit else math.exp(-(flap - c.flap_limit) / 0.15)

@@ -218,3 +218,20 @@ def test_a_slow_stream_lets_a_change_extend_a_track_seen_as_long_in_stream_time(
     after_2_frames = lambda k: k >= 2  # noqa: E731
     assert not run([(5, 5)], rate=0.02, fps=3.0, seconds=6.0, since=0.0, within_change=after_2_frames,
                    config=config)
+
+
+
+def test_a_slow_stream_forgets_a_swing_of_the_image_in_the_same_stream_time():
+    # the first 4 s swing (6 and 45 px silhouettes in turn), then the image holds still; judged at 15 fps and at
+    # 3 fps (a loaded machine), the flapping cue forgets the swing in the same stream time, so the slow stream reports
+    # within a frame or so of the fast one (a cue over its last 20 blobs holds them 6.7 s at 3 fps). The 3 s holds
+    # keep either stream from being reported before its cue has judged the swing
+    config = TrackerConfig(acquire_time=3.0, steady_acquire_time=3.0)
+    times = {}
+    for fps in (15.0, 3.0):
+        first: list = []
+        swing = [(3, 3), (8, 8)] * round(2 * fps)
+        assert run([(5, 5)], rate=0.02, fps=fps, seconds=16.0, opening=swing, first=first, since=0.0, config=config)
+        times[fps] = first[0]
+    assert 4.0 + 3.0 < times[15.0] <= 10.0, times
+    assert times[3.0] <= times[15.0] + 1.0 / 3.0 + 1e-9, times
