@@ -89,7 +89,8 @@ class SimNode(Node):
         self.problems: dict[str, str] = {}  # input -> its newest problem; good input of that kind clears it
         self.plan_id = ""
         limits = FlightLimits(max_speed=p("max_speed") or self.world.max_speed, max_accel=p("max_accel"),
-                              wind=(p("wind_x"), p("wind_y")), gust=p("gust"), seed=p("seed"))
+                              wind=(p("wind_x"), p("wind_y")), gust=p("gust"), seed=p("seed"),
+                              drawn_from_launch=p("drone_from_launch"))
         start = self._now()
         path = self._initial_path(p("path_source"), start)
         # the drone as this node decides it; every camera process and the truth process fly a copy told the same
@@ -156,6 +157,9 @@ class SimNode(Node):
         self.declare_parameter("wind_y", 0.0, settable(_float("mean wind north [m/s] (a set starts a new flight)",
                                                               -30.0, 30.0)))
         self.declare_parameter("gust", FlightLimits.gust, _float("gust amplitude [m/s]", 0.0, 30.0))
+        self.declare_parameter("drone_from_launch", False, text(
+            "draw the drone from its path's launch on (before it, it waits out of every camera's view, Odometry still "
+            "at the path's first point); false = it holds the first point in view"))
         self.declare_parameter("truth_rate", 50.0, _float("Odometry rate [Hz]", 50.0, 1000.0))
         self.declare_parameter("truth_log_dir", "", settable(text(
             "one truth CSV per camera here; '' = none. Setting it, seed, wind_x or wind_y at runtime starts a new "

@@ -80,3 +80,22 @@ def test_a_drone_copy_starts_the_next_flight_from_its_path_as_a_fresh_flight():
     fresh = Flight(nxt, limits)
     for t in (199.0, 203.5, 212.0):
         np.testing.assert_allclose(drone.flight.state(t)[0], fresh.state(t)[0], atol=1e-12)
+
+
+def test_a_drone_drawn_from_launch_is_in_no_frame_before_its_launch_and_holds_its_start_otherwise():
+    """A trial's drone takes off at its launch: before it, no camera draws it (a drone held in view would be learnt
+    into the background and leave its ghost where it starts); by default it holds the path's first point."""
+    path = TimedPath(np.array([100.0, 110.0]), np.array([[0.0, 0.0, 3.0], [10.0, 0.0, 3.0]]))
+    held = DroneCopy(FlightLimits(), Flight(path, FlightLimits()))
+    np.testing.assert_allclose(held.drone_at(90.0).position, [0.0, 0.0, 3.0])
+    limits = FlightLimits(drawn_from_launch=True)
+    drawn = DroneCopy(limits, Flight(path, limits))
+    assert drawn.drone_at(99.99) is None
+    np.testing.assert_allclose(drawn.drone_at(100.0).position, [0.0, 0.0, 3.0], atol=1e-9)
+    nxt = TimedPath(np.array([200.0, 210.0]), np.array([[-5.0, 4.0, 3.0], [5.0, 4.0, 3.0]]))
+    drawn.new_flight(limits)
+    drawn.tell(nxt, 150.0)  # the next flight's path, told before its launch
+    assert drawn.drone_at(199.0) is None
+    assert drawn.drone_at(205.0) is not None
+    drawn.tell(TimedPath(np.array([206.0, 216.0]), np.array([[0.0, 4.0, 3.0], [9.0, 4.0, 3.0]])), 206.0)
+    assert drawn.drone_at(207.0) is not None  # a new plan mid-flight: the drone flies on, in view

@@ -215,7 +215,7 @@ class TrialRunner:
             "site_file": str(self.site_file), "credentials_file": str(self.credentials), "path_source": "plan",
             "seed": int(draw.clutter_seed), "wind_x": float(draw.wind[0]), "wind_y": float(draw.wind[1]),
             "video_width": s.width, "video_height": s.height, "video_fps": float(s.fps), "video_hfov": float(s.hfov),
-            "altitude": float(s.altitude), "truth_log_dir": str(folder / "truth"),
+            "altitude": float(s.altitude), "truth_log_dir": str(folder / "truth"), "drone_from_launch": True,
             "cameras_file": str(folder / "cameras.yaml"), "cameras": list(self.cameras),
             "camera_homes": [f"{sid}={home!r}" for sid, home in self.homes.items()] or [""]})
         extra = list(s.extra_nodes)

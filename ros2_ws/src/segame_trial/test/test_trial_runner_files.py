@@ -1,6 +1,6 @@
 """A flight's nodes start in the flight's own folder, so every file its parameters name must be found from there:
 `segame trial path/to/site.yaml` given relative to the caller's folder once failed every flight (`plan exited
-with code 2`)."""
+with code 2`). And what a flight's files tell its sim beyond the flight's draw."""
 
 from pathlib import Path
 
@@ -32,3 +32,19 @@ def test_a_relative_site_path_reaches_the_flights_nodes_as_one_they_can_open(tmp
         (site_file,) = {v["site_file"] for v in params.values() for v in [v["ros__parameters"]]}
         assert Path(site_file).is_absolute(), name
         assert Path(site_file).samefile(tmp_path / "short_trial.yaml"), name
+
+
+def test_a_flights_drone_is_drawn_from_its_launch(tmp_path):
+    """The model counts from the launch; a drone held in view before it is learnt into the background, and the ghost
+    it leaves at its start kept the detector from confirming a 2.6 s crossing (docs/trial.md)."""
+    write_site(tmp_path)
+    site = load_site(tmp_path / "short_trial.yaml")
+    write_solution(site, tmp_path / "solution.json")
+    runner = TrialRunner(site, tmp_path / "short_trial.yaml", scenario_pairs(site, tmp_path / "solution.json"),
+                         tmp_path / "out", FlightSettings(record=False))
+    try:
+        runner._prepare(draw_flight(0, 0, 0), launch=1.9e9)
+    finally:
+        runner.close()
+    sim = yaml.safe_load(next((tmp_path / "out").rglob("sim.yaml")).read_text())
+    assert sim["/**"]["ros__parameters"]["drone_from_launch"] is True

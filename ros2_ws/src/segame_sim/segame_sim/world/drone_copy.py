@@ -50,6 +50,8 @@ class DroneCopy:
         """The drone to draw at `t` [s]: its position and its heading along its velocity."""
         if self.flight is None:
             return None
+        if self.limits.drawn_from_launch and isinstance(self.flight, Flight) and t < self.flight.launch:
+            return None
         p, v = self.flight.state(t)
         yaw = math.atan2(v[1], v[0]) if np.hypot(v[0], v[1]) > HEADING_MIN_SPEED else 0.0
         return Drone(p, yaw)

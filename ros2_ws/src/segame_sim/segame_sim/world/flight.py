@@ -40,6 +40,9 @@ class FlightLimits:
     wind: tuple[float, float] = (0.0, 0.0)  # [m/s] mean wind (x, y)
     gust: float = 0.0  # [m/s] gust amplitude
     seed: int = 0
+    # the drone is drawn from its first path's launch on: before it, it waits out of every camera's view (as a trial's
+    # drone takes off at its launch, where the detection model starts counting); else it holds the path's first point
+    drawn_from_launch: bool = False
 
 
 @dataclass(frozen=True)
@@ -127,6 +130,11 @@ class Flight:
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
         self._lock = threading.Lock()
+
+    @property
+    def launch(self) -> float:
+        """[s] the first path's first instant (the launch)."""
+        return self._epoch
 
     def set_path(self, path: TimedPath, at: float | None = None) -> None:
         """A new reference (a new plan, a new setpoint); the vehicle flies on from where it is. With `at` [s] the
