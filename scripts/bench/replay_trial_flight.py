@@ -69,7 +69,8 @@ def main() -> None:
     ap.add_argument("--to", dest="t1", type=float, default=1e9)
     ap.add_argument("--pan", choices=("true", "log"), default="true")
     ap.add_argument("--no-codec", action="store_true")
-    ap.add_argument("--from-launch", action="store_true", help="no drone drawn before the plan's launch")
+    ap.add_argument("--from-launch", action="store_true", help="no drone drawn before the plan's launch (as the sim "
+                    "does where the flight's sim.yaml sets drone_from_launch)")
     ap.add_argument("--every", type=int, default=1, help="judge every N-th frame only (a reader that keeps up with "
                     "1/N of the stream, as on a loaded machine)")
     ap.add_argument("--quiet", action="store_true", help="the summary only")
@@ -89,6 +90,7 @@ def main() -> None:
     plan = json.loads((folder / "plan.json").read_text())
     sim = yaml.safe_load((folder / "sim.yaml").read_text())["/**"]["ros__parameters"]
     launch = plan["launch_time"]
+    from_launch = args.from_launch or bool(sim.get("drone_from_launch", False))
     world = load_world(sim["site_file"])
     clutter = world.clutter(int(sim["seed"]))
     frames = read_frames(folder / "truth" / f"{args.camera}.csv")[::args.every]
@@ -118,7 +120,7 @@ def main() -> None:
         position = np.array([np.interp(t, times, positions[:, i]) for i in range(3)])
         step = np.array([np.interp(t + 0.05, times, positions[:, i]) for i in range(2)]) - position[:2]
         drone = Drone(position, math.atan2(step[1], step[0]) if np.hypot(*step) > 1e-4 else 0.0)
-        if args.from_launch and t < launch:
+        if from_launch and t < launch:
             drone = None
         rate = 0.0 if prev_t is None or t <= prev_t else (yaw - prev_yaw) / (t - prev_t)
         cam = PinholeCamera(width, height, hfov, mount, yaw, 0.0)
