@@ -97,6 +97,31 @@ def detector_counts(ros) -> dict[str, int]:
     return counts
 
 
+def dump(folder: Path, odometry: list, camera_truth: list, sightings: list, received: list) -> None:
+    """The phase's records as CSV in `folder`: each sighting (stamp, bearing, track, pan at capture, error against
+    Odometry truth at its stamp [deg], wall-clock arrival), each frame's CameraTruth, each Odometry sample."""
+    folder.mkdir(parents=True, exist_ok=True)
+    times = [seconds_of(m.header.stamp) for m in odometry]
+    with (folder / "sightings.csv").open("w") as f:
+        f.write("stamp,bearing_deg,track,pan_at_capture_deg,error_deg,received\n")
+        for (t, bearing, track, pan), arrived in zip(sightings, received, strict=True):
+            i = min(max(bisect.bisect_left(times, t), 1), len(times) - 1)
+            a, b = odometry[i - 1].pose.pose.position, odometry[i].pose.pose.position
+            k = (t - times[i - 1]) / max(times[i] - times[i - 1], 1e-9)
+            truth = math.atan2(a.y + k * (b.y - a.y) - MOUNT[1], a.x + k * (b.x - a.x) - MOUNT[0])
+            error = math.degrees((bearing - truth + math.pi) % (2 * math.pi) - math.pi)
+            f.write(f"{t:.6f},{math.degrees(bearing):.4f},{track},{math.degrees(pan):.4f},{error:.4f},{arrived:.6f}\n")
+    with (folder / "camera_truth.csv").open("w") as f:
+        f.write("stamp,stream,frame,pan_deg,status,u,v\n")
+        for m in camera_truth:
+            f.write(f"{seconds_of(m.header.stamp):.6f},{m.stream},{m.frame},{math.degrees(m.pan):.4f},{m.status},"
+                    f"{m.u:.3f},{m.v:.3f}\n")
+    with (folder / "odometry.csv").open("w") as f:
+        f.write("stamp,x,y\n")
+        for t, m in zip(times, odometry, strict=True):
+            f.write(f"{t:.6f},{m.pose.pose.position.x:.4f},{m.pose.pose.position.y:.4f}\n")
+
+
 def phase(args, loaded: bool) -> None:
     stop = multiprocessing.Event()
     hogs = [multiprocessing.Process(target=busy, args=(stop,), daemon=True) for _ in range(args.load if loaded else 0)]
@@ -104,6 +129,7 @@ def phase(args, loaded: bool) -> None:
         hog.start()
     sightings: list[tuple[float, float, int, float]] = []  # stamp, bearing, track, pan at capture
     delays: list[float] = []
+    received: list[float] = []  # [s] wall clock when each sighting arrived
     with tempfile.TemporaryDirectory(prefix="bench_bearing_") as tmpdir:
         tmp = Path(tmpdir)
         procs, ros = NodeProcesses(tmp), RosTestNode("bench_bearing_load")
@@ -132,17 +158,22 @@ def phase(args, loaded: bool) -> None:
                 delays.append(time.time() - seconds_of(msg.header.stamp))
                 sightings.extend((seconds_of(s.header.stamp), s.bearing, s.track_id, s.pan_at_capture)
                                  for s in msg.sightings)
+                received.extend(time.time() for _ in msg.sightings)
 
             ros.node.create_subscription(SightingArray, "/segame/sightings", on_sightings, EVENT_QOS)
             counts = detector_counts(ros)
             ros.spin_until(lambda: False, timeout=args.warm_up)
             sightings.clear()
             delays.clear()
+            received.clear()
             before = dict(counts)
             ros.spin_until(lambda: False, timeout=args.seconds)
             counted = {k: counts.get(k, 0) - before.get(k, 0) for k in COUNTS}
             errors = bearing_error(list(odometry), sightings)
             pans = pan_error(list(camera_truth), sightings)
+            if args.dump:
+                dump(Path(args.dump) / ("loaded" if loaded else "idle"), list(odometry), list(camera_truth),
+                     sightings, received)
         finally:
             ros.close()
             procs.stop_all()
@@ -169,6 +200,7 @@ def main() -> None:
                     help="busy processes in the loaded phase (0: no loaded phase)")
     ap.add_argument("--warm-up", type=float, default=12.0,
                     help="[s] per phase before the figures start: discovery, the driver's login, the first frames")
+    ap.add_argument("--dump", default="", help="write each phase's sightings, CameraTruth and Odometry as CSV here")
     args = ap.parse_args()
     print(f"{args.input}, 640x360 at 15 fps, {args.seconds:g} s per phase, {os.cpu_count()} cores")
     phase(args, loaded=False)
