@@ -543,7 +543,7 @@ class Tracker:
         flap = 0.0
         early = max(0, c.settle_hits - (track.shape_count - len(track.log_sizes)))
         # the shapes of the last FLAP_MEMORY reference frames of stream time: at a third of the frames a step in the
-        # drone's contrast (a cloud's edge behind it) would hold the cue for three times as long
+        # drone's contrast (a dark crown passing behind it) would hold the cue three times as long
         kept = self.clock.frames(FLAP_MEMORY, FLAP_MIN_SHAPES)
         silhouettes, aspects = list(track.log_silhouettes)[early:][-kept:], list(track.log_aspects)[early:][-kept:]
         if len(silhouettes) >= FLAP_MIN_SHAPES:

@@ -220,7 +220,6 @@ def test_a_slow_stream_lets_a_change_extend_a_track_seen_as_long_in_stream_time(
                    config=config)
 
 
-
 def test_a_slow_stream_forgets_a_swing_of_the_image_in_the_same_stream_time():
     # the first 4 s swing (6 and 45 px silhouettes in turn), then the image holds still; judged at 15 fps and at
     # 3 fps (a loaded machine), the flapping cue forgets the swing in the same stream time, so the slow stream reports
