@@ -77,6 +77,23 @@ def test_the_short_trials_bags_rescore_to_its_live_figures(short_trial, short_tr
     assert sorted(int(bag) for _, bag in rows) == sorted(r["sightings"] for r in records), proc.stdout
 
 
+def test_a_recorded_flight_replays_through_the_detector(short_trial):
+    """scripts/bench/replay_trial_flight.py draws the flight with the most live sightings again from its bag and
+    truth CSV and judges it offline: the frames are there and the detector finds the drone in them too."""
+    records = [json.loads(line) for line in (short_trial.out / "records.jsonl").read_text().splitlines()]
+    best = max(records, key=lambda r: r["sightings"])
+    assert best["sightings"] >= 3, records
+    from segame_trial.run import flight_folder
+
+    flight = flight_folder(short_trial.out, best["scenario"], best["flight"]).name
+    proc = subprocess.run(["python", str(Path(__file__).parents[1] / "scripts/bench/replay_trial_flight.py"),
+                           str(short_trial.out), flight, "--quiet"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr[-2000:]
+    summary = [line for line in proc.stdout.splitlines() if line.startswith("frames ")]
+    frames, sightings = (int(w.strip(",")) for w in summary[-1].split()[1::2])
+    assert frames > 20 and sightings >= 1, proc.stdout[-2000:]
+
+
 def processes_naming(text: str, but: int) -> set[int]:
     """Pids of the processes whose command line names `text` (the trial's folder: each node's params file is in
     it), other than `but`."""
