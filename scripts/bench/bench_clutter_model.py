@@ -8,9 +8,9 @@ replayed with the clutter classifier (the shipped model, or --model FILE) or wit
 
 Prints, per source and over both: encounters (>= 1 s at >= 4 px in view) first sighted within 3 s, frame
 recall where the drone spans >= 4 px, false tracks per hour over the clutter clips (and those in the encounter
-clips), bearing error RMS. The held-out split runs only with --held-out-ok (the lead's decision, written down in
-docs/data-splits.md). --quick records one 4 s sim pass at 320x180 into a temporary folder and scores it (the
-smoke test).
+clips), bearing error RMS; and each clip's own line (an encounter's first sighting, its frame recall). The
+held-out split runs only with --held-out-ok (the lead's decision, written down in docs/data-splits.md). --quick
+records one 4 s sim pass at 320x180 into a temporary folder and scores it (the smoke test).
 """
 
 from __future__ import annotations
@@ -26,7 +26,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from segame_detector.clutter_model import DEFAULT_MODEL, load_clutter_model  # noqa: E402
 from segame_detector.proposal_log import read_log  # noqa: E402
-from segame_detector.replay import Totals, evaluate  # noqa: E402
+from segame_detector.replay import Totals, replay  # noqa: E402
+from segame_detector.scoring import score  # noqa: E402
 from segame_detector.tracks import TrackerConfig  # noqa: E402
 from segame_testing.splits import held_out_refusal  # noqa: E402
 
@@ -78,13 +79,18 @@ def main() -> int:
     config = tracker_config(args.tracker, model.card if model else None)
     what = "hand-set cues" if model is None else f"clutter model {args.model or DEFAULT_MODEL.name}"
     print(f"split {args.split if not args.quick else 'quick'}; {what}; {len(logs)} logs")
-    groups = defaultdict(list)
-    for log in logs:
-        groups[log.about["source"]].append(log)
+    groups, total = defaultdict(list), Totals()
+    for log in logs:  # each log replayed once
+        s = score(log.truth, replay(log, config, model).sightings)
+        groups[log.about["source"]].append((log.about, s))
+        total.add(s, log.about.get("kind") == "clutter")
     for source, group in sorted(groups.items()):
-        seeds = ", ".join(f"{g.about['kind'][0]}{g.about['seed']}" for g in group)
-        print(f"  {source} ({seeds}): {evaluate(group, config, model).line()}")
-    total = evaluate(logs, config, model) if logs else Totals()
+        totals = Totals()
+        for about, s in group:
+            totals.add(s, about.get("kind") == "clutter")
+            print(f"    {source} {about['kind']} {about['seed']}: {s}")
+        seeds = ", ".join(f"{about['kind'][0]}{about['seed']}" for about, _ in group)
+        print(f"  {source} ({seeds}): {totals.line()}")
     print(f"both sources: {total.line()}")
     return 0
 

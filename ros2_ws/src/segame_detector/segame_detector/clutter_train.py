@@ -28,7 +28,7 @@ from .replay import Replay, Totals, replay, rule_sightings
 from .scoring import score
 from .tracks import TrackerConfig
 
-RULES = [(p, n) for p in (0.5, 0.7, 0.85, 0.95) for n in (1, 3, 6)]  # (acquire_probability, acquire_frames)
+RULES = [(p, n) for p in (0.3, 0.5, 0.7, 0.85, 0.95) for n in (1, 3, 6, 10)]  # (acquire_probability, acquire_frames)
 
 
 MAX_CLUTTER_PER_CLIP = 3000  # clutter examples kept per clip (drawn with the seed): the fit's cost stays bounded
@@ -131,12 +131,13 @@ def export(kind: str, model, calibration: dict, card: dict) -> dict:
 
 def objective(t: Totals) -> float:
     """What the choice on validation maximises: the two recall floors' shares less half the false tracks per
-    hour of clutter, then (a tie-break for validation clips without an encounter) the drone's sightings at any
-    size, 1e-4 each (stated on the card)."""
+    hour of clutter and 0.02 for each false track in the encounter clips (other things than the drone reported
+    beside it), then (a tie-break for validation clips without an encounter) the drone's sightings at any size,
+    1e-4 each (stated on the card)."""
     enc = 0.0 if math.isnan(t.encounter_share) else t.encounter_share
     recall = 0.0 if math.isnan(t.recall) else t.recall
     fph = 0.0 if math.isnan(t.false_per_hour) else t.false_per_hour
-    return enc + recall - 0.5 * fph + 1e-4 * t.matched
+    return enc + recall - 0.5 * fph - 0.02 * t.false_tracks_encounter + 1e-4 * t.matched
 
 
 def describe(logs: list[ProposalLog]) -> dict:
@@ -187,8 +188,8 @@ def train(train_logs: list[ProposalLog], val_logs: list[ProposalLog], seed: int,
         "trained_by": "segame detect-train", "seed": seed,
         "fitted_on": {"split": "train", "clips": describe(train_logs)},
         "chosen_on": {"split": "validation", "clips": describe(val_logs),
-                      "objective": "encounters share + frame recall - 0.5 x false tracks per clutter hour + 1e-4 x "
-                                   "the drone's sightings"},
+                      "objective": "encounters share + frame recall - 0.5 x false tracks per clutter hour - 0.02 x "
+                                   "false tracks in the encounter clips + 1e-4 x the drone's sightings"},
         "examples": {"total": int(len(y)), "drone": int(y.sum())},
         "choice": {"kind": kind, "acquire_probability": acquire_p, "acquire_frames": frames,
                    "keep_probability": min(0.3, acquire_p)},

@@ -268,8 +268,8 @@ def add_detect_parser(sub) -> None:
     d.add_argument("--fps", type=float, default=0.0, help="frame rate when the container's is missing or wrong")
     d.add_argument("--truth", help="score the sightings against this truth CSV (time_s, bearing_rad, "
                    "elevation_rad, u_px, v_px, span_px, in_view; docs/detector.md)")
-    d.add_argument("--clutter-model", default="none", metavar="FILE", help="clutter classifier model (JSON; '': "
-                   "the one shipped with segame_detector; none, the default: the hand-set track cues)")
+    d.add_argument("--clutter-model", default="", metavar="FILE", help="clutter classifier model (JSON; '', the "
+                   "default: the one shipped with segame_detector; none: the hand-set track cues)")
     d.add_argument("--no-pan-check", action="store_true", help="skip checking the pan log against the video")
     d.add_argument("--progress", type=float, default=10.0, metavar="SECONDS",
                    help="progress to stderr: a bar on a terminal, else a line every SECONDS (0: none)")

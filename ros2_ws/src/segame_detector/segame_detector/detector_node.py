@@ -160,7 +160,7 @@ class DetectorNode(Node):
         self.declare_parameter("mount.z", 0.0, f("camera height [m]", -1e3, 1e4))
         self.declare_parameter("frame_id", "map", d("frame of the bearings (REP 105)"))
         defaults = TrackerConfig()
-        self.declare_parameter("clutter_model_file", "none", d("clutter classifier model (JSON, docs/detector.md); "
+        self.declare_parameter("clutter_model_file", "", d("clutter classifier model (JSON, docs/detector.md); "
                                                                "'' = the one shipped, none = the hand-set cues"))
         self.declare_parameter("acquire_frames", defaults.acquire_frames, read_only_int(
             "with the clutter model: successive frames at acquire_probability before a first report", 1, 100))

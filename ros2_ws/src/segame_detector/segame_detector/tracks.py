@@ -142,10 +142,10 @@ class TrackerConfig:
     # drone, and it replaces the cues and gates above (flapping, flock, holds, span, aspect, fill): a confirmed
     # track is first reported once its probability has reached `acquire_probability` in `acquire_frames`
     # successive scored frames (frames at stream_time.REFERENCE_INTERVAL: at another rate those of the same stream
-    # time, at least one), then while it keeps `keep_probability` (docs/detector-tuning.md: chosen on the
-    # validation split)
-    acquire_probability: float = 0.5
-    acquire_frames: int = 2
+    # time, at least one), then while it keeps `keep_probability`: the rule `segame detect-train` chose on the
+    # validation split for the shipped model (its card, models/clutter_model.md)
+    acquire_probability: float = 0.7
+    acquire_frames: int = 10
     keep_probability: float = 0.3
 
 

@@ -3,12 +3,16 @@ one line naming it, the shipped model is the one its card describes, and the tra
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 from segame_detector.background import Proposal
 from segame_detector.clutter_model import DEFAULT_MODEL, FEATURES, ClutterModel, ModelFile, load_clutter_model
 from segame_detector.clutter_train import candidates, export, fit_weighted
+from segame_detector.proposal_log import read_log
+from segame_detector.replay import replay
+from segame_detector.scoring import score
 from segame_detector.tracks import Measurement, Tracker, TrackerConfig
 
 FOCAL = 674.0
@@ -108,3 +112,25 @@ def test_the_tracker_reports_what_the_model_calls_the_drone_and_not_what_it_call
     steady = first_report(lambda k: True)
     assert steady is not None and math.isclose(steady, 11 / 15.0)  # at its confirmation (hit 12): held since birth
     assert first_report(lambda k: k % 5 != 4) is None
+
+
+# segame_scenegen train encounter 5 (its proposal log, record_proposals.py), cut down to the proposals within
+# 100 px of the drone: a 4-10 px drone whose blurred image swings in shape, which the hand-set flapping cue calls a bird
+SCENEGEN_TRAIN_DRONE = Path(__file__).with_name("data") / "scenegen_train_encounter_5_near_drone.npz"
+
+
+def test_the_shipped_model_reports_a_recorded_scenegen_train_drone_that_the_hand_set_cues_throw_away():
+    log = read_log(SCENEGEN_TRAIN_DRONE)
+    assert log.about == {**log.about, "source": "segame_scenegen", "split": "train", "seed": 5}
+    hand_set = score(log.truth, replay(log, TrackerConfig()).sightings)
+    assert hand_set.eligible_frames > 50 and hand_set.recalled_frames == 0  # the old decision: never reported
+    shipped = score(log.truth, replay(log, TrackerConfig(), load_clutter_model(DEFAULT_MODEL)).sightings)
+    assert shipped.first_sighted == shipped.encounters == 1
+    assert shipped.recalled_frames >= 0.25 * shipped.eligible_frames and shipped.false_tracks == 0
+
+
+def test_the_tracker_defaults_are_the_shipped_models_reporting_rule():
+    """One reporting rule: the one the trainer chose on validation for the shipped model (its card)."""
+    choice, config = load_clutter_model(DEFAULT_MODEL).card["choice"], TrackerConfig()
+    assert (config.acquire_probability, config.acquire_frames, config.keep_probability) == (
+        choice["acquire_probability"], choice["acquire_frames"], choice["keep_probability"])
