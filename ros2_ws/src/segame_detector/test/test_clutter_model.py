@@ -115,7 +115,8 @@ def test_the_tracker_reports_what_the_model_calls_the_drone_and_not_what_it_call
 
 
 # segame_scenegen train encounter 5 (its proposal log, record_proposals.py), cut down to the proposals within
-# 100 px of the drone: a 4-10 px drone whose blurred image swings in shape, which the hand-set flapping cue calls a bird
+# 100 px of the drone: a drone of 4-10 px in most frames whose blurred image swings in shape; the hand-set flapping
+# cue stops it in 44 of its 63 frames >= 4 px (scripts/bench/diagnose_cues.py on this file), the confirmation in 13
 SCENEGEN_TRAIN_DRONE = Path(__file__).with_name("data") / "scenegen_train_encounter_5_near_drone.npz"
 
 
