@@ -6,7 +6,9 @@
 
 TREE is any checkout or `git archive` of the project (older ones too: the study's configuration without the
 chosen sweeps where it has them), so two trees can run side by side on the same seeds. --first-start solves only
-the first start of Alg. 1 (no restart, no descent) of each seed's site and prints how it ended.
+the first start of Alg. 1 (no restart, no descent) of each seed's site and prints how it ended; --trace adds one
+line per round of it: J_A, J_D, both residuals and the mount that moved furthest (its building, arc length along
+the perimeter before and after, and the building's vertex arc lengths), which shows where an alternation cycles.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import segame_planner
 from segame_planner.bilevel import GameSolver
 from segame_planner.montecarlo.runner import StudyConfig, run_trial
@@ -28,10 +31,30 @@ def seed_list(text: str) -> list[int]:
     return list(range(int(first), int(last or first) + 1))
 
 
+class TracingSolver(GameSolver):
+    """Alg. 1 printing each round's largest mount move (--trace)."""
+
+    def play_round(self, run, path, positions, **kw):
+        played = super().play_round(run, path, positions, **kw)
+        moves = np.linalg.norm(played.positions - positions, axis=1)
+        j = int(np.argmax(moves))
+        building = self.site.building(self.site.sensors[j].building)
+        arcs = [float(building.nearest_on_boundary(p[j])[2]) for p in (positions, played.positions)]
+        r = played.record
+        print(json.dumps({"round": r.round, "rho": kw.get("defender_rho", 0.0), "J_A": round(r.attacker_value, 6),
+                          "J_D": round(r.defender_value, 6), "res_A": f"{r.attacker_residual:.2e}",
+                          "res_D": f"{r.defender_residual:.2e}", "move_m": round(float(moves[j]), 3),
+                          "sensor": self.site.sensors[j].id, "building": building.id,
+                          "arc_m": [round(a, 3) for a in arcs],
+                          "vertices_m": [round(float(a), 2) for a in building.arc_starts[:-1]]}), flush=True)
+        return played
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", default="0-7")
     ap.add_argument("--first-start", action="store_true")
+    ap.add_argument("--trace", action="store_true", help="with --first-start: one line per round")
     args = ap.parse_args()
     fields = StudyConfig.__dataclass_fields__
     config = StudyConfig(**({"schedule_rounds": 0} if "schedule_rounds" in fields else {}))
@@ -40,7 +63,8 @@ def main() -> None:
         t0 = time.process_time()
         if args.first_start:
             options = replace(config.options(seed), max_reinitializations=0, descent_rounds=0)
-            sol = GameSolver(scenario(seed, config.ranges), options).solve()
+            solver = TracingSolver if args.trace else GameSolver
+            sol = solver(scenario(seed, config.ranges), options).solve()
             out = {"status": sol.status, "rounds": sol.rounds}
         else:
             record = run_trial(seed, config)

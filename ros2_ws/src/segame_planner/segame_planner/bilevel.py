@@ -207,14 +207,18 @@ class GameSolver:
         seen = [positions.copy()]
         residual_trace: list[float] = []
         rho = 0.0  # proximal damping weight [1/m^2], raised when the rounds oscillate
+        standing = False  # the defender's last answer left the placement where it was
         best: SecurityLevel | None = None
         text = ""
         for k in range(1, o.max_rounds + 1):
             if k > 1 and self.no_new_round():
                 return StartOutcome(None, best, k - 1, MAX_ROUNDS,
                                     f"{self.stop_reason()} before round {k} of start {restart}", path, positions)
-            rnd = self.play_round(run, path, positions, restart=restart, round_index=k, attacker_rho=rho,
-                                  defender_rho=rho, first_round=scan_first and k == 1)
+            # against a placement that stood still the attacker's damping only slows its answer (a proximal-point
+            # iteration to its own best response): it answers undamped
+            rnd = self.play_round(run, path, positions, restart=restart, round_index=k,
+                                  attacker_rho=0.0 if standing else rho, defender_rho=rho,
+                                  first_round=scan_first and k == 1)
             if not rnd.attacker_ok:
                 text = f"attacker NLP: {rnd.attacker.status}"
             if not rnd.defender.success:
@@ -224,10 +228,15 @@ class GameSolver:
             path, positions = rnd.path, rnd.positions
             if rnd.converged(o.tolerance):
                 return StartOutcome(rnd, best, k, CONVERGED, text, path, positions)
-            if any(np.max(np.abs(positions - old)) < o.cycle_tolerance for old in seen[:-1]):
-                return StartOutcome(None, best, k, LIMIT_CYCLE, f"placement revisited at round {k} of start {restart}",
-                                    path, positions)
-            seen.append(positions.copy())
+            standing = bool(np.max(np.abs(positions - seen[-1])) < o.cycle_tolerance)
+            if not standing:
+                # a placement the defender left and came back to is a cycle; one it stays at is not: on the
+                # polygon a mount held at a vertex (or by a rule) answers nearby paths with the same point,
+                # and the attacker's answers to a placement that stands still still converge
+                if any(np.max(np.abs(positions - old)) < o.cycle_tolerance for old in seen[:-1]):
+                    return StartOutcome(None, best, k, LIMIT_CYCLE,
+                                        f"placement revisited at round {k} of start {restart}", path, positions)
+                seen.append(positions.copy())
             residual_trace.append(rnd.record.relative_residual)
             w = o.stall_rounds
             if len(residual_trace) > w and min(residual_trace[-w:]) >= min(residual_trace[:-w]):
