@@ -179,10 +179,8 @@ class DefenderNlp:
         sol = self._solver(x0=x0, p=np.concatenate([path.T.ravel(), x0, [proximal_weight]]), lbx=self._lbx,
                            ubx=self._ubx, lbg=0.0, ubg=0.0)
         stats = self._solver.stats()
-        raw = np.array(sol["x"]).reshape(2, self._M).T
-        positions = mounting.enforce(self.site, on_boundary(self.site, path, raw, self.consts,
-                                                            lambda p: self.gradient(path, p),
-                                                            x0.reshape(2, self._M).T, proximal_weight))
+        positions = mounting.enforce(self.site, on_boundary(self.site, path, np.array(sol["x"]).reshape(2, self._M).T,
+                                                            self.consts, lambda p: self.gradient(path, p)))
         return NlpResult(solution=positions, hazard=cumulative_hazard(path, positions, self.site),
                          success=bool(stats["success"]), status=str(stats["return_status"]),
                          iterations=int(stats["iter_count"]), seconds=time.perf_counter() - t0)

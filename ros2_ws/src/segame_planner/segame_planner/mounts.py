@@ -166,24 +166,10 @@ def polish_on_boundary(site: Site, snapped: np.ndarray, shifted: np.ndarray, gra
     return out
 
 
-def on_boundary(site: Site, path: np.ndarray, positions: np.ndarray, consts: SensorConstants, gradient,
-                anchor: np.ndarray | None = None, proximal_weight: float = 0.0) -> np.ndarray:
+def on_boundary(site: Site, path: np.ndarray, positions: np.ndarray, consts: SensorConstants, gradient) -> np.ndarray:
     """A defender response's mounts on the exact boundary: snapped, then polished where the snap moved them;
-    `gradient`: positions (M, 2) -> grad J (M, 2) against `path`.
-
-    A damped response (proximal_weight rho > 0 [1/m^2], towards `anchor` (M, 2)) is polished on the objective
-    its NLP maximised, J_j - rho/2 |x_j - anchor_j|^2 per sensor: polished on J alone, the search along the
-    edges would undo the damping and jump to whichever side of a vertex J favours by a hair.
-    """
+    `gradient`: positions (M, 2) -> grad J (M, 2) against `path`."""
     snapped = snap_to_boundary(site, positions)
     shifted = np.linalg.norm(snapped - np.asarray(positions, dtype=float), axis=1)
-
-    def hazards(p: np.ndarray) -> np.ndarray:
-        return hazard_per_sensor(path, p, site, consts).sum(axis=1)
-
-    if anchor is None or proximal_weight == 0.0:
-        return polish_on_boundary(site, snapped, shifted, gradient, hazards)
-    anchor = np.asarray(anchor, dtype=float)
-    return polish_on_boundary(
-        site, snapped, shifted, lambda p: np.asarray(gradient(p)) - proximal_weight * (p - anchor),
-        lambda p: hazards(p) - 0.5 * proximal_weight * np.sum((p - anchor) ** 2, axis=1))
+    return polish_on_boundary(site, snapped, shifted, gradient,
+                              lambda p: hazard_per_sensor(path, p, site, consts).sum(axis=1))
