@@ -8,10 +8,11 @@ answered) and J_D^{k+1} = J(a^{k+1}, d^{k+1}) (the defender's value against that
 Stopping (paper eq. 13, on first-order residuals that are honest at a constrained optimum): the
 pair (a^k, d^k) is a first-order LNE when both residuals are below `tolerance` relative to J: the
 attacker's KKT residual (multipliers fitted by NNLS on the active constraints) and the defender's
-projected gradient along the boundaries. A placement that returns to an earlier one is a limit
-cycle; a residual that stops improving is damped by a proximal term, then counts as a limit cycle
-too. A cycle or `max_rounds` triggers a reinitialisation from a new random placement, up to
-`max_reinitializations`, and then one descent start (descent.py), which cannot cycle.
+projected gradient along the boundaries. A placement that leaves and returns to an earlier one is a
+limit cycle (one the defender stays at is not, and the attacker answers it undamped); a residual
+that stops improving is damped by a proximal term, then counts as a limit cycle too. A cycle or
+`max_rounds` triggers a reinitialisation from a new random placement, up to `max_reinitializations`,
+and then one descent start (descent.py), which cannot cycle.
 The returned pair is the first converged pair, with the global attacker's answer to its placement
 (exploitability, never negative: the global value is the cheaper of that answer and a* itself).
 Without a converged pair, each start's placement with the highest local attacker value is a
