@@ -133,5 +133,6 @@ def test_bench_runs(script, args, expected, tmp_path, offline_runs: dict[tuple, 
 
 def test_every_bench_is_run():
     """A bench added to scripts/bench without a tiny run here fails this test."""
-    helpers = {"live_facility.py"}  # imported by the live benches, not run on its own
+    helpers = {"live_facility.py",  # imported by the live benches, not run on its own
+               "replay_trial_flight.py"}  # run by tests/test_trial_system.py on the session's recorded trial
     assert {p.name for p in BENCH.glob("*.py")} - helpers == {script for script, _, _ in RUNS}
