@@ -350,6 +350,38 @@ def diagnose(cams: dict[str, SweepCamera], path: np.ndarray, grid: list[dict], b
                   f"{SPACING:g} s apart of {len(means)} flights (seeds {seeds[0]}-{seeds[-1]}); the flights' means "
                   f"{np.mean(means):.2f} +- {np.std(means) / math.sqrt(len(means)):.2f} (standard error); NIS "
                   f"{innovation_score(flown)[2]:.3f}", flush=True)
+            print(f"    {truth_acceleration_line(poly)}; {nees_by_age_line(flown)}", flush=True)
+
+
+def truth_acceleration_line(polyline: np.ndarray) -> str:
+    """The flight's true acceleration (its velocity's finite differences), away from and at its corners: whether a
+    leg the filter's model gives white acceleration is flown with none."""
+    times, states = path_states(polyline, HONESTY_SPEED)
+    accel = np.linalg.norm(np.diff(states[:, 3:6], axis=0), axis=1) / np.diff(times)
+    corner = accel > 1e-6
+    return (f"truth: |acceleration| {np.max(accel[~corner]) if (~corner).any() else math.nan:.1e} m/s^2 at most on "
+            f"{100 * np.mean(~corner):.1f} % of the flight, a velocity step of up to "
+            f"{np.max(accel) * np.diff(times)[0] if corner.any() else 0.0:.2f} m/s at each of {int(corner.sum())} "
+            "samples (its corners)")
+
+
+AGE_BINS = (0.0, 2.0, 5.0, 10.0, math.inf)  # [s] since the flight's first 3-D track state
+
+
+def nees_by_age_line(flights: list[list[dict]]) -> str:
+    """Every tick's position NEES by the time since the flight's first 3-D state (a filter still converging from its
+    triangulation would stand out in the first bin), where two cameras report and where one does."""
+    rows = [(r["t"] - f[0]["t"], r["nees_pos"], r["two"]) for f in flights if f for r in f]
+    age, nees, two = (np.array(c) for c in zip(*rows, strict=True))
+    parts = []
+    for lo, hi in zip(AGE_BINS, AGE_BINS[1:], strict=False):
+        m = (age >= lo) & (age < hi)
+        if m.any():
+            both, one = m & two, m & ~two
+            parts.append(f"{lo:g}-{hi:g} s {np.mean(nees[m]):.2f} ({m.sum()}; two cameras "
+                         f"{np.mean(nees[both]) if both.any() else math.nan:.2f}, one "
+                         f"{np.mean(nees[one]) if one.any() else math.nan:.2f})")
+    return "every tick's NEES by age: " + ", ".join(parts)
 
 
 def check_line(name: str, flights: list[list[dict]]) -> None:

@@ -715,7 +715,9 @@ def save_run(path: str, listener: Listener, mounts: dict, times: np.ndarray, pos
     capture time, camera index into `cameras`, bearing, elevation, their sigmas, detector track id, u, v, pan at
     capture; `mounts` (cameras, 3); `truth_t`, `truth_p` (the drone's truth, its flight to the circle too); `frames`
     (m, 7) every CameraTruth: stamp, camera index, true pan, status, u, v, span; `published` (k, 46) every 3-D track
-    published: stamp, last update, track id, cameras, position, velocity, covariance (36, row-major)."""
+    published: stamp, last update, track id, cameras, position, velocity, covariance (36, row-major); `states` (j, 6)
+    every PtzState with a measured pan: stamp, camera index, measured pan, its 1-sigma, commanded pan, commanded
+    rate (what a detector places its frames by)."""
     cameras = list(mounts)
     rows = [(seconds_of(s.header.stamp), cameras.index(s.camera_id), s.bearing, s.elevation, s.bearing_stddev,
              s.elevation_stddev, s.track_id, s.u, s.v, s.pan_at_capture)
@@ -725,10 +727,12 @@ def save_run(path: str, listener: Listener, mounts: dict, times: np.ndarray, pos
     published = [(seconds_of(m.header.stamp), seconds_of(t.last_update), t.track_id, len(t.cameras),
                   t.position.x, t.position.y, t.position.z, t.velocity.x, t.velocity.y, t.velocity.z, *t.covariance)
                  for m in listener.tracks for t in m.tracks if t.kind == t.KIND_FUSED]
+    states = [(seconds_of(m.header.stamp), cameras.index(c), m.measured_pan, m.measured_pan_stddev, m.commanded_pan,
+               m.commanded_rate) for c in cameras for m in listener.states[c] if m.measured_valid]
     np.savez(path, sightings=np.array(rows).reshape(-1, 10), cameras=np.array(cameras),
              mounts=np.array([mounts[c] for c in cameras]), truth_t=times, truth_p=positions, plan_id=plan_id,
              process_noise=params["process_noise"], frames=np.array(frames).reshape(-1, 7),
-             published=np.array(published).reshape(-1, 46))
+             published=np.array(published).reshape(-1, 46), states=np.array(states).reshape(-1, 6))
     print(f"saved {len(rows)} sightings and {len(times)} truth samples in {path}")
 
 
