@@ -257,3 +257,43 @@ def test_the_blobs_stats_from_the_foregrounds_own_pixels_are_opencvs():
         assert np.array_equal(lab, labels[rows, cols]) and len(rows) == np.count_nonzero(mask), share
         sparse.add(0 < np.count_nonzero(mask) <= SPARSE_FOREGROUND * mask.size)
     assert sparse == {True, False}  # both ways were taken
+
+
+WALL, ROTORS = 70, 23  # [grey levels] a plain wall, and a quadrotor side on: three dark rotor discs, soft-edged
+
+
+def quadrotor_on_a_wall(u: float, rng: np.random.Generator) -> np.ndarray:
+    """A 320x180 frame of a wall with the sim's 2 grey levels of noise and a 22x9 px quadrotor centred at (u, 90)."""
+    cover = np.zeros((180, 320), np.float32)
+    for dx in (-7, 0, 7):
+        cv2.circle(cover, (int(round(u)) + dx, 90), 4, 1.0, -1)
+    cover = cv2.GaussianBlur(cover, (5, 5), 1.0)  # its rim: blur and the codec, under the threshold
+    frame = WALL * (1.0 - cover) + ROTORS * cover + rng.normal(0.0, 2.0, cover.shape)
+    return np.clip(frame, 0, 255).astype(np.uint8)
+
+
+def target_pixels(speed: float, frames: int) -> list[int]:
+    """The target's foreground pixels in each of `frames` frames, the model learnt on the bare wall first and the target
+    crossing it at `speed` [px/frame] (0: hovering)."""
+    rng = np.random.default_rng(3)
+    model = PanningBackground(replace(CONFIG, max_area=2000))
+    for _ in range(40):
+        model.apply(np.clip(WALL + rng.normal(0.0, 2.0, (180, 320)), 0, 255).astype(np.uint8), IDENTITY)
+    out, u = [], 100.0
+    for _ in range(frames):
+        proposals = model.apply(quadrotor_on_a_wall(u, rng), IDENTITY)
+        out.append(sum(p.area for p in proposals if abs(p.u - u) <= 15 and abs(p.v - 90) <= 6))
+        u -= speed
+    return out
+
+
+def test_a_slow_or_hovering_target_is_not_learnt_into_the_model_in_seconds():
+    # a drone slow on the sky (the turn of a circle, a hover) stays over the same model pixels: its soft rim, under
+    # the threshold, must not put its own pixels inside the model's range, nor its residual grow its threshold (both
+    # wore a still one away in 30 frames, 3 s at 10 fps, a slow one to a third, which the flapping cue read as wing
+    # beats); the model learns it at the foreground's rate only, so a thing that stays is learnt in the end
+    slow = target_pixels(0.3, 60)
+    assert min(slow[30:]) >= 0.75 * slow[0], slow
+    still = target_pixels(0.0, 400)
+    assert min(still[:100]) >= 0.5 * still[0], still[:100]
+    assert still[-1] == 0, still[-20:]
