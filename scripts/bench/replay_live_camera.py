@@ -105,7 +105,7 @@ def main() -> int:
         if t < a.t0 or truth is None or truth.status != "in_view" or pan is None:
             continue
         on = [p for p in result.proposals if on_drone(p.u, p.v, truth)]
-        bearing = float(geometry.bearing_elevation([[on[0].u, on[0].v]], pan)[0][0]) if on else math.nan
+        bearing = float(detector.geometry.bearing_elevation([[on[0].u, on[0].v]], pan)[0][0]) if on else math.nan
         mine = [tr for tr in detector.tracker.tracks if tr.last_hit == t and abs(wrap_angle(tr.x[0] - bearing)) < 3e-3]
         track = (f"track {mine[0].track_id}: confirmed {mine[0].confirmed}, acquired {mine[0].acquired}, score "
                  f"{mine[0].score:.2f}, {flap_parts(mine[0], detector.config.tracker.settle_hits)}, unreported: "
