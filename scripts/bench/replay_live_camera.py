@@ -70,6 +70,7 @@ def main() -> int:
     ap.add_argument("--width", type=int, default=320, help="[px] the run's --width")
     ap.add_argument("--height", type=int, default=180)
     ap.add_argument("--hfov", type=float, default=30.0, help="[deg] the plan's view (the facility serves it)")
+    ap.add_argument("--shapes", action="store_true", help="the track's last silhouettes, sizes and aspects (ln)")
     ap.add_argument("--probe", action="store_true")
     ap.add_argument("--crops", default="")
     a = ap.parse_args()
@@ -115,6 +116,9 @@ def main() -> int:
               f"{math.degrees(wrap_angle(pan - yaw)):+.3f} deg off; blobs at the drone "
               f"{blobs_at(detector.background.foreground, truth)}; {track}; "
               f"{'REPORTED' if reported else 'not reported'}", flush=True)
+        if a.shapes and mine:
+            for name in ("log_silhouettes", "log_sizes", "log_aspects", "within"):
+                print(f"    {name} " + " ".join(f"{x:+.2f}" for x in list(getattr(mine[0], name))[-8:]))
         u, v = int(round(truth.u)), int(round(truth.v))
         if a.probe:
             gray = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY).astype(float)
