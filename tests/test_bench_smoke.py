@@ -55,6 +55,7 @@ RUNS = [
     ("bench_cue.py", ["--cue-time", "4", "--speeds", "2.0", "--rays", "other", "--fused-time", "1", "--ray-time", "2"],
      "a ray (other)"),
     ("fit_tracker_noise.py", ["--synthetic", "1", "--seconds", "30", "--q", "0.01"], "CHECK q 0.01"),
+    ("replay_live_camera.py", ["--demo", "{tmp}/replay"], "blobs at the drone"),
     ("bench_tracker_live.py", ["--site", "two_cameras", "--seconds", "1", "--width", "160", "--height", "90",
                                "--fps", "5", "--min-pixels", "1"], "tracks:"),
     ("bench_detcost.py", ["--encounters", "1", "--seconds", "0.5", "--cache", "{tmp}/clips", "--cpu", "-1"],

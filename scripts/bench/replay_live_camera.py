@@ -7,6 +7,7 @@ was reported; `--probe` adds the model's mean and sigma along the drone's row, `
 foreground frame by frame.
 
     python scripts/bench/replay_live_camera.py RUN.npz CAMERA T0 T1 --site SITE.yaml --seed S [--probe] [--crops F]
+    python scripts/bench/replay_live_camera.py --demo DIR      # a run of its own (a hovering drone, 3 s), replayed
 
 The world is the site file and seed the run's sim was given (bench_tracker_live keeps the site in its temporary
 folder); the frames go through libx264 (segame_sim.render.clips), not the sim's own stream, and every frame the sim drew
@@ -58,7 +59,30 @@ def blobs_at(foreground: np.ndarray | None, truth) -> str:
     return ", ".join(f"{stats[k][2]}x{stats[k][3]} ({stats[k][4]} px)" for k in touching) or "no blob"
 
 
+def demo_run(folder: Path) -> list[str]:
+    """A saved run of its own in `folder`: bench_tracker_live's two-camera site, cam_west holding a drone that hovers
+    3.8 m out, 3 s of frames at 10 fps and PtzState at 20 Hz; the arguments that replay it."""
+    import yaml
+    from bench_tracker_live import two_camera_site  # this folder is sys.path[0] when the script runs
+
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "site.yaml").write_text(yaml.safe_dump(two_camera_site()))
+    mount, drone = np.array([17.0, 17.0, 4.0]), np.array([20.0, 14.75, 4.0])
+    pan = math.atan2(drone[1] - mount[1], drone[0] - mount[0])
+    t = np.arange(0.0, 3.0, 0.1)
+    frames = np.column_stack([t, np.zeros_like(t), np.full_like(t, pan), np.zeros((len(t), 4))])
+    readings = np.arange(-0.5, 3.5, 0.05)
+    states = np.column_stack([readings, np.zeros_like(readings), np.full_like(readings, pan),
+                              np.full_like(readings, 1e-3), np.full_like(readings, pan), np.zeros_like(readings)])
+    np.savez(folder / "run.npz", cameras=np.array(["cam_west"]), mounts=mount[None, :], frames=frames,
+             states=states, truth_t=np.array([-1.0, 4.0]), truth_p=np.array([drone, drone]))
+    return [str(folder / "run.npz"), "cam_west", "2.0", "3.0", "--site", str(folder / "site.yaml"), "--seed", "0",
+            "--warm", "2"]
+
+
 def main() -> int:
+    if len(sys.argv) == 3 and sys.argv[1] == "--demo":
+        sys.argv[1:] = demo_run(Path(sys.argv[2]))
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("run")
     ap.add_argument("camera")
