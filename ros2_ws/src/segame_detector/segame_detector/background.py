@@ -109,8 +109,8 @@ class BackgroundConfig:
     tolerance: int = 1
     # [px] around foreground the variance learns at the foreground's rate too: a small target's rim and blur, under
     # the threshold, would otherwise feed the variance where the target stands, and a slow target would raise its own
-    # threshold out of reach (0: only the foreground itself). Beyond `tolerance` of foreground the mean learns there at
-    # its usual rate, so a change that is not a target (a crown's sway) is learnt as fast as before
+    # threshold out of reach (0: only the foreground itself). The mean learns there at its usual rate, so a change
+    # that is not a target (a crown's sway) is learnt as fast as before
     guard: int = 3
     # the faint-target channel: the residual shrunk and smoothed at the drone's sizes (FaintConfig)
     faint: FaintConfig = FaintConfig()
@@ -237,23 +237,15 @@ class PanningBackground:
         self.work.refined_pixels, self.work.model_pixels = full.pixels, int(frame.size)
         for p in made:  # the model learns at the foreground's rate under a faint proposal, as under a blob
             fg[p.y // s:-(-(p.y + p.height) // s), p.x // s:-(-(p.x + p.width) // s)] = 255
-        # the comparison reads the model over the tolerance square: a target's rim learnt at the usual rate there
-        # would put its own pixels inside the range, and a slow target would wear away from its rim inwards
-        reach = -(-c.tolerance // s)  # [model px]
-        held = cv2.dilate(fg, _square(2 * reach + 1)) if reach > 0 else fg
-        cv2.accumulateWeighted(frame, mean, c.alpha, mask=cv2.bitwise_not(held))
-        cv2.accumulateWeighted(frame, mean, c.alpha_foreground, mask=held)
+        bg = cv2.bitwise_not(fg)
+        cv2.accumulateWeighted(frame, mean, c.alpha, mask=bg)
+        cv2.accumulateWeighted(frame, mean, c.alpha_foreground, mask=fg)
         guard = -(-c.guard // s)  # [model px]
         slow = cv2.dilate(fg, _square(2 * guard + 1)) if guard > 0 else fg
         bg = cv2.bitwise_not(slow)
         cv2.min(d2, thr2 * np.float32(4.0), dst=d2)
         cv2.accumulateWeighted(d2, var, c.alpha_variance, mask=bg)
-        # foreground's own residual is no sample of the background's spread: fed to the variance (even slowly, and
-        # clipped at 4 thresholds: 4 k^2 of the variance) it grows the variance geometrically, by alpha_foreground /
-        # alpha x alpha_variance x (4 k^2 - 1) a frame (6 % at the defaults: a still target's threshold doubles in
-        # 2 s at 10 fps and it is learnt into the model); only the band around it learns, slowly
-        band = cv2.bitwise_and(slow, cv2.bitwise_not(fg))
-        cv2.accumulateWeighted(d2, var, c.alpha_variance * c.alpha_foreground / c.alpha, mask=band)
+        cv2.accumulateWeighted(d2, var, c.alpha_variance * c.alpha_foreground / c.alpha, mask=slow)
         cv2.add(seen, 1, dst=seen)  # saturates at 255
         self._mean, self._var, self._seen = mean, var, seen
         self._small = cv2.resize(mean, (w // ALIGN_SCALE, h // ALIGN_SCALE), interpolation=cv2.INTER_AREA)
