@@ -204,6 +204,12 @@ class Track:
     median_extent: float = 0.0  # [rad] median of extents, kept with it
 
     def remember_shape(self, m: Measurement) -> None:
+        self.within.append(m.proposal.within_change)
+        if m.proposal.within_change:
+            # the hat filter cut it out of a larger change (an edge the warp misplaced during a fast pan, a crown): its
+            # pixels are the filter's piece, not the target's image, and in the shape cues one such piece read as a
+            # wing beat for the 20 hits they remember
+            return
         self.shape_count += 1
         self.spans.append(math.sqrt(m.proposal.area) - BLOB_RIM)
         self.log_sizes.append(_log_span(m))
@@ -212,7 +218,6 @@ class Track:
         self.log_silhouettes.append(math.log(m.proposal.mass / m.proposal.contrast))
         self.fills.append(m.proposal.area / (m.proposal.width * m.proposal.height))
         self.log_contrasts.append(math.log(max(m.proposal.contrast, 1e-3)))
-        self.within.append(m.proposal.within_change)
         self.extents.append(_extent(m))
         self.median_extent = statistics.median(self.extents)
 

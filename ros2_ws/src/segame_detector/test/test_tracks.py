@@ -218,3 +218,10 @@ def test_a_slow_stream_lets_a_change_extend_a_track_seen_as_long_in_stream_time(
     after_2_frames = lambda k: k >= 2  # noqa: E731
     assert not run([(5, 5)], rate=0.02, fps=3.0, seconds=6.0, since=0.0, within_change=after_2_frames,
                    config=config)
+
+
+def test_a_piece_found_inside_a_change_extends_the_track_but_not_its_shape():
+    # a drone side on (8x3 px) that merges with an edge the warp misplaces in one frame of seven, where the hat filter
+    # finds only a 2x1 px piece of it: the piece keeps the track, and is no wing beat
+    boxes = [(8, 3)] * 3 + [(2, 1)] + [(8, 3)] * 3
+    assert run(boxes, rate=0.059, fill=0.75, within_change=lambda k: k % 7 == 3)
