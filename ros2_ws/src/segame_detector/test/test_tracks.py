@@ -234,3 +234,10 @@ def test_a_slow_stream_forgets_a_swing_of_the_image_in_the_same_stream_time():
         times[fps] = first[0]
     assert 4.0 + 3.0 < times[15.0] <= 10.0, times
     assert times[3.0] <= times[15.0] + 1.0 / 3.0 + 1e-9, times
+
+
+def test_a_piece_found_inside_a_change_extends_the_track_but_not_its_shape():
+    # a drone side on (8x3 px) that merges with an edge the warp misplaces in one frame of seven, where the hat filter
+    # finds only a 2x1 px piece of it: the piece keeps the track, and is no wing beat
+    boxes = [(8, 3)] * 3 + [(2, 1)] + [(8, 3)] * 3
+    assert run(boxes, rate=0.059, fill=0.75, within_change=lambda k: k % 7 == 3)
