@@ -249,7 +249,9 @@ def test_sim_flies_its_drone_from_the_red_team_truth(processes, tmp_path, site, 
     sim.wait_for_output(r"waiting for a plan", timeout=30)
     seen = ros.collect(Odometry, "/segame/sim/truth", STATE_QOS)
     pub = ros.node.create_publisher(Odometry, "/segame/redteam/truth", STATE_QOS)
-    assert ros.spin_until(lambda: pub.get_subscription_count() > 0, 20)
+    # both readers matched: the sim node's (its cameras' drones) and its truth process's; a sample sent while only
+    # the first was is never seen by the truth (volatile)
+    assert ros.spin_until(lambda: pub.get_subscription_count() >= 2, 20)
     assert ros.spin_until(lambda: False, 1.0) is False and not seen  # no drone before the vehicle's first sample
     t0 = time.time()
     for k in range(60):  # 3 s at 20 Hz: 2 m/s east from (30, 20, 4)
