@@ -274,7 +274,7 @@ def building_from_vertices(building_id: str, vertices: Any, where: str) -> Build
     if np.any(np.abs(cross) < 1e-9):
         raise SiteError(where, "has collinear consecutive vertices; drop the middle vertex")
     if not (np.all(cross > 0) or np.all(cross < 0)):
-        raise SiteError(where, "is not convex; split the building into convex parts")
+        raise SiteError(where, "is not convex; split it into convex parts")
     turning = np.sum(np.arctan2(cross, np.sum(edges * np.roll(edges, -1, axis=0), axis=1)))
     if abs(abs(turning) - 2 * math.pi) > 1e-6:
         raise SiteError(where, "is self-intersecting (its edges wind more than once); list vertices in order")
