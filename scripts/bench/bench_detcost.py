@@ -67,9 +67,11 @@ def clip_dirs(cache: Path, seeds: list[int], seconds: float | None) -> dict[str,
     return out
 
 
-def run_clip(d: Path, lens: bool = True) -> dict:
-    """The detector over clip d, its lens undone (lens) or left out of the geometry."""
+def run_clip(d: Path, lens: bool = True, model: str = "") -> dict:
+    """The detector over clip d, its lens undone (lens) or left out of the geometry; its clutter test the model
+    file `model` ('' the shipped one, as the node's default; 'none' the hand-set cues)."""
     import cv2
+    from segame_detector.clutter_model import DEFAULT_MODEL, load_clutter_model
     from segame_detector.detect_cli import SIGHTING_COLUMNS, Recording, read_pan_log
     from segame_detector.detector import Detector
     from segame_detector.intrinsics import CameraGeometry, load_intrinsics
@@ -77,7 +79,9 @@ def run_clip(d: Path, lens: bool = True) -> dict:
     meta = json.loads((d / "meta.json").read_text())
     history = read_pan_log(str(d / "pan.csv"))
     geometry = CameraGeometry.from_file(load_intrinsics(d / "intrinsics.yaml"))
-    detector = Detector(geometry if lens else dataclasses.replace(geometry, distortion=(0.0,) * 5))
+    clutter = None if model == "none" else load_clutter_model(model or DEFAULT_MODEL)
+    detector = Detector(geometry if lens else dataclasses.replace(geometry, distortion=(0.0,) * 5),
+                        clutter_model=clutter)
     recording = Recording(str(d / "video.mp4"), meta["video_start_s"], 0.0)
     frames = [(k, t, cv2.cvtColor(img, cv2.COLOR_BGR2GRAY) if img.ndim == 3 else img)
               for k, t, img in recording.frames()]
@@ -167,6 +171,8 @@ def main() -> int:
     ap.add_argument("--seconds", type=float, default=None, help="[s] clip length (default the split's 20)")
     ap.add_argument("--cache", required=True, help="folder for the rendered clips (kept, reused)")
     ap.add_argument("--cpu", type=int, default=0, help="pin to this core (-1: no pinning)")
+    ap.add_argument("--model", default="", help="clutter model file ('' the shipped one, the node's default; none: "
+                    "the hand-set cues)")
     args = ap.parse_args()
     from segame_scenegen.splits import SCENEGEN
     from segame_testing.splits import one_core
@@ -175,8 +181,9 @@ def main() -> int:
     seeds = list(SCENEGEN["train"]["encounter"].seeds(args.encounters, args.offset))
     dirs = clip_dirs(Path(args.cache), seeds, args.seconds)
     print(f"segame_scenegen training-split encounter seeds {seeds[0]}-{seeds[-1]}; one core, one thread")
-    scores = {name: report(name, dirs[name], [run_clip(d) for d in dirs[name]]) for name in ("exact", "rlc")}
-    scores["rawlens"] = report("rawlens", dirs["rlc"], [run_clip(d, lens=False) for d in dirs["rlc"]])
+    scores = {name: report(name, dirs[name], [run_clip(d, model=args.model) for d in dirs[name]])
+              for name in ("exact", "rlc")}
+    scores["rawlens"] = report("rawlens", dirs["rlc"], [run_clip(d, lens=False, model=args.model) for d in dirs["rlc"]])
     print("by clip (training split):")
     side_by_side(dirs["exact"], scores)
     return 0
