@@ -24,7 +24,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from segame_detector.clutter_model import DEFAULT_MODEL, load_clutter_model  # noqa: E402
+from segame_detector.clutter_model import DEFAULT_MODEL, chosen_clutter_model  # noqa: E402
 from segame_detector.proposal_log import read_log  # noqa: E402
 from segame_detector.replay import Totals, replay  # noqa: E402
 from segame_detector.scoring import score  # noqa: E402
@@ -75,7 +75,7 @@ def main() -> int:
     logs = [read_log(p) for p in paths]
     if not args.quick:
         logs = [log for log in logs if log.about.get("split") == args.split]
-    model = None if args.model == "none" else load_clutter_model(args.model or DEFAULT_MODEL)
+    model = chosen_clutter_model(args.model)
     config = tracker_config(args.tracker, model.card if model else None)
     what = "hand-set cues" if model is None else f"clutter model {args.model or DEFAULT_MODEL.name}"
     print(f"split {args.split if not args.quick else 'quick'}; {what}; {len(logs)} logs")

@@ -71,7 +71,7 @@ def run_clip(d: Path, lens: bool = True, model: str = "") -> dict:
     """The detector over clip d, its lens undone (lens) or left out of the geometry; its clutter test the model
     file `model` ('' the shipped one, as the node's default; 'none' the hand-set cues)."""
     import cv2
-    from segame_detector.clutter_model import DEFAULT_MODEL, load_clutter_model
+    from segame_detector.clutter_model import chosen_clutter_model
     from segame_detector.detect_cli import SIGHTING_COLUMNS, Recording, read_pan_log
     from segame_detector.detector import Detector
     from segame_detector.intrinsics import CameraGeometry, load_intrinsics
@@ -79,7 +79,7 @@ def run_clip(d: Path, lens: bool = True, model: str = "") -> dict:
     meta = json.loads((d / "meta.json").read_text())
     history = read_pan_log(str(d / "pan.csv"))
     geometry = CameraGeometry.from_file(load_intrinsics(d / "intrinsics.yaml"))
-    clutter = None if model == "none" else load_clutter_model(model or DEFAULT_MODEL)
+    clutter = chosen_clutter_model(model)
     detector = Detector(geometry if lens else dataclasses.replace(geometry, distortion=(0.0,) * 5),
                         clutter_model=clutter)
     recording = Recording(str(d / "video.mp4"), meta["video_start_s"], 0.0)

@@ -171,6 +171,11 @@ def load_clutter_model(path: str | Path = DEFAULT_MODEL) -> ClutterModel:
     return ClutterModel(validate(ModelFile, load_json(raw, field, MAX_MODEL_BYTES), field))
 
 
+def chosen_clutter_model(name: str) -> ClutterModel | None:
+    """The clutter test a user names: '' the shipped model, 'none' the hand-set cues (None), else a model file."""
+    return None if name == "none" else load_clutter_model(name or DEFAULT_MODEL)
+
+
 def feature_row(values: dict[str, float]) -> np.ndarray:
     """FEATURES in order from a name -> value mapping, capped where CAP says, non-finite values as 0."""
     row = np.array([min(float(values[name]), CAP.get(name, math.inf)) for name in FEATURES])

@@ -198,7 +198,7 @@ class Progress:
 def run(args: argparse.Namespace) -> int:
     import cv2
 
-    from .clutter_model import DEFAULT_MODEL, load_clutter_model
+    from .clutter_model import chosen_clutter_model
     from .detector import Detector
     from .intrinsics import CameraGeometry, load_intrinsics
     from .scoring import read_truth, score
@@ -216,7 +216,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"segame: warning: {warning}", file=sys.stderr)
     recording.release()
     recording = Recording(args.video, args.video_start, args.fps)
-    model = None if args.clutter_model == "none" else load_clutter_model(args.clutter_model or DEFAULT_MODEL)
+    model = chosen_clutter_model(args.clutter_model)
     detector = Detector(geometry, clutter_model=model)
     writer, frames, placed, count = None, 0, 0, 0
     budget = BudgetTally()

@@ -29,7 +29,7 @@ from segame_msgs.msg import PtzState, SensorMountArray, Sighting, SightingArray
 from sensor_msgs.msg import Image
 from std_msgs.msg import Header
 
-from .clutter_model import DEFAULT_MODEL, load_clutter_model
+from .clutter_model import chosen_clutter_model
 from .detector import Detector, DetectorConfig, DroneSighting
 from .intrinsics import CameraGeometry, load_intrinsics
 from .pan_check import PanCheck
@@ -83,7 +83,7 @@ class DetectorNode(Node):
         tracker = TrackerConfig(acquire_frames=p("acquire_frames"),
                                 **{field: p(name) for name, (field, *_) in TRACKER_PARAMETERS.items()})
         model_file = p("clutter_model_file")
-        model = None if model_file == "none" else load_clutter_model(model_file or DEFAULT_MODEL)
+        model = chosen_clutter_model(model_file)
         self.detector = Detector(CameraGeometry.from_file(spec, p("zoom_level")),
                                  DetectorConfig(tracker=tracker, ray_centroid_sigma=p("centroid_sigma"),
                                                 ray_centroid_sigma_per_span=p("centroid_sigma_per_span")), model)
