@@ -357,8 +357,10 @@ def test_control_lost_at_token_renewal_stops_the_camera_first(processes, ros, tm
 
 
 def test_uncalibrated_driver_says_so_and_sees_the_camera_differ(processes, ros, tmp_path, creds):
-    """No calibration file on a camera of 16 counts/deg (nominal: 20): WARN once it runs, then the observed
-    speed shows the picture is wrong (ERROR, speed ratio near 16/20)."""
+    """No calibration file on a camera of 16 counts/deg (nominal: 20): the observed speed shows the picture is
+    wrong (ERROR, speed ratio near 16/20). (The WARN for nominal figures lasts only the ~3 s of motion before
+    this verdict, shorter than a loaded host's discovery: a driver that never sees a mismatch shows it, in
+    test_commissioned_params_block_is_loaded_as_is.)"""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
     url = start_fake_camera(processes, "fake_reolink", creds, "--counts-per-degree", "16")
@@ -373,7 +375,6 @@ def test_uncalibrated_driver_says_so_and_sees_the_camera_differ(processes, ros, 
 
     # deadlines for a hang, not for a loaded host: the driver's start (its first state) is the host's
     assert ros.spin_until(lambda: len(states) > 0, timeout=60.0)
-    assert ros.spin_until(lambda: said(DiagnosticStatus.WARN, "nominal"), timeout=20.0)
     assert ros.spin_until(lambda: said(DiagnosticStatus.ERROR, "observed pan speed"), timeout=30.0)
     # the state and the diagnostics are separate topics: the first state that says so may still be on its way
     assert ros.spin_until(lambda: states[-1].calibration_status == PtzState.CALIBRATION_MISMATCH, timeout=2.0)
@@ -407,8 +408,11 @@ def test_one_file_holds_several_cameras_keyed_by_node_name(processes, ros, tmp_p
 
 def test_commissioned_params_block_is_loaded_as_is(processes, ros, tmp_path, creds):
     """ptz_calibrate turns two landmark sightings into the camera's params block; a driver started on it
-    reports the fake camera's true pan in the map frame."""
+    reports the fake camera's true pan in the map frame, and says on /diagnostics (WARN) that it runs on the
+    camera model's nominal figures, for as long as it does."""
     import subprocess
+
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
     from harness import executable
 
@@ -432,9 +436,13 @@ def test_commissioned_params_block_is_loaded_as_is(processes, ros, tmp_path, cre
     processes.start("segame_ptz", "ptz_driver", "--ros-args", "-r", "__node:=camC", "--params-file", str(shared),
                     params_file=params, log_name="camC")
     states = ros.collect(PtzState, "/segame/ptz/camC/state", STATE_QOS)
+    diags = ros.collect(DiagnosticArray, "/diagnostics", 10)
     assert ros.spin_until(lambda: bool(states) and states[-1].measured_valid, timeout=30)
     truth = true_home - math.radians(httpx.get(f"{url}/__stats").json()["pan_deg"])
     assert abs(wrap_deg(math.degrees(states[-1].measured_pan - truth))) < 0.5
+    assert ros.spin_until(lambda: any(s.level == DiagnosticStatus.WARN and "nominal figures" in s.message
+                                      for d in diags for s in d.status), timeout=20.0)
+    assert states[-1].calibration_status == PtzState.CALIBRATION_NOMINAL
 
 
 def first_command_after(log: Path, since: float, timeout: float) -> float:
