@@ -413,7 +413,6 @@ def test_commissioned_params_block_is_loaded_as_is(processes, ros, tmp_path, cre
     import subprocess
 
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-
     from harness import executable
 
     true_home = math.radians(205.0)  # this camera's pan 0 looks 205 deg CCW from +x; pans clockwise
