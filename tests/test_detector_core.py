@@ -5,6 +5,7 @@ written apart; these tests hold the one to the other and the pipeline to the ren
 """
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -14,9 +15,11 @@ from segame_detector.ego_motion import AlignConfig
 from segame_detector.intrinsics import CameraGeometry
 from segame_detector.synthetic import PanoramaClip
 from segame_detector.synthetic import frames as synthetic_frames
-from segame_sim.render.clips import ClipSpec, PassSpec, render_clip
+from segame_detector.tracks import TrackerConfig
+from segame_sim.render.clips import ClipSpec, PassSpec, _codec, _roundtrip, render_clip
+from segame_sim.render.frame import Exposure, render_frame
 from segame_sim.render.pinhole import PinholeCamera
-from segame_sim.world.objects import Prism
+from segame_sim.world.objects import Clutter, Drone, Prism
 
 
 def shed(x: float, y: float) -> Prism:
@@ -191,3 +194,44 @@ def test_the_lens_is_undone_once_per_frame_however_many_blobs_the_frame_has(monk
         proposals.append(len(result.proposals))
     assert max(proposals) > 20, "the clip does not give the lens many proposals to undo"
     assert max(per_frame[2:]) <= 5, per_frame
+
+
+def hovering_drone_reports(config: DetectorConfig, seconds: float = 12.0) -> tuple[np.ndarray, np.ndarray]:
+    """A still camera (320x180, 30 deg, 10 fps, through libx264) facing a drone that hovers 3.8 m away before a
+    plain wall (14 px across: the live bench's two-camera site), from 1 s on. Per frame from then: (the drone
+    reported, a proposal of the frame's own on it)."""
+    width, height, fps = 320, 180, 10
+    camera = PinholeCamera(width, height, math.radians(30.0), (0.0, 0.0, 4.0), 0.0, 0.0)
+    wall = [Prism(np.array([[12.0, -8.0], [14.0, -8.0], [14.0, 8.0], [12.0, 8.0]]), 10.0)]
+    clutter = Clutter(seed=3, clouds=0, flocks=0, trees=0, area=(-20.0, 20.0, -20.0, 20.0))
+    detector = Detector(CameraGeometry(width, height, camera.focal, *camera.centre, 0.0), config)
+    codec = _codec(ClipSpec(width=width, height=height, fps=fps))
+    reported, proposed = [], []
+    for n in range(int(seconds * fps)):
+        t = n / fps
+        drone = Drone(np.array([3.8, 0.0, 4.0])) if t >= 1.0 else None
+        image, truth = render_frame(camera, t, wall, drone, clutter, Exposure(1.0 / 60.0, 0.0), frame_seed=n)
+        result = detector.process(_roundtrip(*codec, image, n), t, 0.0)
+        if truth is not None:
+            assert truth.status == "in_view" and truth.size > 10.0, truth
+            on = [s for s in result.sightings if math.hypot(s.u - truth.u, s.v - truth.v) <= truth.size]
+            reported.append(bool(on))
+            proposed.append(any(math.hypot(p.u - truth.u, p.v - truth.v) <= truth.size and not p.within_change
+                                for p in result.proposals))
+    return np.array(reported), np.array(proposed)
+
+
+def test_a_reported_drone_slow_on_the_sky_is_not_learnt_into_the_background_and_unreported_clutter_is():
+    # Selective update (DetectorConfig.hold_reported): once reported, the hovering drone stays reported; without
+    # the rule the background learns it (its rim within the comparison's reach, its residual into the variance) and
+    # it is lost within seconds; a target the tracker does not report (here every target: no track is short enough
+    # for max_aspect) is learnt as before, its proposals gone as fast
+    reported, _ = hovering_drone_reports(DetectorConfig())
+    first = int(np.argmax(reported))
+    assert reported.any() and first <= 30, "the hovering drone is first reported within 3 s"
+    assert reported[first:].all(), reported.astype(int)
+    late = slice(80, None)  # 9-12 s: without the rule the drone was gone from 7.5 s on (from 7.1 s its proposals)
+    unheld, _ = hovering_drone_reports(replace(DetectorConfig(), hold_reported=False))
+    assert unheld[first:late.start].any() and not unheld[late].any(), unheld.astype(int)
+    _, proposed = hovering_drone_reports(DetectorConfig(tracker=TrackerConfig(max_aspect=0.01)))
+    assert proposed[:50].all() and not proposed[late].any(), proposed.astype(int)

@@ -612,6 +612,8 @@ def run(args: argparse.Namespace) -> int:
         cameras = overrides["sim"]["cameras"] = ["cam_west", "cam_east"]
     if args.centroid_sigma is not None:
         overrides["detector_${camera}"]["centroid_sigma"] = args.centroid_sigma
+    if args.clutter_model is not None:
+        overrides["detector_${camera}"]["clutter_model_file"] = args.clutter_model
     tracker_params = tmp / "tracker.yaml"
     tracker_yaml = yaml.safe_load(TRACKER_PARAMS.read_text())
     if args.process_noise is not None:
@@ -852,6 +854,8 @@ def main() -> int:
                     help="[px] the detectors' centroid_sigma (default: the shipped one)")
     ap.add_argument("--process-noise", type=float, default=None,
                     help="[m^2/s^3] the tracker's process_noise (default: config/tracker.yaml's)")
+    ap.add_argument("--clutter-model", default=None,
+                    help="the detectors' clutter_model_file ('none': the hand-set cues; default the shipped model)")
     ap.add_argument("--seed", type=int, default=None, help="the sim's seed (clutter, sensor noise; default its own)")
     ap.add_argument("--save", default="", help="keep the sightings and truth here (.npz) for fit_tracker_noise.py")
     ap.add_argument("--min-judged-rate", type=float, default=2.0,

@@ -179,12 +179,15 @@ class PanningBackground:
         self._mean = self._var = self._seen = self._small = self.foreground = None
         self._faint_var = {}
 
-    def apply(self, gray: np.ndarray, warp: Warp | None, gates: np.ndarray | None = None) -> list[Proposal]:
+    def apply(self, gray: np.ndarray, warp: Warp | None, gates: np.ndarray | None = None,
+              held: np.ndarray | None = None) -> list[Proposal]:
         """Warp the model by `warp` (previous frame -> this one; None: the view jumped, start over), align it to the
         frame, find this frame's proposals and learn from it. `gates` (n, 3) or (n, 4): (u, v, radius) [px] around
         where existing tracks are expected, blobs there examined first; the 4th column nonzero where the track takes
         proposals found inside a change (tracks.TrackerConfig.within_change_min_hits): only discarded changes that
-        reach such a gate are searched, since what is found elsewhere is never used."""
+        reach such a gate are searched, since what is found elsewhere is never used. `held` (n, 4): boxes (x0, y0,
+        x1, y1) [px, x1 and y1 past the box] where a reported target is expected: the model learns there at the
+        foreground's rate and the variance not at all (_held)."""
         c = self.config
         clock = _Clock()
         gray = np.ascontiguousarray(gray)
@@ -237,12 +240,15 @@ class PanningBackground:
         self.work.refined_pixels, self.work.model_pixels = full.pixels, int(frame.size)
         for p in made:  # the model learns at the foreground's rate under a faint proposal, as under a blob
             fg[p.y // s:-(-(p.y + p.height) // s), p.x // s:-(-(p.x + p.width) // s)] = 255
-        bg = cv2.bitwise_not(fg)
-        cv2.accumulateWeighted(frame, mean, c.alpha, mask=bg)
-        cv2.accumulateWeighted(frame, mean, c.alpha_foreground, mask=fg)
         guard = -(-c.guard // s)  # [model px]
+        kept, frozen = _held(fg, held, s, -(-(c.tolerance + 1) // s), guard)
+        bg = cv2.bitwise_not(kept)
+        cv2.accumulateWeighted(frame, mean, c.alpha, mask=bg)
+        cv2.accumulateWeighted(frame, mean, c.alpha_foreground, mask=kept)
         slow = cv2.dilate(fg, _square(2 * guard + 1)) if guard > 0 else fg
-        bg = cv2.bitwise_not(slow)
+        if frozen is not None:
+            slow = cv2.bitwise_and(slow, cv2.bitwise_not(frozen))
+        bg = cv2.bitwise_not(slow if frozen is None else cv2.bitwise_or(slow, frozen))
         cv2.min(d2, thr2 * np.float32(4.0), dst=d2)
         cv2.accumulateWeighted(d2, var, c.alpha_variance, mask=bg)
         cv2.accumulateWeighted(d2, var, c.alpha_variance * c.alpha_foreground / c.alpha, mask=slow)
@@ -348,6 +354,32 @@ class _Clock:
         now = time.process_time()
         self.stages[stage] = self.stages.get(stage, 0.0) + now - self._last
         self._last = now
+
+
+def _held(fg: np.ndarray, held: np.ndarray | None, scale: int, rim: int,
+          guard: int) -> tuple[np.ndarray, np.ndarray | None]:
+    """Selective update where a target the detector reports is expected: the `held` boxes (x0, y0, x1, y1 in the
+    frame's pixels). The foreground there is held, its rim of `rim` model pixels too: the mean learns there at the
+    foreground's rate (learnt at the usual rate, the target's soft rim under the threshold would put its own grey
+    levels inside the model's range within the comparison's `tolerance`, and the blob wears away from its edge), and
+    the variance does not learn within `guard` of it (at the foreground's rate the target's residual, capped at twice
+    the threshold, still raised the variance by several percent a frame, and the threshold with it, until a slow
+    target was lost in 2-3 s). Only the target's own pixels are held, not the whole box: pixels it has left learn as
+    any, so a moving target leaves no ghost; and only reported targets, so clutter that is not is learnt as before.
+    Returns (255 where the mean learns at the foreground's rate: `fg` and the held rim; 255 where the variance does
+    not learn, None: nowhere)."""
+    if held is None or not len(held):
+        return fg, None
+    boxes = np.zeros(fg.shape, np.uint8)
+    h, w = fg.shape
+    for x0, y0, x1, y1 in np.asarray(held, float):
+        c0, r0 = max(int(x0 // scale), 0), max(int(y0 // scale), 0)
+        c1, r1 = min(int(-(-x1 // scale)), w), min(int(-(-y1 // scale)), h)
+        if c1 > c0 and r1 > r0:
+            boxes[r0:r1, c0:c1] = 255
+    target = cv2.bitwise_and(fg, boxes)
+    kept = cv2.bitwise_or(fg, cv2.dilate(target, _square(2 * rim + 1)))
+    return kept, cv2.dilate(target, _square(2 * guard + 1))
 
 
 def _outside_range(frame: np.ndarray, mean: np.ndarray, radius: int) -> np.ndarray:

@@ -200,6 +200,7 @@ class Track:
     confirmed: bool = False
     score: float = 0.0
     acquired: bool = False  # its score has held acquire_score for acquire_time: reported from now on
+    reported: bool = False  # reported the last frame it was seen in (the background holds its pixels: detector.held)
     good_since: float | None = None  # [s] since when the score has held acquire_score
     flap: float = 0.0  # [-] the flapping cue at the last score
     cues: float = 0.0  # [-] the score's clutter cues (speed, flapping, flock) at the last score, steadiness apart
@@ -406,7 +407,8 @@ class Tracker:
         for (track, m), in_flock in zip(pairs, flock.holds([track for track, _ in pairs]), strict=True):
             self._score(track, bool(in_flock))
             self._acquire(track, t)
-            if self.unreported_reason(track) is None:
+            track.reported = self.unreported_reason(track) is None
+            if track.reported:
                 reported.append((track, m))
         return reported
 
@@ -437,7 +439,8 @@ class Tracker:
             track.score = track.cues = float(p)
             track.good_frames = track.good_frames + 1 if p >= c.acquire_probability else 0
             track.acquired = track.acquired or (track.confirmed and track.good_frames >= acquire_frames)
-            if track.acquired and p >= c.keep_probability:
+            track.reported = track.acquired and p >= c.keep_probability
+            if track.reported:
                 reported.append((track, m))
         return reported
 
