@@ -186,8 +186,8 @@ class PanningBackground:
         where existing tracks are expected, blobs there examined first; the 4th column nonzero where the track takes
         proposals found inside a change (tracks.TrackerConfig.within_change_min_hits): only discarded changes that
         reach such a gate are searched, since what is found elsewhere is never used. `held` (n, 4): boxes (x0, y0,
-        x1, y1) [px, x1 and y1 past the box] where a reported target is expected: the model learns there at the
-        foreground's rate and the variance not at all (_held)."""
+        x1, y1) [px, x1 and y1 past the box] where a reported target is expected: its foreground there and its rim
+        are held out of the model's learning (_held), the boxes out of the residual alignment (no background)."""
         c = self.config
         clock = _Clock()
         gray = np.ascontiguousarray(gray)
@@ -208,7 +208,7 @@ class PanningBackground:
             self.seconds = clock.stages
             return []
         if c.align.enabled and warp.turn is not None:
-            warp, self.work.residual_px = residual_alignment(self._small, small, warp, c.align)
+            warp, self.work.residual_px = residual_alignment(self._small, small, warp, c.align, held)
         clock.lap("align")
         mean = warp.apply_shrunk(self._mean, s, cv2.INTER_LINEAR, cv2.BORDER_REPLICATE)
         var = warp.apply_shrunk(self._var, s, cv2.INTER_LINEAR, cv2.BORDER_REPLICATE)
@@ -241,14 +241,15 @@ class PanningBackground:
         for p in made:  # the model learns at the foreground's rate under a faint proposal, as under a blob
             fg[p.y // s:-(-(p.y + p.height) // s), p.x // s:-(-(p.x + p.width) // s)] = 255
         guard = -(-c.guard // s)  # [model px]
-        kept, frozen = _held(fg, held, s, -(-(c.tolerance + 1) // s), guard)
-        bg = cv2.bitwise_not(kept)
-        cv2.accumulateWeighted(frame, mean, c.alpha, mask=bg)
-        cv2.accumulateWeighted(frame, mean, c.alpha_foreground, mask=kept)
         slow = cv2.dilate(fg, _square(2 * guard + 1)) if guard > 0 else fg
-        if frozen is not None:
-            slow = cv2.bitwise_and(slow, cv2.bitwise_not(frozen))
-        bg = cv2.bitwise_not(slow if frozen is None else cv2.bitwise_or(slow, frozen))
+        still_mean, still_var = _held(fg, held, s, -(-(c.tolerance + 1) // s), guard)
+        bg = cv2.bitwise_not(fg if still_mean is None else cv2.bitwise_or(fg, still_mean))
+        cv2.accumulateWeighted(frame, mean, c.alpha, mask=bg)
+        moving = fg if still_mean is None else cv2.bitwise_and(fg, cv2.bitwise_not(still_mean))
+        cv2.accumulateWeighted(frame, mean, c.alpha_foreground, mask=moving)
+        bg = cv2.bitwise_not(slow if still_var is None else cv2.bitwise_or(slow, still_var))
+        if still_var is not None:
+            slow = cv2.bitwise_and(slow, cv2.bitwise_not(still_var))
         cv2.min(d2, thr2 * np.float32(4.0), dst=d2)
         cv2.accumulateWeighted(d2, var, c.alpha_variance, mask=bg)
         cv2.accumulateWeighted(d2, var, c.alpha_variance * c.alpha_foreground / c.alpha, mask=slow)
@@ -357,19 +358,19 @@ class _Clock:
 
 
 def _held(fg: np.ndarray, held: np.ndarray | None, scale: int, rim: int,
-          guard: int) -> tuple[np.ndarray, np.ndarray | None]:
-    """Selective update where a target the detector reports is expected: the `held` boxes (x0, y0, x1, y1 in the
-    frame's pixels). The foreground there is held, its rim of `rim` model pixels too: the mean learns there at the
-    foreground's rate (learnt at the usual rate, the target's soft rim under the threshold would put its own grey
-    levels inside the model's range within the comparison's `tolerance`, and the blob wears away from its edge), and
-    the variance does not learn within `guard` of it (at the foreground's rate the target's residual, capped at twice
-    the threshold, still raised the variance by several percent a frame, and the threshold with it, until a slow
-    target was lost in 2-3 s). Only the target's own pixels are held, not the whole box: pixels it has left learn as
-    any, so a moving target leaves no ghost; and only reported targets, so clutter that is not is learnt as before.
-    Returns (255 where the mean learns at the foreground's rate: `fg` and the held rim; 255 where the variance does
-    not learn, None: nowhere)."""
+          guard: int) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """Selective update where a target the detector reports is expected (the `held` boxes: x0, y0, x1, y1 in the
+    frame's pixels): the model keeps what it knew behind the target. Over the target's foreground there and its rim
+    of `rim` model pixels the mean does not learn (at the foreground's rate a hovering drone's own grey levels
+    reached the model's range in 5 s; its soft rim under the threshold, learnt at the usual rate, puts them inside
+    it within the comparison's `tolerance`), and within `guard` of it the variance does not (at the foreground's
+    rate the target's residual, capped at twice the threshold, raised the variance, and the threshold with it,
+    several percent a frame). Only the target's own pixels are held, not the box: pixels it has left learn as any
+    (the mean there is what stood behind it, so it leaves no ghost), and only reported targets: clutter that is not
+    is learnt as before. Returns the masks (255: held) where the mean and the variance do not learn (None, None:
+    no box)."""
     if held is None or not len(held):
-        return fg, None
+        return None, None
     boxes = np.zeros(fg.shape, np.uint8)
     h, w = fg.shape
     for x0, y0, x1, y1 in np.asarray(held, float):
@@ -378,8 +379,7 @@ def _held(fg: np.ndarray, held: np.ndarray | None, scale: int, rim: int,
         if c1 > c0 and r1 > r0:
             boxes[r0:r1, c0:c1] = 255
     target = cv2.bitwise_and(fg, boxes)
-    kept = cv2.bitwise_or(fg, cv2.dilate(target, _square(2 * rim + 1)))
-    return kept, cv2.dilate(target, _square(2 * guard + 1))
+    return cv2.dilate(target, _square(2 * rim + 1)), cv2.dilate(target, _square(2 * guard + 1))
 
 
 def _outside_range(frame: np.ndarray, mean: np.ndarray, radius: int) -> np.ndarray:

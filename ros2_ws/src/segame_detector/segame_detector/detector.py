@@ -50,14 +50,15 @@ class DetectorConfig:
     gate_sigmas: float = 4.0
     gate_margin: float = 6.0  # [px]
     gate_max_radius: float = 60.0  # [px]
-    # Selective update (background._hold): the model learns at the foreground's rate over the box where each reported
-    # track is expected, its blobs' larger extent (the track's median) plus `hold_margin` on each side (the blob's
-    # rim under the threshold, BackgroundConfig.guard) plus `hold_sigmas` of its predicted pixel's spread, the
-    # spread at most `hold_max_spread`. False: the model learns a reported target like any pixel
+    # Selective update (background._held): the model keeps what it knew behind each reported track's target, over its
+    # foreground inside the box of the track's blobs (their median size) where the track predicts it, widened by
+    # `hold_margin` and `hold_sigmas` of the predicted pixel's spread, that spread at most `hold_max_spread`: the
+    # target's own pixels, not the changes beside it (what is held stays foreground: a scene edge the pan brings past
+    # the drone, held in a wider box, grew into its blob). False: the model learns a reported target as any
     hold_reported: bool = True
-    hold_margin: float = 4.0  # [px]
+    hold_margin: float = 1.0  # [px]
     hold_sigmas: float = 3.0
-    hold_max_spread: float = 20.0  # [px]
+    hold_max_spread: float = 2.0  # [px]
     min_range: float = 1.5  # [m] nearest the target is looked for: blobs larger than its image there are not it
     # 1-sigma of a reported centroid against the target's true image, each axis: the image's share of each
     # sighting's stated angle sigmas, sqrt(ray_centroid_sigma^2 + (ray_centroid_sigma_per_span * extent)^2) [px], the
@@ -175,8 +176,9 @@ class Detector:
         return self.background.apply(gray, warp, self.gates(t, yaw), self.held(t, yaw)), registered
 
     def held(self, t: float, yaw: float) -> np.ndarray:
-        """(n, 4) boxes (x0, y0, x1, y1) [px] where the tracks reported the last frame they were seen in are
-        expected in the frame at time t and pan yaw (DetectorConfig.hold_reported): the background holds them."""
+        """(n, 4) boxes (x0, y0, x1, y1) [px] where the targets of the tracks reported the last frame they were seen in
+        are expected in the frame at time t and pan yaw (DetectorConfig.hold_reported): the background holds their
+        foreground there."""
         c = self.config
         tracks = [tr for tr in self.tracker.tracks if tr.reported] if c.hold_reported else []
         if not tracks:
@@ -184,14 +186,13 @@ class Detector:
         g = self._geometry
         state = np.array([tr.x for tr in tracks])
         dt = np.array([max(t - tr.time, 0.0) for tr in tracks])
-        sigma = np.array([math.sqrt(max(tr.p[0, 0] + 2 * dt * tr.p[0, 2] + dt * dt * tr.p[2, 2],
-                                        tr.p[1, 1] + 2 * dt * tr.p[1, 3] + dt * dt * tr.p[3, 3], 0.0))
-                          for tr, dt in zip(tracks, dt, strict=True)])
+        spread = np.array([math.sqrt(max(tr.p[0, 0] + 2 * d * tr.p[0, 2] + d * d * tr.p[2, 2],
+                                         tr.p[1, 1] + 2 * d * tr.p[1, 3] + d * d * tr.p[3, 3], 0.0))
+                           for tr, d in zip(tracks, dt, strict=True)])
         uv, ahead = g.pixels(state[:, 0] + state[:, 2] * dt, state[:, 1] + state[:, 3] * dt, yaw)
-        half = (0.5 * g.focal * np.array([tr.median_extent for tr in tracks]) + c.hold_margin
-                + np.minimum(c.hold_sigmas * g.focal * sigma, c.hold_max_spread))
-        boxes = np.column_stack([uv[:, 0] - half, uv[:, 1] - half, uv[:, 0] + half + 1, uv[:, 1] + half + 1])
-        return boxes[ahead]
+        half = 0.5 * g.focal * np.array([tr.box_size for tr in tracks]) + (
+            c.hold_margin + np.minimum(c.hold_sigmas * g.focal * spread, c.hold_max_spread))[:, None]
+        return np.column_stack([uv - half, uv + half + 1.0])[ahead]
 
     def gates(self, t: float, yaw: float) -> np.ndarray:
         """(n, 4) (u, v, radius [px], takes within): where the steadiest tracks are expected in the frame at time t

@@ -147,17 +147,27 @@ class AlignConfig:
 
 
 def residual_alignment(model_small: np.ndarray, frame_small: np.ndarray, warp: Warp,
-                       config: AlignConfig) -> tuple[Warp, float]:
+                       config: AlignConfig, exclude: np.ndarray | None = None) -> tuple[Warp, float]:
     """The warp corrected by the small rotation that best registers the model to this frame, and the correction's
     size [px of the frame] (0: none believed). The shift is found on the images shrunk ALIGN_SCALE times: phase
     correlation for the whole pixels, then Lucas-Kanade steps for the fraction (OpenCV's phase correlation alone is
     biased by a tenth of a pixel); a shift at the principal point is then turned into the rotation that moves that
-    pixel so, which is exact at the centre and right to first order elsewhere."""
+    pixel so, which is exact at the centre and right to first order elsewhere. `exclude` (n, 4): boxes (x0, y0, x1,
+    y1) [px of the frame] of targets that are not background (the drone the detector reports): the frame there is
+    taken as the warped model, so that they pull the shift nowhere. A 14 px drone hovering before a plain wall drew
+    corrections of up to 4 px on a camera standing still, in a quarter of its frames; without it, none."""
     g = warp.geometry
     if warp.turn is None:
         return warp, 0.0
     warped = cv2.remap(model_small, warp.small_maps(ALIGN_SCALE), None, cv2.INTER_LINEAR,
                        borderMode=cv2.BORDER_REPLICATE)
+    if exclude is not None and len(exclude):
+        frame_small = frame_small.copy()
+        h, w = frame_small.shape
+        for x0, y0, x1, y1 in np.asarray(exclude, float):
+            c0, r0 = max(int(x0 // ALIGN_SCALE), 0), max(int(y0 // ALIGN_SCALE), 0)
+            c1, r1 = min(int(-(-x1 // ALIGN_SCALE)), w), min(int(-(-y1 // ALIGN_SCALE)), h)
+            frame_small[r0:r1, c0:c1] = warped[r0:r1, c0:c1]
     (dx, dy), response = cv2.phaseCorrelate(warped, frame_small, _hanning(frame_small.shape))
     if not response >= config.min_response:
         return warp, 0.0

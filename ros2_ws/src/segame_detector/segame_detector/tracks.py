@@ -207,6 +207,7 @@ class Track:
     median_log_size: float = 0.0  # [-] median of log_sizes, kept with it (gating reads it for every track)
     extents: deque = field(default_factory=lambda: deque(maxlen=20))  # the blob's larger extent [rad] per hit
     median_extent: float = 0.0  # [rad] median of extents, kept with it
+    boxes: deque = field(default_factory=lambda: deque(maxlen=20))  # (width, height) [rad] of the blob per hit
 
     def remember_shape(self, m: Measurement) -> None:
         self.within.append(m.proposal.within_change)
@@ -225,6 +226,15 @@ class Track:
         self.log_contrasts.append(math.log(max(m.proposal.contrast, 1e-3)))
         self.extents.append(_extent(m))
         self.median_extent = statistics.median(self.extents)
+        self.boxes.append((m.proposal.width / m.focal, m.proposal.height / m.focal))
+
+    @property
+    def box_size(self) -> tuple[float, float]:
+        """[rad] the median width and height of its remembered blobs (0, 0: none)."""
+        if not self.boxes:
+            return 0.0, 0.0
+        sizes = np.array(self.boxes)
+        return float(np.median(sizes[:, 0])), float(np.median(sizes[:, 1]))
 
     @property
     def sky_rate(self) -> float:
