@@ -257,3 +257,29 @@ def test_the_blobs_stats_from_the_foregrounds_own_pixels_are_opencvs():
         assert np.array_equal(lab, labels[rows, cols]) and len(rows) == np.count_nonzero(mask), share
         sparse.add(0 < np.count_nonzero(mask) <= SPARSE_FOREGROUND * mask.size)
     assert sparse == {True, False}  # both ways were taken
+
+
+def test_a_held_target_is_not_learnt_and_leaves_no_ghost_where_it_was():
+    # a target that stands still on the sky wears into the model within about 60 frames; held (the box where the
+    # detector expects a target it reports: Detector.held) it is proposed for as long as it stands there. A box
+    # elsewhere holds nothing of it, and when the target moves on the pixels it left are no proposal
+    def first_frame_lost(held, frames: int = 100, moved_at: int | None = None) -> tuple[int | None, bool]:
+        model = PanningBackground(CONFIG)
+        for _ in range(30):
+            model.apply(scene(300), IDENTITY)
+        lost, ghost = None, False
+        for n in range(frames):
+            at = (520, 100) if moved_at is None or n < moved_at else (560, 100)
+            proposals = model.apply(scene(300, drone=at), IDENTITY, held=held)
+            if lost is None and not near(proposals, *at):
+                lost = n
+            ghost = ghost or (at != (520, 100) and bool(near(proposals, 520, 100)))
+        return lost, ghost
+
+    box = np.array([[515.0, 96.0, 526.0, 103.0]])  # (x0, y0, x1, y1) around the 7x4 px target at (520, 100)
+    free, _ = first_frame_lost(None)
+    assert free is not None and 30 <= free <= 80, free
+    assert first_frame_lost(box) == (None, False)
+    assert first_frame_lost(np.array([[400.0, 96.0, 411.0, 103.0]]))[0] == free
+    lost, ghost = first_frame_lost(box, moved_at=free - 10)
+    assert lost is None and not ghost
