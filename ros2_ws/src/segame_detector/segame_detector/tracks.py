@@ -200,12 +200,14 @@ class Track:
     confirmed: bool = False
     score: float = 0.0
     acquired: bool = False  # its score has held acquire_score for acquire_time: reported from now on
+    reported: bool = False  # reported the last frame it was seen in (the background holds its pixels: detector.held)
     good_since: float | None = None  # [s] since when the score has held acquire_score
     flap: float = 0.0  # [-] the flapping cue at the last score
     cues: float = 0.0  # [-] the score's clutter cues (speed, flapping, flock) at the last score, steadiness apart
     median_log_size: float = 0.0  # [-] median of log_sizes, kept with it (gating reads it for every track)
     extents: deque = field(default_factory=lambda: deque(maxlen=20))  # the blob's larger extent [rad] per hit
     median_extent: float = 0.0  # [rad] median of extents, kept with it
+    boxes: deque = field(default_factory=lambda: deque(maxlen=20))  # (width, height) [rad] of the blob per hit
 
     def remember_shape(self, m: Measurement) -> None:
         self.within.append(m.proposal.within_change)
@@ -224,6 +226,15 @@ class Track:
         self.log_contrasts.append(math.log(max(m.proposal.contrast, 1e-3)))
         self.extents.append(_extent(m))
         self.median_extent = statistics.median(self.extents)
+        self.boxes.append((m.proposal.width / m.focal, m.proposal.height / m.focal))
+
+    @property
+    def box_size(self) -> tuple[float, float]:
+        """[rad] the median width and height of its remembered blobs (0, 0: none)."""
+        if not self.boxes:
+            return 0.0, 0.0
+        sizes = np.array(self.boxes)
+        return float(np.median(sizes[:, 0])), float(np.median(sizes[:, 1]))
 
     @property
     def sky_rate(self) -> float:
@@ -406,7 +417,8 @@ class Tracker:
         for (track, m), in_flock in zip(pairs, flock.holds([track for track, _ in pairs]), strict=True):
             self._score(track, bool(in_flock))
             self._acquire(track, t)
-            if self.unreported_reason(track) is None:
+            track.reported = self.unreported_reason(track) is None
+            if track.reported:
                 reported.append((track, m))
         return reported
 
@@ -437,7 +449,8 @@ class Tracker:
             track.score = track.cues = float(p)
             track.good_frames = track.good_frames + 1 if p >= c.acquire_probability else 0
             track.acquired = track.acquired or (track.confirmed and track.good_frames >= acquire_frames)
-            if track.acquired and p >= c.keep_probability:
+            track.reported = track.acquired and p >= c.keep_probability
+            if track.reported:
                 reported.append((track, m))
         return reported
 
