@@ -52,6 +52,7 @@ FEATURES = (
     "mate_rate",  # [-] its angular velocity off this one's, over this one's speed plus 1 deg/s
 )
 CAP = {"mate_distance": 200.0, "speed_fraction": 5.0, "jitter": 20.0}
+_CAPS = np.array([CAP.get(name, math.inf) for name in FEATURES])
 
 
 class Tree(BaseModel):
@@ -122,9 +123,7 @@ class ClutterModel:
 
     def __init__(self, spec: ModelFile) -> None:
         self.spec = spec
-        self._trees = [tuple(np.asarray(a) for a in (t.feature, t.threshold, t.left, t.right, t.value))
-                       for t in spec.trees]
-        self._depth = [_depth(t.feature, t.left, t.right) for t in spec.trees]
+        self._forest = _Forest(spec.trees, spec.learning_rate) if spec.trees else None
         self._cal_x, self._cal_y = np.asarray(spec.calibration.x), np.asarray(spec.calibration.y)
 
     @property
@@ -138,22 +137,41 @@ class ClutterModel:
         if s.kind == "logistic":
             z = ((x - np.asarray(s.mean)) / np.asarray(s.scale)) @ np.asarray(s.weights) + s.bias
         else:
-            z = np.full(len(x), s.init)
-            rows = np.arange(len(x))
-            x = x.astype(np.float32).astype(float)  # scikit-learn's trees compare float32 features
-            for (feature, threshold, left, right, value), depth in zip(self._trees, self._depth, strict=True):
-                node = np.zeros(len(x), int)
-                for _ in range(depth):
-                    f = feature[node]
-                    split = f >= 0
-                    go_left = x[rows, np.maximum(f, 0)] <= threshold[node]
-                    node = np.where(split, np.where(go_left, left[node], right[node]), node)
-                z += s.learning_rate * value[node]
+            z = self._forest.log_odds(x, s.init)
         return 1.0 / (1.0 + np.exp(-np.clip(z, -40.0, 40.0)))
 
     def probability(self, x: np.ndarray) -> np.ndarray:
         """Calibrated probability that each row's track is the drone."""
         return np.interp(self.raw(x), self._cal_x, self._cal_y)
+
+
+class _Forest:
+    """The trees as one set of flat arrays, every row down every tree at once (one step per level of the deepest
+    tree): a frame's scoring is one pass over its tracks, not a pass per tree."""
+
+    def __init__(self, trees: list[Tree], learning_rate: float) -> None:
+        offsets = np.cumsum([0] + [len(t.feature) for t in trees])
+        self.roots = offsets[:-1]
+        self.feature = np.concatenate([t.feature for t in trees])
+        self.threshold = np.concatenate([t.threshold for t in trees])
+        self.step = np.concatenate([t.value for t in trees]) * learning_rate  # each leaf's share of the log-odds
+        split, here = self.feature >= 0, np.arange(len(self.feature))
+        # a leaf's children are itself, so that a row that reached its leaf stays there at the later levels
+        self.left, self.right = (
+            np.where(split, np.concatenate([np.asarray(side(t)) + o for t, o in zip(trees, self.roots, strict=True)]),
+                     here) for side in (lambda t: t.left, lambda t: t.right))
+        self.depth = max(_depth(t.feature, t.left, t.right) for t in trees)
+
+    def log_odds(self, x: np.ndarray, init: float) -> np.ndarray:
+        """init plus each tree's leaf for each row of x, added tree after tree (the trees' own order)."""
+        x = x.astype(np.float32).astype(float)  # scikit-learn's trees compare float32 features
+        rows = np.arange(len(x))[:, None]
+        node = np.broadcast_to(self.roots, (len(x), len(self.roots)))
+        for _ in range(self.depth - 1):
+            go_left = x[rows, np.maximum(self.feature[node], 0)] <= self.threshold[node]
+            node = np.where(go_left, self.left[node], self.right[node])
+        terms = np.column_stack([np.full(len(x), init), self.step[node]])
+        return np.cumsum(terms, axis=1)[:, -1]  # a running sum: the same additions in the same order as tree by tree
 
 
 def _depth(feature: list[int], left: list[int], right: list[int]) -> int:
@@ -176,7 +194,7 @@ def chosen_clutter_model(name: str) -> ClutterModel | None:
     return None if name == "none" else load_clutter_model(name or DEFAULT_MODEL)
 
 
-def feature_row(values: dict[str, float]) -> np.ndarray:
-    """FEATURES in order from a name -> value mapping, capped where CAP says, non-finite values as 0."""
-    row = np.array([min(float(values[name]), CAP.get(name, math.inf)) for name in FEATURES])
-    return np.where(np.isfinite(row), row, 0.0)
+def capped(rows: np.ndarray) -> np.ndarray:
+    """Feature rows (n, len(FEATURES)) capped where CAP says, non-finite values as 0."""
+    rows = np.minimum(rows, _CAPS)
+    return np.where(np.isfinite(rows), rows, 0.0)

@@ -40,13 +40,14 @@ import math
 import statistics
 from collections import deque
 from dataclasses import dataclass, field
+from itertools import chain
 
 import numpy as np
 from segame_common.pan_schedule import wrap_angle
 
 from .assignment import assign
 from .background import Proposal
-from .clutter_model import ClutterModel, feature_row
+from .clutter_model import FEATURES, ClutterModel, capped
 from .stream_time import StreamClock
 
 CHI2_GATE_2DOF = 13.8  # 99.9 % of a true 2-D measurement falls inside
@@ -168,6 +169,9 @@ class TrackWork:
     # fewer of the frame's tracks and proposals), which max_tracks and max_measurements bound
     assignment_steps: int = 0
     tracks: int = 0  # alive after the frame
+    # tracks scored (their clutter test's features and score): those a proposal extended this frame, at most
+    # max_measurements whatever the table holds; a clutter model scores them all in one pass (track_features)
+    tracks_scored: int = 0
 
 
 @dataclass(frozen=True)
@@ -397,9 +401,11 @@ class Tracker:
                     self.work.births_refused += 1
         self.tracks = [tr for tr in self.tracks if self._alive(tr, t)]
         self.work.tracks = len(self.tracks)
+        self.work.tracks_scored = len(pairs)
         flock = _Flock(self.tracks, c, self.confirmation)
         if self.model is not None or self.collect:
-            self.features = [(track, m, track_features(track, flock, c, self.confirmation)) for track, m in pairs]
+            rows = track_features([track for track, _ in pairs], flock, c, self.confirmation)
+            self.features = [(track, m, row) for (track, m), row in zip(pairs, rows, strict=True)]
         if self.model is not None:
             return self._classified(t)
         reported = []
@@ -412,11 +418,14 @@ class Tracker:
 
     def unreported_reason(self, track: Track) -> str | None:
         """Why a scored track seen this frame is not reported (None: it is): "confirm" (not M of N yet), "hold"
-        (not acquired yet), "score" (below min_score) or "shape" (unresolved, tall or not compact)."""
+        (not acquired yet), "score" (below min_score; with a clutter model, its probability below keep_probability)
+        or "shape" (the cues' only: unresolved, tall or not compact)."""
         if not track.confirmed:
             return "confirm"
         if not track.acquired:
             return "hold"
+        if self.model is not None:
+            return "score" if track.score < self.config.keep_probability else None
         if track.score < self.config.min_score:
             return "score"
         if not (self._resolved(track) and self._not_tall(track) and self._compact(track)):
@@ -562,29 +571,46 @@ class Tracker:
         track.score = steadiness * track.cues
 
 
-def track_features(track: Track, flock: _Flock, c: TrackerConfig, confirmation: Confirmation) -> np.ndarray:
-    """The clutter classifier's features of a track as it stands (clutter_model.FEATURES)."""
+def track_features(tracks: list[Track], flock: _Flock, c: TrackerConfig, confirmation: Confirmation) -> np.ndarray:
+    """(n, len(FEATURES)): the clutter classifier's features of each track as it stands (clutter_model.FEATURES).
+    The frame's tracks go through each array step together (their blobs' logs, their nearest mates), so the cost
+    is a few array calls a frame and a short loop of sums and medians per track."""
+    if not tracks:
+        return np.zeros((0, len(FEATURES)))
+    # every track's blobs end to end (spans and silhouettes are remembered together, one of each per shape)
+    count = [len(tr.spans) for tr in tracks]
+    spans = np.maximum(np.fromiter(chain.from_iterable(tr.spans for tr in tracks), float, sum(count)), 1.0)
+    silhouettes = np.fromiter(chain.from_iterable(tr.log_silhouettes for tr in tracks), float, sum(count))
+    log_spans = np.log(spans).tolist()
+    ratios = (silhouettes - np.log(np.maximum((spans + BLOB_RIM) ** 2, 1.0))).tolist()
+    mates = flock.nearest(tracks)
+    rows, first = [], 0
+    for track, n, (mate_distance, mate_rate) in zip(tracks, count, mates, strict=True):
+        blobs = slice(first, first + n)
+        first += n
+        rows.append(_feature_values(track, log_spans[blobs], ratios[blobs], c, confirmation)
+                    + [mate_distance, mate_rate])
+    return capped(np.array(rows, float))
+
+
+def _feature_values(track: Track, log_spans: list[float], ratios: list[float], c: TrackerConfig,
+                    confirmation: Confirmation) -> list[float]:
+    """FEATURES of one track but its mates': log_spans ln(max(span, 1 px)) and ratios its silhouette_ratio terms,
+    one per blob remembered."""
     recent = confirmation.recent(track)
-    span_rad = max(track.angular_span, 1e-6)
     limit = c.target_max_speed / (c.target_span * c.thinnest_span_ratio)  # [spans per second]
-    early = max(0, c.settle_hits - (track.shape_count - len(track.log_sizes)))
-    settled = list(track.log_silhouettes)[early:]
-    spans = np.maximum(np.array(track.spans), 1.0)
-    silhouettes = np.array(track.log_silhouettes)
-    areas = np.log(np.maximum((spans + BLOB_RIM) ** 2, 1.0))
-    mate_distance, mate_rate = flock.nearest(track)
-    values = {
-        "hits": sum(track.hits), "steadiness": sum(recent) / len(recent),
-        "speed_fraction": track.sky_rate / span_rad / limit,
-        "flap_silhouette": _std(settled), "flap_aspect": _std(list(track.log_aspects)[early:]),
-        "flap_size": _std(list(np.log(spans))[early:]), "contrast_swing": _std(list(track.log_contrasts)),
-        "fill": statistics.median(track.fills), "aspect": statistics.median(track.log_aspects),
-        "span": statistics.median(track.spans), "silhouette_ratio": float(np.median(silhouettes - areas)),
-        "contrast": math.exp(statistics.median(track.log_contrasts)),
-        "jitter": math.sqrt(statistics.fmean(x * x for x in track.innovations)) if track.innovations else 0.0,
-        "within_change": statistics.fmean(track.within), "mate_distance": mate_distance, "mate_rate": mate_rate,
-    }
-    return feature_row(values)
+    early = max(0, c.settle_hits - (track.shape_count - len(track.log_sizes)))  # the first blobs, still settling
+    log_aspects, log_contrasts, innovations = list(track.log_aspects), list(track.log_contrasts), track.innovations
+    return [
+        sum(track.hits), sum(recent) / len(recent),  # hits, steadiness
+        track.sky_rate / max(track.angular_span, 1e-6) / limit,  # speed_fraction
+        _std(list(track.log_silhouettes)[early:]), _std(log_aspects[early:]), _std(log_spans[early:]),  # flap_*
+        _std(log_contrasts),  # contrast_swing
+        statistics.median(track.fills), statistics.median(log_aspects), statistics.median(track.spans),
+        statistics.median(ratios), math.exp(statistics.median(log_contrasts)),  # ... silhouette_ratio, contrast
+        math.sqrt(math.fsum(x * x for x in innovations) / len(innovations)) if innovations else 0.0,  # jitter
+        sum(track.within) / len(track.within),  # within_change
+    ]
 
 
 def _std(values: list[float]) -> float:
@@ -627,18 +653,27 @@ class _Flock:
                 mate[k, self.index[id(tr)]] = False
         return mate.any(axis=1)
 
-    def nearest(self, track: Track) -> tuple[float, float]:
-        """The nearest other track (with half the confirmation's hits): its distance in the two tracks' spans
-        summed, and its angular velocity off this track's over this track's speed plus 1 deg/s (clutter_model's
-        mate_distance, mate_rate; (200, 10) when there is none)."""
-        others = np.ones(len(self.mates), bool)
-        if id(track) in self.index:
-            others[self.index[id(track)]] = False
-        if not others.any():
-            return 200.0, 10.0
-        x, mates, spans = track.x, self.x[others], self.spans[others]
-        apart = np.hypot(wrap_angle(mates[:, 0] - x[0]) * math.cos(x[1]),
-                         mates[:, 1] - x[1]) / (track.angular_span + spans)
-        k = int(np.argmin(apart))
-        rate_off = math.hypot(mates[k, 2] - x[2], mates[k, 3] - x[3]) / (track.sky_rate + math.radians(1.0))
-        return float(apart[k]), float(min(rate_off, 10.0))
+    def nearest(self, tracks: list[Track]) -> list[tuple[float, float]]:
+        """Each track's nearest other track (with half the confirmation's hits): its distance in the two tracks'
+        spans summed, and its angular velocity off this track's over this track's speed plus 1 deg/s (clutter_model's
+        mate_distance, mate_rate; (200, 10) when there is none). Every track against every mate at once."""
+        if not self.mates:
+            return [(200.0, 10.0)] * len(tracks)
+        x = np.array([tr.x for tr in tracks])  # (n, 4) against the mates' (m,)
+        span = np.array([tr.angular_span for tr in tracks])
+        cos = np.array([math.cos(tr.x[1]) for tr in tracks])
+        apart = np.hypot(wrap_angle(self.x[None, :, 0] - x[:, 0, None]) * cos[:, None],
+                         self.x[None, :, 1] - x[:, 1, None]) / (span[:, None] + self.spans[None])
+        for k, tr in enumerate(tracks):
+            if id(tr) in self.index:
+                apart[k, self.index[id(tr)]] = math.inf  # not its own mate
+        nearest = np.argmin(apart, axis=1).tolist()
+        out = []
+        for k, (tr, j) in enumerate(zip(tracks, nearest, strict=True)):
+            if len(self.mates) == 1 and id(tr) in self.index:
+                out.append((200.0, 10.0))  # its only mate is itself
+                continue
+            mate = self.x[j]
+            rate_off = math.hypot(mate[2] - tr.x[2], mate[3] - tr.x[3]) / (tr.sky_rate + math.radians(1.0))
+            out.append((float(apart[k, j]), float(min(rate_off, 10.0))))
+        return out

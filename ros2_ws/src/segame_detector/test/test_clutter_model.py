@@ -3,17 +3,20 @@ one line naming it, the shipped model is the one its card describes, and the tra
 
 import json
 import math
+import statistics
 from pathlib import Path
 
 import numpy as np
 import pytest
+from segame_common.pan_schedule import wrap_angle
+from segame_detector import tracks
 from segame_detector.background import Proposal
-from segame_detector.clutter_model import DEFAULT_MODEL, FEATURES, ClutterModel, ModelFile, load_clutter_model
+from segame_detector.clutter_model import CAP, DEFAULT_MODEL, FEATURES, ClutterModel, ModelFile, load_clutter_model
 from segame_detector.clutter_train import candidates, export, fit_weighted
 from segame_detector.proposal_log import read_log
 from segame_detector.replay import replay
 from segame_detector.scoring import score
-from segame_detector.tracks import Measurement, Tracker, TrackerConfig
+from segame_detector.tracks import BLOB_RIM, Measurement, Tracker, TrackerConfig, _std
 
 FOCAL = 674.0
 
@@ -135,3 +138,78 @@ def test_the_tracker_defaults_are_the_shipped_models_reporting_rule():
     choice, config = load_clutter_model(DEFAULT_MODEL).card["choice"], TrackerConfig()
     assert (config.acquire_probability, config.acquire_frames, config.keep_probability) == (
         choice["acquire_probability"], choice["acquire_frames"], choice["keep_probability"])
+
+
+# bench_detcost's `exact` clip of segame_scenegen train encounter 2 (no lens distortion, an exact pan log), frames
+# 240-289 with every proposal Detector.propose gave (the tracking stage run between frames, as the node runs it): a
+# crowd of clutter tracks (about 80 scored a frame, most with a mate) and the drone's track reported
+SCENEGEN_TRAIN_CROWD = Path(__file__).with_name("data") / "scenegen_train_encounter_2_frames_240_289.npz"
+
+
+def plain_features(track, flock, c, confirmation) -> np.ndarray:
+    """One track's features computed on their own (NumPy per track, its nearest mate searched alone): the
+    definition of clutter_model.FEATURES that the frame's batched computation must give number for number."""
+    recent = confirmation.recent(track)
+    limit = c.target_max_speed / (c.target_span * c.thinnest_span_ratio)
+    early = max(0, c.settle_hits - (track.shape_count - len(track.log_sizes)))
+    spans = np.maximum(np.array(track.spans), 1.0)
+    areas = np.log(np.maximum((spans + BLOB_RIM) ** 2, 1.0))
+    others = np.array([mate is not track for mate in flock.mates], bool)
+    mate_distance, mate_rate = 200.0, 10.0
+    if others.any():
+        x, mates, mate_spans = track.x, flock.x[others], flock.spans[others]
+        apart = np.hypot(wrap_angle(mates[:, 0] - x[0]) * math.cos(x[1]), mates[:, 1] - x[1]) / (
+            track.angular_span + mate_spans)
+        k = int(np.argmin(apart))
+        rate_off = math.hypot(mates[k, 2] - x[2], mates[k, 3] - x[3]) / (track.sky_rate + math.radians(1.0))
+        mate_distance, mate_rate = float(apart[k]), min(rate_off, 10.0)
+    values = {
+        "hits": sum(track.hits), "steadiness": sum(recent) / len(recent),
+        "speed_fraction": track.sky_rate / max(track.angular_span, 1e-6) / limit,
+        "flap_silhouette": _std(list(track.log_silhouettes)[early:]),
+        "flap_aspect": _std(list(track.log_aspects)[early:]),
+        "flap_size": _std(list(np.log(spans))[early:]), "contrast_swing": _std(list(track.log_contrasts)),
+        "fill": statistics.median(track.fills), "aspect": statistics.median(track.log_aspects),
+        "span": statistics.median(track.spans),
+        "silhouette_ratio": float(np.median(np.array(track.log_silhouettes) - areas)),
+        "contrast": math.exp(statistics.median(track.log_contrasts)),
+        "jitter": math.sqrt(statistics.fmean(x * x for x in track.innovations)) if track.innovations else 0.0,
+        "within_change": statistics.fmean(track.within), "mate_distance": mate_distance, "mate_rate": mate_rate,
+    }
+    row = np.array([min(float(values[name]), CAP.get(name, math.inf)) for name in FEATURES])
+    return np.where(np.isfinite(row), row, 0.0)
+
+
+def plain_log_odds(spec: ModelFile, x: np.ndarray) -> np.ndarray:
+    """The trees evaluated one after the other, each row walked down each tree on its own."""
+    z = []
+    for row in x.astype(np.float32).astype(float):
+        total = spec.init
+        for tree in spec.trees:
+            node = 0
+            while tree.feature[node] >= 0:
+                go_left = row[tree.feature[node]] <= tree.threshold[node]
+                node = tree.left[node] if go_left else tree.right[node]
+            total += spec.learning_rate * tree.value[node]
+        z.append(total)
+    return np.array(z)
+
+
+@pytest.mark.parametrize("path", [SCENEGEN_TRAIN_DRONE, SCENEGEN_TRAIN_CROWD])
+def test_the_frames_scoring_in_one_pass_gives_the_plain_numbers_and_reports_the_same_tracks(path, monkeypatch):
+    """The shipped model's features and probabilities, computed for all of a frame's tracks at once, are those of
+    each track and each tree on its own, to the last bit: the same tracks are reported at the same frames."""
+    log, model = read_log(path), load_clutter_model(DEFAULT_MODEL)
+    batched = replay(log, TrackerConfig(), model, collect=True)
+    rows = np.array(batched.rows)
+    assert len(rows) > 20 * len(log.frame_time) if path == SCENEGEN_TRAIN_CROWD else len(rows) > 500
+    assert batched.sightings and np.mean(rows[:, FEATURES.index("mate_distance")] < 200.0) > 0.5
+    z = plain_log_odds(model.spec, rows)
+    assert np.array_equal(model.raw(rows), 1.0 / (1.0 + np.exp(-np.clip(z, -40.0, 40.0))))
+
+    monkeypatch.setattr(tracks, "track_features", lambda trs, flock, c, confirmation: np.array(
+        [plain_features(tr, flock, c, confirmation) for tr in trs]).reshape(-1, len(FEATURES)))
+    monkeypatch.setattr(model._forest, "log_odds", lambda x, init: plain_log_odds(model.spec, x))
+    plain = replay(log, TrackerConfig(), model, collect=True)
+    assert np.array_equal(rows, np.array(plain.rows))
+    assert batched.sightings == plain.sightings

@@ -5,6 +5,7 @@ from dataclasses import replace
 
 import numpy as np
 from segame_detector.background import BackgroundConfig, PanningBackground, Proposal
+from segame_detector.clutter_model import DEFAULT_MODEL, load_clutter_model
 from segame_detector.ego_motion import Warp
 from segame_detector.tracks import Measurement, Tracker, TrackerConfig
 
@@ -92,3 +93,32 @@ def test_the_gates_found_column_by_column_are_those_every_pair_finds():
     boxes = np.array([[10, 10, 5, 5, 20], [300, 100, 4, 4, 16]])
     assert _boxes_in_gates(boxes, far, (360, 640)).tolist() == [True, False]
     assert _in_gates(np.array([[12.0, 12.0], [300.0, 100.0]]), far).tolist() == [True, False]
+
+
+class CountingModel:
+    """The shipped clutter model, counting its passes and the rows they scored."""
+
+    def __init__(self) -> None:
+        self.model, self.passes, self.rows = load_clutter_model(DEFAULT_MODEL), 0, 0
+
+    def probability(self, x: np.ndarray) -> np.ndarray:
+        self.passes += 1
+        self.rows += len(x)
+        return self.model.probability(x)
+
+
+def test_the_clutter_models_scoring_costs_the_proposal_cap_not_the_track_table():
+    # a crowd over 10 deg builds a table of many tracks; a frame scores only the tracks its proposals extended (at
+    # most max_measurements), all in one pass of the model, however many tracks the table holds
+    for cap in (10, 40):
+        config = replace(TrackerConfig(), max_measurements=cap, max_tracks=300)
+        model, rng = CountingModel(), np.random.default_rng(7)
+        tracker = Tracker(config, model)
+        most = {"tracks": 0, "scored": 0}
+        for k in range(12):
+            model.passes = model.rows = 0
+            tracker.step(k / 15.0, measurements(480, rng, 0.1))
+            scored = tracker.work.tracks_scored
+            assert model.passes == (1 if scored else 0) and model.rows == scored <= cap, (cap, k, scored, model.rows)
+            most = {"tracks": max(most["tracks"], tracker.work.tracks), "scored": max(most["scored"], scored)}
+        assert most["tracks"] > 2 * cap and most["scored"] > cap // 2, (cap, most)  # the table outgrows the scoring
