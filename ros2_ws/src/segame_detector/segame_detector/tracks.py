@@ -597,18 +597,19 @@ def _feature_values(track: Track, log_spans: list[float], ratios: list[float], c
                     confirmation: Confirmation) -> list[float]:
     """FEATURES of one track but its mates': log_spans ln(max(span, 1 px)) and ratios its silhouette_ratio terms,
     one per blob remembered."""
-    recent = confirmation.recent(track)
+    hits = list(track.hits)
+    recent = hits[-confirmation.window:]  # Confirmation.recent
     limit = c.target_max_speed / (c.target_span * c.thinnest_span_ratio)  # [spans per second]
     early = max(0, c.settle_hits - (track.shape_count - len(track.log_sizes)))  # the first blobs, still settling
     log_aspects, log_contrasts, innovations = list(track.log_aspects), list(track.log_contrasts), track.innovations
     return [
-        sum(track.hits), sum(recent) / len(recent),  # hits, steadiness
+        sum(hits), sum(recent) / len(recent),  # hits, steadiness
         track.sky_rate / max(track.angular_span, 1e-6) / limit,  # speed_fraction
         _std(list(track.log_silhouettes)[early:]), _std(log_aspects[early:]), _std(log_spans[early:]),  # flap_*
         _std(log_contrasts),  # contrast_swing
-        statistics.median(track.fills), statistics.median(log_aspects), statistics.median(track.spans),
-        statistics.median(ratios), math.exp(statistics.median(log_contrasts)),  # ... silhouette_ratio, contrast
-        math.sqrt(math.fsum(x * x for x in innovations) / len(innovations)) if innovations else 0.0,  # jitter
+        _median(track.fills), _median(log_aspects), _median(track.spans),  # fill, aspect, span
+        _median(ratios), math.exp(_median(log_contrasts)),  # silhouette_ratio, contrast
+        math.sqrt(math.fsum([x * x for x in innovations]) / len(innovations)) if innovations else 0.0,  # jitter
         sum(track.within) / len(track.within),  # within_change
     ]
 
@@ -620,7 +621,15 @@ def _std(values: list[float]) -> float:
     if n < 2:
         return 0.0
     mean = math.fsum(values) / n
-    return math.sqrt(max(math.fsum((v - mean) ** 2 for v in values) / n, 0.0))
+    return math.sqrt(max(math.fsum([(v - mean) ** 2 for v in values]) / n, 0.0))
+
+
+def _median(values) -> float:
+    """statistics.median of a short non-empty sequence, without its call overhead: the middle value, or the mean of
+    the middle two."""
+    ordered = sorted(values)
+    half = len(ordered) // 2
+    return ordered[half] if len(ordered) % 2 else (ordered[half - 1] + ordered[half]) / 2
 
 
 class _Flock:
