@@ -6,7 +6,11 @@ pan rates; scored per frame against the renderer's truth. Clutter: the same scen
 every reported track a false track. Throughput: the detector alone on pre-rendered frames.
 
   python scripts/bench/bench_detector.py [--passes 12] [--first-pass 0] [--clutter-minutes 5] [--clutter-first 0]
-                                   [--figure recall.png] [--record DIR] [--tracker key=value,...] [--quick]
+                                   [--figure recall.png] [--record DIR] [--tracker key=value,...] [--model FILE|none]
+                                   [--quick]
+
+The detector is the one the node runs: the shipped clutter model scores the tracks (--model FILE another model file,
+--model none the hand-set cues).
 
 --record DIR keeps each clip's frames as the tracker sees them (time, pan, proposals, truth) in DIR and reads
 them back on later runs, so that tracker settings (--tracker, fields of tracks.TrackerConfig) are compared
@@ -37,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 from segame_detector.background import Proposal
+from segame_detector.clutter_model import ClutterModel, chosen_clutter_model
 from segame_detector.detector import Detector, DetectorConfig
 from segame_detector.intrinsics import CameraGeometry
 from segame_detector.synthetic import PanoramaClip
@@ -150,6 +155,7 @@ class Bench:
     area: tuple
     tracker: TrackerConfig = TrackerConfig()
     record: Path | None = None
+    model: ClutterModel | None = None  # the tracks' clutter test (clutter_model.chosen_clutter_model)
 
     def frames(self, name: str, spec: ClipSpec) -> Iterator[TrackerInput]:
         """The clip rendered and put through the proposal stage, or read back from its recording."""
@@ -171,7 +177,7 @@ class Bench:
 
     def sightings(self, name: str, spec: ClipSpec) -> Iterator[tuple[TrackerInput, list, Detector]]:
         """Each frame with its sightings, and the detector (its tracks as they stand after the frame)."""
-        detector = Detector(geometry(spec), DetectorConfig(tracker=self.tracker))
+        detector = Detector(geometry(spec), DetectorConfig(tracker=self.tracker), self.model)
         for frame in self.frames(name, spec):
             yield frame, detector.track(frame.time, frame.yaw, frame.proposals), detector
 
@@ -183,7 +189,7 @@ def on_drone(u: float, v: float, truth: FrameTruth) -> bool:
 
 # the tracker's reason a track seen this frame was not reported, as this bench's table words it
 TRACKER_STAGES = {"confirm": "track not confirmed yet (M of N)", "hold": "track not acquired yet (score hold)",
-                  "score": "score below min_score", "shape": "a shape gate (span, aspect, fill)"}
+                  "score": "score below its keep level", "shape": "a shape gate (span, aspect, fill)"}
 
 def why_unreported(frame: TrackerInput, detector: Detector) -> str:
     """Which stage kept a frame of the drone in view from a sighting: the first one it did not pass."""
@@ -267,10 +273,10 @@ def run_clutter(bench: Bench, k: int, tally: Tally) -> None:
     tally.seconds += spec.duration
 
 
-def throughput(width: int, height: int, frames: int, buildings, area, pass_index: int = 0) -> tuple[float, float]:
+def throughput(width: int, height: int, frames: int, bench: Bench, pass_index: int = 0) -> tuple[float, float]:
     spec = encounter_spec(pass_index, width, height)
-    clip = list(render_clip(ClipSpec(**{**spec.__dict__, "duration": frames / spec.fps}), buildings, area))
-    detector = Detector(geometry(spec))
+    clip = list(render_clip(ClipSpec(**{**spec.__dict__, "duration": frames / spec.fps}), bench.buildings, bench.area))
+    detector = Detector(geometry(spec), DetectorConfig(tracker=bench.tracker), bench.model)
     times = []
     for f in clip:
         t0 = time.perf_counter()
@@ -280,7 +286,7 @@ def throughput(width: int, height: int, frames: int, buildings, area, pass_index
     return 1.0 / float(np.mean(times)), float(np.percentile(times, 99))
 
 
-def flood_cost(width: int, height: int, seconds: float) -> None:
+def flood_cost(width: int, height: int, seconds: float, bench: Bench) -> None:
     """CPU per frame (process time, this process's every thread) on panorama clips built to flood the detector:
     the wrong-signed pan log with a vibrating mount, and an RLC-823A-class barrel lens panned at 8 deg/s with the
     mount vibrating."""
@@ -291,7 +297,7 @@ def flood_cost(width: int, height: int, seconds: float) -> None:
                  distortion=(-0.05, 0.0, 0.0, 0.0, 0.0), duration=seconds)}
     for name, clip in clips.items():
         detector = Detector(CameraGeometry(width, height, clip.focal, 0.5 * (width - 1), 0.5 * (height - 1), 0.0,
-                                           clip.distortion))
+                                           clip.distortion), DetectorConfig(tracker=bench.tracker), bench.model)
         cpu, blobs, dropped = [], [], 0
         for f in synthetic_frames(clip):
             t0 = time.process_time()
@@ -354,6 +360,8 @@ def main() -> None:
     ap.add_argument("--figure", default="")
     ap.add_argument("--record", default="", help="keep and reuse each clip's tracker input in this folder")
     ap.add_argument("--tracker", default="", help="tracker settings, key=value,... (tracks.TrackerConfig)")
+    ap.add_argument("--model", default="", help="clutter model file ('' the shipped one, the node's default; none: "
+                    "the hand-set cues)")
     ap.add_argument("--cpu", type=int, default=0, help="pin to this core (-1: no pinning)")
     ap.add_argument("--flood-seconds", type=float, default=0.0, help="CPU per frame on clips built to flood it")
     ap.add_argument("--quick", action="store_true", help="clips of 4 s at 320x180 (the smoke test's run)")
@@ -362,13 +370,14 @@ def main() -> None:
     if args.cpu >= 0:
         os.sched_setaffinity(0, {args.cpu})
     buildings, area = site()
-    bench = Bench(buildings, area, tracker_settings(args.tracker), Path(args.record) if args.record else None)
+    bench = Bench(buildings, area, tracker_settings(args.tracker), Path(args.record) if args.record else None,
+                  chosen_clutter_model(args.model))
     sizes = ((320, 180),) if args.quick else ((640, 360), (1280, 720), (1920, 1080))
     for width, height in sizes if args.throughput_frames > 0 else ():
-        fps, p99 = throughput(width, height, args.throughput_frames, buildings, area, args.throughput_pass)
+        fps, p99 = throughput(width, height, args.throughput_frames, bench, args.throughput_pass)
         print(f"throughput {width}x{height}: {fps:.1f} fps (p99 {1000 * p99:.1f} ms per frame)")
     if args.flood_seconds > 0:
-        flood_cost(1280, 720, args.flood_seconds)
+        flood_cost(1280, 720, args.flood_seconds, bench)
     if args.passes > 0:
         encounters(bench, range(args.first_pass, args.first_pass + args.passes), args.figure)
     clutter = Tally()

@@ -4,6 +4,7 @@ proposals a frame the clutter gives, and the CPU each stage takes per frame.
 
   python scripts/bench/bench_detector_proposals.py --split train --encounters 4 [--offset 0] [--clutter 1]
          [--clutter-offset 0] [--seconds S] --cache DIR [--window 2] [--set field=value ...] [--log DIR] [--cpu 0]
+         [--model FILE|none]
   python scripts/bench/bench_detector_proposals.py --clips CLIP_DIR ... [--window 2] [--set ...]
 
 Clips are segame_scenegen's (docs/scenegen.md), rendered from their seeds into --cache (kept, reused) or given as
@@ -16,6 +17,8 @@ all of them; encounter clips: those away from the drone), the work counters, and
 machine's load, taken with one OpenCV thread. --set changes a field of BackgroundConfig (`min_area=3`) or of its
 FaintConfig (`faint.k_sigma=3.5`, `faint.levels=1,2`). --log DIR writes each clip's judged frames as a proposal
 log (segame_detector.proposal_log) for `segame detect-train`. The held-out split is refused (segame_testing.splits).
+The tracking stage is the node's: the shipped clutter model scores its tracks (--model FILE another model file,
+--model none the hand-set cues).
 """
 
 from __future__ import annotations
@@ -71,8 +74,11 @@ def rendered(cache: Path, split: str, kind: str, count: int, offset: int, second
     return out
 
 
-def run_clip(clip: Path, background, window: float, max_frames: int, log_dir: str = "") -> dict:
+def run_clip(clip: Path, background, window: float, max_frames: int, log_dir: str = "", model: str = "") -> dict:
+    """One clip's proposals and each stage's process time; its tracks scored by the clutter test `model` names
+    (clutter_model.chosen_clutter_model)."""
     import cv2
+    from segame_detector.clutter_model import chosen_clutter_model
     from segame_detector.detect_cli import Recording, read_pan_log
     from segame_detector.detector import Detector, DetectorConfig
     from segame_detector.intrinsics import CameraGeometry, load_intrinsics
@@ -88,7 +94,7 @@ def run_clip(clip: Path, background, window: float, max_frames: int, log_dir: st
     first, last = (np.flatnonzero(eligible)[[0, -1]] if kind == "encounter" else (0, len(truth.time) - 1))
     lead = int(round(window * float(meta["params"]["fps"])))
     detector = Detector(CameraGeometry.from_file(load_intrinsics(clip / "intrinsics.yaml")),
-                        DetectorConfig(background=background))
+                        DetectorConfig(background=background), chosen_clutter_model(model))
     recording = Recording(str(clip / "video.mp4"), float(meta["video_start_s"]), float(meta["params"]["fps"]))
     r = {"clip": clip.name, "kind": kind, "frames": 0, "eligible": defaultdict(int), "found": defaultdict(int),
          "others": 0, "seconds": defaultdict(float), "work": defaultdict(int)}
@@ -198,6 +204,8 @@ def main() -> int:
     ap.add_argument("--log", default="", help="also write each clip's judged frames as a proposal log here")
     ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
     ap.add_argument("--cpu", type=int, default=0, help="pin to this core (-1: no pinning)")
+    ap.add_argument("--model", default="", help="clutter model file ('' the shipped one, the node's default; none: "
+                    "the hand-set cues)")
     args = ap.parse_args()
     from segame_scenegen.splits import split_of
     from segame_testing.splits import one_core, refused
@@ -222,7 +230,7 @@ def main() -> int:
           f"{' '.join(args.set) or 'as shipped'}", flush=True)
     runs = []
     for clip in clips:
-        r = run_clip(clip, background, args.window, args.max_frames, args.log)
+        r = run_clip(clip, background, args.window, args.max_frames, args.log, args.model)
         runs.append(r)
         print("  " + line(r["clip"], [r]), flush=True)
     load = " ".join(open("/proc/loadavg").read().split()[:3])

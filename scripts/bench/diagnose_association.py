@@ -28,7 +28,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_clutter_model import quick_logs, tracker_config  # noqa: E402
-from segame_detector.clutter_model import load_clutter_model  # noqa: E402
+from segame_detector.clutter_model import chosen_clutter_model  # noqa: E402
 from segame_detector.detector import Detector, DetectorConfig  # noqa: E402
 from segame_detector.proposal_log import read_log  # noqa: E402
 from segame_detector.replay import on_drone, truth_index  # noqa: E402
@@ -113,7 +113,8 @@ def main() -> int:
                     "bench_clutter_model --quick)")
     ap.add_argument("--split", choices=("train", "validation", "held_out"), default="train")
     ap.add_argument("--tracker", default="")
-    ap.add_argument("--model", default="none")
+    ap.add_argument("--model", default="", help="clutter model file ('' the shipped one, the node's default; none: "
+                    "the hand-set cues)")
     ap.add_argument("--frames", default="")
     ap.add_argument("--held-out-ok", action="store_true")
     args = ap.parse_args()
@@ -128,7 +129,7 @@ def main() -> int:
         p for d in args.logs for p in (Path(d).glob("*.npz") if Path(d).is_dir() else [Path(d)]))
     logs = [log for log in map(read_log, paths) if log.about.get("split") == args.split
             and log.about.get("kind") == "encounter"]
-    model = None if args.model == "none" else load_clutter_model(args.model)
+    model = chosen_clutter_model(args.model)
     config = tracker_config(args.tracker, model.card if model else None)
     rows = [row for log in logs for row in follow(log, config, model)]
     groups = defaultdict(list)

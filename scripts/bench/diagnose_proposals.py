@@ -2,7 +2,7 @@
 """Where the proposal stage loses segame_scenegen's drone, frame by frame (train and validation clips only).
 
   python scripts/bench/diagnose_proposals.py --clips CLIP_DIR ... [--window 2] [--set field=value ...]
-         [--frames OUT.csv] [--cpu 0]
+         [--frames OUT.csv] [--cpu 0] [--model FILE|none]
   python scripts/bench/diagnose_proposals.py --split train --encounters N [--offset K] [--seconds S] --cache DIR ...
 
 Runs `Detector.propose` and `track` over each clip as bench_detector_proposals.py does (judged from --window s before
@@ -129,8 +129,11 @@ def judge(probe: Probe, foreground: np.ndarray, u: float, v: float, radius: floa
     return {**out, "stage": next(s for s in order if s in stages)}
 
 
-def run_clip(clip: Path, probe: Probe, background, window: float, rows: list) -> Counter:
+def run_clip(clip: Path, probe: Probe, background, window: float, rows: list, model: str = "") -> Counter:
+    """The clip's frames >= 4 px by the stage that stopped the drone; its tracks scored by the clutter test `model`
+    names (clutter_model.chosen_clutter_model: '' the node's, the shipped model; 'none' the hand-set cues)."""
     import cv2
+    from segame_detector.clutter_model import chosen_clutter_model
     from segame_detector.detect_cli import Recording, read_pan_log
     from segame_detector.detector import Detector, DetectorConfig
     from segame_detector.intrinsics import CameraGeometry, load_intrinsics
@@ -146,7 +149,7 @@ def run_clip(clip: Path, probe: Probe, background, window: float, rows: list) ->
     first, last = np.flatnonzero(eligible)[[0, -1]]
     fps = float(meta["params"]["fps"])
     detector = Detector(CameraGeometry.from_file(load_intrinsics(clip / "intrinsics.yaml")),
-                        DetectorConfig(background=background))
+                        DetectorConfig(background=background), chosen_clutter_model(model))
     recording = Recording(str(clip / "video.mp4"), float(meta["video_start_s"]), fps)
     for k, t, image in recording.frames():
         if k < first - int(round(window * fps)):
@@ -213,6 +216,8 @@ def main() -> int:
     ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
     ap.add_argument("--frames", default="", help="write every judged frame's row to this CSV")
     ap.add_argument("--cpu", type=int, default=0, help="pin to this core (-1: no pinning)")
+    ap.add_argument("--model", default="", help="clutter model file ('' the shipped one, the node's default; none: "
+                    "the hand-set cues)")
     args = ap.parse_args()
     from bench_detector_proposals import parse_settings, rendered
     from segame_scenegen.splits import split_of
@@ -233,7 +238,7 @@ def main() -> int:
     rows: list[dict] = []
     total: Counter = Counter()
     for clip in clips:
-        counts = run_clip(clip, probe, background, args.window, rows)
+        counts = run_clip(clip, probe, background, args.window, rows, args.model)
         total += counts
         print(f"{clip.name}: " + ", ".join(f"{s} {counts[s]}" for s in STAGES if counts[s]), flush=True)
     n = sum(total.values())

@@ -7,11 +7,13 @@ was reported; `--probe` adds the model's mean and sigma along the drone's row, `
 foreground frame by frame.
 
     python scripts/bench/replay_live_camera.py RUN.npz CAMERA T0 T1 --site SITE.yaml --seed S [--probe] [--crops F]
+           [--model FILE|none]
     python scripts/bench/replay_live_camera.py --demo DIR      # a run of its own (a hovering drone, 3 s), replayed
 
 The world is the site file and seed the run's sim was given (bench_tracker_live keeps the site in its temporary
 folder); the frames go through libx264 (segame_sim.render.clips), not the sim's own stream, and every frame the sim drew
 is judged (the live detector judged those it had CPU for), so a score near its limit may land either side of it.
+The detector's clutter test is the node's (the shipped model; --model FILE another, --model none the hand-set cues).
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 from segame_common.pan_schedule import wrap_angle
+from segame_detector.clutter_model import chosen_clutter_model
 from segame_detector.detector import Detector, DetectorConfig
 from segame_detector.intrinsics import CameraGeometry, load_intrinsics
 from segame_detector.pan_history import PanHistory
@@ -96,6 +99,8 @@ def main() -> int:
     ap.add_argument("--hfov", type=float, default=30.0, help="[deg] the plan's view (the facility serves it)")
     ap.add_argument("--shapes", action="store_true", help="the track's last silhouettes, sizes and aspects (ln)")
     ap.add_argument("--probe", action="store_true")
+    ap.add_argument("--model", default="", help="clutter model file ('' the shipped one, the node's default; none: "
+                    "the hand-set cues)")
     ap.add_argument("--crops", default="")
     a = ap.parse_args()
     d = np.load(a.run)
@@ -112,7 +117,7 @@ def main() -> int:
         history.add(row[0], row[2], row[3])
     world, geometry = load_world(a.site), CameraGeometry.from_file(load_intrinsics(str(INTRINSICS)), 0)
     clutter = world.clutter(a.seed)
-    detector = Detector(geometry, DetectorConfig())
+    detector = Detector(geometry, DetectorConfig(), chosen_clutter_model(a.model))
     width, height = a.width, a.height
     codec = _codec(type("Spec", (), {"width": width, "height": height, "fps": 10})())
     rate = np.gradient(np.unwrap(frames[:, 2]), frames[:, 0])

@@ -3,16 +3,16 @@
 truth had in view gave no sighting (or did).
 
   python scripts/bench/replay_trial_flight.py TRIAL_DIR FLIGHT [--camera cam1] [--from S] [--to S] [--pan true|log]
-      [--no-codec] [--quiet]
+      [--no-codec] [--quiet] [--model FILE|none]
 
 From the flight's folder of a `segame trial` (docs/trial.md): the sim's truth CSV gives each frame the camera drew
 (its instant and true pan), the bag's /segame/sim/truth the drone's position (interpolated to each instant), the
 sim's parameters its clutter seed, frame size and view, the facility's cameras file the mount. Each frame is
 rendered by the sim's own `render_frame`, through libx264 and back as the stream sends it, and judged by a fresh
-`Detector` with the trial's intrinsics and the node's default settings, at the true pan (`--pan true`) or at the
-pan the live node would have placed it at from the driver's PtzState in the bag (`--pan log`). Printed per frame
-(times from launch): the drone's truth pixel, whether a proposal lies on it, and the track on the drone (its hits,
-confirmation, hold, score and why it is not reported); at the end the sightings, matched or not.
+`Detector` with the trial's intrinsics and the node's default settings and clutter test (--model), at the true pan
+(`--pan true`) or at the pan the live node would have placed it at from the driver's PtzState in the bag (`--pan log`).
+Printed per frame (times from launch): the drone's truth pixel, whether a proposal lies on it, and the track on the
+drone (its hits, confirmation, hold, score and why it is not reported); at the end the sightings, matched or not.
 """
 
 from __future__ import annotations
@@ -74,10 +74,13 @@ def main() -> None:
     ap.add_argument("--every", type=int, default=1, help="judge every N-th frame only (a reader that keeps up with "
                     "1/N of the stream, as on a loaded machine)")
     ap.add_argument("--quiet", action="store_true", help="the summary only")
+    ap.add_argument("--model", default="", help="clutter model file ('' the shipped one, the node's default; none: "
+                    "the hand-set cues)")
     args = ap.parse_args()
 
     import json
 
+    from segame_detector.clutter_model import chosen_clutter_model
     from segame_detector.detector import Detector, DetectorConfig
     from segame_detector.intrinsics import CameraGeometry, load_intrinsics
     from segame_sim.fakes.video import h264_options
@@ -101,7 +104,7 @@ def main() -> None:
     hfov = float(sim["video_hfov"])
     width, height, fps = int(sim["video_width"]), int(sim["video_height"]), float(sim["video_fps"])
     spec = load_intrinsics(args.trial / "intrinsics.yaml")
-    detector = Detector(CameraGeometry.from_file(spec, 0), DetectorConfig())
+    detector = Detector(CameraGeometry.from_file(spec, 0), DetectorConfig(), chosen_clutter_model(args.model))
     codec = None
     if not args.no_codec:
         import av
