@@ -171,8 +171,8 @@ class Detector:
         and pan yaw, the proposal stage's first call on its budget (and the tracking stage's); the last column is 1
         where the track has the hits to take a proposal found inside a change (the only changes searched)."""
         c = self.config
-        tracks = [tr for tr in self.tracker.tracks if sum(tr.hits) >= c.gate_min_hits]
-        tracks = sorted(tracks, key=lambda tr: -sum(tr.hits))[:c.max_gates]
+        tracks = [tr for tr in self.tracker.tracks if tr.hit_count >= c.gate_min_hits]
+        tracks = sorted(tracks, key=lambda tr: -tr.hit_count)[:c.max_gates]
         if not tracks:
             return np.zeros((0, 4))
         state = np.array([tr.x for tr in tracks])
@@ -182,7 +182,7 @@ class Detector:
         uv, ahead = self._geometry.pixels(state[:, 0] + state[:, 2] * dt, state[:, 1] + state[:, 3] * dt, yaw)
         radius = np.minimum(self._geometry.focal * c.gate_sigmas * (sigma + rate_sigma * dt) + c.gate_margin,
                             c.gate_max_radius)
-        takes = np.array([sum(tr.hits) >= c.tracker.within_change_min_hits for tr in tracks], float)
+        takes = np.array([tr.hit_count >= c.tracker.within_change_min_hits for tr in tracks], float)
         return np.column_stack([uv, radius, takes])[ahead]
 
     def track(self, t: float, yaw: float, proposals: list[Proposal], pan_sigma: float = 0.0) -> list[DroneSighting]:

@@ -191,6 +191,7 @@ class Track:
     time: float  # [s] of the state
     last_hit: float  # [s]
     hits: deque = field(default_factory=lambda: deque(maxlen=MAX_HISTORY))  # True/False per frame since birth
+    hit_count: int = 0  # sum(hits), kept by record(): every frame's gating, flock and budget read it for every track
     log_sizes: deque = field(default_factory=lambda: deque(maxlen=20))  # ln(angular size [rad]) per hit
     log_aspects: deque = field(default_factory=lambda: deque(maxlen=20))  # ln(box height / width) per hit
     log_silhouettes: deque = field(default_factory=lambda: deque(maxlen=20))  # ln(mass / contrast [px]) per hit (>= 0)
@@ -210,6 +211,13 @@ class Track:
     median_log_size: float = 0.0  # [-] median of log_sizes, kept with it (gating reads it for every track)
     extents: deque = field(default_factory=lambda: deque(maxlen=20))  # the blob's larger extent [rad] per hit
     median_extent: float = 0.0  # [rad] median of extents, kept with it
+
+    def record(self, hit: bool) -> None:
+        """One frame's hit or miss into `hits` (its oldest forgotten past MAX_HISTORY), `hit_count` with it."""
+        if len(self.hits) == self.hits.maxlen:
+            self.hit_count -= self.hits[0]
+        self.hits.append(hit)
+        self.hit_count += hit
 
     def remember_shape(self, m: Measurement) -> None:
         self.within.append(m.proposal.within_change)
@@ -336,12 +344,19 @@ class Confirmation:
         return list(track.hits)[-self.window:]
 
     def met(self, track: Track) -> bool:
-        return sum(self.recent(track)) >= self.hits
+        return self._seen(track)[1] >= self.hits
 
     def lost(self, track: Track) -> bool:
         """The window's misses already rule the M out."""
+        frames, hits = self._seen(track)
+        return frames - hits > self.window - self.hits
+
+    def _seen(self, track: Track) -> tuple[int, int]:
+        """(frames, hits) over the window: the track's own count while it is younger (every frame, every track)."""
+        if len(track.hits) <= self.window:
+            return len(track.hits), track.hit_count
         recent = self.recent(track)
-        return len(recent) - sum(recent) > self.window - self.hits
+        return len(recent), sum(recent)
 
 
 def confirmation_for(config: TrackerConfig, frame_interval: float | None) -> Confirmation:
@@ -391,7 +406,7 @@ class Tracker:
         seen = {id(track) for track, _ in pairs}
         update_all(pairs, c.centroid_spread)
         for track in self.tracks:
-            track.hits.append(id(track) in seen)
+            track.record(id(track) in seen)
         used = {id(m) for _, m in pairs}
         for m in measurements:
             if id(m) not in used and not m.proposal.within_change:  # those extend a track, never start one
@@ -472,7 +487,7 @@ class Tracker:
         size = np.array([tr.median_log_size for tr in self.tracks])
         extent = np.array([tr.median_extent for tr in self.tracks])
         least = self.clock.frames(c.within_change_min_hits, c.confirm_min_hits)
-        takes_within = np.array([sum(tr.hits) >= least for tr in self.tracks])
+        takes_within = np.array([tr.hit_count >= least for tr in self.tracks])
         obs = np.array([[m.bearing, m.elevation, m.sigma ** 2, _log_span(m), m.proposal.within_change, _extent(m)]
                         for m in measurements])  # (M, 6)
         rb = wrap_angle(obs[None, :, 0] - state[:, 0, None])
@@ -494,7 +509,7 @@ class Tracker:
         rate = max(self.config.initial_rate_sigma, fastest_rate(math.exp(_log_span(m)), self.config) / GATE_SIGMAS)
         p = np.diag([m.sigma ** 2, m.sigma ** 2, rate ** 2, rate ** 2])
         track = Track(self._next_id, np.array([m.bearing, m.elevation, 0.0, 0.0]), p, t, t)
-        track.hits.append(True)
+        track.record(True)
         track.remember_shape(m)
         self._next_id += 1
         return track
@@ -603,7 +618,7 @@ def _feature_values(track: Track, log_spans: list[float], ratios: list[float], c
     early = max(0, c.settle_hits - (track.shape_count - len(track.log_sizes)))  # the first blobs, still settling
     log_aspects, log_contrasts, innovations = list(track.log_aspects), list(track.log_contrasts), track.innovations
     return [
-        sum(hits), sum(recent) / len(recent),  # hits, steadiness
+        track.hit_count, sum(recent) / len(recent),  # hits, steadiness
         track.sky_rate / max(track.angular_span, 1e-6) / limit,  # speed_fraction
         _std(list(track.log_silhouettes)[early:]), _std(log_aspects[early:]), _std(log_spans[early:]),  # flap_*
         _std(log_contrasts),  # contrast_swing
@@ -640,7 +655,7 @@ class _Flock:
     def __init__(self, tracks: list[Track], c: TrackerConfig, confirmation: Confirmation) -> None:
         self.c = c
         least = confirmation.hits // 2
-        mates = [tr for tr in tracks if sum(tr.hits) >= least] if c.flock_radius > 0.0 else []
+        mates = [tr for tr in tracks if tr.hit_count >= least] if c.flock_radius > 0.0 else []
         self.mates = mates
         self.x = np.array([tr.x for tr in mates]).reshape(-1, 4)
         self.spans = np.array([tr.angular_span for tr in mates])

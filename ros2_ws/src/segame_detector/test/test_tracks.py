@@ -3,7 +3,7 @@
 import math
 
 from segame_detector.background import Proposal
-from segame_detector.tracks import Measurement, Tracker, TrackerConfig, confirmation_for
+from segame_detector.tracks import MAX_HISTORY, Measurement, Tracker, TrackerConfig, confirmation_for
 
 FOCAL = 674.0  # [px] 1280 px across 87 deg
 FPS = 15.0
@@ -241,3 +241,14 @@ def test_a_piece_found_inside_a_change_extends_the_track_but_not_its_shape():
     # finds only a 2x1 px piece of it: the piece keeps the track, and is no wing beat
     boxes = [(8, 3)] * 3 + [(2, 1)] + [(8, 3)] * 3
     assert run(boxes, rate=0.059, fill=0.75, within_change=lambda k: k % 7 == 3)
+
+
+def test_a_tracks_hit_count_is_its_records_sum_past_the_record_s_length():
+    # seen in 3 of every 4 frames for twice the record's length: the oldest entries fall out of both alike
+    tracker = Tracker(TrackerConfig())
+    for k in range(2 * MAX_HISTORY):
+        p = Proposal(0.0, 0.0, 0, 0, 5, 4, 14, 60.0, 840.0)
+        tracker.step(k / 15.0, [Measurement(0.3, 0.05, 0.7 / FOCAL, FOCAL, p)] if k % 4 != 3 else [])
+        (track,) = tracker.tracks
+        assert track.hit_count == sum(track.hits), k
+    assert len(track.hits) == MAX_HISTORY and track.hit_count == 3 * MAX_HISTORY // 4
