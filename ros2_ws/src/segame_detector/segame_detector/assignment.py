@@ -7,8 +7,9 @@ whose rate is unknown up to the target's top speed, gate widely, so on segame_sc
 frame's 100 proposals and 200 tracks are one connected group, and a walk over a dense matrix of that group cost a
 vectorised pass over all its columns per step. Here a step is one pair taken off a heap and the edges of one row.
 
-Every row may stay unassigned at a cost above any sum of gated costs (its own column of that cost), so as many
-pairs as the gates allow are made before costs are weighed.
+Every row may stay unassigned at no cost (its own column of cost 0): a pair is made only where it lowers the sum,
+so a gated pair of positive cost is never made, and a pair is never made to let another be (the costs are the
+caller's likelihood against the alternative of leaving both unpaired, tracks.Tracker._assign).
 """
 
 from __future__ import annotations
@@ -17,13 +18,14 @@ import heapq
 
 import numpy as np
 
-UNASSIGNED = 1e9  # the cost of leaving a row without a pair: above any sum of gated costs
+UNASSIGNED = 0.0  # the cost of leaving a row without a pair
 
 
 def assign(cost: np.ndarray, gated: np.ndarray) -> tuple[list[tuple[int, int]], int]:
     """Pairs (row, column) of least summed cost among the gated entries of cost (R, C), each row and column used at
-    most once and as many pairs as the gates allow; and the steps taken (one column settled off the heap each: at most
-    n (n + 1) / 2 for n = min(R, C), none for a row whose least-cost column no row before it took)."""
+    most once, a row or column left unpaired costing nothing (UNASSIGNED); and the steps taken (one column settled off
+    the heap each: at most n (n + 1) / 2 for n = min(R, C), none for a row whose least-cost column no row before it
+    took)."""
     if gated.shape[0] > gated.shape[1]:  # walk from the smaller side: its rows are placed one by one
         pairs, steps = assign(cost.T, gated.T)
         return [(i, j) for j, i in pairs], steps

@@ -95,7 +95,7 @@ class Detector:
         self._geometry = geometry
         self._base_background = self._background_config(geometry)
         self.background = PanningBackground(self._base_background)
-        self.tracker = Tracker(config.tracker, clutter_model)
+        self.tracker = Tracker(config.tracker, clutter_model, geometry.view)
         self._refiner = YawRefiner(geometry, config.refine)
         self._last: tuple[float, float] | None = None  # (time, yaw) of the previous frame
         self._clock = StreamClock()  # the stream time of the frames given

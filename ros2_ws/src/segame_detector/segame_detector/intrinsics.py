@@ -91,6 +91,11 @@ class CameraGeometry:
                               (self.cy + 0.5) * (height / self.height) - 0.5, self.tilt, self.distortion)
 
     @property
+    def view(self) -> float:
+        """[rad^2] horizontal times vertical field of view (the pinhole's, lens distortion aside)."""
+        return 4.0 * math.atan(0.5 * self.width / self.focal) * math.atan(0.5 * self.height / self.focal)
+
+    @property
     def matrix(self) -> np.ndarray:
         return np.array([[self.focal, 0.0, self.cx], [0.0, self.focal, self.cy], [0.0, 0.0, 1.0]])
 

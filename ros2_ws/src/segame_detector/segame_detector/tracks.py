@@ -62,6 +62,9 @@ ASPECT_WEIGHT = 2.0
 FLAP_MEMORY = 20
 FLAP_MIN_SHAPES = 5
 BLOB_RIM = 1.5  # [px] sqrt(blob area) - target span, measured on rendered H.264 clips at 2-5 px spans
+# [rad^2] horizontal times vertical field of view of the RLC-823A at its widest (87 deg across a 16:9 frame), the
+# view a Tracker is given when its camera's is not
+WIDE_VIEW = math.radians(87.0) * 2.0 * math.atan(9.0 / 16.0 * math.tan(math.radians(43.5)))
 
 
 @dataclass(frozen=True)
@@ -352,9 +355,13 @@ def confirmation_for(config: TrackerConfig, frame_interval: float | None) -> Con
 
 
 class Tracker:
-    def __init__(self, config: TrackerConfig = TrackerConfig(), model: ClutterModel | None = None) -> None:
+    def __init__(self, config: TrackerConfig = TrackerConfig(), model: ClutterModel | None = None,
+                 view: float = WIDE_VIEW) -> None:
+        """view: the camera's view, horizontal times vertical field of view [rad^2] (the density of false proposals
+        is the frame's proposals over it)."""
         self.config = config
         self.model = model
+        self.view = view
         self.collect = False  # keep each scored track's features of the last step in `features` (training)
         self.features: list[tuple[Track, Measurement, np.ndarray]] = []
         self.tracks: list[Track] = []
@@ -451,10 +458,16 @@ class Tracker:
         return kept
 
     def _assign(self, measurements: list[Measurement]) -> list[tuple[Track, Measurement]]:
-        """Global assignment over the gated pairs (every pair tested at once): as many tracks extended as the gates
-        allow, at the least summed cost. A pair's cost is its negative log-likelihood, the Mahalanobis distance plus
-        ln det of the innovation's spread (over the measurement's own): a young track, whose rate is still unknown,
-        gates widely and pays for it, so it does not take an established track's proposal by being first."""
+        """Assignment over the gated pairs (every pair tested at once) at the least summed cost, confirmed tracks
+        first, then the tentative ones on what is left; a pair is made only where the measurement is likelier the
+        track's than a false proposal's. A pair's cost is -2 ln of that likelihood ratio: the track's predicted
+        density at the measurement, N(z; z_hat, S) P_D, over that of false proposals, lambda (1 - P_D), lambda the
+        frame's proposals over the view [1/rad^2], P_D the share of frames a target is seen in (confirm_fraction).
+        So a track whose gate has grown over much of the view (coasting, or a near target judged a few times a
+        second) takes nothing the clutter is as likely to have made, and pairs are never made for their number: a
+        wide-gated track taking the drone's proposal so that the drone's own track could take a blob in its gate
+        far off the drone, or a young track on a piece beside the drone doing so, had the drone's acquired track
+        report clutter (bench_bearing_load.py)."""
         if not self.tracks or not measurements:
             return []
         c = self.config
@@ -475,9 +488,19 @@ class Tracker:
         gated = ((d2 < CHI2_GATE_2DOF) & (obs[None, :, 3] - size[:, None] <= math.log(c.max_size_ratio))
                  & (takes_within[:, None] | (obs[None, :, 4] == 0.0)))
         self.work.pairs_gated = d2.size
-        cost = d2 + np.log(det / (obs[None, :, 2] * obs[None, :, 2]))  # ln det(S / sigma^2) >= 0
-        pairs, self.work.assignment_steps = assign(cost, gated)
-        return [(self.tracks[i], measurements[j]) for i, j in pairs]
+        p_d = c.confirm_fraction
+        clutter = len(measurements) / self.view * (1.0 - p_d) / p_d
+        cost = d2 + np.log(det) + 2.0 * math.log(2.0 * math.pi * clutter)
+        worth = gated & (cost < 0.0)
+        confirmed = np.array([tr.confirmed for tr in self.tracks])
+        first, then = np.flatnonzero(confirmed), np.flatnonzero(~confirmed)
+        pairs, steps = assign(cost[first], worth[first])
+        left = np.ones(len(measurements), bool)
+        left[[j for _, j in pairs]] = False
+        young, more = assign(cost[then], worth[then] & left[None, :])
+        self.work.assignment_steps = steps + more
+        return [(self.tracks[first[i]], measurements[j]) for i, j in pairs] + [
+            (self.tracks[then[i]], measurements[j]) for i, j in young]
 
     def _birth(self, t: float, m: Measurement) -> Track:
         """A track on an unassigned proposal; its rate unknown up to the fastest the target crosses at that image's

@@ -89,31 +89,85 @@ def test_a_young_clutter_track_does_not_take_an_established_tracks_proposal():
 
 
 def brute_force(cost, gated):
-    """(-pairs, summed cost) of the least summed cost among the assignments with the most gated pairs, trying every
-    one."""
+    """The least summed cost over every set of gated pairs that uses each row and column at most once (an unpaired
+    row or column costing nothing), trying every one."""
     import itertools
 
     n, m = cost.shape
-    keys = []
+    best = 0.0
     for perm in itertools.permutations(range(max(n, m)), n):
-        pairs = [(i, j) for i, j in enumerate(perm) if j < m and gated[i, j]]
-        keys.append((-len(pairs), sum(cost[i, j] for i, j in pairs)))
-    return min(keys)
+        for keep in itertools.product((False, True), repeat=n):
+            pairs = [(i, j) for i, j in enumerate(perm) if keep[i] and j < m and gated[i, j]]
+            best = min(best, sum(cost[i, j] for i, j in pairs))
+    return best
 
 
-def test_the_assignment_is_the_least_cost_one_among_those_that_extend_the_most_tracks():
+def test_the_assignment_is_the_least_cost_one_and_makes_no_pair_that_costs():
     import numpy as np
     from segame_detector.assignment import assign
 
     rng = np.random.default_rng(3)
     for trial in range(60):
         n, m = rng.integers(1, 6, 2)
-        cost = rng.uniform(0.0, 20.0, (n, m))
+        cost = rng.uniform(-10.0, 10.0, (n, m))
         gated = rng.uniform(size=(n, m)) < 0.5
         pairs, steps = assign(cost, gated)
         rows, cols = [i for i, _ in pairs], [j for _, j in pairs]
         assert len(set(rows)) == len(rows) and len(set(cols)) == len(cols) and all(gated[i, j] for i, j in pairs)
-        count, total = brute_force(cost, gated)
-        assert len(pairs) == -count and abs(sum(cost[i, j] for i, j in pairs) - total) < 1e-9, trial
+        assert all(cost[i, j] < 0.0 for i, j in pairs), trial
+        assert abs(sum(cost[i, j] for i, j in pairs) - brute_force(cost, gated)) < 1e-9, trial
         k = min(n, m)
         assert steps <= k * (k + 1) // 2, (trial, steps)
+
+
+
+NEAR_FOCAL = 337.0  # [px] 640 px across 87 deg
+NEAR_DRONE = Proposal(0.0, 0.0, 0, 0, 11, 6, 50, 80.0, 80.0 * 50)  # the drone 5 m off
+
+
+def drone_track_took_other(fps: float, others) -> int:
+    """A drone 5 m off crossing at 0.17 rad/s for 4 s, seen in every frame as an 11 x 6 px blob (its gate, for a
+    target as near as its image allows at the top speed, spans several degrees at a few frames a second), beside
+    the measurements others(k, t, drone bearing) gives frame k; the frames in which the drone's track (the first)
+    took something other than the drone's proposal."""
+    tracker, wrong = Tracker(TrackerConfig()), 0
+    tracker.collect = True  # its pairs of each step in tracker.features
+    for k in range(int(4.0 * fps)):
+        t = k / fps
+        drone = Measurement(0.3 + 0.17 * t, 0.05, 0.7 / NEAR_FOCAL, NEAR_FOCAL, NEAR_DRONE)
+        tracker.step(t, [drone] + others(k, t, drone.bearing))
+        wrong += sum(1 for track, m, _ in tracker.features if track.track_id == 1 and m is not drone)
+    return wrong
+
+
+def near(bearing: float, elevation: float, proposal: Proposal) -> Measurement:
+    return Measurement(bearing, elevation, 0.7 / NEAR_FOCAL, NEAR_FOCAL, proposal)
+
+
+def test_a_coasting_track_does_not_take_the_drones_proposal_to_push_the_drones_track_onto_clutter():
+    # a drone-sized object 0.8 rad off the drone, tracked for 2 s, then lost: its track coasts, its gate growing
+    # over the view; a frame later a small blob 0.15 rad (9 deg) ahead of the drone, inside the drone track's gate.
+    # Made for their number, the pairs were the coasting track on the drone's proposal and the drone's track on
+    # the blob, and the drone's acquired track reported it (bench_bearing_load.py: 13-22 deg off the drone)
+    def others(k, t, drone):
+        out = [near(drone - 0.8, 0.05, NEAR_DRONE)] if t < 2.0 else []
+        return out + ([near(drone + 0.15, 0.05, Proposal(0.0, 0.0, 0, 0, 2, 2, 3, 40.0, 120.0))] if k == 11 else [])
+
+    assert drone_track_took_other(5.0, others) == 0
+
+
+def test_a_young_track_beside_the_drone_does_not_take_its_proposal_to_push_its_track_onto_clutter():
+    # a young track born on a blob 6 deg beside the drone (a crown's piece); the next frame, a tall blob found inside a
+    # larger change (which only an established track may take) 7 deg the other side: the young track took the
+    # drone's proposal and the drone's track the tall blob, one likelihood against the other. Confirmed tracks are
+    # paired first
+    piece = Proposal(0.0, 0.0, 0, 0, 7, 9, 16, 60.0, 60.0 * 16)
+    tall = Proposal(0.0, 0.0, 0, 0, 5, 16, 21, 60.0, 60.0 * 21, True)
+    for fps in (3.6, 5.0, 7.5):
+        first = int(3 * fps)
+
+        def others(k, t, drone, first=first):
+            return ([near(drone - 0.06, 0.12, piece)] if k == first else []) + (
+                [near(drone + 0.05, 0.05, tall)] if k == first + 1 else [])
+
+        assert drone_track_took_other(fps, others) == 0, fps
