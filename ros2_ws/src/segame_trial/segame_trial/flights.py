@@ -5,13 +5,14 @@ A scenario pairs a path with a placement (trial.SCENARIOS): a0 is segame_planner
 solution's path; d0 the solution's first placement (`initial.positions`), d* its placement. The solution is
 computed once per site (`segame solve`, kept in the trial's folder).
 
-The flown window: the steps of the path from the first to the last where the drone is within a directional
-camera's range plus `margin` (only directional cameras are simulated; the sim serves no omni sensor), so a
-flight does not spend minutes where no camera can see it. The flight's predicted P_d is the model's for the
-same window, the same cameras and the flight's own sweep phase: the schedule epoch is the planned one moved
-back by `sweep_phase` times the longest sweep period of the plan (one epoch for every camera: the plan's
-invariant), so each flight flies the phase it draws and the scenario's predicted column is the mean over its
-flights.
+The flown window: the steps of the path from the first to the last that a directional camera can see at some
+point of its sweep, within its range plus `margin` and its swept arc widened by half its view plus ANGLE_MARGIN
+(only directional cameras are simulated; the sim serves no omni sensor), so a flight does not spend minutes where
+no camera can see it; when no camera can, the steps within some camera's range plus `margin`. The flight's
+predicted P_d is the model's for the same window, the same cameras and the flight's own sweep phase: the schedule
+epoch is the planned one moved back by `sweep_phase` times the longest sweep period of the plan (one epoch for
+every camera: the plan's invariant), so each flight flies the phase it draws and the scenario's predicted column
+is the mean over its flights.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 WINDOW_MARGIN = 5.0  # [m] beyond a camera's range, where a flight's window begins and ends
+ANGLE_MARGIN = math.radians(10.0)  # [rad] beyond the arc a camera's view sweeps, where a window begins and ends
 MAX_PLAN_BYTES = 1024 * 1024
 
 
@@ -64,13 +66,31 @@ def flight_mounts(site, plan: FlightPlan) -> dict[str, tuple[float, float, float
 
 def _near(site, pair: Pair, j: int, margin: float) -> np.ndarray:
     """Which waypoints of the pair's path are within camera j's range plus `margin` of its mount."""
-    return np.hypot(*(pair.path - pair.positions[j]).T) <= site.sensors[j].range + margin
+    return np.hypot(*(pair.path - pair.positions[j, :2]).T) <= site.sensors[j].range + margin
+
+
+def _seen(site, pair: Pair, margin: float) -> np.ndarray:
+    """Which waypoints of the pair's path some directional camera can see at some point of its sweep: within its
+    range plus `margin` of its mount and within its swept arc (the placement's schedule, psi0 +- half_sweep)
+    widened by half its view plus ANGLE_MARGIN."""
+    from segame_planner.model import SCHEDULE_COLUMNS, placement_constants, sensor_constants
+
+    consts = placement_constants(sensor_constants(site), pair.positions)
+    psi0, half = (np.asarray(getattr(consts, name), dtype=float) for name in SCHEDULE_COLUMNS[:2])
+    seen = np.zeros(len(pair.path), dtype=bool)
+    for j in camera_indices(site):
+        dx, dy = (pair.path - pair.positions[j, :2]).T
+        off = np.abs((np.arctan2(dy, dx) - psi0[j] + math.pi) % (2.0 * math.pi) - math.pi)
+        seen |= _near(site, pair, j, margin) & (off <= abs(half[j]) + site.sensors[j].fov / 2.0 + ANGLE_MARGIN)
+    return seen
 
 
 def flight_window(site, pair: Pair, margin: float = WINDOW_MARGIN) -> tuple[int, int]:
-    """(first, last) waypoint index of the flown window; the whole path when no camera comes near it."""
-    near = np.zeros(len(pair.path), dtype=bool)
-    for j in camera_indices(site):
+    """(first, last) waypoint index of the flown window, one waypoint either side of the steps a camera can see
+    (_seen); of those within a camera's range plus `margin` when none can; the whole path when no camera comes
+    near it."""
+    near = _seen(site, pair, margin)
+    for j in camera_indices(site) if not near.any() else ():
         near |= _near(site, pair, j, margin)
     if not near.any():
         return 0, len(pair.path) - 1

@@ -47,12 +47,26 @@ def test_a_whole_period_of_phase_is_no_phase_and_a_shorter_window_predicts_less(
     assert flight_prediction(site, pair, (2, 6), 0.3) < p[1]
 
 
-def test_window_keeps_only_the_steps_near_a_camera(site):
+def test_window_keeps_only_the_steps_near_a_camera_when_it_sees_none(site):
     m = site.mission
     far_west = np.column_stack([np.linspace(-100.0, 30.0, m.steps + 1), np.full(m.steps + 1, 7.0)])
     # camera at (20, 13), range 10 m + 5 m margin: |x - 20| <= 13.7 m at y = 7 -> x >= 6.3 m, waypoint 7 of 8
-    # (x = 13.75) is the first inside; one step before it is kept, so the drone waits out of reach
+    # (x = 13.75) is the first inside; one step before it is kept, so the drone waits out of reach. Neither waypoint
+    # in reach lies in the arc the camera sees (46 and 59 deg off its sweep centre, south; it sees 10 + 15 + 10)
     assert flight_window(site, Pair(far_west, np.array([[20.0, 13.0]]))) == (6, 8)
+
+
+def test_window_keeps_only_the_steps_a_camera_can_see_and_loses_none_of_the_models_p_d(site):
+    m = site.mission
+    across = np.column_stack([np.linspace(0.0, 40.0, m.steps + 1), np.full(m.steps + 1, 7.0)])  # 5 m a step
+    pair = Pair(across, np.array([[20.0, 13.0]]))
+    # by hand: the camera at (20, 13) sweeps south +- 10 deg with a 30 deg view, seen up to 10 + 15 + ANGLE_MARGIN
+    # (10) = 35 deg off south; x = 20 lies 6 m south of it (0 deg), x = 15 and 25 lie 39.8 deg off; in reach (15 m)
+    # are x = 10..30, waypoints 2..6
+    assert flight_window(site, pair) == (3, 5)
+    for phase in (0.0, 0.3, 0.7):
+        assert math.isclose(flight_prediction(site, pair, (3, 5), phase), flight_prediction(site, pair, (1, 7), phase),
+                            rel_tol=1e-3)
 
 
 def test_plan_epoch_puts_the_windows_first_step_at_launch_and_moves_back_by_the_phase(site, tmp_path):
