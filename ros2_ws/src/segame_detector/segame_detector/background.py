@@ -170,14 +170,32 @@ class PanningBackground:
         self._small: np.ndarray | None = None  # the mean shrunk ALIGN_SCALE times, for the residual alignment
         self._initial_var: np.ndarray | None = None  # (H, W) the variance of a pixel just come into view
         self.foreground: np.ndarray | None = None  # (H, W) bool: the last frame's foreground, for diagnostics
+        self._cut: np.ndarray | None = None  # (H, W) uint8 of the model: nonzero where a blob was not proposed
         self.work = Work()  # of the last frame
         self._faint_var: dict[int, np.ndarray] = {}  # level -> the variance of its response, in its pixels
         self._faint_frames = 0  # frames the faint channel has learnt from since the model started
         self.seconds: dict[str, float] = {}  # process time per stage of the last frame [s] (the benches')
 
     def reset(self) -> None:
-        self._mean = self._var = self._seen = self._small = self.foreground = None
+        self._mean = self._var = self._seen = self._small = self.foreground = self._cut = None
         self._faint_var = {}
+
+    def unproposable(self, boxes: np.ndarray) -> np.ndarray:
+        """(n,) bool: which boxes (n, 4) (u, v, width, height) [px, centred] of the last frame no blob could have been
+        proposed in: they reach past the frame or touch a pixel not judged yet (what _blobs leaves out: only part of
+        an object is foreground there). All False before a frame."""
+        out = np.zeros(len(boxes), bool)
+        if self._cut is None:
+            return out
+        s = max(int(self.config.scale), 1)
+        h, w = self._cut.shape
+        for k, (u, v, bw, bh) in enumerate(np.asarray(boxes, float)):
+            x0, y0, x1, y1 = (u - bw / 2) / s, (v - bh / 2) / s, (u + bw / 2) / s, (v + bh / 2) / s
+            if x0 < 0 or y0 < 0 or x1 >= w or y1 >= h:
+                out[k] = True
+            else:
+                out[k] = bool(self._cut[int(y0):int(y1) + 1, int(x0):int(x1) + 1].any())
+        return out
 
     def apply(self, gray: np.ndarray, warp: Warp | None, gates: np.ndarray | None = None) -> list[Proposal]:
         """Warp the model by `warp` (previous frame -> this one; None: the view jumped, start over), align it to the
@@ -218,6 +236,7 @@ class PanningBackground:
         # 255 next to (or on) a pixel not judged, and along the frame's border: a blob there may go on where nothing
         # is judged, so what is foreground is part of an object
         cut = cv2.dilate(cv2.bitwise_not(judged), _square(3), borderType=cv2.BORDER_CONSTANT, borderValue=255)
+        self._cut = cut
         gain = _gain(frame, mean, judged)
         if gain != 1.0:
             mean *= np.float32(gain)

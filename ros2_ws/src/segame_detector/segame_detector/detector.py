@@ -199,7 +199,7 @@ class Detector:
                         for b, e, p in zip(bearings, elevations, proposals, strict=True)]
         measurements, dropped = self._gated_first(measurements, t, yaw)
         out = []
-        reported = self.tracker.step(t, measurements)
+        reported = self.tracker.step(t, measurements, self._unseen(t, yaw))
         self.tracker.work.measurements_dropped += dropped
         self.tracker.work.measurements += dropped
         for track, m in reported:
@@ -209,6 +209,20 @@ class Detector:
             out.append(DroneSighting(t, m.bearing, m.elevation, math.hypot(ray_u, pan_sigma), ray_v,
                                      p.u, p.v, (p.x, p.y, p.width, p.height), track.score, track.track_id))
         return out
+
+    def _unseen(self, t: float, yaw: float) -> set[int]:
+        """The ids of the confirmed tracks whose target could not have been proposed in this frame where it is
+        expected: its image (the track's larger extent, square) about its predicted pixel reaches past the frame or
+        touches pixels the background does not judge yet (the strip the pan has just revealed)."""
+        tracks = [tr for tr in self.tracker.tracks if tr.confirmed]
+        if not tracks:
+            return set()
+        state = np.array([tr.x for tr in tracks])
+        dt = np.array([max(t - tr.time, 0.0) for tr in tracks])
+        uv, ahead = self._geometry.pixels(state[:, 0] + state[:, 2] * dt, state[:, 1] + state[:, 3] * dt, yaw)
+        size = np.array([tr.median_extent for tr in tracks]) * self._geometry.focal
+        hidden = self.background.unproposable(np.column_stack([uv, size, size])) | ~ahead
+        return {tr.track_id for tr, h in zip(tracks, hidden, strict=True) if h}
 
     def _gated_first(self, measurements: list[Measurement], t: float, yaw: float) -> tuple[list[Measurement], int]:
         """At most the tracker's max_measurements, those inside the gates of the steadiest tracks first, then the

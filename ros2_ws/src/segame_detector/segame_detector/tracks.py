@@ -383,14 +383,17 @@ class Tracker:
     def reset(self) -> None:
         self.tracks.clear()
 
-    def step(self, t: float, measurements: list[Measurement]) -> list[tuple[Track, Measurement]]:
+    def step(self, t: float, measurements: list[Measurement], unseen: set[int] = frozenset()) -> list[
+            tuple[Track, Measurement]]:
         """Advance every track to frame time t [s] and assign this frame's measurements; returns the
-        reported tracks (confirmed, scored at least min_score) that were seen in this frame."""
+        reported tracks (confirmed, scored at least min_score) that were seen in this frame. The tracks whose ids
+        are in `unseen` take no measurement: their target could not be seen where they expect it (past the frame's
+        edge, or where the proposal stage does not judge yet), so what they would take is something else."""
         c = self.config
         self._clock(t)
         measurements = self._capped(measurements)
         predict_all(self.tracks, t, c)
-        pairs = self._assign(measurements)
+        pairs = self._assign(measurements, unseen)
         seen = {id(track) for track, _ in pairs}
         update_all(pairs, c.centroid_spread)
         for track in self.tracks:
@@ -457,7 +460,7 @@ class Tracker:
         self.work.measurements_dropped = len(ranked) - len(kept)
         return kept
 
-    def _assign(self, measurements: list[Measurement]) -> list[tuple[Track, Measurement]]:
+    def _assign(self, measurements: list[Measurement], unseen: set[int]) -> list[tuple[Track, Measurement]]:
         """Assignment over the gated pairs (every pair tested at once) at the least summed cost, confirmed tracks
         first, then the tentative ones on what is left; a pair is made only where the measurement is likelier the
         track's than a false proposal's. A pair's cost is -2 ln of that likelihood ratio: the track's predicted
@@ -491,7 +494,7 @@ class Tracker:
         p_d = c.confirm_fraction
         clutter = len(measurements) / self.view * (1.0 - p_d) / p_d
         cost = d2 + np.log(det) + 2.0 * math.log(2.0 * math.pi * clutter)
-        worth = gated & (cost < 0.0)
+        worth = gated & (cost < 0.0) & np.array([tr.track_id not in unseen for tr in self.tracks])[:, None]
         confirmed = np.array([tr.confirmed for tr in self.tracks])
         first, then = np.flatnonzero(confirmed), np.flatnonzero(~confirmed)
         pairs, steps = assign(cost[first], worth[first])

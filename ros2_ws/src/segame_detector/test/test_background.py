@@ -184,6 +184,20 @@ def test_a_target_cut_by_the_strip_the_pan_has_not_judged_yet_or_by_the_border_i
             assert found == [] and model.work.blobs_cut == (0 if u > 300 else 1), (u, found, model.work)
 
 
+def test_a_box_the_pan_has_not_judged_yet_or_past_the_border_is_unproposable():
+    # the same frames: the strip the pan revealed in the last 4 frames (columns 300-319) is not judged yet, and a box
+    # across column 300, inside the strip or across the frame's left border could hold no proposal; the tracks
+    # that expect their target there take nothing (detector.Detector._unseen)
+    pan = Warp(homography=np.array([[1.0, 0.0, -PAN_STEP], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]))
+    model = PanningBackground(CONFIG)
+    boxes = np.array([[u, 49.5, 8.0, 8.0] for u in (200.0, 290.0, 299.0, 313.0, 1.0, 330.0)])
+    assert not model.unproposable(boxes).any()  # before a frame
+    model.apply(panned_sky(0), None)
+    for k in range(1, 9):
+        model.apply(panned_sky(k), pan)
+    assert model.unproposable(boxes).tolist() == [False, False, True, True, True, True]
+
+
 def squares(count: int) -> np.ndarray:
     """The learnt scene with `count` dark 30x30 px squares on the sky, away from the crown."""
     frame = scene(300)

@@ -171,3 +171,18 @@ def test_a_young_track_beside_the_drone_does_not_take_its_proposal_to_push_its_t
                 [near(drone + 0.05, 0.05, tall)] if k == first + 1 else [])
 
         assert drone_track_took_other(fps, others) == 0, fps
+
+
+def test_a_track_whose_target_cannot_be_seen_where_it_expects_it_takes_nothing():
+    # the drone leaves the frame: where its track expects it, the proposal stage proposes nothing (past the edge, or
+    # the strip the pan has not judged yet), and the blob 0.07 rad off it is something else: a new track's
+    def others(k, t, drone):
+        return [near(drone + 0.07, 0.05, Proposal(0.0, 0.0, 0, 0, 6, 24, 100, 60.0, 6000.0))] if k >= 15 else []
+
+    tracker = Tracker(TrackerConfig())
+    for k in range(20):
+        t = k / 5.0
+        drone = near(0.3 + 0.17 * t, 0.05, NEAR_DRONE)
+        tracker.step(t, ([drone] if k < 15 else []) + others(k, t, drone.bearing), {1} if k >= 15 else set())
+    own = next(tr for tr in tracker.tracks if tr.track_id == 1)
+    assert own.confirmed and not any(list(own.hits)[15:]) and len(tracker.tracks) == 2
