@@ -334,8 +334,8 @@ class GameSolver:
         res_a, res_d = self.residuals(solution.robust.path, solution.robust.positions)
         return replace(solution.robust_plan(), attacker_residual=res_a, defender_residual=res_d,
                        status_text=f"{solution.status_text}; then the robust placement ({solution.robust.rounds} "
-                                   f"double-oracle rounds), whose security level P_d {robust:.4f} is above "
-                                   f"{level:.4f}, with the global attacker's path against it")
+                                   f"double-oracle rounds, {solution.robust.stop}), whose security level P_d "
+                                   f"{robust:.4f} is above {level:.4f}, with the global attacker's path against it")
 
     def fixed_schedule_starts(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """With the schedules the defender's (`schedules.optimise`): the game solved with the site's own sweeps (these

@@ -161,7 +161,7 @@ class GameSolution:
                        global_detection_probability=r.detection_probability, path_mission=r.mission,
                        attacker_mission=r.mission if self.attacker_mission is not None else None,
                        mission_detection_probabilities=r.mission_detection_probabilities,
-                       status_text=f"{self.status_text}; robust placement ({r.rounds} double-oracle rounds)")
+                       status_text=f"{self.status_text}; robust placement ({r.rounds} double-oracle rounds, {r.stop})")
 
 
 @dataclass

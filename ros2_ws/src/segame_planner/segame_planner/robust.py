@@ -7,10 +7,14 @@ alternates:
   d <- argmax_d min_i J(a_i, d)      (epigraph NLP: max t s.t. J(a_i, d) >= t, R(x_j) = 0)
   a <- global attacker against d     (added to the set unless it is no better than the set)
 It stops when the global attacker finds nothing below the set's minimum (the placement is then
-optimal against every path in the set, and no cheaper path exists to the oracle's knowledge) or
-after `rounds`. The placement with the highest security level seen, P_d(global attacker vs d),
-is returned with that attacker path. Each NLP placement is snapped onto the polygons (mounts.py) before
-the oracle answers it, so every level is measured at mounts on their walls.
+optimal against every path in the set, and no cheaper path exists to the oracle's knowledge), when the
+best level seen is within ROBUST_SETTLED of the set's value (below), or after `rounds`. The set's value at a
+round's placement, min_i J(a_i, d), is the epigraph NLP's t there: against the whole set no placement the NLP
+reaches holds more, and a larger set can only lower it, so the least of these over the rounds bounds what the
+rounds can still find (up to the NLP's local optima), and a best level within the tolerance of it has settled.
+The placement with the highest security level seen, P_d(global attacker vs d), is returned with that attacker path.
+Each NLP placement is snapped onto the polygons (mounts.py) before the oracle answers it, so every level is measured
+at mounts on their walls.
 """
 
 from __future__ import annotations
@@ -33,6 +37,10 @@ from .site import Site
 # a few ran on for 5-9 s of CPU (several times the others); a placement stopped at the cap is on the walls after the
 # snap, and the oracle measures its level before it can count
 ROBUST_MAX_ITERATIONS = 150
+# The rounds stop once the best security level (P_d) is this close, relative, to the least set value (P_d) of the
+# rounds: what is left to gain is below it. Occluded, on tuning sites 9001-9009 it ends 9001 after round 3 of 6 (best
+# 0.0383, against 0.0385 after all six) and 9004 in its last; on the others the gap stays at 0.16 or more
+ROBUST_SETTLED = 0.10
 
 
 @dataclass
@@ -46,6 +54,8 @@ class RobustResult:
     paths: int  # attacker paths in the final set
     seconds: float
     levels: tuple[float, ...] = ()  # P_d of the global attacker against each round's placement, in order [-]
+    bound: float = 1.0  # P_d of the least set value over the rounds: the most the rounds could still reach [-]
+    stop: str = ""  # why the rounds ended (settled, no cheaper path, the rounds or the deadline spent, a failure)
     mission: int = 0  # of several missions (entries.py): the one `path` flies
     mission_detection_probabilities: tuple[float, ...] = ()  # of several: the global attacker's P_d on each [-]
 
@@ -150,10 +160,12 @@ class RobustDefenderNlp:
 
 
 def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_path: np.ndarray,
-                     rounds: int, more_paths: tuple[np.ndarray, ...] = ()) -> RobustResult:
+                     rounds: int, more_paths: tuple[np.ndarray, ...] = (), settled: float = ROBUST_SETTLED
+                     ) -> RobustResult:
     """Double-oracle refinement from the LNE pair; `solver` is the GameSolver (its global attacker), or the game of
     several missions (entries.MissionGame, whose oracle answers with the cheapest mission's path). `more_paths` join
-    the set from the first round (the other missions' answers to `positions`)."""
+    the set from the first round (the other missions' answers to `positions`); `settled` is the relative gap
+    between the best level and the set's least value that ends the rounds (ROBUST_SETTLED; 0: never)."""
     t_start = time.perf_counter()
     site = solver.site
     # Without occlusion one NLP with room for every path (CasADi's graph of J is slow to build); with occlusion an
@@ -177,16 +189,23 @@ def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_pat
     least = min(cumulative_hazard(p, positions, site) for p in paths)  # the set's value at d: the NLP's first t
     done = 0
     levels: list[float] = []
-    while done < rounds and not solver.past_deadline():
+    bound = np.inf  # the least set value of the rounds [-]
+    stop = f"{rounds} rounds spent"
+    while done < rounds:
+        if solver.past_deadline():
+            stop = f"deadline passed after {done} rounds"
+            break
         done += 1
         step = nlp_for(len(paths)).solve(paths, d, site, least)
         if not step.success or not np.all(np.isfinite(step.positions)):
+            stop = f"robust NLP: {step.status} in round {done}"
             break
         d = mounting.enforce(site, snap_to_boundary(site, mounts_of(step.positions)))  # on the walls, by the rules
         if has_schedules(step.positions):  # each schedule within its limits at its mount there
             d = project_schedules(site, with_schedules(d, step.positions[:, 2:]))
         g = solver.global_attacker(d)
         if not g.success:
+            stop = f"global attacker: {g.status} in round {done}"
             break
         level = cumulative_hazard(g.solution, d, site)
         levels.append(detection_probability(level))
@@ -194,11 +213,19 @@ def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_pat
             best = (level, d.copy(), g.solution)
         set_min = min(cumulative_hazard(p, d, site) for p in paths)
         if level >= set_min - 1e-6 * max(set_min, 1e-12):
-            break  # the oracle finds no path cheaper than the set's: d is robust against it
+            stop = f"no path cheaper than the set's in round {done}"  # d is robust against the oracle
+            break
+        bound = min(bound, set_min)
+        best_p, bound_p = detection_probability(best[0]), detection_probability(bound)
+        if best_p >= (1.0 - settled) * bound_p:
+            stop = (f"settled in round {done}: best P_d {best_p:.4f} within {settled:.0%} of the set's least value "
+                    f"{bound_p:.4f}")
+            break
         paths.append(g.solution)
         least = min(set_min, level)
     level, d_best, g_best = best
     check_on_boundary(site, d_best, "robust placement")
     return RobustResult(positions=d_best, path=g_best, hazard=level, detection_probability=detection_probability(level),
                         start_detection_probability=detection_probability(start_level), rounds=done,
-                        paths=len(paths), seconds=time.perf_counter() - t_start, levels=tuple(levels))
+                        paths=len(paths), seconds=time.perf_counter() - t_start, levels=tuple(levels),
+                        bound=detection_probability(bound) if np.isfinite(bound) else 1.0, stop=stop)

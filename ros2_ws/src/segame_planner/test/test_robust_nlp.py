@@ -93,3 +93,22 @@ def test_a_robust_nlp_stopped_at_its_iteration_cap_still_offers_its_placement():
     step = nlp.solve([line, bent], start, site)
     assert step.status == "Maximum_Iterations_Exceeded" and step.success
     check_on_boundary(site, snap_to_boundary(site, step.positions), "capped placement")
+
+
+def test_the_robust_rounds_stop_once_the_best_level_is_within_the_tolerance_of_the_sets_value():
+    """robust.ROBUST_SETTLED: a tolerance of 1 (any level) ends the rounds after the first, and says so; 0 never
+    does, and the rounds run on to their count or another stop."""
+    from segame_planner.bilevel import GameSolver
+    from segame_planner.options import SolverOptions
+    from segame_planner.robust import robust_placement
+
+    site = occluded_tiny_site()
+    solver = GameSolver(site, SolverOptions(round_budget=1, unconverged_robust_rounds=0))
+    sol = solver.solve()
+    start = (sol.positions, sol.path, sol.global_path)
+    at_once = robust_placement(solver, *start, rounds=3, settled=1.0)
+    assert at_once.rounds == 1 and at_once.stop.startswith("settled in round 1")
+    assert at_once.bound <= 1.0 and at_once.detection_probability >= at_once.start_detection_probability
+    never = robust_placement(solver, *start, rounds=3, settled=0.0)
+    assert not never.stop.startswith("settled")
+    assert never.rounds == 3 or never.stop.startswith("no path cheaper"), never.stop
