@@ -215,7 +215,8 @@ def held_out(args) -> None:
             r = sol.robust
             robust = "" if r is None else (f" robust P_d {r.start_detection_probability:.4f} -> "
                                            f"{r.detection_probability:.4f} in {r.rounds} rounds "
-                                           f"{r.seconds:.1f} s (per round {' '.join(f'{v:.4f}' for v in r.levels)})")
+                                           f"{r.seconds:.1f} s (per round {' '.join(f'{v:.4f}' for v in r.levels)}; "
+                                           f"{r.stop})")
             line.append(f"{'on ' if on else 'off'} CPU {cpu:5.1f} s wall {wall:6.1f} s {sol.status:<11} "
                         f"{sol.rounds:3d} rounds {sol.reinitializations} restarts P_d {sol.detection_probability:.4f}"
                         f" global attacker {sol.timings['global']:.1f} s{robust}")
