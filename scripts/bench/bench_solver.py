@@ -11,7 +11,7 @@
    solved with occlusion on and off from `--occlusion-seeds` seeds: wall times, the time per round of
    the alternation, and the cost of an IPOPT iteration of each NLP (the defender's first round, which
    adds the perimeter scan, left out).
-4. With --held-out: every held-out Table I site (montecarlo.scenario.HELD_OUT_SEEDS, seeds 87001-87020; or with
+4. With --held-out: every held-out Table I site (montecarlo.scenario.HELD_OUT_SEEDS, seeds 89001-89020; or with
    --held-out-set tuning the seeds the occluded solve was tuned on, TUNING_SEEDS 9001-9020) solved with occlusion
    on and off, side by side: CPU time of this process beside wall time (the machine is shared: give the load
    average printed with it), status, rounds, the ratio; and the floors of issue 39 (every occluded solve <= 30 s,
@@ -215,7 +215,8 @@ def held_out(args) -> None:
             r = sol.robust
             robust = "" if r is None else (f" robust P_d {r.start_detection_probability:.4f} -> "
                                            f"{r.detection_probability:.4f} in {r.rounds} rounds "
-                                           f"{r.seconds:.1f} s (per round {' '.join(f'{v:.4f}' for v in r.levels)})")
+                                           f"{r.seconds:.1f} s (per round {' '.join(f'{v:.4f}' for v in r.levels)}; "
+                                           f"{r.stop})")
             line.append(f"{'on ' if on else 'off'} CPU {cpu:5.1f} s wall {wall:6.1f} s {sol.status:<11} "
                         f"{sol.rounds:3d} rounds {sol.reinitializations} restarts P_d {sol.detection_probability:.4f}"
                         f" global attacker {sol.timings['global']:.1f} s{robust}")
