@@ -9,8 +9,9 @@ seconds. Each camera is first calibrated by `segame_ptz.calibration.calibrate` (
 `ptz_calibrate` runs) against the same axis, so the driver only knows what calibration measured.
 The cameras differ from the driver's nominal RLC-823A figures (20 counts/deg, 1.5-7.8 deg/s on
 levels 1-5, 50 ms latency, 1.09 s coast) in counts per degree, speed per level, latency and coast.
-Error is the axis' true pan (read from the model, not through the driver) minus the plan, both in
-the map frame; "extremes" is how far each turning point of the axis lies from the planned extreme.
+Error is the axis' true pan (read from the model, not through the driver, five times a control tick)
+minus the plan, both in the map frame; "extremes" is how far each turning point of the axis lies from
+the planned extreme.
 The last rows are two cameras on one epoch (phase error between them) and a camera driven on the
 nominal figures without calibration (what the driver believes against the truth, and its verdict).
 """
@@ -23,13 +24,14 @@ from dataclasses import dataclass
 
 import numpy as np
 from segame_common.pan_schedule import PanSchedule
-from segame_ptz.calibration import Pacing, calibrate, reolink_default
+from segame_ptz.calibration import DEFAULT_UP_TO_SPEED, Pacing, calibrate, reolink_default
 from segame_ptz.driver import MountFrame, PtzDriver
 from segame_ptz.tracking import PanTracker
 from segame_sim.fakes.pan_model import PanModel, PanModelConfig
 
 EPOCH = 1_800_000_000.0
-# calibrated up to this many times the sweep's speed (a level above the sweep's)
+SAMPLES_PER_TICK = 5  # the true pan is scored this many times a control tick: an error peak between ticks counts
+# outside --matrix: calibrated up to this many times the sweep's speed (a level above the sweep's)
 RETURN_SPEED = 1.25
 
 
@@ -132,8 +134,10 @@ ONVIF_MATRIX = (
 
 
 def matrix(frame: MountFrame, minutes: float, rate: float, rows: str = "", speeds: tuple[float, ...] = (),
-           tracker: dict | None = None, timed_stops: bool = True) -> None:
-    """Issue 34's cameras: each calibrated first, then swept at 2, 5 and 8 deg/s (ONVIF at 5); `rows` (camera
+           tracker: dict | None = None, timed_stops: bool = True, calibrate_to: float = 0.0,
+           up_to_speed: float = DEFAULT_UP_TO_SPEED) -> None:
+    """Issue 34's cameras: each calibrated first (levels up to `up_to_speed` [deg/s], ptz_calibrate's default, or
+    to `calibrate_to` times the sweep's speed), then swept at 2, 5 and 8 deg/s (ONVIF at 5); `rows` (camera
     numbers, counted from 0 in MATRIX then ONVIF_MATRIX, "0,5") and `speeds` narrow it."""
     cameras = MATRIX + ONVIF_MATRIX
     chosen = [cameras[int(k)] for k in rows.split(",")] if rows else cameras
@@ -142,7 +146,8 @@ def matrix(frame: MountFrame, minutes: float, rate: float, rows: str = "", speed
     print("|---|---|---|---|---|---|---|---|---|---|")
     for quirks in chosen:
         for speed in [v for v in ((5.0,) if quirks.onvif else (2.0, 5.0, 8.0)) if not speeds or v in speeds]:
-            trace, driver = follow(quirks, schedule_at(speed), frame, minutes, rate, tracker=tracker,
+            cal = calibrated(quirks, speed * calibrate_to if calibrate_to else up_to_speed)
+            trace, driver = follow(quirks, schedule_at(speed), frame, minutes, rate, cal, tracker=tracker,
                                    timed_stops=timed_stops)
             cal = driver.cal
             worst = np.max(np.abs(trace.errors))
@@ -195,26 +200,42 @@ def follow(quirks: Quirks, schedule: PanSchedule, frame: MountFrame, minutes: fl
     for step in range(int(minutes * 60 * rate)):
         if step == 10 * rate:
             stops_before = camera.stops
-        driver.tick(clock.t)
-        pan, velocity = model.state()
-        if step >= 10 * rate:  # after the first 10 s (the slew onto the schedule)
-            planned = float(schedule.angle(clock.t))
-            trace.errors.append(math.degrees((frame.to_map(pan) - planned + math.pi) % (2 * math.pi) - math.pi))
-            if velocity != 0.0 and np.sign(velocity) != direction:
-                if direction != 0 and turn is not None:
-                    trace.turns.append(float(np.min(np.abs(extremes - turn))))
-                direction, turn = int(np.sign(velocity)), pan
-            elif direction != 0:
-                turn = max(turn, pan) if direction > 0 else min(turn, pan)
-        next_tick = clock.t + 1.0 / rate
-        if driver.stop_at is not None and driver.stop_at < next_tick:
-            clock.t = max(clock.t, driver.stop_at)
-            driver.timed_stop(clock.t)
-        clock.t = next_tick
+        tick = EPOCH + step / rate
+        clock.t = tick
+        driver.tick(tick)
+        timed = driver.stop_at if driver.stop_at is not None and driver.stop_at < tick + 1.0 / rate else None
+        for k in range(SAMPLES_PER_TICK):
+            at = tick + k / (rate * SAMPLES_PER_TICK)
+            if timed is not None and timed <= at:  # the node's one-shot timer, at its instant
+                clock.t, timed = max(tick, timed), None
+                driver.timed_stop(clock.t)
+            clock.t = at
+            if step >= 10 * rate:  # after the first 10 s (the slew onto the schedule)
+                direction, turn = score(trace, model.state(), float(schedule.angle(at)), frame, extremes,
+                                        direction, turn)
+        if timed is not None:
+            clock.t = timed
+            driver.timed_stop(timed)
+    clock.t = EPOCH + int(minutes * 60 * rate) / rate
     trace.commands_per_minute = camera.commands / minutes
     trace.stops = camera.stops - stops_before
     trace.stops_per_turn = most_stops_per_turn(schedule, [t for t in camera.stop_times if t >= EPOCH + 10.0])
     return trace, driver
+
+
+def score(trace: Trace, state: tuple[float, float], planned: float, frame: MountFrame, extremes: np.ndarray,
+          direction: int, turn: float | None) -> tuple[int, float | None]:
+    """One sample of the true pan (camera degrees, its velocity) against the plan (map frame): its error, and the
+    turning point when the axis has reversed; returns the direction and the furthest pan of the leg so far."""
+    pan, velocity = state
+    trace.errors.append(math.degrees((frame.to_map(pan) - planned + math.pi) % (2 * math.pi) - math.pi))
+    if velocity != 0.0 and np.sign(velocity) != direction:
+        if direction != 0 and turn is not None:
+            trace.turns.append(float(np.min(np.abs(extremes - turn))))
+        return int(np.sign(velocity)), pan
+    if direction != 0:
+        return direction, max(turn, pan) if direction > 0 else min(turn, pan)
+    return direction, turn
 
 
 def most_stops_per_turn(schedule: PanSchedule, stops: list[float]) -> int:
@@ -254,14 +275,22 @@ def main() -> None:
                     help="with --matrix: [deg] a turn's extreme this near the planned one costs nothing")
     ap.add_argument("--extreme-weight", type=float, default=None,
                     help="with --matrix: [1/deg^2 x deg^2] what an extreme beyond the tolerance costs, squared")
+    ap.add_argument("--error-cap", type=float, default=None,
+                    help="with --matrix: [deg] an error beyond this costs the tracker more (PanTracker(error_cap=...))")
+    ap.add_argument("--error-cap-weight", type=float, default=None, help="with --matrix: how much more")
     ap.add_argument("--timed-stops", choices=("on", "off"), default="on",
                     help="with --matrix: the turn's Stop sent at its instant between two ticks (the node's one-shot "
                          "timer), or only at a tick")
+    ap.add_argument("--up-to-speed", type=float, default=DEFAULT_UP_TO_SPEED,
+                    help="with --matrix: [deg/s] each camera calibrated up to this speed (ptz_calibrate --up-to-speed)")
+    ap.add_argument("--calibrate-to", type=float, default=0.0,
+                    help="with --matrix: in place of --up-to-speed, up to this many times the sweep's speed")
     args = ap.parse_args()
     frame = MountFrame(home_heading=math.radians(270.0), clockwise=True)
     if args.matrix:
-        print(f"100 deg sweeps, {args.minutes} simulated minutes per row, control {args.rate:.0f} Hz; true pan minus "
-              "plan [deg] after the first 10 s\n")
+        levels = f"{args.calibrate_to:g} x the sweep's speed" if args.calibrate_to else f"{args.up_to_speed:g} deg/s"
+        print(f"100 deg sweeps, {args.minutes} simulated minutes per row, control {args.rate:.0f} Hz, levels "
+              f"calibrated up to {levels}; true pan minus plan [deg] after the first 10 s\n")
         tracker = {"turn_scoring": args.turn_scoring}
         if args.turn_plans != "auto":
             tracker["turn_plans"] = args.turn_plans == "on"
@@ -269,8 +298,12 @@ def main() -> None:
             tracker["extreme_tolerance"] = args.extreme_tolerance
         if args.extreme_weight is not None:
             tracker["extreme_weight"] = args.extreme_weight
+        if args.error_cap is not None:
+            tracker["error_cap"] = args.error_cap
+        if args.error_cap_weight is not None:
+            tracker["error_cap_weight"] = args.error_cap_weight
         matrix(frame, args.minutes, args.rate, args.rows, tuple(float(v) for v in args.speeds.split(",") if v), tracker,
-               args.timed_stops == "on")
+               args.timed_stops == "on", args.calibrate_to, args.up_to_speed)
         return
     print(f"100 deg sweeps (half-sweep 50 deg), {args.minutes} simulated minutes per row, control {args.rate:.0f} Hz;"
           " true pan minus plan [deg] after the first 10 s\n")

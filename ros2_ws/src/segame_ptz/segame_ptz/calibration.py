@@ -25,6 +25,10 @@ from segame_common.validation import SchemaError, validate
 from .camera import PanCamera
 
 PAN_RANGE_DEG = 355.0
+# [deg/s] calibrated levels reach this: twice the fastest sweep of issue 34's floors (8 deg/s). A coast that stops
+# quickly covers a turn only when it starts from a level well above the sweep's, and the return after it catches up
+# at the difference (bench_ptz_turn_bound.py: 0.49 deg RMS at best with levels to 1.25x, 0.28 to 2x; docs/ptz.md)
+DEFAULT_UP_TO_SPEED = 16.0
 LIMIT_TIMEOUT = 120.0  # [s] to reach an end stop: the whole range at ONVIF's one speed (about 6 deg/s) takes a minute
 
 

@@ -21,7 +21,7 @@ from pathlib import Path
 import yaml
 from segame_common.credentials import CredentialsError, load_credentials
 
-from .calibration import calibrate, save
+from .calibration import DEFAULT_UP_TO_SPEED, calibrate, save
 from .camera import CameraError
 from .commissioning import frame_from_landmarks, params_block
 from .onvif import OnvifClient
@@ -37,9 +37,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tls-fingerprint", default=None)
     ap.add_argument("--insecure-tls", action="store_true")
     ap.add_argument("--levels", default="1,2,3,4,5", help="speed levels to measure (ONVIF: 1)")
-    ap.add_argument("--up-to-speed", type=float, default=10.0,
-                    help="then measure further levels until one pans at least this fast [deg/s]: the plan's "
-                         "fastest sweep must be below a calibrated level")
+    ap.add_argument("--up-to-speed", type=float, default=DEFAULT_UP_TO_SPEED,
+                    help="then measure further levels until one pans at least this fast [deg/s]: at least twice "
+                         "the plan's fastest sweep (the turns need levels well above it)")
     ap.add_argument("--run-seconds", type=float, default=3.0)
     ap.add_argument("--out", help="calibration JSON to write (with --address)")
     ap.add_argument("--position", help="the camera's map position x,y [m] (commissioning)")

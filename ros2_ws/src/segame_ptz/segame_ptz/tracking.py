@@ -104,14 +104,19 @@ class HeldPlans:
             (times - np.take_along_axis(starts, j[..., None], axis=-1)[..., 0])
 
 
-def caught_up(err: np.ndarray, after_turn: np.ndarray, turned: np.ndarray | bool) -> np.ndarray:
+def caught_up(err: np.ndarray, after_turn: np.ndarray, turned: np.ndarray | bool,
+              direction: np.ndarray | float) -> np.ndarray:
     """The error of a plan that turns, once the axis has caught up with the schedule after the turn: none. A plan
     has no third command to take the sweep's speed up again; without this every turn would be scored as if the
-    level it reverses at were held to the horizon's end, and only levels near the sweep's would turn."""
+    level it reverses at were held to the horizon's end, and only levels near the sweep's would turn. Caught up:
+    the axis, moving in `direction` (the sign of the velocity it turns to) from behind the schedule, reaches it. A
+    path ahead of the schedule that falls behind it has not caught up (a level far below the sweep's after a
+    turn's coast, else forgiven from the instant it drops behind: on the 9 c/deg camera at 8 deg/s the level 1.3
+    deg/s between two bursts at 15.6 deg/s, 1.3 deg behind, docs/ptz.md)."""
     first = np.argmax(after_turn, axis=-1)[..., None]  # the first instant after the turn (0 if none)
     side = np.sign(np.take_along_axis(err, first, axis=-1))
     crossed = np.maximum.accumulate(after_turn & (err * side <= 0.0), axis=-1)
-    return np.where(crossed & turned, 0.0, err)
+    return np.where(crossed & turned & (side * direction < 0.0), 0.0, err)
 
 
 @dataclass
@@ -130,6 +135,7 @@ class Samples:
     # no faster than it, else 0
     paced: bool = False  # a level is no faster than the schedule now: levels can hold its speed
     turns_ahead: bool = False  # the schedule turns inside the horizon
+    speed: float = 0.0  # [deg/s] the schedule's speed now
 
 
 LONG_COAST = 0.8  # [s] a coast at least this long, in a gradual shape, makes turn scoring "both"
@@ -156,8 +162,8 @@ class PanTracker:
     def __init__(self, calibration: Calibration, horizon: float = 3.0, samples: int = 24,
                  switch_step: float = 0.1, switch_penalty: float = 0.02, turn_weight: float | None = None,
                  turn_scoring: str = "auto", extreme_weight: float = 10.0, extreme_tolerance: float = 0.8,
-                 level_dwell: float = 0.15, stop_penalty: float = 0.1, turn_plans: bool | None = None,
-                 stops_for_turns_only: bool = True) -> None:
+                 level_dwell: float = 0.15, stop_penalty: float = 0.1, turn_plans: bool = True,
+                 stops_for_turns_only: bool = True, error_cap: float = 1.5, error_cap_weight: float = 20.0) -> None:
         self.cal = calibration
         if turn_scoring == "auto":  # from the calibration, and its weight unless one is given
             turn_scoring, auto_weight = turn_scoring_for(calibration)
@@ -194,12 +200,17 @@ class PanTracker:
         # inside the horizon, and no Stop taken back during its coast (off: the per-candidate reference of
         # test_tracking_batched)
         self.stops_for_turns_only = stops_for_turns_only
-        # three-command turn plans (_turn_plan_cost, a burst at the fastest level before the Stop). None: unless
-        # turns are scored by their extreme alone. On bench_ptz's matrix at 8 deg/s they bring the long linear coasts'
-        # extremes in (8 c/deg 0.95 -> 0.39 deg, 9 c/deg 0.86 -> 0.76) and change no other "instant" or "both" row's
-        # floors; on the "extreme" ones they lower the 25 c/deg RMS (0.64 -> 0.57, still above 0.5) and raise the 9
-        # c/deg one's above its floors (0.48 / 1.69 -> 0.51 / 1.95 deg RMS / max), docs/ptz.md
-        self.turn_plans = turn_scoring != "extreme" if turn_plans is None else turn_plans
+        # three-command turn plans (_turn_plan_cost, a burst at the fastest level before the Stop). On
+        # bench_ptz's matrix at 8 deg/s they bring the long linear coasts' extremes in (8 c/deg 0.95 -> 0.39 deg, 9
+        # c/deg 0.86 -> 0.76); on the long fast-stopping coasts, calibrated to twice the sweep's speed (ptz_calibrate's
+        # default), they are what meets the floors: the coast from a level far above the sweep's covers the turn (25
+        # c/deg 0.54 / 2.22 deg RMS / max without, 0.37 / 1.77 with), docs/ptz.md
+        self.turn_plans = turn_plans
+        # [deg] an error beyond this costs `error_cap_weight` times its excess squared more (0: off). The mean squared
+        # error alone trades a peak at a turn for a little less error around it: on the 25 c/deg 1.0 s fast-stopping
+        # coast at 8 deg/s, a burst at 13.2 deg/s and the axis still 2.3 deg behind the return leg at the coast's end
+        # (the max floor is 2 deg); with the cap 0.34 / 1.57 deg RMS / max (bench_ptz.py --matrix, docs/ptz.md)
+        self.error_cap, self.error_cap_weight = error_cap, error_cap_weight
         self.motion = Motion()
         self.stop_at: float | None = None  # [s] choose(next_tick=...): when to send the turn's Stop, or None
         self._work: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]] = {}
@@ -311,8 +322,9 @@ class PanTracker:
         np.minimum(path, self.cal.pan_range, out=path)
         err = np.subtract(path, samples.goal, out=scratch)
         if self.turn_scoring == "extreme":
-            err = caught_up(err, t > np.moveaxis(start_b, 2, 0)[..., None], np.moveaxis(coasts, 2, 0)[..., None])
-        cost = np.moveaxis(np.multiply(err, err, out=err) @ samples.weights, 0, 2)
+            err = caught_up(err, t > np.moveaxis(start_b, 2, 0)[..., None], np.moveaxis(coasts, 2, 0)[..., None],
+                            np.sign(v_b))
+        cost = np.moveaxis(self._error_cost(err, samples.weights), 0, 2)
         path = np.moveaxis(path, 0, 2)
         if len(samples.turn_signs):
             # where B's coast ends the path turns (or halts); before `leaves` it is A's, whose corners are its own
@@ -338,20 +350,32 @@ class PanTracker:
         j = int(np.argmin(costs))
         return now + float(delays[j]) if delays[j] < next_tick and costs[j] + self.stop_penalty < best_cost else None
 
-    def _turn_plan_cost(self, now: float, position: float, samples: Samples) -> float:
-        """Least cost of the turn plans 'hold the current command, the fastest level in its direction after a
-        delay, then a Stop and the reversal after another' (a third command, which the two-command plans lack): a
-        coast that stops quickly reaches the extreme only from a burst just before the Stop (its distance grows with
-        the speed it starts from), and the two-command plans run ahead for the last second or more of the sweep
-        instead. Every burst delay (`_delays`) is one row of one batched choice (bursts at every faster level gave
-        the same figures on the matrix's two fast coasts at 8 deg/s, docs/ptz.md). inf when no turn lies ahead or
-        the axis is not panning towards it."""
+    def _turn_plans_costs(self, now: float, position: float, samples: Samples) -> dict[int, float]:
+        """{candidate index: least cost of its turn plans} for the current command and the two levels either side
+        of the schedule's speed (the level a sweep is held at alternates between them: holding the faster one until
+        the burst runs ahead of the sweep for a second or more, 0.7 deg at 8 deg/s, before the burst's own lead).
+        Empty when no turn lies ahead or the axis is not panning towards it."""
         m, fastest = self.motion, len(self.cal.levels) - 1
-        current = (m.direction, m.level_index)
-        if not len(samples.turn_signs) or m.direction != samples.turn_signs[0] or m.level_index == fastest or \
-                now < m.coast_until:
-            return np.inf
-        held = self.predict_held(now, position, current)
+        if not len(samples.turn_signs) or m.direction != samples.turn_signs[0] or now < m.coast_until:
+            return {}
+        speeds = np.asarray(self.cal.speeds)
+        levels = {m.level_index}
+        if (speeds <= samples.speed).any():
+            levels.add(int(np.flatnonzero(speeds <= samples.speed)[-1]))
+        if (speeds >= samples.speed).any():
+            levels.add(int(np.flatnonzero(speeds >= samples.speed)[0]))
+        return {self.candidates.index((m.direction, i)): self._turn_plan_cost(now, position, samples, (m.direction, i))
+                for i in sorted(levels - {fastest})}
+
+    def _turn_plan_cost(self, now: float, position: float, samples: Samples, first: tuple[int, int]) -> float:
+        """Least cost of the turn plans 'the command `first` now (in the current direction), the fastest level
+        after a delay, then a Stop and the reversal after another' (a third command, which the two-command plans
+        lack): a coast that stops quickly reaches the extreme only from a burst just before the Stop (its distance
+        grows with the speed it starts from), and the two-command plans run ahead for the last second or more of the
+        sweep instead. Every burst delay (`_delays`) is one row of one batched choice (bursts at every faster level gave
+        the same figures on the matrix's two fast coasts at 8 deg/s, docs/ptz.md)."""
+        m, fastest = self.motion, len(self.cal.levels) - 1
+        held = self.predict_held(now, position, first)
         v_burst = self._velocity((m.direction, fastest))
         plans = []
         for delay in self._delays:
@@ -368,6 +392,16 @@ class PanTracker:
         path = bursts.at(np.broadcast_to(samples.times, (len(plans), len(samples.times))))
         reversals = np.array([0.0] + [-m.direction * v for v in self.cal.speeds])
         return float(self._plan_costs(now, bursts, path, samples, reversals).min())
+
+    def _error_cost(self, err: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """Weighted sum over the last axis of the squared error, and of the squared excess beyond `error_cap` times
+        its weight (`err` is overwritten)."""
+        if not self.error_cap:
+            return np.multiply(err, err, out=err) @ weights
+        np.abs(err, out=err)
+        excess = np.maximum(err - self.error_cap, 0.0)
+        np.multiply(excess, excess, out=excess)
+        return np.multiply(err, err, out=err) @ weights + self.error_cap_weight * (excess @ weights)
 
     def _buffers(self, shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
         """Two work arrays of this shape, kept between ticks (the number of sample times changes with the turns
@@ -430,7 +464,7 @@ class PanTracker:
             times = np.concatenate((even, turns))
             weights = np.concatenate((np.ones(len(even)), np.full(len(turns), self.turn_weight)))
             return Samples(times, weights / weights.sum(), target(times), np.zeros(0), np.zeros(0),
-                           np.zeros((0, 2)), np.zeros((0, 2), int), steady, paced, bool(at_turn.any()))
+                           np.zeros((0, 2)), np.zeros((0, 2), int), steady, paced, bool(at_turn.any()), rate)
         at = turns if self.turn_scoring == "both" else np.zeros(0)  # "both": the planned instants too
         keep = turns + self._turn_window <= start + self.horizon
         turns, signs = turns[keep], signs[keep]
@@ -447,7 +481,7 @@ class PanTracker:
         first = len(even) + 2 * np.arange(len(turns))
         return Samples(times, weights, target(times), signs, target(turns) if len(turns) else np.zeros(0),
                        windows, np.stack((first, first + 1), axis=1) if len(turns) else np.zeros((0, 2), int),
-                       steady, paced, bool(at_turn.any()))
+                       steady, paced, bool(at_turn.any()), rate)
 
     def choose(self, now: float, position: float, target: Callable[[np.ndarray], np.ndarray],
                next_tick: float | None = None) -> tuple[int, int]:
@@ -462,14 +496,15 @@ class PanTracker:
         held_path = held.at(np.broadcast_to(samples.times, (len(self.candidates), len(samples.times))))
         err = np.clip(held_path, 0.0, self.cal.pan_range) - samples.goal
         if self.turn_scoring == "extreme":
-            err = caught_up(err, samples.times > held.coast_end[:, None], np.isfinite(held.coast_end)[:, None])
-        cost = np.sum(samples.weights * err * err, axis=-1)
+            err = caught_up(err, samples.times > held.coast_end[:, None], np.isfinite(held.coast_end)[:, None],
+                            np.sign(held.velocity)[:, None])
+        cost = self._error_cost(np.array(err), samples.weights)
         if len(samples.turn_signs):
             cost = cost + self._held_missed_extremes(held, held_path, samples)
         cost = np.minimum(cost, self._plan_costs(now, held, held_path, samples).min(axis=(1, 2)))
         if self.turn_plans:
-            k = self.candidates.index(current)
-            cost[k] = min(cost[k], self._turn_plan_cost(now, position, samples))
+            for k, turn_cost in self._turn_plans_costs(now, position, samples).items():
+                cost[k] = min(cost[k], turn_cost)
         changes = np.array([cand != current for cand in self.candidates])
         cost = cost + np.where(changes, self.switch_penalty, 0.0)
         # a Stop's coast is the least known motion: only for a turn. A reversal is sent as a Stop too (below), so it

@@ -14,6 +14,11 @@ from segame_ptz.tracking import STOP, HeldPlans, PanTracker, Prediction, Samples
 
 
 class PerCandidateTracker(PanTracker):
+    def _squared(self, err: np.ndarray) -> np.ndarray:
+        """Each instant's squared error, and its excess beyond the cap squared times the cap's weight."""
+        excess = np.maximum(np.abs(err) - self.error_cap, 0.0) if self.error_cap else np.zeros_like(err)
+        return err * err + self.error_cap_weight * excess * excess
+
     def _one_plan_costs(self, now: float, held: Prediction, held_path: np.ndarray, samples: Samples) -> np.ndarray:
         """Cost [deg^2] of every plan 'this command (whose held path at the sample times is `held_path`), then
         candidate B after each delay' (delays x candidates): weighted mean squared error and missed extremes."""
@@ -39,8 +44,9 @@ class PerCandidateTracker(PanTracker):
         path = np.where(since <= 0.0, held_path[None, None, :], path)
         err = np.minimum(np.maximum(path, 0.0), self.cal.pan_range) - samples.goal
         if self.turn_scoring == "extreme":
-            err = caught_up(err, times[None, None, :] > start_b[:, :, None], coasts[:, :, None])
-        cost = np.sum(samples.weights * err * err, axis=2)
+            err = caught_up(err, times[None, None, :] > start_b[:, :, None], coasts[:, :, None],
+                            np.sign(v_b)[None, :, None])
+        cost = np.sum(samples.weights * self._squared(err), axis=2)
         if len(samples.turn_signs):
             # where B's coast ends the path turns (or halts); before `leaves` it is A's, whose corners are its own
             peaks = p0 + np.where(coasts, np.sign(held.velocity) * held.coast_distance, 0.0)
@@ -94,8 +100,9 @@ class PerCandidateTracker(PanTracker):
             held_path = held.at(samples.times)
             err = np.clip(held_path, 0.0, self.cal.pan_range) - samples.goal
             if self.turn_scoring == "extreme":
-                err = caught_up(err, samples.times > held.coast_end, np.isfinite(held.coast_end))
-            cost = float(np.sum(samples.weights * err * err))
+                err = caught_up(err, samples.times > held.coast_end, np.isfinite(held.coast_end),
+                                np.sign(held.velocity))
+            cost = float(np.sum(samples.weights * self._squared(err)))
             if len(samples.turn_signs):
                 cost += self._one_held_missed_extremes(held, held_path, samples)
             cost = min(cost, float(np.min(self._one_plan_costs(now, held, held_path, samples))))

@@ -39,10 +39,17 @@ def test_a_stop_is_scored_by_where_its_coast_ends(short):
 
 
 def test_a_turn_that_has_caught_up_with_the_sweep_costs_nothing_more():
+    """After the turn the axis lies beyond the schedule (error +1.0): moving back (-1) it catches up where the error
+    changes sign, and nothing more is charged. Moving on (+1), the same crossing is the axis falling behind (a slow
+    level after a coast): charged in full. So are a Stop and a plan that does not turn."""
     err = np.array([[0.3, 1.0, 0.5, -0.2, 0.4], [0.3, 1.0, 0.5, 0.2, 0.1]])
     after = np.broadcast_to([False, True, True, True, True], err.shape)  # the turn ends after the first instant
-    np.testing.assert_allclose(caught_up(err, after, True), [[0.3, 1.0, 0.5, 0.0, 0.0], err[1]])
-    np.testing.assert_allclose(caught_up(err, after, False), err)  # a plan that does not turn keeps its error
+    np.testing.assert_allclose(caught_up(err, after, True, -1.0), [[0.3, 1.0, 0.5, 0.0, 0.0], err[1]])
+    np.testing.assert_allclose(caught_up(err, after, True, np.array([[-1.0], [-1.0]])), [[0.3, 1.0, 0.5, 0.0, 0.0],
+                                                                                         err[1]])
+    for direction in (1.0, 0.0):
+        np.testing.assert_allclose(caught_up(err, after, True, direction), err)
+    np.testing.assert_allclose(caught_up(err, after, False, -1.0), err)  # a plan that does not turn keeps its error
 
 
 def test_an_unknown_turn_scoring_is_refused():
@@ -64,7 +71,7 @@ def test_the_calibration_chooses_the_turn_scoring():
     assert PanTracker(linear).turn_plans and not PanTracker(linear, turn_plans=False).turn_plans
     for quick in (replace(linear, coast_exponent=0.0, coast_decay=4.0), replace(linear, coast_exponent=3.0)):
         assert turn_scoring_for(quick) == ("extreme", 20.0) and PanTracker(quick).turn_scoring == "extreme"
-        assert not PanTracker(quick).turn_plans and PanTracker(quick, turn_plans=True).turn_plans
+        assert PanTracker(quick).turn_plans and not PanTracker(quick, turn_plans=False).turn_plans
     for other in (replace(linear, coast_duration=[0.3] * 8), replace(linear, coast_exponent=0.0, coast_decay=4.0,
                                                                     coast_duration=[0.45] * 8),
                   replace(linear, coast_exponent=0.0)):
@@ -102,7 +109,8 @@ def fast_coast_calibration() -> Calibration:
 def test_a_fast_coast_holds_its_level_and_bursts_later(turn):
     """On the sweep at 7.2 deg/s, the turn at 8 deg/s 1.1-1.2 s ahead: a fast-stopping coast reaches the extreme
     only from a burst, and with two commands the burst goes now and runs ahead of the sweep for the rest of it.
-    The turn plans (hold, the burst after a delay, then the Stop) keep the level now."""
+    The turn plans (a level either side of the sweep's speed, the burst after a delay, then the Stop) keep to the
+    sweep now."""
     cal = fast_coast_calibration()
     now, extreme = 100.0, 200.0
     schedule = turn_at(now, extreme, turn)
@@ -112,5 +120,5 @@ def test_a_fast_coast_holds_its_level_and_bursts_later(turn):
         m = tracker.motion
         m.direction, m.level_index, m.since, m.acting = 1, 5, now - 5.0, [(now - 5.0 + cal.latency, cal.speeds[5])]
         choices[turn_plans] = tracker.choose(now, schedule(now), schedule)
-    assert choices[True] == (1, 5)
-    assert choices[False][0] == 1 and choices[False][1] > 5
+    assert choices[True] in ((1, 5), (1, 6))  # 7.2 or 8.4 deg/s: the levels either side of the sweep's speed
+    assert choices[False][0] == 1 and choices[False][1] > 6
