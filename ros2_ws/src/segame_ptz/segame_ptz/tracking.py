@@ -136,8 +136,13 @@ class Samples:
     paced: bool = False  # a level is no faster than the schedule now: levels can hold its speed
     turns_ahead: bool = False  # the schedule turns inside the horizon
     speed: float = 0.0  # [deg/s] the schedule's speed now
+    usable: np.ndarray | None = None  # per calibrated level: whether the plans may use it (usable_levels)
 
 
+# on cameras whose turns are not scored by their extreme alone, levels up to the first this many times the sweep's
+# speed: on the 12.5 c/deg 0.45 s fast-stopping coast at 8 deg/s the levels calibrated beyond it (to 16 deg/s) took
+# the worst extreme from 0.76 to 1.08 deg (bench_ptz.py --matrix --rows 4 --speeds 8 --minutes 0.75, docs/ptz.md)
+FAST_LEVEL_RATIO = 1.25
 LONG_COAST = 0.8  # [s] a coast at least this long, in a gradual shape, makes turn scoring "both"
 GRADUAL_EXPONENTS = (0.5, 1.5)  # coast_exponent k of a gradual coast: about linear, neither a halt nor a brake
 
@@ -345,7 +350,7 @@ class PanTracker:
         row = HeldPlans(*(getattr(held, name)[k:k + 1] for name in HeldPlans.__dataclass_fields__))
         delays = next_tick * np.arange(1, 2 * TIMED_STOP_STEPS) / TIMED_STOP_STEPS
         delays = delays[delays < self.horizon]
-        reversals = np.array([0.0] + [-self.motion.direction * v for v in self.cal.speeds])
+        reversals = np.array([0.0] + [-self.motion.direction * v for v in np.asarray(self.cal.speeds)[samples.usable]])
         costs = self._plan_costs(now, row, held_path[k:k + 1], samples, reversals, delays)[0].min(axis=-1)
         j = int(np.argmin(costs))
         return now + float(delays[j]) if delays[j] < next_tick and costs[j] + self.stop_penalty < best_cost else None
@@ -355,7 +360,7 @@ class PanTracker:
         of the schedule's speed (the level a sweep is held at alternates between them: holding the faster one until
         the burst runs ahead of the sweep for a second or more, 0.7 deg at 8 deg/s, before the burst's own lead).
         Empty when no turn lies ahead or the axis is not panning towards it."""
-        m, fastest = self.motion, len(self.cal.levels) - 1
+        m, fastest = self.motion, int(np.flatnonzero(samples.usable)[-1])
         if not len(samples.turn_signs) or m.direction != samples.turn_signs[0] or now < m.coast_until:
             return {}
         speeds = np.asarray(self.cal.speeds)
@@ -374,7 +379,7 @@ class PanTracker:
         grows with the speed it starts from), and the two-command plans run ahead for the last second or more of the
         sweep instead. Every burst delay (`_delays`) is one row of one batched choice (bursts at every faster level gave
         the same figures on the matrix's two fast coasts at 8 deg/s, docs/ptz.md)."""
-        m, fastest = self.motion, len(self.cal.levels) - 1
+        m, fastest = self.motion, int(np.flatnonzero(samples.usable)[-1])
         held = self.predict_held(now, position, first)
         v_burst = self._velocity((m.direction, fastest))
         plans = []
@@ -390,7 +395,7 @@ class PanTracker:
             return np.inf
         bursts = HeldPlans.of(plans)
         path = bursts.at(np.broadcast_to(samples.times, (len(plans), len(samples.times))))
-        reversals = np.array([0.0] + [-m.direction * v for v in self.cal.speeds])
+        reversals = np.array([0.0] + [-m.direction * v for v in np.asarray(self.cal.speeds)[samples.usable]])
         return float(self._plan_costs(now, bursts, path, samples, reversals).min())
 
     def _error_cost(self, err: np.ndarray, weights: np.ndarray) -> np.ndarray:
@@ -445,6 +450,16 @@ class PanTracker:
         missed = np.abs(np.clip(extreme, 0.0, self.cal.pan_range) - planned) - self.extreme_tolerance
         return self.extreme_weight * np.square(np.maximum(missed, 0.0))
 
+    def usable_levels(self, sweep_speed: float) -> np.ndarray:
+        """Per calibrated level, whether the plans may use it at this sweep speed [deg/s]: all of them where turns are
+        scored by their extreme alone (a coast that stops quickly covers a turn only from a level well above the
+        sweep's), else those up to the first at least FAST_LEVEL_RATIO times the sweep's speed."""
+        speeds = np.asarray(self.cal.speeds)
+        fast = speeds >= FAST_LEVEL_RATIO * sweep_speed
+        if self.turn_scoring == "extreme" or not fast.any():
+            return np.ones(len(speeds), bool)
+        return speeds <= speeds[fast].min()
+
     def _samples(self, now: float, target: Callable[[np.ndarray], np.ndarray]) -> Samples:
         """Instants the plans are scored at, evenly spread over the horizon, and the schedule's turning points
         inside it: at the planned instant ("instant"), or as the extremes of windows (`_turn_window` either way)
@@ -458,13 +473,14 @@ class PanTracker:
         turns, signs = fine[1:-1][at_turn], slope[:-1][at_turn]
         # a camera whose slowest level is faster than the sweep pans and stops in turn (ONVIF's one speed): steady 0
         rate = abs(float(target(fine[1]) - target(fine[0]))) / TURN_RESOLUTION
+        usable = self.usable_levels(rate)
         paced = rate >= min(self.cal.speeds)
         steady = float(slope[0]) if paced and not len(turns) else 0.0
         if self.turn_scoring == "instant":
             times = np.concatenate((even, turns))
             weights = np.concatenate((np.ones(len(even)), np.full(len(turns), self.turn_weight)))
             return Samples(times, weights / weights.sum(), target(times), np.zeros(0), np.zeros(0),
-                           np.zeros((0, 2)), np.zeros((0, 2), int), steady, paced, bool(at_turn.any()), rate)
+                           np.zeros((0, 2)), np.zeros((0, 2), int), steady, paced, bool(at_turn.any()), rate, usable)
         at = turns if self.turn_scoring == "both" else np.zeros(0)  # "both": the planned instants too
         keep = turns + self._turn_window <= start + self.horizon
         turns, signs = turns[keep], signs[keep]
@@ -481,7 +497,7 @@ class PanTracker:
         first = len(even) + 2 * np.arange(len(turns))
         return Samples(times, weights, target(times), signs, target(turns) if len(turns) else np.zeros(0),
                        windows, np.stack((first, first + 1), axis=1) if len(turns) else np.zeros((0, 2), int),
-                       steady, paced, bool(at_turn.any()), rate)
+                       steady, paced, bool(at_turn.any()), rate, usable)
 
     def choose(self, now: float, position: float, target: Callable[[np.ndarray], np.ndarray],
                next_tick: float | None = None) -> tuple[int, int]:
@@ -501,7 +517,9 @@ class PanTracker:
         cost = self._error_cost(np.array(err), samples.weights)
         if len(samples.turn_signs):
             cost = cost + self._held_missed_extremes(held, held_path, samples)
-        cost = np.minimum(cost, self._plan_costs(now, held, held_path, samples).min(axis=(1, 2)))
+        usable = np.array([cand == STOP or bool(samples.usable[cand[1]]) for cand in self.candidates])
+        plans = np.where(usable, self._plan_costs(now, held, held_path, samples), np.inf)  # (A x delays x B)
+        cost = np.where(usable, np.minimum(cost, plans.min(axis=(1, 2))), np.inf)
         if self.turn_plans:
             for k, turn_cost in self._turn_plans_costs(now, position, samples).items():
                 cost[k] = min(cost[k], turn_cost)

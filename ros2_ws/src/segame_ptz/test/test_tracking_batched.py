@@ -93,8 +93,9 @@ class PerCandidateTracker(PanTracker):
         best, best_cost = current, np.inf
         dwelling = now - self.motion.since < self.level_dwell
         v_current = self._velocity(current)
-        for cand in self.candidates:
-            if dwelling and cand[0] == current[0] != 0 and cand != current:
+        usable = [cand == STOP or bool(samples.usable[cand[1]]) for cand in self.candidates]
+        for cand, cand_usable in zip(self.candidates, usable, strict=True):
+            if (dwelling and cand[0] == current[0] != 0 and cand != current) or not cand_usable:
                 continue
             held = self.predict_held(now, position, cand)
             held_path = held.at(samples.times)
@@ -105,7 +106,7 @@ class PerCandidateTracker(PanTracker):
             cost = float(np.sum(samples.weights * self._squared(err)))
             if len(samples.turn_signs):
                 cost += self._one_held_missed_extremes(held, held_path, samples)
-            cost = min(cost, float(np.min(self._one_plan_costs(now, held, held_path, samples))))
+            cost = min(cost, float(np.min(self._one_plan_costs(now, held, held_path, samples)[:, usable])))
             cost += 0.0 if cand == current else self.switch_penalty
             # a Stop's coast is the least known motion: only for a turn. A reversal is sent as a Stop too (below),
             # so it pays alike: else "reverse, then the same direction again during the coast" is a Stop that
