@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 from segame_common.pan_schedule import PanSchedule
-from segame_ptz.calibration import Pacing, calibrate
+from segame_ptz.calibration import DEFAULT_UP_TO_SPEED, Pacing, calibrate
 from segame_ptz.driver import MountFrame, PtzDriver
 from segame_sim.fakes.pan_model import PanModel, PanModelConfig
 
@@ -17,6 +17,7 @@ SPEED, HALF_SWEEP = 8.0, 50.0  # [deg/s], [deg]: the fastest sweep of the issue'
 RATE = 20.0  # [Hz] the driver's control rate
 SUBSTEPS = 10  # true pan samples per tick
 EXTREME_FLOOR = 1.0  # [deg] every turning point this near the planned extreme
+RMS_FLOOR, MAX_FLOOR = 0.5, 2.0  # [deg] the true pan against the plan after the first 10 s
 
 
 class Clock:
@@ -69,12 +70,13 @@ def axis(name: str, clock: Clock, start: float) -> PanModel:
 
 def calibrated(name: str):
     clock = Clock(0.0)
-    return calibrate(ModelCamera(axis(name, clock, 177.5)), "cam", [1, 2, 3, 4, 5], up_to_speed=1.25 * SPEED,
+    return calibrate(ModelCamera(axis(name, clock, 177.5)), "cam", [1, 2, 3, 4, 5], up_to_speed=DEFAULT_UP_TO_SPEED,
                      pacing=Pacing(clock.sleep, clock), log=lambda _: None)
 
 
 def sweep(name: str, seconds: float, timed_stops: bool = False, period: float = 4 * HALF_SWEEP / SPEED):
-    """(turning points of the true pan [deg], planned extremes [deg], Stops after the first 10 s, calibration);
+    """(turning points of the true pan [deg], planned extremes [deg], Stops after the first 10 s, calibration, the
+    true pan minus the plan [deg] after the first 10 s);
     with `timed_stops` the driver's Stop timed between two ticks is sent at its instant, as the node's one-shot
     timer sends it. The true pan is sampled at ten times the tick rate, so a turn between two ticks is seen."""
     cal = calibrated(name)
@@ -86,7 +88,7 @@ def sweep(name: str, seconds: float, timed_stops: bool = False, period: float = 
     driver = PtzDriver(lambda: camera, cal, frame, log=lambda level, msg: None)
     driver.control_period = 1.0 / RATE if timed_stops else None
     driver.set_schedule(schedule)
-    pans = []
+    pans, errors = [], []
     for k in range(int(seconds * RATE)):
         tick = EPOCH + k / RATE
         clock.t = tick
@@ -98,6 +100,9 @@ def sweep(name: str, seconds: float, timed_stops: bool = False, period: float = 
                 clock.t, stop_at = stop_at, None
                 driver.timed_stop(clock.t)
             pans.append(camera.model.state()[0])
+            if clock.t >= EPOCH + 10.0:
+                wrapped = frame.to_map(pans[-1]) - schedule.angle(clock.t) + math.pi
+                errors.append(math.degrees(wrapped % (2 * math.pi) - math.pi))
     clock.t = EPOCH + int(seconds * RATE) / RATE
     pan = np.array(pans[int(10 * RATE * SUBSTEPS):])  # after the slew onto the sweep
     moving = np.sign(np.diff(pan))
@@ -106,7 +111,7 @@ def sweep(name: str, seconds: float, timed_stops: bool = False, period: float = 
     kept = pan[np.concatenate(([0], np.flatnonzero(np.diff(pan) != 0) + 1))]  # the pan at each change
     turns = kept[flips + 1]
     stops = [t for t in camera.stops if t >= EPOCH + 10.0]
-    return turns, np.array([centre - HALF_SWEEP, centre + HALF_SWEEP]), stops, cal
+    return turns, np.array([centre - HALF_SWEEP, centre + HALF_SWEEP]), stops, cal, np.array(errors)
 
 
 @pytest.mark.parametrize("timed", [True, False], ids=["timed", "at_ticks"])
@@ -115,11 +120,17 @@ def test_every_turn_reaches_its_planned_extreme_without_hunting(name, timed):
     """62 simulated seconds at 8 deg/s (4 turns after the first 10 s): every turning point of the true pan within
     1 deg of the planned extreme with the turn's Stop timed between ticks (as the node sends it), within 1 deg and
     one tick's travel more with Stops at ticks only (a node whose timer comes late sends it at the next tick), and
-    one Stop per turn (a turn needs one; a tracker that hunts sends several)."""
-    turns, extremes, stops, _ = sweep(name, 62.0, timed_stops=timed)
+    one Stop per turn (a turn needs one; a tracker that hunts sends several). With the timed Stop, the issue's
+    floors on the whole sweep: true RMS <= 0.5 deg, max <= 2 deg (on levels calibrated to ptz_calibrate's default;
+    without the tracker's error cap the 25 c/deg camera's max is 2.24 deg)."""
+    turns, extremes, stops, _, errors = sweep(name, 62.0, timed_stops=timed)
     missed = np.min(np.abs(turns[:, None] - extremes[None, :]), axis=1)
-    print(f"{name}: extremes missed by {np.round(missed, 2)} deg, {len(stops)} Stops over {len(turns)} turns")
+    rms, worst = float(np.sqrt(np.mean(errors ** 2))), float(np.max(np.abs(errors)))
+    print(f"{name}: extremes missed by {np.round(missed, 2)} deg, {len(stops)} Stops over {len(turns)} turns, "
+          f"RMS {rms:.2f} max {worst:.2f} deg")
     assert len(turns) >= 4
+    if timed:
+        assert rms <= RMS_FLOOR and worst <= MAX_FLOOR, (round(rms, 3), round(worst, 3))
     assert np.max(missed) <= EXTREME_FLOOR + (0.0 if timed else SPEED / RATE), np.round(missed, 2)
     assert len(stops) <= len(turns) + 1, (len(stops), len(turns))
 
@@ -143,7 +154,7 @@ def test_the_turns_stop_is_sent_between_ticks_at_its_planned_instant():
     name, quarter_tick = "25 c/deg, 40 ms, 1.0 s", SPEED / RATE / 4.0
     for timed, within in ((True, True), (False, False)):
         # each turn 0.7 tick later in the tick than the one before (so every phase is met): 0.035 s a half period
-        turns, extremes, stops, cal = sweep(name, 62.0, timed_stops=timed, period=4 * HALF_SWEEP / SPEED + 0.07)
+        turns, extremes, stops, _, _ = sweep(name, 62.0, timed_stops=timed, period=4 * HALF_SWEEP / SPEED + 0.07)
         missed = np.min(np.abs(turns[:, None] - extremes[None, :]), axis=1)
         print(f"timed Stops {timed}: extremes missed by {np.round(missed, 3)} deg, {len(stops)} Stops")
         assert len(turns) >= 4 and len(stops) <= len(turns) + 1
