@@ -14,6 +14,11 @@ from segame_ptz.tracking import STOP, HeldPlans, PanTracker, Prediction, Samples
 
 
 class PerCandidateTracker(PanTracker):
+    def _squared(self, err: np.ndarray) -> np.ndarray:
+        """Each instant's squared error, and its excess beyond the cap squared times the cap's weight."""
+        excess = np.maximum(np.abs(err) - self.error_cap, 0.0) if self.error_cap else np.zeros_like(err)
+        return err * err + self.error_cap_weight * excess * excess
+
     def _one_plan_costs(self, now: float, held: Prediction, held_path: np.ndarray, samples: Samples) -> np.ndarray:
         """Cost [deg^2] of every plan 'this command (whose held path at the sample times is `held_path`), then
         candidate B after each delay' (delays x candidates): weighted mean squared error and missed extremes."""
@@ -39,8 +44,9 @@ class PerCandidateTracker(PanTracker):
         path = np.where(since <= 0.0, held_path[None, None, :], path)
         err = np.minimum(np.maximum(path, 0.0), self.cal.pan_range) - samples.goal
         if self.turn_scoring == "extreme":
-            err = caught_up(err, times[None, None, :] > start_b[:, :, None], coasts[:, :, None])
-        cost = np.sum(samples.weights * err * err, axis=2)
+            err = caught_up(err, times[None, None, :] > start_b[:, :, None], coasts[:, :, None],
+                            np.sign(v_b)[None, :, None])
+        cost = np.sum(samples.weights * self._squared(err), axis=2)
         if len(samples.turn_signs):
             # where B's coast ends the path turns (or halts); before `leaves` it is A's, whose corners are its own
             peaks = p0 + np.where(coasts, np.sign(held.velocity) * held.coast_distance, 0.0)
@@ -87,18 +93,20 @@ class PerCandidateTracker(PanTracker):
         best, best_cost = current, np.inf
         dwelling = now - self.motion.since < self.level_dwell
         v_current = self._velocity(current)
-        for cand in self.candidates:
-            if dwelling and cand[0] == current[0] != 0 and cand != current:
+        usable = [cand == STOP or bool(samples.usable[cand[1]]) for cand in self.candidates]
+        for cand, cand_usable in zip(self.candidates, usable, strict=True):
+            if (dwelling and cand[0] == current[0] != 0 and cand != current) or not cand_usable:
                 continue
             held = self.predict_held(now, position, cand)
             held_path = held.at(samples.times)
             err = np.clip(held_path, 0.0, self.cal.pan_range) - samples.goal
             if self.turn_scoring == "extreme":
-                err = caught_up(err, samples.times > held.coast_end, np.isfinite(held.coast_end))
-            cost = float(np.sum(samples.weights * err * err))
+                err = caught_up(err, samples.times > held.coast_end, np.isfinite(held.coast_end),
+                                np.sign(held.velocity))
+            cost = float(np.sum(samples.weights * self._squared(err)))
             if len(samples.turn_signs):
                 cost += self._one_held_missed_extremes(held, held_path, samples)
-            cost = min(cost, float(np.min(self._one_plan_costs(now, held, held_path, samples))))
+            cost = min(cost, float(np.min(self._one_plan_costs(now, held, held_path, samples)[:, usable])))
             cost += 0.0 if cand == current else self.switch_penalty
             # a Stop's coast is the least known motion: only for a turn. A reversal is sent as a Stop too (below),
             # so it pays alike: else "reverse, then the same direction again during the coast" is a Stop that
