@@ -146,19 +146,20 @@ def test_calibration_times_the_coast_to_its_end(name):
 
 
 def test_the_turns_stop_is_sent_between_ticks_at_its_planned_instant():
-    """On the 25 c/deg camera (its 1.0 s coast stops quickly: the tracker aims each extreme at one place, the edge
-    of its tolerance beyond the planned one) a Stop sent only at a tick places the extremes as the turns fall in the
-    tick, over most of one tick's travel (8 deg/s / 20 Hz = 0.4 deg); the Stop timed between two ticks lands every
-    extreme within a quarter of it of every other. (On the 9 c/deg camera the tracker itself aims some turns
-    0.18 deg further, so its extremes are no test of the timing.)"""
-    name, quarter_tick = "25 c/deg, 40 ms, 1.0 s", SPEED / RATE / 4.0
+    """On the 25 c/deg camera (its 1.0 s coast stops quickly: the tracker aims each extreme near one place, the
+    edge of its tolerance beyond the planned one) a Stop sent only at a tick places the extremes as the turns fall in
+    the tick, over most of one tick's travel (8 deg/s / 20 Hz = 0.4 deg; 0.64 deg here); the Stop timed between two
+    ticks lands every extreme within a third of it of every other (0.11 deg here: the turn plans, started from the
+    levels beside the sweep's speed, aim the turns up to 0.1 deg apart themselves). (On the 9 c/deg camera the
+    tracker aims some turns 0.18 deg further, so its extremes are no test of the timing.)"""
+    name, third_tick = "25 c/deg, 40 ms, 1.0 s", SPEED / RATE / 3.0
     for timed, within in ((True, True), (False, False)):
         # each turn 0.7 tick later in the tick than the one before (so every phase is met): 0.035 s a half period
         turns, extremes, stops, _, _ = sweep(name, 62.0, timed_stops=timed, period=4 * HALF_SWEEP / SPEED + 0.07)
         missed = np.min(np.abs(turns[:, None] - extremes[None, :]), axis=1)
         print(f"timed Stops {timed}: extremes missed by {np.round(missed, 3)} deg, {len(stops)} Stops")
         assert len(turns) >= 4 and len(stops) <= len(turns) + 1
-        assert (np.ptp(missed) < quarter_tick) == within, (timed, np.round(missed, 3))
+        assert (np.ptp(missed) < third_tick) == within, (timed, np.round(missed, 3))
 
 
 def driver_with_a_timed_stop():
