@@ -68,7 +68,27 @@ def geometry(spec: ClipSpec) -> CameraGeometry:
 QUICK = {"on": False}  # --quick: every clip 4 s at 320x180, so the smoke test runs each part in seconds
 
 
-def encounter_spec(i: int, width: int, height: int) -> ClipSpec:
+# The drone's flight in an encounter pass: "line" straight at 0.4-1 m/s (every figure before the others), "slow"
+# straight at 0.02-0.3 m/s, "hover" still, "turning" circling at 0.3-2.5 m/s on a radius of 1-6 m
+MOTIONS = ("line", "slow", "hover", "turning")
+
+
+def with_motion(drone: PassSpec, motion: str, rng: np.random.Generator) -> PassSpec:
+    """The pass with its speed (and turn) redrawn for `motion`, through the same point at the same time."""
+    if motion == "line":
+        return drone
+    speed, turn = 0.0, 0.0
+    if motion == "slow":
+        speed = float(math.exp(rng.uniform(math.log(0.02), math.log(0.3))))
+    elif motion == "turning":
+        speed = float(math.exp(rng.uniform(math.log(0.3), math.log(2.5))))
+        turn = speed / float(rng.uniform(1.0, 6.0)) * float(rng.choice([-1, 1]))
+    elif motion != "hover":
+        raise ValueError(f"motion: {motion!r} is none of {', '.join(MOTIONS)}")
+    return PassSpec(**{**drone.__dict__, "speed": speed, "turn_rate": turn})
+
+
+def encounter_spec(i: int, width: int, height: int, motion: str = "line") -> ClipSpec:
     if QUICK["on"]:
         width, height = 320, 180
     rng = np.random.default_rng([i, 404])
@@ -76,6 +96,7 @@ def encounter_spec(i: int, width: int, height: int) -> ClipSpec:
     drone = PassSpec(bearing=psi0 + rng.uniform(-0.4, 0.4), range=float(rng.uniform(6.0, 40.0)),
                      altitude=float(rng.uniform(1.5, 9.0)), speed=float(rng.uniform(0.4, 1.0)),
                      crossing=float(rng.choice([1, -1]) * rng.uniform(0.8, 2.3)), t_mid=2.0 if QUICK["on"] else 15.0)
+    drone = with_motion(drone, motion, np.random.default_rng([i, 405]))
     return ClipSpec(width=width, height=height, duration=4.0 if QUICK["on"] else 30.0, mount=(50.0, 0.5, 4.0),
                     psi0=psi0,
                     half_sweep=math.radians(float(rng.uniform(25, 45))),

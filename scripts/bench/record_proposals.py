@@ -4,7 +4,7 @@
 trained and compared on them in seconds (`segame detect-train`).
 
   python scripts/bench/record_proposals.py --out DIR [--scenegen CLIP_DIR ...]
-         [--sim-passes FIRST COUNT] [--sim-clutter FIRST COUNT] [--sim-record DIR] [--quick]
+         [--sim-passes FIRST COUNT] [--sim-motion MOTION] [--sim-clutter FIRST COUNT] [--sim-record DIR] [--quick]
 
 --scenegen: segame_scenegen clip folders (docs/scenegen.md), read as `segame detect` reads a recording (video,
 pan log, intrinsics, truth). --sim-passes / --sim-clutter: bench_detector's encounter passes and clutter clips
@@ -34,10 +34,16 @@ from segame_detector.scoring import Truth, read_truth  # noqa: E402
 from segame_scenegen.splits import split_of  # noqa: E402
 
 
+def motion_tag(motion: str) -> str:
+    """The log name's part for the drone's flight: none for the straight flights every log before had."""
+    return "" if motion == "line" else f"{motion}_"
+
+
 def record_scenegen(clip: Path, out: Path) -> Path:
     meta = json.loads((clip / "meta.json").read_text())
     kind, seed = meta["params"]["kind"], int(meta["params"]["seed"])
-    path = out / f"scenegen_{kind}_{seed:06d}.npz"
+    motion = meta["params"].get("motion", "line")
+    path = out / f"scenegen_{kind}_{motion_tag(motion)}{seed:06d}.npz"
     if path.exists():
         return path
     geometry = CameraGeometry.from_file(load_intrinsics(clip / "intrinsics.yaml"))
@@ -54,7 +60,7 @@ def record_scenegen(clip: Path, out: Path) -> Path:
         proposals.append(found)
     recording.release()
     about = {"source": "segame_scenegen", "kind": kind, "seed": seed, "split": split_of("segame_scenegen", kind, seed),
-             "duration": float(meta["params"]["duration"])}
+             "duration": float(meta["params"]["duration"]), "motion": motion}
     write_log(path, times, yaws, proposals, geometry, float(meta["params"]["fps"]), truth, about)
     return path
 
@@ -73,18 +79,19 @@ def sim_truth(frames: list, spec) -> Truth:
     return Truth(np.array([f.time for f in frames]), bearing, u, v, span, in_view)
 
 
-def record_sim(bench: bd.Bench, kind: str, index: int, out: Path) -> Path:
-    path = out / f"sim_{kind}_{index:04d}.npz"
+def record_sim(bench: bd.Bench, kind: str, index: int, out: Path, motion: str = "line") -> Path:
+    path = out / f"sim_{kind}_{motion_tag(motion) if kind == 'encounter' else ''}{index:04d}.npz"
     if path.exists():
         return path
     if kind == "encounter":
-        name, spec = f"pass_{index}", bd.encounter_spec(index, 1280, 720)
+        name, spec = f"pass_{motion_tag(motion)}{index}", bd.encounter_spec(index, 1280, 720, motion)
     else:
         spec = bd.encounter_spec(1000 + index, 1280, 720)
         spec = bd.ClipSpec(**{**spec.__dict__, "drone": None, "duration": spec.duration if bd.QUICK["on"] else 60.0})
         name = f"clutter_{index}"
     frames = list(bench.frames(name, spec))
-    about = {"source": "bench_detector", "kind": kind, "seed": index, "split": split_of("bench_detector", kind, index)}
+    about = {"source": "bench_detector", "kind": kind, "seed": index, "split": split_of("bench_detector", kind, index),
+             "motion": motion if kind == "encounter" else "none"}
     write_log(path, [f.time for f in frames], [f.yaw for f in frames], [f.proposals for f in frames],
               bd.geometry(spec), spec.fps, sim_truth(frames, spec), about)
     return path
@@ -95,6 +102,8 @@ def main() -> int:
     ap.add_argument("--out", required=True)
     ap.add_argument("--scenegen", nargs="*", default=[])
     ap.add_argument("--sim-passes", nargs=2, type=int, default=(0, 0), metavar=("FIRST", "COUNT"))
+    ap.add_argument("--sim-motion", choices=bd.MOTIONS, default="line",
+                    help="the drone's flight in the --sim-passes (bench_detector.MOTIONS)")
     ap.add_argument("--sim-clutter", nargs=2, type=int, default=(0, 0), metavar=("FIRST", "COUNT"))
     ap.add_argument("--sim-record", default="", help="bench_detector's --record folder to read clips back from")
     ap.add_argument("--quick", action="store_true", help="sim clips of 4 s at 320x180 (the smoke test)")
@@ -112,7 +121,8 @@ def main() -> int:
     jobs += [("clutter", i) for i in range(args.sim_clutter[0], sum(args.sim_clutter))]
     for kind, what in jobs:
         t0 = time.process_time()
-        path = record_scenegen(what, out) if kind == "scenegen" else record_sim(bench, kind, what, out)
+        path = (record_scenegen(what, out) if kind == "scenegen"
+                else record_sim(bench, kind, what, out, args.sim_motion))
         print(f"record_proposals: {path} ({time.process_time() - t0:.1f} CPU s)", flush=True)
     return 0
 

@@ -66,10 +66,23 @@ def bird_parts(f: Flyer, t: float) -> list[Part]:
     return parts
 
 
+def velocity_at(f: Flyer, t: float) -> np.ndarray:
+    """Map-frame velocity [m/s] at clip time t: the horizontal part turned by turn_rate (t - t_through)."""
+    v = np.array(f.velocity, dtype=np.float64)
+    if f.turn_rate:
+        a = f.turn_rate * (t - f.t_through)
+        v[:2] = [v[0] * math.cos(a) - v[1] * math.sin(a), v[0] * math.sin(a) + v[1] * math.cos(a)]
+    return v
+
+
 def position(f: Flyer, t: float) -> np.ndarray:
-    """Map-frame position relative to the camera [m] at clip time t [s]: a line with a slow lateral weave."""
+    """Map-frame position relative to the camera [m] at clip time t [s]: a line (or an arc at turn_rate) with a
+    slow lateral weave."""
     v = np.array(f.velocity)
     p = np.array(f.through) + v * (t - f.t_through)
+    if f.turn_rate:  # the integral of velocity_at
+        now = velocity_at(f, t)
+        p[:2] = np.array(f.through[:2]) + np.array([now[1] - v[1], v[0] - now[0]]) / f.turn_rate
     if f.weave > 0:
         side = np.array([-v[1], v[0], 0.0])
         n = np.linalg.norm(side)
@@ -80,7 +93,7 @@ def position(f: Flyer, t: float) -> np.ndarray:
 
 def attitude(f: Flyer, t: float, is_drone: bool) -> np.ndarray:
     """Body-to-map rotation: heading along the velocity; a quadrotor pitches into it (about 25 deg at 15 m/s)."""
-    v = np.array(f.velocity)
+    v = velocity_at(f, t)
     yaw = math.atan2(v[1], v[0])
     speed = float(np.linalg.norm(v))
     pitch = math.radians(25.0) * min(speed / 15.0, 1.0) if is_drone else -math.atan2(v[2], math.hypot(v[0], v[1]))

@@ -93,7 +93,8 @@ class Scene:
 
 @dataclass(frozen=True)
 class Flyer:
-    """A straight flight through a point: position(t) = through + velocity (t - t_through)."""
+    """A flight through a point at t_through: straight (position(t) = through + velocity (t - t_through)), or with
+    turn_rate its horizontal velocity turning at that rate (a circle of radius |v_xy| / turn_rate)."""
 
     through: tuple[float, float, float]  # [m] map frame, relative to the camera
     t_through: float  # [s] since the first frame
@@ -105,6 +106,7 @@ class Flyer:
     glide_share: float = 0.0
     rotor_alpha: float = 0.0  # drone: opacity of a spinning rotor's disc
     weave: float = 0.0  # [m] amplitude of the lateral wander
+    turn_rate: float = 0.0  # [rad/s] CCW; 0: straight
 
 
 @dataclass(frozen=True)
@@ -123,6 +125,7 @@ class ClipParams:
     drone: Flyer | None
     birds: tuple[Flyer, ...] = field(default=())
     birds_near_drone: int = 0
+    motion: str = "line"  # the drone's flight (MOTIONS)
 
     def to_json(self) -> dict:
         return asdict(self)
@@ -275,10 +278,34 @@ def draw_birds(rng: np.random.Generator, optics: Optics, pan: Pan, duration: flo
     return tuple(birds), near
 
 
+# The drone's flight: "line" straight at 0.5-15 m/s; "slow" straight at 0.02-0.3 m/s; "hover" still; "turning"
+# circling at 0.3-3 m/s on a radius of 1-6 m (what a cued camera and a loitering intruder give the detector)
+MOTIONS = ("line", "slow", "hover", "turning")
+
+
+def with_motion(drone: Flyer, motion: str, rng: np.random.Generator) -> Flyer:
+    """The drawn flight with its speed (and turn) redrawn for `motion`, through the same point at the same time."""
+    if motion == "line":
+        return drone
+    v = np.array(drone.velocity)
+    direction = v / max(float(np.linalg.norm(v)), 1e-9)
+    speed, turn = 0.0, 0.0
+    if motion == "slow":
+        speed = _log_uniform(rng, 0.02, 0.3)
+    elif motion == "turning":
+        speed = _log_uniform(rng, 0.3, 3.0)
+        turn = speed / float(rng.uniform(1.0, 6.0)) * float(rng.choice([-1, 1]))
+    elif motion != "hover":
+        raise ValueError(f"motion: {motion!r} is none of {', '.join(MOTIONS)}")
+    return Flyer(**{**asdict(drone), "velocity": tuple(float(x) for x in speed * direction), "turn_rate": turn})
+
+
 def draw_clip(seed: int, kind: str, width: int = 1280, height: int = 720, fps: float = 15.0,
-              duration: float | None = None) -> ClipParams:
+              duration: float | None = None, motion: str = "line") -> ClipParams:
     if kind not in ("encounter", "clutter"):
         raise ValueError(f"kind: {kind!r} is neither 'encounter' nor 'clutter'")
+    if motion not in MOTIONS:
+        raise ValueError(f"motion: {motion!r} is none of {', '.join(MOTIONS)}")
     if duration is None:
         duration = 20.0 if kind == "encounter" else 60.0
 
@@ -293,13 +320,14 @@ def draw_clip(seed: int, kind: str, width: int = 1280, height: int = 720, fps: f
     if kind == "encounter":
         drone, look = draw_drone(stream(3), optics, pan, duration, draw_scene(stream(4), pan, optics.hfov)
                                  .camera_height, focal, vfov)
+        drone = with_motion(drone, motion, stream(9))
         pan = phase_pan_to(pan, look, drone.t_through, stream(5))
     scene = draw_scene(stream(4), pan, optics.hfov)
     birds, near = draw_birds(stream(6), optics, pan, duration, scene.camera_height, vfov, drone)
     return ClipParams(seed=seed, kind=kind, width=width, height=height, fps=fps, duration=duration,
                       video_start=float(stream(7).uniform(100.0, 10000.0)), optics=optics,
                       sensor=draw_sensor(stream(8), duration), pan=pan, scene=scene, drone=drone,
-                      birds=birds, birds_near_drone=near)
+                      birds=birds, birds_near_drone=near, motion=motion)
 
 
 def phase_pan_to(pan: Pan, look: float, t: float, rng: np.random.Generator) -> Pan:

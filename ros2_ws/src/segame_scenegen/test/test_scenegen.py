@@ -125,3 +125,33 @@ def test_splits_are_disjoint_and_named():
     assert split_of("bench_detector", "encounter", 239) == "train"  # the README's passes 0-239
     assert split_of("bench_detector", "clutter", 459) == "train"
     assert split_of("bench_detector", "encounter", BENCH_DETECTOR["held_out"]["encounter"].first) == "held_out"
+
+
+def test_the_drones_flight_hovers_crawls_or_turns_through_the_same_point_as_asked():
+    # every motion keeps the clip's other draws (a straight clip of a seed renders as before) and passes the drawn
+    # point at the drawn time (less its weave); the turning flight's position is the integral of its turning velocity
+    from segame_scenegen.flyers import position, velocity_at
+
+    line = draw_clip(5, "encounter")
+    assert line == draw_clip(5, "encounter", motion="line") and line.drone.turn_rate == 0.0
+    for motion in ("slow", "hover", "turning"):
+        p = draw_clip(5, "encounter", motion=motion)
+        assert dataclasses.replace(p, drone=line.drone, motion="line") == line, motion
+        plain = dataclasses.replace(p.drone, weave=0.0)  # the weave's sideways wander aside
+        assert np.allclose(position(plain, plain.t_through), plain.through), motion
+    hover = draw_clip(5, "encounter", motion="hover").drone
+    assert np.allclose([position(hover, t) for t in (0.0, 7.0, 19.0)], hover.through)
+    speeds = [np.linalg.norm(draw_clip(s, "encounter", motion="slow").drone.velocity) for s in range(8)]
+    assert 0.02 <= min(speeds) and max(speeds) <= 0.3
+    turning = dataclasses.replace(draw_clip(5, "encounter", motion="turning").drone, weave=0.0)
+    w, v = turning.turn_rate, np.array(turning.velocity)
+    assert w != 0.0 and 1.0 <= math.hypot(*v[:2]) / abs(w) <= 6.0
+    dt = 1e-4
+    for t in (0.0, 3.3, 12.0):
+        slope = (position(turning, t + dt) - position(turning, t - dt)) / (2 * dt)
+        assert slope == pytest.approx(velocity_at(turning, t), abs=1e-6)
+    period = 2 * math.pi / abs(w)  # a full turn comes back to the point, climbing at the velocity's vertical part
+    back = position(turning, turning.t_through + period) - np.array(turning.through)
+    assert back == pytest.approx([0.0, 0.0, v[2] * period], abs=1e-9)
+    with pytest.raises(ValueError, match="motion"):
+        draw_clip(5, "encounter", motion="zigzag")

@@ -199,3 +199,21 @@ def test_a_polygon_left_out_of_the_view_would_have_drawn_no_pixel():
             culled += 1
             assert not drawn, quad
     assert empty >= 1000 and culled >= 0.8 * empty, (culled, empty)
+
+
+def test_a_turning_pass_circles_through_its_point_and_a_still_one_hovers():
+    # PassSpec with turn_rate: the position is the integral of a velocity of constant speed turning at that rate
+    from segame_sim.render.clips import PassSpec
+
+    mount = (50.0, 0.5, 4.0)
+    turning = PassSpec(bearing=1.4, range=12.0, altitude=3.0, speed=1.2, crossing=2.0, t_mid=15.0, turn_rate=-0.4)
+    centre = turning.position(mount, 15.0)
+    assert centre == pytest.approx([50.0 + 12.0 * math.cos(1.4), 0.5 + 12.0 * math.sin(1.4), 3.0], abs=1e-12)
+    dt = 1e-4
+    for t in (0.0, 9.0, 22.0):
+        velocity = (turning.position(mount, t + dt) - turning.position(mount, t - dt)) / (2 * dt)
+        heading = 1.4 + 2.0 - 0.4 * (t - 15.0)
+        assert velocity == pytest.approx([1.2 * math.cos(heading), 1.2 * math.sin(heading), 0.0], abs=1e-6)
+    assert turning.position(mount, 15.0 + 2 * math.pi / 0.4) == pytest.approx(centre, abs=1e-9)
+    still = PassSpec(bearing=1.4, range=12.0, altitude=3.0, speed=0.0)
+    assert still.position(mount, 0.0) == pytest.approx(still.position(mount, 40.0), abs=0.0)

@@ -20,8 +20,9 @@ from .pinhole import PinholeCamera
 
 @dataclass(frozen=True)
 class PassSpec:
-    """A straight drone pass: it crosses the ray at `bearing` from the camera, `range` [m] away, at
-    `altitude` [m], `speed` [m/s], heading `crossing` [rad] relative to that ray, centred at `t_mid` [s]."""
+    """A drone pass: it crosses the ray at `bearing` from the camera, `range` [m] away, at `altitude` [m],
+    `speed` [m/s], heading `crossing` [rad] relative to that ray, centred at `t_mid` [s]; straight, or with
+    `turn_rate` its heading turning at that rate (a circle of radius speed / turn_rate through that point)."""
 
     bearing: float  # [rad]
     range: float  # [m]
@@ -29,11 +30,16 @@ class PassSpec:
     speed: float  # [m/s]
     crossing: float = math.pi / 2  # [rad]
     t_mid: float = 20.0  # [s]
+    turn_rate: float = 0.0  # [rad/s] CCW; 0: straight
 
     def position(self, mount: tuple[float, float, float], t: float) -> np.ndarray:
         centre = np.array([mount[0] + self.range * math.cos(self.bearing),
                            mount[1] + self.range * math.sin(self.bearing), self.altitude])
         heading = self.bearing + self.crossing
+        if self.turn_rate:  # the integral of the turning velocity
+            now = heading + self.turn_rate * (t - self.t_mid)
+            r = self.speed / self.turn_rate
+            return centre + r * np.array([math.sin(now) - math.sin(heading), math.cos(heading) - math.cos(now), 0.0])
         return centre + (t - self.t_mid) * self.speed * np.array([math.cos(heading), math.sin(heading), 0.0])
 
 
