@@ -10,6 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from segame_detector.background import BackgroundConfig
+from segame_detector.clutter_model import ClutterModel, load_clutter_model
 from segame_detector.detector import Detector, DetectorConfig
 from segame_detector.ego_motion import AlignConfig
 from segame_detector.intrinsics import CameraGeometry
@@ -196,15 +197,16 @@ def test_the_lens_is_undone_once_per_frame_however_many_blobs_the_frame_has(monk
     assert max(per_frame[2:]) <= 5, per_frame
 
 
-def hovering_drone_reports(config: DetectorConfig, seconds: float = 12.0) -> tuple[np.ndarray, np.ndarray]:
+def hovering_drone_reports(config: DetectorConfig, seconds: float = 12.0,
+                           model: ClutterModel | None = None) -> tuple[np.ndarray, np.ndarray]:
     """A still camera (320x180, 30 deg, 10 fps, through libx264) facing a drone that hovers 3.8 m away before a
-    plain wall (14 px across: the live bench's two-camera site), from 1 s on. Per frame from then: (the drone
-    reported, a proposal of the frame's own on it)."""
+    plain wall (14 px across: the live bench's two-camera site), from 1 s on, scored by the hand-set cues or by
+    `model`. Per frame from then: (the drone reported, a proposal of the frame's own on it)."""
     width, height, fps = 320, 180, 10
     camera = PinholeCamera(width, height, math.radians(30.0), (0.0, 0.0, 4.0), 0.0, 0.0)
     wall = [Prism(np.array([[12.0, -8.0], [14.0, -8.0], [14.0, 8.0], [12.0, 8.0]]), 10.0)]
     clutter = Clutter(seed=3, clouds=0, flocks=0, trees=0, area=(-20.0, 20.0, -20.0, 20.0))
-    detector = Detector(CameraGeometry(width, height, camera.focal, *camera.centre, 0.0), config)
+    detector = Detector(CameraGeometry(width, height, camera.focal, *camera.centre, 0.0), config, model)
     codec = _codec(ClipSpec(width=width, height=height, fps=fps))
     reported, proposed = [], []
     for n in range(int(seconds * fps)):
@@ -235,3 +237,11 @@ def test_a_reported_drone_slow_on_the_sky_is_not_learnt_into_the_background_and_
     assert unheld[first:late.start].any() and not unheld[late].any(), unheld.astype(int)
     _, proposed = hovering_drone_reports(DetectorConfig(tracker=TrackerConfig(max_aspect=0.01)))
     assert proposed[:50].all() and not proposed[late].any(), proposed.astype(int)
+
+
+@pytest.mark.xfail(strict=True, reason="the shipped model scores a hovering drone p < 0.01 (speed_fraction, "
+                   "silhouette_ratio: scripts/bench/diagnose_clutter_model.py); its training drones all fly")
+def test_the_shipped_clutter_model_reports_a_hovering_drone():
+    # the user's default (segame detect, the node): the drone the live bench's cued camera holds still in view
+    reported, _ = hovering_drone_reports(DetectorConfig(), seconds=8.0, model=load_clutter_model())
+    assert reported.mean() >= 0.7, reported.astype(int)
