@@ -7,7 +7,7 @@ log-odds (the change of the node value along the decision path, summed per featu
 --logs, the training split's drone and clutter tracks (proposal logs, record_proposals.py) are replayed and each
 feature's quantiles printed beside the slow drone's median. Training-split logs only (others are refused).
 
-  python scripts/bench/diagnose_clutter_model.py [--logs DIR_OR_NPZ ...] [--seconds 8] [--every 8]
+  python scripts/bench/diagnose_clutter_model.py [--logs DIR_OR_NPZ ...] [--model FILE] [--seconds 8] [--every 8]
 """
 
 from __future__ import annotations
@@ -84,9 +84,12 @@ def main() -> int:
     ap.add_argument("--logs", nargs="*", default=[])
     ap.add_argument("--seconds", type=float, default=8.0)
     ap.add_argument("--every", type=int, default=8)
+    ap.add_argument("--model", default=str(DEFAULT_MODEL), help="a trees model file (default: the shipped one)")
     args = ap.parse_args()
-    spec = json.loads(Path(DEFAULT_MODEL).read_text())
-    model = load_clutter_model()
+    spec = json.loads(Path(args.model).read_text())
+    if spec.get("kind") != "trees":
+        raise SystemExit(f"diagnose_clutter_model: {args.model} is not a trees model")
+    model = load_clutter_model(args.model)
     medians = {}
     for label, speed in (("hovering", 0.0), ("crossing at 0.05 m/s", 0.05)):
         rows = slow_drone_rows(model, speed, args.seconds)
