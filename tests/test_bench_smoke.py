@@ -72,6 +72,7 @@ RUNS = [
     ("bench_bearing_load.py", ["--seconds", "1", "--load", "0", "--warm-up", "1"], "bearing error RMS"),
     ("record_proposals.py", ["--quick", "--sim-passes", "0", "1", "--out", "{tmp}/logs"], "record_proposals:"),
     ("diagnose_cues.py", ["--quick", "--only", "as shipped"], "as shipped"),
+    ("diagnose_clutter_model.py", ["--seconds", "1.5", "--every", "1"], "== crossing at 0.05 m/s:"),
     ("bench_clutter_model.py", ["--quick", "--model", "none"], "both sources"),
     ("diagnose_association.py", ["--quick"], "frames where the drone >= 4 px has a proposal"),
     ("audit_bad_inputs.py", ["--only", "detect", "--log-dir", "{tmp}/audit"], "| detect --pan-log /dev/zero | yes"),

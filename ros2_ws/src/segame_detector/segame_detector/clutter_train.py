@@ -141,12 +141,11 @@ def objective(t: Totals) -> float:
 
 
 def describe(logs: list[ProposalLog]) -> dict:
-    """source -> kind (with the drone's flight when it is not straight: encounter_hover) -> sorted seeds."""
+    """source -> kind -> sorted seeds."""
     out: dict = {}
     for log in logs:
         a = log.about
-        kind = a["kind"] + (f"_{a['motion']}" if a.get("motion", "line") not in ("line", "none") else "")
-        out.setdefault(a["source"], {}).setdefault(kind, []).append(int(a["seed"]))
+        out.setdefault(a["source"], {}).setdefault(a["kind"], []).append(int(a["seed"]))
     return {s: {k: sorted(v) for k, v in kinds.items()} for s, kinds in out.items()}
 
 
