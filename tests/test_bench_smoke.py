@@ -29,6 +29,8 @@ RUNS = [
      "the interpreter's start and exit"),
     ("bench_solver.py", ["--repeats", "0", "--sites", "0", "--skip-occlusion", "--held-out", "--held-out-quick"],
      "occluded / unoccluded"),
+    ("occluded_parts.py", ["9005", "--option", "max_rounds=1", "--option", "max_reinitializations=0",
+                           "--option", "unconverged_robust_rounds=1"], "9005: CPU"),
     ("diagnose_site.py", ["0", "--rounds", "1"], "round  1:"),
     ("check_global_attacker.py", ["--quick", "--moves-per-step", "1"], "mean exploitability"),
     ("bench_montecarlo.py", ["--quick", "--trials", "1", "--workers", "1", "--out", "{tmp}/mc.csv",
@@ -136,5 +138,6 @@ def test_bench_runs(script, args, expected, tmp_path, offline_runs: dict[tuple, 
 def test_every_bench_is_run():
     """A bench added to scripts/bench without a tiny run here fails this test."""
     helpers = {"live_facility.py",  # imported by the live benches, not run on its own
-               "replay_trial_flight.py"}  # run by tests/test_trial_system.py on the session's recorded trial
+               "replay_trial_flight.py",  # run by tests/test_trial_system.py on the session's recorded trial
+               "replay_bearing_dump.py"}  # reads a live bench_bearing_load.py --dump phase, which no smoke run writes
     assert {p.name for p in BENCH.glob("*.py")} - helpers == {script for script, _, _ in RUNS}
