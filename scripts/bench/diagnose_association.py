@@ -48,10 +48,10 @@ def follow(log, config, model) -> list[dict]:
     seen: dict = {}
     original = tracker._assign
 
-    def spy(measurements):
+    def spy(measurements, *rest):
         seen["tracks"] = [(tr, tr.x.copy(), tr.p.copy(), sum(tr.hits), tr.median_log_size) for tr in tracker.tracks]
         seen["measurements"] = measurements
-        seen["pairs"] = original(measurements)
+        seen["pairs"] = original(measurements, *rest)
         return seen["pairs"]
 
     tracker._assign = spy

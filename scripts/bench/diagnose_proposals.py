@@ -69,8 +69,8 @@ class Probe:
         self.pairs: list = []
         assign = tracks.Tracker._assign
 
-        def probe_assign(tracker, measurements):
-            self.pairs = assign(tracker, measurements)
+        def probe_assign(tracker, measurements, *rest):
+            self.pairs = assign(tracker, measurements, *rest)
             return self.pairs
 
         tracks.Tracker._assign = probe_assign

@@ -65,6 +65,8 @@ FLAP_MIN_SHAPES = 5
 BLOB_RIM = 1.5  # [px] sqrt(blob area) - target span, measured on rendered H.264 clips at 2-5 px spans
 # [rad^2] horizontal times vertical field of view of the RLC-823A at its widest (87 deg across a 16:9 frame), the
 # view a Tracker is given when its camera's is not
+# [-] the false proposals a frame with a single proposal is taken to hold besides it (the likelihood ratio's floor)
+LONE_CLUTTER = 0.1
 WIDE_VIEW = math.radians(87.0) * 2.0 * math.atan(9.0 / 16.0 * math.tan(math.radians(43.5)))
 
 
@@ -529,7 +531,10 @@ class Tracker:
                  & (takes_within[:, None] | (obs[None, :, 4] == 0.0)))
         self.work.pairs_gated = d2.size
         p_d = c.confirm_fraction
-        clutter = len(measurements) / self.view * (1.0 - p_d) / p_d
+        # the frame's other proposals over the view (one of them may be the target's own: a lone proposal, a drone
+        # on open sky judged a few times a second through a wide gate, is not outweighed by itself), at least
+        # LONE_CLUTTER of one, so the ratio stays finite
+        clutter = max(len(measurements) - 1, LONE_CLUTTER) / self.view * (1.0 - p_d) / p_d
         cost = d2 + np.log(det) + 2.0 * math.log(2.0 * math.pi * clutter)
         worth = gated & (cost < 0.0) & np.array([tr.track_id not in unseen for tr in self.tracks])[:, None]
         confirmed = np.array([tr.confirmed for tr in self.tracks])
