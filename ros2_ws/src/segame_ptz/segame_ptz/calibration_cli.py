@@ -28,6 +28,16 @@ from .onvif import OnvifClient
 from .reolink import ReolinkClient
 
 
+def _within(lo: float, hi: float):
+    """An argparse type: a finite number in [lo, hi]."""
+    def parse(text: str) -> float:
+        value = float(text)
+        if not (math.isfinite(value) and lo <= value <= hi):
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number in [{lo:g}, {hi:g}]")
+        return value
+    return parse
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="ptz_calibrate", description=__doc__.splitlines()[0])
     ap.add_argument("--camera-id", required=True)
@@ -37,10 +47,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tls-fingerprint", default=None)
     ap.add_argument("--insecure-tls", action="store_true")
     ap.add_argument("--levels", default="1,2,3,4,5", help="speed levels to measure (ONVIF: 1)")
-    ap.add_argument("--up-to-speed", type=float, default=DEFAULT_UP_TO_SPEED,
+    ap.add_argument("--up-to-speed", type=_within(0.0, 100.0), default=DEFAULT_UP_TO_SPEED,
                     help="then measure further levels until one pans at least this fast [deg/s]: at least twice "
                          "the plan's fastest sweep (the turns need levels well above it)")
-    ap.add_argument("--run-seconds", type=float, default=3.0)
+    ap.add_argument("--run-seconds", type=_within(0.5, 60.0), default=3.0)
     ap.add_argument("--out", help="calibration JSON to write (with --address)")
     ap.add_argument("--position", help="the camera's map position x,y [m] (commissioning)")
     ap.add_argument("--landmark", action="append", default=[], metavar="X,Y,PAN_DEG",
