@@ -86,6 +86,8 @@ def test_killed_run_resumes_with_each_trial_once(tmp_path):
     (["--trials", "1000000000"], "at most 1000000 trials"),
     (["--trials", "3", "--scheduler-timeout", "0"], "--scheduler-timeout: must be in (0, 3600) s"),
     (["--trials", "3", "--schedule-rounds", "-1"], "--schedule-rounds: must be >= 0"),
+    (["--trials", "3", "--round-budget", "-1"], "--round-budget: must be >= 0"),
+    (["--trials", "3", "--schedule-robust-settled", "1"], "--schedule-robust-settled: must be in [0, 1)"),
 ])
 def test_bad_study_arguments_are_one_line_errors(tmp_path, capsys, args, words):
     """The CLI's own main, in this process (the executable runs exactly it: the next test)."""

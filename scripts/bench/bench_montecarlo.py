@@ -2,7 +2,8 @@
 """Monte Carlo benchmark: runs the study and prints wall time, trials/min, convergence, Table II.
 
   scripts/bench/bench_montecarlo.py [--trials 500] [--workers 2] [--out out/bench_montecarlo.csv] [--quick]
-                                    [--schedule-rounds 6] [--schedule-robust-rounds 2]
+                                    [--schedule-rounds 6] [--schedule-robust-rounds 2] [--round-budget 60]
+                                    [--schedule-robust-settled 0.1] [--first-seed 0]
 
 --trials N of the 500 is a subset: the wall time for 500 is then extrapolated (printed as such, with the load).
 
@@ -32,16 +33,21 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="small sites (the smoke test's run)")
     ap.add_argument("--schedule-rounds", type=int, default=StudyConfig.schedule_rounds)
     ap.add_argument("--schedule-robust-rounds", type=int, default=StudyConfig.schedule_robust_rounds)
+    ap.add_argument("--schedule-robust-settled", type=float, default=StudyConfig.schedule_robust_settled)
+    ap.add_argument("--first-seed", type=int, default=0)
+    ap.add_argument("--round-budget", type=int, default=StudyConfig.round_budget,
+                    help="Alg. 1's rounds over all starts of one trial (0 = none)")
     args = ap.parse_args()
     small = ScenarioRanges(map_size=60.0, sensors_min=2, sensors_max=2, buildings_min=2, buildings_max=2, steps=12,
                            horizon=60.0)
     config = StudyConfig(ranges=small if args.quick else ScenarioRanges(), schedule_rounds=args.schedule_rounds,
-                         schedule_robust_rounds=args.schedule_robust_rounds)
+                         schedule_robust_rounds=args.schedule_robust_rounds, round_budget=args.round_budget,
+                         schedule_robust_settled=args.schedule_robust_settled)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     load_before = Path("/proc/loadavg").read_text().split()[:3]
     t0 = time.perf_counter()
-    ran = run_study(out, args.trials, config, workers=args.workers)
+    ran = run_study(out, args.trials, config, first_seed=args.first_seed, workers=args.workers)
     wall = time.perf_counter() - t0
     load_after = Path("/proc/loadavg").read_text().split()[:3]
     records = read_records(out)

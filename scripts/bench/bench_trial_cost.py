@@ -7,8 +7,10 @@
 TREE is any checkout or `git archive` of the project (older ones too: the study's configuration without the
 chosen sweeps where it has them), so two trees can run side by side on the same seeds. --first-start solves only
 the first start of Alg. 1 (no restart, no descent) of each seed's site and prints how it ended; --trace adds one
-line per round of it: J_A, J_D, both residuals and the mount that moved furthest (its building, arc length along
-the perimeter before and after, and the building's vertex arc lengths), which shows where an alternation cycles.
+line per round of that start: J_A, J_D, both residuals and the mount that moved furthest (its building, arc length
+along the perimeter before and after, and the building's vertex arc lengths), which shows where an alternation
+cycles. --schedules runs the whole trial as the study does, with the chosen sweeps' placements (their P_d printed);
+--round-budget N sets the trial's round budget (StudyConfig.round_budget) where the tree has one.
 """
 
 from __future__ import annotations
@@ -55,9 +57,16 @@ def main() -> None:
     ap.add_argument("--seeds", default="0-7")
     ap.add_argument("--first-start", action="store_true")
     ap.add_argument("--trace", action="store_true", help="with --first-start: one line per round")
+    ap.add_argument("--schedules", action="store_true",
+                    help="the whole trial, the chosen sweeps' placements too (the study's defaults)")
+    ap.add_argument("--round-budget", type=int, help="the trial's round budget (default: the study's), where the "
+                                                     "tree has one")
     args = ap.parse_args()
     fields = StudyConfig.__dataclass_fields__
-    config = StudyConfig(**({"schedule_rounds": 0} if "schedule_rounds" in fields else {}))
+    settings = {"schedule_rounds": 0} if "schedule_rounds" in fields and not args.schedules else {}
+    if args.round_budget is not None and "round_budget" in fields:
+        settings["round_budget"] = args.round_budget
+    config = StudyConfig(**settings)
     print(f"source {Path(segame_planner.__file__).parent}; load {Path('/proc/loadavg').read_text().split()[:3]}")
     for seed in seed_list(args.seeds):
         t0 = time.process_time()
@@ -68,7 +77,10 @@ def main() -> None:
             out = {"status": sol.status, "rounds": sol.rounds}
         else:
             record = run_trial(seed, config)
-            out = {"status": record["status"], "rounds": record["rounds"], "restarts": record["reinitializations"]}
+            out = {"status": record["status"], "rounds": record["rounds"], "restarts": record["reinitializations"],
+                   **{k: round(record[k], 4) for k in ("pd_global_vs_d0", "pd_global_vs_dstar",
+                                                        "pd_global_vs_dstar_schedules", "pd_global_vs_robust_schedules")
+                      if k in record}}
         print(json.dumps({"seed": seed, "cpu_seconds": round(time.process_time() - t0, 2), **out}), flush=True)
     print(f"load after {Path('/proc/loadavg').read_text().split()[:3]}")
 

@@ -48,3 +48,6 @@ def test_the_solved_placements_keep_the_separation_and_the_record_counts_none():
     assert record["mounting_violations"] == 0 and record["status"] in ("converged", "max_rounds", "limit_cycle")
     assert np.isfinite(record["pd_global_vs_robust_schedules"])
     assert record["pd_global_vs_robust_schedules"] >= record["pd_global_vs_dstar_schedules"] - 1e-12
+    # the robust rounds are recorded with the set's least value they reached (the most they could still find)
+    assert 1 <= record["robust_schedule_rounds"] <= SMALL.schedule_robust_rounds
+    assert np.isfinite(record["robust_schedule_bound"]) and 0.0 < record["robust_schedule_bound"] < 1.0

@@ -57,11 +57,17 @@ def build_montecarlo_parser(mc: argparse.ArgumentParser) -> None:
     for f in fields(ScenarioRanges):
         run.add_argument("--" + f.name.replace("_", "-"), type=type(getattr(defaults, f.name)),
                          default=getattr(defaults, f.name))
+    run.add_argument("--round-budget", type=int, default=StudyConfig.round_budget,
+                     help="Alg. 1's rounds over all starts of one trial; past it the trial returns as without a "
+                          "stationary pair, marked in round_budget_spent (0 = none)")
     run.add_argument("--schedule-rounds", type=int, default=StudyConfig.schedule_rounds,
                      help="rounds of the joint alternation (the defender chooses its sweeps too) from the "
                           "fixed-sweep equilibrium (0 = not played)")
     run.add_argument("--schedule-robust-rounds", type=int, default=StudyConfig.schedule_robust_rounds,
                      help="double-oracle rounds of its robust placement (0 = none)")
+    run.add_argument("--schedule-robust-settled", type=float, default=StudyConfig.schedule_robust_settled,
+                     help="the robust rounds end once their best level is within this fraction of their path set's "
+                          "least value (0 = they always run out)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_run)
     summ = mcs.add_parser("summary", help="print Table II and write the figures")
@@ -78,7 +84,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     ranges = replace(ScenarioRanges(), **{f.name: getattr(args, f.name) for f in fields(ScenarioRanges)})
     config = StudyConfig(ranges=ranges, max_rounds=args.max_rounds, max_reinitializations=args.max_reinitializations,
                          descent_rounds=args.descent_rounds, tolerance=args.tolerance,
-                         schedule_rounds=args.schedule_rounds, schedule_robust_rounds=args.schedule_robust_rounds)
+                         schedule_rounds=args.schedule_rounds, schedule_robust_rounds=args.schedule_robust_rounds,
+                         round_budget=args.round_budget, schedule_robust_settled=args.schedule_robust_settled)
     if args.workers < 1:
         raise SiteError("--workers", f"must be >= 1, got {args.workers}")
     if not 0.0 < args.scheduler_timeout < 3600.0:

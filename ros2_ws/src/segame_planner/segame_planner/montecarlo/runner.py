@@ -20,6 +20,7 @@ from ..model import cumulative_hazard, detection_probability, mounts_of
 from ..mounts import check_on_boundary
 from ..options import SolverOptions, parse_options
 from ..records import CONVERGED, GameSolution
+from ..robust import ROBUST_SETTLED
 from ..site import ScheduleRules, Site, SiteError
 from .baselines import evenly_spaced_placement, greedy_coverage_placement
 from .scenario import ScenarioRanges, scenario
@@ -29,13 +30,19 @@ COLUMNS = (
     "seed", "status", "converged", "limit_cycles", "reinitializations", "rounds", "sensors", "buildings",
     "pd_attacker_init", "pd_defender_init", "pd_attacker_lne", "pd_defender_lne",
     "pd_global_vs_d0", "pd_global_vs_dstar", "pd_global_vs_greedy", "pd_global_vs_even",
-    "pd_global_vs_dstar_schedules", "pd_global_vs_robust_schedules", "schedule_rounds", "mounting_violations",
+    "pd_global_vs_dstar_schedules", "pd_global_vs_robust_schedules", "schedule_rounds", "robust_schedule_rounds",
+    "robust_schedule_bound", "round_budget_spent", "mounting_violations",
     "defender_gain", "exploitability", "attacker_residual", "defender_residual",
     "min_relative_residual", "wall_seconds", "cpu_seconds",
 )
 TIMING_COLUMNS = ("wall_seconds", "cpu_seconds")
 MAX_TRIALS = 1_000_000  # per run; a study file holds one row per trial
 MAX_SEED = 2**32 - 1
+# Alg. 1's rounds per trial over all its starts (SolverOptions.round_budget): on seeds 0-19 the trials that settle
+# in their first start take at most 20 rounds, and the few that cycle spent 89-255 rounds in restarts, most of the
+# study's CPU (docs/montecarlo.md); past the budget a trial returns as without a stationary pair (the placement of
+# highest security level seen, then the robust rounds), marked in `round_budget_spent`
+STUDY_ROUND_BUDGET = 60
 
 
 @dataclass(frozen=True)
@@ -51,24 +58,34 @@ class StudyConfig:
     # fixed-sweep equilibrium (0 = not played: both columns NaN) and the robust placement's double-oracle rounds
     schedule_rounds: int = 1
     schedule_robust_rounds: int = 2
+    # the relative gap between the robust rounds' best level and their set's least value that ends them
+    # (robust.ROBUST_SETTLED, as the planner runs; 0 = the rounds always run out)
+    schedule_robust_settled: float = ROBUST_SETTLED
+    round_budget: int = STUDY_ROUND_BUDGET  # Alg. 1's rounds over all starts of a trial (0 = none)
 
     def options(self, seed: int) -> SolverOptions:
         return SolverOptions(seed=seed, max_rounds=self.max_rounds, max_reinitializations=self.max_reinitializations,
                              descent_rounds=self.descent_rounds, tolerance=self.tolerance,
-                             initializer=self.initializer, exploitability=True)
+                             initializer=self.initializer, exploitability=True, round_budget=self.round_budget)
 
     def validate(self) -> None:
         """Ranges and solver settings, through the solver's own option checks; errors name the CLI flag."""
         self.ranges.validate()
-        try:
-            parse_options({"max_rounds": self.max_rounds, "max_reinitializations": self.max_reinitializations,
-                           "descent_rounds": self.descent_rounds, "tolerance": self.tolerance,
-                           "initializer": self.initializer, "round_budget": self.schedule_rounds,
-                           "robust_rounds": self.schedule_robust_rounds})
-        except SiteError as exc:
-            flag = {"options.round_budget": "--schedule-rounds", "options.robust_rounds": "--schedule-robust-rounds"}
-            raise SiteError(flag.get(exc.field, "--" + exc.field.removeprefix("options.").replace("_", "-")),
-                            exc.problem) from None
+        # the schedule rounds and the trial's round budget are both checked as a round_budget: one mapping each
+        for values, flags in (({"max_rounds": self.max_rounds, "max_reinitializations": self.max_reinitializations,
+                                "descent_rounds": self.descent_rounds, "tolerance": self.tolerance,
+                                "initializer": self.initializer, "round_budget": self.schedule_rounds,
+                                "robust_rounds": self.schedule_robust_rounds},
+                               {"options.round_budget": "--schedule-rounds",
+                                "options.robust_rounds": "--schedule-robust-rounds"}),
+                              ({"round_budget": self.round_budget}, {"options.round_budget": "--round-budget"})):
+            try:
+                parse_options(values)
+            except SiteError as exc:
+                raise SiteError(flags.get(exc.field, "--" + exc.field.removeprefix("options.").replace("_", "-")),
+                                exc.problem) from None
+        if not (math.isfinite(self.schedule_robust_settled) and 0.0 <= self.schedule_robust_settled < 1.0):
+            raise SiteError("--schedule-robust-settled", f"must be in [0, 1), got {self.schedule_robust_settled}")
 
     def fingerprint(self) -> str:
         """Configuration and record schema: a file written with other columns is another study."""
@@ -87,7 +104,8 @@ def run_trial(seed: int, config: StudyConfig) -> dict:
     except Exception as exc:  # noqa: BLE001 - one bad trial must not lose the others
         record = {c: math.nan for c in COLUMNS}
         record.update(seed=seed, status=f"error: {type(exc).__name__}", converged=0, limit_cycles=0,
-                      reinitializations=0, rounds=0, sensors=0, buildings=0, schedule_rounds=0, mounting_violations=0,
+                      reinitializations=0, rounds=0, sensors=0, buildings=0, schedule_rounds=0,
+                      robust_schedule_rounds=0, round_budget_spent=0, mounting_violations=0,
                       wall_seconds=time.perf_counter() - t0)
     record["cpu_seconds"] = time.process_time() - c0  # this process's CPU: what the trial costs on an idle core
     return record
@@ -126,7 +144,9 @@ def _trial(seed: int, config: StudyConfig, t0: float) -> dict:
         "pd_global_vs_greedy": global_pd(greedy, "greedy placement"),
         "pd_global_vs_even": global_pd(even, "evenly spaced placement"),
         "pd_global_vs_dstar_schedules": joint.lne_level, "pd_global_vs_robust_schedules": joint.robust_level,
-        "schedule_rounds": joint.rounds,
+        "schedule_rounds": joint.rounds, "robust_schedule_rounds": joint.robust_rounds,
+        "robust_schedule_bound": joint.robust_bound,
+        "round_budget_spent": int(sol.status != CONVERGED and solver.out_of_rounds()),
         "mounting_violations": sum(len(mounting.violations(site, mounts_of(p))) for p in placements),
         "defender_gain": pd_star / pd_d0 if pd_d0 > 0 else math.nan,
         "exploitability": sol.exploitability if sol.exploitability is not None else math.nan,
@@ -146,6 +166,10 @@ class SchedulePlacements:
     robust: np.ndarray | None = None  # (M, 6) the robust placement
     robust_level: float = math.nan
     rounds: int = 0  # rounds of the joint alternation
+    robust_rounds: int = 0  # double-oracle rounds of the robust placement
+    # P_d of the least value of the robust rounds' path set: no placement the robust NLP reaches holds more against
+    # the global attacker than this (up to the NLP's local optima; robust.RobustResult.bound)
+    robust_bound: float = math.nan
 
 
 def schedule_placements(site: Site, fixed: GameSolution, config: StudyConfig, seed: int) -> SchedulePlacements:
@@ -183,8 +207,13 @@ def schedule_placements(site: Site, fixed: GameSolution, config: StudyConfig, se
     out = SchedulePlacements(lne=positions, lne_level=detection_probability(level), rounds=outcome.rounds)
     if config.schedule_robust_rounds == 0:
         return out
-    robust = robust_placement(solver, positions, path, global_path, config.schedule_robust_rounds)
-    return replace(out, robust=robust.positions, robust_level=robust.detection_probability)
+    robust = robust_placement(solver, positions, path, global_path, config.schedule_robust_rounds,
+                              settled=config.schedule_robust_settled)
+    # a round whose placement the oracle could not undercut ends the rounds before the bound is taken: the set's value
+    # is then that round's level
+    bound = robust.levels[-1] if robust.stop.startswith("no path cheaper") else robust.bound
+    return replace(out, robust=robust.positions, robust_level=robust.detection_probability, robust_rounds=robust.rounds,
+                   robust_bound=bound if bound < 1.0 else math.nan)
 
 
 class StudyFileError(ValueError):
@@ -232,7 +261,8 @@ def _parse(column: str, text: str):
         return text
     value = float(text)
     return int(value) if column in ("seed", "converged", "limit_cycles", "reinitializations", "rounds", "sensors",
-                                    "buildings", "schedule_rounds", "mounting_violations") else value
+                                    "buildings", "schedule_rounds", "robust_schedule_rounds", "round_budget_spent",
+                                    "mounting_violations") else value
 
 
 def append_record(out: Path, record: dict) -> None:
