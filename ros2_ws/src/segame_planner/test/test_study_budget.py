@@ -21,3 +21,9 @@ def test_a_trial_past_its_round_budget_ends_there_marked():
 def test_a_trial_within_its_budget_is_not_marked():
     record = run_trial(0, replace(SHORT, round_budget=0))
     assert record["rounds"] > 3 and record["round_budget_spent"] == 0
+
+
+def test_the_joint_alternation_plays_its_own_rounds_whatever_the_budget():
+    """The budget bounds the fixed-sweep solve; the chosen sweeps' alternation has `schedule_rounds` of its own."""
+    record = run_trial(1, replace(SHORT, schedule_rounds=3, schedule_robust_rounds=1, round_budget=1))
+    assert record["schedule_rounds"] >= 2

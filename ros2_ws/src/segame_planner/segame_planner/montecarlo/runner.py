@@ -186,8 +186,9 @@ def schedule_placements(site: Site, fixed: GameSolution, config: StudyConfig, se
     from ..schedules import initial_schedules
 
     joint = replace(site, schedules=ScheduleRules(optimise=True))
+    # the joint alternation's rounds are `schedule_rounds`, not a share of the fixed-sweep solve's round budget
     options = replace(config.options(seed), max_rounds=config.schedule_rounds, robust_rounds=0,
-                      unconverged_robust_rounds=0)
+                      unconverged_robust_rounds=0, round_budget=0)
     solver = GameSolver(joint, options)
     start = initial_schedules(joint, mounts_of(fixed.positions))
     outcome = solver.alternate(SolveRun(np.random.default_rng(seed)), 0, fixed.path, start, scan_first=False)
