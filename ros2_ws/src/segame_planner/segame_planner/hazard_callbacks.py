@@ -79,8 +79,8 @@ class HazardTerms:
         if kind == "value":
             return [float(np.sum(jets.value))]
         if kind == "blocks":
-            h = jets.hess[1:] if self.role == POINTS else jets.hess  # the attacker's z_0 is fixed
-            return [_column(np.concatenate([h[:, 0, 0], h[:, 0, 1], h[:, 1, 1]]))]
+            rows = jets.rows[1:] if self.role == POINTS else jets.rows  # the attacker's z_0 is fixed
+            return [_column(rows.T)]  # all xx, then all xy, then all yy
         # the gradient as one row, in x then in p
         if self.role == POINTS:
             in_x, in_p = jets.grad_points[1:], jets.grad_sensors

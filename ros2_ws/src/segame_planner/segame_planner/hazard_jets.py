@@ -44,7 +44,12 @@ class HazardJets:
     value: np.ndarray  # (M, n) h_j(z_k) [-]
     grad_points: np.ndarray  # (n, 2) sum over sensors of dh/dz_k [1/m]
     grad_sensors: np.ndarray  # (M, 2) sum over points of dh/dx_j [1/m]
-    hess: np.ndarray  # (n, 2, 2) sums over sensors, or (M, 2, 2) over points, as `wrt` asked [1/m^2]
+    rows: np.ndarray  # (n, 3) or (M, 3): the Hessian blocks' (xx, xy, yy), as the NLPs' callbacks pass them on [1/m^2]
+
+    @property
+    def hess(self) -> np.ndarray:
+        """(n, 2, 2) sums over sensors, or (M, 2, 2) over points, as `wrt` asked [1/m^2]."""
+        return as_matrices(self.rows.T)
 
 
 def hazard_jets(points: np.ndarray, cos_h: np.ndarray, sin_h: np.ndarray, positions: np.ndarray,
@@ -62,7 +67,7 @@ def hazard_jets(points: np.ndarray, cos_h: np.ndarray, sin_h: np.ndarray, positi
               (model.peak_detection / (1.0 + model.sigma), float(model.sigma), TINY_DISTANCE_SQ,
                bool(model.occlusion and faces.size)),
               faces.arrays, faces.occlusion, wrt == POINTS, value, grad_points, grad_sensors, hess)
-    return HazardJets(value, grad_points, grad_sensors, as_matrices(hess.T))
+    return HazardJets(value, grad_points, grad_sensors, hess)
 
 
 def as_matrices(hess: np.ndarray) -> np.ndarray:

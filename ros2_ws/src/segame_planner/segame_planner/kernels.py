@@ -218,11 +218,11 @@ def pair_jet(k: int, m: int, normals: np.ndarray, ends: np.ndarray, tau: float, 
 @compiled
 def clear_jets(sx: float, sy: float, zx: float, zy: float, normals: np.ndarray, offsets: np.ndarray,
                occlusion: tuple, wrt_points: bool, ends: np.ndarray, bounds: np.ndarray, jet: np.ndarray,
-               derivatives: bool) -> float:
+               one: np.ndarray, derivatives: bool) -> float:
     """1 - blocked of one building (1 exactly where it blocks less than 2^-60 of the line); with `derivatives`,
     those of ln(1 - blocked) go into the jet: grad = -s blocked grad depth, Hessian = -s blocked hess depth
     - s^2 blocked (1 - blocked) grad depth grad depth^T, with the smooth min's hess depth = sum u_i H_i
-    - (sum u_i g_i g_i^T - g g^T) / tau over the pairs' weights u_i."""
+    - (sum u_i g_i g_i^T - g g^T) / tau over the pairs' weights u_i. `one` is scratch for a pair's jet (7)."""
     tau, sharpness, margin, _ = occlusion
     enough = margin + NEGLIGIBLE_LOG_BLOCKED / sharpness  # a depth below it blocks less than 2^-60
     least = depth_bounds(sx, sy, zx, zy, normals, offsets, tau, ends, bounds, enough)
@@ -237,7 +237,6 @@ def clear_jets(sx: float, sy: float, zx: float, zy: float, normals: np.ndarray, 
     blocked = 0.5 * (1.0 + math.tanh(0.5 * sharpness * (depth - margin)))
     if not derivatives:
         return 1.0 - blocked
-    one = np.empty(7)
     gzx = gzy = gxx = gxy = hxx = hxy = hyy = oxx = oxy = oyy = 0.0
     i = 0
     for k in range(len(offsets)):
@@ -265,10 +264,11 @@ def clear_jets(sx: float, sy: float, zx: float, zy: float, normals: np.ndarray, 
     return 1.0 - blocked
 
 
-def scratch(occlusion: tuple) -> tuple[np.ndarray, np.ndarray]:
-    """Per-line scratch: each face's (c, q, h) and each pair's bound."""
+def scratch(occlusion: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-line scratch: each face's (c, q, h), each pair's bound and one pair's jet (allocated once per kernel call,
+    not once per building and line)."""
     faces = occlusion[3]
-    return np.empty((faces, 3)), np.empty(pair_count(faces))
+    return np.empty((faces, 3)), np.empty(pair_count(faces)), np.empty(7)
 
 
 scratch = compiled(scratch)
@@ -276,9 +276,10 @@ scratch = compiled(scratch)
 
 @compiled
 def visibility_jets(sx: float, sy: float, dx: float, dy: float, faces: tuple, occlusion: tuple, wrt_points: bool,
-                    ends: np.ndarray, bounds: np.ndarray, jet: np.ndarray, derivatives: bool = True) -> float:
+                    ends: np.ndarray, bounds: np.ndarray, one: np.ndarray, jet: np.ndarray,
+                    derivatives: bool = True) -> float:
     """V = prod_b (1 - blocked_b) of the sight line x -> x + d; with `derivatives`, those of ln V go into the jet.
-    Without them, the product stops at a building that leaves exactly 0. `ends` and `bounds` are scratch
+    Without them, the product stops at a building that leaves exactly 0. `ends`, `bounds` and `one` are scratch
     (scratch())."""
     normals, offsets, start, centres, reach = faces
     visibility = 1.0
@@ -287,7 +288,7 @@ def visibility_jets(sx: float, sy: float, dx: float, dy: float, faces: tuple, oc
             continue
         lo, hi = start[b], start[b + 1]
         visibility *= clear_jets(sx, sy, sx + dx, sy + dy, normals[lo:hi], offsets[lo:hi], occlusion, wrt_points,
-                                 ends, bounds, jet, derivatives)
+                                 ends, bounds, jet, one, derivatives)
         if visibility == 0.0 and not derivatives:  # a building blocks the whole line: the rest cannot change V
             break
     return visibility
@@ -297,11 +298,11 @@ def visibility_jets(sx: float, sy: float, dx: float, dy: float, faces: tuple, oc
 def line_visibilities(sx: np.ndarray, sy: np.ndarray, zx: np.ndarray, zy: np.ndarray, faces: tuple,
                       occlusion: tuple, out: np.ndarray) -> None:
     """V of each sight line (sx, sy) -> (zx, zy) of flat arrays into out."""
-    ends, bounds = scratch(occlusion)
+    ends, bounds, one = scratch(occlusion)
     unused = np.empty(7)
     for i in range(len(out)):
         out[i] = visibility_jets(sx[i], sy[i], zx[i] - sx[i], zy[i] - sy[i], faces, occlusion, True, ends, bounds,
-                                 unused, False)
+                                 one, unused, False)
 
 
 def visibility(sx, sy, zx, zy, faces: Faces) -> np.ndarray:
@@ -366,7 +367,7 @@ def pair_sums(points: np.ndarray, cos_h: np.ndarray, sin_h: np.ndarray, sensors:
     or x summed over sensors or points into hess (rows xx, xy, yy)."""
     positions, alpha, sharpness, cos_half_fov, directional = sensors
     scale, sigma, tiny_sq, occluded = model
-    ends, bounds = scratch(occlusion)  # one building's terms on one line
+    ends, bounds, one = scratch(occlusion)  # one building's terms on one line
     jet = np.empty(7)
     for j in range(len(positions)):
         for k in range(len(points)):
@@ -379,7 +380,7 @@ def pair_sums(points: np.ndarray, cos_h: np.ndarray, sin_h: np.ndarray, sensors:
                                    jet)
             if occluded and detect > 0.0:  # outside a narrow field of view Psi underflows to 0, and so does K
                 detect *= visibility_jets(positions[j, 0], positions[j, 1], dx, dy, faces, occlusion, wrt_points,
-                                          ends, bounds, jet)
+                                          ends, bounds, one, jet)
             odds = detect / (1.0 - detect)  # h = -ln(1 - K): grad h = odds grad ln K
             value[j, k] = -math.log1p(-detect)
             grad_points[k, 0] += odds * jet[GZ_X]

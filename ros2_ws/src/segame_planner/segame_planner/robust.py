@@ -76,9 +76,12 @@ class RobustDefenderNlp:
     """
 
     def __init__(self, site: Site, slots: int, tolerance: float = 1e-8, max_iterations: int = 500,
-                 objective_scale: float = 10.0, closed_form: bool = True) -> None:
+                 objective_scale: float = 10.0, closed_form: bool = True,
+                 placement: tuple[ca.MX, list] | None = None) -> None:
+        """`placement`: the placement's symbol and its mount residuals (placement_symbols), shared by the NLPs of
+        one robust stage: building the residuals' graph is most of an NLP's build, and the graph is the same."""
         N, M = site.mission.steps, len(site.sensors)
-        X = ca.MX.sym("X", M, 2)
+        X, R = placement if placement is not None else placement_symbols(site)
         t = ca.MX.sym("t")
         x = ca.vertcat(ca.vec(X), t)
         paths = [ca.MX.sym(f"A{i}", N + 1, 2) for i in range(slots)]
@@ -97,7 +100,6 @@ class RobustDefenderNlp:
         else:
             values = ([path_hazard_expression(P[:N, 0], P[:N, 1], X, site) for P in paths] if terms is None else
                       [slot.objective(ca.vec(X), ca.vec(P)) for slot, P in zip(self._terms, paths, strict=True)])
-        R = mount_residuals(X, site)
         g = ca.vertcat(*[v - t for v in values], *R)
         self._limit_bounds = (np.zeros(0), np.zeros(0))
         if self.schedules is not None:
@@ -159,6 +161,12 @@ class RobustDefenderNlp:
         return RobustStep(placement, usable, status)
 
 
+def placement_symbols(site: Site) -> tuple[ca.MX, list]:
+    """The placement X (M, 2) as a CasADi symbol and each mount's boundary residual R_j(X)."""
+    X = ca.MX.sym("X", len(site.sensors), 2)
+    return X, mount_residuals(X, site)
+
+
 def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_path: np.ndarray,
                      rounds: int, more_paths: tuple[np.ndarray, ...] = (), settled: float = ROBUST_SETTLED
                      ) -> RobustResult:
@@ -173,13 +181,14 @@ def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_pat
     # unused, and building one of these NLPs is cheap. An occluded solve of tuning site 9002 spent 53 % of its
     # time in three robust NLP solves with 8 slots, 2-4 of them used (cProfile).
     nlps: dict[int, RobustDefenderNlp] = {}
+    placement = placement_symbols(site)
 
     def nlp_for(paths_held: int) -> RobustDefenderNlp:
         slots = paths_held if site.model.occlusion and site.buildings else rounds + 2 + len(more_paths)
         if slots not in nlps:
             nlps[slots] = RobustDefenderNlp(site, slots=slots, tolerance=solver.options.ipopt_tolerance,
                                             max_iterations=min(solver.options.ipopt_max_iterations,
-                                                               ROBUST_MAX_ITERATIONS))
+                                                               ROBUST_MAX_ITERATIONS), placement=placement)
         return nlps[slots]
 
     paths = [path, global_path, *more_paths]

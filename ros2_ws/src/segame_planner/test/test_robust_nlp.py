@@ -6,7 +6,7 @@ import casadi as ca
 import numpy as np
 import pytest
 from segame_planner.defender import random_placement
-from segame_planner.robust import RobustDefenderNlp
+from segame_planner.robust import RobustDefenderNlp, placement_symbols
 from segame_planner.site import parse_site
 from segame_testing.sites import tiny_site_dict
 
@@ -112,3 +112,19 @@ def test_the_robust_rounds_stop_once_the_best_level_is_within_the_tolerance_of_t
     never = robust_placement(solver, *start, rounds=3, settled=0.0)
     assert not never.stop.startswith("settled")
     assert never.rounds == 3 or never.stop.startswith("no path cheaper"), never.stop
+
+
+def test_robust_nlps_sharing_the_placement_symbols_solve_as_each_on_its_own():
+    """The NLPs of one robust stage share the placement's symbol and residual graph (robust.placement_symbols):
+    bit for bit the placement and status each NLP reaches when it builds its own."""
+    site = occluded_tiny_site()
+    rng = np.random.default_rng(7)
+    line = np.linspace(site.mission.start, site.mission.goal, site.mission.steps + 1)
+    paths = [line + rng.normal(0.0, 1.0, line.shape) for _ in range(3)]
+    start = random_placement(site, rng)
+    shared = placement_symbols(site)
+    for slots in (2, 3):
+        alone = RobustDefenderNlp(site, slots=slots).solve(paths[:slots], start, site)
+        together = RobustDefenderNlp(site, slots=slots, placement=shared).solve(paths[:slots], start, site)
+        assert alone.success and together.status == alone.status
+        np.testing.assert_array_equal(together.positions, alone.positions)
