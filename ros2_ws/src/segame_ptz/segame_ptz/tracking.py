@@ -28,6 +28,7 @@ STOP = (0, 0)
 TURN_RESOLUTION = 0.01  # [s] a turning point of the schedule is located to this
 TIMED_STOP_STEPS = 10  # a Stop between two ticks is timed to a tenth of the tick
 COAST_PIECES = 5  # a coast is predicted as this many constant-speed pieces (exact at their ends)
+PRUNE_MARGIN = 1e-9  # [deg^2] a plan is pruned only if its lower bound exceeds the best cost by more (rounding)
 
 
 @dataclass
@@ -218,7 +219,7 @@ class PanTracker:
         self.error_cap, self.error_cap_weight = error_cap, error_cap_weight
         self.motion = Motion()
         self.stop_at: float | None = None  # [s] choose(next_tick=...): when to send the turn's Stop, or None
-        self._work: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]] = {}
+        self._work = (np.empty(0), np.empty(0))  # _buffers' two flat work arrays, grown as needed
         self.candidates = [STOP] + [(d, i) for i in range(len(calibration.levels)) for d in (-1, 1)]
         self._velocities = np.array([self._velocity(c) for c in self.candidates])
         self._delays = np.arange(switch_step, horizon, switch_step)  # [s] when B may be sent, after now
@@ -297,10 +298,13 @@ class PanTracker:
         missed extremes; B is every candidate, or the velocities `v_b`. A plan leaves A's path where B acts, or
         where A's own coast ends if B acts during it; from there on it is one of two paths per A and delay (B coasts
         first, because it stops or reverses A, or it does not) plus B's velocity times the time since B is in force,
-        so only that sum is formed per B. `delays` [s]: when B is sent, after now (`_delays` by default)."""
+        so only that sum is formed per B. `delays` [s]: when B is sent, after now (`_delays` by default), the same
+        for every row of `held`, or (rows x 1) one per row (the plans choose keeps after pruning: A x delays is then
+        rows x 1)."""
         t = samples.times[None, None, :]
         delays = self._delays if delays is None else delays
-        effect = (now + delays + self.cal.latency)[None, :]  # when B acts [s] (1 x delays)
+        # when B acts [s] (1 x delays, or rows x 1)
+        effect = now + delays + self.cal.latency if delays.ndim == 2 else (now + delays + self.cal.latency)[None, :]
         v_a = held.velocity[:, None]
         velocities = self._velocities if v_b is None else v_b
         reverses = (v_a != 0.0) & ((velocities == 0.0) | (np.sign(velocities) != np.sign(v_a)))
@@ -338,6 +342,36 @@ class PanTracker:
             cost += self._missed_extremes(held, path, leaves, start_b, p0, peaks, samples)
         return cost
 
+    def _pruned_plan_costs(self, now: float, held: HeldPlans, held_path: np.ndarray, samples: Samples,
+                           open_: np.ndarray, price: np.ndarray, bound: float, v_b: np.ndarray | None = None,
+                           first: tuple[int, ...] = ()) -> tuple[np.ndarray, float]:
+        """(each row A's least plan cost 'A, then B after a delay' (`_plan_costs`), inf where none can win; the bound
+        after them), scoring only the (A, delay) pairs that can still win. `bound` is a final cost some candidate
+        already has; `price` (per row) what choose adds to the row's cost (inf: barred), `open_` the rows it may take.
+        Until B acts (or A's own coast ends) a plan's path is A's held path, and its error there is A's (caught_up
+        forgives only after B's coast): that share of the error cost is a lower bound on the plan's cost. A pair whose
+        priced lower bound exceeds `bound` cannot bring a final cost to or below it, so every final cost at or below
+        the bound, and with it the choice, is the one scoring every plan gives. The rows in `first` (the likeliest
+        winners) are scored first, whole, to lower the bound for the rest."""
+        raw = np.clip(held_path, 0.0, self.cal.pan_range) - samples.goal
+        effect = now + self._delays + self.cal.latency
+        leaves = np.maximum(effect[None, :], held.coast_end[:, None])  # as _plan_costs: B acts, or A's coast ends
+        terms = raw * raw
+        if self.error_cap:
+            excess = np.maximum(np.abs(raw) - self.error_cap, 0.0)
+            terms += self.error_cap_weight * excess * excess
+        lower = np.einsum("adt,t,at->ad", samples.times[None, None, :] <= leaves[..., None], samples.weights, terms)
+        least = np.full(len(held.starts), np.inf)
+        likeliest = np.isin(np.arange(len(least)), first) & open_
+        for stage in (likeliest, open_ & ~likeliest):
+            rows, cols = np.nonzero(stage[:, None] & (lower + price[:, None] <= bound + PRUNE_MARGIN))
+            if len(rows):
+                pairs = HeldPlans(*(getattr(held, name)[rows] for name in HeldPlans.__dataclass_fields__))
+                costs = self._plan_costs(now, pairs, held_path[rows], samples, v_b, self._delays[cols][:, None])
+                np.minimum.at(least, rows, costs[:, 0, :].min(axis=-1))
+                bound = min(bound, float((least + price).min()))
+        return least, bound
+
     def _timed_stop(self, now: float, held: HeldPlans, held_path: np.ndarray, samples: Samples, next_tick: float,
                     best_cost: float) -> float | None:
         """The instant before the next tick to send the turn's Stop (then the reversal), or None. A tick places
@@ -355,11 +389,14 @@ class PanTracker:
         j = int(np.argmin(costs))
         return now + float(delays[j]) if delays[j] < next_tick and costs[j] + self.stop_penalty < best_cost else None
 
-    def _turn_plans_costs(self, now: float, position: float, samples: Samples) -> dict[int, float]:
+    def _turn_plans_costs(self, now: float, position: float, samples: Samples, price: np.ndarray,
+                          bound: float) -> dict[int, float]:
         """{candidate index: least cost of its turn plans} for the current command and the two levels either side
         of the schedule's speed (the level a sweep is held at alternates between them: holding the faster one until
         the burst runs ahead of the sweep for a second or more, 0.7 deg at 8 deg/s, before the burst's own lead).
-        Empty when no turn lies ahead or the axis is not panning towards it."""
+        Empty when no turn lies ahead or the axis is not panning towards it. `price` and `bound` as in
+        `_pruned_plan_costs` (per candidate; a final cost some candidate has): plans that cannot win are not scored
+        (inf)."""
         m, fastest = self.motion, int(np.flatnonzero(samples.usable)[-1])
         if not len(samples.turn_signs) or m.direction != samples.turn_signs[0] or now < m.coast_until:
             return {}
@@ -369,16 +406,21 @@ class PanTracker:
             levels.add(int(np.flatnonzero(speeds <= samples.speed)[-1]))
         if (speeds >= samples.speed).any():
             levels.add(int(np.flatnonzero(speeds >= samples.speed)[0]))
-        return {self.candidates.index((m.direction, i)): self._turn_plan_cost(now, position, samples, (m.direction, i))
-                for i in sorted(levels - {fastest})}
+        costs = {}
+        for i in sorted(levels - {fastest}):
+            k = self.candidates.index((m.direction, i))
+            costs[k], bound = self._turn_plan_cost(now, position, samples, (m.direction, i), float(price[k]), bound)
+        return costs
 
-    def _turn_plan_cost(self, now: float, position: float, samples: Samples, first: tuple[int, int]) -> float:
+    def _turn_plan_cost(self, now: float, position: float, samples: Samples, first: tuple[int, int], price: float,
+                        bound: float) -> tuple[float, float]:
         """Least cost of the turn plans 'the command `first` now (in the current direction), the fastest level
         after a delay, then a Stop and the reversal after another' (a third command, which the two-command plans
         lack): a coast that stops quickly reaches the extreme only from a burst just before the Stop (its distance
         grows with the speed it starts from), and the two-command plans run ahead for the last second or more of the
         sweep instead. Every burst delay (`_delays`) is one row of one batched choice (bursts at every faster level gave
-        the same figures on the matrix's two fast coasts at 8 deg/s, docs/ptz.md)."""
+        the same figures on the matrix's two fast coasts at 8 deg/s, docs/ptz.md). With the bound after them
+        (`_pruned_plan_costs`, `price` what choose adds to `first`'s cost)."""
         m, fastest = self.motion, int(np.flatnonzero(samples.usable)[-1])
         held = self.predict_held(now, position, first)
         v_burst = self._velocity((m.direction, fastest))
@@ -392,11 +434,13 @@ class PanTracker:
             plans.append(Prediction(starts, velocities, positions, held.coast_end, v_burst,
                                     self.cal.coast_time(fastest), self.cal.overshoot[fastest]))
         if not plans:
-            return np.inf
+            return np.inf, bound
         bursts = HeldPlans.of(plans)
         path = bursts.at(np.broadcast_to(samples.times, (len(plans), len(samples.times))))
         reversals = np.array([0.0] + [-m.direction * v for v in np.asarray(self.cal.speeds)[samples.usable]])
-        return float(self._plan_costs(now, bursts, path, samples, reversals).min())
+        least, bound = self._pruned_plan_costs(now, bursts, path, samples, np.ones(len(plans), bool),
+                                               np.full(len(plans), price), bound, reversals)
+        return float(least.min()), bound
 
     def _error_cost(self, err: np.ndarray, weights: np.ndarray) -> np.ndarray:
         """Weighted sum over the last axis of the squared error, and of the squared excess beyond `error_cap` times
@@ -409,11 +453,12 @@ class PanTracker:
         return np.multiply(err, err, out=err) @ weights + self.error_cap_weight * (excess @ weights)
 
     def _buffers(self, shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
-        """Two work arrays of this shape, kept between ticks (the number of sample times changes with the turns
-        inside the horizon, so one pair per shape)."""
-        if shape not in self._work:
-            self._work[shape] = (np.empty(shape), np.empty(shape))
-        return self._work[shape]
+        """Two work arrays of this shape, views of two flat arrays kept between ticks (the shape changes from tick
+        to tick with the turns inside the horizon and the plans left after pruning, so they grow to the largest)."""
+        size = int(np.prod(shape))
+        if self._work[0].size < size:
+            self._work = (np.empty(size), np.empty(size))
+        return self._work[0][:size].reshape(shape), self._work[1][:size].reshape(shape)
 
     def _missed_extremes(self, held: HeldPlans, path: np.ndarray, leaves: np.ndarray, start_b: np.ndarray,
                          p0: np.ndarray, peaks: np.ndarray, samples: Samples) -> np.ndarray:
@@ -514,34 +559,42 @@ class PanTracker:
         if self.turn_scoring == "extreme":
             err = caught_up(err, samples.times > held.coast_end[:, None], np.isfinite(held.coast_end)[:, None],
                             np.sign(held.velocity)[:, None])
-        cost = self._error_cost(np.array(err), samples.weights)
+        base = self._error_cost(np.array(err), samples.weights)
         if len(samples.turn_signs):
-            cost = cost + self._held_missed_extremes(held, held_path, samples)
+            base = base + self._held_missed_extremes(held, held_path, samples)
         usable = np.array([cand == STOP or bool(samples.usable[cand[1]]) for cand in self.candidates])
-        plans = np.where(usable, self._plan_costs(now, held, held_path, samples), np.inf)  # (A x delays x B)
-        cost = np.where(usable, np.minimum(cost, plans.min(axis=(1, 2))), np.inf)
-        if self.turn_plans:
-            for k, turn_cost in self._turn_plans_costs(now, position, samples).items():
-                cost[k] = min(cost[k], turn_cost)
+        base = np.where(usable, base, np.inf)
         changes = np.array([cand != current for cand in self.candidates])
-        cost = cost + np.where(changes, self.switch_penalty, 0.0)
         # a Stop's coast is the least known motion: only for a turn. A reversal is sent as a Stop too (below), so it
         # pays alike: else "reverse, then the same direction again during the coast" is a Stop that slows the axis
         # down for free, and between two levels that bracket the sweep's speed it hunts
         stops = np.array([self._reverses(v_current, v) for v in self._velocities])
-        cost = cost + np.where(stops, self.stop_penalty, 0.0)
         no_stops = self.stops_for_turns_only and v_current != 0.0 and np.sign(v_current) == samples.steady
+        barred = np.zeros(len(self.candidates), bool)
         if no_stops:
             # panning the schedule's way with no turn ahead: a Stop would only slow the axis for the coast and
             # let it go on (a short coast makes that cheap: 3 Stops a turn on a 0.1 s coast); levels do that
-            cost = np.where(stops, np.inf, cost)
+            barred |= stops
         m = self.motion
         if self.stops_for_turns_only and samples.paced and current == STOP and now < m.coast_until:
             # a Stop is not taken back while it coasts (the same way again is that Stop as a slow-down, hunting)
-            cost = np.where([cand[0] == m.coast_sign for cand in self.candidates], np.inf, cost)
+            barred |= [cand[0] == m.coast_sign for cand in self.candidates]
         if now - self.motion.since < self.level_dwell:  # no level change in one direction within the dwell
-            cost = np.where([cand[0] == current[0] != 0 and cand != current for cand in self.candidates], np.inf,
-                            cost)
+            barred |= [cand[0] == current[0] != 0 and cand != current for cand in self.candidates]
+
+        def priced(c: np.ndarray) -> np.ndarray:
+            c = c + np.where(changes, self.switch_penalty, 0.0)
+            return np.where(barred, np.inf, c + np.where(stops, self.stop_penalty, 0.0))
+
+        price = priced(np.zeros(len(self.candidates)))
+        likeliest = (self.candidates.index(current) if current in self.candidates else 0, int(np.argmin(priced(base))))
+        plans, bound = self._pruned_plan_costs(now, held, held_path, samples, usable & ~barred, price,
+                                               float(priced(base).min()), first=likeliest)
+        base = np.minimum(base, plans)
+        if self.turn_plans:
+            for k, turn_cost in self._turn_plans_costs(now, position, samples, price, bound).items():
+                base[k] = min(base[k], turn_cost)
+        cost = priced(base)
         best = self.candidates[int(np.argmin(cost))] if np.isfinite(cost).any() else current
         turning = best == current or self._reverses(v_current, self._velocity(best))  # holds, or stops now
         if next_tick is not None and turning and v_current != 0.0 and samples.turns_ahead and not no_stops and \

@@ -181,3 +181,46 @@ def test_the_batched_choice_is_the_per_candidate_one(scoring):
             expected = reference._one_plan_costs(now, one, one_path, samples)
             np.testing.assert_allclose(costs[a], expected, rtol=1e-12, atol=1e-9)
     assert len(choices) >= 5  # the states are varied enough to choose stops, both directions and several levels
+
+
+class UnprunedTracker(PanTracker):
+    """Every plan of every candidate the choice may take scored (two-command and turn plans), none pruned."""
+
+    def _pruned_plan_costs(self, now, held, held_path, samples, open_, price, bound, v_b=None, first=()):
+        self.scored += int(open_.sum()) * len(self._delays)
+        return np.where(open_, self._plan_costs(now, held, held_path, samples, v_b).min(axis=(1, 2)), np.inf), bound
+
+
+class CountingTracker(PanTracker):
+    def _plan_costs(self, now, held, held_path, samples, v_b=None, delays=None):
+        if delays is not None and delays.ndim == 2:
+            self.scored += len(held.starts)
+        return super()._plan_costs(now, held, held_path, samples, v_b, delays)
+
+
+@pytest.mark.parametrize("scoring", ["instant", "extreme", "both"])
+def test_pruning_the_plans_that_cannot_win_changes_no_choice(scoring):
+    """The tracker as it runs (turn plans, no Stops between turns, the timed Stop): the pruned choice, its timed
+    Stop and the chosen cost are the unpruned ones on random states, while most (A, delay) pairs are skipped."""
+    rng = np.random.default_rng({"instant": 4, "extreme": 5, "both": 6}[scoring])
+    kept, total, choices = 0, 0, set()
+    for _ in range(60):
+        cal = random_calibration(rng)
+        now = 1000.0 + float(rng.uniform(0.0, 10.0))
+        speed, extreme, turn = float(rng.uniform(1.0, 9.0)), float(rng.uniform(60.0, 300.0)), rng.uniform(-1, 4)
+        sign = float(rng.choice([-1.0, 1.0]))
+
+        def target(t, now=now, speed=speed, extreme=extreme, turn=turn, sign=sign):
+            return extreme - sign * speed * np.abs(np.asarray(t) - (now + turn))
+
+        pruned, unpruned = CountingTracker(cal, turn_scoring=scoring), UnprunedTracker(cal, turn_scoring=scoring)
+        random_state(pruned, rng, now)
+        unpruned.motion = pruned.motion
+        position = float(target(now)) + float(rng.normal(0.0, 1.0))
+        pruned.scored = unpruned.scored = 0
+        choice = pruned.choose(now, position, target, next_tick=0.05)
+        assert (choice, pruned.stop_at) == (unpruned.choose(now, position, target, next_tick=0.05), unpruned.stop_at)
+        kept, total = kept + pruned.scored, total + unpruned.scored
+        choices.add(choice)
+    assert len(choices) >= 4
+    assert kept < 0.5 * total, f"{kept} of {total} (A, delay) pairs scored"
