@@ -344,10 +344,11 @@ class PanTracker:
 
     def _pruned_plan_costs(self, now: float, held: HeldPlans, held_path: np.ndarray, samples: Samples,
                            open_: np.ndarray, price: np.ndarray, bound: float, v_b: np.ndarray | None = None,
-                           first: tuple[int, ...] = ()) -> tuple[np.ndarray, float]:
+                           first: tuple[int, ...] = (), b_open: np.ndarray | None = None) -> tuple[np.ndarray, float]:
         """(each row A's least plan cost 'A, then B after a delay' (`_plan_costs`), inf where none can win; the bound
         after them), scoring only the (A, delay) pairs that can still win. `bound` is a final cost some candidate
-        already has; `price` (per row) what choose adds to the row's cost (inf: barred), `open_` the rows it may take.
+        already has; `price` (per row) what choose adds to the row's cost (inf: barred), `open_` the rows it may take,
+        `b_open` the second commands it may take (all if None).
         Until B acts (or A's own coast ends) a plan's path is A's held path, and its error there is A's (caught_up
         forgives only after B's coast): that share of the error cost is a lower bound on the plan's cost. A pair whose
         priced lower bound exceeds `bound` cannot bring a final cost to or below it, so every final cost at or below
@@ -368,6 +369,8 @@ class PanTracker:
             if len(rows):
                 pairs = HeldPlans(*(getattr(held, name)[rows] for name in HeldPlans.__dataclass_fields__))
                 costs = self._plan_costs(now, pairs, held_path[rows], samples, v_b, self._delays[cols][:, None])
+                if b_open is not None:
+                    costs = np.where(b_open, costs, np.inf)
                 np.minimum.at(least, rows, costs[:, 0, :].min(axis=-1))
                 bound = min(bound, float((least + price).min()))
         return least, bound
@@ -589,7 +592,7 @@ class PanTracker:
         price = priced(np.zeros(len(self.candidates)))
         likeliest = (self.candidates.index(current) if current in self.candidates else 0, int(np.argmin(priced(base))))
         plans, bound = self._pruned_plan_costs(now, held, held_path, samples, usable & ~barred, price,
-                                               float(priced(base).min()), first=likeliest)
+                                               float(priced(base).min()), first=likeliest, b_open=usable)
         base = np.minimum(base, plans)
         if self.turn_plans:
             for k, turn_cost in self._turn_plans_costs(now, position, samples, price, bound).items():
