@@ -262,3 +262,30 @@ def test_a_site_of_two_missions_publishes_the_plan_of_the_attackers_best_entry(p
     res = ros.call(evaluate, EvaluatePlacement.Request(mounts=boxes["mounts"][-1].mounts, path=path))
     assert res.success, res.message
     assert res.detection_probability == pytest.approx(expected.detection_probability, abs=1e-9)
+
+
+HUGE_OPTIONS = "{scan_points: 100000, rrt_iterations: 1000000, initializer: stp_rrt, max_rounds: 100000}"
+
+
+def test_a_huge_solve_gives_way_to_the_next_and_evaluate_judges_the_mounts_schedule(processes, ros, tmp_path):
+    """Issue 34: a solve with valid but huge options (hours of work) is answered 'superseded' by the next request,
+    which solves; /evaluate with a NaN period in a mount's schedule names that field (it evaluates the schedule
+    the mounts carry, not the plan's)."""
+    planner = processes.start("segame_planner", "planner", params_file=params_file(tmp_path, str(CASE)))
+    boxes = wait_plan(ros, timeout=120)
+    evaluate = ros.node.create_client(EvaluatePlacement, "/segame/planner/evaluate")
+    bad = list(boxes["mounts"][-1].mounts)
+    j = next(k for k, m in enumerate(bad) if m.schedule.period > 0.0)
+    bad[j].schedule.period = math.nan
+    res = ros.call(evaluate, EvaluatePlacement.Request(mounts=bad, path=boxes["attacker_path"][-1]))
+    assert not res.success and f"mounts[{j}].schedule.period" in res.message, res.message
+    solve = ros.node.create_client(SolveSite, "/segame/planner/solve")
+    assert solve.wait_for_service(timeout_sec=10)
+    huge = solve.call_async(SolveSite.Request(site_file=str(CASE), options_yaml=HUGE_OPTIONS))
+    planner.wait_for_output(r"initializer stp_rrt", timeout=30)
+    normal = solve.call_async(SolveSite.Request(site_file=str(CASE)))
+    assert ros.spin_until(lambda: huge.done() and normal.done(), timeout=300), \
+        f"huge answered {huge.done()}, the next {normal.done()}\n{planner.output[-1500:]}"
+    assert not huge.result().success and "superseded" in huge.result().message, huge.result().message
+    assert normal.result().success, normal.result().message
+    assert planner.running() and "Traceback" not in planner.output
