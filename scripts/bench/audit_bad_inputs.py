@@ -258,7 +258,7 @@ def main() -> None:
     chosen = set(filter(None, args.only.split(","))) or {"detect", "planner", "driver", "sim"}
     folder = Path(args.log_dir or tempfile.mkdtemp(prefix="audit34-"))
     folder.mkdir(parents=True, exist_ok=True)
-    creds = folder / "cam.yaml"
+    creds = folder / "camera-credentials.yaml"  # not detect_inputs' cam.yaml (the intrinsics it writes beside it)
     creds.write_text(f"username: admin\npassword: '{PASSWORD}'\n")
     creds.chmod(0o600)
     os.environ.setdefault("ROS_DOMAIN_ID", str(50 + os.getpid() % 50))
