@@ -96,6 +96,9 @@ def _error(cmd: str, code: int, detail: str) -> dict:
 def make_handler(state: CameraState):
     class Handler(BaseHTTPRequestHandler):
         protocol_version = "HTTP/1.1"
+        # headers and body go out in two writes: with Nagle's algorithm the body waits for the client's delayed ACK
+        # of the headers on a kept-alive connection, 40 ms an exchange (a driver's tick is two exchanges)
+        disable_nagle_algorithm = True
 
         def log_message(self, fmt: str, *args) -> None:  # quiet: no request lines (they carry tokens)
             pass
