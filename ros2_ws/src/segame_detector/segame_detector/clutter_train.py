@@ -3,8 +3,9 @@
     segame detect-train --logs DIR [DIR ...] --out clutter_model.json [--seed 0] [--card clutter_model.md]
 
 Logs (proposal_log.py, one .npz per clip; scripts/bench/record_proposals.py writes them) name their source and
-split. Fitting uses the train split's logs only; the candidates (logistic regression, gradient-boosted trees)
-and the reporting rule (TrackerConfig's acquire_probability, acquire_frames) are chosen on the validation split's;
+split. Fitting uses the train split's logs only; the candidates (logistic regression, gradient-boosted trees,
+each on every feature or without those of FEATURE_SETS that may not carry) and the reporting rule
+(TrackerConfig's acquire_probability, acquire_frames) are chosen on the validation split's;
 logs of the held-out split are refused. Each scored track at each frame is one example, labelled by whether the
 blob that extended it is the drone's; examples are weighted so that every clip's drone and clutter count alike
 (a long clutter clip does not outweigh a short encounter). The calibration is isotonic, fitted on out-of-fold
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import itertools
 import json
 import math
 from pathlib import Path
@@ -30,8 +32,19 @@ from .tracks import TrackerConfig
 
 RULES = [(p, n) for p in (0.3, 0.5, 0.7, 0.85, 0.95) for n in (1, 3, 6, 10)]  # (acquire_probability, acquire_frames)
 
+# Features a candidate is fitted without (held at 0 in its fit, so that no tree splits on them and the logistic
+# weight is 0): features whose drone values on the planner's targets fall outside those of the training drones
+# (a hovering drone's speed_fraction, a near drone's span and silhouette_ratio, a lone drone's mate_distance) push
+# a model to "clutter" by themselves; which set carries is decided on the validation split.
+FEATURE_SETS = {
+    "all": (),
+    "no speed": ("speed_fraction",),
+    "no speed, profile": ("speed_fraction", "silhouette_ratio"),
+    "no speed, size, mates": ("speed_fraction", "span", "silhouette_ratio", "mate_distance", "mate_rate"),
+}
 
-MAX_CLUTTER_PER_CLIP = 3000  # clutter examples kept per clip (drawn with the seed): the fit's cost stays bounded
+
+MAX_CLUTTER_PER_CLIP = 1500  # clutter examples kept per clip (drawn with the seed): the fit's cost stays bounded
 
 
 def examples(replays: list[Replay], seed: int = 0) -> tuple[np.ndarray, ...]:
@@ -69,6 +82,13 @@ def candidates(seed: int) -> dict:
     return {"logistic": lambda: make_pipeline(StandardScaler(), LogisticRegression(C=1.0, max_iter=2000)),
             "trees": lambda: GradientBoostingClassifier(n_estimators=80, max_depth=3, learning_rate=0.15,
                                                         subsample=0.8, min_samples_leaf=20, random_state=seed)}
+
+
+def without(x: np.ndarray, dropped: tuple[str, ...]) -> np.ndarray:
+    """x with the `dropped` features' columns held at 0 (what a candidate is fitted on)."""
+    x = np.array(x, float)
+    x[:, [FEATURES.index(name) for name in dropped]] = 0.0
+    return x
 
 
 def fit_weighted(make, x, y, w):
@@ -131,13 +151,17 @@ def export(kind: str, model, calibration: dict, card: dict) -> dict:
 
 def objective(t: Totals) -> float:
     """What the choice on validation maximises: the two recall floors' shares less half the false tracks per
-    hour of clutter and 0.02 for each false track in the encounter clips (other things than the drone reported
-    beside it), then (a tie-break for validation clips without an encounter) the drone's sightings at any size,
-    1e-4 each (stated on the card)."""
+    hour of clutter and 0.05 for each false track in the encounter clips (other things than the drone reported
+    beside it: a cued camera turned to one is a miss), then (a tie-break for validation clips without an
+    encounter) the drone's sightings at any size, 1e-4 each (stated on the card)."""
     enc = 0.0 if math.isnan(t.encounter_share) else t.encounter_share
     recall = 0.0 if math.isnan(t.recall) else t.recall
     fph = 0.0 if math.isnan(t.false_per_hour) else t.false_per_hour
-    return enc + recall - 0.5 * fph - 0.02 * t.false_tracks_encounter + 1e-4 * t.matched
+    return enc + recall - 0.5 * fph - 0.05 * t.false_tracks_encounter + 1e-4 * t.matched
+
+
+OBJECTIVE = ("encounters share + frame recall - 0.5 x false tracks per clutter hour - 0.05 x false tracks in the "
+             "encounter clips + 1e-4 x the drone's sightings")
 
 
 def describe(logs: list[ProposalLog]) -> dict:
@@ -154,10 +178,17 @@ def rule_config(acquire_p: float, frames: int) -> TrackerConfig:
                                keep_probability=min(0.3, acquire_p))
 
 
-def totals_of(logs: list[ProposalLog], replays: list[Replay], model: ClutterModel, config: TrackerConfig) -> Totals:
+def probabilities(replays: list[Replay], model: ClutterModel) -> list[np.ndarray]:
+    """The model's probability of each replay's rows (one pass per replay, shared by every rule)."""
+    return [model.probability(np.array(r.rows)) if r.rows else np.zeros(0) for r in replays]
+
+
+def totals_of(logs: list[ProposalLog], replays: list[Replay], model: ClutterModel | list[np.ndarray],
+              config: TrackerConfig) -> Totals:
+    """The floors' figures of the rule `config` on collected replays, scored by a model or its probabilities."""
+    ps = probabilities(replays, model) if isinstance(model, ClutterModel) else model
     totals = Totals()
-    for log, r in zip(logs, replays, strict=True):
-        p = model.probability(np.array(r.rows)) if r.rows else np.zeros(0)
+    for log, r, p in zip(logs, replays, ps, strict=True):
         totals.add(score(log.truth, rule_sightings(r, p, config)), log.about.get("kind") == "clutter")
     return totals
 
@@ -170,28 +201,29 @@ def train(train_logs: list[ProposalLog], val_logs: list[ProposalLog], seed: int,
     say(f"detect-train: {len(y)} examples ({int(y.sum())} of the drone) from {len(train_logs)} training clips")
     best = None
     table = []
-    for kind, make in candidates(seed).items():
-        p = out_of_fold(make, x, y, w, groups, seed)
-        spec = export(kind, fit_weighted(make, x, y, w), isotonic(p, y, frequency), {})
-        model = ClutterModel(ModelFile.model_validate(spec))
+    for (kind, make), (features, dropped) in itertools.product(candidates(seed).items(), FEATURE_SETS.items()):
+        xd = without(x, dropped)
+        p = out_of_fold(make, xd, y, w, groups, seed)
+        spec = export(kind, fit_weighted(make, xd, y, w), isotonic(p, y, frequency), {})
+        ps = probabilities(val_replays, ClutterModel(ModelFile.model_validate(spec)))
         for acquire_p, frames in RULES:
-            totals = totals_of(val_logs, val_replays, model, rule_config(acquire_p, frames))
-            table.append({"kind": kind, "acquire_probability": acquire_p, "acquire_frames": frames,
-                          "objective": objective(totals), **totals.as_dict()})
-            say(f"  {kind}, acquire {acquire_p} x {frames}: {totals.line()}")
+            totals = totals_of(val_logs, val_replays, ps, rule_config(acquire_p, frames))
+            table.append({"kind": kind, "features": features, "acquire_probability": acquire_p,
+                          "acquire_frames": frames, "objective": objective(totals), **totals.as_dict()})
+            say(f"  {kind}, {features}, acquire {acquire_p} x {frames}: {totals.line()}")
             if best is None or objective(totals) > best[0] + 1e-9:
-                best = (objective(totals), kind, spec, acquire_p, frames, totals)
-    _, kind, spec, acquire_p, frames, totals = best
+                best = (objective(totals), kind, features, spec, acquire_p, frames, totals)
+    _, kind, features, spec, acquire_p, frames, totals = best
     train_totals = totals_of(train_logs, train_replays, ClutterModel(ModelFile.model_validate(spec)),
                              rule_config(acquire_p, frames))
     spec["card"] = {
         "trained_by": "segame detect-train", "seed": seed,
         "fitted_on": {"split": "train", "clips": describe(train_logs)},
         "chosen_on": {"split": "validation", "clips": describe(val_logs),
-                      "objective": "encounters share + frame recall - 0.5 x false tracks per clutter hour - 0.02 x "
-                                   "false tracks in the encounter clips + 1e-4 x the drone's sightings"},
+                      "objective": OBJECTIVE},
         "examples": {"total": int(len(y)), "drone": int(y.sum())},
-        "choice": {"kind": kind, "acquire_probability": acquire_p, "acquire_frames": frames,
+        "choice": {"kind": kind, "features": features, "ignored_features": list(FEATURE_SETS[features]),
+                   "acquire_probability": acquire_p, "acquire_frames": frames,
                    "keep_probability": min(0.3, acquire_p)},
         "metrics": {"train": train_totals.as_dict(), "validation": totals.as_dict()},
         "candidates_on_validation": table,
@@ -203,7 +235,8 @@ def card_markdown(spec: dict) -> str:
     c = spec["card"]
     lines = ["# Clutter classifier card", "",
              f"Written by `{c['trained_by']}` (seed {c['seed']}); the model: `clutter_model.json` "
-             f"({c['choice']['kind']}), features `{', '.join(spec['features'])}`.", "",
+             f"({c['choice']['kind']}), features `{', '.join(spec['features'])}`"
+             f"{ignored(c['choice'])}.", "",
              f"- fitted on the **train** split: {json.dumps(c['fitted_on']['clips'])}",
              f"- chosen on the **validation** split: {json.dumps(c['chosen_on']['clips'])}, maximising "
              f"{c['chosen_on']['objective']}",
@@ -214,6 +247,11 @@ def card_markdown(spec: dict) -> str:
     for split, m in c["metrics"].items():
         lines.append(f"| {split} | {json.dumps(m)} |")
     return "\n".join(lines) + "\n"
+
+
+def ignored(choice: dict) -> str:
+    names = choice.get("ignored_features", [])
+    return f" (fitted without `{', '.join(names)}`: the model does not read them)" if names else ""
 
 
 def run(args: argparse.Namespace) -> int:

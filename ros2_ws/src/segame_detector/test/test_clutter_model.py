@@ -12,7 +12,7 @@ from segame_common.pan_schedule import wrap_angle
 from segame_detector import tracks
 from segame_detector.background import Proposal
 from segame_detector.clutter_model import CAP, DEFAULT_MODEL, FEATURES, ClutterModel, ModelFile, load_clutter_model
-from segame_detector.clutter_train import candidates, export, fit_weighted
+from segame_detector.clutter_train import FEATURE_SETS, candidates, export, fit_weighted, without
 from segame_detector.proposal_log import read_log
 from segame_detector.replay import replay
 from segame_detector.scoring import score
@@ -36,6 +36,22 @@ def test_an_exported_model_gives_scikit_learns_probabilities(kind):
     model = ClutterModel(ModelFile.model_validate(json.loads(json.dumps(spec))))
     probe = np.random.default_rng(4).normal(size=(300, len(FEATURES)))
     assert np.abs(model.raw(probe) - fitted.predict_proba(probe)[:, 1]).max() < 1e-9
+
+
+@pytest.mark.parametrize("kind", ["trees", "logistic"])
+def test_a_model_fitted_without_features_does_not_read_them(kind):
+    # the toy label depends on speed_fraction (x[:, 2]); a candidate fitted without it gives every value of it,
+    # however far outside the training range, the same probability
+    dropped = FEATURE_SETS["no speed, size, mates"]
+    x, y = toy_data()
+    fitted = fit_weighted(candidates(0)[kind], without(x, dropped), y, np.ones(len(y)))
+    model = ClutterModel(ModelFile.model_validate(export(kind, fitted, {"x": [0.0, 1.0], "y": [0.0, 1.0]}, {})))
+    probe = np.random.default_rng(5).normal(size=(200, len(FEATURES)))
+    far = probe.copy()
+    columns = [FEATURES.index(name) for name in dropped]
+    far[:, columns] = np.random.default_rng(6).normal(scale=100.0, size=(200, len(dropped)))
+    assert np.array_equal(model.probability(probe), model.probability(far))
+    assert np.ptp(model.probability(probe)) > 0.5  # it still reads the others
 
 
 def write(tmp_path, spec) -> str:
