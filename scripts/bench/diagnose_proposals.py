@@ -57,10 +57,9 @@ class Probe:
             self.full, self.examined, self.config = full, [], c
             return blobs(foreground, full, c, work, *args, **kwargs)
 
-        def probe_examine(labels, i, stat, full, c, budget, gated):
-            found = examine(labels, i, stat, full, c, budget, gated)
-            if found is not None:
-                self.examined.append((i, bool(found)))
+        def probe_examine(labels, group, rows, full, c, budget, gated):
+            found = examine(labels, group, rows, full, c, budget, gated)
+            self.examined.extend((i, p is not None) for i, p in found)
             return found
 
         bg._blobs, bg._examine = probe_blobs, probe_examine

@@ -420,37 +420,114 @@ def _gain(frame: np.ndarray, mean: np.ndarray, judged: np.ndarray) -> float:
 
 
 def _local_contrast(gray: np.ndarray, p: Proposal, window: np.ndarray) -> float:
-    """How much the blob stands out of its surroundings in the frame alone [grey levels]: the median over
+    """How much one blob stands out of its surroundings in the frame alone [grey levels] (_local_contrasts)."""
+    rr, cc = window.nonzero()
+    return float(_local_contrasts(gray, np.array([[p.x, p.y, p.width, p.height]]), np.array([p.darker]),
+                                  np.zeros(len(rr), np.intp), p.y + rr, p.x + cc)[0])
+
+
+def _local_contrasts(gray: np.ndarray, boxes: np.ndarray, darker: np.ndarray, blob: np.ndarray, rows: np.ndarray,
+                     cols: np.ndarray) -> np.ndarray:
+    """(n,) how much each of n blobs stands out of its surroundings in the frame alone [grey levels]: the median over
     its pixels of the black-hat (a blob darker than the model) or the top-hat (brighter), with a square element a
     little larger than the blob (a median, because a staircase edge has single pixels that a maximum would pick).
-    Large blobs are judged at a reduced scale, so the element stays small (square: separable, fast)."""
-    x0, y0, x1, y1, scale, size = _contrast_box(p.x, p.y, p.width, p.height, gray.shape)
-    roi = gray[y0:y1, x0:x1]
-    side = cv2.MORPH_BLACKHAT if p.darker else cv2.MORPH_TOPHAT
-    if scale == 1:
-        hat = cv2.morphologyEx(roi, side, _square(size | 1))
-        return _median(hat[p.y - y0:p.y - y0 + p.height, p.x - x0:p.x - x0 + p.width][window])
-    mask = np.zeros((y1 - y0, x1 - x0), bool)
-    mask[p.y - y0:p.y - y0 + p.height, p.x - x0:p.x - x0 + p.width] = window
-    roi = cv2.resize(roi, ((x1 - x0) // scale, (y1 - y0) // scale), interpolation=cv2.INTER_AREA)
-    mask = cv2.resize(mask.view(np.uint8), roi.shape[::-1], interpolation=cv2.INTER_NEAREST).view(bool)
-    if not mask.any():
-        return 0.0
-    return _median(cv2.morphologyEx(roi, side, _square(size | 1))[mask])
+    Large blobs are judged at a reduced scale, so the element stays small (square: separable, fast). `boxes` (n, 4)
+    x, y, width, height [px]; the blobs' pixels `rows`, `cols` [px], blob after blob (`blob`: 0..n-1, ascending).
+
+    The blobs judged at full resolution are filtered together: those of one element and side side by side in one
+    strip, each its frame around it (_contrast_boxes), apart by the element's reach and the gaps neutral to each step
+    (0 before a dilation, 255 before an erosion), so that each blob's hat is the one its own patch would give, and a
+    frame's tests cost a few filter calls per element size instead of one per blob."""
+    n = len(boxes)
+    out = np.zeros(n)
+    if n == 0:
+        return out
+    x0, y0, x1, y1, scale, size = _contrast_boxes(boxes, gray.shape)
+    side = size | 1
+    small = scale == 1
+    if not small.all():  # a few large blobs a frame, each its own shrunk patch
+        starts = np.searchsorted(blob, np.arange(n + 1)).tolist()
+        for k in np.flatnonzero(~small).tolist():
+            bx0, by0, bx1, by1, f = int(x0[k]), int(y0[k]), int(x1[k]), int(y1[k]), int(scale[k])
+            mask = np.zeros((by1 - by0, bx1 - bx0), np.uint8)
+            mask[rows[starts[k]:starts[k + 1]] - by0, cols[starts[k]:starts[k + 1]] - bx0] = 1
+            roi = cv2.resize(gray[by0:by1, bx0:bx1], ((bx1 - bx0) // f, (by1 - by0) // f), interpolation=cv2.INTER_AREA)
+            mask = cv2.resize(mask, roi.shape[::-1], interpolation=cv2.INTER_NEAREST).view(bool)
+            if mask.any():
+                operation = cv2.MORPH_BLACKHAT if darker[k] else cv2.MORPH_TOPHAT
+                hat = cv2.morphologyEx(roi, operation, _square(int(side[k])))
+                out[k] = _median(hat[mask])
+    order = np.flatnonzero(small)
+    if len(order) == 0:
+        return out
+    # the strips: one per (element, side), their patches left to right, each followed by a gap of the element's reach
+    order = order[np.lexsort((~darker[order], side[order]))]
+    ww, hh = (x1 - x0)[order], (y1 - y0)[order]
+    reach = (side[order] - 1) // 2
+    left = np.zeros(len(order), np.int64)
+    np.cumsum((ww + reach)[:-1], out=left[1:])  # each patch's column in the canvas
+    columns = int(left[-1] + ww[-1] + reach[-1])
+    canvas = np.empty((int(hh.max()), columns), np.uint8)
+    hats = np.zeros_like(canvas)
+    tall = np.zeros(2 * len(order), np.int64)
+    tall[::2] = hh
+    wide = np.empty(2 * len(order), np.int64)
+    wide[::2], wide[1::2] = ww, reach
+    height_at = np.repeat(tall, wide)  # [px] of each canvas column that is a patch (0: a gap)
+    for k, c0, w, h in zip(order.tolist(), left.tolist(), ww.tolist(), hh.tolist(), strict=True):
+        canvas[:h, c0:c0 + w] = gray[y0[k]:y0[k] + h, x0[k]:x0[k] + w]
+    key = (side[order] * 2 + darker[order]).tolist()
+    first = [j for j in range(len(order)) if j == 0 or key[j] != key[j - 1]]
+    rows_of = np.arange(canvas.shape[0])[:, None]
+    for j0, j1 in zip(first, first[1:] + [len(order)], strict=True):
+        a, b = int(left[j0]), int(left[j1]) if j1 < len(order) else columns
+        height = int(hh[j0:j1].max())
+        outside = rows_of[:height] >= height_at[a:b]
+        strip = canvas[:height, a:b]
+        element = _square(int(side[order[j0]]))
+        if darker[order[j0]]:  # the closing: a dilation then an erosion
+            strip[outside] = 0
+            step = cv2.dilate(strip, element)
+            step[outside] = 255
+            hats[:height, a:b] = cv2.subtract(cv2.erode(step, element), strip)
+        else:  # the opening: an erosion then a dilation
+            strip[outside] = 255
+            step = cv2.erode(strip, element)
+            step[outside] = 0
+            hats[:height, a:b] = cv2.subtract(strip, cv2.dilate(step, element))
+    place = np.zeros(n, np.int64)
+    place[order] = np.arange(len(order))
+    pixels = np.flatnonzero(small[blob])
+    at = place[blob[pixels]]
+    values = hats[rows[pixels] - y0[order][at], cols[pixels] - x0[order][at] + left[at]]
+    out[order] = _medians(values, at, len(order))
+    return out
 
 
-def _contrast_box(x: int, y: int, width: int, height: int, shape: tuple[int, ...]) -> tuple[int, ...]:
-    """The part of the frame the local-contrast test of a blob with this box reads (x0, y0, x1, y1), the scale it is
-    judged at and its element's side there."""
-    scale = max(1, (max(width, height) + 4) // 12)
-    size = (max(width, height) + 4) // scale
+def _medians(values: np.ndarray, group: np.ndarray, n: int) -> np.ndarray:
+    """(n,) the median of each group's values (group: 0..n-1 per value, each group at least one), as _median."""
+    order = np.lexsort((values, group))
+    v = values[order].astype(np.float64)
+    counts = np.bincount(group, minlength=n)
+    mid = np.concatenate([[0], np.cumsum(counts)[:-1]]) + counts // 2
+    return np.where(counts % 2 == 1, v[mid], 0.5 * (v[mid - 1] + v[mid]))
+
+
+def _contrast_boxes(boxes: np.ndarray, shape: tuple[int, ...]) -> tuple[np.ndarray, ...]:
+    """The part of the frame the local-contrast test of each blob with these boxes (n, 4: x, y, width, height) reads
+    (x0, y0, x1, y1), the scale it is judged at and its element's side there, each (n,)."""
+    x, y, width, height = (np.asarray(boxes, np.int64).reshape(-1, 4)[:, k] for k in range(4))
+    longest = np.maximum(width, height)
+    scale = np.maximum(1, (longest + 4) // 12)
+    size = (longest + 4) // scale
     # a closing (dilate, then erode) at a pixel reads the frame within twice the element's half side of it, so at
     # full resolution that margin gives the hat over the blob exactly, as the whole frame's would; a blob judged at a
     # reduced scale keeps a margin of twice the element, a multiple of the scale, so that its shrunk grid is the one
     # the test was chosen on
-    pad = (size | 1) - 1 if scale == 1 else 2 * size * scale
+    pad = np.where(scale == 1, (size | 1) - 1, 2 * size * scale)
     h, w = shape[:2]
-    return max(x - pad, 0), max(y - pad, 0), min(x + width + pad, w), min(y + height + pad, h), scale, size
+    return (np.maximum(x - pad, 0), np.maximum(y - pad, 0), np.minimum(x + width + pad, w),
+            np.minimum(y + height + pad, h), scale, size)
 
 
 @functools.lru_cache(maxsize=64)
@@ -513,12 +590,7 @@ def _blobs(foreground: np.ndarray, full: _FullRes, c: BackgroundConfig, work: Wo
     clock.lap("blobs")
 
     def examine(group: np.ndarray) -> None:
-        for i in group[:budget.left]:
-            found = _examine(labels, int(i), rows[i], full, c, budget, bool(gated[i - 1]))
-            if found is None:  # over the tests' pixels: this blob and the rest are dropped
-                break
-            budget.own += 1
-            out.extend(found)
+        out.extend(p for _, p in _examine(labels, group, rows, full, c, budget, gated) if p is not None)
         clock.lap("blobs")
 
     faint_done = np.zeros(len(faint), bool)
@@ -639,11 +711,11 @@ def _faint_proposal(b: FaintBlob, full: _FullRes, c: BackgroundConfig, budget: B
     x, y = b.x + int(cols[0]), b.y + int(rows[0])
     if area < c.min_area or not _shaped(bw, bh, area, c) or full.cut_roi(x, y, x + bw, y + bh)[window].any():
         return None
-    if not budget.take(x, y, bw, bh, full.gray.shape):
+    if not budget.take(np.array([x, y, bw, bh]), full.gray.shape):
         return None
-    p = _proposal(window, x, y, area, full.diff_roi(x, y, x + bw, y + bh), full.gray[y:y + bh, x:x + bw],
-                  darker=b.darker)
-    return p if _local_contrast(full.gray, p, window) >= c.faint.local_contrast else None
+    rr, cc = window.nonzero()
+    return _tested(full.gray, np.array([[x, y, bw, bh]]), np.zeros(len(rr), np.intp), y + rr, x + cc,
+                   full.diff_roi(x, y, x + bw, y + bh)[rr, cc], c.faint.local_contrast, darker=b.darker)[0]
 
 
 class Budget:
@@ -656,17 +728,20 @@ class Budget:
         self.pixels = pixels  # [px] of discarded changes' boxes left to search
         self.test_pixels, self._test_pixels_cap = 0, test_pixels_cap  # [px] read by the tests so far, at most
 
-    def take(self, x: int, y: int, width: int, height: int, shape: tuple[int, ...]) -> bool:
-        """One local-contrast test of the blob with this box, if the tests' pixels allow it; once they do not, no
-        more tests this frame (the rest are dropped in their order)."""
-        x0, y0, x1, y1, _, _ = _contrast_box(x, y, width, height, shape)
-        cost = (x1 - x0) * (y1 - y0)
-        if self.tests >= self.size or self.test_pixels + cost > self._test_pixels_cap:
-            self.size = self.tests  # spent
-            return False
-        self.tests += 1
-        self.test_pixels += cost
-        return True
+    def take(self, boxes: np.ndarray, shape: tuple[int, ...]) -> int:
+        """Local-contrast tests of the blobs with these boxes (n, 4: x, y, width, height [px]) in their order, while
+        the tests and their pixels allow: how many are taken (the first ones). Once one is not, no more tests this
+        frame (it and the rest are dropped in their order)."""
+        boxes = np.asarray(boxes).reshape(-1, 4)
+        x0, y0, x1, y1, _, _ = _contrast_boxes(boxes[:self.left], shape)
+        reads = self.test_pixels + np.cumsum((x1 - x0) * (y1 - y0))
+        taken = int(np.searchsorted(reads, self._test_pixels_cap, side="right"))
+        if taken < len(boxes):
+            self.size = self.tests + taken  # spent
+        if taken:
+            self.tests += taken
+            self.test_pixels = int(reads[taken - 1])
+        return taken
 
     @property
     def left(self) -> int:
@@ -677,21 +752,66 @@ class Budget:
         return self.tests >= self.size
 
 
-def _examine(labels: np.ndarray, i: int, stat: list[int], full: _FullRes, c: BackgroundConfig, budget: Budget,
-             gated: bool) -> list[Proposal] | None:
-    """Blob i's proposal, refined at full resolution, if it is target shaped there and passes the local-contrast
-    test ([] if not; None: the budget has no test left)."""
-    bx, by, bw, bh = (v * full.s for v in stat[:4])
-    if not budget.take(bx, by, bw, bh, full.gray.shape):
-        return None
-    budget.gated += bool(gated)
-    window, x, y, contrast = full.refine(labels, i, stat)
-    area = int(np.count_nonzero(window))
-    h, w = window.shape
-    if full.s > 1 and (area < c.min_area or not _shaped(w, h, area, c)):
+def _examine(labels: np.ndarray, group: np.ndarray, rows: list[list[int]], full: _FullRes, c: BackgroundConfig,
+             budget: Budget, gated: np.ndarray) -> list[tuple[int, Proposal | None]]:
+    """The blobs of `group` (labels, in order; `rows` every label's stats, `gated` (n - 1,) whether each is in a
+    track's gate) that the budget takes, each with its proposal, refined at full resolution, if it is target shaped
+    there and passes the local-contrast test (None if not). Their proposals and tests are worked out together
+    (_proposals, _local_contrasts)."""
+    group = group[:budget.left]
+    taken = budget.take(np.array([rows[i][:4] for i in group.tolist()], np.int64).reshape(-1, 4) * full.s,
+                        full.gray.shape)
+    group = group[:taken].tolist()
+    budget.gated += int(np.count_nonzero(gated[np.asarray(group, np.intp) - 1]))
+    budget.own += taken
+    kept, boxes, pixels, contrasts = [], [], [], []
+    for i in group:
+        if full.s == 1:  # the blob's own pixels, their difference to the model taken from the frame's at once below
+            bx, by, bw, bh = rows[i][:4]
+            pixels.append((labels[by:by + bh, bx:bx + bw] == i).nonzero())
+            boxes.append((bx, by, bw, bh))
+            kept.append(i)
+            continue
+        window, x, y, contrast = full.refine(labels, i, rows[i])
+        rr, cc = window.nonzero()
+        h, w = window.shape
+        if len(rr) >= c.min_area and _shaped(w, h, len(rr), c):
+            kept.append(i)
+            boxes.append((x, y, w, h))
+            pixels.append((rr, cc))
+            contrasts.append(contrast[rr, cc])
+    blob, rr, cc = _gathered(boxes, pixels)
+    contrast = full.diff[rr, cc] if full.s == 1 else np.concatenate(contrasts or [np.zeros(0, np.float32)])
+    found = _tested(full.gray, np.array(boxes, np.int64).reshape(-1, 4), blob, rr, cc, contrast, c.min_local_contrast)
+    found = dict(zip(kept, found, strict=True))
+    return [(i, found.get(i)) for i in group]
+
+
+def _gathered(boxes: list[tuple[int, int, int, int]],
+              pixels: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Blobs' pixels, each given in its box (rows, columns from the box's corner), as one list blob after blob: the
+    blob of each pixel (0..n-1), its row and column in the frame."""
+    if not boxes:
+        empty = np.zeros(0, np.intp)
+        return empty, empty, empty
+    counts = [len(r) for r, _ in pixels]
+    corner = np.array(boxes, np.intp)
+    blob = np.repeat(np.arange(len(boxes)), counts)
+    rows = np.concatenate([r for r, _ in pixels]) + corner[blob, 1]
+    cols = np.concatenate([q for _, q in pixels]) + corner[blob, 0]
+    return blob, rows, cols
+
+
+def _tested(gray: np.ndarray, boxes: np.ndarray, blob: np.ndarray, rows: np.ndarray, cols: np.ndarray,
+            contrast: np.ndarray, least: float, within: bool = False,
+            darker: bool | None = None) -> list[Proposal | None]:
+    """Each blob's proposal (_proposals: boxes (n, 4), its pixels and their difference to the model) if it passes
+    the local-contrast test of `least` grey levels, else None."""
+    if len(boxes) == 0:
         return []
-    p = _proposal(window, x, y, area, contrast, full.gray[y:y + h, x:x + w])
-    return [p] if _local_contrast(full.gray, p, window) >= c.min_local_contrast else []
+    found = _proposals(boxes, blob, rows, cols, contrast, gray[rows, cols], within, darker)
+    hats = _local_contrasts(gray, boxes, np.array([p.darker for p in found]), blob, rows, cols)
+    return [p if hat >= least else None for p, hat in zip(found, hats.tolist(), strict=True)]
 
 
 def _in_gates(points: np.ndarray, gates: np.ndarray | None) -> np.ndarray:
@@ -740,30 +860,48 @@ def _target_shaped(w, h, area, c: BackgroundConfig):
 
 def _proposal(window: np.ndarray, x: int, y: int, area: int, contrast: np.ndarray, frame: np.ndarray,
               within: bool = False, darker: bool | None = None) -> Proposal:
-    """The blob's proposal from its window, the frame's difference to the model over its box (`contrast`) and the
-    frame's grey levels there (`frame`), both the window's shape; `darker` by the sign of its contrast to the model
-    unless given (inside a change: the side of the hat that found it).
+    """The blob's proposal from its window at (x, y), the frame's difference to the model over its box
+    (`contrast`) and the frame's grey levels there (`frame`), both the window's shape (_proposals)."""
+    rr, cc = window.nonzero()
+    p = _proposals(np.array([[x, y, window.shape[1], window.shape[0]]]), np.zeros(len(rr), np.intp), y + rr, x + cc,
+                   contrast[rr, cc], frame[rr, cc], within, darker)[0]
+    return p if p.area == area else replace(p, area=area)
+
+
+def _proposals(boxes: np.ndarray, blob: np.ndarray, rows: np.ndarray, cols: np.ndarray, contrast: np.ndarray,
+               frame: np.ndarray, within: bool = False, darker: bool | None = None) -> list[Proposal]:
+    """The proposals of n blobs: their boxes (n, 4: x, y, width, height [px]), their pixels blob after blob (`blob`
+    0..n-1 ascending, each at least one; `rows`, `cols` in the frame [px], in raster order within each blob), the
+    frame's difference to the model there (`contrast`) and its grey levels (`frame`); `darker` by the sign of each
+    blob's contrast to the model unless given (inside a change: the side of the hat that found it).
 
     The centroid weighs each pixel by the share of it the target covers: its difference to the model over the
-    difference the target's own tone (its most extreme grey level in the window) makes against the model there. A
+    difference the target's own tone (its most extreme grey level in the blob) makes against the model there. A
     target across an edge of the background (on the horizon, half on sky and half on ground) is then weighed by its
     silhouette: weighed by the difference alone, its side against the brighter background pulled the centroid
-    0.7 px up (test_centroid_on_a_skyline). On an even background the two weights are proportional."""
-    h, w = window.shape
-    signed = np.multiply(contrast, window, dtype=np.float32)
-    difference = np.abs(signed)
-    darker = cv2.sumElems(signed)[0] < 0.0 if darker is None else darker
-    tone = float(frame[window].min() if darker else frame[window].max())
-    full_cover = np.abs(np.subtract(frame, contrast, dtype=np.float32) - tone)  # the model less the target's tone
-    weight = difference / np.maximum(np.maximum(full_cover, difference), 1e-3)
-    if w != 2:  # one pass for both first moments (a test's numpy calls cost more than its filters)
-        m = cv2.moments(weight)
-        total, du, dv = m["m00"], m["m10"], m["m01"]
-    else:  # OpenCV reads a one-channel array two columns wide as a list of points, not as an image
-        total = float(weight.sum())
-        du, dv = float(weight[:, 1].sum()), float(weight.sum(axis=1) @ np.arange(h))
-    return Proposal(x + du / total, y + dv / total, x, y, w, h, area, cv2.minMaxLoc(difference)[1],
-                    cv2.sumElems(difference)[0], within, darker)
+    0.7 px up (test_centroid_on_a_skyline). On an even background the two weights are proportional. The sums run
+    over every blob's pixels at once (np.bincount; a blob's own numpy and OpenCV calls cost more than its pixels)."""
+    n = len(boxes)
+    contrast = np.asarray(contrast, np.float32)
+    difference = np.abs(contrast)
+    starts = np.searchsorted(blob, np.arange(n))
+    if darker is None:
+        dark = np.bincount(blob, weights=contrast, minlength=n) < 0.0
+    else:
+        dark = np.full(n, bool(darker))
+    tone = np.where(dark, np.minimum.reduceat(frame, starts), np.maximum.reduceat(frame, starts)).astype(np.float32)
+    full_cover = np.abs(np.subtract(frame, contrast, dtype=np.float32) - tone[blob])  # the model less the tone
+    weight = difference / np.maximum(np.maximum(full_cover, difference), np.float32(1e-3))
+    x, y = boxes[:, 0], boxes[:, 1]
+    total = np.bincount(blob, weights=weight, minlength=n)
+    u = x + np.bincount(blob, weights=weight * (cols - x[blob]), minlength=n) / total
+    v = y + np.bincount(blob, weights=weight * (rows - y[blob]), minlength=n) / total
+    area = np.bincount(blob, minlength=n)
+    peak = np.maximum.reduceat(difference, starts)
+    mass = np.bincount(blob, weights=difference, minlength=n)
+    return [Proposal(pu, pv, px, py, pw, ph, a, pk, m, within, d) for pu, pv, (px, py, pw, ph), a, pk, m, d
+            in zip(u.tolist(), v.tolist(), boxes.tolist(), area.tolist(), peak.tolist(), mass.tolist(), dark.tolist(),
+                   strict=True)]
 
 
 def _within_change(labels: np.ndarray, i: int, stat: list[int], full: _FullRes, c: BackgroundConfig,
@@ -793,21 +931,19 @@ def _within_change(labels: np.ndarray, i: int, stat: list[int], full: _FullRes, 
         ok = ((area >= c.min_area) & _target_shaped(sw, sh, area, c) & (np.maximum(sw, sh) < c.change_element)
               & ~partial[1:])
         found = np.flatnonzero(ok) + 1
-        take = found[:budget.left]
-        budget.within_dropped += len(found) - len(take)
-        for j, k in enumerate(take):
-            sx, sy, bw, bh, barea = (int(s) for s in stats[k])
-            if not budget.take(x0 + sx, y0 + sy, bw, bh, gray.shape):
-                budget.within_dropped += len(take) - j
-                break
-            budget.within += 1
-            window = sub[sy:sy + bh, sx:sx + bw] == k
-            px, py = x0 + sx, y0 + sy
-            p = _proposal(window, px, py, barea, full.diff_roi(px, py, px + bw, py + bh),
-                          gray[py:py + bh, px:px + bw], within=True,
-                          darker=operation == cv2.MORPH_BLACKHAT)
-            if _local_contrast(gray, p, window) >= c.min_local_contrast:
-                out.append(p)
+        boxes = stats[found[:budget.left], :4].astype(np.int64) + np.array([x0, y0, 0, 0])
+        taken = budget.take(boxes, gray.shape)
+        budget.within_dropped += len(found) - taken
+        budget.within += taken
+        boxes = boxes[:taken]
+        pixels = [(sub[py - y0:py - y0 + bh, px - x0:px - x0 + bw] == k).nonzero()
+                  for k, (px, py, bw, bh) in zip(found[:taken].tolist(), boxes.tolist(), strict=True)]
+        blob, rr, cc = _gathered(boxes.tolist(), pixels)
+        contrast = full.diff[rr, cc] if full.s == 1 else np.concatenate(
+            [full.diff_roi(px, py, px + bw, py + bh)[r, q] for (px, py, bw, bh), (r, q) in zip(boxes.tolist(), pixels,
+                                                                                               strict=True)] or [[]])
+        out.extend(p for p in _tested(gray, boxes, blob, rr, cc, contrast.astype(np.float32, copy=False),
+                                      c.min_local_contrast, True, operation == cv2.MORPH_BLACKHAT) if p is not None)
     return out
 
 

@@ -81,3 +81,52 @@ def test_a_target_across_an_edge_of_the_model_is_weighed_by_its_silhouette():
     p = _proposal(np.ones((6, 6), bool), 10, 30, 36, frame - model, frame)
     assert abs(p.v - 32.5) < 1e-4 and abs(p.u - 12.5) < 1e-4, p
     assert abs(p.mass - 18 * 200 - 18 * 60) < 1e-3 and p.contrast == 200.0 and p.darker, p
+
+
+def test_the_tests_of_many_blobs_run_together_give_each_blobs_own_hat_and_proposal():
+    # a frame's tests run together: blobs of one element and side filtered side by side in one strip. Each blob's
+    # local contrast must be the whole frame's hat over its pixels (brute force), however its neighbours in the strip
+    # look (blobs of every size up to the large ones judged shrunk, on both sides, along the borders), and each
+    # blob's proposal what it is alone
+    from segame_detector.background import _contrast_boxes, _local_contrasts, _proposals
+
+    gray = textured(8)
+    rng = np.random.default_rng(9)
+    boxes, pixels, darker = [], [], []
+    for _ in range(150):
+        w, h = (int(v) for v in rng.integers(1, 30, 2))
+        x = int(rng.choice([0, 320 - w, rng.integers(0, 320 - w)]))
+        y = int(rng.choice([0, 240 - h, rng.integers(0, 240 - h)]))
+        window = rng.random((h, w)) < 0.6
+        window[h // 2, w // 2] = True
+        boxes.append((x, y, w, h))
+        pixels.append(window.nonzero())
+        darker.append(bool(rng.random() < 0.5))
+    box = np.array(boxes)
+    blob = np.repeat(np.arange(len(boxes)), [len(r) for r, _ in pixels])
+    rows = np.concatenate([r for r, _ in pixels]) + box[blob, 1]
+    cols = np.concatenate([q for _, q in pixels]) + box[blob, 0]
+    together = _local_contrasts(gray, box, np.array(darker), blob, rows, cols)
+    scale = _contrast_boxes(box, gray.shape)[4]
+    assert (scale == 1).sum() > 50 and (scale > 1).sum() > 10, scale
+    for k, (x, y, w, h) in enumerate(boxes):
+        mine = blob == k
+        window = np.zeros((h, w), bool)
+        window[rows[mine] - y, cols[mine] - x] = True
+        diff = np.full((h, w), -20.0 if darker[k] else 20.0, np.float32)
+        alone = _proposal(window, x, y, int(window.sum()), diff, gray[y:y + h, x:x + w])
+        assert _local_contrast(gray, alone, window) == together[k], k
+        if scale[k] == 1:
+            side = (max(w, h) + 4) | 1
+            hat = cv2.morphologyEx(gray, cv2.MORPH_BLACKHAT if darker[k] else cv2.MORPH_TOPHAT,
+                                   cv2.getStructuringElement(cv2.MORPH_RECT, (side, side)))
+            assert together[k] == float(np.median(hat[y:y + h, x:x + w][window])), k
+    contrast = np.where(np.array(darker)[blob], -1.0, 1.0).astype(np.float32) * rng.uniform(5, 60, len(blob))
+    found = _proposals(box, blob, rows, cols, contrast.astype(np.float32), gray[rows, cols])
+    for k, (x, y, w, h) in enumerate(boxes):
+        mine = blob == k
+        window, diff = np.zeros((h, w), bool), np.zeros((h, w), np.float32)
+        window[rows[mine] - y, cols[mine] - x] = True
+        diff[rows[mine] - y, cols[mine] - x] = contrast[mine]
+        alone = _proposal(window, x, y, int(window.sum()), diff, gray[y:y + h, x:x + w])
+        assert alone == found[k], k
