@@ -816,33 +816,50 @@ def _tested(gray: np.ndarray, boxes: np.ndarray, blob: np.ndarray, rows: np.ndar
 
 def _in_gates(points: np.ndarray, gates: np.ndarray | None) -> np.ndarray:
     """(n,) bool: the points (n, 2) [px] inside any gate (u, v, radius). Each gate tests only the points of its own
-    column (sorted by u once), so a frame of many blobs costs its blobs, not its blobs times its gates."""
+    column (sorted by u once), so a frame of many blobs costs its blobs, not its blobs times its gates; the pairs of
+    all gates are tested together."""
     inside = np.zeros(len(points), bool)
     if gates is None or len(gates) == 0 or len(points) == 0:
         return inside
     order = np.argsort(points[:, 0], kind="stable")
     u = points[order, 0]
-    for gu, gv, r in gates[:, :3]:
-        k = order[np.searchsorted(u, gu - r, "left"):np.searchsorted(u, gu + r, "right")]
-        near = (points[k, 0] - gu) ** 2 + (points[k, 1] - gv) ** 2 <= r * r
-        inside[k[near]] = True
+    gu, gv, r = (np.asarray(gates[:, k], np.float64) for k in range(3))
+    first = np.searchsorted(u, gu - r, "left")
+    count = np.maximum(np.searchsorted(u, gu + r, "right") - first, 0)
+    gate = np.repeat(np.arange(len(gates)), count)
+    k = order[np.arange(int(count.sum())) + np.repeat(first - (np.cumsum(count) - count), count)]
+    near = (points[k, 0] - gu[gate]) ** 2 + (points[k, 1] - gv[gate]) ** 2 <= r[gate] * r[gate]
+    inside[k[near]] = True
     return inside
 
 
 def _boxes_in_gates(stats: np.ndarray, gates: np.ndarray | None, shape: tuple[int, ...]) -> np.ndarray:
     """(n,) bool: the boxes (stats rows x, y, w, h, in a frame of `shape`) that hold a pixel of any gate's disc (u,
     v, radius). The discs are drawn once and summed (an integral image), each box then read at its four corners: a
-    frame of many changes costs its pixels and its boxes, not its boxes times its gates."""
+    frame of many changes costs its pixels and its boxes, not its boxes times its gates. Only the part of the frame
+    the discs reach is drawn and summed (a box's count there is its count in the frame)."""
     if gates is None or len(gates) == 0 or len(stats) == 0:
         return np.zeros(len(stats), bool)
-    discs = np.zeros(shape[:2], np.uint8)
     h, w = shape[:2]
-    for gu, gv, r in gates[:, :3]:
-        if -r <= gu <= w + r and -r <= gv <= h + r:  # a disc off the frame holds none of its pixels (nor fits an int)
-            cv2.circle(discs, (int(round(gu)), int(round(gv))), int(round(r)), 1, -1)
-    total = cv2.integral(discs)
-    x0, y0 = stats[:, 0].astype(np.int64), stats[:, 1].astype(np.int64)
-    x1, y1 = x0 + stats[:, 2], y0 + stats[:, 3]
+    # a disc off the frame holds none of its pixels (nor fits an int)
+    discs = [(int(round(gu)), int(round(gv)), int(round(r))) for gu, gv, r in gates[:, :3].tolist()
+             if -r <= gu <= w + r and -r <= gv <= h + r]
+    if not discs:
+        return np.zeros(len(stats), bool)
+    u, v, r = np.array(discs).T
+    margin = 2  # [px] beyond each disc's square, so that the part's edge cuts none of a disc's pixels
+    cx0, cy0 = max(int((u - r).min()) - margin, 0), max(int((v - r).min()) - margin, 0)
+    cx1, cy1 = min(int((u + r).max()) + margin + 1, w), min(int((v + r).max()) + margin + 1, h)
+    if cx1 <= cx0 or cy1 <= cy0:
+        return np.zeros(len(stats), bool)
+    part = np.zeros((cy1 - cy0, cx1 - cx0), np.uint8)
+    for du, dv, dr in discs:
+        cv2.circle(part, (du - cx0, dv - cy0), dr, 1, -1)
+    total = cv2.integral(part)
+    x0 = np.clip(stats[:, 0].astype(np.int64) - cx0, 0, cx1 - cx0)
+    y0 = np.clip(stats[:, 1].astype(np.int64) - cy0, 0, cy1 - cy0)
+    x1 = np.clip(stats[:, 0].astype(np.int64) + stats[:, 2] - cx0, 0, cx1 - cx0)
+    y1 = np.clip(stats[:, 1].astype(np.int64) + stats[:, 3] - cy0, 0, cy1 - cy0)
     return (total[y1, x1] - total[y0, x1] - total[y1, x0] + total[y0, x0]) > 0
 
 

@@ -122,3 +122,25 @@ def test_the_clutter_models_scoring_costs_the_proposal_cap_not_the_track_table()
             assert model.passes == (1 if scored else 0) and model.rows == scored <= cap, (cap, k, scored, model.rows)
             most = {"tracks": max(most["tracks"], tracker.work.tracks), "scored": max(most["scored"], scored)}
         assert most["tracks"] > 2 * cap and most["scored"] > cap // 2, (cap, most)  # the table outgrows the scoring
+
+
+def test_the_boxes_in_gates_are_those_holding_a_pixel_of_a_disc_drawn_on_the_whole_frame():
+    # brute force: every gate's disc drawn on the whole frame, each box's pixels summed; the stage draws only the
+    # part of the frame the discs reach, and must find the same boxes (discs cut by the border, boxes past the part)
+    import cv2
+    from segame_detector.background import _boxes_in_gates
+
+    rng = np.random.default_rng(3)
+    h, w = 360, 640
+    for trial in range(20):
+        count = int(rng.integers(1, 6))
+        gates = np.column_stack([rng.uniform(-30.0, 670.0, count), rng.uniform(-30.0, 390.0, count),
+                                 rng.uniform(1.0, 60.0, count), np.ones(count)])
+        xy = rng.integers(0, [w - 1, h - 1], (300, 2))
+        size = rng.integers(1, 40, (300, 2))
+        stats = np.column_stack([xy, np.minimum(size, [w, h] - xy), np.ones(300, int)])
+        discs = np.zeros((h, w), np.uint8)
+        for gu, gv, r in gates[:, :3]:
+            cv2.circle(discs, (int(round(gu)), int(round(gv))), int(round(r)), 1, -1)
+        brute = np.array([discs[y:y + bh, x:x + bw].any() for x, y, bw, bh, _ in stats])
+        assert np.array_equal(_boxes_in_gates(stats, gates, (h, w)), brute), trial
