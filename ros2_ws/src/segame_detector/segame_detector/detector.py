@@ -24,7 +24,7 @@ import numpy as np
 from .background import BackgroundConfig, PanningBackground, Proposal, Work
 from .clutter_model import ClutterModel
 from .ego_motion import RefineConfig, Warp, YawRefiner
-from .frame_memory import keep_frame_memory
+from .frame_memory import freeze_startup_objects, keep_frame_memory
 from .intrinsics import CameraGeometry
 from .stream_time import StreamClock, learning_rate
 from .tracks import BLOB_RIM, Measurement, Tracker, TrackerConfig, TrackWork
@@ -99,6 +99,7 @@ class Detector:
                  clutter_model: ClutterModel | None = None) -> None:
         """clutter_model: the classifier that scores tracks (clutter_model.py); None: the hand-set cues."""
         keep_frame_memory()  # the frame's arrays reuse the last frame's pages (frame_memory.py)
+        freeze_startup_objects()  # a full collection walks only what the detector made since (frame_memory.py)
         self.config = config
         self._nominal = geometry
         self._geometry = geometry

@@ -9,6 +9,12 @@ trim thresholds keeps the freed memory in the heap, so the next frame's arrays r
 process holds its peak of a frame's arrays (tens of MB) instead of returning them.
 
 Only glibc has mallopt; elsewhere (musl, macOS) this does nothing and the detector runs as before, only slower.
+
+Python's cyclic garbage collector is the other cost no frame asked for: a full collection walks every object the
+process holds, most of them made by its imports (numpy, OpenCV's bindings, the ROS client) and alive as long as
+the process. In bench_detcost's clips one such collection took a frame 28-40 ms of its 200 ms (docs/detector.md
+"Bounded cost"). Freezing the objects alive when the detector starts (gc.freeze) leaves them out of every later
+collection; they are still freed by their reference counts, only a cycle among them would never be collected.
 """
 
 from __future__ import annotations
@@ -16,6 +22,7 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import functools
+import gc
 
 M_TRIM_THRESHOLD = -1  # glibc's malloc.h
 M_MMAP_THRESHOLD = -3
@@ -38,3 +45,10 @@ def keep_frame_memory() -> bool:
         return False
     mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
     return bool(mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD)) and bool(mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD))
+
+
+@functools.cache
+def freeze_startup_objects() -> int:
+    """Once per process: the objects alive now are left out of the cyclic collector's walks; how many."""
+    gc.freeze()
+    return gc.get_freeze_count()

@@ -144,3 +144,14 @@ def test_the_boxes_in_gates_are_those_holding_a_pixel_of_a_disc_drawn_on_the_who
             cv2.circle(discs, (int(round(gu)), int(round(gv))), int(round(r)), 1, -1)
         brute = np.array([discs[y:y + bh, x:x + bw].any() for x, y, bw, bh, _ in stats])
         assert np.array_equal(_boxes_in_gates(stats, gates, (h, w)), brute), trial
+
+
+def test_a_detector_leaves_what_was_alive_at_its_start_out_of_the_collectors_walks():
+    # a full collection walks every object the collector tracks; what the imports made lives as long as the process
+    import gc
+
+    from segame_detector.detector import Detector
+    from segame_detector.intrinsics import CameraGeometry
+
+    Detector(CameraGeometry(width=640, height=360, focal=550.0, cx=319.5, cy=179.5))
+    assert gc.get_freeze_count() > 1000
