@@ -148,19 +148,25 @@ def random_state(tracker: PanTracker, rng: np.random.Generator, now: float) -> N
         m.acting = [(m.coast_start - 1.0, m.coast_sign * tracker.cal.speeds[m.coast_level])] + m.acting
 
 
+def random_sweep_target(rng):
+    """A sweep's reference near one of its turns: now, and psi(t) turning at a random extreme and speed."""
+    now = 1000.0 + float(rng.uniform(0.0, 10.0))
+    speed, extreme, turn = float(rng.uniform(1.0, 9.0)), float(rng.uniform(60.0, 300.0)), rng.uniform(-1, 4)
+    sign = float(rng.choice([-1.0, 1.0]))
+
+    def target(t):
+        return extreme - sign * speed * np.abs(np.asarray(t) - (now + turn))
+
+    return now, target
+
+
 @pytest.mark.parametrize("scoring", ["instant", "extreme", "both"])
 def test_the_batched_choice_is_the_per_candidate_one(scoring):
     rng = np.random.default_rng({"instant": 1, "extreme": 2, "both": 3}[scoring])
     choices = set()
     for _ in range(60):
         cal = random_calibration(rng)
-        now = 1000.0 + float(rng.uniform(0.0, 10.0))
-        speed, extreme, turn = float(rng.uniform(1.0, 9.0)), float(rng.uniform(60.0, 300.0)), rng.uniform(-1, 4)
-        sign = float(rng.choice([-1.0, 1.0]))
-
-        def target(t, now=now, speed=speed, extreme=extreme, turn=turn, sign=sign):
-            return extreme - sign * speed * np.abs(np.asarray(t) - (now + turn))
-
+        now, target = random_sweep_target(rng)
         batched = PanTracker(cal, turn_scoring=scoring, stops_for_turns_only=False,
                              turn_plans=False)  # the reference has the two-command plans only
         reference = PerCandidateTracker(cal, turn_scoring=scoring, stops_for_turns_only=False)
@@ -209,13 +215,7 @@ def test_pruning_the_plans_that_cannot_win_changes_no_choice(scoring):
     kept, total, choices = 0, 0, set()
     for _ in range(60):
         cal = random_calibration(rng)
-        now = 1000.0 + float(rng.uniform(0.0, 10.0))
-        speed, extreme, turn = float(rng.uniform(1.0, 9.0)), float(rng.uniform(60.0, 300.0)), rng.uniform(-1, 4)
-        sign = float(rng.choice([-1.0, 1.0]))
-
-        def target(t, now=now, speed=speed, extreme=extreme, turn=turn, sign=sign):
-            return extreme - sign * speed * np.abs(np.asarray(t) - (now + turn))
-
+        now, target = random_sweep_target(rng)
         pruned, unpruned = CountingTracker(cal, turn_scoring=scoring), UnprunedTracker(cal, turn_scoring=scoring)
         random_state(pruned, rng, now)
         unpruned.motion = pruned.motion
