@@ -195,7 +195,7 @@ class UnprunedTracker(PanTracker):
     def _pruned_plan_costs(self, now, held, held_path, samples, open_, price, bound, v_b=None, first=(), b_open=None):
         self.scored += int(open_.sum()) * len(self._delays)
         costs = self._plan_costs(now, held, held_path, samples, v_b)
-        if v_b is None:  # as choose always did: a second command the choice may not take is no plan
+        if v_b is None:  # as in choose: a second command the choice may not take is no plan
             costs = np.where([c == STOP or bool(samples.usable[c[1]]) for c in self.candidates], costs, np.inf)
         return np.where(open_, costs.min(axis=(1, 2)), np.inf), bound
 
