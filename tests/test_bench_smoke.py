@@ -72,7 +72,7 @@ RUNS = [
      "timing [s]"),
     ("bench_sim_truth.py", ["--seconds", "3", "--clients", "1"], "Odometry at the source"),
     ("bench_bearing_load.py", ["--seconds", "1", "--load", "0", "--warm-up", "1"], "bearing error RMS"),
-    ("record_proposals.py", ["--quick", "--sim-passes", "0", "1", "--sim-range", "2", "8", "--sim-still",
+    ("record_proposals.py", ["--quick", "--sim-passes", "0", "1", "--sim-range", "2", "8", "--sim-still", "--sim-wall",
                               "--sim-camera", "320", "180", "30", "--out", "{tmp}/logs"], "record_proposals:"),
     ("diagnose_cues.py", ["--quick", "--only", "as shipped"], "as shipped"),
     ("diagnose_clutter_model.py", ["--seconds", "1.5", "--every", "1"], "== crossing at 0.05 m/s:"),

@@ -5,7 +5,7 @@ trained and compared on them in seconds (`segame detect-train`).
 
   python scripts/bench/record_proposals.py --out DIR [--scenegen CLIP_DIR ...]
          [--sim-passes FIRST COUNT] [--sim-motion MOTION] [--sim-range MIN MAX] [--sim-still]
-         [--sim-camera W H HFOV_DEG]
+         [--sim-camera W H HFOV_DEG] [--sim-wall]
          [--sim-clutter FIRST COUNT] [--sim-record DIR] [--quick]
 
 --scenegen: segame_scenegen clip folders (docs/scenegen.md), read as `segame detect` reads a recording (video,
@@ -14,7 +14,9 @@ pan log, intrinsics, truth). --sim-passes / --sim-clutter: bench_detector's enco
 --sim-range redraws each pass's range (log-uniform, metres) so that the drone is near (bench_detector's 6-40 m
 put it at 1-10 px: a model fitted on those never sees a drone 10-40 px across); --sim-still holds the camera on
 the drone's side of the sweep (a cued camera's view: the background still, the drone the only mover);
---sim-camera sets the passes' camera (the live bench's cued camera is 320x180 at 30 deg).
+--sim-camera sets the passes' camera (the live bench's cued camera is 320x180 at 30 deg); --sim-wall stands a plain
+wall behind each pass's drone (the live bench's drone hovers before one; the site's buildings are seldom behind a
+near drone, so a model fitted without it never sees an evenly dark blob on an even grey).
 Each log names its source, kind, seed and split (segame_scenegen.splits); a log already in DIR is kept.
 """
 
@@ -38,6 +40,7 @@ from segame_detector.intrinsics import CameraGeometry, load_intrinsics  # noqa: 
 from segame_detector.proposal_log import write_log  # noqa: E402
 from segame_detector.scoring import Truth, read_truth  # noqa: E402
 from segame_scenegen.splits import split_of  # noqa: E402
+from segame_sim.world.objects import Prism  # noqa: E402
 
 
 def motion_tag(motion: str) -> str:
@@ -106,15 +109,27 @@ def nearer(spec: bd.ClipSpec, index: int, near: tuple[float, float] | None, stil
     return bd.ClipSpec(**{**spec.__dict__, "drone": drone})
 
 
-def view_tag(near: tuple[float, float] | None, still: bool, camera: tuple[float, float, float] | None = None) -> str:
+def view_tag(near: tuple[float, float] | None, still: bool, camera: tuple[float, float, float] | None = None,
+             wall: bool = False) -> str:
     size = f"{int(camera[0])}x{int(camera[1])}_{camera[2]:g}deg_" if camera is not None else ""
-    return ("near_" if near is not None else "") + ("still_" if still else "") + size
+    return ("near_" if near is not None else "") + ("still_" if still else "") + ("wall_" if wall else "") + size
+
+
+def wall_behind(spec: bd.ClipSpec, index: int) -> Prism:
+    """A plain wall 16 m wide, 2 m deep and 10 m tall across the pass's ray, 4-12 m beyond the drone (a stream of
+    its own: the pass's scene and motion stay)."""
+    gap = float(np.random.default_rng([index, 407]).uniform(4.0, 12.0))
+    b = spec.drone.bearing
+    normal, along = np.array([math.cos(b), math.sin(b)]), np.array([-math.sin(b), math.cos(b)])
+    centre = np.asarray(spec.mount[:2]) + (spec.drone.range + gap + 1.0) * normal
+    corners = [centre + sa * 8.0 * along + sn * 1.0 * normal for sa, sn in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+    return Prism(np.array(corners), 10.0)
 
 
 def record_sim(bench: bd.Bench, kind: str, index: int, out: Path, motion: str = "line",
                near: tuple[float, float] | None = None, still: bool = False,
-               camera: tuple[float, float, float] | None = None) -> Path:
-    tag = motion_tag(motion) + view_tag(near, still, camera) if kind == "encounter" else ""
+               camera: tuple[float, float, float] | None = None, wall: bool = False) -> Path:
+    tag = motion_tag(motion) + view_tag(near, still, camera, wall) if kind == "encounter" else ""
     path = out / f"sim_{kind}_{tag}{index:04d}.npz"
     if path.exists():
         return path
@@ -125,10 +140,12 @@ def record_sim(bench: bd.Bench, kind: str, index: int, out: Path, motion: str = 
         spec = bd.encounter_spec(1000 + index, 1280, 720)
         spec = bd.ClipSpec(**{**spec.__dict__, "drone": None, "duration": spec.duration if bd.QUICK["on"] else 60.0})
         name = f"clutter_{index}"
+    if wall and kind == "encounter":
+        bench = bd.Bench([*bench.buildings, wall_behind(spec, index)], bench.area, record=bench.record)
     frames = list(bench.frames(name, spec))
     about = {"source": "bench_detector", "kind": kind, "seed": index, "split": split_of("bench_detector", kind, index),
              "motion": motion if kind == "encounter" else "none",
-             "view": view_tag(near, still, camera).rstrip("_") or "sweep"}
+             "view": view_tag(near, still, camera, wall).rstrip("_") or "sweep"}
     write_log(path, [f.time for f in frames], [f.yaw for f in frames], [f.proposals for f in frames],
               bd.geometry(spec), spec.fps, sim_truth(frames, spec), about)
     return path
@@ -147,6 +164,7 @@ def main() -> int:
     ap.add_argument("--sim-camera", nargs=3, type=float, default=None, metavar=("WIDTH", "HEIGHT", "HFOV_DEG"),
                     help="the --sim-passes' camera (default 1280 720 87: bench_detector's); 320 180 30 is the live "
                          "bench's cued camera")
+    ap.add_argument("--sim-wall", action="store_true", help="a plain wall behind each --sim-passes drone")
     ap.add_argument("--sim-clutter", nargs=2, type=int, default=(0, 0), metavar=("FIRST", "COUNT"))
     ap.add_argument("--sim-record", default="", help="bench_detector's --record folder to read clips back from")
     ap.add_argument("--quick", action="store_true", help="sim clips of 4 s at 320x180 (the smoke test)")
@@ -172,7 +190,7 @@ def main() -> int:
         path = (record_scenegen(what, out) if kind == "scenegen"
                 else record_sim(bench, kind, what, out, args.sim_motion,
                                 args.sim_range and tuple(args.sim_range), args.sim_still,
-                                args.sim_camera and tuple(args.sim_camera)))
+                                args.sim_camera and tuple(args.sim_camera), args.sim_wall))
         print(f"record_proposals: {path} ({time.process_time() - t0:.1f} CPU s)", flush=True)
     return 0
 
