@@ -3,11 +3,13 @@ segame_testing.processes under the names the tests use, and the fake cameras' cr
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import random
 import shutil
 import sys
 from pathlib import Path
+from types import ModuleType
 
 from segame_testing.processes import NodeProcess, NodeProcesses, RosTestNode, executable  # noqa: F401
 
@@ -15,6 +17,15 @@ CAMERA_PASSWORD = "pw-Zq8#t1"  # of the fake cameras' credentials file (conftest
 SEGAME = [sys.executable, "-m", "segame_planner.cli"]
 # the short trial's small frames (160x90 at 15 fps), no calibrated column
 TRIAL_SMALL = ["--width", "160", "--height", "90", "--fps", "15", "--no-fit", "--quiet"]
+BENCH_DIR = Path(__file__).resolve().parents[1] / "scripts" / "bench"
+
+
+def load_bench(name: str) -> ModuleType:
+    """scripts/bench/<name>.py as a module, for tests of a bench's own pieces (the benches are not a package)."""
+    spec = importlib.util.spec_from_file_location(name, BENCH_DIR / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 # Modules that share a session fixture worth computing once (a solve, the short trial), by fixture: under

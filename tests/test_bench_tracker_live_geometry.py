@@ -3,17 +3,15 @@ cameras must see lies inside both frames at the pan that faces it (segame_sim's 
 formula). The facility's cameras see 30 deg across 16:9 and do not tilt; a drone 1 m below two cameras 3.9 m
 away (the bench's old fixed 3 m altitude on the two-camera site) is 14 deg below the horizon, out of both frames."""
 
-import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from harness import load_bench
 from segame_planner.site import load_site
 from segame_sim.render.pinhole import PinholeCamera
 
-BENCH = Path(__file__).resolve().parents[1] / "scripts/bench/bench_tracker_live.py"
 HFOV = math.radians(30.0)
 WIDTH, HEIGHT = 320, 180
 MOUNTS = [(17.0, 16.48, 4.0), (23.0, 16.48, 4.0)]  # where the planner put the two-camera site's cameras
@@ -21,10 +19,7 @@ MOUNTS = [(17.0, 16.48, 4.0), (23.0, 16.48, 4.0)]  # where the planner put the t
 
 @pytest.fixture(scope="module")
 def bench():
-    spec = importlib.util.spec_from_file_location("bench_tracker_live", BENCH)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_bench("bench_tracker_live")
 
 
 @pytest.mark.parametrize("altitude", [None, 3.0])

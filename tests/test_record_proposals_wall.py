@@ -1,22 +1,16 @@
 """record_proposals.py --sim-wall: the plain wall stands behind the near drone on its ray, never between it and
 the camera (a wall in front would hide the drone and label a blank wall as the drone)."""
 
-import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
-
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts/bench/record_proposals.py"
+from harness import load_bench
 
 
 @pytest.fixture(scope="module")
 def rp():
-    spec = importlib.util.spec_from_file_location("record_proposals", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_bench("record_proposals")
 
 
 @pytest.mark.parametrize("index", [208, 210, 214])
