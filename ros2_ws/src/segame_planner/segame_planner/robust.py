@@ -54,7 +54,9 @@ class RobustResult:
     paths: int  # attacker paths in the final set
     seconds: float
     levels: tuple[float, ...] = ()  # P_d of the global attacker against each round's placement, in order [-]
-    bound: float = 1.0  # P_d of the least set value over the rounds: the most the rounds could still reach [-]
+    # P_d of the least set value over the rounds, the most more rounds could reach (the round's level when the oracle
+    # found no cheaper path) [-]
+    bound: float = 1.0
     stop: str = ""  # why the rounds ended (settled, no cheaper path, the rounds or the deadline spent, a failure)
     mission: int = 0  # of several missions (entries.py): the one `path` flies
     mission_detection_probabilities: tuple[float, ...] = ()  # of several: the global attacker's P_d on each [-]
@@ -223,6 +225,7 @@ def robust_placement(solver, positions: np.ndarray, path: np.ndarray, global_pat
         set_min = min(cumulative_hazard(p, d, site) for p in paths)
         if level >= set_min - 1e-6 * max(set_min, 1e-12):
             stop = f"no path cheaper than the set's in round {done}"  # d is robust against the oracle
+            bound = level  # the set's value is reached: more paths would not change it
             break
         bound = min(bound, set_min)
         best_p, bound_p = detection_probability(best[0]), detection_probability(bound)

@@ -210,11 +210,8 @@ def schedule_placements(site: Site, fixed: GameSolution, config: StudyConfig, se
         return out
     robust = robust_placement(solver, positions, path, global_path, config.schedule_robust_rounds,
                               settled=config.schedule_robust_settled)
-    # a round whose placement the oracle could not undercut ends the rounds before the bound is taken: the set's value
-    # is then that round's level
-    bound = robust.levels[-1] if robust.stop.startswith("no path cheaper") else robust.bound
     return replace(out, robust=robust.positions, robust_level=robust.detection_probability, robust_rounds=robust.rounds,
-                   robust_bound=bound if bound < 1.0 else math.nan)
+                   robust_bound=robust.bound if robust.bound < 1.0 else math.nan)
 
 
 class StudyFileError(ValueError):
