@@ -57,6 +57,7 @@ RUNS = [
     ("bench_cue.py", ["--cue-time", "2", "--speeds", "2.0"], "central third"),
     ("bench_cue.py", ["--cue-time", "4", "--speeds", "2.0", "--rays", "other", "--fused-time", "1", "--ray-time", "2"],
      "a ray (other)"),
+    ("bench_cue.py", ["--live", "--seconds", "12", "--seeds", "1"], "frames in the central third"),
     ("fit_tracker_noise.py", ["--synthetic", "1", "--seconds", "30", "--q", "0.01"], "CHECK q 0.01"),
     ("replay_live_camera.py", ["--demo", "{tmp}/replay"], "blobs at the drone"),
     ("bench_tracker_live.py", ["--site", "two_cameras", "--seconds", "1", "--width", "160", "--height", "90",

@@ -31,13 +31,16 @@ each cue ended.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import time
+from pathlib import Path
 
 import numpy as np
+import yaml
 from segame_common.pan_schedule import PanSchedule, wrap_angle
 from segame_ptz.calibration import reolink_default
-from segame_ptz.cue import ON_CONFIRM, Cue, CueConfig, CueRay, CueTrack
+from segame_ptz.cue import ON_CONFIRM, Cue, CueConfig, CueRay, CueTrack, bearing
 from segame_ptz.driver import MountFrame, PtzDriver
 from segame_sim.fakes.pan_model import PanModel, PanModelConfig
 from segame_testing.rejoin import Rejoin
@@ -221,6 +224,147 @@ def run_chain(speed: float, distance: float, fps: float, coast_frames: int, p_de
     return (float(np.mean(inside)) if inside else math.nan), cues
 
 
+LIVE_MOUNTS = {"cam_west": np.array([-3.0, 0.0, 2.0]), "cam_east": np.array([3.0, 0.0, 2.0])}  # --live
+LIVE_CENTRE = np.array([0.0, -math.sqrt(3.8 ** 2 - 9.0), 2.0])  # [m] 3.8 m from both, at their height
+
+
+def live_drone(t: float, args: argparse.Namespace) -> np.ndarray:
+    """`--live`: the drone on the live bench's circle (`--radius`, `--circle-period`) about LIVE_CENTRE, or with
+    `--crossing` crossing it west to east at `--crossing` m/s (through the centre at t = `--seconds` / 2)."""
+    if args.crossing:
+        return LIVE_CENTRE + np.array([args.crossing * (t - 0.5 * args.seconds), 0.0, 0.0])
+    a = 2.0 * math.pi * t / args.circle_period
+    return LIVE_CENTRE + args.radius * np.array([math.cos(a), math.sin(a), 0.0])
+
+
+def live_driver(clock: Clock, camera: str, args: argparse.Namespace) -> tuple[PtzDriver, PanModel, MountFrame]:
+    """One camera of the live bench's site: a fake RLC-823A's axis sweeping +-10 deg at 2 deg/s (20 s period)
+    about the circle's centre, its driver cueing (`cue_mode: on_confirm`, shipped cue settings)."""
+    cal = reolink_default(camera)
+    model = PanModel(PanModelConfig(counts_per_degree=cal.counts_per_degree, start_pan=180.0), clock=clock)
+    d = LIVE_CENTRE - LIVE_MOUNTS[camera]
+    psi0 = math.atan2(d[1], d[0])
+    frame = MountFrame(home_heading=wrap_angle(psi0 + math.pi), clockwise=True)
+    driver = PtzDriver(lambda: AxisCamera(model, cal.counts_per_degree), cal, frame, lambda level, msg: None)
+    driver.set_schedule(PanSchedule(psi0, math.radians(10.0), 20.0, 0.37 * 20.0 * (camera == "cam_east")))
+    driver.cue = Cue(camera, CueConfig(mode=ON_CONFIRM))
+    driver.cue.set_mount(LIVE_MOUNTS[camera])
+    return driver, model, frame
+
+
+class LiveScore:
+    """Per camera, every sim frame of its cues: the drone's true bearing, the bearing the cue follows, the pan."""
+
+    def __init__(self) -> None:
+        self.frames: dict[str, list[tuple[float, float, float]]] = {c: [] for c in LIVE_MOUNTS}
+        self.cues: dict[str, list[tuple[float, float, str]]] = {c: [] for c in LIVE_MOUNTS}
+        self.both = 0.0  # [s] both cameras cueing one track at once
+
+    def lines(self, half: float) -> list[str]:
+        out, inside, total = [], 0, 0
+        for camera, frames in self.frames.items():
+            if not frames:
+                out.append(f"  {camera}: no cue")
+                continue
+            f = np.array(frames)
+            off, behind = np.abs(wrap_angle(f[:, 0] - f[:, 2])), np.abs(wrap_angle(f[:, 1] - f[:, 2]))
+            ref_off = np.abs(wrap_angle(f[:, 0] - f[:, 1]))
+            outside = off > half
+            inside, total = inside + int(np.sum(~outside)), total + len(f)
+            cues = ", ".join(f"{b - a:.1f} s ({why})" for a, b, why in self.cues[camera])
+            out.append(f"  {camera}: cues {cues}; {np.sum(~outside)} of {len(f)} frames in the central third; "
+                       f"outside it: the camera off the cue's bearing by more than +-{math.degrees(half):.1f} deg in "
+                       f"{np.sum(outside & (behind > half))}, the cue's bearing off the drone in "
+                       f"{np.sum(outside & (ref_off > half))}; median |pan - cue| {math.degrees(np.median(behind)):.1f}"
+                       f" deg, |cue - drone| {math.degrees(np.median(ref_off)):.1f} deg")
+        out.append(f"  all cues: {inside} of {total} frames in the central third, "
+                   f"{100 * inside / max(total, 1):.1f} %; both cameras cueing one track {self.both:.1f} s")
+        return out
+
+
+def live_sightings(t: float, drone: np.ndarray, pans: dict, args: argparse.Namespace, state: dict,
+                   rng: np.random.Generator) -> None:
+    """Each camera's detector judging `--fps` frames a second: the drone in its true view reported with
+    probability `--p-detect` at the detector's sigmas, `--latency` s after capture (into state["queue"])."""
+    for camera, origin in LIVE_MOUNTS.items():
+        if t < state["next_frame"][camera]:
+            continue
+        state["next_frame"][camera] += 1.0 / args.fps
+        s = sighted(origin, pans[camera], drone, t, camera, rng)
+        if s is not None and rng.random() < args.p_detect:
+            state["queue"].append((t + args.latency, s))
+
+
+def run_live(args: argparse.Namespace, seed: int) -> LiveScore:
+    """`--live`: the live bench's two cameras, both driven and cueing, the tracker in the loop (tracker.yaml)."""
+    rng, clock = np.random.default_rng(seed), Clock()
+    drivers = {c: live_driver(clock, c, args) for c in LIVE_MOUNTS}
+    tracker = FusedTracker(shipped_tracker_config())
+    tracker.set_plan("bench", LIVE_MOUNTS, {c: HFOV for c in LIVE_MOUNTS})
+    state = {"next_frame": {"cam_west": 0.0, "cam_east": 0.37 / args.fps}, "queue": []}
+    score, started = LiveScore(), {c: None for c in LIVE_MOUNTS}
+    for k in range(int(args.seconds * RATE)):
+        t = clock.t = k / RATE
+        drone = live_drone(t, args)
+        pans = {c: frame.to_map(model.pan_degrees()) for c, (_, model, frame) in drivers.items()}
+        live_sightings(t, drone, pans, args, state, rng)
+        if k % 2 == 0:
+            publish_tracks(tracker, state, t, [d.cue for d, _, _ in drivers.values()])
+        for camera, (driver, model, frame) in drivers.items():
+            driver.tick(t)
+            cue = driver.cue
+            if cue.active is not None:
+                started[camera] = t if started[camera] is None else started[camera]
+                if k % 2 == 0:  # the sim's frames: 10 a second
+                    d = drone - LIVE_MOUNTS[camera]
+                    score.frames[camera].append((math.atan2(d[1], d[0]), float(bearing(cue.active, cue.mount, t)),
+                                                 frame.to_map(model.pan_degrees())))
+            elif started[camera] is not None:
+                score.cues[camera].append((started[camera], t, cue.last_end))
+                started[camera] = None
+        active = [d.cue.active.track_id for d, _, _ in drivers.values() if d.cue.active is not None]
+        score.both += (len(active) == 2 and active[0] == active[1]) / RATE
+    for camera, s0 in started.items():
+        if s0 is not None:
+            score.cues[camera].append((s0, args.seconds, "the flight's end"))
+    return score
+
+
+def publish_tracks(tracker: FusedTracker, state: dict, t: float, cues: list[Cue]) -> None:
+    """The tracker node's 10 Hz tick: the sightings that have arrived filtered, every track offered to each cue."""
+    for _, s in [q for q in state["queue"] if q[0] <= t]:
+        tracker.add(s, t)
+    state["queue"] = [q for q in state["queue"] if q[0] > t]
+    tracker.advance(t)
+    states, ended = tracker.snapshot(t)
+    for cue in cues:
+        for track_state in states:
+            cue.offer(as_cue_track(track_state), t)
+        for track_id in ended:
+            cue.track_ended(track_id, t, 20.0)
+
+
+def shipped_tracker_config() -> TrackerConfig:
+    """segame_tracker/config/tracker.yaml's settings (the node's, on the live bench)."""
+    path = Path(__file__).resolve().parents[2] / "ros2_ws/src/segame_tracker/config/tracker.yaml"
+    params = yaml.safe_load(path.read_text())["/**"]["ros__parameters"]
+    names = {f.name for f in dataclasses.fields(TrackerConfig)}
+    return TrackerConfig(**{k: v for k, v in params.items() if k in names})
+
+
+def main_live(args: argparse.Namespace) -> None:
+    half = math.atan(math.tan(0.5 * HFOV) / 3.0)
+    what = f"crossing at {args.crossing:g} m/s" if args.crossing else \
+        f"on a {args.radius:g} m circle of {args.circle_period:g} s"
+    print(f"live bench's geometry: two cameras 6 m apart, the drone 3.8 m from both {what}; view "
+          f"{math.degrees(HFOV):.0f} deg; detectors {args.fps:g} frames/s, p_detect {args.p_detect:g}, sightings "
+          f"{args.latency:g} s after capture; {args.seconds:g} s")
+    for seed in range(args.seeds):
+        print(f"seed {seed}:")
+        for line in run_live(args, seed).lines(half):
+            print(line, flush=True)
+
+
 def main_chain(args: argparse.Namespace) -> None:
     distance = 15.0 if args.near else 25.0
     print(f"tracker in the loop: drone {distance:.0f} m out, both cameras judging {args.fps:g} frames/s, p_detect "
@@ -259,11 +403,22 @@ def main() -> None:
     ap.add_argument("--latency", type=float, default=0.5, help="[s] --chain: sightings come this long after capture")
     ap.add_argument("--coast-frames", type=int, nargs="+", default=[1, 6], help="--chain: the tracker's coast_frames")
     ap.add_argument("--seeds", type=int, default=5, help="--chain: flights per speed and coast_frames")
-    ap.add_argument("--hfov", type=float, default=87.0, help="[deg] the cameras' horizontal view")
+    ap.add_argument("--hfov", type=float, default=None, help="[deg] the cameras' horizontal view (87; --live 30)")
+    ap.add_argument("--live", action="store_true", help="the live bench's geometry, both cameras cueing (--chain's "
+                    "tracker; --fps, --p-detect, --latency, --seeds)")
+    ap.add_argument("--seconds", type=float, default=100.0, help="[s] --live: the flight")
+    ap.add_argument("--radius", type=float, default=0.6, help="[m] --live: the drone's circle")
+    ap.add_argument("--circle-period", type=float, default=16.0, help="[s] --live")
+    ap.add_argument("--crossing", type=float, default=0.0, help="[m/s] --live: a straight crossing instead")
     args = ap.parse_args()
     global HFOV, VFOV
-    HFOV, VFOV = math.radians(args.hfov), math.radians(args.hfov) * 9 / 16
+    hfov = args.hfov if args.hfov is not None else 30.0 if args.live else 87.0
+    HFOV, VFOV = math.radians(hfov), math.radians(hfov) * 9 / 16
     t0 = time.process_time()
+    if args.live:
+        main_live(args)
+        print(f"CPU {time.process_time() - t0:.1f} s")
+        return
     if args.chain:
         main_chain(args)
         print(f"CPU {time.process_time() - t0:.1f} s")

@@ -90,6 +90,9 @@ class Cue:
         self.count = 0
         self.refused = 0
         self.last_end = ""
+        # the camera the tracker named for the cued track, if another: a later message may name none again (the
+        # tracker clears a camera that stops seeing the track), so the cue ends on this, not on the newest message
+        self.given_to = ""
         self._log = log
         self._lock = threading.Lock()  # tracks arrive on the node's subscription, the driver ticks on a timer
 
@@ -108,6 +111,8 @@ class Cue:
             self.refused += 1  # a track that cannot be pointed at: the camera keeps what it does
             return
         if self.active is not None and track.track_id == self.active.track_id:
+            if track.cue_camera not in ("", self.camera_id):
+                self.given_to = track.cue_camera  # kept until the next tick ends the cue (see reference)
             if ray is None:
                 self.active = self.last_fused = track
             elif self.last_fused is not None and self.mount is not None:
@@ -139,8 +144,8 @@ class Cue:
                 self._end(now, period, f"its {self.cfg.max_time:.1f} s are up")
             elif now - self.last_heard > self.cfg.track_timeout:
                 self._end(now, period, f"the track went unheard for {self.cfg.track_timeout:.1f} s")
-            elif self.active.cue_camera not in ("", self.camera_id):  # the tracker holds cue_cameras at once
-                self._end(now, period, f"the tracker gave the cue to {self.active.cue_camera}")
+            elif self.given_to:  # the tracker holds cue_cameras at once
+                self._end(now, period, f"the tracker gave the cue to {self.given_to}")
             if self.active is None:
                 return None
             track, mount = self.active, self.mount
@@ -151,6 +156,7 @@ class Cue:
                   f"the schedule")
         self.last_end = why
         self.active = self.last_fused = None
+        self.given_to = ""
         self.rest_until = now + (self.cfg.rest_time or period)
 
 

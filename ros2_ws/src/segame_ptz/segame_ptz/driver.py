@@ -275,14 +275,15 @@ class PtzDriver:
                 command = STOP
             else:
                 centre = float(self.frame.to_camera(sched.psi0, self.cal.pan_range / 2))
-                angle = (self.cue.reference(now, sched.period) if self.cue else None) or sched.angle
+                cued = self.cue.reference(now, sched.period) if self.cue else None
+                angle = cued or sched.angle
 
                 def target(t: np.ndarray) -> np.ndarray:
                     return np.clip(self.frame.to_camera(angle(t), centre), 0.0, self.cal.pan_range)
 
                 decide_at = max(self._instant(now), read_at)
                 position = pan_deg + self.tracker.travel(read_at, decide_at)
-                command = self.tracker.choose(decide_at, position, target, self.control_period)
+                command = self.tracker.choose(decide_at, position, target, self.control_period, cued is not None)
             if (command != self._last_sent or resend) and not self._closing.is_set():
                 self._send(now, command)
             if command == self._last_sent and command != STOP:

@@ -508,11 +508,12 @@ class PanTracker:
             return np.ones(len(speeds), bool)
         return speeds <= speeds[fast].min()
 
-    def _samples(self, now: float, target: Callable[[np.ndarray], np.ndarray]) -> Samples:
+    def _samples(self, now: float, target: Callable[[np.ndarray], np.ndarray], every_level: bool = False) -> Samples:
         """Instants the plans are scored at, evenly spread over the horizon, and the schedule's turning points
         inside it: at the planned instant ("instant"), or as the extremes of windows (`_turn_window` either way)
         that end inside it ("extreme"). A sweep must reach its planned extremes, which a plain mean over the
-        horizon would trade for a little less lag elsewhere."""
+        horizon would trade for a little less lag elsewhere. `every_level`: the plans may use every calibrated
+        level (see choose)."""
         start = now + self.cal.latency
         even = start + np.linspace(0.0, self.horizon, self.samples)
         fine = start + np.arange(0.0, self.horizon, TURN_RESOLUTION)
@@ -521,7 +522,7 @@ class PanTracker:
         turns, signs = fine[1:-1][at_turn], slope[:-1][at_turn]
         # a camera whose slowest level is faster than the sweep pans and stops in turn (ONVIF's one speed): steady 0
         rate = abs(float(target(fine[1]) - target(fine[0]))) / TURN_RESOLUTION
-        usable = self.usable_levels(rate)
+        usable = np.ones(len(self.cal.speeds), bool) if every_level else self.usable_levels(rate)
         paced = rate >= min(self.cal.speeds)
         steady = float(slope[0]) if paced and not len(turns) else 0.0
         if self.turn_scoring == "instant":
@@ -548,12 +549,15 @@ class PanTracker:
                        steady, paced, bool(at_turn.any()), rate, usable)
 
     def choose(self, now: float, position: float, target: Callable[[np.ndarray], np.ndarray],
-               next_tick: float | None = None) -> tuple[int, int]:
+               next_tick: float | None = None, every_level: bool = False) -> tuple[int, int]:
         """Best command (direction, level index) for the next tick; target(t) gives schedule degrees. With
         `next_tick` [s] (the time to the next tick), `stop_at` is the instant before it at which the turn's Stop
-        is best sent while the command now is held, or None (see _timed_stop)."""
+        is best sent while the command now is held, or None (see _timed_stop). `every_level`: every calibrated
+        level may be used whatever the target's speed (a cue's drone: usable_levels keeps a sweep's turns off the
+        fast levels, and on a drone's slow bearing that left the axis one level, 1.5 deg/s on the RLC-823A, to
+        close an offset of several degrees: docs/tracker.md, Cue-to-track)."""
         self.stop_at = None
-        samples = self._samples(now, target)
+        samples = self._samples(now, target, every_level)
         current = (self.motion.direction, self.motion.level_index)
         v_current = self._velocity(current)
         held = HeldPlans.of([self.predict_held(now, position, cand) for cand in self.candidates])

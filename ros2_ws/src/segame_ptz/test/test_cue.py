@@ -77,6 +77,45 @@ def test_a_cue_ends_when_the_tracker_gives_its_track_to_another_camera():
     assert cue.reference(0.3, PERIOD) is None
 
 
+def test_a_cue_given_to_another_camera_ends_though_the_next_message_names_none():
+    """The tracker names the other camera, then no camera (the other one stopped seeing the track too) before this
+    driver ticks: the cue ends all the same. Live seed 7 (docs/tracker.md) had both cameras cue track 1 at once."""
+    cue = Cue("cam", CueConfig(mode=ON_CONFIRM))
+    cue.set_mount((0.0, 0.0, 4.0))
+    cue.offer(track(), 0.0)
+    assert cue.reference(0.0, PERIOD) is not None
+    cue.offer(track(stamp=0.1, camera="other"), 0.1)
+    cue.offer(track(stamp=0.2, camera=""), 0.2)
+    assert cue.reference(0.2, PERIOD) is None and "other" in cue.last_end
+    later = 0.2 + PERIOD
+    cue.offer(track(tid=2, stamp=later), later)  # the next cue starts clean: a message naming none holds it
+    cue.offer(track(tid=2, stamp=later + 0.1, camera=""), later + 0.1)
+    assert cue.reference(later + 0.1, PERIOD) is not None
+
+
+def test_a_cued_axis_closes_on_a_slow_drone_at_its_fast_levels():
+    """A drone hovering 10 deg beside the still axis when the cue starts: the sweep's rule (levels no faster than
+    1.25 times the target's speed) left a still target the slowest level (1.2 deg/s here, 8 s to close 10 deg); a
+    cue may use every level."""
+    axis = SimulatedAxis(start_deg=180.0)
+    frame = MountFrame(home_heading=math.pi, clockwise=True)
+    driver = PtzDriver(lambda: axis, calibrated(), frame, lambda level, msg: None)
+    driver.set_schedule(PanSchedule(0.0, math.radians(60.0), PERIOD, 0.0))
+    driver.cue = Cue("cam", CueConfig(mode=ON_CONFIRM))
+    driver.cue.set_mount((0.0, 0.0, 0.0))
+    drone = 4.0 * np.array([math.cos(math.radians(10.0)), math.sin(math.radians(10.0)), 0.0])
+    reached = math.inf
+    for k in range(int(8.0 * 20)):
+        t = k / 20.0
+        axis.advance(t)
+        if k % 2 == 0:
+            driver.cue.offer(CueTrack(1, t, drone, np.zeros(3), True, "cam"), t)
+        driver.tick(t)
+        if abs(wrap_angle(math.radians(10.0) - frame.to_map(axis.pan))) <= math.radians(1.0):
+            reached = min(reached, t)
+    assert reached <= 4.0, reached
+
+
 def test_a_cue_follows_its_track_while_one_camera_alone_sees_it():
     """Live (bench_tracker_live.py --cue): the cued camera's detector lost the drone while the camera turned, the
     3-D track became the other camera's ray, and the cue ended a second later, 14-63 % of it on the drone."""
