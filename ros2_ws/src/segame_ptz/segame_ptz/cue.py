@@ -44,6 +44,8 @@ class CueConfig:
     max_time: float = setting(15.0, "longest cue [s]", 0.5, 3600.0)
     track_timeout: float = setting(1.0, "a cue ends when its track goes unheard this long [s]", 0.1, 60.0)
     rest_time: float = setting(0.0, "least time between two cues [s]; 0 = one sweep period", 0.0, 3600.0)
+    velocity_time: float = setting(1.0, "the track's velocity is followed as decaying with this time constant [s] "
+                                   "(docs/tracker.md, Cue-to-track)", 0.05, 3600.0)
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -149,7 +151,8 @@ class Cue:
             if self.active is None:
                 return None
             track, mount = self.active, self.mount
-        return lambda t: bearing(track, mount, t)
+        velocity_time = self.cfg.velocity_time
+        return lambda t: bearing(track, mount, t, velocity_time)
 
     def _end(self, now: float, period: float, why: str) -> None:
         self._log(f"cue on track {self.active.track_id} ends after {now - self.started:.1f} s ({why}); back to "
@@ -160,9 +163,15 @@ class Cue:
         self.rest_until = now + (self.cfg.rest_time or period)
 
 
-def bearing(track: CueTrack, mount: np.ndarray, t) -> np.ndarray:
-    """Bearing [rad] from `mount` of the track's constant-velocity prediction at times `t`."""
+def bearing(track: CueTrack, mount: np.ndarray, t, velocity_time: float = math.inf) -> np.ndarray:
+    """Bearing [rad] from `mount` of the track's prediction at times `t`: its velocity decaying with the time
+    constant `velocity_time` T after the stamp (a first-order Gauss-Markov velocity, Singer's manoeuvre model:
+    the drone at p + v T (1 - exp(-dt / T)); T infinite is the constant-velocity prediction). The driver's planner
+    scores its commands over 3 s ahead; a constant velocity carried that far on the live bench's circle (its bearing
+    turning at 1.4 deg/s^2) led the drone by up to 6 deg at a turn, and the planner led it with the axis."""
     dt = np.asarray(t, dtype=float) - track.stamp
+    if math.isfinite(velocity_time):
+        dt = np.where(dt > 0.0, velocity_time * -np.expm1(-np.maximum(dt, 0.0) / velocity_time), dt)
     p = track.position[None, :] + np.atleast_1d(dt)[:, None] * track.velocity[None, :]
     return np.arctan2(p[:, 1] - mount[1], p[:, 0] - mount[0]).reshape(np.shape(dt))
 

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 from segame_common.pan_schedule import PanSchedule, wrap_angle
-from segame_ptz.cue import ON_CONFIRM, Cue, CueConfig, CueRay, CueTrack
+from segame_ptz.cue import ON_CONFIRM, Cue, CueConfig, CueRay, CueTrack, bearing
 from segame_ptz.driver import MountFrame, PtzDriver
 from segame_testing.rejoin import Rejoin
 from test_driver_core import SimulatedAxis, calibrated
@@ -31,7 +31,8 @@ def test_a_cue_starts_only_on_a_confirmed_track_naming_this_camera_and_ends_on_t
     cue.offer(track(position=(0.0, 10.0, 5.0), velocity=(-1.0, 0.0, 0.0)), 1.0)
     bearing = cue.reference(1.0, PERIOD)
     assert bearing is not None
-    assert bearing(np.array([0.0, 10.0])) == pytest.approx([math.pi / 2, 3 * math.pi / 4])
+    travel = CueConfig().velocity_time * -math.expm1(-10.0 / CueConfig().velocity_time)  # in 10 s from its stamp
+    assert bearing(np.array([0.0, 10.0])) == pytest.approx([math.pi / 2, math.atan2(10.0, -travel)])
     for t in np.arange(1.1, 6.0, 0.1):
         cue.offer(track(stamp=t), t)
         assert cue.reference(t, PERIOD) is not None
@@ -75,6 +76,22 @@ def test_a_cue_ends_when_the_tracker_gives_its_track_to_another_camera():
     assert cue.reference(0.2, PERIOD) is None and "other" in cue.last_end
     cue.offer(track(stamp=0.3), 0.3)  # the same track is not cued again
     assert cue.reference(0.3, PERIOD) is None
+
+
+def test_the_cue_follows_the_track_s_velocity_decaying_with_velocity_time():
+    """p + v T (1 - exp(-dt / T)) ahead of the stamp, p + v dt before it (a state the tracker predicted to now)."""
+    moving = track(stamp=2.0, position=(10.0, 0.0, 5.0), velocity=(0.0, 1.0, 0.0))
+    mount = np.zeros(3)
+    ahead = 1.0 - math.exp(-1.5)
+    assert bearing(moving, mount, np.array([0.0, 3.5]), 1.0) == pytest.approx(
+        [math.atan2(-2.0, 10.0), math.atan2(ahead, 10.0)])
+    assert bearing(moving, mount, np.array([3.5])) == pytest.approx([math.atan2(1.5, 10.0)])
+    cue = Cue("cam", CueConfig(mode=ON_CONFIRM, velocity_time=1.0))
+    cue.set_mount(mount)
+    cue.offer(moving, 2.0)
+    assert cue.reference(2.0, PERIOD)(np.array([3.5])) == pytest.approx([math.atan2(ahead, 10.0)])
+    with pytest.raises(ValueError, match="cue_velocity_time"):
+        CueConfig(velocity_time=0.0)
 
 
 def test_a_cue_given_to_another_camera_ends_though_the_next_message_names_none():
