@@ -1,6 +1,6 @@
 """Cue-to-track as processes: a ptz_driver with cue_mode on_confirm, against a fake RLC-823A, leaves its
 sweep to hold a confirmed track published on /segame/tracks, goes back to its schedule when the track
-is lost, and still stops the camera when it exits."""
+is lost or the tracker gives it to another camera, and still stops the camera when it exits."""
 
 from __future__ import annotations
 
@@ -38,11 +38,11 @@ def off_by_deg(a: float, b: float) -> float:
     return abs(math.degrees((a - b + math.pi) % (2 * math.pi) - math.pi))
 
 
-def tracks(track_id: int) -> FusedTrackArray:
+def tracks(track_id: int, camera: str = "cam1") -> FusedTrackArray:
     header = Header(stamp=time_from_seconds(time.time()), frame_id="map")
     track = FusedTrack(header=header, track_id=track_id, plan_id="plan-cue", kind=FusedTrack.KIND_FUSED,
                        confirmed=True, position=Point(x=DRONE[0], y=DRONE[1], z=DRONE[2]),
-                       covariance=list(np.eye(6).ravel() * 0.01), cameras=["cam1"], cue_camera="cam1")
+                       covariance=list(np.eye(6).ravel() * 0.01), cameras=["cam1"], cue_camera=camera)
     return FusedTrackArray(header=header, plan_id="plan-cue", tracks=[track])
 
 
@@ -56,21 +56,22 @@ def holds(aims: list[tuple[float, float]], seconds: float = HOLD_S) -> bool:
 
 
 class TrackFeed:
-    """Track 5 on /segame/tracks at 10 Hz from a thread of its own while inside `with`: the test's own waits (an
-    HTTP read of the fake's axis, a spin) on a loaded machine must not read to the driver as a lost track."""
+    """Track `track_id` naming `camera` on /segame/tracks at 10 Hz from a thread of its own while inside `with`: the
+    test's own waits (an HTTP read of the fake's axis, a spin) on a loaded machine must not read to the driver as a
+    lost track."""
 
-    def __init__(self, publisher) -> None:
-        self.publisher = publisher
+    def __init__(self, publisher, track_id: int = 5) -> None:
+        self.publisher, self.track_id, self.camera = publisher, track_id, "cam1"
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
     def _run(self) -> None:
         while not self._stop.wait(0.1):
-            self.publisher.publish(tracks(5))
+            self.publisher.publish(tracks(self.track_id, self.camera))
 
     def __enter__(self) -> TrackFeed:
         self._stop.clear()
-        self.publisher.publish(tracks(5))
+        self.publisher.publish(tracks(self.track_id, self.camera))
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()
         return self
@@ -88,7 +89,8 @@ def test_a_cued_driver_holds_the_track_then_rejoins_its_schedule_and_stops_on_ex
         schedule=PanSchedule(psi0=PSI0, half_sweep=HALF, period=PERIOD, epoch=Time(sec=int(epoch))))])
     ros.node.create_publisher(SensorMountArray, "/segame/plan/mounts", PLAN_QOS).publish(plan)
     params = {"camera_id": "cam1", "address": url, "credentials_file": str(creds), "home_heading": HOME,
-              "request_timeout": 2.0, "cue_mode": "on_confirm", "cue_max_time": 60.0, "cue_track_timeout": 1.0}
+              "request_timeout": 2.0, "cue_mode": "on_confirm", "cue_max_time": 60.0, "cue_track_timeout": 1.0,
+              "cue_rest_time": 1.0}
     path = tmp_path / "cam1.yaml"
     path.write_text(yaml.safe_dump({"ptz_driver": {"ros__parameters": params}}))
     driver = processes.start("segame_ptz", "ptz_driver", params_file=path)
@@ -126,6 +128,19 @@ def test_a_cued_driver_holds_the_track_then_rejoins_its_schedule_and_stops_on_ex
     with heard:
         ros.spin_until(lambda: False, timeout=2.0)
     assert driver.output.count("cue on track 5 for at most") == 1
+
+    # track 7, then named for another camera and at once for none (the tracker clearing a camera that stopped
+    # seeing it) before the driver ticks: the cue ends all the same while the track is still heard. Both states go in
+    # one message, read before the next tick as two messages between two ticks are (two messages alone leave it to
+    # the scheduler whether a tick falls between them)
+    handed = TrackFeed(pub, 7)
+    with handed:
+        driver.wait_for_output(r"cue on track 7 for at most", timeout=10)
+        handed.camera = ""
+        both = tracks(7, "cam2")
+        both.tracks.append(tracks(7, "").tracks[0])
+        pub.publish(both)
+        driver.wait_for_output(r"cue on track 7 ends after .* \(the tracker gave the cue to cam2", timeout=5)
 
     assert driver.stop() == 0
     ros.spin_until(lambda: False, timeout=1.5)  # past the coast after Stop (1.09 s)

@@ -549,15 +549,17 @@ class PanTracker:
                        steady, paced, bool(at_turn.any()), rate, usable)
 
     def choose(self, now: float, position: float, target: Callable[[np.ndarray], np.ndarray],
-               next_tick: float | None = None, every_level: bool = False) -> tuple[int, int]:
+               next_tick: float | None = None, cue: bool = False) -> tuple[int, int]:
         """Best command (direction, level index) for the next tick; target(t) gives schedule degrees. With
         `next_tick` [s] (the time to the next tick), `stop_at` is the instant before it at which the turn's Stop
-        is best sent while the command now is held, or None (see _timed_stop). `every_level`: every calibrated
-        level may be used whatever the target's speed (a cue's drone: usable_levels keeps a sweep's turns off the
-        fast levels, and on a drone's slow bearing that left the axis one level, 1.5 deg/s on the RLC-823A, to
-        close an offset of several degrees: docs/tracker.md, Cue-to-track)."""
+        is best sent while the command now is held, or None (see _timed_stop). `cue`: the target is a cue's drone,
+        not a sweep, so the sweep's two rules are off (docs/tracker.md, Cue-to-track): every calibrated level may be
+        used whatever the target's speed (usable_levels keeps a sweep's turns off the fast levels; on a drone's slow
+        bearing that left the axis one level, 1.5 deg/s on the RLC-823A, to close an offset of several degrees), and
+        a Stop is not barred while the axis pans the target's way (ahead of a drone no faster than the slowest
+        level, a Stop is the only way to let it catch up)."""
         self.stop_at = None
-        samples = self._samples(now, target, every_level)
+        samples = self._samples(now, target, cue)
         current = (self.motion.direction, self.motion.level_index)
         v_current = self._velocity(current)
         held = HeldPlans.of([self.predict_held(now, position, cand) for cand in self.candidates])
@@ -576,7 +578,7 @@ class PanTracker:
         # pays alike: else "reverse, then the same direction again during the coast" is a Stop that slows the axis
         # down for free, and between two levels that bracket the sweep's speed it hunts
         stops = np.array([self._reverses(v_current, v) for v in self._velocities])
-        no_stops = self.stops_for_turns_only and v_current != 0.0 and np.sign(v_current) == samples.steady
+        no_stops = self.stops_for_turns_only and not cue and v_current != 0.0 and np.sign(v_current) == samples.steady
         barred = np.zeros(len(self.candidates), bool)
         if no_stops:
             # panning the schedule's way with no turn ahead: a Stop would only slow the axis for the coast and

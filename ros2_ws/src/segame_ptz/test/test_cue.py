@@ -8,6 +8,7 @@ import pytest
 from segame_common.pan_schedule import PanSchedule, wrap_angle
 from segame_ptz.cue import ON_CONFIRM, Cue, CueConfig, CueRay, CueTrack, bearing
 from segame_ptz.driver import MountFrame, PtzDriver
+from segame_ptz.tracking import STOP, PanTracker
 from segame_testing.rejoin import Rejoin
 from test_driver_core import SimulatedAxis, calibrated
 
@@ -131,6 +132,23 @@ def test_a_cued_axis_closes_on_a_slow_drone_at_its_fast_levels():
         if abs(wrap_angle(math.radians(10.0) - frame.to_map(axis.pan))) <= math.radians(1.0):
             reached = min(reached, t)
     assert reached <= 4.0, reached
+
+
+def test_an_axis_ahead_of_a_slow_drone_stops_for_it_in_a_cue_not_on_a_sweep():
+    """The axis panning at its slowest level (1.2 deg/s) 6 deg ahead of a target moving its way at 1.5 deg/s: on a
+    sweep a Stop there is barred (levels pace a sweep: a Stop would only hunt), in a cue it is the only command that
+    lets the drone catch up (live, the axis ran 5-7 deg ahead of a drone at the turn of its circle for 3 s)."""
+    now, position = 5.0, 100.0
+
+    def target(t: np.ndarray) -> np.ndarray:
+        return position - 6.0 + 1.5 * (np.asarray(t) - now)
+
+    chosen = {}
+    for cue in (False, True):
+        planner = PanTracker(calibrated())
+        planner.sent(0.0, (1, 0))
+        chosen[cue] = planner.choose(now, position, target, 0.05, cue=cue)
+    assert chosen == {False: (1, 0), True: STOP}
 
 
 def test_a_cue_follows_its_track_while_one_camera_alone_sees_it():
