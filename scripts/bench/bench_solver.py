@@ -14,7 +14,8 @@
 4. With --held-out: every held-out Table I site (montecarlo.scenario.HELD_OUT_SEEDS, seeds 93001-93020; or with
    --held-out-set tuning the seeds the occluded solve was tuned on, TUNING_SEEDS 9001-9020) solved with occlusion
    on and off, side by side: CPU time of this process beside wall time (the machine is shared: give the load
-   average printed with it), status, rounds, the ratio; and the floors of issue 39 (every occluded solve <= 30 s,
+   average printed with it), status, rounds, P_d and exploitability (0 where the robust placement is returned with the
+   global attacker's path against it), the ratio; and the floors of issue 39 (every occluded solve <= 30 s,
    median <= 10 s, within 3x of the unoccluded one). --held-out-offset / --held-out-sites split the set between
    two runs (one per core).
 6. With --cli K: the installed `segame` as a user runs it, K times each, one process per run: `segame --help`, a
@@ -213,13 +214,14 @@ def held_out(args) -> None:
             wall, cpu, sol = timed(site, SolverOptions(seed=0, occlusion=on))
             runs[on].append((wall, cpu))
             r = sol.robust
+            exploitability = "-" if sol.exploitability is None else f"{sol.exploitability:.4f}"
             robust = "" if r is None else (f" robust P_d {r.start_detection_probability:.4f} -> "
                                            f"{r.detection_probability:.4f} in {r.rounds} rounds "
                                            f"{r.seconds:.1f} s (per round {' '.join(f'{v:.4f}' for v in r.levels)}; "
                                            f"{r.stop})")
             line.append(f"{'on ' if on else 'off'} CPU {cpu:5.1f} s wall {wall:6.1f} s {sol.status:<11} "
                         f"{sol.rounds:3d} rounds {sol.reinitializations} restarts P_d {sol.detection_probability:.4f}"
-                        f" global attacker {sol.timings['global']:.1f} s{robust}")
+                        f" exploitability {exploitability} global attacker {sol.timings['global']:.1f} s{robust}")
         ratio = runs[True][-1][1] / runs[False][-1][1]
         print(f"  site {name}: " + " | ".join(line) + f" | CPU on/off {ratio:.1f}x", flush=True)
     print(f"  load average after {' '.join(open('/proc/loadavg').read().split()[:3])}")
