@@ -11,7 +11,7 @@
    solved with occlusion on and off from `--occlusion-seeds` seeds: wall times, the time per round of
    the alternation, and the cost of an IPOPT iteration of each NLP (the defender's first round, which
    adds the perimeter scan, left out).
-4. With --held-out: every held-out Table I site (montecarlo.scenario.HELD_OUT_SEEDS, seeds 93001-93020; or with
+4. With --held-out: every held-out Table I site (montecarlo.scenario.HELD_OUT_SEEDS, seeds 95001-95020; or with
    --held-out-set tuning the seeds the occluded solve was tuned on, TUNING_SEEDS 9001-9020) solved with occlusion
    on and off, side by side: CPU time of this process beside wall time (the machine is shared: give the load
    average printed with it), status, rounds, P_d and exploitability (0 where the robust placement is returned with the

@@ -66,9 +66,9 @@ class ScenarioRanges:
 # --held-out, scripts/bench/check_global_attacker.py --held-out). Keep them out of everything else, or they stop
 # being held out. TUNING_SEEDS were the held-out set before the occluded solve was tuned on them (issue 39);
 # SPENT_SEEDS were held-out sets after them, each run and read, so no longer unseen (docs/benchmarks.md).
-HELD_OUT_SEEDS = range(93001, 93021)
+HELD_OUT_SEEDS = range(95001, 95021)
 SPENT_SEEDS = (*range(39001, 39021), *range(59001, 59021), *range(83001, 83021), *range(85001, 85021),
-               *range(87001, 87021), *range(89001, 89021), *range(91001, 91021))
+               *range(87001, 87021), *range(89001, 89021), *range(91001, 91021), *range(93001, 93021))
 TUNING_SEEDS = range(9001, 9021)
 
 
