@@ -10,7 +10,10 @@ the first start of Alg. 1 (no restart, no descent) of each seed's site and print
 line per round of that start: J_A, J_D, both residuals and the mount that moved furthest (its building, arc length
 along the perimeter before and after, and the building's vertex arc lengths), which shows where an alternation
 cycles. --schedules runs the whole trial as the study does, with the chosen sweeps' placements (their P_d printed);
---round-budget N sets the trial's round budget (StudyConfig.round_budget) where the tree has one.
+--round-budget N sets the trial's round budget (StudyConfig.round_budget) where the tree has one. --robust-starts
+runs the whole trial as --schedules does, then the robust placement with chosen sweeps (the study's rounds and settle
+gap) from the greedy coverage and the evenly spaced placements too (their mounts with the site's sweeps projected
+onto the schedule limits, the global attacker's path against each): the P_d of each, and of the best of the three.
 """
 
 from __future__ import annotations
@@ -52,6 +55,30 @@ class TracingSolver(GameSolver):
         return played
 
 
+def robust_from(site, config: StudyConfig, seed: int) -> dict[str, float]:
+    """P_d of the global attacker against the robust placement with chosen sweeps started from each baseline."""
+    from segame_planner.model import detection_probability
+    from segame_planner.montecarlo.baselines import evenly_spaced_placement, greedy_coverage_placement
+    from segame_planner.robust import robust_placement
+    from segame_planner.schedules import initial_schedules
+    from segame_planner.site import ScheduleRules
+
+    joint = replace(site, schedules=ScheduleRules(optimise=True))
+    options = replace(config.options(seed), robust_rounds=0, unconverged_robust_rounds=0, round_budget=0)
+    solver = GameSolver(joint, options)
+    out = {}
+    for name, mounts in (("greedy", greedy_coverage_placement(site)), ("even", evenly_spaced_placement(site))):
+        start = initial_schedules(joint, mounts)
+        g = solver.global_attacker(start)
+        if not g.success:
+            out[name] = float("nan")
+            continue
+        r = robust_placement(solver, start, g.solution, g.solution, config.schedule_robust_rounds,
+                             settled=config.schedule_robust_settled)
+        out[name] = max(r.detection_probability, detection_probability(g.hazard))
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", default="0-7")
@@ -59,11 +86,14 @@ def main() -> None:
     ap.add_argument("--trace", action="store_true", help="with --first-start: one line per round")
     ap.add_argument("--schedules", action="store_true",
                     help="the whole trial, the chosen sweeps' placements too (the study's defaults)")
+    ap.add_argument("--robust-starts", action="store_true",
+                    help="as --schedules, and the robust placement from the greedy and evenly spaced placements too")
     ap.add_argument("--round-budget", type=int, help="the trial's round budget (default: the study's), where the "
                                                      "tree has one")
     args = ap.parse_args()
     fields = StudyConfig.__dataclass_fields__
-    settings = {"schedule_rounds": 0} if "schedule_rounds" in fields and not args.schedules else {}
+    whole = args.schedules or args.robust_starts
+    settings = {"schedule_rounds": 0} if "schedule_rounds" in fields and not whole else {}
     if args.round_budget is not None and "round_budget" in fields:
         settings["round_budget"] = args.round_budget
     config = StudyConfig(**settings)
@@ -81,6 +111,10 @@ def main() -> None:
                    **{k: round(record[k], 4) for k in ("pd_global_vs_d0", "pd_global_vs_dstar",
                                                         "pd_global_vs_dstar_schedules", "pd_global_vs_robust_schedules")
                       if k in record}}
+            if args.robust_starts:
+                starts = robust_from(scenario(seed, config.ranges), config, seed)
+                out.update({f"robust_from_{k}": round(v, 4) for k, v in starts.items()})
+                out["robust_best"] = round(max(record["pd_global_vs_robust_schedules"], *starts.values()), 4)
         print(json.dumps({"seed": seed, "cpu_seconds": round(time.process_time() - t0, 2), **out}), flush=True)
     print(f"load after {Path('/proc/loadavg').read_text().split()[:3]}")
 
