@@ -284,12 +284,17 @@ def nonnegative_least_squares(C: np.ndarray, d: np.ndarray, max_iterations: int)
 
 
 def _least_squares(A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """argmin |A x - b|_2 through a QR factorisation, or the SVD when the columns are (nearly) dependent."""
+    """argmin |A x - b|_2 through a QR factorisation, or the SVD when the columns are (nearly) dependent.
+
+    R is triangular: back substitution, O(n^2), where a general solve factorises it again in O(n^3) (with
+    OpenBLAS's threads, 42 ms of CPU a call on a loaded 2-core machine for n = 115, docs/montecarlo.md)."""
     if A.shape[0] >= A.shape[1]:
         Q, R = np.linalg.qr(A)
         diagonal = np.abs(np.diag(R))
         if diagonal.min() > 1e-10 * max(diagonal.max(), 1e-300):
-            return np.linalg.solve(R, Q.T @ b)
+            from scipy.linalg import solve_triangular
+
+            return solve_triangular(R, Q.T @ b)
     return np.linalg.lstsq(A, b, rcond=None)[0]
 
 
