@@ -37,6 +37,7 @@ RUNS = [
                              "--schedule-rounds", "1", "--schedule-robust-rounds", "1"], "EXTRAPOLATED from their CPU"),
     ("bench_exploitability.py", ["--robust-rounds", "1"], "robust d_r"),
     ("bench_trial_cost.py", ["--seeds", "1", "--first-start"], '"status": '),
+    ("bench_trial_cost.py", ["--seeds", "12", "--robust-starts"], '"robust_best": '),
     ("make_kilometre_site.py", ["--out", "{tmp}/km.yaml"], "wrote"),
     ("bench_schedules.py", ["--sites", "airfield", "--max-rounds", "1", "--restarts", "0", "--robust-rounds", "0"],
      "| airfield | optimised |"),
