@@ -13,7 +13,7 @@ import queue
 import sys
 import threading
 import uuid
-from concurrent.futures import Future, InvalidStateError
+from concurrent.futures import Future
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -112,8 +112,9 @@ def _declare_checked(node: PlannerNode, name: str, default, descriptor: Paramete
 
 
 class PlannerNode(Node):
-    def __init__(self) -> None:
-        super().__init__("planner")
+    def __init__(self, **node_options) -> None:
+        """`node_options` go to rclpy's Node (a test's own `context`)."""
+        super().__init__("planner", **node_options)
         self._config_errors: list[str] = []
         default_site = ""
         try:
@@ -136,6 +137,9 @@ class PlannerNode(Node):
         self._progress: queue.Queue = queue.Queue()
         self._pending: Future | None = None
         self._cancel_current = lambda: None  # stops the running solve
+        # one solve request is answered once: a supersede (executor) and a solve's end (its thread) settle the
+        # same future, and two solve requests (the services' group is reentrant) start one solve after the other
+        self._solve_lock = threading.RLock()
         self._state, self._state_text = "idle", ""
         self._plan: tuple[GameSolution, str, float] | None = None
         self._solver: GameSolver | MissionGame | None = None
@@ -219,32 +223,36 @@ class PlannerNode(Node):
         self.get_logger().info(f"solving site {site.name!r} from {site_file} (initializer {options.initializer})")
 
         cancelled = threading.Event()
+        built: list[GameSolver | MissionGame] = []  # this solve's solver, once built
+
+        def cancel() -> None:
+            cancelled.set()
+            for solver in built:
+                solver.cancelled = True
 
         def work():
             solver = game_solver(site, options)
-            self._cancel_current = lambda: (cancelled.set(), setattr(solver, "cancelled", True))
-            if cancelled.is_set():
+            built.append(solver)
+            if cancelled.is_set():  # cancelled while it was built: cancel() did not see it
                 solver.cancelled = True
             sol = solver.solve(self._progress.put)
             return solver, sol
 
-        self._cancel_current = cancelled.set  # until the solver exists
-        self._pending = future
+        with self._solve_lock:
+            self._cancel_current, self._pending = cancel, future
         self._in_solver_thread(work, future)
         return future
 
     def _supersede(self) -> None:
         """Stop the running solve (it returns at its next round) and answer its request: superseded, no plan."""
-        pending, cancel = self._pending, self._cancel_current
-        if pending is None or pending.done():
-            return
-        cancel()
         message = "superseded by a newer solve request; its plan is not published"
-        self.get_logger().warning(f"solve {message}")
-        try:
+        with self._solve_lock:
+            pending, cancel = self._pending, self._cancel_current
+            if pending is None or pending.done():
+                return
+            cancel()
             pending.set_result((False, message, None))
-        except InvalidStateError:
-            pass  # it finished meanwhile
+        self.get_logger().warning(f"solve {message}")
 
     def _in_solver_thread(self, work, outer: Future) -> None:
         """Run `work` off the executor on a daemon thread: a stop (SIGINT/SIGTERM) does not wait for IPOPT."""
@@ -260,8 +268,13 @@ class PlannerNode(Node):
         threading.Thread(target=target, name=SOLVER_THREAD, daemon=True).start()
 
     def _finish(self, inner: Future, outer: Future) -> None:
-        if outer.done():  # superseded: a newer solve runs, this one's outcome is dropped
-            return
+        with self._solve_lock:  # a supersede cannot answer `outer` while its plan is published
+            if outer.done():  # superseded: a newer solve runs, this one's outcome is dropped
+                return
+            outer.set_result(self._outcome(inner))
+
+    def _outcome(self, inner: Future) -> tuple[bool, str, GameSolution | None]:
+        """(success, message, solution) of a finished solve; its plan published when it has one."""
         try:
             solver, sol = inner.result()
         except Exception as exc:  # noqa: BLE001 - a solver crash must not take the node down
@@ -272,14 +285,12 @@ class PlannerNode(Node):
                 message = f"solver error: {type(exc).__name__}: {exc}"
             self.get_logger().error(message)
             self._set_state("failed", message)
-            outer.set_result((False, message, None))
-            return
+            return False, message, None
         if sol.status == SOLVER_FAILED:
             message = f"solve failed ({sol.status_text}); previous plan kept"
             self.get_logger().error(message)
             self._set_state("failed", message)
-            outer.set_result((False, message, sol))
-            return
+            return False, message, sol
         if self.get_parameter("publish_placement").value == "robust":
             if sol.robust is None:
                 self.get_logger().warning("publish_placement is robust but solver.robust_rounds is 0: "
@@ -293,7 +304,7 @@ class PlannerNode(Node):
             f"global attacker P_d = {'n/a' if g is None else f'{g:.4f}'}, {sol.rounds} rounds, "
             f"{sol.solve_seconds:.2f} s")
         self._set_state("ready", f"plan {plan_id}: {sol.status}, P_d = {sol.detection_probability:.4f}")
-        outer.set_result((True, f"plan {plan_id}: {sol.status_text}", sol))
+        return True, f"plan {plan_id}: {sol.status_text}", sol
 
     def _publish_plan(self, sol: GameSolution, solver: GameSolver | MissionGame) -> str:
         """Record the plan (and the solver that evaluates against it) as current, then publish it: a client
@@ -325,9 +336,9 @@ class PlannerNode(Node):
 
     # ---------------------------------------------------------------- services
     def _on_solve(self, request: SolveSite.Request, response: SolveSite.Response) -> SolveSite.Response:
-        self._supersede()
-        site_file = request.site_file or self._site_file()
-        future = self._start_solve(site_file, request.options_yaml or None)
+        with self._solve_lock:  # two requests at once: the second supersedes the first, not both a third
+            self._supersede()
+            future = self._start_solve(request.site_file or self._site_file(), request.options_yaml or None)
         ok, message, sol = future.result()
         response.success = bool(ok)
         response.message = message
