@@ -76,7 +76,7 @@ RUNS = [
                               "--sim-camera", "320", "180", "30", "--out", "{tmp}/logs"], "record_proposals:"),
     ("diagnose_cues.py", ["--quick", "--only", "as shipped"], "as shipped"),
     ("diagnose_clutter_model.py", ["--seconds", "1.5", "--every", "1"], "== crossing at 0.05 m/s:"),
-    ("bench_clutter_model.py", ["--quick", "--model", "none"], "both sources"),
+    ("bench_clutter_model.py", ["--quick", "--model", "none", "--stages"], "by the first stage that lost the drone"),
     ("diagnose_association.py", ["--quick"], "frames where the drone >= 4 px has a proposal"),
     ("audit_bad_inputs.py", ["--only", "detect", "--log-dir", "{tmp}/audit"], "| detect --pan-log /dev/zero | yes"),
     ("check_sim_clock.py", ["--seconds", "2", "--load", "0", "--size", "160x90"], "Odometry, loaded against idle"),

@@ -3,7 +3,8 @@
 `replay` runs one log through a fresh tracker (hand-set cues, or a clutter model) and returns its sightings
 and, when asked, every scored track's features with its label: whether the blob that extended the track at
 that frame is the drone's (in view, centroid within max(3 px, span) of the truth, as scoring.py matches).
-`evaluate` sums the floors' figures over logs.
+`evaluate` sums the floors' figures over logs; `stage_losses` names, for each frame where the drone is >= 4 px,
+the first stage of the chain that lost it.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import numpy as np
 from .clutter_model import ClutterModel
 from .detector import Detector, DetectorConfig
 from .proposal_log import ProposalLog
-from .scoring import MATCH_PX, Score, score
+from .scoring import MATCH_PX, MIN_SPAN, Score, score
 from .tracks import TrackerConfig
 
 
@@ -153,3 +154,55 @@ def evaluate(logs: list[ProposalLog], config: TrackerConfig | None = None,
     for log in logs:
         totals.add(score(log.truth, replay(log, config, model).sightings), log.about.get("kind") == "clutter")
     return totals
+
+
+# the stages a frame's drone can be lost at, in the chain's order (stage_losses)
+STAGES = ("reported", "no proposal, in view since the view began", "no proposal", "proposal in no track",
+          "track not confirmed (M of N)", "confirmed, score under the acquire rule",
+          "acquired, score under keep", "a shape gate (hand-set cues)")
+
+
+def in_view_since_start(log: ProposalLog) -> np.ndarray:
+    """(frames,) bool: the drone has been in view in every frame since the log's first (the background's first
+    frame, which holds it): it is in the model from the start, and only what it does after can differ."""
+    in_view = np.asarray(log.truth.in_view, bool)
+    return np.cumprod(in_view).astype(bool) if len(in_view) else in_view
+
+
+def stage_losses(log: ProposalLog, config: TrackerConfig | None = None,
+                 model: ClutterModel | None = None) -> dict[str, int]:
+    """Every frame of `log` where the drone spans >= MIN_SPAN px in view, by the first stage of the chain that lost
+    it (STAGES): no proposal on it (apart: those where it has been in view since the log's first frame), a
+    proposal that extended no track (a birth, the gate, the size test, another track took it), the track it
+    extended not confirmed, confirmed and not reported by the score's rule (the clutter model's probability, or
+    the hand-set cues), or reported; a frame's track on the drone is the first scored track whose measurement lies
+    on it."""
+    detector = Detector(log.geometry, DetectorConfig(tracker=config or TrackerConfig()), model)
+    detector.tracker.collect = True
+    since_start = in_view_since_start(log)
+    out = dict.fromkeys(STAGES, 0)
+    for t, yaw, proposals in log.frames():
+        k = truth_index(log, t)
+        eligible = bool(log.truth.in_view[k]) and log.truth.span[k] >= MIN_SPAN
+        if not math.isfinite(yaw):
+            out["no proposal"] += eligible
+            continue
+        sightings = detector.track(t, yaw, proposals)
+        if not eligible:
+            continue
+        out[_lost_at(detector, log, k, t, proposals, sightings, bool(since_start[k]))] += 1
+    return out
+
+
+def _lost_at(detector: Detector, log: ProposalLog, k: int, t: float, proposals: list, sightings: list,
+             since_start: bool) -> str:
+    if any(on_drone(log, k, t, s.u, s.v) for s in sightings):
+        return "reported"
+    if not any(on_drone(log, k, t, p.u, p.v) for p in proposals):
+        return "no proposal, in view since the view began" if since_start else "no proposal"
+    mine = [tr for tr, m, _ in detector.tracker.features if on_drone(log, k, t, m.proposal.u, m.proposal.v)]
+    if not mine:
+        return "proposal in no track"
+    reason = detector.tracker.unreported_reason(mine[0])
+    return {"confirm": "track not confirmed (M of N)", "hold": "confirmed, score under the acquire rule",
+            "score": "acquired, score under keep", "shape": "a shape gate (hand-set cues)"}[reason]

@@ -4,6 +4,7 @@ one line naming it, the shipped model is the one its card describes, and the tra
 import json
 import math
 import statistics
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,7 @@ from segame_detector.background import Proposal
 from segame_detector.clutter_model import CAP, DEFAULT_MODEL, FEATURES, ClutterModel, ModelFile, load_clutter_model
 from segame_detector.clutter_train import FEATURE_SETS, candidates, export, fit_weighted, without
 from segame_detector.proposal_log import read_log
-from segame_detector.replay import replay
+from segame_detector.replay import replay, stage_losses
 from segame_detector.scoring import score
 from segame_detector.tracks import BLOB_RIM, Measurement, Tracker, TrackerConfig, _std
 
@@ -147,6 +148,22 @@ def test_the_shipped_model_reports_a_recorded_scenegen_train_drone_that_the_hand
     shipped = score(log.truth, replay(log, TrackerConfig(), load_clutter_model(DEFAULT_MODEL)).sightings)
     assert shipped.first_sighted == shipped.encounters == 1
     assert shipped.recalled_frames >= 0.25 * shipped.eligible_frames and shipped.false_tracks == 0
+
+
+def test_the_stage_table_names_one_stage_for_each_frame_of_the_drone_and_reported_ones_are_recalls():
+    # replay.stage_losses (bench_clutter_model.py --stages): every frame >= 4 px in exactly one stage, its
+    # "reported" the frames scoring recalls; the hand-set cues stop this drone after its track (the flapping cue's
+    # hold), and a log without its proposals loses it at the proposal stage
+    log = read_log(SCENEGEN_TRAIN_DRONE)
+    for model in (None, load_clutter_model(DEFAULT_MODEL)):
+        counts = stage_losses(log, TrackerConfig(), model)
+        s = score(log.truth, replay(log, TrackerConfig(), model).sightings)
+        assert sum(counts.values()) == s.eligible_frames and counts["reported"] == s.recalled_frames, counts
+    hand_set = stage_losses(log, TrackerConfig())
+    assert hand_set["reported"] == 0 and hand_set["confirmed, score under the acquire rule"] > 0, hand_set
+    bare = replace(log, proposals=[[] for _ in log.proposals])
+    counts = stage_losses(bare, TrackerConfig())
+    assert counts["no proposal"] + counts["no proposal, in view since the view began"] == s.eligible_frames, counts
 
 
 def test_the_tracker_defaults_are_the_shipped_models_reporting_rule():
