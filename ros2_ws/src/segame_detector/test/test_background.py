@@ -297,3 +297,53 @@ def test_a_held_target_is_not_learnt_and_leaves_no_ghost_where_it_was():
     assert first_frame_lost(np.array([[400.0, 96.0, 411.0, 103.0]]))[0] == free
     lost, ghost = first_frame_lost(box, moved_at=free - 10)
     assert lost is None and not ghost
+
+
+def frames_proposed(config: BackgroundConfig, frames: int = 80, held: np.ndarray | None = None) -> list[int]:
+    """A still view whose first frame already holds the 7x4 px target at (520, 100) (a cued camera's new view, the
+    target hovering in it): the frames it is proposed in."""
+    model = PanningBackground(config)
+    proposed = []
+    for n in range(frames):
+        if near(model.apply(scene(300, drone=(520, 100)), None if n == 0 else IDENTITY, held=held), 520, 100):
+            proposed.append(n)
+    return proposed
+
+
+def test_a_target_in_view_from_the_first_frame_is_proposed_until_it_is_learnt_some_seconds_later():
+    # the model starts from the frame with its small objects removed (seed_element), so the target is foreground
+    # from the first frame judged (the one after the warm-up) and learnt away at alpha_seeded (about 3 s at 15 fps:
+    # a window of a building does not stay foreground); from the frame itself it is background from the start
+    proposed = frames_proposed(CONFIG)
+    assert proposed[:1] == [CONFIG.warmup] and proposed == list(range(proposed[0], proposed[-1] + 1)), proposed
+    assert 30 <= len(proposed) <= 60, proposed
+    assert frames_proposed(replace(CONFIG, seed_element=0)) == []
+    # the seeded pixels' variance does not learn the target's residual: it would raise the threshold past the target
+    # within a second, long before its mean is learnt
+    assert len(frames_proposed(replace(CONFIG, alpha_seeded=0.0))) == 80 - CONFIG.warmup
+
+
+def test_a_held_target_in_view_from_the_first_frame_stays_proposed():
+    # once reported (the detector's held box) the seeded target is not learnt at alpha_seeded either
+    box = np.array([[515.0, 96.0, 526.0, 103.0]])
+    assert frames_proposed(CONFIG, frames=120, held=box) == list(range(CONFIG.warmup, 120))
+
+
+def test_a_target_the_pan_reveals_where_it_hovers_is_proposed_once_judged():
+    # a target still in the world, on the sky the pan brings into view from the right: the strip's model starts from
+    # the spatial model of the strip, so the target is proposed once its pixels are judged; from the frame itself
+    # the strip's model holds it and it never is
+    pan = Warp(homography=np.array([[1.0, 0.0, -PAN_STEP], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]))
+
+    def proposed(config: BackgroundConfig) -> list[int]:
+        model = PanningBackground(config)
+        out = []
+        for k in range(20):  # the target at world column 360: in view (column < 316) from frame 9 on
+            view = panned_sky(k, drone=360.0 - k * PAN_STEP if 360 - k * PAN_STEP < 316 else None)
+            found = near(model.apply(view, None if k == 0 else pan), 360.0 - k * PAN_STEP, 49.5)
+            out += [k] if found else []
+        return out
+
+    got = proposed(CONFIG)
+    assert got and got[0] <= 9 + CONFIG.warmup and got == list(range(got[0], 20)), got
+    assert proposed(replace(CONFIG, seed_element=0)) == []
