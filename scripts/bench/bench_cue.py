@@ -51,6 +51,7 @@ from segame_tracker.tracker import FUSED, FusedTracker, Sighting, TrackState
 HFOV = math.radians(87.0)  # --hfov
 VFOV = math.radians(49.0)
 RATE = 20.0  # [Hz] the driver's control loop
+EARLY = 1.5  # [s] --live: the frames outside the central third in each cue's first EARLY s are counted apart
 HELD = 2.0  # [s]
 
 
@@ -247,18 +248,21 @@ def live_driver(clock: Clock, camera: str, args: argparse.Namespace) -> tuple[Pt
     frame = MountFrame(home_heading=wrap_angle(psi0 + math.pi), clockwise=True)
     driver = PtzDriver(lambda: AxisCamera(model, cal.counts_per_degree), cal, frame, lambda level, msg: None)
     driver.set_schedule(PanSchedule(psi0, math.radians(10.0), 20.0, 0.37 * 20.0 * (camera == "cam_east")))
-    driver.cue = Cue(camera, CueConfig(mode=ON_CONFIRM))
+    starts = {k: v for k, v in (("start_wait", args.start_wait), ("start_within", args.start_within)) if v is not None}
+    driver.cue = Cue(camera, CueConfig(mode=ON_CONFIRM, **starts))
     driver.cue.set_mount(LIVE_MOUNTS[camera])
     return driver, model, frame
 
 
 class LiveScore:
-    """Per camera, every sim frame of its cues: the drone's true bearing, the bearing the cue follows, the pan."""
+    """Per camera, every sim frame of its cues: the drone's true bearing, the bearing the cue follows, the pan, the
+    time since the cue started; each cue's wait for the axis before it started (`cue_start_wait`)."""
 
     def __init__(self) -> None:
         self.frames: dict[str, list[tuple[float, float, float]]] = {c: [] for c in LIVE_MOUNTS}
         self.cues: dict[str, list[tuple[float, float, str]]] = {c: [] for c in LIVE_MOUNTS}
         self.both = 0.0  # [s] both cameras cueing one track at once
+        self.waits: list[float] = []  # [s]
 
     def lines(self, half: float) -> list[str]:
         out, inside, total = [], 0, 0
@@ -270,15 +274,18 @@ class LiveScore:
             off, behind = np.abs(wrap_angle(f[:, 0] - f[:, 2])), np.abs(wrap_angle(f[:, 1] - f[:, 2]))
             ref_off = np.abs(wrap_angle(f[:, 0] - f[:, 1]))
             outside = off > half
+            early = outside & (f[:, 3] < EARLY)
             inside, total = inside + int(np.sum(~outside)), total + len(f)
             cues = ", ".join(f"{b - a:.1f} s ({why})" for a, b, why in self.cues[camera])
             out.append(f"  {camera}: cues {cues}; {np.sum(~outside)} of {len(f)} frames in the central third; "
                        f"outside it: the camera off the cue's bearing by more than +-{math.degrees(half):.1f} deg in "
                        f"{np.sum(outside & (behind > half))}, the cue's bearing off the drone in "
                        f"{np.sum(outside & (ref_off > half))}; median |pan - cue| {math.degrees(np.median(behind)):.1f}"
-                       f" deg, |cue - drone| {math.degrees(np.median(ref_off)):.1f} deg")
+                       f" deg, |cue - drone| {math.degrees(np.median(ref_off)):.1f} deg; {np.sum(early)} outside it "
+                       f"in the cues' first {EARLY:g} s")
         out.append(f"  all cues: {inside} of {total} frames in the central third, "
-                   f"{100 * inside / max(total, 1):.1f} %; both cameras cueing one track {self.both:.1f} s")
+                   f"{100 * inside / max(total, 1):.1f} %; both cameras cueing one track {self.both:.1f} s; "
+                   f"waits before the cues' starts " + (", ".join(f"{w:.1f}" for w in self.waits) or "none") + " s")
         return out
 
 
@@ -314,11 +321,13 @@ def run_live(args: argparse.Namespace, seed: int) -> LiveScore:
             driver.tick(t)
             cue = driver.cue
             if cue.active is not None:
-                started[camera] = t if started[camera] is None else started[camera]
+                if started[camera] is None:
+                    started[camera] = t
+                    score.waits.append(cue.started - cue.pending_since)
                 if k % 2 == 0:  # the sim's frames: 10 a second
                     d = drone - LIVE_MOUNTS[camera]
                     score.frames[camera].append((math.atan2(d[1], d[0]), float(bearing(cue.active, cue.mount, t)),
-                                                 frame.to_map(model.pan_degrees())))
+                                                 frame.to_map(model.pan_degrees()), t - cue.started))
             elif started[camera] is not None:
                 score.cues[camera].append((started[camera], t, cue.last_end))
                 started[camera] = None
@@ -410,6 +419,8 @@ def main() -> None:
     ap.add_argument("--radius", type=float, default=0.6, help="[m] --live: the drone's circle")
     ap.add_argument("--circle-period", type=float, default=16.0, help="[s] --live")
     ap.add_argument("--crossing", type=float, default=0.0, help="[m/s] --live: a straight crossing instead")
+    ap.add_argument("--start-wait", type=float, default=None, help="[s] --live: the drivers' cue_start_wait")
+    ap.add_argument("--start-within", type=float, default=None, help="[deg] --live: the drivers' cue_start_within")
     args = ap.parse_args()
     global HFOV, VFOV
     hfov = args.hfov if args.hfov is not None else 30.0 if args.live else 87.0

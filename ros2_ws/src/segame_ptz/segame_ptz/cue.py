@@ -27,6 +27,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from segame_common.pan_schedule import wrap_angle
 from segame_common.settings import check_settings, setting
 
 OFF = "off"
@@ -46,6 +47,9 @@ class CueConfig:
     rest_time: float = setting(0.0, "least time between two cues [s]; 0 = one sweep period", 0.0, 3600.0)
     velocity_time: float = setting(1.0, "the track's velocity is followed as decaying with this time constant [s] "
                                    "(docs/tracker.md, Cue-to-track)", 0.05, 3600.0)
+    start_wait: float = setting(3.0, "longest wait for the axis to pan the drone's way before a cue starts [s]; "
+                                "0 = at once (docs/tracker.md, Cue-to-track)", 0.0, 3600.0)
+    start_within: float = setting(3.0, "a cue starts at once with the drone this close to the pan [deg]", 0.0, 180.0)
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -85,6 +89,9 @@ class Cue:
         self.cfg = config
         self.mount: np.ndarray | None = None
         self.active: CueTrack | None = None
+        # a track this camera may cue, waiting for the axis to pan its way (`start_wait`), since `pending_since`
+        self.pending: CueTrack | None = None
+        self.pending_since = self.pending_heard = -math.inf
         self.last_fused: CueTrack | None = None  # the cued track's newest 3-D state: a ray's range and motion
         self.started = self.last_heard = -math.inf
         self.rest_until = -math.inf
@@ -123,23 +130,53 @@ class Cue:
             return
         if ray is not None:
             return  # a ray (range unknown) only carries on a cue
+        if self.pending is not None and track.track_id == self.pending.track_id:
+            if track.cue_camera not in ("", self.camera_id):
+                self.pending = None  # the tracker named another camera while this one waited
+            else:
+                self.pending, self.pending_heard = track, now
         if (self.cfg.mode == ON_CONFIRM and self.active is None and self.mount is not None and track.confirmed
                 and track.cue_camera == self.camera_id and track.track_id not in self.cued
                 and now >= self.rest_until):
-            self.active, self.started, self.last_heard = track, now, now
-            self.last_fused = track
-            self.cued.add(track.track_id)
-            self.count += 1
-            self._log(f"cue on track {track.track_id} for at most {self.cfg.max_time:.1f} s")
+            if self.pending is None or self.pending.track_id != track.track_id:
+                self.pending_since = now
+            self.pending, self.pending_heard = track, now
+
+    def _start(self, now: float, axis: tuple[float, float] | None) -> None:
+        """Start the pending cue if the axis's own motion does not carry it away from the drone (`axis`: its map
+        angle [rad] and rate [rad/s]; None: unknown, start at once), the drone is within `start_within` of the pan,
+        or it has waited `start_wait`. Reversing a sweep costs the latency and the coast at the sweep's speed (1.09 s
+        on the RLC-823A) before the axis turns at all: live, most of a cue's frames off the drone were those."""
+        track = self.pending
+        if now - self.pending_heard > self.cfg.track_timeout:
+            self.pending = None
+            return
+        if axis is not None and now - self.pending_since < self.cfg.start_wait:
+            offset = wrap_angle(float(bearing(track, self.mount, now, self.cfg.velocity_time)) - axis[0])
+            if abs(offset) > math.radians(self.cfg.start_within) and axis[1] * offset < 0.0:
+                return
+        self.pending = None
+        self.active, self.started, self.last_heard = track, now, self.pending_heard
+        self.last_fused = track
+        self.cued.add(track.track_id)
+        self.count += 1
+        self._log(f"cue on track {track.track_id} for at most {self.cfg.max_time:.1f} s (waited "
+                  f"{now - self.pending_since:.1f} s for the axis)")
 
     def track_ended(self, track_id: int, now: float, period: float) -> None:
         with self._lock:
             if self.active is not None and self.active.track_id == track_id:
                 self._end(now, period, "the track ended")
+            if self.pending is not None and self.pending.track_id == track_id:
+                self.pending = None
 
-    def reference(self, now: float, period: float) -> Callable[[np.ndarray], np.ndarray] | None:
-        """The map-frame angle the camera should hold over time while a cue lasts, else None (the schedule)."""
+    def reference(self, now: float, period: float,
+                  axis: tuple[float, float] | None = None) -> Callable[[np.ndarray], np.ndarray] | None:
+        """The map-frame angle the camera should hold over time while a cue lasts, else None (the schedule).
+        `axis`: the axis's map angle [rad] and rate [rad/s] now, for when a pending cue starts (`_start`)."""
         with self._lock:
+            if self.active is None and self.pending is not None:
+                self._start(now, axis)
             if self.active is None:
                 return None
             if now - self.started >= self.cfg.max_time:

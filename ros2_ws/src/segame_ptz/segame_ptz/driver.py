@@ -275,7 +275,8 @@ class PtzDriver:
                 command = STOP
             else:
                 centre = float(self.frame.to_camera(sched.psi0, self.cal.pan_range / 2))
-                cued = self.cue.reference(now, sched.period) if self.cue else None
+                axis = (measured, self.frame.sign * math.radians(self.tracker.velocity_at(read_at)))
+                cued = self.cue.reference(now, sched.period, axis) if self.cue else None
                 angle = cued or sched.angle
 
                 def target(t: np.ndarray) -> np.ndarray:

@@ -55,6 +55,7 @@ def test_a_cue_ends_when_its_track_is_lost_or_ended_and_never_starts_when_off():
     cue = Cue("cam", CueConfig(mode=ON_CONFIRM))
     cue.set_mount((0.0, 0.0, 4.0))
     cue.offer(track(), 0.0)
+    assert cue.reference(0.0, PERIOD) is not None
     cue.track_ended(1, 0.5, PERIOD)
     assert cue.reference(0.5, PERIOD) is None and cue.last_end == "the track ended"
     off = Cue("cam", CueConfig())
@@ -71,6 +72,7 @@ def test_a_cue_ends_when_the_tracker_gives_its_track_to_another_camera():
     cue = Cue("cam", CueConfig(mode=ON_CONFIRM))
     cue.set_mount((0.0, 0.0, 4.0))
     cue.offer(track(), 0.0)
+    assert cue.reference(0.0, PERIOD) is not None
     cue.offer(track(stamp=0.1, camera=""), 0.1)  # named nobody for a moment: the cue holds
     assert cue.reference(0.1, PERIOD) is not None
     cue.offer(track(stamp=0.2, camera="other"), 0.2)
@@ -107,6 +109,7 @@ def test_a_cue_given_to_another_camera_ends_though_the_next_message_names_none()
     assert cue.reference(0.2, PERIOD) is None and "other" in cue.last_end
     later = 0.2 + PERIOD
     cue.offer(track(tid=2, stamp=later), later)  # the next cue starts clean: a message naming none holds it
+    assert cue.reference(later, PERIOD) is not None
     cue.offer(track(tid=2, stamp=later + 0.1, camera=""), later + 0.1)
     assert cue.reference(later + 0.1, PERIOD) is not None
 
@@ -157,6 +160,7 @@ def test_a_cue_follows_its_track_while_one_camera_alone_sees_it():
     cue = Cue("cam", CueConfig(mode=ON_CONFIRM, track_timeout=1.0))
     cue.set_mount((0.0, 0.0, 4.0))
     cue.offer(track(position=(10.0, 0.0, 4.0), velocity=(0.0, 1.0, 0.0)), 0.0)
+    assert cue.reference(0.0, PERIOD) is not None
     # the other camera's ray, from (10, -10, 4) due north at 1.5 s: the drone on it nearest (10, 1.5, 4)
     other = CueRay(np.array([10.0, -10.0, 4.0]), math.pi / 2, 0.0)
     for t in np.arange(0.5, 3.0, 0.5):
@@ -214,3 +218,66 @@ def test_a_cued_driver_holds_the_drone_centred_then_rejoins_the_sweep_within_a_p
     assert central >= 0.9, central
     assert back_after <= PERIOD, back_after
     assert rms <= 1.0, rms
+
+
+def test_a_cue_waits_for_the_axis_to_pan_the_drone_s_way_at_most_start_wait():
+    """Live, most of a cue's frames off the drone came in its first 1.3 s: the cue started while the sweep carried the
+    axis away from the drone, and the reversal's latency and coast came first. A pending cue starts when the axis pans
+    the drone's way (or stands), the drone is within `start_within`, or after `start_wait`."""
+    cfg = CueConfig(mode=ON_CONFIRM, start_wait=3.0, start_within=3.0)
+    drone = 10.0 * np.array([math.cos(math.radians(10.0)), math.sin(math.radians(10.0)), 0.0])
+    away, toward, near = (0.0, -0.03), (0.0, 0.03), (math.radians(8.0), -0.03)  # (map angle [rad], rate [rad/s])
+    starts = {}
+    for name, axis in (("away", away), ("toward", toward), ("near", near), ("unknown", None)):
+        cue = Cue("cam", cfg)
+        cue.set_mount((0.0, 0.0, 0.0))
+        for t in np.arange(0.0, 5.0, 0.1):
+            cue.offer(CueTrack(1, t, drone, np.zeros(3), True, "cam"), t)
+            if cue.reference(t, PERIOD, axis) is not None:
+                starts[name] = (round(t, 1), cue.started)
+                break
+    assert starts == {"away": (3.0, 3.0), "toward": (0.0, 0.0), "near": (0.0, 0.0), "unknown": (0.0, 0.0)}
+    with pytest.raises(ValueError, match="cue_start_wait"):
+        CueConfig(start_wait=-1.0)
+
+
+def test_a_waiting_cue_is_dropped_when_its_track_goes_to_another_camera_or_unheard():
+    cue = Cue("cam", CueConfig(mode=ON_CONFIRM, start_wait=3.0, track_timeout=1.0))
+    cue.set_mount((0.0, 0.0, 0.0))
+    away = (math.radians(-20.0), -0.03)
+    cue.offer(track(position=(10.0, 0.0, 0.0)), 0.0)
+    assert cue.reference(0.0, PERIOD, away) is None and cue.pending is not None
+    cue.offer(track(stamp=0.5, camera="other", position=(10.0, 0.0, 0.0)), 0.5)
+    assert cue.pending is None and cue.reference(3.5, PERIOD, away) is None
+    cue.offer(track(tid=2, position=(10.0, 0.0, 0.0)), 4.0)
+    assert cue.reference(4.0, PERIOD, away) is None
+    assert cue.reference(5.5, PERIOD, (0.0, 0.0)) is None and cue.pending is None  # unheard 1.5 s: not started
+    assert cue.count == 0
+
+
+def test_the_driver_starts_a_cue_when_its_sweep_pans_toward_the_drone():
+    """Through the driver: the axis's map-frame rate handed to the cue has the sweep's sign (a clockwise camera's
+    degrees run against the map's angle)."""
+    frame = MountFrame(home_heading=math.pi, clockwise=True)
+    schedule = PanSchedule(0.0, math.radians(60.0), PERIOD, 0.0)
+    waited = {}
+    for side in (-1.0, 1.0):
+        axis = SimulatedAxis(start_deg=180.0)
+        driver = PtzDriver(lambda axis=axis: axis, calibrated(), frame, lambda level, msg: None)
+        driver.set_schedule(schedule)
+        driver.cue = Cue("cam", CueConfig(mode=ON_CONFIRM, start_wait=2.0, start_within=3.0))
+        driver.cue.set_mount((0.0, 0.0, 0.0))
+        for k in range(int(12.0 * 20)):
+            t = k / 20.0
+            axis.advance(t)
+            if t >= 6.0 and k % 2 == 0:  # the sweep at speed; the drone 20 deg beside psi(t) on one side
+                sweep = float(schedule.angle(t))
+                direction = math.copysign(1.0, float(schedule.rate(t)))
+                b = sweep + side * direction * math.radians(20.0)
+                driver.cue.offer(CueTrack(1, t, 10.0 * np.array([math.cos(b), math.sin(b), 0.0]), np.zeros(3), True,
+                                          "cam"), t)
+            driver.tick(t)
+            if driver.cue.active is not None:
+                waited[side] = round(driver.cue.started - driver.cue.pending_since, 2)
+                break
+    assert waited == {1.0: 0.0, -1.0: 2.0}
