@@ -162,7 +162,7 @@ class Cue:
         self.cued.add(track.track_id)
         self.count += 1
         self._log(f"cue on track {track.track_id} for at most {self.cfg.max_time:.1f} s (waited "
-                  f"{now - self.pending_since:.1f} s for the axis)")
+                  f"{max(now - self.pending_since, 0.0):.1f} s for the axis)")  # offers and ticks: two threads' clocks
 
     def track_ended(self, track_id: int, now: float, period: float) -> None:
         with self._lock:
