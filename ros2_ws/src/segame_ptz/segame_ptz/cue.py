@@ -50,7 +50,7 @@ class CueConfig:
     start_wait: float = setting(3.0, "longest wait for the axis to pan the drone's way before a cue starts [s]; "
                                 "0 = at once (docs/tracker.md, Cue-to-track)", 0.0, 3600.0)
     start_within: float = setting(0.0, "a cue starts at once with the drone this close to the pan [deg]; 0 = only "
-                                  "the axis's motion and `start_wait` decide", 0.0, 180.0)
+                                  "the axis's motion and cue_start_wait decide", 0.0, 180.0)
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
