@@ -114,16 +114,6 @@ class BackgroundConfig:
     guard: int = 3
     # the faint-target channel: the residual shrunk and smoothed at the drone's sizes (FaintConfig)
     faint: FaintConfig = FaintConfig()
-    # [px] a pixel's model starts (the view's first frame, the strip a pan reveals) from a spatial model of the frame:
-    # its median over this square (an object covering under half of it removed: a drone up to about 30 px), not from
-    # the frame itself, which holds a drone already in view and makes it background for good (a hovering one never
-    # gives a proposal). Such an object is foreground once judged (0: the frame itself, no spatial model)
-    seed_element: int = 41
-    # [-] learning rate of the mean where a pixel's model started from the spatial model and the frame still differs
-    # from it (a window of a building, a drone in view from the start): learnt away in about 3 s at 15 fps (a 50 grey
-    # level object under the 12 grey level floor after 47 frames), the time a drone's track has to be confirmed and
-    # reported, after which its pixels are held (DetectorConfig.hold_reported)
-    alpha_seeded: float = 0.03
 
 
 @dataclass(frozen=True)
@@ -184,13 +174,10 @@ class PanningBackground:
         self.work = Work()  # of the last frame
         self._faint_var: dict[int, np.ndarray] = {}  # level -> the variance of its response, in its pixels
         self._faint_frames = 0  # frames the faint channel has learnt from since the model started
-        # (H, W) uint8 of the model: 255 where its mean started from the spatial model (seed_element) and the frame
-        # has differed from it in every frame judged since (_seeded)
-        self._seeded: np.ndarray | None = None
         self.seconds: dict[str, float] = {}  # process time per stage of the last frame [s] (the benches')
 
     def reset(self) -> None:
-        self._mean = self._var = self._seen = self._small = self.foreground = self._cut = self._seeded = None
+        self._mean = self._var = self._seen = self._small = self.foreground = self._cut = None
         self._faint_var = {}
 
     def unproposable(self, boxes: np.ndarray) -> np.ndarray:
@@ -231,9 +218,7 @@ class PanningBackground:
         small = small.astype(np.float32)
         if self._mean is None or warp is None or self._mean.shape != frame.shape:
             self._initial_var = np.full_like(frame, c.initial_sigma ** 2)
-            self._mean = np.empty_like(frame)
-            self._seeded = _seed(frame, None, self._mean, c, s)
-            self._var = self._initial_var.copy()
+            self._mean, self._var = frame, self._initial_var.copy()
             self._seen = np.ones(frame.shape, np.uint8)
             self._small = small
             self._faint_var, self._faint_frames = {}, 0
@@ -248,9 +233,7 @@ class PanningBackground:
         seen = warp.apply_shrunk(self._seen, s, cv2.INTER_NEAREST, cv2.BORDER_CONSTANT, 0)  # 0: revealed by the pan
         clock.lap("warp")
         fresh = cv2.compare(seen, 0, cv2.CMP_EQ)  # 255 where revealed by the pan
-        seeded = None if self._seeded is None else warp.apply_shrunk(self._seeded, s, cv2.INTER_NEAREST,
-                                                                    cv2.BORDER_CONSTANT, 0)
-        seeded = _seed(frame, fresh, mean, c, s, seeded)
+        mean = cv2.copyTo(frame, fresh, mean)
         var = cv2.copyTo(self._initial_var, fresh, var)
         judged = cv2.compare(seen, c.warmup - 1, cv2.CMP_GT)
         # 255 next to (or on) a pixel not judged, and along the frame's border: a blob there may go on where nothing
@@ -280,20 +263,9 @@ class PanningBackground:
         slow = cv2.dilate(fg, _square(2 * guard + 1)) if guard > 0 else fg
         still_mean, still_var = _held(fg, held, s, -(-(c.tolerance + 1) // s), guard)
         bg = cv2.bitwise_not(fg if still_mean is None else cv2.bitwise_or(fg, still_mean))
-        moving = fg if still_mean is None else cv2.bitwise_and(fg, cv2.bitwise_not(still_mean))
-        zone = None
-        if seeded is not None:  # judged and agreeing with the model: an ordinary pixel from now on
-            seeded = cv2.bitwise_and(seeded, cv2.bitwise_or(fg, cv2.bitwise_not(judged)))
-            # the object's rim too, within the comparison's reach: learnt at the usual rate, it would put the object's
-            # grey levels inside the model's range (_outside_range) long before the object itself is learnt
-            zone = cv2.dilate(seeded, _square(2 * -(-(c.tolerance + 1) // s) + 1))
-            bg, moving = cv2.bitwise_and(bg, cv2.bitwise_not(zone)), cv2.bitwise_and(moving, cv2.bitwise_not(zone))
-            unheld = zone if still_mean is None else cv2.bitwise_and(zone, cv2.bitwise_not(still_mean))
-            cv2.accumulateWeighted(frame, mean, c.alpha_seeded, mask=unheld)
         cv2.accumulateWeighted(frame, mean, c.alpha, mask=bg)
+        moving = fg if still_mean is None else cv2.bitwise_and(fg, cv2.bitwise_not(still_mean))
         cv2.accumulateWeighted(frame, mean, c.alpha_foreground, mask=moving)
-        if zone is not None:  # an object the spatial model removed: its residual is no noise of the pixel's
-            still_var = zone if still_var is None else cv2.bitwise_or(still_var, zone)
         bg = cv2.bitwise_not(slow if still_var is None else cv2.bitwise_or(slow, still_var))
         if still_var is not None:
             slow = cv2.bitwise_and(slow, cv2.bitwise_not(still_var))
@@ -301,8 +273,6 @@ class PanningBackground:
         cv2.accumulateWeighted(d2, var, c.alpha_variance, mask=bg)
         cv2.accumulateWeighted(d2, var, c.alpha_variance * c.alpha_foreground / c.alpha, mask=slow)
         cv2.add(seen, 1, dst=seen)  # saturates at 255
-        # none left: no mask to warp and learn by (the seeded objects of a view are learnt within seconds)
-        self._seeded = seeded if seeded is not None and cv2.countNonZero(seeded) else None
         self._mean, self._var, self._seen = mean, var, seen
         self._small = cv2.resize(mean, (w // ALIGN_SCALE, h // ALIGN_SCALE), interpolation=cv2.INTER_AREA)
         clock.lap("learn")
@@ -429,78 +399,6 @@ def _held(fg: np.ndarray, held: np.ndarray | None, scale: int, rim: int,
             boxes[r0:r1, c0:c1] = 255
     target = cv2.bitwise_and(fg, boxes)
     return cv2.dilate(target, _square(2 * rim + 1)), cv2.dilate(target, _square(2 * guard + 1))
-
-
-# [px] objects the spatial start removed closer than this to each other are one group (_isolated): a drone's pieces
-# are, and a wall of windows is one large group; a drone 12 px from a roof's edge is a group of its own
-ALONE_GAP = 11
-
-
-def _seed(frame: np.ndarray, fresh: np.ndarray | None, mean: np.ndarray, c: BackgroundConfig, scale: int,
-          seeded: np.ndarray | None = None) -> np.ndarray | None:
-    """Start the model's mean where it starts (`fresh`: 255 there; None: everywhere, the view's first frame, `mean`
-    then any array of the frame's shape) from the frame with its objects smaller than `seed_element` removed (its
-    median over that square, on the fresh pixels' bounding box widened by the element only, so a pan's strip costs
-    its own width) where the object stands alone (_isolated), from the frame itself
-    elsewhere; returns the seeded mask: `seeded` with the fresh pixels of those objects (where the spatial model
-    differs from the frame by more than `floor`). With seed_element 0 the mean starts from the frame and `seeded` is
-    returned as it is."""
-    h, w = frame.shape
-    if fresh is None:
-        box = (0, 0, w, h)
-    else:
-        x, y, bw, bh = cv2.boundingRect(fresh)  # of its nonzero pixels
-        if bw == 0 or bh == 0:
-            return seeded
-        box = (x, y, x + bw, y + bh)
-    x0, y0, x1, y1 = box
-    if c.seed_element <= 0:
-        _put(mean, box, frame[y0:y1, x0:x1], fresh)
-        return seeded
-    side = -(-int(c.seed_element) // scale) | 1  # [model px], odd
-    r0, q0, r1, q1 = max(x0 - side, 0), max(y0 - side, 0), min(x1 + side, w), min(y1 + side, h)  # read around it
-    # the median over the square: an object covering under half of it is removed, while an edge, a ramp of the sky
-    # (at the border too, where a closing and an opening shift it by half the element) and a large object stay
-    read = np.clip(frame[q0:q1, r0:r1] + 0.5, 0, 255).astype(np.uint8)
-    spatial = cv2.medianBlur(read, max(side, 3)).astype(np.float32)
-    # an object's neighbours beyond the fresh pixels count too (the pan's strip is a few pixels wide)
-    differs, alone = _isolated(cv2.compare(cv2.absdiff(frame[q0:q1, r0:r1], spatial), float(c.floor), cv2.CMP_GT),
-                               side, -(-ALONE_GAP // scale))
-    inner = np.s_[y0 - q0:y1 - q0, x0 - r0:x1 - r0]
-    roi, spatial, differs = frame[y0:y1, x0:x1], spatial[inner], differs[inner]
-    if fresh is not None:
-        differs = cv2.bitwise_and(differs, fresh[y0:y1, x0:x1])
-    spatial = np.where(alone[inner] != 0, spatial, roi)  # texture and large objects start from the frame, as without
-    _put(mean, box, spatial, fresh)
-    if not cv2.countNonZero(differs):
-        return seeded
-    out = np.zeros(frame.shape, np.uint8) if seeded is None else seeded
-    out[y0:y1, x0:x1] = cv2.bitwise_or(out[y0:y1, x0:x1], differs)
-    return out
-
-
-def _isolated(differs: np.ndarray, side: int, gap: int) -> tuple[np.ndarray, np.ndarray]:
-    """The objects the spatial model removed that stand alone: the pixels of `differs` (255) whose group (those within
-    `gap` of each other) holds at most side^2 / 2 of them and spans at most 2 side, and that group's pixels (255).
-    Texture (a wall of windows, foliage, a fence) is objects side by side: one large group, started from the frame
-    as without a spatial model, so it is not foreground for the seconds a seeded object takes to be learnt."""
-    groups = cv2.dilate(differs, _square(gap | 1))
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(groups, connectivity=8)
-    if n <= 1:
-        return differs, groups
-    count = np.bincount(labels[differs != 0], minlength=n)
-    keep = (count <= side * side // 2) & (stats[:, cv2.CC_STAT_WIDTH] <= 2 * side) & (
-        stats[:, cv2.CC_STAT_HEIGHT] <= 2 * side)
-    keep[0] = False
-    alone = keep[labels].astype(np.uint8) * 255
-    return cv2.bitwise_and(differs, alone), alone
-
-
-def _put(mean: np.ndarray, box: tuple[int, int, int, int], values: np.ndarray, fresh: np.ndarray | None) -> None:
-    """mean's box (x0, y0, x1, y1) takes `values` where `fresh` is nonzero (everywhere when None), in place."""
-    x0, y0, x1, y1 = box
-    where = True if fresh is None else fresh[y0:y1, x0:x1] != 0
-    np.copyto(mean[y0:y1, x0:x1], values, where=where)
 
 
 def _outside_range(frame: np.ndarray, mean: np.ndarray, radius: int) -> np.ndarray:

@@ -137,7 +137,6 @@ class Detector:
         base = self._base_background
         return replace(base, alpha=learning_rate(base.alpha, gap),
                        alpha_foreground=learning_rate(base.alpha_foreground, gap),
-                       alpha_seeded=learning_rate(base.alpha_seeded, gap),
                        alpha_variance=learning_rate(base.alpha_variance, gap), warmup=self._clock.frames(base.warmup))
 
     def process(self, image: np.ndarray, t: float, yaw: float | None, pan_sigma: float = 0.0) -> FrameResult:
