@@ -23,7 +23,6 @@ from .model import (
     boundary_residual,
     cumulative_hazard,
     has_schedules,
-    hazard_per_sensor,
     headings,
     mounts_of,
     placement_constants,
@@ -31,7 +30,7 @@ from .model import (
     sensor_hazard,
     sight_line_visibility_near,
 )
-from .mounts import ascend_on_boundary, boundary_gaps, boundary_stationarity, snap_to_boundary
+from .mounts import boundary_gaps, boundary_stationarity, on_boundary
 from .nlp_cache import kept_functions
 from .site import Site
 
@@ -181,22 +180,15 @@ class DefenderNlp:
         return {"solver": solver, "gradient": ca.Function("defender_grad", [x, ca.vec(Zp)], [ca.gradient(J, x)])}
 
     def solve(self, path: np.ndarray, initial_positions: np.ndarray, proximal_weight: float = 0.0) -> NlpResult:
-        """Best response from `initial_positions`, ending on the polygon; proximal_weight > 0 [1/m^2] damps the
-        move. The NLP's answer on R = 0 is snapped onto the polygon and walked uphill along it on the same damped
-        objective (mounts.ascend_on_boundary): a local maximum there, where the residual is taken, and one that
-        does not jump between a vertex and its edges as the path moves (those jumps kept seeds 6 and 18 of the
-        study in limit cycles, docs/montecarlo.md)."""
+        """Best response from `initial_positions`, ending on the polygon (mounts.on_boundary); proximal_weight > 0
+        [1/m^2] damps the move."""
         t0 = time.perf_counter()
         x0 = np.clip(initial_positions.T.ravel(), self._lbx, self._ubx)
         sol = self._solver(x0=x0, p=np.concatenate([path.T.ravel(), x0, [proximal_weight]]), lbx=self._lbx,
                            ubx=self._ubx, lbg=0.0, ubg=0.0)
         stats = self._solver.stats()
-        start = x0.reshape(2, self._M).T
-        answer = snap_to_boundary(self.site, np.array(sol["x"]).reshape(2, self._M).T)
-        positions = mounting.enforce(self.site, ascend_on_boundary(
-            self.site, answer, lambda p: self.gradient(path, p) - proximal_weight * (p - start),
-            lambda p: hazard_per_sensor(path, p, self.site, self.consts).sum(axis=1)
-            - 0.5 * proximal_weight * np.sum((p - start) ** 2, axis=1)))
+        positions = mounting.enforce(self.site, on_boundary(self.site, path, np.array(sol["x"]).reshape(2, self._M).T,
+                                                            self.consts, lambda p: self.gradient(path, p)))
         return NlpResult(solution=positions, hazard=cumulative_hazard(path, positions, self.site),
                          success=bool(stats["success"]), status=str(stats["return_status"]),
                          iterations=int(stats["iter_count"]), seconds=time.perf_counter() - t0)

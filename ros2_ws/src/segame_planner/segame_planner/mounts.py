@@ -4,11 +4,8 @@ The defender's NLPs place sensors on the smoothed boundary R(x) = 0 (paper eq. 2
 inside the polygon near its corners, by up to eps ln 2 at a right angle (0.35 m at eps = 0.5 m).
 A camera mounted there would sit inside its own building. So every defender response ends on the
 polygon itself: each mount is moved to the nearest point of its building's edges (exactly, to
-rounding), then re-optimised along the exact boundary, where J is smooth on each edge and has kinks at
-the vertices. The fixed-sweep defender walks each mount uphill by arc length from there
-(`ascend_on_boundary`, on the proximally damped objective the NLP solved), so its answer is a local
-maximum on the polygon and moves continuously across a vertex; the defender with chosen sweeps
-compares candidates on the two edges at the nearest vertex (`polish_on_boundary`). The first-order test is
+rounding), and a mount the move shifted is then re-optimised along the exact boundary, where J is
+smooth on each edge and has kinks at the vertices (`polish_on_boundary`). Its first-order test is
 `boundary_stationarity`: the derivative along the edge, or at a vertex the ascent along either edge
 leaving it. Every mount returned is checked against BOUNDARY_TOLERANCE (`check_on_boundary`).
 """
@@ -18,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from .model import SensorConstants, hazard_per_sensor, mounts_of
-from .mounting import BOUNDARY_TOLERANCE, free_direction, site_rules
+from .mounting import BOUNDARY_TOLERANCE, free_direction
 from .site import Building, Site
 
 VERTEX_TOLERANCE = 1e-9  # a mount this close to a vertex (in arc length) is at the vertex [m]
@@ -93,12 +90,11 @@ def boundary_stationarity(site: Site, positions: np.ndarray, grad: np.ndarray) -
     return out
 
 
-def _ascent_root(slope, low: np.ndarray, high: np.ndarray, at_low: np.ndarray, at_high: np.ndarray,
-                 steps: int = ROOT_STEPS) -> np.ndarray:
+def _ascent_root(slope, low: np.ndarray, high: np.ndarray, at_low: np.ndarray, at_high: np.ndarray) -> np.ndarray:
     """Where slope(arcs) crosses from + at `low` to - at `high`, per sensor (Illinois regula falsi); the result
     is only a candidate, its J is compared with the ends'."""
     a, b, fa, fb = low.copy(), high.copy(), at_low.copy(), at_high.copy()
-    for _ in range(steps):
+    for _ in range(ROOT_STEPS):
         gap = fb - fa
         c = np.where(gap != 0.0, (a * fb - b * fa) / np.where(gap != 0.0, gap, 1.0), 0.5 * (a + b))
         fc = slope(c)
@@ -177,111 +173,3 @@ def on_boundary(site: Site, path: np.ndarray, positions: np.ndarray, consts: Sen
     shifted = np.linalg.norm(snapped - np.asarray(positions, dtype=float), axis=1)
     return polish_on_boundary(site, snapped, shifted, gradient,
                               lambda p: hazard_per_sensor(path, p, site, consts).sum(axis=1))
-
-
-ASCENT_ROOT_STEPS = 12  # regula falsi steps for the slope's zero on the edge an ascent stops in [-]
-
-
-class _Walk:
-    """Where each walking mount is on its polygon: edge index and distance from that edge's first vertex [m]."""
-
-    def __init__(self, site: Site, positions: np.ndarray, walkers: np.ndarray) -> None:
-        self.buildings = [site.building(site.sensors[j].building) for j in walkers]
-        self.edge = np.zeros(len(walkers), dtype=int)
-        self.offset = np.zeros(len(walkers))
-        for i, (j, b) in enumerate(zip(walkers, self.buildings, strict=True)):
-            _, edge, arc = b.nearest_on_boundary(positions[j])
-            self.edge[i], self.offset[i] = int(edge), float(arc) - float(b.arc_starts[int(edge)])
-            if self.offset[i] >= b.edge_lengths[int(edge)]:  # an edge's last vertex: the next edge's first
-                self.edge[i], self.offset[i] = (int(edge) + 1) % len(b.vertices), 0.0
-
-    def length(self, which: np.ndarray, edge: np.ndarray) -> np.ndarray:
-        """Length of edge `edge` (V-periodic) of walkers `which` [m]."""
-        return np.array([self.buildings[i].edge_lengths[e % len(self.buildings[i].vertices)]
-                         for i, e in zip(which, edge, strict=True)])
-
-    def tangent(self, which: np.ndarray, edge: np.ndarray) -> np.ndarray:
-        """Unit direction, counter-clockwise, of edge `edge` of walkers `which` (W, 2)."""
-        return np.array([_unit(self.buildings[i].edges[e % len(self.buildings[i].vertices)])
-                         for i, e in zip(which, edge, strict=True)])
-
-    def points(self, which: np.ndarray, edge: np.ndarray, offset: np.ndarray) -> np.ndarray:
-        """Points at `offset` along edge `edge` of walkers `which`; an edge's ends are its vertices exactly (W, 2)."""
-        out = np.zeros((len(edge), 2))
-        for k, (i, e, t) in enumerate(zip(which, edge, offset, strict=True)):
-            b = self.buildings[i]
-            n, e = len(b.vertices), int(e) % len(b.vertices)
-            length = b.edge_lengths[e]
-            out[k] = b.vertices[e] if t <= 0.0 else (b.vertices[(e + 1) % n] if t >= length else
-                                                    b.vertices[e] + (t / length) * b.edges[e])
-        return out
-
-
-def ascend_on_boundary(site: Site, positions: np.ndarray, gradient, value) -> np.ndarray:
-    """Each free mount moved uphill along its polygon from `positions` (on the polygon) to the first point where
-    its objective stops rising: a zero of its slope inside an edge, or a vertex where the next edge descends
-    (M, 2) [m]. `gradient`: positions (M, 2) -> the objective's gradient in each mount (M, 2); `value`: positions
-    -> each mount's objective (M,); J separates over sensors, so all mounts walk at once.
-
-    The walk is parametrised by arc length, so a vertex is a point of the path, not a jump: a mount near a
-    vertex ends at the same local maximum whichever side of it the NLP on R = 0 (eq. 21) left it, and the
-    answer moves continuously with the attacker's path while that maximum persists. Its end is where
-    boundary_stationarity's residual vanishes (up to the root's steps). A walk that ends below its start (two
-    slope zeros on one edge) keeps the start.
-    """
-    out = np.array(positions, dtype=float)
-    walkers = np.array([j for j in range(len(site.sensors)) if j not in site_rules(site).fixed], dtype=int)
-    if not len(walkers):
-        return out
-    walk = _Walk(site, out, walkers)
-    start_value = np.asarray(value(out))[walkers]
-
-    def slope_at(points: np.ndarray, direction: np.ndarray, which: np.ndarray) -> np.ndarray:
-        p = out.copy()
-        p[walkers[which]] = points
-        return np.sum(np.asarray(gradient(p))[walkers[which]] * direction, axis=1)
-
-    # the first step's direction: along the edge either way, or at a vertex along either edge leaving it
-    all_w = np.arange(len(walkers))
-    here = walk.points(all_w, walk.edge, walk.offset)
-    at_vertex = walk.offset <= 0.0
-    forward = walk.tangent(all_w, walk.edge)
-    backward = -walk.tangent(all_w, np.where(at_vertex, walk.edge - 1, walk.edge))
-    p = out.copy()
-    p[walkers] = here
-    g = np.asarray(gradient(p))[walkers]
-    up, down = np.sum(g * forward, axis=1), np.sum(g * backward, axis=1)
-    sign = np.where((up > 0.0) & (up >= down), 1, np.where(down > 0.0, -1, 0))
-    walk.edge = np.where(at_vertex & (sign < 0), walk.edge - 1, walk.edge)
-    walk.offset = np.where(at_vertex & (sign < 0), walk.length(all_w, walk.edge), walk.offset)
-    slope = np.where(sign > 0, up, down)
-    active = sign != 0
-    for _ in range(max(len(b.vertices) for b in walk.buildings) + 1):
-        if not active.any():
-            break
-        w = all_w[active]
-        s, edge, begin = sign[w], walk.edge[w], walk.offset[w].copy()
-        end = np.where(s > 0, walk.length(w, edge), 0.0)
-        t = walk.tangent(w, edge) * s[:, None]
-        p = out.copy()
-        p[walkers[w]] = walk.points(w, edge, end)
-        g = np.asarray(gradient(p))[walkers[w]]
-        at_end = np.sum(g * t, axis=1)
-        passes = at_end > 0.0  # still rising at the vertex: on along the next edge if that rises too, else stop there
-        onward = np.sum(g * walk.tangent(w, edge + s) * s[:, None], axis=1)
-        go, held = passes & (onward > 0.0), passes & ~(onward > 0.0)
-        walk.offset[w[held]] = end[held]
-        walk.edge[w[go]] = edge[go] + s[go]
-        walk.offset[w[go]] = np.where(s[go] > 0, 0.0, walk.length(w[go], edge[go] + s[go]))
-        slope[w[go]] = onward[go]
-        stop = ~passes
-        if stop.any():  # the slope falls through zero on this edge
-            ws, e, d = w[stop], edge[stop], t[stop]
-            walk.offset[ws] = _ascent_root(lambda u, ws=ws, e=e, d=d: slope_at(walk.points(ws, e, u), d, ws),
-                                           begin[stop], end[stop], slope[ws], at_end[stop], ASCENT_ROOT_STEPS)
-        active[w[~go]] = False
-    moved = out.copy()
-    moved[walkers] = walk.points(all_w, walk.edge, walk.offset)
-    worse = np.asarray(value(moved))[walkers] < start_value
-    moved[walkers[worse]] = out[walkers[worse]]
-    return moved
