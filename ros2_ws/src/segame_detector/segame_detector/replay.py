@@ -47,16 +47,25 @@ def on_drone(log: ProposalLog, k: int, t: float, u: float, v: float) -> bool:
     return math.hypot(u - truth.u[k], v - truth.v[k]) <= max(MATCH_PX, truth.span[k])
 
 
-def replay(log: ProposalLog, config: TrackerConfig | None = None, model: ClutterModel | None = None,
-           collect: bool = False) -> Replay:
+def tracked_frames(log: ProposalLog, config: TrackerConfig | None, model: ClutterModel | None, collect: bool):
+    """(detector, time, proposals, sightings) of each frame of `log` through one fresh detector's tracking stage;
+    sightings None for a frame without a pan reading (not tracked)."""
     detector = Detector(log.geometry, DetectorConfig(tracker=config or TrackerConfig()), model)
     detector.tracker.collect = collect
-    out = Replay([])
     for t, yaw, proposals in log.frames():
         if not math.isfinite(yaw):
             detector.tracker.features = []
+            yield detector, t, proposals, None
             continue
-        sightings = detector.track(t, yaw, proposals)
+        yield detector, t, proposals, detector.track(t, yaw, proposals)
+
+
+def replay(log: ProposalLog, config: TrackerConfig | None = None, model: ClutterModel | None = None,
+           collect: bool = False) -> Replay:
+    out = Replay([])
+    for detector, t, _, sightings in tracked_frames(log, config, model, collect):
+        if sightings is None:
+            continue
         out.sightings += [(t, s.track_id, s.bearing, s.u, s.v) for s in sightings]
         if collect:
             k = truth_index(log, t)
@@ -177,18 +186,14 @@ def stage_losses(log: ProposalLog, config: TrackerConfig | None = None,
     extended not confirmed, confirmed and not reported by the score's rule (the clutter model's probability, or
     the hand-set cues), or reported; a frame's track on the drone is the first scored track whose measurement lies
     on it."""
-    detector = Detector(log.geometry, DetectorConfig(tracker=config or TrackerConfig()), model)
-    detector.tracker.collect = True
     since_start = in_view_since_start(log)
     out = dict.fromkeys(STAGES, 0)
-    for t, yaw, proposals in log.frames():
+    for detector, t, proposals, sightings in tracked_frames(log, config, model, collect=True):
         k = truth_index(log, t)
-        eligible = bool(log.truth.in_view[k]) and log.truth.span[k] >= MIN_SPAN
-        if not math.isfinite(yaw):
-            out["no proposal"] += eligible
+        if not (bool(log.truth.in_view[k]) and log.truth.span[k] >= MIN_SPAN):
             continue
-        sightings = detector.track(t, yaw, proposals)
-        if not eligible:
+        if sightings is None:
+            out["no proposal"] += 1
             continue
         out[_lost_at(detector, log, k, t, proposals, sightings, bool(since_start[k]))] += 1
     return out
